@@ -1,0 +1,179 @@
+//! Configuration errors: one `Copy` type that names the offending field.
+//!
+//! Constructors validate plain-data configs once and return
+//! `Result<_, ConfigError>`; the per-sample path never returns errors. The
+//! helper checks below are what every config's `validate` is built from, so
+//! the same kind of fault gives the same message everywhere.
+
+use crate::num::Real;
+use core::fmt;
+
+/// What is wrong with a configuration field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ErrorKind {
+    /// NaN or infinite.
+    NotFinite,
+    /// Must be > 0.
+    NotPositive,
+    /// Must be >= 0.
+    Negative,
+    /// Outside the documented range (the message of the field's doc says which).
+    OutOfRange,
+    /// A lower bound exceeds its upper bound (or an ordered pair is reversed).
+    BoundsReversed,
+    /// A sequence (thresholds, breakpoints) is not non-decreasing.
+    NotSorted,
+    /// The parameters give a map that cannot be inverted.
+    NotInvertible,
+}
+
+impl ErrorKind {
+    /// A short human-readable description.
+    pub const fn describe(self) -> &'static str {
+        match self {
+            ErrorKind::NotFinite => "must be finite (not NaN or infinite)",
+            ErrorKind::NotPositive => "must be greater than zero",
+            ErrorKind::Negative => "must not be negative",
+            ErrorKind::OutOfRange => "is outside its allowed range",
+            ErrorKind::BoundsReversed => "lower bound exceeds upper bound",
+            ErrorKind::NotSorted => "must be non-decreasing",
+            ErrorKind::NotInvertible => "gives a map that is not invertible",
+        }
+    }
+}
+
+/// A rejected configuration: which field and what is wrong with it.
+///
+/// `field` is the dotted path of the field as it appears in the config struct
+/// (for example `"b"`, `"bounds.max[1]"` or `"weights_play[0]"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ConfigError {
+    /// The offending field.
+    pub field: &'static str,
+    /// What is wrong with it.
+    pub kind: ErrorKind,
+}
+
+impl ConfigError {
+    /// Builds an error for `field`.
+    pub const fn new(field: &'static str, kind: ErrorKind) -> Self {
+        Self { field, kind }
+    }
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "invalid `{}`: {}", self.field, self.kind.describe())
+    }
+}
+
+impl core::error::Error for ConfigError {}
+
+/// Checks that `x` is finite.
+pub fn finite<T: Real>(field: &'static str, x: T) -> Result<T, ConfigError> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(ConfigError::new(field, ErrorKind::NotFinite))
+    }
+}
+
+/// Checks that `x` is finite and > 0.
+pub fn positive<T: Real>(field: &'static str, x: T) -> Result<T, ConfigError> {
+    finite(field, x)?;
+    if x > T::zero() {
+        Ok(x)
+    } else {
+        Err(ConfigError::new(field, ErrorKind::NotPositive))
+    }
+}
+
+/// Checks that `x` is finite and >= 0.
+pub fn non_negative<T: Real>(field: &'static str, x: T) -> Result<T, ConfigError> {
+    finite(field, x)?;
+    if x >= T::zero() {
+        Ok(x)
+    } else {
+        Err(ConfigError::new(field, ErrorKind::Negative))
+    }
+}
+
+/// Checks that `x` is finite and inside the open interval `(lo, hi)`.
+pub fn in_open<T: Real>(field: &'static str, x: T, lo: T, hi: T) -> Result<T, ConfigError> {
+    finite(field, x)?;
+    if x > lo && x < hi {
+        Ok(x)
+    } else {
+        Err(ConfigError::new(field, ErrorKind::OutOfRange))
+    }
+}
+
+/// Checks that `x` is finite and inside the closed interval `[lo, hi]`.
+pub fn in_closed<T: Real>(field: &'static str, x: T, lo: T, hi: T) -> Result<T, ConfigError> {
+    finite(field, x)?;
+    if x >= lo && x <= hi {
+        Ok(x)
+    } else {
+        Err(ConfigError::new(field, ErrorKind::OutOfRange))
+    }
+}
+
+/// Checks that both bounds are finite and `lo <= hi`; the error names
+/// `field_lo`/`field_hi` for a non-finite bound and `field_lo` if reversed.
+pub fn bounds<T: Real>(
+    field_lo: &'static str,
+    lo: T,
+    field_hi: &'static str,
+    hi: T,
+) -> Result<(T, T), ConfigError> {
+    finite(field_lo, lo)?;
+    finite(field_hi, hi)?;
+    if lo <= hi {
+        Ok((lo, hi))
+    } else {
+        Err(ConfigError::new(field_lo, ErrorKind::BoundsReversed))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checks_name_the_field_and_kind() {
+        assert_eq!(
+            positive("area", 0.0f64),
+            Err(ConfigError::new("area", ErrorKind::NotPositive))
+        );
+        assert_eq!(
+            positive("area", f64::NAN),
+            Err(ConfigError::new("area", ErrorKind::NotFinite))
+        );
+        assert_eq!(
+            non_negative("leak", -1.0f32),
+            Err(ConfigError::new("leak", ErrorKind::Negative))
+        );
+        assert_eq!(
+            in_open("b", 1.0f64, 0.0, 1.0),
+            Err(ConfigError::new("b", ErrorKind::OutOfRange))
+        );
+        assert_eq!(in_closed("x", 1.0f64, 0.0, 1.0), Ok(1.0));
+        assert_eq!(
+            bounds("min", 2.0f64, "max", 1.0),
+            Err(ConfigError::new("min", ErrorKind::BoundsReversed))
+        );
+        assert_eq!(
+            bounds("min", 0.0f64, "max", f64::INFINITY),
+            Err(ConfigError::new("max", ErrorKind::NotFinite))
+        );
+    }
+
+    #[test]
+    fn display_names_the_field() {
+        extern crate std;
+        use std::string::ToString;
+        let e = ConfigError::new("b", ErrorKind::OutOfRange);
+        assert_eq!(e.to_string(), "invalid `b`: is outside its allowed range");
+    }
+}

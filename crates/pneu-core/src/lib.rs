@@ -1,0 +1,25 @@
+//! # pneu-core
+//!
+//! `no_std`, allocation-free building blocks for pneumatic servo control:
+//! gas-flow, valve, chamber and friction models, and (in later modules) the
+//! estimators and controllers built on them.
+//!
+//! Conventions that hold in every module:
+//! - SI units inside: Pa **absolute**, m, m^3, kg, s, K, kg/s. Conversions
+//!   (kPa, l/(s bar), mm) live only at the edges and say so in their names.
+//! - Every model is generic over [`Real`] (implemented for `f32` and `f64`).
+//! - Configuration is plain data, validated once by a constructor that returns
+//!   `Result<_, ConfigError>`; the [`ConfigError`] names the offending field.
+//!   The per-sample path takes no `Result` and never panics.
+//! - Each function documents what a NaN or out-of-range input gives.
+//! - Equations are cited as `seed NNN eq. K`, the seeds being the three papers
+//!   of the specification (000: two synchronised rodless cylinders, 001: soft
+//!   rotary actuator, 002: vertical rodless cylinder).
+#![cfg_attr(not(test), no_std)]
+
+pub mod consts;
+pub mod error;
+pub mod num;
+
+pub use error::{ConfigError, ErrorKind};
+pub use num::Real;

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Runs every check of the project. Installs what it needs (rustup target and
+# components) itself, so it works on a fresh machine.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+step() { printf '\n== %s\n' "$*"; }
+
+step "toolchain: rustfmt, clippy, thumbv7em-none-eabihf"
+installed_components=$(rustup component list --installed)
+for c in rustfmt clippy; do
+  grep -q "^$c" <<<"$installed_components" || rustup component add "$c"
+done
+rustup target list --installed | grep -qx thumbv7em-none-eabihf \
+  || rustup target add thumbv7em-none-eabihf
+
+step "cargo fmt --check"
+cargo fmt --all -- --check
+
+step "cargo clippy (all targets, warnings are errors)"
+cargo clippy --workspace --all-targets -- -D warnings
+
+step "no_std build of pneu-core for thumbv7em-none-eabihf"
+cargo build -p pneu-core --target thumbv7em-none-eabihf --no-default-features
+cargo build -p pneu-core --target thumbv7em-none-eabihf --no-default-features --features serde
+
+step "cargo test --workspace"
+cargo test --workspace
