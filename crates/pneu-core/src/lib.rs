@@ -18,6 +18,7 @@
 #![cfg_attr(not(test), no_std)]
 
 pub mod consts;
+pub mod control;
 pub mod error;
 pub mod num;
 
