@@ -19,7 +19,9 @@
 
 pub mod consts;
 pub mod error;
+pub mod flow;
 pub mod num;
+pub mod valve;
 
 pub use error::{ConfigError, ErrorKind};
 pub use num::Real;
