@@ -948,6 +948,19 @@ mod tests {
                 assert!(f.into_a() >= last.0 && f.into_b() <= last.1, "{x}");
                 last = (f.into_a(), f.into_b());
             }
+            // Into A is non-decreasing in the supply pressure for X > 0 and
+            // does not depend on p_b.
+            let mut last = f64::NEG_INFINITY;
+            for i in 0..=400 {
+                let ps = pa.max(pb) + 1.0e3 * i as f64;
+                let q = v.flows(0.5 * xm, ps, PE, pa, pb, 293.15).into_a();
+                assert!(q >= last);
+                last = q;
+            }
+            assert_eq!(
+                v.flows(0.5 * xm, PS, PE, pa, 2.0e5, 293.15).into_a(),
+                v.flows(0.5 * xm, PS, PE, pa, 5.0e5, 293.15).into_a()
+            );
             for &x0 in &[0.0, xm, -xm] {
                 let eps = 1e-13 * xm;
                 let (l, r) = (
@@ -1285,6 +1298,20 @@ mod tests {
         assert_eq!(v.charge_flow(f64::NAN, p_reg, 1e5, 293.15), 0.0);
         assert!(v.charge_flow(0.5, f64::NAN, 1e5, 293.15).is_nan());
         assert!(v.exhaust_flow(0.5, 2e5, PE, f64::NAN).is_nan());
+        // Antisymmetric when up- and downstream swap; choked charging does not
+        // depend on the chamber pressure; zero at equal pressures.
+        for &(a, b) in &[(3e5, 1.2e5), (3e5, 2.99e5), (2e5, 1.9999e5)] {
+            assert_eq!(
+                v.charge_flow(0.7, a, b, 293.15),
+                -v.charge_flow(0.7, b, a, 293.15)
+            );
+        }
+        let q_choked = v.charge_flow(0.7, p_reg, 0.0, 293.15);
+        for i in 0..=20 {
+            let p = p_reg * cfg.b * i as f64 / 20.0;
+            assert_eq!(v.charge_flow(0.7, p_reg, p, 293.15), q_choked);
+        }
+        assert_eq!(v.exhaust_flow(0.7, PE, PE, 293.15), 0.0);
         // Monotone in duty and in upstream pressure.
         let mut last = -1.0;
         for i in 0..=100 {
@@ -1292,6 +1319,13 @@ mod tests {
             assert!(q >= last);
             last = q;
         }
+        let mut last = -1.0;
+        for i in 0..=400 {
+            let q = v.charge_flow(0.8, 1.5e5 + 1.0e3 * i as f64, 1.5e5, 293.15);
+            assert!(q >= last);
+            last = q;
+        }
+        assert!(last > 0.0);
     }
 
     #[test]
