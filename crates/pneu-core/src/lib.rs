@@ -20,7 +20,9 @@
 pub mod consts;
 pub mod control;
 pub mod error;
+pub mod flow;
 pub mod num;
+pub mod valve;
 
 pub use error::{ConfigError, ErrorKind};
 pub use num::Real;
