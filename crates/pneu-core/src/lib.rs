@@ -17,8 +17,10 @@
 //!   rotary actuator, 002: vertical rodless cylinder).
 #![cfg_attr(not(test), no_std)]
 
+pub mod chamber;
 pub mod consts;
 pub mod error;
+pub mod friction;
 pub mod num;
 
 pub use error::{ConfigError, ErrorKind};

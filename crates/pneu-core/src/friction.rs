@@ -1,0 +1,1682 @@
+//! Friction models and the net piston force.
+//!
+//! - [`Stribeck`]: smooth Stribeck + tanh friction, seed 000 eq. 2 (with the
+//!   exponent made even in velocity, DESIGN.md erratum 2).
+//! - [`Karnopp`]: viscous + Coulomb + static stick-slip friction with
+//!   position-dependent levels, seed 002 eq. 14-15, in Karnopp's
+//!   velocity-deadband form so that a fixed-step integrator can hold the
+//!   piston stuck.
+//! - [`Piston`]: the net force and acceleration of the moving mass, seed 000
+//!   eq. 1 and seed 002 eq. 14 (gravity load, DESIGN.md erratum 8).
+//!
+//! Both friction models implement [`FrictionModel`], which is what
+//! [`Piston::motion`] and a simulator use.
+//!
+//! Sign convention: the friction force `F_f` is the force the guide exerts
+//! *against* positive motion, so it enters the equation of motion as
+//! `M x'' = F_applied - F_f`, like `F_f` in seed 000 eq. 1 and
+//! `K_f x' + K_s-c S` in seed 002 eq. 14.
+//!
+//! # Integrating the Karnopp model with a fixed step
+//!
+//! The Karnopp law is discontinuous in velocity (the Coulomb term flips with
+//! `sgn(v)`, the stick zone switches to a force balance), and a fixed-step
+//! integrator that evaluates it at intermediate states misbehaves: explicit
+//! Euler jumps across a narrow deadband and chatters, and RK4 stages that
+//! straddle `v = 0` average a forward and a backward Coulomb force into a
+//! spurious equilibrium: the velocity state stays at a small non-zero value
+//! (a fraction of `h |a|`: 9.8e-4 m/s measured with h = 0.5 ms,
+//! |a| = 11.6 m/s^2; see the tests) that never settles and would feed
+//! `V' = A v` into the chamber pressure rates. The protocol below avoids both, for any step
+//! size and deadband:
+//!
+//! 1. **Lock the mode for the step.** Let `v0` be the velocity at the start
+//!    of the step. Evaluate every stage (the single Euler evaluation, or the
+//!    four RK4 stages) with the law locked to `v0`:
+//!    [`FrictionModel::friction_in_step`], or hand [`FrictionModel::in_step`]`(v0)`
+//!    to [`Piston::motion`]. The lock keeps the stick/slip choice and the sign
+//!    of the Coulomb force of the step start, and evaluates the rest
+//!    (position-dependent levels, viscous term, force balance) at the stage
+//!    state, so the right-hand side is smooth inside the step. When the
+//!    model reports `stuck`, the friction force equals the applied force and
+//!    the acceleration is exactly zero.
+//! 2. **Settle after the step.** Call [`FrictionModel::settle`] with the
+//!    position and applied force at the end of the step, `v0` and the new
+//!    velocity, and store the velocity it returns. It returns exactly zero
+//!    when the piston must stick: the new velocity lies in the deadband or
+//!    has the opposite sign to `v0` (the piston stopped inside the step), and
+//!    the applied force does not exceed the static level. Otherwise it
+//!    returns the new velocity (sliding on, breaking free, or reversing
+//!    because the force exceeds the static level).
+//! 3. Position needs no correction: with `v = 0` and zero acceleration it
+//!    stays put.
+//!
+//! The deadband then only defines "at rest" and need not scale with the step;
+//! 1e-4 - 1e-3 m/s suits the cylinders here. [`Stribeck`] needs none of this
+//! (its lock and `settle` are no-ops): it is smooth, and a small `eta` only
+//! asks for a small step.
+
+use crate::error::{non_negative, positive, ConfigError, ErrorKind};
+use crate::num::{clamp_or, sign, Real};
+
+/// The largest finite value of `T`, the saturation level of every friction
+/// force (see [`Stribeck::force`]).
+#[inline]
+fn max_finite<T: Real>() -> T {
+    T::max_value().unwrap_or(T::of(f32::MAX as f64))
+}
+
+/// Saturates +-inf to the largest finite value of `T`; NaN stays NaN.
+#[inline]
+fn saturate<T: Real>(x: T) -> T {
+    let m = max_finite::<T>();
+    if x.is_nan() {
+        x
+    } else {
+        clamp_or(x, -m, m, x)
+    }
+}
+
+/// A friction force and whether the contact is stuck.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrictionForce<T> {
+    /// Friction force F_f \[N\], positive against positive motion.
+    pub force: T,
+    /// True when static friction holds the piston: `force` then equals the
+    /// applied force and the net force is exactly zero.
+    pub stuck: bool,
+}
+
+/// A friction law usable by [`Piston::motion`] and by a fixed-step plant
+/// (see the module docs for the integration protocol).
+pub trait FrictionModel<T: Real> {
+    /// Friction at position `x` \[m\], velocity `v` [m/s] and applied
+    /// (non-friction) force `applied` \[N\]: the net force that would act on
+    /// the mass without friction.
+    fn friction(&self, x: T, v: T, applied: T) -> FrictionForce<T>;
+
+    /// Friction at a stage `(x, v, applied)` of a fixed step that started at
+    /// velocity `v_start`, with the discontinuous choices locked to
+    /// `v_start` (module docs). The default ignores `v_start`, which is right
+    /// for a law continuous in `v`.
+    fn friction_in_step(&self, x: T, v: T, applied: T, v_start: T) -> FrictionForce<T> {
+        let _ = v_start;
+        self.friction(x, v, applied)
+    }
+
+    /// Velocity to store after a fixed step that went from `v_start` to
+    /// `v_new` and ended at position `x` with applied force `applied`.
+    /// The default returns `v_new` (no sticking).
+    fn settle(&self, x: T, v_start: T, v_new: T, applied: T) -> T {
+        let _ = (x, v_start, applied);
+        v_new
+    }
+
+    /// This law locked to a step that starts at velocity `v_start`: a
+    /// [`FrictionModel`] whose `friction` is
+    /// [`friction_in_step`](Self::friction_in_step), for [`Piston::motion`].
+    fn in_step(&self, v_start: T) -> InStep<'_, Self, T>
+    where
+        Self: Sized,
+    {
+        InStep {
+            model: self,
+            v_start,
+        }
+    }
+}
+
+/// A friction law locked to the start velocity of one fixed step (see
+/// [`FrictionModel::in_step`]).
+#[derive(Debug, Clone, Copy)]
+pub struct InStep<'a, F, T> {
+    /// The underlying law.
+    pub model: &'a F,
+    /// Velocity at the start of the step [m/s].
+    pub v_start: T,
+}
+
+impl<T: Real, F: FrictionModel<T>> FrictionModel<T> for InStep<'_, F, T> {
+    /// [`FrictionModel::friction_in_step`] of the model with the stored
+    /// start velocity.
+    fn friction(&self, x: T, v: T, applied: T) -> FrictionForce<T> {
+        self.model.friction_in_step(x, v, applied, self.v_start)
+    }
+
+    /// Forwards to the model.
+    fn settle(&self, x: T, v_start: T, v_new: T, applied: T) -> T {
+        self.model.settle(x, v_start, v_new, applied)
+    }
+}
+
+/// Parameters of the Stribeck + tanh friction of seed 000 eq. 2.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StribeckConfig<T> {
+    /// Coulomb (dynamic) friction F_d \[N\], >= 0.
+    pub f_d: T,
+    /// Maximum static friction F_s \[N\], >= `f_d`.
+    pub f_s: T,
+    /// Stribeck velocity x'_s [m/s], > 0.
+    pub v_s: T,
+    /// Smoothing velocity eta of the tanh [m/s], > 0.
+    pub eta: T,
+    /// Viscous coefficient f_v [N s/m], >= 0.
+    pub f_v: T,
+}
+
+impl<T: Real> StribeckConfig<T> {
+    /// The friction of DESIGN.md's reference-cylinder benchmark:
+    /// `(20 + 10 exp(-(v/0.01)^2)) tanh(v/1e-3) + 50 v`.
+    pub fn reference_cylinder() -> Self {
+        Self {
+            f_d: T::of(20.0),
+            f_s: T::of(30.0),
+            v_s: T::of(0.01),
+            eta: T::of(1e-3),
+            f_v: T::of(50.0),
+        }
+    }
+
+    /// Checks every field: finite, `f_d >= 0`, `f_s >= f_d` (else `"f_s"`,
+    /// [`ErrorKind::BoundsReversed`]), `v_s > 0`, `eta > 0`, `f_v >= 0`.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        non_negative("f_d", self.f_d)?;
+        non_negative("f_s", self.f_s)?;
+        if self.f_s < self.f_d {
+            return Err(ConfigError::new("f_s", ErrorKind::BoundsReversed));
+        }
+        positive("v_s", self.v_s)?;
+        positive("eta", self.eta)?;
+        non_negative("f_v", self.f_v)?;
+        Ok(())
+    }
+}
+
+/// Stribeck + tanh friction, seed 000 eq. 2 with DESIGN.md erratum 2 fixed:
+///
+/// `F_f = [F_d + (F_s - F_d) exp(-(x'/x'_s)^2)] tanh(x'/eta) + f_v x'`
+///
+/// The seed prints `exp(-(x'/x'_s))`, which is not even in velocity and grows
+/// without bound for negative velocity; squaring the ratio makes the bracket
+/// even, so `F_f` is odd in `x'`, continuous, and bounded by
+/// `F_s + f_v |x'|`. Units: N, m/s, N s/m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stribeck<T> {
+    config: StribeckConfig<T>,
+    inv_v_s: T,
+    inv_eta: T,
+    excess: T,
+}
+
+impl<T: Real> Stribeck<T> {
+    /// Validates `config` (see [`StribeckConfig::validate`]).
+    pub fn new(config: StribeckConfig<T>) -> Result<Self, ConfigError> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            inv_v_s: T::one() / config.v_s,
+            inv_eta: T::one() / config.eta,
+            excess: config.f_s - config.f_d,
+        })
+    }
+
+    /// The validated configuration.
+    pub fn config(&self) -> &StribeckConfig<T> {
+        &self.config
+    }
+
+    /// Friction force F_f(v) \[N\] at velocity `v` [m/s].
+    ///
+    /// Odd in `v` (exactly: `force(-v) == -force(v)`), continuous, zero at
+    /// `v = 0`. NaN gives NaN. Every other input, infinities included, gives
+    /// a finite value: a force that would overflow (|f_v v| beyond the
+    /// largest finite value) saturates at `+-T::MAX`, and `v = +-inf` gives
+    /// `+-T::MAX` if `f_v > 0`, else `+-F_d`.
+    pub fn force(&self, v: T) -> T {
+        if v.is_nan() {
+            return v;
+        }
+        let c = &self.config;
+        let viscous = if c.f_v == T::zero() {
+            T::zero()
+        } else {
+            c.f_v * v
+        };
+        let r = v * self.inv_v_s;
+        let level = c.f_d + self.excess * (-(r * r)).exp();
+        saturate(level * (v * self.inv_eta).tanh() + viscous)
+    }
+}
+
+impl<T: Real> FrictionModel<T> for Stribeck<T> {
+    /// [`Stribeck::force`] at `v`; never stuck; `x` and `applied` unused.
+    fn friction(&self, _x: T, v: T, _applied: T) -> FrictionForce<T> {
+        FrictionForce {
+            force: self.force(v),
+            stuck: false,
+        }
+    }
+}
+
+/// A piecewise-linear level table `[(x_i, F_i); N]` [m, N] evaluated at `x`:
+/// linear between breakpoints, constant (first / last value) outside.
+/// Equal breakpoints give a step (the right value holds from that point).
+/// NaN `x` gives NaN; `+-inf` give the end values. `N = 0` gives NaN
+/// (rejected by [`KarnoppConfig::validate`]).
+pub fn table_level<T: Real, const N: usize>(table: &[(T, T); N], x: T) -> T {
+    if N == 0 || x.is_nan() {
+        return T::zero() / T::zero();
+    }
+    let (x0, f0) = table[0];
+    if x < x0 {
+        return f0;
+    }
+    let (xn, fn_) = table[N - 1];
+    if x >= xn {
+        return fn_;
+    }
+    // x0 <= x < xn: find the segment with x_i <= x < x_{i+1} (strictly
+    // increasing there, so the division is safe).
+    for i in 0..N - 1 {
+        let (xa, fa) = table[i];
+        let (xb, fb) = table[i + 1];
+        if x >= xa && x < xb {
+            return fa + (fb - fa) * ((x - xa) / (xb - xa));
+        }
+    }
+    // Unreachable for a validated (sorted, finite) table; an unsorted one
+    // falls back to the last value.
+    fn_
+}
+
+/// Limit of [`table_level`] as `x` approaches `b` from below (differs from
+/// the value at `b` only at a step, i.e. repeated breakpoints). `b` finite.
+fn table_left_limit<T: Real, const N: usize>(table: &[(T, T); N], b: T) -> T {
+    if N == 0 {
+        return T::zero() / T::zero();
+    }
+    match table.iter().position(|&(x, _)| x >= b) {
+        // The first entry at or beyond b: if it sits at b, the segment that
+        // ends there ends at its value; if beyond, the table is continuous
+        // at b (or b is left of the table: constant F_0).
+        Some(i) if table[i].0 == b || i == 0 => table[i].1,
+        Some(_) => table_level(table, b),
+        None => table[N - 1].1,
+    }
+}
+
+/// Checks one level table: `N >= 1`, finite entries, non-decreasing
+/// breakpoints, non-negative levels.
+fn validate_table<T: Real, const N: usize>(
+    field: &'static str,
+    table: &[(T, T); N],
+) -> Result<(), ConfigError> {
+    if N == 0 {
+        return Err(ConfigError::new(field, ErrorKind::OutOfRange));
+    }
+    for (i, &(x, f)) in table.iter().enumerate() {
+        crate::error::finite(field, x)?;
+        non_negative(field, f)?;
+        if i > 0 && x < table[i - 1].0 {
+            return Err(ConfigError::new(field, ErrorKind::NotSorted));
+        }
+    }
+    Ok(())
+}
+
+/// Parameters of the Karnopp stick-slip friction (seed 002 eq. 14-15).
+///
+/// The static level F_s(x) (`K_s(x)` of the seed) and the Coulomb level
+/// F_c(x) (`K_c(x)`) are piecewise-linear tables of `N` `(x_i [m], F_i [N])`
+/// pairs each, evaluated by [`table_level`]. The tables may use different
+/// breakpoints; `F_s(x) >= F_c(x)` is checked at every breakpoint of both,
+/// on both sides (value and limit from below, which differ at a step), which
+/// (both being piecewise linear between breakpoints and constant outside)
+/// makes it hold for every `x`. Use `N = 1` for constant levels.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound(
+        serialize = "T: serde::Serialize",
+        deserialize = "T: serde::Deserialize<'de> + Copy + Default"
+    ))
+)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KarnoppConfig<T, const N: usize> {
+    /// Velocity deadband dv [m/s], > 0: |v| <= dv counts as zero velocity.
+    pub deadband: T,
+    /// Viscous coefficient K_f [N s/m], >= 0.
+    pub viscous: T,
+    /// Static friction table F_s(x): `(position [m], force [N])`, breakpoints
+    /// non-decreasing, forces >= 0 and >= the Coulomb level.
+    #[cfg_attr(feature = "serde", serde(with = "serde_pairs"))]
+    pub static_levels: [(T, T); N],
+    /// Coulomb friction table F_c(x): `(position [m], force [N])`, breakpoints
+    /// non-decreasing, forces >= 0.
+    #[cfg_attr(feature = "serde", serde(with = "serde_pairs"))]
+    pub coulomb_levels: [(T, T); N],
+}
+
+impl<T: Real, const N: usize> KarnoppConfig<T, N> {
+    /// Checks every field: `deadband > 0`, `viscous >= 0`; each table
+    /// non-empty (`N >= 1`, else [`ErrorKind::OutOfRange`]), finite, sorted
+    /// ([`ErrorKind::NotSorted`]), non-negative ([`ErrorKind::Negative`]);
+    /// and `F_s >= F_c` at every breakpoint of both tables (else
+    /// `"static_levels"`, [`ErrorKind::BoundsReversed`]).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("deadband", self.deadband)?;
+        non_negative("viscous", self.viscous)?;
+        validate_table("static_levels", &self.static_levels)?;
+        validate_table("coulomb_levels", &self.coulomb_levels)?;
+        let breakpoints = self
+            .static_levels
+            .iter()
+            .chain(self.coulomb_levels.iter())
+            .map(|&(x, _)| x);
+        for x in breakpoints {
+            let (s, c) = (&self.static_levels, &self.coulomb_levels);
+            if table_level(s, x) < table_level(c, x)
+                || table_left_limit(s, x) < table_left_limit(c, x)
+            {
+                return Err(ConfigError::new("static_levels", ErrorKind::BoundsReversed));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Viscous + Coulomb + static friction with position-dependent levels,
+/// seed 002 eq. 14-15, in Karnopp's velocity-deadband form.
+///
+/// With `F` the applied (non-friction) force:
+/// - `|v| <= dv` (stick zone): `F_f = clamp(F, -F_s(x), F_s(x))`; stuck when
+///   `|F| <= F_s(x)` (then `F_f = F` and the net force is exactly zero),
+///   otherwise the piston breaks free against `F_s(x)`.
+/// - `|v| > dv` (slip): `F_f = F_c(x) sgn(v) + K_f v`.
+///
+/// Seed 002 eq. 15 tests `x' = 0` exactly, which a fixed-step integrator
+/// never hits; the deadband replaces it. Eq. 15 also compares only the
+/// pressure force `A (P_a - P_b)` with `K_s`: the static friction must
+/// balance the whole non-friction force, gravity `M g` included, so `F` here
+/// is that whole force (see [`Piston::applied_force`]). Eq. 14 keeps the
+/// viscous term `K_f x'` outside `K_s-c`; here it is part of the slip force
+/// (and, as in Karnopp's model, not applied inside the deadband).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Karnopp<T, const N: usize> {
+    config: KarnoppConfig<T, N>,
+}
+
+impl<T: Real, const N: usize> Karnopp<T, N> {
+    /// Validates `config` (see [`KarnoppConfig::validate`]).
+    pub fn new(config: KarnoppConfig<T, N>) -> Result<Self, ConfigError> {
+        config.validate()?;
+        Ok(Self { config })
+    }
+
+    /// The validated configuration.
+    pub fn config(&self) -> &KarnoppConfig<T, N> {
+        &self.config
+    }
+
+    /// Static level F_s(x) \[N\]. NaN x gives NaN; outside the table the end
+    /// value.
+    pub fn static_level(&self, x: T) -> T {
+        table_level(&self.config.static_levels, x)
+    }
+
+    /// Coulomb level F_c(x) \[N\]. NaN x gives NaN; outside the table the end
+    /// value.
+    pub fn coulomb_level(&self, x: T) -> T {
+        table_level(&self.config.coulomb_levels, x)
+    }
+
+    /// Friction at position `x` \[m\], velocity `v` [m/s] and applied force
+    /// `applied` \[N\] (rules in the type docs).
+    ///
+    /// Odd: `friction(x, -v, -F) == -friction(x, v, F)`. NaN in any argument
+    /// gives a NaN force and `stuck == false`. Every other input gives a
+    /// finite force: infinite `applied` in the stick zone gives `+-F_s(x)`
+    /// (not stuck); a slip force that would overflow (huge or infinite `v`
+    /// with `K_f > 0`) saturates at `+-T::MAX`; infinite `v` with `K_f = 0`
+    /// gives `+-F_c(x)`.
+    pub fn friction(&self, x: T, v: T, applied: T) -> FrictionForce<T> {
+        self.friction_in_step(x, v, applied, v)
+    }
+
+    /// Friction at a stage `(x, v, applied)` of a fixed step that started at
+    /// `v_start` (module docs): the zone (stick if `|v_start| <= dv`, else
+    /// slip) and the sign of the Coulomb term come from `v_start`; the
+    /// levels F_s(x), F_c(x), the viscous term `K_f v` and the force balance
+    /// from the stage. `friction(x, v, F) == friction_in_step(x, v, F, v)`.
+    /// Same oddness (in `(v, applied, v_start)` together), NaN and
+    /// saturation rules as [`friction`](Self::friction); NaN `v_start` gives
+    /// NaN.
+    pub fn friction_in_step(&self, x: T, v: T, applied: T, v_start: T) -> FrictionForce<T> {
+        if x.is_nan() || v.is_nan() || applied.is_nan() || v_start.is_nan() {
+            return FrictionForce {
+                force: x + v + applied + v_start,
+                stuck: false,
+            };
+        }
+        let c = &self.config;
+        if v_start.abs() <= c.deadband {
+            let f_s = self.static_level(x);
+            FrictionForce {
+                force: clamp_or(applied, -f_s, f_s, T::zero()),
+                stuck: applied.abs() <= f_s,
+            }
+        } else {
+            let viscous = if c.viscous == T::zero() {
+                T::zero()
+            } else {
+                c.viscous * v
+            };
+            FrictionForce {
+                force: saturate(self.coulomb_level(x) * sign(v_start) + viscous),
+                stuck: false,
+            }
+        }
+    }
+
+    /// True when a step that went from `v_start` to `v_new` and ended at
+    /// `x` with applied force `applied` must leave the piston stuck: `v_new`
+    /// in the deadband or of the opposite sign to `v_start`, and
+    /// `|applied| <= F_s(x)`. Any NaN argument gives false.
+    pub fn sticks_after_step(&self, x: T, v_start: T, v_new: T, applied: T) -> bool {
+        let stopped = v_new.abs() <= self.config.deadband || v_start * v_new < T::zero();
+        stopped && applied.abs() <= self.static_level(x)
+    }
+
+    /// The velocity to store after a fixed step: exactly `0` when
+    /// [`sticks_after_step`](Self::sticks_after_step) holds, else `v_new`.
+    /// NaN `v_new` gives NaN; NaN `x`, `v_start` or `applied` never stick
+    /// (return `v_new`).
+    pub fn settle(&self, x: T, v_start: T, v_new: T, applied: T) -> T {
+        if v_new.is_nan() || !self.sticks_after_step(x, v_start, v_new, applied) {
+            v_new
+        } else {
+            T::zero()
+        }
+    }
+}
+
+impl<T: Real, const N: usize> FrictionModel<T> for Karnopp<T, N> {
+    /// [`Karnopp::friction`].
+    fn friction(&self, x: T, v: T, applied: T) -> FrictionForce<T> {
+        Karnopp::friction(self, x, v, applied)
+    }
+
+    /// [`Karnopp::friction_in_step`].
+    fn friction_in_step(&self, x: T, v: T, applied: T, v_start: T) -> FrictionForce<T> {
+        Karnopp::friction_in_step(self, x, v, applied, v_start)
+    }
+
+    /// [`Karnopp::settle`].
+    fn settle(&self, x: T, v_start: T, v_new: T, applied: T) -> T {
+        Karnopp::settle(self, x, v_start, v_new, applied)
+    }
+}
+
+/// Serde for `[(T, T); N]` with any `N` (serde's own array impls stop at
+/// 32 and are not const-generic): a tuple of `N` pairs, no allocation.
+#[cfg(feature = "serde")]
+mod serde_pairs {
+    use core::fmt;
+    use core::marker::PhantomData;
+    use serde::de::{Error, SeqAccess, Visitor};
+    use serde::ser::SerializeTuple;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S, T, const N: usize>(pairs: &[(T, T); N], s: S) -> Result<S::Ok, S::Error>
+    where
+        S: Serializer,
+        T: Serialize,
+    {
+        let mut tup = s.serialize_tuple(N)?;
+        for pair in pairs {
+            tup.serialize_element(pair)?;
+        }
+        tup.end()
+    }
+
+    struct PairsVisitor<T, const N: usize>(PhantomData<T>);
+
+    impl<'de, T, const N: usize> Visitor<'de> for PairsVisitor<T, N>
+    where
+        T: Deserialize<'de> + Copy + Default,
+    {
+        type Value = [(T, T); N];
+
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            write!(f, "an array of {N} (position, force) pairs")
+        }
+
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+            let mut out = [(T::default(), T::default()); N];
+            for (i, slot) in out.iter_mut().enumerate() {
+                *slot = seq
+                    .next_element()?
+                    .ok_or_else(|| A::Error::invalid_length(i, &self))?;
+            }
+            if seq.next_element::<(T, T)>()?.is_some() {
+                return Err(A::Error::invalid_length(N + 1, &self));
+            }
+            Ok(out)
+        }
+    }
+
+    pub fn deserialize<'de, D, T, const N: usize>(d: D) -> Result<[(T, T); N], D::Error>
+    where
+        D: Deserializer<'de>,
+        T: Deserialize<'de> + Copy + Default,
+    {
+        d.deserialize_tuple(N, PairsVisitor::<T, N>(PhantomData))
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use serde::de::value::{Error, F64Deserializer, SeqDeserializer};
+        use serde::de::IntoDeserializer;
+
+        type Pair = SeqDeserializer<core::array::IntoIter<F64Deserializer<Error>, 2>, Error>;
+
+        fn pair(x: f64, f: f64) -> Pair {
+            SeqDeserializer::new([x.into_deserializer(), f.into_deserializer()].into_iter())
+        }
+
+        #[test]
+        fn pairs_deserialize_with_exact_length() {
+            let de = SeqDeserializer::<_, Error>::new(
+                [pair(0.0, 30.0), pair(0.25, 35.0), pair(0.5, 32.0)].into_iter(),
+            );
+            let got: [(f64, f64); 3] = super::deserialize(de).unwrap();
+            assert_eq!(got, [(0.0, 30.0), (0.25, 35.0), (0.5, 32.0)]);
+            let short = SeqDeserializer::<_, Error>::new([pair(0.0, 30.0)].into_iter());
+            assert!(super::deserialize::<_, f64, 3>(short).is_err());
+            let long =
+                SeqDeserializer::<_, Error>::new([pair(0.0, 1.0), pair(1.0, 2.0)].into_iter());
+            assert!(super::deserialize::<_, f64, 1>(long).is_err());
+        }
+    }
+}
+
+/// Parameters of the moving mass and its piston areas (seed 000 eq. 1,
+/// seed 002 eq. 14).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PistonConfig<T> {
+    /// Area on the chamber-a side A_a [m^2], > 0 (pressure in a pushes +x).
+    pub area_a: T,
+    /// Area on the chamber-b side A_b [m^2], > 0.
+    pub area_b: T,
+    /// Moving mass M \[kg\] (piston, slide, payload), > 0.
+    pub mass: T,
+    /// Atmospheric pressure p_atm [Pa abs], >= 0, acting on the area
+    /// difference (seed 000 eq. 1).
+    pub p_atm: T,
+    /// Component of gravitational acceleration opposing +x [m/s^2], finite:
+    /// 0 for a horizontal axis, `consts::G` for a vertical axis with +x up
+    /// (seed 002), `G sin(angle)` for an inclined one.
+    pub gravity: T,
+}
+
+impl<T: Real> PistonConfig<T> {
+    /// Equal areas `area` on both sides (rodless cylinder), atmosphere
+    /// `consts::P_ATM`.
+    pub fn rodless(area: T, mass: T, gravity: T) -> Self {
+        Self {
+            area_a: area,
+            area_b: area,
+            mass,
+            p_atm: T::of(crate::consts::P_ATM),
+            gravity,
+        }
+    }
+
+    /// Checks every field: `area_a`, `area_b`, `mass` > 0, `p_atm >= 0`,
+    /// `gravity` finite.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("area_a", self.area_a)?;
+        positive("area_b", self.area_b)?;
+        positive("mass", self.mass)?;
+        non_negative("p_atm", self.p_atm)?;
+        crate::error::finite("gravity", self.gravity)?;
+        Ok(())
+    }
+}
+
+/// The terms of the equation of motion at one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motion<T> {
+    /// Acceleration x'' [m/s^2].
+    pub acceleration: T,
+    /// Applied (non-friction) force \[N\].
+    pub applied: T,
+    /// Friction force F_f \[N\] (against +x).
+    pub friction: T,
+    /// True when static friction holds the piston (acceleration exactly 0).
+    pub stuck: bool,
+}
+
+/// Net force and acceleration of the moving mass:
+///
+/// `M x'' = p_a A_a - p_b A_b + (A_b - A_a) p_atm - M g - F_w - F_f`
+///
+/// which is seed 000 eq. 1 (with `g = 0`; its `d_F` enters as `-F_w`) and
+/// seed 002 eq. 14 (with `A_a = A_b = A`, `F_w = 0`) with DESIGN.md erratum 8
+/// fixed: the seed multiplies the pressure force by `sgn(x)`, which would
+/// reverse the force whenever the piston crosses the origin of the position
+/// axis; it has no physical basis and is dropped, giving
+/// `A (P_a - P_b) - K_f x' - F_sc - M g = M x''`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Piston<T> {
+    config: PistonConfig<T>,
+    inv_mass: T,
+    weight: T,
+}
+
+impl<T: Real> Piston<T> {
+    /// Validates `config` (see [`PistonConfig::validate`]).
+    pub fn new(config: PistonConfig<T>) -> Result<Self, ConfigError> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            inv_mass: T::one() / config.mass,
+            weight: config.mass * config.gravity,
+        })
+    }
+
+    /// The validated configuration.
+    pub fn config(&self) -> &PistonConfig<T> {
+        &self.config
+    }
+
+    /// Pressure force `p_a A_a - p_b A_b + (A_b - A_a) p_atm` \[N\] for
+    /// absolute pressures \[Pa\], computed as the algebraically equal
+    /// `A_a (p_a - p_atm) - A_b (p_b - p_atm)` (gauge pressures, less
+    /// cancellation). NaN gives NaN; infinities give infinities (or NaN for
+    /// `inf - inf`).
+    pub fn pressure_force(&self, p_a: T, p_b: T) -> T {
+        let c = &self.config;
+        c.area_a * (p_a - c.p_atm) - c.area_b * (p_b - c.p_atm)
+    }
+
+    /// Applied (non-friction) force \[N\]: pressure force minus the weight
+    /// component `M g` minus the external load `load` = F_w \[N\] (positive
+    /// against +x; pass `F_w - d_F` to include seed 000's disturbance).
+    /// This is the force to hand to [`FrictionModel::friction`]. NaN gives
+    /// NaN.
+    pub fn applied_force(&self, p_a: T, p_b: T, load: T) -> T {
+        self.pressure_force(p_a, p_b) - self.weight - load
+    }
+
+    /// Acceleration `(applied - friction) / M` [m/s^2]. NaN gives NaN.
+    pub fn acceleration(&self, applied: T, friction: T) -> T {
+        (applied - friction) * self.inv_mass
+    }
+
+    /// Every term of the equation of motion at position `x` \[m\], velocity
+    /// `v` [m/s], chamber pressures `p_a`, `p_b` [Pa abs] and load `load` \[N\]
+    /// with the friction law `friction`. When the law reports `stuck`, the
+    /// acceleration is exactly zero. NaN in any argument gives NaN
+    /// acceleration (the friction law's NaN rules apply to `friction`).
+    pub fn motion<F: FrictionModel<T>>(
+        &self,
+        friction: &F,
+        x: T,
+        v: T,
+        p_a: T,
+        p_b: T,
+        load: T,
+    ) -> Motion<T> {
+        let applied = self.applied_force(p_a, p_b, load);
+        let f = friction.friction(x, v, applied);
+        let acceleration = if f.stuck {
+            T::zero()
+        } else {
+            self.acceleration(applied, f.force)
+        };
+        Motion {
+            acceleration,
+            applied,
+            friction: f.force,
+            stuck: f.stuck,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::consts::{G, P_ATM};
+    use proptest::prelude::*;
+
+    fn err(field: &'static str, kind: ErrorKind) -> ConfigError {
+        ConfigError::new(field, kind)
+    }
+
+    fn stribeck() -> Stribeck<f64> {
+        Stribeck::new(StribeckConfig::reference_cylinder()).unwrap()
+    }
+
+    /// F_s(x): 40 N at the ends, 30 N in the middle; F_c(x): 25 N, with its
+    /// own breakpoints.
+    fn karnopp_config() -> KarnoppConfig<f64, 3> {
+        KarnoppConfig {
+            deadband: 1e-4,
+            viscous: 50.0,
+            static_levels: [(0.0, 40.0), (0.25, 30.0), (0.5, 40.0)],
+            coulomb_levels: [(0.0, 25.0), (0.1, 25.0), (0.5, 22.0)],
+        }
+    }
+
+    fn karnopp() -> Karnopp<f64, 3> {
+        Karnopp::new(karnopp_config()).unwrap()
+    }
+
+    #[test]
+    fn stribeck_config_names_the_field() {
+        let ok = StribeckConfig::<f64>::reference_cylinder();
+        let cases = [
+            (
+                StribeckConfig { f_d: -1.0, ..ok },
+                "f_d",
+                ErrorKind::Negative,
+            ),
+            (
+                StribeckConfig {
+                    f_d: f64::NAN,
+                    ..ok
+                },
+                "f_d",
+                ErrorKind::NotFinite,
+            ),
+            (
+                StribeckConfig { f_s: 10.0, ..ok },
+                "f_s",
+                ErrorKind::BoundsReversed,
+            ),
+            (
+                StribeckConfig {
+                    f_s: f64::INFINITY,
+                    ..ok
+                },
+                "f_s",
+                ErrorKind::NotFinite,
+            ),
+            (
+                StribeckConfig { v_s: 0.0, ..ok },
+                "v_s",
+                ErrorKind::NotPositive,
+            ),
+            (
+                StribeckConfig { eta: -1e-3, ..ok },
+                "eta",
+                ErrorKind::NotPositive,
+            ),
+            (
+                StribeckConfig { f_v: -0.1, ..ok },
+                "f_v",
+                ErrorKind::Negative,
+            ),
+        ];
+        for (c, field, kind) in cases {
+            assert_eq!(Stribeck::new(c), Err(err(field, kind)));
+        }
+        // f_s == f_d (no Stribeck peak) and f_v == 0 are allowed.
+        assert!(Stribeck::new(StribeckConfig {
+            f_s: 20.0,
+            f_v: 0.0,
+            ..ok
+        })
+        .is_ok());
+    }
+
+    #[test]
+    fn stribeck_reference_values() {
+        let s = stribeck();
+        for v in [
+            -0.5, -0.02, -0.01, -1e-3, -1e-5, 0.0, 2e-4, 1e-3, 5e-3, 0.01, 0.1, 1.0,
+        ] {
+            let v: f64 = v;
+            let want = (20.0 + 10.0 * (-(v / 0.01).powi(2)).exp()) * (v / 1e-3).tanh() + 50.0 * v;
+            let got = s.force(v);
+            assert!(
+                (got - want).abs() <= 1e-13 * want.abs().max(1e-12),
+                "v {v}: {got} vs {want}"
+            );
+        }
+        // The Stribeck peak approaches F_s for eta << v << v_s.
+        let peak = Stribeck::<f64>::new(StribeckConfig {
+            eta: 1e-7,
+            f_v: 0.0,
+            ..StribeckConfig::reference_cylinder()
+        })
+        .unwrap();
+        assert!((peak.force(1e-5) - 30.0).abs() < 1e-4);
+        // Far beyond v_s: Coulomb + viscous.
+        assert!((s.force(1.0) - 70.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn stribeck_nan_and_infinities() {
+        let s = stribeck();
+        assert!(s.force(f64::NAN).is_nan());
+        assert_eq!(s.force(f64::INFINITY), f64::MAX);
+        assert_eq!(s.force(f64::NEG_INFINITY), -f64::MAX);
+        assert_eq!(s.force(1e307), f64::MAX);
+        assert_eq!(s.force(-1e307), -f64::MAX);
+        let dry = Stribeck::new(StribeckConfig {
+            f_v: 0.0,
+            ..StribeckConfig::reference_cylinder()
+        })
+        .unwrap();
+        assert_eq!(dry.force(f64::INFINITY), 20.0);
+        assert_eq!(dry.force(f64::NEG_INFINITY), -20.0);
+        assert_eq!(s.force(0.0), 0.0);
+        let s32 = Stribeck::new(StribeckConfig::<f32>::reference_cylinder()).unwrap();
+        assert_eq!(s32.force(f32::INFINITY), f32::MAX);
+        assert!(s32.force(f32::NAN).is_nan());
+        let fm = s.friction(1.0, 0.1, 1e9);
+        assert_eq!(fm.force, s.force(0.1));
+        assert!(!fm.stuck);
+        assert_eq!(FrictionModel::settle(&s, 0.0, 0.1, -0.1, 0.0), -0.1);
+    }
+
+    /// Every finite value of either sign (proptest's float classes default
+    /// to positive only).
+    fn finite_f64() -> impl Strategy<Value = f64> {
+        use proptest::num::f64::*;
+        POSITIVE | NEGATIVE | NORMAL | SUBNORMAL | ZERO
+    }
+
+    fn finite_f32() -> impl Strategy<Value = f32> {
+        use proptest::num::f32::*;
+        POSITIVE | NEGATIVE | NORMAL | SUBNORMAL | ZERO
+    }
+
+    fn stribeck_config() -> impl Strategy<Value = StribeckConfig<f64>> {
+        (
+            0.0f64..100.0,
+            0.0f64..100.0,
+            1e-4f64..0.1,
+            1e-5f64..1e-2,
+            0.0f64..500.0,
+        )
+            .prop_map(|(f_d, extra, v_s, eta, f_v)| StribeckConfig {
+                f_d,
+                f_s: f_d + extra,
+                v_s,
+                eta,
+                f_v,
+            })
+    }
+
+    proptest! {
+        #[test]
+        fn stribeck_is_odd_and_finite_for_all_finite_velocities(
+            c in stribeck_config(),
+            v in finite_f64(),
+        ) {
+            let s = Stribeck::new(c).unwrap();
+            let f = s.force(v);
+            prop_assert!(f.is_finite());
+            prop_assert_eq!(s.force(-v), -f);
+            // Opposes motion and bounded by F_s + f_v |v|.
+            prop_assert!(f * v >= 0.0);
+            if (c.f_v * v).is_finite() {
+                prop_assert!(f.abs() <= c.f_s + c.f_v * v.abs() + 1e-9 * c.f_s);
+            }
+        }
+
+        #[test]
+        fn stribeck_is_odd_and_finite_f32(v in finite_f32()) {
+            let s = Stribeck::new(StribeckConfig::<f32>::reference_cylinder()).unwrap();
+            let f = s.force(v);
+            prop_assert!(f.is_finite());
+            prop_assert_eq!(s.force(-v), -f);
+        }
+
+        /// Lipschitz continuity: |F'| <= F_s/eta + (F_s - F_d) sqrt(2/e)/v_s + f_v.
+        #[test]
+        fn stribeck_is_continuous(c in stribeck_config(), v in -1.0f64..1.0, dv in 1e-9f64..1e-6) {
+            let s = Stribeck::new(c).unwrap();
+            let lip = c.f_s / c.eta + (c.f_s - c.f_d) * (2.0 / core::f64::consts::E).sqrt() / c.v_s + c.f_v;
+            let jump = (s.force(v + dv) - s.force(v)).abs();
+            prop_assert!(jump <= lip * dv * (1.0 + 1e-6) + 1e-12 * c.f_s.max(1.0), "jump {jump} bound {}", lip * dv);
+        }
+    }
+
+    #[test]
+    fn stribeck_is_continuous_at_zero() {
+        let s = stribeck();
+        // |F(h)| <= (F_s / eta + f_v) |h| since tanh(u) <= u.
+        let slope = 30.0 / 1e-3 + 50.0;
+        for h in [1e-6, 1e-9, 1e-12, 1e-15] {
+            assert!(s.force(h) > 0.0 && s.force(h) <= slope * h * (1.0 + 1e-12));
+            assert!(s.force(-h) < 0.0 && s.force(-h) >= -slope * h * (1.0 + 1e-12));
+        }
+    }
+
+    #[test]
+    fn karnopp_config_names_the_field() {
+        let ok = karnopp_config();
+        assert!(ok.validate().is_ok());
+        let cases = [
+            (
+                KarnoppConfig {
+                    deadband: 0.0,
+                    ..ok
+                },
+                "deadband",
+                ErrorKind::NotPositive,
+            ),
+            (
+                KarnoppConfig {
+                    viscous: -1.0,
+                    ..ok
+                },
+                "viscous",
+                ErrorKind::Negative,
+            ),
+            (
+                KarnoppConfig {
+                    static_levels: [(0.0, 40.0), (0.3, 30.0), (0.2, 40.0)],
+                    ..ok
+                },
+                "static_levels",
+                ErrorKind::NotSorted,
+            ),
+            (
+                KarnoppConfig {
+                    coulomb_levels: [(0.0, 25.0), (0.1, -1.0), (0.5, 22.0)],
+                    ..ok
+                },
+                "coulomb_levels",
+                ErrorKind::Negative,
+            ),
+            (
+                KarnoppConfig {
+                    static_levels: [(0.0, 40.0), (f64::NAN, 30.0), (0.5, 40.0)],
+                    ..ok
+                },
+                "static_levels",
+                ErrorKind::NotFinite,
+            ),
+            // F_s < F_c at a breakpoint of the Coulomb table only (x = 0.1:
+            // F_s = 40 - 10 * 0.4 = 36 < 37; at x = 0.25 F_c = 26.9 < 30).
+            (
+                KarnoppConfig {
+                    coulomb_levels: [(0.0, 25.0), (0.1, 37.0), (0.5, 10.0)],
+                    ..ok
+                },
+                "static_levels",
+                ErrorKind::BoundsReversed,
+            ),
+            // F_s < F_c at a static breakpoint only (x = 0.25: F_s = 30 <
+            // F_c = 30.33; at the Coulomb breakpoint x = 0.2 both are 32).
+            (
+                KarnoppConfig {
+                    coulomb_levels: [(0.0, 25.0), (0.2, 32.0), (0.5, 22.0)],
+                    ..ok
+                },
+                "static_levels",
+                ErrorKind::BoundsReversed,
+            ),
+        ];
+        for (c, field, kind) in cases {
+            assert_eq!(Karnopp::new(c), Err(err(field, kind)), "{c:?}");
+        }
+        // A Coulomb step at x = 0.2 whose left side (45 N) exceeds F_s:
+        // the values at the breakpoints (right side, 20 N) alone would pass.
+        let stepped = KarnoppConfig::<f64, 4> {
+            deadband: 1e-4,
+            viscous: 0.0,
+            static_levels: [(0.0, 40.0), (0.1, 40.0), (0.3, 40.0), (0.5, 40.0)],
+            coulomb_levels: [(0.0, 25.0), (0.2, 45.0), (0.2, 20.0), (0.5, 20.0)],
+        };
+        assert_eq!(
+            Karnopp::new(stepped),
+            Err(err("static_levels", ErrorKind::BoundsReversed))
+        );
+        let ok_step = KarnoppConfig::<f64, 4> {
+            coulomb_levels: [(0.0, 25.0), (0.2, 39.0), (0.2, 20.0), (0.5, 20.0)],
+            ..stepped
+        };
+        assert!(Karnopp::new(ok_step).is_ok());
+        // A static step down whose right side is below F_c.
+        let static_step = KarnoppConfig::<f64, 4> {
+            static_levels: [(0.0, 40.0), (0.2, 40.0), (0.2, 24.0), (0.5, 40.0)],
+            coulomb_levels: [(0.0, 25.0), (0.1, 25.0), (0.3, 25.0), (0.5, 25.0)],
+            ..stepped
+        };
+        assert_eq!(
+            Karnopp::new(static_step),
+            Err(err("static_levels", ErrorKind::BoundsReversed))
+        );
+        let empty: KarnoppConfig<f64, 0> = KarnoppConfig {
+            deadband: 1e-4,
+            viscous: 0.0,
+            static_levels: [],
+            coulomb_levels: [],
+        };
+        assert_eq!(
+            Karnopp::new(empty),
+            Err(err("static_levels", ErrorKind::OutOfRange))
+        );
+    }
+
+    #[test]
+    fn level_tables_interpolate_and_hold_outside() {
+        let t: [(f64, f64); 3] = [(0.0, 40.0), (0.25, 30.0), (0.5, 40.0)];
+        for (x, want) in [
+            (-1.0, 40.0),
+            (0.0, 40.0),
+            (0.1, 40.0 - 10.0 * 0.4),
+            (0.25, 30.0),
+            (0.4, 30.0 + 10.0 * 0.6),
+            (0.5, 40.0),
+            (3.0, 40.0),
+        ] {
+            let got = table_level(&t, x);
+            assert!((got - want).abs() < 1e-12, "x {x}: {got} vs {want}");
+        }
+        assert_eq!(table_level(&t, f64::NEG_INFINITY), 40.0);
+        assert_eq!(table_level(&t, f64::INFINITY), 40.0);
+        assert!(table_level(&t, f64::NAN).is_nan());
+        // Duplicate breakpoint: a step, right value from the breakpoint on.
+        let step = [(0.0, 10.0), (0.2, 10.0), (0.2, 20.0), (0.4, 20.0)];
+        assert_eq!(table_level(&step, 0.199_999), 10.0);
+        assert_eq!(table_level(&step, 0.2), 20.0);
+        assert_eq!(table_level(&step, 0.3), 20.0);
+        // One breakpoint: constant.
+        assert_eq!(table_level(&[(0.3, 7.0)], -5.0), 7.0);
+        assert_eq!(table_level(&[(0.3, 7.0)], 5.0), 7.0);
+        let none: [(f64, f64); 0] = [];
+        assert!(table_level(&none, 0.0).is_nan());
+        let k = karnopp();
+        assert_eq!(k.static_level(0.25), 30.0);
+        assert!((k.coulomb_level(0.3) - (25.0 - 3.0 * 0.5)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn karnopp_sticks_below_the_static_level_and_slips_otherwise() {
+        let k = karnopp();
+        for x in [0.0, 0.1, 0.25, 0.45] {
+            let f_s = k.static_level(x);
+            for v in [0.0, 5e-5, -1e-4, 1e-4] {
+                for frac in [-1.0, -0.7, 0.0, 0.3, 0.999, 1.0] {
+                    let applied = frac * f_s;
+                    let r = k.friction(x, v, applied);
+                    assert!(r.stuck, "x {x} v {v} F {applied}");
+                    assert_eq!(r.force, applied);
+                }
+                for frac in [1.001, 1.5, 10.0] {
+                    for s in [-1.0, 1.0] {
+                        let applied = s * frac * f_s;
+                        let r = k.friction(x, v, applied);
+                        assert!(!r.stuck);
+                        assert_eq!(r.force, s * f_s);
+                    }
+                }
+            }
+            // Slip: F_c(x) sgn(v) + K_f v, whatever the applied force.
+            for v in [1.0001e-4f64, 0.01, -0.3, 2.0] {
+                let want = k.coulomb_level(x) * v.signum() + 50.0 * v;
+                for applied in [-1e3, 0.0, 35.0] {
+                    let r = k.friction(x, v, applied);
+                    assert!(!r.stuck);
+                    assert!((r.force - want).abs() < 1e-12);
+                }
+            }
+        }
+        // The same push sticks where F_s is high and slips where it is low.
+        assert!(k.friction(0.0, 0.0, 35.0).stuck);
+        assert!(!k.friction(0.25, 0.0, 35.0).stuck);
+    }
+
+    #[test]
+    fn karnopp_nan_and_infinities() {
+        let k = karnopp();
+        for (x, v, f) in [
+            (f64::NAN, 0.0, 1.0),
+            (0.1, f64::NAN, 1.0),
+            (0.1, 0.0, f64::NAN),
+        ] {
+            let r = k.friction(x, v, f);
+            assert!(r.force.is_nan());
+            assert!(!r.stuck);
+        }
+        let r = k.friction(0.1, 0.0, f64::INFINITY);
+        assert_eq!(r.force, k.static_level(0.1));
+        assert!(!r.stuck);
+        assert_eq!(k.friction(0.1, f64::INFINITY, 0.0).force, f64::MAX);
+        assert_eq!(k.friction(0.1, f64::NEG_INFINITY, 0.0).force, -f64::MAX);
+        assert_eq!(k.friction(f64::INFINITY, 0.0, 1.0).force, 1.0);
+        let dry = Karnopp::new(KarnoppConfig {
+            viscous: 0.0,
+            ..karnopp_config()
+        })
+        .unwrap();
+        assert_eq!(dry.friction(0.0, f64::INFINITY, 0.0).force, 25.0);
+        // settle
+        assert!(k.settle(0.1, 0.1, f64::NAN, 0.0).is_nan());
+        assert_eq!(k.settle(f64::NAN, 0.1, 5e-5, 0.0), 5e-5);
+        assert_eq!(k.settle(0.1, 0.1, 5e-5, f64::NAN), 5e-5);
+        assert_eq!(k.settle(0.1, f64::NAN, 0.05, 0.0), 0.05);
+    }
+
+    #[test]
+    fn settle_zeroes_the_velocity_only_when_the_piston_must_stick() {
+        let k = karnopp();
+        // In the deadband with a sub-static force: stuck.
+        assert_eq!(k.settle(0.1, 0.01, 5e-5, 10.0), 0.0);
+        assert_eq!(k.settle(0.1, 0.0, 0.0, -30.0), 0.0);
+        // Crossed zero during the step (jumped over the deadband): stuck.
+        assert_eq!(k.settle(0.1, 0.003, -0.004, 10.0), 0.0);
+        // Crossed zero but the force exceeds F_s: keeps moving.
+        assert_eq!(k.settle(0.25, 0.003, -0.004, -31.0), -0.004);
+        // Breaking free from rest (v_prev = 0 is no crossing).
+        assert_eq!(k.settle(0.25, 0.0, 5e-5, 31.0), 5e-5);
+        assert_eq!(k.settle(0.25, 0.0, 0.01, 10.0), 0.01);
+        // Sliding outside the band, same sign: untouched.
+        assert_eq!(k.settle(0.1, 0.02, 0.019, 0.0), 0.019);
+    }
+
+    fn karnopp_config_strategy() -> impl Strategy<Value = KarnoppConfig<f64, 2>> {
+        (
+            1e-6f64..1e-2,
+            0.0f64..500.0,
+            (0.0f64..100.0, 0.0f64..100.0, 0.0f64..50.0, 0.0f64..50.0),
+            -1.0f64..1.0,
+            0.0f64..1.0,
+        )
+            .prop_map(
+                |(deadband, viscous, (c0, c1, e0, e1), x0, len)| KarnoppConfig {
+                    deadband,
+                    viscous,
+                    static_levels: [(x0, c0 + e0), (x0 + len, c1 + e1)],
+                    coulomb_levels: [(x0, c0), (x0 + len, c1)],
+                },
+            )
+    }
+
+    proptest! {
+        #[test]
+        fn karnopp_is_odd_and_finite_for_all_finite_inputs(
+            c in karnopp_config_strategy(),
+            x in finite_f64(),
+            v in finite_f64(),
+            applied in finite_f64(),
+        ) {
+            let k = Karnopp::new(c).unwrap();
+            let r = k.friction(x, v, applied);
+            let m = k.friction(x, -v, -applied);
+            prop_assert!(r.force.is_finite());
+            prop_assert_eq!(m.force, -r.force);
+            prop_assert_eq!(m.stuck, r.stuck);
+            // Never more than the static level in the stick zone.
+            if v.abs() <= c.deadband {
+                prop_assert!(r.force.abs() <= k.static_level(x));
+            } else {
+                prop_assert!(r.force == 0.0 || r.force.signum() == v.signum());
+            }
+            if r.stuck {
+                prop_assert_eq!(r.force, applied);
+            }
+        }
+
+        #[test]
+        fn karnopp_in_step_is_odd_and_finite(
+            c in karnopp_config_strategy(),
+            x in finite_f64(),
+            v in finite_f64(),
+            applied in finite_f64(),
+            v_start in finite_f64(),
+        ) {
+            let k = Karnopp::new(c).unwrap();
+            let r = k.friction_in_step(x, v, applied, v_start);
+            let m = k.friction_in_step(x, -v, -applied, -v_start);
+            prop_assert!(r.force.is_finite());
+            prop_assert_eq!(m.force, -r.force);
+            prop_assert_eq!(m.stuck, r.stuck);
+            let s = k.settle(x, v_start, v, applied);
+            prop_assert!(s == 0.0 || s == v);
+            prop_assert_eq!(k.settle(x, -v_start, -v, -applied), -s);
+        }
+    }
+
+    /// Explicit Euler with a friction law and `settle` after every step
+    /// (for Euler the single stage is the step start, so the locked and the
+    /// instantaneous law coincide).
+    struct Sim {
+        x: f64,
+        v: f64,
+    }
+
+    impl Sim {
+        fn step<F: FrictionModel<f64>>(
+            &mut self,
+            piston: &Piston<f64>,
+            fr: &F,
+            push: f64,
+            h: f64,
+        ) -> Motion<f64> {
+            // Chamber pressures equal: the push is the external (negative) load.
+            let m = piston.motion(fr, self.x, self.v, P_ATM, P_ATM, -push);
+            let v_new = self.v + h * m.acceleration;
+            self.x += h * self.v;
+            let applied_end = piston.applied_force(P_ATM, P_ATM, -push);
+            self.v = fr.settle(self.x, self.v, v_new, applied_end);
+            m
+        }
+    }
+
+    #[test]
+    fn euler_integration_sticks_below_the_static_force_and_breaks_free_above() {
+        let k = karnopp();
+        let piston = Piston::new(PistonConfig::rodless(4.909e-4, 2.0, 0.0)).unwrap();
+        let h = 1e-3;
+        // At x = 0 the static level is 40 N.
+        let mut s = Sim { x: 0.0, v: 0.0 };
+        // Ramp the push from 0 to 39.9 N over 2 s: stays stuck, exactly still.
+        for i in 0..2000 {
+            let push = 39.9 * i as f64 / 1999.0;
+            let m = s.step(&piston, &k, push, h);
+            assert!(m.stuck, "step {i}");
+            assert_eq!(m.friction, push);
+            assert_eq!(m.acceleration, 0.0);
+        }
+        assert_eq!((s.x, s.v), (0.0, 0.0));
+        // Pull the other way below the level: still stuck.
+        for _ in 0..500 {
+            assert!(s.step(&piston, &k, -39.0, h).stuck);
+        }
+        assert_eq!((s.x, s.v), (0.0, 0.0));
+        // 41 N > F_s: breaks free at once and slides; after 25 time
+        // constants M / K_f it runs at the terminal velocity
+        // (41 - F_c(x)) / K_f of the slip law.
+        let m = s.step(&piston, &k, 41.0, h);
+        assert!(!m.stuck && m.friction == 40.0 && s.v > 0.0);
+        for _ in 0..999 {
+            s.step(&piston, &k, 41.0, h);
+        }
+        let v_term = (41.0 - k.coulomb_level(s.x)) / 50.0;
+        assert!(
+            (s.v - v_term).abs() < 0.02 * v_term,
+            "sliding at {} vs {v_term}",
+            s.v
+        );
+        assert!(s.x > 0.2, "moved to {}", s.x);
+        // Drop the push to 10 N (< F_c): it decelerates at about 7.5 m/s^2,
+        // i.e. ~7.5e-3 m/s per step, 75 times the deadband, and must still
+        // stop and stay stopped without chatter.
+        let mut stopped_at = None;
+        for i in 0..3000 {
+            let m = s.step(&piston, &k, 10.0, h);
+            if stopped_at.is_none() && s.v == 0.0 {
+                stopped_at = Some(i);
+            }
+            if let Some(i0) = stopped_at {
+                if i > i0 {
+                    assert!(m.stuck, "step {i}");
+                    assert_eq!(m.friction, 10.0);
+                    assert_eq!(s.v, 0.0);
+                }
+            }
+        }
+        assert!(stopped_at.is_some());
+        let x_stop = s.x;
+        for _ in 0..1000 {
+            s.step(&piston, &k, 10.0, h);
+        }
+        assert_eq!(s.x, x_stop);
+    }
+
+    /// One RK4 step of (x, v) on a vertical axis (M = 2 kg) with chamber
+    /// pressures `P_ATM + dp` / `P_ATM`; `locked` applies the module's
+    /// protocol (mode locked to the start velocity), otherwise every stage
+    /// uses the instantaneous law. `settle` follows the step in both cases.
+    fn rk4_vertical(k: &Karnopp<f64, 3>, locked: bool, x: f64, v: f64, dp: f64) -> (f64, f64) {
+        let piston = Piston::new(PistonConfig::rodless(4.909e-4, 2.0, G)).unwrap();
+        let h = 5e-4;
+        let pa = P_ATM + dp;
+        let fr = k.in_step(v);
+        let acc = |x: f64, vs: f64| {
+            if locked {
+                piston.motion(&fr, x, vs, pa, P_ATM, 0.0).acceleration
+            } else {
+                piston.motion(k, x, vs, pa, P_ATM, 0.0).acceleration
+            }
+        };
+        let (k1x, k1v) = (v, acc(x, v));
+        let (k2x, k2v) = (v + 0.5 * h * k1v, acc(x + 0.5 * h * k1x, v + 0.5 * h * k1v));
+        let (k3x, k3v) = (v + 0.5 * h * k2v, acc(x + 0.5 * h * k2x, v + 0.5 * h * k2v));
+        let (k4x, k4v) = (v + h * k3v, acc(x + h * k3x, v + h * k3v));
+        let x1 = x + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+        let v1 = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        let applied = piston.applied_force(pa, P_ATM, 0.0);
+        (x1, fr.settle(x1, v, v1, applied))
+    }
+
+    #[test]
+    fn rk4_integration_with_position_dependent_levels() {
+        // Vertical axis: weight 2 kg * g plus a push; the piston is held
+        // where F_s is high (x = 0, 40 N) and slips where it is low
+        // (x = 0.25, 30 N).
+        let k = karnopp();
+        let weight = 2.0 * G;
+        let rk4 = |x: f64, v: f64, dp: f64| rk4_vertical(&k, true, x, v, dp);
+        // Net upward force 35 N: held at x = 0 (F_s = 40) ...
+        let dp = (35.0 + weight) / 4.909e-4;
+        let (mut x, mut v) = (0.0, 0.0);
+        for _ in 0..4000 {
+            (x, v) = rk4(x, v, dp);
+        }
+        assert_eq!((x, v), (0.0, 0.0));
+        // ... but slips at x = 0.25 (F_s = 30) and slides up towards
+        // v = (35 - F_c(x)) / K_f (35 N > F_c, so it does not stop where
+        // F_s rises again).
+        let (mut x, mut v) = (0.25, 0.0);
+        for _ in 0..400 {
+            (x, v) = rk4(x, v, dp);
+        }
+        assert!(x > 0.25 && v > 0.1, "x {x} v {v}");
+        let v_term = (35.0 - k.coulomb_level(x)) / 50.0;
+        assert!((v - v_term).abs() < 0.02 * v_term, "v {v} vs {v_term}");
+        // Remove the extra push (net force 0 against gravity, |0| < F_s):
+        // it stops and stays.
+        let dp0 = weight / 4.909e-4;
+        for _ in 0..2000 {
+            (x, v) = rk4(x, v, dp0);
+        }
+        assert_eq!(v, 0.0);
+        let x_stop = x;
+        for _ in 0..2000 {
+            (x, v) = rk4(x, v, dp0);
+        }
+        assert_eq!((x, v), (x_stop, 0.0));
+        // No pressure at all: gravity (19.6 N) < F_s, it hangs there.
+        for _ in 0..2000 {
+            (x, v) = rk4(x, v, 0.0);
+        }
+        assert_eq!((x, v), (x_stop, 0.0));
+    }
+
+    #[test]
+    fn rk4_without_the_step_lock_creeps_at_a_spurious_velocity() {
+        // Sliding up with no net push (|applied| = 0 < F_s): it must stop.
+        // With the instantaneous law the RK4 stages straddle v = 0 and
+        // average the forward and backward Coulomb forces to about zero, so
+        // every step leaves v at a spurious 9.8e-4 m/s, outside the deadband
+        // and without a sign change, so `settle` cannot catch it; the locked
+        // law stops it.
+        let k = karnopp();
+        let dp0 = 2.0 * G / 4.909e-4;
+        let (mut xl, mut vl) = (0.3, 0.2);
+        let (mut xu, mut vu) = (0.3, 0.2);
+        for _ in 0..2000 {
+            (xl, vl) = rk4_vertical(&k, true, xl, vl, dp0);
+            (xu, vu) = rk4_vertical(&k, false, xu, vu, dp0);
+        }
+        assert_eq!(vl, 0.0);
+        assert!(vu.abs() > 5.0 * 1e-4, "unlocked v {vu}");
+        let (xl0, xu0) = (xl, xu);
+        for _ in 0..2000 {
+            (xl, vl) = rk4_vertical(&k, true, xl, vl, dp0);
+            (xu, vu) = rk4_vertical(&k, false, xu, vu, dp0);
+        }
+        assert_eq!((xl, vl), (xl0, 0.0));
+        // The unlocked velocity state never settles (the stage average
+        // leaves the position nearly still, but the false v would feed
+        // V' = A v into the chamber pressure rates).
+        assert!(vu.abs() > 5.0 * 1e-4, "unlocked v {vu}");
+        assert!((xu - xu0).abs() < 1e-6, "unlocked drift {}", xu - xu0);
+    }
+
+    #[test]
+    fn in_step_locks_the_zone_and_the_coulomb_sign() {
+        let k = karnopp();
+        // Started at rest: stage velocities outside the band still use the
+        // force balance.
+        let r = k.friction_in_step(0.1, 0.01, 20.0, 0.0);
+        assert!(r.stuck && r.force == 20.0);
+        let r = k.friction_in_step(0.1, 0.01, 50.0, 0.0);
+        assert!(!r.stuck && r.force == k.static_level(0.1));
+        // Started sliding forward: a stage at negative velocity keeps the
+        // forward Coulomb force; the viscous term uses the stage velocity.
+        let r = k.friction_in_step(0.1, -0.002, 0.0, 0.01);
+        assert!(!r.stuck);
+        assert!((r.force - (25.0 + 50.0 * -0.002)).abs() < 1e-12);
+        // The wrapper and the plain law agree when v == v_start.
+        for (x, v, f) in [(0.1, 0.0, 10.0), (0.3, 0.2, -5.0), (0.4, -1e-5, 60.0)] {
+            assert_eq!(k.in_step(v).friction(x, v, f), k.friction(x, v, f));
+            assert_eq!(
+                FrictionModel::friction(&k.in_step(v), x, v, f),
+                k.friction(x, v, f)
+            );
+        }
+        assert_eq!(k.in_step(0.1).settle(0.1, 0.1, -0.01, 5.0), 0.0);
+        let r = k.friction_in_step(0.1, 0.0, 1.0, f64::NAN);
+        assert!(r.force.is_nan() && !r.stuck);
+        // Stribeck ignores the lock.
+        let s = stribeck();
+        assert_eq!(
+            s.friction_in_step(0.0, 0.05, 0.0, -1.0).force,
+            s.force(0.05)
+        );
+    }
+
+    /// Explicit Euler without `settle`; returns (final v, friction sign
+    /// flips, |v| over the last 1000 steps).
+    fn euler_without_settle(deadband: f64) -> (f64, usize, f64) {
+        let k = Karnopp::new(KarnoppConfig {
+            deadband,
+            ..karnopp_config()
+        })
+        .unwrap();
+        let piston = Piston::new(PistonConfig::rodless(4.909e-4, 2.0, 0.0)).unwrap();
+        let (mut x, mut v, h) = (0.1, 0.2, 1e-3);
+        let (mut flips, mut last, mut late_max) = (0, 0.0f64, 0.0f64);
+        for i in 0..5000 {
+            let m = piston.motion(&k, x, v, P_ATM, P_ATM, -10.0);
+            if m.friction * last < 0.0 {
+                flips += 1;
+            }
+            last = m.friction;
+            x += h * v;
+            v += h * m.acceleration;
+            if i >= 4000 {
+                late_max = late_max.max(v.abs());
+            }
+        }
+        (v, flips, late_max)
+    }
+
+    #[test]
+    fn deadband_alone_holds_when_it_exceeds_the_step_change_and_chatters_otherwise() {
+        // Decelerating under 10 N < F_c the velocity changes by about
+        // 1.3e-2 m/s per Euler step. Classic Karnopp: with a deadband wider
+        // than half that change the piston that enters the band stays in it
+        // (net force zero), with no sign chatter, only a constant residual
+        // creep |v| <= dv (which `settle` removes).
+        let (v, flips, late) = euler_without_settle(0.01);
+        assert_eq!(flips, 0);
+        assert!(
+            v.abs() <= 0.01 && late == v.abs(),
+            "residual {v}, late {late}"
+        );
+        // A narrow deadband without `settle` is jumped across: the friction
+        // flips sign back and forth (20 flips measured) until the velocity
+        // happens to land in the band (the chatter `settle` prevents; the
+        // Euler test above has none).
+        let (_, flips, _) = euler_without_settle(1e-4);
+        assert!(flips >= 10, "flips {flips}");
+    }
+
+    #[test]
+    fn piston_config_names_the_field() {
+        let ok = PistonConfig::<f64>::rodless(4.909e-4, 2.0, G);
+        let cases = [
+            (
+                PistonConfig { area_a: 0.0, ..ok },
+                "area_a",
+                ErrorKind::NotPositive,
+            ),
+            (
+                PistonConfig { area_b: -1.0, ..ok },
+                "area_b",
+                ErrorKind::NotPositive,
+            ),
+            (
+                PistonConfig { mass: 0.0, ..ok },
+                "mass",
+                ErrorKind::NotPositive,
+            ),
+            (
+                PistonConfig { p_atm: -1.0, ..ok },
+                "p_atm",
+                ErrorKind::Negative,
+            ),
+            (
+                PistonConfig {
+                    gravity: f64::NAN,
+                    ..ok
+                },
+                "gravity",
+                ErrorKind::NotFinite,
+            ),
+        ];
+        for (c, field, kind) in cases {
+            assert_eq!(Piston::new(c), Err(err(field, kind)));
+        }
+    }
+
+    #[test]
+    fn net_force_follows_seed_000_eq_1() {
+        // Unequal areas to exercise the atmospheric term.
+        let piston = Piston::new(PistonConfig {
+            area_a: 4.909e-4,
+            area_b: 4.1e-4,
+            mass: 2.5,
+            p_atm: P_ATM,
+            gravity: 0.0,
+        })
+        .unwrap();
+        let s = stribeck();
+        for (pa, pb, v, fw) in [
+            (5e5, 2e5, 0.1, 0.0),
+            (2e5, 4e5, -0.05, 10.0),
+            (3e5, 3e5, 0.0, -5.0),
+            (P_ATM, P_ATM, 0.5, 0.0),
+        ] {
+            let force = pa * 4.909e-4 - pb * 4.1e-4 + (4.1e-4 - 4.909e-4) * P_ATM;
+            let scale = pa * 4.909e-4 + pb * 4.1e-4;
+            assert!((piston.pressure_force(pa, pb) - force).abs() <= 1e-13 * scale);
+            let ff =
+                (20.0 + 10.0 * (-(v / 0.01f64).powi(2)).exp()) * (v / 1e-3f64).tanh() + 50.0 * v;
+            let want = (force - ff - fw) / 2.5;
+            let m = piston.motion(&s, 0.2, v, pa, pb, fw);
+            assert!(
+                (m.acceleration - want).abs() <= 1e-12 * (scale / 2.5),
+                "{m:?} vs {want}"
+            );
+            assert_eq!(m.applied, piston.applied_force(pa, pb, fw));
+            assert!(!m.stuck);
+        }
+        // Atmosphere on both sides: no pressure force, even with unequal areas.
+        assert_eq!(piston.pressure_force(P_ATM, P_ATM), 0.0);
+        assert!(piston.pressure_force(f64::NAN, P_ATM).is_nan());
+        assert!(piston
+            .motion(&s, 0.0, 0.0, 3e5, f64::NAN, 0.0)
+            .acceleration
+            .is_nan());
+        assert!(piston
+            .motion(&s, 0.0, f64::NAN, 3e5, 3e5, 0.0)
+            .acceleration
+            .is_nan());
+        assert!(piston
+            .motion(&s, 0.0, 0.0, 3e5, 3e5, f64::NAN)
+            .acceleration
+            .is_nan());
+        assert!(piston.acceleration(f64::NAN, 0.0).is_nan());
+    }
+
+    #[test]
+    fn vertical_form_of_seed_002_eq_14_without_sgn_x() {
+        let a = 4.909e-4;
+        let mass = 3.0;
+        let piston = Piston::new(PistonConfig::rodless(a, mass, G)).unwrap();
+        let k = karnopp();
+        // Slipping states, positions on both sides of x = 0 (the seed's
+        // sgn(x) factor would flip the pressure force for x < 0).
+        for (x, v, pa, pb) in [
+            (0.1, 0.2, 4e5, 2e5),
+            (-0.01, 0.2, 4e5, 2e5),
+            (0.3, -0.1, 2e5, 3e5),
+            (-0.02, -0.1, 2e5, 3e5),
+        ] {
+            let f_sc = k.coulomb_level(x) * f64::signum(v);
+            let want = (a * (pa - pb) - 50.0 * v - f_sc - mass * G) / mass;
+            let m = piston.motion(&k, x, v, pa, pb, 0.0);
+            assert!(
+                (m.acceleration - want).abs() <= 1e-12 * (a * pa / mass),
+                "x {x}"
+            );
+        }
+        // Stuck: net force exactly zero.
+        let hold = (mass * G + 12.0) / a;
+        let m = piston.motion(&k, 0.2, 0.0, P_ATM + hold, P_ATM, 0.0);
+        assert!(m.stuck);
+        assert_eq!(m.acceleration, 0.0);
+        assert!((m.friction - 12.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn f32_and_f64_agree_over_the_operating_range() {
+        let s64 = stribeck();
+        let s32 = Stribeck::new(StribeckConfig::<f32>::reference_cylinder()).unwrap();
+        let k64 = karnopp();
+        let k32 = Karnopp::new(KarnoppConfig::<f32, 3> {
+            deadband: 1e-4,
+            viscous: 50.0,
+            static_levels: [(0.0, 40.0), (0.25, 30.0), (0.5, 40.0)],
+            coulomb_levels: [(0.0, 25.0), (0.1, 25.0), (0.5, 22.0)],
+        })
+        .unwrap();
+        let p64 = Piston::new(PistonConfig::rodless(4.909e-4, 2.0, G)).unwrap();
+        let p32 = Piston::new(PistonConfig::<f32>::rodless(4.909e-4, 2.0, G as f32)).unwrap();
+        let mut worst = 0.0f64;
+        let mut rel = |a: f32, b: f64, scale: f64| {
+            worst = worst.max((a as f64 - b).abs() / scale);
+        };
+        for i in -200..=200 {
+            // Velocities from -2 to 2 m/s, dense near zero.
+            let u = i as f64 / 200.0;
+            let v = 2.0 * u * u * u;
+            let f = s64.force(v);
+            rel(s32.force(v as f32), f, f.abs().max(1e-3));
+            for x in [0.0, 0.1, 0.3, 0.5] {
+                for applied in [-50.0, -20.0, 0.0, 15.0, 45.0] {
+                    let r = k64.friction(x, v, applied);
+                    let r32 = k32.friction(x as f32, v as f32, applied as f32);
+                    assert_eq!(r.stuck, r32.stuck);
+                    rel(r32.force, r.force, r.force.abs().max(1e-3));
+                }
+                for (pa, pb) in [(6e5, 1.2e5), (3e5, 3e5), (1.5e5, 4e5)] {
+                    let m = p64.motion(&s64, x, v, pa, pb, 5.0);
+                    let m32 = p32.motion(&s32, x as f32, v as f32, pa as f32, pb as f32, 5.0);
+                    // Scale of the terms that cancel: the pressure forces.
+                    let scale = 4.909e-4 * (pa + pb) / 2.0 / 2.0;
+                    rel(
+                        m32.acceleration,
+                        m.acceleration,
+                        scale.max(m.acceleration.abs()),
+                    );
+                }
+            }
+        }
+        assert!(worst < 1e-5, "worst relative difference {worst}");
+    }
+}
