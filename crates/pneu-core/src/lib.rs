@@ -17,10 +17,12 @@
 //!   rotary actuator, 002: vertical rodless cylinder).
 #![cfg_attr(not(test), no_std)]
 
+pub mod chamber;
 pub mod consts;
 pub mod control;
 pub mod error;
 pub mod flow;
+pub mod friction;
 pub mod num;
 pub mod valve;
 
