@@ -1,6 +1,7 @@
-//! pneu-sim: the simulator of pneu (RK4 plants, scenarios, metrics, logs).
-//!
-//! Nothing is implemented here yet: the simulator is its own issue. The crate
-//! exists so that the workspace layout is in place and the facade builds.
-
+//! pneu-sim (work in progress)
 pub use pneu_core as core;
+pub mod error;
+pub mod fault;
+pub mod metrics;
+pub mod rk4;
+pub mod sensor;

@@ -1,0 +1,167 @@
+//! The configuration error of the simulator: a dotted key and a reason.
+//!
+//! pneu-core's [`pneu_core::ConfigError`] is `Copy` and names a field with a
+//! `&'static str`, as a `no_std` crate must. The simulator validates configs
+//! read from TOML files and `--set key.path=value` overrides, where the key is
+//! only known at run time (`faults[2].end_s`, `sensors.tof.update_rate_hz`) and
+//! the message should say the allowed range and the value found. So its error
+//! owns a `String` key and reason; validation happens once at setup, never per
+//! tick, so the allocation costs nothing that matters.
+
+use core::fmt;
+
+/// A rejected simulator configuration value: which key and why.
+///
+/// `key` is the dotted path of the value as written in the config
+/// (`"delay_ticks"`, `"faults[1].end_s"`); a loader that nests a config in a
+/// larger file prepends its section with [`SimConfigError::prefixed`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SimConfigError {
+    /// The offending key, dotted (`faults[0].start_s`).
+    pub key: String,
+    /// What is wrong and what is allowed (`must be in [0, 10000], got 20000`).
+    pub reason: String,
+}
+
+impl SimConfigError {
+    /// An error for `key` with a human-readable `reason`.
+    pub fn new(key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self {
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// The same error with `prefix` prepended to the key: `prefixed("sensors.tof")`
+    /// turns `delay_ticks` into `sensors.tof.delay_ticks`, and a key that starts
+    /// with an index (`[2].end_s`) is joined without a dot. An empty prefix
+    /// changes nothing.
+    pub fn prefixed(mut self, prefix: &str) -> Self {
+        if prefix.is_empty() {
+            return self;
+        }
+        self.key = if self.key.is_empty() {
+            prefix.to_owned()
+        } else if self.key.starts_with('[') {
+            format!("{prefix}{}", self.key)
+        } else {
+            format!("{prefix}.{}", self.key)
+        };
+        self
+    }
+}
+
+impl fmt::Display for SimConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "invalid `{}`: {}", self.key, self.reason)
+    }
+}
+
+impl std::error::Error for SimConfigError {}
+
+impl From<pneu_core::ConfigError> for SimConfigError {
+    fn from(e: pneu_core::ConfigError) -> Self {
+        Self::new(e.field, e.kind.describe())
+    }
+}
+
+/// Checks that `x` is finite; the reason quotes the value found.
+pub fn check_finite(key: &str, x: f64) -> Result<f64, SimConfigError> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(SimConfigError::new(
+            key,
+            format!("must be a finite number, got {x}"),
+        ))
+    }
+}
+
+/// Checks that `x` is finite and `> 0`.
+pub fn check_positive(key: &str, x: f64) -> Result<f64, SimConfigError> {
+    check_finite(key, x)?;
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(SimConfigError::new(
+            key,
+            format!("must be greater than 0, got {x}"),
+        ))
+    }
+}
+
+/// Checks that `x` is finite and `>= 0`.
+pub fn check_non_negative(key: &str, x: f64) -> Result<f64, SimConfigError> {
+    check_finite(key, x)?;
+    if x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(SimConfigError::new(
+            key,
+            format!("must be 0 or greater, got {x}"),
+        ))
+    }
+}
+
+/// Checks that `x` is finite and inside the closed interval `[lo, hi]`.
+pub fn check_in_closed(key: &str, x: f64, lo: f64, hi: f64) -> Result<f64, SimConfigError> {
+    check_finite(key, x)?;
+    if x >= lo && x <= hi {
+        Ok(x)
+    } else {
+        Err(SimConfigError::new(
+            key,
+            format!("must be in [{lo}, {hi}], got {x}"),
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checks_quote_key_range_and_value() {
+        let e = check_in_closed("delay_ticks", 2.0e4, 0.0, 1.0e4).unwrap_err();
+        assert_eq!(e.key, "delay_ticks");
+        assert_eq!(
+            e.to_string(),
+            "invalid `delay_ticks`: must be in [0, 10000], got 20000"
+        );
+        assert_eq!(
+            check_positive("h", 0.0).unwrap_err().reason,
+            "must be greater than 0, got 0"
+        );
+        assert_eq!(
+            check_positive("h", f64::NAN).unwrap_err().reason,
+            "must be a finite number, got NaN"
+        );
+        assert_eq!(
+            check_non_negative("s", -1.5).unwrap_err().reason,
+            "must be 0 or greater, got -1.5"
+        );
+        assert_eq!(check_in_closed("p", 1.0, 0.0, 1.0), Ok(1.0));
+        assert_eq!(check_finite("x", f64::INFINITY).unwrap_err().key, "x");
+    }
+
+    #[test]
+    fn prefixes_join_keys_and_indices() {
+        let e = SimConfigError::new("delay_ticks", "r");
+        assert_eq!(
+            e.clone().prefixed("sensors.tof").key,
+            "sensors.tof.delay_ticks"
+        );
+        assert_eq!(e.clone().prefixed("").key, "delay_ticks");
+        let i = SimConfigError::new("[2].end_s", "r").prefixed("faults");
+        assert_eq!(i.key, "faults[2].end_s");
+        assert_eq!(SimConfigError::new("", "r").prefixed("rk4").key, "rk4");
+    }
+
+    #[test]
+    fn converts_core_errors() {
+        let core = pneu_core::ConfigError::new("b", pneu_core::ErrorKind::OutOfRange);
+        let e: SimConfigError = core.into();
+        assert_eq!(e.key, "b");
+        assert_eq!(e.reason, "is outside its allowed range");
+    }
+}

@@ -1,0 +1,1205 @@
+//! Injected faults with start and end times.
+//!
+//! A scenario lists its faults as a TOML array; each entry has a `kind`, the
+//! `target` signal it acts on, a window `[start_s, end_s)` (no `end_s`:
+//! permanent) and the parameters of its kind:
+//!
+//! ```toml
+//! [[faults]]                  # seed 001 scenario a2: a hand in the ToF beam
+//! kind = "disturbance"
+//! target = "tof"
+//! start_s = 4.0
+//! end_s = 6.0
+//! amplitude = 0.03            # spikes uniform in [-0.03, 0.03] (signal unit)
+//! probability = 0.3           # per sensor reading
+//! cause = "hand in the ToF beam (seed 001 a2)"
+//!
+//! [[faults]]                  # seed 001 b1 -> b2
+//! kind = "load_step"
+//! target = "load"
+//! start_s = 10.0
+//! value = 0.9                 # N m while active (replaces the nominal 0.5)
+//! ```
+//!
+//! | kind           | target class | parameters | effect while active |
+//! |----------------|--------------|------------|---------------------|
+//! | `dropout`      | sensor | - | no reading (`None`) |
+//! | `nan`          | sensor | - | each reading is NaN |
+//! | `stuck_sensor` | sensor | - | each reading repeats the last reading before the onset |
+//! | `disturbance`  | sensor | `amplitude` > 0, `probability` in (0, 1] | with that probability per reading, a spike uniform in `[-amplitude, amplitude]` is added |
+//! | `load_step`    | load   | `value` | the load is `value` instead of its nominal |
+//! | `supply_drop`  | supply | `fraction` in [0, 1] | the supply gauge pressure is scaled by `fraction` (0: atmosphere) |
+//! | `stuck_valve`  | valve  | `value` (optional) | the command is frozen at `value`, or at the last command before the onset |
+//!
+//! Every entry may also have a `cause` (free text for the log; by default
+//! `"<kind> on <target>"`). The names of the targets are the caller's: the
+//! scenario passes its sensors, loads, supplies and valves as
+//! [`FaultTargets`], and a name that is not there (or is there in another
+//! class) is rejected with the key (`faults[1].target`) and the known names.
+//!
+//! Per tick the simulation calls [`FaultSchedule::update`] with the tick
+//! time, which returns the start and end [`Transition`]s of that tick (for the
+//! log and `summary.json`, see [`FaultSchedule::record`]), then routes each
+//! sensor reading through [`FaultSchedule::apply_sensor`], each valve command
+//! through [`FaultSchedule::apply_command`], and asks [`FaultSchedule::load`]
+//! and [`FaultSchedule::supply_pressure`] for the boundary conditions. Nothing
+//! allocates per tick: targets are resolved to indices at construction and
+//! the transition buffer has its final capacity.
+//!
+//! Faults on the same target apply in the order they are listed.
+
+use crate::error::{check_finite, check_in_closed, check_positive, SimConfigError};
+use crate::sensor::derive_seed;
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+/// The kinds of fault, as spelled in TOML (`kind = "stuck_sensor"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FaultType {
+    /// Sensor delivers no reading.
+    Dropout,
+    /// Sensor delivers NaN.
+    Nan,
+    /// Sensor repeats its last reading.
+    StuckSensor,
+    /// Random spikes are added to the sensor's readings.
+    Disturbance,
+    /// The load takes a new value.
+    LoadStep,
+    /// The supply pressure drops.
+    SupplyDrop,
+    /// The valve command is frozen.
+    StuckValve,
+}
+
+impl FaultType {
+    /// The TOML spelling.
+    pub const fn name(self) -> &'static str {
+        match self {
+            FaultType::Dropout => "dropout",
+            FaultType::Nan => "nan",
+            FaultType::StuckSensor => "stuck_sensor",
+            FaultType::Disturbance => "disturbance",
+            FaultType::LoadStep => "load_step",
+            FaultType::SupplyDrop => "supply_drop",
+            FaultType::StuckValve => "stuck_valve",
+        }
+    }
+
+    /// Which class of signal the kind acts on.
+    pub const fn target_class(self) -> TargetClass {
+        match self {
+            FaultType::Dropout
+            | FaultType::Nan
+            | FaultType::StuckSensor
+            | FaultType::Disturbance => TargetClass::Sensor,
+            FaultType::LoadStep => TargetClass::Load,
+            FaultType::SupplyDrop => TargetClass::Supply,
+            FaultType::StuckValve => TargetClass::Valve,
+        }
+    }
+
+    /// The parameter keys the kind accepts.
+    pub const fn parameters(self) -> &'static [&'static str] {
+        match self {
+            FaultType::Dropout | FaultType::Nan | FaultType::StuckSensor => &[],
+            FaultType::Disturbance => &["amplitude", "probability"],
+            FaultType::LoadStep | FaultType::StuckValve => &["value"],
+            FaultType::SupplyDrop => &["fraction"],
+        }
+    }
+}
+
+/// The classes of signal a fault can target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TargetClass {
+    /// A measured signal (readings pass through [`FaultSchedule::apply_sensor`]).
+    Sensor,
+    /// An external load force or torque.
+    Load,
+    /// A supply pressure.
+    Supply,
+    /// A valve command.
+    Valve,
+}
+
+impl TargetClass {
+    /// Singular noun for messages.
+    pub const fn noun(self) -> &'static str {
+        match self {
+            TargetClass::Sensor => "sensor",
+            TargetClass::Load => "load",
+            TargetClass::Supply => "supply",
+            TargetClass::Valve => "valve",
+        }
+    }
+
+    const ALL: [TargetClass; 4] = [
+        TargetClass::Sensor,
+        TargetClass::Load,
+        TargetClass::Supply,
+        TargetClass::Valve,
+    ];
+}
+
+/// The signal names a scenario offers as fault targets, by class. The index
+/// of a name in its list is the index the runtime queries use
+/// ([`FaultSchedule::apply_sensor`]`(i, ..)` for `sensors[i]`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FaultTargets<'a> {
+    /// Measured signals (`"x"`, `"p_a"`, `"tof"`).
+    pub sensors: &'a [&'a str],
+    /// External loads (`"load"`).
+    pub loads: &'a [&'a str],
+    /// Supply pressures (`"supply"`).
+    pub supplies: &'a [&'a str],
+    /// Valve commands (`"u_a"`, `"u_b"`).
+    pub valves: &'a [&'a str],
+}
+
+impl<'a> FaultTargets<'a> {
+    /// The names of one class.
+    pub fn of(&self, class: TargetClass) -> &'a [&'a str] {
+        match class {
+            TargetClass::Sensor => self.sensors,
+            TargetClass::Load => self.loads,
+            TargetClass::Supply => self.supplies,
+            TargetClass::Valve => self.valves,
+        }
+    }
+}
+
+/// One `[[faults]]` entry as read from TOML (see the module doc for the
+/// keys of each kind). Validated by [`FaultSchedule::new`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultEventConfig {
+    /// The kind of fault.
+    pub kind: FaultType,
+    /// The target signal's name (one of the caller's [`FaultTargets`]).
+    pub target: String,
+    /// Onset time (s), finite and `>= 0`.
+    pub start_s: f64,
+    /// End time (s), finite and `> start_s`; absent: the fault is permanent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end_s: Option<f64>,
+    /// `disturbance`: largest spike magnitude (signal unit), finite and `> 0`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<f64>,
+    /// `disturbance`: probability that a reading gets a spike, in (0, 1].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probability: Option<f64>,
+    /// `load_step`: the load while active (N or N m), finite; `stuck_valve`:
+    /// the frozen command (finite), absent = the last command before onset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub value: Option<f64>,
+    /// `supply_drop`: the fraction of the nominal gauge supply pressure that
+    /// remains, in [0, 1] (0 = atmosphere).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fraction: Option<f64>,
+    /// Free text recorded with the fault's transitions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cause: Option<String>,
+}
+
+/// A validated fault kind with its parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FaultKind {
+    /// No reading.
+    Dropout,
+    /// NaN readings.
+    Nan,
+    /// Readings frozen at the last one before onset.
+    StuckSensor,
+    /// Spikes uniform in `[-amplitude, amplitude]` with `probability` per reading.
+    Disturbance {
+        /// Largest spike (signal unit).
+        amplitude: f64,
+        /// Probability per reading, in (0, 1].
+        probability: f64,
+    },
+    /// The load while active (N or N m).
+    LoadStep {
+        /// The load value.
+        value: f64,
+    },
+    /// The gauge supply pressure scaled by `fraction`.
+    SupplyDrop {
+        /// Remaining fraction of the gauge pressure, in [0, 1].
+        fraction: f64,
+    },
+    /// The command frozen at `value`, or at the last command before onset.
+    StuckValve {
+        /// The frozen command, if given.
+        value: Option<f64>,
+    },
+}
+
+impl FaultKind {
+    /// The kind without its parameters.
+    pub const fn fault_type(&self) -> FaultType {
+        match self {
+            FaultKind::Dropout => FaultType::Dropout,
+            FaultKind::Nan => FaultType::Nan,
+            FaultKind::StuckSensor => FaultType::StuckSensor,
+            FaultKind::Disturbance { .. } => FaultType::Disturbance,
+            FaultKind::LoadStep { .. } => FaultType::LoadStep,
+            FaultKind::SupplyDrop { .. } => FaultType::SupplyDrop,
+            FaultKind::StuckValve { .. } => FaultType::StuckValve,
+        }
+    }
+}
+
+/// A validated fault event.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FaultEvent {
+    /// Kind and parameters.
+    pub kind: FaultKind,
+    /// The target's name.
+    pub target: String,
+    /// The target's index in its class list of [`FaultTargets`].
+    pub target_index: usize,
+    /// Onset (s).
+    pub start_s: f64,
+    /// End (s), exclusive; `None` = permanent.
+    pub end_s: Option<f64>,
+    /// Text recorded with the transitions.
+    pub cause: String,
+}
+
+impl FaultEvent {
+    /// `true` if the event acts at time `t`: `start_s <= t < end_s`. NaN `t`
+    /// gives `false`.
+    pub fn is_active(&self, t: f64) -> bool {
+        t >= self.start_s && self.end_s.is_none_or(|end| t < end)
+    }
+}
+
+/// Start or end of a fault.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Edge {
+    /// The fault became active.
+    Start,
+    /// The fault stopped acting.
+    End,
+}
+
+/// A fault starting or ending, seen at the tick time `t_s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition {
+    /// Index of the event in [`FaultSchedule::events`].
+    pub event: usize,
+    /// Start or end.
+    pub edge: Edge,
+    /// The tick time (s) at which the change was seen.
+    pub t_s: f64,
+}
+
+/// A fault transition as written to the log's `/faults` event channel and to
+/// `summary.json` (see [`fault_record_schema`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FaultRecord {
+    /// Tick time (s) at which the transition was seen.
+    pub t_s: f64,
+    /// Index of the event in the schedule.
+    pub event: usize,
+    /// `"start"` or `"end"`.
+    pub edge: Edge,
+    /// The kind's TOML spelling.
+    pub kind: &'static str,
+    /// The target's name.
+    pub target: String,
+    /// The event's cause text.
+    pub cause: String,
+    /// The configured onset (s).
+    pub start_s: f64,
+    /// The configured end (s), `null` when permanent.
+    pub end_s: Option<f64>,
+}
+
+/// The JSON Schema of a [`FaultRecord`] message (for an MCAP channel with
+/// `jsonschema` encoding).
+pub fn fault_record_schema() -> serde_json::Value {
+    let kinds: Vec<&str> = ALL_TYPES.iter().map(|k| k.name()).collect();
+    serde_json::json!({
+        "title": "pneu fault transition",
+        "description": "A fault of the scenario's schedule starting or ending, at the tick time t_s (s).",
+        "type": "object",
+        "properties": {
+            "t_s": {"type": "number"},
+            "event": {"type": "integer", "minimum": 0},
+            "edge": {"type": "string", "enum": ["start", "end"]},
+            "kind": {"type": "string", "enum": kinds},
+            "target": {"type": "string"},
+            "cause": {"type": "string"},
+            "start_s": {"type": "number"},
+            "end_s": {"type": ["number", "null"], "description": "null: permanent"}
+        },
+        "required": ["t_s", "event", "edge", "kind", "target", "cause", "start_s", "end_s"],
+        "additionalProperties": false
+    })
+}
+
+const ALL_TYPES: [FaultType; 7] = [
+    FaultType::Dropout,
+    FaultType::Nan,
+    FaultType::StuckSensor,
+    FaultType::Disturbance,
+    FaultType::LoadStep,
+    FaultType::SupplyDrop,
+    FaultType::StuckValve,
+];
+
+/// The validated schedule and its runtime state.
+///
+/// Not `Clone` (the spike generators are not): build another from the same
+/// configs and seed to repeat a run.
+#[derive(Debug)]
+pub struct FaultSchedule {
+    events: Vec<FaultEvent>,
+    seed: u64,
+    active: Vec<bool>,
+    /// Stuck sensor / stuck valve: the value held while active.
+    held: Vec<Option<f64>>,
+    /// Disturbance: the spike generator of the event.
+    rngs: Vec<Option<ChaCha8Rng>>,
+    /// Event indices per target, per class (indexed as [`TargetClass::ALL`]).
+    by_target: [Vec<Vec<usize>>; 4],
+    /// The last reading each sensor delivered (before faults).
+    last_reading: Vec<Option<f64>>,
+    /// The last command each valve received (before faults).
+    last_command: Vec<Option<f64>>,
+    transitions: Vec<Transition>,
+    last_t: Option<f64>,
+}
+
+fn class_slot(c: TargetClass) -> usize {
+    match c {
+        TargetClass::Sensor => 0,
+        TargetClass::Load => 1,
+        TargetClass::Supply => 2,
+        TargetClass::Valve => 3,
+    }
+}
+
+fn validate_event(
+    i: usize,
+    c: &FaultEventConfig,
+    targets: &FaultTargets<'_>,
+) -> Result<FaultEvent, SimConfigError> {
+    let key = |field: &str| format!("faults[{i}].{field}");
+    let kind_name = c.kind.name();
+    check_finite(&key("start_s"), c.start_s)?;
+    if c.start_s < 0.0 {
+        return Err(SimConfigError::new(
+            key("start_s"),
+            format!("must be 0 or greater, got {}", c.start_s),
+        ));
+    }
+    if let Some(end) = c.end_s {
+        check_finite(&key("end_s"), end)?;
+        if end <= c.start_s {
+            return Err(SimConfigError::new(
+                key("end_s"),
+                format!("must be greater than start_s ({}), got {end}", c.start_s),
+            ));
+        }
+    }
+    // The target must exist in the class the kind acts on.
+    let class = c.kind.target_class();
+    let names = targets.of(class);
+    let target_index = match names.iter().position(|n| *n == c.target) {
+        Some(idx) => idx,
+        None => {
+            let elsewhere = TargetClass::ALL
+                .iter()
+                .find(|other| targets.of(**other).contains(&c.target.as_str()));
+            let known = if names.is_empty() {
+                format!("this scenario has no {} targets", class.noun())
+            } else {
+                format!("known {}s: {}", class.noun(), names.join(", "))
+            };
+            let reason = match elsewhere {
+                Some(other) => format!(
+                    "`{}` is a {}, but `{kind_name}` acts on a {} ({known})",
+                    c.target,
+                    other.noun(),
+                    class.noun()
+                ),
+                None => format!("unknown {} `{}` ({known})", class.noun(), c.target),
+            };
+            return Err(SimConfigError::new(key("target"), reason));
+        }
+    };
+    // Parameters: the kind's own, no others.
+    let given: [(&str, Option<f64>); 4] = [
+        ("amplitude", c.amplitude),
+        ("probability", c.probability),
+        ("value", c.value),
+        ("fraction", c.fraction),
+    ];
+    let allowed = c.kind.parameters();
+    for (name, v) in given {
+        if v.is_some() && !allowed.contains(&name) {
+            let accepts = if allowed.is_empty() {
+                "it takes no parameters".to_owned()
+            } else {
+                format!("its parameters: {}", allowed.join(", "))
+            };
+            return Err(SimConfigError::new(
+                key(name),
+                format!("is not a parameter of kind `{kind_name}` ({accepts})"),
+            ));
+        }
+    }
+    let required = |name: &str, v: Option<f64>| {
+        v.ok_or_else(|| {
+            SimConfigError::new(key(name), format!("is required for kind `{kind_name}`"))
+        })
+    };
+    let kind = match c.kind {
+        FaultType::Dropout => FaultKind::Dropout,
+        FaultType::Nan => FaultKind::Nan,
+        FaultType::StuckSensor => FaultKind::StuckSensor,
+        FaultType::Disturbance => {
+            let amplitude = check_positive(&key("amplitude"), required("amplitude", c.amplitude)?)?;
+            let p = required("probability", c.probability)?;
+            check_finite(&key("probability"), p)?;
+            if !(p > 0.0 && p <= 1.0) {
+                return Err(SimConfigError::new(
+                    key("probability"),
+                    format!("must be in (0, 1], got {p}"),
+                ));
+            }
+            FaultKind::Disturbance {
+                amplitude,
+                probability: p,
+            }
+        }
+        FaultType::LoadStep => FaultKind::LoadStep {
+            value: check_finite(&key("value"), required("value", c.value)?)?,
+        },
+        FaultType::SupplyDrop => FaultKind::SupplyDrop {
+            fraction: check_in_closed(
+                &key("fraction"),
+                required("fraction", c.fraction)?,
+                0.0,
+                1.0,
+            )?,
+        },
+        FaultType::StuckValve => FaultKind::StuckValve {
+            value: match c.value {
+                Some(v) => Some(check_finite(&key("value"), v)?),
+                None => None,
+            },
+        },
+    };
+    let cause = match &c.cause {
+        Some(text) => text.clone(),
+        None => format!("{kind_name} on {}", c.target),
+    };
+    Ok(FaultEvent {
+        kind,
+        target: c.target.clone(),
+        target_index,
+        start_s: c.start_s,
+        end_s: c.end_s,
+        cause,
+    })
+}
+
+impl FaultSchedule {
+    /// A schedule without faults.
+    pub fn empty() -> Self {
+        Self::build(Vec::new(), &FaultTargets::default(), 0)
+    }
+
+    /// Validates `configs` against the caller's `targets` and builds the
+    /// schedule; `seed` seeds the spike generator of each `disturbance`
+    /// event (event `i` uses `derive_seed(seed, "fault[i]")`).
+    ///
+    /// Errors name the key as `faults[i].field` with the allowed range or
+    /// the known target names: a non-finite or negative `start_s`, an
+    /// `end_s` not after `start_s`, an unknown target or one of the wrong
+    /// class, a missing or out-of-range parameter, a parameter the kind does
+    /// not take. (An unknown `kind` is rejected by serde when reading the
+    /// TOML, with the list of kinds.)
+    pub fn new(
+        configs: &[FaultEventConfig],
+        targets: &FaultTargets<'_>,
+        seed: u64,
+    ) -> Result<Self, SimConfigError> {
+        let events = configs
+            .iter()
+            .enumerate()
+            .map(|(i, c)| validate_event(i, c, targets))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self::build(events, targets, seed))
+    }
+
+    fn build(events: Vec<FaultEvent>, targets: &FaultTargets<'_>, seed: u64) -> Self {
+        let mut by_target: [Vec<Vec<usize>>; 4] =
+            TargetClass::ALL.map(|c| vec![Vec::new(); targets.of(c).len()]);
+        for (i, e) in events.iter().enumerate() {
+            let slot = class_slot(e.kind.fault_type().target_class());
+            by_target[slot][e.target_index].push(i);
+        }
+        let n = events.len();
+        let mut s = Self {
+            seed,
+            active: vec![false; n],
+            held: vec![None; n],
+            rngs: Vec::with_capacity(n),
+            by_target,
+            last_reading: vec![None; targets.sensors.len()],
+            last_command: vec![None; targets.valves.len()],
+            transitions: Vec::with_capacity(2 * n),
+            last_t: None,
+            events,
+        };
+        s.reseed();
+        s
+    }
+
+    fn reseed(&mut self) {
+        self.rngs.clear();
+        for (i, e) in self.events.iter().enumerate() {
+            self.rngs.push(match e.kind {
+                FaultKind::Disturbance { .. } => Some(ChaCha8Rng::seed_from_u64(derive_seed(
+                    self.seed,
+                    &format!("fault[{i}]"),
+                ))),
+                _ => None,
+            });
+        }
+    }
+
+    /// The validated events, in configuration order.
+    pub fn events(&self) -> &[FaultEvent] {
+        &self.events
+    }
+
+    /// Whether event `i` was active at the last [`update`](Self::update)
+    /// (`false` for an index out of range).
+    pub fn is_active(&self, i: usize) -> bool {
+        self.active.get(i).copied().unwrap_or(false)
+    }
+
+    /// Whether any event was active at the last update.
+    pub fn any_active(&self) -> bool {
+        self.active.iter().any(|a| *a)
+    }
+
+    /// Moves the schedule to tick time `t` (s) and returns the transitions
+    /// seen since the previous update, in event order. A window that opened
+    /// and closed entirely between two updates (shorter than a tick) is
+    /// reported as a start and an end at `t`; it never acted.
+    ///
+    /// At a start, a `stuck_sensor` takes the target's last reading and a
+    /// `stuck_valve` without `value` the target's last command (if there was
+    /// none yet, the first one seen while active is held).
+    ///
+    /// `t` is meant to be non-decreasing; an earlier `t` re-evaluates the
+    /// windows at that time (use [`reset`](Self::reset) to rerun). A NaN `t`
+    /// changes nothing and returns no transitions. Allocates nothing.
+    pub fn update(&mut self, t: f64) -> &[Transition] {
+        self.transitions.clear();
+        if t.is_nan() {
+            return &self.transitions;
+        }
+        for (i, e) in self.events.iter().enumerate() {
+            let now = e.is_active(t);
+            if now == self.active[i] {
+                if !now {
+                    let skipped = self.last_t.is_some_and(|last| last < e.start_s)
+                        && e.end_s.is_some_and(|end| end <= t);
+                    if skipped {
+                        self.transitions.push(Transition {
+                            event: i,
+                            edge: Edge::Start,
+                            t_s: t,
+                        });
+                        self.transitions.push(Transition {
+                            event: i,
+                            edge: Edge::End,
+                            t_s: t,
+                        });
+                    }
+                }
+                continue;
+            }
+            self.active[i] = now;
+            if now {
+                self.held[i] = match e.kind {
+                    FaultKind::StuckSensor => self.last_reading[e.target_index],
+                    FaultKind::StuckValve { value } => value.or(self.last_command[e.target_index]),
+                    _ => None,
+                };
+            }
+            self.transitions.push(Transition {
+                event: i,
+                edge: if now { Edge::Start } else { Edge::End },
+                t_s: t,
+            });
+        }
+        self.last_t = Some(t);
+        &self.transitions
+    }
+
+    /// The transitions returned by the last [`update`](Self::update).
+    pub fn transitions(&self) -> &[Transition] {
+        &self.transitions
+    }
+
+    /// Passes sensor `sensor`'s reading (`None`: no reading this tick)
+    /// through the active faults on it, in order: `dropout` gives `None`;
+    /// `nan` turns a reading into NaN; `stuck_sensor` replaces a reading by
+    /// the held one; `disturbance` adds a spike to a reading with its
+    /// probability. Ticks without a reading stay without one (a stuck or
+    /// disturbed ToF keeps its update rate). An index out of range returns
+    /// the reading unchanged. NaN readings pass as they are (and are
+    /// remembered as the last reading). Allocates nothing.
+    pub fn apply_sensor(&mut self, sensor: usize, reading: Option<f64>) -> Option<f64> {
+        let Some(list) = self.by_target[0].get(sensor) else {
+            return reading;
+        };
+        if reading.is_some() {
+            self.last_reading[sensor] = reading;
+        }
+        let mut out = reading;
+        for &i in list {
+            if !self.active[i] {
+                continue;
+            }
+            out = match self.events[i].kind {
+                FaultKind::Dropout => None,
+                FaultKind::Nan => out.map(|_| f64::NAN),
+                FaultKind::StuckSensor => out.map(|v| *self.held[i].get_or_insert(v)),
+                FaultKind::Disturbance {
+                    amplitude,
+                    probability,
+                } => out.map(|v| {
+                    let Some(rng) = self.rngs[i].as_mut() else {
+                        return v;
+                    };
+                    if rng.random::<f64>() < probability {
+                        v + amplitude * (2.0 * rng.random::<f64>() - 1.0)
+                    } else {
+                        v
+                    }
+                }),
+                _ => out,
+            };
+        }
+        out
+    }
+
+    /// Passes valve `valve`'s command through the active `stuck_valve`
+    /// faults on it: while one is active, the valve gets the held command
+    /// instead of `u`. An index out of range returns `u`. A NaN `u` passes
+    /// when no fault is active (the plant decides what NaN means).
+    pub fn apply_command(&mut self, valve: usize, u: f64) -> f64 {
+        let Some(list) = self.by_target[3].get(valve) else {
+            return u;
+        };
+        let mut out = u;
+        for &i in list {
+            if self.active[i] {
+                out = *self.held[i].get_or_insert(u);
+            }
+        }
+        self.last_command[valve] = Some(u);
+        out
+    }
+
+    /// The load `load` at the last update: the `value` of the last active
+    /// `load_step` on it, else `nominal`. An index out of range gives
+    /// `nominal`.
+    pub fn load(&self, load: usize, nominal: f64) -> f64 {
+        let mut out = nominal;
+        if let Some(list) = self.by_target[1].get(load) {
+            for &i in list {
+                if let (true, FaultKind::LoadStep { value }) = (self.active[i], self.events[i].kind)
+                {
+                    out = value;
+                }
+            }
+        }
+        out
+    }
+
+    /// The supply pressure (Pa abs) of `supply` at the last update:
+    /// `atm_abs + fraction * (nominal_abs - atm_abs)` for each active
+    /// `supply_drop` on it (they compound), else `nominal_abs`. An index out
+    /// of range gives `nominal_abs`; NaN inputs propagate.
+    pub fn supply_pressure(&self, supply: usize, nominal_abs: f64, atm_abs: f64) -> f64 {
+        let mut out = nominal_abs;
+        if let Some(list) = self.by_target[2].get(supply) {
+            for &i in list {
+                if let (true, FaultKind::SupplyDrop { fraction }) =
+                    (self.active[i], self.events[i].kind)
+                {
+                    out = atm_abs + fraction * (out - atm_abs);
+                }
+            }
+        }
+        out
+    }
+
+    /// One flag name per event for the log's fault-flag channel:
+    /// `<kind>_<target>_<index>` with every character of the target that is
+    /// not ASCII alphanumeric replaced by `_` (plot paths stay simple).
+    pub fn flag_names(&self) -> Vec<String> {
+        self.events
+            .iter()
+            .enumerate()
+            .map(|(i, e)| {
+                let target: String = e
+                    .target
+                    .chars()
+                    .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+                    .collect();
+                format!("{}_{target}_{i}", e.kind.fault_type().name())
+            })
+            .collect()
+    }
+
+    /// Writes 1.0 (active) or 0.0 per event into `out`, in event order; extra
+    /// entries of `out` are left alone, extra events are not written.
+    pub fn write_flags(&self, out: &mut [f64]) {
+        for (o, a) in out.iter_mut().zip(&self.active) {
+            *o = if *a { 1.0 } else { 0.0 };
+        }
+    }
+
+    /// The log / summary record of a transition (allocates the strings: call
+    /// it at transitions, not per tick). A transition whose event index is
+    /// out of range gives `None`.
+    pub fn record(&self, tr: &Transition) -> Option<FaultRecord> {
+        let e = self.events.get(tr.event)?;
+        Some(FaultRecord {
+            t_s: tr.t_s,
+            event: tr.event,
+            edge: tr.edge,
+            kind: e.kind.fault_type().name(),
+            target: e.target.clone(),
+            cause: e.cause.clone(),
+            start_s: e.start_s,
+            end_s: e.end_s,
+        })
+    }
+
+    /// Back to the state after construction: nothing active, no remembered
+    /// readings or commands, spike generators restarted from their seeds.
+    pub fn reset(&mut self) {
+        self.active.fill(false);
+        self.held.fill(None);
+        self.last_reading.fill(None);
+        self.last_command.fill(None);
+        self.transitions.clear();
+        self.last_t = None;
+        self.reseed();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TARGETS: FaultTargets<'static> = FaultTargets {
+        sensors: &["x", "tof", "p.a"],
+        loads: &["load"],
+        supplies: &["supply"],
+        valves: &["u_a", "u_b"],
+    };
+
+    fn parse(toml_text: &str) -> Vec<FaultEventConfig> {
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct File {
+            faults: Vec<FaultEventConfig>,
+        }
+        toml::from_str::<File>(toml_text).unwrap().faults
+    }
+
+    fn schedule(toml_text: &str) -> FaultSchedule {
+        FaultSchedule::new(&parse(toml_text), &TARGETS, 1).unwrap()
+    }
+
+    fn err(toml_text: &str) -> SimConfigError {
+        FaultSchedule::new(&parse(toml_text), &TARGETS, 1).unwrap_err()
+    }
+
+    #[test]
+    fn windows_transitions_and_flags() {
+        let mut s = schedule(
+            r#"
+            [[faults]]
+            kind = "dropout"
+            target = "x"
+            start_s = 0.002
+            end_s = 0.004
+            [[faults]]
+            kind = "load_step"
+            target = "load"
+            start_s = 0.003
+            value = 0.9
+            cause = "b1 -> b2"
+            "#,
+        );
+        assert_eq!(s.flag_names(), ["dropout_x_0", "load_step_load_1"]);
+        let mut seen = Vec::new();
+        let mut flags = [9.0; 2];
+        for k in 0..8u32 {
+            let t = f64::from(k) * 1e-3;
+            for tr in s.update(t) {
+                seen.push((k, tr.event, tr.edge));
+            }
+            s.write_flags(&mut flags);
+            let expect = [(2..4).contains(&k) as u8 as f64, (k >= 3) as u8 as f64];
+            assert_eq!(flags, expect, "tick {k}");
+            assert_eq!(s.load(0, 0.5), if k >= 3 { 0.9 } else { 0.5 });
+        }
+        assert_eq!(
+            seen,
+            [(2, 0, Edge::Start), (3, 1, Edge::Start), (4, 0, Edge::End)]
+        );
+        let rec = s
+            .record(&Transition {
+                event: 1,
+                edge: Edge::Start,
+                t_s: 0.003,
+            })
+            .unwrap();
+        assert_eq!(rec.kind, "load_step");
+        assert_eq!(rec.cause, "b1 -> b2");
+        assert_eq!(rec.end_s, None);
+        let json = serde_json::to_value(&rec).unwrap();
+        assert_eq!(json["edge"], "start");
+        assert_eq!(json["end_s"], serde_json::Value::Null);
+        // The record has exactly the fields its schema requires.
+        let schema = fault_record_schema();
+        let required: Vec<&str> = schema["required"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap())
+            .collect();
+        let mut keys: Vec<&str> = json
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(|k| k.as_str())
+            .collect();
+        keys.sort_unstable();
+        let mut req = required.clone();
+        req.sort_unstable();
+        assert_eq!(keys, req);
+        assert_eq!(s.events()[0].cause, "dropout on x", "default cause");
+        assert!(s
+            .record(&Transition {
+                event: 7,
+                edge: Edge::End,
+                t_s: 0.0
+            })
+            .is_none());
+    }
+
+    #[test]
+    fn a_window_between_two_ticks_is_reported_as_start_and_end() {
+        let mut s = schedule(
+            "[[faults]]\nkind = \"nan\"\ntarget = \"x\"\nstart_s = 0.0012\nend_s = 0.0015",
+        );
+        assert!(s.update(0.001).is_empty());
+        let tr: Vec<Edge> = s.update(0.002).iter().map(|t| t.edge).collect();
+        assert_eq!(tr, [Edge::Start, Edge::End]);
+        assert!(!s.is_active(0));
+        assert!(s.update(0.003).is_empty());
+        // NaN time: nothing changes.
+        assert!(s.update(f64::NAN).is_empty());
+    }
+
+    #[test]
+    fn sensor_faults_transform_readings() {
+        let mut s = schedule(
+            r#"
+            [[faults]]
+            kind = "dropout"
+            target = "x"
+            start_s = 1.0
+            end_s = 2.0
+            [[faults]]
+            kind = "nan"
+            target = "x"
+            start_s = 3.0
+            end_s = 4.0
+            [[faults]]
+            kind = "stuck_sensor"
+            target = "p.a"
+            start_s = 1.0
+            "#,
+        );
+        let mut check = |t: f64, sensor: usize, r: Option<f64>| {
+            s.update(t);
+            s.apply_sensor(sensor, r)
+        };
+        assert_eq!(check(0.5, 0, Some(0.1)), Some(0.1));
+        assert_eq!(check(0.5, 2, Some(3e5)), Some(3e5));
+        assert_eq!(check(0.6, 2, None), None);
+        assert_eq!(check(1.0, 0, Some(0.2)), None, "dropout");
+        assert_eq!(check(1.5, 0, None), None);
+        // Stuck at the last reading before onset, keeping the update ticks.
+        assert_eq!(check(1.0, 2, Some(3.5e5)), Some(3e5));
+        assert_eq!(check(1.1, 2, None), None);
+        assert_eq!(check(9.0, 2, Some(4e5)), Some(3e5), "permanent");
+        assert_eq!(check(2.0, 0, Some(0.3)), Some(0.3), "end is exclusive");
+        assert!(check(3.0, 0, Some(0.3)).unwrap().is_nan());
+        assert_eq!(check(3.5, 0, None), None);
+        assert_eq!(check(4.0, 0, Some(0.4)), Some(0.4));
+        // Sensors without faults and unknown indices pass through.
+        assert_eq!(check(4.0, 1, Some(0.05)), Some(0.05));
+        assert_eq!(check(4.0, 99, Some(0.05)), Some(0.05));
+    }
+
+    #[test]
+    fn stuck_sensor_without_a_previous_reading_holds_the_first_one() {
+        let mut s =
+            schedule("[[faults]]\nkind = \"stuck_sensor\"\ntarget = \"tof\"\nstart_s = 0.0");
+        s.update(0.0);
+        assert_eq!(s.apply_sensor(1, None), None);
+        assert_eq!(s.apply_sensor(1, Some(0.04)), Some(0.04));
+        assert_eq!(s.apply_sensor(1, Some(0.05)), Some(0.04));
+    }
+
+    #[test]
+    fn disturbance_adds_bounded_spikes_at_the_given_rate_reproducibly() {
+        let text = r#"
+            [[faults]]
+            kind = "disturbance"
+            target = "tof"
+            start_s = 1.0
+            end_s = 3.0
+            amplitude = 0.03
+            probability = 0.25
+        "#;
+        let run = |seed| {
+            let mut s = FaultSchedule::new(&parse(text), &TARGETS, seed).unwrap();
+            let mut out = Vec::new();
+            for k in 0..40_000u32 {
+                let t = f64::from(k) * 1e-4;
+                s.update(t);
+                out.push(s.apply_sensor(1, Some(0.05)).unwrap());
+            }
+            out
+        };
+        let a = run(5);
+        let b = run(5);
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+        assert_ne!(a, run(6));
+        let inside: Vec<f64> = a[10_000..30_000].iter().map(|v| v - 0.05).collect();
+        assert!(a[..10_000].iter().chain(&a[30_000..]).all(|v| *v == 0.05));
+        assert!(inside.iter().all(|d| d.abs() <= 0.03));
+        let spikes: Vec<f64> = inside.iter().copied().filter(|d| *d != 0.0).collect();
+        // 20000 readings at p = 0.25: 5000 expected, standard deviation 61.
+        assert!(
+            (spikes.len() as f64 - 5000.0).abs() < 4.0 * 61.3,
+            "{}",
+            spikes.len()
+        );
+        // Uniform in [-A, A]: mean 0 (sd 0.03/sqrt(3 n)), mean |d| = A/2.
+        let n = spikes.len() as f64;
+        let mean = spikes.iter().sum::<f64>() / n;
+        let mean_abs = spikes.iter().map(|d| d.abs()).sum::<f64>() / n;
+        assert!(mean.abs() < 4.0 * 0.03 / (3.0 * n).sqrt(), "{mean}");
+        assert!(
+            (mean_abs - 0.015).abs() < 4.0 * 0.03 / (12.0 * n).sqrt(),
+            "{mean_abs}"
+        );
+        // reset replays the same spikes.
+        let mut s = FaultSchedule::new(&parse(text), &TARGETS, 5).unwrap();
+        let first = |s: &mut FaultSchedule| {
+            s.update(1.0);
+            (0..100)
+                .map(|_| s.apply_sensor(1, Some(0.05)).unwrap().to_bits())
+                .collect::<Vec<_>>()
+        };
+        let one = first(&mut s);
+        s.reset();
+        assert!(!s.any_active());
+        assert_eq!(one, first(&mut s));
+    }
+
+    #[test]
+    fn supply_drop_and_stuck_valve() {
+        let mut s = schedule(
+            r#"
+            [[faults]]
+            kind = "supply_drop"
+            target = "supply"
+            start_s = 1.0
+            end_s = 2.0
+            fraction = 0.5
+            [[faults]]
+            kind = "supply_drop"
+            target = "supply"
+            start_s = 1.5
+            end_s = 2.0
+            fraction = 0.0
+            [[faults]]
+            kind = "stuck_valve"
+            target = "u_b"
+            start_s = 1.0
+            end_s = 2.0
+            [[faults]]
+            kind = "stuck_valve"
+            target = "u_a"
+            start_s = 3.0
+            value = 5.0
+            "#,
+        );
+        let (p0, atm) = (6.0e5 + 1.013e5, 1.013e5);
+        s.update(0.5);
+        assert_eq!(s.supply_pressure(0, p0, atm), p0);
+        assert_eq!(s.apply_command(1, 2.0), 2.0);
+        s.update(1.0);
+        // Half the gauge pressure, in absolute terms.
+        assert_eq!(s.supply_pressure(0, p0, atm), atm + 3.0e5);
+        assert_eq!(s.apply_command(1, 7.0), 2.0, "frozen at the last command");
+        assert_eq!(s.apply_command(0, 7.0), 7.0, "the other valve is free");
+        s.update(1.5);
+        assert_eq!(s.supply_pressure(0, p0, atm), atm, "to atmosphere");
+        s.update(2.0);
+        assert_eq!(s.supply_pressure(0, p0, atm), p0);
+        assert_eq!(s.apply_command(1, 8.0), 8.0);
+        s.update(3.0);
+        assert_eq!(s.apply_command(0, 1.0), 5.0, "frozen at the given value");
+        assert!(s.supply_pressure(9, f64::NAN, atm).is_nan());
+        assert_eq!(s.apply_command(9, 1.5), 1.5);
+        assert_eq!(s.load(9, 0.5), 0.5);
+    }
+
+    #[test]
+    fn stuck_valve_from_the_start_holds_the_first_command() {
+        let mut s = schedule("[[faults]]\nkind = \"stuck_valve\"\ntarget = \"u_a\"\nstart_s = 0.0");
+        s.update(0.0);
+        assert_eq!(s.apply_command(0, 0.3), 0.3);
+        assert_eq!(s.apply_command(0, 0.9), 0.3);
+    }
+
+    #[test]
+    fn validation_names_the_key() {
+        let e = err("[[faults]]\nkind = \"nan\"\ntarget = \"x\"\nstart_s = 2.0\nend_s = 1.0");
+        assert_eq!(e.key, "faults[0].end_s");
+        assert_eq!(e.reason, "must be greater than start_s (2), got 1");
+        let e = err("[[faults]]\nkind = \"nan\"\ntarget = \"x\"\nstart_s = -1.0");
+        assert_eq!(e.key, "faults[0].start_s");
+        let e = err("[[faults]]\nkind = \"nan\"\ntarget = \"x\"\nstart_s = nan");
+        assert_eq!(e.key, "faults[0].start_s");
+        let e = err("[[faults]]\nkind = \"nan\"\ntarget = \"x\"\nstart_s = 0.0\nend_s = inf");
+        assert_eq!(e.key, "faults[0].end_s");
+        let two = "[[faults]]\nkind = \"nan\"\ntarget = \"x\"\nstart_s = 0.0\n[[faults]]\n";
+        let e = err(&format!(
+            "{two}kind = \"dropout\"\ntarget = \"flow\"\nstart_s = 0.0"
+        ));
+        assert_eq!(e.key, "faults[1].target");
+        assert_eq!(
+            e.reason,
+            "unknown sensor `flow` (known sensors: x, tof, p.a)"
+        );
+        let e = err("[[faults]]\nkind = \"dropout\"\ntarget = \"u_a\"\nstart_s = 0.0");
+        assert_eq!(
+            e.reason,
+            "`u_a` is a valve, but `dropout` acts on a sensor (known sensors: x, tof, p.a)"
+        );
+        let e = err("[[faults]]\nkind = \"dropout\"\ntarget = \"x\"\nstart_s = 0.0\nvalue = 1.0");
+        assert_eq!(e.key, "faults[0].value");
+        assert_eq!(
+            e.reason,
+            "is not a parameter of kind `dropout` (it takes no parameters)"
+        );
+        let e = err("[[faults]]\nkind = \"load_step\"\ntarget = \"load\"\nstart_s = 0.0");
+        assert_eq!(
+            e.to_string(),
+            "invalid `faults[0].value`: is required for kind `load_step`"
+        );
+        let e = err("[[faults]]\nkind = \"supply_drop\"\ntarget = \"supply\"\nstart_s = 0.0\nfraction = 1.5");
+        assert_eq!(e.key, "faults[0].fraction");
+        assert_eq!(e.reason, "must be in [0, 1], got 1.5");
+        let dist = "[[faults]]\nkind = \"disturbance\"\ntarget = \"tof\"\nstart_s = 0.0\n";
+        let e = err(&format!("{dist}amplitude = 0.0\nprobability = 0.5"));
+        assert_eq!(e.key, "faults[0].amplitude");
+        let e = err(&format!("{dist}amplitude = 0.1\nprobability = 0.0"));
+        assert_eq!(e.key, "faults[0].probability");
+        assert_eq!(e.reason, "must be in (0, 1], got 0");
+        let e = err(&format!("{dist}amplitude = 0.1"));
+        assert_eq!(e.key, "faults[0].probability");
+        let e = err(&format!(
+            "{dist}amplitude = 0.1\nprobability = 0.5\nfraction = 0.1"
+        ));
+        assert_eq!(
+            e.reason,
+            "is not a parameter of kind `disturbance` (its parameters: amplitude, probability)"
+        );
+        let no_loads = FaultTargets {
+            loads: &[],
+            ..TARGETS
+        };
+        let e = FaultSchedule::new(
+            &parse(
+                "[[faults]]\nkind = \"load_step\"\ntarget = \"load\"\nstart_s = 0.0\nvalue = 1.0",
+            ),
+            &no_loads,
+            0,
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.reason,
+            "unknown load `load` (this scenario has no load targets)"
+        );
+    }
+
+    #[test]
+    fn toml_rejects_unknown_kinds_and_keys() {
+        #[derive(Debug, Deserialize)]
+        #[allow(dead_code)]
+        struct File {
+            faults: Vec<FaultEventConfig>,
+        }
+        let e =
+            toml::from_str::<File>("[[faults]]\nkind = \"leak\"\ntarget = \"x\"\nstart_s = 0.0")
+                .unwrap_err()
+                .to_string();
+        assert!(
+            e.contains("unknown variant `leak`") && e.contains("stuck_sensor"),
+            "{e}"
+        );
+        let e = toml::from_str::<File>("[[faults]]\nkind = \"nan\"\ntarget = \"x\"\nstart = 0.0")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown field `start`"), "{e}");
+        // Configs serialise back to the same TOML data.
+        let cfg = parse(
+            "[[faults]]\nkind = \"stuck_valve\"\ntarget = \"u_a\"\nstart_s = 1.0\nvalue = 5.0",
+        );
+        #[derive(Serialize)]
+        struct Out<'a> {
+            faults: &'a [FaultEventConfig],
+        }
+        let back = parse(&toml::to_string(&Out { faults: &cfg }).unwrap());
+        assert_eq!(back, cfg);
+    }
+
+    #[test]
+    fn empty_schedule_changes_nothing() {
+        let mut s = FaultSchedule::empty();
+        assert!(s.update(1.0).is_empty());
+        assert_eq!(s.apply_sensor(0, Some(1.0)), Some(1.0));
+        assert_eq!(s.apply_command(0, 2.0), 2.0);
+        assert_eq!(s.load(0, 3.0), 3.0);
+        assert_eq!(s.supply_pressure(0, 4.0, 1.0), 4.0);
+        assert!(s.flag_names().is_empty());
+    }
+}

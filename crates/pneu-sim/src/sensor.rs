@@ -1,0 +1,571 @@
+//! Sensor models applied to the plant's true values: slower update rate,
+//! additive Gaussian noise, quantisation and a sample delay.
+//!
+//! A [`Sensor`] is called once per control tick with the true value and
+//! returns what the controller reads on that tick:
+//!
+//! 1. **Update rate** ([`RateGate`]): a sensor slower than the loop (the
+//!    VL53-class ToF sensor of seed 001 updates at tens of Hz, DESIGN.md
+//!    erratum 7) takes a sample only on some ticks; on the others it returns
+//!    `None` and the controller predicts (the Kalman filter of seed 001 does).
+//! 2. **Noise** ([`GaussianNoise`]): zero-mean Gaussian with standard deviation
+//!    `noise_std`, drawn from a seeded ChaCha8 generator, so a run repeats bit
+//!    for bit with the same seed (pressure transducers: a few hundred Pa).
+//! 3. **Quantisation** ([`quantize`]): the noisy value is rounded to the
+//!    nearest multiple of `resolution` (the 0.1 um optical encoder of seed
+//!    002, a few um for the MTS transducer of seed 000). Rounding to nearest
+//!    gives an error uniform in `[-resolution/2, resolution/2]`; a real
+//!    incremental encoder truncates counts, an offset of half a count that
+//!    no controller here can tell from a zero offset.
+//! 4. **Delay** ([`DelayLine`]): the reading sampled at tick `k` is delivered
+//!    at tick `k + delay_ticks` (transmission, filtering in the transducer);
+//!    during the first `delay_ticks` ticks there is no reading yet (`None`).
+//!
+//! Units are those of the signal (SI: m, Pa abs, rad); the config does not
+//! know them, the section that holds it names the signal. Nothing allocates
+//! per tick: the delay ring buffer is allocated once at construction.
+
+use crate::error::{check_non_negative, check_positive, SimConfigError};
+use rand::rngs::ChaCha8Rng;
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+/// Rounds `x` to the nearest multiple of `step` (ties away from zero).
+///
+/// `step <= 0` or non-finite means no quantisation: `x` is returned as is.
+/// A NaN or infinite `x` is returned unchanged (NaN stays NaN).
+pub fn quantize(x: f64, step: f64) -> f64 {
+    if step > 0.0 && step.is_finite() && x.is_finite() {
+        (x / step).round() * step
+    } else {
+        x
+    }
+}
+
+/// A per-signal seed derived from a scenario's master seed and a name
+/// (`derive_seed(seed, "sensor.tof")`), so that every noise source has its
+/// own stream and adding a sensor does not shift the others' noise.
+///
+/// FNV-1a 64 of the name, mixed with the master seed by two SplitMix64
+/// finalisers: fixed arithmetic, the same on every platform and version.
+pub fn derive_seed(master: u64, name: &str) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in name.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    splitmix64(master ^ splitmix64(h))
+}
+
+fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// A seeded source of zero-mean Gaussian noise.
+///
+/// ChaCha8 (`rand`'s `ChaCha8Rng`, seeded with `seed_from_u64`) feeds
+/// `rand_distr`'s ziggurat `StandardNormal`; both are value-stable within
+/// the pinned minor versions, and a golden-value test fails if a dependency
+/// update changes the stream. Not `Clone` (the generator is not): build a
+/// second source from the same seed instead.
+#[derive(Debug)]
+pub struct GaussianNoise {
+    std: f64,
+    seed: u64,
+    rng: ChaCha8Rng,
+}
+
+impl GaussianNoise {
+    /// Noise with standard deviation `std` (the signal's unit, finite and
+    /// `>= 0`; the error names `noise_std`) from the stream of `seed`.
+    pub fn new(std: f64, seed: u64) -> Result<Self, SimConfigError> {
+        check_non_negative("noise_std", std)?;
+        Ok(Self {
+            std,
+            seed,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        })
+    }
+
+    /// The standard deviation.
+    pub fn std(&self) -> f64 {
+        self.std
+    }
+
+    /// The next sample, `std * N(0, 1)`. With `std == 0` it returns 0.0 and
+    /// draws nothing from the generator.
+    pub fn sample(&mut self) -> f64 {
+        if self.std == 0.0 {
+            return 0.0;
+        }
+        let z: f64 = StandardNormal.sample(&mut self.rng);
+        self.std * z
+    }
+
+    /// Restarts the stream from its seed.
+    pub fn reset(&mut self) {
+        self.rng = ChaCha8Rng::seed_from_u64(self.seed);
+    }
+}
+
+/// A fixed-length delay: [`DelayLine::push`] returns the value pushed
+/// `delay` calls before (or the fill value while the line is filling).
+///
+/// The ring buffer is allocated once by [`DelayLine::new`]; pushing never
+/// allocates.
+#[derive(Debug, Clone)]
+pub struct DelayLine<T: Copy> {
+    buf: Box<[T]>,
+    head: usize,
+    fill: T,
+}
+
+impl<T: Copy> DelayLine<T> {
+    /// A line of `delay` samples, initially all `fill`. `delay == 0` passes
+    /// values straight through.
+    pub fn new(delay: usize, fill: T) -> Self {
+        Self {
+            buf: vec![fill; delay].into_boxed_slice(),
+            head: 0,
+            fill,
+        }
+    }
+
+    /// The delay in samples.
+    pub fn delay(&self) -> usize {
+        self.buf.len()
+    }
+
+    /// Stores `v` and returns the value pushed `delay` calls ago.
+    pub fn push(&mut self, v: T) -> T {
+        if self.buf.is_empty() {
+            return v;
+        }
+        let out = core::mem::replace(&mut self.buf[self.head], v);
+        self.head += 1;
+        if self.head == self.buf.len() {
+            self.head = 0;
+        }
+        out
+    }
+
+    /// Refills the line with its fill value.
+    pub fn reset(&mut self) {
+        self.buf.fill(self.fill);
+        self.head = 0;
+    }
+}
+
+/// Decides on which control ticks a sensor slower than the loop samples.
+///
+/// With `p = control_rate / update_rate` ticks per update (`p >= 1`, not
+/// necessarily an integer), update `n` happens on the first tick `k >= n p`
+/// (up to a 1e-6-tick tolerance so that an integer `p` computed in floating
+/// point gives exact periods): tick 0 samples, the intervals are `floor(p)`
+/// or `ceil(p)` ticks and the long-run rate is exactly the update rate, with
+/// no drift (`n p` is recomputed, not accumulated).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RateGate {
+    period_ticks: f64,
+    tick: u64,
+    updates: u64,
+}
+
+impl RateGate {
+    /// A gate that opens every `period_ticks` ticks on average; `period_ticks`
+    /// must be finite and `>= 1` (checked by [`Sensor::new`]; a smaller or
+    /// non-finite value is taken as 1, every tick).
+    pub fn new(period_ticks: f64) -> Self {
+        let period_ticks = if period_ticks >= 1.0 && period_ticks.is_finite() {
+            period_ticks
+        } else {
+            1.0
+        };
+        Self {
+            period_ticks,
+            tick: 0,
+            updates: 0,
+        }
+    }
+
+    /// The average number of ticks per update.
+    pub fn period_ticks(&self) -> f64 {
+        self.period_ticks
+    }
+
+    /// Advances one tick; `true` if the sensor samples on this tick.
+    pub fn tick(&mut self) -> bool {
+        let due = self.updates as f64 * self.period_ticks;
+        let open = self.tick as f64 + 1e-6 >= due;
+        if open {
+            self.updates += 1;
+        }
+        self.tick += 1;
+        open
+    }
+
+    /// Back to tick 0 (which samples).
+    pub fn reset(&mut self) {
+        self.tick = 0;
+        self.updates = 0;
+    }
+}
+
+/// Largest accepted `delay_ticks`.
+pub const MAX_DELAY_TICKS: u32 = 100_000;
+
+/// A sensor's parameters, as a TOML section; every key is optional and the
+/// defaults give an ideal sensor (every tick, no noise, no quantisation, no
+/// delay):
+/// ```toml
+/// [sensors.tof]
+/// noise_std = 1.0e-3      # m
+/// resolution = 1.0e-3     # m
+/// delay_ticks = 5
+/// update_rate_hz = 30.0
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorConfig {
+    /// Quantisation step in the signal's unit, finite and `>= 0`; 0 = none.
+    #[serde(default)]
+    pub resolution: f64,
+    /// Standard deviation of the additive Gaussian noise in the signal's unit,
+    /// finite and `>= 0`; 0 = none.
+    #[serde(default)]
+    pub noise_std: f64,
+    /// Ticks between sampling and delivery, in [0, 100000].
+    #[serde(default)]
+    pub delay_ticks: u32,
+    /// Sampling rate (Hz) when slower than the control loop, in (0,
+    /// control rate]; absent = every tick.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub update_rate_hz: Option<f64>,
+}
+
+impl SensorConfig {
+    /// Checks every field against a loop of period `control_period_s` (s);
+    /// errors name the key (`resolution`, `noise_std`, `delay_ticks`,
+    /// `update_rate_hz`, or `control_period_s` for a bad period) and the
+    /// allowed range.
+    pub fn validate(&self, control_period_s: f64) -> Result<(), SimConfigError> {
+        check_positive("control_period_s", control_period_s)?;
+        check_non_negative("resolution", self.resolution)?;
+        check_non_negative("noise_std", self.noise_std)?;
+        if self.delay_ticks > MAX_DELAY_TICKS {
+            return Err(SimConfigError::new(
+                "delay_ticks",
+                format!(
+                    "must be in [0, {MAX_DELAY_TICKS}], got {}",
+                    self.delay_ticks
+                ),
+            ));
+        }
+        if let Some(rate) = self.update_rate_hz {
+            let control_rate = 1.0 / control_period_s;
+            check_positive("update_rate_hz", rate)?;
+            // A rate within rounding of the control rate means every tick.
+            if rate > control_rate * (1.0 + 1e-9) {
+                return Err(SimConfigError::new(
+                    "update_rate_hz",
+                    format!("must be in (0, {control_rate}] (the control rate), got {rate}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One sensor channel: rate gate, noise, quantisation and delay, in that
+/// order (see the module doc). Not `Clone` (see [`GaussianNoise`]).
+#[derive(Debug)]
+pub struct Sensor {
+    config: SensorConfig,
+    gate: RateGate,
+    noise: GaussianNoise,
+    delay: DelayLine<Option<f64>>,
+}
+
+impl Sensor {
+    /// Validates `config` for a loop of period `control_period_s` (see
+    /// [`SensorConfig::validate`]) and seeds the noise with `seed` (use
+    /// [`derive_seed`] to give each sensor its own stream). Allocates the
+    /// delay buffer once.
+    pub fn new(
+        config: &SensorConfig,
+        control_period_s: f64,
+        seed: u64,
+    ) -> Result<Self, SimConfigError> {
+        config.validate(control_period_s)?;
+        let period_ticks = config
+            .update_rate_hz
+            .map_or(1.0, |rate| (1.0 / (rate * control_period_s)).max(1.0));
+        Ok(Self {
+            config: *config,
+            gate: RateGate::new(period_ticks),
+            noise: GaussianNoise::new(config.noise_std, seed)?,
+            delay: DelayLine::new(config.delay_ticks as usize, None),
+        })
+    }
+
+    /// The validated configuration.
+    pub fn config(&self) -> &SensorConfig {
+        &self.config
+    }
+
+    /// One control tick: the reading the controller gets, given the true
+    /// value now. `None` on ticks without an update (slower sensor) and
+    /// during the first `delay_ticks` ticks.
+    ///
+    /// A NaN or infinite true value is delivered unchanged (noise and
+    /// quantisation leave it as it is), so a diverging plant shows in the
+    /// measurement rather than being hidden.
+    pub fn sample(&mut self, true_value: f64) -> Option<f64> {
+        let fresh = if self.gate.tick() {
+            let noisy = true_value + self.noise.sample();
+            Some(quantize(noisy, self.config.resolution))
+        } else {
+            None
+        };
+        self.delay.push(fresh)
+    }
+
+    /// Back to the state after construction (tick 0, empty delay line, noise
+    /// stream restarted): the same inputs then give the same readings.
+    pub fn reset(&mut self) {
+        self.gate.reset();
+        self.noise.reset();
+        self.delay.reset();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn quantize_rounds_to_the_nearest_multiple() {
+        let q = 1e-7; // the 0.1 um encoder of seed 002
+        assert_eq!(quantize(0.0, q), 0.0);
+        let x = 0.123_456_789_f64;
+        let y = quantize(x, q);
+        assert!((y - 0.123_456_8).abs() < 1e-15);
+        assert!((y / q - (y / q).round()).abs() < 1e-6);
+        assert_eq!(quantize(0.25, 0.5), 0.5, "ties away from zero");
+        assert_eq!(quantize(-0.25, 0.5), -0.5);
+        assert_eq!(quantize(0.24, 0.5), 0.0);
+        assert_eq!(quantize(1.3, 0.0), 1.3, "step 0: no quantisation");
+        assert_eq!(quantize(1.3, f64::NAN), 1.3);
+        assert!(quantize(f64::NAN, q).is_nan());
+        assert_eq!(quantize(f64::INFINITY, q), f64::INFINITY);
+    }
+
+    proptest! {
+        #[test]
+        fn quantize_error_is_at_most_half_a_step_and_monotone(
+            x in -1.0f64..1.0, d in 0.0f64..1e-3, q in 1e-9f64..1e-2
+        ) {
+            let y = quantize(x, q);
+            prop_assert!((y - x).abs() <= 0.5 * q * (1.0 + 1e-9) + 1e-15);
+            prop_assert!(quantize(x + d, q) >= y);
+        }
+    }
+
+    #[test]
+    fn noise_is_reproducible_and_has_the_requested_statistics() {
+        let mut a = GaussianNoise::new(250.0, 42).unwrap();
+        let mut b = GaussianNoise::new(250.0, 42).unwrap();
+        let mut c = GaussianNoise::new(250.0, 43).unwrap();
+        let n = 200_000;
+        let (mut sum, mut sum_sq, mut same_as_c) = (0.0, 0.0, 0);
+        for _ in 0..n {
+            let x = a.sample();
+            assert_eq!(x.to_bits(), b.sample().to_bits());
+            if x.to_bits() == c.sample().to_bits() {
+                same_as_c += 1;
+            }
+            sum += x;
+            sum_sq += x * x;
+        }
+        assert_eq!(same_as_c, 0, "another seed gives another stream");
+        let mean = sum / n as f64;
+        let std = (sum_sq / n as f64 - mean * mean).sqrt();
+        // Mean within 4 standard errors, std within 1 % (its standard error
+        // is 1/sqrt(2n) = 0.16 %).
+        assert!(mean.abs() < 4.0 * 250.0 / (n as f64).sqrt(), "mean {mean}");
+        assert!((std / 250.0 - 1.0).abs() < 0.01, "std {std}");
+        a.reset();
+        b.reset();
+        assert_eq!(a.sample().to_bits(), b.sample().to_bits());
+        let mut z = GaussianNoise::new(0.0, 1).unwrap();
+        assert_eq!(z.sample(), 0.0);
+        assert_eq!(GaussianNoise::new(-1.0, 1).unwrap_err().key, "noise_std");
+    }
+
+    #[test]
+    fn noise_stream_matches_golden_values() {
+        // Measured once with rand 0.10.5 (ChaCha8Rng::seed_from_u64) and
+        // rand_distr 0.6.0 (StandardNormal): -0.6944943615633552,
+        // 1.3842309356194527, 0.4394312270914235, 1.5123619710948333. A
+        // change means seeded runs no longer repeat across versions: update
+        // deliberately, with a note.
+        let mut n = GaussianNoise::new(1.0, 2024).unwrap();
+        let got: Vec<u64> = (0..4).map(|_| n.sample().to_bits()).collect();
+        assert_eq!(got, GOLDEN);
+        assert_eq!(derive_seed(2024, "sensor.tof"), GOLDEN_SEED);
+    }
+    const GOLDEN: [u64; 4] = [
+        13_827_802_705_495_947_498,
+        4_608_912_841_098_497_392,
+        4_601_587_709_160_241_499,
+        4_609_489_891_982_118_912,
+    ];
+    const GOLDEN_SEED: u64 = 617_796_494_198_800_925;
+
+    #[test]
+    fn derived_seeds_differ_per_name_and_master() {
+        let names = ["sensor.tof", "sensor.pa", "sensor.pb", "fault.0", ""];
+        let mut seen = std::collections::BTreeSet::new();
+        for m in [0u64, 1, 2024] {
+            for n in names {
+                assert!(seen.insert(derive_seed(m, n)), "collision {m} {n}");
+                assert_eq!(derive_seed(m, n), derive_seed(m, n));
+            }
+        }
+    }
+
+    #[test]
+    fn delay_line_returns_the_value_pushed_k_calls_ago() {
+        let mut d = DelayLine::new(3, -1i32);
+        let out: Vec<i32> = (0..8).map(|k| d.push(k)).collect();
+        assert_eq!(out, [-1, -1, -1, 0, 1, 2, 3, 4]);
+        d.reset();
+        assert_eq!(d.push(9), -1);
+        let mut z = DelayLine::new(0, 0u8);
+        assert_eq!(z.push(5), 5);
+        assert_eq!(z.delay(), 0);
+    }
+
+    #[test]
+    fn rate_gate_gives_exact_long_run_rates() {
+        // 30 Hz at 1 kHz: p = 33.33 ticks, intervals of 33 or 34.
+        let mut g = RateGate::new(1000.0 / 30.0);
+        let ticks: Vec<u64> = (0..10_000u64).filter(|_| g.tick()).collect();
+        assert_eq!(ticks.len(), 300);
+        assert_eq!(ticks[0], 0);
+        for w in ticks.windows(2) {
+            assert!(matches!(w[1] - w[0], 33 | 34), "{w:?}");
+        }
+        for (n, &k) in ticks.iter().enumerate() {
+            assert_eq!(k, (n as f64 * 1000.0 / 30.0).ceil() as u64);
+        }
+        // An integer period computed in floating point: exactly every 10.
+        let p = 1.0 / (100.0 * 1e-3);
+        let mut g = RateGate::new(p);
+        let ticks: Vec<u64> = (0..100_000u64).filter(|_| g.tick()).collect();
+        assert_eq!(ticks.len(), 10_000);
+        assert!(ticks.iter().enumerate().all(|(n, &k)| k == 10 * n as u64));
+        // Bad periods mean every tick.
+        for bad in [0.5, f64::NAN, f64::INFINITY] {
+            let mut g = RateGate::new(bad);
+            assert!((0..10).all(|_| g.tick()));
+        }
+    }
+
+    #[test]
+    fn ideal_sensor_passes_values_through() {
+        let mut s = Sensor::new(&SensorConfig::default(), 1e-3, 7).unwrap();
+        for k in 0..100 {
+            let x = 0.01 * k as f64;
+            assert_eq!(s.sample(x), Some(x));
+        }
+        assert!(s.sample(f64::NAN).unwrap().is_nan());
+        assert_eq!(s.sample(f64::NEG_INFINITY), Some(f64::NEG_INFINITY));
+    }
+
+    #[test]
+    fn slow_delayed_noisy_quantised_sensor() {
+        // A ToF-like sensor: 50 Hz at 1 kHz (every 20 ticks), 3 ticks late,
+        // 1 mm noise, 0.5 mm resolution.
+        let cfg = SensorConfig {
+            resolution: 5e-4,
+            noise_std: 1e-3,
+            delay_ticks: 3,
+            update_rate_hz: Some(50.0),
+        };
+        let mut s = Sensor::new(&cfg, 1e-3, 11).unwrap();
+        let mut noise = GaussianNoise::new(1e-3, 11).unwrap();
+        let truth = |k: usize| 0.05 + 0.01 * (k as f64 * 1e-3).sin();
+        let out: Vec<Option<f64>> = (0..200).map(|k| s.sample(truth(k))).collect();
+        for (k, y) in out.iter().enumerate() {
+            if k >= 3 && (k - 3) % 20 == 0 {
+                // Recompute the documented pipeline for the sample at k - 3.
+                let expect = quantize(truth(k - 3) + noise.sample(), 5e-4);
+                assert_eq!(y.unwrap().to_bits(), expect.to_bits(), "tick {k}");
+            } else {
+                assert_eq!(*y, None, "tick {k}");
+            }
+        }
+        // reset: the same inputs give the same readings again.
+        s.reset();
+        let again: Vec<Option<f64>> = (0..200).map(|k| s.sample(truth(k))).collect();
+        assert_eq!(out, again);
+    }
+
+    #[test]
+    fn config_validation_names_the_key_and_range() {
+        let ok = SensorConfig::default();
+        let with = |f: fn(&mut SensorConfig)| {
+            let mut c = ok;
+            f(&mut c);
+            Sensor::new(&c, 1e-3, 0).unwrap_err()
+        };
+        assert_eq!(with(|c| c.resolution = -1e-7).key, "resolution");
+        assert_eq!(with(|c| c.noise_std = f64::NAN).key, "noise_std");
+        let e = with(|c| c.delay_ticks = 100_001);
+        assert_eq!(
+            e.to_string(),
+            "invalid `delay_ticks`: must be in [0, 100000], got 100001"
+        );
+        let e = with(|c| c.update_rate_hz = Some(2000.0));
+        assert_eq!(e.key, "update_rate_hz");
+        assert!(e.reason.contains("(0, 1000]"), "{}", e.reason);
+        assert_eq!(with(|c| c.update_rate_hz = Some(0.0)).key, "update_rate_hz");
+        assert_eq!(
+            Sensor::new(&ok, 0.0, 0).unwrap_err().key,
+            "control_period_s"
+        );
+        // The control rate itself is accepted (every tick).
+        let c = SensorConfig {
+            update_rate_hz: Some(1000.0),
+            ..ok
+        };
+        let mut s = Sensor::new(&c, 1e-3, 0).unwrap();
+        assert!((0..50).all(|k| s.sample(k as f64).is_some()));
+    }
+
+    #[test]
+    fn config_reads_from_toml_with_defaults_and_rejects_unknown_keys() {
+        let c: SensorConfig = toml::from_str("noise_std = 300.0\nupdate_rate_hz = 30.0").unwrap();
+        assert_eq!(
+            c,
+            SensorConfig {
+                resolution: 0.0,
+                noise_std: 300.0,
+                delay_ticks: 0,
+                update_rate_hz: Some(30.0),
+            }
+        );
+        let e = toml::from_str::<SensorConfig>("noise = 1.0").unwrap_err();
+        assert!(e.to_string().contains("unknown field `noise`"), "{e}");
+        let e = toml::from_str::<SensorConfig>("delay_ticks = -1").unwrap_err();
+        assert!(e.to_string().contains("delay_ticks"), "{e}");
+        let back: SensorConfig = toml::from_str(&toml::to_string(&c).unwrap()).unwrap();
+        assert_eq!(back, c);
+    }
+}
