@@ -1,0 +1,1077 @@
+//! MCAP logs of a run: JSON messages on JSON-Schema channels, chunked and
+//! zstd-compressed, streamed to disk while the simulation runs.
+//!
+//! One channel per signal group (`/reference`, `/measurement`, `/plant`,
+//! `/estimates`, `/command`, `/diagnostics`, `/faults`, ...), one message per
+//! channel per tick. A numeric channel is declared with its field names
+//! ([`McapLogger::add_channel`]) and written with one `f64` per field in the
+//! same order ([`McapLogger::write`]): the message is the JSON object
+//! `{"t_s": <time>, "<field>": <value>, ...}`, its schema (encoding
+//! `jsonschema`) lists every field as a number, and Foxglove plots the
+//! fields without plug-ins (`/plant.x`). NaN and infinite values are written
+//! as `null` (JSON has no NaN), and the schema's description says so. Event
+//! channels with their own schema (fault transitions, see
+//! [`crate::fault::FaultRecord`]) take any `Serialize` value
+//! ([`McapLogger::add_json_channel`], [`McapLogger::write_json`]).
+//!
+//! Times: `log_time` and `publish_time` are the simulated time in integer
+//! nanoseconds (`round(t_s * 1e9)`); `t_s` repeats it in seconds for readers
+//! that only see the JSON.
+//!
+//! Memory stays flat whatever the run's length: messages go into the current
+//! chunk, which is compressed while it is written to a buffered file and
+//! closed at `chunk_size_bytes` (1 MiB of JSON by default); per tick the JSON
+//! text is built in a reused buffer. What grows is the summary's chunk index,
+//! about a hundred bytes per chunk (per few thousand ticks).
+//!
+//! Closing: [`McapLogger::finish`] writes the summary and footer and flushes
+//! the file; if the logger is dropped without it (an early return, a panic
+//! unwinding), `Drop` finishes it, so the file is complete and indexed. An
+//! interrupted run (Ctrl-C, SIGTERM) should stop its loop and finish:
+//! [`install_interrupt_handler`] returns a [`StopFlag`] the loop polls. I/O
+//! errors (an unwritable path, a full disk) come back as [`LogError`], never
+//! as a panic.
+
+use mcap::records::MessageHeader;
+use mcap::{Compression, WriteOptions, Writer};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt;
+use std::fs::File;
+use std::io::{self, BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// The name of the time field every numeric message starts with.
+pub const TIME_FIELD: &str = "t_s";
+
+/// What can go wrong while logging.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum LogError {
+    /// The file could not be created (missing folder, no permission, a
+    /// folder of that name).
+    Create {
+        /// The path given.
+        path: PathBuf,
+        /// The operating system's error.
+        source: io::Error,
+    },
+    /// Writing or closing the file failed (a full disk, a removed device).
+    Io(io::Error),
+    /// The MCAP writer reported an error that is not an I/O error.
+    Mcap(mcap::McapError),
+    /// A message could not be serialised to JSON.
+    Json(serde_json::Error),
+    /// The logger was already finished.
+    Finished,
+    /// An earlier write failed; the file is not written further.
+    Failed,
+    /// A channel id that this logger did not hand out.
+    UnknownChannel(ChannelId),
+    /// `write` on an event channel, or `write_json` on a numeric one.
+    WrongChannelKind {
+        /// The channel's topic.
+        topic: String,
+    },
+    /// A numeric message with a number of values other than its fields'.
+    FieldCount {
+        /// The channel's topic.
+        topic: String,
+        /// Declared fields.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
+    /// A message time that is negative, NaN, infinite or beyond u64 ns.
+    BadTime {
+        /// The channel's topic.
+        topic: String,
+        /// The time given (s).
+        t_s: f64,
+    },
+    /// A topic registered twice, or an empty topic.
+    BadTopic(String),
+    /// A field name that is empty, repeated, reserved (`t_s`) or not of the
+    /// form `[A-Za-z_][A-Za-z0-9_]*`.
+    BadField {
+        /// The channel's topic.
+        topic: String,
+        /// The field name.
+        field: String,
+    },
+    /// The signal handler could not be installed.
+    Signal(String),
+}
+
+impl fmt::Display for LogError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LogError::Create { path, source } => {
+                write!(f, "cannot create the log file {}: {source}", path.display())
+            }
+            LogError::Io(e) => write!(f, "writing the log file failed: {e}"),
+            LogError::Mcap(e) => write!(f, "MCAP writer error: {e}"),
+            LogError::Json(e) => write!(f, "cannot serialise a log message: {e}"),
+            LogError::Finished => write!(f, "the log was already finished"),
+            LogError::Failed => write!(f, "the log stopped after an earlier write error"),
+            LogError::UnknownChannel(id) => write!(f, "unknown log channel {}", id.0),
+            LogError::WrongChannelKind { topic } => {
+                write!(
+                    f,
+                    "channel `{topic}` has the other kind (numeric vs JSON event)"
+                )
+            }
+            LogError::FieldCount {
+                topic,
+                expected,
+                got,
+            } => write!(
+                f,
+                "channel `{topic}` has {expected} fields, got {got} values"
+            ),
+            LogError::BadTime { topic, t_s } => {
+                write!(
+                    f,
+                    "message time {t_s} s on `{topic}` is not a finite time >= 0"
+                )
+            }
+            LogError::BadTopic(t) => write!(f, "topic `{t}` is empty or registered twice"),
+            LogError::BadField { topic, field } => write!(
+                f,
+                "field `{field}` of `{topic}` is empty, repeated, reserved (`{TIME_FIELD}`) \
+                 or not of the form [A-Za-z_][A-Za-z0-9_]*"
+            ),
+            LogError::Signal(e) => write!(f, "cannot install the interrupt handler: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for LogError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            LogError::Create { source, .. } => Some(source),
+            LogError::Io(e) => Some(e),
+            LogError::Mcap(e) => Some(e),
+            LogError::Json(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<mcap::McapError> for LogError {
+    fn from(e: mcap::McapError) -> Self {
+        match e {
+            mcap::McapError::Io(io) => LogError::Io(io),
+            other => LogError::Mcap(other),
+        }
+    }
+}
+
+/// Handle of a channel of one [`McapLogger`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ChannelId(usize);
+
+/// Writer settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LogOptions {
+    /// Uncompressed bytes after which a chunk is closed (default 1 MiB).
+    pub chunk_size_bytes: u64,
+    /// zstd-compress the chunks (default `true`).
+    pub compress: bool,
+}
+
+impl Default for LogOptions {
+    fn default() -> Self {
+        Self {
+            chunk_size_bytes: 1 << 20,
+            compress: true,
+        }
+    }
+}
+
+/// Messages written per topic, returned by [`McapLogger::finish`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LogSummary {
+    /// The file written (`None` for a logger on a caller's writer).
+    pub path: Option<PathBuf>,
+    /// Message count per topic.
+    pub messages: BTreeMap<String, u64>,
+}
+
+#[derive(Debug)]
+enum Kind {
+    /// Numeric: the pre-escaped `,"name":` prefixes of the fields.
+    Numeric { keys: Vec<String> },
+    /// JSON events with a caller-given schema.
+    Json,
+}
+
+#[derive(Debug)]
+struct Channel {
+    topic: String,
+    mcap_id: u16,
+    kind: Kind,
+    sequence: u32,
+    count: u64,
+}
+
+enum State {
+    Open,
+    Failed,
+    Finished(LogSummary),
+}
+
+/// A streaming MCAP writer for simulation signals (see the module doc).
+///
+/// `W` is the byte sink: a buffered file for [`McapLogger::create`], any
+/// `Write + Seek` (an in-memory `Cursor<Vec<u8>>`) for
+/// [`McapLogger::from_writer`].
+pub struct McapLogger<W: Write + Seek = BufWriter<File>> {
+    writer: Option<Writer<W>>,
+    /// The sink after a successful finish, for [`McapLogger::into_inner`].
+    inner: Option<W>,
+    path: Option<PathBuf>,
+    channels: Vec<Channel>,
+    buf: Vec<u8>,
+    state: State,
+}
+
+impl<W: Write + Seek> fmt::Debug for McapLogger<W> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("McapLogger")
+            .field("path", &self.path)
+            .field("channels", &self.channels)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The JSON Schema of a numeric channel with `fields` (besides `t_s`).
+pub fn numeric_schema(topic: &str, fields: &[&str]) -> serde_json::Value {
+    let mut props = serde_json::Map::new();
+    props.insert(
+        TIME_FIELD.to_owned(),
+        serde_json::json!({"type": "number", "description": "simulated time (s)"}),
+    );
+    for f in fields {
+        props.insert((*f).to_owned(), serde_json::json!({"type": "number"}));
+    }
+    let required: Vec<&str> = std::iter::once(TIME_FIELD)
+        .chain(fields.iter().copied())
+        .collect();
+    serde_json::json!({
+        "title": topic,
+        "description": "pneu-sim signals of one control tick, SI units (Pa absolute, m, rad, s, kg) unless the field name says otherwise. A NaN or infinite value is written as null.",
+        "type": "object",
+        "properties": props,
+        "required": required,
+        "additionalProperties": false
+    })
+}
+
+fn valid_field(f: &str) -> bool {
+    let mut chars = f.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+fn schema_name(topic: &str) -> String {
+    let trimmed = topic.trim_start_matches('/').replace('/', ".");
+    format!("pneu.{trimmed}")
+}
+
+fn time_ns(topic: &str, t_s: f64) -> Result<u64, LogError> {
+    let ns = (t_s * 1e9).round();
+    // u64::MAX as f64 rounds up to 2^64, which is out of range: use `<`.
+    if t_s.is_finite() && ns >= 0.0 && ns < u64::MAX as f64 {
+        Ok(ns as u64)
+    } else {
+        Err(LogError::BadTime {
+            topic: topic.to_owned(),
+            t_s,
+        })
+    }
+}
+
+fn write_options(options: LogOptions) -> WriteOptions {
+    WriteOptions::new()
+        .profile("")
+        .library(concat!("pneu-sim ", env!("CARGO_PKG_VERSION")))
+        .compression(options.compress.then_some(Compression::Zstd))
+        // One thread: the simulation is the work, the log the side job.
+        .compression_threads(0)
+        .chunk_size(Some(options.chunk_size_bytes.max(1)))
+}
+
+impl McapLogger {
+    /// Creates (truncates) the file at `path` with default [`LogOptions`] and
+    /// writes the MCAP header.
+    pub fn create(path: impl AsRef<Path>) -> Result<Self, LogError> {
+        Self::create_with(path, LogOptions::default())
+    }
+
+    /// Creates the file at `path` with `options`.
+    pub fn create_with(path: impl AsRef<Path>, options: LogOptions) -> Result<Self, LogError> {
+        let path = path.as_ref().to_path_buf();
+        let file = File::create(&path).map_err(|source| LogError::Create {
+            path: path.clone(),
+            source,
+        })?;
+        let mut log = Self::from_writer(BufWriter::with_capacity(1 << 16, file), options)?;
+        log.path = Some(path);
+        Ok(log)
+    }
+}
+
+impl<W: Write + Seek> McapLogger<W> {
+    /// A logger writing to `sink` (its start is the start of the file).
+    pub fn from_writer(sink: W, options: LogOptions) -> Result<Self, LogError> {
+        let writer = write_options(options).create(sink)?;
+        Ok(Self {
+            writer: Some(writer),
+            inner: None,
+            path: None,
+            channels: Vec::new(),
+            buf: Vec::with_capacity(1024),
+            state: State::Open,
+        })
+    }
+
+    /// The file's path (`None` for [`from_writer`](Self::from_writer)).
+    pub fn path(&self) -> Option<&Path> {
+        self.path.as_deref()
+    }
+
+    fn open_writer(&mut self) -> Result<&mut Writer<W>, LogError> {
+        match (&self.state, self.writer.as_mut()) {
+            (State::Open, Some(w)) => Ok(w),
+            (State::Finished(_), _) => Err(LogError::Finished),
+            _ => Err(LogError::Failed),
+        }
+    }
+
+    /// Runs a writer operation; an error marks the logger failed.
+    fn guarded<T>(
+        &mut self,
+        op: impl FnOnce(&mut Writer<W>) -> mcap::McapResult<T>,
+    ) -> Result<T, LogError> {
+        let w = self.open_writer()?;
+        op(w).map_err(|e| {
+            self.state = State::Failed;
+            LogError::from(e)
+        })
+    }
+
+    fn register(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &serde_json::Value,
+        kind: Kind,
+    ) -> Result<ChannelId, LogError> {
+        if topic.is_empty() || self.channels.iter().any(|c| c.topic == topic) {
+            return Err(LogError::BadTopic(topic.to_owned()));
+        }
+        let data = serde_json::to_vec(schema).map_err(LogError::Json)?;
+        let mcap_id = self.guarded(|w| {
+            let schema_id = w.add_schema(schema_name, "jsonschema", &data)?;
+            w.add_channel(schema_id, topic, "json", &BTreeMap::new())
+        })?;
+        self.channels.push(Channel {
+            topic: topic.to_owned(),
+            mcap_id,
+            kind,
+            sequence: 0,
+            count: 0,
+        });
+        Ok(ChannelId(self.channels.len() - 1))
+    }
+
+    /// Registers a numeric channel on `topic` with `fields` (besides the
+    /// automatic `t_s`), schema from [`numeric_schema`] named
+    /// `pneu.<topic without the leading slash>`. Field names must be unique
+    /// and of the form `[A-Za-z_][A-Za-z0-9_]*` (simple Foxglove paths);
+    /// `t_s` is reserved.
+    pub fn add_channel(&mut self, topic: &str, fields: &[&str]) -> Result<ChannelId, LogError> {
+        for (i, f) in fields.iter().enumerate() {
+            if !valid_field(f) || *f == TIME_FIELD || fields[..i].contains(f) {
+                return Err(LogError::BadField {
+                    topic: topic.to_owned(),
+                    field: (*f).to_owned(),
+                });
+            }
+        }
+        let keys = fields.iter().map(|f| format!(",\"{f}\":")).collect();
+        let schema = numeric_schema(topic, fields);
+        self.register(topic, &schema_name(topic), &schema, Kind::Numeric { keys })
+    }
+
+    /// Registers an event channel on `topic` whose messages are JSON values
+    /// described by `schema` (a JSON Schema), under `schema_name`.
+    pub fn add_json_channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &serde_json::Value,
+    ) -> Result<ChannelId, LogError> {
+        self.register(topic, schema_name, schema, Kind::Json)
+    }
+
+    fn emit(&mut self, ch: usize, log_time: u64) -> Result<(), LogError> {
+        let header = MessageHeader {
+            channel_id: self.channels[ch].mcap_id,
+            sequence: self.channels[ch].sequence,
+            log_time,
+            publish_time: log_time,
+        };
+        let data = std::mem::take(&mut self.buf);
+        let res = self.guarded(|w| w.write_to_known_channel(&header, &data));
+        self.buf = data;
+        res?;
+        let c = &mut self.channels[ch];
+        c.sequence = c.sequence.wrapping_add(1);
+        c.count += 1;
+        Ok(())
+    }
+
+    /// Writes one numeric message on `ch` at simulated time `t_s` (s):
+    /// `values[i]` is the value of the channel's field `i`; NaN and infinite
+    /// values are written as `null`. No allocation once the text buffer has
+    /// grown to the longest message.
+    ///
+    /// Errors: a wrong channel or number of values, a bad time (nothing is
+    /// written, the logger stays usable); a write error (the logger is then
+    /// failed); a finished logger.
+    pub fn write(&mut self, ch: ChannelId, t_s: f64, values: &[f64]) -> Result<(), LogError> {
+        self.open_writer()?;
+        let c = self
+            .channels
+            .get(ch.0)
+            .ok_or(LogError::UnknownChannel(ch))?;
+        let Kind::Numeric { keys } = &c.kind else {
+            return Err(LogError::WrongChannelKind {
+                topic: c.topic.clone(),
+            });
+        };
+        if keys.len() != values.len() {
+            return Err(LogError::FieldCount {
+                topic: c.topic.clone(),
+                expected: keys.len(),
+                got: values.len(),
+            });
+        }
+        let log_time = time_ns(&c.topic, t_s)?;
+        self.buf.clear();
+        self.buf.extend_from_slice(b"{\"");
+        self.buf.extend_from_slice(TIME_FIELD.as_bytes());
+        self.buf.extend_from_slice(b"\":");
+        // Serialising an f64 into a Vec cannot fail; non-finite gives null.
+        serde_json::to_writer(&mut self.buf, &t_s).map_err(LogError::Json)?;
+        for (k, v) in keys.iter().zip(values) {
+            self.buf.extend_from_slice(k.as_bytes());
+            serde_json::to_writer(&mut self.buf, v).map_err(LogError::Json)?;
+        }
+        self.buf.push(b'}');
+        self.emit(ch.0, log_time)
+    }
+
+    /// Writes `value` as a JSON message on the event channel `ch` at
+    /// simulated time `t_s` (s). Non-finite floats inside become `null`.
+    pub fn write_json<T: Serialize + ?Sized>(
+        &mut self,
+        ch: ChannelId,
+        t_s: f64,
+        value: &T,
+    ) -> Result<(), LogError> {
+        self.open_writer()?;
+        let c = self
+            .channels
+            .get(ch.0)
+            .ok_or(LogError::UnknownChannel(ch))?;
+        if !matches!(c.kind, Kind::Json) {
+            return Err(LogError::WrongChannelKind {
+                topic: c.topic.clone(),
+            });
+        }
+        let log_time = time_ns(&c.topic, t_s)?;
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, value).map_err(LogError::Json)?;
+        self.emit(ch.0, log_time)
+    }
+
+    /// Writes a metadata record (`name` and string pairs), for instance the
+    /// scenario's TOML and the seed.
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: &BTreeMap<String, String>,
+    ) -> Result<(), LogError> {
+        let record = mcap::records::Metadata {
+            name: name.to_owned(),
+            metadata: entries.clone(),
+        };
+        self.guarded(|w| w.write_metadata(&record))
+    }
+
+    /// Messages written so far on `ch` (0 for an unknown id).
+    pub fn message_count(&self, ch: ChannelId) -> u64 {
+        self.channels.get(ch.0).map_or(0, |c| c.count)
+    }
+
+    /// Closes the last chunk, writes the summary (schemas, channels,
+    /// statistics, chunk indexes) and the footer, and flushes the file.
+    /// Calling it again returns the same summary. After a write error it
+    /// returns [`LogError::Failed`] (the file is incomplete).
+    pub fn finish(&mut self) -> Result<LogSummary, LogError> {
+        match &self.state {
+            State::Finished(s) => return Ok(s.clone()),
+            State::Failed => return Err(LogError::Failed),
+            State::Open => {}
+        }
+        let Some(mut writer) = self.writer.take() else {
+            self.state = State::Failed;
+            return Err(LogError::Failed);
+        };
+        if let Err(e) = writer.finish() {
+            self.state = State::Failed;
+            return Err(e.into());
+        }
+        // Flushing the file buffer reports the error a full disk gives at
+        // this point.
+        let mut inner = writer.into_inner();
+        if let Err(e) = inner.flush() {
+            self.state = State::Failed;
+            return Err(LogError::Io(e));
+        }
+        self.inner = Some(inner);
+        let summary = LogSummary {
+            path: self.path.clone(),
+            messages: self
+                .channels
+                .iter()
+                .map(|c| (c.topic.clone(), c.count))
+                .collect(),
+        };
+        self.state = State::Finished(summary.clone());
+        Ok(summary)
+    }
+
+    /// The sink after a successful [`finish`](Self::finish) (`None` before,
+    /// or after an error), for example the bytes of an in-memory log.
+    pub fn into_inner(mut self) -> Option<W> {
+        self.inner.take()
+    }
+}
+
+impl<W: Write + Seek> Drop for McapLogger<W> {
+    /// Finishes the file if [`McapLogger::finish`] was not called; errors
+    /// cannot be reported here and are ignored (call `finish` to see them).
+    fn drop(&mut self) {
+        if matches!(self.state, State::Open) {
+            let _ = self.finish();
+        }
+    }
+}
+
+/// A flag the simulation loop polls to stop early and finish its log.
+///
+/// Cloning shares the flag. [`install_interrupt_handler`] connects the
+/// process-wide one to SIGINT and SIGTERM; tests and callers can also set it
+/// themselves ([`StopFlag::request_stop`]).
+#[derive(Debug, Clone, Default)]
+pub struct StopFlag(Arc<AtomicBool>);
+
+impl StopFlag {
+    /// A new, cleared flag (not connected to any signal).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Asks the loop to stop.
+    pub fn request_stop(&self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+
+    /// Whether a stop was requested.
+    pub fn is_stop_requested(&self) -> bool {
+        self.0.load(Ordering::SeqCst)
+    }
+
+    /// Clears the request (to run again after an interrupted run).
+    pub fn clear(&self) {
+        self.0.store(false, Ordering::SeqCst);
+    }
+}
+
+static INTERRUPT: Mutex<Option<StopFlag>> = Mutex::new(None);
+
+/// Installs a SIGINT/SIGTERM (Ctrl-C) handler that sets the returned flag,
+/// once per process; later calls return the same flag. The simulation loop
+/// polls [`StopFlag::is_stop_requested`] once per tick, stops, finishes its
+/// log and reports the interruption. A second signal while the flag is
+/// still set exits the process at once with status 130 (the log is then
+/// left without its summary; `mcap recover` can repair it).
+///
+/// It replaces the current SIGINT and SIGTERM dispositions, including the
+/// "ignored" that a non-interactive shell gives background jobs. Fails with
+/// [`LogError::Signal`] if another handler was already installed through the
+/// `ctrlc` crate.
+pub fn install_interrupt_handler() -> Result<StopFlag, LogError> {
+    let mut slot = INTERRUPT.lock().unwrap_or_else(|p| p.into_inner());
+    if let Some(flag) = slot.as_ref() {
+        return Ok(flag.clone());
+    }
+    let flag = StopFlag::new();
+    let in_handler = flag.clone();
+    // `set_handler`, not `try_set_handler`: a shell starts background jobs
+    // with SIGINT ignored, and the run should still close its log on it.
+    ctrlc::set_handler(move || {
+        if in_handler.is_stop_requested() {
+            std::process::exit(130);
+        }
+        in_handler.request_stop();
+    })
+    .map_err(|e| LogError::Signal(e.to_string()))?;
+    *slot = Some(flag.clone());
+    Ok(flag)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fault::{fault_record_schema, Edge, FaultRecord};
+    use mcap::MessageStream;
+
+    const GROUPS: [(&str, &[&str]); 7] = [
+        ("/reference", &["x_ref", "v_ref"]),
+        ("/measurement", &["x", "p_a", "p_b"]),
+        ("/plant", &["x", "v", "p_a", "p_b"]),
+        ("/estimates", &["theta_0", "theta_1"]),
+        ("/command", &["u"]),
+        ("/diagnostics", &["s", "alpha"]),
+        ("/faults", &["dropout_x_0"]),
+    ];
+
+    fn values(k: u64, n: usize) -> Vec<f64> {
+        (0..n).map(|i| k as f64 * 1e-3 + i as f64).collect()
+    }
+
+    /// Writes `ticks` ticks on the seven groups at 1 kHz.
+    fn write_log(path: &Path, ticks: u64, options: LogOptions, finish: bool) {
+        let mut log = McapLogger::create_with(path, options).unwrap();
+        let ids: Vec<ChannelId> = GROUPS
+            .iter()
+            .map(|(t, f)| log.add_channel(t, f).unwrap())
+            .collect();
+        for k in 0..ticks {
+            let t = k as f64 * 1e-3;
+            for (id, (_, f)) in ids.iter().zip(GROUPS) {
+                log.write(*id, t, &values(k, f.len())).unwrap();
+            }
+        }
+        if finish {
+            let s = log.finish().unwrap();
+            assert!(s.messages.values().all(|&n| n == ticks));
+        }
+    }
+
+    /// Reads every message back and checks channels, schemas, JSON and counts.
+    fn check_log(path: &Path, ticks: u64) -> mcap::Summary {
+        let bytes = std::fs::read(path).unwrap();
+        let summary = mcap::Summary::read(&bytes)
+            .unwrap()
+            .expect("a summary section");
+        let mut topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
+        topics.sort();
+        let mut expected: Vec<String> = GROUPS.iter().map(|(t, _)| t.to_string()).collect();
+        expected.sort();
+        assert_eq!(topics, expected);
+        let stats = summary.stats.as_ref().unwrap();
+        assert_eq!(stats.message_count, ticks * 7);
+        let mut counts: BTreeMap<String, u64> = BTreeMap::new();
+        for msg in MessageStream::new(&bytes).unwrap() {
+            let msg = msg.unwrap();
+            let topic = msg.channel.topic.clone();
+            let fields = GROUPS.iter().find(|(t, _)| *t == topic).unwrap().1;
+            assert_eq!(msg.channel.message_encoding, "json");
+            let schema = msg.channel.schema.as_ref().unwrap();
+            assert_eq!(schema.encoding, "jsonschema");
+            assert_eq!(schema.name, schema_name(&topic));
+            let schema: serde_json::Value = serde_json::from_slice(&schema.data).unwrap();
+            let props = schema["properties"].as_object().unwrap();
+            assert_eq!(props.len(), fields.len() + 1);
+            assert!(fields.iter().all(|f| props[*f]["type"] == "number"));
+            let v: serde_json::Value = serde_json::from_slice(&msg.data).unwrap();
+            let obj = v.as_object().unwrap();
+            assert_eq!(obj.len(), fields.len() + 1, "exactly the declared fields");
+            let k = *counts.get(&topic).unwrap_or(&0);
+            assert_eq!(msg.sequence as u64, k);
+            assert_eq!(msg.log_time, k * 1_000_000, "ns of simulated time");
+            assert_eq!(msg.publish_time, msg.log_time);
+            assert_eq!(obj[TIME_FIELD].as_f64().unwrap(), k as f64 * 1e-3);
+            for (f, x) in fields.iter().zip(values(k, fields.len())) {
+                assert_eq!(obj[*f].as_f64().unwrap(), x, "{topic}.{f} at tick {k}");
+            }
+            *counts.entry(topic).or_default() += 1;
+        }
+        assert_eq!(counts.len(), 7);
+        assert!(counts.values().all(|&n| n == ticks), "{counts:?}");
+        summary
+    }
+
+    #[test]
+    fn round_trip_channels_schemas_and_counts() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.mcap");
+        let ticks = 3000;
+        // Small chunks: several chunks, each zstd-compressed.
+        let opts = LogOptions {
+            chunk_size_bytes: 64 << 10,
+            compress: true,
+        };
+        write_log(&path, ticks, opts, true);
+        let summary = check_log(&path, ticks);
+        assert!(
+            summary.chunk_indexes.len() > 3,
+            "{}",
+            summary.chunk_indexes.len()
+        );
+        for c in &summary.chunk_indexes {
+            assert_eq!(c.compression, "zstd");
+            assert!(c.compressed_size < c.uncompressed_size / 3);
+        }
+        // Uncompressed works too.
+        let plain = dir.path().join("plain.mcap");
+        write_log(
+            &plain,
+            10,
+            LogOptions {
+                compress: false,
+                ..opts
+            },
+            true,
+        );
+        let s = check_log(&plain, 10);
+        assert!(s.chunk_indexes.iter().all(|c| c.compression.is_empty()));
+    }
+
+    #[test]
+    fn dropped_without_finish_is_still_complete() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("dropped.mcap");
+        write_log(&path, 500, LogOptions::default(), false);
+        check_log(&path, 500);
+    }
+
+    #[test]
+    fn dropped_while_unwinding_is_still_complete() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("panic.mcap");
+        let p = path.clone();
+        let r = std::panic::catch_unwind(move || {
+            let mut log = McapLogger::create(&p).unwrap();
+            let id = log.add_channel("/plant", &["x"]).unwrap();
+            for k in 0..20 {
+                log.write(id, k as f64 * 1e-3, &[0.5]).unwrap();
+            }
+            panic!("plant diverged");
+        });
+        assert!(r.is_err());
+        let bytes = std::fs::read(&path).unwrap();
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        assert_eq!(summary.stats.unwrap().message_count, 20);
+    }
+
+    #[test]
+    fn non_finite_values_are_written_as_null() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("nan.mcap");
+        let mut log = McapLogger::create(&path).unwrap();
+        let id = log
+            .add_channel("/measurement", &["a", "b", "c", "d"])
+            .unwrap();
+        log.write(
+            id,
+            0.0,
+            &[f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -1.5e-300],
+        )
+        .unwrap();
+        log.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let msg = MessageStream::new(&bytes).unwrap().next().unwrap().unwrap();
+        let text = std::str::from_utf8(&msg.data).unwrap();
+        assert_eq!(
+            text,
+            r#"{"t_s":0.0,"a":null,"b":null,"c":null,"d":-1.5e-300}"#
+        );
+        let schema: serde_json::Value =
+            serde_json::from_slice(&msg.channel.schema.as_ref().unwrap().data).unwrap();
+        assert!(schema["description"]
+            .as_str()
+            .unwrap()
+            .contains("written as null"));
+    }
+
+    #[test]
+    fn event_channel_and_metadata() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("events.mcap");
+        let mut log = McapLogger::create(&path).unwrap();
+        let ev = log
+            .add_json_channel("/fault_events", "pneu.fault_event", &fault_record_schema())
+            .unwrap();
+        let rec = FaultRecord {
+            t_s: 2.0,
+            event: 0,
+            edge: Edge::Start,
+            kind: "dropout",
+            target: "tof".into(),
+            cause: "hand in the beam".into(),
+            start_s: 2.0,
+            end_s: None,
+        };
+        log.write_json(ev, 2.0, &rec).unwrap();
+        let mut meta = BTreeMap::new();
+        meta.insert("scenario".to_owned(), "sync-step".to_owned());
+        log.write_metadata("pneu.scenario", &meta).unwrap();
+        assert!(matches!(
+            log.write(ev, 0.0, &[]),
+            Err(LogError::WrongChannelKind { .. })
+        ));
+        log.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        assert_eq!(summary.metadata_indexes.len(), 1);
+        assert_eq!(summary.metadata_indexes[0].name, "pneu.scenario");
+        let msg = MessageStream::new(&bytes).unwrap().next().unwrap().unwrap();
+        assert_eq!(msg.log_time, 2_000_000_000);
+        let v: serde_json::Value = serde_json::from_slice(&msg.data).unwrap();
+        assert_eq!(v["edge"], "start");
+        assert_eq!(v["cause"], "hand in the beam");
+        assert!(v["end_s"].is_null());
+    }
+
+    #[test]
+    fn misuse_gives_errors_and_keeps_the_log_usable() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("misuse.mcap");
+        let mut log = McapLogger::create(&path).unwrap();
+        let id = log.add_channel("/plant", &["x", "v"]).unwrap();
+        assert!(matches!(
+            log.add_channel("/plant", &["y"]),
+            Err(LogError::BadTopic(_))
+        ));
+        assert!(matches!(
+            log.add_channel("", &["y"]),
+            Err(LogError::BadTopic(_))
+        ));
+        for bad in [
+            &["x", "x"][..],
+            &["t_s"],
+            &[""],
+            &["1x"],
+            &["a.b"],
+            &["a b"],
+        ] {
+            assert!(
+                matches!(
+                    log.add_channel("/other", bad),
+                    Err(LogError::BadField { .. })
+                ),
+                "{bad:?}"
+            );
+        }
+        let e = log.write(id, 0.0, &[1.0]).unwrap_err();
+        assert_eq!(e.to_string(), "channel `/plant` has 2 fields, got 1 values");
+        for t in [-1e-3, f64::NAN, f64::INFINITY, 1e12] {
+            assert!(
+                matches!(log.write(id, t, &[1.0, 2.0]), Err(LogError::BadTime { .. })),
+                "{t}"
+            );
+        }
+        assert!(matches!(
+            log.write(ChannelId(99), 0.0, &[]),
+            Err(LogError::UnknownChannel(_))
+        ));
+        log.write(id, 0.001, &[1.0, 2.0]).unwrap();
+        assert_eq!(log.message_count(id), 1);
+        let s = log.finish().unwrap();
+        assert_eq!(s.messages["/plant"], 1);
+        assert_eq!(log.finish().unwrap(), s, "finish is idempotent");
+        assert!(matches!(
+            log.write(id, 0.002, &[1.0, 2.0]),
+            Err(LogError::Finished)
+        ));
+        assert!(matches!(
+            log.add_channel("/late", &["x"]),
+            Err(LogError::Finished)
+        ));
+    }
+
+    #[test]
+    fn unwritable_path_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("no/such/folder/run.mcap");
+        let e = McapLogger::create(&missing).unwrap_err();
+        assert!(matches!(e, LogError::Create { .. }));
+        assert!(e.to_string().contains("no/such/folder/run.mcap"), "{e}");
+        // A folder where the file should be.
+        assert!(matches!(
+            McapLogger::create(dir.path()),
+            Err(LogError::Create { .. })
+        ));
+    }
+
+    /// A sink that fails with "no space left" once `room` bytes are used.
+    struct SmallDisk {
+        data: io::Cursor<Vec<u8>>,
+        room: u64,
+    }
+    impl Write for SmallDisk {
+        fn write(&mut self, b: &[u8]) -> io::Result<usize> {
+            if self.data.position() + b.len() as u64 > self.room {
+                return Err(io::Error::from_raw_os_error(28));
+            }
+            self.data.write(b)
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+    impl Seek for SmallDisk {
+        fn seek(&mut self, pos: io::SeekFrom) -> io::Result<u64> {
+            self.data.seek(pos)
+        }
+    }
+
+    #[test]
+    fn full_disk_mid_run_is_an_error_not_a_panic() {
+        let disk = SmallDisk {
+            data: io::Cursor::new(Vec::new()),
+            room: 20_000,
+        };
+        let opts = LogOptions {
+            chunk_size_bytes: 4096,
+            compress: true,
+        };
+        let mut log = McapLogger::from_writer(disk, opts).unwrap();
+        let id = log
+            .add_channel("/plant", &["x", "v", "p_a", "p_b"])
+            .unwrap();
+        let mut written = 0u64;
+        let err = loop {
+            let x = (written as f64 * 0.37).sin();
+            match log.write(id, written as f64 * 1e-3, &[x, 0.2 * x, 3e5 + x, 2e5 - x]) {
+                Ok(()) => written += 1,
+                Err(e) => break e,
+            }
+            assert!(written < 1_000_000, "the small disk never filled");
+        };
+        assert!(written > 10, "some ticks fit before the disk filled");
+        assert!(
+            matches!(&err, LogError::Io(io) if io.raw_os_error() == Some(28)),
+            "{err:?}"
+        );
+        assert!(
+            err.to_string().starts_with("writing the log file failed"),
+            "{err}"
+        );
+        assert!(matches!(
+            log.write(id, 0.0, &[0.0; 4]),
+            Err(LogError::Failed)
+        ));
+        assert!(matches!(log.finish(), Err(LogError::Failed)));
+        drop(log); // no panic in Drop either
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn dev_full_is_an_error_not_a_panic() {
+        // /dev/full accepts the open and fails every write with ENOSPC:
+        // the error shows at the first flush, whichever step that is.
+        let run = || -> Result<(), LogError> {
+            let mut log = McapLogger::create("/dev/full")?;
+            let id = log.add_channel("/plant", &["x"])?;
+            for k in 0..100_000u64 {
+                log.write(id, k as f64 * 1e-3, &[0.1])?;
+            }
+            log.finish().map(|_| ())
+        };
+        let e = run().unwrap_err();
+        assert!(
+            matches!(&e, LogError::Io(io) if io.raw_os_error() == Some(28)),
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn in_memory_log_returns_its_bytes() {
+        let mut log =
+            McapLogger::from_writer(io::Cursor::new(Vec::new()), LogOptions::default()).unwrap();
+        let id = log.add_channel("/command", &["u"]).unwrap();
+        for k in 0..10 {
+            log.write(id, k as f64 * 1e-3, &[0.5]).unwrap();
+        }
+        assert_eq!(log.path(), None);
+        assert_eq!(log.finish().unwrap().path, None);
+        let bytes = log.into_inner().unwrap().into_inner();
+        let n = MessageStream::new(&bytes).unwrap().count();
+        assert_eq!(n, 10);
+    }
+
+    #[test]
+    fn stop_flag_logic() {
+        let flag = StopFlag::new();
+        let other = flag.clone();
+        assert!(!flag.is_stop_requested());
+        std::thread::spawn(move || other.request_stop())
+            .join()
+            .unwrap();
+        assert!(flag.is_stop_requested(), "clones share the flag");
+        flag.clear();
+        assert!(!flag.is_stop_requested());
+        // A loop that polls the flag stops at the tick after the request and
+        // still finishes a readable log.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("stopped.mcap");
+        let mut log = McapLogger::create(&path).unwrap();
+        let id = log.add_channel("/plant", &["x"]).unwrap();
+        let mut ticks = 0u64;
+        while !flag.is_stop_requested() && ticks < 1_000_000 {
+            log.write(id, ticks as f64 * 1e-3, &[0.0]).unwrap();
+            ticks += 1;
+            if ticks == 250 {
+                flag.request_stop();
+            }
+        }
+        assert_eq!(ticks, 250);
+        assert_eq!(log.finish().unwrap().messages["/plant"], 250);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn sigint_and_sigterm_set_the_installed_flag() {
+        let flag = install_interrupt_handler().unwrap();
+        let again = install_interrupt_handler().unwrap();
+        flag.clear();
+        for sig in ["-INT", "-TERM"] {
+            assert!(!again.is_stop_requested());
+            let status = std::process::Command::new("sh")
+                .arg("-c")
+                .arg(format!("kill {sig} {}", std::process::id()))
+                .status()
+                .unwrap();
+            assert!(status.success());
+            let t0 = std::time::Instant::now();
+            while !flag.is_stop_requested() && t0.elapsed().as_secs() < 10 {
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+            assert!(
+                again.is_stop_requested(),
+                "{sig}: the same flag is returned"
+            );
+            flag.clear();
+        }
+    }
+}
