@@ -476,6 +476,56 @@ impl<W: Write + Seek> McapLogger<W> {
         self.emit(ch.0, log_time)
     }
 
+    /// Writes one numeric message from `(field name, value)` pairs, which
+    /// must name the channel's fields in their declared order (checked, so a
+    /// signal list that changed shape is an error rather than a mislabelled
+    /// log); otherwise as [`write`](Self::write).
+    pub fn write_pairs(
+        &mut self,
+        ch: ChannelId,
+        t_s: f64,
+        pairs: &[(&str, f64)],
+    ) -> Result<(), LogError> {
+        self.open_writer()?;
+        let c = self
+            .channels
+            .get(ch.0)
+            .ok_or(LogError::UnknownChannel(ch))?;
+        let Kind::Numeric { keys } = &c.kind else {
+            return Err(LogError::WrongChannelKind {
+                topic: c.topic.clone(),
+            });
+        };
+        if keys.len() != pairs.len() {
+            return Err(LogError::FieldCount {
+                topic: c.topic.clone(),
+                expected: keys.len(),
+                got: pairs.len(),
+            });
+        }
+        // keys[i] is `,"name":`.
+        for (k, (name, _)) in keys.iter().zip(pairs) {
+            if k.get(2..k.len() - 2) != Some(*name) {
+                return Err(LogError::BadField {
+                    topic: c.topic.clone(),
+                    field: (*name).to_owned(),
+                });
+            }
+        }
+        let log_time = time_ns(&c.topic, t_s)?;
+        self.buf.clear();
+        self.buf.extend_from_slice(b"{\"");
+        self.buf.extend_from_slice(TIME_FIELD.as_bytes());
+        self.buf.extend_from_slice(b"\":");
+        serde_json::to_writer(&mut self.buf, &t_s).map_err(LogError::Json)?;
+        for (k, (_, v)) in keys.iter().zip(pairs) {
+            self.buf.extend_from_slice(k.as_bytes());
+            serde_json::to_writer(&mut self.buf, v).map_err(LogError::Json)?;
+        }
+        self.buf.push(b'}');
+        self.emit(ch.0, log_time)
+    }
+
     /// Writes `value` as a JSON message on the event channel `ch` at
     /// simulated time `t_s` (s). Non-finite floats inside become `null`.
     pub fn write_json<T: Serialize + ?Sized>(
@@ -818,6 +868,20 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("events.mcap");
         let mut log = McapLogger::create(&path).unwrap();
+        // The schedule's flag names are valid field names, even for a
+        // target with a dot in its name.
+        let targets = crate::fault::FaultTargets {
+            sensors: &["p.a"],
+            ..Default::default()
+        };
+        let cfg: crate::fault::FaultEventConfig =
+            toml::from_str("kind = \"nan\"\ntarget = \"p.a\"\nstart_s = 1.0").unwrap();
+        let schedule = crate::fault::FaultSchedule::new(&[cfg], &targets, 0).unwrap();
+        let names = schedule.flag_names();
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        assert_eq!(names, ["nan_p_a_0"]);
+        let flags = log.add_channel("/faults", &names).unwrap();
+        log.write(flags, 0.0, &[0.0]).unwrap();
         let ev = log
             .add_json_channel("/fault_events", "pneu.fault_event", &fault_record_schema())
             .unwrap();
@@ -844,7 +908,11 @@ mod tests {
         let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
         assert_eq!(summary.metadata_indexes.len(), 1);
         assert_eq!(summary.metadata_indexes[0].name, "pneu.scenario");
-        let msg = MessageStream::new(&bytes).unwrap().next().unwrap().unwrap();
+        let msg = MessageStream::new(&bytes)
+            .unwrap()
+            .map(Result::unwrap)
+            .find(|m| m.channel.topic == "/fault_events")
+            .unwrap();
         assert_eq!(msg.log_time, 2_000_000_000);
         let v: serde_json::Value = serde_json::from_slice(&msg.data).unwrap();
         assert_eq!(v["edge"], "start");
@@ -896,8 +964,19 @@ mod tests {
         ));
         log.write(id, 0.001, &[1.0, 2.0]).unwrap();
         assert_eq!(log.message_count(id), 1);
+        // Pairs must name the declared fields in order.
+        log.write_pairs(id, 0.002, &[("x", 1.0), ("v", 2.0)])
+            .unwrap();
+        assert!(matches!(
+            log.write_pairs(id, 0.003, &[("v", 1.0), ("x", 2.0)]),
+            Err(LogError::BadField { field, .. }) if field == "v"
+        ));
+        assert!(matches!(
+            log.write_pairs(id, 0.003, &[("x", 1.0)]),
+            Err(LogError::FieldCount { .. })
+        ));
         let s = log.finish().unwrap();
-        assert_eq!(s.messages["/plant"], 1);
+        assert_eq!(s.messages["/plant"], 2);
         assert_eq!(log.finish().unwrap(), s, "finish is idempotent");
         assert!(matches!(
             log.write(id, 0.002, &[1.0, 2.0]),

@@ -321,6 +321,9 @@ impl Sensor {
     /// value now. `None` on ticks without an update (slower sensor) and
     /// during the first `delay_ticks` ticks.
     ///
+    /// Noise is drawn only on ticks that sample, one draw per sample, so the
+    /// noise sequence does not depend on the delay.
+    ///
     /// A NaN or infinite true value is delivered unchanged (noise and
     /// quantisation leave it as it is), so a diverging plant shows in the
     /// measurement rather than being hidden.
