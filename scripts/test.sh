@@ -25,4 +25,11 @@ cargo build -p pneu-core --target thumbv7em-none-eabihf --no-default-features
 cargo build -p pneu-core --target thumbv7em-none-eabihf --no-default-features --features serde
 
 step "cargo test --workspace"
-cargo test --workspace
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+cargo test --workspace 2>&1 | tee "$log"
+
+# One closing line over every test binary (cargo's own last line is often a
+# doc-test run with nothing in it).
+awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
+     END { printf "\ntotal: %d passed, %d failed\n", p, f }' "$log"
