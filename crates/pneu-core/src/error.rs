@@ -43,28 +43,85 @@ impl ErrorKind {
     }
 }
 
+/// Most levels of nested config sections an error can record.
+pub const MAX_SECTIONS: usize = 4;
+
 /// A rejected configuration: which field and what is wrong with it.
 ///
-/// `field` is the dotted path of the field as it appears in the config struct
-/// (for example `"b"`, `"bounds.max[1]"` or `"weights_play[0]"`).
+/// `field` is the field as it appears in the config struct (for example
+/// `"b"`, `"bounds_max"` or `"flow.b"`). A config that nests other configs
+/// wraps their errors with [`ConfigError::in_section`], so that the full
+/// path reads `motion.rls.lambda`; [`fmt::Display`] prints that path.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ConfigError {
-    /// The offending field.
+    /// The offending field, inside the innermost section.
     pub field: &'static str,
     /// What is wrong with it.
     pub kind: ErrorKind,
+    sections: [&'static str; MAX_SECTIONS],
+    depth: u8,
 }
 
 impl ConfigError {
-    /// Builds an error for `field`.
+    /// Builds an error for `field` (no enclosing section).
     pub const fn new(field: &'static str, kind: ErrorKind) -> Self {
-        Self { field, kind }
+        Self {
+            field,
+            kind,
+            sections: [""; MAX_SECTIONS],
+            depth: 0,
+        }
+    }
+
+    /// Records that the field sits inside config section `section` (called
+    /// from the inside out). Beyond [`MAX_SECTIONS`] levels the outermost
+    /// ones are dropped.
+    pub fn in_section(mut self, section: &'static str) -> Self {
+        let d = self.depth as usize;
+        if d < MAX_SECTIONS {
+            self.sections[d] = section;
+            self.depth += 1;
+        }
+        self
+    }
+
+    /// The enclosing sections, outermost first.
+    pub fn sections(&self) -> impl Iterator<Item = &'static str> + '_ {
+        self.sections[..self.depth as usize].iter().rev().copied()
+    }
+
+    /// True if the dotted path (sections and field) equals `path`.
+    pub fn is_at(&self, path: &str) -> bool {
+        let mut rest = path;
+        for s in self.sections() {
+            match rest.strip_prefix(s).and_then(|r| r.strip_prefix('.')) {
+                Some(r) => rest = r,
+                None => return false,
+            }
+        }
+        rest == self.field
     }
 }
 
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "invalid `{}`: {}", self.field, self.kind.describe())
+        f.write_str("invalid `")?;
+        for s in self.sections() {
+            write!(f, "{s}.")?;
+        }
+        write!(f, "{}`: {}", self.field, self.kind.describe())
+    }
+}
+
+/// Wraps the errors of a nested config's validation in `section`.
+pub trait InSection<T> {
+    /// Adds `section` to the path of the error, if any.
+    fn in_section(self, section: &'static str) -> Result<T, ConfigError>;
+}
+
+impl<T> InSection<T> for Result<T, ConfigError> {
+    fn in_section(self, section: &'static str) -> Result<T, ConfigError> {
+        self.map_err(|e| e.in_section(section))
     }
 }
 
@@ -175,5 +232,30 @@ mod tests {
         use std::string::ToString;
         let e = ConfigError::new("b", ErrorKind::OutOfRange);
         assert_eq!(e.to_string(), "invalid `b`: is outside its allowed range");
+    }
+
+    #[test]
+    fn nested_sections_give_the_full_path() {
+        extern crate std;
+        use std::string::ToString;
+        let r: Result<(), ConfigError> = Err(ConfigError::new("lambda", ErrorKind::OutOfRange));
+        let e = r.in_section("rls").in_section("motion").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid `motion.rls.lambda`: is outside its allowed range"
+        );
+        assert!(e.is_at("motion.rls.lambda"));
+        assert!(!e.is_at("rls.lambda"));
+        assert!(!e.is_at("motion.rls.lambd"));
+        assert_eq!(e.field, "lambda");
+        // Depth is bounded: the outermost levels beyond the limit are dropped.
+        let mut deep = ConfigError::new("x", ErrorKind::NotFinite);
+        for s in ["a", "b", "c", "d", "e"] {
+            deep = deep.in_section(s);
+        }
+        assert_eq!(
+            deep.to_string(),
+            "invalid `d.c.b.a.x`: must be finite (not NaN or infinite)"
+        );
     }
 }

@@ -26,5 +26,5 @@ pub mod friction;
 pub mod num;
 pub mod valve;
 
-pub use error::{ConfigError, ErrorKind};
+pub use error::{ConfigError, ErrorKind, InSection};
 pub use num::Real;

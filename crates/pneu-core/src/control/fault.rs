@@ -167,6 +167,16 @@ impl<T: Real, const K: usize> FaultGuard<T, K> {
         Ok(())
     }
 
+    /// Replaces the safe command (finite), keeping the fault state; a
+    /// latched guard outputs the new one from its next tick.
+    pub fn set_safe_command(&mut self, safe: [T; K]) -> Result<(), ConfigError> {
+        if safe.iter().any(|s| !s.is_finite()) {
+            return Err(ConfigError::new("safe_command", ErrorKind::NotFinite));
+        }
+        self.safe = safe;
+        Ok(())
+    }
+
     /// Back to the state after construction.
     pub fn reset(&mut self) {
         self.last = self.safe;
