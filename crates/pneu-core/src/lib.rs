@@ -19,6 +19,7 @@
 
 pub mod consts;
 pub mod error;
+pub mod filter;
 pub mod num;
 
 pub use error::{ConfigError, ErrorKind};
