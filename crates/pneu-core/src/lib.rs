@@ -21,6 +21,7 @@ pub mod consts;
 pub mod error;
 pub mod filter;
 pub mod num;
+pub mod trajectory;
 pub mod volume;
 
 pub use error::{ConfigError, ErrorKind};
