@@ -5,34 +5,38 @@
 //!
 //! # Discretisation
 //! Every filter is a continuous-time linear system, discretised **exactly**
-//! for the sample period `dt` passed to each `update`:
-//! - [`LowPass1`], [`LowPass2`] and [`StateVariableFilter`] use the exact
-//!   zero-order-hold (ZOH) discretisation: the input is held over the step and
-//!   the state is advanced with the matrix exponential. The discrete poles are
-//!   `exp(s_i dt)`, inside the unit circle for every `dt > 0` whatever the
-//!   ratio of `dt` to the time constant, so the filters cannot become unstable
-//!   (unlike forward Euler) and need no prewarping (unlike the bilinear
-//!   transform, which also maps the poles inside the unit circle but distorts
-//!   the frequency axis). At the sample instants a ZOH filter driven by a
-//!   held input reproduces the continuous response exactly, which is what the
-//!   tests check.
-//! - [`RegressorFilter`] uses the exact first-order-hold (FOH, triangle-hold)
-//!   discretisation: the input is interpolated linearly between samples.
-//!   The filtered derivative of seed 000 step 3 is `x_f' = lambda_f (x -
-//!   x_f)`; with a piecewise-linear input, `x_f` is continuously
-//!   differentiable and this identity holds exactly at every sample instant,
-//!   whereas a staircase input makes `x_f'` jump at each sample. Same pole
-//!   `exp(-lambda_f dt)`, so stable for any `dt > 0` too.
+//! (through the matrix exponential, not by approximation) for the sample
+//! period `dt` passed to each `update`. The discrete poles are `exp(s_i dt)`,
+//! inside the unit circle for every `dt > 0` whatever the ratio of `dt` to
+//! the time constant, so no filter can become unstable (unlike forward
+//! Euler) and none needs prewarping (unlike the bilinear transform, which
+//! keeps stability but warps the frequency axis). Two holds are used:
+//! - [`LowPass1`] and [`LowPass2`]: zero-order hold (ZOH), the input held
+//!   over the step. Suited to smoothing a held command or a measurement; at
+//!   the sample instants the output is exactly the continuous response to
+//!   the held input, which is what the tests check.
+//! - [`StateVariableFilter`] and [`RegressorFilter`]: first-order hold (FOH,
+//!   triangle hold), the input interpolated linearly between samples. Their
+//!   outputs include derivatives: with a staircase input the filtered
+//!   derivatives jump at every sample and the filtered acceleration ripples
+//!   at the sample rate (sampling that ripple at a fixed phase biases it),
+//!   while with a piecewise-linear input the filtered signal is continuously
+//!   differentiable, a ramp is reproduced exactly (exact slope, zero
+//!   acceleration after the transient) and the regressor filter's identity
+//!   `x_f' = lambda_f (x - x_f)` holds at every sample instant. FOH also has
+//!   no half-sample hold delay.
 //!
-//! The ZOH updates are written as `z <- z + M (A0 z + B0 u)` with
-//! `M = theta phi_1(theta A0)` (`theta = w dt`, `phi_1(X) = (e^X - I) / X`),
-//! which is algebraically `e^{A dt} z + int_0^dt e^{A s} ds B u`; in this
-//! form a state at equilibrium (`A0 z + B0 u = 0`) is reproduced bit for bit,
-//! so the DC gain is exactly 1 in floating point. `M` is computed by scaling
-//! and squaring with a Taylor series, only when `dt` changes (the `dt` it was
-//! computed for is cached). Steps longer than 100 time constants of the
-//! slowest mode are computed as 100 time constants: the transition matrix is
-//! then below `1e-40`, i.e. the state has fully converged in `f32` and `f64`.
+//! With the scaled state `z` (`z' = w (A0 z + B0 u)`, `theta = w dt`) the
+//! updates are `z <- z + M1 (A0 z + B0 u)` (ZOH) and
+//! `z <- z + M1 (A0 z + B0 u_prev) + M2 B0 (u - u_prev)` (FOH), with
+//! `M1 = theta phi_1(theta A0)`, `M2 = theta phi_2(theta A0)`,
+//! `phi_1(X) = (e^X - I) X^-1`, `phi_2(X) = (phi_1(X) - I) X^-1`: this is
+//! algebraically `e^{A dt} z + int_0^dt e^{A (dt - s)} B u(s) ds`, and in
+//! this form a state at equilibrium (`A0 z + B0 u = 0`) is reproduced bit
+//! for bit, so the DC gain is exactly 1. `M1`, `M2` are computed by scaling
+//! and squaring with a Taylor series, or beyond 100 time constants of the
+//! slowest mode by their exact asymptotic forms, and only when `dt` changes
+//! (each filter caches the `dt` its coefficients were computed for).
 //!
 //! # Invalid inputs
 //! A non-finite or non-positive `dt` (NaN, +-inf, 0, negative) or a

@@ -373,8 +373,13 @@ impl<T: Real> VolumeEstimator<T> {
         let c = &self.config;
         self.p11 = clamp_or(self.p11, T::zero(), c.var_max_distance, c.var_max_distance);
         self.p22 = clamp_or(self.p22, T::zero(), c.var_max_rate, c.var_max_rate);
-        let lim = (self.p11 * self.p22).sqrt();
-        self.p12 = clamp_or(self.p12, -lim, lim, T::zero());
+        // |P_ll'| <= sqrt(P_ll P_l'l'), compared squared: the sqrt only runs
+        // when the bound is violated (or P_ll' is NaN).
+        let lim2 = self.p11 * self.p22;
+        if self.p12.is_nan() || self.p12 * self.p12 > lim2 {
+            let lim = lim2.sqrt();
+            self.p12 = clamp_or(self.p12, -lim, lim, T::zero());
+        }
     }
 
     /// Advances the estimate by `dt` [s] (constant-velocity model, exact
@@ -426,11 +431,11 @@ impl<T: Real> VolumeEstimator<T> {
             self.counters.out_of_range = self.counters.out_of_range.saturating_add(1);
             return UpdateOutcome::OutOfRange;
         }
-        let s = self.p11 + self.r;
+        let inv_s = T::one() / (self.p11 + self.r);
         let nu = z - self.l;
-        let nis = nu * nu / s;
+        let nis = nu * nu * inv_s;
         if nis <= self.config.gate_nis {
-            self.correct(nu, s);
+            self.correct(nu, inv_s);
             self.run_len = 0;
             self.counters.accepted = self.counters.accepted.saturating_add(1);
             return UpdateOutcome::Accepted { nis };
@@ -459,11 +464,12 @@ impl<T: Real> VolumeEstimator<T> {
         UpdateOutcome::Rejected { nis }
     }
 
-    /// Kalman correction with innovation `nu` and its variance `s`, Joseph
-    /// form `P = (I - K H) P (I - K H)^T + K r K^T`, `H = [1, 0]`.
-    fn correct(&mut self, nu: T, s: T) {
-        let k1 = self.p11 / s;
-        let k2 = self.p12 / s;
+    /// Kalman correction with innovation `nu` and the inverse `inv_s` of its
+    /// variance, Joseph form `P = (I - K H) P (I - K H)^T + K r K^T`,
+    /// `H = [1, 0]`.
+    fn correct(&mut self, nu: T, inv_s: T) {
+        let k1 = self.p11 * inv_s;
+        let k2 = self.p12 * inv_s;
         self.l += k1 * nu;
         self.v += k2 * nu;
         let g = T::one() - k1;

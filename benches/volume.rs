@@ -1,0 +1,66 @@
+//! Per-call latency of the ToF volume estimator (seed 001 eq. 10-11): one
+//! Kalman `predict` + `update` (what a control tick costs when a ToF sample
+//! arrives) and a `predict` alone (the ticks in between), in f64 and f32.
+//!
+//! Inputs are seeded: a 0.1 Hz motion of the preset actuator sampled with
+//! 2 mm pseudo-random noise, one sample in 32 replaced by a spike so the
+//! rejection branch runs too.
+//!
+//! `cargo bench --bench volume -- --warm-up-time 1 --measurement-time 3`
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use pneu::core::volume::{VolumeEstimator, VolumeEstimatorConfig};
+use pneu::core::Real;
+use std::hint::black_box;
+
+const N: usize = 1024;
+
+/// Seeded measurements [m]: xorshift64* noise (sum of 4 uniforms, about
+/// gaussian) on 0.12 + 0.02 sin(2 pi 0.1 t), 30 Hz; every 32nd a spike.
+fn inputs() -> [f64; N] {
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut uniform = move || {
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut z = [0.0; N];
+    for (k, zk) in z.iter_mut().enumerate() {
+        let t = k as f64 / 30.0;
+        let noise = (uniform() + uniform() + uniform() + uniform() - 2.0) * 0.002 * 3f64.sqrt();
+        *zk = 0.12 + 0.02 * (core::f64::consts::TAU * 0.1 * t).sin() + noise;
+        if k % 32 == 31 {
+            *zk += 0.03;
+        }
+    }
+    z
+}
+
+fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
+    let zs: [T; N] = inputs().map(T::of);
+    let dt = T::of(1.0 / 30.0);
+    let tick = T::of(1e-3);
+    let mut est = VolumeEstimator::new(VolumeEstimatorConfig::<T>::seed001()).unwrap();
+    let mut i = 0usize;
+    c.bench_function(&format!("volume kalman predict+update {name}"), |b| {
+        b.iter(|| {
+            i = (i + 1) % N;
+            black_box(est.step(black_box(dt), Some(black_box(zs[i]))))
+        })
+    });
+    c.bench_function(&format!("volume kalman predict {name}"), |b| {
+        b.iter(|| {
+            est.predict(black_box(tick));
+            black_box(est.estimate().volume)
+        })
+    });
+}
+
+fn volume(c: &mut Criterion) {
+    bench_type::<f64>(c, "f64");
+    bench_type::<f32>(c, "f32");
+}
+
+criterion_group!(benches, volume);
+criterion_main!(benches);
