@@ -562,7 +562,11 @@ pub struct Filtered<T, const N: usize> {
 /// `derivative` output, for zero initial conditions) and `phi_f = G phi`
 /// (the `value` output). Put `p` and the regressor components in the same
 /// filter (or in filters with the same config, updated with the same `dt`)
-/// so that both sides see the same discretised `G`.
+/// so that both sides see the same discretised `G`. Filtering with
+/// `1 / (s + lambda_f)` instead, as the regressor filter is often written,
+/// scales both sides by the same constant `1 / lambda_f` and leaves `beta`
+/// unchanged; the unit DC gain used here keeps `phi_f` in the units of
+/// `phi`.
 ///
 /// Exact FOH discretisation (the input is interpolated linearly between
 /// samples): with `a = e^{-lambda_f dt}` and `c = 1 - (1 - a)/(lambda_f dt)`,
