@@ -21,10 +21,13 @@ pub mod chamber;
 pub mod consts;
 pub mod control;
 pub mod error;
+pub mod filter;
 pub mod flow;
 pub mod friction;
 pub mod num;
+pub mod trajectory;
 pub mod valve;
+pub mod volume;
 
 pub use error::{ConfigError, ErrorKind, InSection};
 pub use num::Real;
