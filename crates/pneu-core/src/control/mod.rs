@@ -15,3 +15,4 @@
 //! commanded while the input is bad and how the controller recovers.
 
 pub mod fault;
+pub mod pid;
