@@ -17,9 +17,11 @@
 //!   rotary actuator, 002: vertical rodless cylinder).
 #![cfg_attr(not(test), no_std)]
 
+pub mod adapt;
 pub mod consts;
 pub mod error;
 pub mod num;
+pub mod rls;
 
 pub use error::{ConfigError, ErrorKind};
 pub use num::Real;

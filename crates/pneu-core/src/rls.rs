@@ -1,0 +1,1178 @@
+//! Recursive least squares with forgetting, normalisation, projection of the
+//! estimate into bounds and a guarded covariance (seed 000 eq. 34-37).
+//!
+//! Model (seed 000 eq. 34): `y = phi^T theta + noise`, `theta` in `R^N`,
+//! with `y` and `phi` typically the outputs of the stable regressor filter
+//! (seed 000 step 3; `y = p_af'`, `theta = C_q`). The code is
+//! unit-agnostic: `P` has the units of `theta theta^T / y^2` (discrete form)
+//! or `theta theta^T / (y^2 s)` (continuous form).
+//!
+//! Two forms share one state (estimate `theta_hat`, covariance `P`):
+//!
+//! # Discrete form ([`Rls::update`])
+//!
+//! Per sample, with the a priori prediction error `e = y - phi^T theta_hat`,
+//! `g = P phi`, `s = phi^T P phi`, the normalisation `m^2 = 1 + nu s` and
+//! forgetting factor `lambda` in (0, 1]:
+//!
+//! ```text
+//! r      = lambda m^2 + s
+//! K      = g / r                          (gain; = P+ phi / m^2 while the trace
+//!                                          bound and q do not act)
+//! theta+ = clamp(theta_hat + Proj(K e))    (projection into the bounds)
+//! P_d    = P - g g^T / r
+//! P+     = f P_d + c I,   f = min(1/lambda, (p_max - N c) / tr P_d),   c = q
+//! ```
+//!
+//! This is exactly weighted least squares with exponential forgetting: the
+//! estimate minimises
+//! `sum_k lambda^(n-k) w_k (y_k - phi_k^T theta)^2 + lambda^n |theta - theta0|^2_{P0^-1}`
+//! with sample weights `w_k = 1 / m_k^2` (so `nu = 0` is the textbook RLS),
+//! as long as neither the projection, the trace bound nor `q` acts. With
+//! `lambda = 1`, `nu = 0`, `q = 0` it equals batch least squares with the
+//! prior `(P0, theta0)` (tested to 1e-6 relative).
+//!
+//! # Continuous-time form ([`Rls::update_continuous`], seed 000 eq. 35-37)
+//!
+//! ```text
+//! theta_hat' = Proj(Gamma sigma),  sigma = phi e / (1 + nu phi^T Gamma phi)       (35, 36)
+//! Gamma'     = alpha Gamma - Gamma phi phi^T Gamma / (1 + nu phi^T Gamma phi)     (37)
+//! ```
+//!
+//! with `Gamma = P`. **Erratum** (DESIGN.md erratum 4): the printed eq. 36
+//! lost the prediction error (`sigma = -phi Gamma / (...)` has no error at
+//! all and the wrong units); the adaptation function is the normalised
+//! regressor times the prediction error, as in eq. 36 above. The printed
+//! eq. 37 normalises with `tr{phi^T phi}`; the normalisation that makes
+//! eq. 35-37 the continuous-time least-squares estimator (and matches eq. 36)
+//! is `phi^T Gamma phi`, used here. The sign convention: `e = y - phi^T
+//! theta_hat`, so `sigma` carries no minus sign.
+//!
+//! Discretisation: `phi`, `y` and `m^2` are held over the period `dt` (zero
+//! order hold). Then eq. 37 is linear in the information matrix
+//! (`(Gamma^-1)' = -alpha Gamma^-1 + phi phi^T / m^2`) and integrates exactly to
+//! `Gamma+^-1 = a Gamma^-1 + b phi phi^T / m^2` with `a = e^(-alpha dt)`,
+//! `b = (1 - a) / alpha` (`b = dt` for `alpha = 0`). By the matrix inversion
+//! lemma this is the discrete update above with `lambda = a` and
+//! `r = a m^2 / b + s`; the estimate takes the matching least-squares step
+//! `K e`, which tends to `dt Gamma sigma` (eq. 35-36) for small `dt` and stays
+//! stable (a posteriori error contracted, never overshooting) for any
+//! `dt > 0`. For `nu = 0` the step is the exact solution of eq. 35-37 over the
+//! period (tested against RK4) and splitting a period in two gives the same
+//! result; for `nu > 0` holding `m^2` makes it first-order accurate.
+//!
+//! # Guards (what keeps `P` symmetric, positive definite and bounded)
+//!
+//! - Symmetry: only the upper triangle is computed and mirrored, so `P` is
+//!   exactly symmetric after every step.
+//! - Upper bound, by saturating the forgetting (Yao's rule: the forgetting
+//!   term of eq. 37 is switched off once the covariance reaches the bound
+//!   `rho_M`: B. Yao, "Integrated direct/indirect adaptive robust control of
+//!   SISO nonlinear systems in semi-strict feedback form", Proc. ACC 2003;
+//!   DESIGN.md erratum 4). Here the bound is on the
+//!   trace (`lambda_max(P) <= tr P <= p_max`, cheap and conservative) and the
+//!   forgetting is cut to exactly what the bound allows, `f <= 1/lambda`,
+//!   rather than switched off. Without excitation (`phi = 0`) `P` grows at
+//!   `1/lambda` per sample until `tr P = p_max` and then stays. The data term
+//!   is never cut, so excitation always reduces `P`.
+//! - Lower bound (optional): `q >= 0` adds `q I` per sample (`q dt I` in the
+//!   continuous form, i.e. `Gamma' = ... + q I`): the random-walk parameter
+//!   model of the Kalman-filter view of RLS (L. Ljung and S. Gunnarsson,
+//!   "Adaptation and tracking in system identification - a survey",
+//!   Automatica 26(1), 1990), like the `c_2 I` term of the constant-trace
+//!   algorithm (K. J. Astrom and B. Wittenmark, Adaptive Control, 2nd ed.,
+//!   1995). It gives `lambda_min(P) >= q` after every discrete
+//!   update. With the trace bound saturated, `f` may drop below 1 to make
+//!   room for `q I`. With `q = 0`, `P` is positive definite in exact
+//!   arithmetic (`r > s`), but under a constant regressor and saturated
+//!   forgetting the excited direction shrinks like `1/k`; `f64` is fine for
+//!   very long runs (10^7 updates tested), for `f32` prefer a small `q > 0`.
+//! - Per-step forgetting is limited to a factor `1/sqrt(eps)` (`lambda` or
+//!   `e^(-alpha dt)` floored at `sqrt(eps)`, about 1.5e-8 for `f64`,
+//!   3.5e-4 for `f32`): forgetting all information in one step (`alpha dt ->
+//!   infinity`) would leave a singular covariance. This changes nothing for
+//!   any practical `lambda` or `alpha dt < 18` (`f64`).
+//! - Resetting as last resort: if rounding ever makes `P` indefinite as seen
+//!   by the update (`s < 0`, a non-positive diagonal or trace), `P` is reset
+//!   to `diag(p0)` (G. C. Goodwin and K. S. Sin, Adaptive Filtering,
+//!   Prediction and Control, 1984: covariance resetting); the step reports
+//!   it and [`Rls::resets`] counts it.
+//!
+//! # Projection
+//!
+//! The step `K e = P tau` with `tau = phi e / r` is projected with
+//! [`proj_gamma`] using `Gamma = P` (the `P^-1`-metric tangent-cone
+//! projection, which keeps seed 001 eq. 15b for a full `P`), then clamped
+//! into `[theta_min, theta_max]`, so the estimate never leaves the bounds.
+//! To disable the projection give wide (finite) bounds.
+
+use crate::adapt::{check_box, clamp_box, proj_gamma};
+use crate::error::{self, ConfigError, ErrorKind};
+use crate::num::{clamp_or, Real};
+// Re-exported: the vector and matrix types of this module's API.
+pub use nalgebra::{SMatrix, SVector};
+
+/// Configuration of a recursive least-squares estimator (seed 000 eq. 34-37).
+///
+/// Plain data, validated by [`RlsConfig::validate`] and [`Rls::new`].
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RlsConfig<T: Real, const N: usize> {
+    /// Forgetting factor of the discrete form [`Rls::update`], in (0, 1]
+    /// (1: no forgetting). Memory about `1 / (1 - lambda)` samples.
+    pub lambda: T,
+    /// Forgetting rate `alpha` of the continuous form
+    /// [`Rls::update_continuous`] (seed 000 eq. 37), >= 0 [1/s].
+    pub alpha: T,
+    /// Normalisation `nu` >= 0 (seed 000 eq. 36-37): samples are weighted by
+    /// `1 / (1 + nu phi^T P phi)`. 0: plain least squares.
+    pub nu: T,
+    /// Diagonal of the initial covariance `P0` (each > 0). Large values mean
+    /// a weak prior on `theta0`.
+    pub p0: SVector<T, N>,
+    /// Bound on the trace of `P` (> 0, at least `tr P0 = sum p0`): the
+    /// forgetting is saturated so that `tr P <= p_max` (this bounds every
+    /// eigenvalue).
+    pub p_max: T,
+    /// Covariance floor / random-walk intensity `q` >= 0: `q I` is added per
+    /// discrete update, `q dt I` per continuous-time update (so [1/s] there).
+    /// At most `p_max / (2 N)`. 0: pure least squares.
+    pub q: T,
+    /// Lower bounds of the estimate (finite).
+    pub theta_min: SVector<T, N>,
+    /// Upper bounds of the estimate (finite, `theta_min <= theta_max`).
+    pub theta_max: SVector<T, N>,
+    /// Initial estimate (finite; clamped into the bounds).
+    pub theta0: SVector<T, N>,
+}
+
+impl<T: Real, const N: usize> RlsConfig<T, N> {
+    /// Checks every field. Errors (field, kind): `"lambda"` not finite, not
+    /// positive, or > 1 ([`ErrorKind::OutOfRange`]); `"alpha"`, `"nu"`, `"q"`
+    /// not finite or negative; `"p0"` not finite or not positive; `"p_max"`
+    /// not finite, not positive, or below `sum p0` (`OutOfRange`); `"q"` above
+    /// `p_max / (2 N)` (`OutOfRange`); `"theta_min"`/`"theta_max"` not finite
+    /// or reversed ([`ErrorKind::BoundsReversed`] on `"theta_min"`);
+    /// `"theta0"` not finite.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        error::positive("lambda", self.lambda)?;
+        if self.lambda > T::one() {
+            return Err(ConfigError::new("lambda", ErrorKind::OutOfRange));
+        }
+        error::non_negative("alpha", self.alpha)?;
+        error::non_negative("nu", self.nu)?;
+        let mut trace = T::zero();
+        for x in self.p0.iter() {
+            trace += error::positive("p0", *x)?;
+        }
+        error::positive("p_max", self.p_max)?;
+        if trace > self.p_max {
+            return Err(ConfigError::new("p_max", ErrorKind::OutOfRange));
+        }
+        error::non_negative("q", self.q)?;
+        if self.q * T::of(2.0 * N as f64) > self.p_max {
+            return Err(ConfigError::new("q", ErrorKind::OutOfRange));
+        }
+        check_box("theta_min", &self.theta_min, "theta_max", &self.theta_max)?;
+        for x in self.theta0.iter() {
+            error::finite("theta0", *x)?;
+        }
+        Ok(())
+    }
+}
+
+/// What one RLS update did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RlsStep<T: Real, const N: usize> {
+    /// A priori prediction error `e = y - phi^T theta_hat` (0 when the input
+    /// was rejected).
+    pub error: T,
+    /// False when the input was rejected (state unchanged) or the covariance
+    /// was reset instead of updated.
+    pub updated: bool,
+    /// Factor `f` the covariance was multiplied by after the data step
+    /// (`1/lambda`, or `e^(alpha dt)` in the continuous form, when the trace
+    /// bound does not act; never more than `1/sqrt(eps)`; 1 when not
+    /// updated).
+    pub forgetting: T,
+    /// The trace bound `p_max` cut the forgetting this step.
+    pub saturated: bool,
+    /// Rounding had destroyed positive definiteness and `P` was reset to
+    /// `diag(p0)` (see the module docs).
+    pub reset: bool,
+    /// Per component: the bound of the estimate acted (projection or clamp).
+    pub active: [bool; N],
+}
+
+/// Recursive least squares (discrete and continuous-time forms, seed 000
+/// eq. 34-37) with guarded covariance and bounded estimate. See the module
+/// docs for the equations and guards.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rls<T: Real, const N: usize> {
+    config: RlsConfig<T, N>,
+    derived: Derived<T>,
+    theta: SVector<T, N>,
+    p: SMatrix<T, N, N>,
+    resets: u32,
+}
+
+/// Per-sample constants computed once from the config.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Derived<T> {
+    /// `max(lambda, lambda_floor)`.
+    lambda: T,
+    /// `1 / lambda` (of the floored value).
+    inv_lambda: T,
+    /// `sqrt(eps)`: least per-step forgetting factor.
+    lambda_floor: T,
+    /// `p_max / (2 N)`: largest floor injection per step.
+    c_max: T,
+}
+
+impl<T: Real> Derived<T> {
+    fn new<const N: usize>(c: &RlsConfig<T, N>) -> Self {
+        let lambda_floor = T::default_epsilon().sqrt();
+        let lambda = c.lambda.max(lambda_floor);
+        Self {
+            lambda,
+            inv_lambda: T::one() / lambda,
+            lambda_floor,
+            c_max: c.p_max / T::of(2.0 * N as f64),
+        }
+    }
+}
+
+impl<T: Real, const N: usize> Rls<T, N> {
+    /// Validates `config` and starts from `theta0` (clamped into the bounds)
+    /// and `P = diag(p0)`.
+    pub fn new(config: RlsConfig<T, N>) -> Result<Self, ConfigError> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            derived: Derived::new(&config),
+            theta: clamp_box(
+                &config.theta0,
+                &config.theta_min,
+                &config.theta_max,
+                &config.theta_min,
+            ),
+            p: SMatrix::from_diagonal(&config.p0),
+            resets: 0,
+        })
+    }
+
+    /// One sample of the discrete form (see the module docs).
+    ///
+    /// Rejected, state unchanged, `updated == false`: any NaN or infinite
+    /// `phi_j` or `y`, and inputs so large that the update overflows. A zero
+    /// regressor is valid: no data step, only the (bounded) forgetting.
+    pub fn update(&mut self, phi: &SVector<T, N>, y: T) -> RlsStep<T, N> {
+        let d = self.derived;
+        self.step(phi, y, d.lambda, d.inv_lambda, T::one(), self.config.q)
+    }
+
+    /// One loop period `dt` (s) of the continuous-time form, seed 000
+    /// eq. 35-37 with the prediction error restored (see the module docs for
+    /// the exact zero-order-hold discretisation).
+    ///
+    /// Rejected, state unchanged, `updated == false`: non-finite `phi_j` or
+    /// `y`, `dt` NaN, infinite, zero or negative, and overflowing inputs. Any
+    /// finite positive `dt` gives a stable step.
+    pub fn update_continuous(&mut self, phi: &SVector<T, N>, y: T, dt: T) -> RlsStep<T, N> {
+        if !(dt > T::zero() && dt.is_finite()) {
+            return self.skipped();
+        }
+        let alpha = self.config.alpha;
+        let (a, b) = if alpha == T::zero() {
+            (T::one(), dt)
+        } else {
+            let x = alpha * dt;
+            ((-x).exp(), -(-x).exp_m1() / alpha)
+        };
+        let a = a.max(self.derived.lambda_floor);
+        let c = (self.config.q * dt).min(self.derived.c_max);
+        self.step(phi, y, a, T::one() / a, T::one() / b, c)
+    }
+
+    fn skipped(&self) -> RlsStep<T, N> {
+        RlsStep {
+            error: T::zero(),
+            updated: false,
+            forgetting: T::one(),
+            saturated: false,
+            reset: false,
+            active: [false; N],
+        }
+    }
+
+    /// The common update: forgetting `lam` (per step, floored) and
+    /// `f_max = 1/lam`, `inv_b` the inverse sample weight before
+    /// normalisation, floor injection `c` (at most `p_max / (2N)`).
+    fn step(
+        &mut self,
+        phi: &SVector<T, N>,
+        y: T,
+        lam: T,
+        f_max: T,
+        inv_b: T,
+        c: T,
+    ) -> RlsStep<T, N> {
+        if !y.is_finite() || phi.iter().any(|x| !x.is_finite()) {
+            return self.skipped();
+        }
+        let cfg = &self.config;
+        let p = &self.p;
+        // g = P phi, by columns (P is exactly symmetric).
+        let mut g = SVector::<T, N>::zeros();
+        for i in 0..N {
+            let mut acc = T::zero();
+            for k in 0..N {
+                acc += p[(k, i)] * phi[k];
+            }
+            g[i] = acc;
+        }
+        let s = phi.dot(&g);
+        let e = y - phi.dot(&self.theta);
+        if !(s.is_finite() && e.is_finite()) {
+            // Overflow: the sample is unusable.
+            return self.skipped();
+        }
+        if s < T::zero() {
+            return self.reset_covariance(e);
+        }
+        let m2 = T::one() + cfg.nu * s;
+        let r = lam * m2 * inv_b + s;
+        // r >= s > 0 for phi != 0; r = 0 only for a zero regressor with a
+        // zero weight factor; r = inf for a vanishing weight: no data step.
+        let inv_r = if r > T::zero() {
+            T::one() / r
+        } else {
+            T::zero()
+        };
+        let k = g * inv_r;
+
+        // Data step on the upper triangle (|g_i k_j| <= |g|^2 / r <= p_max:
+        // no overflow), then forgetting and floor, mirrored.
+        let mut pn = SMatrix::<T, N, N>::zeros();
+        let mut trace = T::zero();
+        for j in 0..N {
+            for i in 0..=j {
+                pn[(i, j)] = p[(i, j)] - g[i] * k[j];
+            }
+            trace += pn[(j, j)];
+        }
+        if trace <= T::zero() {
+            return self.reset_covariance(e);
+        }
+        let budget = cfg.p_max - T::of(N as f64) * c;
+        let saturated = f_max * trace > budget;
+        let f = if saturated { budget / trace } else { f_max };
+        for j in 0..N {
+            for i in 0..j {
+                let x = f * pn[(i, j)];
+                pn[(i, j)] = x;
+                pn[(j, i)] = x;
+            }
+            let d = f * pn[(j, j)] + c;
+            if d <= T::zero() {
+                return self.reset_covariance(e);
+            }
+            pn[(j, j)] = d;
+        }
+
+        // Estimate: least-squares step K e, projected (P metric) and clamped.
+        let delta = k * e;
+        let mut on_bound = false;
+        for j in 0..N {
+            on_bound |= self.theta[j] >= cfg.theta_max[j] || self.theta[j] <= cfg.theta_min[j];
+        }
+        let (v, mut active) = if on_bound {
+            proj_gamma(&self.theta, &delta, p, &cfg.theta_min, &cfg.theta_max)
+        } else {
+            (delta, [false; N])
+        };
+        for j in 0..N {
+            let x = self.theta[j] + v[j];
+            let clamped = clamp_or(x, cfg.theta_min[j], cfg.theta_max[j], self.theta[j]);
+            active[j] |= clamped != x;
+            self.theta[j] = clamped;
+        }
+        self.p = pn;
+        RlsStep {
+            error: e,
+            updated: true,
+            forgetting: f,
+            saturated,
+            reset: false,
+            active,
+        }
+    }
+
+    fn reset_covariance(&mut self, e: T) -> RlsStep<T, N> {
+        self.p = SMatrix::from_diagonal(&self.config.p0);
+        self.resets = self.resets.saturating_add(1);
+        RlsStep {
+            error: e,
+            updated: false,
+            forgetting: T::one(),
+            saturated: false,
+            reset: true,
+            active: [false; N],
+        }
+    }
+
+    /// The prediction `phi^T theta_hat` (NaN/inf in `phi` propagate).
+    pub fn predict(&self, phi: &SVector<T, N>) -> T {
+        phi.dot(&self.theta)
+    }
+
+    /// The current estimate (inside `[theta_min, theta_max]`).
+    pub fn estimate(&self) -> &SVector<T, N> {
+        &self.theta
+    }
+
+    /// The current covariance `P` (the adaptation-rate matrix `Gamma_4` of
+    /// seed 000 eq. 37): symmetric, positive definite, `tr P <= p_max`.
+    pub fn covariance(&self) -> &SMatrix<T, N, N> {
+        &self.p
+    }
+
+    /// How many times the covariance was reset because rounding had destroyed
+    /// its positive definiteness (saturating).
+    pub fn resets(&self) -> u32 {
+        self.resets
+    }
+
+    /// The validated configuration.
+    pub fn config(&self) -> &RlsConfig<T, N> {
+        &self.config
+    }
+
+    /// Restarts from `theta0` (clamped) and `diag(p0)`; clears the reset count.
+    pub fn reset(&mut self) {
+        *self = Self {
+            config: self.config,
+            derived: self.derived,
+            theta: clamp_box(
+                &self.config.theta0,
+                &self.config.theta_min,
+                &self.config.theta_max,
+                &self.config.theta_min,
+            ),
+            p: SMatrix::from_diagonal(&self.config.p0),
+            resets: 0,
+        };
+    }
+
+    /// Replaces the configuration and keeps the state (bumpless retuning):
+    /// the estimate is clamped into the new bounds and `P` scaled down if its
+    /// trace exceeds the new `p_max`. On error nothing changes.
+    pub fn set_config(&mut self, config: RlsConfig<T, N>) -> Result<(), ConfigError> {
+        config.validate()?;
+        self.theta = clamp_box(
+            &self.theta,
+            &config.theta_min,
+            &config.theta_max,
+            &config.theta_min,
+        );
+        let trace = self.p.trace();
+        if trace > config.p_max {
+            self.p *= config.p_max / trace;
+        }
+        self.config = config;
+        self.derived = Derived::new(&config);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use nalgebra::{Cholesky, Const, Matrix3, Vector3};
+    use std::time::Instant;
+
+    /// SplitMix64: seeded, reproducible test data.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^= z >> 31;
+            (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+        fn vec<const N: usize>(&mut self) -> SVector<f64, N> {
+            SVector::from_fn(|_, _| self.next())
+        }
+    }
+
+    fn config<const N: usize>(p0: f64) -> RlsConfig<f64, N> {
+        RlsConfig {
+            lambda: 1.0,
+            alpha: 0.0,
+            nu: 0.0,
+            p0: SVector::repeat(p0),
+            p_max: 1e12,
+            q: 0.0,
+            theta_min: SVector::repeat(-1e6),
+            theta_max: SVector::repeat(1e6),
+            theta0: SVector::zeros(),
+        }
+    }
+
+    fn inverse<const N: usize>(m: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+        Cholesky::<f64, Const<N>>::new(*m).expect("SPD").inverse()
+    }
+
+    /// Symmetric (exactly), finite, positive definite (Cholesky and the
+    /// smallest eigenvalue), trace within the bound.
+    fn assert_healthy<const N: usize>(p: &SMatrix<f64, N, N>, p_max: f64) -> f64 {
+        assert!(p.iter().all(|x| x.is_finite()), "{p}");
+        assert_eq!(*p, p.transpose());
+        assert!(Cholesky::<f64, Const<N>>::new(*p).is_some(), "{p}");
+        let lmin = min_eigenvalue(p);
+        assert!(lmin > 0.0, "{lmin}");
+        assert!(
+            p.trace() <= p_max * (1.0 + 1e-12),
+            "{} > {p_max}",
+            p.trace()
+        );
+        lmin
+    }
+
+    /// Smallest eigenvalue of a symmetric matrix by cyclic Jacobi rotations.
+    fn min_eigenvalue<const N: usize>(p: &SMatrix<f64, N, N>) -> f64 {
+        let mut a = *p;
+        for _sweep in 0..100 {
+            let mut off = 0.0;
+            for i in 0..N {
+                for j in (i + 1)..N {
+                    off += a[(i, j)] * a[(i, j)];
+                }
+            }
+            if off <= 1e-300 {
+                break;
+            }
+            for i in 0..N {
+                for j in (i + 1)..N {
+                    if a[(i, j)] == 0.0 {
+                        continue;
+                    }
+                    let theta = (a[(j, j)] - a[(i, i)]) / (2.0 * a[(i, j)]);
+                    let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                    let t = if theta == 0.0 { 1.0 } else { t };
+                    let c = 1.0 / (t * t + 1.0).sqrt();
+                    let s = t * c;
+                    let mut r = SMatrix::<f64, N, N>::identity();
+                    r[(i, i)] = c;
+                    r[(j, j)] = c;
+                    r[(i, j)] = s;
+                    r[(j, i)] = -s;
+                    a = r.transpose() * a * r;
+                }
+            }
+        }
+        a.diagonal().min()
+    }
+
+    fn rel(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs().max(1e-300)
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let good = config::<3>(10.0);
+        assert!(Rls::new(good).is_ok());
+        let e = |c: RlsConfig<f64, 3>| Rls::new(c).unwrap_err();
+        let ck = |f: &'static str, k: ErrorKind| ConfigError::new(f, k);
+        let mut c = good;
+        c.lambda = 0.0;
+        assert_eq!(e(c), ck("lambda", ErrorKind::NotPositive));
+        c.lambda = 1.0 + 1e-12;
+        assert_eq!(e(c), ck("lambda", ErrorKind::OutOfRange));
+        c.lambda = f64::NAN;
+        assert_eq!(e(c), ck("lambda", ErrorKind::NotFinite));
+        let mut c = good;
+        c.alpha = -1.0;
+        assert_eq!(e(c), ck("alpha", ErrorKind::Negative));
+        let mut c = good;
+        c.nu = f64::INFINITY;
+        assert_eq!(e(c), ck("nu", ErrorKind::NotFinite));
+        let mut c = good;
+        c.p0[1] = 0.0;
+        assert_eq!(e(c), ck("p0", ErrorKind::NotPositive));
+        let mut c = good;
+        c.p_max = 29.0; // below tr P0 = 30
+        assert_eq!(e(c), ck("p_max", ErrorKind::OutOfRange));
+        c.p_max = -1.0;
+        assert_eq!(e(c), ck("p_max", ErrorKind::NotPositive));
+        let mut c = good;
+        c.q = -1e-9;
+        assert_eq!(e(c), ck("q", ErrorKind::Negative));
+        c.q = c.p_max / 5.0; // above p_max / (2 N)
+        assert_eq!(e(c), ck("q", ErrorKind::OutOfRange));
+        let mut c = good;
+        c.theta_min[2] = 2e6;
+        assert_eq!(e(c), ck("theta_min", ErrorKind::BoundsReversed));
+        c.theta_min[2] = f64::NAN;
+        assert_eq!(e(c), ck("theta_min", ErrorKind::NotFinite));
+        let mut c = good;
+        c.theta_max[0] = f64::INFINITY;
+        assert_eq!(e(c), ck("theta_max", ErrorKind::NotFinite));
+        let mut c = good;
+        c.theta0[0] = f64::NAN;
+        assert_eq!(e(c), ck("theta0", ErrorKind::NotFinite));
+        // Boundary values are accepted.
+        let mut c = good;
+        c.lambda = 1.0;
+        c.p_max = 30.0;
+        c.q = 5.0;
+        assert!(Rls::new(c).is_ok());
+    }
+
+    fn batch_check<const N: usize>(seed: u64) {
+        let mut rng = Rng(seed);
+        let mut c = config::<N>(1e3);
+        c.p0 = SVector::from_fn(|i, _| 1e3 * (1.0 + i as f64));
+        c.theta0 = rng.vec::<N>();
+        let mut rls = Rls::new(c).unwrap();
+        let theta = rng.vec::<N>() * 3.0;
+        let p0_inv = SMatrix::<f64, N, N>::from_diagonal(&c.p0.map(|x| 1.0 / x));
+        let mut a = p0_inv;
+        let mut b = p0_inv * c.theta0;
+        for k in 1..=400 {
+            let phi = rng.vec::<N>() * 2.0;
+            let y = phi.dot(&theta) + 0.1 * rng.next();
+            let step = rls.update(&phi, y);
+            assert!(step.updated && !step.saturated && step.active == [false; N]);
+            assert_eq!(step.forgetting, 1.0);
+            a += phi * phi.transpose();
+            b += phi * y;
+            if k % 25 == 0 || k <= 2 * N {
+                let p_batch = inverse(&a);
+                let theta_batch = p_batch * b;
+                let err = (rls.estimate() - theta_batch).norm() / theta_batch.norm();
+                assert!(err < 1e-6, "k = {k}: {err}");
+                let perr = (rls.covariance() - p_batch).norm() / p_batch.norm();
+                assert!(perr < 1e-6, "k = {k}: {perr}");
+            }
+        }
+        // And the data determine theta (noise 0.1, 400 samples).
+        assert!((rls.estimate() - theta).amax() < 0.05);
+    }
+
+    #[test]
+    fn matches_batch_least_squares_with_the_prior() {
+        batch_check::<1>(1);
+        batch_check::<2>(2);
+        batch_check::<3>(3);
+        batch_check::<4>(4);
+    }
+
+    #[test]
+    fn matches_weighted_batch_with_forgetting_and_normalisation() {
+        // The estimate minimises sum_k lambda^(n-k) w_k e_k^2 + prior, with
+        // w_k = 1 / (1 + nu phi_k^T P_(k-1) phi_k); P_(k-1) recomputed here by
+        // explicit summation, not by the recursion.
+        let mut rng = Rng(7);
+        let mut c = config::<3>(100.0);
+        c.lambda = 0.97;
+        c.nu = 0.5;
+        c.theta0 = Vector3::new(0.5, -0.5, 0.2);
+        let mut rls = Rls::new(c).unwrap();
+        let theta = Vector3::new(1.0, -2.0, 0.5);
+        let p0_inv = Matrix3::from_diagonal(&c.p0.map(|x| 1.0 / x));
+        let mut samples: std::vec::Vec<(Vector3<f64>, f64, f64)> = std::vec::Vec::new();
+        let info = |samples: &[(Vector3<f64>, f64, f64)]| {
+            let n = samples.len() as i32;
+            let mut a = p0_inv * c.lambda.powi(n);
+            let mut b = p0_inv * c.theta0 * c.lambda.powi(n);
+            for (k, (phi, y, w)) in samples.iter().enumerate() {
+                let l = c.lambda.powi(n - 1 - k as i32);
+                a += phi * phi.transpose() * (l * w);
+                b += phi * (l * w * y);
+            }
+            (a, b)
+        };
+        for _ in 0..150 {
+            let phi = rng.vec::<3>() * 3.0;
+            let y = phi.dot(&theta) + 0.05 * rng.next();
+            let (a, _) = info(&samples);
+            let p_prev = inverse(&a);
+            let w = 1.0 / (1.0 + c.nu * phi.dot(&(p_prev * phi)));
+            samples.push((phi, y, w));
+            rls.update(&phi, y);
+            let (a, b) = info(&samples);
+            let p_batch = inverse(&a);
+            let theta_batch = p_batch * b;
+            assert!((rls.estimate() - theta_batch).norm() / theta_batch.norm() < 1e-8);
+            assert!((rls.covariance() - p_batch).norm() / p_batch.norm() < 1e-8);
+        }
+    }
+
+    #[test]
+    fn converges_on_persistently_exciting_data_f64_and_f32() {
+        let theta = [0.8, -0.3, 1.7];
+        // f64, discrete and continuous forms, with forgetting and normalisation.
+        let mut rng = Rng(11);
+        let mut c = config::<3>(100.0);
+        c.lambda = 0.995;
+        c.alpha = 2.0;
+        c.nu = 0.1;
+        c.p_max = 1e3;
+        c.theta_min = Vector3::repeat(-5.0);
+        c.theta_max = Vector3::repeat(5.0);
+        let mut d = Rls::new(c).unwrap();
+        let mut ct = Rls::new(c).unwrap();
+        let th = Vector3::from(theta);
+        for k in 0..20_000 {
+            let t = k as f64 * 1e-3;
+            let phi = Vector3::new((3.0 * t).sin(), (7.0 * t).cos(), 1.0);
+            let y = phi.dot(&th) + 1e-3 * rng.next();
+            d.update(&phi, y);
+            ct.update_continuous(&phi, y, 1e-3);
+        }
+        assert!((d.estimate() - th).amax() < 2e-3, "{}", d.estimate());
+        assert!((ct.estimate() - th).amax() < 2e-3, "{}", ct.estimate());
+
+        // f32.
+        let c32 = RlsConfig::<f32, 3> {
+            lambda: 0.995,
+            alpha: 2.0,
+            nu: 0.1,
+            p0: SVector::repeat(100.0),
+            p_max: 1e3,
+            q: 1e-6,
+            theta_min: SVector::repeat(-5.0),
+            theta_max: SVector::repeat(5.0),
+            theta0: SVector::zeros(),
+        };
+        let mut d = Rls::new(c32).unwrap();
+        let mut ct = Rls::new(c32).unwrap();
+        let th = SVector::<f32, 3>::new(0.8, -0.3, 1.7);
+        for k in 0..20_000 {
+            let t = k as f32 * 1e-3;
+            let phi = SVector::<f32, 3>::new((3.0 * t).sin(), (7.0 * t).cos(), 1.0);
+            let y = phi.dot(&th);
+            d.update(&phi, y);
+            ct.update_continuous(&phi, y, 1e-3);
+        }
+        assert!((d.estimate() - th).amax() < 1e-3, "{}", d.estimate());
+        assert!((ct.estimate() - th).amax() < 1e-3, "{}", ct.estimate());
+        assert_eq!(d.covariance(), &d.covariance().transpose());
+    }
+
+    /// The corrected seed 000 eq. 35-37 (nu = 0) integrated by RK4 with the
+    /// inputs held over each period.
+    fn rk4_reference(
+        theta: &mut Vector3<f64>,
+        g: &mut Matrix3<f64>,
+        phi: &Vector3<f64>,
+        y: f64,
+        alpha: f64,
+        dt: f64,
+        sub: usize,
+    ) {
+        let f = |th: &Vector3<f64>, gm: &Matrix3<f64>| {
+            let e = y - phi.dot(th);
+            let gp = gm * phi;
+            (gp * e, gm * alpha - gp * gp.transpose())
+        };
+        let h = dt / sub as f64;
+        for _ in 0..sub {
+            let (k1t, k1g) = f(theta, g);
+            let (k2t, k2g) = f(&(*theta + k1t * (h / 2.0)), &(*g + k1g * (h / 2.0)));
+            let (k3t, k3g) = f(&(*theta + k2t * (h / 2.0)), &(*g + k2g * (h / 2.0)));
+            let (k4t, k4g) = f(&(*theta + k3t * h), &(*g + k3g * h));
+            *theta += (k1t + k2t * 2.0 + k3t * 2.0 + k4t) * (h / 6.0);
+            *g += (k1g + k2g * 2.0 + k3g * 2.0 + k4g) * (h / 6.0);
+        }
+    }
+
+    #[test]
+    fn continuous_form_integrates_eq_35_to_37_exactly_under_zero_order_hold() {
+        let mut rng = Rng(5);
+        let mut c = config::<3>(2.0);
+        c.alpha = 0.5;
+        let mut rls = Rls::new(c).unwrap();
+        let mut theta = c.theta0;
+        let mut g = Matrix3::from_diagonal(&c.p0);
+        let dt = 0.01;
+        for k in 0..300 {
+            let t = k as f64 * dt;
+            let phi = Vector3::new((2.0 * t).sin(), 1.0, (5.0 * t).cos());
+            let y = phi.dot(&Vector3::new(1.0, 0.5, -2.0)) + 0.01 * rng.next();
+            let s = rls.update_continuous(&phi, y, dt);
+            assert!(s.updated && !s.saturated);
+            rk4_reference(&mut theta, &mut g, &phi, y, c.alpha, dt, 50);
+        }
+        assert!(
+            (rls.estimate() - theta).amax() < 1e-9,
+            "{} vs {}",
+            rls.estimate(),
+            theta
+        );
+        assert!((rls.covariance() - g).amax() < 1e-9 * g.amax());
+    }
+
+    #[test]
+    fn continuous_form_with_normalisation_tends_to_the_ode() {
+        // nu > 0: the normalisation is held over the period, so the step is
+        // first-order accurate; halving dt halves the error.
+        let run = |dt: f64| {
+            let mut c = config::<3>(2.0);
+            c.alpha = 0.5;
+            c.nu = 2.0;
+            let mut rls = Rls::new(c).unwrap();
+            let n = (1.0 / dt).round() as usize;
+            for k in 0..n {
+                let t = k as f64 * dt;
+                let phi = Vector3::new((2.0 * t).sin(), 1.0, (5.0 * t).cos());
+                rls.update_continuous(&phi, phi.dot(&Vector3::new(1.0, 0.5, -2.0)), dt);
+            }
+            (*rls.estimate(), *rls.covariance())
+        };
+        let (t1, g1) = run(1e-2);
+        let (t2, g2) = run(5e-3);
+        let (t3, g3) = run(2.5e-3);
+        let (e1, e2) = ((t1 - t2).norm(), (t2 - t3).norm());
+        assert!(e1 > 0.0 && e2 < 0.6 * e1, "{e1} {e2}");
+        let (f1, f2) = ((g1 - g2).norm(), (g2 - g3).norm());
+        assert!(f2 < 0.6 * f1, "{f1} {f2}");
+    }
+
+    #[test]
+    fn continuous_form_is_consistent_under_splitting_and_stable_for_any_dt() {
+        // With nu = 0 two half periods equal one full period (same held input).
+        let mut c = config::<3>(5.0);
+        c.alpha = 3.0;
+        let phi = Vector3::new(0.3, -1.2, 0.7);
+        let y = 2.5;
+        let mut one = Rls::new(c).unwrap();
+        let mut two = Rls::new(c).unwrap();
+        one.update_continuous(&phi, y, 0.2);
+        two.update_continuous(&phi, y, 0.1);
+        two.update_continuous(&phi, y, 0.1);
+        assert!((one.estimate() - two.estimate()).amax() < 1e-12);
+        assert!((one.covariance() - two.covariance()).amax() < 1e-12);
+
+        // Any finite positive dt gives a finite, bounded, positive definite
+        // state and a non-overshooting estimate.
+        for dt in [1e-300, 1e-9, 1.0, 1e3, 1e300] {
+            let mut c = config::<3>(5.0);
+            c.alpha = 3.0;
+            c.p_max = 100.0;
+            let mut r = Rls::new(c).unwrap();
+            let before = phi.dot(r.estimate());
+            let s = r.update_continuous(&phi, y, dt);
+            assert!(s.updated, "dt = {dt}");
+            assert_healthy(r.covariance(), 100.0);
+            let after = phi.dot(r.estimate());
+            // The a posteriori error has the sign of the a priori one and is
+            // smaller: no overshoot.
+            assert!((y - after).abs() <= (y - before).abs() && (y - after) * (y - before) >= 0.0);
+        }
+    }
+
+    fn long_run<const N: usize>(phi: SVector<f64, N>, steps: u64, q: f64, continuous: bool) -> f64 {
+        let mut c = config::<N>(10.0);
+        c.lambda = 0.98;
+        c.alpha = 20.0;
+        c.p_max = 1e3;
+        c.q = q;
+        c.theta_min = SVector::repeat(-10.0);
+        c.theta_max = SVector::repeat(10.0);
+        let theta = SVector::<f64, N>::from_fn(|i, _| 0.5 - i as f64 * 0.3);
+        let mut rls = Rls::new(c).unwrap();
+        let y = phi.dot(&theta);
+        let mut lmin = f64::INFINITY;
+        for k in 1..=steps {
+            let s = if continuous {
+                rls.update_continuous(&phi, y, 1e-3)
+            } else {
+                rls.update(&phi, y)
+            };
+            assert!(s.updated && !s.reset, "step {k}");
+            if k % 100_000 == 0 || k == steps || k < 50 {
+                lmin = assert_healthy(rls.covariance(), c.p_max);
+                if q > 0.0 && !continuous {
+                    assert!(lmin >= q * (1.0 - 1e-9), "{lmin} < {q}");
+                }
+            }
+        }
+        if phi.norm() > 0.0 {
+            // The excited direction is learned.
+            let e = phi.dot(rls.estimate()) - y;
+            // From e = -0.11 at the start; after the trace bound saturates the
+            // forgetting, the excited direction learns like plain LS (1/k).
+            assert!(
+                e.abs() < 1e-5,
+                "e = {e}, q = {q}, continuous = {continuous}"
+            );
+        } else {
+            // Without excitation P grew to the trace bound and stayed there.
+            assert!(rel(rls.covariance().trace(), c.p_max) < 1e-9);
+        }
+        assert_eq!(rls.resets(), 0);
+        lmin
+    }
+
+    #[test]
+    fn covariance_stays_healthy_over_1e6_updates_without_excitation() {
+        let t0 = Instant::now();
+        long_run(SVector::<f64, 3>::zeros(), 1_000_000, 0.0, false);
+        // q = 0: the excited direction shrinks like 1/k but stays positive.
+        long_run(
+            SVector::<f64, 3>::new(0.6, -0.8, 0.3),
+            1_000_000,
+            0.0,
+            false,
+        );
+        std::eprintln!(
+            "2 x 1e6 RLS updates (N = 3) with checks: {:?}",
+            t0.elapsed()
+        );
+    }
+
+    #[test]
+    fn covariance_stays_healthy_with_floor_and_in_continuous_form() {
+        let constant = SVector::<f64, 3>::new(0.6, -0.8, 0.3);
+        long_run(constant, 200_000, 1e-6, false);
+        long_run(SVector::<f64, 3>::zeros(), 200_000, 0.0, true);
+        long_run(constant, 200_000, 0.0, true);
+    }
+
+    #[test]
+    #[ignore = "10^7 updates: run with --release -- --ignored"]
+    fn covariance_stays_healthy_over_1e7_updates_without_excitation() {
+        let t0 = Instant::now();
+        let zero = SVector::<f64, 4>::zeros();
+        let constant = SVector::<f64, 4>::new(0.6, -0.8, 0.3, 1.1);
+        long_run(zero, 10_000_000, 0.0, false);
+        long_run(constant, 10_000_000, 0.0, false);
+        long_run(constant, 10_000_000, 1e-6, false);
+        long_run(zero, 10_000_000, 0.0, true);
+        long_run(constant, 10_000_000, 0.0, true);
+        std::eprintln!(
+            "5 x 1e7 RLS updates (N = 4) with checks: {:?}",
+            t0.elapsed()
+        );
+        let t0 = Instant::now();
+        f32_long_run(10_000_000, 1e-4);
+        std::eprintln!(
+            "1e7 f32 RLS updates (N = 3) with checks: {:?}",
+            t0.elapsed()
+        );
+    }
+
+    fn f32_long_run(steps: u32, q: f32) {
+        let c = RlsConfig::<f32, 3> {
+            lambda: 0.98,
+            alpha: 0.0,
+            nu: 0.0,
+            p0: SVector::repeat(10.0),
+            p_max: 1e3,
+            q,
+            theta_min: SVector::repeat(-10.0),
+            theta_max: SVector::repeat(10.0),
+            theta0: SVector::zeros(),
+        };
+        let mut rls = Rls::new(c).unwrap();
+        let phi = SVector::<f32, 3>::new(0.6, -0.8, 0.3);
+        for k in 1..=steps {
+            let s = rls.update(&phi, 1.0);
+            assert!(s.updated);
+            if k % 100_000 == 0 || k == steps {
+                let p = rls.covariance();
+                assert_eq!(*p, p.transpose());
+                assert!(p.iter().all(|x| x.is_finite()));
+                let lmin = min_eigenvalue(&p.map(|x| x as f64));
+                assert!(lmin >= q as f64 * 0.99, "{k}: {lmin}");
+                assert!(Cholesky::new(*p).is_some());
+                assert!(p.trace() <= 1e3 * (1.0 + 1e-5));
+            }
+        }
+        assert_eq!(rls.resets(), 0);
+        assert!((rls.predict(&phi) - 1.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn f32_long_run_with_floor_stays_positive_definite() {
+        f32_long_run(300_000, 1e-4);
+    }
+
+    #[test]
+    fn trace_bound_saturates_the_forgetting() {
+        let mut c = config::<2>(1.0);
+        c.lambda = 0.9;
+        c.p_max = 50.0;
+        let mut rls = Rls::new(c).unwrap();
+        let zero = SVector::<f64, 2>::zeros();
+        let mut trace = rls.covariance().trace();
+        let mut saw_saturation = false;
+        for _ in 0..100 {
+            let s = rls.update(&zero, 0.0);
+            let t = rls.covariance().trace();
+            if s.saturated {
+                saw_saturation = true;
+                assert!(s.forgetting < 1.0 / 0.9);
+                assert!(rel(t, 50.0) < 1e-14);
+            } else {
+                // Free forgetting: P / lambda exactly.
+                assert_eq!(s.forgetting, 1.0 / 0.9);
+                assert!(rel(t, trace / 0.9) < 1e-14);
+            }
+            assert!(t <= 50.0 * (1.0 + 1e-14));
+            trace = t;
+        }
+        assert!(saw_saturation);
+        // The shape of P is kept (uniform scaling).
+        assert!(rel(rls.covariance()[(0, 0)], 25.0) < 1e-12);
+        assert_eq!(rls.covariance()[(0, 1)], 0.0);
+    }
+
+    #[test]
+    fn invalid_input_leaves_the_state_unchanged() {
+        let mut c = config::<3>(10.0);
+        c.lambda = 0.99;
+        c.alpha = 1.0;
+        let mut rls = Rls::new(c).unwrap();
+        let phi = Vector3::new(0.3, 0.2, -0.1);
+        rls.update(&phi, 1.0);
+        let before = rls;
+        let cases = [
+            (Vector3::new(f64::NAN, 0.0, 0.0), 1.0),
+            (Vector3::new(0.0, f64::INFINITY, 0.0), 1.0),
+            (phi, f64::NAN),
+            (phi, f64::NEG_INFINITY),
+            (Vector3::new(1e200, 1e200, 0.0), 1.0), // overflows
+        ];
+        for (phi, y) in cases {
+            let s = rls.update(&phi, y);
+            assert!(!s.updated && !s.reset);
+            assert_eq!(s.error, 0.0);
+            assert_eq!(rls, before);
+            let s = rls.update_continuous(&phi, y, 1e-3);
+            assert!(!s.updated);
+            assert_eq!(rls, before);
+        }
+        for dt in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+            assert!(!rls.update_continuous(&phi, 1.0, dt).updated);
+            assert_eq!(rls, before);
+        }
+    }
+
+    #[test]
+    fn projection_keeps_the_estimate_in_bounds() {
+        // True parameter outside the box in component 0: the estimate ends on
+        // that bound and never leaves the box on the way.
+        let mut rng = Rng(3);
+        let mut c = config::<3>(1e4);
+        c.p_max = 1e5;
+        c.lambda = 0.99;
+        c.theta_min = Vector3::new(0.0, -1.0, -1.0);
+        c.theta_max = Vector3::new(1.0, 1.0, 1.0);
+        c.theta0 = Vector3::new(0.5, 0.0, 0.0);
+        let theta = Vector3::new(1.5, 0.4, -0.6);
+        for continuous in [false, true] {
+            let mut rls = Rls::new(c).unwrap();
+            let mut was_active = false;
+            for _ in 0..2000 {
+                let phi = rng.vec::<3>() * 2.0;
+                let y = phi.dot(&theta) + 0.01 * rng.next();
+                let s = if continuous {
+                    rls.update_continuous(&phi, y, 0.01)
+                } else {
+                    rls.update(&phi, y)
+                };
+                was_active |= s.active[0];
+                for j in 0..3 {
+                    assert!(
+                        rls.estimate()[j] >= c.theta_min[j] && rls.estimate()[j] <= c.theta_max[j]
+                    );
+                }
+            }
+            assert!(was_active);
+            assert_eq!(rls.estimate()[0], 1.0);
+        }
+        // True parameter inside tight bounds: converges to it.
+        // (With forgetting, so that the offset the clamp leaves behind decays
+        // exponentially rather than like 1/k.)
+        let mut c = config::<2>(1e4);
+        c.p_max = 1e5;
+        c.lambda = 0.95;
+        c.theta_min = SVector::<f64, 2>::new(0.5661, 0.0073);
+        c.theta_max = SVector::<f64, 2>::new(0.5750, 0.0684);
+        c.theta0 = SVector::<f64, 2>::new(0.0, 1.0);
+        let theta = SVector::<f64, 2>::new(0.57, 0.03);
+        let mut rls = Rls::new(c).unwrap();
+        for _ in 0..500 {
+            let phi = rng.vec::<2>();
+            rls.update(&phi, phi.dot(&theta));
+        }
+        assert!((rls.estimate() - theta).amax() < 1e-9);
+    }
+
+    #[test]
+    fn covariance_is_reset_when_rounding_destroyed_definiteness() {
+        let c = config::<2>(3.0);
+        let mut rls = Rls::new(c).unwrap();
+        let theta = *rls.estimate();
+        rls.p = SMatrix::<f64, 2, 2>::new(1.0, 2.0, 2.0, 1.0); // indefinite
+        let s = rls.update(&SVector::<f64, 2>::new(1.0, -1.0), 1.0); // s = -2
+        assert!(s.reset && !s.updated);
+        assert_eq!(s.error, 1.0);
+        assert_eq!(
+            *rls.covariance(),
+            SMatrix::<f64, 2, 2>::from_diagonal(&c.p0)
+        );
+        assert_eq!(*rls.estimate(), theta);
+        assert_eq!(rls.resets(), 1);
+        rls.reset();
+        assert_eq!(rls.resets(), 0);
+    }
+
+    #[test]
+    fn retuning_keeps_the_state_and_reset_restarts() {
+        let mut c = config::<2>(10.0);
+        c.p_max = 100.0;
+        let mut rls = Rls::new(c).unwrap();
+        let mut rng = Rng(9);
+        for _ in 0..20 {
+            let phi = rng.vec::<2>();
+            rls.update(&phi, phi.dot(&SVector::<f64, 2>::new(2.0, 3.0)));
+        }
+        let (theta, p) = (*rls.estimate(), *rls.covariance());
+        let mut c2 = c;
+        c2.lambda = 0.95;
+        rls.set_config(c2).unwrap();
+        assert_eq!((*rls.estimate(), *rls.covariance()), (theta, p));
+        // New bounds and a smaller trace bound: estimate clamped, P scaled.
+        let mut c3 = c2;
+        c3.theta_max = SVector::<f64, 2>::new(1.0, 10.0);
+        c3.p_max = p.trace() / 2.0;
+        c3.p0 = SVector::repeat(c3.p_max / 4.0);
+        rls.set_config(c3).unwrap();
+        assert_eq!(rls.estimate()[0], 1.0);
+        assert_eq!(rls.estimate()[1], theta[1]);
+        assert!((rls.covariance() - p * 0.5).amax() < 1e-15);
+        // Invalid config: nothing changes.
+        let before = rls;
+        let mut bad = c3;
+        bad.nu = -1.0;
+        assert_eq!(
+            rls.set_config(bad),
+            Err(ConfigError::new("nu", ErrorKind::Negative))
+        );
+        assert_eq!(rls, before);
+        rls.reset();
+        assert_eq!(*rls.estimate(), SVector::<f64, 2>::zeros());
+        assert_eq!(
+            *rls.covariance(),
+            SMatrix::<f64, 2, 2>::from_diagonal(&c3.p0)
+        );
+        assert_eq!(rls.predict(&SVector::<f64, 2>::new(1.0, 1.0)), 0.0);
+    }
+}
