@@ -1175,4 +1175,54 @@ mod tests {
         );
         assert_eq!(rls.predict(&SVector::<f64, 2>::new(1.0, 1.0)), 0.0);
     }
+
+    /// Any float, including the special values and extreme magnitudes.
+    fn any_float() -> impl proptest::strategy::Strategy<Value = f64> {
+        use proptest::prelude::*;
+        prop_oneof![
+            4 => -3.0..3.0f64,
+            2 => (-300.0..300.0f64, any::<bool>()).prop_map(|(e, neg)| if neg { -(10f64.powf(e)) } else { 10f64.powf(e) }),
+            1 => Just(0.0),
+            1 => Just(f64::NAN),
+            1 => Just(f64::INFINITY),
+            1 => Just(f64::NEG_INFINITY),
+        ]
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::test_runner::Config::with_cases(256))]
+
+        #[test]
+        fn never_panics_and_keeps_every_invariant(
+            samples in proptest::collection::vec(
+                (proptest::array::uniform3(any_float()), any_float(), any_float()), 1..60),
+            lambda in 0.5..1.0f64,
+            nu in 0.0..2.0f64,
+            q in 0.0..1e-3f64,
+        ) {
+            let mut c = config::<3>(10.0);
+            c.lambda = lambda;
+            c.alpha = 5.0;
+            c.nu = nu;
+            c.q = q;
+            c.p_max = 100.0;
+            c.theta_min = Vector3::new(-1.0, 0.0, -5.0);
+            c.theta_max = Vector3::new(1.0, 2.0, 5.0);
+            let mut rls = Rls::new(c).unwrap();
+            for (k, (phi, y, dt)) in samples.iter().enumerate() {
+                let phi = Vector3::from(*phi);
+                let s = if k % 2 == 0 { rls.update(&phi, *y) } else { rls.update_continuous(&phi, *y, *dt) };
+                proptest::prop_assert!(s.error.is_finite());
+                let p = rls.covariance();
+                proptest::prop_assert!(p.iter().all(|x| x.is_finite()));
+                proptest::prop_assert_eq!(*p, p.transpose());
+                proptest::prop_assert!(p.trace() <= 100.0 * (1.0 + 1e-12));
+                proptest::prop_assert!(Cholesky::<f64, Const<3>>::new(*p).is_some(), "{}", p);
+                for j in 0..3 {
+                    let t = rls.estimate()[j];
+                    proptest::prop_assert!(t >= c.theta_min[j] && t <= c.theta_max[j]);
+                }
+            }
+        }
+    }
 }
