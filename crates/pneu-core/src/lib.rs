@@ -17,6 +17,7 @@
 //!   rotary actuator, 002: vertical rodless cylinder).
 #![cfg_attr(not(test), no_std)]
 
+pub mod adapt;
 pub mod chamber;
 pub mod consts;
 pub mod control;
@@ -25,6 +26,7 @@ pub mod filter;
 pub mod flow;
 pub mod friction;
 pub mod num;
+pub mod rls;
 pub mod trajectory;
 pub mod valve;
 pub mod volume;
