@@ -1,21 +1,31 @@
-//! Zero heap allocations while evaluating every pneu-core model in a loop.
+//! Zero heap allocations in every per-tick path of pneu-core (models,
+//! estimators, controllers), counted with a global allocator.
 //!
 //! One test per binary on purpose: the counting allocator is global, and a
 //! second test running on another thread would add its own allocations.
 
+use pneu::core::adapt::{Projection, ProjectionConfig, SVector};
 use pneu::core::chamber::{
     Adiabatic, AdiabaticConfig, Cylinder, CylinderConfig, GasStream, Polytropic, PolytropicConfig,
 };
 use pneu::core::consts::{P_ATM, T_REF};
+use pneu::core::control::fault::FaultConfig;
+use pneu::core::control::pid::{
+    PidConfig, PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
+};
+use pneu::core::filter::*;
 use pneu::core::flow::{
     Isentropic, IsentropicConfig, Iso6358, Iso6358Config, Orifice, OrificeConfig,
 };
 use pneu::core::friction::{
     Karnopp, KarnoppConfig, Piston, PistonConfig, Stribeck, StribeckConfig,
 };
+use pneu::core::rls::{Rls, RlsConfig};
+use pneu::core::trajectory::*;
 use pneu::core::valve::{
     ChamberValve, DirectionalValve, ProportionalValveConfig, PwmValve, PwmValveConfig,
 };
+use pneu::core::volume::{VolumeEstimator, VolumeEstimatorConfig};
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 use std::alloc::System;
 use std::hint::black_box;
@@ -114,16 +124,164 @@ fn evaluate_models() -> f64 {
     acc
 }
 
+/// Filters, the volume estimator and the trajectories, with changing and
+/// invalid periods and missing samples.
+fn estimation_paths() -> f64 {
+    // Built (and validated) before counting.
+    let mut lp1 = LowPass1::new(LowPass1Config { cutoff_hz: 10.0 }).unwrap();
+    let mut lp2 = LowPass2::new(LowPass2Config {
+        natural_freq_hz: 10.0,
+        damping: 0.7,
+    })
+    .unwrap();
+    let mut svf = StateVariableFilter::new(StateVariableFilterConfig { pole_hz: 20.0 }).unwrap();
+    let mut reg = RegressorFilter::<f64, 3>::new(RegressorFilterConfig { cutoff_hz: 5.0 }).unwrap();
+    let mut vol = VolumeEstimator::new(VolumeEstimatorConfig::<f64>::seed001()).unwrap();
+    let mut vol32 = VolumeEstimator::new(VolumeEstimatorConfig::<f32>::seed001()).unwrap();
+    let poly = Poly5::new(Poly5Config::seed002()).unwrap();
+    let step = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+    let seq = Piecewise::new(PiecewiseConfig {
+        pieces: [
+            PieceConfig {
+                start_time: 0.0,
+                segment: SegmentConfig::Poly5(Poly5Config::seed002()),
+            },
+            PieceConfig {
+                start_time: 3.0,
+                segment: SegmentConfig::Sine(SineConfig {
+                    amplitude: 0.01,
+                    frequency_hz: 1.0,
+                    phase: 0.0,
+                    offset: 0.2,
+                }),
+            },
+        ],
+    })
+    .unwrap();
+
+    let mut acc = 0.0f64;
+    for k in 0..20_000u32 {
+        let t = f64::from(k) * 1e-3;
+        // Changing and invalid periods too: coefficient recomputation and
+        // the hold paths must not allocate either.
+        let dt = match k % 7 {
+            0 => 2e-3,
+            1 => f64::NAN,
+            2 => -1.0,
+            _ => 1e-3,
+        };
+        let u = (t * 3.0).sin();
+        acc += lp1.update(dt, u);
+        acc += lp2.update(dt, u);
+        acc += svf.update(dt, u).acc;
+        let bad = if k % 5 == 0 { f64::NAN } else { u };
+        acc += reg.update(dt, &[u, 2.0 * u, bad]).derivative[0];
+        let z = if k % 33 == 0 {
+            Some(0.12 + 0.01 * u)
+        } else if k % 101 == 0 {
+            Some(f64::NAN)
+        } else {
+            None
+        };
+        vol.step(1e-3, z);
+        vol32.step(1e-3, z.map(|v| v as f32));
+        acc += vol.estimate().volume + f64::from(vol32.estimate().volume);
+        let s = poly.sample(t);
+        acc += s.pos + step.sample(t).jerk + seq.sample(t).vel;
+    }
+    acc
+}
+
+/// Projection adaptation and least squares, including rejected inputs.
+fn adaptation_paths() -> f64 {
+    let mut proj = Projection::new(ProjectionConfig::diagonal(
+        [10.0, 5.0],
+        [0.5661, 0.0073],
+        [0.575, 0.0684],
+        [0.57, 0.03],
+    ))
+    .unwrap();
+    let mut rls = Rls::<f64, 4>::new(RlsConfig {
+        lambda: 0.99,
+        alpha: 0.5,
+        nu: 0.1,
+        p0: SVector::from([100.0; 4]),
+        p_max: 1.0e3,
+        q: 0.0,
+        theta_min: SVector::from([-10.0; 4]),
+        theta_max: SVector::from([10.0; 4]),
+        theta0: SVector::zeros(),
+    })
+    .unwrap();
+    let mut acc = 0.0;
+    for k in 0..5_000u32 {
+        let t = f64::from(k) * 1e-3;
+        let bad = if k % 11 == 0 { f64::NAN } else { 1.0 };
+        let tau = SVector::from([t.sin() * bad, (2.0 * t).cos()]);
+        acc += proj.update(&tau, 1e-3).estimate[0];
+        let phi = SVector::from([1.0, t.sin(), (3.0 * t).cos(), bad]);
+        acc += rls.update(&phi, 0.5 * t.sin()).error.abs();
+        acc += rls
+            .update_continuous(&phi, 0.25, if k % 13 == 0 { -1.0 } else { 1e-3 })
+            .error
+            .abs();
+    }
+    acc
+}
+
+/// The controllers, with bad measurements and periods mixed in.
+fn controller_paths() -> f64 {
+    let mut pid = PidPosition::new(PidPositionConfig {
+        pid: PidConfig {
+            kp: 60.0,
+            ki: 100.0,
+            kd: 5.0,
+            derivative_cutoff_hz: 100.0,
+            out_min: 0.0,
+            out_max: 10.0,
+        },
+        offset: 5.0,
+        x_min: -0.01,
+        x_max: 0.51,
+        safe_command: 5.0,
+        fault: FaultConfig::default(),
+    })
+    .unwrap();
+    let mut acc = 0.0;
+    for k in 0..5_000u32 {
+        let t = f64::from(k) * 1e-3;
+        let x = if k % 17 == 0 {
+            f64::NAN
+        } else {
+            0.2 + 0.01 * t.sin()
+        };
+        let dt = if k % 19 == 0 { 0.0 } else { 1e-3 };
+        acc += pid
+            .update(
+                &PositionMeasurement { x, v: 0.0 },
+                &PositionReference { x: 0.2, v: 0.0 },
+                dt,
+            )
+            .command;
+    }
+    acc
+}
+
 #[test]
-fn model_evaluation_allocates_nothing() {
+fn per_tick_paths_allocate_nothing() {
     // Warm up once outside the measured region (lazy statics of the test
     // harness, stdout buffers).
+    // Constructors run inside the measured region too: none of them may
+    // allocate either.
     black_box(evaluate_models());
     let region = Region::new(GLOBAL);
     let mut sum = 0.0;
     for _ in 0..100 {
         sum += black_box(evaluate_models());
     }
+    sum += black_box(estimation_paths());
+    sum += black_box(adaptation_paths());
+    sum += black_box(controller_paths());
     let stats = region.change();
     black_box(sum);
     assert_eq!(stats.allocations, 0, "allocations: {stats:?}");

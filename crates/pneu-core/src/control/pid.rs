@@ -599,7 +599,11 @@ mod tests {
         // First of 20 ramp steps from the safe command towards the law (which
         // has integrated one more tick, ki e dt = 1.2e-3, since `last`).
         let law = last + 120.0 * 0.01 * 1e-3;
-        assert!(((back.command - 5.0) - (law - 5.0) / 20.0).abs() < 1e-9, "{}", back.command);
+        assert!(
+            ((back.command - 5.0) - (law - 5.0) / 20.0).abs() < 1e-9,
+            "{}",
+            back.command
+        );
     }
 
     proptest! {
