@@ -19,6 +19,7 @@
 
 pub mod consts;
 pub mod error;
+pub mod hysteresis;
 pub mod num;
 
 pub use error::{ConfigError, ErrorKind};

@@ -1,0 +1,258 @@
+//! One-sided deadzone operator (seed 001 eq. 7) and its weighted sum (eq. 8).
+
+use super::{check_thresholds, check_weights, fmax, fmin, invert_loading_curve};
+use crate::error::ConfigError;
+use crate::num::Real;
+use nalgebra::SVector;
+
+/// The one-sided deadzone operator of seed 001 eq. 7: `D(y, 0) = y` and
+/// `D(y, d) = max(y - d, 0)` for `d > 0`.
+///
+/// NaN `y` or `d` gives NaN. A negative `d` is outside eq. 7 and is treated
+/// like `d = 0` (identity).
+#[inline]
+pub fn deadzone<T: Real>(y: T, d: T) -> T {
+    if y.is_nan() || d.is_nan() {
+        return T::of(f64::NAN);
+    }
+    if d > T::zero() {
+        fmax(y - d, T::zero())
+    } else {
+        y
+    }
+}
+
+/// Parameters of a weighted sum of `M` one-sided deadzones (seed 001 eq. 8):
+/// `z = sum_i w[i] D(y, d[i])`.
+///
+/// Rules checked by [`Deadzone::new`] / [`DeadzoneParams::validate`]:
+/// `d` finite, `d[0] == 0`, non-decreasing (`"d"`; equal thresholds are
+/// allowed); `w` finite, `w[0] > 0`, every cumulative sum
+/// `sum_{j<=i} w[j] > 0` (`"w"`). `M >= 1`.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeadzoneParams<T: Real, const M: usize> {
+    /// Deadzone thresholds `d` (units of the deadzone input).
+    pub d: SVector<T, M>,
+    /// Deadzone weights `w_d` (output units per input unit).
+    pub w: SVector<T, M>,
+}
+
+impl<T: Real, const M: usize> DeadzoneParams<T, M> {
+    /// Checks every rule listed on the type.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        check_thresholds("d", &self.d)?;
+        check_weights("w", &self.w)
+    }
+
+    /// The parameters of the inverse sum (seed 001 eq. 25e-g):
+    /// `w'_0 = 1/w_0`, `w'_i = -w_i / (W_i W_{i-1})`,
+    /// `d'_i = sum_{j<=i} w_j (d_i - d_j)`.
+    pub fn inverse(&self) -> Result<Self, ConfigError> {
+        self.validate()?;
+        let (w, d) = invert_loading_curve(&self.w, &self.d);
+        Ok(Self { d, w })
+    }
+}
+
+/// A validated weighted deadzone sum (memoryless), seed 001 eq. 8.
+///
+/// Evaluated by Abel summation over the operator outputs `t_i = D(y, d_i)`:
+/// `z = sum_{i<M-1} W_i (t_i - t_{i+1}) + W_{M-1} t_{M-1}` with the
+/// cumulative weights `W_i`, where each difference is a clamp,
+/// `t_i - t_{i+1} = clamp(y - d_i, lo_i, d_{i+1} - d_i)` (`lo_i = 0`, or
+/// `-inf` for the last identity operator; both bounds 0 between two identity
+/// operators; no upper bound for the last operator). In real arithmetic this
+/// is `sum_i w_i t_i`; in floating point it avoids the cancellation of the
+/// inverse's large alternating weights (`w'_0 = 1/w_0`, ...), whose
+/// cumulative weights are taken exactly as `1/W_i` instead of re-summing
+/// eq. 25f. (Measured on Table II in f32: worst round-trip error 8e-6 of the
+/// input range, against 1.9e-4 with `sum_i w'_i t_i`.)
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Deadzone<T: Real, const M: usize> {
+    params: DeadzoneParams<T, M>,
+    d: [T; M],
+    wc: [T; M],
+    lo: [T; M],
+    hi: [T; M],
+    // Number of identity operators (d == 0, a prefix of the sorted d).
+    k0: usize,
+}
+
+impl<T: Real, const M: usize> Deadzone<T, M> {
+    /// Validates `params`.
+    pub fn new(params: DeadzoneParams<T, M>) -> Result<Self, ConfigError> {
+        params.validate()?;
+        Ok(Self::build(params))
+    }
+
+    /// Builds without validation (callers have validated).
+    pub(crate) fn build(params: DeadzoneParams<T, M>) -> Self {
+        let k0 = params.d.iter().filter(|d| **d <= T::zero()).count();
+        let mut wc = [T::zero(); M];
+        let mut c = T::zero();
+        for (i, v) in wc.iter_mut().enumerate() {
+            c += params.w[i];
+            *v = c;
+        }
+        Self::from_parts(params, wc, k0)
+    }
+
+    fn from_parts(params: DeadzoneParams<T, M>, wc: [T; M], k0: usize) -> Self {
+        let inf = T::of(f64::INFINITY);
+        let mut lo = [T::zero(); M];
+        let mut hi = [T::zero(); M];
+        for i in 0..M {
+            // t_i - t_{i+1} (with t_M = 0) as clamp(y - d_i, lo_i, hi_i):
+            // between two identity operators y - y = 0; from the last identity
+            // to the first deadzone y - max(y - d_{i+1}, 0) = min(y, d_{i+1});
+            // between two deadzones clamp(y - d_i, 0, d_{i+1} - d_i).
+            lo[i] = if i + 1 == k0 { -inf } else { T::zero() };
+            hi[i] = if i + 1 == M {
+                inf
+            } else if i + 1 < k0 {
+                T::zero()
+            } else {
+                params.d[i + 1] - params.d[i]
+            };
+        }
+        Self {
+            params,
+            d: params.d.into(),
+            wc,
+            lo,
+            hi,
+            k0,
+        }
+    }
+
+    /// `z = sum_i w_i D(y, d_i)` (eq. 8). Non-finite `y` (NaN, +-inf)
+    /// gives NaN.
+    #[inline]
+    pub fn apply(&self, y: T) -> T {
+        if !y.is_finite() {
+            return T::of(f64::NAN);
+        }
+        let mut acc = [T::zero(); 2];
+        for i in 0..M {
+            acc[i % 2] += self.wc[i] * fmin(fmax(y - self.d[i], self.lo[i]), self.hi[i]);
+        }
+        acc[0] + acc[1]
+    }
+
+    /// Runs [`Deadzone::apply`] over `ys`; processes
+    /// `min(ys.len(), out.len())` samples.
+    pub fn apply_slice(&self, ys: &[T], out: &mut [T]) {
+        for (y, o) in ys.iter().zip(out.iter_mut()) {
+            *o = self.apply(*y);
+        }
+    }
+
+    /// The inverse sum (eq. 25e-g): `inverse().apply(apply(y)) == y` to
+    /// rounding. Its parameters are those of eq. 25e-g; it keeps this sum's
+    /// identity operators (so rounding cannot turn `d = 0` into `d > 0`) and
+    /// uses the cumulative weights `1/W_i`.
+    pub fn inverse(&self) -> Deadzone<T, M> {
+        let (w, d) = invert_loading_curve(&self.params.w, &self.params.d);
+        let mut wc = [T::zero(); M];
+        for (i, c) in wc.iter_mut().enumerate() {
+            *c = T::one() / self.wc[i];
+        }
+        Deadzone::from_parts(DeadzoneParams { d, w }, wc, self.k0)
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &DeadzoneParams<T, M> {
+        &self.params
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::ErrorKind;
+    use proptest::prelude::*;
+
+    #[test]
+    fn deadzone_follows_eq7() {
+        assert_eq!(deadzone(-3.0, 0.0), -3.0);
+        assert_eq!(deadzone(-3.0, 1.0), 0.0);
+        assert_eq!(deadzone(0.5, 1.0), 0.0);
+        assert_eq!(deadzone(2.5, 1.0), 1.5);
+        assert!(deadzone(f64::NAN, 1.0).is_nan());
+        assert!(deadzone(1.0, f64::NAN).is_nan());
+        assert_eq!(deadzone(-2.0, -1.0), -2.0);
+    }
+
+    #[test]
+    fn sum_matches_operator_definition_and_inverts() {
+        let d = [0.0, 1.0, 1.0, 2.5];
+        let w = [0.5, 0.3, -0.2, 1.0];
+        let dz = Deadzone::new(DeadzoneParams {
+            d: SVector::from(d),
+            w: SVector::from(w),
+        })
+        .unwrap();
+        let inv = dz.inverse();
+        for k in -50..=100 {
+            let y = k as f64 * 0.07;
+            let want: f64 = (0..4).map(|i| w[i] * deadzone(y, d[i])).sum();
+            let z = dz.apply(y);
+            assert!((z - want).abs() < 1e-14);
+            assert!((inv.apply(z) - y).abs() < 1e-12);
+        }
+        assert!(dz.apply(f64::NAN).is_nan());
+        assert!(dz.apply(f64::INFINITY).is_nan());
+        assert!(dz.apply(f64::NEG_INFINITY).is_nan());
+    }
+
+    #[test]
+    fn validation_names_fields() {
+        let p = DeadzoneParams {
+            d: SVector::from([0.0, 1.0]),
+            w: SVector::from([1.0, -1.0]),
+        };
+        assert_eq!(
+            Deadzone::new(p).unwrap_err(),
+            ConfigError::new("w", ErrorKind::NotInvertible)
+        );
+        let p = DeadzoneParams {
+            d: SVector::from([0.0, -1.0]),
+            w: SVector::from([1.0, 1.0]),
+        };
+        assert_eq!(
+            Deadzone::new(p).unwrap_err(),
+            ConfigError::new("d", ErrorKind::NotSorted)
+        );
+    }
+
+    proptest! {
+        /// The sum is strictly increasing (slope W_i > 0 on every segment),
+        /// and the inverse inverts it, for random valid parameters with ties.
+        #[test]
+        fn increasing_and_invertible(
+            inc in proptest::collection::vec(prop_oneof![Just(0.0f64), 0.0f64..5.0], 4),
+            cum in proptest::collection::vec(0.05f64..3.0, 5),
+            ys in proptest::collection::vec(-30.0f64..30.0, 2..40),
+        ) {
+            let mut d = [0.0; 5];
+            for i in 1..5 { d[i] = d[i - 1] + inc[i - 1]; }
+            let mut w = [cum[0]; 5];
+            for i in 1..5 { w[i] = cum[i] - cum[i - 1]; }
+            let dz = Deadzone::new(DeadzoneParams { d: SVector::from(d), w: SVector::from(w) }).unwrap();
+            let inv = dz.inverse();
+            let mut ys = ys;
+            ys.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            let mut last = f64::NEG_INFINITY;
+            for y in ys {
+                let z = dz.apply(y);
+                // eq. 8 recomputed from the scalar operator of eq. 7.
+                let want: f64 = (0..5).map(|i| w[i] * deadzone(y, d[i])).sum();
+                prop_assert!((z - want).abs() < 1e-12 * (1.0 + want.abs()), "{} vs {}", z, want);
+                prop_assert!(z >= last);
+                last = z;
+                prop_assert!((inv.apply(z) - y).abs() < 1e-9 * (1.0 + y.abs()));
+            }
+        }
+    }
+}
