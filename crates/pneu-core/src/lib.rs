@@ -25,6 +25,7 @@ pub mod error;
 pub mod filter;
 pub mod flow;
 pub mod friction;
+pub mod hysteresis;
 pub mod num;
 pub mod rls;
 pub mod trajectory;
