@@ -296,5 +296,4 @@ fn per_tick_paths_allocate_nothing() {
     }
     let (n, stats) = quietest.unwrap();
     assert_eq!(n, 0, "allocations in the quietest repetition: {stats:?}");
-}");
 }
