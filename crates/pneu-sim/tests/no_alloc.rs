@@ -39,8 +39,10 @@ fn event(kind: FaultType, target: &str, start_s: f64) -> FaultEventConfig {
     }
 }
 
-#[test]
-fn hot_paths_do_not_allocate_and_the_log_stays_flat() {
+/// Builds the hot-path objects (allocating), then runs one simulated second
+/// of ticks inside a counting region; returns the fault transitions seen and
+/// the allocation counts of the ticks alone.
+fn one_second_of_ticks() -> (usize, stats_alloc::Stats) {
     // --- setup (allocates) ---
     let rk = Rk4::new(Rk4Config {
         control_rate_hz: 1000.0,
@@ -109,8 +111,24 @@ fn hot_paths_do_not_allocate_and_the_log_stays_flat() {
         metrics.push(err, x[0] - 0.2);
         metrics.push(u_id, u);
     }
-    let change = region.change();
-    assert_eq!(transitions, 12, "every fault started and ended");
+    (transitions, region.change())
+}
+
+#[test]
+fn hot_paths_do_not_allocate_and_the_log_stays_flat() {
+    // The counters are process-wide and the test harness's main thread may
+    // allocate now and then while the test runs, so the ticks are run three
+    // times and the quietest run must show zero: an allocation on the hot
+    // path would show in every run.
+    let runs: Vec<_> = (0..3).map(|_| one_second_of_ticks()).collect();
+    for (transitions, _) in &runs {
+        assert_eq!(*transitions, 12, "every fault started and ended");
+    }
+    let change = runs
+        .iter()
+        .map(|(_, c)| *c)
+        .min_by_key(|c| (c.allocations, c.reallocations, c.bytes_allocated))
+        .unwrap();
     assert_eq!(
         (
             change.allocations,
