@@ -179,6 +179,9 @@ pub struct Mpi<T: Real, const N: usize, const M: usize> {
     params: MpiParams<T, N, M>,
     pi: Pi<T, N>,
     dz: Deadzone<T, M>,
+    // Cumulative weights W_h,i and W_d,i: the local slopes (see `slope`).
+    wh_cum: [T; N],
+    wd_cum: [T; M],
 }
 
 impl<T: Real, const N: usize, const M: usize> Mpi<T, N, M> {
@@ -189,6 +192,8 @@ impl<T: Real, const N: usize, const M: usize> Mpi<T, N, M> {
             params,
             pi: Pi::build(params.pi()),
             dz: Deadzone::build(params.deadzone()),
+            wh_cum: cumulative(&params.w_h),
+            wd_cum: cumulative(&params.w_d),
         })
     }
 
@@ -246,8 +251,27 @@ impl<T: Real, const N: usize, const M: usize> Mpi<T, N, M> {
         params.validate()?;
         self.pi.retune(params.pi())?;
         self.dz = Deadzone::build(params.deadzone());
+        self.wh_cum = cumulative(&params.w_h);
+        self.wd_cum = cumulative(&params.w_d);
         self.params = params;
         Ok(())
+    }
+
+    /// The local slope `dz/dx` of the model at its current state for an
+    /// input that moves on upwards (`rising`) or downwards: the one-sided
+    /// derivative of eq. 9a, `W_d,m W_h,k`, where `W_h,k` is the cumulative
+    /// play weight over the plays that the input drags along (those on the
+    /// edge of their band in the direction of motion, a prefix `0..=k`
+    /// since the thresholds are sorted; play 0, `r = 0`, always moves) and
+    /// `W_d,m` the cumulative deadzone weight over the deadzones that pass
+    /// the current PI output `y` (`d_i = 0`, or `y >= d_i` rising, `y > d_i`
+    /// falling). Along a monotone input the output moves at exactly this
+    /// rate until the next corner (a play reaching its edge or `y` crossing
+    /// a `d_i`). Always > 0 (validated weights); no NaN for any state.
+    pub fn slope(&self, rising: bool) -> T {
+        let k = dragged_prefix(&self.pi.state(), &self.params.r_h, rising);
+        let m = passed_prefix(self.pi.output(), &self.params.d, rising);
+        self.wh_cum[k] * self.wd_cum[m]
     }
 
     /// The inverse model started at the **current** forward state (its
@@ -269,6 +293,13 @@ pub struct MpiInverse<T: Real, const N: usize, const M: usize> {
     params: MpiInverseParams<T, N, M>,
     dz: Deadzone<T, M>,
     pi: Pi<T, N>,
+    // Cumulative inverse weights, taken exactly as 1/W_i of the forward
+    // weights (see `slope`).
+    wh_cum: [T; N],
+    wd_cum: [T; M],
+    // Last input z (and its value at the initial state, for `reset`).
+    z: T,
+    z0: T,
 }
 
 impl<T: Real, const N: usize, const M: usize> MpiInverse<T, N, M> {
@@ -290,7 +321,18 @@ impl<T: Real, const N: usize, const M: usize> MpiInverse<T, N, M> {
             d: dz.params().d,
             w_d: dz.params().w,
         };
-        Self { params, dz, pi }
+        // The input that corresponds to the initial state: the forward
+        // output at `forward.y0`.
+        let z0 = fwd_dz.apply(Pi::build(forward.pi()).output());
+        Self {
+            params,
+            dz,
+            pi,
+            wh_cum: cumulative(&forward.w_h).map(|w| T::one() / w),
+            wd_cum: cumulative(&forward.w_d).map(|w| T::one() / w),
+            z: z0,
+            z0,
+        }
     }
 
     /// One sample: `x = w'_h^T H_{r'}[w'_d^T D(z, d')]` (eq. 9b).
@@ -302,6 +344,7 @@ impl<T: Real, const N: usize, const M: usize> MpiInverse<T, N, M> {
         if !z.is_finite() {
             return T::of(f64::NAN);
         }
+        self.z = z;
         let y = self.dz.apply(z);
         self.pi.update(y)
     }
@@ -329,10 +372,93 @@ impl<T: Real, const N: usize, const M: usize> MpiInverse<T, N, M> {
         &self.params
     }
 
+    /// The last input `z` (before the first sample: the forward output of
+    /// the initial state).
+    pub fn input(&self) -> T {
+        self.z
+    }
+
     /// Returns the inverse plays to their initial state `params().y0`.
     pub fn reset(&mut self) {
         self.pi.reset();
+        self.z = self.z0;
     }
+
+    /// The local slope `dx/dz` of the inverse at its current state for an
+    /// input `z` that moves on upwards (`rising`) or downwards: the
+    /// one-sided derivative of eq. 9b, `W'_h,k W'_d,m`, with `W'_d,m` the
+    /// cumulative inverse deadzone weight over the deadzones that pass the
+    /// last `z` (`d'_i = 0`, or `z >= d'_i` rising, `z > d'_i` falling) and
+    /// `W'_h,k` the cumulative inverse play weight over the plays that the
+    /// intermediate `y` drags along (on the edge of their band in the
+    /// direction of motion, a prefix `0..=k`). The cumulative inverse
+    /// weights are exactly `1/W_i` of the forward weights (module doc), so
+    /// this is the reciprocal of [`Mpi::slope`] of the matching forward
+    /// model and state.
+    ///
+    /// Use: the time derivative of the inverse output along a smooth input,
+    /// `dx/dt = slope(z' >= 0) z'` (seed 001 eq. 16b needs
+    /// `d Psi^-1(theta_d)/dt`), exact between corners, without
+    /// differencing the output. Always > 0; no NaN for any state.
+    pub fn slope(&self, rising: bool) -> T {
+        let k = dragged_prefix(&self.pi.state(), &self.params.r_h, rising);
+        let m = passed_prefix(self.z, &self.params.d, rising);
+        self.wh_cum[k] * self.wd_cum[m]
+    }
+}
+
+/// Cumulative sums `W_i = sum_{j<=i} w_j`.
+fn cumulative<T: Real, const K: usize>(w: &SVector<T, K>) -> [T; K] {
+    let mut out = [T::zero(); K];
+    let mut c = T::zero();
+    for (i, o) in out.iter_mut().enumerate() {
+        c += w[i];
+        *o = c;
+    }
+    out
+}
+
+/// Index of the last play of the prefix that the input drags along: plays
+/// on the lower edge of their band (`p_i <= p_0 - r_i`) for a rising input,
+/// on the upper edge (`p_i >= p_0 + r_i`) for a falling one. Play 0
+/// (`r_0 = 0`) has `p_0` equal to the input, so the prefix is never empty.
+/// The play update assigns the edge value itself, so the comparison is
+/// exact for a dragged play.
+fn dragged_prefix<T: Real, const N: usize>(
+    p: &SVector<T, N>,
+    r: &SVector<T, N>,
+    rising: bool,
+) -> usize {
+    let x = p[0];
+    let mut k = 0;
+    for i in 1..N {
+        let on_edge = if rising {
+            p[i] <= x - r[i]
+        } else {
+            p[i] >= x + r[i]
+        };
+        if !on_edge {
+            break;
+        }
+        k = i;
+    }
+    k
+}
+
+/// Index of the last deadzone that the input `y` passes: `d_i = 0`
+/// (identity), or `y >= d_i` for a rising input (the next operator engages
+/// at its corner), `y > d_i` for a falling one. Operator 0 (`d_0 = 0`)
+/// always passes, so the result is at least 0.
+fn passed_prefix<T: Real, const M: usize>(y: T, d: &SVector<T, M>, rising: bool) -> usize {
+    let mut m = 0;
+    for i in 1..M {
+        let passes = d[i] <= T::zero() || if rising { y >= d[i] } else { y > d[i] };
+        if !passes {
+            break;
+        }
+        m = i;
+    }
+    m
 }
 
 #[cfg(test)]
@@ -509,6 +635,80 @@ mod tests {
         g2.inverse(3.0);
         g2.reset();
         assert_eq!(g2.state(), state_at_start);
+    }
+
+    #[test]
+    fn slopes_match_finite_differences_and_are_reciprocal() {
+        // Table II in kPa -> deg. Along a seeded walk with small steps:
+        // (1) the one-sided slope at the state before a step predicts the
+        //     step exactly when no corner lies inside it (the slope after
+        //     the step, in the same direction, is the same), for the
+        //     forward and the inverse model;
+        // (2) forward and inverse slopes at matching states are reciprocal.
+        let p = P10::seed001_table2_kpa_deg();
+        let mut f = Mpi::new(p).unwrap();
+        let mut g = MpiInverse::new(p).unwrap();
+        let xs = walk(21, 20000, 0.0, 75.0, 0.05);
+        let (mut checked_f, mut checked_g) = (0usize, 0usize);
+        let mut x_prev = 0.0;
+        let mut z_prev = f.output();
+        for &x in &xs {
+            let dx = x - x_prev;
+            let rising = dx >= 0.0;
+            let sf = f.slope(rising);
+            let sg = g.slope(rising);
+            assert!(sf > 0.0 && sg > 0.0);
+            assert!((sf * sg - 1.0).abs() < 1e-9, "x = {x}: {sf} * {sg}");
+            let z = f.forward(x);
+            let xb = g.inverse(z);
+            assert!((xb - x).abs() < 1e-9);
+            if dx != 0.0 && f.slope(rising) == sf {
+                assert!(
+                    (z - z_prev - sf * dx).abs() < 1e-9 * (1.0 + z.abs()),
+                    "forward step {dx} at {x}"
+                );
+                checked_f += 1;
+            }
+            let dz = z - z_prev;
+            if dz != 0.0 && g.slope(dz >= 0.0) == sg && (dz >= 0.0) == rising {
+                assert!((xb - x_prev - sg * dz).abs() < 1e-8, "inverse step at {x}");
+                checked_g += 1;
+            }
+            x_prev = x;
+            z_prev = z;
+        }
+        // Corners are rare with small steps: nearly every step is checked.
+        assert!(
+            checked_f > 19000 && checked_g > 19000,
+            "{checked_f} {checked_g}"
+        );
+        // From rest the inverse of the virgin loading curve: at z = 0 rising
+        // only play 0 and deadzone 0 pass, slope 1/(w_h0 w_d0).
+        let g0 = MpiInverse::new(p).unwrap();
+        assert!((g0.slope(true) - 1.0 / (0.05 * 0.062)).abs() < 1e-9);
+        // ... and after a long rise every play below y is dragged.
+        let mut f1 = Mpi::new(p).unwrap();
+        f1.forward(40.0);
+        let y = f1.play_output();
+        let wh: f64 = (0..10)
+            .filter(|&i| p.r_h[i] <= 40.0)
+            .map(|i| p.w_h[i])
+            .sum();
+        let wd: f64 = (0..10).filter(|&i| p.d[i] <= y).map(|i| p.w_d[i]).sum();
+        assert!((f1.slope(true) - wh * wd).abs() < 1e-12);
+        // Reversing: only play 0 moves.
+        assert!((f1.slope(false) - p.w_h[0] * wd).abs() < 1e-12);
+        // reset restores the initial input and slope.
+        let mut g1 = MpiInverse::new(p).unwrap();
+        let s0 = (g1.input(), g1.slope(true));
+        g1.inverse(30.0);
+        g1.reset();
+        assert_eq!((g1.input(), g1.slope(true)), s0);
+        // Non-finite input changes nothing.
+        g1.inverse(30.0);
+        let before = (g1.input(), g1.slope(true), g1.slope(false));
+        assert!(g1.inverse(f64::NAN).is_nan());
+        assert_eq!((g1.input(), g1.slope(true), g1.slope(false)), before);
     }
 
     #[test]
