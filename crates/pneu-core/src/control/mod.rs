@@ -16,3 +16,4 @@
 
 pub mod fault;
 pub mod pid;
+pub mod soft_rotary;
