@@ -1,0 +1,89 @@
+//! Per-tick latency of the soft rotary ARC controller (seed 001 Fig. 3,
+//! eq. 16-24): one `update` including the MPI inverse (Table II, 10 + 10
+//! operators) and its slope, the rotation-rate filter, the ToF volume
+//! estimator (predict every tick, a sample every 33rd tick), the ARC law
+//! and the projection step; variable-volume mode, f64 and f32. Target
+//! (issue 4): <= 150 ns f64 median.
+//!
+//! Inputs are seeded: a 0.25 Hz rotation between 20 and 80 deg with a lag
+//! and xorshift noise on the rotation (0.05 deg), the pressure (200 Pa) and
+//! the ToF distance (2 mm), so that both valves and the adaptation run.
+//!
+//! `cargo bench --bench control_soft_rotary -- --warm-up-time 1 --measurement-time 3`
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use pneu::core::control::soft_rotary::{
+    SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference,
+};
+use pneu::core::Real;
+use std::hint::black_box;
+
+const N: usize = 4096;
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+struct Inputs<T> {
+    meas: Vec<SoftRotaryMeasurement<T>>,
+    refs: Vec<SoftRotaryReference<T>>,
+}
+
+fn inputs<T: Real>() -> Inputs<T> {
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut noise = move || {
+        let mut u = 0.0;
+        for _ in 0..4 {
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            u += (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64;
+        }
+        (u - 2.0) * 3f64.sqrt()
+    };
+    let w = std::f64::consts::TAU * 0.25;
+    let mut meas = Vec::with_capacity(N);
+    let mut refs = Vec::with_capacity(N);
+    for k in 0..N {
+        let t = k as f64 * 1e-3;
+        let th_d = (50.0 - 30.0 * (w * t).cos()) * DEG;
+        let th = (50.0 - 30.0 * (w * (t - 0.02)).cos()) * DEG + 0.05 * DEG * noise();
+        let p = 1.2e5 + 0.3e5 * (1.0 - (w * (t - 0.02)).cos()) + 200.0 * noise();
+        let tof = (k % 33 == 0).then(|| T::of(0.085 + 0.0286 * th + 0.002 * noise()));
+        meas.push(SoftRotaryMeasurement {
+            theta_rad: T::of(th),
+            pressure: T::of(p),
+            p_reg: T::of(2.0e5),
+            tof_distance: tof,
+        });
+        refs.push(SoftRotaryReference {
+            theta_rad: T::of(th_d),
+            theta_rate_rad_s: T::of(30.0 * DEG * w * (w * t).sin()),
+        });
+    }
+    Inputs { meas, refs }
+}
+
+fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
+    let inp = inputs::<T>();
+    let mut ctrl = SoftRotary::new(SoftRotaryConfig::<T>::seed001()).unwrap();
+    let dt = T::of(1e-3);
+    let mut i = 0usize;
+    c.bench_function(&format!("soft_rotary tick {name}"), |b| {
+        b.iter(|| {
+            let k = i % N;
+            i += 1;
+            let o = ctrl.update(
+                black_box(&inp.meas[k]),
+                black_box(&inp.refs[k]),
+                black_box(dt),
+            );
+            black_box((o.u1, o.u2))
+        })
+    });
+}
+
+fn soft_rotary(c: &mut Criterion) {
+    bench_type::<f64>(c, "f64");
+    bench_type::<f32>(c, "f32");
+}
+
+criterion_group!(benches, soft_rotary);
+criterion_main!(benches);

@@ -1,0 +1,94 @@
+//! The soft rotary ARC controller's per-tick path allocates nothing (issue 4
+//! acceptance): good ticks with and without a ToF sample, rejected ToF
+//! spikes, bad ticks, recovery, retuning and reset, in both volume modes,
+//! f64 and f32, counted with an instrumented global allocator.
+//!
+//! The counter is process-wide and the test harness's main thread allocates
+//! now and then while a test runs, so the work is repeated and the quietest
+//! repetition must show zero allocations; an allocation in the controller
+//! would show in every repetition.
+
+use pneu::core::control::soft_rotary::{
+    SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference, VolumeMode,
+};
+use pneu::core::Real;
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+use std::alloc::System;
+use std::hint::black_box;
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+/// Runs 600 ticks of a crude loop (a first-order pressure model is enough
+/// to exercise both valves) plus the non-finite and retuning paths; returns
+/// a checksum.
+fn exercise<T: Real>(ctrl: &mut SoftRotary<T>, config: SoftRotaryConfig<T>) -> f64 {
+    let mut p = 1.3e5f64;
+    let mut sum = 0.0;
+    for k in 0..600usize {
+        let t = k as f64 * 1e-3;
+        let th_d = 0.8 + 0.5 * (6.0 * t).sin();
+        let tof = match k % 33 {
+            0 => Some(T::of(0.10 + 0.02 * (6.0 * t).sin())),
+            // A spike, gated out.
+            16 if k > 300 => Some(T::of(0.082)),
+            _ => None,
+        };
+        let mut meas = SoftRotaryMeasurement {
+            theta_rad: T::of((p - 1.013e5) / 4.0e4),
+            pressure: T::of(p),
+            p_reg: T::of(2.0e5),
+            tof_distance: tof,
+        };
+        let mut dt = T::of(1e-3);
+        if k % 97 == 50 {
+            meas.pressure = T::of(f64::NAN);
+        }
+        if k % 131 == 70 {
+            dt = T::of(0.0);
+        }
+        let r = SoftRotaryReference {
+            theta_rad: T::of(th_d),
+            theta_rate_rad_s: T::of(3.0 * (6.0 * t).cos()),
+        };
+        let o = ctrl.update(black_box(&meas), black_box(&r), black_box(dt));
+        let (u1, u2) = (o.u1.to_f64(), o.u2.to_f64());
+        p += 1e-3 * (4.0e6 * u1 - 4.0e6 * u2);
+        p = p.clamp(1.02e5, 1.99e5);
+        sum += u1 - u2 + o.diag.s.to_f64() * 1e-9;
+        if k == 400 {
+            let mut c = config;
+            c.k = T::of(20.0);
+            ctrl.set_config(c).unwrap();
+            ctrl.set_config(config).unwrap();
+        }
+    }
+    black_box(ctrl.state());
+    ctrl.reset();
+    sum
+}
+
+fn quietest<T: Real>(config: SoftRotaryConfig<T>) -> usize {
+    let mut counts = [usize::MAX; 5];
+    for count in counts.iter_mut() {
+        let mut ctrl = SoftRotary::new(config).unwrap();
+        let region = Region::new(GLOBAL);
+        black_box(exercise(&mut ctrl, config));
+        let stats = region.change();
+        *count = stats.allocations + stats.reallocations;
+    }
+    *counts.iter().min().unwrap()
+}
+
+#[test]
+fn soft_rotary_ticks_do_not_allocate() {
+    let variable64 = SoftRotaryConfig::<f64>::seed001();
+    let fixed64 = variable64.with_volume_mode(VolumeMode::Fixed { volume: 2.3e-5 });
+    let variable32 = SoftRotaryConfig::<f32>::seed001();
+    let counts = [
+        quietest(variable64),
+        quietest(fixed64),
+        quietest(variable32),
+    ];
+    assert_eq!(counts, [0, 0, 0], "allocations (quietest repetition)");
+}
