@@ -17,3 +17,4 @@
 pub mod fault;
 pub mod pid;
 pub mod soft_rotary;
+pub mod sync;
