@@ -20,12 +20,17 @@
 //!    figure to [`metrics::Metrics`]; the loop polls a [`log::StopFlag`]
 //!    ([`log::install_interrupt_handler`]) so that Ctrl-C finishes the log.
 //!
-//! What exists now (the infrastructure; plants, scenarios and the `pneu-sim`
-//! command are added on top of it):
+//! Modules:
 //!
 //! - [`rk4`]: fixed-step classical RK4 over `[f64; N]` states, a [`rk4::System`]
 //!   trait with a post-substep projection hook (end stops), divergence
 //!   detection.
+//! - [`plant`]: the simulated plants: [`plant::cylinder`] (rodless cylinder
+//!   with separate meter-in/meter-out valves (seed 000) or a 5/3 valve
+//!   (seed 002), horizontal or vertical, Stribeck or Karnopp friction,
+//!   inelastic end stops, supply air mass) and [`plant::reference`] (the
+//!   reference-cylinder benchmark model of DESIGN.md), behind the
+//!   object-safe [`plant::PlantModel`].
 //! - [`sensor`]: update rate slower than the loop, seeded Gaussian noise,
 //!   quantisation, sample delay.
 //! - [`fault`]: a TOML-configured schedule of dropouts, NaN, stuck sensors,
@@ -35,8 +40,18 @@
 //!   keys for `summary.json`.
 //! - [`log`]: the MCAP logger (JSON messages, JSON-Schema channels, zstd
 //!   chunks, streamed) and the interrupt flag.
+//! - [`scenario`]: the scenario TOML format, the [`scenario::Controller`]
+//!   and [`scenario::Reference`] interfaces, the run loop
+//!   ([`scenario::Simulation`]) and its [`scenario::RunSummary`], and the
+//!   built-in scenarios ([`scenario::builtin`]).
+//! - [`config`]: reading configs from TOML with the key path in every error,
+//!   tagged sections, range checks and `--set` overrides.
 //! - [`error`]: the configuration error (dotted key and reason with the
 //!   allowed range) that every simulator config returns.
+//!
+//! The `pneu-sim` binary (`src/bin/pneu-sim.rs`) lists, shows and runs the
+//! scenarios: `pneu-sim run` writes `<name>.mcap` and `<name>.summary.json`
+//! and prints the metrics.
 //!
 //! Conventions: SI units inside (Pa absolute, m, m^3, kg, s, K); configs are
 //! serde structs with `deny_unknown_fields`, validated once, with errors that
@@ -45,11 +60,14 @@
 
 pub use pneu_core as core;
 
+pub mod config;
 pub mod error;
 pub mod fault;
 pub mod log;
 pub mod metrics;
+pub mod plant;
 pub mod rk4;
+pub mod scenario;
 pub mod sensor;
 
 pub use error::SimConfigError;

@@ -1,0 +1,501 @@
+//! Reading configs from TOML: tagged sections, error key paths, range checks
+//! and `--set key.path=value` overrides.
+//!
+//! A scenario file is parsed into a [`toml::Table`], the overrides are
+//! applied to that tree ([`Override::apply`]), and the tree is deserialised
+//! into the typed configs with [`deserialize`], which reports the dotted path
+//! of a wrong or unknown key (`plant.friction.f_d_n`, `faults[1].start_s`).
+//! The typed configs are then validated (ranges, cross-field rules) by their
+//! own `validate`, whose [`SimConfigError`] keys are prefixed with the
+//! section they sit in.
+//!
+//! Sections that come in several kinds (`[plant]`, `[controller]`,
+//! `[reference]`, `[plant.friction]`) carry a `kind = "..."` key. serde's
+//! internally tagged enums buffer the section and lose the path inside it,
+//! so those enums implement `Deserialize` with [`deserialize_tagged`]: the
+//! section is read as a table, `kind` chooses the variant, and the rest is
+//! deserialised (with path tracking) into the variant's struct; an error
+//! inside carries its inner path to the outer one through a marked message
+//! that [`deserialize`] unpacks.
+
+use crate::error::{check_finite, SimConfigError};
+use serde::de::DeserializeOwned;
+use serde::Deserializer;
+
+/// Separates an inner key path from the message in errors that cross a
+/// tagged section (an ASCII unit separator: never part of a key or message).
+const MARK: char = '\u{1f}';
+
+/// Turns a serde error at `path` into a [`SimConfigError`]: unpacks the
+/// inner paths of tagged sections, drops the `in `key`` context lines the
+/// toml crate appends (the key path says it), and names an unknown field
+/// by its full key (`plant` + "unknown field `foo`" -> key `plant.foo`).
+fn path_error(path: &str, message: &str) -> SimConfigError {
+    let mut key = if path == "." {
+        String::new()
+    } else {
+        path.to_owned()
+    };
+    let mut msg = message;
+    while let Some(rest) = msg.strip_prefix(MARK) {
+        let Some((inner, tail)) = rest.split_once(MARK) else {
+            break;
+        };
+        key = join(&key, inner);
+        msg = tail;
+    }
+    let msg = msg.split('\n').next().unwrap_or_default();
+    if let Some(rest) = msg.strip_prefix("unknown field `") {
+        if let Some((field, tail)) = rest.split_once('`') {
+            // serde_path_to_error ends the path with the unknown key for some
+            // map positions and not for others.
+            if key == field {
+                key.clear();
+            } else if let Some(parent) = key.strip_suffix(&format!(".{field}")) {
+                key = parent.to_owned();
+            }
+            let expected = tail
+                .strip_prefix(", expected ")
+                .map(|k| format!(" (expected {k})"))
+                .unwrap_or_default();
+            return SimConfigError::new(join(&key, field), format!("is not a known key{expected}"));
+        }
+    }
+    SimConfigError::new(key, msg.to_owned())
+}
+
+/// Joins dotted key paths; an index segment (`[2]`) joins without a dot.
+pub fn join(prefix: &str, key: &str) -> String {
+    if prefix.is_empty() {
+        key.to_owned()
+    } else if key.is_empty() {
+        prefix.to_owned()
+    } else if key.starts_with('[') {
+        format!("{prefix}{key}")
+    } else {
+        format!("{prefix}.{key}")
+    }
+}
+
+/// Deserialises `T` from a TOML tree, with the dotted key path of the first
+/// wrong or unknown key in the error.
+pub fn deserialize<T: DeserializeOwned>(table: toml::Table) -> Result<T, SimConfigError> {
+    serde_path_to_error::deserialize(table).map_err(|e| {
+        let path = e.path().to_string();
+        path_error(&path, &e.into_inner().to_string())
+    })
+}
+
+/// The error a tagged section's `Deserialize` returns for a problem at
+/// `inner` (a path inside the section) with `message`.
+fn marked<E: serde::de::Error>(inner: &str, message: &str) -> E {
+    E::custom(format!("{MARK}{inner}{MARK}{message}"))
+}
+
+/// `Deserialize` for a section with a `kind = "..."` key (see the module
+/// doc): reads the section as a table, takes `kind` out, checks it against
+/// `kinds` and hands the kind and the remaining table to `variant`, which
+/// deserialises the variant with [`variant`] (keeping the path).
+pub fn deserialize_tagged<'de, D, T>(
+    d: D,
+    kinds: &[&str],
+    variant: impl FnOnce(&str, toml::Table) -> Result<T, SimConfigError>,
+) -> Result<T, D::Error>
+where
+    D: Deserializer<'de>,
+{
+    let mut table: toml::Table = serde::Deserialize::deserialize(d)?;
+    let list = kinds.join(", ");
+    let kind = match table.remove("kind") {
+        Some(toml::Value::String(s)) => s,
+        Some(other) => {
+            return Err(marked(
+                "kind",
+                &format!("must be a string, one of: {list} (got {other})"),
+            ))
+        }
+        None => return Err(marked("kind", &format!("is required, one of: {list}"))),
+    };
+    if !kinds.contains(&kind.as_str()) {
+        return Err(marked(
+            "kind",
+            &format!("unknown kind `{kind}` (known kinds: {list})"),
+        ));
+    }
+    variant(&kind, table).map_err(|e| marked(&e.key, &e.reason))
+}
+
+/// Deserialises one variant's struct from the rest of a tagged section
+/// (for the closures given to [`deserialize_tagged`]).
+pub fn variant<T: DeserializeOwned>(table: toml::Table) -> Result<T, SimConfigError> {
+    deserialize(table)
+}
+
+/// Checks that `x` is finite and inside `lo .. hi`, each end open or closed
+/// as given; the reason quotes the interval in mathematical notation
+/// (`must be in (0, 1], got 1.5`).
+pub fn check_range(
+    key: &str,
+    x: f64,
+    lo: f64,
+    lo_closed: bool,
+    hi: f64,
+    hi_closed: bool,
+) -> Result<f64, SimConfigError> {
+    check_finite(key, x)?;
+    let above = if lo_closed { x >= lo } else { x > lo };
+    let below = if hi_closed { x <= hi } else { x < hi };
+    if above && below {
+        Ok(x)
+    } else {
+        let l = if lo_closed { '[' } else { '(' };
+        let r = if hi_closed { ']' } else { ')' };
+        Err(SimConfigError::new(
+            key,
+            format!("must be in {l}{lo}, {hi}{r}, got {x}"),
+        ))
+    }
+}
+
+/// [`check_range`] with the interval `(lo, hi]`.
+pub fn check_pos_max(key: &str, x: f64, hi: f64) -> Result<f64, SimConfigError> {
+    check_range(key, x, 0.0, false, hi, true)
+}
+
+/// One `--set key.path=value` override.
+///
+/// The value is parsed as a TOML value (`1e-3`, `true`, `"text"`, `[1, 2]`,
+/// `{ a = 1 }`, `nan`); text that is not valid TOML is taken as a string, so
+/// `--set name=my-run` works without quotes (and a misspelt number such as
+/// `1O` then fails the type check of its key).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Override {
+    /// The dotted key path (`plant.mass_kg`, `faults[0].end_s`).
+    pub key: String,
+    /// The parsed value.
+    pub value: toml::Value,
+}
+
+/// One segment of a key path: a table key or an array index.
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Segment {
+    Key(String),
+    Index(usize),
+}
+
+fn parse_path(path: &str) -> Result<Vec<Segment>, SimConfigError> {
+    let bad = |why: &str| SimConfigError::new(path, format!("is not a valid key path: {why}"));
+    if path.is_empty() {
+        return Err(bad("empty"));
+    }
+    let mut out = Vec::new();
+    for part in path.split('.') {
+        let (name, mut rest) = match part.find('[') {
+            Some(i) => (&part[..i], &part[i..]),
+            None => (part, ""),
+        };
+        let bare = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+        if name.is_empty() || !name.chars().all(bare) {
+            return Err(bad(
+                "each dotted part must be a bare key ([A-Za-z0-9_-]+) with optional [index] suffixes",
+            ));
+        }
+        out.push(Segment::Key(name.to_owned()));
+        while !rest.is_empty() {
+            let Some(close) = rest.find(']') else {
+                return Err(bad("unclosed `[`"));
+            };
+            let index = rest[1..close]
+                .parse::<usize>()
+                .map_err(|_| bad("an index must be a non-negative integer"))?;
+            out.push(Segment::Index(index));
+            rest = &rest[close + 1..];
+            if !rest.is_empty() && !rest.starts_with('[') {
+                return Err(bad("text after `]`"));
+            }
+        }
+    }
+    Ok(out)
+}
+
+impl Override {
+    /// Parses `key.path=value` (the first `=` splits). Errors name the
+    /// override's key (or the whole text when there is no `=`).
+    pub fn parse(text: &str) -> Result<Self, SimConfigError> {
+        let Some((key, value)) = text.split_once('=') else {
+            return Err(SimConfigError::new(
+                text,
+                "an override must have the form key.path=value",
+            ));
+        };
+        let key = key.trim();
+        parse_path(key)?;
+        let value = value.trim();
+        let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| toml::Value::String(value.to_owned()));
+        Ok(Self {
+            key: key.to_owned(),
+            value: parsed,
+        })
+    }
+
+    /// Sets the value in `root`, creating missing tables on the way (a key
+    /// that does not belong there is then rejected by the typed
+    /// deserialisation, with its path). Errors: an index into something that
+    /// is not an array or out of its range, a key below a value that is not
+    /// a table.
+    pub fn apply(&self, root: &mut toml::Table) -> Result<(), SimConfigError> {
+        let path = parse_path(&self.key)?;
+        let mut here = String::new();
+        let mut slot: &mut toml::Value = {
+            let Some(Segment::Key(first)) = path.first() else {
+                return Err(SimConfigError::new(&self.key, "must start with a key"));
+            };
+            here.push_str(first);
+            if path.len() == 1 {
+                root.insert(first.clone(), self.value.clone());
+                return Ok(());
+            }
+            root.entry(first.clone())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        };
+        for (i, seg) in path.iter().enumerate().skip(1) {
+            let last = i == path.len() - 1;
+            match seg {
+                Segment::Key(k) => {
+                    let toml::Value::Table(t) = slot else {
+                        return Err(SimConfigError::new(
+                            &here,
+                            format!("is not a table, so it has no key `{k}`"),
+                        ));
+                    };
+                    here = join(&here, k);
+                    if last {
+                        t.insert(k.clone(), self.value.clone());
+                        return Ok(());
+                    }
+                    slot = t
+                        .entry(k.clone())
+                        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                }
+                Segment::Index(n) => {
+                    let toml::Value::Array(a) = slot else {
+                        return Err(SimConfigError::new(
+                            &here,
+                            format!("is not an array, so it has no index [{n}]"),
+                        ));
+                    };
+                    let len = a.len();
+                    let Some(item) = a.get_mut(*n) else {
+                        return Err(SimConfigError::new(
+                            format!("{here}[{n}]"),
+                            format!("index out of range: `{here}` has {len} entries"),
+                        ));
+                    };
+                    here = format!("{here}[{n}]");
+                    if last {
+                        *item = self.value.clone();
+                        return Ok(());
+                    }
+                    slot = item;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde::{Deserialize, Serialize};
+
+    #[derive(Debug, Deserialize, PartialEq, Serialize)]
+    #[serde(deny_unknown_fields)]
+    struct A {
+        a: f64,
+    }
+    #[derive(Debug, Deserialize, PartialEq, Serialize)]
+    #[serde(deny_unknown_fields)]
+    struct B {
+        n: u32,
+        inner: Inner,
+    }
+    #[derive(Debug, PartialEq, Serialize)]
+    #[serde(tag = "kind", rename_all = "snake_case")]
+    enum Inner {
+        A(A2),
+        B(A2),
+    }
+    #[derive(Debug, Deserialize, PartialEq, Serialize)]
+    #[serde(deny_unknown_fields)]
+    struct A2 {
+        x: f64,
+    }
+    impl<'de> Deserialize<'de> for Inner {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            deserialize_tagged(d, &["a", "b"], |kind, t| match kind {
+                "a" => variant(t).map(Inner::A),
+                _ => variant(t).map(Inner::B),
+            })
+        }
+    }
+    #[derive(Debug, PartialEq, Serialize)]
+    #[serde(tag = "kind", rename_all = "snake_case")]
+    enum Outer {
+        A(A),
+        B(B),
+    }
+    impl<'de> Deserialize<'de> for Outer {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            deserialize_tagged(d, &["a", "b"], |kind, t| match kind {
+                "a" => variant(t).map(Outer::A),
+                "b" => variant(t).map(Outer::B),
+                other => Err(SimConfigError::new("kind", other.to_string())),
+            })
+        }
+    }
+    #[derive(Debug, Deserialize, PartialEq)]
+    #[serde(deny_unknown_fields)]
+    struct File {
+        top: f64,
+        section: Outer,
+        #[serde(default)]
+        list: Vec<A>,
+    }
+
+    fn load(text: &str) -> Result<File, SimConfigError> {
+        deserialize(toml::from_str::<toml::Table>(text).unwrap())
+    }
+
+    #[test]
+    fn tagged_sections_keep_the_inner_path() {
+        let f =
+            load("top = 1\n[section]\nkind = \"b\"\nn = 3\n[section.inner]\nkind = \"a\"\nx = 2")
+                .unwrap();
+        assert_eq!(
+            f.section,
+            Outer::B(B {
+                n: 3,
+                inner: Inner::A(A2 { x: 2.0 })
+            })
+        );
+        assert_eq!(f.top, 1.0, "an integer is accepted for a float");
+        let e = load(
+            "top = 1\n[section]\nkind = \"b\"\nn = 3\n[section.inner]\nkind = \"a\"\nx = \"s\"",
+        )
+        .unwrap_err();
+        assert_eq!(e.key, "section.inner.x");
+        assert!(e.reason.contains("invalid type: string \"s\""), "{e}");
+        let e =
+            load("top = 1\n[section]\nkind = \"b\"\nn = -3\n[section.inner]\nkind = \"a\"\nx = 1")
+                .unwrap_err();
+        assert_eq!(e.key, "section.n");
+        let e = load(
+            "top = 1\n[section]\nkind = \"b\"\nn = 3\n[section.inner]\nkind = \"a\"\nx = 1\ny = 2",
+        )
+        .unwrap_err();
+        assert_eq!(e.key, "section.inner.y");
+        assert_eq!(e.reason, "is not a known key (expected `x`)");
+        let e = load("top = 1\n[section]\nkind = \"c\"").unwrap_err();
+        assert_eq!(e.key, "section.kind");
+        assert_eq!(e.reason, "unknown kind `c` (known kinds: a, b)");
+        let e = load("top = 1\n[section]\na = 1").unwrap_err();
+        assert_eq!(e.key, "section.kind");
+        assert_eq!(e.reason, "is required, one of: a, b");
+        let e = load("top = 1\n[section]\nkind = 3\na = 1").unwrap_err();
+        assert!(e.reason.starts_with("must be a string"), "{e}");
+        let e = load("top = 1\nextra = 2\n[section]\nkind = \"a\"\na = 1").unwrap_err();
+        assert_eq!(e.key, "extra");
+        assert_eq!(
+            e.reason,
+            "is not a known key (expected one of `top`, `section`, `list`)"
+        );
+        let e =
+            load("top = 1\n[section]\nkind = \"a\"\na = 1\n[[list]]\na = 1\n[[list]]\na = true")
+                .unwrap_err();
+        assert_eq!(e.key, "list[1].a");
+        let e = load("[section]\nkind = \"a\"\na = 1").unwrap_err();
+        assert_eq!(e.key, "");
+        assert!(e.reason.contains("missing field `top`"), "{e}");
+        // Serialising a tagged enum writes `kind` back.
+        let text = toml::to_string(&Outer::A(A { a: 1.5 })).unwrap();
+        assert!(text.contains("kind = \"a\""), "{text}");
+    }
+
+    #[test]
+    fn ranges_quote_the_interval() {
+        assert_eq!(check_range("b", 0.5, 0.0, false, 1.0, false), Ok(0.5));
+        let e = check_range("b", 1.0, 0.0, false, 1.0, false).unwrap_err();
+        assert_eq!(e.reason, "must be in (0, 1), got 1");
+        let e = check_pos_max("m", 0.0, 10.0).unwrap_err();
+        assert_eq!(e.reason, "must be in (0, 10], got 0");
+        assert_eq!(check_pos_max("m", 10.0, 10.0), Ok(10.0));
+        let e = check_range("t", f64::NAN, 0.0, true, 1.0, true).unwrap_err();
+        assert_eq!(e.reason, "must be a finite number, got NaN");
+        let e = check_range("t", -1.0, 0.0, true, 1.0, true).unwrap_err();
+        assert_eq!(e.reason, "must be in [0, 1], got -1");
+    }
+
+    #[test]
+    fn overrides_parse_and_apply() {
+        let mut t: toml::Table =
+            toml::from_str("a = 1\n[b]\nc = 2.0\n[[f]]\ns = 0.0\n[[f]]\ns = 1.0").unwrap();
+        let o = Override::parse("b.c=3.5").unwrap();
+        assert_eq!(o.value, toml::Value::Float(3.5));
+        o.apply(&mut t).unwrap();
+        assert_eq!(t["b"]["c"].as_float(), Some(3.5));
+        Override::parse("f[1].s = 2e-3")
+            .unwrap()
+            .apply(&mut t)
+            .unwrap();
+        assert_eq!(t["f"][1]["s"].as_float(), Some(2e-3));
+        Override::parse("a=7").unwrap().apply(&mut t).unwrap();
+        assert_eq!(t["a"].as_integer(), Some(7));
+        Override::parse("new.deep.key=true")
+            .unwrap()
+            .apply(&mut t)
+            .unwrap();
+        assert_eq!(t["new"]["deep"]["key"].as_bool(), Some(true));
+        let o = Override::parse("name=my-run").unwrap();
+        assert_eq!(o.value, toml::Value::String("my-run".into()));
+        let o = Override::parse("x=nan").unwrap();
+        assert!(o.value.as_float().unwrap().is_nan());
+        let o = Override::parse("x={ p = 1 }").unwrap();
+        assert_eq!(o.value["p"].as_integer(), Some(1));
+        // Errors name the key.
+        let e = Override::parse("f[5].s=1")
+            .unwrap()
+            .apply(&mut t)
+            .unwrap_err();
+        assert_eq!(e.key, "f[5]");
+        assert_eq!(e.reason, "index out of range: `f` has 2 entries");
+        let e = Override::parse("a.b=1").unwrap().apply(&mut t).unwrap_err();
+        assert_eq!(e.key, "a");
+        assert!(e.reason.contains("not a table"), "{e}");
+        let e = Override::parse("b[0]=1")
+            .unwrap()
+            .apply(&mut t)
+            .unwrap_err();
+        assert_eq!(e.key, "b");
+        assert!(e.reason.contains("not an array"), "{e}");
+        assert_eq!(Override::parse("novalue").unwrap_err().key, "novalue");
+        for bad in ["=1", "a..b=1", "a[x]=1", "a[1=1", "a b=1", "a[0]x=1"] {
+            assert!(Override::parse(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn join_paths() {
+        assert_eq!(join("", "a"), "a");
+        assert_eq!(join("a", ""), "a");
+        assert_eq!(join("a", "b"), "a.b");
+        assert_eq!(join("faults", "[2].end_s"), "faults[2].end_s");
+        let e = path_error(".", "missing field `x`");
+        assert_eq!(e.key, "");
+        let e = path_error("p", &format!("{MARK}q{MARK}{MARK}r{MARK}bad\nin `r`\n"));
+        assert_eq!((e.key.as_str(), e.reason.as_str()), ("p.q.r", "bad"));
+    }
+}

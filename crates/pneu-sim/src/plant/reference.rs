@@ -1,0 +1,725 @@
+//! The reference-cylinder benchmark model of DESIGN.md ("The
+//! reference-cylinder benchmark model"), exactly, for comparing speed with
+//! other tools (scipy, numba) on identical work.
+//!
+//! State `[x, v, p_a, p_b]` (m, m/s, Pa abs, Pa abs), command `u` in [-1, 1]:
+//!
+//! - valve: conductance `C = c |u|` with `c = 1e-8 m^3/(s Pa)`; `u >= 0`
+//!   connects supply -> a and b -> exhaust, `u < 0` supply -> b and
+//!   a -> exhaust; each connection meters by ISO 6358 with b = 0.3, subsonic
+//!   exponent 0.5 and no laminar region ([`Iso6358`]):
+//!   `q = C rho0 sqrt(T0/T) p_up` for `p_down/p_up <= b`, times
+//!   `sqrt(1 - ((r - b)/(1 - b))^2)` above, with rho0 = 1.185 kg/m^3,
+//!   T = T0 = 293.15 K;
+//! - chambers ([`Polytropic`]): `dp_a/dt = (R T / V_a)(1.4 q_a,in -
+//!   q_a,out) - 1.2 p_a A v / V_a`, `dp_b/dt = (R T / V_b)(1.4 q_b,in -
+//!   q_b,out) + 1.2 p_b A v / V_b`, R = 287 J/(kg K), `V_a = V0 + A x`,
+//!   `V_b = V0 + A (L - x)` (not clamped: the formula as written),
+//!   A = 4.91e-4 m^2, L = 0.2 m, V0 = 1e-5 m^3;
+//! - motion: `M v' = A (p_a - p_b) - F_f(v) + F_stop(x)`, M = 1 kg,
+//!   `F_f = (20 + 10 exp(-(v/0.01)^2)) tanh(v/1e-3) + 50 v` ([`Stribeck`],
+//!   see [`ReferenceCylinder::friction_force`]),
+//!   `F_stop = -k x` for `x < 0`, `-k (x - L)` for `x > L`, k = 1e6 N/m;
+//! - supply 6.0e5 Pa abs, exhaust 1.013e5 Pa abs (absolute, as DESIGN.md
+//!   gives them).
+//!
+//! Where DESIGN.md is silent: the flow through a connection is signed
+//! (bidirectional ISO 6358, as in pneu-core); a connection whose downstream
+//! pressure exceeds its upstream one flows backwards and counts as an
+//! outflow (`q_a,out`) of the chamber it would have filled (or an inflow of
+//! the one it would have emptied). In the benchmark run this never happens
+//! (checked by the tests), so the benchmark's numbers do not depend on it.
+//!
+//! The benchmark run (scenario `reference-cylinder`): PD `u = clamp(100
+//! (x_ref - x) - 2 v, -1, 1)` at 1 kHz, held between ticks, `x_ref = 0.1 +
+//! 0.05 sin(2 pi t)`, RK4 with h = 1e-4 s (10 substeps), start `x = 0.1, v =
+//! 0, p_a = p_b = 3e5`, 1 s. Tick `k` (t_k = k / 1000 s, k = 0..999) computes
+//! `e_k = x_ref(t_k) - x(t_k)` and u from the state at t_k, then integrates
+//! to t_(k+1); the RMS tracking error is `sqrt(sum e_k^2 / 1000)`, the final
+//! state the one at t = 1 s. Values measured with this code (and reproduced
+//! by the independent implementation in `tests/reference_cylinder.rs` to
+//! 1e-9): see that test's `GOLDEN` constants.
+
+use crate::config::{check_pos_max, check_range};
+use crate::error::SimConfigError;
+use crate::plant::cylinder::{ChamberParams, InitialState, StribeckParams};
+use crate::plant::{command, PlantModel};
+use crate::rk4::{Diverged, Rk4, System};
+use pneu_core::chamber::{Polytropic, PolytropicConfig};
+use pneu_core::flow::{Iso6358, Iso6358Config};
+use pneu_core::friction::Stribeck;
+use pneu_core::num::clamp_or;
+use serde::{Deserialize, Serialize};
+
+/// State index: position \[m\].
+pub const X: usize = 0;
+/// State index: velocity [m/s].
+pub const V: usize = 1;
+/// State index: chamber a pressure [Pa abs].
+pub const PA: usize = 2;
+/// State index: chamber b pressure [Pa abs].
+pub const PB: usize = 3;
+/// State size.
+pub const STATES: usize = 4;
+
+const NAMES: [&str; STATES] = ["x", "v", "p_a", "p_b"];
+
+/// The benchmark model's parameters, as a `[plant]` section with `kind =
+/// "reference_cylinder"`. [`ReferenceCylinderConfig::design`] gives
+/// DESIGN.md's values; every key is required in a file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceCylinderConfig {
+    /// Gas constant R [J/(kg K)], in (0, 1e4].
+    pub gas_constant_j_kg_k: f64,
+    /// Gas temperature T \[K\], in [200, 400].
+    pub temperature_k: f64,
+    /// ISO 6358 reference temperature T0 \[K\], in [200, 400].
+    pub reference_temperature_k: f64,
+    /// ISO 6358 reference density rho0 [kg/m^3], in (0, 10].
+    pub reference_density_kg_m3: f64,
+    /// Supply pressure [Pa abs], in (exhaust_abs_pa, 2e6] (fault target
+    /// `supply`).
+    pub supply_abs_pa: f64,
+    /// Exhaust pressure [Pa abs], in (0, 2e5].
+    pub exhaust_abs_pa: f64,
+    /// Valve conductance at |u| = 1 [m^3/(s Pa)], in (0, 1e-6].
+    pub conductance_m3_s_pa: f64,
+    /// Critical pressure ratio b, in (0, 1).
+    pub b: f64,
+    /// Subsonic exponent, in (0, 1].
+    pub m: f64,
+    /// Piston area A [m^2], in (0, 0.1].
+    pub area_m2: f64,
+    /// Stroke L \[m\], in (0, 10].
+    pub stroke_m: f64,
+    /// Dead volume V0 per side [m^3], in (0, 1].
+    pub dead_volume_m3: f64,
+    /// Moving mass M \[kg\], in (0, 1000].
+    pub mass_kg: f64,
+    /// End-stop spring stiffness k outside [0, L] [N/m], in (0, 1e9].
+    pub end_stop_stiffness_n_m: f64,
+    /// Chamber coefficients (1.4, 1.0, 1.2 in the benchmark).
+    pub chamber: ChamberParams,
+    /// Friction (20, 30, 0.01, 1e-3, 50 in the benchmark).
+    pub friction: StribeckParams,
+    /// Initial state (0.1 m, 0, 3e5 Pa, 3e5 Pa in the benchmark).
+    pub initial: InitialState,
+}
+
+impl ReferenceCylinderConfig {
+    /// DESIGN.md's benchmark values.
+    pub fn design() -> Self {
+        Self {
+            gas_constant_j_kg_k: 287.0,
+            temperature_k: 293.15,
+            reference_temperature_k: 293.15,
+            reference_density_kg_m3: 1.185,
+            supply_abs_pa: 6.0e5,
+            exhaust_abs_pa: 1.013e5,
+            conductance_m3_s_pa: 1.0e-8,
+            b: 0.3,
+            m: 0.5,
+            area_m2: 4.91e-4,
+            stroke_m: 0.2,
+            dead_volume_m3: 1.0e-5,
+            mass_kg: 1.0,
+            end_stop_stiffness_n_m: 1.0e6,
+            chamber: ChamberParams::SEED_000,
+            friction: StribeckParams {
+                f_d_n: 20.0,
+                f_s_n: 30.0,
+                v_s_m_s: 0.01,
+                eta_m_s: 1.0e-3,
+                f_v_n_s_m: 50.0,
+            },
+            initial: InitialState {
+                x_m: 0.1,
+                v_m_s: 0.0,
+                p_a_abs_pa: 3.0e5,
+                p_b_abs_pa: 3.0e5,
+            },
+        }
+    }
+
+    /// Checks every key (names relative to `[plant]`) with the ranges in
+    /// the field docs; the initial pressures must lie in
+    /// `[exhaust_abs_pa, supply_abs_pa]` and the position in `[0, L]`.
+    pub fn validate(&self) -> Result<(), SimConfigError> {
+        check_pos_max("gas_constant_j_kg_k", self.gas_constant_j_kg_k, 1e4)?;
+        check_range(
+            "temperature_k",
+            self.temperature_k,
+            200.0,
+            true,
+            400.0,
+            true,
+        )?;
+        check_range(
+            "reference_temperature_k",
+            self.reference_temperature_k,
+            200.0,
+            true,
+            400.0,
+            true,
+        )?;
+        check_pos_max(
+            "reference_density_kg_m3",
+            self.reference_density_kg_m3,
+            10.0,
+        )?;
+        let pe = check_pos_max("exhaust_abs_pa", self.exhaust_abs_pa, 2e5)?;
+        let ps = check_range("supply_abs_pa", self.supply_abs_pa, pe, false, 2e6, true)?;
+        check_pos_max("conductance_m3_s_pa", self.conductance_m3_s_pa, 1e-6)?;
+        check_range("b", self.b, 0.0, false, 1.0, false)?;
+        check_pos_max("m", self.m, 1.0)?;
+        check_pos_max("area_m2", self.area_m2, 0.1)?;
+        let l = check_pos_max("stroke_m", self.stroke_m, 10.0)?;
+        check_pos_max("dead_volume_m3", self.dead_volume_m3, 1.0)?;
+        check_pos_max("mass_kg", self.mass_kg, 1000.0)?;
+        check_pos_max("end_stop_stiffness_n_m", self.end_stop_stiffness_n_m, 1e9)?;
+        self.chamber.validate().map_err(|e| e.prefixed("chamber"))?;
+        self.friction
+            .validate()
+            .map_err(|e| e.prefixed("friction"))?;
+        let i = &self.initial;
+        let pre = |e: SimConfigError| e.prefixed("initial");
+        check_range("x_m", i.x_m, 0.0, true, l, true).map_err(pre)?;
+        check_range("v_m_s", i.v_m_s, -100.0, true, 100.0, true).map_err(pre)?;
+        check_range("p_a_abs_pa", i.p_a_abs_pa, pe, true, ps, true).map_err(pre)?;
+        check_range("p_b_abs_pa", i.p_b_abs_pa, pe, true, ps, true).map_err(pre)?;
+        Ok(())
+    }
+}
+
+/// The input held over a control period: the command clamped to [-1, 1]
+/// (NaN: 0, valve closed), its conductance `c |u|` and the flow scale
+/// derived from it, computed once per period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferenceInput {
+    /// Clamped command.
+    pub u: f64,
+    /// Conductance of the open connections [m^3/(s Pa)].
+    pub conductance: f64,
+    /// `conductance * rho0 sqrt(T0 / T)` [kg/(s Pa)]: the flow per unit of
+    /// upstream pressure when choked.
+    pub flow_scale: f64,
+}
+
+/// The benchmark model (module doc).
+#[derive(Debug, Clone, Copy)]
+pub struct ReferenceCylinder {
+    config: ReferenceCylinderConfig,
+    iso: Iso6358<f64>,
+    chamber: Polytropic<f64>,
+    friction: Stribeck<f64>,
+    supply: f64,
+    /// `1 / (1 - b)`.
+    inv_one_minus_b: f64,
+    /// `1 / v_s`, `1 / eta`, `F_s - F_d` of the friction.
+    inv_v_s: f64,
+    inv_eta: f64,
+    stribeck_excess: f64,
+    stribeck_cutoff: f64,
+    /// Exponent 0.5, no laminar region: the division-free form applies.
+    ellipse_fast: bool,
+}
+
+/// See [`ReferenceCylinder::stribeck_cutoff`].
+fn stribeck_cutoff(f_d: f64, f_s: f64) -> f64 {
+    let excess = f_s - f_d;
+    if excess <= 0.0 {
+        0.0
+    } else if f_d <= 0.0 {
+        f64::INFINITY
+    } else {
+        (excess / f_d).ln() + 54.0 * core::f64::consts::LN_2 + 1.0
+    }
+}
+
+/// `x` if positive or NaN, else 0.
+#[inline]
+fn pos(x: f64) -> f64 {
+    if x > 0.0 || x.is_nan() {
+        x
+    } else {
+        0.0
+    }
+}
+
+impl ReferenceCylinder {
+    /// Validates `config` and precomputes the model's constants.
+    pub fn new(config: &ReferenceCylinderConfig) -> Result<Self, SimConfigError> {
+        config.validate()?;
+        let iso = Iso6358::new(Iso6358Config {
+            conductance: config.conductance_m3_s_pa,
+            b: config.b,
+            m: config.m,
+            laminar_ratio: 1.0,
+            t_ref: config.reference_temperature_k,
+            rho_ref: config.reference_density_kg_m3,
+        })?;
+        let chamber = Polytropic::new(PolytropicConfig {
+            alpha_in: config.chamber.alpha_in,
+            alpha_out: config.chamber.alpha_out,
+            alpha: config.chamber.alpha,
+            gas_constant: config.gas_constant_j_kg_k,
+            temperature: config.temperature_k,
+            ..PolytropicConfig::richer_hurmuzlu()
+        })?;
+        Ok(Self {
+            config: *config,
+            iso,
+            chamber,
+            friction: Stribeck::new(config.friction.to_core())?,
+            supply: config.supply_abs_pa,
+            inv_one_minus_b: 1.0 / (1.0 - config.b),
+            inv_v_s: 1.0 / config.friction.v_s_m_s,
+            inv_eta: 1.0 / config.friction.eta_m_s,
+            stribeck_excess: config.friction.f_s_n - config.friction.f_d_n,
+            stribeck_cutoff: stribeck_cutoff(config.friction.f_d_n, config.friction.f_s_n),
+            ellipse_fast: config.m == 0.5,
+        })
+    }
+
+    /// The validated configuration.
+    pub fn config(&self) -> &ReferenceCylinderConfig {
+        &self.config
+    }
+
+    /// The configured initial state.
+    pub fn initial_state(&self) -> [f64; STATES] {
+        let i = &self.config.initial;
+        [i.x_m, i.v_m_s, i.p_a_abs_pa, i.p_b_abs_pa]
+    }
+
+    /// Sets the supply pressure [Pa abs].
+    pub fn set_supply(&mut self, supply_abs: f64) {
+        self.supply = supply_abs;
+    }
+
+    /// The input for command `u`: clamped to [-1, 1], NaN gives 0.
+    pub fn input(&self, u: f64) -> ReferenceInput {
+        let u = clamp_or(u, -1.0, 1.0, 0.0);
+        let conductance = self.config.conductance_m3_s_pa * u.abs();
+        ReferenceInput {
+            u,
+            conductance,
+            flow_scale: conductance * self.iso.temperature_factor(self.config.temperature_k),
+        }
+    }
+
+    /// Signed ISO 6358 mass flow [kg/s] from `p1` to `p2` (back flow when
+    /// `p2 > p1`), `k p_up f(p_down / p_up)` with `k = C rho0 sqrt(T0/T)`
+    /// computed once per control period ([`ReferenceInput::flow_scale`]).
+    /// Zero when the upstream pressure is not positive; NaN propagates.
+    #[inline(always)]
+    fn flow(&self, k: f64, p1: f64, p2: f64) -> f64 {
+        if p1 >= p2 {
+            k * self.pressure_term(p1, p2)
+        } else if p2 > p1 {
+            -(k * self.pressure_term(p2, p1))
+        } else {
+            f64::NAN // a NaN pressure
+        }
+    }
+
+    /// `p_up f(p_down / p_up)` [Pa] for `p_up >= p_down`.
+    ///
+    /// For the benchmark's subsonic exponent 0.5 without a laminar region
+    /// this is evaluated without a division: with `D = (p_up - p_down) / (1 -
+    /// b)`, `p_up f = p_up` when `D >= p_up` (choked, ratio <= b) and `p_up
+    /// sqrt(1 - ((r - b)/(1 - b))^2) = sqrt(D (2 p_up - D))` otherwise (the
+    /// same ellipse, multiplied out; the tests check it against
+    /// [`Iso6358::flow_function`] to 1e-13). Other exponents use
+    /// [`Iso6358::flow_function`] directly.
+    #[inline(always)]
+    fn pressure_term(&self, up: f64, down: f64) -> f64 {
+        if up <= 0.0 {
+            return 0.0;
+        }
+        if self.ellipse_fast {
+            let d = (up - down) * self.inv_one_minus_b;
+            if d >= up {
+                up
+            } else {
+                (d * (2.0 * up - d)).sqrt()
+            }
+        } else {
+            up * self.iso.flow_function(down / up)
+        }
+    }
+
+    /// The mass flows `[q_a,in, q_a,out, q_b,in, q_b,out]` [kg/s] at the
+    /// chamber pressures for input `u`.
+    #[inline(always)]
+    pub fn chamber_flows(&self, p_a: f64, p_b: f64, u: &ReferenceInput) -> [f64; 4] {
+        let (ps, pe, k) = (self.supply, self.config.exhaust_abs_pa, u.flow_scale);
+        if u.u >= 0.0 {
+            let s_a = self.flow(k, ps, p_a);
+            let b_e = self.flow(k, p_b, pe);
+            [pos(s_a), pos(-s_a), pos(-b_e), pos(b_e)]
+        } else {
+            let s_b = self.flow(k, ps, p_b);
+            let a_e = self.flow(k, p_a, pe);
+            [pos(-a_e), pos(a_e), pos(s_b), pos(-s_b)]
+        }
+    }
+
+    /// The friction force \[N\] at velocity `v`: [`Stribeck::force`]
+    /// (`[F_d + (F_s - F_d) exp(-(v/v_s)^2)] tanh(v/eta) + f_v v`), with the
+    /// same operations in the same order, except that the exponential is
+    /// not evaluated where `(v/v_s)^2` exceeds [`Self::stribeck_cutoff`]:
+    /// there `(F_s - F_d) exp(-(v/v_s)^2)` is below a quarter of an ulp of
+    /// `F_d`, so adding it changes nothing in `f64`. The result is bit for
+    /// bit that of [`Stribeck::force`] (tested over a dense sweep of
+    /// velocities), and the benchmark skips one `exp` per evaluation at
+    /// |v| > 0.061 m/s (it was a fifth of the run time). A non-finite `v`
+    /// goes to [`Stribeck::force`] itself.
+    #[inline(always)]
+    pub fn friction_force(&self, v: f64) -> f64 {
+        if !v.is_finite() {
+            return self.friction.force(v);
+        }
+        let f = &self.config.friction;
+        let r = v * self.inv_v_s;
+        let rr = r * r;
+        let level = if rr < self.stribeck_cutoff {
+            f.f_d_n + self.stribeck_excess * (-rr).exp()
+        } else {
+            f.f_d_n
+        };
+        let viscous = if f.f_v_n_s_m == 0.0 {
+            0.0
+        } else {
+            f.f_v_n_s_m * v
+        };
+        level * (v * self.inv_eta).tanh() + viscous
+    }
+
+    /// The value of `(v/v_s)^2` above which the Stribeck term is dropped:
+    /// `ln((F_s - F_d) / F_d) + 54 ln 2 + 1` (the term is then below
+    /// `F_d 2^-54 / e`, less than half an ulp of `F_d`); infinite when `F_d =
+    /// 0` (no value can absorb the term), zero when `F_s = F_d` (no term).
+    pub fn stribeck_cutoff(&self) -> f64 {
+        self.stribeck_cutoff
+    }
+
+    /// End-stop force \[N\]: `-k x` below 0, `-k (x - L)` above L, else 0.
+    #[inline]
+    pub fn end_stop_force(&self, x: f64) -> f64 {
+        let k = self.config.end_stop_stiffness_n_m;
+        if x < 0.0 {
+            -k * x
+        } else if x > self.config.stroke_m {
+            -k * (x - self.config.stroke_m)
+        } else {
+            0.0
+        }
+    }
+}
+
+impl System<STATES> for ReferenceCylinder {
+    type Input = ReferenceInput;
+
+    /// DESIGN.md's right-hand side (module doc). NaN in the state
+    /// propagates.
+    #[inline(always)]
+    fn derivative(&self, _t: f64, s: &[f64; STATES], u: &ReferenceInput) -> [f64; STATES] {
+        let c = &self.config;
+        let (x, v, pa, pb) = (s[X], s[V], s[PA], s[PB]);
+        let [qa_in, qa_out, qb_in, qb_out] = self.chamber_flows(pa, pb, u);
+        let av = c.area_m2 * v;
+        let va = c.dead_volume_m3 + c.area_m2 * x;
+        let vb = c.dead_volume_m3 + c.area_m2 * (c.stroke_m - x);
+        let dpa = self.chamber.pressure_rate(pa, qa_in, qa_out, va, av);
+        let dpb = self.chamber.pressure_rate(pb, qb_in, qb_out, vb, -av);
+        let force = c.area_m2 * (pa - pb) - self.friction_force(v) + self.end_stop_force(x);
+        [v, force / c.mass_kg, dpa, dpb]
+    }
+}
+
+/// The benchmark model with its state: the [`PlantModel`] of the
+/// `reference-cylinder` scenario. Command `u` in [-1, 1]; no load; one
+/// supply (`supply`), which drops towards the exhaust pressure.
+#[derive(Debug, Clone, Copy)]
+pub struct ReferenceCylinderPlant {
+    model: ReferenceCylinder,
+    state: [f64; STATES],
+}
+
+impl ReferenceCylinderPlant {
+    /// Validates `config` and starts from its initial state.
+    pub fn new(config: &ReferenceCylinderConfig) -> Result<Self, SimConfigError> {
+        let model = ReferenceCylinder::new(config)?;
+        Ok(Self {
+            state: model.initial_state(),
+            model,
+        })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &ReferenceCylinder {
+        &self.model
+    }
+
+    /// The state `[x, v, p_a, p_b]`.
+    pub fn state(&self) -> &[f64; STATES] {
+        &self.state
+    }
+}
+
+impl PlantModel for ReferenceCylinderPlant {
+    fn signal_names(&self) -> &[&'static str] {
+        &NAMES
+    }
+
+    fn read_signals(&self, out: &mut [f64]) {
+        for (o, v) in out.iter_mut().zip(self.state) {
+            *o = v;
+        }
+    }
+
+    fn command_names(&self) -> &[&'static str] {
+        &["u"]
+    }
+
+    fn load_names(&self) -> &[&'static str] {
+        &[]
+    }
+
+    fn nominal_loads(&self) -> Vec<f64> {
+        Vec::new()
+    }
+
+    fn supply_names(&self) -> &[&'static str] {
+        &["supply"]
+    }
+
+    fn nominal_supplies(&self) -> Vec<f64> {
+        vec![self.model.config.supply_abs_pa]
+    }
+
+    fn atmosphere(&self) -> f64 {
+        self.model.config.exhaust_abs_pa
+    }
+
+    fn set_boundary(&mut self, _loads: &[f64], supplies: &[f64]) {
+        let s = supplies
+            .first()
+            .copied()
+            .unwrap_or(self.model.config.supply_abs_pa);
+        self.model.set_supply(s);
+    }
+
+    fn state_names(&self) -> &[&'static str] {
+        &NAMES
+    }
+
+    fn advance(&mut self, rk: &Rk4, t0: f64, commands: &[f64]) -> Result<(), Diverged> {
+        let u = self.model.input(command(commands, 0));
+        rk.advance(&mut self.model, t0, &mut self.state, &u)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// DESIGN.md's right-hand side written out, for a state and a command
+    /// in [-1, 1] (the flows assume no back flow, which the states below
+    /// satisfy).
+    fn formula(s: [f64; 4], u: f64) -> [f64; 4] {
+        let (r, t, t0, rho0): (f64, f64, f64, f64) = (287.0, 293.15, 293.15, 1.185);
+        let (ps, pe, b) = (6.0e5, 1.013e5, 0.3);
+        let (a, l, v0, m, k) = (4.91e-4, 0.2, 1.0e-5, 1.0, 1.0e6);
+        let [x, v, pa, pb] = s;
+        let c = 1e-8 * u.abs();
+        let q = |up: f64, down: f64| {
+            assert!(up >= down, "no back flow in these states");
+            let ratio = down / up;
+            let f = if ratio <= b {
+                1.0
+            } else {
+                (1.0 - ((ratio - b) / (1.0 - b)).powi(2)).sqrt()
+            };
+            c * rho0 * (t0 / t).sqrt() * up * f
+        };
+        let (qa_in, qa_out, qb_in, qb_out) = if u >= 0.0 {
+            (q(ps, pa), 0.0, 0.0, q(pb, pe))
+        } else {
+            (0.0, q(pa, pe), q(ps, pb), 0.0)
+        };
+        let va = v0 + a * x;
+        let vb = v0 + a * (l - x);
+        let dpa = r * t / va * (1.4 * qa_in - qa_out) - 1.2 * pa * a * v / va;
+        let dpb = r * t / vb * (1.4 * qb_in - qb_out) + 1.2 * pb * a * v / vb;
+        let friction = (20.0 + 10.0 * (-(v / 0.01).powi(2)).exp()) * (v / 1e-3).tanh() + 50.0 * v;
+        let stop = if x < 0.0 {
+            -k * x
+        } else if x > l {
+            -k * (x - l)
+        } else {
+            0.0
+        };
+        [v, (a * (pa - pb) - friction + stop) / m, dpa, dpb]
+    }
+
+    #[test]
+    fn derivative_matches_the_design_formula() {
+        let model = ReferenceCylinder::new(&ReferenceCylinderConfig::design()).unwrap();
+        let cases = [
+            // (state, command): start state; subsonic a and b; reverse
+            // valve; both edges choked; inside each end stop; closed valve.
+            ([0.1, 0.0, 3.0e5, 3.0e5], 0.7),
+            ([0.05, 0.3, 5.5e5, 1.2e5], 1.0),
+            ([0.15, -0.2, 2.0e5, 4.0e5], -0.4),
+            ([0.1, 0.05, 1.5e5, 5.5e5], 0.5),
+            ([-0.001, 0.01, 1.5e5, 5.0e5], -1.0),
+            ([0.2005, -0.004, 5.9e5, 1.05e5], 0.2),
+            ([0.12, 0.001, 2.5e5, 3.5e5], 0.0),
+        ];
+        for (s, u) in cases {
+            let got = model.derivative(0.0, &s, &model.input(u));
+            let want = formula(s, u);
+            for i in 0..4 {
+                let scale = want[i].abs().max(1e-6);
+                assert!(
+                    (got[i] - want[i]).abs() <= 1e-12 * scale,
+                    "state {s:?} u {u}: component {i}: {} vs {}",
+                    got[i],
+                    want[i]
+                );
+            }
+        }
+        // The command is clamped to [-1, 1]; NaN closes the valve.
+        let s = [0.1, 0.02, 2.0e5, 4.0e5];
+        assert_eq!(
+            model.derivative(0.0, &s, &model.input(3.0)),
+            model.derivative(0.0, &s, &model.input(1.0))
+        );
+        assert_eq!(
+            model.derivative(0.0, &s, &model.input(f64::NAN)),
+            model.derivative(0.0, &s, &model.input(0.0))
+        );
+        // End-stop force: a spring on each side, none inside.
+        assert_eq!(model.end_stop_force(-0.001), 1000.0);
+        assert_eq!(model.end_stop_force(0.1), 0.0);
+        assert!((model.end_stop_force(0.201) + 1000.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn division_free_ellipse_equals_the_core_flow_law() {
+        let model = ReferenceCylinder::new(&ReferenceCylinderConfig::design()).unwrap();
+        assert!(model.ellipse_fast);
+        let slow = ReferenceCylinder::new(&ReferenceCylinderConfig {
+            m: 0.5 + 1e-15,
+            ..ReferenceCylinderConfig::design()
+        })
+        .unwrap();
+        assert!(!slow.ellipse_fast);
+        let iso = model.iso;
+        let t = model.config.temperature_k;
+        let mut worst = 0.0f64;
+        for i in 0..=2000 {
+            let up = 1.0e5 + 5.0e5 * (i % 41) as f64 / 40.0;
+            let ratio = i as f64 / 2000.0;
+            let down = up * ratio;
+            let k = model.input(1.0).flow_scale;
+            let got = model.flow(k, up, down);
+            let want = iso.flow_per_conductance(up, down, t) * 1e-8;
+            assert!(
+                (got - want).abs() <= 1e-13 * want.abs().max(1e-20),
+                "ratio {ratio}: {got} vs {want}"
+            );
+            worst = worst.max((got - want).abs() / want.abs().max(1e-300));
+            // Back flow is the exact negative; equal pressures give zero.
+            assert_eq!(model.flow(k, down, up), -got);
+            assert_eq!(slow.flow(k, up, up), 0.0);
+        }
+        assert_eq!(model.flow(1.0, 3e5, 3e5), 0.0);
+        assert!(model.flow(1.0, f64::NAN, 3e5).is_nan());
+        assert!(model.flow(1.0, 3e5, f64::NAN).is_nan());
+        assert_eq!(model.flow(1.0, -1.0, -2.0), 0.0);
+    }
+
+    #[test]
+    fn friction_is_bit_for_bit_the_core_stribeck_law() {
+        let design = ReferenceCylinderConfig::design();
+        let mut variants = vec![design];
+        for (f_d, f_s) in [(20.0, 20.0), (0.5, 300.0), (1e-3, 1e4), (40.0, 40.0001)] {
+            let mut c = design;
+            c.friction.f_d_n = f_d;
+            c.friction.f_s_n = f_s;
+            variants.push(c);
+        }
+        let mut c = design;
+        c.friction.f_v_n_s_m = 0.0;
+        variants.push(c);
+        for cfg in variants {
+            let model = ReferenceCylinder::new(&cfg).unwrap();
+            let core = Stribeck::new(cfg.friction.to_core()).unwrap();
+            let cut = model.stribeck_cutoff();
+            // The velocity where the term is dropped, and its neighbours.
+            let v_cut = cut.sqrt() * cfg.friction.v_s_m_s;
+            let mut vs = vec![v_cut, -v_cut, v_cut * (1.0 + 1e-12), v_cut * (1.0 - 1e-12)];
+            for i in -20_000..=20_000 {
+                // -2 .. 2 m/s, dense near 0.
+                let u = i as f64 / 20_000.0;
+                vs.push(2.0 * u * u * u);
+            }
+            vs.extend([1e300, -1e300, f64::INFINITY, f64::NEG_INFINITY, 5e-324]);
+            for v in vs {
+                assert_eq!(
+                    model.friction_force(v).to_bits(),
+                    core.force(v).to_bits(),
+                    "f_d {} f_s {}: v = {v}",
+                    cfg.friction.f_d_n,
+                    cfg.friction.f_s_n
+                );
+            }
+            assert!(model.friction_force(f64::NAN).is_nan());
+        }
+        // The benchmark's cutoff: ln(0.5) + 54 ln 2 + 1 = 37.74, |v| = 0.0614.
+        let model = ReferenceCylinder::new(&design).unwrap();
+        assert!((model.stribeck_cutoff() - 37.737).abs() < 1e-3);
+        assert_eq!(stribeck_cutoff(0.0, 10.0), f64::INFINITY);
+        assert_eq!(stribeck_cutoff(10.0, 10.0), 0.0);
+    }
+
+    #[test]
+    fn back_flow_counts_as_outflow() {
+        // A chamber above the supply flows back through the open supply edge:
+        // an outflow of that chamber.
+        let model = ReferenceCylinder::new(&ReferenceCylinderConfig::design()).unwrap();
+        let u = model.input(1.0);
+        let [a_in, a_out, b_in, b_out] = model.chamber_flows(6.5e5, 0.9e5, &u);
+        assert_eq!((a_in, b_out), (0.0, 0.0));
+        assert!(a_out > 0.0 && b_in > 0.0, "{a_out} {b_in}");
+    }
+
+    #[test]
+    fn config_validation_names_the_key() {
+        let ok = ReferenceCylinderConfig::design();
+        ok.validate().unwrap();
+        let e = ReferenceCylinderConfig {
+            supply_abs_pa: 1.0e5,
+            ..ok
+        }
+        .validate()
+        .unwrap_err();
+        assert_eq!(e.key, "supply_abs_pa");
+        assert_eq!(e.reason, "must be in (101300, 2000000], got 100000");
+        let mut bad = ok;
+        bad.friction.eta_m_s = 0.0;
+        assert_eq!(bad.validate().unwrap_err().key, "friction.eta_m_s");
+        let mut bad = ok;
+        bad.initial.p_b_abs_pa = 7e5;
+        assert_eq!(bad.validate().unwrap_err().key, "initial.p_b_abs_pa");
+        let bad = ReferenceCylinderConfig {
+            conductance_m3_s_pa: f64::INFINITY,
+            ..ok
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "conductance_m3_s_pa");
+    }
+}

@@ -1,0 +1,344 @@
+//! Scenarios: a TOML file that names a plant, its sensors, faults, a
+//! controller and a reference, and the run loop that plays it.
+//!
+//! # File format
+//!
+//! ```toml
+//! name = "reference-cylinder"        # [A-Za-z0-9_-], 1 to 64 characters
+//! description = "..."
+//! duration_s = 1.0                   # (0, 1e6], a whole number of ticks
+//! seed = 1                           # master seed of every noise source
+//!
+//! [rk4]                              # crate::rk4::Rk4Config
+//! control_rate_hz = 1000.0
+//! substeps = 10
+//!
+//! [plant]                            # PlantConfig: kind + the plant's keys
+//! kind = "reference_cylinder"
+//! ...
+//!
+//! [sensors.x]                        # crate::sensor::SensorConfig, one per
+//! noise_std = 0.0                    # measured plant signal (absent: ideal)
+//!
+//! [[faults]]                         # crate::fault::FaultEventConfig
+//! ...
+//!
+//! [controller]                       # ControllerConfig: kind + its keys
+//! kind = "reference_pd"
+//! ...
+//!
+//! [reference]                        # ReferenceConfig: kind + its keys
+//! kind = "sine"
+//! ...
+//! ```
+//!
+//! Every table rejects unknown keys; errors name the dotted key path
+//! (`plant.friction.f_d_n`, `faults[0].end_s`) and the allowed range. The
+//! built-in scenarios are the files under `scenarios/` at the repository
+//! root, embedded in the binary ([`builtin`]).
+//!
+//! # Extension points (for the sync-step, vertical-poly and soft-rotary
+//! scenarios)
+//!
+//! - a plant: a variant of [`PlantConfig`] whose `build` returns a
+//!   `Box<dyn` [`crate::plant::PlantModel`]`>`;
+//! - a controller: a variant of [`ControllerConfig`] whose `build` returns a
+//!   `Box<dyn` [`Controller`]`>`; the controller names the measurements it
+//!   reads, its estimates and diagnostics, and the figures of merit
+//!   ([`MetricSpec`]) that go into `summary.json`;
+//! - a reference: a variant of [`ReferenceConfig`] returning a
+//!   `Box<dyn` [`Reference`]`>`.
+//!
+//! The loop itself ([`Simulation`]) needs no change for a new kind.
+
+pub mod builtin;
+pub mod controller;
+pub mod reference;
+pub mod run;
+
+pub use controller::{
+    ControlInput, ControlOutput, Controller, ControllerConfig, ControllerContext, ReferencePd,
+    ReferencePdConfig,
+};
+pub use reference::{Reference, ReferenceConfig, Sine, SineConfig};
+pub use run::{RunError, RunOptions, RunSummary, Simulation};
+
+use crate::config::{self, check_pos_max, Override};
+use crate::error::SimConfigError;
+use crate::fault::FaultEventConfig;
+use crate::metrics::Stat;
+use crate::plant::cylinder::{CylinderPlant, CylinderPlantConfig};
+use crate::plant::reference::{ReferenceCylinderConfig, ReferenceCylinderPlant};
+use crate::plant::PlantModel;
+use crate::rk4::Rk4Config;
+use crate::sensor::SensorConfig;
+use serde::{Deserialize, Deserializer, Serialize};
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// Longest duration a scenario may ask for (s).
+pub const MAX_DURATION_S: f64 = 1.0e6;
+
+/// A scenario file (module doc).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioConfig {
+    /// The scenario's name: 1 to 64 characters of `[A-Za-z0-9_-]` (it names
+    /// the default output files).
+    pub name: String,
+    /// Free text.
+    pub description: String,
+    /// Simulated time (s), in (0, 1e6]; rounded to a whole number of control
+    /// periods (at least one).
+    pub duration_s: f64,
+    /// Master seed: each sensor's noise and each fault's spikes draw from
+    /// their own stream derived from it.
+    pub seed: u64,
+    /// Control rate and RK4 substeps.
+    pub rk4: Rk4Config,
+    /// The plant.
+    pub plant: PlantConfig,
+    /// Sensor models by measured plant signal (`[sensors.x]`); a signal the
+    /// controller reads without an entry gets an ideal sensor.
+    #[serde(default)]
+    pub sensors: BTreeMap<String, SensorConfig>,
+    /// Injected faults.
+    #[serde(default)]
+    pub faults: Vec<FaultEventConfig>,
+    /// The controller.
+    pub controller: ControllerConfig,
+    /// The reference trajectory.
+    pub reference: ReferenceConfig,
+}
+
+/// A scenario that could not be read.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ScenarioError {
+    /// Not valid TOML (the message has the line and column).
+    Parse(String),
+    /// A key is missing, unknown, of the wrong type or out of range.
+    Invalid(SimConfigError),
+    /// No built-in scenario has that name.
+    Unknown {
+        /// The name asked for.
+        name: String,
+    },
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ScenarioError::Parse(m) => write!(f, "the scenario is not valid TOML: {m}"),
+            ScenarioError::Invalid(e) => e.fmt(f),
+            ScenarioError::Unknown { name } => {
+                let names: Vec<&str> = builtin::BUILTIN.iter().map(|b| b.name).collect();
+                write!(
+                    f,
+                    "no built-in scenario `{name}` (built in: {}); a file name must end in .toml",
+                    names.join(", ")
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+impl From<SimConfigError> for ScenarioError {
+    fn from(e: SimConfigError) -> Self {
+        ScenarioError::Invalid(e)
+    }
+}
+
+impl ScenarioConfig {
+    /// Parses a scenario from TOML text, applies the `--set` overrides to
+    /// the parsed tree (before any type or range check), deserialises it and
+    /// checks the top-level keys ([`validate`](Self::validate)). The plant,
+    /// sensors, faults, controller and reference are checked in full by
+    /// [`Simulation::new`].
+    pub fn from_toml(text: &str, overrides: &[Override]) -> Result<Self, ScenarioError> {
+        let mut table: toml::Table =
+            toml::from_str(text).map_err(|e| ScenarioError::Parse(e.to_string()))?;
+        for o in overrides {
+            o.apply(&mut table)?;
+        }
+        let config: Self = config::deserialize(table)?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// The configuration as TOML (what the log's metadata records: the file
+    /// with every override applied).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# not serialisable: {e}\n"))
+    }
+
+    /// Checks the top-level keys: `name`, `duration_s` and the `[rk4]`
+    /// section, and that the duration holds at least one tick.
+    pub fn validate(&self) -> Result<(), SimConfigError> {
+        let ok = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+        if self.name.is_empty() || self.name.len() > 64 || !self.name.chars().all(ok) {
+            return Err(SimConfigError::new(
+                "name",
+                format!(
+                    "must be 1 to 64 characters of [A-Za-z0-9_-], got `{}`",
+                    self.name
+                ),
+            ));
+        }
+        check_pos_max("duration_s", self.duration_s, MAX_DURATION_S)?;
+        self.rk4.validate().map_err(|e| e.prefixed("rk4"))?;
+        if self.ticks() == 0 {
+            return Err(SimConfigError::new(
+                "duration_s",
+                format!(
+                    "must hold at least one control period (1 / {} s), got {}",
+                    self.rk4.control_rate_hz, self.duration_s
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Number of control ticks: `round(duration_s * control_rate_hz)`.
+    pub fn ticks(&self) -> u64 {
+        let n = (self.duration_s * self.rk4.control_rate_hz).round();
+        if n.is_finite() && n >= 0.0 {
+            n as u64
+        } else {
+            0
+        }
+    }
+}
+
+/// The plant of a scenario, as `[plant]` with `kind = "..."`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum PlantConfig {
+    /// Rodless cylinder with its valve stage ([`crate::plant::cylinder`]).
+    Cylinder(CylinderPlantConfig),
+    /// The benchmark model of DESIGN.md ([`crate::plant::reference`]).
+    ReferenceCylinder(ReferenceCylinderConfig),
+}
+
+impl PlantConfig {
+    /// The TOML spellings of the kinds.
+    pub const KINDS: &'static [&'static str] = &["cylinder", "reference_cylinder"];
+
+    /// Validates the section (keys relative to `[plant]`) and builds the plant.
+    pub fn build(&self) -> Result<Box<dyn PlantModel>, SimConfigError> {
+        Ok(match self {
+            PlantConfig::Cylinder(c) => Box::new(CylinderPlant::new(c)?),
+            PlantConfig::ReferenceCylinder(c) => Box::new(ReferenceCylinderPlant::new(c)?),
+        })
+    }
+}
+
+impl<'de> Deserialize<'de> for PlantConfig {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
+            "cylinder" => config::variant(rest).map(PlantConfig::Cylinder),
+            _ => config::variant(rest).map(PlantConfig::ReferenceCylinder),
+        })
+    }
+}
+
+/// Where a metric reads its value each tick.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Source {
+    /// A reference signal by name (`x_ref`).
+    Reference(String),
+    /// A true plant signal by name (`x`, `p_a`).
+    Plant(String),
+    /// A measurement by name (NaN while the sensor delivers nothing).
+    Measurement(String),
+    /// A controller command by name, as the controller computed it (before a
+    /// stuck-valve fault).
+    Command(String),
+    /// A controller estimate by name.
+    Estimate(String),
+    /// A controller diagnostic by name.
+    Diagnostic(String),
+}
+
+/// The signal a metric accumulates.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum MetricSignal {
+    /// One source.
+    Value(Source),
+    /// `a - b` (a tracking error `y - y_ref`, a synchronisation error
+    /// `x_1 - x_2`).
+    Difference(Source, Source),
+}
+
+/// When a metric samples its signal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sampling {
+    /// Once per control tick, at the tick time (before the plant advances).
+    EveryTick,
+    /// Once, from the plant at the end of the run (a consumed air mass).
+    Final,
+}
+
+/// One figure of merit of `summary.json`: a signal, when to sample it, and
+/// the statistics to report under which flat dotted keys (scaled by
+/// `scale` at output: rad to deg, Pa to kPa).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MetricSpec {
+    /// The signal.
+    pub signal: MetricSignal,
+    /// When it is sampled.
+    pub sampling: Sampling,
+    /// `(statistic, key)` pairs.
+    pub outputs: Vec<(Stat, String)>,
+    /// Output scale (SI samples times `scale`).
+    pub scale: f64,
+}
+
+impl MetricSpec {
+    /// The tracking error `actual - desired` in unit `unit`, keys
+    /// `{prefix}.max_abs_error_{unit}`, `{prefix}.rms_error_{unit}`,
+    /// `{prefix}.mean_abs_error_{unit}` (no prefix: no dot).
+    pub fn tracking(prefix: &str, unit: &str, scale: f64, actual: Source, desired: Source) -> Self {
+        let k = |name: &str| crate::metrics::key(prefix, &format!("{name}_{unit}"));
+        Self {
+            signal: MetricSignal::Difference(actual, desired),
+            sampling: Sampling::EveryTick,
+            outputs: vec![
+                (Stat::MaxAbs, k("max_abs_error")),
+                (Stat::Rms, k("rms_error")),
+                (Stat::MeanAbs, k("mean_abs_error")),
+            ],
+            scale,
+        }
+    }
+
+    /// A control input: keys `{prefix}.{name}_rms`, `{prefix}.{name}_mean_abs`,
+    /// `{prefix}.{name}_total_variation`.
+    pub fn control_input(prefix: &str, name: &str, command: Source) -> Self {
+        let k = |stat: &str| crate::metrics::key(prefix, &format!("{name}_{stat}"));
+        Self {
+            signal: MetricSignal::Value(command),
+            sampling: Sampling::EveryTick,
+            outputs: vec![
+                (Stat::Rms, k("rms")),
+                (Stat::MeanAbs, k("mean_abs")),
+                (Stat::TotalVariation, k("total_variation")),
+            ],
+            scale: 1.0,
+        }
+    }
+
+    /// The value of `source` at the end of the run, under `key`.
+    pub fn final_value(key: &str, source: Source) -> Self {
+        Self {
+            signal: MetricSignal::Value(source),
+            sampling: Sampling::Final,
+            outputs: vec![(Stat::Last, key.to_owned())],
+            scale: 1.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,205 @@
+//! Reference trajectories: what the controller tracks, evaluated at each
+//! tick time.
+//!
+//! A reference produces named signals (logged on `/reference`); a
+//! controller picks the ones it needs by name at setup. New trajectories
+//! (the step through trajectory initialisation of seed 000, the 5th-order
+//! polynomial of seed 002, the soft-rotary cases of seed 001) are variants of
+//! [`ReferenceConfig`] returning a `Box<dyn` [`Reference`]`>`.
+
+use crate::config::{self, check_range};
+use crate::error::SimConfigError;
+use serde::{Deserialize, Deserializer, Serialize};
+use std::f64::consts::PI;
+
+/// A reference trajectory (object safe).
+pub trait Reference {
+    /// The signal names, valid log field names, fixed at construction.
+    fn names(&self) -> Vec<String>;
+
+    /// Writes the signals at time `t` (s) into `out` (in [`names`](Self::names)
+    /// order). NaN `t` gives NaN signals. Must not allocate.
+    fn eval(&self, t: f64, out: &mut [f64]);
+}
+
+/// The reference of a scenario, as `[reference]` with `kind = "..."`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ReferenceConfig {
+    /// A sinusoid.
+    Sine(SineConfig),
+}
+
+impl ReferenceConfig {
+    /// The TOML spellings of the kinds.
+    pub const KINDS: &'static [&'static str] = &["sine"];
+
+    /// Validates the section (keys relative to `[reference]`) and builds
+    /// the reference.
+    pub fn build(&self) -> Result<Box<dyn Reference>, SimConfigError> {
+        Ok(match self {
+            ReferenceConfig::Sine(c) => Box::new(Sine::new(c)?),
+        })
+    }
+}
+
+impl<'de> Deserialize<'de> for ReferenceConfig {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        config::deserialize_tagged(d, Self::KINDS, |_kind, rest| {
+            config::variant(rest).map(ReferenceConfig::Sine)
+        })
+    }
+}
+
+/// `y(t) = offset + amplitude sin(2 pi frequency_hz t + phase_rad)`, as
+/// `[reference]` with `kind = "sine"`; in the unit of the plant signal
+/// `output` (m for a position).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SineConfig {
+    /// The plant signal the reference is for (`x`): the signals are named
+    /// `{output}_ref`, `{output}_ref_dot`, `{output}_ref_ddot`. A name of
+    /// the form `[A-Za-z_][A-Za-z0-9_]*`, at most 32 characters.
+    pub output: String,
+    /// Mean value, in [-1e6, 1e6].
+    pub offset: f64,
+    /// Amplitude, in [-1e6, 1e6].
+    pub amplitude: f64,
+    /// Frequency (Hz), in [0, 1e4].
+    pub frequency_hz: f64,
+    /// Phase (rad), in [-1e3, 1e3].
+    pub phase_rad: f64,
+}
+
+/// A sinusoidal reference with its first two derivatives.
+#[derive(Debug, Clone)]
+pub struct Sine {
+    config: SineConfig,
+    omega: f64,
+    names: [String; 3],
+}
+
+impl Sine {
+    /// Validates `config`.
+    pub fn new(config: &SineConfig) -> Result<Self, SimConfigError> {
+        let name = &config.output;
+        let mut chars = name.chars();
+        let valid = matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+            && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+            && name.len() <= 32;
+        if !valid {
+            return Err(SimConfigError::new(
+                "output",
+                format!("must be a name of the form [A-Za-z_][A-Za-z0-9_]*, at most 32 characters, got `{name}`"),
+            ));
+        }
+        check_range("offset", config.offset, -1e6, true, 1e6, true)?;
+        check_range("amplitude", config.amplitude, -1e6, true, 1e6, true)?;
+        check_range("frequency_hz", config.frequency_hz, 0.0, true, 1e4, true)?;
+        check_range("phase_rad", config.phase_rad, -1e3, true, 1e3, true)?;
+        Ok(Self {
+            omega: 2.0 * PI * config.frequency_hz,
+            names: [
+                format!("{name}_ref"),
+                format!("{name}_ref_dot"),
+                format!("{name}_ref_ddot"),
+            ],
+            config: config.clone(),
+        })
+    }
+}
+
+impl Reference for Sine {
+    fn names(&self) -> Vec<String> {
+        self.names.to_vec()
+    }
+
+    /// `[y, y', y'']` at `t`: `offset + A sin(w t + phi)`, `A w cos(..)`,
+    /// `-A w^2 sin(..)` with `w = 2 pi f`.
+    fn eval(&self, t: f64, out: &mut [f64]) {
+        let c = &self.config;
+        let (s, co) = (self.omega * t + c.phase_rad).sin_cos();
+        let values = [
+            c.offset + c.amplitude * s,
+            c.amplitude * self.omega * co,
+            -c.amplitude * self.omega * self.omega * s,
+        ];
+        for (o, v) in out.iter_mut().zip(values) {
+            *o = v;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sine(f: f64) -> Sine {
+        Sine::new(&SineConfig {
+            output: "x".into(),
+            offset: 0.1,
+            amplitude: 0.05,
+            frequency_hz: f,
+            phase_rad: 0.0,
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn sine_values_and_derivatives() {
+        let s = sine(1.0);
+        assert_eq!(s.names(), ["x_ref", "x_ref_dot", "x_ref_ddot"]);
+        let mut out = [0.0; 3];
+        for &t in &[0.0, 0.125, 0.25, 0.6] {
+            s.eval(t, &mut out);
+            let w = 2.0 * PI;
+            assert!((out[0] - (0.1 + 0.05 * (w * t).sin())).abs() < 1e-15);
+            // Derivatives against central differences.
+            let mut a = [0.0; 3];
+            let mut b = [0.0; 3];
+            let d = 1e-6;
+            s.eval(t + d, &mut a);
+            s.eval(t - d, &mut b);
+            assert!((out[1] - (a[0] - b[0]) / (2.0 * d)).abs() < 1e-8);
+            assert!((out[2] - (a[1] - b[1]) / (2.0 * d)).abs() < 1e-6);
+        }
+        s.eval(0.25, &mut out);
+        assert!((out[0] - 0.15).abs() < 1e-15);
+        s.eval(f64::NAN, &mut out);
+        assert!(out.iter().all(|v| v.is_nan()));
+        // Constant reference at frequency 0.
+        let c = sine(0.0);
+        c.eval(3.0, &mut out);
+        assert_eq!(out, [0.1, 0.0, -0.0]);
+    }
+
+    #[test]
+    fn sine_validation_names_the_key() {
+        let ok = SineConfig {
+            output: "x".into(),
+            offset: 0.1,
+            amplitude: 0.05,
+            frequency_hz: 1.0,
+            phase_rad: 0.0,
+        };
+        let e = Sine::new(&SineConfig {
+            frequency_hz: -1.0,
+            ..ok.clone()
+        })
+        .unwrap_err();
+        assert_eq!(e.key, "frequency_hz");
+        assert_eq!(e.reason, "must be in [0, 10000], got -1");
+        let e = Sine::new(&SineConfig {
+            output: "p.a".into(),
+            ..ok.clone()
+        })
+        .unwrap_err();
+        assert_eq!(e.key, "output");
+        let e = Sine::new(&SineConfig {
+            amplitude: f64::INFINITY,
+            ..ok
+        })
+        .unwrap_err();
+        assert_eq!(e.key, "amplitude");
+    }
+}

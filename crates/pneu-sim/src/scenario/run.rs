@@ -1,0 +1,698 @@
+//! The run loop: one control tick after another, from a validated scenario
+//! to a summary.
+//!
+//! Per tick `k` at `t = k / control_rate_hz`:
+//!
+//! 1. the fault schedule moves to `t` (transitions go to the summary and the
+//!    `/fault_events` channel); the loads and supply pressures, passed
+//!    through it, are set on the plant;
+//! 2. the reference is evaluated at `t`; the true plant signals are read;
+//!    each measured signal goes through its [`Sensor`] and the sensor faults;
+//! 3. the controller computes the commands, which go through the valve
+//!    faults (a stuck valve freezes its command);
+//! 4. one message per channel is logged (if a log is given) and each metric
+//!    takes its sample, all at time `t`;
+//! 5. the plant integrates to `t + 1 / control_rate_hz` with the commands
+//!    held ([`crate::rk4::Rk4::advance`]).
+//!
+//! The loop allocates nothing per tick (fault transitions excepted). It
+//! stops early when the [`StopFlag`] is set (the summary says
+//! `interrupted`) or when the plant diverges ([`RunError::Diverged`]); in
+//! every case the log is finished, so the MCAP file is complete and indexed
+//! up to the last tick run.
+
+use crate::error::SimConfigError;
+use crate::fault::{fault_record_schema, FaultRecord, FaultSchedule, FaultTargets};
+use crate::log::{ChannelId, LogError, LogSummary, McapLogger, StopFlag};
+use crate::metrics::{MetricId, Metrics};
+use crate::plant::PlantModel;
+use crate::rk4::Rk4;
+use crate::scenario::{
+    ControlInput, ControlOutput, Controller, ControllerContext, MetricSignal, MetricSpec,
+    Reference, Sampling, ScenarioConfig, Source,
+};
+use crate::sensor::{derive_seed, Sensor, SensorConfig};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt;
+use std::io::{Seek, Write};
+use std::time::Instant;
+
+/// What a finished (or interrupted) run reports: `summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// The scenario's name.
+    pub scenario: String,
+    /// Simulated time (s): ticks run times the control period.
+    pub duration_s: f64,
+    /// Control rate (Hz).
+    pub control_rate_hz: f64,
+    /// Wall-clock time of the simulation loop alone (s): no setup, no
+    /// summary writing.
+    pub wall_time_s: f64,
+    /// The figures of merit, flat with dotted keys; NaN (a diverged signal,
+    /// no samples) is written as `null`.
+    pub metrics: BTreeMap<String, f64>,
+    /// Every fault transition, in order.
+    pub faults: Vec<FaultRecord>,
+    /// Control ticks run.
+    pub ticks: u64,
+    /// True when the run was stopped by the stop flag (Ctrl-C) before the
+    /// end.
+    pub interrupted: bool,
+    /// The true plant signals at the end of the run, by name (SI).
+    pub final_state: BTreeMap<String, f64>,
+}
+
+/// Why a run stopped with an error.
+#[derive(Debug)]
+pub enum RunError {
+    /// The plant state became NaN or infinite.
+    Diverged {
+        /// Start time of the RK4 substep that failed (s).
+        t_s: f64,
+        /// The state component that became non-finite.
+        component: String,
+        /// Ticks run (and logged) before the failure, the failing one
+        /// included.
+        ticks: u64,
+        /// The finished log, if a log was written.
+        log: Option<LogSummary>,
+    },
+    /// Writing the log failed.
+    Log(LogError),
+}
+
+impl fmt::Display for RunError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RunError::Diverged {
+                t_s,
+                component,
+                ticks,
+                log,
+            } => {
+                write!(
+                    f,
+                    "the plant diverged: state `{component}` became NaN or infinite in the RK4 \
+                     step starting at t = {t_s} s (tick {})",
+                    ticks.saturating_sub(1)
+                )?;
+                if let Some(l) = log {
+                    if let Some(p) = &l.path {
+                        write!(
+                            f,
+                            "; the log {} holds the {ticks} ticks up to it",
+                            p.display()
+                        )?;
+                    }
+                }
+                Ok(())
+            }
+            RunError::Log(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
+
+impl From<LogError> for RunError {
+    fn from(e: LogError) -> Self {
+        RunError::Log(e)
+    }
+}
+
+/// Options of [`Simulation::run`].
+#[derive(Default)]
+pub struct RunOptions<'a> {
+    /// Polled once per tick; when set, the run stops and finishes its log.
+    pub stop: Option<StopFlag>,
+    /// Called with `(ticks done, total ticks)` every `progress_every` ticks
+    /// and at the end.
+    pub progress: Option<&'a mut dyn FnMut(u64, u64)>,
+    /// Ticks between progress calls (0: 1000).
+    pub progress_every: u64,
+}
+
+/// Where a metric's value sits in the tick buffers.
+#[derive(Debug, Clone, Copy)]
+enum Slot {
+    Reference(usize),
+    Plant(usize),
+    Measurement(usize),
+    Command(usize),
+    Estimate(usize),
+    Diagnostic(usize),
+}
+
+#[derive(Debug, Clone, Copy)]
+struct ResolvedMetric {
+    id: MetricId,
+    a: Slot,
+    b: Option<Slot>,
+    sampling: Sampling,
+}
+
+/// The per-tick signal buffers, allocated once.
+#[derive(Debug, Default)]
+struct Buffers {
+    reference: Vec<f64>,
+    plant: Vec<f64>,
+    measurement: Vec<Option<f64>>,
+    /// Measurements as logged (NaN where `None`).
+    measurement_log: Vec<f64>,
+    commands: Vec<f64>,
+    applied: Vec<f64>,
+    /// Commands then applied commands, as logged.
+    command_log: Vec<f64>,
+    estimates: Vec<f64>,
+    diagnostics: Vec<f64>,
+    flags: Vec<f64>,
+    loads: Vec<f64>,
+    supplies: Vec<f64>,
+}
+
+impl Buffers {
+    fn get(&self, slot: Slot) -> f64 {
+        let pick = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(f64::NAN);
+        match slot {
+            Slot::Reference(i) => pick(&self.reference, i),
+            Slot::Plant(i) => pick(&self.plant, i),
+            Slot::Measurement(i) => self
+                .measurement
+                .get(i)
+                .copied()
+                .flatten()
+                .unwrap_or(f64::NAN),
+            Slot::Command(i) => pick(&self.commands, i),
+            Slot::Estimate(i) => pick(&self.estimates, i),
+            Slot::Diagnostic(i) => pick(&self.diagnostics, i),
+        }
+    }
+}
+
+/// The names of every signal group (the log's channel fields).
+#[derive(Debug, Clone, Default)]
+struct Names {
+    reference: Vec<String>,
+    plant: Vec<String>,
+    measurement: Vec<String>,
+    commands: Vec<String>,
+    estimates: Vec<String>,
+    diagnostics: Vec<String>,
+    flags: Vec<String>,
+}
+
+/// A scenario built and validated, ready to run once.
+pub struct Simulation {
+    config: ScenarioConfig,
+    rk: Rk4,
+    ticks: u64,
+    plant: Box<dyn PlantModel>,
+    controller: Box<dyn Controller>,
+    reference: Box<dyn Reference>,
+    sensors: Vec<Sensor>,
+    /// Plant-signal index of each sensor.
+    sensor_signal: Vec<usize>,
+    faults: FaultSchedule,
+    metrics: Metrics,
+    resolved: Vec<ResolvedMetric>,
+    nominal_loads: Vec<f64>,
+    nominal_supplies: Vec<f64>,
+    atmosphere: f64,
+    names: Names,
+    buf: Buffers,
+}
+
+impl fmt::Debug for Simulation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Simulation")
+            .field("scenario", &self.config.name)
+            .field("ticks", &self.ticks)
+            .finish_non_exhaustive()
+    }
+}
+
+fn resolve(source: &Source, names: &Names) -> Result<Slot, SimConfigError> {
+    let find = |list: &[String], name: &str, what: &str, wrap: fn(usize) -> Slot| {
+        list.iter()
+            .position(|n| n == name)
+            .map(wrap)
+            .ok_or_else(|| {
+                SimConfigError::new(
+                    "metrics",
+                    format!(
+                        "a metric reads the {what} `{name}`, which does not exist (known: {})",
+                        list.join(", ")
+                    ),
+                )
+            })
+    };
+    match source {
+        Source::Reference(n) => find(&names.reference, n, "reference signal", Slot::Reference),
+        Source::Plant(n) => find(&names.plant, n, "plant signal", Slot::Plant),
+        Source::Measurement(n) => find(&names.measurement, n, "measurement", Slot::Measurement),
+        Source::Command(n) => find(&names.commands, n, "command", Slot::Command),
+        Source::Estimate(n) => find(&names.estimates, n, "estimate", Slot::Estimate),
+        Source::Diagnostic(n) => find(&names.diagnostics, n, "diagnostic", Slot::Diagnostic),
+    }
+}
+
+impl Simulation {
+    /// Validates every part of `config` and builds the simulation: the
+    /// plant, the RK4 grid (and that the plant accepts its step), the
+    /// reference, the controller, a sensor for each measured signal, the
+    /// fault schedule against the scenario's targets, and the metrics.
+    /// Errors name the full key path (`plant.valve.b`, `sensors.x.noise_std`,
+    /// `faults[0].target`) and the allowed range. Nothing is written
+    /// anywhere.
+    pub fn new(config: &ScenarioConfig) -> Result<Self, SimConfigError> {
+        config.validate()?;
+        let rk = Rk4::new(config.rk4).map_err(|e| e.prefixed("rk4"))?;
+        let plant = config.plant.build().map_err(|e| e.prefixed("plant"))?;
+        plant
+            .check_step(rk.step_size())
+            .map_err(|e| e.prefixed("plant"))?;
+        let reference = config
+            .reference
+            .build()
+            .map_err(|e| e.prefixed("reference"))?;
+        let reference_names = reference.names();
+        let ctx = ControllerContext {
+            control_period_s: rk.period(),
+            reference_names: &reference_names,
+            plant_signal_names: plant.signal_names(),
+            command_names: plant.command_names(),
+            seed: config.seed,
+        };
+        let controller = config
+            .controller
+            .build(&ctx)
+            .map_err(|e| e.prefixed("controller"))?;
+        let plant_names: Vec<String> = plant
+            .signal_names()
+            .iter()
+            .map(|s| (*s).to_owned())
+            .collect();
+        // Measurements: the controller's, then any other configured sensor.
+        let mut measured = controller.measurement_names();
+        for name in &measured {
+            if !plant_names.contains(name) {
+                return Err(SimConfigError::new(
+                    "controller.kind",
+                    format!(
+                        "measures `{name}`, which the plant does not have (plant signals: {})",
+                        plant_names.join(", ")
+                    ),
+                ));
+            }
+        }
+        for name in config.sensors.keys() {
+            if !plant_names.contains(name) {
+                return Err(SimConfigError::new(
+                    format!("sensors.{name}"),
+                    format!(
+                        "is not a plant signal (plant signals: {})",
+                        plant_names.join(", ")
+                    ),
+                ));
+            }
+            if !measured.contains(name) {
+                measured.push(name.clone());
+            }
+        }
+        let ideal = SensorConfig::default();
+        let mut sensors = Vec::with_capacity(measured.len());
+        let mut sensor_signal = Vec::with_capacity(measured.len());
+        for name in &measured {
+            let cfg = config.sensors.get(name).unwrap_or(&ideal);
+            let seed = derive_seed(config.seed, &format!("sensor.{name}"));
+            sensors.push(
+                Sensor::new(cfg, rk.period(), seed)
+                    .map_err(|e| e.prefixed(&format!("sensors.{name}")))?,
+            );
+            sensor_signal.push(plant_names.iter().position(|n| n == name).unwrap_or(0));
+        }
+        let sensor_refs: Vec<&str> = measured.iter().map(String::as_str).collect();
+        let targets = FaultTargets {
+            sensors: &sensor_refs,
+            loads: plant.load_names(),
+            supplies: plant.supply_names(),
+            valves: plant.command_names(),
+        };
+        let faults = FaultSchedule::new(&config.faults, &targets, config.seed)?;
+        let names = Names {
+            reference: reference_names.clone(),
+            plant: plant_names,
+            measurement: measured,
+            commands: plant
+                .command_names()
+                .iter()
+                .map(|s| (*s).to_owned())
+                .collect(),
+            estimates: controller.estimate_names(),
+            diagnostics: controller.diagnostic_names(),
+            flags: faults.flag_names(),
+        };
+        let mut metrics = Metrics::new();
+        let mut resolved = Vec::new();
+        let specs: Vec<MetricSpec> = controller
+            .metrics()
+            .into_iter()
+            .chain(plant.metrics())
+            .collect();
+        for spec in &specs {
+            let outputs: Vec<(crate::metrics::Stat, &str)> =
+                spec.outputs.iter().map(|(s, k)| (*s, k.as_str())).collect();
+            let id = metrics
+                .add(&outputs, spec.scale)
+                .map_err(|e| SimConfigError::new("metrics", e.to_string()))?;
+            let (a, b) = match &spec.signal {
+                MetricSignal::Value(s) => (resolve(s, &names)?, None),
+                MetricSignal::Difference(x, y) => (resolve(x, &names)?, Some(resolve(y, &names)?)),
+            };
+            resolved.push(ResolvedMetric {
+                id,
+                a,
+                b,
+                sampling: spec.sampling,
+            });
+        }
+        let buf = Buffers {
+            reference: vec![0.0; names.reference.len()],
+            plant: vec![0.0; names.plant.len()],
+            measurement: vec![None; names.measurement.len()],
+            measurement_log: vec![0.0; names.measurement.len()],
+            commands: vec![0.0; names.commands.len()],
+            applied: vec![0.0; names.commands.len()],
+            command_log: vec![0.0; 2 * names.commands.len()],
+            estimates: vec![0.0; names.estimates.len()],
+            diagnostics: vec![0.0; names.diagnostics.len()],
+            flags: vec![0.0; names.flags.len()],
+            loads: vec![0.0; plant.load_names().len()],
+            supplies: vec![0.0; plant.supply_names().len()],
+        };
+        Ok(Self {
+            ticks: config.ticks(),
+            config: config.clone(),
+            rk,
+            nominal_loads: plant.nominal_loads(),
+            nominal_supplies: plant.nominal_supplies(),
+            atmosphere: plant.atmosphere(),
+            plant,
+            controller,
+            reference,
+            sensors,
+            sensor_signal,
+            faults,
+            metrics,
+            resolved,
+            names,
+            buf,
+        })
+    }
+
+    /// The scenario.
+    pub fn config(&self) -> &ScenarioConfig {
+        &self.config
+    }
+
+    /// Control ticks the run will take.
+    pub fn ticks(&self) -> u64 {
+        self.ticks
+    }
+
+    /// The log channels a run writes, with their field names: one message
+    /// per tick on each. `/estimates`, `/diagnostics` and `/faults` exist
+    /// only when they have fields; a scenario with faults also has the
+    /// event channel `/fault_events` (one message per transition).
+    pub fn channels(&self) -> Vec<(&'static str, Vec<String>)> {
+        let n = &self.names;
+        let mut commands = n.commands.clone();
+        commands.extend(n.commands.iter().map(|c| format!("{c}_applied")));
+        let mut out = vec![
+            ("/reference", n.reference.clone()),
+            ("/measurement", n.measurement.clone()),
+            ("/plant", n.plant.clone()),
+            ("/command", commands),
+        ];
+        for (topic, list) in [
+            ("/estimates", &n.estimates),
+            ("/diagnostics", &n.diagnostics),
+            ("/faults", &n.flags),
+        ] {
+            if !list.is_empty() {
+                out.push((topic, list.clone()));
+            }
+        }
+        out
+    }
+
+    /// Runs every tick without a log (see [`run`](Self::run)).
+    pub fn run_unlogged(self, options: RunOptions<'_>) -> Result<RunSummary, RunError> {
+        self.run::<std::io::Cursor<Vec<u8>>>(None, options)
+    }
+
+    /// Runs the scenario (module doc), writing one message per channel per
+    /// tick to `log` if given, and returns the summary. The log is finished
+    /// before returning, whatever happens (its own write errors aside).
+    pub fn run<W: Write + Seek>(
+        mut self,
+        mut log: Option<&mut McapLogger<W>>,
+        mut options: RunOptions<'_>,
+    ) -> Result<RunSummary, RunError> {
+        let channels = match log.as_deref_mut() {
+            Some(l) => Some(self.open_channels(l)?),
+            None => None,
+        };
+        let every = if options.progress_every == 0 {
+            1000
+        } else {
+            options.progress_every
+        };
+        let mut records: Vec<FaultRecord> = Vec::new();
+        let mut interrupted = false;
+        let mut done = 0u64;
+        let start = Instant::now();
+        for k in 0..self.ticks {
+            if options
+                .stop
+                .as_ref()
+                .is_some_and(StopFlag::is_stop_requested)
+            {
+                interrupted = true;
+                break;
+            }
+            let t = self.rk.tick_time(k);
+            if !self.faults.update(t).is_empty() {
+                self.record_transitions(&mut records, log.as_deref_mut(), channels.as_ref(), t)?;
+            }
+            self.tick_signals(t);
+            if let (Some(l), Some(ch)) = (log.as_deref_mut(), channels.as_ref()) {
+                if let Err(e) = self.write_tick(l, ch, t) {
+                    let _ = l.finish();
+                    return Err(e.into());
+                }
+            }
+            self.sample_metrics();
+            done = k + 1;
+            if let Err(d) = self.plant.advance(&self.rk, t, &self.buf.applied) {
+                let summary = match log.as_deref_mut() {
+                    Some(l) => Some(l.finish()?),
+                    None => None,
+                };
+                let component = self
+                    .plant
+                    .state_names()
+                    .get(d.component)
+                    .map_or_else(|| format!("#{}", d.component), |s| (*s).to_owned());
+                return Err(RunError::Diverged {
+                    t_s: d.t,
+                    component,
+                    ticks: done,
+                    log: summary,
+                });
+            }
+            if done % every == 0 {
+                if let Some(p) = options.progress.as_deref_mut() {
+                    p(done, self.ticks);
+                }
+            }
+        }
+        let wall_time_s = start.elapsed().as_secs_f64();
+        if let Some(p) = options.progress.as_deref_mut() {
+            p(done, self.ticks);
+        }
+        if let Some(l) = log {
+            l.finish()?;
+        }
+        // Final values: the plant after the last period.
+        self.plant.read_signals(&mut self.buf.plant);
+        for m in &self.resolved {
+            if m.sampling == Sampling::Final {
+                let v = self.value(m);
+                self.metrics.push(m.id, v);
+            }
+        }
+        let final_state = self
+            .names
+            .plant
+            .iter()
+            .cloned()
+            .zip(self.buf.plant.iter().copied())
+            .collect();
+        Ok(RunSummary {
+            scenario: self.config.name.clone(),
+            duration_s: done as f64 * self.rk.period(),
+            control_rate_hz: self.config.rk4.control_rate_hz,
+            wall_time_s,
+            metrics: self.metrics.summary(),
+            faults: records,
+            ticks: done,
+            interrupted,
+            final_state,
+        })
+    }
+
+    fn value(&self, m: &ResolvedMetric) -> f64 {
+        let a = self.buf.get(m.a);
+        match m.b {
+            Some(b) => a - self.buf.get(b),
+            None => a,
+        }
+    }
+
+    /// Steps 1-3 of the module doc (boundary, reference, sensors,
+    /// controller, valve faults) for the tick at `t`.
+    fn tick_signals(&mut self, t: f64) {
+        let buf = &mut self.buf;
+        for (i, (l, n)) in buf.loads.iter_mut().zip(&self.nominal_loads).enumerate() {
+            *l = self.faults.load(i, *n);
+        }
+        for (i, (s, n)) in buf
+            .supplies
+            .iter_mut()
+            .zip(&self.nominal_supplies)
+            .enumerate()
+        {
+            *s = self.faults.supply_pressure(i, *n, self.atmosphere);
+        }
+        self.plant.set_boundary(&buf.loads, &buf.supplies);
+        self.reference.eval(t, &mut buf.reference);
+        self.plant.read_signals(&mut buf.plant);
+        for (i, sensor) in self.sensors.iter_mut().enumerate() {
+            let truth = buf.plant[self.sensor_signal[i]];
+            let reading = self.faults.apply_sensor(i, sensor.sample(truth));
+            buf.measurement[i] = reading;
+            buf.measurement_log[i] = reading.unwrap_or(f64::NAN);
+        }
+        let input = ControlInput {
+            t,
+            reference: &buf.reference,
+            measurements: &buf.measurement,
+        };
+        let mut output = ControlOutput {
+            commands: &mut buf.commands,
+            estimates: &mut buf.estimates,
+            diagnostics: &mut buf.diagnostics,
+        };
+        self.controller.update(&input, &mut output);
+        let n = buf.commands.len();
+        for (j, (a, c)) in buf.applied.iter_mut().zip(&buf.commands).enumerate() {
+            *a = self.faults.apply_command(j, *c);
+        }
+        buf.command_log[..n].copy_from_slice(&buf.commands);
+        buf.command_log[n..].copy_from_slice(&buf.applied);
+    }
+
+    fn sample_metrics(&mut self) {
+        for i in 0..self.resolved.len() {
+            let m = self.resolved[i];
+            if m.sampling == Sampling::EveryTick {
+                let v = self.value(&m);
+                self.metrics.push(m.id, v);
+            }
+        }
+    }
+
+    fn record_transitions<W: Write + Seek>(
+        &mut self,
+        records: &mut Vec<FaultRecord>,
+        log: Option<&mut McapLogger<W>>,
+        channels: Option<&Channels>,
+        t: f64,
+    ) -> Result<(), RunError> {
+        let new: Vec<FaultRecord> = self
+            .faults
+            .transitions()
+            .iter()
+            .filter_map(|tr| self.faults.record(tr))
+            .collect();
+        if let (Some(l), Some(Some(ev))) = (log, channels.map(|c| c.events)) {
+            for r in &new {
+                if let Err(e) = l.write_json(ev, t, r) {
+                    let _ = l.finish();
+                    return Err(e.into());
+                }
+            }
+        }
+        records.extend(new);
+        Ok(())
+    }
+
+    fn open_channels<W: Write + Seek>(
+        &self,
+        log: &mut McapLogger<W>,
+    ) -> Result<Channels, LogError> {
+        let mut meta = BTreeMap::new();
+        meta.insert("scenario".to_owned(), self.config.name.clone());
+        meta.insert("seed".to_owned(), self.config.seed.to_string());
+        meta.insert("ticks".to_owned(), self.ticks.to_string());
+        meta.insert("toml".to_owned(), self.config.to_toml());
+        log.write_metadata("pneu.scenario", &meta)?;
+        let mut numeric = Vec::new();
+        for (topic, fields) in self.channels() {
+            let f: Vec<&str> = fields.iter().map(String::as_str).collect();
+            numeric.push((topic, log.add_channel(topic, &f)?));
+        }
+        let events = if self.faults.events().is_empty() {
+            None
+        } else {
+            Some(log.add_json_channel(
+                "/fault_events",
+                "pneu.fault_event",
+                &fault_record_schema(),
+            )?)
+        };
+        Ok(Channels { numeric, events })
+    }
+
+    fn write_tick<W: Write + Seek>(
+        &mut self,
+        log: &mut McapLogger<W>,
+        ch: &Channels,
+        t: f64,
+    ) -> Result<(), LogError> {
+        self.faults.write_flags(&mut self.buf.flags);
+        let b = &self.buf;
+        for (topic, id) in &ch.numeric {
+            let values: &[f64] = match *topic {
+                "/reference" => &b.reference,
+                "/measurement" => &b.measurement_log,
+                "/plant" => &b.plant,
+                "/command" => &b.command_log,
+                "/estimates" => &b.estimates,
+                "/diagnostics" => &b.diagnostics,
+                _ => &b.flags,
+            };
+            log.write(*id, t, values)?;
+        }
+        Ok(())
+    }
+}
+
+/// The channels of one run's log.
+struct Channels {
+    numeric: Vec<(&'static str, ChannelId)>,
+    events: Option<ChannelId>,
+}

@@ -1,0 +1,328 @@
+//! The `pneu-sim` command, run as a subprocess: list, show, run, the summary
+//! file, the MCAP log (read back with the Rust `mcap` reader), and bad input
+//! (exit status 2, a message naming the key and the allowed range, no file
+//! left behind).
+
+use mcap::MessageStream;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn pneu_sim(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn files(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// Messages per topic of an MCAP file.
+fn counts(path: &Path) -> BTreeMap<String, u64> {
+    let bytes = std::fs::read(path).unwrap();
+    let mut c = BTreeMap::new();
+    for m in MessageStream::new(&bytes).unwrap() {
+        *c.entry(m.unwrap().channel.topic.clone()).or_insert(0) += 1;
+    }
+    // The summary section (written by finish) agrees.
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+    let total: u64 = c.values().sum();
+    assert_eq!(summary.stats.unwrap().message_count, total);
+    c
+}
+
+#[test]
+fn list_and_show() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = pneu_sim(dir.path(), &["list"]);
+    assert!(out.status.success());
+    assert!(text(&out.stdout).starts_with("reference-cylinder "));
+    let out = pneu_sim(dir.path(), &["show", "reference-cylinder"]);
+    assert!(out.status.success());
+    let file = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/reference-cylinder.toml"),
+    )
+    .unwrap();
+    assert_eq!(text(&out.stdout), file, "the full TOML, comments included");
+    let out = pneu_sim(dir.path(), &["show", "nope"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("no built-in scenario `nope` (built in: reference-cylinder)")
+    );
+    assert!(files(dir.path()).is_empty());
+}
+
+#[test]
+fn run_without_arguments_writes_the_log_and_the_summary_here() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = pneu_sim(dir.path(), &["run"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(
+        stdout.contains("reference-cylinder: 1000 ticks"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("rms_error_m"), "{stdout}");
+    assert_eq!(
+        files(dir.path()),
+        ["reference-cylinder.mcap", "reference-cylinder.summary.json"]
+    );
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("reference-cylinder.summary.json")).unwrap(),
+    )
+    .unwrap();
+    for k in [
+        "scenario",
+        "duration_s",
+        "control_rate_hz",
+        "wall_time_s",
+        "metrics",
+        "faults",
+    ] {
+        assert!(s.get(k).is_some(), "{k}");
+    }
+    assert_eq!(s["scenario"], "reference-cylinder");
+    assert_eq!(s["duration_s"], 1.0);
+    assert!(s["metrics"]["rms_error_m"].as_f64().unwrap() > 0.0);
+    let c = counts(&dir.path().join("reference-cylinder.mcap"));
+    assert_eq!(c.len(), 5, "{c:?}");
+    assert!(
+        c.values().all(|&n| n == 1000),
+        "one message per channel per tick: {c:?}"
+    );
+}
+
+#[test]
+fn run_with_options_and_a_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = pneu_sim(
+        dir.path(),
+        &[
+            "run",
+            "reference-cylinder",
+            "--out",
+            "a.mcap",
+            "--summary",
+            "a.json",
+            "--duration",
+            "0.25",
+            "--set",
+            "faults=[{ kind = \"dropout\", target = \"x\", start_s = 0.1, end_s = 0.2 }]",
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(files(dir.path()), ["a.json", "a.mcap"]);
+    let c = counts(&dir.path().join("a.mcap"));
+    assert_eq!(c["/fault_events"], 2);
+    for (topic, n) in &c {
+        if topic != "/fault_events" {
+            assert_eq!(*n, 250, "{topic}");
+        }
+    }
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("a.json")).unwrap()).unwrap();
+    assert_eq!(s["duration_s"], 0.25);
+    assert_eq!(s["faults"].as_array().unwrap().len(), 2);
+    assert_eq!(s["faults"][0]["edge"], "start");
+    // A scenario file (the built-in one, renamed and shortened), no log.
+    let file = dir.path().join("mine.toml");
+    let shown = pneu_sim(dir.path(), &["show", "reference-cylinder"]).stdout;
+    let toml_text = text(&shown)
+        .replace("name = \"reference-cylinder\"", "name = \"mine\"")
+        .replace("duration_s = 1.0 ", "duration_s = 0.1 ");
+    std::fs::write(&file, toml_text).unwrap();
+    let out = pneu_sim(dir.path(), &["run", "mine.toml", "--no-log"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("mine: 100 ticks"));
+    assert_eq!(
+        files(dir.path()),
+        ["a.json", "a.mcap", "mine.summary.json", "mine.toml"]
+    );
+}
+
+#[test]
+fn bad_input_exits_2_names_the_key_and_leaves_no_file() {
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["--set", "plant.nope=1"],
+            "invalid `plant.nope`: is not a known key",
+        ),
+        (
+            &["--set", "plant.mass_kg=nan"],
+            "invalid `plant.mass_kg`: must be a finite number, got NaN",
+        ),
+        (
+            &["--set", "plant.mass_kg=-1"],
+            "invalid `plant.mass_kg`: must be in (0, 1000], got -1",
+        ),
+        (
+            &["--set", "rk4.substeps=ten"],
+            "invalid `rk4.substeps`: invalid type: string \"ten\"",
+        ),
+        (
+            &["--set", "controller.kd=inf"],
+            "invalid `controller.kd`: must be a finite number, got inf",
+        ),
+        (
+            &["--set", "sensors.x.noise_std=-1"],
+            "invalid `sensors.x.noise_std`: must be 0 or greater",
+        ),
+        (
+            &["--set", "faults[0].end_s=1"],
+            "invalid `faults[0]`: index out of range",
+        ),
+        (
+            &["--set", "novalue"],
+            "an override must have the form key.path=value",
+        ),
+        (
+            &["--duration", "0"],
+            "invalid `duration_s`: must be in (0, 1000000], got 0",
+        ),
+        (
+            &["--duration", "-1"],
+            "invalid `duration_s`: must be in (0, 1000000], got -1",
+        ),
+        (
+            &["--duration", "inf"],
+            "invalid `duration_s`: must be a finite number, got inf",
+        ),
+        (
+            &["--out", "no/such/dir/run.mcap"],
+            "--out no/such/dir/run.mcap: the folder no/such/dir does not exist",
+        ),
+        (
+            &["--out", "same.json", "--summary", "same.json"],
+            "--out and --summary name the same file",
+        ),
+    ];
+    for (args, message) in cases {
+        let dir = tempfile::tempdir().unwrap();
+        let mut all = vec!["run", "reference-cylinder"];
+        all.extend_from_slice(args);
+        let out = pneu_sim(dir.path(), &all);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+        let err = text(&out.stderr);
+        assert!(err.contains(message), "{args:?}: {err}");
+        assert!(
+            files(dir.path()).is_empty(),
+            "{args:?}: {:?}",
+            files(dir.path())
+        );
+    }
+    // An unknown scenario, a missing file, a file with a bad key.
+    let dir = tempfile::tempdir().unwrap();
+    let out = pneu_sim(dir.path(), &["run", "sync-stepp"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = pneu_sim(dir.path(), &["run", "missing.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("cannot read the scenario file missing.toml"));
+    std::fs::write(
+        dir.path().join("bad.toml"),
+        "name = \"x\"\nduration_s = 1\nbogus = 2\n",
+    )
+    .unwrap();
+    let out = pneu_sim(dir.path(), &["run", "bad.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("invalid `bogus`: is not a known key"),
+        "{}",
+        text(&out.stderr)
+    );
+    std::fs::write(dir.path().join("broken.toml"), "name = \n").unwrap();
+    let out = pneu_sim(dir.path(), &["run", "broken.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("not valid TOML"));
+    assert_eq!(files(dir.path()), ["bad.toml", "broken.toml"]);
+    // A usage error (clap) is status 2 too.
+    let out = pneu_sim(dir.path(), &["run", "--duration", "abc"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(files(dir.path()), ["bad.toml", "broken.toml"]);
+}
+
+#[test]
+fn a_diverging_run_exits_1_with_a_valid_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = pneu_sim(
+        dir.path(),
+        &[
+            "run",
+            "--set",
+            "plant.end_stop_stiffness_n_m=1e9",
+            "--set",
+            "reference.amplitude=0.2",
+            "--set",
+            "rk4.substeps=1",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("the plant diverged: state `v` became NaN or infinite"),
+        "{err}"
+    );
+    assert!(err.contains("holds the 117 ticks"), "{err}");
+    assert_eq!(files(dir.path()), ["reference-cylinder.mcap"], "no summary");
+    let c = counts(&dir.path().join("reference-cylinder.mcap"));
+    assert!(c.values().all(|&n| n == 117), "{c:?}");
+}
+
+#[cfg(unix)]
+#[test]
+fn sigint_finishes_the_log_and_the_summary() {
+    // A long run (1000 simulated seconds, about a second of wall time per
+    // 700 simulated seconds or less), interrupted after it started.
+    let dir = tempfile::tempdir().unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
+        .args([
+            "run",
+            "--duration",
+            "1000",
+            "--summary",
+            "s.json",
+            "--out",
+            "r.mcap",
+        ])
+        .current_dir(dir.path())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the log file exists (the run has started), then interrupt.
+    let t0 = std::time::Instant::now();
+    while !dir.path().join("r.mcap").exists() && t0.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", text(&out.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
+    assert_eq!(s["interrupted"], true);
+    let ticks = s["ticks"].as_u64().unwrap();
+    assert!(ticks > 0 && ticks < 1_000_000, "{ticks}");
+    let c = counts(&dir.path().join("r.mcap"));
+    assert!(c.values().all(|&n| n == ticks), "{c:?} vs {ticks}");
+}

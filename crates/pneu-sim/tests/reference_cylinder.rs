@@ -1,0 +1,155 @@
+//! The reference-cylinder benchmark: the built-in scenario repeats bit for
+//! bit, and an independent implementation of DESIGN.md's model (plain RK4
+//! written out here, std math) gives the same final state and RMS tracking
+//! error to 1e-9 relative.
+
+use pneu_sim::scenario::builtin::load_builtin;
+use pneu_sim::scenario::{RunOptions, RunSummary, Simulation};
+
+/// Measured with the built-in scenario (and matched by `independent` to
+/// 1e-9): the final state at t = 1 s and the RMS tracking error over the
+/// 1000 control ticks. Other tools reproducing the benchmark compare with
+/// these to 1e-6 relative.
+const GOLDEN_X: f64 = 0.091_700_962_556_875_53;
+const GOLDEN_V: f64 = 0.343_364_065_128_251_9;
+const GOLDEN_PA: f64 = 534_072.990_455_120_3;
+const GOLDEN_PB: f64 = 450_581.579_380_290_35;
+const GOLDEN_RMS: f64 = 0.005_566_253_031_958_403;
+
+fn run_builtin() -> RunSummary {
+    let config = load_builtin("reference-cylinder", &[]).unwrap();
+    Simulation::new(&config)
+        .unwrap()
+        .run_unlogged(RunOptions::default())
+        .unwrap()
+}
+
+/// DESIGN.md's benchmark written out: returns the final state, the RMS
+/// error and the number of derivative evaluations that met a back flow
+/// (downstream above upstream on an open connection).
+fn independent() -> ([f64; 4], f64, u64) {
+    const R: f64 = 287.0;
+    const T: f64 = 293.15;
+    const T0: f64 = 293.15;
+    const RHO0: f64 = 1.185;
+    const PS: f64 = 6.0e5;
+    const PE: f64 = 1.013e5;
+    const B: f64 = 0.3;
+    const A: f64 = 4.91e-4;
+    const L: f64 = 0.2;
+    const V0: f64 = 1.0e-5;
+    const M: f64 = 1.0;
+    const K: f64 = 1.0e6;
+    let mut back_flows = 0u64;
+    let mut rhs = |s: [f64; 4], u: f64| -> [f64; 4] {
+        let [x, v, pa, pb] = s;
+        let c = 1.0e-8 * u.abs();
+        let mut q = |up: f64, down: f64| {
+            if down > up {
+                back_flows += 1;
+                return 0.0;
+            }
+            let r = down / up;
+            let f = if r <= B {
+                1.0
+            } else {
+                (1.0 - ((r - B) / (1.0 - B)).powi(2)).sqrt()
+            };
+            c * RHO0 * (T0 / T).sqrt() * up * f
+        };
+        let (qa_in, qa_out, qb_in, qb_out) = if u >= 0.0 {
+            (q(PS, pa), 0.0, 0.0, q(pb, PE))
+        } else {
+            (0.0, q(pa, PE), q(PS, pb), 0.0)
+        };
+        let va = V0 + A * x;
+        let vb = V0 + A * (L - x);
+        let dpa = R * T / va * (1.4 * qa_in - qa_out) - 1.2 * pa * A * v / va;
+        let dpb = R * T / vb * (1.4 * qb_in - qb_out) + 1.2 * pb * A * v / vb;
+        let ff = (20.0 + 10.0 * (-(v / 0.01).powi(2)).exp()) * (v / 1e-3).tanh() + 50.0 * v;
+        let stop = if x < 0.0 {
+            -K * x
+        } else if x > L {
+            -K * (x - L)
+        } else {
+            0.0
+        };
+        [v, (A * (pa - pb) - ff + stop) / M, dpa, dpb]
+    };
+    let h = 1.0e-4;
+    let mut s = [0.1, 0.0, 3.0e5, 3.0e5];
+    let mut sum_sq = 0.0;
+    for k in 0..1000 {
+        let t = k as f64 * 1.0e-3;
+        let x_ref = 0.1 + 0.05 * (2.0 * std::f64::consts::PI * t).sin();
+        let e = x_ref - s[0];
+        sum_sq += e * e;
+        let u = (100.0 * e - 2.0 * s[1]).clamp(-1.0, 1.0);
+        for _ in 0..10 {
+            let k1 = rhs(s, u);
+            let s2: [f64; 4] = std::array::from_fn(|i| s[i] + 0.5 * h * k1[i]);
+            let k2 = rhs(s2, u);
+            let s3: [f64; 4] = std::array::from_fn(|i| s[i] + 0.5 * h * k2[i]);
+            let k3 = rhs(s3, u);
+            let s4: [f64; 4] = std::array::from_fn(|i| s[i] + h * k3[i]);
+            let k4 = rhs(s4, u);
+            s = std::array::from_fn(|i| {
+                s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
+        }
+    }
+    (s, (sum_sq / 1000.0).sqrt(), back_flows)
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+#[test]
+fn reproducible_bit_for_bit() {
+    let a = run_builtin();
+    let b = run_builtin();
+    assert_eq!(a.ticks, 1000);
+    assert_eq!(a.duration_s, 1.0);
+    assert!(!a.interrupted);
+    for (k, v) in &a.final_state {
+        assert_eq!(v.to_bits(), b.final_state[k].to_bits(), "{k}");
+    }
+    for (k, v) in &a.metrics {
+        assert_eq!(v.to_bits(), b.metrics[k].to_bits(), "{k}");
+    }
+}
+
+#[test]
+fn matches_an_independent_implementation_and_the_golden_values() {
+    let s = run_builtin();
+    let (state, rms, back_flows) = independent();
+    assert_eq!(
+        back_flows, 0,
+        "the benchmark never meets a back flow, so that choice does not matter"
+    );
+    let got = [
+        s.final_state["x"],
+        s.final_state["v"],
+        s.final_state["p_a"],
+        s.final_state["p_b"],
+    ];
+    for i in 0..4 {
+        assert!(
+            rel(got[i], state[i]) < 1e-9,
+            "component {i}: {} vs {}",
+            got[i],
+            state[i]
+        );
+    }
+    assert!(
+        rel(s.metrics["rms_error_m"], rms) < 1e-9,
+        "{} vs {rms}",
+        s.metrics["rms_error_m"]
+    );
+    let golden = [GOLDEN_X, GOLDEN_V, GOLDEN_PA, GOLDEN_PB];
+    for i in 0..4 {
+        assert!(rel(got[i], golden[i]) < 1e-9, "component {i}: {}", got[i]);
+    }
+    assert!(rel(s.metrics["rms_error_m"], GOLDEN_RMS) < 1e-9);
+}

@@ -1,0 +1,48 @@
+//! The scenario run loop allocates nothing per tick: a run of 2000 ticks
+//! makes exactly as many heap allocations as a run of 200 (setup and the
+//! summary allocate, the ticks do not). One test function: the allocation
+//! counters are process-wide.
+
+use pneu_sim::config::Override;
+use pneu_sim::scenario::builtin::load_builtin;
+use pneu_sim::scenario::{RunOptions, Simulation};
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+use std::alloc::System as SystemAlloc;
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<SystemAlloc> = &INSTRUMENTED_SYSTEM;
+
+fn allocations(duration: &str) -> (usize, u64) {
+    // Noisy, quantised and delayed sensors exercise the sensor path too.
+    let sets = [
+        format!("duration_s={duration}"),
+        "sensors.x.noise_std=1e-5".into(),
+        "sensors.x.resolution=1e-6".into(),
+        "sensors.v.delay_ticks=3".into(),
+        "sensors.p_a.update_rate_hz=100".into(),
+    ];
+    let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    let sim = Simulation::new(&load_builtin("reference-cylinder", &o).unwrap()).unwrap();
+    let region = Region::new(GLOBAL);
+    let s = sim.run_unlogged(RunOptions::default()).unwrap();
+    let stats = region.change();
+    (stats.allocations + stats.reallocations, s.ticks)
+}
+
+/// The fewest allocations over three runs: the counters are process-wide,
+/// and the test harness's own thread may allocate now and then (it added 4
+/// once on a loaded machine); it can only add.
+fn fewest(duration: &str) -> (usize, u64) {
+    (0..3).map(|_| allocations(duration)).min().unwrap()
+}
+
+#[test]
+fn run_loop_allocations_do_not_grow_with_the_tick_count() {
+    let (short, n_short) = fewest("0.2");
+    let (long, n_long) = fewest("2.0");
+    assert_eq!((n_short, n_long), (200, 2000));
+    assert_eq!(
+        short, long,
+        "allocations: {short} for 200 ticks, {long} for 2000"
+    );
+}
