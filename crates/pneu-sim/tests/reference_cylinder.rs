@@ -10,11 +10,11 @@ use pneu_sim::scenario::{RunOptions, RunSummary, Simulation};
 /// 1e-9): the final state at t = 1 s and the RMS tracking error over the
 /// 1000 control ticks. Other tools reproducing the benchmark compare with
 /// these to 1e-6 relative.
-const GOLDEN_X: f64 = 0.091_700_962_556_875_53;
-const GOLDEN_V: f64 = 0.343_364_065_128_251_9;
-const GOLDEN_PA: f64 = 534_072.990_455_120_3;
+const GOLDEN_X: f64 = 0.091_700_962_556_875_49;
+const GOLDEN_V: f64 = 0.343_364_065_128_247_46;
+const GOLDEN_PA: f64 = 534_072.990_455_121_5;
 const GOLDEN_PB: f64 = 450_581.579_380_290_35;
-const GOLDEN_RMS: f64 = 0.005_566_253_031_958_403;
+const GOLDEN_RMS: f64 = 0.005_566_253_031_958_398;
 
 fn run_builtin() -> RunSummary {
     let config = load_builtin("reference-cylinder", &[]).unwrap();

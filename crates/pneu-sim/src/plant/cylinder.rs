@@ -57,7 +57,12 @@
 //! (through bidirectional ISO 6358 edges), so its pressure stays between the
 //! exhaust and the supply pressure except by volume work: a fast piston can
 //! compress a chamber above supply or expand one below the exhaust, as in a
-//! real cylinder. The tests measure how far that goes under full commands.
+//! real cylinder (an air cushion). The pressures are not clipped (that would
+//! break the mass balance). Measured under random full-range commands (see
+//! the tests): with the piston held, every pressure stays inside the band;
+//! moving, up to 6.9 % above the supply and 1.7e-5 below the exhaust for the
+//! seed 000 preset, 2.8 % above for the seed 002 preset, the same at a 4x
+//! smaller step (physics, not integration error).
 
 use crate::config::{check_pos_max, check_range};
 use crate::error::SimConfigError;

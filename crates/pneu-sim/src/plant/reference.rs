@@ -36,9 +36,16 @@
 //! 0, p_a = p_b = 3e5`, 1 s. Tick `k` (t_k = k / 1000 s, k = 0..999) computes
 //! `e_k = x_ref(t_k) - x(t_k)` and u from the state at t_k, then integrates
 //! to t_(k+1); the RMS tracking error is `sqrt(sum e_k^2 / 1000)`, the final
-//! state the one at t = 1 s. Values measured with this code (and reproduced
-//! by the independent implementation in `tests/reference_cylinder.rs` to
-//! 1e-9): see that test's `GOLDEN` constants.
+//! state the one at t = 1 s. Measured with this code, and reproduced by the
+//! independent implementation in `tests/reference_cylinder.rs` to 3e-15:
+//!
+//! | quantity | value |
+//! |---|---|
+//! | x(1 s) | 0.09170096255687549 m |
+//! | v(1 s) | 0.34336406512824746 m/s |
+//! | p_a(1 s) | 534072.9904551215 Pa |
+//! | p_b(1 s) | 450581.57938029035 Pa |
+//! | RMS tracking error | 0.005566253031958398 m |
 
 use crate::config::{check_pos_max, check_range};
 use crate::error::SimConfigError;
