@@ -15,4 +15,5 @@
 //! commanded while the input is bad and how the controller recovers.
 
 pub mod fault;
+pub mod fsbasmc;
 pub mod pid;

@@ -1,0 +1,80 @@
+//! Per-tick cost of the FSBASMC + H-infinity controller (pneu-core
+//! `control::fsbasmc`) with H = 5 harmonics, on seeded inputs: the seed-002
+//! preset (encoder-only derivatives through the state-variable filter)
+//! tracking the 200 mm / 2 s path with a noisy, lagging measurement.
+//!
+//! `cargo bench --bench control_fsbasmc -- --warm-up-time 1 --measurement-time 3`
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use pneu::core::control::fsbasmc::{Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
+use pneu::core::trajectory::{Poly5, Poly5Config, RefSample, Trajectory};
+use pneu::core::Real;
+use std::hint::black_box;
+
+/// Seeded inputs cycled through by every benchmark.
+const SAMPLES: usize = 2048;
+
+/// SplitMix64 mapped to [-1, 1).
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
+/// Measurement and reference samples along the path, 1 ms apart: the
+/// position lags by a few mm with 10 um of noise.
+fn inputs<T: Real>() -> Vec<(FsbasmcMeasurement<T>, RefSample<T>)> {
+    let traj = Poly5::new(Poly5Config::seed002()).unwrap();
+    let mut rng = Rng(2);
+    (0..SAMPLES)
+        .map(|k| {
+            let t = k as f64 * 1.0e-3;
+            let r = traj.sample(t);
+            let y = r.pos - 2.0e-3 * (3.0 * t).sin() + 1.0e-5 * rng.next();
+            (
+                FsbasmcMeasurement {
+                    pos: T::of(y),
+                    vel: T::of(f64::NAN),
+                    acc: T::of(f64::NAN),
+                },
+                RefSample {
+                    pos: T::of(r.pos),
+                    vel: T::of(r.vel),
+                    acc: T::of(r.acc),
+                    jerk: T::of(r.jerk),
+                },
+            )
+        })
+        .collect()
+}
+
+fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
+    let data = inputs::<T>();
+    let mut ctl = Fsbasmc::<T, 5>::new(FsbasmcConfig::<T>::seed002()).unwrap();
+    let dt = T::of(1.0e-3);
+    let mut i = 0;
+    c.bench_function(&format!("fsbasmc_h5_tick_{name}"), |b| {
+        b.iter(|| {
+            i = (i + 1) % SAMPLES;
+            if i == 0 {
+                ctl.reset();
+            }
+            let (m, r) = &data[i];
+            black_box(ctl.update(black_box(m), black_box(r), black_box(dt)))
+        })
+    });
+}
+
+fn fsbasmc(c: &mut Criterion) {
+    bench_type::<f64>(c, "f64");
+    bench_type::<f32>(c, "f32");
+}
+
+criterion_group!(benches, fsbasmc);
+criterion_main!(benches);
