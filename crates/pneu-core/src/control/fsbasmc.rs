@@ -711,15 +711,11 @@ impl<T: Real, const H: usize> Weights<T, H> {
         let mut active = c0_new != c0;
         self.w.c0 = c0_new;
         let (lo, hi) = (-self.h_max, self.h_max);
-        for j in 0..H {
-            let c = keep * self.w.cos[j] + gain * basis.cos[j];
-            let sn = keep * self.w.sin[j] + gain * basis.sin[j];
-            let cc = clip(c, lo, hi);
-            let sc = clip(sn, lo, hi);
-            active |= (cc != c) | (sc != sn);
-            self.w.cos[j] = cc;
-            self.w.sin[j] = sc;
-        }
+        let c = self.w.cos * keep + basis.cos * gain;
+        let sn = self.w.sin * keep + basis.sin * gain;
+        self.w.cos = c.map(|x| clip(x, lo, hi));
+        self.w.sin = sn.map(|x| clip(x, lo, hi));
+        active |= self.w.cos != c || self.w.sin != sn;
         WeightStep {
             any_active: active,
             c0_active_low: low,
