@@ -15,6 +15,7 @@
 //! commanded while the input is bad and how the controller recovers.
 
 pub mod fault;
+pub mod fsbasmc;
 pub mod pid;
 pub mod soft_rotary;
 pub mod sync;
