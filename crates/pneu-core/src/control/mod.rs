@@ -14,5 +14,7 @@
 //! period, updates no integrator and no estimate; see [`fault`] for what is
 //! commanded while the input is bad and how the controller recovers.
 
+pub mod arc_motion;
+pub mod arc_pressure;
 pub mod fault;
 pub mod pid;

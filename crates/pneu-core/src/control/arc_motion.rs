@@ -1,0 +1,2156 @@
+//! Adaptive robust (ARC) motion controller by backstepping for a rodless
+//! cylinder whose chamber A has its own proportional valve (seed 000
+//! section III-B, steps 1-4). Chamber B is held near a pressure trajectory
+//! by [`crate::control::arc_pressure::ArcPressure`]; the two controllers take
+//! the same [`CylinderMeasurement`].
+//!
+//! # Model (seed 000 eq. 1-4)
+//!
+//! ```text
+//! M x''  = p_a A_a - p_b A_b + (A_b - A_a) p_atm - F_f(x') - F_w + d_F(t)     (1)
+//! p_a'   = (R T_s / V_a) q_ma - alpha p_a A_a x' / V_a + d_pa(t)               (3)
+//! q_ma   = alpha_in q_ain - alpha_out q_aout
+//! ```
+//!
+//! with the Stribeck friction of eq. 2 ([`Stribeck`], DESIGN.md erratum 2),
+//! `d_F = d_F0 + d_F~(t)`, `d_pa = d_pa0 + d_pa~(t)`. The cylinder model
+//! ([`Cylinder`]) is rodless, `A_a = A_b = A`, so the atmospheric term
+//! vanishes; the formulas below keep `A_a`, `A_b` as in the seed.
+//! `A_a x'` is [`Cylinder::volume_rate_a`] (0 at the stroke ends when
+//! pushing outward).
+//!
+//! # Step 1 (eq. 7-21): the virtual pressure p_ad
+//!
+//! ```text
+//! z1 = x - x_d,   x_r' = x_d' - k1 z1,   z2 = x' - x_r'                        (7-9)
+//! x_r'' = x_d'' - k1 (x' - x_d')
+//! p_ad  = p_ada + p_ads1 + p_ads2                                              (11, 13)
+//! p_ada = [A_b p_b* + (A_a - A_b) p_atm + F_f(v_f) + F_w + M x_r'' - d_F0^] / A_a (12)
+//! p_ads1 = -(M / A_a) k2 z2                                                     (14)
+//! p_ads2 = -(M / A_a) (h2^2 / (4 eps2)) z2                                      (15)
+//! ```
+//!
+//! **Counter pressure `p_b*` (DESIGN.md erratum 5).** Eq. 12 prints the
+//! desired counter pressure `p_bd` where eq. 10 has the measured `p_b`.
+//! [`CounterPressure::Desired`] (the default, the seed's eq. 12) uses
+//! `p_bd`: `p_ad` then depends only on the reference, so measurement noise
+//! of `p_b` does not enter the motion command and `p_ad'` needs only the
+//! known `p_bd'`; the pressure-loop error `A_b (p_bd - p_b)` becomes part of
+//! `d_F~`, kept small by the pressure controller and covered by `h2`.
+//! [`CounterPressure::Measured`] uses `p_b` (exact cancellation in eq. 16);
+//! `p_b'` is then unknown and its calculable part is taken as `p_bd'`, the
+//! rest `(A_b/A_a)(p_b' - p_bd')` being lumped into the z3 uncertainty.
+//!
+//! **Friction velocity `v_f` (a deviation, [`FrictionVelocity`]).** Eq. 12
+//! evaluates `F_f` at the measured `x'` ([`FrictionVelocity::Measured`]).
+//! Near `x' = 0` the smooth Stribeck law is very steep (`F_s / eta`, 9000
+//! N s/m with the preset): the piston velocity then follows the pressure
+//! almost statically, `p_ad` moves with `p_a` through `F_f(x')/A_a`, and
+//! `z3 = p_a - p_ad` loses its authority. In simulation this makes the
+//! seed's step end in a limit cycle (valve saturating, 0.6 mm error) when
+//! the reference velocity enters the tanh region at t = 2 s. The default
+//! [`FrictionVelocity::Desired`] compensates `F_f(x_d')` instead (the
+//! "desired compensation" of ARC): `p_ad` then depends on the measured
+//! velocity only through the linear feedback, the friction slope is
+//! multiplied by the known `x_d''`, and the difference `F_f(x') -
+//! F_f(x_d')` is part of `d_F~` (it is small while tracking, and mostly
+//! damping: it opposes the velocity error). Maximum error on the seed's step
+//! with the true model: 0.35 mm (Desired) against 0.64 mm and a
+//! limit cycle (Measured).
+//!
+//! **Robust term.** `h2` [m/s^2] bounds the lumped uncertainty of eq. 16 per
+//! unit mass, `|(-d_F0~ + d_F~(t)) / M| <= h2` (with the projection,
+//! `(d_F0,max - d_F0,min) / M + sup |d_F~| / M` suffices). Then eq. 15 holds:
+//! `z2 (A_a p_ads2 - d_F0~ + d_F~) / M <= -(h2^2/(4 eps2)) z2^2 + h2 |z2| <=
+//! eps2`, and `z2 A_a p_ads2 / M = -(h2^2/(4 eps2)) z2^2 <= 0`.
+//!
+//! **Adaptation of `d_F0`** (eq. 20): `d_F0^' = Proj(Gamma2 z2 / M)`, with
+//! [`crate::adapt::Projection`] into `[min, max]` ([`ArcMotionConfig::d_f0`]).
+//!
+//! # Step 2 (eq. 22-33): the desired virtual flow q_md
+//!
+//! `z3 = p_a - p_ad`. The calculable part of `p_ad'` (eq. 22) uses the
+//! acceleration estimate `a^` (the velocity through the differentiating
+//! filter [`StateVariableFilter`], seed 000: "deduced from x' through a
+//! differential filter"). With `K2 = k2 + h2^2/(4 eps2)` and `F_f'` the
+//! slope `dF_f/dx'` of the Stribeck law (analytic:
+//! `F_f' = -2 x' (F_s - F_d) e^(-(x'/x'_s)^2) tanh(x'/eta) / x'_s^2 +
+//! [F_d + (F_s - F_d) e^(-(x'/x'_s)^2)] (1 - tanh^2(x'/eta)) / eta + f_v`),
+//! the partial derivatives of `p_ad` are (`S_v = F_f'(x')`, `S_t = 0` with
+//! `FrictionVelocity::Measured`; `S_v = 0`, `S_t = F_f'(x_d') x_d''` with
+//! `Desired`)
+//!
+//! ```text
+//! dp_ad/dx      = -(M / A_a) K2 k1
+//! dp_ad/dx'     = (S_v - M k1) / A_a - (M / A_a) K2
+//! dp_ad/dt      = S_t / A_a + (M / A_a)(x_d''' + k1 x_d'')
+//!                 + (M / A_a) K2 (x_d'' + k1 x_d') + (A_b / A_a) p_bd'
+//! dp_ad/dd_F0^  = -1 / A_a
+//! p_adc' = dp_ad/dx x' + dp_ad/dx' a^ + dp_ad/dt + dp_ad/dd_F0^ d_F0^'
+//! ```
+//!
+//! (the sum is exactly `d/dt p_ad` when `a^ = x''`). **Deviation:** eq. 22
+//! puts `dp_ad/dd_F0^ d_F0^'` in the incalculable part `p_adu'`; it is known
+//! on every tick (the adaptation step of this tick), so it is compensated
+//! here, which leaves only `dp_ad/dx' (x'' - a^)` (and, with
+//! `CounterPressure::Measured`, the counter-pressure rate error) in
+//! `p_adu'`. Then
+//!
+//! ```text
+//! q_md   = q_mda + q_mds1 + q_mds2                                             (23, 25)
+//! q_mda  = alpha p_a A_a x' / (R T_s) - V_a d_pa0^ / (R T_s)
+//!          + V_a p_adc' / (R T_s) - V_a A_a z2 / (R T_s M)                     (24)
+//! q_mds1 = -k3 z3 V_a / (R T_s)                                                (26)
+//! q_mds2 = -(h3^2 / (4 eps3)) z3 V_a / (R T_s)                                 (27)
+//! d_pa0^' = Proj(Gamma3 z3)                                                    (31)
+//! ```
+//!
+//! `h3` [Pa/s] bounds `|-d_pa0~ + d_pa~ - p_adu'|`; eq. 27 follows as for
+//! eq. 15. With `q_ma = q_md`: `z2' = -k2 z2 + (A_a p_ads2 - d_F0~ + d_F~)/M
+//! + (A_a/M) z3` and `z3' = -k3 z3 - (A_a/M) z2 + (R T_s/V_a) q_mds2 - d_pa0~
+//! + d_pa~ - p_adu'`; the coupling terms cancel in `V3 = z2^2/2 + z3^2/2`
+//! and eq. 29 holds: `V3' <= -k2 z2^2 - k3 z3^2 + eps2 + eps3`, hence with
+//! `k = min(k2, k3)`, `eps = eps2 + eps3`,
+//!
+//! ```text
+//! V3(t) <= V3(t0) e^(-2 k (t - t0)) + (eps / (2 k)) (1 - e^(-2 k (t - t0)))
+//! ```
+//!
+//! (the brief's `eps/min(k2,k3)` is this bound without the factor 1/2).
+//! With the adaptation functions of eq. 20, 31 and `d_F~ = d_pa~ = 0`,
+//! eq. 33 gives asymptotic tracking. (`V3` adds m^2/s^2 and Pa^2: the
+//! seed's unit weights, which the cancellation of the coupling terms
+//! requires with this `q_mda`.)
+//!
+//! # Step 3 (eq. 34-37): on-line estimate of the flow coefficient
+//!
+//! `C_q` is estimated as the ratio `beta` of the true valve flow to the
+//! nominal valve model's flow (`beta = 1`: the nominal valve). Multiplying
+//! eq. 3 by `V_a / (R T_s)` and using `V_a p_a' + p_a V_a' = (V_a p_a)'`:
+//!
+//! ```text
+//! [(V_a p_a)' + (alpha - 1) p_a V_a'] / (R T_s) = beta q_m,model + V_a d_pa / (R T_s)
+//! q_m,model = alpha_in q_in(u) - alpha_out q_out(u)   (ChamberValve::flow_command at
+//!             the command applied over the last period and the present pressures)
+//! ```
+//!
+//! All three signals pass through the same stable filter
+//! `G = lambda_f / (s + lambda_f)` ([`RegressorFilter`], relative degree 1),
+//! so that `G (V_a p_a)' = lambda_f (V_a p_a - G[V_a p_a])` needs no numerical
+//! differentiation of the pressure, giving the linear regression (eq. 34,
+//! with `d_pa~ = 0` as the seed assumes, and `d_pa0` neglected in it)
+//!
+//! ```text
+//! y = G[(V_a p_a)'/(R T_s)] + G[(alpha - 1) p_a V_a'/(R T_s)] = phi^T beta,
+//! phi = G[q_m,model]                                  [kg/s]
+//! ```
+//!
+//! (the seed's `y = p_af'` scaled by `V_a/(R T_s)` before the filter, which
+//! weights every sample by its flow instead of `1/V_a`). `beta` is estimated
+//! by the least squares of eq. 35-37 in its sampled form, one sample per
+//! tick ([`Rls::update`], DESIGN.md erratum 4: the prediction error restored
+//! in eq. 36 and the normalisation `phi^T Gamma phi` in eq. 37, the
+//! covariance bounded by `p_max`), with the bounds of
+//! [`FlowCoefficientConfig::rls`] (`theta_min`, `theta_max`, by projection).
+//! Sampling eq. 37 at a fixed period `dt` gives the forgetting factor
+//! `lambda = e^(-alpha_4 dt)` per sample and a covariance `dt` times the
+//! continuous one (for `nu = 0` the two are the same estimator, see
+//! [`crate::rls`]); the sampled form is used because it costs no
+//! exponential per tick (the continuous form evaluates `e^(-alpha dt)` on
+//! every call).
+//! The estimate is updated only while `|phi| >= min_excitation` ("RLS not
+//! excited" otherwise), and not for five filter time constants after the
+//! first tick, a reset or a fault (the filter's initial transient breaks the
+//! identity above).
+//!
+//! # Step 4: the valve command
+//!
+//! `q_md / C_q^ >= 0` asks for the inflow `q_md / (C_q^ alpha_in)`, `< 0`
+//! for the outflow `-q_md / (C_q^ alpha_out)`, corrected for the valve's
+//! leakage as described in [`crate::control::arc_pressure`] (flow
+//! inversion), and the signed net flow is inverted by
+//! [`ChamberValve::command_for_flow`]. A command correction
+//! (seed 000 eq. 40-41, the synchronisation term: `u_2c = u_2 - u_s`) is
+//! added by [`ArcMotion::update_with_correction`] before the actuator limits;
+//! [`ValveCommand::saturation`] says which limit was hit, for the outer
+//! loop's anti-windup.
+//!
+//! # Discretisation, anti-windup, faults
+//!
+//! Per tick of period `dt`: filters (acceleration, regressor) and the RLS
+//! first, then `z1`, `z2`, the `d_F0` adaptation (explicit Euler with
+//! projection), `p_ad` and `z3` with the updated `d_F0^`, the `d_pa0`
+//! adaptation, `q_md` with the updated `d_pa0^`, the inversion with the
+//! updated `C_q^`. With `freeze_adaptation_on_saturation`, `d_F0` and
+//! `d_pa0` are not adapted on a tick whose previous command was saturated.
+//! The state is updated in place (no copy of it per tick: that cost a
+//! sixth of the tick); the input checks below bound every input, so for any
+//! physically meaningful config every term is finite. Should a term still
+//! overflow (only with absurd gains), the tick is reported as bad
+//! (`FaultFlags::NONFINITE_COMMAND`) and no command is passed on, but the
+//! filters and estimates (still finite and inside their bounds) have
+//! advanced on that tick.
+//!
+//! Bad ticks (see [`crate::control::fault`]): `dt` not finite and positive;
+//! `x` outside `[-margin, L + margin]`, `|x'| > v_max`, `p_a` or `p_s` not in
+//! `(0, p_max]` (`p_b` too with `CounterPressure::Measured`; otherwise `p_b`
+//! is not used), anything non-finite; a reference position outside
+//! `[-margin, L + margin]`, `|x_d'| > v_max`, `|x_d''| > a_max`,
+//! `|x_d'''| > j_max`, a counter pressure reference not in `(0, p_max]` or
+//! with `|p_bd'| > p_rate_max` ([`MeasurementLimits`]), a non-finite
+//! correction (a finite one is clamped to `+-(u_max - u_min)`, which
+//! changes no command). No estimate, filter or adaptation is updated; only
+//! the elapsed time of the bad ticks is remembered so that the filters
+//! bridge the gap on the next good tick, and the RLS waits for the filters
+//! to settle again. The held command, then the configured safe command
+//! ([`ArcMotionConfig::safe_command`], e.g. the MPYE neutral 5 V) is output.
+//!
+//! Units: m, m/s, m/s^2, m/s^3, N, kg, Pa abs, Pa/s, m^3, kg/s, V, s.
+
+use crate::adapt::Projection;
+use crate::chamber::{Cylinder, CylinderConfig, PolytropicConfig};
+use crate::control::arc_pressure::{
+    invert_virtual_flow, CylinderMeasurement, MeasurementLimits, PressureReference, Saturation,
+    ScalarAdaptationConfig, ValveCommand,
+};
+use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard};
+use crate::error::{finite, in_closed, non_negative, positive, ConfigError, InSection};
+use crate::filter::{
+    RegressorFilter, RegressorFilterConfig, StateVariableFilter, StateVariableFilterConfig,
+};
+use crate::friction::{Stribeck, StribeckConfig};
+use crate::num::Real;
+use crate::rls::{Rls, RlsConfig, SVector};
+use crate::trajectory::RefSample;
+use crate::valve::{ChamberFlow, ChamberValve, ProportionalValveConfig};
+
+/// Which counter pressure enters `p_ada` (seed 000 eq. 12, DESIGN.md
+/// erratum 5; see the module docs).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CounterPressure {
+    /// The desired counter pressure `p_bd` (seed 000 eq. 12 as printed).
+    #[default]
+    Desired,
+    /// The measured `p_b` (seed 000 eq. 10).
+    Measured,
+}
+
+/// The velocity at which the friction compensation of eq. 12 is evaluated
+/// (see the module docs).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FrictionVelocity {
+    /// The measured velocity x' (seed 000 eq. 12 as printed).
+    #[default]
+    Measured,
+    /// The desired velocity x_d' (desired compensation).
+    Desired,
+}
+
+/// Gains of the ARC motion law (module docs).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArcMotionGains<T> {
+    /// k1 [1/s], > 0: `z1` follows `z2` with this rate (eq. 8).
+    pub k1: T,
+    /// k2 [1/s], > 0 (eq. 14).
+    pub k2: T,
+    /// k3 [1/s], > 0 (eq. 26).
+    pub k3: T,
+    /// h2 [m/s^2], >= 0: bound on `|(-d_F0~ + d_F~) / M|` (eq. 15).
+    pub h2: T,
+    /// eps2 [m^2/s^3], > 0 (eq. 15).
+    pub eps2: T,
+    /// h3 [Pa/s], >= 0: bound on `|-d_pa0~ + d_pa~ - p_adu'|` (eq. 27).
+    pub h3: T,
+    /// eps3 [Pa^2/s], > 0 (eq. 27).
+    pub eps3: T,
+}
+
+impl<T: Real> ArcMotionGains<T> {
+    /// Checks every field (`"k1"`, ..., `"eps3"`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("k1", self.k1)?;
+        positive("k2", self.k2)?;
+        positive("k3", self.k3)?;
+        non_negative("h2", self.h2)?;
+        positive("eps2", self.eps2)?;
+        non_negative("h3", self.h3)?;
+        positive("eps3", self.eps3)?;
+        finite("h2", self.h2 * self.h2 / (T::of(4.0) * self.eps2))?;
+        finite("h3", self.h3 * self.h3 / (T::of(4.0) * self.eps3))?;
+        Ok(())
+    }
+
+    /// The robust gains `h2^2 / (4 eps2)`, `h3^2 / (4 eps3)` [1/s].
+    pub fn robust_gains(&self) -> (T, T) {
+        let four = T::of(4.0);
+        (
+            self.h2 * self.h2 / (four * self.eps2),
+            self.h3 * self.h3 / (four * self.eps3),
+        )
+    }
+}
+
+/// On-line estimation of the flow coefficient (seed 000 step 3).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlowCoefficientConfig<T: Real> {
+    /// False: `C_q^` stays at `rls.theta0`.
+    pub enabled: bool,
+    /// Least squares, sampled form (one update per tick): `lambda` is the
+    /// forgetting factor per tick, `nu`, `p0`, `p_max`, `q` are in
+    /// `1/(kg/s)^2`, `theta_min`, `theta_max` bound `C_q^` (`theta_min` >
+    /// 0), `theta0` is its initial value. `alpha` is not used.
+    pub rls: RlsConfig<T, 1>,
+    /// Regressor filter `lambda_f / (s + lambda_f)`.
+    pub filter: RegressorFilterConfig<T>,
+    /// Least `|phi|` [kg/s] for an update ("RLS not excited" below), >= 0.
+    pub min_excitation: T,
+}
+
+impl<T: Real> FlowCoefficientConfig<T> {
+    /// Checks every field (`"rls.p0"`, `"filter.cutoff_hz"`,
+    /// `"min_excitation"`, `"rls.theta_min"` must be > 0).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.rls.validate().in_section("rls")?;
+        positive("theta_min", self.rls.theta_min[0]).in_section("rls")?;
+        self.filter.validate().in_section("filter")?;
+        non_negative("min_excitation", self.min_excitation)?;
+        Ok(())
+    }
+}
+
+/// Configuration of [`ArcMotion`]. Physical units; validated by
+/// [`ArcMotion::new`] (nested fields are named `"gains.k2"`,
+/// `"c_q.rls.p0"`, `"valve.flow.b"`, ...).
+///
+/// Safe command: `safe_command`, output once a fault latches (see
+/// [`crate::control::fault`]); for an MPYE the neutral 5 V (chamber A
+/// sealed up to the leakage). It is also held before the first good tick.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArcMotionConfig<T: Real> {
+    /// Nominal cylinder (area A = A_a = A_b, stroke, dead length).
+    pub cylinder: CylinderConfig<T>,
+    /// Nominal moving mass M \[kg\], > 0.
+    pub mass: T,
+    /// Nominal external force F_w \[N\] (against +x), finite.
+    pub external_force: T,
+    /// Atmospheric (= exhaust) pressure [Pa abs], > 0.
+    pub p_atm: T,
+    /// Nominal friction (seed 000 eq. 2).
+    pub friction: StribeckConfig<T>,
+    /// Nominal polytropic coefficients, R, T_s (seed 000 eq. 3).
+    pub gas: PolytropicConfig<T>,
+    /// Nominal model of the chamber-A valve.
+    pub valve: ProportionalValveConfig<T>,
+    /// Gains.
+    pub gains: ArcMotionGains<T>,
+    /// Adaptation of d_F0 \[N\] (eq. 20; `tau = z2 / M` [m/(s kg)], so
+    /// `gamma` is in N kg / m = kg^2/s^2).
+    pub d_f0: ScalarAdaptationConfig<T>,
+    /// Adaptation of d_pa0 [Pa/s] (eq. 31; `tau = z3` [Pa], `gamma` in 1/s^2).
+    pub d_pa0: ScalarAdaptationConfig<T>,
+    /// Flow-coefficient estimation (step 3).
+    pub c_q: FlowCoefficientConfig<T>,
+    /// Differentiating filter giving the acceleration from the velocity.
+    pub accel_filter: StateVariableFilterConfig<T>,
+    /// Counter pressure in eq. 12 (DESIGN.md erratum 5).
+    pub counter_pressure: CounterPressure,
+    /// Velocity of the friction compensation in eq. 12.
+    pub friction_velocity: FrictionVelocity,
+    /// Skip the d_F0 / d_pa0 adaptation on ticks whose previous command was
+    /// saturated.
+    pub freeze_adaptation_on_saturation: bool,
+    /// Measurement plausibility limits.
+    pub limits: MeasurementLimits<T>,
+    /// Command output once a fault latches [V], in `[valve.u_min,
+    /// valve.u_max]`.
+    pub safe_command: T,
+    /// Fault policy.
+    pub fault: FaultConfig,
+}
+
+impl<T: Real> ArcMotionConfig<T> {
+    /// Seed 000's motion loop on a DGPIL-25-500 (2 kg moving mass, the
+    /// Stribeck friction of [`StribeckConfig`] given here: F_d = 30 N,
+    /// F_s = 45 N, x'_s = 0.015 m/s, eta = 5 mm/s, f_v = 60 N s/m) with an
+    /// MPYE-5-1/8-HF on chamber A, Richer-Hurmuzlu coefficients, and the
+    /// gains the tests of this module run: k1 = 20, k2 = 30, k3 = 60 1/s,
+    /// h2 = 4 m/s^2, eps2 = 0.1 m^2/s^3 (robust gain 40 1/s), h3 = 2e5 Pa/s,
+    /// eps3 = 2e8 Pa^2/s (50 1/s); d_F0 in [-60, 60] N (Gamma2 = 2e4),
+    /// d_pa0 in [-2e5, 2e5] Pa/s (Gamma3 = 1e3); C_q in [0.5, 2] (RLS with
+    /// `lambda = 0.9998` per 1 ms tick, i.e. alpha_4 = 0.2 1/s, `p0 = 1e5`,
+    /// `p_max = 1e6 (kg/s)^-2`, `nu = 0`; 20 Hz regressor filter, excited
+    /// above 0.2 g/s); a 80 Hz acceleration filter; counter pressure
+    /// `Desired` and friction at the desired velocity (see
+    /// [`FrictionVelocity`]); safe command 5 V.
+    pub fn seed000() -> Self {
+        let valve = ProportionalValveConfig::mpye_5_1_8_hf();
+        Self {
+            cylinder: CylinderConfig::dgpil_25_500(),
+            mass: T::of(2.0),
+            external_force: T::zero(),
+            p_atm: T::of(crate::consts::P_ATM),
+            friction: StribeckConfig {
+                f_d: T::of(30.0),
+                f_s: T::of(45.0),
+                v_s: T::of(0.015),
+                eta: T::of(0.005),
+                f_v: T::of(60.0),
+            },
+            gas: PolytropicConfig::richer_hurmuzlu(),
+            valve,
+            gains: ArcMotionGains {
+                k1: T::of(20.0),
+                k2: T::of(30.0),
+                k3: T::of(60.0),
+                h2: T::of(4.0),
+                eps2: T::of(0.1),
+                h3: T::of(2.0e5),
+                eps3: T::of(2.0e8),
+            },
+            d_f0: ScalarAdaptationConfig {
+                enabled: true,
+                gamma: T::of(2.0e4),
+                min: T::of(-60.0),
+                max: T::of(60.0),
+                initial: T::zero(),
+            },
+            d_pa0: ScalarAdaptationConfig {
+                enabled: true,
+                gamma: T::of(1.0e3),
+                min: T::of(-2.0e5),
+                max: T::of(2.0e5),
+                initial: T::zero(),
+            },
+            c_q: FlowCoefficientConfig {
+                enabled: true,
+                rls: RlsConfig {
+                    lambda: T::of(0.9998),
+                    alpha: T::zero(),
+                    nu: T::zero(),
+                    p0: SVector::from([T::of(1.0e5)]),
+                    p_max: T::of(1.0e6),
+                    q: T::zero(),
+                    theta_min: SVector::from([T::of(0.5)]),
+                    theta_max: SVector::from([T::of(2.0)]),
+                    theta0: SVector::from([T::one()]),
+                },
+                filter: RegressorFilterConfig {
+                    cutoff_hz: T::of(20.0),
+                },
+                min_excitation: T::of(2.0e-4),
+            },
+            accel_filter: StateVariableFilterConfig {
+                pole_hz: T::of(80.0),
+            },
+            counter_pressure: CounterPressure::Desired,
+            friction_velocity: FrictionVelocity::Desired,
+            freeze_adaptation_on_saturation: true,
+            limits: MeasurementLimits::seed000(),
+            safe_command: valve.u_neutral,
+            fault: FaultConfig::default(),
+        }
+    }
+
+    /// Checks every field; the error names it (dotted for nested configs).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.cylinder.validate().in_section("cylinder")?;
+        positive("mass", self.mass)?;
+        finite("external_force", self.external_force)?;
+        positive("p_atm", self.p_atm)?;
+        self.friction.validate().in_section("friction")?;
+        self.gas.validate().in_section("gas")?;
+        self.valve.validate().in_section("valve")?;
+        self.gains.validate().in_section("gains")?;
+        self.d_f0.validate().in_section("d_f0")?;
+        self.d_pa0.validate().in_section("d_pa0")?;
+        self.c_q.validate().in_section("c_q")?;
+        self.accel_filter.validate().in_section("accel_filter")?;
+        self.limits.validate().in_section("limits")?;
+        in_closed(
+            "safe_command",
+            self.safe_command,
+            self.valve.u_min,
+            self.valve.u_max,
+        )?;
+        self.fault.validate()?;
+        Ok(())
+    }
+}
+
+/// The reference of one tick: the motion trajectory and the counter-pressure
+/// trajectory (the same one the pressure controller tracks).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ArcMotionReference<T> {
+    /// x_d, x_d', x_d'', x_d''' [m, m/s, m/s^2, m/s^3].
+    pub motion: RefSample<T>,
+    /// p_bd [Pa abs] and p_bd' [Pa/s].
+    pub counter: PressureReference<T>,
+}
+
+/// Diagnostics of one [`ArcMotion`] tick: every term of the law (zero on a
+/// bad tick except the estimates and flags).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ArcMotionDiagnostics<T> {
+    /// z1 = x - x_d \[m\] (eq. 7).
+    pub z1: T,
+    /// z2 = x' - x_r' [m/s] (eq. 9).
+    pub z2: T,
+    /// z3 = p_a - p_ad \[Pa\].
+    pub z3: T,
+    /// x_r'' [m/s^2].
+    pub xr_acc: T,
+    /// Acceleration estimate a^ from the differentiating filter [m/s^2].
+    pub acc_estimate: T,
+    /// Nominal friction F_f(x') \[N\].
+    pub friction: T,
+    /// Its slope dF_f/dx' [N s/m].
+    pub friction_slope: T,
+    /// Virtual pressure p_ad [Pa abs] (eq. 11).
+    pub p_ad: T,
+    /// Model compensation p_ada \[Pa\] (eq. 12).
+    pub p_ada: T,
+    /// Linear feedback p_ads1 \[Pa\] (eq. 14).
+    pub p_ads1: T,
+    /// Robust term p_ads2 \[Pa\] (eq. 15).
+    pub p_ads2: T,
+    /// Calculable part of p_ad', p_adc' [Pa/s] (eq. 22).
+    pub p_adc_rate: T,
+    /// dp_ad/dx [Pa/m].
+    pub dpad_dx: T,
+    /// dp_ad/dx' [Pa s/m].
+    pub dpad_dv: T,
+    /// dp_ad/dt (through the references) [Pa/s].
+    pub dpad_dt: T,
+    /// dp_ad/dd_F0^ d_F0^' [Pa/s].
+    pub dpad_adapt: T,
+    /// Desired virtual flow q_md [kg/s] (eq. 23).
+    pub q_md: T,
+    /// Model compensation q_mda [kg/s] (eq. 24, the four parts below summed).
+    pub q_mda: T,
+    /// `alpha p_a A_a x' / (R T_s)` [kg/s].
+    pub q_mda_volume: T,
+    /// `-V_a d_pa0^ / (R T_s)` [kg/s].
+    pub q_mda_disturbance: T,
+    /// `V_a p_adc' / (R T_s)` [kg/s].
+    pub q_mda_pad: T,
+    /// `-V_a A_a z2 / (R T_s M)` [kg/s].
+    pub q_mda_coupling: T,
+    /// q_mds1 = -k3 z3 V_a / (R T_s) [kg/s] (eq. 26).
+    pub q_mds1: T,
+    /// q_mds2 [kg/s] (eq. 27).
+    pub q_mds2: T,
+    /// Estimate d_F0^ \[N\] (after this tick's update).
+    pub d_f0: T,
+    /// Estimate d_pa0^ [Pa/s].
+    pub d_pa0: T,
+    /// Flow-coefficient estimate C_q^ (ratio to the nominal valve).
+    pub c_q: T,
+    /// The projection or clamp acted on d_F0^ this tick.
+    pub d_f0_projection_active: bool,
+    /// The projection or clamp acted on d_pa0^ this tick.
+    pub d_pa0_projection_active: bool,
+    /// The bound of C_q^ acted this tick.
+    pub c_q_projection_active: bool,
+    /// d_F0 / d_pa0 adaptation skipped (previous command saturated).
+    pub adaptation_frozen: bool,
+    /// `|phi| >= min_excitation` (false: "RLS not excited").
+    pub rls_excited: bool,
+    /// The RLS updated C_q^ this tick.
+    pub rls_updated: bool,
+    /// Filtered regression `y` [kg/s].
+    pub rls_y: T,
+    /// Filtered regressor `phi` [kg/s].
+    pub rls_phi: T,
+    /// A priori prediction error `y - phi C_q^` [kg/s] (0 if not updated).
+    pub rls_error: T,
+    /// Step 4: the flow inversion and correction.
+    pub valve: ValveCommand<T>,
+    /// Fault flags of this tick.
+    pub flags: FaultFlags,
+}
+
+/// Output of one [`ArcMotion`] tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArcMotionOutput<T> {
+    /// Chamber-A valve command to apply [V]: finite, inside
+    /// `[u_min, u_max]` (the law's command or the fault policy's).
+    pub command: T,
+    /// Limit the law's command sits on (`None` on a bad tick).
+    pub saturation: Saturation,
+    /// Every term of the law.
+    pub diag: ArcMotionDiagnostics<T>,
+}
+
+/// Constants derived from a validated config.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct MotionConstants<T> {
+    area_a: T,
+    area_b: T,
+    inv_m: T,
+    inv_aa: T,
+    m_aa: T,
+    atm_term: T,
+    kk2: T,
+    kappa2: T,
+    kappa3: T,
+    inv_rt: T,
+    alpha: [T; 4],
+    inv_vs: T,
+    inv_eta: T,
+    excess: T,
+    holdoff: T,
+}
+
+/// Everything a tick updates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct MotionState<T: Real> {
+    d_f0: Projection<T, 1>,
+    d_pa0: Projection<T, 1>,
+    rls: Rls<T, 1>,
+    reg: RegressorFilter<T, 3>,
+    accel: StateVariableFilter<T>,
+    started: bool,
+    /// Time of bad ticks since the last good one [s].
+    gap: T,
+    /// Time left before the RLS may update [s].
+    holdoff: T,
+    /// The previous law command was saturated.
+    saturated: bool,
+}
+
+/// The ARC motion controller (module docs).
+#[derive(Debug, Clone, Copy)]
+pub struct ArcMotion<T: Real> {
+    config: ArcMotionConfig<T>,
+    cyl: Cylinder<T>,
+    valve: ChamberValve<T>,
+    friction: Stribeck<T>,
+    k: MotionConstants<T>,
+    s: MotionState<T>,
+    guard: FaultGuard<T, 1>,
+}
+
+impl<T: Real> ArcMotion<T> {
+    /// Validates `config` and builds the controller at rest (estimates at
+    /// their initial values, filters empty, safe command held).
+    pub fn new(config: ArcMotionConfig<T>) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let cyl = Cylinder::new(config.cylinder).in_section("cylinder")?;
+        let valve = ChamberValve::new(config.valve).in_section("valve")?;
+        let friction = Stribeck::new(config.friction).in_section("friction")?;
+        let s = MotionState {
+            d_f0: config.d_f0.projection().in_section("d_f0")?,
+            d_pa0: config.d_pa0.projection().in_section("d_pa0")?,
+            rls: Rls::new(config.c_q.rls)
+                .in_section("rls")
+                .in_section("c_q")?,
+            reg: RegressorFilter::new(config.c_q.filter)
+                .in_section("filter")
+                .in_section("c_q")?,
+            accel: StateVariableFilter::new(config.accel_filter).in_section("accel_filter")?,
+            started: false,
+            gap: T::zero(),
+            holdoff: T::zero(),
+            saturated: false,
+        };
+        let guard = FaultGuard::new(config.fault, [config.safe_command])?;
+        let k = Self::constants(&config, s.reg.lambda());
+        Ok(Self {
+            config,
+            cyl,
+            valve,
+            friction,
+            k,
+            s,
+            guard,
+        })
+    }
+
+    fn constants(c: &ArcMotionConfig<T>, lambda_f: T) -> MotionConstants<T> {
+        // Rodless cylinder: one area for both sides (module docs).
+        let (area_a, area_b) = (c.cylinder.area, c.cylinder.area);
+        let (kappa2, kappa3) = c.gains.robust_gains();
+        let g = &c.gas;
+        let f = &c.friction;
+        MotionConstants {
+            area_a,
+            area_b,
+            inv_m: T::one() / c.mass,
+            inv_aa: T::one() / area_a,
+            m_aa: c.mass / area_a,
+            atm_term: (area_a - area_b) * c.p_atm,
+            kk2: c.gains.k2 + kappa2,
+            kappa2,
+            kappa3,
+            inv_rt: T::one() / (g.gas_constant * g.temperature),
+            alpha: [
+                g.alpha_in,
+                g.alpha_out,
+                T::one() / g.alpha_in,
+                T::one() / g.alpha_out,
+            ],
+            inv_vs: T::one() / f.v_s,
+            inv_eta: T::one() / f.eta,
+            excess: f.f_s - f.f_d,
+            holdoff: T::of(5.0) / lambda_f,
+        }
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &ArcMotionConfig<T> {
+        &self.config
+    }
+
+    /// Retunes (gains, bounds, nominal models, filters, limits) without
+    /// resetting the state (bumpless): the estimates d_F0^, d_pa0^, C_q^
+    /// (clamped into the new bounds), the RLS covariance (scaled down to the
+    /// new `p_max` if needed), the filter states, the fault state and the
+    /// last command are kept. On error nothing changes.
+    pub fn set_config(&mut self, config: ArcMotionConfig<T>) -> Result<(), ConfigError> {
+        let fresh = Self::new(config)?;
+        let mut s = self.s;
+        s.d_f0
+            .set_config(config.d_f0.projection_config())
+            .in_section("d_f0")?;
+        s.d_pa0
+            .set_config(config.d_pa0.projection_config())
+            .in_section("d_pa0")?;
+        s.rls
+            .set_config(config.c_q.rls)
+            .in_section("rls")
+            .in_section("c_q")?;
+        s.reg
+            .set_config(config.c_q.filter)
+            .in_section("filter")
+            .in_section("c_q")?;
+        s.accel
+            .set_config(config.accel_filter)
+            .in_section("accel_filter")?;
+        let mut guard = self.guard;
+        guard.set_config(config.fault)?;
+        guard.set_safe_command([config.safe_command])?;
+        *self = Self { s, guard, ..fresh };
+        Ok(())
+    }
+
+    /// Back to the state after construction.
+    pub fn reset(&mut self) {
+        let s = &mut self.s;
+        s.d_f0.reset();
+        s.d_pa0.reset();
+        s.rls.reset();
+        s.reg.reset(&[T::zero(); 3]);
+        s.accel.reset(T::zero());
+        s.started = false;
+        s.gap = T::zero();
+        s.holdoff = T::zero();
+        s.saturated = false;
+        self.guard.reset();
+    }
+
+    /// The estimate d_F0^ \[N\].
+    pub fn d_f0(&self) -> T {
+        self.s.d_f0.estimate()[0]
+    }
+
+    /// The estimate d_pa0^ [Pa/s].
+    pub fn d_pa0(&self) -> T {
+        self.s.d_pa0.estimate()[0]
+    }
+
+    /// The flow-coefficient estimate C_q^ (share it with the pressure
+    /// controller through `ArcPressure::set_flow_coefficient`).
+    pub fn flow_coefficient(&self) -> T {
+        self.s.rls.estimate()[0]
+    }
+
+    /// The command output on the previous tick [V].
+    pub fn last_command(&self) -> T {
+        self.guard.last_command()[0]
+    }
+
+    /// True while a fault is latched.
+    pub fn is_latched(&self) -> bool {
+        self.guard.is_latched()
+    }
+
+    /// One tick: [`update_with_correction`](Self::update_with_correction)
+    /// with no correction.
+    pub fn update(
+        &mut self,
+        meas: &CylinderMeasurement<T>,
+        reference: &ArcMotionReference<T>,
+        dt: T,
+    ) -> ArcMotionOutput<T> {
+        self.update_with_correction(meas, reference, dt, T::zero())
+    }
+
+    /// Checks the inputs (module docs); the fault cause, empty if good.
+    fn check(
+        &self,
+        meas: &CylinderMeasurement<T>,
+        reference: &ArcMotionReference<T>,
+        dt: T,
+        correction: T,
+    ) -> FaultFlags {
+        let c = &self.config;
+        let lim = &c.limits;
+        let mut cause = FaultFlags::NONE;
+        if !period_ok(dt) {
+            cause |= FaultFlags::BAD_PERIOD;
+        }
+        let p_b_ok = c.counter_pressure == CounterPressure::Desired || lim.pressure_ok(meas.p_b);
+        if !(lim.motion_ok(meas.x, meas.v, c.cylinder.stroke)
+            && lim.pressure_ok(meas.p_a)
+            && lim.pressure_ok(meas.p_s)
+            && p_b_ok)
+        {
+            cause |= FaultFlags::BAD_MEASUREMENT;
+        }
+        let m = &reference.motion;
+        if !(lim.motion_ok(m.pos, m.vel, c.cylinder.stroke)
+            && m.acc.abs() <= lim.a_max
+            && m.jerk.abs() <= lim.j_max
+            && lim.pressure_reference_ok(&reference.counter)
+            && correction.is_finite())
+        {
+            cause |= FaultFlags::BAD_REFERENCE;
+        }
+        cause
+    }
+
+    /// One tick of period `dt` [s] with an additive chamber-A valve-command
+    /// `correction` [V] (seed 000 eq. 40-41: pass `-u_s` for cylinder 1 and
+    /// `+u_s` for cylinder 2), added to the flow inversion's command before
+    /// the actuator limits; `output.saturation` tells the outer loop which
+    /// limit was hit (for its anti-windup).
+    ///
+    /// Bad input (module docs) updates no estimate or filter and gives the
+    /// held or safe command with `FaultFlags::BAD_INPUT` and the cause. The
+    /// returned command is always finite and inside
+    /// `[valve.u_min, valve.u_max]`.
+    pub fn update_with_correction(
+        &mut self,
+        meas: &CylinderMeasurement<T>,
+        reference: &ArcMotionReference<T>,
+        dt: T,
+        correction: T,
+    ) -> ArcMotionOutput<T> {
+        let cause = self.check(meas, reference, dt, correction);
+        if !cause.is_empty() {
+            return self.bad(cause, dt);
+        }
+        let span = self.config.valve.u_max - self.config.valve.u_min;
+        let correction = crate::num::clamp_or(correction, -span, span, T::zero());
+        let ArcMotion {
+            config: c,
+            cyl,
+            valve: chamber_valve,
+            friction: stribeck,
+            k,
+            s,
+            guard,
+        } = self;
+        let k = *k;
+        let g = &c.gas;
+        let gains = &c.gains;
+        let (x, v, p_a, p_s) = (meas.x, meas.v, meas.p_a, meas.p_s);
+        let dt_f = dt + s.gap;
+
+        // Chamber A volume and its rate.
+        let v_a = cyl.volume_a(x).max(g.min_volume);
+        let v_a_rate = cyl.volume_rate_a(x, v);
+
+        // Step 3 data: the regression channels (module docs).
+        let u_prev = guard.last_command()[0];
+        let spool = chamber_valve.spool(u_prev);
+        let flow = chamber_valve.flow(spool, p_s, c.p_atm, p_a, g.temperature);
+        let phi_raw = g.alpha_in * flow.inflow() - g.alpha_out * flow.outflow();
+        let closed = closed_flow(chamber_valve, &flow, spool);
+        let channels = [
+            v_a * p_a * k.inv_rt,
+            (g.alpha - T::one()) * p_a * v_a_rate * k.inv_rt,
+            phi_raw,
+        ];
+        let first = !s.started;
+        let (acc_estimate, filtered) = if first {
+            s.accel.reset(v);
+            s.reg.reset(&channels);
+            s.holdoff = k.holdoff;
+            s.started = true;
+            (T::zero(), s.reg.output())
+        } else {
+            (s.accel.update(dt_f, v).vel, s.reg.update(dt_f, &channels))
+        };
+        let rls_y = filtered.derivative[0] + filtered.value[1];
+        let rls_phi = filtered.value[2];
+        let rls_excited = rls_phi.abs() >= c.c_q.min_excitation;
+        let (mut rls_updated, mut c_q_active, mut rls_error) = (false, false, T::zero());
+        if c.c_q.enabled && !first && s.holdoff <= T::zero() && rls_excited {
+            let step = s.rls.update(&SVector::from([rls_phi]), rls_y);
+            rls_updated = step.updated;
+            c_q_active = step.active[0];
+            rls_error = step.error;
+        }
+        if !first {
+            s.holdoff = (s.holdoff - dt_f).max(T::zero());
+        }
+        let c_q = s.rls.estimate()[0];
+
+        // Step 1: z1, z2 (eq. 7-9).
+        let xd = &reference.motion;
+        let z1 = x - xd.pos;
+        let xr_vel = xd.vel - gains.k1 * z1;
+        let z2 = v - xr_vel;
+        let xr_acc = xd.acc - gains.k1 * (v - xd.vel);
+
+        // Adaptation of d_F0 (eq. 20), then p_ad with the updated estimate.
+        let frozen = c.freeze_adaptation_on_saturation && s.saturated;
+        let d_f0_old = s.d_f0.estimate()[0];
+        let mut d_f0_active = false;
+        if c.d_f0.enabled && !frozen {
+            d_f0_active = s.d_f0.update(&SVector::from([z2 * k.inv_m]), dt).active[0];
+        }
+        let d_f0 = s.d_f0.estimate()[0];
+        let d_f0_rate = (d_f0 - d_f0_old) / dt;
+
+        let v_f = match c.friction_velocity {
+            FrictionVelocity::Measured => v,
+            FrictionVelocity::Desired => xd.vel,
+        };
+        let (friction, friction_slope) = friction_and_slope(stribeck, &k, v_f);
+        // Where the slope enters p_ad': through x' (times a^) or through the
+        // reference (times x_d'').
+        let (slope_v, slope_t) = match c.friction_velocity {
+            FrictionVelocity::Measured => (friction_slope, T::zero()),
+            FrictionVelocity::Desired => (T::zero(), friction_slope * xd.acc),
+        };
+        let p_b_star = match c.counter_pressure {
+            CounterPressure::Desired => reference.counter.p,
+            CounterPressure::Measured => meas.p_b,
+        };
+        let p_ada = k.inv_aa
+            * (k.area_b * p_b_star + k.atm_term + friction + c.external_force + c.mass * xr_acc
+                - d_f0);
+        let p_ads1 = -k.m_aa * gains.k2 * z2;
+        let p_ads2 = -k.m_aa * k.kappa2 * z2;
+        let p_ad = p_ada + p_ads1 + p_ads2;
+        let z3 = p_a - p_ad;
+
+        // Calculable part of p_ad' (eq. 22, module docs).
+        let dpad_dx = -k.m_aa * k.kk2 * gains.k1;
+        let dpad_dv = k.inv_aa * (slope_v - c.mass * gains.k1) - k.m_aa * k.kk2;
+        let dpad_dt = k.inv_aa * slope_t
+            + k.m_aa * (xd.jerk + gains.k1 * xd.acc)
+            + k.m_aa * k.kk2 * (xd.acc + gains.k1 * xd.vel)
+            + k.area_b * k.inv_aa * reference.counter.rate;
+        let dpad_adapt = -k.inv_aa * d_f0_rate;
+        let p_adc_rate = dpad_dx * v + dpad_dv * acc_estimate + dpad_dt + dpad_adapt;
+
+        // Step 2: adaptation of d_pa0 (eq. 31), then q_md (eq. 23-27).
+        let mut d_pa0_active = false;
+        if c.d_pa0.enabled && !frozen {
+            d_pa0_active = s.d_pa0.update(&SVector::from([z3]), dt).active[0];
+        }
+        let d_pa0 = s.d_pa0.estimate()[0];
+        let v_rt = v_a * k.inv_rt;
+        let q_mda_volume = g.alpha * p_a * v_a_rate * k.inv_rt;
+        let q_mda_disturbance = -v_rt * d_pa0;
+        let q_mda_pad = v_rt * p_adc_rate;
+        let q_mda_coupling = -v_rt * k.area_a * z2 * k.inv_m;
+        let q_mda = q_mda_volume + q_mda_disturbance + q_mda_pad + q_mda_coupling;
+        let q_mds1 = -gains.k3 * z3 * v_rt;
+        let q_mds2 = -k.kappa3 * z3 * v_rt;
+        let q_md = q_mda + q_mds1 + q_mds2;
+
+        // Step 4: flow inversion and correction.
+        let valve = invert_virtual_flow(
+            chamber_valve,
+            q_md,
+            k.alpha,
+            c_q,
+            &closed,
+            p_s,
+            c.p_atm,
+            p_a,
+            g.temperature,
+            correction,
+        );
+        if !(q_md.is_finite()
+            && valve.command.is_finite()
+            && d_f0_rate.is_finite()
+            && rls_y.is_finite()
+            && acc_estimate.is_finite())
+        {
+            // Overflow somewhere (only with extreme gains): a bad tick.
+            return self.bad(FaultFlags::NONFINITE_COMMAND, dt);
+        }
+        let mut flags = FaultFlags::NONE;
+        if valve.saturation != Saturation::None || valve.inverse_saturated {
+            flags |= FaultFlags::SATURATED;
+        }
+        s.saturated = valve.saturation != Saturation::None;
+        s.gap = T::zero();
+        let guarded = guard.good_tick([valve.command], flags);
+        ArcMotionOutput {
+            command: guarded.command[0],
+            saturation: valve.saturation,
+            diag: ArcMotionDiagnostics {
+                z1,
+                z2,
+                z3,
+                xr_acc,
+                acc_estimate,
+                friction,
+                friction_slope,
+                p_ad,
+                p_ada,
+                p_ads1,
+                p_ads2,
+                p_adc_rate,
+                dpad_dx,
+                dpad_dv,
+                dpad_dt,
+                dpad_adapt,
+                q_md,
+                q_mda,
+                q_mda_volume,
+                q_mda_disturbance,
+                q_mda_pad,
+                q_mda_coupling,
+                q_mds1,
+                q_mds2,
+                d_f0,
+                d_pa0,
+                c_q,
+                d_f0_projection_active: d_f0_active,
+                d_pa0_projection_active: d_pa0_active,
+                c_q_projection_active: c_q_active,
+                adaptation_frozen: frozen && (c.d_f0.enabled || c.d_pa0.enabled),
+                rls_excited,
+                rls_updated,
+                rls_y,
+                rls_phi,
+                rls_error,
+                valve,
+                flags: guarded.flags,
+            },
+        }
+    }
+
+    fn bad(&mut self, cause: FaultFlags, dt: T) -> ArcMotionOutput<T> {
+        if period_ok(dt) && self.s.started {
+            let gap = self.s.gap + dt;
+            if gap.is_finite() {
+                self.s.gap = gap;
+            }
+        }
+        // The regression needs the filters flushed of the gap.
+        self.s.holdoff = self.k.holdoff;
+        let g = self.guard.bad_tick(cause);
+        ArcMotionOutput {
+            command: g.command[0],
+            saturation: Saturation::None,
+            diag: ArcMotionDiagnostics {
+                d_f0: self.d_f0(),
+                d_pa0: self.d_pa0(),
+                c_q: self.flow_coefficient(),
+                flags: g.flags,
+                ..Default::default()
+            },
+        }
+    }
+}
+
+/// The nominal Stribeck friction F_f(v) of seed 000 eq. 2 (DESIGN.md
+/// erratum 2, the law of [`Stribeck::force`]) and its slope dF_f/dv
+/// (module docs), from one `exp` and one `tanh`. `v` is bounded by the
+/// measurement check (`|v| <= v_max`) or a finite reference, so no
+/// overflow guard is needed here; equal to `Stribeck::force` up to
+/// rounding (tested).
+fn friction_and_slope<T: Real>(stribeck: &Stribeck<T>, k: &MotionConstants<T>, v: T) -> (T, T) {
+    let f = stribeck.config();
+    let r = v * k.inv_vs;
+    let e = (-(r * r)).exp();
+    let th = (v * k.inv_eta).tanh();
+    let level = f.f_d + k.excess * e;
+    let dlevel = -(r + r) * k.inv_vs * k.excess * e;
+    (
+        level * th + f.f_v * v,
+        dlevel * th + level * (T::one() - th * th) * k.inv_eta + f.f_v,
+    )
+}
+
+/// The flows of the closed valve (neutral spool) at the pressures of
+/// `flow`, the flows at spool position `spool`: every edge flow is its
+/// conductance times a drive that depends only on the pressures
+/// ([`ProportionalValveConfig`]: `C min(|X|/x_max, 1) + C_leak` on the
+/// edge the spool opens, `C_leak` on the other), so the closed flows are
+/// the open ones scaled by `C_leak / (C_leak + C s)`.
+fn closed_flow<T: Real>(
+    valve: &ChamberValve<T>,
+    flow: &ChamberFlow<T>,
+    spool: T,
+) -> ChamberFlow<T> {
+    let vc = valve.config();
+    let (c, leak) = (vc.flow.conductance, vc.leak_conductance);
+    let s = crate::num::clamp_or(spool / vc.x_max, -T::one(), T::one(), T::zero());
+    let scale = |open: T| {
+        let g = leak + c * open;
+        if g > T::zero() {
+            leak / g
+        } else {
+            T::zero()
+        }
+    };
+    if s >= T::zero() {
+        ChamberFlow {
+            supply_to_chamber: flow.supply_to_chamber * scale(s),
+            chamber_to_exhaust: flow.chamber_to_exhaust,
+        }
+    } else {
+        ChamberFlow {
+            supply_to_chamber: flow.supply_to_chamber,
+            chamber_to_exhaust: flow.chamber_to_exhaust * scale(-s),
+        }
+    }
+}
+
+/// A rodless cylinder with one single-chamber valve per chamber, built from
+/// pneu-core's models, for the closed-loop tests of the ARC controllers.
+#[cfg(test)]
+pub(crate) mod test_plant {
+    use crate::chamber::{Cylinder, CylinderConfig, Polytropic, PolytropicConfig};
+    use crate::control::arc_pressure::CylinderMeasurement;
+    use crate::friction::{Piston, PistonConfig, Stribeck, StribeckConfig};
+    use crate::num::Real;
+    use crate::valve::{ChamberValve, ProportionalValveConfig};
+
+    /// Plant parameters (true values).
+    #[derive(Debug, Clone, Copy)]
+    pub(crate) struct PlantConfig<T> {
+        pub cylinder: CylinderConfig<T>,
+        pub gas: PolytropicConfig<T>,
+        pub valve_a: ProportionalValveConfig<T>,
+        pub valve_b: ProportionalValveConfig<T>,
+        pub friction: StribeckConfig<T>,
+        pub mass: T,
+        /// External force against +x [N].
+        pub load: T,
+        /// Additive pressure-rate disturbances [Pa/s].
+        pub d_pa: T,
+        pub d_pb: T,
+        pub p_s: T,
+        pub p_atm: T,
+    }
+
+    impl<T: Real> PlantConfig<T> {
+        /// The nominal plant of `ArcMotionConfig::seed000()`: supply
+        /// 0.5 MPa gauge.
+        pub fn seed000() -> Self {
+            let m = super::ArcMotionConfig::<T>::seed000();
+            Self {
+                cylinder: m.cylinder,
+                gas: m.gas,
+                valve_a: m.valve,
+                valve_b: m.valve,
+                friction: m.friction,
+                mass: m.mass,
+                load: T::zero(),
+                d_pa: T::zero(),
+                d_pb: T::zero(),
+                p_s: T::of(5.0e5 + crate::consts::P_ATM),
+                p_atm: T::of(crate::consts::P_ATM),
+            }
+        }
+
+        /// Scales both valves' conductances (full opening and leak) by `f`.
+        pub fn scale_conductance(mut self, f: T) -> Self {
+            for v in [&mut self.valve_a, &mut self.valve_b] {
+                v.flow.conductance *= f;
+                v.leak_conductance *= f;
+            }
+            self
+        }
+    }
+
+    /// State [x, v, p_a, p_b], RK4.
+    #[derive(Debug, Clone, Copy)]
+    pub(crate) struct Plant<T> {
+        pub cfg: PlantConfig<T>,
+        cyl: Cylinder<T>,
+        poly: Polytropic<T>,
+        va: ChamberValve<T>,
+        vb: ChamberValve<T>,
+        fr: Stribeck<T>,
+        piston: Piston<T>,
+        pub state: [T; 4],
+    }
+
+    impl<T: Real> Plant<T> {
+        pub fn new(cfg: PlantConfig<T>, state: [T; 4]) -> Self {
+            Self {
+                cfg,
+                cyl: Cylinder::new(cfg.cylinder).unwrap(),
+                poly: Polytropic::new(cfg.gas).unwrap(),
+                va: ChamberValve::new(cfg.valve_a).unwrap(),
+                vb: ChamberValve::new(cfg.valve_b).unwrap(),
+                fr: Stribeck::new(cfg.friction).unwrap(),
+                piston: Piston::new(PistonConfig {
+                    p_atm: cfg.p_atm,
+                    ..PistonConfig::rodless(cfg.cylinder.area, cfg.mass, T::zero())
+                })
+                .unwrap(),
+                state,
+            }
+        }
+
+        /// Acceleration at a state (for checks).
+        pub fn deriv(&self, s: &[T; 4], u_a: T, u_b: T) -> [T; 4] {
+            let c = &self.cfg;
+            let [x, v, pa, pb] = *s;
+            let temp = c.gas.temperature;
+            let vol = self.cyl.volumes(x, v);
+            let fa = self.va.flow_command(u_a, c.p_s, c.p_atm, pa, temp);
+            let fb = self.vb.flow_command(u_b, c.p_s, c.p_atm, pb, temp);
+            let dpa = self.poly.pressure_rate(
+                pa,
+                fa.inflow(),
+                fa.outflow(),
+                vol.volume_a,
+                vol.volume_rate_a,
+            ) + c.d_pa;
+            let dpb = self.poly.pressure_rate(
+                pb,
+                fb.inflow(),
+                fb.outflow(),
+                vol.volume_b,
+                vol.volume_rate_b,
+            ) + c.d_pb;
+            // End stops: stiff spring and damper outside [0, L].
+            let (k_stop, c_stop) = (T::of(1.0e6), T::of(2.0e3));
+            let l = c.cylinder.stroke;
+            let stop = if x < T::zero() {
+                k_stop * x + c_stop * v
+            } else if x > l {
+                k_stop * (x - l) + c_stop * v
+            } else {
+                T::zero()
+            };
+            let m = self.piston.motion(&self.fr, x, v, pa, pb, c.load + stop);
+            [v, m.acceleration, dpa, dpb]
+        }
+
+        /// One RK4 step of `h` with the commands held.
+        pub fn step(&mut self, u_a: T, u_b: T, h: T) {
+            let s = self.state;
+            let add = |a: &[T; 4], b: &[T; 4], f: T| -> [T; 4] {
+                [
+                    a[0] + b[0] * f,
+                    a[1] + b[1] * f,
+                    a[2] + b[2] * f,
+                    a[3] + b[3] * f,
+                ]
+            };
+            let half = h * T::of(0.5);
+            let k1 = self.deriv(&s, u_a, u_b);
+            let k2 = self.deriv(&add(&s, &k1, half), u_a, u_b);
+            let k3 = self.deriv(&add(&s, &k2, half), u_a, u_b);
+            let k4 = self.deriv(&add(&s, &k3, h), u_a, u_b);
+            let sixth = h / T::of(6.0);
+            for i in 0..4 {
+                self.state[i] += sixth * (k1[i] + (k2[i] + k3[i]) * T::of(2.0) + k4[i]);
+            }
+        }
+
+        /// Advances one control period `dt` in `n` RK4 substeps.
+        pub fn advance(&mut self, u_a: T, u_b: T, dt: T, n: usize) {
+            let h = dt / T::of(n as f64);
+            for _ in 0..n {
+                self.step(u_a, u_b, h);
+            }
+        }
+
+        pub fn measure(&self) -> CylinderMeasurement<T> {
+            let [x, v, p_a, p_b] = self.state;
+            CylinderMeasurement {
+                x,
+                v,
+                p_a,
+                p_b,
+                p_s: self.cfg.p_s,
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::test_plant::{Plant, PlantConfig};
+    use super::*;
+    use crate::consts::P_ATM;
+    use crate::control::arc_pressure::{ArcPressure, ArcPressureConfig};
+    use crate::error::ErrorKind;
+    use crate::trajectory::{SmoothStep, SmoothStepConfig, Trajectory};
+    use proptest::prelude::*;
+    use std::vec::Vec;
+
+    /// One tick of a closed-loop run.
+    #[derive(Debug, Clone, Copy)]
+    struct Rec {
+        t: f64,
+        z1: f64,
+        z2: f64,
+        z3: f64,
+        p_b_err: f64,
+        c_q: f64,
+    }
+
+    impl Rec {
+        /// V3 = z2^2/2 + z3^2/2 (seed 000 eq. 28).
+        fn v3(&self) -> f64 {
+            0.5 * (self.z2 * self.z2 + self.z3 * self.z3)
+        }
+    }
+
+    fn p_bd<T: Real>() -> PressureReference<T> {
+        PressureReference::constant_gauge(T::of(2.0e5), T::of(P_ATM))
+    }
+
+    struct Setup<T: Real> {
+        motion: ArcMotionConfig<T>,
+        pressure: ArcPressureConfig<T>,
+        plant: PlantConfig<T>,
+        duration: f64,
+        /// (time, pressure step added to the plant's p_a).
+        kick: Option<(f64, f64)>,
+    }
+
+    impl<T: Real> Setup<T> {
+        fn seed000(duration: f64) -> Self {
+            Self {
+                motion: ArcMotionConfig::seed000(),
+                pressure: ArcPressureConfig::seed000(),
+                plant: PlantConfig::seed000(),
+                duration,
+                kick: None,
+            }
+        }
+    }
+
+    /// Runs motion + pressure controllers at 1 kHz on the plant (RK4 with
+    /// 10 substeps, 10 kHz) along seed 000's step, from rest at x = 0 with
+    /// p_b = p_bd and p_a = p_ad(0). Asserts at every tick: commands finite
+    /// and in [0, 10] V, every estimate inside its bounds.
+    fn run<T: Real>(setup: &Setup<T>) -> Vec<Rec> {
+        let dt = T::of(1.0e-3);
+        let mc = setup.motion;
+        let mut motion = ArcMotion::new(mc).unwrap();
+        let mut pressure = ArcPressure::new(setup.pressure).unwrap();
+        let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+        let pb = p_bd::<T>();
+        let mut plant = Plant::new(setup.plant, [T::zero(), T::zero(), pb.p, pb.p]);
+        let r0 = ArcMotionReference {
+            motion: traj.sample(T::zero()),
+            counter: pb,
+        };
+        let probe = { motion }.update(&plant.measure(), &r0, dt);
+        plant.state[2] = probe.diag.p_ad;
+        let n = (setup.duration / 1.0e-3).round() as usize;
+        let mut out = Vec::with_capacity(n);
+        let in_box = |x: T, c: &ScalarAdaptationConfig<T>| x >= c.min && x <= c.max;
+        for i in 0..n {
+            let t = i as f64 * 1.0e-3;
+            if let Some((tk, dp)) = setup.kick {
+                if i == (tk / 1.0e-3).round() as usize {
+                    plant.state[2] += T::of(dp);
+                }
+            }
+            let meas = plant.measure();
+            let r = ArcMotionReference {
+                motion: traj.sample(T::of(t)),
+                counter: pb,
+            };
+            let m = motion.update(&meas, &r, dt);
+            let p = pressure.update(&meas, &pb, dt);
+            for u in [m.command, p.command, m.diag.valve.command] {
+                assert!(u.is_finite() && u >= T::zero() && u <= T::of(10.0), "t {t}");
+            }
+            assert!(in_box(m.diag.d_f0, &mc.d_f0), "t {t}");
+            assert!(in_box(m.diag.d_pa0, &mc.d_pa0), "t {t}");
+            let cq = m.diag.c_q;
+            assert!(cq >= mc.c_q.rls.theta_min[0] && cq <= mc.c_q.rls.theta_max[0]);
+            assert!(in_box(p.diag.d_p0, &setup.pressure.adaptation), "t {t}");
+            assert!(m.diag.flags.is_empty() || m.diag.flags == FaultFlags::SATURATED);
+            out.push(Rec {
+                t,
+                z1: m.diag.z1.to_f64(),
+                z2: m.diag.z2.to_f64(),
+                z3: m.diag.z3.to_f64(),
+                p_b_err: p.diag.z.to_f64(),
+                c_q: cq.to_f64(),
+            });
+            plant.advance(m.command, p.command, dt, 10);
+        }
+        out
+    }
+
+    fn max_abs(r: &[Rec], f: impl Fn(&Rec) -> f64) -> f64 {
+        r.iter().map(f).fold(0.0, |a, b| a.max(b.abs()))
+    }
+
+    fn rms(r: &[Rec], f: impl Fn(&Rec) -> f64) -> f64 {
+        (r.iter().map(|x| f(x).powi(2)).sum::<f64>() / r.len() as f64).sqrt()
+    }
+
+    /// Seed 000's step with the true model and no disturbance: small
+    /// tracking error, small counter-pressure error, and C_q^ stays at the
+    /// truth (1).
+    fn true_model_tracks<T: Real>() -> (f64, f64, f64, f64) {
+        let r = run(&Setup::<T>::seed000(3.0));
+        let max_z1 = max_abs(&r, |x| x.z1);
+        let final_z1 = r.last().unwrap().z1.abs();
+        let max_pb = max_abs(&r, |x| x.p_b_err);
+        let cq_err = max_abs(&r, |x| x.c_q - 1.0);
+        (max_z1, final_z1, max_pb, cq_err)
+    }
+
+    #[test]
+    fn true_model_tracks_the_seed_step_f64() {
+        let (max_z1, final_z1, max_pb, cq_err) = true_model_tracks::<f64>();
+        std::println!("f64: max |z1| {max_z1:.3e} m, |z1(3 s)| {final_z1:.3e} m, max |p_b - p_bd| {max_pb:.1} Pa, max |C_q^ - 1| {cq_err:.2e}");
+        assert!(max_z1 < 5.0e-4, "{max_z1}");
+        assert!(final_z1 < 1.0e-4, "{final_z1}");
+        assert!(max_pb < 1.0e3, "{max_pb}");
+        assert!(cq_err < 1.0e-2, "{cq_err}");
+    }
+
+    #[test]
+    fn true_model_tracks_the_seed_step_f32() {
+        let (max_z1, final_z1, max_pb, cq_err) = true_model_tracks::<f32>();
+        std::println!("f32: max |z1| {max_z1:.3e} m, |z1(3 s)| {final_z1:.3e} m, max |p_b - p_bd| {max_pb:.1} Pa, max |C_q^ - 1| {cq_err:.2e}");
+        assert!(max_z1 < 5.0e-4, "{max_z1}");
+        assert!(final_z1 < 1.0e-4, "{final_z1}");
+        assert!(max_pb < 1.0e3, "{max_pb}");
+        assert!(cq_err < 1.0e-2, "{cq_err}");
+    }
+
+    /// Seed 000 eq. 29 after a disturbance: a 30 kPa step of p_a in the
+    /// middle of the motion (t0 = 0.8 s, x' = 0.27 m/s). The step also
+    /// steps the acceleration (by 7.5 m/s^2), which the acceleration filter
+    /// sees only after its transient: until then `dp_ad/dx' (x'' - a^)`
+    /// (up to 2.7e6 Pa/s) exceeds the uncertainty bound h3 that eq. 27
+    /// assumes, so the bound is checked from t1 = t0 + 10 ms (five time
+    /// constants of the 80 Hz filter) on: with k = min(k2, k3) and
+    /// eps = eps2 + eps3, integrating V3' <= -2 k V3 + eps (eq. 29),
+    /// V3(t) <= V3(t1) e^(-2k(t-t1)) + eps/(2k) (1 - e^(-2k(t-t1))).
+    #[test]
+    fn v3_decays_at_least_at_the_designed_rate_after_a_pressure_kick() {
+        let mut setup = Setup::<f64>::seed000(1.4);
+        setup.kick = Some((0.8, 3.0e4));
+        let r = run(&setup);
+        let g = setup.motion.gains;
+        let k = g.k2.min(g.k3);
+        let eps = g.eps2 + g.eps3;
+        let ball = eps / (2.0 * k);
+        let i0 = r.iter().position(|x| x.t >= 0.8 - 1e-9).unwrap();
+        assert!(r[i0].z3 > 2.9e4, "the kick shows in z3: {}", r[i0].z3);
+        let i1 = i0 + 10;
+        let v1 = r[i1].v3();
+        assert!(
+            v1 > 5.0 * ball,
+            "still outside the ball at t1: {v1} vs {ball}"
+        );
+        let mut worst: f64 = 0.0;
+        for x in &r[i1 + 1..] {
+            let e = (-2.0 * k * (x.t - r[i1].t)).exp();
+            let bound = v1 * e + ball * (1.0 - e);
+            worst = worst.max(x.v3() / bound);
+            assert!(
+                x.v3() <= bound,
+                "t {}: V3 {} > bound {}",
+                x.t,
+                x.v3(),
+                bound
+            );
+        }
+        std::println!("V3(t1) = {v1:.3e}, ball {ball:.3e}, max V3/bound {worst:.3}");
+    }
+
+    fn mismatched_plant() -> PlantConfig<f64> {
+        let mut p = PlantConfig::seed000();
+        p.mass = 2.6;
+        p.friction.f_d *= 1.3;
+        p.friction.f_s *= 1.3;
+        p.friction.f_v *= 1.3;
+        p
+    }
+
+    /// 30 % more mass and friction than the controller's nominal model: the
+    /// adaptation of d_F0 and d_pa0 reduces the tracking error.
+    #[test]
+    fn adaptation_reduces_the_error_under_mass_and_friction_mismatch() {
+        let mut on = Setup::<f64>::seed000(3.0);
+        on.plant = mismatched_plant();
+        let mut off = Setup::<f64>::seed000(3.0);
+        off.plant = mismatched_plant();
+        off.motion.d_f0.enabled = false;
+        off.motion.d_pa0.enabled = false;
+        let (r_on, r_off) = (run(&on), run(&off));
+        let (rms_on, rms_off) = (rms(&r_on, |x| x.z1), rms(&r_off, |x| x.z1));
+        let (max_on, max_off) = (max_abs(&r_on, |x| x.z1), max_abs(&r_off, |x| x.z1));
+        std::println!(
+            "adaptation on: rms {rms_on:.3e} max {max_on:.3e}; off: rms {rms_off:.3e} max {max_off:.3e}"
+        );
+        assert!(rms_on < 0.2 * rms_off);
+        assert!(max_on < 0.5 * max_off);
+    }
+
+    /// The plant's valves are 20 % more (less) conductive than the model:
+    /// C_q^ moves from 1 to the true ratio and stays in its bounds.
+    #[test]
+    fn flow_coefficient_estimate_converges_to_the_true_scaling() {
+        for truth in [1.2, 0.8] {
+            let mut s = Setup::<f64>::seed000(3.0);
+            s.plant = s.plant.scale_conductance(truth);
+            let r = run(&s);
+            let end = r.last().unwrap().c_q;
+            let at_1s = r[1000].c_q;
+            std::println!("true {truth}: C_q^(1 s) = {at_1s:.4}, C_q^(3 s) = {end:.4}");
+            assert!((end - truth).abs() < 0.02, "{end}");
+            // Monotone approach from 1, never overshooting the truth by much.
+            let (lo, hi) = if truth > 1.0 {
+                (1.0 - 1e-3, truth + 0.02)
+            } else {
+                (truth - 0.02, 1.0 + 1e-3)
+            };
+            assert!(r.iter().all(|x| x.c_q >= lo && x.c_q <= hi));
+        }
+    }
+
+    /// A valve three times the nominal one: C_q^ stops at its bound 2.
+    #[test]
+    fn flow_coefficient_estimate_stops_at_its_bound() {
+        let mut s = Setup::<f64>::seed000(2.0);
+        s.plant = s.plant.scale_conductance(3.0);
+        let r = run(&s);
+        let hi = s.motion.c_q.rls.theta_max[0];
+        assert!(r.iter().all(|x| x.c_q <= hi));
+        assert_eq!(r.last().unwrap().c_q, hi);
+    }
+
+    /// With the measured counter pressure in eq. 12 (DESIGN.md erratum 5)
+    /// the loop tracks as well.
+    #[test]
+    fn measured_counter_pressure_variant_tracks() {
+        let mut s = Setup::<f64>::seed000(3.0);
+        s.motion.counter_pressure = CounterPressure::Measured;
+        let r = run(&s);
+        let max_z1 = max_abs(&r, |x| x.z1);
+        std::println!("counter pressure measured: max |z1| {max_z1:.3e}");
+        assert!(max_z1 < 5.0e-4);
+    }
+
+    fn err_at(c: ArcMotionConfig<f64>, path: &str, kind: ErrorKind) {
+        let e = ArcMotion::new(c).unwrap_err();
+        assert!(e.is_at(path), "{e} is not at {path}");
+        assert_eq!(e.kind, kind, "{e}");
+    }
+
+    #[test]
+    fn config_errors_name_the_field() {
+        let ok = ArcMotionConfig::<f64>::seed000();
+        assert!(ArcMotion::new(ok).is_ok());
+        let mut c = ok;
+        c.gains.k2 = 0.0;
+        err_at(c, "gains.k2", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.gains.h3 = f64::NAN;
+        err_at(c, "gains.h3", ErrorKind::NotFinite);
+        let mut c = ok;
+        c.mass = -2.0;
+        err_at(c, "mass", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.valve.flow.b = 1.5;
+        err_at(c, "valve.flow.b", ErrorKind::OutOfRange);
+        let mut c = ok;
+        c.friction.f_s = 10.0;
+        err_at(c, "friction.f_s", ErrorKind::BoundsReversed);
+        let mut c = ok;
+        c.d_f0.min = 100.0;
+        err_at(c, "d_f0.min", ErrorKind::BoundsReversed);
+        let mut c = ok;
+        c.d_pa0.gamma = 0.0;
+        err_at(c, "d_pa0.gamma", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.c_q.rls.p0[0] = -1.0;
+        err_at(c, "c_q.rls.p0", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.c_q.rls.theta_min[0] = 0.0;
+        err_at(c, "c_q.rls.theta_min", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.c_q.filter.cutoff_hz = f64::INFINITY;
+        err_at(c, "c_q.filter.cutoff_hz", ErrorKind::NotFinite);
+        let mut c = ok;
+        c.c_q.min_excitation = -1.0;
+        err_at(c, "c_q.min_excitation", ErrorKind::Negative);
+        let mut c = ok;
+        c.accel_filter.pole_hz = 0.0;
+        err_at(c, "accel_filter.pole_hz", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.limits.v_max = 0.0;
+        err_at(c, "limits.v_max", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.cylinder.stroke = 0.0;
+        err_at(c, "cylinder.stroke", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.gas.alpha = 0.0;
+        err_at(c, "gas.alpha", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.safe_command = 11.0;
+        err_at(c, "safe_command", ErrorKind::OutOfRange);
+        let mut c = ok;
+        c.fault.latch_after = 0;
+        err_at(c, "fault.latch_after", ErrorKind::NotPositive);
+    }
+
+    /// The friction and slope evaluated together equal `Stribeck::force`
+    /// and its derivative (central difference).
+    #[test]
+    fn friction_and_slope_match_the_stribeck_law() {
+        let c = ArcMotionConfig::<f64>::seed000();
+        let m = ArcMotion::new(c).unwrap();
+        let st = Stribeck::new(c.friction).unwrap();
+        for v in [
+            -0.3, -0.02, -0.004, -1e-5, 0.0, 1e-5, 0.003, 0.015, 0.1, 0.5,
+        ] {
+            let (f, slope) = friction_and_slope(&m.friction, &m.k, v);
+            assert!((f - st.force(v)).abs() <= 1e-12 * (1.0 + f.abs()), "{v}");
+            let h = 1e-7;
+            let num = (st.force(v + h) - st.force(v - h)) / (2.0 * h);
+            assert!(
+                (slope - num).abs() <= 1e-5 * (1.0 + slope.abs()),
+                "{v}: {slope} vs {num}"
+            );
+        }
+    }
+
+    fn at_rest_state() -> (CylinderMeasurement<f64>, ArcMotionReference<f64>) {
+        let pb = p_bd::<f64>();
+        (
+            CylinderMeasurement {
+                x: 0.2,
+                v: 0.05,
+                p_a: pb.p + 1.0e5,
+                p_b: pb.p + 2.0e3,
+                p_s: P_ATM + 5.0e5,
+            },
+            ArcMotionReference {
+                motion: crate::trajectory::RefSample {
+                    pos: 0.201,
+                    vel: 0.06,
+                    acc: 0.4,
+                    jerk: -3.0,
+                },
+                counter: PressureReference {
+                    p: pb.p,
+                    rate: 2.0e3,
+                },
+            },
+        )
+    }
+
+    /// One tick's diagnostics recomputed from the documented formulas
+    /// (eq. 7-9, 11-15, 20, 22-27, 31 and the step-4 inversion).
+    #[test]
+    fn every_term_follows_the_documented_law() {
+        for fv in [FrictionVelocity::Desired, FrictionVelocity::Measured] {
+            let mut c = ArcMotionConfig::<f64>::seed000();
+            c.friction_velocity = fv;
+            let mut m = ArcMotion::new(c).unwrap();
+            let (mut meas, r) = at_rest_state();
+            let dt = 1e-3;
+            // A few ticks to fill the filters and move the estimates, with
+            // p_a kept 300 Pa above p_ad (the estimates stay inside).
+            for k in 0..60 {
+                meas.x = 0.2 + 0.05e-3 * k as f64;
+                meas.p_a = m.update(&meas, &r, dt).diag.p_ad + 300.0;
+            }
+            meas.x = 0.2031;
+            let (d_f0_old, d_pa0_old) = (m.d_f0(), m.d_pa0());
+            let out = m.update(&meas, &r, dt);
+            let d = out.diag;
+            let g = c.gains;
+            let (a, mass) = (c.cylinder.area, c.mass);
+            let st = Stribeck::new(c.friction).unwrap();
+            let close = |x: f64, y: f64, what: &str| {
+                assert!(
+                    (x - y).abs() <= 1e-9 * (1.0 + x.abs().max(y.abs())),
+                    "{what}: {x} vs {y}"
+                )
+            };
+            let xd = r.motion;
+            let z1 = meas.x - xd.pos;
+            let z2 = meas.v - (xd.vel - g.k1 * z1);
+            let xr_acc = xd.acc - g.k1 * (meas.v - xd.vel);
+            close(d.z1, z1, "z1");
+            close(d.z2, z2, "z2");
+            close(d.xr_acc, xr_acc, "x_r''");
+            // Eq. 20: one Euler step of Gamma2 z2 / M (inside the bounds).
+            close(
+                d.d_f0 - d_f0_old,
+                dt * c.d_f0.gamma * z2 / mass,
+                "d_F0 step",
+            );
+            let v_f = match fv {
+                FrictionVelocity::Desired => xd.vel,
+                FrictionVelocity::Measured => meas.v,
+            };
+            close(d.friction, st.force(v_f), "F_f");
+            let p_ada = (a * r.counter.p + d.friction + mass * xr_acc - d.d_f0) / a;
+            let (kappa2, kappa3) = g.robust_gains();
+            close(kappa2, g.h2 * g.h2 / (4.0 * g.eps2), "kappa2");
+            close(d.p_ada, p_ada, "p_ada");
+            close(d.p_ads1, -mass / a * g.k2 * z2, "p_ads1");
+            close(d.p_ads2, -mass / a * kappa2 * z2, "p_ads2");
+            close(d.p_ad, p_ada + d.p_ads1 + d.p_ads2, "p_ad");
+            let z3 = meas.p_a - d.p_ad;
+            close(d.z3, z3, "z3");
+            close(d.d_pa0 - d_pa0_old, dt * c.d_pa0.gamma * z3, "d_pa0 step");
+            // Eq. 22 partials.
+            let kk2 = g.k2 + kappa2;
+            let (slope_v, slope_t) = match fv {
+                FrictionVelocity::Desired => (0.0, d.friction_slope * xd.acc),
+                FrictionVelocity::Measured => (d.friction_slope, 0.0),
+            };
+            close(d.dpad_dx, -mass / a * kk2 * g.k1, "dp_ad/dx");
+            close(
+                d.dpad_dv,
+                (slope_v - mass * g.k1) / a - mass / a * kk2,
+                "dp_ad/dv",
+            );
+            let dpad_dt = slope_t / a
+                + mass / a * (xd.jerk + g.k1 * xd.acc)
+                + mass / a * kk2 * (xd.acc + g.k1 * xd.vel)
+                + r.counter.rate;
+            close(d.dpad_dt, dpad_dt, "dp_ad/dt");
+            close(
+                d.dpad_adapt,
+                -(d.d_f0 - d_f0_old) / (a * dt),
+                "dp_ad/dd_F0 d_F0'",
+            );
+            let p_adc = d.dpad_dx * meas.v + d.dpad_dv * d.acc_estimate + d.dpad_dt + d.dpad_adapt;
+            close(d.p_adc_rate, p_adc, "p_adc'");
+            // Eq. 23-27.
+            let gas = c.gas;
+            let rt = gas.gas_constant * gas.temperature;
+            let v_a = a * (meas.x + c.cylinder.dead_length);
+            close(
+                d.q_mda_volume,
+                gas.alpha * meas.p_a * a * meas.v / rt,
+                "q_mda volume",
+            );
+            close(d.q_mda_disturbance, -v_a * d.d_pa0 / rt, "q_mda d_pa0");
+            close(d.q_mda_pad, v_a * p_adc / rt, "q_mda p_adc'");
+            close(d.q_mda_coupling, -v_a * a * z2 / (rt * mass), "q_mda z2");
+            close(
+                d.q_mda,
+                d.q_mda_volume + d.q_mda_disturbance + d.q_mda_pad + d.q_mda_coupling,
+                "q_mda",
+            );
+            close(d.q_mds1, -g.k3 * z3 * v_a / rt, "q_mds1");
+            close(d.q_mds2, -kappa3 * z3 * v_a / rt, "q_mds2");
+            close(d.q_md, d.q_mda + d.q_mds1 + d.q_mds2, "q_md");
+            // Step 4: the model valve at the command gives the virtual flow
+            // q_md / C_q^ (alpha_in in - alpha_out out, leakage included).
+            assert_eq!(out.saturation, Saturation::None);
+            let valve = ChamberValve::new(c.valve).unwrap();
+            let f = valve.flow_command(
+                d.valve.command,
+                meas.p_s,
+                c.p_atm,
+                meas.p_a,
+                gas.temperature,
+            );
+            let q_m = gas.alpha_in * f.inflow() - gas.alpha_out * f.outflow();
+            close(
+                q_m * 1e3,
+                d.q_md / d.c_q * 1e3,
+                "virtual flow at the command",
+            );
+            assert_eq!(out.command, d.valve.command);
+        }
+    }
+
+    /// p_adc' (eq. 22) with the true acceleration is the time derivative of
+    /// p_ad along a smooth motion (central difference), for both friction
+    /// velocities: this checks the analytic partial derivatives.
+    #[test]
+    fn analytic_partials_give_the_derivative_of_p_ad() {
+        for fv in [FrictionVelocity::Desired, FrictionVelocity::Measured] {
+            let mut c = ArcMotionConfig::<f64>::seed000();
+            c.friction_velocity = fv;
+            c.d_f0.enabled = false;
+            c.d_pa0.enabled = false;
+            c.d_f0.initial = 3.0;
+            let m0 = ArcMotion::new(c).unwrap();
+            let sine = crate::trajectory::Sine::new(crate::trajectory::SineConfig {
+                amplitude: 0.08,
+                frequency_hz: 0.7,
+                phase: 0.3,
+                offset: 0.25,
+            })
+            .unwrap();
+            // Plant motion x = 0.25 + 0.07 sin(4.1 t + 0.2); p_bd = 3e5 + 1e4 sin(2 t).
+            let x_of = |t: f64| 0.25 + 0.07 * (4.1 * t + 0.2).sin();
+            let v_of = |t: f64| 0.07 * 4.1 * (4.1 * t + 0.2).cos();
+            let a_of = |t: f64| -0.07 * 4.1 * 4.1 * (4.1 * t + 0.2).sin();
+            let p_ad_at = |t: f64| {
+                let meas = CylinderMeasurement {
+                    x: x_of(t),
+                    v: v_of(t),
+                    p_a: 3.5e5,
+                    p_b: 3.0e5,
+                    p_s: 6.0e5,
+                };
+                let r = ArcMotionReference {
+                    motion: sine.sample(t),
+                    counter: PressureReference {
+                        p: 3.0e5 + 1.0e4 * (2.0 * t).sin(),
+                        rate: 2.0e4 * (2.0 * t).cos(),
+                    },
+                };
+                { m0 }.update(&meas, &r, 1e-3).diag
+            };
+            for t in [0.1, 0.37, 0.81, 1.3] {
+                let h = 1e-6;
+                let num = (p_ad_at(t + h).p_ad - p_ad_at(t - h).p_ad) / (2.0 * h);
+                let d = p_ad_at(t);
+                let ana = d.dpad_dx * v_of(t) + d.dpad_dv * a_of(t) + d.dpad_dt + d.dpad_adapt;
+                assert_eq!(d.dpad_adapt, 0.0);
+                assert!(
+                    (num - ana).abs() <= 1e-5 * num.abs().max(1e3),
+                    "{fv:?} t {t}: numerical {num} vs analytic {ana}"
+                );
+            }
+        }
+    }
+
+    /// A controller after `ticks` closed-loop ticks of the seed step, with
+    /// the plant state it left.
+    fn warmed_up(ticks: usize) -> (ArcMotion<f64>, ArcPressure<f64>, Plant<f64>) {
+        let dt = 1e-3;
+        let mut m = ArcMotion::new(ArcMotionConfig::seed000()).unwrap();
+        let mut p = ArcPressure::new(ArcPressureConfig::seed000()).unwrap();
+        let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+        let pb = p_bd::<f64>();
+        let mut plant = Plant::new(PlantConfig::seed000(), [0.0, 0.0, pb.p, pb.p]);
+        let mut probe = m;
+        plant.state[2] = probe
+            .update(&plant.measure(), &reference_at(&traj, 0.0), dt)
+            .diag
+            .p_ad;
+        for i in 0..ticks {
+            let meas = plant.measure();
+            let um = m
+                .update(&meas, &reference_at(&traj, i as f64 * dt), dt)
+                .command;
+            let up = p.update(&meas, &pb, dt).command;
+            plant.advance(um, up, dt, 10);
+        }
+        (m, p, plant)
+    }
+
+    fn reference_at(traj: &SmoothStep<f64>, t: f64) -> ArcMotionReference<f64> {
+        ArcMotionReference {
+            motion: traj.sample(t),
+            counter: p_bd(),
+        }
+    }
+
+    /// The estimators and filters (what a bad tick must not touch).
+    fn estimator_state(m: &ArcMotion<f64>) -> impl PartialEq + core::fmt::Debug {
+        (
+            m.s.d_f0,
+            m.s.d_pa0,
+            m.s.rls,
+            m.s.reg,
+            m.s.accel,
+            m.s.saturated,
+        )
+    }
+
+    #[test]
+    fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
+        let (mut m, _, plant) = warmed_up(600);
+        let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+        let meas = plant.measure();
+        let r = reference_at(&traj, 0.6);
+        let before = estimator_state(&m);
+        let last = m.last_command();
+        let safe = m.config().safe_command;
+        let nan_x = CylinderMeasurement {
+            x: f64::NAN,
+            ..meas
+        };
+        let o1 = m.update(&nan_x, &r, 1e-3);
+        assert_eq!(o1.command, last);
+        assert!(o1
+            .diag
+            .flags
+            .contains(FaultFlags::BAD_INPUT | FaultFlags::BAD_MEASUREMENT));
+        assert!(!o1.diag.flags.contains(FaultFlags::LATCHED));
+        let o2 = m.update(&meas, &r, 0.0);
+        assert_eq!(o2.command, last);
+        assert!(o2.diag.flags.contains(FaultFlags::BAD_PERIOD));
+        let o3 = m.update(&meas, &r, f64::NAN);
+        assert!(o3
+            .diag
+            .flags
+            .contains(FaultFlags::BAD_PERIOD | FaultFlags::LATCHED));
+        assert_eq!(o3.command, safe);
+        assert!(m.is_latched());
+        // Every other kind of bad input.
+        let mut bad_ref = r;
+        bad_ref.motion.acc = f64::INFINITY;
+        type Case = (
+            CylinderMeasurement<f64>,
+            ArcMotionReference<f64>,
+            f64,
+            f64,
+            FaultFlags,
+        );
+        let cases: [Case; 7] = [
+            (
+                CylinderMeasurement { p_a: -1.0, ..meas },
+                r,
+                1e-3,
+                0.0,
+                FaultFlags::BAD_MEASUREMENT,
+            ),
+            (
+                CylinderMeasurement { x: 0.6, ..meas },
+                r,
+                1e-3,
+                0.0,
+                FaultFlags::BAD_MEASUREMENT,
+            ),
+            (
+                CylinderMeasurement { v: 9.0, ..meas },
+                r,
+                1e-3,
+                0.0,
+                FaultFlags::BAD_MEASUREMENT,
+            ),
+            (
+                CylinderMeasurement { p_s: 2.0e6, ..meas },
+                r,
+                1e-3,
+                0.0,
+                FaultFlags::BAD_MEASUREMENT,
+            ),
+            (meas, bad_ref, 1e-3, 0.0, FaultFlags::BAD_REFERENCE),
+            (meas, r, 1e-3, f64::NAN, FaultFlags::BAD_REFERENCE),
+            (meas, r, -1e-3, 0.0, FaultFlags::BAD_PERIOD),
+        ];
+        for (mm, rr, dt, corr, flag) in cases {
+            let o = m.update_with_correction(&mm, &rr, dt, corr);
+            assert!(
+                o.diag.flags.contains(flag | FaultFlags::LATCHED),
+                "{flag:?}"
+            );
+            assert_eq!(o.command, safe);
+        }
+        // p_b is not used (nor checked) with the desired counter pressure.
+        assert_eq!(estimator_state(&m), before);
+        assert_eq!(m.d_f0(), o1.diag.d_f0);
+        // Recovery: the law runs from the held state; the output ramps from
+        // the safe command over `recovery_ticks`.
+        let n = m.config().fault.recovery_ticks as f64;
+        let mut prev = safe;
+        for k in 1..=3 {
+            let o = m.update(&meas, &r, 1e-3);
+            assert!(o.diag.flags.contains(FaultFlags::RECOVERING));
+            let law = o.diag.valve.command;
+            if k == 1 {
+                assert!((o.command - (safe + (law - safe) / n)).abs() < 1e-12);
+            }
+            assert!((o.command - prev).abs() <= (law - prev).abs() / (n - k as f64 + 1.0) + 1e-12);
+            prev = o.command;
+        }
+        // An unused measurement may be bad without a fault.
+        let o = m.update(
+            &CylinderMeasurement {
+                p_b: f64::NAN,
+                ..meas
+            },
+            &r,
+            1e-3,
+        );
+        assert!(!o.diag.flags.contains(FaultFlags::BAD_INPUT));
+    }
+
+    #[test]
+    fn retuning_keeps_the_state() {
+        let (m, _, plant) = warmed_up(700);
+        let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+        let meas = plant.measure();
+        let r = reference_at(&traj, 0.7);
+        // Same config: the same next tick (up to the rounding of the
+        // acceleration filter's rescaled state).
+        let (mut a, mut b) = (m, m);
+        b.set_config(*m.config()).unwrap();
+        let (oa, ob) = (a.update(&meas, &r, 1e-3), b.update(&meas, &r, 1e-3));
+        assert!((oa.command - ob.command).abs() < 1e-12);
+        assert!((oa.diag.p_adc_rate - ob.diag.p_adc_rate).abs() < 1e-9 * oa.diag.p_adc_rate.abs());
+        assert_eq!(oa.diag.flags, ob.diag.flags);
+        // New gains: the state carries over, only the gain terms change.
+        let (mut a, mut b) = (m, m);
+        let mut c = *m.config();
+        c.gains.k2 = 45.0;
+        c.gains.k3 = 80.0;
+        c.d_pa0.max = 1.0e5;
+        b.set_config(c).unwrap();
+        assert_eq!((a.d_f0(), a.d_pa0()), (b.d_f0(), b.d_pa0()));
+        assert_eq!(a.s.reg.output(), b.s.reg.output());
+        assert_eq!(a.s.rls, b.s.rls);
+        let (oa, ob) = (a.update(&meas, &r, 1e-3), b.update(&meas, &r, 1e-3));
+        let (da, db) = (oa.diag, ob.diag);
+        assert_eq!((da.z1, da.z2, da.c_q), (db.z1, db.z2, db.c_q));
+        assert!((da.acc_estimate - db.acc_estimate).abs() < 1e-9);
+        assert_eq!(
+            (da.d_f0, da.p_ada, da.friction),
+            (db.d_f0, db.p_ada, db.friction)
+        );
+        let m_a = c.mass / c.cylinder.area;
+        assert!((db.p_ads1 - (-m_a * 45.0 * db.z2)).abs() < 1e-9);
+        assert!((db.q_mds1 * 60.0 - da.q_mds1 * 80.0 * (db.z3 / da.z3)).abs() < 1e-15);
+        assert!(db.d_pa0 <= 1.0e5);
+        assert!(!ob.diag.flags.contains(FaultFlags::RECOVERING));
+        // A rejected config changes nothing.
+        let mut bad = c;
+        bad.gains.eps3 = 0.0;
+        let e = b.set_config(bad).unwrap_err();
+        assert!(e.is_at("gains.eps3"), "{e}");
+        assert_eq!(b.config().gains.k2, 45.0);
+    }
+
+    #[test]
+    fn reset_returns_to_the_initial_state() {
+        let (mut m, _, plant) = warmed_up(500);
+        let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+        m.reset();
+        let mut fresh = ArcMotion::new(ArcMotionConfig::seed000()).unwrap();
+        assert_eq!(m.d_f0(), 0.0);
+        assert_eq!(m.flow_coefficient(), 1.0);
+        assert_eq!(m.last_command(), 5.0);
+        let meas = plant.measure();
+        let r = reference_at(&traj, 0.5);
+        assert_eq!(m.update(&meas, &r, 1e-3), fresh.update(&meas, &r, 1e-3));
+    }
+
+    /// Seed 000 eq. 40-41: the correction is added to the inverse's command
+    /// before the limits, and the saturation side is reported.
+    #[test]
+    fn command_correction_is_added_before_the_limits() {
+        let (m, _, plant) = warmed_up(400);
+        let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+        let meas = plant.measure();
+        let r = reference_at(&traj, 0.4);
+        let base = { m }.update(&meas, &r, 1e-3);
+        assert_eq!(base.saturation, Saturation::None);
+        let u0 = base.diag.valve.inverse;
+        for (corr, expect, sat) in [
+            (0.7, u0 + 0.7, Saturation::None),
+            (-0.4, u0 - 0.4, Saturation::None),
+            (20.0, 10.0, Saturation::High),
+            (-20.0, 0.0, Saturation::Low),
+            (1e300, 10.0, Saturation::High),
+        ] {
+            let o = { m }.update_with_correction(&meas, &r, 1e-3, corr);
+            assert_eq!(o.diag.valve.inverse, u0);
+            assert!((o.command - expect).abs() < 1e-12, "{corr}: {}", o.command);
+            assert_eq!(o.saturation, sat);
+            assert_eq!(
+                o.diag.flags.contains(FaultFlags::SATURATED),
+                sat != Saturation::None
+            );
+            assert_eq!(o.diag.valve.correction, corr.clamp(-10.0, 10.0));
+        }
+    }
+
+    /// Holding still, the valve is nearly closed: the regressor falls below
+    /// `min_excitation`, "RLS not excited" is flagged and C_q^ is frozen.
+    #[test]
+    fn rls_is_not_updated_without_excitation() {
+        let dt = 1e-3;
+        let mut m = ArcMotion::new(ArcMotionConfig::seed000()).unwrap();
+        let mut p = ArcPressure::new(ArcPressureConfig::seed000()).unwrap();
+        let pb = p_bd::<f64>();
+        let hold = ArcMotionReference {
+            motion: crate::trajectory::RefSample::at_rest(0.2),
+            counter: pb,
+        };
+        let mut plant = Plant::new(
+            PlantConfig::seed000().scale_conductance(1.2),
+            [0.2, 0.0, pb.p, pb.p],
+        );
+        plant.state[2] = { m }.update(&plant.measure(), &hold, dt).diag.p_ad;
+        let (mut idle, mut prev_cq) = (0, 1.0);
+        for i in 0..1500 {
+            let meas = plant.measure();
+            let o = m.update(&meas, &hold, dt);
+            let up = p.update(&meas, &pb, dt).command;
+            if i > 200 && !o.diag.rls_excited {
+                idle += 1;
+                assert_eq!(o.diag.c_q, prev_cq);
+                assert!(!o.diag.rls_updated);
+            }
+            prev_cq = o.diag.c_q;
+            plant.advance(o.command, up, dt, 10);
+        }
+        assert!(idle > 1000, "{idle}");
+    }
+
+    fn any_f64() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            3 => -1.0f64..1.0,
+            3 => 0.0f64..8.0e5,
+            1 => prop::num::f64::ANY,
+            1 => Just(f64::NAN),
+            1 => Just(0.0),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+        #[test]
+        fn update_never_panics_and_commands_stay_in_limits(
+            ticks in proptest::collection::vec(proptest::array::uniform13(any_f64()), 1..40)
+        ) {
+            let c = ArcMotionConfig::<f64>::seed000();
+            let mut m = ArcMotion::new(c).unwrap();
+            for t in ticks {
+                let meas = CylinderMeasurement { x: t[0], v: t[1], p_a: t[2], p_b: t[3], p_s: t[4] };
+                let r = ArcMotionReference {
+                    motion: crate::trajectory::RefSample { pos: t[5], vel: t[6], acc: t[7], jerk: t[8] },
+                    counter: PressureReference { p: t[9], rate: t[10] },
+                };
+                let o = m.update_with_correction(&meas, &r, t[11].abs() * 1e-2, t[12]);
+                prop_assert!(o.command.is_finite() && (0.0..=10.0).contains(&o.command));
+                prop_assert!(m.d_f0() >= c.d_f0.min && m.d_f0() <= c.d_f0.max);
+                prop_assert!(m.d_pa0() >= c.d_pa0.min && m.d_pa0() <= c.d_pa0.max);
+                let cq = m.flow_coefficient();
+                prop_assert!((0.5..=2.0).contains(&cq));
+            }
+        }
+    }
+}

@@ -1,0 +1,1485 @@
+//! Adaptive robust (ARC) pressure controller for one chamber of a cylinder
+//! driven through its own single-chamber proportional valve (seed 000
+//! section III-A: chamber B is held near a pressure trajectory `p_bd(t)`,
+//! 0.2 MPa in the paper, while chamber A does the motion control).
+//!
+//! Seed 000 defers the design to its ref. \[12\]; it is derived here in the
+//! style of its section III-B (the same steps as the motion controller's
+//! step 2, [`crate::control::arc_motion`]). Written for chamber B; chamber
+//! A (config [`Chamber::A`]) is the same law with `V_a`, `V_a'`, `p_a`.
+//!
+//! # Model (seed 000 eq. 4)
+//!
+//! ```text
+//! p_b' = (R T_s / V_b) q_mb + alpha p_b A_b x' / V_b + d_pb(t),
+//! q_mb = alpha_in q_bin - alpha_out q_bout            (virtual mass flow)
+//! ```
+//!
+//! With `V_b' = -A_b x'` (what [`Cylinder::volume_rate_b`] returns inside the
+//! stroke) the volume term is `-alpha p_b V_b' / V_b`. The lumped disturbance
+//! is split as in seed 000 III-B, `d_pb = d_pb0 + d_pb~(t)`, with `d_pb0`
+//! constant (or slow) and adapted, and `d_pb~` bounded.
+//!
+//! # Law
+//!
+//! Pressure error `z = p_b - p_bd`. Its derivative is
+//! `z' = (R T_s / V_b) q_mb - alpha p_b V_b' / V_b + d_pb0 + d_pb~ - p_bd'`.
+//! The desired virtual flow is
+//!
+//! ```text
+//! q_mbd  = q_mbda + q_mbds1 + q_mbds2
+//! q_mbda = (alpha p_b V_b' + V_b p_bd' - V_b d_pb0^) / (R T_s)   model compensation
+//! q_mbds1 = -k z V_b / (R T_s)                                   linear feedback
+//! q_mbds2 = -(h^2 / (4 eps)) z V_b / (R T_s)                      smooth robust term
+//! ```
+//!
+//! and with `q_mb = q_mbd` the error obeys
+//! `z' = -(k + h^2/(4 eps)) z - d_pb0~ + d_pb~(t)` with
+//! `d_pb0~ = d_pb0^ - d_pb0` (estimate minus truth).
+//!
+//! **Robust term.** `h` [Pa/s] bounds the lumped uncertainty,
+//! `|-d_pb0~ + d_pb~(t)| <= h` (with the projection below,
+//! `|d_pb0~| <= d_max - d_min`, so `h = (d_max - d_min) + sup |d_pb~|`
+//! suffices). Then the two ARC conditions (the analogue of seed 000 eq. 27)
+//! hold:
+//!
+//! ```text
+//! (i)  z ((R T_s / V_b) q_mbds2 - d_pb0~ + d_pb~) = -(h^2/(4 eps)) z^2 + z (...)
+//!                                   <= -(h^2/(4 eps)) z^2 + h |z| <= eps
+//! (ii) z (R T_s / V_b) q_mbds2 = -(h^2/(4 eps)) z^2 <= 0
+//! ```
+//!
+//! ((i): the quadratic `-a s^2 + h s` has its maximum `h^2/(4 a)` = `eps` at
+//! `s = h/(2a)`).
+//!
+//! **Adaptation** (the analogue of seed 000 eq. 31), discontinuous
+//! projection ([`crate::adapt::Projection`]) into `[d_min, d_max]`:
+//! `d_pb0^' = Proj(Gamma z)`.
+//!
+//! **Lyapunov argument.** With `V = z^2 / 2`, (i) gives
+//! `V' = -(k + h^2/(4 eps)) z^2 + z(-d_pb0~ + d_pb~) <= -k z^2 + eps`, so
+//!
+//! ```text
+//! z(t)^2 <= z(0)^2 e^(-2 k t) + (eps / k) (1 - e^(-2 k t))
+//! ```
+//!
+//! (exponential convergence at rate `k` to a ball of radius
+//! `sqrt(eps / k)`, whatever the adaptation does: the guaranteed transient).
+//! With `V_a = z^2 / 2 + d_pb0~^2 / (2 Gamma)` and `d_pb0` constant
+//! (`d_pb0~' = d_pb0^'`), writing
+//! `z' = -k z + (R T_s / V_b) q_mbds2 - d_pb0~ + d_pb~`:
+//!
+//! ```text
+//! V_a' = z z' + d_pb0~ d_pb0^' / Gamma
+//!      = -k z^2 + z ((R T_s / V_b) q_mbds2 + d_pb~) + d_pb0~ (Gamma^-1 Proj(Gamma z) - z)
+//! ```
+//!
+//! The last term is `<= 0` by the projection property (seed 001 eq. 15b),
+//! and with `d_pb~ = 0`, (ii) leaves `V_a' <= -k z^2`: `z -> 0` (asymptotic
+//! tracking, Barbalat), the estimate staying in its bounds.
+//!
+//! # Flow inversion (seed 000 step 4)
+//!
+//! The virtual flow is divided by the flow coefficient `C_q^` (the ratio of
+//! the true to the nominal valve conductance, 1 = the nominal valve; set it
+//! with [`ArcPressure::set_flow_coefficient`], e.g. from the motion
+//! controller's on-line estimate) and split by its sign: `q_mbd >= 0` asks
+//! the valve for the inflow `q_mbd / alpha_in`, `q_mbd < 0` for the outflow
+//! `-q_mbd / alpha_out`, and [`ChamberValve::command_for_flow`] turns the
+//! signed net flow into a command.
+//!
+//! **Leakage (a refinement of the plain split).** A closed spool still
+//! leaks on both edges, inflow `in0` and outflow `out0`, so the chamber's
+//! virtual flow is never the net flow times one coefficient: near neutral
+//! `alpha_in in0 - alpha_out out0` differs from `alpha (in0 - out0)` by
+//! `(alpha_in - alpha_out)` times the leak, a pressure-rate error that
+//! scales with `1 / V` (hundreds of kPa/s in a 5 cm^3 dead volume with the
+//! MPYE preset's 1 % leak). Opening towards the supply raises only the
+//! inflow, towards the exhaust only the outflow, so the exact net demand is
+//! `(q_m + alpha_out out0) / alpha_in - out0` for `q_m >= q_m0 =
+//! alpha_in in0 - alpha_out out0` and `in0 - (alpha_in in0 - q_m) /
+//! alpha_out` below; with zero leak it is the plain split (see
+//! [`ValveCommand::q_m_closed`]).
+//!
+//! An additive command correction (for example a synchronisation term) can
+//! be given with [`ArcPressure::update_with_correction`]; it is added to the
+//! inverse's command before the actuator limits (see [`ValveCommand`]).
+//!
+//! # Discretisation and anti-windup
+//!
+//! Once per tick of period `dt`: the estimate is updated first (explicit
+//! Euler of the projection law, [`crate::adapt::Projection::update`]) and
+//! the updated estimate is used in `q_mbda`. With
+//! `freeze_adaptation_on_saturation` the adaptation is skipped on a tick
+//! whose previous command was saturated (the loop is open then, and the
+//! integrator would only wind up towards its bound).
+//!
+//! # Faults
+//!
+//! See [`crate::control::fault`]. A tick is bad (nothing updated; last
+//! command held, then [`ArcPressureConfig::safe_command`] once latched) when
+//! `dt` is not finite and positive, a used measurement is not finite or out
+//! of range ([`MeasurementLimits`]: position outside the stroke plus a
+//! margin, `|v| > v_max`, chamber or supply pressure not in `(0, p_max]`;
+//! the other chamber's pressure is not used and not checked), or the
+//! reference pressure is not in `(0, p_max]` or its rate beyond
+//! `p_rate_max`, or the command correction is not finite (a finite one is
+//! clamped to `+-(u_max - u_min)`, which changes no command).
+//!
+//! Units: Pa absolute, Pa/s, m, m/s, m^3, m^3/s, kg/s, V (valve command), s.
+
+use crate::adapt::{Projection, ProjectionConfig};
+use crate::chamber::{Cylinder, CylinderConfig, PolytropicConfig};
+use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard};
+use crate::error::{bounds, finite, in_closed, non_negative, positive, ConfigError, InSection};
+use crate::num::{clamp_or, Real};
+use crate::valve::{ChamberFlow, ChamberValve, ProportionalValveConfig};
+
+// ---------------------------------------------------------------------------
+// Types shared with the motion controller
+// ---------------------------------------------------------------------------
+
+/// Which chamber of the cylinder a controller acts on.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Chamber {
+    /// Chamber A: volume `A (x + dead)`, pressure pushes +x.
+    A,
+    /// Chamber B: volume `A (L - x + dead)` (seed 000: the pressure-controlled
+    /// counter chamber).
+    #[default]
+    B,
+}
+
+/// The measurements of one cylinder, shared by the motion and the pressure
+/// controller (seed 000 Fig. 1: position and velocity transducer, pressure
+/// transducers on both chambers and the supply). Each controller checks only
+/// the fields it uses.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CylinderMeasurement<T> {
+    /// Piston position x \[m\], 0 at the chamber-A end.
+    pub x: T,
+    /// Piston velocity x' [m/s].
+    pub v: T,
+    /// Chamber-A pressure [Pa abs].
+    pub p_a: T,
+    /// Chamber-B pressure [Pa abs].
+    pub p_b: T,
+    /// Supply pressure [Pa abs].
+    pub p_s: T,
+}
+
+/// A pressure trajectory sample: the desired pressure and its rate.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PressureReference<T> {
+    /// Desired pressure [Pa abs].
+    pub p: T,
+    /// Its time derivative [Pa/s].
+    pub rate: T,
+}
+
+impl<T: Real> PressureReference<T> {
+    /// A constant absolute pressure `p` [Pa abs] (zero rate).
+    pub fn constant(p: T) -> Self {
+        Self { p, rate: T::zero() }
+    }
+
+    /// A constant gauge pressure `p_gauge` [Pa] over the atmosphere `p_atm`
+    /// [Pa abs]; seed 000's 0.2 MPa counter pressure is
+    /// `constant_gauge(2e5, P_ATM)` (the seed does not say gauge or
+    /// absolute; Festo practice, and DESIGN.md, is gauge).
+    pub fn constant_gauge(p_gauge: T, p_atm: T) -> Self {
+        Self::constant(p_gauge + p_atm)
+    }
+}
+
+/// A scalar adaptation law `theta^' = Proj(gamma tau)` with bounds
+/// (seed 000 eq. 20, 31), run by [`crate::adapt::Projection`].
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScalarAdaptationConfig<T> {
+    /// False: the estimate stays at `initial` (adaptation off).
+    pub enabled: bool,
+    /// Adaptation rate `Gamma` > 0 (units of theta^2 per unit of tau and s);
+    /// validated also when disabled.
+    pub gamma: T,
+    /// Lower bound of the estimate, finite.
+    pub min: T,
+    /// Upper bound, finite, `>= min`.
+    pub max: T,
+    /// Initial estimate, finite (clamped into the bounds).
+    pub initial: T,
+}
+
+impl<T: Real> ScalarAdaptationConfig<T> {
+    /// Checks every field (`"gamma"`, `"min"`, `"max"`, `"initial"`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("gamma", self.gamma)?;
+        bounds("min", self.min, "max", self.max)?;
+        finite("initial", self.initial)?;
+        Ok(())
+    }
+
+    pub(crate) fn projection(&self) -> Result<Projection<T, 1>, ConfigError> {
+        self.validate()?;
+        Projection::new(self.projection_config())
+    }
+
+    pub(crate) fn projection_config(&self) -> ProjectionConfig<T, 1> {
+        ProjectionConfig::diagonal([self.gamma], [self.min], [self.max], [self.initial])
+    }
+}
+
+/// Plausibility limits of the measurements; a sample outside them is a bad
+/// tick (see [`crate::control::fault`]).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeasurementLimits<T> {
+    /// Margin beyond both ends of the stroke [m], >= 0: positions in
+    /// `[-margin, L + margin]` are accepted.
+    pub position_margin: T,
+    /// Largest plausible speed |x'| [m/s], > 0.
+    pub v_max: T,
+    /// Largest plausible pressure [Pa abs], > 0; pressures must be in
+    /// `(0, p_max]`.
+    pub p_max: T,
+    /// Largest accepted reference acceleration |x_d''| [m/s^2], > 0.
+    pub a_max: T,
+    /// Largest accepted reference jerk |x_d'''| [m/s^3], > 0.
+    pub j_max: T,
+    /// Largest accepted pressure-reference rate |p_d'| [Pa/s], > 0.
+    pub p_rate_max: T,
+}
+
+impl<T: Real> MeasurementLimits<T> {
+    /// 20 mm margin, 5 m/s, 1.2 MPa abs (a 0.5-0.6 MPa gauge supply with a
+    /// transducer range to 1 MPa gauge); references up to 100 m/s^2,
+    /// 1e5 m/s^3 and 1e8 Pa/s (far beyond what a pneumatic cylinder follows).
+    pub fn seed000() -> Self {
+        Self {
+            position_margin: T::of(0.02),
+            v_max: T::of(5.0),
+            p_max: T::of(1.2e6),
+            a_max: T::of(100.0),
+            j_max: T::of(1.0e5),
+            p_rate_max: T::of(1.0e8),
+        }
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        non_negative("position_margin", self.position_margin)?;
+        positive("v_max", self.v_max)?;
+        positive("p_max", self.p_max)?;
+        positive("a_max", self.a_max)?;
+        positive("j_max", self.j_max)?;
+        positive("p_rate_max", self.p_rate_max)?;
+        Ok(())
+    }
+
+    /// True if a pressure reference is plausible: pressure in `(0, p_max]`,
+    /// `|rate| <= p_rate_max`.
+    #[inline]
+    pub(crate) fn pressure_reference_ok(&self, r: &PressureReference<T>) -> bool {
+        self.pressure_ok(r.p) && r.rate.abs() <= self.p_rate_max
+    }
+
+    /// True if `p` is a plausible pressure (finite, in `(0, p_max]`).
+    #[inline]
+    pub(crate) fn pressure_ok(&self, p: T) -> bool {
+        p > T::zero() && p <= self.p_max
+    }
+
+    /// True if position and velocity are plausible for a stroke `stroke`.
+    #[inline]
+    pub(crate) fn motion_ok(&self, x: T, v: T, stroke: T) -> bool {
+        x >= -self.position_margin && x <= stroke + self.position_margin && v.abs() <= self.v_max
+    }
+}
+
+/// Which actuator limit the valve command sits on (for the anti-windup of
+/// an outer loop that adds a correction, e.g. seed 000's synchronisation).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Saturation {
+    /// Inside the limits.
+    #[default]
+    None,
+    /// At `u_min`, and more negative was asked for.
+    Low,
+    /// At `u_max`, and more positive was asked for.
+    High,
+}
+
+/// Step 4 of the law: from the desired virtual flow to the valve command.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ValveCommand<T> {
+    /// Virtual flow of the closed (neutral) valve, `alpha_in in0 -
+    /// alpha_out out0` from its leakage, at unit flow coefficient [kg/s].
+    pub q_m_closed: T,
+    /// Net mass flow asked of the nominal valve model [kg/s]: the
+    /// leak-aware split of `q_md / C_q^` (without leakage `q_md / (C_q^
+    /// alpha_in)` for `q_md >= 0`, `q_md / (C_q^ alpha_out)` otherwise).
+    pub q_net: T,
+    /// Command of the valve's inverse map [`ChamberValve::command_for_flow`]
+    /// [V], inside `[u_min, u_max]`.
+    pub inverse: T,
+    /// The inverse could not meet the demand (out of reach at the present
+    /// pressures).
+    pub inverse_saturated: bool,
+    /// Additive command correction of this tick [V] (0 for `update`).
+    pub correction: T,
+    /// `inverse + correction` before the limits [V].
+    pub pre_saturation: T,
+    /// `pre_saturation` clipped to `[u_min, u_max]` [V]: the law's command
+    /// (before the fault guard's hold/ramp).
+    pub command: T,
+    /// Limit reached: the clip acted, or the inverse saturated at that limit
+    /// and the correction did not move the command off it.
+    pub saturation: Saturation,
+}
+
+/// Seed 000 step 4 for one chamber valve: the net flow that gives the
+/// virtual flow `q_m` (divided by the flow coefficient `c_q` > 0), the valve
+/// inverse, and the additive `correction` before the limits. `p` is the
+/// chamber pressure, `alpha = [alpha_in, alpha_out, 1/alpha_in, 1/alpha_out]`,
+/// `closed` the valve's flows at the neutral spool and these pressures.
+///
+/// Leak-aware split (module docs): with the closed valve's inflow `in0` and
+/// outflow `out0` (leakage) and `q_m0 = alpha_in in0 - alpha_out out0`,
+/// opening towards the supply raises only the inflow and opening towards the
+/// exhaust only the outflow, so `q_m >= q_m0` needs the net flow
+/// `(q_m + alpha_out out0) / alpha_in - out0` and `q_m < q_m0` the net flow
+/// `in0 - (alpha_in in0 - q_m) / alpha_out`. Without leakage this is the
+/// plain split `q_m / alpha_in`, `q_m / alpha_out`; the map is continuous
+/// and increasing.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn invert_virtual_flow<T: Real>(
+    valve: &ChamberValve<T>,
+    q_m: T,
+    alpha: [T; 4],
+    c_q: T,
+    closed: &ChamberFlow<T>,
+    p_s: T,
+    p_e: T,
+    p: T,
+    temp: T,
+    correction: T,
+) -> ValveCommand<T> {
+    let vc = valve.config();
+    let [a_in, a_out, inv_a_in, inv_a_out] = alpha;
+    let q_model = q_m / c_q;
+    let (in0, out0) = (closed.inflow(), closed.outflow());
+    let q_m_closed = a_in * in0 - a_out * out0;
+    let q_net = if q_model >= q_m_closed {
+        (q_model + a_out * out0) * inv_a_in - out0
+    } else {
+        in0 - (a_in * in0 - q_model) * inv_a_out
+    };
+    let inv = valve.command_for_flow(q_net, p_s, p_e, p, temp);
+    let pre = inv.command + correction;
+    let command = clamp_or(pre, vc.u_min, vc.u_max, vc.u_neutral);
+    let saturation = if command >= vc.u_max
+        && (pre > vc.u_max || (inv.saturated && inv.command >= vc.u_max))
+    {
+        Saturation::High
+    } else if command <= vc.u_min && (pre < vc.u_min || (inv.saturated && inv.command <= vc.u_min))
+    {
+        Saturation::Low
+    } else {
+        Saturation::None
+    };
+    ValveCommand {
+        q_m_closed,
+        q_net,
+        inverse: inv.command,
+        inverse_saturated: inv.saturated,
+        correction,
+        pre_saturation: pre,
+        command,
+        saturation,
+    }
+}
+
+// ---------------------------------------------------------------------------
+// ARC pressure controller
+// ---------------------------------------------------------------------------
+
+/// Gains of the ARC pressure law (module docs).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArcPressureGains<T> {
+    /// Linear feedback gain k [1/s], > 0: the guaranteed decay rate of `z`.
+    pub k: T,
+    /// Bound h on the lumped uncertainty `|-d_p0~ + d_p~(t)|` [Pa/s], >= 0
+    /// (0: no robust term).
+    pub h: T,
+    /// Attenuation level eps [Pa^2/s], > 0: `z` converges to the ball
+    /// `z^2 <= eps / k`.
+    pub eps: T,
+}
+
+impl<T: Real> ArcPressureGains<T> {
+    /// Checks every field (`"k"`, `"h"`, `"eps"`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("k", self.k)?;
+        non_negative("h", self.h)?;
+        positive("eps", self.eps)?;
+        // The robust gain h^2 / (4 eps) must be finite.
+        finite("h", self.h * self.h / (T::of(4.0) * self.eps))?;
+        Ok(())
+    }
+}
+
+/// Configuration of [`ArcPressure`]. Physical units; validated by
+/// [`ArcPressure::new`] (nested fields are named `"gains.k"`,
+/// `"valve.flow.b"`, ...).
+///
+/// Safe command: `safe_command`, output once a fault latches (see
+/// [`crate::control::fault`]); for an MPYE the neutral 5 V (spool centred,
+/// the chamber sealed up to the leakage). Before the first good tick the
+/// safe command is also what is held.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArcPressureConfig<T> {
+    /// The controlled chamber (seed 000: B).
+    pub chamber: Chamber,
+    /// Nominal cylinder geometry (volumes and their rates).
+    pub cylinder: CylinderConfig<T>,
+    /// Nominal polytropic coefficients, R and the supply temperature T_s
+    /// (seed 000 eq. 3-4); `gas.min_volume` guards the volume.
+    pub gas: PolytropicConfig<T>,
+    /// Nominal model of the chamber's valve (its inverse map is used).
+    pub valve: ProportionalValveConfig<T>,
+    /// Atmospheric (= exhaust) pressure [Pa abs], > 0.
+    pub p_atm: T,
+    /// Gains `k`, `h`, `eps`.
+    pub gains: ArcPressureGains<T>,
+    /// Adaptation of the constant disturbance `d_p0` [Pa/s] with
+    /// `tau = z` [Pa], so `gamma` is in 1/s^2.
+    pub adaptation: ScalarAdaptationConfig<T>,
+    /// Lowest accepted flow coefficient (ratio to the nominal valve), > 0.
+    pub c_q_min: T,
+    /// Highest accepted flow coefficient, >= `c_q_min`.
+    pub c_q_max: T,
+    /// Flow coefficient at construction and after `reset`, in
+    /// `[c_q_min, c_q_max]` (1: the nominal valve).
+    pub c_q_initial: T,
+    /// Skip the adaptation on ticks whose previous command was saturated.
+    pub freeze_adaptation_on_saturation: bool,
+    /// Measurement plausibility limits.
+    pub limits: MeasurementLimits<T>,
+    /// Command output once a fault latches [V], in `[valve.u_min,
+    /// valve.u_max]` (e.g. `valve.u_neutral`).
+    pub safe_command: T,
+    /// Fault policy.
+    pub fault: FaultConfig,
+}
+
+impl<T: Real> ArcPressureConfig<T> {
+    /// Seed 000's counter-chamber loop: chamber B of a DGPIL-25-500 with an
+    /// MPYE-5-1/8-HF, Richer-Hurmuzlu coefficients, `k = 60 1/s`,
+    /// `h = 2e5 Pa/s`, `eps = 2e8 Pa^2/s` (robust gain `h^2/(4 eps)` = 50
+    /// 1/s, ball `sqrt(eps/k)` = 1.8 kPa), `d_p0` adapted in
+    /// `[-1e5, 1e5] Pa/s` with `Gamma = 500`, `C_q` in `[0.5, 2]`, the
+    /// safe command at the neutral 5 V. These are the values the tests of
+    /// this module run.
+    pub fn seed000() -> Self {
+        let valve = ProportionalValveConfig::mpye_5_1_8_hf();
+        Self {
+            chamber: Chamber::B,
+            cylinder: CylinderConfig::dgpil_25_500(),
+            gas: PolytropicConfig::richer_hurmuzlu(),
+            valve,
+            p_atm: T::of(crate::consts::P_ATM),
+            gains: ArcPressureGains {
+                k: T::of(60.0),
+                h: T::of(2.0e5),
+                eps: T::of(2.0e8),
+            },
+            adaptation: ScalarAdaptationConfig {
+                enabled: true,
+                gamma: T::of(500.0),
+                min: T::of(-1.0e5),
+                max: T::of(1.0e5),
+                initial: T::zero(),
+            },
+            c_q_min: T::of(0.5),
+            c_q_max: T::of(2.0),
+            c_q_initial: T::one(),
+            freeze_adaptation_on_saturation: true,
+            limits: MeasurementLimits::seed000(),
+            safe_command: valve.u_neutral,
+            fault: FaultConfig::default(),
+        }
+    }
+
+    /// Checks every field; the error names it (dotted for nested configs).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.cylinder.validate().in_section("cylinder")?;
+        self.gas.validate().in_section("gas")?;
+        self.valve.validate().in_section("valve")?;
+        positive("p_atm", self.p_atm)?;
+        self.gains.validate().in_section("gains")?;
+        self.adaptation.validate().in_section("adaptation")?;
+        positive("c_q_min", self.c_q_min)?;
+        bounds("c_q_min", self.c_q_min, "c_q_max", self.c_q_max)?;
+        in_closed("c_q_initial", self.c_q_initial, self.c_q_min, self.c_q_max)?;
+        self.limits.validate().in_section("limits")?;
+        in_closed(
+            "safe_command",
+            self.safe_command,
+            self.valve.u_min,
+            self.valve.u_max,
+        )?;
+        self.fault.validate()?;
+        Ok(())
+    }
+}
+
+/// Diagnostics of one [`ArcPressure`] tick (all terms of the law; zero on a
+/// bad tick except the estimates and flags).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ArcPressureDiagnostics<T> {
+    /// Pressure error z = p - p_d [Pa].
+    pub z: T,
+    /// Chamber volume used (guarded) [m^3].
+    pub volume: T,
+    /// Its rate [m^3/s].
+    pub volume_rate: T,
+    /// Model compensation q_mda [kg/s] (all three parts below summed).
+    pub q_mda: T,
+    /// Part of q_mda compensating the volume change, `alpha p V' / (R T)`.
+    pub q_mda_volume: T,
+    /// Part of q_mda following the reference rate, `V p_d' / (R T)`.
+    pub q_mda_reference: T,
+    /// Part of q_mda compensating the adapted disturbance, `-V d_p0^ / (R T)`.
+    pub q_mda_disturbance: T,
+    /// Linear feedback q_mds1 = -k z V / (R T) [kg/s].
+    pub q_mds1: T,
+    /// Robust term q_mds2 = -(h^2/(4 eps)) z V / (R T) [kg/s].
+    pub q_mds2: T,
+    /// Desired virtual flow q_md [kg/s].
+    pub q_md: T,
+    /// Estimate d_p0^ [Pa/s] (after this tick's update).
+    pub d_p0: T,
+    /// The projection (or the clamp at a bound) acted on d_p0^ this tick.
+    pub d_p0_projection_active: bool,
+    /// The adaptation was skipped because the previous command saturated.
+    pub adaptation_frozen: bool,
+    /// Flow coefficient C_q^ used in the inversion.
+    pub c_q: T,
+    /// Step 4: the flow inversion.
+    pub valve: ValveCommand<T>,
+    /// Fault flags of this tick.
+    pub flags: FaultFlags,
+}
+
+/// Output of one [`ArcPressure`] tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArcPressureOutput<T> {
+    /// Valve command to apply [V]: finite, inside `[u_min, u_max]` (the
+    /// law's command, or the held/safe/ramped command of the fault policy).
+    pub command: T,
+    /// Limit the law's command sits on (`Saturation::None` on a bad tick).
+    pub saturation: Saturation,
+    /// Every term of the law.
+    pub diag: ArcPressureDiagnostics<T>,
+}
+
+/// Constants derived from a validated config.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PressureConstants<T> {
+    inv_rt: T,
+    alpha: [T; 4],
+    kappa: T,
+}
+
+/// The ARC pressure controller (module docs).
+#[derive(Debug, Clone, Copy)]
+pub struct ArcPressure<T: Real> {
+    config: ArcPressureConfig<T>,
+    cyl: Cylinder<T>,
+    valve: ChamberValve<T>,
+    k: PressureConstants<T>,
+    adapt: Projection<T, 1>,
+    c_q: T,
+    saturated: bool,
+    guard: FaultGuard<T, 1>,
+}
+
+impl<T: Real> ArcPressure<T> {
+    /// Validates `config` and builds the controller at rest (estimate at
+    /// `adaptation.initial`, `C_q = c_q_initial`, safe command held).
+    pub fn new(config: ArcPressureConfig<T>) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let cyl = Cylinder::new(config.cylinder).in_section("cylinder")?;
+        let valve = ChamberValve::new(config.valve).in_section("valve")?;
+        let adapt = config.adaptation.projection().in_section("adaptation")?;
+        let guard = FaultGuard::new(config.fault, [config.safe_command])?;
+        Ok(Self {
+            config,
+            cyl,
+            valve,
+            k: Self::constants(&config),
+            adapt,
+            c_q: config.c_q_initial,
+            saturated: false,
+            guard,
+        })
+    }
+
+    fn constants(c: &ArcPressureConfig<T>) -> PressureConstants<T> {
+        let g = &c.gas;
+        PressureConstants {
+            inv_rt: T::one() / (g.gas_constant * g.temperature),
+            alpha: [
+                g.alpha_in,
+                g.alpha_out,
+                T::one() / g.alpha_in,
+                T::one() / g.alpha_out,
+            ],
+            kappa: c.gains.h * c.gains.h / (T::of(4.0) * c.gains.eps),
+        }
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &ArcPressureConfig<T> {
+        &self.config
+    }
+
+    /// Retunes (gains, bounds, models, limits) without resetting the state
+    /// (bumpless): the estimate is kept (clamped into the new bounds), as are
+    /// `C_q^` (clamped), the fault state and the last command. On error
+    /// nothing changes.
+    pub fn set_config(&mut self, config: ArcPressureConfig<T>) -> Result<(), ConfigError> {
+        let fresh = Self::new(config)?;
+        let mut adapt = self.adapt;
+        adapt
+            .set_config(config.adaptation.projection_config())
+            .in_section("adaptation")?;
+        let mut guard = self.guard;
+        guard.set_config(config.fault)?;
+        guard.set_safe_command([config.safe_command])?;
+        *self = Self {
+            adapt,
+            guard,
+            c_q: clamp_or(self.c_q, config.c_q_min, config.c_q_max, config.c_q_initial),
+            saturated: self.saturated,
+            ..fresh
+        };
+        Ok(())
+    }
+
+    /// Back to the state after construction.
+    pub fn reset(&mut self) {
+        self.adapt.reset();
+        self.c_q = self.config.c_q_initial;
+        self.saturated = false;
+        self.guard.reset();
+    }
+
+    /// Sets the flow coefficient `C_q^` used by the inversion (ratio of the
+    /// valve's true to nominal conductance), clamped into
+    /// `[c_q_min, c_q_max]`; NaN is ignored. Share the motion controller's
+    /// on-line estimate here when both valves are alike.
+    pub fn set_flow_coefficient(&mut self, c_q: T) {
+        if !c_q.is_nan() {
+            self.c_q = clamp_or(c_q, self.config.c_q_min, self.config.c_q_max, self.c_q);
+        }
+    }
+
+    /// The flow coefficient in use.
+    pub fn flow_coefficient(&self) -> T {
+        self.c_q
+    }
+
+    /// The disturbance estimate `d_p0^` [Pa/s].
+    pub fn disturbance_estimate(&self) -> T {
+        self.adapt.estimate()[0]
+    }
+
+    /// The command output on the previous tick [V].
+    pub fn last_command(&self) -> T {
+        self.guard.last_command()[0]
+    }
+
+    /// True while a fault is latched.
+    pub fn is_latched(&self) -> bool {
+        self.guard.is_latched()
+    }
+
+    /// One tick: [`update_with_correction`](Self::update_with_correction)
+    /// with no correction.
+    pub fn update(
+        &mut self,
+        meas: &CylinderMeasurement<T>,
+        reference: &PressureReference<T>,
+        dt: T,
+    ) -> ArcPressureOutput<T> {
+        self.update_with_correction(meas, reference, dt, T::zero())
+    }
+
+    /// One tick of period `dt` [s] with an additive valve-command
+    /// `correction` [V] applied after the flow inversion and before the
+    /// actuator limits.
+    ///
+    /// Uses `meas.x`, `meas.v`, `meas.p_s` and the controlled chamber's
+    /// pressure. Bad input (module docs; includes a non-finite `correction`)
+    /// updates nothing and gives the held or safe command with
+    /// `FaultFlags::BAD_INPUT` and the cause. The returned command is always
+    /// finite and inside `[valve.u_min, valve.u_max]`.
+    pub fn update_with_correction(
+        &mut self,
+        meas: &CylinderMeasurement<T>,
+        reference: &PressureReference<T>,
+        dt: T,
+        correction: T,
+    ) -> ArcPressureOutput<T> {
+        let c = &self.config;
+        let p = match c.chamber {
+            Chamber::A => meas.p_a,
+            Chamber::B => meas.p_b,
+        };
+        let mut cause = FaultFlags::NONE;
+        if !period_ok(dt) {
+            cause |= FaultFlags::BAD_PERIOD;
+        }
+        let lim = &c.limits;
+        if !(lim.motion_ok(meas.x, meas.v, c.cylinder.stroke)
+            && lim.pressure_ok(p)
+            && lim.pressure_ok(meas.p_s))
+        {
+            cause |= FaultFlags::BAD_MEASUREMENT;
+        }
+        if !(lim.pressure_reference_ok(reference) && correction.is_finite()) {
+            cause |= FaultFlags::BAD_REFERENCE;
+        }
+        if !cause.is_empty() {
+            return self.bad(cause);
+        }
+        let span = c.valve.u_max - c.valve.u_min;
+        let correction = clamp_or(correction, -span, span, T::zero());
+
+        let k = self.k;
+        let g = &c.gas;
+        let (volume, volume_rate) = match c.chamber {
+            Chamber::A => (
+                self.cyl.volume_a(meas.x),
+                self.cyl.volume_rate_a(meas.x, meas.v),
+            ),
+            Chamber::B => (
+                self.cyl.volume_b(meas.x),
+                self.cyl.volume_rate_b(meas.x, meas.v),
+            ),
+        };
+        let volume = volume.max(g.min_volume);
+        let z = p - reference.p;
+
+        // Adaptation first (seed 000 eq. 31 form), then the law with the
+        // updated estimate.
+        let mut adapt = self.adapt;
+        let frozen = c.freeze_adaptation_on_saturation && self.saturated;
+        let mut active = false;
+        if c.adaptation.enabled && !frozen {
+            let step = adapt.update(&[z].into(), dt);
+            active = step.active[0];
+        }
+        let d_p0 = adapt.estimate()[0];
+
+        let v_rt = volume * k.inv_rt;
+        let q_mda_volume = g.alpha * p * volume_rate * k.inv_rt;
+        let q_mda_reference = v_rt * reference.rate;
+        let q_mda_disturbance = -v_rt * d_p0;
+        let q_mda = q_mda_volume + q_mda_reference + q_mda_disturbance;
+        let q_mds1 = -c.gains.k * z * v_rt;
+        let q_mds2 = -k.kappa * z * v_rt;
+        let q_md = q_mda + q_mds1 + q_mds2;
+        let closed = self
+            .valve
+            .flow(T::zero(), meas.p_s, c.p_atm, p, g.temperature);
+        let valve = invert_virtual_flow(
+            &self.valve,
+            q_md,
+            k.alpha,
+            self.c_q,
+            &closed,
+            meas.p_s,
+            c.p_atm,
+            p,
+            g.temperature,
+            correction,
+        );
+        if !(q_md.is_finite() && valve.command.is_finite() && d_p0.is_finite()) {
+            // Overflow somewhere: commit nothing.
+            return self.bad(FaultFlags::NONFINITE_COMMAND);
+        }
+        let mut flags = FaultFlags::NONE;
+        if valve.saturation != Saturation::None || valve.inverse_saturated {
+            flags |= FaultFlags::SATURATED;
+        }
+        self.adapt = adapt;
+        self.saturated = valve.saturation != Saturation::None;
+        let guarded = self.guard.good_tick([valve.command], flags);
+        ArcPressureOutput {
+            command: guarded.command[0],
+            saturation: valve.saturation,
+            diag: ArcPressureDiagnostics {
+                z,
+                volume,
+                volume_rate,
+                q_mda,
+                q_mda_volume,
+                q_mda_reference,
+                q_mda_disturbance,
+                q_mds1,
+                q_mds2,
+                q_md,
+                d_p0,
+                d_p0_projection_active: active,
+                adaptation_frozen: frozen && c.adaptation.enabled,
+                c_q: self.c_q,
+                valve,
+                flags: guarded.flags,
+            },
+        }
+    }
+
+    fn bad(&mut self, cause: FaultFlags) -> ArcPressureOutput<T> {
+        let g = self.guard.bad_tick(cause);
+        ArcPressureOutput {
+            command: g.command[0],
+            saturation: Saturation::None,
+            diag: ArcPressureDiagnostics {
+                d_p0: self.adapt.estimate()[0],
+                c_q: self.c_q,
+                flags: g.flags,
+                ..Default::default()
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use crate::chamber::Polytropic;
+    use crate::consts::P_ATM;
+    use crate::error::ErrorKind;
+    use crate::trajectory::{SmoothStep, SmoothStepConfig, Trajectory};
+    use proptest::prelude::*;
+    use std::vec::Vec;
+
+    /// One chamber of the cylinder with its valve (seed 000 eq. 4 with
+    /// pneu-core's models), the piston moving on a prescribed path; RK4 on
+    /// the pressure with the command held over each period.
+    struct ChamberSim<T: Real> {
+        chamber: Chamber,
+        cyl: Cylinder<T>,
+        poly: Polytropic<T>,
+        valve: ChamberValve<T>,
+        p_s: T,
+        /// Additive pressure-rate disturbance [Pa/s].
+        d: T,
+        p: T,
+    }
+
+    impl<T: Real> ChamberSim<T> {
+        fn new(cfg: &ArcPressureConfig<T>, valve_scale: T, d: T, p0: T) -> Self {
+            let mut v = cfg.valve;
+            v.flow.conductance *= valve_scale;
+            v.leak_conductance *= valve_scale;
+            Self {
+                chamber: cfg.chamber,
+                cyl: Cylinder::new(cfg.cylinder).unwrap(),
+                poly: Polytropic::new(cfg.gas).unwrap(),
+                valve: ChamberValve::new(v).unwrap(),
+                p_s: T::of(5.0e5 + P_ATM),
+                d,
+                p: p0,
+            }
+        }
+
+        fn rate(&self, p: T, x: T, v: T, u: T) -> T {
+            let (vol, rate) = match self.chamber {
+                Chamber::A => (self.cyl.volume_a(x), self.cyl.volume_rate_a(x, v)),
+                Chamber::B => (self.cyl.volume_b(x), self.cyl.volume_rate_b(x, v)),
+            };
+            let temp = self.poly.config().temperature;
+            let f = self.valve.flow_command(u, self.p_s, T::of(P_ATM), p, temp);
+            self.poly
+                .pressure_rate(p, f.inflow(), f.outflow(), vol, rate)
+                + self.d
+        }
+
+        /// Advances from `t` by `dt` in 10 RK4 steps, piston on `path(t) = (x, v)`.
+        fn advance(&mut self, u: T, t: T, dt: T, path: &dyn Fn(T) -> (T, T)) {
+            let h = dt / T::of(10.0);
+            let half = h * T::of(0.5);
+            let mut tt = t;
+            for _ in 0..10 {
+                let (x0, v0) = path(tt);
+                let (xm, vm) = path(tt + half);
+                let (x1, v1) = path(tt + h);
+                let k1 = self.rate(self.p, x0, v0, u);
+                let k2 = self.rate(self.p + half * k1, xm, vm, u);
+                let k3 = self.rate(self.p + half * k2, xm, vm, u);
+                let k4 = self.rate(self.p + h * k3, x1, v1, u);
+                self.p += h / T::of(6.0) * (k1 + (k2 + k3) * T::of(2.0) + k4);
+                tt += h;
+            }
+        }
+
+        fn meas(&self, x: T, v: T) -> CylinderMeasurement<T> {
+            let (p_a, p_b) = match self.chamber {
+                Chamber::A => (self.p, T::of(3.0e5)),
+                Chamber::B => (T::of(3.0e5), self.p),
+            };
+            CylinderMeasurement {
+                x,
+                v,
+                p_a,
+                p_b,
+                p_s: self.p_s,
+            }
+        }
+    }
+
+    fn p_bd<T: Real>() -> PressureReference<T> {
+        PressureReference::constant_gauge(T::of(2.0e5), T::of(P_ATM))
+    }
+
+    /// Runs the pressure loop at 1 kHz for `duration` s; returns (t, z) per
+    /// tick. Asserts at every tick: command in [0, 10] V, estimate in bounds.
+    fn run<T: Real>(
+        cfg: ArcPressureConfig<T>,
+        sim: &mut ChamberSim<T>,
+        c_q: T,
+        duration: f64,
+        path: &dyn Fn(T) -> (T, T),
+    ) -> Vec<(f64, f64)> {
+        let mut ctl = ArcPressure::new(cfg).unwrap();
+        ctl.set_flow_coefficient(c_q);
+        let dt = T::of(1e-3);
+        let r = p_bd::<T>();
+        let n = (duration / 1e-3).round() as usize;
+        let mut out = Vec::with_capacity(n);
+        for i in 0..n {
+            let t = T::of(i as f64 * 1e-3);
+            let (x, v) = path(t);
+            let o = ctl.update(&sim.meas(x, v), &r, dt);
+            assert!(o.command.is_finite() && o.command >= T::zero() && o.command <= T::of(10.0));
+            let d = o.diag.d_p0;
+            assert!(d >= cfg.adaptation.min && d <= cfg.adaptation.max);
+            out.push((t.to_f64(), o.diag.z.to_f64()));
+            sim.advance(o.command, t, dt, path);
+        }
+        out
+    }
+
+    fn still<T: Real>(x: f64) -> impl Fn(T) -> (T, T) {
+        move |_| (T::of(x), T::zero())
+    }
+
+    /// Seed 000's step as the piston path (the motion loop's reference).
+    fn step_path<T: Real>() -> impl Fn(T) -> (T, T) {
+        let s = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+        move |t| {
+            let r = s.sample(t);
+            (r.pos, r.vel)
+        }
+    }
+
+    /// The guaranteed transient of the module docs,
+    /// z^2 <= z0^2 e^(-2kt) + (eps/k)(1 - e^(-2kt)), from a 20 kPa error
+    /// either way, piston still, true model.
+    fn decays_at_rate_k<T: Real>() -> f64 {
+        let cfg = ArcPressureConfig::<T>::seed000();
+        let (k, eps) = (cfg.gains.k.to_f64(), cfg.gains.eps.to_f64());
+        let mut worst: f64 = 0.0;
+        for dz in [2.0e4, -2.0e4] {
+            let p0 = p_bd::<T>().p + T::of(dz);
+            let mut sim = ChamberSim::new(&cfg, T::one(), T::zero(), p0);
+            let r = run(cfg, &mut sim, T::one(), 2.0, &still(0.25));
+            let z0 = r[0].1;
+            assert!((z0 - dz).abs() < 1.0);
+            for &(t, z) in &r {
+                let e = (-2.0 * k * t).exp();
+                let bound = z0 * z0 * e + eps / k * (1.0 - e);
+                if t > 0.0 {
+                    worst = worst.max(z * z / bound);
+                }
+                assert!(z * z <= bound, "t {t}: z {z}, bound {}", bound.sqrt());
+            }
+            // Asymptotic tracking (V_a' <= -k z^2 with d~ = 0): the
+            // estimate's excursion during the transient unwinds too.
+            let end = r.last().unwrap().1.abs();
+            assert!(end < 1.0, "{end}");
+        }
+        worst
+    }
+
+    #[test]
+    fn pressure_error_decays_at_least_at_rate_k_f64() {
+        let w = decays_at_rate_k::<f64>();
+        std::println!("f64: max z^2 / bound {w:.3}");
+    }
+
+    #[test]
+    fn pressure_error_decays_at_least_at_rate_k_f32() {
+        let w = decays_at_rate_k::<f32>();
+        std::println!("f32: max z^2 / bound {w:.3}");
+    }
+
+    /// Seed 000's point: the counter pressure stays near 0.2 MPa (gauge)
+    /// while the piston moves (the step to 0.3 m compresses chamber B), and
+    /// inside the ball sqrt(eps/k) of the guaranteed transient.
+    #[test]
+    fn counter_pressure_stays_in_a_band_while_the_piston_moves() {
+        let cfg = ArcPressureConfig::<f64>::seed000();
+        let ball = (cfg.gains.eps / cfg.gains.k).sqrt();
+        let mut sim = ChamberSim::new(&cfg, 1.0, 0.0, p_bd::<f64>().p);
+        let r = run(cfg, &mut sim, 1.0, 3.0, &step_path());
+        let max_z = r.iter().fold(0.0f64, |a, x| a.max(x.1.abs()));
+        std::println!("max |p_b - p_bd| = {max_z:.1} Pa (ball {ball:.0} Pa)");
+        assert!(max_z < 200.0);
+        assert!(max_z < ball);
+    }
+
+    /// A constant leak d = -5e4 Pa/s, piston still: without adaptation the
+    /// error settles at d / (k + h^2/(4 eps)) (the closed loop of the module
+    /// docs with d_p0~ = -d); with adaptation it goes to zero.
+    #[test]
+    fn adaptation_removes_the_error_of_a_constant_disturbance() {
+        let d = -5.0e4;
+        let mut cfg = ArcPressureConfig::<f64>::seed000();
+        let k_total = cfg.gains.k + cfg.gains.h * cfg.gains.h / (4.0 * cfg.gains.eps);
+        let p0 = p_bd::<f64>().p;
+        let mut sim = ChamberSim::new(&cfg, 1.0, d, p0);
+        let on = run(cfg, &mut sim, 1.0, 2.0, &still(0.25));
+        cfg.adaptation.enabled = false;
+        let mut sim = ChamberSim::new(&cfg, 1.0, d, p0);
+        let off = run(cfg, &mut sim, 1.0, 2.0, &still(0.25));
+        let (z_on, z_off) = (on.last().unwrap().1, off.last().unwrap().1);
+        let predicted = d / k_total;
+        std::println!("steady error: adaptation on {z_on:.2} Pa, off {z_off:.1} Pa (predicted {predicted:.1})");
+        assert!(
+            (z_off - predicted).abs() < 0.02 * predicted.abs(),
+            "{z_off} vs {predicted}"
+        );
+        assert!(z_on.abs() < 0.01 * z_off.abs());
+    }
+
+    /// A valve 30 % more conductive than the model: with the true C_q
+    /// shared in, the loop tracks better than with the nominal one.
+    #[test]
+    fn flow_coefficient_is_used_by_the_inversion() {
+        let cfg = ArcPressureConfig::<f64>::seed000();
+        let p0 = p_bd::<f64>().p;
+        let rms = |c_q: f64| {
+            let mut sim = ChamberSim::new(&cfg, 1.3, 0.0, p0);
+            let r = run(cfg, &mut sim, c_q, 3.0, &step_path());
+            (r.iter().map(|x| x.1 * x.1).sum::<f64>() / r.len() as f64).sqrt()
+        };
+        let (nominal, shared) = (rms(1.0), rms(1.3));
+        std::println!("rms |z|: C_q 1.0 {nominal:.2} Pa, 1.3 {shared:.2} Pa");
+        assert!(shared < 0.5 * nominal);
+        let mut ctl = ArcPressure::new(cfg).unwrap();
+        ctl.set_flow_coefficient(5.0);
+        assert_eq!(ctl.flow_coefficient(), 2.0);
+        ctl.set_flow_coefficient(f64::NAN);
+        assert_eq!(ctl.flow_coefficient(), 2.0);
+        ctl.set_flow_coefficient(0.1);
+        assert_eq!(ctl.flow_coefficient(), 0.5);
+    }
+
+    fn err_at(c: ArcPressureConfig<f64>, path: &str, kind: ErrorKind) {
+        let e = ArcPressure::new(c).unwrap_err();
+        assert!(e.is_at(path), "{e} is not at {path}");
+        assert_eq!(e.kind, kind, "{e}");
+    }
+
+    #[test]
+    fn config_errors_name_the_field() {
+        let ok = ArcPressureConfig::<f64>::seed000();
+        assert!(ArcPressure::new(ok).is_ok());
+        let mut c = ok;
+        c.gains.k = -1.0;
+        err_at(c, "gains.k", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.gains.eps = 0.0;
+        err_at(c, "gains.eps", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.gains.h = -1.0;
+        err_at(c, "gains.h", ErrorKind::Negative);
+        let mut c = ok;
+        c.adaptation.max = -2.0e5;
+        err_at(c, "adaptation.min", ErrorKind::BoundsReversed);
+        let mut c = ok;
+        c.valve.u_neutral = 12.0;
+        err_at(c, "valve.u_neutral", ErrorKind::OutOfRange);
+        let mut c = ok;
+        c.gas.temperature = f64::NAN;
+        err_at(c, "gas.temperature", ErrorKind::NotFinite);
+        let mut c = ok;
+        c.cylinder.area = 0.0;
+        err_at(c, "cylinder.area", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.c_q_min = 0.0;
+        err_at(c, "c_q_min", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.c_q_initial = 3.0;
+        err_at(c, "c_q_initial", ErrorKind::OutOfRange);
+        let mut c = ok;
+        c.limits.p_max = f64::INFINITY;
+        err_at(c, "limits.p_max", ErrorKind::NotFinite);
+        let mut c = ok;
+        c.limits.position_margin = -0.1;
+        err_at(c, "limits.position_margin", ErrorKind::Negative);
+        let mut c = ok;
+        c.p_atm = 0.0;
+        err_at(c, "p_atm", ErrorKind::NotPositive);
+        let mut c = ok;
+        c.safe_command = -0.5;
+        err_at(c, "safe_command", ErrorKind::OutOfRange);
+    }
+
+    /// The tick's terms recomputed from the module docs' formulas, for
+    /// chamber B and chamber A, with a C_q^ that is not 1; the model valve
+    /// at the command gives exactly the virtual flow q_md / C_q^.
+    #[test]
+    fn every_term_follows_the_documented_law() {
+        for chamber in [Chamber::B, Chamber::A] {
+            let mut cfg = ArcPressureConfig::<f64>::seed000();
+            cfg.chamber = chamber;
+            let mut ctl = ArcPressure::new(cfg).unwrap();
+            ctl.set_flow_coefficient(1.15);
+            let r = PressureReference {
+                p: 3.0e5,
+                rate: 4.0e4,
+            };
+            let meas = CylinderMeasurement {
+                x: 0.12,
+                v: -0.2,
+                p_a: 3.02e5,
+                p_b: 2.99e5,
+                p_s: 6.0e5,
+            };
+            let dt = 1e-3;
+            for _ in 0..5 {
+                ctl.update(&meas, &r, dt);
+            }
+            let d_old = ctl.disturbance_estimate();
+            let o = ctl.update(&meas, &r, dt);
+            let d = o.diag;
+            let close = |x: f64, y: f64, what: &str| {
+                assert!(
+                    (x - y).abs() <= 1e-10 * (1.0 + x.abs().max(y.abs())),
+                    "{chamber:?} {what}: {x} vs {y}"
+                )
+            };
+            let (a, l, dead) = (
+                cfg.cylinder.area,
+                cfg.cylinder.stroke,
+                cfg.cylinder.dead_length,
+            );
+            let (p, vol, vol_rate) = match chamber {
+                Chamber::A => (meas.p_a, a * (meas.x + dead), a * meas.v),
+                Chamber::B => (meas.p_b, a * (l - meas.x + dead), -a * meas.v),
+            };
+            let g = cfg.gas;
+            let rt = g.gas_constant * g.temperature;
+            let z = p - r.p;
+            close(d.z, z, "z");
+            close(d.volume, vol, "V");
+            close(d.volume_rate, vol_rate, "V'");
+            close(
+                d.d_p0 - d_old,
+                dt * cfg.adaptation.gamma * z,
+                "adaptation step",
+            );
+            close(d.q_mda_volume, g.alpha * p * vol_rate / rt, "volume term");
+            close(d.q_mda_reference, vol * r.rate / rt, "reference term");
+            close(d.q_mda_disturbance, -vol * d.d_p0 / rt, "disturbance term");
+            close(
+                d.q_mda,
+                d.q_mda_volume + d.q_mda_reference + d.q_mda_disturbance,
+                "q_mda",
+            );
+            close(d.q_mds1, -cfg.gains.k * z * vol / rt, "q_mds1");
+            let kappa = cfg.gains.h * cfg.gains.h / (4.0 * cfg.gains.eps);
+            close(d.q_mds2, -kappa * z * vol / rt, "q_mds2");
+            close(d.q_md, d.q_mda + d.q_mds1 + d.q_mds2, "q_md");
+            assert_eq!(d.c_q, 1.15);
+            assert_eq!(o.saturation, Saturation::None);
+            let valve = ChamberValve::new(cfg.valve).unwrap();
+            let f = valve.flow_command(o.command, meas.p_s, cfg.p_atm, p, g.temperature);
+            let q_m = g.alpha_in * f.inflow() - g.alpha_out * f.outflow();
+            close(
+                q_m * 1e3,
+                d.q_md / 1.15 * 1e3,
+                "virtual flow at the command",
+            );
+            // The leak-aware split: the closed valve's virtual flow.
+            let f0 = valve.flow(0.0, meas.p_s, cfg.p_atm, p, g.temperature);
+            close(
+                d.valve.q_m_closed,
+                g.alpha_in * f0.inflow() - g.alpha_out * f0.outflow(),
+                "closed-valve virtual flow",
+            );
+        }
+    }
+
+    /// The leak-aware split reduces to q / alpha_in, q / alpha_out without
+    /// leakage, and is continuous and increasing with it.
+    #[test]
+    fn leak_aware_split_is_continuous_and_reduces_to_the_plain_split() {
+        let cfg = ArcPressureConfig::<f64>::seed000();
+        let g = cfg.gas;
+        let alpha = [g.alpha_in, g.alpha_out, 1.0 / g.alpha_in, 1.0 / g.alpha_out];
+        let (p_s, p_e, p, t) = (6.0e5, P_ATM, 3.0e5, g.temperature);
+        let mut no_leak = cfg.valve;
+        no_leak.leak_conductance = 0.0;
+        let valve0 = ChamberValve::new(no_leak).unwrap();
+        let closed0 = valve0.flow(0.0, p_s, p_e, p, t);
+        for q in [-3e-3, -1e-4, 0.0, 2e-4, 4e-3] {
+            let c = invert_virtual_flow(&valve0, q, alpha, 1.0, &closed0, p_s, p_e, p, t, 0.0);
+            let plain = if q >= 0.0 {
+                q / g.alpha_in
+            } else {
+                q / g.alpha_out
+            };
+            assert!((c.q_net - plain).abs() < 1e-18, "{q}");
+        }
+        let valve = ChamberValve::new(cfg.valve).unwrap();
+        let closed = valve.flow(0.0, p_s, p_e, p, t);
+        let q0 = g.alpha_in * closed.inflow() - g.alpha_out * closed.outflow();
+        let net =
+            |q: f64| invert_virtual_flow(&valve, q, alpha, 1.0, &closed, p_s, p_e, p, t, 0.0).q_net;
+        assert!((net(q0 + 1e-12) - net(q0 - 1e-12)).abs() < 1e-11);
+        assert!((net(q0) - (closed.inflow() - closed.outflow())).abs() < 1e-18);
+        let mut prev = f64::NEG_INFINITY;
+        for k in -50..=50 {
+            let q = q0 + k as f64 * 1e-4;
+            assert!(net(q) > prev);
+            prev = net(q);
+        }
+    }
+
+    #[test]
+    fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
+        let cfg = ArcPressureConfig::<f64>::seed000();
+        let mut ctl = ArcPressure::new(cfg).unwrap();
+        let r = p_bd::<f64>();
+        let meas = CylinderMeasurement {
+            x: 0.2,
+            v: 0.1,
+            p_a: 4.0e5,
+            p_b: r.p + 800.0,
+            p_s: 6.0e5,
+        };
+        for _ in 0..20 {
+            ctl.update(&meas, &r, 1e-3);
+        }
+        let (d, last) = (ctl.disturbance_estimate(), ctl.last_command());
+        let o1 = ctl.update(
+            &CylinderMeasurement {
+                p_b: f64::NAN,
+                ..meas
+            },
+            &r,
+            1e-3,
+        );
+        assert_eq!(o1.command, last);
+        assert!(o1
+            .diag
+            .flags
+            .contains(FaultFlags::BAD_INPUT | FaultFlags::BAD_MEASUREMENT));
+        let o2 = ctl.update(&meas, &r, 0.0);
+        assert_eq!(o2.command, last);
+        assert!(o2.diag.flags.contains(FaultFlags::BAD_PERIOD));
+        let o3 = ctl.update(&meas, &r, f64::NAN);
+        assert!(o3
+            .diag
+            .flags
+            .contains(FaultFlags::BAD_PERIOD | FaultFlags::LATCHED));
+        assert_eq!(o3.command, cfg.safe_command);
+        for (m, rr, corr, flag) in [
+            (
+                CylinderMeasurement { x: -1.0, ..meas },
+                r,
+                0.0,
+                FaultFlags::BAD_MEASUREMENT,
+            ),
+            (
+                CylinderMeasurement { p_s: 0.0, ..meas },
+                r,
+                0.0,
+                FaultFlags::BAD_MEASUREMENT,
+            ),
+            (
+                CylinderMeasurement {
+                    v: f64::INFINITY,
+                    ..meas
+                },
+                r,
+                0.0,
+                FaultFlags::BAD_MEASUREMENT,
+            ),
+            (
+                meas,
+                PressureReference { p: -1.0, rate: 0.0 },
+                0.0,
+                FaultFlags::BAD_REFERENCE,
+            ),
+            (
+                meas,
+                PressureReference {
+                    p: r.p,
+                    rate: f64::NAN,
+                },
+                0.0,
+                FaultFlags::BAD_REFERENCE,
+            ),
+            (meas, r, f64::INFINITY, FaultFlags::BAD_REFERENCE),
+        ] {
+            let o = ctl.update_with_correction(&m, &rr, 1e-3, corr);
+            assert!(
+                o.diag.flags.contains(flag | FaultFlags::LATCHED),
+                "{flag:?}"
+            );
+            assert_eq!(o.command, cfg.safe_command);
+        }
+        assert_eq!(ctl.disturbance_estimate(), d);
+        // p_a is not used by a chamber-B controller.
+        let o = ctl.update(
+            &CylinderMeasurement {
+                p_a: f64::NAN,
+                ..meas
+            },
+            &r,
+            1e-3,
+        );
+        assert!(o.diag.flags.contains(FaultFlags::RECOVERING));
+        assert!(!o.diag.flags.contains(FaultFlags::BAD_INPUT));
+        let n = cfg.fault.recovery_ticks as f64;
+        let law = o.diag.valve.command;
+        assert!((o.command - (cfg.safe_command + (law - cfg.safe_command) / n)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn retuning_keeps_the_state_and_reset_restores_it() {
+        let cfg = ArcPressureConfig::<f64>::seed000();
+        let mut ctl = ArcPressure::new(cfg).unwrap();
+        let r = p_bd::<f64>();
+        let meas = CylinderMeasurement {
+            x: 0.2,
+            v: 0.1,
+            p_a: 4.0e5,
+            p_b: r.p + 800.0,
+            p_s: 6.0e5,
+        };
+        for _ in 0..20 {
+            ctl.update(&meas, &r, 1e-3);
+        }
+        ctl.set_flow_coefficient(1.2);
+        let mut same = ctl;
+        same.set_config(cfg).unwrap();
+        let mut retuned = ctl;
+        let mut c2 = cfg;
+        c2.gains.k = 90.0;
+        c2.c_q_max = 1.1;
+        retuned.set_config(c2).unwrap();
+        assert_eq!(retuned.disturbance_estimate(), ctl.disturbance_estimate());
+        assert_eq!(retuned.flow_coefficient(), 1.1);
+        let a = ctl.update(&meas, &r, 1e-3);
+        assert_eq!(same.update(&meas, &r, 1e-3), a);
+        let b = retuned.update(&meas, &r, 1e-3);
+        assert_eq!(
+            (b.diag.z, b.diag.d_p0, b.diag.q_mda),
+            (a.diag.z, a.diag.d_p0, a.diag.q_mda)
+        );
+        assert!((b.diag.q_mds1 - a.diag.q_mds1 * 90.0 / 60.0).abs() < 1e-18);
+        assert!(!b.diag.flags.contains(FaultFlags::RECOVERING));
+        let mut bad = c2;
+        bad.gains.k = f64::NAN;
+        assert!(retuned.set_config(bad).unwrap_err().is_at("gains.k"));
+        assert_eq!(retuned.config().gains.k, 90.0);
+        ctl.reset();
+        let mut fresh = ArcPressure::new(cfg).unwrap();
+        assert_eq!(ctl.flow_coefficient(), 1.0);
+        assert_eq!(ctl.update(&meas, &r, 1e-3), fresh.update(&meas, &r, 1e-3));
+    }
+
+    #[test]
+    fn command_correction_is_added_before_the_limits() {
+        let cfg = ArcPressureConfig::<f64>::seed000();
+        let ctl = ArcPressure::new(cfg).unwrap();
+        let r = p_bd::<f64>();
+        let meas = CylinderMeasurement {
+            x: 0.2,
+            v: 0.1,
+            p_a: 4.0e5,
+            p_b: r.p + 300.0,
+            p_s: 6.0e5,
+        };
+        let base = { ctl }.update(&meas, &r, 1e-3);
+        let u0 = base.diag.valve.inverse;
+        for (corr, expect, sat) in [
+            (0.3, u0 + 0.3, Saturation::None),
+            (30.0, 10.0, Saturation::High),
+            (-30.0, 0.0, Saturation::Low),
+        ] {
+            let o = { ctl }.update_with_correction(&meas, &r, 1e-3, corr);
+            assert!((o.command - expect).abs() < 1e-12);
+            assert_eq!(o.saturation, sat);
+            assert_eq!(
+                o.diag.flags.contains(FaultFlags::SATURATED),
+                sat != Saturation::None
+            );
+        }
+        // A demand the valve cannot meet saturates the inverse itself.
+        let far = PressureReference {
+            p: 1.1e6,
+            rate: 0.0,
+        };
+        let o = { ctl }.update(&meas, &far, 1e-3);
+        assert!(o.diag.valve.inverse_saturated);
+        assert_eq!((o.command, o.saturation), (10.0, Saturation::High));
+    }
+
+    fn any_f64() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            3 => -1.0f64..1.0,
+            3 => 0.0f64..8.0e5,
+            1 => prop::num::f64::ANY,
+            1 => Just(f64::NAN),
+            1 => Just(0.0),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+        #[test]
+        fn update_never_panics_and_commands_stay_in_limits(
+            ticks in proptest::collection::vec(proptest::array::uniform9(any_f64()), 1..40)
+        ) {
+            let cfg = ArcPressureConfig::<f64>::seed000();
+            let mut ctl = ArcPressure::new(cfg).unwrap();
+            for t in ticks {
+                let meas = CylinderMeasurement { x: t[0], v: t[1], p_a: t[2], p_b: t[3], p_s: t[4] };
+                let r = PressureReference { p: t[5], rate: t[6] };
+                let o = ctl.update_with_correction(&meas, &r, t[7].abs() * 1e-2, t[8]);
+                prop_assert!(o.command.is_finite() && (0.0..=10.0).contains(&o.command));
+                let d = ctl.disturbance_estimate();
+                prop_assert!(d >= cfg.adaptation.min && d <= cfg.adaptation.max);
+            }
+        }
+    }
+}
