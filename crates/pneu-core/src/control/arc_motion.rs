@@ -365,7 +365,7 @@ pub struct ArcMotionConfig<T: Real> {
     /// Adaptation of d_F0 \[N\] (eq. 20; `tau = z2 / M` [m/(s kg)], so
     /// `gamma` is in N kg / m = kg^2/s^2).
     pub d_f0: ScalarAdaptationConfig<T>,
-    /// Adaptation of d_pa0 [Pa/s] (eq. 31; `tau = z3` [Pa], `gamma` in 1/s^2).
+    /// Adaptation of d_pa0 [Pa/s] (eq. 31; `tau = z3` \[Pa\], `gamma` in 1/s^2).
     pub d_pa0: ScalarAdaptationConfig<T>,
     /// Flow-coefficient estimation (step 3).
     pub c_q: FlowCoefficientConfig<T>,
@@ -380,7 +380,7 @@ pub struct ArcMotionConfig<T: Real> {
     pub freeze_adaptation_on_saturation: bool,
     /// Measurement plausibility limits.
     pub limits: MeasurementLimits<T>,
-    /// Command output once a fault latches [V], in `[valve.u_min,
+    /// Command output once a fault latches \[V\], in `[valve.u_min,
     /// valve.u_max]`.
     pub safe_command: T,
     /// Fault policy.
@@ -593,7 +593,7 @@ pub struct ArcMotionDiagnostics<T> {
 /// Output of one [`ArcMotion`] tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArcMotionOutput<T> {
-    /// Chamber-A valve command to apply [V]: finite, inside
+    /// Chamber-A valve command to apply \[V\]: finite, inside
     /// `[u_min, u_max]` (the law's command or the fault policy's).
     pub command: T,
     /// Limit the law's command sits on (`None` on a bad tick).
@@ -631,9 +631,9 @@ struct MotionState<T: Real> {
     reg: RegressorFilter<T, 3>,
     accel: StateVariableFilter<T>,
     started: bool,
-    /// Time of bad ticks since the last good one [s].
+    /// Time of bad ticks since the last good one \[s\].
     gap: T,
-    /// Time left before the RLS may update [s].
+    /// Time left before the RLS may update \[s\].
     holdoff: T,
     /// The previous law command was saturated.
     saturated: bool,
@@ -785,7 +785,7 @@ impl<T: Real> ArcMotion<T> {
         self.s.rls.estimate()[0]
     }
 
-    /// The command output on the previous tick [V].
+    /// The command output on the previous tick \[V\].
     pub fn last_command(&self) -> T {
         self.guard.last_command()[0]
     }
@@ -840,8 +840,8 @@ impl<T: Real> ArcMotion<T> {
         cause
     }
 
-    /// One tick of period `dt` [s] with an additive chamber-A valve-command
-    /// `correction` [V] (seed 000 eq. 40-41: pass `-u_s` for cylinder 1 and
+    /// One tick of period `dt` \[s\] with an additive chamber-A valve-command
+    /// `correction` \[V\] (seed 000 eq. 40-41: pass `-u_s` for cylinder 1 and
     /// `+u_s` for cylinder 2), added to the flow inversion's command before
     /// the actuator limits; `output.saturation` tells the outer loop which
     /// limit was hit (for its anti-windup). A finite correction is clamped
@@ -1158,7 +1158,7 @@ pub(crate) mod test_plant {
         pub valve_b: ProportionalValveConfig<T>,
         pub friction: StribeckConfig<T>,
         pub mass: T,
-        /// External force against +x [N].
+        /// External force against +x \[N\].
         pub load: T,
         /// Additive pressure-rate disturbances [Pa/s].
         pub d_pa: T,

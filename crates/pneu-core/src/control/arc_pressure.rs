@@ -196,7 +196,7 @@ impl<T: Real> PressureReference<T> {
         Self { p, rate: T::zero() }
     }
 
-    /// A constant gauge pressure `p_gauge` [Pa] over the atmosphere `p_atm`
+    /// A constant gauge pressure `p_gauge` \[Pa\] over the atmosphere `p_atm`
     /// [Pa abs]; seed 000's 0.2 MPa counter pressure is
     /// `constant_gauge(2e5, P_ATM)` (the seed does not say gauge or
     /// absolute; Festo practice, and DESIGN.md, is gauge).
@@ -247,7 +247,7 @@ impl<T: Real> ScalarAdaptationConfig<T> {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MeasurementLimits<T> {
-    /// Margin beyond both ends of the stroke [m], >= 0: positions in
+    /// Margin beyond both ends of the stroke \[m\], >= 0: positions in
     /// `[-margin, L + margin]` are accepted.
     pub position_margin: T,
     /// Largest plausible speed |x'| [m/s], > 0.
@@ -335,16 +335,16 @@ pub struct ValveCommand<T> {
     /// alpha_in)` for `q_md >= 0`, `q_md / (C_q^ alpha_out)` otherwise).
     pub q_net: T,
     /// Command of the valve's inverse map [`ChamberValve::command_for_flow`]
-    /// [V], inside `[u_min, u_max]`.
+    /// \[V\], inside `[u_min, u_max]`.
     pub inverse: T,
     /// The inverse could not meet the demand (out of reach at the present
     /// pressures).
     pub inverse_saturated: bool,
-    /// Additive command correction of this tick [V] (0 for `update`).
+    /// Additive command correction of this tick \[V\] (0 for `update`).
     pub correction: T,
-    /// `inverse + correction` before the limits [V].
+    /// `inverse + correction` before the limits \[V\].
     pub pre_saturation: T,
-    /// `pre_saturation` clipped to `[u_min, u_max]` [V]: the law's command
+    /// `pre_saturation` clipped to `[u_min, u_max]` \[V\]: the law's command
     /// (before the fault guard's hold/ramp).
     pub command: T,
     /// Limit reached: the clip acted, or the inverse saturated at that limit
@@ -470,7 +470,7 @@ pub struct ArcPressureConfig<T> {
     /// Gains `k`, `h`, `eps`.
     pub gains: ArcPressureGains<T>,
     /// Adaptation of the constant disturbance `d_p0` [Pa/s] with
-    /// `tau = z` [Pa], so `gamma` is in 1/s^2.
+    /// `tau = z` \[Pa\], so `gamma` is in 1/s^2.
     pub adaptation: ScalarAdaptationConfig<T>,
     /// Lowest accepted flow coefficient (ratio to the nominal valve), > 0.
     pub c_q_min: T,
@@ -483,7 +483,7 @@ pub struct ArcPressureConfig<T> {
     pub freeze_adaptation_on_saturation: bool,
     /// Measurement plausibility limits.
     pub limits: MeasurementLimits<T>,
-    /// Command output once a fault latches [V], in `[valve.u_min,
+    /// Command output once a fault latches \[V\], in `[valve.u_min,
     /// valve.u_max]` (e.g. `valve.u_neutral`).
     pub safe_command: T,
     /// Fault policy.
@@ -556,7 +556,7 @@ impl<T: Real> ArcPressureConfig<T> {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ArcPressureDiagnostics<T> {
-    /// Pressure error z = p - p_d [Pa].
+    /// Pressure error z = p - p_d \[Pa\].
     pub z: T,
     /// Chamber volume used (guarded) [m^3].
     pub volume: T,
@@ -593,7 +593,7 @@ pub struct ArcPressureDiagnostics<T> {
 /// Output of one [`ArcPressure`] tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArcPressureOutput<T> {
-    /// Valve command to apply [V]: finite, inside `[u_min, u_max]` (the
+    /// Valve command to apply \[V\]: finite, inside `[u_min, u_max]` (the
     /// law's command, or the held/safe/ramped command of the fault policy).
     pub command: T,
     /// Limit the law's command sits on (`Saturation::None` on a bad tick).
@@ -714,7 +714,7 @@ impl<T: Real> ArcPressure<T> {
         self.adapt.estimate()[0]
     }
 
-    /// The command output on the previous tick [V].
+    /// The command output on the previous tick \[V\].
     pub fn last_command(&self) -> T {
         self.guard.last_command()[0]
     }
@@ -735,8 +735,8 @@ impl<T: Real> ArcPressure<T> {
         self.update_with_correction(meas, reference, dt, T::zero())
     }
 
-    /// One tick of period `dt` [s] with an additive valve-command
-    /// `correction` [V] applied after the flow inversion and before the
+    /// One tick of period `dt` \[s\] with an additive valve-command
+    /// `correction` \[V\] applied after the flow inversion and before the
     /// actuator limits (clamped to `+-(u_max - u_min)`, which changes no
     /// command).
     ///
