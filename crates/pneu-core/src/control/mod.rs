@@ -21,3 +21,4 @@ pub mod fsbasmc;
 pub mod pid;
 pub mod soft_rotary;
 pub mod sync;
+pub mod sync_pair;

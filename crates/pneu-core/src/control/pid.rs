@@ -131,6 +131,14 @@ impl<T: Real> Pid<T> {
         self.integral
     }
 
+    /// Sets the integral term (clipped into the output limits; a NaN is
+    /// ignored). An outer loop uses it for its own anti-windup, restoring
+    /// the value from before a tick whose output it could not apply.
+    pub fn set_integral(&mut self, integral: T) {
+        let c = &self.config;
+        self.integral = clamp_or(integral, c.out_min, c.out_max, self.integral);
+    }
+
     /// One tick on error `e` with the derivative from the filtered backward
     /// difference. Non-finite `e` or a bad `dt` (zero, negative, NaN, inf):
     /// the state is not touched and the terms of the held state are returned

@@ -78,6 +78,16 @@ impl<T: Real> SyncPid<T> {
         self.pid.reset();
     }
 
+    /// The integral term of the PID [V].
+    pub fn integral(&self) -> T {
+        self.pid.integral()
+    }
+
+    /// Restores the integral term (see [`Pid::set_integral`]).
+    pub fn set_integral(&mut self, integral: T) {
+        self.pid.set_integral(integral);
+    }
+
     /// One tick with the two tracking errors `e_x1 = x_1 - x_d`,
     /// `e_x2 = x_2 - x_d` [m]. Non-finite errors or a bad `dt` leave the PID
     /// untouched (`updated = false`).

@@ -1,0 +1,77 @@
+//! Per-tick cost of the two-cylinder `SyncPair` (two ARC motion, two ARC
+//! pressure controllers and the synchronisation PID), f64 and f32.
+//!
+//! Inputs: 1024 ticks of measurements along a 1 Hz sine reference, the two
+//! cylinders offset from each other and from the reference by a few tenths
+//! of a millimetre, with seeded noise, so every branch of the law runs.
+//!
+//! `cargo bench --bench control_sync_pair -- --warm-up-time 1 --measurement-time 3`
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use pneu::core::consts::P_ATM;
+use pneu::core::control::arc_pressure::{CylinderMeasurement, PressureReference};
+use pneu::core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference};
+use pneu::core::trajectory::{Sine, SineConfig, Trajectory};
+use pneu::core::Real;
+use std::hint::black_box;
+
+const SAMPLES: usize = 1024;
+
+type Tick<T> = ([CylinderMeasurement<T>; 2], SyncPairReference<T>);
+
+fn inputs<T: Real>() -> Vec<Tick<T>> {
+    let sine = Sine::new(SineConfig {
+        amplitude: T::of(0.05),
+        frequency_hz: T::of(1.0),
+        phase: T::zero(),
+        offset: T::of(0.25),
+    })
+    .unwrap();
+    let counter = PressureReference::constant_gauge(T::of(2.0e5), T::of(P_ATM));
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut noise = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    (0..SAMPLES)
+        .map(|k| {
+            let t = T::of(k as f64 * 1e-3);
+            let r = sine.sample(t);
+            let m = |offset: f64, n: f64| CylinderMeasurement {
+                x: r.pos + T::of(offset + 1e-5 * n),
+                v: r.vel,
+                p_a: T::of(3.2e5 + 2.0e4 * n),
+                p_b: counter.p + T::of(500.0 * n),
+                p_s: T::of(5.0e5 + P_ATM),
+            };
+            (
+                [m(3e-4, noise()), m(-2e-4, noise())],
+                SyncPairReference { motion: r, counter },
+            )
+        })
+        .collect()
+}
+
+fn bench_one<T: Real>(c: &mut Criterion, name: &str) {
+    let ticks = inputs::<T>();
+    let mut pair = SyncPair::new(SyncPairConfig::<T>::seed000()).unwrap();
+    let dt = T::of(1e-3);
+    let mut k = 0usize;
+    c.bench_function(&format!("sync_pair_tick_{name}"), |b| {
+        b.iter(|| {
+            let (meas, r) = &ticks[k % SAMPLES];
+            k += 1;
+            black_box(&pair.update(black_box(meas), black_box(r), dt));
+        })
+    });
+}
+
+fn benches(c: &mut Criterion) {
+    bench_one::<f64>(c, "f64");
+    bench_one::<f32>(c, "f32");
+}
+
+criterion_group!(group, benches);
+criterion_main!(group);
