@@ -9,10 +9,12 @@ use pneu::core::chamber::{
     Adiabatic, AdiabaticConfig, Cylinder, CylinderConfig, GasStream, Polytropic, PolytropicConfig,
 };
 use pneu::core::consts::{P_ATM, T_REF};
+use pneu::core::control::arc_pressure::{CylinderMeasurement, PressureReference};
 use pneu::core::control::fault::FaultConfig;
 use pneu::core::control::pid::{
     PidConfig, PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
 };
+use pneu::core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference};
 use pneu::core::filter::*;
 use pneu::core::flow::{
     Isentropic, IsentropicConfig, Iso6358, Iso6358Config, Orifice, OrificeConfig,
@@ -247,9 +249,33 @@ fn controller_paths() -> f64 {
         fault: FaultConfig::default(),
     })
     .unwrap();
+    let mut pair = SyncPair::new(SyncPairConfig::<f64>::seed000()).unwrap();
+    let counter = PressureReference::constant_gauge(2.0e5, 101_325.0);
     let mut acc = 0.0;
     for k in 0..5_000u32 {
         let t = f64::from(k) * 1e-3;
+        let m = CylinderMeasurement {
+            x: 0.1 + 0.01 * t.sin(),
+            v: 0.01 * t.cos(),
+            p_a: 3.0e5,
+            p_b: counter.p,
+            p_s: 6.0e5,
+        };
+        let mut m2 = m;
+        if k % 23 == 0 {
+            m2.p_a = f64::NAN;
+        }
+        let r = SyncPairReference {
+            motion: RefSample {
+                pos: 0.1,
+                vel: 0.0,
+                acc: 0.0,
+                jerk: 0.0,
+            },
+            counter,
+        };
+        let out = pair.update(&[m, m2], &r, 1e-3);
+        acc += out.commands[0][0] + out.commands[1][1];
         let x = if k % 17 == 0 {
             f64::NAN
         } else {
