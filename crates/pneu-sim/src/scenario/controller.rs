@@ -12,6 +12,11 @@
 use crate::config::{self, check_range};
 use crate::error::SimConfigError;
 use crate::scenario::{MetricSpec, Source};
+use pneu_core::control::fault::{FaultConfig, FaultFlags};
+use pneu_core::control::fsbasmc::{
+    DerivativeSource, Fsbasmc, FsbasmcConfig, FsbasmcMeasurement, FsbasmcReference,
+};
+use pneu_core::filter::StateVariableFilterConfig;
 use pneu_core::num::clamp_or;
 use serde::{Deserialize, Deserializer, Serialize};
 
@@ -131,11 +136,13 @@ impl ControllerContext<'_> {
 pub enum ControllerConfig {
     /// The PD of the reference-cylinder benchmark.
     ReferencePd(ReferencePdConfig),
+    /// FSBASMC + H-infinity of seed 002 ([`FsbasmcController`]).
+    Fsbasmc(FsbasmcControllerConfig),
 }
 
 impl ControllerConfig {
     /// The TOML spellings of the kinds.
-    pub const KINDS: &'static [&'static str] = &["reference_pd"];
+    pub const KINDS: &'static [&'static str] = &["reference_pd", "fsbasmc"];
 
     /// Validates the section (keys relative to `[controller]`) and builds the
     /// controller for the scenario described by `ctx`.
@@ -145,14 +152,16 @@ impl ControllerConfig {
     ) -> Result<Box<dyn Controller>, SimConfigError> {
         Ok(match self {
             ControllerConfig::ReferencePd(c) => Box::new(ReferencePd::new(c, ctx)?),
+            ControllerConfig::Fsbasmc(c) => Box::new(FsbasmcController::new(c, ctx)?),
         })
     }
 }
 
 impl<'de> Deserialize<'de> for ControllerConfig {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        config::deserialize_tagged(d, Self::KINDS, |_kind, rest| {
-            config::variant(rest).map(ControllerConfig::ReferencePd)
+        config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
+            "fsbasmc" => config::variant(rest).map(ControllerConfig::Fsbasmc),
+            _ => config::variant(rest).map(ControllerConfig::ReferencePd),
         })
     }
 }
@@ -246,5 +255,597 @@ impl Controller for ReferencePd {
             ),
             MetricSpec::control_input("", "u", Source::Command("u".into())),
         ]
+    }
+}
+
+/// Where the FSBASMC adapter's law takes `e'` and `e''` from
+/// ([`DerivativeSource`]; its `Measured` needs an acceleration measurement,
+/// which the cylinder plant does not provide, so it is not offered).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FsbasmcDerivatives {
+    /// The state-variable filter on the position error (encoder only).
+    Position,
+    /// The filter on the velocity error (also measures `v`).
+    PositionVelocity,
+}
+
+/// Harmonics of the Fourier basis of the FSBASMC adapter (`H`, basis size
+/// `2 H + 1 = 11`).
+pub const FSBASMC_HARMONICS: usize = 5;
+
+/// The FSBASMC + H-infinity controller of seed 002 section 3.5
+/// ([`pneu_core::control::fsbasmc`]), as `[controller]` with
+/// `kind = "fsbasmc"`: the law's config, every key of
+/// [`FsbasmcConfig`] (seed 002 names, SI units, commands in V) flat in the
+/// section, plus what the adapter measures. [`FsbasmcControllerConfig::seed002`]
+/// gives pneu-core's preset [`FsbasmcConfig::seed002`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FsbasmcControllerConfig {
+    /// Surface coefficient a_1 of `e` [1/s^2] (seed 002: 40).
+    pub a1: f64,
+    /// Surface coefficient a_2 of `e'` [1/s] (seed 002: 5).
+    pub a2: f64,
+    /// H-infinity attenuation level rho (seed 002: 0.2).
+    pub rho: f64,
+    /// Period of the Fourier basis (s).
+    pub period_s: f64,
+    /// Adaptation rate eta_F of `W_F` [1/s^2].
+    pub eta_f: f64,
+    /// Adaptation rate eta_G of `W_G` [1/(s^2 V^2)].
+    pub eta_g: f64,
+    /// Leakage sigma [1/s].
+    pub leakage: f64,
+    /// Constant term of `W_F(0)` [m/s^3] (seed 002: 0).
+    pub w_f_initial: f64,
+    /// Bound on every component of `W_F` [m/s^3].
+    pub w_f_max: f64,
+    /// Constant term of `W_G(0)` [m/s^3/V] (seed 002: 20000 read in mm,
+    /// i.e. 20): the law's only model knowledge, the nominal input gain.
+    pub w_g_initial: f64,
+    /// Lower bound of `g_hat` [m/s^3/V].
+    pub g_min: f64,
+    /// Upper bound of the constant term of `W_G` [m/s^3/V].
+    pub g_max: f64,
+    /// Bound on every harmonic coefficient of `W_G` [m/s^3/V].
+    pub w_g_harmonic_max: f64,
+    /// Pause the adaptation on saturating ticks.
+    pub freeze_when_saturated: bool,
+    /// Where `e'`, `e''` come from: `"position"` or `"position_velocity"`.
+    pub derivatives: FsbasmcDerivatives,
+    /// Pole of the state-variable derivative filter (Hz).
+    pub filter_pole_hz: f64,
+    /// Valve neutral (V), also the safe command.
+    pub u_neutral_v: f64,
+    /// Lowest valve command (V).
+    pub u_min_v: f64,
+    /// Highest valve command (V).
+    pub u_max_v: f64,
+    /// Lowest plausible position measurement, plant frame (m).
+    pub pos_min_m: f64,
+    /// Highest plausible position measurement (m).
+    pub pos_max_m: f64,
+    /// Largest plausible |velocity| (m/s).
+    pub vel_max_m_s: f64,
+    /// Largest plausible |acceleration| (m/s^2).
+    pub acc_max_m_s2: f64,
+    /// Bad ticks in a row before the neutral command latches (>= 1).
+    pub fault_latch_after: u32,
+    /// Ticks of the ramp back after a fault.
+    pub fault_recovery_ticks: u32,
+    /// Also measure the chamber pressures `p_a`, `p_b` (logged on
+    /// `/measurement`; the law itself is model-free and does not use them).
+    pub measure_pressures: bool,
+}
+
+impl FsbasmcControllerConfig {
+    /// pneu-core's [`FsbasmcConfig::seed002`], the pressures not measured.
+    pub fn seed002() -> Self {
+        Self::from_core(&FsbasmcConfig::seed002(), false)
+    }
+
+    /// The section for a core config.
+    pub fn from_core(c: &FsbasmcConfig<f64>, measure_pressures: bool) -> Self {
+        Self {
+            a1: c.a1,
+            a2: c.a2,
+            rho: c.rho,
+            period_s: c.period,
+            eta_f: c.eta_f,
+            eta_g: c.eta_g,
+            leakage: c.leakage,
+            w_f_initial: c.w_f_initial,
+            w_f_max: c.w_f_max,
+            w_g_initial: c.w_g_initial,
+            g_min: c.g_min,
+            g_max: c.g_max,
+            w_g_harmonic_max: c.w_g_harmonic_max,
+            freeze_when_saturated: c.freeze_when_saturated,
+            derivatives: match c.derivatives {
+                DerivativeSource::PositionVelocity => FsbasmcDerivatives::PositionVelocity,
+                _ => FsbasmcDerivatives::Position,
+            },
+            filter_pole_hz: c.filter.pole_hz,
+            u_neutral_v: c.u_neutral,
+            u_min_v: c.u_min,
+            u_max_v: c.u_max,
+            pos_min_m: c.pos_min,
+            pos_max_m: c.pos_max,
+            vel_max_m_s: c.vel_max,
+            acc_max_m_s2: c.acc_max,
+            fault_latch_after: c.fault.latch_after,
+            fault_recovery_ticks: c.fault.recovery_ticks,
+            measure_pressures,
+        }
+    }
+
+    /// The core config.
+    pub fn to_core(&self) -> FsbasmcConfig<f64> {
+        FsbasmcConfig {
+            a1: self.a1,
+            a2: self.a2,
+            rho: self.rho,
+            period: self.period_s,
+            eta_f: self.eta_f,
+            eta_g: self.eta_g,
+            leakage: self.leakage,
+            w_f_initial: self.w_f_initial,
+            w_f_max: self.w_f_max,
+            w_g_initial: self.w_g_initial,
+            g_min: self.g_min,
+            g_max: self.g_max,
+            w_g_harmonic_max: self.w_g_harmonic_max,
+            freeze_when_saturated: self.freeze_when_saturated,
+            derivatives: match self.derivatives {
+                FsbasmcDerivatives::Position => DerivativeSource::Position,
+                FsbasmcDerivatives::PositionVelocity => DerivativeSource::PositionVelocity,
+            },
+            filter: StateVariableFilterConfig {
+                pole_hz: self.filter_pole_hz,
+            },
+            u_neutral: self.u_neutral_v,
+            u_min: self.u_min_v,
+            u_max: self.u_max_v,
+            pos_min: self.pos_min_m,
+            pos_max: self.pos_max_m,
+            vel_max: self.vel_max_m_s,
+            acc_max: self.acc_max_m_s2,
+            fault: FaultConfig {
+                latch_after: self.fault_latch_after,
+                recovery_ticks: self.fault_recovery_ticks,
+            },
+        }
+    }
+}
+
+/// Maps a core field name to the section's key.
+fn fsbasmc_key(field: &str) -> &str {
+    match field {
+        "period" => "period_s",
+        "filter.pole_hz" | "pole_hz" => "filter_pole_hz",
+        "u_neutral" => "u_neutral_v",
+        "u_min" => "u_min_v",
+        "u_max" => "u_max_v",
+        "pos_min" => "pos_min_m",
+        "pos_max" => "pos_max_m",
+        "vel_max" => "vel_max_m_s",
+        "acc_max" => "acc_max_m_s2",
+        "fault.latch_after" => "fault_latch_after",
+        other => other,
+    }
+}
+
+/// The diagnostics the adapter logs, in [`FsbasmcController::diagnostic_names`]
+/// order (the terms of [`pneu_core::control::fsbasmc::FsbasmcDiagnostics`];
+/// booleans and flags as 0/1 and the flag bits as a number).
+const FSBASMC_DIAGNOSTICS: [&str; 24] = [
+    "s",
+    "e",
+    "e_dot",
+    "e_ddot",
+    "f_hat",
+    "g_hat",
+    "g_used",
+    "u_f",
+    "u_e_dot",
+    "u_e_ddot",
+    "u_jerk",
+    "u_robust",
+    "u_law",
+    "u_applied",
+    "w_f_norm",
+    "w_g_norm",
+    "phase",
+    "gain_guard",
+    "w_f_projection",
+    "w_g_projection",
+    "adaptation_frozen",
+    "saturated",
+    "bad_input",
+    "flags",
+];
+
+/// The FSBASMC + H-infinity law of pneu-core driving a 5/3 valve.
+///
+/// Reads the reference `x_ref`, `x_ref_dot`, `x_ref_ddot`, `x_ref_dddot`
+/// (a `poly5` reference) and the measurements `x` (the encoder), `v` with
+/// `derivatives = "position_velocity"`, and `p_a`, `p_b` with
+/// `measure_pressures` (logged only); writes the command `u` [V].
+///
+/// Per tick, `dt` is the time since the last tick on which the law ran (so
+/// the Fourier phase keeps time across bad ticks). A missing measurement
+/// (`None`: dropout, a slower sensor) is passed as NaN, a bad tick for the
+/// law: it holds its last command and, after `fault_latch_after` such
+/// ticks, sends the valve neutral (pneu-core's fault policy).
+///
+/// Estimates: the weights `w_f_c0`, `w_f_cos1..5`, `w_f_sin1..5` [m/s^3]
+/// and the same for `w_g` [m/s^3/V]. Diagnostics: `FSBASMC_DIAGNOSTICS`
+/// (the law's terms, in V relative to neutral, and its flags).
+///
+/// Metrics: the tracking error `x - x_ref` (`max_abs_error_m`,
+/// `rms_error_m`, `mean_abs_error_m`) and the control input `u` relative
+/// to the valve neutral, as applied (`u_rms`, `u_mean_abs`,
+/// `u_total_variation`, in V): seed 002's `u` is the law's output around
+/// neutral (eq. 1, 20), and the RMS of the raw 0-10 V command would be
+/// dominated by the 5 V neutral.
+#[derive(Debug, Clone)]
+pub struct FsbasmcController {
+    law: Fsbasmc<f64, FSBASMC_HARMONICS>,
+    measure_v: bool,
+    measure_pressures: bool,
+    refs: [usize; 4],
+    period: f64,
+    /// Time since the last tick the law ran (s).
+    dt: f64,
+    started: bool,
+}
+
+impl FsbasmcController {
+    /// Validates `config` (errors name the section's key), resolves the
+    /// reference signals; the plant must take exactly one command `u`.
+    pub fn new(
+        config: &FsbasmcControllerConfig,
+        ctx: &ControllerContext<'_>,
+    ) -> Result<Self, SimConfigError> {
+        let law = Fsbasmc::new(config.to_core()).map_err(|e| {
+            let key = fsbasmc_key(e.field);
+            SimConfigError::new(key, e.kind.describe())
+        })?;
+        ctx.expect_commands("kind", &["u"])?;
+        let mut refs = [0; 4];
+        for (r, name) in refs
+            .iter_mut()
+            .zip(["x_ref", "x_ref_dot", "x_ref_ddot", "x_ref_dddot"])
+        {
+            *r = ctx.reference_index("kind", name)?;
+        }
+        Ok(Self {
+            law,
+            measure_v: config.derivatives == FsbasmcDerivatives::PositionVelocity,
+            measure_pressures: config.measure_pressures,
+            refs,
+            period: ctx.control_period_s,
+            dt: ctx.control_period_s,
+            started: false,
+        })
+    }
+
+    /// The law (weights, phase, fault guard).
+    pub fn law(&self) -> &Fsbasmc<f64, FSBASMC_HARMONICS> {
+        &self.law
+    }
+}
+
+impl Controller for FsbasmcController {
+    fn measurement_names(&self) -> Vec<String> {
+        let mut v = vec!["x".to_owned()];
+        if self.measure_v {
+            v.push("v".into());
+        }
+        if self.measure_pressures {
+            v.push("p_a".into());
+            v.push("p_b".into());
+        }
+        v
+    }
+
+    fn estimate_names(&self) -> Vec<String> {
+        let mut v = Vec::with_capacity(4 * FSBASMC_HARMONICS + 2);
+        for w in ["w_f", "w_g"] {
+            v.push(format!("{w}_c0"));
+            for k in 1..=FSBASMC_HARMONICS {
+                v.push(format!("{w}_cos{k}"));
+            }
+            for k in 1..=FSBASMC_HARMONICS {
+                v.push(format!("{w}_sin{k}"));
+            }
+        }
+        v
+    }
+
+    fn diagnostic_names(&self) -> Vec<String> {
+        FSBASMC_DIAGNOSTICS
+            .iter()
+            .map(|s| (*s).to_owned())
+            .collect()
+    }
+
+    fn update(&mut self, input: &ControlInput<'_>, output: &mut ControlOutput<'_>) {
+        let m = |i: usize| {
+            input
+                .measurements
+                .get(i)
+                .copied()
+                .flatten()
+                .unwrap_or(f64::NAN)
+        };
+        let meas = FsbasmcMeasurement {
+            pos: m(0),
+            vel: if self.measure_v { m(1) } else { f64::NAN },
+            acc: f64::NAN,
+        };
+        let r = |i: usize| input.reference.get(i).copied().unwrap_or(f64::NAN);
+        let reference = FsbasmcReference {
+            pos: r(self.refs[0]),
+            vel: r(self.refs[1]),
+            acc: r(self.refs[2]),
+            jerk: r(self.refs[3]),
+        };
+        // The first tick: the law starts its clock (phase 0) there.
+        if !self.started {
+            self.dt = self.period;
+            self.started = true;
+        }
+        let out = self.law.update(&meas, &reference, self.dt);
+        let ran = !out.diag.flags.contains(FaultFlags::BAD_INPUT);
+        self.dt = if ran {
+            self.period
+        } else {
+            self.dt + self.period
+        };
+        if let Some(u) = output.commands.first_mut() {
+            *u = out.command;
+        }
+        let d = &out.diag;
+        let b = |x: bool| if x { 1.0 } else { 0.0 };
+        let values: [f64; 24] = [
+            d.s,
+            d.e,
+            d.e_dot,
+            d.e_ddot,
+            d.f_hat,
+            d.g_hat,
+            d.g_used,
+            d.u_f,
+            d.u_e_dot,
+            d.u_e_ddot,
+            d.u_jerk,
+            d.u_robust,
+            d.u_law,
+            d.u_applied,
+            d.w_f_norm,
+            d.w_g_norm,
+            d.phase,
+            b(d.gain_guard),
+            b(d.w_f_projection),
+            b(d.w_g_projection),
+            b(d.adaptation_frozen),
+            b(d.flags.contains(FaultFlags::SATURATED)),
+            b(!ran),
+            f64::from(d.flags.0),
+        ];
+        for (o, v) in output.diagnostics.iter_mut().zip(values) {
+            *o = v;
+        }
+        let (wf, wg) = (self.law.weights_f(), self.law.weights_g());
+        let est = core::iter::once(wf.c0)
+            .chain(wf.cos.iter().copied())
+            .chain(wf.sin.iter().copied())
+            .chain(core::iter::once(wg.c0))
+            .chain(wg.cos.iter().copied())
+            .chain(wg.sin.iter().copied());
+        for (o, v) in output.estimates.iter_mut().zip(est) {
+            *o = v;
+        }
+    }
+
+    fn metrics(&self) -> Vec<MetricSpec> {
+        vec![
+            MetricSpec::tracking(
+                "",
+                "m",
+                1.0,
+                Source::Plant("x".into()),
+                Source::Reference("x_ref".into()),
+            ),
+            MetricSpec::control_input("", "u", Source::Diagnostic("u_applied".into())),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod fsbasmc_tests {
+    use super::*;
+    use crate::scenario::builtin::load_builtin;
+    use crate::scenario::ControllerConfig;
+
+    const REFS: [&str; 4] = ["x_ref", "x_ref_dot", "x_ref_ddot", "x_ref_dddot"];
+
+    fn build(
+        c: &FsbasmcControllerConfig,
+        commands: &[&'static str],
+    ) -> Result<FsbasmcController, SimConfigError> {
+        let refs: Vec<String> = REFS.iter().map(|s| (*s).to_owned()).collect();
+        let ctx = ControllerContext {
+            control_period_s: 1e-3,
+            reference_names: &refs,
+            plant_signal_names: &["x", "v", "p_a", "p_b"],
+            command_names: commands,
+            seed: 0,
+        };
+        FsbasmcController::new(c, &ctx)
+    }
+
+    /// One tick of the adapter: (command, diagnostics, estimates).
+    fn tick(c: &mut FsbasmcController, x: Option<f64>, r: [f64; 4]) -> (f64, [f64; 24], [f64; 22]) {
+        let (mut u, mut d, mut e) = ([0.0], [0.0; 24], [0.0; 22]);
+        let meas = [x, Some(2.0e5), Some(1.5e5)];
+        c.update(
+            &ControlInput {
+                t: 0.0,
+                reference: &r,
+                measurements: &meas,
+            },
+            &mut ControlOutput {
+                commands: &mut u,
+                estimates: &mut e,
+                diagnostics: &mut d,
+            },
+        );
+        (u[0], d, e)
+    }
+
+    fn diag(name: &str) -> usize {
+        FSBASMC_DIAGNOSTICS.iter().position(|n| *n == name).unwrap()
+    }
+
+    #[test]
+    fn section_is_the_core_preset_and_the_scenario_uses_it() {
+        assert_eq!(
+            FsbasmcControllerConfig::seed002().to_core(),
+            FsbasmcConfig::seed002()
+        );
+        let s = load_builtin("vertical-poly", &[]).unwrap();
+        assert_eq!(
+            s.controller,
+            ControllerConfig::Fsbasmc(FsbasmcControllerConfig {
+                measure_pressures: true,
+                ..FsbasmcControllerConfig::seed002()
+            })
+        );
+        let c = build(&FsbasmcControllerConfig::seed002(), &["u"]).unwrap();
+        assert_eq!(c.measurement_names(), ["x"]);
+        assert_eq!(c.estimate_names().len(), 22);
+        assert_eq!(c.estimate_names()[0], "w_f_c0");
+        assert_eq!(c.estimate_names()[11], "w_g_c0");
+        let with_v = build(
+            &FsbasmcControllerConfig {
+                derivatives: FsbasmcDerivatives::PositionVelocity,
+                measure_pressures: true,
+                ..FsbasmcControllerConfig::seed002()
+            },
+            &["u"],
+        )
+        .unwrap();
+        assert_eq!(with_v.measurement_names(), ["x", "v", "p_a", "p_b"]);
+    }
+
+    #[test]
+    fn errors_name_the_section_key() {
+        let ok = FsbasmcControllerConfig::seed002();
+        for (c, key) in [
+            (
+                FsbasmcControllerConfig {
+                    filter_pole_hz: 0.0,
+                    ..ok
+                },
+                "filter_pole_hz",
+            ),
+            (
+                FsbasmcControllerConfig {
+                    u_neutral_v: 11.0,
+                    ..ok
+                },
+                "u_neutral_v",
+            ),
+            (
+                FsbasmcControllerConfig {
+                    period_s: f64::NAN,
+                    ..ok
+                },
+                "period_s",
+            ),
+            (
+                FsbasmcControllerConfig {
+                    fault_latch_after: 0,
+                    ..ok
+                },
+                "fault_latch_after",
+            ),
+            (
+                FsbasmcControllerConfig {
+                    w_g_initial: 1.0,
+                    ..ok
+                },
+                "w_g_initial",
+            ),
+        ] {
+            assert_eq!(build(&c, &["u"]).unwrap_err().key, key);
+        }
+        assert_eq!(build(&ok, &["u_a", "u_b"]).unwrap_err().key, "kind");
+    }
+
+    /// The adapter is the core law: same commands, terms and weights, bit
+    /// for bit, along a noisy error sequence.
+    #[test]
+    fn adapter_equals_the_core_law() {
+        let mut a = build(&FsbasmcControllerConfig::seed002(), &["u"]).unwrap();
+        let mut core = Fsbasmc::<f64, 5>::new(FsbasmcConfig::seed002()).unwrap();
+        for k in 0..400 {
+            let t = k as f64 * 1e-3;
+            let r = [0.1 * t, 0.1, 0.0, 0.0];
+            let x = 0.1 * t - 1e-3 * (7.0 * t).sin() + 1e-7 * ((k * 37 % 11) as f64);
+            let (u, d, e) = tick(&mut a, Some(x), r);
+            let o = core.update(
+                &FsbasmcMeasurement {
+                    pos: x,
+                    vel: f64::NAN,
+                    acc: f64::NAN,
+                },
+                &FsbasmcReference {
+                    pos: r[0],
+                    vel: r[1],
+                    acc: r[2],
+                    jerk: r[3],
+                },
+                1e-3,
+            );
+            assert_eq!(u, o.command);
+            assert_eq!(d[diag("s")], o.diag.s);
+            assert_eq!(d[diag("f_hat")], o.diag.f_hat);
+            assert_eq!(d[diag("g_hat")], o.diag.g_hat);
+            assert_eq!(d[diag("u_applied")], o.diag.u_applied);
+            assert_eq!(d[diag("flags")], f64::from(o.diag.flags.0));
+            assert_eq!(e[0], core.weights_f().c0);
+            assert_eq!(e[5], core.weights_f().cos[4]);
+            assert_eq!(e[11], core.weights_g().c0);
+            assert_eq!(e[21], core.weights_g().sin[4]);
+        }
+        assert!(core.weights_f().norm() > 0.0, "the weights adapted");
+    }
+
+    /// A dropout (`None`) is a bad tick for the law: the command is held
+    /// and flagged; the next good tick's phase has moved by the whole time
+    /// since the last good one (the Fourier basis keeps time).
+    #[test]
+    fn dropout_holds_the_command_and_keeps_time() {
+        let mut a = build(&FsbasmcControllerConfig::seed002(), &["u"]).unwrap();
+        let r = [0.0, 0.0, 0.0, 0.0];
+        let mut last = (0.0, 0.0);
+        for k in 0..50 {
+            let (u, d, _) = tick(&mut a, Some(1e-4 * k as f64), r);
+            assert_eq!(d[diag("bad_input")], 0.0);
+            last = (u, d[diag("phase")]);
+        }
+        for _ in 0..2 {
+            let (u, d, _) = tick(&mut a, None, r);
+            assert_eq!(d[diag("bad_input")], 1.0);
+            assert_eq!(u, last.0);
+        }
+        let (_, d, _) = tick(&mut a, Some(5e-3), r);
+        assert_eq!(d[diag("bad_input")], 0.0);
+        let w = 2.0 * std::f64::consts::PI / 4.0;
+        assert!((d[diag("phase")] - last.1 - 3.0 * w * 1e-3).abs() < 1e-12);
     }
 }

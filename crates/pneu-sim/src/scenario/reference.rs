@@ -9,6 +9,7 @@
 
 use crate::config::{self, check_range};
 use crate::error::SimConfigError;
+use pneu_core::trajectory::{Poly5, Poly5Config, Trajectory};
 use serde::{Deserialize, Deserializer, Serialize};
 use std::f64::consts::PI;
 
@@ -28,25 +29,29 @@ pub trait Reference {
 pub enum ReferenceConfig {
     /// A sinusoid.
     Sine(SineConfig),
+    /// A 5th-order (minimum-jerk) point-to-point move, then a hold.
+    Poly5(Poly5RefConfig),
 }
 
 impl ReferenceConfig {
     /// The TOML spellings of the kinds.
-    pub const KINDS: &'static [&'static str] = &["sine"];
+    pub const KINDS: &'static [&'static str] = &["sine", "poly5"];
 
     /// Validates the section (keys relative to `[reference]`) and builds
     /// the reference.
     pub fn build(&self) -> Result<Box<dyn Reference>, SimConfigError> {
         Ok(match self {
             ReferenceConfig::Sine(c) => Box::new(Sine::new(c)?),
+            ReferenceConfig::Poly5(c) => Box::new(Poly5Ref::new(c)?),
         })
     }
 }
 
 impl<'de> Deserialize<'de> for ReferenceConfig {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        config::deserialize_tagged(d, Self::KINDS, |_kind, rest| {
-            config::variant(rest).map(ReferenceConfig::Sine)
+        config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
+            "poly5" => config::variant(rest).map(ReferenceConfig::Poly5),
+            _ => config::variant(rest).map(ReferenceConfig::Sine),
         })
     }
 }
@@ -71,6 +76,23 @@ pub struct SineConfig {
     pub phase_rad: f64,
 }
 
+/// Checks the `output` key of a reference: `[A-Za-z_][A-Za-z0-9_]*`, at
+/// most 32 characters.
+fn check_output_name(name: &str) -> Result<(), SimConfigError> {
+    let mut chars = name.chars();
+    let valid = matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && name.len() <= 32;
+    if valid {
+        Ok(())
+    } else {
+        Err(SimConfigError::new(
+            "output",
+            format!("must be a name of the form [A-Za-z_][A-Za-z0-9_]*, at most 32 characters, got `{name}`"),
+        ))
+    }
+}
+
 /// A sinusoidal reference with its first two derivatives.
 #[derive(Debug, Clone)]
 pub struct Sine {
@@ -83,16 +105,7 @@ impl Sine {
     /// Validates `config`.
     pub fn new(config: &SineConfig) -> Result<Self, SimConfigError> {
         let name = &config.output;
-        let mut chars = name.chars();
-        let valid = matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
-            && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
-            && name.len() <= 32;
-        if !valid {
-            return Err(SimConfigError::new(
-                "output",
-                format!("must be a name of the form [A-Za-z_][A-Za-z0-9_]*, at most 32 characters, got `{name}`"),
-            ));
-        }
+        check_output_name(name)?;
         check_range("offset", config.offset, -1e6, true, 1e6, true)?;
         check_range("amplitude", config.amplitude, -1e6, true, 1e6, true)?;
         check_range("frequency_hz", config.frequency_hz, 0.0, true, 1e4, true)?;
@@ -124,6 +137,84 @@ impl Reference for Sine {
             c.amplitude * self.omega * co,
             -c.amplitude * self.omega * self.omega * s,
         ];
+        for (o, v) in out.iter_mut().zip(values) {
+            *o = v;
+        }
+    }
+}
+
+/// The 5th-order point-to-point move of seed 002 section 4 (200 mm in 2 s),
+/// as `[reference]` with `kind = "poly5"`: from `start` at rest, starting
+/// at `t0_s`, to `end` at rest `duration_s` later, held before and after
+/// ([`pneu_core::trajectory::Poly5`]: `x = x0 + D (10 tau^3 - 15 tau^4 + 6
+/// tau^5)`, `tau = (t - t0) / T`). Signals `{output}_ref`,
+/// `{output}_ref_dot`, `{output}_ref_ddot`, `{output}_ref_dddot` (position,
+/// velocity, acceleration, jerk: FSBASMC needs the jerk, seed 002 eq. 20).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Poly5RefConfig {
+    /// The plant signal the reference is for (`x`), as for `sine`.
+    pub output: String,
+    /// Start position, in [-1e6, 1e6] (m for a position).
+    pub start: f64,
+    /// End position, in [-1e6, 1e6].
+    pub end: f64,
+    /// Time the move starts (s), in [0, 1e6].
+    pub t0_s: f64,
+    /// Duration of the move (s), in (0, 1e6].
+    pub duration_s: f64,
+}
+
+/// A [`Poly5RefConfig`] reference.
+#[derive(Debug, Clone)]
+pub struct Poly5Ref {
+    path: Poly5<f64>,
+    t0: f64,
+    names: [String; 4],
+}
+
+impl Poly5Ref {
+    /// Validates `config`.
+    pub fn new(config: &Poly5RefConfig) -> Result<Self, SimConfigError> {
+        let name = &config.output;
+        check_output_name(name)?;
+        check_range("start", config.start, -1e6, true, 1e6, true)?;
+        check_range("end", config.end, -1e6, true, 1e6, true)?;
+        check_range("t0_s", config.t0_s, 0.0, true, 1e6, true)?;
+        check_range("duration_s", config.duration_s, 0.0, false, 1e6, true)?;
+        let path = Poly5::new(Poly5Config {
+            start: config.start,
+            end: config.end,
+            duration: config.duration_s,
+        })?;
+        Ok(Self {
+            path,
+            t0: config.t0_s,
+            names: [
+                format!("{name}_ref"),
+                format!("{name}_ref_dot"),
+                format!("{name}_ref_ddot"),
+                format!("{name}_ref_dddot"),
+            ],
+        })
+    }
+}
+
+impl Reference for Poly5Ref {
+    fn names(&self) -> Vec<String> {
+        self.names.to_vec()
+    }
+
+    /// Position, velocity, acceleration and jerk at `t`; before `t0_s` the
+    /// start, after the move the end, both at rest (zero derivatives); NaN
+    /// `t` gives NaN signals.
+    fn eval(&self, t: f64, out: &mut [f64]) {
+        let values = if t.is_nan() {
+            [f64::NAN; 4]
+        } else {
+            let r = self.path.sample(t - self.t0);
+            [r.pos, r.vel, r.acc, r.jerk]
+        };
         for (o, v) in out.iter_mut().zip(values) {
             *o = v;
         }
@@ -201,5 +292,106 @@ mod tests {
         })
         .unwrap_err();
         assert_eq!(e.key, "amplitude");
+    }
+
+    fn poly5_config() -> Poly5RefConfig {
+        Poly5RefConfig {
+            output: "x".into(),
+            start: 0.1,
+            end: 0.3,
+            t0_s: 0.5,
+            duration_s: 2.0,
+        }
+    }
+
+    /// Seed 002's path: the minimum-jerk polynomial recomputed here, its
+    /// derivatives against central differences, rest before and after.
+    #[test]
+    fn poly5_values_derivatives_and_holds() {
+        let p = Poly5Ref::new(&poly5_config()).unwrap();
+        assert_eq!(
+            p.names(),
+            ["x_ref", "x_ref_dot", "x_ref_ddot", "x_ref_dddot"]
+        );
+        let mut out = [0.0; 4];
+        for &t in &[0.6, 1.0, 1.5, 2.2, 2.45] {
+            p.eval(t, &mut out);
+            let tau = (t - 0.5) / 2.0;
+            let want = 0.1 + 0.2 * (10.0 * tau.powi(3) - 15.0 * tau.powi(4) + 6.0 * tau.powi(5));
+            assert!((out[0] - want).abs() < 1e-15, "{t}");
+            let d = 1e-6;
+            let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+            p.eval(t + d, &mut a);
+            p.eval(t - d, &mut b);
+            for i in 0..3 {
+                let fd = (a[i] - b[i]) / (2.0 * d);
+                assert!((out[i + 1] - fd).abs() < 1e-6 * (1.0 + fd.abs()), "{t} {i}");
+            }
+        }
+        // Mid-move: peak velocity 15 D / (8 T), zero acceleration.
+        p.eval(1.5, &mut out);
+        assert!((out[0] - 0.2).abs() < 1e-15);
+        assert!((out[1] - 15.0 * 0.2 / 16.0).abs() < 1e-12);
+        assert!(out[2].abs() < 1e-12);
+        p.eval(0.0, &mut out);
+        assert_eq!(out, [0.1, 0.0, 0.0, 0.0]);
+        p.eval(3.0, &mut out);
+        assert_eq!(out, [0.3, 0.0, 0.0, 0.0]);
+        p.eval(f64::NAN, &mut out);
+        assert!(out.iter().all(|v| v.is_nan()));
+    }
+
+    #[test]
+    fn poly5_validation_names_the_key() {
+        let ok = poly5_config();
+        for (c, key) in [
+            (
+                Poly5RefConfig {
+                    duration_s: 0.0,
+                    ..ok.clone()
+                },
+                "duration_s",
+            ),
+            (
+                Poly5RefConfig {
+                    t0_s: -1.0,
+                    ..ok.clone()
+                },
+                "t0_s",
+            ),
+            (
+                Poly5RefConfig {
+                    end: f64::NAN,
+                    ..ok.clone()
+                },
+                "end",
+            ),
+            (
+                Poly5RefConfig {
+                    start: 1e7,
+                    ..ok.clone()
+                },
+                "start",
+            ),
+            (
+                Poly5RefConfig {
+                    output: "1x".into(),
+                    ..ok.clone()
+                },
+                "output",
+            ),
+        ] {
+            assert_eq!(Poly5Ref::new(&c).unwrap_err().key, key);
+        }
+        // Through the tagged section: kind = "poly5", unknown keys rejected.
+        let cfg: ReferenceConfig = toml::from_str(
+            "kind = \"poly5\"\noutput = \"x\"\nstart = 0.1\nend = 0.3\nt0_s = 0.5\nduration_s = 2.0\n",
+        )
+        .unwrap();
+        assert_eq!(cfg, ReferenceConfig::Poly5(ok));
+        assert!(toml::from_str::<ReferenceConfig>(
+            "kind = \"poly5\"\noutput = \"x\"\nstart = 0.1\nend = 0.3\nt0_s = 0.5\nduration_s = 2.0\nx = 1\n",
+        )
+        .is_err());
     }
 }

@@ -1,0 +1,238 @@
+//! The `vertical-poly` scenario (seed 002 section 4): FSBASMC + H-infinity
+//! on the vertical cylinder, end to end through the library and through the
+//! `pneu-sim` command; the summary keys of the issue, the tracking error
+//! against a bound from what was measured, and one MCAP message per channel
+//! per tick (read back with the Rust `mcap` reader: the Python `mcap`
+//! package is not installed here).
+
+use mcap::MessageStream;
+use pneu_sim::config::Override;
+use pneu_sim::log::{LogOptions, McapLogger};
+use pneu_sim::scenario::builtin::load_builtin;
+use pneu_sim::scenario::{RunOptions, RunSummary, Simulation};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+
+/// Measured with the built-in scenario (release and debug builds agree):
+/// max |x - x_ref| = 2.276 mm (at the start of the move, while the
+/// adaptation finds the input gain, about 7 times W_G(0)), RMS 1.200 mm,
+/// u_rms 1.044 V; the same figures for seeds 2 and 7 and for 10 instead of
+/// 20 RK4 substeps to 1 um. The bound leaves 30 % for platform and libm
+/// differences; it is far below what the same loop gives without
+/// adaptation (36.7 mm, `adaptation_matters`). It is NOT the paper's
+/// 0.9 mm: this plant and tuning do not reach it (see the scenario file).
+const MAX_ERROR_BOUND_M: f64 = 3.0e-3;
+/// RMS bound, the measured 1.20 mm plus 30 %.
+const RMS_ERROR_BOUND_M: f64 = 1.6e-3;
+
+fn config(sets: &[&str]) -> pneu_sim::scenario::ScenarioConfig {
+    let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    load_builtin("vertical-poly", &o).unwrap()
+}
+
+fn run(sets: &[&str]) -> RunSummary {
+    Simulation::new(&config(sets))
+        .unwrap()
+        .run_unlogged(RunOptions::default())
+        .unwrap()
+}
+
+/// Messages per topic and the sorted schema fields per topic.
+fn read_log(bytes: &[u8]) -> (BTreeMap<String, u64>, BTreeMap<String, Vec<String>>) {
+    let mut counts = BTreeMap::new();
+    let mut fields = BTreeMap::new();
+    for msg in MessageStream::new(bytes).unwrap() {
+        let msg = msg.unwrap();
+        let topic = msg.channel.topic.clone();
+        *counts.entry(topic.clone()).or_insert(0u64) += 1;
+        fields.entry(topic).or_insert_with(|| {
+            let schema: serde_json::Value =
+                serde_json::from_slice(&msg.channel.schema.as_ref().unwrap().data).unwrap();
+            let mut f: Vec<String> = schema["properties"]
+                .as_object()
+                .unwrap()
+                .keys()
+                .cloned()
+                .collect();
+            f.sort();
+            f
+        });
+    }
+    let summary = mcap::Summary::read(bytes).unwrap().expect("a summary");
+    assert_eq!(
+        summary.stats.unwrap().message_count,
+        counts.values().sum::<u64>()
+    );
+    (counts, fields)
+}
+
+#[test]
+fn library_run_tracks_the_path_within_the_measured_bound() {
+    let c = config(&[]);
+    assert_eq!(c.ticks(), 3000);
+    let sim = Simulation::new(&c).unwrap();
+    let mut log =
+        McapLogger::from_writer(std::io::Cursor::new(Vec::new()), LogOptions::default()).unwrap();
+    let s = sim.run(Some(&mut log), RunOptions::default()).unwrap();
+    let bytes = log.into_inner().unwrap().into_inner();
+    assert_eq!(s.scenario, "vertical-poly");
+    assert_eq!(s.ticks, 3000);
+    assert!(!s.interrupted);
+    let m = &s.metrics;
+    println!("vertical-poly metrics: {m:?}");
+    for k in [
+        "max_abs_error_m",
+        "rms_error_m",
+        "mean_abs_error_m",
+        "u_rms",
+        "u_mean_abs",
+        "u_total_variation",
+        "air_mass_kg",
+    ] {
+        assert!(m[k].is_finite(), "{k}");
+    }
+    assert!(m["max_abs_error_m"] < MAX_ERROR_BOUND_M, "{m:?}");
+    assert!(m["rms_error_m"] < RMS_ERROR_BOUND_M, "{m:?}");
+    assert!(m["mean_abs_error_m"] <= m["rms_error_m"]);
+    assert!(m["rms_error_m"] <= m["max_abs_error_m"]);
+    // The law acts: the command moves away from neutral, but stays in the
+    // valve's +-5 V.
+    assert!(m["u_rms"] > 0.1 && m["u_rms"] < 5.0, "{m:?}");
+    // The piston ends near the end of the path (200 mm up from 0.1 m).
+    assert!((s.final_state["x"] - 0.3).abs() < MAX_ERROR_BOUND_M);
+    // One message per channel per tick, with the adapter's fields.
+    let (counts, fields) = read_log(&bytes);
+    let topics: Vec<&str> = counts.keys().map(String::as_str).collect();
+    assert_eq!(
+        topics,
+        [
+            "/command",
+            "/diagnostics",
+            "/estimates",
+            "/measurement",
+            "/plant",
+            "/reference"
+        ]
+    );
+    assert!(counts.values().all(|&n| n == 3000), "{counts:?}");
+    let has = |topic: &str, names: &[&str]| {
+        for n in names {
+            assert!(fields[topic].iter().any(|f| f == n), "{topic}: {n}");
+        }
+    };
+    has("/measurement", &["x", "p_a", "p_b"]);
+    has("/command", &["u", "u_applied"]);
+    has(
+        "/reference",
+        &["x_ref", "x_ref_dot", "x_ref_ddot", "x_ref_dddot"],
+    );
+    has(
+        "/diagnostics",
+        &[
+            "s",
+            "f_hat",
+            "g_hat",
+            "u_robust",
+            "u_jerk",
+            "saturated",
+            "flags",
+        ],
+    );
+    has("/estimates", &["w_f_c0", "w_f_cos5", "w_g_c0", "w_g_sin5"]);
+    assert_eq!(
+        fields["/estimates"].len(),
+        4 * 5 + 2 + 1,
+        "22 weights + t_s"
+    );
+    // The logged run gives the same numbers as an unlogged one.
+    assert_eq!(run(&[]).metrics, s.metrics);
+}
+
+/// The adaptation does the tracking: frozen weights (eta_F = eta_G = 0, the
+/// robust and derivative terms on W_G(0) alone) miss the path by more than
+/// ten times as much (measured: 36.7 mm against 2.28 mm).
+#[test]
+fn adaptation_matters() {
+    let adaptive = run(&[]).metrics["max_abs_error_m"];
+    let frozen = run(&["controller.eta_f=0", "controller.eta_g=0"]).metrics["max_abs_error_m"];
+    println!(
+        "max |e|: adaptive {:.3} mm, frozen {:.3} mm",
+        adaptive * 1e3,
+        frozen * 1e3
+    );
+    assert!(frozen > 10.0 * adaptive, "{frozen} vs {adaptive}");
+}
+
+fn pneu_sim(dir: &Path, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn cli_runs_the_scenario_and_writes_the_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = pneu_sim(
+        dir.path(),
+        &["run", "vertical-poly", "--no-log", "--summary", "s.json"],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("vertical-poly: 3000 ticks"), "{stdout}");
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["s.json"], "--no-log writes no MCAP file");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
+    for k in [
+        "scenario",
+        "duration_s",
+        "control_rate_hz",
+        "wall_time_s",
+        "metrics",
+        "faults",
+    ] {
+        assert!(s.get(k).is_some(), "{k}");
+    }
+    assert_eq!(s["scenario"], "vertical-poly");
+    assert_eq!(s["duration_s"], 3.0);
+    assert_eq!(s["control_rate_hz"], 1000.0);
+    // The command gives the library's numbers.
+    let lib = run(&[]);
+    for k in ["max_abs_error_m", "rms_error_m", "u_rms"] {
+        assert_eq!(s["metrics"][k].as_f64().unwrap(), lib.metrics[k], "{k}");
+    }
+}
+
+#[test]
+fn cli_log_has_one_message_per_channel_per_tick() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = pneu_sim(
+        dir.path(),
+        &[
+            "run",
+            "vertical-poly",
+            "--out",
+            "v.mcap",
+            "--summary",
+            "v.json",
+            "--duration",
+            "0.5",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(dir.path().join("v.mcap")).unwrap();
+    let (counts, _) = read_log(&bytes);
+    assert_eq!(counts.len(), 6, "{counts:?}");
+    assert!(counts.values().all(|&n| n == 500), "{counts:?}");
+}
