@@ -15,8 +15,8 @@ use std::path::Path;
 use std::process::Command;
 
 /// Measured with the built-in scenario (release and debug builds agree):
-/// max |x - x_ref| = 2.276 mm (at the start of the move, while the
-/// adaptation finds the input gain, about 7 times W_G(0)), RMS 1.200 mm,
+/// max |x - x_ref| = 2.276 mm (at t = 1.05 s, mid-move at peak velocity;
+/// about 1.0 mm in the hold, where the piston sticks), RMS 1.200 mm,
 /// u_rms 1.044 V; the same figures for seeds 2 and 7 and for 10 instead of
 /// 20 RK4 substeps to 1 um. The bound leaves 30 % for platform and libm
 /// differences; it is far below what the same loop gives without
@@ -162,6 +162,55 @@ fn adaptation_matters() {
         frozen * 1e3
     );
     assert!(frozen > 10.0 * adaptive, "{frozen} vs {adaptive}");
+}
+
+/// The documented model mismatch: the plant's true input gain
+/// `g = (A / M) d(p_a' - p_b')/du` (from the plant's right-hand side, spool
+/// at its target, at rest with the scenario's initial pressures) is 7 to 10
+/// times the controller's W_G(0) along the path, and 0.72 times that of the
+/// rig the preset was tuned on (2.0 kg, 0.4 l/(s bar)): the ratio of masses
+/// times the ratio of conductances, as choked flow predicts.
+#[test]
+fn documented_model_mismatch() {
+    use pneu_sim::plant::cylinder::{
+        CylinderModel, CylinderPlantConfig, ValveParams, ValveTopology, PA, PB, SPOOL_A, STATES, X,
+    };
+    use pneu_sim::rk4::System;
+    use pneu_sim::scenario::{ControllerConfig, PlantConfig};
+    let c = config(&[]);
+    let PlantConfig::Cylinder(p) = &c.plant else {
+        panic!("a cylinder plant")
+    };
+    let ControllerConfig::Fsbasmc(law) = &c.controller else {
+        panic!("the fsbasmc controller")
+    };
+    let rig = CylinderPlantConfig {
+        mass_kg: 2.0,
+        valve: ValveParams::mpye_5_m5(ValveTopology::FiveThree),
+        ..p.clone()
+    };
+    let gain = |cfg: &CylinderPlantConfig, x: f64| {
+        let m = CylinderModel::new(cfg).unwrap();
+        let jerk = |u: f64| {
+            let input = m.input(&[u]);
+            let mut s = [0.0; STATES];
+            s[X] = x;
+            s[PA] = p.initial.p_a_abs_pa;
+            s[PB] = p.initial.p_b_abs_pa;
+            s[SPOOL_A] = input.spool_target[0];
+            let d = m.derivative(0.0, &s, &input);
+            cfg.area_m2 * (d[PA] - d[PB]) / cfg.mass_kg
+        };
+        (jerk(5.1) - jerk(4.9)) / 0.2
+    };
+    for x in [0.1, 0.2, 0.3] {
+        let (g, g_rig) = (gain(p, x), gain(&rig, x));
+        println!("x = {x} m: g = {g:.1}, rig {g_rig:.1} m/s^3/V");
+        let ratio = g / law.w_g_initial;
+        assert!((6.5..10.5).contains(&ratio), "{x}: {ratio}");
+        let want = (2.0 / p.mass_kg) * (p.valve.conductance_l_per_s_bar / 0.4);
+        assert!((g / g_rig - want).abs() < 0.01 * want, "{x}: {}", g / g_rig);
+    }
 }
 
 fn pneu_sim(dir: &Path, args: &[&str]) -> std::process::Output {
