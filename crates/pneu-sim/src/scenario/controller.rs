@@ -380,6 +380,61 @@ impl FsbasmcControllerConfig {
         }
     }
 
+    /// Checks every key against its allowed range, named in the error
+    /// (the core's [`FsbasmcConfig::validate`] then runs as well):
+    /// `a1`, `a2`, `rho`, `period_s` in (0, 1e6]; `eta_f`, `eta_g` in
+    /// [0, 1e9]; `leakage` in [0, 1e6]; `w_f_max` in [0, 1e12],
+    /// `w_f_initial` in [-w_f_max, w_f_max]; `g_min` in (0, 1e9],
+    /// `w_g_harmonic_max` in [0, 1e9], `g_max` in [floor, 1e12] and
+    /// `w_g_initial` in [floor, g_max] with `floor = g_min + sqrt(2) 5
+    /// w_g_harmonic_max`; `filter_pole_hz` in (0, 1e5]; `u_min_v` in
+    /// [-1e3, 1e3], `u_max_v` in [u_min_v, 1e3], `u_neutral_v` in [u_min_v,
+    /// u_max_v]; `pos_min_m` in [-1e3, 1e3], `pos_max_m` in [pos_min_m,
+    /// 1e3]; `vel_max_m_s`, `acc_max_m_s2` in (0, 1e6];
+    /// `fault_latch_after` >= 1.
+    pub fn check_ranges(&self) -> Result<(), SimConfigError> {
+        for (key, x) in [
+            ("a1", self.a1),
+            ("a2", self.a2),
+            ("rho", self.rho),
+            ("period_s", self.period_s),
+            ("vel_max_m_s", self.vel_max_m_s),
+            ("acc_max_m_s2", self.acc_max_m_s2),
+        ] {
+            check_range(key, x, 0.0, false, 1e6, true)?;
+        }
+        check_range("eta_f", self.eta_f, 0.0, true, 1e9, true)?;
+        check_range("eta_g", self.eta_g, 0.0, true, 1e9, true)?;
+        check_range("leakage", self.leakage, 0.0, true, 1e6, true)?;
+        let wf = check_range("w_f_max", self.w_f_max, 0.0, true, 1e12, true)?;
+        check_range("w_f_initial", self.w_f_initial, -wf, true, wf, true)?;
+        let g_min = check_range("g_min", self.g_min, 0.0, false, 1e9, true)?;
+        let b_g = check_range(
+            "w_g_harmonic_max",
+            self.w_g_harmonic_max,
+            0.0,
+            true,
+            1e9,
+            true,
+        )?;
+        let floor = g_min + 2f64.sqrt() * FSBASMC_HARMONICS as f64 * b_g;
+        let g_max = check_range("g_max", self.g_max, floor, true, 1e12, true)?;
+        check_range("w_g_initial", self.w_g_initial, floor, true, g_max, true)?;
+        check_range("filter_pole_hz", self.filter_pole_hz, 0.0, false, 1e5, true)?;
+        let lo = check_range("u_min_v", self.u_min_v, -1e3, true, 1e3, true)?;
+        let hi = check_range("u_max_v", self.u_max_v, lo, true, 1e3, true)?;
+        check_range("u_neutral_v", self.u_neutral_v, lo, true, hi, true)?;
+        let p = check_range("pos_min_m", self.pos_min_m, -1e3, true, 1e3, true)?;
+        check_range("pos_max_m", self.pos_max_m, p, true, 1e3, true)?;
+        if self.fault_latch_after == 0 {
+            return Err(SimConfigError::new(
+                "fault_latch_after",
+                "must be at least 1, got 0",
+            ));
+        }
+        Ok(())
+    }
+
     /// The core config.
     pub fn to_core(&self) -> FsbasmcConfig<f64> {
         FsbasmcConfig {
@@ -496,9 +551,10 @@ pub struct FsbasmcController {
     measure_pressures: bool,
     refs: [usize; 4],
     period: f64,
-    /// Time since the last tick the law ran (s).
+    /// Time since the last tick the law ran (s); the control period on
+    /// the first tick (where the law starts its clock and ignores it for
+    /// the phase).
     dt: f64,
-    started: bool,
 }
 
 impl FsbasmcController {
@@ -508,6 +564,7 @@ impl FsbasmcController {
         config: &FsbasmcControllerConfig,
         ctx: &ControllerContext<'_>,
     ) -> Result<Self, SimConfigError> {
+        config.check_ranges()?;
         let law = Fsbasmc::new(config.to_core()).map_err(|e| {
             let key = fsbasmc_key(e.field);
             SimConfigError::new(key, e.kind.describe())
@@ -527,7 +584,6 @@ impl FsbasmcController {
             refs,
             period: ctx.control_period_s,
             dt: ctx.control_period_s,
-            started: false,
         })
     }
 
@@ -592,11 +648,6 @@ impl Controller for FsbasmcController {
             acc: r(self.refs[2]),
             jerk: r(self.refs[3]),
         };
-        // The first tick: the law starts its clock (phase 0) there.
-        if !self.started {
-            self.dt = self.period;
-            self.started = true;
-        }
         let out = self.law.update(&meas, &reference, self.dt);
         let ran = !out.diag.flags.contains(FaultFlags::BAD_INPUT);
         self.dt = if ran {
@@ -784,6 +835,28 @@ mod fsbasmc_tests {
             assert_eq!(build(&c, &["u"]).unwrap_err().key, key);
         }
         assert_eq!(build(&ok, &["u_a", "u_b"]).unwrap_err().key, "kind");
+        // The reason gives the allowed range.
+        let e = build(
+            &FsbasmcControllerConfig {
+                u_neutral_v: 11.0,
+                ..ok
+            },
+            &["u"],
+        )
+        .unwrap_err();
+        assert_eq!(e.reason, "must be in [0, 10], got 11");
+        let e = build(
+            &FsbasmcControllerConfig {
+                w_f_initial: 2e4,
+                ..ok
+            },
+            &["u"],
+        )
+        .unwrap_err();
+        assert_eq!(
+            (e.key.as_str(), e.reason.as_str()),
+            ("w_f_initial", "must be in [-10000, 10000], got 20000")
+        );
     }
 
     /// The adapter is the core law: same commands, terms and weights, bit
