@@ -526,7 +526,7 @@ const FSBASMC_DIAGNOSTICS: [&str; 24] = [
 /// Reads the reference `x_ref`, `x_ref_dot`, `x_ref_ddot`, `x_ref_dddot`
 /// (a `poly5` reference) and the measurements `x` (the encoder), `v` with
 /// `derivatives = "position_velocity"`, and `p_a`, `p_b` with
-/// `measure_pressures` (logged only); writes the command `u` [V].
+/// `measure_pressures` (logged only); writes the command `u` (V).
 ///
 /// Per tick, `dt` is the time since the last tick on which the law ran (so
 /// the Fourier phase keeps time across bad ticks). A missing measurement
