@@ -58,9 +58,8 @@ fn list_and_show() {
     assert_eq!(text(&out.stdout), file, "the full TOML, comments included");
     let out = pneu_sim(dir.path(), &["show", "nope"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("no built-in scenario `nope` (built in: reference-cylinder)")
-    );
+    assert!(text(&out.stderr)
+        .contains("no built-in scenario `nope` (built in: reference-cylinder, soft-rotary)"));
     assert!(files(dir.path()).is_empty());
 }
 

@@ -18,7 +18,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use pneu_sim::config::Override;
 use pneu_sim::log::{install_interrupt_handler, McapLogger, StopFlag};
 use pneu_sim::scenario::builtin::{builtin, load_builtin, BUILTIN, DEFAULT_SCENARIO};
-use pneu_sim::scenario::{RunOptions, RunSummary, ScenarioConfig, Simulation};
+use pneu_sim::scenario::{run_cases, RunOptions, RunSummary, ScenarioConfig};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -148,6 +148,23 @@ fn load(args: &RunArgs) -> Result<ScenarioConfig, Fail> {
     }
 }
 
+/// The log of case `case`: `out` itself for a plain run (empty name), else
+/// `out` with `.CASE` before its extension (`soft-rotary.a1.fixed.mcap`).
+fn case_log_path(out: &Path, case: &str) -> PathBuf {
+    if case.is_empty() {
+        return out.to_path_buf();
+    }
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = out
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    out.with_file_name(format!("{stem}.{case}{ext}"))
+}
+
 /// Checks that a file can be created at `path`: its folder exists and it is
 /// not a folder itself.
 fn check_output(option: &str, path: &Path) -> Result<(), Fail> {
@@ -173,7 +190,10 @@ fn check_output(option: &str, path: &Path) -> Result<(), Fail> {
 fn run(args: RunArgs) -> Result<u8, Fail> {
     // Everything is validated before any file is created.
     let config = load(&args)?;
-    let sim = Simulation::new(&config).map_err(|e| bad_input(format!("{}: {e}", config.name)))?;
+    let cases = config
+        .expand_cases()
+        .map_err(|e| bad_input(format!("{}: {e}", config.name)))?;
+    let multi = cases.len() > 1 || cases.first().is_some_and(|c| !c.0.is_empty());
     let out = args
         .out
         .clone()
@@ -194,40 +214,56 @@ fn run(args: RunArgs) -> Result<u8, Fail> {
         eprintln!("pneu-sim: {e}; Ctrl-C will not finish the log");
         StopFlag::new()
     });
-    let ticks = sim.ticks();
-    let bar = (std::io::stderr().is_terminal() && ticks >= PROGRESS_MIN_TICKS).then(|| {
-        let bar = ProgressBar::new(ticks);
-        if let Ok(style) = ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} ticks (eta {eta})",
-        ) {
-            bar.set_style(style);
-        }
-        bar
-    });
-    let mut on_progress = |done: u64, _total: u64| {
+    let mut logs = Vec::new();
+    let result = run_cases(&config, |case, sim| {
+        let ticks = sim.ticks();
+        let bar = (std::io::stderr().is_terminal() && ticks >= PROGRESS_MIN_TICKS).then(|| {
+            let bar = ProgressBar::new(ticks);
+            if let Ok(style) = ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {msg} {wide_bar} {pos}/{len} ticks (eta {eta})",
+            ) {
+                bar.set_style(style);
+            }
+            bar.set_message(case.to_owned());
+            bar
+        });
+        let mut on_progress = |done: u64, _total: u64| {
+            if let Some(b) = &bar {
+                b.set_position(done);
+            }
+        };
+        let options = RunOptions {
+            stop: Some(stop.clone()),
+            progress: Some(&mut on_progress),
+            progress_every: 1000,
+        };
+        let result = if args.no_log {
+            sim.run_unlogged(options)
+        } else {
+            let path = case_log_path(&out, case);
+            let mut log = McapLogger::create(&path)?;
+            logs.push(path);
+            sim.run(Some(&mut log), options)
+        };
         if let Some(b) = &bar {
-            b.set_position(done);
+            b.finish_and_clear();
         }
-    };
-    let options = RunOptions {
-        stop: Some(stop.clone()),
-        progress: Some(&mut on_progress),
-        progress_every: 1000,
-    };
-    let result = if args.no_log {
-        sim.run_unlogged(options)
-    } else {
-        let mut log = McapLogger::create(&out).map_err(|e| failed(e.to_string()))?;
-        sim.run(Some(&mut log), options)
-    };
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+        result
+    })
+    .map_err(|e| bad_input(format!("{}: {e}", config.name)))?;
+    let ticks: u64 = cases.iter().map(|c| c.1.ticks()).sum();
     let summary = match result {
         Ok(s) => s,
         Err(e) => return Err(failed(e.to_string())),
     };
-    print_table(&summary, (!args.no_log).then_some(out.as_path()));
+    if multi {
+        print_table(&summary, None);
+        for l in &logs {
+            println!("log: {}", l.display());
+        }
+    } else {
+        print_table(&summary, (!args.no_log).then_some(out.as_path()));
+    }
     let json = serde_json::to_string_pretty(&summary).map_err(|e| failed(e.to_string()))?;
     std::fs::write(&summary_path, json + "\n").map_err(|e| {
         failed(format!(

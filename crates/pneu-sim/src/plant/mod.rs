@@ -22,6 +22,7 @@
 
 pub mod cylinder;
 pub mod reference;
+pub mod soft_rotary;
 
 use crate::error::SimConfigError;
 use crate::rk4::{Diverged, Rk4};

@@ -18,10 +18,16 @@ pub struct Builtin {
 }
 
 /// Every built-in scenario, in the order `pneu-sim list` prints them.
-pub const BUILTIN: &[Builtin] = &[Builtin {
-    name: "reference-cylinder",
-    toml: include_str!("../../../../scenarios/reference-cylinder.toml"),
-}];
+pub const BUILTIN: &[Builtin] = &[
+    Builtin {
+        name: "reference-cylinder",
+        toml: include_str!("../../../../scenarios/reference-cylinder.toml"),
+    },
+    Builtin {
+        name: "soft-rotary",
+        toml: include_str!("../../../../scenarios/soft-rotary.toml"),
+    },
+];
 
 /// The built-in scenario called `name`.
 pub fn builtin(name: &str) -> Option<&'static Builtin> {

@@ -15,6 +15,10 @@ use crate::scenario::{MetricSpec, Source};
 use pneu_core::num::clamp_or;
 use serde::{Deserialize, Deserializer, Serialize};
 
+pub use crate::scenario::soft_rotary::{
+    SoftRotaryController, SoftRotaryControllerConfig, VolumeModeKind,
+};
+
 /// What a controller gets on one tick.
 #[derive(Debug, Clone, Copy)]
 pub struct ControlInput<'a> {
@@ -131,11 +135,13 @@ impl ControllerContext<'_> {
 pub enum ControllerConfig {
     /// The PD of the reference-cylinder benchmark.
     ReferencePd(ReferencePdConfig),
+    /// The soft-rotary ARC of seed 001 ([`SoftRotaryController`]).
+    SoftRotary(SoftRotaryControllerConfig),
 }
 
 impl ControllerConfig {
     /// The TOML spellings of the kinds.
-    pub const KINDS: &'static [&'static str] = &["reference_pd"];
+    pub const KINDS: &'static [&'static str] = &["reference_pd", "soft_rotary"];
 
     /// Validates the section (keys relative to `[controller]`) and builds the
     /// controller for the scenario described by `ctx`.
@@ -145,14 +151,16 @@ impl ControllerConfig {
     ) -> Result<Box<dyn Controller>, SimConfigError> {
         Ok(match self {
             ControllerConfig::ReferencePd(c) => Box::new(ReferencePd::new(c, ctx)?),
+            ControllerConfig::SoftRotary(c) => Box::new(SoftRotaryController::new(c, ctx)?),
         })
     }
 }
 
 impl<'de> Deserialize<'de> for ControllerConfig {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        config::deserialize_tagged(d, Self::KINDS, |_kind, rest| {
-            config::variant(rest).map(ControllerConfig::ReferencePd)
+        config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
+            "soft_rotary" => config::variant(rest).map(ControllerConfig::SoftRotary),
+            _ => config::variant(rest).map(ControllerConfig::ReferencePd),
         })
     }
 }

@@ -55,13 +55,14 @@ pub mod builtin;
 pub mod controller;
 pub mod reference;
 pub mod run;
+pub mod soft_rotary;
 
 pub use controller::{
     ControlInput, ControlOutput, Controller, ControllerConfig, ControllerContext, ReferencePd,
     ReferencePdConfig,
 };
 pub use reference::{Reference, ReferenceConfig, Sine, SineConfig};
-pub use run::{RunError, RunOptions, RunSummary, Simulation};
+pub use run::{run_cases, RunError, RunOptions, RunSummary, Simulation};
 
 use crate::config::{self, check_pos_max, Override};
 use crate::error::SimConfigError;
@@ -69,6 +70,7 @@ use crate::fault::FaultEventConfig;
 use crate::metrics::Stat;
 use crate::plant::cylinder::{CylinderPlant, CylinderPlantConfig};
 use crate::plant::reference::{ReferenceCylinderConfig, ReferenceCylinderPlant};
+use crate::plant::soft_rotary::{SoftRotaryConfig as SoftRotaryPlantConfig, SoftRotaryPlant};
 use crate::plant::PlantModel;
 use crate::rk4::Rk4Config;
 use crate::sensor::SensorConfig;
@@ -109,6 +111,25 @@ pub struct ScenarioConfig {
     pub controller: ControllerConfig,
     /// The reference trajectory.
     pub reference: ReferenceConfig,
+    /// Sub-runs (`[cases.NAME]`, see [`ScenarioConfig::expand_cases`]):
+    /// each is a patch table deep-merged into this scenario; the runner
+    /// plays every case and prefixes its metric keys with `NAME.` (empty:
+    /// one plain run).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub cases: BTreeMap<String, toml::Table>,
+}
+
+/// `patch` merged into `base`: tables merge key by key, recursively; any
+/// other value (numbers, strings, arrays such as `faults`) replaces.
+pub fn deep_merge(base: &mut toml::Table, patch: &toml::Table) {
+    for (k, v) in patch {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(p)) => deep_merge(b, p),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
 }
 
 /// A scenario that could not be read.
@@ -200,6 +221,48 @@ impl ScenarioConfig {
         Ok(())
     }
 
+    /// The runs this scenario stands for: itself (name `""`) when it has no
+    /// `cases`, else one config per case, in name order: this scenario
+    /// without `cases`, with the case's patch table deep-merged
+    /// ([`deep_merge`]), validated ([`validate`](Self::validate)). A case
+    /// name is 1 to 32 characters of `[A-Za-z0-9_.-]` (it prefixes metric
+    /// keys: `a1.fixed` gives `a1.fixed.rotation_rmse_deg`); errors in a
+    /// patch name `cases.NAME.key`.
+    pub fn expand_cases(&self) -> Result<Vec<(String, ScenarioConfig)>, SimConfigError> {
+        if self.cases.is_empty() {
+            return Ok(vec![(String::new(), self.clone())]);
+        }
+        let mut base_cfg = self.clone();
+        base_cfg.cases.clear();
+        let base = toml::Table::try_from(&base_cfg)
+            .map_err(|e| SimConfigError::new("cases", format!("cannot expand: {e}")))?;
+        let ok = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.';
+        let mut out = Vec::with_capacity(self.cases.len());
+        for (name, patch) in &self.cases {
+            let key = format!("cases.{name}");
+            if name.is_empty() || name.len() > 32 || !name.chars().all(ok) {
+                return Err(SimConfigError::new(
+                    "cases",
+                    format!(
+                        "a case name must be 1 to 32 characters of [A-Za-z0-9_.-], got `{name}`"
+                    ),
+                ));
+            }
+            if patch.contains_key("cases") || patch.contains_key("name") {
+                return Err(SimConfigError::new(
+                    key,
+                    "a case may not set `cases` or `name`",
+                ));
+            }
+            let mut t = base.clone();
+            deep_merge(&mut t, patch);
+            let c: ScenarioConfig = config::deserialize(t).map_err(|e| e.prefixed(&key))?;
+            c.validate().map_err(|e| e.prefixed(&key))?;
+            out.push((name.clone(), c));
+        }
+        Ok(out)
+    }
+
     /// Number of control ticks: `round(duration_s * control_rate_hz)`.
     pub fn ticks(&self) -> u64 {
         let n = (self.duration_s * self.rk4.control_rate_hz).round();
@@ -219,17 +282,20 @@ pub enum PlantConfig {
     Cylinder(CylinderPlantConfig),
     /// The benchmark model of DESIGN.md ([`crate::plant::reference`]).
     ReferenceCylinder(ReferenceCylinderConfig),
+    /// The soft rotary actuator of seed 001 ([`crate::plant::soft_rotary`]).
+    SoftRotary(SoftRotaryPlantConfig),
 }
 
 impl PlantConfig {
     /// The TOML spellings of the kinds.
-    pub const KINDS: &'static [&'static str] = &["cylinder", "reference_cylinder"];
+    pub const KINDS: &'static [&'static str] = &["cylinder", "reference_cylinder", "soft_rotary"];
 
     /// Validates the section (keys relative to `[plant]`) and builds the plant.
     pub fn build(&self) -> Result<Box<dyn PlantModel>, SimConfigError> {
         Ok(match self {
             PlantConfig::Cylinder(c) => Box::new(CylinderPlant::new(c)?),
             PlantConfig::ReferenceCylinder(c) => Box::new(ReferenceCylinderPlant::new(c)?),
+            PlantConfig::SoftRotary(c) => Box::new(SoftRotaryPlant::new(c)?),
         })
     }
 }
@@ -238,6 +304,7 @@ impl<'de> Deserialize<'de> for PlantConfig {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
             "cylinder" => config::variant(rest).map(PlantConfig::Cylinder),
+            "soft_rotary" => config::variant(rest).map(PlantConfig::SoftRotary),
             _ => config::variant(rest).map(PlantConfig::ReferenceCylinder),
         })
     }

@@ -696,3 +696,61 @@ struct Channels {
     numeric: Vec<(&'static str, ChannelId)>,
     events: Option<ChannelId>,
 }
+
+/// Runs every case of `config` ([`ScenarioConfig::expand_cases`]) one after
+/// the other and merges their summaries into one: metric and final-state
+/// keys prefixed with `CASE.`, fault records in run order, `duration_s` and
+/// `ticks` summed over the cases, `wall_time_s` summed, `interrupted` if any
+/// case was. `log` is called with each case's name and built simulation and
+/// runs it (logged or not); a scenario without cases is one run with no
+/// prefix. Everything is validated before the first case runs.
+pub fn run_cases(
+    config: &ScenarioConfig,
+    mut run_one: impl FnMut(&str, Simulation) -> Result<RunSummary, RunError>,
+) -> Result<Result<RunSummary, RunError>, SimConfigError> {
+    let cases = config.expand_cases()?;
+    let mut sims = Vec::with_capacity(cases.len());
+    for (name, c) in &cases {
+        let sim = Simulation::new(c).map_err(|e| {
+            if name.is_empty() {
+                e
+            } else {
+                e.prefixed(&format!("cases.{name}"))
+            }
+        })?;
+        sims.push((name.clone(), sim));
+    }
+    let mut merged = RunSummary {
+        scenario: config.name.clone(),
+        duration_s: 0.0,
+        control_rate_hz: config.rk4.control_rate_hz,
+        wall_time_s: 0.0,
+        metrics: BTreeMap::new(),
+        faults: Vec::new(),
+        ticks: 0,
+        interrupted: false,
+        final_state: BTreeMap::new(),
+    };
+    for (name, sim) in sims {
+        let s = match run_one(&name, sim) {
+            Ok(s) => s,
+            Err(e) => return Ok(Err(e)),
+        };
+        let key = |k: &str| crate::metrics::key(&name, k);
+        merged.duration_s += s.duration_s;
+        merged.wall_time_s += s.wall_time_s;
+        merged.ticks += s.ticks;
+        merged
+            .metrics
+            .extend(s.metrics.iter().map(|(k, v)| (key(k), *v)));
+        merged
+            .final_state
+            .extend(s.final_state.iter().map(|(k, v)| (key(k), *v)));
+        merged.faults.extend(s.faults);
+        if s.interrupted {
+            merged.interrupted = true;
+            break;
+        }
+    }
+    Ok(Ok(merged))
+}

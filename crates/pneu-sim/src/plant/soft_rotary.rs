@@ -1,0 +1,651 @@
+//! The soft rotary actuator of seed 001 (section II, eq. 1-4, 9a, 10), with
+//! its own TRUE parameters (different from the controller's estimates).
+//!
+//! State `[P, theta]` (Pa abs, rad). Inputs per control period: the duties
+//! `u_1` (charging valve, regulator -> chamber) and `u_2` (exhausting valve,
+//! chamber -> atmosphere), each in [0, 1], averaged over the PWM period
+//! (seed 001 eq. 2: conductance `C(u) = max(K_c1 u - K_c0, 0)`, NaN duty:
+//! closed), the load torque `tau_L` (N m, load `torque`) and the regulator
+//! pressure `P_reg` (supply `regulator`).
+//!
+//! - Valve flows (seed 001 eq. 4a-b, [`PwmValve`]): `q_1 = C(u_1) rho0
+//!   sqrt(T0/T) P_reg f(P/P_reg)`, `q_2 = C(u_2) rho0 sqrt(T0/T) P
+//!   f(P_atm/P)`, signed (back flow when the pressure difference reverses),
+//!   with the TRUE `K_c1`, `K_c0` (inside seed 001 eq. 12's bounds, away
+//!   from the controller's initial estimate at their midpoints).
+//! - Chamber (seed 001 eq. 3, [`Adiabatic`]): `P' = (k R T (q_1 - q_2) - k P
+//!   V') / V`, inflow and outflow at `T`.
+//! - Volume (seed 001 eq. 10): `V = K_l1 l + K_l0`, with the ToF distance a
+//!   linear function of the rotation, `l = l_0 + k_l theta` (defaults: 85 mm
+//!   at theta = 0, 60 mm per 120 deg, so 14.5 cm^3 at 0 deg and 28.9 cm^3
+//!   at 80 deg), `V' = K_l1 k_l theta'`.
+//! - Rotation: a first-order lag toward the loaded hysteretic equilibrium,
+//!   `theta' = (theta_eq - theta) / tau_r`, `theta_eq = max(Psi(P - P_atm) -
+//!   tau_L / k_t, 0)`: `Psi` is the forward MPI model (seed 001 eq. 9a) with
+//!   the plant's TRUE parameters (Table II in SI, play weights `w_h` times
+//!   `w_h_scale`, deadzone weights `w_d` times `w_d_scale`, all thresholds
+//!   times `threshold_scale`); the load acts as a torsional spring of
+//!   stiffness `k_t` that takes `tau_L / k_t` off the rotation (a linear
+//!   compliance model: the seed gives no torque model); the actuator rests
+//!   on its stop at `theta = 0`.
+//!
+//! **Hysteresis is not an ODE state.** The MPI operator has memory (its play
+//! states) and is rate independent, so it is not differentiable along the
+//! RK4 stages. [`SoftRotaryPlant::advance`] evaluates `Psi` once per RK4
+//! substep, at the substep's start pressure (this advances the play
+//! memory), and holds `theta_eq` through the four stages of that substep.
+//! This is first order in the substep for the coupling `P -> theta_eq` (the
+//! lag `tau_r` = 50 ms is 1000 substeps of 50 us, so the error is small);
+//! everything else is classical RK4.
+//!
+//! Signals: `pressure` (P, Pa abs), `theta` (rad), `tof` (l, m), `volume`
+//! (m^3), `p_reg` (Pa abs), `theta_eq` (rad), `torque` (N m).
+
+use crate::config::{check_pos_max, check_range};
+use crate::error::SimConfigError;
+use crate::plant::{command, PlantModel};
+use crate::rk4::{rk4_step, Diverged, Rk4, System};
+use pneu_core::chamber::{Adiabatic, AdiabaticConfig, GasStream};
+use pneu_core::consts::{P_ATM, T_REF};
+use pneu_core::hysteresis::{Mpi, MpiInverse, MpiParams};
+use pneu_core::num::clamp_or;
+use pneu_core::valve::{PwmValve, PwmValveConfig};
+use pneu_core::volume::{K_L0_SEED001, K_L1_SEED001};
+use serde::{Deserialize, Serialize};
+
+/// State index: chamber pressure [Pa abs].
+pub const P: usize = 0;
+/// State index: rotation \[rad\].
+pub const THETA: usize = 1;
+/// State size.
+pub const STATES: usize = 2;
+
+const STATE_NAMES: [&str; STATES] = ["pressure", "theta"];
+const SIGNALS: [&str; 7] = [
+    "pressure", "theta", "tof", "volume", "p_reg", "theta_eq", "torque",
+];
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// The plant's parameters, as `[plant]` with `kind = "soft_rotary"`;
+/// [`SoftRotaryConfig::default_true`] gives the scenario's values. Every
+/// key is required in a file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SoftRotaryConfig {
+    /// Atmospheric (exhaust) pressure [Pa abs], in (0, 2e5].
+    pub atmosphere_abs_pa: f64,
+    /// Regulator pressure [Pa abs], in (atmosphere_abs_pa, 1e6] (supply
+    /// `regulator`).
+    pub regulator_abs_pa: f64,
+    /// Gas temperature T \[K\], in [200, 400].
+    pub temperature_k: f64,
+    /// TRUE valve slope `K_c1` [l/(s bar)], in (0, 10].
+    pub k_c1_l_per_s_bar: f64,
+    /// TRUE valve offset `K_c0` [l/(s bar)], in [0, k_c1).
+    pub k_c0_l_per_s_bar: f64,
+    /// Critical pressure ratio b of the valves, in (0, 1).
+    pub b: f64,
+    /// Start of the laminar region of the valves, in (b, 1].
+    pub laminar_ratio: f64,
+    /// `K_l1` of eq. 10 [m^2], in (0, 1].
+    pub k_l1_m2: f64,
+    /// `K_l0` of eq. 10 [m^3], in [-1, 1].
+    pub k_l0_m3: f64,
+    /// ToF distance at theta = 0, `l_0` \[m\], in (0, 1].
+    pub tof_at_zero_m: f64,
+    /// ToF distance per rotation `k_l` [m/rad], in [0, 1].
+    pub tof_per_rad_m: f64,
+    /// Scale of Table II's play weights `w_h` (true / nominal), in (0, 10].
+    pub w_h_scale: f64,
+    /// Scale of Table II's deadzone weights `w_d`, in (0, 10].
+    pub w_d_scale: f64,
+    /// Scale of Table II's thresholds `r_h` and `d`, in (0, 10].
+    pub threshold_scale: f64,
+    /// Rotation lag `tau_r` \[s\], in (0, 10]; must be at least 4 RK4 steps.
+    pub rotation_time_constant_s: f64,
+    /// Torsional stiffness against the load `k_t` [N m/rad], in (0, 1e4].
+    pub load_stiffness_nm_per_rad: f64,
+    /// Nominal load torque [N m], in [-100, 100] (load `torque`).
+    pub load_nm: f64,
+    /// Initial rotation [deg] on the virgin loading curve (the pressure is
+    /// the one that holds it unloaded), in [0, 180].
+    pub initial_rotation_deg: f64,
+}
+
+impl SoftRotaryConfig {
+    /// The scenario's TRUE plant: seed 001's actuator with documented
+    /// mismatch against the controller's nominal model:
+    /// - regulator 200 kPa abs (about 100 kPa gauge, above Table II's 80 kPa
+    ///   fit range), atmosphere 101 325 Pa, 293.15 K;
+    /// - valves `K_c1 = 0.5720`, `K_c0 = 0.0560` l/(s bar) (controller's
+    ///   initial estimate: the midpoints 0.57055, 0.03785), b = 0.35,
+    ///   laminar above 0.995;
+    /// - volume: the seed's `K_l1`, `K_l0` (the controller's ToF model is
+    ///   exact; its fixed-volume mode is not), `l = 85 mm + 60 mm/120 deg
+    ///   theta`;
+    /// - hysteresis: Table II with `w_h` +8 %, `w_d` -3 %, thresholds +5 %
+    ///   (loading slope +4.8 %, shifted corners);
+    /// - rotation lag 50 ms; stiffness 6 N m/rad (0.5 N m takes 4.8 deg off
+    ///   the rotation, 0.9 N m 8.6 deg); no load; start at 20 deg.
+    pub fn default_true() -> Self {
+        Self {
+            atmosphere_abs_pa: P_ATM,
+            regulator_abs_pa: 2.0e5,
+            temperature_k: T_REF,
+            k_c1_l_per_s_bar: 0.5720,
+            k_c0_l_per_s_bar: 0.0560,
+            b: 0.35,
+            laminar_ratio: 0.995,
+            k_l1_m2: K_L1_SEED001,
+            k_l0_m3: K_L0_SEED001,
+            tof_at_zero_m: 0.085,
+            tof_per_rad_m: 0.060 / (120.0 * DEG),
+            w_h_scale: 1.08,
+            w_d_scale: 0.97,
+            threshold_scale: 1.05,
+            rotation_time_constant_s: 0.05,
+            load_stiffness_nm_per_rad: 6.0,
+            load_nm: 0.0,
+            initial_rotation_deg: 20.0,
+        }
+    }
+
+    /// Checks every key (names relative to `[plant]`) with the ranges in
+    /// the field docs, and that the volume is positive over [0, 180] deg.
+    pub fn validate(&self) -> Result<(), SimConfigError> {
+        let pa = check_pos_max("atmosphere_abs_pa", self.atmosphere_abs_pa, 2e5)?;
+        check_range(
+            "regulator_abs_pa",
+            self.regulator_abs_pa,
+            pa,
+            false,
+            1e6,
+            true,
+        )?;
+        check_range(
+            "temperature_k",
+            self.temperature_k,
+            200.0,
+            true,
+            400.0,
+            true,
+        )?;
+        let k1 = check_pos_max("k_c1_l_per_s_bar", self.k_c1_l_per_s_bar, 10.0)?;
+        check_range(
+            "k_c0_l_per_s_bar",
+            self.k_c0_l_per_s_bar,
+            0.0,
+            true,
+            k1,
+            false,
+        )?;
+        let b = check_range("b", self.b, 0.0, false, 1.0, false)?;
+        check_range("laminar_ratio", self.laminar_ratio, b, false, 1.0, true)?;
+        check_pos_max("k_l1_m2", self.k_l1_m2, 1.0)?;
+        check_range("k_l0_m3", self.k_l0_m3, -1.0, true, 1.0, true)?;
+        check_pos_max("tof_at_zero_m", self.tof_at_zero_m, 1.0)?;
+        check_range("tof_per_rad_m", self.tof_per_rad_m, 0.0, true, 1.0, true)?;
+        check_pos_max("w_h_scale", self.w_h_scale, 10.0)?;
+        check_pos_max("w_d_scale", self.w_d_scale, 10.0)?;
+        check_pos_max("threshold_scale", self.threshold_scale, 10.0)?;
+        check_pos_max(
+            "rotation_time_constant_s",
+            self.rotation_time_constant_s,
+            10.0,
+        )?;
+        check_pos_max(
+            "load_stiffness_nm_per_rad",
+            self.load_stiffness_nm_per_rad,
+            1e4,
+        )?;
+        check_range("load_nm", self.load_nm, -100.0, true, 100.0, true)?;
+        check_range(
+            "initial_rotation_deg",
+            self.initial_rotation_deg,
+            0.0,
+            true,
+            180.0,
+            true,
+        )?;
+        for theta in [0.0, 180.0 * DEG] {
+            let v = self.k_l1_m2 * (self.tof_at_zero_m + self.tof_per_rad_m * theta) + self.k_l0_m3;
+            if v.is_nan() || v <= 0.0 {
+                return Err(SimConfigError::new(
+                    "k_l0_m3",
+                    format!(
+                        "the volume K_l1 l + K_l0 must be > 0 for rotations in [0, 180] deg, got {v} m^3"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The TRUE hysteresis parameters: Table II (SI) with the scales.
+    pub fn hysteresis(&self) -> MpiParams<f64, 10, 10> {
+        let mut p = MpiParams::<f64, 10, 10>::seed001_table2_si();
+        p.w_h *= self.w_h_scale;
+        p.w_d *= self.w_d_scale;
+        p.r_h *= self.threshold_scale;
+        p.d *= self.threshold_scale;
+        p
+    }
+}
+
+/// What is held over one RK4 substep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoftRotaryInput {
+    /// Charging duty in [0, 1] (NaN: 0).
+    pub u1: f64,
+    /// Exhausting duty in [0, 1] (NaN: 0).
+    pub u2: f64,
+    /// Loaded equilibrium rotation of this substep \[rad\].
+    pub theta_eq: f64,
+}
+
+/// The right-hand side (module doc); the hysteresis lives in
+/// [`SoftRotaryPlant`].
+#[derive(Debug, Clone, Copy)]
+pub struct SoftRotaryModel {
+    config: SoftRotaryConfig,
+    valve: PwmValve<f64>,
+    gas: Adiabatic<f64>,
+    regulator: f64,
+}
+
+impl SoftRotaryModel {
+    /// ToF distance \[m\] at rotation `theta`.
+    pub fn distance(&self, theta: f64) -> f64 {
+        self.config.tof_at_zero_m + self.config.tof_per_rad_m * theta
+    }
+
+    /// Chamber volume [m^3] at rotation `theta` (eq. 10).
+    pub fn volume(&self, theta: f64) -> f64 {
+        self.config.k_l1_m2 * self.distance(theta) + self.config.k_l0_m3
+    }
+}
+
+impl System<STATES> for SoftRotaryModel {
+    type Input = SoftRotaryInput;
+
+    fn derivative(&self, _t: f64, x: &[f64; STATES], u: &SoftRotaryInput) -> [f64; STATES] {
+        let c = &self.config;
+        let (p, theta) = (x[P], x[THETA]);
+        let rate = (u.theta_eq - theta) / c.rotation_time_constant_s;
+        let v = self.volume(theta);
+        let v_rate = c.k_l1_m2 * c.tof_per_rad_m * rate;
+        let t = c.temperature_k;
+        let q1 = self.valve.charge_flow(u.u1, self.regulator, p, t);
+        let q2 = self.valve.exhaust_flow(u.u2, p, c.atmosphere_abs_pa, t);
+        let dp = self.gas.pressure_rate(
+            p,
+            GasStream {
+                mass_flow: q1,
+                temperature: t,
+            },
+            GasStream {
+                mass_flow: q2,
+                temperature: t,
+            },
+            v,
+            v_rate,
+        );
+        [dp, rate]
+    }
+}
+
+/// The soft rotary plant (module doc).
+#[derive(Debug, Clone)]
+pub struct SoftRotaryPlant {
+    model: SoftRotaryModel,
+    mpi: Mpi<f64, 10, 10>,
+    state: [f64; STATES],
+    load: f64,
+    theta_eq: f64,
+}
+
+impl SoftRotaryPlant {
+    /// Validates `config` and starts at rest at `initial_rotation_deg` on
+    /// the virgin loading curve of the TRUE model (unloaded).
+    pub fn new(config: &SoftRotaryConfig) -> Result<Self, SimConfigError> {
+        config.validate()?;
+        let params = config.hysteresis();
+        let mut mpi = Mpi::new(params)?;
+        let p_gauge = MpiInverse::new(params)?.inverse(config.initial_rotation_deg * DEG);
+        let theta0 = mpi.forward(p_gauge);
+        let valve = PwmValve::new(
+            PwmValveConfig::with_coefficients_l_per_s_bar(
+                config.k_c1_l_per_s_bar,
+                config.k_c0_l_per_s_bar,
+                config.b,
+            )
+            .with_laminar_ratio(config.laminar_ratio),
+        )?;
+        let gas = Adiabatic::new(AdiabaticConfig::air())?;
+        Ok(Self {
+            model: SoftRotaryModel {
+                config: *config,
+                valve,
+                gas,
+                regulator: config.regulator_abs_pa,
+            },
+            mpi,
+            state: [config.atmosphere_abs_pa + p_gauge, theta0],
+            load: config.load_nm,
+            theta_eq: theta0,
+        })
+    }
+
+    /// The state `[P, theta]`.
+    pub fn state(&self) -> [f64; STATES] {
+        self.state
+    }
+
+    /// The model (volume and distance maps).
+    pub fn model(&self) -> &SoftRotaryModel {
+        &self.model
+    }
+
+    /// Loaded equilibrium at pressure `p` (advances the MPI memory):
+    /// `max(Psi(p - P_atm) - tau_L / k_t, 0)`; NaN propagates.
+    fn equilibrium(&mut self, p: f64) -> f64 {
+        let c = &self.model.config;
+        let free = self.mpi.forward(p - c.atmosphere_abs_pa);
+        let loaded = free - self.load / c.load_stiffness_nm_per_rad;
+        if loaded < 0.0 {
+            0.0
+        } else {
+            loaded
+        }
+    }
+}
+
+impl PlantModel for SoftRotaryPlant {
+    fn signal_names(&self) -> &[&'static str] {
+        &SIGNALS
+    }
+
+    fn read_signals(&self, out: &mut [f64]) {
+        let [p, theta] = self.state;
+        let values = [
+            p,
+            theta,
+            self.model.distance(theta),
+            self.model.volume(theta),
+            self.model.regulator,
+            self.theta_eq,
+            self.load,
+        ];
+        for (o, v) in out.iter_mut().zip(values) {
+            *o = v;
+        }
+    }
+
+    fn command_names(&self) -> &[&'static str] {
+        &["u1", "u2"]
+    }
+
+    fn load_names(&self) -> &[&'static str] {
+        &["torque"]
+    }
+
+    fn nominal_loads(&self) -> Vec<f64> {
+        vec![self.model.config.load_nm]
+    }
+
+    fn supply_names(&self) -> &[&'static str] {
+        &["regulator"]
+    }
+
+    fn nominal_supplies(&self) -> Vec<f64> {
+        vec![self.model.config.regulator_abs_pa]
+    }
+
+    fn atmosphere(&self) -> f64 {
+        self.model.config.atmosphere_abs_pa
+    }
+
+    fn set_boundary(&mut self, loads: &[f64], supplies: &[f64]) {
+        self.load = loads.first().copied().unwrap_or(self.model.config.load_nm);
+        self.model.regulator = supplies
+            .first()
+            .copied()
+            .unwrap_or(self.model.config.regulator_abs_pa);
+    }
+
+    fn state_names(&self) -> &[&'static str] {
+        &STATE_NAMES
+    }
+
+    fn check_step(&self, h: f64) -> Result<(), SimConfigError> {
+        let tau = self.model.config.rotation_time_constant_s;
+        if h * 4.0 > tau {
+            return Err(SimConfigError::new(
+                "rotation_time_constant_s",
+                format!("must be at least 4 RK4 steps ({} s), got {tau}", 4.0 * h),
+            ));
+        }
+        Ok(())
+    }
+
+    /// One control period: per RK4 substep, `theta_eq` from the MPI at the
+    /// substep's start pressure (module doc), then one RK4 step with the
+    /// duties (clamped to [0, 1], NaN: closed) held.
+    fn advance(&mut self, rk: &Rk4, t0: f64, commands: &[f64]) -> Result<(), Diverged> {
+        let u1 = clamp_or(command(commands, 0), 0.0, 1.0, 0.0);
+        let u2 = clamp_or(command(commands, 1), 0.0, 1.0, 0.0);
+        let h = rk.step_size();
+        for j in 0..rk.substeps() {
+            let t = t0 + f64::from(j) * h;
+            self.theta_eq = self.equilibrium(self.state[P]);
+            let input = SoftRotaryInput {
+                u1,
+                u2,
+                theta_eq: self.theta_eq,
+            };
+            let next = rk4_step(&self.model, t, &self.state, &input, h);
+            if let Some(component) = next.iter().position(|v| !v.is_finite()) {
+                return Err(Diverged { t, component });
+            }
+            self.state = next;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rk4::Rk4Config;
+
+    fn rk() -> Rk4 {
+        Rk4::new(Rk4Config {
+            control_rate_hz: 1000.0,
+            substeps: 20,
+        })
+        .unwrap()
+    }
+
+    fn plant() -> SoftRotaryPlant {
+        SoftRotaryPlant::new(&SoftRotaryConfig::default_true()).unwrap()
+    }
+
+    #[test]
+    fn starts_on_the_loading_curve_at_rest() {
+        let p = plant();
+        let [pr, th] = p.state();
+        assert!((th - 20.0 * DEG).abs() < 1e-9, "{th}");
+        assert!(pr > P_ATM && pr < 2.0e5);
+        // Closed valves, no load: nothing moves.
+        let mut q = p.clone();
+        let r = rk();
+        for k in 0..500 {
+            q.advance(&r, k as f64 * 1e-3, &[0.0, 0.0]).unwrap();
+        }
+        let [p2, th2] = q.state();
+        assert!((p2 - pr).abs() < 1e-6 * pr, "{pr} -> {p2}");
+        assert!((th2 - th).abs() < 1e-9);
+        // Duties below the true dead duty K_c0/K_c1 (0.098) pass nothing.
+        let mut q = p.clone();
+        for k in 0..200 {
+            q.advance(&r, k as f64 * 1e-3, &[0.09, 0.0]).unwrap();
+        }
+        assert!((q.state()[P] - pr).abs() < 1e-6 * pr);
+    }
+
+    #[test]
+    fn pressure_stays_between_atmosphere_and_regulator() {
+        let r = rk();
+        let mut p = plant();
+        let mut s = 0x1234_5678_9abc_def1_u64;
+        let mut rnd = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut out = [0.0; 7];
+        for k in 0..6000 {
+            // Random full-range duty bursts, one valve at a time.
+            let u = rnd();
+            let cmd = if (k / 150) % 2 == 0 {
+                [u, 0.0]
+            } else {
+                [0.0, u]
+            };
+            p.advance(&r, k as f64 * 1e-3, &cmd).unwrap();
+            p.read_signals(&mut out);
+            assert!(out[0] >= P_ATM * (1.0 - 1e-6) && out[0] <= 2.0e5 * (1.0 + 1e-6));
+            assert!(out[3] > 0.0);
+        }
+        // Full charging reaches the regulator, full exhaust the atmosphere.
+        for k in 0..3000 {
+            p.advance(&r, k as f64 * 1e-3, &[1.0, 0.0]).unwrap();
+        }
+        assert!((p.state()[P] - 2.0e5).abs() < 500.0, "{}", p.state()[P]);
+        for k in 0..3000 {
+            p.advance(&r, k as f64 * 1e-3, &[0.0, 1.0]).unwrap();
+        }
+        assert!((p.state()[P] - P_ATM).abs() < 500.0, "{}", p.state()[P]);
+    }
+
+    /// Slow charge then discharge: the quasi-static rotation follows the
+    /// forward MPI of the true parameters (recomputed here on the same
+    /// pressure path), and the loop is hysteretic (at the same pressure the
+    /// rotation on the way down is larger than on the way up).
+    #[test]
+    fn quasi_static_rotation_follows_the_forward_mpi_with_hysteresis() {
+        let r = rk();
+        let cfg = SoftRotaryConfig::default_true();
+        let mut p = plant();
+        let mut up = Vec::new();
+        let mut down = Vec::new();
+        let mut out = [0.0; 7];
+        // Bang-bang with small duties: slow pressure ramps.
+        let mut replay = Vec::new();
+        for (phase, cmd) in [(0, [0.104, 0.0]), (1, [0.0, 0.11])] {
+            for k in 0..15000 {
+                p.advance(&r, k as f64 * 1e-3, &cmd).unwrap();
+                p.read_signals(&mut out);
+                replay.push(out[0]);
+                if phase == 0 {
+                    up.push((out[0], out[1]));
+                } else {
+                    down.push((out[0], out[1]));
+                }
+            }
+        }
+        let pmax = up.iter().map(|x| x.0).fold(0.0, f64::max);
+        assert!(pmax > P_ATM + 60e3, "{pmax}");
+        let pmin = down.iter().map(|x| x.0).fold(f64::INFINITY, f64::min);
+        assert!(pmin < P_ATM + 15e3, "{pmin}");
+        // Quasi-static: theta close to Psi(P) along the path.
+        let mut fresh = Mpi::new(cfg.hysteresis()).unwrap();
+        let p0g = MpiInverse::new(cfg.hysteresis())
+            .unwrap()
+            .inverse(20.0 * DEG);
+        fresh.forward(p0g);
+        // The plant lags Psi by tau_r = 50 ms: apply the same lag (exact
+        // exponential step per tick) to the replayed Psi.
+        let a = 1.0 - (-1e-3_f64 / 0.05).exp();
+        let mut lagged = 20.0 * DEG;
+        let mut worst: f64 = 0.0;
+        for (i, pr) in replay.iter().enumerate() {
+            let th_eq = fresh.forward(pr - P_ATM);
+            lagged += a * (th_eq - lagged);
+            let th = lagged;
+            let actual = if i < up.len() {
+                up[i].1
+            } else {
+                down[i - up.len()].1
+            };
+            worst = worst.max((th - actual).abs());
+        }
+        assert!(worst < 0.1 * DEG, "worst {} deg", worst / DEG);
+        // Hysteresis: at mid pressure, unloading rotation > loading rotation.
+        let mid = P_ATM + 40e3;
+        let at = |v: &[(f64, f64)]| {
+            v.iter()
+                .min_by(|a, b| (a.0 - mid).abs().total_cmp(&(b.0 - mid).abs()))
+                .unwrap()
+                .1
+        };
+        let (th_up, th_down) = (at(&up), at(&down));
+        assert!(
+            th_down > th_up + 2.0 * DEG,
+            "{} {}",
+            th_up / DEG,
+            th_down / DEG
+        );
+    }
+
+    #[test]
+    fn load_reduces_the_rotation_by_load_over_stiffness() {
+        let r = rk();
+        let mut p = plant();
+        let th0 = p.state()[THETA];
+        p.set_boundary(&[0.5], &[2.0e5]);
+        for k in 0..1000 {
+            p.advance(&r, k as f64 * 1e-3, &[0.0, 0.0]).unwrap();
+        }
+        // Closed chamber: the rotation drops towards th0 - 0.5/6 (less, since the
+        // volume shrinks and the pressure rises, which pushes back).
+        let th = p.state()[THETA];
+        assert!(th < th0 && th > th0 - 0.5 / 6.0 - 1e-9, "{th0} {th}");
+        assert!(
+            p.state()[P]
+                > SoftRotaryPlant::new(&SoftRotaryConfig::default_true())
+                    .unwrap()
+                    .state()[P]
+        );
+    }
+
+    #[test]
+    fn validation_names_the_key() {
+        let ok = SoftRotaryConfig::default_true();
+        let e = SoftRotaryPlant::new(&SoftRotaryConfig {
+            k_c0_l_per_s_bar: 0.6,
+            ..ok
+        })
+        .unwrap_err();
+        assert_eq!(e.key, "k_c0_l_per_s_bar");
+        let e = SoftRotaryPlant::new(&SoftRotaryConfig {
+            regulator_abs_pa: 9e4,
+            ..ok
+        })
+        .unwrap_err();
+        assert_eq!(e.key, "regulator_abs_pa");
+        let e = SoftRotaryPlant::new(&SoftRotaryConfig {
+            k_l0_m3: -1e-3,
+            ..ok
+        })
+        .unwrap_err();
+        assert_eq!(e.key, "k_l0_m3");
+        let p = plant();
+        assert!(p.check_step(1e-4).is_ok());
+        assert_eq!(
+            p.check_step(0.02).unwrap_err().key,
+            "rotation_time_constant_s"
+        );
+    }
+}
