@@ -28,8 +28,9 @@
 //! - [`plant`]: the simulated plants: [`plant::cylinder`] (rodless cylinder
 //!   with separate meter-in/meter-out valves (seed 000) or a 5/3 valve
 //!   (seed 002), horizontal or vertical, Stribeck or Karnopp friction,
-//!   inelastic end stops, supply air mass) and [`plant::reference`] (the
-//!   reference-cylinder benchmark model of DESIGN.md), behind the
+//!   inelastic end stops, supply air mass), [`plant::reference`] (the
+//!   reference-cylinder benchmark model of DESIGN.md) and
+//!   [`plant::soft_rotary`] (seed 001's soft rotary actuator), behind the
 //!   object-safe [`plant::PlantModel`].
 //! - [`sensor`]: update rate slower than the loop, seeded Gaussian noise,
 //!   quantisation, sample delay.

@@ -325,3 +325,58 @@ fn sigint_finishes_the_log_and_the_summary() {
     let c = counts(&dir.path().join("r.mcap"));
     assert!(c.values().all(|&n| n == ticks), "{c:?} vs {ticks}");
 }
+
+/// The soft-rotary scenario's 8 cases: one MCAP log per case (one message
+/// per numeric channel per tick, the fault events on their own channel),
+/// one summary with the 48 Table I keys; `duration_s` sums the cases.
+#[test]
+fn soft_rotary_runs_its_eight_cases_into_one_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = pneu_sim(dir.path(), &["run", "soft-rotary", "--duration", "0.3"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let mut want = Vec::new();
+    for case in ["a1", "a2", "b1", "b2"] {
+        for model in ["fixed", "variable"] {
+            want.push(format!("soft-rotary.{case}.{model}.mcap"));
+        }
+    }
+    let mut expected = want.clone();
+    expected.push("soft-rotary.summary.json".into());
+    expected.sort();
+    assert_eq!(files(dir.path()), expected);
+    for f in &want {
+        let c = counts(&dir.path().join(f));
+        for topic in [
+            "/reference",
+            "/measurement",
+            "/plant",
+            "/command",
+            "/estimates",
+            "/diagnostics",
+        ] {
+            assert_eq!(c.get(topic), Some(&300), "{f} {topic}: {c:?}");
+        }
+    }
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("soft-rotary.summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(s["scenario"], "soft-rotary");
+    assert!((s["duration_s"].as_f64().unwrap() - 2.4).abs() < 1e-9);
+    let m = s["metrics"].as_object().unwrap();
+    for case in ["a1", "a2", "b1", "b2"] {
+        for model in ["fixed", "variable"] {
+            for k in [
+                "rotation_mae_deg",
+                "rotation_rmse_deg",
+                "pressure_mae_kpa",
+                "pressure_rmse_kpa",
+                "pwm_ma",
+                "pwm_rms",
+            ] {
+                let key = format!("{case}.{model}.{k}");
+                assert!(m[&key].as_f64().unwrap().is_finite(), "{key}");
+            }
+        }
+    }
+}

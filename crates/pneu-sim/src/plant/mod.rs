@@ -15,10 +15,12 @@
 //!
 //! Plants now: [`cylinder`] (rodless double-acting cylinder with two
 //! single-chamber valves (seed 000) or one 5/3 valve (seed 002), horizontal
-//! or vertical) and [`reference`](mod@reference) (the reference-cylinder benchmark model of
-//! DESIGN.md). A new plant (the soft rotary actuator of seed 001) adds a
-//! module, a variant of [`crate::scenario::PlantConfig`] and an
-//! implementation of [`PlantModel`].
+//! or vertical), [`reference`](mod@reference) (the reference-cylinder benchmark model of
+//! DESIGN.md) and [`soft_rotary`] (the soft rotary actuator of seed 001:
+//! two PWM on/off valves, a chamber whose volume follows the rotation, a
+//! forward-MPI hysteresis with the plant's true parameters, a torque load).
+//! A new plant adds a module, a variant of [`crate::scenario::PlantConfig`]
+//! and an implementation of [`PlantModel`].
 
 pub mod cylinder;
 pub mod reference;

@@ -107,7 +107,7 @@ pub struct SoftRotaryConfig {
     pub load_stiffness_nm_per_rad: f64,
     /// Nominal load torque [N m], in [-100, 100] (load `torque`).
     pub load_nm: f64,
-    /// Initial rotation [deg] on the virgin loading curve (the pressure is
+    /// Initial rotation \[deg\] on the virgin loading curve (the pressure is
     /// the one that holds it unloaded), in [0, 180].
     pub initial_rotation_deg: f64,
 }

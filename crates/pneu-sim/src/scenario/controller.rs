@@ -1,6 +1,7 @@
 //! The controller interface of the run loop, and the one controller that
 //! belongs to the simulator rather than to pneu-core: the reference
-//! cylinder's PD, part of DESIGN.md's benchmark model.
+//! cylinder's PD, part of DESIGN.md's benchmark model. The adapter of
+//! pneu-core's soft-rotary ARC is in [`crate::scenario::soft_rotary`].
 //!
 //! pneu-core's controllers (ARC, FSBASMC, the soft-rotary ARC) are wrapped
 //! in a type implementing [`Controller`] and a variant of

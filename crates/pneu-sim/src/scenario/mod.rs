@@ -32,6 +32,26 @@
 //! ...
 //! ```
 //!
+//! A scenario may also list **cases** (sub-runs):
+//!
+//! ```toml
+//! [cases."a1.fixed"]                 # name: [A-Za-z0-9_.-], 1 to 32 characters
+//! controller = { volume_mode = "fixed" }
+//!
+//! [cases."b2.variable"]
+//! plant = { load_nm = 0.5 }
+//! faults = [{ kind = "load_step", target = "torque", start_s = 4.0, value = 0.9 }]
+//! ```
+//!
+//! Each case is the scenario with its patch table deep-merged ([`deep_merge`]:
+//! tables merge key by key, anything else, arrays included, replaces);
+//! [`run_cases`] plays them in name order and merges their summaries, each
+//! metric key prefixed with the case name (`a1.fixed.rotation_rmse_deg`);
+//! the command writes one log per case (`soft-rotary.a1.fixed.mcap`).
+//! `--set` overrides apply to the base before expansion (a case's patch
+//! wins over them for the keys it sets; dotted case names cannot be
+//! reached by `--set` paths).
+//!
 //! Every table rejects unknown keys; errors name the dotted key path
 //! (`plant.friction.f_d_n`, `faults[0].end_s`) and the allowed range. The
 //! built-in scenarios are the files under `scenarios/` at the repository

@@ -596,4 +596,85 @@ mod tests {
         assert!((f.delta_v_max_m3_s - preset.delta_v_max_m3_s).abs() < 1e-18);
         assert_eq!(f.adaptation_gain, preset.adaptation_gain);
     }
+
+    /// The adapter on its own: measurements are held across `None` (the
+    /// ToF's `None` goes through as "no sample"), the duties go to `u1`,
+    /// `u2` (at most one open), `pwm` is their sum, the estimates are the
+    /// core's `^gamma`, and the fixed-volume mode reports its constant
+    /// volume.
+    #[test]
+    fn adapter_maps_measurements_commands_and_diagnostics() {
+        let names = ["theta_ref".to_owned(), "theta_ref_dot".to_owned()];
+        let plant = ["pressure", "theta", "tof", "p_reg"];
+        let ctx = ControllerContext {
+            control_period_s: 1e-3,
+            reference_names: &names,
+            plant_signal_names: &plant,
+            command_names: &["u1", "u2"],
+            seed: 0,
+        };
+        for mode in [VolumeModeKind::Fixed, VolumeModeKind::Variable] {
+            let cfg = SoftRotaryControllerConfig::seed001(mode);
+            let mut c = SoftRotaryController::new(&cfg, &ctx).unwrap();
+            let mut core = SoftRotary::new(cfg.core_config().unwrap()).unwrap();
+            assert_eq!(c.measurement_names(), ["theta", "pressure", "p_reg", "tof"]);
+            let diag = c.diagnostic_names();
+            let at = |n: &str| diag.iter().position(|d| d == n).unwrap();
+            let (mut cmd, mut est, mut dg) = ([0.0; 2], [0.0; 2], vec![0.0; diag.len()]);
+            let p0 = 1.3e5;
+            for k in 0..200 {
+                let t = k as f64 * 1e-3;
+                // theta and pressure arrive on even ticks only, ToF every 33.
+                let th = 0.4 + 0.1 * t;
+                let p = p0 + 1e4 * t;
+                let fresh = k % 2 == 0;
+                let meas = [
+                    fresh.then_some(th),
+                    fresh.then_some(p),
+                    Some(2.0e5),
+                    (k % 33 == 0).then_some(0.1),
+                ];
+                let reference = [0.5, 0.2];
+                c.update(
+                    &ControlInput {
+                        t,
+                        reference: &reference,
+                        measurements: &meas,
+                    },
+                    &mut ControlOutput {
+                        commands: &mut cmd,
+                        estimates: &mut est,
+                        diagnostics: &mut dg,
+                    },
+                );
+                // The same tick by hand on the core controller.
+                let held = if fresh { k } else { k - 1 } as f64 * 1e-3;
+                let o = core.update(
+                    &SoftRotaryMeasurement {
+                        theta_rad: 0.4 + 0.1 * held,
+                        pressure: p0 + 1e4 * held,
+                        p_reg: 2.0e5,
+                        tof_distance: (k % 33 == 0).then_some(0.1),
+                    },
+                    &SoftRotaryReference {
+                        theta_rad: 0.5,
+                        theta_rate_rad_s: 0.2,
+                    },
+                    1e-3,
+                );
+                assert_eq!(cmd, [o.u1, o.u2], "tick {k}");
+                assert!(cmd[0] == 0.0 || cmd[1] == 0.0);
+                assert_eq!(dg[at("pwm")], o.u1 + o.u2);
+                assert_eq!(dg[at("p_d")], o.diag.p_d);
+                assert_eq!(dg[at("s")], o.diag.s);
+                assert_eq!(est, o.diag.gamma_hat);
+                if mode == VolumeModeKind::Fixed {
+                    assert_eq!(dg[at("volume")], cfg.fixed_volume_m3);
+                    assert_eq!(dg[at("tof_outcome")], 0.0);
+                } else if k % 33 == 0 {
+                    assert_ne!(dg[at("tof_outcome")], 0.0);
+                }
+            }
+        }
+    }
 }
