@@ -12,17 +12,23 @@ use std::alloc::System as SystemAlloc;
 #[global_allocator]
 static GLOBAL: &StatsAlloc<SystemAlloc> = &INSTRUMENTED_SYSTEM;
 
-fn allocations(duration: &str) -> (usize, u64) {
+fn allocations(scenario: &str, duration: &str) -> (usize, u64) {
     // Noisy, quantised and delayed sensors exercise the sensor path too.
-    let sets = [
-        format!("duration_s={duration}"),
-        "sensors.x.noise_std=1e-5".into(),
-        "sensors.x.resolution=1e-6".into(),
-        "sensors.v.delay_ticks=3".into(),
-        "sensors.p_a.update_rate_hz=100".into(),
-    ];
+    let sets: Vec<String> = if scenario == "reference-cylinder" {
+        vec![
+            format!("duration_s={duration}"),
+            "sensors.x.noise_std=1e-5".into(),
+            "sensors.x.resolution=1e-6".into(),
+            "sensors.v.delay_ticks=3".into(),
+            "sensors.p_a.update_rate_hz=100".into(),
+        ]
+    } else {
+        // The soft-rotary base run (variable volume; its file already has
+        // noisy, quantised and slower sensors).
+        vec![format!("duration_s={duration}")]
+    };
     let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
-    let sim = Simulation::new(&load_builtin("reference-cylinder", &o).unwrap()).unwrap();
+    let sim = Simulation::new(&load_builtin(scenario, &o).unwrap()).unwrap();
     let region = Region::new(GLOBAL);
     let s = sim.run_unlogged(RunOptions::default()).unwrap();
     let stats = region.change();
@@ -32,17 +38,22 @@ fn allocations(duration: &str) -> (usize, u64) {
 /// The fewest allocations over three runs: the counters are process-wide,
 /// and the test harness's own thread may allocate now and then (it added 4
 /// once on a loaded machine); it can only add.
-fn fewest(duration: &str) -> (usize, u64) {
-    (0..3).map(|_| allocations(duration)).min().unwrap()
+fn fewest(scenario: &str, duration: &str) -> (usize, u64) {
+    (0..3)
+        .map(|_| allocations(scenario, duration))
+        .min()
+        .unwrap()
 }
 
 #[test]
 fn run_loop_allocations_do_not_grow_with_the_tick_count() {
-    let (short, n_short) = fewest("0.2");
-    let (long, n_long) = fewest("2.0");
-    assert_eq!((n_short, n_long), (200, 2000));
-    assert_eq!(
-        short, long,
-        "allocations: {short} for 200 ticks, {long} for 2000"
-    );
+    for scenario in ["reference-cylinder", "soft-rotary"] {
+        let (short, n_short) = fewest(scenario, "0.2");
+        let (long, n_long) = fewest(scenario, "2.0");
+        assert_eq!((n_short, n_long), (200, 2000));
+        assert_eq!(
+            short, long,
+            "{scenario} allocations: {short} for 200 ticks, {long} for 2000"
+        );
+    }
 }
