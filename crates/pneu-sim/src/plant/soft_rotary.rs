@@ -43,8 +43,10 @@
 
 use crate::config::{check_pos_max, check_range};
 use crate::error::SimConfigError;
+use crate::metrics::Stat;
 use crate::plant::{command, PlantModel};
 use crate::rk4::{rk4_step, Diverged, Rk4, System};
+use crate::scenario::{MetricSignal, MetricSpec, Sampling, Source};
 use pneu_core::chamber::{Adiabatic, AdiabaticConfig, GasStream};
 use pneu_core::consts::{P_ATM, T_REF};
 use pneu_core::hysteresis::{Mpi, MpiInverse, MpiParams};
@@ -415,6 +417,22 @@ impl PlantModel for SoftRotaryPlant {
 
     fn state_names(&self) -> &[&'static str] {
         &STATE_NAMES
+    }
+
+    /// `pressure_min_abs_kpa`, `pressure_max_abs_kpa`: the lowest and
+    /// highest chamber pressure over the ticks (kPa abs; the physical band
+    /// is [atmosphere, regulator]).
+    fn metrics(&self) -> Vec<MetricSpec> {
+        let s = |stat, key: &str| MetricSpec {
+            signal: MetricSignal::Value(Source::Plant("pressure".into())),
+            sampling: Sampling::EveryTick,
+            outputs: vec![(stat, key.to_owned())],
+            scale: 1e-3,
+        };
+        vec![
+            s(Stat::Min, "pressure_min_abs_kpa"),
+            s(Stat::Max, "pressure_max_abs_kpa"),
+        ]
     }
 
     fn check_step(&self, h: f64) -> Result<(), SimConfigError> {

@@ -23,7 +23,8 @@
 //! controller's desired pressure, diagnostic `p_d`), `pwm_ma`, `pwm_rms`,
 //! `pwm_total_variation` of `u1 + u2` (only one valve is open at a time, so
 //! this is the duty of the active valve, what Table I's single "PWM input"
-//! column can mean for two valves).
+//! column can mean for two valves); `u1_rms`, `u1_mean_abs`,
+//! `u1_total_variation` and the same for `u2`, each valve on its own.
 
 use crate::config::{check_pos_max, check_range};
 use crate::error::SimConfigError;
@@ -388,6 +389,8 @@ impl Controller for SoftRotaryController {
                 ],
                 1.0,
             ),
+            MetricSpec::control_input("", "u1", Source::Command("u1".into())),
+            MetricSpec::control_input("", "u2", Source::Command("u2".into())),
         ]
     }
 }
@@ -555,6 +558,11 @@ mod tests {
                     "{case}.{model}: {}",
                     m("rotation_rmse_deg")
                 );
+                // The chamber pressure stays in [atmosphere, regulator].
+                assert!(m("pressure_min_abs_kpa") >= 101.325 * (1.0 - 1e-6));
+                assert!(m("pressure_max_abs_kpa") <= 200.0 * (1.0 + 1e-6));
+                // One valve at a time: the two duties add up to the PWM.
+                assert!((m("u1_mean_abs") + m("u2_mean_abs") - m("pwm_ma")).abs() < 1e-12);
             }
         }
     }
