@@ -35,7 +35,7 @@
 //! substep, at the substep's start pressure (this advances the play
 //! memory), and holds `theta_eq` through the four stages of that substep.
 //! This is first order in the substep for the coupling `P -> theta_eq` (the
-//! lag `tau_r` = 50 ms is 1000 substeps of 50 us, so the error is small);
+//! lag `tau_r` = 50 ms is 500 substeps of the scenario's 100 us, so the error is small);
 //! everything else is classical RK4.
 //!
 //! Signals: `pressure` (P, Pa abs), `theta` (rad), `tof` (l, m), `volume`
