@@ -27,6 +27,10 @@ pub const BUILTIN: &[Builtin] = &[
         name: "vertical-poly",
         toml: include_str!("../../../../scenarios/vertical-poly.toml"),
     },
+    Builtin {
+        name: "soft-rotary",
+        toml: include_str!("../../../../scenarios/soft-rotary.toml"),
+    },
 ];
 
 /// The built-in scenario called `name`.

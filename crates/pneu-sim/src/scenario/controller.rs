@@ -1,6 +1,7 @@
 //! The controller interface of the run loop, and the one controller that
 //! belongs to the simulator rather than to pneu-core: the reference
-//! cylinder's PD, part of DESIGN.md's benchmark model.
+//! cylinder's PD, part of DESIGN.md's benchmark model. The adapter of
+//! pneu-core's soft-rotary ARC is in [`crate::scenario::soft_rotary`].
 //!
 //! pneu-core's controllers (ARC, FSBASMC, the soft-rotary ARC) are wrapped
 //! in a type implementing [`Controller`] and a variant of
@@ -19,6 +20,10 @@ use pneu_core::control::fsbasmc::{
 use pneu_core::filter::StateVariableFilterConfig;
 use pneu_core::num::clamp_or;
 use serde::{Deserialize, Deserializer, Serialize};
+
+pub use crate::scenario::soft_rotary::{
+    SoftRotaryController, SoftRotaryControllerConfig, VolumeModeKind,
+};
 
 /// What a controller gets on one tick.
 #[derive(Debug, Clone, Copy)]
@@ -138,11 +143,13 @@ pub enum ControllerConfig {
     ReferencePd(ReferencePdConfig),
     /// FSBASMC + H-infinity of seed 002 ([`FsbasmcController`]).
     Fsbasmc(FsbasmcControllerConfig),
+    /// The soft-rotary ARC of seed 001 ([`SoftRotaryController`]).
+    SoftRotary(SoftRotaryControllerConfig),
 }
 
 impl ControllerConfig {
     /// The TOML spellings of the kinds.
-    pub const KINDS: &'static [&'static str] = &["reference_pd", "fsbasmc"];
+    pub const KINDS: &'static [&'static str] = &["reference_pd", "fsbasmc", "soft_rotary"];
 
     /// Validates the section (keys relative to `[controller]`) and builds the
     /// controller for the scenario described by `ctx`.
@@ -153,6 +160,7 @@ impl ControllerConfig {
         Ok(match self {
             ControllerConfig::ReferencePd(c) => Box::new(ReferencePd::new(c, ctx)?),
             ControllerConfig::Fsbasmc(c) => Box::new(FsbasmcController::new(c, ctx)?),
+            ControllerConfig::SoftRotary(c) => Box::new(SoftRotaryController::new(c, ctx)?),
         })
     }
 }
@@ -161,6 +169,7 @@ impl<'de> Deserialize<'de> for ControllerConfig {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
             "fsbasmc" => config::variant(rest).map(ControllerConfig::Fsbasmc),
+            "soft_rotary" => config::variant(rest).map(ControllerConfig::SoftRotary),
             _ => config::variant(rest).map(ControllerConfig::ReferencePd),
         })
     }
