@@ -49,6 +49,14 @@ fn list_and_show() {
     let out = pneu_sim(dir.path(), &["list"]);
     assert!(out.status.success());
     assert!(text(&out.stdout).starts_with("reference-cylinder "));
+    assert!(text(&out.stdout).contains("\nsync-step "));
+    let out = pneu_sim(dir.path(), &["show", "sync-step"]);
+    assert!(out.status.success());
+    let file = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/sync-step.toml"),
+    )
+    .unwrap();
+    assert_eq!(text(&out.stdout), file);
     let out = pneu_sim(dir.path(), &["show", "reference-cylinder"]);
     assert!(out.status.success());
     let file = std::fs::read_to_string(
@@ -59,28 +67,29 @@ fn list_and_show() {
     let out = pneu_sim(dir.path(), &["show", "nope"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(
-        text(&out.stderr).contains("no built-in scenario `nope` (built in: reference-cylinder)")
+        text(&out.stderr).contains("no built-in scenario `nope` (built in: reference-cylinder, "),
+        "{}",
+        text(&out.stderr)
     );
     assert!(files(dir.path()).is_empty());
 }
 
+/// The default scenario is sync-step (issue 5 item 7): the metrics of the
+/// issue, the acceptance bounds, one message per channel per tick.
 #[test]
-fn run_without_arguments_writes_the_log_and_the_summary_here() {
+fn run_without_arguments_runs_sync_step_here() {
     let dir = tempfile::tempdir().unwrap();
     let out = pneu_sim(dir.path(), &["run"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let stdout = text(&out.stdout);
-    assert!(
-        stdout.contains("reference-cylinder: 1000 ticks"),
-        "{stdout}"
-    );
-    assert!(stdout.contains("rms_error_m"), "{stdout}");
+    assert!(stdout.contains("sync-step: 4000 ticks"), "{stdout}");
+    assert!(stdout.contains("sync.max_abs_error_m"), "{stdout}");
     assert_eq!(
         files(dir.path()),
-        ["reference-cylinder.mcap", "reference-cylinder.summary.json"]
+        ["sync-step.mcap", "sync-step.summary.json"]
     );
     let s: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("reference-cylinder.summary.json")).unwrap(),
+        &std::fs::read_to_string(dir.path().join("sync-step.summary.json")).unwrap(),
     )
     .unwrap();
     for k in [
@@ -93,15 +102,80 @@ fn run_without_arguments_writes_the_log_and_the_summary_here() {
     ] {
         assert!(s.get(k).is_some(), "{k}");
     }
-    assert_eq!(s["scenario"], "reference-cylinder");
-    assert_eq!(s["duration_s"], 1.0);
-    assert!(s["metrics"]["rms_error_m"].as_f64().unwrap() > 0.0);
-    let c = counts(&dir.path().join("reference-cylinder.mcap"));
-    assert_eq!(c.len(), 5, "{c:?}");
+    assert_eq!(s["scenario"], "sync-step");
+    assert_eq!(s["duration_s"], 4.0);
+    assert_eq!(s["control_rate_hz"], 1000.0);
+    let m = &s["metrics"];
+    for k in [
+        "cyl1.max_abs_error_m",
+        "cyl2.max_abs_error_m",
+        "cyl1.rms_error_m",
+        "cyl2.rms_error_m",
+        "sync.max_abs_error_m",
+        "cyl1.u_rms",
+        "cyl2.u_rms",
+    ] {
+        assert!(m[k].as_f64().unwrap() > 0.0, "{k}: {m}");
+    }
+    assert!(m["cyl1.max_abs_error_m"].as_f64().unwrap() <= 3.2e-3, "{m}");
+    assert!(m["cyl2.max_abs_error_m"].as_f64().unwrap() <= 3.2e-3, "{m}");
+    assert!(m["sync.max_abs_error_m"].as_f64().unwrap() <= 3.3e-3, "{m}");
+    let c = counts(&dir.path().join("sync-step.mcap"));
+    for topic in [
+        "/command",
+        "/diagnostics",
+        "/estimates",
+        "/measurement",
+        "/plant",
+        "/reference",
+    ] {
+        assert_eq!(c.get(topic), Some(&4000), "{topic}: {c:?}");
+    }
     assert!(
-        c.values().all(|&n| n == 1000),
+        c.values().all(|&n| n == 4000),
         "one message per channel per tick: {c:?}"
     );
+}
+
+/// sync-step by name with `--set`: adaptation off makes the errors larger.
+#[test]
+fn sync_step_summary_and_the_adaptation_ablation() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, sets: &[String]| {
+        let mut args = vec!["run", "sync-step", "--no-log", "--summary", name];
+        for s in sets {
+            args.push("--set");
+            args.push(s);
+        }
+        let out = pneu_sim(dir.path(), &args);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join(name)).unwrap()).unwrap();
+        let m = &s["metrics"];
+        [
+            m["cyl1.max_abs_error_m"].as_f64().unwrap(),
+            m["cyl2.max_abs_error_m"].as_f64().unwrap(),
+            m["cyl1.rms_error_m"].as_f64().unwrap(),
+            m["cyl2.rms_error_m"].as_f64().unwrap(),
+        ]
+    };
+    let on = run("on.json", &[]);
+    let mut off = Vec::new();
+    for c in ["cylinder1", "cylinder2"] {
+        for a in [
+            "motion.d_f0",
+            "motion.d_pa0",
+            "motion.c_q",
+            "pressure.adaptation",
+        ] {
+            off.push(format!("controller.pair.{c}.{a}.enabled=false"));
+        }
+    }
+    let off = run("off.json", &off);
+    for (a, b) in on.iter().zip(&off) {
+        assert!(*b > 2.0 * a, "adaptation on {on:?}, off {off:?}");
+    }
+    assert_eq!(files(dir.path()), ["off.json", "on.json"], "no log");
 }
 
 #[test]
@@ -264,6 +338,7 @@ fn a_diverging_run_exits_1_with_a_valid_log() {
         dir.path(),
         &[
             "run",
+            "reference-cylinder",
             "--set",
             "plant.end_stop_stiffness_n_m=1e9",
             "--set",
@@ -293,6 +368,7 @@ fn sigint_finishes_the_log_and_the_summary() {
     let child = Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
         .args([
             "run",
+            "reference-cylinder",
             "--duration",
             "1000",
             "--summary",

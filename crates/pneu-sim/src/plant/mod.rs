@@ -21,6 +21,7 @@
 //! implementation of [`PlantModel`].
 
 pub mod cylinder;
+pub mod pair;
 pub mod reference;
 
 use crate::error::SimConfigError;

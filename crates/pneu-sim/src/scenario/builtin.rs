@@ -4,9 +4,8 @@
 use crate::config::Override;
 use crate::scenario::{ScenarioConfig, ScenarioError};
 
-/// The scenario `pneu-sim run` runs without arguments. The issue asks for
-/// `sync-step` once that scenario exists; until then the reference cylinder.
-pub const DEFAULT_SCENARIO: &str = "reference-cylinder";
+/// The scenario `pneu-sim run` runs without arguments (issue 5, item 7).
+pub const DEFAULT_SCENARIO: &str = "sync-step";
 
 /// One built-in scenario.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -18,10 +17,16 @@ pub struct Builtin {
 }
 
 /// Every built-in scenario, in the order `pneu-sim list` prints them.
-pub const BUILTIN: &[Builtin] = &[Builtin {
-    name: "reference-cylinder",
-    toml: include_str!("../../../../scenarios/reference-cylinder.toml"),
-}];
+pub const BUILTIN: &[Builtin] = &[
+    Builtin {
+        name: "reference-cylinder",
+        toml: include_str!("../../../../scenarios/reference-cylinder.toml"),
+    },
+    Builtin {
+        name: "sync-step",
+        toml: include_str!("../../../../scenarios/sync-step.toml"),
+    },
+];
 
 /// The built-in scenario called `name`.
 pub fn builtin(name: &str) -> Option<&'static Builtin> {

@@ -11,6 +11,7 @@
 
 use crate::config::{self, check_range};
 use crate::error::SimConfigError;
+use crate::scenario::sync_pair::{SyncPairController, SyncPairControllerConfig};
 use crate::scenario::{MetricSpec, Source};
 use pneu_core::num::clamp_or;
 use serde::{Deserialize, Deserializer, Serialize};
@@ -131,11 +132,14 @@ impl ControllerContext<'_> {
 pub enum ControllerConfig {
     /// The PD of the reference-cylinder benchmark.
     ReferencePd(ReferencePdConfig),
+    /// Seed 000's two ARC controllers with synchronisation
+    /// ([`crate::scenario::sync_pair`]).
+    SyncPair(Box<SyncPairControllerConfig>),
 }
 
 impl ControllerConfig {
     /// The TOML spellings of the kinds.
-    pub const KINDS: &'static [&'static str] = &["reference_pd"];
+    pub const KINDS: &'static [&'static str] = &["reference_pd", "sync_pair"];
 
     /// Validates the section (keys relative to `[controller]`) and builds the
     /// controller for the scenario described by `ctx`.
@@ -145,14 +149,17 @@ impl ControllerConfig {
     ) -> Result<Box<dyn Controller>, SimConfigError> {
         Ok(match self {
             ControllerConfig::ReferencePd(c) => Box::new(ReferencePd::new(c, ctx)?),
+            ControllerConfig::SyncPair(c) => Box::new(SyncPairController::new(c, ctx)?),
         })
     }
 }
 
 impl<'de> Deserialize<'de> for ControllerConfig {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        config::deserialize_tagged(d, Self::KINDS, |_kind, rest| {
-            config::variant(rest).map(ControllerConfig::ReferencePd)
+        config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
+            "sync_pair" => SyncPairControllerConfig::from_table(rest)
+                .map(|c| ControllerConfig::SyncPair(Box::new(c))),
+            _ => config::variant(rest).map(ControllerConfig::ReferencePd),
         })
     }
 }

@@ -55,12 +55,15 @@ pub mod builtin;
 pub mod controller;
 pub mod reference;
 pub mod run;
+pub mod sync_pair;
 
 pub use controller::{
     ControlInput, ControlOutput, Controller, ControllerConfig, ControllerContext, ReferencePd,
     ReferencePdConfig,
 };
-pub use reference::{Reference, ReferenceConfig, Sine, SineConfig};
+pub use reference::{
+    Reference, ReferenceConfig, Sine, SineConfig, SmoothStepRef, SmoothStepRefConfig,
+};
 pub use run::{RunError, RunOptions, RunSummary, Simulation};
 
 use crate::config::{self, check_pos_max, Override};
@@ -68,6 +71,7 @@ use crate::error::SimConfigError;
 use crate::fault::FaultEventConfig;
 use crate::metrics::Stat;
 use crate::plant::cylinder::{CylinderPlant, CylinderPlantConfig};
+use crate::plant::pair::{CylinderPairConfig, CylinderPairPlant};
 use crate::plant::reference::{ReferenceCylinderConfig, ReferenceCylinderPlant};
 use crate::plant::PlantModel;
 use crate::rk4::Rk4Config;
@@ -219,17 +223,20 @@ pub enum PlantConfig {
     Cylinder(CylinderPlantConfig),
     /// The benchmark model of DESIGN.md ([`crate::plant::reference`]).
     ReferenceCylinder(ReferenceCylinderConfig),
+    /// Two cylinders of seed 000 ([`crate::plant::pair`]).
+    CylinderPair(Box<CylinderPairConfig>),
 }
 
 impl PlantConfig {
     /// The TOML spellings of the kinds.
-    pub const KINDS: &'static [&'static str] = &["cylinder", "reference_cylinder"];
+    pub const KINDS: &'static [&'static str] = &["cylinder", "reference_cylinder", "cylinder_pair"];
 
     /// Validates the section (keys relative to `[plant]`) and builds the plant.
     pub fn build(&self) -> Result<Box<dyn PlantModel>, SimConfigError> {
         Ok(match self {
             PlantConfig::Cylinder(c) => Box::new(CylinderPlant::new(c)?),
             PlantConfig::ReferenceCylinder(c) => Box::new(ReferenceCylinderPlant::new(c)?),
+            PlantConfig::CylinderPair(c) => Box::new(CylinderPairPlant::new(c)?),
         })
     }
 }
@@ -238,6 +245,9 @@ impl<'de> Deserialize<'de> for PlantConfig {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
             "cylinder" => config::variant(rest).map(PlantConfig::Cylinder),
+            "cylinder_pair" => {
+                config::variant(rest).map(|c| PlantConfig::CylinderPair(Box::new(c)))
+            }
             _ => config::variant(rest).map(PlantConfig::ReferenceCylinder),
         })
     }

@@ -9,6 +9,7 @@
 
 use crate::config::{self, check_range};
 use crate::error::SimConfigError;
+use pneu_core::trajectory::{SmoothStep, SmoothStepConfig, Trajectory};
 use serde::{Deserialize, Deserializer, Serialize};
 use std::f64::consts::PI;
 
@@ -28,25 +29,29 @@ pub trait Reference {
 pub enum ReferenceConfig {
     /// A sinusoid.
     Sine(SineConfig),
+    /// A step through the third-order trajectory initialiser (seed 000).
+    SmoothStep(SmoothStepRefConfig),
 }
 
 impl ReferenceConfig {
     /// The TOML spellings of the kinds.
-    pub const KINDS: &'static [&'static str] = &["sine"];
+    pub const KINDS: &'static [&'static str] = &["sine", "smooth_step"];
 
     /// Validates the section (keys relative to `[reference]`) and builds
     /// the reference.
     pub fn build(&self) -> Result<Box<dyn Reference>, SimConfigError> {
         Ok(match self {
             ReferenceConfig::Sine(c) => Box::new(Sine::new(c)?),
+            ReferenceConfig::SmoothStep(c) => Box::new(SmoothStepRef::new(c)?),
         })
     }
 }
 
 impl<'de> Deserialize<'de> for ReferenceConfig {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        config::deserialize_tagged(d, Self::KINDS, |_kind, rest| {
-            config::variant(rest).map(ReferenceConfig::Sine)
+        config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
+            "smooth_step" => config::variant(rest).map(ReferenceConfig::SmoothStep),
+            _ => config::variant(rest).map(ReferenceConfig::Sine),
         })
     }
 }
@@ -71,6 +76,94 @@ pub struct SineConfig {
     pub phase_rad: f64,
 }
 
+/// Checks a reference's `output` name (`[A-Za-z_][A-Za-z0-9_]*`, at most 32
+/// characters).
+fn check_output(name: &str) -> Result<(), SimConfigError> {
+    let mut chars = name.chars();
+    let valid = matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && name.len() <= 32;
+    if valid {
+        Ok(())
+    } else {
+        Err(SimConfigError::new(
+            "output",
+            format!("must be a name of the form [A-Za-z_][A-Za-z0-9_]*, at most 32 characters, got `{name}`"),
+        ))
+    }
+}
+
+/// A step from `start` to `end` through the trajectory initialiser
+/// `w^3 / (s + w)^3` (seed 000 section IV: "a step to 0.3 m through the
+/// trajectory initialisation"; pneu-core's [`SmoothStep`], whose doc gives
+/// the closed form), as `[reference]` with `kind = "smooth_step"`; in the
+/// unit of the plant signal `output` (m for a position).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SmoothStepRefConfig {
+    /// The plant signal the reference is for (`x`): the signals are named
+    /// `{output}_ref`, `{output}_ref_dot`, `{output}_ref_ddot`,
+    /// `{output}_ref_dddot` (the ARC motion controller needs the jerk).
+    pub output: String,
+    /// Value before the step, in [-1e6, 1e6] (seed 000: 0 m).
+    pub start: f64,
+    /// Step target, in [-1e6, 1e6] (seed 000: 0.3 m).
+    pub end: f64,
+    /// Triple pole w of the initialiser (rad/s), in (0, 1e4] (seed 000 does
+    /// not give it; pneu-core's preset is 4 rad/s: 95 % of the step after
+    /// 1.6 s).
+    pub pole_rad_s: f64,
+}
+
+/// The smooth step with its first three derivatives.
+#[derive(Debug, Clone)]
+pub struct SmoothStepRef {
+    step: SmoothStep<f64>,
+    names: [String; 4],
+}
+
+impl SmoothStepRef {
+    /// Validates `config`; errors name `output`, `start`, `end`,
+    /// `pole_rad_s`.
+    pub fn new(config: &SmoothStepRefConfig) -> Result<Self, SimConfigError> {
+        let name = &config.output;
+        check_output(name)?;
+        check_range("start", config.start, -1e6, true, 1e6, true)?;
+        check_range("end", config.end, -1e6, true, 1e6, true)?;
+        check_range("pole_rad_s", config.pole_rad_s, 0.0, false, 1e4, true)?;
+        let step = SmoothStep::new(SmoothStepConfig {
+            start: config.start,
+            end: config.end,
+            pole_rad_s: config.pole_rad_s,
+        })
+        .map_err(|e| SimConfigError::new("pole_rad_s", e.to_string()))?;
+        Ok(Self {
+            step,
+            names: [
+                format!("{name}_ref"),
+                format!("{name}_ref_dot"),
+                format!("{name}_ref_ddot"),
+                format!("{name}_ref_dddot"),
+            ],
+        })
+    }
+}
+
+impl Reference for SmoothStepRef {
+    fn names(&self) -> Vec<String> {
+        self.names.to_vec()
+    }
+
+    /// `[y, y', y'', y''']` of [`SmoothStep::sample`]: `t < 0` or NaN gives
+    /// the start at rest (pneu-core's policy), `t` large the end at rest.
+    fn eval(&self, t: f64, out: &mut [f64]) {
+        let r = self.step.sample(t);
+        for (o, v) in out.iter_mut().zip([r.pos, r.vel, r.acc, r.jerk]) {
+            *o = v;
+        }
+    }
+}
+
 /// A sinusoidal reference with its first two derivatives.
 #[derive(Debug, Clone)]
 pub struct Sine {
@@ -83,16 +176,7 @@ impl Sine {
     /// Validates `config`.
     pub fn new(config: &SineConfig) -> Result<Self, SimConfigError> {
         let name = &config.output;
-        let mut chars = name.chars();
-        let valid = matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
-            && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
-            && name.len() <= 32;
-        if !valid {
-            return Err(SimConfigError::new(
-                "output",
-                format!("must be a name of the form [A-Za-z_][A-Za-z0-9_]*, at most 32 characters, got `{name}`"),
-            ));
-        }
+        check_output(name)?;
         check_range("offset", config.offset, -1e6, true, 1e6, true)?;
         check_range("amplitude", config.amplitude, -1e6, true, 1e6, true)?;
         check_range("frequency_hz", config.frequency_hz, 0.0, true, 1e4, true)?;
@@ -171,6 +255,53 @@ mod tests {
         let c = sine(0.0);
         c.eval(3.0, &mut out);
         assert_eq!(out, [0.1, 0.0, -0.0]);
+    }
+
+    #[test]
+    fn smooth_step_is_the_third_order_initialiser() {
+        let s = SmoothStepRef::new(&SmoothStepRefConfig {
+            output: "x".into(),
+            start: 0.0,
+            end: 0.3,
+            pole_rad_s: 4.0,
+        })
+        .unwrap();
+        assert_eq!(
+            s.names(),
+            ["x_ref", "x_ref_dot", "x_ref_ddot", "x_ref_dddot"]
+        );
+        let mut out = [0.0; 4];
+        for &t in &[0.1, 0.5, 1.0, 2.0, 3.5] {
+            s.eval(t, &mut out);
+            // Step response of w^3/(s+w)^3: 1 - e^(-a)(1 + a + a^2/2), a = w t.
+            let a = 4.0 * t;
+            let want = 0.3 * (1.0 - (-a).exp() * (1.0 + a + a * a / 2.0));
+            assert!((out[0] - want).abs() < 1e-12, "t {t}");
+            let mut p = [0.0; 4];
+            let mut m = [0.0; 4];
+            let d = 1e-6;
+            s.eval(t + d, &mut p);
+            s.eval(t - d, &mut m);
+            for k in 0..3 {
+                let fd = (p[k] - m[k]) / (2.0 * d);
+                assert!((out[k + 1] - fd).abs() < 1e-6, "t {t} derivative {k}");
+            }
+        }
+        s.eval(-1.0, &mut out);
+        assert_eq!(out, [0.0; 4]);
+        s.eval(100.0, &mut out);
+        assert_eq!(out, [0.3, 0.0, 0.0, 0.0]);
+        let e = SmoothStepRef::new(&SmoothStepRefConfig {
+            output: "x".into(),
+            start: 0.0,
+            end: 0.3,
+            pole_rad_s: 0.0,
+        })
+        .unwrap_err();
+        assert_eq!(
+            (e.key.as_str(), e.reason.as_str()),
+            ("pole_rad_s", "must be in (0, 10000], got 0")
+        );
     }
 
     #[test]

@@ -121,7 +121,7 @@ fn errors_name_the_key_path_and_the_range() {
         (
             &["plant.kind=\"piston\""],
             "plant.kind",
-            "unknown kind `piston` (known kinds: cylinder, reference_cylinder)",
+            "unknown kind `piston` (known kinds: cylinder, reference_cylinder",
         ),
         (
             &["controller.kp=-3"],

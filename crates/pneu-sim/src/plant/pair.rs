@@ -1,0 +1,298 @@
+//! Two rodless cylinders side by side (seed 000 Fig. 2): two independent
+//! [`CylinderPlant`]s, each with its own parameters, valves, supply and
+//! load, integrated over the same control periods with the same RK4 grid.
+//!
+//! The two cylinders are not coupled mechanically (seed 000's slides carry
+//! separate loads; only the controller couples them, through the
+//! synchronisation term). Each keeps every property of
+//! [`crate::plant::cylinder`] (end stops, physical pressure band, supply air
+//! mass).
+//!
+//! Names: every signal, command, load, supply and state component of
+//! cylinder `i` is the single-cylinder name prefixed `cyl{i}_`
+//! (`cyl1_x`, `cyl2_p_a`, commands `cyl1_valve_a`, `cyl1_valve_b`,
+//! `cyl2_valve_a`, `cyl2_valve_b`: the chamber-A and chamber-B valve
+//! voltages). The prefix is `cyl1_` and not `cyl1.` because plant signals
+//! are log field names (`[A-Za-z_][A-Za-z0-9_]*`, plain Foxglove paths);
+//! the summary keys use the dotted `cyl1.` form.
+//!
+//! Both cylinders must use the separate-valve topology (one valve per
+//! chamber, seed 000).
+
+use crate::error::SimConfigError;
+use crate::plant::cylinder::{CylinderPlant, CylinderPlantConfig, ValveTopology, STATES};
+use crate::plant::PlantModel;
+use crate::rk4::{Diverged, Rk4};
+use crate::scenario::{MetricSpec, Source};
+use serde::{Deserialize, Serialize};
+
+const SIGNALS: [&str; 16] = [
+    "cyl1_x",
+    "cyl1_v",
+    "cyl1_p_a",
+    "cyl1_p_b",
+    "cyl1_p_s",
+    "cyl1_m_supply",
+    "cyl1_spool_a",
+    "cyl1_spool_b",
+    "cyl2_x",
+    "cyl2_v",
+    "cyl2_p_a",
+    "cyl2_p_b",
+    "cyl2_p_s",
+    "cyl2_m_supply",
+    "cyl2_spool_a",
+    "cyl2_spool_b",
+];
+const COMMANDS: [&str; 4] = [
+    "cyl1_valve_a",
+    "cyl1_valve_b",
+    "cyl2_valve_a",
+    "cyl2_valve_b",
+];
+const LOADS: [&str; 2] = ["cyl1_load", "cyl2_load"];
+const SUPPLIES: [&str; 2] = ["cyl1_supply", "cyl2_supply"];
+const STATE_NAMES: [&str; 2 * STATES] = [
+    "cyl1_x",
+    "cyl1_v",
+    "cyl1_p_a",
+    "cyl1_p_b",
+    "cyl1_m_supply",
+    "cyl1_spool_a",
+    "cyl1_spool_b",
+    "cyl2_x",
+    "cyl2_v",
+    "cyl2_p_a",
+    "cyl2_p_b",
+    "cyl2_m_supply",
+    "cyl2_spool_a",
+    "cyl2_spool_b",
+];
+/// Signals per cylinder (the single-cylinder separate-valve list).
+const PER: usize = 8;
+
+/// The pair, as a `[plant]` section with `kind = "cylinder_pair"` and one
+/// [`CylinderPlantConfig`] table per cylinder (`[plant.cyl1]`,
+/// `[plant.cyl2]`, each with its `chamber`, `friction`, `valve` and
+/// `initial` sub-tables).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CylinderPairConfig {
+    /// Cylinder 1's true parameters.
+    pub cyl1: CylinderPlantConfig,
+    /// Cylinder 2's true parameters.
+    pub cyl2: CylinderPlantConfig,
+}
+
+impl CylinderPairConfig {
+    /// Checks both cylinders (keys `cyl1.friction.f_d_n`, ...) and that each
+    /// has one valve per chamber (`cyl1.valve.topology`).
+    pub fn validate(&self) -> Result<(), SimConfigError> {
+        for (name, c) in [("cyl1", &self.cyl1), ("cyl2", &self.cyl2)] {
+            c.validate().map_err(|e| e.prefixed(name))?;
+            if c.valve.topology != ValveTopology::Separate {
+                return Err(SimConfigError::new(
+                    format!("{name}.valve.topology"),
+                    "must be \"separate\" (one valve per chamber, seed 000)",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Two cylinder plants (module doc).
+#[derive(Debug, Clone)]
+pub struct CylinderPairPlant {
+    cylinders: [CylinderPlant; 2],
+}
+
+impl CylinderPairPlant {
+    /// Validates `config` ([`CylinderPairConfig::validate`]) and starts both
+    /// cylinders from their initial states.
+    pub fn new(config: &CylinderPairConfig) -> Result<Self, SimConfigError> {
+        config.validate()?;
+        Ok(Self {
+            cylinders: [
+                CylinderPlant::new(&config.cyl1).map_err(|e| e.prefixed("cyl1"))?,
+                CylinderPlant::new(&config.cyl2).map_err(|e| e.prefixed("cyl2"))?,
+            ],
+        })
+    }
+
+    /// The two cylinders.
+    pub fn cylinders(&self) -> &[CylinderPlant; 2] {
+        &self.cylinders
+    }
+}
+
+impl PlantModel for CylinderPairPlant {
+    fn signal_names(&self) -> &[&'static str] {
+        &SIGNALS
+    }
+
+    fn read_signals(&self, out: &mut [f64]) {
+        let (a, b) = out.split_at_mut(PER.min(out.len()));
+        self.cylinders[0].read_signals(a);
+        self.cylinders[1].read_signals(b);
+    }
+
+    fn command_names(&self) -> &[&'static str] {
+        &COMMANDS
+    }
+
+    fn load_names(&self) -> &[&'static str] {
+        &LOADS
+    }
+
+    fn nominal_loads(&self) -> Vec<f64> {
+        self.cylinders
+            .iter()
+            .flat_map(PlantModel::nominal_loads)
+            .collect()
+    }
+
+    fn supply_names(&self) -> &[&'static str] {
+        &SUPPLIES
+    }
+
+    fn nominal_supplies(&self) -> Vec<f64> {
+        self.cylinders
+            .iter()
+            .flat_map(PlantModel::nominal_supplies)
+            .collect()
+    }
+
+    /// Cylinder 1's atmosphere (a supply drop of either cylinder goes to it).
+    fn atmosphere(&self) -> f64 {
+        self.cylinders[0].atmosphere()
+    }
+
+    fn set_boundary(&mut self, loads: &[f64], supplies: &[f64]) {
+        for (i, c) in self.cylinders.iter_mut().enumerate() {
+            let l = loads.get(i).map_or(&[][..], std::slice::from_ref);
+            let s = supplies.get(i).map_or(&[][..], std::slice::from_ref);
+            c.set_boundary(l, s);
+        }
+    }
+
+    fn state_names(&self) -> &[&'static str] {
+        &STATE_NAMES
+    }
+
+    fn check_step(&self, h: f64) -> Result<(), SimConfigError> {
+        self.cylinders[0]
+            .check_step(h)
+            .map_err(|e| e.prefixed("cyl1"))?;
+        self.cylinders[1]
+            .check_step(h)
+            .map_err(|e| e.prefixed("cyl2"))
+    }
+
+    /// Advances cylinder 1, then cylinder 2, over the same period; a
+    /// missing command is NaN (that valve goes to its neutral spool). A
+    /// divergence of cylinder 2 reports its component index offset by the
+    /// seven states of cylinder 1.
+    fn advance(&mut self, rk: &Rk4, t0: f64, commands: &[f64]) -> Result<(), Diverged> {
+        let pick = |i: usize| crate::plant::command(commands, i);
+        self.cylinders[0].advance(rk, t0, &[pick(0), pick(1)])?;
+        self.cylinders[1]
+            .advance(rk, t0, &[pick(2), pick(3)])
+            .map_err(|d| Diverged {
+                t: d.t,
+                component: d.component + STATES,
+            })
+    }
+
+    /// `cyl1.air_mass_kg`, `cyl2.air_mass_kg`: the air each cylinder drew
+    /// from its supply over the run.
+    fn metrics(&self) -> Vec<MetricSpec> {
+        vec![
+            MetricSpec::final_value("cyl1.air_mass_kg", Source::Plant("cyl1_m_supply".into())),
+            MetricSpec::final_value("cyl2.air_mass_kg", Source::Plant("cyl2_m_supply".into())),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::cylinder::{FrictionParams, X};
+    use crate::rk4::Rk4Config;
+
+    fn pair() -> CylinderPairConfig {
+        let mut cyl2 = CylinderPlantConfig::dgpil_25_500();
+        if let FrictionParams::Stribeck(f) = &mut cyl2.friction {
+            f.f_d_n = 50.0;
+            f.f_s_n = 75.0;
+        }
+        cyl2.mass_kg = 2.6;
+        CylinderPairConfig {
+            cyl1: CylinderPlantConfig::dgpil_25_500(),
+            cyl2,
+        }
+    }
+
+    #[test]
+    fn each_cylinder_moves_as_the_single_plant_with_its_commands() {
+        let cfg = pair();
+        let rk = Rk4::new(Rk4Config {
+            control_rate_hz: 1000.0,
+            substeps: 10,
+        })
+        .unwrap();
+        let mut p = CylinderPairPlant::new(&cfg).unwrap();
+        let mut one = CylinderPlant::new(&cfg.cyl1).unwrap();
+        let mut two = CylinderPlant::new(&cfg.cyl2).unwrap();
+        let mut sig = [0.0; 16];
+        let mut s1 = [0.0; 8];
+        let mut s2 = [0.0; 8];
+        for k in 0..300 {
+            let t = k as f64 * 1e-3;
+            let u = [7.0, 3.5, 6.5 + (t * 20.0).sin(), 4.0];
+            p.advance(&rk, t, &u).unwrap();
+            one.advance(&rk, t, &u[..2]).unwrap();
+            two.advance(&rk, t, &u[2..]).unwrap();
+        }
+        p.read_signals(&mut sig);
+        one.read_signals(&mut s1);
+        two.read_signals(&mut s2);
+        assert_eq!(&sig[..8], &s1, "cylinder 1 is the single plant");
+        assert_eq!(&sig[8..], &s2, "cylinder 2 is the single plant");
+        // The heavier, stickier cylinder 2 has moved differently.
+        assert!(sig[X] > 0.1 && sig[8 + X] > 0.1);
+        assert_ne!(sig[X], sig[8 + X]);
+        assert_eq!(p.signal_names().len(), sig.len());
+        assert_eq!(p.state_names().len(), 2 * STATES);
+        assert_eq!(p.nominal_loads(), [0.0, 0.0]);
+        assert_eq!(p.nominal_supplies().len(), 2);
+    }
+
+    #[test]
+    fn divergence_of_cylinder_2_names_its_component() {
+        let rk = Rk4::new(Rk4Config {
+            control_rate_hz: 1000.0,
+            substeps: 10,
+        })
+        .unwrap();
+        let mut p = CylinderPairPlant::new(&pair()).unwrap();
+        p.set_boundary(&[0.0, f64::NAN], &[6e5, 6e5]);
+        let d = p.advance(&rk, 0.0, &[5.0; 4]).unwrap_err();
+        // NaN force: the first non-finite component is cylinder 2's.
+        assert!(d.component >= STATES, "{d}");
+        assert!(p.state_names()[d.component].starts_with("cyl2_"));
+    }
+
+    #[test]
+    fn validation_names_the_cylinder() {
+        let mut c = pair();
+        c.cyl2.mass_kg = -1.0;
+        assert_eq!(CylinderPairPlant::new(&c).unwrap_err().key, "cyl2.mass_kg");
+        let mut c = pair();
+        c.cyl1.valve.topology = ValveTopology::FiveThree;
+        assert_eq!(
+            CylinderPairPlant::new(&c).unwrap_err().key,
+            "cyl1.valve.topology"
+        );
+    }
+}

@@ -1,0 +1,174 @@
+//! The sync-step scenario (seed 000 section IV) through the library: the
+//! acceptance bounds of issue 5 with noise and model mismatch on, the
+//! ablations (adaptation off, synchronisation off) and the MCAP log (one
+//! message per channel per tick, the estimates and diagnostics logged).
+
+use mcap::MessageStream;
+use pneu_sim::config::Override;
+use pneu_sim::log::{LogOptions, McapLogger};
+use pneu_sim::scenario::builtin::{load_builtin, DEFAULT_SCENARIO};
+use pneu_sim::scenario::{RunOptions, RunSummary, Simulation};
+use std::collections::BTreeMap;
+
+fn run(sets: &[String]) -> RunSummary {
+    let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    Simulation::new(&load_builtin("sync-step", &o).unwrap())
+        .unwrap()
+        .run_unlogged(RunOptions::default())
+        .unwrap()
+}
+
+/// `[cyl1 max, cyl2 max, sync max, cyl1 rms, cyl2 rms, sync rms]` [m].
+fn errors(s: &RunSummary) -> [f64; 6] {
+    let m = |k: &str| s.metrics[k];
+    [
+        m("cyl1.max_abs_error_m"),
+        m("cyl2.max_abs_error_m"),
+        m("sync.max_abs_error_m"),
+        m("cyl1.rms_error_m"),
+        m("cyl2.rms_error_m"),
+        m("sync.rms_error_m"),
+    ]
+}
+
+/// Every adaptation law of the four controllers switched off.
+fn adaptation_off() -> Vec<String> {
+    let mut v = Vec::new();
+    for c in ["cylinder1", "cylinder2"] {
+        for a in [
+            "motion.d_f0",
+            "motion.d_pa0",
+            "motion.c_q",
+            "pressure.adaptation",
+        ] {
+            v.push(format!("controller.pair.{c}.{a}.enabled=false"));
+        }
+    }
+    v
+}
+
+#[test]
+fn sync_step_is_the_default_and_meets_the_papers_figures() {
+    assert_eq!(DEFAULT_SCENARIO, "sync-step");
+    let s = run(&[]);
+    assert_eq!(s.ticks, 4000);
+    assert!(!s.interrupted);
+    let e = errors(&s);
+    println!("sync-step: {e:?}");
+    // Issue 5 acceptance (seed 000's experimental figures).
+    assert!(e[0] <= 3.2e-3 && e[1] <= 3.2e-3, "tracking {e:?}");
+    assert!(e[2] <= 3.3e-3, "synchronisation {e:?}");
+    // Both arrive: within 1 mm of 0.3 m after 4 s.
+    assert!((s.final_state["cyl1_x"] - 0.3).abs() < 1e-3);
+    assert!((s.final_state["cyl2_x"] - 0.3).abs() < 1e-3);
+    for k in [
+        "cyl1.u_rms",
+        "cyl2.u_rms",
+        "cyl1.air_mass_kg",
+        "cyl2.air_mass_kg",
+    ] {
+        assert!(s.metrics[k] > 0.0, "{k}");
+    }
+    // The heavier, stickier cylinder 2 needs more valve input.
+    assert!(s.metrics["cyl2.u_rms"] > s.metrics["cyl1.u_rms"]);
+    // Same seed, same numbers.
+    assert_eq!(run(&[]).metrics, s.metrics);
+}
+
+#[test]
+fn without_adaptation_the_errors_are_clearly_larger() {
+    let on = errors(&run(&[]));
+    let off = errors(&run(&adaptation_off()));
+    println!("adaptation on {on:?}\nadaptation off {off:?}");
+    // Each cylinder's max and RMS tracking error at least doubles; the
+    // synchronisation error grows too.
+    for i in [0, 1, 3, 4] {
+        assert!(off[i] > 2.0 * on[i], "{i}: on {on:?} off {off:?}");
+    }
+    assert!(off[2] > on[2] && off[5] > on[5], "on {on:?} off {off:?}");
+    // Without adaptation the paper's figures are not met.
+    assert!(off[0].max(off[1]) > 3.2e-3, "{off:?}");
+}
+
+#[test]
+fn the_log_has_one_message_per_channel_per_tick_with_estimates() {
+    let o = [Override::parse("duration_s=0.5").unwrap()];
+    let sim = Simulation::new(&load_builtin("sync-step", &o).unwrap()).unwrap();
+    let mut log =
+        McapLogger::from_writer(std::io::Cursor::new(Vec::new()), LogOptions::default()).unwrap();
+    let s = sim.run(Some(&mut log), RunOptions::default()).unwrap();
+    assert_eq!(s.ticks, 500);
+    let bytes = log.into_inner().unwrap().into_inner();
+    let mut counts = BTreeMap::new();
+    let mut fields: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for m in MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        *counts.entry(m.channel.topic.clone()).or_insert(0u64) += 1;
+        fields.entry(m.channel.topic.clone()).or_insert_with(|| {
+            let schema: serde_json::Value =
+                serde_json::from_slice(&m.channel.schema.as_ref().unwrap().data).unwrap();
+            schema["properties"]
+                .as_object()
+                .unwrap()
+                .keys()
+                .cloned()
+                .collect()
+        });
+    }
+    let topics: Vec<&str> = counts.keys().map(String::as_str).collect();
+    assert_eq!(
+        topics,
+        [
+            "/command",
+            "/diagnostics",
+            "/estimates",
+            "/measurement",
+            "/plant",
+            "/reference"
+        ]
+    );
+    assert!(counts.values().all(|&n| n == 500), "{counts:?}");
+    let has = |topic: &str, names: &[&str]| {
+        for n in names {
+            assert!(fields[topic].iter().any(|f| f == n), "{topic} lacks {n}");
+        }
+    };
+    has(
+        "/estimates",
+        &[
+            "cyl1_d_f0",
+            "cyl1_d_pa0",
+            "cyl1_c_q",
+            "cyl1_d_p0",
+            "cyl2_d_f0",
+            "cyl2_c_q",
+        ],
+    );
+    has(
+        "/diagnostics",
+        &[
+            "cyl1_z1",
+            "cyl1_z2",
+            "cyl1_z3",
+            "cyl2_z3",
+            "e_s",
+            "u_s",
+            "sync_held",
+            "cyl2_flags",
+        ],
+    );
+    has(
+        "/command",
+        &[
+            "cyl1_valve_a",
+            "cyl1_valve_b",
+            "cyl2_valve_a",
+            "cyl2_valve_b",
+        ],
+    );
+    has("/plant", &["cyl1_x", "cyl2_x", "cyl1_p_b", "cyl2_p_a"]);
+    has(
+        "/reference",
+        &["x_ref", "x_ref_dot", "x_ref_ddot", "x_ref_dddot"],
+    );
+}
