@@ -15,10 +15,11 @@
 //!
 //! Plants now: [`cylinder`] (rodless double-acting cylinder with two
 //! single-chamber valves (seed 000) or one 5/3 valve (seed 002), horizontal
-//! or vertical) and [`reference`](mod@reference) (the reference-cylinder benchmark model of
-//! DESIGN.md). A new plant (the soft rotary actuator of seed 001) adds a
-//! module, a variant of [`crate::scenario::PlantConfig`] and an
-//! implementation of [`PlantModel`].
+//! or vertical), [`pair`] (two such cylinders side by side, seed 000's
+//! synchronised pair) and [`reference`](mod@reference) (the
+//! reference-cylinder benchmark model of DESIGN.md). A new plant (the soft
+//! rotary actuator of seed 001) adds a module, a variant of
+//! [`crate::scenario::PlantConfig`] and an implementation of [`PlantModel`].
 
 pub mod cylinder;
 pub mod pair;

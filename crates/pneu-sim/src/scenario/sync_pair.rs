@@ -378,24 +378,23 @@ mod tests {
         )
     }
 
-    fn section(extra: &str) -> toml::Table {
+    /// The seed 000 section as parsed from TOML text.
+    fn section() -> toml::Table {
         let c = SyncPairControllerConfig::seed000();
         let mut t = toml::Table::try_from(&c).unwrap();
         t.insert("kind".into(), toml::Value::String("sync_pair".into()));
-        let mut text = toml::to_string(&t).unwrap();
-        text.push_str(extra);
-        toml::from_str(&text).unwrap()
+        toml::from_str(&toml::to_string(&t).unwrap()).unwrap()
     }
 
     #[test]
     fn the_section_round_trips_and_unknown_keys_are_named() {
-        let c: ControllerConfig = crate::config::deserialize(section("")).unwrap();
+        let c: ControllerConfig = crate::config::deserialize(section()).unwrap();
         assert_eq!(
             c,
             ControllerConfig::SyncPair(Box::new(SyncPairControllerConfig::seed000()))
         );
         // A misspelt key deep inside pneu-core's config.
-        let mut t = section("");
+        let mut t = section();
         t["pair"]["cylinder2"]["motion"]["gains"]
             .as_table_mut()
             .unwrap()
@@ -407,12 +406,12 @@ mod tests {
             "{e}"
         );
         assert!(e.reason.contains("`k1`"), "{e}");
-        let mut t = section("");
+        let mut t = section();
         t.insert("bogus".into(), toml::Value::Integer(1));
         let e = crate::config::deserialize::<ControllerConfig>(t).unwrap_err();
         assert_eq!(e.key, "bogus");
         // A wrong type names its path.
-        let mut t = section("");
+        let mut t = section();
         t["pair"]["sync"]["pid"]
             .as_table_mut()
             .unwrap()
