@@ -4,9 +4,8 @@
 use crate::config::Override;
 use crate::scenario::{ScenarioConfig, ScenarioError};
 
-/// The scenario `pneu-sim run` runs without arguments. The issue asks for
-/// `sync-step` once that scenario exists; until then the reference cylinder.
-pub const DEFAULT_SCENARIO: &str = "reference-cylinder";
+/// The scenario `pneu-sim run` runs without arguments (issue 5, item 7).
+pub const DEFAULT_SCENARIO: &str = "sync-step";
 
 /// One built-in scenario.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -30,6 +29,10 @@ pub const BUILTIN: &[Builtin] = &[
     Builtin {
         name: "soft-rotary",
         toml: include_str!("../../../../scenarios/soft-rotary.toml"),
+    },
+    Builtin {
+        name: "sync-step",
+        toml: include_str!("../../../../scenarios/sync-step.toml"),
     },
 ];
 

@@ -12,6 +12,7 @@
 
 use crate::config::{self, check_range};
 use crate::error::SimConfigError;
+use crate::scenario::sync_pair::{SyncPairController, SyncPairControllerConfig};
 use crate::scenario::{MetricSpec, Source};
 use pneu_core::control::fault::{FaultConfig, FaultFlags};
 use pneu_core::control::fsbasmc::{
@@ -145,11 +146,15 @@ pub enum ControllerConfig {
     Fsbasmc(FsbasmcControllerConfig),
     /// The soft-rotary ARC of seed 001 ([`SoftRotaryController`]).
     SoftRotary(SoftRotaryControllerConfig),
+    /// Seed 000's two ARC controllers with synchronisation
+    /// ([`crate::scenario::sync_pair`]).
+    SyncPair(Box<SyncPairControllerConfig>),
 }
 
 impl ControllerConfig {
     /// The TOML spellings of the kinds.
-    pub const KINDS: &'static [&'static str] = &["reference_pd", "fsbasmc", "soft_rotary"];
+    pub const KINDS: &'static [&'static str] =
+        &["reference_pd", "fsbasmc", "soft_rotary", "sync_pair"];
 
     /// Validates the section (keys relative to `[controller]`) and builds the
     /// controller for the scenario described by `ctx`.
@@ -161,6 +166,7 @@ impl ControllerConfig {
             ControllerConfig::ReferencePd(c) => Box::new(ReferencePd::new(c, ctx)?),
             ControllerConfig::Fsbasmc(c) => Box::new(FsbasmcController::new(c, ctx)?),
             ControllerConfig::SoftRotary(c) => Box::new(SoftRotaryController::new(c, ctx)?),
+            ControllerConfig::SyncPair(c) => Box::new(SyncPairController::new(c, ctx)?),
         })
     }
 }
@@ -170,6 +176,8 @@ impl<'de> Deserialize<'de> for ControllerConfig {
         config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
             "fsbasmc" => config::variant(rest).map(ControllerConfig::Fsbasmc),
             "soft_rotary" => config::variant(rest).map(ControllerConfig::SoftRotary),
+            "sync_pair" => SyncPairControllerConfig::from_table(rest)
+                .map(|c| ControllerConfig::SyncPair(Box::new(c))),
             _ => config::variant(rest).map(ControllerConfig::ReferencePd),
         })
     }

@@ -76,12 +76,15 @@ pub mod controller;
 pub mod reference;
 pub mod run;
 pub mod soft_rotary;
+pub mod sync_pair;
 
 pub use controller::{
     ControlInput, ControlOutput, Controller, ControllerConfig, ControllerContext, ReferencePd,
     ReferencePdConfig,
 };
-pub use reference::{Reference, ReferenceConfig, Sine, SineConfig};
+pub use reference::{
+    Reference, ReferenceConfig, Sine, SineConfig, SmoothStepRef, SmoothStepRefConfig,
+};
 pub use run::{run_cases, RunError, RunOptions, RunSummary, Simulation};
 
 use crate::config::{self, check_pos_max, Override};
@@ -89,6 +92,7 @@ use crate::error::SimConfigError;
 use crate::fault::FaultEventConfig;
 use crate::metrics::Stat;
 use crate::plant::cylinder::{CylinderPlant, CylinderPlantConfig};
+use crate::plant::pair::{CylinderPairConfig, CylinderPairPlant};
 use crate::plant::reference::{ReferenceCylinderConfig, ReferenceCylinderPlant};
 use crate::plant::soft_rotary::{SoftRotaryConfig as SoftRotaryPlantConfig, SoftRotaryPlant};
 use crate::plant::PlantModel;
@@ -304,11 +308,18 @@ pub enum PlantConfig {
     ReferenceCylinder(ReferenceCylinderConfig),
     /// The soft rotary actuator of seed 001 ([`crate::plant::soft_rotary`]).
     SoftRotary(SoftRotaryPlantConfig),
+    /// Two cylinders of seed 000 ([`crate::plant::pair`]).
+    CylinderPair(Box<CylinderPairConfig>),
 }
 
 impl PlantConfig {
     /// The TOML spellings of the kinds.
-    pub const KINDS: &'static [&'static str] = &["cylinder", "reference_cylinder", "soft_rotary"];
+    pub const KINDS: &'static [&'static str] = &[
+        "cylinder",
+        "reference_cylinder",
+        "soft_rotary",
+        "cylinder_pair",
+    ];
 
     /// Validates the section (keys relative to `[plant]`) and builds the plant.
     pub fn build(&self) -> Result<Box<dyn PlantModel>, SimConfigError> {
@@ -316,6 +327,7 @@ impl PlantConfig {
             PlantConfig::Cylinder(c) => Box::new(CylinderPlant::new(c)?),
             PlantConfig::ReferenceCylinder(c) => Box::new(ReferenceCylinderPlant::new(c)?),
             PlantConfig::SoftRotary(c) => Box::new(SoftRotaryPlant::new(c)?),
+            PlantConfig::CylinderPair(c) => Box::new(CylinderPairPlant::new(c)?),
         })
     }
 }
@@ -325,6 +337,9 @@ impl<'de> Deserialize<'de> for PlantConfig {
         config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
             "cylinder" => config::variant(rest).map(PlantConfig::Cylinder),
             "soft_rotary" => config::variant(rest).map(PlantConfig::SoftRotary),
+            "cylinder_pair" => {
+                config::variant(rest).map(|c| PlantConfig::CylinderPair(Box::new(c)))
+            }
             _ => config::variant(rest).map(PlantConfig::ReferenceCylinder),
         })
     }
