@@ -93,6 +93,22 @@ fn failed(message: impl Into<String>) -> Fail {
     }
 }
 
+/// `println!` that ends the process quietly when stdout has been closed
+/// (`pneu-sim list | head`), instead of panicking on the broken pipe; any
+/// other write error is reported with exit status 1.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        if let Err(e) = writeln!(std::io::stdout().lock(), $($arg)*) {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                std::process::exit(0);
+            }
+            eprintln!("pneu-sim: cannot write to stdout: {e}");
+            std::process::exit(1);
+        }
+    }};
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -101,13 +117,13 @@ fn main() -> ExitCode {
                 let description = ScenarioConfig::from_toml(b.toml, &[])
                     .map(|c| c.description)
                     .unwrap_or_default();
-                println!("{:<24} {description}", b.name);
+                out!("{:<24} {description}", b.name);
             }
             Ok(0)
         }
         Command::Show { name } => match builtin(&name) {
             Some(b) => {
-                print!("{}", b.toml);
+                out!("{}", b.toml.trim_end());
                 Ok(0)
             }
             None => Err(bad_input(
@@ -259,7 +275,7 @@ fn run(args: RunArgs) -> Result<u8, Fail> {
     if multi {
         print_table(&summary, None);
         for l in &logs {
-            println!("log: {}", l.display());
+            out!("log: {}", l.display());
         }
     } else {
         print_table(&summary, (!args.no_log).then_some(out.as_path()));
@@ -271,7 +287,7 @@ fn run(args: RunArgs) -> Result<u8, Fail> {
             summary_path.display()
         ))
     })?;
-    println!("summary: {}", summary_path.display());
+    out!("summary: {}", summary_path.display());
     if summary.interrupted {
         eprintln!(
             "pneu-sim: interrupted after {} of {ticks} ticks; the log and the summary cover them",
@@ -298,9 +314,12 @@ fn print_table(s: &RunSummary, log: Option<&Path>) {
     } else {
         String::new()
     };
-    println!(
+    out!(
         "{}: {} ticks, {} s simulated in {:.4} s{speed}",
-        s.scenario, s.ticks, s.duration_s, s.wall_time_s
+        s.scenario,
+        s.ticks,
+        s.duration_s,
+        s.wall_time_s
     );
     let width = s
         .metrics
@@ -310,21 +329,26 @@ fn print_table(s: &RunSummary, log: Option<&Path>) {
         .max()
         .unwrap_or(0)
         .max(16);
-    println!("{:<width$}  value", "metric");
+    out!("{:<width$}  value", "metric");
     for (k, v) in &s.metrics {
-        println!("{k:<width$}  {}", number(*v));
+        out!("{k:<width$}  {}", number(*v));
     }
-    println!("{:<width$}  value", "final state (SI)");
+    out!("{:<width$}  value", "final state (SI)");
     for (k, v) in &s.final_state {
-        println!("{k:<width$}  {}", number(*v));
+        out!("{k:<width$}  {}", number(*v));
     }
     for f in &s.faults {
-        println!(
+        out!(
             "fault {} {:?} at {} s: {} on {} ({})",
-            f.event, f.edge, f.t_s, f.kind, f.target, f.cause
+            f.event,
+            f.edge,
+            f.t_s,
+            f.kind,
+            f.target,
+            f.cause
         );
     }
     if let Some(p) = log {
-        println!("log: {}", p.display());
+        out!("log: {}", p.display());
     }
 }
