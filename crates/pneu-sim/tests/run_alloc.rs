@@ -23,8 +23,8 @@ fn allocations(scenario: &str, duration: &str) -> (usize, u64) {
             "sensors.p_a.update_rate_hz=100".into(),
         ]
     } else {
-        // The soft-rotary base run (variable volume; its file already has
-        // noisy, quantised and slower sensors).
+        // The other built-ins already have noisy, quantised (and, for the
+        // ToF, slower) sensors in their files.
         vec![format!("duration_s={duration}")]
     };
     let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
@@ -47,7 +47,12 @@ fn fewest(scenario: &str, duration: &str) -> (usize, u64) {
 
 #[test]
 fn run_loop_allocations_do_not_grow_with_the_tick_count() {
-    for scenario in ["reference-cylinder", "soft-rotary"] {
+    for scenario in [
+        "reference-cylinder",
+        "soft-rotary",
+        "sync-step",
+        "vertical-poly",
+    ] {
         let (short, n_short) = fewest(scenario, "0.2");
         let (long, n_long) = fewest(scenario, "2.0");
         assert_eq!((n_short, n_long), (200, 2000));
