@@ -304,13 +304,7 @@ impl<T: Real> Iso6358<T> {
     /// when `p_down >= p_up` or `p_up <= 0`; a negative `p_down` counts as
     /// vacuum (choked); NaN in any argument gives NaN.
     pub fn mass_flow(&self, p_up: T, p_down: T, temp: T) -> T {
-        if p_up.is_nan() || p_down.is_nan() {
-            return p_up + p_down;
-        }
-        if p_down >= p_up {
-            return T::zero();
-        }
-        self.mass_flow_bidir(p_up, p_down, temp)
+        one_way(p_up, p_down, || self.mass_flow_bidir(p_up, p_down, temp))
     }
 
     /// Bidirectional mass flow [kg/s] with the configured conductance:
@@ -502,13 +496,7 @@ impl<T: Real> Orifice<T> {
     /// configured area (eq. 5); `>= 0`, zero when `p_down >= p_up` or
     /// `p_up <= 0`; NaN in any argument gives NaN.
     pub fn mass_flow(&self, p_up: T, p_down: T, temp: T) -> T {
-        if p_up.is_nan() || p_down.is_nan() {
-            return p_up + p_down;
-        }
-        if p_down >= p_up {
-            return T::zero();
-        }
-        self.mass_flow_bidir(p_up, p_down, temp)
+        one_way(p_up, p_down, || self.mass_flow_bidir(p_up, p_down, temp))
     }
 
     /// Bidirectional mass flow [kg/s] through the configured area, signed
@@ -717,14 +705,22 @@ impl<T: Real> Isentropic<T> {
     /// opening `x` [m] (eq. 2); `>= 0`, zero when `p_down >= p_up`,
     /// `p_up <= 0` or `x <= 0`; NaN in any argument gives NaN.
     pub fn mass_flow(&self, x: T, p_up: T, p_down: T, temp: T) -> T {
-        if p_up.is_nan() || p_down.is_nan() {
-            return p_up + p_down;
-        }
-        if p_down >= p_up {
-            return T::zero();
-        }
-        self.mass_flow_bidir(x, p_up, p_down, temp)
+        one_way(p_up, p_down, || self.mass_flow_bidir(x, p_up, p_down, temp))
     }
+}
+
+/// The one-directional form shared by every flow law: NaN in a pressure
+/// gives NaN, no flow when `p_down >= p_up`, otherwise the bidirectional
+/// law `bidir` (which is then positive).
+#[inline(always)]
+fn one_way<T: Real>(p_up: T, p_down: T, bidir: impl FnOnce() -> T) -> T {
+    if p_up.is_nan() || p_down.is_nan() {
+        return p_up + p_down;
+    }
+    if p_down >= p_up {
+        return T::zero();
+    }
+    bidir()
 }
 
 #[cfg(test)]
