@@ -14,11 +14,29 @@ done
 rustup target list --installed | grep -qx thumbv7em-none-eabihf \
   || rustup target add thumbv7em-none-eabihf
 
+step "qemu-system-arm (firmware-in-the-loop test, tests/firmware_qemu.rs)"
+# Debian's package; installed only if missing. A failed install stops the
+# run here (set -e), it is never skipped.
+if ! command -v qemu-system-arm >/dev/null 2>&1; then
+  if [ "$(id -u)" -eq 0 ]; then sudo=""; else sudo="sudo"; fi
+  $sudo apt-get update
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y qemu-system-arm
+  command -v qemu-system-arm >/dev/null 2>&1 \
+    || { echo "qemu-system-arm is still missing after apt-get install" >&2; exit 1; }
+fi
+qemu-system-arm --version | head -n 1
+
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
 step "cargo clippy (all targets, warnings are errors)"
 cargo clippy --workspace --all-targets -- -D warnings
+
+step "firmware/ (own workspace): fmt, clippy on the thumbv7em target"
+(cd firmware && cargo fmt --all -- --check \
+  && cargo clippy --release --locked -- -D warnings \
+  && cargo clippy --release --locked -p pneu-fw-replay --all-targets \
+       --target "$(rustc -vV | sed -n 's/^host: //p')" -- -D warnings)
 
 step "no_std build of pneu-core for thumbv7em-none-eabihf"
 cargo build -p pneu-core --target thumbv7em-none-eabihf --no-default-features

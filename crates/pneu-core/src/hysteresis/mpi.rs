@@ -120,21 +120,21 @@ impl<T: Real> MpiParams<T, 10, 10> {
     ///
     /// The table repeats `d = 45.17` (`d[7] == d[8]`); that is valid here.
     pub fn seed001_table2_kpa_deg() -> Self {
-        let f = |a: [f64; 10]| SVector::<T, 10>::from(a.map(T::of));
+        // One `T::of` per literal (not `[f64; 10].map(T::of)`): each
+        // conversion is then folded at compile time; the array form can stay
+        // a run-time loop over an f64 table, which in an f32 build on a
+        // single-precision FPU links the soft-float `__aeabi_d2f`.
+        macro_rules! tab {
+            ($($x:expr),* $(,)?) => {
+                SVector::<T, 10>::from([$(T::of($x)),*])
+            };
+        }
         Self {
-            r_h: f([
-                0.0, 0.3478, 0.5160, 1.143, 2.072, 3.074, 5.573, 10.10, 22.38, 36.84,
-            ]),
-            w_h: f([
-                0.05, 0.696, 0.999, 0.122, 0.0125, 0.292, 0.050, 0.050, 0.050, 0.100,
-            ]),
+            r_h: tab![0.0, 0.3478, 0.5160, 1.143, 2.072, 3.074, 5.573, 10.10, 22.38, 36.84],
+            w_h: tab![0.05, 0.696, 0.999, 0.122, 0.0125, 0.292, 0.050, 0.050, 0.050, 0.100],
             y0: SVector::zeros(),
-            d: f([
-                0.0, 14.21, 27.122, 28.00, 38.28, 38.35, 45.16, 45.17, 45.17, 46.52,
-            ]),
-            w_d: f([
-                0.062, 0.195, 0.394, 0.050, 0.050, 0.050, 0.050, 0.050, 0.050, 0.050,
-            ]),
+            d: tab![0.0, 14.21, 27.122, 28.00, 38.28, 38.35, 45.16, 45.17, 45.17, 46.52],
+            w_d: tab![0.062, 0.195, 0.394, 0.050, 0.050, 0.050, 0.050, 0.050, 0.050, 0.050],
         }
     }
 

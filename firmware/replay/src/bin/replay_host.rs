@@ -15,16 +15,17 @@ fn main() {
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
     let mut failed = false;
-    let mut write = |b: &[u8]| {
-        if out.write_all(b).is_err() {
-            failed = true;
+    let result = {
+        let mut write = |b: &[u8]| {
+            if out.write_all(b).is_err() {
+                failed = true;
+            }
+        };
+        if std::env::args().any(|a| a == "--sizes") {
+            pneu_fw_replay::write_sizes(&mut write);
         }
+        pneu_fw_replay::run(TRACE, &mut write)
     };
-    if std::env::args().any(|a| a == "--sizes") {
-        pneu_fw_replay::write_sizes(&mut write);
-    }
-    let result = pneu_fw_replay::run(TRACE, &mut write);
-    drop(write);
     if out.flush().is_err() || failed {
         std::process::exit(2);
     }
