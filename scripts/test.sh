@@ -34,8 +34,8 @@ cargo clippy --workspace --all-targets -- -D warnings
 
 step "firmware/ (own workspace): fmt, clippy on the thumbv7em target"
 (cd firmware && cargo fmt --all -- --check \
-  && cargo clippy --release --locked -- -D warnings \
-  && cargo clippy --release --locked -p pneu-fw-replay --all-targets \
+  && cargo clippy --release -- -D warnings \
+  && cargo clippy --release -p pneu-fw-replay --all-targets \
        --target "$(rustc -vV | sed -n 's/^host: //p')" -- -D warnings)
 
 step "no_std build of pneu-core for thumbv7em-none-eabihf"

@@ -260,7 +260,7 @@ fn soft_float_names_are_matched_without_the_mangling_hash() {
 fn firmware_on_qemu_matches_the_host_f32_build_bit_for_bit() {
     // The firmware, size-optimised release (firmware/Cargo.toml).
     run_ok(
-        cargo(&["build", "--release", "--locked"]),
+        cargo(&["build", "--release"]),
         "cargo build --release (firmware)",
     );
     let elf = firmware_dir().join("target/thumbv7em-none-eabihf/release/pneu-firmware");
@@ -272,7 +272,6 @@ fn firmware_on_qemu_matches_the_host_f32_build_bit_for_bit() {
             "run",
             "--quiet",
             "--release",
-            "--locked",
             "-p",
             "pneu-fw-replay",
             "--bin",

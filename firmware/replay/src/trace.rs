@@ -68,7 +68,7 @@ pub struct Tick {
 
 impl Tick {
     /// The record's words in file order (`tof: None` is written as NaN).
-    pub fn to_words(&self) -> [f32; FIELDS] {
+    pub fn to_words(self) -> [f32; FIELDS] {
         [
             self.theta,
             self.pressure,
@@ -111,7 +111,7 @@ impl Tick {
     }
 
     /// The record's bytes.
-    pub fn to_bytes(&self) -> [u8; TICK_BYTES] {
+    pub fn to_bytes(self) -> [u8; TICK_BYTES] {
         let mut b = [0u8; TICK_BYTES];
         for (chunk, w) in b.chunks_exact_mut(4).zip(self.to_words()) {
             chunk.copy_from_slice(&w.to_le_bytes());
