@@ -24,7 +24,7 @@ if ! command -v qemu-system-arm >/dev/null 2>&1; then
   command -v qemu-system-arm >/dev/null 2>&1 \
     || { echo "qemu-system-arm is still missing after apt-get install" >&2; exit 1; }
 fi
-qemu-system-arm --version | head -n 1
+qemu-system-arm --version | sed -n 1p
 
 step "cargo fmt --check"
 cargo fmt --all -- --check
