@@ -29,7 +29,38 @@ log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 cargo test --workspace 2>&1 | tee "$log"
 
+step "Python package: wheel (maturin) in a venv, pytest, stub check"
+# The venv target/pyenv is reused between runs; the wheel is rebuilt and
+# reinstalled every run, and the test extras are installed when missing.
+pyenv=target/pyenv
+if [ ! -x "$pyenv/bin/python" ]; then
+  "${PYTHON:-python3}" -m venv "$pyenv"
+fi
+"$pyenv/bin/python" -m pip install -q --disable-pip-version-check 'maturin>=1.9.4,<2'
+# The CLI the metrics-equality test compares with (release, like the wheel).
+cargo build --release -p pneu-sim
+export PNEU_SIM_BIN="$PWD/target/release/pneu-sim"
+wheels=target/wheels-pytest
+rm -rf "$wheels"
+"$pyenv/bin/maturin" build --release --out "$wheels" --interpreter "$pyenv/bin/python"
+wheel=$(ls "$wheels"/pneu-*.whl)
+"$pyenv/bin/python" -m pip install -q --disable-pip-version-check --force-reinstall --no-deps "$wheel"
+"$pyenv/bin/python" -m pip install -q --disable-pip-version-check "${wheel}[test]"
+pylog=$(mktemp)
+trap 'rm -f "$log" "$pylog"' EXIT
+py_status=0
+# From python/tests with importlib imports: the installed wheel is tested,
+# not the source folder.
+(cd python/tests && MPLBACKEND=Agg ../../"$pyenv"/bin/python -m pytest -q -p no:cacheprovider) 2>&1 \
+  | tee "$pylog" || py_status=$?
+
 # One closing line over every test binary (cargo's own last line is often a
-# doc-test run with nothing in it).
+# doc-test run with nothing in it) and the pytest summary (`N passed, M
+# failed, K errors in ...`; errors count as failures).
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
-     END { printf "\ntotal: %d passed, %d failed\n", p, f }' "$log"
+     FILENAME == ARGV[2] && / in [0-9.]+s/ && /(passed|failed|error)/ {
+       pp = 0; pf = 0
+       for (i = 1; i <= NF; i++) { w = $i; gsub(/[,=]/, "", w)
+         if (w == "passed") pp = $(i-1); if (w == "failed" || w == "errors" || w == "error") pf += $(i-1) } }
+     END { p += pp; f += pf; printf "\ntotal: %d passed, %d failed\n", p, f }' "$log" "$pylog"
+exit "$py_status"

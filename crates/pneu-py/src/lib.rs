@@ -1,7 +1,41 @@
-//! pneu-py: the pyo3 bindings of pneu.
+//! pneu-py: the pyo3 bindings of pneu, the extension module `pneu._pneu`.
 //!
-//! Nothing is bound yet: the Python package is its own issue. The crate exists
-//! so that the workspace layout is in place.
+//! pyo3 code lives only in this crate, as thin wrappers over the pure Rust
+//! functions of pneu-core and pneu-sim; the Python package `pneu`
+//! (`python/pneu/`) re-exports what this module defines and adds the pure
+//! Python parts (MCAP reading, plots, sweeps).
+//!
+//! Modules:
+//!
+//! - [`errors`]: the exception hierarchy (`pneu.PneuError`, `ConfigError`,
+//!   `ScenarioNotFound`, ...) and the conversions from the Rust errors;
+//! - [`arrays`]: numpy argument checks (`TypeError` / `ValueError` naming the
+//!   argument) and array results without copies;
+//! - [`sim`]: scenarios and the simulation (`scenarios`, `scenario_toml`,
+//!   `simulate`), the GIL released while a scenario runs;
+//! - [`models`]: the model bindings (flows, valves, friction, hysteresis,
+//!   RLS, projection, controllers, identification).
+//!
+//! Built as a cdylib by maturin (`pip install .` at the repository root);
+//! the rlib is for `cargo test` and clippy.
+
+use pyo3::prelude::*;
 
 pub use pneu_core as core;
-pub use pneu_sim as sim;
+pub use pneu_sim as simulator;
+
+pub mod arrays;
+pub mod errors;
+pub mod models;
+pub mod sim;
+
+/// The extension module `pneu._pneu`.
+#[pymodule]
+#[pyo3(name = "_pneu")]
+fn pneu_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    sim::register(m)?;
+    models::register(m)?;
+    Ok(())
+}
