@@ -25,19 +25,29 @@ from ._pneu import (
     scenario_toml,
     scenarios,
 )
+from .logs import McapLog, read_mcap
 from .models import *  # noqa: F403
 from .models import __all__ as _models_all
+from .plot import plot_log, plot_signals
+from .sim import SimResult, simulate, sweep
 
 __all__ = [
     "ConfigError",
     "FitError",
     "LogError",
+    "McapLog",
     "PneuError",
     "ScenarioNotFound",
     "ScenarioParseError",
     "SimulationError",
+    "SimResult",
     "__version__",
+    "plot_log",
+    "plot_signals",
+    "read_mcap",
     "scenario_toml",
     "scenarios",
+    "simulate",
+    "sweep",
     *_models_all,
 ]

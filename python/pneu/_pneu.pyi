@@ -3,6 +3,10 @@
 # in scripts/test.sh. Sections: errors, simulation (crates/pneu-py/src/
 # errors.rs, sim.rs), then the models (crates/pneu-py/src/models/).
 
+import os
+from collections.abc import Mapping
+from typing import Any
+
 __version__: str
 
 # --- errors (errors.rs) ---
@@ -33,5 +37,13 @@ class FitError(PneuError, RuntimeError):
 
 def scenarios() -> list[str]: ...
 def scenario_toml(name: str) -> str: ...
+def _simulate(
+    scenario: str | os.PathLike[str],
+    overrides: Mapping[str, Any] | None = None,
+    *,
+    duration: float | None = None,
+    out: str | os.PathLike[str] | None = None,
+    record: bool = True,
+) -> dict[str, Any]: ...
 
 # --- models (models/) ---

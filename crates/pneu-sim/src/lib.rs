@@ -42,6 +42,9 @@
 //!   keys for `summary.json`.
 //! - [`log`]: the MCAP logger (JSON messages, JSON-Schema channels, zstd
 //!   chunks, streamed) and the interrupt flag.
+//! - [`record`]: the in-memory [`record::Recorder`] (every logged signal as
+//!   a column, for the Python bindings) and [`record::Tee`]; it and the
+//!   MCAP logger are the run loop's [`log::SignalSink`]s.
 //! - [`scenario`]: the scenario TOML format, the [`scenario::Controller`]
 //!   and [`scenario::Reference`] interfaces, the run loop
 //!   ([`scenario::Simulation`]) and its [`scenario::RunSummary`], and the
@@ -68,6 +71,7 @@ pub mod fault;
 pub mod log;
 pub mod metrics;
 pub mod plant;
+pub mod record;
 pub mod rk4;
 pub mod scenario;
 pub mod sensor;

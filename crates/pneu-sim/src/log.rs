@@ -169,9 +169,96 @@ impl From<mcap::McapError> for LogError {
     }
 }
 
-/// Handle of a channel of one [`McapLogger`].
+/// Handle of a channel of one [`McapLogger`] (or of another
+/// [`SignalSink`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ChannelId(usize);
+
+impl ChannelId {
+    /// The id of the `i`-th channel registered on a sink (sinks hand out
+    /// ids in registration order).
+    pub(crate) fn from_index(i: usize) -> Self {
+        Self(i)
+    }
+
+    /// The registration index of the channel.
+    pub(crate) fn index(self) -> usize {
+        self.0
+    }
+}
+
+/// What the run loop ([`crate::scenario::Simulation::run`]) writes a run's
+/// signals into: one metadata record, the channels, one numeric message per
+/// channel per tick and the event messages, then `finish`.
+///
+/// Implemented by the MCAP file writer ([`McapLogger`]), by the in-memory
+/// [`crate::record::Recorder`] (a column per signal, for the Python
+/// bindings and tests) and by [`crate::record::Tee`] (both at once). The
+/// methods mean what [`McapLogger`]'s methods of the same names document;
+/// ids are handed out in registration order.
+pub trait SignalSink {
+    /// Records a metadata record (`name` and string pairs).
+    fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: &BTreeMap<String, String>,
+    ) -> Result<(), LogError>;
+    /// Registers a numeric channel with `fields` (besides the time).
+    fn add_channel(&mut self, topic: &str, fields: &[&str]) -> Result<ChannelId, LogError>;
+    /// Registers an event channel with its JSON Schema.
+    fn add_json_channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &serde_json::Value,
+    ) -> Result<ChannelId, LogError>;
+    /// One numeric message: `values[i]` is field `i` at time `t_s` (s).
+    fn write(&mut self, ch: ChannelId, t_s: f64, values: &[f64]) -> Result<(), LogError>;
+    /// One event message (any JSON value) at time `t_s` (s).
+    fn write_json<T: Serialize + ?Sized>(
+        &mut self,
+        ch: ChannelId,
+        t_s: f64,
+        value: &T,
+    ) -> Result<(), LogError>;
+    /// Ends the recording; calling it again returns the same summary.
+    fn finish(&mut self) -> Result<LogSummary, LogError>;
+}
+
+impl<W: Write + Seek> SignalSink for McapLogger<W> {
+    fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: &BTreeMap<String, String>,
+    ) -> Result<(), LogError> {
+        McapLogger::write_metadata(self, name, entries)
+    }
+    fn add_channel(&mut self, topic: &str, fields: &[&str]) -> Result<ChannelId, LogError> {
+        McapLogger::add_channel(self, topic, fields)
+    }
+    fn add_json_channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &serde_json::Value,
+    ) -> Result<ChannelId, LogError> {
+        McapLogger::add_json_channel(self, topic, schema_name, schema)
+    }
+    fn write(&mut self, ch: ChannelId, t_s: f64, values: &[f64]) -> Result<(), LogError> {
+        McapLogger::write(self, ch, t_s, values)
+    }
+    fn write_json<T: Serialize + ?Sized>(
+        &mut self,
+        ch: ChannelId,
+        t_s: f64,
+        value: &T,
+    ) -> Result<(), LogError> {
+        McapLogger::write_json(self, ch, t_s, value)
+    }
+    fn finish(&mut self) -> Result<LogSummary, LogError> {
+        McapLogger::finish(self)
+    }
+}
 
 /// Writer settings.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -18,7 +18,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use pneu_sim::config::Override;
 use pneu_sim::log::{install_interrupt_handler, McapLogger, StopFlag};
 use pneu_sim::scenario::builtin::{builtin, load_builtin, BUILTIN, DEFAULT_SCENARIO};
-use pneu_sim::scenario::{run_cases, RunOptions, RunSummary, ScenarioConfig};
+use pneu_sim::scenario::{case_log_path, run_cases, RunOptions, RunSummary, ScenarioConfig};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -162,23 +162,6 @@ fn load(args: &RunArgs) -> Result<ScenarioConfig, Fail> {
     } else {
         load_builtin(name, &overrides).map_err(|e| bad_input(format!("{name}: {e}")))
     }
-}
-
-/// The log of case `case`: `out` itself for a plain run (empty name), else
-/// `out` with `.CASE` before its extension (`soft-rotary.a1.fixed.mcap`).
-fn case_log_path(out: &Path, case: &str) -> PathBuf {
-    if case.is_empty() {
-        return out.to_path_buf();
-    }
-    let stem = out
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = out
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    out.with_file_name(format!("{stem}.{case}{ext}"))
 }
 
 /// Checks that a file can be created at `path`: its folder exists and it is

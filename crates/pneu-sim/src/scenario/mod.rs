@@ -85,7 +85,7 @@ pub use controller::{
 pub use reference::{
     Reference, ReferenceConfig, Sine, SineConfig, SmoothStepRef, SmoothStepRefConfig,
 };
-pub use run::{run_cases, RunError, RunOptions, RunSummary, Simulation};
+pub use run::{case_log_path, run_cases, RunError, RunOptions, RunSummary, Simulation};
 
 use crate::config::{self, check_pos_max, Override};
 use crate::error::SimConfigError;

@@ -23,7 +23,7 @@
 
 use crate::error::SimConfigError;
 use crate::fault::{fault_record_schema, FaultRecord, FaultSchedule, FaultTargets};
-use crate::log::{ChannelId, LogError, LogSummary, McapLogger, StopFlag};
+use crate::log::{ChannelId, LogError, LogSummary, McapLogger, SignalSink, StopFlag};
 use crate::metrics::{MetricId, Metrics};
 use crate::plant::PlantModel;
 use crate::rk4::Rk4;
@@ -35,7 +35,7 @@ use crate::sensor::{derive_seed, Sensor, SensorConfig};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
-use std::io::{Seek, Write};
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// What a finished (or interrupted) run reports: `summary.json`.
@@ -450,15 +450,17 @@ impl Simulation {
 
     /// Runs every tick without a log (see [`run`](Self::run)).
     pub fn run_unlogged(self, options: RunOptions<'_>) -> Result<RunSummary, RunError> {
-        self.run::<std::io::Cursor<Vec<u8>>>(None, options)
+        self.run::<McapLogger<std::io::Cursor<Vec<u8>>>>(None, options)
     }
 
     /// Runs the scenario (module doc), writing one message per channel per
-    /// tick to `log` if given, and returns the summary. The log is finished
+    /// tick to `log` if given (an MCAP file, an in-memory
+    /// [`crate::record::Recorder`], or both through a
+    /// [`crate::record::Tee`]), and returns the summary. The log is finished
     /// before returning, whatever happens (its own write errors aside).
-    pub fn run<W: Write + Seek>(
+    pub fn run<S: SignalSink>(
         mut self,
-        mut log: Option<&mut McapLogger<W>>,
+        mut log: Option<&mut S>,
         mut options: RunOptions<'_>,
     ) -> Result<RunSummary, RunError> {
         let channels = match log.as_deref_mut() {
@@ -615,10 +617,10 @@ impl Simulation {
         }
     }
 
-    fn record_transitions<W: Write + Seek>(
+    fn record_transitions<S: SignalSink>(
         &mut self,
         records: &mut Vec<FaultRecord>,
-        log: Option<&mut McapLogger<W>>,
+        log: Option<&mut S>,
         channels: Option<&Channels>,
         t: f64,
     ) -> Result<(), RunError> {
@@ -640,10 +642,7 @@ impl Simulation {
         Ok(())
     }
 
-    fn open_channels<W: Write + Seek>(
-        &self,
-        log: &mut McapLogger<W>,
-    ) -> Result<Channels, LogError> {
+    fn open_channels<S: SignalSink>(&self, log: &mut S) -> Result<Channels, LogError> {
         let mut meta = BTreeMap::new();
         meta.insert("scenario".to_owned(), self.config.name.clone());
         meta.insert("seed".to_owned(), self.config.seed.to_string());
@@ -667,9 +666,9 @@ impl Simulation {
         Ok(Channels { numeric, events })
     }
 
-    fn write_tick<W: Write + Seek>(
+    fn write_tick<S: SignalSink>(
         &mut self,
-        log: &mut McapLogger<W>,
+        log: &mut S,
         ch: &Channels,
         t: f64,
     ) -> Result<(), LogError> {
@@ -753,4 +752,22 @@ pub fn run_cases(
         }
     }
     Ok(Ok(merged))
+}
+
+/// The log file of case `case` (what `pneu-sim run --out` and the Python
+/// `simulate(out=...)` write): `out` itself for a plain run (empty name), else
+/// `out` with `.CASE` before its extension (`soft-rotary.a1.fixed.mcap`).
+pub fn case_log_path(out: &Path, case: &str) -> PathBuf {
+    if case.is_empty() {
+        return out.to_path_buf();
+    }
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = out
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    out.with_file_name(format!("{stem}.{case}{ext}"))
 }

@@ -499,3 +499,65 @@ fn noisy_sensors_repeat_with_the_seed_and_change_with_it() {
         .unwrap();
     assert_ne!(a.final_state, ideal.final_state);
 }
+
+/// The in-memory recorder, written through a tee next to the MCAP log, holds
+/// exactly what the log holds (value for value, NaN where the log has
+/// null), one sample per tick, and the run's numbers do not change.
+#[test]
+fn recorder_columns_equal_the_mcap_messages() {
+    use crate::record::{column_name, Recorder, Tee};
+    // A sensor dropout gives NaN measurements and fault events.
+    let c = with(&[
+        "duration_s=0.2",
+        "faults=[{ kind = \"dropout\", target = \"x\", start_s = 0.05, end_s = 0.1 }]",
+    ])
+    .unwrap();
+    let mut log =
+        McapLogger::from_writer(std::io::Cursor::new(Vec::new()), LogOptions::default()).unwrap();
+    let mut rec = Recorder::with_capacity(200);
+    let s = {
+        let mut tee = Tee::new(&mut log, &mut rec);
+        Simulation::new(&c)
+            .unwrap()
+            .run(Some(&mut tee), RunOptions::default())
+            .unwrap()
+    };
+    let bytes = log.into_inner().unwrap().into_inner();
+    assert_eq!(s.ticks, 200);
+    assert_eq!(rec.column("t").unwrap().len(), 200);
+    let mut numeric = 0;
+    for msg in MessageStream::new(&bytes).unwrap() {
+        let msg = msg.unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&msg.data).unwrap();
+        if msg.channel.topic == "/fault_events" {
+            assert!(rec.events().iter().any(|e| e.value == v));
+            continue;
+        }
+        let k = (msg.sequence) as usize;
+        let t = v["t_s"].as_f64().unwrap();
+        assert_eq!(rec.column("t").unwrap()[k], t);
+        for (field, x) in v.as_object().unwrap() {
+            if field == "t_s" {
+                continue;
+            }
+            let col = rec.column(&column_name(&msg.channel.topic, field)).unwrap();
+            match x.as_f64() {
+                Some(x) => assert_eq!(col[k], x, "{}.{field}", msg.channel.topic),
+                None => assert!(col[k].is_nan()),
+            }
+        }
+        numeric += 1;
+    }
+    let channels = rec.channels().len();
+    assert_eq!(numeric, 200 * channels);
+    assert_eq!(rec.events().len(), 2, "dropout start and end");
+    assert!(rec.column("measurement.x").unwrap()[60].is_nan());
+    assert!(rec.column("measurement.x").unwrap()[10].is_finite());
+    assert_eq!(rec.metadata()[0].0, "pneu.scenario");
+    let plain = Simulation::new(&c)
+        .unwrap()
+        .run_unlogged(RunOptions::default())
+        .unwrap();
+    assert_eq!(plain.metrics, s.metrics);
+    assert_eq!(plain.faults, s.faults);
+}

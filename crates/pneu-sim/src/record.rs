@@ -1,0 +1,528 @@
+//! In-memory recording of a run: every logged signal as a column.
+//!
+//! [`Recorder`] is a [`SignalSink`]: the run loop writes into it exactly what
+//! it writes into an MCAP log ([`crate::log::McapLogger`]), and it keeps one
+//! `Vec<f64>` per numeric field instead of JSON messages. Columns are named
+//! `<topic without the leading slash>.<field>` (`plant.x`, `command.u1`,
+//! `command.u1_applied`, `reference.x_d`; a topic `/a/b` gives `a.b.field`),
+//! which is the MCAP field's Foxglove path without the slash, and share the
+//! time column `t` (s): the run loop writes every numeric channel once per
+//! tick at the same time. A channel whose message times differ from the
+//! first channel's gets its own time column `<topic>.t_s`. Values are as
+//! logged (a missing measurement is NaN, where the MCAP file has `null`).
+//! Event messages (fault transitions) are kept as JSON values with their
+//! topic and time, metadata records as given.
+//!
+//! [`Tee`] writes into two sinks at once (an MCAP file and a recorder).
+//!
+//! Memory grows with the run (8 bytes per field per tick); give the tick
+//! count to [`Recorder::with_capacity`] and the columns are allocated once,
+//! so the loop does not allocate per tick.
+
+use crate::log::{ChannelId, LogError, LogSummary, SignalSink, TIME_FIELD};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Name of the common time column (s).
+pub const TIME_COLUMN: &str = "t";
+
+/// The column name of `field` on `topic`: `/plant`, `x` gives `plant.x`.
+pub fn column_name(topic: &str, field: &str) -> String {
+    let t = topic.trim_start_matches('/').replace('/', ".");
+    if t.is_empty() {
+        field.to_owned()
+    } else {
+        format!("{t}.{field}")
+    }
+}
+
+/// One event message: its topic, time (s) and JSON value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedEvent {
+    /// The event channel's topic (`/fault_events`).
+    pub topic: String,
+    /// Simulated time (s).
+    pub t_s: f64,
+    /// The message.
+    pub value: serde_json::Value,
+}
+
+#[derive(Debug)]
+enum RecChannel {
+    Numeric {
+        topic: String,
+        fields: Vec<String>,
+        /// Message times (s).
+        t: Vec<f64>,
+        /// One column per field.
+        columns: Vec<Vec<f64>>,
+    },
+    Json {
+        topic: String,
+        count: u64,
+    },
+}
+
+impl RecChannel {
+    fn topic(&self) -> &str {
+        match self {
+            RecChannel::Numeric { topic, .. } | RecChannel::Json { topic, .. } => topic,
+        }
+    }
+
+    fn count(&self) -> u64 {
+        match self {
+            RecChannel::Numeric { t, .. } => t.len() as u64,
+            RecChannel::Json { count, .. } => *count,
+        }
+    }
+}
+
+/// A [`SignalSink`] that keeps every numeric field as a column (module doc).
+#[derive(Debug, Default)]
+pub struct Recorder {
+    channels: Vec<RecChannel>,
+    events: Vec<RecordedEvent>,
+    metadata: Vec<(String, BTreeMap<String, String>)>,
+    capacity: usize,
+    finished: bool,
+}
+
+impl Recorder {
+    /// An empty recorder.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// An empty recorder whose columns reserve `messages` values each when
+    /// their channel is added (the run's tick count: no reallocation during
+    /// the run).
+    pub fn with_capacity(messages: usize) -> Self {
+        Self {
+            capacity: messages,
+            ..Self::default()
+        }
+    }
+
+    /// Messages recorded on `ch` (0 for an unknown id).
+    pub fn message_count(&self, ch: ChannelId) -> u64 {
+        self.channels.get(ch.index()).map_or(0, RecChannel::count)
+    }
+
+    /// The event messages, in the order written.
+    pub fn events(&self) -> &[RecordedEvent] {
+        &self.events
+    }
+
+    /// The metadata records, in the order written.
+    pub fn metadata(&self) -> &[(String, BTreeMap<String, String>)] {
+        &self.metadata
+    }
+
+    /// The numeric channels' topics and field names, in registration order.
+    pub fn channels(&self) -> Vec<(&str, Vec<&str>)> {
+        self.channels
+            .iter()
+            .filter_map(|c| match c {
+                RecChannel::Numeric { topic, fields, .. } => {
+                    Some((topic.as_str(), fields.iter().map(String::as_str).collect()))
+                }
+                RecChannel::Json { .. } => None,
+            })
+            .collect()
+    }
+
+    /// The column named `name` (`t` or `topic.field`, module doc).
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        let mut first_t: Option<&[f64]> = None;
+        for c in &self.channels {
+            if let RecChannel::Numeric {
+                topic,
+                fields,
+                t,
+                columns,
+            } = c
+            {
+                let t0 = *first_t.get_or_insert(t.as_slice());
+                if name == TIME_COLUMN {
+                    return Some(t0);
+                }
+                if t.as_slice() != t0 && name == column_name(topic, TIME_FIELD) {
+                    return Some(t);
+                }
+                for (f, col) in fields.iter().zip(columns) {
+                    if column_name(topic, f) == name {
+                        return Some(col);
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    /// Every column by name, moved out: `t` first, then each numeric
+    /// channel's fields in registration order (with a `<topic>.t_s` column
+    /// before a channel whose times differ from the first channel's). Empty
+    /// when no numeric channel was added.
+    pub fn into_columns(self) -> Vec<(String, Vec<f64>)> {
+        let mut out = Vec::new();
+        let mut first_t: Option<Vec<f64>> = None;
+        for c in self.channels {
+            if let RecChannel::Numeric {
+                topic,
+                fields,
+                t,
+                columns,
+            } = c
+            {
+                match &first_t {
+                    None => {
+                        out.push((TIME_COLUMN.to_owned(), t.clone()));
+                        first_t = Some(t);
+                    }
+                    Some(t0) if *t0 != t => out.push((column_name(&topic, TIME_FIELD), t)),
+                    Some(_) => {}
+                }
+                for (f, col) in fields.into_iter().zip(columns) {
+                    out.push((column_name(&topic, &f), col));
+                }
+            }
+        }
+        out
+    }
+
+    fn check_topic(&self, topic: &str) -> Result<(), LogError> {
+        if self.finished {
+            return Err(LogError::Finished);
+        }
+        if topic.is_empty() || self.channels.iter().any(|c| c.topic() == topic) {
+            return Err(LogError::BadTopic(topic.to_owned()));
+        }
+        Ok(())
+    }
+}
+
+fn check_time(topic: &str, t_s: f64) -> Result<(), LogError> {
+    if t_s.is_finite() && t_s >= 0.0 {
+        Ok(())
+    } else {
+        Err(LogError::BadTime {
+            topic: topic.to_owned(),
+            t_s,
+        })
+    }
+}
+
+impl SignalSink for Recorder {
+    fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: &BTreeMap<String, String>,
+    ) -> Result<(), LogError> {
+        if self.finished {
+            return Err(LogError::Finished);
+        }
+        self.metadata.push((name.to_owned(), entries.clone()));
+        Ok(())
+    }
+
+    /// Field names as for [`crate::log::McapLogger::add_channel`]: unique,
+    /// not `t_s`, not empty.
+    fn add_channel(&mut self, topic: &str, fields: &[&str]) -> Result<ChannelId, LogError> {
+        self.check_topic(topic)?;
+        for (i, f) in fields.iter().enumerate() {
+            if f.is_empty() || *f == TIME_FIELD || fields[..i].contains(f) {
+                return Err(LogError::BadField {
+                    topic: topic.to_owned(),
+                    field: (*f).to_owned(),
+                });
+            }
+        }
+        self.channels.push(RecChannel::Numeric {
+            topic: topic.to_owned(),
+            fields: fields.iter().map(|f| (*f).to_owned()).collect(),
+            t: Vec::with_capacity(self.capacity),
+            columns: fields
+                .iter()
+                .map(|_| Vec::with_capacity(self.capacity))
+                .collect(),
+        });
+        Ok(ChannelId::from_index(self.channels.len() - 1))
+    }
+
+    fn add_json_channel(
+        &mut self,
+        topic: &str,
+        _schema_name: &str,
+        _schema: &serde_json::Value,
+    ) -> Result<ChannelId, LogError> {
+        self.check_topic(topic)?;
+        self.channels.push(RecChannel::Json {
+            topic: topic.to_owned(),
+            count: 0,
+        });
+        Ok(ChannelId::from_index(self.channels.len() - 1))
+    }
+
+    fn write(&mut self, ch: ChannelId, t_s: f64, values: &[f64]) -> Result<(), LogError> {
+        if self.finished {
+            return Err(LogError::Finished);
+        }
+        match self.channels.get_mut(ch.index()) {
+            None => Err(LogError::UnknownChannel(ch)),
+            Some(RecChannel::Json { topic, .. }) => Err(LogError::WrongChannelKind {
+                topic: topic.clone(),
+            }),
+            Some(RecChannel::Numeric {
+                topic, t, columns, ..
+            }) => {
+                if columns.len() != values.len() {
+                    return Err(LogError::FieldCount {
+                        topic: topic.clone(),
+                        expected: columns.len(),
+                        got: values.len(),
+                    });
+                }
+                check_time(topic, t_s)?;
+                t.push(t_s);
+                for (col, v) in columns.iter_mut().zip(values) {
+                    col.push(*v);
+                }
+                Ok(())
+            }
+        }
+    }
+
+    fn write_json<T: Serialize + ?Sized>(
+        &mut self,
+        ch: ChannelId,
+        t_s: f64,
+        value: &T,
+    ) -> Result<(), LogError> {
+        if self.finished {
+            return Err(LogError::Finished);
+        }
+        match self.channels.get_mut(ch.index()) {
+            None => Err(LogError::UnknownChannel(ch)),
+            Some(RecChannel::Numeric { topic, .. }) => Err(LogError::WrongChannelKind {
+                topic: topic.clone(),
+            }),
+            Some(RecChannel::Json { topic, count }) => {
+                check_time(topic, t_s)?;
+                let value = serde_json::to_value(value).map_err(LogError::Json)?;
+                *count += 1;
+                self.events.push(RecordedEvent {
+                    topic: topic.clone(),
+                    t_s,
+                    value,
+                });
+                Ok(())
+            }
+        }
+    }
+
+    fn finish(&mut self) -> Result<LogSummary, LogError> {
+        self.finished = true;
+        Ok(LogSummary {
+            path: None,
+            messages: self
+                .channels
+                .iter()
+                .map(|c| (c.topic().to_owned(), c.count()))
+                .collect(),
+        })
+    }
+}
+
+/// Two sinks written together (an MCAP file and a [`Recorder`]): every call
+/// goes to `a` then `b`; the ids handed out are this tee's own
+/// (registration order), mapped to each sink's. The summary of `finish` is
+/// `a`'s (the file's path and counts); both are finished even when the
+/// first fails.
+#[derive(Debug)]
+pub struct Tee<'s, A: SignalSink, B: SignalSink> {
+    a: &'s mut A,
+    b: &'s mut B,
+    ids: Vec<(ChannelId, ChannelId)>,
+}
+
+impl<'s, A: SignalSink, B: SignalSink> Tee<'s, A, B> {
+    /// A tee over `a` and `b`.
+    pub fn new(a: &'s mut A, b: &'s mut B) -> Self {
+        Self {
+            a,
+            b,
+            ids: Vec::new(),
+        }
+    }
+
+    fn pair(&self, ch: ChannelId) -> Result<(ChannelId, ChannelId), LogError> {
+        self.ids
+            .get(ch.index())
+            .copied()
+            .ok_or(LogError::UnknownChannel(ch))
+    }
+
+    fn push(&mut self, a: ChannelId, b: ChannelId) -> ChannelId {
+        self.ids.push((a, b));
+        ChannelId::from_index(self.ids.len() - 1)
+    }
+}
+
+impl<A: SignalSink, B: SignalSink> SignalSink for Tee<'_, A, B> {
+    fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: &BTreeMap<String, String>,
+    ) -> Result<(), LogError> {
+        self.a.write_metadata(name, entries)?;
+        self.b.write_metadata(name, entries)
+    }
+
+    fn add_channel(&mut self, topic: &str, fields: &[&str]) -> Result<ChannelId, LogError> {
+        let a = self.a.add_channel(topic, fields)?;
+        let b = self.b.add_channel(topic, fields)?;
+        Ok(self.push(a, b))
+    }
+
+    fn add_json_channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &serde_json::Value,
+    ) -> Result<ChannelId, LogError> {
+        let a = self.a.add_json_channel(topic, schema_name, schema)?;
+        let b = self.b.add_json_channel(topic, schema_name, schema)?;
+        Ok(self.push(a, b))
+    }
+
+    fn write(&mut self, ch: ChannelId, t_s: f64, values: &[f64]) -> Result<(), LogError> {
+        let (a, b) = self.pair(ch)?;
+        self.a.write(a, t_s, values)?;
+        self.b.write(b, t_s, values)
+    }
+
+    fn write_json<T: Serialize + ?Sized>(
+        &mut self,
+        ch: ChannelId,
+        t_s: f64,
+        value: &T,
+    ) -> Result<(), LogError> {
+        let (a, b) = self.pair(ch)?;
+        self.a.write_json(a, t_s, value)?;
+        self.b.write_json(b, t_s, value)
+    }
+
+    fn finish(&mut self) -> Result<LogSummary, LogError> {
+        let a = self.a.finish();
+        let b = self.b.finish();
+        let summary = a?;
+        b?;
+        Ok(summary)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::log::{LogOptions, McapLogger};
+
+    #[test]
+    fn columns_share_the_time_and_keep_order() {
+        let mut r = Recorder::with_capacity(3);
+        let a = r.add_channel("/plant", &["x", "v"]).unwrap();
+        let b = r.add_channel("/command", &["u"]).unwrap();
+        for k in 0..3 {
+            let t = k as f64 * 1e-3;
+            r.write(a, t, &[k as f64, -(k as f64)]).unwrap();
+            r.write(b, t, &[f64::NAN]).unwrap();
+        }
+        assert_eq!(r.message_count(a), 3);
+        assert_eq!(r.column("t").unwrap(), &[0.0, 1e-3, 2e-3]);
+        assert_eq!(r.column("plant.v").unwrap(), &[0.0, -1.0, -2.0]);
+        assert!(r.column("command.u").unwrap().iter().all(|x| x.is_nan()));
+        assert!(r.column("command.t_s").is_none());
+        let cols = r.into_columns();
+        let names: Vec<&str> = cols.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["t", "plant.x", "plant.v", "command.u"]);
+    }
+
+    #[test]
+    fn a_channel_on_other_times_gets_its_own_time_column() {
+        let mut r = Recorder::new();
+        let a = r.add_channel("/a", &["x"]).unwrap();
+        let b = r.add_channel("/b/c", &["y"]).unwrap();
+        r.write(a, 0.0, &[1.0]).unwrap();
+        r.write(b, 0.5, &[2.0]).unwrap();
+        let cols = r.into_columns();
+        let names: Vec<&str> = cols.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["t", "a.x", "b.c.t_s", "b.c.y"]);
+        assert_eq!(cols[2].1, [0.5]);
+    }
+
+    #[test]
+    fn rejects_what_the_mcap_logger_rejects() {
+        let mut r = Recorder::new();
+        let a = r.add_channel("/a", &["x"]).unwrap();
+        assert!(matches!(
+            r.add_channel("/a", &["y"]),
+            Err(LogError::BadTopic(_))
+        ));
+        assert!(matches!(
+            r.add_channel("/b", &["t_s"]),
+            Err(LogError::BadField { .. })
+        ));
+        assert!(matches!(
+            r.write(a, 0.0, &[1.0, 2.0]),
+            Err(LogError::FieldCount {
+                expected: 1,
+                got: 2,
+                ..
+            })
+        ));
+        assert!(matches!(
+            r.write(a, f64::NAN, &[1.0]),
+            Err(LogError::BadTime { .. })
+        ));
+        let e = r
+            .add_json_channel("/e", "s", &serde_json::json!({}))
+            .unwrap();
+        assert!(matches!(
+            r.write(e, 0.0, &[1.0]),
+            Err(LogError::WrongChannelKind { .. })
+        ));
+        r.write_json(e, 0.25, &serde_json::json!({"k": 1})).unwrap();
+        assert_eq!(r.events()[0].t_s, 0.25);
+        let s = r.finish().unwrap();
+        assert_eq!(s.messages["/e"], 1);
+        assert_eq!(s.messages["/a"], 0);
+        assert!(matches!(r.write(a, 0.0, &[1.0]), Err(LogError::Finished)));
+    }
+
+    #[test]
+    fn tee_writes_both_sinks_with_the_file_summary() {
+        let mut log =
+            McapLogger::from_writer(std::io::Cursor::new(Vec::new()), LogOptions::default())
+                .unwrap();
+        let mut rec = Recorder::new();
+        {
+            let mut tee = Tee::new(&mut log, &mut rec);
+            let a = tee.add_channel("/a", &["x"]).unwrap();
+            let e = tee
+                .add_json_channel("/e", "pneu.e", &serde_json::json!({"type": "object"}))
+                .unwrap();
+            tee.write(a, 0.0, &[1.5]).unwrap();
+            tee.write(a, 0.001, &[2.5]).unwrap();
+            tee.write_json(e, 0.001, &serde_json::json!({"k": 2}))
+                .unwrap();
+            let s = tee.finish().unwrap();
+            assert_eq!(s.messages["/a"], 2);
+            assert_eq!(s.messages["/e"], 1);
+        }
+        assert_eq!(rec.column("a.x").unwrap(), &[1.5, 2.5]);
+        assert_eq!(rec.events().len(), 1);
+        let bytes = log.into_inner().unwrap().into_inner();
+        let stats = mcap::Summary::read(&bytes).unwrap().unwrap().stats.unwrap();
+        assert_eq!(stats.message_count, 3);
+    }
+}

@@ -1,0 +1,330 @@
+"""Simulation from Python: ``simulate`` one scenario, ``sweep`` many.
+
+Both run pneu-sim's own run loop (the code behind ``pneu-sim run``) in Rust
+with the GIL released, so ``SimResult.metrics`` are the command's
+``summary.json`` metrics bit for bit and threads run in parallel.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import Executor, Future, ThreadPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _pneu
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas
+    from matplotlib.figure import Figure
+
+__all__ = ["SimResult", "simulate", "sweep", "Scenario", "SweepConfig"]
+
+#: A scenario: a built-in name (``"sync-step"``), a TOML file path or TOML text.
+Scenario = Union[str, "os.PathLike[str]"]
+#: One entry of a sweep: a scenario, or a ``(scenario, overrides)`` pair.
+SweepConfig = Union[Scenario, tuple[Scenario, Union[Mapping[str, Any], None]]]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass
+class SimResult:
+    """The outcome of one simulated scenario (plain data: it pickles).
+
+    Attributes:
+        scenario: the scenario's name.
+        metrics: the figures of merit, flat dotted keys, exactly the
+            ``metrics`` of the ``summary.json`` that ``pneu-sim run`` writes
+            for the same configuration (NaN where the JSON has ``null``);
+            multi-case scenarios prefix each key with the case
+            (``a1.fixed.rotation_rmse_deg``).
+        signals: every logged signal as a float64 array: ``"t"`` (s) and
+            ``"<channel>.<field>"`` such as ``"plant.x"``, ``"reference.x_ref"``,
+            ``"measurement.x"`` (NaN where a reading is missing),
+            ``"command.u"`` and ``"command.u_applied"``; the names of the MCAP
+            log's fields. A multi-case scenario (``soft-rotary``) prefixes
+            every name with its case, each case with its own time:
+            ``"a1.fixed.t"``, ``"a1.fixed.plant.theta"``; :meth:`case` gives
+            one case's signals without the prefix. Empty when the run was not
+            recorded (``sweep`` without ``signals=True``).
+        faults: the fault transitions, as in ``summary.json``.
+        wall_time_s: wall-clock time of the run loops alone (s), as in
+            ``summary.json``.
+        duration_s: simulated time (s), all cases together.
+        control_rate_hz: the control rate (Hz).
+        ticks: control ticks run, all cases together.
+        interrupted: the run was stopped early.
+        final_state: the true plant signals at the end, by name (SI).
+        cases: the case names in run order (``[""]`` without cases).
+        events: event messages ``(case, topic, t_s, message)``.
+        logs: the MCAP files written (``out=``), one per case.
+    """
+
+    scenario: str
+    metrics: dict[str, float]
+    signals: dict[str, FloatArray] = field(default_factory=dict, repr=False)
+    faults: list[dict[str, Any]] = field(default_factory=list)
+    wall_time_s: float = 0.0
+    duration_s: float = 0.0
+    control_rate_hz: float = 0.0
+    ticks: int = 0
+    interrupted: bool = False
+    final_state: dict[str, float] = field(default_factory=dict, repr=False)
+    cases: list[str] = field(default_factory=list)
+    events: list[tuple[str, str, float, dict[str, Any]]] = field(default_factory=list, repr=False)
+    logs: list[str] = field(default_factory=list)
+
+    @classmethod
+    def _from_raw(cls, raw: Mapping[str, Any]) -> SimResult:
+        return cls(
+            scenario=raw["scenario"],
+            metrics=dict(raw["metrics"]),
+            signals=dict(raw["signals"]),
+            faults=list(raw["faults"]),
+            wall_time_s=float(raw["wall_time_s"]),
+            duration_s=float(raw["duration_s"]),
+            control_rate_hz=float(raw["control_rate_hz"]),
+            ticks=int(raw["ticks"]),
+            interrupted=bool(raw["interrupted"]),
+            final_state=dict(raw["final_state"]),
+            cases=list(raw["cases"]),
+            events=[tuple(e) for e in raw["events"]],  # type: ignore[misc]
+            logs=list(raw["logs"]),
+        )
+
+    @property
+    def multi_case(self) -> bool:
+        """True for a scenario with cases (signal names carry a case prefix)."""
+        return self.cases != [""]
+
+    def case(self, name: str) -> dict[str, FloatArray]:
+        """The signals of case ``name`` without its prefix (``"t"``,
+        ``"plant.theta"``, ...); for a scenario without cases, ``name`` must be
+        ``""`` and this is :attr:`signals`.
+
+        >>> r = pneu.simulate("soft-rotary", duration=0.01)
+        >>> r.cases[:2]
+        ['a1.fixed', 'a1.variable']
+        >>> len(r.case("a1.fixed")["t"])
+        10
+        """
+        if name not in self.cases:
+            raise KeyError(f"no case {name!r} (cases: {', '.join(self.cases)})")
+        if name == "":
+            return dict(self.signals)
+        prefix = name + "."
+        return {k[len(prefix):]: v for k, v in self.signals.items() if k.startswith(prefix)}
+
+    def summary(self) -> dict[str, Any]:
+        """The ``summary.json`` dict of the command (NaN metrics as ``None``)."""
+
+        def nan_none(d: Mapping[str, float]) -> dict[str, float | None]:
+            return {k: (None if math.isnan(v) else v) for k, v in d.items()}
+
+        return {
+            "scenario": self.scenario,
+            "duration_s": self.duration_s,
+            "control_rate_hz": self.control_rate_hz,
+            "wall_time_s": self.wall_time_s,
+            "metrics": nan_none(self.metrics),
+            "faults": self.faults,
+            "ticks": self.ticks,
+            "interrupted": self.interrupted,
+            "final_state": nan_none(self.final_state),
+        }
+
+    def to_pandas(self, case: str | None = None) -> pandas.DataFrame:
+        """The signals as a ``pandas.DataFrame`` indexed by ``t`` (needs pandas).
+
+        For a multi-case scenario, ``case`` picks one case; without it the
+        cases are stacked with a ``case`` column.
+
+        >>> df = pneu.simulate("reference-cylinder", duration=0.01).to_pandas()
+        >>> df.index.name, len(df), "plant.x" in df.columns
+        ('t', 10, True)
+        """
+        import pandas as pd
+
+        if not self.signals:
+            raise ValueError("this result has no signals (run with signals=True)")
+        if not self.multi_case or case is not None:
+            sig = self.case(case if case is not None else "")
+            return pd.DataFrame({k: v for k, v in sig.items() if k != "t"}, index=pd.Index(sig["t"], name="t"))
+        frames = []
+        for c in self.cases:
+            df = self.to_pandas(c)
+            df.insert(0, "case", c)
+            frames.append(df)
+        return pd.concat(frames)
+
+    def plot(self, case: str | None = None, path: str | os.PathLike[str] | None = None) -> Figure:
+        """Paper-style figure of the run (tracking, errors, pressures, inputs;
+        needs matplotlib); a multi-case scenario plots ``case`` (default: the
+        first). Written to ``path`` when given.
+
+        >>> fig = pneu.simulate("reference-cylinder", duration=0.05).plot()
+        >>> [ax.get_title() for ax in fig.axes][:2]
+        ['tracking', 'tracking error']
+        """
+        from .plot import plot_signals
+
+        name = case if case is not None else self.cases[0]
+        title = self.scenario if name == "" else f"{self.scenario} {name}"
+        fig = plot_signals(self.case(name), title=title)
+        if path is not None:
+            fig.savefig(path, dpi=150)
+        return fig
+
+
+def simulate(
+    scenario: Scenario,
+    overrides: Mapping[str, Any] | None = None,
+    *,
+    duration: float | None = None,
+    out: str | os.PathLike[str] | None = None,
+    signals: bool = True,
+) -> SimResult:
+    """Runs a scenario and returns its metrics and signals.
+
+    Args:
+        scenario: a built-in name (see :func:`pneu.scenarios`), a path to a
+            TOML scenario file (``os.PathLike``, or a string ending in
+            ``.toml``), or TOML text.
+        overrides: dotted keys to values, applied before validation like the
+            command's ``--set`` (``{"plant.mass_kg": 1.5, "faults[0].end_s":
+            2.0}``); values are bool, int, float, str, or lists / dicts of them.
+        duration: simulated time (s), like ``--duration``.
+        out: write the MCAP log there too (one file per case for a multi-case
+            scenario: ``run.a1.fixed.mcap``).
+        signals: record the signals in memory (``SimResult.signals``).
+
+    Raises:
+        pneu.ScenarioNotFound: (a ``KeyError``) no built-in scenario of that
+            name; the message lists the built-in names.
+        pneu.ConfigError: (a ``ValueError``) an unknown key, a value of the
+            wrong type, out of range or not finite; ``.key`` names it.
+        pneu.ScenarioParseError: the text is not TOML.
+        pneu.SimulationError: the plant diverged.
+        pneu.LogError: ``out`` cannot be written.
+        FileNotFoundError: a scenario file that does not exist.
+        TypeError: an argument of the wrong type.
+
+    The GIL is released while the scenario runs; Ctrl-C stops it
+    (``KeyboardInterrupt``, the log finished).
+
+    >>> r = pneu.simulate("sync-step", {"plant.cyl2.mass_kg": 1.2}, duration=0.2)
+    >>> r.ticks, float(r.signals["t"][-1])
+    (200, 0.199)
+    >>> sorted(k for k in r.metrics if k.startswith("sync."))
+    ['sync.max_abs_error_m', 'sync.mean_abs_error_m', 'sync.rms_error_m']
+    """
+    if isinstance(scenario, os.PathLike):
+        scenario = os.fspath(scenario)
+        if not isinstance(scenario, str):
+            raise TypeError("`scenario` path must be a text path")
+        scenario_arg: Any = Path(scenario)
+    else:
+        scenario_arg = scenario
+    raw = _pneu._simulate(scenario_arg, overrides, duration=duration, out=out, record=signals)
+    return SimResult._from_raw(raw)
+
+
+def _normalise(config: Any, index: int) -> tuple[str, dict[str, Any] | None]:
+    """A sweep entry as plain picklable data: (scenario name or TOML text,
+    overrides). A file is read here, so remote workers need no shared disk."""
+    overrides: Any = None
+    if isinstance(config, tuple):
+        if len(config) != 2:
+            raise TypeError(f"configs[{index}]: a tuple must be (scenario, overrides)")
+        config, overrides = config
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise TypeError(f"configs[{index}]: overrides must be a dict or None, got {type(overrides).__name__}")
+    if isinstance(config, os.PathLike) or (isinstance(config, str) and config.endswith(".toml") and "\n" not in config):
+        config = Path(os.fspath(config)).read_text()
+    if not isinstance(config, str):
+        raise TypeError(
+            f"configs[{index}]: expected a scenario name, TOML path or text, or a (scenario, overrides) pair, "
+            f"got {type(config).__name__}"
+        )
+    return config, (dict(overrides) if overrides is not None else None)
+
+
+def _run_one(scenario: str, overrides: dict[str, Any] | None, duration: float | None, signals: bool) -> SimResult:
+    """One sweep task (module level, so executors can pickle it)."""
+    return simulate(scenario, overrides, duration=duration, signals=signals)
+
+
+def sweep(
+    configs: Iterable[SweepConfig],
+    *,
+    executor: Executor | None = None,
+    progress: bool = True,
+    duration: float | None = None,
+    signals: bool = False,
+    max_workers: int | None = None,
+) -> list[SimResult]:
+    """Runs many configurations in parallel; results in the order given.
+
+    Args:
+        configs: each a scenario (name, TOML path or text) or a ``(scenario,
+            overrides)`` pair. Files are read before submission, so tasks are
+            plain picklable data (name or TOML text, dict).
+        executor: any ``concurrent.futures.Executor``: a process pool, a Dask
+            cluster's ``client.get_executor()``, Ray's; the workers need
+            ``pneu`` installed. Default: local threads (``max_workers``,
+            default the CPU count), which run in parallel because the
+            simulation releases the GIL.
+        progress: show a tqdm progress bar when tqdm is installed.
+        duration: simulated time (s) for every run.
+        signals: also return every run's signals (memory grows with
+            runs x ticks); default: metrics, faults and summary only.
+
+    Raises the first failing run's exception (the others are still awaited).
+
+    >>> rs = pneu.sweep([("reference-cylinder", {"plant.mass_kg": m}) for m in (1.0, 2.0)],
+    ...                 duration=0.1, progress=False)
+    >>> [round(r.metrics["rms_error_m"] * 1e3, 3) for r in rs] # doctest: +SKIP
+    [0.123, 0.456]
+    >>> len(rs), rs[0].ticks
+    (2, 100)
+    """
+    tasks = [_normalise(c, i) for i, c in enumerate(configs)]
+    own = executor is None
+    pool: Executor = ThreadPoolExecutor(max_workers=max_workers or os.cpu_count() or 1) if own else executor  # type: ignore[assignment]
+    try:
+        futures: list[Future[SimResult]] = [pool.submit(_run_one, s, o, duration, signals) for s, o in tasks]
+        bar = _progress_bar(len(futures)) if progress else None
+        try:
+            for f in as_completed(futures):
+                if bar is not None:
+                    bar.update(1)
+                if f.exception() is not None:
+                    for g in futures:
+                        g.cancel()
+                    raise f.exception()  # type: ignore[misc]
+        finally:
+            if bar is not None:
+                bar.close()
+        return [f.result() for f in futures]
+    finally:
+        if own:
+            pool.shutdown(wait=True)
+
+
+def _progress_bar(total: int) -> Any:
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, desc="pneu.sweep", unit="run")
+
+
+def metrics_table(results: Sequence[SimResult], keys: Sequence[str]) -> FloatArray:
+    """The metrics ``keys`` of each result as a (runs x keys) array."""
+    return np.array([[r.metrics[k] for k in keys] for r in results], dtype=np.float64)
