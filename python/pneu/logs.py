@@ -38,7 +38,7 @@ class McapLog(Mapping[str, FloatArray]):
 
     Attributes:
         channels: per numeric topic (``"/plant"``), its fields as arrays,
-            ``"t_s"`` included, in schema order.
+            ``"t_s"`` included, in the order written.
         schemas: per topic, the channel's JSON Schema (decoded).
         schema_names: per topic, the schema's name (``"pneu.plant"``).
         message_counts: messages per topic.
@@ -69,14 +69,19 @@ class McapLog(Mapping[str, FloatArray]):
 
 
 def _numeric_fields(schema: Mapping[str, Any]) -> list[str] | None:
-    """The fields of a numeric pneu channel (every property a number), in
-    schema order, or None for an event channel."""
+    """The fields of a numeric pneu channel (every property a number, a
+    ``t_s``), in the writer's order (the schema's ``required`` list; the
+    ``properties`` object may come back sorted), or None for an event
+    channel."""
     props = schema.get("properties")
     if not isinstance(props, dict) or "t_s" not in props:
         return None
-    if all(isinstance(p, dict) and p.get("type") == "number" for p in props.values()):
-        return list(props)
-    return None
+    if not all(isinstance(p, dict) and p.get("type") == "number" for p in props.values()):
+        return None
+    required = schema.get("required")
+    if isinstance(required, list) and sorted(required) == sorted(props):
+        return [str(r) for r in required]
+    return list(props)
 
 
 def read_mcap(path: str | os.PathLike[str]) -> McapLog:

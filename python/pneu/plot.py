@@ -153,7 +153,8 @@ def plot_signals(signals: Mapping[str, FloatArray], *, title: str = "") -> Figur
             ax.text(0.5, 0.5, "no signals", transform=ax.transAxes, ha="center", va="center", color="gray")
     if title:
         fig.suptitle(title)
-    return fig
+    figure: Figure = fig
+    return figure
 
 
 def plot_log(

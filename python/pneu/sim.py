@@ -94,7 +94,7 @@ class SimResult:
             interrupted=bool(raw["interrupted"]),
             final_state=dict(raw["final_state"]),
             cases=list(raw["cases"]),
-            events=[tuple(e) for e in raw["events"]],  # type: ignore[misc]
+            events=[(str(c), str(tp), float(t), dict(m)) for c, tp, t, m in raw["events"]],
             logs=list(raw["logs"]),
         )
 

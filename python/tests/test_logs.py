@@ -38,8 +38,8 @@ def test_round_trip_channels_schemas_counts(tmp_path: Path) -> None:
         s = log.schemas[topic]
         assert log.schema_names[topic] == "pneu." + topic[1:]
         assert s["type"] == "object" and s["title"] == topic and s["additionalProperties"] is False
-        assert list(s["properties"])[0] == "t_s"
-        assert s["required"] == list(s["properties"])
+        assert s["required"][0] == "t_s"
+        assert sorted(s["required"]) == sorted(s["properties"])
         assert all(p["type"] == "number" for p in s["properties"].values())
     assert list(log.channels["/plant"]) == ["t_s", "x", "v", "p_a", "p_b"]
     assert list(log.channels["/command"]) == ["t_s", "u", "u_applied"]

@@ -1,0 +1,130 @@
+"""Reproduces the three papers' figures from simulation.
+
+- seed 000 (sync-step): both cylinders following the 0.3 m step, their
+  tracking errors and the synchronisation error (seed 000 Figs. 7-8 style);
+- seed 001 (soft-rotary): rotation tracking of each case with the
+  fixed-volume and the variable-volume controller, and the Table I bars
+  (rotation RMSE and PWM RMS per case and model);
+- seed 002 (vertical-poly): the 200 mm polynomial move, its error and the
+  input (seed 002 Figs. 5-6 style).
+
+Run:  python python/examples/paper_figures.py --out figures/ [--duration S]
+(`--duration` shortens every scenario, for a quick look or a smoke test.)
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+import pneu
+
+DEG = 180.0 / np.pi
+
+
+def seed000(out: Path, duration: float | None) -> Path:
+    r = pneu.simulate("sync-step", duration=duration)
+    s, t = r.signals, r.signals["t"]
+    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(7, 8), constrained_layout=True)
+    ax[0].plot(t, 1e3 * s["reference.x_ref"], "k--", label="x_d")
+    ax[0].plot(t, 1e3 * s["plant.cyl1_x"], label="cylinder 1")
+    ax[0].plot(t, 1e3 * s["plant.cyl2_x"], label="cylinder 2")
+    ax[0].set_ylabel("position [mm]")
+    ax[1].plot(t, 1e3 * (s["plant.cyl1_x"] - s["reference.x_ref"]), label="e1")
+    ax[1].plot(t, 1e3 * (s["plant.cyl2_x"] - s["reference.x_ref"]), label="e2")
+    ax[1].set_ylabel("tracking error [mm]")
+    ax[2].plot(t, 1e3 * (s["plant.cyl1_x"] - s["plant.cyl2_x"]), "k", label="x1 - x2")
+    ax[2].set_ylabel("synchronisation error [mm]")
+    ax[2].set_xlabel("t [s]")
+    m = r.metrics
+    fig.suptitle(
+        "seed 000 sync-step: max |e1| %.2f mm, max |e2| %.2f mm, max |x1-x2| %.2f mm"
+        % (1e3 * m["cyl1.max_abs_error_m"], 1e3 * m["cyl2.max_abs_error_m"], 1e3 * m["sync.max_abs_error_m"])
+    )
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(fontsize="small")
+    path = out / "seed000_sync_step.png"
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
+
+
+def seed001(out: Path, duration: float | None) -> list[Path]:
+    r = pneu.simulate("soft-rotary", duration=duration)
+    groups = sorted({c.split(".")[0] for c in r.cases})
+    fig, ax = plt.subplots(len(groups), 1, sharex=True, figsize=(7, 2.2 * len(groups)), constrained_layout=True)
+    for a, g in zip(np.atleast_1d(ax), groups):
+        for model, style in (("fixed", "-"), ("variable", "-")):
+            s = r.case(f"{g}.{model}")
+            a.plot(s["t"], DEG * s["plant.theta"], style, label=f"{model} volume", linewidth=0.9)
+        a.plot(s["t"], DEG * s["reference.theta_ref"], "k--", label="reference", linewidth=0.8)
+        a.set_ylabel(f"{g}: rotation [deg]")
+        a.grid(alpha=0.3)
+        a.legend(fontsize="x-small", ncol=3)
+    np.atleast_1d(ax)[-1].set_xlabel("t [s]")
+    fig.suptitle("seed 001 soft rotary actuator: fixed vs variable volume model")
+    p1 = out / "seed001_tracking.png"
+    fig.savefig(p1, dpi=150)
+    plt.close(fig)
+
+    # Table I: rotation RMSE and PWM RMS per case and model.
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.5), constrained_layout=True)
+    x = np.arange(len(groups))
+    for i, model in enumerate(("fixed", "variable")):
+        rmse = [r.metrics[f"{g}.{model}.rotation_rmse_deg"] for g in groups]
+        pwm = [r.metrics[f"{g}.{model}.pwm_rms"] for g in groups]
+        ax[0].bar(x + 0.4 * i - 0.2, rmse, 0.4, label=model)
+        ax[1].bar(x + 0.4 * i - 0.2, pwm, 0.4, label=model)
+    for a, title in zip(ax, ("rotation RMSE [deg]", "PWM RMS")):
+        a.set_xticks(x, groups)
+        a.set_title(title)
+        a.grid(alpha=0.3, axis="y")
+        a.legend(fontsize="small")
+    fig.suptitle("seed 001 Table I from simulation")
+    p2 = out / "seed001_table1.png"
+    fig.savefig(p2, dpi=150)
+    plt.close(fig)
+    return [p1, p2]
+
+
+def seed002(out: Path, duration: float | None) -> Path:
+    r = pneu.simulate("vertical-poly", duration=duration)
+    s, t = r.signals, r.signals["t"]
+    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(7, 8), constrained_layout=True)
+    ax[0].plot(t, 1e3 * s["reference.x_ref"], "k--", label="x_d")
+    ax[0].plot(t, 1e3 * s["plant.x"], label="x")
+    ax[0].set_ylabel("position [mm]")
+    ax[1].plot(t, 1e3 * (s["plant.x"] - s["reference.x_ref"]))
+    ax[1].set_ylabel("tracking error [mm]")
+    ax[2].plot(t, s["command.u"], linewidth=0.8)
+    ax[2].set_ylabel("valve input u")
+    ax[2].set_xlabel("t [s]")
+    fig.suptitle("seed 002 vertical-poly (FSBASMC): max |e| %.3f mm" % (1e3 * r.metrics["max_abs_error_m"]))
+    for a in ax:
+        a.grid(alpha=0.3)
+    ax[0].legend(fontsize="small")
+    path = out / "seed002_vertical_poly.png"
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("figures"))
+    ap.add_argument("--duration", type=float, default=None, help="simulated seconds per scenario (default: each scenario's own)")
+    args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    for p in [seed000(args.out, args.duration), *seed001(args.out, args.duration), seed002(args.out, args.duration)]:
+        print(p)
+
+
+if __name__ == "__main__":
+    main()

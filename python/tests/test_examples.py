@@ -1,0 +1,33 @@
+"""Smoke test of python/examples with short durations: they run and write
+their figures."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def run(script: str, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, str(EXAMPLES / script), *args], capture_output=True, text=True, timeout=900
+    )
+
+
+def test_paper_figures(tmp_path: Path) -> None:
+    p = run("paper_figures.py", "--out", str(tmp_path), "--duration", "0.5")
+    assert p.returncode == 0, p.stderr
+    names = sorted(f.name for f in tmp_path.iterdir())
+    assert names == ["seed000_sync_step.png", "seed001_table1.png", "seed001_tracking.png", "seed002_vertical_poly.png"]
+    for f in tmp_path.iterdir():
+        assert f.stat().st_size > 20_000, f
+
+
+def test_monte_carlo(tmp_path: Path) -> None:
+    out = tmp_path / "mc.png"
+    p = run("monte_carlo.py", "--runs", "8", "--duration", "0.5", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    assert out.stat().st_size > 20_000
+    assert p.stdout.startswith("8 runs;")
