@@ -134,8 +134,12 @@ def plot_signals(signals: Mapping[str, FloatArray], *, title: str = "") -> Figur
     pressures = [k for k in signals if k.startswith("plant.") and _unit(k)[1] == "kPa"]
     for k in pressures:
         ax_p.plot(t, 1e-3 * np.asarray(signals[k]), label=k.split(".", 1)[1])
+    # Desired pressures: pressure references and the controllers' desired
+    # pressures (diagnostics `p_d`, `cyl1_p_ad`).
     for k in signals:
-        if k.startswith("reference.") and _unit(k)[1] == "kPa" and not _DERIV.search(k):
+        desired_ref = k.startswith("reference.") and _unit(k)[1] == "kPa" and not _DERIV.search(k)
+        desired_diag = k.startswith("diagnostics.") and re.search(r"(^|_)p_a?d$", k.split(".", 1)[1])
+        if desired_ref or desired_diag:
             ax_p.plot(t, 1e-3 * np.asarray(signals[k]), "--", label=k.split(".", 1)[1])
     ax_p.set_title("pressures")
     ax_p.set_ylabel("kPa (abs)")
@@ -179,7 +183,9 @@ def plot_log(
     name = ""
     if isinstance(log, (str, os.PathLike)):
         decoded = read_mcap(log)
-        name = decoded.metadata.get("pneu.scenario", {}).get("scenario", os.path.basename(os.fspath(log)))
+        scenario = decoded.metadata.get("pneu.scenario", {}).get("scenario", "")
+        file = os.path.basename(os.fspath(log))
+        name = f"{scenario} ({file})" if scenario else file
         signals: Mapping[str, FloatArray] = decoded
     else:
         signals = log

@@ -289,10 +289,10 @@ def sweep(
 
     >>> rs = pneu.sweep([("reference-cylinder", {"plant.mass_kg": m}) for m in (1.0, 2.0)],
     ...                 duration=0.1, progress=False)
-    >>> [round(r.metrics["rms_error_m"] * 1e3, 3) for r in rs] # doctest: +SKIP
-    [0.123, 0.456]
     >>> len(rs), rs[0].ticks
     (2, 100)
+    >>> rs[1].metrics == pneu.simulate("reference-cylinder", {"plant.mass_kg": 2.0}, duration=0.1).metrics
+    True
     """
     tasks = [_normalise(c, i) for i, c in enumerate(configs)]
     own = executor is None

@@ -189,3 +189,30 @@ def test_diverging_plant_raises_simulation_error() -> None:
     assert isinstance(e, RuntimeError)
     assert e.ticks > 0 and e.component != "" and math.isfinite(e.t_s)
     assert "diverged" in str(e)
+
+
+def test_ctrl_c_stops_the_run_and_finishes_the_log(tmp_path: Path) -> None:
+    import signal
+    import sys
+
+    log = tmp_path / "long.mcap"
+    code = (
+        "import sys, pneu\n"
+        "print('start', flush=True)\n"
+        "try:\n"
+        "    pneu.simulate('reference-cylinder', duration=100000.0, out=sys.argv[1], signals=False)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', flush=True)\n"
+    )
+    p = subprocess.Popen([sys.executable, "-c", code, str(log)], stdout=subprocess.PIPE, text=True)
+    assert p.stdout is not None
+    assert p.stdout.readline().strip() == "start"
+    deadline = time.monotonic() + 120
+    while (not log.exists() or log.stat().st_size < 100_000) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    p.send_signal(signal.SIGINT)
+    out, _ = p.communicate(timeout=120)
+    assert p.returncode == 0 and out.strip() == "interrupted"
+    counts = pneu.read_mcap(log).message_counts
+    # Closed and indexed, every channel up to the same last tick.
+    assert len(set(counts.values())) == 1 and 0 < counts["/plant"] < 100_000_000
