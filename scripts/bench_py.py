@@ -48,6 +48,7 @@ def main() -> None:
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
     bin = Path(os.environ.get("PNEU_SIM_BIN", ROOT / "target" / "release" / "pneu-sim"))
+    load_before = os.getloadavg()[0]
     rows = []
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
@@ -67,12 +68,15 @@ def main() -> None:
             times[workers] = time.perf_counter() - t0
         sweep_rows.append((scenario, args.runs, times[1], times[2], times[1] / times[2]))
 
+    load_after = os.getloadavg()[0]
     lines = [
         START,
         "## Python package (`scripts/bench_py.py`)",
         "",
         f"Measured {time.strftime('%Y-%m-%d', time.gmtime())} on the shared 2-core development machine "
-        "**under load from other jobs** (timings inflated, ratios more meaningful than absolute values); "
+        f"**under load from other jobs** (1-minute load average {load_before:.1f} before, {load_after:.1f} after, "
+        "on 2 cores: timings inflated 2-4x and noisy, and a 2-thread speed-up cannot show when other jobs "
+        "already use both cores); "
         f"median of {args.repeat} runs, release builds (`pneu-sim` from `cargo build --release -p pneu-sim`, "
         "the wheel from `maturin build --release`).",
         "",
