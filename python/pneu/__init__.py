@@ -26,8 +26,8 @@ from ._pneu import (
     scenarios,
 )
 from .logs import McapLog, read_mcap
+from . import models as _models
 from .models import *  # noqa: F403
-from .models import __all__ as _models_all
 from .plot import plot_log, plot_signals
 from .sim import SimResult, simulate, sweep
 
@@ -49,5 +49,6 @@ __all__ = [
     "scenarios",
     "simulate",
     "sweep",
-    *_models_all,
+    # The model bindings (pneu.models) are re-exported as they list them.
+    *getattr(_models, "__all__", []),
 ]
