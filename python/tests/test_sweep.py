@@ -96,3 +96,16 @@ def test_failures_raise_the_runs_exception() -> None:
 def test_bad_configs_raise_type_error_naming_the_entry(bad: list[Any]) -> None:
     with pytest.raises(TypeError, match=r"configs\[0\]"):
         pneu.sweep(bad, progress=False)
+
+
+def test_process_pool_gets_plain_picklable_tasks() -> None:
+    """Processes receive the (scenario, overrides) data and send SimResults
+    back by pickle: the same metrics as in this process."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    configs = CONFIGS[:3]
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        got = pneu.sweep(configs, executor=pool, duration=DURATION, progress=False, signals=True)
+    assert [r.metrics for r in got] == sequential()[:3]
+    assert all(len(r.signals["t"]) == 300 for r in got)
