@@ -60,6 +60,7 @@
 //! `d_pa0` [Pa/s]); `Gamma tau` is in units of `theta` per second, `dt` in s.
 
 use crate::error::{self, ConfigError, ErrorKind};
+use crate::num::At;
 use crate::num::{clamp_or, Real};
 // Re-exported: the vector and matrix types of this module's API.
 pub use nalgebra::{SMatrix, SVector};
@@ -133,8 +134,8 @@ pub(crate) fn check_gamma<T: Real, const N: usize>(
                 return Err(ConfigError::new(field, ErrorKind::OutOfRange));
             }
             let m = (a + b) * T::of(0.5);
-            sym[(i, j)] = m;
-            sym[(j, i)] = m;
+            sym.put((i, j), m);
+            sym.put((j, i), m);
             diagonal &= m == T::zero();
         }
     }
@@ -189,8 +190,8 @@ pub fn proj<T: Real, const N: usize>(
     for j in 0..N {
         let x = xi[j];
         if (theta_hat[j] >= max[j] && x > T::zero()) || (theta_hat[j] <= min[j] && x < T::zero()) {
-            v[j] = T::zero();
-            active[j] = true;
+            v.put(j, T::zero());
+            active.put(j, true);
         }
     }
     (v, active)
@@ -239,9 +240,9 @@ pub fn proj_gamma<T: Real, const N: usize>(
     let mut any = false;
     let mut scale = T::zero();
     for j in 0..N {
-        at_max[j] = theta_hat[j] >= max[j];
-        at_min[j] = theta_hat[j] <= min[j];
-        any |= at_max[j] || at_min[j];
+        at_max.put(j, theta_hat[j] >= max[j]);
+        at_min.put(j, theta_hat[j] <= min[j]);
+        any |= at_max.at(j) || at_min.at(j);
         scale = scale.max(xi[j].abs());
     }
     if !any || scale == T::zero() {
@@ -255,15 +256,17 @@ pub fn proj_gamma<T: Real, const N: usize>(
             let mut v = xi - gamma * mu;
             let mut active = [false; N];
             for j in 0..N {
-                let fixed = at_max[j] && at_min[j];
-                if passive[j] || fixed {
+                let fixed = at_max.at(j) && at_min.at(j);
+                if passive.at(j) || fixed {
                     // On its bound by construction (v_j = 0 up to rounding).
-                    active[j] = mu[j] != T::zero() || v[j] != T::zero();
-                    v[j] = T::zero();
-                } else if (at_max[j] && v[j] > T::zero()) || (at_min[j] && v[j] < T::zero()) {
+                    active.put(j, mu.at(j) != T::zero() || v.at(j) != T::zero());
+                    v.put(j, T::zero());
+                } else if (at_max.at(j) && v.at(j) > T::zero())
+                    || (at_min.at(j) && v.at(j) < T::zero())
+                {
                     // Within the optimality tolerance: clip the rounding.
-                    v[j] = T::zero();
-                    active[j] = true;
+                    v.put(j, T::zero());
+                    active.put(j, true);
                 }
             }
             (v, active)
@@ -284,23 +287,24 @@ fn cone_dual<T: Real, const N: usize>(
     // Sign of the multiplier allowed for each constrained component
     // (+1: upper bound, -1: lower bound, 0: fixed (free sign) or unconstrained).
     let sgn = |j: usize| -> T {
-        match (at_max[j], at_min[j]) {
+        match (at_max.at(j), at_min.at(j)) {
             (true, false) => T::one(),
             (false, true) => -T::one(),
             _ => T::zero(),
         }
     };
-    let constrained = |j: usize| at_max[j] != at_min[j];
+    let constrained = |j: usize| at_max.at(j) != at_min.at(j);
     let tol = T::default_epsilon() * T::of(64.0) * scale;
 
     let mut passive = [false; N];
     let mut any_fixed = false;
     for j in 0..N {
-        passive[j] = at_max[j] && at_min[j];
-        any_fixed |= passive[j];
+        passive.put(j, at_max.at(j) && at_min.at(j));
+        any_fixed |= passive.at(j);
     }
-    let masked =
-        |mask: &[bool; N]| SVector::<T, N>::from_fn(|j, _| if mask[j] { xi[j] } else { T::zero() });
+    let masked = |mask: &[bool; N]| {
+        SVector::<T, N>::from_fn(|j, _| if mask.at(j) { xi[j] } else { T::zero() })
+    };
     let mut mu = if any_fixed {
         chol_solve(gamma, &passive, &masked(&passive))?
     } else {
@@ -314,10 +318,10 @@ fn cone_dual<T: Real, const N: usize>(
         let mut best: Option<usize> = None;
         let mut best_viol = tol;
         for j in 0..N {
-            if passive[j] || !constrained(j) {
+            if passive.at(j) || !constrained(j) {
                 continue;
             }
-            let viol = sgn(j) * v[j];
+            let viol = sgn(j) * v.at(j);
             if viol > best_viol {
                 best_viol = viol;
                 best = Some(j);
@@ -326,7 +330,7 @@ fn cone_dual<T: Real, const N: usize>(
         let Some(enter) = best else {
             return Some((mu, passive));
         };
-        passive[enter] = true;
+        passive.put(enter, true);
         loop {
             iter += 1;
             if iter > max_iter {
@@ -336,12 +340,12 @@ fn cone_dual<T: Real, const N: usize>(
             let mut step = T::one();
             let mut block: Option<usize> = None;
             for k in 0..N {
-                if !passive[k] || !constrained(k) {
+                if !passive.at(k) || !constrained(k) {
                     continue;
                 }
-                let sz = sgn(k) * z[k];
+                let sz = sgn(k) * z.at(k);
                 if sz <= T::zero() {
-                    let sm = sgn(k) * mu[k];
+                    let sm = sgn(k) * mu.at(k);
                     let d = sm - sz;
                     let a = if d > T::zero() { sm / d } else { T::zero() };
                     if block.is_none() || a < step {
@@ -355,12 +359,12 @@ fn cone_dual<T: Real, const N: usize>(
                 continue 'outer;
             };
             mu += (z - mu) * step;
-            passive[b] = false;
-            mu[b] = T::zero();
+            passive.put(b, false);
+            mu.put(b, T::zero());
             for k in 0..N {
-                if passive[k] && constrained(k) && sgn(k) * mu[k] <= T::zero() {
-                    passive[k] = false;
-                    mu[k] = T::zero();
+                if passive.at(k) && constrained(k) && sgn(k) * mu.at(k) <= T::zero() {
+                    passive.put(k, false);
+                    mu.put(k, T::zero());
                 }
             }
         }
@@ -377,51 +381,51 @@ pub(crate) fn chol_solve<T: Real, const N: usize>(
 ) -> Option<SVector<T, N>> {
     let mut l = SMatrix::<T, N, N>::zeros();
     for i in 0..N {
-        if !mask[i] {
+        if !mask.at(i) {
             continue;
         }
         for j in 0..=i {
-            if !mask[j] {
+            if !mask.at(j) {
                 continue;
             }
             let mut s = g[(i, j)];
             for k in 0..j {
-                if mask[k] {
-                    s -= l[(i, k)] * l[(j, k)];
+                if mask.at(k) {
+                    s -= l.at((i, k)) * l.at((j, k));
                 }
             }
             if i == j {
                 if !(s > T::zero() && s.is_finite()) {
                     return None;
                 }
-                l[(i, i)] = s.sqrt();
+                l.put((i, i), s.sqrt());
             } else {
-                l[(i, j)] = s / l[(j, j)];
+                l.put((i, j), s / l.at((j, j)));
             }
         }
     }
     let mut z = SVector::<T, N>::zeros();
     for i in 0..N {
-        if mask[i] {
+        if mask.at(i) {
             let mut s = rhs[i];
             for k in 0..i {
-                if mask[k] {
-                    s -= l[(i, k)] * z[k];
+                if mask.at(k) {
+                    s -= l.at((i, k)) * z.at(k);
                 }
             }
-            z[i] = s / l[(i, i)];
+            z.put(i, s / l.at((i, i)));
         }
     }
     let mut x = SVector::<T, N>::zeros();
     for i in (0..N).rev() {
-        if mask[i] {
-            let mut s = z[i];
+        if mask.at(i) {
+            let mut s = z.at(i);
             for k in (i + 1)..N {
-                if mask[k] {
-                    s -= l[(k, i)] * x[k];
+                if mask.at(k) {
+                    s -= l.at((k, i)) * x.at(k);
                 }
             }
-            x[i] = s / l[(i, i)];
+            x.put(i, s / l.at((i, i)));
         }
     }
     Some(x)
@@ -502,7 +506,7 @@ impl<T: Real, const N: usize> Projection<T, N> {
         }
         let c = &self.config;
         let xi = if self.diagonal {
-            SVector::from_fn(|j, _| c.gamma[(j, j)] * tau[j])
+            SVector::from_fn(|j, _| c.gamma.at((j, j)) * tau[j])
         } else {
             c.gamma * tau
         };
@@ -515,10 +519,12 @@ impl<T: Real, const N: usize> Projection<T, N> {
             proj_gamma(&self.theta, &xi, &c.gamma, &c.min, &c.max)
         };
         for j in 0..N {
-            let x = self.theta[j] + dt * rate[j];
-            let clamped = clamp_or(x, c.min[j], c.max[j], self.theta[j]);
-            active[j] |= clamped != x;
-            self.theta[j] = clamped;
+            let x = self.theta.at(j) + dt * rate.at(j);
+            let clamped = clamp_or(x, c.min.at(j), c.max.at(j), self.theta.at(j));
+            if let Some(slot) = active.get_mut(j) {
+                *slot |= clamped != x;
+            }
+            self.theta.put(j, clamped);
         }
         ProjectionStep {
             estimate: self.theta,

@@ -79,7 +79,9 @@ impl ConfigError {
     pub fn in_section(mut self, section: &'static str) -> Self {
         let d = self.depth as usize;
         if d < MAX_SECTIONS {
-            self.sections[d] = section;
+            if let Some(slot) = self.sections.get_mut(d) {
+                *slot = section;
+            }
             self.depth += 1;
         }
         self
@@ -87,7 +89,12 @@ impl ConfigError {
 
     /// The enclosing sections, outermost first.
     pub fn sections(&self) -> impl Iterator<Item = &'static str> + '_ {
-        self.sections[..self.depth as usize].iter().rev().copied()
+        self.sections
+            .get(..self.depth as usize)
+            .unwrap_or(&[])
+            .iter()
+            .rev()
+            .copied()
     }
 
     /// True if the dotted path (sections and field) equals `path`.

@@ -45,6 +45,7 @@
 //! **Hz** (the field name says so) and is converted once to rad/s.
 
 use crate::error::{positive, ConfigError, ErrorKind};
+use crate::num::At;
 use crate::num::Real;
 use nalgebra::{SMatrix, SVector};
 
@@ -93,7 +94,7 @@ fn hold_gains<T: Real, const N: usize>(
     for i in 0..N {
         let mut row = T::zero();
         for j in 0..N {
-            row += x[(i, j)].abs();
+            row += x.at((i, j)).abs();
         }
         norm = norm.max(row);
     }
@@ -331,12 +332,12 @@ impl<T: Real> LowPass2<T> {
 
     /// The current output y.
     pub fn output(&self) -> T {
-        self.z[0]
+        self.z.at(0)
     }
 
     /// The current output derivative y' [unit/s].
     pub fn rate(&self) -> T {
-        self.z[1] * self.w
+        self.z.at(1) * self.w
     }
 
     /// Advances by `dt` [s] with `u` held and returns the new output.
@@ -482,9 +483,9 @@ impl<T: Real> StateVariableFilter<T> {
     /// The current filtered value and derivatives.
     pub fn output(&self) -> Derivatives<T> {
         Derivatives {
-            pos: self.z[0],
-            vel: self.z[1] * self.w,
-            acc: self.z[2] * self.w * self.w,
+            pos: self.z.at(0),
+            vel: self.z.at(1) * self.w,
+            acc: self.z.at(2) * self.w * self.w,
         }
     }
 
@@ -509,9 +510,9 @@ impl<T: Real> StateVariableFilter<T> {
         let three = T::of(3.0);
         // A0 z + B0 x_prev
         let f = SVector::<T, 3>::new(
-            self.z[1],
-            self.z[2],
-            self.x_prev - self.z[0] - three * (self.z[1] + self.z[2]),
+            self.z.at(1),
+            self.z.at(2),
+            self.x_prev - self.z.at(0) - three * (self.z.at(1) + self.z.at(2)),
         );
         self.z += self.m1 * f + self.m2_b0 * (x - self.x_prev);
         self.x_prev = x;

@@ -57,6 +57,7 @@
 //! asks for a small step.
 
 use crate::error::{non_negative, positive, ConfigError, ErrorKind};
+use crate::num::At;
 use crate::num::{clamp_or, sign, Real};
 
 /// The largest finite value of `T`, the saturation level of every friction
@@ -272,15 +273,15 @@ pub fn table_level<T: Real, const N: usize>(table: &[(T, T); N], x: T) -> T {
     if x < x0 {
         return f0;
     }
-    let (xn, fn_) = table[N - 1];
+    let (xn, fn_) = table.at(N - 1);
     if x >= xn {
         return fn_;
     }
     // x0 <= x < xn: find the segment with x_i <= x < x_{i+1} (strictly
     // increasing there, so the division is safe).
     for i in 0..N - 1 {
-        let (xa, fa) = table[i];
-        let (xb, fb) = table[i + 1];
+        let (xa, fa) = table.at(i);
+        let (xb, fb) = table.at(i + 1);
         if x >= xa && x < xb {
             return fa + (fb - fa) * ((x - xa) / (xb - xa));
         }
@@ -300,9 +301,9 @@ fn table_left_limit<T: Real, const N: usize>(table: &[(T, T); N], b: T) -> T {
         // The first entry at or beyond b: if it sits at b, the segment that
         // ends there ends at its value; if beyond, the table is continuous
         // at b (or b is left of the table: constant F_0).
-        Some(i) if table[i].0 == b || i == 0 => table[i].1,
+        Some(i) if table.at(i).0 == b || i == 0 => table.at(i).1,
         Some(_) => table_level(table, b),
-        None => table[N - 1].1,
+        None => table.at(N - 1).1,
     }
 }
 
@@ -318,7 +319,7 @@ fn validate_table<T: Real, const N: usize>(
     for (i, &(x, f)) in table.iter().enumerate() {
         crate::error::finite(field, x)?;
         non_negative(field, f)?;
-        if i > 0 && x < table[i - 1].0 {
+        if i > 0 && x < table.at(i - 1).0 {
             return Err(ConfigError::new(field, ErrorKind::NotSorted));
         }
     }

@@ -16,6 +16,17 @@
 //!   of the specification (000: two synchronised rodless cylinders, 001: soft
 //!   rotary actuator, 002: vertical rodless cylinder).
 #![cfg_attr(not(test), no_std)]
+// The per-sample path never panics (CONTRIBUTING.md): no unwrap/expect/panic
+// and no indexing that can go out of bounds, outside the unit tests.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing
+    )
+)]
 
 pub mod adapt;
 pub mod chamber;

@@ -80,6 +80,69 @@ pub fn sign<T: Real>(x: T) -> T {
     }
 }
 
+/// Indexed access without a panic path, for the fixed-size loops of the
+/// numerical code (`clippy::indexing_slicing` is denied in this crate).
+///
+/// Every caller indexes inside the bounds by construction (`0..N` loops over
+/// `[T; N]`, `SVector<T, N>`, `SMatrix<T, N, N>`), so the fallbacks never act:
+/// [`At::at`] gives `Default` (0, `false`) and [`At::put`] ignores an
+/// out-of-range index instead of panicking. With constant `N` the compiler
+/// removes the check exactly as it removes the one of `[]`.
+pub(crate) trait At<I> {
+    /// The element type.
+    type Item;
+    /// The element at `i`, or `Item::default()` if `i` is out of range.
+    fn at(&self, i: I) -> Self::Item;
+    /// Stores `v` at `i`; does nothing if `i` is out of range.
+    fn put(&mut self, i: I, v: Self::Item);
+}
+
+impl<E: Copy + Default> At<usize> for [E] {
+    type Item = E;
+    #[inline(always)]
+    fn at(&self, i: usize) -> E {
+        self.get(i).copied().unwrap_or_default()
+    }
+    #[inline(always)]
+    fn put(&mut self, i: usize, v: E) {
+        if let Some(slot) = self.get_mut(i) {
+            *slot = v;
+        }
+    }
+}
+
+impl<E: nalgebra::Scalar + Copy + Default, const R: usize, const C: usize> At<usize>
+    for nalgebra::SMatrix<E, R, C>
+{
+    type Item = E;
+    #[inline(always)]
+    fn at(&self, i: usize) -> E {
+        self.get(i).copied().unwrap_or_default()
+    }
+    #[inline(always)]
+    fn put(&mut self, i: usize, v: E) {
+        if let Some(slot) = self.get_mut(i) {
+            *slot = v;
+        }
+    }
+}
+
+impl<E: nalgebra::Scalar + Copy + Default, const R: usize, const C: usize> At<(usize, usize)>
+    for nalgebra::SMatrix<E, R, C>
+{
+    type Item = E;
+    #[inline(always)]
+    fn at(&self, ij: (usize, usize)) -> E {
+        self.get(ij).copied().unwrap_or_default()
+    }
+    #[inline(always)]
+    fn put(&mut self, ij: (usize, usize), v: E) {
+        if let Some(slot) = self.get_mut(ij) {
+            *slot = v;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

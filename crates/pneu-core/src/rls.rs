@@ -108,6 +108,7 @@
 
 use crate::adapt::{check_box, clamp_box, proj_gamma};
 use crate::error::{self, ConfigError, ErrorKind};
+use crate::num::At;
 use crate::num::{clamp_or, Real};
 // Re-exported: the vector and matrix types of this module's API.
 pub use nalgebra::{SMatrix, SVector};
@@ -329,7 +330,7 @@ impl<T: Real, const N: usize> Rls<T, N> {
             for k in 0..N {
                 acc += p[(k, i)] * phi[k];
             }
-            g[i] = acc;
+            g.put(i, acc);
         }
         let s = phi.dot(&g);
         let e = y - phi.dot(&self.theta);
@@ -357,9 +358,9 @@ impl<T: Real, const N: usize> Rls<T, N> {
         let mut trace = T::zero();
         for j in 0..N {
             for i in 0..=j {
-                pn[(i, j)] = p[(i, j)] - g[i] * k[j];
+                pn.put((i, j), p[(i, j)] - g.at(i) * k.at(j));
             }
-            trace += pn[(j, j)];
+            trace += pn.at((j, j));
         }
         if trace <= T::zero() {
             return self.reset_covariance(e);
@@ -369,22 +370,23 @@ impl<T: Real, const N: usize> Rls<T, N> {
         let f = if saturated { budget / trace } else { f_max };
         for j in 0..N {
             for i in 0..j {
-                let x = f * pn[(i, j)];
-                pn[(i, j)] = x;
-                pn[(j, i)] = x;
+                let x = f * pn.at((i, j));
+                pn.put((i, j), x);
+                pn.put((j, i), x);
             }
-            let d = f * pn[(j, j)] + c;
+            let d = f * pn.at((j, j)) + c;
             if d <= T::zero() {
                 return self.reset_covariance(e);
             }
-            pn[(j, j)] = d;
+            pn.put((j, j), d);
         }
 
         // Estimate: least-squares step K e, projected (P metric) and clamped.
         let delta = k * e;
         let mut on_bound = false;
         for j in 0..N {
-            on_bound |= self.theta[j] >= cfg.theta_max[j] || self.theta[j] <= cfg.theta_min[j];
+            on_bound |=
+                self.theta.at(j) >= cfg.theta_max.at(j) || self.theta.at(j) <= cfg.theta_min.at(j);
         }
         let (v, mut active) = if on_bound {
             proj_gamma(&self.theta, &delta, p, &cfg.theta_min, &cfg.theta_max)
@@ -392,10 +394,17 @@ impl<T: Real, const N: usize> Rls<T, N> {
             (delta, [false; N])
         };
         for j in 0..N {
-            let x = self.theta[j] + v[j];
-            let clamped = clamp_or(x, cfg.theta_min[j], cfg.theta_max[j], self.theta[j]);
-            active[j] |= clamped != x;
-            self.theta[j] = clamped;
+            let x = self.theta.at(j) + v.at(j);
+            let clamped = clamp_or(
+                x,
+                cfg.theta_min.at(j),
+                cfg.theta_max.at(j),
+                self.theta.at(j),
+            );
+            if let Some(slot) = active.get_mut(j) {
+                *slot |= clamped != x;
+            }
+            self.theta.put(j, clamped);
         }
         self.p = pn;
         RlsStep {

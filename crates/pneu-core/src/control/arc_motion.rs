@@ -233,6 +233,7 @@ use crate::filter::{
     RegressorFilter, RegressorFilterConfig, StateVariableFilter, StateVariableFilterConfig,
 };
 use crate::friction::{Stribeck, StribeckConfig};
+use crate::num::At;
 use crate::num::Real;
 use crate::rls::{Rls, RlsConfig, SVector};
 use crate::trajectory::RefSample;
@@ -329,7 +330,7 @@ impl<T: Real> FlowCoefficientConfig<T> {
     /// `"min_excitation"`, `"rls.theta_min"` must be > 0).
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.rls.validate().in_section("rls")?;
-        positive("theta_min", self.rls.theta_min[0]).in_section("rls")?;
+        positive("theta_min", self.rls.theta_min.at(0)).in_section("rls")?;
         self.filter.validate().in_section("filter")?;
         non_negative("min_excitation", self.min_excitation)?;
         Ok(())

@@ -283,6 +283,7 @@ use crate::error::{
     bounds, finite, in_closed, non_negative, positive, ConfigError, ErrorKind, InSection,
 };
 use crate::filter::{StateVariableFilter, StateVariableFilterConfig};
+use crate::num::At;
 use crate::num::{clamp_or, Real};
 use crate::trajectory::RefSample;
 
@@ -521,8 +522,8 @@ impl<T: Real, const H: usize> FourierBasis<T, H> {
         let mut sin = SVector::<T, H>::zeros();
         let (mut c, mut s) = (c1, s1);
         for k in 0..H {
-            cos[k] = c;
-            sin[k] = s;
+            cos.put(k, c);
+            sin.put(k, s);
             let next_c = c * c1 - s * s1;
             s = s * c1 + c * s1;
             c = next_c;
@@ -687,8 +688,12 @@ impl<T: Real, const H: usize> Weights<T, H> {
         let (lo, hi) = (-self.h_max, self.h_max);
         self.w.c0 = clamp_or(w.c0, self.c0_lo, self.c0_hi, self.w.c0);
         for k in 0..H {
-            self.w.cos[k] = clamp_or(w.cos[k], lo, hi, self.w.cos[k]);
-            self.w.sin[k] = clamp_or(w.sin[k], lo, hi, self.w.sin[k]);
+            self.w
+                .cos
+                .put(k, clamp_or(w.cos.at(k), lo, hi, self.w.cos.at(k)));
+            self.w
+                .sin
+                .put(k, clamp_or(w.sin.at(k), lo, hi, self.w.sin.at(k)));
         }
     }
 

@@ -274,6 +274,7 @@ use crate::error::{
 use crate::filter::{Derivatives, StateVariableFilter, StateVariableFilterConfig};
 use crate::flow::{Iso6358, Iso6358Config};
 use crate::hysteresis::{MpiInverse, MpiParams};
+use crate::num::At;
 use crate::num::{clamp_or, Real};
 use crate::valve::PwmValveConfig;
 use crate::volume::{
@@ -470,12 +471,12 @@ impl<T: Real, const N: usize, const M: usize> SoftRotaryConfig<T, N, M> {
         for j in 0..2 {
             bounds(
                 "gamma_min",
-                self.gamma_min[j],
+                self.gamma_min.at(j),
                 "gamma_max",
-                self.gamma_max[j],
+                self.gamma_max.at(j),
             )?;
-            finite("gamma_min", self.gamma_min[j] / T::of(L_PER_S_BAR))?;
-            finite("gamma_max", self.gamma_max[j] / T::of(L_PER_S_BAR))?;
+            finite("gamma_min", self.gamma_min.at(j) / T::of(L_PER_S_BAR))?;
+            finite("gamma_max", self.gamma_max.at(j) / T::of(L_PER_S_BAR))?;
         }
         positive("gamma_min", self.gamma_min[0])?;
         non_negative("gamma_min", self.gamma_min[1])?;
@@ -827,13 +828,16 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         }
         let mut p = SVector::<T, N>::zeros();
         if N > 0 {
-            p[N - 1] = q[N - 1] / cum[N - 1];
+            p.put(N - 1, q.at(N - 1) / cum.at(N - 1));
             for i in (0..N - 1).rev() {
-                p[i] = p[i + 1] + (q[i] - q[i + 1]) / cum[i];
+                p.put(i, p.at(i + 1) + (q.at(i) - q.at(i + 1)) / cum.at(i));
             }
             for i in 1..N {
-                let band = params.r_h[i] - params.r_h[i - 1];
-                p[i] = clamp_or(p[i], p[i - 1] - band, p[i - 1] + band, p[i - 1]);
+                let band = params.r_h.at(i) - params.r_h.at(i - 1);
+                p.put(
+                    i,
+                    clamp_or(p.at(i), p.at(i - 1) - band, p.at(i - 1) + band, p.at(i - 1)),
+                );
             }
         }
         let mut carried = *params;

@@ -2,6 +2,7 @@
 
 use super::{check_thresholds, check_weights, fmax, fmin, invert_loading_curve};
 use crate::error::ConfigError;
+use crate::num::At;
 use crate::num::Real;
 use nalgebra::SVector;
 
@@ -92,7 +93,7 @@ impl<T: Real, const M: usize> Deadzone<T, M> {
         let mut wc = [T::zero(); M];
         let mut c = T::zero();
         for (i, v) in wc.iter_mut().enumerate() {
-            c += params.w[i];
+            c += params.w.at(i);
             *v = c;
         }
         Self::from_parts(params, wc, k0)
@@ -107,14 +108,17 @@ impl<T: Real, const M: usize> Deadzone<T, M> {
             // between two identity operators y - y = 0; from the last identity
             // to the first deadzone y - max(y - d_{i+1}, 0) = min(y, d_{i+1});
             // between two deadzones clamp(y - d_i, 0, d_{i+1} - d_i).
-            lo[i] = if i + 1 == k0 { -inf } else { T::zero() };
-            hi[i] = if i + 1 == M {
-                inf
-            } else if i + 1 < k0 {
-                T::zero()
-            } else {
-                params.d[i + 1] - params.d[i]
-            };
+            lo.put(i, if i + 1 == k0 { -inf } else { T::zero() });
+            hi.put(
+                i,
+                if i + 1 == M {
+                    inf
+                } else if i + 1 < k0 {
+                    T::zero()
+                } else {
+                    params.d.at(i + 1) - params.d.at(i)
+                },
+            );
         }
         Self {
             params,
@@ -135,7 +139,9 @@ impl<T: Real, const M: usize> Deadzone<T, M> {
         }
         let mut acc = [T::zero(); 2];
         for i in 0..M {
-            acc[i % 2] += self.wc[i] * fmin(fmax(y - self.d[i], self.lo[i]), self.hi[i]);
+            if let Some(slot) = acc.get_mut(i % 2) {
+                *slot += self.wc.at(i) * fmin(fmax(y - self.d.at(i), self.lo.at(i)), self.hi.at(i));
+            }
         }
         acc[0] + acc[1]
     }
@@ -156,7 +162,7 @@ impl<T: Real, const M: usize> Deadzone<T, M> {
         let (w, d) = invert_loading_curve(&self.params.w, &self.params.d);
         let mut wc = [T::zero(); M];
         for (i, c) in wc.iter_mut().enumerate() {
-            *c = T::one() / self.wc[i];
+            *c = T::one() / self.wc.at(i);
         }
         Deadzone::from_parts(DeadzoneParams { d, w }, wc, self.k0)
     }

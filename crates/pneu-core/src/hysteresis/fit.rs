@@ -55,6 +55,7 @@ use super::mpi::{Mpi, MpiParams};
 use super::play::{Pi, PiParams};
 use super::{check_play_state, check_thresholds, fmax, fmin};
 use crate::error::{non_negative, ConfigError, ErrorKind};
+use crate::num::At;
 use crate::num::Real;
 use core::fmt;
 use nalgebra::{SMatrix, SVector};
@@ -212,19 +213,19 @@ impl<T: Real, const N: usize> LsqAccumulator<T, N> {
     /// Rotates one row into `R`, `q`; returns the part of `t` it cannot fit.
     fn rotate_in(&mut self, mut row: SVector<T, N>, mut t: T) -> T {
         for k in 0..N {
-            if row[k] == T::zero() {
+            if row.at(k) == T::zero() {
                 continue;
             }
-            let (c, s, r) = givens(self.r[(k, k)], row[k]);
-            self.r[(k, k)] = r;
-            row[k] = T::zero();
+            let (c, s, r) = givens(self.r.at((k, k)), row.at(k));
+            self.r.put((k, k), r);
+            row.put(k, T::zero());
             for j in (k + 1)..N {
-                let (a, b) = (self.r[(k, j)], row[j]);
-                self.r[(k, j)] = c * a + s * b;
-                row[j] = c * b - s * a;
+                let (a, b) = (self.r.at((k, j)), row.at(j));
+                self.r.put((k, j), c * a + s * b);
+                row.put(j, c * b - s * a);
             }
-            let a = self.q[k];
-            self.q[k] = c * a + s * t;
+            let a = self.q.at(k);
+            self.q.put(k, c * a + s * t);
             t = c * t - s * a;
         }
         t
@@ -251,7 +252,7 @@ impl<T: Real, const N: usize> LsqAccumulator<T, N> {
     /// Adds the data of `other` (the rows of its `R` are rotated in).
     pub fn merge(&mut self, other: &Self) {
         for k in 0..N {
-            let rest = self.rotate_in(other.r.row(k).transpose(), other.q[k]);
+            let rest = self.rotate_in(other.r.row(k).transpose(), other.q.at(k));
             self.rss += rest * rest;
         }
         self.rss += other.rss;
@@ -304,10 +305,10 @@ impl<T: Real, const N: usize> LsqAccumulator<T, N> {
             WeightConstraint::NonNegative => g0.fill(opts.lower),
             WeightConstraint::CumulativeNonNegative => {
                 for i in 1..N {
-                    g[(i, i - 1)] = -T::one();
+                    g.put((i, i - 1), -T::one());
                 }
                 if N > 0 {
-                    g0[0] = opts.lower;
+                    g0.put(0, opts.lower);
                 }
             }
         }
@@ -316,7 +317,7 @@ impl<T: Real, const N: usize> LsqAccumulator<T, N> {
         let h = self.q - self.r * g0;
         let mut red = LsqAccumulator::<T, N>::new();
         for i in 0..N {
-            red.rotate_in(w.row(i).transpose(), h[i]);
+            red.rotate_in(w.row(i).transpose(), h.at(i));
         }
         if opts.ridge > T::zero() && N > 0 {
             let mut mean = T::zero();
@@ -327,7 +328,7 @@ impl<T: Real, const N: usize> LsqAccumulator<T, N> {
             for j in 0..N {
                 let lam = opts.ridge * (w.column(j).norm_squared() + mean);
                 let mut row = SVector::<T, N>::zeros();
-                row[j] = lam.sqrt();
+                row.put(j, lam.sqrt());
                 red.rotate_in(row, T::zero());
             }
         }
@@ -380,8 +381,8 @@ pub fn nnls<T: Real, const N: usize>(
         let mut pick = None;
         let mut best = tol;
         for i in 0..N {
-            if !passive[i] && !blocked[i] && grad[i] > best {
-                best = grad[i];
+            if !passive.at(i) && !blocked.at(i) && grad.at(i) > best {
+                best = grad.at(i);
                 pick = Some(i);
             }
         }
@@ -392,25 +393,25 @@ pub fn nnls<T: Real, const N: usize>(
         if iter > max_iter {
             return Err(FitError::NotConverged);
         }
-        passive[j] = true;
+        passive.put(j, true);
         let mut first = true;
         loop {
             let s = match solve_passive(a, b, &passive) {
                 Some(s) => s,
                 None if first => {
-                    passive[j] = false;
-                    blocked[j] = true;
+                    passive.put(j, false);
+                    blocked.put(j, true);
                     break;
                 }
                 None => return Err(FitError::Singular),
             };
-            if first && s[j] <= T::zero() {
-                passive[j] = false;
-                blocked[j] = true;
+            if first && s.at(j) <= T::zero() {
+                passive.put(j, false);
+                blocked.put(j, true);
                 break;
             }
             first = false;
-            let feasible = (0..N).all(|i| !passive[i] || s[i] > T::zero());
+            let feasible = (0..N).all(|i| !passive.at(i) || s.at(i) > T::zero());
             if feasible {
                 x = s;
                 blocked = [false; N];
@@ -420,8 +421,8 @@ pub fn nnls<T: Real, const N: usize>(
             let mut alpha = T::one();
             let mut hit = j;
             for i in 0..N {
-                if passive[i] && s[i] <= T::zero() {
-                    let ai = x[i] / (x[i] - s[i]);
+                if passive.at(i) && s.at(i) <= T::zero() {
+                    let ai = x.at(i) / (x.at(i) - s.at(i));
                     if ai < alpha {
                         alpha = ai;
                         hit = i;
@@ -429,16 +430,16 @@ pub fn nnls<T: Real, const N: usize>(
                 }
             }
             for i in 0..N {
-                if passive[i] {
-                    let xi = x[i];
-                    x[i] = xi + alpha * (s[i] - xi);
+                if passive.at(i) {
+                    let xi = x.at(i);
+                    x.put(i, xi + alpha * (s.at(i) - xi));
                 }
             }
-            x[hit] = T::zero();
+            x.put(hit, T::zero());
             for i in 0..N {
-                if passive[i] && x[i] <= T::zero() {
-                    x[i] = T::zero();
-                    passive[i] = false;
+                if passive.at(i) && x.at(i) <= T::zero() {
+                    x.put(i, T::zero());
+                    passive.put(i, false);
                 }
             }
             iter += 1;
@@ -460,7 +461,7 @@ fn solve_passive<T: Real, const N: usize>(
     let mut n = 0;
     for (i, &p) in passive.iter().enumerate() {
         if p {
-            idx[n] = i;
+            idx.put(n, i);
             n += 1;
         }
     }
@@ -468,48 +469,48 @@ fn solve_passive<T: Real, const N: usize>(
     let mut norms = [T::zero(); N];
     for k in 0..n {
         for i in 0..N {
-            w[(i, k)] = a[(i, idx[k])];
+            w.put((i, k), a[(i, idx.at(k))]);
         }
-        norms[k] = w.column(k).norm();
+        norms.put(k, w.column(k).norm());
     }
     let mut rhs = *b;
     let tol = T::default_epsilon() * T::of(100.0);
     for k in 0..n {
         for i in (k + 1)..N {
-            if w[(i, k)] == T::zero() {
+            if w.at((i, k)) == T::zero() {
                 continue;
             }
-            let (c, s, r) = givens(w[(k, k)], w[(i, k)]);
-            w[(k, k)] = r;
-            w[(i, k)] = T::zero();
+            let (c, s, r) = givens(w.at((k, k)), w.at((i, k)));
+            w.put((k, k), r);
+            w.put((i, k), T::zero());
             for col in (k + 1)..n {
-                let (p, q) = (w[(k, col)], w[(i, col)]);
-                w[(k, col)] = c * p + s * q;
-                w[(i, col)] = c * q - s * p;
+                let (p, q) = (w.at((k, col)), w.at((i, col)));
+                w.put((k, col), c * p + s * q);
+                w.put((i, col), c * q - s * p);
             }
-            let (p, q) = (rhs[k], rhs[i]);
-            rhs[k] = c * p + s * q;
-            rhs[i] = c * q - s * p;
+            let (p, q) = (rhs.at(k), rhs.at(i));
+            rhs.put(k, c * p + s * q);
+            rhs.put(i, c * q - s * p);
         }
         // Inputs are finite (checked by `nnls`), so `<=` is the negation.
-        if w[(k, k)].abs() <= tol * norms[k] {
+        if w.at((k, k)).abs() <= tol * norms.at(k) {
             return None;
         }
     }
     let mut sol = [T::zero(); N];
     for k in (0..n).rev() {
-        let mut acc = rhs[k];
+        let mut acc = rhs.at(k);
         for col in (k + 1)..n {
-            acc -= w[(k, col)] * sol[col];
+            acc -= w.at((k, col)) * sol.at(col);
         }
-        sol[k] = acc / w[(k, k)];
+        sol.put(k, acc / w.at((k, k)));
     }
     let mut out = SVector::<T, N>::zeros();
     for k in 0..n {
-        if !sol[k].is_finite() {
+        if !sol.at(k).is_finite() {
             return None;
         }
-        out[idx[k]] = sol[k];
+        out.put(idx.at(k), sol.at(k));
     }
     Some(out)
 }
@@ -554,7 +555,10 @@ impl<T: Real, const N: usize> PlayWeightFit<T, N> {
             return false;
         }
         for i in 0..N {
-            self.p[i] = fmax(x - self.r[i], fmin(x + self.r[i], self.p[i]));
+            self.p.put(
+                i,
+                fmax(x - self.r.at(i), fmin(x + self.r.at(i), self.p.at(i))),
+            );
         }
         self.ne.push(&self.p, y)
     }
@@ -613,8 +617,8 @@ impl<T: Real, const M: usize> DeadzoneWeightFit<T, M> {
         check_thresholds("d", &d)?;
         let mut floor = [T::zero(); M];
         for i in 0..M {
-            if d[i] <= T::zero() {
-                floor[i] = T::of(f64::NEG_INFINITY);
+            if d.at(i) <= T::zero() {
+                floor.put(i, T::of(f64::NEG_INFINITY));
             }
         }
         Ok(Self {
@@ -634,7 +638,7 @@ impl<T: Real, const M: usize> DeadzoneWeightFit<T, M> {
         }
         let mut phi = SVector::<T, M>::zeros();
         for i in 0..M {
-            phi[i] = fmax(y - self.d[i], self.floor[i]);
+            phi.put(i, fmax(y - self.d.at(i), self.floor.at(i)));
         }
         self.ne.push(&phi, z)
     }

@@ -114,6 +114,7 @@ pub use mpi::{Mpi, MpiInverse, MpiInverseParams, MpiParams};
 pub use play::{play, Pi, PiParams, Play};
 
 use crate::error::{finite, positive, ConfigError, ErrorKind};
+use crate::num::At;
 use crate::num::Real;
 use nalgebra::SVector;
 
@@ -202,13 +203,13 @@ pub(crate) fn invert_loading_curve<T: Real, const K: usize>(
     if K == 0 {
         return (wi, ti);
     }
-    wi[0] = T::one() / w[0];
-    ti[0] = T::zero();
+    wi.put(0, T::one() / w[0]);
+    ti.put(0, T::zero());
     let mut cum_prev = w[0];
     for i in 1..K {
         let cum = cum_prev + w[i];
-        wi[i] = -w[i] / (cum * cum_prev);
-        ti[i] = ti[i - 1] + cum_prev * (t[i] - t[i - 1]);
+        wi.put(i, -w[i] / (cum * cum_prev));
+        ti.put(i, ti.at(i - 1) + cum_prev * (t[i] - t[i - 1]));
         cum_prev = cum;
     }
     (wi, ti)

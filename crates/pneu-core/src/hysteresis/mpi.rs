@@ -5,6 +5,7 @@ use super::deadzone::{Deadzone, DeadzoneParams};
 use super::play::{inverse_state, Pi, PiParams};
 use super::{check_play_state, check_thresholds, check_weights, invert_loading_curve};
 use crate::error::{positive, ConfigError};
+use crate::num::At;
 use crate::num::Real;
 use nalgebra::SVector;
 
@@ -271,7 +272,7 @@ impl<T: Real, const N: usize, const M: usize> Mpi<T, N, M> {
     pub fn slope(&self, rising: bool) -> T {
         let k = dragged_prefix(&self.pi.state(), &self.params.r_h, rising);
         let m = passed_prefix(self.pi.output(), &self.params.d, rising);
-        self.wh_cum[k] * self.wd_cum[m]
+        self.wh_cum.at(k) * self.wd_cum.at(m)
     }
 
     /// The inverse model started at the **current** forward state (its
@@ -403,7 +404,7 @@ impl<T: Real, const N: usize, const M: usize> MpiInverse<T, N, M> {
     pub fn slope(&self, rising: bool) -> T {
         let k = dragged_prefix(&self.pi.state(), &self.params.r_h, rising);
         let m = passed_prefix(self.z, &self.params.d, rising);
-        self.wh_cum[k] * self.wd_cum[m]
+        self.wh_cum.at(k) * self.wd_cum.at(m)
     }
 }
 

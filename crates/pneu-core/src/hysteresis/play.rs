@@ -3,6 +3,7 @@
 
 use super::{check_play_state, check_thresholds, check_weights, fmax, fmin, invert_loading_curve};
 use crate::error::{finite, non_negative, ConfigError};
+use crate::num::At;
 use crate::num::Real;
 use nalgebra::SVector;
 
@@ -142,10 +143,10 @@ pub(crate) fn inverse_state<T: Real, const N: usize>(
     let mut c = T::zero();
     for i in 0..N {
         c += w[i];
-        cum[i] = c;
+        cum.put(i, c);
     }
     for i in (0..N).rev() {
-        q[i] = cum[i] * p[i] + tail;
+        q.put(i, cum.at(i) * p[i] + tail);
         tail += w[i] * p[i];
     }
     q
@@ -183,7 +184,9 @@ pub struct Pi<T: Real, const N: usize> {
 fn dot<T: Real, const N: usize>(w: &[T; N], p: &[T; N]) -> T {
     let mut acc = [T::zero(); 2];
     for i in 0..N {
-        acc[i % 2] += w[i] * p[i];
+        if let Some(slot) = acc.get_mut(i % 2) {
+            *slot += w.at(i) * p.at(i);
+        }
     }
     acc[0] + acc[1]
 }
@@ -194,11 +197,13 @@ fn dot<T: Real, const N: usize>(w: &[T; N], p: &[T; N]) -> T {
 fn abel<T: Real, const N: usize>(wc: &[T; N], p: &[T; N]) -> T {
     let mut diff = *p;
     for i in 0..N.saturating_sub(1) {
-        diff[i] = p[i] - p[i + 1];
+        diff.put(i, p.at(i) - p.at(i + 1));
     }
     let mut acc = [T::zero(); 2];
     for i in 0..N {
-        acc[i % 2] += wc[i] * diff[i];
+        if let Some(slot) = acc.get_mut(i % 2) {
+            *slot += wc.at(i) * diff.at(i);
+        }
     }
     acc[0] + acc[1]
 }
@@ -315,7 +320,7 @@ impl<T: Real, const N: usize> Pi<T, N> {
         let fwd_wc = cumulative(&self.params.w);
         let mut wc = [T::zero(); N];
         for (i, c) in wc.iter_mut().enumerate() {
-            *c = T::one() / fwd_wc[i];
+            *c = T::one() / fwd_wc.at(i);
         }
         let mut inv = Pi {
             params: PiParams { r, w, y0: q },
