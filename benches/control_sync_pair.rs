@@ -1,5 +1,7 @@
 //! Per-tick cost of the two-cylinder `SyncPair` (two ARC motion, two ARC
-//! pressure controllers and the synchronisation PID), f64 and f32.
+//! pressure controllers and the synchronisation PID), f64 and f32, through
+//! `update` (output returned by value) and `update_into` (one output
+//! reused in place, as a firmware loop would).
 //!
 //! Inputs: 1024 ticks of measurements along a 1 Hz sine reference, the two
 //! cylinders offset from each other and from the reference by a few tenths
@@ -10,7 +12,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use pneu::core::consts::P_ATM;
 use pneu::core::control::arc_pressure::{CylinderMeasurement, PressureReference};
-use pneu::core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference};
+use pneu::core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairOutput, SyncPairReference};
 use pneu::core::trajectory::{Sine, SineConfig, Trajectory};
 use pneu::core::Real;
 use std::hint::black_box;
@@ -64,6 +66,18 @@ fn bench_one<T: Real>(c: &mut Criterion, name: &str) {
             let (meas, r) = &ticks[k % SAMPLES];
             k += 1;
             black_box(&pair.update(black_box(meas), black_box(r), dt));
+        })
+    });
+    // The same ticks through `update_into`, one output reused in place.
+    let mut pair = SyncPair::new(SyncPairConfig::<T>::seed000()).unwrap();
+    let mut out = SyncPairOutput::default();
+    let mut k = 0usize;
+    c.bench_function(&format!("sync_pair_tick_into_{name}"), |b| {
+        b.iter(|| {
+            let (meas, r) = &ticks[k % SAMPLES];
+            k += 1;
+            pair.update_into(black_box(meas), black_box(r), dt, &mut out);
+            black_box(&out);
         })
     });
 }

@@ -29,7 +29,7 @@ use pneu::core::control::pid::{
 use pneu::core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference,
 };
-use pneu::core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference};
+use pneu::core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairOutput, SyncPairReference};
 use pneu::core::hysteresis::{Mpi, MpiInverse, MpiParams};
 use pneu::core::trajectory::{Poly5, Poly5Config, RefSample, Sine, SineConfig, Trajectory};
 use pneu::core::Real;
@@ -39,11 +39,12 @@ use std::process::ExitCode;
 /// Samples in the input table (a power of two).
 const TABLE: usize = 1024;
 /// The paths this harness runs.
-const PATHS: [&str; 8] = [
+const PATHS: [&str; 9] = [
     "arc",
     "arc_motion",
     "arc_pressure",
     "sync_pair",
+    "sync_pair_by_value",
     "soft_rotary",
     "fsbasmc",
     "pid",
@@ -123,16 +124,23 @@ fn run_arc<T: Real>(n: usize, motion_on: bool, pressure_on: bool) -> Result<f64,
     Ok(sum)
 }
 
-fn run_sync_pair<T: Real>(n: usize) -> Result<f64, String> {
+/// `SyncPair::update_into` into one reused output (`by_value`: `update`,
+/// which returns the output).
+fn run_sync_pair<T: Real>(n: usize, by_value: bool) -> Result<f64, String> {
     let inputs = cylinder_inputs::<T>();
     let mut pair = SyncPair::new(SyncPairConfig::<T>::seed000()).map_err(|e| e.to_string())?;
     let dt = T::of(1e-3);
+    let mut out = SyncPairOutput::default();
     let mut sum = 0.0;
     for k in 0..n {
         let (meas, r) = &inputs[k & (TABLE - 1)];
-        let out = pair.update(black_box(meas), black_box(r), black_box(dt));
-        let out = black_box(&out);
-        sum += (out.commands[0][0] + out.commands[1][0]).to_f64();
+        if by_value {
+            out = pair.update(black_box(meas), black_box(r), black_box(dt));
+        } else {
+            pair.update_into(black_box(meas), black_box(r), black_box(dt), &mut out);
+        }
+        let o = black_box(&out);
+        sum += (o.commands[0][0] + o.commands[1][0]).to_f64();
     }
     Ok(sum)
 }
@@ -287,7 +295,8 @@ fn run<T: Real>(path: &str, n: usize) -> Result<f64, String> {
         "arc" => run_arc::<T>(n, true, true),
         "arc_motion" => run_arc::<T>(n, true, false),
         "arc_pressure" => run_arc::<T>(n, false, true),
-        "sync_pair" => run_sync_pair::<T>(n),
+        "sync_pair" => run_sync_pair::<T>(n, false),
+        "sync_pair_by_value" => run_sync_pair::<T>(n, true),
         "soft_rotary" => run_soft_rotary::<T>(n),
         "fsbasmc" => run_fsbasmc::<T>(n),
         "pid" => run_pid::<T>(n),

@@ -15,7 +15,7 @@ n1=${N1:-2048}
 n2=${N2:-6144}
 command -v valgrind >/dev/null || { echo "valgrind not found (apt-get install valgrind)" >&2; exit 1; }
 
-all=(arc arc_motion arc_pressure sync_pair soft_rotary fsbasmc pid mpi)
+all=(arc arc_motion arc_pressure sync_pair sync_pair_by_value soft_rotary fsbasmc pid mpi)
 if [ "$#" -gt 0 ]; then paths=("$@"); write=0; else paths=("${all[@]}"); write=1; fi
 
 cargo build --release --example tick_counts

@@ -227,12 +227,32 @@ impl<T: Real> Metering<T> {
     /// the chamber to the exhaust (signed), at temperature `temp`.
     #[inline]
     fn drives(&self, p_s: T, p_e: T, p: T, temp: T) -> (T, T) {
-        let tf = self.iso.temperature_factor(temp);
+        self.drives_at(p_s, p_e, p, self.iso.temperature_factor(temp))
+    }
+
+    /// [`drives`](Self::drives) with the temperature factor `tf =
+    /// rho0 sqrt(T0 / T)` given (precomputed by a caller whose temperature
+    /// is a constant); the same operations, so the same bits.
+    #[inline]
+    fn drives_at(&self, p_s: T, p_e: T, p: T, tf: T) -> (T, T) {
         (
             self.iso.pressure_term(p_s, p) * tf,
             self.iso.pressure_term(p, p_e) * tf,
         )
     }
+}
+
+/// The pressure-dependent part of a [`ChamberValve`]'s flows at one set of
+/// pressures: the mass flow per unit conductance supply -> chamber and
+/// chamber -> exhaust [kg/s per m^3/(s Pa)], signed. Every flow of the
+/// valve at these pressures is a conductance times one of them, so a
+/// controller that needs both the forward flows and the inverse map at the
+/// same pressures evaluates the ISO 6358 law once per tick
+/// ([`ChamberValve::drives_at`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ChamberDrives<T> {
+    g_s: T,
+    g_e: T,
 }
 
 /// Solves `q(s) = q_des` for the two-slope piecewise-linear `q(s) = q0 +
@@ -503,11 +523,38 @@ impl<T: Real> ChamberValve<T> {
     /// A NaN spool counts as neutral; a NaN pressure or temperature gives
     /// NaN flows.
     pub fn flow(&self, x: T, p_s: T, p_e: T, p: T, temp: T) -> ChamberFlow<T> {
-        let (c_pos, c_neg) = self.m.edges(self.m.opening(x));
         let (g_s, g_e) = self.m.drives(p_s, p_e, p, temp);
+        self.flow_with(x, &ChamberDrives { g_s, g_e })
+    }
+
+    /// `rho0 sqrt(T0 / T)` [kg/m^3] of the valve's flow law at temperature
+    /// `temp` [K] (see [`Iso6358::temperature_factor`]), for
+    /// [`drives_at`](Self::drives_at).
+    pub(crate) fn temperature_factor(&self, temp: T) -> T {
+        self.m.iso.temperature_factor(temp)
+    }
+
+    /// The drives at supply `p_s`, exhaust `p_e`, chamber `p` [Pa abs] and
+    /// the temperature factor `tf` of
+    /// [`temperature_factor`](Self::temperature_factor): with them,
+    /// [`flow_with`](Self::flow_with) and
+    /// [`command_for_flow_with`](Self::command_for_flow_with) give exactly
+    /// what [`flow`](Self::flow) and
+    /// [`command_for_flow`](Self::command_for_flow) give at these pressures.
+    #[inline]
+    pub(crate) fn drives_at(&self, p_s: T, p_e: T, p: T, tf: T) -> ChamberDrives<T> {
+        let (g_s, g_e) = self.m.drives_at(p_s, p_e, p, tf);
+        ChamberDrives { g_s, g_e }
+    }
+
+    /// [`flow`](Self::flow) at spool position `x` [m] from precomputed
+    /// drives.
+    #[inline]
+    pub(crate) fn flow_with(&self, x: T, d: &ChamberDrives<T>) -> ChamberFlow<T> {
+        let (c_pos, c_neg) = self.m.edges(self.m.opening(x));
         ChamberFlow {
-            supply_to_chamber: c_pos * g_s,
-            chamber_to_exhaust: c_neg * g_e,
+            supply_to_chamber: c_pos * d.g_s,
+            chamber_to_exhaust: c_neg * d.g_e,
         }
     }
 
@@ -523,9 +570,16 @@ impl<T: Real> ChamberValve<T> {
     /// vanishes; NaN gives the neutral command, `saturated = true`.
     pub fn command_for_flow(&self, q: T, p_s: T, p_e: T, p: T, temp: T) -> InverseCommand<T> {
         let (g_s, g_e) = self.m.drives(p_s, p_e, p, temp);
+        self.command_for_flow_with(q, &ChamberDrives { g_s, g_e })
+    }
+
+    /// [`command_for_flow`](Self::command_for_flow) from precomputed drives.
+    #[inline]
+    pub(crate) fn command_for_flow_with(&self, q: T, d: &ChamberDrives<T>) -> InverseCommand<T> {
         let c = self.m.config.flow.conductance;
         let leak = self.m.config.leak_conductance;
-        self.m.invert(q, leak * (g_s - g_e), c * g_s, c * g_e)
+        self.m
+            .invert(q, leak * (d.g_s - d.g_e), c * d.g_s, c * d.g_e)
     }
 }
 

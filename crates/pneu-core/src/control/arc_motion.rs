@@ -224,8 +224,8 @@
 use crate::adapt::Projection;
 use crate::chamber::{Cylinder, CylinderConfig, PolytropicConfig};
 use crate::control::arc_pressure::{
-    invert_virtual_flow, CylinderMeasurement, MeasurementLimits, PressureReference, Saturation,
-    ScalarAdaptationConfig, ValveCommand,
+    invert_virtual_flow_with, CylinderMeasurement, MeasurementLimits, PressureReference,
+    Saturation, ScalarAdaptationConfig, ValveCommand,
 };
 use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard};
 use crate::error::{finite, in_closed, non_negative, positive, ConfigError, InSection};
@@ -592,7 +592,7 @@ pub struct ArcMotionDiagnostics<T> {
 }
 
 /// Output of one [`ArcMotion`] tick.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ArcMotionOutput<T> {
     /// Chamber-A valve command to apply \[V\]: finite, inside
     /// `[u_min, u_max]` (the law's command or the fault policy's).
@@ -616,6 +616,8 @@ struct MotionConstants<T> {
     kappa2: T,
     kappa3: T,
     inv_rt: T,
+    /// The valve law's `rho0 sqrt(T0 / T_s)` at the supply temperature.
+    temp_factor: T,
     alpha: [T; 4],
     inv_vs: T,
     inv_eta: T,
@@ -676,7 +678,7 @@ impl<T: Real> ArcMotion<T> {
             saturated: false,
         };
         let guard = FaultGuard::new(config.fault, [config.safe_command])?;
-        let k = Self::constants(&config, s.reg.lambda());
+        let k = Self::constants(&config, &valve, s.reg.lambda());
         Ok(Self {
             config,
             cyl,
@@ -688,7 +690,11 @@ impl<T: Real> ArcMotion<T> {
         })
     }
 
-    fn constants(c: &ArcMotionConfig<T>, lambda_f: T) -> MotionConstants<T> {
+    fn constants(
+        c: &ArcMotionConfig<T>,
+        valve: &ChamberValve<T>,
+        lambda_f: T,
+    ) -> MotionConstants<T> {
         // Rodless cylinder: one area for both sides (module docs).
         let (area_a, area_b) = (c.cylinder.area, c.cylinder.area);
         let (kappa2, kappa3) = c.gains.robust_gains();
@@ -705,6 +711,7 @@ impl<T: Real> ArcMotion<T> {
             kappa2,
             kappa3,
             inv_rt: T::one() / (g.gas_constant * g.temperature),
+            temp_factor: valve.temperature_factor(g.temperature),
             alpha: [
                 g.alpha_in,
                 g.alpha_out,
@@ -888,7 +895,10 @@ impl<T: Real> ArcMotion<T> {
         // Step 3 data: the regression channels (module docs).
         let u_prev = guard.last_command()[0];
         let spool = chamber_valve.spool(u_prev);
-        let flow = chamber_valve.flow(spool, p_s, c.p_atm, p_a, g.temperature);
+        // One evaluation of the flow law per tick: the regression's flows
+        // and step 4's inverse are at the same pressures.
+        let drives = chamber_valve.drives_at(p_s, c.p_atm, p_a, k.temp_factor);
+        let flow = chamber_valve.flow_with(spool, &drives);
         let phi_raw = g.alpha_in * flow.inflow() - g.alpha_out * flow.outflow();
         let closed = closed_flow(chamber_valve, &flow, spool);
         let channels = [
@@ -988,16 +998,13 @@ impl<T: Real> ArcMotion<T> {
         let q_md = q_mda + q_mds1 + q_mds2;
 
         // Step 4: flow inversion and correction.
-        let valve = invert_virtual_flow(
+        let valve = invert_virtual_flow_with(
             chamber_valve,
             q_md,
             k.alpha,
             c_q,
             &closed,
-            p_s,
-            c.p_atm,
-            p_a,
-            g.temperature,
+            &drives,
             correction,
         );
         if !(q_md.is_finite()

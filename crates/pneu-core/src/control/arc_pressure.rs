@@ -143,7 +143,7 @@ use crate::chamber::{Cylinder, CylinderConfig, PolytropicConfig};
 use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard};
 use crate::error::{bounds, finite, in_closed, non_negative, positive, ConfigError, InSection};
 use crate::num::{clamp_or, Real};
-use crate::valve::{ChamberFlow, ChamberValve, ProportionalValveConfig};
+use crate::valve::{ChamberDrives, ChamberFlow, ChamberValve, ProportionalValveConfig};
 
 // ---------------------------------------------------------------------------
 // Types shared with the motion controller
@@ -352,22 +352,10 @@ pub struct ValveCommand<T> {
     pub saturation: Saturation,
 }
 
-/// Seed 000 step 4 for one chamber valve: the net flow that gives the
-/// virtual flow `q_m` (divided by the flow coefficient `c_q` > 0), the valve
-/// inverse, and the additive `correction` before the limits. `p` is the
-/// chamber pressure, `alpha = [alpha_in, alpha_out, 1/alpha_in, 1/alpha_out]`,
-/// `closed` the valve's flows at the neutral spool and these pressures.
-///
-/// Leak-aware split (module docs): with the closed valve's inflow `in0` and
-/// outflow `out0` (leakage) and `q_m0 = alpha_in in0 - alpha_out out0`,
-/// opening towards the supply raises only the inflow and opening towards the
-/// exhaust only the outflow, so `q_m >= q_m0` needs the net flow
-/// `(q_m + alpha_out out0) / alpha_in - out0` and `q_m < q_m0` the net flow
-/// `in0 - (alpha_in in0 - q_m) / alpha_out`. Without leakage this is the
-/// plain split `q_m / alpha_in`, `q_m / alpha_out`; the map is continuous
-/// and increasing.
+/// [`invert_virtual_flow_with`] at supply `p_s`, exhaust `p_e`, chamber
+/// `p` [Pa abs] and temperature `temp` [K] (the tests' entry point).
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[cfg(test)]
 pub(crate) fn invert_virtual_flow<T: Real>(
     valve: &ChamberValve<T>,
     q_m: T,
@@ -380,6 +368,38 @@ pub(crate) fn invert_virtual_flow<T: Real>(
     temp: T,
     correction: T,
 ) -> ValveCommand<T> {
+    let tf = valve.temperature_factor(temp);
+    let drives = valve.drives_at(p_s, p_e, p, tf);
+    invert_virtual_flow_with(valve, q_m, alpha, c_q, closed, &drives, correction)
+}
+
+/// Seed 000 step 4 for one chamber valve: the net flow that gives the
+/// virtual flow `q_m` (divided by the flow coefficient `c_q` > 0), the valve
+/// inverse, and the additive `correction` before the limits. `drives` are
+/// the valve's drives at the supply, exhaust and chamber pressures of the
+/// tick (`ChamberValve::drives_at`: the controllers evaluate the flow law
+/// once per tick and share it between `closed` and this inverse), `alpha =
+/// [alpha_in, alpha_out, 1/alpha_in, 1/alpha_out]`, `closed` the valve's
+/// flows at the neutral spool and these pressures.
+///
+/// Leak-aware split (module docs): with the closed valve's inflow `in0` and
+/// outflow `out0` (leakage) and `q_m0 = alpha_in in0 - alpha_out out0`,
+/// opening towards the supply raises only the inflow and opening towards the
+/// exhaust only the outflow, so `q_m >= q_m0` needs the net flow
+/// `(q_m + alpha_out out0) / alpha_in - out0` and `q_m < q_m0` the net flow
+/// `in0 - (alpha_in in0 - q_m) / alpha_out`. Without leakage this is the
+/// plain split `q_m / alpha_in`, `q_m / alpha_out`; the map is continuous
+/// and increasing.
+#[inline]
+pub(crate) fn invert_virtual_flow_with<T: Real>(
+    valve: &ChamberValve<T>,
+    q_m: T,
+    alpha: [T; 4],
+    c_q: T,
+    closed: &ChamberFlow<T>,
+    drives: &ChamberDrives<T>,
+    correction: T,
+) -> ValveCommand<T> {
     let vc = valve.config();
     let [a_in, a_out, inv_a_in, inv_a_out] = alpha;
     let q_model = q_m / c_q;
@@ -390,7 +410,7 @@ pub(crate) fn invert_virtual_flow<T: Real>(
     } else {
         in0 - (a_in * in0 - q_model) * inv_a_out
     };
-    let inv = valve.command_for_flow(q_net, p_s, p_e, p, temp);
+    let inv = valve.command_for_flow_with(q_net, drives);
     let pre = inv.command + correction;
     let command = clamp_or(pre, vc.u_min, vc.u_max, vc.u_neutral);
     let saturation = if command >= vc.u_max
@@ -591,7 +611,7 @@ pub struct ArcPressureDiagnostics<T> {
 }
 
 /// Output of one [`ArcPressure`] tick.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ArcPressureOutput<T> {
     /// Valve command to apply \[V\]: finite, inside `[u_min, u_max]` (the
     /// law's command, or the held/safe/ramped command of the fault policy).
@@ -606,6 +626,8 @@ pub struct ArcPressureOutput<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct PressureConstants<T> {
     inv_rt: T,
+    /// The valve law's `rho0 sqrt(T0 / T_s)` at the supply temperature.
+    temp_factor: T,
     alpha: [T; 4],
     kappa: T,
 }
@@ -636,7 +658,7 @@ impl<T: Real> ArcPressure<T> {
             config,
             cyl,
             valve,
-            k: Self::constants(&config),
+            k: Self::constants(&config, &valve),
             adapt,
             c_q: config.c_q_initial,
             saturated: false,
@@ -644,10 +666,11 @@ impl<T: Real> ArcPressure<T> {
         })
     }
 
-    fn constants(c: &ArcPressureConfig<T>) -> PressureConstants<T> {
+    fn constants(c: &ArcPressureConfig<T>, valve: &ChamberValve<T>) -> PressureConstants<T> {
         let g = &c.gas;
         PressureConstants {
             inv_rt: T::one() / (g.gas_constant * g.temperature),
+            temp_factor: valve.temperature_factor(g.temperature),
             alpha: [
                 g.alpha_in,
                 g.alpha_out,
@@ -811,19 +834,17 @@ impl<T: Real> ArcPressure<T> {
         let q_mds1 = -c.gains.k * z * v_rt;
         let q_mds2 = -k.kappa * z * v_rt;
         let q_md = q_mda + q_mds1 + q_mds2;
-        let closed = self
-            .valve
-            .flow(T::zero(), meas.p_s, c.p_atm, p, g.temperature);
-        let valve = invert_virtual_flow(
+        // One evaluation of the flow law serves the closed flows and the
+        // inverse (the same pressures).
+        let drives = self.valve.drives_at(meas.p_s, c.p_atm, p, k.temp_factor);
+        let closed = self.valve.flow_with(T::zero(), &drives);
+        let valve = invert_virtual_flow_with(
             &self.valve,
             q_md,
             k.alpha,
             self.c_q,
             &closed,
-            meas.p_s,
-            c.p_atm,
-            p,
-            g.temperature,
+            &drives,
             correction,
         );
         if !(q_md.is_finite() && valve.command.is_finite() && d_p0.is_finite()) {

@@ -115,8 +115,10 @@ pub struct SyncPairReference<T> {
     pub counter: PressureReference<T>,
 }
 
-/// Output of one [`SyncPair`] tick.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Output of one [`SyncPair`] tick (about 1.1 kB in f64: every term of the
+/// four controllers; [`SyncPair::update_into`] fills one in place instead
+/// of returning it).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SyncPairOutput<T> {
     /// Valve commands [V]: `commands[i] = [chamber A, chamber B]` of
     /// cylinder `i + 1`; finite and inside each valve's limits.
@@ -224,37 +226,62 @@ impl<T: Real> SyncPair<T> {
     }
 
     /// One tick of period `dt` [s] with both cylinders' measurements.
+    ///
+    /// Returns the whole output by value; a loop that keeps one output
+    /// around can call [`update_into`](Self::update_into) instead, which
+    /// writes the same values in place without copying the four
+    /// controllers' diagnostics (about 1.1 kB in f64) through the stack.
     pub fn update(
         &mut self,
         meas: &[CylinderMeasurement<T>; 2],
         reference: &SyncPairReference<T>,
         dt: T,
     ) -> SyncPairOutput<T> {
+        let mut out = SyncPairOutput::default();
+        self.update_into(meas, reference, dt, &mut out);
+        out
+    }
+
+    /// [`update`](Self::update) writing its output into `out` (every field
+    /// is overwritten; the previous contents do not matter).
+    pub fn update_into(
+        &mut self,
+        meas: &[CylinderMeasurement<T>; 2],
+        reference: &SyncPairReference<T>,
+        dt: T,
+        out: &mut SyncPairOutput<T>,
+    ) {
         let x_d = reference.motion.pos;
         let integral_before = self.sync.integral();
-        let sync = self.sync.update(meas[0].x - x_d, meas[1].x - x_d, dt);
+        out.sync = self.sync.update(meas[0].x - x_d, meas[1].x - x_d, dt);
+        let sync = &out.sync;
         // A correction that is not finite (bad position) is not applied.
         let u_s = if sync.correction.is_finite() {
             sync.correction
         } else {
             T::zero()
         };
+        let sync_updated = sync.updated;
         let r = ArcMotionReference {
             motion: reference.motion,
             counter: reference.counter,
         };
-        let m1 = self.motion[0].update_with_correction(&meas[0], &r, dt, -u_s);
-        let m2 = self.motion[1].update_with_correction(&meas[1], &r, dt, u_s);
+        let [motion1, motion2] = &mut self.motion;
+        let [m1, m2] = &mut out.motion;
+        *m1 = motion1.update_with_correction(&meas[0], &r, dt, -u_s);
+        *m2 = motion2.update_with_correction(&meas[1], &r, dt, u_s);
+        let [pressure1, pressure2] = &mut self.pressure;
         if self.config.share_flow_coefficient {
-            self.pressure[0].set_flow_coefficient(self.motion[0].flow_coefficient());
-            self.pressure[1].set_flow_coefficient(self.motion[1].flow_coefficient());
+            pressure1.set_flow_coefficient(motion1.flow_coefficient());
+            pressure2.set_flow_coefficient(motion2.flow_coefficient());
         }
-        let p1 = self.pressure[0].update(&meas[0], &reference.counter, dt);
-        let p2 = self.pressure[1].update(&meas[1], &reference.counter, dt);
+        let [p1, p2] = &mut out.pressure;
+        *p1 = pressure1.update(&meas[0], &reference.counter, dt);
+        *p2 = pressure2.update(&meas[1], &reference.counter, dt);
 
         let rejected = m1.diag.flags.contains(FaultFlags::BAD_INPUT)
             || m2.diag.flags.contains(FaultFlags::BAD_INPUT)
-            || !sync.updated;
+            || !sync_updated;
         // Cylinder 1 gets -u_s: it is stuck if u_s > 0 at the low limit or
         // u_s < 0 at the high limit; cylinder 2 (+u_s) the other way round.
         let pos = u_s > T::zero();
@@ -267,14 +294,9 @@ impl<T: Real> SyncPair<T> {
         if sync_held {
             self.sync.set_integral(integral_before);
         }
-        SyncPairOutput {
-            commands: [[m1.command, p1.command], [m2.command, p2.command]],
-            motion: [m1, m2],
-            pressure: [p1, p2],
-            sync,
-            sync_held,
-            flags: m1.diag.flags | m2.diag.flags | p1.diag.flags | p2.diag.flags,
-        }
+        out.commands = [[m1.command, p1.command], [m2.command, p2.command]];
+        out.flags = m1.diag.flags | m2.diag.flags | p1.diag.flags | p2.diag.flags;
+        out.sync_held = sync_held;
     }
 }
 
