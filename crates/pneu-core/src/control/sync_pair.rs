@@ -315,8 +315,10 @@ mod tests {
 
     /// Two cylinders with clearly different friction and mass run seed 000's
     /// step; returns (max |e_x1|, max |e_x2|, max |e_s|) after checking the
-    /// command limits at every tick.
-    fn run(config: SyncPairConfig<f64>, duration: f64) -> (f64, f64, f64) {
+    /// command limits at every tick. The plants are f64 (the physics); the
+    /// controllers run in `T`, seeing the measurements rounded to `T` (for
+    /// `T = f64` the conversions are the identity).
+    fn run<T: Real>(config: SyncPairConfig<T>, duration: f64) -> (f64, f64, f64) {
         let mut pair = SyncPair::new(config).unwrap();
         let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
         let pb = counter();
@@ -333,35 +335,54 @@ mod tests {
             Plant::new(c1, [0.0, 0.0, pb.p, pb.p]),
             Plant::new(c2, [0.0, 0.0, pb.p, pb.p]),
         ];
-        // Start chamber A at the virtual pressure of the first tick.
-        let r0 = SyncPairReference {
-            motion: traj.sample(0.0),
-            counter: pb,
+        let to_t = |m: CylinderMeasurement<f64>| CylinderMeasurement {
+            x: T::of(m.x),
+            v: T::of(m.v),
+            p_a: T::of(m.p_a),
+            p_b: T::of(m.p_b),
+            p_s: T::of(m.p_s),
         };
-        let probe = { pair }.update(&[plants[0].measure(), plants[1].measure()], &r0, 1e-3);
-        plants[0].state[2] = probe.motion[0].diag.p_ad;
-        plants[1].state[2] = probe.motion[1].diag.p_ad;
+        let reference_at = |t: f64| {
+            let r = traj.sample(t);
+            SyncPairReference {
+                motion: RefSample {
+                    pos: T::of(r.pos),
+                    vel: T::of(r.vel),
+                    acc: T::of(r.acc),
+                    jerk: T::of(r.jerk),
+                },
+                counter: PressureReference {
+                    p: T::of(pb.p),
+                    rate: T::of(pb.rate),
+                },
+            }
+        };
+        let measure =
+            |plants: &[Plant<f64>; 2]| [to_t(plants[0].measure()), to_t(plants[1].measure())];
+        // Start chamber A at the virtual pressure of the first tick.
+        let probe = { pair }.update(&measure(&plants), &reference_at(0.0), T::of(1e-3));
+        plants[0].state[2] = probe.motion[0].diag.p_ad.to_f64();
+        plants[1].state[2] = probe.motion[1].diag.p_ad.to_f64();
         let n = (duration / 1e-3) as usize;
         let (mut e1, mut e2, mut es) = (0.0f64, 0.0f64, 0.0f64);
         for i in 0..n {
             let t = i as f64 * 1e-3;
-            let r = SyncPairReference {
-                motion: traj.sample(t),
-                counter: pb,
-            };
-            let out = pair.update(&[plants[0].measure(), plants[1].measure()], &r, 1e-3);
-            for cmd in out.commands.iter().flatten() {
+            let r = reference_at(t);
+            let out = pair.update(&measure(&plants), &r, T::of(1e-3));
+            let u = out.commands.map(|c| c.map(|u| u.to_f64()));
+            for cmd in u.iter().flatten() {
                 assert!(
                     cmd.is_finite() && (0.0..=10.0).contains(cmd),
                     "t {t}: {cmd}"
                 );
             }
+            let x_d = traj.sample(t).pos;
             let (x1, x2) = (plants[0].state[0], plants[1].state[0]);
-            e1 = e1.max((x1 - r.motion.pos).abs());
-            e2 = e2.max((x2 - r.motion.pos).abs());
+            e1 = e1.max((x1 - x_d).abs());
+            e2 = e2.max((x2 - x_d).abs());
             es = es.max((x1 - x2).abs());
-            plants[0].advance(out.commands[0][0], out.commands[0][1], 1e-3, 10);
-            plants[1].advance(out.commands[1][0], out.commands[1][1], 1e-3, 10);
+            plants[0].advance(u[0][0], u[0][1], 1e-3, 10);
+            plants[1].advance(u[1][0], u[1][1], 1e-3, 10);
         }
         (e1, e2, es)
     }
@@ -379,6 +400,32 @@ mod tests {
         assert!(a_s < 0.7 * b_s, "sync error with {a_s}, without {b_s}");
         // The paper's experimental figures: 3.2 mm tracking, 3.3 mm sync.
         assert!(a1 < 3.2e-3 && a2 < 3.2e-3 && a_s < 3.3e-3);
+    }
+
+    /// The f32 build of the pair on the same plants for the same 3 s: the
+    /// f64 test's bounds hold (the only tolerance is that f32 rounding of
+    /// the measurements, about 1e-7 relative, may move the maxima; the
+    /// bounds are far from them, see the measured values below).
+    #[test]
+    fn f32_synchronisation_reduces_the_synchronisation_error() {
+        let with = SyncPairConfig::<f32>::seed000();
+        let mut without = with;
+        without.sync.pid.kp = 0.0;
+        without.sync.pid.ki = 0.0;
+        let (a1, a2, a_s) = run(with, 3.0);
+        let (b1, b2, b_s) = run(without, 3.0);
+        std::println!("f32 with sync: e1 {a1:.3e} e2 {a2:.3e} es {a_s:.3e}; without: e1 {b1:.3e} e2 {b2:.3e} es {b_s:.3e}");
+        assert!(a_s < 0.7 * b_s, "sync error with {a_s}, without {b_s}");
+        assert!(a1 < 3.2e-3 && a2 < 3.2e-3 && a_s < 3.3e-3);
+        // And the f32 pair tracks like the f64 one: the maxima agree within
+        // 1 % of the f64 values (plus 1 um for the rounding of x in f32).
+        let (c1, c2, c_s) = run(SyncPairConfig::<f64>::seed000(), 3.0);
+        for (f32_max, f64_max) in [(a1, c1), (a2, c2), (a_s, c_s)] {
+            assert!(
+                (f32_max - f64_max).abs() <= 0.01 * f64_max + 1e-6,
+                "f32 {f32_max} vs f64 {f64_max}"
+            );
+        }
     }
 
     #[test]
