@@ -867,6 +867,35 @@ impl<T: Real> ArcMotion<T> {
         dt: T,
         correction: T,
     ) -> ArcMotionOutput<T> {
+        self.tick(meas, reference, dt, correction)
+    }
+
+    /// [`update_with_correction`](Self::update_with_correction) writing the
+    /// output into `out` (every field overwritten) instead of returning it:
+    /// the same values, without a copy of the diagnostics through the stack
+    /// (used by [`crate::control::sync_pair::SyncPair::update_into`]).
+    pub fn update_with_correction_into(
+        &mut self,
+        meas: &CylinderMeasurement<T>,
+        reference: &ArcMotionReference<T>,
+        dt: T,
+        correction: T,
+        out: &mut ArcMotionOutput<T>,
+    ) {
+        *out = self.tick(meas, reference, dt, correction);
+    }
+
+    /// The law of [`update_with_correction`](Self::update_with_correction),
+    /// inlined into both entry points so that each builds its output in
+    /// place.
+    #[inline(always)]
+    fn tick(
+        &mut self,
+        meas: &CylinderMeasurement<T>,
+        reference: &ArcMotionReference<T>,
+        dt: T,
+        correction: T,
+    ) -> ArcMotionOutput<T> {
         let cause = self.check(meas, reference, dt, correction);
         if !cause.is_empty() {
             return self.bad(cause, dt);
@@ -882,7 +911,7 @@ impl<T: Real> ArcMotion<T> {
             s,
             guard,
         } = self;
-        let k = *k;
+        let k = &*k;
         let g = &c.gas;
         let gains = &c.gains;
         let (x, v, p_a, p_s) = (meas.x, meas.v, meas.p_a, meas.p_s);

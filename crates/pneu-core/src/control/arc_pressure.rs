@@ -775,6 +775,35 @@ impl<T: Real> ArcPressure<T> {
         dt: T,
         correction: T,
     ) -> ArcPressureOutput<T> {
+        self.tick(meas, reference, dt, correction)
+    }
+
+    /// [`update_with_correction`](Self::update_with_correction) writing the
+    /// output into `out` (every field overwritten) instead of returning it:
+    /// the same values, without a copy of the diagnostics through the stack
+    /// (used by [`crate::control::sync_pair::SyncPair::update_into`]).
+    pub fn update_with_correction_into(
+        &mut self,
+        meas: &CylinderMeasurement<T>,
+        reference: &PressureReference<T>,
+        dt: T,
+        correction: T,
+        out: &mut ArcPressureOutput<T>,
+    ) {
+        *out = self.tick(meas, reference, dt, correction);
+    }
+
+    /// The law of [`update_with_correction`](Self::update_with_correction),
+    /// inlined into both entry points so that each builds its output in
+    /// place.
+    #[inline(always)]
+    fn tick(
+        &mut self,
+        meas: &CylinderMeasurement<T>,
+        reference: &PressureReference<T>,
+        dt: T,
+        correction: T,
+    ) -> ArcPressureOutput<T> {
         let c = &self.config;
         let p = match c.chamber {
             Chamber::A => meas.p_a,

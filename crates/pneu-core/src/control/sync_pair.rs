@@ -268,16 +268,16 @@ impl<T: Real> SyncPair<T> {
         };
         let [motion1, motion2] = &mut self.motion;
         let [m1, m2] = &mut out.motion;
-        *m1 = motion1.update_with_correction(&meas[0], &r, dt, -u_s);
-        *m2 = motion2.update_with_correction(&meas[1], &r, dt, u_s);
+        motion1.update_with_correction_into(&meas[0], &r, dt, -u_s, m1);
+        motion2.update_with_correction_into(&meas[1], &r, dt, u_s, m2);
         let [pressure1, pressure2] = &mut self.pressure;
         if self.config.share_flow_coefficient {
             pressure1.set_flow_coefficient(motion1.flow_coefficient());
             pressure2.set_flow_coefficient(motion2.flow_coefficient());
         }
         let [p1, p2] = &mut out.pressure;
-        *p1 = pressure1.update(&meas[0], &reference.counter, dt);
-        *p2 = pressure2.update(&meas[1], &reference.counter, dt);
+        pressure1.update_with_correction_into(&meas[0], &reference.counter, dt, T::zero(), p1);
+        pressure2.update_with_correction_into(&meas[1], &reference.counter, dt, T::zero(), p2);
 
         let rejected = m1.diag.flags.contains(FaultFlags::BAD_INPUT)
             || m2.diag.flags.contains(FaultFlags::BAD_INPUT)
