@@ -137,13 +137,18 @@ impl<T: Real, const M: usize> Deadzone<T, M> {
         if !y.is_finite() {
             return T::of(f64::NAN);
         }
-        let mut acc = [T::zero(); 2];
-        for i in 0..M {
-            if let Some(slot) = acc.get_mut(i % 2) {
-                *slot += self.wc.at(i) * fmin(fmax(y - self.d.at(i), self.lo.at(i)), self.hi.at(i));
+        // Iterators instead of indices: no bound checks in the unrolled loop.
+        let (mut even, mut odd) = (T::zero(), T::zero());
+        let bands = self.lo.iter().zip(&self.hi);
+        for (i, ((&wc, &d), (&lo, &hi))) in self.wc.iter().zip(&self.d).zip(bands).enumerate() {
+            let term = wc * fmin(fmax(y - d, lo), hi);
+            if i % 2 == 0 {
+                even += term;
+            } else {
+                odd += term;
             }
         }
-        acc[0] + acc[1]
+        even + odd
     }
 
     /// Runs [`Deadzone::apply`] over `ys`; processes

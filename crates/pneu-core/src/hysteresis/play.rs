@@ -182,13 +182,16 @@ pub struct Pi<T: Real, const N: usize> {
 /// SSE2).
 #[inline(always)]
 fn dot<T: Real, const N: usize>(w: &[T; N], p: &[T; N]) -> T {
-    let mut acc = [T::zero(); 2];
-    for i in 0..N {
-        if let Some(slot) = acc.get_mut(i % 2) {
-            *slot += w.at(i) * p.at(i);
+    // Iterators instead of indices: no bound checks in the unrolled loop.
+    let (mut even, mut odd) = (T::zero(), T::zero());
+    for (i, (&w, &p)) in w.iter().zip(p).enumerate() {
+        if i % 2 == 0 {
+            even += w * p;
+        } else {
+            odd += w * p;
         }
     }
-    acc[0] + acc[1]
+    even + odd
 }
 
 /// `sum_{i<N-1} wc_i (p_i - p_{i+1}) + wc_{N-1} p_{N-1}` (Abel summation of
@@ -196,16 +199,18 @@ fn dot<T: Real, const N: usize>(w: &[T; N], p: &[T; N]) -> T {
 #[inline(always)]
 fn abel<T: Real, const N: usize>(wc: &[T; N], p: &[T; N]) -> T {
     let mut diff = *p;
-    for i in 0..N.saturating_sub(1) {
-        diff.put(i, p.at(i) - p.at(i + 1));
+    for ((d, &a), &b) in diff.iter_mut().zip(p).zip(p.iter().skip(1)) {
+        *d = a - b;
     }
-    let mut acc = [T::zero(); 2];
-    for i in 0..N {
-        if let Some(slot) = acc.get_mut(i % 2) {
-            *slot += wc.at(i) * diff.at(i);
+    let (mut even, mut odd) = (T::zero(), T::zero());
+    for (i, (&w, &d)) in wc.iter().zip(&diff).enumerate() {
+        if i % 2 == 0 {
+            even += w * d;
+        } else {
+            odd += w * d;
         }
     }
-    acc[0] + acc[1]
+    even + odd
 }
 
 impl<T: Real, const N: usize> Pi<T, N> {
