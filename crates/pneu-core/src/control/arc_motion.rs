@@ -981,7 +981,7 @@ impl<T: Real> ArcMotion<T> {
             FrictionVelocity::Measured => v,
             FrictionVelocity::Desired => xd.vel,
         };
-        let (friction, friction_slope) = friction_and_slope(stribeck, &k, v_f);
+        let (friction, friction_slope) = friction_and_slope(stribeck, k, v_f);
         // Where the slope enters p_ad': through x' (times a^) or through the
         // reference (times x_d'').
         let (slope_v, slope_t) = match c.friction_velocity {
