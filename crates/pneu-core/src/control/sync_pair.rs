@@ -428,6 +428,79 @@ mod tests {
         }
     }
 
+    /// The in-place entry points give exactly what the by-value ones give,
+    /// whatever the output held before (every field is overwritten), on
+    /// good ticks, a bad sample and a bad period.
+    #[test]
+    fn update_into_equals_update() {
+        let pb = counter();
+        let garbage = {
+            let mut o = SyncPair::new(SyncPairConfig::<f64>::seed000())
+                .unwrap()
+                .update(
+                    &[CylinderMeasurement::default(); 2],
+                    &SyncPairReference::default(),
+                    0.0,
+                );
+            o.commands = [[f64::NAN; 2]; 2];
+            o.motion[0].diag.q_md = 1e30;
+            o.pressure[1].diag.z = -7.0;
+            o.sync_held = true;
+            o
+        };
+        let mut by_value = SyncPair::new(SyncPairConfig::<f64>::seed000()).unwrap();
+        let mut in_place = by_value;
+        let mut motion = by_value.motion;
+        let mut motion_in_place = motion;
+        let mut pressure = by_value.pressure;
+        let mut pressure_in_place = pressure;
+        for k in 0..400u32 {
+            let t = f64::from(k) * 1e-3;
+            let r = SyncPairReference {
+                motion: RefSample {
+                    pos: 0.1 + 0.02 * (6.0 * t).sin(),
+                    vel: 0.12 * (6.0 * t).cos(),
+                    acc: -0.72 * (6.0 * t).sin(),
+                    jerk: -4.32 * (6.0 * t).cos(),
+                },
+                counter: pb,
+            };
+            let m = |dx: f64, dp: f64| CylinderMeasurement {
+                x: r.motion.pos + dx,
+                v: r.motion.vel,
+                p_a: 3.0e5 + dp,
+                p_b: pb.p - dp,
+                p_s: 6.0e5 + P_ATM,
+            };
+            let mut meas = [
+                m(1e-4 * (37.0 * t).sin(), 2e4 * (11.0 * t).sin()),
+                m(-2e-4, 1e4 * (5.0 * t).cos()),
+            ];
+            if k == 150 {
+                meas[1].p_a = f64::NAN;
+            }
+            let dt = if k == 250 { 0.0 } else { 1e-3 };
+            let expected = by_value.update(&meas, &r, dt);
+            let mut out = garbage;
+            in_place.update_into(&meas, &r, dt, &mut out);
+            assert_eq!(format!("{out:?}"), format!("{expected:?}"), "tick {k}");
+
+            let rm = ArcMotionReference {
+                motion: r.motion,
+                counter: r.counter,
+            };
+            let u = 0.3 * (9.0 * t).sin();
+            let expected = motion[0].update_with_correction(&meas[0], &rm, dt, u);
+            let mut out = garbage.motion[0];
+            motion_in_place[0].update_with_correction_into(&meas[0], &rm, dt, u, &mut out);
+            assert_eq!(format!("{out:?}"), format!("{expected:?}"), "tick {k}");
+            let expected = pressure[1].update_with_correction(&meas[1], &pb, dt, u);
+            let mut out = garbage.pressure[1];
+            pressure_in_place[1].update_with_correction_into(&meas[1], &pb, dt, u, &mut out);
+            assert_eq!(format!("{out:?}"), format!("{expected:?}"), "tick {k}");
+        }
+    }
+
     #[test]
     fn validation_names_the_full_path() {
         let mut c = SyncPairConfig::<f64>::seed000();
