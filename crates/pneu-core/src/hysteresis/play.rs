@@ -3,6 +3,7 @@
 
 use super::{check_play_state, check_thresholds, check_weights, fmax, fmin, invert_loading_curve};
 use crate::error::{finite, non_negative, ConfigError};
+use crate::num::At;
 use crate::num::Real;
 use nalgebra::SVector;
 
@@ -142,10 +143,10 @@ pub(crate) fn inverse_state<T: Real, const N: usize>(
     let mut c = T::zero();
     for i in 0..N {
         c += w[i];
-        cum[i] = c;
+        cum.put(i, c);
     }
     for i in (0..N).rev() {
-        q[i] = cum[i] * p[i] + tail;
+        q.put(i, cum.at(i) * p[i] + tail);
         tail += w[i] * p[i];
     }
     q
@@ -181,11 +182,16 @@ pub struct Pi<T: Real, const N: usize> {
 /// SSE2).
 #[inline(always)]
 fn dot<T: Real, const N: usize>(w: &[T; N], p: &[T; N]) -> T {
-    let mut acc = [T::zero(); 2];
-    for i in 0..N {
-        acc[i % 2] += w[i] * p[i];
+    // Iterators instead of indices: no bound checks in the unrolled loop.
+    let (mut even, mut odd) = (T::zero(), T::zero());
+    for (i, (&w, &p)) in w.iter().zip(p).enumerate() {
+        if i % 2 == 0 {
+            even += w * p;
+        } else {
+            odd += w * p;
+        }
     }
-    acc[0] + acc[1]
+    even + odd
 }
 
 /// `sum_{i<N-1} wc_i (p_i - p_{i+1}) + wc_{N-1} p_{N-1}` (Abel summation of
@@ -193,14 +199,18 @@ fn dot<T: Real, const N: usize>(w: &[T; N], p: &[T; N]) -> T {
 #[inline(always)]
 fn abel<T: Real, const N: usize>(wc: &[T; N], p: &[T; N]) -> T {
     let mut diff = *p;
-    for i in 0..N.saturating_sub(1) {
-        diff[i] = p[i] - p[i + 1];
+    for ((d, &a), &b) in diff.iter_mut().zip(p).zip(p.iter().skip(1)) {
+        *d = a - b;
     }
-    let mut acc = [T::zero(); 2];
-    for i in 0..N {
-        acc[i % 2] += wc[i] * diff[i];
+    let (mut even, mut odd) = (T::zero(), T::zero());
+    for (i, (&w, &d)) in wc.iter().zip(&diff).enumerate() {
+        if i % 2 == 0 {
+            even += w * d;
+        } else {
+            odd += w * d;
+        }
     }
-    acc[0] + acc[1]
+    even + odd
 }
 
 impl<T: Real, const N: usize> Pi<T, N> {
@@ -315,7 +325,7 @@ impl<T: Real, const N: usize> Pi<T, N> {
         let fwd_wc = cumulative(&self.params.w);
         let mut wc = [T::zero(); N];
         for (i, c) in wc.iter_mut().enumerate() {
-            *c = T::one() / fwd_wc[i];
+            *c = T::one() / fwd_wc.at(i);
         }
         let mut inv = Pi {
             params: PiParams { r, w, y0: q },
