@@ -14,17 +14,15 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
 
-/// Measured with the built-in scenario (release and debug builds agree):
-/// max |x - x_ref| = 2.276 mm (at t = 1.05 s, mid-move at peak velocity;
-/// about 1.0 mm in the hold, where the piston sticks), RMS 1.200 mm,
-/// u_rms 1.044 V; the same figures for seeds 2 and 7 and for 10 instead of
-/// 20 RK4 substeps to 1 um. The bound leaves 30 % for platform and libm
-/// differences; it is far below what the same loop gives without
-/// adaptation (36.7 mm, `adaptation_matters`). It is NOT the paper's
-/// 0.9 mm: this plant and tuning do not reach it (see the scenario file).
-const MAX_ERROR_BOUND_M: f64 = 3.0e-3;
-/// RMS bound, the measured 1.20 mm plus 30 %.
-const RMS_ERROR_BOUND_M: f64 = 1.6e-3;
+/// Issue 5's acceptance figure (seed 002's experiment): max |x - x_ref|
+/// <= 0.9 mm with the default scenario (noise and model mismatch on).
+/// Measured with the built-in scenario: 0.556 mm (at t = 0.85 s,
+/// mid-move), RMS 0.290 mm, u_rms 0.906 V; the same to 0.01 mm for seeds
+/// 7 and 11 and for 10 instead of 20 RK4 substeps. Without adaptation the
+/// same loop misses by 36.6 mm (`adaptation_matters`).
+const MAX_ERROR_BOUND_M: f64 = 0.9e-3;
+/// RMS bound, the measured 0.290 mm plus 30 %.
+const RMS_ERROR_BOUND_M: f64 = 0.38e-3;
 
 fn config(sets: &[&str]) -> pneu_sim::scenario::ScenarioConfig {
     let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
@@ -151,7 +149,7 @@ fn library_run_tracks_the_path_within_the_measured_bound() {
 
 /// The adaptation does the tracking: frozen weights (eta_F = eta_G = 0, the
 /// robust and derivative terms on W_G(0) alone) miss the path by more than
-/// ten times as much (measured: 36.7 mm against 2.28 mm).
+/// ten times as much (measured: 36.6 mm against 0.556 mm).
 #[test]
 fn adaptation_matters() {
     let adaptive = run(&[]).metrics["max_abs_error_m"];

@@ -206,6 +206,42 @@
 //! recurrence (a few ulps); [`FsbasmcDiagnostics::gain_guard`] reports when
 //! the floor acts or the lower bound of `W_G,0` stops the adaptation.
 //!
+//! # Tuning for one pass: the gain under-estimate and the basis period
+//!
+//! Two consequences of the law that the tuning has to respect (measured on
+//! pneu-sim's `vertical-poly` scenario, whose plant has a true gain of
+//! 137-201 m/s^3/V):
+//!
+//! - **`W_G(0)` below the true gain is the stiff setting.** Every feedback
+//!   term is divided by `g_hat`, so with `g_hat = g / r` the loop runs with
+//!   `r` times the nominal gains: with `y''' = f + g u`,
+//!   `s' = (f - r f_hat) + (r - 1)(y_m''' - a_1 e' - a_2 e'') - r s / (2 rho^2)`.
+//!   The nominal loop (`r = 1`) has the sliding pole `1 / (2 rho^2) =
+//!   12.5` 1/s and a static stiffness of only `a_1 / (2 rho^2) = 500`
+//!   1/s^3 from a residual `f - f_hat` [m/s^3] to `e` [m]; seed 002's
+//!   `W_G(0) = 20` (in m/s^3/V) with a plant gain near 150 gives `r` about
+//!   7-8 and the stiffness that the adaptation of `W_F` then completes.
+//!   Starting at the true gain is worse, not better (14.1 mm against
+//!   2.28 mm there, the rest of the tuning unchanged). This module
+//!   therefore does not try to make `g_hat` converge to `g`; `W_G` only
+//!   moves slowly (the gradient law and its noise drift, see "Bounded
+//!   weights").
+//! - **The basis period sets how long a learned `f` is remembered.** With
+//!   `H` harmonics the adaptation step `W' = eta q(t_0) s` changes
+//!   `f_hat(t)` by `eta s K(t - t_0)` with the Dirichlet kernel
+//!   `K(d) = 1 + 2 sum_k cos(k w d)`, whose main lobe ends at
+//!   `d = period / (2H + 1)` and whose next lobe has the opposite sign.
+//!   On a repeated path that is what lets `W_F` store a function of time;
+//!   in a single pass it means that what was learned more than
+//!   `period / (2H + 1)` ago stops helping (0.36 s for the preset's 4 s
+//!   and `H = 5`; 1.1 s for 12 s). In `vertical-poly` (one 2 s move)
+//!   periods of 4 / 8 / 12 / 20 s give 2.28 / 1.22 / 0.91 / 0.88 mm; the
+//!   scenario uses 12 s. The preset keeps 4 s, the cycle of an up-and-down
+//!   repetition of the 2 s move.
+//! - The rate `eta_F` is limited by the lag in the loop: the derivative
+//!   filter (`3 / w`, 3.2 ms at 150 Hz) plus the spool. With a 300 Hz
+//!   filter `eta_F = 300` is well damped where 150 Hz rings.
+//!
 //! # Derivatives and reference
 //!
 //! `e` is the raw measured error (seed 002 measures position with a 0.1 um
