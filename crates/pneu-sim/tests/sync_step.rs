@@ -90,6 +90,38 @@ fn without_adaptation_the_errors_are_clearly_larger() {
     assert!(off[0].max(off[1]) > 3.2e-3, "{off:?}");
 }
 
+/// The synchronisation PID off (kp = ki = kd = 0) against on, same
+/// scenario, noise seeds 0 and 1.
+fn sync_off() -> Vec<String> {
+    ["kp", "ki", "kd"]
+        .iter()
+        .map(|g| format!("controller.pair.sync.pid.{g}=0"))
+        .collect()
+}
+
+/// Seed 000 adds the synchronisation PID "for further reducing the
+/// synchronisation error": with it, the max synchronisation error is at
+/// most 0.6 times and its RMS at most 0.9 times what the same scenario
+/// gives with the PID off (measured, seed 0: max 0.939 against 2.179 mm,
+/// RMS 0.294 against 0.371 mm; seed 1: 1.067 / 2.189 mm, 0.280 / 0.395 mm),
+/// and each cylinder still meets the paper's 3.2 mm.
+#[test]
+fn the_synchronisation_pid_reduces_the_synchronisation_error() {
+    for seed in [0, 1] {
+        let seed_set = format!("seed={seed}");
+        let on = errors(&run(std::slice::from_ref(&seed_set)));
+        let mut off_sets = sync_off();
+        off_sets.push(seed_set);
+        let off = errors(&run(&off_sets));
+        println!("seed {seed}: sync on {on:?}\n        sync off {off:?}");
+        assert!(on[2] < 0.6 * off[2], "max: on {on:?} off {off:?}");
+        assert!(on[5] < 0.9 * off[5], "rms: on {on:?} off {off:?}");
+        assert!(on[0] <= 3.2e-3 && on[1] <= 3.2e-3, "{on:?}");
+        // The PID acted: the errors differ.
+        assert_ne!(on, off);
+    }
+}
+
 #[test]
 fn the_log_has_one_message_per_channel_per_tick_with_estimates() {
     let o = [Override::parse("duration_s=0.5").unwrap()];
