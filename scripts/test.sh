@@ -29,6 +29,13 @@ log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 cargo test --workspace 2>&1 | tee "$log"
 
+step "peer model: plain Python RK4 of reference-cylinder == pneu-sim (1e-6 relative)"
+# benches/peers/reference_cylinder.py's model (standard library only) against
+# the pneu-sim binary cargo test just built; its "test result" line counts
+# in the total below.
+cargo build -p pneu-sim --bin pneu-sim
+python3 benches/peers/reference_cylinder.py --pneu-sim target/debug/pneu-sim --check-plain 2>&1 | tee -a "$log"
+
 # One closing line over every test binary (cargo's own last line is often a
 # doc-test run with nothing in it).
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
