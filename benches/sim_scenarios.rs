@@ -1,6 +1,8 @@
 //! Simulated seconds per wall second of every built-in scenario (issue 5,
 //! "Benchmarks"): one benchmark per scenario, the whole run at its built-in
 //! duration without logging (sensors, faults, controller, metrics, RK4),
+//! every case of it one after the other (soft-rotary: its eight cases, as
+//! `pneu-sim run` does),
 //! plus the reference-cylinder run with its MCAP log written (to memory, so
 //! that the disk does not enter the timing) against the same run unlogged.
 //! Setup (reading and validating the scenario, building the simulation, the
@@ -13,39 +15,57 @@
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use pneu::sim::log::{LogOptions, McapLogger};
 use pneu::sim::scenario::builtin::{load_builtin, BUILTIN};
-use pneu::sim::scenario::{RunOptions, Simulation};
+use pneu::sim::scenario::{RunOptions, ScenarioConfig, Simulation};
 use std::hint::black_box;
 use std::io::Cursor;
 
-/// Simulated time of one run of `name` [us], from an untimed run.
-fn simulated_us(name: &str) -> u64 {
-    let config = load_builtin(name, &[]).unwrap();
-    let s = Simulation::new(&config)
+/// One simulation per case of `config` (built, not run).
+fn simulations(config: &ScenarioConfig) -> Vec<Simulation> {
+    config
+        .expand_cases()
         .unwrap()
-        .run_unlogged(RunOptions::default())
-        .unwrap();
-    assert!(!s.interrupted && s.duration_s > 0.0, "{name}");
-    (s.duration_s * 1e6).round() as u64
+        .iter()
+        .map(|(_, c)| Simulation::new(c).unwrap())
+        .collect()
+}
+
+/// Runs every case, unlogged; returns the simulated time [s].
+fn run_all(sims: Vec<Simulation>) -> f64 {
+    sims.into_iter()
+        .map(|sim| {
+            let s = sim.run_unlogged(RunOptions::default()).unwrap();
+            assert!(!s.interrupted);
+            s.duration_s
+        })
+        .sum()
+}
+
+/// Simulated time of one run of every case of `config` [us], from an
+/// untimed run.
+fn simulated_us(config: &ScenarioConfig) -> u64 {
+    let t = run_all(simulations(config));
+    assert!(t > 0.0);
+    (t * 1e6).round() as u64
 }
 
 fn scenarios(c: &mut Criterion) {
     let mut g = c.benchmark_group("sim_scenarios");
-    // soft-rotary is 96 simulated seconds (about a second of wall time):
-    // criterion's minimum of 10 samples keeps the group short.
+    // soft-rotary is 8 x 12 simulated seconds (most of a second of wall
+    // time): criterion's minimum of 10 samples keeps the group short.
     g.sample_size(10);
     for b in BUILTIN {
         let config = load_builtin(b.name, &[]).unwrap();
-        g.throughput(Throughput::Elements(simulated_us(b.name)));
+        g.throughput(Throughput::Elements(simulated_us(&config)));
         g.bench_function(format!("{} no log", b.name), |bench| {
             bench.iter_batched(
-                || Simulation::new(&config).unwrap(),
-                |sim| black_box(sim.run_unlogged(RunOptions::default()).unwrap()),
+                || simulations(&config),
+                |sims| black_box(run_all(sims)),
                 BatchSize::SmallInput,
             )
         });
     }
     let config = load_builtin("reference-cylinder", &[]).unwrap();
-    g.throughput(Throughput::Elements(simulated_us("reference-cylinder")));
+    g.throughput(Throughput::Elements(simulated_us(&config)));
     g.bench_function("reference-cylinder logged", |bench| {
         bench.iter_batched(
             || {
