@@ -779,16 +779,22 @@ mod fsbasmc_tests {
     }
 
     #[test]
-    fn section_is_the_core_preset_and_the_scenario_uses_it() {
+    fn section_is_the_core_preset_and_the_scenario_retunes_three_keys() {
         assert_eq!(
             FsbasmcControllerConfig::seed002().to_core(),
             FsbasmcConfig::seed002()
         );
+        // vertical-poly is the preset except for the three keys its file
+        // documents (basis period, W_F rate, derivative filter, tuned for
+        // its single move), with the pressures logged.
         let s = load_builtin("vertical-poly", &[]).unwrap();
         assert_eq!(
             s.controller,
             ControllerConfig::Fsbasmc(FsbasmcControllerConfig {
                 measure_pressures: true,
+                period_s: 12.0,
+                eta_f: 300.0,
+                filter_pole_hz: 300.0,
                 ..FsbasmcControllerConfig::seed002()
             })
         );
