@@ -47,6 +47,13 @@ log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 cargo test --workspace 2>&1 | tee "$log"
 
+step "peer model: plain Python RK4 of reference-cylinder == pneu-sim (1e-6 relative)"
+# benches/peers/reference_cylinder.py's model (standard library only) against
+# the pneu-sim binary cargo test just built; its "test result" line counts
+# in the total below.
+cargo build -p pneu-sim --bin pneu-sim
+python3 benches/peers/reference_cylinder.py --pneu-sim target/debug/pneu-sim --check-plain 2>&1 | tee -a "$log"
+
 step "Python package: wheel (maturin) in a venv, pytest, stub check"
 # The venv target/pyenv is reused between runs; the wheel is rebuilt and
 # reinstalled every run, and the test extras are installed when missing.
