@@ -26,6 +26,7 @@ pub mod filter;
 pub mod flow;
 pub mod friction;
 pub mod hysteresis;
+pub mod identify;
 pub mod num;
 pub mod rls;
 pub mod trajectory;

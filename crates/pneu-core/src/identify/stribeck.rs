@@ -1,0 +1,390 @@
+//! Stribeck friction parameters from constant-velocity force data (seed 000
+//! eq. 2 with the even exponent of DESIGN.md erratum 2).
+//!
+//! # Model and method
+//!
+//! At constant velocity the measured driving force equals the friction
+//!
+//! `F(v) = [F_d + (F_s - F_d) exp(-(v/v_s)^2)] tanh(v/eta) + f_v v`
+//!
+//! ([`crate::friction::Stribeck::force`]). For a fixed Stribeck velocity
+//! `v_s` and smoothing velocity `eta` this is linear in
+//! `(F_d, F_s - F_d, f_v)` with the regressors `tanh(v/eta)`,
+//! `exp(-(v/v_s)^2) tanh(v/eta)` and `v`; the three are fitted by
+//! non-negative least squares ([`crate::hysteresis::LsqAccumulator`], Givens
+//! QR + Lawson-Hanson), which keeps `F_d >= 0`, `F_s >= F_d`, `f_v >= 0`
+//! (the rules of [`StribeckConfig::validate`]). `v_s` is found by a 1-D
+//! search of the residual sum of squares: a log-spaced grid over
+//! `[v_s_min, v_s_max]`, then golden-section refinement between the grid
+//! neighbours of the best point. The model has no free exponent (it is 2).
+//!
+//! `eta` is not identified: constant-velocity data with `|v| >> eta` hardly
+//! depend on it, and it is a smoothing choice of the model (the stick zone
+//! of a real guide is not a tanh). It is taken from the options.
+//!
+//! Data: velocities of both signs may be mixed (the model is odd); samples
+//! at `v = 0` carry no information (the model is 0 there) and are only
+//! counted in the RMSE. The Stribeck velocity is identifiable only if some
+//! velocities lie around it (a few times `v_s` and below).
+
+use super::{check_finite, check_len, IdentifyError};
+use crate::error::{positive, ConfigError, ErrorKind};
+use crate::friction::StribeckConfig;
+use crate::hysteresis::{FitOptions, LsqAccumulator, WeightConstraint};
+use crate::num::Real;
+use nalgebra::SVector;
+
+/// Options of [`fit_stribeck`].
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StribeckFitOptions<T> {
+    /// Smoothing velocity eta of the tanh [m/s], > 0 (kept, not fitted).
+    pub eta: T,
+    /// Smallest Stribeck velocity searched [m/s], > 0.
+    pub v_s_min: T,
+    /// Largest Stribeck velocity searched [m/s], > `v_s_min`.
+    pub v_s_max: T,
+    /// Points of the log-spaced grid, >= 3.
+    pub grid: usize,
+}
+
+impl<T: Real> Default for StribeckFitOptions<T> {
+    /// `eta = 1 mm/s` (the reference cylinder's), `v_s` in [0.1 mm/s,
+    /// 1 m/s], 81 grid points (8.5 % steps before refinement).
+    fn default() -> Self {
+        Self {
+            eta: T::of(1e-3),
+            v_s_min: T::of(1e-4),
+            v_s_max: T::one(),
+            grid: 81,
+        }
+    }
+}
+
+impl<T: Real> StribeckFitOptions<T> {
+    /// Checks `eta > 0`, `0 < v_s_min < v_s_max` (else `"v_s_min"`,
+    /// `BoundsReversed`) and `grid >= 3` (`"grid"`, `OutOfRange`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("eta", self.eta)?;
+        positive("v_s_min", self.v_s_min)?;
+        positive("v_s_max", self.v_s_max)?;
+        if self.v_s_min >= self.v_s_max {
+            return Err(ConfigError::new("v_s_min", ErrorKind::BoundsReversed));
+        }
+        if self.grid < 3 {
+            return Err(ConfigError::new("grid", ErrorKind::OutOfRange));
+        }
+        Ok(())
+    }
+}
+
+/// A fitted Stribeck friction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StribeckFit<T> {
+    /// The parameters (`eta` from the options); a valid [`StribeckConfig`].
+    pub config: StribeckConfig<T>,
+    /// RMSE of the force over all samples \[N\].
+    pub rmse: T,
+    /// Number of samples.
+    pub samples: usize,
+}
+
+/// Fewest samples (four parameters and one degree of freedom).
+const MIN_SAMPLES: usize = 5;
+
+/// Golden-section steps (the bracket shrinks by 0.618 per step).
+const GOLDEN_STEPS: usize = 60;
+
+/// The non-negative least-squares fit at Stribeck velocity `v_s`:
+/// `(sse, [F_d, F_s - F_d, f_v])`.
+fn linear_fit<T: Real>(v: &[T], f: &[T], v_s: T, eta: T) -> Option<(T, SVector<T, 3>)> {
+    let mut acc = LsqAccumulator::<T, 3>::new();
+    let (inv_s, inv_eta) = (T::one() / v_s, T::one() / eta);
+    for (&vk, &fk) in v.iter().zip(f) {
+        let th = (vk * inv_eta).tanh();
+        let r = vk * inv_s;
+        let phi = SVector::<T, 3>::new(th, (-(r * r)).exp() * th, vk);
+        acc.push(&phi, fk);
+    }
+    let opts = FitOptions {
+        constraint: WeightConstraint::NonNegative,
+        lower: T::zero(),
+        ridge: T::zero(),
+        max_iter: 50,
+    };
+    let w = acc.solve(&opts).ok()?.weights;
+    Some((acc.sse(&w), w))
+}
+
+/// Fits the Stribeck friction to constant-velocity data: velocities `v`
+/// [m/s] and the measured steady forces `force` \[N\] (see the
+/// [module doc](self) for the method).
+///
+/// Errors (each naming the argument): `force` longer or shorter than `v`
+/// (`LengthMismatch`); fewer than 5 samples (`TooFewPoints`, `"v"`); NaN or
+/// infinite entries (`NotFinite`); fewer than three distinct non-zero
+/// speeds `|v|`, or no parameters found (`Degenerate`, `"v"`); invalid
+/// options (`Config`, naming the field).
+///
+/// If the best `v_s` is at an end of the searched range the data do not pin
+/// it down inside the range; the fit is still returned (widen the range).
+pub fn fit_stribeck<T: Real>(
+    v: &[T],
+    force: &[T],
+    options: &StribeckFitOptions<T>,
+) -> Result<StribeckFit<T>, IdentifyError> {
+    options.validate()?;
+    let n = v.len();
+    check_len("force", force, n)?;
+    check_finite("v", v)?;
+    check_finite("force", force)?;
+    if n < MIN_SAMPLES {
+        return Err(IdentifyError::TooFewPoints {
+            arg: "v",
+            found: n,
+            needed: MIN_SAMPLES,
+        });
+    }
+    // Three distinct non-zero speeds (for the three shapes of the model).
+    let mut speeds = [T::zero(); 3];
+    let mut distinct = 0;
+    for &vk in v {
+        let s = vk.abs();
+        if s > T::zero() && !speeds[..distinct].contains(&s) {
+            speeds[distinct] = s;
+            distinct += 1;
+            if distinct == 3 {
+                break;
+            }
+        }
+    }
+    if distinct < 3 {
+        return Err(IdentifyError::Degenerate { arg: "v" });
+    }
+    let eta = options.eta;
+    let sse = |ln_vs: T| linear_fit(v, force, ln_vs.exp(), eta).map(|(s, _)| s);
+    // Grid over ln(v_s).
+    let (lo, hi) = (options.v_s_min.ln(), options.v_s_max.ln());
+    let step = (hi - lo) / T::of((options.grid - 1) as f64);
+    let mut best: Option<(usize, T)> = None;
+    for i in 0..options.grid {
+        if let Some(s) = sse(lo + step * T::of(i as f64)) {
+            if best.is_none_or(|(_, b)| s < b) {
+                best = Some((i, s));
+            }
+        }
+    }
+    let (i, _) = best.ok_or(IdentifyError::Degenerate { arg: "v" })?;
+    // Golden section between the grid neighbours of the best point.
+    let at = |i: usize| lo + step * T::of(i as f64);
+    let (mut a, mut b) = (at(i.saturating_sub(1)), at((i + 1).min(options.grid - 1)));
+    // (sqrt(5) - 1) / 2
+    let g = T::of(0.618_033_988_749_894_9);
+    let big = T::of(f64::INFINITY);
+    let eval = |x: T| sse(x).unwrap_or(big);
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (eval(c), eval(d));
+    for _ in 0..GOLDEN_STEPS {
+        if fc <= fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = eval(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = eval(d);
+        }
+    }
+    // The best of the refined point and the grid point.
+    let grid_best = at(i);
+    let refined = if fc <= fd { c } else { d };
+    let ln_vs = if eval(refined) <= eval(grid_best) {
+        refined
+    } else {
+        grid_best
+    };
+    let v_s = ln_vs.exp();
+    let (sse, w) = linear_fit(v, force, v_s, eta).ok_or(IdentifyError::Degenerate { arg: "v" })?;
+    let config = StribeckConfig {
+        f_d: w[0],
+        f_s: w[0] + w[1],
+        v_s,
+        eta,
+        f_v: w[2],
+    };
+    config
+        .validate()
+        .map_err(|_| IdentifyError::Degenerate { arg: "v" })?;
+    Ok(StribeckFit {
+        config,
+        rmse: (sse / T::of(n as f64)).sqrt(),
+        samples: n,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use crate::friction::Stribeck;
+    use std::vec::Vec;
+
+    /// Velocities of both signs from 0.5 mm/s to 0.5 m/s, log-spaced.
+    fn velocities() -> Vec<f64> {
+        let mut v = Vec::new();
+        for i in 0..40 {
+            let s = 5e-4 * (1000f64).powf(i as f64 / 39.0);
+            v.push(s);
+            v.push(-s);
+        }
+        v
+    }
+
+    fn forces(cfg: StribeckConfig<f64>, v: &[f64]) -> Vec<f64> {
+        let s = Stribeck::new(cfg).unwrap();
+        v.iter().map(|&x| s.force(x)).collect()
+    }
+
+    #[test]
+    fn exact_data_recover_the_parameters() {
+        let v = velocities();
+        for truth in [
+            StribeckConfig::<f64>::reference_cylinder(),
+            // seed 000 cylinder 2 of the sync-step scenario
+            StribeckConfig {
+                f_d: 48.0,
+                f_s: 72.0,
+                v_s: 0.015,
+                eta: 1e-3,
+                f_v: 80.0,
+            },
+        ] {
+            let f = forces(truth, &v);
+            let fit = fit_stribeck(&v, &f, &StribeckFitOptions::default()).unwrap();
+            let c = fit.config;
+            assert!((c.f_d - truth.f_d).abs() < 1e-6 * truth.f_d, "{c:?}");
+            assert!((c.f_s - truth.f_s).abs() < 1e-6 * truth.f_s, "{c:?}");
+            assert!((c.v_s - truth.v_s).abs() < 1e-6 * truth.v_s, "{c:?}");
+            assert!((c.f_v - truth.f_v).abs() < 1e-6 * truth.f_v, "{c:?}");
+            assert_eq!(c.eta, truth.eta);
+            assert!(fit.rmse < 1e-6, "rmse {}", fit.rmse);
+            assert_eq!(fit.samples, v.len());
+        }
+    }
+
+    #[test]
+    fn noisy_data_recover_the_parameters() {
+        let truth = StribeckConfig::<f64>::reference_cylinder();
+        // Five repeats of the velocity set, 0.5 N Gaussian force noise
+        // (deterministic xorshift + Box-Muller).
+        let mut v = Vec::new();
+        for _ in 0..5 {
+            v.extend(velocities());
+        }
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uni = || {
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let f: Vec<f64> = forces(truth, &v)
+            .into_iter()
+            .map(|x| {
+                let (u1, u2) = (uni().max(1e-300), uni());
+                x + 0.5 * (-2.0 * u1.ln()).sqrt() * (2.0 * core::f64::consts::PI * u2).cos()
+            })
+            .collect();
+        let fit = fit_stribeck(&v, &f, &StribeckFitOptions::default()).unwrap();
+        let c = fit.config;
+        // Tolerances: a few standard errors for 400 samples at 0.5 N noise.
+        assert!((c.f_d - 20.0).abs() < 0.5, "{c:?}");
+        assert!((c.f_s - 30.0).abs() < 1.0, "{c:?}");
+        assert!((c.v_s - 0.01).abs() < 1e-3, "{c:?}");
+        assert!((c.f_v - 50.0).abs() < 2.0, "{c:?}");
+        // The RMSE estimates the noise level.
+        assert!(fit.rmse > 0.4 && fit.rmse < 0.6, "rmse {}", fit.rmse);
+    }
+
+    #[test]
+    fn constraints_hold_on_data_outside_the_model() {
+        // Friction that falls with speed beyond the peak (negative viscous
+        // coefficient): the fit keeps f_v >= 0 and F_s >= F_d.
+        let v = velocities();
+        let f: Vec<f64> = v
+            .iter()
+            .map(|&x| (30.0 - 10.0 * x.abs()) * x.signum())
+            .collect();
+        let fit = fit_stribeck(&v, &f, &StribeckFitOptions::default()).unwrap();
+        assert!(fit.config.f_v >= 0.0 && fit.config.f_s >= fit.config.f_d);
+        assert!(fit.config.validate().is_ok());
+    }
+
+    #[test]
+    fn bad_input_names_the_argument() {
+        let v = velocities();
+        let f = forces(StribeckConfig::reference_cylinder(), &v);
+        let o = StribeckFitOptions::default();
+        assert_eq!(
+            fit_stribeck(&v, &f[1..], &o).unwrap_err(),
+            IdentifyError::LengthMismatch {
+                arg: "force",
+                len: 79,
+                expected: 80
+            }
+        );
+        let mut bad = v.clone();
+        bad[3] = f64::NAN;
+        assert_eq!(
+            fit_stribeck(&bad, &f, &o).unwrap_err(),
+            IdentifyError::NotFinite { arg: "v", index: 3 }
+        );
+        let mut bad = f.clone();
+        bad[9] = f64::INFINITY;
+        assert_eq!(
+            fit_stribeck(&v, &bad, &o).unwrap_err(),
+            IdentifyError::NotFinite {
+                arg: "force",
+                index: 9
+            }
+        );
+        assert_eq!(
+            fit_stribeck(&v[..4], &f[..4], &o).unwrap_err(),
+            IdentifyError::TooFewPoints {
+                arg: "v",
+                found: 4,
+                needed: 5
+            }
+        );
+        // Two speeds only (both signs), and all zero.
+        let two = [0.1, -0.1, 0.2, -0.2, 0.1, 0.0];
+        let ft = forces(StribeckConfig::reference_cylinder(), &two);
+        assert_eq!(
+            fit_stribeck(&two, &ft, &o).unwrap_err(),
+            IdentifyError::Degenerate { arg: "v" }
+        );
+        let zero = [0.0; 6];
+        assert_eq!(
+            fit_stribeck(&zero, &zero, &o).unwrap_err(),
+            IdentifyError::Degenerate { arg: "v" }
+        );
+        for (opts, field) in [
+            (StribeckFitOptions { eta: 0.0, ..o }, "eta"),
+            (StribeckFitOptions { v_s_min: 1.0, ..o }, "v_s_min"),
+            (
+                StribeckFitOptions {
+                    v_s_max: f64::NAN,
+                    ..o
+                },
+                "v_s_max",
+            ),
+            (StribeckFitOptions { grid: 2, ..o }, "grid"),
+        ] {
+            assert_eq!(fit_stribeck(&v, &f, &opts).unwrap_err().arg(), field);
+        }
+    }
+}
