@@ -1,0 +1,446 @@
+//! The controllers as stateful Python objects, through the simulator's
+//! controller adapters ([`pneu_sim::scenario::Controller`]): the same code,
+//! the same `[controller]` TOML keys, measurement, reference, command,
+//! estimate and diagnostic names as in a scenario run and its MCAP log.
+//!
+//! A controller is built from the `[controller]` section of a built-in
+//! scenario (or of scenario TOML text) with optional overrides (a nested
+//! dict merged into that section, the same keys as the TOML), at the
+//! scenario's control period unless `period` is given.
+
+use crate::errors::{scenario_error, scenario_not_found, sim_config_error};
+use pneu_sim::config;
+use pneu_sim::scenario::builtin::builtin;
+use pneu_sim::scenario::controller::{FsbasmcController, SoftRotaryController};
+use pneu_sim::scenario::sync_pair::{SyncPairController, COMMANDS as SYNC_PAIR_COMMANDS};
+use pneu_sim::scenario::{
+    deep_merge, ControlInput, ControlOutput, Controller as SimController, ControllerConfig,
+    ControllerContext, ReferencePd, ScenarioError,
+};
+use pneu_sim::SimConfigError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+use std::sync::Arc;
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Controller>()?;
+    m.add_class::<ControlStep>()?;
+    Ok(())
+}
+
+/// Reference signals and plant commands each controller kind works with
+/// (what its adapter asks of the scenario).
+fn interface(kind: &str) -> (&'static [&'static str], &'static [&'static str]) {
+    const X_REF: &[&str] = &["x_ref", "x_ref_dot", "x_ref_ddot", "x_ref_dddot"];
+    match kind {
+        "sync_pair" => (X_REF, &SYNC_PAIR_COMMANDS),
+        "fsbasmc" => (X_REF, &["u"]),
+        "soft_rotary" => (&["theta_ref", "theta_ref_dot"], &["u1", "u2"]),
+        _ => (&["x_ref"], &["u"]),
+    }
+}
+
+/// Names shared by a controller and its steps.
+struct Names {
+    measurements: Vec<String>,
+    references: Vec<String>,
+    commands: Vec<String>,
+    estimates: Vec<String>,
+    diagnostics: Vec<String>,
+}
+
+fn names_tuple<'py>(py: Python<'py>, v: &[String]) -> PyResult<Bound<'py, PyTuple>> {
+    PyTuple::new(py, v)
+}
+
+/// A controller of pneu-core run through the simulator's adapter, as a
+/// stateful object (the kinds `sync_pair`: seed 000's two ARC motion + ARC
+/// pressure controllers with synchronisation; `soft_rotary`: seed 001's ARC
+/// with MPI inverse and volume estimate; `fsbasmc`: seed 002's FSBASMC +
+/// H-infinity; `reference_pd`: the benchmark PD).
+///
+/// `scenario` is a built-in scenario name (its `[controller]` section and
+/// control rate are used) or scenario TOML text; `overrides` is a nested
+/// dict merged into the `[controller]` section (same keys as the TOML;
+/// unknown keys raise `pneu.ConfigError` naming them); `period` [s]
+/// replaces the scenario's control period.
+///
+/// `update(measurements, reference)` runs one tick: `measurements` in the
+/// order of `measurement_names` (floats; `None` for "no new reading", the
+/// last one is kept; NaN is a bad sample the controller's fault guard
+/// handles), `reference` in the order of `reference_names`. It returns a
+/// `ControlStep` with `commands` (tuple, order `command_names`, always
+/// finite and inside the actuator limits), `estimates` and `diagnostics`
+/// (dicts by name, built on access). `reset()` returns to the initial state.
+///
+/// Example (seed 000's pair at rest, both cylinders at 0.1 m, asked to hold):
+///
+/// >>> import pneu
+/// >>> c = pneu.Controller("sync-step")
+/// >>> c.kind, len(c.measurement_names), c.command_names[0]
+/// ('sync_pair', 10, 'cyl1_valve_a')
+/// >>> m = [0.1, 0.0, 3e5, 3e5, 7e5] * 2
+/// >>> step = c.update(m, [0.1, 0.0, 0.0, 0.0])
+/// >>> len(step.commands), all(0.0 <= u <= 10.0 for u in step.commands)
+/// (4, True)
+#[pyclass(module = "pneu", name = "Controller", subclass)]
+pub struct Controller {
+    kind: String,
+    config: ControllerConfig,
+    period: f64,
+    inner: Inner,
+    names: Arc<Names>,
+    meas: Vec<Option<f64>>,
+    refs: Vec<f64>,
+    commands: Vec<f64>,
+    estimates: Vec<f64>,
+    diagnostics: Vec<f64>,
+    ticks: u64,
+}
+
+/// The `[controller]` table and the control period of a scenario.
+fn scenario_section(scenario: &str) -> PyResult<(toml::Table, f64)> {
+    let text = match builtin(scenario) {
+        Some(b) => b.toml,
+        None if scenario.contains('\n') || scenario.contains('=') => scenario,
+        None => return Err(scenario_not_found(scenario)),
+    };
+    let root: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| scenario_error(&ScenarioError::Parse(e.to_string())))?;
+    let section = match root.get("controller") {
+        Some(toml::Value::Table(t)) => t.clone(),
+        _ => {
+            return Err(sim_config_error(&SimConfigError::new(
+                "controller",
+                "the scenario has no [controller] table",
+            )))
+        }
+    };
+    let rate = root
+        .get("rk4")
+        .and_then(|r| r.get("control_rate_hz"))
+        .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+        .unwrap_or(1000.0);
+    Ok((section, 1.0 / rate))
+}
+
+
+/// The adapters, by kind (concrete types, so that the class is `Send`).
+enum Inner {
+    ReferencePd(ReferencePd),
+    Fsbasmc(Box<FsbasmcController>),
+    SoftRotary(Box<SoftRotaryController>),
+    SyncPair(Box<SyncPairController>),
+}
+
+impl Inner {
+    fn get(&mut self) -> &mut dyn SimController {
+        match self {
+            Inner::ReferencePd(c) => c,
+            Inner::Fsbasmc(c) => c.as_mut(),
+            Inner::SoftRotary(c) => c.as_mut(),
+            Inner::SyncPair(c) => c.as_mut(),
+        }
+    }
+}
+
+fn kind_of(config: &ControllerConfig) -> &'static str {
+    match config {
+        ControllerConfig::ReferencePd(_) => "reference_pd",
+        ControllerConfig::Fsbasmc(_) => "fsbasmc",
+        ControllerConfig::SoftRotary(_) => "soft_rotary",
+        ControllerConfig::SyncPair(_) => "sync_pair",
+    }
+}
+
+fn build(config: &ControllerConfig, period: f64) -> PyResult<(Inner, Names)> {
+    let (refs, commands) = interface(kind_of(config));
+    let reference_names: Vec<String> = refs.iter().map(|s| (*s).to_owned()).collect();
+    let ctx = ControllerContext {
+        control_period_s: period,
+        reference_names: &reference_names,
+        plant_signal_names: &[],
+        command_names: commands,
+        seed: 0,
+    };
+    let err = |e: SimConfigError| sim_config_error(&e.prefixed("controller"));
+    let mut inner = match config {
+        ControllerConfig::ReferencePd(c) => Inner::ReferencePd(ReferencePd::new(c, &ctx).map_err(err)?),
+        ControllerConfig::Fsbasmc(c) => {
+            Inner::Fsbasmc(Box::new(FsbasmcController::new(c, &ctx).map_err(err)?))
+        }
+        ControllerConfig::SoftRotary(c) => {
+            Inner::SoftRotary(Box::new(SoftRotaryController::new(c, &ctx).map_err(err)?))
+        }
+        ControllerConfig::SyncPair(c) => {
+            Inner::SyncPair(Box::new(SyncPairController::new(c, &ctx).map_err(err)?))
+        }
+    };
+    let c = inner.get();
+    let names = Names {
+        measurements: c.measurement_names(),
+        references: reference_names,
+        commands: commands.iter().map(|s| (*s).to_owned()).collect(),
+        estimates: c.estimate_names(),
+        diagnostics: c.diagnostic_names(),
+    };
+    Ok((inner, names))
+}
+
+/// A Python dict (nested) as a TOML table, through JSON.
+fn dict_to_table(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<toml::Table> {
+    let json: String = py
+        .import("json")?
+        .getattr("dumps")?
+        .call1((d,))
+        .map_err(|e| PyTypeError::new_err(format!("`overrides` must be a dict of TOML values ({e})")))?
+        .extract()?;
+    serde_json::from_str::<toml::Table>(&json).map_err(|e| {
+        PyTypeError::new_err(format!(
+            "`overrides` must hold TOML values (numbers, strings, bools, lists, dicts; no None): {e}"
+        ))
+    })
+}
+
+/// A TOML table as a Python dict (through JSON).
+fn table_to_dict<'py>(py: Python<'py>, t: &toml::Table) -> PyResult<Bound<'py, PyAny>> {
+    let json = serde_json::to_string(t).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    py.import("json")?.getattr("loads")?.call1((json,))
+}
+
+impl Controller {
+    fn tick<'py>(
+        &mut self,
+        py: Python<'py>,
+        measurements: &Bound<'py, PyAny>,
+        reference: &Bound<'py, PyAny>,
+    ) -> PyResult<()> {
+        let nm = self.names.measurements.len();
+        let nr = self.names.references.len();
+        let meas: Vec<Option<f64>> = measurements
+            .extract()
+            .map_err(|_| PyTypeError::new_err("`measurements` must be a sequence of floats or None"))?;
+        if meas.len() != nm {
+            return Err(PyValueError::new_err(format!(
+                "`measurements` must have {nm} entries ({}), got {}",
+                self.names.measurements.join(", "),
+                meas.len()
+            )));
+        }
+        let refs: Vec<f64> = reference
+            .extract()
+            .map_err(|_| PyTypeError::new_err("`reference` must be a sequence of floats"))?;
+        if refs.len() != nr {
+            return Err(PyValueError::new_err(format!(
+                "`reference` must have {nr} entries ({}), got {}",
+                self.names.references.join(", "),
+                refs.len()
+            )));
+        }
+        self.meas = meas;
+        self.refs = refs;
+        let t = self.ticks as f64 * self.period;
+        let input = ControlInput {
+            t,
+            reference: &self.refs,
+            measurements: &self.meas,
+        };
+        let mut output = ControlOutput {
+            commands: &mut self.commands,
+            estimates: &mut self.estimates,
+            diagnostics: &mut self.diagnostics,
+        };
+        let _ = py;
+        self.inner.get().update(&input, &mut output);
+        self.ticks += 1;
+        Ok(())
+    }
+}
+
+#[pymethods]
+impl Controller {
+    #[new]
+    #[pyo3(signature = (scenario, overrides = None, *, period = None))]
+    fn new(
+        py: Python<'_>,
+        scenario: &str,
+        overrides: Option<&Bound<'_, PyDict>>,
+        period: Option<f64>,
+    ) -> PyResult<Self> {
+        let (mut section, scenario_period) = scenario_section(scenario)?;
+        if let Some(o) = overrides {
+            deep_merge(&mut section, &dict_to_table(py, o)?);
+        }
+        let period = match period {
+            Some(p) if p.is_finite() && p > 0.0 => p,
+            Some(p) => {
+                return Err(PyValueError::new_err(format!(
+                    "`period` must be finite and > 0, got {p}"
+                )))
+            }
+            None => scenario_period,
+        };
+        let config: ControllerConfig = config::deserialize(section)
+            .map_err(|e| sim_config_error(&e.prefixed("controller")))?;
+        let (inner, names) = build(&config, period)?;
+        Ok(Self {
+            kind: kind_of(&config).to_owned(),
+            config,
+            period,
+            inner,
+            meas: vec![None; names.measurements.len()],
+            refs: vec![0.0; names.references.len()],
+            commands: vec![0.0; names.commands.len()],
+            estimates: vec![f64::NAN; names.estimates.len()],
+            diagnostics: vec![f64::NAN; names.diagnostics.len()],
+            names: Arc::new(names),
+            ticks: 0,
+        })
+    }
+
+    /// The controller kind (`sync_pair`, `soft_rotary`, `fsbasmc`, `reference_pd`).
+    #[getter]
+    fn kind(&self) -> &str {
+        &self.kind
+    }
+    /// The control period [s].
+    #[getter]
+    fn period(&self) -> f64 {
+        self.period
+    }
+    /// Ticks run since construction or `reset()`.
+    #[getter]
+    fn ticks(&self) -> u64 {
+        self.ticks
+    }
+    /// Names of the measurements `update` takes, in order.
+    #[getter]
+    fn measurement_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        names_tuple(py, &self.names.measurements)
+    }
+    /// Names of the reference signals `update` takes, in order.
+    #[getter]
+    fn reference_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        names_tuple(py, &self.names.references)
+    }
+    /// Names of the commands, in the order of `ControlStep.commands`.
+    #[getter]
+    fn command_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        names_tuple(py, &self.names.commands)
+    }
+    /// Names of the parameter estimates.
+    #[getter]
+    fn estimate_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        names_tuple(py, &self.names.estimates)
+    }
+    /// Names of the diagnostics (the terms of the law).
+    #[getter]
+    fn diagnostic_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        names_tuple(py, &self.names.diagnostics)
+    }
+
+    /// The `[controller]` section in use (with `kind`), as a dict: paste it
+    /// into a scenario file, or pass parts of it as `overrides`.
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let t = toml::Table::try_from(&self.config).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        table_to_dict(py, &t)
+    }
+
+    /// One control tick (see the class doc); returns a `ControlStep`.
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        measurements: &Bound<'py, PyAny>,
+        reference: &Bound<'py, PyAny>,
+    ) -> PyResult<ControlStep> {
+        self.tick(py, measurements, reference)?;
+        Ok(ControlStep {
+            commands: self.commands.clone(),
+            estimates: self.estimates.clone(),
+            diagnostics: self.diagnostics.clone(),
+            names: Arc::clone(&self.names),
+        })
+    }
+
+    /// One control tick returning only the commands (a tuple, order
+    /// `command_names`); the fast path for a plant loop in Python.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        measurements: &Bound<'py, PyAny>,
+        reference: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        self.tick(py, measurements, reference)?;
+        PyTuple::new(py, &self.commands)
+    }
+
+    /// Back to the initial state (the controller is rebuilt from its config).
+    fn reset(&mut self) -> PyResult<()> {
+        let (inner, _) = build(&self.config, self.period)?;
+        self.inner = inner;
+        self.ticks = 0;
+        self.meas.iter_mut().for_each(|m| *m = None);
+        self.commands.iter_mut().for_each(|c| *c = 0.0);
+        self.estimates.iter_mut().for_each(|c| *c = f64::NAN);
+        self.diagnostics.iter_mut().for_each(|c| *c = f64::NAN);
+        Ok(())
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Controller(kind={:?}, period={})", self.kind, self.period)
+    }
+}
+
+/// What one `Controller.update` returned: `commands` (tuple, order
+/// `command_names`), and `estimates` / `diagnostics` as dicts by name
+/// (built when read), or all three as one dict with `as_dict()`.
+#[pyclass(module = "pneu", name = "ControlStep", frozen)]
+pub struct ControlStep {
+    commands: Vec<f64>,
+    estimates: Vec<f64>,
+    diagnostics: Vec<f64>,
+    names: Arc<Names>,
+}
+
+fn named<'py>(py: Python<'py>, names: &[String], values: &[f64]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in names.iter().zip(values) {
+        d.set_item(k, *v)?;
+    }
+    Ok(d)
+}
+
+#[pymethods]
+impl ControlStep {
+    /// The commands, in the order of `Controller.command_names`.
+    #[getter]
+    fn commands<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        PyTuple::new(py, &self.commands)
+    }
+    /// The parameter estimates by name.
+    #[getter]
+    fn estimates<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        named(py, &self.names.estimates, &self.estimates)
+    }
+    /// The diagnostics (terms of the law, flags) by name.
+    #[getter]
+    fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        named(py, &self.names.diagnostics, &self.diagnostics)
+    }
+    /// Commands, estimates and diagnostics in one dict by name.
+    fn as_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = named(py, &self.names.commands, &self.commands)?;
+        for (k, v) in self.names.estimates.iter().zip(&self.estimates) {
+            d.set_item(k, *v)?;
+        }
+        for (k, v) in self.names.diagnostics.iter().zip(&self.diagnostics) {
+            d.set_item(k, *v)?;
+        }
+        Ok(d)
+    }
+    fn __repr__(&self) -> String {
+        format!("ControlStep(commands={:?})", self.commands)
+    }
+}

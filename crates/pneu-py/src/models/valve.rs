@@ -1,0 +1,475 @@
+//! Valve maps over arrays, forward (command -> mass flow) and inverse
+//! (desired mass flow -> command): the proportional spool valve as a 5/3
+//! valve (seed 002 eq. 1) or a single-chamber valve (seed 000), and the
+//! on/off valve with PWM (seed 001 eq. 2, 4a-4b) ([`pneu_core::valve`]).
+
+use super::{at, map, map_flag, Broadcast};
+use crate::arrays::to_numpy;
+use crate::errors::config_error_in;
+use pneu_core::consts::{L_PER_S_BAR, RHO_REF, T_REF};
+use pneu_core::flow::Iso6358Config;
+use pneu_core::valve::{
+    ChamberValve, DirectionalValve, ProportionalValveConfig, PwmValve as CorePwm, PwmValveConfig,
+};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyFloat};
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<ProportionalValve>()?;
+    m.add_class::<PwmValve>()?;
+    Ok(())
+}
+
+/// Proportional spool valve (Festo MPYE class): spool X = k_v (u - u_neutral)
+/// with the command u saturated to [u_min, u_max]; each metering edge has
+/// the ISO 6358 conductance `conductance * min(|X|/x_max, 1) +
+/// leak_conductance` (closed edges leak with `leak_conductance`).
+///
+/// Use it as a 5/3 directional valve (seed 002 eq. 1-2: `flows`,
+/// `command_for_flow_a`, `command_for_flow_b`) or as the single-chamber
+/// valve of seed 000's separate meter-in/meter-out control (`chamber_flow`,
+/// `command_for_chamber_flow`). Units: V, m, Pa abs, K, kg/s, conductances
+/// in m^3/(s Pa). Array arguments broadcast; NaN commands count as neutral,
+/// NaN pressures give NaN flows; the inverse maps never return NaN (a NaN
+/// input gives the neutral command with `saturated = True`).
+///
+/// Example:
+///
+/// >>> import numpy as np, pneu
+/// >>> v = pneu.ProportionalValve.mpye_5_1_8_hf()
+/// >>> f = v.flows(np.array([2.0, 8.0]), 7e5, 1.013e5, 3e5, 3e5)
+/// >>> bool(f["into_a"][1] > 0 > f["into_a"][0])
+/// True
+/// >>> u, sat = v.command_for_flow_a(f["into_a"], 7e5, 1.013e5, 3e5)
+/// >>> bool(np.allclose(u, [2.0, 8.0]) and not sat.any())
+/// True
+#[pyclass(module = "pneu", name = "ProportionalValve", frozen)]
+pub struct ProportionalValve {
+    five_three: DirectionalValve<f64>,
+    chamber: ChamberValve<f64>,
+}
+
+impl ProportionalValve {
+    fn build(cfg: ProportionalValveConfig<f64>) -> PyResult<Self> {
+        let err = |e| config_error_in(&e, "");
+        Ok(Self {
+            five_three: DirectionalValve::new(cfg).map_err(err)?,
+            chamber: ChamberValve::new(cfg).map_err(err)?,
+        })
+    }
+}
+
+/// Evaluates `f` (returning `O` values) over broadcast arguments.
+fn map_n<'py, const K: usize, const O: usize, F>(
+    py: Python<'py>,
+    args: [(&Bound<'py, PyAny>, &str); K],
+    names: [&str; O],
+    f: F,
+) -> PyResult<Bound<'py, PyDict>>
+where
+    F: Fn([f64; K]) -> [f64; O] + Send + Sync,
+{
+    let b = Broadcast::new(args)?;
+    let vals = b.values();
+    let n = b.n;
+    let outs: [Vec<f64>; O] = py.detach(|| {
+        let mut outs: [Vec<f64>; O] = core::array::from_fn(|_| Vec::with_capacity(n));
+        for i in 0..n {
+            let r = f(core::array::from_fn(|k| at(vals[k], i)));
+            for (o, v) in outs.iter_mut().zip(r) {
+                o.push(v);
+            }
+        }
+        outs
+    });
+    let d = PyDict::new(py);
+    for (name, v) in names.into_iter().zip(outs) {
+        if b.scalar {
+            d.set_item(name, PyFloat::new(py, v[0]))?;
+        } else {
+            d.set_item(name, to_numpy(py, v))?;
+        }
+    }
+    Ok(d)
+}
+
+#[pymethods]
+impl ProportionalValve {
+    #[new]
+    #[pyo3(signature = (conductance, b, *, m = 0.5, laminar_ratio = 1.0, leak_conductance = 0.0,
+                        k_v = 2.0e-4, u_neutral = 5.0, u_min = 0.0, u_max = 10.0, x_max = 1.0e-3,
+                        tau = 0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        conductance: f64,
+        b: f64,
+        m: f64,
+        laminar_ratio: f64,
+        leak_conductance: f64,
+        k_v: f64,
+        u_neutral: f64,
+        u_min: f64,
+        u_max: f64,
+        x_max: f64,
+        tau: f64,
+    ) -> PyResult<Self> {
+        Self::build(ProportionalValveConfig {
+            flow: Iso6358Config::with_conductance(conductance, b)
+                .with_exponent(m)
+                .with_laminar_ratio(laminar_ratio),
+            leak_conductance,
+            k_v,
+            u_neutral,
+            u_min,
+            u_max,
+            x_max,
+            tau,
+        })
+    }
+
+    /// Festo MPYE-5-1/8-HF class valve (2.6 l/(s bar) per edge, b = 0.4,
+    /// 0-10 V, neutral 5 V, 1 % leakage, 3 ms spool lag).
+    #[staticmethod]
+    fn mpye_5_1_8_hf() -> PyResult<Self> {
+        Self::build(ProportionalValveConfig::mpye_5_1_8_hf())
+    }
+
+    /// Festo MPYE-5-M5 class valve (0.4 l/(s bar), b = 0.3).
+    #[staticmethod]
+    fn mpye_5_m5() -> PyResult<Self> {
+        Self::build(ProportionalValveConfig::mpye_5_m5())
+    }
+
+    /// The configuration as a dict (SI units, field names of the Rust config).
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.five_three.config();
+        let d = PyDict::new(py);
+        d.set_item("conductance", c.flow.conductance)?;
+        d.set_item("b", c.flow.b)?;
+        d.set_item("m", c.flow.m)?;
+        d.set_item("laminar_ratio", c.flow.laminar_ratio)?;
+        d.set_item("leak_conductance", c.leak_conductance)?;
+        d.set_item("k_v", c.k_v)?;
+        d.set_item("u_neutral", c.u_neutral)?;
+        d.set_item("u_min", c.u_min)?;
+        d.set_item("u_max", c.u_max)?;
+        d.set_item("x_max", c.x_max)?;
+        d.set_item("tau", c.tau)?;
+        Ok(d)
+    }
+
+    /// Spool position X [m] of command `u` [V] (saturated; NaN gives 0).
+    fn spool<'py>(&self, py: Python<'py>, u: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let v = self.five_three;
+        map(py, [(u, "u")], move |[u]| v.spool(u))
+    }
+
+    /// 5/3 valve edge flows [kg/s] at command `u` [V] (no spool lag): a dict
+    /// with `supply_to_a`, `a_to_exhaust`, `supply_to_b`, `b_to_exhaust`
+    /// (each signed in the direction of its name) and the net `into_a`,
+    /// `into_b`.
+    #[pyo3(signature = (u, p_s, p_e, p_a, p_b, temp = T_REF))]
+    #[allow(clippy::too_many_arguments)]
+    fn flows<'py>(
+        &self,
+        py: Python<'py>,
+        u: &Bound<'py, PyAny>,
+        p_s: &Bound<'py, PyAny>,
+        p_e: &Bound<'py, PyAny>,
+        p_a: &Bound<'py, PyAny>,
+        p_b: &Bound<'py, PyAny>,
+        temp: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let v = self.five_three;
+        map_n(
+            py,
+            [(u, "u"), (p_s, "p_s"), (p_e, "p_e"), (p_a, "p_a"), (p_b, "p_b")],
+            [
+                "supply_to_a",
+                "a_to_exhaust",
+                "supply_to_b",
+                "b_to_exhaust",
+                "into_a",
+                "into_b",
+            ],
+            move |[u, s, e, a, b]| {
+                let f = v.flows_command(u, s, e, a, b, temp);
+                [
+                    f.supply_to_a,
+                    f.a_to_exhaust,
+                    f.supply_to_b,
+                    f.b_to_exhaust,
+                    f.into_a(),
+                    f.into_b(),
+                ]
+            },
+        )
+    }
+
+    /// Inverse map of the 5/3 valve: the command [V] that makes the net flow
+    /// into chamber A equal `q_a` [kg/s]; returns `(command, saturated)`.
+    #[pyo3(signature = (q_a, p_s, p_e, p_a, temp = T_REF))]
+    fn command_for_flow_a<'py>(
+        &self,
+        py: Python<'py>,
+        q_a: &Bound<'py, PyAny>,
+        p_s: &Bound<'py, PyAny>,
+        p_e: &Bound<'py, PyAny>,
+        p_a: &Bound<'py, PyAny>,
+        temp: f64,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let v = self.five_three;
+        map_flag(
+            py,
+            [(q_a, "q_a"), (p_s, "p_s"), (p_e, "p_e"), (p_a, "p_a")],
+            move |[q, s, e, a]| {
+                let r = v.command_for_flow_a(q, s, e, a, temp);
+                (r.command, r.saturated)
+            },
+        )
+    }
+
+    /// Inverse map of the 5/3 valve for chamber B; returns `(command,
+    /// saturated)`.
+    #[pyo3(signature = (q_b, p_s, p_e, p_b, temp = T_REF))]
+    fn command_for_flow_b<'py>(
+        &self,
+        py: Python<'py>,
+        q_b: &Bound<'py, PyAny>,
+        p_s: &Bound<'py, PyAny>,
+        p_e: &Bound<'py, PyAny>,
+        p_b: &Bound<'py, PyAny>,
+        temp: f64,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let v = self.five_three;
+        map_flag(
+            py,
+            [(q_b, "q_b"), (p_s, "p_s"), (p_e, "p_e"), (p_b, "p_b")],
+            move |[q, s, e, b]| {
+                let r = v.command_for_flow_b(q, s, e, b, temp);
+                (r.command, r.saturated)
+            },
+        )
+    }
+
+    /// Single-chamber valve (seed 000): net mass flow [kg/s] into the chamber
+    /// at pressure `p` for command `u` [V].
+    #[pyo3(signature = (u, p_s, p_e, p, temp = T_REF))]
+    fn chamber_flow<'py>(
+        &self,
+        py: Python<'py>,
+        u: &Bound<'py, PyAny>,
+        p_s: &Bound<'py, PyAny>,
+        p_e: &Bound<'py, PyAny>,
+        p: &Bound<'py, PyAny>,
+        temp: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let v = self.chamber;
+        map(
+            py,
+            [(u, "u"), (p_s, "p_s"), (p_e, "p_e"), (p, "p")],
+            move |[u, s, e, p]| v.flow_command(u, s, e, p, temp).net(),
+        )
+    }
+
+    /// Inverse map of the single-chamber valve: the command [V] giving the
+    /// net flow `q` [kg/s] into the chamber; returns `(command, saturated)`.
+    #[pyo3(signature = (q, p_s, p_e, p, temp = T_REF))]
+    fn command_for_chamber_flow<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        p_s: &Bound<'py, PyAny>,
+        p_e: &Bound<'py, PyAny>,
+        p: &Bound<'py, PyAny>,
+        temp: f64,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let v = self.chamber;
+        map_flag(
+            py,
+            [(q, "q"), (p_s, "p_s"), (p_e, "p_e"), (p, "p")],
+            move |[q, s, e, p]| {
+                let r = v.command_for_flow(q, s, e, p, temp);
+                (r.command, r.saturated)
+            },
+        )
+    }
+}
+
+/// On/off valve driven by PWM, averaged over a period (seed 001 eq. 2,
+/// 4a-4b): conductance C(u) = max(k_c1 u - k_c0, 0) for the duty u in
+/// [0, 1], ISO 6358 metering. k_c1, k_c0 in m^3/(s Pa) (see
+/// `from_l_per_s_bar` for the catalogue unit). NaN duty counts as closed;
+/// the inverse maps never return NaN.
+///
+/// Example:
+///
+/// >>> import pneu
+/// >>> v = pneu.PwmValve.seed_001()
+/// >>> q = v.charge_flow(0.6, 2e5, 1.2e5)
+/// >>> u, sat = v.duty_for_charge(q, 2e5, 1.2e5)
+/// >>> bool(abs(u - 0.6) < 1e-12 and not sat)
+/// True
+#[pyclass(module = "pneu", name = "PwmValve", frozen)]
+pub struct PwmValve {
+    valve: CorePwm<f64>,
+}
+
+impl PwmValve {
+    fn build(cfg: PwmValveConfig<f64>) -> PyResult<Self> {
+        Ok(Self {
+            valve: CorePwm::new(cfg).map_err(|e| config_error_in(&e, ""))?,
+        })
+    }
+}
+
+#[pymethods]
+impl PwmValve {
+    #[new]
+    #[pyo3(signature = (k_c1, k_c0, b, *, m = 0.5, laminar_ratio = 1.0, t_ref = T_REF, rho_ref = RHO_REF))]
+    fn new(
+        k_c1: f64,
+        k_c0: f64,
+        b: f64,
+        m: f64,
+        laminar_ratio: f64,
+        t_ref: f64,
+        rho_ref: f64,
+    ) -> PyResult<Self> {
+        Self::build(PwmValveConfig {
+            k_c1,
+            k_c0,
+            b,
+            m,
+            laminar_ratio,
+            t_ref,
+            rho_ref,
+        })
+    }
+
+    /// K_c1, K_c0 in l/(s bar) (converted to m^3/(s Pa)); m = 0.5, ISO 8778
+    /// reference.
+    #[staticmethod]
+    #[pyo3(signature = (k_c1, k_c0, b, *, laminar_ratio = 1.0))]
+    fn from_l_per_s_bar(k_c1: f64, k_c0: f64, b: f64, laminar_ratio: f64) -> PyResult<Self> {
+        Self::build(
+            PwmValveConfig::with_coefficients_l_per_s_bar(k_c1, k_c0, b)
+                .with_laminar_ratio(laminar_ratio),
+        )
+    }
+
+    /// Seed 001's MHJ10 valve: midpoints of the eq. 12 bounds read as
+    /// l/(s bar), b = 0.35, laminar region above 0.995.
+    #[staticmethod]
+    fn seed_001() -> PyResult<Self> {
+        Self::build(PwmValveConfig::seed_001())
+    }
+
+    /// The configuration as a dict (SI) with `k_c1_l_per_s_bar`,
+    /// `k_c0_l_per_s_bar` added.
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.valve.config();
+        let d = PyDict::new(py);
+        d.set_item("k_c1", c.k_c1)?;
+        d.set_item("k_c0", c.k_c0)?;
+        d.set_item("b", c.b)?;
+        d.set_item("m", c.m)?;
+        d.set_item("laminar_ratio", c.laminar_ratio)?;
+        d.set_item("t_ref", c.t_ref)?;
+        d.set_item("rho_ref", c.rho_ref)?;
+        d.set_item("k_c1_l_per_s_bar", c.k_c1 / L_PER_S_BAR)?;
+        d.set_item("k_c0_l_per_s_bar", c.k_c0 / L_PER_S_BAR)?;
+        Ok(d)
+    }
+
+    /// The duty below which the valve passes nothing, K_c0 / K_c1.
+    #[getter]
+    fn dead_duty(&self) -> f64 {
+        self.valve.dead_duty()
+    }
+
+    /// Average conductance C(u) [m^3/(s Pa)] (u clamped to [0, 1]).
+    fn conductance<'py>(
+        &self,
+        py: Python<'py>,
+        u: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let v = self.valve;
+        map(py, [(u, "u")], move |[u]| v.conductance(u))
+    }
+
+    /// Charging flow [kg/s] from the supply at `p_supply` into the chamber at
+    /// `p` (seed 001 eq. 4a), negative for a back flow.
+    #[pyo3(signature = (u, p_supply, p, temp = T_REF))]
+    fn charge_flow<'py>(
+        &self,
+        py: Python<'py>,
+        u: &Bound<'py, PyAny>,
+        p_supply: &Bound<'py, PyAny>,
+        p: &Bound<'py, PyAny>,
+        temp: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let v = self.valve;
+        map(
+            py,
+            [(u, "u"), (p_supply, "p_supply"), (p, "p")],
+            move |[u, s, p]| v.charge_flow(u, s, p, temp),
+        )
+    }
+
+    /// Exhausting flow [kg/s] out of the chamber at `p` to `p_atm` (seed 001
+    /// eq. 4b), positive out of the chamber.
+    #[pyo3(signature = (u, p, p_atm = 101_325.0, temp = T_REF))]
+    fn exhaust_flow<'py>(
+        &self,
+        py: Python<'py>,
+        u: &Bound<'py, PyAny>,
+        p: &Bound<'py, PyAny>,
+        p_atm: f64,
+        temp: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let v = self.valve;
+        map(py, [(u, "u"), (p, "p")], move |[u, p]| {
+            v.exhaust_flow(u, p, p_atm, temp)
+        })
+    }
+
+    /// Inverse of `charge_flow`: the duty giving the flow `q` [kg/s];
+    /// returns `(duty, saturated)`.
+    #[pyo3(signature = (q, p_supply, p, temp = T_REF))]
+    fn duty_for_charge<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        p_supply: &Bound<'py, PyAny>,
+        p: &Bound<'py, PyAny>,
+        temp: f64,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let v = self.valve;
+        map_flag(
+            py,
+            [(q, "q"), (p_supply, "p_supply"), (p, "p")],
+            move |[q, s, p]| {
+                let r = v.duty_for_charge(q, s, p, temp);
+                (r.command, r.saturated)
+            },
+        )
+    }
+
+    /// Inverse of `exhaust_flow`; returns `(duty, saturated)`.
+    #[pyo3(signature = (q, p, p_atm = 101_325.0, temp = T_REF))]
+    fn duty_for_exhaust<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        p: &Bound<'py, PyAny>,
+        p_atm: f64,
+        temp: f64,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let v = self.valve;
+        map_flag(py, [(q, "q"), (p, "p")], move |[q, p]| {
+            let r = v.duty_for_exhaust(q, p, p_atm, temp);
+            (r.command, r.saturated)
+        })
+    }
+}
