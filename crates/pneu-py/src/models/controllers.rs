@@ -126,7 +126,6 @@ fn scenario_section(scenario: &str) -> PyResult<(toml::Table, f64)> {
     Ok((section, 1.0 / rate))
 }
 
-
 /// The adapters, by kind (concrete types, so that the class is `Send`).
 enum Inner {
     ReferencePd(ReferencePd),
@@ -167,7 +166,9 @@ fn build(config: &ControllerConfig, period: f64) -> PyResult<(Inner, Names)> {
     };
     let err = |e: SimConfigError| sim_config_error(&e.prefixed("controller"));
     let mut inner = match config {
-        ControllerConfig::ReferencePd(c) => Inner::ReferencePd(ReferencePd::new(c, &ctx).map_err(err)?),
+        ControllerConfig::ReferencePd(c) => {
+            Inner::ReferencePd(ReferencePd::new(c, &ctx).map_err(err)?)
+        }
         ControllerConfig::Fsbasmc(c) => {
             Inner::Fsbasmc(Box::new(FsbasmcController::new(c, &ctx).map_err(err)?))
         }
@@ -195,7 +196,9 @@ fn dict_to_table(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<toml::Table>
         .import("json")?
         .getattr("dumps")?
         .call1((d,))
-        .map_err(|e| PyTypeError::new_err(format!("`overrides` must be a dict of TOML values ({e})")))?
+        .map_err(|e| {
+            PyTypeError::new_err(format!("`overrides` must be a dict of TOML values ({e})"))
+        })?
         .extract()?;
     serde_json::from_str::<toml::Table>(&json).map_err(|e| {
         PyTypeError::new_err(format!(
@@ -219,9 +222,9 @@ impl Controller {
     ) -> PyResult<()> {
         let nm = self.names.measurements.len();
         let nr = self.names.references.len();
-        let meas: Vec<Option<f64>> = measurements
-            .extract()
-            .map_err(|_| PyTypeError::new_err("`measurements` must be a sequence of floats or None"))?;
+        let meas: Vec<Option<f64>> = measurements.extract().map_err(|_| {
+            PyTypeError::new_err("`measurements` must be a sequence of floats or None")
+        })?;
         if meas.len() != nm {
             return Err(PyValueError::new_err(format!(
                 "`measurements` must have {nm} entries ({}), got {}",
@@ -344,7 +347,8 @@ impl Controller {
     /// The `[controller]` section in use (with `kind`), as a dict: paste it
     /// into a scenario file, or pass parts of it as `overrides`.
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let t = toml::Table::try_from(&self.config).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let t = toml::Table::try_from(&self.config)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
         table_to_dict(py, &t)
     }
 

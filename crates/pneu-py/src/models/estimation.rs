@@ -25,7 +25,11 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// A 2-D float64 array argument with `cols` columns, as row-major values
 /// and the row count (`TypeError` for a non-real dtype, `ValueError` for
 /// another shape).
-pub(crate) fn f64_rows(obj: &Bound<'_, PyAny>, name: &str, cols: usize) -> PyResult<(Vec<f64>, usize)> {
+pub(crate) fn f64_rows(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    cols: usize,
+) -> PyResult<(Vec<f64>, usize)> {
     let py = obj.py();
     if let Ok(a) = obj.cast::<PyUntypedArray>() {
         let dtype = a.dtype();
@@ -56,7 +60,9 @@ pub(crate) fn f64_rows(obj: &Bound<'_, PyAny>, name: &str, cols: usize) -> PyRes
         )));
     }
     let arr = conv.cast_into::<PyArray2<f64>>()?;
-    let ro = arr.try_readonly().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let ro = arr
+        .try_readonly()
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let v = ro
         .as_slice()
         .map_err(|e| PyValueError::new_err(e.to_string()))?
@@ -140,7 +146,7 @@ fn sv<const N: usize>(v: &[f64]) -> SVector<f64, N> {
 /// Example: identify y = 2 x1 - x2.
 ///
 /// >>> import numpy as np, pneu
-/// >>> rls = pneu.Rls(theta0=[0.0, 0.0], theta_min=[-10, -10], theta_max=[10, 10], p0=100.0)
+/// >>> rls = pneu.Rls(theta0=[0.0, 0.0], theta_min=[-10, -10], theta_max=[10, 10], p0=1e6)
 /// >>> phi = np.random.default_rng(1).normal(size=(200, 2))
 /// >>> est = rls.run(phi, phi @ np.array([2.0, -1.0]))
 /// >>> bool(np.allclose(est[-1], [2.0, -1.0], atol=1e-6))
@@ -226,7 +232,11 @@ impl Rls {
     /// The current estimate.
     #[getter]
     fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        let v: Vec<f64> = each!(RlsN, &self.inner, |r| r.estimate().iter().copied().collect());
+        let v: Vec<f64> = each!(RlsN, &self.inner, |r| r
+            .estimate()
+            .iter()
+            .copied()
+            .collect());
         to_numpy(py, v).into_any()
     }
 
@@ -258,7 +268,12 @@ impl Rls {
     /// a dict: `error` (a priori prediction error), `updated`,
     /// `forgetting`, `saturated`, `reset`, `active` (bounds hit), `estimate`.
     /// A NaN input is rejected (`updated = False`, state unchanged).
-    fn update<'py>(&mut self, py: Python<'py>, phi: &Bound<'py, PyAny>, y: f64) -> PyResult<Bound<'py, PyDict>> {
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        phi: &Bound<'py, PyAny>,
+        y: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let p = crate::arrays::f64_slice(phi, "phi")?;
         if p.len() != self.n {
             return Err(PyValueError::new_err(format!(
@@ -276,7 +291,10 @@ impl Rls {
             d.set_item("saturated", s.saturated)?;
             d.set_item("reset", s.reset)?;
             d.set_item("active", s.active.to_vec())?;
-            d.set_item("estimate", r.estimate().iter().copied().collect::<Vec<f64>>())?;
+            d.set_item(
+                "estimate",
+                r.estimate().iter().copied().collect::<Vec<f64>>(),
+            )?;
         });
         Ok(d)
     }
@@ -307,7 +325,10 @@ impl Rls {
             d.set_item("saturated", s.saturated)?;
             d.set_item("reset", s.reset)?;
             d.set_item("active", s.active.to_vec())?;
-            d.set_item("estimate", r.estimate().iter().copied().collect::<Vec<f64>>())?;
+            d.set_item(
+                "estimate",
+                r.estimate().iter().copied().collect::<Vec<f64>>(),
+            )?;
         });
         Ok(d)
     }
@@ -433,10 +454,7 @@ impl Projection {
                 _ => ProjN::N6(mk!(6)),
             })
         };
-        Ok(Self {
-            inner: make(n)?,
-            n,
-        })
+        Ok(Self { inner: make(n)?, n })
     }
 
     /// Number of parameters.
@@ -448,14 +466,23 @@ impl Projection {
     /// The current estimate.
     #[getter]
     fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        let v: Vec<f64> = each!(ProjN, &self.inner, |p| p.estimate().iter().copied().collect());
+        let v: Vec<f64> = each!(ProjN, &self.inner, |p| p
+            .estimate()
+            .iter()
+            .copied()
+            .collect());
         to_numpy(py, v).into_any()
     }
 
     /// One step of length `dt` [s] with the adaptation function `tau`;
     /// returns a dict: `estimate`, `rate` (projected Gamma tau), `active`
     /// (bounds that acted), `updated` (False: NaN tau or bad dt rejected).
-    fn update<'py>(&mut self, py: Python<'py>, tau: &Bound<'py, PyAny>, dt: f64) -> PyResult<Bound<'py, PyDict>> {
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        tau: &Bound<'py, PyAny>,
+        dt: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let t = crate::arrays::f64_slice(tau, "tau")?;
         if t.len() != self.n {
             return Err(PyValueError::new_err(format!(
@@ -477,7 +504,12 @@ impl Projection {
 
     /// Steps over the rows of `tau` (shape (k, n)) with period `dt`;
     /// returns the estimates after each step, shape (k, n). GIL released.
-    fn run<'py>(&mut self, py: Python<'py>, tau: &Bound<'py, PyAny>, dt: f64) -> PyResult<Bound<'py, PyAny>> {
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        tau: &Bound<'py, PyAny>,
+        dt: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let (rows, k) = f64_rows(tau, "tau", self.n)?;
         let n = self.n;
         let inner = &mut self.inner;

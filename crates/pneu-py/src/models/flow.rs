@@ -113,11 +113,9 @@ impl Iso6358 {
         temp: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
         let law = self.law;
-        map(
-            py,
-            [(p_up, "p_up"), (p_down, "p_down")],
-            move |[a, b]| law.mass_flow(a, b, temp),
-        )
+        map(py, [(p_up, "p_up"), (p_down, "p_down")], move |[a, b]| {
+            law.mass_flow(a, b, temp)
+        })
     }
 
     /// Bidirectional mass flow [kg/s]: positive from 1 to 2 when p1 > p2,
@@ -131,11 +129,9 @@ impl Iso6358 {
         temp: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
         let law = self.law;
-        map(
-            py,
-            [(p1, "p1"), (p2, "p2")],
-            move |[a, b]| law.mass_flow_bidir(a, b, temp),
-        )
+        map(py, [(p1, "p1"), (p2, "p2")], move |[a, b]| {
+            law.mass_flow_bidir(a, b, temp)
+        })
     }
 
     fn __repr__(&self) -> String {
@@ -223,11 +219,9 @@ impl Orifice {
         temp: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
         let law = self.law;
-        map(
-            py,
-            [(p_up, "p_up"), (p_down, "p_down")],
-            move |[a, b]| law.mass_flow(a, b, temp),
-        )
+        map(py, [(p_up, "p_up"), (p_down, "p_down")], move |[a, b]| {
+            law.mass_flow(a, b, temp)
+        })
     }
 
     /// Bidirectional mass flow [kg/s], positive from 1 to 2 when p1 > p2.
@@ -240,10 +234,8 @@ impl Orifice {
         temp: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
         let law = self.law;
-        map(
-            py,
-            [(p1, "p1"), (p2, "p2")],
-            move |[a, b]| law.mass_flow_bidir(a, b, temp),
-        )
+        map(py, [(p1, "p1"), (p2, "p2")], move |[a, b]| {
+            law.mass_flow_bidir(a, b, temp)
+        })
     }
 }

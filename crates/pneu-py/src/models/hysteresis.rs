@@ -295,7 +295,12 @@ impl Mpi {
     #[getter]
     fn state(&self, py: Python<'_>) -> Py<PyAny> {
         let n = self.params.r_h.len();
-        let s: Vec<f64> = dispatch!(&self.model, |f, _i| f.state().iter().take(n).copied().collect());
+        let s: Vec<f64> = dispatch!(&self.model, |f, _i| f
+            .state()
+            .iter()
+            .take(n)
+            .copied()
+            .collect());
         to_numpy(py, s).into_any().unbind()
     }
 
@@ -398,7 +403,7 @@ impl Mpi {
     /// `"non_negative"` (every weight >= `lower`). `lower > 0` keeps every
     /// intermediate model invertible.
     ///
-    /// Errors: `ValueError` (array arguments; `x`, `z` lengths), 
+    /// Errors: `ValueError` (array arguments; `x`, `z` lengths),
     /// `pneu.ConfigError` (thresholds, options, `rounds`), `pneu.FitError`
     /// (no finite sample, singular or not converged).
     #[staticmethod]

@@ -90,6 +90,9 @@ fn _fit_pwm_valve<'py>(
     let pick = |s: &[f64]| -> Vec<f64> {
         if s.len() == n {
             order.iter().map(|&i| s[i]).collect()
+        } else if s.len() == 1 {
+            // A scalar (one pressure for every sample) broadcasts.
+            vec![s[0]; n]
         } else {
             s.to_vec()
         }
@@ -140,7 +143,10 @@ fn _fit_pwm_valve<'py>(
     d.set_item("rmse_flow", fit.rmse_flow)?;
     d.set_item("samples", fit.samples)?;
     d.set_item("sets", fit.sets)?;
-    d.set_item("set_labels", if sets.is_some() { labels } else { Vec::new() })?;
+    d.set_item(
+        "set_labels",
+        if sets.is_some() { labels } else { Vec::new() },
+    )?;
     d.set_item("b", c.b)?;
     d.set_item("m", c.m)?;
     d.set_item("laminar_ratio", c.laminar_ratio)?;

@@ -69,7 +69,12 @@ impl<'py, const K: usize> Broadcast<'py, K> {
         for (o, name) in args.iter() {
             v.push(f64_slice(o, name)?);
         }
-        let n = v.iter().map(|s| s.len()).filter(|&l| l != 1).max().unwrap_or(1);
+        let n = v
+            .iter()
+            .map(|s| s.len())
+            .filter(|&l| l != 1)
+            .max()
+            .unwrap_or(1);
         for (s, (_, name)) in v.iter().zip(args.iter()) {
             if s.len() != 1 && s.len() != n {
                 let (other, len) = v

@@ -183,7 +183,13 @@ impl ProportionalValve {
         let v = self.five_three;
         map_n(
             py,
-            [(u, "u"), (p_s, "p_s"), (p_e, "p_e"), (p_a, "p_a"), (p_b, "p_b")],
+            [
+                (u, "u"),
+                (p_s, "p_s"),
+                (p_e, "p_e"),
+                (p_a, "p_a"),
+                (p_b, "p_b"),
+            ],
             [
                 "supply_to_a",
                 "a_to_exhaust",
