@@ -3,7 +3,6 @@
 
 use super::map;
 use crate::errors::config_error_in;
-use pneu_core::consts::{GAMMA_AIR, RHO_REF, R_AIR, T_REF};
 use pneu_core::flow::{Iso6358 as CoreIso, Iso6358Config, Orifice as CoreOrifice, OrificeConfig};
 use pyo3::prelude::*;
 
@@ -39,7 +38,7 @@ pub struct Iso6358 {
 #[pymethods]
 impl Iso6358 {
     #[new]
-    #[pyo3(signature = (conductance, b, *, m = 0.5, laminar_ratio = 1.0, t_ref = T_REF, rho_ref = RHO_REF))]
+    #[pyo3(signature = (conductance, b, *, m = 0.5, laminar_ratio = 1.0, t_ref = 293.15, rho_ref = 1.185))]
     fn new(
         conductance: f64,
         b: f64,
@@ -104,7 +103,7 @@ impl Iso6358 {
 
     /// One-directional mass flow [kg/s] from p_up to p_down (0 when
     /// p_down >= p_up) at the upstream temperature `temp` [K].
-    #[pyo3(signature = (p_up, p_down, temp = T_REF))]
+    #[pyo3(signature = (p_up, p_down, temp = 293.15))]
     fn mass_flow<'py>(
         &self,
         py: Python<'py>,
@@ -120,7 +119,7 @@ impl Iso6358 {
 
     /// Bidirectional mass flow [kg/s]: positive from 1 to 2 when p1 > p2,
     /// exactly antisymmetric.
-    #[pyo3(signature = (p1, p2, temp = T_REF))]
+    #[pyo3(signature = (p1, p2, temp = 293.15))]
     fn mass_flow_bidir<'py>(
         &self,
         py: Python<'py>,
@@ -165,7 +164,7 @@ pub struct Orifice {
 #[pymethods]
 impl Orifice {
     #[new]
-    #[pyo3(signature = (a_e, c_q, b, *, lam = 1.0, gamma = GAMMA_AIR, r_gas = R_AIR))]
+    #[pyo3(signature = (a_e, c_q, b, *, lam = 1.0, gamma = 1.4, r_gas = 287.0))]
     fn new(a_e: f64, c_q: f64, b: f64, lam: f64, gamma: f64, r_gas: f64) -> PyResult<Self> {
         let cfg = OrificeConfig {
             a_e,
@@ -194,7 +193,7 @@ impl Orifice {
 
     /// The ISO 6358 conductance [m^3/(s Pa)] of the same law for the
     /// reference density and temperature.
-    #[pyo3(signature = (rho_ref = RHO_REF, t_ref = T_REF))]
+    #[pyo3(signature = (rho_ref = 1.185, t_ref = 293.15))]
     fn equivalent_conductance(&self, rho_ref: f64, t_ref: f64) -> f64 {
         self.law.equivalent_conductance(rho_ref, t_ref)
     }
@@ -210,7 +209,7 @@ impl Orifice {
     }
 
     /// One-directional mass flow [kg/s] (0 when p_down >= p_up).
-    #[pyo3(signature = (p_up, p_down, temp = T_REF))]
+    #[pyo3(signature = (p_up, p_down, temp = 293.15))]
     fn mass_flow<'py>(
         &self,
         py: Python<'py>,
@@ -225,7 +224,7 @@ impl Orifice {
     }
 
     /// Bidirectional mass flow [kg/s], positive from 1 to 2 when p1 > p2.
-    #[pyo3(signature = (p1, p2, temp = T_REF))]
+    #[pyo3(signature = (p1, p2, temp = 293.15))]
     fn mass_flow_bidir<'py>(
         &self,
         py: Python<'py>,

@@ -34,7 +34,7 @@ pub(crate) fn identify_error(e: &IdentifyError) -> PyErr {
 /// Fits C(u) = max(K_c1 u - K_c0, 0) (seed 001 eq. 2, Fig. 4) to flow data;
 /// see `pneu.fit_pwm_valve`. Returns a dict of the results (SI).
 #[pyfunction]
-#[pyo3(signature = (duty, p_up, p_down, mass_flow, *, sets = None, temp = T_REF, b = 0.35,
+#[pyo3(signature = (duty, p_up, p_down, mass_flow, *, sets = None, temp = 293.15, b = 0.35,
                     m = 0.5, laminar_ratio = 0.995))]
 #[allow(clippy::too_many_arguments)]
 fn _fit_pwm_valve<'py>(

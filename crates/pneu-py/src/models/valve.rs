@@ -6,7 +6,7 @@
 use super::{at, map, map_flag, Broadcast};
 use crate::arrays::to_numpy;
 use crate::errors::config_error_in;
-use pneu_core::consts::{L_PER_S_BAR, RHO_REF, T_REF};
+use pneu_core::consts::L_PER_S_BAR;
 use pneu_core::flow::Iso6358Config;
 use pneu_core::valve::{
     ChamberValve, DirectionalValve, ProportionalValveConfig, PwmValve as CorePwm, PwmValveConfig,
@@ -168,7 +168,7 @@ impl ProportionalValve {
     /// with `supply_to_a`, `a_to_exhaust`, `supply_to_b`, `b_to_exhaust`
     /// (each signed in the direction of its name) and the net `into_a`,
     /// `into_b`.
-    #[pyo3(signature = (u, p_s, p_e, p_a, p_b, temp = T_REF))]
+    #[pyo3(signature = (u, p_s, p_e, p_a, p_b, temp = 293.15))]
     #[allow(clippy::too_many_arguments)]
     fn flows<'py>(
         &self,
@@ -214,7 +214,7 @@ impl ProportionalValve {
 
     /// Inverse map of the 5/3 valve: the command [V] that makes the net flow
     /// into chamber A equal `q_a` [kg/s]; returns `(command, saturated)`.
-    #[pyo3(signature = (q_a, p_s, p_e, p_a, temp = T_REF))]
+    #[pyo3(signature = (q_a, p_s, p_e, p_a, temp = 293.15))]
     fn command_for_flow_a<'py>(
         &self,
         py: Python<'py>,
@@ -237,7 +237,7 @@ impl ProportionalValve {
 
     /// Inverse map of the 5/3 valve for chamber B; returns `(command,
     /// saturated)`.
-    #[pyo3(signature = (q_b, p_s, p_e, p_b, temp = T_REF))]
+    #[pyo3(signature = (q_b, p_s, p_e, p_b, temp = 293.15))]
     fn command_for_flow_b<'py>(
         &self,
         py: Python<'py>,
@@ -260,7 +260,7 @@ impl ProportionalValve {
 
     /// Single-chamber valve (seed 000): net mass flow [kg/s] into the chamber
     /// at pressure `p` for command `u` [V].
-    #[pyo3(signature = (u, p_s, p_e, p, temp = T_REF))]
+    #[pyo3(signature = (u, p_s, p_e, p, temp = 293.15))]
     fn chamber_flow<'py>(
         &self,
         py: Python<'py>,
@@ -280,7 +280,7 @@ impl ProportionalValve {
 
     /// Inverse map of the single-chamber valve: the command [V] giving the
     /// net flow `q` [kg/s] into the chamber; returns `(command, saturated)`.
-    #[pyo3(signature = (q, p_s, p_e, p, temp = T_REF))]
+    #[pyo3(signature = (q, p_s, p_e, p, temp = 293.15))]
     fn command_for_chamber_flow<'py>(
         &self,
         py: Python<'py>,
@@ -332,7 +332,7 @@ impl PwmValve {
 #[pymethods]
 impl PwmValve {
     #[new]
-    #[pyo3(signature = (k_c1, k_c0, b, *, m = 0.5, laminar_ratio = 1.0, t_ref = T_REF, rho_ref = RHO_REF))]
+    #[pyo3(signature = (k_c1, k_c0, b, *, m = 0.5, laminar_ratio = 1.0, t_ref = 293.15, rho_ref = 1.185))]
     fn new(
         k_c1: f64,
         k_c0: f64,
@@ -406,7 +406,7 @@ impl PwmValve {
 
     /// Charging flow [kg/s] from the supply at `p_supply` into the chamber at
     /// `p` (seed 001 eq. 4a), negative for a back flow.
-    #[pyo3(signature = (u, p_supply, p, temp = T_REF))]
+    #[pyo3(signature = (u, p_supply, p, temp = 293.15))]
     fn charge_flow<'py>(
         &self,
         py: Python<'py>,
@@ -425,7 +425,7 @@ impl PwmValve {
 
     /// Exhausting flow [kg/s] out of the chamber at `p` to `p_atm` (seed 001
     /// eq. 4b), positive out of the chamber.
-    #[pyo3(signature = (u, p, p_atm = 101_325.0, temp = T_REF))]
+    #[pyo3(signature = (u, p, p_atm = 101_325.0, temp = 293.15))]
     fn exhaust_flow<'py>(
         &self,
         py: Python<'py>,
@@ -442,7 +442,7 @@ impl PwmValve {
 
     /// Inverse of `charge_flow`: the duty giving the flow `q` [kg/s];
     /// returns `(duty, saturated)`.
-    #[pyo3(signature = (q, p_supply, p, temp = T_REF))]
+    #[pyo3(signature = (q, p_supply, p, temp = 293.15))]
     fn duty_for_charge<'py>(
         &self,
         py: Python<'py>,
@@ -463,7 +463,7 @@ impl PwmValve {
     }
 
     /// Inverse of `exhaust_flow`; returns `(duty, saturated)`.
-    #[pyo3(signature = (q, p, p_atm = 101_325.0, temp = T_REF))]
+    #[pyo3(signature = (q, p, p_atm = 101_325.0, temp = 293.15))]
     fn duty_for_exhaust<'py>(
         &self,
         py: Python<'py>,
