@@ -35,7 +35,10 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 }
 
 /// The model at one capacity: forward model, inverse model (its own state).
+/// It lives inside the Python object (on the heap), so the size of the
+/// largest variant costs nothing per call; boxing would add an indirection.
 #[derive(Clone)]
+#[allow(clippy::large_enum_variant)]
 enum Model {
     C4(CoreMpi<f64, 4, 4>, MpiInverse<f64, 4, 4>),
     C10(CoreMpi<f64, 10, 10>, MpiInverse<f64, 10, 10>),

@@ -53,7 +53,8 @@ fn is_scalar(obj: &Bound<'_, PyAny>) -> bool {
 
 /// Array arguments of one vectorised call, broadcast to a common length.
 pub(crate) struct Broadcast<'py, const K: usize> {
-    slices: [F64Slice<'py>; K],
+    /// `K` converted arguments.
+    slices: Vec<F64Slice<'py>>,
     /// The common length.
     pub n: usize,
     /// Every argument was a scalar: return a float.
@@ -89,11 +90,11 @@ impl<'py, const K: usize> Broadcast<'py, K> {
                 )));
             }
         }
-        let slices: [F64Slice<'py>; K] = match v.try_into() {
-            Ok(a) => a,
-            Err(_) => unreachable!("K slices were pushed"),
-        };
-        Ok(Self { slices, n, scalar })
+        Ok(Self {
+            slices: v,
+            n,
+            scalar,
+        })
     }
 
     /// The borrowed values (length 1 or `n` each).
