@@ -20,7 +20,7 @@ use pneu_sim::scenario::{
 use pneu_sim::SimConfigError;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyDict, PyList, PyTuple};
 use std::sync::Arc;
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -213,6 +213,42 @@ fn table_to_dict<'py>(py: Python<'py>, t: &toml::Table) -> PyResult<Bound<'py, P
     py.import("json")?.getattr("loads")?.call1((json,))
 }
 
+/// Reads the items of the sequence `obj` into `buf` with `item`; returns
+/// the sequence length (`buf` is left partly written when it differs; the
+/// caller rejects the call then). Lists and tuples are read in place.
+fn fill<T: Copy>(
+    obj: &Bound<'_, PyAny>,
+    buf: &mut [T],
+    item: impl Fn(&Bound<'_, PyAny>) -> PyResult<T>,
+) -> PyResult<usize> {
+    let cap = buf.len();
+    let mut put = |i: usize, o: &Bound<'_, PyAny>| -> PyResult<()> {
+        let v = item(o)?;
+        if i < cap {
+            buf[i] = v;
+        }
+        Ok(())
+    };
+    if let Ok(l) = obj.cast::<PyList>() {
+        for (i, o) in l.iter().enumerate() {
+            put(i, &o)?;
+        }
+        return Ok(l.len());
+    }
+    if let Ok(t) = obj.cast::<PyTuple>() {
+        for (i, o) in t.iter().enumerate() {
+            put(i, &o)?;
+        }
+        return Ok(t.len());
+    }
+    let mut n = 0;
+    for o in obj.try_iter()? {
+        put(n, &o?)?;
+        n += 1;
+    }
+    Ok(n)
+}
+
 impl Controller {
     fn tick<'py>(
         &mut self,
@@ -222,28 +258,30 @@ impl Controller {
     ) -> PyResult<()> {
         let nm = self.names.measurements.len();
         let nr = self.names.references.len();
-        let meas: Vec<Option<f64>> = measurements.extract().map_err(|_| {
-            PyTypeError::new_err("`measurements` must be a sequence of floats or None")
-        })?;
-        if meas.len() != nm {
+        // Read into the kept buffers (no allocation on the fast path of a
+        // list or tuple); anything else goes through sequence extraction.
+        let n = fill(measurements, &mut self.meas, |o| {
+            if o.is_none() {
+                Ok(None)
+            } else {
+                o.extract::<f64>().map(Some)
+            }
+        })
+        .map_err(|_| PyTypeError::new_err("`measurements` must be a sequence of floats or None"))?;
+        if n != nm {
             return Err(PyValueError::new_err(format!(
-                "`measurements` must have {nm} entries ({}), got {}",
-                self.names.measurements.join(", "),
-                meas.len()
+                "`measurements` must have {nm} entries ({}), got {n}",
+                self.names.measurements.join(", ")
             )));
         }
-        let refs: Vec<f64> = reference
-            .extract()
+        let n = fill(reference, &mut self.refs, |o| o.extract::<f64>())
             .map_err(|_| PyTypeError::new_err("`reference` must be a sequence of floats"))?;
-        if refs.len() != nr {
+        if n != nr {
             return Err(PyValueError::new_err(format!(
-                "`reference` must have {nr} entries ({}), got {}",
-                self.names.references.join(", "),
-                refs.len()
+                "`reference` must have {nr} entries ({}), got {n}",
+                self.names.references.join(", ")
             )));
         }
-        self.meas = meas;
-        self.refs = refs;
         let t = self.ticks as f64 * self.period;
         let input = ControlInput {
             t,
