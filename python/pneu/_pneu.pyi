@@ -54,34 +54,6 @@ import numpy as np
 import numpy.typing as npt
 from typing_extensions import Self, disjoint_base
 
-# pyo3 keeps the module's `__all__`: every name added to the module, in
-# the order errors.rs, sim.rs, models/ add them (stubtest compares it).
-__all__ = [
-    "__version__",
-    "PneuError",
-    "ConfigError",
-    "ScenarioParseError",
-    "ScenarioNotFound",
-    "SimulationError",
-    "LogError",
-    "FitError",
-    "scenarios",
-    "scenario_toml",
-    "_simulate",
-    "Iso6358",
-    "Orifice",
-    "ProportionalValve",
-    "PwmValve",
-    "Stribeck",
-    "Mpi",
-    "Rls",
-    "Projection",
-    "_fit_pwm_valve",
-    "_fit_stribeck",
-    "Controller",
-    "ControlStep",
-]
-
 _Arr = npt.NDArray[np.float64]
 _In = npt.ArrayLike
 _Out = Any  # float for scalar arguments, else a float64 array
