@@ -521,3 +521,18 @@ def test_models_module_examples_run() -> None:
 
     res = doctest.testmod(pneu.models)
     assert res.failed == 0 and res.attempted >= 10
+
+
+def test_fit_mpi_example_runs() -> None:
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "examples" / "fit_mpi.py"
+    p = subprocess.run(
+        [sys.executable, str(script), "--no-plot", "--rounds", "3"], capture_output=True, text=True, timeout=600
+    )
+    assert p.returncode == 0, p.stdout + p.stderr
+    # The fitted model inverts to rounding ("max 6.41e-10 kPa" or so).
+    line = next(l for l in p.stdout.splitlines() if l.startswith("inverse(forward(x)) - x"))
+    assert float(line.split("max")[1].split()[0]) < 1e-6
