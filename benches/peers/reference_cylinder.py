@@ -195,17 +195,17 @@ def make_solve_ivp(rtol, atol, method):
 
 
 # ---------------------------------------------------------------------------
-# (e) pneu.simulate from Python. HOOK: built by another helper (pneu-py).
-# When `import pneu` works this runs the built-in scenario without a log and
-# reads the same five numbers; otherwise the row is skipped with the reason.
+# (e) pneu.simulate from Python (the wheel, e.g. target/pyenv from
+# scripts/test.sh or `pip install .` in the bench venv). When `import pneu`
+# works this runs the built-in scenario without a log or signals and reads the
+# same five numbers; otherwise the row is skipped with the reason.
 # ---------------------------------------------------------------------------
 def make_pneu_py():
     import pneu  # noqa: F401  (ImportError: skipped)
 
     def run():
-        r = pneu.simulate("reference-cylinder", log=False)
-        s = r["final_state"] if isinstance(r, dict) else r.final_state
-        m = r["metrics"] if isinstance(r, dict) else r.metrics
+        r = pneu.simulate("reference-cylinder", signals=False)
+        s, m = r.final_state, r.metrics
         return s["x"], s["v"], s["p_a"], s["p_b"], m["rms_error_m"]
 
     run()
