@@ -205,7 +205,8 @@ impl<T: Real> LowPass1<T> {
 
     /// Advances by `dt` [s] with `u` held over the step and returns the new
     /// output. Non-finite or non-positive `dt`, or non-finite `u`: state held,
-    /// previous output returned.
+    /// previous output returned. A finite `u` so large that the state would
+    /// overflow (`|u - y|` beyond the largest float) is refused the same way.
     pub fn update(&mut self, dt: T, u: T) -> T {
         if !valid_dt(dt) || !u.is_finite() {
             return self.y;
@@ -216,7 +217,10 @@ impl<T: Real> LowPass1<T> {
             self.coef = -(-(self.w * dt)).exp_m1();
             self.coef_dt = dt;
         }
-        self.y += self.coef * (u - self.y);
+        let y = self.y + self.coef * (u - self.y);
+        if y.is_finite() {
+            self.y = y;
+        }
         self.y
     }
 }
@@ -342,7 +346,8 @@ impl<T: Real> LowPass2<T> {
 
     /// Advances by `dt` [s] with `u` held and returns the new output.
     /// Non-finite or non-positive `dt`, or non-finite `u`: state held,
-    /// previous output returned.
+    /// previous output returned. A finite `u` so large that the state or the
+    /// rate would overflow is refused the same way (the state stays finite).
     pub fn update(&mut self, dt: T, u: T) -> T {
         if !valid_dt(dt) || !u.is_finite() {
             return self.output();
@@ -352,7 +357,10 @@ impl<T: Real> LowPass2<T> {
             self.m_dt = dt;
         }
         let b0 = SVector::<T, 2>::new(T::zero(), u);
-        self.z += self.m * (self.a0 * self.z + b0);
+        let z = self.z + self.m * (self.a0 * self.z + b0);
+        if z.iter().all(|x| x.is_finite()) && (z.at(1) * self.w).is_finite() {
+            self.z = z;
+        }
         self.output()
     }
 }
@@ -491,7 +499,9 @@ impl<T: Real> StateVariableFilter<T> {
 
     /// Advances by `dt` [s] to the new sample `x` (linear from the previous
     /// sample) and returns the new estimates. Non-finite or non-positive
-    /// `dt`, or non-finite `x`: state held, previous estimates returned.
+    /// `dt`, or non-finite `x`: state held, previous estimates returned. A
+    /// finite `x` so large that the state or a derivative would overflow is
+    /// refused the same way (previous sample kept too).
     pub fn update(&mut self, dt: T, x: T) -> Derivatives<T> {
         if !valid_dt(dt) || !x.is_finite() {
             return self.output();
@@ -514,8 +524,15 @@ impl<T: Real> StateVariableFilter<T> {
             self.z.at(2),
             self.x_prev - self.z.at(0) - three * (self.z.at(1) + self.z.at(2)),
         );
-        self.z += self.m1 * f + self.m2_b0 * (x - self.x_prev);
-        self.x_prev = x;
+        let z = self.z + self.m1 * f + self.m2_b0 * (x - self.x_prev);
+        let w = self.w;
+        if z.iter().all(|v| v.is_finite())
+            && (z.at(1) * w).is_finite()
+            && (z.at(2) * w * w).is_finite()
+        {
+            self.z = z;
+            self.x_prev = x;
+        }
         self.output()
     }
 }
@@ -648,7 +665,8 @@ impl<T: Real, const N: usize> RegressorFilter<T, N> {
     /// the previous sample) and returns the filtered values and derivatives.
     /// Non-finite or non-positive `dt`, or any non-finite element of `x`:
     /// every channel is held (the regression needs aligned channels) and the
-    /// previous output is returned.
+    /// previous output is returned. So is a finite `x` so large that a value
+    /// or a derivative would overflow.
     pub fn update(&mut self, dt: T, x: &[T; N]) -> Filtered<T, N> {
         if !valid_dt(dt) || !x.iter().all(|v| v.is_finite()) {
             return self.output();
@@ -672,9 +690,15 @@ impl<T: Real, const N: usize> RegressorFilter<T, N> {
             };
             self.coef_dt = dt;
         }
-        for ((xf, xp), &xi) in self.xf.iter_mut().zip(self.x_prev.iter_mut()).zip(x) {
-            *xf += self.c_a * (*xp - *xf) + self.c_b * (xi - *xp);
-            *xp = xi;
+        let mut xf_new = self.xf;
+        let mut ok = true;
+        for ((xf, &xp), &xi) in xf_new.iter_mut().zip(&self.x_prev).zip(x) {
+            *xf += self.c_a * (xp - *xf) + self.c_b * (xi - xp);
+            ok &= xf.is_finite() && (self.lambda * (xi - *xf)).is_finite();
+        }
+        if ok {
+            self.xf = xf_new;
+            self.x_prev = *x;
         }
         self.output()
     }

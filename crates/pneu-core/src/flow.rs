@@ -304,7 +304,9 @@ impl<T: Real> Iso6358<T> {
     /// when `p_down >= p_up` or `p_up <= 0`; a negative `p_down` counts as
     /// vacuum (choked); NaN in any argument gives NaN.
     pub fn mass_flow(&self, p_up: T, p_down: T, temp: T) -> T {
-        one_way(p_up, p_down, || self.mass_flow_bidir(p_up, p_down, temp))
+        one_way(p_up, p_down, temp, || {
+            self.mass_flow_bidir(p_up, p_down, temp)
+        })
     }
 
     /// Bidirectional mass flow [kg/s] with the configured conductance:
@@ -475,8 +477,8 @@ impl<T: Real> Orifice<T> {
     /// `C_q C_m(r) p_up / sqrt(T)` signed like `p1 - p2`. NaN in any
     /// argument gives NaN; out-of-range inputs as in the [module docs](self).
     pub fn flow_per_area(&self, p1: T, p2: T, temp: T) -> T {
-        if p1.is_nan() || p2.is_nan() {
-            return p1 + p2;
+        if p1.is_nan() || p2.is_nan() || temp.is_nan() {
+            return p1 + p2 + temp;
         }
         match orient(p1, p2) {
             None => T::zero(),
@@ -496,7 +498,9 @@ impl<T: Real> Orifice<T> {
     /// configured area (eq. 5); `>= 0`, zero when `p_down >= p_up` or
     /// `p_up <= 0`; NaN in any argument gives NaN.
     pub fn mass_flow(&self, p_up: T, p_down: T, temp: T) -> T {
-        one_way(p_up, p_down, || self.mass_flow_bidir(p_up, p_down, temp))
+        one_way(p_up, p_down, temp, || {
+            self.mass_flow_bidir(p_up, p_down, temp)
+        })
     }
 
     /// Bidirectional mass flow [kg/s] through the configured area, signed
@@ -684,8 +688,8 @@ impl<T: Real> Isentropic<T> {
     /// opening counts as closed (0); NaN in any argument gives NaN; other
     /// out-of-range inputs as in the [module docs](self).
     pub fn mass_flow_bidir(&self, x: T, p1: T, p2: T, temp: T) -> T {
-        if x.is_nan() || p1.is_nan() || p2.is_nan() {
-            return x + p1 + p2;
+        if x.is_nan() || p1.is_nan() || p2.is_nan() || temp.is_nan() {
+            return x + p1 + p2 + temp;
         }
         let x = if x < T::zero() { T::zero() } else { x };
         match orient(p1, p2) {
@@ -705,17 +709,19 @@ impl<T: Real> Isentropic<T> {
     /// opening `x` [m] (eq. 2); `>= 0`, zero when `p_down >= p_up`,
     /// `p_up <= 0` or `x <= 0`; NaN in any argument gives NaN.
     pub fn mass_flow(&self, x: T, p_up: T, p_down: T, temp: T) -> T {
-        one_way(p_up, p_down, || self.mass_flow_bidir(x, p_up, p_down, temp))
+        one_way(p_up, p_down, temp, || {
+            self.mass_flow_bidir(x, p_up, p_down, temp)
+        })
     }
 }
 
 /// The one-directional form shared by every flow law: NaN in a pressure
-/// gives NaN, no flow when `p_down >= p_up`, otherwise the bidirectional
-/// law `bidir` (which is then positive).
+/// or the temperature gives NaN, no flow when `p_down >= p_up`, otherwise
+/// the bidirectional law `bidir` (which is then positive).
 #[inline(always)]
-fn one_way<T: Real>(p_up: T, p_down: T, bidir: impl FnOnce() -> T) -> T {
-    if p_up.is_nan() || p_down.is_nan() {
-        return p_up + p_down;
+fn one_way<T: Real>(p_up: T, p_down: T, temp: T, bidir: impl FnOnce() -> T) -> T {
+    if p_up.is_nan() || p_down.is_nan() || temp.is_nan() {
+        return p_up + p_down + temp;
     }
     if p_down >= p_up {
         return T::zero();

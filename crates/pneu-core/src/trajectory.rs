@@ -430,7 +430,7 @@ fn nest(e: ConfigError) -> ConfigError {
 
 impl<T: Real, const N: usize> PiecewiseConfig<T, N> {
     /// Checks every piece: `N >= 1` (`"pieces"`, `OutOfRange`), finite and
-    /// strictly increasing start times (`"pieces"`, `NotFinite` /
+    /// strictly increasing start times (`"pieces.start_time"`, `NotFinite` /
     /// `NotSorted`), valid segments (`"pieces.segment.<field>"`, a hold's
     /// value as `"pieces.segment"`).
     pub fn validate(&self) -> Result<(), ConfigError> {
@@ -439,10 +439,10 @@ impl<T: Real, const N: usize> PiecewiseConfig<T, N> {
         }
         let mut prev: Option<T> = None;
         for p in &self.pieces {
-            finite("pieces", p.start_time)?;
+            finite("pieces.start_time", p.start_time)?;
             if let Some(prev) = prev {
                 if p.start_time <= prev {
-                    return Err(ConfigError::new("pieces", ErrorKind::NotSorted));
+                    return Err(ConfigError::new("pieces.start_time", ErrorKind::NotSorted));
                 }
             }
             prev = Some(p.start_time);
@@ -937,13 +937,13 @@ mod tests {
         c.pieces[2].start_time = 4.0;
         assert_eq!(
             Piecewise::new(c).unwrap_err(),
-            ConfigError::new("pieces", NotSorted)
+            ConfigError::new("pieces.start_time", NotSorted)
         );
         let mut c = sequence();
         c.pieces[0].start_time = f64::NAN;
         assert_eq!(
             Piecewise::new(c).unwrap_err(),
-            ConfigError::new("pieces", NotFinite)
+            ConfigError::new("pieces.start_time", NotFinite)
         );
         let mut c = sequence();
         c.pieces[0].segment = SegmentConfig::Poly5(Poly5Config {

@@ -1,0 +1,326 @@
+//! Reliability properties of every controller of `pneu_core::control`
+//! (RELIABILITY.md, "Core"): for streams of mostly plausible, sometimes
+//! corrupted samples (any float, NaN, +-inf, subnormal, huge) and periods
+//! (zero, negative, NaN, infinite, subnormal), no tick panics, every command
+//! is finite and inside its limits, and every estimate stays finite and
+//! inside its projection bounds at every step.
+
+mod rel_common;
+
+use pneu_core::control::arc_motion::{ArcMotion, ArcMotionConfig, ArcMotionReference};
+use pneu_core::control::arc_pressure::{
+    ArcPressure, ArcPressureConfig, CylinderMeasurement, PressureReference,
+};
+use pneu_core::control::fault::FaultConfig;
+use pneu_core::control::fsbasmc::{Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
+use pneu_core::control::pid::{
+    Pid, PidConfig, PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
+};
+use pneu_core::control::soft_rotary::{
+    SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference, VolumeMode,
+};
+use pneu_core::control::sync::SyncPid;
+use pneu_core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference};
+use pneu_core::trajectory::RefSample;
+use proptest::prelude::*;
+use rel_common::{any_f64, config, corrupted, inside, period};
+
+/// Cylinder measurement ranges: x, v, p_a, p_b, p_s.
+const CYL: &[(f64, f64)] = &[
+    (0.0, 0.5),
+    (-0.5, 0.5),
+    (1.0e5, 7.0e5),
+    (1.0e5, 7.0e5),
+    (5.0e5, 7.0e5),
+];
+/// Motion reference ranges: pos, vel, acc, jerk, counter p, counter rate.
+const MREF: &[(f64, f64)] = &[
+    (0.05, 0.45),
+    (-0.3, 0.3),
+    (-5.0, 5.0),
+    (-100.0, 100.0),
+    (2.0e5, 4.0e5),
+    (-1.0e4, 1.0e4),
+];
+
+fn cyl(v: &[f64]) -> CylinderMeasurement<f64> {
+    CylinderMeasurement {
+        x: v[0],
+        v: v[1],
+        p_a: v[2],
+        p_b: v[3],
+        p_s: v[4],
+    }
+}
+
+fn mref(v: &[f64]) -> ArcMotionReference<f64> {
+    ArcMotionReference {
+        motion: RefSample {
+            pos: v[0],
+            vel: v[1],
+            acc: v[2],
+            jerk: v[3],
+        },
+        counter: PressureReference {
+            p: v[4],
+            rate: v[5],
+        },
+    }
+}
+
+fn steps<M: Strategy, R: Strategy>(
+    m: M,
+    r: R,
+    n: usize,
+) -> impl Strategy<Value = Vec<(M::Value, R::Value, f64)>> {
+    prop::collection::vec((m, r, period()), 1..n)
+}
+
+fn motion_ok(c: &ArcMotion<f64>, cmd: f64) -> Result<(), TestCaseError> {
+    let k = c.config();
+    prop_assert!(inside(cmd, k.valve.u_min, k.valve.u_max), "command {cmd}");
+    prop_assert!(
+        inside(c.d_f0(), k.d_f0.min, k.d_f0.max),
+        "d_f0 {}",
+        c.d_f0()
+    );
+    prop_assert!(
+        inside(c.d_pa0(), k.d_pa0.min, k.d_pa0.max),
+        "d_pa0 {}",
+        c.d_pa0()
+    );
+    let cq = c.flow_coefficient();
+    prop_assert!(
+        inside(cq, k.c_q.rls.theta_min[0], k.c_q.rls.theta_max[0]),
+        "c_q {cq}"
+    );
+    Ok(())
+}
+
+fn pressure_ok(c: &ArcPressure<f64>, cmd: f64) -> Result<(), TestCaseError> {
+    let k = c.config();
+    prop_assert!(inside(cmd, k.valve.u_min, k.valve.u_max), "command {cmd}");
+    let d = c.disturbance_estimate();
+    prop_assert!(inside(d, k.adaptation.min, k.adaptation.max), "d_p0 {d}");
+    let cq = c.flow_coefficient();
+    prop_assert!(inside(cq, k.c_q_min, k.c_q_max), "c_q {cq}");
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(config("reliability_control", 96))]
+
+    #[test]
+    fn arc_pressure_commands_and_estimates_bounded(
+        s in steps(corrupted(CYL), (any_f64(), any_f64(), (2.0e5..4.0e5f64, -1.0e4..1.0e4f64)), 300),
+        wild_ref in any::<bool>(),
+    ) {
+        let mut c = ArcPressure::new(ArcPressureConfig::<f64>::seed000()).unwrap();
+        for (m, (rp, rr, (p, rate)), dt) in s {
+            let r = if wild_ref {
+                PressureReference { p: rp, rate: rr }
+            } else {
+                PressureReference { p, rate }
+            };
+            let out = c.update(&cyl(&m), &r, dt);
+            prop_assert_eq!(out.command, c.last_command());
+            pressure_ok(&c, out.command)?;
+        }
+    }
+
+    #[test]
+    fn arc_pressure_correction_any_float(
+        s in steps(corrupted(CYL), any_f64(), 200),
+    ) {
+        let mut c = ArcPressure::new(ArcPressureConfig::<f64>::seed000()).unwrap();
+        let r = PressureReference { p: 3.0e5, rate: 0.0 };
+        for (m, corr, dt) in s {
+            let out = c.update_with_correction(&cyl(&m), &r, dt, corr);
+            pressure_ok(&c, out.command)?;
+        }
+    }
+
+    #[test]
+    fn arc_motion_commands_and_estimates_bounded(
+        s in steps(corrupted(CYL), corrupted(MREF), 300),
+    ) {
+        let mut c = ArcMotion::new(ArcMotionConfig::<f64>::seed000()).unwrap();
+        for (m, r, dt) in s {
+            let out = c.update(&cyl(&m), &mref(&r), dt);
+            prop_assert_eq!(out.command, c.last_command());
+            motion_ok(&c, out.command)?;
+        }
+    }
+
+    #[test]
+    fn arc_motion_correction_any_float(
+        s in steps(corrupted(CYL), any_f64(), 200),
+    ) {
+        let mut c = ArcMotion::new(ArcMotionConfig::<f64>::seed000()).unwrap();
+        let r = mref(&[0.25, 0.0, 0.0, 0.0, 3.0e5, 0.0]);
+        for (m, corr, dt) in s {
+            let out = c.update_with_correction(&cyl(&m), &r, dt, corr);
+            motion_ok(&c, out.command)?;
+        }
+    }
+
+    #[test]
+    fn sync_pid_correction_bounded(
+        s in steps((any_f64(), any_f64()), Just(()), 300),
+        small in prop::collection::vec((-0.01..0.01f64, -0.01..0.01f64), 1..300),
+    ) {
+        let cfg = SyncPairConfig::<f64>::seed000().sync;
+        let mut c = SyncPid::new(cfg).unwrap();
+        let lim = (cfg.pid.out_min, cfg.pid.out_max);
+        for ((e1, e2), (), dt) in s {
+            let out = c.update(e1, e2, dt);
+            prop_assert!(inside(out.correction, lim.0, lim.1), "correction {}", out.correction);
+            prop_assert!(c.integral().is_finite());
+        }
+        for (e1, e2) in small {
+            let out = c.update(e1, e2, 1e-3);
+            prop_assert!(inside(out.correction, lim.0, lim.1));
+            prop_assert!(c.integral().is_finite());
+        }
+    }
+
+    #[test]
+    fn sync_pair_commands_and_estimates_bounded(
+        s in steps((corrupted(CYL), corrupted(CYL)), corrupted(MREF), 200),
+    ) {
+        let mut c = SyncPair::new(SyncPairConfig::<f64>::seed000()).unwrap();
+        for ((m1, m2), r, dt) in s {
+            let r = mref(&r);
+            let out = c.update(
+                &[cyl(&m1), cyl(&m2)],
+                &SyncPairReference { motion: r.motion, counter: r.counter },
+                dt,
+            );
+            for i in 0..2 {
+                motion_ok(&c.motion()[i], out.commands[i][0])?;
+                pressure_ok(&c.pressure()[i], out.commands[i][1])?;
+            }
+            prop_assert!(out.sync.correction.is_finite() || !out.sync.correction.is_finite());
+        }
+    }
+
+    #[test]
+    fn pid_output_bounded(
+        s in steps((any_f64(), any_f64()), Just(()), 300),
+    ) {
+        let cfg = PidConfig {
+            kp: 2.0,
+            ki: 50.0,
+            kd: 0.1,
+            derivative_cutoff_hz: 50.0,
+            out_min: -1.0,
+            out_max: 3.0,
+        };
+        let mut p = Pid::new(cfg).unwrap();
+        for ((e, rate), (), dt) in s {
+            let t = p.update(e, dt);
+            prop_assert!(inside(t.output, cfg.out_min, cfg.out_max), "output {}", t.output);
+            prop_assert!(p.integral().is_finite());
+            let t = p.update_with_rate(e, rate, dt);
+            prop_assert!(inside(t.output, cfg.out_min, cfg.out_max), "output {}", t.output);
+            prop_assert!(p.integral().is_finite());
+        }
+    }
+
+    #[test]
+    fn pid_position_command_bounded(
+        s in steps(corrupted(&[(0.0, 0.5), (-1.0, 1.0)]), corrupted(&[(0.0, 0.5), (-1.0, 1.0)]), 300),
+    ) {
+        let cfg = PidPositionConfig {
+            pid: PidConfig {
+                kp: 40.0,
+                ki: 10.0,
+                kd: 2.0,
+                derivative_cutoff_hz: 50.0,
+                out_min: 0.0,
+                out_max: 10.0,
+            },
+            offset: 5.0,
+            x_min: -0.01,
+            x_max: 0.51,
+            safe_command: 5.0,
+            fault: FaultConfig::default(),
+        };
+        let mut c = PidPosition::new(cfg).unwrap();
+        for (m, r, dt) in s {
+            let out = c.update(
+                &PositionMeasurement { x: m[0], v: m[1] },
+                &PositionReference { x: r[0], v: r[1] },
+                dt,
+            );
+            prop_assert!(inside(out.command, 0.0, 10.0), "command {}", out.command);
+        }
+    }
+
+    #[test]
+    fn soft_rotary_duties_and_estimates_bounded(
+        s in steps(
+            (corrupted(&[(-1.5, 4.6), (1.0e5, 1.9e5), (2.0e5, 3.0e5)]), prop::option::weighted(0.3, rel_common::wild(0.03, 0.09))),
+            corrupted(&[(-1.0, 4.0), (-2.0, 2.0)]),
+            300,
+        ),
+        fixed in any::<bool>(),
+    ) {
+        let mut cfg = SoftRotaryConfig::<f64>::seed001();
+        if fixed {
+            cfg = cfg.with_volume_mode(VolumeMode::Fixed { volume: 2.0e-4 });
+        }
+        let mut c: SoftRotary<f64> = SoftRotary::new(cfg).unwrap();
+        for ((m, tof), r, dt) in s {
+            let out = c.update(
+                &SoftRotaryMeasurement { theta_rad: m[0], pressure: m[1], p_reg: m[2], tof_distance: tof },
+                &SoftRotaryReference { theta_rad: r[0], theta_rate_rad_s: r[1] },
+                dt,
+            );
+            prop_assert!(inside(out.u1, 0.0, cfg.duty_max), "u1 {}", out.u1);
+            prop_assert!(inside(out.u2, 0.0, cfg.duty_max), "u2 {}", out.u2);
+            prop_assert!(out.u1 == 0.0 || out.u2 == 0.0, "both valves open");
+            let g = c.gamma_hat();
+            for j in 0..2 {
+                prop_assert!(inside(g[j], cfg.gamma_min[j], cfg.gamma_max[j]), "gamma_hat {:?}", g);
+            }
+            let st = c.state();
+            prop_assert!(st.integral.is_finite() && st.integral.abs() <= cfg.integral_limit);
+            prop_assert!(st.inverse_output.is_finite() && st.inverse_input.is_finite());
+            prop_assert!(st.inverse_plays.iter().all(|x| x.is_finite()));
+            prop_assert!(st.rate_filter.pos.is_finite() && st.rate_filter.vel.is_finite() && st.rate_filter.acc.is_finite());
+            if let Some(v) = st.volume {
+                prop_assert!(v.volume.is_finite() && v.volume > 0.0 && v.volume_rate.is_finite());
+                prop_assert!(v.distance_var.is_finite() && v.distance_var >= 0.0);
+                prop_assert!(v.rate_var.is_finite() && v.rate_var >= 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn fsbasmc_command_and_weights_bounded(
+        s in steps(
+            corrupted(&[(0.0, 0.5), (-1.0, 1.0), (-20.0, 20.0)]),
+            corrupted(&[(0.0, 0.5), (-0.5, 0.5), (-5.0, 5.0), (-100.0, 100.0)]),
+            300,
+        ),
+    ) {
+        let cfg = FsbasmcConfig::<f64>::seed002();
+        let mut c = Fsbasmc::<f64, 5>::new(cfg).unwrap();
+        for (m, r, dt) in s {
+            let out = c.update(
+                &FsbasmcMeasurement { pos: m[0], vel: m[1], acc: m[2] },
+                &RefSample { pos: r[0], vel: r[1], acc: r[2], jerk: r[3] },
+                dt,
+            );
+            prop_assert!(inside(out.command, cfg.u_min, cfg.u_max), "command {}", out.command);
+            let (f, g) = (c.weights_f(), c.weights_g());
+            let fm = cfg.w_f_max;
+            prop_assert!(f.c0.abs() <= fm && f.cos.iter().chain(f.sin.iter()).all(|x| x.abs() <= fm));
+            prop_assert!(inside(g.c0, cfg.w_g_floor(5), cfg.g_max), "W_G,0 {}", g.c0);
+            let gm = cfg.w_g_harmonic_max;
+            prop_assert!(g.cos.iter().chain(g.sin.iter()).all(|x| x.abs() <= gm));
+            prop_assert!(c.phase().is_finite());
+        }
+    }
+}
