@@ -24,6 +24,32 @@ step "no_std build of pneu-core for thumbv7em-none-eabihf"
 cargo build -p pneu-core --target thumbv7em-none-eabihf --no-default-features
 cargo build -p pneu-core --target thumbv7em-none-eabihf --no-default-features --features serde
 
+step "fuzz: ${PNEU_FUZZ_SECONDS:-20} s per cargo-fuzz target (fuzz/, RELIABILITY.md)"
+# Needs a nightly toolchain; installs cargo-fuzz if missing. Skipped (and
+# said so) when either is unavailable: the committed corpus is replayed by
+# tests/fuzz_corpus.rs in `cargo test` anyway.
+if ! rustup toolchain list | grep -q '^nightly'; then
+  echo "SKIPPED: no nightly toolchain (rustup toolchain install nightly enables fuzzing)"
+elif ! cargo +nightly fuzz --version >/dev/null 2>&1 && ! cargo install cargo-fuzz --locked; then
+  echo "SKIPPED: cargo-fuzz is not installed and could not be installed"
+else
+  for target in $(cd fuzz && cargo +nightly fuzz list); do
+    # New corpus entries go to a scratch directory; the committed corpus
+    # only seeds the run. A crash fails this script.
+    new_units=$(mktemp -d)
+    fuzz_log=$(mktemp)
+    if (cd fuzz && cargo +nightly fuzz run "$target" "$new_units" "corpus/$target" -- \
+          -max_total_time="${PNEU_FUZZ_SECONDS:-20}" -print_final_stats=1) >"$fuzz_log" 2>&1; then
+      grep -E '^Done [0-9]+ runs' "$fuzz_log" | sed "s/^/$target: /"
+    else
+      tail -n 40 "$fuzz_log"
+      echo "fuzz target $target FAILED (the crash input is in fuzz/artifacts/$target/)"
+      exit 1
+    fi
+    rm -rf "$new_units" "$fuzz_log"
+  done
+fi
+
 step "cargo test --workspace"
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT

@@ -11,7 +11,7 @@ use pneu_core::control::arc_motion::{ArcMotion, ArcMotionConfig, ArcMotionRefere
 use pneu_core::control::arc_pressure::{
     ArcPressure, ArcPressureConfig, CylinderMeasurement, PressureReference,
 };
-use pneu_core::control::fault::FaultConfig;
+use pneu_core::control::fault::{FaultConfig, FaultGuard};
 use pneu_core::control::fsbasmc::{Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
 use pneu_core::control::pid::{
     Pid, PidConfig, PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
@@ -321,6 +321,67 @@ proptest! {
             let gm = cfg.w_g_harmonic_max;
             prop_assert!(g.cos.iter().chain(g.sin.iter()).all(|x| x.abs() <= gm));
             prop_assert!(c.phase().is_finite());
+        }
+    }
+
+    /// Found by the `pid` fuzz target: with `out_min` a tiny positive number
+    /// and the offset 5, the PID's shifted lower limit `out_min - 5` rounds
+    /// to -5 and the command `5 + (-5) = 0` fell below `out_min`.
+    #[test]
+    fn pid_position_offset_rounding_stays_inside_limits(
+        out_min in prop::sample::select(vec![2.2142e-52, 1e-300, 5e-324, 1e-17, 0.0]),
+        x in 0.3..0.5f64,
+    ) {
+        let cfg = PidPositionConfig {
+            pid: PidConfig { kp: 1e3, ki: 0.0, kd: 0.0, derivative_cutoff_hz: 50.0, out_min, out_max: 10.0 },
+            offset: 5.0,
+            x_min: -1.0,
+            x_max: 1.0,
+            safe_command: 5.0,
+            fault: FaultConfig::default(),
+        };
+        let mut c = PidPosition::new(cfg).unwrap();
+        let out = c.update(&PositionMeasurement { x, v: 0.0 }, &PositionReference { x: 0.0, v: 0.0 }, 1e-3);
+        prop_assert!(inside(out.command, out_min, 10.0), "command {} below {out_min}", out.command);
+    }
+
+    /// Found by the `pid` fuzz target: the recovery ramp of the fault guard
+    /// interpolated `from + (to - from) s`, which rounds past `to` (for
+    /// from = 5, to = 2.2e-52: 0); every ramp command now lies between the
+    /// fault command and the law's.
+    #[test]
+    fn fault_guard_ramp_stays_between_its_ends(
+        safe in prop::sample::select(vec![5.0f64, 1e300, -3.0, 0.1]),
+        law in prop_oneof![Just(2.2142e-52), Just(5e-324), -1e3..1e3f64],
+        recovery_ticks in 1u32..50,
+        bad in 1u32..5,
+    ) {
+        let mut g = FaultGuard::new(FaultConfig { latch_after: 1, recovery_ticks }, [safe]).unwrap();
+        for _ in 0..bad {
+            g.bad_tick(pneu_core::control::fault::FaultFlags::BAD_MEASUREMENT);
+        }
+        let (lo, hi) = (safe.min(law), safe.max(law));
+        for _ in 0..recovery_ticks + 2 {
+            let u = g.good_tick([law], pneu_core::control::fault::FaultFlags::NONE).command[0];
+            prop_assert!(u >= lo && u <= hi, "ramp command {u} outside [{lo}, {hi}]");
+        }
+        prop_assert_eq!(g.last_command()[0], law);
+    }
+
+    /// Found by the `pid` fuzz target: gains so large that `p = +inf` and
+    /// `d = -inf` made `p + i + d` NaN, and the output fell back on 0, which
+    /// is outside limits with `out_min > 0`.
+    #[test]
+    fn pid_overflowing_terms_output_inside_limits(
+        e in any_f64(), rate in any_f64(), out_min in prop::sample::select(vec![2e-317f64, 0.5, 1.0]),
+    ) {
+        let cfg = PidConfig { kp: 2.6e136, ki: 10.0, kd: 1.25e88, derivative_cutoff_hz: 50.0, out_min, out_max: 10.0 };
+        let mut p = Pid::new(cfg).unwrap();
+        for _ in 0..3 {
+            let t = p.update_with_rate(e, rate, 1e-3);
+            prop_assert!(inside(t.output, out_min, 10.0), "output {}", t.output);
+            let t = p.update_with_rate(1e300, -1e300, 1e-3);
+            prop_assert!(inside(t.output, out_min, 10.0), "output {}", t.output);
         }
     }
 }

@@ -250,7 +250,11 @@ impl<T: Real, const K: usize> FaultGuard<T, K> {
                 .iter_mut()
                 .zip(self.ramp_from.iter().zip(law.iter()))
             {
-                *c = from + (to - from) * s;
+                // Kept between the two ends: the interpolation can round
+                // past them (5 + (1e-52 - 5) * 1 = 0), and both ends are
+                // inside the actuator limits.
+                let (lo, hi) = if from <= to { (from, to) } else { (to, from) };
+                *c = crate::num::clamp_or(from + (to - from) * s, lo, hi, to);
             }
             self.ramp_left -= 1;
             flags |= FaultFlags::RECOVERING;

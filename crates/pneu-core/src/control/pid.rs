@@ -178,7 +178,7 @@ impl<T: Real> Pid<T> {
 
     fn held(&self) -> PidTerms<T> {
         let c = &self.config;
-        let output = clamp_or(self.integral, c.out_min, c.out_max, T::zero());
+        let output = clamp_or(self.integral, c.out_min, c.out_max, c.out_min);
         PidTerms {
             p: T::zero(),
             i: self.integral,
@@ -202,7 +202,11 @@ impl<T: Real> Pid<T> {
             self.integral = clamp_or(candidate, c.out_min, c.out_max, self.integral);
         }
         let unsaturated = p + self.integral + d;
-        let output = clamp_or(unsaturated, c.out_min, c.out_max, T::zero());
+        // `p + i + d` is NaN when huge gains overflow the terms to +inf and
+        // -inf; the output then falls back on the (clamped) integral, which
+        // is inside the limits (0 need not be).
+        let held = clamp_or(self.integral, c.out_min, c.out_max, c.out_min);
+        let output = clamp_or(unsaturated, c.out_min, c.out_max, held);
         PidTerms {
             p,
             i: self.integral,
@@ -358,7 +362,15 @@ impl<T: Real> PidPosition<T> {
         if terms.saturated {
             flags |= FaultFlags::SATURATED;
         }
-        let g = self.guard.good_tick([c.offset + terms.output], flags);
+        // The PID works in limits shifted by the offset; shifting back can
+        // round an ulp outside `[out_min, out_max]`, so clamp once more.
+        let command = clamp_or(
+            c.offset + terms.output,
+            c.pid.out_min,
+            c.pid.out_max,
+            c.safe_command,
+        );
+        let g = self.guard.good_tick([command], flags);
         PidPositionOutput {
             command: g.command[0],
             terms,

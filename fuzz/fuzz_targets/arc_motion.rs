@@ -1,0 +1,7 @@
+//! Fuzz target `arc_motion`: see `tests/rel_common/fuzz_harness.rs`.
+#![no_main]
+
+#[path = "../../tests/rel_common/fuzz_harness.rs"]
+mod harness;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| harness::arc_motion(data));

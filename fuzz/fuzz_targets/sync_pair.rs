@@ -1,0 +1,7 @@
+//! Fuzz target `sync_pair`: see `tests/rel_common/fuzz_harness.rs`.
+#![no_main]
+
+#[path = "../../tests/rel_common/fuzz_harness.rs"]
+mod harness;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| harness::sync_pair(data));
