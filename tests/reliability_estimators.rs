@@ -12,7 +12,7 @@ use pneu_core::filter::{
     LowPass1, LowPass1Config, LowPass2, LowPass2Config, RegressorFilter, RegressorFilterConfig,
     StateVariableFilter, StateVariableFilterConfig,
 };
-use pneu_core::hysteresis::{Mpi, MpiInverse, MpiParams};
+use pneu_core::hysteresis::{Deadzone, DeadzoneParams, Mpi, MpiInverse, MpiParams};
 use pneu_core::hysteresis::{Pi, PiParams, Play};
 use pneu_core::rls::{Rls, RlsConfig};
 use pneu_core::rls::{SMatrix, SVector};
@@ -232,5 +232,22 @@ proptest! {
         let cfg = SineConfig { amplitude: 0.1, frequency_hz: 0.5, phase: 0.3, offset: 0.2 };
         let w = Sine::new(cfg).unwrap().sample(t);
         prop_assert!(finite(w) && inside(w.pos, 0.1 - 1e-12, 0.3 + 1e-12), "sine({t}) = {w:?}");
+    }
+
+    #[test]
+    fn deadzone_finite_for_finite_input(y in any_f64()) {
+        let params = MpiParams::<f64, 10, 10>::seed001_table2_si();
+        let dz = Deadzone::new(DeadzoneParams { d: params.d, w: params.w_d }).unwrap();
+        let inv = dz.inverse();
+        let z = dz.apply(y);
+        if !y.is_finite() {
+            prop_assert!(z.is_nan());
+        } else if y.abs() < 1e250 {
+            prop_assert!(z.is_finite(), "D({y}) = {z}");
+            // The inverse deadzone undoes the forward one (seed 001 eq. 25).
+            let back = inv.apply(z);
+            prop_assert!(back.is_finite());
+            prop_assert!((back - y).abs() <= 1e-9 * (1.0 + y.abs()), "D^-1(D({y})) = {back}");
+        }
     }
 }

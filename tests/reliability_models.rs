@@ -14,7 +14,7 @@ use pneu_core::chamber::{
 use pneu_core::flow::{
     Isentropic, IsentropicConfig, Iso6358, Iso6358Config, Orifice, OrificeConfig,
 };
-use pneu_core::friction::{Karnopp, KarnoppConfig, Stribeck, StribeckConfig};
+use pneu_core::friction::{Karnopp, KarnoppConfig, Piston, PistonConfig, Stribeck, StribeckConfig};
 use pneu_core::valve::{
     ChamberValve, DirectionalValve, ProportionalValveConfig, PwmValve, PwmValveConfig,
 };
@@ -57,7 +57,8 @@ proptest! {
             prop_assert!(q[2].is_nan(), "NaN in, isentropic {} out", q[2]);
         }
         if nan_p || x.is_nan() {
-        } else if physical(&[p1, p2, t]) && x.is_finite() {
+        } else if physical(&[p1, p2, t]) && x.abs() <= 1.0 {
+            // (An opening of 1e308 m overflows the product, as documented.)
             for (qb, qo) in q.iter().zip(one) {
                 prop_assert!(qb.is_finite() && qo.is_finite(), "{q:?} {one:?}");
                 // Flow goes from high to low pressure; one-directional form
@@ -195,5 +196,59 @@ proptest! {
         let settled = k.settle(x, v0, v, f);
         prop_assert!(!(v.is_finite() && settled.is_nan()), "settle gave NaN");
         let _ = k.sticks_after_step(x, v0, v, f);
+    }
+
+    #[test]
+    fn spool_lag_stays_in_its_range(
+        x0 in any_f64(),
+        s in prop::collection::vec((any_f64(), rel_common::period()), 1..100),
+    ) {
+        let cfg = ProportionalValveConfig::<f64>::mpye_5_1_8_hf();
+        let mut lag = DirectionalValve::new(cfg).unwrap().spool_lag();
+        let (lo, hi) = (lag.target(cfg.u_min), lag.target(cfg.u_max));
+        lag.reset(x0);
+        for (u, dt) in s {
+            let before = lag.position();
+            let x = lag.step(u, dt);
+            prop_assert!(!x.is_nan(), "spool position NaN after reset({x0}), step({u}, {dt})");
+            if dt.is_nan() || dt <= 0.0 {
+                prop_assert_eq!(x.to_bits(), before.to_bits());
+            }
+            // reset() clamps into the travel, and each step is a convex
+            // combination of the position and a target inside it.
+            prop_assert!(inside(x, lo, hi), "spool {x} outside [{lo}, {hi}]");
+        }
+    }
+
+    #[test]
+    fn piston_motion_and_friction_in_step(
+        x in any_f64(), v in any_f64(), pa in pressure(), pb in pressure(), load in wild(-1e3, 1e3), v0 in any_f64(),
+    ) {
+        let piston = Piston::new(PistonConfig::rodless(4.909e-4, 1.0, 9.81)).unwrap();
+        let k = Karnopp::new(KarnoppConfig {
+            deadband: 1e-4,
+            viscous: 20.0,
+            static_levels: [(0.0, 30.0), (0.5, 40.0)],
+            coulomb_levels: [(0.0, 20.0), (0.5, 25.0)],
+        }).unwrap();
+        let m = piston.motion(&k, x, v, pa, pb, load);
+        let any_nan = [x, v, pa, pb, load].iter().any(|a| a.is_nan());
+        if any_nan {
+            prop_assert!(m.acceleration.is_nan());
+        } else if [x, v, pa, pb, load].iter().all(|a| a.abs() <= 1e300) {
+            prop_assert!(!m.acceleration.is_nan(), "{m:?}");
+            if m.stuck {
+                prop_assert_eq!(m.acceleration, 0.0);
+            }
+        }
+        let f = k.friction_in_step(x, v, load, v0);
+        if x.is_nan() || v.is_nan() || load.is_nan() || v0.is_nan() {
+            prop_assert!(f.force.is_nan() && !f.stuck);
+        } else {
+            prop_assert!(!f.force.is_nan());
+            let g = k.friction_in_step(x, -v, -load, -v0);
+            prop_assert_eq!(g.force, -f.force);
+            prop_assert_eq!(g.stuck, f.stuck);
+        }
     }
 }

@@ -576,9 +576,12 @@ impl<T: Real> SpoolLag<T> {
         self.x
     }
 
-    /// Sets the spool position [m]; NaN sets the neutral position.
+    /// Sets the spool position [m], clamped to the travel
+    /// `[target(u_min), target(u_max)]` (an infinite position would make
+    /// the next step NaN); NaN sets the neutral position.
     pub fn reset(&mut self, x: T) {
-        self.x = if x.is_nan() { T::zero() } else { x };
+        let (lo, hi) = (self.target(self.u_min), self.target(self.u_max));
+        self.x = clamp_or(x, lo, hi, T::zero());
     }
 
     /// Advances the lag by `dt` [s] with command `u_cmd` held, and returns
