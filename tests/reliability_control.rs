@@ -11,7 +11,7 @@ use pneu_core::control::arc_motion::{ArcMotion, ArcMotionConfig, ArcMotionRefere
 use pneu_core::control::arc_pressure::{
     ArcPressure, ArcPressureConfig, CylinderMeasurement, PressureReference,
 };
-use pneu_core::control::fault::{FaultConfig, FaultGuard};
+use pneu_core::control::fault::{FaultConfig, FaultFlags, FaultGuard};
 use pneu_core::control::fsbasmc::{Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
 use pneu_core::control::pid::{
     Pid, PidConfig, PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
@@ -76,6 +76,20 @@ fn steps<M: Strategy, R: Strategy>(
     prop::collection::vec((m, r, period()), 1..n)
 }
 
+/// Every float in a value's `Debug` form is finite (Debug prints `NaN`,
+/// `inf`, `-inf` for the others): a way to check every diagnostic term and
+/// state field at once. Not for ticks flagged `NONFINITE_COMMAND`: there the
+/// law overflowed (absurd but finite inputs, e.g. a reference rate of
+/// 1e190), the tick counts as bad and the diagnostics show the overflow.
+fn all_finite_debug(what: &str, v: &impl std::fmt::Debug) -> Result<(), TestCaseError> {
+    let text = format!("{v:?}");
+    prop_assert!(
+        !text.contains("NaN") && !text.contains("inf"),
+        "{what} has a non-finite field: {text}"
+    );
+    Ok(())
+}
+
 fn motion_ok(c: &ArcMotion<f64>, cmd: f64) -> Result<(), TestCaseError> {
     let k = c.config();
     prop_assert!(inside(cmd, k.valve.u_min, k.valve.u_max), "command {cmd}");
@@ -125,6 +139,9 @@ proptest! {
             let out = c.update(&cyl(&m), &r, dt);
             prop_assert_eq!(out.command, c.last_command());
             pressure_ok(&c, out.command)?;
+            if !out.diag.flags.contains(FaultFlags::NONFINITE_COMMAND) {
+                all_finite_debug("ArcPressureOutput", &out)?;
+            }
         }
     }
 
@@ -149,6 +166,9 @@ proptest! {
             let out = c.update(&cyl(&m), &mref(&r), dt);
             prop_assert_eq!(out.command, c.last_command());
             motion_ok(&c, out.command)?;
+            if !out.diag.flags.contains(FaultFlags::NONFINITE_COMMAND) {
+                all_finite_debug("ArcMotionOutput", &out)?;
+            }
         }
     }
 
@@ -285,6 +305,13 @@ proptest! {
                 prop_assert!(inside(g[j], cfg.gamma_min[j], cfg.gamma_max[j]), "gamma_hat {:?}", g);
             }
             let st = c.state();
+            // With P_d clipped the law does not use P_d' (it is 0), and the
+            // feedforward rate of an absurd reference rate may overflow
+            // there; the terms are checked whenever the law used them.
+            if !out.diag.flags.contains(FaultFlags::NONFINITE_COMMAND) && !out.diag.p_d_limited {
+                all_finite_debug("SoftRotaryOutput", &out)?;
+            }
+            all_finite_debug("SoftRotaryState", &st)?;
             prop_assert!(st.integral.is_finite() && st.integral.abs() <= cfg.integral_limit);
             prop_assert!(st.inverse_output.is_finite() && st.inverse_input.is_finite());
             prop_assert!(st.inverse_plays.iter().all(|x| x.is_finite()));
@@ -314,6 +341,9 @@ proptest! {
                 dt,
             );
             prop_assert!(inside(out.command, cfg.u_min, cfg.u_max), "command {}", out.command);
+            if !out.diag.flags.contains(FaultFlags::NONFINITE_COMMAND) {
+                all_finite_debug("FsbasmcOutput", &out)?;
+            }
             let (f, g) = (c.weights_f(), c.weights_g());
             let fm = cfg.w_f_max;
             prop_assert!(f.c0.abs() <= fm && f.cos.iter().chain(f.sin.iter()).all(|x| x.abs() <= fm));
@@ -358,11 +388,11 @@ proptest! {
     ) {
         let mut g = FaultGuard::new(FaultConfig { latch_after: 1, recovery_ticks }, [safe]).unwrap();
         for _ in 0..bad {
-            g.bad_tick(pneu_core::control::fault::FaultFlags::BAD_MEASUREMENT);
+            g.bad_tick(FaultFlags::BAD_MEASUREMENT);
         }
         let (lo, hi) = (safe.min(law), safe.max(law));
         for _ in 0..recovery_ticks + 2 {
-            let u = g.good_tick([law], pneu_core::control::fault::FaultFlags::NONE).command[0];
+            let u = g.good_tick([law], FaultFlags::NONE).command[0];
             prop_assert!(u >= lo && u <= hi, "ramp command {u} outside [{lo}, {hi}]");
         }
         prop_assert_eq!(g.last_command()[0], law);
@@ -383,5 +413,28 @@ proptest! {
             let t = p.update_with_rate(1e300, -1e300, 1e-3);
             prop_assert!(inside(t.output, out_min, 10.0), "output {}", t.output);
         }
+    }
+
+    /// Found by these properties: a finite reference far outside the
+    /// rotation range (theta_d = 1e308) passed the checks and gave a NaN
+    /// feedforward `Psi^-1(theta_d)`; such a reference is now a bad tick
+    /// that changes no state, and a law that overflows (u_raw not finite) is
+    /// a `NONFINITE_COMMAND` bad tick instead of a silent clip to 0.
+    #[test]
+    fn soft_rotary_absurd_reference_is_a_bad_tick(
+        theta_d in prop_oneof![Just(f64::MAX), Just(-1e300), 10.0..1e300f64, -1e300..-10.0f64],
+        warm in 1usize..50,
+    ) {
+        let cfg = SoftRotaryConfig::<f64>::seed001();
+        let mut c: SoftRotary<f64> = SoftRotary::new(cfg).unwrap();
+        let m = SoftRotaryMeasurement { theta_rad: 1.0, pressure: 1.4e5, p_reg: 2.5e5, tof_distance: None };
+        for _ in 0..warm {
+            c.update(&m, &SoftRotaryReference { theta_rad: 1.0, theta_rate_rad_s: 0.0 }, 1e-3);
+        }
+        let before = c.state();
+        let out = c.update(&m, &SoftRotaryReference { theta_rad: theta_d, theta_rate_rad_s: 0.0 }, 1e-3);
+        prop_assert!(out.diag.flags.contains(FaultFlags::BAD_REFERENCE), "{:?}", out.diag.flags);
+        prop_assert_eq!(c.state(), before);
+        all_finite_debug("SoftRotaryOutput", &out)?;
     }
 }

@@ -222,7 +222,9 @@
 //!
 //! Every tick checks: `dt` finite and > 0; `theta` finite and in
 //! `[theta_min, theta_max]`; `P` and `P_reg` finite and in
-//! `[pressure_min, pressure_max]`; `theta_d`, `theta_d'` finite. A failing
+//! `[pressure_min, pressure_max]`; `theta_d` finite and in
+//! `[theta_min, theta_max]`, `theta_d'` finite with a finite feedforward
+//! rate `(Psi^-1)' theta_d'`. A failing
 //! tick goes through [`FaultGuard::bad_tick`] and updates nothing (no
 //! integral, filter, inverse model, volume estimate or `^gamma`): the last
 //! command is held, from `fault.latch_after` bad ticks in a row the safe
@@ -234,8 +236,9 @@
 //! valves at once. The ToF sample is auxiliary: a bad one does not make the
 //! tick bad (see volume modes). On a good tick the volume estimate, the
 //! rate filter and the inverse model advance before the law runs; the
-//! integral and `^gamma` are committed only if the command is finite (it
-//! is, for inputs that pass the checks, barring `f32` overflow).
+//! integral and `^gamma` are committed only if the law's raw duty `u_raw`
+//! is finite (it is for plausible inputs; an overflow, e.g. from a reference
+//! rate of 1e190 rad/s, makes the tick bad with `NONFINITE_COMMAND`).
 //!
 //! # Units
 //!
@@ -910,7 +913,15 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         {
             cause |= FaultFlags::BAD_MEASUREMENT;
         }
-        if !all_finite(&[reference.theta_rad, reference.theta_rate_rad_s]) {
+        // A reference outside the plausible rotation range, or with a rate
+        // whose feedforward `slope * theta_d'` overflows, would give a
+        // non-finite feedforward (Psi^-1 of 1e308 is NaN).
+        let rising = reference.theta_rate_rad_s >= T::zero();
+        if !all_finite(&[reference.theta_rad, reference.theta_rate_rad_s])
+            || reference.theta_rad < c.theta_min
+            || reference.theta_rad > c.theta_max
+            || !(self.inverse.slope(rising) * reference.theta_rate_rad_s).is_finite()
+        {
             cause |= FaultFlags::BAD_REFERENCE;
         }
         cause
@@ -1082,7 +1093,10 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         }
         let adapting = able && u == u_raw && u_raw * gh[0] >= gh[1];
 
-        let g = self.guard.good_tick([sigma * u], flags);
+        // A law that overflowed (u_raw NaN or +-inf, from absurd but finite
+        // inputs) is a bad tick, not a saturation: nothing is committed.
+        let law = if u_raw.is_finite() { sigma * u } else { u_raw };
+        let g = self.guard.good_tick([law], flags);
         let mut diag = SoftRotaryDiagnostics {
             p_d,
             p_d_rate,
@@ -2407,6 +2421,7 @@ mod tests {
                 let pressures = c.pressure_min..=c.pressure_max;
                 let good = dt.is_finite() && dt > 0.0 && th_d.is_finite() && rate.is_finite()
                     && (c.theta_min..=c.theta_max).contains(&th)
+                    && (c.theta_min..=c.theta_max).contains(&th_d)
                     && pressures.contains(&p)
                     && pressures.contains(&preg);
                 let bad = !good;
