@@ -86,6 +86,72 @@ pub trait Controller {
     fn metrics(&self) -> Vec<MetricSpec>;
 }
 
+/// Longest time (s) an adapter keeps using the last reading of a
+/// measurement that stopped arriving; from the next missing tick on the
+/// reading counts as lost and is passed as NaN, a bad input for pneu-core's
+/// fault policy (held command, then the safe command). 50 ms: longer than
+/// any sample gap of the built-in sensors on the signals held this way (they
+/// sample every tick; the 30 Hz ToF is passed as an `Option` and not held),
+/// short enough that a lost position sensor cannot run the loop open for
+/// long. A sensor slower than 20 Hz on a held signal therefore reads as lost.
+pub const MAX_HOLD_S: f64 = 0.05;
+
+/// The last reading of one measurement, held over ticks without a reading
+/// for at most `ceil(MAX_HOLD_S / period)` ticks ([`MAX_HOLD_S`]), NaN
+/// before the first reading and after the hold.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldReading {
+    value: f64,
+    missing: u32,
+    limit: u32,
+}
+
+impl HeldReading {
+    /// No reading yet, for a controller running every `period_s` seconds.
+    pub fn new(period_s: f64) -> Self {
+        let ticks = (MAX_HOLD_S / period_s).ceil();
+        let limit = if ticks.is_finite() && ticks >= 1.0 {
+            ticks.min(f64::from(u32::MAX)) as u32
+        } else {
+            1
+        };
+        Self {
+            value: f64::NAN,
+            missing: 0,
+            limit,
+        }
+    }
+
+    /// Takes this tick's reading (`None`: none) and returns the value to use.
+    pub fn update(&mut self, reading: Option<f64>) -> f64 {
+        match reading {
+            Some(v) => {
+                self.value = v;
+                self.missing = 0;
+                v
+            }
+            None => {
+                self.missing = self.missing.saturating_add(1);
+                self.get()
+            }
+        }
+    }
+
+    /// The value in use: the last reading while held, else NaN.
+    pub fn get(&self) -> f64 {
+        if self.missing > self.limit {
+            f64::NAN
+        } else {
+            self.value
+        }
+    }
+
+    /// Ticks a missing reading is held.
+    pub fn limit_ticks(&self) -> u32 {
+        self.limit
+    }
+}
+
 /// What a controller's builder knows about the scenario.
 #[derive(Debug, Clone, Copy)]
 pub struct ControllerContext<'a> {
@@ -202,14 +268,16 @@ pub struct ReferencePdConfig {
 ///
 /// Reads the reference `x_ref` and the measurements `x`, `v`; writes the
 /// command `u`. A missing measurement (`None`) keeps the last one received
-/// (NaN before the first); a NaN control value gives `u = 0` (valve
-/// closed). Diagnostics: `error = x_ref - x` and `u_unclamped`.
+/// for up to [`MAX_HOLD_S`] (NaN before the first and after that); a NaN
+/// control value gives `u = 0` (valve closed). No other fault policy (the
+/// benchmark law): no flag, no ramp. Diagnostics: `error = x_ref - x` and
+/// `u_unclamped`.
 #[derive(Debug, Clone, Copy)]
 pub struct ReferencePd {
     config: ReferencePdConfig,
     x_ref: usize,
-    x: f64,
-    v: f64,
+    x: HeldReading,
+    v: HeldReading,
 }
 
 impl ReferencePd {
@@ -227,8 +295,8 @@ impl ReferencePd {
         Ok(Self {
             config: *config,
             x_ref: ctx.reference_index("kind", "x_ref")?,
-            x: f64::NAN,
-            v: f64::NAN,
+            x: HeldReading::new(ctx.control_period_s),
+            v: HeldReading::new(ctx.control_period_s),
         })
     }
 }
@@ -243,16 +311,12 @@ impl Controller for ReferencePd {
     }
 
     fn update(&mut self, input: &ControlInput<'_>, output: &mut ControlOutput<'_>) {
-        if let Some(x) = input.measurements.first().copied().flatten() {
-            self.x = x;
-        }
-        if let Some(v) = input.measurements.get(1).copied().flatten() {
-            self.v = v;
-        }
+        let x = self.x.update(input.measurements.first().copied().flatten());
+        let v = self.v.update(input.measurements.get(1).copied().flatten());
         let r = input.reference.get(self.x_ref).copied().unwrap_or(f64::NAN);
         let c = &self.config;
-        let e = r - self.x;
-        let raw = c.kp * e - c.kd * self.v;
+        let e = r - x;
+        let raw = c.kp * e - c.kd * v;
         if let Some(u) = output.commands.first_mut() {
             *u = clamp_or(raw, c.u_min, c.u_max, 0.0);
         }
@@ -937,5 +1001,34 @@ mod fsbasmc_tests {
         assert_eq!(d[diag("bad_input")], 0.0);
         let w = 2.0 * std::f64::consts::PI / 4.0;
         assert!((d[diag("phase")] - last.1 - 3.0 * w * 1e-3).abs() < 1e-12);
+    }
+}
+
+#[cfg(test)]
+mod held_reading_tests {
+    use super::*;
+
+    #[test]
+    fn holds_for_max_hold_s_then_reports_the_reading_lost() {
+        // 1 kHz: 50 ticks of hold.
+        let mut h = HeldReading::new(1e-3);
+        assert_eq!(h.limit_ticks(), 50);
+        assert!(h.update(None).is_nan(), "nothing received yet");
+        assert_eq!(h.update(Some(0.2)), 0.2);
+        for k in 1..=50 {
+            assert_eq!(h.update(None), 0.2, "missing tick {k}");
+        }
+        assert!(h.update(None).is_nan(), "the 51st missing tick");
+        assert!(h.get().is_nan());
+        // A reading ends the loss at once and restarts the count.
+        assert_eq!(h.update(Some(0.3)), 0.3);
+        assert_eq!(h.update(None), 0.3);
+        // A NaN reading is passed on (the controller's guard sees it).
+        assert!(h.update(Some(f64::NAN)).is_nan());
+        // 100 Hz: 5 ticks; a bad period still gives a hold of one tick.
+        assert_eq!(HeldReading::new(1e-2).limit_ticks(), 5);
+        assert_eq!(HeldReading::new(f64::NAN).limit_ticks(), 1);
+        assert_eq!(HeldReading::new(0.0).limit_ticks(), 1);
+        assert_eq!(HeldReading::new(1.0).limit_ticks(), 1);
     }
 }

@@ -6,8 +6,10 @@
 //! rad), `pressure` and `p_reg` (pressure sensors, Pa abs), `tof` (ToF
 //! distance, m; a slower sensor gives `None` between updates, which is the
 //! controller's normal "no sample this tick"). A missing `theta`,
-//! `pressure` or `p_reg` reading keeps the last one (NaN before the first,
-//! which the controller's fault guard treats as a bad tick). Reference:
+//! `pressure` or `p_reg` reading keeps the last one for up to
+//! [`MAX_HOLD_S`](crate::scenario::controller::MAX_HOLD_S) (NaN before the
+//! first and after that, which the controller's fault guard treats as a bad
+//! tick). Reference:
 //! `theta_ref`, `theta_ref_dot` (rad, rad/s). Commands: `u1` (charging
 //! duty), `u2` (exhausting duty) of the plant.
 //!
@@ -29,6 +31,7 @@
 use crate::config::{check_pos_max, check_range};
 use crate::error::SimConfigError;
 use crate::metrics::Stat;
+use crate::scenario::controller::HeldReading;
 use crate::scenario::{
     ControlInput, ControlOutput, Controller, ControllerContext, MetricSignal, MetricSpec, Sampling,
     Source,
@@ -240,7 +243,7 @@ pub struct SoftRotaryController {
     dt: f64,
     theta_ref: usize,
     theta_ref_dot: usize,
-    last: [f64; 3],
+    last: [HeldReading; 3],
 }
 
 impl SoftRotaryController {
@@ -257,7 +260,7 @@ impl SoftRotaryController {
             dt: ctx.control_period_s,
             theta_ref: ctx.reference_index("kind", "theta_ref")?,
             theta_ref_dot: ctx.reference_index("kind", "theta_ref_dot")?,
-            last: [f64::NAN; 3],
+            last: [HeldReading::new(ctx.control_period_s); 3],
         })
     }
 }
@@ -291,18 +294,17 @@ impl Controller for SoftRotaryController {
     }
 
     fn update(&mut self, input: &ControlInput<'_>, output: &mut ControlOutput<'_>) {
-        for (i, l) in self.last.iter_mut().enumerate() {
-            if let Some(v) = input.measurements.get(i).copied().flatten() {
-                *l = v;
-            }
+        let mut held = [f64::NAN; 3];
+        for (i, (h, l)) in held.iter_mut().zip(self.last.iter_mut()).enumerate() {
+            *h = l.update(input.measurements.get(i).copied().flatten());
         }
         let tof = input.measurements.get(3).copied().flatten();
         let r = |i: usize| input.reference.get(i).copied().unwrap_or(f64::NAN);
         let o = self.ctrl.update(
             &SoftRotaryMeasurement {
-                theta_rad: self.last[0],
-                pressure: self.last[1],
-                p_reg: self.last[2],
+                theta_rad: held[0],
+                pressure: held[1],
+                p_reg: held[2],
                 tof_distance: tof,
             },
             &SoftRotaryReference {

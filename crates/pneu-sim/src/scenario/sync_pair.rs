@@ -21,8 +21,9 @@
 //! - measurements (plant [`crate::plant::pair`]): `cyl{i}_x`, `cyl{i}_v`,
 //!   `cyl{i}_p_a`, `cyl{i}_p_b`, `cyl{i}_p_s` for i = 1, 2 (SI, Pa abs) into
 //!   `[CylinderMeasurement; 2]`; a tick without a reading keeps the last
-//!   one (NaN before the first, which the controllers treat as a bad
-//!   sample: held command, then the safe command);
+//!   one for up to [`MAX_HOLD_S`](crate::scenario::controller::MAX_HOLD_S)
+//!   (NaN before the first and after that, which the controllers treat as
+//!   a bad sample: held command, then the safe command);
 //! - reference: `x_ref`, `x_ref_dot`, `x_ref_ddot`, `x_ref_dddot` (the
 //!   `smooth_step` reference) for both cylinders, and the constant counter
 //!   pressure `p_atm + counter_pressure_gauge_pa` (p_atm of cylinder 1's
@@ -54,6 +55,7 @@
 use crate::config;
 use crate::error::SimConfigError;
 use crate::metrics::Stat;
+use crate::scenario::controller::HeldReading;
 use crate::scenario::{
     ControlInput, ControlOutput, Controller, ControllerContext, MetricSignal, MetricSpec, Sampling,
     Source,
@@ -151,8 +153,9 @@ pub struct SyncPairController {
     counter: PressureReference<f64>,
     /// Indices of `x_ref` and its three derivatives in the reference.
     reference: [usize; 4],
-    /// Last reading of each measurement (module doc order).
-    last: [f64; 2 * PER],
+    /// Last reading of each measurement (module doc order), held over
+    /// missing ticks for at most `MAX_HOLD_S`.
+    last: [HeldReading; 2 * PER],
     /// The valves' neutral voltages `[cyl1 a, cyl1 b, cyl2 a, cyl2 b]`.
     neutral: [f64; 4],
 }
@@ -184,7 +187,7 @@ impl SyncPairController {
             dt: ctx.control_period_s,
             counter: PressureReference::constant_gauge(p, c.cylinder1.motion.p_atm),
             reference,
-            last: [f64::NAN; 2 * PER],
+            last: [HeldReading::new(ctx.control_period_s); 2 * PER],
             neutral: [
                 c.cylinder1.motion.valve.u_neutral,
                 c.cylinder1.pressure.valve.u_neutral,
@@ -228,12 +231,10 @@ impl Controller for SyncPairController {
     }
 
     fn update(&mut self, input: &ControlInput<'_>, output: &mut ControlOutput<'_>) {
-        for (last, m) in self.last.iter_mut().zip(input.measurements) {
-            if let Some(v) = m {
-                *last = *v;
-            }
+        let mut l = [f64::NAN; 2 * PER];
+        for (i, held) in self.last.iter_mut().enumerate() {
+            l[i] = held.update(input.measurements.get(i).copied().flatten());
         }
-        let l = &self.last;
         let meas = |i: usize| CylinderMeasurement {
             x: l[PER * i],
             v: l[PER * i + 1],
@@ -542,7 +543,7 @@ mod tests {
                 diagnostics: &mut diag,
             },
         );
-        let last: Vec<Option<f64>> = ctl.last.iter().map(|v| Some(*v)).collect();
+        let last: Vec<Option<f64>> = ctl.last.iter().map(|v| Some(v.get())).collect();
         ctl.update(
             &ControlInput {
                 t: 0.05,

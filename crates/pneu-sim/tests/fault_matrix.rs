@@ -1,0 +1,685 @@
+//! Fault injection matrix (issue 8 item 4): every built-in scenario under
+//! every fault kind of [`pneu_sim::fault`], 1.5 s simulated, logged to an
+//! in-memory MCAP read back with the Rust `mcap` reader.
+//!
+//! Every run checks the invariants that hold whatever the fault:
+//! - the run ends (no divergence), 1500 ticks, one message per numeric
+//!   channel per tick;
+//! - each fault transition is on the `/fault_events` channel at its tick
+//!   time, with its kind, target, cause and window, and the same records are
+//!   in `summary.faults`; the `/faults` flag is 1 on exactly the ticks of the
+//!   window;
+//! - every command and applied command is finite and inside the valve's
+//!   range on every tick; every plant signal is finite and the chamber
+//!   pressures stay between the atmosphere and the supply (1 kPa slack).
+//!
+//! Each row then checks its own expected behaviour (the `Expect` fields,
+//! the same numbers as RELIABILITY.md's "Simulator" rows): the largest
+//! tracking error during the run, the error in the last 0.3 s (recovery
+//! after a window that ended at 1.0 s at the latest), and, for the
+//! controllers with pneu-core's fault policy, the flag bits and the command
+//! tick by tick (held command, latched safe command from the `latch_after`-th
+//! bad tick, a ramp back over `recovery_ticks` ticks).
+
+use mcap::MessageStream;
+use pneu_sim::fault::{FaultEventConfig, FaultType};
+use pneu_sim::log::{LogOptions, McapLogger};
+use pneu_sim::scenario::builtin::load_builtin;
+use pneu_sim::scenario::{RunOptions, RunSummary, ScenarioConfig, Simulation};
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use F::*;
+
+const DURATION_S: f64 = 1.5;
+const TICKS: usize = 1500;
+/// Fault windows start half a tick before tick 500 (t = 0.5 s), so which
+/// ticks are inside never depends on rounding.
+const ONSET_TICK: usize = 500;
+
+/// pneu-core `FaultFlags` bits (crates/pneu-core/src/control/fault.rs).
+const BAD_INPUT: u16 = 1;
+const LATCHED: u16 = 1 << 5;
+const RECOVERING: u16 = 1 << 6;
+const ESTIMATOR_DEGRADED: u16 = 1 << 8;
+/// Every scenario's controller that has the policy uses latch_after = 3,
+/// recovery_ticks = 20 (the built-in files).
+const LATCH_AFTER: usize = 3;
+const RECOVERY_TICKS: usize = 20;
+
+/// One built-in scenario and the names the matrix needs.
+struct Scn {
+    name: &'static str,
+    /// The case of a scenario with cases (soft-rotary).
+    case: Option<&'static str>,
+    /// Plant and reference fields of the tracked signal.
+    tracked: (&'static str, &'static str),
+    /// The position (rotation) sensor.
+    position: &'static str,
+    /// The sensor a `disturbance` targets (the ToF where there is one) and
+    /// its spike amplitude (signal unit).
+    disturbed: (&'static str, f64),
+    valve: &'static str,
+    supply: &'static str,
+    /// Load target and the stepped value (N or N m); `None`: the plant has
+    /// no load input.
+    load: Option<(&'static str, f64)>,
+    /// The `/diagnostics` field holding the fault bits of the controller
+    /// that reads `position` (`None`: the benchmark PD, no fault policy).
+    flags: Option<&'static str>,
+    /// Commands and their safe values, as fields of `/command`.
+    safe: &'static [(&'static str, f64)],
+    u_range: (f64, f64),
+    /// Atmosphere and supply (Pa abs): the chamber-pressure band.
+    band: (f64, f64),
+    /// Plant fields that are chamber pressures.
+    pressures: &'static [&'static str],
+    /// The plant field that shows the supply pressure (`None`: not a
+    /// signal of the plant).
+    supply_signal: Option<&'static str>,
+}
+
+const SCENARIOS: [Scn; 4] = [
+    Scn {
+        name: "reference-cylinder",
+        case: None,
+        tracked: ("x", "x_ref"),
+        position: "x",
+        disturbed: ("x", 1e-3),
+        valve: "u",
+        supply: "supply",
+        load: None,
+        flags: None,
+        safe: &[("u", 0.0)],
+        u_range: (-1.0, 1.0),
+        band: (1.013e5, 6.0e5),
+        pressures: &["p_a", "p_b"],
+        supply_signal: None,
+    },
+    Scn {
+        name: "sync-step",
+        case: None,
+        tracked: ("cyl1_x", "x_ref"),
+        position: "cyl1_x",
+        disturbed: ("cyl1_x", 1e-3),
+        valve: "cyl1_valve_a",
+        supply: "cyl1_supply",
+        load: Some(("cyl1_load", 20.0)),
+        flags: Some("cyl1_flags"),
+        safe: &[("cyl1_valve_a", 5.0), ("cyl1_valve_b", 5.0)],
+        u_range: (0.0, 10.0),
+        band: (101_325.0, 601_325.0),
+        pressures: &["cyl1_p_a", "cyl1_p_b", "cyl2_p_a", "cyl2_p_b"],
+        supply_signal: Some("cyl1_p_s"),
+    },
+    Scn {
+        name: "vertical-poly",
+        case: None,
+        tracked: ("x", "x_ref"),
+        position: "x",
+        disturbed: ("x", 1e-3),
+        valve: "u",
+        supply: "supply",
+        load: Some(("load", -10.0)),
+        flags: Some("flags"),
+        safe: &[("u", 5.0)],
+        u_range: (0.0, 10.0),
+        band: (101_325.0, 601_325.0),
+        pressures: &["p_a", "p_b"],
+        supply_signal: Some("p_s"),
+    },
+    Scn {
+        name: "soft-rotary",
+        case: Some("a1.variable"),
+        tracked: ("theta", "theta_ref"),
+        position: "theta",
+        disturbed: ("tof", 0.03),
+        valve: "u1",
+        supply: "regulator",
+        load: Some(("torque", 0.5)),
+        flags: Some("flags"),
+        safe: &[("u1", 0.0), ("u2", 0.0)],
+        u_range: (0.0, 1.0),
+        band: (101_325.0, 200_000.0),
+        pressures: &["pressure"],
+        supply_signal: Some("p_reg"),
+    },
+];
+
+/// The fault kinds of the matrix.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum F {
+    DropoutSingle,
+    DropoutBurst,
+    DropoutPermanent,
+    NanBurst,
+    StuckSensor,
+    Disturbance,
+    Supply50,
+    SupplyAtm,
+    StuckValve,
+    LoadStep,
+}
+
+const FAULTS: [F; 10] = [
+    F::DropoutSingle,
+    F::DropoutBurst,
+    F::DropoutPermanent,
+    F::NanBurst,
+    F::StuckSensor,
+    F::Disturbance,
+    F::Supply50,
+    F::SupplyAtm,
+    F::StuckValve,
+    F::LoadStep,
+];
+
+/// The fault of kind `f` on scenario `s`: its config and the ticks of its
+/// window (`end == None`: to the end of the run).
+fn fault(s: &Scn, f: F) -> Option<(FaultEventConfig, usize, Option<usize>)> {
+    let base = |kind, target: &str, ticks: Option<usize>| FaultEventConfig {
+        kind,
+        target: target.to_owned(),
+        start_s: (ONSET_TICK as f64 - 0.5) * 1e-3,
+        end_s: ticks.map(|n| (ONSET_TICK + n) as f64 * 1e-3 - 0.5e-3),
+        amplitude: None,
+        probability: None,
+        value: None,
+        fraction: None,
+        cause: Some(format!("matrix {f:?}")),
+    };
+    let (cfg, n) = match f {
+        F::DropoutSingle => (base(FaultType::Dropout, s.position, Some(1)), Some(1)),
+        F::DropoutBurst => (base(FaultType::Dropout, s.position, Some(50)), Some(50)),
+        F::DropoutPermanent => (base(FaultType::Dropout, s.position, None), None),
+        F::NanBurst => (base(FaultType::Nan, s.position, Some(50)), Some(50)),
+        F::StuckSensor => (
+            base(FaultType::StuckSensor, s.position, Some(100)),
+            Some(100),
+        ),
+        F::Disturbance => {
+            let mut c = base(FaultType::Disturbance, s.disturbed.0, Some(500));
+            c.amplitude = Some(s.disturbed.1);
+            c.probability = Some(0.3);
+            (c, Some(500))
+        }
+        F::Supply50 | F::SupplyAtm => {
+            let mut c = base(FaultType::SupplyDrop, s.supply, Some(500));
+            c.fraction = Some(if f == F::Supply50 { 0.5 } else { 0.0 });
+            (c, Some(500))
+        }
+        F::StuckValve => (base(FaultType::StuckValve, s.valve, Some(100)), Some(100)),
+        F::LoadStep => {
+            let (target, value) = s.load?;
+            let mut c = base(FaultType::LoadStep, target, None);
+            c.value = Some(value);
+            (c, None)
+        }
+    };
+    Some((cfg, ONSET_TICK, n.map(|n| ONSET_TICK + n)))
+}
+
+fn config(s: &Scn, faults: Vec<FaultEventConfig>) -> ScenarioConfig {
+    let base = load_builtin(s.name, &[]).unwrap();
+    let mut c = match s.case {
+        Some(case) => {
+            base.expand_cases()
+                .unwrap()
+                .into_iter()
+                .find(|(n, _)| n == case)
+                .unwrap()
+                .1
+        }
+        None => base,
+    };
+    c.duration_s = DURATION_S;
+    c.faults = faults;
+    c
+}
+
+/// A run's log, read back: per topic, the messages as JSON objects.
+struct Log {
+    topics: BTreeMap<String, Vec<serde_json::Map<String, serde_json::Value>>>,
+}
+
+impl Log {
+    fn read(bytes: &[u8]) -> Self {
+        let mut topics: BTreeMap<String, Vec<_>> = BTreeMap::new();
+        for m in MessageStream::new(bytes).unwrap() {
+            let m = m.unwrap();
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            let serde_json::Value::Object(o) = v else {
+                panic!("not an object")
+            };
+            // log_time is the tick time in ns.
+            let t = o["t_s"].as_f64().unwrap();
+            assert_eq!(m.log_time, (t * 1e9).round() as u64);
+            topics.entry(m.channel.topic.clone()).or_default().push(o);
+        }
+        // The file is closed: summary and footer present and consistent.
+        let summary = mcap::Summary::read(bytes).unwrap().expect("a summary");
+        let total: usize = topics.values().map(Vec::len).sum();
+        assert_eq!(summary.stats.unwrap().message_count, total as u64);
+        Self { topics }
+    }
+
+    /// A numeric field over the ticks (`null` = NaN).
+    fn series(&self, topic: &str, field: &str) -> Vec<f64> {
+        self.topics[topic]
+            .iter()
+            .map(|m| {
+                let v = m.get(field).unwrap_or_else(|| panic!("{topic}.{field}"));
+                v.as_f64().unwrap_or(f64::NAN)
+            })
+            .collect()
+    }
+}
+
+fn run(cfg: &ScenarioConfig) -> (RunSummary, Log) {
+    let sim = Simulation::new(cfg).unwrap();
+    let mut log = McapLogger::from_writer(Cursor::new(Vec::new()), LogOptions::default()).unwrap();
+    let summary = sim.run(Some(&mut log), RunOptions::default()).unwrap();
+    let bytes = log.into_inner().unwrap().into_inner();
+    (summary, Log::read(&bytes))
+}
+
+fn tracking_error(s: &Scn, log: &Log) -> Vec<f64> {
+    let x = log.series("/plant", s.tracked.0);
+    let r = log.series("/reference", s.tracked.1);
+    x.iter().zip(&r).map(|(a, b)| a - b).collect()
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// The checks every run passes (module doc).
+fn invariants(
+    s: &Scn,
+    cfg: &FaultEventConfig,
+    window: (usize, Option<usize>),
+    sum: &RunSummary,
+    log: &Log,
+) {
+    let tag = format!("{} {}", s.name, cfg.cause.as_deref().unwrap_or(""));
+    assert_eq!(sum.ticks, TICKS as u64, "{tag}");
+    for (topic, msgs) in &log.topics {
+        if topic != "/fault_events" {
+            assert_eq!(msgs.len(), TICKS, "{tag} {topic}");
+        }
+    }
+    // Fault events: channel == summary, at the tick times of the window.
+    let events: Vec<serde_json::Value> = log.topics["/fault_events"]
+        .iter()
+        .map(|m| serde_json::Value::Object(m.clone()))
+        .collect();
+    let from_summary: Vec<serde_json::Value> = sum
+        .faults
+        .iter()
+        .map(|r| serde_json::to_value(r).unwrap())
+        .collect();
+    assert_eq!(events, from_summary, "{tag}");
+    let mut want = vec![("start", window.0)];
+    if let Some(end) = window.1 {
+        want.push(("end", end));
+    }
+    assert_eq!(events.len(), want.len(), "{tag}: {events:?}");
+    for (e, (edge, tick)) in events.iter().zip(&want) {
+        assert_eq!(e["edge"], *edge, "{tag}");
+        assert_eq!(e["t_s"].as_f64().unwrap(), *tick as f64 * 1e-3, "{tag}");
+        assert_eq!(e["kind"], cfg.kind.name(), "{tag}");
+        assert_eq!(e["target"], cfg.target.as_str(), "{tag}");
+        assert_eq!(e["cause"], cfg.cause.as_deref().unwrap(), "{tag}");
+        assert_eq!(e["start_s"].as_f64(), Some(cfg.start_s), "{tag}");
+        assert_eq!(e["end_s"].as_f64(), cfg.end_s, "{tag}");
+    }
+    let flag_field = format!("{}_{}_0", cfg.kind.name(), cfg.target);
+    let flag = log.series("/faults", &flag_field);
+    for (k, v) in flag.iter().enumerate() {
+        let inside = k >= window.0 && window.1.is_none_or(|e| k < e);
+        assert_eq!(*v, if inside { 1.0 } else { 0.0 }, "{tag} flag tick {k}");
+    }
+    // Commands finite and in range; plant finite, pressures in band.
+    let fields: Vec<String> = log.topics["/command"][0]
+        .keys()
+        .filter(|k| *k != "t_s")
+        .cloned()
+        .collect();
+    for f in &fields {
+        for (k, u) in log.series("/command", f).iter().enumerate() {
+            assert!(
+                u.is_finite() && *u >= s.u_range.0 && *u <= s.u_range.1,
+                "{tag} {f} tick {k}: {u}"
+            );
+        }
+    }
+    for m in &log.topics["/plant"] {
+        for (k, v) in m {
+            assert!(
+                v.as_f64().is_some_and(f64::is_finite),
+                "{tag} plant {k}: {v}"
+            );
+        }
+    }
+    for p in s.pressures {
+        for (k, v) in log.series("/plant", p).iter().enumerate() {
+            assert!(
+                *v >= 0.5 * s.band.0 && *v <= 1.05 * s.band.1,
+                "{tag} {p} tick {k}: {v}"
+            );
+        }
+    }
+}
+
+/// What the controller's fault policy must show (pneu-core
+/// `control::fault`), read from the flag bits and the commands.
+#[derive(Debug, Clone, Copy)]
+enum Policy {
+    /// The fault is invisible to the input checks: `BAD_INPUT` never set.
+    NoFlag,
+    /// One bad tick at the onset: flagged on that tick, command held (equal
+    /// to the tick before), no latch, a ramp over the next
+    /// `recovery_ticks` ticks.
+    HoldOne,
+    /// Bad ticks from `first_bad` to the window's end: flagged on each, the
+    /// command held for the first `latch_after - 1`, the safe command
+    /// (latched) from the `latch_after`-th; after the window a ramp of
+    /// `recovery_ticks` ticks whose first step is at most 1/recovery_ticks
+    /// of the valve range (bumpless).
+    Latch { first_bad: usize },
+    /// The benchmark PD: `u = 0` (valve closed) from `from` to the window's
+    /// end; it has no flags.
+    PdClosed { from: usize },
+    /// An auxiliary estimator (the ToF volume estimator) flags
+    /// `ESTIMATOR_DEGRADED` inside the window; `BAD_INPUT` never set.
+    Degraded,
+    /// No flag to check (the benchmark PD under a plausible fault).
+    Bounds,
+}
+
+/// One row: the largest |tracking error| over the run and over its last
+/// 0.3 s (plant units: m, rad), and the policy.
+struct Expect {
+    fault: F,
+    max_error: f64,
+    last_error: f64,
+    policy: Policy,
+}
+
+const fn row(fault: F, max_error: f64, last_error: f64, policy: Policy) -> Expect {
+    Expect {
+        fault,
+        max_error,
+        last_error,
+        policy,
+    }
+}
+
+/// Ticks a missing reading is held by the adapters (MAX_HOLD_S at 1 kHz):
+/// a permanent dropout becomes a bad input on the 51st missing tick.
+const LOST_TICK: usize = ONSET_TICK + 50;
+
+fn check_policy(s: &Scn, e: &Expect, window: (usize, Option<usize>), log: &Log) {
+    let tag = format!("{} {:?}", s.name, e.fault);
+    let flags: Vec<u16> = match s.flags {
+        Some(f) => log
+            .series("/diagnostics", f)
+            .iter()
+            .map(|v| *v as u16)
+            .collect(),
+        None => vec![0; TICKS],
+    };
+    let has = |k: usize, bit: u16| flags[k] & bit != 0;
+    let u: Vec<Vec<f64>> = s
+        .safe
+        .iter()
+        .map(|(c, _)| log.series("/command", &format!("{c}_applied")))
+        .collect();
+    let end = window.1.unwrap_or(TICKS);
+    match e.policy {
+        Policy::NoFlag => {
+            assert!(flags.iter().all(|f| f & BAD_INPUT == 0), "{tag}");
+        }
+        Policy::Degraded => {
+            assert!(flags.iter().all(|f| f & BAD_INPUT == 0), "{tag}");
+            assert!(
+                (window.0..end).any(|k| has(k, ESTIMATOR_DEGRADED)),
+                "{tag}: no ESTIMATOR_DEGRADED in the window"
+            );
+        }
+        Policy::HoldOne => {
+            let k = window.0;
+            assert!(has(k, BAD_INPUT) && !has(k, LATCHED), "{tag}");
+            assert!(!has(k - 1, BAD_INPUT) && !has(k + 1, BAD_INPUT), "{tag}");
+            for c in &u {
+                assert_eq!(c[k], c[k - 1], "{tag}: held command");
+            }
+            for j in k + 1..=k + RECOVERY_TICKS {
+                assert!(has(j, RECOVERING), "{tag} tick {j}");
+            }
+            assert!(!has(k + RECOVERY_TICKS + 1, RECOVERING), "{tag}");
+            assert!(flags.iter().all(|f| f & LATCHED == 0), "{tag}");
+        }
+        Policy::Latch { first_bad } => {
+            assert!(!has(first_bad - 1, BAD_INPUT), "{tag}");
+            for k in first_bad..end {
+                assert!(has(k, BAD_INPUT), "{tag} tick {k}");
+                let latched = k >= first_bad + LATCH_AFTER - 1;
+                assert_eq!(has(k, LATCHED), latched, "{tag} tick {k}");
+                for (c, (name, safe)) in u.iter().zip(s.safe) {
+                    if latched {
+                        assert_eq!(c[k], *safe, "{tag} {name} tick {k}: safe command");
+                    } else {
+                        assert_eq!(c[k], c[first_bad - 1], "{tag} {name} tick {k}: held");
+                    }
+                }
+            }
+            if end < TICKS {
+                assert!(!has(end, BAD_INPUT) && !has(end, LATCHED), "{tag}");
+                for j in end..end + RECOVERY_TICKS {
+                    assert!(has(j, RECOVERING), "{tag} tick {j}");
+                }
+                assert!(!has(end + RECOVERY_TICKS, RECOVERING), "{tag}");
+                let step = (s.u_range.1 - s.u_range.0) / RECOVERY_TICKS as f64;
+                for (c, (name, _)) in u.iter().zip(s.safe) {
+                    let jump = (c[end] - c[end - 1]).abs();
+                    assert!(
+                        jump <= step + 1e-12,
+                        "{tag} {name}: first recovery step {jump}"
+                    );
+                }
+            }
+        }
+        Policy::PdClosed { from } => {
+            for k in from..end {
+                assert_eq!(u[0][k], 0.0, "{tag} tick {k}");
+            }
+            assert_ne!(u[0][from - 1], 0.0, "{tag}");
+        }
+        Policy::Bounds => {}
+    }
+}
+
+/// The fault acts on its signal as its kind says (read from the log).
+fn check_effect(s: &Scn, cfg: &FaultEventConfig, window: (usize, Option<usize>), log: &Log) {
+    let tag = format!("{} {}", s.name, cfg.cause.as_deref().unwrap_or(""));
+    let end = window.1.unwrap_or(TICKS);
+    let inside = window.0..end;
+    match cfg.kind {
+        FaultType::Dropout | FaultType::Nan => {
+            let m = log.series("/measurement", &cfg.target);
+            assert!(inside.clone().all(|k| m[k].is_nan()), "{tag}");
+            assert!(m[window.0 - 1].is_finite(), "{tag}");
+        }
+        FaultType::StuckSensor => {
+            let m = log.series("/measurement", &cfg.target);
+            assert!(inside.clone().all(|k| m[k] == m[window.0 - 1]), "{tag}");
+            assert!(m[end] != m[window.0 - 1], "{tag}: released");
+        }
+        FaultType::StuckValve => {
+            let c = log.series("/command", &cfg.target);
+            let a = log.series("/command", &format!("{}_applied", cfg.target));
+            assert!(inside.clone().all(|k| a[k] == c[window.0 - 1]), "{tag}");
+            assert!(inside.clone().any(|k| c[k] != a[k]), "{tag}: the law moved");
+            assert!(
+                (0..window.0).chain(end..TICKS).all(|k| a[k] == c[k]),
+                "{tag}"
+            );
+        }
+        FaultType::SupplyDrop => {
+            if let Some(sig) = s.supply_signal {
+                let p = log.series("/plant", sig);
+                let f = cfg.fraction.unwrap();
+                let want = s.band.0 + f * (s.band.1 - s.band.0);
+                for k in inside.clone().skip(1) {
+                    assert!(
+                        (p[k] - want).abs() <= 1e-6 * want,
+                        "{tag} tick {k}: {}",
+                        p[k]
+                    );
+                }
+                assert!(
+                    (p[window.0 - 1] - s.band.1).abs() <= 1e-6 * s.band.1,
+                    "{tag}"
+                );
+            }
+        }
+        FaultType::Disturbance | FaultType::LoadStep => {}
+    }
+}
+
+fn matrix(s: &Scn, rows: &[Expect]) {
+    assert_eq!(
+        rows.iter().map(|r| r.fault).collect::<Vec<_>>(),
+        FAULTS
+            .iter()
+            .copied()
+            .filter(|f| fault(s, *f).is_some())
+            .collect::<Vec<_>>(),
+        "one row per applicable fault"
+    );
+    for e in rows {
+        let (cfg, a, b) = fault(s, e.fault).unwrap();
+        let (sum, log) = run(&config(s, vec![cfg.clone()]));
+        invariants(s, &cfg, (a, b), &sum, &log);
+        check_effect(s, &cfg, (a, b), &log);
+        check_policy(s, e, (a, b), &log);
+        let err = tracking_error(s, &log);
+        let (max, last) = (max_abs(&err), max_abs(&err[TICKS - 300..]));
+        println!(
+            "{} {:?}: max |e| {max:.4e}, last 0.3 s {last:.4e}",
+            s.name, e.fault
+        );
+        assert!(
+            max <= e.max_error,
+            "{} {:?}: max |e| {max}",
+            s.name,
+            e.fault
+        );
+        assert!(
+            last <= e.last_error,
+            "{} {:?}: last |e| {last}",
+            s.name,
+            e.fault
+        );
+    }
+}
+
+fn scenario(name: &str) -> &'static Scn {
+    SCENARIOS.iter().find(|s| s.name == name).unwrap()
+}
+
+// Bounds: about 1.5 times the measured value (rounded up), so a small
+// change of tuning does not trip them but a lost fault policy does. The
+// fault-free runs (1.5 s, same seeds) give max / last-0.3-s |e| of
+// reference-cylinder 8.38 / 8.29 mm, sync-step 1.41 / 0.019 mm,
+// vertical-poly 2.28 / 2.09 mm, soft-rotary a1.variable 17.8 / 8.25 mrad.
+
+#[test]
+fn reference_cylinder_faults() {
+    let pd = |from| Policy::PdClosed { from };
+    matrix(
+        scenario("reference-cylinder"),
+        &[
+            row(DropoutSingle, 12.6e-3, 12.5e-3, Policy::Bounds),
+            row(DropoutBurst, 12.6e-3, 12.5e-3, Policy::Bounds),
+            row(DropoutPermanent, 0.13, 0.13, pd(LOST_TICK)),
+            row(NanBurst, 32e-3, 12.5e-3, pd(ONSET_TICK)),
+            row(StuckSensor, 84e-3, 12.5e-3, Policy::Bounds),
+            row(Disturbance, 12.6e-3, 12.5e-3, Policy::Bounds),
+            row(Supply50, 26e-3, 12.5e-3, Policy::Bounds),
+            row(SupplyAtm, 82e-3, 12.5e-3, Policy::Bounds),
+            row(StuckValve, 12.6e-3, 12.5e-3, Policy::Bounds),
+        ],
+    );
+    // The benchmark plant has no load input: a load step is refused with
+    // the key and the known names.
+    let s = scenario("reference-cylinder");
+    let mut cfg = fault(scenario("vertical-poly"), LoadStep).unwrap().0;
+    cfg.target = "load".into();
+    let e = Simulation::new(&config(s, vec![cfg])).unwrap_err();
+    assert_eq!(e.key, "faults[0].target");
+    assert_eq!(
+        e.reason,
+        "unknown load `load` (this scenario has no load targets)"
+    );
+}
+
+#[test]
+fn sync_step_faults() {
+    let latch = |first_bad| Policy::Latch { first_bad };
+    matrix(
+        scenario("sync-step"),
+        &[
+            row(DropoutSingle, 2.2e-3, 0.03e-3, Policy::NoFlag),
+            row(DropoutBurst, 16e-3, 0.03e-3, Policy::NoFlag),
+            row(DropoutPermanent, 0.19, 0.19, latch(LOST_TICK)),
+            row(NanBurst, 10e-3, 0.04e-3, latch(ONSET_TICK)),
+            row(StuckSensor, 59e-3, 0.033e-3, Policy::NoFlag),
+            row(Disturbance, 2.2e-3, 0.031e-3, Policy::NoFlag),
+            row(Supply50, 0.18, 5e-3, Policy::NoFlag),
+            row(SupplyAtm, 0.35, 18e-3, Policy::NoFlag),
+            row(StuckValve, 4.6e-3, 0.044e-3, Policy::NoFlag),
+            row(LoadStep, 2.2e-3, 0.041e-3, Policy::NoFlag),
+        ],
+    );
+}
+
+#[test]
+fn vertical_poly_faults() {
+    let latch = |first_bad| Policy::Latch { first_bad };
+    matrix(
+        scenario("vertical-poly"),
+        &[
+            row(DropoutSingle, 3.5e-3, 3.2e-3, Policy::HoldOne),
+            row(DropoutBurst, 7.8e-3, 3.2e-3, latch(ONSET_TICK)),
+            row(DropoutPermanent, 0.24, 0.24, latch(ONSET_TICK)),
+            row(NanBurst, 7.8e-3, 3.2e-3, latch(ONSET_TICK)),
+            row(StuckSensor, 97e-3, 24e-3, Policy::NoFlag),
+            row(Disturbance, 30e-3, 8.9e-3, Policy::NoFlag),
+            row(Supply50, 23e-3, 4.1e-3, Policy::NoFlag),
+            row(SupplyAtm, 0.23, 67e-3, Policy::NoFlag),
+            row(StuckValve, 15e-3, 3.2e-3, Policy::NoFlag),
+            row(LoadStep, 3.4e-3, 3.3e-3, Policy::NoFlag),
+        ],
+    );
+}
+
+#[test]
+fn soft_rotary_faults() {
+    let latch = |first_bad| Policy::Latch { first_bad };
+    matrix(
+        scenario("soft-rotary"),
+        &[
+            row(DropoutSingle, 27e-3, 12.5e-3, Policy::NoFlag),
+            row(DropoutBurst, 57e-3, 12.5e-3, Policy::NoFlag),
+            row(DropoutPermanent, 0.97, 0.97, latch(LOST_TICK)),
+            row(NanBurst, 35e-3, 12.6e-3, latch(ONSET_TICK)),
+            row(StuckSensor, 0.18, 10e-3, Policy::NoFlag),
+            row(Disturbance, 27e-3, 12.5e-3, Policy::Degraded),
+            row(Supply50, 27e-3, 12.5e-3, Policy::NoFlag),
+            row(SupplyAtm, 0.54, 0.12, Policy::NoFlag),
+            row(StuckValve, 27e-3, 12e-3, Policy::NoFlag),
+            row(LoadStep, 27e-3, 8.3e-3, Policy::NoFlag),
+        ],
+    );
+}
