@@ -359,14 +359,43 @@ fn a_diverging_run_exits_1_with_a_valid_log() {
     assert!(c.values().all(|&n| n == 117), "{c:?}");
 }
 
+/// Starts a long run, waits until its first log file exists, sends
+/// `signal` (`"INT"`, `"TERM"`) and returns the finished process.
+#[cfg(unix)]
+fn interrupted(dir: &Path, args: &[&str], first_log: &str, signal: &str) -> Output {
+    let child = Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the log file exists (the run has started), then signal.
+    let t0 = std::time::Instant::now();
+    while !dir.join(first_log).exists() && t0.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let status = Command::new("kill")
+        .args([&format!("-{signal}"), &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    child.wait_with_output().unwrap()
+}
+
+/// SIGINT and SIGTERM (ctrlc's `termination` feature) both stop the loop:
+/// exit status 130, the summary says `interrupted` with the ticks run, and
+/// the MCAP file is closed (summary section and footer: `counts` reads the
+/// summary's statistics) with one message per channel per tick run.
 #[cfg(unix)]
 #[test]
-fn sigint_finishes_the_log_and_the_summary() {
-    // A long run (1000 simulated seconds, about a second of wall time per
-    // 700 simulated seconds or less), interrupted after it started.
-    let dir = tempfile::tempdir().unwrap();
-    let child = Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
-        .args([
+fn sigint_and_sigterm_finish_the_log_and_the_summary() {
+    for signal in ["INT", "TERM"] {
+        // A long run (1000 simulated seconds, 10^6 ticks: well over a
+        // minute in a debug build), interrupted after it started.
+        let dir = tempfile::tempdir().unwrap();
+        let args = [
             "run",
             "reference-cylinder",
             "--duration",
@@ -375,32 +404,111 @@ fn sigint_finishes_the_log_and_the_summary() {
             "s.json",
             "--out",
             "r.mcap",
-        ])
-        .current_dir(dir.path())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Wait until the log file exists (the run has started), then interrupt.
-    let t0 = std::time::Instant::now();
-    while !dir.path().join("r.mcap").exists() && t0.elapsed().as_secs() < 30 {
-        std::thread::sleep(std::time::Duration::from_millis(10));
+        ];
+        let out = interrupted(dir.path(), &args, "r.mcap", signal);
+        assert_eq!(
+            out.status.code(),
+            Some(130),
+            "{signal}: {}",
+            text(&out.stderr)
+        );
+        assert!(text(&out.stderr).contains("interrupted after"), "{signal}");
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap())
+                .unwrap();
+        assert_eq!(s["interrupted"], true, "{signal}");
+        let ticks = s["ticks"].as_u64().unwrap();
+        assert!(ticks > 0 && ticks < 1_000_000, "{signal}: {ticks}");
+        assert!((s["duration_s"].as_f64().unwrap() - ticks as f64 * 1e-3).abs() < 1e-9);
+        let c = counts(&dir.path().join("r.mcap"));
+        assert_eq!(c.len(), 5, "{signal}: {c:?}");
+        assert!(
+            c.values().all(|&n| n == ticks),
+            "{signal}: {c:?} vs {ticks}"
+        );
+        assert_eq!(files(dir.path()), ["r.mcap", "s.json"], "{signal}");
     }
-    std::thread::sleep(std::time::Duration::from_millis(200));
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let out = child.wait_with_output().unwrap();
+}
+
+/// A scenario with cases interrupted in its first case: that case's log is
+/// closed with the ticks run, no later case is started, the summary covers
+/// what ran.
+#[cfg(unix)]
+#[test]
+fn sigterm_during_a_multi_case_run_closes_the_current_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = [
+        "run",
+        "soft-rotary",
+        "--duration",
+        "1000",
+        "--out",
+        "sr.mcap",
+    ];
+    let out = interrupted(dir.path(), &args, "sr.a1.fixed.mcap", "TERM");
     assert_eq!(out.status.code(), Some(130), "{}", text(&out.stderr));
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
+    assert_eq!(
+        files(dir.path()),
+        ["soft-rotary.summary.json", "sr.a1.fixed.mcap"]
+    );
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("soft-rotary.summary.json")).unwrap(),
+    )
+    .unwrap();
     assert_eq!(s["interrupted"], true);
     let ticks = s["ticks"].as_u64().unwrap();
     assert!(ticks > 0 && ticks < 1_000_000, "{ticks}");
-    let c = counts(&dir.path().join("r.mcap"));
+    let c = counts(&dir.path().join("sr.a1.fixed.mcap"));
     assert!(c.values().all(|&n| n == ticks), "{c:?} vs {ticks}");
+}
+
+/// A full disk (`/dev/full`) or a path that cannot be created gives a clear
+/// message and exit status 1 (2 is for bad input), never a panic; an
+/// incomplete log is not left behind (and a device is not removed); a log
+/// that was finished is kept when only the summary fails.
+#[cfg(target_os = "linux")]
+#[test]
+fn full_disk_and_unwritable_paths_exit_1_without_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", "reference-cylinder"];
+        args.extend_from_slice(extra);
+        let out = pneu_sim(dir.path(), &args);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{extra:?}: {err}");
+        assert!(!err.contains("panicked"), "{extra:?}: {err}");
+        err
+    };
+    // The log on a full disk: the error of the first flush (64 KiB).
+    let err = run(&["--out", "/dev/full", "--summary", "s.json"]);
+    assert!(
+        err.contains("writing the log file failed: No space left on device"),
+        "{err}"
+    );
+    assert!(
+        std::fs::metadata("/dev/full").is_ok(),
+        "the device is still there"
+    );
+    assert!(files(dir.path()).is_empty(), "{:?}", files(dir.path()));
+    // A log file that cannot be created (no file can be made in /proc).
+    let err = run(&["--out", "/proc/pneu-sim-test.mcap", "--summary", "s.json"]);
+    assert!(
+        err.contains("cannot create the log file /proc/pneu-sim-test.mcap"),
+        "{err}"
+    );
+    assert!(files(dir.path()).is_empty(), "{:?}", files(dir.path()));
+    // The summary on a full disk or an uncreatable path: the log is complete.
+    for summary in ["/dev/full", "/proc/pneu-sim-test.json"] {
+        let err = run(&["--out", "r.mcap", "--summary", summary]);
+        assert!(
+            err.contains(&format!("cannot write the summary {summary}")),
+            "{err}"
+        );
+        assert_eq!(files(dir.path()), ["r.mcap"]);
+        let c = counts(&dir.path().join("r.mcap"));
+        assert!(c.values().all(|&n| n == 1000), "{c:?}");
+        std::fs::remove_file(dir.path().join("r.mcap")).unwrap();
+    }
 }
 
 /// The soft-rotary scenario's 8 cases: one MCAP log per case (one message

@@ -8,17 +8,24 @@
 //! ```
 //!
 //! Exit status: 0 done; 1 the run failed (the plant diverged, a file could
-//! not be written); 2 bad input (unknown scenario, unknown key, wrong type,
+//! not be created or written: a missing permission, a read-only or full
+//! disk); 2 bad input (unknown scenario, unknown key, wrong type,
 //! out-of-range or non-finite value, bad option), in which case no file is
-//! created; 130 interrupted (Ctrl-C), with the log finished and the summary
-//! written.
+//! created; 130 interrupted (SIGINT or SIGTERM), with the log finished and
+//! the summary written.
+//!
+//! Files left behind: a log that is there is a complete, indexed MCAP file.
+//! A diverged run keeps its log (up to the failing tick) and writes no
+//! summary. A log that could not be written in full (an I/O error) is
+//! removed, as is a summary that could not be written in full (only regular
+//! files are removed: `--out /dev/full` leaves the device alone).
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use pneu_sim::config::Override;
-use pneu_sim::log::{install_interrupt_handler, McapLogger, StopFlag};
+use pneu_sim::log::{install_interrupt_handler, LogError, McapLogger, StopFlag};
 use pneu_sim::scenario::builtin::{builtin, load_builtin, BUILTIN, DEFAULT_SCENARIO};
-use pneu_sim::scenario::{run_cases, RunOptions, RunSummary, ScenarioConfig};
+use pneu_sim::scenario::{run_cases, RunError, RunOptions, RunSummary, ScenarioConfig};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -203,6 +210,13 @@ fn check_output(option: &str, path: &Path) -> Result<(), Fail> {
     Ok(())
 }
 
+/// Removes `path` if it is a regular file (not a device such as
+/// `/dev/full`, a folder or a symbolic link); returns whether it did.
+fn remove_incomplete(path: &Path) -> bool {
+    let regular = std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file());
+    regular && std::fs::remove_file(path).is_ok()
+}
+
 fn run(args: RunArgs) -> Result<u8, Fail> {
     // Everything is validated before any file is created.
     let config = load(&args)?;
@@ -270,6 +284,21 @@ fn run(args: RunArgs) -> Result<u8, Fail> {
     let ticks: u64 = cases.iter().map(|c| c.1.ticks()).sum();
     let summary = match result {
         Ok(s) => s,
+        Err(e @ RunError::Log(LogError::Create { .. })) => return Err(failed(e.to_string())),
+        Err(e @ RunError::Log(_)) => {
+            // The log being written (the last one created) is incomplete:
+            // remove it.
+            let mut message = e.to_string();
+            if let Some(path) = logs.last() {
+                if remove_incomplete(path) {
+                    message.push_str(&format!(
+                        "; the incomplete log {} was removed",
+                        path.display()
+                    ));
+                }
+            }
+            return Err(failed(message));
+        }
         Err(e) => return Err(failed(e.to_string())),
     };
     if multi {
@@ -282,6 +311,7 @@ fn run(args: RunArgs) -> Result<u8, Fail> {
     }
     let json = serde_json::to_string_pretty(&summary).map_err(|e| failed(e.to_string()))?;
     std::fs::write(&summary_path, json + "\n").map_err(|e| {
+        remove_incomplete(&summary_path);
         failed(format!(
             "cannot write the summary {}: {e}",
             summary_path.display()
@@ -350,5 +380,33 @@ fn print_table(s: &RunSummary, log: Option<&Path>) {
     }
     if let Some(p) = log {
         out!("log: {}", p.display());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::remove_incomplete;
+
+    #[test]
+    fn remove_incomplete_removes_regular_files_only() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("partial.mcap");
+        std::fs::write(&file, b"\x89MCAP0\r\n").unwrap();
+        assert!(remove_incomplete(&file));
+        assert!(!file.exists());
+        assert!(!remove_incomplete(&file), "already gone");
+        assert!(!remove_incomplete(dir.path()), "a folder");
+        assert!(dir.path().exists());
+        #[cfg(unix)]
+        {
+            let target = dir.path().join("target.mcap");
+            std::fs::write(&target, b"x").unwrap();
+            let link = dir.path().join("link.mcap");
+            std::os::unix::fs::symlink(&target, &link).unwrap();
+            assert!(!remove_incomplete(&link), "a symbolic link");
+            assert!(link.exists() && target.exists());
+            assert!(!remove_incomplete(std::path::Path::new("/dev/null")));
+            assert!(std::path::Path::new("/dev/null").exists());
+        }
     }
 }
