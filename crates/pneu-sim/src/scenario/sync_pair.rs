@@ -114,12 +114,51 @@ impl SyncPairControllerConfig {
 /// A pneu-core config error under `prefix`, with its full section path
 /// (`pair.cylinder2.motion.gains.k2`; the crate's `From` conversion keeps
 /// only the innermost field).
-fn core_error(prefix: &str, e: &pneu_core::ConfigError) -> SimConfigError {
+/// pneu-core's error with the section path, the allowed range where
+/// pneu-core's kind does not say it (`is outside its allowed range`), and
+/// the value found in `pair` (the section as given).
+fn core_error(
+    prefix: &str,
+    e: &pneu_core::ConfigError,
+    pair: &SyncPairConfig<f64>,
+) -> SimConfigError {
     let mut key = prefix.to_owned();
+    let mut node = toml::Value::try_from(pair).ok();
     for s in e.sections().chain([e.field]) {
         key = config::join(&key, s);
+        for part in s.split('.') {
+            node = node.and_then(|n| n.get(part).cloned());
+        }
     }
-    SimConfigError::new(key, e.kind.describe())
+    let mut reason = e.kind.describe().to_owned();
+    if e.kind == pneu_core::ErrorKind::OutOfRange {
+        // The rules of pneu-core's validators (flow.rs, rls.rs, valve.rs,
+        // arc_motion.rs, arc_pressure.rs) for the fields that report it.
+        let range = match e.field.rsplit('.').next().unwrap_or(e.field) {
+            "b" => Some("(0, 1)"),
+            "laminar_ratio" => Some("(b, 1) or exactly 1"),
+            "lambda" => Some("(0, 1]"),
+            "p_max" => Some("at least the sum of p0"),
+            "q" => Some("[0, p_max / (2 N)]"),
+            "safe_command" => Some("[valve.u_min, valve.u_max]"),
+            "u_neutral" => Some("[u_min, u_max]"),
+            "c_q_initial" => Some("[c_q_min, c_q_max]"),
+            _ => None,
+        };
+        if let Some(r) = range {
+            reason = format!("must be in {r}");
+        }
+    }
+    match node {
+        Some(toml::Value::Float(v)) => reason.push_str(&format!(", got {v}")),
+        Some(toml::Value::Integer(v)) => reason.push_str(&format!(", got {v}")),
+        Some(toml::Value::Array(a)) => {
+            let items: Vec<String> = a.iter().map(|x| x.to_string()).collect();
+            reason.push_str(&format!(", got [{}]", items.join(", ")));
+        }
+        _ => {}
+    }
+    SimConfigError::new(key, reason)
 }
 
 /// The first key of `given` (recursively) that `known` lacks.
@@ -173,7 +212,7 @@ impl SyncPairController {
             config.counter_pressure_gauge_pa,
             1e6,
         )?;
-        let pair = SyncPair::new(config.pair).map_err(|e| core_error("pair", &e))?;
+        let pair = SyncPair::new(config.pair).map_err(|e| core_error("pair", &e, &config.pair))?;
         ctx.expect_commands("kind", &COMMANDS)?;
         let c = &config.pair;
         let reference = [
@@ -427,6 +466,18 @@ mod tests {
         c.pair.cylinder2.motion.gains.k2 = -1.0;
         let e = build(&c).unwrap_err();
         assert_eq!(e.key, "pair.cylinder2.motion.gains.k2", "{e}");
+        assert_eq!(e.reason, "must be greater than zero, got -1", "{e}");
+        // pneu-core's "outside its allowed range" gets the range and value.
+        let mut c = SyncPairControllerConfig::seed000();
+        c.pair.cylinder1.pressure.valve.flow.b = 1.5;
+        let e = build(&c).unwrap_err();
+        assert_eq!(e.key, "pair.cylinder1.pressure.valve.flow.b", "{e}");
+        assert_eq!(e.reason, "must be in (0, 1), got 1.5", "{e}");
+        let mut c = SyncPairControllerConfig::seed000();
+        c.pair.cylinder1.motion.c_q.rls.p0[0] = -2.0;
+        let e = build(&c).unwrap_err();
+        assert_eq!(e.key, "pair.cylinder1.motion.c_q.rls.p0", "{e}");
+        assert_eq!(e.reason, "must be greater than zero, got [-2.0]", "{e}");
         let mut c = SyncPairControllerConfig::seed000();
         c.counter_pressure_gauge_pa = f64::NAN;
         assert_eq!(build(&c).unwrap_err().key, "counter_pressure_gauge_pa");
