@@ -260,7 +260,8 @@ pub struct ReferencePdConfig {
     pub kd: f64,
     /// Lowest command, in [-1e3, 1e3] (benchmark: -1).
     pub u_min: f64,
-    /// Highest command, in [u_min, 1e3] (benchmark: 1).
+    /// Highest command, in (u_min, 1e3] (benchmark: 1): an empty range would
+    /// make the law a constant command.
     pub u_max: f64,
 }
 
@@ -290,7 +291,7 @@ impl ReferencePd {
         check_range("kp", config.kp, 0.0, true, 1e6, true)?;
         check_range("kd", config.kd, 0.0, true, 1e6, true)?;
         let lo = check_range("u_min", config.u_min, -1e3, true, 1e3, true)?;
-        check_range("u_max", config.u_max, lo, true, 1e3, true)?;
+        check_range("u_max", config.u_max, lo, false, 1e3, true)?;
         ctx.expect_commands("kind", &["u"])?;
         Ok(Self {
             config: *config,
@@ -469,9 +470,10 @@ impl FsbasmcControllerConfig {
     /// `w_g_harmonic_max` in [0, 1e9], `g_max` in [floor, 1e12] and
     /// `w_g_initial` in [floor, g_max] with `floor = g_min + sqrt(2) 5
     /// w_g_harmonic_max`; `filter_pole_hz` in (0, 1e5]; `u_min_v` in
-    /// [-1e3, 1e3], `u_max_v` in [u_min_v, 1e3], `u_neutral_v` in [u_min_v,
-    /// u_max_v]; `pos_min_m` in [-1e3, 1e3], `pos_max_m` in [pos_min_m,
-    /// 1e3]; `vel_max_m_s`, `acc_max_m_s2` in (0, 1e6];
+    /// [-1e3, 1e3], `u_max_v` in (u_min_v, 1e3], `u_neutral_v` in [u_min_v,
+    /// u_max_v]; `pos_min_m` in [-1e3, 1e3], `pos_max_m` in (pos_min_m,
+    /// 1e3] (empty ranges would make the law a constant command, or every
+    /// position out of range); `vel_max_m_s`, `acc_max_m_s2` in (0, 1e6];
     /// `fault_latch_after` >= 1.
     pub fn check_ranges(&self) -> Result<(), SimConfigError> {
         for (key, x) in [
@@ -503,10 +505,10 @@ impl FsbasmcControllerConfig {
         check_range("w_g_initial", self.w_g_initial, floor, true, g_max, true)?;
         check_range("filter_pole_hz", self.filter_pole_hz, 0.0, false, 1e5, true)?;
         let lo = check_range("u_min_v", self.u_min_v, -1e3, true, 1e3, true)?;
-        let hi = check_range("u_max_v", self.u_max_v, lo, true, 1e3, true)?;
+        let hi = check_range("u_max_v", self.u_max_v, lo, false, 1e3, true)?;
         check_range("u_neutral_v", self.u_neutral_v, lo, true, hi, true)?;
         let p = check_range("pos_min_m", self.pos_min_m, -1e3, true, 1e3, true)?;
-        check_range("pos_max_m", self.pos_max_m, p, true, 1e3, true)?;
+        check_range("pos_max_m", self.pos_max_m, p, false, 1e3, true)?;
         if self.fault_latch_after == 0 {
             return Err(SimConfigError::new(
                 "fault_latch_after",
