@@ -503,7 +503,7 @@ fn reversed_bounds_unsorted_tables_and_unknown_keys_are_rejected() {
             let node = t
                 .split('.')
                 .filter(|s| !s.is_empty())
-                .fold(Some(&root), |n, k| n.and_then(|n| n.get(k)));
+                .try_fold(&root, |n, k| n.get(k));
             let Some(toml::Value::Table(tab)) = node else {
                 continue;
             };

@@ -490,8 +490,8 @@ fn check_policy(s: &Scn, e: &Expect, window: (usize, Option<usize>), log: &Log) 
             }
         }
         Policy::PdClosed { from } => {
-            for k in from..end {
-                assert_eq!(u[0][k], 0.0, "{tag} tick {k}");
+            for (k, v) in u[0].iter().enumerate().take(end).skip(from) {
+                assert_eq!(*v, 0.0, "{tag} tick {k}");
             }
             assert_ne!(u[0][from - 1], 0.0, "{tag}");
         }
