@@ -594,12 +594,13 @@ fn scenario(name: &str) -> &'static Scn {
 // reference-cylinder 8.38 / 8.29 mm, sync-step 1.41 / 0.019 mm,
 // vertical-poly 2.28 / 2.09 mm, soft-rotary a1.variable 17.8 / 8.25 mrad.
 
-#[test]
-fn reference_cylinder_faults() {
+/// The expected behaviour of every row, by scenario (the test function
+/// that runs it is `<scenario>_faults`, with `_` for `-`).
+fn rows(name: &str) -> Vec<Expect> {
     let pd = |from| Policy::PdClosed { from };
-    matrix(
-        scenario("reference-cylinder"),
-        &[
+    let latch = |first_bad| Policy::Latch { first_bad };
+    match name {
+        "reference-cylinder" => vec![
             row(DropoutSingle, 12.6e-3, 12.5e-3, Policy::Bounds),
             row(DropoutBurst, 12.6e-3, 12.5e-3, Policy::Bounds),
             row(DropoutPermanent, 0.13, 0.13, pd(LOST_TICK)),
@@ -610,7 +611,49 @@ fn reference_cylinder_faults() {
             row(SupplyAtm, 82e-3, 12.5e-3, Policy::Bounds),
             row(StuckValve, 12.6e-3, 12.5e-3, Policy::Bounds),
         ],
-    );
+        "sync-step" => vec![
+            row(DropoutSingle, 2.2e-3, 0.03e-3, Policy::NoFlag),
+            row(DropoutBurst, 16e-3, 0.03e-3, Policy::NoFlag),
+            row(DropoutPermanent, 0.19, 0.19, latch(LOST_TICK)),
+            row(NanBurst, 10e-3, 0.04e-3, latch(ONSET_TICK)),
+            row(StuckSensor, 59e-3, 0.033e-3, Policy::NoFlag),
+            row(Disturbance, 2.2e-3, 0.031e-3, Policy::NoFlag),
+            row(Supply50, 0.18, 5e-3, Policy::NoFlag),
+            row(SupplyAtm, 0.35, 18e-3, Policy::NoFlag),
+            row(StuckValve, 4.6e-3, 0.044e-3, Policy::NoFlag),
+            row(LoadStep, 2.2e-3, 0.041e-3, Policy::NoFlag),
+        ],
+        "vertical-poly" => vec![
+            row(DropoutSingle, 3.5e-3, 3.2e-3, Policy::HoldOne),
+            row(DropoutBurst, 7.8e-3, 3.2e-3, latch(ONSET_TICK)),
+            row(DropoutPermanent, 0.24, 0.24, latch(ONSET_TICK)),
+            row(NanBurst, 7.8e-3, 3.2e-3, latch(ONSET_TICK)),
+            row(StuckSensor, 97e-3, 24e-3, Policy::NoFlag),
+            row(Disturbance, 30e-3, 8.9e-3, Policy::NoFlag),
+            row(Supply50, 23e-3, 4.1e-3, Policy::NoFlag),
+            row(SupplyAtm, 0.23, 67e-3, Policy::NoFlag),
+            row(StuckValve, 15e-3, 3.2e-3, Policy::NoFlag),
+            row(LoadStep, 3.4e-3, 3.3e-3, Policy::NoFlag),
+        ],
+        "soft-rotary" => vec![
+            row(DropoutSingle, 27e-3, 12.5e-3, Policy::NoFlag),
+            row(DropoutBurst, 57e-3, 12.5e-3, Policy::NoFlag),
+            row(DropoutPermanent, 0.97, 0.97, latch(LOST_TICK)),
+            row(NanBurst, 35e-3, 12.6e-3, latch(ONSET_TICK)),
+            row(StuckSensor, 0.18, 10e-3, Policy::NoFlag),
+            row(Disturbance, 27e-3, 12.5e-3, Policy::Degraded),
+            row(Supply50, 27e-3, 12.5e-3, Policy::NoFlag),
+            row(SupplyAtm, 0.54, 0.12, Policy::NoFlag),
+            row(StuckValve, 27e-3, 12e-3, Policy::NoFlag),
+            row(LoadStep, 27e-3, 8.3e-3, Policy::NoFlag),
+        ],
+        _ => Vec::new(),
+    }
+}
+
+#[test]
+fn reference_cylinder_faults() {
+    matrix(scenario("reference-cylinder"), &rows("reference-cylinder"));
     // The benchmark plant has no load input: a load step is refused with
     // the key and the known names.
     let s = scenario("reference-cylinder");
@@ -626,60 +669,130 @@ fn reference_cylinder_faults() {
 
 #[test]
 fn sync_step_faults() {
-    let latch = |first_bad| Policy::Latch { first_bad };
-    matrix(
-        scenario("sync-step"),
-        &[
-            row(DropoutSingle, 2.2e-3, 0.03e-3, Policy::NoFlag),
-            row(DropoutBurst, 16e-3, 0.03e-3, Policy::NoFlag),
-            row(DropoutPermanent, 0.19, 0.19, latch(LOST_TICK)),
-            row(NanBurst, 10e-3, 0.04e-3, latch(ONSET_TICK)),
-            row(StuckSensor, 59e-3, 0.033e-3, Policy::NoFlag),
-            row(Disturbance, 2.2e-3, 0.031e-3, Policy::NoFlag),
-            row(Supply50, 0.18, 5e-3, Policy::NoFlag),
-            row(SupplyAtm, 0.35, 18e-3, Policy::NoFlag),
-            row(StuckValve, 4.6e-3, 0.044e-3, Policy::NoFlag),
-            row(LoadStep, 2.2e-3, 0.041e-3, Policy::NoFlag),
-        ],
-    );
+    matrix(scenario("sync-step"), &rows("sync-step"));
 }
 
 #[test]
 fn vertical_poly_faults() {
-    let latch = |first_bad| Policy::Latch { first_bad };
-    matrix(
-        scenario("vertical-poly"),
-        &[
-            row(DropoutSingle, 3.5e-3, 3.2e-3, Policy::HoldOne),
-            row(DropoutBurst, 7.8e-3, 3.2e-3, latch(ONSET_TICK)),
-            row(DropoutPermanent, 0.24, 0.24, latch(ONSET_TICK)),
-            row(NanBurst, 7.8e-3, 3.2e-3, latch(ONSET_TICK)),
-            row(StuckSensor, 97e-3, 24e-3, Policy::NoFlag),
-            row(Disturbance, 30e-3, 8.9e-3, Policy::NoFlag),
-            row(Supply50, 23e-3, 4.1e-3, Policy::NoFlag),
-            row(SupplyAtm, 0.23, 67e-3, Policy::NoFlag),
-            row(StuckValve, 15e-3, 3.2e-3, Policy::NoFlag),
-            row(LoadStep, 3.4e-3, 3.3e-3, Policy::NoFlag),
-        ],
-    );
+    matrix(scenario("vertical-poly"), &rows("vertical-poly"));
 }
 
 #[test]
 fn soft_rotary_faults() {
-    let latch = |first_bad| Policy::Latch { first_bad };
-    matrix(
-        scenario("soft-rotary"),
-        &[
-            row(DropoutSingle, 27e-3, 12.5e-3, Policy::NoFlag),
-            row(DropoutBurst, 57e-3, 12.5e-3, Policy::NoFlag),
-            row(DropoutPermanent, 0.97, 0.97, latch(LOST_TICK)),
-            row(NanBurst, 35e-3, 12.6e-3, latch(ONSET_TICK)),
-            row(StuckSensor, 0.18, 10e-3, Policy::NoFlag),
-            row(Disturbance, 27e-3, 12.5e-3, Policy::Degraded),
-            row(Supply50, 27e-3, 12.5e-3, Policy::NoFlag),
-            row(SupplyAtm, 0.54, 0.12, Policy::NoFlag),
-            row(StuckValve, 27e-3, 12e-3, Policy::NoFlag),
-            row(LoadStep, 27e-3, 8.3e-3, Policy::NoFlag),
-        ],
+    matrix(scenario("soft-rotary"), &rows("soft-rotary"));
+}
+
+/// A number without trailing zeros (`12.6`, `0.03`, `190`).
+fn num(x: f64) -> String {
+    let s = format!("{x:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_owned()
+}
+
+fn describe_fault(s: &Scn, f: F) -> String {
+    let p = s.position;
+    match f {
+        DropoutSingle => format!("dropout of `{p}`, 1 tick"),
+        DropoutBurst => format!("dropout of `{p}`, 50 ticks"),
+        DropoutPermanent => format!("dropout of `{p}`, permanent"),
+        NanBurst => format!("NaN on `{p}`, 50 ticks"),
+        StuckSensor => format!("stuck sensor `{p}`, 100 ticks"),
+        Disturbance => format!(
+            "disturbance on `{}` (spikes up to {}, p = 0.3), 500 ticks",
+            s.disturbed.0,
+            num(s.disturbed.1)
+        ),
+        Supply50 => format!("supply `{}` drop to 50 % gauge, 500 ticks", s.supply),
+        SupplyAtm => format!("supply `{}` drop to atmosphere, 500 ticks", s.supply),
+        StuckValve => format!("stuck valve `{}` (last command), 100 ticks", s.valve),
+        LoadStep => {
+            let (t, v) = s.load.unwrap_or(("", 0.0));
+            format!("load step `{t}` to {}, permanent", num(v))
+        }
+    }
+}
+
+fn describe_policy(s: &Scn, e: &Expect) -> String {
+    let windowed = fault(s, e.fault).is_some_and(|f| f.2.is_some());
+    let safe: Vec<String> = s
+        .safe
+        .iter()
+        .map(|(c, v)| format!("{c} = {}", num(*v)))
+        .collect();
+    match e.policy {
+        Policy::NoFlag if matches!(e.fault, DropoutSingle | DropoutBurst) => {
+            "the last reading is held (up to 50 ms), no BAD_INPUT".into()
+        }
+        Policy::NoFlag => "no BAD_INPUT (the readings stay plausible)".into(),
+        Policy::Degraded => "ESTIMATOR_DEGRADED raised in the window, no BAD_INPUT".into(),
+        Policy::Bounds => "no fault policy (benchmark PD): bounds only".into(),
+        Policy::HoldOne => {
+            format!("BAD_INPUT on that tick, command held, no latch, {RECOVERY_TICKS}-tick ramp")
+        }
+        Policy::PdClosed { from } => format!(
+            "u = 0 (valve closed) from tick {} after onset, no flag (benchmark PD)",
+            from - ONSET_TICK
+        ),
+        Policy::Latch { first_bad } => {
+            let mut t = format!(
+                "BAD_INPUT from tick {} after onset, command held {} ticks, safe command ({}) latched from the {}rd bad tick",
+                first_bad - ONSET_TICK,
+                LATCH_AFTER - 1,
+                safe.join(", "),
+                LATCH_AFTER
+            );
+            if windowed {
+                t.push_str(&format!(
+                    ", {RECOVERY_TICKS}-tick ramp back (first step <= 1/{RECOVERY_TICKS} of the range)"
+                ));
+            }
+            t
+        }
+    }
+}
+
+/// The RELIABILITY.md row of one matrix entry.
+fn render(s: &Scn, e: &Expect, test: &str) -> String {
+    let (scale, unit) = if s.tracked.0 == "theta" {
+        (1e3, "mrad")
+    } else {
+        (1e3, "mm")
+    };
+    let case = s.case.map(|c| format!(" {c}")).unwrap_or_default();
+    format!(
+        "| pneu-sim `{}`{case} | {} | {}; max \\|e\\| <= {} {unit}, last 0.3 s <= {} {unit}; commands finite in [{}, {}]; on `/fault_events` and in `summary.faults` | `crates/pneu-sim/tests/fault_matrix.rs::{test}` |",
+        s.name,
+        describe_fault(s, e.fault),
+        describe_policy(s, e),
+        num(e.max_error * scale),
+        num(e.last_error * scale),
+        num(s.u_range.0),
+        num(s.u_range.1),
+    )
+}
+
+/// RELIABILITY.md has the row of every matrix entry, word for word (so the
+/// table cannot drift from the bounds and policies tested here). Run with
+/// `--nocapture` to print the rows.
+#[test]
+fn reliability_md_lists_every_fault_row() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../RELIABILITY.md");
+    let doc = std::fs::read_to_string(path).unwrap_or_default();
+    let mut missing = Vec::new();
+    for s in &SCENARIOS {
+        let test = format!("{}_faults", s.name.replace('-', "_"));
+        for e in rows(s.name) {
+            let line = render(s, &e, &test);
+            println!("{line}");
+            if !doc.lines().any(|l| l.trim() == line) {
+                missing.push(line);
+            }
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "RELIABILITY.md lacks {} rows:\n{}",
+        missing.len(),
+        missing.join("\n")
     );
 }
