@@ -760,7 +760,7 @@ fn render(s: &Scn, e: &Expect, test: &str) -> String {
     };
     let case = s.case.map(|c| format!(" {c}")).unwrap_or_default();
     format!(
-        "| pneu-sim `{}`{case} | {} | {}; max \\|e\\| <= {} {unit}, last 0.3 s <= {} {unit}; commands finite in [{}, {}]; on `/fault_events` and in `summary.faults` | `crates/pneu-sim/tests/fault_matrix.rs::{test}` |",
+        "| pneu-sim `{}`{case} | {} | {}; max error <= {} {unit}, in the last 0.3 s <= {} {unit}; commands finite in [{}, {}]; on `/fault_events` and in `summary.faults` | `crates/pneu-sim/tests/fault_matrix.rs::{test}` |",
         s.name,
         describe_fault(s, e.fault),
         describe_policy(s, e),
