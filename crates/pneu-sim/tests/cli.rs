@@ -464,8 +464,9 @@ fn sigterm_during_a_multi_case_run_closes_the_current_log() {
 
 /// A full disk (`/dev/full`) or a path that cannot be created gives a clear
 /// message and exit status 1 (2 is for bad input), never a panic; an
-/// incomplete log is not left behind (and a device is not removed); a log
-/// that was finished is kept when only the summary fails.
+/// incomplete log is not left behind (and a device is not removed); a
+/// summary that cannot be created fails before the run; a finished log is
+/// kept when only writing the summary fails.
 #[cfg(target_os = "linux")]
 #[test]
 fn full_disk_and_unwritable_paths_exit_1_without_a_panic() {
@@ -497,18 +498,20 @@ fn full_disk_and_unwritable_paths_exit_1_without_a_panic() {
         "{err}"
     );
     assert!(files(dir.path()).is_empty(), "{:?}", files(dir.path()));
-    // The summary on a full disk or an uncreatable path: the log is complete.
-    for summary in ["/dev/full", "/proc/pneu-sim-test.json"] {
-        let err = run(&["--out", "r.mcap", "--summary", summary]);
-        assert!(
-            err.contains(&format!("cannot write the summary {summary}")),
-            "{err}"
-        );
-        assert_eq!(files(dir.path()), ["r.mcap"]);
-        let c = counts(&dir.path().join("r.mcap"));
-        assert!(c.values().all(|&n| n == 1000), "{c:?}");
-        std::fs::remove_file(dir.path().join("r.mcap")).unwrap();
-    }
+    // A summary that cannot be created fails before the run: no log either.
+    let err = run(&["--out", "r.mcap", "--summary", "/proc/pneu-sim-test.json"]);
+    assert!(
+        err.contains("cannot create the summary /proc/pneu-sim-test.json"),
+        "{err}"
+    );
+    assert!(files(dir.path()).is_empty(), "{:?}", files(dir.path()));
+    // A summary on a full disk fails when it is written: the log is
+    // complete and kept.
+    let err = run(&["--out", "r.mcap", "--summary", "/dev/full"]);
+    assert!(err.contains("cannot write the summary /dev/full"), "{err}");
+    assert_eq!(files(dir.path()), ["r.mcap"]);
+    let c = counts(&dir.path().join("r.mcap"));
+    assert!(c.values().all(|&n| n == 1000), "{c:?}");
 }
 
 /// The soft-rotary scenario's 8 cases: one MCAP log per case (one message

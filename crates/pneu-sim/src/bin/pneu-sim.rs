@@ -15,8 +15,10 @@
 //! the summary written.
 //!
 //! Files left behind: a log that is there is a complete, indexed MCAP file.
-//! A diverged run keeps its log (up to the failing tick) and writes no
-//! summary. A log that could not be written in full (an I/O error) is
+//! The summary file is created (empty) once the scenario is validated and
+//! before the run, so a summary path that cannot be written fails at once;
+//! it is filled at the end, and removed if the run fails. A diverged run
+//! keeps its log (up to the failing tick) and has no summary. A log that could not be written in full (an I/O error) is
 //! removed, as is a summary that could not be written in full (only regular
 //! files are removed: `--out /dev/full` leaves the device alone).
 
@@ -25,7 +27,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use pneu_sim::config::Override;
 use pneu_sim::log::{install_interrupt_handler, LogError, McapLogger, StopFlag};
 use pneu_sim::scenario::builtin::{builtin, load_builtin, BUILTIN, DEFAULT_SCENARIO};
-use pneu_sim::scenario::{run_cases, RunError, RunOptions, RunSummary, ScenarioConfig};
+use pneu_sim::scenario::{run_cases, RunError, RunOptions, RunSummary, ScenarioConfig, Simulation};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -239,6 +241,25 @@ fn run(args: RunArgs) -> Result<u8, Fail> {
         }
     }
     check_output("--summary", &summary_path)?;
+    // Every case is built (and so validated) before any file is created, so
+    // that the summary file can be created before the run: a path where it
+    // cannot be written fails now, not after a long run.
+    for (name, c) in &cases {
+        Simulation::new(c).map_err(|e| {
+            let e = if name.is_empty() {
+                e
+            } else {
+                e.prefixed(&format!("cases.{name}"))
+            };
+            bad_input(format!("{}: {e}", config.name))
+        })?;
+    }
+    std::fs::File::create(&summary_path).map_err(|e| {
+        failed(format!(
+            "cannot create the summary {}: {e}",
+            summary_path.display()
+        ))
+    })?;
 
     let stop = install_interrupt_handler().unwrap_or_else(|e| {
         eprintln!("pneu-sim: {e}; Ctrl-C will not finish the log");
@@ -280,8 +301,15 @@ fn run(args: RunArgs) -> Result<u8, Fail> {
         }
         result
     })
-    .map_err(|e| bad_input(format!("{}: {e}", config.name)))?;
+    .map_err(|e| {
+        remove_incomplete(&summary_path);
+        bad_input(format!("{}: {e}", config.name))
+    })?;
     let ticks: u64 = cases.iter().map(|c| c.1.ticks()).sum();
+    if result.is_err() {
+        // A failed run writes no summary: remove the file created above.
+        remove_incomplete(&summary_path);
+    }
     let summary = match result {
         Ok(s) => s,
         Err(e @ RunError::Log(LogError::Create { .. })) => return Err(failed(e.to_string())),
