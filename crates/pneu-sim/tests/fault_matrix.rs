@@ -569,6 +569,10 @@ fn matrix(s: &Scn, rows: &[Expect]) {
             "{} {:?}: max |e| {max:.4e}, last 0.3 s {last:.4e}",
             s.name, e.fault
         );
+        if std::env::var_os("PNEU_FAULT_MATRIX_MEASURE").is_some() {
+            // Measuring mode (after a retuning): print, check no bound.
+            continue;
+        }
         assert!(
             max <= e.max_error,
             "{} {:?}: max |e| {max}",
@@ -589,7 +593,12 @@ fn scenario(name: &str) -> &'static Scn {
 }
 
 // Bounds: about 1.5 times the measured value (rounded up), so a small
-// change of tuning does not trip them but a lost fault policy does. The
+// change of tuning does not trip them but a lost fault policy does. They
+// also cover the retuned sync-step (PID kp 50, ki 100, kd 1) and
+// vertical-poly (period 12 s, eta_f 300, 300 Hz filter) of the `simtune`
+// branch, measured with `PNEU_FAULT_MATRIX_MEASURE=1` (prints the errors,
+// checks no bound): vertical-poly disturbance 10.2 mm and supply to
+// atmosphere 113 mm in the last 0.3 s there set those two bounds. The
 // fault-free runs (1.5 s, same seeds) give max / last-0.3-s |e| of
 // reference-cylinder 8.38 / 8.29 mm, sync-step 1.41 / 0.019 mm,
 // vertical-poly 2.28 / 2.09 mm, soft-rotary a1.variable 17.8 / 8.25 mrad.
@@ -612,16 +621,16 @@ fn rows(name: &str) -> Vec<Expect> {
             row(StuckValve, 12.6e-3, 12.5e-3, Policy::Bounds),
         ],
         "sync-step" => vec![
-            row(DropoutSingle, 2.2e-3, 0.03e-3, Policy::NoFlag),
-            row(DropoutBurst, 16e-3, 0.03e-3, Policy::NoFlag),
+            row(DropoutSingle, 2.2e-3, 0.045e-3, Policy::NoFlag),
+            row(DropoutBurst, 16e-3, 0.045e-3, Policy::NoFlag),
             row(DropoutPermanent, 0.19, 0.19, latch(LOST_TICK)),
-            row(NanBurst, 10e-3, 0.04e-3, latch(ONSET_TICK)),
-            row(StuckSensor, 59e-3, 0.033e-3, Policy::NoFlag),
-            row(Disturbance, 2.2e-3, 0.031e-3, Policy::NoFlag),
+            row(NanBurst, 10e-3, 0.045e-3, latch(ONSET_TICK)),
+            row(StuckSensor, 59e-3, 0.045e-3, Policy::NoFlag),
+            row(Disturbance, 2.2e-3, 0.045e-3, Policy::NoFlag),
             row(Supply50, 0.18, 5e-3, Policy::NoFlag),
             row(SupplyAtm, 0.35, 18e-3, Policy::NoFlag),
-            row(StuckValve, 4.6e-3, 0.044e-3, Policy::NoFlag),
-            row(LoadStep, 2.2e-3, 0.041e-3, Policy::NoFlag),
+            row(StuckValve, 4.6e-3, 0.047e-3, Policy::NoFlag),
+            row(LoadStep, 2.2e-3, 0.045e-3, Policy::NoFlag),
         ],
         "vertical-poly" => vec![
             row(DropoutSingle, 3.5e-3, 3.2e-3, Policy::HoldOne),
@@ -629,9 +638,9 @@ fn rows(name: &str) -> Vec<Expect> {
             row(DropoutPermanent, 0.24, 0.24, latch(ONSET_TICK)),
             row(NanBurst, 7.8e-3, 3.2e-3, latch(ONSET_TICK)),
             row(StuckSensor, 97e-3, 24e-3, Policy::NoFlag),
-            row(Disturbance, 30e-3, 8.9e-3, Policy::NoFlag),
+            row(Disturbance, 30e-3, 16e-3, Policy::NoFlag),
             row(Supply50, 23e-3, 4.1e-3, Policy::NoFlag),
-            row(SupplyAtm, 0.23, 67e-3, Policy::NoFlag),
+            row(SupplyAtm, 0.23, 0.17, Policy::NoFlag),
             row(StuckValve, 15e-3, 3.2e-3, Policy::NoFlag),
             row(LoadStep, 3.4e-3, 3.3e-3, Policy::NoFlag),
         ],
