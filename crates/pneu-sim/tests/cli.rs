@@ -522,6 +522,17 @@ fn soft_rotary_runs_its_eight_cases_into_one_summary() {
     let dir = tempfile::tempdir().unwrap();
     let out = pneu_sim(dir.path(), &["run", "soft-rotary", "--duration", "0.3"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
+    // The a2 and b2 faults start after the shortened run: said on stderr.
+    let err = text(&out.stderr);
+    for (case, start) in [("a2", 2), ("b2", 4)] {
+        for model in ["fixed", "variable"] {
+            let note = format!(
+                "pneu-sim: note: cases.{case}.{model}.faults[0] starts at {start} s, after the last tick of the run (0.299 s): it never acts"
+            );
+            assert!(err.contains(&note), "{err}");
+        }
+    }
+    assert_eq!(err.matches("note:").count(), 4, "{err}");
     let mut want = Vec::new();
     for case in ["a1", "a2", "b1", "b2"] {
         for model in ["fixed", "variable"] {

@@ -254,6 +254,24 @@ fn run(args: RunArgs) -> Result<u8, Fail> {
             bad_input(format!("{}: {e}", config.name))
         })?;
     }
+    // A fault that starts after the last tick never acts (valid, since
+    // `--duration` may shorten a scenario, but worth saying).
+    for (name, c) in &cases {
+        let last_tick_s = c.ticks().saturating_sub(1) as f64 / c.rk4.control_rate_hz;
+        for (i, f) in c.faults.iter().enumerate() {
+            if f.start_s > last_tick_s {
+                let case = if name.is_empty() {
+                    String::new()
+                } else {
+                    format!("cases.{name}.")
+                };
+                eprintln!(
+                    "pneu-sim: note: {case}faults[{i}] starts at {} s, after the last tick of the run ({last_tick_s} s): it never acts",
+                    f.start_s
+                );
+            }
+        }
+    }
     std::fs::File::create(&summary_path).map_err(|e| {
         failed(format!(
             "cannot create the summary {}: {e}",
