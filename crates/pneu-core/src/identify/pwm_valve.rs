@@ -35,7 +35,7 @@
 use super::{check_finite, check_len, IdentifyError};
 use crate::error::positive;
 use crate::flow::{Iso6358, Iso6358Config};
-use crate::num::Real;
+use crate::num::{At, Real};
 use crate::valve::PwmValveConfig;
 
 /// Flow-versus-PWM measurements (all slices of one length; SI units).
@@ -86,12 +86,12 @@ impl<T: Real> Prepared<'_, T> {
     /// Flow per unit conductance of sample `k` (> 0 after validation).
     fn g(&self, k: usize) -> T {
         self.iso
-            .flow_per_conductance(self.data.p_up[k], self.data.p_down[k], self.temp)
+            .flow_per_conductance(self.data.p_up.at(k), self.data.p_down.at(k), self.temp)
     }
 
     /// `(u_k, C_k)`.
     fn point(&self, k: usize) -> (T, T) {
-        (self.data.duty[k], self.data.mass_flow[k] / self.g(k))
+        (self.data.duty.at(k), self.data.mass_flow.at(k) / self.g(k))
     }
 }
 
@@ -126,21 +126,21 @@ fn prepare<'a, T: Real>(
     })?;
     let prepared = Prepared { data, iso, temp };
     for k in 0..n {
-        let u = data.duty[k];
+        let u = data.duty.at(k);
         if !(T::zero()..=T::one()).contains(&u) {
             return Err(IdentifyError::OutOfRange {
                 arg: "duty",
                 index: k,
             });
         }
-        if data.p_up[k] <= T::zero() {
+        if data.p_up.at(k) <= T::zero() {
             return Err(IdentifyError::OutOfRange {
                 arg: "p_up",
                 index: k,
             });
         }
         // p_down >= p_up (or negative) gives no forward flow to measure.
-        if data.p_down[k] < T::zero() || prepared.g(k) <= T::zero() {
+        if data.p_down.at(k) < T::zero() || prepared.g(k) <= T::zero() {
             return Err(IdentifyError::OutOfRange {
                 arg: "p_down",
                 index: k,
@@ -182,8 +182,8 @@ fn hinge<T: Real>(
         let t = if j == range.end {
             zero
         } else {
-            let t = duty[j];
-            if t <= zero || duty[range.start..j].contains(&t) {
+            let t = duty.at(j);
+            if t <= zero || duty.get(range.start..j).unwrap_or(&[]).contains(&t) {
                 continue;
             }
             distinct_positive += 1;
@@ -271,7 +271,7 @@ fn finish<T: Real>(
         let (u, c) = p.point(k);
         let r = c - line(k_c1, k_c0, u);
         se += r * r;
-        let rq = p.data.mass_flow[k] - line(k_c1, k_c0, u) * g;
+        let rq = p.data.mass_flow.at(k) - line(k_c1, k_c0, u) * g;
         se_flow += rq * rq;
     }
     let nn = T::of(n as f64);
@@ -369,12 +369,12 @@ pub fn fit_pwm_conductance<T: Real>(
     for &len in set_lengths {
         let (k_c1, k_c0) =
             hinge(&p, start..start + len).map_err(|arg| IdentifyError::Degenerate { arg })?;
-        for (i, v) in [k_c1, k_c0].into_iter().enumerate() {
-            if v < lo[i] {
-                lo[i] = v;
+        for ((l, h), v) in lo.iter_mut().zip(hi.iter_mut()).zip([k_c1, k_c0]) {
+            if v < *l {
+                *l = v;
             }
-            if v > hi[i] {
-                hi[i] = v;
+            if v > *h {
+                *h = v;
             }
         }
         start += len;

@@ -31,7 +31,7 @@ use super::{check_finite, check_len, IdentifyError};
 use crate::error::{positive, ConfigError, ErrorKind};
 use crate::friction::StribeckConfig;
 use crate::hysteresis::{FitOptions, LsqAccumulator, WeightConstraint};
-use crate::num::Real;
+use crate::num::{At, Real};
 use nalgebra::SVector;
 
 /// Options of [`fit_stribeck`].
@@ -150,8 +150,8 @@ pub fn fit_stribeck<T: Real>(
     let mut distinct = 0;
     for &vk in v {
         let s = vk.abs();
-        if s > T::zero() && !speeds[..distinct].contains(&s) {
-            speeds[distinct] = s;
+        if s > T::zero() && !speeds.get(..distinct).unwrap_or(&[]).contains(&s) {
+            speeds.put(distinct, s);
             distinct += 1;
             if distinct == 3 {
                 break;
@@ -210,11 +210,11 @@ pub fn fit_stribeck<T: Real>(
     let v_s = ln_vs.exp();
     let (sse, w) = linear_fit(v, force, v_s, eta).ok_or(IdentifyError::Degenerate { arg: "v" })?;
     let config = StribeckConfig {
-        f_d: w[0],
-        f_s: w[0] + w[1],
+        f_d: w.at(0),
+        f_s: w.at(0) + w.at(1),
         v_s,
         eta,
-        f_v: w[2],
+        f_v: w.at(2),
     };
     config
         .validate()

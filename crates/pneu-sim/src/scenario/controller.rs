@@ -86,6 +86,72 @@ pub trait Controller {
     fn metrics(&self) -> Vec<MetricSpec>;
 }
 
+/// Longest time (s) an adapter keeps using the last reading of a
+/// measurement that stopped arriving; from the next missing tick on the
+/// reading counts as lost and is passed as NaN, a bad input for pneu-core's
+/// fault policy (held command, then the safe command). 50 ms: longer than
+/// any sample gap of the built-in sensors on the signals held this way (they
+/// sample every tick; the 30 Hz ToF is passed as an `Option` and not held),
+/// short enough that a lost position sensor cannot run the loop open for
+/// long. A sensor slower than 20 Hz on a held signal therefore reads as lost.
+pub const MAX_HOLD_S: f64 = 0.05;
+
+/// The last reading of one measurement, held over ticks without a reading
+/// for at most `ceil(MAX_HOLD_S / period)` ticks ([`MAX_HOLD_S`]), NaN
+/// before the first reading and after the hold.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldReading {
+    value: f64,
+    missing: u32,
+    limit: u32,
+}
+
+impl HeldReading {
+    /// No reading yet, for a controller running every `period_s` seconds.
+    pub fn new(period_s: f64) -> Self {
+        let ticks = (MAX_HOLD_S / period_s).ceil();
+        let limit = if ticks.is_finite() && ticks >= 1.0 {
+            ticks.min(f64::from(u32::MAX)) as u32
+        } else {
+            1
+        };
+        Self {
+            value: f64::NAN,
+            missing: 0,
+            limit,
+        }
+    }
+
+    /// Takes this tick's reading (`None`: none) and returns the value to use.
+    pub fn update(&mut self, reading: Option<f64>) -> f64 {
+        match reading {
+            Some(v) => {
+                self.value = v;
+                self.missing = 0;
+                v
+            }
+            None => {
+                self.missing = self.missing.saturating_add(1);
+                self.get()
+            }
+        }
+    }
+
+    /// The value in use: the last reading while held, else NaN.
+    pub fn get(&self) -> f64 {
+        if self.missing > self.limit {
+            f64::NAN
+        } else {
+            self.value
+        }
+    }
+
+    /// Ticks a missing reading is held.
+    pub fn limit_ticks(&self) -> u32 {
+        self.limit
+    }
+}
+
 /// What a controller's builder knows about the scenario.
 #[derive(Debug, Clone, Copy)]
 pub struct ControllerContext<'a> {
@@ -194,7 +260,8 @@ pub struct ReferencePdConfig {
     pub kd: f64,
     /// Lowest command, in [-1e3, 1e3] (benchmark: -1).
     pub u_min: f64,
-    /// Highest command, in [u_min, 1e3] (benchmark: 1).
+    /// Highest command, in (u_min, 1e3] (benchmark: 1): an empty range would
+    /// make the law a constant command.
     pub u_max: f64,
 }
 
@@ -202,14 +269,16 @@ pub struct ReferencePdConfig {
 ///
 /// Reads the reference `x_ref` and the measurements `x`, `v`; writes the
 /// command `u`. A missing measurement (`None`) keeps the last one received
-/// (NaN before the first); a NaN control value gives `u = 0` (valve
-/// closed). Diagnostics: `error = x_ref - x` and `u_unclamped`.
+/// for up to [`MAX_HOLD_S`] (NaN before the first and after that); a NaN
+/// control value gives `u = 0` (valve closed). No other fault policy (the
+/// benchmark law): no flag, no ramp. Diagnostics: `error = x_ref - x` and
+/// `u_unclamped`.
 #[derive(Debug, Clone, Copy)]
 pub struct ReferencePd {
     config: ReferencePdConfig,
     x_ref: usize,
-    x: f64,
-    v: f64,
+    x: HeldReading,
+    v: HeldReading,
 }
 
 impl ReferencePd {
@@ -222,13 +291,13 @@ impl ReferencePd {
         check_range("kp", config.kp, 0.0, true, 1e6, true)?;
         check_range("kd", config.kd, 0.0, true, 1e6, true)?;
         let lo = check_range("u_min", config.u_min, -1e3, true, 1e3, true)?;
-        check_range("u_max", config.u_max, lo, true, 1e3, true)?;
+        check_range("u_max", config.u_max, lo, false, 1e3, true)?;
         ctx.expect_commands("kind", &["u"])?;
         Ok(Self {
             config: *config,
             x_ref: ctx.reference_index("kind", "x_ref")?,
-            x: f64::NAN,
-            v: f64::NAN,
+            x: HeldReading::new(ctx.control_period_s),
+            v: HeldReading::new(ctx.control_period_s),
         })
     }
 }
@@ -243,16 +312,12 @@ impl Controller for ReferencePd {
     }
 
     fn update(&mut self, input: &ControlInput<'_>, output: &mut ControlOutput<'_>) {
-        if let Some(x) = input.measurements.first().copied().flatten() {
-            self.x = x;
-        }
-        if let Some(v) = input.measurements.get(1).copied().flatten() {
-            self.v = v;
-        }
+        let x = self.x.update(input.measurements.first().copied().flatten());
+        let v = self.v.update(input.measurements.get(1).copied().flatten());
         let r = input.reference.get(self.x_ref).copied().unwrap_or(f64::NAN);
         let c = &self.config;
-        let e = r - self.x;
-        let raw = c.kp * e - c.kd * self.v;
+        let e = r - x;
+        let raw = c.kp * e - c.kd * v;
         if let Some(u) = output.commands.first_mut() {
             *u = clamp_or(raw, c.u_min, c.u_max, 0.0);
         }
@@ -405,9 +470,10 @@ impl FsbasmcControllerConfig {
     /// `w_g_harmonic_max` in [0, 1e9], `g_max` in [floor, 1e12] and
     /// `w_g_initial` in [floor, g_max] with `floor = g_min + sqrt(2) 5
     /// w_g_harmonic_max`; `filter_pole_hz` in (0, 1e5]; `u_min_v` in
-    /// [-1e3, 1e3], `u_max_v` in [u_min_v, 1e3], `u_neutral_v` in [u_min_v,
-    /// u_max_v]; `pos_min_m` in [-1e3, 1e3], `pos_max_m` in [pos_min_m,
-    /// 1e3]; `vel_max_m_s`, `acc_max_m_s2` in (0, 1e6];
+    /// [-1e3, 1e3], `u_max_v` in (u_min_v, 1e3], `u_neutral_v` in [u_min_v,
+    /// u_max_v]; `pos_min_m` in [-1e3, 1e3], `pos_max_m` in (pos_min_m,
+    /// 1e3] (empty ranges would make the law a constant command, or every
+    /// position out of range); `vel_max_m_s`, `acc_max_m_s2` in (0, 1e6];
     /// `fault_latch_after` >= 1.
     pub fn check_ranges(&self) -> Result<(), SimConfigError> {
         for (key, x) in [
@@ -439,10 +505,10 @@ impl FsbasmcControllerConfig {
         check_range("w_g_initial", self.w_g_initial, floor, true, g_max, true)?;
         check_range("filter_pole_hz", self.filter_pole_hz, 0.0, false, 1e5, true)?;
         let lo = check_range("u_min_v", self.u_min_v, -1e3, true, 1e3, true)?;
-        let hi = check_range("u_max_v", self.u_max_v, lo, true, 1e3, true)?;
+        let hi = check_range("u_max_v", self.u_max_v, lo, false, 1e3, true)?;
         check_range("u_neutral_v", self.u_neutral_v, lo, true, hi, true)?;
         let p = check_range("pos_min_m", self.pos_min_m, -1e3, true, 1e3, true)?;
-        check_range("pos_max_m", self.pos_max_m, p, true, 1e3, true)?;
+        check_range("pos_max_m", self.pos_max_m, p, false, 1e3, true)?;
         if self.fault_latch_after == 0 {
             return Err(SimConfigError::new(
                 "fault_latch_after",
@@ -943,5 +1009,34 @@ mod fsbasmc_tests {
         assert_eq!(d[diag("bad_input")], 0.0);
         let w = 2.0 * std::f64::consts::PI / 4.0;
         assert!((d[diag("phase")] - last.1 - 3.0 * w * 1e-3).abs() < 1e-12);
+    }
+}
+
+#[cfg(test)]
+mod held_reading_tests {
+    use super::*;
+
+    #[test]
+    fn holds_for_max_hold_s_then_reports_the_reading_lost() {
+        // 1 kHz: 50 ticks of hold.
+        let mut h = HeldReading::new(1e-3);
+        assert_eq!(h.limit_ticks(), 50);
+        assert!(h.update(None).is_nan(), "nothing received yet");
+        assert_eq!(h.update(Some(0.2)), 0.2);
+        for k in 1..=50 {
+            assert_eq!(h.update(None), 0.2, "missing tick {k}");
+        }
+        assert!(h.update(None).is_nan(), "the 51st missing tick");
+        assert!(h.get().is_nan());
+        // A reading ends the loss at once and restarts the count.
+        assert_eq!(h.update(Some(0.3)), 0.3);
+        assert_eq!(h.update(None), 0.3);
+        // A NaN reading is passed on (the controller's guard sees it).
+        assert!(h.update(Some(f64::NAN)).is_nan());
+        // 100 Hz: 5 ticks; a bad period still gives a hold of one tick.
+        assert_eq!(HeldReading::new(1e-2).limit_ticks(), 5);
+        assert_eq!(HeldReading::new(f64::NAN).limit_ticks(), 1);
+        assert_eq!(HeldReading::new(0.0).limit_ticks(), 1);
+        assert_eq!(HeldReading::new(1.0).limit_ticks(), 1);
     }
 }

@@ -21,8 +21,9 @@
 //! - measurements (plant [`crate::plant::pair`]): `cyl{i}_x`, `cyl{i}_v`,
 //!   `cyl{i}_p_a`, `cyl{i}_p_b`, `cyl{i}_p_s` for i = 1, 2 (SI, Pa abs) into
 //!   `[CylinderMeasurement; 2]`; a tick without a reading keeps the last
-//!   one (NaN before the first, which the controllers treat as a bad
-//!   sample: held command, then the safe command);
+//!   one for up to [`MAX_HOLD_S`](crate::scenario::controller::MAX_HOLD_S)
+//!   (NaN before the first and after that, which the controllers treat as
+//!   a bad sample: held command, then the safe command);
 //! - reference: `x_ref`, `x_ref_dot`, `x_ref_ddot`, `x_ref_dddot` (the
 //!   `smooth_step` reference) for both cylinders, and the constant counter
 //!   pressure `p_atm + counter_pressure_gauge_pa` (p_atm of cylinder 1's
@@ -54,6 +55,7 @@
 use crate::config;
 use crate::error::SimConfigError;
 use crate::metrics::Stat;
+use crate::scenario::controller::HeldReading;
 use crate::scenario::{
     ControlInput, ControlOutput, Controller, ControllerContext, MetricSignal, MetricSpec, Sampling,
     Source,
@@ -112,12 +114,51 @@ impl SyncPairControllerConfig {
 /// A pneu-core config error under `prefix`, with its full section path
 /// (`pair.cylinder2.motion.gains.k2`; the crate's `From` conversion keeps
 /// only the innermost field).
-fn core_error(prefix: &str, e: &pneu_core::ConfigError) -> SimConfigError {
+/// pneu-core's error with the section path, the allowed range where
+/// pneu-core's kind does not say it (`is outside its allowed range`), and
+/// the value found in `pair` (the section as given).
+fn core_error(
+    prefix: &str,
+    e: &pneu_core::ConfigError,
+    pair: &SyncPairConfig<f64>,
+) -> SimConfigError {
     let mut key = prefix.to_owned();
+    let mut node = toml::Value::try_from(pair).ok();
     for s in e.sections().chain([e.field]) {
         key = config::join(&key, s);
+        for part in s.split('.') {
+            node = node.and_then(|n| n.get(part).cloned());
+        }
     }
-    SimConfigError::new(key, e.kind.describe())
+    let mut reason = e.kind.describe().to_owned();
+    if e.kind == pneu_core::ErrorKind::OutOfRange {
+        // The rules of pneu-core's validators (flow.rs, rls.rs, valve.rs,
+        // arc_motion.rs, arc_pressure.rs) for the fields that report it.
+        let range = match e.field.rsplit('.').next().unwrap_or(e.field) {
+            "b" => Some("(0, 1)"),
+            "laminar_ratio" => Some("(b, 1) or exactly 1"),
+            "lambda" => Some("(0, 1]"),
+            "p_max" => Some("at least the sum of p0"),
+            "q" => Some("[0, p_max / (2 N)]"),
+            "safe_command" => Some("[valve.u_min, valve.u_max]"),
+            "u_neutral" => Some("[u_min, u_max]"),
+            "c_q_initial" => Some("[c_q_min, c_q_max]"),
+            _ => None,
+        };
+        if let Some(r) = range {
+            reason = format!("must be in {r}");
+        }
+    }
+    match node {
+        Some(toml::Value::Float(v)) => reason.push_str(&format!(", got {v}")),
+        Some(toml::Value::Integer(v)) => reason.push_str(&format!(", got {v}")),
+        Some(toml::Value::Array(a)) => {
+            let items: Vec<String> = a.iter().map(|x| x.to_string()).collect();
+            reason.push_str(&format!(", got [{}]", items.join(", ")));
+        }
+        _ => {}
+    }
+    SimConfigError::new(key, reason)
 }
 
 /// The first key of `given` (recursively) that `known` lacks.
@@ -151,8 +192,9 @@ pub struct SyncPairController {
     counter: PressureReference<f64>,
     /// Indices of `x_ref` and its three derivatives in the reference.
     reference: [usize; 4],
-    /// Last reading of each measurement (module doc order).
-    last: [f64; 2 * PER],
+    /// Last reading of each measurement (module doc order), held over
+    /// missing ticks for at most `MAX_HOLD_S`.
+    last: [HeldReading; 2 * PER],
     /// The valves' neutral voltages `[cyl1 a, cyl1 b, cyl2 a, cyl2 b]`.
     neutral: [f64; 4],
 }
@@ -170,7 +212,7 @@ impl SyncPairController {
             config.counter_pressure_gauge_pa,
             1e6,
         )?;
-        let pair = SyncPair::new(config.pair).map_err(|e| core_error("pair", &e))?;
+        let pair = SyncPair::new(config.pair).map_err(|e| core_error("pair", &e, &config.pair))?;
         ctx.expect_commands("kind", &COMMANDS)?;
         let c = &config.pair;
         let reference = [
@@ -184,7 +226,7 @@ impl SyncPairController {
             dt: ctx.control_period_s,
             counter: PressureReference::constant_gauge(p, c.cylinder1.motion.p_atm),
             reference,
-            last: [f64::NAN; 2 * PER],
+            last: [HeldReading::new(ctx.control_period_s); 2 * PER],
             neutral: [
                 c.cylinder1.motion.valve.u_neutral,
                 c.cylinder1.pressure.valve.u_neutral,
@@ -228,12 +270,10 @@ impl Controller for SyncPairController {
     }
 
     fn update(&mut self, input: &ControlInput<'_>, output: &mut ControlOutput<'_>) {
-        for (last, m) in self.last.iter_mut().zip(input.measurements) {
-            if let Some(v) = m {
-                *last = *v;
-            }
+        let mut l = [f64::NAN; 2 * PER];
+        for (i, held) in self.last.iter_mut().enumerate() {
+            l[i] = held.update(input.measurements.get(i).copied().flatten());
         }
-        let l = &self.last;
         let meas = |i: usize| CylinderMeasurement {
             x: l[PER * i],
             v: l[PER * i + 1],
@@ -426,6 +466,18 @@ mod tests {
         c.pair.cylinder2.motion.gains.k2 = -1.0;
         let e = build(&c).unwrap_err();
         assert_eq!(e.key, "pair.cylinder2.motion.gains.k2", "{e}");
+        assert_eq!(e.reason, "must be greater than zero, got -1", "{e}");
+        // pneu-core's "outside its allowed range" gets the range and value.
+        let mut c = SyncPairControllerConfig::seed000();
+        c.pair.cylinder1.pressure.valve.flow.b = 1.5;
+        let e = build(&c).unwrap_err();
+        assert_eq!(e.key, "pair.cylinder1.pressure.valve.flow.b", "{e}");
+        assert_eq!(e.reason, "must be in (0, 1), got 1.5", "{e}");
+        let mut c = SyncPairControllerConfig::seed000();
+        c.pair.cylinder1.motion.c_q.rls.p0[0] = -2.0;
+        let e = build(&c).unwrap_err();
+        assert_eq!(e.key, "pair.cylinder1.motion.c_q.rls.p0", "{e}");
+        assert_eq!(e.reason, "must be greater than zero, got [-2.0]", "{e}");
         let mut c = SyncPairControllerConfig::seed000();
         c.counter_pressure_gauge_pa = f64::NAN;
         assert_eq!(build(&c).unwrap_err().key, "counter_pressure_gauge_pa");
@@ -542,7 +594,7 @@ mod tests {
                 diagnostics: &mut diag,
             },
         );
-        let last: Vec<Option<f64>> = ctl.last.iter().map(|v| Some(*v)).collect();
+        let last: Vec<Option<f64>> = ctl.last.iter().map(|v| Some(v.get())).collect();
         ctl.update(
             &ControlInput {
                 t: 0.05,
