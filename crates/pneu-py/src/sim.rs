@@ -43,7 +43,7 @@ pub fn scenario_toml(name: &str) -> PyResult<&'static str> {
 
 /// A Python override value as TOML: bool, int, float, str, and lists and
 /// dicts of them. `key` names the override in the error.
-fn to_toml(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+pub(crate) fn to_toml(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
     if v.is_instance_of::<PyBool>() {
         return Ok(toml::Value::Boolean(v.extract()?));
     }

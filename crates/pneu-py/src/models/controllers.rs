@@ -190,21 +190,19 @@ fn build(config: &ControllerConfig, period: f64) -> PyResult<(Inner, Names)> {
     Ok((inner, names))
 }
 
-/// A Python dict (nested) as a TOML table, through JSON.
+/// A Python dict (nested) as a TOML table, converted like `simulate`'s
+/// overrides (so NaN and inf stay floats and reach the config checks, which
+/// name the key).
 fn dict_to_table(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<toml::Table> {
-    let json: String = py
-        .import("json")?
-        .getattr("dumps")?
-        .call1((d,))
-        .map_err(|e| {
-            PyTypeError::new_err(format!("`overrides` must be a dict of TOML values ({e})"))
-        })?
-        .extract()?;
-    serde_json::from_str::<toml::Table>(&json).map_err(|e| {
-        PyTypeError::new_err(format!(
-            "`overrides` must hold TOML values (numbers, strings, bools, lists, dicts; no None): {e}"
-        ))
-    })
+    match crate::sim::to_toml("controller", d.as_any()) {
+        Ok(toml::Value::Table(t)) => Ok(t),
+        Ok(_) => Err(PyTypeError::new_err("`overrides` must be a dict")),
+        Err(e) if e.is_instance_of::<PyTypeError>(py) => Err(PyTypeError::new_err(format!(
+            "`overrides`: {}",
+            e.value(py)
+        ))),
+        Err(e) => Err(e),
+    }
 }
 
 /// A TOML table as a Python dict (through JSON).
