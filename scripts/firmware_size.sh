@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Embedded footprint of the firmware example (firmware/): builds it for
-# thumbv7em-none-eabihf in the release profiles (opt-level 3, "s", "z"; fat
-# LTO, one codegen unit), measures the ELF sections with llvm-size, checks
-# with llvm-nm that no double-precision soft-float routine is linked, runs
-# it under QEMU mps2-an386 for the controllers' size_of on the target, and
-# rewrites the "Embedded footprint" section of BENCHMARKS.md (between the
-# firmware-size markers). Installs llvm-tools (rustup) if missing; needs
-# qemu-system-arm (scripts/test.sh installs it).
+# thumbv7em-none-eabihf in the release profiles (`release`: opt-level 3 for
+# the construction, "z" for the per-tick code, see firmware/Cargo.toml; the
+# whole build at "s" and at "z"; fat LTO, one codegen unit), measures the
+# ELF sections with llvm-size, checks with llvm-nm that no double-precision
+# soft-float routine is linked, runs it under QEMU mps2-an386 for the
+# controllers' size_of on the target, and rewrites the "Embedded footprint"
+# section of BENCHMARKS.md (between the firmware-size markers). Installs
+# llvm-tools (rustup) if missing; needs qemu-system-arm (scripts/test.sh
+# installs it).
 #
 # Usage: ./scripts/firmware_size.sh            # rewrite BENCHMARKS.md
 #        ./scripts/firmware_size.sh --print    # print the section only
@@ -35,7 +37,7 @@ cd "$root"
 rows=""
 for p in release release-s release-z; do
   elf="firmware/target/thumbv7em-none-eabihf/$p/pneu-firmware"
-  case $p in release) lvl=3 ;; release-s) lvl='"s"' ;; release-z) lvl='"z"' ;; esac
+  case $p in release) lvl='3, per-tick code "z"' ;; release-s) lvl='"s"' ;; release-z) lvl='"z"' ;; esac
   text=$(section "$elf" .text)
   f64=$("$nm" "$elf" | awk '{ print $NF }' | sed -E 's/17h[0-9a-f]{16}E$//' | grep -Ec "$f64_re" || true)
   rows+="| \`$p\` (opt-level $lvl) | $text ($(awk -v t="$text" 'BEGIN { printf "%.1f", t / 1024 }') KiB) | $(section "$elf" .rodata) | $(section "$elf" .data) | $(section "$elf" .bss) | $(section "$elf" .vector_table) | $f64 |"$'\n'
@@ -76,11 +78,19 @@ counts linked double-precision soft-float symbols (\`__aeabi_d*\`,
 |---|---|---|---|---|---|---|
 ${rows%$'\n'}
 
-Target: \`.text\` <= 48 KiB (49 152 bytes) with both controllers.
-\`tests/firmware_qemu.rs\` bounds the \`release\` build at 56 KiB to catch
-growth. The firmware's entry and semihosting output take about 1.7 KiB of
-this (\`__cortex_m_rt_main\`, \`Reset\`, \`HostStream\`); the rest is pneu-core (construction and validation of
-the three controllers from their presets, and the per-tick laws) and
+Target: \`.text\` <= 48 KiB (49 152 bytes) with both controllers;
+\`tests/firmware_qemu.rs\` fails the \`release\` build above it. The
+\`release\` profile compiles the firmware crate, where the controllers'
+construction from their presets is instantiated (\`pneu_fw_replay::run\`
+and \`Replay::new\` are \`#[inline]\`), at opt-level 3, and
+\`pneu-fw-replay\`, where the per-tick updates are (\`Replay::step\`), at
+"z": each part is smallest at that level (see \`firmware/Cargo.toml\`); the
+commands are the same bits at every level. The firmware's own
+functions (\`Reset\`, \`Out::write\`, the panic handler) take under 0.5
+KiB; \`__cortex_m_rt_main\` holds, inlined, the trace parsing, the
+semihosting output and the construction and validation of the three
+controllers (with the \`*Config::validate\`, \`Pi::build\`,
+\`Iso6358::new\` it calls); the rest is the per-tick laws and
 \`libm\`'s \`powf\`, \`expm1f\`, \`sqrtf\`.
 
 \`core::mem::size_of\` on the target (f32; the controllers hold their
@@ -91,8 +101,8 @@ validated config, so state = struct - config approximately):
 $sizes
 
 Largest functions of the \`release\` build (\`llvm-nm --size-sort\`; with
-LTO the replay loop inlines the three controllers' updates and their
-construction):
+LTO \`__cortex_m_rt_main\` inlines the trace parsing and the three
+controllers' construction, \`Replay::step\` their updates):
 
 | function | bytes |
 |---|---|

@@ -6,7 +6,7 @@
 //!
 //! Also checks the ELF: no double-precision soft-float routine is linked
 //! (every f64 operation on this FPU-single target would call one), and the
-//! `.text` of the size-optimised release build stays within 48 KiB.
+//! `.text` of the release build stays within the 48 KiB target.
 //!
 //! Needs `qemu-system-arm` (scripts/test.sh installs it) and the
 //! thumbv7em-none-eabihf target (scripts/test.sh adds it); fails, with the
@@ -19,11 +19,10 @@ use std::time::{Duration, Instant};
 
 const QEMU: &str = "qemu-system-arm";
 const TICKS: usize = 2000;
-/// Regression bound on `.text` of the release build [bytes]. The issue's
-/// target is 48 KiB; the present build is over it (51 460 bytes at the
-/// commit that added this test, see BENCHMARKS.md "Embedded footprint"),
-/// so this only catches growth beyond 56 KiB until the core shrinks.
-const TEXT_BUDGET: u64 = 56 * 1024;
+/// Bound on `.text` of the release build [bytes]: the target, 48
+/// KiB with both controllers (the build measures 48 876 bytes at the commit
+/// that set this bound, see BENCHMARKS.md "Embedded footprint").
+const TEXT_BUDGET: u64 = 48 * 1024;
 
 fn firmware_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("firmware")

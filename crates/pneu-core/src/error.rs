@@ -58,7 +58,9 @@ pub struct ConfigError {
     pub field: &'static str,
     /// What is wrong with it.
     pub kind: ErrorKind,
-    sections: [&'static str; MAX_SECTIONS],
+    /// Innermost first; `None` past `depth` (all-zero, so an error is
+    /// cheap to build in place).
+    sections: [Option<&'static str>; MAX_SECTIONS],
     depth: u8,
 }
 
@@ -68,7 +70,7 @@ impl ConfigError {
         Self {
             field,
             kind,
-            sections: [""; MAX_SECTIONS],
+            sections: [None; MAX_SECTIONS],
             depth: 0,
         }
     }
@@ -80,7 +82,7 @@ impl ConfigError {
         let d = self.depth as usize;
         if d < MAX_SECTIONS {
             if let Some(slot) = self.sections.get_mut(d) {
-                *slot = section;
+                *slot = Some(section);
             }
             self.depth += 1;
         }
@@ -94,6 +96,7 @@ impl ConfigError {
             .unwrap_or(&[])
             .iter()
             .rev()
+            .flatten()
             .copied()
     }
 

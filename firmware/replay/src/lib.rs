@@ -62,6 +62,11 @@ pub struct Replay {
 
 impl Replay {
     /// The controllers at rest with their seed presets (module doc).
+    ///
+    /// `#[inline]`, like [`run`]: compiled in the calling crate, at its
+    /// opt-level (the firmware builds this crate at "z" for the per-tick
+    /// code and the construction at 3, see `firmware/Cargo.toml`).
+    #[inline]
     pub fn new() -> Result<Self, ConfigError> {
         Ok(Self {
             soft: SoftRotary::new(SoftRotaryConfig::seed001())?,
@@ -70,7 +75,10 @@ impl Replay {
         })
     }
 
-    /// One tick of period `dt` [s].
+    /// One tick of period `dt` [s]. Never inlined, so that the controllers'
+    /// updates are compiled in this crate (at its opt-level) even when
+    /// [`run`] is inlined into the caller.
+    #[inline(never)]
     pub fn step(&mut self, t: &Tick, dt: f32) -> Commands {
         let s = self.soft.update(
             &SoftRotaryMeasurement {
@@ -260,9 +268,20 @@ pub fn write_sizes(out: &mut dyn FnMut(&[u8])) {
 /// ticks N
 /// hash HHHHHHHHHHHHHHHH
 /// ```
+///
+/// `#[inline]`: the trace parsing and the construction are compiled in the
+/// caller's crate; the tick loop is not (it is a separate, never inlined
+/// function of this crate).
+#[inline]
 pub fn run(trace: &[u8], out: &mut dyn FnMut(&[u8])) -> Result<Summary, RunError> {
     let trace = Trace::parse(trace).map_err(RunError::Trace)?;
     let mut replay = Replay::new().map_err(RunError::Config)?;
+    Ok(replay_ticks(&trace, &mut replay, out))
+}
+
+/// [`run`]'s tick loop and output lines, from the controllers at rest.
+#[inline(never)]
+fn replay_ticks(trace: &Trace, replay: &mut Replay, out: &mut dyn FnMut(&[u8])) -> Summary {
     let mut hash = FNV_OFFSET;
     let mut ticks = 0usize;
     for (i, tick) in trace.ticks().enumerate() {
@@ -299,5 +318,5 @@ pub fn run(trace: &[u8], out: &mut dyn FnMut(&[u8])) -> Result<Summary, RunError
     l.hex(hash, 16);
     l.push(b'\n');
     out(l.bytes());
-    Ok(Summary { ticks, hash })
+    Summary { ticks, hash }
 }
