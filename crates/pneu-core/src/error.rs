@@ -77,7 +77,9 @@ impl ConfigError {
 
     /// Records that the field sits inside config section `section` (called
     /// from the inside out). Beyond [`MAX_SECTIONS`] levels the outermost
-    /// ones are dropped.
+    /// ones are dropped. Never inlined: it only runs on a refused config,
+    /// and each `?` of a nested validation would otherwise carry a copy.
+    #[inline(never)]
     pub fn in_section(mut self, section: &'static str) -> Self {
         let d = self.depth as usize;
         if d < MAX_SECTIONS {
