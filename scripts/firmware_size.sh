@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Embedded footprint of the firmware example (firmware/): builds it for
-# thumbv7em-none-eabihf in the release profiles (`release`: opt-level 3 for
+# thumbv7em-none-eabihf in the release profiles (`release`: opt-level 2 for
 # the construction, "z" for the per-tick code, see firmware/Cargo.toml; the
 # whole build at "s" and at "z"; fat LTO, one codegen unit), measures the
 # ELF sections with llvm-size, checks with llvm-nm that no double-precision
@@ -37,7 +37,7 @@ cd "$root"
 rows=""
 for p in release release-s release-z; do
   elf="firmware/target/thumbv7em-none-eabihf/$p/pneu-firmware"
-  case $p in release) lvl='3, per-tick code "z"' ;; release-s) lvl='"s"' ;; release-z) lvl='"z"' ;; esac
+  case $p in release) lvl='2, per-tick code "z"' ;; release-s) lvl='"s"' ;; release-z) lvl='"z"' ;; esac
   text=$(section "$elf" .text)
   f64=$("$nm" "$elf" | awk '{ print $NF }' | sed -E 's/17h[0-9a-f]{16}E$//' | grep -Ec "$f64_re" || true)
   rows+="| \`$p\` (opt-level $lvl) | $text ($(awk -v t="$text" 'BEGIN { printf "%.1f", t / 1024 }') KiB) | $(section "$elf" .rodata) | $(section "$elf" .data) | $(section "$elf" .bss) | $(section "$elf" .vector_table) | $f64 |"$'\n'
@@ -82,7 +82,7 @@ Target: \`.text\` <= 48 KiB (49 152 bytes) with both controllers;
 \`tests/firmware_qemu.rs\` fails the \`release\` build above it. The
 \`release\` profile compiles the firmware crate, where the controllers'
 construction from their presets is instantiated (\`pneu_fw_replay::run\`
-and \`Replay::new\` are \`#[inline]\`), at opt-level 3, and
+and \`Replay::new\` are \`#[inline]\`), at opt-level 2, and
 \`pneu-fw-replay\`, where the per-tick updates are (\`Replay::step\`), at
 "z": each part is smallest at that level (see \`firmware/Cargo.toml\`); the
 commands are the same bits at every level. The firmware's own

@@ -65,7 +65,7 @@ impl Replay {
     ///
     /// `#[inline]`, like [`run`]: compiled in the calling crate, at its
     /// opt-level (the firmware builds this crate at "z" for the per-tick
-    /// code and the construction at 3, see `firmware/Cargo.toml`).
+    /// code and the construction at 2, see `firmware/Cargo.toml`).
     #[inline]
     pub fn new() -> Result<Self, ConfigError> {
         Ok(Self {
