@@ -719,15 +719,21 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
             VolumeMode::Variable(v) => Some(VolumeEstimator::new(v).in_section("volume")?),
             VolumeMode::Fixed { .. } => None,
         };
+        let inverse = MpiInverse::new(config.hysteresis).in_section("hysteresis")?;
+        let rate_filter = StateVariableFilter::new(config.rate_filter())?;
+        let projection = Projection::new(config.projection())?;
+        let guard = FaultGuard::new(config.fault, [T::zero()])?;
+        let iso = Iso6358::new(config.iso()).in_section("valve")?;
+        let krt_flow = Self::krt_flow(&config, &iso)?;
         Ok(Self {
             config,
-            inverse: MpiInverse::new(config.hysteresis).in_section("hysteresis")?,
-            rate_filter: StateVariableFilter::new(config.rate_filter())?,
-            projection: Projection::new(config.projection())?,
+            inverse,
+            rate_filter,
+            projection,
             estimator,
-            guard: FaultGuard::new(config.fault, [T::zero()])?,
-            iso: Iso6358::new(config.iso()).in_section("valve")?,
-            krt_flow: Self::krt_flow(&config)?,
+            guard,
+            iso,
+            krt_flow,
             inv_g1min: T::one() / config.gamma_min[0],
             inv_4eps: T::one() / (T::of(4.0) * config.epsilon),
             integral: T::zero(),
@@ -754,7 +760,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
     pub fn set_config(&mut self, config: SoftRotaryConfig<T, N, M>) -> Result<(), ConfigError> {
         config.validate()?;
         let iso = Iso6358::new(config.iso()).in_section("valve")?;
-        let krt_flow = Self::krt_flow(&config)?;
+        let krt_flow = Self::krt_flow(&config, &iso)?;
         // Parts whose configuration is unchanged are not touched (a
         // filter's retune rescales its state, which may round).
         let mut rate_filter = self.rate_filter;
@@ -802,8 +808,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
     }
 
     /// `k R T rho0 sqrt(T0/T)` [J/kg * kg/m^3]: `K_u = krt_flow / V * p_up f`.
-    fn krt_flow(config: &SoftRotaryConfig<T, N, M>) -> Result<T, ConfigError> {
-        let iso = Iso6358::new(config.iso()).in_section("valve")?;
+    fn krt_flow(config: &SoftRotaryConfig<T, N, M>, iso: &Iso6358<T>) -> Result<T, ConfigError> {
         let c = &config.chamber;
         let v = c.heat_ratio
             * c.gas_constant
