@@ -20,8 +20,8 @@ use std::time::{Duration, Instant};
 const QEMU: &str = "qemu-system-arm";
 const TICKS: usize = 2000;
 /// Bound on `.text` of the release build [bytes]: the target, 48
-/// KiB with both controllers (the build measures 47 104 bytes at the commit
-/// that set this bound, see BENCHMARKS.md "Embedded footprint").
+/// KiB with both controllers (47 104 bytes measured at the commit that
+/// last rewrote this comment, see BENCHMARKS.md "Embedded footprint").
 const TEXT_BUDGET: u64 = 48 * 1024;
 
 fn firmware_dir() -> PathBuf {
