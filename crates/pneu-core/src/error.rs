@@ -58,7 +58,9 @@ pub struct ConfigError {
     pub field: &'static str,
     /// What is wrong with it.
     pub kind: ErrorKind,
-    sections: [&'static str; MAX_SECTIONS],
+    /// Innermost first; `None` past `depth` (all-zero, so an error is
+    /// cheap to build in place).
+    sections: [Option<&'static str>; MAX_SECTIONS],
     depth: u8,
 }
 
@@ -68,19 +70,21 @@ impl ConfigError {
         Self {
             field,
             kind,
-            sections: [""; MAX_SECTIONS],
+            sections: [None; MAX_SECTIONS],
             depth: 0,
         }
     }
 
     /// Records that the field sits inside config section `section` (called
     /// from the inside out). Beyond [`MAX_SECTIONS`] levels the outermost
-    /// ones are dropped.
+    /// ones are dropped. Never inlined: it only runs on a refused config,
+    /// and each `?` of a nested validation would otherwise carry a copy.
+    #[inline(never)]
     pub fn in_section(mut self, section: &'static str) -> Self {
         let d = self.depth as usize;
         if d < MAX_SECTIONS {
             if let Some(slot) = self.sections.get_mut(d) {
-                *slot = section;
+                *slot = Some(section);
             }
             self.depth += 1;
         }
@@ -94,6 +98,7 @@ impl ConfigError {
             .unwrap_or(&[])
             .iter()
             .rev()
+            .flatten()
             .copied()
     }
 
