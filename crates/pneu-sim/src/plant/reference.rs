@@ -245,6 +245,23 @@ fn stribeck_cutoff(f_d: f64, f_s: f64) -> f64 {
 }
 
 /// `x` if positive or NaN, else 0.
+/// `tanh(z)`, without the libm call where the result is exactly +-1: for
+/// |z| >= 22, `1 - tanh(z) = 2 exp(-2z) / (1 + exp(-2z)) < 1.6e-19`, below
+/// half an ulp of 1 (`2^-54 = 5.6e-17`), so the correctly rounded value is
+/// +-1, which is also what glibc's `tanh` returns there (its own cut at 22).
+/// Bit for bit equal to `z.tanh()` for every `z` (NaN included: it fails
+/// both comparisons and goes to `tanh`).
+#[inline(always)]
+fn saturating_tanh(z: f64) -> f64 {
+    if z >= 22.0 {
+        1.0
+    } else if z <= -22.0 {
+        -1.0
+    } else {
+        z.tanh()
+    }
+}
+
 #[inline]
 fn pos(x: f64) -> f64 {
     if x > 0.0 || x.is_nan() {
@@ -381,7 +398,8 @@ impl ReferenceCylinder {
     /// `F_d`, so adding it changes nothing in `f64`. The result is bit for
     /// bit that of [`Stribeck::force`] (tested over a dense sweep of
     /// velocities), and the benchmark skips one `exp` per evaluation at
-    /// |v| > 0.061 m/s (it was a fifth of the run time). A non-finite `v`
+    /// |v| > 0.061 m/s (it was a fifth of the run time), and the `tanh` call
+    /// where it is exactly +-1 ([`saturating_tanh`]). A non-finite `v`
     /// goes to [`Stribeck::force`] itself.
     #[inline(always)]
     pub fn friction_force(&self, v: f64) -> f64 {
@@ -401,7 +419,7 @@ impl ReferenceCylinder {
         } else {
             f.f_v_n_s_m * v
         };
-        level * (v * self.inv_eta).tanh() + viscous
+        level * saturating_tanh(v * self.inv_eta) + viscous
     }
 
     /// The value of `(v/v_s)^2` above which the Stribeck term is dropped:
@@ -692,6 +710,33 @@ mod tests {
         assert!((model.stribeck_cutoff() - 37.737).abs() < 1e-3);
         assert_eq!(stribeck_cutoff(0.0, 10.0), f64::INFINITY);
         assert_eq!(stribeck_cutoff(10.0, 10.0), 0.0);
+    }
+
+    #[test]
+    fn saturating_tanh_is_tanh_bit_for_bit() {
+        // Around the cut (every double within 1e-12 relative of +-22 is too
+        // many: a dense ladder through it), far out, and tiny arguments.
+        let mut zs: Vec<f64> = (-40_000..=40_000).map(|i| f64::from(i) * 1e-3).collect();
+        for base in [22.0_f64, 19.0, 18.0] {
+            let mut z = base;
+            for _ in 0..2000 {
+                zs.extend([z, -z]);
+                z = f64::from_bits(z.to_bits() - 1);
+            }
+        }
+        zs.extend([
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            5e-324,
+            -0.0,
+            0.0,
+        ]);
+        for z in zs {
+            assert_eq!(saturating_tanh(z).to_bits(), z.tanh().to_bits(), "z = {z}");
+        }
+        assert!(saturating_tanh(f64::NAN).is_nan());
     }
 
     #[test]
