@@ -92,7 +92,7 @@ def test_an_unknown_key_in_every_table_is_refused(scenario: str, table: str) -> 
     assert info.value.key == key, str(info.value)
     # `sensors` and `cases` are maps of named entries: a new name is a new
     # entry, and a bare number is then the wrong type for it.
-    words = "expected struct" if table in ("sensors", "cases") else "not a known key"
+    words = "invalid type" if table in ("sensors", "cases") else "not a known key"
     assert words in str(info.value), str(info.value)
 
 
