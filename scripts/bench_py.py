@@ -74,9 +74,8 @@ def main() -> None:
         "## Python package (`scripts/bench_py.py`)",
         "",
         f"Measured {time.strftime('%Y-%m-%d', time.gmtime())} on the shared 2-core development machine "
-        f"**under load from other jobs** (1-minute load average {load_before:.1f} before, {load_after:.1f} after, "
-        "on 2 cores: timings inflated 2-4x and noisy, and a 2-thread speed-up cannot show when other jobs "
-        "already use both cores); "
+        f"(1-minute load average {load_before:.1f} before, {load_after:.1f} after, "
+        "on 2 cores; a load near 2 or above inflates the timings and hides the 2-thread speed-up); "
         f"median of {args.repeat} runs, release builds (`pneu-sim` from `cargo build --release -p pneu-sim`, "
         "the wheel from `maturin build --release`).",
         "",
