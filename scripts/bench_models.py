@@ -5,8 +5,8 @@
 - hysteresis `Mpi.forward` over 10^6 samples (target >= 20 M samples/s),
   and `Mpi.inverse` over the same samples.
 
-Each figure is the best of `--repeat` runs (the least disturbed by other
-load on the machine); the load average is printed with it. Run against an
+Each figure is the median of `--repeat` runs, with the fastest and
+slowest; the load average is printed with it. Run against an
 installed release wheel (`pip install .` or `maturin develop --release`):
 
     python scripts/bench_models.py [--repeat 7]
@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import statistics
 import time
 
 import numpy as np
@@ -24,14 +25,23 @@ import numpy as np
 import pneu
 
 
-def best_of(repeat: int, fn, n: int) -> float:
-    """Best wall time per call of `fn()` (which does `n` calls), seconds."""
-    best = float("inf")
+def timed(repeat: int, fn, n: int) -> tuple[float, float, float]:
+    """(median, fastest, slowest) wall time per call of `fn()` (which does
+    `n` calls) over `repeat` runs, seconds."""
+    times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         fn()
-        best = min(best, (time.perf_counter() - t0) / n)
-    return best
+        times.append((time.perf_counter() - t0) / n)
+    return statistics.median(times), min(times), max(times)
+
+
+def us(t: tuple[float, float, float]) -> str:
+    return f"{t[0] * 1e6:.2f} us ({t[1] * 1e6:.2f} .. {t[2] * 1e6:.2f})"
+
+
+def rate(t: tuple[float, float, float], samples: float) -> str:
+    return f"{samples / t[0] / 1e6:.1f} M samples/s ({samples / t[2] / 1e6:.1f} .. {samples / t[1] / 1e6:.1f}; {t[0] * 1e3:.1f} ms)"
 
 
 def main() -> None:
@@ -65,26 +75,26 @@ def main() -> None:
             for _ in range(n // 10):
                 update(m, r).diagnostics
 
-        t_step = best_of(args.repeat, run_step, n)
-        t_upd = best_of(args.repeat, run_update, n)
-        t_diag = best_of(args.repeat, run_update_diag, n // 10)
-        rows.append((f"`{name}` `.step(m, r)` (commands tuple)", f"{t_step * 1e6:.2f} us", "<= 1 us"))
-        rows.append((f"`{name}` `.update(m, r)` (ControlStep)", f"{t_upd * 1e6:.2f} us", "<= 1 us"))
-        rows.append((f"`{name}` `.update(m, r).diagnostics` (dict built)", f"{t_diag * 1e6:.2f} us", "reported"))
+        t_step = timed(args.repeat, run_step, n)
+        t_upd = timed(args.repeat, run_update, n)
+        t_diag = timed(args.repeat, run_update_diag, n // 10)
+        rows.append((f"`{name}` `.step(m, r)` (commands tuple)", us(t_step), "<= 1 us"))
+        rows.append((f"`{name}` `.update(m, r)` (ControlStep)", us(t_upd), "<= 1 us"))
+        rows.append((f"`{name}` `.update(m, r).diagnostics` (dict built)", us(t_diag), "reported"))
 
     mpi = pneu.Mpi.table2()
     x = 32.0 + 32.0 * np.sin(np.linspace(0.0, 200.0, 1_000_000))
     mpi.forward(x[:1000])
     mpi.reset()
-    t_fwd = best_of(args.repeat, lambda: mpi.forward(x), 1)
+    t_fwd = timed(args.repeat, lambda: mpi.forward(x), 1)
     z = mpi.forward(x)
-    t_inv = best_of(args.repeat, lambda: mpi.inverse(z), 1)
-    rows.append(("`Mpi.table2().forward(x)`, 10^6 samples", f"{1e6 / t_fwd / 1e6:.1f} M samples/s ({t_fwd * 1e3:.1f} ms)", ">= 20 M/s"))
-    rows.append(("`Mpi.table2().inverse(z)`, 10^6 samples", f"{1e6 / t_inv / 1e6:.1f} M samples/s ({t_inv * 1e3:.1f} ms)", "reported"))
+    t_inv = timed(args.repeat, lambda: mpi.inverse(z), 1)
+    rows.append(("`Mpi.table2().forward(x)`, 10^6 samples", rate(t_fwd, 1e6), ">= 20 M/s"))
+    rows.append(("`Mpi.table2().inverse(z)`, 10^6 samples", rate(t_inv, 1e6), "reported"))
 
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     print()
-    print("| call | best of %d | target |" % args.repeat)
+    print("| call | median of %d (range) | target |" % args.repeat)
     print("|---|---:|---|")
     for r in rows:
         print(f"| {r[0]} | {r[1]} | {r[2]} |")
