@@ -322,7 +322,10 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(sum) => {
-            println!("{path} {ty} {n} ticks: checksum {sum:.9e}");
+            println!(
+                "{path} {ty} {n} ticks: checksum {sum:.9e} (bits {:016x})",
+                sum.to_bits()
+            );
             ExitCode::SUCCESS
         }
         Err(e) => {

@@ -235,6 +235,20 @@ pub fn proj_gamma<T: Real, const N: usize>(
     min: &SVector<T, N>,
     max: &SVector<T, N>,
 ) -> (SVector<T, N>, [bool; N]) {
+    proj_gamma_with(theta_hat, xi, gamma, min, max, true)
+}
+
+/// [`proj_gamma`], with (`shortcuts`) or without the two exits that skip
+/// the iteration where its result is known (the tests check that both give
+/// the same bits).
+fn proj_gamma_with<T: Real, const N: usize>(
+    theta_hat: &SVector<T, N>,
+    xi: &SVector<T, N>,
+    gamma: &SMatrix<T, N, N>,
+    min: &SVector<T, N>,
+    max: &SVector<T, N>,
+    shortcuts: bool,
+) -> (SVector<T, N>, [bool; N]) {
     let mut at_max = [false; N];
     let mut at_min = [false; N];
     let mut any = false;
@@ -250,6 +264,27 @@ pub fn proj_gamma<T: Real, const N: usize>(
     }
     if !scale.is_finite() {
         return proj(theta_hat, xi, min, max);
+    }
+    // Two exits that give what the iteration below gives, bit for bit, at
+    // the cost of a scan. A one-dimensional cone does not see the metric:
+    // the minimiser is the componentwise projection (an outward rate gives
+    // `v = 0`, flagged; an inward one `v = xi`). And a rate already in the
+    // cone (every component on a bound moving inward or not at all, none
+    // fixed) is its own projection: the iteration adds no constraint, so
+    // `mu = 0` and `v = xi - Gamma 0 = xi` (the diagonal of `Gamma` is
+    // positive, so `(Gamma 0)_j = +0`), with no flag.
+    if shortcuts {
+        if N == 1 {
+            return proj(theta_hat, xi, min, max);
+        }
+        let mut inward = true;
+        for j in 0..N {
+            let (hi, lo) = (at_max.at(j), at_min.at(j));
+            inward &= !(hi && lo) && !(hi && xi[j] > T::zero()) && !(lo && xi[j] < T::zero());
+        }
+        if inward {
+            return (*xi, [false; N]);
+        }
     }
     match cone_dual(xi, gamma, &at_max, &at_min, scale) {
         Some((mu, passive)) => {
@@ -946,6 +981,44 @@ mod tests {
             2 => max[j],
             _ => min[j] + u[j] * (max[j] - min[j]),
         })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2048))]
+
+        /// The exits of `proj_gamma` (one dimension; a rate already in the
+        /// cone) give the iteration's bits, on and off the bounds, for full
+        /// and diagonal metrics, and with a fixed component (min == max).
+        #[test]
+        fn proj_gamma_shortcuts_give_the_iterations_bits(
+            gamma in arb_gamma(),
+            u in prop::array::uniform3(0.0..1.0f64),
+            which in prop::array::uniform3(0u8..3),
+            xi in prop::array::uniform3(prop_oneof![-1e3..1e3f64, Just(0.0), Just(-0.0)]),
+            fixed in any::<bool>(),
+            g1 in 1e-6..1e6f64,
+        ) {
+            let theta = snap(u, which);
+            let (min, mut max) = (V3::new(-1.0, 0.0, 2.0), V3::new(1.0, 0.5, 5.0));
+            if fixed {
+                max[0] = min[0];
+            }
+            let theta = V3::from_fn(|j, _| theta[j].clamp(min[j], max[j]));
+            let xi = V3::from(xi);
+            let fast = proj_gamma_with(&theta, &xi, &gamma, &min, &max, true);
+            let slow = proj_gamma_with(&theta, &xi, &gamma, &min, &max, false);
+            prop_assert_eq!(fast.1, slow.1);
+            for j in 0..3 {
+                prop_assert_eq!(fast.0[j].to_bits(), slow.0[j].to_bits());
+            }
+            // N = 1: the componentwise projection.
+            let one = |v: f64| SVector::<f64, 1>::from([v]);
+            let (t1, x1, g) = (one(theta[0]), one(xi[0]), SMatrix::<f64, 1, 1>::new(g1));
+            let fast = proj_gamma_with(&t1, &x1, &g, &one(min[0]), &one(max[0]), true);
+            let slow = proj_gamma_with(&t1, &x1, &g, &one(min[0]), &one(max[0]), false);
+            prop_assert_eq!(fast.1, slow.1);
+            prop_assert_eq!(fast.0[0].to_bits(), slow.0[0].to_bits());
+        }
     }
 
     proptest! {
