@@ -280,7 +280,9 @@ fn proj_gamma_with<T: Real, const N: usize>(
         let mut inward = true;
         for j in 0..N {
             let (hi, lo) = (at_max.at(j), at_min.at(j));
-            inward &= !(hi && lo) && !(hi && xi[j] > T::zero()) && !(lo && xi[j] < T::zero());
+            let outward = (hi && xi[j] > T::zero()) || (lo && xi[j] < T::zero());
+            let fixed = hi && lo;
+            inward &= !(fixed || outward);
         }
         if inward {
             return (*xi, [false; N]);
