@@ -240,7 +240,8 @@ pub fn proj_gamma<T: Real, const N: usize>(
 
 /// [`proj_gamma`], with (`shortcuts`) or without the two exits that skip
 /// the iteration where its result is known (the tests check that both give
-/// the same bits).
+/// the same bits). Inlined into [`proj_gamma`] so that the flag folds away.
+#[inline(always)]
 fn proj_gamma_with<T: Real, const N: usize>(
     theta_hat: &SVector<T, N>,
     xi: &SVector<T, N>,

@@ -829,7 +829,7 @@ impl<T: Real> ArcPressure<T> {
         let span = c.valve.u_max - c.valve.u_min;
         let correction = clamp_or(correction, -span, span, T::zero());
 
-        let k = self.k;
+        let k = &self.k;
         let g = &c.gas;
         let (volume, volume_rate) = match c.chamber {
             Chamber::A => (
@@ -846,14 +846,15 @@ impl<T: Real> ArcPressure<T> {
 
         // Adaptation first (seed 000 eq. 31 form), then the law with the
         // updated estimate.
-        let mut adapt = self.adapt;
+        // The estimate before this tick, put back if the tick goes bad.
+        let d_p0_old = *self.adapt.estimate();
         let frozen = c.freeze_adaptation_on_saturation && self.saturated;
         let mut active = false;
         if c.adaptation.enabled && !frozen {
-            let step = adapt.update(&[z].into(), dt);
+            let step = self.adapt.update(&[z].into(), dt);
             active = step.active[0];
         }
-        let d_p0 = adapt.estimate()[0];
+        let d_p0 = self.adapt.estimate()[0];
 
         let v_rt = volume * k.inv_rt;
         let q_mda_volume = g.alpha * p * volume_rate * k.inv_rt;
@@ -877,14 +878,15 @@ impl<T: Real> ArcPressure<T> {
             correction,
         );
         if !(q_md.is_finite() && valve.command.is_finite() && d_p0.is_finite()) {
-            // Overflow somewhere: commit nothing.
+            // Overflow somewhere: commit nothing (the old estimate is inside
+            // the bounds, so it is put back exactly).
+            self.adapt.set_estimate(&d_p0_old);
             return self.bad(FaultFlags::NONFINITE_COMMAND);
         }
         let mut flags = FaultFlags::NONE;
         if valve.saturation != Saturation::None || valve.inverse_saturated {
             flags |= FaultFlags::SATURATED;
         }
-        self.adapt = adapt;
         self.saturated = valve.saturation != Saturation::None;
         let guarded = self.guard.good_tick([valve.command], flags);
         ArcPressureOutput {
