@@ -19,10 +19,32 @@
 //! that only see the JSON.
 //!
 //! Memory stays flat whatever the run's length: messages go into the current
-//! chunk, which is compressed while it is written to a buffered file and
-//! closed at `chunk_size_bytes` (1 MiB of JSON by default); per tick the JSON
-//! text is built in a reused buffer. What grows is the summary's chunk index,
-//! about a hundred bytes per chunk (per few thousand ticks).
+//! chunk, which is compressed (zstd level 2) while it is written to a
+//! buffered file and closed at `chunk_size_bytes` (1 MiB of JSON by
+//! default); per tick the JSON text is built in a reused buffer. What grows
+//! is the summary's chunk index, about a hundred bytes per chunk (per few
+//! thousand ticks).
+//!
+//! Cost (issue 7 asks that a logged run take at most 2x an unlogged one; this
+//! is NOT met). Callgrind instruction counts of `pneu-sim run
+//! reference-cylinder`, per simulated second (runs of 11 s minus runs of 1 s,
+//! divided by 10): 8.47 M unlogged, 43.7 M logged, 5.2x (47.9 M, 5.7x, before
+//! the number cache and level 2). That scenario logs 5 messages with 20
+//! numbers a tick, about 590 bytes of chunk data. Of the ~35 k logging
+//! instructions per tick about 12 k are zstd's compression proper, 11 k
+//! zstd's streaming entry, called for each of the 7 small writes
+//! `mcap::Writer` makes per message (opcode, length, four header fields,
+//! data), 7 k the writer's own layers (two CRCs, chunk sink, message index,
+//! copies) and 4 k this module's JSON text (zmij shortest round-trip floats
+//! with a cache of recent values, `NumberCache`; about 5 k before it). No
+//! setting of the writer reaches 2x: lz4 chunks give 4.6x (files 1.5x
+//! larger), uncompressed chunks (`compress: false`) 2.8x (3.3x larger), and
+//! even unchunked, uncompressed messages without CRCs 2.2x, the floor of
+//! `mcap::Writer` with these messages. zstd level 2 gives smaller files than
+//! zstd's default level 3 on all four built-in scenarios (reference-cylinder,
+//! 1 s: 206 kB against 216 kB; soft-rotary, all cases: 41.2 MB against 44.0
+//! MB) with 7 % fewer logged instructions; 4 MiB chunks cost more, 256 KiB
+//! chunks about the same. BENCHMARKS.md has the table.
 //!
 //! Closing: [`McapLogger::finish`] writes the summary and footer and flushes
 //! the file; if the logger is dropped without it (an early return, a panic
@@ -45,6 +67,12 @@ use std::sync::{Arc, Mutex};
 
 /// The name of the time field every numeric message starts with.
 pub const TIME_FIELD: &str = "t_s";
+
+/// The start of every numeric message, up to the time's value.
+const TIME_PREFIX: &[u8] = b"{\"t_s\":";
+
+/// The zstd level of compressed chunks (module doc).
+const ZSTD_LEVEL: u32 = 2;
 
 /// What can go wrong while logging.
 #[derive(Debug)]
@@ -265,7 +293,8 @@ impl<W: Write + Seek> SignalSink for McapLogger<W> {
 pub struct LogOptions {
     /// Uncompressed bytes after which a chunk is closed (default 1 MiB).
     pub chunk_size_bytes: u64,
-    /// zstd-compress the chunks (default `true`).
+    /// zstd-compress the chunks at level 2 (default `true`). `false` writes
+    /// about 3.3x larger files for about half the logging cost (module doc).
     pub compress: bool,
 }
 
@@ -322,7 +351,79 @@ pub struct McapLogger<W: Write + Seek = BufWriter<File>> {
     path: Option<PathBuf>,
     channels: Vec<Channel>,
     buf: Vec<u8>,
+    /// The last message time: its bits, its ns and its JSON text (every
+    /// channel of a tick is written at the same time).
+    last_time: Option<(u64, u64)>,
+    time_text: NumberText,
+    numbers: NumberCache,
     state: State,
+}
+
+/// The JSON text of one finite `f64` (at most 24 bytes, zmij's buffer).
+#[derive(Clone, Copy)]
+struct NumberText {
+    len: u8,
+    bytes: [u8; 24],
+}
+
+impl NumberText {
+    const EMPTY: Self = Self {
+        len: 0,
+        bytes: [0; 24],
+    };
+
+    /// `v` (finite) as serde_json writes it: the shortest text that reads
+    /// back as `v` (zmij, the formatter serde_json calls).
+    fn format(v: f64) -> Self {
+        let mut b = zmij::Buffer::new();
+        let s = b.format_finite(v).as_bytes();
+        let mut t = Self::EMPTY;
+        t.bytes[..s.len()].copy_from_slice(s);
+        t.len = s.len() as u8;
+        t
+    }
+
+    fn as_bytes(&self) -> &[u8] {
+        &self.bytes[..usize::from(self.len)]
+    }
+}
+
+/// A direct-mapped cache of number texts keyed by the `f64`'s bits: a run
+/// writes many values twice in one tick (`/plant.x` and `/measurement.x`,
+/// `/command.u` and `u_applied`) and some for many ticks (a held reference,
+/// a clamped command), and formatting is most of a message's cost. Equal
+/// bits give equal text, so the log is the same with or without it.
+struct NumberCache {
+    slots: Box<[(u64, NumberText); NumberCache::SLOTS]>,
+}
+
+impl NumberCache {
+    const SLOTS: usize = 64;
+
+    fn new() -> Self {
+        Self {
+            slots: Box::new([(0, NumberText::EMPTY); Self::SLOTS]),
+        }
+    }
+
+    /// Appends `v`'s JSON text to `out`: `null` for NaN and infinities.
+    fn push(&mut self, v: f64, out: &mut Vec<u8>) {
+        if !v.is_finite() {
+            out.extend_from_slice(b"null");
+            return;
+        }
+        let bits = v.to_bits();
+        // Fibonacci hashing: the top 6 bits of bits * 2^64 / phi.
+        let i = (bits.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 58) as usize;
+        let slot = &mut self.slots[i % Self::SLOTS];
+        if slot.1.len == 0 || slot.0 != bits {
+            *slot = (bits, NumberText::format(v));
+        }
+        // A fixed-size copy (no call to memcpy) cut back to the text.
+        let end = out.len() + usize::from(slot.1.len);
+        out.extend_from_slice(&slot.1.bytes);
+        out.truncate(end);
+    }
 }
 
 impl<W: Write + Seek> fmt::Debug for McapLogger<W> {
@@ -386,6 +487,9 @@ fn write_options(options: LogOptions) -> WriteOptions {
         .profile("")
         .library(concat!("pneu-sim ", env!("CARGO_PKG_VERSION")))
         .compression(options.compress.then_some(Compression::Zstd))
+        // Level 2 (module doc): fewer instructions and smaller files than
+        // zstd's default level 3 on these logs.
+        .compression_level(ZSTD_LEVEL)
         // One thread: the simulation is the work, the log the side job.
         .compression_threads(0)
         .chunk_size(Some(options.chunk_size_bytes.max(1)))
@@ -421,6 +525,9 @@ impl<W: Write + Seek> McapLogger<W> {
             path: None,
             channels: Vec::new(),
             buf: Vec::with_capacity(1024),
+            last_time: None,
+            time_text: NumberText::EMPTY,
+            numbers: NumberCache::new(),
             state: State::Open,
         })
     }
@@ -548,19 +655,43 @@ impl<W: Write + Seek> McapLogger<W> {
                 got: values.len(),
             });
         }
-        let log_time = time_ns(&c.topic, t_s)?;
+        self.write_checked(ch.0, t_s, values.iter().copied())
+    }
+
+    /// Writes one numeric message on channel index `ch` (a numeric channel)
+    /// with `values` (as many as its fields, checked by the caller).
+    fn write_checked(
+        &mut self,
+        ch: usize,
+        t_s: f64,
+        values: impl Iterator<Item = f64>,
+    ) -> Result<(), LogError> {
+        let Some(Channel {
+            topic,
+            kind: Kind::Numeric { keys },
+            ..
+        }) = self.channels.get(ch)
+        else {
+            return Err(LogError::UnknownChannel(ChannelId(ch)));
+        };
+        let log_time = match self.last_time {
+            Some((bits, ns)) if bits == t_s.to_bits() => ns,
+            _ => {
+                let ns = time_ns(topic, t_s)?;
+                self.last_time = Some((t_s.to_bits(), ns));
+                self.time_text = NumberText::format(t_s);
+                ns
+            }
+        };
         self.buf.clear();
-        self.buf.extend_from_slice(b"{\"");
-        self.buf.extend_from_slice(TIME_FIELD.as_bytes());
-        self.buf.extend_from_slice(b"\":");
-        // Serialising an f64 into a Vec cannot fail; non-finite gives null.
-        serde_json::to_writer(&mut self.buf, &t_s).map_err(LogError::Json)?;
+        self.buf.extend_from_slice(TIME_PREFIX);
+        self.buf.extend_from_slice(self.time_text.as_bytes());
         for (k, v) in keys.iter().zip(values) {
             self.buf.extend_from_slice(k.as_bytes());
-            serde_json::to_writer(&mut self.buf, v).map_err(LogError::Json)?;
+            self.numbers.push(v, &mut self.buf);
         }
         self.buf.push(b'}');
-        self.emit(ch.0, log_time)
+        self.emit(ch, log_time)
     }
 
     /// Writes one numeric message from `(field name, value)` pairs, which
@@ -599,18 +730,7 @@ impl<W: Write + Seek> McapLogger<W> {
                 });
             }
         }
-        let log_time = time_ns(&c.topic, t_s)?;
-        self.buf.clear();
-        self.buf.extend_from_slice(b"{\"");
-        self.buf.extend_from_slice(TIME_FIELD.as_bytes());
-        self.buf.extend_from_slice(b"\":");
-        serde_json::to_writer(&mut self.buf, &t_s).map_err(LogError::Json)?;
-        for (k, (_, v)) in keys.iter().zip(pairs) {
-            self.buf.extend_from_slice(k.as_bytes());
-            serde_json::to_writer(&mut self.buf, v).map_err(LogError::Json)?;
-        }
-        self.buf.push(b'}');
-        self.emit(ch.0, log_time)
+        self.write_checked(ch.0, t_s, pairs.iter().map(|(_, v)| *v))
     }
 
     /// Writes `value` as a JSON message on the event channel `ch` at
@@ -891,6 +1011,54 @@ mod tests {
         );
         let s = check_log(&plain, 10);
         assert!(s.chunk_indexes.iter().all(|c| c.compression.is_empty()));
+    }
+
+    #[test]
+    fn number_texts_are_serde_json_s() {
+        assert_eq!(
+            TIME_PREFIX,
+            format!("{{\"{TIME_FIELD}\":").as_bytes(),
+            "the prefix spells the time field"
+        );
+        // Edge values, then enough pseudo-random ones (and repeats) that
+        // every cache slot is hit, missed and overwritten.
+        let mut values = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.5e-300,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            f64::MIN,
+            0.1,
+            1e16,
+            123456789.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let mut x = 0x2545_f491_4f6c_dd1d_u64;
+        for _ in 0..5000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            values.push(f64::from_bits(x));
+            values.push((x % 1000) as f64 * 1e-3);
+        }
+        let mut cache = NumberCache::new();
+        for round in 0..2 {
+            for v in &values {
+                let mut out = Vec::new();
+                cache.push(*v, &mut out);
+                let want = serde_json::to_string(v).unwrap();
+                assert_eq!(
+                    std::str::from_utf8(&out).unwrap(),
+                    want,
+                    "{v:e}, round {round}"
+                );
+            }
+        }
     }
 
     #[test]
