@@ -651,7 +651,16 @@ impl<T: Real> SpoolLag<T> {
             self.x = target;
         } else {
             let a = (-dt / self.tau).exp();
-            self.x = target + (self.x - target) * a;
+            let next = target + (self.x - target) * a;
+            // The exact value lies between the position and the target, but
+            // the rounded sum can land an ulp beyond (a tiny `dt` next to a
+            // position at the end of the travel): keep it on the segment.
+            let (lo, hi) = if self.x <= target {
+                (self.x, target)
+            } else {
+                (target, self.x)
+            };
+            self.x = next.max(lo).min(hi);
         }
         self.x
     }
@@ -1170,6 +1179,16 @@ mod tests {
         let mut c = lag;
         assert_eq!(c.step(0.0, 1e9), v.spool(0.0));
         assert_eq!(c.step(10.0, f64::INFINITY), v.spool(10.0));
+        // At the end of the travel, a tiny step towards a target just inside
+        // it: `target + (x - target) * 1` rounds one ulp past the end
+        // (0.0010000000000000002 for the 1 mm travel) unless kept on the
+        // segment from the position to the target.
+        let end = c.position();
+        let inward = c.step(0.003357381540876337, 5e-324);
+        assert!(
+            inward <= end && inward >= v.spool(0.003357381540876337),
+            "{inward}"
+        );
         // dt <= 0 or NaN holds; NaN command drives towards neutral.
         let x = c.position();
         assert_eq!(c.step(3.0, 0.0), x);
