@@ -1,6 +1,6 @@
 //! One-sided deadzone operator (seed 001 eq. 7) and its weighted sum (eq. 8).
 
-use super::{check_thresholds, check_weights, fmax, fmin, invert_loading_curve};
+use super::{check_thresholds, check_weights, fmax, fmin, invert_loading_curve, Lanes};
 use crate::error::ConfigError;
 use crate::num::At;
 use crate::num::Real;
@@ -72,10 +72,10 @@ impl<T: Real, const M: usize> DeadzoneParams<T, M> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Deadzone<T: Real, const M: usize> {
     params: DeadzoneParams<T, M>,
-    d: [T; M],
-    wc: [T; M],
-    lo: [T; M],
-    hi: [T; M],
+    d: Lanes<T, M>,
+    wc: Lanes<T, M>,
+    lo: Lanes<T, M>,
+    hi: Lanes<T, M>,
     // Number of identity operators (d == 0, a prefix of the sorted d).
     k0: usize,
 }
@@ -122,10 +122,10 @@ impl<T: Real, const M: usize> Deadzone<T, M> {
         }
         Self {
             params,
-            d: params.d.into(),
-            wc,
-            lo,
-            hi,
+            d: Lanes(params.d.into()),
+            wc: Lanes(wc),
+            lo: Lanes(lo),
+            hi: Lanes(hi),
             k0,
         }
     }
@@ -139,8 +139,9 @@ impl<T: Real, const M: usize> Deadzone<T, M> {
         }
         // Iterators instead of indices: no bound checks in the unrolled loop.
         let (mut even, mut odd) = (T::zero(), T::zero());
-        let bands = self.lo.iter().zip(&self.hi);
-        for (i, ((&wc, &d), (&lo, &hi))) in self.wc.iter().zip(&self.d).zip(bands).enumerate() {
+        let bands = self.lo.0.iter().zip(&self.hi.0);
+        let weights = self.wc.0.iter().zip(&self.d.0);
+        for (i, ((&wc, &d), (&lo, &hi))) in weights.zip(bands).enumerate() {
             let term = wc * fmin(fmax(y - d, lo), hi);
             if i % 2 == 0 {
                 even += term;
@@ -167,7 +168,7 @@ impl<T: Real, const M: usize> Deadzone<T, M> {
         let (w, d) = invert_loading_curve(&self.params.w, &self.params.d);
         let mut wc = [T::zero(); M];
         for (i, c) in wc.iter_mut().enumerate() {
-            *c = T::one() / self.wc.at(i);
+            *c = T::one() / self.wc.0.at(i);
         }
         Deadzone::from_parts(DeadzoneParams { d, w }, wc, self.k0)
     }

@@ -215,6 +215,20 @@ pub(crate) fn invert_loading_curve<T: Real, const K: usize>(
     (wi, ti)
 }
 
+/// `N` values stored 16-byte aligned: the per-sample loops over the
+/// operator arrays are unrolled into SSE2 operations, which can take an
+/// operand straight from memory only when it is 16-byte aligned (otherwise
+/// every pair costs a separate unaligned load).
+#[derive(Clone, Copy, PartialEq)]
+#[repr(C, align(16))]
+pub(crate) struct Lanes<T, const N: usize>(pub(crate) [T; N]);
+
+impl<T: core::fmt::Debug, const N: usize> core::fmt::Debug for Lanes<T, N> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
 /// `max` for values known not to be NaN (one instruction, no NaN branch).
 #[inline(always)]
 pub(crate) fn fmax<T: Real>(a: T, b: T) -> T {

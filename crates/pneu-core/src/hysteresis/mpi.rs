@@ -270,7 +270,7 @@ impl<T: Real, const N: usize, const M: usize> Mpi<T, N, M> {
     /// rate until the next corner (a play reaching its edge or `y` crossing
     /// a `d_i`). Always > 0 (validated weights); no NaN for any state.
     pub fn slope(&self, rising: bool) -> T {
-        let k = dragged_prefix(&self.pi.state(), &self.params.r_h, rising);
+        let k = dragged_prefix(self.pi.plays(), self.pi.thresholds(), rising);
         let m = passed_prefix(self.pi.output(), &self.params.d, rising);
         self.wh_cum.at(k) * self.wd_cum.at(m)
     }
@@ -402,7 +402,7 @@ impl<T: Real, const N: usize, const M: usize> MpiInverse<T, N, M> {
     /// `d Psi^-1(theta_d)/dt`), exact between corners, without
     /// differencing the output. Always > 0; no NaN for any state.
     pub fn slope(&self, rising: bool) -> T {
-        let k = dragged_prefix(&self.pi.state(), &self.params.r_h, rising);
+        let k = dragged_prefix(self.pi.plays(), self.pi.thresholds(), rising);
         let m = passed_prefix(self.z, &self.params.d, rising);
         self.wh_cum.at(k) * self.wd_cum.at(m)
     }
@@ -425,18 +425,14 @@ fn cumulative<T: Real, const K: usize>(w: &SVector<T, K>) -> [T; K] {
 /// (`r_0 = 0`) has `p_0` equal to the input, so the prefix is never empty.
 /// The play update assigns the edge value itself, so the comparison is
 /// exact for a dragged play.
-fn dragged_prefix<T: Real, const N: usize>(
-    p: &SVector<T, N>,
-    r: &SVector<T, N>,
-    rising: bool,
-) -> usize {
-    let x = p[0];
+fn dragged_prefix<T: Real, const N: usize>(p: &[T; N], r: &[T; N], rising: bool) -> usize {
+    let x = p.at(0);
     let mut k = 0;
     for i in 1..N {
         let on_edge = if rising {
-            p[i] <= x - r[i]
+            p.at(i) <= x - r.at(i)
         } else {
-            p[i] >= x + r[i]
+            p.at(i) >= x + r.at(i)
         };
         if !on_edge {
             break;
@@ -450,16 +446,18 @@ fn dragged_prefix<T: Real, const N: usize>(
 /// (identity), or `y >= d_i` for a rising input (the next operator engages
 /// at its corner), `y > d_i` for a falling one. Operator 0 (`d_0 = 0`)
 /// always passes, so the result is at least 0.
+///
+/// The thresholds are sorted (validated, and eq. 25g keeps them sorted in
+/// floating point), so the operators that pass are a prefix and `m` is
+/// their count: counted without branches.
 fn passed_prefix<T: Real, const M: usize>(y: T, d: &SVector<T, M>, rising: bool) -> usize {
-    let mut m = 0;
-    for i in 1..M {
-        let passes = d[i] <= T::zero() || if rising { y >= d[i] } else { y > d[i] };
-        if !passes {
-            break;
-        }
-        m = i;
+    let zero = T::zero();
+    let rest = d.iter().skip(1);
+    if rising {
+        rest.map(|&d| usize::from((d <= zero) | (y >= d))).sum()
+    } else {
+        rest.map(|&d| usize::from((d <= zero) | (y > d))).sum()
     }
-    m
 }
 
 #[cfg(test)]

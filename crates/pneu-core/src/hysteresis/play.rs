@@ -1,7 +1,9 @@
 //! Play operator (seed 001 eq. 5a-5b) and the weighted Prandtl-Ishlinskii sum
 //! (eq. 6).
 
-use super::{check_play_state, check_thresholds, check_weights, fmax, fmin, invert_loading_curve};
+use super::{
+    check_play_state, check_thresholds, check_weights, fmax, fmin, invert_loading_curve, Lanes,
+};
 use crate::error::{finite, non_negative, ConfigError};
 use crate::num::At;
 use crate::num::Real;
@@ -166,13 +168,13 @@ pub(crate) fn inverse_state<T: Real, const N: usize>(
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pi<T: Real, const N: usize> {
     params: PiParams<T, N>,
-    r: [T; N],
+    r: Lanes<T, N>,
     // Weights for the output sum: the plain weights when all are >= 0
     // (`direct`, no cancellation possible), else the cumulative weights for
     // the Abel form.
-    wo: [T; N],
+    wo: Lanes<T, N>,
     direct: bool,
-    p: [T; N],
+    p: Lanes<T, N>,
     y: T,
 }
 
@@ -224,10 +226,10 @@ impl<T: Real, const N: usize> Pi<T, N> {
     pub(crate) fn build(params: PiParams<T, N>) -> Self {
         let mut s = Self {
             params,
-            r: params.r.into(),
-            wo: [T::zero(); N],
+            r: Lanes(params.r.into()),
+            wo: Lanes([T::zero(); N]),
             direct: false,
-            p: params.y0.into(),
+            p: Lanes(params.y0.into()),
             y: T::zero(),
         };
         s.set_output_weights(cumulative(&params.w));
@@ -239,19 +241,19 @@ impl<T: Real, const N: usize> Pi<T, N> {
     /// `wc` (exact reciprocals for an inverse).
     fn set_output_weights(&mut self, wc: [T; N]) {
         self.direct = self.params.w.iter().all(|w| *w >= T::zero());
-        self.wo = if self.direct {
+        self.wo = Lanes(if self.direct {
             self.params.w.into()
         } else {
             wc
-        };
+        });
     }
 
     #[inline(always)]
     fn sum(&self) -> T {
         if self.direct {
-            dot(&self.wo, &self.p)
+            dot(&self.wo.0, &self.p.0)
         } else {
-            abel(&self.wo, &self.p)
+            abel(&self.wo.0, &self.p.0)
         }
     }
 
@@ -263,16 +265,10 @@ impl<T: Real, const N: usize> Pi<T, N> {
         if !x.is_finite() {
             return T::of(f64::NAN);
         }
-        let mut p = self.p;
-        for (pi, &r) in p.iter_mut().zip(&self.r) {
-            *pi = fmax(x - r, fmin(x + r, *pi));
+        for (p, &r) in self.p.0.iter_mut().zip(&self.r.0) {
+            *p = fmax(x - r, fmin(x + r, *p));
         }
-        self.p = p;
-        let y = if self.direct {
-            dot(&self.wo, &p)
-        } else {
-            abel(&self.wo, &p)
-        };
+        let y = self.sum();
         self.y = y;
         y
     }
@@ -292,7 +288,17 @@ impl<T: Real, const N: usize> Pi<T, N> {
 
     /// The play outputs (state).
     pub fn state(&self) -> SVector<T, N> {
-        SVector::from(self.p)
+        SVector::from(self.p.0)
+    }
+
+    /// The play outputs (state), by reference.
+    pub(crate) fn plays(&self) -> &[T; N] {
+        &self.p.0
+    }
+
+    /// The thresholds `r` in use.
+    pub(crate) fn thresholds(&self) -> &[T; N] {
+        &self.r.0
     }
 
     /// The parameters.
@@ -302,7 +308,7 @@ impl<T: Real, const N: usize> Pi<T, N> {
 
     /// Returns the plays to `params.y0`.
     pub fn reset(&mut self) {
-        self.p = self.params.y0.into();
+        self.p = Lanes(self.params.y0.into());
         self.y = self.sum();
     }
 
@@ -312,7 +318,7 @@ impl<T: Real, const N: usize> Pi<T, N> {
     pub fn retune(&mut self, params: PiParams<T, N>) -> Result<(), ConfigError> {
         params.validate()?;
         self.params = params;
-        self.r = params.r.into();
+        self.r = Lanes(params.r.into());
         self.set_output_weights(cumulative(&params.w));
         Ok(())
     }
@@ -329,10 +335,10 @@ impl<T: Real, const N: usize> Pi<T, N> {
         }
         let mut inv = Pi {
             params: PiParams { r, w, y0: q },
-            r: r.into(),
-            wo: [T::zero(); N],
+            r: Lanes(r.into()),
+            wo: Lanes([T::zero(); N]),
             direct: false,
-            p: q.into(),
+            p: Lanes(q.into()),
             y: T::zero(),
         };
         inv.set_output_weights(wc);
