@@ -709,6 +709,10 @@ pub struct SoftRotary<T: Real, const N: usize = 10, const M: usize = 10> {
     integral: T,
     valve: Valve,
     started: bool,
+    // `inverse.slope(rising)` at the inverse model's present state, as the
+    // last good tick computed it (`None` after a change of the model): the
+    // next tick's input check needs the same value.
+    last_slope: Option<(bool, T)>,
 }
 
 impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
@@ -742,6 +746,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
             integral: T::zero(),
             valve: Valve::Charging,
             started: false,
+            last_slope: None,
         })
     }
 
@@ -797,6 +802,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         self.guard = guard;
         self.estimator = estimator;
         self.inverse = inverse;
+        self.last_slope = None;
         self.krt_flow = krt_flow;
         self.inv_g1min = T::one() / config.gamma_min[0];
         self.inv_4eps = T::one() / (T::of(4.0) * config.epsilon);
@@ -864,6 +870,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         if let Ok(inv) = MpiInverse::new(self.config.hysteresis) {
             self.inverse = inv;
         }
+        self.last_slope = None;
         self.rate_filter.reset(T::zero());
         self.projection.reset();
         if let Some(e) = self.estimator.as_mut() {
@@ -897,6 +904,15 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         }
     }
 
+    /// [`MpiInverse::slope`] of the inverse model at its present state,
+    /// taken from the last good tick when it asked for the same direction.
+    fn inverse_slope(&self, rising: bool) -> T {
+        match self.last_slope {
+            Some((r, slope)) if r == rising => slope,
+            _ => self.inverse.slope(rising),
+        }
+    }
+
     /// Checks a tick's inputs; the empty set means good.
     fn check(
         &self,
@@ -925,7 +941,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         if !all_finite(&[reference.theta_rad, reference.theta_rate_rad_s])
             || reference.theta_rad < c.theta_min
             || reference.theta_rad > c.theta_max
-            || !(self.inverse.slope(rising) * reference.theta_rate_rad_s).is_finite()
+            || !(self.inverse_slope(rising) * reference.theta_rate_rad_s).is_finite()
         {
             cause |= FaultFlags::BAD_REFERENCE;
         }
@@ -974,7 +990,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
             let g = self.guard.bad_tick(cause);
             return self.output(g.command[0], self.held_diag(g.flags));
         }
-        let c = self.config;
+        let c = &self.config;
         let zero = T::zero();
         let mut flags = FaultFlags::NONE;
 
@@ -1011,6 +1027,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         let p_ff = self.inverse.inverse(reference.theta_rad);
         let rising = reference.theta_rate_rad_s >= zero;
         let inverse_slope = self.inverse.slope(rising);
+        self.last_slope = Some((rising, inverse_slope));
         let p_ff_rate = inverse_slope * reference.theta_rate_rad_s;
         let e = reference.theta_rad - theta;
         let e_rate = reference.theta_rate_rad_s - theta_rate;
@@ -1102,65 +1119,78 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         // inputs) is a bad tick, not a saturation: nothing is committed.
         let law = if u_raw.is_finite() { sigma * u } else { u_raw };
         let g = self.guard.good_tick([law], flags);
-        let mut diag = SoftRotaryDiagnostics {
-            p_d,
-            p_d_rate,
-            p_ff,
-            p_ff_rate,
-            inverse_slope,
-            p_prop,
-            p_int: integral,
-            p_d_limited,
-            theta_rate,
-            s,
-            k_u1,
-            k_u2,
-            k_v,
-            volume_term,
-            required_rate,
-            valve,
-            u_f,
-            u_s1,
-            u_s2,
-            h,
-            u_raw,
-            gamma_hat: gh,
-            projection_active: [false; 2],
-            adapting: false,
-            volume,
-            volume_rate,
-            tof,
-            flags: g.flags,
-        };
-        if g.flags.contains(FaultFlags::NONFINITE_COMMAND) {
-            // Nothing else is committed (module doc).
-            return self.output(g.command[0], diag);
+        // A law that overflowed commits nothing else (module doc). While
+        // the command ramps back after a fault the valve does not get the
+        // law's duty: no adaptation on those ticks.
+        let mut projection_active = [false; 2];
+        let mut adapted = false;
+        if !g.flags.contains(FaultFlags::NONFINITE_COMMAND) {
+            self.integral = integral;
+            self.valve = valve;
+            if adapting && !g.flags.contains(FaultFlags::RECOVERING) {
+                let ss = s * T::of(S_SCALE);
+                let ps = T::of(PSI_SCALE);
+                let tau = SVector::<T, 2>::new(psi[0] * ps * ss, psi[1] * ps * ss);
+                let step = self.projection.update(&tau, dt);
+                projection_active = step.active;
+                adapted = step.updated;
+            }
         }
-        self.integral = integral;
-        self.valve = valve;
-        // While the command ramps back after a fault the valve does not get
-        // the law's duty: no adaptation on those ticks.
-        if adapting && !g.flags.contains(FaultFlags::RECOVERING) {
-            let ss = s * T::of(S_SCALE);
-            let ps = T::of(PSI_SCALE);
-            let tau = SVector::<T, 2>::new(psi[0] * ps * ss, psi[1] * ps * ss);
-            let step = self.projection.update(&tau, dt);
-            diag.projection_active = step.active;
-            diag.adapting = step.updated;
+        // Built once, in place (no copy of the diagnostics per tick).
+        let (u1, u2) = self.duties(g.command[0]);
+        SoftRotaryOutput {
+            u1,
+            u2,
+            diag: SoftRotaryDiagnostics {
+                p_d,
+                p_d_rate,
+                p_ff,
+                p_ff_rate,
+                inverse_slope,
+                p_prop,
+                p_int: integral,
+                p_d_limited,
+                theta_rate,
+                s,
+                k_u1,
+                k_u2,
+                k_v,
+                volume_term,
+                required_rate,
+                valve,
+                u_f,
+                u_s1,
+                u_s2,
+                h,
+                u_raw,
+                gamma_hat: gh,
+                projection_active,
+                adapting: adapted,
+                volume,
+                volume_rate,
+                tof,
+                flags: g.flags,
+            },
         }
-        self.output(g.command[0], diag)
     }
 
     /// Splits the signed command into the two duties (at most one > 0).
     fn output(&self, v: T, diag: SoftRotaryDiagnostics<T>) -> SoftRotaryOutput<T> {
+        let (u1, u2) = self.duties(v);
+        SoftRotaryOutput { u1, u2, diag }
+    }
+
+    /// The two duties `(u_1, u_2) = (max(v, 0), max(-v, 0))` of the signed
+    /// command `v`, clipped to `duty_max` (NaN: both closed).
+    #[inline(always)]
+    fn duties(&self, v: T) -> (T, T) {
         let d = self.config.duty_max;
         let zero = T::zero();
         let v = clamp_or(v, -d, d, zero);
-        SoftRotaryOutput {
-            u1: if v > zero { v } else { zero },
-            u2: if v < zero { -v } else { zero },
-            diag,
-        }
+        (
+            if v > zero { v } else { zero },
+            if v < zero { -v } else { zero },
+        )
     }
 }
 
