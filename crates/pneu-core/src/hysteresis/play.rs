@@ -248,7 +248,13 @@ impl<T: Real, const N: usize> Pi<T, N> {
         });
     }
 
-    #[inline(always)]
+    /// The output sum of the stored play states. Not inlined: as a function
+    /// of its own it reads the (aligned) states and weights straight from
+    /// memory in SSE2 pairs; inlined after the play update, the compiler
+    /// pairs the plays by the shifted differences of the Abel form and
+    /// shuffles (measured on the MPI forward + inverse, `tick_counts mpi`:
+    /// 47 more instructions per sample in f64, 125 in f32).
+    #[inline(never)]
     fn sum(&self) -> T {
         if self.direct {
             dot(&self.wo.0, &self.p.0)
