@@ -979,7 +979,7 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
         if !cause.is_empty() {
             return self.bad(cause);
         }
-        let c = self.config;
+        let c = &self.config;
         // t = 0 at the first good tick after construction or reset.
         let (phase, phase_comp) = if self.started {
             self.advance(self.omega * dt)
