@@ -270,7 +270,7 @@
 use crate::adapt::{Projection, ProjectionConfig, SVector};
 use crate::chamber::AdiabaticConfig;
 use crate::consts::{L_PER_S_BAR, P_ATM, T_REF};
-use crate::control::fault::{all_finite, period_ok, FaultConfig, FaultFlags, FaultGuard};
+use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard};
 use crate::error::{
     bounds, finite, in_closed, non_negative, positive, ConfigError, ErrorKind, InSection,
 };
@@ -925,22 +925,20 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         if !period_ok(dt) {
             cause |= FaultFlags::BAD_PERIOD;
         }
+        // The bounds are finite (validated), so these comparisons, written
+        // so that NaN fails them, also refuse NaN and +-inf.
         let in_p = |p: T| p >= c.pressure_min && p <= c.pressure_max;
-        if !all_finite(&[meas.theta_rad, meas.pressure, meas.p_reg])
-            || meas.theta_rad < c.theta_min
-            || meas.theta_rad > c.theta_max
-            || !in_p(meas.pressure)
-            || !in_p(meas.p_reg)
-        {
+        let in_theta = |th: T| th >= c.theta_min && th <= c.theta_max;
+        if !in_theta(meas.theta_rad) || !in_p(meas.pressure) || !in_p(meas.p_reg) {
             cause |= FaultFlags::BAD_MEASUREMENT;
         }
         // A reference outside the plausible rotation range, or with a rate
         // whose feedforward `slope * theta_d'` overflows, would give a
-        // non-finite feedforward (Psi^-1 of 1e308 is NaN).
+        // non-finite feedforward (Psi^-1 of 1e308 is NaN). The slope is
+        // finite and > 0, so the product is also non-finite for a NaN or
+        // infinite rate.
         let rising = reference.theta_rate_rad_s >= T::zero();
-        if !all_finite(&[reference.theta_rad, reference.theta_rate_rad_s])
-            || reference.theta_rad < c.theta_min
-            || reference.theta_rad > c.theta_max
+        if !in_theta(reference.theta_rad)
             || !(self.inverse_slope(rising) * reference.theta_rate_rad_s).is_finite()
         {
             cause |= FaultFlags::BAD_REFERENCE;
