@@ -387,8 +387,7 @@ impl<T: Real> VolumeEstimator<T> {
     /// so long that `P` overflows sets `P` to its caps; the distance stays
     /// in range (an outward rate is zeroed at a bound).
     pub fn predict(&mut self, dt: T) {
-        // Finite and > 0, in two comparisons (NaN fails both).
-        if !(dt > T::zero() && dt < T::of(f64::INFINITY)) {
+        if !(dt.is_finite() && dt > T::zero()) {
             return;
         }
         let q = self.config.accel_psd;
