@@ -1116,29 +1116,12 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         // A law that overflowed (u_raw NaN or +-inf, from absurd but finite
         // inputs) is a bad tick, not a saturation: nothing is committed.
         let law = if u_raw.is_finite() { sigma * u } else { u_raw };
-        let g = self.guard.good_tick([law], flags);
-        // A law that overflowed commits nothing else (module doc). While
-        // the command ramps back after a fault the valve does not get the
-        // law's duty: no adaptation on those ticks.
-        let mut projection_active = [false; 2];
-        let mut adapted = false;
-        if !g.flags.contains(FaultFlags::NONFINITE_COMMAND) {
-            self.integral = integral;
-            self.valve = valve;
-            if adapting && !g.flags.contains(FaultFlags::RECOVERING) {
-                let ss = s * T::of(S_SCALE);
-                let ps = T::of(PSI_SCALE);
-                let tau = SVector::<T, 2>::new(psi[0] * ps * ss, psi[1] * ps * ss);
-                let step = self.projection.update(&tau, dt);
-                projection_active = step.active;
-                adapted = step.updated;
-            }
-        }
-        // Built once, in place (no copy of the diagnostics per tick).
-        let (u1, u2) = self.duties(g.command[0]);
-        SoftRotaryOutput {
-            u1,
-            u2,
+        // The output is built before the calls below and returned as is:
+        // its fields are stored once, where the caller receives them, not
+        // kept live across the calls and copied at the end.
+        let mut out = SoftRotaryOutput {
+            u1: zero,
+            u2: zero,
             diag: SoftRotaryDiagnostics {
                 p_d,
                 p_d_rate,
@@ -1162,14 +1145,33 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
                 h,
                 u_raw,
                 gamma_hat: gh,
-                projection_active,
-                adapting: adapted,
+                projection_active: [false; 2],
+                adapting: false,
                 volume,
                 volume_rate,
                 tof,
-                flags: g.flags,
+                flags,
             },
+        };
+        let g = self.guard.good_tick([law], flags);
+        out.diag.flags = g.flags;
+        (out.u1, out.u2) = self.duties(g.command[0]);
+        // A law that overflowed commits nothing else (module doc). While
+        // the command ramps back after a fault the valve does not get the
+        // law's duty: no adaptation on those ticks.
+        if !g.flags.contains(FaultFlags::NONFINITE_COMMAND) {
+            self.integral = integral;
+            self.valve = valve;
+            if adapting && !g.flags.contains(FaultFlags::RECOVERING) {
+                let ss = s * T::of(S_SCALE);
+                let ps = T::of(PSI_SCALE);
+                let tau = SVector::<T, 2>::new(psi[0] * ps * ss, psi[1] * ps * ss);
+                let step = self.projection.update(&tau, dt);
+                out.diag.projection_active = step.active;
+                out.diag.adapting = step.updated;
+            }
         }
+        out
     }
 
     /// Splits the signed command into the two duties (at most one > 0).
