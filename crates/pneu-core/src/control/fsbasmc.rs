@@ -900,13 +900,14 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
             cause |= FaultFlags::BAD_PERIOD;
         }
         // Written so that NaN fails every comparison.
+        // Only the signals the derivative source uses are tested.
         let pos_ok = m.pos >= c.pos_min && m.pos <= c.pos_max;
-        let vel_ok = m.vel.abs() <= c.vel_max;
-        let acc_ok = m.acc.abs() <= c.acc_max;
+        let vel_ok = || m.vel.abs() <= c.vel_max;
+        let acc_ok = || m.acc.abs() <= c.acc_max;
         let meas_ok = match c.derivatives {
             DerivativeSource::Position => pos_ok,
-            DerivativeSource::PositionVelocity => pos_ok && vel_ok,
-            DerivativeSource::Measured => pos_ok && vel_ok && acc_ok,
+            DerivativeSource::PositionVelocity => pos_ok && vel_ok(),
+            DerivativeSource::Measured => pos_ok && vel_ok() && acc_ok(),
         };
         if !meas_ok {
             cause |= FaultFlags::BAD_MEASUREMENT;
