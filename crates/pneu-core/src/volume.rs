@@ -386,6 +386,7 @@ impl<T: Real> VolumeEstimator<T> {
     /// `F`, `Q`). Non-finite or non-positive `dt`: nothing happens. A step
     /// so long that `P` overflows sets `P` to its caps; the distance stays
     /// in range (an outward rate is zeroed at a bound).
+    #[inline]
     pub fn predict(&mut self, dt: T) {
         if !(dt.is_finite() && dt > T::zero()) {
             return;
@@ -418,6 +419,7 @@ impl<T: Real> VolumeEstimator<T> {
     /// Otherwise gated on the NIS; an accepted sample updates the state
     /// (Joseph form), a rejected one may trigger a re-acquisition (module
     /// doc).
+    #[inline]
     pub fn update(&mut self, z: Option<T>) -> UpdateOutcome<T> {
         let z = match z {
             Some(z) if z.is_finite() => z,
