@@ -270,7 +270,7 @@
 use crate::adapt::{Projection, ProjectionConfig, SVector};
 use crate::chamber::AdiabaticConfig;
 use crate::consts::{L_PER_S_BAR, P_ATM, T_REF};
-use crate::control::fault::{all_finite, period_ok, FaultConfig, FaultFlags, FaultGuard};
+use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard};
 use crate::error::{
     bounds, finite, in_closed, non_negative, positive, ConfigError, ErrorKind, InSection,
 };
@@ -709,6 +709,10 @@ pub struct SoftRotary<T: Real, const N: usize = 10, const M: usize = 10> {
     integral: T,
     valve: Valve,
     started: bool,
+    // `inverse.slope(rising)` at the inverse model's present state, as the
+    // last good tick computed it (`None` after a change of the model): the
+    // next tick's input check needs the same value.
+    last_slope: Option<(bool, T)>,
 }
 
 impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
@@ -742,6 +746,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
             integral: T::zero(),
             valve: Valve::Charging,
             started: false,
+            last_slope: None,
         })
     }
 
@@ -797,6 +802,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         self.guard = guard;
         self.estimator = estimator;
         self.inverse = inverse;
+        self.last_slope = None;
         self.krt_flow = krt_flow;
         self.inv_g1min = T::one() / config.gamma_min[0];
         self.inv_4eps = T::one() / (T::of(4.0) * config.epsilon);
@@ -864,6 +870,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         if let Ok(inv) = MpiInverse::new(self.config.hysteresis) {
             self.inverse = inv;
         }
+        self.last_slope = None;
         self.rate_filter.reset(T::zero());
         self.projection.reset();
         if let Some(e) = self.estimator.as_mut() {
@@ -897,6 +904,15 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         }
     }
 
+    /// [`MpiInverse::slope`] of the inverse model at its present state,
+    /// taken from the last good tick when it asked for the same direction.
+    fn inverse_slope(&self, rising: bool) -> T {
+        match self.last_slope {
+            Some((r, slope)) if r == rising => slope,
+            _ => self.inverse.slope(rising),
+        }
+    }
+
     /// Checks a tick's inputs; the empty set means good.
     fn check(
         &self,
@@ -909,23 +925,21 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         if !period_ok(dt) {
             cause |= FaultFlags::BAD_PERIOD;
         }
+        // The bounds are finite (validated), so these comparisons, written
+        // so that NaN fails them, also refuse NaN and +-inf.
         let in_p = |p: T| p >= c.pressure_min && p <= c.pressure_max;
-        if !all_finite(&[meas.theta_rad, meas.pressure, meas.p_reg])
-            || meas.theta_rad < c.theta_min
-            || meas.theta_rad > c.theta_max
-            || !in_p(meas.pressure)
-            || !in_p(meas.p_reg)
-        {
+        let in_theta = |th: T| th >= c.theta_min && th <= c.theta_max;
+        if !in_theta(meas.theta_rad) || !in_p(meas.pressure) || !in_p(meas.p_reg) {
             cause |= FaultFlags::BAD_MEASUREMENT;
         }
         // A reference outside the plausible rotation range, or with a rate
         // whose feedforward `slope * theta_d'` overflows, would give a
-        // non-finite feedforward (Psi^-1 of 1e308 is NaN).
+        // non-finite feedforward (Psi^-1 of 1e308 is NaN). The slope is
+        // finite and > 0, so the product is also non-finite for a NaN or
+        // infinite rate.
         let rising = reference.theta_rate_rad_s >= T::zero();
-        if !all_finite(&[reference.theta_rad, reference.theta_rate_rad_s])
-            || reference.theta_rad < c.theta_min
-            || reference.theta_rad > c.theta_max
-            || !(self.inverse.slope(rising) * reference.theta_rate_rad_s).is_finite()
+        if !in_theta(reference.theta_rad)
+            || !(self.inverse_slope(rising) * reference.theta_rate_rad_s).is_finite()
         {
             cause |= FaultFlags::BAD_REFERENCE;
         }
@@ -974,7 +988,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
             let g = self.guard.bad_tick(cause);
             return self.output(g.command[0], self.held_diag(g.flags));
         }
-        let c = self.config;
+        let c = &self.config;
         let zero = T::zero();
         let mut flags = FaultFlags::NONE;
 
@@ -1011,6 +1025,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         let p_ff = self.inverse.inverse(reference.theta_rad);
         let rising = reference.theta_rate_rad_s >= zero;
         let inverse_slope = self.inverse.slope(rising);
+        self.last_slope = Some((rising, inverse_slope));
         let p_ff_rate = inverse_slope * reference.theta_rate_rad_s;
         let e = reference.theta_rad - theta;
         let e_rate = reference.theta_rate_rad_s - theta_rate;
@@ -1101,66 +1116,81 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         // A law that overflowed (u_raw NaN or +-inf, from absurd but finite
         // inputs) is a bad tick, not a saturation: nothing is committed.
         let law = if u_raw.is_finite() { sigma * u } else { u_raw };
-        let g = self.guard.good_tick([law], flags);
-        let mut diag = SoftRotaryDiagnostics {
-            p_d,
-            p_d_rate,
-            p_ff,
-            p_ff_rate,
-            inverse_slope,
-            p_prop,
-            p_int: integral,
-            p_d_limited,
-            theta_rate,
-            s,
-            k_u1,
-            k_u2,
-            k_v,
-            volume_term,
-            required_rate,
-            valve,
-            u_f,
-            u_s1,
-            u_s2,
-            h,
-            u_raw,
-            gamma_hat: gh,
-            projection_active: [false; 2],
-            adapting: false,
-            volume,
-            volume_rate,
-            tof,
-            flags: g.flags,
+        // The output is built before the calls below and returned as is:
+        // its fields are stored once, where the caller receives them, not
+        // kept live across the calls and copied at the end.
+        let mut out = SoftRotaryOutput {
+            u1: zero,
+            u2: zero,
+            diag: SoftRotaryDiagnostics {
+                p_d,
+                p_d_rate,
+                p_ff,
+                p_ff_rate,
+                inverse_slope,
+                p_prop,
+                p_int: integral,
+                p_d_limited,
+                theta_rate,
+                s,
+                k_u1,
+                k_u2,
+                k_v,
+                volume_term,
+                required_rate,
+                valve,
+                u_f,
+                u_s1,
+                u_s2,
+                h,
+                u_raw,
+                gamma_hat: gh,
+                projection_active: [false; 2],
+                adapting: false,
+                volume,
+                volume_rate,
+                tof,
+                flags,
+            },
         };
-        if g.flags.contains(FaultFlags::NONFINITE_COMMAND) {
-            // Nothing else is committed (module doc).
-            return self.output(g.command[0], diag);
+        let g = self.guard.good_tick([law], flags);
+        out.diag.flags = g.flags;
+        (out.u1, out.u2) = self.duties(g.command[0]);
+        // A law that overflowed commits nothing else (module doc). While
+        // the command ramps back after a fault the valve does not get the
+        // law's duty: no adaptation on those ticks.
+        if !g.flags.contains(FaultFlags::NONFINITE_COMMAND) {
+            self.integral = integral;
+            self.valve = valve;
+            if adapting && !g.flags.contains(FaultFlags::RECOVERING) {
+                let ss = s * T::of(S_SCALE);
+                let ps = T::of(PSI_SCALE);
+                let tau = SVector::<T, 2>::new(psi[0] * ps * ss, psi[1] * ps * ss);
+                let step = self.projection.update(&tau, dt);
+                out.diag.projection_active = step.active;
+                out.diag.adapting = step.updated;
+            }
         }
-        self.integral = integral;
-        self.valve = valve;
-        // While the command ramps back after a fault the valve does not get
-        // the law's duty: no adaptation on those ticks.
-        if adapting && !g.flags.contains(FaultFlags::RECOVERING) {
-            let ss = s * T::of(S_SCALE);
-            let ps = T::of(PSI_SCALE);
-            let tau = SVector::<T, 2>::new(psi[0] * ps * ss, psi[1] * ps * ss);
-            let step = self.projection.update(&tau, dt);
-            diag.projection_active = step.active;
-            diag.adapting = step.updated;
-        }
-        self.output(g.command[0], diag)
+        out
     }
 
     /// Splits the signed command into the two duties (at most one > 0).
     fn output(&self, v: T, diag: SoftRotaryDiagnostics<T>) -> SoftRotaryOutput<T> {
+        let (u1, u2) = self.duties(v);
+        SoftRotaryOutput { u1, u2, diag }
+    }
+
+    /// The two duties `(u_1, u_2) = (max(v, 0), max(-v, 0))` of the signed
+    /// command `v`, clipped to `duty_max` (NaN: both closed).
+    #[inline(always)]
+    fn duties(&self, v: T) -> (T, T) {
         let d = self.config.duty_max;
         let zero = T::zero();
         let v = clamp_or(v, -d, d, zero);
-        SoftRotaryOutput {
-            u1: if v > zero { v } else { zero },
-            u2: if v < zero { -v } else { zero },
-            diag,
-        }
+        (
+            if v > zero { v } else { zero },
+            if v < zero { -v } else { zero },
+        )
     }
 }
 
