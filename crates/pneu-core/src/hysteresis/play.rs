@@ -248,13 +248,14 @@ impl<T: Real, const N: usize> Pi<T, N> {
         });
     }
 
-    /// The output sum of the stored play states. Not inlined: as a function
-    /// of its own it reads the (aligned) states and weights straight from
-    /// memory in SSE2 pairs; inlined after the play update, the compiler
-    /// pairs the plays by the shifted differences of the Abel form and
-    /// shuffles (measured on the MPI forward + inverse, `tick_counts mpi`:
-    /// 47 more instructions per sample in f64, 125 in f32).
-    #[inline(never)]
+    /// The output sum of the stored play states. Left to the compiler's
+    /// inlining: forcing it out of line (`#[inline(never)]`) gives fewer
+    /// instructions (`tick_counts mpi`: 259 against 306 per sample in f64)
+    /// but a slower chain, forward then inverse, in time (criterion
+    /// `mpi_10x10/forward_inverse`, side by side: f64 48.8 ns against 42.4
+    /// ns inlined; not explained: perhaps its wide loads of the states just
+    /// stored wait on those stores).
+    #[inline]
     fn sum(&self) -> T {
         if self.direct {
             dot(&self.wo.0, &self.p.0)
