@@ -432,6 +432,14 @@ pub struct StateVariableFilter<T> {
     x_prev: T,
 }
 
+/// The part of a [`StateVariableFilter`] a sample changes
+/// ([`StateVariableFilter::snapshot`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SvfSnapshot<T> {
+    z: SVector<T, 3>,
+    x_prev: T,
+}
+
 impl<T: Real> StateVariableFilter<T> {
     /// `A0` of `(s + 1)^3` in companion form.
     fn a0() -> SMatrix<T, 3, 3> {
@@ -486,6 +494,24 @@ impl<T: Real> StateVariableFilter<T> {
             self.z = SVector::<T, 3>::new(x, T::zero(), T::zero());
             self.x_prev = x;
         }
+    }
+
+    /// What a sample or a reset changes: the state and the previous sample
+    /// (the transition matrices cached for the last period are a function
+    /// of that period alone and need no saving), to be put back with
+    /// [`restore`](Self::restore).
+    pub(crate) fn snapshot(&self) -> SvfSnapshot<T> {
+        SvfSnapshot {
+            z: self.z,
+            x_prev: self.x_prev,
+        }
+    }
+
+    /// Puts back a [`snapshot`](Self::snapshot): the samples since then are
+    /// undone.
+    pub(crate) fn restore(&mut self, s: SvfSnapshot<T>) {
+        self.z = s.z;
+        self.x_prev = s.x_prev;
     }
 
     /// The current filtered value and derivatives.

@@ -993,7 +993,7 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
         // to be restored if the law's output turns out unusable).
         let e = meas.pos - reference.pos;
         let restart = !self.svf_ready || self.guard.is_latched();
-        let svf_before = self.svf;
+        let svf_before = self.svf.snapshot();
         let (e_dot, e_ddot) = match c.derivatives {
             DerivativeSource::Position => {
                 if restart {
@@ -1029,7 +1029,7 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
         // |u_f| <= (2H + 1) w_f_max / g_min <= MAX / 4 (validated), so with
         // |u_rest| <= MAX / 2 the law cannot overflow whatever W_F does.
         if u_rest.is_nan() || u_rest.abs() > Self::half_max() {
-            self.svf = svf_before;
+            self.svf.restore(svf_before);
             return self.bad(FaultFlags::NONFINITE_COMMAND);
         }
         let (lo, hi) = (c.u_min - c.u_neutral, c.u_max - c.u_neutral);
