@@ -14,10 +14,11 @@
 # filter, a regular expression). ROUNDS (default 3) and MEASURE_S (default
 # 2) set the rounds and the measurement time. The base is checked out in a
 # detached worktree under target/bench-ab/ and built with its own target
-# directory there (BASE_TARGET=DIR uses an existing build instead).
+# directory there (BASE_TARGET=DIR uses an existing build instead); `git
+# worktree remove --force target/bench-ab/base` removes it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-[ "$#" -ge 2 ] || { sed -n '2,18p' "$0" >&2; exit 2; }
+[ "$#" -ge 2 ] || { sed -n '2,19p' "$0" >&2; exit 2; }
 rev=$1
 shift
 rounds=${ROUNDS:-3}
