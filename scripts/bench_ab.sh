@@ -18,7 +18,7 @@
 # worktree remove --force target/bench-ab/base` removes it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-[ "$#" -ge 2 ] || { sed -n '2,19p' "$0" >&2; exit 2; }
+[ "$#" -ge 2 ] || { sed -n '2,/^set -euo/{/^#/p}' "$0" >&2; exit 2; }
 rev=$1
 shift
 rounds=${ROUNDS:-3}
