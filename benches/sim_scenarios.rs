@@ -4,7 +4,9 @@
 //! every case of it one after the other (soft-rotary: its eight cases, as
 //! `pneu-sim run` does),
 //! plus the reference-cylinder run with its MCAP log written (to memory, so
-//! that the disk does not enter the timing) against the same run unlogged.
+//! that the disk does not enter the timing) against the same run unlogged,
+//! with the log's chunks compressed on a background thread (the default)
+//! and on the simulation's thread.
 //! Setup (reading and validating the scenario, building the simulation, the
 //! logger) is not timed.
 //!
@@ -66,23 +68,33 @@ fn scenarios(c: &mut Criterion) {
     }
     let config = load_builtin("reference-cylinder", &[]).unwrap();
     g.throughput(Throughput::Elements(simulated_us(&config)));
-    g.bench_function("reference-cylinder logged", |bench| {
-        bench.iter_batched(
-            || {
-                let log = McapLogger::from_writer(
-                    Cursor::new(Vec::with_capacity(1 << 20)),
-                    LogOptions::default(),
-                )
-                .unwrap();
-                (Simulation::new(&config).unwrap(), log)
-            },
-            |(sim, mut log)| {
-                let s = sim.run(Some(&mut log), RunOptions::default()).unwrap();
-                black_box((s, log.into_inner().unwrap()))
-            },
-            BatchSize::SmallInput,
-        )
-    });
+    // The default log (chunks compressed on a background thread), and the
+    // same file with the chunks compressed on the simulation's thread (the
+    // cost on a single core).
+    let inline = LogOptions {
+        compress_in_background: false,
+        ..LogOptions::default()
+    };
+    for (name, options) in [
+        ("reference-cylinder logged", LogOptions::default()),
+        ("reference-cylinder logged, compressed inline", inline),
+    ] {
+        g.bench_function(name, |bench| {
+            bench.iter_batched(
+                || {
+                    let log =
+                        McapLogger::from_writer(Cursor::new(Vec::with_capacity(1 << 20)), options)
+                            .unwrap();
+                    (Simulation::new(&config).unwrap(), log)
+                },
+                |(sim, mut log)| {
+                    let s = sim.run(Some(&mut log), RunOptions::default()).unwrap();
+                    black_box((s, log.into_inner().unwrap()))
+                },
+                BatchSize::SmallInput,
+            )
+        });
+    }
     g.finish();
 }
 

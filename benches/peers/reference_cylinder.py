@@ -9,7 +9,8 @@ of pneu-sim (issue 7, item 2):
   (e) pneu.simulate from Python, when `import pneu` works (hook below);
 
 against (d) pneu-sim from Rust (the `pneu-sim` command, logged and
-unlogged; its summary.json's wall_time_s covers the simulation loop only).
+unlogged; its summary.json's wall_time_s covers the simulation loop and,
+logged, finishing the MCAP log, but not the setup).
 
 One model definition (`rhs`, `control`, `run_rk4` below) serves (a), (b)
 and (c): it uses only `math` on floats, so the same source runs in CPython

@@ -54,8 +54,8 @@ class SimResult:
             one case's signals without the prefix. Empty when the run was not
             recorded (``sweep`` without ``signals=True``).
         faults: the fault transitions, as in ``summary.json``.
-        wall_time_s: wall-clock time of the run loops alone (s), as in
-            ``summary.json``.
+        wall_time_s: wall-clock time of the run loops (s), with finishing
+            the log of a logged run, as in ``summary.json``.
         duration_s: simulated time (s), all cases together.
         control_rate_hz: the control rate (Hz).
         ticks: control ticks run, all cases together.

@@ -145,6 +145,7 @@ fn hot_paths_do_not_allocate_and_the_log_stays_flat() {
     let opts = LogOptions {
         chunk_size_bytes: 256 << 10,
         compress: true,
+        ..LogOptions::default()
     };
     let mut log = McapLogger::create_with(dir.path().join("long.mcap"), opts).unwrap();
     let groups: [(&str, &[&str]); 3] = [

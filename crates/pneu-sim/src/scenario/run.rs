@@ -47,8 +47,9 @@ pub struct RunSummary {
     pub duration_s: f64,
     /// Control rate (Hz).
     pub control_rate_hz: f64,
-    /// Wall-clock time of the simulation loop alone (s): no setup, no
-    /// summary writing.
+    /// Wall-clock time of the simulation loop (s) and, for a logged run, of
+    /// finishing its log (the last chunks' compression, the MCAP summary):
+    /// no setup, no summary file writing.
     pub wall_time_s: f64,
     /// The figures of merit, flat with dotted keys; NaN (a diverged signal,
     /// no samples) is written as `null`.
@@ -521,12 +522,14 @@ impl Simulation {
                 }
             }
         }
+        // The log's last chunks are compressed and its summary written in
+        // `finish`: part of what a logged run costs, so inside the timing.
+        if let Some(l) = log {
+            l.finish()?;
+        }
         let wall_time_s = start.elapsed().as_secs_f64();
         if let Some(p) = options.progress.as_deref_mut() {
             p(done, self.ticks);
-        }
-        if let Some(l) = log {
-            l.finish()?;
         }
         // Final values: the plant after the last period.
         self.plant.read_signals(&mut self.buf.plant);

@@ -18,33 +18,32 @@
 //! nanoseconds (`round(t_s * 1e9)`); `t_s` repeats it in seconds for readers
 //! that only see the JSON.
 //!
-//! Memory stays flat whatever the run's length: messages go into the current
-//! chunk, which is compressed (zstd level 2) while it is written to a
-//! buffered file and closed at `chunk_size_bytes` (1 MiB of JSON by
-//! default); per tick the JSON text is built in a reused buffer. What grows
-//! is the summary's chunk index, about a hundred bytes per chunk (per few
-//! thousand ticks).
+//! Memory stays flat whatever the run's length: per tick the JSON text is
+//! built in a reused buffer and appended to the current chunk's records
+//! (an uncompressed buffer); a chunk is closed at `chunk_size_bytes` (1 MiB
+//! by default) and compressed whole, zstd level 1, on a background thread
+//! while the next one fills, and at most two chunks wait for compression
+//! ([`mcap_file`], [`compress`]). What grows is the summary's chunk index,
+//! about a hundred bytes per chunk (per few thousand ticks).
 //!
-//! Cost (issue 7 asks that a logged run take at most 2x an unlogged one; this
-//! is NOT met). Callgrind instruction counts of `pneu-sim run
-//! reference-cylinder`, per simulated second (runs of 11 s minus runs of 1 s,
-//! divided by 10): 8.47 M unlogged, 43.7 M logged, 5.2x (47.9 M, 5.7x, before
-//! the number cache and level 2). That scenario logs 5 messages with 20
-//! numbers a tick, about 590 bytes of chunk data. Of the ~35 k logging
-//! instructions per tick about 12 k are zstd's compression proper, 11 k
-//! zstd's streaming entry, called for each of the 7 small writes
-//! `mcap::Writer` makes per message (opcode, length, four header fields,
-//! data), 7 k the writer's own layers (two CRCs, chunk sink, message index,
-//! copies) and 4 k this module's JSON text (zmij shortest round-trip floats
-//! with a cache of recent values, `NumberCache`; about 5 k before it). No
-//! setting of the writer reaches 2x: lz4 chunks give 4.6x (files 1.5x
-//! larger), uncompressed chunks (`compress: false`) 2.8x (3.3x larger), and
-//! even unchunked, uncompressed messages without CRCs 2.2x, the floor of
-//! `mcap::Writer` with these messages. zstd level 2 gives smaller files than
-//! zstd's default level 3 on all four built-in scenarios (reference-cylinder,
-//! 1 s: 206 kB against 216 kB; soft-rotary, all cases: 41.2 MB against 44.0
-//! MB) with 7 % fewer logged instructions; 4 MiB chunks cost more, 256 KiB
-//! chunks about the same. BENCHMARKS.md has the table.
+//! Cost (issue 7 asks that a logged run take at most 2x an unlogged one).
+//! Callgrind instruction counts of `pneu-sim run reference-cylinder`, per
+//! simulated second (runs of 11 s minus runs of 1 s, divided by 10): 8.46 M
+//! unlogged; logged, 14.3 M on the simulation's thread (1.7x) and 12.4 M on
+//! the compression thread, which runs beside it on a second core. That
+//! scenario logs 5 messages with 20 numbers a tick, about 590 bytes of
+//! chunk data. Of the ~5.8 k logging instructions per tick left on the
+//! simulation's thread, about 3.4 k are the JSON text (zmij shortest
+//! round-trip floats with a cache of recent values, `NumberCache`) and the
+//! rest the record framing, the message index and copies. Before this
+//! writer, `mcap::Writer` 0.26 took 43.7 M per simulated second on one
+//! thread (5.2x): it streams each message into zstd in seven small writes
+//! (opcode, length, four header fields, data), each a call into zstd's
+//! streaming entry through two CRC layers, about 35 k instructions per
+//! tick. Level 1 on whole 1 MiB chunks costs the same as level 2 and gives
+//! smaller files (soft-rotary, all eight cases: 39.3 MB against 41.2 MB at
+//! level 2; reference-cylinder, 1 s: 204 kB). BENCHMARKS.md has the
+//! measurements and the timings.
 //!
 //! Closing: [`McapLogger::finish`] writes the summary and footer and flushes
 //! the file; if the logger is dropped without it (an early return, a panic
@@ -54,13 +53,15 @@
 //! errors (an unwritable path, a full disk) come back as [`LogError`], never
 //! as a panic.
 
-use mcap::records::MessageHeader;
-use mcap::{Compression, WriteOptions, Writer};
+mod compress;
+mod mcap_file;
+
+use mcap_file::{FileOptions, McapFile};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
 use std::fs::File;
-use std::io::{self, BufWriter, Seek, Write};
+use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -71,8 +72,9 @@ pub const TIME_FIELD: &str = "t_s";
 /// The start of every numeric message, up to the time's value.
 const TIME_PREFIX: &[u8] = b"{\"t_s\":";
 
-/// The zstd level of compressed chunks (module doc).
-const ZSTD_LEVEL: u32 = 2;
+/// The zstd level of compressed chunks (module doc: same cost as level 2
+/// on whole chunks, smaller files).
+const ZSTD_LEVEL: i32 = 1;
 
 /// What can go wrong while logging.
 #[derive(Debug)]
@@ -253,7 +255,7 @@ pub trait SignalSink {
     fn finish(&mut self) -> Result<LogSummary, LogError>;
 }
 
-impl<W: Write + Seek> SignalSink for McapLogger<W> {
+impl<W: Write> SignalSink for McapLogger<W> {
     fn write_metadata(
         &mut self,
         name: &str,
@@ -293,9 +295,13 @@ impl<W: Write + Seek> SignalSink for McapLogger<W> {
 pub struct LogOptions {
     /// Uncompressed bytes after which a chunk is closed (default 1 MiB).
     pub chunk_size_bytes: u64,
-    /// zstd-compress the chunks at level 2 (default `true`). `false` writes
-    /// about 3.3x larger files for about half the logging cost (module doc).
+    /// zstd-compress the chunks (default `true`). `false` writes about 3x
+    /// larger files (module doc).
     pub compress: bool,
+    /// Compress each full chunk on a background thread while the next one
+    /// fills (default `true`); `false` compresses on the caller's thread.
+    /// The file is the same byte for byte either way.
+    pub compress_in_background: bool,
 }
 
 impl Default for LogOptions {
@@ -303,6 +309,7 @@ impl Default for LogOptions {
         Self {
             chunk_size_bytes: 1 << 20,
             compress: true,
+            compress_in_background: true,
         }
     }
 }
@@ -342,10 +349,10 @@ enum State {
 /// A streaming MCAP writer for simulation signals (see the module doc).
 ///
 /// `W` is the byte sink: a buffered file for [`McapLogger::create`], any
-/// `Write + Seek` (an in-memory `Cursor<Vec<u8>>`) for
+/// `Write` (an in-memory `Cursor<Vec<u8>>`) for
 /// [`McapLogger::from_writer`].
-pub struct McapLogger<W: Write + Seek = BufWriter<File>> {
-    writer: Option<Writer<W>>,
+pub struct McapLogger<W: Write = BufWriter<File>> {
+    writer: Option<McapFile<W>>,
     /// The sink after a successful finish, for [`McapLogger::into_inner`].
     inner: Option<W>,
     path: Option<PathBuf>,
@@ -426,7 +433,7 @@ impl NumberCache {
     }
 }
 
-impl<W: Write + Seek> fmt::Debug for McapLogger<W> {
+impl<W: Write> fmt::Debug for McapLogger<W> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("McapLogger")
             .field("path", &self.path)
@@ -482,17 +489,15 @@ fn time_ns(topic: &str, t_s: f64) -> Result<u64, LogError> {
     }
 }
 
-fn write_options(options: LogOptions) -> WriteOptions {
-    WriteOptions::new()
-        .profile("")
-        .library(concat!("pneu-sim ", env!("CARGO_PKG_VERSION")))
-        .compression(options.compress.then_some(Compression::Zstd))
-        // Level 2 (module doc): fewer instructions and smaller files than
-        // zstd's default level 3 on these logs.
-        .compression_level(ZSTD_LEVEL)
-        // One thread: the simulation is the work, the log the side job.
-        .compression_threads(0)
-        .chunk_size(Some(options.chunk_size_bytes.max(1)))
+/// The header record's library field.
+const LIBRARY: &str = concat!("pneu-sim ", env!("CARGO_PKG_VERSION"));
+
+fn file_options(options: LogOptions) -> FileOptions {
+    FileOptions {
+        zstd_level: options.compress.then_some(ZSTD_LEVEL),
+        background: options.compress_in_background,
+        chunk_size: options.chunk_size_bytes.max(1),
+    }
 }
 
 impl McapLogger {
@@ -515,10 +520,10 @@ impl McapLogger {
     }
 }
 
-impl<W: Write + Seek> McapLogger<W> {
+impl<W: Write> McapLogger<W> {
     /// A logger writing to `sink` (its start is the start of the file).
     pub fn from_writer(sink: W, options: LogOptions) -> Result<Self, LogError> {
-        let writer = write_options(options).create(sink)?;
+        let writer = McapFile::new(sink, "", LIBRARY, file_options(options))?;
         Ok(Self {
             writer: Some(writer),
             inner: None,
@@ -537,7 +542,7 @@ impl<W: Write + Seek> McapLogger<W> {
         self.path.as_deref()
     }
 
-    fn open_writer(&mut self) -> Result<&mut Writer<W>, LogError> {
+    fn open_writer(&mut self) -> Result<&mut McapFile<W>, LogError> {
         match (&self.state, self.writer.as_mut()) {
             (State::Open, Some(w)) => Ok(w),
             (State::Finished(_), _) => Err(LogError::Finished),
@@ -548,13 +553,10 @@ impl<W: Write + Seek> McapLogger<W> {
     /// Runs a writer operation; an error marks the logger failed.
     fn guarded<T>(
         &mut self,
-        op: impl FnOnce(&mut Writer<W>) -> mcap::McapResult<T>,
+        op: impl FnOnce(&mut McapFile<W>) -> Result<T, LogError>,
     ) -> Result<T, LogError> {
         let w = self.open_writer()?;
-        op(w).map_err(|e| {
-            self.state = State::Failed;
-            LogError::from(e)
-        })
+        op(w).inspect_err(|_| self.state = State::Failed)
     }
 
     fn register(
@@ -570,7 +572,7 @@ impl<W: Write + Seek> McapLogger<W> {
         let data = serde_json::to_vec(schema).map_err(LogError::Json)?;
         let mcap_id = self.guarded(|w| {
             let schema_id = w.add_schema(schema_name, "jsonschema", &data)?;
-            w.add_channel(schema_id, topic, "json", &BTreeMap::new())
+            w.add_channel(schema_id, topic, "json")
         })?;
         self.channels.push(Channel {
             topic: topic.to_owned(),
@@ -613,14 +615,9 @@ impl<W: Write + Seek> McapLogger<W> {
     }
 
     fn emit(&mut self, ch: usize, log_time: u64) -> Result<(), LogError> {
-        let header = MessageHeader {
-            channel_id: self.channels[ch].mcap_id,
-            sequence: self.channels[ch].sequence,
-            log_time,
-            publish_time: log_time,
-        };
+        let (id, sequence) = (self.channels[ch].mcap_id, self.channels[ch].sequence);
         let data = std::mem::take(&mut self.buf);
-        let res = self.guarded(|w| w.write_to_known_channel(&header, &data));
+        let res = self.guarded(|w| w.write_message(id, sequence, log_time, &data));
         self.buf = data;
         res?;
         let c = &mut self.channels[ch];
@@ -764,11 +761,7 @@ impl<W: Write + Seek> McapLogger<W> {
         name: &str,
         entries: &BTreeMap<String, String>,
     ) -> Result<(), LogError> {
-        let record = mcap::records::Metadata {
-            name: name.to_owned(),
-            metadata: entries.clone(),
-        };
-        self.guarded(|w| w.write_metadata(&record))
+        self.guarded(|w| w.write_metadata(name, entries))
     }
 
     /// Messages written so far on `ch` (0 for an unknown id).
@@ -786,17 +779,19 @@ impl<W: Write + Seek> McapLogger<W> {
             State::Failed => return Err(LogError::Failed),
             State::Open => {}
         }
-        let Some(mut writer) = self.writer.take() else {
+        let Some(writer) = self.writer.take() else {
             self.state = State::Failed;
             return Err(LogError::Failed);
         };
-        if let Err(e) = writer.finish() {
-            self.state = State::Failed;
-            return Err(e.into());
-        }
+        let mut inner = match writer.finish() {
+            Ok(inner) => inner,
+            Err(e) => {
+                self.state = State::Failed;
+                return Err(e);
+            }
+        };
         // Flushing the file buffer reports the error a full disk gives at
         // this point.
-        let mut inner = writer.into_inner();
         if let Err(e) = inner.flush() {
             self.state = State::Failed;
             return Err(LogError::Io(e));
@@ -821,7 +816,7 @@ impl<W: Write + Seek> McapLogger<W> {
     }
 }
 
-impl<W: Write + Seek> Drop for McapLogger<W> {
+impl<W: Write> Drop for McapLogger<W> {
     /// Finishes the file if [`McapLogger::finish`] was not called; errors
     /// cannot be reported here and are ignored (call `finish` to see them).
     fn drop(&mut self) {
@@ -986,6 +981,7 @@ mod tests {
         let opts = LogOptions {
             chunk_size_bytes: 64 << 10,
             compress: true,
+            ..LogOptions::default()
         };
         write_log(&path, ticks, opts, true);
         let summary = check_log(&path, ticks);
@@ -1273,11 +1269,6 @@ mod tests {
             Ok(())
         }
     }
-    impl Seek for SmallDisk {
-        fn seek(&mut self, pos: io::SeekFrom) -> io::Result<u64> {
-            self.data.seek(pos)
-        }
-    }
 
     #[test]
     fn full_disk_mid_run_is_an_error_not_a_panic() {
@@ -1288,6 +1279,7 @@ mod tests {
         let opts = LogOptions {
             chunk_size_bytes: 4096,
             compress: true,
+            ..LogOptions::default()
         };
         let mut log = McapLogger::from_writer(disk, opts).unwrap();
         let id = log

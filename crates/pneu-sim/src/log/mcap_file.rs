@@ -1,0 +1,771 @@
+//! The MCAP file writer behind [`super::McapLogger`]: records, chunks,
+//! indexes and the summary section (MCAP format version 0, the spec's
+//! record layouts).
+//!
+//! The file has the records `mcap::Writer` 0.26 writes with chunking on,
+//! in the same order: magic, header; schemas and channels inside the chunk
+//! that is open when they are added; metadata records between chunks; after
+//! each chunk its message indexes (one per channel with messages in it, in
+//! channel-id order); data end with the data section's CRC; the summary
+//! section (schemas, channels, statistics, chunk indexes, metadata indexes,
+//! one summary offset per group); the footer with the summary's CRC;
+//! magic. With compression off the bytes are the same as `mcap::Writer`'s
+//! (a test compares them); with zstd only the compressed chunk bytes
+//! differ, and the records they hold are the same.
+//!
+//! What differs is how a chunk is made. `mcap::Writer` streams each
+//! message into the chunk's zstd encoder in seven small writes (opcode,
+//! length, four header fields, data), each a call into zstd's streaming
+//! entry, through two CRC layers. Here a chunk's records are appended to a
+//! plain buffer (one copy of the message, no call per field), and the full
+//! chunk is compressed in one call by [`super::compress`], on a background
+//! thread while the next chunk fills. That is why a logged run costs less
+//! than 2x an unlogged one (module doc of [`super`]).
+//!
+//! Integers are little-endian, strings are a `u32` byte length and UTF-8,
+//! maps a `u32` byte length and their entries, records an opcode byte and a
+//! `u64` length.
+
+use super::compress::{ChunkJob, Compressor};
+use super::LogError;
+use mcap::records::op;
+use mcap::McapError;
+use std::io::{self, Write};
+
+/// The 8 bytes at the start and the end of every MCAP file.
+const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+/// A message record's bytes before its data: opcode, length, channel id,
+/// sequence, log time, publish time.
+const MESSAGE_PREFIX_LEN: usize = 1 + 8 + 2 + 4 + 8 + 8;
+
+/// A schema as the summary repeats it.
+#[derive(Debug)]
+struct Schema {
+    name: String,
+    encoding: String,
+    data: Vec<u8>,
+}
+
+/// A channel as the summary repeats it (no channel metadata: pneu-sim
+/// writes none).
+#[derive(Debug)]
+struct Channel {
+    schema_id: u16,
+    topic: String,
+    message_encoding: String,
+}
+
+/// A chunk's entry in the summary (the spec's Chunk Index record).
+#[derive(Debug)]
+struct ChunkIndex {
+    message_start_time: u64,
+    message_end_time: u64,
+    chunk_start_offset: u64,
+    chunk_length: u64,
+    /// (channel id, file offset of its message index), ascending ids.
+    message_index_offsets: Vec<(u16, u64)>,
+    message_index_length: u64,
+    /// `"zstd"`, or `""` for an uncompressed chunk.
+    compression: &'static str,
+    compressed_size: u64,
+    uncompressed_size: u64,
+}
+
+/// A metadata record's entry in the summary.
+#[derive(Debug)]
+struct MetadataIndex {
+    offset: u64,
+    length: u64,
+    name: String,
+}
+
+/// Writer settings.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FileOptions {
+    /// zstd level of the chunks; `None` writes them uncompressed.
+    pub zstd_level: Option<i32>,
+    /// Compress on a background thread (otherwise on the caller's).
+    pub background: bool,
+    /// A chunk is closed before the first message that finds it larger
+    /// than this many uncompressed bytes (as `mcap::Writer` does).
+    pub chunk_size: u64,
+}
+
+/// Appends the spec's primitive encodings to a byte buffer.
+trait PutLe {
+    fn put_u8(&mut self, v: u8);
+    fn put_u16(&mut self, v: u16);
+    fn put_u32(&mut self, v: u32);
+    fn put_u64(&mut self, v: u64);
+    /// A string: `u32` byte length, then the bytes.
+    fn put_str(&mut self, s: &str);
+}
+
+impl PutLe for Vec<u8> {
+    #[inline]
+    fn put_u8(&mut self, v: u8) {
+        self.push(v);
+    }
+    #[inline]
+    fn put_u16(&mut self, v: u16) {
+        self.extend_from_slice(&v.to_le_bytes());
+    }
+    #[inline]
+    fn put_u32(&mut self, v: u32) {
+        self.extend_from_slice(&v.to_le_bytes());
+    }
+    #[inline]
+    fn put_u64(&mut self, v: u64) {
+        self.extend_from_slice(&v.to_le_bytes());
+    }
+    #[inline]
+    fn put_str(&mut self, s: &str) {
+        self.put_u32(s.len() as u32);
+        self.extend_from_slice(s.as_bytes());
+    }
+}
+
+/// A length as a `u32` field, or an error naming what is too long.
+fn len_u32(n: usize, what: &str) -> Result<u32, LogError> {
+    u32::try_from(n).map_err(|_| {
+        LogError::Io(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("{what} of {n} bytes does not fit an MCAP u32 length"),
+        ))
+    })
+}
+
+/// The Schema record (opcode 0x03) of `id`.
+fn schema_record(out: &mut Vec<u8>, id: u16, s: &Schema) {
+    let len = 2 + 4 + s.name.len() + 4 + s.encoding.len() + 4 + s.data.len();
+    out.put_u8(op::SCHEMA);
+    out.put_u64(len as u64);
+    out.put_u16(id);
+    out.put_str(&s.name);
+    out.put_str(&s.encoding);
+    out.put_u32(s.data.len() as u32);
+    out.extend_from_slice(&s.data);
+}
+
+/// The Channel record (opcode 0x04) of `id`, with an empty metadata map.
+fn channel_record(out: &mut Vec<u8>, id: u16, c: &Channel) {
+    let len = 2 + 2 + 4 + c.topic.len() + 4 + c.message_encoding.len() + 4;
+    out.put_u8(op::CHANNEL);
+    out.put_u64(len as u64);
+    out.put_u16(id);
+    out.put_u16(c.schema_id);
+    out.put_str(&c.topic);
+    out.put_str(&c.message_encoding);
+    out.put_u32(0);
+}
+
+/// A chunk being filled: its records, uncompressed, and what its index and
+/// message indexes need.
+#[derive(Debug, Default)]
+pub(crate) struct OpenChunk {
+    /// The chunk's records, uncompressed.
+    pub records: Vec<u8>,
+    /// Smallest and largest message log time.
+    pub bounds: Option<(u64, u64)>,
+    /// Per channel id: (log time, offset in `records`) of its messages.
+    pub index: Vec<Vec<(u64, u64)>>,
+}
+
+/// Streams an MCAP file to `sink` (see the module doc).
+pub(crate) struct McapFile<W: Write> {
+    sink: W,
+    /// The file position of the next byte (the sink's start is offset 0).
+    position: u64,
+    /// CRC-32 of every byte of the data section written so far.
+    data_crc: crc32fast::Hasher,
+    /// Uncompressed chunk size that closes a chunk.
+    chunk_size: u64,
+    chunk: OpenChunk,
+    compressor: Compressor,
+    /// Schemas by id - 1 (ids start at 1; 0 means "no schema").
+    schemas: Vec<Schema>,
+    /// Channels by id - 1 (ids start at 1, as `mcap::Writer`'s do).
+    channels: Vec<Channel>,
+    /// Messages per channel, by id - 1.
+    message_counts: Vec<u64>,
+    message_bounds: Option<(u64, u64)>,
+    chunk_indexes: Vec<ChunkIndex>,
+    metadata_indexes: Vec<MetadataIndex>,
+    /// Scratch for records written outside chunks.
+    scratch: Vec<u8>,
+}
+
+impl<W: Write> McapFile<W> {
+    /// Writes the magic and the header record (`profile`, `library`).
+    pub fn new(
+        sink: W,
+        profile: &str,
+        library: &str,
+        options: FileOptions,
+    ) -> Result<Self, LogError> {
+        let mut file = Self {
+            sink,
+            position: 0,
+            data_crc: crc32fast::Hasher::new(),
+            chunk_size: options.chunk_size,
+            chunk: OpenChunk::default(),
+            compressor: Compressor::new(options.zstd_level, options.background)?,
+            schemas: Vec::new(),
+            channels: Vec::new(),
+            message_counts: Vec::new(),
+            message_bounds: None,
+            chunk_indexes: Vec::new(),
+            metadata_indexes: Vec::new(),
+            scratch: Vec::new(),
+        };
+        let mut b = Vec::with_capacity(64);
+        b.extend_from_slice(MAGIC);
+        b.put_u8(op::HEADER);
+        b.put_u64((4 + profile.len() + 4 + library.len()) as u64);
+        b.put_str(profile);
+        b.put_str(library);
+        file.put_data(&b)?;
+        Ok(file)
+    }
+
+    /// Writes `bytes` to the data section.
+    fn put_data(&mut self, bytes: &[u8]) -> Result<(), LogError> {
+        self.data_crc.update(bytes);
+        self.put(bytes)
+    }
+
+    /// Writes `bytes` at the file position.
+    fn put(&mut self, bytes: &[u8]) -> Result<(), LogError> {
+        self.sink.write_all(bytes).map_err(LogError::Io)?;
+        self.position += bytes.len() as u64;
+        Ok(())
+    }
+
+    /// Adds a schema; a schema with the same name, encoding and data as an
+    /// earlier one gets that one's id (as in `mcap::Writer`). The record goes
+    /// into the open chunk.
+    pub fn add_schema(&mut self, name: &str, encoding: &str, data: &[u8]) -> Result<u16, LogError> {
+        if let Some(i) = self
+            .schemas
+            .iter()
+            .position(|s| s.name == name && s.encoding == encoding && s.data == data)
+        {
+            return Ok(i as u16 + 1);
+        }
+        len_u32(data.len(), "a schema")?;
+        let id = u16::try_from(self.schemas.len() + 1)
+            .ok()
+            .filter(|&id| id < u16::MAX)
+            .ok_or(LogError::Mcap(McapError::TooManySchemas))?;
+        let schema = Schema {
+            name: name.to_owned(),
+            encoding: encoding.to_owned(),
+            data: data.to_vec(),
+        };
+        schema_record(&mut self.chunk.records, id, &schema);
+        self.schemas.push(schema);
+        Ok(id)
+    }
+
+    /// Adds a channel on `schema_id` (from [`add_schema`](Self::add_schema))
+    /// without channel metadata; the record goes into the open chunk.
+    pub fn add_channel(
+        &mut self,
+        schema_id: u16,
+        topic: &str,
+        message_encoding: &str,
+    ) -> Result<u16, LogError> {
+        let id = u16::try_from(self.channels.len() + 1)
+            .ok()
+            .filter(|&id| id < u16::MAX)
+            .ok_or(LogError::Mcap(McapError::TooManyChannels))?;
+        if schema_id == 0 || usize::from(schema_id) > self.schemas.len() {
+            return Err(LogError::Mcap(McapError::UnknownSchema(
+                topic.to_owned(),
+                schema_id,
+            )));
+        }
+        let channel = Channel {
+            schema_id,
+            topic: topic.to_owned(),
+            message_encoding: message_encoding.to_owned(),
+        };
+        channel_record(&mut self.chunk.records, id, &channel);
+        self.channels.push(channel);
+        self.message_counts.push(0);
+        Ok(id)
+    }
+
+    /// Appends a message record to the open chunk, closing the chunk first
+    /// if it has grown past the chunk size.
+    ///
+    /// `channel_id` must come from [`add_channel`](Self::add_channel).
+    pub fn write_message(
+        &mut self,
+        channel_id: u16,
+        sequence: u32,
+        log_time: u64,
+        data: &[u8],
+    ) -> Result<(), LogError> {
+        let slot = usize::from(channel_id).wrapping_sub(1);
+        let Some(count) = self.message_counts.get_mut(slot) else {
+            return Err(LogError::Mcap(McapError::UnknownChannel(
+                sequence, channel_id,
+            )));
+        };
+        *count += 1;
+        self.message_bounds = Some(widen(self.message_bounds, log_time));
+        if self.chunk.records.len() as u64 > self.chunk_size {
+            self.close_chunk()?;
+        }
+        let chunk = &mut self.chunk;
+        chunk.bounds = Some(widen(chunk.bounds, log_time));
+        if chunk.index.len() <= slot {
+            chunk.index.resize_with(slot + 1, Vec::new);
+        }
+        let offset = chunk.records.len() as u64;
+        if let Some(entries) = chunk.index.get_mut(slot) {
+            entries.push((log_time, offset));
+        }
+        // The record's fixed part in one copy: opcode, length, channel id,
+        // sequence, log time, publish time (= log time).
+        let mut prefix = [0u8; MESSAGE_PREFIX_LEN];
+        prefix[0] = op::MESSAGE;
+        let len = (MESSAGE_PREFIX_LEN - 9 + data.len()) as u64;
+        prefix[1..9].copy_from_slice(&len.to_le_bytes());
+        prefix[9..11].copy_from_slice(&channel_id.to_le_bytes());
+        prefix[11..15].copy_from_slice(&sequence.to_le_bytes());
+        prefix[15..23].copy_from_slice(&log_time.to_le_bytes());
+        prefix[23..31].copy_from_slice(&log_time.to_le_bytes());
+        let r = &mut chunk.records;
+        r.reserve(MESSAGE_PREFIX_LEN + data.len());
+        r.extend_from_slice(&prefix);
+        r.extend_from_slice(data);
+        Ok(())
+    }
+
+    /// Hands the open chunk to the compressor (if it holds any record) and
+    /// writes the chunks the compressor has finished.
+    fn close_chunk(&mut self) -> Result<(), LogError> {
+        if !self.chunk.records.is_empty() {
+            let next = self.compressor.spare_chunk();
+            let full = std::mem::replace(&mut self.chunk, next);
+            self.compressor.submit(full)?;
+        }
+        while let Some(job) = self.compressor.next_done(false)? {
+            self.write_chunk(job)?;
+        }
+        Ok(())
+    }
+
+    /// Closes the open chunk and writes every chunk still being compressed
+    /// (before a record outside the chunks, and at the end).
+    fn drain_chunks(&mut self) -> Result<(), LogError> {
+        self.close_chunk()?;
+        while let Some(job) = self.compressor.next_done(true)? {
+            self.write_chunk(job)?;
+        }
+        Ok(())
+    }
+
+    /// Writes a compressed chunk record and its message indexes, and keeps
+    /// its chunk index; the job's buffers go back to the compressor.
+    fn write_chunk(&mut self, mut job: ChunkJob) -> Result<(), LogError> {
+        let compression = if job.compressed { "zstd" } else { "" };
+        let data: &[u8] = if job.compressed {
+            &job.output
+        } else {
+            &job.chunk.records
+        };
+        let (start, end) = job.chunk.bounds.unwrap_or((0, 0));
+        let chunk_start_offset = self.position;
+        let mut h = std::mem::take(&mut self.scratch);
+        h.clear();
+        let body = 8 + 8 + 8 + 4 + 4 + compression.len() + 8 + data.len();
+        h.put_u8(op::CHUNK);
+        h.put_u64(body as u64);
+        h.put_u64(start);
+        h.put_u64(end);
+        h.put_u64(job.chunk.records.len() as u64);
+        h.put_u32(job.records_crc);
+        h.put_str(compression);
+        h.put_u64(data.len() as u64);
+        let written = self.put_data(&h).and_then(|()| self.put_data(data));
+        let chunk_length = self.position - chunk_start_offset;
+        let index_start = self.position;
+        let mut message_index_offsets = Vec::new();
+        h.clear();
+        for (slot, entries) in job.chunk.index.iter().enumerate() {
+            if entries.is_empty() {
+                continue;
+            }
+            message_index_offsets.push((slot as u16 + 1, index_start + h.len() as u64));
+            let bytes = entries.len() * 16;
+            h.put_u8(op::MESSAGE_INDEX);
+            h.put_u64((2 + 4 + bytes) as u64);
+            h.put_u16(slot as u16 + 1);
+            h.put_u32(bytes as u32);
+            for &(t, offset) in entries {
+                h.put_u64(t);
+                h.put_u64(offset);
+            }
+        }
+        let written = written.and_then(|()| self.put_data(&h));
+        let message_index_length = h.len() as u64;
+        self.scratch = h;
+        self.chunk_indexes.push(ChunkIndex {
+            message_start_time: start,
+            message_end_time: end,
+            chunk_start_offset,
+            chunk_length,
+            message_index_offsets,
+            message_index_length,
+            compression,
+            compressed_size: data.len() as u64,
+            uncompressed_size: job.chunk.records.len() as u64,
+        });
+        job.chunk.records.clear();
+        job.chunk.bounds = None;
+        job.chunk.index.iter_mut().for_each(Vec::clear);
+        self.compressor.recycle(job);
+        written
+    }
+
+    /// Writes a metadata record (between chunks, as `mcap::Writer` does).
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: &std::collections::BTreeMap<String, String>,
+    ) -> Result<(), LogError> {
+        self.drain_chunks()?;
+        let mut map = Vec::new();
+        for (k, v) in entries {
+            map.put_str(k);
+            map.put_str(v);
+        }
+        let map_len = len_u32(map.len(), "a metadata map")?;
+        let mut r = Vec::with_capacity(map.len() + name.len() + 32);
+        r.put_u8(op::METADATA);
+        r.put_u64((4 + name.len() + 4 + map.len()) as u64);
+        r.put_str(name);
+        r.put_u32(map_len);
+        r.extend_from_slice(&map);
+        let offset = self.position;
+        self.put_data(&r)?;
+        self.metadata_indexes.push(MetadataIndex {
+            offset,
+            length: r.len() as u64,
+            name: name.to_owned(),
+        });
+        Ok(())
+    }
+
+    /// Writes the last chunks, the data end, the summary section and the
+    /// footer, and returns the sink (not flushed).
+    pub fn finish(mut self) -> Result<W, LogError> {
+        self.drain_chunks()?;
+        self.compressor.stop()?;
+        // The data section's CRC covers every byte before the Data End
+        // record.
+        let crc = std::mem::take(&mut self.data_crc).finalize();
+        let mut end = Vec::with_capacity(16);
+        end.put_u8(op::DATA_END);
+        end.put_u64(4);
+        end.put_u32(crc);
+        self.put(&end)?;
+
+        let summary_start = self.position;
+        let mut s = Vec::new();
+        // Offsets of the groups: (opcode, start, length).
+        let mut groups: Vec<(u8, u64, u64)> = Vec::new();
+        let mut group = |s: &mut Vec<u8>, opcode: u8, start: usize| {
+            if s.len() > start {
+                let at = summary_start + start as u64;
+                groups.push((opcode, at, (s.len() - start) as u64));
+            }
+        };
+        let start = s.len();
+        for (i, schema) in self.schemas.iter().enumerate() {
+            schema_record(&mut s, i as u16 + 1, schema);
+        }
+        group(&mut s, op::SCHEMA, start);
+        let start = s.len();
+        for (i, channel) in self.channels.iter().enumerate() {
+            channel_record(&mut s, i as u16 + 1, channel);
+        }
+        group(&mut s, op::CHANNEL, start);
+
+        let start = s.len();
+        let (first, last) = self.message_bounds.unwrap_or((0, 0));
+        let counts: Vec<(u16, u64)> = self
+            .message_counts
+            .iter()
+            .enumerate()
+            .filter(|(_, &n)| n > 0)
+            .map(|(i, &n)| (i as u16 + 1, n))
+            .collect();
+        s.put_u8(op::STATISTICS);
+        s.put_u64((8 + 2 + 4 + 4 + 4 + 4 + 8 + 8 + 4 + counts.len() * 10) as u64);
+        s.put_u64(self.message_counts.iter().sum());
+        s.put_u16(self.schemas.len() as u16);
+        s.put_u32(self.channels.len() as u32);
+        s.put_u32(0); // attachments
+        s.put_u32(self.metadata_indexes.len() as u32);
+        s.put_u32(self.chunk_indexes.len() as u32);
+        s.put_u64(first);
+        s.put_u64(last);
+        s.put_u32((counts.len() * 10) as u32);
+        for (id, n) in counts {
+            s.put_u16(id);
+            s.put_u64(n);
+        }
+        group(&mut s, op::STATISTICS, start);
+
+        let start = s.len();
+        for c in &self.chunk_indexes {
+            let offsets = c.message_index_offsets.len() * 10;
+            s.put_u8(op::CHUNK_INDEX);
+            s.put_u64((8 * 4 + 4 + offsets + 8 + 4 + c.compression.len() + 8 + 8) as u64);
+            s.put_u64(c.message_start_time);
+            s.put_u64(c.message_end_time);
+            s.put_u64(c.chunk_start_offset);
+            s.put_u64(c.chunk_length);
+            s.put_u32(offsets as u32);
+            for &(id, at) in &c.message_index_offsets {
+                s.put_u16(id);
+                s.put_u64(at);
+            }
+            s.put_u64(c.message_index_length);
+            s.put_str(c.compression);
+            s.put_u64(c.compressed_size);
+            s.put_u64(c.uncompressed_size);
+        }
+        group(&mut s, op::CHUNK_INDEX, start);
+
+        let start = s.len();
+        for m in &self.metadata_indexes {
+            s.put_u8(op::METADATA_INDEX);
+            s.put_u64((8 + 8 + 4 + m.name.len()) as u64);
+            s.put_u64(m.offset);
+            s.put_u64(m.length);
+            s.put_str(&m.name);
+        }
+        group(&mut s, op::METADATA_INDEX, start);
+
+        let summary_offset_start = summary_start + s.len() as u64;
+        for (opcode, at, len) in groups {
+            s.put_u8(op::SUMMARY_OFFSET);
+            s.put_u64(1 + 8 + 8);
+            s.put_u8(opcode);
+            s.put_u64(at);
+            s.put_u64(len);
+        }
+        let summary_start = if s.is_empty() { 0 } else { summary_start };
+        s.put_u8(op::FOOTER);
+        s.put_u64(8 + 8 + 4);
+        s.put_u64(summary_start);
+        s.put_u64(summary_offset_start);
+        let crc = crc32fast::hash(&s);
+        s.put_u32(crc);
+        s.extend_from_slice(MAGIC);
+        self.put(&s)?;
+        Ok(self.sink)
+    }
+}
+
+/// `bounds` widened to include `t`.
+#[inline]
+fn widen(bounds: Option<(u64, u64)>, t: u64) -> (u64, u64) {
+    match bounds {
+        None => (t, t),
+        Some((a, b)) => (a.min(t), b.max(t)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mcap::records::{MessageHeader, Metadata};
+    use proptest::prelude::*;
+    use std::collections::BTreeMap;
+    use std::io::Cursor;
+
+    /// One step of a log, applied to both writers.
+    #[derive(Debug, Clone)]
+    enum Op {
+        /// A schema (one of four contents: repeats must get the same id)
+        /// and a channel on it.
+        Channel(u8),
+        /// A message of `len` bytes on the channel `pick % channels`, at
+        /// `t` ns.
+        Message {
+            pick: u8,
+            t: u64,
+            len: u16,
+        },
+        Metadata(u8),
+    }
+
+    fn op() -> impl Strategy<Value = Op> {
+        prop_oneof![
+            1 => (0u8..4).prop_map(Op::Channel),
+            12 => (any::<u8>(), 0u64..5_000_000, 0u16..300)
+                .prop_map(|(pick, t, len)| Op::Message { pick, t, len }),
+            1 => any::<u8>().prop_map(Op::Metadata),
+        ]
+    }
+
+    fn schema_data(kind: u8) -> Vec<u8> {
+        format!("{{\"title\": \"schema {kind}\"}}").into_bytes()
+    }
+
+    fn metadata(k: u8) -> BTreeMap<String, String> {
+        (0..k % 3)
+            .map(|i| (format!("key{i}"), format!("value {k} {i}")))
+            .collect()
+    }
+
+    /// Runs `ops` through this module's writer and through `mcap::Writer`
+    /// with the same settings; returns both files.
+    fn both(
+        ops: &[Op],
+        zstd_level: Option<i32>,
+        background: bool,
+        chunk_size: u64,
+    ) -> (Vec<u8>, Vec<u8>) {
+        let options = FileOptions {
+            zstd_level,
+            background,
+            chunk_size,
+        };
+        let mut ours = McapFile::new(Cursor::new(Vec::new()), "", "lib 1", options).unwrap();
+        let mut theirs = mcap::WriteOptions::new()
+            .profile("")
+            .library("lib 1")
+            .compression(zstd_level.map(|_| mcap::Compression::Zstd))
+            .compression_level(zstd_level.unwrap_or(0) as u32)
+            .compression_threads(0)
+            .chunk_size(Some(chunk_size))
+            .create(Cursor::new(Vec::new()))
+            .unwrap();
+        let mut channels: Vec<(u16, u32)> = Vec::new();
+        for (i, op) in ops.iter().enumerate() {
+            match *op {
+                Op::Channel(kind) => {
+                    let data = schema_data(kind);
+                    let name = format!("s{kind}");
+                    let a = ours.add_schema(&name, "jsonschema", &data).unwrap();
+                    let b = theirs.add_schema(&name, "jsonschema", &data).unwrap();
+                    assert_eq!(a, b);
+                    let topic = format!("/topic{i}");
+                    let a = ours.add_channel(a, &topic, "json").unwrap();
+                    let b = theirs
+                        .add_channel(b, &topic, "json", &BTreeMap::new())
+                        .unwrap();
+                    assert_eq!(a, b);
+                    channels.push((a, 0));
+                }
+                Op::Message { pick, t, len } => {
+                    if channels.is_empty() {
+                        continue;
+                    }
+                    let n = channels.len();
+                    let (id, seq) = &mut channels[usize::from(pick) % n];
+                    let data: Vec<u8> = (0..len).map(|j| (j as u8).wrapping_mul(pick)).collect();
+                    ours.write_message(*id, *seq, t, &data).unwrap();
+                    let header = MessageHeader {
+                        channel_id: *id,
+                        sequence: *seq,
+                        log_time: t,
+                        publish_time: t,
+                    };
+                    theirs.write_to_known_channel(&header, &data).unwrap();
+                    *seq += 1;
+                }
+                Op::Metadata(k) => {
+                    let name = format!("meta{k}");
+                    ours.write_metadata(&name, &metadata(k)).unwrap();
+                    theirs
+                        .write_metadata(&Metadata {
+                            name,
+                            metadata: metadata(k),
+                        })
+                        .unwrap();
+                }
+            }
+        }
+        let ours = ours.finish().unwrap().into_inner();
+        theirs.finish().unwrap();
+        (ours, theirs.into_inner().into_inner())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        /// Uncompressed, the file is `mcap::Writer`'s byte for byte: every
+        /// record, offset, index and CRC.
+        #[test]
+        fn uncompressed_files_are_mcap_writers_byte_for_byte(
+            ops in proptest::collection::vec(op(), 0..400),
+            chunk_size in 1u64..20_000,
+        ) {
+            let (ours, theirs) = both(&ops, None, false, chunk_size);
+            prop_assert!(ours == theirs, "{} vs {} bytes", ours.len(), theirs.len());
+        }
+
+        /// With zstd, the same messages, schemas, channels, statistics and
+        /// chunk boundaries as `mcap::Writer`'s file, and the same bytes
+        /// whether chunks are compressed in the background or inline.
+        #[test]
+        fn zstd_files_hold_mcap_writers_records(
+            ops in proptest::collection::vec(op(), 0..400),
+            chunk_size in 1u64..20_000,
+        ) {
+            let (ours, theirs) = both(&ops, Some(2), true, chunk_size);
+            let (inline, _) = both(&ops, Some(2), false, chunk_size);
+            prop_assert!(ours == inline, "background and inline compression differ");
+            let read = |bytes: &[u8]| {
+                let messages: Vec<_> = mcap::MessageStream::new(bytes)
+                    .unwrap()
+                    .map(|m| {
+                        let m = m.unwrap();
+                        (m.channel.topic.clone(), m.sequence, m.log_time, m.data.into_owned())
+                    })
+                    .collect();
+                let summary = mcap::Summary::read(bytes).unwrap().unwrap();
+                let chunks: Vec<_> = summary
+                    .chunk_indexes
+                    .iter()
+                    .map(|c| {
+                        (c.message_start_time, c.message_end_time, c.uncompressed_size,
+                         c.message_index_offsets.keys().copied().collect::<Vec<_>>(),
+                         c.compression.clone())
+                    })
+                    .collect();
+                (messages, summary.stats, chunks, summary.metadata_indexes.len())
+            };
+            prop_assert_eq!(read(&ours), read(&theirs));
+        }
+    }
+
+    #[test]
+    fn a_message_on_an_unknown_channel_is_an_error() {
+        let options = FileOptions {
+            zstd_level: None,
+            background: false,
+            chunk_size: 1024,
+        };
+        let mut f = McapFile::new(Cursor::new(Vec::new()), "", "lib", options).unwrap();
+        for id in [0, 1, 7] {
+            assert!(matches!(
+                f.write_message(id, 0, 0, b"{}"),
+                Err(LogError::Mcap(McapError::UnknownChannel(0, i))) if i == id
+            ));
+        }
+        assert!(matches!(
+            f.add_channel(3, "/x", "json"),
+            Err(LogError::Mcap(McapError::UnknownSchema(..)))
+        ));
+    }
+}
