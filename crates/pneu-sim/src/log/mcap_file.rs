@@ -17,19 +17,20 @@
 //! message into the chunk's zstd encoder in seven small writes (opcode,
 //! length, four header fields, data), each a call into zstd's streaming
 //! entry, through two CRC layers. Here a chunk's records are appended to a
-//! plain buffer (one copy of the message, no call per field), and the full
-//! chunk is compressed in one call by [`super::compress`], on a background
-//! thread while the next chunk fills. That is why a logged run costs less
-//! than 2x an unlogged one (module doc of [`super`]).
+//! plain buffer (one copy of the message, no call per field), handed to
+//! [`super::compress`] in 64 KiB pieces and compressed on a background
+//! thread while the simulation runs (module doc of [`super`] for the
+//! cost).
 //!
 //! Integers are little-endian, strings are a `u32` byte length and UTF-8,
 //! maps a `u32` byte length and their entries, records an opcode byte and a
 //! `u64` length.
 
-use super::compress::{ChunkJob, Compressor};
+use super::compress::{Compressed, Compressor};
 use super::LogError;
 use mcap::records::op;
 use mcap::McapError;
+use std::collections::VecDeque;
 use std::io::{self, Write};
 
 /// The 8 bytes at the start and the end of every MCAP file.
@@ -160,16 +161,35 @@ fn channel_record(out: &mut Vec<u8>, id: u16, c: &Channel) {
     out.put_u32(0);
 }
 
-/// A chunk being filled: its records, uncompressed, and what its index and
-/// message indexes need.
+/// A chunk being filled: its records not yet handed to the compressor,
+/// and what its index and message indexes need.
 #[derive(Debug, Default)]
-pub(crate) struct OpenChunk {
-    /// The chunk's records, uncompressed.
-    pub records: Vec<u8>,
+struct OpenChunk {
+    /// The chunk's newest records, uncompressed (with compression, the
+    /// older ones are with the compressor).
+    records: Vec<u8>,
+    /// Bytes of the chunk's records handed to the compressor.
+    handed_over: u64,
     /// Smallest and largest message log time.
-    pub bounds: Option<(u64, u64)>,
-    /// Per channel id: (log time, offset in `records`) of its messages.
-    pub index: Vec<Vec<(u64, u64)>>,
+    bounds: Option<(u64, u64)>,
+    /// Per channel id - 1: (log time, offset in the chunk's records) of its
+    /// messages.
+    index: Vec<Vec<(u64, u64)>>,
+}
+
+impl OpenChunk {
+    /// Uncompressed bytes of the chunk so far.
+    fn len(&self) -> u64 {
+        self.handed_over + self.records.len() as u64
+    }
+}
+
+/// An ended chunk waiting for its compressed records.
+#[derive(Debug)]
+struct EndedChunk {
+    uncompressed_size: u64,
+    bounds: Option<(u64, u64)>,
+    index: Vec<Vec<(u64, u64)>>,
 }
 
 /// Streams an MCAP file to `sink` (see the module doc).
@@ -183,6 +203,10 @@ pub(crate) struct McapFile<W: Write> {
     chunk_size: u64,
     chunk: OpenChunk,
     compressor: Compressor,
+    /// Ended chunks, oldest first, waiting for the compressor.
+    ended: VecDeque<EndedChunk>,
+    /// Emptied message-index vectors for the next chunks.
+    spare_index: Vec<Vec<Vec<(u64, u64)>>>,
     /// Schemas by id - 1 (ids start at 1; 0 means "no schema").
     schemas: Vec<Schema>,
     /// Channels by id - 1 (ids start at 1, as `mcap::Writer`'s do).
@@ -211,6 +235,8 @@ impl<W: Write> McapFile<W> {
             chunk_size: options.chunk_size,
             chunk: OpenChunk::default(),
             compressor: Compressor::new(options.zstd_level, options.background)?,
+            ended: VecDeque::new(),
+            spare_index: Vec::new(),
             schemas: Vec::new(),
             channels: Vec::new(),
             message_counts: Vec::new(),
@@ -316,7 +342,7 @@ impl<W: Write> McapFile<W> {
         };
         *count += 1;
         self.message_bounds = Some(widen(self.message_bounds, log_time));
-        if self.chunk.records.len() as u64 > self.chunk_size {
+        if self.chunk.len() > self.chunk_size {
             self.close_chunk()?;
         }
         let chunk = &mut self.chunk;
@@ -324,7 +350,7 @@ impl<W: Write> McapFile<W> {
         if chunk.index.len() <= slot {
             chunk.index.resize_with(slot + 1, Vec::new);
         }
-        let offset = chunk.records.len() as u64;
+        let offset = chunk.len();
         if let Some(entries) = chunk.index.get_mut(slot) {
             entries.push((log_time, offset));
         }
@@ -342,43 +368,64 @@ impl<W: Write> McapFile<W> {
         r.reserve(MESSAGE_PREFIX_LEN + data.len());
         r.extend_from_slice(&prefix);
         r.extend_from_slice(data);
+        if self
+            .compressor
+            .piece_bytes()
+            .is_some_and(|n| self.chunk.records.len() >= n)
+        {
+            self.chunk.handed_over += self.chunk.records.len() as u64;
+            self.compressor.feed(&mut self.chunk.records)?;
+            self.write_done_chunks(false)?;
+        }
         Ok(())
     }
 
-    /// Hands the open chunk to the compressor (if it holds any record) and
-    /// writes the chunks the compressor has finished.
+    /// Ends the open chunk (if it holds any record) and writes the chunks
+    /// the compressor has finished.
     fn close_chunk(&mut self) -> Result<(), LogError> {
-        if !self.chunk.records.is_empty() {
-            let next = self.compressor.spare_chunk();
-            let full = std::mem::replace(&mut self.chunk, next);
-            self.compressor.submit(full)?;
+        if self.chunk.len() > 0 {
+            let mut index = self.spare_index.pop().unwrap_or_default();
+            index.resize_with(self.chunk.index.len(), Vec::new);
+            let chunk = &mut self.chunk;
+            self.ended.push_back(EndedChunk {
+                uncompressed_size: chunk.len(),
+                bounds: chunk.bounds.take(),
+                index: std::mem::replace(&mut chunk.index, index),
+            });
+            chunk.handed_over = 0;
+            self.compressor.end_chunk(&mut chunk.records)?;
         }
-        while let Some(job) = self.compressor.next_done(false)? {
-            self.write_chunk(job)?;
+        self.write_done_chunks(false)
+    }
+
+    /// Writes the chunks the compressor has finished; with `wait`, all
+    /// ended chunks.
+    fn write_done_chunks(&mut self, wait: bool) -> Result<(), LogError> {
+        while !self.ended.is_empty() {
+            let Some(data) = self.compressor.next_done(wait)? else {
+                break;
+            };
+            let Some(chunk) = self.ended.pop_front() else {
+                break;
+            };
+            self.write_chunk(chunk, data)?;
         }
         Ok(())
     }
 
-    /// Closes the open chunk and writes every chunk still being compressed
-    /// (before a record outside the chunks, and at the end).
+    /// Closes the open chunk and writes every ended chunk (before a record
+    /// outside the chunks, and at the end).
     fn drain_chunks(&mut self) -> Result<(), LogError> {
         self.close_chunk()?;
-        while let Some(job) = self.compressor.next_done(true)? {
-            self.write_chunk(job)?;
-        }
-        Ok(())
+        self.write_done_chunks(true)
     }
 
-    /// Writes a compressed chunk record and its message indexes, and keeps
-    /// its chunk index; the job's buffers go back to the compressor.
-    fn write_chunk(&mut self, mut job: ChunkJob) -> Result<(), LogError> {
-        let compression = if job.compressed { "zstd" } else { "" };
-        let data: &[u8] = if job.compressed {
-            &job.output
-        } else {
-            &job.chunk.records
-        };
-        let (start, end) = job.chunk.bounds.unwrap_or((0, 0));
+    /// Writes a chunk record and its message indexes, and keeps its chunk
+    /// index; the buffers go back for the next chunks.
+    fn write_chunk(&mut self, mut chunk: EndedChunk, records: Compressed) -> Result<(), LogError> {
+        let compression = if records.zstd { "zstd" } else { "" };
+        let data = &records.data;
+        let (start, end) = chunk.bounds.unwrap_or((0, 0));
         let chunk_start_offset = self.position;
         let mut h = std::mem::take(&mut self.scratch);
         h.clear();
@@ -387,8 +434,8 @@ impl<W: Write> McapFile<W> {
         h.put_u64(body as u64);
         h.put_u64(start);
         h.put_u64(end);
-        h.put_u64(job.chunk.records.len() as u64);
-        h.put_u32(job.records_crc);
+        h.put_u64(chunk.uncompressed_size);
+        h.put_u32(records.crc);
         h.put_str(compression);
         h.put_u64(data.len() as u64);
         let written = self.put_data(&h).and_then(|()| self.put_data(data));
@@ -396,7 +443,7 @@ impl<W: Write> McapFile<W> {
         let index_start = self.position;
         let mut message_index_offsets = Vec::new();
         h.clear();
-        for (slot, entries) in job.chunk.index.iter().enumerate() {
+        for (slot, entries) in chunk.index.iter().enumerate() {
             if entries.is_empty() {
                 continue;
             }
@@ -423,12 +470,13 @@ impl<W: Write> McapFile<W> {
             message_index_length,
             compression,
             compressed_size: data.len() as u64,
-            uncompressed_size: job.chunk.records.len() as u64,
+            uncompressed_size: chunk.uncompressed_size,
         });
-        job.chunk.records.clear();
-        job.chunk.bounds = None;
-        job.chunk.index.iter_mut().for_each(Vec::clear);
-        self.compressor.recycle(job);
+        chunk.index.iter_mut().for_each(Vec::clear);
+        if self.spare_index.len() < 2 {
+            self.spare_index.push(chunk.index);
+        }
+        self.compressor.recycle(records.data);
         written
     }
 
