@@ -35,6 +35,11 @@ pub(crate) const PIECE_BYTES: usize = 64 << 10;
 /// of piece buffers: one default chunk).
 pub(crate) const MAX_PIECES: usize = 16;
 
+/// Chunks ended and not yet written, at most: the writer waits for the
+/// oldest before it ends another, so at most this many compressed chunks
+/// (plus the one being compressed and two spare buffers) are held.
+pub(crate) const MAX_ENDED: usize = 2;
+
 /// Room in a piece buffer past [`PIECE_BYTES`] for the message that
 /// crosses it (longer messages grow the buffer).
 const PIECE_SLACK: usize = 4 << 10;
@@ -71,7 +76,8 @@ impl ChunkEncoder {
         self.crc.update(records);
         let mut src = InBuffer::around(records);
         while src.pos() < records.len() {
-            self.out.reserve(CCtx::out_size());
+            self.out
+                .reserve(zstd::compress_bound(records.len() - src.pos()));
             let pos = self.out.len();
             self.zstd
                 .run(&mut src, &mut OutBuffer::around_pos(&mut self.out, pos))?;

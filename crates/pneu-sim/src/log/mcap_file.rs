@@ -26,7 +26,7 @@
 //! maps a `u32` byte length and their entries, records an opcode byte and a
 //! `u64` length.
 
-use super::compress::{Compressed, Compressor};
+use super::compress::{Compressed, Compressor, MAX_ENDED};
 use super::LogError;
 use mcap::records::op;
 use mcap::McapError;
@@ -384,6 +384,9 @@ impl<W: Write> McapFile<W> {
     /// the compressor has finished.
     fn close_chunk(&mut self) -> Result<(), LogError> {
         if self.chunk.len() > 0 {
+            while self.ended.len() >= MAX_ENDED {
+                self.write_oldest_chunk()?;
+            }
             let mut index = self.spare_index.pop().unwrap_or_default();
             index.resize_with(self.chunk.index.len(), Vec::new);
             let chunk = &mut self.chunk;
@@ -396,6 +399,16 @@ impl<W: Write> McapFile<W> {
             self.compressor.end_chunk(&mut chunk.records)?;
         }
         self.write_done_chunks(false)
+    }
+
+    /// Waits for the oldest ended chunk and writes it.
+    fn write_oldest_chunk(&mut self) -> Result<(), LogError> {
+        match (self.compressor.next_done(true)?, self.ended.pop_front()) {
+            (Some(data), Some(chunk)) => self.write_chunk(chunk, data),
+            _ => Err(LogError::Io(io::Error::other(
+                "the log's compressor returned fewer chunks than it was given",
+            ))),
+        }
     }
 
     /// Writes the chunks the compressor has finished; with `wait`, all
