@@ -218,7 +218,6 @@ pub struct ReferenceInput {
 pub struct ReferenceCylinder {
     config: ReferenceCylinderConfig,
     iso: Iso6358<f64>,
-    chamber: Polytropic<f64>,
     friction: Stribeck<f64>,
     supply: f64,
     /// `1 / (1 - b)`.
@@ -230,6 +229,18 @@ pub struct ReferenceCylinder {
     stribeck_cutoff: f64,
     /// Exponent 0.5, no laminar region: the division-free form applies.
     ellipse_fast: bool,
+    /// `R T alpha_in`, `R T alpha_out`, `alpha` and the volume guard of
+    /// the chamber law, as [`Polytropic::pressure_rate`] computes them (the
+    /// same products), for [`ReferenceCylinder::pressure_rates`].
+    rt_in: f64,
+    rt_out: f64,
+    alpha: f64,
+    min_volume: f64,
+    /// `1 / M` when `M` is a power of two whose reciprocal is a normal
+    /// number: then `F / M` and `F * (1 / M)` round the same exact value
+    /// and are equal bit for bit (the benchmark's M = 1 kg), and the
+    /// acceleration takes a product instead of a division.
+    inv_mass_exact: Option<f64>,
 }
 
 /// See [`ReferenceCylinder::stribeck_cutoff`].
@@ -262,6 +273,15 @@ fn saturating_tanh(z: f64) -> f64 {
     }
 }
 
+/// `1 / m` if `m` is a power of two with a normal reciprocal (then `f / m
+/// == f * (1 / m)` bit for bit for every `f`: both round `f 2^-k` once),
+/// else `None`.
+fn exact_reciprocal(m: f64) -> Option<f64> {
+    let r = 1.0 / m;
+    let power_of_two = m.is_normal() && m.to_bits() & ((1u64 << 52) - 1) == 0;
+    (power_of_two && r.is_normal()).then_some(r)
+}
+
 #[inline]
 fn pos(x: f64) -> f64 {
     if x > 0.0 || x.is_nan() {
@@ -283,18 +303,22 @@ impl ReferenceCylinder {
             t_ref: config.reference_temperature_k,
             rho_ref: config.reference_density_kg_m3,
         })?;
-        let chamber = Polytropic::new(PolytropicConfig {
+        let chamber_config = PolytropicConfig {
             alpha_in: config.chamber.alpha_in,
             alpha_out: config.chamber.alpha_out,
             alpha: config.chamber.alpha,
             gas_constant: config.gas_constant_j_kg_k,
             temperature: config.temperature_k,
             ..PolytropicConfig::richer_hurmuzlu()
-        })?;
+        };
+        // Validated by the chamber law; the rates are evaluated here
+        // (`Self::filled_numerator`) with its products.
+        Polytropic::new(chamber_config)?;
+        // As `Polytropic::new` computes them.
+        let rt = chamber_config.gas_constant * chamber_config.temperature;
         Ok(Self {
             config: *config,
             iso,
-            chamber,
             friction: Stribeck::new(config.friction.to_core())?,
             supply: config.supply_abs_pa,
             inv_one_minus_b: 1.0 / (1.0 - config.b),
@@ -303,6 +327,11 @@ impl ReferenceCylinder {
             stribeck_excess: config.friction.f_s_n - config.friction.f_d_n,
             stribeck_cutoff: stribeck_cutoff(config.friction.f_d_n, config.friction.f_s_n),
             ellipse_fast: config.m == 0.5,
+            rt_in: rt * chamber_config.alpha_in,
+            rt_out: rt * chamber_config.alpha_out,
+            alpha: chamber_config.alpha,
+            min_volume: chamber_config.min_volume,
+            inv_mass_exact: exact_reciprocal(config.mass_kg),
         })
     }
 
@@ -444,6 +473,101 @@ impl ReferenceCylinder {
     }
 }
 
+impl ReferenceCylinder {
+    /// `max(V, min_volume)`, NaN kept: the chamber law's volume guard.
+    #[inline(always)]
+    fn guard_volume(&self, volume: f64) -> f64 {
+        if volume.is_nan() || volume >= self.min_volume {
+            volume
+        } else {
+            self.min_volume
+        }
+    }
+
+    /// The numerator `R T (alpha_in q_in - alpha_out q_out) - alpha p V'` of
+    /// [`Polytropic::pressure_rate`] (`apv = alpha p V'`) for a chamber
+    /// filled through an edge whose signed flow is `s`: `q_in = pos(s)`,
+    /// `q_out = pos(-s)`. For `s > 0` the outflow term is `R T alpha_out *
+    /// 0 = +0` (the factor is finite and positive) and `a - (+0) = a`, so
+    /// it is left out: the same value, bit for bit, with the sign test off
+    /// the chain from `s` to the rate.
+    #[inline(always)]
+    fn filled_numerator(&self, s: f64, apv: f64) -> f64 {
+        if s > 0.0 {
+            self.rt_in * s - apv
+        } else {
+            self.rt_in * pos(s) - self.rt_out * pos(-s) - apv
+        }
+    }
+
+    /// As [`Self::filled_numerator`] for a chamber emptied through an edge
+    /// whose signed flow is `s`: `q_in = pos(-s)`, `q_out = pos(s)`; for `s >
+    /// 0` the inflow term is `+0` and stays in the expression (`+0 - y` is
+    /// not `-y` when `y = +0`).
+    #[inline(always)]
+    fn emptied_numerator(&self, s: f64, apv: f64) -> f64 {
+        if s > 0.0 {
+            (0.0 - self.rt_out * s) - apv
+        } else {
+            self.rt_in * pos(-s) - self.rt_out * pos(s) - apv
+        }
+    }
+
+    /// The right-hand side for a valve position known at compile time
+    /// (`FORWARD`: `u >= 0`, supply -> a and b -> exhaust; else supply -> b
+    /// and a -> exhaust): the operations of [`System::derivative`] as
+    /// DESIGN.md writes them ([`Self::chamber_flows`],
+    /// [`Polytropic::pressure_rate`], `force / M`), with the same values
+    /// bit for bit ([`Self::filled_numerator`], [`exact_reciprocal`]).
+    /// [`ReferenceCylinderPlant`] picks the direction once per control
+    /// period.
+    #[inline(always)]
+    fn rhs<const FORWARD: bool>(&self, s: &[f64; STATES], u: &ReferenceInput) -> [f64; STATES] {
+        let c = &self.config;
+        let (x, v, pa, pb) = (s[X], s[V], s[PA], s[PB]);
+        let (ps, pe, k) = (self.supply, c.exhaust_abs_pa, u.flow_scale);
+        let av = c.area_m2 * v;
+        let va = self.guard_volume(c.dead_volume_m3 + c.area_m2 * x);
+        let vb = self.guard_volume(c.dead_volume_m3 + c.area_m2 * (c.stroke_m - x));
+        let apv_a = self.alpha * pa * av;
+        let apv_b = self.alpha * pb * -av;
+        let (na, nb) = if FORWARD {
+            let s_a = self.flow(k, ps, pa);
+            let b_e = self.flow(k, pb, pe);
+            (
+                self.filled_numerator(s_a, apv_a),
+                self.emptied_numerator(b_e, apv_b),
+            )
+        } else {
+            let s_b = self.flow(k, ps, pb);
+            let a_e = self.flow(k, pa, pe);
+            (
+                self.emptied_numerator(a_e, apv_a),
+                self.filled_numerator(s_b, apv_b),
+            )
+        };
+        let force = c.area_m2 * (pa - pb) - self.friction_force(v) + self.end_stop_force(x);
+        let accel = match self.inv_mass_exact {
+            Some(r) => force * r,
+            None => force / c.mass_kg,
+        };
+        [v, accel, na / va, nb / vb]
+    }
+}
+
+/// The model with the valve direction fixed for one control period (see
+/// [`ReferenceCylinder::rhs`]).
+struct Directed<'a, const FORWARD: bool>(&'a ReferenceCylinder);
+
+impl<const FORWARD: bool> System<STATES> for Directed<'_, FORWARD> {
+    type Input = ReferenceInput;
+
+    #[inline(always)]
+    fn derivative(&self, _t: f64, s: &[f64; STATES], u: &ReferenceInput) -> [f64; STATES] {
+        self.0.rhs::<FORWARD>(s, u)
+    }
+}
+
 impl System<STATES> for ReferenceCylinder {
     type Input = ReferenceInput;
 
@@ -451,16 +575,11 @@ impl System<STATES> for ReferenceCylinder {
     /// propagates.
     #[inline(always)]
     fn derivative(&self, _t: f64, s: &[f64; STATES], u: &ReferenceInput) -> [f64; STATES] {
-        let c = &self.config;
-        let (x, v, pa, pb) = (s[X], s[V], s[PA], s[PB]);
-        let [qa_in, qa_out, qb_in, qb_out] = self.chamber_flows(pa, pb, u);
-        let av = c.area_m2 * v;
-        let va = c.dead_volume_m3 + c.area_m2 * x;
-        let vb = c.dead_volume_m3 + c.area_m2 * (c.stroke_m - x);
-        let dpa = self.chamber.pressure_rate(pa, qa_in, qa_out, va, av);
-        let dpb = self.chamber.pressure_rate(pb, qb_in, qb_out, vb, -av);
-        let force = c.area_m2 * (pa - pb) - self.friction_force(v) + self.end_stop_force(x);
-        [v, force / c.mass_kg, dpa, dpb]
+        if u.u >= 0.0 {
+            self.rhs::<true>(s, u)
+        } else {
+            self.rhs::<false>(s, u)
+        }
     }
 }
 
@@ -543,7 +662,13 @@ impl PlantModel for ReferenceCylinderPlant {
 
     fn advance(&mut self, rk: &Rk4, t0: f64, commands: &[f64]) -> Result<(), Diverged> {
         let u = self.model.input(command(commands, 0));
-        rk.advance(&mut self.model, t0, &mut self.state, &u)
+        // The valve direction is held over the period: one branch here
+        // instead of one per evaluation of the right-hand side.
+        if u.u >= 0.0 {
+            rk.advance(&mut Directed::<true>(&self.model), t0, &mut self.state, &u)
+        } else {
+            rk.advance(&mut Directed::<false>(&self.model), t0, &mut self.state, &u)
+        }
     }
 }
 
@@ -631,6 +756,165 @@ mod tests {
         assert_eq!(model.end_stop_force(-0.001), 1000.0);
         assert_eq!(model.end_stop_force(0.1), 0.0);
         assert!((model.end_stop_force(0.201) + 1000.0).abs() < 1e-6);
+    }
+
+    /// The right-hand side as it was written before the valve direction
+    /// was fixed per period: [`ReferenceCylinder::chamber_flows`], the core
+    /// [`Polytropic::pressure_rate`] and `force / M`.
+    struct WrittenOut {
+        model: ReferenceCylinder,
+        chamber: Polytropic<f64>,
+    }
+
+    impl WrittenOut {
+        fn new(config: &ReferenceCylinderConfig) -> Self {
+            Self {
+                model: ReferenceCylinder::new(config).unwrap(),
+                chamber: Polytropic::new(PolytropicConfig {
+                    alpha_in: config.chamber.alpha_in,
+                    alpha_out: config.chamber.alpha_out,
+                    alpha: config.chamber.alpha,
+                    gas_constant: config.gas_constant_j_kg_k,
+                    temperature: config.temperature_k,
+                    ..PolytropicConfig::richer_hurmuzlu()
+                })
+                .unwrap(),
+            }
+        }
+    }
+
+    impl System<STATES> for WrittenOut {
+        type Input = ReferenceInput;
+        fn derivative(&self, _t: f64, s: &[f64; STATES], u: &ReferenceInput) -> [f64; STATES] {
+            let m = &self.model;
+            let c = &m.config;
+            let (x, v, pa, pb) = (s[X], s[V], s[PA], s[PB]);
+            let [qa_in, qa_out, qb_in, qb_out] = m.chamber_flows(pa, pb, u);
+            let av = c.area_m2 * v;
+            let va = c.dead_volume_m3 + c.area_m2 * x;
+            let vb = c.dead_volume_m3 + c.area_m2 * (c.stroke_m - x);
+            let dpa = self.chamber.pressure_rate(pa, qa_in, qa_out, va, av);
+            let dpb = self.chamber.pressure_rate(pb, qb_in, qb_out, vb, -av);
+            let force = c.area_m2 * (pa - pb) - m.friction_force(v) + m.end_stop_force(x);
+            [v, force / c.mass_kg, dpa, dpb]
+        }
+    }
+
+    fn same_bits(a: f64, b: f64) -> bool {
+        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+    }
+
+    #[test]
+    fn directed_right_hand_side_is_the_written_out_law_bit_for_bit() {
+        let design = ReferenceCylinderConfig::design();
+        let mut configs = vec![design];
+        for mass_kg in [0.5, 1.5, 2.0, 1000.0, 0.125, 3.0e-3] {
+            configs.push(ReferenceCylinderConfig { mass_kg, ..design });
+        }
+        // Another exponent: the core flow function instead of the ellipse.
+        configs.push(ReferenceCylinderConfig { m: 0.7, ..design });
+        assert_eq!(
+            ReferenceCylinder::new(&configs[1]).unwrap().inv_mass_exact,
+            Some(2.0)
+        );
+        assert_eq!(
+            ReferenceCylinder::new(&configs[2]).unwrap().inv_mass_exact,
+            None
+        );
+        // Positions inside and beyond both stops, velocities through the
+        // friction's branches, pressures below, at and above the exhaust and
+        // the supply (back flow, zero flow, choked and subsonic edges).
+        let xs = [-0.001, 0.0, 0.05, 0.1, 0.2, 0.2005, -1.0];
+        let vs = [-0.5, -0.03, -1e-4, -0.0, 0.0, 1e-4, 0.01, 0.07, 0.5];
+        let ps = [
+            -1.0, 0.0, 0.9e5, 1.013e5, 1.2e5, 1.5e5, 3.0e5, 4.5e5, 5.99e5, 6.0e5, 6.5e5,
+        ];
+        let us = [-1.0, -0.3, -1e-9, -0.0, 0.0, 1e-9, 0.2, 1.0, f64::NAN, 7.0];
+        let mut checked = 0u32;
+        for cfg in &configs {
+            let old = WrittenOut::new(cfg);
+            let model = &old.model;
+            let mut states = Vec::new();
+            for &x in &xs {
+                for &v in &vs {
+                    for &pa in &ps {
+                        for &pb in &ps {
+                            states.push([x, v, pa, pb]);
+                        }
+                    }
+                }
+            }
+            states.extend([
+                [f64::NAN, 0.1, 3e5, 3e5],
+                [0.1, f64::NAN, 3e5, 3e5],
+                [0.1, 0.1, f64::NAN, 3e5],
+                [0.1, 0.1, 3e5, f64::NAN],
+                [0.1, f64::INFINITY, 3e5, 3e5],
+                [0.1, 0.1, f64::INFINITY, 3e5],
+                [0.1, 0.1, 3e5, f64::NEG_INFINITY],
+            ]);
+            for &u in &us {
+                let input = model.input(u);
+                for s in &states {
+                    let want = old.derivative(0.0, s, &input);
+                    let got = model.derivative(0.0, s, &input);
+                    let fixed = if input.u >= 0.0 {
+                        Directed::<true>(model).derivative(0.0, s, &input)
+                    } else {
+                        Directed::<false>(model).derivative(0.0, s, &input)
+                    };
+                    for i in 0..STATES {
+                        assert!(
+                            same_bits(got[i], want[i]) && same_bits(fixed[i], want[i]),
+                            "m {} M {}: state {s:?} u {u}: component {i}: {} / {} vs {}",
+                            cfg.m,
+                            cfg.mass_kg,
+                            got[i],
+                            fixed[i],
+                            want[i]
+                        );
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 50_000, "{checked}");
+    }
+
+    #[test]
+    fn a_whole_run_is_the_written_out_law_bit_for_bit() {
+        // The benchmark's 1000 periods of 10 RK4 steps, PD as in the
+        // scenario, through the plant's `advance` and through the written-out
+        // law: the same state after every period.
+        let cfg = ReferenceCylinderConfig::design();
+        let rk = Rk4::new(crate::rk4::Rk4Config {
+            control_rate_hz: 1000.0,
+            substeps: 10,
+        })
+        .unwrap();
+        let mut plant = ReferenceCylinderPlant::new(&cfg).unwrap();
+        let mut old = WrittenOut::new(&cfg);
+        let mut s = old.model.initial_state();
+        let mut reversals = 0;
+        let mut last_u = 0.0f64;
+        for k in 0..1000u64 {
+            let t = rk.tick_time(k);
+            let x_ref = 0.1 + 0.05 * (2.0 * core::f64::consts::PI * t).sin();
+            let u = (100.0 * (x_ref - s[X]) - 2.0 * s[V]).clamp(-1.0, 1.0);
+            if u * last_u < 0.0 {
+                reversals += 1;
+            }
+            last_u = u;
+            plant.advance(&rk, t, &[u]).unwrap();
+            let input = old.model.input(u);
+            rk.advance(&mut old, t, &mut s, &input).unwrap();
+            assert_eq!(
+                plant.state().map(f64::to_bits),
+                s.map(f64::to_bits),
+                "tick {k}"
+            );
+        }
+        assert!(reversals >= 2, "both valve directions are exercised");
     }
 
     #[test]
