@@ -36,8 +36,10 @@
 //! 0, p_a = p_b = 3e5`, 1 s. Tick `k` (t_k = k / 1000 s, k = 0..999) computes
 //! `e_k = x_ref(t_k) - x(t_k)` and u from the state at t_k, then integrates
 //! to t_(k+1); the RMS tracking error is `sqrt(sum e_k^2 / 1000)`, the final
-//! state the one at t = 1 s. Measured with this code, and reproduced by the
-//! independent implementation in `tests/reference_cylinder.rs` to 3e-15:
+//! state the one at t = 1 s. Measured with this code, and reproduced to
+//! 5.3e-15 (relative) by the independent plain-Python RK4 of
+//! `benches/peers/reference_cylinder.py` (`--check-plain`, a step of
+//! `scripts/test.sh`):
 //!
 //! | quantity | value |
 //! |---|---|
