@@ -21,30 +21,34 @@
 //! Memory stays flat whatever the run's length: per tick the JSON text is
 //! built in a reused buffer and appended to the current chunk's records;
 //! every 64 KiB of records go to a background thread that compresses them
-//! into the chunk's zstd frame (level 2) while the simulation runs, through
+//! into the chunk's zstd frame (level 1) while the simulation runs, through
 //! a fixed pool of buffers; a chunk is closed at `chunk_size_bytes` (1 MiB
 //! by default) of records ([`mcap_file`], [`compress`]). What grows is the
 //! summary's chunk index, about a hundred bytes per chunk (per few thousand
 //! ticks).
 //!
-//! Cost (issue 7 asks that a logged run take at most 2x an unlogged one).
-//! Callgrind instruction counts of `pneu-sim run reference-cylinder`, per
-//! simulated second (runs of 11 s minus runs of 1 s, divided by 10): 8.46 M
-//! unlogged; logged, 14.3 M on the simulation's thread (1.68x) and 12.8 M
+//! Cost (issue 7 asks that a logged run take at most 2x an unlogged one;
+//! NOT met: about 2.0-2.5x, from about 4x with `mcap::Writer`). Callgrind
+//! instruction counts of `pneu-sim run reference-cylinder`, per simulated
+//! second (runs of 11 s minus runs of 1 s, divided by 10): 8.46 M
+//! unlogged; logged, 14.3 M on the simulation's thread (1.68x) and 14.7 M
 //! on the compression thread, which runs beside it on a second core. That
 //! scenario logs 5 messages with 20 numbers a tick, about 590 bytes of
 //! chunk data. Of the ~5.8 k logging instructions per tick left on the
 //! simulation's thread, about 3.4 k are the JSON text (zmij shortest
 //! round-trip floats with a cache of recent values, `NumberCache`) and the
-//! rest the record framing, the message index and copies. Before this
-//! writer, `mcap::Writer` 0.26 took 43.7 M per simulated second on one
-//! thread (5.2x): it streams each message into zstd in seven small writes
-//! (opcode, length, four header fields, data), each a call into zstd's
-//! streaming entry through two CRC layers, about 35 k instructions per
-//! tick. Level 1 would give 5 % smaller files (soft-rotary, all eight
-//! cases: 39.3 MB against 41.2 MB) but costs the compression thread 14.7 M
-//! per simulated second, more than the simulation's thread, which would
-//! then wait for it. BENCHMARKS.md has the measurements and the timings.
+//! rest the record framing, the message index and copies; in time they
+//! cost more than the simulation itself (about 1.6 us against 1.15 us per
+//! tick on the development machine), and that thread is what a logged run
+//! waits for. Before this writer, `mcap::Writer` 0.26 took 43.7 M per
+//! simulated second on one thread (5.2x): it streams each message into
+//! zstd in seven small writes (opcode, length, four header fields, data),
+//! each a call into zstd's streaming entry through two CRC layers, about
+//! 35 k instructions per tick. Level 1 rather than 2: more instructions
+//! (14.7 M against 12.8 M per simulated second) but less time (its smaller
+//! hash tables: 1.6 against 2.0 us per tick of log, one thread, 64 KiB
+//! pieces) and smaller files (soft-rotary, all eight cases: 39.3 MB against
+//! 41.2 MB). BENCHMARKS.md has the measurements and the timings.
 //!
 //! Closing: [`McapLogger::finish`] writes the summary and footer and flushes
 //! the file; if the logger is dropped without it (an early return, a panic
@@ -73,9 +77,9 @@ pub const TIME_FIELD: &str = "t_s";
 /// The start of every numeric message, up to the time's value.
 const TIME_PREFIX: &[u8] = b"{\"t_s\":";
 
-/// The zstd level of compressed chunks (module doc: level 1 costs the
-/// compression thread more than the simulation's thread).
-const ZSTD_LEVEL: i32 = 2;
+/// The zstd level of compressed chunks (module doc: faster than level 2
+/// in time, smaller files).
+const ZSTD_LEVEL: i32 = 1;
 
 /// What can go wrong while logging.
 #[derive(Debug)]
