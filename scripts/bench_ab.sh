@@ -54,9 +54,11 @@ exe() { ls -t "$1"/release/deps/"$2"-* | grep -v '\.d$' | head -n 1; }
 # One criterion run: prints "id<TAB>median<TAB>unit" per benchmark.
 run() {
   "$1" --bench --warm-up-time 1 --measurement-time "$measure" "$2" 2>/dev/null | awk '
+    # The time: line of a criterion change report holds percentages: skipped.
     /time:/ { for (i = 1; i <= NF; i++) if ($i ~ /^\[/) { v = $(i + 2); u = $(i + 3); break }
+              if (v ~ /%/) next
               id = $0; sub(/ *time:.*/, "", id); if (id == "") id = last; print id "\t" v "\t" u; next }
-    NF > 0 && !/^(Benchmarking|Found|Warming|Collecting|Analyzing)/ && !/outlier|change:|Performance|No change|mild|severe/ { last = $0 }'
+    NF > 0 && !/^(Benchmarking|Found|Warming|Collecting|Analyzing)/ && !/outlier|change:|thrpt:|Performance|No change|mild|severe/ { last = $0 }'
 }
 
 results=$(mktemp)
@@ -83,10 +85,15 @@ runs = {}
 for line in open(sys.argv[1]):
     side, _, bench, value, unit = line.rstrip("\n").split("\t")
     runs.setdefault(bench, {}).setdefault(side, []).append(float(value) * scale[unit])
+def show(ns):
+    for unit, f in (("s", 1e9), ("ms", 1e6), ("us", 1e3)):
+        if ns >= f:
+            return f"{ns / f:.3f} {unit}"
+    return f"{ns:.1f} ns"
 print("| benchmark | base median | new median | new / base |")
 print("|---|---:|---:|---:|")
 for bench, sides in runs.items():
     if "base" in sides and "new" in sides:
         b, n = statistics.median(sides["base"]), statistics.median(sides["new"])
-        print(f"| `{bench}` | {b:.1f} ns | {n:.1f} ns | {n / b:.3f} |")
+        print(f"| `{bench}` | {show(b)} | {show(n)} | {n / b:.3f} |")
 EOF
