@@ -642,6 +642,13 @@ impl<W: Write> McapLogger<W> {
     /// failed); a finished logger.
     pub fn write(&mut self, ch: ChannelId, t_s: f64, values: &[f64]) -> Result<(), LogError> {
         self.open_writer()?;
+        self.numeric_channel(ch, values.len())?;
+        self.write_checked(ch.0, t_s, values.iter().copied())
+    }
+
+    /// The topic and the `,"name":` keys of the numeric channel `ch`, which
+    /// must have `n` fields.
+    fn numeric_channel(&self, ch: ChannelId, n: usize) -> Result<(&str, &[String]), LogError> {
         let c = self
             .channels
             .get(ch.0)
@@ -651,14 +658,14 @@ impl<W: Write> McapLogger<W> {
                 topic: c.topic.clone(),
             });
         };
-        if keys.len() != values.len() {
+        if keys.len() != n {
             return Err(LogError::FieldCount {
                 topic: c.topic.clone(),
                 expected: keys.len(),
-                got: values.len(),
+                got: n,
             });
         }
-        self.write_checked(ch.0, t_s, values.iter().copied())
+        Ok((&c.topic, keys))
     }
 
     /// Writes one numeric message on channel index `ch` (a numeric channel)
@@ -708,27 +715,12 @@ impl<W: Write> McapLogger<W> {
         pairs: &[(&str, f64)],
     ) -> Result<(), LogError> {
         self.open_writer()?;
-        let c = self
-            .channels
-            .get(ch.0)
-            .ok_or(LogError::UnknownChannel(ch))?;
-        let Kind::Numeric { keys } = &c.kind else {
-            return Err(LogError::WrongChannelKind {
-                topic: c.topic.clone(),
-            });
-        };
-        if keys.len() != pairs.len() {
-            return Err(LogError::FieldCount {
-                topic: c.topic.clone(),
-                expected: keys.len(),
-                got: pairs.len(),
-            });
-        }
+        let (topic, keys) = self.numeric_channel(ch, pairs.len())?;
         // keys[i] is `,"name":`.
         for (k, (name, _)) in keys.iter().zip(pairs) {
             if k.get(2..k.len() - 2) != Some(*name) {
                 return Err(LogError::BadField {
-                    topic: c.topic.clone(),
+                    topic: topic.to_owned(),
                     field: (*name).to_owned(),
                 });
             }

@@ -293,6 +293,19 @@ fn pos(x: f64) -> f64 {
     }
 }
 
+/// The polytropic chamber law of `config`: its heat-transfer exponents, gas
+/// constant and temperature, the rest from `richer_hurmuzlu`.
+fn chamber_config(config: &ReferenceCylinderConfig) -> PolytropicConfig<f64> {
+    PolytropicConfig {
+        alpha_in: config.chamber.alpha_in,
+        alpha_out: config.chamber.alpha_out,
+        alpha: config.chamber.alpha,
+        gas_constant: config.gas_constant_j_kg_k,
+        temperature: config.temperature_k,
+        ..PolytropicConfig::richer_hurmuzlu()
+    }
+}
+
 impl ReferenceCylinder {
     /// Validates `config` and precomputes the model's constants.
     pub fn new(config: &ReferenceCylinderConfig) -> Result<Self, SimConfigError> {
@@ -305,14 +318,7 @@ impl ReferenceCylinder {
             t_ref: config.reference_temperature_k,
             rho_ref: config.reference_density_kg_m3,
         })?;
-        let chamber_config = PolytropicConfig {
-            alpha_in: config.chamber.alpha_in,
-            alpha_out: config.chamber.alpha_out,
-            alpha: config.chamber.alpha,
-            gas_constant: config.gas_constant_j_kg_k,
-            temperature: config.temperature_k,
-            ..PolytropicConfig::richer_hurmuzlu()
-        };
+        let chamber_config = chamber_config(config);
         // Validated by the chamber law; the rates are evaluated here
         // (`Self::filled_numerator`) with its products.
         Polytropic::new(chamber_config)?;
@@ -772,15 +778,7 @@ mod tests {
         fn new(config: &ReferenceCylinderConfig) -> Self {
             Self {
                 model: ReferenceCylinder::new(config).unwrap(),
-                chamber: Polytropic::new(PolytropicConfig {
-                    alpha_in: config.chamber.alpha_in,
-                    alpha_out: config.chamber.alpha_out,
-                    alpha: config.chamber.alpha,
-                    gas_constant: config.gas_constant_j_kg_k,
-                    temperature: config.temperature_k,
-                    ..PolytropicConfig::richer_hurmuzlu()
-                })
-                .unwrap(),
+                chamber: Polytropic::new(chamber_config(config)).unwrap(),
             }
         }
     }
