@@ -99,7 +99,8 @@ trait PutLe {
     fn put_u16(&mut self, v: u16);
     fn put_u32(&mut self, v: u32);
     fn put_u64(&mut self, v: u64);
-    /// A string: `u32` byte length, then the bytes.
+    /// A string: `u32` byte length, then the bytes. The callers check the
+    /// length fits ([`len_u32`]) before a record is begun.
     fn put_str(&mut self, s: &str);
 }
 
@@ -228,6 +229,8 @@ impl<W: Write> McapFile<W> {
         library: &str,
         options: FileOptions,
     ) -> Result<Self, LogError> {
+        len_u32(profile.len(), "the profile")?;
+        len_u32(library.len(), "the library name")?;
         let mut file = Self {
             sink,
             position: 0,
@@ -279,6 +282,8 @@ impl<W: Write> McapFile<W> {
         {
             return Ok(i as u16 + 1);
         }
+        len_u32(name.len(), "a schema name")?;
+        len_u32(encoding.len(), "a schema encoding")?;
         len_u32(data.len(), "a schema")?;
         let id = u16::try_from(self.schemas.len() + 1)
             .ok()
@@ -306,6 +311,8 @@ impl<W: Write> McapFile<W> {
             .ok()
             .filter(|&id| id < u16::MAX)
             .ok_or(LogError::Mcap(McapError::TooManyChannels))?;
+        len_u32(topic.len(), "a channel topic")?;
+        len_u32(message_encoding.len(), "a message encoding")?;
         if schema_id == 0 || usize::from(schema_id) > self.schemas.len() {
             return Err(LogError::Mcap(McapError::UnknownSchema(
                 topic.to_owned(),
@@ -499,6 +506,7 @@ impl<W: Write> McapFile<W> {
         name: &str,
         entries: &std::collections::BTreeMap<String, String>,
     ) -> Result<(), LogError> {
+        len_u32(name.len(), "a metadata name")?;
         self.drain_chunks()?;
         let mut map = Vec::new();
         for (k, v) in entries {
@@ -808,6 +816,21 @@ mod tests {
             };
             prop_assert_eq!(read(&ours), read(&theirs));
         }
+    }
+
+    #[test]
+    #[cfg(target_pointer_width = "64")]
+    fn a_length_past_u32_is_an_error_that_names_the_field() {
+        assert_eq!(len_u32(u32::MAX as usize, "a topic").unwrap(), u32::MAX);
+        let too_long = u32::MAX as usize + 1;
+        let Err(LogError::Io(e)) = len_u32(too_long, "a channel topic") else {
+            panic!("{too_long} bytes fit a u32 length");
+        };
+        assert_eq!(e.kind(), io::ErrorKind::InvalidInput);
+        assert_eq!(
+            e.to_string(),
+            "a channel topic of 4294967296 bytes does not fit an MCAP u32 length"
+        );
     }
 
     #[test]
