@@ -104,6 +104,8 @@ mod deadzone;
 mod fit;
 mod mpi;
 mod play;
+#[cfg(target_arch = "x86_64")]
+mod simd;
 
 pub use deadzone::{deadzone, Deadzone, DeadzoneParams};
 pub use fit::{

@@ -267,11 +267,25 @@ impl<T: Real, const N: usize> Pi<T, N> {
     /// Feeds one input sample `x` and returns `y = sum_i w_i H_{r_i}[x]`.
     ///
     /// Non-finite `x`: the state is kept and NaN is returned.
-    #[inline]
+    #[inline(always)]
     pub fn update(&mut self, x: T) -> T {
         if !x.is_finite() {
             return T::of(f64::NAN);
         }
+        #[cfg(target_arch = "x86_64")]
+        if let Some(y) =
+            super::simd::play_step(&mut self.p.0, &self.r.0, &self.wo.0, self.direct, x)
+        {
+            self.y = y;
+            return y;
+        }
+        self.update_generic(x)
+    }
+
+    /// [`update`](Self::update)'s loop for any `T` (finite `x`): what the
+    /// two-lane `f64` step on x86-64 computes, bit for bit.
+    #[inline]
+    fn update_generic(&mut self, x: T) -> T {
         for (p, &r) in self.p.0.iter_mut().zip(&self.r.0) {
             *p = fmax(x - r, fmin(x + r, *p));
         }
@@ -457,7 +471,59 @@ mod tests {
         out
     }
 
+    /// A PI of `N` plays from increments of `r` and cumulative weights
+    /// (some weights negative), then its inverse; runs both over `xs`
+    /// through [`Pi::update`] and [`Pi::update_generic`] and checks every
+    /// output and state bit for bit.
+    fn two_lane_step_matches_generic<const N: usize>(
+        inc: &[f64],
+        cum: &[f64],
+        xs: &[f64],
+    ) -> Result<(), TestCaseError> {
+        let mut r = [0.0; N];
+        let mut w = [0.0; N];
+        let (mut acc, mut prev) = (0.0, 0.0);
+        for i in 0..N {
+            acc += if i == 0 { 0.0 } else { inc[i % inc.len()] };
+            r[i] = acc;
+            let c = cum[i % cum.len()];
+            w[i] = c - prev;
+            prev = c;
+        }
+        let forward = Pi::new(PiParams::at_rest(v(r), v(w))).unwrap();
+        // A falling cumulative weight makes the forward sum the Abel form;
+        // the inverse of a rising one is the Abel form too.
+        let inverse = forward.inverse();
+        for pi in [forward, inverse] {
+            let (mut a, mut b) = (pi, pi);
+            for &x in xs {
+                let (ya, yb) = (a.update(x), b.update_generic(x));
+                prop_assert_eq!(ya.to_bits(), yb.to_bits(), "x = {}", x);
+                prop_assert_eq!(a.p.0.map(f64::to_bits), b.p.0.map(f64::to_bits));
+            }
+        }
+        Ok(())
+    }
+
     proptest! {
+        /// [`Pi::update`] (two lanes for `f64` on x86-64) gives what the
+        /// generic loop gives, bit for bit, for even and odd `N`, the direct
+        /// sum (non-negative weights) and the Abel form (an inverse, or
+        /// negative weights), signed zeros and repeated thresholds included.
+        #[test]
+        fn pi_update_is_the_generic_loop_bit_for_bit(
+            inc in proptest::collection::vec(prop_oneof![0.0f64..5.0, Just(0.0)], 1..10),
+            cum in proptest::collection::vec(prop_oneof![0.05f64..3.0, Just(1.0)], 1..10),
+            xs in proptest::collection::vec(
+                prop_oneof![-40.0f64..40.0, Just(0.0), Just(-0.0)], 1..120),
+        ) {
+            two_lane_step_matches_generic::<1>(&inc, &cum, &xs)?;
+            two_lane_step_matches_generic::<2>(&inc, &cum, &xs)?;
+            two_lane_step_matches_generic::<5>(&inc, &cum, &xs)?;
+            two_lane_step_matches_generic::<10>(&inc, &cum, &xs)?;
+            two_lane_step_matches_generic::<11>(&inc, &cum, &xs)?;
+        }
+
         /// Rate independence: the same input path sampled at different rates
         /// gives the same output at the turning points and at every common
         /// sample (the coarse samples are a subset of the fine ones).
