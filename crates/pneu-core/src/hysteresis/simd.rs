@@ -59,6 +59,8 @@ fn pair<const N: usize>(a: &[f64; N], i: usize) -> f64x2 {
     f64x2::new([at(a, i), at(a, i + 1)])
 }
 
+/// [`play_step`] on `f64` arrays: the pairs (0, 1), (2, 3), ... of states
+/// moved and summed in two lanes, an odd `N`'s last state alone.
 #[inline(always)]
 fn step_f64<const N: usize>(
     p: &mut [f64; N],
