@@ -28,8 +28,9 @@
 //! ticks).
 //!
 //! Cost (issue 7 asks that a logged run take at most 2x an unlogged one;
-//! NOT met: 2.4x in criterion with the log in memory, from 4.3x with
-//! `mcap::Writer`; BENCHMARKS.md). Callgrind
+//! NOT met: 2.3x to 3.0x in criterion with the log in memory, depending
+//! on the host's state, from 4.3x with `mcap::Writer`; BENCHMARKS.md).
+//! Callgrind
 //! instruction counts of `pneu-sim run reference-cylinder`, per simulated
 //! second (runs of 11 s minus runs of 1 s, divided by 10): 8.46 M
 //! unlogged; logged, 14.3 M on the simulation's thread (1.68x) and 14.7 M
