@@ -32,6 +32,9 @@ cargo fmt --all -- --check
 step "cargo clippy (all targets, warnings are errors)"
 cargo clippy --workspace --all-targets -- -D warnings
 
+step "cargo doc (rustdoc warnings, broken links among them, are errors)"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
+
 step "firmware/ (own workspace): fmt, clippy on the thumbv7em target"
 (cd firmware && cargo fmt --all -- --check \
   && cargo clippy --release -- -D warnings \

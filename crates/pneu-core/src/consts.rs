@@ -4,7 +4,7 @@
 pub const R_AIR: f64 = 287.0;
 /// Ratio of specific heats of air, k (gamma) [-].
 pub const GAMMA_AIR: f64 = 1.4;
-/// ISO 8778 reference temperature T0 [K].
+/// ISO 8778 reference temperature T0 \[K\].
 pub const T_REF: f64 = 293.15;
 /// ISO 8778 reference pressure [Pa abs].
 pub const P_REF: f64 = 1.0e5;

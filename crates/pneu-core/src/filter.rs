@@ -136,7 +136,7 @@ fn hold_gains<T: Real, const N: usize>(
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LowPass1Config<T> {
-    /// Cut-off (-3 dB) frequency [Hz], > 0 and finite.
+    /// Cut-off (-3 dB) frequency \[Hz\], > 0 and finite.
     pub cutoff_hz: T,
 }
 
@@ -203,7 +203,7 @@ impl<T: Real> LowPass1<T> {
         self.y
     }
 
-    /// Advances by `dt` [s] with `u` held over the step and returns the new
+    /// Advances by `dt` \[s\] with `u` held over the step and returns the new
     /// output. Non-finite or non-positive `dt`, or non-finite `u`: state held,
     /// previous output returned. A finite `u` so large that the state would
     /// overflow (`|u - y|` beyond the largest float) is refused the same way.
@@ -238,7 +238,7 @@ pub const MAX_DAMPING: f64 = 100.0;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LowPass2Config<T> {
-    /// Natural frequency [Hz], > 0 and finite.
+    /// Natural frequency \[Hz\], > 0 and finite.
     pub natural_freq_hz: T,
     /// Damping ratio zeta [-], in `(0, MAX_DAMPING]` (1 = critically damped,
     /// 0.7071 = Butterworth).
@@ -344,7 +344,7 @@ impl<T: Real> LowPass2<T> {
         self.z.at(1) * self.w
     }
 
-    /// Advances by `dt` [s] with `u` held and returns the new output.
+    /// Advances by `dt` \[s\] with `u` held and returns the new output.
     /// Non-finite or non-positive `dt`, or non-finite `u`: state held,
     /// previous output returned. A finite `u` so large that the state or the
     /// rate would overflow is refused the same way (the state stays finite).
@@ -374,7 +374,7 @@ impl<T: Real> LowPass2<T> {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StateVariableFilterConfig<T> {
-    /// Frequency of the triple pole [Hz], > 0 and finite. The -3 dB
+    /// Frequency of the triple pole \[Hz\], > 0 and finite. The -3 dB
     /// bandwidth of the value output is `0.51 pole_hz`
     /// (`sqrt(2^(1/3) - 1)`).
     pub pole_hz: T,
@@ -523,7 +523,7 @@ impl<T: Real> StateVariableFilter<T> {
         }
     }
 
-    /// Advances by `dt` [s] to the new sample `x` (linear from the previous
+    /// Advances by `dt` \[s\] to the new sample `x` (linear from the previous
     /// sample) and returns the new estimates. Non-finite or non-positive
     /// `dt`, or non-finite `x`: state held, previous estimates returned. A
     /// finite `x` so large that the state or a derivative would overflow is
@@ -572,7 +572,7 @@ impl<T: Real> StateVariableFilter<T> {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RegressorFilterConfig<T> {
-    /// Cut-off frequency `lambda_f / (2 pi)` [Hz], > 0 and finite.
+    /// Cut-off frequency `lambda_f / (2 pi)` \[Hz\], > 0 and finite.
     pub cutoff_hz: T,
 }
 
@@ -687,7 +687,7 @@ impl<T: Real, const N: usize> RegressorFilter<T, N> {
         }
     }
 
-    /// Advances by `dt` [s] to the new sample `x` (linear interpolation from
+    /// Advances by `dt` \[s\] to the new sample `x` (linear interpolation from
     /// the previous sample) and returns the filtered values and derivatives.
     /// Non-finite or non-positive `dt`, or any non-finite element of `x`:
     /// every channel is held (the regression needs aligned channels) and the

@@ -30,7 +30,7 @@ use crate::consts::{GAMMA_AIR, L_PER_S_BAR, RHO_REF, R_AIR, T_REF};
 use crate::error::{finite, in_open, positive, ConfigError, ErrorKind};
 use crate::num::Real;
 
-/// Lowest temperature the flow laws use [K]: lower (or non-positive)
+/// Lowest temperature the flow laws use \[K\]: lower (or non-positive)
 /// temperatures are raised to this value, so that `sqrt(T0 / T)` stays
 /// finite.
 pub const T_MIN: f64 = 1.0;
@@ -152,7 +152,7 @@ pub struct Iso6358Config<T> {
     /// Pressure ratio above which the flow is linear in `1 - ratio`, going to
     /// zero at ratio 1: in (b, 1), or exactly 1 for no laminar region.
     pub laminar_ratio: T,
-    /// Reference temperature T0 [K], > 0.
+    /// Reference temperature T0 \[K\], > 0.
     pub t_ref: T,
     /// Reference density rho0 at T0 [kg/m^3], > 0.
     pub rho_ref: T,
@@ -225,7 +225,7 @@ fn check_laminar<T: Real>(field: &'static str, l: T, b: T) -> Result<(), ConfigE
 /// `df/dr = -f(l)/(1 - l)` at `r = 1`, where the pure law (`laminar_ratio =
 /// 1`) has an infinite slope. In pressures, the laminar flow is
 /// `rho0 C sqrt(T0/T) f(l)/(1 - l) (p_up - p_down)`: linear in the pressure
-/// difference. `T` is the upstream temperature [K]; the result is in kg/s.
+/// difference. `T` is the upstream temperature \[K\]; the result is in kg/s.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Iso6358<T> {
     config: Iso6358Config<T>,
@@ -545,7 +545,7 @@ pub struct IsentropicConfig<T> {
     pub c_d: T,
     /// Mass flow parameter C_0 [sqrt(K) s/m], > 0 (see [`sonic_flow_parameter`]).
     pub c_0: T,
-    /// Port width w [m], > 0: the open area is `w X`.
+    /// Port width w \[m\], > 0: the open area is `w X`.
     pub w: T,
     /// Ratio of specific heats k [-], > 1.
     pub k: T,
@@ -558,7 +558,7 @@ pub struct IsentropicConfig<T> {
 impl<T: Real> IsentropicConfig<T> {
     /// The constants of seed 002 for air: `C_d = 0.8`, `C_0` from k = 1.4
     /// and R = 287 J/(kg K) (0.040418), `C_r = 0.528`, `C_k = 3.864` as
-    /// printed, and port width `w` [m].
+    /// printed, and port width `w` \[m\].
     pub fn seed_002(w: T) -> Self {
         let k = T::of(GAMMA_AIR);
         Self {
@@ -682,7 +682,7 @@ impl<T: Real> Isentropic<T> {
         self.of_drop(T::one() - ratio)
     }
 
-    /// Bidirectional mass flow [kg/s] through a port opened by `x` [m]
+    /// Bidirectional mass flow [kg/s] through a port opened by `x` \[m\]
     /// (the spool displacement of eq. 1 on the port it opens), signed like
     /// `p1 - p2`, exactly antisymmetric, zero at `p1 == p2`. A negative
     /// opening counts as closed (0); NaN in any argument gives NaN; other
@@ -706,7 +706,7 @@ impl<T: Real> Isentropic<T> {
     }
 
     /// One-directional mass flow [kg/s] from `p_up` to `p_down` through
-    /// opening `x` [m] (eq. 2); `>= 0`, zero when `p_down >= p_up`,
+    /// opening `x` \[m\] (eq. 2); `>= 0`, zero when `p_down >= p_up`,
     /// `p_up <= 0` or `x <= 0`; NaN in any argument gives NaN.
     pub fn mass_flow(&self, x: T, p_up: T, p_down: T, temp: T) -> T {
         one_way(p_up, p_down, temp, || {

@@ -30,7 +30,7 @@ use crate::num::Real;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RefSample<T> {
-    /// Position [m].
+    /// Position \[m\].
     pub pos: T,
     /// Velocity [m/s].
     pub vel: T,
@@ -54,7 +54,7 @@ impl<T: Real> RefSample<T> {
 
 /// A reference trajectory.
 pub trait Trajectory<T: Real> {
-    /// The reference at local time `t` [s]. Never panics; `t < 0` or NaN
+    /// The reference at local time `t` \[s\]. Never panics; `t < 0` or NaN
     /// gives the initial point at rest, `t` past the end the end point at
     /// rest (see each implementation for trajectories without an end).
     fn sample(&self, t: T) -> RefSample<T>;
@@ -77,11 +77,11 @@ fn before_start<T: Real>(t: T) -> bool {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Poly5Config<T> {
-    /// Start position [m], finite.
+    /// Start position \[m\], finite.
     pub start: T,
-    /// End position [m], finite (`end - start` finite too).
+    /// End position \[m\], finite (`end - start` finite too).
     pub end: T,
-    /// Duration [s], > 0 and finite.
+    /// Duration \[s\], > 0 and finite.
     pub duration: T,
 }
 
@@ -136,7 +136,7 @@ impl<T: Real> Poly5<T> {
         &self.config
     }
 
-    /// The duration T [s].
+    /// The duration T \[s\].
     pub fn duration(&self) -> T {
         self.config.duration
     }
@@ -184,9 +184,9 @@ impl<T: Real> Trajectory<T> for Poly5<T> {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SmoothStepConfig<T> {
-    /// Position before the step [m], finite.
+    /// Position before the step \[m\], finite.
     pub start: T,
-    /// Step target [m], finite (`end - start` finite too).
+    /// Step target \[m\], finite (`end - start` finite too).
     pub end: T,
     /// Triple pole `w` of the prefilter `w^3 / (s + w)^3` [rad/s], > 0 and
     /// finite (`w^3` finite too).
@@ -287,13 +287,13 @@ impl<T: Real> Trajectory<T> for SmoothStep<T> {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SineConfig<T> {
-    /// Amplitude [m], finite (may be negative or zero).
+    /// Amplitude \[m\], finite (may be negative or zero).
     pub amplitude: T,
-    /// Frequency [Hz], > 0 and finite (`amplitude (2 pi f)^3` finite too).
+    /// Frequency \[Hz\], > 0 and finite (`amplitude (2 pi f)^3` finite too).
     pub frequency_hz: T,
-    /// Phase at `t = 0` [rad], finite.
+    /// Phase at `t = 0` \[rad\], finite.
     pub phase: T,
-    /// Offset [m], finite.
+    /// Offset \[m\], finite.
     pub offset: T,
 }
 
@@ -375,7 +375,7 @@ pub enum SegmentConfig<T> {
     SmoothStep(SmoothStepConfig<T>),
     /// A [`Sine`].
     Sine(SineConfig<T>),
-    /// A constant position [m], finite.
+    /// A constant position \[m\], finite.
     Hold(T),
 }
 
@@ -390,7 +390,7 @@ impl<T: Default> Default for SegmentConfig<T> {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PieceConfig<T> {
-    /// Start time [s], finite; strictly increasing along the sequence.
+    /// Start time \[s\], finite; strictly increasing along the sequence.
     pub start_time: T,
     /// The segment, evaluated at `t - start_time`.
     pub segment: SegmentConfig<T>,

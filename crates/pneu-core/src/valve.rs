@@ -64,15 +64,15 @@ pub struct ProportionalValveConfig<T> {
     pub leak_conductance: T,
     /// Spool displacement per command unit K_v [m/V], > 0.
     pub k_v: T,
-    /// Neutral command u_n [V], in [u_min, u_max].
+    /// Neutral command u_n \[V\], in [u_min, u_max].
     pub u_neutral: T,
-    /// Lowest command [V].
+    /// Lowest command \[V\].
     pub u_min: T,
-    /// Highest command [V], >= u_min.
+    /// Highest command \[V\], >= u_min.
     pub u_max: T,
-    /// Spool displacement at full opening [m], > 0.
+    /// Spool displacement at full opening \[m\], > 0.
     pub x_max: T,
-    /// Time constant of the first-order spool lag [s], >= 0 (0 = no lag);
+    /// Time constant of the first-order spool lag \[s\], >= 0 (0 = no lag);
     /// used by [`SpoolLag`].
     pub tau: T,
 }
@@ -394,7 +394,7 @@ impl<T: Real> DirectionalValve<T> {
         &self.m.config
     }
 
-    /// Spool position X [m] for command `u` (seed 002 eq. 1, `u` saturated
+    /// Spool position X \[m\] for command `u` (seed 002 eq. 1, `u` saturated
     /// to `[u_min, u_max]`); NaN gives the neutral spool (0).
     pub fn spool(&self, u: T) -> T {
         self.m.spool(u)
@@ -405,9 +405,9 @@ impl<T: Real> DirectionalValve<T> {
         SpoolLag::from_config(&self.m.config)
     }
 
-    /// Edge mass flows [kg/s] at spool position `x` [m] (e.g. from
+    /// Edge mass flows [kg/s] at spool position `x` \[m\] (e.g. from
     /// [`SpoolLag`]), supply `p_s`, exhaust `p_e`, chamber pressures `p_a`,
-    /// `p_b` [Pa abs] and gas temperature `temp` [K]. `|x| > x_max` is full
+    /// `p_b` [Pa abs] and gas temperature `temp` \[K\]. `|x| > x_max` is full
     /// opening; a NaN spool counts as neutral; a NaN pressure or temperature
     /// gives NaN flows (only in the edges it touches; the temperature touches
     /// all).
@@ -508,7 +508,7 @@ impl<T: Real> ChamberValve<T> {
         &self.m.config
     }
 
-    /// Spool position X [m] for command `u` (saturated); NaN gives 0.
+    /// Spool position X \[m\] for command `u` (saturated); NaN gives 0.
     pub fn spool(&self, u: T) -> T {
         self.m.spool(u)
     }
@@ -518,8 +518,8 @@ impl<T: Real> ChamberValve<T> {
         SpoolLag::from_config(&self.m.config)
     }
 
-    /// Edge mass flows [kg/s] at spool position `x` [m], supply `p_s`,
-    /// exhaust `p_e`, chamber pressure `p` [Pa abs], temperature `temp` [K].
+    /// Edge mass flows [kg/s] at spool position `x` \[m\], supply `p_s`,
+    /// exhaust `p_e`, chamber pressure `p` [Pa abs], temperature `temp` \[K\].
     /// A NaN spool counts as neutral; a NaN pressure or temperature gives
     /// NaN flows.
     pub fn flow(&self, x: T, p_s: T, p_e: T, p: T, temp: T) -> ChamberFlow<T> {
@@ -619,18 +619,18 @@ impl<T: Real> SpoolLag<T> {
         Ok(())
     }
 
-    /// The spool position the lag tends to for command `u` [m]; NaN gives
+    /// The spool position the lag tends to for command `u` \[m\]; NaN gives
     /// the neutral position 0.
     pub fn target(&self, u: T) -> T {
         self.k_v * (clamp_or(u, self.u_min, self.u_max, self.u_neutral) - self.u_neutral)
     }
 
-    /// Present spool position X [m].
+    /// Present spool position X \[m\].
     pub fn position(&self) -> T {
         self.x
     }
 
-    /// Sets the spool position [m], clamped to the travel
+    /// Sets the spool position \[m\], clamped to the travel
     /// `[target(u_min), target(u_max)]` (an infinite position would make
     /// the next step NaN); NaN sets the neutral position.
     pub fn reset(&mut self, x: T) {
@@ -638,8 +638,8 @@ impl<T: Real> SpoolLag<T> {
         self.x = clamp_or(x, lo, hi, T::zero());
     }
 
-    /// Advances the lag by `dt` [s] with command `u_cmd` held, and returns
-    /// the new spool position [m]. A NaN command drives towards neutral; a
+    /// Advances the lag by `dt` \[s\] with command `u_cmd` held, and returns
+    /// the new spool position \[m\]. A NaN command drives towards neutral; a
     /// `dt` that is NaN, zero or negative leaves the position unchanged;
     /// `dt = +inf` reaches the target.
     pub fn step(&mut self, u_cmd: T, dt: T) -> T {
@@ -690,7 +690,7 @@ pub struct PwmValveConfig<T> {
     pub m: T,
     /// Start of the laminar region, in (b, 1) or exactly 1 (none).
     pub laminar_ratio: T,
-    /// Reference temperature T0 [K], > 0.
+    /// Reference temperature T0 \[K\], > 0.
     pub t_ref: T,
     /// Reference density rho0 [kg/m^3], > 0.
     pub rho_ref: T,

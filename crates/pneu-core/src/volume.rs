@@ -74,16 +74,16 @@ pub struct VolumeEstimatorConfig<T> {
     pub k_l1: T,
     /// `K_l0` of eq. 10 [m^3], finite.
     pub k_l0: T,
-    /// Smallest plausible distance [m], >= 0; `k_l1 distance_min + k_l0` must
+    /// Smallest plausible distance \[m\], >= 0; `k_l1 distance_min + k_l0` must
     /// be > 0 (else `OutOfRange`).
     pub distance_min: T,
-    /// Largest plausible distance [m], > `distance_min`; the volume there must
+    /// Largest plausible distance \[m\], > `distance_min`; the volume there must
     /// be > 0 too (else `OutOfRange`).
     pub distance_max: T,
-    /// Prior distance before the first sample [m], in
+    /// Prior distance before the first sample \[m\], in
     /// `[distance_min, distance_max]`; its variance is `var_max_distance`.
     pub initial_distance: T,
-    /// Standard deviation of the ToF noise [m], > 0.
+    /// Standard deviation of the ToF noise \[m\], > 0.
     pub distance_std: T,
     /// Power spectral density q of the white acceleration driving the
     /// constant-velocity model [m^2/s^3], >= 0 (0: no process noise).
@@ -96,7 +96,7 @@ pub struct VolumeEstimatorConfig<T> {
     /// Consecutive consistent rejections that trigger a re-acquisition, >= 1
     /// (`u32::MAX`: never in practice).
     pub reacquire_after: u32,
-    /// Largest spread (max - min) of those rejections [m], >= 0.
+    /// Largest spread (max - min) of those rejections \[m\], >= 0.
     pub reacquire_spread: T,
     /// Cap on the distance variance [m^2], > 0.
     pub var_max_distance: T,
@@ -191,7 +191,7 @@ impl<T: Real> VolumeEstimatorConfig<T> {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct VolumeEstimate<T> {
-    /// Distance `l` [m].
+    /// Distance `l` \[m\].
     pub distance: T,
     /// Rate `dl/dt` [m/s].
     pub distance_rate: T,
@@ -318,7 +318,7 @@ impl<T: Real> VolumeEstimator<T> {
         self.condition();
     }
 
-    /// Restarts at distance `l` [m] (clamped into the range) with zero rate
+    /// Restarts at distance `l` \[m\] (clamped into the range) with zero rate
     /// and `P = diag(r, initial_rate_std^2)`; counters kept. A non-finite `l`
     /// is ignored.
     pub fn reset_to(&mut self, l: T) {
@@ -382,7 +382,7 @@ impl<T: Real> VolumeEstimator<T> {
         }
     }
 
-    /// Advances the estimate by `dt` [s] (constant-velocity model, exact
+    /// Advances the estimate by `dt` \[s\] (constant-velocity model, exact
     /// `F`, `Q`). Non-finite or non-positive `dt`: nothing happens. A step
     /// so long that `P` overflows sets `P` to its caps; the distance stays
     /// in range (an outward rate is zeroed at a bound).
@@ -413,7 +413,7 @@ impl<T: Real> VolumeEstimator<T> {
         self.condition();
     }
 
-    /// Processes one ToF sample `z` [m] (`None` when no sample arrived this
+    /// Processes one ToF sample `z` \[m\] (`None` when no sample arrived this
     /// tick). `None`, NaN or +-inf: counted missing, nothing else happens.
     /// Outside the distance range: counted rejected (and out of range).
     /// Otherwise gated on the NIS; an accepted sample updates the state

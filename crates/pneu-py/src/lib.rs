@@ -19,6 +19,11 @@
 //! Built as a cdylib by maturin (`pip install .` at the repository root);
 //! the rlib is for `cargo test` and clippy.
 
+// The doc comments of the #[pyclass] and #[pyfunction] items are the
+// Python docstrings (help(), the stubs' tests): their `f[0]`, `[f_d + ...]`
+// are Python and formulas, not rustdoc links.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 use pyo3::prelude::*;
 
 pub use pneu_core as core;

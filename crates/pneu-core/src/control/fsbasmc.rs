@@ -14,7 +14,7 @@
 //! M y''' = A (P_a' - P_b') - d/dt F_f        =>    y''' = f(x, t) + g(x, t) u + d
 //! ```
 //!
-//! with `u = command - u_n` [V] relative to the valve neutral. The command
+//! with `u = command - u_n` \[V\] relative to the valve neutral. The command
 //! enters linearly through the spool opening, with the gain
 //! `g = (A / M) k R T_s (dq_a/du / V_a - dq_b/du / V_b) > 0`: a positive
 //! command (spool towards P->A, B->R) raises `y`. Everything else, the volume
@@ -218,7 +218,7 @@
 //!   `s' = (f - r f_hat) + (r - 1)(y_m''' - a_1 e' - a_2 e'') - r s / (2 rho^2)`.
 //!   The nominal loop (`r = 1`) has the sliding pole `1 / (2 rho^2) =
 //!   12.5` 1/s and a static stiffness of only `a_1 / (2 rho^2) = 500`
-//!   1/s^3 from a residual `f - f_hat` [m/s^3] to `e` [m]; seed 002's
+//!   1/s^3 from a residual `f - f_hat` [m/s^3] to `e` \[m\]; seed 002's
 //!   `W_G(0) = 20` (in m/s^3/V) with a plant gain near 150 gives `r` about
 //!   7-8 and the stiffness that the adaptation of `W_F` then completes.
 //!   Starting at the true gain is worse, not better (14.1 mm against
@@ -349,7 +349,7 @@ pub struct FsbasmcConfig<T> {
     /// H-infinity attenuation level rho [s^(1/2)], > 0 (seed 002: 0.2); the
     /// robust term is `-s / (2 rho^2)`.
     pub rho: T,
-    /// Period of the Fourier basis [s], > 0: `w = 2 pi / period`.
+    /// Period of the Fourier basis \[s\], > 0: `w = 2 pi / period`.
     pub period: T,
     /// Adaptation rate eta_F of `W_F` [1/s^2], >= 0 (0 freezes `W_F`).
     pub eta_f: T,
@@ -384,15 +384,15 @@ pub struct FsbasmcConfig<T> {
     pub derivatives: DerivativeSource,
     /// Derivative filter (unused with [`DerivativeSource::Measured`]).
     pub filter: StateVariableFilterConfig<T>,
-    /// Valve neutral u_n [V], inside `[u_min, u_max]`; also the safe command.
+    /// Valve neutral u_n \[V\], inside `[u_min, u_max]`; also the safe command.
     pub u_neutral: T,
-    /// Lowest valve command [V].
+    /// Lowest valve command \[V\].
     pub u_min: T,
-    /// Highest valve command [V], >= `u_min`.
+    /// Highest valve command \[V\], >= `u_min`.
     pub u_max: T,
-    /// Lowest plausible position measurement [m].
+    /// Lowest plausible position measurement \[m\].
     pub pos_min: T,
-    /// Highest plausible position measurement [m], >= `pos_min`.
+    /// Highest plausible position measurement \[m\], >= `pos_min`.
     pub pos_max: T,
     /// Largest plausible |velocity| [m/s], > 0 (checked when used).
     pub vel_max: T,
@@ -515,7 +515,7 @@ impl<T: Real> FsbasmcConfig<T> {
     }
 }
 
-/// The reference of [`Fsbasmc::update`]: `y_m` [m] and its first three
+/// The reference of [`Fsbasmc::update`]: `y_m` \[m\] and its first three
 /// derivatives (`pos`, `vel`, `acc`, `jerk`), e.g. a
 /// [`crate::trajectory::Trajectory`] sample.
 pub type FsbasmcReference<T> = RefSample<T>;
@@ -524,7 +524,7 @@ pub type FsbasmcReference<T> = RefSample<T>;
 /// [`DerivativeSource`] does not use are ignored (they may be NaN).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FsbasmcMeasurement<T> {
-    /// Position y [m] (always used).
+    /// Position y \[m\] (always used).
     pub pos: T,
     /// Velocity [m/s] (`PositionVelocity`, `Measured`).
     pub vel: T,
@@ -543,7 +543,7 @@ pub struct FourierBasis<T: Real, const H: usize> {
 }
 
 impl<T: Real, const H: usize> FourierBasis<T, H> {
-    /// The basis at phase `theta` [rad]: one `sin_cos`, then the
+    /// The basis at phase `theta` \[rad\]: one `sin_cos`, then the
     /// angle-addition recurrence (module docs). Non-finite `theta` gives
     /// NaN entries.
     pub fn at(theta: T) -> Self {
@@ -604,7 +604,7 @@ impl<T: Real, const H: usize> FourierWeights<T, H> {
 pub struct FsbasmcDiagnostics<T> {
     /// Sliding variable s = e'' + a_2 e' + a_1 e [m/s^2].
     pub s: T,
-    /// Error e = y - y_m [m].
+    /// Error e = y - y_m \[m\].
     pub e: T,
     /// Error rate estimate e' [m/s].
     pub e_dot: T,
@@ -616,19 +616,19 @@ pub struct FsbasmcDiagnostics<T> {
     pub g_hat: T,
     /// The divisor used, `max(g_hat, g_min)` [m/s^3/V].
     pub g_used: T,
-    /// `-f_hat / g` [V].
+    /// `-f_hat / g` \[V\].
     pub u_f: T,
-    /// `-a_1 e' / g` [V].
+    /// `-a_1 e' / g` \[V\].
     pub u_e_dot: T,
-    /// `-a_2 e'' / g` [V].
+    /// `-a_2 e'' / g` \[V\].
     pub u_e_ddot: T,
-    /// `y_m''' / g` [V].
+    /// `y_m''' / g` \[V\].
     pub u_jerk: T,
-    /// Robust (H-infinity) term `-s / (2 rho^2 g)` [V].
+    /// Robust (H-infinity) term `-s / (2 rho^2 g)` \[V\].
     pub u_robust: T,
-    /// The law `u`, sum of the five terms [V], relative to neutral.
+    /// The law `u`, sum of the five terms \[V\], relative to neutral.
     pub u_law: T,
-    /// The command applied, relative to neutral [V] (after saturation and
+    /// The command applied, relative to neutral \[V\] (after saturation and
     /// the fault guard).
     pub u_applied: T,
     /// |W_F| [m/s^3].
@@ -645,7 +645,7 @@ pub struct FsbasmcDiagnostics<T> {
     /// The adaptation was paused (`freeze_when_saturated` and a saturating
     /// law).
     pub adaptation_frozen: bool,
-    /// Phase `w t` of the Fourier basis, in [0, 2 pi) [rad].
+    /// Phase `w t` of the Fourier basis, in [0, 2 pi) \[rad\].
     pub phase: T,
     /// Fault flags of this tick.
     pub flags: FaultFlags,
@@ -654,7 +654,7 @@ pub struct FsbasmcDiagnostics<T> {
 /// Output of [`Fsbasmc::update`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FsbasmcOutput<T> {
-    /// Valve command [V], finite and inside `[u_min, u_max]`.
+    /// Valve command \[V\], finite and inside `[u_min, u_max]`.
     pub command: T,
     /// Terms, estimates and flags of this tick.
     pub diag: FsbasmcDiagnostics<T>,
@@ -882,7 +882,7 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
         self.w_g.set(w_g);
     }
 
-    /// Phase `w t` of the basis [rad], in [0, 2 pi).
+    /// Phase `w t` of the basis \[rad\], in [0, 2 pi).
     pub fn phase(&self) -> T {
         self.phase
     }
@@ -960,7 +960,7 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
         }
     }
 
-    /// One control tick of period `dt` [s] with measurement `meas` and
+    /// One control tick of period `dt` \[s\] with measurement `meas` and
     /// reference `reference` (module docs for the law and the order of the
     /// steps).
     ///

@@ -2,7 +2,7 @@
 //! PID position controller built on it (for comparisons with the adaptive
 //! laws).
 //!
-//! The law, per tick of period `dt` [s], on an error `e`:
+//! The law, per tick of period `dt` \[s\], on an error `e`:
 //!
 //! ```text
 //! u = kp e + I + kd D,    I <- I + ki e dt,    D = LP(de/dt)
@@ -38,7 +38,7 @@ pub struct PidConfig<T> {
     pub ki: T,
     /// Derivative gain [output unit s / error unit], >= 0.
     pub kd: T,
-    /// Cut-off of the derivative low-pass [Hz], > 0.
+    /// Cut-off of the derivative low-pass \[Hz\], > 0.
     pub derivative_cutoff_hz: T,
     /// Lower output limit, finite.
     pub out_min: T,
@@ -228,9 +228,9 @@ pub struct PidPositionConfig<T> {
     pub pid: PidConfig<T>,
     /// Command at zero PID output, inside the limits (e.g. the valve neutral).
     pub offset: T,
-    /// Lowest plausible position measurement [m]; below it a sample is bad.
+    /// Lowest plausible position measurement \[m\]; below it a sample is bad.
     pub x_min: T,
-    /// Highest plausible position measurement [m].
+    /// Highest plausible position measurement \[m\].
     pub x_max: T,
     /// Command output once a fault latches (e.g. the neutral), inside the
     /// limits.
@@ -242,7 +242,7 @@ pub struct PidPositionConfig<T> {
 /// Measurements of [`PidPosition`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PositionMeasurement<T> {
-    /// Position [m].
+    /// Position \[m\].
     pub x: T,
     /// Velocity [m/s].
     pub v: T,
@@ -251,7 +251,7 @@ pub struct PositionMeasurement<T> {
 /// Reference of [`PidPosition`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PositionReference<T> {
-    /// Desired position [m].
+    /// Desired position \[m\].
     pub x: T,
     /// Desired velocity [m/s].
     pub v: T,

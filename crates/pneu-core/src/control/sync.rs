@@ -7,7 +7,7 @@
 //! chamber-A valve command of cylinder 1 and added to that of cylinder 2
 //! (eq. 40-41: `u_2c = u_2 - u_s`, `u_3c = u_3 + u_s`). A cylinder that runs
 //! ahead (`e_s > 0`) is thus held back and the other pushed on. The PID's
-//! output limits bound the correction [V]; the motion controllers saturate
+//! output limits bound the correction \[V\]; the motion controllers saturate
 //! the corrected commands to the valve range.
 
 use crate::control::fault::period_ok;
@@ -20,7 +20,7 @@ use crate::num::Real;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SyncConfig<T> {
     /// PID gains on `e_s` [V/m, V/(m s), V s/m]; `out_min`/`out_max` bound
-    /// the correction `u_s` [V].
+    /// the correction `u_s` \[V\].
     pub pid: PidConfig<T>,
 }
 
@@ -34,9 +34,9 @@ impl<T: Real> SyncConfig<T> {
 /// One tick of the synchronisation law.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SyncOutput<T> {
-    /// Synchronisation error `e_s = e_x1 - e_x2` [m] (eq. 38).
+    /// Synchronisation error `e_s = e_x1 - e_x2` \[m\] (eq. 38).
     pub error: T,
-    /// Correction `u_s` [V]: subtract from cylinder 1, add to cylinder 2.
+    /// Correction `u_s` \[V\]: subtract from cylinder 1, add to cylinder 2.
     pub correction: T,
     /// The PID terms.
     pub terms: PidTerms<T>,
@@ -78,7 +78,7 @@ impl<T: Real> SyncPid<T> {
         self.pid.reset();
     }
 
-    /// The integral term of the PID [V].
+    /// The integral term of the PID \[V\].
     pub fn integral(&self) -> T {
         self.pid.integral()
     }
@@ -89,7 +89,7 @@ impl<T: Real> SyncPid<T> {
     }
 
     /// One tick with the two tracking errors `e_x1 = x_1 - x_d`,
-    /// `e_x2 = x_2 - x_d` [m]. Non-finite errors or a bad `dt` leave the PID
+    /// `e_x2 = x_2 - x_d` \[m\]. Non-finite errors or a bad `dt` leave the PID
     /// untouched (`updated = false`).
     pub fn update(&mut self, e_x1: T, e_x2: T, dt: T) -> SyncOutput<T> {
         let error = e_x1 - e_x2;

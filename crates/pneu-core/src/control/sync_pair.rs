@@ -120,7 +120,7 @@ pub struct SyncPairReference<T> {
 /// of returning it).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SyncPairOutput<T> {
-    /// Valve commands [V]: `commands[i] = [chamber A, chamber B]` of
+    /// Valve commands \[V\]: `commands[i] = [chamber A, chamber B]` of
     /// cylinder `i + 1`; finite and inside each valve's limits.
     pub commands: [[T; 2]; 2],
     /// The motion controllers' outputs (commands include the correction).
@@ -225,7 +225,7 @@ impl<T: Real> SyncPair<T> {
         &self.pressure
     }
 
-    /// One tick of period `dt` [s] with both cylinders' measurements.
+    /// One tick of period `dt` \[s\] with both cylinders' measurements.
     ///
     /// Returns the whole output by value; a loop that keeps one output
     /// around can call [`update_into`](Self::update_into) instead, which

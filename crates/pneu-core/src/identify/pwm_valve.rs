@@ -5,7 +5,7 @@
 //!
 //! Each sample `k` is a steady flow measurement: duty `u_k` in [0, 1],
 //! upstream and downstream pressures `p_up,k > p_down,k` [Pa abs] and the
-//! mass flow `q_k` [kg/s] at the gas temperature `T` [K]. Like seed 001
+//! mass flow `q_k` [kg/s] at the gas temperature `T` \[K\]. Like seed 001
 //! Fig. 4b, the flow is first turned into a sonic conductance with the ISO
 //! 6358 law of the valve (seed 001 eq. 1, 4a):
 //!
@@ -287,7 +287,7 @@ fn finish<T: Real>(
 }
 
 /// Fits `C(u) = max(K_c1 u - K_c0, 0)` to one set of flow data (see the
-/// [module doc](self)). `temp` is the gas temperature [K] (> 0); `law`
+/// [module doc](self)). `temp` is the gas temperature \[K\] (> 0); `law`
 /// supplies `b`, `m`, `laminar_ratio`, `t_ref`, `rho_ref` (its `k_c1`,
 /// `k_c0` are replaced).
 ///

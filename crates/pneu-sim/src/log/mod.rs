@@ -23,7 +23,7 @@
 //! every 64 KiB of records go to a background thread that compresses them
 //! into the chunk's zstd frame (level 1) while the simulation runs, through
 //! a fixed pool of buffers; a chunk is closed at `chunk_size_bytes` (1 MiB
-//! by default) of records ([`mcap_file`], [`compress`]). What grows is the
+//! by default) of records (`mcap_file`, `compress`). What grows is the
 //! summary's chunk index, about a hundred bytes per chunk (per few thousand
 //! ticks).
 //!

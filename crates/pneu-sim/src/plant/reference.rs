@@ -436,7 +436,7 @@ impl ReferenceCylinder {
     /// bit that of [`Stribeck::force`] (tested over a dense sweep of
     /// velocities), and the benchmark skips one `exp` per evaluation at
     /// |v| > 0.061 m/s (it was a fifth of the run time), and the `tanh` call
-    /// where it is exactly +-1 ([`saturating_tanh`]). A non-finite `v`
+    /// where it is exactly +-1 (`saturating_tanh`). A non-finite `v`
     /// goes to [`Stribeck::force`] itself.
     #[inline(always)]
     pub fn friction_force(&self, v: f64) -> f64 {

@@ -29,13 +29,13 @@
 //!   pressure `p_atm + counter_pressure_gauge_pa` (p_atm of cylinder 1's
 //!   motion config);
 //! - commands `cyl1_valve_a`, `cyl1_valve_b`, `cyl2_valve_a`,
-//!   `cyl2_valve_b` [V] (the pair's `commands[i] = [chamber A, chamber B]`);
+//!   `cyl2_valve_b` \[V\] (the pair's `commands[i] = [chamber A, chamber B]`);
 //! - estimates `cyl{i}_d_f0` \[N\], `cyl{i}_d_pa0` [Pa/s], `cyl{i}_c_q` (-,
 //!   the flow coefficient ratio), `cyl{i}_d_p0` [Pa/s] (the pressure
 //!   controller's disturbance);
 //! - diagnostics `cyl{i}_z1` \[m\], `cyl{i}_z2` [m/s], `cyl{i}_z3` \[Pa\],
 //!   `cyl{i}_p_ad` [Pa abs], `cyl{i}_z_b` \[Pa\] (`p_b - p_bd`),
-//!   `cyl{i}_du_a`, `cyl{i}_du_b` [V] (commands minus the valve's neutral
+//!   `cyl{i}_du_a`, `cyl{i}_du_b` \[V\] (commands minus the valve's neutral
 //!   voltage: the control input the metrics use), `cyl{i}_flags` (the fault
 //!   flag bits of the cylinder's two controllers), `e_s` \[m\], `u_s` \[V\],
 //!   `sync_held` (1 when the synchronisation integral was held).
