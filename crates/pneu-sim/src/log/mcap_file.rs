@@ -129,13 +129,8 @@ impl PutLe for Vec<u8> {
 }
 
 /// A length as a `u32` field, or an error naming what is too long.
-fn len_u32(n: usize, what: &str) -> Result<u32, LogError> {
-    u32::try_from(n).map_err(|_| {
-        LogError::Io(io::Error::new(
-            io::ErrorKind::InvalidInput,
-            format!("{what} of {n} bytes does not fit an MCAP u32 length"),
-        ))
-    })
+pub(crate) fn len_u32(n: usize, what: &'static str) -> Result<u32, LogError> {
+    u32::try_from(n).map_err(|_| LogError::TooLong { what, bytes: n })
 }
 
 /// The Schema record (opcode 0x03) of `id`.
@@ -823,10 +818,11 @@ mod tests {
     fn a_length_past_u32_is_an_error_that_names_the_field() {
         assert_eq!(len_u32(u32::MAX as usize, "a topic").unwrap(), u32::MAX);
         let too_long = u32::MAX as usize + 1;
-        let Err(LogError::Io(e)) = len_u32(too_long, "a channel topic") else {
-            panic!("{too_long} bytes fit a u32 length");
-        };
-        assert_eq!(e.kind(), io::ErrorKind::InvalidInput);
+        let e = len_u32(too_long, "a channel topic").unwrap_err();
+        assert!(matches!(
+            e,
+            LogError::TooLong { what: "a channel topic", bytes } if bytes == too_long
+        ));
         assert_eq!(
             e.to_string(),
             "a channel topic of 4294967296 bytes does not fit an MCAP u32 length"

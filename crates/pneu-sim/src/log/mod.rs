@@ -101,6 +101,15 @@ pub enum LogError {
     Mcap(mcap::McapError),
     /// A message could not be serialised to JSON.
     Json(serde_json::Error),
+    /// A string or map longer than an MCAP `u32` length (4 GiB): `what`
+    /// names it (`"a channel topic"`, `"a metadata map"`, ...). Nothing was
+    /// written; the logger stays usable.
+    TooLong {
+        /// What is too long.
+        what: &'static str,
+        /// Its length in bytes.
+        bytes: usize,
+    },
     /// The logger was already finished.
     Finished,
     /// An earlier write failed; the file is not written further.
@@ -151,6 +160,9 @@ impl fmt::Display for LogError {
             LogError::Io(e) => write!(f, "writing the log file failed: {e}"),
             LogError::Mcap(e) => write!(f, "MCAP writer error: {e}"),
             LogError::Json(e) => write!(f, "cannot serialise a log message: {e}"),
+            LogError::TooLong { what, bytes } => {
+                write!(f, "{what} of {bytes} bytes does not fit an MCAP u32 length")
+            }
             LogError::Finished => write!(f, "the log was already finished"),
             LogError::Failed => write!(f, "the log stopped after an earlier write error"),
             LogError::UnknownChannel(id) => write!(f, "unknown log channel {}", id.0),
@@ -557,13 +569,20 @@ impl<W: Write> McapLogger<W> {
         }
     }
 
-    /// Runs a writer operation; an error marks the logger failed.
+    /// Runs a writer operation; an error marks the logger failed, except
+    /// the writer's checks of its arguments ([`LogError::TooLong`], an
+    /// unknown id, too many channels), which come before anything is
+    /// written.
     fn guarded<T>(
         &mut self,
         op: impl FnOnce(&mut McapFile<W>) -> Result<T, LogError>,
     ) -> Result<T, LogError> {
         let w = self.open_writer()?;
-        op(w).inspect_err(|_| self.state = State::Failed)
+        op(w).inspect_err(|e| {
+            if !matches!(e, LogError::TooLong { .. } | LogError::Mcap(_)) {
+                self.state = State::Failed;
+            }
+        })
     }
 
     fn register(
@@ -576,6 +595,8 @@ impl<W: Write> McapLogger<W> {
         if topic.is_empty() || self.channels.iter().any(|c| c.topic == topic) {
             return Err(LogError::BadTopic(topic.to_owned()));
         }
+        // Checked here too, so that a topic too long leaves no schema behind.
+        mcap_file::len_u32(topic.len(), "a channel topic")?;
         let data = serde_json::to_vec(schema).map_err(LogError::Json)?;
         let mcap_id = self.guarded(|w| {
             let schema_id = w.add_schema(schema_name, "jsonschema", &data)?;
@@ -1062,6 +1083,44 @@ mod tests {
         let path = dir.path().join("dropped.mcap");
         write_log(&path, 500, LogOptions::default(), false);
         check_log(&path, 500);
+    }
+
+    #[test]
+    fn an_argument_the_writer_refuses_leaves_the_logger_usable() {
+        // A string past 4 GiB cannot be made in a test; the writer's
+        // refusals all go through `guarded`, which is what decides.
+        let mut log =
+            McapLogger::from_writer(io::Cursor::new(Vec::new()), LogOptions::default()).unwrap();
+        let id = log.add_channel("/plant", &["x"]).unwrap();
+        log.write(id, 0.0, &[0.5]).unwrap();
+        let refused = log.guarded(|_| {
+            Err::<(), _>(LogError::TooLong {
+                what: "a channel topic",
+                bytes: 1 << 33,
+            })
+        });
+        assert_eq!(
+            refused.unwrap_err().to_string(),
+            "a channel topic of 8589934592 bytes does not fit an MCAP u32 length"
+        );
+        let refused =
+            log.guarded(|_| Err::<(), _>(LogError::Mcap(mcap::McapError::TooManyChannels)));
+        assert!(matches!(refused, Err(LogError::Mcap(_))));
+        log.write(id, 1e-3, &[0.25]).unwrap();
+        let other = log.add_channel("/command", &["u"]).unwrap();
+        log.write(other, 1e-3, &[1.0]).unwrap();
+        log.finish().unwrap();
+        let bytes = log.into_inner().unwrap().into_inner();
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        assert_eq!(summary.stats.unwrap().message_count, 3);
+
+        // A write error, by contrast, stops the log.
+        let mut log =
+            McapLogger::from_writer(io::Cursor::new(Vec::new()), LogOptions::default()).unwrap();
+        let id = log.add_channel("/plant", &["x"]).unwrap();
+        let failed = log.guarded(|_| Err::<(), _>(LogError::Io(io::Error::other("disk full"))));
+        assert!(matches!(failed, Err(LogError::Io(_))));
+        assert!(matches!(log.write(id, 0.0, &[0.5]), Err(LogError::Failed)));
     }
 
     #[test]
