@@ -529,7 +529,7 @@ impl<W: Write> McapFile<W> {
     /// footer, and returns the sink (not flushed).
     pub fn finish(mut self) -> Result<W, LogError> {
         self.drain_chunks()?;
-        self.compressor.stop()?;
+        self.compressor.detach();
         // The data section's CRC covers every byte before the Data End
         // record.
         let crc = std::mem::take(&mut self.data_crc).finalize();
