@@ -137,19 +137,22 @@ impl<T: Real, const M: usize> Deadzone<T, M> {
         if !y.is_finite() {
             return T::of(f64::NAN);
         }
-        // Iterators instead of indices: no bound checks in the unrolled loop.
-        let (mut even, mut odd) = (T::zero(), T::zero());
-        let bands = self.lo.0.iter().zip(&self.hi.0);
-        let weights = self.wc.0.iter().zip(&self.d.0);
-        for (i, ((&wc, &d), (&lo, &hi))) in weights.zip(bands).enumerate() {
-            let term = wc * fmin(fmax(y - d, lo), hi);
-            if i % 2 == 0 {
-                even += term;
-            } else {
-                odd += term;
-            }
+        #[cfg(target_arch = "x86_64")]
+        if let Some(z) = super::simd::deadzone_sum(&self.wc.0, &self.d.0, &self.lo.0, &self.hi.0, y)
+        {
+            return z;
         }
-        even + odd
+        self.apply_generic(y)
+    }
+
+    /// [`apply`](Self::apply)'s sum for any `T` (finite `y`): what the
+    /// two-lane `f64` sum on x86-64 computes, bit for bit.
+    #[inline]
+    fn apply_generic(&self, y: T) -> T {
+        let (wc, d, lo, hi) = (&self.wc.0, &self.d.0, &self.lo.0, &self.hi.0);
+        let terms: [T; M] =
+            core::array::from_fn(|i| wc.at(i) * fmin(fmax(y - d.at(i), lo.at(i)), hi.at(i)));
+        super::play::pairwise_sum(&terms)
     }
 
     /// Runs [`Deadzone::apply`] over `ys`; processes
@@ -238,7 +241,57 @@ mod tests {
         );
     }
 
+    /// `apply` against `apply_generic` for `M` operators built from `inc`
+    /// (threshold steps, zeros give ties and identity operators) and
+    /// `cum` (cumulative weights), forward and inverse.
+    fn two_lane_sum_matches_generic<const M: usize>(
+        inc: &[f64],
+        cum: &[f64],
+        ys: &[f64],
+    ) -> Result<(), TestCaseError> {
+        let mut d = [0.0; M];
+        let mut w = [0.0; M];
+        let (mut acc, mut prev) = (0.0, 0.0);
+        for i in 0..M {
+            acc += if i == 0 { 0.0 } else { inc[i % inc.len()] };
+            d[i] = acc;
+            let c = cum[i % cum.len()];
+            w[i] = c - prev;
+            prev = c;
+        }
+        let forward = Deadzone::new(DeadzoneParams {
+            d: SVector::from(d),
+            w: SVector::from(w),
+        })
+        .unwrap();
+        for dz in [forward, forward.inverse()] {
+            for &y in ys {
+                let (a, b) = (dz.apply(y), dz.apply_generic(y));
+                prop_assert_eq!(a.to_bits(), b.to_bits(), "y = {}", y);
+            }
+        }
+        Ok(())
+    }
+
     proptest! {
+        /// [`Deadzone::apply`] (two lanes for `f64` on x86-64) gives what
+        /// the generic sum gives, bit for bit, for even and odd `M`, with
+        /// identity operators, repeated thresholds, falling cumulative
+        /// weights and signed zeros.
+        #[test]
+        fn apply_is_the_generic_sum_bit_for_bit(
+            inc in proptest::collection::vec(prop_oneof![0.0f64..5.0, Just(0.0)], 1..10),
+            cum in proptest::collection::vec(prop_oneof![0.05f64..3.0, Just(1.0)], 1..10),
+            ys in proptest::collection::vec(
+                prop_oneof![-40.0f64..40.0, Just(0.0), Just(-0.0)], 1..120),
+        ) {
+            two_lane_sum_matches_generic::<1>(&inc, &cum, &ys)?;
+            two_lane_sum_matches_generic::<2>(&inc, &cum, &ys)?;
+            two_lane_sum_matches_generic::<5>(&inc, &cum, &ys)?;
+            two_lane_sum_matches_generic::<10>(&inc, &cum, &ys)?;
+            two_lane_sum_matches_generic::<11>(&inc, &cum, &ys)?;
+        }
+
         /// The sum is strictly increasing (slope W_i > 0 on every segment),
         /// and the inverse inverts it, for random valid parameters with ties.
         #[test]

@@ -184,14 +184,34 @@ pub struct Pi<T: Real, const N: usize> {
 /// SSE2).
 #[inline(always)]
 fn dot<T: Real, const N: usize>(w: &[T; N], p: &[T; N]) -> T {
-    // Iterators instead of indices: no bound checks in the unrolled loop.
-    let (mut even, mut odd) = (T::zero(), T::zero());
-    for (i, (&w, &p)) in w.iter().zip(p).enumerate() {
-        if i % 2 == 0 {
-            even += w * p;
-        } else {
-            odd += w * p;
+    let terms: [T; N] = core::array::from_fn(|i| w.at(i) * p.at(i));
+    pairwise_sum(&terms)
+}
+
+/// `terms` summed in two partial sums, the even-indexed and the odd-indexed
+/// terms, each started from its first term (not from zero: one add less on
+/// the chain), then added. Every partial sum is the one a zero-started
+/// loop gives except an exactly zero sum of `-0.0` terms, which stays
+/// `-0.0`; so the result is the zero-started loop's bit for bit, except
+/// that it is `-0.0` when every term is `-0.0` (and there are at least
+/// two).
+#[inline(always)]
+pub(crate) fn pairwise_sum<T: Real, const N: usize>(terms: &[T; N]) -> T {
+    let (mut even, mut odd) = match terms.as_slice() {
+        [] => return T::zero(),
+        [only] => (*only, T::zero()),
+        [first, second, ..] => (*first, *second),
+    };
+    let rest = terms.get(2..).unwrap_or(&[]);
+    let mut pairs = rest.chunks_exact(2);
+    for pair in &mut pairs {
+        if let [a, b] = pair {
+            even += *a;
+            odd += *b;
         }
+    }
+    if let [last] = pairs.remainder() {
+        even += *last;
     }
     even + odd
 }
@@ -204,15 +224,8 @@ fn abel<T: Real, const N: usize>(wc: &[T; N], p: &[T; N]) -> T {
     for ((d, &a), &b) in diff.iter_mut().zip(p).zip(p.iter().skip(1)) {
         *d = a - b;
     }
-    let (mut even, mut odd) = (T::zero(), T::zero());
-    for (i, (&w, &d)) in wc.iter().zip(&diff).enumerate() {
-        if i % 2 == 0 {
-            even += w * d;
-        } else {
-            odd += w * d;
-        }
-    }
-    even + odd
+    let terms: [T; N] = core::array::from_fn(|i| wc.at(i) * diff.at(i));
+    pairwise_sum(&terms)
 }
 
 impl<T: Real, const N: usize> Pi<T, N> {
@@ -505,7 +518,60 @@ mod tests {
         Ok(())
     }
 
+    /// The zero-started two-accumulator loop `pairwise_sum` replaces.
+    fn zero_started<const N: usize>(t: &[f64; N]) -> f64 {
+        let (mut even, mut odd) = (0.0, 0.0);
+        for (i, &x) in t.iter().enumerate() {
+            if i % 2 == 0 {
+                even += x;
+            } else {
+                odd += x;
+            }
+        }
+        even + odd
+    }
+
+    fn pairwise_sum_against_zero_started<const N: usize>(
+        pool: &[f64],
+    ) -> Result<(), TestCaseError> {
+        let t: [f64; N] = core::array::from_fn(|i| pool[i % pool.len()]);
+        let (got, want) = (pairwise_sum(&t), zero_started(&t));
+        if N >= 2 && t.iter().all(|x| x.to_bits() == (-0.0f64).to_bits()) {
+            prop_assert_eq!(got.to_bits(), (-0.0f64).to_bits());
+            prop_assert_eq!(want.to_bits(), 0.0f64.to_bits());
+        } else {
+            prop_assert_eq!(got.to_bits(), want.to_bits(), "{:?}", t);
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn pairwise_sum_keeps_the_sign_of_an_all_negative_zero_sum_only() {
+        assert_eq!(pairwise_sum(&[-0.0f64; 4]).to_bits(), (-0.0f64).to_bits());
+        assert_eq!(pairwise_sum(&[-0.0f64; 1]).to_bits(), 0.0f64.to_bits());
+        assert_eq!(pairwise_sum::<f64, 0>(&[]).to_bits(), 0.0f64.to_bits());
+        assert_eq!(
+            pairwise_sum(&[-0.0f64, 0.0, -0.0]).to_bits(),
+            0.0f64.to_bits()
+        );
+    }
+
     proptest! {
+        /// `pairwise_sum` is the zero-started loop's sum bit for bit, but
+        /// for the one documented case (every term `-0.0`).
+        #[test]
+        fn pairwise_sum_is_the_zero_started_sum(
+            pool in proptest::collection::vec(
+                prop_oneof![-1e3f64..1e3, Just(0.0), Just(-0.0), Just(1e300), Just(-1e300)],
+                1..12),
+        ) {
+            pairwise_sum_against_zero_started::<1>(&pool)?;
+            pairwise_sum_against_zero_started::<2>(&pool)?;
+            pairwise_sum_against_zero_started::<3>(&pool)?;
+            pairwise_sum_against_zero_started::<10>(&pool)?;
+            pairwise_sum_against_zero_started::<11>(&pool)?;
+        }
+
         /// [`Pi::update`] (two lanes for `f64` on x86-64) gives what the
         /// generic loop gives, bit for bit, for even and odd `N`, the direct
         /// sum (non-negative weights) and the Abel form (an inverse, or

@@ -1,8 +1,22 @@
-//! The PI sum's per-sample step for `f64` on x86-64, written two lanes at a
-//! time (SSE2 through `wide`'s `f64x2`): the play updates of seed 001 eq. 5a
-//! and the output sum of eq. 6, with the same operations in the same order
-//! as the generic loop in `play.rs`, so the results are the same bit for
-//! bit (a property test there compares the two).
+//! The PI sum's per-sample step and the deadzone sum for `f64` on x86-64,
+//! written two lanes at a time (SSE2 through `wide`'s `f64x2`): the play
+//! updates of seed 001 eq. 5a, the output sum of eq. 6 and the deadzone
+//! sum of eq. 8, with the same operations in the same order as the generic
+//! code in `play.rs` and `deadzone.rs`, so the results are the same bit for
+//! bit (property tests there compare the two).
+//!
+//! Both sums keep two partial sums, started from their first terms
+//! (`play::pairwise_sum`): one add less on each sum's chain than starting
+//! from zero, and the same bits except that a sum whose terms are all
+//! `-0.0` is `-0.0` rather than `+0.0` (a deadzone sum of two or more
+//! operators never has only `-0.0` terms, its clamps give `+0.0`; a PI sum
+//! only from initial play states of `-0.0` and an input of `-0.0`; the
+//! command checksums of `examples/tick_counts.rs` are unchanged for the MPI
+//! and the soft rotary ARC, f64 and f32). Measured side by side against the
+//! zero-started sums (`bench_ab.sh`, 5 rounds): MPI forward + inverse 0.972
+//! (f64), 0.979 (f32); 228 -> 223 instructions per sample (f64) with the
+//! deadzone sum written here, which the array-based generic sum would
+//! otherwise leave to a slower vectorisation (290).
 //!
 //! Why not leave it to the compiler: for `N = 10` LLVM's vectoriser pairs
 //! the generic loop's play states as (1, 2), (3, 4), ... to share them with
@@ -12,8 +26,8 @@
 //! loaded, updated and stored as aligned pairs (0, 1), (2, 3), ..., and the
 //! shifted pairs of the differences are built in registers. Measured
 //! (`./scripts/instr_counts.sh mpi`, MPI forward + inverse, 10 + 10
-//! operators): 306 -> 228 instructions per sample; BENCHMARKS.md has the
-//! times.
+//! operators): 306 -> 228 instructions per sample (session 5);
+//! BENCHMARKS.md has the times.
 //!
 //! Lanes: lane 0 of the accumulator is the generic code's `even` partial
 //! sum (terms 0, 2, 4, ...), lane 1 its `odd` one; `wide`'s `fast_max` /
@@ -88,23 +102,78 @@ fn step_f64<const N: usize>(
         }
     }
 
-    let mut acc = f64x2::ZERO;
-    if direct {
-        for k in 0..pairs {
-            acc += pair(wo, 2 * k) * pair(p, 2 * k);
-        }
-    } else {
-        // d_i = p_i - p_{i+1} (i < N - 1), d_{N-1} = p_{N-1}.
-        for k in 0..pairs {
-            let i = 2 * k;
+    // The two partial sums start from their first terms, as in
+    // `play::pairwise_sum` (with N = 1 the odd one is +0).
+    let term = |k: usize| {
+        let i = 2 * k;
+        if direct {
+            pair(wo, i) * pair(p, i)
+        } else {
+            // d_i = p_i - p_{i+1} (i < N - 1), d_{N-1} = p_{N-1}.
             let (a, b) = (at(p, i), at(p, i + 1));
             let d_b = if i + 2 < N { b - at(p, i + 2) } else { b };
-            acc += pair(wo, i) * f64x2::new([a - b, d_b]);
+            pair(wo, i) * f64x2::new([a - b, d_b])
         }
+    };
+    let mut acc = if pairs > 0 { term(0) } else { f64x2::ZERO };
+    for k in 1..pairs {
+        acc += term(k);
     }
     let [mut even, odd] = acc.to_array();
     if N % 2 == 1 {
         even += at(wo, last) * at(p, last);
+    }
+    even + odd
+}
+
+/// The deadzone sum of [`super::deadzone::Deadzone::apply`] when `T` is
+/// `f64` (otherwise `None`): `sum_i wc_i min(max(y - d_i, lo_i), hi_i)`
+/// for finite `y`, the terms in two lanes as in `play::pairwise_sum`
+/// (lane 0 the even-indexed terms, lane 1 the odd ones, each started from
+/// its first term, an odd `M`'s last term added to lane 0), so the result
+/// is the generic loop's bit for bit.
+#[inline(always)]
+pub(crate) fn deadzone_sum<T: Any + Copy, const M: usize>(
+    wc: &[T; M],
+    d: &[T; M],
+    lo: &[T; M],
+    hi: &[T; M],
+    y: T,
+) -> Option<T> {
+    let wc = (wc as &dyn Any).downcast_ref::<[f64; M]>()?;
+    let d = (d as &dyn Any).downcast_ref::<[f64; M]>()?;
+    let lo = (lo as &dyn Any).downcast_ref::<[f64; M]>()?;
+    let hi = (hi as &dyn Any).downcast_ref::<[f64; M]>()?;
+    let y = *(&y as &dyn Any).downcast_ref::<f64>()?;
+    let z = deadzone_sum_f64(wc, d, lo, hi, y);
+    (&z as &dyn Any).downcast_ref::<T>().copied()
+}
+
+/// [`deadzone_sum`] on `f64` arrays.
+#[inline(always)]
+fn deadzone_sum_f64<const M: usize>(
+    wc: &[f64; M],
+    d: &[f64; M],
+    lo: &[f64; M],
+    hi: &[f64; M],
+    y: f64,
+) -> f64 {
+    let yv = f64x2::splat(y);
+    let term = |i: usize| {
+        pair(wc, i)
+            * (yv - pair(d, i))
+                .fast_max(pair(lo, i))
+                .fast_min(pair(hi, i))
+    };
+    let pairs = M / 2;
+    let mut acc = if pairs > 0 { term(0) } else { f64x2::ZERO };
+    for k in 1..pairs {
+        acc += term(2 * k);
+    }
+    let [mut even, odd] = acc.to_array();
+    if M % 2 == 1 {
+        let last = M - 1;
+        even += at(wc, last) * fmin(fmax(y - at(d, last), at(lo, last)), at(hi, last));
     }
     even + odd
 }
