@@ -28,8 +28,9 @@
 //! ticks).
 //!
 //! Cost (issue 7 asks that a logged run take at most 2x an unlogged one;
-//! NOT met: 2.3x to 3.0x in criterion with the log in memory, depending
-//! on the host's state, from 4.3x with `mcap::Writer`; BENCHMARKS.md).
+//! NOT met: 1.7x to 3.0x in criterion with the log in memory and about
+//! 2.7x for the command with the log on disk, depending on the host's
+//! state, from 4.3x with `mcap::Writer`; BENCHMARKS.md).
 //! Callgrind
 //! instruction counts of `pneu-sim run reference-cylinder`, per simulated
 //! second (runs of 11 s minus runs of 1 s, divided by 10): 8.46 M
