@@ -249,16 +249,7 @@ mod tests {
         cum: &[f64],
         ys: &[f64],
     ) -> Result<(), TestCaseError> {
-        let mut d = [0.0; M];
-        let mut w = [0.0; M];
-        let (mut acc, mut prev) = (0.0, 0.0);
-        for i in 0..M {
-            acc += if i == 0 { 0.0 } else { inc[i % inc.len()] };
-            d[i] = acc;
-            let c = cum[i % cum.len()];
-            w[i] = c - prev;
-            prev = c;
-        }
+        let (d, w) = super::super::test_operators::<M>(inc, cum);
         let forward = Deadzone::new(DeadzoneParams {
             d: SVector::from(d),
             w: SVector::from(w),

@@ -251,6 +251,25 @@ pub(crate) fn fmin<T: Real>(a: T, b: T) -> T {
     }
 }
 
+/// Test parameters of `K` operators: thresholds from the increments `inc`
+/// (the first threshold 0; zeros give ties) and weights from the
+/// cumulative weights `cum` (a falling one gives a negative weight), both
+/// cycled.
+#[cfg(test)]
+pub(crate) fn test_operators<const K: usize>(inc: &[f64], cum: &[f64]) -> ([f64; K], [f64; K]) {
+    let mut thresholds = [0.0; K];
+    let mut weights = [0.0; K];
+    let (mut acc, mut prev) = (0.0, 0.0);
+    for i in 0..K {
+        acc += if i == 0 { 0.0 } else { inc[i % inc.len()] };
+        thresholds[i] = acc;
+        let c = cum[i % cum.len()];
+        weights[i] = c - prev;
+        prev = c;
+    }
+    (thresholds, weights)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -493,16 +493,7 @@ mod tests {
         cum: &[f64],
         xs: &[f64],
     ) -> Result<(), TestCaseError> {
-        let mut r = [0.0; N];
-        let mut w = [0.0; N];
-        let (mut acc, mut prev) = (0.0, 0.0);
-        for i in 0..N {
-            acc += if i == 0 { 0.0 } else { inc[i % inc.len()] };
-            r[i] = acc;
-            let c = cum[i % cum.len()];
-            w[i] = c - prev;
-            prev = c;
-        }
+        let (r, w) = super::super::test_operators::<N>(inc, cum);
         let forward = Pi::new(PiParams::at_rest(v(r), v(w))).unwrap();
         // A falling cumulative weight makes the forward sum the Abel form;
         // the inverse of a rising one is the Abel form too.

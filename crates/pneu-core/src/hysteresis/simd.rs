@@ -53,10 +53,25 @@ pub(crate) fn play_step<T: Any + Copy, const N: usize>(
     x: T,
 ) -> Option<T> {
     let p = (p as &mut dyn Any).downcast_mut::<[f64; N]>()?;
-    let r = (r as &dyn Any).downcast_ref::<[f64; N]>()?;
-    let wo = (wo as &dyn Any).downcast_ref::<[f64; N]>()?;
-    let x = *(&x as &dyn Any).downcast_ref::<f64>()?;
-    let y = step_f64(p, r, wo, direct, x);
+    let y = step_f64(p, f64s(r)?, f64s(wo)?, direct, to_f64(x)?);
+    from_f64(y)
+}
+
+/// `a` as `f64`s when `T` is `f64` (resolved at compile time).
+#[inline(always)]
+fn f64s<T: Any, const N: usize>(a: &[T; N]) -> Option<&[f64; N]> {
+    (a as &dyn Any).downcast_ref::<[f64; N]>()
+}
+
+/// `x` as an `f64` when `T` is `f64`.
+#[inline(always)]
+fn to_f64<T: Any + Copy>(x: T) -> Option<f64> {
+    (&x as &dyn Any).downcast_ref::<f64>().copied()
+}
+
+/// `y` as a `T` when `T` is `f64`.
+#[inline(always)]
+fn from_f64<T: Any + Copy>(y: f64) -> Option<T> {
     (&y as &dyn Any).downcast_ref::<T>().copied()
 }
 
@@ -140,13 +155,8 @@ pub(crate) fn deadzone_sum<T: Any + Copy, const M: usize>(
     hi: &[T; M],
     y: T,
 ) -> Option<T> {
-    let wc = (wc as &dyn Any).downcast_ref::<[f64; M]>()?;
-    let d = (d as &dyn Any).downcast_ref::<[f64; M]>()?;
-    let lo = (lo as &dyn Any).downcast_ref::<[f64; M]>()?;
-    let hi = (hi as &dyn Any).downcast_ref::<[f64; M]>()?;
-    let y = *(&y as &dyn Any).downcast_ref::<f64>()?;
-    let z = deadzone_sum_f64(wc, d, lo, hi, y);
-    (&z as &dyn Any).downcast_ref::<T>().copied()
+    let z = deadzone_sum_f64(f64s(wc)?, f64s(d)?, f64s(lo)?, f64s(hi)?, to_f64(y)?);
+    from_f64(z)
 }
 
 /// [`deadzone_sum`] on `f64` arrays.
