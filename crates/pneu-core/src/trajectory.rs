@@ -266,8 +266,12 @@ impl<T: Real> Trajectory<T> for SmoothStep<T> {
         let e = (-a).exp();
         let half_a2 = a * a * T::of(0.5);
         let dw = self.delta * w;
+        // e^-a (1 + a + a^2/2) lies in (0, 1], but rounds above 1 for tiny
+        // a (t = 5.7e-8 s gave pos = -5.6e-17 for a step from 0): capped,
+        // so that pos stays between start and end.
+        let remaining = (e * (T::one() + a + half_a2)).min(T::one());
         RefSample {
-            pos: self.config.end - self.delta * e * (T::one() + a + half_a2),
+            pos: self.config.end - self.delta * remaining,
             vel: dw * half_a2 * e,
             acc: dw * w * e * (a - half_a2),
             jerk: dw * w * w * e * (T::one() - a - a + half_a2),
@@ -741,6 +745,16 @@ mod tests {
         assert!((near.pos - 0.3).abs() < 1e-16 && near.vel.abs() < 1e-20);
         for t in [-1.0, f64::NAN] {
             assert_eq!(s.sample(t), RefSample::at_rest(0.0));
+        }
+    }
+
+    #[test]
+    fn smooth_step_does_not_start_below_its_start() {
+        // e^-a (1 + a + a^2/2) rounded above 1 here before it was capped.
+        let s = SmoothStep::new(SmoothStepConfig::<f64>::seed000()).unwrap();
+        for t in [5.6635708100893295e-8, 1e-9, 1e-12, 1e-300, 0.0] {
+            let x = s.sample(t);
+            assert!(x.pos >= 0.0 && x.pos <= 0.3, "t = {t}: {x:?}");
         }
     }
 
