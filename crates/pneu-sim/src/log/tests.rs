@@ -1,0 +1,547 @@
+
+use super::*;
+use crate::fault::{fault_record_schema, Edge, FaultRecord};
+use mcap::MessageStream;
+
+const GROUPS: [(&str, &[&str]); 7] = [
+    ("/reference", &["x_ref", "v_ref"]),
+    ("/measurement", &["x", "p_a", "p_b"]),
+    ("/plant", &["x", "v", "p_a", "p_b"]),
+    ("/estimates", &["theta_0", "theta_1"]),
+    ("/command", &["u"]),
+    ("/diagnostics", &["s", "alpha"]),
+    ("/faults", &["dropout_x_0"]),
+];
+
+fn values(k: u64, n: usize) -> Vec<f64> {
+    (0..n).map(|i| k as f64 * 1e-3 + i as f64).collect()
+}
+
+/// Writes `ticks` ticks on the seven groups at 1 kHz.
+fn write_log(path: &Path, ticks: u64, options: LogOptions, finish: bool) {
+    let mut log = McapLogger::create_with(path, options).unwrap();
+    let ids: Vec<ChannelId> = GROUPS
+        .iter()
+        .map(|(t, f)| log.add_channel(t, f).unwrap())
+        .collect();
+    for k in 0..ticks {
+        let t = k as f64 * 1e-3;
+        for (id, (_, f)) in ids.iter().zip(GROUPS) {
+            log.write(*id, t, &values(k, f.len())).unwrap();
+        }
+    }
+    if finish {
+        let s = log.finish().unwrap();
+        assert!(s.messages.values().all(|&n| n == ticks));
+    }
+}
+
+/// Reads every message back and checks channels, schemas, JSON and counts.
+fn check_log(path: &Path, ticks: u64) -> mcap::Summary {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a summary section");
+    let mut topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
+    topics.sort();
+    let mut expected: Vec<String> = GROUPS.iter().map(|(t, _)| t.to_string()).collect();
+    expected.sort();
+    assert_eq!(topics, expected);
+    let stats = summary.stats.as_ref().unwrap();
+    assert_eq!(stats.message_count, ticks * 7);
+    let mut counts: BTreeMap<String, u64> = BTreeMap::new();
+    for msg in MessageStream::new(&bytes).unwrap() {
+        let msg = msg.unwrap();
+        let topic = msg.channel.topic.clone();
+        let fields = GROUPS.iter().find(|(t, _)| *t == topic).unwrap().1;
+        assert_eq!(msg.channel.message_encoding, "json");
+        let schema = msg.channel.schema.as_ref().unwrap();
+        assert_eq!(schema.encoding, "jsonschema");
+        assert_eq!(schema.name, schema_name(&topic));
+        let schema: serde_json::Value = serde_json::from_slice(&schema.data).unwrap();
+        let props = schema["properties"].as_object().unwrap();
+        assert_eq!(props.len(), fields.len() + 1);
+        assert!(fields.iter().all(|f| props[*f]["type"] == "number"));
+        let v: serde_json::Value = serde_json::from_slice(&msg.data).unwrap();
+        let obj = v.as_object().unwrap();
+        assert_eq!(obj.len(), fields.len() + 1, "exactly the declared fields");
+        let k = *counts.get(&topic).unwrap_or(&0);
+        assert_eq!(msg.sequence as u64, k);
+        assert_eq!(msg.log_time, k * 1_000_000, "ns of simulated time");
+        assert_eq!(msg.publish_time, msg.log_time);
+        assert_eq!(obj[TIME_FIELD].as_f64().unwrap(), k as f64 * 1e-3);
+        for (f, x) in fields.iter().zip(values(k, fields.len())) {
+            assert_eq!(obj[*f].as_f64().unwrap(), x, "{topic}.{f} at tick {k}");
+        }
+        *counts.entry(topic).or_default() += 1;
+    }
+    assert_eq!(counts.len(), 7);
+    assert!(counts.values().all(|&n| n == ticks), "{counts:?}");
+    summary
+}
+
+#[test]
+fn round_trip_channels_schemas_and_counts() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let ticks = 3000;
+    // Small chunks: several chunks, each zstd-compressed.
+    let opts = LogOptions {
+        chunk_size_bytes: 64 << 10,
+        compress: true,
+        ..LogOptions::default()
+    };
+    write_log(&path, ticks, opts, true);
+    let summary = check_log(&path, ticks);
+    assert!(
+        summary.chunk_indexes.len() > 3,
+        "{}",
+        summary.chunk_indexes.len()
+    );
+    for c in &summary.chunk_indexes {
+        assert_eq!(c.compression, "zstd");
+        assert!(c.compressed_size < c.uncompressed_size / 3);
+    }
+    // Uncompressed works too.
+    let plain = dir.path().join("plain.mcap");
+    write_log(
+        &plain,
+        10,
+        LogOptions {
+            compress: false,
+            ..opts
+        },
+        true,
+    );
+    let s = check_log(&plain, 10);
+    assert!(s.chunk_indexes.iter().all(|c| c.compression.is_empty()));
+}
+
+#[test]
+fn number_texts_are_serde_json_s() {
+    assert_eq!(
+        TIME_PREFIX,
+        format!("{{\"{TIME_FIELD}\":").as_bytes(),
+        "the prefix spells the time field"
+    );
+    // Edge values, then enough pseudo-random ones (and repeats) that
+    // every cache slot is hit, missed and overwritten.
+    let mut values = vec![
+        0.0,
+        -0.0,
+        1.0,
+        -1.5e-300,
+        f64::MIN_POSITIVE,
+        5e-324,
+        f64::MAX,
+        f64::MIN,
+        0.1,
+        1e16,
+        123456789.0,
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    let mut x = 0x2545_f491_4f6c_dd1d_u64;
+    for _ in 0..5000 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        values.push(f64::from_bits(x));
+        values.push((x % 1000) as f64 * 1e-3);
+    }
+    let mut cache = NumberCache::new();
+    for round in 0..2 {
+        for v in &values {
+            let mut out = Vec::new();
+            cache.push(*v, &mut out);
+            let want = serde_json::to_string(v).unwrap();
+            assert_eq!(
+                std::str::from_utf8(&out).unwrap(),
+                want,
+                "{v:e}, round {round}"
+            );
+        }
+    }
+}
+
+#[test]
+fn dropped_without_finish_is_still_complete() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("dropped.mcap");
+    write_log(&path, 500, LogOptions::default(), false);
+    check_log(&path, 500);
+}
+
+#[test]
+fn an_argument_the_writer_refuses_leaves_the_logger_usable() {
+    // A string past 4 GiB cannot be made in a test; the writer's
+    // refusals all go through `guarded`, which is what decides.
+    let mut log =
+        McapLogger::from_writer(io::Cursor::new(Vec::new()), LogOptions::default()).unwrap();
+    let id = log.add_channel("/plant", &["x"]).unwrap();
+    log.write(id, 0.0, &[0.5]).unwrap();
+    let refused = log.guarded(|_| {
+        Err::<(), _>(LogError::TooLong {
+            what: "a channel topic",
+            bytes: 1 << 33,
+        })
+    });
+    assert_eq!(
+        refused.unwrap_err().to_string(),
+        "a channel topic of 8589934592 bytes does not fit an MCAP u32 length"
+    );
+    let refused = log.guarded(|_| Err::<(), _>(LogError::Mcap(mcap::McapError::TooManyChannels)));
+    assert!(matches!(refused, Err(LogError::Mcap(_))));
+    log.write(id, 1e-3, &[0.25]).unwrap();
+    let other = log.add_channel("/command", &["u"]).unwrap();
+    log.write(other, 1e-3, &[1.0]).unwrap();
+    log.finish().unwrap();
+    let bytes = log.into_inner().unwrap().into_inner();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(summary.stats.unwrap().message_count, 3);
+
+    // A write error, by contrast, stops the log.
+    let mut log =
+        McapLogger::from_writer(io::Cursor::new(Vec::new()), LogOptions::default()).unwrap();
+    let id = log.add_channel("/plant", &["x"]).unwrap();
+    let failed = log.guarded(|_| Err::<(), _>(LogError::Io(io::Error::other("disk full"))));
+    assert!(matches!(failed, Err(LogError::Io(_))));
+    assert!(matches!(log.write(id, 0.0, &[0.5]), Err(LogError::Failed)));
+}
+
+#[test]
+fn dropped_while_unwinding_is_still_complete() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("panic.mcap");
+    let p = path.clone();
+    let r = std::panic::catch_unwind(move || {
+        let mut log = McapLogger::create(&p).unwrap();
+        let id = log.add_channel("/plant", &["x"]).unwrap();
+        for k in 0..20 {
+            log.write(id, k as f64 * 1e-3, &[0.5]).unwrap();
+        }
+        panic!("plant diverged");
+    });
+    assert!(r.is_err());
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(summary.stats.unwrap().message_count, 20);
+}
+
+#[test]
+fn non_finite_values_are_written_as_null() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("nan.mcap");
+    let mut log = McapLogger::create(&path).unwrap();
+    let id = log
+        .add_channel("/measurement", &["a", "b", "c", "d"])
+        .unwrap();
+    log.write(
+        id,
+        0.0,
+        &[f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -1.5e-300],
+    )
+    .unwrap();
+    log.finish().unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let msg = MessageStream::new(&bytes).unwrap().next().unwrap().unwrap();
+    let text = std::str::from_utf8(&msg.data).unwrap();
+    assert_eq!(
+        text,
+        r#"{"t_s":0.0,"a":null,"b":null,"c":null,"d":-1.5e-300}"#
+    );
+    let schema: serde_json::Value =
+        serde_json::from_slice(&msg.channel.schema.as_ref().unwrap().data).unwrap();
+    assert!(schema["description"]
+        .as_str()
+        .unwrap()
+        .contains("written as null"));
+}
+
+#[test]
+fn event_channel_and_metadata() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("events.mcap");
+    let mut log = McapLogger::create(&path).unwrap();
+    // The schedule's flag names are valid field names, even for a
+    // target with a dot in its name.
+    let targets = crate::fault::FaultTargets {
+        sensors: &["p.a"],
+        ..Default::default()
+    };
+    let cfg: crate::fault::FaultEventConfig =
+        toml::from_str("kind = \"nan\"\ntarget = \"p.a\"\nstart_s = 1.0").unwrap();
+    let schedule = crate::fault::FaultSchedule::new(&[cfg], &targets, 0).unwrap();
+    let names = schedule.flag_names();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    assert_eq!(names, ["nan_p_a_0"]);
+    let flags = log.add_channel("/faults", &names).unwrap();
+    log.write(flags, 0.0, &[0.0]).unwrap();
+    let ev = log
+        .add_json_channel("/fault_events", "pneu.fault_event", &fault_record_schema())
+        .unwrap();
+    let rec = FaultRecord {
+        t_s: 2.0,
+        event: 0,
+        edge: Edge::Start,
+        kind: "dropout",
+        target: "tof".into(),
+        cause: "hand in the beam".into(),
+        start_s: 2.0,
+        end_s: None,
+    };
+    log.write_json(ev, 2.0, &rec).unwrap();
+    let mut meta = BTreeMap::new();
+    meta.insert("scenario".to_owned(), "sync-step".to_owned());
+    log.write_metadata("pneu.scenario", &meta).unwrap();
+    assert!(matches!(
+        log.write(ev, 0.0, &[]),
+        Err(LogError::WrongChannelKind { .. })
+    ));
+    log.finish().unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(summary.metadata_indexes.len(), 1);
+    assert_eq!(summary.metadata_indexes[0].name, "pneu.scenario");
+    let msg = MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .find(|m| m.channel.topic == "/fault_events")
+        .unwrap();
+    assert_eq!(msg.log_time, 2_000_000_000);
+    let v: serde_json::Value = serde_json::from_slice(&msg.data).unwrap();
+    assert_eq!(v["edge"], "start");
+    assert_eq!(v["cause"], "hand in the beam");
+    assert!(v["end_s"].is_null());
+}
+
+#[test]
+fn misuse_gives_errors_and_keeps_the_log_usable() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("misuse.mcap");
+    let mut log = McapLogger::create(&path).unwrap();
+    let id = log.add_channel("/plant", &["x", "v"]).unwrap();
+    assert!(matches!(
+        log.add_channel("/plant", &["y"]),
+        Err(LogError::BadTopic(_))
+    ));
+    assert!(matches!(
+        log.add_channel("", &["y"]),
+        Err(LogError::BadTopic(_))
+    ));
+    for bad in [
+        &["x", "x"][..],
+        &["t_s"],
+        &[""],
+        &["1x"],
+        &["a.b"],
+        &["a b"],
+    ] {
+        assert!(
+            matches!(
+                log.add_channel("/other", bad),
+                Err(LogError::BadField { .. })
+            ),
+            "{bad:?}"
+        );
+    }
+    let e = log.write(id, 0.0, &[1.0]).unwrap_err();
+    assert_eq!(e.to_string(), "channel `/plant` has 2 fields, got 1 values");
+    for t in [-1e-3, f64::NAN, f64::INFINITY, 1e12] {
+        assert!(
+            matches!(log.write(id, t, &[1.0, 2.0]), Err(LogError::BadTime { .. })),
+            "{t}"
+        );
+    }
+    assert!(matches!(
+        log.write(ChannelId(99), 0.0, &[]),
+        Err(LogError::UnknownChannel(_))
+    ));
+    log.write(id, 0.001, &[1.0, 2.0]).unwrap();
+    assert_eq!(log.message_count(id), 1);
+    // Pairs must name the declared fields in order.
+    log.write_pairs(id, 0.002, &[("x", 1.0), ("v", 2.0)])
+        .unwrap();
+    assert!(matches!(
+        log.write_pairs(id, 0.003, &[("v", 1.0), ("x", 2.0)]),
+        Err(LogError::BadField { field, .. }) if field == "v"
+    ));
+    assert!(matches!(
+        log.write_pairs(id, 0.003, &[("x", 1.0)]),
+        Err(LogError::FieldCount { .. })
+    ));
+    let s = log.finish().unwrap();
+    assert_eq!(s.messages["/plant"], 2);
+    assert_eq!(log.finish().unwrap(), s, "finish is idempotent");
+    assert!(matches!(
+        log.write(id, 0.002, &[1.0, 2.0]),
+        Err(LogError::Finished)
+    ));
+    assert!(matches!(
+        log.add_channel("/late", &["x"]),
+        Err(LogError::Finished)
+    ));
+}
+
+#[test]
+fn unwritable_path_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no/such/folder/run.mcap");
+    let e = McapLogger::create(&missing).unwrap_err();
+    assert!(matches!(e, LogError::Create { .. }));
+    assert!(e.to_string().contains("no/such/folder/run.mcap"), "{e}");
+    // A folder where the file should be.
+    assert!(matches!(
+        McapLogger::create(dir.path()),
+        Err(LogError::Create { .. })
+    ));
+}
+
+/// A sink that fails with "no space left" once `room` bytes are used.
+struct SmallDisk {
+    data: io::Cursor<Vec<u8>>,
+    room: u64,
+}
+impl Write for SmallDisk {
+    fn write(&mut self, b: &[u8]) -> io::Result<usize> {
+        if self.data.position() + b.len() as u64 > self.room {
+            return Err(io::Error::from_raw_os_error(28));
+        }
+        self.data.write(b)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+#[test]
+fn full_disk_mid_run_is_an_error_not_a_panic() {
+    let disk = SmallDisk {
+        data: io::Cursor::new(Vec::new()),
+        room: 20_000,
+    };
+    let opts = LogOptions {
+        chunk_size_bytes: 4096,
+        compress: true,
+        ..LogOptions::default()
+    };
+    let mut log = McapLogger::from_writer(disk, opts).unwrap();
+    let id = log
+        .add_channel("/plant", &["x", "v", "p_a", "p_b"])
+        .unwrap();
+    let mut written = 0u64;
+    let err = loop {
+        let x = (written as f64 * 0.37).sin();
+        match log.write(id, written as f64 * 1e-3, &[x, 0.2 * x, 3e5 + x, 2e5 - x]) {
+            Ok(()) => written += 1,
+            Err(e) => break e,
+        }
+        assert!(written < 1_000_000, "the small disk never filled");
+    };
+    assert!(written > 10, "some ticks fit before the disk filled");
+    assert!(
+        matches!(&err, LogError::Io(io) if io.raw_os_error() == Some(28)),
+        "{err:?}"
+    );
+    assert!(
+        err.to_string().starts_with("writing the log file failed"),
+        "{err}"
+    );
+    assert!(matches!(
+        log.write(id, 0.0, &[0.0; 4]),
+        Err(LogError::Failed)
+    ));
+    assert!(matches!(log.finish(), Err(LogError::Failed)));
+    drop(log); // no panic in Drop either
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn dev_full_is_an_error_not_a_panic() {
+    // /dev/full accepts the open and fails every write with ENOSPC:
+    // the error shows at the first flush, whichever step that is.
+    let run = || -> Result<(), LogError> {
+        let mut log = McapLogger::create("/dev/full")?;
+        let id = log.add_channel("/plant", &["x"])?;
+        for k in 0..100_000u64 {
+            log.write(id, k as f64 * 1e-3, &[0.1])?;
+        }
+        log.finish().map(|_| ())
+    };
+    let e = run().unwrap_err();
+    assert!(
+        matches!(&e, LogError::Io(io) if io.raw_os_error() == Some(28)),
+        "{e:?}"
+    );
+}
+
+#[test]
+fn in_memory_log_returns_its_bytes() {
+    let mut log =
+        McapLogger::from_writer(io::Cursor::new(Vec::new()), LogOptions::default()).unwrap();
+    let id = log.add_channel("/command", &["u"]).unwrap();
+    for k in 0..10 {
+        log.write(id, k as f64 * 1e-3, &[0.5]).unwrap();
+    }
+    assert_eq!(log.path(), None);
+    assert_eq!(log.finish().unwrap().path, None);
+    let bytes = log.into_inner().unwrap().into_inner();
+    let n = MessageStream::new(&bytes).unwrap().count();
+    assert_eq!(n, 10);
+}
+
+#[test]
+fn stop_flag_logic() {
+    let flag = StopFlag::new();
+    let other = flag.clone();
+    assert!(!flag.is_stop_requested());
+    std::thread::spawn(move || other.request_stop())
+        .join()
+        .unwrap();
+    assert!(flag.is_stop_requested(), "clones share the flag");
+    flag.clear();
+    assert!(!flag.is_stop_requested());
+    // A loop that polls the flag stops at the tick after the request and
+    // still finishes a readable log.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("stopped.mcap");
+    let mut log = McapLogger::create(&path).unwrap();
+    let id = log.add_channel("/plant", &["x"]).unwrap();
+    let mut ticks = 0u64;
+    while !flag.is_stop_requested() && ticks < 1_000_000 {
+        log.write(id, ticks as f64 * 1e-3, &[0.0]).unwrap();
+        ticks += 1;
+        if ticks == 250 {
+            flag.request_stop();
+        }
+    }
+    assert_eq!(ticks, 250);
+    assert_eq!(log.finish().unwrap().messages["/plant"], 250);
+}
+
+#[cfg(unix)]
+#[test]
+fn sigint_and_sigterm_set_the_installed_flag() {
+    let flag = install_interrupt_handler().unwrap();
+    let again = install_interrupt_handler().unwrap();
+    flag.clear();
+    for sig in ["-INT", "-TERM"] {
+        assert!(!again.is_stop_requested());
+        let status = std::process::Command::new("sh")
+            .arg("-c")
+            .arg(format!("kill {sig} {}", std::process::id()))
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let t0 = std::time::Instant::now();
+        while !flag.is_stop_requested() && t0.elapsed().as_secs() < 10 {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        assert!(
+            again.is_stop_requested(),
+            "{sig}: the same flag is returned"
+        );
+        flag.clear();
+    }
+}

@@ -1,0 +1,288 @@
+
+use super::*;
+use crate::config::Override;
+use crate::scenario::builtin::load_builtin;
+use crate::scenario::{deep_merge, run_cases, RunOptions, ScenarioConfig, Simulation};
+
+const CASES: [&str; 4] = ["a1", "a2", "b1", "b2"];
+const MODELS: [&str; 2] = ["fixed", "variable"];
+const KEYS: [&str; 6] = [
+    "rotation_mae_deg",
+    "rotation_rmse_deg",
+    "pressure_mae_kpa",
+    "pressure_rmse_kpa",
+    "pwm_ma",
+    "pwm_rms",
+];
+
+fn scenario(sets: &[&str]) -> ScenarioConfig {
+    let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    load_builtin("soft-rotary", &o).unwrap()
+}
+
+fn run_all(c: &ScenarioConfig) -> crate::scenario::RunSummary {
+    run_cases(c, |_, sim| sim.run_unlogged(RunOptions::default()))
+        .unwrap()
+        .unwrap()
+}
+
+#[test]
+fn cases_expand_into_the_eight_runs_with_their_patches() {
+    let c = scenario(&[]);
+    let runs = c.expand_cases().unwrap();
+    let names: Vec<&str> = runs.iter().map(|r| r.0.as_str()).collect();
+    let mut want = Vec::new();
+    for case in CASES {
+        for model in MODELS {
+            want.push(format!("{case}.{model}"));
+        }
+    }
+    assert_eq!(names, want);
+    for (name, r) in &runs {
+        assert!(r.cases.is_empty());
+        let crate::scenario::ControllerConfig::SoftRotary(ctrl) = &r.controller else {
+            panic!("{name}: not the soft-rotary controller");
+        };
+        let fixed = name.ends_with("fixed");
+        assert_eq!(
+            ctrl.volume_mode,
+            if fixed {
+                VolumeModeKind::Fixed
+            } else {
+                VolumeModeKind::Variable
+            }
+        );
+        let crate::scenario::PlantConfig::SoftRotary(p) = &r.plant else {
+            panic!("{name}: not the soft-rotary plant");
+        };
+        let loaded = name.starts_with('b');
+        assert_eq!(p.load_nm, if loaded { 0.5 } else { 0.0 }, "{name}");
+        let kinds: Vec<String> = r.faults.iter().map(|f| format!("{:?}", f.kind)).collect();
+        let expected = match &name[..2] {
+            "a2" | "b2" => 1,
+            _ => 0,
+        };
+        assert_eq!(r.faults.len(), expected, "{name}: {kinds:?}");
+        // Everything not patched is the base file's.
+        assert_eq!(r.reference, c.reference);
+        assert_eq!(r.sensors, c.sensors);
+        assert_eq!(ctrl.k_p, 1.5e3 * 180.0 / std::f64::consts::PI);
+    }
+}
+
+#[test]
+fn deep_merge_merges_tables_and_replaces_the_rest() {
+    let mut base: toml::Table =
+        toml::from_str("a = 1\nl = [1, 2]\n[t]\nx = 1\ny = 2\n[t.u]\nz = 3\n").unwrap();
+    let patch: toml::Table = toml::from_str("l = [3]\n[t]\ny = 5\n[t.u]\nw = 4\n").unwrap();
+    deep_merge(&mut base, &patch);
+    let want: toml::Table =
+        toml::from_str("a = 1\nl = [3]\n[t]\nx = 1\ny = 5\n[t.u]\nz = 3\nw = 4\n").unwrap();
+    assert_eq!(base, want);
+}
+
+#[test]
+fn a_bad_case_patch_names_its_key() {
+    let mut c = scenario(&[]);
+    let patch: toml::Table = toml::from_str("controller = { k = -1.0 }").unwrap();
+    c.cases.insert("a1.fixed".into(), patch);
+    let cfg = c.expand_cases().unwrap();
+    let (_, a1) = cfg.iter().find(|x| x.0 == "a1.fixed").unwrap();
+    let e = Simulation::new(a1).unwrap_err();
+    assert_eq!(e.key, "controller.k");
+    let e = run_cases(&c, |_, s| s.run_unlogged(RunOptions::default())).unwrap_err();
+    assert_eq!(e.key, "cases.a1.fixed.controller.k");
+    let patch: toml::Table = toml::from_str("controller = { volume_mode = \"rigid\" }").unwrap();
+    c.cases.insert("a1.fixed".into(), patch);
+    let e = c.expand_cases().unwrap_err();
+    assert!(
+        e.key.starts_with("cases.a1.fixed.controller"),
+        "{}: {}",
+        e.key,
+        e.reason
+    );
+    c.cases.remove("a1.fixed");
+    c.cases.insert("bad name".into(), toml::Table::new());
+    assert_eq!(c.expand_cases().unwrap_err().key, "cases");
+}
+
+/// Short runs (4.5 s per case: the a2 disturbance from 2 s, the b2 load step at 4 s) end to end: all 48 Table I keys, finite
+/// and in plausible ranges; the fixed-volume model ignores the ToF, so
+/// its a1 and a2 runs are identical, while the variable-volume a2 run
+/// sees the disturbance; the b2 load step is recorded.
+#[test]
+fn short_scenario_gives_every_metric_key() {
+    let c = scenario(&["duration_s=4.5"]);
+    let s = run_all(&c);
+    for case in CASES {
+        for model in MODELS {
+            for k in KEYS {
+                let key = format!("{case}.{model}.{k}");
+                let v = s.metrics.get(&key).copied().unwrap_or(f64::NAN);
+                assert!(v.is_finite() && v >= 0.0, "{key} = {v}");
+            }
+            let pwm = s.metrics[&format!("{case}.{model}.pwm_rms")];
+            assert!(pwm > 0.0 && pwm <= 1.0, "{case}.{model}: {pwm}");
+        }
+    }
+    let m = |k: &str| s.metrics[k];
+    assert_eq!(m("a1.fixed.pwm_rms"), m("a2.fixed.pwm_rms"));
+    assert_ne!(m("a1.variable.pwm_rms"), m("a2.variable.pwm_rms"));
+    assert_eq!(s.ticks, 8 * 4500);
+    assert!(s
+        .faults
+        .iter()
+        .any(|f| format!("{f:?}").contains("load_step")));
+}
+
+/// Acceptance of issue 5: rotation RMSE <= 1.4 deg in all eight full
+/// runs (12 s, 3 cycles each), with noise and model mismatch on. Prints
+/// the Table I comparison.
+#[test]
+fn full_scenario_meets_the_rotation_rmse_target() {
+    let s = run_all(&scenario(&[]));
+    println!("run     model    rot MAE  rot RMSE  P MAE  P RMSE  u MA   u RMS");
+    for case in CASES {
+        for model in MODELS {
+            let m = |k: &str| s.metrics[&format!("{case}.{model}.{k}")];
+            println!(
+                "{case}      {model:8} {:.3}    {:.3}     {:.3}  {:.3}   {:.3}  {:.3}",
+                m("rotation_mae_deg"),
+                m("rotation_rmse_deg"),
+                m("pressure_mae_kpa"),
+                m("pressure_rmse_kpa"),
+                m("pwm_ma"),
+                m("pwm_rms")
+            );
+            assert!(
+                m("rotation_rmse_deg") <= 1.4,
+                "{case}.{model}: {}",
+                m("rotation_rmse_deg")
+            );
+            // The chamber pressure stays in [atmosphere, regulator].
+            assert!(m("pressure_min_abs_kpa") >= 101.325 * (1.0 - 1e-6));
+            assert!(m("pressure_max_abs_kpa") <= 200.0 * (1.0 + 1e-6));
+            // One valve at a time: the two duties add up to the PWM.
+            assert!((m("u1_mean_abs") + m("u2_mean_abs") - m("pwm_ma")).abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn config_validation_names_the_key() {
+    let ok = SoftRotaryControllerConfig::seed001(VolumeModeKind::Fixed);
+    assert!(ok.core_config().is_ok());
+    let e = SoftRotaryControllerConfig {
+        k_c1_l_per_s_bar: 0.6,
+        ..ok
+    }
+    .core_config()
+    .unwrap_err();
+    assert_eq!(e.key, "k_c1_l_per_s_bar");
+    let e = SoftRotaryControllerConfig {
+        p_d_max_abs_pa: 1.0e4,
+        ..ok
+    }
+    .core_config()
+    .unwrap_err();
+    assert_eq!(e.key, "p_d_max_abs_pa");
+    let e = SoftRotaryControllerConfig {
+        epsilon: f64::NAN,
+        ..ok
+    }
+    .core_config()
+    .unwrap_err();
+    assert_eq!(e.key, "epsilon");
+    // The file's controller is the seed's preset.
+    let c = scenario(&[]);
+    let crate::scenario::ControllerConfig::SoftRotary(f) = c.controller else {
+        panic!()
+    };
+    let preset = SoftRotaryControllerConfig::seed001(VolumeModeKind::Variable);
+    assert!((f.k_p - preset.k_p).abs() < 1e-9);
+    assert!((f.k_c1_l_per_s_bar - preset.k_c1_l_per_s_bar).abs() < 1e-12);
+    assert!((f.k_c0_l_per_s_bar - preset.k_c0_l_per_s_bar).abs() < 1e-12);
+    assert!((f.delta_v_max_m3_s - preset.delta_v_max_m3_s).abs() < 1e-18);
+    assert_eq!(f.adaptation_gain, preset.adaptation_gain);
+}
+
+/// The adapter on its own: measurements are held across `None` (the
+/// ToF's `None` goes through as "no sample"), the duties go to `u1`,
+/// `u2` (at most one open), `pwm` is their sum, the estimates are the
+/// core's `^gamma`, and the fixed-volume mode reports its constant
+/// volume.
+#[test]
+fn adapter_maps_measurements_commands_and_diagnostics() {
+    let names = ["theta_ref".to_owned(), "theta_ref_dot".to_owned()];
+    let plant = ["pressure", "theta", "tof", "p_reg"];
+    let ctx = ControllerContext {
+        control_period_s: 1e-3,
+        reference_names: &names,
+        plant_signal_names: &plant,
+        command_names: &["u1", "u2"],
+        seed: 0,
+    };
+    for mode in [VolumeModeKind::Fixed, VolumeModeKind::Variable] {
+        let cfg = SoftRotaryControllerConfig::seed001(mode);
+        let mut c = SoftRotaryController::new(&cfg, &ctx).unwrap();
+        let mut core = SoftRotary::new(cfg.core_config().unwrap()).unwrap();
+        assert_eq!(c.measurement_names(), ["theta", "pressure", "p_reg", "tof"]);
+        let diag = c.diagnostic_names();
+        let at = |n: &str| diag.iter().position(|d| d == n).unwrap();
+        let (mut cmd, mut est, mut dg) = ([0.0; 2], [0.0; 2], vec![0.0; diag.len()]);
+        let p0 = 1.3e5;
+        for k in 0..200 {
+            let t = k as f64 * 1e-3;
+            // theta and pressure arrive on even ticks only, ToF every 33.
+            let th = 0.4 + 0.1 * t;
+            let p = p0 + 1e4 * t;
+            let fresh = k % 2 == 0;
+            let meas = [
+                fresh.then_some(th),
+                fresh.then_some(p),
+                Some(2.0e5),
+                (k % 33 == 0).then_some(0.1),
+            ];
+            let reference = [0.5, 0.2];
+            c.update(
+                &ControlInput {
+                    t,
+                    reference: &reference,
+                    measurements: &meas,
+                },
+                &mut ControlOutput {
+                    commands: &mut cmd,
+                    estimates: &mut est,
+                    diagnostics: &mut dg,
+                },
+            );
+            // The same tick by hand on the core controller.
+            let held = if fresh { k } else { k - 1 } as f64 * 1e-3;
+            let o = core.update(
+                &SoftRotaryMeasurement {
+                    theta_rad: 0.4 + 0.1 * held,
+                    pressure: p0 + 1e4 * held,
+                    p_reg: 2.0e5,
+                    tof_distance: (k % 33 == 0).then_some(0.1),
+                },
+                &SoftRotaryReference {
+                    theta_rad: 0.5,
+                    theta_rate_rad_s: 0.2,
+                },
+                1e-3,
+            );
+            assert_eq!(cmd, [o.u1, o.u2], "tick {k}");
+            assert!(cmd[0] == 0.0 || cmd[1] == 0.0);
+            assert_eq!(dg[at("pwm")], o.u1 + o.u2);
+            assert_eq!(dg[at("p_d")], o.diag.p_d);
+            assert_eq!(dg[at("s")], o.diag.s);
+            assert_eq!(est, o.diag.gamma_hat);
+            if mode == VolumeModeKind::Fixed {
+                assert_eq!(dg[at("volume")], cfg.fixed_volume_m3);
+                assert_eq!(dg[at("tof_outcome")], 0.0);
+            } else if k % 33 == 0 {
+                assert_ne!(dg[at("tof_outcome")], 0.0);
+            }
+        }
+    }
+}
