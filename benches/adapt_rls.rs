@@ -30,7 +30,7 @@ fn projection(c: &mut Criterion) {
     let taus: Vec<SVector<f64, 2>> = (0..SAMPLES)
         .map(|_| SVector::from([rng.next() * 50.0, rng.next() * 50.0]))
         .collect();
-    // Seed 001's bounds on (K_c1, K_c0) and Gamma = 10 (appendix D); the
+    // SOFT's bounds on (K_c1, K_c0) and Gamma = 10 (appendix D); the
     // random push keeps the estimate on and off the bounds.
     let diag = ProjectionConfig::diagonal(
         [10.0, 10.0],

@@ -1,4 +1,4 @@
-//! Per-tick cost of seed 000's controllers for one cylinder: the ARC motion
+//! Per-tick cost of SYNC's controllers for one cylinder: the ARC motion
 //! controller (chamber A: backstepping, d_F0 / d_pa0 adaptation, C_q RLS)
 //! plus the ARC pressure controller (chamber B), f64 and f32.
 //!
@@ -39,7 +39,7 @@ impl Rng {
     }
 }
 
-/// The nominal plant of the controllers' seed000 presets: state
+/// The nominal plant of the controllers' sync_paper presets: state
 /// [x, v, p_a, p_b], supply 0.5 MPa gauge.
 struct Plant {
     cyl: Cylinder<f64>,
@@ -109,9 +109,9 @@ type Tick = (CylinderMeasurement<f64>, ArcMotionReference<f64>);
 
 /// Records the inputs of `SAMPLES` closed-loop ticks (see the module docs).
 fn record() -> Vec<Tick> {
-    let mc = ArcMotionConfig::<f64>::seed000();
+    let mc = ArcMotionConfig::<f64>::sync_paper();
     let mut motion = ArcMotion::new(mc).unwrap();
-    let mut pressure = ArcPressure::new(ArcPressureConfig::<f64>::seed000()).unwrap();
+    let mut pressure = ArcPressure::new(ArcPressureConfig::<f64>::sync_paper()).unwrap();
     let counter = PressureReference::constant_gauge(2.0e5, P_ATM);
     let sine = Sine::new(SineConfig {
         amplitude: 0.1,
@@ -178,8 +178,8 @@ fn convert<T: Real>(data: &[Tick]) -> Vec<(CylinderMeasurement<T>, ArcMotionRefe
 
 fn bench_pair<T: Real>(c: &mut Criterion, name: &str, data: &[Tick]) {
     let data = convert::<T>(data);
-    let mut motion = ArcMotion::new(ArcMotionConfig::<T>::seed000()).unwrap();
-    let mut pressure = ArcPressure::new(ArcPressureConfig::<T>::seed000()).unwrap();
+    let mut motion = ArcMotion::new(ArcMotionConfig::<T>::sync_paper()).unwrap();
+    let mut pressure = ArcPressure::new(ArcPressureConfig::<T>::sync_paper()).unwrap();
     let dt = T::of(DT);
     let mut i = 0;
     c.bench_function(name, |b| {
@@ -202,8 +202,8 @@ fn bench_pair<T: Real>(c: &mut Criterion, name: &str, data: &[Tick]) {
 
 /// The two controllers separately (f64), to see where the time goes.
 fn bench_parts(c: &mut Criterion, data: &[Tick]) {
-    let mut motion = ArcMotion::new(ArcMotionConfig::<f64>::seed000()).unwrap();
-    let mut pressure = ArcPressure::new(ArcPressureConfig::<f64>::seed000()).unwrap();
+    let mut motion = ArcMotion::new(ArcMotionConfig::<f64>::sync_paper()).unwrap();
+    let mut pressure = ArcPressure::new(ArcPressureConfig::<f64>::sync_paper()).unwrap();
     let mut i = 0;
     c.bench_function("control_arc/motion only f64", |b| {
         b.iter(|| {

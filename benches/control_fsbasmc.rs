@@ -1,5 +1,5 @@
 //! Per-tick cost of the FSBASMC + H-infinity controller (pneu-core
-//! `control::fsbasmc`) with H = 5 harmonics, on seeded inputs: the seed-002
+//! `control::fsbasmc`) with H = 5 harmonics, on seeded inputs: the VERT
 //! preset (encoder-only derivatives through the state-variable filter)
 //! tracking the 200 mm / 2 s path with a noisy, lagging measurement.
 //!
@@ -30,7 +30,7 @@ impl Rng {
 /// Measurement and reference samples along the path, 1 ms apart: the
 /// position lags by a few mm with 10 um of noise.
 fn inputs<T: Real>() -> Vec<(FsbasmcMeasurement<T>, RefSample<T>)> {
-    let traj = Poly5::new(Poly5Config::seed002()).unwrap();
+    let traj = Poly5::new(Poly5Config::vert_paper()).unwrap();
     let mut rng = Rng(2);
     (0..SAMPLES)
         .map(|k| {
@@ -56,7 +56,7 @@ fn inputs<T: Real>() -> Vec<(FsbasmcMeasurement<T>, RefSample<T>)> {
 
 fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     let data = inputs::<T>();
-    let mut ctl = Fsbasmc::<T, 5>::new(FsbasmcConfig::<T>::seed002()).unwrap();
+    let mut ctl = Fsbasmc::<T, 5>::new(FsbasmcConfig::<T>::vert_paper()).unwrap();
     let dt = T::of(1.0e-3);
     let mut i = 0;
     c.bench_function(&format!("fsbasmc_h5_tick_{name}"), |b| {

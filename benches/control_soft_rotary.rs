@@ -1,9 +1,9 @@
-//! Per-tick latency of the soft rotary ARC controller (seed 001 Fig. 3,
+//! Per-tick latency of the soft rotary ARC controller (SOFT Fig. 3,
 //! eq. 16-24): one `update` including the MPI inverse (Table II, 10 + 10
 //! operators) and its slope, the rotation-rate filter, the ToF volume
 //! estimator (predict every tick, a sample every 33rd tick), the ARC law
 //! and the projection step; variable-volume mode, f64 and f32. Target
-//! (issue 4): <= 150 ns f64 median.
+//!: <= 150 ns f64 median.
 //!
 //! Inputs are seeded: a 0.25 Hz rotation between 20 and 80 deg with a lag
 //! and xorshift noise on the rotation (0.05 deg), the pressure (200 Pa) and
@@ -63,7 +63,7 @@ fn inputs<T: Real>() -> Inputs<T> {
 
 fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     let inp = inputs::<T>();
-    let mut ctrl = SoftRotary::new(SoftRotaryConfig::<T>::seed001()).unwrap();
+    let mut ctrl = SoftRotary::new(SoftRotaryConfig::<T>::soft_paper()).unwrap();
     let dt = T::of(1e-3);
     let mut i = 0usize;
     c.bench_function(&format!("soft_rotary tick {name}"), |b| {

@@ -58,7 +58,7 @@ fn inputs<T: Real>() -> Vec<Tick<T>> {
 
 fn bench_one<T: Real>(c: &mut Criterion, name: &str) {
     let ticks = inputs::<T>();
-    let mut pair = SyncPair::new(SyncPairConfig::<T>::seed000()).unwrap();
+    let mut pair = SyncPair::new(SyncPairConfig::<T>::sync_paper()).unwrap();
     let dt = T::of(1e-3);
     let mut k = 0usize;
     c.bench_function(&format!("sync_pair_tick_{name}"), |b| {
@@ -69,7 +69,7 @@ fn bench_one<T: Real>(c: &mut Criterion, name: &str) {
         })
     });
     // The same ticks through `update_into`, one output reused in place.
-    let mut pair = SyncPair::new(SyncPairConfig::<T>::seed000()).unwrap();
+    let mut pair = SyncPair::new(SyncPairConfig::<T>::sync_paper()).unwrap();
     let mut out = SyncPairOutput::default();
     let mut k = 0usize;
     c.bench_function(&format!("sync_pair_tick_into_{name}"), |b| {

@@ -1,6 +1,6 @@
-//! MPI hysteresis per-sample cost (seed 001 Table II, 10 play + 10 deadzone
+//! MPI hysteresis per-sample cost (SOFT Table II, 10 play + 10 deadzone
 //! operators): forward + inverse per sample (and each alone), f64 and f32, on
-//! a seeded random walk of pressures (kPa). Target (issue 3): <= 40 ns median
+//! a seeded random walk of pressures (kPa). Target: <= 40 ns median
 //! for f64 forward + inverse. Run with
 //! `cargo bench --bench hysteresis -- --warm-up-time 1 --measurement-time 3`.
 
@@ -28,7 +28,7 @@ fn inputs<T: Real>() -> Vec<T> {
 }
 
 fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
-    let params = MpiParams::<T, 10, 10>::seed001_table2_kpa_deg();
+    let params = MpiParams::<T, 10, 10>::soft_table2_kpa_deg();
     let xs = inputs::<T>();
     let mut group = c.benchmark_group("mpi_10x10");
 

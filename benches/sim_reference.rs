@@ -1,4 +1,4 @@
-//! One simulated second of the reference-cylinder benchmark (DESIGN.md),
+//! One simulated second of the reference-cylinder benchmark (docs/reference-cylinder.md),
 //! without logging: the whole run loop (sensors, controller, metrics, 1000
 //! ticks of 10 RK4 substeps each). The setup (reading and validating the
 //! scenario, building the simulation) is not timed. The target is

@@ -1,4 +1,4 @@
-//! Simulated seconds per wall second of every built-in scenario (issue 5,
+//! Simulated seconds per wall second of every built-in scenario (README,
 //! "Benchmarks"): one benchmark per scenario, the whole run at its built-in
 //! duration without logging (sensors, faults, controller, metrics, RK4),
 //! every case of it one after the other (soft-rotary: its eight cases, as

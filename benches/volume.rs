@@ -1,4 +1,4 @@
-//! Per-call latency of the ToF volume estimator (seed 001 eq. 10-11): one
+//! Per-call latency of the ToF volume estimator (SOFT eq. 10-11): one
 //! Kalman `predict` + `update` (what a control tick costs when a ToF sample
 //! arrives) and a `predict` alone (the ticks in between), in f64 and f32.
 //!
@@ -41,7 +41,7 @@ fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     let zs: [T; N] = inputs().map(T::of);
     let dt = T::of(1.0 / 30.0);
     let tick = T::of(1e-3);
-    let mut est = VolumeEstimator::new(VolumeEstimatorConfig::<T>::seed001()).unwrap();
+    let mut est = VolumeEstimator::new(VolumeEstimatorConfig::<T>::soft_paper()).unwrap();
     let mut i = 0usize;
     c.bench_function(&format!("volume kalman predict+update {name}"), |b| {
         b.iter(|| {

@@ -3,16 +3,16 @@
 //! the host in f64, pneu-sim's plants under pneu-core's controllers:
 //!
 //! - the soft rotary actuator (`pneu_sim::plant::soft_rotary`, the
-//!   soft-rotary scenario's true plant) under [`SoftRotary`] (seed 001
+//!   soft-rotary scenario's true plant) under [`SoftRotary`] (SOFT
 //!   preset, variable volume), tracking `theta_d = 50 deg - 30 deg cos(2 pi
 //!   0.5 t)` (one full 20 -> 80 -> 20 deg cycle in the 2 s, so both valves
 //!   and both branches of the hysteresis act); encoder quantised to 1e-3
 //!   rad, pressures with 200 Pa noise, ToF at 30 Hz with 2 mm noise;
-//! - one DGPIL-25-500 class cylinder (`pneu_sim::plant::cylinder`, seed
-//!   000 preset with two valves, from rest at x = 0, both chambers at 0.2
+//! - one DGPIL-25-500 class cylinder (`pneu_sim::plant::cylinder`, SYNC
+//! preset with two valves, from rest at x = 0, both chambers at 0.2
 //!   MPa gauge) under [`ArcMotion`] on chamber A and [`ArcPressure`] on
-//!   chamber B (seed 000 presets, `C_q^` shared as in `SyncPair`), tracking
-//!   seed 000's smooth step to 0.3 m with the 0.2 MPa gauge counter
+//!   chamber B (SYNC presets, `C_q^` shared as in `SyncPair`), tracking
+//!   SYNC's smooth step to 0.3 m with the 0.2 MPa gauge counter
 //!   pressure; position quantised to 5 um, velocity with 1 mm/s noise,
 //!   pressures with 300 Pa noise.
 //!
@@ -97,7 +97,7 @@ fn main() {
 
     // Soft rotary loop.
     let mut rotary = SoftRotaryPlant::new(&RotaryPlantConfig::default_true()).expect("plant");
-    let mut soft = SoftRotary::new(SoftRotaryConfig::<f64>::seed001()).expect("controller");
+    let mut soft = SoftRotary::new(SoftRotaryConfig::<f64>::soft_paper()).expect("controller");
     // Cylinder loop.
     let mut cyl_config = CylinderPlantConfig::dgpil_25_500();
     cyl_config.initial = InitialState {
@@ -107,9 +107,10 @@ fn main() {
         p_b_abs_pa: P_ATM + 2.0e5,
     };
     let mut cylinder = CylinderPlant::new(&cyl_config).expect("plant");
-    let mut motion = ArcMotion::new(ArcMotionConfig::<f64>::seed000()).expect("controller");
-    let mut pressure = ArcPressure::new(ArcPressureConfig::<f64>::seed000()).expect("controller");
-    let step = SmoothStep::new(SmoothStepConfig::<f64>::seed000()).expect("trajectory");
+    let mut motion = ArcMotion::new(ArcMotionConfig::<f64>::sync_paper()).expect("controller");
+    let mut pressure =
+        ArcPressure::new(ArcPressureConfig::<f64>::sync_paper()).expect("controller");
+    let step = SmoothStep::new(SmoothStepConfig::<f64>::sync_paper()).expect("trajectory");
     let counter = PressureReference::constant_gauge(2.0e5, P_ATM);
 
     let mut bytes = Vec::with_capacity(trace::HEADER_BYTES + TICKS * trace::TICK_BYTES);

@@ -1,6 +1,6 @@
 //! Runs one controller (or the MPI model) for N ticks on seeded synthetic
 //! inputs, for deterministic instruction counts under callgrind
-//! (`scripts/instr_counts.sh`, issue 7 item 3).
+//! (`scripts/instr_counts.sh`).
 //!
 //! ```sh
 //! cargo run --release --example tick_counts -- <path> <f32|f64> <N>
@@ -12,7 +12,7 @@
 //! plus the loop's few instructions. The inputs follow the criterion benches
 //! of the same paths (`benches/`): a 1 Hz sine with two cylinders a few
 //! tenths of a millimetre off for the ARC and the SyncPair, a lagging noisy
-//! rotation for the soft rotary ARC, the seed-002 path for FSBASMC, a random
+//! rotation for the soft rotary ARC, the VERT path for FSBASMC, a random
 //! walk in [0, 70] kPa for the MPI. The program prints a checksum of every
 //! command so that nothing is optimised away.
 
@@ -101,9 +101,10 @@ fn cylinder_inputs<T: Real>() -> Vec<([CylinderMeasurement<T>; 2], SyncPairRefer
 
 fn run_arc<T: Real>(n: usize, motion_on: bool, pressure_on: bool) -> Result<f64, String> {
     let inputs = cylinder_inputs::<T>();
-    let mut motion = ArcMotion::new(ArcMotionConfig::<T>::seed000()).map_err(|e| e.to_string())?;
+    let mut motion =
+        ArcMotion::new(ArcMotionConfig::<T>::sync_paper()).map_err(|e| e.to_string())?;
     let mut pressure =
-        ArcPressure::new(ArcPressureConfig::<T>::seed000()).map_err(|e| e.to_string())?;
+        ArcPressure::new(ArcPressureConfig::<T>::sync_paper()).map_err(|e| e.to_string())?;
     let dt = T::of(1e-3);
     let mut sum = 0.0;
     for k in 0..n {
@@ -128,7 +129,7 @@ fn run_arc<T: Real>(n: usize, motion_on: bool, pressure_on: bool) -> Result<f64,
 /// which returns the output).
 fn run_sync_pair<T: Real>(n: usize, by_value: bool) -> Result<f64, String> {
     let inputs = cylinder_inputs::<T>();
-    let mut pair = SyncPair::new(SyncPairConfig::<T>::seed000()).map_err(|e| e.to_string())?;
+    let mut pair = SyncPair::new(SyncPairConfig::<T>::sync_paper()).map_err(|e| e.to_string())?;
     let dt = T::of(1e-3);
     let mut out = SyncPairOutput::default();
     let mut sum = 0.0;
@@ -171,7 +172,8 @@ fn run_soft_rotary<T: Real>(n: usize) -> Result<f64, String> {
             )
         })
         .collect();
-    let mut ctrl = SoftRotary::new(SoftRotaryConfig::<T>::seed001()).map_err(|e| e.to_string())?;
+    let mut ctrl =
+        SoftRotary::new(SoftRotaryConfig::<T>::soft_paper()).map_err(|e| e.to_string())?;
     let dt = T::of(1e-3);
     let mut sum = 0.0;
     for k in 0..n {
@@ -183,10 +185,10 @@ fn run_soft_rotary<T: Real>(n: usize) -> Result<f64, String> {
     Ok(sum)
 }
 
-/// As in `benches/control_fsbasmc.rs`: the seed-002 path, a lagging noisy
+/// As in `benches/control_fsbasmc.rs`: the VERT path, a lagging noisy
 /// position, derivatives from the controller's own filter.
 fn run_fsbasmc<T: Real>(n: usize) -> Result<f64, String> {
-    let traj = Poly5::new(Poly5Config::seed002()).map_err(|e| e.to_string())?;
+    let traj = Poly5::new(Poly5Config::vert_paper()).map_err(|e| e.to_string())?;
     let mut noise = Noise(2);
     let inputs: Vec<_> = (0..TABLE)
         .map(|k| {
@@ -208,7 +210,8 @@ fn run_fsbasmc<T: Real>(n: usize) -> Result<f64, String> {
             )
         })
         .collect();
-    let mut ctl = Fsbasmc::<T, 5>::new(FsbasmcConfig::<T>::seed002()).map_err(|e| e.to_string())?;
+    let mut ctl =
+        Fsbasmc::<T, 5>::new(FsbasmcConfig::<T>::vert_paper()).map_err(|e| e.to_string())?;
     let dt = T::of(1.0e-3);
     let mut sum = 0.0;
     for k in 0..n {
@@ -264,10 +267,10 @@ fn run_pid<T: Real>(n: usize) -> Result<f64, String> {
     Ok(sum)
 }
 
-/// MPI forward then inverse (seed 001 Table II, 10 + 10 operators) per
+/// MPI forward then inverse (SOFT Table II, 10 + 10 operators) per
 /// sample, as in `benches/hysteresis.rs`.
 fn run_mpi<T: Real>(n: usize) -> Result<f64, String> {
-    let params = MpiParams::<T, 10, 10>::seed001_table2_kpa_deg();
+    let params = MpiParams::<T, 10, 10>::soft_table2_kpa_deg();
     let mut s: u64 = 0x5eed_0001;
     let mut x = 0.0f64;
     let xs: Vec<T> = (0..TABLE)

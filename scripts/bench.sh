@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The project's one benchmark command (issue 7 item 1). With no argument it
+# The project's one benchmark command. With no argument it
 # runs every suite below and rewrites the generated sections of
 # BENCHMARKS.md from what it measured (machine, date, commit and load
 # average in each header; medians with their ranges, never single runs):

@@ -1,4 +1,4 @@
-"""Timings of the model bindings from Python (issue 6 benchmarks):
+"""Timings of the model bindings from Python:
 
 - a controller `update` / `step` called from Python (target <= 1 us per
   call), for the soft-rotary ARC, FSBASMC and the SyncPair (two cylinders);

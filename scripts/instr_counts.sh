@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Deterministic instruction counts per tick (issue 7 item 3): runs
+# Deterministic instruction counts per tick: runs
 # `examples/tick_counts.rs` under `valgrind --tool=callgrind` at two tick
 # counts N1 < N2 for every controller and the MPI model, f64 and f32, and
 # reports (I(N2) - I(N1)) / (N2 - N1) instructions per tick (the setup and

@@ -1,4 +1,4 @@
-//! The ARC pressure and motion controllers (seed 000) allocate nothing per
+//! The ARC pressure and motion controllers (SYNC) allocate nothing per
 //! tick: counted with an instrumented global allocator over good ticks,
 //! bad ticks (NaN, out-of-range, bad periods), recovery, command
 //! corrections, retuning and reset. (pneu-core links no `alloc` crate, so
@@ -25,9 +25,9 @@ static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
 #[test]
 fn arc_controllers_do_not_allocate_per_tick() {
-    let mc = ArcMotionConfig::<f64>::seed000();
-    let pc = ArcPressureConfig::<f64>::seed000();
-    let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+    let mc = ArcMotionConfig::<f64>::sync_paper();
+    let pc = ArcPressureConfig::<f64>::sync_paper();
+    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     let counter = PressureReference::constant_gauge(2.0e5, P_ATM);
     let mut counts = [usize::MAX; 3];
     for count in counts.iter_mut() {

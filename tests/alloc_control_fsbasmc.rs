@@ -1,4 +1,4 @@
-//! Zero heap allocations per tick of the FSBASMC controller (issue 4
+//! Zero heap allocations per tick of the FSBASMC controller
 //! acceptance), counted with a global allocator, over good ticks, bad ticks
 //! (NaN, bad period), the recovery ramp, saturation, retuning and reset.
 //! One test function only, so no other test thread allocates meanwhile.
@@ -16,15 +16,15 @@ static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 /// then counts the allocations of 5000 mixed ticks.
 fn one_run() -> stats_alloc::Stats {
     // Built (and validated) before counting.
-    let cfg = FsbasmcConfig::<f64>::seed002();
+    let cfg = FsbasmcConfig::<f64>::vert_paper();
     let retuned = FsbasmcConfig {
         rho: 0.3,
         derivatives: DerivativeSource::PositionVelocity,
         ..cfg
     };
     let mut c = Fsbasmc::<f64, 5>::new(cfg).unwrap();
-    let mut c32 = Fsbasmc::<f32, 5>::new(FsbasmcConfig::<f32>::seed002()).unwrap();
-    let traj = Poly5::new(Poly5Config::seed002()).unwrap();
+    let mut c32 = Fsbasmc::<f32, 5>::new(FsbasmcConfig::<f32>::vert_paper()).unwrap();
+    let traj = Poly5::new(Poly5Config::vert_paper()).unwrap();
     let region = Region::new(GLOBAL);
     let mut sum = 0.0;
     for k in 0..5000 {

@@ -1,4 +1,4 @@
-//! The soft rotary ARC controller's per-tick path allocates nothing (issue 4
+//! The soft rotary ARC controller's per-tick path allocates nothing
 //! acceptance): good ticks with and without a ToF sample, rejected ToF
 //! spikes, bad ticks, recovery, retuning and reset, in both volume modes,
 //! f64 and f32, counted with an instrumented global allocator.
@@ -82,9 +82,9 @@ fn quietest<T: Real>(config: SoftRotaryConfig<T>) -> usize {
 
 #[test]
 fn soft_rotary_ticks_do_not_allocate() {
-    let variable64 = SoftRotaryConfig::<f64>::seed001();
+    let variable64 = SoftRotaryConfig::<f64>::soft_paper();
     let fixed64 = variable64.with_volume_mode(VolumeMode::Fixed { volume: 2.3e-5 });
-    let variable32 = SoftRotaryConfig::<f32>::seed001();
+    let variable32 = SoftRotaryConfig::<f32>::soft_paper();
     let counts = [
         quietest(variable64),
         quietest(fixed64),

@@ -21,7 +21,7 @@ static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
 #[test]
 fn per_sample_paths_do_not_allocate() {
-    let p = MpiParams::<f64, 10, 10>::seed001_table2_kpa_deg();
+    let p = MpiParams::<f64, 10, 10>::soft_table2_kpa_deg();
     let xs: [f64; 64] = core::array::from_fn(|k| 30.0 + 25.0 * (k as f64 * 0.3).sin());
     let mut counts = [usize::MAX; 5];
     for count in counts.iter_mut() {

@@ -59,10 +59,10 @@ fn evaluate_models() -> f64 {
     let iso = Iso6358::new(Iso6358Config::with_conductance(1.0e-8, 0.3).with_laminar_ratio(0.99))
         .unwrap();
     let orifice = Orifice::new(OrificeConfig::air(1.0e-5, 0.8, 0.3)).unwrap();
-    let isen = Isentropic::new(IsentropicConfig::seed_002(1.0e-3)).unwrap();
+    let isen = Isentropic::new(IsentropicConfig::vert_paper(1.0e-3)).unwrap();
     let dir = DirectionalValve::new(ProportionalValveConfig::mpye_5_1_8_hf()).unwrap();
     let single = ChamberValve::new(ProportionalValveConfig::mpye_5_1_8_hf()).unwrap();
-    let pwm = PwmValve::new(PwmValveConfig::seed_001()).unwrap();
+    let pwm = PwmValve::new(PwmValveConfig::soft_paper()).unwrap();
     let mut lag = dir.spool_lag();
     let cyl = Cylinder::new(CylinderConfig::dgpil_25_500()).unwrap();
     let poly = Polytropic::new(PolytropicConfig::richer_hurmuzlu()).unwrap();
@@ -138,15 +138,15 @@ fn estimation_paths() -> f64 {
     .unwrap();
     let mut svf = StateVariableFilter::new(StateVariableFilterConfig { pole_hz: 20.0 }).unwrap();
     let mut reg = RegressorFilter::<f64, 3>::new(RegressorFilterConfig { cutoff_hz: 5.0 }).unwrap();
-    let mut vol = VolumeEstimator::new(VolumeEstimatorConfig::<f64>::seed001()).unwrap();
-    let mut vol32 = VolumeEstimator::new(VolumeEstimatorConfig::<f32>::seed001()).unwrap();
-    let poly = Poly5::new(Poly5Config::seed002()).unwrap();
-    let step = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+    let mut vol = VolumeEstimator::new(VolumeEstimatorConfig::<f64>::soft_paper()).unwrap();
+    let mut vol32 = VolumeEstimator::new(VolumeEstimatorConfig::<f32>::soft_paper()).unwrap();
+    let poly = Poly5::new(Poly5Config::vert_paper()).unwrap();
+    let step = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     let seq = Piecewise::new(PiecewiseConfig {
         pieces: [
             PieceConfig {
                 start_time: 0.0,
-                segment: SegmentConfig::Poly5(Poly5Config::seed002()),
+                segment: SegmentConfig::Poly5(Poly5Config::vert_paper()),
             },
             PieceConfig {
                 start_time: 3.0,
@@ -249,7 +249,7 @@ fn controller_paths() -> f64 {
         fault: FaultConfig::default(),
     })
     .unwrap();
-    let mut pair = SyncPair::new(SyncPairConfig::<f64>::seed000()).unwrap();
+    let mut pair = SyncPair::new(SyncPairConfig::<f64>::sync_paper()).unwrap();
     let counter = PressureReference::constant_gauge(2.0e5, 101_325.0);
     let mut acc = 0.0;
     for k in 0..5_000u32 {

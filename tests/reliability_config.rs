@@ -1,4 +1,4 @@
-//! Config validation matrix (issue 8 item 5, Rust half; RELIABILITY.md,
+//! Config validation matrix (Rust half; RELIABILITY.md,
 //! "Core"): every numeric field of every pneu-core config struct, reached by
 //! walking the config's serde tree, is set in turn to NaN, +inf, -inf, 0 and
 //! a negative value; and each struct gets its structural cases (min > max,
@@ -250,7 +250,7 @@ fn flow_configs_matrix() {
         (
             Iso6358Config::<f64>::with_conductance_l_per_s_bar(2.6, 0.4),
             OrificeConfig::<f64>::air(1.0e-6, 0.8, 0.3),
-            IsentropicConfig::<f64>::seed_002(2.0e-3),
+            IsentropicConfig::<f64>::vert_paper(2.0e-3),
         ),
         |c| {
             use pneu_core::InSection;
@@ -271,7 +271,7 @@ fn valve_configs_matrix() {
         &[("proportional.u_max", "proportional.u_neutral")],
         (
             ProportionalValveConfig::<f64>::mpye_5_1_8_hf(),
-            PwmValveConfig::<f64>::seed_001(),
+            PwmValveConfig::<f64>::soft_paper(),
         ),
         |c| {
             use pneu_core::InSection;
@@ -482,7 +482,7 @@ fn filter_configs_matrix() {
 }
 
 fn mpi_base() -> MpiParams<f64, 10, 10> {
-    MpiParams::seed001_table2_si()
+    MpiParams::soft_table2_si()
 }
 
 #[test]
@@ -571,7 +571,7 @@ fn volume_estimator_config_matrix() {
         "volume_estimator_config_matrix",
         &[],
         &[("k_l0", "distance_min"), ("k_l1", "distance_min")],
-        VolumeEstimatorConfig::<f64>::seed001(),
+        VolumeEstimatorConfig::<f64>::soft_paper(),
         |c| c.validate(),
         [
             (
@@ -601,8 +601,8 @@ fn trajectory_configs_matrix() {
         &["poly5", "smooth_step", "sine", "piecewise"],
         &[],
         (
-            Poly5Config::<f64>::seed002(),
-            SmoothStepConfig::<f64>::seed000(),
+            Poly5Config::<f64>::vert_paper(),
+            SmoothStepConfig::<f64>::sync_paper(),
             SineConfig {
                 amplitude: 0.1,
                 frequency_hz: 0.5,
@@ -617,7 +617,7 @@ fn trajectory_configs_matrix() {
                     },
                     PieceConfig {
                         start_time: 1.0,
-                        segment: SegmentConfig::Poly5(Poly5Config::seed002()),
+                        segment: SegmentConfig::Poly5(Poly5Config::vert_paper()),
                     },
                 ],
             },
@@ -647,7 +647,7 @@ fn arc_pressure_config_matrix() {
         "arc_pressure_config_matrix",
         &[],
         &[("valve.u_max", "valve.u_neutral")],
-        ArcPressureConfig::<f64>::seed000(),
+        ArcPressureConfig::<f64>::sync_paper(),
         |c| ArcPressure::new(*c).map(|_| ()),
         [
             (
@@ -696,7 +696,7 @@ fn arc_motion_config_matrix() {
         "arc_motion_config_matrix",
         &[],
         &[("valve.u_max", "valve.u_neutral")],
-        ArcMotionConfig::<f64>::seed000(),
+        ArcMotionConfig::<f64>::sync_paper(),
         |c| ArcMotion::new(*c).map(|_| ()),
         [
             (
@@ -750,7 +750,7 @@ fn pid_configs_matrix() {
         &["sync", "position"],
         &[("position.pid.out_max", "position.offset")],
         (
-            SyncPairConfig::<f64>::seed000().sync,
+            SyncPairConfig::<f64>::sync_paper().sync,
             PidPositionConfig {
                 pid: PidConfig {
                     kp: 40.0,
@@ -819,7 +819,7 @@ fn sync_pair_config_matrix() {
                 "cylinder2.pressure.valve.u_neutral",
             ),
         ],
-        SyncPairConfig::<f64>::seed000(),
+        SyncPairConfig::<f64>::sync_paper(),
         |c| SyncPair::new(*c).map(|_| ()),
         [(
             "cylinder2 c_q_min > c_q_max",
@@ -843,7 +843,7 @@ fn soft_rotary_config_matrix() {
             ("volume.k_l0", "volume.distance_min"),
             ("volume.k_l1", "volume.distance_min"),
         ],
-        SoftRotaryConfig::<f64>::seed001(),
+        SoftRotaryConfig::<f64>::soft_paper(),
         |c| SoftRotary::<f64>::new(*c).map(|_| ()),
         [
             (
@@ -893,7 +893,8 @@ fn soft_rotary_fixed_volume_matrix() {
         "soft_rotary_fixed_volume_matrix",
         &[],
         &[],
-        SoftRotaryConfig::<f64>::seed001().with_volume_mode(VolumeMode::Fixed { volume: 2.0e-4 }),
+        SoftRotaryConfig::<f64>::soft_paper()
+            .with_volume_mode(VolumeMode::Fixed { volume: 2.0e-4 }),
         |c| SoftRotary::<f64>::new(*c).map(|_| ()),
         [],
     );
@@ -906,7 +907,7 @@ fn fsbasmc_config_matrix() {
         "fsbasmc_config_matrix",
         &[],
         &[("u_max", "u_neutral")],
-        FsbasmcConfig::<f64>::seed002(),
+        FsbasmcConfig::<f64>::vert_paper(),
         |c| Fsbasmc::<f64, 5>::new(*c).map(|_| ()),
         [
             (

@@ -129,7 +129,7 @@ proptest! {
         s in steps(corrupted(CYL), (any_f64(), any_f64(), (2.0e5..4.0e5f64, -1.0e4..1.0e4f64)), 300),
         wild_ref in any::<bool>(),
     ) {
-        let mut c = ArcPressure::new(ArcPressureConfig::<f64>::seed000()).unwrap();
+        let mut c = ArcPressure::new(ArcPressureConfig::<f64>::sync_paper()).unwrap();
         for (m, (rp, rr, (p, rate)), dt) in s {
             let r = if wild_ref {
                 PressureReference { p: rp, rate: rr }
@@ -149,7 +149,7 @@ proptest! {
     fn arc_pressure_correction_any_float(
         s in steps(corrupted(CYL), any_f64(), 200),
     ) {
-        let mut c = ArcPressure::new(ArcPressureConfig::<f64>::seed000()).unwrap();
+        let mut c = ArcPressure::new(ArcPressureConfig::<f64>::sync_paper()).unwrap();
         let r = PressureReference { p: 3.0e5, rate: 0.0 };
         for (m, corr, dt) in s {
             let out = c.update_with_correction(&cyl(&m), &r, dt, corr);
@@ -161,7 +161,7 @@ proptest! {
     fn arc_motion_commands_and_estimates_bounded(
         s in steps(corrupted(CYL), corrupted(MREF), 300),
     ) {
-        let mut c = ArcMotion::new(ArcMotionConfig::<f64>::seed000()).unwrap();
+        let mut c = ArcMotion::new(ArcMotionConfig::<f64>::sync_paper()).unwrap();
         for (m, r, dt) in s {
             let out = c.update(&cyl(&m), &mref(&r), dt);
             prop_assert_eq!(out.command, c.last_command());
@@ -176,7 +176,7 @@ proptest! {
     fn arc_motion_correction_any_float(
         s in steps(corrupted(CYL), any_f64(), 200),
     ) {
-        let mut c = ArcMotion::new(ArcMotionConfig::<f64>::seed000()).unwrap();
+        let mut c = ArcMotion::new(ArcMotionConfig::<f64>::sync_paper()).unwrap();
         let r = mref(&[0.25, 0.0, 0.0, 0.0, 3.0e5, 0.0]);
         for (m, corr, dt) in s {
             let out = c.update_with_correction(&cyl(&m), &r, dt, corr);
@@ -189,7 +189,7 @@ proptest! {
         s in steps((any_f64(), any_f64()), Just(()), 300),
         small in prop::collection::vec((-0.01..0.01f64, -0.01..0.01f64), 1..300),
     ) {
-        let cfg = SyncPairConfig::<f64>::seed000().sync;
+        let cfg = SyncPairConfig::<f64>::sync_paper().sync;
         let mut c = SyncPid::new(cfg).unwrap();
         let lim = (cfg.pid.out_min, cfg.pid.out_max);
         for ((e1, e2), (), dt) in s {
@@ -208,7 +208,7 @@ proptest! {
     fn sync_pair_commands_and_estimates_bounded(
         s in steps((corrupted(CYL), corrupted(CYL)), corrupted(MREF), 200),
     ) {
-        let mut c = SyncPair::new(SyncPairConfig::<f64>::seed000()).unwrap();
+        let mut c = SyncPair::new(SyncPairConfig::<f64>::sync_paper()).unwrap();
         for ((m1, m2), r, dt) in s {
             let r = mref(&r);
             let out = c.update(
@@ -286,7 +286,7 @@ proptest! {
         ),
         fixed in any::<bool>(),
     ) {
-        let mut cfg = SoftRotaryConfig::<f64>::seed001();
+        let mut cfg = SoftRotaryConfig::<f64>::soft_paper();
         if fixed {
             cfg = cfg.with_volume_mode(VolumeMode::Fixed { volume: 2.0e-4 });
         }
@@ -332,7 +332,7 @@ proptest! {
             300,
         ),
     ) {
-        let cfg = FsbasmcConfig::<f64>::seed002();
+        let cfg = FsbasmcConfig::<f64>::vert_paper();
         let mut c = Fsbasmc::<f64, 5>::new(cfg).unwrap();
         for (m, r, dt) in s {
             let out = c.update(
@@ -425,7 +425,7 @@ proptest! {
         theta_d in prop_oneof![Just(f64::MAX), Just(-1e300), 10.0..1e300f64, -1e300..-10.0f64],
         warm in 1usize..50,
     ) {
-        let cfg = SoftRotaryConfig::<f64>::seed001();
+        let cfg = SoftRotaryConfig::<f64>::soft_paper();
         let mut c: SoftRotary<f64> = SoftRotary::new(cfg).unwrap();
         let m = SoftRotaryMeasurement { theta_rad: 1.0, pressure: 1.4e5, p_reg: 2.5e5, tof_distance: None };
         for _ in 0..warm {

@@ -179,7 +179,7 @@ fn the_checker_rejects_a_missing_test() {
     );
 }
 
-/// Item 7 of issue 8: `unsafe_code` forbidden in every workspace member (by
+/// `unsafe_code` forbidden in every workspace member (by
 /// inheriting the workspace lints), and pneu-core denying the panicking
 /// lints outside tests (clippy then enforces them in `scripts/test.sh`).
 #[test]

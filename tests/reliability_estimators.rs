@@ -101,7 +101,7 @@ proptest! {
         }
     }
 
-    /// Seed 001 eq. 15a-b: on a bound the projected rate never points outward,
+    /// SOFT eq. 15a-b: on a bound the projected rate never points outward,
     /// whatever the rate (finite) and the estimate (any float).
     #[test]
     fn projection_rates_never_point_outward(theta in vec3(), xi in [-1e6..1e6f64, -1e6..1e6f64, -1e6..1e6f64]) {
@@ -181,7 +181,7 @@ proptest! {
     fn hysteresis_forward_inverse_finite(
         s in prop::collection::vec(wild(-2.0e5, 2.0e5), 1..400),
     ) {
-        let params = MpiParams::<f64, 10, 10>::seed001_table2_si();
+        let params = MpiParams::<f64, 10, 10>::soft_table2_si();
         let mut fwd = Mpi::new(params).unwrap();
         let mut inv = MpiInverse::new(params).unwrap();
         let mut play = Play::new(1.0e4, 0.0).unwrap();
@@ -209,7 +209,7 @@ proptest! {
     fn volume_estimate_bounded(
         s in prop::collection::vec((period(), prop::option::weighted(0.7, wild(0.0, 0.12))), 1..400),
     ) {
-        let cfg = VolumeEstimatorConfig::<f64>::seed001();
+        let cfg = VolumeEstimatorConfig::<f64>::soft_paper();
         let mut v = VolumeEstimator::new(cfg).unwrap();
         for (dt, z) in s {
             v.step(dt, z);
@@ -225,9 +225,9 @@ proptest! {
     #[test]
     fn trajectories_finite_for_any_time(t in any_f64()) {
         let finite = |r: RefSample<f64>| r.pos.is_finite() && r.vel.is_finite() && r.acc.is_finite() && r.jerk.is_finite();
-        let p = Poly5::new(Poly5Config::<f64>::seed002()).unwrap().sample(t);
+        let p = Poly5::new(Poly5Config::<f64>::vert_paper()).unwrap().sample(t);
         prop_assert!(finite(p) && inside(p.pos, 0.0, 0.2), "poly5({t}) = {p:?}");
-        let s = SmoothStep::new(SmoothStepConfig::<f64>::seed000()).unwrap().sample(t);
+        let s = SmoothStep::new(SmoothStepConfig::<f64>::sync_paper()).unwrap().sample(t);
         prop_assert!(finite(s) && inside(s.pos, 0.0, 0.3), "smooth step({t}) = {s:?}");
         let cfg = SineConfig { amplitude: 0.1, frequency_hz: 0.5, phase: 0.3, offset: 0.2 };
         let w = Sine::new(cfg).unwrap().sample(t);
@@ -236,7 +236,7 @@ proptest! {
 
     #[test]
     fn deadzone_finite_for_finite_input(y in any_f64()) {
-        let params = MpiParams::<f64, 10, 10>::seed001_table2_si();
+        let params = MpiParams::<f64, 10, 10>::soft_table2_si();
         let dz = Deadzone::new(DeadzoneParams { d: params.d, w: params.w_d }).unwrap();
         let inv = dz.inverse();
         let z = dz.apply(y);
@@ -244,7 +244,7 @@ proptest! {
             prop_assert!(z.is_nan());
         } else if y.abs() < 1e250 {
             prop_assert!(z.is_finite(), "D({y}) = {z}");
-            // The inverse deadzone undoes the forward one (seed 001 eq. 25).
+            // The inverse deadzone undoes the forward one (SOFT eq. 25).
             let back = inv.apply(z);
             prop_assert!(back.is_finite());
             prop_assert!((back - y).abs() <= 1e-9 * (1.0 + y.abs()), "D^-1(D({y})) = {back}");

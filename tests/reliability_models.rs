@@ -42,7 +42,7 @@ proptest! {
     ) {
         let iso = Iso6358::new(Iso6358Config::with_conductance_l_per_s_bar(2.6, 0.4)).unwrap();
         let ori = Orifice::new(OrificeConfig::air(1.0e-6, 0.8, 0.3)).unwrap();
-        let ise = Isentropic::new(IsentropicConfig::seed_002(2.0e-3)).unwrap();
+        let ise = Isentropic::new(IsentropicConfig::vert_paper(2.0e-3)).unwrap();
         let q = [
             iso.mass_flow_bidir(p1, p2, t),
             ori.mass_flow_bidir(p1, p2, t),
@@ -75,7 +75,7 @@ proptest! {
     fn flow_laws_nan_temperature_at_equal_pressures(p in wild(0.0, 1.0e6), x in wild(0.0, 1e-3)) {
         let iso = Iso6358::new(Iso6358Config::with_conductance_l_per_s_bar(2.6, 0.4)).unwrap();
         let ori = Orifice::new(OrificeConfig::air(1.0e-6, 0.8, 0.3)).unwrap();
-        let ise = Isentropic::new(IsentropicConfig::seed_002(2.0e-3)).unwrap();
+        let ise = Isentropic::new(IsentropicConfig::vert_paper(2.0e-3)).unwrap();
         let t = f64::NAN;
         prop_assert!(iso.mass_flow_bidir(p, p, t).is_nan());
         prop_assert!(ori.mass_flow_bidir(p, p, t).is_nan());
@@ -123,7 +123,7 @@ proptest! {
     fn pwm_valve_forward_and_inverse(
         u in any_f64(), q in wild(-1e-3, 1e-3), ps in pressure(), p in pressure(), t in temp(),
     ) {
-        let v = PwmValve::new(PwmValveConfig::<f64>::seed_001()).unwrap();
+        let v = PwmValve::new(PwmValveConfig::<f64>::soft_paper()).unwrap();
         let g = v.conductance(u);
         prop_assert!(g.is_finite() && g >= 0.0, "conductance {g}");
         let pa = 101_325.0;

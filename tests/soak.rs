@@ -1,4 +1,4 @@
-//! Soak (issue 8 item 3; RELIABILITY.md, "Core"): every controller, and the
+//! Soak (RELIABILITY.md, "Core"): every controller, and the
 //! RLS estimator inside ARC motion, runs for a long stretch of ticks with
 //! noisy, poorly exciting inputs (a reference at rest, measurements at rest
 //! plus noise, a regressor that barely moves). At every tick: the command is
@@ -138,7 +138,7 @@ fn cyl_at_rest(n: &mut Noise, x: f64) -> CylinderMeasurement<f64> {
 }
 
 fn arc_pressure(ticks: u64) -> Report {
-    let mut c = ArcPressure::new(ArcPressureConfig::<f64>::seed000()).unwrap();
+    let mut c = ArcPressure::new(ArcPressureConfig::<f64>::sync_paper()).unwrap();
     let k = *c.config();
     let mut n = Noise(1);
     let r = PressureReference {
@@ -160,7 +160,7 @@ fn arc_pressure(ticks: u64) -> Report {
 }
 
 fn arc_motion(ticks: u64) -> Report {
-    let mut c = ArcMotion::new(ArcMotionConfig::<f64>::seed000()).unwrap();
+    let mut c = ArcMotion::new(ArcMotionConfig::<f64>::sync_paper()).unwrap();
     let k = *c.config();
     let mut n = Noise(2);
     let r = ArcMotionReference {
@@ -186,7 +186,7 @@ fn arc_motion(ticks: u64) -> Report {
 }
 
 fn sync_pair(ticks: u64) -> Report {
-    let mut c = SyncPair::new(SyncPairConfig::<f64>::seed000()).unwrap();
+    let mut c = SyncPair::new(SyncPairConfig::<f64>::sync_paper()).unwrap();
     let mut n = Noise(3);
     let r = SyncPairReference {
         motion: RefSample::at_rest(0.25),
@@ -267,7 +267,7 @@ fn pid_position(ticks: u64) -> Report {
 }
 
 fn soft_rotary(ticks: u64) -> Report {
-    let cfg = SoftRotaryConfig::<f64>::seed001();
+    let cfg = SoftRotaryConfig::<f64>::soft_paper();
     let mut c: SoftRotary<f64> = SoftRotary::new(cfg).unwrap();
     let mut n = Noise(5);
     run(ticks, |i, rep| {
@@ -304,7 +304,7 @@ fn soft_rotary(ticks: u64) -> Report {
 }
 
 fn fsbasmc(ticks: u64) -> Report {
-    let cfg = FsbasmcConfig::<f64>::seed002();
+    let cfg = FsbasmcConfig::<f64>::vert_paper();
     let mut c = Fsbasmc::<f64, 5>::new(cfg).unwrap();
     let mut n = Noise(6);
     run(ticks, |i, rep| {

@@ -1,7 +1,7 @@
-"""The reference-cylinder benchmark (DESIGN.md, "The reference-cylinder
+"""The reference-cylinder benchmark (docs/reference-cylinder.md, "The reference-cylinder
 benchmark model"; what pneu-sim runs: crates/pneu-sim/src/plant/reference.rs
 and scenarios/reference-cylinder.toml) in the tools users would pick instead
-of pneu-sim (issue 7, item 2):
+of pneu-sim:
 
   (a) scipy.integrate.solve_ivp, restarted at every control period;
   (b) plain Python RK4 (h = 1e-4 s, 10 substeps per 1 ms period);

@@ -1,4 +1,4 @@
-"""Fit the MPI hysteresis model (seed 001, eq. 5-9) to a synthetic measurement.
+"""Fit the MPI hysteresis model (SOFT, eq. 5-9) to a synthetic measurement.
 
 The "measurement" is the Table II model scaled like the soft-rotary
 scenario's true actuator (play weights x 1.08, deadzone weights x 0.97,
@@ -75,7 +75,7 @@ def main() -> None:
     a.set_xlabel("pressure [kPa gauge]")
     a.set_ylabel("rotation [deg]")
     a.legend(loc="upper left")
-    a.set_title("MPI fit (seed 001, eq. 9a)")
+    a.set_title("MPI fit (SOFT, eq. 9a)")
     b.plot(z_fit - z_true, lw=0.6)
     b.set_xlabel("sample")
     b.set_ylabel("fit - truth [deg]")

@@ -1,4 +1,4 @@
-"""Monte Carlo robustness of the seed 002 FSBASMC (vertical-poly) under plant
+"""Monte Carlo robustness of the VERT FSBASMC (vertical-poly) under plant
 parameter uncertainty, run with pneu.sweep.
 
 Each run draws the true plant's payload mass, valve conductance, viscous

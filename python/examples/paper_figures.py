@@ -1,12 +1,12 @@
 """Reproduces the three papers' figures from simulation.
 
-- seed 000 (sync-step): both cylinders following the 0.3 m step, their
-  tracking errors and the synchronisation error (seed 000 Figs. 7-8 style);
-- seed 001 (soft-rotary): rotation tracking of each case with the
+- SYNC (sync-step): both cylinders following the 0.3 m step, their
+  tracking errors and the synchronisation error (SYNC Figs. 7-8 style);
+- SOFT (soft-rotary): rotation tracking of each case with the
   fixed-volume and the variable-volume controller, and the Table I bars
   (rotation RMSE and PWM RMS per case and model);
-- seed 002 (vertical-poly): the 200 mm polynomial move, its error and the
-  input (seed 002 Figs. 5-6 style).
+- VERT (vertical-poly): the 200 mm polynomial move, its error and the
+  input (VERT Figs. 5-6 style).
 
 Run:  python python/examples/paper_figures.py --out figures/ [--duration S]
 (`--duration` shortens every scenario, for a quick look or a smoke test.)
@@ -28,7 +28,7 @@ import pneu
 DEG = 180.0 / np.pi
 
 
-def seed000(out: Path, duration: float | None) -> Path:
+def sync_paper(out: Path, duration: float | None) -> Path:
     r = pneu.simulate("sync-step", duration=duration)
     s, t = r.signals, r.signals["t"]
     fig, ax = plt.subplots(3, 1, sharex=True, figsize=(7, 8), constrained_layout=True)
@@ -44,19 +44,19 @@ def seed000(out: Path, duration: float | None) -> Path:
     ax[2].set_xlabel("t [s]")
     m = r.metrics
     fig.suptitle(
-        "seed 000 sync-step: max |e1| %.2f mm, max |e2| %.2f mm, max |x1-x2| %.2f mm"
+        "SYNC sync-step: max |e1| %.2f mm, max |e2| %.2f mm, max |x1-x2| %.2f mm"
         % (1e3 * m["cyl1.max_abs_error_m"], 1e3 * m["cyl2.max_abs_error_m"], 1e3 * m["sync.max_abs_error_m"])
     )
     for a in ax:
         a.grid(alpha=0.3)
         a.legend(fontsize="small")
-    path = out / "seed000_sync_step.png"
+    path = out / "sync_paper_sync_step.png"
     fig.savefig(path, dpi=150)
     plt.close(fig)
     return path
 
 
-def seed001(out: Path, duration: float | None) -> list[Path]:
+def soft_paper(out: Path, duration: float | None) -> list[Path]:
     r = pneu.simulate("soft-rotary", duration=duration)
     groups = sorted({c.split(".")[0] for c in r.cases})
     fig, ax = plt.subplots(len(groups), 1, sharex=True, figsize=(7, 2.2 * len(groups)), constrained_layout=True)
@@ -69,8 +69,8 @@ def seed001(out: Path, duration: float | None) -> list[Path]:
         a.grid(alpha=0.3)
         a.legend(fontsize="x-small", ncol=3)
     np.atleast_1d(ax)[-1].set_xlabel("t [s]")
-    fig.suptitle("seed 001 soft rotary actuator: fixed vs variable volume model")
-    p1 = out / "seed001_tracking.png"
+    fig.suptitle("SOFT soft rotary actuator: fixed vs variable volume model")
+    p1 = out / "soft_paper_tracking.png"
     fig.savefig(p1, dpi=150)
     plt.close(fig)
 
@@ -87,14 +87,14 @@ def seed001(out: Path, duration: float | None) -> list[Path]:
         a.set_title(title)
         a.grid(alpha=0.3, axis="y")
         a.legend(fontsize="small")
-    fig.suptitle("seed 001 Table I from simulation")
-    p2 = out / "seed001_table1.png"
+    fig.suptitle("SOFT Table I from simulation")
+    p2 = out / "soft_paper_table1.png"
     fig.savefig(p2, dpi=150)
     plt.close(fig)
     return [p1, p2]
 
 
-def seed002(out: Path, duration: float | None) -> Path:
+def vert_paper(out: Path, duration: float | None) -> Path:
     r = pneu.simulate("vertical-poly", duration=duration)
     s, t = r.signals, r.signals["t"]
     fig, ax = plt.subplots(3, 1, sharex=True, figsize=(7, 8), constrained_layout=True)
@@ -106,11 +106,11 @@ def seed002(out: Path, duration: float | None) -> Path:
     ax[2].plot(t, s["command.u"], linewidth=0.8)
     ax[2].set_ylabel("valve input u")
     ax[2].set_xlabel("t [s]")
-    fig.suptitle("seed 002 vertical-poly (FSBASMC): max |e| %.3f mm" % (1e3 * r.metrics["max_abs_error_m"]))
+    fig.suptitle("VERT vertical-poly (FSBASMC): max |e| %.3f mm" % (1e3 * r.metrics["max_abs_error_m"]))
     for a in ax:
         a.grid(alpha=0.3)
     ax[0].legend(fontsize="small")
-    path = out / "seed002_vertical_poly.png"
+    path = out / "vert_paper_vertical_poly.png"
     fig.savefig(path, dpi=150)
     plt.close(fig)
     return path
@@ -122,7 +122,7 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds per scenario (default: each scenario's own)")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    for p in [seed000(args.out, args.duration), *seed001(args.out, args.duration), seed002(args.out, args.duration)]:
+    for p in [sync_paper(args.out, args.duration), *soft_paper(args.out, args.duration), vert_paper(args.out, args.duration)]:
         print(p)
 
 

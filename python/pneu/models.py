@@ -62,7 +62,7 @@ ArrayLike = npt.ArrayLike
 
 
 class SyncPairController(Controller):
-    """Seed 000's controller pair (two ARC motion + ARC pressure controllers
+    """SYNC's controller pair (two ARC motion + ARC pressure controllers
     with synchronisation) from the ``sync-step`` scenario's ``[controller]``
     section, with ``overrides`` merged into it (see ``pneu.Controller``).
 
@@ -77,7 +77,7 @@ class SyncPairController(Controller):
 
 
 class SoftRotaryController(Controller):
-    """Seed 001's soft-rotary ARC (MPI inverse feedforward, PI, ARC pressure
+    """SOFT's soft-rotary ARC (MPI inverse feedforward, PI, ARC pressure
     loop with projection, volume estimate) from the ``soft-rotary``
     scenario's ``[controller]`` section, with ``overrides``.
 
@@ -92,7 +92,7 @@ class SoftRotaryController(Controller):
 
 
 class FsbasmcController(Controller):
-    """Seed 002's FSBASMC + H-infinity controller from the ``vertical-poly``
+    """VERT's FSBASMC + H-infinity controller from the ``vertical-poly``
     scenario's ``[controller]`` section, with ``overrides``.
 
     >>> import pneu
@@ -118,8 +118,8 @@ def _toml_value(x: object) -> str:
 @dataclass(frozen=True)
 class PwmValveFit:
     """The conductance line C(u) = max(K_c1 u - K_c0, 0) of an on/off valve
-    fitted to flow data (seed 001 eq. 2, Fig. 4), with the bounds of
-    gamma = [K_c1, K_c0] over the supply-pressure sets (seed 001 eq. 12).
+    fitted to flow data (SOFT eq. 2, Fig. 4), with the bounds of
+    gamma = [K_c1, K_c0] over the supply-pressure sets (SOFT eq. 12).
     Conductances in m^3/(s Pa) (``*_l_per_s_bar``: in l/(s bar)); ``rmse``
     in m^3/(s Pa) (conductance residual), ``rmse_flow`` in kg/s."""
 
@@ -162,7 +162,7 @@ class PwmValveFit:
 
 @dataclass(frozen=True)
 class StribeckFit:
-    """Stribeck friction parameters fitted to constant-velocity data (seed 000
+    """Stribeck friction parameters fitted to constant-velocity data (SYNC
     eq. 2, even exponent): f_d, f_s [N], v_s, eta [m/s], f_v [N s/m];
     ``rmse`` in N."""
 
@@ -210,7 +210,7 @@ def fit_pwm_valve(
     abs, p_down < p_up], measured mass flow [kg/s]. ``sets`` labels the
     supply-pressure set of each sample (for example the nominal regulator
     pressure); each set gets its own line, and the componentwise extremes of
-    those lines are the bounds ``gamma_min``, ``gamma_max`` of seed 001
+    those lines are the bounds ``gamma_min``, ``gamma_max`` of SOFT
     eq. 12; the returned K_c1, K_c0 are the line fitted to all samples. The
     flows are turned into conductances with the ISO 6358 law (``b``, ``m``,
     ``laminar_ratio``, temperature ``temp`` [K]) and the hinge
@@ -265,7 +265,7 @@ def fit_stribeck(
     grid: int = 81,
 ) -> StribeckFit:
     """Fits the Stribeck friction F(v) = [f_d + (f_s - f_d) exp(-(v/v_s)^2)]
-    tanh(v/eta) + f_v v (seed 000 eq. 2, even exponent) to constant-velocity
+    tanh(v/eta) + f_v v (SYNC eq. 2, even exponent) to constant-velocity
     data: velocities ``v`` [m/s] (both signs allowed) and the measured steady
     forces ``force`` [N].
 

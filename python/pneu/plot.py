@@ -122,7 +122,7 @@ def plot_signals(signals: Mapping[str, FloatArray], *, title: str = "") -> Figur
     ax_track.set_ylabel(" / ".join(u for u in units if u) or "value")
     ax_err.set_title("tracking error")
     ax_err.set_ylabel(" / ".join(u for u in units if u) or "error")
-    # Synchronisation error of a pair following one reference (seed 000).
+    # Synchronisation error of a pair following one reference (SYNC).
     same_ref = [p for r, p in pairs if r == pairs[0][0]] if pairs else []
     if len(same_ref) >= 2:
         a, b = same_ref[0], same_ref[1]

@@ -1,5 +1,5 @@
 """pneu.read_mcap with the official mcap reader: channels, schemas, message
-counts (one per tick: issue 5's Python check) and the round trip of a
+counts (one per tick) and the round trip of a
 simulated log against the in-memory recording and the command's log."""
 
 from __future__ import annotations

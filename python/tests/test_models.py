@@ -19,7 +19,7 @@ L_PER_S_BAR = 1e-8
 
 
 def iso_f(r: np.ndarray, b: float, m: float, lam: float = 1.0) -> np.ndarray:
-    """ISO 6358 flow function f(r) (seed 001 eq. 1) with an optional laminar
+    """ISO 6358 flow function f(r) (SOFT eq. 1) with an optional laminar
     branch above `lam`, linear to 0 at r = 1 and continuous at lam."""
     r = np.asarray(r, dtype=float)
     ell = lambda x: np.sqrt(np.clip(1.0 - ((x - b) / (1.0 - b)) ** 2, 0.0, None)) ** (2 * m)
@@ -170,7 +170,7 @@ def excitation(n: int, mid: float, amp: float) -> np.ndarray:
 
 
 def mpi_reference(x: np.ndarray, r: np.ndarray, w: np.ndarray, d: np.ndarray, wd: np.ndarray) -> np.ndarray:
-    """Seed 001 eq. 5-9 in plain numpy: plays from rest, then deadzones."""
+    """SOFT eq. 5-9 in plain numpy: plays from rest, then deadzones."""
     y = np.zeros(len(r))
     out = np.empty(len(x))
     for k, xk in enumerate(x):

@@ -163,7 +163,7 @@ fn check_motion(c: &ArcMotion<f64>, u: f64) {
 
 pub fn arc_pressure(data: &[u8]) {
     let mut inp = Input::new(data);
-    let mut cfg = ArcPressureConfig::<f64>::seed000();
+    let mut cfg = ArcPressureConfig::<f64>::sync_paper();
     tweak(
         &mut inp,
         &mut [
@@ -199,7 +199,7 @@ pub fn arc_pressure(data: &[u8]) {
 
 pub fn arc_motion(data: &[u8]) {
     let mut inp = Input::new(data);
-    let mut cfg = ArcMotionConfig::<f64>::seed000();
+    let mut cfg = ArcMotionConfig::<f64>::sync_paper();
     tweak(
         &mut inp,
         &mut [
@@ -227,7 +227,7 @@ pub fn arc_motion(data: &[u8]) {
 
 pub fn sync_pair(data: &[u8]) {
     let mut inp = Input::new(data);
-    let mut cfg = SyncPairConfig::<f64>::seed000();
+    let mut cfg = SyncPairConfig::<f64>::sync_paper();
     tweak(
         &mut inp,
         &mut [
@@ -344,7 +344,7 @@ pub fn pid(data: &[u8]) {
 
 pub fn soft_rotary(data: &[u8]) {
     let mut inp = Input::new(data);
-    let mut cfg = SoftRotaryConfig::<f64>::seed001();
+    let mut cfg = SoftRotaryConfig::<f64>::soft_paper();
     if inp.byte() & 1 != 0 {
         cfg = cfg.with_volume_mode(VolumeMode::Fixed { volume: 2.0e-4 });
     }
@@ -398,7 +398,7 @@ pub fn soft_rotary(data: &[u8]) {
 
 pub fn fsbasmc(data: &[u8]) {
     let mut inp = Input::new(data);
-    let mut cfg = FsbasmcConfig::<f64>::seed002();
+    let mut cfg = FsbasmcConfig::<f64>::vert_paper();
     tweak(
         &mut inp,
         &mut [
@@ -449,11 +449,11 @@ pub fn fsbasmc(data: &[u8]) {
     }
 }
 
-/// MPI forward model and its inverse (seed 001 eq. 9a-b) with fuzzed
+/// MPI forward model and its inverse (SOFT eq. 9a-b) with fuzzed
 /// thresholds and weights.
 pub fn mpi(data: &[u8]) {
     let mut inp = Input::new(data);
-    let mut params = MpiParams::<f64, 10, 10>::seed001_table2_si();
+    let mut params = MpiParams::<f64, 10, 10>::soft_table2_si();
     let mask = inp.byte();
     for i in 0..4 {
         if mask & (1 << i) != 0 {
@@ -476,7 +476,7 @@ pub fn mpi(data: &[u8]) {
             return;
         }
     };
-    // With the seed's parameters a finite input below 1e250 must give a
+    // With the paper's parameters a finite input below 1e250 must give a
     // finite output; fuzzed weights can be extreme enough (1e-158) for a
     // moderate input to overflow, which is allowed (the output is then
     // non-finite but the play states are kept finite).

@@ -1,33 +1,33 @@
-//! Discontinuous projection parameter adaptation (seed 001 eq. 12-15, seed 000
+//! Discontinuous projection parameter adaptation (SOFT eq. 12-15, SYNC
 //! eq. 20, 31 and 35).
 //!
-//! The adaptive robust controllers of the seeds estimate a parameter vector
+//! The adaptive robust controllers of the papers estimate a parameter vector
 //! `theta` known to lie in a box `Omega = {theta : min <= theta <= max}`
-//! (seed 001 eq. 12) with the law
+//! (SOFT eq. 12) with the law
 //!
 //! ```text
-//! theta_hat' = Proj_theta_hat(Gamma tau)            (seed 001 eq. 13)
+//! theta_hat' = Proj_theta_hat(Gamma tau)            (SOFT eq. 13)
 //! ```
 //!
 //! where `tau` is the adaptation function supplied by the controller (for
-//! example `tau = psi S`, seed 001 eq. 20a, or `z_2 / M`, seed 000 eq. 20),
+//! example `tau = psi S`, SOFT eq. 20a, or `z_2 / M`, SYNC eq. 20),
 //! `Gamma` the symmetric positive definite adaptation-rate matrix and `Proj`
-//! the discontinuous projection (seed 001 eq. 14): a component sitting on a
+//! the discontinuous projection (SOFT eq. 14): a component sitting on a
 //! bound and pushed outward gets a zero rate. The map guarantees
-//! (seed 001 eq. 15)
+//! (SOFT eq. 15)
 //!
 //! - (15a) `theta_hat` stays in `Omega`, and
 //! - (15b) `theta_tilde^T [Gamma^-1 Proj(Gamma tau) - tau] <= 0` for every
 //!   `tau` and every true `theta` in `Omega`, with
 //!   `theta_tilde = theta_hat - theta`,
 //!
-//! which is what the Lyapunov proofs (seed 001 appendix C, eq. 28a) use.
+//! which is what the Lyapunov proofs (SOFT appendix C, eq. 28a) use.
 //!
 //! # Diagonal and full `Gamma`
 //!
 //! Eq. 14 applied component by component to `xi = Gamma tau` ([`proj`])
-//! satisfies (15b) only for a **diagonal** `Gamma` (the case of both seeds,
-//! seed 001 eq. 20b: `Gamma = diag(Gamma_1, Gamma_2)`). With a full `Gamma`
+//! satisfies (15b) only for a **diagonal** `Gamma` (the case of both papers,
+//! SOFT eq. 20b: `Gamma = diag(Gamma_1, Gamma_2)`). With a full `Gamma`
 //! zeroing one component of `Gamma tau` changes its `Gamma^-1`-weighted
 //! direction and (15b) fails (the unit test
 //! `componentwise_projection_breaks_15b_for_full_gamma` shows a case). This
@@ -56,7 +56,7 @@
 //! `Omega` for any input, including huge `tau` or `dt`. In the interior the
 //! update is exactly the plain law `theta_hat + dt Gamma tau`.
 //!
-//! Units: those of `theta` (the seeds' `K_c1`, `K_c0`, `d_F0` in N,
+//! Units: those of `theta` (the papers' `K_c1`, `K_c0`, `d_F0` in N,
 //! `d_pa0` [Pa/s]); `Gamma tau` is in units of `theta` per second, `dt` in s.
 
 use crate::error::{self, ConfigError, ErrorKind};
@@ -65,19 +65,19 @@ use crate::num::{clamp_or, Real};
 // Re-exported: the vector and matrix types of this module's API.
 pub use nalgebra::{SMatrix, SVector};
 
-/// Configuration of a projection adaptation law (seed 001 eq. 12-14).
+/// Configuration of a projection adaptation law (SOFT eq. 12-14).
 ///
 /// Plain data; validated by [`ProjectionConfig::validate`] and
 /// [`Projection::new`].
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProjectionConfig<T: Real, const N: usize> {
-    /// Adaptation-rate matrix `Gamma` (seed 001 eq. 13): finite, symmetric
+    /// Adaptation-rate matrix `Gamma` (SOFT eq. 13): finite, symmetric
     /// (asymmetry up to a few ulps of its largest entry is accepted and
     /// removed) and positive definite. A diagonal matrix selects the eq. 14
     /// fast path. Units: (units of `theta`)^2 per (unit of `tau` x s).
     pub gamma: SMatrix<T, N, N>,
-    /// Lower bounds `min_j` (seed 001 eq. 12, `gamma_min`): finite.
+    /// Lower bounds `min_j` (SOFT eq. 12, `gamma_min`): finite.
     pub min: SVector<T, N>,
     /// Upper bounds `max_j` (`gamma_max`): finite, `min_j <= max_j`
     /// (`min_j == max_j` freezes component `j`).
@@ -170,13 +170,13 @@ pub(crate) fn clamp_box<T: Real, const N: usize>(
     SVector::from_fn(|j, _| clamp_or(x[j], lo[j], hi[j], nan_to[j]))
 }
 
-/// The discontinuous projection of seed 001 eq. 14, applied componentwise to
+/// The discontinuous projection of SOFT eq. 14, applied componentwise to
 /// a rate `xi` (normally `xi = Gamma tau`) at the estimate `theta_hat`:
 /// `xi_j` is replaced by 0 when `theta_hat_j >= max_j` and `xi_j > 0`, or
 /// `theta_hat_j <= min_j` and `xi_j < 0`. Returns the projected rate and
 /// per-component flags telling which projections acted.
 ///
-/// Satisfies seed 001 eq. 15b only when `Gamma` is diagonal; use
+/// Satisfies SOFT eq. 15b only when `Gamma` is diagonal; use
 /// [`proj_gamma`] for a full `Gamma`. A NaN `xi_j` passes through unchanged
 /// (the caller decides; [`Projection::update`] rejects non-finite rates).
 pub fn proj<T: Real, const N: usize>(
@@ -199,7 +199,7 @@ pub fn proj<T: Real, const N: usize>(
 
 /// The projection of a rate `xi = Gamma tau` onto the tangent cone of the box
 /// `[min, max]` at `theta_hat`, in the `Gamma^-1` metric: the generalisation
-/// of seed 001 eq. 14 that keeps eq. 15b for a full symmetric positive
+/// of SOFT eq. 14 that keeps eq. 15b for a full symmetric positive
 /// definite `Gamma`.
 ///
 /// With `U = {j : theta_hat_j >= max_j}` and `L = {j : theta_hat_j <= min_j}`
@@ -489,7 +489,7 @@ pub struct ProjectionStep<T: Real, const N: usize> {
 }
 
 /// Projection-type parameter adaptation `theta_hat' = Proj(Gamma tau)`
-/// (seed 001 eq. 13-15, seed 000 eq. 20, 31, 35), discretised with the loop
+/// (SOFT eq. 13-15, SYNC eq. 20, 31, 35), discretised with the loop
 /// period so that the estimate never leaves its bounds. See the module docs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Projection<T: Real, const N: usize> {

@@ -2,18 +2,18 @@
 //!
 //! Two parts:
 //! - [`Cylinder`]: the chamber volumes of a double-acting (rodless) cylinder,
-//!   `V_a = A (x + dead)` and `V_b = A (L - x + dead)` (seed 002 eq. 16-17),
+//!   `V_a = A (x + dead)` and `V_b = A (L - x + dead)` (VERT eq. 16-17),
 //!   and their rates.
 //! - The pressure rate of one chamber of volume `V` changing at `V'`:
-//!   [`Polytropic`] (seed 000 eq. 3-4, Richer and Hurmuzlu's form with
-//!   separate in/out coefficients) and [`Adiabatic`] (seed 001 eq. 3, seed 002
+//!   [`Polytropic`] (SYNC eq. 3-4, Richer and Hurmuzlu's form with
+//!   separate in/out coefficients) and [`Adiabatic`] (SOFT eq. 3, VERT
 //!   eq. 12-13). Both take the volume and its rate explicitly, so the same
 //!   code serves a cylinder chamber (`V`, `V'` from [`Cylinder`]) and the soft
-//!   actuator of seed 001 (`V`, `V'` from the volume estimator).
+//!   actuator of SOFT (`V`, `V'` from the volume estimator).
 //!
 //! Units: Pa absolute, m, m^2, m^3, m/s, m^3/s, kg/s, K, Pa/s.
 //!
-//! Disturbance terms (`d_pa(t)` of seed 000 eq. 3) are not arguments: they
+//! Disturbance terms (`d_pa(t)` of SYNC eq. 3) are not arguments: they
 //! are additive, and the caller adds them to the returned rate.
 //!
 //! Volume guard: every pressure rate divides by `max(V, min_volume)` where
@@ -32,9 +32,9 @@ use crate::num::Real;
 pub const DEFAULT_MIN_VOLUME: f64 = 1.0e-9;
 
 /// Geometry of a double-acting cylinder with equal piston areas on both
-/// sides (rodless cylinder), seed 002 eq. 16-17.
+/// sides (rodless cylinder), VERT eq. 16-17.
 ///
-/// The dead length `dead_length` is seed 002's equivalent extra length
+/// The dead length `dead_length` is VERT's equivalent extra length
 /// `Delta`; it lumps end-cap volume and tubing. The dead volume is
 /// `area * dead_length`; [`CylinderConfig::from_dead_volume`] builds the config
 /// from a dead volume instead.
@@ -50,7 +50,7 @@ pub struct CylinderConfig<T> {
 }
 
 impl<T: Real> CylinderConfig<T> {
-    /// A DGPIL-25-500 / DGC-25-500 class rodless cylinder (DESIGN.md):
+    /// A DGPIL-25-500 / DGC-25-500 class rodless cylinder (docs/parameters.md):
     /// 25 mm bore (A = 4.909e-4 m^2), 0.5 m stroke, 10 mm dead length (the
     /// middle of the 5-20 mm catalogue range; add tubing as needed).
     pub fn dgpil_25_500() -> Self {
@@ -101,7 +101,7 @@ pub struct ChamberVolumes<T> {
     pub volume_rate_b: T,
 }
 
-/// Chamber volumes of a validated [`CylinderConfig`] (seed 002 eq. 16-17).
+/// Chamber volumes of a validated [`CylinderConfig`] (VERT eq. 16-17).
 ///
 /// Position clamp: the volumes use the position clamped to `[0, L]`, so
 /// `V_a, V_b >= A * dead_length` (the dead volume) for every non-NaN
@@ -144,14 +144,14 @@ impl<T: Real> Cylinder<T> {
         }
     }
 
-    /// V_a = A (clamp(x, 0, L) + dead_length) [m^3], seed 002 eq. 16.
+    /// V_a = A (clamp(x, 0, L) + dead_length) [m^3], VERT eq. 16.
     /// NaN x gives NaN; any other x gives a value in `[V0, A (L + dead)]`.
     pub fn volume_a(&self, x: T) -> T {
         let c = &self.config;
         c.area * (self.clamp_position(x) + c.dead_length)
     }
 
-    /// V_b = A (L - clamp(x, 0, L) + dead_length) [m^3], seed 002 eq. 17.
+    /// V_b = A (L - clamp(x, 0, L) + dead_length) [m^3], VERT eq. 17.
     /// NaN x gives NaN; any other x gives a value in `[V0, A (L + dead)]`.
     pub fn volume_b(&self, x: T) -> T {
         let c = &self.config;
@@ -210,16 +210,16 @@ fn guard_volume<T: Real>(volume: T, min_volume: T) -> T {
     }
 }
 
-/// Coefficients of the polytropic chamber model of seed 000 eq. 3-4
+/// Coefficients of the polytropic chamber model of SYNC eq. 3-4
 /// (Richer and Hurmuzlu).
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PolytropicConfig<T> {
-    /// Polytropic coefficient of charging alpha_in [-], > 0 (seed 000: 1.4).
+    /// Polytropic coefficient of charging alpha_in [-], > 0 (SYNC: 1.4).
     pub alpha_in: T,
-    /// Polytropic coefficient of discharging alpha_out [-], > 0 (seed 000: 1.0).
+    /// Polytropic coefficient of discharging alpha_out [-], > 0 (SYNC: 1.0).
     pub alpha_out: T,
-    /// Polytropic coefficient of the volume work alpha [-], > 0 (seed 000: 1.2).
+    /// Polytropic coefficient of the volume work alpha [-], > 0 (SYNC: 1.2).
     pub alpha: T,
     /// Specific gas constant R [J/(kg K)], > 0.
     pub gas_constant: T,
@@ -230,7 +230,7 @@ pub struct PolytropicConfig<T> {
 }
 
 impl<T: Real> PolytropicConfig<T> {
-    /// Seed 000's values: alpha_in = 1.4, alpha_out = 1.0, alpha = 1.2,
+    /// SYNC's values: alpha_in = 1.4, alpha_out = 1.0, alpha = 1.2,
     /// R = 287 J/(kg K), T_s = 293.15 K, min_volume = [`DEFAULT_MIN_VOLUME`].
     pub fn richer_hurmuzlu() -> Self {
         Self {
@@ -257,7 +257,7 @@ impl<T: Real> PolytropicConfig<T> {
     }
 }
 
-/// Chamber pressure rate with polytropic in/out coefficients, seed 000
+/// Chamber pressure rate with polytropic in/out coefficients, SYNC
 /// eq. 3-4:
 ///
 /// `dp/dt = (R T_s / V) (alpha_in q_in - alpha_out q_out) - alpha p V' / V`
@@ -314,7 +314,7 @@ impl<T: Real> Polytropic<T> {
 
     /// The inverse of [`pressure_rate_net`](Self::pressure_rate_net): the
     /// signed net mass flow `q` [kg/s] that gives the pressure rate `p_rate`
-    /// [Pa/s] at `p`, `volume`, `volume_rate`. From seed 000 eq. 22-24 (the
+    /// [Pa/s] at `p`, `volume`, `volume_rate`. From SYNC eq. 22-24 (the
     /// model part of `q_md`): the virtual flow
     /// `q_m = alpha_in q_in - alpha_out q_out = (V p_rate + alpha p V') / (R T_s)`
     /// is divided by alpha_in when positive, by alpha_out when negative.
@@ -343,7 +343,7 @@ fn split_flow<T: Real>(q: T) -> (T, T) {
     }
 }
 
-/// Coefficients of the adiabatic chamber model, seed 001 eq. 3 and seed 002
+/// Coefficients of the adiabatic chamber model, SOFT eq. 3 and VERT
 /// eq. 12-13.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -385,12 +385,12 @@ pub struct GasStream<T> {
     pub temperature: T,
 }
 
-/// Adiabatic chamber with a time-varying volume, seed 001 eq. 3:
+/// Adiabatic chamber with a time-varying volume, SOFT eq. 3:
 ///
 /// `dP/dt = k R / V (Q_1 T_in - Q_2 T_out) - k P V' / V`
 ///
 /// and, with one temperature T_s for both directions and a signed net flow,
-/// seed 002 eq. 12-13 `dP/dt = (k R T_s m' - k P V') / V`.
+/// VERT eq. 12-13 `dP/dt = (k R T_s m' - k P V') / V`.
 /// `V` is guarded by `min_volume` (module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Adiabatic<T> {
@@ -413,7 +413,7 @@ impl<T: Real> Adiabatic<T> {
         &self.config
     }
 
-    /// dP/dt [Pa/s], seed 001 eq. 3, for pressure `p` [Pa abs], the inflow
+    /// dP/dt [Pa/s], SOFT eq. 3, for pressure `p` [Pa abs], the inflow
     /// and outflow streams, the volume [m^3] and its rate [m^3/s].
     ///
     /// NaN in any argument gives NaN; a volume below `min_volume` is replaced
@@ -433,7 +433,7 @@ impl<T: Real> Adiabatic<T> {
         (self.kr * heat - self.config.heat_ratio * p * volume_rate) / v
     }
 
-    /// dP/dt [Pa/s], seed 002 eq. 12-13, for a signed net mass flow `q`
+    /// dP/dt [Pa/s], VERT eq. 12-13, for a signed net mass flow `q`
     /// [kg/s] (positive into the chamber) at one temperature `temperature`
     /// \[K\] in both directions. Same NaN / guard rules as
     /// [`pressure_rate`](Self::pressure_rate).

@@ -401,11 +401,11 @@ pub struct Derivatives<T> {
     pub acc: T,
 }
 
-/// The "differential filter" of seed 000 step 2: a critically damped
+/// The "differential filter" of SYNC step 2: a critically damped
 /// third-order state-variable filter `x_f = w^3 / (s + w)^3 x` whose states
 /// are `x_f`, `x_f'` and `x_f''`, i.e. filtered position, velocity and
 /// acceleration of a sampled position (or velocity, acceleration and jerk of
-/// a sampled velocity, as seed 000 uses it) without numerical
+/// a sampled velocity, as SYNC uses it) without numerical
 /// differentiation.
 ///
 /// Exact FOH discretisation (input linear between samples, scaled state
@@ -564,7 +564,7 @@ impl<T: Real> StateVariableFilter<T> {
 }
 
 // ---------------------------------------------------------------------------
-// Regressor filter (seed 000 step 3)
+// Regressor filter (SYNC step 3)
 // ---------------------------------------------------------------------------
 
 /// Configuration of [`RegressorFilter`]: `G(s) = lambda_f / (s + lambda_f)`,
@@ -595,7 +595,7 @@ pub struct Filtered<T, const N: usize> {
     pub derivative: [T; N],
 }
 
-/// The stable regressor filter of seed 000 step 3 (eq. 34), on `N` channels
+/// The stable regressor filter of SYNC step 3 (eq. 34), on `N` channels
 /// sharing one filter `G(s) = lambda_f / (s + lambda_f)` (relative degree 1,
 /// unit DC gain).
 ///

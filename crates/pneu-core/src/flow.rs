@@ -2,13 +2,13 @@
 //!
 //! Three models, all in SI units (Pa **absolute**, K, m, m^2, kg/s):
 //!
-//! - [`Iso6358`]: the ISO 6358 sonic-conductance law (seed 001 eq. 1a-1b)
+//! - [`Iso6358`]: the ISO 6358 sonic-conductance law (SOFT eq. 1a-1b)
 //!   with a subsonic exponent `m` and an optional linear (laminar) region
 //!   next to pressure ratio 1.
 //! - [`Orifice`]: flow through an effective area with a flow coefficient
-//!   (seed 000 eq. 5-6, with the erratum of DESIGN.md no. 3 applied).
-//! - [`Isentropic`]: the classic isentropic nozzle form of seed 002 eq. 2-3
-//!   with `C_r = 0.528`, `C_k = 3.864` (erratum 1: exponent `2/k`).
+//!   (SYNC eq. 5-6, with correction C3 applied).
+//! - [`Isentropic`]: the classic isentropic nozzle form of VERT eq. 2-3
+//!   with `C_r = 0.528`, `C_k = 3.864` (correction C1: exponent `2/k`).
 //!
 //! # Common conventions
 //! - The pressure ratio is `r = p_down / p_up`. Internally the models work
@@ -135,7 +135,7 @@ impl<T: Real> Shape<T> {
 // ISO 6358
 // ---------------------------------------------------------------------------
 
-/// Configuration of the ISO 6358 flow law (seed 001 eq. 1a-1b).
+/// Configuration of the ISO 6358 flow law (SOFT eq. 1a-1b).
 ///
 /// Units: `conductance` in m^3/(s Pa) (1 l/(s bar) = 1e-8 m^3/(s Pa), see
 /// [`L_PER_S_BAR`]); `t_ref` in K; `rho_ref` in kg/m^3 (ISO 8778 reference
@@ -213,7 +213,7 @@ fn check_laminar<T: Real>(field: &'static str, l: T, b: T) -> Result<(), ConfigE
     }
 }
 
-/// ISO 6358 sonic-conductance mass flow (seed 001 eq. 1a-1b):
+/// ISO 6358 sonic-conductance mass flow (SOFT eq. 1a-1b):
 ///
 /// `q = rho0 C sqrt(T0 / T) p_up f(r)`, `r = p_down / p_up`, with
 /// `f = 1` for `r <= b` (choked), `f = [1 - ((r - b)/(1 - b))^2]^m` for
@@ -250,7 +250,7 @@ impl<T: Real> Iso6358<T> {
         &self.config
     }
 
-    /// The dimensionless flow function `f(ratio)` in [0, 1] (seed 001 eq. 1b
+    /// The dimensionless flow function `f(ratio)` in [0, 1] (SOFT eq. 1b
     /// plus the laminar branch). `ratio <= b` (including negative ratios)
     /// gives 1, `ratio >= 1` gives 0, NaN gives NaN.
     pub fn flow_function(&self, ratio: T) -> T {
@@ -334,10 +334,10 @@ impl<T: Real> Iso6358<T> {
 }
 
 // ---------------------------------------------------------------------------
-// Orifice (seed 000 eq. 5-6)
+// Orifice (SYNC eq. 5-6)
 // ---------------------------------------------------------------------------
 
-/// Configuration of the orifice flow law of seed 000 eq. 5-6.
+/// Configuration of the orifice flow law of SYNC eq. 5-6.
 ///
 /// Units: `a_e` in m^2, `r_gas` in J/(kg K); the others are dimensionless.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -345,7 +345,7 @@ impl<T: Real> Iso6358<T> {
 pub struct OrificeConfig<T> {
     /// Effective (orifice) area A_e [m^2], > 0.
     pub a_e: T,
-    /// Flow coefficient C_q [-], > 0 (seed 000 estimates it on line).
+    /// Flow coefficient C_q [-], > 0 (SYNC estimates it on line).
     pub c_q: T,
     /// Experimental critical pressure ratio b (ISO 6358), in (0, 1).
     pub b: T,
@@ -395,21 +395,21 @@ impl<T: Real> OrificeConfig<T> {
 }
 
 /// The sonic flow parameter `sqrt(gamma/R (2/(gamma+1))^((gamma+1)/(gamma-1)))`
-/// [sqrt(K) s/m] (the choked branch of seed 000 eq. 6; the mass flow
-/// parameter C_0 of seed 002 eq. 2); 0.040418 for air.
+/// [sqrt(K) s/m] (the choked branch of SYNC eq. 6; the mass flow
+/// parameter C_0 of VERT eq. 2); 0.040418 for air.
 pub fn sonic_flow_parameter<T: Real>(gamma: T, r_gas: T) -> T {
     let one = T::one();
     let base = T::of(2.0) / (gamma + one);
     (gamma / r_gas * base.powf((gamma + one) / (gamma - one))).sqrt()
 }
 
-/// Orifice mass flow of seed 000 eq. 5-6: `q = A_e C_q C_m(r) p_up / sqrt(T_up)`.
+/// Orifice mass flow of SYNC eq. 5-6: `q = A_e C_q C_m(r) p_up / sqrt(T_up)`.
 ///
 /// `C_m = C_sonic = sqrt(gamma/R (2/(gamma+1))^((gamma+1)/(gamma-1)))` for
 /// `r <= b`, `C_m = C_t sqrt(2 gamma/(R (gamma-1))) sqrt(1 - ((r-b)/(1-b))^2)`
 /// for `b < r <= lambda`, and a laminar branch for `r > lambda`.
 ///
-/// Erratum (DESIGN.md no. 3): the printed eq. 6 is garbled (the case list is
+/// Correction C3: the printed eq. 6 is garbled (the case list is
 /// split, the laminar branch is missing and C_t is left free). Here C_t is
 /// **derived from continuity at b**: `C_t sqrt(2 gamma/(R (gamma-1))) =
 /// C_sonic`, i.e. `C_t = sqrt((gamma-1)/2 (2/(gamma+1))^((gamma+1)/(gamma-1)))`
@@ -519,7 +519,7 @@ impl<T: Real> Orifice<T> {
 }
 
 // ---------------------------------------------------------------------------
-// Isentropic nozzle form (seed 002 eq. 2-3)
+// Isentropic nozzle form (VERT eq. 2-3)
 // ---------------------------------------------------------------------------
 
 /// The isentropic critical pressure ratio `(2/(k+1))^(k/(k-1))` (0.528282
@@ -537,11 +537,11 @@ pub fn isentropic_ck<T: Real>(k: T) -> T {
         / (T::of(2.0) / (k + one)).powf((k + one) / (T::of(2.0) * (k - one)))
 }
 
-/// Configuration of the isentropic spool-valve flow of seed 002 eq. 2-3.
+/// Configuration of the isentropic spool-valve flow of VERT eq. 2-3.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IsentropicConfig<T> {
-    /// Discharge coefficient C_d [-], > 0 (seed 002: 0.8).
+    /// Discharge coefficient C_d [-], > 0 (VERT: 0.8).
     pub c_d: T,
     /// Mass flow parameter C_0 [sqrt(K) s/m], > 0 (see [`sonic_flow_parameter`]).
     pub c_0: T,
@@ -549,17 +549,17 @@ pub struct IsentropicConfig<T> {
     pub w: T,
     /// Ratio of specific heats k [-], > 1.
     pub k: T,
-    /// Critical pressure ratio C_r, in (0, 1) (seed 002: 0.528).
+    /// Critical pressure ratio C_r, in (0, 1) (VERT: 0.528).
     pub c_r: T,
-    /// Subsonic scale C_k, > 0 (seed 002: 3.864).
+    /// Subsonic scale C_k, > 0 (VERT: 3.864).
     pub c_k: T,
 }
 
 impl<T: Real> IsentropicConfig<T> {
-    /// The constants of seed 002 for air: `C_d = 0.8`, `C_0` from k = 1.4
+    /// The constants of VERT for air: `C_d = 0.8`, `C_0` from k = 1.4
     /// and R = 287 J/(kg K) (0.040418), `C_r = 0.528`, `C_k = 3.864` as
     /// printed, and port width `w` \[m\].
-    pub fn seed_002(w: T) -> Self {
+    pub fn vert_paper(w: T) -> Self {
         let k = T::of(GAMMA_AIR);
         Self {
             c_d: T::of(0.8),
@@ -594,11 +594,11 @@ impl<T: Real> IsentropicConfig<T> {
     }
 }
 
-/// Isentropic spool-valve mass flow, seed 002 eq. 2-3:
+/// Isentropic spool-valve mass flow, VERT eq. 2-3:
 /// `q = C_d C_0 w X p_up f(r) / sqrt(T_up)` with `f = 1` for `r <= C_r` and
 /// `f = min(1, C_k [r^(2/k) - r^((k+1)/k)]^(1/2))` for `C_r < r < 1`.
 ///
-/// Erratum (DESIGN.md no. 1): the seed prints the exponent `1/k` in the
+/// Correction C1: the paper prints the exponent `1/k` in the
 /// subsonic branch; with it `f(C_r) = 2.11` instead of 1 and the function
 /// jumps at `C_r`. The isentropic nozzle law has `2/k`, which is used here.
 ///

@@ -1,21 +1,21 @@
 //! Friction models and the net piston force.
 //!
-//! - [`Stribeck`]: smooth Stribeck + tanh friction, seed 000 eq. 2 (with the
-//!   exponent made even in velocity, DESIGN.md erratum 2).
+//! - [`Stribeck`]: smooth Stribeck + tanh friction, SYNC eq. 2 (with the
+//!   exponent made even in velocity, correction C2).
 //! - [`Karnopp`]: viscous + Coulomb + static stick-slip friction with
-//!   position-dependent levels, seed 002 eq. 14-15, in Karnopp's
+//!   position-dependent levels, VERT eq. 14-15, in Karnopp's
 //!   velocity-deadband form so that a fixed-step integrator can hold the
 //!   piston stuck.
-//! - [`Piston`]: the net force and acceleration of the moving mass, seed 000
-//!   eq. 1 and seed 002 eq. 14 (gravity load, DESIGN.md erratum 8).
+//! - [`Piston`]: the net force and acceleration of the moving mass, SYNC
+//!   eq. 1 and VERT eq. 14 (gravity load, correction C8).
 //!
 //! Both friction models implement [`FrictionModel`], which is what
 //! [`Piston::motion`] and a simulator use.
 //!
 //! Sign convention: the friction force `F_f` is the force the guide exerts
 //! *against* positive motion, so it enters the equation of motion as
-//! `M x'' = F_applied - F_f`, like `F_f` in seed 000 eq. 1 and
-//! `K_f x' + K_s-c S` in seed 002 eq. 14.
+//! `M x'' = F_applied - F_f`, like `F_f` in SYNC eq. 1 and
+//! `K_f x' + K_s-c S` in VERT eq. 14.
 //!
 //! # Integrating the Karnopp model with a fixed step
 //!
@@ -150,7 +150,7 @@ impl<T: Real, F: FrictionModel<T>> FrictionModel<T> for InStep<'_, F, T> {
     }
 }
 
-/// Parameters of the Stribeck + tanh friction of seed 000 eq. 2.
+/// Parameters of the Stribeck + tanh friction of SYNC eq. 2.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StribeckConfig<T> {
@@ -167,7 +167,7 @@ pub struct StribeckConfig<T> {
 }
 
 impl<T: Real> StribeckConfig<T> {
-    /// The friction of DESIGN.md's reference-cylinder benchmark:
+    /// The friction of the reference-cylinder benchmark (docs/reference-cylinder.md):
     /// `(20 + 10 exp(-(v/0.01)^2)) tanh(v/1e-3) + 50 v`.
     pub fn reference_cylinder() -> Self {
         Self {
@@ -194,11 +194,11 @@ impl<T: Real> StribeckConfig<T> {
     }
 }
 
-/// Stribeck + tanh friction, seed 000 eq. 2 with DESIGN.md erratum 2 fixed:
+/// Stribeck + tanh friction, SYNC eq. 2 with correction C2 fixed:
 ///
 /// `F_f = [F_d + (F_s - F_d) exp(-(x'/x'_s)^2)] tanh(x'/eta) + f_v x'`
 ///
-/// The seed prints `exp(-(x'/x'_s))`, which is not even in velocity and grows
+/// The paper prints `exp(-(x'/x'_s))`, which is not even in velocity and grows
 /// without bound for negative velocity; squaring the ratio makes the bracket
 /// even, so `F_f` is odd in `x'`, continuous, and bounded by
 /// `F_s + f_v |x'|`. Units: N, m/s, N s/m.
@@ -326,9 +326,9 @@ fn validate_table<T: Real, const N: usize>(
     Ok(())
 }
 
-/// Parameters of the Karnopp stick-slip friction (seed 002 eq. 14-15).
+/// Parameters of the Karnopp stick-slip friction (VERT eq. 14-15).
 ///
-/// The static level F_s(x) (`K_s(x)` of the seed) and the Coulomb level
+/// The static level F_s(x) (`K_s(x)` of the paper) and the Coulomb level
 /// F_c(x) (`K_c(x)`) are piecewise-linear tables of `N` `(x_i [m], F_i [N])`
 /// pairs each, evaluated by [`table_level`]. The tables may use different
 /// breakpoints; `F_s(x) >= F_c(x)` is checked at every breakpoint of both,
@@ -388,7 +388,7 @@ impl<T: Real, const N: usize> KarnoppConfig<T, N> {
 }
 
 /// Viscous + Coulomb + static friction with position-dependent levels,
-/// seed 002 eq. 14-15, in Karnopp's velocity-deadband form.
+/// VERT eq. 14-15, in Karnopp's velocity-deadband form.
 ///
 /// With `F` the applied (non-friction) force:
 /// - `|v| <= dv` (stick zone): `F_f = clamp(F, -F_s(x), F_s(x))`; stuck when
@@ -396,7 +396,7 @@ impl<T: Real, const N: usize> KarnoppConfig<T, N> {
 ///   otherwise the piston breaks free against `F_s(x)`.
 /// - `|v| > dv` (slip): `F_f = F_c(x) sgn(v) + K_f v`.
 ///
-/// Seed 002 eq. 15 tests `x' = 0` exactly, which a fixed-step integrator
+/// VERT eq. 15 tests `x' = 0` exactly, which a fixed-step integrator
 /// never hits; the deadband replaces it. Eq. 15 also compares only the
 /// pressure force `A (P_a - P_b)` with `K_s`: the static friction must
 /// balance the whole non-friction force, gravity `M g` included, so `F` here
@@ -602,8 +602,8 @@ mod serde_pairs {
     }
 }
 
-/// Parameters of the moving mass and its piston areas (seed 000 eq. 1,
-/// seed 002 eq. 14).
+/// Parameters of the moving mass and its piston areas (SYNC eq. 1,
+/// VERT eq. 14).
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PistonConfig<T> {
@@ -614,11 +614,11 @@ pub struct PistonConfig<T> {
     /// Moving mass M \[kg\] (piston, slide, payload), > 0.
     pub mass: T,
     /// Atmospheric pressure p_atm [Pa abs], >= 0, acting on the area
-    /// difference (seed 000 eq. 1).
+    /// difference (SYNC eq. 1).
     pub p_atm: T,
     /// Component of gravitational acceleration opposing +x [m/s^2], finite:
     /// 0 for a horizontal axis, `consts::G` for a vertical axis with +x up
-    /// (seed 002), `G sin(angle)` for an inclined one.
+    /// (VERT), `G sin(angle)` for an inclined one.
     pub gravity: T,
 }
 
@@ -664,9 +664,9 @@ pub struct Motion<T> {
 ///
 /// `M x'' = p_a A_a - p_b A_b + (A_b - A_a) p_atm - M g - F_w - F_f`
 ///
-/// which is seed 000 eq. 1 (with `g = 0`; its `d_F` enters as `-F_w`) and
-/// seed 002 eq. 14 (with `A_a = A_b = A`, `F_w = 0`) with DESIGN.md erratum 8
-/// fixed: the seed multiplies the pressure force by `sgn(x)`, which would
+/// which is SYNC eq. 1 (with `g = 0`; its `d_F` enters as `-F_w`) and
+/// VERT eq. 14 (with `A_a = A_b = A`, `F_w = 0`) with correction C8
+/// fixed: the paper multiplies the pressure force by `sgn(x)`, which would
 /// reverse the force whenever the piston crosses the origin of the position
 /// axis; it has no physical basis and is dropped, giving
 /// `A (P_a - P_b) - K_f x' - F_sc - M g = M x''`.
@@ -705,7 +705,7 @@ impl<T: Real> Piston<T> {
 
     /// Applied (non-friction) force \[N\]: pressure force minus the weight
     /// component `M g` minus the external load `load` = F_w \[N\] (positive
-    /// against +x; pass `F_w - d_F` to include seed 000's disturbance).
+    /// against +x; pass `F_w - d_F` to include SYNC's disturbance).
     /// This is the force to hand to [`FrictionModel::friction`]. NaN gives
     /// NaN.
     pub fn applied_force(&self, p_a: T, p_b: T, load: T) -> T {

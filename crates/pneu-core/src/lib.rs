@@ -12,9 +12,11 @@
 //!   `Result<_, ConfigError>`; the [`ConfigError`] names the offending field.
 //!   The per-sample path takes no `Result` and never panics.
 //! - Each function documents what a NaN or out-of-range input gives.
-//! - Equations are cited as `seed NNN eq. K`, the seeds being the three papers
-//!   of the specification (000: two synchronised rodless cylinders, 001: soft
-//!   rotary actuator, 002: vertical rodless cylinder).
+//! - Equations are cited as `KEY eq. K`, where KEY names one of the three
+//!   papers the library implements (`docs/references.md`: SYNC, two
+//!   synchronised rodless cylinders; SOFT, the soft rotary actuator; VERT,
+//!   the vertical rodless cylinder), and the corrections made to them as
+//!   `correction CN` (`docs/derivations.md`).
 #![cfg_attr(not(test), no_std)]
 // The per-sample path never panics (CONTRIBUTING.md): no unwrap/expect/panic
 // and no indexing that can go out of bounds, outside the unit tests.

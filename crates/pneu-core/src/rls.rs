@@ -1,9 +1,9 @@
 //! Recursive least squares with forgetting, normalisation, projection of the
-//! estimate into bounds and a guarded covariance (seed 000 eq. 34-37).
+//! estimate into bounds and a guarded covariance (SYNC eq. 34-37).
 //!
-//! Model (seed 000 eq. 34): `y = phi^T theta + noise`, `theta` in `R^N`,
+//! Model (SYNC eq. 34): `y = phi^T theta + noise`, `theta` in `R^N`,
 //! with `y` and `phi` typically the outputs of the stable regressor filter
-//! (seed 000 step 3; `y = p_af'`, `theta = C_q`). The code is
+//! (SYNC step 3; `y = p_af'`, `theta = C_q`). The code is
 //! unit-agnostic: `P` has the units of `theta theta^T / y^2` (discrete form)
 //! or `theta theta^T / (y^2 s)` (continuous form).
 //!
@@ -32,14 +32,14 @@
 //! `lambda = 1`, `nu = 0`, `q = 0` it equals batch least squares with the
 //! prior `(P0, theta0)` (tested to 1e-6 relative).
 //!
-//! # Continuous-time form ([`Rls::update_continuous`], seed 000 eq. 35-37)
+//! # Continuous-time form ([`Rls::update_continuous`], SYNC eq. 35-37)
 //!
 //! ```text
 //! theta_hat' = Proj(Gamma sigma),  sigma = phi e / (1 + nu phi^T Gamma phi)       (35, 36)
 //! Gamma'     = alpha Gamma - Gamma phi phi^T Gamma / (1 + nu phi^T Gamma phi)     (37)
 //! ```
 //!
-//! with `Gamma = P`. **Erratum** (DESIGN.md erratum 4): the printed eq. 36
+//! with `Gamma = P`. **Correction C4**: the printed eq. 36
 //! lost the prediction error (`sigma = -phi Gamma / (...)` has no error at
 //! all and the wrong units); the adaptation function is the normalised
 //! regressor times the prediction error, as in eq. 36 above. The printed
@@ -69,7 +69,7 @@
 //!   term of eq. 37 is switched off once the covariance reaches the bound
 //!   `rho_M`: B. Yao, "Integrated direct/indirect adaptive robust control of
 //!   SISO nonlinear systems in semi-strict feedback form", Proc. ACC 2003;
-//!   DESIGN.md erratum 4). Here the bound is on the
+//!   correction C4). Here the bound is on the
 //!   trace (`lambda_max(P) <= tr P <= p_max`, cheap and conservative) and the
 //!   forgetting is cut to exactly what the bound allows, `f <= 1/lambda`,
 //!   rather than switched off. Without excitation (`phi = 0`) `P` grows at
@@ -102,7 +102,7 @@
 //!
 //! The step `K e = P tau` with `tau = phi e / r` is projected with
 //! [`proj_gamma`] using `Gamma = P` (the `P^-1`-metric tangent-cone
-//! projection, which keeps seed 001 eq. 15b for a full `P`), then clamped
+//! projection, which keeps SOFT eq. 15b for a full `P`), then clamped
 //! into `[theta_min, theta_max]`, so the estimate never leaves the bounds.
 //! To disable the projection give wide (finite) bounds.
 
@@ -113,7 +113,7 @@ use crate::num::{clamp_or, Real};
 // Re-exported: the vector and matrix types of this module's API.
 pub use nalgebra::{SMatrix, SVector};
 
-/// Configuration of a recursive least-squares estimator (seed 000 eq. 34-37).
+/// Configuration of a recursive least-squares estimator (SYNC eq. 34-37).
 ///
 /// Plain data, validated by [`RlsConfig::validate`] and [`Rls::new`].
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -123,9 +123,9 @@ pub struct RlsConfig<T: Real, const N: usize> {
     /// (1: no forgetting). Memory about `1 / (1 - lambda)` samples.
     pub lambda: T,
     /// Forgetting rate `alpha` of the continuous form
-    /// [`Rls::update_continuous`] (seed 000 eq. 37), >= 0 [1/s].
+    /// [`Rls::update_continuous`] (SYNC eq. 37), >= 0 [1/s].
     pub alpha: T,
-    /// Normalisation `nu` >= 0 (seed 000 eq. 36-37): samples are weighted by
+    /// Normalisation `nu` >= 0 (SYNC eq. 36-37): samples are weighted by
     /// `1 / (1 + nu phi^T P phi)`. 0: plain least squares.
     pub nu: T,
     /// Diagonal of the initial covariance `P0` (each > 0). Large values mean
@@ -205,7 +205,7 @@ pub struct RlsStep<T: Real, const N: usize> {
     pub active: [bool; N],
 }
 
-/// Recursive least squares (discrete and continuous-time forms, seed 000
+/// Recursive least squares (discrete and continuous-time forms, SYNC
 /// eq. 34-37) with guarded covariance and bounded estimate. See the module
 /// docs for the equations and guards.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -272,7 +272,7 @@ impl<T: Real, const N: usize> Rls<T, N> {
         self.step(phi, y, d.lambda, d.inv_lambda, T::one(), self.config.q)
     }
 
-    /// One loop period `dt` (s) of the continuous-time form, seed 000
+    /// One loop period `dt` (s) of the continuous-time form, SYNC
     /// eq. 35-37 with the prediction error restored (see the module docs for
     /// the exact zero-order-hold discretisation).
     ///
@@ -441,7 +441,7 @@ impl<T: Real, const N: usize> Rls<T, N> {
     }
 
     /// The current covariance `P` (the adaptation-rate matrix `Gamma_4` of
-    /// seed 000 eq. 37): symmetric, positive definite, `tr P <= p_max`.
+    /// SYNC eq. 37): symmetric, positive definite, `tr P <= p_max`.
     pub fn covariance(&self) -> &SMatrix<T, N, N> {
         &self.p
     }

@@ -1,15 +1,15 @@
 //! Reference trajectories: position, velocity, acceleration and jerk for the
 //! motion controllers (the ARC laws need `x_d`, `x_d'`, `x_d''` and, through
-//! the backstepping derivative, `x_d'''`; seed 002's sliding surface needs
+//! the backstepping derivative, `x_d'''`; VERT's sliding surface needs
 //! `y_m'''`).
 //!
 //! - [`Poly5`]: 5th-order polynomial point-to-point with zero velocity and
-//!   acceleration at both ends (seed 002 section 4: 200 mm in 2 s,
-//!   [`Poly5Config::seed002`]).
-//! - [`SmoothStep`]: a step passed through seed 000's trajectory initialiser,
+//!   acceleration at both ends (VERT section 4: 200 mm in 2 s,
+//!   [`Poly5Config::vert_paper`]).
+//! - [`SmoothStep`]: a step passed through SYNC's trajectory initialiser,
 //!   the critically damped third-order prefilter `x_d = w^3 / (s + w)^3 r`,
-//!   evaluated in closed form (seed 000 section IV: step to 0.3 m,
-//!   [`SmoothStepConfig::seed000`]). For an arbitrary setpoint signal, run
+//!   evaluated in closed form (SYNC section IV: step to 0.3 m,
+//!   [`SmoothStepConfig::sync_paper`]). For an arbitrary setpoint signal, run
 //!   it through `filter::StateVariableFilter` instead (the same prefilter,
 //!   discretised exactly).
 //! - [`Sine`]: `offset + amplitude sin(2 pi f t + phase)`.
@@ -86,8 +86,8 @@ pub struct Poly5Config<T> {
 }
 
 impl<T: Real> Poly5Config<T> {
-    /// Seed 002 section 4: a 200 mm stroke in 2 s, from 0.
-    pub fn seed002() -> Self {
+    /// VERT section 4: a 200 mm stroke in 2 s, from 0.
+    pub fn vert_paper() -> Self {
         Self {
             start: T::zero(),
             end: T::of(0.2),
@@ -108,7 +108,7 @@ impl<T: Real> Poly5Config<T> {
     }
 }
 
-/// Minimum-jerk 5th-order point-to-point (seed 002 section 4):
+/// Minimum-jerk 5th-order point-to-point (VERT section 4):
 /// `x(tau) = x0 + D (10 tau^3 - 15 tau^4 + 6 tau^5)`, `tau = t / T`,
 /// `D = x1 - x0`; velocity and acceleration are zero at both ends, the jerk
 /// `60 D / T^3` there. Peak velocity `15 D / (8 T)` at `T/2`, peak
@@ -194,12 +194,12 @@ pub struct SmoothStepConfig<T> {
 }
 
 impl<T: Real> SmoothStepConfig<T> {
-    /// Seed 000 section IV: a step to 0.3 m through the trajectory
-    /// initialiser. The seed does not give the initialiser; we use
+    /// SYNC section IV: a step to 0.3 m through the trajectory
+    /// initialiser. The paper does not give the initialiser; we use
     /// `w = 4 rad/s`: 2 % settling in 1.88 s, peak velocity 0.325 m/s, peak
     /// acceleration 1.1 m/s^2, which a 25 mm rodless cylinder at 0.5 MPa
     /// follows.
-    pub fn seed000() -> Self {
+    pub fn sync_paper() -> Self {
         Self {
             start: T::zero(),
             end: T::of(0.3),
@@ -220,7 +220,7 @@ impl<T: Real> SmoothStepConfig<T> {
 }
 
 /// A step from `start` to `end` at `t = 0` through the critically damped
-/// third-order initialiser `x_d = w^3 / (s + w)^3 r` (seed 000's
+/// third-order initialiser `x_d = w^3 / (s + w)^3 r` (SYNC's
 /// "trajectory initialization"), in closed form with `a = w t`, `D = end -
 /// start`:
 /// `x = end - D e^{-a} (1 + a + a^2/2)`, `x' = D w (a^2/2) e^{-a}`,

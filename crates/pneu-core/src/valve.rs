@@ -1,7 +1,7 @@
-//! Valves: the proportional 5/3 directional valve (seed 002 eq. 1), the
+//! Valves: the proportional 5/3 directional valve (VERT eq. 1), the
 //! single-chamber proportional valve of separate meter-in/meter-out control
-//! (seed 000: one valve per chamber) and the on/off valve driven by PWM
-//! (seed 001 eq. 2, 4a-4b). Every valve meters through the ISO 6358 law of
+//! (SYNC: one valve per chamber) and the on/off valve driven by PWM
+//! (SOFT eq. 2, 4a-4b). Every valve meters through the ISO 6358 law of
 //! [`crate::flow::Iso6358`] and offers the inverse map a controller needs:
 //! desired mass flow -> command, reported as an [`InverseCommand`].
 //!
@@ -47,7 +47,7 @@ fn pos<T: Real>(x: T) -> T {
 // Proportional valves (5/3 and single-chamber)
 // ---------------------------------------------------------------------------
 
-/// Configuration of a proportional spool valve (seed 002 eq. 1 for the
+/// Configuration of a proportional spool valve (VERT eq. 1 for the
 /// spool, ISO 6358 for each metering edge).
 ///
 /// The spool position is `X = k_v (u - u_neutral)` with the command `u`
@@ -80,7 +80,7 @@ pub struct ProportionalValveConfig<T> {
 impl<T: Real> ProportionalValveConfig<T> {
     /// Catalogue-class values for a Festo MPYE-5-1/8-HF (700 l/min nominal):
     /// sonic conductance 2.6 l/(s bar) per edge fully open and b = 0.4
-    /// (DESIGN.md gives 2.5-3 l/(s bar) and b 0.3-0.45; these two values give
+    /// (the catalogue class, docs/parameters.md, gives 2.5-3 l/(s bar) and b 0.3-0.45; these two values give
     /// about 700 l/min (ANR) at 7 -> 6 bar abs), m = 0.5, 0-10 V with neutral
     /// at 5 V, spool lag 3 ms ("a few ms").
     ///
@@ -177,7 +177,7 @@ impl<T: Real> Metering<T> {
         })
     }
 
-    /// Seed 002 eq. 1 with the command saturated; NaN gives the neutral spool.
+    /// VERT eq. 1 with the command saturated; NaN gives the neutral spool.
     #[inline]
     fn spool(&self, u: T) -> T {
         let c = &self.config;
@@ -344,19 +344,19 @@ impl<T: Real> ValveFlows<T> {
         self.supply_to_b - self.b_to_exhaust
     }
     /// Mass flow entering chamber A (sum of the positive parts), `q_ain` of
-    /// seed 000 eq. 3 [kg/s].
+    /// SYNC eq. 3 [kg/s].
     pub fn inflow_a(&self) -> T {
         pos(self.supply_to_a) + pos(-self.a_to_exhaust)
     }
-    /// Mass flow leaving chamber A, `q_aout` of seed 000 eq. 3 [kg/s].
+    /// Mass flow leaving chamber A, `q_aout` of SYNC eq. 3 [kg/s].
     pub fn outflow_a(&self) -> T {
         pos(-self.supply_to_a) + pos(self.a_to_exhaust)
     }
-    /// Mass flow entering chamber B, `q_bin` of seed 000 eq. 4 [kg/s].
+    /// Mass flow entering chamber B, `q_bin` of SYNC eq. 4 [kg/s].
     pub fn inflow_b(&self) -> T {
         pos(self.supply_to_b) + pos(-self.b_to_exhaust)
     }
-    /// Mass flow leaving chamber B, `q_bout` of seed 000 eq. 4 [kg/s].
+    /// Mass flow leaving chamber B, `q_bout` of SYNC eq. 4 [kg/s].
     pub fn outflow_b(&self) -> T {
         pos(-self.supply_to_b) + pos(self.b_to_exhaust)
     }
@@ -366,8 +366,8 @@ impl<T: Real> ValveFlows<T> {
     }
 }
 
-/// Proportional 5/3 directional valve (seed 002 eq. 1-2, with the ISO 6358
-/// law of seed 001 eq. 1 on each metering edge).
+/// Proportional 5/3 directional valve (VERT eq. 1-2, with the ISO 6358
+/// law of SOFT eq. 1 on each metering edge).
 ///
 /// Spool `X = k_v (u - u_n)`; for `X > 0` the edges P->A and B->R open with
 /// conductance `C min(X/x_max, 1) + C_leak`, for `X < 0` the edges A->R and
@@ -394,7 +394,7 @@ impl<T: Real> DirectionalValve<T> {
         &self.m.config
     }
 
-    /// Spool position X \[m\] for command `u` (seed 002 eq. 1, `u` saturated
+    /// Spool position X \[m\] for command `u` (VERT eq. 1, `u` saturated
     /// to `[u_min, u_max]`); NaN gives the neutral spool (0).
     pub fn spool(&self, u: T) -> T {
         self.m.spool(u)
@@ -483,12 +483,12 @@ impl<T: Real> ChamberFlow<T> {
 }
 
 /// Single-chamber proportional valve of separate meter-in/meter-out control
-/// (seed 000, section II: one MPYE per chamber, the second chamber port
+/// (SYNC, section II: one MPYE per chamber, the second chamber port
 /// plugged). One port to the chamber: `X > 0` connects supply -> chamber
 /// with conductance `C min(X/x_max, 1) + C_leak`, `X < 0` connects chamber ->
 /// exhaust with `C min(-X/x_max, 1) + C_leak`; the closed edge leaks with
-/// `C_leak`. Spool as in seed 002 eq. 1; the metering is the ISO 6358 law
-/// of seed 001 eq. 1 in place of seed 000 eq. 5, which is the same law (see
+/// `C_leak`. Spool as in VERT eq. 1; the metering is the ISO 6358 law
+/// of SOFT eq. 1 in place of SYNC eq. 5, which is the same law (see
 /// [`crate::flow::Orifice`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChamberValve<T> {
@@ -564,7 +564,7 @@ impl<T: Real> ChamberValve<T> {
     }
 
     /// Command that makes the net flow into the chamber equal `q` [kg/s]
-    /// (seed 000 section III: the valve input from the desired mass flow).
+    /// (SYNC section III: the valve input from the desired mass flow).
     /// Exact whenever reachable; otherwise the closest limit with
     /// `saturated = true`; no division by zero when the pressure difference
     /// vanishes; NaN gives the neutral command, `saturated = true`.
@@ -667,14 +667,14 @@ impl<T: Real> SpoolLag<T> {
 }
 
 // ---------------------------------------------------------------------------
-// On/off valve with PWM (seed 001)
+// On/off valve with PWM (SOFT)
 // ---------------------------------------------------------------------------
 
 /// Configuration of an on/off valve driven by a PWM duty `u` in [0, 1],
-/// averaged over a period (seed 001 eq. 2): `C(u) = max(k_c1 u - k_c0, 0)`.
+/// averaged over a period (SOFT eq. 2): `C(u) = max(k_c1 u - k_c0, 0)`.
 ///
-/// `k_c1`, `k_c0` are in SI, m^3/(s Pa); seed 001's values read naturally as
-/// l/(s bar) (DESIGN.md), see
+/// `k_c1`, `k_c0` are in SI, m^3/(s Pa); SOFT's values read naturally as
+/// l/(s bar) (docs/parameters.md), see
 /// [`with_coefficients_l_per_s_bar`](Self::with_coefficients_l_per_s_bar).
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -712,12 +712,12 @@ impl<T: Real> PwmValveConfig<T> {
         }
     }
 
-    /// Seed 001's MHJ10 valve: `K_c1`, `K_c0` at the midpoints of the bounds
-    /// of seed 001 eq. 12 read as l/(s bar) (K_c1 in [0.5661, 0.5750], K_c0
+    /// SOFT's MHJ10 valve: `K_c1`, `K_c0` at the midpoints of the bounds
+    /// of SOFT eq. 12 read as l/(s bar) (K_c1 in [0.5661, 0.5750], K_c0
     /// in [0.0073, 0.0684]), so `C(1)` is about 0.53 l/(s bar). Assumptions
-    /// (seed 001 gives no value): b = 0.35, m = 0.5, laminar region above
+    /// (SOFT gives no value): b = 0.35, m = 0.5, laminar region above
     /// ratio 0.995.
-    pub fn seed_001() -> Self {
+    pub fn soft_paper() -> Self {
         Self::with_coefficients_l_per_s_bar(
             T::of(0.5 * (0.5661 + 0.5750)),
             T::of(0.5 * (0.0073 + 0.0684)),
@@ -762,9 +762,9 @@ impl<T: Real> PwmValveConfig<T> {
     }
 }
 
-/// On/off valve with PWM duty `u` in [0, 1] (seed 001 eq. 2, 4a-4b): average
-/// conductance `C(u) = max(K_c1 u - K_c0, 0)` and the ISO 6358 law (seed 001
-/// eq. 1a-1b, temperature correction `sqrt(T0/T)` included; seed 001 eq. 4
+/// On/off valve with PWM duty `u` in [0, 1] (SOFT eq. 2, 4a-4b): average
+/// conductance `C(u) = max(K_c1 u - K_c0, 0)` and the ISO 6358 law (SOFT
+/// eq. 1a-1b, temperature correction `sqrt(T0/T)` included; SOFT eq. 4
 /// drops it, i.e. assumes `T = T0`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PwmValve<T> {
@@ -797,7 +797,7 @@ impl<T: Real> PwmValve<T> {
     }
 
     /// Average conductance `C(u) = max(K_c1 u - K_c0, 0)` [m^3/(s Pa)]
-    /// (seed 001 eq. 2) with `u` clamped to [0, 1]; NaN gives 0 (closed).
+    /// (SOFT eq. 2) with `u` clamped to [0, 1]; NaN gives 0 (closed).
     pub fn conductance(&self, u: T) -> T {
         let u = clamp_or(u, T::zero(), T::one(), T::zero());
         let c = self.config.k_c1 * u - self.config.k_c0;
@@ -809,7 +809,7 @@ impl<T: Real> PwmValve<T> {
     }
 
     /// Charging flow [kg/s] from the regulated supply `p_supply` into the
-    /// chamber at `p` (seed 001 eq. 4a), signed: negative when `p >
+    /// chamber at `p` (SOFT eq. 4a), signed: negative when `p >
     /// p_supply` (back flow). NaN duty counts as closed; NaN pressure or
     /// temperature gives NaN.
     pub fn charge_flow(&self, u: T, p_supply: T, p: T, temp: T) -> T {
@@ -817,7 +817,7 @@ impl<T: Real> PwmValve<T> {
     }
 
     /// Exhausting flow [kg/s] out of the chamber at `p` to the atmosphere at
-    /// `p_atm` (seed 001 eq. 4b), signed: positive out of the chamber,
+    /// `p_atm` (SOFT eq. 4b), signed: positive out of the chamber,
     /// negative when `p < p_atm`. NaN duty counts as closed; NaN pressure or
     /// temperature gives NaN.
     pub fn exhaust_flow(&self, u: T, p: T, p_atm: T, temp: T) -> T {

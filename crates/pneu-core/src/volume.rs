@@ -1,20 +1,20 @@
-//! Volume estimator of seed 001 section III-C (eq. 10-11, Fig. 3): a Kalman
+//! Volume estimator of SOFT section III-C (eq. 10-11, Fig. 3): a Kalman
 //! filter on the time-of-flight distance `l` gives `l` and `dl/dt`, then
 //! `V_a = K_l1 l + K_l0` (eq. 10) and `dV_a/dt = K_l1 dl/dt` (eq. 11, whose
 //! noise term `K_l1 delta_l` the controller treats as a bounded
 //! uncertainty).
 //!
-//! # Units of K_l1, K_l0 (seed 001 eq. 10, DESIGN.md erratum 7)
-//! The seed prints `[K_l1, K_l0] = [0.0362, -1.6307]` without units. We
+//! # Units of K_l1, K_l0 (SOFT eq. 10, correction C7)
+//! The paper prints `[K_l1, K_l0] = [0.0362, -1.6307]` without units. We
 //! read `l` in mm (what VL53-class sensors report) and `V_a` in units of
 //! `10^4 mm^3 = 10 cm^3` (the axis multiplier of an FEM volume in mm^3):
 //! `K_l1 = 0.0362 * 1e-5 m^3 / 1e-3 m = 3.62e-4 m^2` (an effective wall area
 //! of 3.6 cm^2) and `K_l0 = -1.6307e-5 m^3`. Over the preset's distance range
 //! 80-160 mm this gives 12.7-41.6 cm^3 (at 100 mm, 19.9 cm^3): tens of cm^3
-//! that change by tens of percent, as the erratum asks. The other readings
+//! that change by tens of percent, as correction C7 asks. The other readings
 //! give implausible volumes: mm and cm^3 (2 cm^3 at 100 mm, smaller than
 //! the sensor), mm and m^3, or m and anything (negative below 45 m).
-//! [`VolumeEstimatorConfig::seed001`] is this reading, converted to SI.
+//! [`VolumeEstimatorConfig::soft_paper`] is this reading, converted to SI.
 //!
 //! # Model
 //! Constant-velocity process model, state `x = [l, l']` [m, m/s], driven by
@@ -32,7 +32,7 @@
 //!   `NIS = (z - l)^2 / (P_ll + r)` exceeds `gate_nis` (chi-square, 1 degree
 //!   of freedom: 9 is the 3-sigma gate, p = 0.27 %) is rejected and counted;
 //!   so is any sample outside `[distance_min, distance_max]`. This is what
-//!   rejects the seed's scenario a2 (a hand in the beam). A missing (`None`)
+//!   rejects the paper's scenario a2 (a hand in the beam). A missing (`None`)
 //!   or non-finite sample is counted as missing. Either way the step is
 //!   predict-only.
 //! - **Re-acquisition**: the variance growth during predict-only steps
@@ -60,11 +60,11 @@
 use crate::error::{bounds, finite, in_closed, non_negative, positive, ConfigError, ErrorKind};
 use crate::num::{clamp_or, Real};
 
-/// `K_l1` of seed 001 eq. 10 in SI [m^3/m = m^2]: 0.0362 read as
+/// `K_l1` of SOFT eq. 10 in SI [m^3/m = m^2]: 0.0362 read as
 /// `10^4 mm^3` per mm (module doc).
-pub const K_L1_SEED001: f64 = 0.0362 * 1.0e-5 / 1.0e-3;
-/// `K_l0` of seed 001 eq. 10 in SI [m^3]: -1.6307 read as `10^4 mm^3`.
-pub const K_L0_SEED001: f64 = -1.6307 * 1.0e-5;
+pub const K_L1_SOFT: f64 = 0.0362 * 1.0e-5 / 1.0e-3;
+/// `K_l0` of SOFT eq. 10 in SI [m^3]: -1.6307 read as `10^4 mm^3`.
+pub const K_L0_SOFT: f64 = -1.6307 * 1.0e-5;
 
 /// Configuration of [`VolumeEstimator`] (SI units).
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -105,8 +105,8 @@ pub struct VolumeEstimatorConfig<T> {
 }
 
 impl<T: Real> VolumeEstimatorConfig<T> {
-    /// Seed 001's actuator: `K_l1`, `K_l0` = [`K_L1_SEED001`],
-    /// [`K_L0_SEED001`]; the values the seed does not give are our choices
+    /// SOFT's actuator: `K_l1`, `K_l0` = [`K_L1_SOFT`],
+    /// [`K_L0_SOFT`]; the values the paper does not give are our choices
     /// for a VL53-class sensor inside that actuator:
     /// - distance range 80-160 mm (12.7-41.6 cm^3), prior 120 mm;
     /// - noise 2 mm (VL53L0X/L1X ranging at short distance);
@@ -121,10 +121,10 @@ impl<T: Real> VolumeEstimatorConfig<T> {
     /// - variance caps (40 mm)^2, three of which cover the whole range, so a
     ///   long outage never locks the gate, and (0.5 m/s)^2; initial rate std
     ///   50 mm/s.
-    pub fn seed001() -> Self {
+    pub fn soft_paper() -> Self {
         Self {
-            k_l1: T::of(K_L1_SEED001),
-            k_l0: T::of(K_L0_SEED001),
+            k_l1: T::of(K_L1_SOFT),
+            k_l0: T::of(K_L0_SOFT),
             distance_min: T::of(0.080),
             distance_max: T::of(0.160),
             initial_distance: T::of(0.120),
@@ -246,7 +246,7 @@ pub struct VolumeCounters {
     pub reacquired: u64,
 }
 
-/// The seed 001 volume estimator: constant-velocity Kalman filter on the ToF
+/// The SOFT volume estimator: constant-velocity Kalman filter on the ToF
 /// distance with NIS gating, re-acquisition and bounded covariance (module
 /// doc), then eq. 10-11.
 #[derive(Debug, Clone, Copy, PartialEq)]

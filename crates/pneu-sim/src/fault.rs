@@ -5,16 +5,16 @@
 //! permanent) and the parameters of its kind:
 //!
 //! ```toml
-//! [[faults]]                  # seed 001 scenario a2: a hand in the ToF beam
+//! [[faults]]                  # SOFT scenario a2: a hand in the ToF beam
 //! kind = "disturbance"
 //! target = "tof"
 //! start_s = 4.0
 //! end_s = 6.0
 //! amplitude = 0.03            # spikes uniform in [-0.03, 0.03] (signal unit)
 //! probability = 0.3           # per sensor reading
-//! cause = "hand in the ToF beam (seed 001 a2)"
+//! cause = "hand in the ToF beam (SOFT a2)"
 //!
-//! [[faults]]                  # seed 001 b1 -> b2
+//! [[faults]]                  # SOFT b1 -> b2
 //! kind = "load_step"
 //! target = "load"
 //! start_s = 10.0

@@ -26,12 +26,12 @@
 //!   trait with a post-substep projection hook (end stops), divergence
 //!   detection.
 //! - [`plant`]: the simulated plants: [`plant::cylinder`] (rodless cylinder
-//!   with separate meter-in/meter-out valves (seed 000) or a 5/3 valve
-//!   (seed 002), horizontal or vertical, Stribeck or Karnopp friction,
+//!   with separate meter-in/meter-out valves (SYNC) or a 5/3 valve
+//!   (VERT), horizontal or vertical, Stribeck or Karnopp friction,
 //!   inelastic end stops, supply air mass), [`plant::pair`] (two such
-//!   cylinders, seed 000's synchronised pair), [`plant::reference`] (the
-//!   reference-cylinder benchmark model of DESIGN.md) and
-//!   [`plant::soft_rotary`] (seed 001's soft rotary actuator), behind the
+//!   cylinders, SYNC's synchronised pair), [`plant::reference`] (the
+//!   reference-cylinder benchmark model, docs/reference-cylinder.md) and
+//!   [`plant::soft_rotary`] (SOFT's soft rotary actuator), behind the
 //!   object-safe [`plant::PlantModel`].
 //! - [`sensor`]: update rate slower than the loop, seeded Gaussian noise,
 //!   quantisation, sample delay.

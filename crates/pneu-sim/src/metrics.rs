@@ -6,9 +6,9 @@
 //! the papers' figures:
 //!
 //! - tracking error `e = y - y_ref`: maximum absolute, RMS `sqrt(mean e^2)`
-//!   and mean absolute error (seed 001 Table I: rotation and pressure MAE and
-//!   RMSE; seeds 000 and 002: maximum and RMS error);
-//! - control input `u`: RMS and mean absolute value (seed 001 Table I, "PWM
+//!   and mean absolute error (SOFT Table I: rotation and pressure MAE and
+//!   RMSE; SYNC and VERT: maximum and RMS error);
+//! - control input `u`: RMS and mean absolute value (SOFT Table I, "PWM
 //!   MA" and "PWM RMS") and total variation `sum |u_k - u_(k-1)|` (how
 //!   smooth the command is, chattering shows here);
 //! - air mass consumed: the integral of the supply mass flow (kg/s) over

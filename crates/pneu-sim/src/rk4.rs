@@ -1,11 +1,11 @@
 //! Fixed-step classical Runge-Kutta (RK4) integration of a plant between
 //! control ticks.
 //!
-//! The controller runs at the control rate (1 kHz in the seeds); the plant is
+//! The controller runs at the control rate (1 kHz in the papers); the plant is
 //! integrated with `substeps` RK4 steps of `h = 1 / (control_rate_hz *
 //! substeps)` per control period, the input held constant over the period (a
 //! zero-order hold, as a DAC or a PWM average does). 10 to 20 substeps (10 to
-//! 20 kHz) resolve the chamber pressure dynamics of the seeds' cylinders.
+//! 20 kHz) resolve the chamber pressure dynamics of the papers' cylinders.
 //!
 //! The state is a plain `[f64; N]` (`N` a const generic): no allocation, no
 //! indirection, and a plant can name its components by index constants. A

@@ -5,15 +5,15 @@
 //! returns what the controller reads on that tick:
 //!
 //! 1. **Update rate** ([`RateGate`]): a sensor slower than the loop (the
-//!    VL53-class ToF sensor of seed 001 updates at tens of Hz, DESIGN.md
-//!    erratum 7) takes a sample only on some ticks; on the others it returns
-//!    `None` and the controller predicts (the Kalman filter of seed 001 does).
+//!    VL53-class ToF sensor of SOFT updates at tens of Hz, correction
+//!    C7) takes a sample only on some ticks; on the others it returns
+//!    `None` and the controller predicts (the Kalman filter of SOFT does).
 //! 2. **Noise** ([`GaussianNoise`]): zero-mean Gaussian with standard deviation
 //!    `noise_std`, drawn from a seeded ChaCha8 generator, so a run repeats bit
 //!    for bit with the same seed (pressure transducers: a few hundred Pa).
 //! 3. **Quantisation** ([`quantize`]): the noisy value is rounded to the
-//!    nearest multiple of `resolution` (the 0.1 um optical encoder of seed
-//!    002, a few um for the MTS transducer of seed 000). Rounding to nearest
+//!    nearest multiple of `resolution` (the 0.1 um optical encoder of VERT
+//!, a few um for the MTS transducer of SYNC). Rounding to nearest
 //!    gives an error uniform in `[-resolution/2, resolution/2]`; a real
 //!    incremental encoder truncates counts, an offset of half a count that
 //!    no controller here can tell from a zero offset.

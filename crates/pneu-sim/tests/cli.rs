@@ -74,7 +74,7 @@ fn list_and_show() {
     assert!(files(dir.path()).is_empty());
 }
 
-/// The default scenario is sync-step (issue 5 item 7): the metrics of the
+/// The default scenario is sync-step: the metrics of the
 /// issue, the acceptance bounds, one message per channel per tick.
 #[test]
 fn run_without_arguments_runs_sync_step_here() {

@@ -1,4 +1,4 @@
-//! Config validation matrix through the scenario loader (issue 8 item 5,
+//! Config validation matrix through the scenario loader (the
 //! TOML and `--set` half).
 //!
 //! The keys are not listed by hand: every numeric key of every built-in

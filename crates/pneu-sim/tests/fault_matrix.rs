@@ -1,4 +1,4 @@
-//! Fault injection matrix (issue 8 item 4): every built-in scenario under
+//! Fault injection matrix: every built-in scenario under
 //! every fault kind of [`pneu_sim::fault`], 1.5 s simulated, logged to an
 //! in-memory MCAP read back with the Rust `mcap` reader.
 //!

@@ -1,5 +1,5 @@
 //! The reference-cylinder benchmark: the built-in scenario repeats bit for
-//! bit, and an independent implementation of DESIGN.md's model (plain RK4
+//! bit, and an independent implementation of the benchmark model (docs/reference-cylinder.md) (plain RK4
 //! written out here, std math) gives the same final state and RMS tracking
 //! error to 1e-9 relative.
 
@@ -24,7 +24,7 @@ fn run_builtin() -> RunSummary {
         .unwrap()
 }
 
-/// DESIGN.md's benchmark written out: returns the final state, the RMS
+/// The benchmark written out: returns the final state, the RMS
 /// error and the number of derivative evaluations that met a back flow
 /// (downstream above upstream on an open connection).
 fn independent() -> ([f64; 4], f64, u64) {

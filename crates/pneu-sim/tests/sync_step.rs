@@ -1,5 +1,5 @@
-//! The sync-step scenario (seed 000 section IV) through the library: the
-//! acceptance bounds of issue 5 with noise and model mismatch on, the
+//! The sync-step scenario (SYNC section IV) through the library: the
+//! acceptance bounds with noise and model mismatch on, the
 //! ablations (adaptation off, synchronisation off) and the MCAP log (one
 //! message per channel per tick, the estimates and diagnostics logged).
 
@@ -55,7 +55,7 @@ fn sync_step_is_the_default_and_meets_the_papers_figures() {
     assert!(!s.interrupted);
     let e = errors(&s);
     println!("sync-step: {e:?}");
-    // Issue 5 acceptance (seed 000's experimental figures).
+    // Acceptance (SYNC's experimental figures).
     assert!(e[0] <= 3.2e-3 && e[1] <= 3.2e-3, "tracking {e:?}");
     assert!(e[2] <= 3.3e-3, "synchronisation {e:?}");
     // Both arrive: within 1 mm of 0.3 m after 4 s.
@@ -99,7 +99,7 @@ fn sync_off() -> Vec<String> {
         .collect()
 }
 
-/// Seed 000 adds the synchronisation PID "for further reducing the
+/// SYNC adds the synchronisation PID "for further reducing the
 /// synchronisation error": with it, the max synchronisation error is at
 /// most 0.6 times and its RMS at most 0.9 times what the same scenario
 /// gives with the PID off (measured, seed 0: max 0.939 against 2.179 mm,

@@ -1,4 +1,4 @@
-//! The `vertical-poly` scenario (seed 002 section 4): FSBASMC + H-infinity
+//! The `vertical-poly` scenario (VERT section 4): FSBASMC + H-infinity
 //! on the vertical cylinder, end to end through the library and through the
 //! `pneu-sim` command; the summary keys of the issue, the tracking error
 //! against a bound from what was measured, and one MCAP message per channel
@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
 
-/// Issue 5's acceptance figure (seed 002's experiment): max |x - x_ref|
+/// The acceptance figure (VERT's experiment): max |x - x_ref|
 /// <= 0.9 mm with the default scenario (noise and model mismatch on).
 /// Measured with the built-in scenario: 0.556 mm (at t = 0.85 s,
 /// mid-move), RMS 0.290 mm, u_rms 0.906 V; the same to 0.01 mm for seeds

@@ -4,14 +4,14 @@
 //! must print the same bytes on both.
 //!
 //! Per tick of a recorded [`trace`] it runs, in `f32`:
-//! - pneu-core's soft rotary ARC ([`SoftRotary`], seed 001: inverse MPI
+//! - pneu-core's soft rotary ARC ([`SoftRotary`], SOFT: inverse MPI
 //!   feedforward, PI, ARC pressure law with projection adaptation of the
 //!   valve conductance, ToF volume estimator), preset
-//!   [`SoftRotaryConfig::seed001`] (variable volume);
-//! - one cylinder's ARC motion controller on chamber A ([`ArcMotion`], seed
-//!   000: backstepping, `d_F0` / `d_pa0` adaptation, `C_q` RLS) and ARC
+//!   [`SoftRotaryConfig::soft_paper`] (variable volume);
+//! - one cylinder's ARC motion controller on chamber A ([`ArcMotion`], SYNC
+//!: backstepping, `d_F0` / `d_pa0` adaptation, `C_q` RLS) and ARC
 //!   pressure controller on chamber B ([`ArcPressure`]), presets
-//!   `seed000`, with the motion controller's `C_q` estimate passed to the
+//!   `sync_paper`, with the motion controller's `C_q` estimate passed to the
 //!   pressure controller each tick (as `SyncPair` does with
 //!   `share_flow_coefficient`).
 //!
@@ -69,9 +69,9 @@ impl Replay {
     #[inline]
     pub fn new() -> Result<Self, ConfigError> {
         Ok(Self {
-            soft: SoftRotary::new(SoftRotaryConfig::seed001())?,
-            motion: ArcMotion::new(ArcMotionConfig::seed000())?,
-            pressure: ArcPressure::new(ArcPressureConfig::seed000())?,
+            soft: SoftRotary::new(SoftRotaryConfig::soft_paper())?,
+            motion: ArcMotion::new(ArcMotionConfig::sync_paper())?,
+            pressure: ArcPressure::new(ArcPressureConfig::sync_paper())?,
         })
     }
 

@@ -1,4 +1,3 @@
-
 extern crate std;
 use super::*;
 use nalgebra::{Matrix3, Vector2, Vector3};
@@ -21,7 +20,7 @@ fn spd(l: &[f64; 3], diag: &[f64; 3], scale: f64) -> Matrix3<f64> {
     (lm * lm.transpose()) * scale
 }
 
-/// The seed 001 eq. 15b left-hand side.
+/// The SOFT eq. 15b left-hand side.
 fn lhs_15b(theta_hat: &V3, theta: &V3, gamma: &Matrix3<f64>, tau: &V3, v: &V3) -> f64 {
     let gi = gamma.try_inverse().unwrap();
     (theta_hat - theta).dot(&(gi * v - tau))
@@ -448,7 +447,7 @@ proptest! {
     }
 
     #[test]
-    fn satisfies_seed_001_eq_15b(
+    fn satisfies_soft_paper_eq_15b(
         gamma in arb_gamma(),
         tau in prop::array::uniform3(-1e3..1e3f64),
         u in prop::array::uniform3(0.0..1.0f64),
@@ -495,7 +494,7 @@ proptest! {
             prop_assert!(!(theta_hat[j] <= c.min[j] && v[j] < 0.0));
             prop_assert!(!active[j] || which[j] != 0);
         }
-        // For a diagonal Gamma it is seed 001 eq. 14 exactly.
+        // For a diagonal Gamma it is SOFT eq. 14 exactly.
         if gamma.upper_triangle() == Matrix3::from_diagonal(&gamma.diagonal()) {
             let (v14, a14) = proj(&theta_hat, &xi, &c.min, &c.max);
             prop_assert_eq!(v, v14);

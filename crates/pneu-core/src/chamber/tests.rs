@@ -1,4 +1,3 @@
-
 use super::*;
 use crate::error::ErrorKind;
 use proptest::prelude::*;
@@ -60,7 +59,7 @@ fn cylinder_config_names_the_field() {
 
 #[test]
 fn from_dead_volume_matches_dead_length() {
-    // The reference-cylinder benchmark of DESIGN.md: V0 = 1e-5 m^3.
+    // The reference-cylinder benchmark (docs/reference-cylinder.md): V0 = 1e-5 m^3.
     let c = CylinderConfig::<f64>::from_dead_volume(4.91e-4, 0.2, 1e-5).unwrap();
     assert_eq!(c.dead_length, 1e-5 / 4.91e-4);
     let cy = Cylinder::new(c).unwrap();
@@ -90,7 +89,7 @@ fn from_dead_volume_matches_dead_length() {
 }
 
 #[test]
-fn volumes_follow_seed_002_eq_16_17() {
+fn volumes_follow_vert_paper_eq_16_17() {
     let cy = cyl();
     let (a, l, d) = (4.909e-4, 0.5, 0.010);
     for x in [0.0, 0.01, 0.125, 0.25, 0.3333, 0.49, 0.5] {
@@ -269,7 +268,7 @@ fn polytropic_config_names_the_field() {
     );
 }
 
-/// Seed 000 eq. 3 written out in the test.
+/// SYNC eq. 3 written out in the test.
 fn eq3(p: f64, q_in: f64, q_out: f64, v: f64, dv: f64) -> f64 {
     let (r, ts) = (287.0, 293.15);
     r * ts / v * (1.4 * q_in - 1.0 * q_out) - 1.2 * p * dv / v
@@ -417,7 +416,7 @@ fn adiabatic_reference_values_and_consistency() {
         (3e5, 0.0, 293.15, 2e-4, 310.0, 5e-5, 1e-5),
         (1.5e5, 5e-5, 280.0, 1e-5, 290.0, 4e-5, -2e-5),
     ] {
-        // Seed 001 eq. 3.
+        // SOFT eq. 3.
         let want = k * r / v * (q1 * t1 - q2 * t2) - k * p * dv / v;
         let got = ad.pressure_rate(
             p,
@@ -433,7 +432,7 @@ fn adiabatic_reference_values_and_consistency() {
             dv,
         );
         assert!((got - want).abs() <= 1e-12 * want.abs().max(1.0));
-        // Seed 002 eq. 12 with the net flow at T_s = 293.
+        // VERT eq. 12 with the net flow at T_s = 293.
         let q = q1 - q2;
         let want = (k * r * 293.0 * q - k * p * dv) / v;
         let got = ad.pressure_rate_net(p, q, 293.0, v, dv);

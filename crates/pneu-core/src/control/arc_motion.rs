@@ -1,10 +1,10 @@
 //! Adaptive robust (ARC) motion controller by backstepping for a rodless
-//! cylinder whose chamber A has its own proportional valve (seed 000
+//! cylinder whose chamber A has its own proportional valve (SYNC
 //! section III-B, steps 1-4). Chamber B is held near a pressure trajectory
 //! by [`crate::control::arc_pressure::ArcPressure`]; the two controllers take
 //! the same [`CylinderMeasurement`].
 //!
-//! # Model (seed 000 eq. 1-4)
+//! # Model (SYNC eq. 1-4)
 //!
 //! ```text
 //! M x''  = p_a A_a - p_b A_b + (A_b - A_a) p_atm - F_f(x') - F_w + d_F(t)     (1)
@@ -12,10 +12,10 @@
 //! q_ma   = alpha_in q_ain - alpha_out q_aout
 //! ```
 //!
-//! with the Stribeck friction of eq. 2 ([`Stribeck`], DESIGN.md erratum 2),
+//! with the Stribeck friction of eq. 2 ([`Stribeck`], correction C2),
 //! `d_F = d_F0 + d_F~(t)`, `d_pa = d_pa0 + d_pa~(t)`. The cylinder model
 //! ([`Cylinder`]) is rodless, `A_a = A_b = A`, so the atmospheric term
-//! vanishes; the formulas below keep `A_a`, `A_b` as in the seed.
+//! vanishes; the formulas below keep `A_a`, `A_b` as in the paper.
 //! `A_a x'` is [`Cylinder::volume_rate_a`] (0 at the stroke ends when
 //! pushing outward).
 //!
@@ -30,9 +30,9 @@
 //! p_ads2 = -(M / A_a) (h2^2 / (4 eps2)) z2                                      (15)
 //! ```
 //!
-//! **Counter pressure `p_b*` (DESIGN.md erratum 5).** Eq. 12 prints the
+//! **Counter pressure `p_b*` (correction C5).** Eq. 12 prints the
 //! desired counter pressure `p_bd` where eq. 10 has the measured `p_b`.
-//! [`CounterPressure::Desired`] (the default, the seed's eq. 12) uses
+//! [`CounterPressure::Desired`] (the default, the paper's eq. 12) uses
 //! `p_bd`: `p_ad` then depends only on the reference, so measurement noise
 //! of `p_b` does not enter the motion command and `p_ad'` needs only the
 //! known `p_bd'`; the pressure-loop error `A_b (p_bd - p_b)` becomes part of
@@ -47,14 +47,14 @@
 //! N s/m with the preset): the piston velocity then follows the pressure
 //! almost statically, `p_ad` moves with `p_a` through `F_f(x')/A_a`, and
 //! `z3 = p_a - p_ad` loses its authority. In simulation this makes the
-//! seed's step end in a limit cycle (valve saturating, 0.6 mm error) when
+//! paper's step end in a limit cycle (valve saturating, 0.6 mm error) when
 //! the reference velocity enters the tanh region at t = 2 s. The default
 //! [`FrictionVelocity::Desired`] compensates `F_f(x_d')` instead (the
 //! "desired compensation" of ARC): `p_ad` then depends on the measured
 //! velocity only through the linear feedback, the friction slope is
 //! multiplied by the known `x_d''`, and the difference `F_f(x') -
 //! F_f(x_d')` is part of `d_F~` (it is small while tracking, and mostly
-//! damping: it opposes the velocity error). Maximum error on the seed's step
+//! damping: it opposes the velocity error). Maximum error on the paper's step
 //! with the true model: 0.35 mm (Desired) against 0.64 mm and a
 //! limit cycle (Measured).
 //!
@@ -71,7 +71,7 @@
 //!
 //! `z3 = p_a - p_ad`. The calculable part of `p_ad'` (eq. 22) uses the
 //! acceleration estimate `a^` (the velocity through the differentiating
-//! filter [`StateVariableFilter`], seed 000: "deduced from x' through a
+//! filter [`StateVariableFilter`], SYNC: "deduced from x' through a
 //! differential filter"). With `K2 = k2 + h2^2/(4 eps2)` and `F_f'` the
 //! slope `dF_f/dx'` of the Stribeck law (analytic:
 //! `F_f' = -2 x' (F_s - F_d) e^(-(x'/x'_s)^2) tanh(x'/eta) / x'_s^2 +
@@ -120,7 +120,7 @@
 //! gets by dropping the factor 2 of `2k V3 <= k2 z2^2 + k3 z3^2`).
 //! With the adaptation functions of eq. 20, 31 and `d_F~ = d_pa~ = 0`,
 //! eq. 33 gives asymptotic tracking. (`V3` adds m^2/s^2 and Pa^2: the
-//! seed's unit weights, which the cancellation of the coupling terms
+//! paper's unit weights, which the cancellation of the coupling terms
 //! requires with this `q_mda`.)
 //!
 //! # Step 3 (eq. 34-37): on-line estimate of the flow coefficient
@@ -139,17 +139,17 @@
 //! `G = lambda_f / (s + lambda_f)` ([`RegressorFilter`], relative degree 1),
 //! so that `G (V_a p_a)' = lambda_f (V_a p_a - G[V_a p_a])` needs no numerical
 //! differentiation of the pressure, giving the linear regression (eq. 34,
-//! with `d_pa~ = 0` as the seed assumes, and `d_pa0` neglected in it)
+//! with `d_pa~ = 0` as the paper assumes, and `d_pa0` neglected in it)
 //!
 //! ```text
 //! y = G[(V_a p_a)'/(R T_s)] + G[(alpha - 1) p_a V_a'/(R T_s)] = phi^T beta,
 //! phi = G[q_m,model]                                  [kg/s]
 //! ```
 //!
-//! (the seed's `y = p_af'` scaled by `V_a/(R T_s)` before the filter, which
+//! (the paper's `y = p_af'` scaled by `V_a/(R T_s)` before the filter, which
 //! weights every sample by its flow instead of `1/V_a`). `beta` is estimated
 //! by the least squares of eq. 35-37 in its sampled form, one sample per
-//! tick ([`Rls::update`], DESIGN.md erratum 4: the prediction error restored
+//! tick ([`Rls::update`], correction C4: the prediction error restored
 //! in eq. 36 and the normalisation `phi^T Gamma phi` in eq. 37, the
 //! covariance bounded by `p_max`), with the bounds of
 //! [`FlowCoefficientConfig::rls`] (`theta_min`, `theta_max`, by projection).
@@ -171,7 +171,7 @@
 //! leakage as described in [`crate::control::arc_pressure`] (flow
 //! inversion), and the signed net flow is inverted by
 //! [`ChamberValve::command_for_flow`]. A command correction
-//! (seed 000 eq. 40-41, the synchronisation term: `u_2c = u_2 - u_s`) is
+//! (SYNC eq. 40-41, the synchronisation term: `u_2c = u_2 - u_s`) is
 //! added by [`ArcMotion::update_with_correction`] before the actuator limits;
 //! [`ValveCommand::saturation`] says which limit was hit, for the outer
 //! loop's anti-windup.
@@ -211,8 +211,8 @@
 //! The unit tests close the loop on a rodless cylinder built from
 //! pneu-core's models (two MPYE-5-1/8-HF single-chamber valves, polytropic
 //! chambers, Stribeck friction, DGPIL-25-500, RK4 at 10 kHz, controllers at
-//! 1 kHz, supply 0.5 MPa gauge, p_bd = 0.2 MPa gauge, seed 000's step to
-//! 0.3 m with [`ArcMotionConfig::seed000`]): with the true model the
+//! 1 kHz, supply 0.5 MPa gauge, p_bd = 0.2 MPa gauge, SYNC's step to
+//! 0.3 m with [`ArcMotionConfig::sync_paper`]): with the true model the
 //! largest tracking error is 0.35 mm (f64 and f32) and the counter pressure
 //! stays within 14 Pa of p_bd; with 30 % more mass and friction than
 //! modelled the RMS error is 0.14 mm with adaptation against 3.7 mm
@@ -239,15 +239,15 @@ use crate::rls::{Rls, RlsConfig, SVector};
 use crate::trajectory::RefSample;
 use crate::valve::{ChamberFlow, ChamberValve, ProportionalValveConfig};
 
-/// Which counter pressure enters `p_ada` (seed 000 eq. 12, DESIGN.md
-/// erratum 5; see the module docs).
+/// Which counter pressure enters `p_ada` (SYNC eq. 12, correction
+/// C5; see the module docs).
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum CounterPressure {
-    /// The desired counter pressure `p_bd` (seed 000 eq. 12 as printed).
+    /// The desired counter pressure `p_bd` (SYNC eq. 12 as printed).
     #[default]
     Desired,
-    /// The measured `p_b` (seed 000 eq. 10).
+    /// The measured `p_b` (SYNC eq. 10).
     Measured,
 }
 
@@ -256,7 +256,7 @@ pub enum CounterPressure {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum FrictionVelocity {
-    /// The measured velocity x' (seed 000 eq. 12 as printed).
+    /// The measured velocity x' (SYNC eq. 12 as printed).
     #[default]
     Measured,
     /// The desired velocity x_d' (desired compensation).
@@ -308,7 +308,7 @@ impl<T: Real> ArcMotionGains<T> {
     }
 }
 
-/// On-line estimation of the flow coefficient (seed 000 step 3).
+/// On-line estimation of the flow coefficient (SYNC step 3).
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FlowCoefficientConfig<T: Real> {
@@ -355,9 +355,9 @@ pub struct ArcMotionConfig<T: Real> {
     pub external_force: T,
     /// Atmospheric (= exhaust) pressure [Pa abs], > 0.
     pub p_atm: T,
-    /// Nominal friction (seed 000 eq. 2).
+    /// Nominal friction (SYNC eq. 2).
     pub friction: StribeckConfig<T>,
-    /// Nominal polytropic coefficients, R, T_s (seed 000 eq. 3).
+    /// Nominal polytropic coefficients, R, T_s (SYNC eq. 3).
     pub gas: PolytropicConfig<T>,
     /// Nominal model of the chamber-A valve.
     pub valve: ProportionalValveConfig<T>,
@@ -372,7 +372,7 @@ pub struct ArcMotionConfig<T: Real> {
     pub c_q: FlowCoefficientConfig<T>,
     /// Differentiating filter giving the acceleration from the velocity.
     pub accel_filter: StateVariableFilterConfig<T>,
-    /// Counter pressure in eq. 12 (DESIGN.md erratum 5).
+    /// Counter pressure in eq. 12 (correction C5).
     pub counter_pressure: CounterPressure,
     /// Velocity of the friction compensation in eq. 12.
     pub friction_velocity: FrictionVelocity,
@@ -389,7 +389,7 @@ pub struct ArcMotionConfig<T: Real> {
 }
 
 impl<T: Real> ArcMotionConfig<T> {
-    /// Seed 000's motion loop on a DGPIL-25-500 (2 kg moving mass, the
+    /// SYNC's motion loop on a DGPIL-25-500 (2 kg moving mass, the
     /// Stribeck friction of [`StribeckConfig`] given here: F_d = 30 N,
     /// F_s = 45 N, x'_s = 0.015 m/s, eta = 5 mm/s, f_v = 60 N s/m) with an
     /// MPYE-5-1/8-HF on chamber A, Richer-Hurmuzlu coefficients, and the
@@ -402,7 +402,7 @@ impl<T: Real> ArcMotionConfig<T> {
     /// above 0.2 g/s); a 80 Hz acceleration filter; counter pressure
     /// `Desired` and friction at the desired velocity (see
     /// [`FrictionVelocity`]); safe command 5 V.
-    pub fn seed000() -> Self {
+    pub fn sync_paper() -> Self {
         let valve = ProportionalValveConfig::mpye_5_1_8_hf();
         Self {
             cylinder: CylinderConfig::dgpil_25_500(),
@@ -465,7 +465,7 @@ impl<T: Real> ArcMotionConfig<T> {
             counter_pressure: CounterPressure::Desired,
             friction_velocity: FrictionVelocity::Desired,
             freeze_adaptation_on_saturation: true,
-            limits: MeasurementLimits::seed000(),
+            limits: MeasurementLimits::sync_paper(),
             safe_command: valve.u_neutral,
             fault: FaultConfig::default(),
         }
@@ -849,7 +849,7 @@ impl<T: Real> ArcMotion<T> {
     }
 
     /// One tick of period `dt` \[s\] with an additive chamber-A valve-command
-    /// `correction` \[V\] (seed 000 eq. 40-41: pass `-u_s` for cylinder 1 and
+    /// `correction` \[V\] (SYNC eq. 40-41: pass `-u_s` for cylinder 1 and
     /// `+u_s` for cylinder 2), added to the flow inversion's command before
     /// the actuator limits; `output.saturation` tells the outer loop which
     /// limit was hit (for its anti-windup). A finite correction is clamped
@@ -1122,8 +1122,8 @@ impl<T: Real> ArcMotion<T> {
     }
 }
 
-/// The nominal Stribeck friction F_f(v) of seed 000 eq. 2 (DESIGN.md
-/// erratum 2, the law of [`Stribeck::force`]) and its slope dF_f/dv
+/// The nominal Stribeck friction F_f(v) of SYNC eq. 2 (correction
+/// C2, the law of [`Stribeck::force`]) and its slope dF_f/dv
 /// (module docs), from one `exp` and one `tanh`. `v` is bounded by the
 /// measurement check (`|v| <= v_max`) or a finite reference, so no
 /// overflow guard is needed here; equal to `Stribeck::force` up to

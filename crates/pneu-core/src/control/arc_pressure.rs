@@ -1,14 +1,14 @@
 //! Adaptive robust (ARC) pressure controller for one chamber of a cylinder
-//! driven through its own single-chamber proportional valve (seed 000
+//! driven through its own single-chamber proportional valve (SYNC
 //! section III-A: chamber B is held near a pressure trajectory `p_bd(t)`,
 //! 0.2 MPa in the paper, while chamber A does the motion control).
 //!
-//! Seed 000 defers the design to its ref. \[12\]; it is derived here in the
+//! SYNC defers the design to its ref. \[12\]; it is derived here in the
 //! style of its section III-B (the same steps as the motion controller's
 //! step 2, [`crate::control::arc_motion`]). Written for chamber B; chamber
 //! A (config [`Chamber::A`]) is the same law with `V_a`, `V_a'`, `p_a`.
 //!
-//! # Model (seed 000 eq. 4)
+//! # Model (SYNC eq. 4)
 //!
 //! ```text
 //! p_b' = (R T_s / V_b) q_mb + alpha p_b A_b x' / V_b + d_pb(t),
@@ -17,7 +17,7 @@
 //!
 //! With `V_b' = -A_b x'` (what [`Cylinder::volume_rate_b`] returns inside the
 //! stroke) the volume term is `-alpha p_b V_b' / V_b`. The lumped disturbance
-//! is split as in seed 000 III-B, `d_pb = d_pb0 + d_pb~(t)`, with `d_pb0`
+//! is split as in SYNC III-B, `d_pb = d_pb0 + d_pb~(t)`, with `d_pb0`
 //! constant (or slow) and adapted, and `d_pb~` bounded.
 //!
 //! # Law
@@ -40,7 +40,7 @@
 //! **Robust term.** `h` [Pa/s] bounds the lumped uncertainty,
 //! `|-d_pb0~ + d_pb~(t)| <= h` (with the projection below,
 //! `|d_pb0~| <= d_max - d_min`, so `h = (d_max - d_min) + sup |d_pb~|`
-//! suffices). Then the two ARC conditions (the analogue of seed 000 eq. 27)
+//! suffices). Then the two ARC conditions (the analogue of SYNC eq. 27)
 //! hold:
 //!
 //! ```text
@@ -52,7 +52,7 @@
 //! ((i): the quadratic `-a s^2 + h s` has its maximum `h^2/(4 a)` = `eps` at
 //! `s = h/(2a)`).
 //!
-//! **Adaptation** (the analogue of seed 000 eq. 31), discontinuous
+//! **Adaptation** (the analogue of SYNC eq. 31), discontinuous
 //! projection ([`crate::adapt::Projection`]) into `[d_min, d_max]`:
 //! `d_pb0^' = Proj(Gamma z)`.
 //!
@@ -74,11 +74,11 @@
 //!      = -k z^2 + z ((R T_s / V_b) q_mbds2 + d_pb~) + d_pb0~ (Gamma^-1 Proj(Gamma z) - z)
 //! ```
 //!
-//! The last term is `<= 0` by the projection property (seed 001 eq. 15b),
+//! The last term is `<= 0` by the projection property (SOFT eq. 15b),
 //! and with `d_pb~ = 0`, (ii) leaves `V_a' <= -k z^2`: `z -> 0` (asymptotic
 //! tracking, Barbalat), the estimate staying in its bounds.
 //!
-//! # Flow inversion (seed 000 step 4)
+//! # Flow inversion (SYNC step 4)
 //!
 //! The virtual flow is divided by the flow coefficient `C_q^` (the ratio of
 //! the true to the nominal valve conductance, 1 = the nominal valve; set it
@@ -129,9 +129,9 @@
 //! # Measured on the test chamber
 //!
 //! Chamber B of a DGPIL-25-500 with an MPYE-5-1/8-HF (RK4 at 10 kHz,
-//! controller at 1 kHz, [`ArcPressureConfig::seed000`]): a 20 kPa error
+//! controller at 1 kHz, [`ArcPressureConfig::sync_paper`]): a 20 kPa error
 //! decays inside the guaranteed envelope above (at most 0.89 of it after
-//! the first tick); while the piston runs seed 000's step the pressure
+//! the first tick); while the piston runs SYNC's step the pressure
 //! stays within 3 Pa of 0.2 MPa gauge; a constant -5e4 Pa/s leak leaves
 //! -454.5 Pa without adaptation (the predicted `d / (k + h^2/(4 eps))`)
 //! and 0.04 Pa with it.
@@ -155,14 +155,14 @@ use crate::valve::{ChamberDrives, ChamberFlow, ChamberValve, ProportionalValveCo
 pub enum Chamber {
     /// Chamber A: volume `A (x + dead)`, pressure pushes +x.
     A,
-    /// Chamber B: volume `A (L - x + dead)` (seed 000: the pressure-controlled
+    /// Chamber B: volume `A (L - x + dead)` (SYNC: the pressure-controlled
     /// counter chamber).
     #[default]
     B,
 }
 
 /// The measurements of one cylinder, shared by the motion and the pressure
-/// controller (seed 000 Fig. 1: position and velocity transducer, pressure
+/// controller (SYNC Fig. 1: position and velocity transducer, pressure
 /// transducers on both chambers and the supply). Each controller checks only
 /// the fields it uses.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -197,16 +197,16 @@ impl<T: Real> PressureReference<T> {
     }
 
     /// A constant gauge pressure `p_gauge` \[Pa\] over the atmosphere `p_atm`
-    /// [Pa abs]; seed 000's 0.2 MPa counter pressure is
-    /// `constant_gauge(2e5, P_ATM)` (the seed does not say gauge or
-    /// absolute; Festo practice, and DESIGN.md, is gauge).
+    /// [Pa abs]; SYNC's 0.2 MPa counter pressure is
+    /// `constant_gauge(2e5, P_ATM)` (the paper does not say gauge or
+    /// absolute; Festo practice, and docs/parameters.md, is gauge).
     pub fn constant_gauge(p_gauge: T, p_atm: T) -> Self {
         Self::constant(p_gauge + p_atm)
     }
 }
 
 /// A scalar adaptation law `theta^' = Proj(gamma tau)` with bounds
-/// (seed 000 eq. 20, 31), run by [`crate::adapt::Projection`].
+/// (SYNC eq. 20, 31), run by [`crate::adapt::Projection`].
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScalarAdaptationConfig<T> {
@@ -267,7 +267,7 @@ impl<T: Real> MeasurementLimits<T> {
     /// 20 mm margin, 5 m/s, 1.2 MPa abs (a 0.5-0.6 MPa gauge supply with a
     /// transducer range to 1 MPa gauge); references up to 100 m/s^2,
     /// 1e5 m/s^3 and 1e8 Pa/s (far beyond what a pneumatic cylinder follows).
-    pub fn seed000() -> Self {
+    pub fn sync_paper() -> Self {
         Self {
             position_margin: T::of(0.02),
             v_max: T::of(5.0),
@@ -310,7 +310,7 @@ impl<T: Real> MeasurementLimits<T> {
 }
 
 /// Which actuator limit the valve command sits on (for the anti-windup of
-/// an outer loop that adds a correction, e.g. seed 000's synchronisation).
+/// an outer loop that adds a correction, e.g. SYNC's synchronisation).
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Saturation {
@@ -373,7 +373,7 @@ pub(crate) fn invert_virtual_flow<T: Real>(
     invert_virtual_flow_with(valve, q_m, alpha, c_q, closed, &drives, correction)
 }
 
-/// Seed 000 step 4 for one chamber valve: the net flow that gives the
+/// SYNC step 4 for one chamber valve: the net flow that gives the
 /// virtual flow `q_m` (divided by the flow coefficient `c_q` > 0), the valve
 /// inverse, and the additive `correction` before the limits. `drives` are
 /// the valve's drives at the supply, exhaust and chamber pressures of the
@@ -476,12 +476,12 @@ impl<T: Real> ArcPressureGains<T> {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArcPressureConfig<T> {
-    /// The controlled chamber (seed 000: B).
+    /// The controlled chamber (SYNC: B).
     pub chamber: Chamber,
     /// Nominal cylinder geometry (volumes and their rates).
     pub cylinder: CylinderConfig<T>,
     /// Nominal polytropic coefficients, R and the supply temperature T_s
-    /// (seed 000 eq. 3-4); `gas.min_volume` guards the volume.
+    /// (SYNC eq. 3-4); `gas.min_volume` guards the volume.
     pub gas: PolytropicConfig<T>,
     /// Nominal model of the chamber's valve (its inverse map is used).
     pub valve: ProportionalValveConfig<T>,
@@ -511,14 +511,14 @@ pub struct ArcPressureConfig<T> {
 }
 
 impl<T: Real> ArcPressureConfig<T> {
-    /// Seed 000's counter-chamber loop: chamber B of a DGPIL-25-500 with an
+    /// SYNC's counter-chamber loop: chamber B of a DGPIL-25-500 with an
     /// MPYE-5-1/8-HF, Richer-Hurmuzlu coefficients, `k = 60 1/s`,
     /// `h = 2e5 Pa/s`, `eps = 2e8 Pa^2/s` (robust gain `h^2/(4 eps)` = 50
     /// 1/s, ball `sqrt(eps/k)` = 1.8 kPa), `d_p0` adapted in
     /// `[-1e5, 1e5] Pa/s` with `Gamma = 500`, `C_q` in `[0.5, 2]`, the
     /// safe command at the neutral 5 V. These are the values the tests of
     /// this module run.
-    pub fn seed000() -> Self {
+    pub fn sync_paper() -> Self {
         let valve = ProportionalValveConfig::mpye_5_1_8_hf();
         Self {
             chamber: Chamber::B,
@@ -542,7 +542,7 @@ impl<T: Real> ArcPressureConfig<T> {
             c_q_max: T::of(2.0),
             c_q_initial: T::one(),
             freeze_adaptation_on_saturation: true,
-            limits: MeasurementLimits::seed000(),
+            limits: MeasurementLimits::sync_paper(),
             safe_command: valve.u_neutral,
             fault: FaultConfig::default(),
         }
@@ -844,7 +844,7 @@ impl<T: Real> ArcPressure<T> {
         let volume = volume.max(g.min_volume);
         let z = p - reference.p;
 
-        // Adaptation first (seed 000 eq. 31 form), then the law with the
+        // Adaptation first (SYNC eq. 31 form), then the law with the
         // updated estimate.
         // The estimate before this tick, put back if the tick goes bad.
         let d_p0_old = *self.adapt.estimate();

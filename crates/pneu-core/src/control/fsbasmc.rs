@@ -1,14 +1,14 @@
 //! Fourier-series-based adaptive sliding-mode control with H-infinity
-//! tracking performance (FSBASMC + H-infinity, seed 002 section 3.5,
+//! tracking performance (FSBASMC + H-infinity, VERT section 3.5,
 //! eq. 18-20) for a vertical rodless cylinder driven by one proportional 5/3
 //! valve ([`crate::valve::DirectionalValve`], MPYE-5-M5 class).
 //!
 //! # Plant as the law sees it
 //!
-//! The valve command moves the spool (seed 002 eq. 1), the spool sets the
+//! The valve command moves the spool (VERT eq. 1), the spool sets the
 //! mass flows (eq. 2-5), the flows set the pressure rates (eq. 12-13) and the
-//! pressure rates set the rate of the net force (eq. 14, with DESIGN.md
-//! erratum 8: no `sgn(x)` factor). Differentiating eq. 14 once,
+//! pressure rates set the rate of the net force (eq. 14, with correction
+//! C8: no `sgn(x)` factor). Differentiating eq. 14 once,
 //!
 //! ```text
 //! M y''' = A (P_a' - P_b') - d/dt F_f        =>    y''' = f(x, t) + g(x, t) u + d
@@ -21,11 +21,11 @@
 //! work `-k P V'/V` (the air spring, about `-k A^2 (P_a/V_a + P_b/V_b) / M`
 //! times `y'`), the friction rate and the leakage at neutral, is in `f`; `d`
 //! is what no smooth function of time represents. Both `f` and `g` are
-//! unknown to the law. Order of magnitude for the seed-002 rig (MPYE-5-M5,
+//! unknown to the law. Order of magnitude for the VERT rig (MPYE-5-M5,
 //! 25 mm bore, 2 kg, mid stroke, 0.5 MPa gauge): `g` about 180 m/s^3/V and
 //! `f` about `-800 y'` [m/s^3].
 //!
-//! # Sliding surface (seed 002 eq. 18-19)
+//! # Sliding surface (VERT eq. 18-19)
 //!
 //! `e = y - y_m` (eq. 18) and, for `n = 3`, `s = e'' + a_2 e' + a_1 e`
 //! (eq. 19) with `a_1 = 40` [1/s^2], `a_2 = 5` [1/s] (the values below
@@ -43,7 +43,7 @@
 //! ```
 //!
 //! with `w = 2 pi / period` (config `period`: the duration of the path, or,
-//! as in [`FsbasmcConfig::seed002`], twice it, so that the basis spans the
+//! as in [`FsbasmcConfig::vert_paper`], twice it, so that the basis spans the
 //! move and the rest after it) they are `f = W_F^T q + eps_f`, `g = W_G^T q + eps_g` with
 //! constant (unknown) coefficients `W_F`, `W_G` and bounded truncation
 //! residuals. The law uses the estimates `f_hat = W_F_hat^T q` and
@@ -59,13 +59,13 @@
 //! phase over arbitrarily long runs, also in `f32` (an accumulated time
 //! would lose the 1 ms increments in `f32` after a few hours).
 //!
-//! # Control law (seed 002 eq. 20, DESIGN.md erratum 9)
+//! # Control law (VERT eq. 20, correction C9)
 //!
 //! ```text
 //! u = ( -W_F_hat^T q - a_1 e' - a_2 e'' + y_m''' - s / (2 rho^2) ) / (W_G_hat^T q)
 //! ```
 //!
-//! `rho = 0.2` (seed 002). Eq. 20 as printed is garbled: it shows
+//! `rho = 0.2` (VERT). Eq. 20 as printed is garbled: it shows
 //! `-a_1 e - a_2 e - p_21 e - p_22 e + y_m^3` over `W_C^T q_G`. With the
 //! surface of eq. 19 and `y''' = f + g u`, the terms that make the sliding
 //! dynamics come out are `-a_1 e' - a_2 e''` (they cancel
@@ -153,7 +153,7 @@
 //! Euler step clamped into the box; it is written out here in one fused
 //! pass for speed, and a unit test checks it against `adapt::Projection`
 //! step by step.) For any true `W` in `Omega` the projection satisfies
-//! `W~^T (Proj(eta tau)/eta - tau) <= 0` (seed 001 eq. 15b), so it only
+//! `W~^T (Proj(eta tau)/eta - tau) <= 0` (SOFT eq. 15b), so it only
 //! removes terms from `V'` and the bound above holds unchanged. The box is
 //! the hard guarantee that the weights cannot drift without bound under
 //! measurement noise over long runs.
@@ -161,7 +161,7 @@
 //! Noise does drift them: the feedback makes `u` oppose `s`, so
 //! `W_G,0' = eta_G s u` is negative on average even when `s` is pure noise,
 //! and `g_hat` creeps down (towards a higher loop gain) until the box stops
-//! it. With 5 um of encoder noise at rest and the seed-002 preset,
+//! it. With 5 um of encoder noise at rest and the VERT preset,
 //! `W_G,0` reaches its floor within the 5 simulated minutes of the test.
 //! That is why the floor (`g_min`) is a gain at which the loop is still
 //! well damped, not just a guard against division by zero.
@@ -218,7 +218,7 @@
 //!   `s' = (f - r f_hat) + (r - 1)(y_m''' - a_1 e' - a_2 e'') - r s / (2 rho^2)`.
 //!   The nominal loop (`r = 1`) has the sliding pole `1 / (2 rho^2) =
 //!   12.5` 1/s and a static stiffness of only `a_1 / (2 rho^2) = 500`
-//!   1/s^3 from a residual `f - f_hat` [m/s^3] to `e` \[m\]; seed 002's
+//!   1/s^3 from a residual `f - f_hat` [m/s^3] to `e` \[m\]; VERT's
 //!   `W_G(0) = 20` (in m/s^3/V) with a plant gain near 150 gives `r` about
 //!   7-8 and the stiffness that the adaptation of `W_F` then completes.
 //!   Starting at the true gain is worse, not better (14.1 mm against
@@ -244,7 +244,7 @@
 //!
 //! # Derivatives and reference
 //!
-//! `e` is the raw measured error (seed 002 measures position with a 0.1 um
+//! `e` is the raw measured error (VERT measures position with a 0.1 um
 //! encoder at 1 kHz, so `e` itself needs no filtering). `e'` and `e''` come
 //! from [`crate::filter::StateVariableFilter`] (critically damped triple
 //! pole at `filter.pole_hz`), selected by [`DerivativeSource`]:
@@ -342,11 +342,11 @@ pub enum DerivativeSource {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FsbasmcConfig<T> {
-    /// Surface coefficient a_1 of `e` [1/s^2], > 0 (seed 002: 40).
+    /// Surface coefficient a_1 of `e` [1/s^2], > 0 (VERT: 40).
     pub a1: T,
-    /// Surface coefficient a_2 of `e'` [1/s], > 0 (seed 002: 5).
+    /// Surface coefficient a_2 of `e'` [1/s], > 0 (VERT: 5).
     pub a2: T,
-    /// H-infinity attenuation level rho [s^(1/2)], > 0 (seed 002: 0.2); the
+    /// H-infinity attenuation level rho [s^(1/2)], > 0 (VERT: 0.2); the
     /// robust term is `-s / (2 rho^2)`.
     pub rho: T,
     /// Period of the Fourier basis \[s\], > 0: `w = 2 pi / period`.
@@ -359,15 +359,15 @@ pub struct FsbasmcConfig<T> {
     /// values (0 = pure projection; module docs).
     pub leakage: T,
     /// Constant term of `W_F(0)` [m/s^3] (harmonics start at 0), in
-    /// `[-w_f_max, w_f_max]` (seed 002: 0).
+    /// `[-w_f_max, w_f_max]` (VERT: 0).
     pub w_f_initial: T,
     /// Bound on every component of `W_F` [m/s^3], >= 0, with
     /// `(2H + 1) w_f_max / g_min` below a quarter of the largest finite value
     /// (so the law cannot overflow).
     pub w_f_max: T,
     /// Constant term of `W_G(0)` [m/s^3/V] (harmonics start at 0), in
-    /// `[g_min + sqrt(2) H w_g_harmonic_max, g_max]` (seed 002: 20000 in
-    /// mm/s^3/V, i.e. 20; see [`FsbasmcConfig::seed002`]).
+    /// `[g_min + sqrt(2) H w_g_harmonic_max, g_max]` (VERT: 20000 in
+    /// mm/s^3/V, i.e. 20; see [`FsbasmcConfig::vert_paper`]).
     pub w_g_initial: T,
     /// Lower bound of the estimated input gain `g_hat(t)` [m/s^3/V], > 0.
     pub g_min: T,
@@ -403,7 +403,7 @@ pub struct FsbasmcConfig<T> {
 }
 
 impl<T: Real> FsbasmcConfig<T> {
-    /// Seed 002 section 3.5 and 4 with this module's choices where the paper
+    /// VERT section 3.5 and 4 with this module's choices where the paper
     /// is silent.
     ///
     /// From the paper: `a_1 = 40`, `a_2 = 5`, `rho = 0.2`, `W_F(0) = 0`,
@@ -411,7 +411,7 @@ impl<T: Real> FsbasmcConfig<T> {
     /// The paper states no units; its lengths are in mm (200 mm path, 0.9 mm
     /// error), and only `W_G` depends on the length unit (`eta_F`, `eta_G`,
     /// `rho` do not). Taken literally in m/s^3/V, 20000 is about 100 times
-    /// the gain of the seed-002 rig (about 180 m/s^3/V), and the loop starts
+    /// the gain of the VERT rig (about 180 m/s^3/V), and the loop starts
     /// with 1 % of its design bandwidth (in the unit-test rig the piston then
     /// barely moves: 191 mm error at the end of the path); read in mm it is
     /// about 9 times below the true gain, a fast but damped loop, the usual
@@ -438,7 +438,7 @@ impl<T: Real> FsbasmcConfig<T> {
     /// - MPYE command range 0-10 V with neutral 5 V, positions in
     ///   [-0.01, 0.51] m, |v| <= 5 m/s, |a| <= 500 m/s^2, the default fault
     ///   policy.
-    pub fn seed002() -> Self {
+    pub fn vert_paper() -> Self {
         Self {
             a1: T::of(40.0),
             a2: T::of(5.0),
@@ -666,7 +666,7 @@ pub struct FsbasmcOutput<T> {
 ///
 /// The adaptation is the discrete projection law of
 /// [`crate::adapt::Projection`] with the diagonal `Gamma = eta I`: for a
-/// diagonal `Gamma` its step (seed 001 eq. 14, then the clamp of the Euler
+/// diagonal `Gamma` its step (SOFT eq. 14, then the clamp of the Euler
 /// step into the box) is exactly "clamp the Euler step into the box", which
 /// is what [`Weights::adapt`] does, fused with the basis products in one
 /// pass. Six generic `Projection` updates per tick (constant, cos and sin
@@ -1014,7 +1014,7 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
         };
         let s = e_ddot + c.a2 * e_dot + c.a1 * e;
 
-        // Law (seed 002 eq. 20, DESIGN.md erratum 9): the terms that do not
+        // Law (VERT eq. 20, correction C9): the terms that do not
         // depend on W_F first.
         let g_hat = self.w_g.w.eval(&basis);
         // NaN cannot occur here (finite weights and basis), but would floor too.

@@ -19,7 +19,7 @@
 //!   grow while the output is saturated and the error pushes further into
 //!   the limit; it is also kept inside `[out_min, out_max]`.
 //!
-//! Seed 000 eq. 39 writes the synchronisation PID with an unscaled sum,
+//! SYNC eq. 39 writes the synchronisation PID with an unscaled sum,
 //! `u_s(k+1) = kp e(k) + ki' sum_{i=0}^{k-1} e(k-i) + kd (e(k) - e(k-1)) / T`;
 //! it is this law with `ki' = ki T` and no derivative filter.
 

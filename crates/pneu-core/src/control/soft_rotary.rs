@@ -1,11 +1,11 @@
-//! Adaptive robust control of the soft rotary actuator of seed 001 (Fig. 3,
+//! Adaptive robust control of the soft rotary actuator of SOFT (Fig. 3,
 //! eq. 16-24): inverse-MPI feedforward and a PI on the rotation give the
 //! desired pressure, an ARC pressure law drives a charging and an exhausting
 //! on/off valve by PWM, with projection adaptation of the valve conductance
 //! parameters `gamma = [K_c1, K_c0]` and a variable- or fixed-volume chamber
 //! model.
 //!
-//! # Outer loop: desired pressure (seed 001 eq. 16, corrected)
+//! # Outer loop: desired pressure (SOFT eq. 16, corrected)
 //!
 //! ```text
 //! P_d  = P_atm + Psi^-1(theta_d) + K_p (theta_d - theta) + K_i int (theta_d - theta) dt   (16a)
@@ -33,7 +33,7 @@
 //!
 //! `Psi^-1` is [`MpiInverse`] of the configured forward model, which maps
 //! **gauge** pressure \[Pa\] to rotation \[rad\] (the Table II preset
-//! [`MpiParams::seed001_table2_si`]); `P_atm` turns its output into Pa abs.
+//! [`MpiParams::soft_table2_si`]); `P_atm` turns its output into Pa abs.
 //! It has its own memory, driven by `theta_d` alone (on good ticks).
 //!
 //! `dPsi^-1(theta_d)/dt` is computed analytically, not by differencing:
@@ -57,10 +57,10 @@
 //! (conditional anti-windup). `P_d` is clipped to `[p_d_min, p_d_max]`;
 //! while clipped, `P_d' = 0`.
 //!
-//! # Inner loop: ARC pressure law (seed 001 eq. 17-22)
+//! # Inner loop: ARC pressure law (SOFT eq. 17-22)
 //!
 //! With `S = P - P_d`, `C(u) = gamma_1 u - gamma_2` (eq. 2) and eq. 3-4 with
-//! `T_in = T_out = T` (`temperature`, the seed's `T0`):
+//! `T_in = T_out = T` (`temperature`, the paper's `T0`):
 //!
 //! ```text
 //! S' = +K_u1 (gamma_1 u_1 - gamma_2) - k_v (V'_est + delta_V) - P_d'   charging   (17)
@@ -72,7 +72,7 @@
 //!
 //! `f` is the valve's ISO 6358 function ([`Iso6358::flow_per_conductance`]
 //! of the configured [`PwmValveConfig`]: critical ratio, subsonic exponent,
-//! laminar end region). The seed's `K_v (l' + delta_l)` with
+//! laminar end region). The paper's `K_v (l' + delta_l)` with
 //! `K_v = k P K_l1 / V` is `k_v K_l1 (l' + delta_l) = k_v (V' + delta_V)`:
 //! we keep the volume rate `V' = K_l1 l'` and its error bound
 //! `delta_V_max = K_l1 delta_l,max` (`delta_v_max`, m^3/s), which means the
@@ -90,7 +90,7 @@
 //! psi_1 = [K_u1 u_1f, -K_u1],  tau_1 = psi_1 S                           (20a)
 //! ```
 //! Exhausting, **derived from eq. 17's exhausting line** (eq. 21b is
-//! garbled: DESIGN.md erratum 6). Asking for `S' = -K S` with the estimates
+//! garbled: correction C6). Asking for `S' = -K S` with the estimates
 //! gives `-K_u2 (^gamma_1 u_2f - ^gamma_2) - k_v V' - P_d' = 0`, so
 //! ```text
 //! u_2f = (K_u2 ^gamma_2 - k_v V' - P_d') / (K_u2 ^gamma_1)                (21b)
@@ -103,8 +103,8 @@
 //! active valve `j`,
 //! `S' = -(gamma_1/gamma_1,min) (K + h_j^2/(4 eps)) S - psi_j^T ~gamma - k_v delta_V`:
 //! the signs of 21c-d (positive: the exhausting valve opens when the
-//! pressure is too high, `S > 0`) agree with the seed, and `psi_2` is eq.
-//! 22b. The robust term is the seed's smooth `h^2/(4 eps)` form: with
+//! pressure is too high, `S > 0`) agree with the paper, and `psi_2` is eq.
+//! 22b. The robust term is the paper's smooth `h^2/(4 eps)` form: with
 //! `|psi^T ~gamma + k_v delta_V| <= h` and `|S| h <= h^2 S^2/(4 eps) + eps`,
 //! `V_1 = S^2/2` obeys `V_1' <= -(gamma_1/gamma_1,min) K S^2 + eps <= -2 K V_1 + eps`
 //! (23a), hence eq. 23b, `V_1(t) <= V_1(0) e^{-2Kt} + eps/(2K) (1 - e^{-2Kt})`.
@@ -134,14 +134,14 @@
 //! `switch_band` of required pressure rate (test
 //! `switching_band_stops_valve_chatter`).
 //!
-//! # Adaptation (seed 001 eq. 12-15, 20, 22)
+//! # Adaptation (SOFT eq. 12-15, 20, 22)
 //!
 //! `^gamma' = Proj(Gamma tau_j)` of the active valve, with the discontinuous
 //! projection of [`crate::adapt::Projection`] (diagonal `Gamma`, bounds
 //! `gamma_min`, `gamma_max`, Euler over the tick, never outside the box).
-//! One `gamma` serves both valves, as in the seed (same valve type). The
-//! seed's bounds `[0.5661, 0.0073]`, `[0.5750, 0.0684]` read as l/(s bar)
-//! (DESIGN.md, as [`PwmValveConfig::seed_001`] does) and are stored in SI,
+//! One `gamma` serves both valves, as in the paper (same valve type). The
+//! paper's bounds `[0.5661, 0.0073]`, `[0.5750, 0.0684]` read as l/(s bar)
+//! (docs/parameters.md, as [`PwmValveConfig::soft_paper`] does) and are stored in SI,
 //! m^3/(s Pa). The initial estimate is the configured valve's `k_c1`,
 //! `k_c0`.
 //!
@@ -166,14 +166,14 @@
 //! # Volume modes
 //!
 //! - [`VolumeMode::Variable`]: `V`, `V'` from the ToF volume estimator
-//!   ([`VolumeEstimator`], seed 001 eq. 10-11). Each good tick predicts over
+//!   ([`VolumeEstimator`], SOFT eq. 10-11). Each good tick predicts over
 //!   `dt` and processes the ToF sample if one came (`Some`): ToF sensors
 //!   update at tens of Hz, the estimator predicts in between (a `None` is the
 //!   normal case and raises nothing). A sample the estimator refuses (NIS
 //!   gate, outside its range, a re-acquisition restart) or a non-finite one
 //!   raises [`FaultFlags::ESTIMATOR_DEGRADED`]; the law keeps running on the
 //!   prediction, and the error it makes is what `delta_v_max` has to cover.
-//! - [`VolumeMode::Fixed`]: the seed's baseline, a constant `V`, `V' = 0`;
+//! - [`VolumeMode::Fixed`]: the paper's baseline, a constant `V`, `V' = 0`;
 //!   the ToF sample is ignored. The real volume rate then acts as a
 //!   disturbance that `delta_v_max` may be set to cover.
 //!
@@ -245,27 +245,27 @@
 //! SI inside and in every field: Pa **absolute** for `P`, `P_reg`, `P_d`,
 //! `P_atm` (the hysteresis model alone takes gauge Pa), rad and rad/s for
 //! the rotation, m for the ToF distance, m^3 and m^3/s for the volume, K,
-//! s, m^3/(s Pa) for `gamma`. The preset states the seed's values in their
+//! s, m^3/(s Pa) for `gamma`. The preset states the paper's values in their
 //! own units next to the SI values.
 //!
-//! # Deviations from seed 001, in brief
+//! # Deviations from SOFT, in brief
 //!
 //! - Eq. 16: `Psi^-1(theta_d)` (Fig. 3) instead of `Psi^-1(x_1)`, and the PI
 //!   on `theta_d - theta` instead of `x_1 - x_1d` (sign); `P_atm` added to
 //!   the gauge model's output; anti-windup and a clip of `P_d`.
-//! - Eq. 21b rederived from eq. 17 (erratum 6), with the robust term and
+//! - Eq. 21b rederived from eq. 17 (correction C6), with the robust term and
 //!   `h_2` of eq. 22; 21c-d kept.
 //! - `K_v (l' + delta_l)` written as `k_v (V' + delta_V)` so that one bound
 //!   serves both volume modes (same quantity, `V' = K_l1 l'`).
 //! - Valve selection by the sign of the required rate with a hysteresis
-//!   band (the seed says only "when the only valve 1 is operated").
+//!   band (the paper says only "when the only valve 1 is operated").
 //! - Adaptation gated to ticks where the linear conductance model and the
-//!   computed duty hold (the seed adapts always).
+//!   computed duty hold (the paper adapts always).
 //! - `eps`, `delta_l,max` and the filter, band and limit values are ours
 //!   (not given); appendix D's "K_c = 20" is not used (its role is not
 //!   stated); appendix D's "K_s" is the `K` of eq. 18c.
 //! - Eq. 23b is shown for the sampled loop under the conditions of the
-//!   lemma above (the seed's proof is continuous-time).
+//!   lemma above (the paper's proof is continuous-time).
 
 use crate::adapt::{Projection, ProjectionConfig, SVector};
 use crate::chamber::AdiabaticConfig;
@@ -281,7 +281,7 @@ use crate::num::At;
 use crate::num::{clamp_or, Real};
 use crate::valve::PwmValveConfig;
 use crate::volume::{
-    UpdateOutcome, VolumeEstimate, VolumeEstimator, VolumeEstimatorConfig, K_L1_SEED001,
+    UpdateOutcome, VolumeEstimate, VolumeEstimator, VolumeEstimatorConfig, K_L1_SOFT,
 };
 
 /// Scale of `psi` inside the projection: Pa/s per m^3/(s Pa) to MPa/s per
@@ -301,9 +301,9 @@ const K_U_FLOOR: f64 = 1.0;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum VolumeMode<T> {
     /// Variable volume: `V`, `V'` from the ToF volume estimator with this
-    /// configuration (seed 001 eq. 10-11, Fig. 3).
+    /// configuration (SOFT eq. 10-11, Fig. 3).
     Variable(VolumeEstimatorConfig<T>),
-    /// Fixed volume (the seed's baseline): constant `volume` [m^3], > 0,
+    /// Fixed volume (the paper's baseline): constant `volume` [m^3], > 0,
     /// `V' = 0`.
     Fixed {
         /// The constant chamber volume [m^3], > 0.
@@ -319,7 +319,7 @@ pub enum VolumeMode<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SoftRotaryConfig<T: Real, const N: usize = 10, const M: usize = 10> {
     /// Forward MPI hysteresis model, **gauge pressure \[Pa\] -> rotation
-    /// \[rad\]** (seed 001 eq. 9a); its inverse is the feedforward. Checked by
+    /// \[rad\]** (SOFT eq. 9a); its inverse is the feedforward. Checked by
     /// [`MpiParams::validate`] (errors in section `hysteresis`).
     pub hysteresis: MpiParams<T, N, M>,
     /// Proportional gain `K_p` of the PI on the rotation error [Pa/rad],
@@ -352,7 +352,7 @@ pub struct SoftRotaryConfig<T: Real, const N: usize = 10, const M: usize = 10> {
     pub valve: PwmValveConfig<T>,
     /// Gas: heat ratio `k`, gas constant `R`, volume guard `min_volume`.
     pub chamber: AdiabaticConfig<T>,
-    /// Gas temperature in and out of the chamber \[K\], > 0 (the seed's `T0`).
+    /// Gas temperature in and out of the chamber \[K\], > 0 (the paper's `T0`).
     pub temperature: T,
     /// Atmospheric (exhaust) pressure [Pa abs], > 0; also the zero of the
     /// hysteresis model's gauge pressure.
@@ -362,7 +362,7 @@ pub struct SoftRotaryConfig<T: Real, const N: usize = 10, const M: usize = 10> {
     pub delta_v_max: T,
     /// Hysteresis band of the valve selection [Pa/s], >= 0 (module doc).
     pub switch_band: T,
-    /// Largest PWM duty, in (0, 1] (the seed's "maximum PWM input").
+    /// Largest PWM duty, in (0, 1] (the paper's "maximum PWM input").
     pub duty_max: T,
     /// Lowest desired pressure [Pa abs], > 0.
     pub p_d_min: T,
@@ -384,10 +384,10 @@ pub struct SoftRotaryConfig<T: Real, const N: usize = 10, const M: usize = 10> {
 }
 
 impl<T: Real> SoftRotaryConfig<T, 10, 10> {
-    /// Seed 001's controller (appendix D) on its actuator, in SI. The seed's
+    /// SOFT's controller (appendix D) on its actuator, in SI. The paper's
     /// values and how they are read:
     /// - hysteresis: Table II, kPa gauge -> deg, converted to Pa -> rad
-    ///   ([`MpiParams::seed001_table2_si`]);
+    ///   ([`MpiParams::soft_table2_si`]);
     /// - `K_p = 1.5`, `K_i = 1.5` read as kPa/deg and kPa/(deg s) (the
     ///   units of Table I and Table II): `k_p = 1500 * 180/pi =
     ///   85 943.7 Pa/rad`, `k_i = 85 943.7 Pa/(rad s)`;
@@ -398,10 +398,10 @@ impl<T: Real> SoftRotaryConfig<T, 10, 10> {
     ///   1 kPa pressure error on this actuator), i.e. `1e-27` in SI;
     /// - bounds `gamma_1 in [0.5661, 0.5750]`, `gamma_2 in [0.0073, 0.0684]`
     ///   l/(s bar), converted to m^3/(s Pa); initial estimate at their
-    ///   midpoints ([`PwmValveConfig::seed_001`], b = 0.35);
+    ///   midpoints ([`PwmValveConfig::soft_paper`], b = 0.35);
     /// - maximum PWM input 1.0.
     ///
-    /// Not in the seed, our choices: `eps = 1e9 Pa^2/s` (over the actuator's
+    /// Not in the paper, our choices: `eps = 1e9 Pa^2/s` (over the actuator's
     /// range, 13-41 cm^3 and 120-200 kPa abs, `h` is 0.3-1.2e6 Pa/s, so the
     /// robust gain `h^2/(4 eps)` is 20-360 1/s and the discrete-time
     /// condition `(K + h^2/(4 eps)) dt <= 1` holds at 1 kHz with margin; the
@@ -409,17 +409,17 @@ impl<T: Real> SoftRotaryConfig<T, 10, 10> {
     /// far smaller); `delta_l,max = 20 mm/s` (`delta_v_max = K_l1 * 0.02`);
     /// integral limit 30 kPa; rate filter pole 20 Hz; switching band
     /// 10 kPa/s (`K S` of 0.7 kPa); `P_d` in `[P_atm, P_atm + 80 kPa]` (the range of Table II's
-    /// fit); variable volume with [`VolumeEstimatorConfig::seed001`];
+    /// fit); variable volume with [`VolumeEstimatorConfig::soft_paper`];
     /// plausible rotations `[-90, 270]` deg, pressures `[20 kPa, 1.1 MPa]`
     /// abs; `T = 293.15 K`, `P_atm = 101 325 Pa`; default fault policy
     /// (the fault latches after 3 bad ticks in a row, 3 ms at 1 kHz; 20-tick
     /// recovery ramp).
-    /// The seed's "inverse hysteresis model's gain K_c = 20" is not used:
-    /// the seed does not say what it multiplies.
-    pub fn seed001() -> Self {
+    /// The paper's "inverse hysteresis model's gain K_c = 20" is not used:
+    /// the paper does not say what it multiplies.
+    pub fn soft_paper() -> Self {
         let per_deg = 180.0 / core::f64::consts::PI;
         Self {
-            hysteresis: MpiParams::seed001_table2_si(),
+            hysteresis: MpiParams::soft_table2_si(),
             k_p: T::of(1.5e3 * per_deg),
             k_i: T::of(1.5e3 * per_deg),
             integral_limit: T::of(30.0e3),
@@ -429,16 +429,16 @@ impl<T: Real> SoftRotaryConfig<T, 10, 10> {
             adaptation_gain: [T::of(10.0 / GAMMA_SCALE); 2],
             gamma_min: [T::of(0.5661 * L_PER_S_BAR), T::of(0.0073 * L_PER_S_BAR)],
             gamma_max: [T::of(0.5750 * L_PER_S_BAR), T::of(0.0684 * L_PER_S_BAR)],
-            valve: PwmValveConfig::seed_001(),
+            valve: PwmValveConfig::soft_paper(),
             chamber: AdiabaticConfig::air(),
             temperature: T::of(T_REF),
             p_atm: T::of(P_ATM),
-            delta_v_max: T::of(K_L1_SEED001 * 0.02),
+            delta_v_max: T::of(K_L1_SOFT * 0.02),
             switch_band: T::of(1.0e4),
             duty_max: T::one(),
             p_d_min: T::of(P_ATM),
             p_d_max: T::of(P_ATM + 80.0e3),
-            volume: VolumeMode::Variable(VolumeEstimatorConfig::seed001()),
+            volume: VolumeMode::Variable(VolumeEstimatorConfig::soft_paper()),
             theta_min: T::of(-90.0 / per_deg),
             theta_max: T::of(270.0 / per_deg),
             pressure_min: T::of(20.0e3),
@@ -619,9 +619,9 @@ pub struct SoftRotaryDiagnostics<T> {
     pub k_u1: T,
     /// `K_u2` [Pa/s per m^3/(s Pa)].
     pub k_u2: T,
-    /// `k_v = k P / V` [Pa/m^3] (the seed's `K_v` is `k_v K_l1`).
+    /// `k_v = k P / V` [Pa/m^3] (the paper's `K_v` is `k_v K_l1`).
     pub k_v: T,
-    /// Volume term `k_v V'` [Pa/s] (the seed's `K_v l'`).
+    /// Volume term `k_v V'` [Pa/s] (the paper's `K_v l'`).
     pub volume_term: T,
     /// Required valve pressure rate `D = P_d' + k_v V' - K S` [Pa/s].
     pub required_rate: T,

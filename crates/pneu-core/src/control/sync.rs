@@ -1,4 +1,4 @@
-//! Synchronisation of two cylinders (seed 000 section III-C, eq. 38-41).
+//! Synchronisation of two cylinders (SYNC section III-C, eq. 38-41).
 //!
 //! The synchronisation error is the difference of the two tracking errors,
 //! `e_s = e_x1 - e_x2` with `e_xi = x_i - x_d` (eq. 38). A discrete PID on
@@ -45,7 +45,7 @@ pub struct SyncOutput<T> {
     pub updated: bool,
 }
 
-/// The synchronisation PID of seed 000 eq. 38-41.
+/// The synchronisation PID of SYNC eq. 38-41.
 #[derive(Debug, Clone, Copy)]
 pub struct SyncPid<T> {
     pid: Pid<T>,

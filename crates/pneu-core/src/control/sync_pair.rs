@@ -1,4 +1,4 @@
-//! Two synchronised rodless cylinders (seed 000 Fig. 2): per cylinder an ARC
+//! Two synchronised rodless cylinders (SYNC Fig. 2): per cylinder an ARC
 //! motion controller on chamber A and an ARC pressure controller on chamber
 //! B, plus the synchronisation PID whose output corrects the two chamber-A
 //! valve commands (eq. 40-41).
@@ -56,12 +56,12 @@ pub struct SyncPairConfig<T: Real> {
 }
 
 impl<T: Real> SyncPairConfig<T> {
-    /// Seed 000's presets on both cylinders, with a synchronisation PID of
+    /// SYNC's presets on both cylinders, with a synchronisation PID of
     /// kp = 100 V/m, ki = 1000 V/(m s), kd = 0, limited to +-1 V.
-    pub fn seed000() -> Self {
+    pub fn sync_paper() -> Self {
         let cylinder = CylinderControlConfig {
-            motion: ArcMotionConfig::seed000(),
-            pressure: ArcPressureConfig::seed000(),
+            motion: ArcMotionConfig::sync_paper(),
+            pressure: ArcPressureConfig::sync_paper(),
         };
         Self {
             cylinder1: cylinder,

@@ -1,4 +1,3 @@
-
 extern crate std;
 use super::*;
 use proptest::prelude::*;
@@ -15,7 +14,7 @@ fn iso(c_lsb: f64, b: f64, m: f64, l: f64) -> Iso6358<f64> {
     .unwrap()
 }
 
-/// The textbook ISO 6358 law written directly from seed 001 eq. 1a-1b
+/// The textbook ISO 6358 law written directly from SOFT eq. 1a-1b
 /// plus the documented laminar line (independent of the implementation's
 /// `y (2 - y)` rewriting).
 fn iso_ref(c: f64, b: f64, m: f64, l: f64, p_up: f64, p_down: f64, t: f64) -> f64 {
@@ -345,7 +344,7 @@ fn orifice(b: f64, lambda: f64) -> Orifice<f64> {
     Orifice::new(OrificeConfig::air(2.0e-6, 0.7, b).with_lambda(lambda)).unwrap()
 }
 
-/// Seed 000 eq. 5-6 written out, with C_t from the continuity condition.
+/// SYNC eq. 5-6 written out, with C_t from the continuity condition.
 fn orifice_ref(b: f64, lambda: f64, p_up: f64, p_down: f64, t: f64) -> f64 {
     let (g, r_gas) = (1.4f64, 287.0f64);
     let c_sonic = (g / r_gas * (2.0 / (g + 1.0)).powf((g + 1.0) / (g - 1.0))).sqrt();
@@ -508,15 +507,15 @@ fn orifice_f32_agrees_with_f64() {
     assert!(worst < 1e-5, "{worst}");
 }
 
-// --- isentropic (seed 002) --------------------------------------------
+// --- isentropic (VERT) --------------------------------------------
 
-fn seed002() -> Isentropic<f64> {
-    Isentropic::new(IsentropicConfig::seed_002(2.0e-3)).unwrap()
+fn vert_paper() -> Isentropic<f64> {
+    Isentropic::new(IsentropicConfig::vert_paper(2.0e-3)).unwrap()
 }
 
 #[test]
 fn isentropic_equals_one_at_c_r_erratum() {
-    let s = seed002();
+    let s = vert_paper();
     let k = 1.4f64;
     let cr = 0.528f64;
     // The corrected exponent 2/k gives ~1 at C_r with the printed constants;
@@ -528,7 +527,7 @@ fn isentropic_equals_one_at_c_r_erratum() {
     assert!((s.subsonic_raw(1.0 - cr) - fixed).abs() < 1e-12);
     assert_eq!(s.flow_function(cr), 1.0);
     // Exact constants: the branch is 1 at the critical ratio to 1e-12.
-    let e = Isentropic::new(IsentropicConfig::seed_002(2.0e-3).with_exact_constants()).unwrap();
+    let e = Isentropic::new(IsentropicConfig::vert_paper(2.0e-3).with_exact_constants()).unwrap();
     let c = e.config();
     assert!(rel(c.c_r, 0.528282) < 1e-6 && rel(c.c_k, 3.863925) < 1e-6);
     assert!((e.subsonic_raw(1.0 - c.c_r) - 1.0).abs() < 1e-12);
@@ -536,7 +535,7 @@ fn isentropic_equals_one_at_c_r_erratum() {
 
 #[test]
 fn isentropic_reference_values() {
-    let s = seed002();
+    let s = vert_paper();
     let k = 1.4f64;
     let c0 = (k / 287.0 * (2.0f64 / 2.4).powf(2.4 / 0.4)).sqrt();
     let f = |r: f64| {
@@ -563,8 +562,8 @@ fn isentropic_reference_values() {
 #[test]
 fn isentropic_continuity_monotone_symmetry_choking() {
     for s in [
-        seed002(),
-        Isentropic::new(IsentropicConfig::seed_002(2.0e-3).with_exact_constants()).unwrap(),
+        vert_paper(),
+        Isentropic::new(IsentropicConfig::vert_paper(2.0e-3).with_exact_constants()).unwrap(),
     ] {
         let cr = s.config().c_r;
         let eps = 1e-13;
@@ -604,7 +603,7 @@ fn isentropic_continuity_monotone_symmetry_choking() {
 
 #[test]
 fn isentropic_nan_out_of_range_validation() {
-    let s = seed002();
+    let s = vert_paper();
     assert!(s.mass_flow(f64::NAN, 6e5, 1e5, 293.0).is_nan());
     assert!(s.mass_flow(1e-4, f64::NAN, 1e5, 293.0).is_nan());
     assert!(s.mass_flow_bidir(1e-4, 6e5, 1e5, f64::NAN).is_nan());
@@ -615,7 +614,7 @@ fn isentropic_nan_out_of_range_validation() {
         s.mass_flow(1e-4, 6e5, -1.0, 293.0),
         s.mass_flow(1e-4, 6e5, 0.0, 293.0)
     );
-    let ok = IsentropicConfig::seed_002(1e-3f64);
+    let ok = IsentropicConfig::vert_paper(1e-3f64);
     let e = |c: IsentropicConfig<f64>| Isentropic::new(c).unwrap_err().field;
     assert_eq!(e(IsentropicConfig { c_d: 0.0, ..ok }), "c_d");
     assert_eq!(e(IsentropicConfig { c_0: -1.0, ..ok }), "c_0");
@@ -627,7 +626,7 @@ fn isentropic_nan_out_of_range_validation() {
 
 #[test]
 fn isentropic_f32_agrees_with_f64() {
-    let s32 = Isentropic::<f32>::new(IsentropicConfig::seed_002(2.0e-3)).unwrap();
+    let s32 = Isentropic::<f32>::new(IsentropicConfig::vert_paper(2.0e-3)).unwrap();
     let c = s32.config();
     let s64 = Isentropic::<f64>::new(IsentropicConfig {
         c_d: c.c_d as f64,
@@ -691,11 +690,11 @@ proptest! {
         prop_assert!(o.mass_flow_bidir(p1, p2, t).is_finite());
         prop_assert!(o.mass_flow_with_area(a, p1, p2, t).is_finite());
         prop_assert!(o.mass_flow(p1, p2, t) >= 0.0);
-        let s = seed002();
+        let s = vert_paper();
         let q = s.mass_flow_bidir(x, p1, p2, t);
         prop_assert!(q.is_finite());
         prop_assert_eq!(q, -s.mass_flow_bidir(x, p2, p1, t));
-        let s32 = Isentropic::new(IsentropicConfig::seed_002(2e-3f32)).unwrap();
+        let s32 = Isentropic::new(IsentropicConfig::vert_paper(2e-3f32)).unwrap();
         prop_assert!(s32.mass_flow_bidir(x as f32, p1 as f32, p2 as f32, t as f32).is_finite());
         let o32 = Orifice::new(OrificeConfig::air(1e-6f32, 0.8, 0.35)).unwrap();
         prop_assert!(o32.mass_flow_bidir(p1 as f32, p2 as f32, t as f32).is_finite());

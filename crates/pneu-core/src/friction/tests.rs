@@ -1,4 +1,3 @@
-
 use super::*;
 use crate::consts::{G, P_ATM};
 use proptest::prelude::*;
@@ -805,7 +804,7 @@ fn piston_config_names_the_field() {
 }
 
 #[test]
-fn net_force_follows_seed_000_eq_1() {
+fn net_force_follows_sync_paper_eq_1() {
     // Unequal areas to exercise the atmospheric term.
     let piston = Piston::new(PistonConfig {
         area_a: 4.909e-4,
@@ -854,12 +853,12 @@ fn net_force_follows_seed_000_eq_1() {
 }
 
 #[test]
-fn vertical_form_of_seed_002_eq_14_without_sgn_x() {
+fn vertical_form_of_vert_paper_eq_14_without_sgn_x() {
     let a = 4.909e-4;
     let mass = 3.0;
     let piston = Piston::new(PistonConfig::rodless(a, mass, G)).unwrap();
     let k = karnopp();
-    // Slipping states, positions on both sides of x = 0 (the seed's
+    // Slipping states, positions on both sides of x = 0 (the paper's
     // sgn(x) factor would flip the pressure force for x < 0).
     for (x, v, pa, pb) in [
         (0.1, 0.2, 4e5, 2e5),

@@ -1,4 +1,4 @@
-//! One-sided deadzone operator (seed 001 eq. 7) and its weighted sum (eq. 8).
+//! One-sided deadzone operator (SOFT eq. 7) and its weighted sum (eq. 8).
 
 use super::{check_thresholds, check_weights, fmax, fmin, invert_loading_curve, Lanes};
 use crate::error::ConfigError;
@@ -6,7 +6,7 @@ use crate::num::At;
 use crate::num::Real;
 use nalgebra::SVector;
 
-/// The one-sided deadzone operator of seed 001 eq. 7: `D(y, 0) = y` and
+/// The one-sided deadzone operator of SOFT eq. 7: `D(y, 0) = y` and
 /// `D(y, d) = max(y - d, 0)` for `d > 0`.
 ///
 /// NaN `y` or `d` gives NaN. A negative `d` is outside eq. 7 and is treated
@@ -23,7 +23,7 @@ pub fn deadzone<T: Real>(y: T, d: T) -> T {
     }
 }
 
-/// Parameters of a weighted sum of `M` one-sided deadzones (seed 001 eq. 8):
+/// Parameters of a weighted sum of `M` one-sided deadzones (SOFT eq. 8):
 /// `z = sum_i w[i] D(y, d[i])`.
 ///
 /// Rules checked by [`Deadzone::new`] / [`DeadzoneParams::validate`]:
@@ -46,7 +46,7 @@ impl<T: Real, const M: usize> DeadzoneParams<T, M> {
         check_weights("w", &self.w)
     }
 
-    /// The parameters of the inverse sum (seed 001 eq. 25e-g):
+    /// The parameters of the inverse sum (SOFT eq. 25e-g):
     /// `w'_0 = 1/w_0`, `w'_i = -w_i / (W_i W_{i-1})`,
     /// `d'_i = sum_{j<=i} w_j (d_i - d_j)`.
     pub fn inverse(&self) -> Result<Self, ConfigError> {
@@ -56,7 +56,7 @@ impl<T: Real, const M: usize> DeadzoneParams<T, M> {
     }
 }
 
-/// A validated weighted deadzone sum (memoryless), seed 001 eq. 8.
+/// A validated weighted deadzone sum (memoryless), SOFT eq. 8.
 ///
 /// Evaluated by Abel summation over the operator outputs `t_i = D(y, d_i)`:
 /// `z = sum_{i<M-1} W_i (t_i - t_{i+1}) + W_{M-1} t_{M-1}` with the

@@ -515,7 +515,7 @@ fn solve_passive<T: Real, const N: usize>(
     Some(out)
 }
 
-/// Streaming fit of the play weights of a PI model (seed 001 eq. 6) with
+/// Streaming fit of the play weights of a PI model (SOFT eq. 6) with
 /// given thresholds `r` and initial state `y0`: feed `(x, y)` samples in
 /// time order (the plays run inside the fitter), then [`PlayWeightFit::solve`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -601,7 +601,7 @@ impl<T: Real, const N: usize> PlayWeightFit<T, N> {
     }
 }
 
-/// Streaming fit of the weights of a deadzone sum (seed 001 eq. 8) with given
+/// Streaming fit of the weights of a deadzone sum (SOFT eq. 8) with given
 /// thresholds `d`: feed `(y, z)` samples (order does not matter; for an MPI
 /// with a known play part feed `y = pi.update(x)` in time order).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,11 +1,11 @@
 //! Rate-independent hysteresis: play operators, the Prandtl-Ishlinskii (PI)
-//! sum, one-sided deadzones, the Modified PI (MPI) model of seed 001
+//! sum, one-sided deadzones, the Modified PI (MPI) model of SOFT
 //! (section III-B, eq. 5-9) and its analytic inverse (appendix A, eq. 25a-g),
 //! plus allocation-free least-squares fitting of the weights.
 //!
 //! # The operators
 //!
-//! * Play operator, seed 001 eq. 5a: `y(k) = max(x(k) - r, min(x(k) + r, y(k-1)))`
+//! * Play operator, SOFT eq. 5a: `y(k) = max(x(k) - r, min(x(k) + r, y(k-1)))`
 //!   ([`play`], [`Play`]). Eq. 5b is the same formula at the first sample with
 //!   `y(-1) = y0`, the initial condition; we store `y0` as the state before the
 //!   first sample, so both equations are one update.
@@ -74,13 +74,13 @@
 //! of a monotone segment depends only on its end value.
 //!
 //! So the inverse initial state is `y'_{0,i} = W_i y_{0,i} + sum_{j>i} w_j y_{0,j}`.
-//! **Seed 001 eq. 25d prints `y'_{0,i} = sum_{j<=i} w_j y_{0,j}`**, which drops
+//! **SOFT eq. 25d prints `y'_{0,i} = sum_{j<=i} w_j y_{0,j}`**, which drops
 //! the tail and mixes the indices; it agrees with the formula above only at
 //! rest (`y_0 = 0`, the case the paper uses, eq. 16). We implement the
 //! corrected formula, and [`Mpi::inverse`] uses it to start an inverse from any
 //! running forward state.
 //!
-//! Other index slips of the seed: eq. 25b, 25d and 25f run to `n` (resp. `m`)
+//! Other index slips of the paper: eq. 25b, 25d and 25f run to `n` (resp. `m`)
 //! for `n` operators indexed `0..n-1` (read `1..n-1`); eq. 8 lists
 //! `D_d(y, d_1) .. D_d(y, d_{m-1})` (read `d_0 .. d_{m-1}`, `d` having `m`
 //! entries, not `n`); eq. 6 and 8 ask for strictly increasing thresholds, but
@@ -90,8 +90,8 @@
 //! # Units
 //!
 //! The models are unit-agnostic. The Table II preset
-//! ([`MpiParams::seed001_table2_kpa_deg`]) maps gauge pressure in **kPa** to
-//! rotation in **degrees**; [`MpiParams::seed001_table2_si`] is the same
+//! ([`MpiParams::soft_table2_kpa_deg`]) maps gauge pressure in **kPa** to
+//! rotation in **degrees**; [`MpiParams::soft_table2_si`] is the same
 //! model from Pa (gauge) to rad, obtained with [`MpiParams::scaled`].
 //!
 //! # Run-time rules
@@ -192,7 +192,7 @@ pub(crate) fn check_play_state<T: Real, const K: usize>(
     Ok(())
 }
 
-/// Inverse weights and thresholds of a loading curve (seed 001 eq. 25a-c and
+/// Inverse weights and thresholds of a loading curve (SOFT eq. 25a-c and
 /// 25e-g): returns `(w', t')` with `w'_0 = 1/w_0`,
 /// `w'_i = -w_i / (W_i W_{i-1})` and `t'_i = t'_{i-1} + W_{i-1} (t_i - t_{i-1})`.
 /// Inputs must have passed [`check_thresholds`] and [`check_weights`].

@@ -1,4 +1,4 @@
-//! The Modified Prandtl-Ishlinskii model (seed 001 eq. 8, 9a) and its analytic
+//! The Modified Prandtl-Ishlinskii model (SOFT eq. 8, 9a) and its analytic
 //! inverse (eq. 9b, 25a-g).
 
 use super::deadzone::{Deadzone, DeadzoneParams};
@@ -10,12 +10,12 @@ use crate::num::Real;
 use nalgebra::SVector;
 
 /// Parameters of the forward MPI model with `N` play and `M` deadzone
-/// operators, seed 001 eq. 9a: `z = w_d^T D(w_h^T H_r[x], d)`.
+/// operators, SOFT eq. 9a: `z = w_d^T D(w_h^T H_r[x], d)`.
 ///
 /// Rules checked by [`Mpi::new`] / [`MpiParams::validate`], each error naming
 /// the field:
 /// - `r_h`, `d`: finite, first entry exactly 0, non-decreasing (equal
-///   thresholds allowed; the seed's strict `<` is relaxed, see the module doc);
+///   thresholds allowed; the paper's strict `<` is relaxed, see the module doc);
 /// - `w_h`, `w_d`: finite, first entry > 0 (`NotPositive`), every cumulative
 ///   sum `sum_{j<=i} w_j > 0` (`NotInvertible`); single weights may be negative;
 /// - `y0`: finite and consistent with `r_h`
@@ -70,7 +70,7 @@ impl<T: Real, const N: usize, const M: usize> MpiParams<T, N, M> {
         })
     }
 
-    /// The inverse model's parameters (seed 001 eq. 25a-g, eq. 25d
+    /// The inverse model's parameters (SOFT eq. 25a-g, eq. 25d
     /// corrected): see [`MpiInverseParams`].
     pub fn inverse_params(&self) -> Result<MpiInverseParams<T, N, M>, ConfigError> {
         self.validate()?;
@@ -102,7 +102,7 @@ impl<T: Real, const N: usize, const M: usize> MpiParams<T, N, M> {
 }
 
 impl<T: Real> MpiParams<T, 10, 10> {
-    /// Seed 001 Table II (10 + 10 operators, at rest), **input: chamber
+    /// SOFT Table II (10 + 10 operators, at rest), **input: chamber
     /// pressure in kPa gauge, output: rotation in degrees**.
     ///
     /// Units are not printed in the table; this reading is the only one that
@@ -120,7 +120,7 @@ impl<T: Real> MpiParams<T, 10, 10> {
     /// the fit RMSE of 0.7399 is stated in degrees.
     ///
     /// The table repeats `d = 45.17` (`d[7] == d[8]`); that is valid here.
-    pub fn seed001_table2_kpa_deg() -> Self {
+    pub fn soft_table2_kpa_deg() -> Self {
         // One `T::of` per literal (not `[f64; 10].map(T::of)`): each
         // conversion is then folded at compile time; the array form can stay
         // a run-time loop over an f64 table, which in an f32 build on a
@@ -139,10 +139,10 @@ impl<T: Real> MpiParams<T, 10, 10> {
         }
     }
 
-    /// [`MpiParams::seed001_table2_kpa_deg`] in SI: input gauge pressure in
+    /// [`MpiParams::soft_table2_kpa_deg`] in SI: input gauge pressure in
     /// Pa, output rotation in rad (`scaled(1000, pi/180)`).
-    pub fn seed001_table2_si() -> Self {
-        let kpa_deg = Self::seed001_table2_kpa_deg();
+    pub fn soft_table2_si() -> Self {
+        let kpa_deg = Self::soft_table2_kpa_deg();
         Self {
             r_h: kpa_deg.r_h * T::of(1000.0),
             w_h: kpa_deg.w_h,
@@ -153,7 +153,7 @@ impl<T: Real> MpiParams<T, 10, 10> {
     }
 }
 
-/// Parameters of the inverse MPI model, seed 001 eq. 9b:
+/// Parameters of the inverse MPI model, SOFT eq. 9b:
 /// `x = w'_h^T H_{r'}[w'_d^T D(z, d')]` (deadzone first, then plays).
 /// Computed from [`MpiParams`] by eq. 25a-g; see the module doc for the
 /// derivation and the corrected eq. 25d.
@@ -174,7 +174,7 @@ pub struct MpiInverseParams<T: Real, const N: usize, const M: usize> {
     pub w_d: SVector<T, M>,
 }
 
-/// The forward MPI model with state (seed 001 eq. 9a).
+/// The forward MPI model with state (SOFT eq. 9a).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Mpi<T: Real, const N: usize, const M: usize> {
     params: MpiParams<T, N, M>,
@@ -286,7 +286,7 @@ impl<T: Real, const N: usize, const M: usize> Mpi<T, N, M> {
     }
 }
 
-/// The inverse MPI model with state (seed 001 eq. 9b): given a desired output
+/// The inverse MPI model with state (SOFT eq. 9b): given a desired output
 /// `z` (rotation) it returns the input `x` (pressure) that the forward model
 /// maps to it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -398,7 +398,7 @@ impl<T: Real, const N: usize, const M: usize> MpiInverse<T, N, M> {
     /// model and state.
     ///
     /// Use: the time derivative of the inverse output along a smooth input,
-    /// `dx/dt = slope(z' >= 0) z'` (seed 001 eq. 16b needs
+    /// `dx/dt = slope(z' >= 0) z'` (SOFT eq. 16b needs
     /// `d Psi^-1(theta_d)/dt`), exact between corners, without
     /// differencing the output. Always > 0; no NaN for any state.
     pub fn slope(&self, rising: bool) -> T {

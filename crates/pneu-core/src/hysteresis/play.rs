@@ -1,4 +1,4 @@
-//! Play operator (seed 001 eq. 5a-5b) and the weighted Prandtl-Ishlinskii sum
+//! Play operator (SOFT eq. 5a-5b) and the weighted Prandtl-Ishlinskii sum
 //! (eq. 6).
 
 use super::{
@@ -9,7 +9,7 @@ use crate::num::At;
 use crate::num::Real;
 use nalgebra::SVector;
 
-/// One step of the play operator, seed 001 eq. 5a:
+/// One step of the play operator, SOFT eq. 5a:
 /// `max(x - r, min(x + r, y_prev))`; with `y_prev = y0` it is eq. 5b.
 ///
 /// Units: `x`, `r` and the output share the input's unit.
@@ -23,7 +23,7 @@ pub fn play<T: Real>(x: T, y_prev: T, r: T) -> T {
     fmax(x - r, fmin(x + r, y_prev))
 }
 
-/// A single play operator `H_r` with its state (seed 001 eq. 5a-5b).
+/// A single play operator `H_r` with its state (SOFT eq. 5a-5b).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Play<T: Real> {
     r: T,
@@ -69,7 +69,7 @@ impl<T: Real> Play<T> {
 }
 
 /// Parameters of a Prandtl-Ishlinskii sum of `N` play operators
-/// (seed 001 eq. 6): `y = sum_i w[i] H_{r[i]}[x]`, initial play states `y0`.
+/// (SOFT eq. 6): `y = sum_i w[i] H_{r[i]}[x]`, initial play states `y0`.
 ///
 /// Rules checked by [`Pi::new`] / [`PiParams::validate`]:
 /// `r` finite, `r[0] == 0`, non-decreasing (`"r"`); `w` finite, `w[0] > 0`,
@@ -106,7 +106,7 @@ impl<T: Real, const N: usize> PiParams<T, N> {
         check_play_state("y0", &self.y0, &self.r)
     }
 
-    /// The parameters of the inverse PI operator (seed 001 eq. 25a-d, 25d
+    /// The parameters of the inverse PI operator (SOFT eq. 25a-d, 25d
     /// corrected, see the module doc): thresholds `r'`, weights `w'`, and
     /// initial states `y'_0,i = W_i y0_i + sum_{j>i} w_j y0_j`.
     /// The inverse of the inverse gives these parameters back (to rounding).
@@ -133,7 +133,7 @@ fn cumulative<T: Real, const N: usize>(w: &SVector<T, N>) -> [T; N] {
 }
 
 /// Maps forward play states `p` to the inverse play states
-/// `q_i = W_i p_i + sum_{j>i} w_j p_j` (corrected seed 001 eq. 25d).
+/// `q_i = W_i p_i + sum_{j>i} w_j p_j` (corrected SOFT eq. 25d).
 pub(crate) fn inverse_state<T: Real, const N: usize>(
     w: &SVector<T, N>,
     p: &SVector<T, N>,
@@ -154,7 +154,7 @@ pub(crate) fn inverse_state<T: Real, const N: usize>(
     q
 }
 
-/// A Prandtl-Ishlinskii operator of `N` plays with state (seed 001 eq. 6).
+/// A Prandtl-Ishlinskii operator of `N` plays with state (SOFT eq. 6).
 ///
 /// With non-negative weights the output is the plain `sum_i w_i p_i`. With
 /// a negative weight (always the case for an inverse operator, whose weights

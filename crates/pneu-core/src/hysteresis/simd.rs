@@ -1,6 +1,6 @@
 //! The PI sum's per-sample step and the deadzone sum for `f64` on x86-64,
 //! written two lanes at a time (SSE2 through `wide`'s `f64x2`): the play
-//! updates of seed 001 eq. 5a, the output sum of eq. 6 and the deadzone
+//! updates of SOFT eq. 5a, the output sum of eq. 6 and the deadzone
 //! sum of eq. 8, with the same operations in the same order as the generic
 //! code in `play.rs` and `deadzone.rs`, so the results are the same bit for
 //! bit (property tests there compare the two).

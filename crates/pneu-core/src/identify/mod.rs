@@ -8,11 +8,11 @@
 //! offending argument.
 //!
 //! - [`pwm_valve`]: the conductance line `C(u) = K_c1 u - K_c0` of the
-//!   on/off valve (seed 001 eq. 2, Fig. 4) from flow-versus-PWM data at
+//!   on/off valve (SOFT eq. 2, Fig. 4) from flow-versus-PWM data at
 //!   several supply pressures, with the bounds `gamma_min`, `gamma_max` of
-//!   `gamma = [K_c1, K_c0]` over the pressure sets (seed 001 eq. 12).
-//! - [`stribeck`]: the Stribeck friction of seed 000 eq. 2 (even exponent,
-//!   DESIGN.md erratum 2) from constant-velocity force data.
+//!   `gamma = [K_c1, K_c0]` over the pressure sets (SOFT eq. 12).
+//! - [`stribeck`]: the Stribeck friction of SYNC eq. 2 (even exponent,
+//!   correction C2) from constant-velocity force data.
 //! - MPI hysteresis weights: [`crate::hysteresis`] has the fits
 //!   ([`crate::hysteresis::PlayWeightFit`],
 //!   [`crate::hysteresis::DeadzoneWeightFit`],

@@ -1,13 +1,13 @@
 //! The conductance line of the on/off valve from flow-versus-PWM data
-//! (seed 001 eq. 2 and 12, Fig. 4).
+//! (SOFT eq. 2 and 12, Fig. 4).
 //!
 //! # Model
 //!
 //! Each sample `k` is a steady flow measurement: duty `u_k` in [0, 1],
 //! upstream and downstream pressures `p_up,k > p_down,k` [Pa abs] and the
-//! mass flow `q_k` [kg/s] at the gas temperature `T` \[K\]. Like seed 001
+//! mass flow `q_k` [kg/s] at the gas temperature `T` \[K\]. Like SOFT
 //! Fig. 4b, the flow is first turned into a sonic conductance with the ISO
-//! 6358 law of the valve (seed 001 eq. 1, 4a):
+//! 6358 law of the valve (SOFT eq. 1, 4a):
 //!
 //! `C_k = q_k / g(p_up,k, p_down,k, T)`, with `g = rho0 sqrt(T0/T) p_up f(r)`
 //! ([`Iso6358::flow_per_conductance`]),
@@ -25,7 +25,7 @@
 //!
 //! # Bounds
 //!
-//! Seed 001 finds a single line insufficient across regulator pressures and
+//! SOFT finds a single line insufficient across regulator pressures and
 //! treats `gamma = [K_c1, K_c0]` as a bounded uncertain parameter (eq. 12).
 //! [`fit_pwm_conductance`] fits one line per pressure set and reports the
 //! componentwise minimum and maximum over the sets as `gamma_min`,
@@ -58,7 +58,7 @@ pub struct PwmValveFit<T> {
     /// [m^3/(s Pa)] (over all samples); a valid [`PwmValveConfig`].
     pub config: PwmValveConfig<T>,
     /// `[K_c1, K_c0]` lower bounds over the pressure sets [m^3/(s Pa)]
-    /// (seed 001 eq. 12's `gamma_min`); for one set, the fitted values.
+    /// (SOFT eq. 12's `gamma_min`); for one set, the fitted values.
     pub gamma_min: [T; 2],
     /// `[K_c1, K_c0]` upper bounds over the pressure sets [m^3/(s Pa)].
     pub gamma_max: [T; 2],
@@ -317,7 +317,7 @@ pub fn fit_pwm_conductance_set<T: Real>(
 }
 
 /// Fits the conductance line to flow data measured at several supply
-/// pressures and bounds `gamma = [K_c1, K_c0]` over the sets (seed 001
+/// pressures and bounds `gamma = [K_c1, K_c0]` over the sets (SOFT
 /// eq. 12, Fig. 4; see the [module doc](self)).
 ///
 /// The samples are stored set after set: the first `set_lengths[0]` samples

@@ -1,5 +1,5 @@
-//! Stribeck friction parameters from constant-velocity force data (seed 000
-//! eq. 2 with the even exponent of DESIGN.md erratum 2).
+//! Stribeck friction parameters from constant-velocity force data (SYNC
+//! eq. 2 with the even exponent of correction C2).
 //!
 //! # Model and method
 //!

@@ -1,4 +1,3 @@
-
 extern crate std;
 use super::*;
 use nalgebra::{Cholesky, Const, Matrix3, Vector3};
@@ -276,7 +275,7 @@ fn converges_on_persistently_exciting_data_f64_and_f32() {
     assert_eq!(d.covariance(), &d.covariance().transpose());
 }
 
-/// The corrected seed 000 eq. 35-37 (nu = 0) integrated by RK4 with the
+/// The corrected SYNC eq. 35-37 (nu = 0) integrated by RK4 with the
 /// inputs held over each period.
 fn rk4_reference(
     theta: &mut Vector3<f64>,

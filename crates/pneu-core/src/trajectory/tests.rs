@@ -1,4 +1,3 @@
-
 extern crate std;
 use super::*;
 use crate::filter::{StateVariableFilter, StateVariableFilterConfig};
@@ -31,8 +30,8 @@ fn fd_errors<Tr: Trajectory<f64>>(tr: &Tr, t0: f64, t1: f64, h: f64) -> [f64; 3]
 }
 
 #[test]
-fn poly5_seed002_hits_its_end_point_at_rest() {
-    let p = Poly5::new(Poly5Config::seed002()).unwrap();
+fn poly5_vert_paper_hits_its_end_point_at_rest() {
+    let p = Poly5::new(Poly5Config::vert_paper()).unwrap();
     let (d, t_end): (f64, f64) = (0.2, 2.0);
     let s0 = p.sample(0.0);
     assert_eq!((s0.pos, s0.vel, s0.acc), (0.0, 0.0, 0.0));
@@ -66,7 +65,7 @@ fn poly5_derivatives_agree_with_central_differences() {
     // h = 1e-5 s: truncation h^2/6 max|x^(k+3)| (at most 360 D/T^4, or
     // 720 D/T^5 for the jerk) plus rounding 1e-16 |x|/h, far below the
     // stated 1e-7 relative tolerance (measured: 2.6e-10, 2.6e-10, 5.8e-11).
-    let p = Poly5::new(Poly5Config::seed002()).unwrap();
+    let p = Poly5::new(Poly5Config::vert_paper()).unwrap();
     let e = fd_errors(&p, 1e-4, 2.0 - 1e-4, 1e-5);
     std::println!("poly5 fd {e:?}");
     assert!(e.iter().all(|&x| x < 1e-7), "{e:?}");
@@ -83,8 +82,8 @@ fn poly5_derivatives_agree_with_central_differences() {
 }
 
 #[test]
-fn smooth_step_seed000_is_a_monotone_step_to_0_3() {
-    let s = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+fn smooth_step_sync_paper_is_a_monotone_step_to_0_3() {
+    let s = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     let (d, w): (f64, f64) = (0.3, 4.0);
     let s0 = s.sample(0.0);
     assert_eq!((s0.pos, s0.vel, s0.acc), (0.0, 0.0, 0.0));
@@ -123,7 +122,7 @@ fn smooth_step_seed000_is_a_monotone_step_to_0_3() {
 #[test]
 fn smooth_step_does_not_start_below_its_start() {
     // e^-a (1 + a + a^2/2) rounded above 1 here before it was capped.
-    let s = SmoothStep::new(SmoothStepConfig::<f64>::seed000()).unwrap();
+    let s = SmoothStep::new(SmoothStepConfig::<f64>::sync_paper()).unwrap();
     for t in [5.6635708100893295e-8, 1e-9, 1e-12, 1e-300, 0.0] {
         let x = s.sample(t);
         assert!(x.pos >= 0.0 && x.pos <= 0.3, "t = {t}: {x:?}");
@@ -132,7 +131,7 @@ fn smooth_step_does_not_start_below_its_start() {
 
 #[test]
 fn smooth_step_derivatives_agree_with_central_differences() {
-    let s = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+    let s = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     // Away from t = 0, where the jerk jumps; h = 1e-5 s, tolerance 1e-7
     // relative (measured: 9.6e-10, 3.4e-9, 1.6e-9).
     let e = fd_errors(&s, 1e-3, 10.0, 1e-5);
@@ -254,7 +253,7 @@ fn sequence() -> PiecewiseConfig<f64, 4> {
         pieces: [
             PieceConfig {
                 start_time: 1.0,
-                segment: SegmentConfig::Poly5(Poly5Config::seed002()),
+                segment: SegmentConfig::Poly5(Poly5Config::vert_paper()),
             },
             PieceConfig {
                 start_time: 4.0,
@@ -285,7 +284,7 @@ fn sequence() -> PiecewiseConfig<f64, 4> {
 fn piecewise_evaluates_each_piece_in_its_local_time() {
     let c = sequence();
     let p = Piecewise::new(c).unwrap();
-    let poly = Poly5::new(Poly5Config::seed002()).unwrap();
+    let poly = Poly5::new(Poly5Config::vert_paper()).unwrap();
     let SegmentConfig::Sine(sc) = c.pieces[1].segment else {
         unreachable!()
     };
@@ -359,11 +358,11 @@ fn piecewise_validation_names_the_pieces() {
 
 #[test]
 fn f32_trajectories_hit_their_ends() {
-    let p = Poly5::<f32>::new(Poly5Config::seed002()).unwrap();
+    let p = Poly5::<f32>::new(Poly5Config::vert_paper()).unwrap();
     assert_eq!(p.sample(2.0), RefSample::at_rest(0.2f32));
     let m = p.sample(1.0);
     assert!((m.pos - 0.1).abs() < 1e-7 && (m.vel - 0.1875).abs() < 1e-7);
-    let s = SmoothStep::<f32>::new(SmoothStepConfig::seed000()).unwrap();
+    let s = SmoothStep::<f32>::new(SmoothStepConfig::sync_paper()).unwrap();
     assert_eq!(s.sample(20.0), RefSample::at_rest(0.3f32));
     assert!(s.sample(f32::NAN) == RefSample::at_rest(0.0));
     // Central differences in f32 with h = 1e-2 s: 1e-3 relative.

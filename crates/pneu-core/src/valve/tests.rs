@@ -1,4 +1,3 @@
-
 extern crate std;
 use super::*;
 use crate::consts::{RHO_REF, T_REF};
@@ -11,7 +10,7 @@ fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
 }
 
-/// ISO 6358 (seed 001 eq. 1, plus the laminar line) written out.
+/// ISO 6358 (SOFT eq. 1, plus the laminar line) written out.
 fn iso_ref(cfg: &Iso6358Config<f64>, c: f64, p1: f64, p2: f64, t: f64) -> f64 {
     let (up, down, s) = if p1 >= p2 {
         (p1, p2, 1.0)
@@ -441,7 +440,7 @@ fn chamber_valve_reference_sign_and_inverse() {
 // --- PWM valve ---------------------------------------------------------
 
 fn pwm() -> PwmValve<f64> {
-    PwmValve::new(PwmValveConfig::seed_001()).unwrap()
+    PwmValve::new(PwmValveConfig::soft_paper()).unwrap()
 }
 
 #[test]
@@ -462,7 +461,7 @@ fn pwm_conductance_is_linear_and_clamped() {
 }
 
 #[test]
-fn pwm_flows_follow_seed_001_eq_4() {
+fn pwm_flows_follow_soft_paper_eq_4() {
     let v = pwm();
     let cfg = v.config();
     let iso = Iso6358Config {
@@ -657,7 +656,7 @@ fn valves_f32_agree_with_f64() {
         }
     }
     assert!(worst < 1e-5, "{worst}");
-    let p32 = PwmValve::new(PwmValveConfig::<f32>::seed_001()).unwrap();
+    let p32 = PwmValve::new(PwmValveConfig::<f32>::soft_paper()).unwrap();
     let c = p32.config();
     let p64 = PwmValve::new(PwmValveConfig {
         k_c1: c.k_c1 as f64,

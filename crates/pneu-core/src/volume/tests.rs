@@ -1,4 +1,3 @@
-
 extern crate std;
 use super::*;
 use nalgebra::{Matrix2, Vector2};
@@ -29,7 +28,7 @@ impl Rng {
 }
 
 fn preset() -> VolumeEstimatorConfig<f64> {
-    VolumeEstimatorConfig::seed001()
+    VolumeEstimatorConfig::soft_paper()
 }
 
 fn psd_ok(e: &VolumeEstimator<f64>) -> bool {
@@ -49,7 +48,7 @@ fn preset_reading_gives_tens_of_cm3() {
     let c = preset();
     c.validate().unwrap();
     let mut e = VolumeEstimator::new(c).unwrap();
-    // Seed 001 eq. 10 with l in mm and V in 10^4 mm^3 = 1e-5 m^3.
+    // SOFT eq. 10 with l in mm and V in 10^4 mm^3 = 1e-5 m^3.
     let paper = |l_mm: f64| (0.0362 * l_mm - 1.6307) * 1e-5;
     for l_mm in [80.0, 100.0, 120.0, 160.0] {
         e.reset_to(l_mm * 1e-3);
@@ -63,7 +62,7 @@ fn preset_reading_gives_tens_of_cm3() {
     e.reset_to(0.1);
     e.v = 0.02;
     let est = e.estimate();
-    assert_eq!(est.volume_rate, K_L1_SEED001 * 0.02);
+    assert_eq!(est.volume_rate, K_L1_SOFT * 0.02);
 }
 
 #[test]
@@ -285,7 +284,7 @@ struct SpikeRun<T> {
 /// hand on the sensor, 30 mm, or no target, 8.19 m). Errors are measured
 /// after 2 s.
 fn spike_scenario<T: Real>(seconds: f64) -> SpikeRun<T> {
-    let mut e = VolumeEstimator::new(VolumeEstimatorConfig::<T>::seed001()).unwrap();
+    let mut e = VolumeEstimator::new(VolumeEstimatorConfig::<T>::soft_paper()).unwrap();
     let mut rng = Rng(42);
     let dt = 1e-3;
     let mut r = SpikeRun {
@@ -393,7 +392,7 @@ fn rejects_injected_spikes_while_tracking_a_moving_target() {
     assert!(r.max_err < 4.0e-3, "max {}", r.max_err);
     assert!(r.rms_rate < 5.2e-3, "rate rms {}", r.rms_rate);
     let est = r.est.estimate();
-    assert_eq!(est.volume, K_L1_SEED001 * est.distance + K_L0_SEED001);
+    assert_eq!(est.volume, K_L1_SOFT * est.distance + K_L0_SOFT);
     assert!(psd_ok(&r.est));
 }
 

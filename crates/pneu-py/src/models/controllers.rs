@@ -55,9 +55,9 @@ fn names_tuple<'py>(py: Python<'py>, v: &[String]) -> PyResult<Bound<'py, PyTupl
 }
 
 /// A controller of pneu-core run through the simulator's adapter, as a
-/// stateful object (the kinds `sync_pair`: seed 000's two ARC motion + ARC
-/// pressure controllers with synchronisation; `soft_rotary`: seed 001's ARC
-/// with MPI inverse and volume estimate; `fsbasmc`: seed 002's FSBASMC +
+/// stateful object (the kinds `sync_pair`: SYNC's two ARC motion + ARC
+/// pressure controllers with synchronisation; `soft_rotary`: SOFT's ARC
+/// with MPI inverse and volume estimate; `fsbasmc`: VERT's FSBASMC +
 /// H-infinity; `reference_pd`: the benchmark PD).
 ///
 /// `scenario` is a built-in scenario name (its `[controller]` section and
@@ -74,7 +74,7 @@ fn names_tuple<'py>(py: Python<'py>, v: &[String]) -> PyResult<Bound<'py, PyTupl
 /// finite and inside the actuator limits), `estimates` and `diagnostics`
 /// (dicts by name, built on access). `reset()` returns to the initial state.
 ///
-/// Example (seed 000's pair at rest, both cylinders at 0.1 m, asked to hold):
+/// Example (SYNC's pair at rest, both cylinders at 0.1 m, asked to hold):
 ///
 /// >>> import pneu
 /// >>> c = pneu.Controller("sync-step")

@@ -1,6 +1,6 @@
-//! Estimators as stateful objects: recursive least squares (seed 000
-//! eq. 34-37, [`pneu_core::rls`]) and the projection adaptation law (seed
-//! 001 eq. 12-15, [`pneu_core::adapt`]), for 1 to [`MAX_PARAMS`]
+//! Estimators as stateful objects: recursive least squares (SYNC
+//! eq. 34-37, [`pneu_core::rls`]) and the projection adaptation law (SOFT
+//! eq. 12-15, [`pneu_core::adapt`]), for 1 to [`MAX_PARAMS`]
 //! parameters (the core types are const-generic; one variant per size).
 
 use super::vector;
@@ -134,7 +134,7 @@ fn sv<const N: usize>(v: &[f64]) -> SVector<f64, N> {
 }
 
 /// Recursive least squares with forgetting, covariance bound and
-/// projection (seed 000 eq. 34-37, DESIGN.md erratum 4: the prediction error
+/// projection (SYNC eq. 34-37, correction C4: the prediction error
 /// restored, the covariance bounded by `p_max`).
 ///
 /// `theta0`, `theta_min`, `theta_max` (1 to 6 entries) fix the number of
@@ -299,7 +299,7 @@ impl Rls {
         Ok(d)
     }
 
-    /// One continuous-time update over the period `dt` [s] (seed 000
+    /// One continuous-time update over the period `dt` [s] (SYNC
     /// eq. 35-37); the same dict as `update`.
     fn update_continuous<'py>(
         &mut self,
@@ -382,8 +382,8 @@ impl Rls {
 // Projection
 // ---------------------------------------------------------------------------
 
-/// Projection-type adaptation theta_hat' = Proj(Gamma tau) (seed 001
-/// eq. 12-15, seed 000 eq. 20), discretised with the loop period so that
+/// Projection-type adaptation theta_hat' = Proj(Gamma tau) (SOFT
+/// eq. 12-15, SYNC eq. 20), discretised with the loop period so that
 /// the estimate never leaves [min, max].
 ///
 /// `gamma` is a scalar, a diagonal (1-D) or a full symmetric positive

@@ -1,5 +1,5 @@
-//! Gas flow laws over arrays: ISO 6358 (seed 001 eq. 1) and the orifice law
-//! of seed 000 eq. 5-6 ([`pneu_core::flow`]).
+//! Gas flow laws over arrays: ISO 6358 (SOFT eq. 1) and the orifice law
+//! of SYNC eq. 5-6 ([`pneu_core::flow`]).
 
 use super::map;
 use crate::errors::config_error_in;
@@ -12,7 +12,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-/// ISO 6358 flow law (seed 001 eq. 1): q = C rho0 sqrt(T0/T) p_up f(p_down/p_up).
+/// ISO 6358 flow law (SOFT eq. 1): q = C rho0 sqrt(T0/T) p_up f(p_down/p_up).
 ///
 /// `f = 1` for ratios up to the critical ratio `b` (choked), the ISO 6358
 /// ellipse `sqrt(1 - ((r - b)/(1 - b))^2)` (exponent `m`, 0.5 classic) up to
@@ -142,9 +142,9 @@ impl Iso6358 {
     }
 }
 
-/// Orifice flow law of seed 000 eq. 5-6: q = A_e C_q C_m(r) p_up / sqrt(T_up).
+/// Orifice flow law of SYNC eq. 5-6: q = A_e C_q C_m(r) p_up / sqrt(T_up).
 ///
-/// The garbled eq. 6 is repaired (DESIGN.md erratum 3): C_t follows from
+/// The garbled eq. 6 is repaired (correction C3): C_t follows from
 /// continuity at b, which makes the subsonic branch the ISO 6358 ellipse;
 /// above `lam` a laminar branch goes linearly to 0 at r = 1. Units: a_e in
 /// m^2, pressures Pa abs, temperature K, flow kg/s.

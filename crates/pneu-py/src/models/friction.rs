@@ -1,5 +1,5 @@
-//! Friction over arrays: the Stribeck + tanh law of seed 000 eq. 2 with the
-//! even exponent of DESIGN.md erratum 2 ([`pneu_core::friction::Stribeck`]).
+//! Friction over arrays: the Stribeck + tanh law of SYNC eq. 2 with the
+//! even exponent of correction C2 ([`pneu_core::friction::Stribeck`]).
 
 use super::map;
 use crate::errors::config_error_in;
@@ -12,7 +12,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-/// Stribeck friction (seed 000 eq. 2, erratum 2: the exponent is squared so
+/// Stribeck friction (SYNC eq. 2, correction C2: the exponent is squared so
 /// the law is odd in v):
 /// F(v) = [f_d + (f_s - f_d) exp(-(v/v_s)^2)] tanh(v/eta) + f_v v.
 ///
@@ -54,7 +54,7 @@ impl Stribeck {
         })
     }
 
-    /// DESIGN.md's reference cylinder: (20 + 10 exp(-(v/0.01)^2)) tanh(v/1e-3) + 50 v.
+    /// The reference-cylinder benchmark (docs/reference-cylinder.md): (20 + 10 exp(-(v/0.01)^2)) tanh(v/1e-3) + 50 v.
     #[staticmethod]
     fn reference_cylinder() -> PyResult<Self> {
         Self::build(StribeckConfig::reference_cylinder())

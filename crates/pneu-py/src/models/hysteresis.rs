@@ -1,4 +1,4 @@
-//! The Modified Prandtl-Ishlinskii hysteresis model of seed 001 (eq. 5-9)
+//! The Modified Prandtl-Ishlinskii hysteresis model of SOFT (eq. 5-9)
 //! and its analytic inverse (eq. 25a-g, eq. 25d corrected), over arrays,
 //! with the weight fit of [`pneu_core::hysteresis::fit_mpi_alternating`].
 //!
@@ -175,7 +175,7 @@ fn same_len(a: &[f64], name_a: &str, b: &[f64], name_b: &str) -> PyResult<()> {
     }
 }
 
-/// Modified Prandtl-Ishlinskii hysteresis model (seed 001 eq. 9a):
+/// Modified Prandtl-Ishlinskii hysteresis model (SOFT eq. 9a):
 /// z = w_d^T D(w_h^T H_r[x], d), with play operators H (thresholds `r_h`,
 /// weights `w_h`, initial states `y0`) and one-sided deadzones D (thresholds
 /// `d`, weights `w_d`), and its analytic inverse (eq. 9b, 25a-g, with the
@@ -192,7 +192,7 @@ fn same_len(a: &[f64], name_a: &str, b: &[f64], name_b: &str) -> PyResult<()> {
 /// `y0`; `reset()` returns both there). Non-finite samples give NaN and
 /// leave the state untouched. The GIL is released during the loops.
 ///
-/// Example (seed 001 Table II, kPa -> deg):
+/// Example (SOFT Table II, kPa -> deg):
 ///
 /// >>> import numpy as np, pneu
 /// >>> m = pneu.Mpi.table2()
@@ -251,15 +251,15 @@ impl Mpi {
         })
     }
 
-    /// Seed 001 Table II (10 plays, 10 deadzones, at rest). `units =
+    /// SOFT Table II (10 plays, 10 deadzones, at rest). `units =
     /// "kpa_deg"` (default): input gauge pressure in kPa, output rotation in
     /// degrees; `"si"`: Pa (gauge) -> rad.
     #[staticmethod]
     #[pyo3(signature = (units = "kpa_deg"))]
     fn table2(units: &str) -> PyResult<Self> {
         let p = match units {
-            "kpa_deg" => MpiParams::<f64, 10, 10>::seed001_table2_kpa_deg(),
-            "si" => MpiParams::<f64, 10, 10>::seed001_table2_si(),
+            "kpa_deg" => MpiParams::<f64, 10, 10>::soft_table2_kpa_deg(),
+            "si" => MpiParams::<f64, 10, 10>::soft_table2_si(),
             other => {
                 return Err(PyValueError::new_err(format!(
                     "`units` must be \"kpa_deg\" or \"si\", got {other:?}"

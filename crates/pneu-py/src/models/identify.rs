@@ -31,7 +31,7 @@ pub(crate) fn identify_error(e: &IdentifyError) -> PyErr {
     }
 }
 
-/// Fits C(u) = max(K_c1 u - K_c0, 0) (seed 001 eq. 2, Fig. 4) to flow data;
+/// Fits C(u) = max(K_c1 u - K_c0, 0) (SOFT eq. 2, Fig. 4) to flow data;
 /// see `pneu.fit_pwm_valve`. Returns a dict of the results (SI).
 #[pyfunction]
 #[pyo3(signature = (duty, p_up, p_down, mass_flow, *, sets = None, temp = 293.15, b = 0.35,
@@ -154,7 +154,7 @@ fn _fit_pwm_valve<'py>(
     Ok(d)
 }
 
-/// Fits the Stribeck friction (seed 000 eq. 2) to constant-velocity data;
+/// Fits the Stribeck friction (SYNC eq. 2) to constant-velocity data;
 /// see `pneu.fit_stribeck`. Returns a dict of the results.
 #[pyfunction]
 #[pyo3(signature = (v, force, *, eta = 1e-3, v_s_min = 1e-4, v_s_max = 1.0, grid = 81))]

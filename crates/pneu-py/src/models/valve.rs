@@ -1,7 +1,7 @@
 //! Valve maps over arrays, forward (command -> mass flow) and inverse
 //! (desired mass flow -> command): the proportional spool valve as a 5/3
-//! valve (seed 002 eq. 1) or a single-chamber valve (seed 000), and the
-//! on/off valve with PWM (seed 001 eq. 2, 4a-4b) ([`pneu_core::valve`]).
+//! valve (VERT eq. 1) or a single-chamber valve (SYNC), and the
+//! on/off valve with PWM (SOFT eq. 2, 4a-4b) ([`pneu_core::valve`]).
 
 use super::{at, map, map_flag, Broadcast};
 use crate::arrays::to_numpy;
@@ -25,9 +25,9 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// the ISO 6358 conductance `conductance * min(|X|/x_max, 1) +
 /// leak_conductance` (closed edges leak with `leak_conductance`).
 ///
-/// Use it as a 5/3 directional valve (seed 002 eq. 1-2: `flows`,
+/// Use it as a 5/3 directional valve (VERT eq. 1-2: `flows`,
 /// `command_for_flow_a`, `command_for_flow_b`) or as the single-chamber
-/// valve of seed 000's separate meter-in/meter-out control (`chamber_flow`,
+/// valve of SYNC's separate meter-in/meter-out control (`chamber_flow`,
 /// `command_for_chamber_flow`). Units: V, m, Pa abs, K, kg/s, conductances
 /// in m^3/(s Pa). Array arguments broadcast; NaN commands count as neutral,
 /// NaN pressures give NaN flows; the inverse maps never return NaN (a NaN
@@ -258,7 +258,7 @@ impl ProportionalValve {
         )
     }
 
-    /// Single-chamber valve (seed 000): net mass flow [kg/s] into the chamber
+    /// Single-chamber valve (SYNC): net mass flow [kg/s] into the chamber
     /// at pressure `p` for command `u` [V].
     #[pyo3(signature = (u, p_s, p_e, p, temp = 293.15))]
     fn chamber_flow<'py>(
@@ -302,7 +302,7 @@ impl ProportionalValve {
     }
 }
 
-/// On/off valve driven by PWM, averaged over a period (seed 001 eq. 2,
+/// On/off valve driven by PWM, averaged over a period (SOFT eq. 2,
 /// 4a-4b): conductance C(u) = max(k_c1 u - k_c0, 0) for the duty u in
 /// [0, 1], ISO 6358 metering. k_c1, k_c0 in m^3/(s Pa) (see
 /// `from_l_per_s_bar` for the catalogue unit). NaN duty counts as closed;
@@ -311,7 +311,7 @@ impl ProportionalValve {
 /// Example:
 ///
 /// >>> import pneu
-/// >>> v = pneu.PwmValve.seed_001()
+/// >>> v = pneu.PwmValve.soft_paper()
 /// >>> q = v.charge_flow(0.6, 2e5, 1.2e5)
 /// >>> u, sat = v.duty_for_charge(q, 2e5, 1.2e5)
 /// >>> bool(abs(u - 0.6) < 1e-12 and not sat)
@@ -364,11 +364,11 @@ impl PwmValve {
         )
     }
 
-    /// Seed 001's MHJ10 valve: midpoints of the eq. 12 bounds read as
+    /// SOFT's MHJ10 valve: midpoints of the eq. 12 bounds read as
     /// l/(s bar), b = 0.35, laminar region above 0.995.
     #[staticmethod]
-    fn seed_001() -> PyResult<Self> {
-        Self::build(PwmValveConfig::seed_001())
+    fn soft_paper() -> PyResult<Self> {
+        Self::build(PwmValveConfig::soft_paper())
     }
 
     /// The configuration as a dict (SI) with `k_c1_l_per_s_bar`,
@@ -405,7 +405,7 @@ impl PwmValve {
     }
 
     /// Charging flow [kg/s] from the supply at `p_supply` into the chamber at
-    /// `p` (seed 001 eq. 4a), negative for a back flow.
+    /// `p` (SOFT eq. 4a), negative for a back flow.
     #[pyo3(signature = (u, p_supply, p, temp = 293.15))]
     fn charge_flow<'py>(
         &self,
@@ -423,7 +423,7 @@ impl PwmValve {
         )
     }
 
-    /// Exhausting flow [kg/s] out of the chamber at `p` to `p_atm` (seed 001
+    /// Exhausting flow [kg/s] out of the chamber at `p` to `p_atm` (SOFT
     /// eq. 4b), positive out of the chamber.
     #[pyo3(signature = (u, p, p_atm = 101_325.0, temp = 293.15))]
     fn exhaust_flow<'py>(

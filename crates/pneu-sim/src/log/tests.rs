@@ -1,4 +1,3 @@
-
 use super::*;
 use crate::fault::{fault_record_schema, Edge, FaultRecord};
 use mcap::MessageStream;

@@ -1,4 +1,3 @@
-
 use super::*;
 use proptest::prelude::*;
 use std::f64::consts::PI;

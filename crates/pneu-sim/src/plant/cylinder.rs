@@ -1,29 +1,29 @@
-//! Rodless double-acting cylinder with its valve stage: the plant of seed
-//! 000 (one proportional valve per chamber, separate meter-in/meter-out) and
-//! of seed 002 (one 5/3 proportional valve, mounted vertically under a
+//! Rodless double-acting cylinder with its valve stage: the plant of SYNC
+//! (one proportional valve per chamber, separate meter-in/meter-out) and
+//! of VERT (one 5/3 proportional valve, mounted vertically under a
 //! gravity load).
 //!
 //! # Model
 //!
 //! State `[x, v, p_a, p_b, m_supply, X_a, X_b]` (indices [`X`] .. [`SPOOL_B`]):
 //!
-//! - motion (seed 000 eq. 1, seed 002 eq. 14 with DESIGN.md erratum 8, via
+//! - motion (SYNC eq. 1, VERT eq. 14 with correction C8, via
 //!   [`pneu_core::friction::Piston`]): `M x'' = A (p_a - p_b) - M g - F_w -
 //!   F_f`, with `g` the gravity component opposing +x (`gravity_m_s2`: 0
 //!   horizontal, 9.80665 vertical with +x up) and `F_w` the external load
 //!   (`load_n`, a fault target);
-//! - friction `F_f`: [`Stribeck`] (seed 000 eq. 2, erratum 2) or
-//!   [`Karnopp`] stick-slip with position-dependent levels (seed 002 eq.
+//! - friction `F_f`: [`Stribeck`] (SYNC eq. 2, correction C2) or
+//!   [`Karnopp`] stick-slip with position-dependent levels (VERT eq.
 //!   14-15), integrated with the two-step protocol of
 //!   `pneu_core::friction` (the stick/slip choice and the Coulomb sign are
 //!   locked to the velocity at the start of each RK4 step; after the step
 //!   `settle` stores exactly zero velocity when the piston must stick), so
 //!   the piston sticks under RK4;
-//! - chamber pressures (seed 000 eq. 3-4, [`Polytropic`]):
+//! - chamber pressures (SYNC eq. 3-4, [`Polytropic`]):
 //!   `p' = (R T / V)(alpha_in q_in - alpha_out q_out) - alpha p V' / V`,
 //!   with the volumes `V_a = A (x + Delta)`, `V_b = A (L - x + Delta)` of
-//!   seed 002 eq. 16-17 ([`Cylinder`]). `alpha_in = 1.4, alpha_out = 1.0,
-//!   alpha = 1.2` are seed 000's coefficients; `1.4, 1.4, 1.4` give seed 002's
+//!   VERT eq. 16-17 ([`Cylinder`]). `alpha_in = 1.4, alpha_out = 1.0,
+//!   alpha = 1.2` are SYNC's coefficients; `1.4, 1.4, 1.4` give VERT's
 //!   adiabatic eq. 12-13 with one temperature, `1, 1, 1` an isothermal
 //!   chamber (in which the chamber air mass is `p V / (R T)`);
 //! - valves (ISO 6358 metering, [`pneu_core::valve`]): either two
@@ -61,7 +61,7 @@
 //! break the mass balance). Measured under random full-range commands (see
 //! the tests): with the piston held, every pressure stays inside the band;
 //! moving, up to 6.9 % above the supply and 1.7e-5 below the exhaust for the
-//! seed 000 preset, 2.8 % above for the seed 002 preset, the same at a 4x
+//! SYNC preset, 2.8 % above for the VERT preset, the same at a 4x
 //! smaller step (physics, not integration error).
 
 use crate::config::{check_pos_max, check_range};
@@ -110,10 +110,10 @@ const COMMANDS_FIVE_THREE: [&str; 1] = ["u"];
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ValveTopology {
-    /// One single-chamber proportional valve per chamber (seed 000: separate
+    /// One single-chamber proportional valve per chamber (SYNC: separate
     /// meter-in/meter-out); commands `u_a`, `u_b` [V].
     Separate,
-    /// One 5/3 proportional valve for both chambers (seed 002); command `u` [V].
+    /// One 5/3 proportional valve for both chambers (VERT); command `u` [V].
     FiveThree,
 }
 
@@ -126,7 +126,7 @@ pub enum ValveTopology {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ValveParams {
-    /// `"separate"` (seed 000) or `"five_three"` (seed 002).
+    /// `"separate"` (SYNC) or `"five_three"` (VERT).
     pub topology: ValveTopology,
     /// Sonic conductance of one metering edge fully open [l/(s bar)], in (0, 100].
     pub conductance_l_per_s_bar: f64,
@@ -249,26 +249,26 @@ impl ValveParams {
 }
 
 /// The polytropic coefficients of the chamber model, as `[plant.chamber]`
-/// (seed 000 eq. 3-4).
+/// (SYNC eq. 3-4).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ChamberParams {
-    /// Charging coefficient alpha_in, in [1, 1.67] (seed 000: 1.4).
+    /// Charging coefficient alpha_in, in [1, 1.67] (SYNC: 1.4).
     pub alpha_in: f64,
-    /// Discharging coefficient alpha_out, in [1, 1.67] (seed 000: 1.0).
+    /// Discharging coefficient alpha_out, in [1, 1.67] (SYNC: 1.0).
     pub alpha_out: f64,
-    /// Volume-work coefficient alpha, in [1, 1.67] (seed 000: 1.2).
+    /// Volume-work coefficient alpha, in [1, 1.67] (SYNC: 1.2).
     pub alpha: f64,
 }
 
 impl ChamberParams {
-    /// Seed 000 (Richer and Hurmuzlu): 1.4, 1.0, 1.2.
-    pub const SEED_000: Self = Self {
+    /// SYNC (Richer and Hurmuzlu): 1.4, 1.0, 1.2.
+    pub const SYNC_PAPER: Self = Self {
         alpha_in: 1.4,
         alpha_out: 1.0,
         alpha: 1.2,
     };
-    /// Seed 002 eq. 12-13 (adiabatic, one temperature): 1.4, 1.4, 1.4.
+    /// VERT eq. 12-13 (adiabatic, one temperature): 1.4, 1.4, 1.4.
     pub const ADIABATIC: Self = Self {
         alpha_in: 1.4,
         alpha_out: 1.4,
@@ -301,8 +301,8 @@ impl ChamberParams {
     }
 }
 
-/// Stribeck + tanh friction (seed 000 eq. 2, exponent squared: DESIGN.md
-/// erratum 2): `F = [F_d + (F_s - F_d) exp(-(v/v_s)^2)] tanh(v/eta) + f_v v`.
+/// Stribeck + tanh friction (SYNC eq. 2, exponent squared: correction
+/// C2): `F = [F_d + (F_s - F_d) exp(-(v/v_s)^2)] tanh(v/eta) + f_v v`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StribeckParams {
@@ -342,7 +342,7 @@ impl StribeckParams {
 }
 
 /// Karnopp stick-slip friction with position-dependent static and Coulomb
-/// levels (seed 002 eq. 14-15, [`Karnopp`]).
+/// levels (VERT eq. 14-15, [`Karnopp`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct KarnoppParams {
@@ -419,9 +419,9 @@ impl KarnoppParams {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum FrictionParams {
-    /// Smooth Stribeck + tanh (seed 000).
+    /// Smooth Stribeck + tanh (SYNC).
     Stribeck(StribeckParams),
-    /// Stick-slip with position-dependent levels (seed 002).
+    /// Stick-slip with position-dependent levels (VERT).
     Karnopp(KarnoppParams),
 }
 
@@ -527,16 +527,16 @@ pub struct CylinderPlantConfig {
 }
 
 impl CylinderPlantConfig {
-    /// Seed 000's plant: a DGPIL-25-500 class rodless cylinder, horizontal,
+    /// SYNC's plant: a DGPIL-25-500 class rodless cylinder, horizontal,
     /// with one MPYE-5-1/8-HF class valve per chamber. Values inside
-    /// DESIGN.md's ranges: A = 4.909e-4 m^2 (25 mm bore), L = 0.5 m, dead
+    /// The DGPIL-25-500 class ranges (docs/parameters.md): A = 4.909e-4 m^2 (25 mm bore), L = 0.5 m, dead
     /// length 10 mm per side (5-20 mm), M = 2.0 kg (1.5-3), Stribeck friction
     /// F_d = 30 N (20-40), F_s = 45 N (1.5 F_d; 1.3-1.8), v_s = 0.015 m/s
     /// (0.01-0.02), f_v = 60 N s/m (20-100), eta = 1 mm/s (not in the
-    /// catalogue; as in the reference model); supply 0.5 MPa gauge (seed 000's
-    /// experiment), seed 000's chamber coefficients, valves
+    /// catalogue; as in the reference model); supply 0.5 MPa gauge (SYNC's
+    /// experiment), SYNC's chamber coefficients, valves
     /// [`ValveParams::mpye_5_1_8_hf`]. Starts at rest at x = 0.1 m with both
-    /// chambers at seed 000's counter pressure, 0.2 MPa gauge.
+    /// chambers at SYNC's counter pressure, 0.2 MPa gauge.
     pub fn dgpil_25_500() -> Self {
         let geometry = CylinderConfig::<f64>::dgpil_25_500();
         Self {
@@ -549,7 +549,7 @@ impl CylinderPlantConfig {
             supply_gauge_pa: 5.0e5,
             atmosphere_pa: P_ATM,
             temperature_k: T_REF,
-            chamber: ChamberParams::SEED_000,
+            chamber: ChamberParams::SYNC_PAPER,
             friction: FrictionParams::Stribeck(StribeckParams {
                 f_d_n: 30.0,
                 f_s_n: 45.0,
@@ -567,14 +567,14 @@ impl CylinderPlantConfig {
         }
     }
 
-    /// Seed 002's plant: a DGC-25-500 class rodless cylinder mounted
+    /// VERT's plant: a DGC-25-500 class rodless cylinder mounted
     /// vertically (+x up, g = 9.80665 m/s^2) with one MPYE-5-M5 class 5/3
     /// valve. A, L and the dead length as [`dgpil_25_500`](Self::dgpil_25_500);
     /// M = 2.5 kg (slide and payload, 1.5-3); Karnopp friction with the
     /// Coulomb level 28 / 24 / 27 N at x = 0 / 0.25 / 0.5 m (20-40) and the
     /// static level 1.45-1.5 times it, 42 / 35 / 40 N (1.3-1.8), deadband
-    /// 1e-4 m/s, viscous 50 N s/m (20-100); supply 0.5 MPa gauge (seed 002);
-    /// seed 002's adiabatic chamber (eq. 12-13: coefficients 1.4, 1.4, 1.4);
+    /// 1e-4 m/s, viscous 50 N s/m (20-100); supply 0.5 MPa gauge (VERT);
+    /// VERT's adiabatic chamber (eq. 12-13: coefficients 1.4, 1.4, 1.4);
     /// valve [`ValveParams::mpye_5_m5`]. Starts at rest at x = 0.1 m with
     /// p_b = 0.15 MPa gauge and p_a higher by `M g / A`, so the pressures
     /// carry the weight.
@@ -816,7 +816,7 @@ impl CylinderModel {
 
     /// Mass flows at a state with spool positions `spool`: `(into a, out of
     /// a, into b, out of b, from the supply)` [kg/s], the first four as the
-    /// non-negative in/out parts of seed 000 eq. 3-4.
+    /// non-negative in/out parts of SYNC eq. 3-4.
     fn flows(&self, s: &[f64; STATES], spool: [f64; 2]) -> [f64; 5] {
         let (ps, pe, t) = (self.supply, self.exhaust, self.temperature);
         match &self.valve {

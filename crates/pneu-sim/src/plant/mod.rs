@@ -14,11 +14,11 @@
 //!   (loads, supply pressures), and one control period of integration.
 //!
 //! Plants now: [`cylinder`] (rodless double-acting cylinder with two
-//! single-chamber valves (seed 000) or one 5/3 valve (seed 002), horizontal
-//! or vertical), [`pair`] (two such cylinders side by side, seed 000's
+//! single-chamber valves (SYNC) or one 5/3 valve (VERT), horizontal
+//! or vertical), [`pair`] (two such cylinders side by side, SYNC's
 //! synchronised pair), [`reference`](mod@reference) (the reference-cylinder
-//! benchmark model of DESIGN.md) and [`soft_rotary`] (the soft rotary
-//! actuator of seed 001: two PWM on/off valves, a chamber whose volume
+//! benchmark model, docs/reference-cylinder.md) and [`soft_rotary`] (the soft rotary
+//! actuator of SOFT: two PWM on/off valves, a chamber whose volume
 //! follows the rotation, a forward-MPI hysteresis with the plant's true
 //! parameters, a torque load). A new plant adds a module, a variant of
 //! [`crate::scenario::PlantConfig`] and an implementation of [`PlantModel`].

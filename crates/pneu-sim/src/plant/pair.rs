@@ -1,8 +1,8 @@
-//! Two rodless cylinders side by side (seed 000 Fig. 2): two independent
+//! Two rodless cylinders side by side (SYNC Fig. 2): two independent
 //! [`CylinderPlant`]s, each with its own parameters, valves, supply and
 //! load, integrated over the same control periods with the same RK4 grid.
 //!
-//! The two cylinders are not coupled mechanically (seed 000's slides carry
+//! The two cylinders are not coupled mechanically (SYNC's slides carry
 //! separate loads; only the controller couples them, through the
 //! synchronisation term). Each keeps every property of
 //! [`crate::plant::cylinder`] (end stops, physical pressure band, supply air
@@ -17,7 +17,7 @@
 //! the summary keys use the dotted `cyl1.` form.
 //!
 //! Both cylinders must use the separate-valve topology (one valve per
-//! chamber, seed 000).
+//! chamber, SYNC).
 
 use crate::error::SimConfigError;
 use crate::plant::cylinder::{CylinderPlant, CylinderPlantConfig, ValveTopology, STATES};
@@ -93,7 +93,7 @@ impl CylinderPairConfig {
             if c.valve.topology != ValveTopology::Separate {
                 return Err(SimConfigError::new(
                     format!("{name}.valve.topology"),
-                    "must be \"separate\" (one valve per chamber, seed 000)",
+                    "must be \"separate\" (one valve per chamber, SYNC)",
                 ));
             }
         }

@@ -1,4 +1,4 @@
-//! The reference-cylinder benchmark model of DESIGN.md ("The
+//! The reference-cylinder benchmark model (docs/reference-cylinder.md, "The
 //! reference-cylinder benchmark model"), exactly, for comparing speed with
 //! other tools (scipy, numba) on identical work.
 //!
@@ -20,10 +20,10 @@
 //!   `F_f = (20 + 10 exp(-(v/0.01)^2)) tanh(v/1e-3) + 50 v` ([`Stribeck`],
 //!   see [`ReferenceCylinder::friction_force`]),
 //!   `F_stop = -k x` for `x < 0`, `-k (x - L)` for `x > L`, k = 1e6 N/m;
-//! - supply 6.0e5 Pa abs, exhaust 1.013e5 Pa abs (absolute, as DESIGN.md
+//! - supply 6.0e5 Pa abs, exhaust 1.013e5 Pa abs (absolute, as the benchmark
 //!   gives them).
 //!
-//! Where DESIGN.md is silent: the flow through a connection is signed
+//! Where the benchmark is silent: the flow through a connection is signed
 //! (bidirectional ISO 6358, as in pneu-core); a connection whose downstream
 //! pressure exceeds its upstream one flows backwards and counts as an
 //! outflow (`q_a,out`) of the chamber it would have filled (or an inflow of
@@ -75,7 +75,7 @@ const NAMES: [&str; STATES] = ["x", "v", "p_a", "p_b"];
 
 /// The benchmark model's parameters, as a `[plant]` section with `kind =
 /// "reference_cylinder"`. [`ReferenceCylinderConfig::design`] gives
-/// DESIGN.md's values; every key is required in a file.
+/// The benchmark's values; every key is required in a file.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReferenceCylinderConfig {
@@ -117,7 +117,7 @@ pub struct ReferenceCylinderConfig {
 }
 
 impl ReferenceCylinderConfig {
-    /// DESIGN.md's benchmark values.
+    /// The benchmark's values.
     pub fn design() -> Self {
         Self {
             gas_constant_j_kg_k: 287.0,
@@ -134,7 +134,7 @@ impl ReferenceCylinderConfig {
             dead_volume_m3: 1.0e-5,
             mass_kg: 1.0,
             end_stop_stiffness_n_m: 1.0e6,
-            chamber: ChamberParams::SEED_000,
+            chamber: ChamberParams::SYNC_PAPER,
             friction: StribeckParams {
                 f_d_n: 20.0,
                 f_s_n: 30.0,
@@ -524,7 +524,7 @@ impl ReferenceCylinder {
     /// The right-hand side for a valve position known at compile time
     /// (`FORWARD`: `u >= 0`, supply -> a and b -> exhaust; else supply -> b
     /// and a -> exhaust): the operations of [`System::derivative`] as
-    /// DESIGN.md writes them ([`Self::chamber_flows`],
+    /// the benchmark writes them ([`Self::chamber_flows`],
     /// [`Polytropic::pressure_rate`], `force / M`), with the same values
     /// bit for bit ([`Self::filled_numerator`], [`exact_reciprocal`]).
     /// [`ReferenceCylinderPlant`] picks the direction once per control
@@ -579,7 +579,7 @@ impl<const FORWARD: bool> System<STATES> for Directed<'_, FORWARD> {
 impl System<STATES> for ReferenceCylinder {
     type Input = ReferenceInput;
 
-    /// DESIGN.md's right-hand side (module doc). NaN in the state
+    /// The benchmark's right-hand side (module doc). NaN in the state
     /// propagates.
     #[inline(always)]
     fn derivative(&self, _t: f64, s: &[f64; STATES], u: &ReferenceInput) -> [f64; STATES] {

@@ -1,32 +1,32 @@
-//! The soft rotary actuator of seed 001 (section II, eq. 1-4, 9a, 10), with
+//! The soft rotary actuator of SOFT (section II, eq. 1-4, 9a, 10), with
 //! its own TRUE parameters (different from the controller's estimates).
 //!
 //! State `[P, theta]` (Pa abs, rad). Inputs per control period: the duties
 //! `u_1` (charging valve, regulator -> chamber) and `u_2` (exhausting valve,
 //! chamber -> atmosphere), each in [0, 1], averaged over the PWM period
-//! (seed 001 eq. 2: conductance `C(u) = max(K_c1 u - K_c0, 0)`, NaN duty:
+//! (SOFT eq. 2: conductance `C(u) = max(K_c1 u - K_c0, 0)`, NaN duty:
 //! closed), the load torque `tau_L` (N m, load `torque`) and the regulator
 //! pressure `P_reg` (supply `regulator`).
 //!
-//! - Valve flows (seed 001 eq. 4a-b, [`PwmValve`]): `q_1 = C(u_1) rho0
+//! - Valve flows (SOFT eq. 4a-b, [`PwmValve`]): `q_1 = C(u_1) rho0
 //!   sqrt(T0/T) P_reg f(P/P_reg)`, `q_2 = C(u_2) rho0 sqrt(T0/T) P
 //!   f(P_atm/P)`, signed (back flow when the pressure difference reverses),
-//!   with the TRUE `K_c1`, `K_c0` (inside seed 001 eq. 12's bounds, away
+//!   with the TRUE `K_c1`, `K_c0` (inside SOFT eq. 12's bounds, away
 //!   from the controller's initial estimate at their midpoints).
-//! - Chamber (seed 001 eq. 3, [`Adiabatic`]): `P' = (k R T (q_1 - q_2) - k P
+//! - Chamber (SOFT eq. 3, [`Adiabatic`]): `P' = (k R T (q_1 - q_2) - k P
 //!   V') / V`, inflow and outflow at `T`.
-//! - Volume (seed 001 eq. 10): `V = K_l1 l + K_l0`, with the ToF distance a
+//! - Volume (SOFT eq. 10): `V = K_l1 l + K_l0`, with the ToF distance a
 //!   linear function of the rotation, `l = l_0 + k_l theta` (defaults: 85 mm
 //!   at theta = 0, 60 mm per 120 deg, so 14.5 cm^3 at 0 deg and 28.9 cm^3
 //!   at 80 deg), `V' = K_l1 k_l theta'`.
 //! - Rotation: a first-order lag toward the loaded hysteretic equilibrium,
 //!   `theta' = (theta_eq - theta) / tau_r`, `theta_eq = max(Psi(P - P_atm) -
-//!   tau_L / k_t, 0)`: `Psi` is the forward MPI model (seed 001 eq. 9a) with
+//!   tau_L / k_t, 0)`: `Psi` is the forward MPI model (SOFT eq. 9a) with
 //!   the plant's TRUE parameters (Table II in SI, play weights `w_h` times
 //!   `w_h_scale`, deadzone weights `w_d` times `w_d_scale`, all thresholds
 //!   times `threshold_scale`); the load acts as a torsional spring of
 //!   stiffness `k_t` that takes `tau_L / k_t` off the rotation (a linear
-//!   compliance model: the seed gives no torque model); the actuator rests
+//!   compliance model: the paper gives no torque model); the actuator rests
 //!   on its stop at `theta = 0`.
 //!
 //! **Hysteresis is not an ODE state.** The MPI operator has memory (its play
@@ -52,7 +52,7 @@ use pneu_core::consts::{P_ATM, T_REF};
 use pneu_core::hysteresis::{Mpi, MpiInverse, MpiParams};
 use pneu_core::num::clamp_or;
 use pneu_core::valve::{PwmValve, PwmValveConfig};
-use pneu_core::volume::{K_L0_SEED001, K_L1_SEED001};
+use pneu_core::volume::{K_L0_SOFT, K_L1_SOFT};
 use serde::{Deserialize, Serialize};
 
 /// State index: chamber pressure [Pa abs].
@@ -115,14 +115,14 @@ pub struct SoftRotaryConfig {
 }
 
 impl SoftRotaryConfig {
-    /// The scenario's TRUE plant: seed 001's actuator with documented
+    /// The scenario's TRUE plant: SOFT's actuator with documented
     /// mismatch against the controller's nominal model:
     /// - regulator 200 kPa abs (about 100 kPa gauge, above Table II's 80 kPa
     ///   fit range), atmosphere 101 325 Pa, 293.15 K;
     /// - valves `K_c1 = 0.5720`, `K_c0 = 0.0560` l/(s bar) (controller's
     ///   initial estimate: the midpoints 0.57055, 0.03785), b = 0.35,
     ///   laminar above 0.995;
-    /// - volume: the seed's `K_l1`, `K_l0` (the controller's ToF model is
+    /// - volume: the paper's `K_l1`, `K_l0` (the controller's ToF model is
     ///   exact; its fixed-volume mode is not), `l = 85 mm + 60 mm/120 deg
     ///   theta`;
     /// - hysteresis: Table II with `w_h` +8 %, `w_d` -3 %, thresholds +5 %
@@ -138,8 +138,8 @@ impl SoftRotaryConfig {
             k_c0_l_per_s_bar: 0.0560,
             b: 0.35,
             laminar_ratio: 0.995,
-            k_l1_m2: K_L1_SEED001,
-            k_l0_m3: K_L0_SEED001,
+            k_l1_m2: K_L1_SOFT,
+            k_l0_m3: K_L0_SOFT,
             tof_at_zero_m: 0.085,
             tof_per_rad_m: 0.060 / (120.0 * DEG),
             w_h_scale: 1.08,
@@ -225,7 +225,7 @@ impl SoftRotaryConfig {
 
     /// The TRUE hysteresis parameters: Table II (SI) with the scales.
     pub fn hysteresis(&self) -> MpiParams<f64, 10, 10> {
-        let mut p = MpiParams::<f64, 10, 10>::seed001_table2_si();
+        let mut p = MpiParams::<f64, 10, 10>::soft_table2_si();
         p.w_h *= self.w_h_scale;
         p.w_d *= self.w_d_scale;
         p.r_h *= self.threshold_scale;

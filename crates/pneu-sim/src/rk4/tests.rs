@@ -1,4 +1,3 @@
-
 use super::*;
 
 /// dx/dt = f(t, x) given as a closure, input ignored.

@@ -4,7 +4,7 @@
 use crate::config::Override;
 use crate::scenario::{ScenarioConfig, ScenarioError};
 
-/// The scenario `pneu-sim run` runs without arguments (issue 5, item 7).
+/// The scenario `pneu-sim run` runs without arguments.
 pub const DEFAULT_SCENARIO: &str = "sync-step";
 
 /// One built-in scenario.

@@ -1,6 +1,6 @@
 //! The controller interface of the run loop, and the one controller that
 //! belongs to the simulator rather than to pneu-core: the reference
-//! cylinder's PD, part of DESIGN.md's benchmark model. The adapter of
+//! cylinder's PD, part of the reference-cylinder benchmark (docs/reference-cylinder.md). The adapter of
 //! pneu-core's soft-rotary ARC is in [`crate::scenario::soft_rotary`].
 //!
 //! pneu-core's controllers (ARC, FSBASMC, the soft-rotary ARC) are wrapped
@@ -208,11 +208,11 @@ impl ControllerContext<'_> {
 pub enum ControllerConfig {
     /// The PD of the reference-cylinder benchmark.
     ReferencePd(ReferencePdConfig),
-    /// FSBASMC + H-infinity of seed 002 ([`FsbasmcController`]).
+    /// FSBASMC + H-infinity of VERT ([`FsbasmcController`]).
     Fsbasmc(FsbasmcControllerConfig),
-    /// The soft-rotary ARC of seed 001 ([`SoftRotaryController`]).
+    /// The soft-rotary ARC of SOFT ([`SoftRotaryController`]).
     SoftRotary(SoftRotaryControllerConfig),
-    /// Seed 000's two ARC controllers with synchronisation
+    /// SYNC's two ARC controllers with synchronisation
     /// ([`crate::scenario::sync_pair`]).
     SyncPair(Box<SyncPairControllerConfig>),
 }
@@ -265,7 +265,7 @@ pub struct ReferencePdConfig {
     pub u_max: f64,
 }
 
-/// The benchmark PD (part of DESIGN.md's reference-cylinder model).
+/// The benchmark PD (part of the reference-cylinder benchmark, docs/reference-cylinder.md).
 ///
 /// Reads the reference `x_ref` and the measurements `x`, `v`; writes the
 /// command `u`. A missing measurement (`None`) keeps the last one received
@@ -356,20 +356,20 @@ pub enum FsbasmcDerivatives {
 /// `2 H + 1 = 11`).
 pub const FSBASMC_HARMONICS: usize = 5;
 
-/// The FSBASMC + H-infinity controller of seed 002 section 3.5
+/// The FSBASMC + H-infinity controller of VERT section 3.5
 /// ([`pneu_core::control::fsbasmc`]), as `[controller]` with
 /// `kind = "fsbasmc"`: the law's config, every key of
-/// [`FsbasmcConfig`] (seed 002 names, SI units, commands in V) flat in the
-/// section, plus what the adapter measures. [`FsbasmcControllerConfig::seed002`]
-/// gives pneu-core's preset [`FsbasmcConfig::seed002`].
+/// [`FsbasmcConfig`] (VERT names, SI units, commands in V) flat in the
+/// section, plus what the adapter measures. [`FsbasmcControllerConfig::vert_paper`]
+/// gives pneu-core's preset [`FsbasmcConfig::vert_paper`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FsbasmcControllerConfig {
-    /// Surface coefficient a_1 of `e` [1/s^2] (seed 002: 40).
+    /// Surface coefficient a_1 of `e` [1/s^2] (VERT: 40).
     pub a1: f64,
-    /// Surface coefficient a_2 of `e'` [1/s] (seed 002: 5).
+    /// Surface coefficient a_2 of `e'` [1/s] (VERT: 5).
     pub a2: f64,
-    /// H-infinity attenuation level rho (seed 002: 0.2).
+    /// H-infinity attenuation level rho (VERT: 0.2).
     pub rho: f64,
     /// Period of the Fourier basis (s).
     pub period_s: f64,
@@ -379,11 +379,11 @@ pub struct FsbasmcControllerConfig {
     pub eta_g: f64,
     /// Leakage sigma [1/s].
     pub leakage: f64,
-    /// Constant term of `W_F(0)` [m/s^3] (seed 002: 0).
+    /// Constant term of `W_F(0)` [m/s^3] (VERT: 0).
     pub w_f_initial: f64,
     /// Bound on every component of `W_F` [m/s^3].
     pub w_f_max: f64,
-    /// Constant term of `W_G(0)` [m/s^3/V] (seed 002: 20000 read in mm,
+    /// Constant term of `W_G(0)` [m/s^3/V] (VERT: 20000 read in mm,
     /// i.e. 20): the law's only model knowledge, the nominal input gain.
     pub w_g_initial: f64,
     /// Lower bound of `g_hat` [m/s^3/V].
@@ -422,9 +422,9 @@ pub struct FsbasmcControllerConfig {
 }
 
 impl FsbasmcControllerConfig {
-    /// pneu-core's [`FsbasmcConfig::seed002`], the pressures not measured.
-    pub fn seed002() -> Self {
-        Self::from_core(&FsbasmcConfig::seed002(), false)
+    /// pneu-core's [`FsbasmcConfig::vert_paper`], the pressures not measured.
+    pub fn vert_paper() -> Self {
+        Self::from_core(&FsbasmcConfig::vert_paper(), false)
     }
 
     /// The section for a core config.
@@ -624,7 +624,7 @@ const FSBASMC_DIAGNOSTICS: [&str; 24] = [
 /// Metrics: the tracking error `x - x_ref` (`max_abs_error_m`,
 /// `rms_error_m`, `mean_abs_error_m`) and the control input `u` relative
 /// to the valve neutral, as applied (`u_rms`, `u_mean_abs`,
-/// `u_total_variation`, in V): seed 002's `u` is the law's output around
+/// `u_total_variation`, in V): VERT's `u` is the law's output around
 /// neutral (eq. 1, 20), and the RMS of the raw 0-10 V command would be
 /// dominated by the 5 V neutral.
 #[derive(Debug, Clone)]

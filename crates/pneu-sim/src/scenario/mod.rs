@@ -304,11 +304,11 @@ impl ScenarioConfig {
 pub enum PlantConfig {
     /// Rodless cylinder with its valve stage ([`crate::plant::cylinder`]).
     Cylinder(CylinderPlantConfig),
-    /// The benchmark model of DESIGN.md ([`crate::plant::reference`]).
+    /// The reference-cylinder benchmark model (docs/reference-cylinder.md, [`crate::plant::reference`]).
     ReferenceCylinder(ReferenceCylinderConfig),
-    /// The soft rotary actuator of seed 001 ([`crate::plant::soft_rotary`]).
+    /// The soft rotary actuator of SOFT ([`crate::plant::soft_rotary`]).
     SoftRotary(SoftRotaryPlantConfig),
-    /// Two cylinders of seed 000 ([`crate::plant::pair`]).
+    /// Two cylinders of SYNC ([`crate::plant::pair`]).
     CylinderPair(Box<CylinderPairConfig>),
 }
 

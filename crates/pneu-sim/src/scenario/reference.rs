@@ -3,8 +3,8 @@
 //!
 //! A reference produces named signals (logged on `/reference`); a
 //! controller picks the ones it needs by name at setup. New trajectories
-//! (the step through trajectory initialisation of seed 000, the 5th-order
-//! polynomial of seed 002, the soft-rotary cases of seed 001) are variants of
+//! (the step through trajectory initialisation of SYNC, the 5th-order
+//! polynomial of VERT, the soft-rotary cases of SOFT) are variants of
 //! [`ReferenceConfig`] returning a `Box<dyn` [`Reference`]`>`.
 
 use crate::config::{self, check_range};
@@ -31,7 +31,7 @@ pub enum ReferenceConfig {
     Sine(SineConfig),
     /// A 5th-order (minimum-jerk) point-to-point move, then a hold.
     Poly5(Poly5RefConfig),
-    /// A step through the third-order trajectory initialiser (seed 000).
+    /// A step through the third-order trajectory initialiser (SYNC).
     SmoothStep(SmoothStepRefConfig),
 }
 
@@ -98,7 +98,7 @@ fn check_output_name(name: &str) -> Result<(), SimConfigError> {
 }
 
 /// A step from `start` to `end` through the trajectory initialiser
-/// `w^3 / (s + w)^3` (seed 000 section IV: "a step to 0.3 m through the
+/// `w^3 / (s + w)^3` (SYNC section IV: "a step to 0.3 m through the
 /// trajectory initialisation"; pneu-core's [`SmoothStep`], whose doc gives
 /// the closed form), as `[reference]` with `kind = "smooth_step"`; in the
 /// unit of the plant signal `output` (m for a position).
@@ -109,11 +109,11 @@ pub struct SmoothStepRefConfig {
     /// `{output}_ref`, `{output}_ref_dot`, `{output}_ref_ddot`,
     /// `{output}_ref_dddot` (the ARC motion controller needs the jerk).
     pub output: String,
-    /// Value before the step, in [-1e6, 1e6] (seed 000: 0 m).
+    /// Value before the step, in [-1e6, 1e6] (SYNC: 0 m).
     pub start: f64,
-    /// Step target, in [-1e6, 1e6] (seed 000: 0.3 m).
+    /// Step target, in [-1e6, 1e6] (SYNC: 0.3 m).
     pub end: f64,
-    /// Triple pole w of the initialiser (rad/s), in (0, 1e4] (seed 000 does
+    /// Triple pole w of the initialiser (rad/s), in (0, 1e4] (SYNC does
     /// not give it; pneu-core's preset is 4 rad/s: 95 % of the step after
     /// 1.6 s).
     pub pole_rad_s: f64,
@@ -219,13 +219,13 @@ impl Reference for Sine {
     }
 }
 
-/// The 5th-order point-to-point move of seed 002 section 4 (200 mm in 2 s),
+/// The 5th-order point-to-point move of VERT section 4 (200 mm in 2 s),
 /// as `[reference]` with `kind = "poly5"`: from `start` at rest, starting
 /// at `t0_s`, to `end` at rest `duration_s` later, held before and after
 /// ([`pneu_core::trajectory::Poly5`]: `x = x0 + D (10 tau^3 - 15 tau^4 + 6
 /// tau^5)`, `tau = (t - t0) / T`). Signals `{output}_ref`,
 /// `{output}_ref_dot`, `{output}_ref_ddot`, `{output}_ref_dddot` (position,
-/// velocity, acceleration, jerk: FSBASMC needs the jerk, seed 002 eq. 20).
+/// velocity, acceleration, jerk: FSBASMC needs the jerk, VERT eq. 20).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Poly5RefConfig {

@@ -1,5 +1,5 @@
 //! The adapter of pneu-core's soft-rotary ARC
-//! ([`pneu_core::control::soft_rotary`], seed 001 eq. 16-24) to the run
+//! ([`pneu_core::control::soft_rotary`], SOFT eq. 16-24) to the run
 //! loop, as `[controller]` with `kind = "soft_rotary"`.
 //!
 //! Measurements (each through its `[sensors.NAME]`): `theta` (encoder,
@@ -14,11 +14,11 @@
 //! duty), `u2` (exhausting duty) of the plant.
 //!
 //! The TOML section carries the tuning keys; every other field of
-//! [`SoftRotaryConfig`] is [`SoftRotaryConfig::seed001`] (Table II
+//! [`SoftRotaryConfig`] is [`SoftRotaryConfig::soft_paper`] (Table II
 //! hysteresis as the NOMINAL model, valve bounds, fault policy, plausible
 //! ranges, volume-estimator preset with `tof_std_m` as its noise).
 //!
-//! Metrics (seed 001 Table I columns, the keys of issue 5 item 7 without the
+//! Metrics (SOFT Table I columns, the summary keys without the
 //! `CASE.MODEL.` prefix, which the case runner adds): `rotation_mae_deg`,
 //! `rotation_rmse_deg`, `rotation_max_abs_deg` (true `theta - theta_ref`),
 //! `pressure_mae_kpa`, `pressure_rmse_kpa` (true `P - P_d`, `P_d` the
@@ -47,9 +47,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum VolumeModeKind {
-    /// Constant volume `fixed_volume_m3`, `V' = 0` (the seed's baseline).
+    /// Constant volume `fixed_volume_m3`, `V' = 0` (the paper's baseline).
     Fixed,
-    /// `V`, `V'` from the ToF volume estimator (seed 001 eq. 10-11).
+    /// `V`, `V'` from the ToF volume estimator (SOFT eq. 10-11).
     Variable,
 }
 
@@ -74,9 +74,9 @@ pub struct SoftRotaryControllerConfig {
     /// Robust-term `eps` [Pa^2/s], in (0, 1e15].
     pub epsilon: f64,
     /// Adaptation gain (both diagonal entries of `Gamma`), SI
-    /// [(m^3/(s Pa))^2/Pa^2], in (0, 1e-20] (seed's 10: 1e-27).
+    /// [(m^3/(s Pa))^2/Pa^2], in (0, 1e-20] (the paper's 10: 1e-27).
     pub adaptation_gain: f64,
-    /// Initial estimate of `K_c1` [l/(s bar)], inside the seed's bounds
+    /// Initial estimate of `K_c1` [l/(s bar)], inside the paper's bounds
     /// [0.5661, 0.5750].
     pub k_c1_l_per_s_bar: f64,
     /// Initial estimate of `K_c0` [l/(s bar)], inside [0.0073, 0.0684].
@@ -96,10 +96,10 @@ pub struct SoftRotaryControllerConfig {
 }
 
 impl SoftRotaryControllerConfig {
-    /// The seed's controller ([`SoftRotaryConfig::seed001`]) in `mode`, the
+    /// The paper's controller ([`SoftRotaryConfig::soft_paper`]) in `mode`, the
     /// fixed volume at mid stroke (23.5 cm^3, the soft chamber at 50 deg).
-    pub fn seed001(mode: VolumeModeKind) -> Self {
-        let c = SoftRotaryConfig::<f64>::seed001();
+    pub fn soft_paper(mode: VolumeModeKind) -> Self {
+        let c = SoftRotaryConfig::<f64>::soft_paper();
         let tof_std = match c.volume {
             VolumeMode::Variable(v) => v.distance_std,
             VolumeMode::Fixed { .. } => 0.002,
@@ -180,7 +180,7 @@ impl SoftRotaryControllerConfig {
         let lo = check_pos_max("p_d_min_abs_pa", self.p_d_min_abs_pa, 1e6)?;
         check_range("p_d_max_abs_pa", self.p_d_max_abs_pa, lo, true, 1e6, true)?;
         check_pos_max("tof_std_m", self.tof_std_m, 0.1)?;
-        let mut c = SoftRotaryConfig::<f64>::seed001();
+        let mut c = SoftRotaryConfig::<f64>::soft_paper();
         c.k_p = self.k_p;
         c.k_i = self.k_i;
         c.integral_limit = self.integral_limit_pa;
@@ -201,7 +201,7 @@ impl SoftRotaryControllerConfig {
             },
             VolumeModeKind::Variable => VolumeMode::Variable(VolumeEstimatorConfig {
                 distance_std: self.tof_std_m,
-                ..VolumeEstimatorConfig::seed001()
+                ..VolumeEstimatorConfig::soft_paper()
             }),
         };
         c.validate()?;

@@ -1,13 +1,13 @@
-//! The seed 000 controller in a scenario: pneu-core's
+//! The SYNC controller in a scenario: pneu-core's
 //! [`SyncPair`] (two ARC motion controllers on the chamber-A valves, two ARC
 //! pressure controllers on the chamber-B valves, the synchronisation PID;
-//! seed 000 Fig. 2 and section III), run unchanged, as `[controller]` with
+//! SYNC Fig. 2 and section III), run unchanged, as `[controller]` with
 //! `kind = "sync_pair"`.
 //!
 //! ```toml
 //! [controller]
 //! kind = "sync_pair"
-//! counter_pressure_gauge_pa = 2.0e5   # p_bd, gauge (seed 000: 0.2 MPa)
+//! counter_pressure_gauge_pa = 2.0e5   # p_bd, gauge (SYNC: 0.2 MPa)
 //! [controller.pair]                   # pneu_core SyncPairConfig, every field
 //! share_flow_coefficient = true
 //! [controller.pair.sync.pid]
@@ -83,7 +83,7 @@ const DIAG_PER: usize = 8;
 #[serde(deny_unknown_fields)]
 pub struct SyncPairControllerConfig {
     /// Counter pressure p_bd of both chambers B, gauge \[Pa\], in (0, 1e6]
-    /// (seed 000: 0.2 MPa).
+    /// (SYNC: 0.2 MPa).
     pub counter_pressure_gauge_pa: f64,
     /// The four controllers and the synchronisation PID, with their
     /// nominal plant models (pneu-core's [`SyncPairConfig`]).
@@ -91,12 +91,12 @@ pub struct SyncPairControllerConfig {
 }
 
 impl SyncPairControllerConfig {
-    /// Seed 000's presets ([`SyncPairConfig::seed000`]) with a 0.2 MPa
+    /// SYNC's presets ([`SyncPairConfig::sync_paper`]) with a 0.2 MPa
     /// counter pressure.
-    pub fn seed000() -> Self {
+    pub fn sync_paper() -> Self {
         Self {
             counter_pressure_gauge_pa: 2.0e5,
-            pair: SyncPairConfig::seed000(),
+            pair: SyncPairConfig::sync_paper(),
         }
     }
 

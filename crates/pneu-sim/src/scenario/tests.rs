@@ -44,7 +44,7 @@ fn builtins_parse_round_trip_and_build() {
     assert_eq!(
         c.plant,
         PlantConfig::ReferenceCylinder(crate::plant::reference::ReferenceCylinderConfig::design()),
-        "the scenario file spells out DESIGN.md's values"
+        "the scenario file spells out the benchmark's values"
     );
     assert!(matches!(
         load_builtin("sync-stepp", &[]),

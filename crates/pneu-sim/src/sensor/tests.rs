@@ -1,10 +1,9 @@
-
 use super::*;
 use proptest::prelude::*;
 
 #[test]
 fn quantize_rounds_to_the_nearest_multiple() {
-    let q = 1e-7; // the 0.1 um encoder of seed 002
+    let q = 1e-7; // the 0.1 um encoder of VERT
     assert_eq!(quantize(0.0, q), 0.0);
     let x = 0.123_456_789_f64;
     let y = quantize(x, q);

@@ -1,4 +1,3 @@
-
 use crate::chamber::{Cylinder, CylinderConfig, Polytropic, PolytropicConfig};
 use crate::control::arc_pressure::CylinderMeasurement;
 use crate::friction::{Piston, PistonConfig, Stribeck, StribeckConfig};
@@ -24,10 +23,10 @@ pub(crate) struct PlantConfig<T> {
 }
 
 impl<T: Real> PlantConfig<T> {
-    /// The nominal plant of `ArcMotionConfig::seed000()`: supply
+    /// The nominal plant of `ArcMotionConfig::sync_paper()`: supply
     /// 0.5 MPa gauge.
-    pub fn seed000() -> Self {
-        let m = super::ArcMotionConfig::<T>::seed000();
+    pub fn sync_paper() -> Self {
+        let m = super::ArcMotionConfig::<T>::sync_paper();
         Self {
             cylinder: m.cylinder,
             gas: m.gas,

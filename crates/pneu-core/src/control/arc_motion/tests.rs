@@ -1,4 +1,3 @@
-
 extern crate std;
 use super::test_plant::{Plant, PlantConfig};
 use super::*;
@@ -21,7 +20,7 @@ struct Rec {
 }
 
 impl Rec {
-    /// V3 = z2^2/2 + z3^2/2 (seed 000 eq. 28).
+    /// V3 = z2^2/2 + z3^2/2 (SYNC eq. 28).
     fn v3(&self) -> f64 {
         0.5 * (self.z2 * self.z2 + self.z3 * self.z3)
     }
@@ -41,11 +40,11 @@ struct Setup<T: Real> {
 }
 
 impl<T: Real> Setup<T> {
-    fn seed000(duration: f64) -> Self {
+    fn sync_paper(duration: f64) -> Self {
         Self {
-            motion: ArcMotionConfig::seed000(),
-            pressure: ArcPressureConfig::seed000(),
-            plant: PlantConfig::seed000(),
+            motion: ArcMotionConfig::sync_paper(),
+            pressure: ArcPressureConfig::sync_paper(),
+            plant: PlantConfig::sync_paper(),
             duration,
             kick: None,
         }
@@ -53,7 +52,7 @@ impl<T: Real> Setup<T> {
 }
 
 /// Runs motion + pressure controllers at 1 kHz on the plant (RK4 with
-/// 10 substeps, 10 kHz) along seed 000's step, from rest at x = 0 with
+/// 10 substeps, 10 kHz) along SYNC's step, from rest at x = 0 with
 /// p_b = p_bd and p_a = p_ad(0). Asserts at every tick: commands finite
 /// and in [0, 10] V, every estimate inside its bounds.
 fn run<T: Real>(setup: &Setup<T>) -> Vec<Rec> {
@@ -61,7 +60,7 @@ fn run<T: Real>(setup: &Setup<T>) -> Vec<Rec> {
     let mc = setup.motion;
     let mut motion = ArcMotion::new(mc).unwrap();
     let mut pressure = ArcPressure::new(setup.pressure).unwrap();
-    let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     let pb = p_bd::<T>();
     let mut plant = Plant::new(setup.plant, [T::zero(), T::zero(), pb.p, pb.p]);
     let r0 = ArcMotionReference {
@@ -117,11 +116,11 @@ fn rms(r: &[Rec], f: impl Fn(&Rec) -> f64) -> f64 {
     (r.iter().map(|x| f(x).powi(2)).sum::<f64>() / r.len() as f64).sqrt()
 }
 
-/// Seed 000's step with the true model and no disturbance: small
+/// SYNC's step with the true model and no disturbance: small
 /// tracking error, small counter-pressure error, and C_q^ stays at the
 /// truth (1).
 fn true_model_tracks<T: Real>() -> (f64, f64, f64, f64) {
-    let r = run(&Setup::<T>::seed000(3.0));
+    let r = run(&Setup::<T>::sync_paper(3.0));
     let max_z1 = max_abs(&r, |x| x.z1);
     let final_z1 = r.last().unwrap().z1.abs();
     let max_pb = max_abs(&r, |x| x.p_b_err);
@@ -149,7 +148,7 @@ fn true_model_tracks_the_seed_step_f32() {
     assert!(cq_err < 1.0e-2, "{cq_err}");
 }
 
-/// Seed 000 eq. 29 after a disturbance: a 30 kPa step of p_a in the
+/// SYNC eq. 29 after a disturbance: a 30 kPa step of p_a in the
 /// middle of the motion (t0 = 0.8 s, x' = 0.27 m/s). The step also
 /// steps the acceleration (by 7.5 m/s^2), which the acceleration filter
 /// sees only after its transient: until then `dp_ad/dx' (x'' - a^)`
@@ -160,7 +159,7 @@ fn true_model_tracks_the_seed_step_f32() {
 /// V3(t) <= V3(t1) e^(-2k(t-t1)) + eps/(2k) (1 - e^(-2k(t-t1))).
 #[test]
 fn v3_decays_at_least_at_the_designed_rate_after_a_pressure_kick() {
-    let mut setup = Setup::<f64>::seed000(1.4);
+    let mut setup = Setup::<f64>::sync_paper(1.4);
     setup.kick = Some((0.8, 3.0e4));
     let r = run(&setup);
     let g = setup.motion.gains;
@@ -192,7 +191,7 @@ fn v3_decays_at_least_at_the_designed_rate_after_a_pressure_kick() {
 }
 
 fn mismatched_plant() -> PlantConfig<f64> {
-    let mut p = PlantConfig::seed000();
+    let mut p = PlantConfig::sync_paper();
     p.mass = 2.6;
     p.friction.f_d *= 1.3;
     p.friction.f_s *= 1.3;
@@ -204,9 +203,9 @@ fn mismatched_plant() -> PlantConfig<f64> {
 /// adaptation of d_F0 and d_pa0 reduces the tracking error.
 #[test]
 fn adaptation_reduces_the_error_under_mass_and_friction_mismatch() {
-    let mut on = Setup::<f64>::seed000(3.0);
+    let mut on = Setup::<f64>::sync_paper(3.0);
     on.plant = mismatched_plant();
-    let mut off = Setup::<f64>::seed000(3.0);
+    let mut off = Setup::<f64>::sync_paper(3.0);
     off.plant = mismatched_plant();
     off.motion.d_f0.enabled = false;
     off.motion.d_pa0.enabled = false;
@@ -225,7 +224,7 @@ fn adaptation_reduces_the_error_under_mass_and_friction_mismatch() {
 #[test]
 fn flow_coefficient_estimate_converges_to_the_true_scaling() {
     for truth in [1.2, 0.8] {
-        let mut s = Setup::<f64>::seed000(3.0);
+        let mut s = Setup::<f64>::sync_paper(3.0);
         s.plant = s.plant.scale_conductance(truth);
         let r = run(&s);
         let end = r.last().unwrap().c_q;
@@ -245,7 +244,7 @@ fn flow_coefficient_estimate_converges_to_the_true_scaling() {
 /// A valve three times the nominal one: C_q^ stops at its bound 2.
 #[test]
 fn flow_coefficient_estimate_stops_at_its_bound() {
-    let mut s = Setup::<f64>::seed000(2.0);
+    let mut s = Setup::<f64>::sync_paper(2.0);
     s.plant = s.plant.scale_conductance(3.0);
     let r = run(&s);
     let hi = s.motion.c_q.rls.theta_max[0];
@@ -253,11 +252,11 @@ fn flow_coefficient_estimate_stops_at_its_bound() {
     assert_eq!(r.last().unwrap().c_q, hi);
 }
 
-/// With the measured counter pressure in eq. 12 (DESIGN.md erratum 5)
+/// With the measured counter pressure in eq. 12 (correction C5)
 /// the loop tracks as well.
 #[test]
 fn measured_counter_pressure_variant_tracks() {
-    let mut s = Setup::<f64>::seed000(3.0);
+    let mut s = Setup::<f64>::sync_paper(3.0);
     s.motion.counter_pressure = CounterPressure::Measured;
     let r = run(&s);
     let max_z1 = max_abs(&r, |x| x.z1);
@@ -273,7 +272,7 @@ fn err_at(c: ArcMotionConfig<f64>, path: &str, kind: ErrorKind) {
 
 #[test]
 fn config_errors_name_the_field() {
-    let ok = ArcMotionConfig::<f64>::seed000();
+    let ok = ArcMotionConfig::<f64>::sync_paper();
     assert!(ArcMotion::new(ok).is_ok());
     let mut c = ok;
     c.gains.k2 = 0.0;
@@ -332,7 +331,7 @@ fn config_errors_name_the_field() {
 /// and its derivative (central difference).
 #[test]
 fn friction_and_slope_match_the_stribeck_law() {
-    let c = ArcMotionConfig::<f64>::seed000();
+    let c = ArcMotionConfig::<f64>::sync_paper();
     let m = ArcMotion::new(c).unwrap();
     let st = Stribeck::new(c.friction).unwrap();
     for v in [
@@ -379,7 +378,7 @@ fn at_rest_state() -> (CylinderMeasurement<f64>, ArcMotionReference<f64>) {
 #[test]
 fn every_term_follows_the_documented_law() {
     for fv in [FrictionVelocity::Desired, FrictionVelocity::Measured] {
-        let mut c = ArcMotionConfig::<f64>::seed000();
+        let mut c = ArcMotionConfig::<f64>::sync_paper();
         c.friction_velocity = fv;
         let mut m = ArcMotion::new(c).unwrap();
         let (mut meas, r) = at_rest_state();
@@ -502,7 +501,7 @@ fn every_term_follows_the_documented_law() {
 #[test]
 fn analytic_partials_give_the_derivative_of_p_ad() {
     for fv in [FrictionVelocity::Desired, FrictionVelocity::Measured] {
-        let mut c = ArcMotionConfig::<f64>::seed000();
+        let mut c = ArcMotionConfig::<f64>::sync_paper();
         c.friction_velocity = fv;
         c.d_f0.enabled = false;
         c.d_pa0.enabled = false;
@@ -550,15 +549,15 @@ fn analytic_partials_give_the_derivative_of_p_ad() {
     }
 }
 
-/// A controller after `ticks` closed-loop ticks of the seed step, with
+/// A controller after `ticks` closed-loop ticks of the paper step, with
 /// the plant state it left.
 fn warmed_up(ticks: usize) -> (ArcMotion<f64>, ArcPressure<f64>, Plant<f64>) {
     let dt = 1e-3;
-    let mut m = ArcMotion::new(ArcMotionConfig::seed000()).unwrap();
-    let mut p = ArcPressure::new(ArcPressureConfig::seed000()).unwrap();
-    let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+    let mut m = ArcMotion::new(ArcMotionConfig::sync_paper()).unwrap();
+    let mut p = ArcPressure::new(ArcPressureConfig::sync_paper()).unwrap();
+    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     let pb = p_bd::<f64>();
-    let mut plant = Plant::new(PlantConfig::seed000(), [0.0, 0.0, pb.p, pb.p]);
+    let mut plant = Plant::new(PlantConfig::sync_paper(), [0.0, 0.0, pb.p, pb.p]);
     let mut probe = m;
     plant.state[2] = probe
         .update(&plant.measure(), &reference_at(&traj, 0.0), dt)
@@ -597,7 +596,7 @@ fn estimator_state(m: &ArcMotion<f64>) -> impl PartialEq + core::fmt::Debug {
 #[test]
 fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
     let (mut m, _, plant) = warmed_up(600);
-    let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     let meas = plant.measure();
     let r = reference_at(&traj, 0.6);
     let before = estimator_state(&m);
@@ -707,7 +706,7 @@ fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
 #[test]
 fn retuning_keeps_the_state() {
     let (m, _, plant) = warmed_up(700);
-    let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     let meas = plant.measure();
     let r = reference_at(&traj, 0.7);
     // Same config: the same next tick (up to the rounding of the
@@ -752,9 +751,9 @@ fn retuning_keeps_the_state() {
 #[test]
 fn reset_returns_to_the_initial_state() {
     let (mut m, _, plant) = warmed_up(500);
-    let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     m.reset();
-    let mut fresh = ArcMotion::new(ArcMotionConfig::seed000()).unwrap();
+    let mut fresh = ArcMotion::new(ArcMotionConfig::sync_paper()).unwrap();
     assert_eq!(m.d_f0(), 0.0);
     assert_eq!(m.flow_coefficient(), 1.0);
     assert_eq!(m.last_command(), 5.0);
@@ -763,12 +762,12 @@ fn reset_returns_to_the_initial_state() {
     assert_eq!(m.update(&meas, &r, 1e-3), fresh.update(&meas, &r, 1e-3));
 }
 
-/// Seed 000 eq. 40-41: the correction is added to the inverse's command
+/// SYNC eq. 40-41: the correction is added to the inverse's command
 /// before the limits, and the saturation side is reported.
 #[test]
 fn command_correction_is_added_before_the_limits() {
     let (m, _, plant) = warmed_up(400);
-    let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     let meas = plant.measure();
     let r = reference_at(&traj, 0.4);
     let base = { m }.update(&meas, &r, 1e-3);
@@ -808,15 +807,15 @@ fn command_correction_is_added_before_the_limits() {
 #[test]
 fn rls_is_not_updated_without_excitation() {
     let dt = 1e-3;
-    let mut m = ArcMotion::new(ArcMotionConfig::seed000()).unwrap();
-    let mut p = ArcPressure::new(ArcPressureConfig::seed000()).unwrap();
+    let mut m = ArcMotion::new(ArcMotionConfig::sync_paper()).unwrap();
+    let mut p = ArcPressure::new(ArcPressureConfig::sync_paper()).unwrap();
     let pb = p_bd::<f64>();
     let hold = ArcMotionReference {
         motion: crate::trajectory::RefSample::at_rest(0.2),
         counter: pb,
     };
     let mut plant = Plant::new(
-        PlantConfig::seed000().scale_conductance(1.2),
+        PlantConfig::sync_paper().scale_conductance(1.2),
         [0.2, 0.0, pb.p, pb.p],
     );
     plant.state[2] = { m }.update(&plant.measure(), &hold, dt).diag.p_ad;
@@ -852,7 +851,7 @@ proptest! {
     fn update_never_panics_and_commands_stay_in_limits(
         ticks in proptest::collection::vec(proptest::array::uniform13(any_f64()), 1..40)
     ) {
-        let c = ArcMotionConfig::<f64>::seed000();
+        let c = ArcMotionConfig::<f64>::sync_paper();
         let mut m = ArcMotion::new(c).unwrap();
         for t in ticks {
             let meas = CylinderMeasurement { x: t[0], v: t[1], p_a: t[2], p_b: t[3], p_s: t[4] };

@@ -1,4 +1,3 @@
-
 extern crate std;
 use super::*;
 use crate::chamber::Polytropic;
@@ -8,7 +7,7 @@ use crate::trajectory::{SmoothStep, SmoothStepConfig, Trajectory};
 use proptest::prelude::*;
 use std::vec::Vec;
 
-/// One chamber of the cylinder with its valve (seed 000 eq. 4 with
+/// One chamber of the cylinder with its valve (SYNC eq. 4 with
 /// pneu-core's models), the piston moving on a prescribed path; RK4 on
 /// the pressure with the command held over each period.
 struct ChamberSim<T: Real> {
@@ -119,9 +118,9 @@ fn still<T: Real>(x: f64) -> impl Fn(T) -> (T, T) {
     move |_| (T::of(x), T::zero())
 }
 
-/// Seed 000's step as the piston path (the motion loop's reference).
+/// SYNC's step as the piston path (the motion loop's reference).
 fn step_path<T: Real>() -> impl Fn(T) -> (T, T) {
-    let s = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+    let s = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     move |t| {
         let r = s.sample(t);
         (r.pos, r.vel)
@@ -132,7 +131,7 @@ fn step_path<T: Real>() -> impl Fn(T) -> (T, T) {
 /// z^2 <= z0^2 e^(-2kt) + (eps/k)(1 - e^(-2kt)), from a 20 kPa error
 /// either way, piston still, true model.
 fn decays_at_rate_k<T: Real>() -> f64 {
-    let cfg = ArcPressureConfig::<T>::seed000();
+    let cfg = ArcPressureConfig::<T>::sync_paper();
     let (k, eps) = (cfg.gains.k.to_f64(), cfg.gains.eps.to_f64());
     let mut worst: f64 = 0.0;
     for dz in [2.0e4, -2.0e4] {
@@ -169,12 +168,12 @@ fn pressure_error_decays_at_least_at_rate_k_f32() {
     std::println!("f32: max z^2 / bound {w:.3}");
 }
 
-/// Seed 000's point: the counter pressure stays near 0.2 MPa (gauge)
+/// SYNC's point: the counter pressure stays near 0.2 MPa (gauge)
 /// while the piston moves (the step to 0.3 m compresses chamber B), and
 /// inside the ball sqrt(eps/k) of the guaranteed transient.
 #[test]
 fn counter_pressure_stays_in_a_band_while_the_piston_moves() {
-    let cfg = ArcPressureConfig::<f64>::seed000();
+    let cfg = ArcPressureConfig::<f64>::sync_paper();
     let ball = (cfg.gains.eps / cfg.gains.k).sqrt();
     let mut sim = ChamberSim::new(&cfg, 1.0, 0.0, p_bd::<f64>().p);
     let r = run(cfg, &mut sim, 1.0, 3.0, &step_path());
@@ -190,7 +189,7 @@ fn counter_pressure_stays_in_a_band_while_the_piston_moves() {
 #[test]
 fn adaptation_removes_the_error_of_a_constant_disturbance() {
     let d = -5.0e4;
-    let mut cfg = ArcPressureConfig::<f64>::seed000();
+    let mut cfg = ArcPressureConfig::<f64>::sync_paper();
     let k_total = cfg.gains.k + cfg.gains.h * cfg.gains.h / (4.0 * cfg.gains.eps);
     let p0 = p_bd::<f64>().p;
     let mut sim = ChamberSim::new(&cfg, 1.0, d, p0);
@@ -214,7 +213,7 @@ fn adaptation_removes_the_error_of_a_constant_disturbance() {
 /// shared in, the loop tracks better than with the nominal one.
 #[test]
 fn flow_coefficient_is_used_by_the_inversion() {
-    let cfg = ArcPressureConfig::<f64>::seed000();
+    let cfg = ArcPressureConfig::<f64>::sync_paper();
     let p0 = p_bd::<f64>().p;
     let rms = |c_q: f64| {
         let mut sim = ChamberSim::new(&cfg, 1.3, 0.0, p0);
@@ -241,7 +240,7 @@ fn err_at(c: ArcPressureConfig<f64>, path: &str, kind: ErrorKind) {
 
 #[test]
 fn config_errors_name_the_field() {
-    let ok = ArcPressureConfig::<f64>::seed000();
+    let ok = ArcPressureConfig::<f64>::sync_paper();
     assert!(ArcPressure::new(ok).is_ok());
     let mut c = ok;
     c.gains.k = -1.0;
@@ -290,7 +289,7 @@ fn config_errors_name_the_field() {
 #[test]
 fn every_term_follows_the_documented_law() {
     for chamber in [Chamber::B, Chamber::A] {
-        let mut cfg = ArcPressureConfig::<f64>::seed000();
+        let mut cfg = ArcPressureConfig::<f64>::sync_paper();
         cfg.chamber = chamber;
         let mut ctl = ArcPressure::new(cfg).unwrap();
         ctl.set_flow_coefficient(1.15);
@@ -374,7 +373,7 @@ fn every_term_follows_the_documented_law() {
 /// leakage, and is continuous and increasing with it.
 #[test]
 fn leak_aware_split_is_continuous_and_reduces_to_the_plain_split() {
-    let cfg = ArcPressureConfig::<f64>::seed000();
+    let cfg = ArcPressureConfig::<f64>::sync_paper();
     let g = cfg.gas;
     let alpha = [g.alpha_in, g.alpha_out, 1.0 / g.alpha_in, 1.0 / g.alpha_out];
     let (p_s, p_e, p, t) = (6.0e5, P_ATM, 3.0e5, g.temperature);
@@ -408,7 +407,7 @@ fn leak_aware_split_is_continuous_and_reduces_to_the_plain_split() {
 
 #[test]
 fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
-    let cfg = ArcPressureConfig::<f64>::seed000();
+    let cfg = ArcPressureConfig::<f64>::sync_paper();
     let mut ctl = ArcPressure::new(cfg).unwrap();
     let r = p_bd::<f64>();
     let meas = CylinderMeasurement {
@@ -509,7 +508,7 @@ fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
 
 #[test]
 fn retuning_keeps_the_state_and_reset_restores_it() {
-    let cfg = ArcPressureConfig::<f64>::seed000();
+    let cfg = ArcPressureConfig::<f64>::sync_paper();
     let mut ctl = ArcPressure::new(cfg).unwrap();
     let r = p_bd::<f64>();
     let meas = CylinderMeasurement {
@@ -553,7 +552,7 @@ fn retuning_keeps_the_state_and_reset_restores_it() {
 
 #[test]
 fn command_correction_is_added_before_the_limits() {
-    let cfg = ArcPressureConfig::<f64>::seed000();
+    let cfg = ArcPressureConfig::<f64>::sync_paper();
     let ctl = ArcPressure::new(cfg).unwrap();
     let r = p_bd::<f64>();
     let meas = CylinderMeasurement {
@@ -614,7 +613,7 @@ proptest! {
     fn update_never_panics_and_commands_stay_in_limits(
         ticks in proptest::collection::vec(proptest::array::uniform9(any_f64()), 1..40)
     ) {
-        let cfg = ArcPressureConfig::<f64>::seed000();
+        let cfg = ArcPressureConfig::<f64>::sync_paper();
         let mut ctl = ArcPressure::new(cfg).unwrap();
         for t in ticks {
             let meas = CylinderMeasurement { x: t[0], v: t[1], p_a: t[2], p_b: t[3], p_s: t[4] };

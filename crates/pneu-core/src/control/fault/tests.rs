@@ -1,4 +1,3 @@
-
 use super::*;
 
 fn guard(latch_after: u32, recovery_ticks: u32) -> FaultGuard<f64, 2> {

@@ -1,4 +1,3 @@
-
 extern crate std;
 use super::*;
 use crate::chamber::{Adiabatic, AdiabaticConfig, Cylinder, CylinderConfig};
@@ -14,7 +13,7 @@ use std::println;
 type W5 = FourierWeights<f64, 5>;
 
 fn path() -> Poly5<f64> {
-    Poly5::new(Poly5Config::seed002()).unwrap()
+    Poly5::new(Poly5Config::vert_paper()).unwrap()
 }
 
 /// `W^T q` with the basis computed directly (2H transcendental calls).
@@ -101,7 +100,7 @@ impl Toy {
     }
 }
 
-/// Controller for the toy plant: the seed's surface and rho, neutral 0,
+/// Controller for the toy plant: the paper's surface and rho, neutral 0,
 /// wide limits (the law never saturates), exact measured derivatives.
 /// The true W_G = [150, 20, 0, ...] lies in the box (floor
 /// 5 + sqrt(2) 5 20 = 146.4).
@@ -123,7 +122,7 @@ fn toy_config() -> FsbasmcConfig<f64> {
         pos_max: 10.0,
         vel_max: 100.0,
         acc_max: 1.0e4,
-        ..FsbasmcConfig::seed002()
+        ..FsbasmcConfig::vert_paper()
     }
 }
 
@@ -162,7 +161,7 @@ struct HinfRun {
     min_g_used: f64,
 }
 
-/// Runs the toy plant for `t_end` on the seed-002 path with the controller
+/// Runs the toy plant for `t_end` on the VERT path with the controller
 /// at period `dt` and the plant in RK4 steps of 0.1 ms, and evaluates both
 /// sides of the integrated H-infinity inequality (module docs) with the
 /// comparison weights `Toy::w_f()`, `Toy::w_g()`.
@@ -406,12 +405,12 @@ fn refs(pos: f64, vel: f64, acc: f64, jerk: f64) -> FsbasmcReference<f64> {
     }
 }
 
-/// Seed-002 config with measured derivatives (no filter state), used
+/// VERT config with measured derivatives (no filter state), used
 /// where a test needs two controllers to compute identical laws.
 fn measured_config() -> FsbasmcConfig<f64> {
     FsbasmcConfig {
         derivatives: DerivativeSource::Measured,
-        ..FsbasmcConfig::seed002()
+        ..FsbasmcConfig::vert_paper()
     }
 }
 
@@ -436,7 +435,7 @@ fn warm_up(c: &mut Fsbasmc<f64, 5>, n: usize) -> FsbasmcOutput<f64> {
 
 #[test]
 fn config_validation_names_the_field() {
-    let ok = FsbasmcConfig::<f64>::seed002();
+    let ok = FsbasmcConfig::<f64>::vert_paper();
     assert!(Fsbasmc::<f64, 5>::new(ok).is_ok());
     let err = |c: FsbasmcConfig<f64>| Fsbasmc::<f64, 5>::new(c).unwrap_err();
     let cases: [(FsbasmcConfig<f64>, &str, ErrorKind); 14] = [
@@ -564,8 +563,8 @@ fn config_validation_names_the_field() {
 /// The preset carries the paper's surface, rho and initial weights
 /// (W_G(0) = 20000 mm/s^3/V = 20 m/s^3/V).
 #[test]
-fn seed002_preset_starts_from_the_papers_weights() {
-    let c = Fsbasmc::<f64, 5>::new(FsbasmcConfig::seed002()).unwrap();
+fn vert_paper_preset_starts_from_the_papers_weights() {
+    let c = Fsbasmc::<f64, 5>::new(FsbasmcConfig::vert_paper()).unwrap();
     let cfg = c.config();
     assert_eq!((cfg.a1, cfg.a2, cfg.rho), (40.0, 5.0, 0.2));
     let (f, g) = (c.weights_f(), c.weights_g());
@@ -625,7 +624,7 @@ fn recurrence_matches_direct_harmonics() {
 /// period.
 #[test]
 fn phase_is_wrapped_and_accurate() {
-    let mut c = Fsbasmc::<f64, 5>::new(FsbasmcConfig::seed002()).unwrap();
+    let mut c = Fsbasmc::<f64, 5>::new(FsbasmcConfig::vert_paper()).unwrap();
     let step = c.omega * 1.0e-3;
     let n = 1_000_000u64;
     for _ in 0..n {
@@ -643,7 +642,7 @@ fn phase_is_wrapped_and_accurate() {
         circ(c.phase, exact)
     );
     assert!(circ(c.phase, exact) < 1.0e-13);
-    let mut c32 = Fsbasmc::<f32, 5>::new(cfg_as(&FsbasmcConfig::seed002())).unwrap();
+    let mut c32 = Fsbasmc::<f32, 5>::new(cfg_as(&FsbasmcConfig::vert_paper())).unwrap();
     let step32 = c32.omega * 1.0e-3;
     for _ in 0..n {
         (c32.phase, c32.phase_comp) = c32.advance(step32);
@@ -1034,7 +1033,7 @@ fn bad_ticks_change_no_state_and_recover_without_a_jump() {
 /// at the next good sample (zero derivative estimates).
 #[test]
 fn derivative_filter_restarts_only_after_a_latched_fault() {
-    let cfg = FsbasmcConfig::<f64>::seed002();
+    let cfg = FsbasmcConfig::<f64>::vert_paper();
     let traj = path();
     let mut c = Fsbasmc::<f64, 5>::new(cfg).unwrap();
     let mut k = 0;
@@ -1145,7 +1144,7 @@ fn retuning_is_bumpless() {
 /// reset returns to the state after construction.
 #[test]
 fn reset_returns_to_the_initial_state() {
-    let cfg = FsbasmcConfig::<f64>::seed002();
+    let cfg = FsbasmcConfig::<f64>::vert_paper();
     let mut c = Fsbasmc::<f64, 5>::new(cfg).unwrap();
     let fresh = c;
     warm_up(&mut c, 200);
@@ -1165,7 +1164,7 @@ fn reset_returns_to_the_initial_state() {
 // -----------------------------------------------------------------------
 
 /// The toy plant (f64) under a controller in `T` for 12 s (three basis
-/// periods): the seed-002 path, then rest. Returns the max |e| over the
+/// periods): the VERT path, then rest. Returns the max |e| over the
 /// first period and over the last second.
 fn toy_loop<T: Real, const H: usize>(cfg: FsbasmcConfig<f64>) -> (f64, f64) {
     let toy = Toy::new(true);
@@ -1252,7 +1251,7 @@ fn closed_loops_in_f32_and_f64() {
 }
 
 // -----------------------------------------------------------------------
-// The vertical cylinder of seed 002
+// The vertical cylinder of VERT
 // -----------------------------------------------------------------------
 
 /// Vertical rodless cylinder (DGC-25-500 class: 4.909e-4 m^2, 0.5 m
@@ -1354,7 +1353,7 @@ impl Rig {
     }
 }
 
-/// The seed-002 path (0 -> 200 mm in 2 s) once, or repeated up and down
+/// The VERT path (0 -> 200 mm in 2 s) once, or repeated up and down
 /// (period 4 s).
 fn rig_reference(t: f64, cycle: bool) -> RefSample<f64> {
     let traj = path();
@@ -1446,8 +1445,8 @@ fn run_rig<T: Real>(cfg: FsbasmcConfig<f64>, t_end: f64, cycle: bool) -> RigRun 
     run
 }
 
-/// Seed 002 section 4: the 200 mm / 2 s path on the vertical cylinder
-/// with the seed-002 preset (only the position range moved to the
+/// VERT section 4: the 200 mm / 2 s path on the vertical cylinder
+/// with the VERT preset (only the position range moved to the
 /// encoder frame). The paper's experiment reached about 0.9 mm; this
 /// rig's figures are printed. Asserted bounds, about twice the measured
 /// values (2.2 mm moving, 1.2 mm at rest): 5 mm while moving (2.5 % of
@@ -1456,11 +1455,11 @@ fn run_rig<T: Real>(cfg: FsbasmcConfig<f64>, t_end: f64, cycle: bool) -> RigRun 
 /// estimates (more than 30 mm, next test) with room for f32 and libm
 /// differences. Commands stay inside 0-10 V at every tick (run_rig).
 #[test]
-fn cylinder_tracks_the_seed002_path() {
-    let run = run_rig::<f64>(FsbasmcConfig::seed002(), 3.0, false);
-    let run32 = run_rig::<f32>(FsbasmcConfig::seed002(), 3.0, false);
+fn cylinder_tracks_the_vert_paper_path() {
+    let run = run_rig::<f64>(FsbasmcConfig::vert_paper(), 3.0, false);
+    let run32 = run_rig::<f32>(FsbasmcConfig::vert_paper(), 3.0, false);
     println!(
-        "cylinder, seed-002 preset: max |e| {:.3} mm moving, {:.3} mm in the next second \
+        "cylinder, VERT preset: max |e| {:.3} mm moving, {:.3} mm in the next second \
              (f32 controller: {:.3} / {:.3} mm); {} saturated ticks, mean |du| {:.4} V/tick, \
              min g_hat {:.2}",
         run.max_e[0] * 1e3,
@@ -1482,15 +1481,15 @@ fn cylinder_tracks_the_seed002_path() {
 /// (eta_F = eta_G = 0, only the robust and derivative terms on the
 /// paper's initial weights) misses the path by more than ten times as
 /// much; and the paper's W_G(0) = 20000 read in m/s^3/V instead of
-/// mm/s^3/V leaves the piston nearly still (FsbasmcConfig::seed002).
+/// mm/s^3/V leaves the piston nearly still (FsbasmcConfig::vert_paper).
 #[test]
 fn cylinder_needs_the_fourier_estimates_and_the_mm_reading() {
-    let adaptive = run_rig::<f64>(FsbasmcConfig::seed002(), 2.0, false).max_e[0];
+    let adaptive = run_rig::<f64>(FsbasmcConfig::vert_paper(), 2.0, false).max_e[0];
     let fixed = run_rig::<f64>(
         FsbasmcConfig {
             eta_f: 0.0,
             eta_g: 0.0,
-            ..FsbasmcConfig::seed002()
+            ..FsbasmcConfig::vert_paper()
         },
         2.0,
         false,
@@ -1500,7 +1499,7 @@ fn cylinder_needs_the_fourier_estimates_and_the_mm_reading() {
         FsbasmcConfig {
             w_g_initial: 20_000.0,
             g_max: 5.0e4,
-            ..FsbasmcConfig::seed002()
+            ..FsbasmcConfig::vert_paper()
         },
         2.0,
         false,
@@ -1521,7 +1520,7 @@ fn cylinder_needs_the_fourier_estimates_and_the_mm_reading() {
 /// and the error of the third cycle is below that of the first.
 #[test]
 fn cylinder_error_shrinks_over_repeated_cycles() {
-    let run = run_rig::<f64>(FsbasmcConfig::seed002(), 12.0, true);
+    let run = run_rig::<f64>(FsbasmcConfig::vert_paper(), 12.0, true);
     let cycle = |i: usize| run.max_e[2 * i].max(run.max_e[2 * i + 1]);
     println!(
         "repeated up/down cycles: max |e| per cycle {:.3} / {:.3} / {:.3} mm",
@@ -1545,7 +1544,7 @@ fn weights_stay_bounded_on_long_noisy_runs() {
     let r = refs(0.1, 0.0, 0.0, 0.0);
     let mut drift = [0.0f64; 2];
     let mut wf = [0.0f64; 2];
-    let cfg0 = FsbasmcConfig::<f64>::seed002();
+    let cfg0 = FsbasmcConfig::<f64>::vert_paper();
     for (i, sigma) in [0.0, 5.0].into_iter().enumerate() {
         let mut seed = 11u64;
         let mut noise = move || {
@@ -1603,7 +1602,7 @@ type Tick = (f64, f64, f64, f64, f64, f64, f64, f64);
 fn check_arbitrary<T: Real>(ticks: &[Tick], src: DerivativeSource) -> Result<(), TestCaseError> {
     let cfg = cfg_as::<T>(&FsbasmcConfig {
         derivatives: src,
-        ..FsbasmcConfig::seed002()
+        ..FsbasmcConfig::vert_paper()
     });
     let mut c = Fsbasmc::<T, 5>::new(cfg).unwrap();
     for &(p, v, a, rp, rv, ra, rj, dt) in ticks {

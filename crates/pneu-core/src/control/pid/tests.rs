@@ -1,4 +1,3 @@
-
 use super::*;
 use crate::error::ErrorKind;
 use proptest::prelude::*;
@@ -37,11 +36,11 @@ fn validation_names_the_field() {
     assert!(PidPosition::new(p).unwrap_err().is_at("offset"));
 }
 
-/// With an unfiltered derivative the law equals seed 000 eq. 39 with
+/// With an unfiltered derivative the law equals SYNC eq. 39 with
 /// ki' = ki T (the sequence starts at e(0) = 0, where eq. 39's sum,
 /// which omits e(0), and this law agree).
 #[test]
-fn matches_seed_000_eq_39() {
+fn matches_sync_paper_eq_39() {
     let (kp, ki, kd, t) = (2.0, 30.0, 0.05, 1.0e-3);
     let mut pid = Pid::new(cfg(kp, ki, kd)).unwrap();
     let e: [f64; 8] = [0.0, 0.01, 0.03, 0.02, -0.01, -0.02, 0.005, 0.0];

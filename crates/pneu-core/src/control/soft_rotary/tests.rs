@@ -1,11 +1,10 @@
-
 extern crate std;
 use super::*;
 use crate::chamber::{Adiabatic, GasStream};
 use crate::hysteresis::Mpi;
 use crate::trajectory::{Sine, SineConfig, Trajectory};
 use crate::valve::PwmValve;
-use crate::volume::K_L0_SEED001;
+use crate::volume::K_L0_SOFT;
 use proptest::prelude::*;
 use std::vec::Vec;
 
@@ -38,7 +37,7 @@ impl Rng {
     }
 }
 
-/// The soft actuator plant (f64): adiabatic chamber (seed 001 eq. 3,
+/// The soft actuator plant (f64): adiabatic chamber (SOFT eq. 3,
 /// `chamber::Adiabatic`) whose volume follows the rotation,
 /// `V = K_l1 l + K_l0`, `l = L0 + K_L theta` (the `volume` preset's
 /// coefficients), two PWM valves averaged over the period with the true
@@ -64,7 +63,7 @@ const K_L: f64 = 0.060 / (120.0 * DEG);
 impl Plant {
     /// At rest at rotation `theta0` on the virgin loading curve.
     fn new(theta0: f64) -> Self {
-        let params = MpiParams::<f64, 10, 10>::seed001_table2_si();
+        let params = MpiParams::<f64, 10, 10>::soft_table2_si();
         let p_gauge = MpiInverse::new(params).unwrap().inverse(theta0);
         let mut mpi = Mpi::new(params).unwrap();
         let theta = mpi.forward(p_gauge);
@@ -89,7 +88,7 @@ impl Plant {
     }
     fn volume(&self) -> f64 {
         self.rigid
-            .unwrap_or(K_L1_SEED001 * self.distance() + K_L0_SEED001)
+            .unwrap_or(K_L1_SOFT * self.distance() + K_L0_SOFT)
     }
     /// Advances one control period with the duties held.
     fn step(&mut self, u1: f64, u2: f64) {
@@ -101,7 +100,7 @@ impl Plant {
             let v_rate = if self.rigid.is_some() {
                 0.0
             } else {
-                K_L1_SEED001 * K_L * rate
+                K_L1_SOFT * K_L * rate
             };
             let q1 = self.charge.charge_flow(u1, P_REG, self.p, T_REF);
             let q2 = self.exhaust.exhaust_flow(u2, self.p, P_ATM, T_REF);
@@ -309,11 +308,11 @@ fn check_invariants(recs: &[Rec], cfg: &SoftRotaryConfig<f64>) {
 /// A mid-stroke volume for the fixed-volume mode: the soft chamber at
 /// 50 deg.
 fn mid_volume() -> f64 {
-    K_L1_SEED001 * (L0 + K_L * 50.0 * DEG) + K_L0_SEED001
+    K_L1_SOFT * (L0 + K_L * 50.0 * DEG) + K_L0_SOFT
 }
 
 fn fixed_config(volume: f64) -> SoftRotaryConfig<f64> {
-    SoftRotaryConfig::seed001().with_volume_mode(VolumeMode::Fixed { volume })
+    SoftRotaryConfig::soft_paper().with_volume_mode(VolumeMode::Fixed { volume })
 }
 
 fn meas(theta: f64, p: f64) -> SoftRotaryMeasurement<f64> {
@@ -334,7 +333,7 @@ fn reference(theta: f64, rate: f64) -> SoftRotaryReference<f64> {
 
 #[test]
 fn preset_is_the_seed_in_si() {
-    let c = SoftRotaryConfig::<f64>::seed001();
+    let c = SoftRotaryConfig::<f64>::soft_paper();
     c.validate().unwrap();
     // 1.5 kPa/deg and 1.5 kPa/(deg s).
     assert!((c.k_p * DEG - 1500.0).abs() < 1e-9);
@@ -356,12 +355,12 @@ fn preset_is_the_seed_in_si() {
     assert!((lsb(g[0]) - 0.5 * (0.5661 + 0.5750)).abs() < 1e-12);
     assert!((lsb(g[1]) - 0.5 * (0.0073 + 0.0684)).abs() < 1e-12);
     // f32 instantiates the same preset.
-    SoftRotary::new(SoftRotaryConfig::<f32>::seed001()).unwrap();
+    SoftRotary::new(SoftRotaryConfig::<f32>::soft_paper()).unwrap();
 }
 
 #[test]
 fn validation_names_the_field() {
-    let good = SoftRotaryConfig::<f64>::seed001();
+    let good = SoftRotaryConfig::<f64>::soft_paper();
     type Edit = fn(&mut SoftRotaryConfig<f64>);
     let cases: [(Edit, &str, ErrorKind); 16] = [
         (
@@ -432,7 +431,7 @@ fn validation_names_the_field() {
 }
 
 /// One tick's terms recomputed from the documented formulas (eq. 17-22
-/// with erratum 6), for both valves; plugging the duty into eq. 17 with
+/// with correction C6), for both valves; plugging the duty into eq. 17 with
 /// the estimates as the truth gives `S' = -(^gamma_1/gamma_1,min)
 /// (K + h^2/(4 eps)) S`.
 #[test]
@@ -458,7 +457,7 @@ fn arc_terms_follow_eq18_and_the_derived_exhausting_law() {
         let g = d.gamma_hat;
         let ku1 = k * r * t / v * iso.flow_per_conductance(P_REG, p, t);
         let ku2 = k * r * t / v * iso.flow_per_conductance(p, P_ATM, t);
-        // The same as the seed's rho0 k R T0 / V * P f(P, ...) at T = T0.
+        // The same as the paper's rho0 k R T0 / V * P f(P, ...) at T = T0.
         let f2 = iso.flow_function(P_ATM / p);
         assert!((ku2 - 1.185 * k * r * t / v * p * f2).abs() < 1e-9 * ku2);
         assert!((d.k_u1 - ku1).abs() < 1e-9 * ku1);
@@ -620,7 +619,7 @@ fn tracking_metrics(recs: &[Rec], from: f64) -> (f64, f64, f64) {
 
 #[test]
 fn tracks_a_smooth_reference_f64() {
-    let cfg = SoftRotaryConfig::<f64>::seed001();
+    let cfg = SoftRotaryConfig::<f64>::soft_paper();
     for (name, sensors) in [("clean", CLEAN), ("noisy", NOISY)] {
         let mut plant = Plant::new(20.0 * DEG);
         let recs = run(cfg, &sine_ref(0.25), 12.0, sensors, &mut plant);
@@ -637,8 +636,8 @@ fn tracks_a_smooth_reference_f64() {
 
 #[test]
 fn tracks_a_smooth_reference_f32() {
-    let cfg = SoftRotaryConfig::<f32>::seed001();
-    let cfg64 = SoftRotaryConfig::<f64>::seed001();
+    let cfg = SoftRotaryConfig::<f32>::soft_paper();
+    let cfg64 = SoftRotaryConfig::<f64>::soft_paper();
     let mut plant = Plant::new(20.0 * DEG);
     let recs = run(cfg, &sine_ref(0.25), 12.0, NOISY, &mut plant);
     check_invariants(&recs, &cfg64);
@@ -654,7 +653,7 @@ fn tracks_a_smooth_reference_f32() {
 #[test]
 fn variable_and_fixed_volume_modes_both_run() {
     for (name, cfg) in [
-        ("variable", SoftRotaryConfig::<f64>::seed001()),
+        ("variable", SoftRotaryConfig::<f64>::soft_paper()),
         ("fixed", fixed_config(mid_volume())),
     ] {
         let mut plant = Plant::new(20.0 * DEG);
@@ -688,7 +687,7 @@ fn variable_and_fixed_volume_modes_both_run() {
 /// and as good as the baseline once the samples are back.
 #[test]
 fn tof_spike_burst_does_not_destabilise() {
-    let cfg = SoftRotaryConfig::<f64>::seed001();
+    let cfg = SoftRotaryConfig::<f64>::soft_paper();
     let mut plant = Plant::new(20.0 * DEG);
     let base = run(cfg, &sine_ref(0.25), 12.0, NOISY, &mut plant);
     // (burst, allowed RMSE during it as a multiple of the baseline)
@@ -786,7 +785,7 @@ fn drive(
 
 #[test]
 fn pi_raises_the_pressure_when_the_rotation_lags() {
-    let c = SoftRotaryConfig::<f64>::seed001();
+    let c = SoftRotaryConfig::<f64>::soft_paper();
     let th_d = 45.0 * DEG;
     let lag = 0.05;
     let mut on = SoftRotary::new(c).unwrap();
@@ -828,7 +827,7 @@ fn pi_raises_the_pressure_when_the_rotation_lags() {
 /// the pressure the plant already has, and the rotation stays put.
 #[test]
 fn inverse_of_the_reference_is_the_feedforward() {
-    let mut c = SoftRotaryConfig::<f64>::seed001();
+    let mut c = SoftRotaryConfig::<f64>::soft_paper();
     c.k_p = 0.0;
     c.k_i = 0.0;
     let r = sine_ref(0.25);
@@ -908,7 +907,7 @@ fn feedforward_rate_matches_the_inverse_model_increments() {
 
 #[test]
 fn fault_handling_holds_latches_and_recovers_without_a_jump() {
-    let c = SoftRotaryConfig::<f64>::seed001();
+    let c = SoftRotaryConfig::<f64>::soft_paper();
     let mut ctrl = SoftRotary::new(c).unwrap();
     let mut plant = Plant::new(20.0 * DEG);
     let last = drive(&mut ctrl, &mut plant, 0, 700);
@@ -1024,7 +1023,7 @@ fn fault_handling_holds_latches_and_recovers_without_a_jump() {
 
 #[test]
 fn bumpless_retuning_changes_only_the_retuned_terms() {
-    let c = SoftRotaryConfig::<f64>::seed001();
+    let c = SoftRotaryConfig::<f64>::soft_paper();
     let mut ctrl = SoftRotary::new(c).unwrap();
     let mut plant = Plant::new(20.0 * DEG);
     drive(&mut ctrl, &mut plant, 0, 1500);
@@ -1109,7 +1108,7 @@ fn bumpless_retuning_changes_only_the_retuned_terms() {
 /// leave the plays alone).
 #[test]
 fn hysteresis_retune_carries_the_inverse_state() {
-    let c = SoftRotaryConfig::<f64>::seed001();
+    let c = SoftRotaryConfig::<f64>::soft_paper();
     let mut ctrl = SoftRotary::new(c).unwrap();
     let mut plant = Plant::new(20.0 * DEG);
     drive(&mut ctrl, &mut plant, 0, 2600);
@@ -1136,7 +1135,7 @@ fn hysteresis_retune_carries_the_inverse_state() {
 
 #[test]
 fn reset_returns_to_the_initial_state() {
-    let c = SoftRotaryConfig::<f64>::seed001();
+    let c = SoftRotaryConfig::<f64>::soft_paper();
     let fresh = SoftRotary::new(c).unwrap();
     let mut ctrl = fresh;
     let mut plant = Plant::new(20.0 * DEG);
@@ -1158,12 +1157,12 @@ fn switching_band_stops_valve_chatter() {
     let sine = sine_ref(0.25);
     type Case<'a> = (&'a str, &'a dyn Fn(f64) -> (f64, f64), f64);
     let refs: [Case; 2] = [("sine", &sine, 20.0), ("constant", &hold, 50.0)];
-    let preset = SoftRotaryConfig::<f64>::seed001().switch_band;
+    let preset = SoftRotaryConfig::<f64>::soft_paper().switch_band;
     for (name, r, start) in refs {
         let mut flips = [0usize; 2];
         let mut e = [0.0; 2];
         for (i, band) in [0.0, preset].into_iter().enumerate() {
-            let mut c = SoftRotaryConfig::<f64>::seed001();
+            let mut c = SoftRotaryConfig::<f64>::soft_paper();
             c.switch_band = band;
             let mut plant = Plant::new(start * DEG);
             let sensors = Sensors {
@@ -1192,7 +1191,7 @@ fn switching_band_stops_valve_chatter() {
 /// projected law.
 #[test]
 fn adaptation_only_where_the_model_holds() {
-    let c = SoftRotaryConfig::<f64>::seed001();
+    let c = SoftRotaryConfig::<f64>::soft_paper();
     let mut plant = Plant::new(20.0 * DEG);
     let recs = run(c, &sine_ref(0.25), 6.0, NOISY, &mut plant);
     let (mut on, mut off) = (0, 0);
@@ -1242,7 +1241,7 @@ proptest! {
             1..120,
         ),
     ) {
-        let c = if fixed { fixed_config(mid_volume()) } else { SoftRotaryConfig::seed001() };
+        let c = if fixed { fixed_config(mid_volume()) } else { SoftRotaryConfig::soft_paper() };
         let mut ctrl = SoftRotary::new(c).unwrap();
         for (th, p, preg, tof, th_d, rate, dt) in ticks {
             let m = SoftRotaryMeasurement { theta_rad: th, pressure: p, p_reg: preg, tof_distance: tof };

@@ -1,4 +1,3 @@
-
 extern crate std;
 use super::*;
 use crate::consts::P_ATM;
@@ -10,17 +9,17 @@ fn counter() -> PressureReference<f64> {
     PressureReference::constant_gauge(2.0e5, P_ATM)
 }
 
-/// Two cylinders with clearly different friction and mass run seed 000's
+/// Two cylinders with clearly different friction and mass run SYNC's
 /// step; returns (max |e_x1|, max |e_x2|, max |e_s|) after checking the
 /// command limits at every tick. The plants are f64 (the physics); the
 /// controllers run in `T`, seeing the measurements rounded to `T` (for
 /// `T = f64` the conversions are the identity).
 fn run<T: Real>(config: SyncPairConfig<T>, duration: f64) -> (f64, f64, f64) {
     let mut pair = SyncPair::new(config).unwrap();
-    let traj = SmoothStep::new(SmoothStepConfig::seed000()).unwrap();
+    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     let pb = counter();
-    let mut c1 = PlantConfig::seed000();
-    let mut c2 = PlantConfig::seed000();
+    let mut c1 = PlantConfig::sync_paper();
+    let mut c2 = PlantConfig::sync_paper();
     // Cylinder 2: 60 % more Coulomb and static friction, 30 % more mass,
     // 15 % weaker valves (the paper saw clearly different friction).
     c2.friction.f_d *= 1.6;
@@ -85,7 +84,7 @@ fn run<T: Real>(config: SyncPairConfig<T>, duration: f64) -> (f64, f64, f64) {
 
 #[test]
 fn synchronisation_reduces_the_synchronisation_error() {
-    let with = SyncPairConfig::seed000();
+    let with = SyncPairConfig::sync_paper();
     let mut without = with;
     without.sync.pid.kp = 0.0;
     without.sync.pid.ki = 0.0;
@@ -104,7 +103,7 @@ fn synchronisation_reduces_the_synchronisation_error() {
 /// bounds are far from them, see the measured values below).
 #[test]
 fn f32_synchronisation_reduces_the_synchronisation_error() {
-    let with = SyncPairConfig::<f32>::seed000();
+    let with = SyncPairConfig::<f32>::sync_paper();
     let mut without = with;
     without.sync.pid.kp = 0.0;
     without.sync.pid.ki = 0.0;
@@ -115,7 +114,7 @@ fn f32_synchronisation_reduces_the_synchronisation_error() {
     assert!(a1 < 3.2e-3 && a2 < 3.2e-3 && a_s < 3.3e-3);
     // And the f32 pair tracks like the f64 one: the maxima agree within
     // 1 % of the f64 values (plus 1 um for the rounding of x in f32).
-    let (c1, c2, c_s) = run(SyncPairConfig::<f64>::seed000(), 3.0);
+    let (c1, c2, c_s) = run(SyncPairConfig::<f64>::sync_paper(), 3.0);
     for (f32_max, f64_max) in [(a1, c1), (a2, c2), (a_s, c_s)] {
         assert!(
             (f32_max - f64_max).abs() <= 0.01 * f64_max + 1e-6,
@@ -131,7 +130,7 @@ fn f32_synchronisation_reduces_the_synchronisation_error() {
 fn update_into_equals_update() {
     let pb = counter();
     let garbage = {
-        let mut o = SyncPair::new(SyncPairConfig::<f64>::seed000())
+        let mut o = SyncPair::new(SyncPairConfig::<f64>::sync_paper())
             .unwrap()
             .update(
                 &[CylinderMeasurement::default(); 2],
@@ -144,7 +143,7 @@ fn update_into_equals_update() {
         o.sync_held = true;
         o
     };
-    let mut by_value = SyncPair::new(SyncPairConfig::<f64>::seed000()).unwrap();
+    let mut by_value = SyncPair::new(SyncPairConfig::<f64>::sync_paper()).unwrap();
     let mut in_place = by_value;
     let mut motion = by_value.motion;
     let mut motion_in_place = motion;
@@ -199,24 +198,24 @@ fn update_into_equals_update() {
 
 #[test]
 fn validation_names_the_full_path() {
-    let mut c = SyncPairConfig::<f64>::seed000();
+    let mut c = SyncPairConfig::<f64>::sync_paper();
     c.cylinder2.motion.gains.k2 = -1.0;
     let e = SyncPair::new(c).unwrap_err();
     assert!(e.is_at("cylinder2.motion.gains.k2"), "{e}");
-    let mut c = SyncPairConfig::<f64>::seed000();
+    let mut c = SyncPairConfig::<f64>::sync_paper();
     c.sync.pid.out_min = 2.0;
     let e = SyncPair::new(c).unwrap_err();
     assert!(e.is_at("sync.pid.out_min"), "{e}");
     assert_eq!(e.kind, ErrorKind::BoundsReversed);
     // A rejected retune changes nothing.
-    let mut pair = SyncPair::new(SyncPairConfig::<f64>::seed000()).unwrap();
+    let mut pair = SyncPair::new(SyncPairConfig::<f64>::sync_paper()).unwrap();
     assert!(pair.set_config(c).is_err());
     assert_eq!(pair.config().sync.pid.out_min, -1.0);
 }
 
 #[test]
 fn a_bad_sample_holds_the_synchronisation_integral() {
-    let mut pair = SyncPair::new(SyncPairConfig::<f64>::seed000()).unwrap();
+    let mut pair = SyncPair::new(SyncPairConfig::<f64>::sync_paper()).unwrap();
     let pb = counter();
     let m = CylinderMeasurement {
         x: 0.1,
@@ -255,7 +254,7 @@ fn a_bad_sample_holds_the_synchronisation_integral() {
 
 #[test]
 fn f32_instantiates_and_runs() {
-    let mut pair = SyncPair::new(SyncPairConfig::<f32>::seed000()).unwrap();
+    let mut pair = SyncPair::new(SyncPairConfig::<f32>::sync_paper()).unwrap();
     let pb = PressureReference::constant_gauge(2.0e5f32, P_ATM as f32);
     let m = CylinderMeasurement {
         x: 0.1f32,

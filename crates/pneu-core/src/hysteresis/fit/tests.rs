@@ -1,4 +1,3 @@
-
 use super::*;
 use proptest::prelude::*;
 use std::vec::Vec;
@@ -180,7 +179,7 @@ fn assert_table2_deadzone_weights(got: &SVector<f64, 10>, want: &SVector<f64, 10
 
 #[test]
 fn table2_deadzone_and_play_weights_recovered() {
-    let p = MpiParams::<f64, 10, 10>::seed001_table2_kpa_deg();
+    let p = MpiParams::<f64, 10, 10>::soft_table2_kpa_deg();
     let xs = excitation(20000, 32.0, 32.0);
     let mut mpi = Mpi::new(p).unwrap();
     let zs: Vec<f64> = xs.iter().map(|&x| mpi.forward(x)).collect();
@@ -219,7 +218,7 @@ fn table2_deadzone_and_play_weights_recovered() {
 
 #[test]
 fn alternating_fit_improves_and_has_the_true_model_as_fixed_point() {
-    let p = MpiParams::<f64, 10, 10>::seed001_table2_kpa_deg();
+    let p = MpiParams::<f64, 10, 10>::soft_table2_kpa_deg();
     let xs = excitation(4000, 32.0, 32.0);
     let mut mpi = Mpi::new(p).unwrap();
     let zs: Vec<f64> = xs.iter().map(|&x| mpi.forward(x)).collect();

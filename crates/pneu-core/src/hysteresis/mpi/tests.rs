@@ -1,4 +1,3 @@
-
 use super::*;
 use crate::error::ErrorKind;
 use crate::hysteresis::{deadzone, play};
@@ -43,7 +42,7 @@ fn reference_forward(p: &P10, xs: &[f64]) -> Vec<f64> {
 
 #[test]
 fn table2_matches_reference_and_loading_curve() {
-    let p = P10::seed001_table2_kpa_deg();
+    let p = P10::soft_table2_kpa_deg();
     let mut m = Mpi::new(p).unwrap();
     let xs = walk(7, 2000, 0.0, 70.0, 4.0);
     let want = reference_forward(&p, &xs);
@@ -75,7 +74,7 @@ fn table2_matches_reference_and_loading_curve() {
 
 #[test]
 fn table2_inverse_parameters_by_eq25() {
-    let p = P10::seed001_table2_kpa_deg();
+    let p = P10::soft_table2_kpa_deg();
     let ip = p.inverse_params().unwrap();
     // Recompute each printed formula directly.
     let cum = |w: &SVector<f64, 10>, i: usize| -> f64 { (0..=i).map(|j| w[j]).sum() };
@@ -114,7 +113,7 @@ fn round_trip_error(p: &P10, xs: &[f64]) -> f64 {
 
 #[test]
 fn table2_round_trip_from_rest() {
-    let p = P10::seed001_table2_kpa_deg();
+    let p = P10::soft_table2_kpa_deg();
     for seed in 0..20 {
         let xs = walk(seed, 5000, -10.0, 80.0, 6.0);
         let e = round_trip_error(&p, &xs);
@@ -127,8 +126,8 @@ fn table2_round_trip_from_rest() {
 
 #[test]
 fn table2_round_trip_si_and_scaling() {
-    let si = P10::seed001_table2_si();
-    let kpa = P10::seed001_table2_kpa_deg();
+    let si = P10::soft_table2_si();
+    let kpa = P10::soft_table2_kpa_deg();
     let scaled = kpa.scaled(1000.0, core::f64::consts::PI / 180.0).unwrap();
     let mut a = Mpi::new(si).unwrap();
     let mut b = Mpi::new(scaled).unwrap();
@@ -154,7 +153,7 @@ fn table2_round_trip_si_and_scaling() {
 
 #[test]
 fn inverse_started_mid_run_continues_exactly() {
-    let p = P10::seed001_table2_kpa_deg();
+    let p = P10::soft_table2_kpa_deg();
     let mut f = Mpi::new(p).unwrap();
     let xs = walk(11, 4000, 0.0, 70.0, 5.0);
     for x in &xs[..1234] {
@@ -181,7 +180,7 @@ fn slopes_match_finite_differences_and_are_reciprocal() {
     //     the step, in the same direction, is the same), for the
     //     forward and the inverse model;
     // (2) forward and inverse slopes at matching states are reciprocal.
-    let p = P10::seed001_table2_kpa_deg();
+    let p = P10::soft_table2_kpa_deg();
     let mut f = Mpi::new(p).unwrap();
     let mut g = MpiInverse::new(p).unwrap();
     let xs = walk(21, 20000, 0.0, 75.0, 0.05);
@@ -249,7 +248,7 @@ fn slopes_match_finite_differences_and_are_reciprocal() {
 
 #[test]
 fn nan_and_inf_keep_state() {
-    let p = P10::seed001_table2_kpa_deg();
+    let p = P10::soft_table2_kpa_deg();
     let mut f = Mpi::new(p).unwrap();
     let mut g = MpiInverse::new(p).unwrap();
     let z = f.forward(40.0);
@@ -271,7 +270,7 @@ fn nan_and_inf_keep_state() {
 
 #[test]
 fn reset_and_retune() {
-    let p = P10::seed001_table2_kpa_deg();
+    let p = P10::soft_table2_kpa_deg();
     let mut f = Mpi::new(p).unwrap();
     let first: Vec<f64> = [10.0, 30.0, 20.0].iter().map(|&x| f.forward(x)).collect();
     f.reset();
@@ -291,7 +290,7 @@ fn reset_and_retune() {
 
 #[test]
 fn slices_process_the_shorter_length() {
-    let p = P10::seed001_table2_kpa_deg();
+    let p = P10::soft_table2_kpa_deg();
     let xs = [1.0, 5.0, 20.0, 40.0, 10.0];
     let mut zs = [0.0; 4];
     let mut f = Mpi::new(p).unwrap();
@@ -308,7 +307,7 @@ fn slices_process_the_shorter_length() {
 #[test]
 fn every_rule_is_refused_with_its_field() {
     use ErrorKind::*;
-    let good = P10::seed001_table2_kpa_deg();
+    let good = P10::soft_table2_kpa_deg();
     type Case = (fn(&mut P10), &'static str, ErrorKind);
     let cases: [Case; 14] = [
         (|p| p.r_h[0] = 0.1, "r_h", OutOfRange),
@@ -356,7 +355,7 @@ fn every_rule_is_refused_with_its_field() {
 fn equal_deadzone_thresholds_work() {
     // Table II has d[7] == d[8]; also test ties at zero and a triple tie,
     // and compare with the same model with the tied operators merged.
-    let base = P10::seed001_table2_kpa_deg();
+    let base = P10::soft_table2_kpa_deg();
     let mut p = base;
     p.d = SVector::from([0.0, 0.0, 14.0, 30.0, 30.0, 30.0, 40.0, 45.17, 45.17, 46.0]);
     for q in [base, p] {
@@ -392,7 +391,7 @@ fn f32_round_trip() {
     // reaches 1/(w_h0 w_d0) = 323 for Table II. With the cancellation-free
     // evaluation (Abel sums, segment tables) the measured worst case over
     // these seeds is 8e-6 of the input range; we ask for 1e-4.
-    let p = MpiParams::<f32, 10, 10>::seed001_table2_kpa_deg();
+    let p = MpiParams::<f32, 10, 10>::soft_table2_kpa_deg();
     let mut worst = 0.0f64;
     for seed in 0..10 {
         let xs = walk(seed, 5000, 0.0, 70.0, 5.0);

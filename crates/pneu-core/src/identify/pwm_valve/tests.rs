@@ -1,4 +1,3 @@
-
 extern crate std;
 use super::*;
 use crate::consts::L_PER_S_BAR;
@@ -48,7 +47,7 @@ impl Data {
 /// supply pressure (`lines[i] = (K_c1, K_c0)` in l/(s bar)), duties
 /// 0, 0.05, ..., 1, relative flow noise `noise` (of the full flow).
 fn synth(lines: &[(f64, f64)], supplies: &[f64], noise: f64, seed: u64) -> Data {
-    let law = PwmValveConfig::<f64>::seed_001();
+    let law = PwmValveConfig::<f64>::soft_paper();
     let mut rng = Rng(seed);
     let mut d = Data {
         duty: Vec::new(),
@@ -79,8 +78,8 @@ fn synth(lines: &[(f64, f64)], supplies: &[f64], noise: f64, seed: u64) -> Data 
 
 #[test]
 fn exact_data_recovers_the_line_and_bounds() {
-    let law = PwmValveConfig::<f64>::seed_001();
-    // Seed 001's bounds: K_c1 in [0.5661, 0.5750], K_c0 in [0.0073, 0.0684].
+    let law = PwmValveConfig::<f64>::soft_paper();
+    // SOFT's bounds: K_c1 in [0.5661, 0.5750], K_c0 in [0.0073, 0.0684].
     let lines = [(0.5661, 0.0684), (0.5700, 0.0300), (0.5750, 0.0073)];
     let supplies = [2.0e5, 3.0e5, 4.0e5];
     let d = synth(&lines, &supplies, 0.0, 1);
@@ -129,7 +128,7 @@ fn exact_data_recovers_the_line_and_bounds() {
 
 #[test]
 fn noisy_data_recovers_the_line() {
-    let law = PwmValveConfig::<f64>::seed_001();
+    let law = PwmValveConfig::<f64>::soft_paper();
     // One line at one pressure, 1 % flow noise, 10 repeats of the grid.
     let mut all = synth(&[(0.572, 0.056)], &[3.0e5], 0.01, 7);
     for rep in 1..10 {
@@ -160,7 +159,7 @@ fn noisy_data_recovers_the_line() {
 
 #[test]
 fn knot_inside_an_interval_and_at_zero() {
-    let law = PwmValveConfig::<f64>::seed_001();
+    let law = PwmValveConfig::<f64>::soft_paper();
     // Knot 0.023/0.5 = 0.046 lies strictly between the duties 0 and 0.05;
     // K_c0 = 0 puts the knot at 0 (no dead zone).
     for (k1, k0) in [(0.5, 0.023), (0.5, 0.0), (0.6, 0.3)] {
@@ -173,7 +172,7 @@ fn knot_inside_an_interval_and_at_zero() {
 
 #[test]
 fn bad_input_names_the_argument() {
-    let law = PwmValveConfig::<f64>::seed_001();
+    let law = PwmValveConfig::<f64>::soft_paper();
     let d = synth(&[(0.57, 0.03), (0.57, 0.04)], &[2e5, 3e5], 0.0, 1);
     let fit = |d: &Data, lens: &[usize]| fit_pwm_conductance(d.view(), lens, TEMP, &law);
     let arg = |r: Result<PwmValveFit<f64>, IdentifyError>| r.unwrap_err();

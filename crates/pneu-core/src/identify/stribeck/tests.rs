@@ -1,4 +1,3 @@
-
 extern crate std;
 use super::*;
 use crate::friction::Stribeck;
@@ -25,7 +24,7 @@ fn exact_data_recover_the_parameters() {
     let v = velocities();
     for truth in [
         StribeckConfig::<f64>::reference_cylinder(),
-        // seed 000 cylinder 2 of the sync-step scenario
+        // SYNC cylinder 2 of the sync-step scenario
         StribeckConfig {
             f_d: 48.0,
             f_s: 72.0,

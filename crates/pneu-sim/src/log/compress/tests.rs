@@ -1,4 +1,3 @@
-
 use super::*;
 
 /// A compressor whose worker thread runs `body` on its channel ends

@@ -1,4 +1,3 @@
-
 use super::*;
 use mcap::records::{MessageHeader, Metadata};
 use proptest::prelude::*;

@@ -1,4 +1,3 @@
-
 use super::*;
 use crate::rk4::Rk4Config;
 
@@ -159,9 +158,9 @@ fn closed_valves_conserve_the_chamber_air_mass_over_a_motion() {
     assert!(x_max - x_min > 0.05, "{x_min} {x_max}");
     // Measured: 8.6e-14 over a swing from x = 0.18 to 0.33 m.
     assert!(worst < 1e-12, "relative mass drift {worst}");
-    // Polytropic chambers (seed 000, alpha = 1.2): with no flow
+    // Polytropic chambers (SYNC, alpha = 1.2): with no flow
     // p V^alpha is the invariant of each chamber instead.
-    cfg.chamber = ChamberParams::SEED_000;
+    cfg.chamber = ChamberParams::SYNC_PAPER;
     let mut p = CylinderPlant::new(&cfg).unwrap();
     let alpha = cfg.chamber.alpha;
     let inv = |s: &[f64; STATES]| {
@@ -302,7 +301,7 @@ fn pressures_stay_between_exhaust_and_supply_under_aggressive_commands() {
             "{below} {below4}"
         );
         // Measured: 6.9 % above the supply and 1.7e-5 below the exhaust
-        // (seed 000 plant), 2.8 % above and never below (seed 002); at
+        // (SYNC plant), 2.8 % above and never below (VERT); at
         // the 4x smaller step 6.9 % and 2.8 % again.
         assert!(above < 0.1 && below < 0.01, "{above} {below}");
     }
@@ -369,7 +368,7 @@ fn end_stops_hold_at_full_command_without_blowing_up() {
 
 #[test]
 fn karnopp_friction_holds_the_vertical_piston_under_rk4() {
-    // Seed 002's vertical axis, valves sealed at neutral: the pressures
+    // VERT's vertical axis, valves sealed at neutral: the pressures
     // carry the weight and static friction holds the rest, so the piston
     // must stay exactly where it is, at exactly zero velocity.
     let cfg = sealed(CylinderPlantConfig::dgc_25_500_vertical());
@@ -459,7 +458,7 @@ fn presets_are_inside_design_ranges_and_round_trip_through_toml() {
         assert!((c.area_m2 - 4.909e-4).abs() < 1e-12 && c.stroke_m == 0.5);
         assert!((0.005..=0.020).contains(&c.dead_length_m));
         assert!((1.5..=3.0).contains(&c.mass_kg));
-        assert_eq!(c.supply_gauge_pa, 5.0e5, "0.5 MPa gauge in both seeds");
+        assert_eq!(c.supply_gauge_pa, 5.0e5, "0.5 MPa gauge in both papers");
         // Round trip through the TOML of a [plant] section.
         let text = toml::to_string(c).unwrap();
         let back: CylinderPlantConfig =
@@ -467,7 +466,7 @@ fn presets_are_inside_design_ranges_and_round_trip_through_toml() {
         assert_eq!(&back, c, "{text}");
     }
     let FrictionParams::Stribeck(s) = h.friction else {
-        panic!("seed 000 uses Stribeck")
+        panic!("SYNC uses Stribeck")
     };
     assert!((20.0..=40.0).contains(&s.f_d_n));
     assert!((1.3..=1.8).contains(&(s.f_s_n / s.f_d_n)));
@@ -477,7 +476,7 @@ fn presets_are_inside_design_ranges_and_round_trip_through_toml() {
     assert!((2.5..=3.0).contains(&h.valve.conductance_l_per_s_bar));
     assert!((0.3..=0.45).contains(&h.valve.b));
     let FrictionParams::Karnopp(k) = &v.friction else {
-        panic!("seed 002 uses Karnopp")
+        panic!("VERT uses Karnopp")
     };
     for (&(xs, fs), &(xc, fc)) in k.static_levels.iter().zip(&k.coulomb_levels) {
         assert_eq!(xs, xc);

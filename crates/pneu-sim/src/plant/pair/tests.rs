@@ -1,4 +1,3 @@
-
 use super::*;
 use crate::plant::cylinder::{FrictionParams, X};
 use crate::rk4::Rk4Config;

@@ -1,7 +1,6 @@
-
 use super::*;
 
-/// DESIGN.md's right-hand side written out, for a state and a command
+/// The benchmark's right-hand side written out, for a state and a command
 /// in [-1, 1] (the flows assume no back flow, which the states below
 /// satisfy).
 fn formula(s: [f64; 4], u: f64) -> [f64; 4] {

@@ -1,4 +1,3 @@
-
 use super::*;
 use crate::scenario::builtin::load_builtin;
 use crate::scenario::ControllerConfig;
@@ -46,8 +45,8 @@ fn diag(name: &str) -> usize {
 #[test]
 fn section_is_the_core_preset_and_the_scenario_retunes_three_keys() {
     assert_eq!(
-        FsbasmcControllerConfig::seed002().to_core(),
-        FsbasmcConfig::seed002()
+        FsbasmcControllerConfig::vert_paper().to_core(),
+        FsbasmcConfig::vert_paper()
     );
     // vertical-poly is the preset except for the three keys its file
     // documents (basis period, W_F rate, derivative filter, tuned for
@@ -60,10 +59,10 @@ fn section_is_the_core_preset_and_the_scenario_retunes_three_keys() {
             period_s: 12.0,
             eta_f: 300.0,
             filter_pole_hz: 300.0,
-            ..FsbasmcControllerConfig::seed002()
+            ..FsbasmcControllerConfig::vert_paper()
         })
     );
-    let c = build(&FsbasmcControllerConfig::seed002(), &["u"]).unwrap();
+    let c = build(&FsbasmcControllerConfig::vert_paper(), &["u"]).unwrap();
     assert_eq!(c.measurement_names(), ["x"]);
     assert_eq!(c.estimate_names().len(), 22);
     assert_eq!(c.estimate_names()[0], "w_f_c0");
@@ -72,7 +71,7 @@ fn section_is_the_core_preset_and_the_scenario_retunes_three_keys() {
         &FsbasmcControllerConfig {
             derivatives: FsbasmcDerivatives::PositionVelocity,
             measure_pressures: true,
-            ..FsbasmcControllerConfig::seed002()
+            ..FsbasmcControllerConfig::vert_paper()
         },
         &["u"],
     )
@@ -82,7 +81,7 @@ fn section_is_the_core_preset_and_the_scenario_retunes_three_keys() {
 
 #[test]
 fn errors_name_the_section_key() {
-    let ok = FsbasmcControllerConfig::seed002();
+    let ok = FsbasmcControllerConfig::vert_paper();
     for (c, key) in [
         (
             FsbasmcControllerConfig {
@@ -151,8 +150,8 @@ fn errors_name_the_section_key() {
 /// for bit, along a noisy error sequence.
 #[test]
 fn adapter_equals_the_core_law() {
-    let mut a = build(&FsbasmcControllerConfig::seed002(), &["u"]).unwrap();
-    let mut core = Fsbasmc::<f64, 5>::new(FsbasmcConfig::seed002()).unwrap();
+    let mut a = build(&FsbasmcControllerConfig::vert_paper(), &["u"]).unwrap();
+    let mut core = Fsbasmc::<f64, 5>::new(FsbasmcConfig::vert_paper()).unwrap();
     for k in 0..400 {
         let t = k as f64 * 1e-3;
         let r = [0.1 * t, 0.1, 0.0, 0.0];
@@ -191,7 +190,7 @@ fn adapter_equals_the_core_law() {
 /// since the last good one (the Fourier basis keeps time).
 #[test]
 fn dropout_holds_the_command_and_keeps_time() {
-    let mut a = build(&FsbasmcControllerConfig::seed002(), &["u"]).unwrap();
+    let mut a = build(&FsbasmcControllerConfig::vert_paper(), &["u"]).unwrap();
     let r = [0.0, 0.0, 0.0, 0.0];
     let mut last = (0.0, 0.0);
     for k in 0..50 {

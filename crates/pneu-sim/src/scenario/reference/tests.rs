@@ -1,4 +1,3 @@
-
 use super::*;
 
 fn sine(f: f64) -> Sine {
@@ -127,7 +126,7 @@ fn poly5_config() -> Poly5RefConfig {
     }
 }
 
-/// Seed 002's path: the minimum-jerk polynomial recomputed here, its
+/// VERT's path: the minimum-jerk polynomial recomputed here, its
 /// derivatives against central differences, rest before and after.
 #[test]
 fn poly5_values_derivatives_and_holds() {

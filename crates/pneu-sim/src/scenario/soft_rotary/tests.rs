@@ -1,4 +1,3 @@
-
 use super::*;
 use crate::config::Override;
 use crate::scenario::builtin::load_builtin;
@@ -135,7 +134,7 @@ fn short_scenario_gives_every_metric_key() {
         .any(|f| format!("{f:?}").contains("load_step")));
 }
 
-/// Acceptance of issue 5: rotation RMSE <= 1.4 deg in all eight full
+/// Acceptance: rotation RMSE <= 1.4 deg in all eight full
 /// runs (12 s, 3 cycles each), with noise and model mismatch on. Prints
 /// the Table I comparison.
 #[test]
@@ -170,7 +169,7 @@ fn full_scenario_meets_the_rotation_rmse_target() {
 
 #[test]
 fn config_validation_names_the_key() {
-    let ok = SoftRotaryControllerConfig::seed001(VolumeModeKind::Fixed);
+    let ok = SoftRotaryControllerConfig::soft_paper(VolumeModeKind::Fixed);
     assert!(ok.core_config().is_ok());
     let e = SoftRotaryControllerConfig {
         k_c1_l_per_s_bar: 0.6,
@@ -193,12 +192,12 @@ fn config_validation_names_the_key() {
     .core_config()
     .unwrap_err();
     assert_eq!(e.key, "epsilon");
-    // The file's controller is the seed's preset.
+    // The file's controller is the paper's preset.
     let c = scenario(&[]);
     let crate::scenario::ControllerConfig::SoftRotary(f) = c.controller else {
         panic!()
     };
-    let preset = SoftRotaryControllerConfig::seed001(VolumeModeKind::Variable);
+    let preset = SoftRotaryControllerConfig::soft_paper(VolumeModeKind::Variable);
     assert!((f.k_p - preset.k_p).abs() < 1e-9);
     assert!((f.k_c1_l_per_s_bar - preset.k_c1_l_per_s_bar).abs() < 1e-12);
     assert!((f.k_c0_l_per_s_bar - preset.k_c0_l_per_s_bar).abs() < 1e-12);
@@ -223,7 +222,7 @@ fn adapter_maps_measurements_commands_and_diagnostics() {
         seed: 0,
     };
     for mode in [VolumeModeKind::Fixed, VolumeModeKind::Variable] {
-        let cfg = SoftRotaryControllerConfig::seed001(mode);
+        let cfg = SoftRotaryControllerConfig::soft_paper(mode);
         let mut c = SoftRotaryController::new(&cfg, &ctx).unwrap();
         let mut core = SoftRotary::new(cfg.core_config().unwrap()).unwrap();
         assert_eq!(c.measurement_names(), ["theta", "pressure", "p_reg", "tof"]);

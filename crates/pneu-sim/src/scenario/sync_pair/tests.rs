@@ -1,4 +1,3 @@
-
 use super::*;
 use crate::scenario::ControllerConfig;
 
@@ -24,9 +23,9 @@ fn build(config: &SyncPairControllerConfig) -> Result<SyncPairController, SimCon
     )
 }
 
-/// The seed 000 section as parsed from TOML text.
+/// The SYNC section as parsed from TOML text.
 fn section() -> toml::Table {
-    let c = SyncPairControllerConfig::seed000();
+    let c = SyncPairControllerConfig::sync_paper();
     let mut t = toml::Table::try_from(&c).unwrap();
     t.insert("kind".into(), toml::Value::String("sync_pair".into()));
     toml::from_str(&toml::to_string(&t).unwrap()).unwrap()
@@ -37,7 +36,7 @@ fn the_section_round_trips_and_unknown_keys_are_named() {
     let c: ControllerConfig = crate::config::deserialize(section()).unwrap();
     assert_eq!(
         c,
-        ControllerConfig::SyncPair(Box::new(SyncPairControllerConfig::seed000()))
+        ControllerConfig::SyncPair(Box::new(SyncPairControllerConfig::sync_paper()))
     );
     // A misspelt key deep inside pneu-core's config.
     let mut t = section();
@@ -68,27 +67,27 @@ fn the_section_round_trips_and_unknown_keys_are_named() {
 
 #[test]
 fn validation_names_the_key() {
-    let mut c = SyncPairControllerConfig::seed000();
+    let mut c = SyncPairControllerConfig::sync_paper();
     c.pair.cylinder2.motion.gains.k2 = -1.0;
     let e = build(&c).unwrap_err();
     assert_eq!(e.key, "pair.cylinder2.motion.gains.k2", "{e}");
     assert_eq!(e.reason, "must be greater than zero, got -1", "{e}");
     // pneu-core's "outside its allowed range" gets the range and value.
-    let mut c = SyncPairControllerConfig::seed000();
+    let mut c = SyncPairControllerConfig::sync_paper();
     c.pair.cylinder1.pressure.valve.flow.b = 1.5;
     let e = build(&c).unwrap_err();
     assert_eq!(e.key, "pair.cylinder1.pressure.valve.flow.b", "{e}");
     assert_eq!(e.reason, "must be in (0, 1), got 1.5", "{e}");
-    let mut c = SyncPairControllerConfig::seed000();
+    let mut c = SyncPairControllerConfig::sync_paper();
     c.pair.cylinder1.motion.c_q.rls.p0[0] = -2.0;
     let e = build(&c).unwrap_err();
     assert_eq!(e.key, "pair.cylinder1.motion.c_q.rls.p0", "{e}");
     assert_eq!(e.reason, "must be greater than zero, got [-2.0]", "{e}");
-    let mut c = SyncPairControllerConfig::seed000();
+    let mut c = SyncPairControllerConfig::sync_paper();
     c.counter_pressure_gauge_pa = f64::NAN;
     assert_eq!(build(&c).unwrap_err().key, "counter_pressure_gauge_pa");
     // A plant with other commands, a reference without the jerk.
-    let c = SyncPairControllerConfig::seed000();
+    let c = SyncPairControllerConfig::sync_paper();
     let (reference, _) = ctx_names();
     let ctx = ControllerContext {
         control_period_s: 1e-3,
@@ -112,7 +111,7 @@ fn validation_names_the_key() {
 /// pneu-core's SyncPair takes and gives them, and stays finite on NaN.
 #[test]
 fn the_adapter_is_the_core_controller() {
-    let cfg = SyncPairControllerConfig::seed000();
+    let cfg = SyncPairControllerConfig::sync_paper();
     let mut ctl = build(&cfg).unwrap();
     let mut core = SyncPair::new(cfg.pair).unwrap();
     let n_est = ctl.estimate_names().len();
