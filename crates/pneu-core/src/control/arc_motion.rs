@@ -756,8 +756,12 @@ impl<T: Real> ArcMotion<T> {
             .set_config(config.accel_filter)
             .in_section("accel_filter")?;
         let mut guard = self.guard;
-        guard.set_config(config.fault)?;
-        guard.set_safe_command([config.safe_command])?;
+        guard.retune(
+            config.fault,
+            [config.safe_command],
+            [config.valve.u_min],
+            [config.valve.u_max],
+        )?;
         *self = Self { s, guard, ..fresh };
         Ok(())
     }

@@ -697,8 +697,12 @@ impl<T: Real> ArcPressure<T> {
             .set_config(config.adaptation.projection_config())
             .in_section("adaptation")?;
         let mut guard = self.guard;
-        guard.set_config(config.fault)?;
-        guard.set_safe_command([config.safe_command])?;
+        guard.retune(
+            config.fault,
+            [config.safe_command],
+            [config.valve.u_min],
+            [config.valve.u_max],
+        )?;
         *self = Self {
             adapt,
             guard,

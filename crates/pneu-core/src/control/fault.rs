@@ -177,6 +177,41 @@ impl<T: Real, const K: usize> FaultGuard<T, K> {
         Ok(())
     }
 
+    /// Retunes the guard for a controller's new config: the policy, the
+    /// safe command (finite, inside `[lo, hi]`) and the actuator limits
+    /// `[lo, hi]` of each channel. The held command and the start of a
+    /// recovery ramp are clamped into the new limits, so that every output
+    /// after a retune (held, ramped or safe) lies inside them. On error
+    /// nothing changes.
+    pub fn retune(
+        &mut self,
+        config: FaultConfig,
+        safe: [T; K],
+        lo: [T; K],
+        hi: [T; K],
+    ) -> Result<(), ConfigError> {
+        config.validate()?;
+        for ((&s, &l), &h) in safe.iter().zip(lo.iter()).zip(hi.iter()) {
+            if !s.is_finite() {
+                return Err(ConfigError::new("safe_command", ErrorKind::NotFinite));
+            }
+            if l.is_nan() || h.is_nan() || l > h {
+                return Err(ConfigError::new("limits", ErrorKind::BoundsReversed));
+            }
+            if s < l || s > h {
+                return Err(ConfigError::new("safe_command", ErrorKind::OutOfRange));
+            }
+        }
+        self.config = config;
+        self.safe = safe;
+        let ends = self.last.iter_mut().zip(self.ramp_from.iter_mut());
+        for ((last, from), ((&l, &h), &s)) in ends.zip(lo.iter().zip(hi.iter()).zip(safe.iter())) {
+            *last = crate::num::clamp_or(*last, l, h, s);
+            *from = crate::num::clamp_or(*from, l, h, s);
+        }
+        Ok(())
+    }
+
     /// Back to the state after construction.
     pub fn reset(&mut self) {
         self.last = self.safe;

@@ -841,8 +841,8 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
         next.w_g
             .set_box((c.w_g_floor(H), c.g_max), c.w_g_harmonic_max, c.w_g_initial);
         next.svf.set_config(c.filter).in_section("filter")?;
-        next.guard.set_config(c.fault)?;
-        next.guard.set_safe_command([c.u_neutral])?;
+        next.guard
+            .retune(c.fault, [c.u_neutral], [c.u_min], [c.u_max])?;
         if c.derivatives != self.config.derivatives {
             next.svf_ready = false;
         }
@@ -1054,7 +1054,10 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
         if u_sat != u_law {
             flags |= FaultFlags::SATURATED;
         }
-        let g = self.guard.good_tick([c.u_neutral + u_sat], flags);
+        // Shifting back by u_n can round an ulp outside `[u_min, u_max]`
+        // (for limits that are not exact in binary): clamp once more.
+        let u_cmd = clamp_or(c.u_neutral + u_sat, c.u_min, c.u_max, c.u_neutral);
+        let g = self.guard.good_tick([u_cmd], flags);
         let command = g.command[0];
         // Exact when the guard passed the law through (u_n + u - u_n need
         // not round back to u).

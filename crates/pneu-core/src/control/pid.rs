@@ -317,8 +317,12 @@ impl<T: Real> PidPosition<T> {
     pub fn set_config(&mut self, config: PidPositionConfig<T>) -> Result<(), ConfigError> {
         Self::validate(&config)?;
         self.pid.set_config(Self::shifted(&config))?;
-        self.guard.set_config(config.fault)?;
-        self.guard.set_safe_command([config.safe_command])?;
+        self.guard.retune(
+            config.fault,
+            [config.safe_command],
+            [config.pid.out_min],
+            [config.pid.out_max],
+        )?;
         self.config = config;
         Ok(())
     }

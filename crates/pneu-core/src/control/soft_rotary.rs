@@ -780,7 +780,8 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
             projection.set_config(config.projection())?;
         }
         let mut guard = self.guard;
-        guard.set_config(config.fault)?;
+        let d = config.duty_max;
+        guard.retune(config.fault, [T::zero()], [-d], [d])?;
         let estimator = match (config.volume, self.estimator) {
             (VolumeMode::Variable(v), Some(mut e)) => {
                 if config.volume != self.config.volume {

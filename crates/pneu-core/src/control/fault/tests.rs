@@ -89,3 +89,38 @@ fn period_and_finiteness_checks() {
     assert!(all_finite(&[1.0f64, 2.0]));
     assert!(!all_finite(&[1.0f64, f64::INFINITY]));
 }
+
+#[test]
+fn retune_clamps_the_held_command_and_the_ramp_start_into_new_limits() {
+    let mut g = FaultGuard::<f64, 2>::new(FaultConfig::default(), [5.0, 5.0]).unwrap();
+    g.good_tick([0.0, 10.0], FaultFlags::NONE);
+    g.retune(FaultConfig::default(), [5.0, 5.0], [2.0, 2.0], [8.0, 8.0])
+        .unwrap();
+    assert_eq!(g.last_command(), [2.0, 8.0]);
+    // A bad tick holds the clamped command; the ramp starts from it.
+    assert_eq!(g.bad_tick(FaultFlags::BAD_MEASUREMENT).command, [2.0, 8.0]);
+    let ramp = g.good_tick([5.0, 5.0], FaultFlags::NONE).command;
+    assert!(ramp.iter().all(|&u| (2.0..=8.0).contains(&u)), "{ramp:?}");
+}
+
+#[test]
+fn retune_refuses_bad_limits_and_changes_nothing() {
+    let mut g = FaultGuard::<f64, 1>::new(FaultConfig::default(), [5.0]).unwrap();
+    g.good_tick([1.0], FaultFlags::NONE);
+    let before = (g.last_command(), g.safe_command());
+    let cfg = FaultConfig::default();
+    let err = g.retune(cfg, [5.0], [f64::NAN], [8.0]).unwrap_err();
+    assert_eq!(err.field, "limits");
+    let err = g.retune(cfg, [5.0], [8.0], [2.0]).unwrap_err();
+    assert_eq!(err.field, "limits");
+    let err = g.retune(cfg, [9.0], [2.0], [8.0]).unwrap_err();
+    assert_eq!(err.field, "safe_command");
+    let err = g.retune(cfg, [f64::INFINITY], [2.0], [8.0]).unwrap_err();
+    assert_eq!(err.field, "safe_command");
+    let bad = FaultConfig {
+        latch_after: 0,
+        ..cfg
+    };
+    assert!(g.retune(bad, [5.0], [2.0], [8.0]).is_err());
+    assert_eq!((g.last_command(), g.safe_command()), before);
+}
