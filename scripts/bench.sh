@@ -17,6 +17,9 @@
 #   instr      callgrind instructions per tick (scripts/instr_counts.sh)
 #   firmware   .text/.data/.bss of the Cortex-M4 example and its soft-float
 #              check (scripts/firmware_size.sh; needs qemu-system-arm)
+#   m4         instructions per tick of every controller on the emulated
+#              Cortex-M4, with its divisions, square roots and libm calls
+#              (scripts/m4_cost.py; needs qemu-system-arm)
 #
 #   ./scripts/bench.sh                  # everything
 #   ./scripts/bench.sh flow_valve rls   # only these criterion targets
@@ -38,14 +41,14 @@ benches=()
 if [ "$#" -gt 0 ]; then
   for b in "$@"; do
     case "$b" in
-      peers|python|instr|firmware) suites+=("$b") ;;
+      peers|python|instr|firmware|m4) suites+=("$b") ;;
       criterion) mapfile -t -O "${#benches[@]}" benches < <(ls benches/*.rs | xargs -n1 basename | sed 's/\.rs$//') ;;
       *) benches+=("$b") ;;
     esac
   done
 else
   mapfile -t benches < <(ls benches/*.rs | xargs -n1 basename | sed 's/\.rs$//')
-  suites=(peers python instr firmware)
+  suites=(peers python instr firmware m4)
 fi
 want() { local s; for s in "${suites[@]}"; do [ "$s" = "$1" ] && return 0; done; return 1; }
 
@@ -86,4 +89,7 @@ if want instr; then
 fi
 if want firmware; then
   ./scripts/firmware_size.sh
+fi
+if want m4; then
+  python3 scripts/m4_cost.py --write
 fi

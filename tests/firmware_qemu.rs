@@ -76,6 +76,11 @@ fn host_triple() -> String {
 
 /// Runs QEMU on `elf`, killing it after `timeout`; (exit success, stdout).
 fn qemu(elf: &Path, timeout: Duration) -> (bool, Vec<u8>) {
+    qemu_with(&[], elf, timeout)
+}
+
+/// [`qemu`] with `extra` options before `-kernel`.
+fn qemu_with(extra: &[&str], elf: &Path, timeout: Duration) -> (bool, Vec<u8>) {
     let mut child = Command::new(QEMU)
         .args([
             "-machine",
@@ -85,8 +90,9 @@ fn qemu(elf: &Path, timeout: Duration) -> (bool, Vec<u8>) {
             "-semihosting-config",
             "enable=on,target=native",
             "-nographic",
-            "-kernel",
         ])
+        .args(extra)
+        .arg("-kernel")
         .arg(elf)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
@@ -373,4 +379,58 @@ fn firmware_on_qemu_matches_the_host_f32_build_bit_for_bit() {
         text <= TEXT_BUDGET,
         ".text is {text} bytes, over the {TEXT_BUDGET}-byte budget"
     );
+}
+
+/// The Cortex-M4 cost measurement (`scripts/m4_cost.py`) runs: the
+/// `pneu-cost` firmware under `-icount shift=0` prints a line per
+/// controller with all the trace's ticks, a non-zero summed SysTick count
+/// and a peak at least the mean; the whole run's count covers the sum of
+/// the parts (each count is 40 instructions, see the script).
+#[test]
+fn m4_cost_measurement_runs_for_every_controller() {
+    run_ok(
+        cargo(&["build", "--release", "--bin", "pneu-cost"]),
+        "cargo build --release --bin pneu-cost (firmware)",
+    );
+    let elf = firmware_dir().join("target/thumbv7em-none-eabihf/release/pneu-cost");
+    let (ok, out) = qemu_with(&["-icount", "shift=0"], &elf, Duration::from_secs(120));
+    let text = String::from_utf8(out).expect("text output");
+    assert!(ok, "pneu-cost failed on QEMU:\n{text}");
+    let value = |line: &str, key: &str| -> u64 {
+        line.split_whitespace()
+            .find_map(|w| w.strip_prefix(key)?.strip_prefix('='))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no {key}= in {line:?}"))
+    };
+    let mut names = Vec::new();
+    let mut summed = 0;
+    for line in text.lines().filter(|l| l.starts_with("cost ")) {
+        names.push(line.split_whitespace().nth(1).unwrap_or("").to_owned());
+        let (ticks, sum, peak) = (
+            value(line, "ticks"),
+            value(line, "sum"),
+            value(line, "peak"),
+        );
+        assert_eq!(ticks, TICKS as u64, "{line}");
+        assert!(sum > 0 && peak * ticks >= sum, "{line}");
+        summed += sum;
+    }
+    assert_eq!(
+        names,
+        [
+            "arc_pressure",
+            "arc_motion",
+            "sync_pair",
+            "soft_rotary",
+            "fsbasmc",
+            "pid_position"
+        ],
+        "{text}"
+    );
+    let total = text
+        .lines()
+        .find(|l| l.starts_with("total="))
+        .map(|l| value(l, "total"))
+        .expect("a total= line");
+    assert!(total >= summed, "total {total} < summed {summed}");
 }

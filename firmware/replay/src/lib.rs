@@ -24,6 +24,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod cost;
 pub mod trace;
 
 use pneu_core::control::arc_motion::{ArcMotion, ArcMotionConfig, ArcMotionReference};
@@ -190,27 +191,27 @@ const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
 const FNV_PRIME: u64 = 0x0000_0100_0000_01b3;
 
 /// A line being formatted (fixed capacity, no allocation).
-struct Line {
+pub(crate) struct Line {
     buf: [u8; 96],
     len: usize,
 }
 
 impl Line {
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Self {
             buf: [0; 96],
             len: 0,
         }
     }
 
-    fn push(&mut self, b: u8) {
+    pub(crate) fn push(&mut self, b: u8) {
         if self.len < self.buf.len() {
             self.buf[self.len] = b;
             self.len += 1;
         }
     }
 
-    fn text(&mut self, s: &str) {
+    pub(crate) fn text(&mut self, s: &str) {
         for b in s.bytes() {
             self.push(b);
         }
@@ -224,7 +225,7 @@ impl Line {
         }
     }
 
-    fn dec(&mut self, mut v: usize) {
+    pub(crate) fn dec(&mut self, mut v: usize) {
         let mut tmp = [0u8; 20];
         let mut n = 0;
         loop {
@@ -240,7 +241,7 @@ impl Line {
         }
     }
 
-    fn bytes(&self) -> &[u8] {
+    pub(crate) fn bytes(&self) -> &[u8] {
         &self.buf[..self.len]
     }
 }

@@ -1,0 +1,259 @@
+//! Per-tick cost of every controller of pneu-core in f32, measured on the
+//! target with a clock the caller supplies (the firmware's `pneu-cost`
+//! binary reads the SysTick counter; under QEMU with `-icount shift=0` one
+//! count is a fixed number of executed instructions).
+//!
+//! Each controller runs alone over the whole recorded trace (the same
+//! inputs as [`crate::run`]): ARC pressure (chamber B), ARC motion (chamber
+//! A), the SyncPair (both cylinders fed the trace's cylinder, 2 x (motion +
+//! pressure) + the synchronisation PID), the soft rotary ARC, FSBASMC with
+//! 5 harmonics (position and velocity of the trace's cylinder against its
+//! motion reference) and the position PID. The clock is read before and
+//! after every `update`; the cost of reading it is measured the same way
+//! around an empty region and subtracted.
+//!
+//! One line per controller: `cost NAME ticks=N sum=S peak=P` with `S` the
+//! summed clock counts over the ticks and `P` the largest count of one tick,
+//! both net of the reading overhead (`overhead=O` on a line of its own).
+
+use crate::trace::{Tick, Trace};
+use crate::{Line, RunError};
+use core::hint::black_box;
+use pneu_core::control::arc_motion::{ArcMotion, ArcMotionConfig, ArcMotionReference};
+use pneu_core::control::arc_pressure::{
+    ArcPressure, ArcPressureConfig, CylinderMeasurement, PressureReference,
+};
+use pneu_core::control::fault::FaultConfig;
+use pneu_core::control::fsbasmc::{Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
+use pneu_core::control::pid::{
+    PidConfig, PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
+};
+use pneu_core::control::soft_rotary::{
+    SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference,
+};
+use pneu_core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference};
+use pneu_core::trajectory::RefSample;
+
+/// Clock counts between two readings of a down-counting 24-bit timer
+/// (SysTick): `before - after`, modulo 2^24.
+#[inline(always)]
+pub fn elapsed_down24(before: u32, after: u32) -> u32 {
+    before.wrapping_sub(after) & 0x00FF_FFFF
+}
+
+/// Sum and peak of the per-tick counts of one controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Cost {
+    /// Ticks measured.
+    pub ticks: u32,
+    /// Summed counts, net of the reading overhead.
+    pub sum: u64,
+    /// Largest count of one tick, net of the reading overhead.
+    pub peak: u32,
+}
+
+fn cylinder(t: &Tick) -> CylinderMeasurement<f32> {
+    CylinderMeasurement {
+        x: t.x,
+        v: t.v,
+        p_a: t.p_a,
+        p_b: t.p_b,
+        p_s: t.p_s,
+    }
+}
+
+fn motion(t: &Tick) -> RefSample<f32> {
+    RefSample {
+        pos: t.x_d[0],
+        vel: t.x_d[1],
+        acc: t.x_d[2],
+        jerk: t.x_d[3],
+    }
+}
+
+fn counter(t: &Tick) -> PressureReference<f32> {
+    PressureReference {
+        p: t.p_bd,
+        rate: t.p_bd_rate,
+    }
+}
+
+/// The position PID measured here: a PD-like servo on a 0-10 V valve
+/// around its 5 V neutral (the gains of the reference-cylinder benchmark's
+/// PD scaled to volts).
+fn pid_config() -> PidPositionConfig<f32> {
+    PidPositionConfig {
+        pid: PidConfig {
+            kp: 500.0,
+            ki: 50.0,
+            kd: 10.0,
+            derivative_cutoff_hz: 100.0,
+            out_min: 0.0,
+            out_max: 10.0,
+        },
+        offset: 5.0,
+        x_min: -0.01,
+        x_max: 0.51,
+        safe_command: 5.0,
+        fault: FaultConfig::default(),
+    }
+}
+
+/// Marks the start of controller `k`'s measurement: a function of its own
+/// whose address an emulator's execution trace can split the run at
+/// (`scripts/m4_cost.py` counts the VDIV/VSQRT and libm calls of each
+/// controller that way).
+#[inline(never)]
+pub fn phase_marker(k: u32) {
+    black_box(k);
+}
+
+/// Runs `update` on every tick of `trace` between two clock readings.
+#[inline(always)]
+fn measure<C: FnMut() -> u32, U: FnMut(&Tick)>(
+    trace: &Trace<'_>,
+    clock: &mut C,
+    overhead: u32,
+    mut update: U,
+) -> Cost {
+    let mut cost = Cost::default();
+    for t in trace.ticks() {
+        let t = black_box(t);
+        let before = clock();
+        update(&t);
+        let after = clock();
+        let n = elapsed_down24(before, after).saturating_sub(overhead);
+        cost.ticks += 1;
+        cost.sum += u64::from(n);
+        cost.peak = cost.peak.max(n);
+    }
+    cost
+}
+
+/// The clock counts of an empty region (the smallest of 64 readings).
+fn overhead<C: FnMut() -> u32>(clock: &mut C) -> u32 {
+    (0..64)
+        .map(|_| {
+            let before = clock();
+            let after = clock();
+            elapsed_down24(before, after)
+        })
+        .min()
+        .unwrap_or(0)
+}
+
+/// Measures every controller over `trace` with `clock` and writes one line
+/// per controller to `out` (module doc).
+#[inline(never)]
+pub fn run<C: FnMut() -> u32>(
+    trace: &[u8],
+    clock: &mut C,
+    out: &mut dyn FnMut(&[u8]),
+) -> Result<(), RunError> {
+    let trace = Trace::parse(trace).map_err(RunError::Trace)?;
+    let dt = trace.dt;
+    let o = overhead(clock);
+    let mut l = Line::new();
+    l.text("overhead=");
+    l.dec(o as usize);
+    l.push(b'\n');
+    out(l.bytes());
+
+    let mut c = ArcPressure::new(ArcPressureConfig::sync_paper()).map_err(RunError::Config)?;
+    phase_marker(0);
+    let cost = measure(&trace, clock, o, |t| {
+        black_box(c.update(&cylinder(t), &counter(t), dt).command);
+    });
+    line(out, "arc_pressure", cost);
+
+    let mut c = ArcMotion::new(ArcMotionConfig::sync_paper()).map_err(RunError::Config)?;
+    phase_marker(1);
+    let cost = measure(&trace, clock, o, |t| {
+        let r = ArcMotionReference {
+            motion: motion(t),
+            counter: counter(t),
+        };
+        black_box(c.update(&cylinder(t), &r, dt).command);
+    });
+    line(out, "arc_motion", cost);
+
+    let mut c = SyncPair::new(SyncPairConfig::sync_paper()).map_err(RunError::Config)?;
+    phase_marker(2);
+    let cost = measure(&trace, clock, o, |t| {
+        let m = cylinder(t);
+        let r = SyncPairReference {
+            motion: motion(t),
+            counter: counter(t),
+        };
+        black_box(c.update(&[m, m], &r, dt).commands);
+    });
+    line(out, "sync_pair", cost);
+
+    let mut c: SoftRotary<f32> =
+        SoftRotary::new(SoftRotaryConfig::soft_paper()).map_err(RunError::Config)?;
+    phase_marker(3);
+    let cost = measure(&trace, clock, o, |t| {
+        let m = SoftRotaryMeasurement {
+            theta_rad: t.theta,
+            pressure: t.pressure,
+            p_reg: t.p_reg,
+            tof_distance: t.tof,
+        };
+        let r = SoftRotaryReference {
+            theta_rad: t.theta_d,
+            theta_rate_rad_s: t.theta_d_rate,
+        };
+        let s = c.update(&m, &r, dt);
+        black_box((s.u1, s.u2));
+    });
+    line(out, "soft_rotary", cost);
+
+    let mut c = Fsbasmc::<f32, 5>::new(FsbasmcConfig::vert_paper()).map_err(RunError::Config)?;
+    phase_marker(4);
+    let cost = measure(&trace, clock, o, |t| {
+        let m = FsbasmcMeasurement {
+            pos: t.x,
+            vel: t.v,
+            acc: 0.0,
+        };
+        black_box(c.update(&m, &motion(t), dt).command);
+    });
+    line(out, "fsbasmc", cost);
+
+    let mut c = PidPosition::new(pid_config()).map_err(RunError::Config)?;
+    phase_marker(5);
+    let cost = measure(&trace, clock, o, |t| {
+        let m = PositionMeasurement { x: t.x, v: t.v };
+        let r = PositionReference {
+            x: t.x_d[0],
+            v: t.x_d[1],
+        };
+        black_box(c.update(&m, &r, dt).command);
+    });
+    line(out, "pid_position", cost);
+    Ok(())
+}
+
+fn line(out: &mut dyn FnMut(&[u8]), name: &str, cost: Cost) {
+    let mut l = Line::new();
+    l.text("cost ");
+    l.text(name);
+    l.text(" ticks=");
+    l.dec(cost.ticks as usize);
+    l.text(" sum=");
+    l.dec(usize::try_from(cost.sum).unwrap_or(usize::MAX));
+    l.text(" peak=");
+    l.dec(cost.peak as usize);
+    l.push(b'\n');
+    out(l.bytes());
+}
+
+/// Writes `total=N`: the clock counts of the whole measurement, for checking
+/// the counts-to-instructions factor against an emulator's own count.
+pub fn write_total(counts: u32, out: &mut dyn FnMut(&[u8])) {
+    let mut l = Line::new();
+    l.text("total=");
+    l.dec(counts as usize);
+    l.push(b'\n');
+    out(l.bytes());
+}
