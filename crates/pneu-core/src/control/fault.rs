@@ -163,8 +163,15 @@ impl<T: Real, const K: usize> FaultGuard<T, K> {
     /// Replaces the policy, keeping the fault state.
     pub fn set_config(&mut self, config: FaultConfig) -> Result<(), ConfigError> {
         config.validate()?;
-        self.config = config;
+        self.set_policy(config);
         Ok(())
+    }
+
+    /// A validated policy; a recovery ramp under way is shortened to the
+    /// new `recovery_ticks` if it is longer.
+    fn set_policy(&mut self, config: FaultConfig) {
+        self.config = config;
+        self.ramp_left = self.ramp_left.min(config.recovery_ticks);
     }
 
     /// Replaces the safe command (finite), keeping the fault state; a
@@ -202,7 +209,7 @@ impl<T: Real, const K: usize> FaultGuard<T, K> {
                 return Err(ConfigError::new("safe_command", ErrorKind::OutOfRange));
             }
         }
-        self.config = config;
+        self.set_policy(config);
         self.safe = safe;
         let ends = self.last.iter_mut().zip(self.ramp_from.iter_mut());
         for ((last, from), ((&l, &h), &s)) in ends.zip(lo.iter().zip(hi.iter()).zip(safe.iter())) {

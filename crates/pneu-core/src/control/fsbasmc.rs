@@ -314,7 +314,7 @@
 //! Units: SI (m, m/s, m/s^2, m/s^3, s), commands in V.
 
 use crate::adapt::SVector;
-use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard};
+use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard, Guarded};
 use crate::error::{
     bounds, finite, in_closed, non_negative, positive, ConfigError, ErrorKind, InSection,
 };
@@ -971,6 +971,34 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
     /// inside `[u_min, u_max]`; a law that overflows counts as a bad tick
     /// (`NONFINITE_COMMAND`).
     pub fn update(
+        &mut self,
+        meas: &FsbasmcMeasurement<T>,
+        reference: &FsbasmcReference<T>,
+        dt: T,
+    ) -> FsbasmcOutput<T> {
+        self.tick(meas, reference, dt)
+    }
+
+    /// [`update`](Self::update) returning only the valve command and the
+    /// fault flags: the same law, state updates and fault handling (the
+    /// same bits), with the diagnostics not computed (for firmware loops).
+    pub fn update_commands(
+        &mut self,
+        meas: &FsbasmcMeasurement<T>,
+        reference: &FsbasmcReference<T>,
+        dt: T,
+    ) -> Guarded<T, 1> {
+        let out = self.tick(meas, reference, dt);
+        Guarded {
+            command: [out.command],
+            flags: out.diag.flags,
+        }
+    }
+
+    /// One tick, inlined into both entry points so that the commands-only
+    /// one drops the diagnostics.
+    #[inline(always)]
+    fn tick(
         &mut self,
         meas: &FsbasmcMeasurement<T>,
         reference: &FsbasmcReference<T>,

@@ -23,7 +23,7 @@
 //! `u_s(k+1) = kp e(k) + ki' sum_{i=0}^{k-1} e(k-i) + kd (e(k) - e(k-1)) / T`;
 //! it is this law with `ki' = ki T` and no derivative filter.
 
-use crate::control::fault::{all_finite, period_ok, FaultConfig, FaultFlags, FaultGuard};
+use crate::control::fault::{all_finite, period_ok, FaultConfig, FaultFlags, FaultGuard, Guarded};
 use crate::error::{bounds, finite, in_closed, non_negative, positive, ConfigError, InSection};
 use crate::filter::{LowPass1, LowPass1Config};
 use crate::num::{clamp_or, Real};
@@ -335,6 +335,33 @@ impl<T: Real> PidPosition<T> {
 
     /// One tick.
     pub fn update(
+        &mut self,
+        meas: &PositionMeasurement<T>,
+        reference: &PositionReference<T>,
+        dt: T,
+    ) -> PidPositionOutput<T> {
+        self.tick(meas, reference, dt)
+    }
+
+    /// [`update`](Self::update) returning only the command and the fault
+    /// flags: the same law, state updates and fault handling (the same
+    /// bits), with the PID terms not returned (for firmware loops).
+    pub fn update_commands(
+        &mut self,
+        meas: &PositionMeasurement<T>,
+        reference: &PositionReference<T>,
+        dt: T,
+    ) -> Guarded<T, 1> {
+        let out = self.tick(meas, reference, dt);
+        Guarded {
+            command: [out.command],
+            flags: out.flags,
+        }
+    }
+
+    /// One tick, inlined into both entry points.
+    #[inline(always)]
+    fn tick(
         &mut self,
         meas: &PositionMeasurement<T>,
         reference: &PositionReference<T>,

@@ -270,7 +270,7 @@
 use crate::adapt::{Projection, ProjectionConfig, SVector};
 use crate::chamber::AdiabaticConfig;
 use crate::consts::{L_PER_S_BAR, P_ATM, T_REF};
-use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard};
+use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard, Guarded};
 use crate::error::{
     bounds, finite, in_closed, non_negative, positive, ConfigError, ErrorKind, InSection,
 };
@@ -979,6 +979,34 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
     /// NaN and infinities. Bad inputs (see the module doc) update no state
     /// and give the held or the safe command with the cause flagged.
     pub fn update(
+        &mut self,
+        meas: &SoftRotaryMeasurement<T>,
+        reference: &SoftRotaryReference<T>,
+        dt: T,
+    ) -> SoftRotaryOutput<T> {
+        self.tick(meas, reference, dt)
+    }
+
+    /// [`update`](Self::update) returning only the duties `[u1, u2]` and the
+    /// fault flags: the same law, state updates and fault handling (the
+    /// same bits), with the diagnostics not computed (for firmware loops).
+    pub fn update_commands(
+        &mut self,
+        meas: &SoftRotaryMeasurement<T>,
+        reference: &SoftRotaryReference<T>,
+        dt: T,
+    ) -> Guarded<T, 2> {
+        let out = self.tick(meas, reference, dt);
+        Guarded {
+            command: [out.u1, out.u2],
+            flags: out.diag.flags,
+        }
+    }
+
+    /// One tick, inlined into both entry points so that the commands-only
+    /// one drops the diagnostics.
+    #[inline(always)]
+    fn tick(
         &mut self,
         meas: &SoftRotaryMeasurement<T>,
         reference: &SoftRotaryReference<T>,

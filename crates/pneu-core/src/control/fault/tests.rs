@@ -124,3 +124,25 @@ fn retune_refuses_bad_limits_and_changes_nothing() {
     assert!(g.retune(bad, [5.0], [2.0], [8.0]).is_err());
     assert_eq!((g.last_command(), g.safe_command()), before);
 }
+
+#[test]
+fn a_shorter_recovery_during_a_ramp_shortens_the_ramp() {
+    let mut g = guard(1, 20);
+    g.bad_tick(FaultFlags::BAD_MEASUREMENT);
+    g.good_tick([1.0, 1.0], FaultFlags::NONE);
+    let short = FaultConfig {
+        latch_after: 1,
+        recovery_ticks: 3,
+    };
+    g.set_config(short).unwrap();
+    let mut ramping = 0;
+    for _ in 0..10 {
+        let out = g.good_tick([1.0, 1.0], FaultFlags::NONE);
+        assert!(out.command.iter().all(|u| u.is_finite()));
+        if out.flags.contains(FaultFlags::RECOVERING) {
+            ramping += 1;
+        }
+    }
+    assert!(ramping <= 3, "{ramping} ramp ticks after the retune");
+    assert_eq!(g.last_command(), [1.0, 1.0]);
+}
