@@ -45,6 +45,9 @@ step "no_std build of pneu-core for thumbv7em-none-eabihf"
 cargo build -p pneu-core --target thumbv7em-none-eabihf --no-default-features
 cargo build -p pneu-core --target thumbv7em-none-eabihf --no-default-features --features serde
 
+step "cargo package -p pneu-core (builds from the packaged sources alone)"
+cargo package -p pneu-core --locked
+
 step "fuzz: ${PNEU_FUZZ_SECONDS:-20} s per cargo-fuzz target (fuzz/, RELIABILITY.md)"
 # Needs a nightly toolchain; installs cargo-fuzz if missing. Skipped (and
 # said so) when either is unavailable: the committed corpus is replayed by
