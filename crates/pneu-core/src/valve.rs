@@ -713,8 +713,8 @@ impl<T: Real> PwmValveConfig<T> {
     }
 
     /// SOFT's MHJ10 valve: `K_c1`, `K_c0` at the midpoints of the bounds
-    /// of SOFT eq. 12 read as l/(s bar) (K_c1 in [0.5661, 0.5750], K_c0
-    /// in [0.0073, 0.0684]), so `C(1)` is about 0.53 l/(s bar). Assumptions
+    /// of SOFT eq. 12 read as l/(s bar) (correction C16; K_c1 in
+    /// [0.5661, 0.5750], K_c0 in [0.0073, 0.0684]), so `C(1)` is about 0.53 l/(s bar). Assumptions
     /// (SOFT gives no value): b = 0.35, m = 0.5, laminar region above
     /// ratio 0.995.
     pub fn soft_paper() -> Self {

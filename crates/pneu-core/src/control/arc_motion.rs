@@ -1,223 +1,37 @@
 //! Adaptive robust (ARC) motion controller by backstepping for a rodless
 //! cylinder whose chamber A has its own proportional valve (SYNC
-//! section III-B, steps 1-4). Chamber B is held near a pressure trajectory
-//! by [`crate::control::arc_pressure::ArcPressure`]; the two controllers take
-//! the same [`CylinderMeasurement`].
+//! section III-B, steps 1-4; chamber B by
+//! [`crate::control::arc_pressure::ArcPressure`], same
+//! [`CylinderMeasurement`]). Model: SYNC eq. 1-4, Stribeck friction of eq. 2
+//! ([`Stribeck`], correction C2), rodless [`Cylinder`] (`A_a = A_b = A`).
 //!
-//! # Model (SYNC eq. 1-4)
+//! - Step 1 (eq. 7-21): `z1 = x - x_d`, `z2 = x' - x_d' + k1 z1`, virtual
+//!   pressure `p_ad = [A_b p_b* + (A_a - A_b) p_atm + F_f(v_f) + F_w + M x_r''
+//!   - d_F0^] / A_a - (M / A_a) (k2 + h2^2 / (4 eps2)) z2`,
+//!   `d_F0^' = Proj(Gamma2 z2 / M)`; `p_b*` per [`CounterPressure`]
+//!   (correction C5), `v_f` per [`FrictionVelocity`].
+//! - Step 2 (eq. 22-33): `z3 = p_a - p_ad`, virtual flow `q_md` from the
+//!   calculable part of `p_ad'` (acceleration from a [`StateVariableFilter`])
+//!   and `-(k3 + h3^2 / (4 eps3)) z3 V_a / (R T_s)`; `d_pa0^' = Proj(Gamma3 z3)`.
+//! - Step 3 (eq. 34-37): `C_q^` (true over nominal valve flow) by
+//!   [`Rls::update`] (correction C4) on [`RegressorFilter`] outputs, while
+//!   `|phi| >= min_excitation` and the filters have settled.
+//! - Step 4: `q_md / C_q^` as inflow or outflow (leak-aware, as in
+//!   [`crate::control::arc_pressure`]) through
+//!   [`ChamberValve::command_for_flow`]; [`ArcMotion::update_with_correction`]
+//!   adds a correction (SYNC eq. 40-41) before the limits.
 //!
-//! ```text
-//! M x''  = p_a A_a - p_b A_b + (A_b - A_a) p_atm - F_f(x') - F_w + d_F(t)     (1)
-//! p_a'   = (R T_s / V_a) q_ma - alpha p_a A_a x' / V_a + d_pa(t)               (3)
-//! q_ma   = alpha_in q_ain - alpha_out q_aout
-//! ```
+//! Each step uses the estimates just updated; the state is updated in place.
+//! Derivation, tick order and what the tests measure: docs/derivations.md,
+//! section "SYNC: ARC motion controller (backstepping)".
 //!
-//! with the Stribeck friction of eq. 2 ([`Stribeck`], correction C2),
-//! `d_F = d_F0 + d_F~(t)`, `d_pa = d_pa0 + d_pa~(t)`. The cylinder model
-//! ([`Cylinder`]) is rodless, `A_a = A_b = A`, so the atmospheric term
-//! vanishes; the formulas below keep `A_a`, `A_b` as in the paper.
-//! `A_a x'` is [`Cylinder::volume_rate_a`] (0 at the stroke ends when
-//! pushing outward).
-//!
-//! # Step 1 (eq. 7-21): the virtual pressure p_ad
-//!
-//! ```text
-//! z1 = x - x_d,   x_r' = x_d' - k1 z1,   z2 = x' - x_r'                        (7-9)
-//! x_r'' = x_d'' - k1 (x' - x_d')
-//! p_ad  = p_ada + p_ads1 + p_ads2                                              (11, 13)
-//! p_ada = [A_b p_b* + (A_a - A_b) p_atm + F_f(v_f) + F_w + M x_r'' - d_F0^] / A_a (12)
-//! p_ads1 = -(M / A_a) k2 z2                                                     (14)
-//! p_ads2 = -(M / A_a) (h2^2 / (4 eps2)) z2                                      (15)
-//! ```
-//!
-//! **Counter pressure `p_b*` (correction C5).** Eq. 12 prints the
-//! desired counter pressure `p_bd` where eq. 10 has the measured `p_b`.
-//! [`CounterPressure::Desired`] (the default, the paper's eq. 12) uses
-//! `p_bd`: `p_ad` then depends only on the reference, so measurement noise
-//! of `p_b` does not enter the motion command and `p_ad'` needs only the
-//! known `p_bd'`; the pressure-loop error `A_b (p_bd - p_b)` becomes part of
-//! `d_F~`, kept small by the pressure controller and covered by `h2`.
-//! [`CounterPressure::Measured`] uses `p_b` (exact cancellation in eq. 16);
-//! `p_b'` is then unknown and its calculable part is taken as `p_bd'`, the
-//! rest `(A_b/A_a)(p_b' - p_bd')` being lumped into the z3 uncertainty.
-//!
-//! **Friction velocity `v_f` (a deviation, [`FrictionVelocity`]).** Eq. 12
-//! evaluates `F_f` at the measured `x'` ([`FrictionVelocity::Measured`]).
-//! Near `x' = 0` the smooth Stribeck law is very steep (`F_s / eta`, 9000
-//! N s/m with the preset): the piston velocity then follows the pressure
-//! almost statically, `p_ad` moves with `p_a` through `F_f(x')/A_a`, and
-//! `z3 = p_a - p_ad` loses its authority. In simulation this makes the
-//! paper's step end in a limit cycle (valve saturating, 0.6 mm error) when
-//! the reference velocity enters the tanh region at t = 2 s. The default
-//! [`FrictionVelocity::Desired`] compensates `F_f(x_d')` instead (the
-//! "desired compensation" of ARC): `p_ad` then depends on the measured
-//! velocity only through the linear feedback, the friction slope is
-//! multiplied by the known `x_d''`, and the difference `F_f(x') -
-//! F_f(x_d')` is part of `d_F~` (it is small while tracking, and mostly
-//! damping: it opposes the velocity error). Maximum error on the paper's step
-//! with the true model: 0.35 mm (Desired) against 0.64 mm and a
-//! limit cycle (Measured).
-//!
-//! **Robust term.** `h2` [m/s^2] bounds the lumped uncertainty of eq. 16 per
-//! unit mass, `|(-d_F0~ + d_F~(t)) / M| <= h2` (with the projection,
-//! `(d_F0,max - d_F0,min) / M + sup |d_F~| / M` suffices). Then eq. 15 holds:
-//! `z2 (A_a p_ads2 - d_F0~ + d_F~) / M <= -(h2^2/(4 eps2)) z2^2 + h2 |z2| <=
-//! eps2`, and `z2 A_a p_ads2 / M = -(h2^2/(4 eps2)) z2^2 <= 0`.
-//!
-//! **Adaptation of `d_F0`** (eq. 20): `d_F0^' = Proj(Gamma2 z2 / M)`, with
-//! [`crate::adapt::Projection`] into `[min, max]` ([`ArcMotionConfig::d_f0`]).
-//!
-//! # Step 2 (eq. 22-33): the desired virtual flow q_md
-//!
-//! `z3 = p_a - p_ad`. The calculable part of `p_ad'` (eq. 22) uses the
-//! acceleration estimate `a^` (the velocity through the differentiating
-//! filter [`StateVariableFilter`], SYNC: "deduced from x' through a
-//! differential filter"). With `K2 = k2 + h2^2/(4 eps2)` and `F_f'` the
-//! slope `dF_f/dx'` of the Stribeck law (analytic:
-//! `F_f' = -2 x' (F_s - F_d) e^(-(x'/x'_s)^2) tanh(x'/eta) / x'_s^2 +
-//! [F_d + (F_s - F_d) e^(-(x'/x'_s)^2)] (1 - tanh^2(x'/eta)) / eta + f_v`),
-//! the partial derivatives of `p_ad` are (`S_v = F_f'(x')`, `S_t = 0` with
-//! `FrictionVelocity::Measured`; `S_v = 0`, `S_t = F_f'(x_d') x_d''` with
-//! `Desired`)
-//!
-//! ```text
-//! dp_ad/dx      = -(M / A_a) K2 k1
-//! dp_ad/dx'     = (S_v - M k1) / A_a - (M / A_a) K2
-//! dp_ad/dt      = S_t / A_a + (M / A_a)(x_d''' + k1 x_d'')
-//!                 + (M / A_a) K2 (x_d'' + k1 x_d') + (A_b / A_a) p_bd'
-//! dp_ad/dd_F0^  = -1 / A_a
-//! p_adc' = dp_ad/dx x' + dp_ad/dx' a^ + dp_ad/dt + dp_ad/dd_F0^ d_F0^'
-//! ```
-//!
-//! (the sum is exactly `d/dt p_ad` when `a^ = x''`). **Deviation:** eq. 22
-//! puts `dp_ad/dd_F0^ d_F0^'` in the incalculable part `p_adu'`; it is known
-//! on every tick (the adaptation step of this tick), so it is compensated
-//! here, which leaves only `dp_ad/dx' (x'' - a^)` (and, with
-//! `CounterPressure::Measured`, the counter-pressure rate error) in
-//! `p_adu'`. Then
-//!
-//! ```text
-//! q_md   = q_mda + q_mds1 + q_mds2                                             (23, 25)
-//! q_mda  = alpha p_a A_a x' / (R T_s) - V_a d_pa0^ / (R T_s)
-//!          + V_a p_adc' / (R T_s) - V_a A_a z2 / (R T_s M)                     (24)
-//! q_mds1 = -k3 z3 V_a / (R T_s)                                                (26)
-//! q_mds2 = -(h3^2 / (4 eps3)) z3 V_a / (R T_s)                                 (27)
-//! d_pa0^' = Proj(Gamma3 z3)                                                    (31)
-//! ```
-//!
-//! `h3` [Pa/s] bounds `|-d_pa0~ + d_pa~ - p_adu'|`; eq. 27 follows as for
-//! eq. 15. With `q_ma = q_md`: `z2' = -k2 z2 + (A_a p_ads2 - d_F0~ + d_F~)/M
-//! + (A_a/M) z3` and `z3' = -k3 z3 - (A_a/M) z2 + (R T_s/V_a) q_mds2 - d_pa0~
-//! + d_pa~ - p_adu'`; the coupling terms cancel in `V3 = z2^2/2 + z3^2/2`
-//! and eq. 29 holds: `V3' <= -k2 z2^2 - k3 z3^2 + eps2 + eps3`, hence with
-//! `k = min(k2, k3)`, `eps = eps2 + eps3`,
-//!
-//! ```text
-//! V3(t) <= V3(t0) e^(-2 k (t - t0)) + (eps / (2 k)) (1 - e^(-2 k (t - t0)))
-//! ```
-//!
-//! (the ultimate bound is `V3 <= eps / (2k)`, half of the `eps / k` one
-//! gets by dropping the factor 2 of `2k V3 <= k2 z2^2 + k3 z3^2`).
-//! With the adaptation functions of eq. 20, 31 and `d_F~ = d_pa~ = 0`,
-//! eq. 33 gives asymptotic tracking. (`V3` adds m^2/s^2 and Pa^2: the
-//! paper's unit weights, which the cancellation of the coupling terms
-//! requires with this `q_mda`.)
-//!
-//! # Step 3 (eq. 34-37): on-line estimate of the flow coefficient
-//!
-//! `C_q` is estimated as the ratio `beta` of the true valve flow to the
-//! nominal valve model's flow (`beta = 1`: the nominal valve). Multiplying
-//! eq. 3 by `V_a / (R T_s)` and using `V_a p_a' + p_a V_a' = (V_a p_a)'`:
-//!
-//! ```text
-//! [(V_a p_a)' + (alpha - 1) p_a V_a'] / (R T_s) = beta q_m,model + V_a d_pa / (R T_s)
-//! q_m,model = alpha_in q_in(u) - alpha_out q_out(u)   (ChamberValve::flow_command at
-//!             the command applied over the last period and the present pressures)
-//! ```
-//!
-//! All three signals pass through the same stable filter
-//! `G = lambda_f / (s + lambda_f)` ([`RegressorFilter`], relative degree 1),
-//! so that `G (V_a p_a)' = lambda_f (V_a p_a - G[V_a p_a])` needs no numerical
-//! differentiation of the pressure, giving the linear regression (eq. 34,
-//! with `d_pa~ = 0` as the paper assumes, and `d_pa0` neglected in it)
-//!
-//! ```text
-//! y = G[(V_a p_a)'/(R T_s)] + G[(alpha - 1) p_a V_a'/(R T_s)] = phi^T beta,
-//! phi = G[q_m,model]                                  [kg/s]
-//! ```
-//!
-//! (the paper's `y = p_af'` scaled by `V_a/(R T_s)` before the filter, which
-//! weights every sample by its flow instead of `1/V_a`). `beta` is estimated
-//! by the least squares of eq. 35-37 in its sampled form, one sample per
-//! tick ([`Rls::update`], correction C4: the prediction error restored
-//! in eq. 36 and the normalisation `phi^T Gamma phi` in eq. 37, the
-//! covariance bounded by `p_max`), with the bounds of
-//! [`FlowCoefficientConfig::rls`] (`theta_min`, `theta_max`, by projection).
-//! Sampling eq. 37 at a fixed period `dt` gives the forgetting factor
-//! `lambda = e^(-alpha_4 dt)` per sample and a covariance `dt` times the
-//! continuous one (for `nu = 0` the two are the same estimator, see
-//! [`crate::rls`]); the sampled form is used because it costs no
-//! exponential per tick (the continuous form evaluates `e^(-alpha dt)` on
-//! every call).
-//! The estimate is updated only while `|phi| >= min_excitation` ("RLS not
-//! excited" otherwise), and not for five filter time constants after the
-//! first tick, a reset or a fault (the filter's initial transient breaks the
-//! identity above).
-//!
-//! # Step 4: the valve command
-//!
-//! `q_md / C_q^ >= 0` asks for the inflow `q_md / (C_q^ alpha_in)`, `< 0`
-//! for the outflow `-q_md / (C_q^ alpha_out)`, corrected for the valve's
-//! leakage as described in [`crate::control::arc_pressure`] (flow
-//! inversion), and the signed net flow is inverted by
-//! [`ChamberValve::command_for_flow`]. A command correction
-//! (SYNC eq. 40-41, the synchronisation term: `u_2c = u_2 - u_s`) is
-//! added by [`ArcMotion::update_with_correction`] before the actuator limits;
-//! [`ValveCommand::saturation`] says which limit was hit, for the outer
-//! loop's anti-windup.
-//!
-//! # Discretisation, anti-windup, faults
-//!
-//! Per tick of period `dt`: filters (acceleration, regressor) and the RLS
-//! first, then `z1`, `z2`, the `d_F0` adaptation (explicit Euler with
-//! projection), `p_ad` and `z3` with the updated `d_F0^`, the `d_pa0`
-//! adaptation, `q_md` with the updated `d_pa0^`, the inversion with the
-//! updated `C_q^`. With `freeze_adaptation_on_saturation`, `d_F0` and
-//! `d_pa0` are not adapted on a tick whose previous command was saturated.
-//! The state is updated in place (no copy of it per tick: that cost a
-//! sixth of the tick); the input checks below bound every input, so for any
-//! physically meaningful config every term is finite. Should a term still
-//! overflow (only with absurd gains), the tick is reported as bad
-//! (`FaultFlags::NONFINITE_COMMAND`) and no command is passed on, but the
-//! filters and estimates (still finite and inside their bounds) have
-//! advanced on that tick.
-//!
-//! Bad ticks (see [`crate::control::fault`]): `dt` not finite and positive;
-//! `x` outside `[-margin, L + margin]`, `|x'| > v_max`, `p_a` or `p_s` not in
-//! `(0, p_max]` (`p_b` too with `CounterPressure::Measured`; otherwise `p_b`
-//! is not used), anything non-finite; a reference position outside
-//! `[-margin, L + margin]`, `|x_d'| > v_max`, `|x_d''| > a_max`,
-//! `|x_d'''| > j_max`, a counter pressure reference not in `(0, p_max]` or
-//! with `|p_bd'| > p_rate_max` ([`MeasurementLimits`]), a non-finite
-//! correction (a finite one is clamped to `+-(u_max - u_min)`, which
-//! changes no command). No estimate, filter or adaptation is updated; only
-//! the elapsed time of the bad ticks is remembered so that the filters
-//! bridge the gap on the next good tick, and the RLS waits for the filters
-//! to settle again. The held command, then the configured safe command
-//! ([`ArcMotionConfig::safe_command`], e.g. the MPYE neutral 5 V) is output.
-//!
-//! # Measured on the test plant
-//!
-//! The unit tests close the loop on a rodless cylinder built from
-//! pneu-core's models (two MPYE-5-1/8-HF single-chamber valves, polytropic
-//! chambers, Stribeck friction, DGPIL-25-500, RK4 at 10 kHz, controllers at
-//! 1 kHz, supply 0.5 MPa gauge, p_bd = 0.2 MPa gauge, SYNC's step to
-//! 0.3 m with [`ArcMotionConfig::sync_paper`]): with the true model the
-//! largest tracking error is 0.35 mm (f64 and f32) and the counter pressure
-//! stays within 14 Pa of p_bd; with 30 % more mass and friction than
-//! modelled the RMS error is 0.14 mm with adaptation against 3.7 mm
-//! without; valves 20 % more (less) conductive than modelled give
-//! `C_q^ = 1.196` (0.802) after 3 s.
+//! Bad ticks ([`crate::control::fault`]): `dt` not finite and positive, a used
+//! measurement non-finite or outside [`MeasurementLimits`] (`p_b` only with
+//! `CounterPressure::Measured`), a reference outside them, a non-finite
+//! correction. They update nothing but the elapsed time (the filters bridge the
+//! gap, the RLS waits for them to settle); the command is held, then
+//! [`ArcMotionConfig::safe_command`]. A term that overflows (absurd gains only)
+//! makes the tick bad (`FaultFlags::NONFINITE_COMMAND`).
 //!
 //! Units: m, m/s, m/s^2, m/s^3, N, kg, Pa abs, Pa/s, m^3, kg/s, V, s.
 
@@ -240,7 +54,7 @@ use crate::trajectory::RefSample;
 use crate::valve::{ChamberFlow, ChamberValve, ProportionalValveConfig};
 
 /// Which counter pressure enters `p_ada` (SYNC eq. 12, correction
-/// C5; see the module docs).
+/// C5; docs/derivations.md, section "Corrections", C5).
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum CounterPressure {
@@ -252,7 +66,7 @@ pub enum CounterPressure {
 }
 
 /// The velocity at which the friction compensation of eq. 12 is evaluated
-/// (see the module docs).
+/// (why `Desired` is the preset's choice: docs/derivations.md, section "SYNC: ARC motion controller (backstepping)").
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum FrictionVelocity {
@@ -921,7 +735,7 @@ impl<T: Real> ArcMotion<T> {
         let v_a = cyl.volume_a(x).max(g.min_volume);
         let v_a_rate = cyl.volume_rate_a(x, v);
 
-        // Step 3 data: the regression channels (module docs).
+        // Step 3 data: the regression channels (derivation, step 3).
         let u_prev = guard.last_command()[0];
         let spool = chamber_valve.spool(u_prev);
         // One evaluation of the flow law per tick: the regression's flows
@@ -1000,7 +814,7 @@ impl<T: Real> ArcMotion<T> {
         let p_ad = p_ada + p_ads1 + p_ads2;
         let z3 = p_a - p_ad;
 
-        // Calculable part of p_ad' (eq. 22, module docs).
+        // Calculable part of p_ad' (eq. 22; derivation, step 2).
         let dpad_dx = -k.m_aa * k.kk2 * gains.k1;
         let dpad_dv = k.inv_aa * (slope_v - c.mass * gains.k1) - k.m_aa * k.kk2;
         let dpad_dt = k.inv_aa * slope_t
@@ -1124,7 +938,7 @@ impl<T: Real> ArcMotion<T> {
 
 /// The nominal Stribeck friction F_f(v) of SYNC eq. 2 (correction
 /// C2, the law of [`Stribeck::force`]) and its slope dF_f/dv
-/// (module docs), from one `exp` and one `tanh`. `v` is bounded by the
+/// (derivation, step 2), from one `exp` and one `tanh`. `v` is bounded by the
 /// measurement check (`|v| <= v_max`) or a finite reference, so no
 /// overflow guard is needed here; equal to `Stribeck::force` up to
 /// rounding (tested).

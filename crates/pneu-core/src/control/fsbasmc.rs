@@ -3,295 +3,33 @@
 //! eq. 18-20) for a vertical rodless cylinder driven by one proportional 5/3
 //! valve ([`crate::valve::DirectionalValve`], MPYE-5-M5 class).
 //!
-//! # Plant as the law sees it
+//! The plant, seen from the law, is `y''' = f(x, t) + g(x, t) u + d` (VERT
+//! eq. 14 differentiated once, with correction C8), `u = command - u_n` \[V\]
+//! relative to the valve neutral, `g > 0`, `f` and `g` unknown.
 //!
-//! The valve command moves the spool (VERT eq. 1), the spool sets the
-//! mass flows (eq. 2-5), the flows set the pressure rates (eq. 12-13) and the
-//! pressure rates set the rate of the net force (eq. 14, with correction
-//! C8: no `sgn(x)` factor). Differentiating eq. 14 once,
+//! - Surface (VERT eq. 18-19): `e = y - y_m`, `s = e'' + a_2 e' + a_1 e`
+//!   \[m/s^2\], `a_1 = 40` \[1/s^2\], `a_2 = 5` \[1/s\].
+//! - Fourier estimates: `f_hat = W_F^T q(t)`, `g_hat = W_G^T q(t)` on the
+//!   basis `q = [1, cos(w t), sin(w t), ..., cos(H w t), sin(H w t)]`,
+//!   `w = 2 pi / period`; one `sin_cos` per tick, the harmonics by the
+//!   angle-addition recurrence ([`FourierBasis`]), the phase accumulated with a
+//!   compensated sum and wrapped to `[0, 2 pi)`.
+//! - Law (VERT eq. 20, correction C9):
+//!   `u = (-f_hat - a_1 e' - a_2 e'' + y_m''' - s / (2 rho^2)) / g_hat`,
+//!   `rho = 0.2`; the command `u_n + u` is clipped to `[u_min, u_max]`.
+//! - Adaptive laws (correction C9): `W_F' = Proj(eta_F q s)`,
+//!   `W_G' = Proj(eta_G q s u)` with `u` the command applied, optional
+//!   leakage `-sigma (W - W(0))`, into a box that keeps
+//!   `g_hat >= g_min > 0` for every `t` ([`FsbasmcConfig::w_g_floor`]).
+//!   They give `int s^2 <= 4 rho^2 V(0) + 4 rho^4 int eps^2`.
+//! - Per tick: phase and basis, derivative filter ([`DerivativeSource`]),
+//!   `s`, `W_F` step (before the law: semi-implicit Euler), law, saturation
+//!   and fault guard, `W_G` step with the applied command.
+//!   [`FsbasmcDiagnostics::gain_guard`] reports when the gain floor acts.
 //!
-//! ```text
-//! M y''' = A (P_a' - P_b') - d/dt F_f        =>    y''' = f(x, t) + g(x, t) u + d
-//! ```
-//!
-//! with `u = command - u_n` \[V\] relative to the valve neutral. The command
-//! enters linearly through the spool opening, with the gain
-//! `g = (A / M) k R T_s (dq_a/du / V_a - dq_b/du / V_b) > 0`: a positive
-//! command (spool towards P->A, B->R) raises `y`. Everything else, the volume
-//! work `-k P V'/V` (the air spring, about `-k A^2 (P_a/V_a + P_b/V_b) / M`
-//! times `y'`), the friction rate and the leakage at neutral, is in `f`; `d`
-//! is what no smooth function of time represents. Both `f` and `g` are
-//! unknown to the law. Order of magnitude for the VERT rig (MPYE-5-M5,
-//! 25 mm bore, 2 kg, mid stroke, 0.5 MPa gauge): `g` about 180 m/s^3/V and
-//! `f` about `-800 y'` [m/s^3].
-//!
-//! # Sliding surface (VERT eq. 18-19)
-//!
-//! `e = y - y_m` (eq. 18) and, for `n = 3`, `s = e'' + a_2 e' + a_1 e`
-//! (eq. 19) with `a_1 = 40` [1/s^2], `a_2 = 5` [1/s] (the values below
-//! eq. 20). `lambda^2 + 5 lambda + 40` is Hurwitz (roots `-2.5 +- 5.81 j`,
-//! `omega_n = 6.32` rad/s, damping 0.395): on `s = 0` the error decays like
-//! `exp(-2.5 t)`. `s` is in m/s^2.
-//!
-//! # Fourier-series approximation
-//!
-//! Along a (repeated) path, `f(x(t), t)` and `g(x(t), t)` are functions of
-//! time. On the basis
-//!
-//! ```text
-//! q(t) = [1, cos(w t), sin(w t), ..., cos(H w t), sin(H w t)]^T   (2H + 1 entries)
-//! ```
-//!
-//! with `w = 2 pi / period` (config `period`: the duration of the path, or,
-//! as in [`FsbasmcConfig::vert_paper`], twice it, so that the basis spans the
-//! move and the rest after it) they are `f = W_F^T q + eps_f`, `g = W_G^T q + eps_g` with
-//! constant (unknown) coefficients `W_F`, `W_G` and bounded truncation
-//! residuals. The law uses the estimates `f_hat = W_F_hat^T q` and
-//! `g_hat = W_G_hat^T q`. The same basis serves both (`q_F = q_G = q`).
-//! Per tick the basis costs one `sin_cos` of the phase `theta = w t`; the
-//! harmonics follow from the angle-addition recurrence
-//! `cos((k+1) theta) = cos(k theta) cos(theta) - sin(k theta) sin(theta)`,
-//! `sin((k+1) theta) = sin(k theta) cos(theta) + cos(k theta) sin(theta)`
-//! (a rotation, so rounding errors grow only linearly in `k`: at most about
-//! `3 k` ulps at harmonic `k`, checked in the tests up to `H = 32`). The
-//! phase is accumulated tick by tick (`w dt`) with a compensated sum and
-//! kept wrapped in `[0, 2 pi)`, so it stays within a few ulps of the exact
-//! phase over arbitrarily long runs, also in `f32` (an accumulated time
-//! would lose the 1 ms increments in `f32` after a few hours).
-//!
-//! # Control law (VERT eq. 20, correction C9)
-//!
-//! ```text
-//! u = ( -W_F_hat^T q - a_1 e' - a_2 e'' + y_m''' - s / (2 rho^2) ) / (W_G_hat^T q)
-//! ```
-//!
-//! `rho = 0.2` (VERT). Eq. 20 as printed is garbled: it shows
-//! `-a_1 e - a_2 e - p_21 e - p_22 e + y_m^3` over `W_C^T q_G`. With the
-//! surface of eq. 19 and `y''' = f + g u`, the terms that make the sliding
-//! dynamics come out are `-a_1 e' - a_2 e''` (they cancel
-//! `s' - e''' = a_2 e'' + a_1 e'`) and the reference jerk `y_m'''` (printed
-//! as a power); the `p_21`, `p_22` terms look like entries of the Riccati
-//! matrix of the general H-infinity design (where `s = B^T P E`) and do not
-//! belong to a law on the stated surface; `W_C` is `W_G`. This module
-//! implements the corrected form above.
-//!
-//! The command sent to the valve is `u_n + u`, saturated to
-//! `[u_min, u_max]` (the paper's inputs swing +-5 V around 5 V).
-//!
-//! # Error dynamics
-//!
-//! With `v = -a_1 e' - a_2 e'' + y_m''' - s/(2 rho^2)` the law reads
-//! `g_hat u = v - f_hat`, and
-//!
-//! ```text
-//! s' = e''' + a_2 e'' + a_1 e' = f + g u + d - y_m''' + a_2 e'' + a_1 e'
-//!    = (f - f_hat) + (g - g_hat) u + d - s / (2 rho^2)
-//!    = -W_F~^T q - W_G~^T q u + eps - s / (2 rho^2),
-//! ```
-//!
-//! where `W~ = W_hat - W` and `eps = eps_f + eps_g u + d` lumps the
-//! approximation errors and the disturbance. When the command saturates
-//! (`u_a != u`), `s'` carries the extra `g_hat (u_a - u)` (and `g` multiplies
-//! `u_a`), which counts as part of `eps`.
-//!
-//! # Adaptive laws from the Lyapunov function
-//!
-//! ```text
-//! V  = s^2 / 2 + W_F~^T W_F~ / (2 eta_F) + W_G~^T W_G~ / (2 eta_G)
-//! V' = s s' + W_F~^T W_F_hat' / eta_F + W_G~^T W_G_hat' / eta_G        (W constant)
-//!    = -s^2 / (2 rho^2) + s eps
-//!      + W_F~^T (W_F_hat' / eta_F - q s) + W_G~^T (W_G_hat' / eta_G - q s u).
-//! ```
-//!
-//! The brackets vanish with
-//!
-//! ```text
-//! W_F_hat' = eta_F q s,        W_G_hat' = eta_G q s u,
-//! ```
-//!
-//! the adaptive laws (units: `eta_F` in 1/s^2, `eta_G` in 1/(s^2 V^2); `u`
-//! is the command actually applied, relative to neutral). Then
-//! `V' = -s^2 / (2 rho^2) + s eps`.
-//!
-//! # H-infinity tracking property
-//!
-//! From `(s / (2 rho) - rho eps)^2 >= 0`: `s eps <= s^2 / (4 rho^2) + rho^2 eps^2`, so
-//!
-//! ```text
-//! V' <= -s^2 / (4 rho^2) + rho^2 eps^2.
-//! ```
-//!
-//! Integrating over `[0, T]`:
-//!
-//! ```text
-//! V(T) + 1/(4 rho^2) int_0^T s^2 dt  <=  V(0) + rho^2 int_0^T eps^2 dt,
-//! ```
-//!
-//! and since `V(T) >= 0`, for every `T >= 0`
-//!
-//! ```text
-//! int_0^T s^2 dt  <=  4 rho^2 V(0) + 4 rho^4 int_0^T eps^2 dt,
-//! V(0) = s(0)^2/2 + |W_F~(0)|^2 / (2 eta_F) + |W_G~(0)|^2 / (2 eta_G).
-//! ```
-//!
-//! The L2 gain from `eps` to `s` is at most `2 rho^2` (0.08 s for
-//! `rho = 0.2`). It cannot be improved by another split of the cross term
-//! (weighting it by `alpha` gives `rho^4 / (alpha (1 - alpha))`, smallest at
-//! `alpha = 1/2`), and it equals the H-infinity norm of the nominal sliding
-//! loop `s' = -s/(2 rho^2) + eps`. Through `E(p) = S(p) / (p^2 + a_2 p + a_1)`
-//! the L2 gain from `s` to `e` (zero initial `e`, `e'`) is
-//! `1 / (a_2 sqrt(a_1 - a_2^2/4)) = 0.0344 s^2` for `a_1 = 40`, `a_2 = 5`
-//! (valid when `a_2^2 < 2 a_1`). The unit tests evaluate both sides of the
-//! integrated inequality along simulated runs.
-//!
-//! # Bounded weights: projection and leakage
-//!
-//! The weights are adapted by the discrete projection law of
-//! [`crate::adapt::Projection`] with the diagonal `Gamma = eta I`, inside a
-//! box `Omega`: every `|W_F,j| <= w_f_max`, and the box of the gain guard
-//! below for `W_G`. (For a diagonal `Gamma` that law's step is exactly the
-//! Euler step clamped into the box; it is written out here in one fused
-//! pass for speed, and a unit test checks it against `adapt::Projection`
-//! step by step.) For any true `W` in `Omega` the projection satisfies
-//! `W~^T (Proj(eta tau)/eta - tau) <= 0` (SOFT eq. 15b), so it only
-//! removes terms from `V'` and the bound above holds unchanged. The box is
-//! the hard guarantee that the weights cannot drift without bound under
-//! measurement noise over long runs.
-//!
-//! Noise does drift them: the feedback makes `u` oppose `s`, so
-//! `W_G,0' = eta_G s u` is negative on average even when `s` is pure noise,
-//! and `g_hat` creeps down (towards a higher loop gain) until the box stops
-//! it. With 5 um of encoder noise at rest and the VERT preset,
-//! `W_G,0` reaches its floor within the 5 simulated minutes of the test.
-//! That is why the floor (`g_min`) is a gain at which the loop is still
-//! well damped, not just a guard against division by zero.
-//!
-//! Optional leakage (sigma-modification, `leakage = sigma` [1/s], default 0):
-//! `W_hat' = Proj(eta q s (u) - sigma (W_hat - W_hat(0)))`. It adds
-//! `-(sigma/eta) W~^T (W_hat - W_0) <= -(sigma/(2 eta)) |W~|^2
-//! + (sigma/(2 eta)) |W - W_0|^2` to `V'`, so
-//!
-//! ```text
-//! int_0^T s^2 <= 4 rho^2 V(0) + 4 rho^4 int_0^T eps^2
-//!               + 2 rho^2 sigma T (|W_F - W_F0|^2 / eta_F + |W_G - W_G0|^2 / eta_G),
-//! ```
-//!
-//! a weaker tracking bound in exchange for weights that return towards their
-//! initial values when `s` is only noise (`V` ultimately bounded even under
-//! a persistent `eps`). It is a trade-off here, hence off by default: the
-//! leakage that holds the noise drift of `W_G,0` to half (5/s) also forgets
-//! what was learned about the path within a fraction of a second.
-//!
-//! # Gain guard: `g_hat >= g_min > 0` at all times
-//!
-//! Choice: the box for `W_G` is
-//!
-//! ```text
-//! W_G,0 in [g_min + sqrt(2) H b_G, g_max],     W_G,cos_k, W_G,sin_k in [-b_G, b_G]
-//! ```
-//!
-//! (`b_G = w_g_harmonic_max`). Since `|a cos + b sin| <= sqrt(a^2 + b^2)
-//! <= sqrt(2) b_G`, every admissible `W_G` gives
-//! `g_hat(t) >= W_G,0 - sqrt(2) H b_G >= g_min` for every `t`: the estimated
-//! gain can neither vanish nor change sign, and the division is safe. Why
-//! this and not the alternatives: the box is convex and fixed, so the
-//! projection keeps eq. 15b and the H-infinity bound (provided the true `W_G`
-//! lies in it, i.e. the true gain has a mean above `g_min + sqrt(2) H b_G`
-//! and harmonics below `b_G`); a projection onto the half-space
-//! `{W : W^T q(t) >= g_min}` moves with `t`, so an admissible estimate
-//! leaves it a tick later and must jump, which breaks the Lyapunov argument;
-//! a floor in the division alone lets the estimate itself cross zero, after
-//! which the law no longer matches the derivation. The floor
-//! `max(g_hat, g_min)` is kept as a last line against rounding of the
-//! recurrence (a few ulps); [`FsbasmcDiagnostics::gain_guard`] reports when
-//! the floor acts or the lower bound of `W_G,0` stops the adaptation.
-//!
-//! # Tuning for one pass: the gain under-estimate and the basis period
-//!
-//! Two consequences of the law that the tuning has to respect (measured on
-//! pneu-sim's `vertical-poly` scenario, whose plant has a true gain of
-//! 137-201 m/s^3/V):
-//!
-//! - **`W_G(0)` below the true gain is the stiff setting.** Every feedback
-//!   term is divided by `g_hat`, so with `g_hat = g / r` the loop runs with
-//!   `r` times the nominal gains: with `y''' = f + g u`,
-//!   `s' = (f - r f_hat) + (r - 1)(y_m''' - a_1 e' - a_2 e'') - r s / (2 rho^2)`.
-//!   The nominal loop (`r = 1`) has the sliding pole `1 / (2 rho^2) =
-//!   12.5` 1/s and a static stiffness of only `a_1 / (2 rho^2) = 500`
-//!   1/s^3 from a residual `f - f_hat` [m/s^3] to `e` \[m\]; VERT's
-//!   `W_G(0) = 20` (in m/s^3/V) with a plant gain near 150 gives `r` about
-//!   7-8 and the stiffness that the adaptation of `W_F` then completes.
-//!   Starting at the true gain is worse, not better (14.1 mm against
-//!   2.28 mm there, the rest of the tuning unchanged). This module
-//!   therefore does not try to make `g_hat` converge to `g`; `W_G` only
-//!   moves slowly (the gradient law and its noise drift, see "Bounded
-//!   weights").
-//! - **The basis period sets how long a learned `f` is remembered.** With
-//!   `H` harmonics the adaptation step `W' = eta q(t_0) s` changes
-//!   `f_hat(t)` by `eta s K(t - t_0)` with the Dirichlet kernel
-//!   `K(d) = 1 + 2 sum_k cos(k w d)`, whose main lobe ends at
-//!   `d = period / (2H + 1)` and whose next lobe has the opposite sign.
-//!   On a repeated path that is what lets `W_F` store a function of time;
-//!   in a single pass it means that what was learned more than
-//!   `period / (2H + 1)` ago stops helping (0.36 s for the preset's 4 s
-//!   and `H = 5`; 1.1 s for 12 s). In `vertical-poly` (one 2 s move)
-//!   periods of 4 / 8 / 12 / 20 s give 2.28 / 1.22 / 0.91 / 0.88 mm; the
-//!   scenario uses 12 s. The preset keeps 4 s, the cycle of an up-and-down
-//!   repetition of the 2 s move.
-//! - The rate `eta_F` is limited by the lag in the loop: the derivative
-//!   filter (`3 / w`, 3.2 ms at 150 Hz) plus the spool. With a 300 Hz
-//!   filter `eta_F = 300` is well damped where 150 Hz rings.
-//!
-//! # Derivatives and reference
-//!
-//! `e` is the raw measured error (VERT measures position with a 0.1 um
-//! encoder at 1 kHz, so `e` itself needs no filtering). `e'` and `e''` come
-//! from [`crate::filter::StateVariableFilter`] (critically damped triple
-//! pole at `filter.pole_hz`), selected by [`DerivativeSource`]:
-//! - `Position`: the filter runs on `e`; `e' = e_f'`, `e'' = e_f''`.
-//! - `PositionVelocity`: it runs on the velocity error `v - y_m'`;
-//!   `e' = (v - y_m')_f`, `e'' = (v - y_m')_f'`.
-//! - `Measured`: `e' = v - y_m'`, `e'' = a - y_m''` from measured velocity
-//!   and acceleration (no filter; for plants with an acceleration estimate).
-//!
-//! Filtering the error rather than the position keeps the filter lag from
-//! turning the reference's own derivatives into a spurious error. The
-//! reference ([`FsbasmcReference`], e.g. from
-//! [`crate::trajectory::Poly5`]) supplies `y_m`, `y_m'`, `y_m''`, `y_m'''`.
-//!
-//! # Discretisation and saturation
-//!
-//! Per tick of period `dt` (the time since the previous tick):
-//! 1. the phase advances by `w dt` (it is 0 on the first good tick after
-//!    construction or reset, i.e. `t = 0` there) and the basis is evaluated;
-//! 2. the derivative filter takes the new sample; `s` is formed;
-//! 3. `W_F` takes its Euler step with this `s`, **before** the law
-//!    (semi-implicit Euler), and the law uses the adapted `f_hat`. The
-//!    exchange between `s` and `W_F~` is lossless in continuous time (a
-//!    rotation at `sqrt(eta_F (1 + H))` rad/s); explicit Euler on it gains
-//!    the fraction `(omega dt)^2` of its energy per tick, the semi-implicit
-//!    step does not. On the toy plant of the tests with `eps = 0` the energy
-//!    balance `V(T) + int s^2/(2 rho^2) = V(0)` is off by 10 % at 1 kHz with
-//!    explicit Euler, by 1.3 % with this step (and the residual shrinks in
-//!    proportion to `dt`);
-//! 4. the command is saturated and passed through the fault guard;
-//! 5. `W_G` takes its Euler step with the command actually applied.
-//!
-//! Because the sampled law reacts to `s` one tick late, the discrete loop
-//! satisfies the integrated H-infinity inequality up to a sampling term of
-//! order `dt` (about `(s_{k+1} - s_k)^2 / 2` per tick); the final form
-//! `int s^2 <= 4 rho^2 V(0) + 4 rho^4 int eps^2` holds with a wide margin
-//! in the tests.
-//!
-//! Saturation: the command is clipped to `[u_min, u_max]` and
-//! [`FaultFlags::SATURATED`] raised. By default the adaptation keeps
-//! running with the clipped command (the paper's law; the saturation
-//! deficit `g_hat (u_a - u)` then counts in `eps` and the bound holds
-//! throughout). With `freeze_when_saturated` the adaptation pauses on
-//! ticks whose law, evaluated with the previous weights, saturates (so that
-//! `f_hat` does not absorb the deficit); the bound then holds over every
-//! interval without such ticks. During the fault guard's recovery ramp the
-//! adaptation runs with the ramped command that is applied.
+//! Derivation (error dynamics, Lyapunov function, H-infinity bound, the gain
+//! guard, tuning and discretisation): docs/derivations.md, section
+//! "VERT: FSBASMC".
 //!
 //! # Bad input (see [`crate::control::fault`])
 //!
@@ -300,18 +38,15 @@
 //! `|a| > acc_max` when the acceleration is used), a non-finite reference
 //! or a zero, negative or non-finite `dt` runs no part of the law: the
 //! phase, the filter and the weights stay as they are. The last command is
-//! held, and from `fault.latch_after` bad ticks in a row the **safe command
-//! is the valve neutral `u_n`** (spool centred: both chambers closed up to
-//! leakage). Good ticks return through the guard's ramp. After a latched
-//! fault the derivative filter restarts at the next good sample (its memory
-//! is stale); before the latch it bridges the gap. A law that would
-//! overflow (e.g. a finite reference 1e308 m away) is a bad tick too
-//! ([`FaultFlags::NONFINITE_COMMAND`]) and changes no state either.
+//! held, and from `fault.latch_after` bad ticks in a row (default 3) the
+//! **safe command is the valve neutral `u_n`** (spool centred: both chambers
+//! closed up to leakage). Good ticks return through the guard's ramp. After
+//! a latched fault the derivative filter restarts at the next good sample;
+//! before the latch it bridges the gap. A law that would overflow is a bad
+//! tick too ([`FaultFlags::NONFINITE_COMMAND`]) and changes no state either.
 //!
-//! Latching: `fault.latch_after` bad ticks in a row (default 3, i.e. 3 ms at
-//! 1 kHz) latch the fault; the first good tick clears it.
-//!
-//! Units: SI (m, m/s, m/s^2, m/s^3, s), commands in V.
+//! Units: SI (m, m/s, m/s^2, m/s^3, s), commands in V; `eta_F` in 1/s^2,
+//! `eta_G` in 1/(s^2 V^2), `leakage` in 1/s.
 
 use crate::adapt::SVector;
 use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard};
@@ -323,7 +58,7 @@ use crate::num::At;
 use crate::num::{clamp_or, Real};
 use crate::trajectory::RefSample;
 
-/// Where `e'` and `e''` come from (module docs, "Derivatives").
+/// Where `e'` and `e''` come from (docs/derivations.md, section "VERT: FSBASMC", "Derivatives and reference").
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DerivativeSource {
@@ -356,7 +91,7 @@ pub struct FsbasmcConfig<T> {
     /// Adaptation rate eta_G of `W_G` [1/(s^2 V^2)], >= 0 (0 freezes `W_G`).
     pub eta_g: T,
     /// Leakage sigma [1/s], >= 0: pulls the weights towards their initial
-    /// values (0 = pure projection; module docs).
+    /// values (0 = pure projection; docs/derivations.md, section "VERT: FSBASMC", "Bounded weights").
     pub leakage: T,
     /// Constant term of `W_F(0)` [m/s^3] (harmonics start at 0), in
     /// `[-w_f_max, w_f_max]` (VERT: 0).
@@ -378,7 +113,7 @@ pub struct FsbasmcConfig<T> {
     /// `g_min + sqrt(2) H w_g_harmonic_max`, which must not exceed `g_max`.
     pub w_g_harmonic_max: T,
     /// Pause the adaptation on ticks whose law (with the previous weights)
-    /// saturates (module docs, "Discretisation and saturation").
+    /// saturates (docs/derivations.md, section "VERT: FSBASMC", "Discretisation and saturation").
     pub freeze_when_saturated: bool,
     /// Source of `e'` and `e''`.
     pub derivatives: DerivativeSource,
@@ -470,7 +205,7 @@ impl<T: Real> FsbasmcConfig<T> {
     }
 
     /// Lower bound of the constant term of `W_G` for `h` harmonics:
-    /// `g_min + sqrt(2) h w_g_harmonic_max` (module docs, "Gain guard").
+    /// `g_min + sqrt(2) h w_g_harmonic_max` (docs/derivations.md, section "VERT: FSBASMC", "Gain guard").
     pub fn w_g_floor(&self, h: usize) -> T {
         self.g_min + T::of(2.0).sqrt() * T::of(h as f64) * self.w_g_harmonic_max
     }
@@ -1040,7 +775,7 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
         };
 
         // Semi-implicit Euler: W_F is adapted first and this tick's law uses
-        // the adapted f_hat (module docs, "Discretisation").
+        // the adapted f_hat (docs/derivations.md, section "VERT: FSBASMC", "Discretisation").
         let sf = if !frozen && c.eta_f > T::zero() {
             self.w_f.adapt(&basis, c.eta_f, s, c.leakage, dt)
         } else {

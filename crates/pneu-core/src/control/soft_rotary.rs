@@ -5,218 +5,36 @@
 //! parameters `gamma = [K_c1, K_c0]` and a variable- or fixed-volume chamber
 //! model.
 //!
-//! # Outer loop: desired pressure (SOFT eq. 16, corrected)
+//! - Outer loop (SOFT eq. 16 with corrections C10 and C11):
+//!   `P_d = P_atm + Psi^-1(theta_d) + K_p (theta_d - theta) + K_i int (theta_d - theta) dt`,
+//!   clipped to `[p_d_min, p_d_max]`, the integral stored as a term \[Pa\]
+//!   with conditional anti-windup. `Psi^-1` is [`MpiInverse`] of a forward
+//!   model from **gauge** Pa to rad ([`MpiParams::soft_table2_si`]), driven by
+//!   `theta_d` alone; its rate is `slope(theta_d' >= 0) theta_d'`
+//!   ([`MpiInverse::slope`]), exact along the reference. `theta'` comes from a
+//!   [`StateVariableFilter`] of the measured rotation.
+//! - Inner loop (SOFT eq. 17-22, correction C6): `S = P - P_d`,
+//!   `K_u1 = k R T / V rho0 sqrt(T0/T) P_reg f(P_reg, P)`,
+//!   `K_u2 = k R T / V rho0 sqrt(T0/T) P f(P, P_atm)`, `k_v = k P / V`, `f`
+//!   the ISO 6358 function of the [`PwmValveConfig`];
+//!   charging `u_1 = (K_u1 ^gamma_2 + k_v V' + P_d') / (K_u1 ^gamma_1) - (K + h_1^2/(4 eps)) S / (K_u1 gamma_1,min)`,
+//!   exhausting `u_2 = (K_u2 ^gamma_2 - k_v V' - P_d') / (K_u2 ^gamma_1) + (K + h_2^2/(4 eps)) S / (K_u2 gamma_1,min)`,
+//!   duties clipped to `[0, duty_max]` ([`FaultFlags::SATURATED`]).
+//! - Valve selection: one valve at a time, by the sign of
+//!   `D = P_d' + k_v V' - K S` [Pa/s] with a hysteresis band `switch_band`.
+//! - Adaptation (SOFT eq. 12-15, 20, 22): `^gamma' = Proj(Gamma psi_j S)` of
+//!   the active valve ([`crate::adapt::Projection`]), only on ticks where the
+//!   computed duty is applied unclipped and at or above the estimated dead
+//!   duty; run internally in l/(s bar) so that `f32` keeps its precision.
+//! - Volume: [`VolumeMode::Variable`] from the ToF [`VolumeEstimator`]
+//!   (SOFT eq. 10-11; predict-only between samples, a refused sample raises
+//!   [`FaultFlags::ESTIMATOR_DEGRADED`]) or [`VolumeMode::Fixed`] (`V' = 0`);
+//!   `delta_v_max` bounds the volume-rate error in both.
 //!
-//! ```text
-//! P_d  = P_atm + Psi^-1(theta_d) + K_p (theta_d - theta) + K_i int (theta_d - theta) dt   (16a)
-//! P_d' = dPsi^-1(theta_d)/dt + K_p (theta_d' - theta') + K_i (theta_d - theta)            (16b)
-//! ```
-//!
-//! Two changes against the printed eq. 16, both checked by tests:
-//! - **Argument of the inverse model: `theta_d`, not `x_1 = theta`.** Fig. 3
-//!   and the text ("desired rotation (theta_d) is fed into an inverse
-//!   hysteresis model to generate a feedforward desired pressure") feed the
-//!   reference. `Psi^-1(theta)` would ask for the pressure that holds the
-//!   *present* rotation: with an exact model it is a pressure the plant
-//!   already has, so it carries no information about the target and the
-//!   whole tracking would rest on the PI (test
-//!   `inverse_of_the_reference_is_the_feedforward`: fed the measured
-//!   rotation, the loop does not move; fed the reference, it tracks with
-//!   the PI switched off). Measurement noise would also drive the inverse
-//!   model's memory through spurious reversals.
-//! - **Sign of the PI: `theta_d - theta`.** The rotation grows with the
-//!   pressure (the MPI loading curve has slope `W_d W_h > 0`), so a rotation
-//!   that lags (`theta < theta_d`) needs more pressure: `K_p (theta_d -
-//!   theta)` with `K_p > 0`. The printed `K_p (x_1 - x_1d)` with the
-//!   positive gains of appendix D is positive feedback (test
-//!   `pi_raises_the_pressure_when_the_rotation_lags`).
-//!
-//! `Psi^-1` is [`MpiInverse`] of the configured forward model, which maps
-//! **gauge** pressure \[Pa\] to rotation \[rad\] (the Table II preset
-//! [`MpiParams::soft_table2_si`]); `P_atm` turns its output into Pa abs.
-//! It has its own memory, driven by `theta_d` alone (on good ticks).
-//!
-//! `dPsi^-1(theta_d)/dt` is computed analytically, not by differencing:
-//! between corners the inverse MPI is linear in its input with the slope of
-//! its active operators, [`MpiInverse::slope`] (the cumulative weights of
-//! the deadzones passed and the plays dragged in the direction of motion),
-//! so `dPsi^-1/dt = slope(theta_d' >= 0) theta_d'`. This is exact along the
-//! reference (no half-tick lag, no noise: it uses `theta_d'`, which the
-//! reference supplies), and one-sided at corners, where the true derivative
-//! jumps. The integral term's contribution to `P_d'` is its actual increment
-//! per tick divided by `dt` (`K_i e` unless the anti-windup froze it).
-//!
-//! `theta'` comes from a critically damped third-order differentiating
-//! filter of the measured rotation ([`StateVariableFilter`], pole at
-//! `rate_filter_hz`), started at the first sample; the proportional and
-//! integral terms use the raw `theta`.
-//!
-//! The integral is stored as the term `I = K_i int e dt` \[Pa\] (so a change
-//! of `K_i` does not jump), limited to `+-integral_limit`, and not
-//! integrated while `P_d` is clipped and the error pushes further
-//! (conditional anti-windup). `P_d` is clipped to `[p_d_min, p_d_max]`;
-//! while clipped, `P_d' = 0`.
-//!
-//! # Inner loop: ARC pressure law (SOFT eq. 17-22)
-//!
-//! With `S = P - P_d`, `C(u) = gamma_1 u - gamma_2` (eq. 2) and eq. 3-4 with
-//! `T_in = T_out = T` (`temperature`, the paper's `T0`):
-//!
-//! ```text
-//! S' = +K_u1 (gamma_1 u_1 - gamma_2) - k_v (V'_est + delta_V) - P_d'   charging   (17)
-//! S' = -K_u2 (gamma_1 u_2 - gamma_2) - k_v (V'_est + delta_V) - P_d'   exhausting
-//! K_u1 = k R T / V * rho0 sqrt(T0/T) P_reg f(P_reg, P)    [Pa/s per m^3/(s Pa)]
-//! K_u2 = k R T / V * rho0 sqrt(T0/T) P     f(P, P_atm)
-//! k_v  = k P / V                                          [Pa/m^3]
-//! ```
-//!
-//! `f` is the valve's ISO 6358 function ([`Iso6358::flow_per_conductance`]
-//! of the configured [`PwmValveConfig`]: critical ratio, subsonic exponent,
-//! laminar end region). The paper's `K_v (l' + delta_l)` with
-//! `K_v = k P K_l1 / V` is `k_v K_l1 (l' + delta_l) = k_v (V' + delta_V)`:
-//! we keep the volume rate `V' = K_l1 l'` and its error bound
-//! `delta_V_max = K_l1 delta_l,max` (`delta_v_max`, m^3/s), which means the
-//! same in both volume modes. The diagnostics report `k_v` and the term
-//! `k_v V'`.
-//!
-//! Charging (eq. 18-20; `^` marks estimates):
-//! ```text
-//! u_1  = u_1f + u_1s1 + u_1s2                                            (18a)
-//! u_1f = (K_u1 ^gamma_2 + k_v V' + P_d') / (K_u1 ^gamma_1)                (18b)
-//! u_1s1 = -K S / (K_u1 gamma_1,min)                                       (18c)
-//! u_1s2 = -h_1^2 S / (4 eps K_u1 gamma_1,min)                             (18d)
-//! h_1  = |psi_1,1| (gamma_1,max - gamma_1,min) + |psi_1,2| (gamma_2,max - gamma_2,min)
-//!        + k_v delta_V_max                                               (19)
-//! psi_1 = [K_u1 u_1f, -K_u1],  tau_1 = psi_1 S                           (20a)
-//! ```
-//! Exhausting, **derived from eq. 17's exhausting line** (eq. 21b is
-//! garbled: correction C6). Asking for `S' = -K S` with the estimates
-//! gives `-K_u2 (^gamma_1 u_2f - ^gamma_2) - k_v V' - P_d' = 0`, so
-//! ```text
-//! u_2f = (K_u2 ^gamma_2 - k_v V' - P_d') / (K_u2 ^gamma_1)                (21b)
-//! u_2s1 = +K S / (K_u2 gamma_1,min)                                       (21c)
-//! u_2s2 = +h_2^2 S / (4 eps K_u2 gamma_1,min)                             (21d)
-//! psi_2 = [-K_u2 u_2f, K_u2],  tau_2 = psi_2 S                           (22b, c)
-//! h_2  = sum_j |psi_2,j| (gamma_j,max - gamma_j,min) + k_v delta_V_max    (22a)
-//! ```
-//! Substituting into eq. 17 (with `~gamma = ^gamma - gamma`) gives, for the
-//! active valve `j`,
-//! `S' = -(gamma_1/gamma_1,min) (K + h_j^2/(4 eps)) S - psi_j^T ~gamma - k_v delta_V`:
-//! the signs of 21c-d (positive: the exhausting valve opens when the
-//! pressure is too high, `S > 0`) agree with the paper, and `psi_2` is eq.
-//! 22b. The robust term is the paper's smooth `h^2/(4 eps)` form: with
-//! `|psi^T ~gamma + k_v delta_V| <= h` and `|S| h <= h^2 S^2/(4 eps) + eps`,
-//! `V_1 = S^2/2` obeys `V_1' <= -(gamma_1/gamma_1,min) K S^2 + eps <= -2 K V_1 + eps`
-//! (23a), hence eq. 23b, `V_1(t) <= V_1(0) e^{-2Kt} + eps/(2K) (1 - e^{-2Kt})`.
-//!
-//! The duty is clipped to `[0, duty_max]`; a clip raises
-//! [`FaultFlags::SATURATED`]. If the active valve cannot move the pressure
-//! (`K_u gamma_1,max` below 1 Pa/s: no pressure difference, or back flow,
-//! `P >= P_reg` for charging, `P <= P_atm` for exhausting) it stays closed
-//! and `SATURATED` is raised.
-//!
-//! # Which valve acts (switching rule)
-//!
-//! Only one valve acts at a time. The choice follows the sign of the
-//! pressure rate the valves must supply, the nominal law without the robust
-//! term: `D = P_d' + k_v V' - K S` [Pa/s] (charging for `D > 0`, exhausting
-//! for `D < 0`). At `D = 0` the nominal laws of both valves (`u_f + u_s1`
-//! with `gamma_1,min = ^gamma_1`) ask for the estimated dead duty
-//! `^gamma_2/^gamma_1`, i.e. zero flow, so the modelled flow changes little
-//! across a switch. To stop the valves chattering around `D = 0` (pressure
-//! noise of a few hundred Pa times `K` moves `D` by thousands of Pa/s, and
-//! the dynamics make it cross zero often) the selection has a hysteresis
-//! band: the charging valve hands over only when `D < -switch_band` and
-//! takes over again only when `D > +switch_band`. Inside the band the
-//! selected valve's law runs as usual; when `D` has the other valve's sign
-//! it mostly asks for a duty below its dead duty (no flow) or a negative
-//! one, clipped at 0 (closed), so the band delays a hand-over by at most
-//! `switch_band` of required pressure rate (test
-//! `switching_band_stops_valve_chatter`).
-//!
-//! # Adaptation (SOFT eq. 12-15, 20, 22)
-//!
-//! `^gamma' = Proj(Gamma tau_j)` of the active valve, with the discontinuous
-//! projection of [`crate::adapt::Projection`] (diagonal `Gamma`, bounds
-//! `gamma_min`, `gamma_max`, Euler over the tick, never outside the box).
-//! One `gamma` serves both valves, as in the paper (same valve type). The
-//! paper's bounds `[0.5661, 0.0073]`, `[0.5750, 0.0684]` read as l/(s bar)
-//! (docs/parameters.md, as [`PwmValveConfig::soft_paper`] does) and are stored in SI,
-//! m^3/(s Pa). The initial estimate is the configured valve's `k_c1`,
-//! `k_c0`.
-//!
-//! The estimate is adapted only on ticks where the law is applied as
-//! computed, i.e. the raw duty is inside `[^gamma_2/^gamma_1, duty_max]`
-//! and the fault guard passes it unchanged (not during a recovery ramp):
-//! not clipped, and at or above the estimated dead duty, where the model's
-//! `C(u) = gamma_1 u - gamma_2` is non-negative. Below it the model predicts
-//! a negative flow that the valve cannot produce (the real conductance is
-//! `max(C(u), 0)`), and a clipped duty breaks the cancellation the
-//! adaptation law relies on (eq. 28-29); adapting there would drive
-//! `^gamma` by errors the model cannot explain. (Inside the box the region
-//! above the *estimated* dead duty includes duties between it and the true
-//! one, where the valve is still closed; there the error `S < 0` lowers
-//! `^gamma_1` and raises `^gamma_2`, moving the estimated dead duty towards
-//! the true one.)
-//!
-//! Internally the projection runs in scaled coordinates (gamma in l/(s bar),
-//! `tau` in (MPa^2/s) per l/(s bar)) so that `f32` keeps its precision; the
-//! law is the same (`Gamma` scaled accordingly, module constant docs).
-//!
-//! # Volume modes
-//!
-//! - [`VolumeMode::Variable`]: `V`, `V'` from the ToF volume estimator
-//!   ([`VolumeEstimator`], SOFT eq. 10-11). Each good tick predicts over
-//!   `dt` and processes the ToF sample if one came (`Some`): ToF sensors
-//!   update at tens of Hz, the estimator predicts in between (a `None` is the
-//!   normal case and raises nothing). A sample the estimator refuses (NIS
-//!   gate, outside its range, a re-acquisition restart) or a non-finite one
-//!   raises [`FaultFlags::ESTIMATOR_DEGRADED`]; the law keeps running on the
-//!   prediction, and the error it makes is what `delta_v_max` has to cover.
-//! - [`VolumeMode::Fixed`]: the paper's baseline, a constant `V`, `V' = 0`;
-//!   the ToF sample is ignored. The real volume rate then acts as a
-//!   disturbance that `delta_v_max` may be set to cover.
-//!
-//! # Discrete time: when eq. 23b holds for the sampled loop
-//!
-//! Eq. 23 is a continuous-time result; here the law is evaluated every `dt`
-//! and held (PWM averaged over the period). On an interval of ticks where the
-//! same valve acts, unclipped and at or above the *true* dead duty (so the
-//! plant is eq. 17 with the applied `u`), write the one-tick map of the
-//! sampled error as `S_{k+1} = c_k S_k + b_k` with
-//! `c_k = 1 - a_k dt`, `a_k = (gamma_1/gamma_1,min) (K + h_k^2/(4 eps))` the
-//! rate the law puts on `S` at the sample, and `b_k` the rest: `dt` times the
-//! parametric and volume-rate error at the sample (`|.| <= dt h_k`) plus the
-//! drift of `S'` while the duty is held (`K_u`, `k_v V'`, `P_d'` move within
-//! the tick; `O(dt^2)`). Let `q = e^{-2 K dt}`.
-//!
-//! **Lemma.** If on every tick of the interval `0 <= c_k`, `c_k^2 < q` and
-//! `b_k^2 q / (q - c_k^2) <= (eps/K) (1 - q)`, then at the ticks of the
-//! interval `V_k = S_k^2/2` satisfies eq. 23b,
-//! `V_k <= V_0 e^{-2K t_k} + eps/(2K) (1 - e^{-2K t_k})`.
-//!
-//! *Proof.* `(c|S| + |b|)^2 <= c^2 S^2/(1 - theta) + b^2/theta` for
-//! `theta` in (0, 1); with `theta = 1 - c^2/q`,
-//! `S_{k+1}^2 <= q S_k^2 + b_k^2 q/(q - c_k^2) <= q S_k^2 + (eps/K)(1 - q)`,
-//! i.e. `V_{k+1} - eps/(2K) <= q (V_k - eps/(2K))`; iterate. QED.
-//!
-//! What the conditions ask of the tuning: `c_k >= 0` and `c_k^2 < q` mean
-//! `K dt < a_k dt <= 1` (first order), i.e.
-//! `(gamma_1,max/gamma_1,min) (K + h_max^2/(4 eps)) dt <= 1`: `eps` may not
-//! be chosen below about `h_max^2 dt / 4`, which puts a floor of about
-//! `h_max sqrt(dt/(4K))` on the guaranteed ultimate bound `sqrt(eps/K)` of
-//! `|S|` (2-3 kPa at 1 kHz for this actuator; the preset's `eps` gives
-//! 8 kPa). The last condition is, to first order in `dt`, the
-//! continuous-time completing of the square: with `b_k = dt w_k`,
-//! `q - c_k^2 ~ 2 dt (a_k - K)` and it reads `w_k^2 <= 4 eps (a_k - K)`,
-//! implied by `|w_k| <= h_k`; the second-order terms (`a_k^2 dt^2` in
-//! `c_k^2`, the intra-tick drift in `b_k`) must fit in the slack between
-//! the actual uncertainty `|psi^T ~gamma + k_v delta_V|` and its worst-case
-//! bound `h_k`. The test `pressure_error_obeys_eq23b_on_a_one_valve_interval`
-//! measures `c_k`, `b_k` in a closed loop (true model: rigid chamber of
-//! known volume, PI off so that `P_d'` is exact, `gamma` unknown inside its
-//! box), asserts the conditions on every tick of a charging and of an
-//! exhausting interval, and then the bound.
+//! Derivation (the corrections to eq. 16 and 21b, the Lyapunov bound eq. 23b
+//! and when it holds for the sampled loop, the switching rule and the gating
+//! of the adaptation, the departures from SOFT): docs/derivations.md, section
+//! "SOFT: the soft rotary controller".
 //!
 //! # Faults
 //!
@@ -224,21 +42,15 @@
 //! `[theta_min, theta_max]`; `P` and `P_reg` finite and in
 //! `[pressure_min, pressure_max]`; `theta_d` finite and in
 //! `[theta_min, theta_max]`, `theta_d'` finite with a finite feedforward
-//! rate `(Psi^-1)' theta_d'`. A failing
-//! tick goes through [`FaultGuard::bad_tick`] and updates nothing (no
-//! integral, filter, inverse model, volume estimate or `^gamma`): the last
-//! command is held, from `fault.latch_after` bad ticks in a row the safe
-//! command is output, **both valves closed** (`u_1 = u_2 = 0`), and on
-//! recovery the command ramps back over `fault.recovery_ticks` ticks
-//! ([`crate::control::fault`]). The guard works on one signed command
-//! `v = u_1 - u_2` in `[-duty_max, duty_max]` (`u_1 = max(v, 0)`,
-//! `u_2 = max(-v, 0)`), so a hold or a recovery ramp can never open both
-//! valves at once. The ToF sample is auxiliary: a bad one does not make the
-//! tick bad (see volume modes). On a good tick the volume estimate, the
-//! rate filter and the inverse model advance before the law runs; the
-//! integral and `^gamma` are committed only if the law's raw duty `u_raw`
-//! is finite (it is for plausible inputs; an overflow, e.g. from a reference
-//! rate of 1e190 rad/s, makes the tick bad with `NONFINITE_COMMAND`).
+//! rate. A failing tick goes through [`FaultGuard::bad_tick`] and updates
+//! nothing: the last command is held, from `fault.latch_after` bad ticks in
+//! a row the safe command is output, **both valves closed**, and on recovery
+//! the command ramps back ([`crate::control::fault`]). The guard works on one
+//! signed command `v = u_1 - u_2`, so a hold or a ramp can never open both
+//! valves at once. A bad ToF sample does not make the tick bad. On a good tick
+//! the volume estimate, the rate filter and the inverse model advance before
+//! the law runs; the integral and `^gamma` are committed only if the raw duty
+//! is finite (otherwise the tick is bad with `NONFINITE_COMMAND`).
 //!
 //! # Units
 //!
@@ -246,26 +58,7 @@
 //! `P_atm` (the hysteresis model alone takes gauge Pa), rad and rad/s for
 //! the rotation, m for the ToF distance, m^3 and m^3/s for the volume, K,
 //! s, m^3/(s Pa) for `gamma`. The preset states the paper's values in their
-//! own units next to the SI values.
-//!
-//! # Deviations from SOFT, in brief
-//!
-//! - Eq. 16: `Psi^-1(theta_d)` (Fig. 3) instead of `Psi^-1(x_1)`, and the PI
-//!   on `theta_d - theta` instead of `x_1 - x_1d` (sign); `P_atm` added to
-//!   the gauge model's output; anti-windup and a clip of `P_d`.
-//! - Eq. 21b rederived from eq. 17 (correction C6), with the robust term and
-//!   `h_2` of eq. 22; 21c-d kept.
-//! - `K_v (l' + delta_l)` written as `k_v (V' + delta_V)` so that one bound
-//!   serves both volume modes (same quantity, `V' = K_l1 l'`).
-//! - Valve selection by the sign of the required rate with a hysteresis
-//!   band (the paper says only "when the only valve 1 is operated").
-//! - Adaptation gated to ticks where the linear conductance model and the
-//!   computed duty hold (the paper adapts always).
-//! - `eps`, `delta_l,max` and the filter, band and limit values are ours
-//!   (not given); appendix D's "K_c = 20" is not used (its role is not
-//!   stated); appendix D's "K_s" is the `K` of eq. 18c.
-//! - Eq. 23b is shown for the sampled loop under the conditions of the
-//!   lemma above (the paper's proof is continuous-time).
+//! own units next to the SI values (correction C16 for `K_c1`, `K_c0`).
 
 use crate::adapt::{Projection, ProjectionConfig, SVector};
 use crate::chamber::AdiabaticConfig;
@@ -360,7 +153,8 @@ pub struct SoftRotaryConfig<T: Real, const N: usize = 10, const M: usize = 10> {
     /// Bound on the volume-rate error `delta_V_max = K_l1 delta_l,max`
     /// [m^3/s], >= 0 (eq. 11, 19).
     pub delta_v_max: T,
-    /// Hysteresis band of the valve selection [Pa/s], >= 0 (module doc).
+    /// Hysteresis band of the valve selection [Pa/s], >= 0 (derivation:
+    /// docs/derivations.md, section "SOFT: the soft rotary controller").
     pub switch_band: T,
     /// Largest PWM duty, in (0, 1] (the paper's "maximum PWM input").
     pub duty_max: T,
@@ -397,7 +191,7 @@ impl<T: Real> SoftRotaryConfig<T, 10, 10> {
     ///   moves `^gamma_2` across its range in about half a second for a
     ///   1 kPa pressure error on this actuator), i.e. `1e-27` in SI;
     /// - bounds `gamma_1 in [0.5661, 0.5750]`, `gamma_2 in [0.0073, 0.0684]`
-    ///   l/(s bar), converted to m^3/(s Pa); initial estimate at their
+    ///   l/(s bar) (correction C16), converted to m^3/(s Pa); initial estimate at their
     ///   midpoints ([`PwmValveConfig::soft_paper`], b = 0.35);
     /// - maximum PWM input 1.0.
     ///
@@ -642,7 +436,7 @@ pub struct SoftRotaryDiagnostics<T> {
     pub gamma_hat: [T; 2],
     /// Projection bounds that acted in this tick's adaptation step.
     pub projection_active: [bool; 2],
-    /// True if `^gamma` was adapted this tick (module doc).
+    /// True if `^gamma` was adapted this tick (module doc, the adaptation item).
     pub adapting: bool,
     /// Chamber volume used by the law [m^3].
     pub volume: T,

@@ -15,7 +15,7 @@ use nalgebra::SVector;
 /// Rules checked by [`Mpi::new`] / [`MpiParams::validate`], each error naming
 /// the field:
 /// - `r_h`, `d`: finite, first entry exactly 0, non-decreasing (equal
-///   thresholds allowed; the paper's strict `<` is relaxed, see the module doc);
+///   thresholds allowed; the paper's strict `<` is relaxed, correction C14);
 /// - `w_h`, `w_d`: finite, first entry > 0 (`NotPositive`), every cumulative
 ///   sum `sum_{j<=i} w_j > 0` (`NotInvertible`); single weights may be negative;
 /// - `y0`: finite and consistent with `r_h`
@@ -105,8 +105,8 @@ impl<T: Real> MpiParams<T, 10, 10> {
     /// SOFT Table II (10 + 10 operators, at rest), **input: chamber
     /// pressure in kPa gauge, output: rotation in degrees**.
     ///
-    /// Units are not printed in the table; this reading is the only one that
-    /// gives a plausible actuator. From rest the loading curve gives
+    /// Units are not printed in the table (correction C15); this reading is
+    /// the only one that gives a plausible actuator. From rest the loading curve gives
     /// 2.4 deg at 10 kPa, 15.6 deg at 20 kPa, 49.8 deg at 35 kPa and
     /// 110.2 deg at 60 kPa (recomputed in the tests): a soft rotary
     /// actuator's range, nearly flat at low pressure (the deadzones at
