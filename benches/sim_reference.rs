@@ -1,7 +1,7 @@
 //! One simulated second of the reference-cylinder benchmark (docs/reference-cylinder.md),
 //! without logging: the whole run loop (sensors, controller, metrics, 1000
 //! ticks of 10 RK4 substeps each). The setup (reading and validating the
-//! scenario, building the simulation) is not timed. The target is
+//! scenario, building the simulation) is not timed. The target is
 //! at most 1.4 ms per simulated second (700x real time).
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use pneu::sim::scenario::builtin::load_builtin;

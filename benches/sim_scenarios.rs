@@ -12,7 +12,7 @@
 //!
 //! Each benchmark declares `Throughput::Elements(n)` with `n` the simulated
 //! time in microseconds; `scripts/bench_table.py` turns that into the
-//! "sim-s per wall-s" column (`n * 1e-6 s / median`). The target:
+//! "sim-s per wall-s" column (`n * 1e-6 s / median`). The target:
 //! reference-cylinder at least 700x real time.
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use pneu::sim::log::{LogOptions, McapLogger};

@@ -1,110 +1,41 @@
 //! Recursive least squares with forgetting, normalisation, projection of the
-//! estimate into bounds and a guarded covariance (SYNC eq. 34-37).
+//! estimate into bounds and a guarded covariance (SYNC eq. 34-37, with
+//! correction C4).
 //!
-//! Model (SYNC eq. 34): `y = phi^T theta + noise`, `theta` in `R^N`,
-//! with `y` and `phi` typically the outputs of the stable regressor filter
-//! (SYNC step 3; `y = p_af'`, `theta = C_q`). The code is
-//! unit-agnostic: `P` has the units of `theta theta^T / y^2` (discrete form)
-//! or `theta theta^T / (y^2 s)` (continuous form).
+//! Model (SYNC eq. 34): `y = phi^T theta + noise`, `theta` in `R^N`, with `y`
+//! and `phi` typically the outputs of the stable regressor filter (SYNC
+//! step 3). The code is unit-agnostic: `P` has the units of
+//! `theta theta^T / y^2` (discrete form) or `theta theta^T / (y^2 s)`
+//! (continuous form). Two forms share one state (estimate `theta_hat`,
+//! covariance `P`):
 //!
-//! Two forms share one state (estimate `theta_hat`, covariance `P`):
+//! - Discrete ([`Rls::update`]): with `e = y - phi^T theta_hat`, `g = P phi`,
+//!   `s = phi^T P phi`, `m^2 = 1 + nu s`, forgetting factor `lambda` in (0, 1]:
 //!
-//! # Discrete form ([`Rls::update`])
+//!   ```text
+//!   r      = lambda m^2 + s,    K = g / r
+//!   theta+ = clamp(theta_hat + Proj(K e))
+//!   P+     = f (P - g g^T / r) + q I,   f = min(1/lambda, (p_max - N q) / tr(P - g g^T / r))
+//!   ```
 //!
-//! Per sample, with the a priori prediction error `e = y - phi^T theta_hat`,
-//! `g = P phi`, `s = phi^T P phi`, the normalisation `m^2 = 1 + nu s` and
-//! forgetting factor `lambda` in (0, 1]:
+//!   Weighted least squares with exponential forgetting while neither the
+//!   projection, the trace bound nor `q` acts.
+//! - Continuous ([`Rls::update_continuous`], SYNC eq. 35-37 corrected):
+//!   `theta_hat' = Proj(Gamma phi e / (1 + nu phi^T Gamma phi))`,
+//!   `Gamma' = alpha Gamma - Gamma phi phi^T Gamma / (1 + nu phi^T Gamma phi)`,
+//!   integrated exactly over a period with `phi`, `y` held: the discrete
+//!   update with `lambda = e^(-alpha dt)`.
 //!
-//! ```text
-//! r      = lambda m^2 + s
-//! K      = g / r                          (gain; = P+ phi / m^2 while the trace
-//!                                          bound and q do not act)
-//! theta+ = clamp(theta_hat + Proj(K e))    (projection into the bounds)
-//! P_d    = P - g g^T / r
-//! P+     = f P_d + c I,   f = min(1/lambda, (p_max - N c) / tr P_d),   c = q
-//! ```
+//! Guards: `P` exactly symmetric (upper triangle mirrored); `tr P <= p_max` by
+//! cutting the forgetting; `lambda_min(P) >= q` with the optional floor `q`;
+//! per-step forgetting limited to `1/sqrt(eps)`; `P` reset to `diag(p0)` if
+//! rounding ever makes it indefinite ([`Rls::resets`] counts it). The step
+//! `K e` is projected with [`proj_gamma`] (`Gamma = P`), then clamped into
+//! `[theta_min, theta_max]`; for no projection give wide (finite) bounds.
 //!
-//! This is exactly weighted least squares with exponential forgetting: the
-//! estimate minimises
-//! `sum_k lambda^(n-k) w_k (y_k - phi_k^T theta)^2 + lambda^n |theta - theta0|^2_{P0^-1}`
-//! with sample weights `w_k = 1 / m_k^2` (so `nu = 0` is the textbook RLS),
-//! as long as neither the projection, the trace bound nor `q` acts. With
-//! `lambda = 1`, `nu = 0`, `q = 0` it equals batch least squares with the
-//! prior `(P0, theta0)` (tested to 1e-6 relative).
-//!
-//! # Continuous-time form ([`Rls::update_continuous`], SYNC eq. 35-37)
-//!
-//! ```text
-//! theta_hat' = Proj(Gamma sigma),  sigma = phi e / (1 + nu phi^T Gamma phi)       (35, 36)
-//! Gamma'     = alpha Gamma - Gamma phi phi^T Gamma / (1 + nu phi^T Gamma phi)     (37)
-//! ```
-//!
-//! with `Gamma = P`. **Correction C4**: the printed eq. 36
-//! lost the prediction error (`sigma = -phi Gamma / (...)` has no error at
-//! all and the wrong units); the adaptation function is the normalised
-//! regressor times the prediction error, as in eq. 36 above. The printed
-//! eq. 37 normalises with `tr{phi^T phi}`; the normalisation that makes
-//! eq. 35-37 the continuous-time least-squares estimator (and matches eq. 36)
-//! is `phi^T Gamma phi`, used here. The sign convention: `e = y - phi^T
-//! theta_hat`, so `sigma` carries no minus sign.
-//!
-//! Discretisation: `phi`, `y` and `m^2` are held over the period `dt` (zero
-//! order hold). Then eq. 37 is linear in the information matrix
-//! (`(Gamma^-1)' = -alpha Gamma^-1 + phi phi^T / m^2`) and integrates exactly to
-//! `Gamma+^-1 = a Gamma^-1 + b phi phi^T / m^2` with `a = e^(-alpha dt)`,
-//! `b = (1 - a) / alpha` (`b = dt` for `alpha = 0`). By the matrix inversion
-//! lemma this is the discrete update above with `lambda = a` and
-//! `r = a m^2 / b + s`; the estimate takes the matching least-squares step
-//! `K e`, which tends to `dt Gamma sigma` (eq. 35-36) for small `dt` and stays
-//! stable (a posteriori error contracted, never overshooting) for any
-//! `dt > 0`. For `nu = 0` the step is the exact solution of eq. 35-37 over the
-//! period (tested against RK4) and splitting a period in two gives the same
-//! result; for `nu > 0` holding `m^2` makes it first-order accurate.
-//!
-//! # Guards (what keeps `P` symmetric, positive definite and bounded)
-//!
-//! - Symmetry: only the upper triangle is computed and mirrored, so `P` is
-//!   exactly symmetric after every step.
-//! - Upper bound, by saturating the forgetting (Yao's rule: the forgetting
-//!   term of eq. 37 is switched off once the covariance reaches the bound
-//!   `rho_M`: B. Yao, "Integrated direct/indirect adaptive robust control of
-//!   SISO nonlinear systems in semi-strict feedback form", Proc. ACC 2003;
-//!   correction C4). Here the bound is on the
-//!   trace (`lambda_max(P) <= tr P <= p_max`, cheap and conservative) and the
-//!   forgetting is cut to exactly what the bound allows, `f <= 1/lambda`,
-//!   rather than switched off. Without excitation (`phi = 0`) `P` grows at
-//!   `1/lambda` per sample until `tr P = p_max` and then stays. The data term
-//!   is never cut, so excitation always reduces `P`.
-//! - Lower bound (optional): `q >= 0` adds `q I` per sample (`q dt I` in the
-//!   continuous form, i.e. `Gamma' = ... + q I`): the random-walk parameter
-//!   model of the Kalman-filter view of RLS (L. Ljung and S. Gunnarsson,
-//!   "Adaptation and tracking in system identification - a survey",
-//!   Automatica 26(1), 1990), like the `c_2 I` term of the constant-trace
-//!   algorithm (K. J. Astrom and B. Wittenmark, Adaptive Control, 2nd ed.,
-//!   1995). It gives `lambda_min(P) >= q` after every discrete
-//!   update. With the trace bound saturated, `f` may drop below 1 to make
-//!   room for `q I`. With `q = 0`, `P` is positive definite in exact
-//!   arithmetic (`r > s`), but under a constant regressor and saturated
-//!   forgetting the excited direction shrinks like `1/k`; `f64` is fine for
-//!   very long runs (10^7 updates tested), for `f32` prefer a small `q > 0`.
-//! - Per-step forgetting is limited to a factor `1/sqrt(eps)` (`lambda` or
-//!   `e^(-alpha dt)` floored at `sqrt(eps)`, about 1.5e-8 for `f64`,
-//!   3.5e-4 for `f32`): forgetting all information in one step (`alpha dt ->
-//!   infinity`) would leave a singular covariance. This changes nothing for
-//!   any practical `lambda` or `alpha dt < 18` (`f64`).
-//! - Resetting as last resort: if rounding ever makes `P` indefinite as seen
-//!   by the update (`s < 0`, a non-positive diagonal or trace), `P` is reset
-//!   to `diag(p0)` (G. C. Goodwin and K. S. Sin, Adaptive Filtering,
-//!   Prediction and Control, 1984: covariance resetting); the step reports
-//!   it and [`Rls::resets`] counts it.
-//!
-//! # Projection
-//!
-//! The step `K e = P tau` with `tau = phi e / r` is projected with
-//! [`proj_gamma`] using `Gamma = P` (the `P^-1`-metric tangent-cone
-//! projection, which keeps SOFT eq. 15b for a full `P`), then clamped
-//! into `[theta_min, theta_max]`, so the estimate never leaves the bounds.
-//! To disable the projection give wide (finite) bounds.
+//! Derivation (the least-squares equivalence, the exact integration of
+//! eq. 35-37, the guards and their sources): docs/derivations.md, section
+//! "SYNC: recursive least squares".
 
 use crate::adapt::{check_box, clamp_box, proj_gamma};
 use crate::error::{self, ConfigError, ErrorKind};

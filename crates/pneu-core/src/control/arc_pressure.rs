@@ -1,118 +1,41 @@
 //! Adaptive robust (ARC) pressure controller for one chamber of a cylinder
 //! driven through its own single-chamber proportional valve (SYNC
 //! section III-A: chamber B is held near a pressure trajectory `p_bd(t)`,
-//! 0.2 MPa in the paper, while chamber A does the motion control).
+//! 0.2 MPa in the paper, while chamber A does the motion control). SYNC
+//! defers the design to its ref. \[12\]; the law here is derived in the style
+//! of its section III-B. Written for chamber B; chamber A (config
+//! [`Chamber::A`]) is the same law with `V_a`, `V_a'`, `p_a`.
 //!
-//! SYNC defers the design to its ref. \[12\]; it is derived here in the
-//! style of its section III-B (the same steps as the motion controller's
-//! step 2, [`crate::control::arc_motion`]). Written for chamber B; chamber
-//! A (config [`Chamber::A`]) is the same law with `V_a`, `V_a'`, `p_a`.
-//!
-//! # Model (SYNC eq. 4)
-//!
-//! ```text
-//! p_b' = (R T_s / V_b) q_mb + alpha p_b A_b x' / V_b + d_pb(t),
-//! q_mb = alpha_in q_bin - alpha_out q_bout            (virtual mass flow)
-//! ```
-//!
-//! With `V_b' = -A_b x'` (what [`Cylinder::volume_rate_b`] returns inside the
-//! stroke) the volume term is `-alpha p_b V_b' / V_b`. The lumped disturbance
-//! is split as in SYNC III-B, `d_pb = d_pb0 + d_pb~(t)`, with `d_pb0`
-//! constant (or slow) and adapted, and `d_pb~` bounded.
-//!
-//! # Law
-//!
-//! Pressure error `z = p_b - p_bd`. Its derivative is
-//! `z' = (R T_s / V_b) q_mb - alpha p_b V_b' / V_b + d_pb0 + d_pb~ - p_bd'`.
-//! The desired virtual flow is
+//! Model (SYNC eq. 4): `p_b' = (R T_s / V_b) q_mb - alpha p_b V_b' / V_b + d_pb0 + d_pb~(t)`
+//! with `V_b' = -A_b x'` ([`Cylinder::volume_rate_b`]). With `z = p_b - p_bd`:
 //!
 //! ```text
-//! q_mbd  = q_mbda + q_mbds1 + q_mbds2
-//! q_mbda = (alpha p_b V_b' + V_b p_bd' - V_b d_pb0^) / (R T_s)   model compensation
-//! q_mbds1 = -k z V_b / (R T_s)                                   linear feedback
-//! q_mbds2 = -(h^2 / (4 eps)) z V_b / (R T_s)                      smooth robust term
+//! q_mbd   = q_mbda + q_mbds1 + q_mbds2                              [kg/s]
+//! q_mbda  = (alpha p_b V_b' + V_b p_bd' - V_b d_pb0^) / (R T_s)      model compensation
+//! q_mbds1 = -k z V_b / (R T_s)                                      linear feedback
+//! q_mbds2 = -(h^2 / (4 eps)) z V_b / (R T_s)                        smooth robust term
+//! d_pb0^' = Proj(Gamma z)  into [d_min, d_max]                      adaptation
 //! ```
 //!
-//! and with `q_mb = q_mbd` the error obeys
-//! `z' = -(k + h^2/(4 eps)) z - d_pb0~ + d_pb~(t)` with
-//! `d_pb0~ = d_pb0^ - d_pb0` (estimate minus truth).
+//! `h` [Pa/s] bounds `|-d_pb0~ + d_pb~|`; then
+//! `z(t)^2 <= z(0)^2 e^(-2 k t) + (eps / k) (1 - e^(-2 k t))` whatever the
+//! adaptation does, and `z -> 0` for a constant disturbance. The virtual flow
+//! is divided by the flow coefficient `C_q^`
+//! ([`ArcPressure::set_flow_coefficient`]), split by its sign into inflow or
+//! outflow with the valve's leakage accounted for
+//! ([`ValveCommand::q_m_closed`]) and inverted by
+//! [`ChamberValve::command_for_flow`]; a command correction (e.g. a
+//! synchronisation term) is added by [`ArcPressure::update_with_correction`]
+//! before the actuator limits.
 //!
-//! **Robust term.** `h` [Pa/s] bounds the lumped uncertainty,
-//! `|-d_pb0~ + d_pb~(t)| <= h` (with the projection below,
-//! `|d_pb0~| <= d_max - d_min`, so `h = (d_max - d_min) + sup |d_pb~|`
-//! suffices). Then the two ARC conditions (the analogue of SYNC eq. 27)
-//! hold:
+//! Per tick the estimate is updated first (explicit Euler of
+//! [`crate::adapt::Projection::update`]) and used in `q_mbda`; with
+//! `freeze_adaptation_on_saturation` it is not adapted after a saturated
+//! command.
 //!
-//! ```text
-//! (i)  z ((R T_s / V_b) q_mbds2 - d_pb0~ + d_pb~) = -(h^2/(4 eps)) z^2 + z (...)
-//!                                   <= -(h^2/(4 eps)) z^2 + h |z| <= eps
-//! (ii) z (R T_s / V_b) q_mbds2 = -(h^2/(4 eps)) z^2 <= 0
-//! ```
-//!
-//! ((i): the quadratic `-a s^2 + h s` has its maximum `h^2/(4 a)` = `eps` at
-//! `s = h/(2a)`).
-//!
-//! **Adaptation** (the analogue of SYNC eq. 31), discontinuous
-//! projection ([`crate::adapt::Projection`]) into `[d_min, d_max]`:
-//! `d_pb0^' = Proj(Gamma z)`.
-//!
-//! **Lyapunov argument.** With `V = z^2 / 2`, (i) gives
-//! `V' = -(k + h^2/(4 eps)) z^2 + z(-d_pb0~ + d_pb~) <= -k z^2 + eps`, so
-//!
-//! ```text
-//! z(t)^2 <= z(0)^2 e^(-2 k t) + (eps / k) (1 - e^(-2 k t))
-//! ```
-//!
-//! (exponential convergence at rate `k` to a ball of radius
-//! `sqrt(eps / k)`, whatever the adaptation does: the guaranteed transient).
-//! With `V_a = z^2 / 2 + d_pb0~^2 / (2 Gamma)` and `d_pb0` constant
-//! (`d_pb0~' = d_pb0^'`), writing
-//! `z' = -k z + (R T_s / V_b) q_mbds2 - d_pb0~ + d_pb~`:
-//!
-//! ```text
-//! V_a' = z z' + d_pb0~ d_pb0^' / Gamma
-//!      = -k z^2 + z ((R T_s / V_b) q_mbds2 + d_pb~) + d_pb0~ (Gamma^-1 Proj(Gamma z) - z)
-//! ```
-//!
-//! The last term is `<= 0` by the projection property (SOFT eq. 15b),
-//! and with `d_pb~ = 0`, (ii) leaves `V_a' <= -k z^2`: `z -> 0` (asymptotic
-//! tracking, Barbalat), the estimate staying in its bounds.
-//!
-//! # Flow inversion (SYNC step 4)
-//!
-//! The virtual flow is divided by the flow coefficient `C_q^` (the ratio of
-//! the true to the nominal valve conductance, 1 = the nominal valve; set it
-//! with [`ArcPressure::set_flow_coefficient`], e.g. from the motion
-//! controller's on-line estimate) and split by its sign: `q_mbd >= 0` asks
-//! the valve for the inflow `q_mbd / alpha_in`, `q_mbd < 0` for the outflow
-//! `-q_mbd / alpha_out`, and [`ChamberValve::command_for_flow`] turns the
-//! signed net flow into a command.
-//!
-//! **Leakage (a refinement of the plain split).** A closed spool still
-//! leaks on both edges, inflow `in0` and outflow `out0`, so the chamber's
-//! virtual flow is never the net flow times one coefficient: near neutral
-//! `alpha_in in0 - alpha_out out0` differs from `alpha (in0 - out0)` by
-//! `(alpha_in - alpha_out)` times the leak, a pressure-rate error that
-//! scales with `1 / V` (hundreds of kPa/s in a 5 cm^3 dead volume with the
-//! MPYE preset's 1 % leak). Opening towards the supply raises only the
-//! inflow, towards the exhaust only the outflow, so the exact net demand is
-//! `(q_m + alpha_out out0) / alpha_in - out0` for `q_m >= q_m0 =
-//! alpha_in in0 - alpha_out out0` and `in0 - (alpha_in in0 - q_m) /
-//! alpha_out` below; with zero leak it is the plain split (see
-//! [`ValveCommand::q_m_closed`]).
-//!
-//! An additive command correction (for example a synchronisation term) can
-//! be given with [`ArcPressure::update_with_correction`]; it is added to the
-//! inverse's command before the actuator limits (see [`ValveCommand`]).
-//!
-//! # Discretisation and anti-windup
-//!
-//! Once per tick of period `dt`: the estimate is updated first (explicit
-//! Euler of the projection law, [`crate::adapt::Projection::update`]) and
-//! the updated estimate is used in `q_mbda`. With
-//! `freeze_adaptation_on_saturation` the adaptation is skipped on a tick
-//! whose previous command was saturated (the loop is open then, and the
-//! integrator would only wind up towards its bound).
+//! Derivation (the ARC conditions, the Lyapunov argument, the leak-aware
+//! split, what the tests measure): docs/derivations.md, section
+//! "SYNC: ARC pressure controller".
 //!
 //! # Faults
 //!
@@ -125,16 +48,6 @@
 //! reference pressure is not in `(0, p_max]` or its rate beyond
 //! `p_rate_max`, or the command correction is not finite (a finite one is
 //! clamped to `+-(u_max - u_min)`, which changes no command).
-//!
-//! # Measured on the test chamber
-//!
-//! Chamber B of a DGPIL-25-500 with an MPYE-5-1/8-HF (RK4 at 10 kHz,
-//! controller at 1 kHz, [`ArcPressureConfig::sync_paper`]): a 20 kPa error
-//! decays inside the guaranteed envelope above (at most 0.89 of it after
-//! the first tick); while the piston runs SYNC's step the pressure
-//! stays within 3 Pa of 0.2 MPa gauge; a constant -5e4 Pa/s leak leaves
-//! -454.5 Pa without adaptation (the predicted `d / (k + h^2/(4 eps))`)
-//! and 0.04 Pa with it.
 //!
 //! Units: Pa absolute, Pa/s, m, m/s, m^3, m^3/s, kg/s, V (valve command), s.
 
@@ -382,7 +295,8 @@ pub(crate) fn invert_virtual_flow<T: Real>(
 /// [alpha_in, alpha_out, 1/alpha_in, 1/alpha_out]`, `closed` the valve's
 /// flows at the neutral spool and these pressures.
 ///
-/// Leak-aware split (module docs): with the closed valve's inflow `in0` and
+/// Leak-aware split (docs/derivations.md, section "SYNC: ARC pressure
+/// controller"): with the closed valve's inflow `in0` and
 /// outflow `out0` (leakage) and `q_m0 = alpha_in in0 - alpha_out out0`,
 /// opening towards the supply raises only the inflow and opening towards the
 /// exhaust only the outflow, so `q_m >= q_m0` needs the net flow

@@ -14,85 +14,36 @@
 //! * One-sided deadzone, eq. 7: `D(y, 0) = y`, `D(y, d) = max(y - d, 0)` for
 //!   `d > 0` ([`deadzone`]); the weighted sum of eq. 8,
 //!   `z = sum_i w_i D(y, d_i)` with `0 = d_0 <= d_1 <= ...`
-//!   ([`DeadzoneParams`], [`Deadzone`]). Note the jump in the parameter at
-//!   `d = 0` (identity) versus `d -> 0+` (`max(y, 0)`): the zero threshold
-//!   lets negative `y` pass, which is what makes the sum invertible on all of R.
+//!   ([`DeadzoneParams`], [`Deadzone`]). The zero threshold is the identity
+//!   (not `max(y, 0)`): it lets negative `y` pass, which is what makes the sum
+//!   invertible on all of R.
 //! * MPI, eq. 9a: `z = w_d^T D(w_h^T H_r[x], d)` ([`MpiParams`], [`Mpi`]); its
 //!   inverse, eq. 9b: `x = w'_h^T H_{r'}[w'_d^T D(z, d')]` ([`MpiInverse`]).
 //!
-//! # Why the inverse of a PI is a PI (and of a deadzone sum a deadzone sum)
+//! # The inverse
 //!
-//! Both sums are described by their *initial loading curve*, the response of
-//! the virgin operator to a monotone input from 0:
-//! `phi(s) = sum_{j: r_j <= s} w_j (s - r_j)` for `s >= 0`.
-//! It is piecewise linear with corners at the thresholds and slope
-//! `W_i = sum_{j <= i} w_j` (the *cumulative weight*) on `[r_i, r_{i+1})`.
-//! A PI operator is fixed by its loading curve (Krejci; Kuhnen 2003,
-//! "Modeling, identification and compensation of complex hysteretic
-//! nonlinearities"), and the inverse operator is the PI operator whose loading
-//! curve is `phi^{-1}`: corners at `r'_i = phi(r_i)` and slopes `1/W_i`.
-//! Reading the weights off the slopes gives eq. 25a-c:
+//! The inverse of a PI sum is a PI sum, of a deadzone sum a deadzone sum, with
+//! the parameters of eq. 25a-c and 25e-g: `w'_0 = 1/w_0`,
+//! `w'_i = -w_i / (W_i W_{i-1})` and `r'_i = r'_{i-1} + W_{i-1} (r_i - r_{i-1})`
+//! (the recursive form: monotone in floating point, equal thresholds map to
+//! equal inverse thresholds), with the cumulative weights
+//! `W_i = sum_{j<=i} w_j`. It exists exactly when every `W_i > 0`; single
+//! weights may be negative. Hence the rules the constructors check: first
+//! threshold exactly 0, thresholds non-decreasing (correction C14), `w_0 > 0`
+//! and every `W_i > 0`. The inverse's initial state is
+//! `y'_{0,i} = W_i y_{0,i} + sum_{j>i} w_j y_{0,j}` (correction C12), so
+//! [`Mpi::inverse`] can start an inverse from any running forward state; the
+//! index ranges of eq. 8 and 25 are read as correction C13 says.
 //!
-//! * `w'_0 = 1/w_0` (25a),
-//! * `w'_i = 1/W_i - 1/W_{i-1} = -w_i / (W_i W_{i-1})`, `i = 1..n-1` (25b),
-//! * `r'_i = phi(r_i) = sum_{j <= i} w_j (r_i - r_j)
-//!        = r'_{i-1} + W_{i-1} (r_i - r_{i-1})` (25c; the recursive form is
-//!   what the code evaluates: it is monotone in floating point and maps equal
-//!   thresholds to exactly equal inverse thresholds).
-//!
-//! `phi^{-1}` exists, and the `r'` are non-decreasing, exactly when every
-//! cumulative weight `W_i > 0` (the loading curve is strictly increasing);
-//! the weights themselves may be negative. That is why the constructors demand
-//! `w_0 > 0` and `W_i > 0` for every `i`, and why a zero-width segment (equal
-//! thresholds, Table II's `d_7 = d_8 = 45.17`) is harmless: it maps to a
-//! zero-width segment `r'_i = r'_{i-1}` of the inverse.
-//!
-//! The same algebra applied to the memoryless deadzone sum (corners `d_i`,
-//! slopes `W_i`, and slope `W_k` for `y < 0` where `k` is the last zero
-//! threshold) gives eq. 25e-g: the inverse of a one-sided deadzone sum is a
-//! one-sided deadzone sum with thresholds `d'_i = sum_{j<=i} w_j (d_i - d_j)`
-//! and weights `w'_0 = 1/w_0`, `w'_i = -w_i / (W_i W_{i-1})`.
-//!
-//! ## The inverse's initial state (eq. 25d, corrected)
-//!
-//! Write `p_j` for the forward play outputs and `q_i` for the inverse play
-//! outputs. Then at every sample
-//!
-//! `q_i = W_i p_i + sum_{j > i} w_j p_j`.
-//!
-//! Proof sketch: `q_0 = sum_j w_j p_j = y` (the zero threshold play is the
-//! identity); `q_i - q_{i+1} = W_i (p_i - p_{i+1})`, so
-//! `x = p_0 = sum_i w'_i q_i` with the weights above. While the input rises,
-//! the forward plays `0..=k` sit on their lower edge `p_j = x - r_j` and move
-//! with `x`; then `q_i` moves with `y` for `i <= k` and
-//! `y - q_i = sum_{l < i} W_l (p_l - p_{l+1}) = r'_i`, i.e. `q_i` sits on
-//! its lower edge too, while for `i > k` it stays put and
-//! `|y - q_i| <= sum_{l<i} W_l (r_{l+1} - r_l) = r'_i` (this step needs
-//! `W_l > 0`, and `|p_l - p_{l+1}| <= r_{l+1} - r_l`, which holds for every
-//! state reachable from a consistent one). Falling inputs are symmetric, and
-//! the sampled play is exact for any step because the play output at the end
-//! of a monotone segment depends only on its end value.
-//!
-//! So the inverse initial state is `y'_{0,i} = W_i y_{0,i} + sum_{j>i} w_j y_{0,j}`.
-//! **SOFT eq. 25d prints `y'_{0,i} = sum_{j<=i} w_j y_{0,j}`**, which drops
-//! the tail and mixes the indices; it agrees with the formula above only at
-//! rest (`y_0 = 0`, the case the paper uses, eq. 16). We implement the
-//! corrected formula, and [`Mpi::inverse`] uses it to start an inverse from any
-//! running forward state.
-//!
-//! Other index slips of the paper: eq. 25b, 25d and 25f run to `n` (resp. `m`)
-//! for `n` operators indexed `0..n-1` (read `1..n-1`); eq. 8 lists
-//! `D_d(y, d_1) .. D_d(y, d_{m-1})` (read `d_0 .. d_{m-1}`, `d` having `m`
-//! entries, not `n`); eq. 6 and 8 ask for strictly increasing thresholds, but
-//! Table II itself repeats `d = 45.17`, and equal thresholds are harmless
-//! (see above): we accept non-decreasing thresholds.
+//! Derivation (why the inverse of a PI is a PI, the initial state, the index
+//! slips): docs/derivations.md, section "SOFT: the inverse of the MPI model".
 //!
 //! # Units
 //!
 //! The models are unit-agnostic. The Table II preset
 //! ([`MpiParams::soft_table2_kpa_deg`]) maps gauge pressure in **kPa** to
-//! rotation in **degrees**; [`MpiParams::soft_table2_si`] is the same
-//! model from Pa (gauge) to rad, obtained with [`MpiParams::scaled`].
+//! rotation in **degrees** (correction C15); [`MpiParams::soft_table2_si`] is
+//! the same model from Pa (gauge) to rad, obtained with [`MpiParams::scaled`].
 //!
 //! # Run-time rules
 //!

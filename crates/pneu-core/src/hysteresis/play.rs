@@ -162,9 +162,9 @@ pub(crate) fn inverse_state<T: Real, const N: usize>(
 /// summation, `y = sum_{i<N-1} W_i (p_i - p_{i+1}) + W_{N-1} p_{N-1}` with
 /// the cumulative weights `W_i`, which avoids the cancellation of
 /// `sum_i w'_i q_i`; an inverse's cumulative weights are taken exactly as
-/// `1/W_i` instead of re-summing eq. 25b. (Measured on Table II in f32:
-/// worst round-trip error 8e-6 of the input range, against 1.9e-4 with the
-/// plain sums.)
+/// `1/W_i` instead of re-summing eq. 25b. (On Table II in f32 this keeps
+/// the worst round-trip error near 1e-5 of the input range, where the
+/// plain sums give about 2e-4.)
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pi<T: Real, const N: usize> {
     params: PiParams<T, N>,
@@ -180,8 +180,7 @@ pub struct Pi<T: Real, const N: usize> {
 
 /// `sum_i w_i p_i` with two partial sums (one per SSE2 lane): a chain of
 /// about `N/2` dependent adds instead of `N`, which is most of the
-/// per-sample cost (measured; four partial sums or a tree were slower with
-/// SSE2).
+/// per-sample cost (four partial sums or a tree are slower with SSE2).
 #[inline(always)]
 fn dot<T: Real, const N: usize>(w: &[T; N], p: &[T; N]) -> T {
     let terms: [T; N] = core::array::from_fn(|i| w.at(i) * p.at(i));
@@ -262,12 +261,10 @@ impl<T: Real, const N: usize> Pi<T, N> {
     }
 
     /// The output sum of the stored play states. Left to the compiler's
-    /// inlining: forcing it out of line (`#[inline(never)]`) gives fewer
-    /// instructions (`tick_counts mpi`: 259 against 306 per sample in f64)
-    /// but a slower chain, forward then inverse, in time (criterion
-    /// `mpi_10x10/forward_inverse`, side by side: f64 48.8 ns against 42.4
-    /// ns inlined; not explained: perhaps its wide loads of the states just
-    /// stored wait on those stores).
+    /// inlining: out of line (`#[inline(never)]`) it takes fewer
+    /// instructions but the forward-then-inverse chain runs slower in time
+    /// (criterion `mpi_10x10/forward_inverse`), probably because its wide
+    /// loads of the states just stored wait on those stores.
     #[inline]
     fn sum(&self) -> T {
         if self.direct {

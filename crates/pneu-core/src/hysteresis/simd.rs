@@ -10,24 +10,20 @@
 //! from zero, and the same bits except that a sum whose terms are all
 //! `-0.0` is `-0.0` rather than `+0.0` (a deadzone sum of two or more
 //! operators never has only `-0.0` terms, its clamps give `+0.0`; a PI sum
-//! only from initial play states of `-0.0` and an input of `-0.0`; the
-//! command checksums of `examples/tick_counts.rs` are unchanged for the MPI
-//! and the soft rotary ARC, f64 and f32). Measured side by side against the
-//! zero-started sums (`bench_ab.sh`, 5 rounds): MPI forward + inverse 0.972
-//! (f64), 0.979 (f32); 228 -> 223 instructions per sample (f64) with the
-//! deadzone sum written here, which the array-based generic sum would
-//! otherwise leave to a slower vectorisation (290).
+//! only from initial play states of `-0.0` and an input of `-0.0`). The
+//! deadzone sum is written here because the array-based generic sum would
+//! otherwise be left to a slower vectorisation.
 //!
 //! Why not leave it to the compiler: for `N = 10` LLVM's vectoriser pairs
 //! the generic loop's play states as (1, 2), (3, 4), ... to share them with
 //! the Abel sum's differences `p_i - p_{i+1}`, with unaligned loads, lane
-//! shuffles and one 16-byte load that spans two stores of the sample
-//! before (which the store buffer cannot forward). Here the states are
+//! shuffles and one 16-byte load that spans two stores of the previous
+//! sample (which the store buffer cannot forward). Here the states are
 //! loaded, updated and stored as aligned pairs (0, 1), (2, 3), ..., and the
-//! shifted pairs of the differences are built in registers. Measured
-//! (`./scripts/instr_counts.sh mpi`, MPI forward + inverse, 10 + 10
-//! operators): 306 -> 228 instructions per sample (session 5);
-//! BENCHMARKS.md has the times.
+//! shifted pairs of the differences are built in registers, which takes
+//! about a quarter fewer instructions per sample for the MPI forward +
+//! inverse with 10 + 10 operators (`./scripts/instr_counts.sh mpi`;
+//! BENCHMARKS.md has the current counts and times).
 //!
 //! Lanes: lane 0 of the accumulator is the generic code's `even` partial
 //! sum (terms 0, 2, 4, ...), lane 1 its `odd` one; `wide`'s `fast_max` /
