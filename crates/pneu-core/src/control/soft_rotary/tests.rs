@@ -332,7 +332,7 @@ fn reference(theta: f64, rate: f64) -> SoftRotaryReference<f64> {
 }
 
 #[test]
-fn preset_is_the_seed_in_si() {
+fn preset_holds_the_papers_values_in_si() {
     let c = SoftRotaryConfig::<f64>::soft_paper();
     c.validate().unwrap();
     // 1.5 kPa/deg and 1.5 kPa/(deg s).
