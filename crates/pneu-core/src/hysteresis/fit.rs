@@ -699,7 +699,7 @@ pub struct MpiFit<T: Real, const N: usize, const M: usize> {
 /// deadzone on exact Table II data (the test's 4000-sample excitation over
 /// 0..64 kPa) the output RMSE is 1.31 deg after round 1, 0.26 deg after 4 and
 /// 0.198 deg after 30 rounds, where it stalls; a joint Levenberg-Marquardt
-/// iteration we tried from the round-1 model stalled as well (0.147 deg).
+/// iteration from the round-1 model stalls as well (0.147 deg).
 /// Started with the true deadzone weights it lands on the exact model in
 /// one round (the true model is a fixed point; tested). The
 /// paper's 0.7399 deg is the residual of its optimiser on measured data,
