@@ -8,8 +8,8 @@
 //!   feedforward, PI, ARC pressure law with projection adaptation of the
 //!   valve conductance, ToF volume estimator), preset
 //!   [`SoftRotaryConfig::soft_paper`] (variable volume);
-//! - one cylinder's ARC motion controller on chamber A ([`ArcMotion`], SYNC
-//!: backstepping, `d_F0` / `d_pa0` adaptation, `C_q` RLS) and ARC
+//! - one cylinder's ARC motion controller on chamber A ([`ArcMotion`],
+//!   SYNC: backstepping, `d_F0` / `d_pa0` adaptation, `C_q` RLS) and ARC
 //!   pressure controller on chamber B ([`ArcPressure`]), presets
 //!   `sync_paper`, with the motion controller's `C_q` estimate passed to the
 //!   pressure controller each tick (as `SyncPair` does with
