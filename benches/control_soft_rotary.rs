@@ -2,8 +2,8 @@
 //! eq. 16-24): one `update` including the MPI inverse (Table II, 10 + 10
 //! operators) and its slope, the rotation-rate filter, the ToF volume
 //! estimator (predict every tick, a sample every 33rd tick), the ARC law
-//! and the projection step; variable-volume mode, f64 and f32. Target
-//!: <= 150 ns f64 median.
+//! and the projection step; variable-volume mode, f64 and f32. Goal:
+//! docs/performance.md.
 //!
 //! Inputs are seeded: a 0.25 Hz rotation between 20 and 80 deg with a lag
 //! and xorshift noise on the rotation (0.05 deg), the pressure (200 Pa) and

@@ -1,7 +1,7 @@
 //! MPI hysteresis per-sample cost (SOFT Table II, 10 play + 10 deadzone
 //! operators): forward + inverse per sample (and each alone), f64 and f32, on
-//! a seeded random walk of pressures (kPa). Target: <= 40 ns median
-//! for f64 forward + inverse. Run with
+//! a seeded random walk of pressures (kPa). Goal for f64 forward + inverse:
+//! docs/performance.md. Run with
 //! `cargo bench --bench hysteresis -- --warm-up-time 1 --measurement-time 3`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
