@@ -5,6 +5,7 @@
 //! pneu-sim show NAME
 //! pneu-sim run [NAME|FILE.toml] [--out run.mcap] [--summary summary.json]
 //!              [--set key.path=value ...] [--duration S] [--no-log]
+//!              [--log-compression zstd|lz4|none]
 //! ```
 //!
 //! Exit status: 0 done; 1 the run failed (the plant diverged, a file could
@@ -22,10 +23,13 @@
 //! removed, as is a summary that could not be written in full (only regular
 //! files are removed: `--out /dev/full` leaves the device alone).
 
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use pneu_sim::config::Override;
-use pneu_sim::log::{install_interrupt_handler, LogError, McapLogger, StopFlag};
+use pneu_sim::log::{
+    install_interrupt_handler, LogCompression, LogError, LogOptions, McapLogger, StopFlag,
+};
 use pneu_sim::scenario::builtin::{builtin, load_builtin, BUILTIN, DEFAULT_SCENARIO};
 use pneu_sim::scenario::{
     case_log_path, run_cases, RunError, RunOptions, RunSummary, ScenarioConfig, Simulation,
@@ -82,6 +86,15 @@ struct RunArgs {
     /// Write no MCAP log.
     #[arg(long)]
     no_log: bool,
+    /// The compression of the log's chunks.
+    #[arg(
+        long,
+        value_name = "C",
+        default_value = "zstd",
+        value_parser = PossibleValuesParser::new(LogCompression::NAMES)
+            .map(|s| s.parse::<LogCompression>().unwrap_or_default()),
+    )]
+    log_compression: LogCompression,
 }
 
 /// A failure with its exit status.
@@ -295,7 +308,11 @@ fn run(args: RunArgs) -> Result<u8, Fail> {
             sim.run_unlogged(options)
         } else {
             let path = case_log_path(&out, case);
-            let mut log = McapLogger::create(&path)?;
+            let log_options = LogOptions {
+                compression: args.log_compression,
+                ..LogOptions::default()
+            };
+            let mut log = McapLogger::create_with(&path, log_options)?;
             logs.push(path);
             sim.run(Some(&mut log), options)
         };

@@ -1,76 +1,15 @@
-//! MCAP logs of a run: JSON messages on JSON-Schema channels, chunked and
-//! zstd-compressed, streamed to disk while the simulation runs.
-//!
-//! One channel per signal group (`/reference`, `/measurement`, `/plant`,
-//! `/estimates`, `/command`, `/diagnostics`, `/faults`, ...), one message per
-//! channel per tick. A numeric channel is declared with its field names
-//! ([`McapLogger::add_channel`]) and written with one `f64` per field in the
-//! same order ([`McapLogger::write`]): the message is the JSON object
-//! `{"t_s": <time>, "<field>": <value>, ...}`, its schema (encoding
-//! `jsonschema`) lists every field as a number, and Foxglove plots the
-//! fields without plug-ins (`/plant.x`). NaN and infinite values are written
-//! as `null` (JSON has no NaN), and the schema's description says so. Event
-//! channels with their own schema (fault transitions, see
-//! [`crate::fault::FaultRecord`]) take any `Serialize` value
-//! ([`McapLogger::add_json_channel`], [`McapLogger::write_json`]).
-//!
-//! Times: `log_time` and `publish_time` are the simulated time in integer
-//! nanoseconds (`round(t_s * 1e9)`); `t_s` repeats it in seconds for readers
-//! that only see the JSON.
-//!
-//! Memory stays flat whatever the run's length: per tick the JSON text is
-//! built in a reused buffer and appended to the current chunk's records;
-//! every 64 KiB of records go to a background thread that compresses them
-//! into the chunk's zstd frame (level 1) while the simulation runs, through
-//! a fixed pool of buffers; a chunk is closed at `chunk_size_bytes` (1 MiB
-//! by default) of records (`mcap_file`, `compress`). What grows is the
-//! summary's chunk index, about a hundred bytes per chunk (per few thousand
-//! ticks).
-//!
-//! Cost (issue 7 asks that a logged run take at most 2x an unlogged one;
-//! NOT met: 1.7x to 3.0x in criterion with the log in memory and about
-//! 2.7x for the command with the log on disk, depending on the host's
-//! state, from 4.3x with `mcap::Writer`; BENCHMARKS.md).
-//! Callgrind
-//! instruction counts of `pneu-sim run reference-cylinder`, per simulated
-//! second (runs of 11 s minus runs of 1 s, divided by 10): 8.46 M
-//! unlogged; logged, 14.3 M on the simulation's thread (1.68x) and 14.7 M
-//! on the compression thread, which runs beside it on a second core. That
-//! scenario logs 5 messages with 20 numbers a tick, about 590 bytes of
-//! chunk data. Of the ~5.8 k logging instructions per tick left on the
-//! simulation's thread, about 3.4 k are the JSON text (zmij shortest
-//! round-trip floats with a cache of recent values, `NumberCache`) and the
-//! rest the record framing, the message index and copies; in time they
-//! cost more than the simulation itself (about 1.6 us against 1.15 us per
-//! tick on the development machine), and that thread is what a logged run
-//! waits for. Before this writer, `mcap::Writer` 0.26 took 43.7 M per
-//! simulated second on one thread (5.2x): it streams each message into
-//! zstd in seven small writes (opcode, length, four header fields, data),
-//! each a call into zstd's streaming entry through two CRC layers, about
-//! 35 k instructions per tick. Level 1 rather than 2: more instructions
-//! (14.7 M against 12.8 M per simulated second) but less time (its smaller
-//! hash tables: 1.6 against 2.0 us per tick of log, one thread, 64 KiB
-//! pieces) and smaller files (soft-rotary, all eight cases: 39.3 MB against
-//! 41.2 MB). BENCHMARKS.md has the measurements and the timings.
-//!
-//! Closing: [`McapLogger::finish`] writes the summary and footer and flushes
-//! the file; if the logger is dropped without it (an early return, a panic
-//! unwinding), `Drop` finishes it, so the file is complete and indexed. An
-//! interrupted run (Ctrl-C, SIGTERM) should stop its loop and finish:
-//! [`install_interrupt_handler`] returns a [`StopFlag`] the loop polls. I/O
-//! errors (an unwritable path, a full disk) come back as [`LogError`], never
-//! as a panic.
+//! DOC PLACEHOLDER
 
-mod compress;
-mod mcap_file;
-
-use mcap_file::{FileOptions, McapFile};
+use mcap::records::{MessageHeader, Metadata};
+use mcap::write::NoSeek;
+use mcap::{Compression, WriteOptions, Writer};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::str::FromStr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -80,9 +19,13 @@ pub const TIME_FIELD: &str = "t_s";
 /// The start of every numeric message, up to the time's value.
 const TIME_PREFIX: &[u8] = b"{\"t_s\":";
 
-/// The zstd level of compressed chunks (module doc: faster than level 2
-/// in time, smaller files).
-const ZSTD_LEVEL: i32 = 1;
+/// The compression level given to the MCAP writer (0: the codec's
+/// default, module doc).
+const COMPRESSION_LEVEL: u32 = 0;
+
+/// Worker threads of the zstd encoder (0: compressed on the caller's
+/// thread, module doc).
+const ZSTD_THREADS: u32 = 0;
 
 /// What can go wrong while logging.
 #[derive(Debug)]
@@ -310,26 +253,94 @@ impl<W: Write> SignalSink for McapLogger<W> {
     }
 }
 
+/// How the chunks of a log are compressed (module doc for the default).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LogCompression {
+    /// zstd: the smallest files.
+    #[default]
+    Zstd,
+    /// lz4: larger files than zstd, cheaper to write and read.
+    Lz4,
+    /// Uncompressed chunks.
+    None,
+}
+
+impl LogCompression {
+    /// The names accepted by [`FromStr`] (`--log-compression`), in the
+    /// order of the variants.
+    pub const NAMES: [&'static str; 3] = ["zstd", "lz4", "none"];
+
+    /// The name of the compression (`"zstd"`, `"lz4"`, `"none"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            LogCompression::Zstd => "zstd",
+            LogCompression::Lz4 => "lz4",
+            LogCompression::None => "none",
+        }
+    }
+
+    fn mcap(self) -> Option<Compression> {
+        match self {
+            LogCompression::Zstd => Some(Compression::Zstd),
+            LogCompression::Lz4 => Some(Compression::Lz4),
+            LogCompression::None => None,
+        }
+    }
+}
+
+impl fmt::Display for LogCompression {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A compression name that is not one of [`LogCompression::NAMES`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UnknownCompression(pub String);
+
+impl fmt::Display for UnknownCompression {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "unknown log compression `{}`: expected one of zstd, lz4, none",
+            self.0
+        )
+    }
+}
+
+impl std::error::Error for UnknownCompression {}
+
+impl FromStr for LogCompression {
+    type Err = UnknownCompression;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "zstd" => Ok(LogCompression::Zstd),
+            "lz4" => Ok(LogCompression::Lz4),
+            "none" => Ok(LogCompression::None),
+            other => Err(UnknownCompression(other.to_owned())),
+        }
+    }
+}
+
 /// Writer settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LogOptions {
-    /// Uncompressed bytes after which a chunk is closed (default 1 MiB).
+    /// Uncompressed bytes after which a chunk is closed (default
+    /// [`DEFAULT_CHUNK_SIZE`]).
     pub chunk_size_bytes: u64,
-    /// zstd-compress the chunks (default `true`). `false` writes about 3x
-    /// larger files (module doc).
-    pub compress: bool,
-    /// Compress each full chunk on a background thread while the next one
-    /// fills (default `true`); `false` compresses on the caller's thread.
-    /// The file is the same byte for byte either way.
-    pub compress_in_background: bool,
+    /// The chunks' compression (default [`LogCompression::Zstd`]).
+    pub compression: LogCompression,
 }
+
+/// The default chunk size (module doc): 1 MiB of uncompressed records.
+pub const DEFAULT_CHUNK_SIZE: u64 = 1 << 20;
 
 impl Default for LogOptions {
     fn default() -> Self {
         Self {
-            chunk_size_bytes: 1 << 20,
-            compress: true,
-            compress_in_background: true,
+            chunk_size_bytes: DEFAULT_CHUNK_SIZE,
+            compression: LogCompression::default(),
         }
     }
 }
@@ -372,7 +383,7 @@ enum State {
 /// `Write` (an in-memory `Cursor<Vec<u8>>`) for
 /// [`McapLogger::from_writer`].
 pub struct McapLogger<W: Write = BufWriter<File>> {
-    writer: Option<McapFile<W>>,
+    writer: Option<Writer<NoSeek<W>>>,
     /// The sink after a successful finish, for [`McapLogger::into_inner`].
     inner: Option<W>,
     path: Option<PathBuf>,
@@ -509,15 +520,55 @@ fn time_ns(topic: &str, t_s: f64) -> Result<u64, LogError> {
     }
 }
 
+/// Whether `e` is a refusal of an argument, checked before anything is
+/// written (the logger stays usable), rather than a failed write.
+fn is_refused_argument(e: &LogError) -> bool {
+    use mcap::McapError as M;
+    matches!(
+        e,
+        LogError::TooLong { .. }
+            | LogError::Mcap(
+                M::TooManyChannels | M::TooManySchemas | M::UnknownChannel(..) | M::UnknownSchema(..)
+            )
+    )
+}
+
 /// The header record's library field.
 const LIBRARY: &str = concat!("pneu-sim ", env!("CARGO_PKG_VERSION"));
 
-fn file_options(options: LogOptions) -> FileOptions {
-    FileOptions {
-        zstd_level: options.compress.then_some(ZSTD_LEVEL),
-        background: options.compress_in_background,
-        chunk_size: options.chunk_size_bytes.max(1),
+/// The MCAP writer's settings for `options`: chunked, indexed, with the
+/// summary section (statistics, chunk and metadata indexes).
+fn write_options(options: LogOptions) -> WriteOptions {
+    WriteOptions::new()
+        .profile("")
+        .library(LIBRARY)
+        .compression(options.compression.mcap())
+        .compression_level(COMPRESSION_LEVEL)
+        .compression_threads(ZSTD_THREADS)
+        .chunk_size(Some(options.chunk_size_bytes.max(1)))
+        // The sink is any `Write`: chunks are assembled in memory and
+        // written whole.
+        .disable_seeking(true)
+}
+
+/// A length as an MCAP `u32` length field holds it, or an error naming
+/// what is too long. The MCAP writer would cut such a length silently.
+fn fits_u32(bytes: usize, what: &'static str) -> Result<(), LogError> {
+    if u32::try_from(bytes).is_ok() {
+        Ok(())
+    } else {
+        Err(LogError::TooLong { what, bytes })
     }
+}
+
+/// The byte length of a string map as MCAP writes it (a `u32` length and
+/// the text of each key and value), saturating.
+fn map_len(entries: &BTreeMap<String, String>) -> usize {
+    entries.iter().fold(0usize, |n, (k, v)| {
+        n.saturating_add(8)
+            .saturating_add(k.len())
+            .saturating_add(v.len())
+    })
 }
 
 impl McapLogger {
@@ -543,7 +594,7 @@ impl McapLogger {
 impl<W: Write> McapLogger<W> {
     /// A logger writing to `sink` (its start is the start of the file).
     pub fn from_writer(sink: W, options: LogOptions) -> Result<Self, LogError> {
-        let writer = McapFile::new(sink, "", LIBRARY, file_options(options))?;
+        let writer = write_options(options).create(NoSeek::new(sink))?;
         Ok(Self {
             writer: Some(writer),
             inner: None,
@@ -562,7 +613,7 @@ impl<W: Write> McapLogger<W> {
         self.path.as_deref()
     }
 
-    fn open_writer(&mut self) -> Result<&mut McapFile<W>, LogError> {
+    fn open_writer(&mut self) -> Result<&mut Writer<NoSeek<W>>, LogError> {
         match (&self.state, self.writer.as_mut()) {
             (State::Open, Some(w)) => Ok(w),
             (State::Finished(_), _) => Err(LogError::Finished),
@@ -571,16 +622,15 @@ impl<W: Write> McapLogger<W> {
     }
 
     /// Runs a writer operation; an error marks the logger failed, except
-    /// the writer's checks of its arguments ([`LogError::TooLong`], an
-    /// unknown id, too many channels), which come before anything is
-    /// written.
+    /// the checks of its arguments ([`LogError::TooLong`], an unknown id,
+    /// too many channels), which come before anything is written.
     fn guarded<T>(
         &mut self,
-        op: impl FnOnce(&mut McapFile<W>) -> Result<T, LogError>,
+        op: impl FnOnce(&mut Writer<NoSeek<W>>) -> Result<T, LogError>,
     ) -> Result<T, LogError> {
         let w = self.open_writer()?;
         op(w).inspect_err(|e| {
-            if !matches!(e, LogError::TooLong { .. } | LogError::Mcap(_)) {
+            if !is_refused_argument(e) {
                 self.state = State::Failed;
             }
         })
@@ -596,12 +646,13 @@ impl<W: Write> McapLogger<W> {
         if topic.is_empty() || self.channels.iter().any(|c| c.topic == topic) {
             return Err(LogError::BadTopic(topic.to_owned()));
         }
-        // Checked here too, so that a topic too long leaves no schema behind.
-        mcap_file::len_u32(topic.len(), "a channel topic")?;
+        fits_u32(topic.len(), "a channel topic")?;
+        fits_u32(schema_name.len(), "a schema name")?;
         let data = serde_json::to_vec(schema).map_err(LogError::Json)?;
+        fits_u32(data.len(), "a schema")?;
         let mcap_id = self.guarded(|w| {
             let schema_id = w.add_schema(schema_name, "jsonschema", &data)?;
-            w.add_channel(schema_id, topic, "json")
+            Ok(w.add_channel(schema_id, topic, "json", &BTreeMap::new())?)
         })?;
         self.channels.push(Channel {
             topic: topic.to_owned(),
@@ -646,7 +697,13 @@ impl<W: Write> McapLogger<W> {
     fn emit(&mut self, ch: usize, log_time: u64) -> Result<(), LogError> {
         let (id, sequence) = (self.channels[ch].mcap_id, self.channels[ch].sequence);
         let data = std::mem::take(&mut self.buf);
-        let res = self.guarded(|w| w.write_message(id, sequence, log_time, &data));
+        let header = MessageHeader {
+            channel_id: id,
+            sequence,
+            log_time,
+            publish_time: log_time,
+        };
+        let res = self.guarded(|w| Ok(w.write_to_known_channel(&header, &data)?));
         self.buf = data;
         res?;
         let c = &mut self.channels[ch];
@@ -782,7 +839,14 @@ impl<W: Write> McapLogger<W> {
         name: &str,
         entries: &BTreeMap<String, String>,
     ) -> Result<(), LogError> {
-        self.guarded(|w| w.write_metadata(name, entries))
+        self.open_writer()?;
+        fits_u32(name.len(), "a metadata name")?;
+        fits_u32(map_len(entries), "a metadata map")?;
+        let metadata = Metadata {
+            name: name.to_owned(),
+            metadata: entries.clone(),
+        };
+        self.guarded(|w| Ok(w.write_metadata(&metadata)?))
     }
 
     /// Messages written so far on `ch` (0 for an unknown id).
@@ -800,17 +864,15 @@ impl<W: Write> McapLogger<W> {
             State::Failed => return Err(LogError::Failed),
             State::Open => {}
         }
-        let Some(writer) = self.writer.take() else {
+        let Some(mut writer) = self.writer.take() else {
             self.state = State::Failed;
             return Err(LogError::Failed);
         };
-        let mut inner = match writer.finish() {
-            Ok(inner) => inner,
-            Err(e) => {
-                self.state = State::Failed;
-                return Err(e);
-            }
-        };
+        if let Err(e) = writer.finish() {
+            self.state = State::Failed;
+            return Err(e.into());
+        }
+        let mut inner = writer.into_inner().into_inner();
         // Flushing the file buffer reports the error a full disk gives at
         // this point.
         if let Err(e) = inner.flush() {
