@@ -15,7 +15,7 @@
 //! "sim-s per wall-s" column (`n * 1e-6 s / median`). The target:
 //! reference-cylinder at least 700x real time.
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use pneu::sim::log::{LogOptions, McapLogger};
+use pneu::sim::log::{LogCompression, LogOptions, McapLogger};
 use pneu::sim::scenario::builtin::{load_builtin, BUILTIN};
 use pneu::sim::scenario::{RunOptions, ScenarioConfig, Simulation};
 use std::hint::black_box;
@@ -68,17 +68,17 @@ fn scenarios(c: &mut Criterion) {
     }
     let config = load_builtin("reference-cylinder", &[]).unwrap();
     g.throughput(Throughput::Elements(simulated_us(&config)));
-    // The default log (chunks compressed on a background thread), and the
-    // same file with the chunks compressed on the simulation's thread (the
-    // cost on a single core).
-    let inline = LogOptions {
-        compress_in_background: false,
-        ..LogOptions::default()
-    };
-    for (name, options) in [
-        ("reference-cylinder logged", LogOptions::default()),
-        ("reference-cylinder logged, compressed inline", inline),
+    // The log with each chunk compression (the default is zstd).
+    for compression in [
+        LogCompression::Zstd,
+        LogCompression::Lz4,
+        LogCompression::None,
     ] {
+        let name = format!("reference-cylinder logged, {compression}");
+        let options = LogOptions {
+            compression,
+            ..LogOptions::default()
+        };
         g.bench_function(name, |bench| {
             bench.iter_batched(
                 || {

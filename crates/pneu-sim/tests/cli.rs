@@ -227,6 +227,54 @@ fn run_with_options_and_a_file() {
 }
 
 #[test]
+fn log_compression_option_selects_the_chunk_compression() {
+    let dir = tempfile::tempdir().unwrap();
+    for bad in ["gzip", "ZSTD", ""] {
+        let out = pneu_sim(
+            dir.path(),
+            &["run", "reference-cylinder", "--log-compression", bad],
+        );
+        assert_eq!(out.status.code(), Some(2), "{bad}: {}", text(&out.stderr));
+        let err = text(&out.stderr);
+        assert!(err.contains("--log-compression"), "{err}");
+        assert!(err.contains("zstd, lz4, none"), "{err}");
+        assert!(
+            files(dir.path()).is_empty(),
+            "{bad}: {:?}",
+            files(dir.path())
+        );
+    }
+    // Each value, and the default (zstd).
+    for (args, chunk) in [
+        (&["--log-compression", "zstd"][..], "zstd"),
+        (&["--log-compression", "lz4"], "lz4"),
+        (&["--log-compression", "none"], ""),
+        (&[], "zstd"),
+    ] {
+        let mut all = vec![
+            "run",
+            "reference-cylinder",
+            "--duration",
+            "0.2",
+            "--out",
+            "c.mcap",
+        ];
+        all.extend_from_slice(args);
+        let out = pneu_sim(dir.path(), &all);
+        assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
+        let path = dir.path().join("c.mcap");
+        assert!(counts(&path).values().all(|&n| n == 200), "{args:?}");
+        let bytes = std::fs::read(&path).unwrap();
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        assert!(!summary.chunk_indexes.is_empty());
+        assert!(
+            summary.chunk_indexes.iter().all(|c| c.compression == chunk),
+            "{args:?}"
+        );
+    }
+}
+
+#[test]
 fn bad_input_exits_2_names_the_key_and_leaves_no_file() {
     let cases: &[(&[&str], &str)] = &[
         (

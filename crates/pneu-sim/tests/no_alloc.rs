@@ -144,7 +144,6 @@ fn hot_paths_do_not_allocate_and_the_log_stays_flat() {
     // 256 KiB chunks: many chunks in a short (debug-build) test.
     let opts = LogOptions {
         chunk_size_bytes: 256 << 10,
-        compress: true,
         ..LogOptions::default()
     };
     let mut log = McapLogger::create_with(dir.path().join("long.mcap"), opts).unwrap();

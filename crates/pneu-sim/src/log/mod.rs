@@ -19,9 +19,9 @@ pub const TIME_FIELD: &str = "t_s";
 /// The start of every numeric message, up to the time's value.
 const TIME_PREFIX: &[u8] = b"{\"t_s\":";
 
-/// The compression level given to the MCAP writer (0: the codec's
-/// default, module doc).
-const COMPRESSION_LEVEL: u32 = 0;
+/// The compression level given to the MCAP writer: zstd level 1 (module
+/// doc); for lz4 any level up to 2 is its fast default.
+const COMPRESSION_LEVEL: u32 = 1;
 
 /// Worker threads of the zstd encoder (0: compressed on the caller's
 /// thread, module doc).
@@ -528,7 +528,10 @@ fn is_refused_argument(e: &LogError) -> bool {
         e,
         LogError::TooLong { .. }
             | LogError::Mcap(
-                M::TooManyChannels | M::TooManySchemas | M::UnknownChannel(..) | M::UnknownSchema(..)
+                M::TooManyChannels
+                    | M::TooManySchemas
+                    | M::UnknownChannel(..)
+                    | M::UnknownSchema(..)
             )
     )
 }

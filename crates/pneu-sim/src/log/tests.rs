@@ -1,6 +1,7 @@
 use super::*;
 use crate::fault::{fault_record_schema, Edge, FaultRecord};
 use mcap::MessageStream;
+use proptest::prelude::*;
 
 const GROUPS: [(&str, &[&str]); 7] = [
     ("/reference", &["x_ref", "v_ref"]),
@@ -87,8 +88,7 @@ fn round_trip_channels_schemas_and_counts() {
     // Small chunks: several chunks, each zstd-compressed.
     let opts = LogOptions {
         chunk_size_bytes: 64 << 10,
-        compress: true,
-        ..LogOptions::default()
+        compression: LogCompression::Zstd,
     };
     write_log(&path, ticks, opts, true);
     let summary = check_log(&path, ticks);
@@ -101,19 +101,257 @@ fn round_trip_channels_schemas_and_counts() {
         assert_eq!(c.compression, "zstd");
         assert!(c.compressed_size < c.uncompressed_size / 3);
     }
-    // Uncompressed works too.
-    let plain = dir.path().join("plain.mcap");
-    write_log(
-        &plain,
-        10,
-        LogOptions {
-            compress: false,
-            ..opts
-        },
-        true,
+    // lz4 and uncompressed work too.
+    for (compression, name) in [(LogCompression::Lz4, "lz4"), (LogCompression::None, "")] {
+        let other = dir.path().join(format!("{compression}.mcap"));
+        write_log(
+            &other,
+            ticks,
+            LogOptions {
+                compression,
+                ..opts
+            },
+            true,
+        );
+        let s = check_log(&other, ticks);
+        assert!(s.chunk_indexes.len() > 3);
+        assert!(s.chunk_indexes.iter().all(|c| c.compression == name));
+    }
+}
+
+#[test]
+fn the_default_is_zstd_in_1_mib_chunks() {
+    let o = LogOptions::default();
+    assert_eq!(o.compression, LogCompression::Zstd);
+    assert_eq!(o.chunk_size_bytes, 1 << 20);
+}
+
+#[test]
+fn compression_names_parse_and_print() {
+    for (c, name) in [
+        (LogCompression::Zstd, "zstd"),
+        (LogCompression::Lz4, "lz4"),
+        (LogCompression::None, "none"),
+    ] {
+        assert_eq!(name.parse::<LogCompression>().unwrap(), c);
+        assert_eq!(c.to_string(), name);
+        assert!(LogCompression::NAMES.contains(&name));
+    }
+    let e = "gzip".parse::<LogCompression>().unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "unknown log compression `gzip`: expected one of zstd, lz4, none"
     );
-    let s = check_log(&plain, 10);
-    assert!(s.chunk_indexes.iter().all(|c| c.compression.is_empty()));
+    assert!("ZSTD".parse::<LogCompression>().is_err());
+    assert!("".parse::<LogCompression>().is_err());
+}
+
+/// One step of a log.
+#[derive(Debug, Clone)]
+enum Op {
+    /// A numeric channel with `n` fields (its schema repeats one of
+    /// another channel with the same fields), or an event channel.
+    Channel { n: u8, event: bool },
+    /// A message on the channel `pick % channels` at `t` (s), with values
+    /// from `seed`; an event message of `len` bytes on an event channel.
+    Message {
+        pick: u8,
+        t: f64,
+        seed: u32,
+        len: u16,
+    },
+    /// A metadata record with `k % 3` entries.
+    Metadata(u8),
+}
+
+fn op() -> impl Strategy<Value = Op> {
+    prop_oneof![
+        1 => (0u8..4, any::<bool>()).prop_map(|(n, event)| Op::Channel { n, event }),
+        12 => (any::<u8>(), 0.0f64..5.0, any::<u32>(), 0u16..2000)
+            .prop_map(|(pick, t, seed, len)| Op::Message { pick, t, seed, len }),
+        1 => any::<u8>().prop_map(Op::Metadata),
+    ]
+}
+
+fn compression() -> impl Strategy<Value = LogCompression> {
+    prop_oneof![
+        Just(LogCompression::Zstd),
+        Just(LogCompression::Lz4),
+        Just(LogCompression::None),
+    ]
+}
+
+/// Writes `ops` to an in-memory log; returns its bytes and the messages
+/// in writing order as (topic, log time, sequence, JSON text).
+fn write_ops(ops: &[Op], options: LogOptions) -> (Vec<u8>, Vec<(String, u64, u32, String)>) {
+    const FIELDS: [&str; 3] = ["a", "b", "c"];
+    let mut log = McapLogger::from_writer(io::Cursor::new(Vec::new()), options).unwrap();
+    let mut channels: Vec<(ChannelId, String, Option<usize>, u32)> = Vec::new();
+    let mut expected = Vec::new();
+    for op in ops {
+        match *op {
+            Op::Channel { n, event } => {
+                let topic = format!("/ch{}", channels.len());
+                let (id, fields) = if event {
+                    let schema = serde_json::json!({"type": "object"});
+                    let id = log.add_json_channel(&topic, "pneu.event", &schema).unwrap();
+                    (id, None)
+                } else {
+                    let n = usize::from(n % 4);
+                    (log.add_channel(&topic, &FIELDS[..n]).unwrap(), Some(n))
+                };
+                channels.push((id, topic, fields, 0));
+            }
+            Op::Message { pick, t, seed, len } if !channels.is_empty() => {
+                let n_channels = channels.len();
+                let (id, topic, fields, sequence) = &mut channels[usize::from(pick) % n_channels];
+                let text = match *fields {
+                    Some(n) => {
+                        let v: Vec<f64> =
+                            (0..n).map(|i| f64::from(seed) * 1e-3 + i as f64).collect();
+                        log.write(*id, t, &v).unwrap();
+                        let num = |x: f64| serde_json::to_string(&x).unwrap();
+                        let mut text = format!("{{\"{TIME_FIELD}\":{}", num(t));
+                        for (f, x) in FIELDS.iter().zip(&v) {
+                            text.push_str(&format!(",\"{f}\":{}", num(*x)));
+                        }
+                        text + "}"
+                    }
+                    None => {
+                        let v =
+                            serde_json::json!({"seed": seed, "pad": "x".repeat(usize::from(len))});
+                        log.write_json(*id, t, &v).unwrap();
+                        serde_json::to_string(&v).unwrap()
+                    }
+                };
+                expected.push((topic.clone(), (t * 1e9).round() as u64, *sequence, text));
+                *sequence += 1;
+            }
+            Op::Message { .. } => {}
+            Op::Metadata(k) => {
+                let entries = (0..k % 3)
+                    .map(|i| (format!("key{i}"), format!("value {k} {i}")))
+                    .collect();
+                log.write_metadata(&format!("meta{k}"), &entries).unwrap();
+            }
+        }
+    }
+    log.finish().unwrap();
+    (log.into_inner().unwrap().into_inner(), expected)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+
+    #[test]
+    fn any_sequence_reads_back_whole_for_every_compression(
+        ops in prop::collection::vec(op(), 0..400),
+        compression in compression(),
+        chunk_size_bytes in 1u64..20_000,
+    ) {
+        let options = LogOptions { chunk_size_bytes, compression };
+        let (bytes, expected) = write_ops(&ops, options);
+        let got: Vec<(String, u64, u32, String)> = MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| {
+                let m = m.unwrap();
+                prop_assert_eq!(m.publish_time, m.log_time);
+                Ok((
+                    m.channel.topic.clone(),
+                    m.log_time,
+                    m.sequence,
+                    String::from_utf8(m.data.into_owned()).unwrap(),
+                ))
+            })
+            .collect::<Result<_, _>>()?;
+        prop_assert_eq!(&got, &expected);
+        let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary section");
+        let stats = summary.stats.as_ref().unwrap();
+        prop_assert_eq!(stats.message_count, expected.len() as u64);
+        let channels = ops.iter().filter(|o| matches!(o, Op::Channel { .. })).count();
+        prop_assert_eq!(summary.channels.len(), channels);
+        let metadata: Vec<String> = ops
+            .iter()
+            .filter_map(|o| match o {
+                Op::Metadata(k) => Some(format!("meta{k}")),
+                _ => None,
+            })
+            .collect();
+        let names: Vec<String> = summary.metadata_indexes.iter().map(|m| m.name.clone()).collect();
+        prop_assert_eq!(names, metadata);
+        let name = match compression {
+            LogCompression::None => "",
+            c => c.name(),
+        };
+        prop_assert!(summary.chunk_indexes.iter().all(|c| c.compression == name));
+        let indexed: u64 = summary
+            .chunk_indexes
+            .iter()
+            .filter(|c| !c.message_index_offsets.is_empty())
+            .map(|c| {
+                let index = summary.read_message_indexes(&bytes, c).unwrap();
+                index.values().map(Vec::len).sum::<usize>() as u64
+            })
+            .sum();
+        prop_assert_eq!(indexed, expected.len() as u64, "every message is indexed");
+    }
+}
+
+#[test]
+fn a_length_past_u32_is_an_error_that_names_the_field() {
+    // A 4 GiB string cannot be made in a test: the bound, the map's
+    // length and the message are checked on lengths.
+    assert!(fits_u32(u32::MAX as usize, "a channel topic").is_ok());
+    let e = fits_u32(u32::MAX as usize + 1, "a channel topic").unwrap_err();
+    assert!(matches!(e, LogError::TooLong { what: "a channel topic", bytes } if bytes == 1 << 32));
+    assert_eq!(
+        e.to_string(),
+        "a channel topic of 4294967296 bytes does not fit an MCAP u32 length"
+    );
+    let mut map = BTreeMap::new();
+    assert_eq!(map_len(&map), 0);
+    map.insert("ab".to_owned(), "cde".to_owned());
+    map.insert("f".to_owned(), String::new());
+    assert_eq!(map_len(&map), (8 + 5) + (8 + 1));
+    let mut log =
+        McapLogger::from_writer(io::Cursor::new(Vec::new()), LogOptions::default()).unwrap();
+    log.write_metadata("pneu.scenario", &map).unwrap();
+    log.finish().unwrap();
+    let bytes = log.into_inner().unwrap().into_inner();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(summary.metadata_indexes[0].name, "pneu.scenario");
+    let meta = mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).unwrap();
+    assert_eq!(meta.metadata, map);
+}
+
+#[test]
+fn a_message_on_an_unknown_channel_is_an_error() {
+    let mut log =
+        McapLogger::from_writer(io::Cursor::new(Vec::new()), LogOptions::default()).unwrap();
+    let id = log.add_channel("/plant", &["x"]).unwrap();
+    let ev = log
+        .add_json_channel("/fault_events", "pneu.fault_event", &fault_record_schema())
+        .unwrap();
+    assert!(matches!(
+        log.write(ChannelId(7), 0.0, &[1.0]),
+        Err(LogError::UnknownChannel(ChannelId(7)))
+    ));
+    assert!(matches!(
+        log.write_json(ChannelId(7), 0.0, &1),
+        Err(LogError::UnknownChannel(_))
+    ));
+    assert!(matches!(
+        log.write_pairs(ChannelId(7), 0.0, &[("x", 1.0)]),
+        Err(LogError::UnknownChannel(_))
+    ));
+    // The logger stays usable and the refused messages are not in it.
+    log.write(id, 0.0, &[1.0]).unwrap();
+    log.write_json(ev, 0.0, &serde_json::json!({"t_s": 0.0}))
+        .unwrap();
+    log.finish().unwrap();
+    let bytes = log.into_inner().unwrap().into_inner();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(summary.stats.unwrap().message_count, 2);
 }
 
 #[test]
@@ -416,43 +654,54 @@ impl Write for SmallDisk {
 
 #[test]
 fn full_disk_mid_run_is_an_error_not_a_panic() {
-    let disk = SmallDisk {
-        data: io::Cursor::new(Vec::new()),
-        room: 20_000,
-    };
-    let opts = LogOptions {
-        chunk_size_bytes: 4096,
-        compress: true,
-        ..LogOptions::default()
-    };
-    let mut log = McapLogger::from_writer(disk, opts).unwrap();
-    let id = log
-        .add_channel("/plant", &["x", "v", "p_a", "p_b"])
-        .unwrap();
-    let mut written = 0u64;
-    let err = loop {
-        let x = (written as f64 * 0.37).sin();
-        match log.write(id, written as f64 * 1e-3, &[x, 0.2 * x, 3e5 + x, 2e5 - x]) {
-            Ok(()) => written += 1,
-            Err(e) => break e,
-        }
-        assert!(written < 1_000_000, "the small disk never filled");
-    };
-    assert!(written > 10, "some ticks fit before the disk filled");
-    assert!(
-        matches!(&err, LogError::Io(io) if io.raw_os_error() == Some(28)),
-        "{err:?}"
-    );
-    assert!(
-        err.to_string().starts_with("writing the log file failed"),
-        "{err}"
-    );
-    assert!(matches!(
-        log.write(id, 0.0, &[0.0; 4]),
-        Err(LogError::Failed)
-    ));
-    assert!(matches!(log.finish(), Err(LogError::Failed)));
-    drop(log); // no panic in Drop either
+    for compression in [
+        LogCompression::Zstd,
+        LogCompression::Lz4,
+        LogCompression::None,
+    ] {
+        let disk = SmallDisk {
+            data: io::Cursor::new(Vec::new()),
+            room: 20_000,
+        };
+        let opts = LogOptions {
+            chunk_size_bytes: 4096,
+            compression,
+        };
+        let mut log = McapLogger::from_writer(disk, opts).unwrap();
+        let id = log
+            .add_channel("/plant", &["x", "v", "p_a", "p_b"])
+            .unwrap();
+        let mut written = 0u64;
+        let err = loop {
+            let x = (written as f64 * 0.37).sin();
+            match log.write(id, written as f64 * 1e-3, &[x, 0.2 * x, 3e5 + x, 2e5 - x]) {
+                Ok(()) => written += 1,
+                Err(e) => break e,
+            }
+            assert!(
+                written < 1_000_000,
+                "{compression}: the small disk never filled"
+            );
+        };
+        assert!(
+            written > 10,
+            "{compression}: some ticks fit before the disk filled"
+        );
+        assert!(
+            matches!(&err, LogError::Io(io) if io.raw_os_error() == Some(28)),
+            "{compression}: {err:?}"
+        );
+        assert!(
+            err.to_string().starts_with("writing the log file failed"),
+            "{err}"
+        );
+        assert!(matches!(
+            log.write(id, 0.0, &[0.0; 4]),
+            Err(LogError::Failed)
+        ));
+        assert!(matches!(log.finish(), Err(LogError::Failed)));
+        drop(log); // no panic in Drop either
+    }
 }
 
 #[cfg(target_os = "linux")]
