@@ -5,8 +5,7 @@
 //! `pneu-sim run` does),
 //! plus the reference-cylinder run with its MCAP log written (to memory, so
 //! that the disk does not enter the timing) against the same run unlogged,
-//! with the log's chunks compressed on a background thread (the default)
-//! and on the simulation's thread.
+//! once per chunk compression (zstd, the default; lz4; none).
 //! Setup (reading and validating the scenario, building the simulation, the
 //! logger) is not timed.
 //!

@@ -9,7 +9,7 @@
 //!   and both branches of the hysteresis act); encoder quantised to 1e-3
 //!   rad, pressures with 200 Pa noise, ToF at 30 Hz with 2 mm noise;
 //! - one DGPIL-25-500 class cylinder (`pneu_sim::plant::cylinder`, SYNC
-//! preset with two valves, from rest at x = 0, both chambers at 0.2
+//!   preset with two valves, from rest at x = 0, both chambers at 0.2
 //!   MPa gauge) under [`ArcMotion`] on chamber A and [`ArcPressure`] on
 //!   chamber B (SYNC presets, `C_q^` shared as in `SyncPair`), tracking
 //!   SYNC's smooth step to 0.3 m with the 0.2 MPa gauge counter

@@ -40,8 +40,8 @@
 //! - [`metrics`]: streaming max / RMS / mean absolute error, input RMS, mean
 //!   absolute value and total variation, integrals (air mass), flat dotted
 //!   keys for `summary.json`.
-//! - [`log`]: the MCAP logger (JSON messages, JSON-Schema channels, zstd
-//!   chunks, streamed) and the interrupt flag.
+//! - [`log`]: the MCAP logger (JSON messages, JSON-Schema channels, zstd,
+//!   lz4 or uncompressed chunks, streamed) and the interrupt flag.
 //! - [`record`]: the in-memory [`record::Recorder`] (every logged signal as
 //!   a column, for the Python bindings) and [`record::Tee`]; it and the
 //!   MCAP logger are the run loop's [`log::SignalSink`]s.

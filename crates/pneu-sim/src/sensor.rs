@@ -12,8 +12,8 @@
 //!    `noise_std`, drawn from a seeded ChaCha8 generator, so a run repeats bit
 //!    for bit with the same seed (pressure transducers: a few hundred Pa).
 //! 3. **Quantisation** ([`quantize`]): the noisy value is rounded to the
-//!    nearest multiple of `resolution` (the 0.1 um optical encoder of VERT
-//!, a few um for the MTS transducer of SYNC). Rounding to nearest
+//!    nearest multiple of `resolution` (the 0.1 um optical encoder of VERT,
+//!    a few um for the MTS transducer of SYNC). Rounding to nearest
 //!    gives an error uniform in `[-resolution/2, resolution/2]`; a real
 //!    incremental encoder truncates counts, an offset of half a count that
 //!    no controller here can tell from a zero offset.

@@ -178,17 +178,13 @@ fn hot_paths_do_not_allocate_and_the_log_stays_flat() {
     // 100k ticks x ~190 bytes of JSON is ~75 chunks of 256 KiB; the 19 MB
     // of JSON written stay on disk, not in memory. What may differ between
     // the start and the end of the window: the chunk index (about a
-    // hundred bytes per chunk) and the compressed chunks on their way to
-    // the file, at most five buffers of a compressed chunk and zstd's
-    // output slack (log/compress.rs: two ended chunks, one being
-    // compressed, two spares; here each under 200 KB). The pieces' pool
-    // (16 x 68 KiB) is allocated when the log is opened. Measured: 19 kB
-    // (release), 31 kB (debug).
+    // hundred bytes per chunk) and the buffers of the chunk being filled
+    // (records, compressed bytes, message indexes), each under a chunk's
+    // size. Measured: a net change of -11 kB (debug).
     assert!(net < 1536 * 1024, "net growth {net} bytes: {change:?}");
     // Allocations happen per chunk (buffers, message-index vectors), not
     // per message: measured 1546 allocations and 6541 reallocations for
-    // 300000 messages in ~75 chunks with mcap::Writer, 158 and 5 with the
-    // log's own writer.
+    // 300000 messages in ~75 chunks.
     assert!(
         change.allocations + change.reallocations < 300_000 / 20,
         "{change:?}"

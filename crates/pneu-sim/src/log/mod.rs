@@ -1,15 +1,68 @@
-//! DOC PLACEHOLDER
+//! MCAP logs of a run: JSON messages on JSON-Schema channels, written with
+//! the `mcap` crate's [`mcap::Writer`] (chunked, indexed, with a summary
+//! section) and streamed to disk while the simulation runs.
+//!
+//! One channel per signal group (`/reference`, `/measurement`, `/plant`,
+//! `/estimates`, `/command`, `/diagnostics`, `/faults`, ...), one message per
+//! channel per tick. A numeric channel is declared with its field names
+//! ([`McapLogger::add_channel`]) and written with one `f64` per field in the
+//! same order ([`McapLogger::write`]): the message is the JSON object
+//! `{"t_s": <time>, "<field>": <value>, ...}`, its schema (encoding
+//! `jsonschema`) lists every field as a number, and Foxglove plots the
+//! fields without plug-ins (`/plant.x`). NaN and infinite values are written
+//! as `null` (JSON has no NaN), and the schema's description says so. Event
+//! channels with their own schema (fault transitions, see
+//! [`crate::fault::FaultRecord`]) take any `Serialize` value
+//! ([`McapLogger::add_json_channel`], [`McapLogger::write_json`]).
+//!
+//! Times: `log_time` and `publish_time` are the simulated time in integer
+//! nanoseconds (`round(t_s * 1e9)`); `t_s` repeats it in seconds for readers
+//! that only see the JSON.
+//!
+//! What the logger adds to the MCAP writer: the JSON text of each numeric
+//! message, built in a reused buffer (shortest round-trip floats, the text
+//! serde_json writes, with a cache of recent values); the channel, field,
+//! time and length checks ([`LogError`]); and the file's life cycle below.
+//! The writer assembles each chunk in memory, compresses it on the caller's
+//! thread and writes it whole with its message indexes; the summary
+//! (schemas, channels, statistics, chunk and metadata indexes) and the
+//! footer come at [`McapLogger::finish`]. Memory stays flat whatever the
+//! run's length, except the summary's chunk index (about a hundred bytes
+//! per chunk, a chunk per few thousand ticks).
+//!
+//! Compression and chunk size ([`LogOptions`]; `pneu-sim run
+//! --log-compression zstd|lz4|none`): the default is zstd (level 1) in
+//! chunks of 1 MiB of uncompressed records. On `pneu-sim run
+//! reference-cylinder --duration 10` zstd writes a 2.0 MB file, lz4 3.0 MB
+//! and uncompressed chunks 6.7 MB; lz4 is about 1.4x cheaper in time than
+//! zstd and uncompressed chunks about 2x, but logs are kept and shared, so
+//! the default is the smallest file, and the other two are there for runs
+//! where the logging time matters more than the disk. Level 1 is both
+//! faster and smaller here than zstd's default level 3; zstd's worker
+//! threads do not pay on a machine whose cores run simulations; files
+//! grow by 3 % from 1 MiB chunks down to 64 KiB and shrink by under 0.2 %
+//! up to 4 MiB, at the same cost.
+//!
+//! Closing: [`McapLogger::finish`] writes the summary and footer and flushes
+//! the file; if the logger is dropped without it (an early return, a panic
+//! unwinding), `Drop` finishes it, so the file is complete and indexed. An
+//! interrupted run (Ctrl-C, SIGTERM) should stop its loop and finish:
+//! [`install_interrupt_handler`] returns a [`StopFlag`] the loop polls. I/O
+//! errors (an unwritable path, a full disk) come back as [`LogError`], never
+//! as a panic.
+
+mod options;
 
 use mcap::records::{MessageHeader, Metadata};
 use mcap::write::NoSeek;
-use mcap::{Compression, WriteOptions, Writer};
+use mcap::{WriteOptions, Writer};
+pub use options::{LogCompression, LogOptions, UnknownCompression, DEFAULT_CHUNK_SIZE};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -23,8 +76,8 @@ const TIME_PREFIX: &[u8] = b"{\"t_s\":";
 /// doc); for lz4 any level up to 2 is its fast default.
 const COMPRESSION_LEVEL: u32 = 1;
 
-/// Worker threads of the zstd encoder (0: compressed on the caller's
-/// thread, module doc).
+/// Worker threads of the zstd encoder: none, the chunks are compressed on
+/// the caller's thread (module doc).
 const ZSTD_THREADS: u32 = 0;
 
 /// What can go wrong while logging.
@@ -250,98 +303,6 @@ impl<W: Write> SignalSink for McapLogger<W> {
     }
     fn finish(&mut self) -> Result<LogSummary, LogError> {
         McapLogger::finish(self)
-    }
-}
-
-/// How the chunks of a log are compressed (module doc for the default).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum LogCompression {
-    /// zstd: the smallest files.
-    #[default]
-    Zstd,
-    /// lz4: larger files than zstd, cheaper to write and read.
-    Lz4,
-    /// Uncompressed chunks.
-    None,
-}
-
-impl LogCompression {
-    /// The names accepted by [`FromStr`] (`--log-compression`), in the
-    /// order of the variants.
-    pub const NAMES: [&'static str; 3] = ["zstd", "lz4", "none"];
-
-    /// The name of the compression (`"zstd"`, `"lz4"`, `"none"`).
-    pub fn name(self) -> &'static str {
-        match self {
-            LogCompression::Zstd => "zstd",
-            LogCompression::Lz4 => "lz4",
-            LogCompression::None => "none",
-        }
-    }
-
-    fn mcap(self) -> Option<Compression> {
-        match self {
-            LogCompression::Zstd => Some(Compression::Zstd),
-            LogCompression::Lz4 => Some(Compression::Lz4),
-            LogCompression::None => None,
-        }
-    }
-}
-
-impl fmt::Display for LogCompression {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// A compression name that is not one of [`LogCompression::NAMES`].
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct UnknownCompression(pub String);
-
-impl fmt::Display for UnknownCompression {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "unknown log compression `{}`: expected one of zstd, lz4, none",
-            self.0
-        )
-    }
-}
-
-impl std::error::Error for UnknownCompression {}
-
-impl FromStr for LogCompression {
-    type Err = UnknownCompression;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "zstd" => Ok(LogCompression::Zstd),
-            "lz4" => Ok(LogCompression::Lz4),
-            "none" => Ok(LogCompression::None),
-            other => Err(UnknownCompression(other.to_owned())),
-        }
-    }
-}
-
-/// Writer settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LogOptions {
-    /// Uncompressed bytes after which a chunk is closed (default
-    /// [`DEFAULT_CHUNK_SIZE`]).
-    pub chunk_size_bytes: u64,
-    /// The chunks' compression (default [`LogCompression::Zstd`]).
-    pub compression: LogCompression,
-}
-
-/// The default chunk size (module doc): 1 MiB of uncompressed records.
-pub const DEFAULT_CHUNK_SIZE: u64 = 1 << 20;
-
-impl Default for LogOptions {
-    fn default() -> Self {
-        Self {
-            chunk_size_bytes: DEFAULT_CHUNK_SIZE,
-            compression: LogCompression::default(),
-        }
     }
 }
 

@@ -181,9 +181,12 @@ fn compression() -> impl Strategy<Value = LogCompression> {
     ]
 }
 
+/// A message as read back: topic, log time (ns), sequence, JSON text.
+type Read = (String, u64, u32, String);
+
 /// Writes `ops` to an in-memory log; returns its bytes and the messages
-/// in writing order as (topic, log time, sequence, JSON text).
-fn write_ops(ops: &[Op], options: LogOptions) -> (Vec<u8>, Vec<(String, u64, u32, String)>) {
+/// in writing order.
+fn write_ops(ops: &[Op], options: LogOptions) -> (Vec<u8>, Vec<Read>) {
     const FIELDS: [&str; 3] = ["a", "b", "c"];
     let mut log = McapLogger::from_writer(io::Cursor::new(Vec::new()), options).unwrap();
     let mut channels: Vec<(ChannelId, String, Option<usize>, u32)> = Vec::new();
@@ -251,7 +254,7 @@ proptest! {
     ) {
         let options = LogOptions { chunk_size_bytes, compression };
         let (bytes, expected) = write_ops(&ops, options);
-        let got: Vec<(String, u64, u32, String)> = MessageStream::new(&bytes)
+        let got: Vec<Read> = MessageStream::new(&bytes)
             .unwrap()
             .map(|m| {
                 let m = m.unwrap();
