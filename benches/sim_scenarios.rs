@@ -5,8 +5,7 @@
 //! `pneu-sim run` does),
 //! plus the reference-cylinder run with its MCAP log written (to memory, so
 //! that the disk does not enter the timing) against the same run unlogged,
-//! with the log's chunks compressed on a background thread (the default)
-//! and on the simulation's thread.
+//! once per chunk compression (zstd, the default; lz4; none).
 //! Setup (reading and validating the scenario, building the simulation, the
 //! logger) is not timed.
 //!
@@ -15,7 +14,7 @@
 //! "sim-s per wall-s" column (`n * 1e-6 s / median`). The target:
 //! reference-cylinder at least 700x real time.
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use pneu::sim::log::{LogOptions, McapLogger};
+use pneu::sim::log::{LogCompression, LogOptions, McapLogger};
 use pneu::sim::scenario::builtin::{load_builtin, BUILTIN};
 use pneu::sim::scenario::{RunOptions, ScenarioConfig, Simulation};
 use std::hint::black_box;
@@ -68,17 +67,17 @@ fn scenarios(c: &mut Criterion) {
     }
     let config = load_builtin("reference-cylinder", &[]).unwrap();
     g.throughput(Throughput::Elements(simulated_us(&config)));
-    // The default log (chunks compressed on a background thread), and the
-    // same file with the chunks compressed on the simulation's thread (the
-    // cost on a single core).
-    let inline = LogOptions {
-        compress_in_background: false,
-        ..LogOptions::default()
-    };
-    for (name, options) in [
-        ("reference-cylinder logged", LogOptions::default()),
-        ("reference-cylinder logged, compressed inline", inline),
+    // The log with each chunk compression (the default is zstd).
+    for compression in [
+        LogCompression::Zstd,
+        LogCompression::Lz4,
+        LogCompression::None,
     ] {
+        let name = format!("reference-cylinder logged, {compression}");
+        let options = LogOptions {
+            compression,
+            ..LogOptions::default()
+        };
         g.bench_function(name, |bench| {
             bench.iter_batched(
                 || {
