@@ -120,7 +120,7 @@ pub fn f64_slice_finite<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<F6
     if let Some(i) = s.iter().position(|x| !x.is_finite()) {
         return Err(PyValueError::new_err(format!(
             "`{name}` must be finite, got {} at index {i}",
-            s[i]
+            pneu_sim::error::Num(s[i])
         )));
     }
     Ok(s)
@@ -146,7 +146,8 @@ pub fn finite_f64(x: f64, name: &str) -> PyResult<f64> {
         Ok(x)
     } else {
         Err(PyValueError::new_err(format!(
-            "`{name}` must be finite, got {x}"
+            "`{name}` must be finite, got {}",
+            pneu_sim::error::Num(x)
         )))
     }
 }

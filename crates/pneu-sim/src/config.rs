@@ -152,7 +152,12 @@ pub fn check_range(
         let r = if hi_closed { ']' } else { ')' };
         Err(SimConfigError::new(
             key,
-            format!("must be in {l}{lo}, {hi}{r}, got {x}"),
+            format!(
+                "must be in {l}{}, {}{r}, got {}",
+                crate::error::Num(lo),
+                crate::error::Num(hi),
+                crate::error::Num(x)
+            ),
         ))
     }
 }

@@ -65,6 +65,25 @@ impl From<pneu_core::ConfigError> for SimConfigError {
     }
 }
 
+/// A number as error messages print it: the shortest text that reads back
+/// as the same `f64`, with an exponent for large and small magnitudes
+/// (`1e300`, `1e-300`, `0.1`, `20000`, `-1.5`, `NaN`, `inf`), where `{}`
+/// would print every digit of the decimal expansion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let s = format!("{:?}", self.0);
+        f.write_str(s.strip_suffix(".0").unwrap_or(&s))
+    }
+}
+
+/// `x` formatted as [`Num`] does.
+pub fn fmt_num(x: f64) -> String {
+    Num(x).to_string()
+}
+
 /// Checks that `x` is finite; the reason quotes the value found.
 pub fn check_finite(key: &str, x: f64) -> Result<f64, SimConfigError> {
     if x.is_finite() {
@@ -72,7 +91,7 @@ pub fn check_finite(key: &str, x: f64) -> Result<f64, SimConfigError> {
     } else {
         Err(SimConfigError::new(
             key,
-            format!("must be a finite number, got {x}"),
+            format!("must be a finite number, got {}", Num(x)),
         ))
     }
 }
@@ -85,7 +104,7 @@ pub fn check_positive(key: &str, x: f64) -> Result<f64, SimConfigError> {
     } else {
         Err(SimConfigError::new(
             key,
-            format!("must be greater than 0, got {x}"),
+            format!("must be greater than 0, got {}", Num(x)),
         ))
     }
 }
@@ -98,7 +117,7 @@ pub fn check_non_negative(key: &str, x: f64) -> Result<f64, SimConfigError> {
     } else {
         Err(SimConfigError::new(
             key,
-            format!("must be 0 or greater, got {x}"),
+            format!("must be 0 or greater, got {}", Num(x)),
         ))
     }
 }
@@ -111,7 +130,7 @@ pub fn check_in_closed(key: &str, x: f64, lo: f64, hi: f64) -> Result<f64, SimCo
     } else {
         Err(SimConfigError::new(
             key,
-            format!("must be in [{lo}, {hi}], got {x}"),
+            format!("must be in [{}, {}], got {}", Num(lo), Num(hi), Num(x)),
         ))
     }
 }

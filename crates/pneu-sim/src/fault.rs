@@ -396,7 +396,7 @@ fn validate_event(
     if c.start_s < 0.0 {
         return Err(SimConfigError::new(
             key("start_s"),
-            format!("must be 0 or greater, got {}", c.start_s),
+            format!("must be 0 or greater, got {}", crate::error::Num(c.start_s)),
         ));
     }
     if let Some(end) = c.end_s {
@@ -404,7 +404,11 @@ fn validate_event(
         if end <= c.start_s {
             return Err(SimConfigError::new(
                 key("end_s"),
-                format!("must be greater than start_s ({}), got {end}", c.start_s),
+                format!(
+                    "must be greater than start_s ({}), got {}",
+                    crate::error::Num(c.start_s),
+                    crate::error::Num(end)
+                ),
             ));
         }
     }
@@ -471,7 +475,7 @@ fn validate_event(
             if !(p > 0.0 && p <= 1.0) {
                 return Err(SimConfigError::new(
                     key("probability"),
-                    format!("must be in (0, 1], got {p}"),
+                    format!("must be in (0, 1], got {}", crate::error::Num(p)),
                 ));
             }
             FaultKind::Disturbance {

@@ -385,6 +385,16 @@ impl<A: SignalSink, B: SignalSink> SignalSink for Tee<'_, A, B> {
         Ok(self.push(a, b))
     }
 
+    fn add_fields_channel(
+        &mut self,
+        topic: &str,
+        fields: &[crate::log::Field],
+    ) -> Result<ChannelId, LogError> {
+        let a = self.a.add_fields_channel(topic, fields)?;
+        let b = self.b.add_fields_channel(topic, fields)?;
+        Ok(self.push(a, b))
+    }
+
     fn add_json_channel(
         &mut self,
         topic: &str,

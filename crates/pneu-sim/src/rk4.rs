@@ -108,8 +108,9 @@ impl Rk4Config {
             return Err(SimConfigError::new(
                 "control_rate_hz",
                 format!(
-                    "must be in (0, {MAX_CONTROL_RATE_HZ}], got {}",
-                    self.control_rate_hz
+                    "must be in (0, {}], got {}",
+                    crate::error::Num(MAX_CONTROL_RATE_HZ),
+                    crate::error::Num(self.control_rate_hz)
                 ),
             ));
         }

@@ -272,7 +272,11 @@ impl SensorConfig {
             if rate > control_rate * (1.0 + 1e-9) {
                 return Err(SimConfigError::new(
                     "update_rate_hz",
-                    format!("must be in (0, {control_rate}] (the control rate), got {rate}"),
+                    format!(
+                        "must be in (0, {}] (the control rate), got {}",
+                        crate::error::Num(control_rate),
+                        crate::error::Num(rate)
+                    ),
                 ));
             }
         }

@@ -316,7 +316,8 @@ impl Controller {
             Some(p) if p.is_finite() && p > 0.0 => p,
             Some(p) => {
                 return Err(PyValueError::new_err(format!(
-                    "`period` must be finite and > 0, got {p}"
+                    "`period` must be finite and > 0, got {}",
+                    pneu_sim::error::Num(p)
                 )))
             }
             None => scenario_period,

@@ -69,7 +69,7 @@ fn _fit_pwm_valve<'py>(
             if let Some(i) = lab.iter().position(|x| !x.is_finite()) {
                 return Err(PyValueError::new_err(format!(
                     "`sets` must be finite, got {} at index {i}",
-                    lab[i]
+                    pneu_sim::error::Num(lab[i])
                 )));
             }
             let mut order: Vec<usize> = (0..n).collect();

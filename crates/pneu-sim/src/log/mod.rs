@@ -8,9 +8,11 @@
 //! ([`McapLogger::add_channel`]) and written with one `f64` per field in the
 //! same order ([`McapLogger::write`]): the message is the JSON object
 //! `{"t_s": <time>, "<field>": <value>, ...}`, its schema (encoding
-//! `jsonschema`) lists every field as a number, and Foxglove plots the
-//! fields without plug-ins (`/plant.x`). NaN and infinite values are written
-//! as `null` (JSON has no NaN), and the schema's description says so. Event
+//! `jsonschema`, Draft 2020-12, [`numeric_schema`]) lists every field as a
+//! number, and Foxglove plots the fields without plug-ins (`/plant.x`). NaN
+//! and infinite values are written as `null` (JSON has no NaN): a channel
+//! declared with [`Field`]s ([`McapLogger::add_fields_channel`]) types the
+//! fields that can be null `["number", "null"]` and says when. Event
 //! channels with their own schema (fault transitions, see
 //! [`crate::fault::FaultRecord`]) take any `Serialize` value
 //! ([`McapLogger::add_json_channel`], [`McapLogger::write_json`]).
@@ -52,11 +54,13 @@
 //! as a panic.
 
 mod options;
+mod schema;
 
 use mcap::records::{MessageHeader, Metadata};
 use mcap::write::NoSeek;
 use mcap::{WriteOptions, Writer};
 pub use options::{LogCompression, LogOptions, UnknownCompression, DEFAULT_CHUNK_SIZE};
+pub use schema::{numeric_schema, unit_of, Field};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
@@ -251,6 +255,12 @@ pub trait SignalSink {
     ) -> Result<(), LogError>;
     /// Registers a numeric channel with `fields` (besides the time).
     fn add_channel(&mut self, topic: &str, fields: &[&str]) -> Result<ChannelId, LogError>;
+    /// Registers a numeric channel whose fields say which may be null; a
+    /// sink without schemas registers the names.
+    fn add_fields_channel(&mut self, topic: &str, fields: &[Field]) -> Result<ChannelId, LogError> {
+        let names: Vec<&str> = fields.iter().map(|f| f.name.as_str()).collect();
+        self.add_channel(topic, &names)
+    }
     /// Registers an event channel with its JSON Schema.
     fn add_json_channel(
         &mut self,
@@ -281,6 +291,9 @@ impl<W: Write> SignalSink for McapLogger<W> {
     }
     fn add_channel(&mut self, topic: &str, fields: &[&str]) -> Result<ChannelId, LogError> {
         McapLogger::add_channel(self, topic, fields)
+    }
+    fn add_fields_channel(&mut self, topic: &str, fields: &[Field]) -> Result<ChannelId, LogError> {
+        McapLogger::add_fields_channel(self, topic, fields)
     }
     fn add_json_channel(
         &mut self,
@@ -432,29 +445,6 @@ impl<W: Write> fmt::Debug for McapLogger<W> {
             .field("channels", &self.channels)
             .finish_non_exhaustive()
     }
-}
-
-/// The JSON Schema of a numeric channel with `fields` (besides `t_s`).
-pub fn numeric_schema(topic: &str, fields: &[&str]) -> serde_json::Value {
-    let mut props = serde_json::Map::new();
-    props.insert(
-        TIME_FIELD.to_owned(),
-        serde_json::json!({"type": "number", "description": "simulated time (s)"}),
-    );
-    for f in fields {
-        props.insert((*f).to_owned(), serde_json::json!({"type": "number"}));
-    }
-    let required: Vec<&str> = std::iter::once(TIME_FIELD)
-        .chain(fields.iter().copied())
-        .collect();
-    serde_json::json!({
-        "title": topic,
-        "description": "pneu-sim signals of one control tick, SI units (Pa absolute, m, rad, s, kg) unless the field name says otherwise. A NaN or infinite value is written as null.",
-        "type": "object",
-        "properties": props,
-        "required": required,
-        "additionalProperties": false
-    })
 }
 
 fn valid_field(f: &str) -> bool {
@@ -630,19 +620,40 @@ impl<W: Write> McapLogger<W> {
 
     /// Registers a numeric channel on `topic` with `fields` (besides the
     /// automatic `t_s`), schema from [`numeric_schema`] named
-    /// `pneu.<topic without the leading slash>`. Field names must be unique
-    /// and of the form `[A-Za-z_][A-Za-z0-9_]*` (simple Foxglove paths);
-    /// `t_s` is reserved.
+    /// `pneu.<topic without the leading slash>`, every field typed
+    /// `["number", "null"]` (the logger cannot know which values may be NaN;
+    /// [`add_fields_channel`](Self::add_fields_channel) says it). Field names
+    /// must be unique and of the form `[A-Za-z_][A-Za-z0-9_]*` (simple
+    /// Foxglove paths); `t_s` is reserved.
     pub fn add_channel(&mut self, topic: &str, fields: &[&str]) -> Result<ChannelId, LogError> {
+        let fields: Vec<Field> = fields
+            .iter()
+            .map(|f| Field::nullable(*f, schema::UNKNOWN_NULL))
+            .collect();
+        self.add_fields_channel(topic, &fields)
+    }
+
+    /// Registers a numeric channel as [`add_channel`](Self::add_channel)
+    /// does, its schema typing only the fields with a
+    /// [`Field::null_when`] as nullable.
+    pub fn add_fields_channel(
+        &mut self,
+        topic: &str,
+        fields: &[Field],
+    ) -> Result<ChannelId, LogError> {
         for (i, f) in fields.iter().enumerate() {
-            if !valid_field(f) || *f == TIME_FIELD || fields[..i].contains(f) {
+            let name = f.name.as_str();
+            if !valid_field(name)
+                || name == TIME_FIELD
+                || fields[..i].iter().any(|g| g.name == name)
+            {
                 return Err(LogError::BadField {
                     topic: topic.to_owned(),
-                    field: (*f).to_owned(),
+                    field: name.to_owned(),
                 });
             }
         }
-        let keys = fields.iter().map(|f| format!(",\"{f}\":")).collect();
+        let keys = fields.iter().map(|f| format!(",\"{}\":", f.name)).collect();
         let schema = numeric_schema(topic, fields);
         self.register(topic, &schema_name(topic), &schema, Kind::Numeric { keys })
     }

@@ -375,8 +375,9 @@ fn levels(key: &str, table: &[(f64, f64)]) -> Result<[(f64, f64); MAX_LEVELS], S
             return Err(SimConfigError::new(
                 format!("{key}[{i}][0]"),
                 format!(
-                    "positions must be non-decreasing, got {x} after {}",
-                    table[i - 1].0
+                    "positions must be non-decreasing, got {} after {}",
+                    crate::error::Num(x),
+                    crate::error::Num(table[i - 1].0)
                 ),
             ));
         }
@@ -1034,8 +1035,10 @@ impl PlantModel for CylinderPlant {
             return Err(SimConfigError::new(
                 "valve.tau_s",
                 format!(
-                    "must be 0 (no lag) or at least the RK4 step {h} s for a stable \
-                     integration of the spool lag, got {tau}"
+                    "must be 0 (no lag) or at least the RK4 step {} s for a stable \
+                     integration of the spool lag, got {}",
+                    crate::error::Num(h),
+                    crate::error::Num(tau)
                 ),
             ));
         }

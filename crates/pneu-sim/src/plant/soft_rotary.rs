@@ -215,7 +215,8 @@ impl SoftRotaryConfig {
                 return Err(SimConfigError::new(
                     "k_l0_m3",
                     format!(
-                        "the volume K_l1 l + K_l0 must be > 0 for rotations in [0, 180] deg, got {v} m^3"
+                        "the volume K_l1 l + K_l0 must be > 0 for rotations in [0, 180] deg, got {} m^3",
+                        crate::error::Num(v)
                     ),
                 ));
             }
@@ -440,7 +441,11 @@ impl PlantModel for SoftRotaryPlant {
         if h * 4.0 > tau {
             return Err(SimConfigError::new(
                 "rotation_time_constant_s",
-                format!("must be at least 4 RK4 steps ({} s), got {tau}", 4.0 * h),
+                format!(
+                    "must be at least 4 RK4 steps ({} s), got {}",
+                    crate::error::Num(4.0 * h),
+                    crate::error::Num(tau)
+                ),
             ));
         }
         Ok(())

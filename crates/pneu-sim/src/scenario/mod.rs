@@ -238,7 +238,8 @@ impl ScenarioConfig {
                 "duration_s",
                 format!(
                     "must hold at least one control period (1 / {} s), got {}",
-                    self.rk4.control_rate_hz, self.duration_s
+                    crate::error::Num(self.rk4.control_rate_hz),
+                    crate::error::Num(self.duration_s)
                 ),
             ));
         }

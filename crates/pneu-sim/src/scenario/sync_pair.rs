@@ -150,7 +150,7 @@ fn core_error(
         }
     }
     match node {
-        Some(toml::Value::Float(v)) => reason.push_str(&format!(", got {v}")),
+        Some(toml::Value::Float(v)) => reason.push_str(&format!(", got {}", crate::error::Num(v))),
         Some(toml::Value::Integer(v)) => reason.push_str(&format!(", got {v}")),
         Some(toml::Value::Array(a)) => {
             let items: Vec<String> = a.iter().map(|x| x.to_string()).collect();
