@@ -140,6 +140,7 @@
 
 use crate::adapt::{Projection, ProjectionConfig};
 use crate::chamber::{Cylinder, CylinderConfig, PolytropicConfig};
+use crate::control::entry::CorrectedLaw;
 use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard};
 use crate::error::{bounds, finite, in_closed, non_negative, positive, ConfigError, InSection};
 use crate::num::{clamp_or, Real};
@@ -747,68 +748,47 @@ impl<T: Real> ArcPressure<T> {
         self.guard.is_latched()
     }
 
-    /// One tick: [`update_with_correction`](Self::update_with_correction)
-    /// with no correction.
-    pub fn update(
-        &mut self,
-        meas: &CylinderMeasurement<T>,
-        reference: &PressureReference<T>,
-        dt: T,
-    ) -> ArcPressureOutput<T> {
-        self.update_with_correction(meas, reference, dt, T::zero())
+    crate::control::entry::corrected_entry_points! {
+        measurement: CylinderMeasurement<T>,
+        reference: PressureReference<T>,
+        output: ArcPressureOutput<T>,
+        /// One tick of period `dt` \[s\] with an additive valve-command
+        /// `correction` \[V\] applied after the flow inversion and before the
+        /// actuator limits (clamped to `+-(u_max - u_min)`, which changes no
+        /// command).
+        ///
+        /// Uses `meas.x`, `meas.v`, `meas.p_s` and the controlled chamber's
+        /// pressure. Bad input (module docs; includes a non-finite `correction`)
+        /// updates nothing and gives the held or safe command with
+        /// `FaultFlags::BAD_INPUT` and the cause. The returned command is always
+        /// finite and inside `[valve.u_min, valve.u_max]`.
     }
 
-    /// One tick of period `dt` \[s\] with an additive valve-command
-    /// `correction` \[V\] applied after the flow inversion and before the
-    /// actuator limits (clamped to `+-(u_max - u_min)`, which changes no
-    /// command).
-    ///
-    /// Uses `meas.x`, `meas.v`, `meas.p_s` and the controlled chamber's
-    /// pressure. Bad input (module docs; includes a non-finite `correction`)
-    /// updates nothing and gives the held or safe command with
-    /// `FaultFlags::BAD_INPUT` and the cause. The returned command is always
-    /// finite and inside `[valve.u_min, valve.u_max]`.
-    pub fn update_with_correction(
-        &mut self,
-        meas: &CylinderMeasurement<T>,
-        reference: &PressureReference<T>,
-        dt: T,
-        correction: T,
-    ) -> ArcPressureOutput<T> {
-        self.tick(meas, reference, dt, correction)
-    }
-
-    /// [`update_with_correction`](Self::update_with_correction) writing the
-    /// output into `out` (every field overwritten) instead of returning it:
-    /// the same values, without a copy of the diagnostics through the stack
-    /// (used by [`crate::control::sync_pair::SyncPair::update_into`]).
-    pub fn update_with_correction_into(
-        &mut self,
-        meas: &CylinderMeasurement<T>,
-        reference: &PressureReference<T>,
-        dt: T,
-        correction: T,
-        out: &mut ArcPressureOutput<T>,
-    ) {
-        *out = self.tick(meas, reference, dt, correction);
-    }
-
-    /// The law of [`update_with_correction`](Self::update_with_correction),
-    /// inlined into both entry points so that each builds its output in
-    /// place.
+    /// The controlled chamber's pressure.
     #[inline(always)]
-    fn tick(
-        &mut self,
-        meas: &CylinderMeasurement<T>,
-        reference: &PressureReference<T>,
-        dt: T,
-        correction: T,
-    ) -> ArcPressureOutput<T> {
-        let c = &self.config;
-        let p = match c.chamber {
+    fn chamber_pressure(&self, meas: &CylinderMeasurement<T>) -> T {
+        match self.config.chamber {
             Chamber::A => meas.p_a,
             Chamber::B => meas.p_b,
-        };
+        }
+    }
+}
+
+impl<T: Real> CorrectedLaw<T> for ArcPressure<T> {
+    type Measurement = CylinderMeasurement<T>;
+    type Reference = PressureReference<T>;
+    type Output = ArcPressureOutput<T>;
+
+    #[inline(always)]
+    fn check(
+        &self,
+        meas: &CylinderMeasurement<T>,
+        reference: &PressureReference<T>,
+        dt: T,
+        correction: T,
+    ) -> FaultFlags {
+        let c = &self.config;
+        let p = self.chamber_pressure(meas);
         let mut cause = FaultFlags::NONE;
         if !period_ok(dt) {
             cause |= FaultFlags::BAD_PERIOD;
@@ -823,11 +803,24 @@ impl<T: Real> ArcPressure<T> {
         if !(lim.pressure_reference_ok(reference) && correction.is_finite()) {
             cause |= FaultFlags::BAD_REFERENCE;
         }
-        if !cause.is_empty() {
-            return self.bad(cause);
-        }
-        let span = c.valve.u_max - c.valve.u_min;
-        let correction = clamp_or(correction, -span, span, T::zero());
+        cause
+    }
+
+    #[inline(always)]
+    fn command_span(&self) -> T {
+        self.config.valve.u_max - self.config.valve.u_min
+    }
+
+    #[inline(always)]
+    fn law(
+        &mut self,
+        meas: &CylinderMeasurement<T>,
+        reference: &PressureReference<T>,
+        dt: T,
+        correction: T,
+    ) -> ArcPressureOutput<T> {
+        let p = self.chamber_pressure(meas);
+        let c = &self.config;
 
         let k = &self.k;
         let g = &c.gas;
@@ -881,7 +874,7 @@ impl<T: Real> ArcPressure<T> {
             // Overflow somewhere: commit nothing (the old estimate is inside
             // the bounds, so it is put back exactly).
             self.adapt.set_estimate(&d_p0_old);
-            return self.bad(FaultFlags::NONFINITE_COMMAND);
+            return self.bad(FaultFlags::NONFINITE_COMMAND, dt);
         }
         let mut flags = FaultFlags::NONE;
         if valve.saturation != Saturation::None || valve.inverse_saturated {
@@ -913,7 +906,7 @@ impl<T: Real> ArcPressure<T> {
         }
     }
 
-    fn bad(&mut self, cause: FaultFlags) -> ArcPressureOutput<T> {
+    fn bad(&mut self, cause: FaultFlags, _dt: T) -> ArcPressureOutput<T> {
         let g = self.guard.bad_tick(cause);
         ArcPressureOutput {
             command: g.command[0],

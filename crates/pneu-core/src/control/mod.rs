@@ -16,6 +16,7 @@
 
 pub mod arc_motion;
 pub mod arc_pressure;
+mod entry;
 pub mod fault;
 pub mod fsbasmc;
 pub mod pid;

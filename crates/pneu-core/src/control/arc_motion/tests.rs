@@ -2,7 +2,7 @@ extern crate std;
 use super::test_plant::{Plant, PlantConfig};
 use super::*;
 use crate::consts::P_ATM;
-use crate::control::arc_pressure::{ArcPressure, ArcPressureConfig};
+use crate::control::arc_pressure::{ArcPressure, ArcPressureConfig, ScalarAdaptationConfig};
 use crate::error::ErrorKind;
 use crate::trajectory::{SmoothStep, SmoothStepConfig, Trajectory};
 use proptest::prelude::*;

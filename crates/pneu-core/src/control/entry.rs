@@ -1,0 +1,108 @@
+//! The entry points shared by the ARC controllers: a tick checks the
+//! inputs, answers a bad tick from the fault guard, clamps the command
+//! correction to `+-(u_max - u_min)` and runs the law. [`CorrectedLaw`]
+//! is what a controller supplies; [`corrected_entry_points!`] writes its
+//! public `update`, `update_with_correction` and
+//! `update_with_correction_into` around [`tick`].
+
+use crate::control::fault::FaultFlags;
+use crate::num::{clamp_or, Real};
+
+/// A control law with an additive valve-command correction \[V\].
+pub(crate) trait CorrectedLaw<T: Real> {
+    /// The measurements of one tick.
+    type Measurement;
+    /// The reference of one tick.
+    type Reference;
+    /// The output of one tick.
+    type Output;
+
+    /// The fault cause of the inputs (period, measurements, reference,
+    /// correction), empty when they are good.
+    fn check(
+        &self,
+        meas: &Self::Measurement,
+        reference: &Self::Reference,
+        dt: T,
+        correction: T,
+    ) -> FaultFlags;
+
+    /// `u_max - u_min` of the valve \[V\]: the bound of the correction.
+    fn command_span(&self) -> T;
+
+    /// The law on good inputs, with the correction already clamped.
+    fn law(
+        &mut self,
+        meas: &Self::Measurement,
+        reference: &Self::Reference,
+        dt: T,
+        correction: T,
+    ) -> Self::Output;
+
+    /// The output of a bad tick with fault `cause`.
+    fn bad(&mut self, cause: FaultFlags, dt: T) -> Self::Output;
+}
+
+/// One tick of `law`: inlined into each entry point so that each builds
+/// its output in place.
+#[inline(always)]
+pub(crate) fn tick<T: Real, L: CorrectedLaw<T>>(
+    law: &mut L,
+    meas: &L::Measurement,
+    reference: &L::Reference,
+    dt: T,
+    correction: T,
+) -> L::Output {
+    let cause = law.check(meas, reference, dt, correction);
+    if !cause.is_empty() {
+        return law.bad(cause, dt);
+    }
+    let span = law.command_span();
+    let correction = clamp_or(correction, -span, span, T::zero());
+    law.law(meas, reference, dt, correction)
+}
+
+/// The public entry points of a [`CorrectedLaw`] controller, written into
+/// its `impl<T: Real>` block; the doc comments given document
+/// `update_with_correction`.
+macro_rules! corrected_entry_points {
+    (
+        measurement: $meas:ty,
+        reference: $reference:ty,
+        output: $out:ty,
+        $(#[$doc:meta])*
+    ) => {
+        /// One tick: [`update_with_correction`](Self::update_with_correction)
+        /// with no correction.
+        pub fn update(&mut self, meas: &$meas, reference: &$reference, dt: T) -> $out {
+            self.update_with_correction(meas, reference, dt, T::zero())
+        }
+
+        $(#[$doc])*
+        pub fn update_with_correction(
+            &mut self,
+            meas: &$meas,
+            reference: &$reference,
+            dt: T,
+            correction: T,
+        ) -> $out {
+            $crate::control::entry::tick(self, meas, reference, dt, correction)
+        }
+
+        /// [`update_with_correction`](Self::update_with_correction) writing the
+        /// output into `out` (every field overwritten) instead of returning it:
+        /// the same values, without a copy of the diagnostics through the stack
+        /// (used by [`crate::control::sync_pair::SyncPair::update_into`]).
+        pub fn update_with_correction_into(
+            &mut self,
+            meas: &$meas,
+            reference: &$reference,
+            dt: T,
+            correction: T,
+            out: &mut $out,
+        ) {
+            *out = $crate::control::entry::tick(self, meas, reference, dt, correction);
+        }
+    };
+}
+pub(crate) use corrected_entry_points;
