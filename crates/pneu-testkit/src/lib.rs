@@ -1,0 +1,12 @@
+//! Test support shared by pneu's unit tests, cross-crate tests, benchmarks
+//! and examples: seeded pseudo-random generators ([`rng`]) whose streams
+//! the tests rely on bit for bit, and the counting global allocator with
+//! the quietest-of-N rule ([`alloc`]).
+//!
+//! Nothing here depends on pneu's crates, so each of them can take this
+//! crate as a dev-dependency.
+
+pub mod alloc;
+pub mod rng;
+
+pub use rng::{Lcg64, SplitMix64, XorShift64, XorShift64Star};
