@@ -7,28 +7,16 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use pneu::core::adapt::{Projection, ProjectionConfig, SMatrix, SVector};
 use pneu::core::rls::{Rls, RlsConfig};
 use pneu::core::Real;
+use pneu_testkit::SplitMix64;
 use std::hint::black_box;
 
 /// Seeded inputs cycled through by every benchmark.
 const SAMPLES: usize = 1024;
 
-/// SplitMix64 mapped to [-1, 1).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-}
-
 fn projection(c: &mut Criterion) {
-    let mut rng = Rng(1);
+    let mut rng = SplitMix64(1);
     let taus: Vec<SVector<f64, 2>> = (0..SAMPLES)
-        .map(|_| SVector::from([rng.next() * 50.0, rng.next() * 50.0]))
+        .map(|_| SVector::from([rng.next_signed() * 50.0, rng.next_signed() * 50.0]))
         .collect();
     // SOFT's bounds on (K_c1, K_c0) and Gamma = 10 (appendix D); the
     // random push keeps the estimate on and off the bounds.
@@ -60,12 +48,12 @@ fn projection(c: &mut Criterion) {
 }
 
 fn rls_inputs<T: Real, const N: usize>(seed: u64) -> Vec<(SVector<T, N>, T)> {
-    let mut rng = Rng(seed);
-    let theta: SVector<f64, N> = SVector::from_fn(|_, _| rng.next());
+    let mut rng = SplitMix64(seed);
+    let theta: SVector<f64, N> = SVector::from_fn(|_, _| rng.next_signed());
     (0..SAMPLES)
         .map(|_| {
-            let phi: SVector<f64, N> = SVector::from_fn(|_, _| rng.next());
-            let y = phi.dot(&theta) + 0.01 * rng.next();
+            let phi: SVector<f64, N> = SVector::from_fn(|_, _| rng.next_signed());
+            let y = phi.dot(&theta) + 0.01 * rng.next_signed();
             (phi.map(T::of), T::of(y))
         })
         .collect()

@@ -2,15 +2,13 @@
 //! a seeded sweep of operating points so the branch predictor sees variety).
 use criterion::{criterion_group, criterion_main, Criterion};
 use pneu_core::chamber::{Cylinder, CylinderConfig, Polytropic, PolytropicConfig};
+use pneu_testkit::Lcg64;
 use std::hint::black_box;
 
 fn points() -> Vec<(f64, f64, f64, f64)> {
     // (x, v, p, q) from a fixed linear congruential sequence.
-    let mut s: u64 = 0x2545_F491_4F6C_DD1D;
-    let mut next = || {
-        s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = Lcg64::plus_one(0x2545_F491_4F6C_DD1D);
+    let mut next = || rng.next_f64();
     (0..1024)
         .map(|_| {
             (

@@ -21,23 +21,11 @@ use pneu::core::friction::{Piston, PistonConfig, Stribeck};
 use pneu::core::trajectory::{Sine, SineConfig, Trajectory};
 use pneu::core::valve::ChamberValve;
 use pneu::core::Real;
+use pneu_testkit::SplitMix64;
 use std::hint::black_box;
 
 const SAMPLES: usize = 1024;
 const DT: f64 = 1.0e-3;
-
-/// SplitMix64 mapped to [-1, 1).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-}
 
 /// The nominal plant of the controllers' sync_paper presets: state
 /// [x, v, p_a, p_b], supply 0.5 MPa gauge.
@@ -121,18 +109,18 @@ fn record() -> Vec<Tick> {
     })
     .unwrap();
     let mut plant = Plant::new(&mc, [0.25, 0.0, counter.p, counter.p]);
-    let mut rng = Rng(0x5EED_0000);
+    let mut rng = SplitMix64(0x5EED_0000);
     let warmup = 3 * SAMPLES;
     let mut out = Vec::with_capacity(SAMPLES);
     for k in 0..warmup + SAMPLES {
         let [x, v, p_a, p_b] = plant.s;
         // MTS-class position noise (2 um), velocity 1 mm/s, pressures 300 Pa.
         let meas = CylinderMeasurement {
-            x: x + 2.0e-6 * rng.next(),
-            v: v + 1.0e-3 * rng.next(),
-            p_a: p_a + 300.0 * rng.next(),
-            p_b: p_b + 300.0 * rng.next(),
-            p_s: plant.p_s + 300.0 * rng.next(),
+            x: x + 2.0e-6 * rng.next_signed(),
+            v: v + 1.0e-3 * rng.next_signed(),
+            p_a: p_a + 300.0 * rng.next_signed(),
+            p_b: p_b + 300.0 * rng.next_signed(),
+            p_s: plant.p_s + 300.0 * rng.next_signed(),
         };
         let reference = ArcMotionReference {
             motion: sine.sample(k as f64 * DT),

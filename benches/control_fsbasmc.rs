@@ -9,34 +9,22 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use pneu::core::control::fsbasmc::{Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
 use pneu::core::trajectory::{Poly5, Poly5Config, RefSample, Trajectory};
 use pneu::core::Real;
+use pneu_testkit::SplitMix64;
 use std::hint::black_box;
 
 /// Seeded inputs cycled through by every benchmark.
 const SAMPLES: usize = 2048;
 
-/// SplitMix64 mapped to [-1, 1).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-}
-
 /// Measurement and reference samples along the path, 1 ms apart: the
 /// position lags by a few mm with 10 um of noise.
 fn inputs<T: Real>() -> Vec<(FsbasmcMeasurement<T>, RefSample<T>)> {
     let traj = Poly5::new(Poly5Config::vert_paper()).unwrap();
-    let mut rng = Rng(2);
+    let mut rng = SplitMix64(2);
     (0..SAMPLES)
         .map(|k| {
             let t = k as f64 * 1.0e-3;
             let r = traj.sample(t);
-            let y = r.pos - 2.0e-3 * (3.0 * t).sin() + 1.0e-5 * rng.next();
+            let y = r.pos - 2.0e-3 * (3.0 * t).sin() + 1.0e-5 * rng.next_signed();
             (
                 FsbasmcMeasurement {
                     pos: T::of(y),

@@ -16,6 +16,7 @@ use pneu::core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference,
 };
 use pneu::core::Real;
+use pneu_testkit::XorShift64Star;
 use std::hint::black_box;
 
 const N: usize = 4096;
@@ -27,17 +28,8 @@ struct Inputs<T> {
 }
 
 fn inputs<T: Real>() -> Inputs<T> {
-    let mut state = 0x9E37_79B9_7F4A_7C15u64;
-    let mut noise = move || {
-        let mut u = 0.0;
-        for _ in 0..4 {
-            state ^= state >> 12;
-            state ^= state << 25;
-            state ^= state >> 27;
-            u += (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64;
-        }
-        (u - 2.0) * 3f64.sqrt()
-    };
+    let mut rng = XorShift64Star(0x9E37_79B9_7F4A_7C15);
+    let mut noise = move || rng.next_gauss4();
     let w = std::f64::consts::TAU * 0.25;
     let mut meas = Vec::with_capacity(N);
     let mut refs = Vec::with_capacity(N);

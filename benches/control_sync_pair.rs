@@ -15,6 +15,7 @@ use pneu::core::control::arc_pressure::{CylinderMeasurement, PressureReference};
 use pneu::core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairOutput, SyncPairReference};
 use pneu::core::trajectory::{Sine, SineConfig, Trajectory};
 use pneu::core::Real;
+use pneu_testkit::XorShift64;
 use std::hint::black_box;
 
 const SAMPLES: usize = 1024;
@@ -30,13 +31,8 @@ fn inputs<T: Real>() -> Vec<Tick<T>> {
     })
     .unwrap();
     let counter = PressureReference::constant_gauge(T::of(2.0e5), T::of(P_ATM));
-    let mut seed = 0x2545_f491_4f6c_dd1du64;
-    let mut noise = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut rng = XorShift64(0x2545_f491_4f6c_dd1d);
+    let mut noise = move || rng.next_centred();
     (0..SAMPLES)
         .map(|k| {
             let t = T::of(k as f64 * 1e-3);

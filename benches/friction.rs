@@ -5,15 +5,13 @@ use pneu_core::consts::{G, P_ATM};
 use pneu_core::friction::{
     FrictionModel, Karnopp, KarnoppConfig, Piston, PistonConfig, Stribeck, StribeckConfig,
 };
+use pneu_testkit::Lcg64;
 use std::hint::black_box;
 
 fn states() -> Vec<(f64, f64, f64)> {
     // (x, v, p_a) from a fixed linear congruential sequence; v is dense near 0.
-    let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut next = || {
-        s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = Lcg64::plus_one(0x9E37_79B9_7F4A_7C15);
+    let mut next = || rng.next_f64();
     (0..1024)
         .map(|_| {
             let u = 2.0 * next() - 1.0;

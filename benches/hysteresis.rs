@@ -7,23 +7,17 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use pneu::core::hysteresis::{Mpi, MpiInverse, MpiParams};
 use pneu::core::Real;
+use pneu_testkit::Lcg64;
 use std::hint::black_box;
 
 const LEN: usize = 4096;
 
 /// Seeded random walk in [0, 70] kPa (LCG, no extra dependency).
 fn inputs<T: Real>() -> Vec<T> {
-    let mut s: u64 = 0x5eed_0001;
-    let mut x = 0.0f64;
-    (0..LEN)
-        .map(|_| {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let u = (s >> 11) as f64 / (1u64 << 53) as f64;
-            x = (x + 6.0 * (2.0 * u - 1.0)).clamp(0.0, 70.0);
-            T::of(x)
-        })
+    Lcg64::mmix(0x5eed_0001)
+        .walk(LEN, 0.0, 70.0, 6.0)
+        .into_iter()
+        .map(T::of)
         .collect()
 }
 

@@ -11,6 +11,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use pneu::core::volume::{VolumeEstimator, VolumeEstimatorConfig};
 use pneu::core::Real;
+use pneu_testkit::XorShift64Star;
 use std::hint::black_box;
 
 const N: usize = 1024;
@@ -18,13 +19,8 @@ const N: usize = 1024;
 /// Seeded measurements [m]: xorshift64* noise (sum of 4 uniforms, about
 /// gaussian) on 0.12 + 0.02 sin(2 pi 0.1 t), 30 Hz; every 32nd a spike.
 fn inputs() -> [f64; N] {
-    let mut state = 0x9E37_79B9_7F4A_7C15u64;
-    let mut uniform = move || {
-        state ^= state >> 12;
-        state ^= state << 25;
-        state ^= state >> 27;
-        (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = XorShift64Star(0x9E37_79B9_7F4A_7C15);
+    let mut uniform = move || rng.next_f64();
     let mut z = [0.0; N];
     for (k, zk) in z.iter_mut().enumerate() {
         let t = k as f64 / 30.0;

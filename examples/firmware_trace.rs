@@ -41,24 +41,12 @@ use pneu::sim::plant::cylinder::{CylinderPlant, CylinderPlantConfig, InitialStat
 use pneu::sim::plant::soft_rotary::{SoftRotaryConfig as RotaryPlantConfig, SoftRotaryPlant};
 use pneu::sim::plant::PlantModel;
 use pneu::sim::rk4::{Rk4, Rk4Config};
+use pneu_testkit::SplitMix64;
 use std::f64::consts::PI;
 use trace::Tick;
 
 const TICKS: usize = 2000;
 const RATE_HZ: f64 = 1000.0;
-
-/// SplitMix64 mapped to [-1, 1).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-}
 
 /// A plant's signals by name.
 struct Signals<'a> {
@@ -93,7 +81,7 @@ fn main() {
         substeps: 10,
     })
     .expect("rk4 config");
-    let mut rng = Rng(0x5eed_f1a6);
+    let mut rng = SplitMix64(0x5eed_f1a6);
 
     // Soft rotary loop.
     let mut rotary = SoftRotaryPlant::new(&RotaryPlantConfig::default_true()).expect("plant");
@@ -123,14 +111,14 @@ fn main() {
         let slot = (t * 30.0).floor() as i64;
         let tof = if slot != tof_slot {
             tof_slot = slot;
-            Some(s.get("tof") + 2.0e-3 * rng.next())
+            Some(s.get("tof") + 2.0e-3 * rng.next_signed())
         } else {
             None
         };
         let rot_meas = SoftRotaryMeasurement {
             theta_rad: (s.get("theta") / 1.0e-3).round() * 1.0e-3,
-            pressure: s.get("pressure") + 200.0 * rng.next(),
-            p_reg: s.get("p_reg") + 200.0 * rng.next(),
+            pressure: s.get("pressure") + 200.0 * rng.next_signed(),
+            p_reg: s.get("p_reg") + 200.0 * rng.next_signed(),
             tof_distance: tof,
         };
         let w = 2.0 * PI * 0.5;
@@ -146,10 +134,10 @@ fn main() {
         let c = read(&cylinder);
         let cyl_meas = CylinderMeasurement {
             x: (c.get("x") / 5.0e-6).round() * 5.0e-6,
-            v: c.get("v") + 1.0e-3 * rng.next(),
-            p_a: c.get("p_a") + 300.0 * rng.next(),
-            p_b: c.get("p_b") + 300.0 * rng.next(),
-            p_s: c.get("p_s") + 300.0 * rng.next(),
+            v: c.get("v") + 1.0e-3 * rng.next_signed(),
+            p_a: c.get("p_a") + 300.0 * rng.next_signed(),
+            p_b: c.get("p_b") + 300.0 * rng.next_signed(),
+            p_s: c.get("p_s") + 300.0 * rng.next_signed(),
         };
         let x_d = step.sample(t);
         let m = motion.update(

@@ -33,6 +33,7 @@ use pneu::core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairOutput, S
 use pneu::core::hysteresis::{Mpi, MpiInverse, MpiParams};
 use pneu::core::trajectory::{Poly5, Poly5Config, RefSample, Sine, SineConfig, Trajectory};
 use pneu::core::Real;
+use pneu_testkit::{Lcg64, XorShift64};
 use std::hint::black_box;
 use std::process::ExitCode;
 
@@ -51,17 +52,6 @@ const PATHS: [&str; 9] = [
     "mpi",
 ];
 
-/// xorshift64 mapped to [-0.5, 0.5).
-struct Noise(u64);
-impl Noise {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    }
-}
-
 fn sine<T: Real>(amplitude: f64, hz: f64, offset: f64) -> Sine<T> {
     // The config is a valid constant; an error cannot happen here.
     match Sine::new(SineConfig {
@@ -79,12 +69,12 @@ fn sine<T: Real>(amplitude: f64, hz: f64, offset: f64) -> Sine<T> {
 fn cylinder_inputs<T: Real>() -> Vec<([CylinderMeasurement<T>; 2], SyncPairReference<T>)> {
     let s = sine::<T>(0.05, 1.0, 0.25);
     let counter = PressureReference::constant_gauge(T::of(2.0e5), T::of(P_ATM));
-    let mut noise = Noise(0x2545_f491_4f6c_dd1d);
+    let mut noise = XorShift64(0x2545_f491_4f6c_dd1d);
     (0..TABLE)
         .map(|k| {
             let r = s.sample(T::of(k as f64 * 1e-3));
             let mut m = |offset: f64| {
-                let n = noise.next();
+                let n = noise.next_centred();
                 CylinderMeasurement {
                     x: r.pos + T::of(offset + 1e-5 * n),
                     v: r.vel,
@@ -150,14 +140,16 @@ fn run_sync_pair<T: Real>(n: usize, by_value: bool) -> Result<f64, String> {
 fn run_soft_rotary<T: Real>(n: usize) -> Result<f64, String> {
     let deg = std::f64::consts::PI / 180.0;
     let w = std::f64::consts::TAU * 0.25;
-    let mut noise = Noise(0x9E37_79B9_7F4A_7C15);
+    let mut noise = XorShift64(0x9E37_79B9_7F4A_7C15);
     let inputs: Vec<_> = (0..TABLE)
         .map(|k| {
             let t = k as f64 * 1e-3;
             let th_d = (50.0 - 30.0 * (w * t).cos()) * deg;
-            let th = (50.0 - 30.0 * (w * (t - 0.02)).cos()) * deg + 0.1 * deg * noise.next();
-            let p = 1.2e5 + 0.3e5 * (1.0 - (w * (t - 0.02)).cos()) + 400.0 * noise.next();
-            let tof = (k % 33 == 0).then(|| T::of(0.085 + 0.0286 * th + 0.004 * noise.next()));
+            let th =
+                (50.0 - 30.0 * (w * (t - 0.02)).cos()) * deg + 0.1 * deg * noise.next_centred();
+            let p = 1.2e5 + 0.3e5 * (1.0 - (w * (t - 0.02)).cos()) + 400.0 * noise.next_centred();
+            let tof =
+                (k % 33 == 0).then(|| T::of(0.085 + 0.0286 * th + 0.004 * noise.next_centred()));
             (
                 SoftRotaryMeasurement {
                     theta_rad: T::of(th),
@@ -189,12 +181,12 @@ fn run_soft_rotary<T: Real>(n: usize) -> Result<f64, String> {
 /// position, derivatives from the controller's own filter.
 fn run_fsbasmc<T: Real>(n: usize) -> Result<f64, String> {
     let traj = Poly5::new(Poly5Config::vert_paper()).map_err(|e| e.to_string())?;
-    let mut noise = Noise(2);
+    let mut noise = XorShift64(2);
     let inputs: Vec<_> = (0..TABLE)
         .map(|k| {
             let t = k as f64 * 1.0e-3;
             let r = traj.sample(t);
-            let y = r.pos - 2.0e-3 * (3.0 * t).sin() + 2.0e-5 * noise.next();
+            let y = r.pos - 2.0e-3 * (3.0 * t).sin() + 2.0e-5 * noise.next_centred();
             (
                 FsbasmcMeasurement {
                     pos: T::of(y),
@@ -227,14 +219,14 @@ fn run_fsbasmc<T: Real>(n: usize) -> Result<f64, String> {
 fn run_pid<T: Real>(n: usize) -> Result<f64, String> {
     let s = sine::<T>(0.05, 1.0, 0.25);
     let lag = sine::<T>(0.048, 1.0, 0.25);
-    let mut noise = Noise(7);
+    let mut noise = XorShift64(7);
     let inputs: Vec<_> = (0..TABLE)
         .map(|k| {
             let t = T::of(k as f64 * 1e-3);
             let (r, y) = (s.sample(t), lag.sample(t - T::of(0.01)));
             (
                 PositionMeasurement {
-                    x: y.pos + T::of(1e-5 * noise.next()),
+                    x: y.pos + T::of(1e-5 * noise.next_centred()),
                     v: y.vel,
                 },
                 PositionReference { x: r.pos, v: r.vel },
@@ -271,17 +263,10 @@ fn run_pid<T: Real>(n: usize) -> Result<f64, String> {
 /// sample, as in `benches/hysteresis.rs`.
 fn run_mpi<T: Real>(n: usize) -> Result<f64, String> {
     let params = MpiParams::<T, 10, 10>::soft_table2_kpa_deg();
-    let mut s: u64 = 0x5eed_0001;
-    let mut x = 0.0f64;
-    let xs: Vec<T> = (0..TABLE)
-        .map(|_| {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let u = (s >> 11) as f64 / (1u64 << 53) as f64;
-            x = (x + 6.0 * (2.0 * u - 1.0)).clamp(0.0, 70.0);
-            T::of(x)
-        })
+    let xs: Vec<T> = Lcg64::mmix(0x5eed_0001)
+        .walk(TABLE, 0.0, 70.0, 6.0)
+        .into_iter()
+        .map(T::of)
         .collect();
     let mut fwd = Mpi::new(params).map_err(|e| e.to_string())?;
     let mut inv = MpiInverse::new(params).map_err(|e| e.to_string())?;

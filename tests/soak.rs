@@ -29,6 +29,7 @@ use pneu_core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference}
 use pneu_core::rls::SVector;
 use pneu_core::rls::{Rls, RlsConfig};
 use pneu_core::trajectory::RefSample;
+use pneu_testkit::XorShift64Star;
 use std::time::{Duration, Instant};
 
 const SHORT: u64 = 100_000;
@@ -36,15 +37,11 @@ const LONG: u64 = 10_000_000;
 
 /// xorshift64*: deterministic noise, roughly Gaussian (sum of 4 uniforms,
 /// unit variance).
-struct Noise(u64);
+struct Noise(XorShift64Star);
 
 impl Noise {
     fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let x = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d);
-        (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        self.0.next_signed()
     }
     fn gauss(&mut self) -> f64 {
         (self.uniform() + self.uniform() + self.uniform() + self.uniform()) * 0.866
@@ -140,7 +137,7 @@ fn cyl_at_rest(n: &mut Noise, x: f64) -> CylinderMeasurement<f64> {
 fn arc_pressure(ticks: u64) -> Report {
     let mut c = ArcPressure::new(ArcPressureConfig::<f64>::sync_paper()).unwrap();
     let k = *c.config();
-    let mut n = Noise(1);
+    let mut n = Noise(XorShift64Star(1));
     let r = PressureReference {
         p: 3.0e5,
         rate: 0.0,
@@ -162,7 +159,7 @@ fn arc_pressure(ticks: u64) -> Report {
 fn arc_motion(ticks: u64) -> Report {
     let mut c = ArcMotion::new(ArcMotionConfig::<f64>::sync_paper()).unwrap();
     let k = *c.config();
-    let mut n = Noise(2);
+    let mut n = Noise(XorShift64Star(2));
     let r = ArcMotionReference {
         motion: RefSample::at_rest(0.25),
         counter: PressureReference {
@@ -187,7 +184,7 @@ fn arc_motion(ticks: u64) -> Report {
 
 fn sync_pair(ticks: u64) -> Report {
     let mut c = SyncPair::new(SyncPairConfig::<f64>::sync_paper()).unwrap();
-    let mut n = Noise(3);
+    let mut n = Noise(XorShift64Star(3));
     let r = SyncPairReference {
         motion: RefSample::at_rest(0.25),
         counter: PressureReference {
@@ -248,7 +245,7 @@ fn pid_position(ticks: u64) -> Report {
         fault: FaultConfig::default(),
     };
     let mut c = PidPosition::new(cfg).unwrap();
-    let mut n = Noise(4);
+    let mut n = Noise(XorShift64Star(4));
     run(ticks, |i, rep| {
         let out = c.update(
             &PositionMeasurement {
@@ -269,7 +266,7 @@ fn pid_position(ticks: u64) -> Report {
 fn soft_rotary(ticks: u64) -> Report {
     let cfg = SoftRotaryConfig::<f64>::soft_paper();
     let mut c: SoftRotary<f64> = SoftRotary::new(cfg).unwrap();
-    let mut n = Noise(5);
+    let mut n = Noise(XorShift64Star(5));
     run(ticks, |i, rep| {
         let tof = (i % 33 == 0).then(|| 0.06 + 2e-4 * n.gauss());
         let out = c.update(
@@ -306,7 +303,7 @@ fn soft_rotary(ticks: u64) -> Report {
 fn fsbasmc(ticks: u64) -> Report {
     let cfg = FsbasmcConfig::<f64>::vert_paper();
     let mut c = Fsbasmc::<f64, 5>::new(cfg).unwrap();
-    let mut n = Noise(6);
+    let mut n = Noise(XorShift64Star(6));
     run(ticks, |i, rep| {
         let out = c.update(
             &FsbasmcMeasurement {
@@ -354,7 +351,7 @@ fn rls(ticks: u64) -> Report {
         theta0: SVector::from([0.0, 1.0]),
     };
     let mut r = Rls::new(cfg).unwrap();
-    let mut n = Noise(7);
+    let mut n = Noise(XorShift64Star(7));
     run(ticks, |i, rep| {
         let phi = SVector::from([1e-6 * n.gauss(), 1e-9 * n.gauss()]);
         if i % 2 == 0 {

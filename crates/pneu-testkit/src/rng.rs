@@ -48,14 +48,35 @@ impl SplitMix64 {
 pub struct XorShift64Star(pub u64);
 
 impl XorShift64Star {
-    /// Uniform in `[0, 1)`.
+    /// The next 64 random bits.
     #[inline]
-    pub fn next_f64(&mut self) -> f64 {
+    pub fn next_u64(&mut self) -> u64 {
         let s = &mut self.0;
         *s ^= *s >> 12;
         *s ^= *s << 25;
         *s ^= *s >> 27;
-        unit(s.wrapping_mul(0x2545_F491_4F6C_DD1D))
+        s.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+
+    /// Uniform in `[0, 1)`.
+    #[inline]
+    pub fn next_f64(&mut self) -> f64 {
+        unit(self.next_u64())
+    }
+
+    /// Uniform in `[-1, 1)`.
+    #[inline]
+    pub fn next_signed(&mut self) -> f64 {
+        self.next_f64() * 2.0 - 1.0
+    }
+
+    /// Standard normal by Box-Muller from two uniforms (the first kept
+    /// above `1e-300`).
+    #[inline]
+    pub fn next_normal(&mut self) -> f64 {
+        let u1 = self.next_f64().max(1e-300);
+        let u2 = self.next_f64();
+        (-2.0 * u1.ln()).sqrt() * (core::f64::consts::TAU * u2).cos()
     }
 
     /// About standard normal: the sum of four uniforms, centred and scaled
@@ -76,13 +97,19 @@ impl XorShift64Star {
 pub struct XorShift64(pub u64);
 
 impl XorShift64 {
-    /// Uniform in `[-0.5, 0.5)`.
+    /// The next 64 random bits (the state itself).
     #[inline]
-    pub fn next_centred(&mut self) -> f64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.0 ^= self.0 << 13;
         self.0 ^= self.0 >> 7;
         self.0 ^= self.0 << 17;
-        unit(self.0) - 0.5
+        self.0
+    }
+
+    /// Uniform in `[-0.5, 0.5)`.
+    #[inline]
+    pub fn next_centred(&mut self) -> f64 {
+        unit(self.next_u64()) - 0.5
     }
 }
 

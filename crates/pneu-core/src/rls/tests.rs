@@ -3,20 +3,11 @@ use super::*;
 use nalgebra::{Cholesky, Const, Matrix3, Vector3};
 use std::time::Instant;
 
-/// SplitMix64: seeded, reproducible test data.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-    fn vec<const N: usize>(&mut self) -> SVector<f64, N> {
-        SVector::from_fn(|_, _| self.next())
-    }
+use pneu_testkit::SplitMix64;
+
+/// A vector of `N` SplitMix64 samples in [-1, 1): seeded, reproducible test data.
+fn random_vec<const N: usize>(rng: &mut SplitMix64) -> SVector<f64, N> {
+    SVector::from_fn(|_, _| rng.next_signed())
 }
 
 fn config<const N: usize>(p0: f64) -> RlsConfig<f64, N> {
@@ -144,18 +135,18 @@ fn validation_names_the_field() {
 }
 
 fn batch_check<const N: usize>(seed: u64) {
-    let mut rng = Rng(seed);
+    let mut rng = SplitMix64(seed);
     let mut c = config::<N>(1e3);
     c.p0 = SVector::from_fn(|i, _| 1e3 * (1.0 + i as f64));
-    c.theta0 = rng.vec::<N>();
+    c.theta0 = random_vec::<N>(&mut rng);
     let mut rls = Rls::new(c).unwrap();
-    let theta = rng.vec::<N>() * 3.0;
+    let theta = random_vec::<N>(&mut rng) * 3.0;
     let p0_inv = SMatrix::<f64, N, N>::from_diagonal(&c.p0.map(|x| 1.0 / x));
     let mut a = p0_inv;
     let mut b = p0_inv * c.theta0;
     for k in 1..=400 {
-        let phi = rng.vec::<N>() * 2.0;
-        let y = phi.dot(&theta) + 0.1 * rng.next();
+        let phi = random_vec::<N>(&mut rng) * 2.0;
+        let y = phi.dot(&theta) + 0.1 * rng.next_signed();
         let step = rls.update(&phi, y);
         assert!(step.updated && !step.saturated && step.active == [false; N]);
         assert_eq!(step.forgetting, 1.0);
@@ -187,7 +178,7 @@ fn matches_weighted_batch_with_forgetting_and_normalisation() {
     // The estimate minimises sum_k lambda^(n-k) w_k e_k^2 + prior, with
     // w_k = 1 / (1 + nu phi_k^T P_(k-1) phi_k); P_(k-1) recomputed here by
     // explicit summation, not by the recursion.
-    let mut rng = Rng(7);
+    let mut rng = SplitMix64(7);
     let mut c = config::<3>(100.0);
     c.lambda = 0.97;
     c.nu = 0.5;
@@ -208,8 +199,8 @@ fn matches_weighted_batch_with_forgetting_and_normalisation() {
         (a, b)
     };
     for _ in 0..150 {
-        let phi = rng.vec::<3>() * 3.0;
-        let y = phi.dot(&theta) + 0.05 * rng.next();
+        let phi = random_vec::<3>(&mut rng) * 3.0;
+        let y = phi.dot(&theta) + 0.05 * rng.next_signed();
         let (a, _) = info(&samples);
         let p_prev = inverse(&a);
         let w = 1.0 / (1.0 + c.nu * phi.dot(&(p_prev * phi)));
@@ -227,7 +218,7 @@ fn matches_weighted_batch_with_forgetting_and_normalisation() {
 fn converges_on_persistently_exciting_data_f64_and_f32() {
     let theta = [0.8, -0.3, 1.7];
     // f64, discrete and continuous forms, with forgetting and normalisation.
-    let mut rng = Rng(11);
+    let mut rng = SplitMix64(11);
     let mut c = config::<3>(100.0);
     c.lambda = 0.995;
     c.alpha = 2.0;
@@ -241,7 +232,7 @@ fn converges_on_persistently_exciting_data_f64_and_f32() {
     for k in 0..20_000 {
         let t = k as f64 * 1e-3;
         let phi = Vector3::new((3.0 * t).sin(), (7.0 * t).cos(), 1.0);
-        let y = phi.dot(&th) + 1e-3 * rng.next();
+        let y = phi.dot(&th) + 1e-3 * rng.next_signed();
         d.update(&phi, y);
         ct.update_continuous(&phi, y, 1e-3);
     }
@@ -304,7 +295,7 @@ fn rk4_reference(
 
 #[test]
 fn continuous_form_integrates_eq_35_to_37_exactly_under_zero_order_hold() {
-    let mut rng = Rng(5);
+    let mut rng = SplitMix64(5);
     let mut c = config::<3>(2.0);
     c.alpha = 0.5;
     let mut rls = Rls::new(c).unwrap();
@@ -314,7 +305,7 @@ fn continuous_form_integrates_eq_35_to_37_exactly_under_zero_order_hold() {
     for k in 0..300 {
         let t = k as f64 * dt;
         let phi = Vector3::new((2.0 * t).sin(), 1.0, (5.0 * t).cos());
-        let y = phi.dot(&Vector3::new(1.0, 0.5, -2.0)) + 0.01 * rng.next();
+        let y = phi.dot(&Vector3::new(1.0, 0.5, -2.0)) + 0.01 * rng.next_signed();
         let s = rls.update_continuous(&phi, y, dt);
         assert!(s.updated && !s.saturated);
         rk4_reference(&mut theta, &mut g, &phi, y, c.alpha, dt, 50);
@@ -579,7 +570,7 @@ fn invalid_input_leaves_the_state_unchanged() {
 fn projection_keeps_the_estimate_in_bounds() {
     // True parameter outside the box in component 0: the estimate ends on
     // that bound and never leaves the box on the way.
-    let mut rng = Rng(3);
+    let mut rng = SplitMix64(3);
     let mut c = config::<3>(1e4);
     c.p_max = 1e5;
     c.lambda = 0.99;
@@ -591,8 +582,8 @@ fn projection_keeps_the_estimate_in_bounds() {
         let mut rls = Rls::new(c).unwrap();
         let mut was_active = false;
         for _ in 0..2000 {
-            let phi = rng.vec::<3>() * 2.0;
-            let y = phi.dot(&theta) + 0.01 * rng.next();
+            let phi = random_vec::<3>(&mut rng) * 2.0;
+            let y = phi.dot(&theta) + 0.01 * rng.next_signed();
             let s = if continuous {
                 rls.update_continuous(&phi, y, 0.01)
             } else {
@@ -618,7 +609,7 @@ fn projection_keeps_the_estimate_in_bounds() {
     let theta = SVector::<f64, 2>::new(0.57, 0.03);
     let mut rls = Rls::new(c).unwrap();
     for _ in 0..500 {
-        let phi = rng.vec::<2>();
+        let phi = random_vec::<2>(&mut rng);
         rls.update(&phi, phi.dot(&theta));
     }
     assert!((rls.estimate() - theta).amax() < 1e-9);
@@ -648,9 +639,9 @@ fn retuning_keeps_the_state_and_reset_restarts() {
     let mut c = config::<2>(10.0);
     c.p_max = 100.0;
     let mut rls = Rls::new(c).unwrap();
-    let mut rng = Rng(9);
+    let mut rng = SplitMix64(9);
     for _ in 0..20 {
-        let phi = rng.vec::<2>();
+        let phi = random_vec::<2>(&mut rng);
         rls.update(&phi, phi.dot(&SVector::<f64, 2>::new(2.0, 3.0)));
     }
     let (theta, p) = (*rls.estimate(), *rls.covariance());

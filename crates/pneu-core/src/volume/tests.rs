@@ -1,31 +1,11 @@
 extern crate std;
 use super::*;
 use nalgebra::{Matrix2, Vector2};
+use pneu_testkit::XorShift64Star;
 use proptest::prelude::*;
 use std::vec::Vec;
 
 const TAU: f64 = core::f64::consts::TAU;
-
-/// xorshift64* with Box-Muller: seeded, reproducible test noise.
-struct Rng(u64);
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        let mut x = self.0;
-        x ^= x >> 12;
-        x ^= x << 25;
-        x ^= x >> 27;
-        self.0 = x;
-        x.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn gauss(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (TAU * u2).cos()
-    }
-}
 
 fn preset() -> VolumeEstimatorConfig<f64> {
     VolumeEstimatorConfig::soft_paper()
@@ -148,14 +128,14 @@ fn static_model_is_the_exact_recursive_mean() {
         c.var_max_distance,
         c.distance_std.powi(2),
     );
-    let mut rng = Rng(7);
+    let mut rng = XorShift64Star(7);
     let mut sum = 0.0;
     for n in 1..=2000 {
         // predict-only ticks in between change nothing (v = 0, q = 0)
         for _ in 0..(n % 5) {
-            e.predict(1e-3 + 1e-2 * rng.uniform());
+            e.predict(1e-3 + 1e-2 * rng.next_f64());
         }
-        let z = 0.1 + 0.002 * rng.gauss();
+        let z = 0.1 + 0.002 * rng.next_normal();
         sum += z;
         assert!(matches!(e.update(Some(z)), UpdateOutcome::Accepted { .. }));
         let info = 1.0 / p0 + n as f64 / r;
@@ -187,13 +167,13 @@ fn zero_process_noise_is_the_batch_line_fit() {
     let r = c.distance_std.powi(2);
     let mut lambda = Matrix2::new(1.0 / r, 0.0, 0.0, 1.0 / 0.25);
     let mut eta = Vector2::new(0.1 / r, 0.0);
-    let mut rng = Rng(11);
+    let mut rng = XorShift64Star(11);
     let mut t = 0.0;
     for k in 0..300 {
-        let dt = 0.02 + 0.03 * rng.uniform();
+        let dt = 0.02 + 0.03 * rng.next_f64();
         t += dt;
         e.predict(dt);
-        let z = 0.1 + 0.004 * t + 0.002 * rng.gauss();
+        let z = 0.1 + 0.004 * t + 0.002 * rng.next_normal();
         assert!(matches!(e.update(Some(z)), UpdateOutcome::Accepted { .. }));
         let h = Vector2::new(1.0, t);
         lambda += h * h.transpose() / r;
@@ -229,19 +209,19 @@ fn matches_a_textbook_kalman_filter_with_process_noise() {
     let mut e = VolumeEstimator::new(c).unwrap();
     let mut x = Vector2::new(c.initial_distance, 0.0);
     let mut p = Matrix2::new(c.var_max_distance, 0.0, 0.0, c.initial_rate_std.powi(2));
-    let mut rng = Rng(3);
+    let mut rng = XorShift64Star(3);
     let mut t = 0.0;
     let mut last_k1 = 0.0;
     let mut k1 = 0.0;
     for k in 0..3000 {
-        let dt = 1e-3 * (1.0 + 30.0 * rng.uniform());
+        let dt = 1e-3 * (1.0 + 30.0 * rng.next_f64());
         t += dt;
         let f = Matrix2::new(1.0, dt, 0.0, 1.0);
         let qm = Matrix2::new(dt.powi(3) / 3.0, dt * dt / 2.0, dt * dt / 2.0, dt) * q;
         x = f * x;
         p = f * p * f.transpose() + qm;
         e.predict(dt);
-        let z = 0.12 + 0.02 * (TAU * 0.1 * t).sin() + 0.002 * rng.gauss();
+        let z = 0.12 + 0.02 * (TAU * 0.1 * t).sin() + 0.002 * rng.next_normal();
         let s = p[(0, 0)] + r;
         let kg = Vector2::new(p[(0, 0)], p[(1, 0)]) / s;
         x += kg * (z - x[0]);
@@ -285,7 +265,7 @@ struct SpikeRun<T> {
 /// after 2 s.
 fn spike_scenario<T: Real>(seconds: f64) -> SpikeRun<T> {
     let mut e = VolumeEstimator::new(VolumeEstimatorConfig::<T>::soft_paper()).unwrap();
-    let mut rng = Rng(42);
+    let mut rng = XorShift64Star(42);
     let dt = 1e-3;
     let mut r = SpikeRun {
         spikes: 0,
@@ -316,12 +296,12 @@ fn spike_scenario<T: Real>(seconds: f64) -> SpikeRun<T> {
             } else if idx % 29 == 0 {
                 (Some(f64::NAN), false)
             } else if phase == 20 || phase == 21 {
-                let sign = if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
-                (Some(truth + sign * (0.025 + 0.01 * rng.uniform())), true)
+                let sign = if rng.next_f64() < 0.5 { -1.0 } else { 1.0 };
+                (Some(truth + sign * (0.025 + 0.01 * rng.next_f64())), true)
             } else if phase == 30 {
                 (Some(if idx % 80 == 30 { 0.03 } else { 8.19 }), true)
             } else {
-                (Some(truth + 0.002 * rng.gauss()), false)
+                (Some(truth + 0.002 * rng.next_normal()), false)
             };
             let out = e.update(z.map(T::of));
             let used = matches!(
@@ -430,11 +410,11 @@ fn jump_run(reacquire_after: u32) -> (Vec<UpdateOutcome<f64>>, VolumeEstimator<f
     c.accel_psd = 0.0;
     c.reacquire_after = reacquire_after;
     let mut e = VolumeEstimator::new(c).unwrap();
-    let mut rng = Rng(5);
+    let mut rng = XorShift64Star(5);
     let mut out = Vec::new();
     for k in 0..300 {
         let truth = if k < 150 { 0.10 } else { 0.13 };
-        out.push(e.step(0.033, Some(truth + 0.002 * rng.gauss())));
+        out.push(e.step(0.033, Some(truth + 0.002 * rng.next_normal())));
     }
     (out, e)
 }
@@ -483,9 +463,9 @@ fn scattered_rejections_never_reacquire() {
     c.accel_psd = 0.0;
     c.initial_rate_std = 0.0;
     let mut e = VolumeEstimator::new(c).unwrap();
-    let mut rng = Rng(9);
+    let mut rng = XorShift64Star(9);
     for _ in 0..100 {
-        e.step(0.033, Some(0.11 + 0.002 * rng.gauss()));
+        e.step(0.033, Some(0.11 + 0.002 * rng.next_normal()));
     }
     for k in 0..200 {
         let z = if k % 2 == 0 { 0.085 } else { 0.135 };

@@ -7,6 +7,7 @@ use crate::friction::{Piston, PistonConfig, Stribeck, StribeckConfig};
 use crate::trajectory::{Poly5, Poly5Config, Trajectory};
 use crate::valve::{DirectionalValve, ProportionalValveConfig, SpoolLag};
 use core::f64::consts::PI;
+use pneu_testkit::Lcg64;
 use proptest::prelude::*;
 use std::println;
 
@@ -769,13 +770,8 @@ fn adaptation_step_equals_adapt_projection() {
         Projection::new(hcfg).unwrap(),
         Projection::new(hcfg).unwrap(),
     );
-    let mut seed = 7u64;
-    let mut rnd = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
+    let mut rng = Lcg64::mmix(7);
+    let mut rnd = || rng.next_signed();
     let (mut flagged, mut pushed) = (0, 0);
     for i in 0..20_000 {
         let basis = FourierBasis::<f64, H>::at(3.0 * rnd() + 3.0);
@@ -1546,13 +1542,8 @@ fn weights_stay_bounded_on_long_noisy_runs() {
     let mut wf = [0.0f64; 2];
     let cfg0 = FsbasmcConfig::<f64>::vert_paper();
     for (i, sigma) in [0.0, 5.0].into_iter().enumerate() {
-        let mut seed = 11u64;
-        let mut noise = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 1.0e-5
-        };
+        let mut rng = Lcg64::mmix(11);
+        let mut noise = move || (rng.next_f64() - 0.5) * 1.0e-5;
         let cfg = FsbasmcConfig {
             leakage: sigma,
             ..cfg0

@@ -5,6 +5,7 @@ use crate::hysteresis::Mpi;
 use crate::trajectory::{Sine, SineConfig, Trajectory};
 use crate::valve::PwmValve;
 use crate::volume::K_L0_SOFT;
+use pneu_testkit::XorShift64Star;
 use proptest::prelude::*;
 use std::vec::Vec;
 
@@ -18,24 +19,6 @@ const P_REG: f64 = 2.0e5;
 /// initial estimate (the midpoints 0.57055, 0.03785).
 const KC1_TRUE: f64 = 0.5720;
 const KC0_TRUE: f64 = 0.0560;
-
-/// xorshift64* with a Box-Muller normal: seeded test noise.
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        let mut x = self.0;
-        x ^= x >> 12;
-        x ^= x << 25;
-        x ^= x >> 27;
-        self.0 = x;
-        (x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (core::f64::consts::TAU * u2).cos()
-    }
-}
 
 /// The soft actuator plant (f64): adiabatic chamber (SOFT eq. 3,
 /// `chamber::Adiabatic`) whose volume follows the rotation,
@@ -176,7 +159,7 @@ fn run<T: Real>(
     plant: &mut Plant,
 ) -> Vec<Rec> {
     let mut ctrl = SoftRotary::new(config).unwrap();
-    let mut rng = Rng(0x5eed_0001);
+    let mut rng = XorShift64Star(0x5eed_0001);
     let n = (secs / DT).round() as usize;
     let mut out = Vec::with_capacity(n);
     for k in 0..n {
@@ -184,18 +167,18 @@ fn run<T: Real>(
         let (th_d, th_d_rate) = reference(t);
         let mut tof = None;
         if k % sensors.tof_every == 0 {
-            let mut l = plant.distance() + sensors.tof_std * rng.normal();
+            let mut l = plant.distance() + sensors.tof_std * rng.next_normal();
             if let Some((a, b)) = sensors.spikes {
                 if t >= a && t < b {
                     // A hand in the beam: scattered short readings.
-                    l = 0.082 + 0.02 * rng.uniform();
+                    l = 0.082 + 0.02 * rng.next_f64();
                 }
             }
             tof = Some(T::of(l));
         }
         let meas = SoftRotaryMeasurement {
             theta_rad: T::of(plant.theta),
-            pressure: T::of(plant.p + sensors.p_std * rng.normal()),
+            pressure: T::of(plant.p + sensors.p_std * rng.next_normal()),
             p_reg: T::of(P_REG),
             tof_distance: tof,
         };

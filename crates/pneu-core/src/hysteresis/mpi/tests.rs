@@ -1,6 +1,7 @@
 use super::*;
 use crate::error::ErrorKind;
 use crate::hysteresis::{deadzone, play};
+use pneu_testkit::Lcg64;
 use proptest::prelude::*;
 use std::vec::Vec;
 
@@ -8,20 +9,10 @@ type P10 = MpiParams<f64, 10, 10>;
 
 /// A seeded random walk in [lo, hi] starting at 0 (the rest input).
 fn walk(seed: u64, n: usize, lo: f64, hi: f64, step: f64) -> Vec<f64> {
-    let mut s = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    let mut x = 0.0f64;
-    let mut out = Vec::with_capacity(n);
-    for _ in 0..n {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        let u = (s >> 11) as f64 / (1u64 << 53) as f64;
-        x = (x + step * (2.0 * u - 1.0)).clamp(lo, hi);
-        out.push(x);
-    }
-    out
+    let mut rng = Lcg64::mmix(seed);
+    // The seed is mixed once before the walk starts.
+    rng.next_u64();
+    rng.walk(n, lo, hi, step)
 }
 
 /// Reference forward model written straight from eq. 5-9 with the

@@ -2,27 +2,11 @@ extern crate std;
 use super::*;
 use crate::consts::L_PER_S_BAR;
 use crate::error::{ConfigError, ErrorKind};
+use pneu_testkit::XorShift64Star;
 use std::vec::Vec;
 
 const TEMP: f64 = 293.15;
 const P_ATM: f64 = 101_325.0;
-
-/// A small deterministic generator (xorshift64*) for the noise.
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Standard normal (Box-Muller).
-    fn normal(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * core::f64::consts::PI * u2).cos()
-    }
-}
 
 struct Data {
     duty: Vec<f64>,
@@ -48,7 +32,7 @@ impl Data {
 /// 0, 0.05, ..., 1, relative flow noise `noise` (of the full flow).
 fn synth(lines: &[(f64, f64)], supplies: &[f64], noise: f64, seed: u64) -> Data {
     let law = PwmValveConfig::<f64>::soft_paper();
-    let mut rng = Rng(seed);
+    let mut rng = XorShift64Star(seed);
     let mut d = Data {
         duty: Vec::new(),
         p_up: Vec::new(),
@@ -69,7 +53,7 @@ fn synth(lines: &[(f64, f64)], supplies: &[f64], noise: f64, seed: u64) -> Data 
             d.duty.push(u);
             d.p_up.push(ps);
             d.p_down.push(P_ATM);
-            d.q.push(valve.charge_flow(u, ps, P_ATM, TEMP) + noise * full * rng.normal());
+            d.q.push(valve.charge_flow(u, ps, P_ATM, TEMP) + noise * full * rng.next_normal());
         }
         d.lens.push(21);
     }

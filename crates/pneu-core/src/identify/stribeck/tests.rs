@@ -1,6 +1,7 @@
 extern crate std;
 use super::*;
 use crate::friction::Stribeck;
+use pneu_testkit::XorShift64Star;
 use std::vec::Vec;
 
 /// Velocities of both signs from 0.5 mm/s to 0.5 m/s, log-spaced.
@@ -55,19 +56,10 @@ fn noisy_data_recover_the_parameters() {
     for _ in 0..5 {
         v.extend(velocities());
     }
-    let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    let mut uni = || {
-        state ^= state >> 12;
-        state ^= state << 25;
-        state ^= state >> 27;
-        (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = XorShift64Star(0x9e37_79b9_7f4a_7c15);
     let f: Vec<f64> = forces(truth, &v)
         .into_iter()
-        .map(|x| {
-            let (u1, u2) = (uni().max(1e-300), uni());
-            x + 0.5 * (-2.0 * u1.ln()).sqrt() * (2.0 * core::f64::consts::PI * u2).cos()
-        })
+        .map(|x| x + 0.5 * rng.next_normal())
         .collect();
     let fit = fit_stribeck(&v, &f, &StribeckFitOptions::default()).unwrap();
     let c = fit.config;

@@ -1,5 +1,6 @@
 use super::*;
 use crate::rk4::Rk4Config;
+use pneu_testkit::Lcg64;
 
 fn rk(rate: f64, substeps: u32) -> Rk4 {
     Rk4::new(Rk4Config {
@@ -27,13 +28,8 @@ fn drive(
 
 /// A seeded sequence in [0, 1).
 fn lcg(seed: u64) -> impl FnMut() -> f64 {
-    let mut s = seed;
-    move || {
-        s = s
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1_442_695_040_888_963_407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    }
+    let mut rng = Lcg64::mmix(seed);
+    move || rng.next_f64()
 }
 
 /// The convergence setup: separate valves at constant partial openings
