@@ -1,17 +1,20 @@
-//! The per-tick paths allocate nothing, and the log's memory stays flat as
-//! the run grows. One test function: the allocation counters are
-//! process-wide, and tests in parallel threads would disturb each other.
+//! The per-tick paths allocate nothing, the log's memory stays flat as the
+//! run grows, and the scenario run loop allocates nothing per tick; counted
+//! with pneu-testkit's counting global allocator (one binary for all: a
+//! global allocator is per binary), each counting section serialised by
+//! [`pneu_testkit::alloc`].
 
+use pneu_sim::config::Override;
 use pneu_sim::fault::{FaultEventConfig, FaultSchedule, FaultTargets, FaultType};
 use pneu_sim::log::{LogOptions, McapLogger};
-use pneu_sim::metrics::Metrics;
+use pneu_sim::metrics::{MetricId, Metrics};
 use pneu_sim::rk4::{Rk4, Rk4Config, System};
+use pneu_sim::scenario::builtin::load_builtin;
+use pneu_sim::scenario::{RunOptions, Simulation};
 use pneu_sim::sensor::{Sensor, SensorConfig};
-use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
-use std::alloc::System as SystemAlloc;
+use pneu_testkit::alloc::{count_once, quietest};
 
-#[global_allocator]
-static GLOBAL: &StatsAlloc<SystemAlloc> = &INSTRUMENTED_SYSTEM;
+pneu_testkit::counting_allocator!();
 
 /// A damped oscillator driven by the held input.
 struct Plant;
@@ -39,26 +42,35 @@ fn event(kind: FaultType, target: &str, start_s: f64) -> FaultEventConfig {
     }
 }
 
-/// Builds the hot-path objects (allocating), then runs one simulated second
-/// of ticks inside a counting region; returns the fault transitions seen and
-/// the allocation counts of the ticks alone.
-fn one_second_of_ticks() -> (usize, stats_alloc::Stats) {
-    // --- setup (allocates) ---
+/// The hot-path objects.
+struct Hot {
+    rk: Rk4,
+    plant: Plant,
+    x: [f64; 4],
+    s_tof: Sensor,
+    s_x: Sensor,
+    faults: FaultSchedule,
+    flags: Vec<f64>,
+    metrics: Metrics,
+    err: MetricId,
+    u_id: MetricId,
+}
+
+/// Builds the hot-path objects (allocating).
+fn build() -> Hot {
     let rk = Rk4::new(Rk4Config {
         control_rate_hz: 1000.0,
         substeps: 10,
     })
     .unwrap();
-    let mut plant = Plant;
-    let mut x = [0.1, 0.0, 0.0, 0.0];
     let tof = SensorConfig {
         resolution: 1e-3,
         noise_std: 2e-3,
         delay_ticks: 7,
         update_rate_hz: Some(30.0),
     };
-    let mut s_tof = Sensor::new(&tof, rk.period(), 1).unwrap();
-    let mut s_x = Sensor::new(
+    let s_tof = Sensor::new(&tof, rk.period(), 1).unwrap();
+    let s_x = Sensor::new(
         &SensorConfig {
             resolution: 1e-7,
             ..SensorConfig::default()
@@ -88,14 +100,40 @@ fn one_second_of_ticks() -> (usize, stats_alloc::Stats) {
         supply,
         event(FaultType::StuckValve, "u", 0.6),
     ];
-    let mut faults = FaultSchedule::new(&cfgs, &targets, 3).unwrap();
-    let mut flags = vec![0.0; cfgs.len()];
+    let faults = FaultSchedule::new(&cfgs, &targets, 3).unwrap();
+    let flags = vec![0.0; cfgs.len()];
     let mut metrics = Metrics::new();
     let err = metrics.tracking_error("cyl1", "m", 1.0).unwrap();
     let u_id = metrics.control_input("cyl1", "u").unwrap();
+    Hot {
+        rk,
+        plant: Plant,
+        x: [0.1, 0.0, 0.0, 0.0],
+        s_tof,
+        s_x,
+        faults,
+        flags,
+        metrics,
+        err,
+        u_id,
+    }
+}
 
-    // --- one second of ticks: nothing may allocate ---
-    let region = Region::new(GLOBAL);
+/// One simulated second of ticks; returns the fault transitions seen.
+fn one_second_of_ticks(h: &mut Hot) -> usize {
+    let Hot {
+        rk,
+        plant,
+        x,
+        s_tof,
+        s_x,
+        faults,
+        flags,
+        metrics,
+        err,
+        u_id,
+    } = h;
+    let (err, u_id) = (*err, *u_id);
     let mut transitions = 0;
     for k in 0..1000u64 {
         let t = rk.tick_time(k);
@@ -105,30 +143,23 @@ fn one_second_of_ticks() -> (usize, stats_alloc::Stats) {
         let u = faults.apply_command(0, -2.0 * (y.unwrap_or(0.0) - 0.2));
         let l = faults.load(0, 0.5);
         let p = faults.supply_pressure(0, 7e5, 1e5);
-        faults.write_flags(&mut flags);
-        rk.advance(&mut plant, t, &mut x, &[u, l + d.unwrap_or(0.0) + p * 1e-6])
+        faults.write_flags(flags);
+        rk.advance(plant, t, x, &[u, l + d.unwrap_or(0.0) + p * 1e-6])
             .unwrap();
         metrics.push(err, x[0] - 0.2);
         metrics.push(u_id, u);
     }
-    (transitions, region.change())
+    transitions
 }
 
 #[test]
 fn hot_paths_do_not_allocate_and_the_log_stays_flat() {
-    // The counters are process-wide and the test harness's main thread may
-    // allocate now and then while the test runs, so the ticks are run three
-    // times and the quietest run must show zero: an allocation on the hot
-    // path would show in every run.
-    let runs: Vec<_> = (0..3).map(|_| one_second_of_ticks()).collect();
-    for (transitions, _) in &runs {
-        assert_eq!(*transitions, 12, "every fault started and ended");
-    }
-    let change = runs
-        .iter()
-        .map(|(_, c)| *c)
-        .min_by_key(|c| (c.allocations, c.reallocations, c.bytes_allocated))
-        .unwrap();
+    // The ticks are run three times and the quietest run must show zero: an
+    // allocation on the hot path would show in every run.
+    let change = quietest(3, build, |h| {
+        let transitions = one_second_of_ticks(h);
+        assert_eq!(transitions, 12, "every fault started and ended");
+    });
     assert_eq!(
         (
             change.allocations,
@@ -147,17 +178,12 @@ fn hot_paths_do_not_allocate_and_the_log_stays_flat() {
         compress: true,
         ..LogOptions::default()
     };
-    let mut log = McapLogger::create_with(dir.path().join("long.mcap"), opts).unwrap();
     let groups: [(&str, &[&str]); 3] = [
         ("/plant", &["x", "v", "p_a", "p_b"]),
         ("/measurement", &["x", "p_a", "p_b"]),
         ("/command", &["u"]),
     ];
-    let ids: Vec<_> = groups
-        .iter()
-        .map(|(t, f)| log.add_channel(t, f).unwrap())
-        .collect();
-    let write_ticks = |log: &mut McapLogger, from: u64, to: u64| {
+    let write_ticks = |(log, ids): &mut (McapLogger, Vec<_>), from: u64, to: u64| {
         for k in from..to {
             let t = k as f64 * 1e-3;
             let v = [t.sin(), t.cos(), 3e5 + t, 2e5 - t];
@@ -166,11 +192,19 @@ fn hot_paths_do_not_allocate_and_the_log_stays_flat() {
             }
         }
     };
-    // Warm up past the first chunks, then measure 10 times as many ticks.
-    write_ticks(&mut log, 0, 10_000);
-    let region = Region::new(GLOBAL);
-    write_ticks(&mut log, 10_000, 110_000);
-    let change = region.change();
+    // Open the log and warm up past the first chunks, then measure 10 times
+    // as many ticks.
+    let open = || {
+        let mut log = McapLogger::create_with(dir.path().join("long.mcap"), opts).unwrap();
+        let ids: Vec<_> = groups
+            .iter()
+            .map(|(t, f)| log.add_channel(t, f).unwrap())
+            .collect();
+        let mut state = (log, ids);
+        write_ticks(&mut state, 0, 10_000);
+        state
+    };
+    let ((mut log, _), change) = count_once(open, |state| write_ticks(state, 10_000, 110_000));
     // stats_alloc books reallocation growth and shrinkage into these two.
     let net = change.bytes_allocated as i64 - change.bytes_deallocated as i64;
     let summary = log.finish().unwrap();
@@ -194,4 +228,52 @@ fn hot_paths_do_not_allocate_and_the_log_stays_flat() {
         change.allocations + change.reallocations < 300_000 / 20,
         "{change:?}"
     );
+}
+
+/// Heap allocations and reallocations of the quietest of three runs of the
+/// built-in `scenario` over `duration` seconds (setup outside the count;
+/// the harness's own thread may allocate now and then, it can only add),
+/// and the ticks run.
+fn allocations(scenario: &str, duration: &str) -> (usize, u64) {
+    // Noisy, quantised and delayed sensors exercise the sensor path too.
+    let sets: Vec<String> = if scenario == "reference-cylinder" {
+        vec![
+            format!("duration_s={duration}"),
+            "sensors.x.noise_std=1e-5".into(),
+            "sensors.x.resolution=1e-6".into(),
+            "sensors.v.delay_ticks=3".into(),
+            "sensors.p_a.update_rate_hz=100".into(),
+        ]
+    } else {
+        // The other built-ins already have noisy, quantised (and, for the
+        // ToF, slower) sensors in their files.
+        vec![format!("duration_s={duration}")]
+    };
+    let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    let build = || Some(Simulation::new(&load_builtin(scenario, &o).unwrap()).unwrap());
+    let mut ticks = 0;
+    let stats = quietest(3, build, |sim| {
+        if let Some(sim) = sim.take() {
+            ticks = sim.run_unlogged(RunOptions::default()).unwrap().ticks;
+        }
+    });
+    (stats.allocations + stats.reallocations, ticks)
+}
+
+#[test]
+fn run_loop_allocations_do_not_grow_with_the_tick_count() {
+    for scenario in [
+        "reference-cylinder",
+        "soft-rotary",
+        "sync-step",
+        "vertical-poly",
+    ] {
+        let (short, n_short) = allocations(scenario, "0.2");
+        let (long, n_long) = allocations(scenario, "2.0");
+        assert_eq!((n_short, n_long), (200, 2000));
+        assert_eq!(
+            short, long,
+            "{scenario} allocations: {short} for 200 ticks, {long} for 2000"
+        );
+    }
 }

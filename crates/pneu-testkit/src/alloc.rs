@@ -59,14 +59,18 @@ pub fn quietest<S>(
         .unwrap_or_default()
 }
 
-/// What `work` allocates, counted once (for work whose allocations are
-/// expected and compared, not zero).
-pub fn count<R>(work: impl FnOnce() -> R) -> (R, Stats) {
+/// What `work` allocates, counted once, on the state `setup` builds
+/// (outside the count, under the same lock); returns the state with the
+/// counts (for work whose allocations are bounded, not zero, and whose
+/// state is checked afterwards).
+pub fn count_once<S>(setup: impl FnOnce() -> S, work: impl FnOnce(&mut S)) -> (S, Stats) {
     let _serial = COUNTING.lock().unwrap_or_else(|e| e.into_inner());
     assert_installed();
+    let mut state = setup();
     let region = stats_alloc::Region::new(counter());
-    let r = work();
-    (r, region.change())
+    work(&mut state);
+    let stats = region.change();
+    (state, stats)
 }
 
 fn assert_installed() {

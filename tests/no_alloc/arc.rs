@@ -1,14 +1,10 @@
 //! The ARC pressure and motion controllers (SYNC) allocate nothing per
 //! tick: counted with an instrumented global allocator over good ticks,
 //! bad ticks (NaN, out-of-range, bad periods), recovery, command
-//! corrections, retuning and reset. (pneu-core links no `alloc` crate, so
-//! this holds by construction; the test guards the facade and the inlined
-//! generics.)
+//! corrections, retuning and reset.
 //!
-//! The counter is process-wide and the test harness's main thread allocates
-//! now and then while a test runs, so the work is repeated and the quietest
-//! repetition must show zero allocations; an allocation in our code would
-//! show in every repetition.
+//! The quietest of three repetitions must show zero allocations
+//! ([`pneu_testkit::alloc::quietest`]).
 
 use pneu::core::consts::P_ATM;
 use pneu::core::control::arc_motion::{ArcMotion, ArcMotionConfig, ArcMotionReference};
@@ -16,24 +12,17 @@ use pneu::core::control::arc_pressure::{
     ArcPressure, ArcPressureConfig, CylinderMeasurement, PressureReference,
 };
 use pneu::core::trajectory::{SmoothStep, SmoothStepConfig, Trajectory};
-use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
-use std::alloc::System;
+use pneu_testkit::alloc::quietest;
 use std::hint::black_box;
 
-#[global_allocator]
-static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
-
 #[test]
-fn arc_controllers_do_not_allocate_per_tick() {
+fn arc_ticks_do_not_allocate() {
     let mc = ArcMotionConfig::<f64>::sync_paper();
     let pc = ArcPressureConfig::<f64>::sync_paper();
     let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     let counter = PressureReference::constant_gauge(2.0e5, P_ATM);
-    let mut counts = [usize::MAX; 3];
-    for count in counts.iter_mut() {
-        let mut motion = ArcMotion::new(mc).unwrap();
-        let mut pressure = ArcPressure::new(pc).unwrap();
-        let region = Region::new(GLOBAL);
+    let setup = || (ArcMotion::new(mc).unwrap(), ArcPressure::new(pc).unwrap());
+    let stats = quietest(3, setup, |(motion, pressure)| {
         for k in 0..2000 {
             let t = k as f64 * 1e-3;
             let r = ArcMotionReference {
@@ -68,12 +57,10 @@ fn arc_controllers_do_not_allocate_per_tick() {
         }
         motion.reset();
         pressure.reset();
-        let stats = region.change();
-        *count = stats.allocations + stats.reallocations;
-    }
+    });
     assert_eq!(
-        counts.iter().min(),
-        Some(&0),
-        "allocations per repetition: {counts:?}"
+        stats.allocations + stats.reallocations,
+        0,
+        "allocations in the quietest repetition: {stats:?}"
     );
 }

@@ -1,23 +1,17 @@
 //! The soft rotary ARC controller's per-tick path allocates nothing
-//! acceptance): good ticks with and without a ToF sample, rejected ToF
+//! (SOFT): good ticks with and without a ToF sample, rejected ToF
 //! spikes, bad ticks, recovery, retuning and reset, in both volume modes,
 //! f64 and f32, counted with an instrumented global allocator.
 //!
-//! The counter is process-wide and the test harness's main thread allocates
-//! now and then while a test runs, so the work is repeated and the quietest
-//! repetition must show zero allocations; an allocation in the controller
-//! would show in every repetition.
+//! The quietest of five repetitions must show zero allocations
+//! ([`pneu_testkit::alloc::quietest`]).
 
 use pneu::core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference, VolumeMode,
 };
 use pneu::core::Real;
-use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
-use std::alloc::System;
+use pneu_testkit::alloc::quietest;
 use std::hint::black_box;
-
-#[global_allocator]
-static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
 /// Runs 600 ticks of a crude loop (a first-order pressure model is enough
 /// to exercise both valves) plus the non-finite and retuning paths; returns
@@ -68,16 +62,16 @@ fn exercise<T: Real>(ctrl: &mut SoftRotary<T>, config: SoftRotaryConfig<T>) -> f
     sum
 }
 
-fn quietest<T: Real>(config: SoftRotaryConfig<T>) -> usize {
-    let mut counts = [usize::MAX; 5];
-    for count in counts.iter_mut() {
-        let mut ctrl = SoftRotary::new(config).unwrap();
-        let region = Region::new(GLOBAL);
-        black_box(exercise(&mut ctrl, config));
-        let stats = region.change();
-        *count = stats.allocations + stats.reallocations;
-    }
-    *counts.iter().min().unwrap()
+/// Allocations and reallocations of the quietest of five runs.
+fn allocations<T: Real>(config: SoftRotaryConfig<T>) -> usize {
+    let stats = quietest(
+        5,
+        || SoftRotary::new(config).unwrap(),
+        |ctrl| {
+            black_box(exercise(ctrl, config));
+        },
+    );
+    stats.allocations + stats.reallocations
 }
 
 #[test]
@@ -86,9 +80,9 @@ fn soft_rotary_ticks_do_not_allocate() {
     let fixed64 = variable64.with_volume_mode(VolumeMode::Fixed { volume: 2.3e-5 });
     let variable32 = SoftRotaryConfig::<f32>::soft_paper();
     let counts = [
-        quietest(variable64),
-        quietest(fixed64),
-        quietest(variable32),
+        allocations(variable64),
+        allocations(fixed64),
+        allocations(variable32),
     ];
     assert_eq!(counts, [0, 0, 0], "allocations (quietest repetition)");
 }

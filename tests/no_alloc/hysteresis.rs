@@ -1,46 +1,40 @@
 //! The hysteresis per-sample paths (MPI forward, inverse, slices, fitting
 //! accumulation) and the weight solvers allocate nothing: counted with an
-//! instrumented global allocator. (pneu-core links no `alloc` crate, so this
-//! holds by construction; the test guards the facade and the inlined
-//! generics.)
+//! instrumented global allocator.
 //!
-//! The counter is process-wide and the test harness's main thread allocates
-//! now and then while a test runs, so the work is repeated and the quietest
-//! repetition must show zero allocations; an allocation in our code would
-//! show in every repetition.
+//! The quietest of five repetitions must show zero allocations
+//! ([`pneu_testkit::alloc::quietest`]).
 
 use pneu::core::hysteresis::{
     DeadzoneWeightFit, FitOptions, Mpi, MpiInverse, MpiParams, Pi, PiParams, PlayWeightFit,
 };
-use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
-use std::alloc::System;
+use pneu_testkit::alloc::quietest;
 use std::hint::black_box;
 
-#[global_allocator]
-static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
-
 #[test]
-fn per_sample_paths_do_not_allocate() {
+fn hysteresis_samples_do_not_allocate() {
     let p = MpiParams::<f64, 10, 10>::soft_table2_kpa_deg();
     let xs: [f64; 64] = core::array::from_fn(|k| 30.0 + 25.0 * (k as f64 * 0.3).sin());
-    let mut counts = [usize::MAX; 5];
-    for count in counts.iter_mut() {
-        // Construction is outside the measured region only to keep it short;
-        // it allocates nothing either.
-        let mut fwd = Mpi::new(p).unwrap();
-        let mut inv = MpiInverse::new(p).unwrap();
-        let mut pi = Pi::new(PiParams {
+    // Construction is outside the measured region only to keep it short;
+    // it allocates nothing either.
+    let setup = || {
+        let pi = Pi::new(PiParams {
             r: p.r_h,
             w: p.w_h,
             y0: p.y0,
         })
         .unwrap();
-        let mut pf = PlayWeightFit::at_rest(p.r_h).unwrap();
-        let mut df = DeadzoneWeightFit::new(p.d).unwrap();
+        (
+            Mpi::new(p).unwrap(),
+            MpiInverse::new(p).unwrap(),
+            pi,
+            PlayWeightFit::at_rest(p.r_h).unwrap(),
+            DeadzoneWeightFit::new(p.d).unwrap(),
+        )
+    };
+    let stats = quietest(5, setup, |(fwd, inv, pi, pf, df)| {
         let mut zs = [0.0; 64];
         let mut back = [0.0; 64];
-
-        let region = Region::new(GLOBAL);
         for (k, &x) in xs.iter().enumerate() {
             let z = fwd.forward(black_box(x));
             black_box(inv.inverse(z));
@@ -59,16 +53,13 @@ fn per_sample_paths_do_not_allocate() {
         black_box(fwd.inverse());
         black_box(pf.solve(&FitOptions::default()).unwrap());
         black_box(df.solve(&FitOptions::default()).unwrap());
-        let stats = region.change();
-        *count = stats.allocations + stats.reallocations;
-
         for (x, b) in xs.iter().zip(&back) {
             assert!((x - b).abs() < 1e-9);
         }
-    }
+    });
     assert_eq!(
-        counts.iter().min(),
-        Some(&0),
-        "allocations per repetition: {counts:?}"
+        stats.allocations + stats.reallocations,
+        0,
+        "allocations in the quietest repetition: {stats:?}"
     );
 }

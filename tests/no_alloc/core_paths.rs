@@ -1,8 +1,5 @@
 //! Zero heap allocations in every per-tick path of pneu-core (models,
 //! estimators, controllers), counted with a global allocator.
-//!
-//! One test per binary on purpose: the counting allocator is global, and a
-//! second test running on another thread would add its own allocations.
 
 use pneu::core::adapt::{Projection, ProjectionConfig, SVector};
 use pneu::core::chamber::{
@@ -28,12 +25,8 @@ use pneu::core::valve::{
     ChamberValve, DirectionalValve, ProportionalValveConfig, PwmValve, PwmValveConfig,
 };
 use pneu::core::volume::{VolumeEstimator, VolumeEstimatorConfig};
-use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
-use std::alloc::System;
+use pneu_testkit::alloc::quietest;
 use std::hint::black_box;
-
-#[global_allocator]
-static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
 /// Deterministic inputs covering normal, extreme and non-finite values.
 fn inputs() -> [f64; 12] {
@@ -294,32 +287,30 @@ fn controller_paths() -> f64 {
 }
 
 #[test]
-fn per_tick_paths_allocate_nothing() {
+fn core_paths_do_not_allocate() {
     // Warm up once outside the measured region (lazy statics of the test
     // harness, stdout buffers).
     // Constructors run inside the measured region too: none of them may
-    // allocate either. The counter is process-wide and the test harness's
-    // main thread may allocate now and then while the test runs, so the work
-    // is repeated and the quietest repetition must show zero: an allocation
-    // in pneu's code would show in every repetition.
+    // allocate either. The quietest of three repetitions must show zero: an
+    // allocation in pneu's code would show in every repetition.
     black_box(evaluate_models());
-    let mut quietest = None;
-    for _ in 0..3 {
-        let region = Region::new(GLOBAL);
-        let mut sum = 0.0;
-        for _ in 0..100 {
-            sum += black_box(evaluate_models());
-        }
-        sum += black_box(estimation_paths());
-        sum += black_box(adaptation_paths());
-        sum += black_box(controller_paths());
-        let stats = region.change();
-        black_box(sum);
-        let n = stats.allocations + stats.reallocations;
-        if quietest.is_none_or(|(m, _)| n < m) {
-            quietest = Some((n, stats));
-        }
-    }
-    let (n, stats) = quietest.unwrap();
-    assert_eq!(n, 0, "allocations in the quietest repetition: {stats:?}");
+    let stats = quietest(
+        3,
+        || (),
+        |_| {
+            let mut sum = 0.0;
+            for _ in 0..100 {
+                sum += black_box(evaluate_models());
+            }
+            sum += black_box(estimation_paths());
+            sum += black_box(adaptation_paths());
+            sum += black_box(controller_paths());
+            black_box(sum);
+        },
+    );
+    assert_eq!(
+        stats.allocations + stats.reallocations,
+        0,
+        "allocations in the quietest repetition: {stats:?}"
+    );
 }

@@ -1,31 +1,43 @@
-//! Zero heap allocations per tick of the FSBASMC controller
-//! acceptance), counted with a global allocator, over good ticks, bad ticks
+//! Zero heap allocations per tick of the FSBASMC controller (VERT), counted with a global allocator, over good ticks, bad ticks
 //! (NaN, bad period), the recovery ramp, saturation, retuning and reset.
-//! One test function only, so no other test thread allocates meanwhile.
 
 use pneu::core::control::fsbasmc::{DerivativeSource, Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
 use pneu::core::trajectory::{Poly5, Poly5Config, Trajectory};
-use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
-use std::alloc::System;
+use pneu_testkit::alloc::quietest;
 use std::hint::black_box;
 
-#[global_allocator]
-static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+/// The controllers and the trajectory, built (allocation-free too, but
+/// outside the count).
+struct Setup {
+    c: Fsbasmc<f64, 5>,
+    c32: Fsbasmc<f32, 5>,
+    traj: Poly5<f64>,
+    retuned: FsbasmcConfig<f64>,
+}
 
-/// Builds the controllers (allocation-free too, but outside the count),
-/// then counts the allocations of 5000 mixed ticks.
-fn one_run() -> stats_alloc::Stats {
-    // Built (and validated) before counting.
+fn setup() -> Setup {
     let cfg = FsbasmcConfig::<f64>::vert_paper();
-    let retuned = FsbasmcConfig {
-        rho: 0.3,
-        derivatives: DerivativeSource::PositionVelocity,
-        ..cfg
-    };
-    let mut c = Fsbasmc::<f64, 5>::new(cfg).unwrap();
-    let mut c32 = Fsbasmc::<f32, 5>::new(FsbasmcConfig::<f32>::vert_paper()).unwrap();
-    let traj = Poly5::new(Poly5Config::vert_paper()).unwrap();
-    let region = Region::new(GLOBAL);
+    Setup {
+        c: Fsbasmc::new(cfg).unwrap(),
+        c32: Fsbasmc::new(FsbasmcConfig::<f32>::vert_paper()).unwrap(),
+        traj: Poly5::new(Poly5Config::vert_paper()).unwrap(),
+        retuned: FsbasmcConfig {
+            rho: 0.3,
+            derivatives: DerivativeSource::PositionVelocity,
+            ..cfg
+        },
+    }
+}
+
+/// 5000 mixed ticks.
+fn one_run(s: &mut Setup) {
+    let Setup {
+        c,
+        c32,
+        traj,
+        retuned,
+    } = s;
+    let retuned = *retuned;
     let mut sum = 0.0;
     for k in 0..5000 {
         let t = k as f64 * 1.0e-3;
@@ -69,20 +81,14 @@ fn one_run() -> stats_alloc::Stats {
             c.reset();
         }
     }
-    let stats = region.change();
     black_box(sum);
-    stats
 }
 
 #[test]
 fn fsbasmc_ticks_do_not_allocate() {
-    // The counters are process-wide and the test harness's main thread may
-    // allocate now and then while the test runs: the quietest of three runs
-    // must show zero (an allocation per tick would show in every run).
-    let stats = (0..3)
-        .map(|_| one_run())
-        .min_by_key(|s| (s.allocations, s.reallocations, s.deallocations))
-        .unwrap();
+    // The quietest of three runs must show zero (an allocation per tick
+    // would show in every run).
+    let stats = quietest(3, setup, one_run);
     assert_eq!(stats.allocations, 0, "{stats:?}");
     assert_eq!(stats.reallocations, 0, "{stats:?}");
     assert_eq!(stats.deallocations, 0, "{stats:?}");
