@@ -3,7 +3,7 @@
 //! eq. 12-15, [`pneu_core::adapt`]), for 1 to [`MAX_PARAMS`]
 //! parameters (the core types are const-generic; one variant per size).
 
-use super::vector;
+use super::{vector, vector_any};
 use crate::arrays::{f64_slice_finite, to_numpy};
 use crate::errors::config_error_in;
 use numpy::{PyArray2, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
@@ -274,14 +274,7 @@ impl Rls {
         phi: &Bound<'py, PyAny>,
         y: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let p = crate::arrays::f64_slice(phi, "phi")?;
-        if p.len() != self.n {
-            return Err(PyValueError::new_err(format!(
-                "`phi` must have {} entries, got {}",
-                self.n,
-                p.len()
-            )));
-        }
+        let p = vector_any(phi, "phi", self.n)?;
         let d = PyDict::new(py);
         each!(RlsN, &mut self.inner, |r| {
             let s = r.update(&sv(&p), y);
@@ -308,14 +301,7 @@ impl Rls {
         y: f64,
         dt: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let p = crate::arrays::f64_slice(phi, "phi")?;
-        if p.len() != self.n {
-            return Err(PyValueError::new_err(format!(
-                "`phi` must have {} entries, got {}",
-                self.n,
-                p.len()
-            )));
-        }
+        let p = vector_any(phi, "phi", self.n)?;
         let d = PyDict::new(py);
         each!(RlsN, &mut self.inner, |r| {
             let s = r.update_continuous(&sv(&p), y, dt);
@@ -483,14 +469,7 @@ impl Projection {
         tau: &Bound<'py, PyAny>,
         dt: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let t = crate::arrays::f64_slice(tau, "tau")?;
-        if t.len() != self.n {
-            return Err(PyValueError::new_err(format!(
-                "`tau` must have {} entries, got {}",
-                self.n,
-                t.len()
-            )));
-        }
+        let t = vector_any(tau, "tau", self.n)?;
         let d = PyDict::new(py);
         each!(ProjN, &mut self.inner, |p| {
             let s = p.update(&sv(&t), dt);

@@ -1,7 +1,7 @@
 //! Gas flow laws over arrays: ISO 6358 (SOFT eq. 1) and the orifice law
 //! of SYNC eq. 5-6 ([`pneu_core::flow`]).
 
-use super::map;
+use super::py_methods;
 use crate::errors::config_error_in;
 use pneu_core::flow::{Iso6358 as CoreIso, Iso6358Config, Orifice as CoreOrifice, OrificeConfig};
 use pyo3::prelude::*;
@@ -35,110 +35,62 @@ pub struct Iso6358 {
     law: CoreIso<f64>,
 }
 
-#[pymethods]
-impl Iso6358 {
-    #[new]
-    #[pyo3(signature = (conductance, b, *, m = 0.5, laminar_ratio = 1.0, t_ref = 293.15, rho_ref = 1.185))]
-    fn new(
-        conductance: f64,
-        b: f64,
-        m: f64,
-        laminar_ratio: f64,
-        t_ref: f64,
-        rho_ref: f64,
-    ) -> PyResult<Self> {
-        let cfg = Iso6358Config {
-            conductance,
-            b,
-            m,
-            laminar_ratio,
-            t_ref,
-            rho_ref,
-        };
-        Ok(Self {
-            law: CoreIso::new(cfg).map_err(|e| config_error_in(&e, ""))?,
-        })
-    }
+py_methods! {
+    impl Iso6358 {
+        #[new]
+        #[pyo3(signature = (conductance, b, *, m = 0.5, laminar_ratio = 1.0, t_ref = 293.15, rho_ref = 1.185))]
+        fn new(
+            conductance: f64,
+            b: f64,
+            m: f64,
+            laminar_ratio: f64,
+            t_ref: f64,
+            rho_ref: f64,
+        ) -> PyResult<Self> {
+            let cfg = Iso6358Config {
+                conductance,
+                b,
+                m,
+                laminar_ratio,
+                t_ref,
+                rho_ref,
+            };
+            Ok(Self {
+                law: CoreIso::new(cfg).map_err(|e| config_error_in(&e, ""))?,
+            })
+        }
 
-    /// Sonic conductance C [m^3/(s Pa)].
-    #[getter]
-    fn conductance(&self) -> f64 {
-        self.law.config().conductance
+        fn __repr__(&self) -> String {
+            let c = self.law.config();
+            format!(
+                "Iso6358(conductance={:e}, b={}, m={}, laminar_ratio={}, t_ref={}, rho_ref={})",
+                c.conductance, c.b, c.m, c.laminar_ratio, c.t_ref, c.rho_ref
+            )
+        }
     }
-    /// Critical pressure ratio b.
-    #[getter]
-    fn b(&self) -> f64 {
-        self.law.config().b
+    getters(law) {
+        /// Sonic conductance C [m^3/(s Pa)].
+        conductance,
+        /// Critical pressure ratio b.
+        b,
+        /// Subsonic exponent m.
+        m,
+        /// Start of the laminar region (1 = none).
+        laminar_ratio,
+        /// Reference temperature T0 [K].
+        t_ref,
+        /// Reference density rho0 [kg/m^3].
+        rho_ref,
     }
-    /// Subsonic exponent m.
-    #[getter]
-    fn m(&self) -> f64 {
-        self.law.config().m
-    }
-    /// Start of the laminar region (1 = none).
-    #[getter]
-    fn laminar_ratio(&self) -> f64 {
-        self.law.config().laminar_ratio
-    }
-    /// Reference temperature T0 [K].
-    #[getter]
-    fn t_ref(&self) -> f64 {
-        self.law.config().t_ref
-    }
-    /// Reference density rho0 [kg/m^3].
-    #[getter]
-    fn rho_ref(&self) -> f64 {
-        self.law.config().rho_ref
-    }
-
-    /// The normalised flow function f(r) of the pressure ratio r = p_down/p_up.
-    fn flow_function<'py>(
-        &self,
-        py: Python<'py>,
-        ratio: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let law = self.law;
-        map(py, [(ratio, "ratio")], move |[r]| law.flow_function(r))
-    }
-
-    /// One-directional mass flow [kg/s] from p_up to p_down (0 when
-    /// p_down >= p_up) at the upstream temperature `temp` [K].
-    #[pyo3(signature = (p_up, p_down, temp = 293.15))]
-    fn mass_flow<'py>(
-        &self,
-        py: Python<'py>,
-        p_up: &Bound<'py, PyAny>,
-        p_down: &Bound<'py, PyAny>,
-        temp: f64,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let law = self.law;
-        map(py, [(p_up, "p_up"), (p_down, "p_down")], move |[a, b]| {
-            law.mass_flow(a, b, temp)
-        })
-    }
-
-    /// Bidirectional mass flow [kg/s]: positive from 1 to 2 when p1 > p2,
-    /// exactly antisymmetric.
-    #[pyo3(signature = (p1, p2, temp = 293.15))]
-    fn mass_flow_bidir<'py>(
-        &self,
-        py: Python<'py>,
-        p1: &Bound<'py, PyAny>,
-        p2: &Bound<'py, PyAny>,
-        temp: f64,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let law = self.law;
-        map(py, [(p1, "p1"), (p2, "p2")], move |[a, b]| {
-            law.mass_flow_bidir(a, b, temp)
-        })
-    }
-
-    fn __repr__(&self) -> String {
-        let c = self.law.config();
-        format!(
-            "Iso6358(conductance={:e}, b={}, m={}, laminar_ratio={}, t_ref={}, rho_ref={})",
-            c.conductance, c.b, c.m, c.laminar_ratio, c.t_ref, c.rho_ref
-        )
+    map {
+        /// The normalised flow function f(r) of the pressure ratio r = p_down/p_up.
+        fn flow_function(ratio) law => law.flow_function(ratio);
+        /// One-directional mass flow [kg/s] from p_up to p_down (0 when
+        /// p_down >= p_up) at the upstream temperature `temp` [K].
+        fn mass_flow(p_up, p_down; temp: f64 = 293.15) law => law.mass_flow(p_up, p_down, temp);
+        /// Bidirectional mass flow [kg/s]: positive from 1 to 2 when p1 > p2,
+        /// exactly antisymmetric.
+        fn mass_flow_bidir(p1, p2; temp: f64 = 293.15) law => law.mass_flow_bidir(p1, p2, temp);
     }
 }
 
@@ -161,80 +113,49 @@ pub struct Orifice {
     law: CoreOrifice<f64>,
 }
 
-#[pymethods]
-impl Orifice {
-    #[new]
-    #[pyo3(signature = (a_e, c_q, b, *, lam = 1.0, gamma = 1.4, r_gas = 287.0))]
-    fn new(a_e: f64, c_q: f64, b: f64, lam: f64, gamma: f64, r_gas: f64) -> PyResult<Self> {
-        let cfg = OrificeConfig {
-            a_e,
-            c_q,
-            b,
-            lambda: lam,
-            gamma,
-            r_gas,
-        };
-        Ok(Self {
-            law: CoreOrifice::new(cfg).map_err(|e| config_error_in(&e, ""))?,
-        })
-    }
+py_methods! {
+    impl Orifice {
+        #[new]
+        #[pyo3(signature = (a_e, c_q, b, *, lam = 1.0, gamma = 1.4, r_gas = 287.0))]
+        fn new(a_e: f64, c_q: f64, b: f64, lam: f64, gamma: f64, r_gas: f64) -> PyResult<Self> {
+            let cfg = OrificeConfig {
+                a_e,
+                c_q,
+                b,
+                lambda: lam,
+                gamma,
+                r_gas,
+            };
+            Ok(Self {
+                law: CoreOrifice::new(cfg).map_err(|e| config_error_in(&e, ""))?,
+            })
+        }
 
-    /// The sonic value of C_m [sqrt(K) s/m] (0.040418 for air).
-    #[getter]
-    fn sonic_parameter(&self) -> f64 {
-        self.law.sonic_parameter()
-    }
+        /// The sonic value of C_m [sqrt(K) s/m] (0.040418 for air).
+        #[getter]
+        fn sonic_parameter(&self) -> f64 {
+            self.law.sonic_parameter()
+        }
 
-    /// C_t derived from continuity at b.
-    #[getter]
-    fn c_t(&self) -> f64 {
-        self.law.c_t()
-    }
+        /// C_t derived from continuity at b.
+        #[getter]
+        fn c_t(&self) -> f64 {
+            self.law.c_t()
+        }
 
-    /// The ISO 6358 conductance [m^3/(s Pa)] of the same law for the
-    /// reference density and temperature.
-    #[pyo3(signature = (rho_ref = 1.185, t_ref = 293.15))]
-    fn equivalent_conductance(&self, rho_ref: f64, t_ref: f64) -> f64 {
-        self.law.equivalent_conductance(rho_ref, t_ref)
+        /// The ISO 6358 conductance [m^3/(s Pa)] of the same law for the
+        /// reference density and temperature.
+        #[pyo3(signature = (rho_ref = 1.185, t_ref = 293.15))]
+        fn equivalent_conductance(&self, rho_ref: f64, t_ref: f64) -> f64 {
+            self.law.equivalent_conductance(rho_ref, t_ref)
+        }
     }
-
-    /// The flow parameter C_m(ratio) [sqrt(K) s/m].
-    fn flow_parameter<'py>(
-        &self,
-        py: Python<'py>,
-        ratio: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let law = self.law;
-        map(py, [(ratio, "ratio")], move |[r]| law.flow_parameter(r))
-    }
-
-    /// One-directional mass flow [kg/s] (0 when p_down >= p_up).
-    #[pyo3(signature = (p_up, p_down, temp = 293.15))]
-    fn mass_flow<'py>(
-        &self,
-        py: Python<'py>,
-        p_up: &Bound<'py, PyAny>,
-        p_down: &Bound<'py, PyAny>,
-        temp: f64,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let law = self.law;
-        map(py, [(p_up, "p_up"), (p_down, "p_down")], move |[a, b]| {
-            law.mass_flow(a, b, temp)
-        })
-    }
-
-    /// Bidirectional mass flow [kg/s], positive from 1 to 2 when p1 > p2.
-    #[pyo3(signature = (p1, p2, temp = 293.15))]
-    fn mass_flow_bidir<'py>(
-        &self,
-        py: Python<'py>,
-        p1: &Bound<'py, PyAny>,
-        p2: &Bound<'py, PyAny>,
-        temp: f64,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let law = self.law;
-        map(py, [(p1, "p1"), (p2, "p2")], move |[a, b]| {
-            law.mass_flow_bidir(a, b, temp)
-        })
+    map {
+        /// The flow parameter C_m(ratio) [sqrt(K) s/m].
+        fn flow_parameter(ratio) law => law.flow_parameter(ratio);
+        /// One-directional mass flow [kg/s] (0 when p_down >= p_up).
+        fn mass_flow(p_up, p_down; temp: f64 = 293.15) law => law.mass_flow(p_up, p_down, temp);
+        /// Bidirectional mass flow [kg/s], positive from 1 to 2 when p1 > p2.
+        fn mass_flow_bidir(p1, p2; temp: f64 = 293.15) law => law.mass_flow_bidir(p1, p2, temp);
     }
 }

@@ -1,7 +1,7 @@
 //! Friction over arrays: the Stribeck + tanh law of SYNC eq. 2 with the
 //! even exponent of correction C2 ([`pneu_core::friction::Stribeck`]).
 
-use super::map;
+use super::{py_methods, set_fields};
 use crate::errors::config_error_in;
 use pneu_core::friction::{Stribeck as CoreStribeck, StribeckConfig};
 use pyo3::prelude::*;
@@ -40,75 +40,55 @@ impl Stribeck {
     }
 }
 
-#[pymethods]
-impl Stribeck {
-    #[new]
-    #[pyo3(signature = (f_d, f_s, v_s, eta, f_v))]
-    fn new(f_d: f64, f_s: f64, v_s: f64, eta: f64, f_v: f64) -> PyResult<Self> {
-        Self::build(StribeckConfig {
-            f_d,
-            f_s,
-            v_s,
-            eta,
-            f_v,
-        })
-    }
+py_methods! {
+    impl Stribeck {
+        #[new]
+        #[pyo3(signature = (f_d, f_s, v_s, eta, f_v))]
+        fn new(f_d: f64, f_s: f64, v_s: f64, eta: f64, f_v: f64) -> PyResult<Self> {
+            Self::build(StribeckConfig {
+                f_d,
+                f_s,
+                v_s,
+                eta,
+                f_v,
+            })
+        }
 
-    /// The reference-cylinder benchmark (docs/reference-cylinder.md): (20 + 10 exp(-(v/0.01)^2)) tanh(v/1e-3) + 50 v.
-    #[staticmethod]
-    fn reference_cylinder() -> PyResult<Self> {
-        Self::build(StribeckConfig::reference_cylinder())
-    }
+        /// The reference-cylinder benchmark (docs/reference-cylinder.md): (20 + 10 exp(-(v/0.01)^2)) tanh(v/1e-3) + 50 v.
+        #[staticmethod]
+        fn reference_cylinder() -> PyResult<Self> {
+            Self::build(StribeckConfig::reference_cylinder())
+        }
 
-    /// Friction force F(v) [N] at the velocities `v` [m/s] (NaN gives NaN).
-    fn force<'py>(&self, py: Python<'py>, v: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        let law = self.law;
-        map(py, [(v, "v")], move |[v]| law.force(v))
-    }
+        /// The parameters as a dict (`f_d`, `f_s`, `v_s`, `eta`, `f_v`).
+        fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+            let d = PyDict::new(py);
+            set_fields!(d, self.law.config(), [f_d, f_s, v_s, eta, f_v]);
+            Ok(d)
+        }
 
-    /// The parameters as a dict (`f_d`, `f_s`, `v_s`, `eta`, `f_v`).
-    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let c = self.law.config();
-        let d = PyDict::new(py);
-        d.set_item("f_d", c.f_d)?;
-        d.set_item("f_s", c.f_s)?;
-        d.set_item("v_s", c.v_s)?;
-        d.set_item("eta", c.eta)?;
-        d.set_item("f_v", c.f_v)?;
-        Ok(d)
+        fn __repr__(&self) -> String {
+            let c = self.law.config();
+            format!(
+                "Stribeck(f_d={}, f_s={}, v_s={}, eta={}, f_v={})",
+                c.f_d, c.f_s, c.v_s, c.eta, c.f_v
+            )
+        }
     }
-
-    /// Coulomb friction f_d [N].
-    #[getter]
-    fn f_d(&self) -> f64 {
-        self.law.config().f_d
+    getters(law) {
+        /// Coulomb friction f_d [N].
+        f_d,
+        /// Static friction f_s [N].
+        f_s,
+        /// Stribeck velocity v_s [m/s].
+        v_s,
+        /// tanh smoothing velocity eta [m/s].
+        eta,
+        /// Viscous coefficient f_v [N s/m].
+        f_v,
     }
-    /// Static friction f_s [N].
-    #[getter]
-    fn f_s(&self) -> f64 {
-        self.law.config().f_s
-    }
-    /// Stribeck velocity v_s [m/s].
-    #[getter]
-    fn v_s(&self) -> f64 {
-        self.law.config().v_s
-    }
-    /// tanh smoothing velocity eta [m/s].
-    #[getter]
-    fn eta(&self) -> f64 {
-        self.law.config().eta
-    }
-    /// Viscous coefficient f_v [N s/m].
-    #[getter]
-    fn f_v(&self) -> f64 {
-        self.law.config().f_v
-    }
-
-    fn __repr__(&self) -> String {
-        let c = self.law.config();
-        format!(
-            "Stribeck(f_d={}, f_s={}, v_s={}, eta={}, f_v={})",
-            c.f_d, c.f_s, c.v_s, c.eta, c.f_v
-        )
+    map {
+        /// Friction force F(v) [N] at the velocities `v` [m/s] (NaN gives NaN).
+        fn force(v) law => law.force(v);
     }
 }

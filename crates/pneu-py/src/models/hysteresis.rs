@@ -16,7 +16,7 @@
 //! operators) instead of `lower` (the default `"cumulative"` constraint has
 //! no such effect).
 
-use crate::arrays::{f64_slice, f64_slice_finite, to_numpy};
+use crate::arrays::{check_same_len, f64_slice, f64_slice_finite, to_numpy};
 use crate::errors::{config_error_in, fit_error};
 use pneu_core::hysteresis::{
     fit_mpi_alternating, FitOptions, Mpi as CoreMpi, MpiInverse, MpiParams, WeightConstraint,
@@ -163,18 +163,6 @@ fn operators(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
     Ok(s.to_vec())
 }
 
-fn same_len(a: &[f64], name_a: &str, b: &[f64], name_b: &str) -> PyResult<()> {
-    if a.len() == b.len() {
-        Ok(())
-    } else {
-        Err(PyValueError::new_err(format!(
-            "`{name_a}` and `{name_b}` must have the same length, got {} and {}",
-            a.len(),
-            b.len()
-        )))
-    }
-}
-
 /// Modified Prandtl-Ishlinskii hysteresis model (SOFT eq. 9a):
 /// z = w_d^T D(w_h^T H_r[x], d), with play operators H (thresholds `r_h`,
 /// weights `w_h`, initial states `y0`) and one-sided deadzones D (thresholds
@@ -230,14 +218,14 @@ impl Mpi {
     ) -> PyResult<Self> {
         let r_h = operators(r_h, "r_h")?;
         let w_h = operators(w_h, "w_h")?;
-        same_len(&r_h, "r_h", &w_h, "w_h")?;
+        check_same_len("r_h", &r_h, "w_h", &w_h)?;
         let d = operators(d, "d")?;
         let w_d = operators(w_d, "w_d")?;
-        same_len(&d, "d", &w_d, "w_d")?;
+        check_same_len("d", &d, "w_d", &w_d)?;
         let y0 = match y0 {
             Some(o) => {
                 let y = operators(o, "y0")?;
-                same_len(&r_h, "r_h", &y, "y0")?;
+                check_same_len("r_h", &r_h, "y0", &y)?;
                 y
             }
             None => vec![0.0; r_h.len()],
@@ -429,13 +417,13 @@ impl Mpi {
     ) -> PyResult<(Self, f64)> {
         let xs = f64_slice(x, "x")?;
         let zs = f64_slice(z, "z")?;
-        same_len(&xs, "x", &zs, "z")?;
+        check_same_len("x", &xs, "z", &zs)?;
         let r_h = operators(r_h, "r_h")?;
         let d = operators(d, "d")?;
         let w_d = match w_d {
             Some(o) => {
                 let w = operators(o, "w_d")?;
-                same_len(&d, "d", &w, "w_d")?;
+                check_same_len("d", &d, "w_d", &w)?;
                 w
             }
             None => {
@@ -447,7 +435,7 @@ impl Mpi {
         let y0 = match y0 {
             Some(o) => {
                 let y = operators(o, "y0")?;
-                same_len(&r_h, "r_h", &y, "y0")?;
+                check_same_len("r_h", &r_h, "y0", &y)?;
                 y
             }
             None => vec![0.0; r_h.len()],

@@ -3,6 +3,7 @@
 //! the Stribeck friction. The Python wrappers in `pneu/models.py` turn the
 //! dicts returned here into result objects with `to_toml()`.
 
+use super::set_fields;
 use crate::arrays::f64_slice;
 use crate::errors::{config_error_in, fit_error_message};
 use pneu_core::consts::{L_PER_S_BAR, RHO_REF, T_REF};
@@ -181,11 +182,7 @@ fn _fit_stribeck<'py>(
         .map_err(|e| identify_error(&e))?;
     let d = PyDict::new(py);
     let c = fit.config;
-    d.set_item("f_d", c.f_d)?;
-    d.set_item("f_s", c.f_s)?;
-    d.set_item("v_s", c.v_s)?;
-    d.set_item("eta", c.eta)?;
-    d.set_item("f_v", c.f_v)?;
+    set_fields!(d, c, [f_d, f_s, v_s, eta, f_v]);
     d.set_item("rmse", fit.rmse)?;
     d.set_item("samples", fit.samples)?;
     Ok(d)

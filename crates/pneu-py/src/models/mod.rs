@@ -169,15 +169,128 @@ where
     }
 }
 
+/// `ValueError` naming `name` unless `s` has exactly `len` entries.
+fn check_len(s: &[f64], name: &str, len: usize) -> PyResult<()> {
+    if s.len() == len {
+        Ok(())
+    } else {
+        Err(PyValueError::new_err(format!(
+            "`{name}` must have {len} entries, got {}",
+            s.len()
+        )))
+    }
+}
+
 /// A fixed-length vector argument: `ValueError` naming `name` unless it has
 /// exactly `len` entries, all finite.
 pub(crate) fn vector(obj: &Bound<'_, PyAny>, name: &str, len: usize) -> PyResult<Vec<f64>> {
     let s = crate::arrays::f64_slice_finite(obj, name)?;
-    if s.len() != len {
-        return Err(PyValueError::new_err(format!(
-            "`{name}` must have {len} entries, got {}",
-            s.len()
-        )));
-    }
+    check_len(&s, name, len)?;
     Ok(s.to_vec())
 }
+
+/// A fixed-length vector argument that may hold NaN or infinities (the core
+/// rejects them itself): `ValueError` naming `name` unless it has exactly
+/// `len` entries.
+pub(crate) fn vector_any<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    len: usize,
+) -> PyResult<F64Slice<'py>> {
+    let s = f64_slice(obj, name)?;
+    check_len(&s, name, len)?;
+    Ok(s)
+}
+
+/// Sets `"field": $c.field` in the dict `$d` for each field named, in order
+/// (in a function returning `PyResult`).
+macro_rules! set_fields {
+    ($d:expr, $c:expr, [$($f:ident),* $(,)?]) => {
+        $($d.set_item(stringify!($f), $c.$f)?;)*
+    };
+}
+pub(crate) use set_fields;
+
+/// The `#[pymethods]` block of a class (pyo3 reads one block, written out
+/// before it expands macros inside it, so the generated methods are written
+/// here with it): the items given verbatim, then
+///
+/// - `getters(law) { /// doc \n field, ... }`: a float getter per field of
+///   `self.law.config()`;
+/// - `map { /// doc \n fn name(a, b; temp: f64 = 293.15) law => body; }`: a
+///   method over broadcast array arguments `a`, `b` (see [`map`]) and scalar
+///   keyword defaults, evaluating `body` per sample with the field `law`
+///   copied out of `self` and `a`, `b` bound to the sample's floats;
+/// - `map_flag { ... }`: the same for a body returning a result with
+///   `command` and `saturated` (see [`map_flag`]).
+///
+/// The Python signature is the argument list as written.
+macro_rules! py_methods {
+    (
+        impl $ty:ident { $($item:tt)* }
+        $(getters($gfield:ident) { $($(#[doc = $gdoc:literal])* $g:ident),* $(,)? })?
+        $(map { $(
+            $(#[doc = $mdoc:literal])*
+            fn $m:ident($($ma:ident),+ $(; $($ms:ident: $mst:ty = $mdef:literal),+)?)
+                $mfield:ident => $mbody:expr;
+        )* })?
+        $(map_flag { $(
+            $(#[doc = $fdoc:literal])*
+            fn $f:ident($($fa:ident),+ $(; $($fs:ident: $fst:ty = $fdef:literal),+)?)
+                $ffield:ident => $fbody:expr;
+        )* })?
+    ) => {
+        #[pymethods]
+        impl $ty {
+            $($item)*
+
+            $($(
+                $(#[doc = $gdoc])*
+                #[getter]
+                fn $g(&self) -> f64 {
+                    self.$gfield.config().$g
+                }
+            )*)?
+
+            $($(
+                $(#[doc = $mdoc])*
+                #[pyo3(signature = ($($ma),+ $(, $($ms = $mdef),+)?))]
+                #[allow(clippy::too_many_arguments)]
+                fn $m<'py>(
+                    &self,
+                    py: Python<'py>,
+                    $($ma: &Bound<'py, PyAny>,)+
+                    $($($ms: $mst,)+)?
+                ) -> PyResult<Bound<'py, PyAny>> {
+                    let $mfield = self.$mfield;
+                    $crate::models::map(py, [$(($ma, stringify!($ma))),+], move |[$($ma),+]| {
+                        $mbody
+                    })
+                }
+            )*)?
+
+            $($(
+                $(#[doc = $fdoc])*
+                #[pyo3(signature = ($($fa),+ $(, $($fs = $fdef),+)?))]
+                #[allow(clippy::too_many_arguments)]
+                fn $f<'py>(
+                    &self,
+                    py: Python<'py>,
+                    $($fa: &Bound<'py, PyAny>,)+
+                    $($($fs: $fst,)+)?
+                ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+                    let $ffield = self.$ffield;
+                    $crate::models::map_flag(
+                        py,
+                        [$(($fa, stringify!($fa))),+],
+                        move |[$($fa),+]| {
+                            let r = $fbody;
+                            (r.command, r.saturated)
+                        },
+                    )
+                }
+            )*)?
+        }
+    };
+}
+pub(crate) use py_methods;

@@ -3,7 +3,7 @@
 //! valve (VERT eq. 1) or a single-chamber valve (SYNC), and the
 //! on/off valve with PWM (SOFT eq. 2, 4a-4b) ([`pneu_core::valve`]).
 
-use super::{at, map, map_flag, Broadcast};
+use super::{at, py_methods, set_fields, Broadcast};
 use crate::arrays::to_numpy;
 use crate::errors::config_error_in;
 use pneu_core::consts::L_PER_S_BAR;
@@ -93,212 +93,131 @@ where
     Ok(d)
 }
 
-#[pymethods]
-impl ProportionalValve {
-    #[new]
-    #[pyo3(signature = (conductance, b, *, m = 0.5, laminar_ratio = 1.0, leak_conductance = 0.0,
-                        k_v = 2.0e-4, u_neutral = 5.0, u_min = 0.0, u_max = 10.0, x_max = 1.0e-3,
-                        tau = 0.0))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        conductance: f64,
-        b: f64,
-        m: f64,
-        laminar_ratio: f64,
-        leak_conductance: f64,
-        k_v: f64,
-        u_neutral: f64,
-        u_min: f64,
-        u_max: f64,
-        x_max: f64,
-        tau: f64,
-    ) -> PyResult<Self> {
-        Self::build(ProportionalValveConfig {
-            flow: Iso6358Config::with_conductance(conductance, b)
-                .with_exponent(m)
-                .with_laminar_ratio(laminar_ratio),
-            leak_conductance,
-            k_v,
-            u_neutral,
-            u_min,
-            u_max,
-            x_max,
-            tau,
-        })
-    }
+py_methods! {
+    impl ProportionalValve {
+        #[new]
+        #[pyo3(signature = (conductance, b, *, m = 0.5, laminar_ratio = 1.0, leak_conductance = 0.0,
+                            k_v = 2.0e-4, u_neutral = 5.0, u_min = 0.0, u_max = 10.0, x_max = 1.0e-3,
+                            tau = 0.0))]
+        #[allow(clippy::too_many_arguments)]
+        fn new(
+            conductance: f64,
+            b: f64,
+            m: f64,
+            laminar_ratio: f64,
+            leak_conductance: f64,
+            k_v: f64,
+            u_neutral: f64,
+            u_min: f64,
+            u_max: f64,
+            x_max: f64,
+            tau: f64,
+        ) -> PyResult<Self> {
+            Self::build(ProportionalValveConfig {
+                flow: Iso6358Config::with_conductance(conductance, b)
+                    .with_exponent(m)
+                    .with_laminar_ratio(laminar_ratio),
+                leak_conductance,
+                k_v,
+                u_neutral,
+                u_min,
+                u_max,
+                x_max,
+                tau,
+            })
+        }
 
-    /// Festo MPYE-5-1/8-HF class valve (2.6 l/(s bar) per edge, b = 0.4,
-    /// 0-10 V, neutral 5 V, 1 % leakage, 3 ms spool lag).
-    #[staticmethod]
-    fn mpye_5_1_8_hf() -> PyResult<Self> {
-        Self::build(ProportionalValveConfig::mpye_5_1_8_hf())
-    }
+        /// Festo MPYE-5-1/8-HF class valve (2.6 l/(s bar) per edge, b = 0.4,
+        /// 0-10 V, neutral 5 V, 1 % leakage, 3 ms spool lag).
+        #[staticmethod]
+        fn mpye_5_1_8_hf() -> PyResult<Self> {
+            Self::build(ProportionalValveConfig::mpye_5_1_8_hf())
+        }
 
-    /// Festo MPYE-5-M5 class valve (0.4 l/(s bar), b = 0.3).
-    #[staticmethod]
-    fn mpye_5_m5() -> PyResult<Self> {
-        Self::build(ProportionalValveConfig::mpye_5_m5())
-    }
+        /// Festo MPYE-5-M5 class valve (0.4 l/(s bar), b = 0.3).
+        #[staticmethod]
+        fn mpye_5_m5() -> PyResult<Self> {
+            Self::build(ProportionalValveConfig::mpye_5_m5())
+        }
 
-    /// The configuration as a dict (SI units, field names of the Rust config).
-    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let c = self.five_three.config();
-        let d = PyDict::new(py);
-        d.set_item("conductance", c.flow.conductance)?;
-        d.set_item("b", c.flow.b)?;
-        d.set_item("m", c.flow.m)?;
-        d.set_item("laminar_ratio", c.flow.laminar_ratio)?;
-        d.set_item("leak_conductance", c.leak_conductance)?;
-        d.set_item("k_v", c.k_v)?;
-        d.set_item("u_neutral", c.u_neutral)?;
-        d.set_item("u_min", c.u_min)?;
-        d.set_item("u_max", c.u_max)?;
-        d.set_item("x_max", c.x_max)?;
-        d.set_item("tau", c.tau)?;
-        Ok(d)
-    }
+        /// The configuration as a dict (SI units, field names of the Rust config).
+        fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+            let c = self.five_three.config();
+            let d = PyDict::new(py);
+            set_fields!(d, c.flow, [conductance, b, m, laminar_ratio]);
+            set_fields!(d, c, [leak_conductance, k_v, u_neutral, u_min, u_max, x_max, tau]);
+            Ok(d)
+        }
 
-    /// Spool position X [m] of command `u` [V] (saturated; NaN gives 0).
-    fn spool<'py>(&self, py: Python<'py>, u: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        let v = self.five_three;
-        map(py, [(u, "u")], move |[u]| v.spool(u))
-    }
-
-    /// 5/3 valve edge flows [kg/s] at command `u` [V] (no spool lag): a dict
-    /// with `supply_to_a`, `a_to_exhaust`, `supply_to_b`, `b_to_exhaust`
-    /// (each signed in the direction of its name) and the net `into_a`,
-    /// `into_b`.
-    #[pyo3(signature = (u, p_s, p_e, p_a, p_b, temp = 293.15))]
-    #[allow(clippy::too_many_arguments)]
-    fn flows<'py>(
-        &self,
-        py: Python<'py>,
-        u: &Bound<'py, PyAny>,
-        p_s: &Bound<'py, PyAny>,
-        p_e: &Bound<'py, PyAny>,
-        p_a: &Bound<'py, PyAny>,
-        p_b: &Bound<'py, PyAny>,
-        temp: f64,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let v = self.five_three;
-        map_n(
-            py,
-            [
-                (u, "u"),
-                (p_s, "p_s"),
-                (p_e, "p_e"),
-                (p_a, "p_a"),
-                (p_b, "p_b"),
-            ],
-            [
-                "supply_to_a",
-                "a_to_exhaust",
-                "supply_to_b",
-                "b_to_exhaust",
-                "into_a",
-                "into_b",
-            ],
-            move |[u, s, e, a, b]| {
-                let f = v.flows_command(u, s, e, a, b, temp);
+        /// 5/3 valve edge flows [kg/s] at command `u` [V] (no spool lag): a dict
+        /// with `supply_to_a`, `a_to_exhaust`, `supply_to_b`, `b_to_exhaust`
+        /// (each signed in the direction of its name) and the net `into_a`,
+        /// `into_b`.
+        #[pyo3(signature = (u, p_s, p_e, p_a, p_b, temp = 293.15))]
+        #[allow(clippy::too_many_arguments)]
+        fn flows<'py>(
+            &self,
+            py: Python<'py>,
+            u: &Bound<'py, PyAny>,
+            p_s: &Bound<'py, PyAny>,
+            p_e: &Bound<'py, PyAny>,
+            p_a: &Bound<'py, PyAny>,
+            p_b: &Bound<'py, PyAny>,
+            temp: f64,
+        ) -> PyResult<Bound<'py, PyDict>> {
+            let v = self.five_three;
+            map_n(
+                py,
                 [
-                    f.supply_to_a,
-                    f.a_to_exhaust,
-                    f.supply_to_b,
-                    f.b_to_exhaust,
-                    f.into_a(),
-                    f.into_b(),
-                ]
-            },
-        )
+                    (u, "u"),
+                    (p_s, "p_s"),
+                    (p_e, "p_e"),
+                    (p_a, "p_a"),
+                    (p_b, "p_b"),
+                ],
+                [
+                    "supply_to_a",
+                    "a_to_exhaust",
+                    "supply_to_b",
+                    "b_to_exhaust",
+                    "into_a",
+                    "into_b",
+                ],
+                move |[u, s, e, a, b]| {
+                    let f = v.flows_command(u, s, e, a, b, temp);
+                    [
+                        f.supply_to_a,
+                        f.a_to_exhaust,
+                        f.supply_to_b,
+                        f.b_to_exhaust,
+                        f.into_a(),
+                        f.into_b(),
+                    ]
+                },
+            )
+        }
     }
-
-    /// Inverse map of the 5/3 valve: the command [V] that makes the net flow
-    /// into chamber A equal `q_a` [kg/s]; returns `(command, saturated)`.
-    #[pyo3(signature = (q_a, p_s, p_e, p_a, temp = 293.15))]
-    fn command_for_flow_a<'py>(
-        &self,
-        py: Python<'py>,
-        q_a: &Bound<'py, PyAny>,
-        p_s: &Bound<'py, PyAny>,
-        p_e: &Bound<'py, PyAny>,
-        p_a: &Bound<'py, PyAny>,
-        temp: f64,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let v = self.five_three;
-        map_flag(
-            py,
-            [(q_a, "q_a"), (p_s, "p_s"), (p_e, "p_e"), (p_a, "p_a")],
-            move |[q, s, e, a]| {
-                let r = v.command_for_flow_a(q, s, e, a, temp);
-                (r.command, r.saturated)
-            },
-        )
+    map {
+        /// Spool position X [m] of command `u` [V] (saturated; NaN gives 0).
+        fn spool(u) five_three => five_three.spool(u);
+        /// Single-chamber valve (SYNC): net mass flow [kg/s] into the chamber
+        /// at pressure `p` for command `u` [V].
+        fn chamber_flow(u, p_s, p_e, p; temp: f64 = 293.15)
+            chamber => chamber.flow_command(u, p_s, p_e, p, temp).net();
     }
-
-    /// Inverse map of the 5/3 valve for chamber B; returns `(command,
-    /// saturated)`.
-    #[pyo3(signature = (q_b, p_s, p_e, p_b, temp = 293.15))]
-    fn command_for_flow_b<'py>(
-        &self,
-        py: Python<'py>,
-        q_b: &Bound<'py, PyAny>,
-        p_s: &Bound<'py, PyAny>,
-        p_e: &Bound<'py, PyAny>,
-        p_b: &Bound<'py, PyAny>,
-        temp: f64,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let v = self.five_three;
-        map_flag(
-            py,
-            [(q_b, "q_b"), (p_s, "p_s"), (p_e, "p_e"), (p_b, "p_b")],
-            move |[q, s, e, b]| {
-                let r = v.command_for_flow_b(q, s, e, b, temp);
-                (r.command, r.saturated)
-            },
-        )
-    }
-
-    /// Single-chamber valve (SYNC): net mass flow [kg/s] into the chamber
-    /// at pressure `p` for command `u` [V].
-    #[pyo3(signature = (u, p_s, p_e, p, temp = 293.15))]
-    fn chamber_flow<'py>(
-        &self,
-        py: Python<'py>,
-        u: &Bound<'py, PyAny>,
-        p_s: &Bound<'py, PyAny>,
-        p_e: &Bound<'py, PyAny>,
-        p: &Bound<'py, PyAny>,
-        temp: f64,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let v = self.chamber;
-        map(
-            py,
-            [(u, "u"), (p_s, "p_s"), (p_e, "p_e"), (p, "p")],
-            move |[u, s, e, p]| v.flow_command(u, s, e, p, temp).net(),
-        )
-    }
-
-    /// Inverse map of the single-chamber valve: the command [V] giving the
-    /// net flow `q` [kg/s] into the chamber; returns `(command, saturated)`.
-    #[pyo3(signature = (q, p_s, p_e, p, temp = 293.15))]
-    fn command_for_chamber_flow<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        p_s: &Bound<'py, PyAny>,
-        p_e: &Bound<'py, PyAny>,
-        p: &Bound<'py, PyAny>,
-        temp: f64,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let v = self.chamber;
-        map_flag(
-            py,
-            [(q, "q"), (p_s, "p_s"), (p_e, "p_e"), (p, "p")],
-            move |[q, s, e, p]| {
-                let r = v.command_for_flow(q, s, e, p, temp);
-                (r.command, r.saturated)
-            },
-        )
+    map_flag {
+        /// Inverse map of the 5/3 valve: the command [V] that makes the net flow
+        /// into chamber A equal `q_a` [kg/s]; returns `(command, saturated)`.
+        fn command_for_flow_a(q_a, p_s, p_e, p_a; temp: f64 = 293.15)
+            five_three => five_three.command_for_flow_a(q_a, p_s, p_e, p_a, temp);
+        /// Inverse map of the 5/3 valve for chamber B; returns `(command,
+        /// saturated)`.
+        fn command_for_flow_b(q_b, p_s, p_e, p_b; temp: f64 = 293.15)
+            five_three => five_three.command_for_flow_b(q_b, p_s, p_e, p_b, temp);
+        /// Inverse map of the single-chamber valve: the command [V] giving the
+        /// net flow `q` [kg/s] into the chamber; returns `(command, saturated)`.
+        fn command_for_chamber_flow(q, p_s, p_e, p; temp: f64 = 293.15)
+            chamber => chamber.command_for_flow(q, p_s, p_e, p, temp);
     }
 }
 
@@ -329,153 +248,84 @@ impl PwmValve {
     }
 }
 
-#[pymethods]
-impl PwmValve {
-    #[new]
-    #[pyo3(signature = (k_c1, k_c0, b, *, m = 0.5, laminar_ratio = 1.0, t_ref = 293.15, rho_ref = 1.185))]
-    fn new(
-        k_c1: f64,
-        k_c0: f64,
-        b: f64,
-        m: f64,
-        laminar_ratio: f64,
-        t_ref: f64,
-        rho_ref: f64,
-    ) -> PyResult<Self> {
-        Self::build(PwmValveConfig {
-            k_c1,
-            k_c0,
-            b,
-            m,
-            laminar_ratio,
-            t_ref,
-            rho_ref,
-        })
-    }
+py_methods! {
+    impl PwmValve {
+        #[new]
+        #[pyo3(signature = (k_c1, k_c0, b, *, m = 0.5, laminar_ratio = 1.0, t_ref = 293.15, rho_ref = 1.185))]
+        fn new(
+            k_c1: f64,
+            k_c0: f64,
+            b: f64,
+            m: f64,
+            laminar_ratio: f64,
+            t_ref: f64,
+            rho_ref: f64,
+        ) -> PyResult<Self> {
+            Self::build(PwmValveConfig {
+                k_c1,
+                k_c0,
+                b,
+                m,
+                laminar_ratio,
+                t_ref,
+                rho_ref,
+            })
+        }
 
-    /// K_c1, K_c0 in l/(s bar) (converted to m^3/(s Pa)); m = 0.5, ISO 8778
-    /// reference.
-    #[staticmethod]
-    #[pyo3(signature = (k_c1, k_c0, b, *, laminar_ratio = 1.0))]
-    fn from_l_per_s_bar(k_c1: f64, k_c0: f64, b: f64, laminar_ratio: f64) -> PyResult<Self> {
-        Self::build(
-            PwmValveConfig::with_coefficients_l_per_s_bar(k_c1, k_c0, b)
-                .with_laminar_ratio(laminar_ratio),
-        )
-    }
+        /// K_c1, K_c0 in l/(s bar) (converted to m^3/(s Pa)); m = 0.5, ISO 8778
+        /// reference.
+        #[staticmethod]
+        #[pyo3(signature = (k_c1, k_c0, b, *, laminar_ratio = 1.0))]
+        fn from_l_per_s_bar(k_c1: f64, k_c0: f64, b: f64, laminar_ratio: f64) -> PyResult<Self> {
+            Self::build(
+                PwmValveConfig::with_coefficients_l_per_s_bar(k_c1, k_c0, b)
+                    .with_laminar_ratio(laminar_ratio),
+            )
+        }
 
-    /// SOFT's MHJ10 valve: midpoints of the eq. 12 bounds read as
-    /// l/(s bar), b = 0.35, laminar region above 0.995.
-    #[staticmethod]
-    fn soft_paper() -> PyResult<Self> {
-        Self::build(PwmValveConfig::soft_paper())
-    }
+        /// SOFT's MHJ10 valve: midpoints of the eq. 12 bounds read as
+        /// l/(s bar), b = 0.35, laminar region above 0.995.
+        #[staticmethod]
+        fn soft_paper() -> PyResult<Self> {
+            Self::build(PwmValveConfig::soft_paper())
+        }
 
-    /// The configuration as a dict (SI) with `k_c1_l_per_s_bar`,
-    /// `k_c0_l_per_s_bar` added.
-    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let c = self.valve.config();
-        let d = PyDict::new(py);
-        d.set_item("k_c1", c.k_c1)?;
-        d.set_item("k_c0", c.k_c0)?;
-        d.set_item("b", c.b)?;
-        d.set_item("m", c.m)?;
-        d.set_item("laminar_ratio", c.laminar_ratio)?;
-        d.set_item("t_ref", c.t_ref)?;
-        d.set_item("rho_ref", c.rho_ref)?;
-        d.set_item("k_c1_l_per_s_bar", c.k_c1 / L_PER_S_BAR)?;
-        d.set_item("k_c0_l_per_s_bar", c.k_c0 / L_PER_S_BAR)?;
-        Ok(d)
-    }
+        /// The configuration as a dict (SI) with `k_c1_l_per_s_bar`,
+        /// `k_c0_l_per_s_bar` added.
+        fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+            let c = self.valve.config();
+            let d = PyDict::new(py);
+            set_fields!(d, c, [k_c1, k_c0, b, m, laminar_ratio, t_ref, rho_ref]);
+            d.set_item("k_c1_l_per_s_bar", c.k_c1 / L_PER_S_BAR)?;
+            d.set_item("k_c0_l_per_s_bar", c.k_c0 / L_PER_S_BAR)?;
+            Ok(d)
+        }
 
-    /// The duty below which the valve passes nothing, K_c0 / K_c1.
-    #[getter]
-    fn dead_duty(&self) -> f64 {
-        self.valve.dead_duty()
+        /// The duty below which the valve passes nothing, K_c0 / K_c1.
+        #[getter]
+        fn dead_duty(&self) -> f64 {
+            self.valve.dead_duty()
+        }
     }
-
-    /// Average conductance C(u) [m^3/(s Pa)] (u clamped to [0, 1]).
-    fn conductance<'py>(
-        &self,
-        py: Python<'py>,
-        u: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let v = self.valve;
-        map(py, [(u, "u")], move |[u]| v.conductance(u))
+    map {
+        /// Average conductance C(u) [m^3/(s Pa)] (u clamped to [0, 1]).
+        fn conductance(u) valve => valve.conductance(u);
+        /// Charging flow [kg/s] from the supply at `p_supply` into the chamber at
+        /// `p` (SOFT eq. 4a), negative for a back flow.
+        fn charge_flow(u, p_supply, p; temp: f64 = 293.15)
+            valve => valve.charge_flow(u, p_supply, p, temp);
+        /// Exhausting flow [kg/s] out of the chamber at `p` to `p_atm` (SOFT
+        /// eq. 4b), positive out of the chamber.
+        fn exhaust_flow(u, p; p_atm: f64 = 101_325.0, temp: f64 = 293.15)
+            valve => valve.exhaust_flow(u, p, p_atm, temp);
     }
-
-    /// Charging flow [kg/s] from the supply at `p_supply` into the chamber at
-    /// `p` (SOFT eq. 4a), negative for a back flow.
-    #[pyo3(signature = (u, p_supply, p, temp = 293.15))]
-    fn charge_flow<'py>(
-        &self,
-        py: Python<'py>,
-        u: &Bound<'py, PyAny>,
-        p_supply: &Bound<'py, PyAny>,
-        p: &Bound<'py, PyAny>,
-        temp: f64,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let v = self.valve;
-        map(
-            py,
-            [(u, "u"), (p_supply, "p_supply"), (p, "p")],
-            move |[u, s, p]| v.charge_flow(u, s, p, temp),
-        )
-    }
-
-    /// Exhausting flow [kg/s] out of the chamber at `p` to `p_atm` (SOFT
-    /// eq. 4b), positive out of the chamber.
-    #[pyo3(signature = (u, p, p_atm = 101_325.0, temp = 293.15))]
-    fn exhaust_flow<'py>(
-        &self,
-        py: Python<'py>,
-        u: &Bound<'py, PyAny>,
-        p: &Bound<'py, PyAny>,
-        p_atm: f64,
-        temp: f64,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let v = self.valve;
-        map(py, [(u, "u"), (p, "p")], move |[u, p]| {
-            v.exhaust_flow(u, p, p_atm, temp)
-        })
-    }
-
-    /// Inverse of `charge_flow`: the duty giving the flow `q` [kg/s];
-    /// returns `(duty, saturated)`.
-    #[pyo3(signature = (q, p_supply, p, temp = 293.15))]
-    fn duty_for_charge<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        p_supply: &Bound<'py, PyAny>,
-        p: &Bound<'py, PyAny>,
-        temp: f64,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let v = self.valve;
-        map_flag(
-            py,
-            [(q, "q"), (p_supply, "p_supply"), (p, "p")],
-            move |[q, s, p]| {
-                let r = v.duty_for_charge(q, s, p, temp);
-                (r.command, r.saturated)
-            },
-        )
-    }
-
-    /// Inverse of `exhaust_flow`; returns `(duty, saturated)`.
-    #[pyo3(signature = (q, p, p_atm = 101_325.0, temp = 293.15))]
-    fn duty_for_exhaust<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        p: &Bound<'py, PyAny>,
-        p_atm: f64,
-        temp: f64,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let v = self.valve;
-        map_flag(py, [(q, "q"), (p, "p")], move |[q, p]| {
-            let r = v.duty_for_exhaust(q, p, p_atm, temp);
-            (r.command, r.saturated)
-        })
+    map_flag {
+        /// Inverse of `charge_flow`: the duty giving the flow `q` [kg/s];
+        /// returns `(duty, saturated)`.
+        fn duty_for_charge(q, p_supply, p; temp: f64 = 293.15)
+            valve => valve.duty_for_charge(q, p_supply, p, temp);
+        /// Inverse of `exhaust_flow`; returns `(duty, saturated)`.
+        fn duty_for_exhaust(q, p; p_atm: f64 = 101_325.0, temp: f64 = 293.15)
+            valve => valve.duty_for_exhaust(q, p, p_atm, temp);
     }
 }
