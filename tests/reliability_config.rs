@@ -10,13 +10,15 @@
 //! `BoundsReversed`, as `error::bounds` documents). Each test also checks
 //! that its case count equals the count written in its RELIABILITY.md row.
 
+mod rel_common;
+
 use pneu_core::adapt::{Projection, ProjectionConfig};
 use pneu_core::chamber::{AdiabaticConfig, CylinderConfig, PolytropicConfig};
 use pneu_core::control::arc_motion::{ArcMotion, ArcMotionConfig};
 use pneu_core::control::arc_pressure::{ArcPressure, ArcPressureConfig};
 use pneu_core::control::fault::FaultConfig;
 use pneu_core::control::fsbasmc::{Fsbasmc, FsbasmcConfig};
-use pneu_core::control::pid::{PidConfig, PidPosition, PidPositionConfig};
+use pneu_core::control::pid::{PidPosition, PidPositionConfig};
 use pneu_core::control::soft_rotary::{SoftRotary, SoftRotaryConfig, VolumeMode};
 use pneu_core::control::sync::SyncConfig;
 use pneu_core::control::sync_pair::{SyncPair, SyncPairConfig};
@@ -751,21 +753,7 @@ fn pid_configs_matrix() {
         &[("position.pid.out_max", "position.offset")],
         (
             SyncPairConfig::<f64>::sync_paper().sync,
-            PidPositionConfig {
-                pid: PidConfig {
-                    kp: 40.0,
-                    ki: 10.0,
-                    kd: 2.0,
-                    derivative_cutoff_hz: 50.0,
-                    out_min: 0.0,
-                    out_max: 10.0,
-                },
-                offset: 5.0,
-                x_min: -0.01,
-                x_max: 0.51,
-                safe_command: 5.0,
-                fault: FaultConfig::default(),
-            },
+            rel_common::pid_position_config(),
         ),
         |c: &(SyncConfig<f64>, PidPositionConfig<f64>)| {
             use pneu_core::InSection;

@@ -251,21 +251,7 @@ proptest! {
     fn pid_position_command_bounded(
         s in steps(corrupted(&[(0.0, 0.5), (-1.0, 1.0)]), corrupted(&[(0.0, 0.5), (-1.0, 1.0)]), 300),
     ) {
-        let cfg = PidPositionConfig {
-            pid: PidConfig {
-                kp: 40.0,
-                ki: 10.0,
-                kd: 2.0,
-                derivative_cutoff_hz: 50.0,
-                out_min: 0.0,
-                out_max: 10.0,
-            },
-            offset: 5.0,
-            x_min: -0.01,
-            x_max: 0.51,
-            safe_command: 5.0,
-            fault: FaultConfig::default(),
-        };
+        let cfg = rel_common::pid_position_config();
         let mut c = PidPosition::new(cfg).unwrap();
         for (m, r, dt) in s {
             let out = c.update(

@@ -13,15 +13,15 @@
 //! is `#[ignore]`d and runs with
 //! `cargo test --release --test soak -- --ignored --nocapture`.
 
+mod rel_common;
+
 use pneu_core::control::arc_motion::{ArcMotion, ArcMotionConfig, ArcMotionReference};
 use pneu_core::control::arc_pressure::{
     ArcPressure, ArcPressureConfig, CylinderMeasurement, PressureReference,
 };
-use pneu_core::control::fault::{FaultConfig, FaultFlags};
+use pneu_core::control::fault::FaultFlags;
 use pneu_core::control::fsbasmc::{Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
-use pneu_core::control::pid::{
-    PidConfig, PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
-};
+use pneu_core::control::pid::{PidPosition, PositionMeasurement, PositionReference};
 use pneu_core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference,
 };
@@ -229,21 +229,7 @@ fn sync_pair(ticks: u64) -> Report {
 }
 
 fn pid_position(ticks: u64) -> Report {
-    let cfg = PidPositionConfig {
-        pid: PidConfig {
-            kp: 40.0,
-            ki: 10.0,
-            kd: 2.0,
-            derivative_cutoff_hz: 50.0,
-            out_min: 0.0,
-            out_max: 10.0,
-        },
-        offset: 5.0,
-        x_min: -0.01,
-        x_max: 0.51,
-        safe_command: 5.0,
-        fault: FaultConfig::default(),
-    };
+    let cfg = rel_common::pid_position_config();
     let mut c = PidPosition::new(cfg).unwrap();
     let mut n = Noise(XorShift64Star(4));
     run(ticks, |i, rep| {

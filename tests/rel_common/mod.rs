@@ -3,6 +3,8 @@
 //! plausible, sometimes corrupted" sample streams.
 #![allow(dead_code)]
 
+use pneu_core::control::fault::FaultConfig;
+use pneu_core::control::pid::{PidConfig, PidPositionConfig};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, FileFailurePersistence};
 
@@ -88,4 +90,24 @@ pub fn config(name: &str, cases: u32) -> Config {
 /// `lo <= x <= hi` and finite.
 pub fn inside(x: f64, lo: f64, hi: f64) -> bool {
     x.is_finite() && x >= lo && x <= hi
+}
+
+/// The position PID of the reliability and soak tests: valve command
+/// 0..10 V around the 5 V neutral, a 0.5 m stroke with 1 cm margins.
+pub fn pid_position_config() -> PidPositionConfig<f64> {
+    PidPositionConfig {
+        pid: PidConfig {
+            kp: 40.0,
+            ki: 10.0,
+            kd: 2.0,
+            derivative_cutoff_hz: 50.0,
+            out_min: 0.0,
+            out_max: 10.0,
+        },
+        offset: 5.0,
+        x_min: -0.01,
+        x_max: 0.51,
+        safe_command: 5.0,
+        fault: FaultConfig::default(),
+    }
 }

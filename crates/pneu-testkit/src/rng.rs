@@ -8,6 +8,24 @@ fn unit(z: u64) -> f64 {
     (z >> 11) as f64 / (1u64 << 53) as f64
 }
 
+/// `next_f64` (uniform in `[0, 1)`, the top 53 bits of `next_u64`) and
+/// `next_signed` (uniform in `[-1, 1)`) of a generator with `next_u64`.
+macro_rules! uniform_from_bits {
+    () => {
+        /// Uniform in `[0, 1)`.
+        #[inline]
+        pub fn next_f64(&mut self) -> f64 {
+            unit(self.next_u64())
+        }
+
+        /// Uniform in `[-1, 1)`.
+        #[inline]
+        pub fn next_signed(&mut self) -> f64 {
+            self.next_f64() * 2.0 - 1.0
+        }
+    };
+}
+
 /// SplitMix64 (Steele, Lea, Flood 2014): the state advances by the golden
 /// gamma `0x9E37_79B9_7F4A_7C15` and each output is the state mixed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,17 +47,7 @@ impl SplitMix64 {
         Self::mix(self.0)
     }
 
-    /// Uniform in `[0, 1)`.
-    #[inline]
-    pub fn next_f64(&mut self) -> f64 {
-        unit(self.next_u64())
-    }
-
-    /// Uniform in `[-1, 1)`.
-    #[inline]
-    pub fn next_signed(&mut self) -> f64 {
-        self.next_f64() * 2.0 - 1.0
-    }
+    uniform_from_bits!();
 }
 
 /// xorshift64* (Vigna 2016: shifts 12, 25, 27, multiplier
@@ -58,17 +66,7 @@ impl XorShift64Star {
         s.wrapping_mul(0x2545_F491_4F6C_DD1D)
     }
 
-    /// Uniform in `[0, 1)`.
-    #[inline]
-    pub fn next_f64(&mut self) -> f64 {
-        unit(self.next_u64())
-    }
-
-    /// Uniform in `[-1, 1)`.
-    #[inline]
-    pub fn next_signed(&mut self) -> f64 {
-        self.next_f64() * 2.0 - 1.0
-    }
+    uniform_from_bits!();
 
     /// Standard normal by Box-Muller from two uniforms (the first kept
     /// above `1e-300`).
@@ -153,17 +151,7 @@ impl Lcg64 {
         self.state
     }
 
-    /// Uniform in `[0, 1)`.
-    #[inline]
-    pub fn next_f64(&mut self) -> f64 {
-        unit(self.next_u64())
-    }
-
-    /// Uniform in `[-1, 1)`.
-    #[inline]
-    pub fn next_signed(&mut self) -> f64 {
-        self.next_f64() * 2.0 - 1.0
-    }
+    uniform_from_bits!();
 
     /// `n` samples of a random walk starting at 0: each step adds
     /// `step (2 u - 1)` with `u` uniform in `[0, 1)`, and the walk is
