@@ -38,7 +38,7 @@ use pneu::core::control::soft_rotary::{
 };
 use pneu::core::trajectory::{SmoothStep, SmoothStepConfig, Trajectory};
 use pneu::sim::plant::cylinder::{CylinderPlant, CylinderPlantConfig, InitialState};
-use pneu::sim::plant::soft_rotary::{SoftRotaryConfig as RotaryPlantConfig, SoftRotaryPlant};
+use pneu::sim::plant::soft_rotary::{SoftRotaryPlant, SoftRotaryPlantConfig};
 use pneu::sim::plant::PlantModel;
 use pneu::sim::rk4::{Rk4, Rk4Config};
 use std::f64::consts::PI;
@@ -96,7 +96,7 @@ fn main() {
     let mut rng = Rng(0x5eed_f1a6);
 
     // Soft rotary loop.
-    let mut rotary = SoftRotaryPlant::new(&RotaryPlantConfig::default_true()).expect("plant");
+    let mut rotary = SoftRotaryPlant::new(&SoftRotaryPlantConfig::default_true()).expect("plant");
     let mut soft = SoftRotary::new(SoftRotaryConfig::<f64>::soft_paper()).expect("controller");
     // Cylinder loop.
     let mut cyl_config = CylinderPlantConfig::dgpil_25_500();

@@ -414,5 +414,102 @@ impl Metrics {
     }
 }
 
+/// Where a metric reads its value each tick.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Source {
+    /// A reference signal by name (`x_ref`).
+    Reference(String),
+    /// A true plant signal by name (`x`, `p_a`).
+    Plant(String),
+    /// A measurement by name (NaN while the sensor delivers nothing).
+    Measurement(String),
+    /// A controller command by name, as the controller computed it (before a
+    /// stuck-valve fault).
+    Command(String),
+    /// A controller estimate by name.
+    Estimate(String),
+    /// A controller diagnostic by name.
+    Diagnostic(String),
+}
+
+/// The signal a metric accumulates.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum MetricSignal {
+    /// One source.
+    Value(Source),
+    /// `a - b` (a tracking error `y - y_ref`, a synchronisation error
+    /// `x_1 - x_2`).
+    Difference(Source, Source),
+}
+
+/// When a metric samples its signal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sampling {
+    /// Once per control tick, at the tick time (before the plant advances).
+    EveryTick,
+    /// Once, from the plant at the end of the run (a consumed air mass).
+    Final,
+}
+
+/// One figure of merit of `summary.json`: a signal, when to sample it, and
+/// the statistics to report under which flat dotted keys (scaled by
+/// `scale` at output: rad to deg, Pa to kPa).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MetricSpec {
+    /// The signal.
+    pub signal: MetricSignal,
+    /// When it is sampled.
+    pub sampling: Sampling,
+    /// `(statistic, key)` pairs.
+    pub outputs: Vec<(Stat, String)>,
+    /// Output scale (SI samples times `scale`).
+    pub scale: f64,
+}
+
+impl MetricSpec {
+    /// The tracking error `actual - desired` in unit `unit`, keys
+    /// `{prefix}.max_abs_error_{unit}`, `{prefix}.rms_error_{unit}`,
+    /// `{prefix}.mean_abs_error_{unit}` (no prefix: no dot).
+    pub fn tracking(prefix: &str, unit: &str, scale: f64, actual: Source, desired: Source) -> Self {
+        let k = |name: &str| key(prefix, &format!("{name}_{unit}"));
+        Self {
+            signal: MetricSignal::Difference(actual, desired),
+            sampling: Sampling::EveryTick,
+            outputs: vec![
+                (Stat::MaxAbs, k("max_abs_error")),
+                (Stat::Rms, k("rms_error")),
+                (Stat::MeanAbs, k("mean_abs_error")),
+            ],
+            scale,
+        }
+    }
+
+    /// A control input: keys `{prefix}.{name}_rms`, `{prefix}.{name}_mean_abs`,
+    /// `{prefix}.{name}_total_variation`.
+    pub fn control_input(prefix: &str, name: &str, command: Source) -> Self {
+        let k = |stat: &str| key(prefix, &format!("{name}_{stat}"));
+        Self {
+            signal: MetricSignal::Value(command),
+            sampling: Sampling::EveryTick,
+            outputs: vec![
+                (Stat::Rms, k("rms")),
+                (Stat::MeanAbs, k("mean_abs")),
+                (Stat::TotalVariation, k("total_variation")),
+            ],
+            scale: 1.0,
+        }
+    }
+
+    /// The value of `source` at the end of the run, under `key`.
+    pub fn final_value(key: &str, source: Source) -> Self {
+        Self {
+            signal: MetricSignal::Value(source),
+            sampling: Sampling::Final,
+            outputs: vec![(Stat::Last, key.to_owned())],
+            scale: 1.0,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests;

@@ -11,8 +11,11 @@
 use crate::errors::{scenario_error, scenario_not_found, sim_config_error};
 use pneu_sim::config;
 use pneu_sim::scenario::builtin::builtin;
-use pneu_sim::scenario::controller::{FsbasmcController, SoftRotaryController};
-use pneu_sim::scenario::sync_pair::{SyncPairController, COMMANDS as SYNC_PAIR_COMMANDS};
+use pneu_sim::scenario::controller::fsbasmc::FsbasmcController;
+use pneu_sim::scenario::controller::soft_rotary::SoftRotaryController;
+use pneu_sim::scenario::controller::sync_pair::{
+    SyncPairController, COMMANDS as SYNC_PAIR_COMMANDS,
+};
 use pneu_sim::scenario::{
     deep_merge, ControlInput, ControlOutput, Controller as SimController, ControllerConfig,
     ControllerContext, ReferencePd, ScenarioError,

@@ -66,9 +66,9 @@
 
 use crate::config::{check_pos_max, check_range};
 use crate::error::SimConfigError;
+use crate::metrics::{MetricSpec, Source};
 use crate::plant::{command, PlantModel};
 use crate::rk4::{Diverged, Rk4, System};
-use crate::scenario::{MetricSpec, Source};
 use pneu_core::chamber::{Cylinder, CylinderConfig, Polytropic, PolytropicConfig};
 use pneu_core::consts::{G, L_PER_S_BAR, P_ATM, RHO_REF, R_AIR, T_REF};
 use pneu_core::flow::Iso6358Config;

@@ -29,8 +29,8 @@ pub mod reference;
 pub mod soft_rotary;
 
 use crate::error::SimConfigError;
+use crate::metrics::MetricSpec;
 use crate::rk4::{Diverged, Rk4};
-use crate::scenario::MetricSpec;
 
 /// A plant as the scenario run loop sees it (object safe: scenarios hold a
 /// `Box<dyn PlantModel>`).

@@ -20,10 +20,10 @@
 //! chamber, SYNC).
 
 use crate::error::SimConfigError;
+use crate::metrics::{MetricSpec, Source};
 use crate::plant::cylinder::{CylinderPlant, CylinderPlantConfig, ValveTopology, STATES};
 use crate::plant::PlantModel;
 use crate::rk4::{Diverged, Rk4};
-use crate::scenario::{MetricSpec, Source};
 use serde::{Deserialize, Serialize};
 
 const SIGNALS: [&str; 16] = [

@@ -44,9 +44,9 @@
 use crate::config::{check_pos_max, check_range};
 use crate::error::SimConfigError;
 use crate::metrics::Stat;
+use crate::metrics::{MetricSignal, MetricSpec, Sampling, Source};
 use crate::plant::{command, PlantModel};
 use crate::rk4::{rk4_step, Diverged, Rk4, System};
-use crate::scenario::{MetricSignal, MetricSpec, Sampling, Source};
 use pneu_core::chamber::{Adiabatic, AdiabaticConfig, GasStream};
 use pneu_core::consts::{P_ATM, T_REF};
 use pneu_core::hysteresis::{Mpi, MpiInverse, MpiParams};
@@ -69,11 +69,11 @@ const SIGNALS: [&str; 7] = [
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
 /// The plant's parameters, as `[plant]` with `kind = "soft_rotary"`;
-/// [`SoftRotaryConfig::default_true`] gives the scenario's values. Every
+/// [`SoftRotaryPlantConfig::default_true`] gives the scenario's values. Every
 /// key is required in a file.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SoftRotaryConfig {
+pub struct SoftRotaryPlantConfig {
     /// Atmospheric (exhaust) pressure [Pa abs], in (0, 2e5].
     pub atmosphere_abs_pa: f64,
     /// Regulator pressure [Pa abs], in (atmosphere_abs_pa, 1e6] (supply
@@ -114,7 +114,7 @@ pub struct SoftRotaryConfig {
     pub initial_rotation_deg: f64,
 }
 
-impl SoftRotaryConfig {
+impl SoftRotaryPlantConfig {
     /// The scenario's TRUE plant: SOFT's actuator with documented
     /// mismatch against the controller's nominal model:
     /// - regulator 200 kPa abs (about 100 kPa gauge, above Table II's 80 kPa
@@ -249,7 +249,7 @@ pub struct SoftRotaryInput {
 /// [`SoftRotaryPlant`].
 #[derive(Debug, Clone, Copy)]
 pub struct SoftRotaryModel {
-    config: SoftRotaryConfig,
+    config: SoftRotaryPlantConfig,
     valve: PwmValve<f64>,
     gas: Adiabatic<f64>,
     regulator: f64,
@@ -309,7 +309,7 @@ pub struct SoftRotaryPlant {
 impl SoftRotaryPlant {
     /// Validates `config` and starts at rest at `initial_rotation_deg` on
     /// the virgin loading curve of the TRUE model (unloaded).
-    pub fn new(config: &SoftRotaryConfig) -> Result<Self, SimConfigError> {
+    pub fn new(config: &SoftRotaryPlantConfig) -> Result<Self, SimConfigError> {
         config.validate()?;
         let params = config.hysteresis();
         let mut mpi = Mpi::new(params)?;

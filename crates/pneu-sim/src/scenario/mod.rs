@@ -75,13 +75,13 @@ pub mod builtin;
 pub mod controller;
 pub mod reference;
 pub mod run;
-pub mod soft_rotary;
-pub mod sync_pair;
 
-pub use controller::{
-    ControlInput, ControlOutput, Controller, ControllerConfig, ControllerContext, ReferencePd,
-    ReferencePdConfig,
-};
+pub use crate::metrics::{MetricSignal, MetricSpec, Sampling, Source};
+pub use controller::fsbasmc::{FsbasmcController, FsbasmcControllerConfig};
+pub use controller::reference_pd::{ReferencePd, ReferencePdConfig};
+pub use controller::soft_rotary::{SoftRotaryController, SoftRotaryControllerConfig};
+pub use controller::sync_pair::{SyncPairController, SyncPairControllerConfig};
+pub use controller::{ControlInput, ControlOutput, Controller, ControllerContext};
 pub use reference::{
     Reference, ReferenceConfig, Sine, SineConfig, SmoothStepRef, SmoothStepRefConfig,
 };
@@ -90,11 +90,10 @@ pub use run::{case_log_path, run_cases, RunError, RunOptions, RunSummary, Simula
 use crate::config::{self, check_pos_max, Override};
 use crate::error::SimConfigError;
 use crate::fault::FaultEventConfig;
-use crate::metrics::Stat;
 use crate::plant::cylinder::{CylinderPlant, CylinderPlantConfig};
 use crate::plant::pair::{CylinderPairConfig, CylinderPairPlant};
 use crate::plant::reference::{ReferenceCylinderConfig, ReferenceCylinderPlant};
-use crate::plant::soft_rotary::{SoftRotaryConfig as SoftRotaryPlantConfig, SoftRotaryPlant};
+use crate::plant::soft_rotary::{SoftRotaryPlant, SoftRotaryPlantConfig};
 use crate::plant::PlantModel;
 use crate::rk4::Rk4Config;
 use crate::sensor::SensorConfig;
@@ -345,100 +344,50 @@ impl<'de> Deserialize<'de> for PlantConfig {
     }
 }
 
-/// Where a metric reads its value each tick.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Source {
-    /// A reference signal by name (`x_ref`).
-    Reference(String),
-    /// A true plant signal by name (`x`, `p_a`).
-    Plant(String),
-    /// A measurement by name (NaN while the sensor delivers nothing).
-    Measurement(String),
-    /// A controller command by name, as the controller computed it (before a
-    /// stuck-valve fault).
-    Command(String),
-    /// A controller estimate by name.
-    Estimate(String),
-    /// A controller diagnostic by name.
-    Diagnostic(String),
+/// The controller of a scenario, as `[controller]` with `kind = "..."`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ControllerConfig {
+    /// The PD of the reference-cylinder benchmark.
+    ReferencePd(ReferencePdConfig),
+    /// FSBASMC + H-infinity of VERT ([`controller::fsbasmc`]).
+    Fsbasmc(FsbasmcControllerConfig),
+    /// The soft-rotary ARC of SOFT ([`controller::soft_rotary`]).
+    SoftRotary(SoftRotaryControllerConfig),
+    /// SYNC's two ARC controllers with synchronisation
+    /// ([`controller::sync_pair`]).
+    SyncPair(Box<SyncPairControllerConfig>),
 }
 
-/// The signal a metric accumulates.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum MetricSignal {
-    /// One source.
-    Value(Source),
-    /// `a - b` (a tracking error `y - y_ref`, a synchronisation error
-    /// `x_1 - x_2`).
-    Difference(Source, Source),
-}
+impl ControllerConfig {
+    /// The TOML spellings of the kinds.
+    pub const KINDS: &'static [&'static str] =
+        &["reference_pd", "fsbasmc", "soft_rotary", "sync_pair"];
 
-/// When a metric samples its signal.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Sampling {
-    /// Once per control tick, at the tick time (before the plant advances).
-    EveryTick,
-    /// Once, from the plant at the end of the run (a consumed air mass).
-    Final,
-}
-
-/// One figure of merit of `summary.json`: a signal, when to sample it, and
-/// the statistics to report under which flat dotted keys (scaled by
-/// `scale` at output: rad to deg, Pa to kPa).
-#[derive(Debug, Clone, PartialEq)]
-pub struct MetricSpec {
-    /// The signal.
-    pub signal: MetricSignal,
-    /// When it is sampled.
-    pub sampling: Sampling,
-    /// `(statistic, key)` pairs.
-    pub outputs: Vec<(Stat, String)>,
-    /// Output scale (SI samples times `scale`).
-    pub scale: f64,
-}
-
-impl MetricSpec {
-    /// The tracking error `actual - desired` in unit `unit`, keys
-    /// `{prefix}.max_abs_error_{unit}`, `{prefix}.rms_error_{unit}`,
-    /// `{prefix}.mean_abs_error_{unit}` (no prefix: no dot).
-    pub fn tracking(prefix: &str, unit: &str, scale: f64, actual: Source, desired: Source) -> Self {
-        let k = |name: &str| crate::metrics::key(prefix, &format!("{name}_{unit}"));
-        Self {
-            signal: MetricSignal::Difference(actual, desired),
-            sampling: Sampling::EveryTick,
-            outputs: vec![
-                (Stat::MaxAbs, k("max_abs_error")),
-                (Stat::Rms, k("rms_error")),
-                (Stat::MeanAbs, k("mean_abs_error")),
-            ],
-            scale,
-        }
+    /// Validates the section (keys relative to `[controller]`) and builds the
+    /// controller for the scenario described by `ctx`.
+    pub fn build(
+        &self,
+        ctx: &ControllerContext<'_>,
+    ) -> Result<Box<dyn Controller>, SimConfigError> {
+        Ok(match self {
+            ControllerConfig::ReferencePd(c) => Box::new(ReferencePd::new(c, ctx)?),
+            ControllerConfig::Fsbasmc(c) => Box::new(FsbasmcController::new(c, ctx)?),
+            ControllerConfig::SoftRotary(c) => Box::new(SoftRotaryController::new(c, ctx)?),
+            ControllerConfig::SyncPair(c) => Box::new(SyncPairController::new(c, ctx)?),
+        })
     }
+}
 
-    /// A control input: keys `{prefix}.{name}_rms`, `{prefix}.{name}_mean_abs`,
-    /// `{prefix}.{name}_total_variation`.
-    pub fn control_input(prefix: &str, name: &str, command: Source) -> Self {
-        let k = |stat: &str| crate::metrics::key(prefix, &format!("{name}_{stat}"));
-        Self {
-            signal: MetricSignal::Value(command),
-            sampling: Sampling::EveryTick,
-            outputs: vec![
-                (Stat::Rms, k("rms")),
-                (Stat::MeanAbs, k("mean_abs")),
-                (Stat::TotalVariation, k("total_variation")),
-            ],
-            scale: 1.0,
-        }
-    }
-
-    /// The value of `source` at the end of the run, under `key`.
-    pub fn final_value(key: &str, source: Source) -> Self {
-        Self {
-            signal: MetricSignal::Value(source),
-            sampling: Sampling::Final,
-            outputs: vec![(Stat::Last, key.to_owned())],
-            scale: 1.0,
-        }
+impl<'de> Deserialize<'de> for ControllerConfig {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
+            "fsbasmc" => config::variant(rest).map(ControllerConfig::Fsbasmc),
+            "soft_rotary" => config::variant(rest).map(ControllerConfig::SoftRotary),
+            "sync_pair" => SyncPairControllerConfig::from_table(rest)
+                .map(|c| ControllerConfig::SyncPair(Box::new(c))),
+            _ => config::variant(rest).map(ControllerConfig::ReferencePd),
+        })
     }
 }
 

@@ -10,7 +10,7 @@ fn rk() -> Rk4 {
 }
 
 fn plant() -> SoftRotaryPlant {
-    SoftRotaryPlant::new(&SoftRotaryConfig::default_true()).unwrap()
+    SoftRotaryPlant::new(&SoftRotaryPlantConfig::default_true()).unwrap()
 }
 
 #[test]
@@ -79,7 +79,7 @@ fn pressure_stays_between_atmosphere_and_regulator() {
 #[test]
 fn quasi_static_rotation_follows_the_forward_mpi_with_hysteresis() {
     let r = rk();
-    let cfg = SoftRotaryConfig::default_true();
+    let cfg = SoftRotaryPlantConfig::default_true();
     let mut p = plant();
     let mut up = Vec::new();
     let mut down = Vec::new();
@@ -157,7 +157,7 @@ fn load_reduces_the_rotation_by_load_over_stiffness() {
     assert!(th < th0 && th > th0 - 0.5 / 6.0 - 1e-9, "{th0} {th}");
     assert!(
         p.state()[P]
-            > SoftRotaryPlant::new(&SoftRotaryConfig::default_true())
+            > SoftRotaryPlant::new(&SoftRotaryPlantConfig::default_true())
                 .unwrap()
                 .state()[P]
     );
@@ -165,20 +165,20 @@ fn load_reduces_the_rotation_by_load_over_stiffness() {
 
 #[test]
 fn validation_names_the_key() {
-    let ok = SoftRotaryConfig::default_true();
-    let e = SoftRotaryPlant::new(&SoftRotaryConfig {
+    let ok = SoftRotaryPlantConfig::default_true();
+    let e = SoftRotaryPlant::new(&SoftRotaryPlantConfig {
         k_c0_l_per_s_bar: 0.6,
         ..ok
     })
     .unwrap_err();
     assert_eq!(e.key, "k_c0_l_per_s_bar");
-    let e = SoftRotaryPlant::new(&SoftRotaryConfig {
+    let e = SoftRotaryPlant::new(&SoftRotaryPlantConfig {
         regulator_abs_pa: 9e4,
         ..ok
     })
     .unwrap_err();
     assert_eq!(e.key, "regulator_abs_pa");
-    let e = SoftRotaryPlant::new(&SoftRotaryConfig {
+    let e = SoftRotaryPlant::new(&SoftRotaryPlantConfig {
         k_l0_m3: -1e-3,
         ..ok
     })

@@ -30,11 +30,9 @@
 
 use crate::config::{check_pos_max, check_range};
 use crate::error::SimConfigError;
-use crate::metrics::Stat;
-use crate::scenario::controller::HeldReading;
-use crate::scenario::{
-    ControlInput, ControlOutput, Controller, ControllerContext, MetricSignal, MetricSpec, Sampling,
-    Source,
+use crate::metrics::{MetricSignal, MetricSpec, Sampling, Source, Stat};
+use crate::scenario::controller::{
+    ControlInput, ControlOutput, Controller, ControllerContext, HeldReading,
 };
 use pneu_core::consts::L_PER_S_BAR;
 use pneu_core::control::soft_rotary::{

@@ -54,11 +54,9 @@
 
 use crate::config;
 use crate::error::SimConfigError;
-use crate::metrics::Stat;
-use crate::scenario::controller::HeldReading;
-use crate::scenario::{
-    ControlInput, ControlOutput, Controller, ControllerContext, MetricSignal, MetricSpec, Sampling,
-    Source,
+use crate::metrics::{MetricSignal, MetricSpec, Sampling, Source, Stat};
+use crate::scenario::controller::{
+    ControlInput, ControlOutput, Controller, ControllerContext, HeldReading,
 };
 use pneu_core::control::arc_pressure::{CylinderMeasurement, PressureReference};
 use pneu_core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference};
