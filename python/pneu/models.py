@@ -93,7 +93,10 @@ class SoftRotaryController(Controller):
 
 class FsbasmcController(Controller):
     """VERT's FSBASMC + H-infinity controller from the ``vertical-poly``
-    scenario's ``[controller]`` section, with ``overrides``.
+    scenario's ``[controller]`` section, with ``overrides`` (the law's keys,
+    pneu-core's ``FsbasmcConfig``, under ``law``: ``{"law": {"eta_f": 0.0}}``;
+    ``law.basis_period_s`` is the Fourier basis period, ``period`` the
+    control period).
 
     >>> import pneu
     >>> c = pneu.FsbasmcController()

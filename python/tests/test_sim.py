@@ -54,7 +54,7 @@ def test_scenarios_and_toml_match_the_command(pneu_sim_bin: Path) -> None:
 CASES = [
     ("reference-cylinder", {}, {}, None),
     ("sync-step", {"plant.cyl2.mass_kg": 1.3, "seed": 7}, {"plant.cyl2.mass_kg": "1.3", "seed": "7"}, 1.5),
-    ("vertical-poly", {"controller.rho": 0.25, "plant.friction.viscous_n_s_m": 60}, {"controller.rho": "0.25", "plant.friction.viscous_n_s_m": "60"}, 1.0),
+    ("vertical-poly", {"controller.law.rho": 0.25, "plant.friction.viscous_n_s_m": 60}, {"controller.law.rho": "0.25", "plant.friction.viscous_n_s_m": "60"}, 1.0),
     ("soft-rotary", {}, {}, 1.0),
 ]
 

@@ -405,7 +405,7 @@ pub fn fsbasmc(data: &[u8]) {
             &mut cfg.a1,
             &mut cfg.a2,
             &mut cfg.rho,
-            &mut cfg.period,
+            &mut cfg.basis_period_s,
             &mut cfg.eta_f,
             &mut cfg.eta_g,
             &mut cfg.w_f_max,

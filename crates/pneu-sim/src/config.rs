@@ -17,10 +17,19 @@
 //! deserialised (with path tracking) into the variant's struct; an error
 //! inside carries its inner path to the outer one through a marked message
 //! that [`deserialize`] unpacks.
+//!
+//! Sections that hold a pneu-core config (`[controller.law]`,
+//! `[controller.pair]`) deserialise straight into the core type
+//! ([`core_section`]): pneu-core's configs do not reject unknown fields, so
+//! the section is deserialised, serialised back, and any key of the input
+//! that the round trip does not keep is reported with its path. They are
+//! validated once, by the core's own `validate`; [`core_error`] turns its
+//! [`pneu_core::ConfigError`] into the TOML key path (the core's section
+//! path under the section's prefix, no renaming) with the value found.
 
 use crate::error::{check_finite, SimConfigError};
 use serde::de::DeserializeOwned;
-use serde::Deserializer;
+use serde::{Deserializer, Serialize};
 
 /// Separates an inner key path from the message in errors that cross a
 /// tagged section (an ASCII unit separator: never part of a key or message).
@@ -129,6 +138,97 @@ where
 /// (for the closures given to [`deserialize_tagged`]).
 pub fn variant<T: DeserializeOwned>(table: toml::Table) -> Result<T, SimConfigError> {
     deserialize(table)
+}
+
+/// Deserialises a section (without `kind`) that holds pneu-core configs,
+/// rejecting keys that the round trip does not keep (module doc).
+pub fn core_section<T: Serialize + DeserializeOwned>(
+    table: toml::Table,
+) -> Result<T, SimConfigError> {
+    let c: T = deserialize(table.clone())?;
+    let back = toml::Table::try_from(&c)
+        .map_err(|e| SimConfigError::new("", format!("not serialisable: {e}")))?;
+    unknown_key("", &table, &back)?;
+    Ok(c)
+}
+
+/// The first key of `given` (recursively) that `known` lacks.
+fn unknown_key(path: &str, given: &toml::Table, known: &toml::Table) -> Result<(), SimConfigError> {
+    for (k, v) in given {
+        let here = join(path, k);
+        match known.get(k) {
+            None => {
+                let names: Vec<String> = known.keys().map(|n| format!("`{n}`")).collect();
+                return Err(SimConfigError::new(
+                    here,
+                    format!("is not a known key (expected one of {})", names.join(", ")),
+                ));
+            }
+            Some(toml::Value::Table(kt)) => {
+                if let toml::Value::Table(gt) = v {
+                    unknown_key(&here, gt, kt)?;
+                }
+            }
+            Some(_) => {}
+        }
+    }
+    Ok(())
+}
+
+/// The allowed range of a core field whose error kind is
+/// [`pneu_core::ErrorKind::OutOfRange`] (the kind does not say it), by the
+/// field's last name, as the core's validators state it in their docs.
+fn core_range(field: &str) -> Option<&'static str> {
+    Some(match field.rsplit('.').next().unwrap_or(field) {
+        "b" => "(0, 1)",
+        "laminar_ratio" => "(b, 1) or exactly 1",
+        "lambda" => "(0, 1]",
+        "p_max" => "at least the sum of p0",
+        "q" => "[0, p_max / (2 N)]",
+        "safe_command" => "[valve.u_min, valve.u_max]",
+        "u_neutral" => "[u_min, u_max]",
+        "c_q_initial" => "[c_q_min, c_q_max]",
+        "w_f_initial" => "[-w_f_max, w_f_max]",
+        "w_f_max" => "[0, a quarter of the largest float times g_min / (2 H + 1)]",
+        "g_max" => "[w_g_floor, inf) with w_g_floor = g_min + sqrt(2) H w_g_harmonic_max",
+        "w_g_initial" => "[w_g_floor, g_max] with w_g_floor = g_min + sqrt(2) H w_g_harmonic_max",
+        _ => return None,
+    })
+}
+
+/// pneu-core's error `e` of a config serialised as `section`, under
+/// `prefix`: the key is the core's path (sections and field) joined to the
+/// prefix, the reason the core's kind with the allowed range where the
+/// kind does not say it, and the value found.
+pub fn core_error<S: Serialize>(
+    prefix: &str,
+    e: &pneu_core::ConfigError,
+    section: &S,
+) -> SimConfigError {
+    let mut key = prefix.to_owned();
+    let mut node = toml::Value::try_from(section).ok();
+    for s in e.sections().chain([e.field]) {
+        key = join(&key, s);
+        for part in s.split('.') {
+            node = node.and_then(|n| n.get(part).cloned());
+        }
+    }
+    let mut reason = e.kind.describe().to_owned();
+    if e.kind == pneu_core::ErrorKind::OutOfRange {
+        if let Some(r) = core_range(e.field) {
+            reason = format!("must be in {r}");
+        }
+    }
+    match node {
+        Some(toml::Value::Float(v)) => reason.push_str(&format!(", got {v}")),
+        Some(toml::Value::Integer(v)) => reason.push_str(&format!(", got {v}")),
+        Some(toml::Value::Array(a)) => {
+            let items: Vec<String> = a.iter().map(|x| x.to_string()).collect();
+            reason.push_str(&format!(", got [{}]", items.join(", ")));
+        }
+        _ => {}
+    }
+    SimConfigError::new(key, reason)
 }
 
 /// Checks that `x` is finite and inside `lo .. hi`, each end open or closed

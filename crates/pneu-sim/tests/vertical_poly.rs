@@ -153,7 +153,8 @@ fn library_run_tracks_the_path_within_the_measured_bound() {
 #[test]
 fn adaptation_matters() {
     let adaptive = run(&[]).metrics["max_abs_error_m"];
-    let frozen = run(&["controller.eta_f=0", "controller.eta_g=0"]).metrics["max_abs_error_m"];
+    let frozen =
+        run(&["controller.law.eta_f=0", "controller.law.eta_g=0"]).metrics["max_abs_error_m"];
     println!(
         "max |e|: adaptive {:.3} mm, frozen {:.3} mm",
         adaptive * 1e3,
@@ -179,7 +180,7 @@ fn documented_model_mismatch() {
     let PlantConfig::Cylinder(p) = &c.plant else {
         panic!("a cylinder plant")
     };
-    let ControllerConfig::Fsbasmc(law) = &c.controller else {
+    let ControllerConfig::Fsbasmc(ctrl) = &c.controller else {
         panic!("the fsbasmc controller")
     };
     let rig = CylinderPlantConfig {
@@ -204,7 +205,7 @@ fn documented_model_mismatch() {
     for x in [0.1, 0.2, 0.3] {
         let (g, g_rig) = (gain(p, x), gain(&rig, x));
         println!("x = {x} m: g = {g:.1}, rig {g_rig:.1} m/s^3/V");
-        let ratio = g / law.w_g_initial;
+        let ratio = g / ctrl.law.w_g_initial;
         assert!((6.5..10.5).contains(&ratio), "{x}: {ratio}");
         let want = (2.0 / p.mass_kg) * (p.valve.conductance_l_per_s_bar / 0.4);
         assert!((g / g_rig - want).abs() < 0.01 * want, "{x}: {}", g / g_rig);

@@ -42,7 +42,7 @@
 //! q(t) = [1, cos(w t), sin(w t), ..., cos(H w t), sin(H w t)]^T   (2H + 1 entries)
 //! ```
 //!
-//! with `w = 2 pi / period` (config `period`: the duration of the path, or,
+//! with `w = 2 pi / basis_period_s` (config `basis_period_s`: the duration of the path, or,
 //! as in [`FsbasmcConfig::vert_paper`], twice it, so that the basis spans the
 //! move and the rest after it) they are `f = W_F^T q + eps_f`, `g = W_G^T q + eps_g` with
 //! constant (unknown) coefficients `W_F`, `W_G` and bounded truncation
@@ -325,6 +325,7 @@ use crate::trajectory::RefSample;
 
 /// Where `e'` and `e''` come from (module docs, "Derivatives").
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DerivativeSource {
     /// State-variable filter on the position error (encoder only).
@@ -349,8 +350,9 @@ pub struct FsbasmcConfig<T> {
     /// H-infinity attenuation level rho [s^(1/2)], > 0 (VERT: 0.2); the
     /// robust term is `-s / (2 rho^2)`.
     pub rho: T,
-    /// Period of the Fourier basis \[s\], > 0: `w = 2 pi / period`.
-    pub period: T,
+    /// Period of the Fourier basis \[s\], > 0: `w = 2 pi / basis_period_s`
+    /// (not the control period, which is the `dt` of each update).
+    pub basis_period_s: T,
     /// Adaptation rate eta_F of `W_F` [1/s^2], >= 0 (0 freezes `W_F`).
     pub eta_f: T,
     /// Adaptation rate eta_G of `W_G` [1/(s^2 V^2)], >= 0 (0 freezes `W_G`).
@@ -419,7 +421,7 @@ impl<T: Real> FsbasmcConfig<T> {
     ///
     /// Choices (tuned on the unit-test rig, a DGC-25-500 class cylinder, 2 kg,
     /// MPYE-5-M5, 1 kHz, 0.1 um encoder; see the tests):
-    /// - `period = 4 s`, twice the 2 s path: the basis then spans the move
+    /// - `basis_period_s = 4 s`, twice the 2 s path: the basis then spans the move
     ///   and the rest that follows it, instead of replaying the move's `f`
     ///   during the rest (period 2 s: about 5 mm error at rest instead of
     ///   about 1 mm), and it is the cycle time of an up-and-down repetition.
@@ -443,7 +445,7 @@ impl<T: Real> FsbasmcConfig<T> {
             a1: T::of(40.0),
             a2: T::of(5.0),
             rho: T::of(0.2),
-            period: T::of(4.0),
+            basis_period_s: T::of(4.0),
             eta_f: T::of(200.0),
             eta_g: T::of(10.0),
             leakage: T::zero(),
@@ -483,8 +485,8 @@ impl<T: Real> FsbasmcConfig<T> {
         positive("a2", self.a2)?;
         positive("rho", self.rho)?;
         positive("rho", T::one() / (self.rho * self.rho))?;
-        positive("period", self.period)?;
-        positive("period", T::two_pi() / self.period)?;
+        positive("basis_period_s", self.basis_period_s)?;
+        positive("basis_period_s", T::two_pi() / self.basis_period_s)?;
         non_negative("eta_f", self.eta_f)?;
         non_negative("eta_g", self.eta_g)?;
         non_negative("leakage", self.leakage)?;
@@ -804,7 +806,7 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
         let c = &config;
         Ok(Self {
             config,
-            omega: T::two_pi() / c.period,
+            omega: T::two_pi() / c.basis_period_s,
             robust_gain: T::one() / (T::of(2.0) * c.rho * c.rho),
             w_f: Weights::new((-c.w_f_max, c.w_f_max), c.w_f_max, c.w_f_initial),
             w_g: Weights::new((c.w_g_floor(H), c.g_max), c.w_g_harmonic_max, c.w_g_initial),
@@ -846,7 +848,7 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
         if c.derivatives != self.config.derivatives {
             next.svf_ready = false;
         }
-        next.omega = T::two_pi() / c.period;
+        next.omega = T::two_pi() / c.basis_period_s;
         next.robust_gain = T::one() / (T::of(2.0) * c.rho * c.rho);
         next.config = config;
         *self = next;

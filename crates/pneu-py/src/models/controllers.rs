@@ -6,10 +6,12 @@
 //! A controller is built from the `[controller]` section of a built-in
 //! scenario (or of scenario TOML text) with optional overrides (a nested
 //! dict merged into that section, the same keys as the TOML), at the
-//! scenario's control period unless `period` is given.
+//! scenario's control period (`1 / rk4.control_rate_hz` of the scenario as
+//! the simulator parses it) unless `period` is given.
 
 use crate::errors::{scenario_error, scenario_not_found, sim_config_error};
 use pneu_sim::config;
+use pneu_sim::rk4::Rk4;
 use pneu_sim::scenario::builtin::builtin;
 use pneu_sim::scenario::controller::fsbasmc::FsbasmcController;
 use pneu_sim::scenario::controller::soft_rotary::SoftRotaryController;
@@ -18,7 +20,7 @@ use pneu_sim::scenario::controller::sync_pair::{
 };
 use pneu_sim::scenario::{
     deep_merge, ControlInput, ControlOutput, Controller as SimController, ControllerConfig,
-    ControllerContext, ReferencePd, ScenarioError,
+    ControllerContext, ReferencePd, ScenarioConfig, ScenarioError,
 };
 use pneu_sim::SimConfigError;
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -102,31 +104,36 @@ pub struct Controller {
     ticks: u64,
 }
 
-/// The `[controller]` table and the control period of a scenario.
-fn scenario_section(scenario: &str) -> PyResult<(toml::Table, f64)> {
+/// The controller and the control period of a scenario, `overrides` (a
+/// nested dict) merged into its `[controller]` table: the scenario parsed
+/// and checked as the simulator does ([`ScenarioConfig`], its `[rk4]`
+/// giving the period through [`Rk4`]).
+fn scenario_controller(
+    py: Python<'_>,
+    scenario: &str,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<(ControllerConfig, f64)> {
     let text = match builtin(scenario) {
         Some(b) => b.toml,
         None if scenario.contains('\n') || scenario.contains('=') => scenario,
         None => return Err(scenario_not_found(scenario)),
     };
-    let root: toml::Table = text
+    let mut root: toml::Table = text
         .parse()
         .map_err(|e: toml::de::Error| scenario_error(&ScenarioError::Parse(e.to_string())))?;
-    let section = match root.get("controller") {
-        Some(toml::Value::Table(t)) => t.clone(),
-        _ => {
-            return Err(sim_config_error(&SimConfigError::new(
-                "controller",
-                "the scenario has no [controller] table",
-            )))
-        }
+    let Some(toml::Value::Table(section)) = root.get_mut("controller") else {
+        return Err(sim_config_error(&SimConfigError::new(
+            "controller",
+            "the scenario has no [controller] table",
+        )));
     };
-    let rate = root
-        .get("rk4")
-        .and_then(|r| r.get("control_rate_hz"))
-        .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
-        .unwrap_or(1000.0);
-    Ok((section, 1.0 / rate))
+    if let Some(o) = overrides {
+        deep_merge(section, &dict_to_table(py, o)?);
+    }
+    let parsed: ScenarioConfig = config::deserialize(root).map_err(|e| sim_config_error(&e))?;
+    parsed.validate().map_err(|e| sim_config_error(&e))?;
+    let rk4 = Rk4::new(parsed.rk4).map_err(|e| sim_config_error(&e.prefixed("rk4")))?;
+    Ok((parsed.controller, rk4.period()))
 }
 
 /// The adapters, by kind (concrete types, so that the class is `Send`).
@@ -311,10 +318,7 @@ impl Controller {
         overrides: Option<&Bound<'_, PyDict>>,
         period: Option<f64>,
     ) -> PyResult<Self> {
-        let (mut section, scenario_period) = scenario_section(scenario)?;
-        if let Some(o) = overrides {
-            deep_merge(&mut section, &dict_to_table(py, o)?);
-        }
+        let (config, scenario_period) = scenario_controller(py, scenario, overrides)?;
         let period = match period {
             Some(p) if p.is_finite() && p > 0.0 => p,
             Some(p) => {
@@ -324,8 +328,6 @@ impl Controller {
             }
             None => scenario_period,
         };
-        let config: ControllerConfig = config::deserialize(section)
-            .map_err(|e| sim_config_error(&e.prefixed("controller")))?;
         let (inner, names) = build(&config, period)?;
         Ok(Self {
             kind: kind_of(&config).to_owned(),

@@ -382,7 +382,7 @@ impl ControllerConfig {
 impl<'de> Deserialize<'de> for ControllerConfig {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
-            "fsbasmc" => config::variant(rest).map(ControllerConfig::Fsbasmc),
+            "fsbasmc" => FsbasmcControllerConfig::from_table(rest).map(ControllerConfig::Fsbasmc),
             "soft_rotary" => config::variant(rest).map(ControllerConfig::SoftRotary),
             "sync_pair" => SyncPairControllerConfig::from_table(rest)
                 .map(|c| ControllerConfig::SyncPair(Box::new(c))),

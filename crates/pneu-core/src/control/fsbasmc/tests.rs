@@ -106,7 +106,7 @@ impl Toy {
 /// 5 + sqrt(2) 5 20 = 146.4).
 fn toy_config() -> FsbasmcConfig<f64> {
     FsbasmcConfig {
-        period: Toy::PERIOD,
+        basis_period_s: Toy::PERIOD,
         eta_f: 200.0,
         eta_g: 100.0,
         w_f_max: 1000.0,
@@ -355,7 +355,7 @@ fn cfg_as<T: Real>(c: &FsbasmcConfig<f64>) -> FsbasmcConfig<T> {
         a1: t(c.a1),
         a2: t(c.a2),
         rho: t(c.rho),
-        period: t(c.period),
+        basis_period_s: t(c.basis_period_s),
         eta_f: t(c.eta_f),
         eta_g: t(c.eta_g),
         leakage: t(c.leakage),
@@ -463,8 +463,11 @@ fn config_validation_names_the_field() {
             ErrorKind::NotFinite,
         ),
         (
-            FsbasmcConfig { period: 0.0, ..ok },
-            "period",
+            FsbasmcConfig {
+                basis_period_s: 0.0,
+                ..ok
+            },
+            "basis_period_s",
             ErrorKind::NotPositive,
         ),
         (

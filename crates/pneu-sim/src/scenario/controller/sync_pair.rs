@@ -48,9 +48,8 @@
 //! the chamber-B valve; `cyl{i}.counter_pressure_max_abs_error_pa`,
 //! `cyl{i}.counter_pressure_rms_error_pa` (measured `p_b - p_bd`).
 //!
-//! Unknown keys: pneu-core's configs do not reject unknown fields, so the
-//! section is deserialised, serialised back, and any key of the input that
-//! is not in the round trip is reported with its path.
+//! Unknown keys and errors: as every section holding a pneu-core config
+//! ([`crate::config::core_section`], [`crate::config::core_error`]).
 
 use crate::config;
 use crate::error::SimConfigError;
@@ -98,88 +97,11 @@ impl SyncPairControllerConfig {
         }
     }
 
-    /// Deserialises the section (without `kind`), rejecting keys that the
-    /// round trip does not keep (see the module doc).
+    /// Deserialises the section (without `kind`), rejecting unknown keys
+    /// ([`config::core_section`]).
     pub fn from_table(table: toml::Table) -> Result<Self, SimConfigError> {
-        let c: Self = config::variant(table.clone())?;
-        let back = toml::Table::try_from(&c)
-            .map_err(|e| SimConfigError::new("", format!("not serialisable: {e}")))?;
-        unknown_key("", &table, &back)?;
-        Ok(c)
+        config::core_section(table)
     }
-}
-
-/// A pneu-core config error under `prefix`, with its full section path
-/// (`pair.cylinder2.motion.gains.k2`; the crate's `From` conversion keeps
-/// only the innermost field).
-/// pneu-core's error with the section path, the allowed range where
-/// pneu-core's kind does not say it (`is outside its allowed range`), and
-/// the value found in `pair` (the section as given).
-fn core_error(
-    prefix: &str,
-    e: &pneu_core::ConfigError,
-    pair: &SyncPairConfig<f64>,
-) -> SimConfigError {
-    let mut key = prefix.to_owned();
-    let mut node = toml::Value::try_from(pair).ok();
-    for s in e.sections().chain([e.field]) {
-        key = config::join(&key, s);
-        for part in s.split('.') {
-            node = node.and_then(|n| n.get(part).cloned());
-        }
-    }
-    let mut reason = e.kind.describe().to_owned();
-    if e.kind == pneu_core::ErrorKind::OutOfRange {
-        // The rules of pneu-core's validators (flow.rs, rls.rs, valve.rs,
-        // arc_motion.rs, arc_pressure.rs) for the fields that report it.
-        let range = match e.field.rsplit('.').next().unwrap_or(e.field) {
-            "b" => Some("(0, 1)"),
-            "laminar_ratio" => Some("(b, 1) or exactly 1"),
-            "lambda" => Some("(0, 1]"),
-            "p_max" => Some("at least the sum of p0"),
-            "q" => Some("[0, p_max / (2 N)]"),
-            "safe_command" => Some("[valve.u_min, valve.u_max]"),
-            "u_neutral" => Some("[u_min, u_max]"),
-            "c_q_initial" => Some("[c_q_min, c_q_max]"),
-            _ => None,
-        };
-        if let Some(r) = range {
-            reason = format!("must be in {r}");
-        }
-    }
-    match node {
-        Some(toml::Value::Float(v)) => reason.push_str(&format!(", got {v}")),
-        Some(toml::Value::Integer(v)) => reason.push_str(&format!(", got {v}")),
-        Some(toml::Value::Array(a)) => {
-            let items: Vec<String> = a.iter().map(|x| x.to_string()).collect();
-            reason.push_str(&format!(", got [{}]", items.join(", ")));
-        }
-        _ => {}
-    }
-    SimConfigError::new(key, reason)
-}
-
-/// The first key of `given` (recursively) that `known` lacks.
-fn unknown_key(path: &str, given: &toml::Table, known: &toml::Table) -> Result<(), SimConfigError> {
-    for (k, v) in given {
-        let here = config::join(path, k);
-        match known.get(k) {
-            None => {
-                let names: Vec<String> = known.keys().map(|n| format!("`{n}`")).collect();
-                return Err(SimConfigError::new(
-                    here,
-                    format!("is not a known key (expected one of {})", names.join(", ")),
-                ));
-            }
-            Some(toml::Value::Table(kt)) => {
-                if let toml::Value::Table(gt) = v {
-                    unknown_key(&here, gt, kt)?;
-                }
-            }
-            Some(_) => {}
-        }
-    }
-    Ok(())
 }
 
 /// The adapter around [`SyncPair`] (module doc).
@@ -210,7 +132,8 @@ impl SyncPairController {
             config.counter_pressure_gauge_pa,
             1e6,
         )?;
-        let pair = SyncPair::new(config.pair).map_err(|e| core_error("pair", &e, &config.pair))?;
+        let pair =
+            SyncPair::new(config.pair).map_err(|e| config::core_error("pair", &e, &config.pair))?;
         ctx.expect_commands("kind", &COMMANDS)?;
         let c = &config.pair;
         let reference = [

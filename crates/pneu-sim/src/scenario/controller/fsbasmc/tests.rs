@@ -45,21 +45,22 @@ fn diag(name: &str) -> usize {
 #[test]
 fn section_is_the_core_preset_and_the_scenario_retunes_three_keys() {
     assert_eq!(
-        FsbasmcControllerConfig::vert_paper().to_core(),
+        FsbasmcControllerConfig::vert_paper().law,
         FsbasmcConfig::vert_paper()
     );
     // vertical-poly is the preset except for the three keys its file
     // documents (basis period, W_F rate, derivative filter, tuned for
     // its single move), with the pressures logged.
     let s = load_builtin("vertical-poly", &[]).unwrap();
+    let mut law = FsbasmcConfig::vert_paper();
+    law.basis_period_s = 12.0;
+    law.eta_f = 300.0;
+    law.filter.pole_hz = 300.0;
     assert_eq!(
         s.controller,
         ControllerConfig::Fsbasmc(FsbasmcControllerConfig {
             measure_pressures: true,
-            period_s: 12.0,
-            eta_f: 300.0,
-            filter_pole_hz: 300.0,
-            ..FsbasmcControllerConfig::vert_paper()
+            law,
         })
     );
     let c = build(&FsbasmcControllerConfig::vert_paper(), &["u"]).unwrap();
@@ -67,82 +68,45 @@ fn section_is_the_core_preset_and_the_scenario_retunes_three_keys() {
     assert_eq!(c.estimate_names().len(), 22);
     assert_eq!(c.estimate_names()[0], "w_f_c0");
     assert_eq!(c.estimate_names()[11], "w_g_c0");
-    let with_v = build(
-        &FsbasmcControllerConfig {
-            derivatives: FsbasmcDerivatives::PositionVelocity,
-            measure_pressures: true,
-            ..FsbasmcControllerConfig::vert_paper()
-        },
-        &["u"],
-    )
-    .unwrap();
+    let mut with_v = FsbasmcControllerConfig::vert_paper();
+    with_v.law.derivatives = DerivativeSource::PositionVelocity;
+    with_v.measure_pressures = true;
+    let with_v = build(&with_v, &["u"]).unwrap();
     assert_eq!(with_v.measurement_names(), ["x", "v", "p_a", "p_b"]);
 }
 
 #[test]
 fn errors_name_the_section_key() {
     let ok = FsbasmcControllerConfig::vert_paper();
+    let with = |f: &dyn Fn(&mut FsbasmcConfig<f64>)| {
+        let mut c = ok;
+        f(&mut c.law);
+        c
+    };
     for (c, key) in [
+        (with(&|l| l.filter.pole_hz = 0.0), "law.filter.pole_hz"),
+        (with(&|l| l.u_neutral = 11.0), "law.u_neutral"),
+        (with(&|l| l.basis_period_s = f64::NAN), "law.basis_period_s"),
+        (with(&|l| l.fault.latch_after = 0), "law.fault.latch_after"),
+        (with(&|l| l.w_g_initial = 1.0), "law.w_g_initial"),
         (
-            FsbasmcControllerConfig {
-                filter_pole_hz: 0.0,
-                ..ok
-            },
-            "filter_pole_hz",
-        ),
-        (
-            FsbasmcControllerConfig {
-                u_neutral_v: 11.0,
-                ..ok
-            },
-            "u_neutral_v",
-        ),
-        (
-            FsbasmcControllerConfig {
-                period_s: f64::NAN,
-                ..ok
-            },
-            "period_s",
-        ),
-        (
-            FsbasmcControllerConfig {
-                fault_latch_after: 0,
-                ..ok
-            },
-            "fault_latch_after",
-        ),
-        (
-            FsbasmcControllerConfig {
-                w_g_initial: 1.0,
-                ..ok
-            },
-            "w_g_initial",
+            with(&|l| l.derivatives = DerivativeSource::Measured),
+            "law.derivatives",
         ),
     ] {
         assert_eq!(build(&c, &["u"]).unwrap_err().key, key);
     }
     assert_eq!(build(&ok, &["u_a", "u_b"]).unwrap_err().key, "kind");
-    // The reason gives the allowed range.
-    let e = build(
-        &FsbasmcControllerConfig {
-            u_neutral_v: 11.0,
-            ..ok
-        },
-        &["u"],
-    )
-    .unwrap_err();
-    assert_eq!(e.reason, "must be in [0, 10], got 11");
-    let e = build(
-        &FsbasmcControllerConfig {
-            w_f_initial: 2e4,
-            ..ok
-        },
-        &["u"],
-    )
-    .unwrap_err();
+    // The reason gives the allowed range and the value.
+    let e = build(&with(&|l| l.u_neutral = 11.0), &["u"]).unwrap_err();
+    assert_eq!(e.reason, "must be in [u_min, u_max], got 11");
+    let e = build(&with(&|l| l.w_f_initial = 2e4), &["u"]).unwrap_err();
     assert_eq!(
         (e.key.as_str(), e.reason.as_str()),
-        ("w_f_initial", "must be in [-10000, 10000], got 20000")
+        (
+            "law.w_f_initial",
+            "must be in [-w_f_max, w_f_max], got 20000"
+        )
     );
 }
 
