@@ -93,7 +93,7 @@ pub struct ReferenceCylinderConfig {
     /// Exhaust pressure [Pa abs], in (0, 2e5].
     pub exhaust_abs_pa: f64,
     /// Valve conductance at |u| = 1 [m^3/(s Pa)], in (0, 1e-6].
-    pub conductance_m3_s_pa: f64,
+    pub conductance: f64,
     /// Critical pressure ratio b, in (0, 1).
     pub b: f64,
     /// Subsonic exponent, in (0, 1].
@@ -126,7 +126,7 @@ impl ReferenceCylinderConfig {
             reference_density_kg_m3: 1.185,
             supply_abs_pa: 6.0e5,
             exhaust_abs_pa: 1.013e5,
-            conductance_m3_s_pa: 1.0e-8,
+            conductance: 1.0e-8,
             b: 0.3,
             m: 0.5,
             area_m2: 4.91e-4,
@@ -179,7 +179,7 @@ impl ReferenceCylinderConfig {
         )?;
         let pe = check_pos_max("exhaust_abs_pa", self.exhaust_abs_pa, 2e5)?;
         let ps = check_range("supply_abs_pa", self.supply_abs_pa, pe, false, 2e6, true)?;
-        check_pos_max("conductance_m3_s_pa", self.conductance_m3_s_pa, 1e-6)?;
+        check_pos_max("conductance", self.conductance, 1e-6)?;
         check_range("b", self.b, 0.0, false, 1.0, false)?;
         check_pos_max("m", self.m, 1.0)?;
         check_pos_max("area_m2", self.area_m2, 0.1)?;
@@ -311,7 +311,7 @@ impl ReferenceCylinder {
     pub fn new(config: &ReferenceCylinderConfig) -> Result<Self, SimConfigError> {
         config.validate()?;
         let iso = Iso6358::new(Iso6358Config {
-            conductance: config.conductance_m3_s_pa,
+            conductance: config.conductance,
             b: config.b,
             m: config.m,
             laminar_ratio: 1.0,
@@ -362,7 +362,7 @@ impl ReferenceCylinder {
     /// The input for command `u`: clamped to [-1, 1], NaN gives 0.
     pub fn input(&self, u: f64) -> ReferenceInput {
         let u = clamp_or(u, -1.0, 1.0, 0.0);
-        let conductance = self.config.conductance_m3_s_pa * u.abs();
+        let conductance = self.config.conductance * u.abs();
         ReferenceInput {
             u,
             conductance,

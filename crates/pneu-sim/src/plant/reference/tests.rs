@@ -369,8 +369,8 @@ fn config_validation_names_the_key() {
     bad.initial.p_b_abs_pa = 7e5;
     assert_eq!(bad.validate().unwrap_err().key, "initial.p_b_abs_pa");
     let bad = ReferenceCylinderConfig {
-        conductance_m3_s_pa: f64::INFINITY,
+        conductance: f64::INFINITY,
         ..ok
     };
-    assert_eq!(bad.validate().unwrap_err().key, "conductance_m3_s_pa");
+    assert_eq!(bad.validate().unwrap_err().key, "conductance");
 }
