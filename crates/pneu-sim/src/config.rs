@@ -140,6 +140,19 @@ pub fn variant<T: DeserializeOwned>(table: toml::Table) -> Result<T, SimConfigEr
     deserialize(table)
 }
 
+/// `patch` merged into `base`: tables merge key by key, recursively; any
+/// other value (numbers, strings, arrays such as `faults`) replaces.
+pub fn deep_merge(base: &mut toml::Table, patch: &toml::Table) {
+    for (k, v) in patch {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(p)) => deep_merge(b, p),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
 /// Deserialises a section (without `kind`) that holds pneu-core configs,
 /// rejecting keys that the round trip does not keep (module doc).
 pub fn core_section<T: Serialize + DeserializeOwned>(
@@ -189,6 +202,9 @@ fn core_range(field: &str) -> Option<&'static str> {
         "u_neutral" => "[u_min, u_max]",
         "c_q_initial" => "[c_q_min, c_q_max]",
         "w_f_initial" => "[-w_f_max, w_f_max]",
+        "k_c1" => "[gamma_min[0], gamma_max[0]]",
+        "k_c0" => "[gamma_min[1], gamma_max[1]]",
+        "duty_max" => "(0, 1]",
         "w_f_max" => "[0, a quarter of the largest float times g_min / (2 H + 1)]",
         "g_max" => "[w_g_floor, inf) with w_g_floor = g_min + sqrt(2) H w_g_harmonic_max",
         "w_g_initial" => "[w_g_floor, g_max] with w_g_floor = g_min + sqrt(2) H w_g_harmonic_max",

@@ -76,6 +76,7 @@ pub mod controller;
 pub mod reference;
 pub mod run;
 
+pub use crate::config::deep_merge;
 pub use crate::metrics::{MetricSignal, MetricSpec, Sampling, Source};
 pub use controller::fsbasmc::{FsbasmcController, FsbasmcControllerConfig};
 pub use controller::reference_pd::{ReferencePd, ReferencePdConfig};
@@ -140,19 +141,6 @@ pub struct ScenarioConfig {
     /// one plain run).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub cases: BTreeMap<String, toml::Table>,
-}
-
-/// `patch` merged into `base`: tables merge key by key, recursively; any
-/// other value (numbers, strings, arrays such as `faults`) replaces.
-pub fn deep_merge(base: &mut toml::Table, patch: &toml::Table) {
-    for (k, v) in patch {
-        match (base.get_mut(k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(p)) => deep_merge(b, p),
-            _ => {
-                base.insert(k.clone(), v.clone());
-            }
-        }
-    }
 }
 
 /// A scenario that could not be read.
@@ -383,7 +371,9 @@ impl<'de> Deserialize<'de> for ControllerConfig {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
             "fsbasmc" => FsbasmcControllerConfig::from_table(rest).map(ControllerConfig::Fsbasmc),
-            "soft_rotary" => config::variant(rest).map(ControllerConfig::SoftRotary),
+            "soft_rotary" => {
+                SoftRotaryControllerConfig::from_table(rest).map(ControllerConfig::SoftRotary)
+            }
             "sync_pair" => SyncPairControllerConfig::from_table(rest)
                 .map(|c| ControllerConfig::SyncPair(Box::new(c))),
             _ => config::variant(rest).map(ControllerConfig::ReferencePd),

@@ -13,10 +13,12 @@
 //! `theta_ref`, `theta_ref_dot` (rad, rad/s). Commands: `u1` (charging
 //! duty), `u2` (exhausting duty) of the plant.
 //!
-//! The TOML section carries the tuning keys; every other field of
-//! [`SoftRotaryConfig`] is [`SoftRotaryConfig::soft_paper`] (Table II
-//! hysteresis as the NOMINAL model, valve bounds, fault policy, plausible
-//! ranges, volume-estimator preset with `tof_std_m` as its noise).
+//! `[controller.law]` is pneu-core's [`SoftRotaryConfig`] (SI, the core's
+//! field names): the keys it gives, over [`SoftRotaryConfig::soft_paper`]
+//! for the rest (Table II hysteresis as the NOMINAL model, valve bounds,
+//! fault policy, plausible ranges). Its `volume` comes from `volume_mode`:
+//! `fixed_volume_m3`, or the volume-estimator preset with `tof_std_m` as
+//! its noise.
 //!
 //! Metrics (SOFT Table I columns, the summary keys without the
 //! `CASE.MODEL.` prefix, which the case runner adds): `rotation_mae_deg`,
@@ -28,13 +30,12 @@
 //! column can mean for two valves); `u1_rms`, `u1_mean_abs`,
 //! `u1_total_variation` and the same for `u2`, each valve on its own.
 
-use crate::config::{check_pos_max, check_range};
+use crate::config::{self, check_pos_max};
 use crate::error::SimConfigError;
 use crate::metrics::{MetricSignal, MetricSpec, Sampling, Source, Stat};
 use crate::scenario::controller::{
     ControlInput, ControlOutput, Controller, ControllerContext, HeldReading,
 };
-use pneu_core::consts::L_PER_S_BAR;
 use pneu_core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference, Valve, VolumeMode,
 };
@@ -51,7 +52,10 @@ pub enum VolumeModeKind {
     Variable,
 }
 
-/// `[controller]` with `kind = "soft_rotary"`; every key is required.
+/// `[controller]` with `kind = "soft_rotary"`: the chamber model
+/// (`volume_mode`, `fixed_volume_m3`, `tof_std_m`) and the law in
+/// `[controller.law]`, pneu-core's [`SoftRotaryConfig`] with the keys given
+/// there over [`SoftRotaryConfig::soft_paper`] (module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SoftRotaryControllerConfig {
@@ -59,140 +63,63 @@ pub struct SoftRotaryControllerConfig {
     pub volume_mode: VolumeModeKind,
     /// Volume of the fixed-volume model [m^3], in (0, 1e-3].
     pub fixed_volume_m3: f64,
-    /// PI gain `K_p` [Pa/rad], in [0, 1e8] (seed: 1.5 kPa/deg = 85 943.7).
-    pub k_p: f64,
-    /// PI gain `K_i` [Pa/(rad s)], in [0, 1e8].
-    pub k_i: f64,
-    /// Bound of the integral term \[Pa\], in [0, 1e6].
-    pub integral_limit_pa: f64,
-    /// Pole of the rotation-rate filter \[Hz\], in (0, 1e3].
-    pub rate_filter_hz: f64,
-    /// ARC gain `K` [1/s], in (0, 1e4] (seed: 15).
-    pub k: f64,
-    /// Robust-term `eps` [Pa^2/s], in (0, 1e15].
-    pub epsilon: f64,
-    /// Adaptation gain (both diagonal entries of `Gamma`), SI
-    /// [(m^3/(s Pa))^2/Pa^2], in (0, 1e-20] (the paper's 10: 1e-27).
-    pub adaptation_gain: f64,
-    /// Initial estimate of `K_c1` [l/(s bar)], inside the paper's bounds
-    /// [0.5661, 0.5750].
-    pub k_c1_l_per_s_bar: f64,
-    /// Initial estimate of `K_c0` [l/(s bar)], inside [0.0073, 0.0684].
-    pub k_c0_l_per_s_bar: f64,
-    /// Bound of the volume-rate error [m^3/s], in [0, 1e-3].
-    pub delta_v_max_m3_s: f64,
-    /// Hysteresis band of the valve selection [Pa/s], in [0, 1e8].
-    pub switch_band_pa_s: f64,
-    /// Largest duty, in (0, 1].
-    pub duty_max: f64,
-    /// Lowest desired pressure [Pa abs], in (0, 1e6].
-    pub p_d_min_abs_pa: f64,
-    /// Highest desired pressure [Pa abs], in [p_d_min_abs_pa, 1e6].
-    pub p_d_max_abs_pa: f64,
     /// ToF noise the volume estimator assumes \[m\], in (0, 0.1].
     pub tof_std_m: f64,
+    /// The law; its `volume` is the preset's and is set from the three
+    /// keys above when the controller is built.
+    pub law: SoftRotaryConfig<f64>,
 }
 
 impl SoftRotaryControllerConfig {
     /// The paper's controller ([`SoftRotaryConfig::soft_paper`]) in `mode`, the
     /// fixed volume at mid stroke (23.5 cm^3, the soft chamber at 50 deg).
     pub fn soft_paper(mode: VolumeModeKind) -> Self {
-        let c = SoftRotaryConfig::<f64>::soft_paper();
-        let tof_std = match c.volume {
+        let law = SoftRotaryConfig::<f64>::soft_paper();
+        let tof_std = match law.volume {
             VolumeMode::Variable(v) => v.distance_std,
             VolumeMode::Fixed { .. } => 0.002,
         };
         Self {
             volume_mode: mode,
             fixed_volume_m3: 2.35e-5,
-            k_p: c.k_p,
-            k_i: c.k_i,
-            integral_limit_pa: c.integral_limit,
-            rate_filter_hz: c.rate_filter_hz,
-            k: c.k,
-            epsilon: c.epsilon,
-            adaptation_gain: c.adaptation_gain[0],
-            k_c1_l_per_s_bar: c.valve.k_c1 / L_PER_S_BAR,
-            k_c0_l_per_s_bar: c.valve.k_c0 / L_PER_S_BAR,
-            delta_v_max_m3_s: c.delta_v_max,
-            switch_band_pa_s: c.switch_band,
-            duty_max: c.duty_max,
-            p_d_min_abs_pa: c.p_d_min,
-            p_d_max_abs_pa: c.p_d_max,
             tof_std_m: tof_std,
+            law,
         }
     }
 
-    /// Checks every key (ranges in the field docs) and builds the core
-    /// config; the core's own checks (bounds of the initial estimate, ...)
-    /// give their field name.
+    /// Deserialises the section (without `kind`): `law` is the preset with
+    /// the given keys merged in ([`config::deep_merge`]), unknown keys rejected
+    /// ([`config::core_section`]).
+    pub fn from_table(mut table: toml::Table) -> Result<Self, SimConfigError> {
+        let mut law = toml::Table::try_from(SoftRotaryConfig::<f64>::soft_paper())
+            .map_err(|e| SimConfigError::new("law", format!("not serialisable: {e}")))?;
+        match table.remove("law") {
+            Some(toml::Value::Table(patch)) => config::deep_merge(&mut law, &patch),
+            Some(other) => {
+                return Err(SimConfigError::new(
+                    "law",
+                    format!("must be a table, got {other}"),
+                ))
+            }
+            None => {}
+        }
+        table.insert("law".into(), toml::Value::Table(law));
+        config::core_section(table)
+    }
+
+    /// Checks the chamber-model keys and builds the core config: `law` with
+    /// its `volume` from `volume_mode`, validated by
+    /// [`SoftRotaryConfig::validate`] (errors at `law.KEY`).
     pub fn core_config(&self) -> Result<SoftRotaryConfig<f64>, SimConfigError> {
         check_pos_max("fixed_volume_m3", self.fixed_volume_m3, 1e-3)?;
-        check_range("k_p", self.k_p, 0.0, true, 1e8, true)?;
-        check_range("k_i", self.k_i, 0.0, true, 1e8, true)?;
-        check_range(
-            "integral_limit_pa",
-            self.integral_limit_pa,
-            0.0,
-            true,
-            1e6,
-            true,
-        )?;
-        check_pos_max("rate_filter_hz", self.rate_filter_hz, 1e3)?;
-        check_pos_max("k", self.k, 1e4)?;
-        check_pos_max("epsilon", self.epsilon, 1e15)?;
-        check_pos_max("adaptation_gain", self.adaptation_gain, 1e-20)?;
-        check_range(
-            "k_c1_l_per_s_bar",
-            self.k_c1_l_per_s_bar,
-            0.5661,
-            true,
-            0.5750,
-            true,
-        )?;
-        check_range(
-            "k_c0_l_per_s_bar",
-            self.k_c0_l_per_s_bar,
-            0.0073,
-            true,
-            0.0684,
-            true,
-        )?;
-        check_range(
-            "delta_v_max_m3_s",
-            self.delta_v_max_m3_s,
-            0.0,
-            true,
-            1e-3,
-            true,
-        )?;
-        check_range(
-            "switch_band_pa_s",
-            self.switch_band_pa_s,
-            0.0,
-            true,
-            1e8,
-            true,
-        )?;
-        check_pos_max("duty_max", self.duty_max, 1.0)?;
-        let lo = check_pos_max("p_d_min_abs_pa", self.p_d_min_abs_pa, 1e6)?;
-        check_range("p_d_max_abs_pa", self.p_d_max_abs_pa, lo, true, 1e6, true)?;
         check_pos_max("tof_std_m", self.tof_std_m, 0.1)?;
-        let mut c = SoftRotaryConfig::<f64>::soft_paper();
-        c.k_p = self.k_p;
-        c.k_i = self.k_i;
-        c.integral_limit = self.integral_limit_pa;
-        c.rate_filter_hz = self.rate_filter_hz;
-        c.k = self.k;
-        c.epsilon = self.epsilon;
-        c.adaptation_gain = [self.adaptation_gain; 2];
-        c.valve.k_c1 = self.k_c1_l_per_s_bar * L_PER_S_BAR;
-        c.valve.k_c0 = self.k_c0_l_per_s_bar * L_PER_S_BAR;
-        c.delta_v_max = self.delta_v_max_m3_s;
-        c.switch_band = self.switch_band_pa_s;
-        c.duty_max = self.duty_max;
-        c.p_d_min = self.p_d_min_abs_pa;
-        c.p_d_max = self.p_d_max_abs_pa;
+        if self.law.volume != SoftRotaryConfig::<f64>::soft_paper().volume {
+            return Err(SimConfigError::new(
+                "law.volume",
+                "is set by volume_mode, fixed_volume_m3 and tof_std_m",
+            ));
+        }
+        let mut c = self.law;
         c.volume = match self.volume_mode {
             VolumeModeKind::Fixed => VolumeMode::Fixed {
                 volume: self.fixed_volume_m3,
@@ -202,7 +129,8 @@ impl SoftRotaryControllerConfig {
                 ..VolumeEstimatorConfig::soft_paper()
             }),
         };
-        c.validate()?;
+        c.validate()
+            .map_err(|e| config::core_error("law", &e, &self.law))?;
         Ok(c)
     }
 }

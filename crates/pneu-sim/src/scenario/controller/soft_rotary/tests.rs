@@ -65,7 +65,7 @@ fn cases_expand_into_the_eight_runs_with_their_patches() {
         // Everything not patched is the base file's.
         assert_eq!(r.reference, c.reference);
         assert_eq!(r.sensors, c.sensors);
-        assert_eq!(ctrl.k_p, 1.5e3 * 180.0 / std::f64::consts::PI);
+        assert_eq!(ctrl.law.k_p, 1.5e3 * 180.0 / std::f64::consts::PI);
     }
 }
 
@@ -83,14 +83,14 @@ fn deep_merge_merges_tables_and_replaces_the_rest() {
 #[test]
 fn a_bad_case_patch_names_its_key() {
     let mut c = scenario(&[]);
-    let patch: toml::Table = toml::from_str("controller = { k = -1.0 }").unwrap();
+    let patch: toml::Table = toml::from_str("controller = { law = { k = -1.0 } }").unwrap();
     c.cases.insert("a1.fixed".into(), patch);
     let cfg = c.expand_cases().unwrap();
     let (_, a1) = cfg.iter().find(|x| x.0 == "a1.fixed").unwrap();
     let e = Simulation::new(a1).unwrap_err();
-    assert_eq!(e.key, "controller.k");
+    assert_eq!(e.key, "controller.law.k");
     let e = run_cases(&c, |_, s| s.run_unlogged(RunOptions::default())).unwrap_err();
-    assert_eq!(e.key, "cases.a1.fixed.controller.k");
+    assert_eq!(e.key, "cases.a1.fixed.controller.law.k");
     let patch: toml::Table = toml::from_str("controller = { volume_mode = \"rigid\" }").unwrap();
     c.cases.insert("a1.fixed".into(), patch);
     let e = c.expand_cases().unwrap_err();
@@ -171,38 +171,30 @@ fn full_scenario_meets_the_rotation_rmse_target() {
 fn config_validation_names_the_key() {
     let ok = SoftRotaryControllerConfig::soft_paper(VolumeModeKind::Fixed);
     assert!(ok.core_config().is_ok());
-    let e = SoftRotaryControllerConfig {
-        k_c1_l_per_s_bar: 0.6,
-        ..ok
-    }
-    .core_config()
-    .unwrap_err();
-    assert_eq!(e.key, "k_c1_l_per_s_bar");
-    let e = SoftRotaryControllerConfig {
-        p_d_max_abs_pa: 1.0e4,
-        ..ok
-    }
-    .core_config()
-    .unwrap_err();
-    assert_eq!(e.key, "p_d_max_abs_pa");
-    let e = SoftRotaryControllerConfig {
-        epsilon: f64::NAN,
-        ..ok
-    }
-    .core_config()
-    .unwrap_err();
-    assert_eq!(e.key, "epsilon");
+    let with = |f: &dyn Fn(&mut SoftRotaryControllerConfig)| {
+        let mut c = ok;
+        f(&mut c);
+        c.core_config().unwrap_err()
+    };
+    let e = with(&|c| c.law.valve.k_c1 = 0.6 * pneu_core::consts::L_PER_S_BAR);
+    assert_eq!(e.key, "law.valve.k_c1");
+    assert!(e
+        .reason
+        .starts_with("must be in [gamma_min[0], gamma_max[0]]"));
+    assert_eq!(with(&|c| c.law.p_d_max = 1.0e4).key, "law.p_d_min");
+    assert_eq!(with(&|c| c.law.epsilon = f64::NAN).key, "law.epsilon");
+    assert_eq!(with(&|c| c.tof_std_m = 0.0).key, "tof_std_m");
+    let e = with(&|c| c.law.volume = VolumeMode::Fixed { volume: 1e-5 });
+    assert_eq!(e.key, "law.volume");
     // The file's controller is the paper's preset.
     let c = scenario(&[]);
     let crate::scenario::ControllerConfig::SoftRotary(f) = c.controller else {
         panic!()
     };
-    let preset = SoftRotaryControllerConfig::soft_paper(VolumeModeKind::Variable);
-    assert!((f.k_p - preset.k_p).abs() < 1e-9);
-    assert!((f.k_c1_l_per_s_bar - preset.k_c1_l_per_s_bar).abs() < 1e-12);
-    assert!((f.k_c0_l_per_s_bar - preset.k_c0_l_per_s_bar).abs() < 1e-12);
-    assert!((f.delta_v_max_m3_s - preset.delta_v_max_m3_s).abs() < 1e-18);
-    assert_eq!(f.adaptation_gain, preset.adaptation_gain);
+    assert_eq!(
+        f,
+        SoftRotaryControllerConfig::soft_paper(VolumeModeKind::Variable)
+    );
 }
 
 /// The adapter on its own: measurements are held across `None` (the
