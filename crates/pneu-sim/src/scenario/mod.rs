@@ -341,7 +341,7 @@ pub enum ControllerConfig {
     /// FSBASMC + H-infinity of VERT ([`controller::fsbasmc`]).
     Fsbasmc(FsbasmcControllerConfig),
     /// The soft-rotary ARC of SOFT ([`controller::soft_rotary`]).
-    SoftRotary(SoftRotaryControllerConfig),
+    SoftRotary(Box<SoftRotaryControllerConfig>),
     /// SYNC's two ARC controllers with synchronisation
     /// ([`controller::sync_pair`]).
     SyncPair(Box<SyncPairControllerConfig>),
@@ -371,9 +371,8 @@ impl<'de> Deserialize<'de> for ControllerConfig {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         config::deserialize_tagged(d, Self::KINDS, |kind, rest| match kind {
             "fsbasmc" => FsbasmcControllerConfig::from_table(rest).map(ControllerConfig::Fsbasmc),
-            "soft_rotary" => {
-                SoftRotaryControllerConfig::from_table(rest).map(ControllerConfig::SoftRotary)
-            }
+            "soft_rotary" => SoftRotaryControllerConfig::from_table(rest)
+                .map(|c| ControllerConfig::SoftRotary(Box::new(c))),
             "sync_pair" => SyncPairControllerConfig::from_table(rest)
                 .map(|c| ControllerConfig::SyncPair(Box::new(c))),
             _ => config::variant(rest).map(ControllerConfig::ReferencePd),

@@ -192,7 +192,7 @@ fn config_validation_names_the_key() {
         panic!()
     };
     assert_eq!(
-        f,
+        *f,
         SoftRotaryControllerConfig::soft_paper(VolumeModeKind::Variable)
     );
 }
