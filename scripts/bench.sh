@@ -20,6 +20,8 @@
 #   m4         instructions per tick of every controller on the emulated
 #              Cortex-M4, with its divisions, square roots and libm calls
 #              (scripts/m4_cost.py; needs qemu-system-arm)
+#   logcost    pneu-sim run with its MCAP log on disk, per compression,
+#              against --no-log (scripts/log_cost.py)
 #
 #   ./scripts/bench.sh                  # everything
 #   ./scripts/bench.sh flow_valve rls   # only these criterion targets
@@ -41,14 +43,14 @@ benches=()
 if [ "$#" -gt 0 ]; then
   for b in "$@"; do
     case "$b" in
-      peers|python|instr|firmware|m4) suites+=("$b") ;;
+      peers|python|instr|firmware|m4|logcost) suites+=("$b") ;;
       criterion) mapfile -t -O "${#benches[@]}" benches < <(ls benches/*.rs | xargs -n1 basename | sed 's/\.rs$//') ;;
       *) benches+=("$b") ;;
     esac
   done
 else
   mapfile -t benches < <(ls benches/*.rs | xargs -n1 basename | sed 's/\.rs$//')
-  suites=(peers python instr firmware m4)
+  suites=(peers python instr firmware m4 logcost)
 fi
 want() { local s; for s in "${suites[@]}"; do [ "$s" = "$1" ] && return 0; done; return 1; }
 
@@ -92,4 +94,8 @@ if want firmware; then
 fi
 if want m4; then
   python3 scripts/m4_cost.py --write
+fi
+if want logcost; then
+  cargo build --release -q -p pneu-sim
+  python3 scripts/log_cost.py --write BENCHMARKS.md
 fi
