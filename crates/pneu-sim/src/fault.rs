@@ -325,18 +325,19 @@ pub struct FaultRecord {
 pub fn fault_record_schema() -> serde_json::Value {
     let kinds: Vec<&str> = ALL_TYPES.iter().map(|k| k.name()).collect();
     serde_json::json!({
+        "$schema": crate::log::SCHEMA_DIALECT,
         "title": "pneu fault transition",
         "description": "A fault of the scenario's schedule starting or ending, at the tick time t_s (s).",
         "type": "object",
         "properties": {
-            "t_s": {"type": "number"},
-            "event": {"type": "integer", "minimum": 0},
+            "t_s": {"type": "number", "description": "s (tick time the transition was seen at)"},
+            "event": {"type": "integer", "minimum": 0, "description": "index of the event in the scenario's faults list"},
             "edge": {"type": "string", "enum": ["start", "end"]},
             "kind": {"type": "string", "enum": kinds},
-            "target": {"type": "string"},
+            "target": {"type": "string", "description": "the sensor, load, supply or valve the fault acts on"},
             "cause": {"type": "string"},
-            "start_s": {"type": "number"},
-            "end_s": {"type": ["number", "null"], "description": "null: permanent"}
+            "start_s": {"type": "number", "description": "s (the configured onset)"},
+            "end_s": {"type": ["number", "null"], "description": "s (the configured end); null when the fault is permanent (no end_s configured)"}
         },
         "required": ["t_s", "event", "edge", "kind", "target", "cause", "start_s", "end_s"],
         "additionalProperties": false

@@ -60,7 +60,7 @@ use mcap::records::{MessageHeader, Metadata};
 use mcap::write::NoSeek;
 use mcap::{WriteOptions, Writer};
 pub use options::{LogCompression, LogOptions, UnknownCompression, DEFAULT_CHUNK_SIZE};
-pub use schema::{numeric_schema, unit_of, Field};
+pub use schema::{numeric_schema, unit_of, Field, SCHEMA_DIALECT};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;

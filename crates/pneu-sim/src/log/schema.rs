@@ -1,24 +1,28 @@
 //! The JSON Schema of a numeric channel: one property per field, the ones
-//! that may be `null` typed `["number", "null"]` with the reason, the unit
-//! of the signals whose name does not carry one.
+//! that may be `null` typed `["number", "null"]` with the reason, and a
+//! description naming the unit of the signals whose name does not carry
+//! one.
 //!
 //! A value is `null` in a message when it is NaN or infinite (JSON has
-//! neither). Whoever declares a channel knows which of its fields can be:
-//! the simulator marks a measurement nullable when its sensor skips ticks
-//! (an update rate below the control rate), delivers nothing while its
-//! delay line fills, or is the target of a `dropout` or `nan` fault
-//! ([`crate::fault`]); the other signals of a run are finite on every tick
-//! it logs (the run stops at the first non-finite plant state). A channel
-//! declared by field names alone ([`super::McapLogger::add_channel`]) says
-//! every field may be null, since the logger cannot know.
+//! neither). Whoever declares a channel knows which of its fields can be
+//! and says so with [`Field`] (the simulator's rules are in
+//! `scenario::run`'s field declarations). A channel declared by field names
+//! alone ([`super::McapLogger::add_channel`]) says every field may be null,
+//! since the logger cannot know.
 
 use super::TIME_FIELD;
+
+/// The JSON Schema dialect of every schema in pneu-sim's logs (`$schema`).
+pub const SCHEMA_DIALECT: &str = "https://json-schema.org/draft/2020-12/schema";
 
 /// One field of a numeric channel as its schema describes it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Field {
     /// The field name (`[A-Za-z_][A-Za-z0-9_]*`).
     pub name: String,
+    /// What the value is, with its unit; `None`: the unit of its name
+    /// ([`unit_of`]), if any.
+    pub description: Option<String>,
     /// When and why the value is `null`; `None`: never null.
     pub null_when: Option<String>,
 }
@@ -28,6 +32,7 @@ impl Field {
     pub fn finite(name: impl Into<String>) -> Self {
         Self {
             name: name.into(),
+            description: None,
             null_when: None,
         }
     }
@@ -36,7 +41,17 @@ impl Field {
     pub fn nullable(name: impl Into<String>, when: impl Into<String>) -> Self {
         Self {
             name: name.into(),
+            description: None,
             null_when: Some(when.into()),
+        }
+    }
+
+    /// The field with `description` (what it is, its unit) in place of the
+    /// unit its name implies.
+    pub fn described(self, description: impl Into<String>) -> Self {
+        Self {
+            description: Some(description.into()),
+            ..self
         }
     }
 }
@@ -100,14 +115,16 @@ pub fn numeric_schema(topic: &str, fields: &[Field]) -> serde_json::Value {
         serde_json::json!({"type": "number", "description": "simulated time (s)"}),
     );
     for f in fields {
-        let unit = unit_of(&f.name);
-        let mut p = serde_json::Map::new();
-        let desc = match (&f.null_when, unit) {
-            (Some(when), Some(u)) => Some(format!("{u}; {when}")),
-            (Some(when), None) => Some(when.clone()),
-            (None, Some(u)) => Some(u.to_owned()),
-            (None, None) => None,
+        let what = f
+            .description
+            .clone()
+            .or_else(|| unit_of(&f.name).map(str::to_owned));
+        let desc = match (what, &f.null_when) {
+            (Some(w), Some(when)) => Some(format!("{w}; {when}")),
+            (None, Some(when)) => Some(when.clone()),
+            (w, None) => w,
         };
+        let mut p = serde_json::Map::new();
         p.insert(
             "type".to_owned(),
             if f.null_when.is_some() {
@@ -125,7 +142,7 @@ pub fn numeric_schema(topic: &str, fields: &[Field]) -> serde_json::Value {
         .chain(fields.iter().map(|f| f.name.as_str()))
         .collect();
     serde_json::json!({
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "$schema": SCHEMA_DIALECT,
         "title": topic,
         "description": "pneu-sim signals of one control tick, SI units (Pa absolute, m, rad, s, kg, N) unless a field's description or name says otherwise. A field typed [number, null] is null when its description says; the others are finite numbers.",
         "type": "object",

@@ -22,8 +22,8 @@
 //! up to the last tick run.
 
 use crate::error::SimConfigError;
-use crate::fault::{fault_record_schema, FaultKind, FaultRecord, FaultSchedule, FaultTargets};
-use crate::log::{ChannelId, Field, LogError, LogSummary, McapLogger, SignalSink, StopFlag};
+use crate::fault::{fault_record_schema, FaultRecord, FaultSchedule, FaultTargets};
+use crate::log::{ChannelId, LogError, LogSummary, McapLogger, SignalSink, StopFlag};
 use crate::metrics::{MetricId, Metrics};
 use crate::plant::PlantModel;
 use crate::rk4::Rk4;
@@ -37,6 +37,8 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+mod log_fields;
 
 /// What a finished (or interrupted) run reports: `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -201,6 +203,9 @@ struct Names {
     commands: Vec<String>,
     estimates: Vec<String>,
     diagnostics: Vec<String>,
+    /// The diagnostics computed from measurements
+    /// ([`Controller::lost_reading_diagnostics`]).
+    lost_diagnostics: Vec<String>,
     flags: Vec<String>,
 }
 
@@ -353,6 +358,7 @@ impl Simulation {
                 .collect(),
             estimates: controller.estimate_names(),
             diagnostics: controller.diagnostic_names(),
+            lost_diagnostics: controller.lost_reading_diagnostics(),
             flags: faults.flag_names(),
         };
         let mut metrics = Metrics::new();
@@ -653,16 +659,8 @@ impl Simulation {
         meta.insert("toml".to_owned(), self.config.to_toml());
         log.write_metadata("pneu.scenario", &meta)?;
         let mut numeric = Vec::new();
-        for (topic, fields) in self.channels() {
-            let f: Vec<Field> = fields
-                .into_iter()
-                .enumerate()
-                .map(|(i, name)| match self.null_when(topic, i) {
-                    Some(when) => Field::nullable(name, when),
-                    None => Field::finite(name),
-                })
-                .collect();
-            numeric.push((topic, log.add_fields_channel(topic, &f)?));
+        for (topic, fields) in self.log_fields() {
+            numeric.push((topic, log.add_fields_channel(topic, &fields)?));
         }
         let events = if self.faults.events().is_empty() {
             None
@@ -674,48 +672,6 @@ impl Simulation {
             )?)
         };
         Ok(Channels { numeric, events })
-    }
-
-    /// When field `i` of `topic` is `null` in the log (see
-    /// [`crate::log::numeric_schema`]): a measurement whose sensor skips
-    /// ticks, fills a delay line or has a `dropout` or `nan` fault; never
-    /// for the other channels.
-    fn null_when(&self, topic: &str, i: usize) -> Option<String> {
-        if topic != "/measurement" {
-            return None;
-        }
-        let cfg = self.sensors.get(i)?.config();
-        let name = self.names.measurement.get(i)?;
-        let mut why = Vec::new();
-        if cfg
-            .update_rate_hz
-            .is_some_and(|r| r < self.config.rk4.control_rate_hz)
-        {
-            why.push(
-                "on ticks without a new sample (update rate below the control rate)".to_owned(),
-            );
-        }
-        if cfg.delay_ticks > 0 {
-            why.push(format!(
-                "on the first {} ticks (delay line filling)",
-                cfg.delay_ticks
-            ));
-        }
-        for e in self.faults.events() {
-            if e.target == *name && matches!(e.kind, FaultKind::Dropout | FaultKind::Nan) {
-                why.push(format!(
-                    "while the `{}` fault ({}) is active",
-                    e.kind.fault_type().name(),
-                    e.cause
-                ));
-            }
-        }
-        (!why.is_empty()).then(|| {
-            format!(
-                "null when the sensor delivers no valid reading: {}",
-                why.join("; ")
-            )
-        })
     }
 
     fn write_tick<S: SignalSink>(

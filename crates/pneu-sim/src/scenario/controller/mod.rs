@@ -75,6 +75,14 @@ pub trait Controller {
         Vec::new()
     }
 
+    /// The diagnostics that are NaN (logged as `null`) on the ticks where a
+    /// measurement they are computed from is lost ([`HeldReading`]: no
+    /// reading yet, none for longer than [`MAX_HOLD_S`], or NaN); the other
+    /// diagnostics stay finite whatever the measurements.
+    fn lost_reading_diagnostics(&self) -> Vec<String> {
+        Vec::new()
+    }
+
     /// One control tick.
     fn update(&mut self, input: &ControlInput<'_>, output: &mut ControlOutput<'_>);
 

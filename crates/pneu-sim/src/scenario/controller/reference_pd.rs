@@ -73,6 +73,12 @@ impl Controller for ReferencePd {
         vec!["error".into(), "u_unclamped".into()]
     }
 
+    /// Both: the error and the unclamped command are computed from the held
+    /// position and velocity.
+    fn lost_reading_diagnostics(&self) -> Vec<String> {
+        self.diagnostic_names()
+    }
+
     fn update(&mut self, input: &ControlInput<'_>, output: &mut ControlOutput<'_>) {
         let x = self.x.update(input.measurements.first().copied().flatten());
         let v = self.v.update(input.measurements.get(1).copied().flatten());

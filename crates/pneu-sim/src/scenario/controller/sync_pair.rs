@@ -190,6 +190,12 @@ impl Controller for SyncPairController {
         v
     }
 
+    /// The synchronisation error `x_1 - x_2`, computed from both held
+    /// positions.
+    fn lost_reading_diagnostics(&self) -> Vec<String> {
+        vec!["e_s".into()]
+    }
+
     fn update(&mut self, input: &ControlInput<'_>, output: &mut ControlOutput<'_>) {
         let mut l = [f64::NAN; 2 * PER];
         for (i, held) in self.last.iter_mut().enumerate() {
