@@ -120,7 +120,10 @@ where
         Some(other) => {
             return Err(marked(
                 "kind",
-                &format!("must be a string, one of: {list} (got {other})"),
+                &format!(
+                    "must be a string, one of: {list} (got {})",
+                    value_text(&other)
+                ),
             ))
         }
         None => return Err(marked("kind", &format!("is required, one of: {list}"))),
@@ -250,9 +253,9 @@ pub fn core_error<S: Serialize>(
 
 /// A TOML value as an error message quotes it: floats in the shortest form
 /// that reads back as the same number ([`crate::error::Num`]).
-fn value_text(v: &toml::Value) -> String {
+pub fn value_text(v: &toml::Value) -> String {
     match v {
-        toml::Value::Float(x) => crate::error::fmt_num(*x),
+        toml::Value::Float(x) => crate::error::Num(*x).to_string(),
         other => other.to_string(),
     }
 }

@@ -65,23 +65,32 @@ impl From<pneu_core::ConfigError> for SimConfigError {
     }
 }
 
-/// A number as error messages print it: the shortest text that reads back
-/// as the same `f64`, with an exponent for large and small magnitudes
-/// (`1e300`, `1e-300`, `0.1`, `20000`, `-1.5`, `NaN`, `inf`), where `{}`
-/// would print every digit of the decimal expansion.
+/// A number as error messages print it: the shortest digits that read back
+/// as the same `f64`, written plainly (`0.1`, `101325`, `600000`, `-1.5`,
+/// `0.0001`) unless the plain form is more than three characters longer
+/// than the exponent form (`1e300`, `1e-300`, `1.5e-7`, `2e6`); `NaN`, `inf`,
+/// `-inf`. `{}` alone would print every digit of `1e300`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Num(pub f64);
 
 impl fmt::Display for Num {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let s = format!("{:?}", self.0);
-        f.write_str(s.strip_suffix(".0").unwrap_or(&s))
+        let x = self.0;
+        if x.is_nan() {
+            return f.write_str("NaN");
+        }
+        if x.is_infinite() {
+            return f.write_str(if x > 0.0 { "inf" } else { "-inf" });
+        }
+        // Both are Rust's shortest round-trip digits.
+        let plain = format!("{x}");
+        let exp = format!("{x:e}");
+        f.write_str(if plain.len() <= exp.len() + 3 {
+            &plain
+        } else {
+            &exp
+        })
     }
-}
-
-/// `x` formatted as [`Num`] does.
-pub fn fmt_num(x: f64) -> String {
-    Num(x).to_string()
 }
 
 /// Checks that `x` is finite; the reason quotes the value found.
@@ -136,51 +145,4 @@ pub fn check_in_closed(key: &str, x: f64, lo: f64, hi: f64) -> Result<f64, SimCo
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn checks_quote_key_range_and_value() {
-        let e = check_in_closed("delay_ticks", 2.0e4, 0.0, 1.0e4).unwrap_err();
-        assert_eq!(e.key, "delay_ticks");
-        assert_eq!(
-            e.to_string(),
-            "invalid `delay_ticks`: must be in [0, 10000], got 20000"
-        );
-        assert_eq!(
-            check_positive("h", 0.0).unwrap_err().reason,
-            "must be greater than 0, got 0"
-        );
-        assert_eq!(
-            check_positive("h", f64::NAN).unwrap_err().reason,
-            "must be a finite number, got NaN"
-        );
-        assert_eq!(
-            check_non_negative("s", -1.5).unwrap_err().reason,
-            "must be 0 or greater, got -1.5"
-        );
-        assert_eq!(check_in_closed("p", 1.0, 0.0, 1.0), Ok(1.0));
-        assert_eq!(check_finite("x", f64::INFINITY).unwrap_err().key, "x");
-    }
-
-    #[test]
-    fn prefixes_join_keys_and_indices() {
-        let e = SimConfigError::new("delay_ticks", "r");
-        assert_eq!(
-            e.clone().prefixed("sensors.tof").key,
-            "sensors.tof.delay_ticks"
-        );
-        assert_eq!(e.clone().prefixed("").key, "delay_ticks");
-        let i = SimConfigError::new("[2].end_s", "r").prefixed("faults");
-        assert_eq!(i.key, "faults[2].end_s");
-        assert_eq!(SimConfigError::new("", "r").prefixed("rk4").key, "rk4");
-    }
-
-    #[test]
-    fn converts_core_errors() {
-        let core = pneu_core::ConfigError::new("b", pneu_core::ErrorKind::OutOfRange);
-        let e: SimConfigError = core.into();
-        assert_eq!(e.key, "b");
-        assert_eq!(e.reason, "is outside its allowed range");
-    }
-}
+mod tests;

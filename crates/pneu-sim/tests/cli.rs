@@ -289,6 +289,20 @@ fn bad_input_exits_2_names_the_key_and_leaves_no_file() {
             &["--set", "plant.mass_kg=-1"],
             "invalid `plant.mass_kg`: must be in (0, 1000], got -1",
         ),
+        // Numbers in the shortest form that reads back: huge, tiny,
+        // non-finite.
+        (
+            &["--set", "plant.mass_kg=1e300"],
+            "invalid `plant.mass_kg`: must be in (0, 1000], got 1e300",
+        ),
+        (
+            &["--duration", "1e-300"],
+            "invalid `duration_s`: must hold at least one control period (1 / 1000 s), got 1e-300",
+        ),
+        (
+            &["--set", "plant.mass_kg=-inf"],
+            "invalid `plant.mass_kg`: must be a finite number, got -inf",
+        ),
         (
             &["--set", "rk4.substeps=ten"],
             "invalid `rk4.substeps`: invalid type: string \"ten\"",
@@ -311,11 +325,11 @@ fn bad_input_exits_2_names_the_key_and_leaves_no_file() {
         ),
         (
             &["--duration", "0"],
-            "invalid `duration_s`: must be in (0, 1000000], got 0",
+            "invalid `duration_s`: must be in (0, 1e6], got 0",
         ),
         (
             &["--duration", "-1"],
-            "invalid `duration_s`: must be in (0, 1000000], got -1",
+            "invalid `duration_s`: must be in (0, 1e6], got -1",
         ),
         (
             &["--duration", "inf"],

@@ -61,7 +61,10 @@ fn check_log(path: &Path, ticks: u64) -> mcap::Summary {
         let schema: serde_json::Value = serde_json::from_slice(&schema.data).unwrap();
         let props = schema["properties"].as_object().unwrap();
         assert_eq!(props.len(), fields.len() + 1);
-        assert!(fields.iter().all(|f| props[*f]["type"] == "number"));
+        // Declared by name: the logger cannot know which may be NaN.
+        assert!(fields
+            .iter()
+            .all(|f| props[*f]["type"] == serde_json::json!(["number", "null"])));
         let v: serde_json::Value = serde_json::from_slice(&msg.data).unwrap();
         let obj = v.as_object().unwrap();
         assert_eq!(obj.len(), fields.len() + 1, "exactly the declared fields");
@@ -493,10 +496,70 @@ fn non_finite_values_are_written_as_null() {
     );
     let schema: serde_json::Value =
         serde_json::from_slice(&msg.channel.schema.as_ref().unwrap().data).unwrap();
-    assert!(schema["description"]
-        .as_str()
-        .unwrap()
-        .contains("written as null"));
+    for f in ["a", "b", "c", "d"] {
+        assert_eq!(
+            schema["properties"][f]["type"],
+            serde_json::json!(["number", "null"])
+        );
+        assert!(schema["properties"][f]["description"]
+            .as_str()
+            .unwrap()
+            .contains("NaN or infinite"));
+    }
+}
+
+#[test]
+fn declared_fields_type_null_only_where_said() {
+    let mut log =
+        McapLogger::from_writer(std::io::Cursor::new(Vec::new()), LogOptions::default()).unwrap();
+    let id = log
+        .add_fields_channel(
+            "/measurement",
+            &[
+                Field::finite("x"),
+                Field::nullable("tof", "null between samples"),
+                Field::finite("flag").described("1 while on, else 0"),
+            ],
+        )
+        .unwrap();
+    log.write(id, 0.0, &[0.1, f64::NAN, 1.0]).unwrap();
+    log.finish().unwrap();
+    let bytes = log.into_inner().unwrap().into_inner();
+    let msg = MessageStream::new(&bytes).unwrap().next().unwrap().unwrap();
+    assert_eq!(
+        std::str::from_utf8(&msg.data).unwrap(),
+        r#"{"t_s":0.0,"x":0.1,"tof":null,"flag":1.0}"#
+    );
+    let schema: serde_json::Value =
+        serde_json::from_slice(&msg.channel.schema.as_ref().unwrap().data).unwrap();
+    let p = &schema["properties"];
+    assert_eq!(schema["$schema"], SCHEMA_DIALECT);
+    assert_eq!(p["x"]["type"], "number");
+    assert_eq!(p["x"]["description"], "m (piston position)");
+    assert_eq!(p["tof"]["type"], serde_json::json!(["number", "null"]));
+    assert_eq!(
+        p["tof"]["description"],
+        "m (time-of-flight distance); null between samples"
+    );
+    assert_eq!(p["flag"]["type"], "number");
+    assert_eq!(p["flag"]["description"], "1 while on, else 0");
+    assert_eq!(
+        schema["required"],
+        serde_json::json!(["t_s", "x", "tof", "flag"])
+    );
+}
+
+#[test]
+fn units_follow_the_signal_names() {
+    assert_eq!(
+        unit_of("cyl2_p_a_applied"),
+        Some("Pa absolute (chamber pressure)")
+    );
+    assert_eq!(unit_of("x_ref_ddot"), Some("m/s^2"));
+    assert_eq!(unit_of("theta_ref_dot"), Some("rad/s"));
+    assert_eq!(unit_of("x_ref_jerk"), None);
+    assert_eq!(unit_of("cylx_p_a"), None);
+    assert_eq!(unit_of("unknown"), None);
 }
 
 #[test]

@@ -98,7 +98,8 @@ impl fmt::Display for RunError {
                 write!(
                     f,
                     "the plant diverged: state `{component}` became NaN or infinite in the RK4 \
-                     step starting at t = {t_s} s (tick {})",
+                     step starting at t = {} s (tick {})",
+                    crate::error::Num(*t_s),
                     ticks.saturating_sub(1)
                 )?;
                 if let Some(l) = log {

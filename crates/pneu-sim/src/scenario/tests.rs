@@ -126,7 +126,7 @@ fn errors_name_the_key_path_and_the_range() {
         (
             &["controller.kp=-3"],
             "controller.kp",
-            "must be in [0, 1000000], got -3",
+            "must be in [0, 1e6], got -3",
         ),
         (
             &["controller.kind=\"arc\""],
@@ -161,7 +161,7 @@ fn errors_name_the_key_path_and_the_range() {
         (
             &["duration_s=0"],
             "duration_s",
-            "must be in (0, 1000000], got 0",
+            "must be in (0, 1e6], got 0",
         ),
         (
             &["duration_s=1e-4"],

@@ -361,7 +361,7 @@ fn config_validation_names_the_key() {
     .validate()
     .unwrap_err();
     assert_eq!(e.key, "supply_abs_pa");
-    assert_eq!(e.reason, "must be in (101300, 2000000], got 100000");
+    assert_eq!(e.reason, "must be in (101300, 2e6], got 100000");
     let mut bad = ok;
     bad.friction.eta_m_s = 0.0;
     assert_eq!(bad.validate().unwrap_err().key, "friction.eta_m_s");

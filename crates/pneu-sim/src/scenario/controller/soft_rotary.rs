@@ -98,7 +98,7 @@ impl SoftRotaryControllerConfig {
             Some(other) => {
                 return Err(SimConfigError::new(
                     "law",
-                    format!("must be a table, got {other}"),
+                    format!("must be a table, got {}", config::value_text(&other)),
                 ))
             }
             None => {}

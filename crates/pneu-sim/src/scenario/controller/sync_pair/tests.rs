@@ -82,7 +82,7 @@ fn validation_names_the_key() {
     c.pair.cylinder1.motion.c_q.rls.p0[0] = -2.0;
     let e = build(&c).unwrap_err();
     assert_eq!(e.key, "pair.cylinder1.motion.c_q.rls.p0", "{e}");
-    assert_eq!(e.reason, "must be greater than zero, got [-2.0]", "{e}");
+    assert_eq!(e.reason, "must be greater than zero, got [-2]", "{e}");
     let mut c = SyncPairControllerConfig::sync_paper();
     c.counter_pressure_gauge_pa = f64::NAN;
     assert_eq!(build(&c).unwrap_err().key, "counter_pressure_gauge_pa");
