@@ -69,14 +69,15 @@ class McapLog(Mapping[str, FloatArray]):
 
 
 def _numeric_fields(schema: Mapping[str, Any]) -> list[str] | None:
-    """The fields of a numeric pneu channel (every property a number, a
-    ``t_s``), in the writer's order (the schema's ``required`` list; the
-    ``properties`` object may come back sorted), or None for an event
-    channel."""
+    """The fields of a numeric pneu channel (every property a number, or a
+    number or null, and a ``t_s``), in the writer's order (the schema's
+    ``required`` list; the ``properties`` object may come back sorted), or
+    None for an event channel."""
     props = schema.get("properties")
     if not isinstance(props, dict) or "t_s" not in props:
         return None
-    if not all(isinstance(p, dict) and p.get("type") == "number" for p in props.values()):
+    numeric = ("number", ["number", "null"])
+    if not all(isinstance(p, dict) and p.get("type") in numeric for p in props.values()):
         return None
     required = schema.get("required")
     if isinstance(required, list) and sorted(required) == sorted(props):

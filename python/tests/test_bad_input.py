@@ -58,6 +58,35 @@ def test_bad_duration() -> None:
         pneu.simulate("reference-cylinder", duration=True)
 
 
+@pytest.mark.parametrize(
+    ("overrides", "duration", "shown"),
+    [
+        ({"plant.mass_kg": 1e300}, 0.01, "1e300"),
+        ({"plant.mass_kg": -1e-300}, 0.01, "-1e-300"),
+        (None, 1e-300, "1e-300"),
+        ({"plant.mass_kg": 1000.1}, 0.01, "1000.1"),
+        ({"plant.mass_kg": float("nan")}, 0.01, "NaN"),
+        ({"plant.mass_kg": float("-inf")}, 0.01, "-inf"),
+    ],
+    ids=["huge", "tiny-negative", "tiny-duration", "plain", "nan", "minus-inf"],
+)
+def test_error_numbers_are_short_and_read_back(overrides: dict[str, Any] | None, duration: float, shown: str) -> None:
+    """The value found is quoted in the shortest text that reads back as the
+    same float, not with every digit of its decimal expansion."""
+    with pytest.raises(pneu.ConfigError) as info:
+        pneu.simulate("reference-cylinder", overrides, duration=duration)
+    message = str(info.value)
+    assert message.endswith(f"got {shown}"), message
+    value = duration if overrides is None else overrides["plant.mass_kg"]
+    back = float(shown)
+    assert back == value or (back != back and value != value)
+
+
+def test_array_errors_quote_the_value_short() -> None:
+    with pytest.raises(ValueError, match=r"`d` must be finite, got inf at index 1$"):
+        pneu.Mpi([0.0], [1.0], [0.0, float("inf")], [1.0, 1.0])
+
+
 def test_not_toml_is_a_parse_error() -> None:
     with pytest.raises(pneu.ScenarioParseError) as info:
         pneu.simulate("name = \n[[[")

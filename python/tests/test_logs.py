@@ -40,7 +40,11 @@ def test_round_trip_channels_schemas_counts(tmp_path: Path) -> None:
         assert s["type"] == "object" and s["title"] == topic and s["additionalProperties"] is False
         assert s["required"][0] == "t_s"
         assert sorted(s["required"]) == sorted(s["properties"])
-        assert all(p["type"] == "number" for p in s["properties"].values())
+        # Null only where a value can be missing: the position under the
+        # dropout, and the PD's diagnostics computed from it.
+        nullable = sorted(k for k, p in s["properties"].items() if p["type"] == ["number", "null"])
+        assert nullable == {"/measurement": ["x"], "/diagnostics": ["error", "u_unclamped"]}.get(topic, []), topic
+        assert all(p["type"] in ("number", ["number", "null"]) for p in s["properties"].values())
     assert list(log.channels["/plant"]) == ["t_s", "x", "v", "p_a", "p_b"]
     assert list(log.channels["/command"]) == ["t_s", "u", "u_applied"]
     # The log holds exactly the recorded signals (null read back as NaN).
