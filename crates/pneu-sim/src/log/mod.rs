@@ -8,11 +8,13 @@
 //! ([`McapLogger::add_channel`]) and written with one `f64` per field in the
 //! same order ([`McapLogger::write`]): the message is the JSON object
 //! `{"t_s": <time>, "<field>": <value>, ...}`, its schema (encoding
-//! `jsonschema`, Draft 2020-12, [`numeric_schema`]) lists every field as a
-//! number, and Foxglove plots the fields without plug-ins (`/plant.x`). NaN
-//! and infinite values are written as `null` (JSON has no NaN): a channel
-//! declared with [`Field`]s ([`McapLogger::add_fields_channel`]) types the
-//! fields that can be null `["number", "null"]` and says when. Event
+//! `jsonschema`, Draft 2020-12, [`numeric_schema`]) lists every field as
+//! required, and Foxglove plots the fields without plug-ins (`/plant.x`).
+//! NaN and infinite values are written as `null` (JSON has no NaN): a
+//! channel declared with [`Field`]s ([`McapLogger::add_fields_channel`])
+//! types the fields that can be null `["number", "null"]` and says when, the
+//! others `"number"`; one declared by names alone types every field
+//! `["number", "null"]`. Event
 //! channels with their own schema (fault transitions, see
 //! [`crate::fault::FaultRecord`]) take any `Serialize` value
 //! ([`McapLogger::add_json_channel`], [`McapLogger::write_json`]).
