@@ -20,7 +20,12 @@ def test_paper_figures(tmp_path: Path) -> None:
     p = run("paper_figures.py", "--out", str(tmp_path), "--duration", "0.5")
     assert p.returncode == 0, p.stderr
     names = sorted(f.name for f in tmp_path.iterdir())
-    assert names == ["sync_paper_sync_step.png", "soft_paper_table1.png", "soft_paper_tracking.png", "vert_paper_vertical_poly.png"]
+    assert names == [
+        "soft_paper_table1.png",
+        "soft_paper_tracking.png",
+        "sync_paper_sync_step.png",
+        "vert_paper_vertical_poly.png",
+    ]
     for f in tmp_path.iterdir():
         assert f.stat().st_size > 20_000, f
 

@@ -231,12 +231,12 @@ macro_rules! py_methods {
         $(getters($gfield:ident) { $($(#[doc = $gdoc:literal])* $g:ident),* $(,)? })?
         $(map { $(
             $(#[doc = $mdoc:literal])*
-            fn $m:ident($($ma:ident),+ $(; $($ms:ident: $mst:ty = $mdef:literal),+)?)
+            fn $m:ident($($ma:ident),+ $(; $($ms:ident: $mst:ty = $mdef:tt),+)?)
                 $mfield:ident => $mbody:expr;
         )* })?
         $(map_flag { $(
             $(#[doc = $fdoc:literal])*
-            fn $f:ident($($fa:ident),+ $(; $($fs:ident: $fst:ty = $fdef:literal),+)?)
+            fn $f:ident($($fa:ident),+ $(; $($fs:ident: $fst:ty = $fdef:tt),+)?)
                 $ffield:ident => $fbody:expr;
         )* })?
     ) => {
