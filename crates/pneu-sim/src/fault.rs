@@ -335,7 +335,7 @@ pub fn fault_record_schema() -> serde_json::Value {
             "edge": {"type": "string", "enum": ["start", "end"]},
             "kind": {"type": "string", "enum": kinds},
             "target": {"type": "string", "description": "the sensor, load, supply or valve the fault acts on"},
-            "cause": {"type": "string"},
+            "cause": {"type": "string", "description": "the fault's cause text (its `cause` key)"},
             "start_s": {"type": "number", "description": "s (the configured onset)"},
             "end_s": {"type": ["number", "null"], "description": "s (the configured end); null when the fault is permanent (no end_s configured)"}
         },

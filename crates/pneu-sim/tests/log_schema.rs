@@ -12,7 +12,8 @@
 //! Besides the validator, each schema keeps the promises of
 //! `pneu_sim::log::numeric_schema` and `fault_record_schema`: the dialect
 //! is Draft 2020-12, every property is required and no other is allowed,
-//! and a property that may be `null` has a description saying when.
+//! every property has a description (what it is, its unit) and one that may
+//! be `null` says when.
 
 mod common;
 
@@ -53,6 +54,9 @@ fn check_schema_shape(topic: &str, schema: &Value) {
     names.sort_unstable();
     assert_eq!(required, names, "{topic}: every property required");
     for (name, p) in props {
+        // What it is or its unit, for every field of every channel.
+        let described = p["description"].as_str().is_some_and(|d| !d.is_empty());
+        assert!(described || p.get("enum").is_some(), "{topic}.{name}: {p}");
         if p["type"] == serde_json::json!(["number", "null"]) {
             let d = p["description"].as_str().unwrap_or("");
             assert!(d.contains("null"), "{topic}.{name}: says when null: {d:?}");

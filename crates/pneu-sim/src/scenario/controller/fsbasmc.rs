@@ -53,31 +53,31 @@ impl FsbasmcControllerConfig {
 /// The diagnostics the adapter logs, in [`FsbasmcController::diagnostic_names`]
 /// order (the terms of [`pneu_core::control::fsbasmc::FsbasmcDiagnostics`];
 /// booleans and flags as 0/1 and the flag bits as a number).
-const FSBASMC_DIAGNOSTICS: [&str; 24] = [
-    "s",
-    "e",
-    "e_dot",
-    "e_ddot",
-    "f_hat",
-    "g_hat",
-    "g_used",
-    "u_f",
-    "u_e_dot",
-    "u_e_ddot",
-    "u_jerk",
-    "u_robust",
-    "u_law",
-    "u_applied",
-    "w_f_norm",
-    "w_g_norm",
-    "phase",
-    "gain_guard",
-    "w_f_projection",
-    "w_g_projection",
-    "adaptation_frozen",
-    "saturated",
-    "bad_input",
-    "flags",
+const FSBASMC_DIAGNOSTICS: [(&str, &str); 24] = [
+    ("s", "m/s^2 (sliding variable s = e'' + a_2 e' + a_1 e)"),
+    ("e", "m (error e = y - y_m)"),
+    ("e_dot", "m/s (error rate estimate)"),
+    ("e_ddot", "m/s^2 (error acceleration estimate)"),
+    ("f_hat", "m/s^3 (f_hat = W_F^T q)"),
+    ("g_hat", "m/s^3/V (g_hat = W_G^T q)"),
+    ("g_used", "m/s^3/V (the divisor used, max(g_hat, g_min))"),
+    ("u_f", "V (-f_hat / g)"),
+    ("u_e_dot", "V (-a_1 e' / g)"),
+    ("u_e_ddot", "V (-a_2 e'' / g)"),
+    ("u_jerk", "V (y_m''' / g)"),
+    ("u_robust", "V (robust H-infinity term -s / (2 rho^2 g))"),
+    ("u_law", "V relative to neutral (the law u, sum of the five terms)"),
+    ("u_applied", "V relative to neutral (the command applied, after saturation and the fault guard)"),
+    ("w_f_norm", "m/s^3 (|W_F|)"),
+    ("w_g_norm", "m/s^3/V (|W_G|)"),
+    ("phase", "rad (phase w t of the Fourier basis, in [0, 2 pi))"),
+    ("gain_guard", "1 if the gain guard acted (the floor g_min used, or the lower bound of W_G,0 stopped the adaptation), else 0"),
+    ("w_f_projection", "1 if a bound of the W_F box acted in this tick's adaptation step, else 0"),
+    ("w_g_projection", "1 if a bound of the W_G box acted in this tick's adaptation step, else 0"),
+    ("adaptation_frozen", "1 if the adaptation was paused (a saturating law), else 0"),
+    ("saturated", "1 if the SATURATED fault flag is set (the command was clipped), else 0"),
+    ("bad_input", "1 if the BAD_INPUT fault flag is set, else 0"),
+    ("flags", "the fault flag bits of the tick (pneu-core FaultFlags)"),
 ];
 
 /// The FSBASMC + H-infinity law of pneu-core driving a 5/3 valve.
@@ -182,10 +182,33 @@ impl Controller for FsbasmcController {
         v
     }
 
+    /// The weights (m/s^3 for `W_F`, m/s^3/V for `W_G`) and the
+    /// diagnostics' units (pneu-core's `FsbasmcDiagnostics`).
+    fn signal_description(&self, name: &str) -> Option<String> {
+        for (w, unit, what) in [("w_f", "m/s^3", "W_F"), ("w_g", "m/s^3/V", "W_G")] {
+            if let Some(term) = name.strip_prefix(w).and_then(|t| t.strip_prefix('_')) {
+                let part = if term == "c0" {
+                    "constant term".to_owned()
+                } else if let Some(k) = term.strip_prefix("cos") {
+                    format!("cos coefficient of harmonic {k}")
+                } else if let Some(k) = term.strip_prefix("sin") {
+                    format!("sin coefficient of harmonic {k}")
+                } else {
+                    continue;
+                };
+                return Some(format!("{unit} (weight of {what}: {part})"));
+            }
+        }
+        FSBASMC_DIAGNOSTICS
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, d)| (*d).to_owned())
+    }
+
     fn diagnostic_names(&self) -> Vec<String> {
         FSBASMC_DIAGNOSTICS
             .iter()
-            .map(|s| (*s).to_owned())
+            .map(|(n, _)| (*n).to_owned())
             .collect()
     }
 

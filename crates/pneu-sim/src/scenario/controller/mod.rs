@@ -75,6 +75,13 @@ pub trait Controller {
         Vec::new()
     }
 
+    /// What the estimate or diagnostic `name` is, with its unit, as the
+    /// log's schema describes it; `None`: not one of its signals.
+    fn signal_description(&self, name: &str) -> Option<String> {
+        let _ = name;
+        None
+    }
+
     /// The diagnostics that are NaN (logged as `null`) on the ticks where a
     /// measurement they are computed from is lost ([`HeldReading`]: no
     /// reading yet, none for longer than [`MAX_HOLD_S`], or NaN); the other

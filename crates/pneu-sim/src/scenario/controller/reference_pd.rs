@@ -73,6 +73,16 @@ impl Controller for ReferencePd {
         vec!["error".into(), "u_unclamped".into()]
     }
 
+    fn signal_description(&self, name: &str) -> Option<String> {
+        match name {
+            "error" => Some("m (x_ref - x, from the held position)".into()),
+            "u_unclamped" => {
+                Some("valve command kp e - kd v before the clamp to [u_min, u_max]".into())
+            }
+            _ => None,
+        }
+    }
+
     /// Both: the error and the unclamped command are computed from the held
     /// position and velocity.
     fn lost_reading_diagnostics(&self) -> Vec<String> {

@@ -136,30 +136,32 @@ impl SoftRotaryControllerConfig {
 }
 
 const MEASUREMENTS: [&str; 4] = ["theta", "pressure", "p_reg", "tof"];
-const DIAGNOSTICS: [&str; 23] = [
-    "p_d",
-    "p_d_rate",
-    "p_ff",
-    "p_ff_rate",
-    "p_prop",
-    "p_int",
-    "p_d_limited",
-    "theta_rate",
-    "s",
-    "k_u1",
-    "k_u2",
-    "k_v",
-    "volume_term",
-    "required_rate",
-    "valve",
-    "u_raw",
-    "h",
-    "adapting",
-    "volume",
-    "volume_rate",
-    "tof_outcome",
-    "flags",
-    "pwm",
+/// The diagnostics in [`SoftRotaryController::diagnostic_names`] order and
+/// what each is, with its unit.
+const DIAGNOSTICS: [(&str, &str); 23] = [
+    ("p_d", "Pa absolute (desired pressure P_d, after the clip)"),
+    ("p_d_rate", "Pa/s (rate of P_d)"),
+    ("p_ff", "Pa gauge (feedforward: the inverse hysteresis model of theta_ref)"),
+    ("p_ff_rate", "Pa/s (rate of the feedforward)"),
+    ("p_prop", "Pa (proportional term K_p (theta_d - theta))"),
+    ("p_int", "Pa (integral term K_i int (theta_d - theta) dt)"),
+    ("p_d_limited", "1 if P_d was clipped to [p_d_min, p_d_max], else 0"),
+    ("theta_rate", "rad/s (filtered rotation rate)"),
+    ("s", "Pa (pressure error S = P - P_d)"),
+    ("k_u1", "Pa/s per m^3/(s Pa) (gain K_u1)"),
+    ("k_u2", "Pa/s per m^3/(s Pa) (gain K_u2)"),
+    ("k_v", "Pa/m^3 (k_v = k P / V)"),
+    ("volume_term", "Pa/s (volume term k_v V')"),
+    ("required_rate", "Pa/s (required valve pressure rate D = P_d' + k_v V' - K S)"),
+    ("valve", "the valve the law drives: 0 charging, 1 exhausting"),
+    ("u_raw", "duty u_f + u_s1 + u_s2 before the clip"),
+    ("h", "Pa/s (robustness function h of the active valve)"),
+    ("adapting", "1 if the estimates were adapted this tick, else 0"),
+    ("volume", "m^3 (chamber volume the law uses)"),
+    ("volume_rate", "m^3/s (volume rate the law uses)"),
+    ("tof_outcome", "what the volume estimator did with this tick's ToF sample: 0 none (fixed-volume mode or a bad tick), 1 accepted, 2 rejected, 3 out of range, 4 re-acquired, 5 missing"),
+    ("flags", "the fault flag bits of the tick (pneu-core FaultFlags)"),
+    ("pwm", "duty of the active valve, u1 + u2, in [0, 1]"),
 ];
 
 /// The adapter (module doc).
@@ -216,7 +218,17 @@ impl Controller for SoftRotaryController {
     /// none, 1 accepted, 2 rejected, 3 out of range, 4 re-acquired, 5
     /// missing, `flags` the fault-flag bits, `pwm = u1 + u2`.
     fn diagnostic_names(&self) -> Vec<String> {
-        DIAGNOSTICS.iter().map(|s| (*s).to_owned()).collect()
+        DIAGNOSTICS.iter().map(|(n, _)| (*n).to_owned()).collect()
+    }
+
+    fn signal_description(&self, name: &str) -> Option<String> {
+        if name == "k_c1_hat" || name == "k_c0_hat" {
+            return Some("m^3/(s Pa) (estimate of the valve coefficient K_c1 or K_c0)".into());
+        }
+        DIAGNOSTICS
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, d)| (*d).to_owned())
     }
 
     fn update(&mut self, input: &ControlInput<'_>, output: &mut ControlOutput<'_>) {

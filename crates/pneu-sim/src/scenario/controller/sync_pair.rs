@@ -190,6 +190,37 @@ impl Controller for SyncPairController {
         v
     }
 
+    /// The units of the module doc, per cylinder (`cyl{i}_` prefix) and for
+    /// the pair.
+    fn signal_description(&self, name: &str) -> Option<String> {
+        let per_cylinder = |s: &str| -> Option<&'static str> {
+            Some(match s {
+                "d_f0" => "N (force disturbance estimate)",
+                "d_pa0" => "Pa/s (chamber A pressure-rate disturbance estimate)",
+                "c_q" => "flow coefficient ratio estimate (dimensionless)",
+                "d_p0" => "Pa/s (the pressure controller's disturbance estimate)",
+                "z1" => "m (z1 = x - x_d)",
+                "z2" => "m/s (z2 = x' - x_r')",
+                "z3" => "Pa (z3 = p_a - p_ad)",
+                "p_ad" => "Pa absolute (desired chamber A pressure)",
+                "z_b" => "Pa (p_b - p_bd)",
+                "du_a" | "du_b" => "V (command minus the valve's neutral voltage)",
+                "flags" => "the fault flag bits of the cylinder's two controllers",
+                _ => return None,
+            })
+        };
+        let pair = match name {
+            "e_s" => Some("m (synchronisation error x_1 - x_2)"),
+            "u_s" => Some("V (synchronisation correction)"),
+            "sync_held" => Some("1 when the synchronisation integral was held, else 0"),
+            _ => name
+                .strip_prefix("cyl1_")
+                .or_else(|| name.strip_prefix("cyl2_"))
+                .and_then(per_cylinder),
+        };
+        pair.map(str::to_owned)
+    }
+
     /// The synchronisation error `x_1 - x_2`, computed from both held
     /// positions.
     fn lost_reading_diagnostics(&self) -> Vec<String> {

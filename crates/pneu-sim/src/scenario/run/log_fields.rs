@@ -1,7 +1,8 @@
 //! The fields of a run's numeric channels as their schemas describe them
-//! ([`crate::log::Field`]): which may be `null` and when, and what the
-//! fault flags mean. Units by signal name come from
-//! [`crate::log::unit_of`].
+//! ([`crate::log::Field`]): which may be `null` and when, what the fault
+//! flags mean, and the controller's description of its estimates and
+//! diagnostics ([`crate::scenario::controller::Controller::signal_description`]);
+//! the other signals' units come from their names ([`crate::log::unit_of`]).
 //!
 //! A value is `null` when it is NaN (JSON has no NaN). In a run that does
 //! not diverge that happens only where a reading is missing: a measurement
@@ -40,15 +41,19 @@ impl Simulation {
                         "/diagnostics"
                             if any_lost && self.names.lost_diagnostics.contains(&name) =>
                         {
-                            Field::nullable(
-                                name,
+                            let f = Field::nullable(
+                                name.clone(),
                                 format!(
                                     "null on the ticks where a measurement it is computed from \
                                      is lost (no reading yet, none for more than {} s, or NaN), \
                                      which the nullable fields of /measurement can cause",
                                     crate::error::Num(MAX_HOLD_S)
                                 ),
-                            )
+                            );
+                            match self.controller.signal_description(&name) {
+                                Some(d) => f.described(d),
+                                None => f,
+                            }
                         }
                         "/faults" => {
                             let event = &self.faults.events()[i];
@@ -57,6 +62,12 @@ impl Simulation {
                                 event.kind.fault_type().name(),
                                 event.target
                             ))
+                        }
+                        "/estimates" | "/diagnostics" => {
+                            match self.controller.signal_description(&name) {
+                                Some(d) => Field::finite(name).described(d),
+                                None => Field::finite(name),
+                            }
                         }
                         _ => Field::finite(name),
                     })

@@ -39,7 +39,7 @@ fn tick(c: &mut FsbasmcController, x: Option<f64>, r: [f64; 4]) -> (f64, [f64; 2
 }
 
 fn diag(name: &str) -> usize {
-    FSBASMC_DIAGNOSTICS.iter().position(|n| *n == name).unwrap()
+    FSBASMC_DIAGNOSTICS.iter().position(|(n, _)| *n == name).unwrap()
 }
 
 #[test]
