@@ -126,9 +126,9 @@ fn main() {
             theta_rad: (50.0 - 30.0 * (w * t).cos()) * PI / 180.0,
             theta_rate_rad_s: 30.0 * w * (w * t).sin() * PI / 180.0,
         };
-        let o = soft.update(&rot_meas, &rot_ref, dt);
+        let o = soft.update_commands(&rot_meas, &rot_ref, dt);
         rotary
-            .advance(&rk, t, &[o.u1, o.u2])
+            .advance(&rk, t, &o.command)
             .expect("soft rotary plant");
 
         let c = read(&cylinder);
@@ -140,7 +140,7 @@ fn main() {
             p_s: c.get("p_s") + 300.0 * rng.next_signed(),
         };
         let x_d = step.sample(t);
-        let m = motion.update(
+        let m = motion.update_commands(
             &cyl_meas,
             &ArcMotionReference {
                 motion: x_d,
@@ -149,9 +149,9 @@ fn main() {
             dt,
         );
         pressure.set_flow_coefficient(motion.flow_coefficient());
-        let p = pressure.update(&cyl_meas, &counter, dt);
+        let p = pressure.update_commands(&cyl_meas, &counter, dt);
         cylinder
-            .advance(&rk, t, &[m.command, p.command])
+            .advance(&rk, t, &[m.command[0], p.command[0]])
             .expect("cylinder plant");
 
         let f = |x: f64| x as f32;

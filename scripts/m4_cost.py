@@ -6,17 +6,24 @@ it on QEMU's mps2-an386 with `-icount shift=0`: the virtual clock advances
 one nanosecond per executed instruction and the SysTick counter counts the
 25 MHz processor clock, so one count is 40 instructions. The binary reads
 SysTick around every tick of every controller over the recorded trace
-(firmware/trace.bin, 2000 ticks) and prints the summed and the peak counts.
+(firmware/trace.bin, 2000 ticks), once through the full `update` and once
+through the commands-only `update_commands`, and prints the summed and the
+peak counts.
 
 A second run executes one instruction per translation block and logs only
 the VDIV.F32 / VSQRT.F32 instructions, the entries of libm's functions and a
-phase marker between controllers (`-d exec -dfilter`), which gives the
-divisions, square roots and libm calls per tick of each controller.
+phase marker between measurements (`-d exec -dfilter`), which gives the
+divisions, square roots and libm calls per tick of each measurement.
+
+With `--baseline REV` the same measurement is also made, in the same run,
+on the tree of commit REV (exported with `git archive` into a temporary
+directory and built there), and the two are printed side by side.
 
 Usage:
-  python3 scripts/m4_cost.py            # print the table
-  python3 scripts/m4_cost.py --write    # and rewrite its section of BENCHMARKS.md
-  python3 scripts/m4_cost.py --json F   # and write the numbers as JSON
+  python3 scripts/m4_cost.py                 # print the table
+  python3 scripts/m4_cost.py --write         # and rewrite its section of BENCHMARKS.md
+  python3 scripts/m4_cost.py --json F        # and write the numbers as JSON
+  python3 scripts/m4_cost.py --baseline REV  # and compare with commit REV
 Exit status 0, 1 when a step fails (with the reason on stderr).
 """
 
@@ -27,6 +34,7 @@ import datetime
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -34,7 +42,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 FIRMWARE = ROOT / "firmware"
-ELF = FIRMWARE / "target" / "thumbv7em-none-eabihf" / "release" / "pneu-cost"
+ELF_PATH = Path("thumbv7em-none-eabihf") / "release" / "pneu-cost"
 QEMU = [
     "qemu-system-arm", "-machine", "mps2-an386", "-cpu", "cortex-m4",
     "-semihosting-config", "enable=on,target=native", "-nographic", "-icount", "shift=0",
@@ -43,6 +51,8 @@ QEMU = [
 #: against mps2-an386's 25 MHz processor clock.
 INSTR_PER_COUNT = 40
 CONTROLLERS = ["arc_pressure", "arc_motion", "sync_pair", "soft_rotary", "fsbasmc", "pid_position"]
+#: The two measurements of each controller, in the binary's order.
+MODES = ["full", "commands"]
 LABELS = {
     "arc_pressure": "ARC pressure (SYNC)",
     "arc_motion": "ARC motion (SYNC)",
@@ -67,34 +77,39 @@ def firmware_env() -> dict[str, str]:
     return env
 
 
-def build() -> None:
-    r = subprocess.run(
-        ["cargo", "build", "--release", "-q", "--bin", "pneu-cost"], cwd=FIRMWARE, env=firmware_env()
-    )
+def build(firmware: Path, target: Path) -> Path:
+    """Builds `pneu-cost` in `firmware` into `target`; returns the ELF."""
+    env = firmware_env()
+    env["CARGO_TARGET_DIR"] = str(target)
+    r = subprocess.run(["cargo", "build", "--release", "-q", "--bin", "pneu-cost"], cwd=firmware, env=env)
     if r.returncode != 0:
-        fail("cargo build --release --bin pneu-cost (in firmware/) failed")
+        fail(f"cargo build --release --bin pneu-cost (in {firmware}) failed")
+    return target / ELF_PATH
 
 
-def run_cost() -> tuple[dict[str, dict[str, int]], int, int]:
-    r = subprocess.run(QEMU + ["-kernel", str(ELF)], capture_output=True, text=True, timeout=600)
+def run_cost(elf: Path) -> tuple[dict[str, dict[str, int]], int, int]:
+    """The `cost` lines as {"NAME MODE": {ticks, sum, peak}} (a binary
+    without modes measures `full` only), the overhead and the total."""
+    r = subprocess.run(QEMU + ["-kernel", str(elf)], capture_output=True, text=True, timeout=600)
     if r.returncode != 0:
         fail(f"QEMU run failed ({r.returncode}): {r.stderr.strip()[:500]}")
     costs: dict[str, dict[str, int]] = {}
     overhead = total = -1
     for line in r.stdout.splitlines():
-        if m := re.fullmatch(r"cost (\w+) ticks=(\d+) sum=(\d+) peak=(\d+)", line):
-            costs[m[1]] = {"ticks": int(m[2]), "sum": int(m[3]), "peak": int(m[4])}
+        if m := re.fullmatch(r"cost (\w+)(?: (\w+))? ticks=(\d+) sum=(\d+) peak=(\d+)", line):
+            costs[f"{m[1]} {m[2] or 'full'}"] = {"ticks": int(m[3]), "sum": int(m[4]), "peak": int(m[5])}
         elif m := re.fullmatch(r"overhead=(\d+)", line):
             overhead = int(m[1])
         elif m := re.fullmatch(r"total=(\d+)", line):
             total = int(m[1])
-    if sorted(costs) != sorted(CONTROLLERS) or overhead < 0 or total < 0:
+    names = sorted({k.split()[0] for k in costs})
+    if names != sorted(CONTROLLERS) or overhead < 0 or total < 0:
         fail(f"unexpected output: {r.stdout[:500]!r}")
     return costs, overhead, total
 
 
-def symbols() -> tuple[int, dict[int, str]]:
-    out = subprocess.run(["llvm-nm", "--demangle", str(ELF)], capture_output=True, text=True, check=True).stdout
+def symbols(elf: Path) -> tuple[int, dict[int, str]]:
+    out = subprocess.run(["llvm-nm", "--demangle", str(elf)], capture_output=True, text=True, check=True).stdout
     marker = None
     libm: dict[int, str] = {}
     for line in out.splitlines():
@@ -111,8 +126,8 @@ def symbols() -> tuple[int, dict[int, str]]:
     return marker, libm
 
 
-def fpu_sites() -> dict[int, str]:
-    out = subprocess.run(["llvm-objdump", "-d", str(ELF)], capture_output=True, text=True, check=True).stdout
+def fpu_sites(elf: Path) -> dict[int, str]:
+    out = subprocess.run(["llvm-objdump", "-d", str(elf)], capture_output=True, text=True, check=True).stdout
     sites = {}
     for line in out.splitlines():
         if m := re.match(r"\s*([0-9a-f]+):\s+(?:[0-9a-f]{2} )+\s*(vdiv|vsqrt)\.f32", line):
@@ -120,18 +135,21 @@ def fpu_sites() -> dict[int, str]:
     return sites
 
 
-def run_trace(marker: int, libm: dict[int, str], sites: dict[int, str]) -> dict[str, dict[str, float]]:
-    """Counts per tick of VDIV, VSQRT and libm calls, per controller."""
+def run_trace(elf: Path, phases: list[str]) -> dict[str, dict[str, int]]:
+    """Counts of VDIV, VSQRT and libm calls over the trace, per measurement
+    (`phases`: the measurements in the binary's order)."""
+    marker, libm = symbols(elf)
+    sites = fpu_sites(elf)
     watched = {marker: "marker", **{a: f"libm {n}" for a, n in libm.items()}, **sites}
     ranges = ",".join(f"0x{a:x}+0x2" for a in sorted(watched))
     with tempfile.TemporaryDirectory() as tmp:
         log = Path(tmp) / "exec.log"
-        cmd = QEMU + ["-singlestep", "-d", "exec,nochain", "-dfilter", ranges, "-D", str(log), "-kernel", str(ELF)]
+        cmd = QEMU + ["-singlestep", "-d", "exec,nochain", "-dfilter", ranges, "-D", str(log), "-kernel", str(elf)]
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
         if r.returncode != 0:
             fail(f"QEMU trace run failed ({r.returncode}): {r.stderr.strip()[:500]}")
         phase = -1
-        counts: list[dict[str, int]] = [dict() for _ in CONTROLLERS]
+        counts: list[dict[str, int]] = [dict() for _ in phases]
         for line in log.read_text().splitlines():
             m = re.search(r"\[[0-9a-f]+/([0-9a-f]+)/", line)
             if not m:
@@ -139,68 +157,146 @@ def run_trace(marker: int, libm: dict[int, str], sites: dict[int, str]) -> dict[
             what = watched.get(int(m[1], 16))
             if what == "marker":
                 phase += 1
-            elif what is not None and 0 <= phase < len(CONTROLLERS):
+            elif what is not None and 0 <= phase < len(phases):
                 counts[phase][what] = counts[phase].get(what, 0) + 1
-    if phase != len(CONTROLLERS) - 1:
-        fail(f"saw {phase + 1} phase markers, expected {len(CONTROLLERS)}")
-    return {name: c for name, c in zip(CONTROLLERS, counts)}
+    if phase != len(phases) - 1:
+        fail(f"saw {phase + 1} phase markers, expected {len(phases)}")
+    return dict(zip(phases, counts))
 
 
-def table(costs, per_call, ticks, overhead, total) -> str:
+def measure(firmware: Path, target: Path) -> dict:
+    """Builds and measures one tree: costs, overhead, total, per-tick calls."""
+    elf = build(firmware, target)
+    costs, overhead, total = run_cost(elf)
+    phases = [f"{n} {m}" for n in CONTROLLERS for m in MODES if f"{n} {m}" in costs]
+    calls = run_trace(elf, phases)
+    return {"instr_per_count": INSTR_PER_COUNT, "overhead_counts": overhead, "total_counts": total,
+            "costs": costs, "calls": calls}
+
+
+def mean(c: dict[str, int]) -> float:
+    return c["sum"] * INSTR_PER_COUNT / c["ticks"]
+
+
+def per_tick(calls: dict[str, int], key: str, ticks: int) -> str:
+    return f"{calls.get(key, 0) / ticks:.2f}"
+
+
+def libm_calls(calls: dict[str, int], ticks: int) -> str:
+    return ", ".join(f"{k.split()[1]} {v / ticks:.2f}" for k, v in sorted(calls.items())
+                     if k.startswith("libm")) or "none"
+
+
+def table(r: dict) -> str:
+    costs, calls = r["costs"], r["calls"]
     lines = [
-        "| controller (f32) | instructions/tick, mean | peak | VDIV/tick | VSQRT/tick | libm calls/tick |",
-        "|---|---:|---:|---:|---:|---|",
+        "| controller (f32) | full: mean | full: peak | commands-only: mean | commands-only: peak "
+        "| commands-only / full (mean) | VDIV/tick | VSQRT/tick | libm calls/tick |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for name in CONTROLLERS:
-        c = costs[name]
-        mean = c["sum"] * INSTR_PER_COUNT / c["ticks"]
-        calls = per_call[name]
-        libm = ", ".join(
-            f"{k.split()[1]} {v / ticks:.2f}" for k, v in sorted(calls.items()) if k.startswith("libm")
-        ) or "none"
+        full, cmd = costs[f"{name} full"], costs[f"{name} commands"]
+        fc, cc = calls[f"{name} full"], calls[f"{name} commands"]
+        ticks = full["ticks"]
+        fpu = [
+            per_tick(fc, k, ticks) if fc.get(k, 0) == cc.get(k, 0)
+            else f"{per_tick(fc, k, ticks)} / {per_tick(cc, k, ticks)}"
+            for k in ["VDIV", "VSQRT"]
+        ]
+        lm = libm_calls(fc, ticks)
+        if libm_calls(cc, ticks) != lm:
+            lm = f"{lm} / {libm_calls(cc, ticks)}"
         lines.append(
-            f"| {LABELS[name]} | {mean:,.0f} | {c['peak'] * INSTR_PER_COUNT:,} | "
-            f"{calls.get('VDIV', 0) / ticks:.2f} | {calls.get('VSQRT', 0) / ticks:.2f} | {libm} |"
+            f"| {LABELS[name]} | {mean(full):,.0f} | {full['peak'] * INSTR_PER_COUNT:,} | "
+            f"{mean(cmd):,.0f} | {cmd['peak'] * INSTR_PER_COUNT:,} | {mean(cmd) / mean(full):.2f} | "
+            f"{fpu[0]} | {fpu[1]} | {lm} |"
         )
     return "\n".join(lines)
+
+
+def comparison(base: dict, head: dict, rev: str) -> str:
+    """Mean instructions per tick and VDIV per tick of `base` (commit `rev`)
+    and `head` side by side."""
+    lines = [
+        f"| measurement | {rev}: mean | this tree: mean | ratio | {rev}: VDIV/tick | this tree: VDIV/tick "
+        f"| {rev}: libm calls/tick | this tree: libm calls/tick |",
+        "|---|---:|---:|---:|---:|---:|---|---|",
+    ]
+    for key, c in head["costs"].items():
+        b = base["costs"].get(key)
+        if b is None:
+            continue
+        ticks = c["ticks"]
+        bc, hc = base["calls"].get(key, {}), head["calls"].get(key, {})
+        lines.append(
+            f"| {key} | {mean(b):,.0f} | {mean(c):,.0f} | {mean(c) / mean(b):.3f} | "
+            f"{per_tick(bc, 'VDIV', ticks)} | {per_tick(hc, 'VDIV', ticks)} | "
+            f"{libm_calls(bc, ticks)} | {libm_calls(hc, ticks)} |"
+        )
+    return "\n".join(lines)
+
+
+def baseline(rev: str) -> dict:
+    """Measures commit `rev`: its tree exported into a temporary directory,
+    built with its own lock file into firmware/target/baseline."""
+    tmp = Path(tempfile.mkdtemp(prefix="pneu-m4-baseline-"))
+    try:
+        archive = subprocess.run(["git", "archive", rev], cwd=ROOT, capture_output=True, check=False)
+        if archive.returncode != 0:
+            fail(f"git archive {rev} failed: {archive.stderr.decode()[:300]}")
+        subprocess.run(["tar", "-x", "-C", str(tmp)], input=archive.stdout, check=True)
+        return measure(tmp / "firmware", FIRMWARE / "target" / "baseline")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--write", action="store_true", help="rewrite the section of BENCHMARKS.md")
     ap.add_argument("--json", type=Path, help="write the numbers as JSON to this file")
+    ap.add_argument("--baseline", metavar="REV", help="also measure commit REV and compare")
     args = ap.parse_args()
-    build()
-    costs, overhead, total = run_cost()
-    marker, libm = symbols()
-    sites = fpu_sites()
-    per_call = run_trace(marker, libm, sites)
-    ticks = costs[CONTROLLERS[0]]["ticks"]
-    body = table(costs, per_call, ticks, overhead, total)
+    head = measure(FIRMWARE, FIRMWARE / "target")
+    base = baseline(args.baseline) if args.baseline else None
+    ticks = head["costs"][f"{CONTROLLERS[0]} full"]["ticks"]
+    body = table(head)
     print(body)
+    if base is not None:
+        print()
+        print(comparison(base, head, args.baseline))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"instr_per_count": INSTR_PER_COUNT, "overhead_counts": overhead,
-                                         "total_counts": total, "costs": costs, "per_tick_calls": per_call}, indent=2))
+        args.json.write_text(json.dumps({"head": head, "baseline": base, "baseline_rev": args.baseline},
+                                        indent=2))
     if args.write:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                                 text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+                               capture_output=True, text=True).stdout.strip()
+        if dirty:
+            commit += " (with uncommitted changes)"
         qemu = subprocess.run(["qemu-system-arm", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
         when = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        overhead = head["overhead_counts"]
         section = "\n".join([
             BEGIN, "",
-            f"Measured {when} at commit `{commit}`; {qemu}. Command: `python3 scripts/m4_cost.py --write`.",
+            f"Measured {when} at commit `{commit}`; {qemu}. Command: `python3 scripts/m4_cost.py --write` "
+            "(`./scripts/bench.sh m4`).",
             f"Each controller alone over the {ticks} ticks of `firmware/trace.bin`, release build of `firmware/` "
-            f"(`pneu-cost`, f32, thumbv7em-none-eabihf). SysTick read around every tick under `-icount shift=0`: "
-            f"one count is {INSTR_PER_COUNT} instructions, so the mean is exact to about 0.1 % and the peak "
-            f"to {INSTR_PER_COUNT} instructions; reading SysTick costs {overhead} counts (subtracted).",
+            f"(`pneu-cost`, f32, thumbv7em-none-eabihf), from rest, once through `update` (full: every diagnostic "
+            f"computed, the whole output kept) and once through `update_commands` (commands-only: the commands "
+            f"and fault flags). Instructions executed per tick on the emulated Cortex-M4: SysTick read around "
+            f"every tick under `-icount shift=0`, one count is {INSTR_PER_COUNT} instructions, so the mean is "
+            f"exact to about 0.1 % and the peak to {INSTR_PER_COUNT} instructions; reading SysTick costs "
+            f"{overhead} counts (subtracted). VDIV, VSQRT and libm calls per tick are counted from the "
+            "emulator's execution trace (one line for both modes when they agree, else full / commands-only).",
             "",
             body, "",
             "What this does not model: instruction timing. QEMU counts instructions, not cycles: flash wait "
             "states, the pipeline, load/store and branch costs and the FPU's latencies (VDIV.F32 and VSQRT.F32 "
             "take 14 cycles each on a Cortex-M4F, most other FPU instructions 1) are not in it; the VDIV and "
-            "VSQRT columns count them per tick from the emulator's execution trace, so a cycle estimate can "
-            "add 13 cycles for each. libm's `sqrtf` is a software routine on this target (no VSQRT).",
+            "VSQRT columns count them per tick, so a cycle estimate can add 13 cycles for each. A libm call's "
+            "instructions are in the counts (a software routine).",
             "", END,
         ])
         path = ROOT / "BENCHMARKS.md"

@@ -382,10 +382,11 @@ fn firmware_on_qemu_matches_the_host_f32_build_bit_for_bit() {
 }
 
 /// The Cortex-M4 cost measurement (`scripts/m4_cost.py`) runs: the
-/// `pneu-cost` firmware under `-icount shift=0` prints a line per
-/// controller with all the trace's ticks, a non-zero summed SysTick count
-/// and a peak at least the mean; the whole run's count covers the sum of
-/// the parts (each count is 40 instructions, see the script).
+/// `pneu-cost` firmware under `-icount shift=0` prints, for every
+/// controller, a `full` and a `commands` line with all the trace's ticks,
+/// a non-zero summed SysTick count and a peak at least the mean; the whole
+/// run's count covers the sum of the parts (each count is 40 instructions,
+/// see the script).
 #[test]
 fn m4_cost_measurement_runs_for_every_controller() {
     run_ok(
@@ -393,7 +394,7 @@ fn m4_cost_measurement_runs_for_every_controller() {
         "cargo build --release --bin pneu-cost (firmware)",
     );
     let elf = firmware_dir().join("target/thumbv7em-none-eabihf/release/pneu-cost");
-    let (ok, out) = qemu_with(&["-icount", "shift=0"], &elf, Duration::from_secs(120));
+    let (ok, out) = qemu_with(&["-icount", "shift=0"], &elf, Duration::from_secs(240));
     let text = String::from_utf8(out).expect("text output");
     assert!(ok, "pneu-cost failed on QEMU:\n{text}");
     let value = |line: &str, key: &str| -> u64 {
@@ -405,7 +406,8 @@ fn m4_cost_measurement_runs_for_every_controller() {
     let mut names = Vec::new();
     let mut summed = 0;
     for line in text.lines().filter(|l| l.starts_with("cost ")) {
-        names.push(line.split_whitespace().nth(1).unwrap_or("").to_owned());
+        let words: Vec<&str> = line.split_whitespace().collect();
+        names.push(format!("{} {}", words[1], words[2]));
         let (ticks, sum, peak) = (
             value(line, "ticks"),
             value(line, "sum"),
@@ -415,18 +417,18 @@ fn m4_cost_measurement_runs_for_every_controller() {
         assert!(sum > 0 && peak * ticks >= sum, "{line}");
         summed += sum;
     }
-    assert_eq!(
-        names,
-        [
-            "arc_pressure",
-            "arc_motion",
-            "sync_pair",
-            "soft_rotary",
-            "fsbasmc",
-            "pid_position"
-        ],
-        "{text}"
-    );
+    let expected: Vec<String> = [
+        "arc_pressure",
+        "arc_motion",
+        "sync_pair",
+        "soft_rotary",
+        "fsbasmc",
+        "pid_position",
+    ]
+    .iter()
+    .flat_map(|n| [format!("{n} full"), format!("{n} commands")])
+    .collect();
+    assert_eq!(names, expected, "{text}");
     let total = text
         .lines()
         .find(|l| l.starts_with("total="))

@@ -8,13 +8,17 @@
 //! A), the SyncPair (both cylinders fed the trace's cylinder, 2 x (motion +
 //! pressure) + the synchronisation PID), the soft rotary ARC, FSBASMC with
 //! 5 harmonics (position and velocity of the trace's cylinder against its
-//! motion reference) and the position PID. The clock is read before and
-//! after every `update`; the cost of reading it is measured the same way
-//! around an empty region and subtracted.
+//! motion reference) and the position PID. Each is measured twice, from
+//! rest: through `update` (`full`: every diagnostic computed and kept) and
+//! through `update_commands` (`commands`: the commands and fault flags
+//! only). The clock is read before and after every tick; the cost of
+//! reading it is measured the same way around an empty region and
+//! subtracted.
 //!
-//! One line per controller: `cost NAME ticks=N sum=S peak=P` with `S` the
-//! summed clock counts over the ticks and `P` the largest count of one tick,
-//! both net of the reading overhead (`overhead=O` on a line of its own).
+//! One line per measurement: `cost NAME MODE ticks=N sum=S peak=P` with
+//! `MODE` `full` or `commands`, `S` the summed clock counts over the ticks
+//! and `P` the largest count of one tick, both net of the reading overhead
+//! (`overhead=O` on a line of its own).
 
 use crate::trace::{Tick, Trace};
 use crate::{Line, RunError};
@@ -32,6 +36,7 @@ use pneu_core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference,
 };
 use pneu_core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference};
+use pneu_core::error::ConfigError;
 use pneu_core::trajectory::RefSample;
 
 /// Clock counts between two readings of a down-counting 24-bit timer
@@ -99,7 +104,7 @@ fn pid_config() -> PidPositionConfig<f32> {
     }
 }
 
-/// Marks the start of controller `k`'s measurement: a function of its own
+/// Marks the start of measurement `k`: a function of its own
 /// whose address an emulator's execution trace can split the run at
 /// (`scripts/m4_cost.py` counts the VDIV/VSQRT and libm calls of each
 /// controller that way).
@@ -142,8 +147,92 @@ fn overhead<C: FnMut() -> u32>(clock: &mut C) -> u32 {
         .unwrap_or(0)
 }
 
-/// Measures every controller over `trace` with `clock` and writes one line
-/// per controller to `out` (module doc).
+/// One controller's two measurements: `full` (the `update` with its
+/// diagnostics, the whole output kept) and then `commands` (the
+/// commands-only `update_commands`), each on a controller fresh from
+/// `make`, after phase markers `2k` and `2k + 1`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn full_and_commands<S, C, M, F, K>(
+    trace: &Trace<'_>,
+    clock: &mut C,
+    overhead: u32,
+    out: &mut dyn FnMut(&[u8]),
+    (k, name): (u32, &str),
+    mut make: M,
+    mut full: F,
+    mut commands: K,
+) -> Result<(), RunError>
+where
+    C: FnMut() -> u32,
+    M: FnMut() -> Result<S, ConfigError>,
+    F: FnMut(&mut S, &Tick),
+    K: FnMut(&mut S, &Tick),
+{
+    let mut c = make().map_err(RunError::Config)?;
+    phase_marker(2 * k);
+    let cost = measure(trace, clock, overhead, |t| full(&mut c, t));
+    line(out, name, "full", cost);
+    let mut c = make().map_err(RunError::Config)?;
+    phase_marker(2 * k + 1);
+    let cost = measure(trace, clock, overhead, |t| commands(&mut c, t));
+    line(out, name, "commands", cost);
+    Ok(())
+}
+
+fn soft_rotary(t: &Tick) -> (SoftRotaryMeasurement<f32>, SoftRotaryReference<f32>) {
+    (
+        SoftRotaryMeasurement {
+            theta_rad: t.theta,
+            pressure: t.pressure,
+            p_reg: t.p_reg,
+            tof_distance: t.tof,
+        },
+        SoftRotaryReference {
+            theta_rad: t.theta_d,
+            theta_rate_rad_s: t.theta_d_rate,
+        },
+    )
+}
+
+fn arc_motion(t: &Tick) -> ArcMotionReference<f32> {
+    ArcMotionReference {
+        motion: motion(t),
+        counter: counter(t),
+    }
+}
+
+fn sync_pair(t: &Tick) -> ([CylinderMeasurement<f32>; 2], SyncPairReference<f32>) {
+    let m = cylinder(t);
+    let r = SyncPairReference {
+        motion: motion(t),
+        counter: counter(t),
+    };
+    ([m, m], r)
+}
+
+fn fsbasmc(t: &Tick) -> FsbasmcMeasurement<f32> {
+    FsbasmcMeasurement {
+        pos: t.x,
+        vel: t.v,
+        acc: 0.0,
+    }
+}
+
+fn pid_position(t: &Tick) -> (PositionMeasurement<f32>, PositionReference<f32>) {
+    (
+        PositionMeasurement { x: t.x, v: t.v },
+        PositionReference {
+            x: t.x_d[0],
+            v: t.x_d[1],
+        },
+    )
+}
+
+/// Measures every controller over `trace` with `clock`, full and
+/// commands-only, and writes one line per measurement to `out` (module
+/// doc). The full tick's whole output is kept (`black_box` of a reference
+/// to it), so its diagnostics are computed.
 #[inline(never)]
 pub fn run<C: FnMut() -> u32>(
     trace: &[u8],
@@ -159,85 +248,104 @@ pub fn run<C: FnMut() -> u32>(
     l.push(b'\n');
     out(l.bytes());
 
-    let mut c = ArcPressure::new(ArcPressureConfig::sync_paper()).map_err(RunError::Config)?;
-    phase_marker(0);
-    let cost = measure(&trace, clock, o, |t| {
-        black_box(c.update(&cylinder(t), &counter(t), dt).command);
-    });
-    line(out, "arc_pressure", cost);
-
-    let mut c = ArcMotion::new(ArcMotionConfig::sync_paper()).map_err(RunError::Config)?;
-    phase_marker(1);
-    let cost = measure(&trace, clock, o, |t| {
-        let r = ArcMotionReference {
-            motion: motion(t),
-            counter: counter(t),
-        };
-        black_box(c.update(&cylinder(t), &r, dt).command);
-    });
-    line(out, "arc_motion", cost);
-
-    let mut c = SyncPair::new(SyncPairConfig::sync_paper()).map_err(RunError::Config)?;
-    phase_marker(2);
-    let cost = measure(&trace, clock, o, |t| {
-        let m = cylinder(t);
-        let r = SyncPairReference {
-            motion: motion(t),
-            counter: counter(t),
-        };
-        black_box(c.update(&[m, m], &r, dt).commands);
-    });
-    line(out, "sync_pair", cost);
-
-    let mut c: SoftRotary<f32> =
-        SoftRotary::new(SoftRotaryConfig::soft_paper()).map_err(RunError::Config)?;
-    phase_marker(3);
-    let cost = measure(&trace, clock, o, |t| {
-        let m = SoftRotaryMeasurement {
-            theta_rad: t.theta,
-            pressure: t.pressure,
-            p_reg: t.p_reg,
-            tof_distance: t.tof,
-        };
-        let r = SoftRotaryReference {
-            theta_rad: t.theta_d,
-            theta_rate_rad_s: t.theta_d_rate,
-        };
-        let s = c.update(&m, &r, dt);
-        black_box((s.u1, s.u2));
-    });
-    line(out, "soft_rotary", cost);
-
-    let mut c = Fsbasmc::<f32, 5>::new(FsbasmcConfig::vert_paper()).map_err(RunError::Config)?;
-    phase_marker(4);
-    let cost = measure(&trace, clock, o, |t| {
-        let m = FsbasmcMeasurement {
-            pos: t.x,
-            vel: t.v,
-            acc: 0.0,
-        };
-        black_box(c.update(&m, &motion(t), dt).command);
-    });
-    line(out, "fsbasmc", cost);
-
-    let mut c = PidPosition::new(pid_config()).map_err(RunError::Config)?;
-    phase_marker(5);
-    let cost = measure(&trace, clock, o, |t| {
-        let m = PositionMeasurement { x: t.x, v: t.v };
-        let r = PositionReference {
-            x: t.x_d[0],
-            v: t.x_d[1],
-        };
-        black_box(c.update(&m, &r, dt).command);
-    });
-    line(out, "pid_position", cost);
-    Ok(())
+    full_and_commands(
+        &trace,
+        clock,
+        o,
+        out,
+        (0, "arc_pressure"),
+        || ArcPressure::new(ArcPressureConfig::sync_paper()),
+        |c, t| {
+            black_box(&c.update(&cylinder(t), &counter(t), dt));
+        },
+        |c, t| {
+            black_box(c.update_commands(&cylinder(t), &counter(t), dt));
+        },
+    )?;
+    full_and_commands(
+        &trace,
+        clock,
+        o,
+        out,
+        (1, "arc_motion"),
+        || ArcMotion::new(ArcMotionConfig::sync_paper()),
+        |c, t| {
+            black_box(&c.update(&cylinder(t), &arc_motion(t), dt));
+        },
+        |c, t| {
+            black_box(c.update_commands(&cylinder(t), &arc_motion(t), dt));
+        },
+    )?;
+    full_and_commands(
+        &trace,
+        clock,
+        o,
+        out,
+        (2, "sync_pair"),
+        || SyncPair::new(SyncPairConfig::sync_paper()),
+        |c, t| {
+            let (m, r) = sync_pair(t);
+            black_box(&c.update(&m, &r, dt));
+        },
+        |c, t| {
+            let (m, r) = sync_pair(t);
+            black_box(c.update_commands(&m, &r, dt));
+        },
+    )?;
+    full_and_commands(
+        &trace,
+        clock,
+        o,
+        out,
+        (3, "soft_rotary"),
+        || SoftRotary::<f32>::new(SoftRotaryConfig::soft_paper()),
+        |c, t| {
+            let (m, r) = soft_rotary(t);
+            black_box(&c.update(&m, &r, dt));
+        },
+        |c, t| {
+            let (m, r) = soft_rotary(t);
+            black_box(c.update_commands(&m, &r, dt));
+        },
+    )?;
+    full_and_commands(
+        &trace,
+        clock,
+        o,
+        out,
+        (4, "fsbasmc"),
+        || Fsbasmc::<f32, 5>::new(FsbasmcConfig::vert_paper()),
+        |c, t| {
+            black_box(&c.update(&fsbasmc(t), &motion(t), dt));
+        },
+        |c, t| {
+            black_box(c.update_commands(&fsbasmc(t), &motion(t), dt));
+        },
+    )?;
+    full_and_commands(
+        &trace,
+        clock,
+        o,
+        out,
+        (5, "pid_position"),
+        || PidPosition::new(pid_config()),
+        |c, t| {
+            let (m, r) = pid_position(t);
+            black_box(&c.update(&m, &r, dt));
+        },
+        |c, t| {
+            let (m, r) = pid_position(t);
+            black_box(c.update_commands(&m, &r, dt));
+        },
+    )
 }
 
-fn line(out: &mut dyn FnMut(&[u8]), name: &str, cost: Cost) {
+fn line(out: &mut dyn FnMut(&[u8]), name: &str, mode: &str, cost: Cost) {
     let mut l = Line::new();
     l.text("cost ");
     l.text(name);
+    l.push(b' ');
+    l.text(mode);
     l.text(" ticks=");
     l.dec(cost.ticks as usize);
     l.text(" sum=");

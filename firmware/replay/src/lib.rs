@@ -76,12 +76,14 @@ impl Replay {
         })
     }
 
-    /// One tick of period `dt` [s]. Never inlined, so that the controllers'
-    /// updates are compiled in this crate (at its opt-level) even when
-    /// [`run`] is inlined into the caller.
+    /// One tick of period `dt` [s], through the controllers' commands-only
+    /// entry points (`update_commands`: the same commands and state as
+    /// `update`, without the diagnostics). Never inlined, so that the
+    /// controllers' updates are compiled in this crate (at its opt-level)
+    /// even when [`run`] is inlined into the caller.
     #[inline(never)]
     pub fn step(&mut self, t: &Tick, dt: f32) -> Commands {
-        let s = self.soft.update(
+        let s = self.soft.update_commands(
             &SoftRotaryMeasurement {
                 theta_rad: t.theta,
                 pressure: t.pressure,
@@ -105,7 +107,7 @@ impl Replay {
             p: t.p_bd,
             rate: t.p_bd_rate,
         };
-        let m = self.motion.update(
+        let m = self.motion.update_commands(
             &meas,
             &ArcMotionReference {
                 motion: RefSample {
@@ -120,13 +122,13 @@ impl Replay {
         );
         self.pressure
             .set_flow_coefficient(self.motion.flow_coefficient());
-        let p = self.pressure.update(&meas, &counter, dt);
+        let p = self.pressure.update_commands(&meas, &counter, dt);
         Commands {
-            u1: s.u1,
-            u2: s.u2,
-            u_a: m.command,
-            u_b: p.command,
-            flags: [s.diag.flags.0, m.diag.flags.0, p.diag.flags.0],
+            u1: s.command[0],
+            u2: s.command[1],
+            u_a: m.command[0],
+            u_b: p.command[0],
+            flags: [s.flags.0, m.flags.0, p.flags.0],
         }
     }
 

@@ -28,7 +28,7 @@ fn main() -> ! {
             syst.set_reload(0x00FF_FFFF);
             syst.clear_current();
             syst.enable_counter();
-            let mut text = [0u8; 1024];
+            let mut text = [0u8; 2048];
             let mut len = 0usize;
             let mut push = |b: &[u8]| {
                 let n = b.len().min(text.len() - len);

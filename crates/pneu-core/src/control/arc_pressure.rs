@@ -54,7 +54,7 @@
 use crate::adapt::{Projection, ProjectionConfig};
 use crate::chamber::{Cylinder, CylinderConfig, PolytropicConfig};
 use crate::control::entry::CorrectedLaw;
-use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard};
+use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard, Guarded};
 use crate::error::{bounds, finite, in_closed, non_negative, positive, ConfigError, InSection};
 use crate::num::{clamp_or, Real};
 use crate::valve::{ChamberDrives, ChamberFlow, ChamberValve, ProportionalValveConfig};
@@ -235,6 +235,18 @@ pub enum Saturation {
     Low,
     /// At `u_max`, and more positive was asked for.
     High,
+}
+
+/// The output of an ARC controller's commands-only tick
+/// (`update_commands_with_correction`): the command and flags, as every
+/// controller's `update_commands` returns them, and the limit the law's
+/// command sits on (for an outer loop's anti-windup).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArcCommand<T> {
+    /// Valve command \[V\] and fault flags.
+    pub guarded: Guarded<T, 1>,
+    /// Limit the law's command sits on (`None` on a bad tick).
+    pub saturation: Saturation,
 }
 
 /// Step 4 of the law: from the desired virtual flow to the valve command.

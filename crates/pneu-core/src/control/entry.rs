@@ -3,7 +3,10 @@
 //! correction to `+-(u_max - u_min)` and runs the law. [`CorrectedLaw`]
 //! is what a controller supplies; [`corrected_entry_points!`] writes its
 //! public `update`, `update_with_correction` and
-//! `update_with_correction_into` around [`tick`].
+//! `update_with_correction_into` around [`tick`], and the commands-only
+//! `update_commands` and `update_commands_with_correction`: the same
+//! inlined [`tick`] with only the command, the flags and the saturation
+//! read, so that the diagnostics are not computed.
 
 use crate::control::fault::FaultFlags;
 use crate::num::{clamp_or, Real};
@@ -102,6 +105,39 @@ macro_rules! corrected_entry_points {
             out: &mut $out,
         ) {
             *out = $crate::control::entry::tick(self, meas, reference, dt, correction);
+        }
+
+        /// [`update`](Self::update) returning only the valve command and the
+        /// fault flags: the same law, state updates and fault handling (the
+        /// same bits), with the diagnostics not computed (for firmware loops).
+        pub fn update_commands(
+            &mut self,
+            meas: &$meas,
+            reference: &$reference,
+            dt: T,
+        ) -> $crate::control::fault::Guarded<T, 1> {
+            self.update_commands_with_correction(meas, reference, dt, T::zero())
+                .guarded
+        }
+
+        /// [`update_with_correction`](Self::update_with_correction) returning
+        /// only the valve command, the fault flags and the limit the command
+        /// sits on (the same bits), with the diagnostics not computed.
+        pub fn update_commands_with_correction(
+            &mut self,
+            meas: &$meas,
+            reference: &$reference,
+            dt: T,
+            correction: T,
+        ) -> $crate::control::arc_pressure::ArcCommand<T> {
+            let out = $crate::control::entry::tick(self, meas, reference, dt, correction);
+            $crate::control::arc_pressure::ArcCommand {
+                guarded: $crate::control::fault::Guarded {
+                    command: [out.command],
+                    flags: out.diag.flags,
+                },
+                saturation: out.saturation,
+            }
         }
     };
 }

@@ -22,10 +22,10 @@
 
 use crate::control::arc_motion::{ArcMotion, ArcMotionConfig, ArcMotionOutput, ArcMotionReference};
 use crate::control::arc_pressure::{
-    ArcPressure, ArcPressureConfig, ArcPressureOutput, CylinderMeasurement, PressureReference,
-    Saturation,
+    ArcCommand, ArcPressure, ArcPressureConfig, ArcPressureOutput, CylinderMeasurement,
+    PressureReference, Saturation,
 };
-use crate::control::fault::FaultFlags;
+use crate::control::fault::{FaultFlags, Guarded};
 use crate::control::sync::{SyncConfig, SyncOutput, SyncPid};
 use crate::error::{ConfigError, InSection};
 use crate::num::Real;
@@ -251,37 +251,123 @@ impl<T: Real> SyncPair<T> {
         dt: T,
         out: &mut SyncPairOutput<T>,
     ) {
+        let [m1, m2] = &mut out.motion;
+        let [p1, p2] = &mut out.pressure;
+        let (g, sync, sync_held) = self.tick(
+            meas,
+            reference,
+            dt,
+            [m1, m2],
+            [p1, p2],
+            |c, o, m, r, dt, correction| {
+                c.update_with_correction_into(m, r, dt, correction, o);
+                ArcCommand {
+                    guarded: Guarded {
+                        command: [o.command],
+                        flags: o.diag.flags,
+                    },
+                    saturation: o.saturation,
+                }
+            },
+            |c, o, m, r, dt| {
+                c.update_with_correction_into(m, r, dt, T::zero(), o);
+                Guarded {
+                    command: [o.command],
+                    flags: o.diag.flags,
+                }
+            },
+        );
+        let u = g.command;
+        out.commands = [[u[0], u[1]], [u[2], u[3]]];
+        out.sync = sync;
+        out.sync_held = sync_held;
+        out.flags = g.flags;
+    }
+
+    /// [`update`](Self::update) returning only the four valve commands
+    /// `[cylinder 1 A, cylinder 1 B, cylinder 2 A, cylinder 2 B]` \[V\]
+    /// and the union of the flags: the same law, state updates and fault
+    /// handling (the same bits), with the diagnostics not computed (the
+    /// controllers' `update_commands_with_correction`).
+    pub fn update_commands(
+        &mut self,
+        meas: &[CylinderMeasurement<T>; 2],
+        reference: &SyncPairReference<T>,
+        dt: T,
+    ) -> Guarded<T, 4> {
+        self.tick(
+            meas,
+            reference,
+            dt,
+            [(), ()],
+            [(), ()],
+            |c, (), m, r, dt, correction| c.update_commands_with_correction(m, r, dt, correction),
+            |c, (), m, r, dt| c.update_commands(m, r, dt),
+        )
+        .0
+    }
+
+    /// One tick (module docs), with `motion(controller, slot, ..)` and
+    /// `pressure(controller, slot, ..)` running cylinder `i`'s controllers
+    /// with `motion_slots[i]` and `pressure_slots[i]` (where the full tick
+    /// writes their outputs): returns the commands in the
+    /// order of [`update_commands`](Self::update_commands) with the union
+    /// of the flags, the synchronisation term and whether its integral was
+    /// held. Inlined into both entry points.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn tick<M, P>(
+        &mut self,
+        meas: &[CylinderMeasurement<T>; 2],
+        reference: &SyncPairReference<T>,
+        dt: T,
+        motion_slots: [M; 2],
+        pressure_slots: [P; 2],
+        mut motion: impl FnMut(
+            &mut ArcMotion<T>,
+            M,
+            &CylinderMeasurement<T>,
+            &ArcMotionReference<T>,
+            T,
+            T,
+        ) -> ArcCommand<T>,
+        mut pressure: impl FnMut(
+            &mut ArcPressure<T>,
+            P,
+            &CylinderMeasurement<T>,
+            &PressureReference<T>,
+            T,
+        ) -> Guarded<T, 1>,
+    ) -> (Guarded<T, 4>, SyncOutput<T>, bool) {
         let x_d = reference.motion.pos;
         let integral_before = self.sync.integral();
-        out.sync = self.sync.update(meas[0].x - x_d, meas[1].x - x_d, dt);
-        let sync = &out.sync;
+        let sync = self.sync.update(meas[0].x - x_d, meas[1].x - x_d, dt);
         // A correction that is not finite (bad position) is not applied.
         let u_s = if sync.correction.is_finite() {
             sync.correction
         } else {
             T::zero()
         };
-        let sync_updated = sync.updated;
         let r = ArcMotionReference {
             motion: reference.motion,
             counter: reference.counter,
         };
         let [motion1, motion2] = &mut self.motion;
-        let [m1, m2] = &mut out.motion;
-        motion1.update_with_correction_into(&meas[0], &r, dt, -u_s, m1);
-        motion2.update_with_correction_into(&meas[1], &r, dt, u_s, m2);
+        let [ms1, ms2] = motion_slots;
+        let m1 = motion(motion1, ms1, &meas[0], &r, dt, -u_s);
+        let m2 = motion(motion2, ms2, &meas[1], &r, dt, u_s);
         let [pressure1, pressure2] = &mut self.pressure;
         if self.config.share_flow_coefficient {
             pressure1.set_flow_coefficient(motion1.flow_coefficient());
             pressure2.set_flow_coefficient(motion2.flow_coefficient());
         }
-        let [p1, p2] = &mut out.pressure;
-        pressure1.update_with_correction_into(&meas[0], &reference.counter, dt, T::zero(), p1);
-        pressure2.update_with_correction_into(&meas[1], &reference.counter, dt, T::zero(), p2);
+        let [ps1, ps2] = pressure_slots;
+        let p1 = pressure(pressure1, ps1, &meas[0], &reference.counter, dt);
+        let p2 = pressure(pressure2, ps2, &meas[1], &reference.counter, dt);
 
-        let rejected = m1.diag.flags.contains(FaultFlags::BAD_INPUT)
-            || m2.diag.flags.contains(FaultFlags::BAD_INPUT)
-            || !sync_updated;
+        let rejected = m1.guarded.flags.contains(FaultFlags::BAD_INPUT)
+            || m2.guarded.flags.contains(FaultFlags::BAD_INPUT)
+            || !sync.updated;
         // Cylinder 1 gets -u_s: it is stuck if u_s > 0 at the low limit or
         // u_s < 0 at the high limit; cylinder 2 (+u_s) the other way round.
         let pos = u_s > T::zero();
@@ -294,9 +380,16 @@ impl<T: Real> SyncPair<T> {
         if sync_held {
             self.sync.set_integral(integral_before);
         }
-        out.commands = [[m1.command, p1.command], [m2.command, p2.command]];
-        out.flags = m1.diag.flags | m2.diag.flags | p1.diag.flags | p2.diag.flags;
-        out.sync_held = sync_held;
+        let commands = Guarded {
+            command: [
+                m1.guarded.command[0],
+                p1.command[0],
+                m2.guarded.command[0],
+                p2.command[0],
+            ],
+            flags: m1.guarded.flags | p1.flags | m2.guarded.flags | p2.flags,
+        };
+        (commands, sync, sync_held)
     }
 }
 
