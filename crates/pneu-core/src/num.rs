@@ -7,6 +7,8 @@
 
 use nalgebra::RealField;
 
+pub mod sincos;
+
 /// A real scalar: `f32` or `f64`.
 pub trait Real: RealField + Copy + Default {
     /// Converts an `f64` constant (rounding to nearest for `f32`).
@@ -15,6 +17,10 @@ pub trait Real: RealField + Copy + Default {
     fn to_f64(self) -> f64;
     /// True for NaN (`RealField` offers `is_finite` but not this).
     fn is_nan(self) -> bool;
+    /// `(sin x, cos x)` computed in the type's own precision: `RealField`'s
+    /// `sin_cos` for `f64`, [`sincos::sin_cos`] for `f32` (no `f64`
+    /// arithmetic, so no soft-float on a single-precision FPU).
+    fn sin_cos_own(self) -> (Self, Self);
 }
 
 impl Real for f64 {
@@ -30,6 +36,10 @@ impl Real for f64 {
     fn is_nan(self) -> bool {
         f64::is_nan(self)
     }
+    #[inline(always)]
+    fn sin_cos_own(self) -> (Self, Self) {
+        nalgebra::ComplexField::sin_cos(self)
+    }
 }
 
 impl Real for f32 {
@@ -44,6 +54,10 @@ impl Real for f32 {
     #[inline(always)]
     fn is_nan(self) -> bool {
         f32::is_nan(self)
+    }
+    #[inline(always)]
+    fn sin_cos_own(self) -> (Self, Self) {
+        sincos::sin_cos(self)
     }
 }
 

@@ -280,11 +280,11 @@ pub struct FourierBasis<T: Real, const H: usize> {
 }
 
 impl<T: Real, const H: usize> FourierBasis<T, H> {
-    /// The basis at phase `theta` \[rad\]: one `sin_cos`, then the
-    /// angle-addition recurrence (module docs). Non-finite `theta` gives
-    /// NaN entries.
+    /// The basis at phase `theta` \[rad\]: one `sin_cos` (in `T`'s own
+    /// precision, [`Real::sin_cos_own`]), then the angle-addition
+    /// recurrence (module docs). Non-finite `theta` gives NaN entries.
     pub fn at(theta: T) -> Self {
-        let (s1, c1) = theta.sin_cos();
+        let (s1, c1) = theta.sin_cos_own();
         Self::from_first(c1, s1)
     }
 
