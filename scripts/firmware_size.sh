@@ -60,7 +60,7 @@ The firmware example \`firmware/\` (\`#![no_std]\`, \`#![no_main]\`,
 cortex-m-rt, thumbv7em-none-eabihf) runs pneu-core's soft rotary ARC
 (inverse MPI, PI, ARC pressure law, projection adaptation, ToF volume
 estimator) and one cylinder's ARC motion + ARC pressure controllers in
-\`f32\`, replaying the ${trace_bytes}-byte trace \`firmware/trace.bin\` (2000
+\`f32\`, through their commands-only \`update_commands\`, replaying the ${trace_bytes}-byte trace \`firmware/trace.bin\` (2000
 ticks recorded from host closed loops by \`examples/firmware_trace.rs\`) on
 QEMU \`mps2-an386\` (Cortex-M4F) and printing every command as an f32 bit
 pattern through semihosting. \`tests/firmware_qemu.rs\` checks that the

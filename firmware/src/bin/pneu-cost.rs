@@ -4,7 +4,7 @@
 //! lines through semihosting. Under QEMU with `-icount shift=0` the virtual
 //! clock advances one nanosecond per executed instruction and mps2-an386's
 //! processor clock is 25 MHz, so one SysTick count is 40 instructions;
-//! `scripts/m4_cost.sh` runs it that way and converts the counts.
+//! `scripts/m4_cost.py` runs it that way and converts the counts.
 //!
 //! Run: `cd firmware && cargo build --release --bin pneu-cost`, then QEMU as
 //! in `.cargo/config.toml` with `-icount shift=0` added.

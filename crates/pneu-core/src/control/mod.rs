@@ -7,7 +7,11 @@
 //! law, the estimates, active projections, fault flags). `update` never
 //! allocates or panics, its commands are always finite and inside the
 //! actuator limits, `reset` returns to the initial state, and `set_config`
-//! swaps gains without touching the state (bumpless retuning).
+//! swaps gains without touching the state (bumpless retuning). Next to it,
+//! `update_commands` is the same tick (the same inlined code, so the same
+//! state and bits) returning only the commands and fault flags
+//! ([`fault::Guarded`]), with the diagnostics not computed: the entry point
+//! for firmware loops.
 //!
 //! Bad input is handled the same way everywhere, by [`fault::FaultGuard`]: a
 //! NaN, infinite or out-of-range measurement, or a zero, negative or NaN
