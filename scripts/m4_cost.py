@@ -199,7 +199,7 @@ def table(r: dict) -> str:
         fc, cc = calls[f"{name} full"], calls[f"{name} commands"]
         ticks = full["ticks"]
         fpu = [
-            per_tick(fc, k, ticks) if fc.get(k, 0) == cc.get(k, 0)
+            per_tick(fc, k, ticks) if per_tick(fc, k, ticks) == per_tick(cc, k, ticks)
             else f"{per_tick(fc, k, ticks)} / {per_tick(cc, k, ticks)}"
             for k in ["VDIV", "VSQRT"]
         ]
