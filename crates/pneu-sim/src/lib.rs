@@ -9,6 +9,7 @@ pub mod log;
 pub mod metrics;
 pub mod plant;
 pub mod record;
+pub mod recording;
 pub mod rk4;
 pub mod scenario;
 pub mod sensor;

@@ -161,6 +161,7 @@ fn kind_of(config: &ControllerConfig) -> &'static str {
         ControllerConfig::Fsbasmc(_) => "fsbasmc",
         ControllerConfig::SoftRotary(_) => "soft_rotary",
         ControllerConfig::SyncPair(_) => "sync_pair",
+        ControllerConfig::Replay(_) => "replay",
     }
 }
 
@@ -187,6 +188,13 @@ fn build(config: &ControllerConfig, period: f64) -> PyResult<(Inner, Names)> {
         }
         ControllerConfig::SyncPair(c) => {
             Inner::SyncPair(Box::new(SyncPairController::new(c, &ctx).map_err(err)?))
+        }
+        ControllerConfig::Replay(_) => {
+            return Err(sim_config_error(&SimConfigError::new(
+                "controller.kind",
+                "`replay` plays a recording through a scenario's plant (pneu.simulate); \
+                 it is not a control law to step from Python",
+            )))
         }
     };
     let c = inner.get();

@@ -80,6 +80,7 @@ pub use crate::config::deep_merge;
 pub use crate::metrics::{MetricSignal, MetricSpec, Sampling, Source};
 pub use controller::fsbasmc::{FsbasmcController, FsbasmcControllerConfig};
 pub use controller::reference_pd::{ReferencePd, ReferencePdConfig};
+pub use controller::replay::{ReplayController, ReplayControllerConfig};
 pub use controller::soft_rotary::{SoftRotaryController, SoftRotaryControllerConfig};
 pub use controller::sync_pair::{SyncPairController, SyncPairControllerConfig};
 pub use controller::{ControlInput, ControlOutput, Controller, ControllerContext};
@@ -308,6 +309,16 @@ impl PlantConfig {
         "cylinder_pair",
     ];
 
+    /// The kind's TOML spelling (`"cylinder"`).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            PlantConfig::Cylinder(_) => "cylinder",
+            PlantConfig::ReferenceCylinder(_) => "reference_cylinder",
+            PlantConfig::SoftRotary(_) => "soft_rotary",
+            PlantConfig::CylinderPair(_) => "cylinder_pair",
+        }
+    }
+
     /// Validates the section (keys relative to `[plant]`) and builds the plant.
     pub fn build(&self) -> Result<Box<dyn PlantModel>, SimConfigError> {
         Ok(match self {
@@ -345,12 +356,19 @@ pub enum ControllerConfig {
     /// SYNC's two ARC controllers with synchronisation
     /// ([`controller::sync_pair`]).
     SyncPair(Box<SyncPairControllerConfig>),
+    /// Open-loop replay of recorded commands ([`controller::replay`]).
+    Replay(ReplayControllerConfig),
 }
 
 impl ControllerConfig {
     /// The TOML spellings of the kinds.
-    pub const KINDS: &'static [&'static str] =
-        &["reference_pd", "fsbasmc", "soft_rotary", "sync_pair"];
+    pub const KINDS: &'static [&'static str] = &[
+        "reference_pd",
+        "fsbasmc",
+        "soft_rotary",
+        "sync_pair",
+        "replay",
+    ];
 
     /// Validates the section (keys relative to `[controller]`) and builds the
     /// controller for the scenario described by `ctx`.
@@ -363,6 +381,7 @@ impl ControllerConfig {
             ControllerConfig::Fsbasmc(c) => Box::new(FsbasmcController::new(c, ctx)?),
             ControllerConfig::SoftRotary(c) => Box::new(SoftRotaryController::new(c, ctx)?),
             ControllerConfig::SyncPair(c) => Box::new(SyncPairController::new(c, ctx)?),
+            ControllerConfig::Replay(c) => Box::new(ReplayController::new(c, ctx)?),
         })
     }
 }
@@ -375,6 +394,7 @@ impl<'de> Deserialize<'de> for ControllerConfig {
                 .map(|c| ControllerConfig::SoftRotary(Box::new(c))),
             "sync_pair" => SyncPairControllerConfig::from_table(rest)
                 .map(|c| ControllerConfig::SyncPair(Box::new(c))),
+            "replay" => config::variant(rest).map(ControllerConfig::Replay),
             _ => config::variant(rest).map(ControllerConfig::ReferencePd),
         })
     }

@@ -290,6 +290,9 @@ impl Simulation {
             .controller
             .build(&ctx)
             .map_err(|e| e.prefixed("controller"))?;
+        controller
+            .check_run(config.ticks(), config.plant.kind())
+            .map_err(|e| e.prefixed("controller"))?;
         let plant_names: Vec<String> = plant
             .signal_names()
             .iter()

@@ -9,7 +9,8 @@
 //! reference-cylinder benchmark, docs/reference-cylinder.md, the one
 //! controller that belongs to the simulator), and the wrappers of
 //! pneu-core's controllers [`fsbasmc`] (VERT), [`sync_pair`] (SYNC) and
-//! [`soft_rotary`] (SOFT). A wrapper maps the measurement and reference
+//! [`soft_rotary`] (SOFT); and [`replay`], which applies the commands of a
+//! recording instead of a law's (open-loop replay). A wrapper maps the measurement and reference
 //! slices onto the core controller's inputs and its outputs onto the
 //! command slice (valve voltages, PWM duties), and reports the law's terms
 //! as diagnostics. The kind dispatch is
@@ -20,6 +21,7 @@ use crate::metrics::MetricSpec;
 
 pub mod fsbasmc;
 pub mod reference_pd;
+pub mod replay;
 pub mod soft_rotary;
 pub mod sync_pair;
 
@@ -73,6 +75,14 @@ pub trait Controller {
     /// Names of its diagnostic outputs (may be empty).
     fn diagnostic_names(&self) -> Vec<String> {
         Vec::new()
+    }
+
+    /// Checks what only the whole scenario tells, once at setup: the run's
+    /// length in ticks and the plant's kind (`PlantConfig::kind`). A
+    /// controller that plays a recording refuses a run longer than it, or
+    /// a plant of another kind. Default: nothing to check.
+    fn check_run(&self, _ticks: u64, _plant_kind: &str) -> Result<(), SimConfigError> {
+        Ok(())
     }
 
     /// One control tick.
