@@ -45,6 +45,12 @@ def _simulate(
     out: str | os.PathLike[str] | None = None,
     record: bool = True,
 ) -> dict[str, Any]: ...
+def _resolve_scenario(
+    scenario: str | os.PathLike[str],
+    overrides: Mapping[str, Any] | None = None,
+    *,
+    case: str | None = None,
+) -> tuple[str, dict[str, Any]]: ...
 
 # --- models (models/) ---
 

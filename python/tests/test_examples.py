@@ -31,3 +31,11 @@ def test_monte_carlo(tmp_path: Path) -> None:
     assert p.returncode == 0, p.stderr
     assert out.stat().st_size > 20_000
     assert p.stdout.startswith("8 runs;")
+
+
+def test_calibrate_rig(tmp_path: Path) -> None:
+    out = tmp_path / "calib.png"
+    p = run("calibrate_rig.py", "--duration", "1.0", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    assert out.stat().st_size > 20_000
+    assert "on the twin: a1 =" in p.stdout

@@ -393,8 +393,56 @@ fn result_dict(py: Python<'_>, o: Outcome) -> PyResult<Bound<'_, PyDict>> {
     Ok(d)
 }
 
+/// The scenario (a built-in name, a TOML file or TOML text) with the
+/// overrides applied and, when `case` is given, that case's patch merged
+/// (the config of that one run, without `cases`), validated in full like a
+/// run (`Simulation::new`: a replay's recording is read and checked), as
+/// `(TOML text, dict)`. A multi-case scenario without `case` is refused
+/// (key `cases`, the message listing them). What `pneu.calibrate` reads
+/// nominal values from and writes calibrated scenarios with.
+#[pyfunction]
+#[pyo3(signature = (scenario, overrides=None, *, case=None))]
+pub fn _resolve_scenario<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyAny>,
+    overrides: Option<&Bound<'py, PyAny>>,
+    case: Option<&str>,
+) -> PyResult<(String, Bound<'py, PyAny>)> {
+    let list = self::overrides(overrides, None)?;
+    let config = load(scenario, &list)?;
+    let cases = config
+        .expand_cases()
+        .map_err(|e| errors::sim_config_error(&e))?;
+    let names: Vec<&str> = cases.iter().map(|(n, _)| n.as_str()).collect();
+    let pick = match case {
+        Some(c) => cases.iter().find(|(n, _)| n == c),
+        None if names == [""] => cases.first(),
+        None => None,
+    };
+    let Some((name, one)) = pick else {
+        let reason = match case {
+            Some(c) => format!("has no case `{c}` (cases: {})", names.join(", ")),
+            None => format!("has cases ({}): pick one with `case`", names.join(", ")),
+        };
+        return Err(errors::sim_config_error(&pneu_sim::SimConfigError::new(
+            "cases", reason,
+        )));
+    };
+    let prefix = if name.is_empty() {
+        String::new()
+    } else {
+        format!("cases.{name}")
+    };
+    pneu_sim::scenario::Simulation::new(one)
+        .map_err(|e| errors::sim_config_error(&e.prefixed(&prefix)))?;
+    let value = serde_json::to_value(one)
+        .map_err(|e| PyValueError::new_err(format!("cannot convert the scenario: {e}")))?;
+    Ok((one.to_toml(), json_to_py(py, &value)?))
+}
+
 /// Adds the simulation functions to `m`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(_resolve_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_toml, m)?)?;
     m.add_function(wrap_pyfunction!(_simulate, m)?)?;
