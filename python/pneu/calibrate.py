@@ -37,7 +37,8 @@ scale_s``: the simulated signal is the twin's true ``plant.s`` (at the
 recording's times), the recorded one ``measurement.s`` (else ``plant.s``,
 else a CSV column ``s``). ``scale_s`` defaults to the recording's noise
 level, estimated from its second differences (``1.4826 * MAD / sqrt(6)``,
-exact for white noise on a signal smooth at the sampling rate), so that
+exact for white noise on a signal smooth at the sampling rate; at least a
+millionth of the signal's range), so that
 residuals are in noise units: an RMS near 1 is a fit to the noise, and the
 Gauss-Newton standard errors (:mod:`pneu.identifiability`) are those of
 the noise model. A trial point whose plant diverges scores ``DIVERGED``
@@ -76,6 +77,8 @@ MODES = ("auto", "open", "closed")
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
 #: Residual per sample (noise units) of a trial point whose plant diverges.
 DIVERGED = 1e3
+#: The least noise level assumed, as a fraction of a signal's range.
+NOISE_FLOOR = 1e-6
 #: Default bound factor: a parameter of nominal value p0 is fitted in
 #: [p0 / BOUND_FACTOR, p0 * BOUND_FACTOR] unless bounds are given.
 BOUND_FACTOR = 4.0
@@ -147,17 +150,20 @@ class Experiment:
 
 def noise_scale(v: FloatArray) -> float:
     """The noise level of a recorded signal (module doc): ``1.4826 *
-    MAD(second differences) / sqrt(6)``, else their standard deviation, else
-    1e-9 of the signal's magnitude (a noise-free recording)."""
+    MAD(second differences) / sqrt(6)``, else their standard deviation, at
+    least ``NOISE_FLOOR`` of the signal's range (a quantised or noise-free
+    signal, whose second differences are mostly zero, would otherwise weigh
+    millions of times more than the others), and 1e-9 of its magnitude for a
+    constant noise-free signal."""
     d2 = np.diff(v, 2)
+    est = 0.0
     if len(d2):
         mad = float(np.median(np.abs(d2 - np.median(d2))))
-        if mad > 0:
-            return 1.4826 * mad / math.sqrt(6.0)
-        sd = float(np.std(d2))
-        if sd > 0:
-            return sd / math.sqrt(6.0)
-    return 1e-9 * max(float(np.max(np.abs(v))), 1e-300)
+        est = 1.4826 * mad / math.sqrt(6.0) if mad > 0 else float(np.std(d2)) / math.sqrt(6.0)
+    floor = NOISE_FLOOR * float(np.ptp(v))
+    if floor == 0.0:
+        floor = 1e-9 * max(float(np.max(np.abs(v))), 1e-300)
+    return max(est, floor)
 
 
 def _get(tree: Any, key: str) -> Any:

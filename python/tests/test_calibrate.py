@@ -164,6 +164,29 @@ def test_reference_cylinder_open_loop_recovers_mass_and_conductance(tmp_path: Pa
     assert r.residuals_noise["rig"]["x"] < 1.3, r.report()
 
 
+def test_soft_rotary_recovers_the_hysteresis_scale_and_valve_k_c1(tmp_path: Path) -> None:
+    """One case of the multi-case soft-rotary scenario (4 s of a1.variable):
+    hysteresis weight scale +20 %, valve K_c1 -10 %, another noise seed."""
+    nominal = pneu._pneu._resolve_scenario("soft-rotary", {"duration_s": 4.0}, case="a1.variable")[0]
+    truth = {"plant.w_h_scale": 1.08 * 1.2, "plant.k_c1_l_per_s_bar": 0.572 * 0.9}
+    rec = tmp_path / "soft.mcap"
+    pneu.simulate(nominal, {**truth, "seed": 9}, out=rec, signals=False)
+    r = pneu.calibrate(nominal, rec, list(truth), signals=["theta", "pressure"], progress=False)
+    within(r, truth, 1.0)
+    assert r.identifiable, r.report()
+
+
+def test_sync_step_recovers_a_mass_and_a_conductance_of_the_pair(tmp_path: Path) -> None:
+    """The cylinder pair (1.5 s): cylinder 1's mass +40 %, cylinder 2's valve
+    conductance -20 %, every measured signal compared."""
+    truth = {"plant.cyl1.mass_kg": 2.3 * 1.4, "plant.cyl2.valve.conductance_l_per_s_bar": 2.2 * 0.8}
+    rec = tmp_path / "sync.mcap"
+    pneu.simulate("sync-step", {**truth, "seed": 9}, duration=1.5, out=rec, signals=False)
+    r = pneu.calibrate("sync-step", rec, list(truth), progress=False)
+    within(r, truth, 1.0)
+    assert r.identifiable, r.report()
+
+
 def test_replay_through_simulate_reproduces_the_recorded_plant(tmp_path: Path) -> None:
     rec = tmp_path / "rec.mcap"
     a = pneu.simulate("sync-step", duration=0.3, out=rec)
