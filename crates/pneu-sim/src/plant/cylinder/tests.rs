@@ -1,5 +1,6 @@
 use super::*;
 use crate::rk4::Rk4Config;
+use pneu_core::consts::{G, R_AIR};
 use pneu_testkit::Lcg64;
 
 fn rk(rate: f64, substeps: u32) -> Rk4 {
