@@ -2,6 +2,7 @@
 //! a seeded sweep of operating points so the branch predictor sees variety).
 use criterion::{criterion_group, criterion_main, Criterion};
 use pneu_core::chamber::{Cylinder, CylinderConfig, Polytropic, PolytropicConfig};
+use pneu_core::num::Real;
 use pneu_testkit::Lcg64;
 use std::hint::black_box;
 
@@ -21,39 +22,34 @@ fn points() -> Vec<(f64, f64, f64, f64)> {
         .collect()
 }
 
-fn bench(c: &mut Criterion) {
-    let cy = Cylinder::new(CylinderConfig::<f64>::dgpil_25_500()).unwrap();
-    let m = Polytropic::new(PolytropicConfig::<f64>::richer_hurmuzlu()).unwrap();
-    let cy32 = Cylinder::new(CylinderConfig::<f32>::dgpil_25_500()).unwrap();
-    let m32 = Polytropic::new(PolytropicConfig::<f32>::richer_hurmuzlu()).unwrap();
-    let pts = points();
-    let mut i = 0;
-    c.bench_function("chamber/volumes+pressure_rate_net a,b f64", |b| {
-        b.iter(|| {
-            let (x, v, p, q) = pts[i & 1023];
-            i += 1;
-            let w = cy.volumes(black_box(x), black_box(v));
-            let ra = m.pressure_rate_net(black_box(p), black_box(q), w.volume_a, w.volume_rate_a);
-            let rb = m.pressure_rate_net(black_box(p), black_box(-q), w.volume_b, w.volume_rate_b);
-            black_box((ra, rb))
-        })
-    });
-    let pts32: Vec<(f32, f32, f32, f32)> = pts
+fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
+    let cy = Cylinder::new(CylinderConfig::<T>::dgpil_25_500()).unwrap();
+    let m = Polytropic::new(PolytropicConfig::<T>::richer_hurmuzlu()).unwrap();
+    let pts: Vec<(T, T, T, T)> = points()
         .iter()
-        .map(|&(x, v, p, q)| (x as f32, v as f32, p as f32, q as f32))
+        .map(|&(x, v, p, q)| (T::of(x), T::of(v), T::of(p), T::of(q)))
         .collect();
-    let mut j = 0;
-    c.bench_function("chamber/volumes+pressure_rate_net a,b f32", |b| {
-        b.iter(|| {
-            let (x, v, p, q) = pts32[j & 1023];
-            j += 1;
-            let w = cy32.volumes(black_box(x), black_box(v));
-            let ra = m32.pressure_rate_net(black_box(p), black_box(q), w.volume_a, w.volume_rate_a);
-            let rb =
-                m32.pressure_rate_net(black_box(p), black_box(-q), w.volume_b, w.volume_rate_b);
-            black_box((ra, rb))
-        })
-    });
+    let mut i = 0;
+    c.bench_function(
+        &format!("chamber/volumes+pressure_rate_net a,b {name}"),
+        |b| {
+            b.iter(|| {
+                let (x, v, p, q) = pts[i & 1023];
+                i += 1;
+                let w = cy.volumes(black_box(x), black_box(v));
+                let ra =
+                    m.pressure_rate_net(black_box(p), black_box(q), w.volume_a, w.volume_rate_a);
+                let rb =
+                    m.pressure_rate_net(black_box(p), black_box(-q), w.volume_b, w.volume_rate_b);
+                black_box((ra, rb))
+            })
+        },
+    );
+}
+
+fn bench(c: &mut Criterion) {
+    bench_type::<f64>(c, "f64");
+    bench_type::<f32>(c, "f32");
 }
 
 criterion_group!(benches, bench);

@@ -25,19 +25,7 @@ fn inputs<T: Real>() -> Vec<(FsbasmcMeasurement<T>, RefSample<T>)> {
             let t = k as f64 * 1.0e-3;
             let r = traj.sample(t);
             let y = r.pos - 2.0e-3 * (3.0 * t).sin() + 1.0e-5 * rng.next_signed();
-            (
-                FsbasmcMeasurement {
-                    pos: T::of(y),
-                    vel: T::of(f64::NAN),
-                    acc: T::of(f64::NAN),
-                },
-                RefSample {
-                    pos: T::of(r.pos),
-                    vel: T::of(r.vel),
-                    acc: T::of(r.acc),
-                    jerk: T::of(r.jerk),
-                },
-            )
+            (FsbasmcMeasurement::position(T::of(y)), RefSample::of(r))
         })
         .collect()
 }

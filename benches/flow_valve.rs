@@ -37,41 +37,44 @@ fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
         .collect();
     let (ps, pe, temp) = (T::of(6.0e5), T::of(1.013e5), T::of(293.15));
 
-    let mut i = 0usize;
-    c.bench_function(&format!("iso6358_mass_flow_bidir_{name}"), |b| {
-        b.iter(|| {
-            i = (i + 1) & 7;
-            let p = &pts[i];
-            black_box(iso.mass_flow_bidir(black_box(ps), black_box(p[1]), black_box(temp)))
-        })
+    cycled(c, &format!("iso6358_mass_flow_bidir_{name}"), &pts, |p| {
+        iso.mass_flow_bidir(black_box(ps), black_box(p[1]), black_box(temp))
     });
-    let mut i = 0usize;
-    c.bench_function(&format!("directional_valve_flows_{name}"), |b| {
-        b.iter(|| {
-            i = (i + 1) & 7;
-            let p = &pts[i];
-            black_box(valve.flows_command(
-                black_box(p[0]),
-                black_box(ps),
-                black_box(pe),
-                black_box(p[1]),
-                black_box(p[2]),
-                black_box(temp),
-            ))
-        })
+    cycled(c, &format!("directional_valve_flows_{name}"), &pts, |p| {
+        valve.flows_command(
+            black_box(p[0]),
+            black_box(ps),
+            black_box(pe),
+            black_box(p[1]),
+            black_box(p[2]),
+            black_box(temp),
+        )
     });
-    let mut i = 0usize;
-    c.bench_function(&format!("directional_valve_inverse_a_{name}"), |b| {
-        b.iter(|| {
-            i = (i + 1) & 7;
-            let p = &pts[i];
-            black_box(valve.command_for_flow_a(
+    cycled(
+        c,
+        &format!("directional_valve_inverse_a_{name}"),
+        &pts,
+        |p| {
+            valve.command_for_flow_a(
                 black_box(p[3]),
                 black_box(ps),
                 black_box(pe),
                 black_box(p[1]),
                 black_box(temp),
-            ))
+            )
+        },
+    );
+}
+
+/// Benchmarks `f` on the 8 points in turn (the index advances by one per
+/// iteration, wrapping with a mask).
+fn cycled<P, R>(c: &mut Criterion, id: &str, pts: &[P], mut f: impl FnMut(&P) -> R) {
+    assert_eq!(pts.len(), 8);
+    let mut i = 0usize;
+    c.bench_function(id, |b| {
+        b.iter(|| {
+            i = (i + 1) & 7;
+            black_box(f(&pts[i]))
         })
     });
 }

@@ -4,7 +4,8 @@
 //! docs/performance.md. Run with
 //! `cargo bench --bench hysteresis -- --warm-up-time 1 --measurement-time 3`.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::measurement::WallTime;
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 use pneu::core::hysteresis::{Mpi, MpiInverse, MpiParams};
 use pneu::core::Real;
 use pneu_testkit::Lcg64;
@@ -28,37 +29,39 @@ fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
 
     let mut fwd = Mpi::new(params).unwrap();
     let mut inv = MpiInverse::new(params).unwrap();
-    let mut i = 0usize;
-    group.bench_function(format!("forward_inverse/{name}"), |b| {
-        b.iter(|| {
-            let x = xs[i & (LEN - 1)];
-            i += 1;
-            inv.inverse(fwd.forward(black_box(x)))
-        })
+    cycled(&mut group, &format!("forward_inverse/{name}"), &xs, |x| {
+        inv.inverse(fwd.forward(black_box(x)))
     });
 
     let mut fwd = Mpi::new(params).unwrap();
-    let mut i = 0usize;
-    group.bench_function(format!("forward/{name}"), |b| {
-        b.iter(|| {
-            let x = xs[i & (LEN - 1)];
-            i += 1;
-            fwd.forward(black_box(x))
-        })
+    cycled(&mut group, &format!("forward/{name}"), &xs, |x| {
+        fwd.forward(black_box(x))
     });
 
     let mut inv = MpiInverse::new(params).unwrap();
     let mut f = Mpi::new(params).unwrap();
     let zs: Vec<T> = xs.iter().map(|&x| f.forward(x)).collect();
-    let mut i = 0usize;
-    group.bench_function(format!("inverse/{name}"), |b| {
-        b.iter(|| {
-            let z = zs[i & (LEN - 1)];
-            i += 1;
-            inv.inverse(black_box(z))
-        })
+    cycled(&mut group, &format!("inverse/{name}"), &zs, |z| {
+        inv.inverse(black_box(z))
     });
     group.finish();
+}
+
+/// Benchmarks `f` on the `LEN` samples in turn.
+fn cycled<T: Copy, R>(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    id: &str,
+    samples: &[T],
+    mut f: impl FnMut(T) -> R,
+) {
+    let mut i = 0usize;
+    group.bench_function(id, |b| {
+        b.iter(|| {
+            let x = samples[i & (LEN - 1)];
+            i += 1;
+            f(x)
+        })
+    });
 }
 
 fn mpi(c: &mut Criterion) {

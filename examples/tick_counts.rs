@@ -21,10 +21,9 @@ use pneu::core::control::arc_motion::{ArcMotion, ArcMotionConfig, ArcMotionRefer
 use pneu::core::control::arc_pressure::{
     ArcPressure, ArcPressureConfig, CylinderMeasurement, PressureReference,
 };
-use pneu::core::control::fault::FaultConfig;
 use pneu::core::control::fsbasmc::{Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
 use pneu::core::control::pid::{
-    PidConfig, PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
+    PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
 };
 use pneu::core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference,
@@ -187,19 +186,7 @@ fn run_fsbasmc<T: Real>(n: usize) -> Result<f64, String> {
             let t = k as f64 * 1.0e-3;
             let r = traj.sample(t);
             let y = r.pos - 2.0e-3 * (3.0 * t).sin() + 2.0e-5 * noise.next_centred();
-            (
-                FsbasmcMeasurement {
-                    pos: T::of(y),
-                    vel: T::of(f64::NAN),
-                    acc: T::of(f64::NAN),
-                },
-                RefSample {
-                    pos: T::of(r.pos),
-                    vel: T::of(r.vel),
-                    acc: T::of(r.acc),
-                    jerk: T::of(r.jerk),
-                },
-            )
+            (FsbasmcMeasurement::position(T::of(y)), RefSample::of(r))
         })
         .collect();
     let mut ctl =
@@ -233,21 +220,12 @@ fn run_pid<T: Real>(n: usize) -> Result<f64, String> {
             )
         })
         .collect();
-    let mut pid = PidPosition::new(PidPositionConfig {
-        pid: PidConfig {
-            kp: T::of(60.0),
-            ki: T::of(100.0),
-            kd: T::of(5.0),
-            derivative_cutoff_hz: T::of(100.0),
-            out_min: T::zero(),
-            out_max: T::of(10.0),
-        },
-        offset: T::of(5.0),
-        x_min: T::of(-0.01),
-        x_max: T::of(0.51),
-        safe_command: T::of(5.0),
-        fault: FaultConfig::default(),
-    })
+    let mut pid = PidPosition::new(PidPositionConfig::mpye_dgpil_25_500(
+        T::of(60.0),
+        T::of(100.0),
+        T::of(5.0),
+        T::of(100.0),
+    ))
     .map_err(|e| e.to_string())?;
     let dt = T::of(1e-3);
     let mut sum = 0.0;

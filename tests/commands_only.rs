@@ -10,7 +10,7 @@ mod rel_common;
 use pneu_core::control::fault::{FaultConfig, Guarded};
 use pneu_core::control::fsbasmc::{Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
 use pneu_core::control::pid::{
-    PidConfig, PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
+    PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
 };
 use pneu_core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference, VolumeMode,
@@ -18,25 +18,8 @@ use pneu_core::control::soft_rotary::{
 use pneu_core::num::Real;
 use pneu_core::trajectory::RefSample;
 use proptest::prelude::*;
-use rel_common::{config, corrupted, period};
+use rel_common::{config, corrupted, period, CYL, MREF};
 
-/// Cylinder measurement ranges: x, v, p_a, p_b, p_s.
-const CYL: &[(f64, f64)] = &[
-    (0.0, 0.5),
-    (-0.5, 0.5),
-    (1.0e5, 7.0e5),
-    (1.0e5, 7.0e5),
-    (5.0e5, 7.0e5),
-];
-/// Motion reference ranges: pos, vel, acc, jerk, counter p, counter rate.
-const MREF: &[(f64, f64)] = &[
-    (0.05, 0.45),
-    (-0.3, 0.3),
-    (-5.0, 5.0),
-    (-100.0, 100.0),
-    (2.0e5, 4.0e5),
-    (-1.0e4, 1.0e4),
-];
 /// Soft rotary: angle, pressure, regulator pressure; reference angle, rate.
 const SOFT: &[(f64, f64)] = &[(-0.5, 3.5), (1.0e5, 1.9e5), (1.9e5, 2.1e5)];
 const SOFT_REF: &[(f64, f64)] = &[(0.3, 1.5), (-1.0, 1.0)];
@@ -155,21 +138,7 @@ fn fsbasmc<T: Real>(s: &[(Vec<f64>, Vec<f64>, f64, bool)]) -> Result<(), TestCas
 }
 
 fn pid_position<T: Real>(s: &[(Vec<f64>, Vec<f64>, f64, bool)]) -> Result<(), TestCaseError> {
-    let cfg = PidPositionConfig {
-        pid: PidConfig {
-            kp: t(40.0),
-            ki: t(10.0),
-            kd: t(2.0),
-            derivative_cutoff_hz: t(50.0),
-            out_min: T::zero(),
-            out_max: t(10.0),
-        },
-        offset: t(5.0),
-        x_min: t(-0.01),
-        x_max: t(0.51),
-        safe_command: t(5.0),
-        fault: FaultConfig::default(),
-    };
+    let cfg = rel_common::pid_position_config::<T>();
     let mut a = PidPosition::new(cfg).unwrap();
     let mut b = a;
     for (m, r, dt, retune) in s {

@@ -36,13 +36,8 @@ fn inputs(dir: &str, target: &str) -> Vec<(String, Vec<u8>)> {
 /// Deterministic bytes (xorshift64), lengths 0..1200, half of them built
 /// from plausible floats with occasional raw bit patterns.
 fn random_inputs(seed: u64) -> Vec<Vec<u8>> {
-    let mut s = seed | 1;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        s
-    };
+    let mut rng = pneu_testkit::XorShift64(seed | 1);
+    let mut next = move || rng.next_u64();
     (0..2000)
         .map(|k| {
             let len = (next() % 1200) as usize;

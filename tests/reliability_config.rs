@@ -30,8 +30,8 @@ use pneu_core::friction::{KarnoppConfig, PistonConfig, StribeckConfig};
 use pneu_core::hysteresis::{Deadzone, DeadzoneParams};
 use pneu_core::hysteresis::{Mpi, MpiParams};
 use pneu_core::hysteresis::{Pi, PiParams};
-use pneu_core::rls::{Rls, RlsConfig};
-use pneu_core::rls::{SMatrix, SVector};
+use pneu_core::rls::Rls;
+use pneu_core::rls::SMatrix;
 use pneu_core::trajectory::{
     PieceConfig, Piecewise, PiecewiseConfig, Poly5Config, SegmentConfig, SineConfig,
     SmoothStepConfig,
@@ -409,27 +409,13 @@ fn projection_config_matrix() {
     check_count("projection_config_matrix", n);
 }
 
-fn rls_base() -> RlsConfig<f64, 2> {
-    RlsConfig {
-        lambda: 0.98,
-        alpha: 0.5,
-        nu: 1.0,
-        p0: SVector::from([100.0, 100.0]),
-        p_max: 1.0e3,
-        q: 1.0e-6,
-        theta_min: SVector::from([-5.0, 0.1]),
-        theta_max: SVector::from([5.0, 10.0]),
-        theta0: SVector::from([0.0, 1.0]),
-    }
-}
-
 #[test]
 fn rls_config_matrix() {
     let n = matrix(
         "rls_config_matrix",
         &[],
         &[],
-        rls_base(),
+        rel_common::rls_config(),
         |c| Rls::new(*c).map(|_| ()),
         [
             ("lambda > 1", |c| c.lambda = 1.0 + 1e-9, "lambda", OOR),

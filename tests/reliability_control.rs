@@ -23,25 +23,7 @@ use pneu_core::control::sync::SyncPid;
 use pneu_core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference};
 use pneu_core::trajectory::RefSample;
 use proptest::prelude::*;
-use rel_common::{any_f64, config, corrupted, inside, period};
-
-/// Cylinder measurement ranges: x, v, p_a, p_b, p_s.
-const CYL: &[(f64, f64)] = &[
-    (0.0, 0.5),
-    (-0.5, 0.5),
-    (1.0e5, 7.0e5),
-    (1.0e5, 7.0e5),
-    (5.0e5, 7.0e5),
-];
-/// Motion reference ranges: pos, vel, acc, jerk, counter p, counter rate.
-const MREF: &[(f64, f64)] = &[
-    (0.05, 0.45),
-    (-0.3, 0.3),
-    (-5.0, 5.0),
-    (-100.0, 100.0),
-    (2.0e5, 4.0e5),
-    (-1.0e4, 1.0e4),
-];
+use rel_common::{any_f64, config, corrupted, inside, period, CYL, MREF};
 
 fn cyl(v: &[f64]) -> CylinderMeasurement<f64> {
     CylinderMeasurement {

@@ -14,7 +14,7 @@ use pneu_core::filter::{
 };
 use pneu_core::hysteresis::{Deadzone, DeadzoneParams, Mpi, MpiInverse, MpiParams};
 use pneu_core::hysteresis::{Pi, PiParams, Play};
-use pneu_core::rls::{Rls, RlsConfig};
+use pneu_core::rls::Rls;
 use pneu_core::rls::{SMatrix, SVector};
 use pneu_core::trajectory::{
     Poly5, Poly5Config, RefSample, Sine, SineConfig, SmoothStep, SmoothStepConfig, Trajectory,
@@ -42,20 +42,6 @@ fn proj_cfg(full: bool) -> ProjectionConfig<f64, 3> {
 
 fn in_box(x: &SVector<f64, 3>, lo: &SVector<f64, 3>, hi: &SVector<f64, 3>) -> bool {
     (0..3).all(|j| inside(x[j], lo[j], hi[j]))
-}
-
-fn rls_cfg() -> RlsConfig<f64, 2> {
-    RlsConfig {
-        lambda: 0.98,
-        alpha: 0.5,
-        nu: 1.0,
-        p0: SVector::from([100.0, 100.0]),
-        p_max: 1.0e3,
-        q: 1.0e-6,
-        theta_min: SVector::from([-5.0, 0.1]),
-        theta_max: SVector::from([5.0, 10.0]),
-        theta0: SVector::from([0.0, 1.0]),
-    }
 }
 
 /// `P` symmetric (exactly), positive definite (Cholesky succeeds), finite,
@@ -125,7 +111,7 @@ proptest! {
             any::<bool>(),
         ), 1..300),
     ) {
-        let mut r = Rls::new(rls_cfg()).unwrap();
+        let mut r = Rls::new(rel_common::rls_config()).unwrap();
         for (phi, y, dt, cont) in s {
             let phi = SVector::from(phi);
             let before = (*r.estimate(), *r.covariance());
@@ -142,7 +128,7 @@ proptest! {
     /// the trace bound holds at every step (no wind-up).
     #[test]
     fn rls_no_windup_without_excitation(phi in [-1e-3..1e-3f64, -1e-3..1e-3f64], n in 1usize..3000) {
-        let mut r = Rls::new(rls_cfg()).unwrap();
+        let mut r = Rls::new(rel_common::rls_config()).unwrap();
         let phi = SVector::from(phi);
         for k in 0..n {
             let f = if k % 2 == 0 { phi } else { SVector::zeros() };

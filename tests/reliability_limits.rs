@@ -11,11 +11,8 @@ use pneu_core::control::arc_motion::{ArcMotion, ArcMotionConfig, ArcMotionRefere
 use pneu_core::control::arc_pressure::{
     ArcPressure, ArcPressureConfig, CylinderMeasurement, PressureReference,
 };
-use pneu_core::control::fault::FaultConfig;
 use pneu_core::control::fsbasmc::{Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
-use pneu_core::control::pid::{
-    PidConfig, PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
-};
+use pneu_core::control::pid::{PidPosition, PositionMeasurement, PositionReference};
 use pneu_core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference,
 };
@@ -287,21 +284,7 @@ fn fsbasmc<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
 }
 
 fn pid_position<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = PidPositionConfig {
-        pid: PidConfig {
-            kp: t(40.0),
-            ki: t(10.0),
-            kd: t(2.0),
-            derivative_cutoff_hz: t(50.0),
-            out_min: T::zero(),
-            out_max: t(10.0),
-        },
-        offset: t(5.0),
-        x_min: t(-0.01),
-        x_max: t(0.51),
-        safe_command: t(5.0),
-        fault: FaultConfig::default(),
-    };
+    let preset = rel_common::pid_position_config::<T>();
     let mut c = PidPosition::new(preset).unwrap();
     for &op in ops {
         let out = match op {

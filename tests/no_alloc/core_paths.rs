@@ -7,9 +7,8 @@ use pneu::core::chamber::{
 };
 use pneu::core::consts::{P_ATM, T_REF};
 use pneu::core::control::arc_pressure::{CylinderMeasurement, PressureReference};
-use pneu::core::control::fault::FaultConfig;
 use pneu::core::control::pid::{
-    PidConfig, PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
+    PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
 };
 use pneu::core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference};
 use pneu::core::filter::*;
@@ -226,21 +225,9 @@ fn adaptation_paths() -> f64 {
 
 /// The controllers, with bad measurements and periods mixed in.
 fn controller_paths() -> f64 {
-    let mut pid = PidPosition::new(PidPositionConfig {
-        pid: PidConfig {
-            kp: 60.0,
-            ki: 100.0,
-            kd: 5.0,
-            derivative_cutoff_hz: 100.0,
-            out_min: 0.0,
-            out_max: 10.0,
-        },
-        offset: 5.0,
-        x_min: -0.01,
-        x_max: 0.51,
-        safe_command: 5.0,
-        fault: FaultConfig::default(),
-    })
+    let mut pid = PidPosition::new(PidPositionConfig::mpye_dgpil_25_500(
+        60.0, 100.0, 5.0, 100.0,
+    ))
     .unwrap();
     let mut pair = SyncPair::new(SyncPairConfig::<f64>::sync_paper()).unwrap();
     let counter = PressureReference::constant_gauge(2.0e5, 101_325.0);
@@ -259,12 +246,7 @@ fn controller_paths() -> f64 {
             m2.p_a = f64::NAN;
         }
         let r = SyncPairReference {
-            motion: RefSample {
-                pos: 0.1,
-                vel: 0.0,
-                acc: 0.0,
-                jerk: 0.0,
-            },
+            motion: RefSample::at_rest(0.1),
             counter,
         };
         let out = pair.update(&[m, m2], &r, 1e-3);

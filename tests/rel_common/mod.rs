@@ -3,10 +3,29 @@
 //! plausible, sometimes corrupted" sample streams.
 #![allow(dead_code)]
 
-use pneu_core::control::fault::FaultConfig;
-use pneu_core::control::pid::{PidConfig, PidPositionConfig};
+use pneu_core::control::pid::PidPositionConfig;
+use pneu_core::num::Real;
+use pneu_core::rls::{RlsConfig, SVector};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, FileFailurePersistence};
+
+/// Cylinder measurement ranges: x, v, p_a, p_b, p_s.
+pub const CYL: &[(f64, f64)] = &[
+    (0.0, 0.5),
+    (-0.5, 0.5),
+    (1.0e5, 7.0e5),
+    (1.0e5, 7.0e5),
+    (5.0e5, 7.0e5),
+];
+/// Motion reference ranges: pos, vel, acc, jerk, counter p, counter rate.
+pub const MREF: &[(f64, f64)] = &[
+    (0.05, 0.45),
+    (-0.3, 0.3),
+    (-5.0, 5.0),
+    (-100.0, 100.0),
+    (2.0e5, 4.0e5),
+    (-1.0e4, 1.0e4),
+];
 
 /// Special values every float input is tried with.
 pub const SPECIALS: [f64; 14] = [
@@ -94,20 +113,22 @@ pub fn inside(x: f64, lo: f64, hi: f64) -> bool {
 
 /// The position PID of the reliability and soak tests: valve command
 /// 0..10 V around the 5 V neutral, a 0.5 m stroke with 1 cm margins.
-pub fn pid_position_config() -> PidPositionConfig<f64> {
-    PidPositionConfig {
-        pid: PidConfig {
-            kp: 40.0,
-            ki: 10.0,
-            kd: 2.0,
-            derivative_cutoff_hz: 50.0,
-            out_min: 0.0,
-            out_max: 10.0,
-        },
-        offset: 5.0,
-        x_min: -0.01,
-        x_max: 0.51,
-        safe_command: 5.0,
-        fault: FaultConfig::default(),
+pub fn pid_position_config<T: Real>() -> PidPositionConfig<T> {
+    PidPositionConfig::mpye_dgpil_25_500(T::of(40.0), T::of(10.0), T::of(2.0), T::of(50.0))
+}
+
+/// A two-parameter RLS of the reliability tests: forgetting 0.98, `theta`
+/// in [-5, 5] x [0.1, 10] from (0, 1).
+pub fn rls_config() -> RlsConfig<f64, 2> {
+    RlsConfig {
+        lambda: 0.98,
+        alpha: 0.5,
+        nu: 1.0,
+        p0: SVector::from([100.0, 100.0]),
+        p_max: 1.0e3,
+        q: 1.0e-6,
+        theta_min: SVector::from([-5.0, 0.1]),
+        theta_max: SVector::from([5.0, 10.0]),
+        theta0: SVector::from([0.0, 1.0]),
     }
 }

@@ -115,15 +115,14 @@ impl<E: nalgebra::Scalar + Copy + Default, const R: usize, const C: usize> At<us
     for nalgebra::SMatrix<E, R, C>
 {
     type Item = E;
+    /// The element at the linear (column-major) index `i`.
     #[inline(always)]
     fn at(&self, i: usize) -> E {
-        self.get(i).copied().unwrap_or_default()
+        self.as_slice().at(i)
     }
     #[inline(always)]
     fn put(&mut self, i: usize, v: E) {
-        if let Some(slot) = self.get_mut(i) {
-            *slot = v;
-        }
+        self.as_mut_slice().put(i, v)
     }
 }
 

@@ -50,6 +50,17 @@ impl<T: Real> RefSample<T> {
             jerk: T::zero(),
         }
     }
+
+    /// The `f64` sample `r` in the precision `T` (each field by
+    /// [`Real::of`]).
+    pub fn of(r: RefSample<f64>) -> Self {
+        Self {
+            pos: T::of(r.pos),
+            vel: T::of(r.vel),
+            acc: T::of(r.acc),
+            jerk: T::of(r.jerk),
+        }
+    }
 }
 
 /// A reference trajectory.

@@ -366,6 +366,36 @@ impl<T: Real> ValveFlows<T> {
     }
 }
 
+/// The constructor and the spool accessors of a valve built on
+/// `Metering` (field `m`), written into its `impl<T: Real>` block.
+macro_rules! metered_valve {
+    () => {
+        /// Validates `config` and precomputes the metering constants.
+        pub fn new(config: ProportionalValveConfig<T>) -> Result<Self, ConfigError> {
+            Ok(Self {
+                m: Metering::new(config)?,
+            })
+        }
+
+        /// The validated configuration.
+        pub fn config(&self) -> &ProportionalValveConfig<T> {
+            &self.m.config
+        }
+
+        /// Spool position X \[m\] for command `u` (VERT eq. 1, `u`
+        /// saturated to `[u_min, u_max]`); NaN gives the neutral spool (0).
+        pub fn spool(&self, u: T) -> T {
+            self.m.spool(u)
+        }
+
+        /// A spool lag state at the neutral position, using the config's
+        /// `tau`.
+        pub fn spool_lag(&self) -> SpoolLag<T> {
+            SpoolLag::from_config(&self.m.config)
+        }
+    };
+}
+
 /// Proportional 5/3 directional valve (VERT eq. 1-2, with the ISO 6358
 /// law of SOFT eq. 1 on each metering edge).
 ///
@@ -382,28 +412,7 @@ pub struct DirectionalValve<T> {
 }
 
 impl<T: Real> DirectionalValve<T> {
-    /// Validates `config` and precomputes the metering constants.
-    pub fn new(config: ProportionalValveConfig<T>) -> Result<Self, ConfigError> {
-        Ok(Self {
-            m: Metering::new(config)?,
-        })
-    }
-
-    /// The validated configuration.
-    pub fn config(&self) -> &ProportionalValveConfig<T> {
-        &self.m.config
-    }
-
-    /// Spool position X \[m\] for command `u` (VERT eq. 1, `u` saturated
-    /// to `[u_min, u_max]`); NaN gives the neutral spool (0).
-    pub fn spool(&self, u: T) -> T {
-        self.m.spool(u)
-    }
-
-    /// A spool lag state at the neutral position, using the config's `tau`.
-    pub fn spool_lag(&self) -> SpoolLag<T> {
-        SpoolLag::from_config(&self.m.config)
-    }
+    metered_valve!();
 
     /// Edge mass flows [kg/s] at spool position `x` \[m\] (e.g. from
     /// [`SpoolLag`]), supply `p_s`, exhaust `p_e`, chamber pressures `p_a`,
@@ -496,27 +505,7 @@ pub struct ChamberValve<T> {
 }
 
 impl<T: Real> ChamberValve<T> {
-    /// Validates `config` and precomputes the metering constants.
-    pub fn new(config: ProportionalValveConfig<T>) -> Result<Self, ConfigError> {
-        Ok(Self {
-            m: Metering::new(config)?,
-        })
-    }
-
-    /// The validated configuration.
-    pub fn config(&self) -> &ProportionalValveConfig<T> {
-        &self.m.config
-    }
-
-    /// Spool position X \[m\] for command `u` (saturated); NaN gives 0.
-    pub fn spool(&self, u: T) -> T {
-        self.m.spool(u)
-    }
-
-    /// A spool lag state at the neutral position, using the config's `tau`.
-    pub fn spool_lag(&self) -> SpoolLag<T> {
-        SpoolLag::from_config(&self.m.config)
-    }
+    metered_valve!();
 
     /// Edge mass flows [kg/s] at spool position `x` \[m\], supply `p_s`,
     /// exhaust `p_e`, chamber pressure `p` [Pa abs], temperature `temp` \[K\].

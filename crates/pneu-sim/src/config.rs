@@ -273,6 +273,11 @@ pub fn check_range(
     }
 }
 
+/// [`check_range`] with the closed interval `[lo, hi]`.
+pub fn check_closed(key: &str, x: f64, lo: f64, hi: f64) -> Result<f64, SimConfigError> {
+    check_range(key, x, lo, true, hi, true)
+}
+
 /// [`check_range`] with the interval `(lo, hi]`.
 pub fn check_pos_max(key: &str, x: f64, hi: f64) -> Result<f64, SimConfigError> {
     check_range(key, x, 0.0, false, hi, true)

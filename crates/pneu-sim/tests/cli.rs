@@ -4,6 +4,7 @@
 //! left behind).
 
 use mcap::MessageStream;
+use pneu_testkit::logs::{assert_run_topics, assert_summary_head, file_names};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::{Command, Output};
@@ -18,15 +19,6 @@ fn pneu_sim(dir: &Path, args: &[&str]) -> Output {
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
-}
-
-fn files(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// Messages per topic of an MCAP file.
@@ -71,7 +63,7 @@ fn list_and_show() {
         "{}",
         text(&out.stderr)
     );
-    assert!(files(dir.path()).is_empty());
+    assert!(file_names(dir.path()).is_empty());
 }
 
 /// The default scenario is sync-step: the metrics of the
@@ -85,26 +77,14 @@ fn run_without_arguments_runs_sync_step_here() {
     assert!(stdout.contains("sync-step: 4000 ticks"), "{stdout}");
     assert!(stdout.contains("sync.max_abs_error_m"), "{stdout}");
     assert_eq!(
-        files(dir.path()),
+        file_names(dir.path()),
         ["sync-step.mcap", "sync-step.summary.json"]
     );
     let s: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir.path().join("sync-step.summary.json")).unwrap(),
     )
     .unwrap();
-    for k in [
-        "scenario",
-        "duration_s",
-        "control_rate_hz",
-        "wall_time_s",
-        "metrics",
-        "faults",
-    ] {
-        assert!(s.get(k).is_some(), "{k}");
-    }
-    assert_eq!(s["scenario"], "sync-step");
-    assert_eq!(s["duration_s"], 4.0);
-    assert_eq!(s["control_rate_hz"], 1000.0);
+    assert_summary_head(&s, "sync-step", 4.0, 1000.0);
     let m = &s["metrics"];
     for k in [
         "cyl1.max_abs_error_m",
@@ -121,20 +101,8 @@ fn run_without_arguments_runs_sync_step_here() {
     assert!(m["cyl2.max_abs_error_m"].as_f64().unwrap() <= 3.2e-3, "{m}");
     assert!(m["sync.max_abs_error_m"].as_f64().unwrap() <= 3.3e-3, "{m}");
     let c = counts(&dir.path().join("sync-step.mcap"));
-    for topic in [
-        "/command",
-        "/diagnostics",
-        "/estimates",
-        "/measurement",
-        "/plant",
-        "/reference",
-    ] {
-        assert_eq!(c.get(topic), Some(&4000), "{topic}: {c:?}");
-    }
-    assert!(
-        c.values().all(|&n| n == 4000),
-        "one message per channel per tick: {c:?}"
-    );
+    // One message per channel per tick.
+    assert_run_topics(&c, 4000);
 }
 
 /// sync-step by name with `--set`: adaptation off makes the errors larger.
@@ -175,7 +143,7 @@ fn sync_step_summary_and_the_adaptation_ablation() {
     for (a, b) in on.iter().zip(&off) {
         assert!(*b > 2.0 * a, "adaptation on {on:?}, off {off:?}");
     }
-    assert_eq!(files(dir.path()), ["off.json", "on.json"], "no log");
+    assert_eq!(file_names(dir.path()), ["off.json", "on.json"], "no log");
 }
 
 #[test]
@@ -197,7 +165,7 @@ fn run_with_options_and_a_file() {
         ],
     );
     assert!(out.status.success(), "{}", text(&out.stderr));
-    assert_eq!(files(dir.path()), ["a.json", "a.mcap"]);
+    assert_eq!(file_names(dir.path()), ["a.json", "a.mcap"]);
     let c = counts(&dir.path().join("a.mcap"));
     assert_eq!(c["/fault_events"], 2);
     for (topic, n) in &c {
@@ -221,7 +189,7 @@ fn run_with_options_and_a_file() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(text(&out.stdout).contains("mine: 100 ticks"));
     assert_eq!(
-        files(dir.path()),
+        file_names(dir.path()),
         ["a.json", "a.mcap", "mine.summary.json", "mine.toml"]
     );
 }
@@ -239,9 +207,9 @@ fn log_compression_option_selects_the_chunk_compression() {
         assert!(err.contains("--log-compression"), "{err}");
         assert!(err.contains("zstd, lz4, none"), "{err}");
         assert!(
-            files(dir.path()).is_empty(),
+            file_names(dir.path()).is_empty(),
             "{bad}: {:?}",
-            files(dir.path())
+            file_names(dir.path())
         );
     }
     // Each value, and the default (zstd).
@@ -344,9 +312,9 @@ fn bad_input_exits_2_names_the_key_and_leaves_no_file() {
         let err = text(&out.stderr);
         assert!(err.contains(message), "{args:?}: {err}");
         assert!(
-            files(dir.path()).is_empty(),
+            file_names(dir.path()).is_empty(),
             "{args:?}: {:?}",
-            files(dir.path())
+            file_names(dir.path())
         );
     }
     // An unknown scenario, a missing file, a file with a bad key.
@@ -372,11 +340,11 @@ fn bad_input_exits_2_names_the_key_and_leaves_no_file() {
     let out = pneu_sim(dir.path(), &["run", "broken.toml"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("not valid TOML"));
-    assert_eq!(files(dir.path()), ["bad.toml", "broken.toml"]);
+    assert_eq!(file_names(dir.path()), ["bad.toml", "broken.toml"]);
     // A usage error (clap) is status 2 too.
     let out = pneu_sim(dir.path(), &["run", "--duration", "abc"]);
     assert_eq!(out.status.code(), Some(2));
-    assert_eq!(files(dir.path()), ["bad.toml", "broken.toml"]);
+    assert_eq!(file_names(dir.path()), ["bad.toml", "broken.toml"]);
 }
 
 #[test]
@@ -402,7 +370,11 @@ fn a_diverging_run_exits_1_with_a_valid_log() {
         "{err}"
     );
     assert!(err.contains("holds the 117 ticks"), "{err}");
-    assert_eq!(files(dir.path()), ["reference-cylinder.mcap"], "no summary");
+    assert_eq!(
+        file_names(dir.path()),
+        ["reference-cylinder.mcap"],
+        "no summary"
+    );
     let c = counts(&dir.path().join("reference-cylinder.mcap"));
     assert!(c.values().all(|&n| n == 117), "{c:?}");
 }
@@ -474,7 +446,7 @@ fn sigint_and_sigterm_finish_the_log_and_the_summary() {
             c.values().all(|&n| n == ticks),
             "{signal}: {c:?} vs {ticks}"
         );
-        assert_eq!(files(dir.path()), ["r.mcap", "s.json"], "{signal}");
+        assert_eq!(file_names(dir.path()), ["r.mcap", "s.json"], "{signal}");
     }
 }
 
@@ -496,7 +468,7 @@ fn sigterm_during_a_multi_case_run_closes_the_current_log() {
     let out = interrupted(dir.path(), &args, "sr.a1.fixed.mcap", "TERM");
     assert_eq!(out.status.code(), Some(130), "{}", text(&out.stderr));
     assert_eq!(
-        files(dir.path()),
+        file_names(dir.path()),
         ["soft-rotary.summary.json", "sr.a1.fixed.mcap"]
     );
     let s: serde_json::Value = serde_json::from_str(
@@ -538,26 +510,38 @@ fn full_disk_and_unwritable_paths_exit_1_without_a_panic() {
         std::fs::metadata("/dev/full").is_ok(),
         "the device is still there"
     );
-    assert!(files(dir.path()).is_empty(), "{:?}", files(dir.path()));
+    assert!(
+        file_names(dir.path()).is_empty(),
+        "{:?}",
+        file_names(dir.path())
+    );
     // A log file that cannot be created (no file can be made in /proc).
     let err = run(&["--out", "/proc/pneu-sim-test.mcap", "--summary", "s.json"]);
     assert!(
         err.contains("cannot create the log file /proc/pneu-sim-test.mcap"),
         "{err}"
     );
-    assert!(files(dir.path()).is_empty(), "{:?}", files(dir.path()));
+    assert!(
+        file_names(dir.path()).is_empty(),
+        "{:?}",
+        file_names(dir.path())
+    );
     // A summary that cannot be created fails before the run: no log either.
     let err = run(&["--out", "r.mcap", "--summary", "/proc/pneu-sim-test.json"]);
     assert!(
         err.contains("cannot create the summary /proc/pneu-sim-test.json"),
         "{err}"
     );
-    assert!(files(dir.path()).is_empty(), "{:?}", files(dir.path()));
+    assert!(
+        file_names(dir.path()).is_empty(),
+        "{:?}",
+        file_names(dir.path())
+    );
     // A summary on a full disk fails when it is written: the log is
     // complete and kept.
     let err = run(&["--out", "r.mcap", "--summary", "/dev/full"]);
     assert!(err.contains("cannot write the summary /dev/full"), "{err}");
-    assert_eq!(files(dir.path()), ["r.mcap"]);
+    assert_eq!(file_names(dir.path()), ["r.mcap"]);
     let c = counts(&dir.path().join("r.mcap"));
     assert!(c.values().all(|&n| n == 1000), "{c:?}");
 }
@@ -590,7 +574,7 @@ fn soft_rotary_runs_its_eight_cases_into_one_summary() {
     let mut expected = want.clone();
     expected.push("soft-rotary.summary.json".into());
     expected.sort();
-    assert_eq!(files(dir.path()), expected);
+    assert_eq!(file_names(dir.path()), expected);
     for f in &want {
         let c = counts(&dir.path().join(f));
         for topic in [

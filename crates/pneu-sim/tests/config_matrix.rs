@@ -17,7 +17,7 @@ use pneu_sim::config::Override;
 use pneu_sim::scenario::builtin::BUILTIN;
 use pneu_sim::scenario::{ScenarioConfig, Simulation};
 use pneu_sim::SimConfigError;
-use std::path::Path;
+use pneu_testkit::logs::file_names;
 use std::process::Command;
 
 /// One `[[faults]]` entry of each kind on targets every cylinder scenario
@@ -559,15 +559,6 @@ fn reversed_bounds_unsorted_tables_and_unknown_keys_are_rejected() {
     println!("{pairs} reversed bounds, {unsorted} unsorted tables, {unknown} unknown keys");
 }
 
-fn files(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
-
 /// Real `pneu-sim run` invocations on keys taken from the walk (the first,
 /// middle and last numeric key of each built-in scenario), bad through
 /// `--set` and in a file: exit status 2, the key in the message, no file
@@ -579,20 +570,24 @@ fn the_command_exits_2_and_leaves_no_file() {
         let n = leaves.len();
         for l in [&leaves[0], &leaves[n / 2], &leaves[n - 1]] {
             let dir = tempfile::tempdir().unwrap();
-            let out = Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
-                .args(["run", b.name, "--set", &format!("{}=nan", l.path)])
-                .current_dir(dir.path())
-                .output()
-                .unwrap();
-            let err = String::from_utf8_lossy(&out.stderr);
-            assert_eq!(out.status.code(), Some(2), "{} {}: {err}", b.name, l.path);
-            assert!(
-                err.contains(&format!("{}`", l.path)),
-                "{} {}: {err}",
-                b.name,
-                l.path
-            );
-            assert!(files(dir.path()).is_empty());
+            // Runs the command in `dir`: exit status 2, the key in the message.
+            let refused = |args: &[&str]| {
+                let out = Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
+                    .args(args)
+                    .current_dir(dir.path())
+                    .output()
+                    .unwrap();
+                let err = String::from_utf8_lossy(&out.stderr);
+                assert_eq!(out.status.code(), Some(2), "{} {}: {err}", b.name, l.path);
+                assert!(
+                    err.contains(&format!("{}`", l.path)),
+                    "{} {}: {err}",
+                    b.name,
+                    l.path
+                );
+            };
+            refused(&["run", b.name, "--set", &format!("{}=nan", l.path)]);
+            assert!(file_names(dir.path()).is_empty());
             // The same value in a scenario file.
             let mut table: toml::Table = toml::from_str(b.toml).unwrap();
             set(&l.path, "-inf").apply(&mut table).unwrap();
@@ -601,20 +596,8 @@ fn the_command_exits_2_and_leaves_no_file() {
                 toml::to_string(&table).unwrap(),
             )
             .unwrap();
-            let out = Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
-                .args(["run", "bad.toml", "--out", "o.mcap", "--summary", "o.json"])
-                .current_dir(dir.path())
-                .output()
-                .unwrap();
-            let err = String::from_utf8_lossy(&out.stderr);
-            assert_eq!(out.status.code(), Some(2), "{} {}: {err}", b.name, l.path);
-            assert!(
-                err.contains(&format!("{}`", l.path)),
-                "{} {}: {err}",
-                b.name,
-                l.path
-            );
-            assert_eq!(files(dir.path()), ["bad.toml"]);
+            refused(&["run", "bad.toml", "--out", "o.mcap", "--summary", "o.json"]);
+            assert_eq!(file_names(dir.path()), ["bad.toml"]);
         }
     }
 }

@@ -3,12 +3,11 @@
 //! ablations (adaptation off, synchronisation off) and the MCAP log (one
 //! message per channel per tick, the estimates and diagnostics logged).
 
-use mcap::MessageStream;
 use pneu_sim::config::Override;
 use pneu_sim::log::{LogOptions, McapLogger};
 use pneu_sim::scenario::builtin::{load_builtin, DEFAULT_SCENARIO};
 use pneu_sim::scenario::{RunOptions, RunSummary, Simulation};
-use std::collections::BTreeMap;
+use pneu_testkit::logs::{assert_fields, assert_run_topics, topic_fields};
 
 fn run(sets: &[String]) -> RunSummary {
     let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
@@ -131,40 +130,9 @@ fn the_log_has_one_message_per_channel_per_tick_with_estimates() {
     let s = sim.run(Some(&mut log), RunOptions::default()).unwrap();
     assert_eq!(s.ticks, 500);
     let bytes = log.into_inner().unwrap().into_inner();
-    let mut counts = BTreeMap::new();
-    let mut fields: BTreeMap<String, Vec<String>> = BTreeMap::new();
-    for m in MessageStream::new(&bytes).unwrap() {
-        let m = m.unwrap();
-        *counts.entry(m.channel.topic.clone()).or_insert(0u64) += 1;
-        fields.entry(m.channel.topic.clone()).or_insert_with(|| {
-            let schema: serde_json::Value =
-                serde_json::from_slice(&m.channel.schema.as_ref().unwrap().data).unwrap();
-            schema["properties"]
-                .as_object()
-                .unwrap()
-                .keys()
-                .cloned()
-                .collect()
-        });
-    }
-    let topics: Vec<&str> = counts.keys().map(String::as_str).collect();
-    assert_eq!(
-        topics,
-        [
-            "/command",
-            "/diagnostics",
-            "/estimates",
-            "/measurement",
-            "/plant",
-            "/reference"
-        ]
-    );
-    assert!(counts.values().all(|&n| n == 500), "{counts:?}");
-    let has = |topic: &str, names: &[&str]| {
-        for n in names {
-            assert!(fields[topic].iter().any(|f| f == n), "{topic} lacks {n}");
-        }
-    };
+    let (counts, fields) = topic_fields(&bytes);
+    assert_run_topics(&counts, 500);
+    let has = |topic: &str, names: &[&str]| assert_fields(&fields, topic, names);
     has(
         "/estimates",
         &[

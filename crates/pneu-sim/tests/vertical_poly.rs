@@ -5,12 +5,11 @@
 //! per tick (read back with the Rust `mcap` reader: the Python `mcap`
 //! package is not installed here).
 
-use mcap::MessageStream;
 use pneu_sim::config::Override;
 use pneu_sim::log::{LogOptions, McapLogger};
 use pneu_sim::scenario::builtin::load_builtin;
 use pneu_sim::scenario::{RunOptions, RunSummary, Simulation};
-use std::collections::BTreeMap;
+use pneu_testkit::logs::{assert_fields, assert_run_topics, assert_summary_head, topic_fields};
 use std::path::Path;
 use std::process::Command;
 
@@ -37,34 +36,6 @@ fn run(sets: &[&str]) -> RunSummary {
 }
 
 /// Messages per topic and the sorted schema fields per topic.
-fn read_log(bytes: &[u8]) -> (BTreeMap<String, u64>, BTreeMap<String, Vec<String>>) {
-    let mut counts = BTreeMap::new();
-    let mut fields = BTreeMap::new();
-    for msg in MessageStream::new(bytes).unwrap() {
-        let msg = msg.unwrap();
-        let topic = msg.channel.topic.clone();
-        *counts.entry(topic.clone()).or_insert(0u64) += 1;
-        fields.entry(topic).or_insert_with(|| {
-            let schema: serde_json::Value =
-                serde_json::from_slice(&msg.channel.schema.as_ref().unwrap().data).unwrap();
-            let mut f: Vec<String> = schema["properties"]
-                .as_object()
-                .unwrap()
-                .keys()
-                .cloned()
-                .collect();
-            f.sort();
-            f
-        });
-    }
-    let summary = mcap::Summary::read(bytes).unwrap().expect("a summary");
-    assert_eq!(
-        summary.stats.unwrap().message_count,
-        counts.values().sum::<u64>()
-    );
-    (counts, fields)
-}
-
 #[test]
 fn library_run_tracks_the_path_within_the_measured_bound() {
     let c = config(&[]);
@@ -100,25 +71,9 @@ fn library_run_tracks_the_path_within_the_measured_bound() {
     // The piston ends near the end of the path (200 mm up from 0.1 m).
     assert!((s.final_state["x"] - 0.3).abs() < MAX_ERROR_BOUND_M);
     // One message per channel per tick, with the adapter's fields.
-    let (counts, fields) = read_log(&bytes);
-    let topics: Vec<&str> = counts.keys().map(String::as_str).collect();
-    assert_eq!(
-        topics,
-        [
-            "/command",
-            "/diagnostics",
-            "/estimates",
-            "/measurement",
-            "/plant",
-            "/reference"
-        ]
-    );
-    assert!(counts.values().all(|&n| n == 3000), "{counts:?}");
-    let has = |topic: &str, names: &[&str]| {
-        for n in names {
-            assert!(fields[topic].iter().any(|f| f == n), "{topic}: {n}");
-        }
-    };
+    let (counts, fields) = topic_fields(&bytes);
+    assert_run_topics(&counts, 3000);
+    let has = |topic: &str, names: &[&str]| assert_fields(&fields, topic, names);
     has("/measurement", &["x", "p_a", "p_b"]);
     has("/command", &["u", "u_applied"]);
     has(
@@ -238,19 +193,7 @@ fn cli_runs_the_scenario_and_writes_the_summary() {
     assert_eq!(names, ["s.json"], "--no-log writes no MCAP file");
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
-    for k in [
-        "scenario",
-        "duration_s",
-        "control_rate_hz",
-        "wall_time_s",
-        "metrics",
-        "faults",
-    ] {
-        assert!(s.get(k).is_some(), "{k}");
-    }
-    assert_eq!(s["scenario"], "vertical-poly");
-    assert_eq!(s["duration_s"], 3.0);
-    assert_eq!(s["control_rate_hz"], 1000.0);
+    assert_summary_head(&s, "vertical-poly", 3.0, 1000.0);
     // The command gives the library's numbers.
     let lib = run(&[]);
     for k in ["max_abs_error_m", "rms_error_m", "u_rms"] {
@@ -280,7 +223,7 @@ fn cli_log_has_one_message_per_channel_per_tick() {
         String::from_utf8_lossy(&out.stderr)
     );
     let bytes = std::fs::read(dir.path().join("v.mcap")).unwrap();
-    let (counts, _) = read_log(&bytes);
+    let (counts, _) = topic_fields(&bytes);
     assert_eq!(counts.len(), 6, "{counts:?}");
     assert!(counts.values().all(|&n| n == 500), "{counts:?}");
 }

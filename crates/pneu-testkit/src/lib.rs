@@ -1,12 +1,15 @@
 //! Test support shared by pneu's unit tests, cross-crate tests, benchmarks
 //! and examples: seeded pseudo-random generators ([`rng`]) whose streams
 //! the tests rely on bit for bit, and the counting global allocator with
-//! the quietest-of-N rule ([`alloc`]).
+//! the quietest-of-N rule ([`alloc`]) and, with the `logs` feature, readers
+//! of the simulator's output ([`logs`]: MCAP topics and fields, summaries).
 //!
 //! Nothing here depends on pneu's crates, so each of them can take this
 //! crate as a dev-dependency.
 
 pub mod alloc;
+#[cfg(feature = "logs")]
+pub mod logs;
 pub mod rng;
 
 pub use rng::{Lcg64, SplitMix64, XorShift64, XorShift64Star};

@@ -104,6 +104,8 @@ impl XorShift64 {
         self.0
     }
 
+    uniform_from_bits!();
+
     /// Uniform in `[-0.5, 0.5)`.
     #[inline]
     pub fn next_centred(&mut self) -> f64 {

@@ -269,6 +269,18 @@ pub struct FsbasmcMeasurement<T> {
     pub acc: T,
 }
 
+impl<T: Real> FsbasmcMeasurement<T> {
+    /// A position \[m\] alone, velocity and acceleration NaN: the
+    /// measurement of an encoder-only loop (`Position` derivatives).
+    pub fn position(pos: T) -> Self {
+        Self {
+            pos,
+            vel: T::of(f64::NAN),
+            acc: T::of(f64::NAN),
+        }
+    }
+}
+
 /// Fourier basis `[1, cos(theta), sin(theta), ..., cos(H theta), sin(H
 /// theta)]` without its constant entry 1.
 #[derive(Debug, Clone, Copy, PartialEq)]

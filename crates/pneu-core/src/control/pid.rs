@@ -239,6 +239,32 @@ pub struct PidPositionConfig<T> {
     pub fault: FaultConfig,
 }
 
+impl<T: Real> PidPositionConfig<T> {
+    /// A position loop on a 0.5 m stroke (a DGPIL-25-500 class cylinder)
+    /// driving a 0-10 V proportional valve with its neutral at 5 V (an
+    /// MPYE class valve): command limits 0 and 10 V, offset and safe command
+    /// at the neutral, positions plausible in [-0.01, 0.51] m (1 cm
+    /// margins), the default fault policy. `kp` [V/m], `ki` [V/(m s)], `kd`
+    /// [V s/m], `derivative_cutoff_hz` \[Hz\].
+    pub fn mpye_dgpil_25_500(kp: T, ki: T, kd: T, derivative_cutoff_hz: T) -> Self {
+        Self {
+            pid: PidConfig {
+                kp,
+                ki,
+                kd,
+                derivative_cutoff_hz,
+                out_min: T::zero(),
+                out_max: T::of(10.0),
+            },
+            offset: T::of(5.0),
+            x_min: T::of(-0.01),
+            x_max: T::of(0.51),
+            safe_command: T::of(5.0),
+            fault: FaultConfig::default(),
+        }
+    }
+}
+
 /// Measurements of [`PidPosition`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PositionMeasurement<T> {

@@ -89,6 +89,21 @@ fn rows_to_numpy(py: Python<'_>, v: Vec<f64>, cols: usize) -> PyResult<Bound<'_,
 // RLS
 // ---------------------------------------------------------------------------
 
+macro_rules! each {
+    ($ty:ident, $m:expr, |$x:ident| $body:expr) => {
+        match $m {
+            $ty::N1($x) => $body,
+            $ty::N2($x) => $body,
+            $ty::N3($x) => $body,
+            $ty::N4($x) => $body,
+            $ty::N5($x) => $body,
+            $ty::N6($x) => $body,
+        }
+    };
+}
+
+/// One variant per size of the const-generic core type, with the
+/// estimate as a `Vec`.
 macro_rules! sized {
     ($name:ident, $core:ident) => {
         #[derive(Clone)]
@@ -100,21 +115,28 @@ macro_rules! sized {
             N5($core<f64, 5>),
             N6($core<f64, 6>),
         }
+
+        impl $name {
+            fn estimate(&self) -> Vec<f64> {
+                each!($name, self, |x| x.estimate().iter().copied().collect())
+            }
+        }
     };
 }
 
 sized!(RlsN, CoreRls);
 sized!(ProjN, CoreProjection);
 
-macro_rules! each {
-    ($ty:ident, $m:expr, |$x:ident| $body:expr) => {
-        match $m {
-            $ty::N1($x) => $body,
-            $ty::N2($x) => $body,
-            $ty::N3($x) => $body,
-            $ty::N4($x) => $body,
-            $ty::N5($x) => $body,
-            $ty::N6($x) => $body,
+/// `$ty::N<n>($make!(n))` for a size `n` in 1..=6 (checked before).
+macro_rules! by_size {
+    ($ty:ident, $n:expr, $make:ident) => {
+        match $n {
+            1 => $ty::N1($make!(1)),
+            2 => $ty::N2($make!(2)),
+            3 => $ty::N3($make!(3)),
+            4 => $ty::N4($make!(4)),
+            5 => $ty::N5($make!(5)),
+            _ => $ty::N6($make!(6)),
         }
     };
 }
@@ -209,18 +231,13 @@ impl Rls {
         }
         macro_rules! mk {
             ($k:literal) => {
-                make::<$k>(&t0, &lo, &hi, &p0, lambda_, alpha, nu, p_max, q)
+                make::<$k>(&t0, &lo, &hi, &p0, lambda_, alpha, nu, p_max, q)?
             };
         }
-        let inner = match n {
-            1 => RlsN::N1(mk!(1)?),
-            2 => RlsN::N2(mk!(2)?),
-            3 => RlsN::N3(mk!(3)?),
-            4 => RlsN::N4(mk!(4)?),
-            5 => RlsN::N5(mk!(5)?),
-            _ => RlsN::N6(mk!(6)?),
-        };
-        Ok(Self { inner, n })
+        Ok(Self {
+            inner: by_size!(RlsN, n, mk),
+            n,
+        })
     }
 
     /// Number of parameters.
@@ -232,12 +249,7 @@ impl Rls {
     /// The current estimate.
     #[getter]
     fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        let v: Vec<f64> = each!(RlsN, &self.inner, |r| r
-            .estimate()
-            .iter()
-            .copied()
-            .collect());
-        to_numpy(py, v).into_any()
+        to_numpy(py, self.inner.estimate()).into_any()
     }
 
     /// The covariance P (n x n).
@@ -274,22 +286,7 @@ impl Rls {
         phi: &Bound<'py, PyAny>,
         y: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let p = vector_any(phi, "phi", self.n)?;
-        let d = PyDict::new(py);
-        each!(RlsN, &mut self.inner, |r| {
-            let s = r.update(&sv(&p), y);
-            d.set_item("error", s.error)?;
-            d.set_item("updated", s.updated)?;
-            d.set_item("forgetting", s.forgetting)?;
-            d.set_item("saturated", s.saturated)?;
-            d.set_item("reset", s.reset)?;
-            d.set_item("active", s.active.to_vec())?;
-            d.set_item(
-                "estimate",
-                r.estimate().iter().copied().collect::<Vec<f64>>(),
-            )?;
-        });
-        Ok(d)
+        self.step(py, phi, y, None)
     }
 
     /// One continuous-time update over the period `dt` [s] (SYNC
@@ -301,22 +298,7 @@ impl Rls {
         y: f64,
         dt: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let p = vector_any(phi, "phi", self.n)?;
-        let d = PyDict::new(py);
-        each!(RlsN, &mut self.inner, |r| {
-            let s = r.update_continuous(&sv(&p), y, dt);
-            d.set_item("error", s.error)?;
-            d.set_item("updated", s.updated)?;
-            d.set_item("forgetting", s.forgetting)?;
-            d.set_item("saturated", s.saturated)?;
-            d.set_item("reset", s.reset)?;
-            d.set_item("active", s.active.to_vec())?;
-            d.set_item(
-                "estimate",
-                r.estimate().iter().copied().collect::<Vec<f64>>(),
-            )?;
-        });
-        Ok(d)
+        self.step(py, phi, y, Some(dt))
     }
 
     /// Discrete updates over the rows of `phi` (shape (k, n)) and `y`
@@ -361,6 +343,35 @@ impl Rls {
     /// Back to theta0 and P0.
     fn reset(&mut self) {
         each!(RlsN, &mut self.inner, |r| r.reset());
+    }
+}
+
+impl Rls {
+    /// One update (discrete, or continuous-time over `dt`) as the dict of
+    /// `update`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        phi: &Bound<'py, PyAny>,
+        y: f64,
+        dt: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let p = vector_any(phi, "phi", self.n)?;
+        let d = PyDict::new(py);
+        each!(RlsN, &mut self.inner, |r| {
+            let s = match dt {
+                Some(dt) => r.update_continuous(&sv(&p), y, dt),
+                None => r.update(&sv(&p), y),
+            };
+            d.set_item("error", s.error)?;
+            d.set_item("updated", s.updated)?;
+            d.set_item("forgetting", s.forgetting)?;
+            d.set_item("saturated", s.saturated)?;
+            d.set_item("reset", s.reset)?;
+            d.set_item("active", s.active.to_vec())?;
+        });
+        d.set_item("estimate", self.inner.estimate())?;
+        Ok(d)
     }
 }
 
@@ -419,28 +430,21 @@ impl Projection {
                 m
             }
         };
-        let make = |n_: usize| -> PyResult<ProjN> {
-            macro_rules! mk {
-                ($k:literal) => {{
-                    let cfg = ProjectionConfig::<f64, $k> {
-                        gamma: SMatrix::from_fn(|i, j| g[i * $k + j]),
-                        min: sv(&lo),
-                        max: sv(&hi),
-                        initial: sv(&init),
-                    };
-                    CoreProjection::new(cfg).map_err(|e| config_error_in(&e, ""))?
-                }};
-            }
-            Ok(match n_ {
-                1 => ProjN::N1(mk!(1)),
-                2 => ProjN::N2(mk!(2)),
-                3 => ProjN::N3(mk!(3)),
-                4 => ProjN::N4(mk!(4)),
-                5 => ProjN::N5(mk!(5)),
-                _ => ProjN::N6(mk!(6)),
-            })
-        };
-        Ok(Self { inner: make(n)?, n })
+        macro_rules! mk {
+            ($k:literal) => {{
+                let cfg = ProjectionConfig::<f64, $k> {
+                    gamma: SMatrix::from_fn(|i, j| g[i * $k + j]),
+                    min: sv(&lo),
+                    max: sv(&hi),
+                    initial: sv(&init),
+                };
+                CoreProjection::new(cfg).map_err(|e| config_error_in(&e, ""))?
+            }};
+        }
+        Ok(Self {
+            inner: by_size!(ProjN, n, mk),
+            n,
+        })
     }
 
     /// Number of parameters.
@@ -452,12 +456,7 @@ impl Projection {
     /// The current estimate.
     #[getter]
     fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        let v: Vec<f64> = each!(ProjN, &self.inner, |p| p
-            .estimate()
-            .iter()
-            .copied()
-            .collect());
-        to_numpy(py, v).into_any()
+        to_numpy(py, self.inner.estimate()).into_any()
     }
 
     /// One step of length `dt` [s] with the adaptation function `tau`;

@@ -382,11 +382,9 @@ fn number_texts_are_serde_json_s() {
         f64::INFINITY,
         f64::NEG_INFINITY,
     ];
-    let mut x = 0x2545_f491_4f6c_dd1d_u64;
+    let mut rng = pneu_testkit::XorShift64(0x2545_f491_4f6c_dd1d);
     for _ in 0..5000 {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
+        let x = rng.next_u64();
         values.push(f64::from_bits(x));
         values.push((x % 1000) as f64 * 1e-3);
     }

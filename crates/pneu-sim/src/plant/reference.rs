@@ -49,7 +49,7 @@
 //! | p_b(1 s) | 450581.57938029035 Pa |
 //! | RMS tracking error | 0.005566253031958398 m |
 
-use crate::config::{check_pos_max, check_range};
+use crate::config::{check_closed, check_pos_max, check_range};
 use crate::error::SimConfigError;
 use crate::plant::cylinder::{ChamberParams, InitialState, StribeckParams};
 use crate::plant::{command, PlantModel};
@@ -156,21 +156,12 @@ impl ReferenceCylinderConfig {
     /// `[exhaust_abs_pa, supply_abs_pa]` and the position in `[0, L]`.
     pub fn validate(&self) -> Result<(), SimConfigError> {
         check_pos_max("gas_constant_j_kg_k", self.gas_constant_j_kg_k, 1e4)?;
-        check_range(
-            "temperature_k",
-            self.temperature_k,
-            200.0,
-            true,
-            400.0,
-            true,
-        )?;
-        check_range(
+        check_closed("temperature_k", self.temperature_k, 200.0, 400.0)?;
+        check_closed(
             "reference_temperature_k",
             self.reference_temperature_k,
             200.0,
-            true,
             400.0,
-            true,
         )?;
         check_pos_max(
             "reference_density_kg_m3",
@@ -193,10 +184,10 @@ impl ReferenceCylinderConfig {
             .map_err(|e| e.prefixed("friction"))?;
         let i = &self.initial;
         let pre = |e: SimConfigError| e.prefixed("initial");
-        check_range("x_m", i.x_m, 0.0, true, l, true).map_err(pre)?;
-        check_range("v_m_s", i.v_m_s, -100.0, true, 100.0, true).map_err(pre)?;
-        check_range("p_a_abs_pa", i.p_a_abs_pa, pe, true, ps, true).map_err(pre)?;
-        check_range("p_b_abs_pa", i.p_b_abs_pa, pe, true, ps, true).map_err(pre)?;
+        check_closed("x_m", i.x_m, 0.0, l).map_err(pre)?;
+        check_closed("v_m_s", i.v_m_s, -100.0, 100.0).map_err(pre)?;
+        check_closed("p_a_abs_pa", i.p_a_abs_pa, pe, ps).map_err(pre)?;
+        check_closed("p_b_abs_pa", i.p_b_abs_pa, pe, ps).map_err(pre)?;
         Ok(())
     }
 }

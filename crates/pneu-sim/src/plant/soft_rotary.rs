@@ -41,7 +41,7 @@
 //! Signals: `pressure` (P, Pa abs), `theta` (rad), `tof` (l, m), `volume`
 //! (m^3), `p_reg` (Pa abs), `theta_eq` (rad), `torque` (N m).
 
-use crate::config::{check_pos_max, check_range};
+use crate::config::{check_closed, check_pos_max, check_range};
 use crate::error::SimConfigError;
 use crate::metrics::Stat;
 use crate::metrics::{MetricSignal, MetricSpec, Sampling, Source};
@@ -164,14 +164,7 @@ impl SoftRotaryPlantConfig {
             1e6,
             true,
         )?;
-        check_range(
-            "temperature_k",
-            self.temperature_k,
-            200.0,
-            true,
-            400.0,
-            true,
-        )?;
+        check_closed("temperature_k", self.temperature_k, 200.0, 400.0)?;
         let k1 = check_pos_max("k_c1_l_per_s_bar", self.k_c1_l_per_s_bar, 10.0)?;
         check_range(
             "k_c0_l_per_s_bar",
@@ -184,9 +177,9 @@ impl SoftRotaryPlantConfig {
         let b = check_range("b", self.b, 0.0, false, 1.0, false)?;
         check_range("laminar_ratio", self.laminar_ratio, b, false, 1.0, true)?;
         check_pos_max("k_l1_m2", self.k_l1_m2, 1.0)?;
-        check_range("k_l0_m3", self.k_l0_m3, -1.0, true, 1.0, true)?;
+        check_closed("k_l0_m3", self.k_l0_m3, -1.0, 1.0)?;
         check_pos_max("tof_at_zero_m", self.tof_at_zero_m, 1.0)?;
-        check_range("tof_per_rad_m", self.tof_per_rad_m, 0.0, true, 1.0, true)?;
+        check_closed("tof_per_rad_m", self.tof_per_rad_m, 0.0, 1.0)?;
         check_pos_max("w_h_scale", self.w_h_scale, 10.0)?;
         check_pos_max("w_d_scale", self.w_d_scale, 10.0)?;
         check_pos_max("threshold_scale", self.threshold_scale, 10.0)?;
@@ -200,14 +193,12 @@ impl SoftRotaryPlantConfig {
             self.load_stiffness_nm_per_rad,
             1e4,
         )?;
-        check_range("load_nm", self.load_nm, -100.0, true, 100.0, true)?;
-        check_range(
+        check_closed("load_nm", self.load_nm, -100.0, 100.0)?;
+        check_closed(
             "initial_rotation_deg",
             self.initial_rotation_deg,
             0.0,
-            true,
             180.0,
-            true,
         )?;
         for theta in [0.0, 180.0 * DEG] {
             let v = self.k_l1_m2 * (self.tof_at_zero_m + self.tof_per_rad_m * theta) + self.k_l0_m3;

@@ -16,25 +16,23 @@ pub struct Builtin {
     pub toml: &'static str,
 }
 
+/// `Builtin`s of the files `scenarios/NAME.toml`, one per name given.
+macro_rules! builtins {
+    ($($name:literal),* $(,)?) => {
+        &[$(Builtin {
+            name: $name,
+            toml: include_str!(concat!("../../../../scenarios/", $name, ".toml")),
+        }),*]
+    };
+}
+
 /// Every built-in scenario, in the order `pneu-sim list` prints them.
-pub const BUILTIN: &[Builtin] = &[
-    Builtin {
-        name: "reference-cylinder",
-        toml: include_str!("../../../../scenarios/reference-cylinder.toml"),
-    },
-    Builtin {
-        name: "vertical-poly",
-        toml: include_str!("../../../../scenarios/vertical-poly.toml"),
-    },
-    Builtin {
-        name: "soft-rotary",
-        toml: include_str!("../../../../scenarios/soft-rotary.toml"),
-    },
-    Builtin {
-        name: "sync-step",
-        toml: include_str!("../../../../scenarios/sync-step.toml"),
-    },
-];
+pub const BUILTIN: &[Builtin] = builtins!(
+    "reference-cylinder",
+    "vertical-poly",
+    "soft-rotary",
+    "sync-step",
+);
 
 /// The built-in scenario called `name`.
 pub fn builtin(name: &str) -> Option<&'static Builtin> {

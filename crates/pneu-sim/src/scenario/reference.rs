@@ -7,7 +7,7 @@
 //! polynomial of VERT, the soft-rotary cases of SOFT) are variants of
 //! [`ReferenceConfig`] returning a `Box<dyn` [`Reference`]`>`.
 
-use crate::config::{self, check_range};
+use crate::config::{self, check_closed, check_range};
 use crate::error::SimConfigError;
 use pneu_core::trajectory::{Poly5, Poly5Config, SmoothStep, SmoothStepConfig, Trajectory};
 use serde::{Deserialize, Deserializer, Serialize};
@@ -132,8 +132,8 @@ impl SmoothStepRef {
     pub fn new(config: &SmoothStepRefConfig) -> Result<Self, SimConfigError> {
         let name = &config.output;
         check_output_name(name)?;
-        check_range("start", config.start, -1e6, true, 1e6, true)?;
-        check_range("end", config.end, -1e6, true, 1e6, true)?;
+        check_closed("start", config.start, -1e6, 1e6)?;
+        check_closed("end", config.end, -1e6, 1e6)?;
         check_range("pole_rad_s", config.pole_rad_s, 0.0, false, 1e4, true)?;
         let step = SmoothStep::new(SmoothStepConfig {
             start: config.start,
@@ -182,10 +182,10 @@ impl Sine {
         let name = &config.output;
         check_output_name(name)?;
         check_output_name(name)?;
-        check_range("offset", config.offset, -1e6, true, 1e6, true)?;
-        check_range("amplitude", config.amplitude, -1e6, true, 1e6, true)?;
-        check_range("frequency_hz", config.frequency_hz, 0.0, true, 1e4, true)?;
-        check_range("phase_rad", config.phase_rad, -1e3, true, 1e3, true)?;
+        check_closed("offset", config.offset, -1e6, 1e6)?;
+        check_closed("amplitude", config.amplitude, -1e6, 1e6)?;
+        check_closed("frequency_hz", config.frequency_hz, 0.0, 1e4)?;
+        check_closed("phase_rad", config.phase_rad, -1e3, 1e3)?;
         Ok(Self {
             omega: 2.0 * PI * config.frequency_hz,
             names: [
@@ -254,9 +254,9 @@ impl Poly5Ref {
     pub fn new(config: &Poly5RefConfig) -> Result<Self, SimConfigError> {
         let name = &config.output;
         check_output_name(name)?;
-        check_range("start", config.start, -1e6, true, 1e6, true)?;
-        check_range("end", config.end, -1e6, true, 1e6, true)?;
-        check_range("t0_s", config.t0_s, 0.0, true, 1e6, true)?;
+        check_closed("start", config.start, -1e6, 1e6)?;
+        check_closed("end", config.end, -1e6, 1e6)?;
+        check_closed("t0_s", config.t0_s, 0.0, 1e6)?;
         check_range("duration_s", config.duration_s, 0.0, false, 1e6, true)?;
         let path = Poly5::new(Poly5Config {
             start: config.start,

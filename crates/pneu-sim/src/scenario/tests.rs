@@ -5,7 +5,7 @@ use super::*;
 use crate::config::Override;
 use crate::log::{LogOptions, McapLogger, StopFlag};
 use mcap::MessageStream;
-use std::collections::BTreeMap;
+use pneu_testkit::logs::{assert_summary_head, topic_fields};
 
 fn with(sets: &[&str]) -> Result<ScenarioConfig, ScenarioError> {
     let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
@@ -233,31 +233,6 @@ fn errors_name_the_key_path_and_the_range() {
     ));
 }
 
-/// Reads an MCAP file: messages per topic, the schema fields per topic and
-/// the metadata records.
-fn read_log(bytes: &[u8]) -> (BTreeMap<String, u64>, BTreeMap<String, Vec<String>>) {
-    let mut counts = BTreeMap::new();
-    let mut fields = BTreeMap::new();
-    for msg in MessageStream::new(bytes).unwrap() {
-        let msg = msg.unwrap();
-        let topic = msg.channel.topic.clone();
-        *counts.entry(topic.clone()).or_insert(0u64) += 1;
-        fields.entry(topic).or_insert_with(|| {
-            let schema: serde_json::Value =
-                serde_json::from_slice(&msg.channel.schema.as_ref().unwrap().data).unwrap();
-            let mut f: Vec<String> = schema["properties"]
-                .as_object()
-                .unwrap()
-                .keys()
-                .cloned()
-                .collect();
-            f.sort();
-            f
-        });
-    }
-    (counts, fields)
-}
-
 fn logged_run(
     c: &ScenarioConfig,
     options: RunOptions<'_>,
@@ -280,7 +255,7 @@ fn log_has_one_message_per_channel_per_tick() {
     let (r, bytes) = logged_run(&c, RunOptions::default());
     let s = r.unwrap();
     assert_eq!(s.ticks, 300);
-    let (counts, fields) = read_log(&bytes);
+    let (counts, fields) = topic_fields(&bytes);
     let topics: Vec<&str> = counts.keys().map(String::as_str).collect();
     assert_eq!(
         topics,
@@ -335,19 +310,7 @@ fn summary_has_the_issue_keys_and_the_benchmark_metrics() {
         .run_unlogged(RunOptions::default())
         .unwrap();
     let json = serde_json::to_value(&s).unwrap();
-    for k in [
-        "scenario",
-        "duration_s",
-        "control_rate_hz",
-        "wall_time_s",
-        "metrics",
-        "faults",
-    ] {
-        assert!(json.get(k).is_some(), "{k}");
-    }
-    assert_eq!(json["scenario"], "reference-cylinder");
-    assert_eq!(json["duration_s"], 1.0);
-    assert_eq!(json["control_rate_hz"], 1000.0);
+    assert_summary_head(&json, "reference-cylinder", 1.0, 1000.0);
     assert!(s.wall_time_s > 0.0);
     let m = json["metrics"].as_object().unwrap();
     let keys: Vec<&str> = m.keys().map(String::as_str).collect();
@@ -385,7 +348,7 @@ fn faults_act_and_are_recorded() {
     let s = r.unwrap();
     let edges: Vec<(usize, f64)> = s.faults.iter().map(|f| (f.event, f.t_s)).collect();
     assert_eq!(edges, [(0, 0.2), (0, 0.3), (1, 0.4), (1, 0.45), (2, 0.5)]);
-    let (counts, _) = read_log(&bytes);
+    let (counts, _) = topic_fields(&bytes);
     assert_eq!(counts["/fault_events"], 5);
     assert_eq!(counts["/faults"], 600);
     let mut stuck = Vec::new();
@@ -429,7 +392,7 @@ fn divergence_stops_with_a_closed_log() {
     assert!((0.116..0.117).contains(&t_s), "{t_s}");
     assert_eq!(component, "v");
     assert_eq!(log.unwrap().messages["/plant"], 117);
-    let (counts, _) = read_log(&bytes);
+    let (counts, _) = topic_fields(&bytes);
     assert!(counts.values().all(|&n| n == 117), "{counts:?}");
     let e = RunError::Diverged {
         t_s,
@@ -467,7 +430,7 @@ fn the_stop_flag_ends_the_run_and_finishes_the_log() {
     assert!(s.interrupted);
     assert_eq!(s.ticks, 400);
     assert_eq!(s.duration_s, 0.4);
-    let (counts, _) = read_log(&bytes);
+    let (counts, _) = topic_fields(&bytes);
     assert!(counts.values().all(|&n| n == 400), "{counts:?}");
     assert_eq!(
         calls,

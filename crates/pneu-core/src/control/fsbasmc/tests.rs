@@ -252,7 +252,8 @@ fn hinf_run(offset: f64, start_exact: bool, unmatched: bool, dt: f64, t_end: f64
     run
 }
 
-/// The H-infinity tracking bound derived in the module docs holds along
+/// The H-infinity tracking bound (docs/derivations.md, "H-infinity
+/// tracking property") holds along
 /// simulated runs of the 1 kHz law: in its final form
 /// `int s^2 <= 4 rho^2 V(0) + 4 rho^4 int eps^2`, and in the integrated
 /// form `V(T) + int s^2 / (4 rho^2) <= V(0) + rho^2 int eps^2` at every
@@ -1182,12 +1183,7 @@ fn toy_loop<T: Real, const H: usize>(cfg: FsbasmcConfig<f64>) -> (f64, f64) {
                 vel: T::of(x[1]),
                 acc: T::of(x[2]),
             },
-            &RefSample {
-                pos: T::of(r.pos),
-                vel: T::of(r.vel),
-                acc: T::of(r.acc),
-                jerk: T::of(r.jerk),
-            },
+            &RefSample::of(r),
             T::of(dt),
         );
         let u = out.command.to_f64();
@@ -1407,17 +1403,8 @@ fn run_rig<T: Real>(cfg: FsbasmcConfig<f64>, t_end: f64, cycle: bool) -> RigRun 
         let t = k as f64 * dt;
         let r = rig_reference(t, cycle);
         let out = c.update(
-            &FsbasmcMeasurement {
-                pos: T::of(rig.encoder()),
-                vel: T::of(f64::NAN),
-                acc: T::of(f64::NAN),
-            },
-            &RefSample {
-                pos: T::of(r.pos),
-                vel: T::of(r.vel),
-                acc: T::of(r.acc),
-                jerk: T::of(r.jerk),
-            },
+            &FsbasmcMeasurement::position(T::of(rig.encoder())),
+            &RefSample::of(r),
             T::of(dt),
         );
         let u = out.command.to_f64();

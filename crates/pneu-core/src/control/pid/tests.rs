@@ -132,44 +132,14 @@ fn bad_input_leaves_the_state_alone() {
     }
 }
 
-fn position_config() -> PidPositionConfig<f64> {
-    PidPositionConfig {
-        pid: PidConfig {
-            kp: 60.0,
-            ki: 120.0,
-            kd: 8.0,
-            derivative_cutoff_hz: 100.0,
-            out_min: 0.0,
-            out_max: 10.0,
-        },
-        offset: 5.0,
-        x_min: -0.01,
-        x_max: 0.51,
-        safe_command: 5.0,
-        fault: FaultConfig::default(),
-    }
+fn position_config<T: Real>() -> PidPositionConfig<T> {
+    PidPositionConfig::mpye_dgpil_25_500(T::of(60.0), T::of(120.0), T::of(8.0), T::of(100.0))
 }
 
 /// Plant x'' = g (u - 5) - c v - d with a constant disturbance d: the
 /// integral removes the steady-state error; commands stay in [0, 10].
 fn run_closed_loop<T: Real>() -> (T, T) {
-    let cfg = position_config();
-    let cfg_t = PidPositionConfig {
-        pid: PidConfig {
-            kp: T::of(cfg.pid.kp),
-            ki: T::of(cfg.pid.ki),
-            kd: T::of(cfg.pid.kd),
-            derivative_cutoff_hz: T::of(100.0),
-            out_min: T::zero(),
-            out_max: T::of(10.0),
-        },
-        offset: T::of(5.0),
-        x_min: T::of(-0.01),
-        x_max: T::of(0.51),
-        safe_command: T::of(5.0),
-        fault: FaultConfig::default(),
-    };
-    let mut c = PidPosition::new(cfg_t).unwrap();
+    let mut c = PidPosition::new(position_config::<T>()).unwrap();
     let (g, damp, d) = (T::of(2.0), T::of(5.0), T::of(0.3));
     let dt = T::of(1.0e-3);
     let (mut x, mut v) = (T::of(0.1), T::zero());

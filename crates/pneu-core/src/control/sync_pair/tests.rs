@@ -41,12 +41,7 @@ fn run<T: Real>(config: SyncPairConfig<T>, duration: f64) -> (f64, f64, f64) {
     let reference_at = |t: f64| {
         let r = traj.sample(t);
         SyncPairReference {
-            motion: RefSample {
-                pos: T::of(r.pos),
-                vel: T::of(r.vel),
-                acc: T::of(r.acc),
-                jerk: T::of(r.jerk),
-            },
+            motion: RefSample::of(r),
             counter: PressureReference {
                 p: T::of(pb.p),
                 rate: T::of(pb.rate),
@@ -225,12 +220,7 @@ fn a_bad_sample_holds_the_synchronisation_integral() {
         p_s: 6.0e5 + P_ATM,
     };
     let r = SyncPairReference {
-        motion: RefSample {
-            pos: 0.1,
-            vel: 0.0,
-            acc: 0.0,
-            jerk: 0.0,
-        },
+        motion: RefSample::at_rest(0.1),
         counter: pb,
     };
     let mut ahead = m;

@@ -2,7 +2,7 @@
 //! friction law, valve stage and initial state, each checked with the key
 //! it names, and the pneu-core parts a valid configuration builds.
 
-use crate::config::{check_pos_max, check_range};
+use crate::config::{check_closed, check_pos_max, check_range};
 use crate::error::SimConfigError;
 use pneu_core::chamber::{Cylinder, CylinderConfig, Polytropic, PolytropicConfig};
 use pneu_core::consts::{G, L_PER_S_BAR, P_ATM, RHO_REF, R_AIR, T_REF};
@@ -111,15 +111,13 @@ impl ValveParams {
                 },
             )?;
         }
-        check_range(
+        check_closed(
             "leak_conductance_l_per_s_bar",
             self.leak_conductance_l_per_s_bar,
             0.0,
-            true,
             c,
-            true,
         )?;
-        let lo = check_range("u_min_v", self.u_min_v, -1e3, true, 1e3, true)?;
+        let lo = check_closed("u_min_v", self.u_min_v, -1e3, 1e3)?;
         check_range("u_max_v", self.u_max_v, lo, false, 1e3, true)?;
         check_range(
             "u_neutral_v",
@@ -129,7 +127,7 @@ impl ValveParams {
             self.u_max_v,
             false,
         )?;
-        check_range("tau_s", self.tau_s, 0.0, true, 1.0, true)?;
+        check_closed("tau_s", self.tau_s, 0.0, 1.0)?;
         Ok(())
     }
 
@@ -191,9 +189,9 @@ impl ChamberParams {
 
     /// Checks every key (monatomic gas 1.67 is the upper end of any gas).
     pub fn validate(&self) -> Result<(), SimConfigError> {
-        check_range("alpha_in", self.alpha_in, 1.0, true, 1.67, true)?;
-        check_range("alpha_out", self.alpha_out, 1.0, true, 1.67, true)?;
-        check_range("alpha", self.alpha, 1.0, true, 1.67, true)?;
+        check_closed("alpha_in", self.alpha_in, 1.0, 1.67)?;
+        check_closed("alpha_out", self.alpha_out, 1.0, 1.67)?;
+        check_closed("alpha", self.alpha, 1.0, 1.67)?;
         Ok(())
     }
 
@@ -229,11 +227,11 @@ pub struct StribeckParams {
 impl StribeckParams {
     /// Checks every key.
     pub fn validate(&self) -> Result<(), SimConfigError> {
-        let fd = check_range("f_d_n", self.f_d_n, 0.0, true, 1e4, true)?;
-        check_range("f_s_n", self.f_s_n, fd, true, 1e4, true)?;
+        let fd = check_closed("f_d_n", self.f_d_n, 0.0, 1e4)?;
+        check_closed("f_s_n", self.f_s_n, fd, 1e4)?;
         check_pos_max("v_s_m_s", self.v_s_m_s, 10.0)?;
         check_pos_max("eta_m_s", self.eta_m_s, 10.0)?;
-        check_range("f_v_n_s_m", self.f_v_n_s_m, 0.0, true, 1e5, true)?;
+        check_closed("f_v_n_s_m", self.f_v_n_s_m, 0.0, 1e5)?;
         Ok(())
     }
 
@@ -277,8 +275,8 @@ fn levels(key: &str, table: &[(f64, f64)]) -> Result<[(f64, f64); MAX_LEVELS], S
         ));
     }
     for (i, &(x, f)) in table.iter().enumerate() {
-        check_range(&format!("{key}[{i}][0]"), x, -1e3, true, 1e3, true)?;
-        check_range(&format!("{key}[{i}][1]"), f, 0.0, true, 1e4, true)?;
+        check_closed(&format!("{key}[{i}][0]"), x, -1e3, 1e3)?;
+        check_closed(&format!("{key}[{i}][1]"), f, 0.0, 1e4)?;
         if i > 0 && x < table[i - 1].0 {
             return Err(SimConfigError::new(
                 format!("{key}[{i}][0]"),
@@ -301,7 +299,7 @@ impl KarnoppParams {
     /// Checks every key and builds the core config.
     pub fn to_core(&self) -> Result<KarnoppConfig<f64, MAX_LEVELS>, SimConfigError> {
         check_pos_max("deadband_m_s", self.deadband_m_s, 1.0)?;
-        check_range("viscous_n_s_m", self.viscous_n_s_m, 0.0, true, 1e5, true)?;
+        check_closed("viscous_n_s_m", self.viscous_n_s_m, 0.0, 1e5)?;
         let config = KarnoppConfig {
             deadband: self.deadband_m_s,
             viscous: self.viscous_n_s_m,
@@ -527,30 +525,23 @@ impl CylinderPlantConfig {
         let l = check_pos_max("stroke_m", self.stroke_m, 10.0)?;
         check_pos_max("dead_length_m", self.dead_length_m, 1.0)?;
         check_pos_max("mass_kg", self.mass_kg, 1000.0)?;
-        check_range("gravity_m_s2", self.gravity_m_s2, -20.0, true, 20.0, true)?;
-        check_range("load_n", self.load_n, -1e5, true, 1e5, true)?;
+        check_closed("gravity_m_s2", self.gravity_m_s2, -20.0, 20.0)?;
+        check_closed("load_n", self.load_n, -1e5, 1e5)?;
         check_pos_max("supply_gauge_pa", self.supply_gauge_pa, 2e6)?;
-        let atm = check_range("atmosphere_pa", self.atmosphere_pa, 5e4, true, 1.2e5, true)?;
-        let temp = check_range(
-            "temperature_k",
-            self.temperature_k,
-            200.0,
-            true,
-            400.0,
-            true,
-        )?;
+        let atm = check_closed("atmosphere_pa", self.atmosphere_pa, 5e4, 1.2e5)?;
+        let temp = check_closed("temperature_k", self.temperature_k, 200.0, 400.0)?;
         let p_s = self.supply_abs_pa();
         self.chamber.validate().map_err(|e| e.prefixed("chamber"))?;
         self.valve.validate().map_err(|e| e.prefixed("valve"))?;
         let init = &self.initial;
         let pre = |e: SimConfigError| e.prefixed("initial");
-        check_range("x_m", init.x_m, 0.0, true, l, true).map_err(pre)?;
-        check_range("v_m_s", init.v_m_s, -100.0, true, 100.0, true).map_err(pre)?;
+        check_closed("x_m", init.x_m, 0.0, l).map_err(pre)?;
+        check_closed("v_m_s", init.v_m_s, -100.0, 100.0).map_err(pre)?;
         for (key, p) in [
             ("p_a_abs_pa", init.p_a_abs_pa),
             ("p_b_abs_pa", init.p_b_abs_pa),
         ] {
-            check_range(key, p, atm, true, p_s, true).map_err(|e| {
+            check_closed(key, p, atm, p_s).map_err(|e| {
                 SimConfigError::new(
                     e.key,
                     format!("{} (between the exhaust and the supply, Pa abs)", e.reason),

@@ -40,13 +40,8 @@ fn starts_on_the_loading_curve_at_rest() {
 fn pressure_stays_between_atmosphere_and_regulator() {
     let r = rk();
     let mut p = plant();
-    let mut s = 0x1234_5678_9abc_def1_u64;
-    let mut rnd = || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = pneu_testkit::XorShift64(0x1234_5678_9abc_def1);
+    let mut rnd = || rng.next_f64();
     let mut out = [0.0; 7];
     for k in 0..6000 {
         // Random full-range duty bursts, one valve at a time.

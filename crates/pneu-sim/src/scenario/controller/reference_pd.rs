@@ -2,7 +2,7 @@
 //! (docs/reference-cylinder.md), as `[controller]` with
 //! `kind = "reference_pd"`.
 
-use crate::config::check_range;
+use crate::config::{check_closed, check_range};
 use crate::error::SimConfigError;
 use crate::metrics::{MetricSpec, Source};
 use crate::scenario::controller::{
@@ -50,9 +50,9 @@ impl ReferencePd {
         config: &ReferencePdConfig,
         ctx: &ControllerContext<'_>,
     ) -> Result<Self, SimConfigError> {
-        check_range("kp", config.kp, 0.0, true, 1e6, true)?;
-        check_range("kd", config.kd, 0.0, true, 1e6, true)?;
-        let lo = check_range("u_min", config.u_min, -1e3, true, 1e3, true)?;
+        check_closed("kp", config.kp, 0.0, 1e6)?;
+        check_closed("kd", config.kd, 0.0, 1e6)?;
+        let lo = check_closed("u_min", config.u_min, -1e3, 1e3)?;
         check_range("u_max", config.u_max, lo, false, 1e3, true)?;
         ctx.expect_commands("kind", &["u"])?;
         Ok(Self {

@@ -1,5 +1,31 @@
 use super::*;
 
+/// One tick of `ctl` at time `t` \[s\] on plain slices: the reference and
+/// measurements given, the commands, estimates and diagnostics written
+/// (for the adapters' tests).
+pub(crate) fn tick_into(
+    ctl: &mut dyn Controller,
+    t: f64,
+    reference: &[f64],
+    measurements: &[Option<f64>],
+    commands: &mut [f64],
+    estimates: &mut [f64],
+    diagnostics: &mut [f64],
+) {
+    ctl.update(
+        &ControlInput {
+            t,
+            reference,
+            measurements,
+        },
+        &mut ControlOutput {
+            commands,
+            estimates,
+            diagnostics,
+        },
+    );
+}
+
 #[test]
 fn holds_for_max_hold_s_then_reports_the_reading_lost() {
     // 1 kHz: 50 ticks of hold.

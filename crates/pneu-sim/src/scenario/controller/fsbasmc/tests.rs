@@ -1,5 +1,6 @@
 use super::*;
 use crate::scenario::builtin::load_builtin;
+use crate::scenario::controller::tests::tick_into;
 use crate::scenario::ControllerConfig;
 
 const REFS: [&str; 4] = ["x_ref", "x_ref_dot", "x_ref_ddot", "x_ref_dddot"];
@@ -23,18 +24,7 @@ fn build(
 fn tick(c: &mut FsbasmcController, x: Option<f64>, r: [f64; 4]) -> (f64, [f64; 24], [f64; 22]) {
     let (mut u, mut d, mut e) = ([0.0], [0.0; 24], [0.0; 22]);
     let meas = [x, Some(2.0e5), Some(1.5e5)];
-    c.update(
-        &ControlInput {
-            t: 0.0,
-            reference: &r,
-            measurements: &meas,
-        },
-        &mut ControlOutput {
-            commands: &mut u,
-            estimates: &mut e,
-            diagnostics: &mut d,
-        },
-    );
+    tick_into(c, 0.0, &r, &meas, &mut u, &mut e, &mut d);
     (u[0], d, e)
 }
 
@@ -122,11 +112,7 @@ fn adapter_equals_the_core_law() {
         let x = 0.1 * t - 1e-3 * (7.0 * t).sin() + 1e-7 * ((k * 37 % 11) as f64);
         let (u, d, e) = tick(&mut a, Some(x), r);
         let o = core.update(
-            &FsbasmcMeasurement {
-                pos: x,
-                vel: f64::NAN,
-                acc: f64::NAN,
-            },
+            &FsbasmcMeasurement::position(x),
             &FsbasmcReference {
                 pos: r[0],
                 vel: r[1],

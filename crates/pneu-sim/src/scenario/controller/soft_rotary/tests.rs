@@ -1,6 +1,7 @@
 use super::*;
 use crate::config::Override;
 use crate::scenario::builtin::load_builtin;
+use crate::scenario::controller::tests::tick_into;
 use crate::scenario::{deep_merge, run_cases, RunOptions, ScenarioConfig, Simulation};
 
 const CASES: [&str; 4] = ["a1", "a2", "b1", "b2"];
@@ -235,18 +236,7 @@ fn adapter_maps_measurements_commands_and_diagnostics() {
                 (k % 33 == 0).then_some(0.1),
             ];
             let reference = [0.5, 0.2];
-            c.update(
-                &ControlInput {
-                    t,
-                    reference: &reference,
-                    measurements: &meas,
-                },
-                &mut ControlOutput {
-                    commands: &mut cmd,
-                    estimates: &mut est,
-                    diagnostics: &mut dg,
-                },
-            );
+            tick_into(&mut c, t, &reference, &meas, &mut cmd, &mut est, &mut dg);
             // The same tick by hand on the core controller.
             let held = if fresh { k } else { k - 1 } as f64 * 1e-3;
             let o = core.update(

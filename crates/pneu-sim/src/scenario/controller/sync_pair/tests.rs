@@ -1,4 +1,5 @@
 use super::*;
+use crate::scenario::controller::tests::tick_into;
 use crate::scenario::ControllerConfig;
 
 fn ctx_names() -> (Vec<String>, Vec<&'static str>) {
@@ -137,17 +138,8 @@ fn the_adapter_is_the_core_controller() {
             Some(6.0e5),
         ];
         let reference = [0.1 + 1e-4 * k as f64 * 0.5, 0.05, 0.1, 0.0];
-        ctl.update(
-            &ControlInput {
-                t,
-                reference: &reference,
-                measurements: &meas,
-            },
-            &mut ControlOutput {
-                commands: &mut cmd,
-                estimates: &mut est,
-                diagnostics: &mut diag,
-            },
+        tick_into(
+            &mut ctl, t, &reference, &meas, &mut cmd, &mut est, &mut diag,
         );
         let m = |o: usize| CylinderMeasurement {
             x: meas[o].unwrap(),
@@ -187,47 +179,32 @@ fn the_adapter_is_the_core_controller() {
     let none = [None; 10];
     let reference = [0.1, 0.0, 0.0, 0.0];
     let mut cmd_held = [0.0; 4];
-    held.update(
-        &ControlInput {
-            t: 0.05,
-            reference: &reference,
-            measurements: &none,
-        },
-        &mut ControlOutput {
-            commands: &mut cmd_held,
-            estimates: &mut est,
-            diagnostics: &mut diag,
-        },
+    tick_into(
+        &mut held,
+        0.05,
+        &reference,
+        &none,
+        &mut cmd_held,
+        &mut est,
+        &mut diag,
     );
     let last: Vec<Option<f64>> = ctl.last.iter().map(|v| Some(v.get())).collect();
-    ctl.update(
-        &ControlInput {
-            t: 0.05,
-            reference: &reference,
-            measurements: &last,
-        },
-        &mut ControlOutput {
-            commands: &mut cmd,
-            estimates: &mut est,
-            diagnostics: &mut diag,
-        },
+    tick_into(
+        &mut ctl, 0.05, &reference, &last, &mut cmd, &mut est, &mut diag,
     );
     assert_eq!(cmd, cmd_held);
     // NaN everywhere: finite commands inside the valve range, flags set.
     let nan = [Some(f64::NAN); 10];
     let bad_ref = [f64::NAN; 4];
     for _ in 0..5 {
-        ctl.update(
-            &ControlInput {
-                t: f64::NAN,
-                reference: &bad_ref,
-                measurements: &nan,
-            },
-            &mut ControlOutput {
-                commands: &mut cmd,
-                estimates: &mut est,
-                diagnostics: &mut diag,
-            },
+        tick_into(
+            &mut ctl,
+            f64::NAN,
+            &bad_ref,
+            &nan,
+            &mut cmd,
+            &mut est,
+            &mut diag,
         );
         assert!(
             cmd.iter()
