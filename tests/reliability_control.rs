@@ -7,10 +7,8 @@
 
 mod rel_common;
 
-use pneu_core::control::arc_motion::{ArcMotion, ArcMotionConfig, ArcMotionReference};
-use pneu_core::control::arc_pressure::{
-    ArcPressure, ArcPressureConfig, CylinderMeasurement, PressureReference,
-};
+use pneu_core::control::arc_motion::{ArcMotion, ArcMotionConfig};
+use pneu_core::control::arc_pressure::{ArcPressure, ArcPressureConfig, PressureReference};
 use pneu_core::control::fault::{FaultConfig, FaultFlags, FaultGuard};
 use pneu_core::control::fsbasmc::{Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
 use pneu_core::control::pid::{
@@ -23,32 +21,11 @@ use pneu_core::control::sync::SyncPid;
 use pneu_core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference};
 use pneu_core::trajectory::RefSample;
 use proptest::prelude::*;
+#[path = "rel_common/fuzz_harness.rs"]
+mod harness;
+
+use harness::{check_motion, check_pressure, cyl, motion_ref as mref};
 use rel_common::{any_f64, config, corrupted, inside, period, CYL, MREF};
-
-fn cyl(v: &[f64]) -> CylinderMeasurement<f64> {
-    CylinderMeasurement {
-        x: v[0],
-        v: v[1],
-        p_a: v[2],
-        p_b: v[3],
-        p_s: v[4],
-    }
-}
-
-fn mref(v: &[f64]) -> ArcMotionReference<f64> {
-    ArcMotionReference {
-        motion: RefSample {
-            pos: v[0],
-            vel: v[1],
-            acc: v[2],
-            jerk: v[3],
-        },
-        counter: PressureReference {
-            p: v[4],
-            rate: v[5],
-        },
-    }
-}
 
 fn steps<M: Strategy, R: Strategy>(
     m: M,
@@ -72,37 +49,6 @@ fn all_finite_debug(what: &str, v: &impl std::fmt::Debug) -> Result<(), TestCase
     Ok(())
 }
 
-fn motion_ok(c: &ArcMotion<f64>, cmd: f64) -> Result<(), TestCaseError> {
-    let k = c.config();
-    prop_assert!(inside(cmd, k.valve.u_min, k.valve.u_max), "command {cmd}");
-    prop_assert!(
-        inside(c.d_f0(), k.d_f0.min, k.d_f0.max),
-        "d_f0 {}",
-        c.d_f0()
-    );
-    prop_assert!(
-        inside(c.d_pa0(), k.d_pa0.min, k.d_pa0.max),
-        "d_pa0 {}",
-        c.d_pa0()
-    );
-    let cq = c.flow_coefficient();
-    prop_assert!(
-        inside(cq, k.c_q.rls.theta_min[0], k.c_q.rls.theta_max[0]),
-        "c_q {cq}"
-    );
-    Ok(())
-}
-
-fn pressure_ok(c: &ArcPressure<f64>, cmd: f64) -> Result<(), TestCaseError> {
-    let k = c.config();
-    prop_assert!(inside(cmd, k.valve.u_min, k.valve.u_max), "command {cmd}");
-    let d = c.disturbance_estimate();
-    prop_assert!(inside(d, k.adaptation.min, k.adaptation.max), "d_p0 {d}");
-    let cq = c.flow_coefficient();
-    prop_assert!(inside(cq, k.c_q_min, k.c_q_max), "c_q {cq}");
-    Ok(())
-}
-
 proptest! {
     #![proptest_config(config("reliability_control", 96))]
 
@@ -120,7 +66,7 @@ proptest! {
             };
             let out = c.update(&cyl(&m), &r, dt);
             prop_assert_eq!(out.command, c.last_command());
-            pressure_ok(&c, out.command)?;
+            check_pressure(&c, out.command);
             if !out.diag.flags.contains(FaultFlags::NONFINITE_COMMAND) {
                 all_finite_debug("ArcPressureOutput", &out)?;
             }
@@ -135,7 +81,7 @@ proptest! {
         let r = PressureReference { p: 3.0e5, rate: 0.0 };
         for (m, corr, dt) in s {
             let out = c.update_with_correction(&cyl(&m), &r, dt, corr);
-            pressure_ok(&c, out.command)?;
+            check_pressure(&c, out.command);
         }
     }
 
@@ -147,7 +93,7 @@ proptest! {
         for (m, r, dt) in s {
             let out = c.update(&cyl(&m), &mref(&r), dt);
             prop_assert_eq!(out.command, c.last_command());
-            motion_ok(&c, out.command)?;
+            check_motion(&c, out.command);
             if !out.diag.flags.contains(FaultFlags::NONFINITE_COMMAND) {
                 all_finite_debug("ArcMotionOutput", &out)?;
             }
@@ -162,7 +108,7 @@ proptest! {
         let r = mref(&[0.25, 0.0, 0.0, 0.0, 3.0e5, 0.0]);
         for (m, corr, dt) in s {
             let out = c.update_with_correction(&cyl(&m), &r, dt, corr);
-            motion_ok(&c, out.command)?;
+            check_motion(&c, out.command);
         }
     }
 
@@ -199,8 +145,8 @@ proptest! {
                 dt,
             );
             for i in 0..2 {
-                motion_ok(&c.motion()[i], out.commands[i][0])?;
-                pressure_ok(&c.pressure()[i], out.commands[i][1])?;
+                check_motion(&c.motion()[i], out.commands[i][0]);
+                check_pressure(&c.pressure()[i], out.commands[i][1]);
             }
             prop_assert!(out.sync.correction.is_finite() || !out.sync.correction.is_finite());
         }

@@ -33,6 +33,18 @@ fn physical(x: &[f64]) -> bool {
     x.iter().all(|v| v.is_finite() && *v >= 0.0 && *v <= 1.0e7)
 }
 
+/// Karnopp friction with two position levels (static 30-40 N, Coulomb
+/// 20-25 N over 0.5 m), deadband 0.1 mm/s, viscous 20 N s/m.
+fn karnopp() -> Karnopp<f64, 2> {
+    Karnopp::new(KarnoppConfig {
+        deadband: 1e-4,
+        viscous: 20.0,
+        static_levels: [(0.0, 30.0), (0.5, 40.0)],
+        coulomb_levels: [(0.0, 20.0), (0.5, 25.0)],
+    })
+    .unwrap()
+}
+
 proptest! {
     #![proptest_config(config("reliability_models", 256))]
 
@@ -179,12 +191,7 @@ proptest! {
             prop_assert!(fs.is_finite(), "Stribeck({v}) = {fs}");
             prop_assert!(fs * v >= 0.0, "friction opposes motion: {fs} at {v}");
         }
-        let k = Karnopp::new(KarnoppConfig {
-            deadband: 1e-4,
-            viscous: 20.0,
-            static_levels: [(0.0, 30.0), (0.5, 40.0)],
-            coulomb_levels: [(0.0, 20.0), (0.5, 25.0)],
-        }).unwrap();
+        let k = karnopp();
         let r = k.friction(x, v, f);
         if x.is_nan() || v.is_nan() || f.is_nan() {
             prop_assert!(r.force.is_nan() && !r.stuck);
@@ -225,12 +232,7 @@ proptest! {
         x in any_f64(), v in any_f64(), pa in pressure(), pb in pressure(), load in wild(-1e3, 1e3), v0 in any_f64(),
     ) {
         let piston = Piston::new(PistonConfig::rodless(4.909e-4, 1.0, 9.81)).unwrap();
-        let k = Karnopp::new(KarnoppConfig {
-            deadband: 1e-4,
-            viscous: 20.0,
-            static_levels: [(0.0, 30.0), (0.5, 40.0)],
-            coulomb_levels: [(0.0, 20.0), (0.5, 25.0)],
-        }).unwrap();
+        let k = karnopp();
         let m = piston.motion(&k, x, v, pa, pb, load);
         let any_nan = [x, v, pa, pb, load].iter().any(|a| a.is_nan());
         if any_nan {

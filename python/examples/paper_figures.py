@@ -28,11 +28,25 @@ import pneu
 DEG = 180.0 / np.pi
 
 
-def sync_paper(out: Path, duration: float | None) -> Path:
-    r = pneu.simulate("sync-step", duration=duration)
+def three_panels(scenario: str, duration: float | None):
+    """Runs `scenario`; returns the result, its signals, the time, and a
+    figure of three panels on one time axis with the reference position
+    [mm] drawn in the first."""
+    r = pneu.simulate(scenario, duration=duration)
     s, t = r.signals, r.signals["t"]
     fig, ax = plt.subplots(3, 1, sharex=True, figsize=(7, 8), constrained_layout=True)
     ax[0].plot(t, 1e3 * s["reference.x_ref"], "k--", label="x_d")
+    return r, s, t, fig, ax
+
+
+def save(fig, path: Path) -> None:
+    """Writes `fig` to `path` (150 dpi) and closes it."""
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
+def sync_paper(out: Path, duration: float | None) -> Path:
+    r, s, t, fig, ax = three_panels("sync-step", duration)
     ax[0].plot(t, 1e3 * s["plant.cyl1_x"], label="cylinder 1")
     ax[0].plot(t, 1e3 * s["plant.cyl2_x"], label="cylinder 2")
     ax[0].set_ylabel("position [mm]")
@@ -51,8 +65,7 @@ def sync_paper(out: Path, duration: float | None) -> Path:
         a.grid(alpha=0.3)
         a.legend(fontsize="small")
     path = out / "sync_paper_sync_step.png"
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
+    save(fig, path)
     return path
 
 
@@ -71,8 +84,7 @@ def soft_paper(out: Path, duration: float | None) -> list[Path]:
     np.atleast_1d(ax)[-1].set_xlabel("t [s]")
     fig.suptitle("SOFT soft rotary actuator: fixed vs variable volume model")
     p1 = out / "soft_paper_tracking.png"
-    fig.savefig(p1, dpi=150)
-    plt.close(fig)
+    save(fig, p1)
 
     # Table I: rotation RMSE and PWM RMS per case and model.
     fig, ax = plt.subplots(1, 2, figsize=(9, 3.5), constrained_layout=True)
@@ -89,16 +101,12 @@ def soft_paper(out: Path, duration: float | None) -> list[Path]:
         a.legend(fontsize="small")
     fig.suptitle("SOFT Table I from simulation")
     p2 = out / "soft_paper_table1.png"
-    fig.savefig(p2, dpi=150)
-    plt.close(fig)
+    save(fig, p2)
     return [p1, p2]
 
 
 def vert_paper(out: Path, duration: float | None) -> Path:
-    r = pneu.simulate("vertical-poly", duration=duration)
-    s, t = r.signals, r.signals["t"]
-    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(7, 8), constrained_layout=True)
-    ax[0].plot(t, 1e3 * s["reference.x_ref"], "k--", label="x_d")
+    r, s, t, fig, ax = three_panels("vertical-poly", duration)
     ax[0].plot(t, 1e3 * s["plant.x"], label="x")
     ax[0].set_ylabel("position [mm]")
     ax[1].plot(t, 1e3 * (s["plant.x"] - s["reference.x_ref"]))
@@ -111,8 +119,7 @@ def vert_paper(out: Path, duration: float | None) -> Path:
         a.grid(alpha=0.3)
     ax[0].legend(fontsize="small")
     path = out / "vert_paper_vertical_poly.png"
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
+    save(fig, path)
     return path
 
 

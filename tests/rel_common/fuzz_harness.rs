@@ -107,7 +107,8 @@ fn inside(x: f64, lo: f64, hi: f64) -> bool {
     x.is_finite() && x >= lo && x <= hi
 }
 
-fn cyl(v: [f64; 5]) -> CylinderMeasurement<f64> {
+/// A cylinder measurement from `[x, v, p_a, p_b, p_s]`.
+pub fn cyl(v: &[f64]) -> CylinderMeasurement<f64> {
     CylinderMeasurement {
         x: v[0],
         v: v[1],
@@ -117,7 +118,8 @@ fn cyl(v: [f64; 5]) -> CylinderMeasurement<f64> {
     }
 }
 
-fn motion_ref(v: [f64; 6]) -> ArcMotionReference<f64> {
+/// A motion reference from `[pos, vel, acc, jerk, p, rate]`.
+pub fn motion_ref(v: &[f64]) -> ArcMotionReference<f64> {
     ArcMotionReference {
         motion: RefSample {
             pos: v[0],
@@ -132,7 +134,8 @@ fn motion_ref(v: [f64; 6]) -> ArcMotionReference<f64> {
     }
 }
 
-fn check_pressure(c: &ArcPressure<f64>, u: f64) {
+/// Panics unless the command `u` and the estimates are inside their limits.
+pub fn check_pressure(c: &ArcPressure<f64>, u: f64) {
     let k = c.config();
     assert!(inside(u, k.valve.u_min, k.valve.u_max), "command {u}");
     let d = c.disturbance_estimate();
@@ -141,7 +144,8 @@ fn check_pressure(c: &ArcPressure<f64>, u: f64) {
     assert!(inside(q, k.c_q_min, k.c_q_max), "c_q {q}");
 }
 
-fn check_motion(c: &ArcMotion<f64>, u: f64) {
+/// Panics unless the command `u` and the estimates are inside their limits.
+pub fn check_motion(c: &ArcMotion<f64>, u: f64) {
     let k = c.config();
     assert!(inside(u, k.valve.u_min, k.valve.u_max), "command {u}");
     assert!(
@@ -185,7 +189,7 @@ pub fn arc_pressure(data: &[u8]) {
         (inp.floats::<5>(), inp.floats::<2>(), inp.floats::<2>())
     {
         let out = c.update_with_correction(
-            &cyl(m),
+            &cyl(&m),
             &PressureReference {
                 p: r[0],
                 rate: r[1],
@@ -220,7 +224,7 @@ pub fn arc_motion(data: &[u8]) {
     while let (Some(m), Some(r), Some([dt, corr])) =
         (inp.floats::<5>(), inp.floats::<6>(), inp.floats::<2>())
     {
-        let out = c.update_with_correction(&cyl(m), &motion_ref(r), dt, corr);
+        let out = c.update_with_correction(&cyl(&m), &motion_ref(&r), dt, corr);
         check_motion(&c, out.command);
     }
 }
@@ -251,9 +255,9 @@ pub fn sync_pair(data: &[u8]) {
         inp.floats::<6>(),
         inp.floats::<1>(),
     ) {
-        let r = motion_ref(r);
+        let r = motion_ref(&r);
         let out = c.update(
-            &[cyl(m1), cyl(m2)],
+            &[cyl(&m1), cyl(&m2)],
             &SyncPairReference {
                 motion: r.motion,
                 counter: r.counter,

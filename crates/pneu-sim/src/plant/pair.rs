@@ -124,6 +124,11 @@ impl CylinderPairPlant {
     pub fn cylinders(&self) -> &[CylinderPlant; 2] {
         &self.cylinders
     }
+
+    /// `per_cylinder` of cylinder 1, then of cylinder 2.
+    fn both(&self, per_cylinder: fn(&CylinderPlant) -> Vec<f64>) -> Vec<f64> {
+        self.cylinders.iter().flat_map(per_cylinder).collect()
+    }
 }
 
 impl PlantModel for CylinderPairPlant {
@@ -146,10 +151,7 @@ impl PlantModel for CylinderPairPlant {
     }
 
     fn nominal_loads(&self) -> Vec<f64> {
-        self.cylinders
-            .iter()
-            .flat_map(PlantModel::nominal_loads)
-            .collect()
+        self.both(PlantModel::nominal_loads)
     }
 
     fn supply_names(&self) -> &[&'static str] {
@@ -157,10 +159,7 @@ impl PlantModel for CylinderPairPlant {
     }
 
     fn nominal_supplies(&self) -> Vec<f64> {
-        self.cylinders
-            .iter()
-            .flat_map(PlantModel::nominal_supplies)
-            .collect()
+        self.both(PlantModel::nominal_supplies)
     }
 
     /// Cylinder 1's atmosphere (a supply drop of either cylinder goes to it).
