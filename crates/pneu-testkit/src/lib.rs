@@ -2,7 +2,7 @@
 //! and examples: seeded pseudo-random generators ([`rng`]) whose streams
 //! the tests rely on bit for bit, and the counting global allocator with
 //! the quietest-of-N rule ([`alloc`]) and, with the `logs` feature, readers
-//! of the simulator's output ([`logs`]: MCAP topics and fields, summaries).
+//! of the simulator's output (module `logs`: MCAP topics and fields, summaries).
 //!
 //! Nothing here depends on pneu's crates, so each of them can take this
 //! crate as a dev-dependency.
