@@ -7,10 +7,12 @@ pub mod error;
 pub mod fault;
 pub mod log;
 pub mod metrics;
+pub mod output;
 pub mod plant;
 pub mod record;
 pub mod rk4;
 pub mod scenario;
 pub mod sensor;
+pub mod text;
 
 pub use error::SimConfigError;

@@ -327,7 +327,7 @@ fn bad_input_exits_2_names_the_key_and_leaves_no_file() {
         ),
         (
             &["--out", "same.json", "--summary", "same.json"],
-            "--out and --summary name the same file",
+            "--out same.json and --summary same.json are the same file",
         ),
     ];
     for (args, message) in cases {

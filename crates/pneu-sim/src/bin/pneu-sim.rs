@@ -30,11 +30,13 @@ use pneu_sim::config::Override;
 use pneu_sim::log::{
     install_interrupt_handler, LogCompression, LogError, LogOptions, McapLogger, StopFlag,
 };
+use pneu_sim::output::{is_special, OutputFile};
 use pneu_sim::scenario::builtin::{builtin, load_builtin, BUILTIN, DEFAULT_SCENARIO};
 use pneu_sim::scenario::{
     case_log_path, run_cases, RunError, RunOptions, RunSummary, ScenarioConfig, Simulation,
 };
-use std::io::IsTerminal;
+use pneu_sim::text::excerpt;
+use std::io::{IsTerminal, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -117,59 +119,90 @@ fn failed(message: impl Into<String>) -> Fail {
     }
 }
 
-/// `println!` that ends the process quietly when stdout has been closed
-/// (`pneu-sim list | head`), instead of panicking on the broken pipe; any
-/// other write error is reported with exit status 1.
-macro_rules! out {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        if let Err(e) = writeln!(std::io::stdout().lock(), $($arg)*) {
-            if e.kind() == std::io::ErrorKind::BrokenPipe {
-                std::process::exit(0);
+/// Standard output: a write error (a closed pipe, a full disk) never
+/// panics and never changes the exit status of a run; after one, nothing
+/// more is written.
+#[derive(Default)]
+struct Stdout {
+    error: Option<std::io::Error>,
+}
+
+impl Stdout {
+    fn line(&mut self, args: std::fmt::Arguments<'_>) {
+        if self.error.is_none() {
+            if let Err(e) = writeln!(std::io::stdout().lock(), "{args}") {
+                self.error = Some(e);
             }
-            eprintln!("pneu-sim: cannot write to stdout: {e}");
-            std::process::exit(1);
         }
-    }};
+    }
+
+    /// The exit status of `list` and `show`, whose output is their product:
+    /// 0 when stdout was closed by its reader (`pneu-sim list | head`), 1
+    /// for any other write error.
+    fn status(&self) -> u8 {
+        match &self.error {
+            None => 0,
+            Some(e) if e.kind() == std::io::ErrorKind::BrokenPipe => 0,
+            Some(e) => {
+                note(&format!("cannot write to stdout: {e}"));
+                1
+            }
+        }
+    }
+}
+
+macro_rules! out {
+    ($o:expr, $($arg:tt)*) => { $o.line(format_args!($($arg)*)) };
+}
+
+/// Writes `pneu-sim: MESSAGE` to stderr; a write error is ignored (a
+/// closed or full stderr must not change the exit status).
+fn note(message: &str) {
+    let _ = writeln!(std::io::stderr().lock(), "pneu-sim: {message}");
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let mut o = Stdout::default();
     let result = match cli.command {
         Command::List => {
             for b in BUILTIN {
                 let description = ScenarioConfig::from_toml(b.toml, &[])
                     .map(|c| c.description)
                     .unwrap_or_default();
-                out!("{:<24} {description}", b.name);
+                out!(o, "{:<24} {description}", b.name);
             }
-            Ok(0)
+            Ok(o.status())
         }
         Command::Show { name } => match builtin(&name) {
             Some(b) => {
-                out!("{}", b.toml.trim_end());
-                Ok(0)
+                out!(o, "{}", b.toml.trim_end());
+                Ok(o.status())
             }
             None => Err(bad_input(
                 pneu_sim::scenario::ScenarioError::Unknown { name }.to_string(),
             )),
         },
-        Command::Run(args) => run(args),
+        Command::Run(args) => run(args, &mut o),
     };
     match result {
         Ok(code) => ExitCode::from(code),
         Err(f) => {
-            eprintln!("pneu-sim: {}", f.message);
+            note(&f.message);
             ExitCode::from(f.status)
         }
     }
 }
 
-/// Reads the scenario (built-in or file) with the overrides applied.
-fn load(args: &RunArgs) -> Result<ScenarioConfig, Fail> {
+/// Reads the scenario (built-in or file) with the overrides applied; also
+/// returns the scenario file's path, if it is one.
+fn load(args: &RunArgs) -> Result<(ScenarioConfig, Option<PathBuf>), Fail> {
     let mut overrides = Vec::with_capacity(args.set.len() + 1);
     for text in &args.set {
-        overrides.push(Override::parse(text).map_err(|e| bad_input(format!("--set {text}: {e}")))?);
+        overrides.push(
+            Override::parse(text)
+                .map_err(|e| bad_input(format!("--set {}: {e}", excerpt(text))))?,
+        );
     }
     if let Some(d) = args.duration {
         overrides.push(Override {
@@ -178,51 +211,116 @@ fn load(args: &RunArgs) -> Result<ScenarioConfig, Fail> {
         });
     }
     let name = args.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO);
+    let shown = excerpt(name);
     let is_file = name.ends_with(".toml") || (builtin(name).is_none() && Path::new(name).is_file());
     if is_file {
         let text = std::fs::read_to_string(name)
-            .map_err(|e| bad_input(format!("cannot read the scenario file {name}: {e}")))?;
-        ScenarioConfig::from_toml(&text, &overrides).map_err(|e| bad_input(format!("{name}: {e}")))
+            .map_err(|e| bad_input(format!("cannot read the scenario file {shown}: {e}")))?;
+        ScenarioConfig::from_toml(&text, &overrides)
+            .map(|c| (c, Some(PathBuf::from(name))))
+            .map_err(|e| bad_input(format!("{shown}: {e}")))
     } else {
-        load_builtin(name, &overrides).map_err(|e| bad_input(format!("{name}: {e}")))
+        load_builtin(name, &overrides)
+            .map(|c| (c, None))
+            .map_err(|e| bad_input(format!("{shown}: {e}")))
     }
+}
+
+/// `path` as a message shows it ([`excerpt`]).
+fn shown(path: &Path) -> String {
+    excerpt(&path.to_string_lossy())
 }
 
 /// Checks that a file can be created at `path`: its folder exists and it is
 /// not a folder itself.
 fn check_output(option: &str, path: &Path) -> Result<(), Fail> {
     if path.is_dir() {
-        return Err(bad_input(format!(
-            "{option} {}: is a folder",
-            path.display()
-        )));
+        return Err(bad_input(format!("{option} {}: is a folder", shown(path))));
     }
     let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
     if let Some(dir) = parent {
         if !dir.is_dir() {
             return Err(bad_input(format!(
                 "{option} {}: the folder {} does not exist",
-                path.display(),
-                dir.display()
+                shown(path),
+                shown(dir)
             )));
         }
     }
     Ok(())
 }
 
-/// Removes `path` if it is a regular file (not a device such as
-/// `/dev/full`, a folder or a symbolic link); returns whether it did.
-fn remove_incomplete(path: &Path) -> bool {
-    let regular = std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file());
-    regular && std::fs::remove_file(path).is_ok()
+/// The run's files by role, for [`check_distinct`].
+struct Named<'a> {
+    role: String,
+    path: &'a Path,
 }
 
-fn run(args: RunArgs) -> Result<u8, Fail> {
+/// Fails (bad input) when two of `files` are the same file: compared after
+/// resolving the folder (symbolic links, `.`, `..`) and, for files that
+/// exist, by device and inode (hard links). Devices such as `/dev/null` may
+/// be named more than once.
+fn check_distinct(files: &[Named<'_>]) -> Result<(), Fail> {
+    let keys: Vec<Option<FileKey>> = files.iter().map(|f| FileKey::of(f.path)).collect();
+    for i in 0..files.len() {
+        for j in 0..i {
+            if let (Some(a), Some(b)) = (&keys[i], &keys[j]) {
+                if a.same(b) {
+                    return Err(bad_input(format!(
+                        "{} {} and {} {} are the same file",
+                        files[j].role,
+                        shown(files[j].path),
+                        files[i].role,
+                        shown(files[i].path)
+                    )));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// What identifies a file: its resolved path and, if it exists, its device
+/// and inode.
+struct FileKey {
+    resolved: PathBuf,
+    id: Option<(u64, u64)>,
+}
+
+impl FileKey {
+    /// `None` for a special file (a device or a pipe, written in place).
+    fn of(path: &Path) -> Option<Self> {
+        if is_special(path) {
+            return None;
+        }
+        let resolved = std::fs::canonicalize(path).unwrap_or_else(|_| {
+            let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
+            let dir = std::fs::canonicalize(dir.unwrap_or(Path::new(".")))
+                .unwrap_or_else(|_| dir.unwrap_or(Path::new(".")).to_path_buf());
+            dir.join(path.file_name().unwrap_or_default())
+        });
+        #[cfg(unix)]
+        let id = {
+            use std::os::unix::fs::MetadataExt as _;
+            std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
+        };
+        #[cfg(not(unix))]
+        let id = None;
+        Some(Self { resolved, id })
+    }
+
+    fn same(&self, other: &Self) -> bool {
+        self.resolved == other.resolved || (self.id.is_some() && self.id == other.id)
+    }
+}
+
+fn run(args: RunArgs, o: &mut Stdout) -> Result<u8, Fail> {
     // Everything is validated before any file is created.
-    let config = load(&args)?;
+    let (config, input_file) = load(&args)?;
+    let scenario = excerpt(&config.name);
     let cases = config
         .expand_cases()
-        .map_err(|e| bad_input(format!("{}: {e}", config.name)))?;
+        .map_err(|e| bad_input(format!("{scenario}: {e}")))?;
     let multi = cases.len() > 1 || cases.first().is_some_and(|c| !c.0.is_empty());
     let out = args
         .out
@@ -234,53 +332,87 @@ fn run(args: RunArgs) -> Result<u8, Fail> {
         .unwrap_or_else(|| PathBuf::from(format!("{}.summary.json", config.name)));
     if !args.no_log {
         check_output("--out", &out)?;
-        if out == summary_path {
-            return Err(bad_input("--out and --summary name the same file"));
-        }
     }
     check_output("--summary", &summary_path)?;
+    let log_paths: Vec<PathBuf> = if args.no_log {
+        Vec::new()
+    } else {
+        cases.iter().map(|(c, _)| case_log_path(&out, c)).collect()
+    };
+    let mut files: Vec<Named<'_>> = log_paths
+        .iter()
+        .zip(&cases)
+        .map(|(p, (c, _))| Named {
+            role: if c.is_empty() {
+                "--out".to_owned()
+            } else {
+                format!("the log of case {}", excerpt(c))
+            },
+            path: p,
+        })
+        .collect();
+    files.push(Named {
+        role: "--summary".into(),
+        path: &summary_path,
+    });
+    if let Some(f) = &input_file {
+        files.push(Named {
+            role: "the scenario file".into(),
+            path: f,
+        });
+    }
+    check_distinct(&files)?;
     // Every case is built (and so validated) before any file is created, so
-    // that the summary file can be created before the run: a path where it
+    // that the summary file can be reserved before the run: a path where it
     // cannot be written fails now, not after a long run.
     for (name, c) in &cases {
         Simulation::new(c).map_err(|e| {
             let e = if name.is_empty() {
                 e
             } else {
-                e.prefixed(&format!("cases.{name}"))
+                e.prefixed(&format!("cases.{}", excerpt(name)))
             };
-            bad_input(format!("{}: {e}", config.name))
+            bad_input(format!("{scenario}: {e}"))
         })?;
     }
     // A fault that starts after the last tick never acts (valid, since
-    // `--duration` may shorten a scenario, but worth saying).
+    // `--duration` may shorten a scenario, but worth saying): one note per
+    // case, with the count.
     for (name, c) in &cases {
         let last_tick_s = c.ticks().saturating_sub(1) as f64 / c.rk4.control_rate_hz;
-        for (i, f) in c.faults.iter().enumerate() {
-            if f.start_s > last_tick_s {
-                let case = if name.is_empty() {
-                    String::new()
-                } else {
-                    format!("cases.{name}.")
-                };
-                eprintln!(
-                    "pneu-sim: note: {case}faults[{i}] starts at {} s, after the last tick of the run ({last_tick_s} s): it never acts",
-                    f.start_s
-                );
-            }
+        let late: Vec<usize> = (0..c.faults.len())
+            .filter(|&i| c.faults[i].start_s > last_tick_s)
+            .collect();
+        if let Some(&first) = late.first() {
+            let case = if name.is_empty() {
+                String::new()
+            } else {
+                format!("cases.{}.", excerpt(name))
+            };
+            let more = if late.len() > 1 {
+                format!(" (and {} more faults)", late.len() - 1)
+            } else {
+                String::new()
+            };
+            note(&format!(
+                "note: {case}faults[{first}]{more} starts at {} s, after the last tick of the run ({last_tick_s} s): it never acts",
+                c.faults[first].start_s
+            ));
         }
     }
-    std::fs::File::create(&summary_path).map_err(|e| {
+    // The handler is installed before any file exists: from here on a
+    // signal finishes the log and the summary.
+    let stop = install_interrupt_handler().unwrap_or_else(|e| {
+        note(&format!("{e}; Ctrl-C will not finish the log"));
+        StopFlag::new()
+    });
+    let summary_file = OutputFile::reserve(&summary_path).map_err(|e| {
         failed(format!(
             "cannot create the summary {}: {e}",
-            summary_path.display()
+            shown(&summary_path)
         ))
     })?;
 
-    let stop = install_interrupt_handler().unwrap_or_else(|e| {
-        eprintln!("pneu-sim: {e}; Ctrl-C will not finish the log");
-        StopFlag::new()
-    });
     let mut logs = Vec::new();
     let result = run_cases(&config, |case, sim| {
         let ticks = sim.ticks();
@@ -321,56 +453,51 @@ fn run(args: RunArgs) -> Result<u8, Fail> {
         }
         result
     })
-    .map_err(|e| {
-        remove_incomplete(&summary_path);
-        bad_input(format!("{}: {e}", config.name))
-    })?;
+    .map_err(|e| bad_input(format!("{scenario}: {e}")))?;
     let ticks: u64 = cases.iter().map(|c| c.1.ticks()).sum();
-    if result.is_err() {
-        // A failed run writes no summary: remove the file created above.
-        remove_incomplete(&summary_path);
-    }
+    // A failed run writes no summary: `summary_file` is dropped, which
+    // removes its temporary file and leaves any previous summary alone.
     let summary = match result {
         Ok(s) => s,
         Err(e @ RunError::Log(LogError::Create { .. })) => return Err(failed(e.to_string())),
         Err(e @ RunError::Log(_)) => {
             // The log being written (the last one created) is incomplete:
-            // remove it.
+            // its temporary file is gone, the path keeps what it held.
             let mut message = e.to_string();
             if let Some(path) = logs.last() {
-                if remove_incomplete(path) {
-                    message.push_str(&format!(
-                        "; the incomplete log {} was removed",
-                        path.display()
-                    ));
-                }
+                message.push_str(&format!("; the log {} was not written", shown(path)));
             }
             return Err(failed(message));
         }
         Err(e) => return Err(failed(e.to_string())),
     };
-    if multi {
-        print_table(&summary, None);
-        for l in &logs {
-            out!("log: {}", l.display());
-        }
-    } else {
-        print_table(&summary, (!args.no_log).then_some(out.as_path()));
-    }
+    // The summary is written before anything is printed: a closed stdout
+    // cannot cost it.
     let json = serde_json::to_string_pretty(&summary).map_err(|e| failed(e.to_string()))?;
-    std::fs::write(&summary_path, json + "\n").map_err(|e| {
-        remove_incomplete(&summary_path);
+    summary_file.commit((json + "\n").as_bytes()).map_err(|e| {
         failed(format!(
             "cannot write the summary {}: {e}",
-            summary_path.display()
+            shown(&summary_path)
         ))
     })?;
-    out!("summary: {}", summary_path.display());
+    if multi {
+        print_table(o, &summary, None);
+        for l in &logs {
+            out!(o, "log: {}", l.display());
+        }
+    } else {
+        print_table(o, &summary, (!args.no_log).then_some(out.as_path()));
+    }
+    out!(o, "summary: {}", summary_path.display());
     if summary.interrupted {
-        eprintln!(
-            "pneu-sim: interrupted after {} of {ticks} ticks; the log and the summary cover them",
+        note(&format!(
+            "interrupted after {} of {ticks} ticks; the log and the summary cover them",
             summary.ticks
-        );
+        ));
+        return Ok(130);
+    }
+    if stop.is_stop_requested() {
+        note("interrupted after the last tick; the log and the summary are complete");
         return Ok(130);
     }
     Ok(0)
@@ -386,13 +513,14 @@ fn number(v: f64) -> String {
     }
 }
 
-fn print_table(s: &RunSummary, log: Option<&Path>) {
+fn print_table(o: &mut Stdout, s: &RunSummary, log: Option<&Path>) {
     let speed = if s.wall_time_s > 0.0 {
         format!(", {:.0}x real time", s.duration_s / s.wall_time_s)
     } else {
         String::new()
     };
     out!(
+        o,
         "{}: {} ticks, {} s simulated in {:.4} s{speed}",
         s.scenario,
         s.ticks,
@@ -407,16 +535,17 @@ fn print_table(s: &RunSummary, log: Option<&Path>) {
         .max()
         .unwrap_or(0)
         .max(16);
-    out!("{:<width$}  value", "metric");
+    out!(o, "{:<width$}  value", "metric");
     for (k, v) in &s.metrics {
-        out!("{k:<width$}  {}", number(*v));
+        out!(o, "{k:<width$}  {}", number(*v));
     }
-    out!("{:<width$}  value", "final state (SI)");
+    out!(o, "{:<width$}  value", "final state (SI)");
     for (k, v) in &s.final_state {
-        out!("{k:<width$}  {}", number(*v));
+        out!(o, "{k:<width$}  {}", number(*v));
     }
     for f in &s.faults {
         out!(
+            o,
             "fault {} {:?} at {} s: {} on {} ({})",
             f.event,
             f.edge,
@@ -427,34 +556,6 @@ fn print_table(s: &RunSummary, log: Option<&Path>) {
         );
     }
     if let Some(p) = log {
-        out!("log: {}", p.display());
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::remove_incomplete;
-
-    #[test]
-    fn remove_incomplete_removes_regular_files_only() {
-        let dir = tempfile::tempdir().unwrap();
-        let file = dir.path().join("partial.mcap");
-        std::fs::write(&file, b"\x89MCAP0\r\n").unwrap();
-        assert!(remove_incomplete(&file));
-        assert!(!file.exists());
-        assert!(!remove_incomplete(&file), "already gone");
-        assert!(!remove_incomplete(dir.path()), "a folder");
-        assert!(dir.path().exists());
-        #[cfg(unix)]
-        {
-            let target = dir.path().join("target.mcap");
-            std::fs::write(&target, b"x").unwrap();
-            let link = dir.path().join("link.mcap");
-            std::os::unix::fs::symlink(&target, &link).unwrap();
-            assert!(!remove_incomplete(&link), "a symbolic link");
-            assert!(link.exists() && target.exists());
-            assert!(!remove_incomplete(std::path::Path::new("/dev/null")));
-            assert!(std::path::Path::new("/dev/null").exists());
-        }
+        out!(o, "log: {}", p.display());
     }
 }

@@ -356,6 +356,9 @@ pub struct McapLogger<W: Write = BufWriter<File>> {
     time_text: NumberText,
     numbers: NumberCache,
     state: State,
+    /// The file being written under a temporary name, renamed into place
+    /// by a successful finish (dropped unfinished: removed).
+    output: Option<crate::output::OutputFile>,
 }
 
 /// The JSON text of one finite `f64` (at most 24 bytes, zmij's buffer).
@@ -542,15 +545,21 @@ impl McapLogger {
         Self::create_with(path, LogOptions::default())
     }
 
-    /// Creates the file at `path` with `options`.
+    /// Creates the file at `path` with `options`. It is written under a
+    /// temporary name in the same folder and renamed to `path` by
+    /// [`finish`](McapLogger::finish) ([`crate::output`]): `path` is never a
+    /// partial log, and a log that fails keeps the previous file.
     pub fn create_with(path: impl AsRef<Path>, options: LogOptions) -> Result<Self, LogError> {
         let path = path.as_ref().to_path_buf();
-        let file = File::create(&path).map_err(|source| LogError::Create {
+        let create = |source| LogError::Create {
             path: path.clone(),
             source,
-        })?;
+        };
+        let output = crate::output::OutputFile::reserve(&path).map_err(create)?;
+        let file = output.open().map_err(create)?;
         let mut log = Self::from_writer(BufWriter::with_capacity(1 << 16, file), options)?;
         log.path = Some(path);
+        log.output = Some(output);
         Ok(log)
     }
 }
@@ -569,6 +578,7 @@ impl<W: Write> McapLogger<W> {
             time_text: NumberText::EMPTY,
             numbers: NumberCache::new(),
             state: State::Open,
+            output: None,
         })
     }
 
@@ -634,8 +644,9 @@ impl<W: Write> McapLogger<W> {
     /// and of the form `[A-Za-z_][A-Za-z0-9_]*` (simple Foxglove paths);
     /// `t_s` is reserved.
     pub fn add_channel(&mut self, topic: &str, fields: &[&str]) -> Result<ChannelId, LogError> {
-        for (i, f) in fields.iter().enumerate() {
-            if !valid_field(f) || *f == TIME_FIELD || fields[..i].contains(f) {
+        let mut seen = std::collections::HashSet::with_capacity(fields.len());
+        for f in fields {
+            if !valid_field(f) || *f == TIME_FIELD || !seen.insert(*f) {
                 return Err(LogError::BadField {
                     topic: topic.to_owned(),
                     field: (*f).to_owned(),
@@ -843,6 +854,12 @@ impl<W: Write> McapLogger<W> {
             self.state = State::Failed;
             return Err(LogError::Io(e));
         }
+        if let Some(output) = self.output.take() {
+            if let Err(e) = output.persist() {
+                self.state = State::Failed;
+                return Err(LogError::Io(e));
+            }
+        }
         self.inner = Some(inner);
         let summary = LogSummary {
             path: self.path.clone(),
@@ -905,12 +922,13 @@ impl StopFlag {
 
 static INTERRUPT: Mutex<Option<StopFlag>> = Mutex::new(None);
 
-/// Installs a SIGINT/SIGTERM (Ctrl-C) handler that sets the returned flag,
-/// once per process; later calls return the same flag. The simulation loop
-/// polls [`StopFlag::is_stop_requested`] once per tick, stops, finishes its
-/// log and reports the interruption. A second signal while the flag is
-/// still set exits the process at once with status 130 (the log is then
-/// left without its summary; `mcap recover` can repair it).
+/// Installs a SIGINT/SIGTERM/SIGHUP (Ctrl-C) handler that sets the
+/// returned flag, once per process; later calls return the same flag. The
+/// simulation loop polls [`StopFlag::is_stop_requested`] once per tick,
+/// stops, finishes its log and reports the interruption. Further signals
+/// only set the flag again: they never cut the finishing short (`timeout`
+/// signals its child and then the child's process group, and a second
+/// Ctrl-C is common), so the log is always finished and indexed.
 ///
 /// It replaces the current SIGINT and SIGTERM dispositions, including the
 /// "ignored" that a non-interactive shell gives background jobs. Fails with
@@ -925,13 +943,8 @@ pub fn install_interrupt_handler() -> Result<StopFlag, LogError> {
     let in_handler = flag.clone();
     // `set_handler`, not `try_set_handler`: a shell starts background jobs
     // with SIGINT ignored, and the run should still close its log on it.
-    ctrlc::set_handler(move || {
-        if in_handler.is_stop_requested() {
-            std::process::exit(130);
-        }
-        in_handler.request_stop();
-    })
-    .map_err(|e| LogError::Signal(e.to_string()))?;
+    ctrlc::set_handler(move || in_handler.request_stop())
+        .map_err(|e| LogError::Signal(e.to_string()))?;
     *slot = Some(flag.clone());
     Ok(flag)
 }
