@@ -278,6 +278,23 @@ pub fn check_pos_max(key: &str, x: f64, hi: f64) -> Result<f64, SimConfigError> 
     check_range(key, x, 0.0, false, hi, true)
 }
 
+/// [`check_range`] with the closed interval `range` that another part of
+/// the scenario sets, named in the reason (`must be in [0, 10] (the
+/// plant's range of command `u`), got 1000`).
+pub fn check_within(
+    key: &str,
+    x: f64,
+    range: [f64; 2],
+    whose: &str,
+) -> Result<f64, SimConfigError> {
+    check_range(key, x, range[0], true, range[1], true).map_err(|mut e| {
+        if let Some(at) = e.reason.find(", got ") {
+            e.reason.insert_str(at, &format!(" ({whose})"));
+        }
+        e
+    })
+}
+
 /// One `--set key.path=value` override.
 ///
 /// The value is parsed as a TOML value (`1e-3`, `true`, `"text"`, `[1, 2]`,

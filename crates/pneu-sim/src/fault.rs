@@ -48,11 +48,17 @@
 //!
 //! Faults on the same target apply in the order they are listed.
 
+use crate::config::{check_range, check_within};
 use crate::error::{check_finite, check_in_closed, check_positive, SimConfigError};
 use crate::sensor::derive_seed;
+use crate::text::excerpt;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
+
+/// The latest fault time (s): `start_s` and `end_s` are in [0, 1e6], the
+/// span of the longest scenario.
+pub const MAX_TIME_S: f64 = 1.0e6;
 
 /// The kinds of fault, as spelled in TOML (`kind = "stuck_sensor"`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -147,7 +153,7 @@ impl TargetClass {
 /// The signal names a scenario offers as fault targets, by class. The index
 /// of a name in its list is the index the runtime queries use
 /// ([`FaultSchedule::apply_sensor`]`(i, ..)` for `sensors[i]`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct FaultTargets<'a> {
     /// Measured signals (`"x"`, `"p_a"`, `"tof"`).
     pub sensors: &'a [&'a str],
@@ -157,6 +163,12 @@ pub struct FaultTargets<'a> {
     pub supplies: &'a [&'a str],
     /// Valve commands (`"u_a"`, `"u_b"`).
     pub valves: &'a [&'a str],
+    /// The range `[min, max]` of each load (a `load_step` value must lie
+    /// in it); a load without an entry takes any finite value.
+    pub load_ranges: &'a [[f64; 2]],
+    /// The range `[min, max]` of each valve command (a `stuck_valve` value
+    /// must lie in it); a valve without an entry takes any finite value.
+    pub valve_ranges: &'a [[f64; 2]],
 }
 
 impl<'a> FaultTargets<'a> {
@@ -385,6 +397,27 @@ fn class_slot(c: TargetClass) -> usize {
     }
 }
 
+/// `x` checked against the range of its target (`must be in [-100000,
+/// 100000] (the range of load `load`), got 1e30`), or only for finiteness
+/// when the target has none.
+fn in_target_range(
+    key: &str,
+    x: f64,
+    class: TargetClass,
+    target: &str,
+    range: Option<&[f64; 2]>,
+) -> Result<f64, SimConfigError> {
+    match range {
+        Some(&r) => check_within(
+            key,
+            x,
+            r,
+            &format!("the range of {} `{target}`", class.noun()),
+        ),
+        None => check_finite(key, x),
+    }
+}
+
 fn validate_event(
     i: usize,
     c: &FaultEventConfig,
@@ -392,15 +425,9 @@ fn validate_event(
 ) -> Result<FaultEvent, SimConfigError> {
     let key = |field: &str| format!("faults[{i}].{field}");
     let kind_name = c.kind.name();
-    check_finite(&key("start_s"), c.start_s)?;
-    if c.start_s < 0.0 {
-        return Err(SimConfigError::new(
-            key("start_s"),
-            format!("must be 0 or greater, got {}", c.start_s),
-        ));
-    }
+    check_range(&key("start_s"), c.start_s, 0.0, true, MAX_TIME_S, true)?;
     if let Some(end) = c.end_s {
-        check_finite(&key("end_s"), end)?;
+        check_range(&key("end_s"), end, 0.0, false, MAX_TIME_S, true)?;
         if end <= c.start_s {
             return Err(SimConfigError::new(
                 key("end_s"),
@@ -425,11 +452,15 @@ fn validate_event(
             let reason = match elsewhere {
                 Some(other) => format!(
                     "`{}` is a {}, but `{kind_name}` acts on a {} ({known})",
-                    c.target,
+                    excerpt(&c.target),
                     other.noun(),
                     class.noun()
                 ),
-                None => format!("unknown {} `{}` ({known})", class.noun(), c.target),
+                None => format!(
+                    "unknown {} `{}` ({known})",
+                    class.noun(),
+                    excerpt(&c.target)
+                ),
             };
             return Err(SimConfigError::new(key("target"), reason));
         }
@@ -480,7 +511,13 @@ fn validate_event(
             }
         }
         FaultType::LoadStep => FaultKind::LoadStep {
-            value: check_finite(&key("value"), required("value", c.value)?)?,
+            value: in_target_range(
+                &key("value"),
+                required("value", c.value)?,
+                class,
+                &c.target,
+                targets.load_ranges.get(target_index),
+            )?,
         },
         FaultType::SupplyDrop => FaultKind::SupplyDrop {
             fraction: check_in_closed(
@@ -492,7 +529,13 @@ fn validate_event(
         },
         FaultType::StuckValve => FaultKind::StuckValve {
             value: match c.value {
-                Some(v) => Some(check_finite(&key("value"), v)?),
+                Some(v) => Some(in_target_range(
+                    &key("value"),
+                    v,
+                    class,
+                    &c.target,
+                    targets.valve_ranges.get(target_index),
+                )?),
                 None => None,
             },
         },

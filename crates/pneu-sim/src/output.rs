@@ -7,6 +7,10 @@
 //! leaves the previous file (if any) untouched. Dropping an `OutputFile`
 //! that was not persisted removes its temporary file.
 //!
+//! A symbolic link is followed (the file it names is replaced, the link
+//! stays). A process killed outright (SIGKILL, power loss) can leave its
+//! hidden temporary file behind, never a partial target.
+//!
 //! A target that exists and is not a regular file (`/dev/null`,
 //! `/dev/full`, a named pipe) is written in place: it cannot be replaced by
 //! a rename, and it holds no previous content to protect.
@@ -53,7 +57,13 @@ impl OutputFile {
     /// ([`is_special`]) is not opened yet (opening a named pipe waits for
     /// its reader).
     pub fn reserve(target: impl AsRef<Path>) -> io::Result<Self> {
-        let target = target.as_ref().to_path_buf();
+        let mut target = target.as_ref().to_path_buf();
+        // A symbolic link is followed: its target is replaced, the link kept.
+        if std::fs::symlink_metadata(&target).is_ok_and(|m| m.file_type().is_symlink()) {
+            if let Ok(resolved) = std::fs::canonicalize(&target) {
+                target = resolved;
+            }
+        }
         if target.is_dir() {
             return Err(io::Error::new(io::ErrorKind::IsADirectory, "is a folder"));
         }

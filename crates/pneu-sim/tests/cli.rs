@@ -3,45 +3,10 @@
 //! (exit status 2, a message naming the key and the allowed range, no file
 //! left behind).
 
-use mcap::MessageStream;
-use std::collections::BTreeMap;
+mod common;
+
+use common::{counts, files, interrupted, pneu_sim, text};
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn pneu_sim(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap()
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn files(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
-
-/// Messages per topic of an MCAP file.
-fn counts(path: &Path) -> BTreeMap<String, u64> {
-    let bytes = std::fs::read(path).unwrap();
-    let mut c = BTreeMap::new();
-    for m in MessageStream::new(&bytes).unwrap() {
-        *c.entry(m.unwrap().channel.topic.clone()).or_insert(0) += 1;
-    }
-    // The summary section (written by finish) agrees.
-    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
-    let total: u64 = c.values().sum();
-    assert_eq!(summary.stats.unwrap().message_count, total);
-    c
-}
 
 #[test]
 fn list_and_show() {
@@ -407,39 +372,25 @@ fn a_diverging_run_exits_1_with_a_valid_log() {
     assert!(c.values().all(|&n| n == 117), "{c:?}");
 }
 
-/// Starts a long run, waits until its first log file exists, sends
-/// `signal` (`"INT"`, `"TERM"`) and returns the finished process.
-#[cfg(unix)]
-fn interrupted(dir: &Path, args: &[&str], first_log: &str, signal: &str) -> Output {
-    let child = Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
-        .args(args)
-        .current_dir(dir)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Wait until the log file exists (the run has started), then signal.
-    let t0 = std::time::Instant::now();
-    while !dir.join(first_log).exists() && t0.elapsed().as_secs() < 30 {
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    }
-    std::thread::sleep(std::time::Duration::from_millis(200));
-    let status = Command::new("kill")
-        .args([&format!("-{signal}"), &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    child.wait_with_output().unwrap()
-}
-
-/// SIGINT and SIGTERM (ctrlc's `termination` feature) both stop the loop:
-/// exit status 130, the summary says `interrupted` with the ticks run, and
-/// the MCAP file is closed (summary section and footer: `counts` reads the
-/// summary's statistics) with one message per channel per tick run.
+/// SIGINT, SIGTERM and SIGHUP (ctrlc's `termination` feature) stop the
+/// loop: exit status 130, the summary says `interrupted` with the ticks
+/// run, and the MCAP file is closed (summary section and footer: `counts`
+/// reads the summary's statistics) with one message per channel per tick
+/// run. Two or three signals in quick succession (a double Ctrl-C, `kill`
+/// of the process and then of its group) end the same way: the later ones
+/// never cut the finishing short.
 #[cfg(unix)]
 #[test]
-fn sigint_and_sigterm_finish_the_log_and_the_summary() {
-    for signal in ["INT", "TERM"] {
+fn termination_signals_finish_the_log_and_the_summary() {
+    let sets: [&[&str]; 5] = [
+        &["INT"],
+        &["TERM"],
+        &["HUP"],
+        &["INT", "INT"],
+        &["TERM", "INT", "HUP"],
+    ];
+    for signals in sets {
+        let signal = signals.join("+");
         // A long run (1000 simulated seconds, 10^6 ticks: well over a
         // minute in a debug build), interrupted after it started.
         let dir = tempfile::tempdir().unwrap();
@@ -453,7 +404,7 @@ fn sigint_and_sigterm_finish_the_log_and_the_summary() {
             "--out",
             "r.mcap",
         ];
-        let out = interrupted(dir.path(), &args, "r.mcap", signal);
+        let out = interrupted(dir.path(), &args, "r.mcap", signals);
         assert_eq!(
             out.status.code(),
             Some(130),
@@ -493,7 +444,7 @@ fn sigterm_during_a_multi_case_run_closes_the_current_log() {
         "--out",
         "sr.mcap",
     ];
-    let out = interrupted(dir.path(), &args, "sr.a1.fixed.mcap", "TERM");
+    let out = interrupted(dir.path(), &args, "sr.a1.fixed.mcap", &["TERM"]);
     assert_eq!(out.status.code(), Some(130), "{}", text(&out.stderr));
     assert_eq!(
         files(dir.path()),

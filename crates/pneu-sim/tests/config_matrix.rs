@@ -214,12 +214,13 @@ fn normalise(path: &str) -> String {
 /// offsets, positions, velocities, loads, gravity along the axis, valve
 /// voltages, bounds of signed estimates and their initial values) or is
 /// clamped by pneu-core's documented projection (`rls.theta0`: "starts
-/// from theta0 clamped into the bounds"). The test fails if a key is
+/// from theta0 clamped into the bounds"). A controller's lower output
+/// limit is here only where the plant's actuator range goes below 0 (the
+/// reference cylinder's [-1, 1]; the 0-10 V valves reject -1). The test fails if a key is
 /// accepted with -1 and is not here, or is here and rejected: the list
 /// cannot go stale.
 const NEGATIVE_OK: &[&str] = &[
     "controller.law.pos_min",
-    "controller.law.u_min",
     "controller.law.w_f_initial",
     "controller.pair.cylinderN.motion.c_q.rls.theta0[0]",
     "controller.pair.cylinderN.motion.d_f0.initial",
@@ -229,11 +230,9 @@ const NEGATIVE_OK: &[&str] = &[
     "controller.pair.cylinderN.motion.d_pa0.max",
     "controller.pair.cylinderN.motion.d_pa0.min",
     "controller.pair.cylinderN.motion.external_force",
-    "controller.pair.cylinderN.motion.valve.u_min",
     "controller.pair.cylinderN.pressure.adaptation.initial",
     "controller.pair.cylinderN.pressure.adaptation.max",
     "controller.pair.cylinderN.pressure.adaptation.min",
-    "controller.pair.cylinderN.pressure.valve.u_min",
     "controller.pair.sync.pid.out_max",
     "controller.pair.sync.pid.out_min",
     "controller.u_min",
@@ -441,11 +440,17 @@ fn every_numeric_key_rejects_non_finite_wrong_type_and_out_of_range_values() {
     };
     assert_eq!(negative_ok, list(NEGATIVE_OK), "keys that accept -1");
     assert_eq!(zero_ok, list(ZERO_OK), "keys that accept 0");
-    // A normalised key accepted in one place is accepted everywhere.
+    // A normalised key accepted in one place is accepted everywhere, but
+    // for a fault's `value`, whose range is its target's (a load takes -1,
+    // a 0-10 V valve does not).
+    let mixed: Vec<_> = negative_ok
+        .intersection(&negative_bad)
+        .filter(|k| *k != "faults[i].value")
+        .collect();
+    assert!(mixed.is_empty(), "{mixed:?}");
     assert!(
-        negative_ok.is_disjoint(&negative_bad),
-        "{:?}",
-        negative_ok.intersection(&negative_bad).collect::<Vec<_>>()
+        negative_bad.contains("faults[i].value"),
+        "a stuck valve rejects -1"
     );
     assert!(
         zero_ok.is_disjoint(&zero_bad),

@@ -84,6 +84,7 @@ fn build() -> Hot {
         loads: &["load"],
         supplies: &["supply"],
         valves: &["u"],
+        ..FaultTargets::default()
     };
     let mut dist = event(FaultType::Disturbance, "tof", 0.1);
     dist.amplitude = Some(0.05);

@@ -8,20 +8,28 @@
 //!              [--log-compression zstd|lz4|none]
 //! ```
 //!
-//! Exit status: 0 done; 1 the run failed (the plant diverged, a file could
-//! not be created or written: a missing permission, a read-only or full
-//! disk); 2 bad input (unknown scenario, unknown key, wrong type,
-//! out-of-range or non-finite value, bad option), in which case no file is
-//! created; 130 interrupted (SIGINT or SIGTERM), with the log finished and
-//! the summary written.
+//! Exit status: 0 done; 1 the run failed (the plant diverged or left its
+//! physical domain, a file could not be created or written: a missing
+//! permission, a read-only or full disk); 2 bad input (unknown scenario,
+//! unknown key, wrong type, out-of-range or non-finite value, two output
+//! paths naming the same file, bad option), in which case no file is
+//! created; 130 interrupted (SIGINT, SIGTERM or SIGHUP), with the log
+//! finished and the summary written. Further signals while the log and the
+//! summary are being finished are taken as the same request: they never cut
+//! the finishing short. A closed or full stdout or stderr never changes the
+//! status: the summary is written before the table is printed.
 //!
-//! Files left behind: a log that is there is a complete, indexed MCAP file.
-//! The summary file is created (empty) once the scenario is validated and
-//! before the run, so a summary path that cannot be written fails at once;
-//! it is filled at the end, and removed if the run fails. A diverged run
-//! keeps its log (up to the failing tick) and has no summary. A log that could not be written in full (an I/O error) is
-//! removed, as is a summary that could not be written in full (only regular
-//! files are removed: `--out /dev/full` leaves the device alone).
+//! Files: the summary and every log are written under a temporary name in
+//! their folder and renamed into place when complete (`pneu_sim::output`),
+//! so a path holds either a complete file or what it held before the run. A
+//! diverged run keeps its log (up to the failing tick) and writes no
+//! summary. The output paths (`--out`, each case's log, `--summary`) and the
+//! scenario file are compared after resolving links, `.` and `..`; two that
+//! name the same file are bad input. Devices (`/dev/null`, `/dev/full`) and
+//! named pipes are written in place.
+//!
+//! Messages quote user text (names, lines of a scenario file) bounded and
+//! with control characters escaped (`pneu_sim::text`).
 
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
@@ -35,7 +43,7 @@ use pneu_sim::scenario::builtin::{builtin, load_builtin, BUILTIN, DEFAULT_SCENAR
 use pneu_sim::scenario::{
     case_log_path, run_cases, RunError, RunOptions, RunSummary, ScenarioConfig, Simulation,
 };
-use pneu_sim::text::excerpt;
+use pneu_sim::text::{bounded_message, excerpt};
 use std::io::{IsTerminal, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -149,16 +157,34 @@ impl Stdout {
             }
         }
     }
+
+    /// After a run, whose output is its files: says on stderr that the
+    /// table could not be printed (unless its reader closed stdout); the
+    /// exit status stays the run's.
+    fn report(&self) {
+        if let Some(e) = &self.error {
+            if e.kind() != std::io::ErrorKind::BrokenPipe {
+                note(&format!(
+                    "cannot write to stdout: {e}; the files are complete"
+                ));
+            }
+        }
+    }
 }
 
 macro_rules! out {
     ($o:expr, $($arg:tt)*) => { $o.line(format_args!($($arg)*)) };
 }
 
-/// Writes `pneu-sim: MESSAGE` to stderr; a write error is ignored (a
-/// closed or full stderr must not change the exit status).
+/// Writes `pneu-sim: MESSAGE` to stderr, bounded ([`bounded_message`]); a
+/// write error is ignored (a closed or full stderr must not change the
+/// exit status).
 fn note(message: &str) {
-    let _ = writeln!(std::io::stderr().lock(), "pneu-sim: {message}");
+    let _ = writeln!(
+        std::io::stderr().lock(),
+        "pneu-sim: {}",
+        bounded_message(message)
+    );
 }
 
 fn main() -> ExitCode {
@@ -489,6 +515,7 @@ fn run(args: RunArgs, o: &mut Stdout) -> Result<u8, Fail> {
         print_table(o, &summary, (!args.no_log).then_some(out.as_path()));
     }
     out!(o, "summary: {}", summary_path.display());
+    o.report();
     if summary.interrupted {
         note(&format!(
             "interrupted after {} of {ticks} ticks; the log and the summary cover them",

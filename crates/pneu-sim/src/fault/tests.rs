@@ -5,6 +5,8 @@ const TARGETS: FaultTargets<'static> = FaultTargets {
     loads: &["load"],
     supplies: &["supply"],
     valves: &["u_a", "u_b"],
+    load_ranges: &[[-1e5, 1e5]],
+    valve_ranges: &[[0.0, 10.0], [0.0, 10.0]],
 };
 
 fn parse(toml_text: &str) -> Vec<FaultEventConfig> {

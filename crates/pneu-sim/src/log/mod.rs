@@ -930,7 +930,7 @@ static INTERRUPT: Mutex<Option<StopFlag>> = Mutex::new(None);
 /// signals its child and then the child's process group, and a second
 /// Ctrl-C is common), so the log is always finished and indexed.
 ///
-/// It replaces the current SIGINT and SIGTERM dispositions, including the
+/// It replaces the current SIGINT, SIGTERM and SIGHUP dispositions, including the
 /// "ignored" that a non-interactive shell gives background jobs. Fails with
 /// [`LogError::Signal`] if another handler was already installed through the
 /// `ctrlc` crate.

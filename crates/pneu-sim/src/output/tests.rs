@@ -57,3 +57,19 @@ fn special_targets_are_written_in_place() {
     let full = OutputFile::reserve("/dev/full").unwrap();
     assert!(full.commit(b"x").is_err());
 }
+
+#[cfg(unix)]
+#[test]
+fn a_symbolic_link_keeps_pointing_at_the_new_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let real = dir.path().join("real.json");
+    std::fs::write(&real, b"old").unwrap();
+    let link = dir.path().join("link.json");
+    std::os::unix::fs::symlink(&real, &link).unwrap();
+    OutputFile::reserve(&link).unwrap().commit(b"new").unwrap();
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert_eq!(std::fs::read(&real).unwrap(), b"new");
+}

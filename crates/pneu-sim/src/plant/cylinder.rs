@@ -67,7 +67,7 @@
 use crate::config::{check_pos_max, check_range};
 use crate::error::SimConfigError;
 use crate::metrics::{MetricSpec, Source};
-use crate::plant::{command, PlantModel};
+use crate::plant::{command, non_positive_pressure, OutsideDomain, PlantModel};
 use crate::rk4::{Diverged, Rk4, System};
 use pneu_core::chamber::{Cylinder, CylinderConfig, Polytropic, PolytropicConfig};
 use pneu_core::consts::{G, L_PER_S_BAR, P_ATM, RHO_REF, R_AIR, T_REF};
@@ -148,6 +148,9 @@ pub struct ValveParams {
     /// the RK4 step).
     pub tau_s: f64,
 }
+
+/// The largest load magnitude, `load_n` and a `load_step` value \[N\].
+pub const LOAD_MAX_N: f64 = 1e5;
 
 /// Spool stroke used for the core valve models (only `X / x_max` matters
 /// for the flows) \[m\].
@@ -620,7 +623,7 @@ impl CylinderPlantConfig {
         check_pos_max("dead_length_m", self.dead_length_m, 1.0)?;
         check_pos_max("mass_kg", self.mass_kg, 1000.0)?;
         check_range("gravity_m_s2", self.gravity_m_s2, -20.0, true, 20.0, true)?;
-        check_range("load_n", self.load_n, -1e5, true, 1e5, true)?;
+        check_range("load_n", self.load_n, -LOAD_MAX_N, true, LOAD_MAX_N, true)?;
         check_pos_max("supply_gauge_pa", self.supply_gauge_pa, 2e6)?;
         let atm = check_range("atmosphere_pa", self.atmosphere_pa, 5e4, true, 1.2e5, true)?;
         let temp = check_range(
@@ -1026,6 +1029,22 @@ impl PlantModel for CylinderPlant {
 
     fn state_names(&self) -> &[&'static str] {
         &STATE_NAMES
+    }
+
+    /// Every command over the valve's `[u_min_v, u_max_v]`.
+    fn command_ranges(&self) -> Vec<[f64; 2]> {
+        let v = &self.model.config.valve;
+        vec![[v.u_min_v, v.u_max_v]; self.command_names().len()]
+    }
+
+    /// `load`: the range of `load_n`.
+    fn load_ranges(&self) -> Vec<[f64; 2]> {
+        vec![[-LOAD_MAX_N, LOAD_MAX_N]]
+    }
+
+    /// `p_a` and `p_b` must stay above 0 Pa absolute.
+    fn outside_domain(&self) -> Option<OutsideDomain> {
+        non_positive_pressure(&self.state, &[PA, PB])
     }
 
     fn check_step(&self, h: f64) -> Result<(), SimConfigError> {

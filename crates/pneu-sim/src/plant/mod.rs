@@ -80,6 +80,22 @@ pub trait PlantModel {
     /// message: which component became non-finite).
     fn state_names(&self) -> &[&'static str];
 
+    /// The range `[min, max]` each command acts over (a command outside it
+    /// saturates), in [`command_names`](Self::command_names) order: the
+    /// bound a controller's output limits and a `stuck_valve` value are
+    /// checked against.
+    fn command_ranges(&self) -> Vec<[f64; 2]>;
+
+    /// The range `[min, max]` each load may take (that of its nominal key),
+    /// in [`load_names`](Self::load_names) order: the bound a `load_step`
+    /// value is checked against.
+    fn load_ranges(&self) -> Vec<[f64; 2]>;
+
+    /// The first state component outside its physical domain (an absolute
+    /// pressure at or below 0 Pa), if any: the run loop ends the run as
+    /// diverged, as for a non-finite state.
+    fn outside_domain(&self) -> Option<OutsideDomain>;
+
     /// Checks that the RK4 step `h` (s) suits the plant (for example a lag
     /// time constant shorter than the step would make the explicit
     /// integration unstable); the error names the plant key (relative to
@@ -99,6 +115,35 @@ pub trait PlantModel {
     fn metrics(&self) -> Vec<MetricSpec> {
         Vec::new()
     }
+}
+
+/// A state component outside its physical domain
+/// ([`PlantModel::outside_domain`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutsideDomain {
+    /// Index in [`PlantModel::state_names`].
+    pub component: usize,
+    /// Its value.
+    pub value: f64,
+    /// The domain it left, for messages (`"an absolute pressure above 0 Pa"`).
+    pub domain: &'static str,
+}
+
+/// The domain of an absolute pressure, for [`OutsideDomain::domain`].
+pub const ABSOLUTE_PRESSURE: &str = "an absolute pressure above 0 Pa";
+
+/// The first of `components` (indices into `state`) that is not above
+/// 0 Pa: the check of [`PlantModel::outside_domain`] for absolute
+/// pressures. NaN is not reported here (the integrator reports it).
+pub(crate) fn non_positive_pressure(state: &[f64], components: &[usize]) -> Option<OutsideDomain> {
+    components
+        .iter()
+        .find(|&&i| state.get(i).is_some_and(|&p| p <= 0.0))
+        .map(|&i| OutsideDomain {
+            component: i,
+            value: state[i],
+            domain: ABSOLUTE_PRESSURE,
+        })
 }
 
 /// `commands[i]`, or NaN when the slice is too short (the plant then treats

@@ -22,7 +22,7 @@
 use crate::error::SimConfigError;
 use crate::metrics::{MetricSpec, Source};
 use crate::plant::cylinder::{CylinderPlant, CylinderPlantConfig, ValveTopology, STATES};
-use crate::plant::PlantModel;
+use crate::plant::{OutsideDomain, PlantModel};
 use crate::rk4::{Diverged, Rk4};
 use serde::{Deserialize, Serialize};
 
@@ -174,6 +174,33 @@ impl PlantModel for CylinderPairPlant {
             let s = supplies.get(i).map_or(&[][..], std::slice::from_ref);
             c.set_boundary(l, s);
         }
+    }
+
+    /// Cylinder 1's commands, then cylinder 2's.
+    fn command_ranges(&self) -> Vec<[f64; 2]> {
+        self.cylinders
+            .iter()
+            .flat_map(PlantModel::command_ranges)
+            .collect()
+    }
+
+    /// Cylinder 1's load, then cylinder 2's.
+    fn load_ranges(&self) -> Vec<[f64; 2]> {
+        self.cylinders
+            .iter()
+            .flat_map(PlantModel::load_ranges)
+            .collect()
+    }
+
+    /// Cylinder 1's pressures, then cylinder 2's (offset by its seven
+    /// states).
+    fn outside_domain(&self) -> Option<OutsideDomain> {
+        self.cylinders[0].outside_domain().or_else(|| {
+            self.cylinders[1].outside_domain().map(|o| OutsideDomain {
+                component: o.component + STATES,
+                ..o
+            })
+        })
     }
 
     fn state_names(&self) -> &[&'static str] {

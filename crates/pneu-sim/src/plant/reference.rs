@@ -52,7 +52,7 @@
 use crate::config::{check_pos_max, check_range};
 use crate::error::SimConfigError;
 use crate::plant::cylinder::{ChamberParams, InitialState, StribeckParams};
-use crate::plant::{command, PlantModel};
+use crate::plant::{command, non_positive_pressure, OutsideDomain, PlantModel};
 use crate::rk4::{Diverged, Rk4, System};
 use pneu_core::chamber::{Polytropic, PolytropicConfig};
 use pneu_core::flow::{Iso6358, Iso6358Config};
@@ -662,6 +662,21 @@ impl PlantModel for ReferenceCylinderPlant {
             .copied()
             .unwrap_or(self.model.config.supply_abs_pa);
         self.model.set_supply(s);
+    }
+
+    /// `u` in [-1, 1].
+    fn command_ranges(&self) -> Vec<[f64; 2]> {
+        vec![[-1.0, 1.0]]
+    }
+
+    /// No loads.
+    fn load_ranges(&self) -> Vec<[f64; 2]> {
+        Vec::new()
+    }
+
+    /// `p_a` and `p_b` must stay above 0 Pa absolute.
+    fn outside_domain(&self) -> Option<OutsideDomain> {
+        non_positive_pressure(&self.state, &[2, 3])
     }
 
     fn state_names(&self) -> &[&'static str] {

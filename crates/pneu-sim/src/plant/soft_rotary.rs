@@ -45,7 +45,7 @@ use crate::config::{check_pos_max, check_range};
 use crate::error::SimConfigError;
 use crate::metrics::Stat;
 use crate::metrics::{MetricSignal, MetricSpec, Sampling, Source};
-use crate::plant::{command, PlantModel};
+use crate::plant::{command, non_positive_pressure, OutsideDomain, PlantModel};
 use crate::rk4::{rk4_step, Diverged, Rk4, System};
 use pneu_core::chamber::{Adiabatic, AdiabaticConfig, GasStream};
 use pneu_core::consts::{P_ATM, T_REF};
@@ -66,6 +66,9 @@ const STATE_NAMES: [&str; STATES] = ["pressure", "theta"];
 const SIGNALS: [&str; 7] = [
     "pressure", "theta", "tof", "volume", "p_reg", "theta_eq", "torque",
 ];
+/// The largest load torque magnitude, `load_nm` and a `load_step` value
+/// \[N m\].
+pub const LOAD_MAX_NM: f64 = 100.0;
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
 /// The plant's parameters, as `[plant]` with `kind = "soft_rotary"`;
@@ -200,7 +203,14 @@ impl SoftRotaryPlantConfig {
             self.load_stiffness_nm_per_rad,
             1e4,
         )?;
-        check_range("load_nm", self.load_nm, -100.0, true, 100.0, true)?;
+        check_range(
+            "load_nm",
+            self.load_nm,
+            -LOAD_MAX_NM,
+            true,
+            LOAD_MAX_NM,
+            true,
+        )?;
         check_range(
             "initial_rotation_deg",
             self.initial_rotation_deg,
@@ -413,6 +423,21 @@ impl PlantModel for SoftRotaryPlant {
             .first()
             .copied()
             .unwrap_or(self.model.config.regulator_abs_pa);
+    }
+
+    /// `u1`, `u2`: PWM duties in [0, 1].
+    fn command_ranges(&self) -> Vec<[f64; 2]> {
+        vec![[0.0, 1.0]; 2]
+    }
+
+    /// `torque`: the range of `load_nm`.
+    fn load_ranges(&self) -> Vec<[f64; 2]> {
+        vec![[-LOAD_MAX_NM, LOAD_MAX_NM]]
+    }
+
+    /// `pressure` must stay above 0 Pa absolute.
+    fn outside_domain(&self) -> Option<OutsideDomain> {
+        non_positive_pressure(&self.state, &[P])
     }
 
     fn state_names(&self) -> &[&'static str] {

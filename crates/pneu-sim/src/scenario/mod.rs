@@ -98,12 +98,13 @@ use crate::plant::soft_rotary::{SoftRotaryPlant, SoftRotaryPlantConfig};
 use crate::plant::PlantModel;
 use crate::rk4::Rk4Config;
 use crate::sensor::SensorConfig;
+use crate::text::excerpt;
 use serde::{Deserialize, Deserializer, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
 
 /// Longest duration a scenario may ask for (s).
-pub const MAX_DURATION_S: f64 = 1.0e6;
+pub const MAX_DURATION_S: f64 = crate::fault::MAX_TIME_S;
 
 /// A scenario file (module doc).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -166,7 +167,8 @@ impl fmt::Display for ScenarioError {
                 let names: Vec<&str> = builtin::BUILTIN.iter().map(|b| b.name).collect();
                 write!(
                     f,
-                    "no built-in scenario `{name}` (built in: {}); a file name must end in .toml",
+                    "no built-in scenario `{}` (built in: {}); a file name must end in .toml",
+                    excerpt(name),
                     names.join(", ")
                 )
             }
@@ -214,7 +216,7 @@ impl ScenarioConfig {
                 "name",
                 format!(
                     "must be 1 to 64 characters of [A-Za-z0-9_-], got `{}`",
-                    self.name
+                    excerpt(&self.name)
                 ),
             ));
         }
@@ -255,7 +257,8 @@ impl ScenarioConfig {
                 return Err(SimConfigError::new(
                     "cases",
                     format!(
-                        "a case name must be 1 to 32 characters of [A-Za-z0-9_.-], got `{name}`"
+                        "a case name must be 1 to 32 characters of [A-Za-z0-9_.-], got `{}`",
+                        excerpt(name)
                     ),
                 ));
             }

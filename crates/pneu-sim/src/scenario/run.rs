@@ -25,13 +25,14 @@ use crate::error::SimConfigError;
 use crate::fault::{fault_record_schema, FaultRecord, FaultSchedule, FaultTargets};
 use crate::log::{ChannelId, LogError, LogSummary, McapLogger, SignalSink, StopFlag};
 use crate::metrics::{MetricId, Metrics};
-use crate::plant::PlantModel;
+use crate::plant::{OutsideDomain, PlantModel};
 use crate::rk4::Rk4;
 use crate::scenario::{
     ControlInput, ControlOutput, Controller, ControllerContext, MetricSignal, MetricSpec,
     Reference, Sampling, ScenarioConfig, Source,
 };
 use crate::sensor::{derive_seed, Sensor, SensorConfig};
+use crate::text::excerpt;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
@@ -68,12 +69,17 @@ pub struct RunSummary {
 /// Why a run stopped with an error.
 #[derive(Debug)]
 pub enum RunError {
-    /// The plant state became NaN or infinite.
+    /// The plant state became NaN or infinite, or left its physical domain
+    /// (an absolute pressure at or below 0 Pa).
     Diverged {
-        /// Start time of the RK4 substep that failed (s).
+        /// Start time of the RK4 substep that failed (s); for a state that
+        /// left its domain, the start of the tick after which it was seen.
         t_s: f64,
-        /// The state component that became non-finite.
+        /// The state component that became non-finite or left its domain.
         component: String,
+        /// `None`: the component became non-finite; else the domain it
+        /// left and its value.
+        outside: Option<OutsideDomain>,
         /// Ticks run (and logged) before the failure, the failing one
         /// included.
         ticks: u64,
@@ -90,15 +96,24 @@ impl fmt::Display for RunError {
             RunError::Diverged {
                 t_s,
                 component,
+                outside,
                 ticks,
                 log,
             } => {
-                write!(
-                    f,
-                    "the plant diverged: state `{component}` became NaN or infinite in the RK4 \
-                     step starting at t = {t_s} s (tick {})",
-                    ticks.saturating_sub(1)
-                )?;
+                let tick = ticks.saturating_sub(1);
+                match outside {
+                    None => write!(
+                        f,
+                        "the plant diverged: state `{component}` became NaN or infinite in the RK4 \
+                         step starting at t = {t_s} s (tick {tick})"
+                    )?,
+                    Some(o) => write!(
+                        f,
+                        "the plant diverged: state `{component}` left its physical domain ({}), \
+                         got {}, in the tick starting at t = {t_s} s (tick {tick})",
+                        o.domain, o.value
+                    )?,
+                }
                 if let Some(l) = log {
                     if let Some(p) = &l.path {
                         write!(
@@ -290,6 +305,15 @@ impl Simulation {
             .controller
             .build(&ctx)
             .map_err(|e| e.prefixed("controller"))?;
+        let command_ranges = plant.command_ranges();
+        for limits in controller.output_limits() {
+            let name = plant.command_names().get(limits.command).copied();
+            if let (Some(name), Some(&range)) = (name, command_ranges.get(limits.command)) {
+                limits
+                    .check(name, range)
+                    .map_err(|e| e.prefixed("controller"))?;
+            }
+        }
         let plant_names: Vec<String> = plant
             .signal_names()
             .iter()
@@ -311,7 +335,7 @@ impl Simulation {
         for name in config.sensors.keys() {
             if !plant_names.contains(name) {
                 return Err(SimConfigError::new(
-                    format!("sensors.{name}"),
+                    format!("sensors.{}", excerpt(name)),
                     format!(
                         "is not a plant signal (plant signals: {})",
                         plant_names.join(", ")
@@ -335,11 +359,14 @@ impl Simulation {
             sensor_signal.push(plant_names.iter().position(|n| n == name).unwrap_or(0));
         }
         let sensor_refs: Vec<&str> = measured.iter().map(String::as_str).collect();
+        let load_ranges = plant.load_ranges();
         let targets = FaultTargets {
             sensors: &sensor_refs,
             loads: plant.load_names(),
             supplies: plant.supply_names(),
             valves: plant.command_names(),
+            load_ranges: &load_ranges,
+            valve_ranges: &command_ranges,
         };
         let faults = FaultSchedule::new(&config.faults, &targets, config.seed)?;
         let names = Names {
@@ -499,7 +526,14 @@ impl Simulation {
             }
             self.sample_metrics();
             done = k + 1;
-            if let Err(d) = self.plant.advance(&self.rk, t, &self.buf.applied) {
+            let failed = match self.plant.advance(&self.rk, t, &self.buf.applied) {
+                Err(d) => Some((d.t, d.component, None)),
+                Ok(()) => self
+                    .plant
+                    .outside_domain()
+                    .map(|o| (t, o.component, Some(o))),
+            };
+            if let Some((t_s, index, outside)) = failed {
                 let summary = match log.as_deref_mut() {
                     Some(l) => Some(l.finish()?),
                     None => None,
@@ -507,11 +541,12 @@ impl Simulation {
                 let component = self
                     .plant
                     .state_names()
-                    .get(d.component)
-                    .map_or_else(|| format!("#{}", d.component), |s| (*s).to_owned());
+                    .get(index)
+                    .map_or_else(|| format!("#{index}"), |s| (*s).to_owned());
                 return Err(RunError::Diverged {
-                    t_s: d.t,
+                    t_s,
                     component,
+                    outside,
                     ticks: done,
                     log: summary,
                 });

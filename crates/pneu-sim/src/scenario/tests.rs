@@ -419,6 +419,7 @@ fn divergence_stops_with_a_closed_log() {
     let Err(RunError::Diverged {
         t_s,
         component,
+        outside: None,
         ticks,
         log,
     }) = r
@@ -434,6 +435,7 @@ fn divergence_stops_with_a_closed_log() {
     let e = RunError::Diverged {
         t_s,
         component,
+        outside: None,
         ticks,
         log: None,
     };

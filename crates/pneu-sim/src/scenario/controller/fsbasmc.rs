@@ -5,7 +5,9 @@
 use crate::config;
 use crate::error::SimConfigError;
 use crate::metrics::{MetricSpec, Source};
-use crate::scenario::controller::{ControlInput, ControlOutput, Controller, ControllerContext};
+use crate::scenario::controller::{
+    ControlInput, ControlOutput, Controller, ControllerContext, OutputLimits,
+};
 use pneu_core::control::fault::FaultFlags;
 use pneu_core::control::fsbasmc::{
     DerivativeSource, Fsbasmc, FsbasmcConfig, FsbasmcMeasurement, FsbasmcReference,
@@ -261,6 +263,18 @@ impl Controller for FsbasmcController {
         for (o, v) in output.estimates.iter_mut().zip(est) {
             *o = v;
         }
+    }
+
+    /// `u` within the law's `[u_min, u_max]`.
+    fn output_limits(&self) -> Vec<OutputLimits> {
+        let c = self.law.config();
+        vec![OutputLimits {
+            command: 0,
+            min: c.u_min,
+            max: c.u_max,
+            min_key: "law.u_min",
+            max_key: "law.u_max",
+        }]
     }
 
     fn metrics(&self) -> Vec<MetricSpec> {

@@ -15,6 +15,7 @@
 //! as diagnostics. The kind dispatch is
 //! [`ControllerConfig`](crate::scenario::ControllerConfig).
 
+use crate::config::check_within;
 use crate::error::SimConfigError;
 use crate::metrics::MetricSpec;
 
@@ -81,6 +82,40 @@ pub trait Controller {
     /// The figures of merit for `summary.json` (tracking errors, control
     /// input statistics); the plant's own metrics are added to them.
     fn metrics(&self) -> Vec<MetricSpec>;
+
+    /// The output limits its config sets, per command: the run checks
+    /// each against the plant's actuator range
+    /// ([`crate::plant::PlantModel::command_ranges`]).
+    fn output_limits(&self) -> Vec<OutputLimits>;
+}
+
+/// The limits `[min, max]` a controller's config puts on one command, with
+/// the keys (relative to `[controller]`) that set them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutputLimits {
+    /// Index of the command in the plant's command names.
+    pub command: usize,
+    /// Lowest command.
+    pub min: f64,
+    /// Highest command.
+    pub max: f64,
+    /// The key of `min` (`"u_min"`, `"law.u_min"`).
+    pub min_key: &'static str,
+    /// The key of `max`.
+    pub max_key: &'static str,
+}
+
+impl OutputLimits {
+    /// Checks that `[min, max]` lies inside the plant's `range` for the
+    /// command named `name`: a controller that may ask for more than the
+    /// actuator gives would saturate silently. The error names the key and
+    /// the plant's range.
+    pub fn check(&self, name: &str, range: [f64; 2]) -> Result<(), SimConfigError> {
+        let whose = format!("the plant's range of command `{name}`");
+        check_within(self.min_key, self.min, range, &whose)?;
+        check_within(self.max_key, self.max, range, &whose)?;
+        Ok(())
+    }
 }
 
 /// Longest time (s) an adapter keeps using the last reading of a

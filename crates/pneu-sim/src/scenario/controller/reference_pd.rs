@@ -6,7 +6,7 @@ use crate::config::check_range;
 use crate::error::SimConfigError;
 use crate::metrics::{MetricSpec, Source};
 use crate::scenario::controller::{
-    ControlInput, ControlOutput, Controller, ControllerContext, HeldReading,
+    ControlInput, ControlOutput, Controller, ControllerContext, HeldReading, OutputLimits,
 };
 use pneu_core::num::clamp_or;
 use serde::{Deserialize, Serialize};
@@ -86,6 +86,17 @@ impl Controller for ReferencePd {
         for (d, value) in output.diagnostics.iter_mut().zip([e, raw]) {
             *d = value;
         }
+    }
+
+    /// `u` within `[u_min, u_max]`.
+    fn output_limits(&self) -> Vec<OutputLimits> {
+        vec![OutputLimits {
+            command: 0,
+            min: self.config.u_min,
+            max: self.config.u_max,
+            min_key: "u_min",
+            max_key: "u_max",
+        }]
     }
 
     fn metrics(&self) -> Vec<MetricSpec> {

@@ -34,7 +34,7 @@ use crate::config::{self, check_pos_max};
 use crate::error::SimConfigError;
 use crate::metrics::{MetricSignal, MetricSpec, Sampling, Source, Stat};
 use crate::scenario::controller::{
-    ControlInput, ControlOutput, Controller, ControllerContext, HeldReading,
+    ControlInput, ControlOutput, Controller, ControllerContext, HeldReading, OutputLimits,
 };
 use pneu_core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference, Valve, VolumeMode,
@@ -275,6 +275,20 @@ impl Controller for SoftRotaryController {
         for (x, v) in output.diagnostics.iter_mut().zip(values) {
             *x = v;
         }
+    }
+
+    /// Both duties within `[0, duty_max]`.
+    fn output_limits(&self) -> Vec<OutputLimits> {
+        let max = self.ctrl.config().duty_max;
+        (0..2)
+            .map(|command| OutputLimits {
+                command,
+                min: 0.0,
+                max,
+                min_key: "law.duty_max",
+                max_key: "law.duty_max",
+            })
+            .collect()
     }
 
     fn metrics(&self) -> Vec<MetricSpec> {

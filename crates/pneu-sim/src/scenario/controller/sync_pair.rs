@@ -55,7 +55,7 @@ use crate::config;
 use crate::error::SimConfigError;
 use crate::metrics::{MetricSignal, MetricSpec, Sampling, Source, Stat};
 use crate::scenario::controller::{
-    ControlInput, ControlOutput, Controller, ControllerContext, HeldReading,
+    ControlInput, ControlOutput, Controller, ControllerContext, HeldReading, OutputLimits,
 };
 use pneu_core::control::arc_pressure::{CylinderMeasurement, PressureReference};
 use pneu_core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference};
@@ -256,6 +256,48 @@ impl Controller for SyncPairController {
         for (o, v) in output.diagnostics.iter_mut().zip(diag) {
             *o = v;
         }
+    }
+
+    /// Each valve within its core config's `[u_min, u_max]`: the motion
+    /// controller drives valve `a`, the pressure controller valve `b`.
+    fn output_limits(&self) -> Vec<OutputLimits> {
+        let c = self.pair.config();
+        let valves = [
+            &c.cylinder1.motion.valve,
+            &c.cylinder1.pressure.valve,
+            &c.cylinder2.motion.valve,
+            &c.cylinder2.pressure.valve,
+        ];
+        const KEYS: [[&str; 2]; 4] = [
+            [
+                "pair.cylinder1.motion.valve.u_min",
+                "pair.cylinder1.motion.valve.u_max",
+            ],
+            [
+                "pair.cylinder1.pressure.valve.u_min",
+                "pair.cylinder1.pressure.valve.u_max",
+            ],
+            [
+                "pair.cylinder2.motion.valve.u_min",
+                "pair.cylinder2.motion.valve.u_max",
+            ],
+            [
+                "pair.cylinder2.pressure.valve.u_min",
+                "pair.cylinder2.pressure.valve.u_max",
+            ],
+        ];
+        valves
+            .iter()
+            .zip(KEYS)
+            .enumerate()
+            .map(|(command, (v, [min_key, max_key]))| OutputLimits {
+                command,
+                min: v.u_min,
+                max: v.u_max,
+                min_key,
+                max_key,
+            })
+            .collect()
     }
 
     fn metrics(&self) -> Vec<MetricSpec> {
