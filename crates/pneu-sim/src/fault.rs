@@ -1,8 +1,8 @@
 //! Injected faults with start and end times.
 //!
 //! A scenario lists its faults as a TOML array; each entry has a `kind`, the
-//! `target` signal it acts on, a window `[start_s, end_s)` (no `end_s`:
-//! permanent) and the parameters of its kind:
+//! `target` signal it acts on, a window `[start_s, end_s)` within [0, 1e6] s
+//! (no `end_s`: permanent) and the parameters of its kind:
 //!
 //! ```toml
 //! [[faults]]                  # SOFT scenario a2: a hand in the ToF beam
@@ -27,9 +27,9 @@
 //! | `nan`          | sensor | - | each reading is NaN |
 //! | `stuck_sensor` | sensor | - | each reading repeats the last reading before the onset |
 //! | `disturbance`  | sensor | `amplitude` > 0, `probability` in (0, 1] | with that probability per reading, a spike uniform in `[-amplitude, amplitude]` is added |
-//! | `load_step`    | load   | `value` | the load is `value` instead of its nominal |
+//! | `load_step`    | load   | `value` in the load's range | the load is `value` instead of its nominal |
 //! | `supply_drop`  | supply | `fraction` in [0, 1] | the supply gauge pressure is scaled by `fraction` (0: atmosphere) |
-//! | `stuck_valve`  | valve  | `value` (optional) | the command is frozen at `value`, or at the last command before the onset |
+//! | `stuck_valve`  | valve  | `value` (optional) in the valve's command range | the command is frozen at `value`, or at the last command before the onset |
 //!
 //! Every entry may also have a `cause` (free text for the log; by default
 //! `"<kind> on <target>"`). The names of the targets are the caller's: the
@@ -192,9 +192,9 @@ pub struct FaultEventConfig {
     pub kind: FaultType,
     /// The target signal's name (one of the caller's [`FaultTargets`]).
     pub target: String,
-    /// Onset time (s), finite and `>= 0`.
+    /// Onset time (s), in [0, 1e6].
     pub start_s: f64,
-    /// End time (s), finite and `> start_s`; absent: the fault is permanent.
+    /// End time (s), in (start_s, 1e6]; absent: the fault is permanent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub end_s: Option<f64>,
     /// `disturbance`: largest spike magnitude (signal unit), finite and `> 0`.
@@ -203,8 +203,9 @@ pub struct FaultEventConfig {
     /// `disturbance`: probability that a reading gets a spike, in (0, 1].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub probability: Option<f64>,
-    /// `load_step`: the load while active (N or N m), finite; `stuck_valve`:
-    /// the frozen command (finite), absent = the last command before onset.
+    /// `load_step`: the load while active (N or N m), in the load's range;
+    /// `stuck_valve`: the frozen command, in the valve's range, absent = the
+    /// last command before onset.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub value: Option<f64>,
     /// `supply_drop`: the fraction of the nominal gauge supply pressure that
@@ -565,8 +566,9 @@ impl FaultSchedule {
     /// event (event `i` uses `derive_seed(seed, "fault[i]")`).
     ///
     /// Errors name the key as `faults[i].field` with the allowed range or
-    /// the known target names: a non-finite or negative `start_s`, an
-    /// `end_s` not after `start_s`, an unknown target or one of the wrong
+    /// the known target names: a `start_s` or `end_s` outside [0, 1e6], an
+    /// `end_s` not after `start_s`, a `load_step` or `stuck_valve` value
+    /// outside its target's range (`targets.load_ranges`, `valve_ranges`), an unknown target or one of the wrong
     /// class, a missing or out-of-range parameter, a parameter the kind does
     /// not take. (An unknown `kind` is rejected by serde when reading the
     /// TOML, with the list of kinds.)

@@ -280,6 +280,51 @@ fn stuck_valve_from_the_start_holds_the_first_command() {
     assert_eq!(s.apply_command(0, 0.9), 0.3);
 }
 
+/// A `load_step` or `stuck_valve` value is checked against its target's
+/// range (the load's nominal range, the valve's command range), both ends
+/// included; fault times against [0, 1e6] s.
+#[test]
+fn values_and_times_are_checked_against_their_ranges() {
+    for (kind, target, value, ok) in [
+        ("load_step", "load", 1e5, true),
+        ("load_step", "load", -1e5, true),
+        ("load_step", "load", 1.0001e5, false),
+        ("load_step", "load", 1e30, false),
+        ("stuck_valve", "u_b", 0.0, true),
+        ("stuck_valve", "u_b", 10.0, true),
+        ("stuck_valve", "u_b", -0.1, false),
+        ("stuck_valve", "u_b", 1e300, false),
+    ] {
+        let text = format!(
+            "[[faults]]\nkind = \"{kind}\"\ntarget = \"{target}\"\nstart_s = 0.0\nvalue = {value:e}"
+        );
+        let r = FaultSchedule::new(&parse(&text), &TARGETS, 1);
+        assert_eq!(r.is_ok(), ok, "{kind} {value}");
+        if let Err(e) = r {
+            assert_eq!(e.key, "faults[0].value");
+            let range = if kind == "load_step" {
+                "must be in [-100000, 100000] (the range of load `load`), got"
+            } else {
+                "must be in [0, 10] (the range of valve `u_b`), got"
+            };
+            assert!(e.reason.starts_with(range), "{}", e.reason);
+        }
+    }
+    let e = err("[[faults]]\nkind = \"nan\"\ntarget = \"x\"\nstart_s = 1e6\nend_s = 1.5e6");
+    assert_eq!(e.key, "faults[0].end_s");
+    assert_eq!(e.reason, "must be in (0, 1000000], got 1500000");
+    let e = err("[[faults]]\nkind = \"nan\"\ntarget = \"x\"\nstart_s = 2e6");
+    assert_eq!(e.key, "faults[0].start_s");
+    // Without a range only finiteness is required.
+    let free = FaultTargets {
+        load_ranges: &[],
+        ..TARGETS
+    };
+    let one =
+        parse("[[faults]]\nkind = \"load_step\"\ntarget = \"load\"\nstart_s = 0.0\nvalue = 1e30");
+    assert!(FaultSchedule::new(&one, &free, 1).is_ok());
+}
+
 #[test]
 fn validation_names_the_key() {
     let e = err("[[faults]]\nkind = \"nan\"\ntarget = \"x\"\nstart_s = 2.0\nend_s = 1.0");

@@ -374,3 +374,23 @@ fn config_validation_names_the_key() {
     };
     assert_eq!(bad.validate().unwrap_err().key, "conductance");
 }
+
+/// `p_a` and `p_b` at or below 0 Pa absolute are outside the plant's
+/// domain, positive pressures inside; NaN is left to the integrator.
+#[test]
+fn a_non_positive_pressure_is_outside_the_domain() {
+    let mut plant = ReferenceCylinderPlant::new(&ReferenceCylinderConfig::design()).unwrap();
+    let start = *plant.state();
+    assert_eq!(plant.outside_domain(), None);
+    for (i, p) in [(2, 0.0), (3, -1.0), (2, -1e26)] {
+        plant.state = start;
+        plant.state[i] = p;
+        let o = plant.outside_domain().expect("outside");
+        assert_eq!((o.component, o.value), (i, p));
+        assert_eq!(o.domain, crate::plant::ABSOLUTE_PRESSURE);
+    }
+    plant.state = start;
+    plant.state[2] = 1.0;
+    plant.state[3] = f64::NAN;
+    assert_eq!(plant.outside_domain(), None);
+}
