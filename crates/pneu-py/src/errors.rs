@@ -174,7 +174,7 @@ exception_type!(
     simulation_error_type,
     "SimulationError",
     [Pneu, Runtime],
-    "A simulation that could not finish: the plant state became NaN or infinite.\n\nAttributes: t_s (start of the failing RK4 step, s), component (the state component), ticks (ticks run, the failing one included).",
+    "A simulation that could not finish: the plant state became NaN or infinite, or left its physical domain (an absolute pressure at or below 0 Pa).\n\nAttributes: t_s (start of the failing RK4 step, or of the tick after which the state was outside its domain, s), component (the state component), ticks (ticks run, the failing one included).",
     |py| vec![
         ("t_s", f64::NAN.into_pyobject(py)?.into_any()),
         ("component", "".into_pyobject(py)?.into_any()),
