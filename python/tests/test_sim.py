@@ -207,8 +207,13 @@ def test_ctrl_c_stops_the_run_and_finishes_the_log(tmp_path: Path) -> None:
     p = subprocess.Popen([sys.executable, "-c", code, str(log)], stdout=subprocess.PIPE, text=True)
     assert p.stdout is not None
     assert p.stdout.readline().strip() == "start"
+    # The log is written under a temporary name (`.long.mcap.*`) and
+    # renamed into place when finished: wait until that file has grown.
+    def writing() -> int:
+        return max((f.stat().st_size for f in tmp_path.glob(".long.mcap.*")), default=0)
+
     deadline = time.monotonic() + 120
-    while (not log.exists() or log.stat().st_size < 100_000) and time.monotonic() < deadline:
+    while writing() < 100_000 and time.monotonic() < deadline:
         time.sleep(0.05)
     p.send_signal(signal.SIGINT)
     out, _ = p.communicate(timeout=120)
