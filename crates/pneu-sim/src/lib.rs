@@ -10,6 +10,7 @@ pub mod metrics;
 pub mod output;
 pub mod plant;
 pub mod record;
+pub mod recording;
 pub mod rk4;
 pub mod scenario;
 pub mod sensor;

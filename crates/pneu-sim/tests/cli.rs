@@ -3,9 +3,9 @@
 //! (exit status 2, a message naming the key and the allowed range, no file
 //! left behind).
 
-mod common;
+mod cli_support;
 
-use common::{counts, files, interrupted, pneu_sim, text};
+use cli_support::{counts, files, interrupted, pneu_sim, text};
 use std::path::Path;
 
 #[test]
@@ -254,6 +254,20 @@ fn bad_input_exits_2_names_the_key_and_leaves_no_file() {
             &["--set", "plant.mass_kg=-1"],
             "invalid `plant.mass_kg`: must be in (0, 1000], got -1",
         ),
+        // Numbers in the shortest form that reads back: huge, tiny,
+        // non-finite.
+        (
+            &["--set", "plant.mass_kg=1e300"],
+            "invalid `plant.mass_kg`: must be in (0, 1000], got 1e300",
+        ),
+        (
+            &["--duration", "1e-300"],
+            "invalid `duration_s`: must hold at least one control period (1 / 1000 s), got 1e-300",
+        ),
+        (
+            &["--set", "plant.mass_kg=-inf"],
+            "invalid `plant.mass_kg`: must be a finite number, got -inf",
+        ),
         (
             &["--set", "rk4.substeps=ten"],
             "invalid `rk4.substeps`: invalid type: string \"ten\"",
@@ -276,11 +290,11 @@ fn bad_input_exits_2_names_the_key_and_leaves_no_file() {
         ),
         (
             &["--duration", "0"],
-            "invalid `duration_s`: must be in (0, 1000000], got 0",
+            "invalid `duration_s`: must be in (0, 1e6], got 0",
         ),
         (
             &["--duration", "-1"],
-            "invalid `duration_s`: must be in (0, 1000000], got -1",
+            "invalid `duration_s`: must be in (0, 1e6], got -1",
         ),
         (
             &["--duration", "inf"],

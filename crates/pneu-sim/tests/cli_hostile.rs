@@ -4,9 +4,9 @@
 //! leaving its physical domain, and huge or control-character names. Each
 //! case checks the exit status and that only complete files are left.
 
-mod common;
+mod cli_support;
 
-use common::{command, counts, files, pneu_sim, summary, text, wait_for_log};
+use cli_support::{command, counts, files, pneu_sim, summary, text, wait_for_log};
 use std::fs::File;
 use std::path::Path;
 use std::process::Stdio;
@@ -106,7 +106,7 @@ fn an_unwritable_stderr_keeps_every_status() {
         .spawn()
         .unwrap();
         wait_for_log(dir.path(), "reference-cylinder.mcap");
-        common::signal(&child, "INT");
+        cli_support::signal(&child, "INT");
         let out = child.wait_with_output().unwrap();
         assert_eq!(out.status.code(), Some(130), "stderr {name}");
         let s = summary(&dir.path().join("reference-cylinder.summary.json"));
@@ -188,8 +188,8 @@ fn signals_during_the_summary_write_do_not_cut_it() {
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
     std::thread::sleep(std::time::Duration::from_millis(200));
-    common::signal(&child, "TERM");
-    common::signal(&child, "INT");
+    cli_support::signal(&child, "TERM");
+    cli_support::signal(&child, "INT");
     let json = std::fs::read_to_string(&fifo).unwrap();
     let out = child.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(130), "{}", text(&out.stderr));
@@ -227,7 +227,7 @@ fn a_killed_run_leaves_the_previous_files_whole() {
     .spawn()
     .unwrap();
     wait_for_log(dir.path(), "r.mcap");
-    common::signal(&child, "KILL");
+    cli_support::signal(&child, "KILL");
     child.wait_with_output().unwrap();
     assert_eq!(
         std::fs::read(dir.path().join("r.mcap")).unwrap(),
@@ -319,7 +319,7 @@ fn fault_values_and_controller_limits_outside_the_plant_are_bad_input() {
         ),
         (
             &["run", "reference-cylinder", "--set", r#"faults=[{kind="dropout",target="x",start_s=2e6}]"#],
-            "invalid `faults[0].start_s`: must be in [0, 1000000], got 2000000",
+            "invalid `faults[0].start_s`: must be in [0, 1e6], got 2e6",
         ),
         (
             &["run", "reference-cylinder", "--set", "controller.u_min=-1000", "--set", "controller.u_max=1000"],

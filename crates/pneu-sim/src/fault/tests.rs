@@ -312,7 +312,7 @@ fn values_and_times_are_checked_against_their_ranges() {
     }
     let e = err("[[faults]]\nkind = \"nan\"\ntarget = \"x\"\nstart_s = 1e6\nend_s = 1.5e6");
     assert_eq!(e.key, "faults[0].end_s");
-    assert_eq!(e.reason, "must be in (0, 1000000], got 1500000");
+    assert_eq!(e.reason, "must be in (0, 1e6], got 1500000");
     let e = err("[[faults]]\nkind = \"nan\"\ntarget = \"x\"\nstart_s = 2e6");
     assert_eq!(e.key, "faults[0].start_s");
     // Without a range only finiteness is required.

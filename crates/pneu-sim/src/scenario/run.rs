@@ -39,6 +39,8 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+mod log_fields;
+
 /// What a finished (or interrupted) run reports: `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunSummary {
@@ -101,17 +103,19 @@ impl fmt::Display for RunError {
                 log,
             } => {
                 let tick = ticks.saturating_sub(1);
+                let t = crate::error::Num(*t_s);
                 match outside {
                     None => write!(
                         f,
                         "the plant diverged: state `{component}` became NaN or infinite in the RK4 \
-                         step starting at t = {t_s} s (tick {tick})"
+                         step starting at t = {t} s (tick {tick})"
                     )?,
                     Some(o) => write!(
                         f,
                         "the plant diverged: state `{component}` left its physical domain ({}), \
-                         got {}, in the tick starting at t = {t_s} s (tick {tick})",
-                        o.domain, o.value
+                         got {}, in the tick starting at t = {t} s (tick {tick})",
+                        o.domain,
+                        crate::error::Num(o.value)
                     )?,
                 }
                 if let Some(l) = log {
@@ -216,6 +220,9 @@ struct Names {
     commands: Vec<String>,
     estimates: Vec<String>,
     diagnostics: Vec<String>,
+    /// The diagnostics computed from measurements
+    /// ([`Controller::lost_reading_diagnostics`]).
+    lost_diagnostics: Vec<String>,
     flags: Vec<String>,
 }
 
@@ -305,6 +312,9 @@ impl Simulation {
             .controller
             .build(&ctx)
             .map_err(|e| e.prefixed("controller"))?;
+        controller
+            .check_run(config.ticks(), config.plant.kind())
+            .map_err(|e| e.prefixed("controller"))?;
         let command_ranges = plant.command_ranges();
         for limits in controller.output_limits() {
             let name = plant.command_names().get(limits.command).copied();
@@ -380,6 +390,7 @@ impl Simulation {
                 .collect(),
             estimates: controller.estimate_names(),
             diagnostics: controller.diagnostic_names(),
+            lost_diagnostics: controller.lost_reading_diagnostics(),
             flags: faults.flag_names(),
         };
         let mut metrics = Metrics::new();
@@ -688,9 +699,8 @@ impl Simulation {
         meta.insert("toml".to_owned(), self.config.to_toml());
         log.write_metadata("pneu.scenario", &meta)?;
         let mut numeric = Vec::new();
-        for (topic, fields) in self.channels() {
-            let f: Vec<&str> = fields.iter().map(String::as_str).collect();
-            numeric.push((topic, log.add_channel(topic, &f)?));
+        for (topic, fields) in self.log_fields() {
+            numeric.push((topic, log.add_fields_channel(topic, &fields)?));
         }
         let events = if self.faults.events().is_empty() {
             None
