@@ -1,8 +1,8 @@
 //! Injected faults with start and end times.
 //!
 //! A scenario lists its faults as a TOML array; each entry has a `kind`, the
-//! `target` signal it acts on, a window `[start_s, end_s)` (no `end_s`:
-//! permanent) and the parameters of its kind:
+//! `target` signal it acts on, a window `[start_s, end_s)` within [0, 1e6] s
+//! (no `end_s`: permanent) and the parameters of its kind:
 //!
 //! ```toml
 //! [[faults]]                  # SOFT scenario a2: a hand in the ToF beam
@@ -27,9 +27,9 @@
 //! | `nan`          | sensor | - | each reading is NaN |
 //! | `stuck_sensor` | sensor | - | each reading repeats the last reading before the onset |
 //! | `disturbance`  | sensor | `amplitude` > 0, `probability` in (0, 1] | with that probability per reading, a spike uniform in `[-amplitude, amplitude]` is added |
-//! | `load_step`    | load   | `value` | the load is `value` instead of its nominal |
+//! | `load_step`    | load   | `value` in the load's range | the load is `value` instead of its nominal |
 //! | `supply_drop`  | supply | `fraction` in [0, 1] | the supply gauge pressure is scaled by `fraction` (0: atmosphere) |
-//! | `stuck_valve`  | valve  | `value` (optional) | the command is frozen at `value`, or at the last command before the onset |
+//! | `stuck_valve`  | valve  | `value` (optional) in the valve's command range | the command is frozen at `value`, or at the last command before the onset |
 //!
 //! Every entry may also have a `cause` (free text for the log; by default
 //! `"<kind> on <target>"`). The names of the targets are the caller's: the
@@ -48,11 +48,17 @@
 //!
 //! Faults on the same target apply in the order they are listed.
 
+use crate::config::{check_range, check_within};
 use crate::error::{check_finite, check_in_closed, check_positive, SimConfigError};
 use crate::sensor::derive_seed;
+use crate::text::excerpt;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
+
+/// The latest fault time (s): `start_s` and `end_s` are in [0, 1e6], the
+/// span of the longest scenario.
+pub const MAX_TIME_S: f64 = 1.0e6;
 
 /// The kinds of fault, as spelled in TOML (`kind = "stuck_sensor"`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -147,7 +153,7 @@ impl TargetClass {
 /// The signal names a scenario offers as fault targets, by class. The index
 /// of a name in its list is the index the runtime queries use
 /// ([`FaultSchedule::apply_sensor`]`(i, ..)` for `sensors[i]`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct FaultTargets<'a> {
     /// Measured signals (`"x"`, `"p_a"`, `"tof"`).
     pub sensors: &'a [&'a str],
@@ -157,6 +163,12 @@ pub struct FaultTargets<'a> {
     pub supplies: &'a [&'a str],
     /// Valve commands (`"u_a"`, `"u_b"`).
     pub valves: &'a [&'a str],
+    /// The range `[min, max]` of each load (a `load_step` value must lie
+    /// in it); a load without an entry takes any finite value.
+    pub load_ranges: &'a [[f64; 2]],
+    /// The range `[min, max]` of each valve command (a `stuck_valve` value
+    /// must lie in it); a valve without an entry takes any finite value.
+    pub valve_ranges: &'a [[f64; 2]],
 }
 
 impl<'a> FaultTargets<'a> {
@@ -180,9 +192,9 @@ pub struct FaultEventConfig {
     pub kind: FaultType,
     /// The target signal's name (one of the caller's [`FaultTargets`]).
     pub target: String,
-    /// Onset time (s), finite and `>= 0`.
+    /// Onset time (s), in [0, 1e6].
     pub start_s: f64,
-    /// End time (s), finite and `> start_s`; absent: the fault is permanent.
+    /// End time (s), in (start_s, 1e6]; absent: the fault is permanent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub end_s: Option<f64>,
     /// `disturbance`: largest spike magnitude (signal unit), finite and `> 0`.
@@ -191,8 +203,9 @@ pub struct FaultEventConfig {
     /// `disturbance`: probability that a reading gets a spike, in (0, 1].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub probability: Option<f64>,
-    /// `load_step`: the load while active (N or N m), finite; `stuck_valve`:
-    /// the frozen command (finite), absent = the last command before onset.
+    /// `load_step`: the load while active (N or N m), in the load's range;
+    /// `stuck_valve`: the frozen command, in the valve's range, absent = the
+    /// last command before onset.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub value: Option<f64>,
     /// `supply_drop`: the fraction of the nominal gauge supply pressure that
@@ -386,6 +399,27 @@ fn class_slot(c: TargetClass) -> usize {
     }
 }
 
+/// `x` checked against the range of its target (`must be in [-100000,
+/// 100000] (the range of load `load`), got 1e30`), or only for finiteness
+/// when the target has none.
+fn in_target_range(
+    key: &str,
+    x: f64,
+    class: TargetClass,
+    target: &str,
+    range: Option<&[f64; 2]>,
+) -> Result<f64, SimConfigError> {
+    match range {
+        Some(&r) => check_within(
+            key,
+            x,
+            r,
+            &format!("the range of {} `{target}`", class.noun()),
+        ),
+        None => check_finite(key, x),
+    }
+}
+
 fn validate_event(
     i: usize,
     c: &FaultEventConfig,
@@ -393,15 +427,9 @@ fn validate_event(
 ) -> Result<FaultEvent, SimConfigError> {
     let key = |field: &str| format!("faults[{i}].{field}");
     let kind_name = c.kind.name();
-    check_finite(&key("start_s"), c.start_s)?;
-    if c.start_s < 0.0 {
-        return Err(SimConfigError::new(
-            key("start_s"),
-            format!("must be 0 or greater, got {}", crate::error::Num(c.start_s)),
-        ));
-    }
+    check_range(&key("start_s"), c.start_s, 0.0, true, MAX_TIME_S, true)?;
     if let Some(end) = c.end_s {
-        check_finite(&key("end_s"), end)?;
+        check_range(&key("end_s"), end, 0.0, false, MAX_TIME_S, true)?;
         if end <= c.start_s {
             return Err(SimConfigError::new(
                 key("end_s"),
@@ -430,11 +458,15 @@ fn validate_event(
             let reason = match elsewhere {
                 Some(other) => format!(
                     "`{}` is a {}, but `{kind_name}` acts on a {} ({known})",
-                    c.target,
+                    excerpt(&c.target),
                     other.noun(),
                     class.noun()
                 ),
-                None => format!("unknown {} `{}` ({known})", class.noun(), c.target),
+                None => format!(
+                    "unknown {} `{}` ({known})",
+                    class.noun(),
+                    excerpt(&c.target)
+                ),
             };
             return Err(SimConfigError::new(key("target"), reason));
         }
@@ -485,7 +517,13 @@ fn validate_event(
             }
         }
         FaultType::LoadStep => FaultKind::LoadStep {
-            value: check_finite(&key("value"), required("value", c.value)?)?,
+            value: in_target_range(
+                &key("value"),
+                required("value", c.value)?,
+                class,
+                &c.target,
+                targets.load_ranges.get(target_index),
+            )?,
         },
         FaultType::SupplyDrop => FaultKind::SupplyDrop {
             fraction: check_in_closed(
@@ -497,7 +535,13 @@ fn validate_event(
         },
         FaultType::StuckValve => FaultKind::StuckValve {
             value: match c.value {
-                Some(v) => Some(check_finite(&key("value"), v)?),
+                Some(v) => Some(in_target_range(
+                    &key("value"),
+                    v,
+                    class,
+                    &c.target,
+                    targets.valve_ranges.get(target_index),
+                )?),
                 None => None,
             },
         },
@@ -527,8 +571,9 @@ impl FaultSchedule {
     /// event (event `i` uses `derive_seed(seed, "fault[i]")`).
     ///
     /// Errors name the key as `faults[i].field` with the allowed range or
-    /// the known target names: a non-finite or negative `start_s`, an
-    /// `end_s` not after `start_s`, an unknown target or one of the wrong
+    /// the known target names: a `start_s` or `end_s` outside [0, 1e6], an
+    /// `end_s` not after `start_s`, a `load_step` or `stuck_valve` value
+    /// outside its target's range (`targets.load_ranges`, `valve_ranges`), an unknown target or one of the wrong
     /// class, a missing or out-of-range parameter, a parameter the kind does
     /// not take. (An unknown `kind` is rejected by serde when reading the
     /// TOML, with the list of kinds.)

@@ -66,7 +66,7 @@
 
 use crate::error::SimConfigError;
 use crate::metrics::{MetricSpec, Source};
-use crate::plant::{command, PlantModel};
+use crate::plant::{command, non_positive_pressure, OutsideDomain, PlantModel};
 use crate::rk4::{Diverged, Rk4, System};
 use pneu_core::chamber::{Cylinder, Polytropic};
 use pneu_core::friction::{FrictionModel, Piston};
@@ -75,7 +75,7 @@ mod config;
 
 pub use config::{
     ChamberParams, CylinderPlantConfig, FrictionParams, InitialState, KarnoppParams,
-    StribeckParams, ValveParams, ValveTopology, MAX_LEVELS,
+    StribeckParams, ValveParams, ValveTopology, LOAD_MAX_N, MAX_LEVELS,
 };
 use config::{Friction, Valves};
 
@@ -416,6 +416,22 @@ impl PlantModel for CylinderPlant {
 
     fn state_names(&self) -> &[&'static str] {
         &STATE_NAMES
+    }
+
+    /// Every command over the valve's `[u_min_v, u_max_v]`.
+    fn command_ranges(&self) -> Vec<[f64; 2]> {
+        let v = &self.model.config.valve;
+        vec![[v.u_min_v, v.u_max_v]; self.command_names().len()]
+    }
+
+    /// `load`: the range of `load_n`.
+    fn load_ranges(&self) -> Vec<[f64; 2]> {
+        vec![[-LOAD_MAX_N, LOAD_MAX_N]]
+    }
+
+    /// `p_a` and `p_b` must stay above 0 Pa absolute.
+    fn outside_domain(&self) -> Option<OutsideDomain> {
+        non_positive_pressure(&self.state, &[PA, PB])
     }
 
     fn check_step(&self, h: f64) -> Result<(), SimConfigError> {

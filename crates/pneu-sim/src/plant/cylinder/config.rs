@@ -57,6 +57,9 @@ pub struct ValveParams {
     pub tau_s: f64,
 }
 
+/// The largest load magnitude, `load_n` and a `load_step` value \[N\].
+pub const LOAD_MAX_N: f64 = 1e5;
+
 /// Spool stroke used for the core valve models (only `X / x_max` matters
 /// for the flows) \[m\].
 const X_MAX: f64 = 1.0e-3;
@@ -527,7 +530,7 @@ impl CylinderPlantConfig {
         check_pos_max("dead_length_m", self.dead_length_m, 1.0)?;
         check_pos_max("mass_kg", self.mass_kg, 1000.0)?;
         check_closed("gravity_m_s2", self.gravity_m_s2, -20.0, 20.0)?;
-        check_closed("load_n", self.load_n, -1e5, 1e5)?;
+        check_closed("load_n", self.load_n, -LOAD_MAX_N, LOAD_MAX_N)?;
         check_pos_max("supply_gauge_pa", self.supply_gauge_pa, 2e6)?;
         let atm = check_closed("atmosphere_pa", self.atmosphere_pa, 5e4, 1.2e5)?;
         let temp = check_closed("temperature_k", self.temperature_k, 200.0, 400.0)?;

@@ -52,7 +52,9 @@ use crate::config::check_range;
 use crate::error::SimConfigError;
 use crate::metrics::{MetricSpec, Source};
 use crate::recording::{RecordedChannel, RecordingFormat};
-use crate::scenario::controller::{ControlInput, ControlOutput, Controller, ControllerContext};
+use crate::scenario::controller::{
+    ControlInput, ControlOutput, Controller, ControllerContext, OutputLimits,
+};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -368,6 +370,12 @@ impl Controller for ReplayController {
         {
             *d = t + self.start_s;
         }
+    }
+
+    /// None: the recorded commands are the plant's input as they were
+    /// applied, with no limits of their own to check.
+    fn output_limits(&self) -> Vec<OutputLimits> {
+        Vec::new()
     }
 
     fn metrics(&self) -> Vec<MetricSpec> {
