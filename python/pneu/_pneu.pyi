@@ -4,7 +4,7 @@
 # errors.rs, sim.rs), then the models (crates/pneu-py/src/models/).
 
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 __version__: str
@@ -44,7 +44,14 @@ def _simulate(
     duration: float | None = None,
     out: str | os.PathLike[str] | None = None,
     record: bool = True,
+    stop: StopToken | None = None,
+    progress: Callable[[int, int], object] | None = None,
 ) -> dict[str, Any]: ...
+@final
+class StopToken:
+    def __new__(cls) -> Self: ...
+    def set(self) -> None: ...
+    def is_set(self) -> bool: ...
 
 # --- models (models/) ---
 

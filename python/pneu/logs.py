@@ -11,7 +11,9 @@ message counts, the event messages and the metadata.
 from __future__ import annotations
 
 import json
+import mmap
 import os
+import zlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -94,8 +96,17 @@ def read_mcap(path: str | os.PathLike[str]) -> McapLog:
     the first one's also gets ``"<topic>.t_s"``. Other JSON channels are
     returned as ``events``.
 
-    Raises ``FileNotFoundError`` for a missing file, ``pneu.LogError`` for a
-    file that is not a readable MCAP log or has non-JSON messages.
+    The whole file is read and checked: every chunk's CRC, the data
+    section's and the summary's CRCs, the footer and the closing magic, and
+    the message count of every channel against the summary's statistics; a
+    log that fails any check is refused, so a damaged or cut log never
+    reads back with rows missing.
+
+    Raises ``FileNotFoundError`` for a missing file, ``pneu.LogError`` for
+    anything else that is not a complete, intact MCAP log of JSON messages
+    (whatever the damage: a cut file, a flipped byte, a record of a wrong
+    length, a message that is not a JSON object); the parser's own error is
+    its ``__cause__``.
 
     >>> import tempfile, pathlib
     >>> d = pathlib.Path(tempfile.mkdtemp())
@@ -104,45 +115,127 @@ def read_mcap(path: str | os.PathLike[str]) -> McapLog:
     >>> log.message_counts["/plant"], bool((log["plant.x"] == r.signals["plant.x"]).all())
     (20, True)
     """
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
-
     p = os.fspath(path)
+    with open(p, "rb") as f:
+        try:
+            size = os.fstat(f.fileno()).st_size
+            if size < 2 * len(_MAGIC):
+                raise LogError(f"{p}: {size} bytes, too short for an MCAP log")
+            # A memory map: a corrupt record length reads past the end
+            # instead of allocating that many bytes.
+            with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as data:
+                return _decode(p, data, size)
+        except LogError:
+            raise
+        except Exception as e:  # every parser failure is a damaged log
+            raise LogError(f"{p}: not a readable MCAP log ({type(e).__name__}: {e})") from e
+
+
+_MAGIC = b"\x89MCAP0\r\n"
+#: Footer record: opcode (1) + length (8) + summary start (8) + summary
+#: offset start (8) + summary CRC (4), then the closing magic.
+_FOOTER_CRC_END = len(_MAGIC) + 4
+
+
+def _decode(p: str, data: mmap.mmap, size: int) -> McapLog:
+    """Decodes the mapped log ``data`` of ``size`` bytes (see ``read_mcap``)."""
+    from mcap.records import Channel, DataEnd, Footer, Header, Message, Metadata, Schema, Statistics
+    from mcap.stream_reader import StreamReader
+
+    if data[size - len(_MAGIC) :] != _MAGIC:
+        raise LogError(f"{p}: does not end with the MCAP magic (the file is cut short or damaged)")
+    reader = StreamReader(data, validate_crcs=True, record_size_limit=size)  # type: ignore[arg-type]
     rows: dict[str, list[list[float]]] = {}
     fields: dict[str, list[str]] = {}
     log = McapLog(signals={})
-    with open(p, "rb") as f:
-        try:
-            reader = make_reader(f)
-            header = reader.get_header()
-            log.library = header.library
-            for schema, channel, message in reader.iter_messages(log_time_order=False):
-                topic = channel.topic
-                if channel.message_encoding != "json":
-                    raise LogError(f"{p}: channel {topic} has message encoding {channel.message_encoding!r}, not json")
-                if topic not in log.schemas:
-                    sch: dict[str, Any] = {}
-                    if schema is not None and schema.encoding == "jsonschema":
-                        sch = json.loads(schema.data)
-                        log.schema_names[topic] = schema.name
-                    log.schemas[topic] = sch
-                    numeric = _numeric_fields(sch)
-                    if numeric is not None:
-                        fields[topic] = numeric
-                        rows[topic] = []
-                    log.message_counts[topic] = 0
-                log.message_counts[topic] += 1
-                value = json.loads(message.data)
-                if topic in fields:
-                    rows[topic].append([_num(value.get(k)) for k in fields[topic]])
-                else:
-                    log.events.append((topic, message.log_time / 1e9, value))
-            for rec in reader.iter_metadata():
-                log.metadata[rec.name] = dict(rec.metadata)
-        except McapError as e:
-            raise LogError(f"{p}: not a readable MCAP log: {e}") from e
-        except (json.JSONDecodeError, UnicodeDecodeError) as e:
-            raise LogError(f"{p}: a message is not JSON: {e}") from e
+    schemas: dict[int, Any] = {}
+    channels: dict[int, Any] = {}
+    counts: dict[int, int] = {}
+    header_seen = data_end = False
+    stats = footer = None
+    for rec in reader.records:
+        if not header_seen:
+            if not isinstance(rec, Header):
+                raise LogError(f"{p}: does not start with an MCAP header")
+            header_seen = True
+            log.library = rec.library
+        elif isinstance(rec, Schema):
+            schemas[rec.id] = rec
+        elif isinstance(rec, Channel):
+            if rec.schema_id != 0 and rec.schema_id not in schemas:
+                raise LogError(f"{p}: channel {rec.topic} refers to a missing schema {rec.schema_id}")
+            channels[rec.id] = rec
+        elif isinstance(rec, Message):
+            channel = channels.get(rec.channel_id)
+            if channel is None:
+                raise LogError(f"{p}: a message on channel {rec.channel_id}, which was never defined")
+            counts[rec.channel_id] = counts.get(rec.channel_id, 0) + 1
+            _add_message(p, log, rows, fields, schemas.get(channel.schema_id), channel, rec)
+        elif isinstance(rec, Metadata):
+            log.metadata[rec.name] = dict(rec.metadata)
+        elif isinstance(rec, DataEnd):
+            data_end = True
+        elif isinstance(rec, Statistics):
+            stats = rec
+        elif isinstance(rec, Footer):
+            footer = rec
+    if footer is None or not data_end:
+        raise LogError(f"{p}: the log is incomplete (no data end or footer record)")
+    if footer.summary_start == 0 or stats is None:
+        raise LogError(f"{p}: the log has no summary statistics, so it cannot be checked for missing messages")
+    if footer.summary_crc != 0:
+        crc = zlib.crc32(data[footer.summary_start : size - _FOOTER_CRC_END])
+        if crc != footer.summary_crc:
+            raise LogError(f"{p}: the summary section is damaged (CRC {crc:#010x}, footer says {footer.summary_crc:#010x})")
+    total = sum(counts.values())
+    if total != stats.message_count:
+        raise LogError(f"{p}: {total} messages read but the summary counts {stats.message_count} (the log is damaged)")
+    for cid, n in stats.channel_message_counts.items():
+        if counts.get(cid, 0) != n:
+            topic = channels[cid].topic if cid in channels else f"channel {cid}"
+            raise LogError(f"{p}: {counts.get(cid, 0)} messages on {topic} but the summary counts {n} (the log is damaged)")
+    _assemble(log, rows, fields)
+    return log
+
+
+def _add_message(
+    p: str,
+    log: McapLog,
+    rows: dict[str, list[list[float]]],
+    fields: dict[str, list[str]],
+    schema: Any,
+    channel: Any,
+    message: Any,
+) -> None:
+    """Decodes one message into ``rows`` (numeric channel) or ``log.events``."""
+    topic = channel.topic
+    if channel.message_encoding != "json":
+        raise LogError(f"{p}: channel {topic} has message encoding {channel.message_encoding!r}, not json")
+    if topic not in log.schemas:
+        sch: Any = {}
+        if schema is not None and schema.encoding == "jsonschema":
+            sch = json.loads(schema.data)
+            if not isinstance(sch, dict):
+                raise LogError(f"{p}: the schema of {topic} is not a JSON object")
+            log.schema_names[topic] = schema.name
+        log.schemas[topic] = sch
+        numeric = _numeric_fields(sch)
+        if numeric is not None:
+            fields[topic] = numeric
+            rows[topic] = []
+        log.message_counts[topic] = 0
+    log.message_counts[topic] += 1
+    value = json.loads(message.data)
+    if topic in fields:
+        if not isinstance(value, dict):
+            raise LogError(f"{p}: a message on {topic} is not a JSON object")
+        rows[topic].append([_num(value.get(k)) for k in fields[topic]])
+    else:
+        log.events.append((topic, message.log_time / 1e9, value))
+
+
+def _assemble(log: McapLog, rows: dict[str, list[list[float]]], fields: dict[str, list[str]]) -> None:
+    """The per-channel columns and the flat signals of ``log``."""
     t0: FloatArray | None = None
     for topic, names in fields.items():
         data = np.array(rows[topic], dtype=np.float64).reshape(-1, len(names))
@@ -157,7 +250,6 @@ def read_mcap(path: str | os.PathLike[str]) -> McapLog:
         for n, c in cols.items():
             if n != "t_s":
                 log.signals[_column_name(topic, n)] = c
-    return log
 
 
 def _num(x: Any) -> float:

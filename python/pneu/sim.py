@@ -7,12 +7,14 @@ with the GIL released, so ``SimResult.metrics`` are the command's
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
-from concurrent.futures import Executor, Future, ThreadPoolExecutor, as_completed
+import time
+from concurrent.futures import Executor, Future, ThreadPoolExecutor, as_completed, wait
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence, Union
+from typing import TYPE_CHECKING, Any, Iterable, Literal, Mapping, Sequence, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -23,7 +25,18 @@ if TYPE_CHECKING:  # pragma: no cover
     import pandas
     from matplotlib.figure import Figure
 
-__all__ = ["SimResult", "simulate", "sweep", "Scenario", "SweepConfig"]
+__all__ = ["SimResult", "simulate", "sweep", "Scenario", "SweepConfig", "MAX_RECORDING_BYTES", "MAX_SWEEP_ENTRIES"]
+
+#: Most bytes ``simulate`` records in memory (8 bytes per logged field per
+#: tick, all cases together): a longer recorded run raises ``MemoryError``
+#: before it starts (run it with ``signals=False``, and ``out=`` to keep
+#: the signals on disk).
+MAX_RECORDING_BYTES: int = 2 << 30
+#: Most entries of one ``sweep`` (``configs`` is read up to one more).
+MAX_SWEEP_ENTRIES: int = 1_000_000
+#: ``simulate`` shows a progress bar (tqdm, when installed) once a run has
+#: taken this long (s).
+PROGRESS_AFTER_S: float = 2.0
 
 #: A scenario: a built-in name (``"sync-step"``), a TOML file path or TOML text.
 Scenario = Union[str, "os.PathLike[str]"]
@@ -189,6 +202,7 @@ def simulate(
     duration: float | None = None,
     out: str | os.PathLike[str] | None = None,
     signals: bool = True,
+    progress: bool = True,
 ) -> SimResult:
     """Runs a scenario and returns its metrics and signals.
 
@@ -198,11 +212,21 @@ def simulate(
             ``.toml``), or TOML text.
         overrides: dotted keys to values, applied before validation like the
             command's ``--set`` (``{"plant.mass_kg": 1.5, "faults[0].end_s":
-            2.0}``); values are bool, int, float, str, or lists / dicts of them.
+            2.0}``); values are bool, int, float, str, numpy scalars and
+            arrays, or lists / dicts of them. A dict value merges into the
+            table at its key (``{"sensors.cyl1_x": {"noise_std": 1e-5}}``
+            changes only ``noise_std``), as ``pneu.Controller`` overrides
+            do; any other value replaces. Containers nest at most 32 deep,
+            hold at most 1,000,000 entries and must not contain themselves
+            (``ValueError`` naming the key).
         duration: simulated time (s), like ``--duration``.
         out: write the MCAP log there too (one file per case for a multi-case
             scenario: ``run.a1.fixed.mcap``).
-        signals: record the signals in memory (``SimResult.signals``).
+        signals: record the signals in memory (``SimResult.signals``); at
+            most :data:`MAX_RECORDING_BYTES` (2 GiB) of them, else
+            ``MemoryError`` before the run starts.
+        progress: show a progress bar (tqdm, when installed) once the run
+            has taken more than :data:`PROGRESS_AFTER_S` seconds.
 
     Raises:
         pneu.ScenarioNotFound: (a ``KeyError``) no built-in scenario of that
@@ -214,6 +238,7 @@ def simulate(
         pneu.LogError: ``out`` cannot be written.
         FileNotFoundError: a scenario file that does not exist.
         TypeError: an argument of the wrong type.
+        MemoryError: the signals to record exceed ``MAX_RECORDING_BYTES``.
 
     The GIL is released while the scenario runs; Ctrl-C stops it
     (``KeyboardInterrupt``, the log finished).
@@ -231,8 +256,43 @@ def simulate(
         scenario_arg: Any = Path(scenario)
     else:
         scenario_arg = scenario
-    raw = _pneu._simulate(scenario_arg, overrides, duration=duration, out=out, record=signals)
+    bar = _RunProgress(str(scenario_arg)) if progress else None
+    try:
+        raw = _pneu._simulate(scenario_arg, overrides, duration=duration, out=out, record=signals, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
     return SimResult._from_raw(raw)
+
+
+class _RunProgress:
+    """The progress callback of one ``simulate`` call: a tqdm bar per case,
+    opened once the run has taken ``PROGRESS_AFTER_S``."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name if "\n" not in name else "scenario"
+        self.start = time.monotonic()
+        self.bar: Any = None
+        self.last = 0
+
+    def __call__(self, done: int, total: int) -> None:
+        if done < self.last:  # the next case
+            self.close()
+        self.last = done
+        if self.bar is None:
+            if time.monotonic() - self.start < PROGRESS_AFTER_S:
+                return
+            try:
+                from tqdm.auto import tqdm
+            except ImportError:
+                return
+            self.bar = tqdm(total=total, desc=f"pneu.simulate {self.name}", unit="tick")
+        self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
 
 
 def _normalise(config: Any, index: int) -> tuple[str, dict[str, Any] | None]:
@@ -255,9 +315,71 @@ def _normalise(config: Any, index: int) -> tuple[str, dict[str, Any] | None]:
     return config, (dict(overrides) if overrides is not None else None)
 
 
-def _run_one(scenario: str, overrides: dict[str, Any] | None, duration: float | None, signals: bool) -> SimResult:
-    """One sweep task (module level, so executors can pickle it)."""
-    return simulate(scenario, overrides, duration=duration, signals=signals)
+def _run_one(
+    scenario: str, overrides: dict[str, Any] | None, duration: float | None, signals: bool, stop: Any = None
+) -> SimResult:
+    """One sweep task (module level, so executors can pickle it); ``stop``
+    (a ``StopToken``, local threads only) stops the run when set."""
+    raw = _pneu._simulate(scenario, overrides, duration=duration, record=signals, stop=stop)
+    return SimResult._from_raw(raw)
+
+
+def _entries(configs: Iterable[SweepConfig]) -> list[Any]:
+    """The entries of ``configs``, at most ``MAX_SWEEP_ENTRIES``."""
+    if isinstance(configs, (str, bytes, os.PathLike, Mapping)):
+        raise TypeError(
+            f"`configs` must be an iterable of sweep entries (scenarios or (scenario, overrides) pairs), "
+            f"not a single `{type(configs).__name__}`: wrap one entry in a list"
+        )
+    try:
+        it = iter(configs)
+    except TypeError:
+        raise TypeError(f"`configs` must be an iterable of sweep entries, got `{type(configs).__name__}`") from None
+    entries = list(itertools.islice(it, MAX_SWEEP_ENTRIES + 1))
+    if len(entries) > MAX_SWEEP_ENTRIES:
+        raise ValueError(f"`configs` has more than {MAX_SWEEP_ENTRIES} entries (an endless iterable?)")
+    return entries
+
+
+def _annotate(e: BaseException, index: int | None, entry: Any, results: list[SimResult | None]) -> None:
+    """Marks the exception raised out of a sweep with the failing entry
+    (``sweep_index``, ``sweep_config``; None for an interrupt) and the
+    results of the runs that finished (``sweep_results``, one per entry,
+    None where a run failed, was cancelled or stopped); a note names the
+    entry."""
+    e.sweep_index = index  # type: ignore[attr-defined]
+    e.sweep_config = entry  # type: ignore[attr-defined]
+    e.sweep_results = results  # type: ignore[attr-defined]
+    if hasattr(e, "add_note"):
+        done = sum(r is not None for r in results)
+        where = f"configs[{index}] = {entry!r}" if index is not None else "interrupted"
+        e.add_note(f"pneu.sweep: {where}; {done} of {len(results)} runs finished (in .sweep_results)")
+
+
+@overload
+def sweep(
+    configs: Iterable[SweepConfig],
+    *,
+    executor: Executor | None = ...,
+    progress: bool = ...,
+    duration: float | None = ...,
+    signals: bool = ...,
+    max_workers: int | None = ...,
+    return_exceptions: Literal[False] = ...,
+) -> list[SimResult]: ...
+
+
+@overload
+def sweep(
+    configs: Iterable[SweepConfig],
+    *,
+    executor: Executor | None = ...,
+    progress: bool = ...,
+    duration: float | None = ...,
+    signals: bool = ...,
+    max_workers: int | None = ...,
+    return_exceptions: Literal[True],
+) -> list[SimResult | Exception]: ...
 
 
 def sweep(
@@ -268,13 +390,16 @@ def sweep(
     duration: float | None = None,
     signals: bool = False,
     max_workers: int | None = None,
-) -> list[SimResult]:
+    return_exceptions: bool = False,
+) -> list[SimResult] | list[SimResult | Exception]:
     """Runs many configurations in parallel; results in the order given.
 
     Args:
-        configs: each a scenario (name, TOML path or text) or a ``(scenario,
-            overrides)`` pair. Files are read before submission, so tasks are
-            plain picklable data (name or TOML text, dict).
+        configs: an iterable (a list, not a single string) of entries, each
+            a scenario (name, TOML path or text) or a ``(scenario,
+            overrides)`` pair; at most :data:`MAX_SWEEP_ENTRIES`. Files are
+            read before submission, so tasks are plain picklable data (name
+            or TOML text, dict).
         executor: any ``concurrent.futures.Executor``: a process pool, a Dask
             cluster's ``client.get_executor()``, Ray's; the workers need
             ``pneu`` installed. Default: local threads (``max_workers``,
@@ -284,8 +409,17 @@ def sweep(
         duration: simulated time (s) for every run.
         signals: also return every run's signals (memory grows with
             runs x ticks); default: metrics, faults and summary only.
+        return_exceptions: put a failing run's exception in its place in
+            the list instead of raising it (every run is run).
 
-    Raises the first failing run's exception (the others are still awaited).
+    A failing run's own exception is raised (``pneu.ConfigError`` naming
+    the key, ...) once the runs already started have finished; queued runs
+    are cancelled. It carries ``sweep_index`` and ``sweep_config`` (the
+    failing entry, also in a note) and ``sweep_results`` (one per entry:
+    the ``SimResult`` of every run that finished, else None). Ctrl-C
+    (``KeyboardInterrupt``) cancels the queued runs and stops the running
+    ones within 1000 ticks (local threads; another executor's running tasks
+    finish), with ``sweep_results`` likewise.
 
     >>> rs = pneu.sweep([("reference-cylinder", {"plant.mass_kg": m}) for m in (1.0, 2.0)],
     ...                 duration=0.1, progress=False)
@@ -294,27 +428,71 @@ def sweep(
     >>> rs[1].metrics == pneu.simulate("reference-cylinder", {"plant.mass_kg": 2.0}, duration=0.1).metrics
     True
     """
-    tasks = [_normalise(c, i) for i, c in enumerate(configs)]
+    entries = _entries(configs)
+    tasks = [_normalise(c, i) for i, c in enumerate(entries)]
     own = executor is None
+    stop = _pneu.StopToken() if own else None
     pool: Executor = ThreadPoolExecutor(max_workers=max_workers or os.cpu_count() or 1) if own else executor  # type: ignore[assignment]
+    results: list[SimResult | None] = [None] * len(tasks)
+    failures: dict[int, Exception] = {}
+    futures: list[Future[SimResult]] = []
+    bar = None
+
+    def collect(f: Future[SimResult], i: int) -> None:
+        if f.cancelled():
+            return
+        e = f.exception()
+        if e is None:
+            results[i] = f.result()
+        elif isinstance(e, Exception):
+            failures.setdefault(i, e)
+        else:
+            raise e
+
     try:
-        futures: list[Future[SimResult]] = [pool.submit(_run_one, s, o, duration, signals) for s, o in tasks]
+        for s, o in tasks:  # a loop: an interrupt here knows what was submitted
+            futures.append(pool.submit(_run_one, s, o, duration, signals, stop))
+        index = {f: i for i, f in enumerate(futures)}
         bar = _progress_bar(len(futures)) if progress else None
-        try:
-            for f in as_completed(futures):
-                if bar is not None:
-                    bar.update(1)
-                if f.exception() is not None:
-                    for g in futures:
-                        g.cancel()
-                    raise f.exception()  # type: ignore[misc]
-        finally:
+        for f in as_completed(futures):
             if bar is not None:
-                bar.close()
-        return [f.result() for f in futures]
+                bar.update(1)
+            collect(f, index[f])
+            if failures and not return_exceptions:
+                for g in futures:
+                    g.cancel()
+                wait(futures)
+                for g in futures:
+                    if results[index[g]] is None:
+                        collect(g, index[g])
+                first = min(failures)
+                _annotate(failures[first], first, entries[first], results)
+                raise failures[first]
+    except KeyboardInterrupt as e:
+        for g in futures:
+            g.cancel()
+        if stop is not None:
+            stop.set()
+        wait(futures)
+        for i, g in enumerate(futures):
+            if not g.cancelled() and g.exception() is None and not g.result().interrupted:
+                results[i] = g.result()
+        _annotate(e, None, None, results)
+        raise
     finally:
+        if bar is not None:
+            bar.close()
         if own:
-            pool.shutdown(wait=True)
+            pool.shutdown(wait=True, cancel_futures=True)
+    if return_exceptions:
+        out: list[SimResult | Exception] = []
+        for i, r in enumerate(results):
+            if i in failures:
+                out.append(failures[i])
+            elif r is not None:
+                out.append(r)
+        return out
+    return [r for r in results if r is not None]
 
 
 def _progress_bar(total: int) -> Any:

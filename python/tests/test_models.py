@@ -504,14 +504,14 @@ def test_controller_bad_input() -> None:
         pneu.Controller("no-such-scenario")
     with pytest.raises(ValueError, match="`period`"):
         pneu.SyncPairController(period=0.0)
-    with pytest.raises(TypeError, match="`overrides`"):
+    with pytest.raises(TypeError, match=r"`overrides\.counter_pressure_gauge_pa`"):
         pneu.SyncPairController({"counter_pressure_gauge_pa": None})
     c = pneu.SyncPairController()
     with pytest.raises(ValueError, match="`measurements` must have 10 entries"):
         c.update([0.0] * 3, [0.0] * 4)
     with pytest.raises(ValueError, match="`reference` must have 4 entries"):
         c.update([0.0] * 10, [0.0])
-    with pytest.raises(TypeError, match="`measurements`"):
+    with pytest.raises(TypeError, match=r"`measurements\[0\]`"):
         c.update(["a"] * 10, [0.0] * 4)
     assert c.ticks == 0
 

@@ -4,10 +4,16 @@
 //! Rules (the same for every binding, so users meet one behaviour):
 //!
 //! - a numpy array of a real dtype (float, signed or unsigned integer) or any
-//!   sequence of real numbers (list, tuple, array-like) is converted to a
-//!   contiguous `float64` array (no copy when it already is one);
-//! - any other dtype (bool, complex, object, string, datetime) or an object
-//!   that is not array-like raises `TypeError` naming the argument;
+//!   sequence of real numbers (list, tuple, `pandas.Series` / `Index`,
+//!   array-like) is converted to a contiguous `float64` array (no copy when
+//!   it already is one);
+//! - the dtype is the one numpy infers for the argument as given, so any
+//!   other dtype (bool, complex, object, string, datetime: `[True]`,
+//!   `[1j]`, `["0.5"]`, `[1.0, None]`), a masked array (its mask would be
+//!   lost) or an object that is not array-like raises `TypeError` naming the
+//!   argument;
+//! - a 0-d argument (a Python or numpy scalar) is one value, flagged
+//!   [`F64Slice::scalar`];
 //! - a number of dimensions other than one raises `ValueError` naming the
 //!   argument and the shape found;
 //! - [`f64_slice_finite`] also raises `ValueError` naming the argument and the
@@ -29,6 +35,9 @@ use std::ops::Deref;
 /// to `&[f64]`.
 pub struct F64Slice<'py> {
     array: PyReadonlyArray1<'py, f64>,
+    /// The argument was 0-d (a Python or numpy scalar, a 0-d array): one
+    /// value, returned as a float by the vectorised maps.
+    pub scalar: bool,
 }
 
 impl<'py> F64Slice<'py> {
@@ -60,45 +69,48 @@ fn type_error(name: &str, what: &str) -> PyErr {
 /// Converts the argument `obj` called `name` to a contiguous 1-D `float64`
 /// array (module doc: `TypeError` for a wrong dtype or a non-array,
 /// `ValueError` for a wrong number of dimensions). NaN and infinities pass;
-/// see [`f64_slice_finite`].
+/// see [`f64_slice_finite`]. A 0-d argument (a Python or numpy scalar, a
+/// 0-d array) gives one value and [`F64Slice::scalar`].
 pub fn f64_slice<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<F64Slice<'py>> {
     let py = obj.py();
     if obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
         return Err(type_error(name, "a string"));
     }
-    if let Ok(a) = obj.cast::<PyUntypedArray>() {
-        let dtype = a.dtype();
-        if !matches!(dtype.kind(), b'f' | b'i' | b'u') {
-            return Err(type_error(name, &format!("an array of dtype {dtype}")));
-        }
-    }
     let np = py.import("numpy")?;
-    let kwargs = pyo3::types::PyDict::new(py);
-    kwargs.set_item("dtype", np.getattr("float64")?)?;
-    let converted = match np.getattr("ascontiguousarray")?.call((obj,), Some(&kwargs)) {
-        Ok(c) => c,
-        Err(e) => {
-            let tname = obj
-                .get_type()
-                .name()
-                .map(|n| n.to_string())
-                .unwrap_or_else(|_| "?".into());
-            return Err(type_error(name, &format!("a `{tname}` ({e})")));
-        }
+    if obj.is_instance(&np.getattr("ma")?.getattr("MaskedArray")?)? {
+        return Err(type_error(
+            name,
+            "a masked array (fill the masked values first, e.g. `.filled(np.nan)`)",
+        ));
+    }
+    // The dtype numpy infers for the argument as given: a list of strings,
+    // bools, complex numbers or objects is refused here, not cast.
+    let given = match obj.cast::<PyUntypedArray>() {
+        Ok(a) => a.clone(),
+        Err(_) => np
+            .getattr("asarray")?
+            .call1((obj,))
+            .and_then(|a| Ok(a.cast_into::<PyUntypedArray>()?))
+            .map_err(|e| conversion_error(py, e, name, obj))?,
     };
-    let untyped = converted
-        .cast::<PyUntypedArray>()
-        .map_err(|_| type_error(name, "an object numpy cannot convert"))?;
-    if untyped.ndim() != 1 {
-        let shape: Vec<String> = untyped.shape().iter().map(|d| d.to_string()).collect();
+    let dtype = given.dtype();
+    if !matches!(dtype.kind(), b'f' | b'i' | b'u') {
+        return Err(type_error(name, &format!("an array of dtype {dtype}")));
+    }
+    let scalar = given.ndim() == 0;
+    if given.ndim() > 1 {
+        let shape: Vec<String> = given.shape().iter().map(|d| d.to_string()).collect();
         return Err(PyValueError::new_err(format!(
             "`{name}` must be 1-D, got shape ({})",
             shape.join(", ")
         )));
     }
-    // An array-like of objects (a list of strings, None) arrives here as
-    // float64 only if numpy could convert each element: the dtype is float64
-    // after `ascontiguousarray(..., dtype=float64)`.
+    let kwargs = pyo3::types::PyDict::new(py);
+    kwargs.set_item("dtype", np.getattr("float64")?)?;
+    let converted = np
+        .getattr("ascontiguousarray")?
+        .call((&given,), Some(&kwargs))
+        .map_err(|e| conversion_error(py, e, name, obj))?;
     let typed = converted
         .cast_into::<PyArray1<f64>>()
         .map_err(|_| type_error(name, "an object numpy cannot convert"))?;
@@ -110,7 +122,24 @@ pub fn f64_slice<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<F64Slice<
             "`{name}` is not contiguous after conversion"
         )));
     }
-    Ok(F64Slice { array })
+    Ok(F64Slice { array, scalar })
+}
+
+/// The `TypeError` naming `name` for an argument numpy could not convert
+/// (`e`, kept as the cause); an exception that is not an `Exception`
+/// (`KeyboardInterrupt`) is passed on unchanged.
+fn conversion_error(py: Python<'_>, e: PyErr, name: &str, obj: &Bound<'_, PyAny>) -> PyErr {
+    if !e.is_instance_of::<pyo3::exceptions::PyException>(py) {
+        return e;
+    }
+    let tname = obj
+        .get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".into());
+    let err = type_error(name, &format!("a `{tname}` ({e})"));
+    err.set_cause(py, Some(e));
+    err
 }
 
 /// [`f64_slice`], and `ValueError` naming the argument and the index when a
@@ -120,7 +149,7 @@ pub fn f64_slice_finite<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<F6
     if let Some(i) = s.iter().position(|x| !x.is_finite()) {
         return Err(PyValueError::new_err(format!(
             "`{name}` must be finite, got {} at index {i}",
-            s[i]
+            s.get(i).copied().unwrap_or(f64::NAN)
         )));
     }
     Ok(s)

@@ -197,7 +197,7 @@ exception_type!(
     fit_error_type,
     "FitError",
     [Pneu, Runtime],
-    "An identification fit failed.\n\nAttribute: kind ('no_samples', 'not_finite', 'singular', 'not_converged').",
+    "An identification fit failed.\n\nAttribute: kind ('no_samples', 'not_finite', 'singular', 'not_converged', 'not_invertible', 'degenerate').",
     |py| vec![("kind", "".into_pyobject(py)?.into_any())]
 );
 

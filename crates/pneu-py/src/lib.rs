@@ -7,6 +7,10 @@
 //!
 //! Modules:
 //!
+//! - [`args`]: scalar arguments (reals, counts, text) converted by one
+//!   rule set, the errors naming the argument;
+//! - [`overrides`]: override values (dicts, lists, numbers) as TOML, with
+//!   the depth, size and cycle limits and the one merge rule;
 //! - [`errors`]: the exception hierarchy (`pneu.PneuError`, `ConfigError`,
 //!   `ScenarioNotFound`, ...) and the conversions from the Rust errors;
 //! - [`arrays`]: numpy argument checks (`TypeError` / `ValueError` naming the
@@ -23,15 +27,26 @@
 // Python docstrings (help(), the stubs' tests): their `f[0]`, `[f_d + ...]`
 // are Python and formulas, not rustdoc links.
 #![allow(rustdoc::broken_intra_doc_links)]
+#![deny(
+    clippy::indexing_slicing,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::unreachable,
+    clippy::todo,
+    clippy::unimplemented
+)]
 
 use pyo3::prelude::*;
 
 pub use pneu_core as core;
 pub use pneu_sim as simulator;
 
+pub mod args;
 pub mod arrays;
 pub mod errors;
 pub mod models;
+pub mod overrides;
 pub mod sim;
 
 /// The extension module `pneu._pneu`.

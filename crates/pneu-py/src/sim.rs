@@ -19,10 +19,12 @@ use pneu_sim::config::Override;
 use pneu_sim::log::{McapLogger, StopFlag};
 use pneu_sim::record::{RecordedEvent, Recorder, Tee};
 use pneu_sim::scenario::builtin::{builtin, load_builtin, BUILTIN};
-use pneu_sim::scenario::{case_log_path, run_cases, RunOptions, RunSummary, ScenarioConfig};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pneu_sim::scenario::{
+    case_log_path, run_cases, RunOptions, RunSummary, ScenarioConfig, Simulation,
+};
+use pyo3::exceptions::{PyMemoryError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyMapping, PySequence, PyString};
+use pyo3::types::{PyBool, PyDict, PyList, PyString};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -41,84 +43,13 @@ pub fn scenario_toml(name: &str) -> PyResult<&'static str> {
         .ok_or_else(|| errors::scenario_not_found(name))
 }
 
-/// A Python override value as TOML: bool, int, float, str, and lists and
-/// dicts of them. `key` names the override in the error.
-pub(crate) fn to_toml(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
-    if v.is_instance_of::<PyBool>() {
-        return Ok(toml::Value::Boolean(v.extract()?));
-    }
-    if v.is_instance_of::<PyInt>() || (!v.is_instance_of::<PyFloat>() && v.hasattr("__index__")?) {
-        return v.extract::<i64>().map(toml::Value::Integer).map_err(|_| {
-            errors::sim_config_error(&pneu_sim::SimConfigError::new(
-                key,
-                "the integer does not fit in 64 bits",
-            ))
-        });
-    }
-    if let Ok(x) = v.extract::<f64>() {
-        return Ok(toml::Value::Float(x));
-    }
-    if let Ok(s) = v.cast::<PyString>() {
-        return Ok(toml::Value::String(s.to_str()?.to_owned()));
-    }
-    if let Ok(m) = v.cast::<PyMapping>() {
-        let mut t = toml::Table::new();
-        for item in m.items()?.iter() {
-            let (k, x): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
-            let k: String = k.extract().map_err(|_| {
-                PyTypeError::new_err(format!("override `{key}`: table keys must be strings"))
-            })?;
-            let sub = format!("{key}.{k}");
-            t.insert(k, to_toml(&sub, &x)?);
-        }
-        return Ok(toml::Value::Table(t));
-    }
-    if let Ok(s) = v.cast::<PySequence>() {
-        let mut a = Vec::new();
-        for (i, x) in s.try_iter()?.enumerate() {
-            a.push(to_toml(&format!("{key}[{i}]"), &x?)?);
-        }
-        return Ok(toml::Value::Array(a));
-    }
-    let tname = v
-        .get_type()
-        .name()
-        .map(|n| n.to_string())
-        .unwrap_or_default();
-    Err(PyTypeError::new_err(format!(
-        "override `{key}`: a value of type `{tname}` has no TOML form (use bool, int, float, str, list or dict)"
-    )))
-}
-
-/// The overrides dict as pneu-sim overrides, in the dict's order, then the
-/// duration (as `duration_s`, like `--duration`).
+/// The overrides (see [`crate::overrides`]), then the duration (as
+/// `duration_s`, like `--duration`).
 fn overrides(
     overrides: Option<&Bound<'_, PyAny>>,
     duration: Option<f64>,
 ) -> PyResult<Vec<Override>> {
-    let mut out = Vec::new();
-    if let Some(o) = overrides.filter(|o| !o.is_none()) {
-        let m = o.cast::<PyMapping>().map_err(|_| {
-            PyTypeError::new_err(format!(
-                "`overrides` must be a dict of dotted keys to values, got `{}`",
-                o.get_type()
-                    .name()
-                    .map(|n| n.to_string())
-                    .unwrap_or_default()
-            ))
-        })?;
-        for item in m.items()?.iter() {
-            let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
-            let key: String = k.extract().map_err(|_| {
-                PyTypeError::new_err(format!(
-                    "`overrides` keys must be dotted key strings ('plant.mass_kg'), got {}",
-                    k.repr().map(|r| r.to_string()).unwrap_or_default()
-                ))
-            })?;
-            let value = to_toml(&key, &v)?;
-            out.push(Override { key, value });
-        }
-    }
+    let mut out = crate::overrides::override_list(overrides)?;
     if let Some(d) = duration {
         out.push(Override {
             key: "duration_s".into(),
@@ -160,6 +91,73 @@ fn load(scenario: &Bound<'_, PyAny>, overrides: &[Override]) -> PyResult<Scenari
             .map(|n| n.to_string())
             .unwrap_or_default()
     )))
+}
+
+/// Most bytes the recorded signals of one `simulate` call may take
+/// (2 GiB): 8 bytes per logged field per tick, all cases together.
+pub const MAX_RECORDING_BYTES: u64 = 2 << 30;
+
+/// `MemoryError` before anything runs when recording the signals of
+/// `config` would take more than [`MAX_RECORDING_BYTES`] (every case's
+/// simulation built to count its logged fields).
+fn check_recording(config: &ScenarioConfig) -> PyResult<()> {
+    let cases = config
+        .expand_cases()
+        .map_err(|e| errors::sim_config_error(&e))?;
+    let mut values: u64 = 0;
+    let mut ticks: u64 = 0;
+    for (name, case) in &cases {
+        let sim = Simulation::new(case).map_err(|e| {
+            let e = if name.is_empty() {
+                e
+            } else {
+                e.prefixed(&format!("cases.{name}"))
+            };
+            errors::sim_config_error(&e)
+        })?;
+        // One column per field and one time column per channel.
+        let fields: u64 = sim.channels().iter().map(|(_, f)| f.len() as u64 + 1).sum();
+        ticks = ticks.saturating_add(sim.ticks());
+        values = values.saturating_add(sim.ticks().saturating_mul(fields));
+    }
+    let bytes = values.saturating_mul(8);
+    if bytes > MAX_RECORDING_BYTES {
+        return Err(PyMemoryError::new_err(format!(
+            "recording the signals of {ticks} ticks needs {:.1} GiB, over the {} GiB that `pneu.simulate` records in memory: \
+             pass `signals=False` (metrics only; `out=` keeps the signals in an MCAP log) or a shorter `duration`",
+            bytes as f64 / f64::from(1u32 << 30),
+            MAX_RECORDING_BYTES >> 30
+        )));
+    }
+    Ok(())
+}
+
+/// A stop request shared with a running `_simulate` (`pneu.sweep` sets it
+/// on Ctrl-C to stop the runs of its worker threads, which do not see
+/// signals): the run stops within 1000 ticks, its summary `interrupted`.
+#[pyclass(module = "pneu._pneu", name = "StopToken", frozen)]
+pub struct StopToken {
+    flag: StopFlag,
+}
+
+#[pymethods]
+impl StopToken {
+    #[new]
+    fn new() -> Self {
+        Self {
+            flag: StopFlag::new(),
+        }
+    }
+
+    /// Asks every run given this token to stop.
+    fn set(&self) {
+        self.flag.request_stop();
+    }
+
+    /// True once `set()` was called.
+    fn is_set(&self) -> bool {
+        self.flag.is_stop_requested()
+    }
 }
 
 /// The `out` argument: a path whose folder exists and that is not a folder.
@@ -255,40 +253,37 @@ fn float_dict<'py>(
 /// array, without copies; a multi-case scenario prefixes each name with
 /// `CASE.`, and each case has its own `CASE.t`), `events` (list of
 /// `(case, topic, t_s, dict)`), `logs` (MCAP files written).
+///
+/// `stop` (a `StopToken`) stops the run when set; `progress` is called as
+/// `progress(done_ticks, total_ticks)` every 1000 ticks of each case.
+/// Recording more than [`MAX_RECORDING_BYTES`] raises `MemoryError` before
+/// the run.
 #[pyfunction]
-#[pyo3(signature = (scenario, overrides=None, *, duration=None, out=None, record=true))]
+#[pyo3(signature = (scenario, overrides=None, *, duration=None, out=None, record=true, stop=None, progress=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn _simulate<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyAny>,
     overrides: Option<&Bound<'py, PyAny>>,
-    duration: Option<&Bound<'py, PyAny>>,
+    #[pyo3(from_py_with = crate::args::opt_real_arg::duration)] duration: Option<f64>,
     out: Option<&Bound<'py, PyAny>>,
     record: bool,
+    stop: Option<PyRef<'py, StopToken>>,
+    progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let duration = match duration.filter(|d| !d.is_none()) {
-        None => None,
-        Some(d) => {
-            if d.is_instance_of::<PyBool>() || d.extract::<f64>().is_err() {
-                return Err(PyTypeError::new_err(format!(
-                    "`duration` must be a number of seconds or None, got `{}`",
-                    d.get_type()
-                        .name()
-                        .map(|n| n.to_string())
-                        .unwrap_or_default()
-                )));
-            }
-            Some(d.extract::<f64>()?)
-        }
-    };
     let list = self::overrides(overrides, duration)?;
     let config = load(scenario, &list)?;
     // Everything is validated before any file is created, as by the command.
     config
         .expand_cases()
         .map_err(|e| errors::sim_config_error(&e))?;
+    if record {
+        check_recording(&config)?;
+    }
     let out = out_path(out)?;
 
-    let stop = StopFlag::new();
+    let stop = stop.map_or_else(StopFlag::new, |t| t.flag.clone());
+    let progress = progress.filter(|p| !p.is_none()).map(Bound::unbind);
     let interrupt: Mutex<Option<PyErr>> = Mutex::new(None);
     let result = py.detach(|| {
         let mut cases = Vec::new();
@@ -296,8 +291,15 @@ pub fn _simulate<'py>(
         let mut logs = Vec::new();
         let r = run_cases(&config, |case, sim| {
             names.push(case.to_owned());
-            let mut on_progress = |_done: u64, _total: u64| {
-                if let Err(e) = Python::attach(|py| py.check_signals()) {
+            let mut on_progress = |done: u64, total: u64| {
+                let checked = Python::attach(|py| {
+                    py.check_signals()?;
+                    match &progress {
+                        Some(f) => f.call1(py, (done, total)).map(drop),
+                        None => Ok(()),
+                    }
+                });
+                if let Err(e) = checked {
                     if let Ok(mut slot) = interrupt.lock() {
                         slot.get_or_insert(e);
                     }
@@ -398,5 +400,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_toml, m)?)?;
     m.add_function(wrap_pyfunction!(_simulate, m)?)?;
+    m.add_class::<StopToken>()?;
     Ok(())
 }

@@ -25,7 +25,7 @@ use pneu_sim::scenario::{
 use pneu_sim::SimConfigError;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
+use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 use std::sync::Arc;
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -109,9 +109,8 @@ pub struct Controller {
 /// and checked as the simulator does ([`ScenarioConfig`], its `[rk4]`
 /// giving the period through [`Rk4`]).
 fn scenario_controller(
-    py: Python<'_>,
     scenario: &str,
-    overrides: Option<&Bound<'_, PyDict>>,
+    overrides: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<(ControllerConfig, f64)> {
     let text = match builtin(scenario) {
         Some(b) => b.toml,
@@ -127,8 +126,8 @@ fn scenario_controller(
             "the scenario has no [controller] table",
         )));
     };
-    if let Some(o) = overrides {
-        deep_merge(section, &dict_to_table(py, o)?);
+    if let Some(o) = overrides.filter(|o| !o.is_none()) {
+        deep_merge(section, &crate::overrides::table("overrides", o)?);
     }
     let parsed: ScenarioConfig = config::deserialize(root).map_err(|e| sim_config_error(&e))?;
     parsed.validate().map_err(|e| sim_config_error(&e))?;
@@ -200,61 +199,67 @@ fn build(config: &ControllerConfig, period: f64) -> PyResult<(Inner, Names)> {
     Ok((inner, names))
 }
 
-/// A Python dict (nested) as a TOML table, converted like `simulate`'s
-/// overrides (so NaN and inf stay floats and reach the config checks, which
-/// name the key).
-fn dict_to_table(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<toml::Table> {
-    match crate::sim::to_toml("controller", d.as_any()) {
-        Ok(toml::Value::Table(t)) => Ok(t),
-        Ok(_) => Err(PyTypeError::new_err("`overrides` must be a dict")),
-        Err(e) if e.is_instance_of::<PyTypeError>(py) => Err(PyTypeError::new_err(format!(
-            "`overrides`: {}",
-            e.value(py)
-        ))),
-        Err(e) => Err(e),
-    }
-}
-
 /// A TOML table as a Python dict (through JSON).
 fn table_to_dict<'py>(py: Python<'py>, t: &toml::Table) -> PyResult<Bound<'py, PyAny>> {
     let json = serde_json::to_string(t).map_err(|e| PyValueError::new_err(e.to_string()))?;
     py.import("json")?.getattr("loads")?.call1((json,))
 }
 
-/// Reads the items of the sequence `obj` into `buf` with `item`; returns
-/// the sequence length (`buf` is left partly written when it differs; the
-/// caller rejects the call then). Lists and tuples are read in place.
+/// Reads the items of the sequence `obj` (the argument `name`) into `buf`
+/// with `item`: `TypeError` naming it unless it is a sized sequence
+/// (list, tuple, numpy array, ...), `ValueError` naming it unless its
+/// length is `buf.len()` (asked before any item is read, so an endless
+/// iterable is refused at once). `buf` is left partly written when an item
+/// is refused (the caller rejects the call then).
 fn fill<T: Copy>(
     obj: &Bound<'_, PyAny>,
+    name: &str,
+    names: &[String],
     buf: &mut [T],
-    item: impl Fn(&Bound<'_, PyAny>) -> PyResult<T>,
-) -> PyResult<usize> {
-    let cap = buf.len();
+    item: impl Fn(&Bound<'_, PyAny>, &str) -> PyResult<T>,
+) -> PyResult<()> {
+    let len = buf.len();
+    let wrong_type = || {
+        PyTypeError::new_err(format!(
+            "`{name}` must be a sequence of {len} floats ({}), got `{}`",
+            names.join(", "),
+            crate::args::type_name(obj)
+        ))
+    };
+    if obj.is_instance_of::<PyString>() || !obj.hasattr("__len__")? {
+        return Err(wrong_type());
+    }
+    let n = obj.len().map_err(|_| wrong_type())?;
+    if n != len {
+        return Err(PyValueError::new_err(format!(
+            "`{name}` must have {len} entries ({}), got {n}",
+            names.join(", ")
+        )));
+    }
     let mut put = |i: usize, o: &Bound<'_, PyAny>| -> PyResult<()> {
-        let v = item(o)?;
-        if i < cap {
-            buf[i] = v;
-        }
+        let label = format!("{name}[{i}]");
+        let slot = buf.get_mut(i).ok_or_else(|| {
+            PyValueError::new_err(format!("`{name}` yields more entries than its length {n}"))
+        })?;
+        *slot = item(o, &label)?;
         Ok(())
     };
     if let Ok(l) = obj.cast::<PyList>() {
         for (i, o) in l.iter().enumerate() {
             put(i, &o)?;
         }
-        return Ok(l.len());
+        return Ok(());
     }
     if let Ok(t) = obj.cast::<PyTuple>() {
         for (i, o) in t.iter().enumerate() {
             put(i, &o)?;
         }
-        return Ok(t.len());
+        return Ok(());
     }
-    let mut n = 0;
-    for o in obj.try_iter()? {
-        put(n, &o?)?;
-        n += 1;
+    for (i, o) in obj.try_iter().map_err(|_| wrong_type())?.enumerate() {
+        put(i, &o?)?;
     }
-    Ok(n)
+    Ok(())
 }
 
 impl Controller {
@@ -264,32 +269,20 @@ impl Controller {
         measurements: &Bound<'py, PyAny>,
         reference: &Bound<'py, PyAny>,
     ) -> PyResult<()> {
-        let nm = self.names.measurements.len();
-        let nr = self.names.references.len();
-        // Read into the kept buffers (no allocation on the fast path of a
-        // list or tuple); anything else goes through sequence extraction.
-        let n = fill(measurements, &mut self.meas, |o| {
-            if o.is_none() {
-                Ok(None)
-            } else {
-                o.extract::<f64>().map(Some)
-            }
-        })
-        .map_err(|_| PyTypeError::new_err("`measurements` must be a sequence of floats or None"))?;
-        if n != nm {
-            return Err(PyValueError::new_err(format!(
-                "`measurements` must have {nm} entries ({}), got {n}",
-                self.names.measurements.join(", ")
-            )));
-        }
-        let n = fill(reference, &mut self.refs, |o| o.extract::<f64>())
-            .map_err(|_| PyTypeError::new_err("`reference` must be a sequence of floats"))?;
-        if n != nr {
-            return Err(PyValueError::new_err(format!(
-                "`reference` must have {nr} entries ({}), got {n}",
-                self.names.references.join(", ")
-            )));
-        }
+        fill(
+            measurements,
+            "measurements",
+            &self.names.measurements,
+            &mut self.meas,
+            crate::args::opt_real,
+        )?;
+        fill(
+            reference,
+            "reference",
+            &self.names.references,
+            &mut self.refs,
+            crate::args::real,
+        )?;
         let t = self.ticks as f64 * self.period;
         let input = ControlInput {
             t,
@@ -313,12 +306,11 @@ impl Controller {
     #[new]
     #[pyo3(signature = (scenario, overrides = None, *, period = None))]
     fn new(
-        py: Python<'_>,
-        scenario: &str,
-        overrides: Option<&Bound<'_, PyDict>>,
-        period: Option<f64>,
+        #[pyo3(from_py_with = crate::args::text_arg::scenario)] scenario: String,
+        overrides: Option<&Bound<'_, PyAny>>,
+        #[pyo3(from_py_with = crate::args::opt_real_arg::period)] period: Option<f64>,
     ) -> PyResult<Self> {
-        let (config, scenario_period) = scenario_controller(py, scenario, overrides)?;
+        let (config, scenario_period) = scenario_controller(&scenario, overrides)?;
         let period = match period {
             Some(p) if p.is_finite() && p > 0.0 => p,
             Some(p) => {

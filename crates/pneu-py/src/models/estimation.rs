@@ -52,7 +52,13 @@ pub(crate) fn f64_rows(
         })?;
     let untyped = conv.cast::<PyUntypedArray>()?;
     let shape = untyped.shape().to_vec();
-    if shape.len() != 2 || shape[1] != cols {
+    let [rows, c] = shape.as_slice() else {
+        return Err(PyValueError::new_err(format!(
+            "`{name}` must have shape (k, {cols}), got {} dimensions",
+            shape.len()
+        )));
+    };
+    if *c != cols {
         let s: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
         return Err(PyValueError::new_err(format!(
             "`{name}` must have shape (k, {cols}), got ({})",
@@ -67,16 +73,15 @@ pub(crate) fn f64_rows(
         .as_slice()
         .map_err(|e| PyValueError::new_err(e.to_string()))?
         .to_vec();
-    Ok((v, shape[0]))
+    Ok((v, *rows))
 }
 
 /// A vector argument given as a scalar (repeated) or `n` entries.
 fn vector_or_scalar(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
     let s = f64_slice_finite(obj, name)?;
-    if s.len() == 1 {
-        Ok(vec![s[0]; n])
-    } else {
-        vector(obj, name, n)
+    match *s {
+        [x] => Ok(vec![x; n]),
+        _ => vector(obj, name, n),
     }
 }
 
@@ -130,7 +135,7 @@ fn check_size(n: usize, name: &str) -> PyResult<usize> {
 }
 
 fn sv<const N: usize>(v: &[f64]) -> SVector<f64, N> {
-    SVector::from_fn(|i, _| v[i])
+    SVector::from_fn(|i, _| v.get(i).copied().unwrap_or(0.0))
 }
 
 /// Recursive least squares with forgetting, covariance bound and
@@ -168,11 +173,11 @@ impl Rls {
         theta_min: &Bound<'_, PyAny>,
         theta_max: &Bound<'_, PyAny>,
         p0: Option<&Bound<'_, PyAny>>,
-        p_max: Option<f64>,
-        lambda_: f64,
-        alpha: f64,
-        nu: f64,
-        q: f64,
+        #[pyo3(from_py_with = crate::args::opt_real_arg::p_max)] p_max: Option<f64>,
+        #[pyo3(from_py_with = crate::args::real_arg::lambda_)] lambda_: f64,
+        #[pyo3(from_py_with = crate::args::real_arg::alpha)] alpha: f64,
+        #[pyo3(from_py_with = crate::args::real_arg::nu)] nu: f64,
+        #[pyo3(from_py_with = crate::args::real_arg::q)] q: f64,
     ) -> PyResult<Self> {
         let t0 = f64_slice_finite(theta0, "theta0")?.to_vec();
         let n = check_size(t0.len(), "theta0")?;
@@ -182,7 +187,18 @@ impl Rls {
             Some(o) => vector_or_scalar(o, "p0", n)?,
             None => vec![1.0; n],
         };
-        let p_max = p_max.unwrap_or_else(|| p0.iter().sum());
+        let p_max = match p_max {
+            Some(p) => p,
+            None => {
+                let trace: f64 = p0.iter().sum();
+                if !trace.is_finite() {
+                    return Err(PyValueError::new_err(format!(
+                        "`p0` sums to {trace} (the default `p_max` is its trace, tr P0): give `p0` entries whose sum is finite, or `p_max`"
+                    )));
+                }
+                trace
+            }
+        };
         fn make<const N: usize>(
             t0: &[f64],
             lo: &[f64],
@@ -272,7 +288,7 @@ impl Rls {
         &mut self,
         py: Python<'py>,
         phi: &Bound<'py, PyAny>,
-        y: f64,
+        #[pyo3(from_py_with = crate::args::real_arg::y)] y: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let p = vector_any(phi, "phi", self.n)?;
         let d = PyDict::new(py);
@@ -298,8 +314,8 @@ impl Rls {
         &mut self,
         py: Python<'py>,
         phi: &Bound<'py, PyAny>,
-        y: f64,
-        dt: f64,
+        #[pyo3(from_py_with = crate::args::real_arg::y)] y: f64,
+        #[pyo3(from_py_with = crate::args::real_arg::dt)] dt: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let p = vector_any(phi, "phi", self.n)?;
         let d = PyDict::new(py);
@@ -328,7 +344,7 @@ impl Rls {
         py: Python<'py>,
         phi: &Bound<'py, PyAny>,
         y: &Bound<'py, PyAny>,
-        dt: Option<f64>,
+        #[pyo3(from_py_with = crate::args::opt_real_arg::dt)] dt: Option<f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let (rows, k) = f64_rows(phi, "phi", self.n)?;
         let ys = crate::arrays::f64_slice(y, "y")?;
@@ -412,18 +428,22 @@ impl Projection {
             }
             Err(_) => {
                 let diag = vector_or_scalar(gamma, "gamma", n)?;
-                let mut m = vec![0.0; n * n];
-                for i in 0..n {
-                    m[i * n + i] = diag[i];
-                }
-                m
+                (0..n * n)
+                    .map(|k| {
+                        if k % n == k / n {
+                            diag.get(k / n).copied().unwrap_or(0.0)
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect()
             }
         };
         let make = |n_: usize| -> PyResult<ProjN> {
             macro_rules! mk {
                 ($k:literal) => {{
                     let cfg = ProjectionConfig::<f64, $k> {
-                        gamma: SMatrix::from_fn(|i, j| g[i * $k + j]),
+                        gamma: SMatrix::from_fn(|i, j| g.get(i * $k + j).copied().unwrap_or(0.0)),
                         min: sv(&lo),
                         max: sv(&hi),
                         initial: sv(&init),
@@ -467,7 +487,7 @@ impl Projection {
         &mut self,
         py: Python<'py>,
         tau: &Bound<'py, PyAny>,
-        dt: f64,
+        #[pyo3(from_py_with = crate::args::real_arg::dt)] dt: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let t = vector_any(tau, "tau", self.n)?;
         let d = PyDict::new(py);
@@ -487,7 +507,7 @@ impl Projection {
         &mut self,
         py: Python<'py>,
         tau: &Bound<'py, PyAny>,
-        dt: f64,
+        #[pyo3(from_py_with = crate::args::real_arg::dt)] dt: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
         let (rows, k) = f64_rows(tau, "tau", self.n)?;
         let n = self.n;

@@ -40,12 +40,12 @@ py_methods! {
         #[new]
         #[pyo3(signature = (conductance, b, *, m = 0.5, laminar_ratio = 1.0, t_ref = 293.15, rho_ref = 1.185))]
         fn new(
-            conductance: f64,
-            b: f64,
-            m: f64,
-            laminar_ratio: f64,
-            t_ref: f64,
-            rho_ref: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::conductance)] conductance: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::b)] b: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::m)] m: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::laminar_ratio)] laminar_ratio: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::t_ref)] t_ref: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::rho_ref)] rho_ref: f64,
         ) -> PyResult<Self> {
             let cfg = Iso6358Config {
                 conductance,
@@ -117,7 +117,7 @@ py_methods! {
     impl Orifice {
         #[new]
         #[pyo3(signature = (a_e, c_q, b, *, lam = 1.0, gamma = 1.4, r_gas = 287.0))]
-        fn new(a_e: f64, c_q: f64, b: f64, lam: f64, gamma: f64, r_gas: f64) -> PyResult<Self> {
+        fn new(#[pyo3(from_py_with = crate::args::real_arg::a_e)] a_e: f64, #[pyo3(from_py_with = crate::args::real_arg::c_q)] c_q: f64, #[pyo3(from_py_with = crate::args::real_arg::b)] b: f64, #[pyo3(from_py_with = crate::args::real_arg::lam)] lam: f64, #[pyo3(from_py_with = crate::args::real_arg::gamma)] gamma: f64, #[pyo3(from_py_with = crate::args::real_arg::r_gas)] r_gas: f64) -> PyResult<Self> {
             let cfg = OrificeConfig {
                 a_e,
                 c_q,
@@ -146,7 +146,7 @@ py_methods! {
         /// The ISO 6358 conductance [m^3/(s Pa)] of the same law for the
         /// reference density and temperature.
         #[pyo3(signature = (rho_ref = 1.185, t_ref = 293.15))]
-        fn equivalent_conductance(&self, rho_ref: f64, t_ref: f64) -> f64 {
+        fn equivalent_conductance(&self, #[pyo3(from_py_with = crate::args::real_arg::rho_ref)] rho_ref: f64, #[pyo3(from_py_with = crate::args::real_arg::t_ref)] t_ref: f64) -> f64 {
             self.law.equivalent_conductance(rho_ref, t_ref)
         }
     }

@@ -44,7 +44,7 @@ py_methods! {
     impl Stribeck {
         #[new]
         #[pyo3(signature = (f_d, f_s, v_s, eta, f_v))]
-        fn new(f_d: f64, f_s: f64, v_s: f64, eta: f64, f_v: f64) -> PyResult<Self> {
+        fn new(#[pyo3(from_py_with = crate::args::real_arg::f_d)] f_d: f64, #[pyo3(from_py_with = crate::args::real_arg::f_s)] f_s: f64, #[pyo3(from_py_with = crate::args::real_arg::v_s)] v_s: f64, #[pyo3(from_py_with = crate::args::real_arg::eta)] eta: f64, #[pyo3(from_py_with = crate::args::real_arg::f_v)] f_v: f64) -> PyResult<Self> {
             Self::build(StribeckConfig {
                 f_d,
                 f_s,

@@ -17,7 +17,7 @@
 //! no such effect).
 
 use crate::arrays::{check_same_len, f64_slice, f64_slice_finite, to_numpy};
-use crate::errors::{config_error_in, fit_error};
+use crate::errors::{config_error_in, fit_error, fit_error_message};
 use pneu_core::hysteresis::{
     fit_mpi_alternating, FitOptions, Mpi as CoreMpi, MpiInverse, MpiParams, WeightConstraint,
 };
@@ -72,8 +72,8 @@ struct Params {
 fn pad<const C: usize>(v: &[f64], fill_last: bool) -> SVector<f64, C> {
     let last = *v.last().unwrap_or(&0.0);
     SVector::from_fn(|i, _| {
-        if i < v.len() {
-            v[i]
+        if let Some(x) = v.get(i) {
+            *x
         } else if fill_last {
             last
         } else {
@@ -201,6 +201,42 @@ impl Mpi {
     }
 }
 
+impl Mpi {
+    /// Runs `step` (the forward or inverse slice map) over the argument
+    /// `obj` called `name`, GIL released; on an overflow (a finite input
+    /// giving a non-finite output) the model is put back as it was and
+    /// `ValueError` names the argument and the index.
+    fn run_slice<'py>(
+        &mut self,
+        py: Python<'py>,
+        obj: &Bound<'py, PyAny>,
+        name: &str,
+        step: impl Fn(&mut Model, &[f64], &mut [f64]) + Send + Sync,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let values = f64_slice(obj, name)?;
+        let values: &[f64] = &values;
+        let before = self.model.clone();
+        let model = &mut self.model;
+        let out = py.detach(|| {
+            let mut out = vec![0.0; values.len()];
+            step(model, values, &mut out);
+            out
+        });
+        let overflow = values
+            .iter()
+            .zip(&out)
+            .position(|(v, o)| v.is_finite() && !o.is_finite());
+        if let Some(i) = overflow {
+            self.model = before;
+            return Err(PyValueError::new_err(format!(
+                "`{name}` at index {i} ({:e}) overflows the model (its output is not finite): values this large are outside its range",
+                values.get(i).copied().unwrap_or(f64::NAN)
+            )));
+        }
+        Ok(to_numpy(py, out).into_any())
+    }
+}
+
 fn to_vec(py: Python<'_>, v: &[f64]) -> Py<PyAny> {
     to_numpy(py, v.to_vec()).into_any().unbind()
 }
@@ -243,9 +279,11 @@ impl Mpi {
     /// "kpa_deg"` (default): input gauge pressure in kPa, output rotation in
     /// degrees; `"si"`: Pa (gauge) -> rad.
     #[staticmethod]
-    #[pyo3(signature = (units = "kpa_deg"))]
-    fn table2(units: &str) -> PyResult<Self> {
-        let p = match units {
+    #[pyo3(signature = (units = "kpa_deg".to_owned()), text_signature = "(units='kpa_deg')")]
+    fn table2(
+        #[pyo3(from_py_with = crate::args::text_arg::units)] units: String,
+    ) -> PyResult<Self> {
+        let p = match units.as_str() {
             "kpa_deg" => MpiParams::<f64, 10, 10>::soft_table2_kpa_deg(),
             "si" => MpiParams::<f64, 10, 10>::soft_table2_si(),
             other => {
@@ -335,38 +373,30 @@ impl Mpi {
 
     /// Runs the forward model over `x` (continuing from the current state);
     /// returns z. NaN / inf samples give NaN and leave the state as it was.
+    /// A finite sample whose output overflows (|x| near the largest
+    /// float64) raises `ValueError` naming `x` and the index, the state
+    /// left as it was before the call.
     fn forward<'py>(
         &mut self,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let xs = f64_slice(x, "x")?;
-        let xs: &[f64] = &xs;
-        let model = &mut self.model;
-        let out = py.detach(|| {
-            let mut out = vec![0.0; xs.len()];
-            dispatch!(model, |f, _i| f.forward_slice(xs, &mut out));
-            out
-        });
-        Ok(to_numpy(py, out).into_any())
+        self.run_slice(py, x, "x", |model, xs, out| {
+            dispatch!(model, |f, _i| f.forward_slice(xs, out))
+        })
     }
 
     /// Runs the inverse model over the desired outputs `z` (continuing from
-    /// its current state); returns the inputs x with forward(x) == z.
+    /// its current state); returns the inputs x with forward(x) == z. The
+    /// same rules as `forward` (`ValueError` naming `z` for an overflow).
     fn inverse<'py>(
         &mut self,
         py: Python<'py>,
         z: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let zs = f64_slice(z, "z")?;
-        let zs: &[f64] = &zs;
-        let model = &mut self.model;
-        let out = py.detach(|| {
-            let mut out = vec![0.0; zs.len()];
-            dispatch!(model, |_f, i| i.inverse_slice(zs, &mut out));
-            out
-        });
-        Ok(to_numpy(py, out).into_any())
+        self.run_slice(py, z, "z", |model, zs, out| {
+            dispatch!(model, |_f, i| i.inverse_slice(zs, out))
+        })
     }
 
     /// Returns the forward and the inverse model to the initial state y0.
@@ -398,8 +428,11 @@ impl Mpi {
     /// `pneu.ConfigError` (thresholds, options, `rounds`), `pneu.FitError`
     /// (no finite sample, singular or not converged).
     #[staticmethod]
-    #[pyo3(signature = (x, z, r_h, d, *, w_d = None, y0 = None, rounds = 30, constraint = "cumulative",
-                        lower = 1e-6, ridge = 0.0, max_iter = 200))]
+    #[pyo3(
+        signature = (x, z, r_h, d, *, w_d = None, y0 = None, rounds = 30,
+                     constraint = "cumulative".to_owned(), lower = 1e-6, ridge = 0.0, max_iter = 200),
+        text_signature = "(x, z, r_h, d, *, w_d=None, y0=None, rounds=30, constraint='cumulative', lower=1e-6, ridge=0.0, max_iter=200)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn fit(
         py: Python<'_>,
@@ -409,11 +442,11 @@ impl Mpi {
         d: &Bound<'_, PyAny>,
         w_d: Option<&Bound<'_, PyAny>>,
         y0: Option<&Bound<'_, PyAny>>,
-        rounds: usize,
-        constraint: &str,
-        lower: f64,
-        ridge: f64,
-        max_iter: usize,
+        #[pyo3(from_py_with = crate::args::count_arg::rounds)] rounds: usize,
+        #[pyo3(from_py_with = crate::args::text_arg::constraint)] constraint: String,
+        #[pyo3(from_py_with = crate::args::real_arg::lower)] lower: f64,
+        #[pyo3(from_py_with = crate::args::real_arg::ridge)] ridge: f64,
+        #[pyo3(from_py_with = crate::args::count_arg::max_iter)] max_iter: usize,
     ) -> PyResult<(Self, f64)> {
         let xs = f64_slice(x, "x")?;
         let zs = f64_slice(z, "z")?;
@@ -427,9 +460,10 @@ impl Mpi {
                 w
             }
             None => {
-                let mut w = vec![0.0; d.len()];
-                w[0] = 1.0;
-                w
+                // The identity deadzone: [1, 0, ...].
+                (0..d.len())
+                    .map(|k| if k == 0 { 1.0 } else { 0.0 })
+                    .collect()
             }
         };
         let y0 = match y0 {
@@ -440,9 +474,10 @@ impl Mpi {
             }
             None => vec![0.0; r_h.len()],
         };
-        let mut w_h = vec![0.0; r_h.len()];
-        w_h[0] = 1.0;
-        let constraint = match constraint {
+        let w_h: Vec<f64> = (0..r_h.len())
+            .map(|k| if k == 0 { 1.0 } else { 0.0 })
+            .collect();
+        let constraint = match constraint.as_str() {
             "cumulative" => WeightConstraint::CumulativeNonNegative,
             "non_negative" => WeightConstraint::NonNegative,
             other => {
@@ -464,6 +499,9 @@ impl Mpi {
             d,
             w_d,
         };
+        // The start model is checked first, so that a config error from
+        // the fit itself is one of its iterates (below).
+        start.build().map_err(|e| config_error_in(&e, ""))?;
         let (n, m) = (start.r_h.len(), start.d.len());
         let (xs, zs): (&[f64], &[f64]) = (&xs, &zs);
         fn run<const C: usize>(
@@ -485,8 +523,26 @@ impl Mpi {
             16 => run::<16>(&start, xs, zs, &opts, rounds, n, m),
             _ => run::<32>(&start, xs, zs, &opts, rounds, n, m),
         });
-        let (params, rmse) = result.map_err(|e| fit_error(&e))?;
-        Ok((Self::from_params(params)?, rmse))
+        // An iterate or the result that is not invertible (a weight rule
+        // broken) comes from the bound `lower` (0 lets a cumulative weight
+        // reach 0): named as such; other config errors are the options'.
+        let is_weight = |field: &str| matches!(field, "w" | "w_h" | "w_d");
+        let not_invertible = |e: &pneu_core::ConfigError| {
+            fit_error_message(
+                "not_invertible",
+                format!(
+                    "the fitted weights give a map that is not invertible (`{}`: {}); a `lower` > 0 keeps every cumulative weight positive, got lower = {lower}",
+                    crate::errors::core_key(e),
+                    e.kind.describe()
+                ),
+            )
+        };
+        let (params, rmse) = result.map_err(|e| match &e {
+            pneu_core::hysteresis::FitError::Config(c) if is_weight(c.field) => not_invertible(c),
+            _ => fit_error(&e),
+        })?;
+        let model = params.build().map_err(|e| not_invertible(&e))?;
+        Ok((Self { params, model }, rmse))
     }
 
     fn __repr__(&self) -> String {

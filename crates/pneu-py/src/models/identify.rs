@@ -32,6 +32,23 @@ pub(crate) fn identify_error(e: &IdentifyError) -> PyErr {
     }
 }
 
+/// `pneu.FitError` (kind `not_finite`) when a fitted number is not finite
+/// although the data were (values near the largest float64 overflow the
+/// least squares): refused rather than returned; `data` names the
+/// arguments.
+fn overflow_check<'a>(mut results: impl Iterator<Item = &'a f64>, data: &str) -> PyResult<()> {
+    if results.all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(fit_error_message(
+            "not_finite",
+            format!(
+                "the fit overflowed (a result is not finite): the data {data} are too large in magnitude; rescale them"
+            ),
+        ))
+    }
+}
+
 /// Fits C(u) = max(K_c1 u - K_c0, 0) (SOFT eq. 2, Fig. 4) to flow data;
 /// see `pneu.fit_pwm_valve`. Returns a dict of the results (SI).
 #[pyfunction]
@@ -45,10 +62,10 @@ fn _fit_pwm_valve<'py>(
     p_down: &Bound<'py, PyAny>,
     mass_flow: &Bound<'py, PyAny>,
     sets: Option<&Bound<'py, PyAny>>,
-    temp: f64,
-    b: f64,
-    m: f64,
-    laminar_ratio: f64,
+    #[pyo3(from_py_with = crate::args::real_arg::temp)] temp: f64,
+    #[pyo3(from_py_with = crate::args::real_arg::b)] b: f64,
+    #[pyo3(from_py_with = crate::args::real_arg::m)] m: f64,
+    #[pyo3(from_py_with = crate::args::real_arg::laminar_ratio)] laminar_ratio: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let u = f64_slice(duty, "duty")?;
     let pu = f64_slice(p_up, "p_up")?;
@@ -70,32 +87,33 @@ fn _fit_pwm_valve<'py>(
             if let Some(i) = lab.iter().position(|x| !x.is_finite()) {
                 return Err(PyValueError::new_err(format!(
                     "`sets` must be finite, got {} at index {i}",
-                    lab[i]
+                    lab.get(i).copied().unwrap_or(f64::NAN)
                 )));
             }
+            // `lab` has length `n`: every index of `order` is in range.
+            let label = |i: usize| lab.get(i).copied().unwrap_or(f64::NAN);
             let mut order: Vec<usize> = (0..n).collect();
-            order.sort_by(|&a, &b| lab[a].total_cmp(&lab[b]));
-            let mut lengths = Vec::new();
+            order.sort_by(|&a, &b| label(a).total_cmp(&label(b)));
+            let mut lengths: Vec<usize> = Vec::new();
             let mut labels = Vec::new();
             for &i in &order {
-                if labels.last() == Some(&lab[i]) {
-                    *lengths.last_mut().unwrap_or(&mut 0) += 1;
-                } else {
-                    labels.push(lab[i]);
-                    lengths.push(1);
+                match lengths.last_mut() {
+                    Some(len) if labels.last() == Some(&label(i)) => *len += 1,
+                    _ => {
+                        labels.push(label(i));
+                        lengths.push(1);
+                    }
                 }
             }
             (order, lengths, labels)
         }
     };
     let pick = |s: &[f64]| -> Vec<f64> {
-        if s.len() == n {
-            order.iter().map(|&i| s[i]).collect()
-        } else if s.len() == 1 {
+        match s {
             // A scalar (one pressure for every sample) broadcasts.
-            vec![s[0]; n]
-        } else {
-            s.to_vec()
+            [x] if n != 1 => vec![*x; n],
+            _ if s.len() == n => order.iter().filter_map(|&i| s.get(i).copied()).collect(),
+            _ => s.to_vec(),
         }
     };
     let (u, pu, pd, q) = (pick(&u), pick(&pu), pick(&pd), pick(&q));
@@ -124,8 +142,13 @@ fn _fit_pwm_valve<'py>(
             )
         })
         .map_err(|e| identify_error(&e))?;
-    let d = PyDict::new(py);
     let c = fit.config;
+    let results = [c.k_c1, c.k_c0, fit.rmse, fit.rmse_flow];
+    overflow_check(
+        results.iter().chain(&fit.gamma_min).chain(&fit.gamma_max),
+        "`duty`, `p_up`, `p_down`, `mass_flow`",
+    )?;
+    let d = PyDict::new(py);
     d.set_item("k_c1", c.k_c1)?;
     d.set_item("k_c0", c.k_c0)?;
     d.set_item("k_c1_l_per_s_bar", c.k_c1 / L_PER_S_BAR)?;
@@ -163,10 +186,10 @@ fn _fit_stribeck<'py>(
     py: Python<'py>,
     v: &Bound<'py, PyAny>,
     force: &Bound<'py, PyAny>,
-    eta: f64,
-    v_s_min: f64,
-    v_s_max: f64,
-    grid: usize,
+    #[pyo3(from_py_with = crate::args::real_arg::eta)] eta: f64,
+    #[pyo3(from_py_with = crate::args::real_arg::v_s_min)] v_s_min: f64,
+    #[pyo3(from_py_with = crate::args::real_arg::v_s_max)] v_s_max: f64,
+    #[pyo3(from_py_with = crate::args::count_arg::grid)] grid: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let vs = f64_slice(v, "v")?;
     let fs = f64_slice(force, "force")?;
@@ -180,8 +203,12 @@ fn _fit_stribeck<'py>(
     let fit = py
         .detach(|| fit_stribeck(vs, fs, &opts))
         .map_err(|e| identify_error(&e))?;
-    let d = PyDict::new(py);
     let c = fit.config;
+    overflow_check(
+        [c.f_d, c.f_s, c.v_s, c.eta, c.f_v, fit.rmse].iter(),
+        "`v`, `force`",
+    )?;
+    let d = PyDict::new(py);
     set_fields!(d, c, [f_d, f_s, v_s, eta, f_v]);
     d.set_item("rmse", fit.rmse)?;
     d.set_item("samples", fit.samples)?;

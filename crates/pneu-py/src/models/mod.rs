@@ -11,10 +11,10 @@
 //! the Rust loop filled, no copy). The GIL is released around the loops.
 
 use crate::arrays::{f64_slice, to_numpy, F64Slice};
-use numpy::{PyArray1, PyUntypedArray, PyUntypedArrayMethods};
+use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyFloat, PyInt};
+use pyo3::types::{PyBool, PyFloat};
 
 pub mod controllers;
 pub mod estimation;
@@ -36,27 +36,14 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-/// True for a Python or numpy real scalar (not a bool, not an array).
-fn is_scalar(obj: &Bound<'_, PyAny>) -> bool {
-    if obj.is_instance_of::<PyBool>() {
-        return false;
-    }
-    if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
-        return true;
-    }
-    match obj.cast::<PyUntypedArray>() {
-        Ok(a) => a.ndim() == 0,
-        // numpy integer scalars (np.int64) are neither PyInt nor arrays.
-        Err(_) => obj.hasattr("dtype").unwrap_or(false) && obj.hasattr("ndim").unwrap_or(false),
-    }
-}
-
 /// Array arguments of one vectorised call, broadcast to a common length.
 pub(crate) struct Broadcast<'py, const K: usize> {
     /// `K` converted arguments.
-    slices: Vec<F64Slice<'py>>,
+    slices: [F64Slice<'py>; K],
     /// The common length.
     pub n: usize,
+    /// The arguments' names.
+    names: [String; K],
     /// Every argument was a scalar: return a float.
     pub scalar: bool,
 }
@@ -65,11 +52,14 @@ impl<'py, const K: usize> Broadcast<'py, K> {
     /// Converts `args` (`(object, name)`) and checks that each has length 1
     /// or the common length (`ValueError` naming the first that has not).
     pub fn new(args: [(&Bound<'py, PyAny>, &str); K]) -> PyResult<Self> {
-        let scalar = args.iter().all(|(o, _)| is_scalar(o));
-        let mut v = Vec::with_capacity(K);
-        for (o, name) in args.iter() {
-            v.push(f64_slice(o, name)?);
-        }
+        let v: Vec<F64Slice<'py>> = args
+            .iter()
+            .map(|(o, name)| f64_slice(o, name))
+            .collect::<PyResult<_>>()?;
+        let v: [F64Slice<'py>; K] = v
+            .try_into()
+            .map_err(|_| PyValueError::new_err("internal error: argument count"))?;
+        let scalar = v.iter().all(|s| s.scalar);
         let n = v
             .iter()
             .map(|s| s.len())
@@ -92,6 +82,7 @@ impl<'py, const K: usize> Broadcast<'py, K> {
         }
         Ok(Self {
             slices: v,
+            names: args.each_ref().map(|(_, name)| (*name).to_owned()),
             n,
             scalar,
         })
@@ -99,17 +90,67 @@ impl<'py, const K: usize> Broadcast<'py, K> {
 
     /// The borrowed values (length 1 or `n` each).
     pub fn values(&self) -> [&[f64]; K] {
-        core::array::from_fn(|k| self.slices[k].as_slice())
+        self.slices.each_ref().map(|s| s.as_slice())
+    }
+
+    /// The names of the arguments.
+    fn names(&self) -> [&str; K] {
+        self.names.each_ref().map(|n| n.as_str())
+    }
+
+    /// `ValueError` for the first sample whose arguments (and the scalar
+    /// keyword arguments `kwargs`) are all finite but whose result `out`
+    /// is not: the law overflowed (inputs near the largest float64), which
+    /// is refused rather than returned as NaN or an infinity. The message
+    /// names the arguments with their values.
+    pub fn check_finite(
+        &self,
+        kwargs: &[(&str, f64)],
+        out: &[f64],
+        per_sample: usize,
+    ) -> PyResult<()> {
+        if kwargs.iter().any(|(_, x)| !x.is_finite()) {
+            return Ok(());
+        }
+        let vals = self.values();
+        for i in 0..self.n {
+            let finite_in = vals.iter().all(|s| at(s, i).is_finite());
+            let start = i * per_sample;
+            let finite_out = out
+                .get(start..start + per_sample)
+                .is_none_or(|o| o.iter().all(|x| x.is_finite()));
+            if finite_in && !finite_out {
+                let mut given: Vec<String> = self
+                    .names()
+                    .iter()
+                    .zip(vals.iter())
+                    .map(|(n, s)| format!("{n}={:e}", at(s, i)))
+                    .collect();
+                given.extend(kwargs.iter().map(|(n, x)| format!("{n}={x:e}")));
+                return Err(PyValueError::new_err(format!(
+                    "the result at index {i} overflows for finite arguments ({}): values this large are outside the law's range",
+                    given.join(", ")
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The one value of a scalar call, else the array.
+    pub fn result<'a>(&self, py: Python<'a>, out: Vec<f64>) -> Bound<'a, PyAny> {
+        match (self.scalar, out.as_slice()) {
+            (true, [x]) => PyFloat::new(py, *x).into_any(),
+            _ => to_numpy(py, out).into_any(),
+        }
     }
 }
 
 /// Sample `i` of a broadcast argument.
 #[inline(always)]
 pub(crate) fn at(s: &[f64], i: usize) -> f64 {
-    if s.len() == 1 {
-        s[0]
-    } else {
-        s[i]
+    match s {
+        [x] => *x,
+        _ => s.get(i).copied().unwrap_or(f64::NAN),
     }
 }
 
@@ -117,6 +158,7 @@ pub(crate) fn at(s: &[f64], i: usize) -> f64 {
 pub(crate) fn map<'py, const K: usize, F>(
     py: Python<'py>,
     args: [(&Bound<'py, PyAny>, &str); K],
+    kwargs: &[(&str, f64)],
     f: F,
 ) -> PyResult<Bound<'py, PyAny>>
 where
@@ -125,16 +167,9 @@ where
     let b = Broadcast::new(args)?;
     let vals = b.values();
     let n = b.n;
-    let out: Vec<f64> = py.detach(|| {
-        (0..n)
-            .map(|i| f(core::array::from_fn(|k| at(vals[k], i))))
-            .collect()
-    });
-    if b.scalar {
-        Ok(PyFloat::new(py, out[0]).into_any())
-    } else {
-        Ok(to_numpy(py, out).into_any())
-    }
+    let out: Vec<f64> = py.detach(|| (0..n).map(|i| f(vals.map(|s| at(s, i)))).collect());
+    b.check_finite(kwargs, &out, 1)?;
+    Ok(b.result(py, out))
 }
 
 /// As [`map`] for a map returning a value and a flag (the inverse maps:
@@ -143,6 +178,7 @@ where
 pub(crate) fn map_flag<'py, const K: usize, F>(
     py: Python<'py>,
     args: [(&Bound<'py, PyAny>, &str); K],
+    kwargs: &[(&str, f64)],
     f: F,
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)>
 where
@@ -151,21 +187,18 @@ where
     let b = Broadcast::new(args)?;
     let vals = b.values();
     let n = b.n;
-    let (out, flags): (Vec<f64>, Vec<bool>) = py.detach(|| {
-        (0..n)
-            .map(|i| f(core::array::from_fn(|k| at(vals[k], i))))
-            .unzip()
-    });
-    if b.scalar {
-        Ok((
-            PyFloat::new(py, out[0]).into_any(),
-            PyBool::new(py, flags[0]).to_owned().into_any(),
-        ))
-    } else {
-        Ok((
+    let (out, flags): (Vec<f64>, Vec<bool>) =
+        py.detach(|| (0..n).map(|i| f(vals.map(|s| at(s, i)))).unzip());
+    b.check_finite(kwargs, &out, 1)?;
+    match (b.scalar, flags.as_slice()) {
+        (true, [flag]) => {
+            let flag = PyBool::new(py, *flag).to_owned().into_any();
+            Ok((b.result(py, out), flag))
+        }
+        _ => Ok((
             to_numpy(py, out).into_any(),
             PyArray1::from_vec(py, flags).into_any(),
-        ))
+        )),
     }
 }
 
@@ -231,12 +264,12 @@ macro_rules! py_methods {
         $(getters($gfield:ident) { $($(#[doc = $gdoc:literal])* $g:ident),* $(,)? })?
         $(map { $(
             $(#[doc = $mdoc:literal])*
-            fn $m:ident($($ma:ident),+ $(; $($ms:ident: $mst:ty = $mdef:literal),+)?)
+            fn $m:ident($($ma:ident),+ $(; $($ms:ident: $mst:ty = $mdef:tt),+)?)
                 $mfield:ident => $mbody:expr;
         )* })?
         $(map_flag { $(
             $(#[doc = $fdoc:literal])*
-            fn $f:ident($($fa:ident),+ $(; $($fs:ident: $fst:ty = $fdef:literal),+)?)
+            fn $f:ident($($fa:ident),+ $(; $($fs:ident: $fst:ty = $fdef:tt),+)?)
                 $ffield:ident => $fbody:expr;
         )* })?
     ) => {
@@ -260,12 +293,15 @@ macro_rules! py_methods {
                     &self,
                     py: Python<'py>,
                     $($ma: &Bound<'py, PyAny>,)+
-                    $($($ms: $mst,)+)?
+                    $($(#[pyo3(from_py_with = $crate::args::real_arg::$ms)] $ms: $mst,)+)?
                 ) -> PyResult<Bound<'py, PyAny>> {
                     let $mfield = self.$mfield;
-                    $crate::models::map(py, [$(($ma, stringify!($ma))),+], move |[$($ma),+]| {
-                        $mbody
-                    })
+                    $crate::models::map(
+                        py,
+                        [$(($ma, stringify!($ma))),+],
+                        &[$($((stringify!($ms), $ms)),+)?],
+                        move |[$($ma),+]| $mbody,
+                    )
                 }
             )*)?
 
@@ -277,12 +313,13 @@ macro_rules! py_methods {
                     &self,
                     py: Python<'py>,
                     $($fa: &Bound<'py, PyAny>,)+
-                    $($($fs: $fst,)+)?
+                    $($(#[pyo3(from_py_with = $crate::args::real_arg::$fs)] $fs: $fst,)+)?
                 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
                     let $ffield = self.$ffield;
                     $crate::models::map_flag(
                         py,
                         [$(($fa, stringify!($fa))),+],
+                        &[$($((stringify!($fs), $fs)),+)?],
                         move |[$($fa),+]| {
                             let r = $fbody;
                             (r.command, r.saturated)

@@ -4,7 +4,6 @@
 //! on/off valve with PWM (SOFT eq. 2, 4a-4b) ([`pneu_core::valve`]).
 
 use super::{at, py_methods, set_fields, Broadcast};
-use crate::arrays::to_numpy;
 use crate::errors::config_error_in;
 use pneu_core::consts::L_PER_S_BAR;
 use pneu_core::flow::Iso6358Config;
@@ -12,7 +11,7 @@ use pneu_core::valve::{
     ChamberValve, DirectionalValve, ProportionalValveConfig, PwmValve as CorePwm, PwmValveConfig,
 };
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyFloat};
+use pyo3::types::PyDict;
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ProportionalValve>()?;
@@ -63,6 +62,7 @@ impl ProportionalValve {
 fn map_n<'py, const K: usize, const O: usize, F>(
     py: Python<'py>,
     args: [(&Bound<'py, PyAny>, &str); K],
+    kwargs: &[(&str, f64)],
     names: [&str; O],
     f: F,
 ) -> PyResult<Bound<'py, PyDict>>
@@ -75,20 +75,19 @@ where
     let outs: [Vec<f64>; O] = py.detach(|| {
         let mut outs: [Vec<f64>; O] = core::array::from_fn(|_| Vec::with_capacity(n));
         for i in 0..n {
-            let r = f(core::array::from_fn(|k| at(vals[k], i)));
+            let r = f(vals.map(|s| at(s, i)));
             for (o, v) in outs.iter_mut().zip(r) {
                 o.push(v);
             }
         }
         outs
     });
+    for v in &outs {
+        b.check_finite(kwargs, v, 1)?;
+    }
     let d = PyDict::new(py);
     for (name, v) in names.into_iter().zip(outs) {
-        if b.scalar {
-            d.set_item(name, PyFloat::new(py, v[0]))?;
-        } else {
-            d.set_item(name, to_numpy(py, v))?;
-        }
+        d.set_item(name, b.result(py, v))?;
     }
     Ok(d)
 }
@@ -101,17 +100,17 @@ py_methods! {
                             tau = 0.0))]
         #[allow(clippy::too_many_arguments)]
         fn new(
-            conductance: f64,
-            b: f64,
-            m: f64,
-            laminar_ratio: f64,
-            leak_conductance: f64,
-            k_v: f64,
-            u_neutral: f64,
-            u_min: f64,
-            u_max: f64,
-            x_max: f64,
-            tau: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::conductance)] conductance: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::b)] b: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::m)] m: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::laminar_ratio)] laminar_ratio: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::leak_conductance)] leak_conductance: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::k_v)] k_v: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::u_neutral)] u_neutral: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::u_min)] u_min: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::u_max)] u_max: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::x_max)] x_max: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::tau)] tau: f64,
         ) -> PyResult<Self> {
             Self::build(ProportionalValveConfig {
                 flow: Iso6358Config::with_conductance(conductance, b)
@@ -163,7 +162,7 @@ py_methods! {
             p_e: &Bound<'py, PyAny>,
             p_a: &Bound<'py, PyAny>,
             p_b: &Bound<'py, PyAny>,
-            temp: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::temp)] temp: f64,
         ) -> PyResult<Bound<'py, PyDict>> {
             let v = self.five_three;
             map_n(
@@ -175,6 +174,7 @@ py_methods! {
                     (p_a, "p_a"),
                     (p_b, "p_b"),
                 ],
+                &[("temp", temp)],
                 [
                     "supply_to_a",
                     "a_to_exhaust",
@@ -253,13 +253,13 @@ py_methods! {
         #[new]
         #[pyo3(signature = (k_c1, k_c0, b, *, m = 0.5, laminar_ratio = 1.0, t_ref = 293.15, rho_ref = 1.185))]
         fn new(
-            k_c1: f64,
-            k_c0: f64,
-            b: f64,
-            m: f64,
-            laminar_ratio: f64,
-            t_ref: f64,
-            rho_ref: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::k_c1)] k_c1: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::k_c0)] k_c0: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::b)] b: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::m)] m: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::laminar_ratio)] laminar_ratio: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::t_ref)] t_ref: f64,
+            #[pyo3(from_py_with = crate::args::real_arg::rho_ref)] rho_ref: f64,
         ) -> PyResult<Self> {
             Self::build(PwmValveConfig {
                 k_c1,
@@ -276,7 +276,7 @@ py_methods! {
         /// reference.
         #[staticmethod]
         #[pyo3(signature = (k_c1, k_c0, b, *, laminar_ratio = 1.0))]
-        fn from_l_per_s_bar(k_c1: f64, k_c0: f64, b: f64, laminar_ratio: f64) -> PyResult<Self> {
+        fn from_l_per_s_bar(#[pyo3(from_py_with = crate::args::real_arg::k_c1)] k_c1: f64, #[pyo3(from_py_with = crate::args::real_arg::k_c0)] k_c0: f64, #[pyo3(from_py_with = crate::args::real_arg::b)] b: f64, #[pyo3(from_py_with = crate::args::real_arg::laminar_ratio)] laminar_ratio: f64) -> PyResult<Self> {
             Self::build(
                 PwmValveConfig::with_coefficients_l_per_s_bar(k_c1, k_c0, b)
                     .with_laminar_ratio(laminar_ratio),
