@@ -35,6 +35,8 @@ class FitError(PneuError, RuntimeError):
 
 # --- simulation (sim.rs) ---
 
+MAX_RECORDING_BYTES: int
+
 def scenarios() -> list[str]: ...
 def scenario_toml(name: str) -> str: ...
 def _simulate(

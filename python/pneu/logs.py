@@ -115,7 +115,13 @@ def read_mcap(path: str | os.PathLike[str]) -> McapLog:
     >>> log.message_counts["/plant"], bool((log["plant.x"] == r.signals["plant.x"]).all())
     (20, True)
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"`path` must be a str or os.PathLike, got `{type(path).__name__}`")
     p = os.fspath(path)
+    if not isinstance(p, str):
+        raise TypeError(f"`path` must be a text path, got `{type(p).__name__}`")
+    if "\0" in p:
+        raise ValueError(f"`path` holds a NUL character: {p!r}")
     with open(p, "rb") as f:
         try:
             size = os.fstat(f.fileno()).st_size

@@ -31,7 +31,7 @@ __all__ = ["SimResult", "simulate", "sweep", "Scenario", "SweepConfig", "MAX_REC
 #: tick, all cases together): a longer recorded run raises ``MemoryError``
 #: before it starts (run it with ``signals=False``, and ``out=`` to keep
 #: the signals on disk).
-MAX_RECORDING_BYTES: int = 2 << 30
+MAX_RECORDING_BYTES: int = _pneu.MAX_RECORDING_BYTES
 #: Most entries of one ``sweep`` (``configs`` is read up to one more).
 MAX_SWEEP_ENTRIES: int = 1_000_000
 #: ``simulate`` shows a progress bar (tqdm, when installed) once a run has

@@ -8,6 +8,21 @@ from pathlib import Path
 
 import pytest
 
+try:
+    from hypothesis import HealthCheck, settings
+except ImportError:  # pragma: no cover - hypothesis is a test extra
+    settings = None  # type: ignore[assignment]
+
+if settings is not None:
+    # The profiles of the property-based suite (test_properties.py):
+    # "ci" (the default, and what scripts/test.sh runs) is derandomised and
+    # bounded, so it is reproducible and takes a few minutes; "long" is for
+    # local runs (HYPOTHESIS_PROFILE=long), random and 20x the examples.
+    _common = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+    settings.register_profile("ci", max_examples=100, derandomize=True, print_blob=True, **_common)
+    settings.register_profile("long", max_examples=800, **_common)
+    settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
 
 @pytest.fixture(scope="session")
 def pneu_sim_bin() -> Path:

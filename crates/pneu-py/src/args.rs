@@ -170,7 +170,7 @@ pub mod opt_real_arg {
 /// Text arguments by name ([`text`]).
 pub mod text_arg {
     use pyo3::prelude::*;
-    by_name!(super::text => String: constraint, scenario, units);
+    by_name!(super::text => String: constraint, name, scenario, units);
 }
 
 /// Count arguments by name, each with its bound ([`count`]).

@@ -28,7 +28,7 @@ use numpy::{
 };
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyString};
+use pyo3::types::{PyBytes, PyFloat, PyInt, PyString};
 use std::ops::Deref;
 
 /// A contiguous 1-D `float64` array borrowed read-only for the call: derefs
@@ -75,6 +75,16 @@ pub fn f64_slice<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<F64Slice<
     let py = obj.py();
     if obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
         return Err(type_error(name, "a string"));
+    }
+    // A Python number is one value by the scalar rule (an int past 64 bits
+    // is a float, as everywhere else, not an object array).
+    if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
+        let x = crate::args::real(obj, name)?;
+        let array = PyArray1::from_vec(py, vec![x]).readonly();
+        return Ok(F64Slice {
+            array,
+            scalar: true,
+        });
     }
     let np = py.import("numpy")?;
     if obj.is_instance(&np.getattr("ma")?.getattr("MaskedArray")?)? {

@@ -37,10 +37,12 @@ pub fn scenarios() -> Vec<&'static str> {
 /// The built-in scenario `name` as TOML text (the file under `scenarios/`,
 /// with its comments), as `pneu-sim show NAME` prints it.
 #[pyfunction]
-pub fn scenario_toml(name: &str) -> PyResult<&'static str> {
-    builtin(name)
+pub fn scenario_toml(
+    #[pyo3(from_py_with = crate::args::text_arg::name)] name: String,
+) -> PyResult<&'static str> {
+    builtin(&name)
         .map(|b| b.toml)
-        .ok_or_else(|| errors::scenario_not_found(name))
+        .ok_or_else(|| errors::scenario_not_found(&name))
 }
 
 /// The overrides (see [`crate::overrides`]), then the duration (as
@@ -401,5 +403,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenario_toml, m)?)?;
     m.add_function(wrap_pyfunction!(_simulate, m)?)?;
     m.add_class::<StopToken>()?;
+    m.add("MAX_RECORDING_BYTES", MAX_RECORDING_BYTES)?;
     Ok(())
 }
