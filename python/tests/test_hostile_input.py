@@ -38,6 +38,9 @@ def test_cyclic_and_deep_overrides_raise_value_error_naming_the_key() -> None:
         import pneu
         l = []; l.append(l)
         d = {}; d["a"] = d
+        import numpy as np
+        selfish = np.empty((), dtype=object)
+        selfish[()] = selfish
         deep = 1.0
         for _ in range(100_000):
             deep = [deep]
@@ -49,6 +52,7 @@ def test_cyclic_and_deep_overrides_raise_value_error_naming_the_key() -> None:
             (lambda: pneu.Controller("sync-step", {"pair": deep}), "pair"),
             (lambda: pneu.sweep([("reference-cylinder", {"faults": l})] * 4, progress=False), "faults"),
             (lambda: pneu.simulate("reference-cylinder", {"faults": range(10**12)}), "faults"),
+            (lambda: pneu.simulate("reference-cylinder", {"faults": selfish}), "faults"),
         ]
         for call, key in cases:
             try:
@@ -61,7 +65,7 @@ def test_cyclic_and_deep_overrides_raise_value_error_naming_the_key() -> None:
         """
     )
     assert p.returncode == 0, p.stdout + p.stderr
-    assert p.stdout.count("ok ") == 7, p.stdout
+    assert p.stdout.count("ok ") == 8, p.stdout
     assert "contains itself" in p.stdout and "nest more than 32" in p.stdout and "more than the 1000000" in p.stdout
 
 
@@ -309,6 +313,9 @@ def test_bools_complex_and_numeric_strings_are_refused() -> None:
         pneu.SyncPairController(period=True)  # type: ignore[arg-type]
     # numpy real scalars and 0-d arrays are numbers, as the rules say.
     assert law.mass_flow(np.float32(6e5), 1e5, temp=np.int64(300)) == law.mass_flow(6e5, 1e5, temp=300.0)
+    with pytest.raises(pneu.ConfigError) as info:  # a longdouble is a float (it once recursed without end)
+        pneu.simulate("reference-cylinder", {"seed": np.longdouble(1e300)}, duration=0.01)
+    assert info.value.key == "seed"
     r = pneu.simulate("reference-cylinder", {"plant.mass_kg": np.array(2.0)}, duration=0.05, signals=False)
     assert r.metrics == pneu.simulate("reference-cylinder", {"plant.mass_kg": 2.0}, duration=0.05, signals=False).metrics
 

@@ -48,7 +48,7 @@ FLOATS = st.floats(allow_nan=True, allow_infinity=True, allow_subnormal=True) | 
 INTS = st.integers() | st.sampled_from([0, -1, 2**63, -(2**63) - 1, 10**400])
 NUMPY_SCALARS = st.sampled_from(
     [np.float32(1.5), np.float64("nan"), np.int8(-3), np.uint64(2**64 - 1), np.bool_(True), np.complex64(1 + 2j),
-     np.longdouble(1e300), np.float16(65504), np.datetime64("2020-01-01"), np.str_("1.0"), np.array(2.0),
+     np.longdouble(1e300), np.longdouble(1.5), np.array([np.longdouble(2.0)]), np.float16(65504), np.datetime64("2020-01-01"), np.str_("1.0"), np.array(2.0),
      np.array(True), np.array("x")]
 )
 SCALARS = FLOATS | INTS | st.booleans() | st.complex_numbers() | NUMPY_SCALARS | st.none() | st.text(max_size=8) | st.sampled_from(

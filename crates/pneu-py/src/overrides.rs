@@ -157,10 +157,23 @@ fn value(key: &str, v: &Bound<'_, PyAny>, path: &mut Path) -> PyResult<toml::Val
             if !matches!(kind, b'b' | b'i' | b'u' | b'f' | b'U' | b'O') {
                 return Err(no_toml_form(key, v));
             }
-            return value(key, &v.call_method0("tolist")?, path);
+            // Entered like a container: an object array may hold itself.
+            path.enter(key, v)?;
+            let out = value(key, &v.call_method0("tolist")?, path);
+            path.leave();
+            return out;
         }
-        Some((b'b' | b'i' | b'u' | b'f' | b'U', false)) => {
-            return value(key, &v.call_method0("item")?, path);
+        // A numpy scalar as the Python value of its kind (not `.item()`,
+        // which returns a `longdouble` unchanged).
+        Some((kind @ (b'b' | b'i' | b'u' | b'f' | b'U'), false)) => {
+            let builtin = match kind {
+                b'b' => "bool",
+                b'i' | b'u' => "int",
+                b'f' => "float",
+                _ => "str",
+            };
+            let py_value = v.py().import("builtins")?.getattr(builtin)?.call1((v,))?;
+            return value(key, &py_value, path);
         }
         Some(_) => return Err(no_toml_form(key, v)),
         None => {}
