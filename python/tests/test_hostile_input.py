@@ -394,3 +394,24 @@ def test_a_failing_sweep_entry_is_named_and_the_other_results_kept() -> None:
     got = pneu.sweep(configs, duration=0.05, progress=False, return_exceptions=True)
     assert isinstance(got[1], pneu.ConfigError)
     assert [r.ticks for r in got if isinstance(r, pneu.SimResult)] == [50, 50]
+
+
+def test_overlapping_calls_on_one_object_say_so() -> None:
+    """A second thread calling a GIL-releasing method of an object that a
+    first thread is running gets a RuntimeError saying the object is in use
+    (pyo3's own message was "Already borrowed"); the first call completes."""
+    m = pneu.Mpi.table2()
+    x = 40.0 + 30.0 * np.sin(np.linspace(0.0, 200.0, 4_000_000))
+    out: list[Any] = []
+    a = threading.Thread(target=lambda: out.append(m.forward(x)))
+    errors: list[RuntimeError] = []
+    a.start()
+    while a.is_alive():
+        try:
+            m.forward([1.0])
+        except RuntimeError as e:
+            errors.append(e)
+    a.join()
+    assert out and out[0].shape == x.shape and np.all(np.isfinite(out[0]))
+    assert errors, "the second thread never overlapped the first"
+    assert all("in use by another thread" in str(e) and "`Mpi`" in str(e) for e in errors)

@@ -340,13 +340,14 @@ impl Rls {
     /// `dt` the continuous-time form is used. GIL released.
     #[pyo3(signature = (phi, y, dt = None))]
     fn run<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         phi: &Bound<'py, PyAny>,
         y: &Bound<'py, PyAny>,
         #[pyo3(from_py_with = crate::args::opt_real_arg::dt)] dt: Option<f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let (rows, k) = f64_rows(phi, "phi", self.n)?;
+        let mut this = super::exclusive(slf)?;
+        let (rows, k) = f64_rows(phi, "phi", this.n)?;
         let ys = crate::arrays::f64_slice(y, "y")?;
         if ys.len() != k {
             return Err(PyValueError::new_err(format!(
@@ -355,8 +356,8 @@ impl Rls {
             )));
         }
         let ys: &[f64] = &ys;
-        let n = self.n;
-        let inner = &mut self.inner;
+        let n = this.n;
+        let inner = &mut this.inner;
         let out = py.detach(|| {
             let mut out = Vec::with_capacity(k * n);
             each!(RlsN, inner, |r| {
@@ -504,14 +505,15 @@ impl Projection {
     /// Steps over the rows of `tau` (shape (k, n)) with period `dt`;
     /// returns the estimates after each step, shape (k, n). GIL released.
     fn run<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         tau: &Bound<'py, PyAny>,
         #[pyo3(from_py_with = crate::args::real_arg::dt)] dt: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let (rows, k) = f64_rows(tau, "tau", self.n)?;
-        let n = self.n;
-        let inner = &mut self.inner;
+        let mut this = super::exclusive(slf)?;
+        let (rows, k) = f64_rows(tau, "tau", this.n)?;
+        let n = this.n;
+        let inner = &mut this.inner;
         let out = py.detach(|| {
             let mut out = Vec::with_capacity(k * n);
             each!(ProjN, inner, |p| {

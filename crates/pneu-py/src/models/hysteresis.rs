@@ -377,11 +377,11 @@ impl Mpi {
     /// float64) raises `ValueError` naming `x` and the index, the state
     /// left as it was before the call.
     fn forward<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        self.run_slice(py, x, "x", |model, xs, out| {
+        super::exclusive(slf)?.run_slice(py, x, "x", |model, xs, out| {
             dispatch!(model, |f, _i| f.forward_slice(xs, out))
         })
     }
@@ -390,11 +390,11 @@ impl Mpi {
     /// its current state); returns the inputs x with forward(x) == z. The
     /// same rules as `forward` (`ValueError` naming `z` for an overflow).
     fn inverse<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         z: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        self.run_slice(py, z, "z", |model, zs, out| {
+        super::exclusive(slf)?.run_slice(py, z, "z", |model, zs, out| {
             dispatch!(model, |_f, i| i.inverse_slice(zs, out))
         })
     }

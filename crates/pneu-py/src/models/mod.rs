@@ -145,6 +145,22 @@ impl<'py, const K: usize> Broadcast<'py, K> {
     }
 }
 
+/// The object `slf` borrowed for a call that changes it and releases the
+/// GIL (a long `forward` or `run`): a second thread calling such a method
+/// on the same object meanwhile gets `RuntimeError` saying so (pyo3's own
+/// message is "Already borrowed").
+pub(crate) fn exclusive<'py, T>(slf: &Bound<'py, T>) -> PyResult<PyRefMut<'py, T>>
+where
+    T: pyo3::PyClass<Frozen = pyo3::pyclass::boolean_struct::False>,
+{
+    slf.try_borrow_mut().map_err(|_| {
+        let name = crate::args::type_name(slf.as_any());
+        pyo3::exceptions::PyRuntimeError::new_err(format!(
+            "this `{name}` object is in use by another thread: calls that change one object must not overlap (use one object per thread, or a lock)"
+        ))
+    })
+}
+
 /// Sample `i` of a broadcast argument.
 #[inline(always)]
 pub(crate) fn at(s: &[f64], i: usize) -> f64 {
