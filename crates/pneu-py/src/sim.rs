@@ -11,7 +11,10 @@
 //! given, written to MCAP at the same time ([`pneu_sim::record::Tee`]), one
 //! file per case named like the command's (`run.a1.fixed.mcap`). Ctrl-C is
 //! checked every 1000 ticks and stops the run (the log is finished) with
-//! `KeyboardInterrupt`.
+//! `KeyboardInterrupt`; so does a set [`StopToken`] (how `pneu.sweep` stops
+//! its worker threads' runs, which see no signals), and a progress
+//! callback is called there too. A recording larger than
+//! [`MAX_RECORDING_BYTES`] is refused (`MemoryError`) before anything runs.
 
 use crate::arrays::to_numpy;
 use crate::errors;
