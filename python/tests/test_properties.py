@@ -35,6 +35,10 @@ from hypothesis.extra import numpy as hnp  # noqa: E402
 
 import pneu  # noqa: E402
 
+# A silent cast (complex to real drops the imaginary part) is a wrong
+# result: numpy's warning fails the test.
+pytestmark = pytest.mark.filterwarnings("error::numpy.exceptions.ComplexWarning")
+
 try:
     import pandas as pd
 except ImportError:  # pragma: no cover - pandas is a test extra
@@ -416,7 +420,7 @@ def test_fits_keep_their_promise(entry: str, data: st.DataObject) -> None:
 def not_a_short_run(d: Any) -> bool:
     """True unless ``d`` is a valid duration longer than a short test run."""
     try:
-        x = float(d)
+        x = float(np.real(d)) if np.iscomplexobj(d) else float(d)
     except Exception:
         return True
     return not (0.02 < x <= 1e6) or isinstance(d, (bool, np.bool_, str, bytes))
@@ -424,7 +428,15 @@ def not_a_short_run(d: Any) -> bool:
 
 @given(key=st.sampled_from(["plant.mass_kg", "rk4.substeps", "name", "faults", "plant", "reference.amplitude", "seed"]), value=HOSTILE)
 def test_simulate_overrides_keep_their_promise(key: str, value: Any) -> None:
-    ok, result = outcome(lambda: pneu.simulate("reference-cylinder", {key: value}, duration=0.01, signals=False), (key,))
+    try:
+        ok, result = outcome(lambda: pneu.simulate("reference-cylinder", {key: value}, duration=0.01, signals=False), (key,))
+    except AssertionError:
+        # A valid but extreme value (a mass of 1e-45 kg) may make the plant
+        # diverge: the documented SimulationError, with its time and state.
+        with pytest.raises(pneu.SimulationError) as info:
+            pneu.simulate("reference-cylinder", {key: value}, duration=0.01, signals=False)
+        assert info.value.component and info.value.ticks >= 1
+        return
     if ok:
         assert all(math.isfinite(v) or math.isnan(v) for v in result.metrics.values())
         assert result.ticks == 10

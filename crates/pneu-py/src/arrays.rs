@@ -62,7 +62,7 @@ impl Deref for F64Slice<'_> {
 
 fn type_error(name: &str, what: &str) -> PyErr {
     PyTypeError::new_err(format!(
-        "`{name}` must be a 1-D array of real numbers (float64), got {what}"
+        "`{name}` must be an array of real numbers (float64), got {what}"
     ))
 }
 
@@ -86,6 +86,48 @@ pub fn f64_slice<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<F64Slice<
             scalar: true,
         });
     }
+    let given = real_array(obj, name)?;
+    let scalar = given.ndim() == 0;
+    if given.ndim() > 1 {
+        let shape: Vec<String> = given.shape().iter().map(|d| d.to_string()).collect();
+        return Err(PyValueError::new_err(format!(
+            "`{name}` must be 1-D, got shape ({})",
+            shape.join(", ")
+        )));
+    }
+    let np = py.import("numpy")?;
+    let kwargs = pyo3::types::PyDict::new(py);
+    kwargs.set_item("dtype", np.getattr("float64")?)?;
+    let converted = np
+        .getattr("ascontiguousarray")?
+        .call((&given,), Some(&kwargs))
+        .map_err(|e| conversion_error(py, e, name, obj))?;
+    let typed = converted
+        .cast_into::<PyArray1<f64>>()
+        .map_err(|_| type_error(name, "an object numpy cannot convert"))?;
+    let array = typed.try_readonly().map_err(|e| {
+        PyValueError::new_err(format!("`{name}` cannot be borrowed for reading: {e}"))
+    })?;
+    if array.as_slice().is_err() {
+        return Err(PyValueError::new_err(format!(
+            "`{name}` is not contiguous after conversion"
+        )));
+    }
+    Ok(F64Slice { array, scalar })
+}
+
+/// The argument `obj` called `name` as the numpy array numpy infers from it
+/// (no cast), `TypeError` naming it unless that is an array of a real
+/// dtype (module doc: strings, masked arrays, bool, complex, object and
+/// datetime dtypes are refused).
+pub fn real_array<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+) -> PyResult<Bound<'py, PyUntypedArray>> {
+    let py = obj.py();
+    if obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
+        return Err(type_error(name, "a string"));
+    }
     let np = py.import("numpy")?;
     if obj.is_instance(&np.getattr("ma")?.getattr("MaskedArray")?)? {
         return Err(type_error(
@@ -107,32 +149,7 @@ pub fn f64_slice<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<F64Slice<
     if !matches!(dtype.kind(), b'f' | b'i' | b'u') {
         return Err(type_error(name, &format!("an array of dtype {dtype}")));
     }
-    let scalar = given.ndim() == 0;
-    if given.ndim() > 1 {
-        let shape: Vec<String> = given.shape().iter().map(|d| d.to_string()).collect();
-        return Err(PyValueError::new_err(format!(
-            "`{name}` must be 1-D, got shape ({})",
-            shape.join(", ")
-        )));
-    }
-    let kwargs = pyo3::types::PyDict::new(py);
-    kwargs.set_item("dtype", np.getattr("float64")?)?;
-    let converted = np
-        .getattr("ascontiguousarray")?
-        .call((&given,), Some(&kwargs))
-        .map_err(|e| conversion_error(py, e, name, obj))?;
-    let typed = converted
-        .cast_into::<PyArray1<f64>>()
-        .map_err(|_| type_error(name, "an object numpy cannot convert"))?;
-    let array = typed.try_readonly().map_err(|e| {
-        PyValueError::new_err(format!("`{name}` cannot be borrowed for reading: {e}"))
-    })?;
-    if array.as_slice().is_err() {
-        return Err(PyValueError::new_err(format!(
-            "`{name}` is not contiguous after conversion"
-        )));
-    }
-    Ok(F64Slice { array, scalar })
+    Ok(given)
 }
 
 /// The `TypeError` naming `name` for an argument numpy could not convert

@@ -6,7 +6,7 @@
 use super::{vector, vector_any};
 use crate::arrays::{f64_slice_finite, to_numpy};
 use crate::errors::config_error_in;
-use numpy::{PyArray2, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+use numpy::{PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pneu_core::adapt::{Projection as CoreProjection, ProjectionConfig};
 use pneu_core::rls::{Rls as CoreRls, RlsConfig, SMatrix, SVector};
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -31,20 +31,15 @@ pub(crate) fn f64_rows(
     cols: usize,
 ) -> PyResult<(Vec<f64>, usize)> {
     let py = obj.py();
-    if let Ok(a) = obj.cast::<PyUntypedArray>() {
-        let dtype = a.dtype();
-        if !matches!(dtype.kind(), b'f' | b'i' | b'u') {
-            return Err(PyTypeError::new_err(format!(
-                "`{name}` must be a 2-D array of real numbers (float64), got an array of dtype {dtype}"
-            )));
-        }
-    }
+    // The dtype numpy infers (lists of complex numbers or strings refused,
+    // not cast), as for 1-D arguments.
+    let given = crate::arrays::real_array(obj, name)?;
     let np = py.import("numpy")?;
     let kwargs = PyDict::new(py);
     kwargs.set_item("dtype", np.getattr("float64")?)?;
     let conv = np
         .getattr("ascontiguousarray")?
-        .call((obj,), Some(&kwargs))
+        .call((&given,), Some(&kwargs))
         .map_err(|e| {
             PyTypeError::new_err(format!(
                 "`{name}` must be a 2-D array of real numbers (float64) ({e})"
