@@ -4,7 +4,7 @@
 # errors.rs, sim.rs), then the models (crates/pneu-py/src/models/).
 
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 __version__: str
@@ -35,6 +35,8 @@ class FitError(PneuError, RuntimeError):
 
 # --- simulation (sim.rs) ---
 
+MAX_RECORDING_BYTES: int
+
 def scenarios() -> list[str]: ...
 def scenario_toml(name: str) -> str: ...
 def _simulate(
@@ -44,6 +46,8 @@ def _simulate(
     duration: float | None = None,
     out: str | os.PathLike[str] | None = None,
     record: bool = True,
+    stop: StopToken | None = None,
+    progress: Callable[[int, int], object] | None = None,
 ) -> dict[str, Any]: ...
 def _resolve_scenario(
     scenario: str | os.PathLike[str],
@@ -51,6 +55,12 @@ def _resolve_scenario(
     *,
     case: str | None = None,
 ) -> tuple[str, dict[str, Any]]: ...
+
+@final
+class StopToken:
+    def __new__(cls) -> Self: ...
+    def set(self) -> None: ...
+    def is_set(self) -> bool: ...
 
 # --- models (models/) ---
 
