@@ -56,6 +56,7 @@ fn inputs<T: Real>() -> Inputs<T> {
         refs.push(SoftRotaryReference {
             theta_rad: T::of(th_d),
             theta_rate_rad_s: T::of(30.0 * DEG * w * (w * t).sin()),
+            theta_accel_rad_s2: Default::default(),
         });
     }
     Inputs { meas, refs }

@@ -137,6 +137,7 @@ fn main() {
         let rot_ref = SoftRotaryReference {
             theta_rad: (50.0 - 30.0 * (w * t).cos()) * PI / 180.0,
             theta_rate_rad_s: 30.0 * w * (w * t).sin() * PI / 180.0,
+            theta_accel_rad_s2: Default::default(),
         };
         let o = soft.update(&rot_meas, &rot_ref, dt);
         rotary

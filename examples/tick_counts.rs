@@ -168,6 +168,7 @@ fn run_soft_rotary<T: Real>(n: usize) -> Result<f64, String> {
                 SoftRotaryReference {
                     theta_rad: T::of(th_d),
                     theta_rate_rad_s: T::of(30.0 * deg * w * (w * t).sin()),
+                    theta_accel_rad_s2: Default::default(),
                 },
             )
         })

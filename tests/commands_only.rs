@@ -115,6 +115,7 @@ fn soft_rotary<T: Real>(
         let reference = SoftRotaryReference {
             theta_rad: t(r[0]),
             theta_rate_rad_s: t(r[1]),
+            theta_accel_rad_s2: Default::default(),
         };
         let full = a.update(&meas, &reference, t(*dt));
         let cmd = b.update_commands(&meas, &reference, t(*dt));

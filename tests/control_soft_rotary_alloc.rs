@@ -50,6 +50,7 @@ fn exercise<T: Real>(ctrl: &mut SoftRotary<T>, config: SoftRotaryConfig<T>) -> f
         let r = SoftRotaryReference {
             theta_rad: T::of(th_d),
             theta_rate_rad_s: T::of(3.0 * (6.0 * t).cos()),
+            theta_accel_rad_s2: Default::default(),
         };
         let o = ctrl.update(black_box(&meas), black_box(&r), black_box(dt));
         let (u1, u2) = (o.u1.to_f64(), o.u2.to_f64());

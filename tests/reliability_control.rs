@@ -294,7 +294,7 @@ proptest! {
         for ((m, tof), r, dt) in s {
             let out = c.update(
                 &SoftRotaryMeasurement { theta_rad: m[0], pressure: m[1], p_reg: m[2], tof_distance: tof },
-                &SoftRotaryReference { theta_rad: r[0], theta_rate_rad_s: r[1] },
+                &SoftRotaryReference { theta_rad: r[0], theta_rate_rad_s: r[1], theta_accel_rad_s2: Default::default() },
                 dt,
             );
             prop_assert!(inside(out.u1, 0.0, cfg.duty_max), "u1 {}", out.u1);
@@ -429,10 +429,10 @@ proptest! {
         let mut c: SoftRotary<f64> = SoftRotary::new(cfg).unwrap();
         let m = SoftRotaryMeasurement { theta_rad: 1.0, pressure: 1.4e5, p_reg: 2.5e5, tof_distance: None };
         for _ in 0..warm {
-            c.update(&m, &SoftRotaryReference { theta_rad: 1.0, theta_rate_rad_s: 0.0 }, 1e-3);
+            c.update(&m, &SoftRotaryReference { theta_rad: 1.0, theta_rate_rad_s: 0.0, theta_accel_rad_s2: Default::default() }, 1e-3);
         }
         let before = c.state();
-        let out = c.update(&m, &SoftRotaryReference { theta_rad: theta_d, theta_rate_rad_s: 0.0 }, 1e-3);
+        let out = c.update(&m, &SoftRotaryReference { theta_rad: theta_d, theta_rate_rad_s: 0.0, theta_accel_rad_s2: Default::default() }, 1e-3);
         prop_assert!(out.diag.flags.contains(FaultFlags::BAD_REFERENCE), "{:?}", out.diag.flags);
         prop_assert_eq!(c.state(), before);
         all_finite_debug("SoftRotaryOutput", &out)?;

@@ -372,6 +372,7 @@ fn soft_rotary<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
             &SoftRotaryReference {
                 theta_rad: t(2.0),
                 theta_rate_rad_s: T::zero(),
+                theta_accel_rad_s2: Default::default(),
             },
             t(1e-3),
         );

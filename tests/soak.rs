@@ -282,6 +282,7 @@ fn soft_rotary(ticks: u64) -> Report {
             &SoftRotaryReference {
                 theta_rad: 1.0,
                 theta_rate_rad_s: 0.0,
+                theta_accel_rad_s2: Default::default(),
             },
             1e-3,
         );

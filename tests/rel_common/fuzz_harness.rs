@@ -376,6 +376,7 @@ pub fn soft_rotary(data: &[u8]) {
             &SoftRotaryReference {
                 theta_rad: r,
                 theta_rate_rad_s: rr,
+                theta_accel_rad_s2: Default::default(),
             },
             dt,
         );

@@ -202,6 +202,7 @@ pub fn run<C: FnMut() -> u32>(
         let r = SoftRotaryReference {
             theta_rad: t.theta_d,
             theta_rate_rad_s: t.theta_d_rate,
+            theta_accel_rad_s2: Default::default(),
         };
         let s = c.update(&m, &r, dt);
         black_box((s.u1, s.u2));

@@ -91,6 +91,7 @@ impl Replay {
             &SoftRotaryReference {
                 theta_rad: t.theta_d,
                 theta_rate_rad_s: t.theta_d_rate,
+                theta_accel_rad_s2: Default::default(),
             },
             dt,
         );

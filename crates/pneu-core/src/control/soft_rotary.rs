@@ -6,11 +6,14 @@
 //! model.
 //!
 //! - Outer loop (SOFT eq. 16 with corrections C10 and C11):
-//!   `P_d = P_atm + Psi^-1(theta_d) + K_p (theta_d - theta) + K_i int (theta_d - theta) dt`,
+//!   `P_d = P_atm + Psi^-1(theta_f) + K_p (theta_d - theta) + K_i int (theta_d - theta) dt`,
 //!   clipped to `[p_d_min, p_d_max]`, the integral stored as a term \[Pa\]
 //!   with conditional anti-windup. `Psi^-1` is [`MpiInverse`] of a forward
 //!   model from **gauge** Pa to rad ([`MpiParams::soft_table2_si`]), driven by
-//!   `theta_d` alone; its rate is `slope(theta_d' >= 0) theta_d'`
+//!   the reference alone: `theta_f = theta_d + tau theta_d'` inverts the
+//!   lagged chamber `tau theta' + theta = Psi(P)` (`tau` = `rotation_lag`,
+//!   0: the static map of eq. 16); its rate is
+//!   `slope(theta_f' >= 0) theta_f'`, `theta_f' = theta_d' + tau theta_d''`
 //!   ([`MpiInverse::slope`]), exact along the reference. `theta'` comes from a
 //!   [`StateVariableFilter`] of the measured rotation.
 //! - Inner loop (SOFT eq. 17-22, correction C6): `S = P - P_d`,
@@ -124,6 +127,10 @@ pub struct SoftRotaryConfig<T: Real, const N: usize = 10, const M: usize = 10> {
     pub integral_limit: T,
     /// Pole of the differentiating filter that gives `theta'` \[Hz\], > 0.
     pub rate_filter_hz: T,
+    /// Rotation lag `tau` of the chamber [s], >= 0: the feedforward inverts
+    /// `theta + tau theta' = Psi(P)` (viscoelastic lag), `P_ff =
+    /// Psi^-1(theta_d + tau theta_d')`; 0 is the static map of SOFT eq. 16.
+    pub rotation_lag: T,
     /// ARC gain `K` [1/s], > 0 (the designed decay rate of `|S|`).
     pub k: T,
     /// Robust-term parameter `eps` [Pa^2/s], > 0 (eq. 18d, 21d, 23).
@@ -218,6 +225,7 @@ impl<T: Real> SoftRotaryConfig<T, 10, 10> {
             k_i: T::of(1.5e3 * per_deg),
             integral_limit: T::of(30.0e3),
             rate_filter_hz: T::of(20.0),
+            rotation_lag: T::zero(),
             k: T::of(15.0),
             epsilon: T::of(1.0e9),
             adaptation_gain: [T::of(10.0 / GAMMA_SCALE); 2],
@@ -259,6 +267,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotaryConfig<T, N, M> {
         non_negative("integral_limit", self.integral_limit)?;
         positive("rate_filter_hz", self.rate_filter_hz)?;
         positive("rate_filter_hz", self.rate_filter_hz * T::two_pi())?;
+        non_negative("rotation_lag", self.rotation_lag)?;
         positive("k", self.k)?;
         positive("epsilon", self.epsilon)?;
         for g in self.adaptation_gain {
@@ -371,6 +380,9 @@ pub struct SoftRotaryReference<T> {
     pub theta_rad: T,
     /// Its rate `theta_d'` [rad/s].
     pub theta_rate_rad_s: T,
+    /// Its acceleration `theta_d''` [rad/s^2] (used only with a
+    /// `rotation_lag` > 0; 0 by default).
+    pub theta_accel_rad_s2: T,
 }
 
 /// The valve that the law drives.
@@ -732,13 +744,31 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         // non-finite feedforward (Psi^-1 of 1e308 is NaN). The slope is
         // finite and > 0, so the product is also non-finite for a NaN or
         // infinite rate.
-        let rising = reference.theta_rate_rad_s >= T::zero();
+        let (theta_ff, rate_ff) = self.feedforward_target(reference);
+        let rising = rate_ff >= T::zero();
         if !in_theta(reference.theta_rad)
-            || !(self.inverse_slope(rising) * reference.theta_rate_rad_s).is_finite()
+            || !in_theta(theta_ff)
+            || !(self.inverse_slope(rising) * rate_ff).is_finite()
         {
             cause |= FaultFlags::BAD_REFERENCE;
         }
         cause
+    }
+
+    /// The rotation the feedforward inverts and its rate:
+    /// `(theta_d + tau theta_d', theta_d' + tau theta_d'')`, or
+    /// `(theta_d, theta_d')` when `rotation_lag` is 0.
+    #[inline(always)]
+    fn feedforward_target(&self, reference: &SoftRotaryReference<T>) -> (T, T) {
+        let tau = self.config.rotation_lag;
+        if tau > T::zero() {
+            (
+                reference.theta_rad + tau * reference.theta_rate_rad_s,
+                reference.theta_rate_rad_s + tau * reference.theta_accel_rad_s2,
+            )
+        } else {
+            (reference.theta_rad, reference.theta_rate_rad_s)
+        }
     }
 
     /// The diagnostics of a tick on which the law did not run.
@@ -845,11 +875,12 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
             self.started = true;
         }
         let theta_rate = self.rate_filter.update(dt, theta).vel;
-        let p_ff = self.inverse.inverse(reference.theta_rad);
-        let rising = reference.theta_rate_rad_s >= zero;
+        let (theta_ff, rate_ff) = self.feedforward_target(reference);
+        let p_ff = self.inverse.inverse(theta_ff);
+        let rising = rate_ff >= zero;
         let inverse_slope = self.inverse.slope(rising);
         self.last_slope = Some((rising, inverse_slope));
-        let p_ff_rate = inverse_slope * reference.theta_rate_rad_s;
+        let p_ff_rate = inverse_slope * rate_ff;
         let e = reference.theta_rad - theta;
         let e_rate = reference.theta_rate_rad_s - theta_rate;
         let p_prop = c.k_p * e;

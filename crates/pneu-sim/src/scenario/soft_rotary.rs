@@ -9,9 +9,10 @@
 //! `pressure` or `p_reg` reading keeps the last one for up to
 //! [`MAX_HOLD_S`](crate::scenario::controller::MAX_HOLD_S) (NaN before the
 //! first and after that, which the controller's fault guard treats as a bad
-//! tick). Reference:
-//! `theta_ref`, `theta_ref_dot` (rad, rad/s). Commands: `u1` (charging
-//! duty), `u2` (exhausting duty) of the plant.
+//! tick). Reference: `theta_ref`, `theta_ref_dot` (rad, rad/s) and, if
+//! offered, `theta_ref_ddot` (rad/s^2, else 0; the feedforward uses it
+//! only with `rotation_lag_s` > 0). Commands: `u1` (charging duty), `u2`
+//! (exhausting duty) of the plant.
 //!
 //! The TOML section carries the tuning keys; every other field of
 //! [`SoftRotaryConfig`] is [`SoftRotaryConfig::soft_paper`] (Table II
@@ -53,7 +54,8 @@ pub enum VolumeModeKind {
     Variable,
 }
 
-/// `[controller]` with `kind = "soft_rotary"`; every key is required.
+/// `[controller]` with `kind = "soft_rotary"`; every key is required but
+/// `rotation_lag_s` (default 0).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SoftRotaryControllerConfig {
@@ -93,6 +95,10 @@ pub struct SoftRotaryControllerConfig {
     pub p_d_max_abs_pa: f64,
     /// ToF noise the volume estimator assumes \[m\], in (0, 0.1].
     pub tof_std_m: f64,
+    /// Rotation lag `tau` the feedforward inverts \[s\], in [0, 10]
+    /// (0: the static map of SOFT eq. 16).
+    #[serde(default)]
+    pub rotation_lag_s: f64,
 }
 
 impl SoftRotaryControllerConfig {
@@ -122,6 +128,7 @@ impl SoftRotaryControllerConfig {
             p_d_min_abs_pa: c.p_d_min,
             p_d_max_abs_pa: c.p_d_max,
             tof_std_m: tof_std,
+            rotation_lag_s: c.rotation_lag,
         }
     }
 
@@ -180,11 +187,13 @@ impl SoftRotaryControllerConfig {
         let lo = check_pos_max("p_d_min_abs_pa", self.p_d_min_abs_pa, 1e6)?;
         check_range("p_d_max_abs_pa", self.p_d_max_abs_pa, lo, true, 1e6, true)?;
         check_pos_max("tof_std_m", self.tof_std_m, 0.1)?;
+        check_range("rotation_lag_s", self.rotation_lag_s, 0.0, true, 10.0, true)?;
         let mut c = SoftRotaryConfig::<f64>::soft_paper();
         c.k_p = self.k_p;
         c.k_i = self.k_i;
         c.integral_limit = self.integral_limit_pa;
         c.rate_filter_hz = self.rate_filter_hz;
+        c.rotation_lag = self.rotation_lag_s;
         c.k = self.k;
         c.epsilon = self.epsilon;
         c.adaptation_gain = [self.adaptation_gain; 2];
@@ -243,6 +252,7 @@ pub struct SoftRotaryController {
     dt: f64,
     theta_ref: usize,
     theta_ref_dot: usize,
+    theta_ref_ddot: Option<usize>,
     last: [HeldReading; 3],
 }
 
@@ -260,6 +270,7 @@ impl SoftRotaryController {
             dt: ctx.control_period_s,
             theta_ref: ctx.reference_index("kind", "theta_ref")?,
             theta_ref_dot: ctx.reference_index("kind", "theta_ref_dot")?,
+            theta_ref_ddot: ctx.reference_index("kind", "theta_ref_ddot").ok(),
             last: [HeldReading::new(ctx.control_period_s); 3],
         })
     }
@@ -310,6 +321,7 @@ impl Controller for SoftRotaryController {
             &SoftRotaryReference {
                 theta_rad: r(self.theta_ref),
                 theta_rate_rad_s: r(self.theta_ref_dot),
+                theta_accel_rad_s2: self.theta_ref_ddot.map_or(0.0, r),
             },
             self.dt,
         );

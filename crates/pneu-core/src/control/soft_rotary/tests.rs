@@ -202,6 +202,7 @@ fn run<T: Real>(
         let r = SoftRotaryReference {
             theta_rad: T::of(th_d),
             theta_rate_rad_s: T::of(th_d_rate),
+            theta_accel_rad_s2: Default::default(),
         };
         let o = ctrl.update(&meas, &r, T::of(DT));
         let (u1, u2) = (o.u1.to_f64(), o.u2.to_f64());
@@ -328,6 +329,7 @@ fn reference(theta: f64, rate: f64) -> SoftRotaryReference<f64> {
     SoftRotaryReference {
         theta_rad: theta,
         theta_rate_rad_s: rate,
+        theta_accel_rad_s2: Default::default(),
     }
 }
 

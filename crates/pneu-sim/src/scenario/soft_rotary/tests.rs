@@ -267,6 +267,7 @@ fn adapter_maps_measurements_commands_and_diagnostics() {
                 &SoftRotaryReference {
                     theta_rad: 0.5,
                     theta_rate_rad_s: 0.2,
+                    theta_accel_rad_s2: Default::default(),
                 },
                 1e-3,
             );
