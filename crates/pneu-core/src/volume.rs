@@ -56,6 +56,12 @@
 //! - The distance estimate is kept inside `[distance_min, distance_max]`;
 //!   the config requires a positive volume at both ends, so `V_a > 0`
 //!   always (the pressure dynamics divide by it).
+//!
+//! [`fused`] holds the encoder + ToF estimator, whose volume rate follows
+//! the rotation at the control rate.
+
+pub mod fused;
+pub use fused::{FusedCounters, FusedVolumeConfig, FusedVolumeEstimator};
 
 use crate::error::{bounds, finite, in_closed, non_negative, positive, ConfigError, ErrorKind};
 use crate::num::{clamp_or, Real};

@@ -77,7 +77,8 @@ use crate::num::At;
 use crate::num::{clamp_or, Real};
 use crate::valve::PwmValveConfig;
 use crate::volume::{
-    UpdateOutcome, VolumeEstimate, VolumeEstimator, VolumeEstimatorConfig, K_L1_SOFT,
+    FusedVolumeConfig, FusedVolumeEstimator, UpdateOutcome, VolumeEstimate, VolumeEstimator,
+    VolumeEstimatorConfig, K_L1_SOFT,
 };
 
 /// Scale of `psi` inside the projection: Pa/s per m^3/(s Pa) to MPa/s per
@@ -105,6 +106,41 @@ pub enum VolumeMode<T> {
         /// The constant chamber volume [m^3], > 0.
         volume: T,
     },
+    /// Variable volume from the encoder + ToF estimator
+    /// ([`FusedVolumeEstimator`]): the learnt map `l(theta)`, `V' = K_l1 g
+    /// theta'` with the controller's filtered rate.
+    Fused(FusedVolumeConfig<T>),
+}
+
+/// The volume estimator of a variable-volume mode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Estimator<T> {
+    Tof(VolumeEstimator<T>),
+    Fused(FusedVolumeEstimator<T>),
+}
+
+impl<T: Real> Estimator<T> {
+    fn new(mode: &VolumeMode<T>) -> Result<Option<Self>, ConfigError> {
+        Ok(match *mode {
+            VolumeMode::Variable(v) => Some(Self::Tof(VolumeEstimator::new(v)?)),
+            VolumeMode::Fused(v) => Some(Self::Fused(FusedVolumeEstimator::new(v)?)),
+            VolumeMode::Fixed { .. } => None,
+        })
+    }
+
+    fn estimate(&self) -> VolumeEstimate<T> {
+        match self {
+            Self::Tof(e) => e.estimate(),
+            Self::Fused(e) => e.estimate(),
+        }
+    }
+
+    fn reset(&mut self) {
+        match self {
+            Self::Tof(e) => e.reset(),
+            Self::Fused(e) => e.reset(),
+        }
+    }
 }
 
 /// Configuration of [`SoftRotary`] (SI units, see the module doc).
@@ -315,6 +351,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotaryConfig<T, N, M> {
         bounds("p_d_min", self.p_d_min, "p_d_max", self.p_d_max)?;
         match self.volume {
             VolumeMode::Variable(v) => v.validate().in_section("volume")?,
+            VolumeMode::Fused(v) => v.validate().in_section("volume")?,
             VolumeMode::Fixed { volume } => {
                 positive("volume", volume).in_section("volume")?;
             }
@@ -503,7 +540,7 @@ pub struct SoftRotary<T: Real, const N: usize = 10, const M: usize = 10> {
     inverse: MpiInverse<T, N, M>,
     rate_filter: StateVariableFilter<T>,
     projection: Projection<T, 2>,
-    estimator: Option<VolumeEstimator<T>>,
+    estimator: Option<Estimator<T>>,
     guard: FaultGuard<T, 1>,
     iso: Iso6358<T>,
     // k R T rho0 sqrt(T0/T) [Pa m^3 / (m^3/(s Pa)) per Pa s]: K_u is this
@@ -528,10 +565,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
     /// charging valve selected, both valves closed.
     pub fn new(config: SoftRotaryConfig<T, N, M>) -> Result<Self, ConfigError> {
         config.validate()?;
-        let estimator = match config.volume {
-            VolumeMode::Variable(v) => Some(VolumeEstimator::new(v).in_section("volume")?),
-            VolumeMode::Fixed { .. } => None,
-        };
+        let estimator = Estimator::new(&config.volume).in_section("volume")?;
         let inverse = MpiInverse::new(config.hysteresis).in_section("hysteresis")?;
         let rate_filter = StateVariableFilter::new(config.rate_filter())?;
         let projection = Projection::new(config.projection())?;
@@ -589,14 +623,19 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         let d = config.duty_max;
         guard.retune(config.fault, [T::zero()], [-d], [d])?;
         let estimator = match (config.volume, self.estimator) {
-            (VolumeMode::Variable(v), Some(mut e)) => {
+            (VolumeMode::Variable(v), Some(Estimator::Tof(mut e))) => {
                 if config.volume != self.config.volume {
                     e.set_config(v).in_section("volume")?;
                 }
-                Some(e)
+                Some(Estimator::Tof(e))
             }
-            (VolumeMode::Variable(v), None) => Some(VolumeEstimator::new(v).in_section("volume")?),
-            (VolumeMode::Fixed { .. }, _) => None,
+            (VolumeMode::Fused(v), Some(Estimator::Fused(mut e))) => {
+                if config.volume != self.config.volume {
+                    e.set_config(v).in_section("volume")?;
+                }
+                Some(Estimator::Fused(e))
+            }
+            (mode, _) => Estimator::new(&mode).in_section("volume")?,
         };
         let inverse = if config.hysteresis == self.config.hysteresis {
             self.inverse
@@ -794,6 +833,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
             }
             (None, VolumeMode::Fixed { volume }) => (volume, T::zero()),
             (None, VolumeMode::Variable(v)) => (v.k_l1 * v.initial_distance + v.k_l0, T::zero()),
+            (None, VolumeMode::Fused(v)) => (v.tof.k_l1 * v.offset + v.tof.k_l0, T::zero()),
         }
     }
 
@@ -845,11 +885,27 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         let zero = T::zero();
         let mut flags = FaultFlags::NONE;
 
+        // Outer loop: desired pressure and its rate (eq. 16, corrected).
+        let theta = meas.theta_rad;
+        if !self.started {
+            self.rate_filter.reset(theta);
+            self.started = true;
+        }
+        let theta_rate = self.rate_filter.update(dt, theta).vel;
+
         // Volume and its rate.
         let (volume, volume_rate, tof) = match self.estimator.as_mut() {
             Some(est) => {
-                est.predict(dt);
-                let outcome = est.update(meas.tof_distance);
+                let outcome = match est {
+                    Estimator::Tof(e) => {
+                        e.predict(dt);
+                        e.update(meas.tof_distance)
+                    }
+                    Estimator::Fused(e) => {
+                        e.predict(dt);
+                        e.update(theta, theta_rate, meas.tof_distance)
+                    }
+                };
                 let degraded = match outcome {
                     UpdateOutcome::Accepted { .. } => false,
                     UpdateOutcome::Missing => meas.tof_distance.is_some(),
@@ -865,16 +921,10 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
                 VolumeMode::Fixed { volume } => (volume, zero, None),
                 // Unreachable (a variable mode always has an estimator).
                 VolumeMode::Variable(v) => (v.k_l1 * v.initial_distance + v.k_l0, zero, None),
+                VolumeMode::Fused(v) => (v.tof.k_l1 * v.offset + v.tof.k_l0, zero, None),
             },
         };
 
-        // Outer loop: desired pressure and its rate (eq. 16, corrected).
-        let theta = meas.theta_rad;
-        if !self.started {
-            self.rate_filter.reset(theta);
-            self.started = true;
-        }
-        let theta_rate = self.rate_filter.update(dt, theta).vel;
         let (theta_ff, rate_ff) = self.feedforward_target(reference);
         let p_ff = self.inverse.inverse(theta_ff);
         let rising = rate_ff >= zero;

@@ -41,7 +41,7 @@ use pneu_core::consts::L_PER_S_BAR;
 use pneu_core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference, Valve, VolumeMode,
 };
-use pneu_core::volume::{UpdateOutcome, VolumeEstimatorConfig};
+use pneu_core::volume::{FusedVolumeConfig, UpdateOutcome, VolumeEstimatorConfig};
 use serde::{Deserialize, Serialize};
 
 /// Which chamber model the controller uses.
@@ -54,8 +54,19 @@ pub enum VolumeModeKind {
     Variable,
 }
 
+/// Where the variable-volume model takes the volume from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VolumeSourceKind {
+    /// The ToF-only Kalman filter (SOFT eq. 10-11).
+    Tof,
+    /// The encoder + ToF estimator ([`pneu_core::volume::fused`]).
+    #[default]
+    Fused,
+}
+
 /// `[controller]` with `kind = "soft_rotary"`; every key is required but
-/// `rotation_lag_s` (default 0).
+/// `rotation_lag_s` (default 0) and `volume_source` (default `"fused"`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SoftRotaryControllerConfig {
@@ -99,6 +110,10 @@ pub struct SoftRotaryControllerConfig {
     /// (0: the static map of SOFT eq. 16).
     #[serde(default)]
     pub rotation_lag_s: f64,
+    /// `"tof"` or `"fused"`: the variable-volume model's estimator (unused
+    /// with `volume_mode = "fixed"`).
+    #[serde(default)]
+    pub volume_source: VolumeSourceKind,
 }
 
 impl SoftRotaryControllerConfig {
@@ -108,6 +123,7 @@ impl SoftRotaryControllerConfig {
         let c = SoftRotaryConfig::<f64>::soft_paper();
         let tof_std = match c.volume {
             VolumeMode::Variable(v) => v.distance_std,
+            VolumeMode::Fused(v) => v.tof.distance_std,
             VolumeMode::Fixed { .. } => 0.002,
         };
         Self {
@@ -129,6 +145,7 @@ impl SoftRotaryControllerConfig {
             p_d_max_abs_pa: c.p_d_max,
             tof_std_m: tof_std,
             rotation_lag_s: c.rotation_lag,
+            volume_source: VolumeSourceKind::default(),
         }
     }
 
@@ -208,10 +225,19 @@ impl SoftRotaryControllerConfig {
             VolumeModeKind::Fixed => VolumeMode::Fixed {
                 volume: self.fixed_volume_m3,
             },
-            VolumeModeKind::Variable => VolumeMode::Variable(VolumeEstimatorConfig {
-                distance_std: self.tof_std_m,
-                ..VolumeEstimatorConfig::soft_paper()
-            }),
+            VolumeModeKind::Variable => {
+                let tof = VolumeEstimatorConfig {
+                    distance_std: self.tof_std_m,
+                    ..VolumeEstimatorConfig::soft_paper()
+                };
+                match self.volume_source {
+                    VolumeSourceKind::Tof => VolumeMode::Variable(tof),
+                    VolumeSourceKind::Fused => VolumeMode::Fused(FusedVolumeConfig {
+                        tof,
+                        ..FusedVolumeConfig::soft_paper()
+                    }),
+                }
+            }
         };
         c.validate()?;
         Ok(c)
