@@ -1,6 +1,8 @@
 //! Per-call latency of the ToF volume estimator (SOFT eq. 10-11): one
 //! Kalman `predict` + `update` (what a control tick costs when a ToF sample
-//! arrives) and a `predict` alone (the ticks in between), in f64 and f32.
+//! arrives) and a `predict` alone (the ticks in between), in f64 and f32;
+//! and of the encoder + ToF estimator (correction C18), `predict` +
+//! `update` with a ToF sample and with none.
 //!
 //! Inputs are seeded: a 0.1 Hz motion of the preset actuator sampled with
 //! 2 mm pseudo-random noise, one sample in 32 replaced by a spike so the
@@ -9,7 +11,9 @@
 //! `cargo bench --bench volume -- --warm-up-time 1 --measurement-time 3`
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use pneu::core::volume::{VolumeEstimator, VolumeEstimatorConfig};
+use pneu::core::volume::{
+    FusedVolumeConfig, FusedVolumeEstimator, VolumeEstimator, VolumeEstimatorConfig,
+};
 use pneu::core::Real;
 use pneu_testkit::XorShift64Star;
 use std::hint::black_box;
@@ -51,6 +55,33 @@ fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
             black_box(est.estimate().volume)
         })
     });
+    // The encoder + ToF estimator: rotations on the preset's map (the ToF
+    // inputs read as distances), a sample with each call or none.
+    let thetas: [T; N] = inputs().map(|z| T::of(0.87 + (z - 0.12) * 30.0));
+    let mut fused = FusedVolumeEstimator::new(FusedVolumeConfig::<T>::soft_paper()).unwrap();
+    let rate = T::of(0.3);
+    c.bench_function(&format!("volume fused predict+update {name}"), |b| {
+        b.iter(|| {
+            i = (i + 1) % N;
+            black_box(fused.step(
+                black_box(tick),
+                black_box(thetas[i]),
+                black_box(rate),
+                Some(black_box(zs[i])),
+            ));
+            black_box(fused.estimate().volume_rate)
+        })
+    });
+    c.bench_function(
+        &format!("volume fused predict+update no sample {name}"),
+        |b| {
+            b.iter(|| {
+                i = (i + 1) % N;
+                black_box(fused.step(black_box(tick), black_box(thetas[i]), black_box(rate), None));
+                black_box(fused.estimate().volume_rate)
+            })
+        },
+    );
 }
 
 fn volume(c: &mut Criterion) {

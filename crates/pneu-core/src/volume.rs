@@ -58,7 +58,8 @@
 //!   always (the pressure dynamics divide by it).
 //!
 //! [`fused`] holds the encoder + ToF estimator, whose volume rate follows
-//! the rotation at the control rate.
+//! the rotation at the control rate (derivation: docs/derivations.md,
+//! correction C18).
 
 pub mod fused;
 pub use fused::{FusedCounters, FusedVolumeConfig, FusedVolumeEstimator};

@@ -1,10 +1,12 @@
 extern crate std;
 use super::*;
-use crate::chamber::{Adiabatic, GasStream};
+use crate::chamber::{Adiabatic, AdiabaticConfig, GasStream};
+use crate::consts::{P_ATM, T_REF};
+use crate::error::ErrorKind;
 use crate::hysteresis::Mpi;
 use crate::trajectory::{Sine, SineConfig, Trajectory};
-use crate::valve::PwmValve;
-use crate::volume::K_L0_SOFT;
+use crate::valve::{PwmValve, PwmValveConfig};
+use crate::volume::{K_L0_SOFT, K_L1_SOFT};
 use pneu_testkit::XorShift64Star;
 use proptest::prelude::*;
 use std::vec::Vec;
@@ -1248,4 +1250,49 @@ proptest! {
             prop_assert_eq!(o.diag.flags.contains(FaultFlags::BAD_INPUT), bad);
         }
     }
+}
+
+/// Correction C17: with `rotation_lag = tau`, the feedforward pressure
+/// `Psi^-1(theta_d + tau theta_d')` driven through the same hysteresis
+/// model and the lag `tau theta' + theta = Psi(P)` gives back `theta_d`;
+/// the static `Psi^-1(theta_d)` (tau = 0) leaves the lag's phase error.
+#[test]
+fn lagged_feedforward_inverts_the_rotation_lag() {
+    let tau = 0.05;
+    let s = sine(1.0);
+    let mut e = [0.0; 2];
+    for (i, lag) in [0.0, tau].into_iter().enumerate() {
+        let mut c = fixed_config(mid_volume());
+        c.rotation_lag = lag;
+        let mut ctrl = SoftRotary::new(c).unwrap();
+        let mut mpi = Mpi::new(c.hysteresis).unwrap();
+        let r0 = s.sample(0.0);
+        let mut theta = mpi.forward(MpiInverse::new(c.hysteresis).unwrap().inverse(r0.pos));
+        let (mut sum, mut n) = (0.0, 0.0);
+        for k in 0..4000 {
+            let t = k as f64 * DT;
+            let r = s.sample(t);
+            let fed = SoftRotaryReference {
+                theta_rad: r.pos,
+                theta_rate_rad_s: r.vel,
+                theta_accel_rad_s2: r.acc,
+            };
+            let d = ctrl.update(&meas(r.pos, 1.3e5), &fed, DT).diag;
+            // The chamber at the feedforward pressure, exact first-order lag.
+            let eq = mpi.forward(d.p_ff);
+            theta = eq + (theta - eq) * (-DT / tau).exp();
+            if t >= 2.0 {
+                sum += ((theta - s.sample(t + DT).pos) / DEG).powi(2);
+                n += 1.0;
+            }
+        }
+        e[i] = (sum / n).sqrt();
+    }
+    std::println!(
+        "1 Hz, tau 50 ms: static RMSE {:.3} deg, lagged {:.3} deg",
+        e[0],
+        e[1]
+    );
+    assert!(e[0] > 5.0, "{e:?}");
+    assert!(e[1] < 0.1 * e[0], "{e:?}");
 }
