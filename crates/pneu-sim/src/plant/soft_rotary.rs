@@ -16,9 +16,16 @@
 //! - Chamber (SOFT eq. 3, [`Adiabatic`]): `P' = (k R T (q_1 - q_2) - k P
 //!   V') / V`, inflow and outflow at `T`.
 //! - Volume (SOFT eq. 10): `V = K_l1 l + K_l0`, with the ToF distance a
-//!   linear function of the rotation, `l = l_0 + k_l theta` (defaults: 85 mm
-//!   at theta = 0, 60 mm per 120 deg, so 14.5 cm^3 at 0 deg and 28.9 cm^3
-//!   at 80 deg), `V' = K_l1 k_l theta'`.
+//!   function of the rotation and of the gauge pressure (the wall balloons),
+//!   `l = l_0 + k_l theta + k_b (P - P_atm)` (defaults: 85 mm at theta = 0,
+//!   60 mm per 120 deg, so 14.5 cm^3 at 0 deg and 28.9 cm^3 at 80 deg
+//!   unpressurised, plus 6 mm, 2.2 cm^3, at 80 kPa gauge). The rotation
+//!   alone does not give the volume: at one rotation the pressure differs
+//!   between loading and unloading (hysteresis) and with the load (a loaded
+//!   chamber needs more pressure for the same rotation). With
+//!   `V' = K_l1 (k_l theta' + k_b P')` in eq. 3 the pressure rate is
+//!   `P' = (k R T (q_1 - q_2) - k P K_l1 k_l theta') / (V + k P K_l1 k_b)`:
+//!   the ballooning wall adds a capacitance.
 //! - Rotation: a first-order lag toward the loaded hysteretic equilibrium,
 //!   `theta' = (theta_eq - theta) / tau_r`, `theta_eq = max(Psi(P - P_atm) -
 //!   tau_L / k_t, 0)`: `Psi` is the forward MPI model (SOFT eq. 9a) with
@@ -97,6 +104,10 @@ pub struct SoftRotaryPlantConfig {
     pub tof_at_zero_m: f64,
     /// ToF distance per rotation `k_l` [m/rad], in [0, 1].
     pub tof_per_rad_m: f64,
+    /// ToF distance per gauge pressure `k_b` (wall ballooning) [m/Pa], in
+    /// [0, 1e-5]; optional in TOML (default 0: no ballooning).
+    #[serde(default)]
+    pub tof_per_pa_m: f64,
     /// Scale of Table II's play weights `w_h` (true / nominal), in (0, 10].
     pub w_h_scale: f64,
     /// Scale of Table II's deadzone weights `w_d`, in (0, 10].
@@ -124,7 +135,8 @@ impl SoftRotaryPlantConfig {
     ///   laminar above 0.995;
     /// - volume: the paper's `K_l1`, `K_l0` (the controller's ToF model is
     ///   exact; its fixed-volume mode is not), `l = 85 mm + 60 mm/120 deg
-    ///   theta`;
+    ///   theta + 7.5e-8 m/Pa (P - P_atm)` (ballooning: 6 mm at 80 kPa
+    ///   gauge, our assumption; SOFT's eq. 10 fit gives no pressure term);
     /// - hysteresis: Table II with `w_h` +8 %, `w_d` -3 %, thresholds +5 %
     ///   (loading slope +4.8 %, shifted corners);
     /// - rotation lag 50 ms; stiffness 6 N m/rad (0.5 N m takes 4.8 deg off
@@ -142,6 +154,7 @@ impl SoftRotaryPlantConfig {
             k_l0_m3: K_L0_SOFT,
             tof_at_zero_m: 0.085,
             tof_per_rad_m: 0.060 / (120.0 * DEG),
+            tof_per_pa_m: 7.5e-8,
             w_h_scale: 1.08,
             w_d_scale: 0.97,
             threshold_scale: 1.05,
@@ -187,6 +200,7 @@ impl SoftRotaryPlantConfig {
         check_range("k_l0_m3", self.k_l0_m3, -1.0, true, 1.0, true)?;
         check_pos_max("tof_at_zero_m", self.tof_at_zero_m, 1.0)?;
         check_range("tof_per_rad_m", self.tof_per_rad_m, 0.0, true, 1.0, true)?;
+        check_range("tof_per_pa_m", self.tof_per_pa_m, 0.0, true, 1e-5, true)?;
         check_pos_max("w_h_scale", self.w_h_scale, 10.0)?;
         check_pos_max("w_d_scale", self.w_d_scale, 10.0)?;
         check_pos_max("threshold_scale", self.threshold_scale, 10.0)?;
@@ -209,6 +223,8 @@ impl SoftRotaryPlantConfig {
             180.0,
             true,
         )?;
+        // The volume grows with theta and P (both coefficients >= 0), so
+        // its least value is at theta = 0 and P = P_atm.
         for theta in [0.0, 180.0 * DEG] {
             let v = self.k_l1_m2 * (self.tof_at_zero_m + self.tof_per_rad_m * theta) + self.k_l0_m3;
             if v.is_nan() || v <= 0.0 {
@@ -256,14 +272,17 @@ pub struct SoftRotaryModel {
 }
 
 impl SoftRotaryModel {
-    /// ToF distance \[m\] at rotation `theta`.
-    pub fn distance(&self, theta: f64) -> f64 {
-        self.config.tof_at_zero_m + self.config.tof_per_rad_m * theta
+    /// ToF distance \[m\] at rotation `theta` \[rad\] and chamber pressure
+    /// `p` [Pa abs] (pressures below the atmosphere do not shrink it).
+    pub fn distance(&self, theta: f64, p: f64) -> f64 {
+        let c = &self.config;
+        let gauge = (p - c.atmosphere_abs_pa).max(0.0);
+        c.tof_at_zero_m + c.tof_per_rad_m * theta + c.tof_per_pa_m * gauge
     }
 
-    /// Chamber volume [m^3] at rotation `theta` (eq. 10).
-    pub fn volume(&self, theta: f64) -> f64 {
-        self.config.k_l1_m2 * self.distance(theta) + self.config.k_l0_m3
+    /// Chamber volume [m^3] at rotation `theta` and pressure `p` (eq. 10).
+    pub fn volume(&self, theta: f64, p: f64) -> f64 {
+        self.config.k_l1_m2 * self.distance(theta, p) + self.config.k_l0_m3
     }
 }
 
@@ -274,7 +293,7 @@ impl System<STATES> for SoftRotaryModel {
         let c = &self.config;
         let (p, theta) = (x[P], x[THETA]);
         let rate = (u.theta_eq - theta) / c.rotation_time_constant_s;
-        let v = self.volume(theta);
+        let v = self.volume(theta, p);
         let v_rate = c.k_l1_m2 * c.tof_per_rad_m * rate;
         let t = c.temperature_k;
         let q1 = self.valve.charge_flow(u.u1, self.regulator, p, t);
@@ -292,7 +311,13 @@ impl System<STATES> for SoftRotaryModel {
             v,
             v_rate,
         );
-        [dp, rate]
+        // The ballooning wall's capacitance (module doc); none below P_atm.
+        let balloon = if p > c.atmosphere_abs_pa {
+            self.gas.config().heat_ratio * p * c.k_l1_m2 * c.tof_per_pa_m
+        } else {
+            0.0
+        };
+        [dp * v / (v + balloon), rate]
     }
 }
 
@@ -372,8 +397,8 @@ impl PlantModel for SoftRotaryPlant {
         let values = [
             p,
             theta,
-            self.model.distance(theta),
-            self.model.volume(theta),
+            self.model.distance(theta, p),
+            self.model.volume(theta, p),
             self.model.regulator,
             self.theta_eq,
             self.load,

@@ -191,3 +191,59 @@ fn validation_names_the_key() {
         "rotation_time_constant_s"
     );
 }
+
+/// The ballooning wall (`tof_per_pa_m`): the ToF distance and the volume
+/// grow with the gauge pressure, and with the valves closed the chamber is
+/// adiabatic, `P V^k` constant, while a load step moves the rotation (the
+/// pressure rate divides by `V + k P K_l1 k_b`, module doc).
+#[test]
+fn ballooning_wall_keeps_the_closed_chamber_adiabatic() {
+    let c = SoftRotaryPlantConfig::default_true();
+    assert!(c.tof_per_pa_m > 0.0);
+    let mut p = plant();
+    let [p0, th0] = p.state();
+    let m = *p.model();
+    let gauge = p0 - c.atmosphere_abs_pa;
+    let l_rigid = c.tof_at_zero_m + c.tof_per_rad_m * th0;
+    assert!((m.distance(th0, p0) - (l_rigid + c.tof_per_pa_m * gauge)).abs() < 1e-15);
+    assert!(m.volume(th0, p0) > m.volume(th0, c.atmosphere_abs_pa));
+    // Below the atmosphere the wall does not shrink the chamber.
+    assert_eq!(
+        m.distance(th0, 0.5 * c.atmosphere_abs_pa),
+        m.distance(th0, c.atmosphere_abs_pa)
+    );
+    let k = 1.4;
+    let inv0 = p0 * m.volume(th0, p0).powf(k);
+    p.set_boundary(&[0.9], &[c.regulator_abs_pa]);
+    let r = rk();
+    for i in 0..300 {
+        p.advance(&r, i as f64 * 1e-3, &[0.0, 0.0]).unwrap();
+    }
+    let [p1, th1] = p.state();
+    assert!(
+        th0 - th1 > 1.0 * DEG,
+        "the load moved the rotation: {th0} -> {th1}"
+    );
+    let inv1 = p1 * p.model().volume(th1, p1).powf(k);
+    assert!((inv1 / inv0 - 1.0).abs() < 1e-6, "P V^k {inv0} -> {inv1}");
+    // The rigid chamber (no ballooning) conserves it too.
+    let rigid = SoftRotaryPlantConfig {
+        tof_per_pa_m: 0.0,
+        ..c
+    };
+    let mut q = SoftRotaryPlant::new(&rigid).unwrap();
+    let [q0, tq0] = q.state();
+    let invq0 = q0 * q.model().volume(tq0, q0).powf(k);
+    q.set_boundary(&[0.9], &[c.regulator_abs_pa]);
+    for i in 0..300 {
+        q.advance(&r, i as f64 * 1e-3, &[0.0, 0.0]).unwrap();
+    }
+    let [q1, tq1] = q.state();
+    let invq1 = q1 * q.model().volume(tq1, q1).powf(k);
+    assert!((invq1 / invq0 - 1.0).abs() < 1e-6);
+    // The wall's capacitance softens the pressure change.
+    assert!(
+        (p1 - p0).abs() < (q1 - q0).abs(),
+        "{p0}->{p1} vs {q0}->{q1}"
+    );
+}
