@@ -22,6 +22,7 @@ use pneu_core::control::soft_rotary::{
 use pneu_core::control::sync::SyncPid;
 use pneu_core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairReference};
 use pneu_core::trajectory::RefSample;
+use pneu_core::volume::FusedVolumeConfig;
 use proptest::prelude::*;
 use rel_common::{any_f64, config, corrupted, inside, period};
 
@@ -270,17 +271,21 @@ proptest! {
             corrupted(&[(-1.0, 4.0), (-2.0, 2.0)]),
             300,
         ),
-        fixed in any::<bool>(),
+        mode in 0u8..3,
+        lag in prop_oneof![Just(0.0), 0.0f64..0.2],
     ) {
         let mut cfg = SoftRotaryConfig::<f64>::soft_paper();
-        if fixed {
-            cfg = cfg.with_volume_mode(VolumeMode::Fixed { volume: 2.0e-4 });
+        cfg.rotation_lag = lag;
+        match mode {
+            0 => cfg = cfg.with_volume_mode(VolumeMode::Fixed { volume: 2.0e-4 }),
+            1 => cfg = cfg.with_volume_mode(VolumeMode::Fused(FusedVolumeConfig::soft_paper())),
+            _ => {}
         }
         let mut c: SoftRotary<f64> = SoftRotary::new(cfg).unwrap();
         for ((m, tof), r, dt) in s {
             let out = c.update(
                 &SoftRotaryMeasurement { theta_rad: m[0], pressure: m[1], p_reg: m[2], tof_distance: tof },
-                &SoftRotaryReference { theta_rad: r[0], theta_rate_rad_s: r[1], theta_accel_rad_s2: Default::default() },
+                &SoftRotaryReference { theta_rad: r[0], theta_rate_rad_s: r[1], theta_accel_rad_s2: r[1] * 3.0 },
                 dt,
             );
             prop_assert!(inside(out.u1, 0.0, cfg.duty_max), "u1 {}", out.u1);

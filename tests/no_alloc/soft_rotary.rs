@@ -9,6 +9,7 @@
 use pneu::core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference, VolumeMode,
 };
+use pneu::core::volume::FusedVolumeConfig;
 use pneu::core::Real;
 use pneu_testkit::alloc::quietest;
 use std::hint::black_box;
@@ -80,10 +81,16 @@ fn soft_rotary_ticks_do_not_allocate() {
     let variable64 = SoftRotaryConfig::<f64>::soft_paper();
     let fixed64 = variable64.with_volume_mode(VolumeMode::Fixed { volume: 2.3e-5 });
     let variable32 = SoftRotaryConfig::<f32>::soft_paper();
+    let mut fused64 =
+        variable64.with_volume_mode(VolumeMode::Fused(FusedVolumeConfig::soft_paper()));
+    fused64.rotation_lag = 0.05;
+    let fused32 = variable32.with_volume_mode(VolumeMode::Fused(FusedVolumeConfig::soft_paper()));
     let counts = [
         allocations(variable64),
         allocations(fixed64),
         allocations(variable32),
+        allocations(fused64),
+        allocations(fused32),
     ];
-    assert_eq!(counts, [0, 0, 0], "allocations (quietest repetition)");
+    assert_eq!(counts, [0; 5], "allocations (quietest repetition)");
 }

@@ -260,8 +260,10 @@ const NEGATIVE_OK: &[&str] = &[
 /// is not a lower bound pushed to its upper one, plus gains, rates, noise,
 /// resolution, delays and leakages that may be off (0 = none), positions
 /// at the end of the stroke, a fault at t = 0 or a supply to atmosphere,
-/// and `plant.tof_per_rad_m` (a ToF that does not see the rotation: a
-/// fixed-volume actuator, deliberately allowed).
+/// `plant.tof_per_rad_m` (a ToF that does not see the rotation: a
+/// fixed-volume actuator, deliberately allowed), `plant.tof_per_pa_m` (a
+/// rigid wall) and `controller.law.rotation_lag` (SOFT's static
+/// feedforward).
 const ZERO_OK: &[&str] = &[
     "controller.kd",
     "controller.kp",
@@ -275,6 +277,7 @@ const ZERO_OK: &[&str] = &[
     "controller.law.leakage",
     "controller.law.pos_max",
     "controller.law.pos_min",
+    "controller.law.rotation_lag",
     "controller.law.switch_band",
     "controller.law.u_min",
     "controller.law.u_neutral",
@@ -354,6 +357,7 @@ const ZERO_OK: &[&str] = &[
     "plant.k_l0_m3",
     "plant.load_n",
     "plant.load_nm",
+    "plant.tof_per_pa_m",
     "plant.tof_per_rad_m",
     "plant.valve.leak_conductance_l_per_s_bar",
     "plant.valve.tau_s",

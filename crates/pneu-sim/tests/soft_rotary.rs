@@ -5,16 +5,17 @@
 
 use pneu_sim::config::Override;
 use pneu_sim::scenario::builtin::load_builtin;
-use pneu_sim::scenario::{RunOptions, RunSummary, Simulation};
+use pneu_sim::scenario::{run_cases, RunOptions, RunSummary};
 
 const CASES: [&str; 4] = ["a1", "a2", "b1", "b2"];
 
 fn run(sets: &[&str]) -> RunSummary {
     let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
-    Simulation::new(&load_builtin("soft-rotary", &o).unwrap())
-        .unwrap()
-        .run_unlogged(RunOptions::default())
-        .unwrap()
+    run_cases(&load_builtin("soft-rotary", &o).unwrap(), |_, sim| {
+        sim.run_unlogged(RunOptions::default())
+    })
+    .unwrap()
+    .unwrap()
 }
 
 fn metric(s: &RunSummary, case: &str, model: &str, key: &str) -> f64 {
