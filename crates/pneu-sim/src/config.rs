@@ -120,7 +120,10 @@ where
         Some(other) => {
             return Err(marked(
                 "kind",
-                &format!("must be a string, one of: {list} (got {other})"),
+                &format!(
+                    "must be a string, one of: {list} (got {})",
+                    value_text(&other)
+                ),
             ))
         }
         None => return Err(marked("kind", &format!("is required, one of: {list}"))),
@@ -236,15 +239,25 @@ pub fn core_error<S: Serialize>(
         }
     }
     match node {
-        Some(toml::Value::Float(v)) => reason.push_str(&format!(", got {v}")),
-        Some(toml::Value::Integer(v)) => reason.push_str(&format!(", got {v}")),
+        Some(v @ (toml::Value::Float(_) | toml::Value::Integer(_))) => {
+            reason.push_str(&format!(", got {}", value_text(&v)));
+        }
         Some(toml::Value::Array(a)) => {
-            let items: Vec<String> = a.iter().map(|x| x.to_string()).collect();
+            let items: Vec<String> = a.iter().map(value_text).collect();
             reason.push_str(&format!(", got [{}]", items.join(", ")));
         }
         _ => {}
     }
     SimConfigError::new(key, reason)
+}
+
+/// A TOML value as an error message quotes it: floats in the shortest form
+/// that reads back as the same number ([`crate::error::Num`]).
+pub fn value_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(x) => crate::error::Num(*x).to_string(),
+        other => other.to_string(),
+    }
 }
 
 /// Checks that `x` is finite and inside `lo .. hi`, each end open or closed
@@ -268,7 +281,12 @@ pub fn check_range(
         let r = if hi_closed { ']' } else { ')' };
         Err(SimConfigError::new(
             key,
-            format!("must be in {l}{lo}, {hi}{r}, got {x}"),
+            format!(
+                "must be in {l}{}, {}{r}, got {}",
+                crate::error::Num(lo),
+                crate::error::Num(hi),
+                crate::error::Num(x)
+            ),
         ))
     }
 }

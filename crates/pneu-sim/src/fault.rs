@@ -325,18 +325,19 @@ pub struct FaultRecord {
 pub fn fault_record_schema() -> serde_json::Value {
     let kinds: Vec<&str> = ALL_TYPES.iter().map(|k| k.name()).collect();
     serde_json::json!({
+        "$schema": crate::log::SCHEMA_DIALECT,
         "title": "pneu fault transition",
         "description": "A fault of the scenario's schedule starting or ending, at the tick time t_s (s).",
         "type": "object",
         "properties": {
-            "t_s": {"type": "number"},
-            "event": {"type": "integer", "minimum": 0},
+            "t_s": {"type": "number", "description": "s (tick time the transition was seen at)"},
+            "event": {"type": "integer", "minimum": 0, "description": "index of the event in the scenario's faults list"},
             "edge": {"type": "string", "enum": ["start", "end"]},
             "kind": {"type": "string", "enum": kinds},
-            "target": {"type": "string"},
-            "cause": {"type": "string"},
-            "start_s": {"type": "number"},
-            "end_s": {"type": ["number", "null"], "description": "null: permanent"}
+            "target": {"type": "string", "description": "the sensor, load, supply or valve the fault acts on"},
+            "cause": {"type": "string", "description": "the fault's cause text (its `cause` key)"},
+            "start_s": {"type": "number", "description": "s (the configured onset)"},
+            "end_s": {"type": ["number", "null"], "description": "s (the configured end); null when the fault is permanent (no end_s configured)"}
         },
         "required": ["t_s", "event", "edge", "kind", "target", "cause", "start_s", "end_s"],
         "additionalProperties": false
@@ -396,7 +397,7 @@ fn validate_event(
     if c.start_s < 0.0 {
         return Err(SimConfigError::new(
             key("start_s"),
-            format!("must be 0 or greater, got {}", c.start_s),
+            format!("must be 0 or greater, got {}", crate::error::Num(c.start_s)),
         ));
     }
     if let Some(end) = c.end_s {
@@ -404,7 +405,11 @@ fn validate_event(
         if end <= c.start_s {
             return Err(SimConfigError::new(
                 key("end_s"),
-                format!("must be greater than start_s ({}), got {end}", c.start_s),
+                format!(
+                    "must be greater than start_s ({}), got {}",
+                    crate::error::Num(c.start_s),
+                    crate::error::Num(end)
+                ),
             ));
         }
     }
@@ -471,7 +476,7 @@ fn validate_event(
             if !(p > 0.0 && p <= 1.0) {
                 return Err(SimConfigError::new(
                     key("probability"),
-                    format!("must be in (0, 1], got {p}"),
+                    format!("must be in (0, 1], got {}", crate::error::Num(p)),
                 ));
             }
             FaultKind::Disturbance {

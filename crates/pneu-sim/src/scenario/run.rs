@@ -38,6 +38,8 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+mod log_fields;
+
 /// What a finished (or interrupted) run reports: `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunSummary {
@@ -96,7 +98,8 @@ impl fmt::Display for RunError {
                 write!(
                     f,
                     "the plant diverged: state `{component}` became NaN or infinite in the RK4 \
-                     step starting at t = {t_s} s (tick {})",
+                     step starting at t = {} s (tick {})",
+                    crate::error::Num(*t_s),
                     ticks.saturating_sub(1)
                 )?;
                 if let Some(l) = log {
@@ -201,6 +204,9 @@ struct Names {
     commands: Vec<String>,
     estimates: Vec<String>,
     diagnostics: Vec<String>,
+    /// The diagnostics computed from measurements
+    /// ([`Controller::lost_reading_diagnostics`]).
+    lost_diagnostics: Vec<String>,
     flags: Vec<String>,
 }
 
@@ -290,6 +296,9 @@ impl Simulation {
             .controller
             .build(&ctx)
             .map_err(|e| e.prefixed("controller"))?;
+        controller
+            .check_run(config.ticks(), config.plant.kind())
+            .map_err(|e| e.prefixed("controller"))?;
         let plant_names: Vec<String> = plant
             .signal_names()
             .iter()
@@ -353,6 +362,7 @@ impl Simulation {
                 .collect(),
             estimates: controller.estimate_names(),
             diagnostics: controller.diagnostic_names(),
+            lost_diagnostics: controller.lost_reading_diagnostics(),
             flags: faults.flag_names(),
         };
         let mut metrics = Metrics::new();
@@ -653,9 +663,8 @@ impl Simulation {
         meta.insert("toml".to_owned(), self.config.to_toml());
         log.write_metadata("pneu.scenario", &meta)?;
         let mut numeric = Vec::new();
-        for (topic, fields) in self.channels() {
-            let f: Vec<&str> = fields.iter().map(String::as_str).collect();
-            numeric.push((topic, log.add_channel(topic, &f)?));
+        for (topic, fields) in self.log_fields() {
+            numeric.push((topic, log.add_fields_channel(topic, &fields)?));
         }
         let events = if self.faults.events().is_empty() {
             None
