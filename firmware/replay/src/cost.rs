@@ -191,6 +191,7 @@ fn soft_rotary(t: &Tick) -> (SoftRotaryMeasurement<f32>, SoftRotaryReference<f32
         SoftRotaryReference {
             theta_rad: t.theta_d,
             theta_rate_rad_s: t.theta_d_rate,
+            theta_accel_rad_s2: Default::default(),
         },
     )
 }

@@ -9,16 +9,17 @@
 //! `pressure` or `p_reg` reading keeps the last one for up to
 //! [`MAX_HOLD_S`](crate::scenario::controller::MAX_HOLD_S) (NaN before the
 //! first and after that, which the controller's fault guard treats as a bad
-//! tick). Reference:
-//! `theta_ref`, `theta_ref_dot` (rad, rad/s). Commands: `u1` (charging
-//! duty), `u2` (exhausting duty) of the plant.
+//! tick). Reference: `theta_ref`, `theta_ref_dot` (rad, rad/s) and, if
+//! offered, `theta_ref_ddot` (rad/s^2, else 0; the feedforward uses it
+//! only with `law.rotation_lag` > 0). Commands: `u1` (charging duty), `u2`
+//! (exhausting duty) of the plant.
 //!
 //! `[controller.law]` is pneu-core's [`SoftRotaryConfig`] (SI, the core's
 //! field names): the keys it gives, over [`SoftRotaryConfig::soft_paper`]
 //! for the rest (Table II hysteresis as the NOMINAL model, valve bounds,
-//! fault policy, plausible ranges). Its `volume` comes from `volume_mode`:
-//! `fixed_volume_m3`, or the volume-estimator preset with `tof_std_m` as
-//! its noise.
+//! fault policy, plausible ranges). Its `volume` comes from `volume_mode`
+//! and `volume_source`: `fixed_volume_m3`, or a volume-estimator preset
+//! (ToF-only or encoder + ToF) with `tof_std_m` as its ToF noise.
 //!
 //! Metrics (SOFT Table I columns, the summary keys without the
 //! `CASE.MODEL.` prefix, which the case runner adds): `rotation_mae_deg`,
@@ -39,7 +40,7 @@ use crate::scenario::controller::{
 use pneu_core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference, Valve, VolumeMode,
 };
-use pneu_core::volume::{UpdateOutcome, VolumeEstimatorConfig};
+use pneu_core::volume::{FusedVolumeConfig, UpdateOutcome, VolumeEstimatorConfig};
 use serde::{Deserialize, Serialize};
 
 /// Which chamber model the controller uses.
@@ -52,8 +53,20 @@ pub enum VolumeModeKind {
     Variable,
 }
 
+/// Where the variable-volume model takes the volume from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VolumeSourceKind {
+    /// The ToF-only Kalman filter (SOFT eq. 10-11).
+    Tof,
+    /// The encoder + ToF estimator ([`pneu_core::volume::fused`]).
+    #[default]
+    Fused,
+}
+
 /// `[controller]` with `kind = "soft_rotary"`: the chamber model
-/// (`volume_mode`, `fixed_volume_m3`, `tof_std_m`) and the law in
+/// (`volume_mode`, `volume_source`, `fixed_volume_m3`, `tof_std_m`) and
+/// the law in
 /// `[controller.law]`, pneu-core's [`SoftRotaryConfig`] with the keys given
 /// there over [`SoftRotaryConfig::soft_paper`] (module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -65,6 +78,10 @@ pub struct SoftRotaryControllerConfig {
     pub fixed_volume_m3: f64,
     /// ToF noise the volume estimator assumes \[m\], in (0, 0.1].
     pub tof_std_m: f64,
+    /// `"tof"` or `"fused"` (default): the variable-volume model's
+    /// estimator (unused with `volume_mode = "fixed"`).
+    #[serde(default)]
+    pub volume_source: VolumeSourceKind,
     /// The law; its `volume` is the preset's and is set from the three
     /// keys above when the controller is built.
     pub law: SoftRotaryConfig<f64>,
@@ -77,12 +94,14 @@ impl SoftRotaryControllerConfig {
         let law = SoftRotaryConfig::<f64>::soft_paper();
         let tof_std = match law.volume {
             VolumeMode::Variable(v) => v.distance_std,
+            VolumeMode::Fused(v) => v.tof.distance_std,
             VolumeMode::Fixed { .. } => 0.002,
         };
         Self {
             volume_mode: mode,
             fixed_volume_m3: 2.35e-5,
             tof_std_m: tof_std,
+            volume_source: VolumeSourceKind::default(),
             law,
         }
     }
@@ -116,7 +135,7 @@ impl SoftRotaryControllerConfig {
         if self.law.volume != SoftRotaryConfig::<f64>::soft_paper().volume {
             return Err(SimConfigError::new(
                 "law.volume",
-                "is set by volume_mode, fixed_volume_m3 and tof_std_m",
+                "is set by volume_mode, volume_source, fixed_volume_m3 and tof_std_m",
             ));
         }
         let mut c = self.law;
@@ -124,10 +143,19 @@ impl SoftRotaryControllerConfig {
             VolumeModeKind::Fixed => VolumeMode::Fixed {
                 volume: self.fixed_volume_m3,
             },
-            VolumeModeKind::Variable => VolumeMode::Variable(VolumeEstimatorConfig {
-                distance_std: self.tof_std_m,
-                ..VolumeEstimatorConfig::soft_paper()
-            }),
+            VolumeModeKind::Variable => {
+                let tof = VolumeEstimatorConfig {
+                    distance_std: self.tof_std_m,
+                    ..VolumeEstimatorConfig::soft_paper()
+                };
+                match self.volume_source {
+                    VolumeSourceKind::Tof => VolumeMode::Variable(tof),
+                    VolumeSourceKind::Fused => VolumeMode::Fused(FusedVolumeConfig {
+                        tof,
+                        ..FusedVolumeConfig::soft_paper()
+                    }),
+                }
+            }
         };
         c.validate()
             .map_err(|e| config::core_error("law", &e, &self.law))?;
@@ -171,6 +199,7 @@ pub struct SoftRotaryController {
     dt: f64,
     theta_ref: usize,
     theta_ref_dot: usize,
+    theta_ref_ddot: Option<usize>,
     last: [HeldReading; 3],
 }
 
@@ -188,6 +217,7 @@ impl SoftRotaryController {
             dt: ctx.control_period_s,
             theta_ref: ctx.reference_index("kind", "theta_ref")?,
             theta_ref_dot: ctx.reference_index("kind", "theta_ref_dot")?,
+            theta_ref_ddot: ctx.reference_index("kind", "theta_ref_ddot").ok(),
             last: [HeldReading::new(ctx.control_period_s); 3],
         })
     }
@@ -248,6 +278,7 @@ impl Controller for SoftRotaryController {
             &SoftRotaryReference {
                 theta_rad: r(self.theta_ref),
                 theta_rate_rad_s: r(self.theta_ref_dot),
+                theta_accel_rad_s2: self.theta_ref_ddot.map_or(0.0, r),
             },
             self.dt,
         );
