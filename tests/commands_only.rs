@@ -26,7 +26,19 @@ use pneu_core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairOutput, Sy
 use pneu_core::num::Real;
 use pneu_core::trajectory::RefSample;
 use proptest::prelude::*;
-use rel_common::{config, corrupted, period, CYL, MREF};
+use rel_common::{config, corrupted, period, CYL};
+
+/// Motion reference ranges: pos, vel, acc, jerk, counter p, counter rate,
+/// valve-command correction of the ARC controllers \[V\].
+const MREF: &[(f64, f64)] = &[
+    (0.05, 0.45),
+    (-0.3, 0.3),
+    (-5.0, 5.0),
+    (-100.0, 100.0),
+    (2.0e5, 4.0e5),
+    (-1.0e4, 1.0e4),
+    (-3.0, 3.0),
+];
 
 /// Two cylinders' measurements (x, v, p_a, p_b, p_s each).
 const CYL2: &[(f64, f64)] = &[
