@@ -78,7 +78,7 @@ counts linked double-precision soft-float symbols (\`__aeabi_d*\`,
 |---|---|---|---|---|---|---|
 ${rows%$'\n'}
 
-Target: \`.text\` <= 48 KiB (49 152 bytes) with both controllers;
+Target: \`.text\` <= 52 KiB (53 248 bytes) with both controllers;
 \`tests/firmware_qemu.rs\` fails the \`release\` build above it. The
 \`release\` profile compiles the firmware crate, where the controllers'
 construction from their presets is instantiated (\`pneu_fw_replay::run\`
