@@ -32,12 +32,12 @@ pub enum VolumeMode<T> {
         volume: T,
     },
     /// Variable volume from the encoder + ToF estimator
-    /// ([`FusedVolumeEstimator`]): the learnt map `l(theta)`, `V' = K_l1 g
+    /// ([`crate::volume::FusedVolumeEstimator`]): the learnt map `l(theta)`, `V' = K_l1 g
     /// theta'` with the controller's filtered rate.
     Fused(FusedVolumeConfig<T>),
 }
 
-/// Configuration of [`SoftRotary`] (SI units, see the module doc).
+/// Configuration of [`super::SoftRotary`] (SI units, see the module doc).
 ///
 /// Safe command: **both valves closed**, `u_1 = u_2 = 0` (output once a
 /// fault latches, see the module doc).
@@ -57,7 +57,7 @@ pub struct SoftRotaryConfig<T: Real, const N: usize = 10, const M: usize = 10> {
     pub integral_limit: T,
     /// Pole of the differentiating filter that gives `theta'` \[Hz\], > 0.
     pub rate_filter_hz: T,
-    /// Rotation lag `tau` of the chamber [s], >= 0: the feedforward inverts
+    /// Rotation lag `tau` of the chamber \[s\], >= 0: the feedforward inverts
     /// `theta + tau theta' = Psi(P)` (viscoelastic lag), `P_ff =
     /// Psi^-1(theta_d + tau theta_d')` (correction C17); 0 is the static map
     /// of SOFT eq. 16.
