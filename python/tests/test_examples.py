@@ -3,6 +3,7 @@ their figures."""
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -44,3 +45,23 @@ def test_calibrate_rig(tmp_path: Path) -> None:
     assert p.returncode == 0, p.stderr
     assert out.stat().st_size > 20_000
     assert "on the twin: a1 =" in p.stdout
+
+
+def test_volume_study(tmp_path: Path) -> None:
+    p = run("volume_study.py", "--quick", "--duration", "1.0", "--out", str(tmp_path))
+    assert p.returncode == 0, p.stderr
+    names = sorted(f.name for f in tmp_path.iterdir())
+    assert names == ["volume_study_pwm_rms.png", "volume_study_rotation_rmse.png"]
+    for f in tmp_path.iterdir():
+        assert f.stat().st_size > 20_000, f
+    # Quick grid: 2 frequencies x 2 ToF rates per ratio table (3 tables),
+    # each cell "fused ; tof" over 2 noises; 3 fixed volumes.
+    ratio_rows = [line for line in p.stdout.splitlines() if line.startswith("| ") and " Hz | " in line and ";" in line]
+    assert len(ratio_rows) == 3 * 2 * 2
+    ratios = [float(x) for row in ratio_rows for cell in row.split("|")[3:-1] for x in cell.split(";")]
+    assert len(ratios) == 12 * 2 * 2
+    assert all(math.isfinite(x) and x > 0 for x in ratios), ratios
+    volume_rows = [line for line in p.stdout.splitlines() if line.startswith("| ") and line.split("|")[1].strip()[0].isdigit() and "Hz" not in line]
+    assert len(volume_rows) == 3
+    rmse = [float(x) for row in volume_rows for x in row.split("|")[2:-1]]
+    assert all(math.isfinite(x) and x > 0 for x in rmse), rmse
