@@ -216,7 +216,9 @@ def simulate(
             arrays, or lists / dicts of them. A dict value merges into the
             table at its key (``{"sensors.cyl1_x": {"noise_std": 1e-5}}``
             changes only ``noise_std``), as ``pneu.Controller`` overrides
-            do; any other value replaces. Containers nest at most 32 deep,
+            do, except that a dict with a ``kind`` key selects a variant and
+            replaces the table whole (``{"controller": {"kind": "replay",
+            "file": "rig.mcap"}}``); any other value replaces. Containers nest at most 32 deep,
             hold at most 1,000,000 entries and must not contain themselves
             (``ValueError`` naming the key).
         duration: simulated time (s), like ``--duration``.

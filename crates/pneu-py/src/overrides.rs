@@ -15,7 +15,11 @@
 //! One merge rule for both: a dict value merges into the table at its key,
 //! so only the keys it gives change (`{"sensors.cyl1_x": {"noise_std":
 //! 1e-5}}` is `{"sensors.cyl1_x.noise_std": 1e-5}`, the sensor's other keys
-//! kept); any other value, a list included, replaces what was there.
+//! kept); any other value, a list included, replaces what was there. In
+//! `simulate`'s overrides a dict with a `kind` key selects a variant of a
+//! tagged section and replaces the table whole (`{"controller": {"kind":
+//! "replay", "file": "rig.mcap"}}`), since the keys of the old variant do
+//! not belong to the new one.
 //!
 //! Limits, checked before anything is read: containers nest at most
 //! [`MAX_DEPTH`] deep, none holds more than [`MAX_ITEMS`] entries (its
@@ -224,6 +228,12 @@ fn push(
 ) -> PyResult<()> {
     if numpy_kind(v)?.is_none() {
         if let Ok(m) = v.cast::<PyMapping>() {
+            // A `kind` selects a variant: the table is replaced whole.
+            if m.contains("kind")? {
+                let value = value(&key, v, path)?;
+                out.push(Override { key, value });
+                return Ok(());
+            }
             path.enter(&key, v)?;
             for (k, x) in mapping_items(&key, m)? {
                 push(format!("{key}.{k}"), &x, path, out)?;
