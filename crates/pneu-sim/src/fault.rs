@@ -55,6 +55,8 @@ use crate::text::excerpt;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 
 /// The latest fault time (s): `start_s` and `end_s` are in [0, 1e6], the
 /// span of the longest scenario.
@@ -369,6 +371,14 @@ const ALL_TYPES: [FaultType; 7] = [
 
 /// The validated schedule and its runtime state.
 ///
+/// Indexed so that a tick touches only the faults that can change state:
+/// the events sorted by onset with a cursor at the first one not yet
+/// started, the active events with an end in a min-heap by end time, and
+/// the active events as a list in event order (what the sensor, valve,
+/// load and supply queries walk). Building it is `O(n log n)` in the number
+/// of events, a tick `O(k log n)` in the `k` transitions it sees plus the
+/// active events the queries walk.
+///
 /// Not `Clone` (the spike generators are not): build another from the same
 /// configs and seed to repeat a run.
 #[derive(Debug)]
@@ -376,12 +386,20 @@ pub struct FaultSchedule {
     events: Vec<FaultEvent>,
     seed: u64,
     active: Vec<bool>,
+    /// The active events, in event order.
+    active_list: Vec<usize>,
+    /// Event indices sorted by `start_s` (ties in event order).
+    by_start: Vec<usize>,
+    /// `by_start[..next_start]` have started (their onset is at or before
+    /// the last update's time).
+    next_start: usize,
+    /// The active events that have an end, earliest end first.
+    ends: BinaryHeap<Reverse<EndAt>>,
     /// Stuck sensor / stuck valve: the value held while active.
     held: Vec<Option<f64>>,
-    /// Disturbance: the spike generator of the event.
-    rngs: Vec<Option<ChaCha8Rng>>,
-    /// Event indices per target, per class (indexed as [`TargetClass::ALL`]).
-    by_target: [Vec<Vec<usize>>; 4],
+    /// The spike generator of each `disturbance` event, by event index
+    /// (ascending; the other kinds have none).
+    rngs: Vec<(usize, ChaCha8Rng)>,
     /// The last reading each sensor delivered (before faults).
     last_reading: Vec<Option<f64>>,
     /// The last command each valve received (before faults).
@@ -390,12 +408,26 @@ pub struct FaultSchedule {
     last_t: Option<f64>,
 }
 
-fn class_slot(c: TargetClass) -> usize {
-    match c {
-        TargetClass::Sensor => 0,
-        TargetClass::Load => 1,
-        TargetClass::Supply => 2,
-        TargetClass::Valve => 3,
+/// An active event's end time (s), ordered by time, then event index.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct EndAt {
+    end_s: f64,
+    event: usize,
+}
+
+impl Eq for EndAt {}
+
+impl PartialOrd for EndAt {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for EndAt {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.end_s
+            .total_cmp(&other.end_s)
+            .then(self.event.cmp(&other.event))
     }
 }
 
@@ -427,9 +459,15 @@ fn validate_event(
 ) -> Result<FaultEvent, SimConfigError> {
     let key = |field: &str| format!("faults[{i}].{field}");
     let kind_name = c.kind.name();
-    check_range(&key("start_s"), c.start_s, 0.0, true, MAX_TIME_S, true)?;
+    // The keys are formatted only for a message (no allocation per valid
+    // fault).
+    if !(0.0..=MAX_TIME_S).contains(&c.start_s) {
+        check_range(&key("start_s"), c.start_s, 0.0, true, MAX_TIME_S, true)?;
+    }
     if let Some(end) = c.end_s {
-        check_range(&key("end_s"), end, 0.0, false, MAX_TIME_S, true)?;
+        if !(end > 0.0 && end <= MAX_TIME_S) {
+            check_range(&key("end_s"), end, 0.0, false, MAX_TIME_S, true)?;
+        }
         if end <= c.start_s {
             return Err(SimConfigError::new(
                 key("end_s"),
@@ -591,19 +629,19 @@ impl FaultSchedule {
     }
 
     fn build(events: Vec<FaultEvent>, targets: &FaultTargets<'_>, seed: u64) -> Self {
-        let mut by_target: [Vec<Vec<usize>>; 4] =
-            TargetClass::ALL.map(|c| vec![Vec::new(); targets.of(c).len()]);
-        for (i, e) in events.iter().enumerate() {
-            let slot = class_slot(e.kind.fault_type().target_class());
-            by_target[slot][e.target_index].push(i);
-        }
         let n = events.len();
+        let mut by_start: Vec<usize> = (0..n).collect();
+        // Stable: faults with the same onset stay in event order.
+        by_start.sort_by(|&a, &b| events[a].start_s.total_cmp(&events[b].start_s));
         let mut s = Self {
             seed,
             active: vec![false; n],
+            active_list: Vec::with_capacity(n),
+            by_start,
+            next_start: 0,
+            ends: BinaryHeap::with_capacity(n),
             held: vec![None; n],
-            rngs: Vec::with_capacity(n),
-            by_target,
+            rngs: Vec::new(),
             last_reading: vec![None; targets.sensors.len()],
             last_command: vec![None; targets.valves.len()],
             transitions: Vec::with_capacity(2 * n),
@@ -617,13 +655,10 @@ impl FaultSchedule {
     fn reseed(&mut self) {
         self.rngs.clear();
         for (i, e) in self.events.iter().enumerate() {
-            self.rngs.push(match e.kind {
-                FaultKind::Disturbance { .. } => Some(ChaCha8Rng::seed_from_u64(derive_seed(
-                    self.seed,
-                    &format!("fault[{i}]"),
-                ))),
-                _ => None,
-            });
+            if let FaultKind::Disturbance { .. } = e.kind {
+                let seed = derive_seed(self.seed, &format!("fault[{i}]"));
+                self.rngs.push((i, ChaCha8Rng::seed_from_u64(seed)));
+            }
         }
     }
 
@@ -640,63 +675,144 @@ impl FaultSchedule {
 
     /// Whether any event was active at the last update.
     pub fn any_active(&self) -> bool {
-        self.active.iter().any(|a| *a)
+        !self.active_list.is_empty()
+    }
+
+    /// The events active at the last update, by index, in event order.
+    pub fn active(&self) -> &[usize] {
+        &self.active_list
     }
 
     /// Moves the schedule to tick time `t` (s) and returns the transitions
-    /// seen since the previous update, in event order. A window that opened
-    /// and closed entirely between two updates (shorter than a tick) is
-    /// reported as a start and an end at `t`; it never acted.
+    /// seen since the previous update, in event order (a start before an
+    /// end). A window that opened and closed entirely between two updates
+    /// (shorter than a tick) is reported as a start and an end at `t`; it
+    /// never acted.
     ///
     /// At a start, a `stuck_sensor` takes the target's last reading and a
     /// `stuck_valve` without `value` the target's last command (if there was
     /// none yet, the first one seen while active is held).
     ///
-    /// `t` is meant to be non-decreasing; an earlier `t` re-evaluates the
-    /// windows at that time (use [`reset`](Self::reset) to rerun). A NaN `t`
-    /// changes nothing and returns no transitions. Allocates nothing.
+    /// `t` is meant to be non-decreasing: then only the events that start or
+    /// end are touched. An earlier `t` re-evaluates every window at that
+    /// time (use [`reset`](Self::reset) to rerun). A NaN `t` changes nothing
+    /// and returns no transitions. Allocates nothing.
     pub fn update(&mut self, t: f64) -> &[Transition] {
         self.transitions.clear();
         if t.is_nan() {
             return &self.transitions;
         }
-        for (i, e) in self.events.iter().enumerate() {
-            let now = e.is_active(t);
-            if now == self.active[i] {
-                if !now {
-                    let skipped = self.last_t.is_some_and(|last| last < e.start_s)
-                        && e.end_s.is_some_and(|end| end <= t);
-                    if skipped {
+        if self.last_t.is_some_and(|last| t < last) {
+            self.rewind(t);
+        } else {
+            self.advance(t);
+        }
+        self.last_t = Some(t);
+        &self.transitions
+    }
+
+    /// [`update`](Self::update) for `t` at or after the last update.
+    fn advance(&mut self, t: f64) {
+        while let Some(&Reverse(EndAt { end_s, event })) = self.ends.peek() {
+            if end_s > t {
+                break;
+            }
+            self.ends.pop();
+            self.set_active(event, false);
+            self.transitions.push(Transition {
+                event,
+                edge: Edge::End,
+                t_s: t,
+            });
+        }
+        while let Some(&i) = self.by_start.get(self.next_start) {
+            let e = &self.events[i];
+            if e.start_s > t {
+                break;
+            }
+            self.next_start += 1;
+            if e.end_s.is_some_and(|end| end <= t) {
+                // Opened and closed since the last update (on the first
+                // update there is no "since": it is not reported).
+                if self.last_t.is_some() {
+                    for edge in [Edge::Start, Edge::End] {
                         self.transitions.push(Transition {
                             event: i,
-                            edge: Edge::Start,
-                            t_s: t,
-                        });
-                        self.transitions.push(Transition {
-                            event: i,
-                            edge: Edge::End,
+                            edge,
                             t_s: t,
                         });
                     }
                 }
                 continue;
             }
-            self.active[i] = now;
-            if now {
-                self.held[i] = match e.kind {
-                    FaultKind::StuckSensor => self.last_reading[e.target_index],
-                    FaultKind::StuckValve { value } => value.or(self.last_command[e.target_index]),
-                    _ => None,
-                };
+            if let Some(end_s) = e.end_s {
+                self.ends.push(Reverse(EndAt { end_s, event: i }));
             }
+            self.set_active(i, true);
             self.transitions.push(Transition {
                 event: i,
-                edge: if now { Edge::Start } else { Edge::End },
+                edge: Edge::Start,
                 t_s: t,
             });
         }
-        self.last_t = Some(t);
-        &self.transitions
+        // Event order, a start before an end (the keys are unique).
+        self.transitions
+            .sort_unstable_by_key(|tr| (tr.event, tr.edge == Edge::End));
+    }
+
+    /// [`update`](Self::update) for `t` before the last update: every window
+    /// evaluated at `t`, then the indexes rebuilt.
+    fn rewind(&mut self, t: f64) {
+        for i in 0..self.events.len() {
+            let now = self.events[i].is_active(t);
+            if now != self.active[i] {
+                self.set_active(i, now);
+                self.transitions.push(Transition {
+                    event: i,
+                    edge: if now { Edge::Start } else { Edge::End },
+                    t_s: t,
+                });
+            }
+        }
+        let events = &self.events;
+        self.next_start = self.by_start.partition_point(|&i| events[i].start_s <= t);
+        self.ends.clear();
+        for &i in &self.active_list {
+            if let Some(end_s) = events[i].end_s {
+                self.ends.push(Reverse(EndAt { end_s, event: i }));
+            }
+        }
+    }
+
+    /// Marks event `i` active or not; at a start takes the value a stuck
+    /// sensor or valve holds.
+    fn set_active(&mut self, i: usize, now: bool) {
+        self.active[i] = now;
+        let pos = self.active_list.partition_point(|&j| j < i);
+        if now {
+            let e = &self.events[i];
+            self.held[i] = match e.kind {
+                FaultKind::StuckSensor => self.last_reading[e.target_index],
+                FaultKind::StuckValve { value } => value.or(self.last_command[e.target_index]),
+                _ => None,
+            };
+            self.active_list.insert(pos, i);
+        } else if self.active_list.get(pos) == Some(&i) {
+            self.active_list.remove(pos);
+        }
+    }
+
+    /// The active events on target `index` of `class`, in event order.
+    fn active_on<'s>(
+        active: &'s [usize],
+        events: &'s [FaultEvent],
+        class: TargetClass,
+        index: usize,
+    ) -> impl Iterator<Item = usize> + 's {
+        active.iter().copied().filter(move |&i| {
+            let e = &events[i];
+            e.target_index == index && e.kind.fault_type().target_class() == class
+        })
     }
 
     /// The transitions returned by the last [`update`](Self::update).
@@ -713,28 +829,33 @@ impl FaultSchedule {
     /// the reading unchanged. NaN readings pass as they are (and are
     /// remembered as the last reading). Allocates nothing.
     pub fn apply_sensor(&mut self, sensor: usize, reading: Option<f64>) -> Option<f64> {
-        let Some(list) = self.by_target[0].get(sensor) else {
+        let Some(last) = self.last_reading.get_mut(sensor) else {
             return reading;
         };
         if reading.is_some() {
-            self.last_reading[sensor] = reading;
+            *last = reading;
         }
         let mut out = reading;
-        for &i in list {
-            if !self.active[i] {
-                continue;
-            }
-            out = match self.events[i].kind {
+        let Self {
+            active_list,
+            events,
+            held,
+            rngs,
+            ..
+        } = self;
+        for i in Self::active_on(active_list, events, TargetClass::Sensor, sensor) {
+            out = match events[i].kind {
                 FaultKind::Dropout => None,
                 FaultKind::Nan => out.map(|_| f64::NAN),
-                FaultKind::StuckSensor => out.map(|v| *self.held[i].get_or_insert(v)),
+                FaultKind::StuckSensor => out.map(|v| *held[i].get_or_insert(v)),
                 FaultKind::Disturbance {
                     amplitude,
                     probability,
                 } => out.map(|v| {
-                    let Some(rng) = self.rngs[i].as_mut() else {
+                    let Ok(k) = rngs.binary_search_by_key(&i, |(j, _)| *j) else {
                         return v;
                     };
+                    let rng = &mut rngs[k].1;
                     if rng.random::<f64>() < probability {
                         v + amplitude * (2.0 * rng.random::<f64>() - 1.0)
                     } else {
@@ -752,14 +873,18 @@ impl FaultSchedule {
     /// instead of `u`. An index out of range returns `u`. A NaN `u` passes
     /// when no fault is active (the plant decides what NaN means).
     pub fn apply_command(&mut self, valve: usize, u: f64) -> f64 {
-        let Some(list) = self.by_target[3].get(valve) else {
+        if valve >= self.last_command.len() {
             return u;
-        };
+        }
         let mut out = u;
-        for &i in list {
-            if self.active[i] {
-                out = *self.held[i].get_or_insert(u);
-            }
+        let Self {
+            active_list,
+            events,
+            held,
+            ..
+        } = self;
+        for i in Self::active_on(active_list, events, TargetClass::Valve, valve) {
+            out = *held[i].get_or_insert(u);
         }
         self.last_command[valve] = Some(u);
         out
@@ -770,12 +895,9 @@ impl FaultSchedule {
     /// `nominal`.
     pub fn load(&self, load: usize, nominal: f64) -> f64 {
         let mut out = nominal;
-        if let Some(list) = self.by_target[1].get(load) {
-            for &i in list {
-                if let (true, FaultKind::LoadStep { value }) = (self.active[i], self.events[i].kind)
-                {
-                    out = value;
-                }
+        for i in Self::active_on(&self.active_list, &self.events, TargetClass::Load, load) {
+            if let FaultKind::LoadStep { value } = self.events[i].kind {
+                out = value;
             }
         }
         out
@@ -787,42 +909,12 @@ impl FaultSchedule {
     /// of range gives `nominal_abs`; NaN inputs propagate.
     pub fn supply_pressure(&self, supply: usize, nominal_abs: f64, atm_abs: f64) -> f64 {
         let mut out = nominal_abs;
-        if let Some(list) = self.by_target[2].get(supply) {
-            for &i in list {
-                if let (true, FaultKind::SupplyDrop { fraction }) =
-                    (self.active[i], self.events[i].kind)
-                {
-                    out = atm_abs + fraction * (out - atm_abs);
-                }
+        for i in Self::active_on(&self.active_list, &self.events, TargetClass::Supply, supply) {
+            if let FaultKind::SupplyDrop { fraction } = self.events[i].kind {
+                out = atm_abs + fraction * (out - atm_abs);
             }
         }
         out
-    }
-
-    /// One flag name per event for the log's fault-flag channel:
-    /// `<kind>_<target>_<index>` with every character of the target that is
-    /// not ASCII alphanumeric replaced by `_` (plot paths stay simple).
-    pub fn flag_names(&self) -> Vec<String> {
-        self.events
-            .iter()
-            .enumerate()
-            .map(|(i, e)| {
-                let target: String = e
-                    .target
-                    .chars()
-                    .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-                    .collect();
-                format!("{}_{target}_{i}", e.kind.fault_type().name())
-            })
-            .collect()
-    }
-
-    /// Writes 1.0 (active) or 0.0 per event into `out`, in event order; extra
-    /// entries of `out` are left alone, extra events are not written.
-    pub fn write_flags(&self, out: &mut [f64]) {
-        for (o, a) in out.iter_mut().zip(&self.active) {
-            *o = if *a { 1.0 } else { 0.0 };
-        }
     }
 
     /// The log / summary record of a transition (allocates the strings: call
@@ -846,6 +938,9 @@ impl FaultSchedule {
     /// readings or commands, spike generators restarted from their seeds.
     pub fn reset(&mut self) {
         self.active.fill(false);
+        self.active_list.clear();
+        self.next_start = 0;
+        self.ends.clear();
         self.held.fill(None);
         self.last_reading.fill(None);
         self.last_command.fill(None);

@@ -7,7 +7,7 @@
 //!   channel per tick;
 //! - each fault transition is on the `/fault_events` channel at its tick
 //!   time, with its kind, target, cause and window, and the same records are
-//!   in `summary.faults`; the `/faults` flag is 1 on exactly the ticks of the
+//!   in `summary.faults`; the `/faults` count of active faults is 1 on exactly the ticks of the
 //!   window;
 //! - every command and applied command is finite and inside the valve's
 //!   range on every tick; every plant signal is finite and the chamber
@@ -160,8 +160,7 @@ fn invariants(
         assert_eq!(e["start_s"].as_f64(), Some(cfg.start_s), "{tag}");
         assert_eq!(e["end_s"].as_f64(), cfg.end_s, "{tag}");
     }
-    let flag_field = format!("{}_{}_0", cfg.kind.name(), cfg.target);
-    let flag = log.series("/faults", &flag_field);
+    let flag = log.series("/faults", "active");
     for (k, v) in flag.iter().enumerate() {
         let inside = k >= window.0 && window.1.is_none_or(|e| k < e);
         assert_eq!(*v, if inside { 1.0 } else { 0.0 }, "{tag} flag tick {k}");

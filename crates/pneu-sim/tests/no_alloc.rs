@@ -102,7 +102,7 @@ fn build() -> Hot {
         event(FaultType::StuckValve, "u", 0.6),
     ];
     let faults = FaultSchedule::new(&cfgs, &targets, 3).unwrap();
-    let flags = vec![0.0; cfgs.len()];
+    let flags = vec![0.0; 1];
     let mut metrics = Metrics::new();
     let err = metrics.tracking_error("cyl1", "m", 1.0).unwrap();
     let u_id = metrics.control_input("cyl1", "u").unwrap();
@@ -144,7 +144,7 @@ fn one_second_of_ticks(h: &mut Hot) -> usize {
         let u = faults.apply_command(0, -2.0 * (y.unwrap_or(0.0) - 0.2));
         let l = faults.load(0, 0.5);
         let p = faults.supply_pressure(0, 7e5, 1e5);
-        faults.write_flags(flags);
+        flags[0] = faults.active().len() as f64;
         rk.advance(plant, t, x, &[u, l + d.unwrap_or(0.0) + p * 1e-6])
             .unwrap();
         metrics.push(err, x[0] - 0.2);

@@ -43,17 +43,19 @@ fn windows_transitions_and_flags() {
             cause = "b1 -> b2"
             "#,
     );
-    assert_eq!(s.flag_names(), ["dropout_x_0", "load_step_load_1"]);
     let mut seen = Vec::new();
-    let mut flags = [9.0; 2];
     for k in 0..8u32 {
         let t = f64::from(k) * 1e-3;
         for tr in s.update(t) {
             seen.push((k, tr.event, tr.edge));
         }
-        s.write_flags(&mut flags);
-        let expect = [(2..4).contains(&k) as u8 as f64, (k >= 3) as u8 as f64];
-        assert_eq!(flags, expect, "tick {k}");
+        let expect: Vec<usize> = [(2..4).contains(&k), k >= 3]
+            .iter()
+            .enumerate()
+            .filter_map(|(i, on)| on.then_some(i))
+            .collect();
+        assert_eq!(s.active(), expect, "tick {k}");
+        assert_eq!(s.any_active(), !expect.is_empty(), "tick {k}");
         assert_eq!(s.load(0, 0.5), if k >= 3 { 0.9 } else { 0.5 });
     }
     assert_eq!(
@@ -434,5 +436,82 @@ fn empty_schedule_changes_nothing() {
     assert_eq!(s.apply_command(0, 2.0), 2.0);
     assert_eq!(s.load(0, 3.0), 3.0);
     assert_eq!(s.supply_pressure(0, 4.0, 1.0), 4.0);
-    assert!(s.flag_names().is_empty());
+    assert!(s.active().is_empty() && !s.any_active());
+}
+
+/// The transitions and active sets every window evaluated at every update
+/// gives (the schedule's rule, written out): a change of `is_active`, or a
+/// window that opened and closed between two updates after the first.
+fn expected(
+    events: &[FaultEvent],
+    was: &mut [bool],
+    last: Option<f64>,
+    t: f64,
+) -> Vec<(usize, Edge)> {
+    let mut out = Vec::new();
+    for (i, e) in events.iter().enumerate() {
+        let now = e.is_active(t);
+        if now != was[i] {
+            out.push((i, if now { Edge::Start } else { Edge::End }));
+            was[i] = now;
+        } else if !now && last.is_some_and(|l| l < e.start_s) && e.end_s.is_some_and(|end| end <= t)
+        {
+            out.push((i, Edge::Start));
+            out.push((i, Edge::End));
+        }
+    }
+    out
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+    /// The indexed schedule (onset cursor, end heap, active list) reports
+    /// the same transitions, in event order, and the same active events and
+    /// loads as evaluating every window at every update: windows on a grid
+    /// of 1 ms (so that onsets, ends and ticks coincide), permanent or not,
+    /// updates mostly forward, some repeated, some going back.
+    #[test]
+    fn the_index_agrees_with_evaluating_every_window(
+        windows in proptest::collection::vec((0u32..40, proptest::option::of(1u32..15)), 0..24),
+        steps in proptest::collection::vec(-3i32..6, 1..60),
+    ) {
+        let configs: Vec<FaultEventConfig> = windows
+            .iter()
+            .enumerate()
+            .map(|(i, (start, len))| FaultEventConfig {
+                kind: if i % 2 == 0 { FaultType::Dropout } else { FaultType::LoadStep },
+                target: if i % 2 == 0 { "x".into() } else { "load".into() },
+                start_s: f64::from(*start) * 1e-3,
+                end_s: len.map(|l| f64::from(start + l) * 1e-3),
+                amplitude: None,
+                probability: None,
+                value: (i % 2 == 1).then_some(i as f64),
+                fraction: None,
+                cause: None,
+            })
+            .collect();
+        let mut s = FaultSchedule::new(&configs, &TARGETS, 3).unwrap();
+        let events = s.events().to_vec();
+        let mut was = vec![false; events.len()];
+        let mut last: Option<f64> = None;
+        let mut k: i32 = 0;
+        for step in steps {
+            k = (k + step).max(0);
+            let t = f64::from(k) * 1e-3;
+            let got: Vec<(usize, Edge)> = s.update(t).iter().map(|tr| (tr.event, tr.edge)).collect();
+            let want = expected(&events, &mut was, last, t);
+            proptest::prop_assert_eq!(&got, &want, "t = {}", t);
+            let active: Vec<usize> = (0..events.len()).filter(|&i| was[i]).collect();
+            proptest::prop_assert_eq!(s.active(), active.as_slice(), "t = {}", t);
+            let load = active
+                .iter()
+                .rev()
+                .find(|&&i| i % 2 == 1)
+                .map_or(0.5, |&i| i as f64);
+            proptest::prop_assert_eq!(s.load(0, 0.5), load);
+            let dropped = active.iter().any(|&i| i % 2 == 0);
+            proptest::prop_assert_eq!(s.apply_sensor(0, Some(1.0)).is_none(), dropped);
+            last = Some(t);
+        }
+    }
 }

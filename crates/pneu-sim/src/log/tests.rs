@@ -565,19 +565,9 @@ fn event_channel_and_metadata() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("events.mcap");
     let mut log = McapLogger::create(&path).unwrap();
-    // The schedule's flag names are valid field names, even for a
-    // target with a dot in its name.
-    let targets = crate::fault::FaultTargets {
-        sensors: &["p.a"],
-        ..Default::default()
-    };
-    let cfg: crate::fault::FaultEventConfig =
-        toml::from_str("kind = \"nan\"\ntarget = \"p.a\"\nstart_s = 1.0").unwrap();
-    let schedule = crate::fault::FaultSchedule::new(&[cfg], &targets, 0).unwrap();
-    let names = schedule.flag_names();
-    let names: Vec<&str> = names.iter().map(String::as_str).collect();
-    assert_eq!(names, ["nan_p_a_0"]);
-    let flags = log.add_channel("/faults", &names).unwrap();
+    let flags = log
+        .add_channel("/faults", &[crate::scenario::FAULTS_ACTIVE_FIELD])
+        .unwrap();
     log.write(flags, 0.0, &[0.0]).unwrap();
     let ev = log
         .add_json_channel("/fault_events", "pneu.fault_event", &fault_record_schema())

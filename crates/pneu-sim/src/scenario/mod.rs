@@ -87,7 +87,9 @@ pub use controller::{ControlInput, ControlOutput, Controller, ControllerContext}
 pub use reference::{
     Reference, ReferenceConfig, Sine, SineConfig, SmoothStepRef, SmoothStepRefConfig,
 };
-pub use run::{case_log_path, run_cases, RunError, RunOptions, RunSummary, Simulation};
+pub use run::{
+    case_log_path, run_cases, RunError, RunOptions, RunSummary, Simulation, FAULTS_ACTIVE_FIELD,
+};
 
 use crate::config::{self, check_pos_max, Override};
 use crate::error::SimConfigError;

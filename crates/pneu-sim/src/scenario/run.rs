@@ -223,8 +223,16 @@ struct Names {
     /// The diagnostics computed from measurements
     /// ([`Controller::lost_reading_diagnostics`]).
     lost_diagnostics: Vec<String>,
+    /// The `/faults` fields: [`FAULTS_ACTIVE_FIELD`] when the scenario has
+    /// faults, else none.
     flags: Vec<String>,
 }
+
+/// The field of the `/faults` channel: how many of the scenario's faults
+/// are active on the tick (which ones: their start and end records on
+/// `/fault_events`), so that the channel's schema and messages have the
+/// same size whatever the number of faults.
+pub const FAULTS_ACTIVE_FIELD: &str = "active";
 
 /// A scenario built and validated, ready to run once.
 pub struct Simulation {
@@ -391,7 +399,11 @@ impl Simulation {
             estimates: controller.estimate_names(),
             diagnostics: controller.diagnostic_names(),
             lost_diagnostics: controller.lost_reading_diagnostics(),
-            flags: faults.flag_names(),
+            flags: if faults.events().is_empty() {
+                Vec::new()
+            } else {
+                vec![FAULTS_ACTIVE_FIELD.to_owned()]
+            },
         };
         let mut metrics = Metrics::new();
         let mut resolved = Vec::new();
@@ -720,7 +732,9 @@ impl Simulation {
         ch: &Channels,
         t: f64,
     ) -> Result<(), LogError> {
-        self.faults.write_flags(&mut self.buf.flags);
+        if let Some(active) = self.buf.flags.first_mut() {
+            *active = self.faults.active().len() as f64;
+        }
         let b = &self.buf;
         for (topic, id) in &ch.numeric {
             let values: &[f64] = match *topic {

@@ -363,7 +363,12 @@ fn faults_act_and_are_recorded() {
                 nulls += 1;
                 assert!((0.4..0.45).contains(&t), "{t}");
             }
-            "/faults" if t >= 0.5 => assert_eq!(v["supply_drop_supply_2"], 1.0),
+            // One fault active in each window, none between them.
+            "/faults" => {
+                let windows = [(0.2, 0.3), (0.4, 0.45), (0.5, f64::INFINITY)];
+                let active = windows.iter().filter(|w| (w.0..w.1).contains(&t)).count();
+                assert_eq!(v["active"], active as f64, "{t}");
+            }
             _ => {}
         }
     }

@@ -1,6 +1,6 @@
 //! The fields of a run's numeric channels as their schemas describe them
 //! ([`crate::log::Field`]): which may be `null` and when, what the fault
-//! flags mean, and the controller's description of its estimates and
+//! count means, and the controller's description of its estimates and
 //! diagnostics ([`crate::scenario::controller::Controller::signal_description`]);
 //! the other signals' units come from their names ([`crate::log::unit_of`]).
 //!
@@ -18,6 +18,9 @@ use super::Simulation;
 use crate::fault::FaultKind;
 use crate::log::Field;
 use crate::scenario::controller::MAX_HOLD_S;
+
+/// How many of the faults that blank a sensor its field description names.
+const NAMED_FAULTS: usize = 3;
 
 impl Simulation {
     /// The numeric channels ([`Simulation::channels`]) with their fields
@@ -55,14 +58,10 @@ impl Simulation {
                                 None => f,
                             }
                         }
-                        "/faults" => {
-                            let event = &self.faults.events()[i];
-                            Field::finite(name).described(format!(
-                                "1 while faults[{i}] ({} on `{}`) is active, else 0",
-                                event.kind.fault_type().name(),
-                                event.target
-                            ))
-                        }
+                        "/faults" => Field::finite(name).described(
+                            "the number of the scenario's faults active on this tick \
+                             (which ones: the start and end records on /fault_events)",
+                        ),
                         "/estimates" | "/diagnostics" => {
                             match self.controller.signal_description(&name) {
                                 Some(d) => Field::finite(name).described(d),
@@ -97,14 +96,28 @@ impl Simulation {
                 cfg.delay_ticks
             ));
         }
-        for e in self.faults.events() {
-            if e.target == *name && matches!(e.kind, FaultKind::Dropout | FaultKind::Nan) {
+        // The first few faults that blank the sensor by name, the others
+        // counted (the description stays short whatever their number).
+        let blanking =
+            self.faults.events().iter().filter(|e| {
+                e.target == *name && matches!(e.kind, FaultKind::Dropout | FaultKind::Nan)
+            });
+        let mut more = 0usize;
+        for (k, e) in blanking.enumerate() {
+            if k < NAMED_FAULTS {
                 why.push(format!(
                     "while the `{}` fault ({}) is active",
                     e.kind.fault_type().name(),
                     e.cause
                 ));
+            } else {
+                more += 1;
             }
+        }
+        if more > 0 {
+            why.push(format!(
+                "while one of {more} more `dropout` or `nan` faults on it is active"
+            ));
         }
         (!why.is_empty()).then(|| {
             format!(
