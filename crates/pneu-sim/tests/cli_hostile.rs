@@ -300,6 +300,87 @@ fn output_paths_naming_one_file_are_bad_input() {
     assert_eq!(std::fs::read(d.join("my.toml")).unwrap(), scenario);
 }
 
+/// A replay scenario whose log path (its default `<name>.mcap`, or
+/// `--out`) is the recording it replays would overwrite the recording: bad
+/// input (exit 2), nothing written, the recording untouched.
+#[test]
+fn a_log_path_naming_the_replayed_recording_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let rec = pneu_sim(
+        d,
+        &[
+            "run",
+            "reference-cylinder",
+            "--duration",
+            "0.05",
+            "--out",
+            "rec.mcap",
+            "--summary",
+            "rec.json",
+        ],
+    );
+    assert!(rec.status.success(), "{}", text(&rec.stderr));
+    let recording = std::fs::read(d.join("rec.mcap")).unwrap();
+    let mut table: toml::Table =
+        toml::from_str(&text(&pneu_sim(d, &["show", "reference-cylinder"]).stdout)).unwrap();
+    table.insert("name".into(), "rec".into());
+    let mut controller = toml::Table::new();
+    controller.insert("kind".into(), "replay".into());
+    controller.insert("file".into(), "./rec.mcap".into());
+    table.insert("controller".into(), controller.into());
+    std::fs::write(d.join("replay.toml"), toml::to_string(&table).unwrap()).unwrap();
+    std::fs::create_dir(d.join("sub")).unwrap();
+    let before = files(d);
+    for args in [
+        &["run", "replay.toml", "--duration", "0.05"][..],
+        &[
+            "run",
+            "replay.toml",
+            "--duration",
+            "0.05",
+            "--out",
+            "sub/../rec.mcap",
+        ],
+        &[
+            "run",
+            "replay.toml",
+            "--duration",
+            "0.05",
+            "--no-log",
+            "--summary",
+            "rec.mcap",
+        ],
+    ] {
+        let out = pneu_sim(d, args);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("and the recording controller.file ./rec.mcap are the same file"),
+            "{args:?}: {err}"
+        );
+        assert_eq!(files(d), before, "{args:?}: nothing written");
+        assert_eq!(
+            std::fs::read(d.join("rec.mcap")).unwrap(),
+            recording,
+            "{args:?}"
+        );
+    }
+    // Replayed under another log name it runs.
+    let out = pneu_sim(
+        d,
+        &[
+            "run",
+            "replay.toml",
+            "--duration",
+            "0.05",
+            "--out",
+            "other.mcap",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+}
+
 /// Fault values and times and controller output limits are range-checked
 /// against the plant: the message names the key and the range.
 #[test]

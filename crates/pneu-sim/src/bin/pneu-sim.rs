@@ -23,9 +23,10 @@
 //! their folder and renamed into place when complete (`pneu_sim::output`),
 //! so a path holds either a complete file or what it held before the run. A
 //! diverged run keeps its log (up to the failing tick) and writes no
-//! summary. The output paths (`--out`, each case's log, `--summary`) and the
-//! scenario file are compared after resolving links, `.` and `..`; two that
-//! name the same file are bad input. Devices (`/dev/null`, `/dev/full`) and
+//! summary. The output paths (`--out`, each case's log, `--summary`), the
+//! scenario file and a replayed recording (`controller.file`) are compared
+//! after resolving links, `.` and `..`; an output that names the same file
+//! as another output or an input is bad input. Devices (`/dev/null`, `/dev/full`) and
 //! named pipes are written in place.
 //!
 //! Messages quote user text (names, lines of a scenario file) bounded and
@@ -41,7 +42,8 @@ use pneu_sim::log::{
 use pneu_sim::output::{is_special, OutputFile};
 use pneu_sim::scenario::builtin::{builtin, load_builtin, BUILTIN, DEFAULT_SCENARIO};
 use pneu_sim::scenario::{
-    case_log_path, run_cases, RunError, RunOptions, RunSummary, ScenarioConfig, Simulation,
+    case_log_path, run_cases, ControllerConfig, RunError, RunOptions, RunSummary, ScenarioConfig,
+    Simulation,
 };
 use pneu_sim::text::{bounded_message, excerpt};
 use std::io::{IsTerminal, Write as _};
@@ -280,9 +282,12 @@ fn check_output(option: &str, path: &Path) -> Result<(), Fail> {
 struct Named<'a> {
     role: String,
     path: &'a Path,
+    /// Read, not written (the scenario file, a replayed recording): two
+    /// inputs may be the same file.
+    input: bool,
 }
 
-/// Fails (bad input) when two of `files` are the same file: compared after
+/// Fails (bad input) when two of `files`, not both inputs, are the same file: compared after
 /// resolving the folder (symbolic links, `.`, `..`) and, for files that
 /// exist, by device and inode (hard links). Devices such as `/dev/null` may
 /// be named more than once.
@@ -290,6 +295,9 @@ fn check_distinct(files: &[Named<'_>]) -> Result<(), Fail> {
     let keys: Vec<Option<FileKey>> = files.iter().map(|f| FileKey::of(f.path)).collect();
     for i in 0..files.len() {
         for j in 0..i {
+            if files[i].input && files[j].input {
+                continue;
+            }
             if let (Some(a), Some(b)) = (&keys[i], &keys[j]) {
                 if a.same(b) {
                     return Err(bad_input(format!(
@@ -375,18 +383,42 @@ fn run(args: RunArgs, o: &mut Stdout) -> Result<u8, Fail> {
                 format!("the log of case {}", excerpt(c))
             },
             path: p,
+            input: false,
         })
         .collect();
     files.push(Named {
         role: "--summary".into(),
         path: &summary_path,
+        input: false,
     });
     if let Some(f) = &input_file {
         files.push(Named {
             role: "the scenario file".into(),
             path: f,
+            input: true,
         });
     }
+    // A replayed recording is an input too: a log path naming it would
+    // overwrite the recording.
+    let recordings: Vec<(String, PathBuf)> = cases
+        .iter()
+        .filter_map(|(c, cfg)| match &cfg.controller {
+            ControllerConfig::Replay(r) => {
+                let role = if c.is_empty() {
+                    "the recording controller.file".to_owned()
+                } else {
+                    format!("the recording cases.{}.controller.file", excerpt(c))
+                };
+                Some((role, PathBuf::from(&r.file)))
+            }
+            _ => None,
+        })
+        .collect();
+    files.extend(recordings.iter().map(|(role, path)| Named {
+        role: role.clone(),
+        path,
+        input: true,
+    }));
     check_distinct(&files)?;
     // Every case is built (and so validated) before any file is created, so
     // that the summary file can be reserved before the run: a path where it
