@@ -24,7 +24,7 @@
 //! must stay visible).
 
 use crate::consts::{GAMMA_AIR, R_AIR, T_REF};
-use crate::error::{non_negative, positive, ConfigError};
+use crate::error::{check_fields, non_negative, positive, ConfigError};
 use crate::num::Real;
 
 /// Default volume guard [m^3]: 1 mm^3, far below any real chamber (the dead
@@ -81,9 +81,7 @@ impl<T: Real> CylinderConfig<T> {
     /// Checks every field: `area > 0`, `stroke > 0`, `dead_length >= 0`, all
     /// finite.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("area", self.area)?;
-        positive("stroke", self.stroke)?;
-        non_negative("dead_length", self.dead_length)?;
+        check_fields!(self; positive: area, stroke; non_negative: dead_length);
         Ok(())
     }
 }
@@ -247,12 +245,9 @@ impl<T: Real> PolytropicConfig<T> {
     /// restricted to `[1, k]` so that other gases and fitted values can be
     /// used.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("alpha_in", self.alpha_in)?;
-        positive("alpha_out", self.alpha_out)?;
-        positive("alpha", self.alpha)?;
-        positive("gas_constant", self.gas_constant)?;
-        positive("temperature", self.temperature)?;
-        positive("min_volume", self.min_volume)?;
+        check_fields!(self;
+            positive: alpha_in, alpha_out, alpha, gas_constant, temperature, min_volume;
+        );
         Ok(())
     }
 }
@@ -368,9 +363,7 @@ impl<T: Real> AdiabaticConfig<T> {
 
     /// Checks that every field is finite and > 0.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("heat_ratio", self.heat_ratio)?;
-        positive("gas_constant", self.gas_constant)?;
-        positive("min_volume", self.min_volume)?;
+        check_fields!(self; positive: heat_ratio, gas_constant, min_volume);
         Ok(())
     }
 }

@@ -205,5 +205,33 @@ pub fn bounds<T: Real>(
     }
 }
 
+/// Checks a config's fields in the order written, each error keyed by the
+/// field's own name, and returns the first failure from the enclosing
+/// function. Clauses, separated by `;`: `positive: a, b;`,
+/// `non_negative: ..;` or `finite: ..;` (the check of that name on each
+/// field), `bounds: lo..hi;` ([`bounds`]), `in_closed: x in [lo, hi];`
+/// ([`in_closed`] with bounds that are fields too, e.g. `valve.u_min`) and
+/// `sections: a, b;` (each nested config's `validate`, in section `a`).
+macro_rules! check_fields {
+    ($cfg:expr; $(;)?) => {};
+    ($cfg:expr; sections: $($s:ident),+ $(; $($rest:tt)*)?) => {
+        $($crate::error::InSection::in_section($cfg.$s.validate(), stringify!($s))?;)+
+        $crate::error::check_fields!($cfg; $($($rest)*)?);
+    };
+    ($cfg:expr; bounds: $($lo:ident..$hi:ident),+ $(; $($rest:tt)*)?) => {
+        $($crate::error::bounds(stringify!($lo), $cfg.$lo, stringify!($hi), $cfg.$hi)?;)+
+        $crate::error::check_fields!($cfg; $($($rest)*)?);
+    };
+    ($cfg:expr; in_closed: $($x:ident in [$($lo:ident).+, $($hi:ident).+]),+ $(; $($rest:tt)*)?) => {
+        $($crate::error::in_closed(stringify!($x), $cfg.$x, $cfg.$($lo).+, $cfg.$($hi).+)?;)+
+        $crate::error::check_fields!($cfg; $($($rest)*)?);
+    };
+    ($cfg:expr; $check:ident: $($f:ident),+ $(; $($rest:tt)*)?) => {
+        $($crate::error::$check(stringify!($f), $cfg.$f)?;)+
+        $crate::error::check_fields!($cfg; $($($rest)*)?);
+    };
+}
+pub(crate) use check_fields;
+
 #[cfg(test)]
 mod tests;

@@ -27,7 +27,7 @@
 //!   value unless the product of the inputs overflows the float type.
 
 use crate::consts::{GAMMA_AIR, L_PER_S_BAR, RHO_REF, R_AIR, T_REF};
-use crate::error::{finite, in_open, positive, ConfigError, ErrorKind};
+use crate::error::{check_fields, finite, in_open, positive, ConfigError, ErrorKind};
 use crate::num::Real;
 
 /// Lowest temperature the flow laws use \[K\]: lower (or non-positive)
@@ -197,8 +197,7 @@ impl<T: Real> Iso6358Config<T> {
         in_open("b", self.b, T::zero(), T::one())?;
         positive("m", self.m)?;
         check_laminar("laminar_ratio", self.laminar_ratio, self.b)?;
-        positive("t_ref", self.t_ref)?;
-        positive("rho_ref", self.rho_ref)?;
+        check_fields!(self; positive: t_ref, rho_ref);
         Ok(())
     }
 }
@@ -381,8 +380,7 @@ impl<T: Real> OrificeConfig<T> {
 
     /// Checks every field; the error names the first offending field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("a_e", self.a_e)?;
-        positive("c_q", self.c_q)?;
+        check_fields!(self; positive: a_e, c_q);
         in_open("b", self.b, T::zero(), T::one())?;
         check_laminar("lambda", self.lambda, self.b)?;
         finite("gamma", self.gamma)?;
@@ -581,10 +579,7 @@ impl<T: Real> IsentropicConfig<T> {
 
     /// Checks every field; the error names the first offending field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("c_d", self.c_d)?;
-        positive("c_0", self.c_0)?;
-        positive("w", self.w)?;
-        finite("k", self.k)?;
+        check_fields!(self; positive: c_d, c_0, w; finite: k);
         if self.k <= T::one() {
             return Err(ConfigError::new("k", ErrorKind::OutOfRange));
         }

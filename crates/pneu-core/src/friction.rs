@@ -56,7 +56,7 @@
 //! (its lock and `settle` are no-ops): it is smooth, and a small `eta` only
 //! asks for a small step.
 
-use crate::error::{non_negative, positive, ConfigError, ErrorKind};
+use crate::error::{check_fields, non_negative, ConfigError, ErrorKind};
 use crate::num::At;
 use crate::num::{clamp_or, sign, Real};
 
@@ -182,14 +182,11 @@ impl<T: Real> StribeckConfig<T> {
     /// Checks every field: finite, `f_d >= 0`, `f_s >= f_d` (else `"f_s"`,
     /// [`ErrorKind::BoundsReversed`]), `v_s > 0`, `eta > 0`, `f_v >= 0`.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        non_negative("f_d", self.f_d)?;
-        non_negative("f_s", self.f_s)?;
+        check_fields!(self; non_negative: f_d, f_s);
         if self.f_s < self.f_d {
             return Err(ConfigError::new("f_s", ErrorKind::BoundsReversed));
         }
-        positive("v_s", self.v_s)?;
-        positive("eta", self.eta)?;
-        non_negative("f_v", self.f_v)?;
+        check_fields!(self; positive: v_s, eta; non_negative: f_v);
         Ok(())
     }
 }
@@ -366,8 +363,7 @@ impl<T: Real, const N: usize> KarnoppConfig<T, N> {
     /// and `F_s >= F_c` at every breakpoint of both tables (else
     /// `"static_levels"`, [`ErrorKind::BoundsReversed`]).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("deadband", self.deadband)?;
-        non_negative("viscous", self.viscous)?;
+        check_fields!(self; positive: deadband; non_negative: viscous);
         validate_table("static_levels", &self.static_levels)?;
         validate_table("coulomb_levels", &self.coulomb_levels)?;
         let breakpoints = self
@@ -638,11 +634,7 @@ impl<T: Real> PistonConfig<T> {
     /// Checks every field: `area_a`, `area_b`, `mass` > 0, `p_atm >= 0`,
     /// `gravity` finite.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("area_a", self.area_a)?;
-        positive("area_b", self.area_b)?;
-        positive("mass", self.mass)?;
-        non_negative("p_atm", self.p_atm)?;
-        crate::error::finite("gravity", self.gravity)?;
+        check_fields!(self; positive: area_a, area_b, mass; non_negative: p_atm; finite: gravity);
         Ok(())
     }
 }

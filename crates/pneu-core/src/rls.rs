@@ -91,8 +91,7 @@ impl<T: Real, const N: usize> RlsConfig<T, N> {
         if self.lambda > T::one() {
             return Err(ConfigError::new("lambda", ErrorKind::OutOfRange));
         }
-        error::non_negative("alpha", self.alpha)?;
-        error::non_negative("nu", self.nu)?;
+        error::check_fields!(self; non_negative: alpha, nu);
         let mut trace = T::zero();
         for x in self.p0.iter() {
             trace += error::positive("p0", *x)?;

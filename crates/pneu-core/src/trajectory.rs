@@ -23,7 +23,7 @@
 //! (zero derivatives); after the end, the end point at rest. SI units
 //! (positions in m or rad, whichever the controller uses).
 
-use crate::error::{finite, positive, ConfigError, ErrorKind};
+use crate::error::{check_fields, finite, positive, ConfigError, ErrorKind};
 use crate::num::Real;
 
 /// One reference sample: position and its first three derivatives.
@@ -108,8 +108,7 @@ impl<T: Real> Poly5Config<T> {
 
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        finite("start", self.start)?;
-        finite("end", self.end)?;
+        check_fields!(self; finite: start, end);
         finite("end", self.end - self.start)?;
         positive("duration", self.duration)?;
         // 1/T^3 must stay finite for the jerk.
@@ -220,8 +219,7 @@ impl<T: Real> SmoothStepConfig<T> {
 
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        finite("start", self.start)?;
-        finite("end", self.end)?;
+        check_fields!(self; finite: start, end);
         finite("end", self.end - self.start)?;
         positive("pole_rad_s", self.pole_rad_s)?;
         let w = self.pole_rad_s;
@@ -315,12 +313,10 @@ pub struct SineConfig<T> {
 impl<T: Real> SineConfig<T> {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        finite("amplitude", self.amplitude)?;
-        positive("frequency_hz", self.frequency_hz)?;
+        check_fields!(self; finite: amplitude; positive: frequency_hz);
         let w = self.frequency_hz * T::two_pi();
         finite("frequency_hz", self.amplitude * w * w * w)?;
-        finite("phase", self.phase)?;
-        finite("offset", self.offset)?;
+        check_fields!(self; finite: phase, offset);
         Ok(())
     }
 }

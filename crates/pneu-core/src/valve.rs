@@ -16,7 +16,7 @@
 //! temperature gives the safe command with `saturated = true`.
 
 use crate::consts::L_PER_S_BAR;
-use crate::error::{bounds, in_closed, non_negative, positive, ConfigError, ErrorKind};
+use crate::error::{check_fields, non_negative, positive, ConfigError, ErrorKind};
 use crate::flow::{Iso6358, Iso6358Config};
 use crate::num::{clamp_or, Real};
 
@@ -121,12 +121,14 @@ impl<T: Real> ProportionalValveConfig<T> {
         self.flow
             .validate()
             .map_err(|e| nest_flow(e, "flow.conductance"))?;
-        non_negative("leak_conductance", self.leak_conductance)?;
-        positive("k_v", self.k_v)?;
-        bounds("u_min", self.u_min, "u_max", self.u_max)?;
-        in_closed("u_neutral", self.u_neutral, self.u_min, self.u_max)?;
-        positive("x_max", self.x_max)?;
-        non_negative("tau", self.tau)?;
+        check_fields!(self;
+            non_negative: leak_conductance;
+            positive: k_v;
+            bounds: u_min..u_max;
+            in_closed: u_neutral in [u_min, u_max];
+            positive: x_max;
+            non_negative: tau;
+        );
         Ok(())
     }
 }

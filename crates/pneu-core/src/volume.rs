@@ -64,7 +64,7 @@
 pub mod fused;
 pub use fused::{FusedCounters, FusedVolumeConfig, FusedVolumeEstimator};
 
-use crate::error::{bounds, finite, in_closed, non_negative, positive, ConfigError, ErrorKind};
+use crate::error::{check_fields, finite, positive, ConfigError, ErrorKind};
 use crate::num::{clamp_or, Real};
 
 /// `K_l1` of SOFT eq. 10 in SI [m^3/m = m^2]: 0.0362 read as
@@ -148,15 +148,11 @@ impl<T: Real> VolumeEstimatorConfig<T> {
 
     /// Checks every field (see each field's doc); the error names the field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        finite("k_l1", self.k_l1)?;
-        finite("k_l0", self.k_l0)?;
-        non_negative("distance_min", self.distance_min)?;
-        bounds(
-            "distance_min",
-            self.distance_min,
-            "distance_max",
-            self.distance_max,
-        )?;
+        check_fields!(self;
+            finite: k_l1, k_l0;
+            non_negative: distance_min;
+            bounds: distance_min..distance_max;
+        );
         if self.distance_min >= self.distance_max {
             return Err(ConfigError::new("distance_min", ErrorKind::BoundsReversed));
         }
@@ -169,16 +165,12 @@ impl<T: Real> VolumeEstimatorConfig<T> {
                 return Err(ConfigError::new(field, ErrorKind::OutOfRange));
             }
         }
-        in_closed(
-            "initial_distance",
-            self.initial_distance,
-            self.distance_min,
-            self.distance_max,
-        )?;
-        positive("distance_std", self.distance_std)?;
+        check_fields!(self;
+            in_closed: initial_distance in [distance_min, distance_max];
+            positive: distance_std;
+        );
         positive("distance_std", self.distance_std * self.distance_std)?;
-        non_negative("accel_psd", self.accel_psd)?;
-        non_negative("initial_rate_std", self.initial_rate_std)?;
+        check_fields!(self; non_negative: accel_psd, initial_rate_std);
         finite(
             "initial_rate_std",
             self.initial_rate_std * self.initial_rate_std,
@@ -187,9 +179,10 @@ impl<T: Real> VolumeEstimatorConfig<T> {
         if self.reacquire_after == 0 {
             return Err(ConfigError::new("reacquire_after", ErrorKind::OutOfRange));
         }
-        non_negative("reacquire_spread", self.reacquire_spread)?;
-        positive("var_max_distance", self.var_max_distance)?;
-        positive("var_max_rate", self.var_max_rate)?;
+        check_fields!(self;
+            non_negative: reacquire_spread;
+            positive: var_max_distance, var_max_rate;
+        );
         Ok(())
     }
 }

@@ -55,7 +55,7 @@ use crate::adapt::{Projection, ProjectionConfig};
 use crate::chamber::{Cylinder, CylinderConfig, PolytropicConfig};
 use crate::control::entry::CorrectedLaw;
 use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard, Guarded};
-use crate::error::{bounds, finite, in_closed, non_negative, positive, ConfigError, InSection};
+use crate::error::{check_fields, finite, ConfigError, InSection};
 use crate::num::{clamp_or, Real};
 use crate::valve::{ChamberDrives, ChamberFlow, ChamberValve, ProportionalValveConfig};
 
@@ -140,9 +140,7 @@ pub struct ScalarAdaptationConfig<T> {
 impl<T: Real> ScalarAdaptationConfig<T> {
     /// Checks every field (`"gamma"`, `"min"`, `"max"`, `"initial"`).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("gamma", self.gamma)?;
-        bounds("min", self.min, "max", self.max)?;
-        finite("initial", self.initial)?;
+        check_fields!(self; positive: gamma; bounds: min..max; finite: initial);
         Ok(())
     }
 
@@ -194,12 +192,10 @@ impl<T: Real> MeasurementLimits<T> {
 
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        non_negative("position_margin", self.position_margin)?;
-        positive("v_max", self.v_max)?;
-        positive("p_max", self.p_max)?;
-        positive("a_max", self.a_max)?;
-        positive("j_max", self.j_max)?;
-        positive("p_rate_max", self.p_rate_max)?;
+        check_fields!(self;
+            non_negative: position_margin;
+            positive: v_max, p_max, a_max, j_max, p_rate_max;
+        );
         Ok(())
     }
 
@@ -383,9 +379,7 @@ pub struct ArcPressureGains<T> {
 impl<T: Real> ArcPressureGains<T> {
     /// Checks every field (`"k"`, `"h"`, `"eps"`).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("k", self.k)?;
-        non_negative("h", self.h)?;
-        positive("eps", self.eps)?;
+        check_fields!(self; positive: k; non_negative: h; positive: eps);
         // The robust gain h^2 / (4 eps) must be finite.
         finite("h", self.h * self.h / (T::of(4.0) * self.eps))?;
         Ok(())
@@ -477,24 +471,17 @@ impl<T: Real> ArcPressureConfig<T> {
 
     /// Checks every field; the error names it (dotted for nested configs).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        self.cylinder.validate().in_section("cylinder")?;
-        self.gas.validate().in_section("gas")?;
-        self.valve.validate().in_section("valve")?;
-        positive("p_atm", self.p_atm)?;
-        self.gains.validate().in_section("gains")?;
-        self.adaptation.validate().in_section("adaptation")?;
-        positive("c_q_min", self.c_q_min)?;
-        bounds("c_q_min", self.c_q_min, "c_q_max", self.c_q_max)?;
-        in_closed("c_q_initial", self.c_q_initial, self.c_q_min, self.c_q_max)?;
-        self.limits.validate().in_section("limits")?;
-        in_closed(
-            "safe_command",
-            self.safe_command,
-            self.valve.u_min,
-            self.valve.u_max,
-        )?;
-        self.fault.validate()?;
-        Ok(())
+        check_fields!(self;
+            sections: cylinder, gas, valve;
+            positive: p_atm;
+            sections: gains, adaptation;
+            positive: c_q_min;
+            bounds: c_q_min..c_q_max;
+            in_closed: c_q_initial in [c_q_min, c_q_max];
+            sections: limits;
+            in_closed: safe_command in [valve.u_min, valve.u_max];
+        );
+        self.fault.validate()
     }
 }
 

@@ -50,9 +50,7 @@
 
 use crate::adapt::SVector;
 use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard, Guarded};
-use crate::error::{
-    bounds, finite, in_closed, non_negative, positive, ConfigError, ErrorKind, InSection,
-};
+use crate::error::{check_fields, finite, in_closed, positive, ConfigError, ErrorKind, InSection};
 use crate::filter::{StateVariableFilter, StateVariableFilterConfig};
 use crate::num::At;
 use crate::num::{clamp_or, Real};
@@ -216,16 +214,11 @@ impl<T: Real> FsbasmcConfig<T> {
     /// names the field (`"filter.pole_hz"`, `"fault.latch_after"` for the
     /// nested ones).
     pub fn validate(&self, h: usize) -> Result<(), ConfigError> {
-        positive("a1", self.a1)?;
-        positive("a2", self.a2)?;
-        positive("rho", self.rho)?;
+        check_fields!(self; positive: a1, a2, rho);
         positive("rho", T::one() / (self.rho * self.rho))?;
         positive("basis_period_s", self.basis_period_s)?;
         positive("basis_period_s", T::two_pi() / self.basis_period_s)?;
-        non_negative("eta_f", self.eta_f)?;
-        non_negative("eta_g", self.eta_g)?;
-        non_negative("leakage", self.leakage)?;
-        non_negative("w_f_max", self.w_f_max)?;
+        check_fields!(self; non_negative: eta_f, eta_g, leakage, w_f_max);
         in_closed("w_f_initial", self.w_f_initial, -self.w_f_max, self.w_f_max)?;
         positive("g_min", self.g_min)?;
         // |f_hat / g_hat| <= (2H + 1) w_f_max / g_min must stay far from
@@ -235,19 +228,19 @@ impl<T: Real> FsbasmcConfig<T> {
         if u_f_max.is_nan() || u_f_max > quarter {
             return Err(ConfigError::new("w_f_max", ErrorKind::OutOfRange));
         }
-        non_negative("w_g_harmonic_max", self.w_g_harmonic_max)?;
-        finite("g_max", self.g_max)?;
+        check_fields!(self; non_negative: w_g_harmonic_max; finite: g_max);
         let floor = finite("w_g_harmonic_max", self.w_g_floor(h))?;
         if self.g_max < floor {
             return Err(ConfigError::new("g_max", ErrorKind::OutOfRange));
         }
         in_closed("w_g_initial", self.w_g_initial, floor, self.g_max)?;
-        self.filter.validate().in_section("filter")?;
-        bounds("u_min", self.u_min, "u_max", self.u_max)?;
-        in_closed("u_neutral", self.u_neutral, self.u_min, self.u_max)?;
-        bounds("pos_min", self.pos_min, "pos_max", self.pos_max)?;
-        positive("vel_max", self.vel_max)?;
-        positive("acc_max", self.acc_max)?;
+        check_fields!(self;
+            sections: filter;
+            bounds: u_min..u_max;
+            in_closed: u_neutral in [u_min, u_max];
+            bounds: pos_min..pos_max;
+            positive: vel_max, acc_max;
+        );
         self.fault.validate()
     }
 }

@@ -24,7 +24,7 @@
 //! it is this law with `ki' = ki T` and no derivative filter.
 
 use crate::control::fault::{all_finite, period_ok, FaultConfig, FaultFlags, FaultGuard, Guarded};
-use crate::error::{bounds, finite, in_closed, non_negative, positive, ConfigError, InSection};
+use crate::error::{check_fields, in_closed, ConfigError, InSection};
 use crate::filter::{LowPass1, LowPass1Config};
 use crate::num::{clamp_or, Real};
 
@@ -49,11 +49,11 @@ pub struct PidConfig<T> {
 impl<T: Real> PidConfig<T> {
     /// Checks every field; the error names it.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        non_negative("kp", self.kp)?;
-        non_negative("ki", self.ki)?;
-        non_negative("kd", self.kd)?;
-        positive("derivative_cutoff_hz", self.derivative_cutoff_hz)?;
-        bounds("out_min", self.out_min, "out_max", self.out_max)?;
+        check_fields!(self;
+            non_negative: kp, ki, kd;
+            positive: derivative_cutoff_hz;
+            bounds: out_min..out_max;
+        );
         Ok(())
     }
 }
@@ -320,8 +320,7 @@ impl<T: Real> PidPosition<T> {
         let (lo, hi) = (config.pid.out_min, config.pid.out_max);
         in_closed("offset", config.offset, lo, hi)?;
         in_closed("safe_command", config.safe_command, lo, hi)?;
-        bounds("x_min", config.x_min, "x_max", config.x_max)?;
-        finite("x_min", config.x_min)?;
+        check_fields!(config; bounds: x_min..x_max; finite: x_min);
         config.fault.validate()
     }
 

@@ -54,7 +54,7 @@ use super::deadzone::{Deadzone, DeadzoneParams};
 use super::mpi::{Mpi, MpiParams};
 use super::play::{Pi, PiParams};
 use super::{check_play_state, check_thresholds, fmax, fmin};
-use crate::error::{non_negative, ConfigError, ErrorKind};
+use crate::error::{check_fields, ConfigError, ErrorKind};
 use crate::num::At;
 use crate::num::Real;
 use core::fmt;
@@ -108,8 +108,7 @@ impl<T: Real> Default for FitOptions<T> {
 impl<T: Real> FitOptions<T> {
     /// Checks `lower` (finite), `ridge` (finite, >= 0) and `max_iter` (>= 1).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        crate::error::finite("lower", self.lower)?;
-        non_negative("ridge", self.ridge)?;
+        check_fields!(self; finite: lower; non_negative: ridge);
         if self.max_iter == 0 {
             return Err(ConfigError::new("max_iter", ErrorKind::NotPositive));
         }

@@ -28,7 +28,7 @@
 //! velocities lie around it (a few times `v_s` and below).
 
 use super::{check_finite, check_len, IdentifyError};
-use crate::error::{positive, ConfigError, ErrorKind};
+use crate::error::{check_fields, ConfigError, ErrorKind};
 use crate::friction::StribeckConfig;
 use crate::hysteresis::{FitOptions, LsqAccumulator, WeightConstraint};
 use crate::num::{At, Real};
@@ -65,9 +65,7 @@ impl<T: Real> StribeckFitOptions<T> {
     /// Checks `eta > 0`, `0 < v_s_min < v_s_max` (else `"v_s_min"`,
     /// `BoundsReversed`) and `grid >= 3` (`"grid"`, `OutOfRange`).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("eta", self.eta)?;
-        positive("v_s_min", self.v_s_min)?;
-        positive("v_s_max", self.v_s_max)?;
+        check_fields!(self; positive: eta, v_s_min, v_s_max);
         if self.v_s_min >= self.v_s_max {
             return Err(ConfigError::new("v_s_min", ErrorKind::BoundsReversed));
         }

@@ -35,7 +35,7 @@
 //!   `V > 0`.
 
 use super::{UpdateOutcome, VolumeEstimate, VolumeEstimatorConfig};
-use crate::error::{finite, non_negative, positive, ConfigError, ErrorKind, InSection};
+use crate::error::{check_fields, finite, ConfigError, ErrorKind};
 use crate::num::{clamp_or, Real};
 
 /// Configuration of [`FusedVolumeEstimator`] (SI units).
@@ -101,23 +101,14 @@ impl<T: Real> FusedVolumeConfig<T> {
 
     /// Checks every field (see each field's doc); the error names it.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        self.tof.validate().in_section("tof")?;
-        finite("theta_center", self.theta_center)?;
-        finite("offset", self.offset)?;
-        finite("gain", self.gain)?;
-        for (f, v) in [
-            ("offset_std", self.offset_std),
-            ("gain_std", self.gain_std),
-            ("offset_psd", self.offset_psd),
-            ("gain_psd", self.gain_psd),
-            ("stuck_motion", self.stuck_motion),
-        ] {
-            non_negative(f, v)?;
-        }
+        check_fields!(self;
+            sections: tof;
+            finite: theta_center, offset, gain;
+            non_negative: offset_std, gain_std, offset_psd, gain_psd, stuck_motion;
+        );
         finite("offset_std", self.offset_std * self.offset_std)?;
         finite("gain_std", self.gain_std * self.gain_std)?;
-        positive("var_max_offset", self.var_max_offset)?;
-        positive("var_max_gain", self.var_max_gain)?;
+        check_fields!(self; positive: var_max_offset, var_max_gain);
         if self.stuck_after < 2 {
             return Err(ConfigError::new("stuck_after", ErrorKind::OutOfRange));
         }

@@ -4,7 +4,7 @@
 use crate::chamber::{CylinderConfig, PolytropicConfig};
 use crate::control::arc_pressure::{MeasurementLimits, ScalarAdaptationConfig};
 use crate::control::fault::FaultConfig;
-use crate::error::{finite, in_closed, non_negative, positive, ConfigError, InSection};
+use crate::error::{check_fields, finite, positive, ConfigError, InSection};
 use crate::filter::{RegressorFilterConfig, StateVariableFilterConfig};
 use crate::friction::StribeckConfig;
 use crate::num::{At, Real};
@@ -59,13 +59,13 @@ pub struct ArcMotionGains<T> {
 impl<T: Real> ArcMotionGains<T> {
     /// Checks every field (`"k1"`, ..., `"eps3"`).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("k1", self.k1)?;
-        positive("k2", self.k2)?;
-        positive("k3", self.k3)?;
-        non_negative("h2", self.h2)?;
-        positive("eps2", self.eps2)?;
-        non_negative("h3", self.h3)?;
-        positive("eps3", self.eps3)?;
+        check_fields!(self;
+            positive: k1, k2, k3;
+            non_negative: h2;
+            positive: eps2;
+            non_negative: h3;
+            positive: eps3;
+        );
         finite("h2", self.h2 * self.h2 / (T::of(4.0) * self.eps2))?;
         finite("h3", self.h3 * self.h3 / (T::of(4.0) * self.eps3))?;
         Ok(())
@@ -104,8 +104,7 @@ impl<T: Real> FlowCoefficientConfig<T> {
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.rls.validate().in_section("rls")?;
         positive("theta_min", self.rls.theta_min.at(0)).in_section("rls")?;
-        self.filter.validate().in_section("filter")?;
-        non_negative("min_excitation", self.min_excitation)?;
+        check_fields!(self; sections: filter; non_negative: min_excitation);
         Ok(())
     }
 }
@@ -246,26 +245,14 @@ impl<T: Real> ArcMotionConfig<T> {
 
     /// Checks every field; the error names it (dotted for nested configs).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        self.cylinder.validate().in_section("cylinder")?;
-        positive("mass", self.mass)?;
-        finite("external_force", self.external_force)?;
-        positive("p_atm", self.p_atm)?;
-        self.friction.validate().in_section("friction")?;
-        self.gas.validate().in_section("gas")?;
-        self.valve.validate().in_section("valve")?;
-        self.gains.validate().in_section("gains")?;
-        self.d_f0.validate().in_section("d_f0")?;
-        self.d_pa0.validate().in_section("d_pa0")?;
-        self.c_q.validate().in_section("c_q")?;
-        self.accel_filter.validate().in_section("accel_filter")?;
-        self.limits.validate().in_section("limits")?;
-        in_closed(
-            "safe_command",
-            self.safe_command,
-            self.valve.u_min,
-            self.valve.u_max,
-        )?;
-        self.fault.validate()?;
-        Ok(())
+        check_fields!(self;
+            sections: cylinder;
+            positive: mass;
+            finite: external_force;
+            positive: p_atm;
+            sections: friction, gas, valve, gains, d_f0, d_pa0, c_q, accel_filter, limits;
+            in_closed: safe_command in [valve.u_min, valve.u_max];
+        );
+        self.fault.validate()
     }
 }

@@ -9,7 +9,8 @@ use crate::chamber::AdiabaticConfig;
 use crate::consts::{L_PER_S_BAR, P_ATM, T_REF};
 use crate::control::fault::FaultConfig;
 use crate::error::{
-    bounds, finite, in_closed, non_negative, positive, ConfigError, ErrorKind, InSection,
+    bounds, check_fields, finite, in_closed, non_negative, positive, ConfigError, ErrorKind,
+    InSection,
 };
 use crate::filter::StateVariableFilterConfig;
 use crate::flow::Iso6358Config;
@@ -192,15 +193,13 @@ impl<T: Real, const N: usize, const M: usize> SoftRotaryConfig<T, N, M> {
     /// (`hysteresis.w_h`, `valve.b`, `volume.gate_nis`, `fault.latch_after`,
     /// ...).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        self.hysteresis.validate().in_section("hysteresis")?;
-        non_negative("k_p", self.k_p)?;
-        non_negative("k_i", self.k_i)?;
-        non_negative("integral_limit", self.integral_limit)?;
-        positive("rate_filter_hz", self.rate_filter_hz)?;
+        check_fields!(self;
+            sections: hysteresis;
+            non_negative: k_p, k_i, integral_limit;
+            positive: rate_filter_hz;
+        );
         positive("rate_filter_hz", self.rate_filter_hz * T::two_pi())?;
-        non_negative("rotation_lag", self.rotation_lag)?;
-        positive("k", self.k)?;
-        positive("epsilon", self.epsilon)?;
+        check_fields!(self; non_negative: rotation_lag; positive: k, epsilon);
         for g in self.adaptation_gain {
             positive("adaptation_gain", g)?;
             positive("adaptation_gain", g * T::of(GAMMA_SCALE))?;
@@ -235,15 +234,14 @@ impl<T: Real, const N: usize, const M: usize> SoftRotaryConfig<T, N, M> {
             self.gamma_max[1],
         )
         .in_section("valve")?;
-        self.chamber.validate().in_section("chamber")?;
-        positive("temperature", self.temperature)?;
-        positive("p_atm", self.p_atm)?;
-        non_negative("delta_v_max", self.delta_v_max)?;
-        non_negative("switch_band", self.switch_band)?;
-        positive("duty_max", self.duty_max)?;
+        check_fields!(self;
+            sections: chamber;
+            positive: temperature, p_atm;
+            non_negative: delta_v_max, switch_band;
+            positive: duty_max;
+        );
         in_closed("duty_max", self.duty_max, T::zero(), T::one())?;
-        positive("p_d_min", self.p_d_min)?;
-        bounds("p_d_min", self.p_d_min, "p_d_max", self.p_d_max)?;
+        check_fields!(self; positive: p_d_min; bounds: p_d_min..p_d_max);
         match self.volume {
             VolumeMode::Variable(v) => v.validate().in_section("volume")?,
             VolumeMode::Fused(v) => v.validate().in_section("volume")?,
@@ -251,14 +249,11 @@ impl<T: Real, const N: usize, const M: usize> SoftRotaryConfig<T, N, M> {
                 positive("volume", volume).in_section("volume")?;
             }
         }
-        bounds("theta_min", self.theta_min, "theta_max", self.theta_max)?;
-        positive("pressure_min", self.pressure_min)?;
-        bounds(
-            "pressure_min",
-            self.pressure_min,
-            "pressure_max",
-            self.pressure_max,
-        )?;
+        check_fields!(self;
+            bounds: theta_min..theta_max;
+            positive: pressure_min;
+            bounds: pressure_min..pressure_max;
+        );
         self.fault.validate()
     }
 
