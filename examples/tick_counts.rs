@@ -51,6 +51,16 @@ const PATHS: [&str; 9] = [
     "mpi",
 ];
 
+/// Runs `tick` `n` times, cycling through `inputs` (the first [`TABLE`]),
+/// with the checksum it adds its commands to.
+fn cycle<I>(inputs: &[I], n: usize, mut tick: impl FnMut(&I, &mut f64)) -> f64 {
+    let mut sum = 0.0;
+    for k in 0..n {
+        tick(&inputs[k & (TABLE - 1)], &mut sum);
+    }
+    sum
+}
+
 fn sine<T: Real>(amplitude: f64, hz: f64, offset: f64) -> Sine<T> {
     // The config is a valid constant; an error cannot happen here.
     match Sine::new(SineConfig {
@@ -95,23 +105,20 @@ fn run_arc<T: Real>(n: usize, motion_on: bool, pressure_on: bool) -> Result<f64,
     let mut pressure =
         ArcPressure::new(ArcPressureConfig::<T>::sync_paper()).map_err(|e| e.to_string())?;
     let dt = T::of(1e-3);
-    let mut sum = 0.0;
-    for k in 0..n {
-        let (meas, r) = &inputs[k & (TABLE - 1)];
+    Ok(cycle(&inputs, n, |(meas, r), sum| {
         let reference = ArcMotionReference {
             motion: r.motion,
             counter: r.counter,
         };
         if motion_on {
             let m = motion.update(black_box(&meas[0]), black_box(&reference), black_box(dt));
-            sum += black_box(&m).command.to_f64();
+            *sum += black_box(&m).command.to_f64();
         }
         if pressure_on {
             let p = pressure.update(black_box(&meas[0]), black_box(&r.counter), black_box(dt));
-            sum += black_box(&p).command.to_f64();
+            *sum += black_box(&p).command.to_f64();
         }
-    }
-    Ok(sum)
+    }))
 }
 
 /// `SyncPair::update_into` into one reused output (`by_value`: `update`,
@@ -121,18 +128,15 @@ fn run_sync_pair<T: Real>(n: usize, by_value: bool) -> Result<f64, String> {
     let mut pair = SyncPair::new(SyncPairConfig::<T>::sync_paper()).map_err(|e| e.to_string())?;
     let dt = T::of(1e-3);
     let mut out = SyncPairOutput::default();
-    let mut sum = 0.0;
-    for k in 0..n {
-        let (meas, r) = &inputs[k & (TABLE - 1)];
+    Ok(cycle(&inputs, n, |(meas, r), sum| {
         if by_value {
             out = pair.update(black_box(meas), black_box(r), black_box(dt));
         } else {
             pair.update_into(black_box(meas), black_box(r), black_box(dt), &mut out);
         }
         let o = black_box(&out);
-        sum += (o.commands[0][0] + o.commands[1][0]).to_f64();
-    }
-    Ok(sum)
+        *sum += (o.commands[0][0] + o.commands[1][0]).to_f64();
+    }))
 }
 
 /// As in `benches/control_soft_rotary.rs`: 0.25 Hz between 20 and 80 deg.
@@ -167,14 +171,11 @@ fn run_soft_rotary<T: Real>(n: usize) -> Result<f64, String> {
     let mut ctrl =
         SoftRotary::new(SoftRotaryConfig::<T>::soft_paper()).map_err(|e| e.to_string())?;
     let dt = T::of(1e-3);
-    let mut sum = 0.0;
-    for k in 0..n {
-        let (m, r) = &inputs[k & (TABLE - 1)];
+    Ok(cycle(&inputs, n, |(m, r), sum| {
         let o = ctrl.update(black_box(m), black_box(r), black_box(dt));
         let o = black_box(&o);
-        sum += (o.u1 + o.u2).to_f64();
-    }
-    Ok(sum)
+        *sum += (o.u1 + o.u2).to_f64();
+    }))
 }
 
 /// As in `benches/control_fsbasmc.rs`: the VERT path, a lagging noisy
@@ -193,13 +194,10 @@ fn run_fsbasmc<T: Real>(n: usize) -> Result<f64, String> {
     let mut ctl =
         Fsbasmc::<T, 5>::new(FsbasmcConfig::<T>::vert_paper()).map_err(|e| e.to_string())?;
     let dt = T::of(1.0e-3);
-    let mut sum = 0.0;
-    for k in 0..n {
-        let (m, r) = &inputs[k & (TABLE - 1)];
+    Ok(cycle(&inputs, n, |(m, r), sum| {
         let o = ctl.update(black_box(m), black_box(r), black_box(dt));
-        sum += black_box(&o).command.to_f64();
-    }
-    Ok(sum)
+        *sum += black_box(&o).command.to_f64();
+    }))
 }
 
 /// The baseline PID position controller (a PD-like tuning with a small
@@ -229,13 +227,10 @@ fn run_pid<T: Real>(n: usize) -> Result<f64, String> {
     ))
     .map_err(|e| e.to_string())?;
     let dt = T::of(1e-3);
-    let mut sum = 0.0;
-    for k in 0..n {
-        let (m, r) = &inputs[k & (TABLE - 1)];
+    Ok(cycle(&inputs, n, |(m, r), sum| {
         let o = pid.update(black_box(m), black_box(r), black_box(dt));
-        sum += black_box(&o).command.to_f64();
-    }
-    Ok(sum)
+        *sum += black_box(&o).command.to_f64();
+    }))
 }
 
 /// MPI forward then inverse (SOFT Table II, 10 + 10 operators) per
@@ -249,12 +244,10 @@ fn run_mpi<T: Real>(n: usize) -> Result<f64, String> {
         .collect();
     let mut fwd = Mpi::new(params).map_err(|e| e.to_string())?;
     let mut inv = MpiInverse::new(params).map_err(|e| e.to_string())?;
-    let mut sum = 0.0;
-    for k in 0..n {
-        let y = fwd.forward(black_box(xs[k & (TABLE - 1)]));
-        sum += black_box(inv.inverse(black_box(y))).to_f64();
-    }
-    Ok(sum)
+    Ok(cycle(&xs, n, |&x, sum| {
+        let y = fwd.forward(black_box(x));
+        *sum += black_box(inv.inverse(black_box(y))).to_f64();
+    }))
 }
 
 fn run<T: Real>(path: &str, n: usize) -> Result<f64, String> {

@@ -61,6 +61,34 @@ fn rad_s<T: Real>(hz: T) -> T {
     hz * T::two_pi()
 }
 
+/// Checks a frequency field \[Hz\]: finite and > 0, and so in rad/s.
+fn check_hz<T: Real>(field: &'static str, hz: T) -> Result<(), ConfigError> {
+    positive(field, hz)?;
+    positive(field, rad_s(hz))?;
+    Ok(())
+}
+
+/// A config of one frequency field \[Hz\] (doc comments given): the
+/// struct and its `validate` ([`check_hz`]).
+macro_rules! frequency_config {
+    ($(#[$doc:meta])* $name:ident { $(#[$field_doc:meta])* $field:ident }) => {
+        $(#[$doc])*
+        #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct $name<T> {
+            $(#[$field_doc])*
+            pub $field: T,
+        }
+
+        impl<T: Real> $name<T> {
+            /// Checks every field.
+            pub fn validate(&self) -> Result<(), ConfigError> {
+                check_hz(stringify!($field), self.$field)
+            }
+        }
+    };
+}
+
 /// Steps longer than this many time constants of the slowest mode use the
 /// asymptotic form of the hold gains (exact to `e^{-100} < 1e-40`).
 const MAX_TIME_CONSTANTS: f64 = 100.0;
@@ -132,20 +160,11 @@ fn hold_gains<T: Real, const N: usize>(
 // First-order low-pass
 // ---------------------------------------------------------------------------
 
-/// Configuration of [`LowPass1`]: `y = w / (s + w) u`, `w = 2 pi cutoff_hz`.
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LowPass1Config<T> {
-    /// Cut-off (-3 dB) frequency \[Hz\], > 0 and finite.
-    pub cutoff_hz: T,
-}
-
-impl<T: Real> LowPass1Config<T> {
-    /// Checks every field (`cutoff_hz` > 0, finite).
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("cutoff_hz", self.cutoff_hz)?;
-        positive("cutoff_hz", rad_s(self.cutoff_hz))?;
-        Ok(())
+frequency_config! {
+    /// Configuration of [`LowPass1`]: `y = w / (s + w) u`, `w = 2 pi cutoff_hz`.
+    LowPass1Config {
+        /// Cut-off (-3 dB) frequency \[Hz\], > 0 and finite.
+        cutoff_hz
     }
 }
 
@@ -248,8 +267,7 @@ pub struct LowPass2Config<T> {
 impl<T: Real> LowPass2Config<T> {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("natural_freq_hz", self.natural_freq_hz)?;
-        positive("natural_freq_hz", rad_s(self.natural_freq_hz))?;
+        check_hz("natural_freq_hz", self.natural_freq_hz)?;
         positive("damping", self.damping)?;
         if self.damping > T::of(MAX_DAMPING) {
             return Err(ConfigError::new("damping", ErrorKind::OutOfRange));
@@ -369,23 +387,14 @@ impl<T: Real> LowPass2<T> {
 // Third-order state-variable (differentiating) filter
 // ---------------------------------------------------------------------------
 
-/// Configuration of [`StateVariableFilter`]: a triple real pole at
-/// `s = -w`, `w = 2 pi pole_hz`.
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StateVariableFilterConfig<T> {
-    /// Frequency of the triple pole \[Hz\], > 0 and finite. The -3 dB
-    /// bandwidth of the value output is `0.51 pole_hz`
-    /// (`sqrt(2^(1/3) - 1)`).
-    pub pole_hz: T,
-}
-
-impl<T: Real> StateVariableFilterConfig<T> {
-    /// Checks every field.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("pole_hz", self.pole_hz)?;
-        positive("pole_hz", rad_s(self.pole_hz))?;
-        Ok(())
+frequency_config! {
+    /// Configuration of [`StateVariableFilter`]: a triple real pole at
+    /// `s = -w`, `w = 2 pi pole_hz`.
+    StateVariableFilterConfig {
+        /// Frequency of the triple pole \[Hz\], > 0 and finite. The -3 dB
+        /// bandwidth of the value output is `0.51 pole_hz`
+        /// (`sqrt(2^(1/3) - 1)`).
+        pole_hz
     }
 }
 
@@ -567,21 +576,12 @@ impl<T: Real> StateVariableFilter<T> {
 // Regressor filter (SYNC step 3)
 // ---------------------------------------------------------------------------
 
-/// Configuration of [`RegressorFilter`]: `G(s) = lambda_f / (s + lambda_f)`,
-/// `lambda_f = 2 pi cutoff_hz`.
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RegressorFilterConfig<T> {
-    /// Cut-off frequency `lambda_f / (2 pi)` \[Hz\], > 0 and finite.
-    pub cutoff_hz: T,
-}
-
-impl<T: Real> RegressorFilterConfig<T> {
-    /// Checks every field.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("cutoff_hz", self.cutoff_hz)?;
-        positive("cutoff_hz", rad_s(self.cutoff_hz))?;
-        Ok(())
+frequency_config! {
+    /// Configuration of [`RegressorFilter`]: `G(s) = lambda_f / (s + lambda_f)`,
+    /// `lambda_f = 2 pi cutoff_hz`.
+    RegressorFilterConfig {
+        /// Cut-off frequency `lambda_f / (2 pi)` \[Hz\], > 0 and finite.
+        cutoff_hz
     }
 }
 

@@ -1,12 +1,17 @@
-//! The entry points shared by the ARC controllers: a tick checks the
-//! inputs, answers a bad tick from the fault guard, clamps the command
-//! correction to `+-(u_max - u_min)` and runs the law. [`CorrectedLaw`]
-//! is what a controller supplies; [`corrected_entry_points!`] writes its
-//! public `update`, `update_with_correction` and
-//! `update_with_correction_into` around [`tick`], and the commands-only
-//! `update_commands` and `update_commands_with_correction`: the same
-//! inlined [`tick`] with only the command, the flags and the saturation
-//! read, so that the diagnostics are not computed.
+//! The entry points of the controllers. [`entry_points!`] writes the
+//! public `update` and the commands-only `update_commands` of a controller
+//! around its inlined private `tick`: the same tick, with only the commands
+//! and the flags read in `update_commands`, so that the diagnostics are not
+//! computed.
+//!
+//! The ARC controllers share their tick too: it checks the inputs, answers
+//! a bad tick from the fault guard, clamps the command correction to
+//! `+-(u_max - u_min)` and runs the law. [`CorrectedLaw`] is what such a
+//! controller supplies; [`corrected_entry_points!`] writes its public
+//! `update`, `update_with_correction` and `update_with_correction_into`
+//! around [`tick`], and the commands-only `update_commands` and
+//! `update_commands_with_correction`, which read only the command, the
+//! flags and the saturation.
 
 use crate::control::fault::FaultFlags;
 use crate::num::{clamp_or, Real};
@@ -45,6 +50,37 @@ pub(crate) trait CorrectedLaw<T: Real> {
     /// The output of a bad tick with fault `cause`.
     fn bad(&mut self, cause: FaultFlags, dt: T) -> Self::Output;
 }
+
+/// The public `update` and `update_commands` of a controller, written into
+/// its `impl<T: Real>` block around its `#[inline(always)] fn tick(&mut
+/// self, meas, reference, dt) -> output`; `update_commands` picks the
+/// commands and the flags from the output with the expression given. Each
+/// takes the doc comments written above it.
+macro_rules! entry_points {
+    (
+        $(#[$doc:meta])*
+        fn update($meas:ty, $reference:ty) -> $out:ty;
+        $(#[$commands_doc:meta])*
+        fn update_commands(|$o:ident| $pick:expr) -> $commands:ty;
+    ) => {
+        $(#[$doc])*
+        pub fn update(&mut self, meas: &$meas, reference: &$reference, dt: T) -> $out {
+            self.tick(meas, reference, dt)
+        }
+
+        $(#[$commands_doc])*
+        pub fn update_commands(
+            &mut self,
+            meas: &$meas,
+            reference: &$reference,
+            dt: T,
+        ) -> $commands {
+            let $o = self.tick(meas, reference, dt);
+            $pick
+        }
+    };
+}
+pub(crate) use entry_points;
 
 /// One tick of `law`: inlined into each entry point so that each builds
 /// its output in place.

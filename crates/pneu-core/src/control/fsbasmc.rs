@@ -702,39 +702,23 @@ impl<T: Real, const H: usize> Fsbasmc<T, H> {
         }
     }
 
-    /// One control tick of period `dt` \[s\] with measurement `meas` and
-    /// reference `reference` (module docs for the law and the order of the
-    /// steps).
-    ///
-    /// Bad input (module docs; NaN/inf anywhere used, out-of-range
-    /// measurement, `dt` zero, negative, NaN or infinite) changes no state
-    /// and gives the held or, once latched, the safe (neutral) command with
-    /// `BAD_INPUT` and the cause flagged. The command is always finite and
-    /// inside `[u_min, u_max]`; a law that overflows counts as a bad tick
-    /// (`NONFINITE_COMMAND`).
-    pub fn update(
-        &mut self,
-        meas: &FsbasmcMeasurement<T>,
-        reference: &FsbasmcReference<T>,
-        dt: T,
-    ) -> FsbasmcOutput<T> {
-        self.tick(meas, reference, dt)
-    }
-
-    /// [`update`](Self::update) returning only the valve command and the
-    /// fault flags: the same law, state updates and fault handling (the
-    /// same bits), with the diagnostics not computed (for firmware loops).
-    pub fn update_commands(
-        &mut self,
-        meas: &FsbasmcMeasurement<T>,
-        reference: &FsbasmcReference<T>,
-        dt: T,
-    ) -> Guarded<T, 1> {
-        let out = self.tick(meas, reference, dt);
-        Guarded {
-            command: [out.command],
-            flags: out.diag.flags,
-        }
+    crate::control::entry::entry_points! {
+        /// One control tick of period `dt` \[s\] with measurement `meas` and
+        /// reference `reference` (module docs for the law and the order of the
+        /// steps).
+        ///
+        /// Bad input (module docs; NaN/inf anywhere used, out-of-range
+        /// measurement, `dt` zero, negative, NaN or infinite) changes no state
+        /// and gives the held or, once latched, the safe (neutral) command with
+        /// `BAD_INPUT` and the cause flagged. The command is always finite and
+        /// inside `[u_min, u_max]`; a law that overflows counts as a bad tick
+        /// (`NONFINITE_COMMAND`).
+        fn update(FsbasmcMeasurement<T>, FsbasmcReference<T>) -> FsbasmcOutput<T>;
+        /// [`update`](Self::update) returning only the valve command and the
+        /// fault flags: the same law, state updates and fault handling (the
+        /// same bits), with the diagnostics not computed (for firmware loops).
+        fn update_commands(|out| Guarded { command: [out.command], flags: out.diag.flags })
+            -> Guarded<T, 1>;
     }
 
     /// One tick, inlined into both entry points so that the commands-only

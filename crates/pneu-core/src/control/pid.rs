@@ -358,30 +358,14 @@ impl<T: Real> PidPosition<T> {
         self.guard.reset();
     }
 
-    /// One tick.
-    pub fn update(
-        &mut self,
-        meas: &PositionMeasurement<T>,
-        reference: &PositionReference<T>,
-        dt: T,
-    ) -> PidPositionOutput<T> {
-        self.tick(meas, reference, dt)
-    }
-
-    /// [`update`](Self::update) returning only the command and the fault
-    /// flags: the same law, state updates and fault handling (the same
-    /// bits), with the PID terms not returned (for firmware loops).
-    pub fn update_commands(
-        &mut self,
-        meas: &PositionMeasurement<T>,
-        reference: &PositionReference<T>,
-        dt: T,
-    ) -> Guarded<T, 1> {
-        let out = self.tick(meas, reference, dt);
-        Guarded {
-            command: [out.command],
-            flags: out.flags,
-        }
+    crate::control::entry::entry_points! {
+        /// One tick.
+        fn update(PositionMeasurement<T>, PositionReference<T>) -> PidPositionOutput<T>;
+        /// [`update`](Self::update) returning only the command and the fault
+        /// flags: the same law, state updates and fault handling (the same
+        /// bits), with the PID terms not returned (for firmware loops).
+        fn update_commands(|out| Guarded { command: [out.command], flags: out.flags })
+            -> Guarded<T, 1>;
     }
 
     /// One tick, inlined into both entry points.

@@ -564,34 +564,18 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         }
     }
 
-    /// One control tick (module doc): measurements, reference, period `dt`
-    /// \[s\]. Never panics, never allocates; `u1`, `u2` are finite, in
-    /// `[0, duty_max]`, and at most one is non-zero, for any input including
-    /// NaN and infinities. Bad inputs (see the module doc) update no state
-    /// and give the held or the safe command with the cause flagged.
-    pub fn update(
-        &mut self,
-        meas: &SoftRotaryMeasurement<T>,
-        reference: &SoftRotaryReference<T>,
-        dt: T,
-    ) -> SoftRotaryOutput<T> {
-        self.tick(meas, reference, dt)
-    }
-
-    /// [`update`](Self::update) returning only the duties `[u1, u2]` and the
-    /// fault flags: the same law, state updates and fault handling (the
-    /// same bits), with the diagnostics not computed (for firmware loops).
-    pub fn update_commands(
-        &mut self,
-        meas: &SoftRotaryMeasurement<T>,
-        reference: &SoftRotaryReference<T>,
-        dt: T,
-    ) -> Guarded<T, 2> {
-        let out = self.tick(meas, reference, dt);
-        Guarded {
-            command: [out.u1, out.u2],
-            flags: out.diag.flags,
-        }
+    crate::control::entry::entry_points! {
+        /// One control tick (module doc): measurements, reference, period `dt`
+        /// \[s\]. Never panics, never allocates; `u1`, `u2` are finite, in
+        /// `[0, duty_max]`, and at most one is non-zero, for any input including
+        /// NaN and infinities. Bad inputs (see the module doc) update no state
+        /// and give the held or the safe command with the cause flagged.
+        fn update(SoftRotaryMeasurement<T>, SoftRotaryReference<T>) -> SoftRotaryOutput<T>;
+        /// [`update`](Self::update) returning only the duties `[u1, u2]` and the
+        /// fault flags: the same law, state updates and fault handling (the
+        /// same bits), with the diagnostics not computed (for firmware loops).
+        fn update_commands(|out| Guarded { command: [out.u1, out.u2], flags: out.diag.flags })
+            -> Guarded<T, 2>;
     }
 
     /// One tick, inlined into both entry points so that the commands-only

@@ -27,7 +27,7 @@ use crate::control::arc_pressure::{
 };
 use crate::control::fault::{FaultFlags, Guarded};
 use crate::control::sync::{SyncConfig, SyncOutput, SyncPid};
-use crate::error::{ConfigError, InSection};
+use crate::error::{check_fields, ConfigError, InSection};
 use crate::num::Real;
 use crate::trajectory::RefSample;
 
@@ -39,6 +39,15 @@ pub struct CylinderControlConfig<T: Real> {
     pub motion: ArcMotionConfig<T>,
     /// ARC pressure controller (chamber B).
     pub pressure: ArcPressureConfig<T>,
+}
+
+impl<T: Real> CylinderControlConfig<T> {
+    /// Checks both controllers' configs (errors in sections `motion` and
+    /// `pressure`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        check_fields!(self; sections: motion, pressure);
+        Ok(())
+    }
 }
 
 /// Configuration of a [`SyncPair`].
@@ -82,27 +91,8 @@ impl<T: Real> SyncPairConfig<T> {
 
     /// Checks every part; errors are named `cylinder1.motion.gains.k2`, ...
     pub fn validate(&self) -> Result<(), ConfigError> {
-        self.cylinder1
-            .motion
-            .validate()
-            .in_section("motion")
-            .in_section("cylinder1")?;
-        self.cylinder1
-            .pressure
-            .validate()
-            .in_section("pressure")
-            .in_section("cylinder1")?;
-        self.cylinder2
-            .motion
-            .validate()
-            .in_section("motion")
-            .in_section("cylinder2")?;
-        self.cylinder2
-            .pressure
-            .validate()
-            .in_section("pressure")
-            .in_section("cylinder2")?;
-        self.sync.validate().in_section("sync")
+        check_fields!(self; sections: cylinder1, cylinder2, sync);
+        Ok(())
     }
 }
 
@@ -153,20 +143,12 @@ impl<T: Real> SyncPair<T> {
         Ok(Self {
             config,
             motion: [
-                ArcMotion::new(c1.motion)
-                    .in_section("motion")
-                    .in_section("cylinder1")?,
-                ArcMotion::new(c2.motion)
-                    .in_section("motion")
-                    .in_section("cylinder2")?,
+                in_part(ArcMotion::new(c1.motion), "cylinder1", "motion")?,
+                in_part(ArcMotion::new(c2.motion), "cylinder2", "motion")?,
             ],
             pressure: [
-                ArcPressure::new(c1.pressure)
-                    .in_section("pressure")
-                    .in_section("cylinder1")?,
-                ArcPressure::new(c2.pressure)
-                    .in_section("pressure")
-                    .in_section("cylinder2")?,
+                in_part(ArcPressure::new(c1.pressure), "cylinder1", "pressure")?,
+                in_part(ArcPressure::new(c2.pressure), "cylinder2", "pressure")?,
             ],
             sync: SyncPid::new(config.sync).in_section("sync")?,
         })
@@ -182,22 +164,13 @@ impl<T: Real> SyncPair<T> {
     pub fn set_config(&mut self, config: SyncPairConfig<T>) -> Result<(), ConfigError> {
         config.validate()?;
         let mut next = *self;
-        next.motion[0]
-            .set_config(config.cylinder1.motion)
-            .in_section("motion")
-            .in_section("cylinder1")?;
-        next.pressure[0]
-            .set_config(config.cylinder1.pressure)
-            .in_section("pressure")
-            .in_section("cylinder1")?;
-        next.motion[1]
-            .set_config(config.cylinder2.motion)
-            .in_section("motion")
-            .in_section("cylinder2")?;
-        next.pressure[1]
-            .set_config(config.cylinder2.pressure)
-            .in_section("pressure")
-            .in_section("cylinder2")?;
+        let (c1, c2) = (&config.cylinder1, &config.cylinder2);
+        let [motion1, motion2] = &mut next.motion;
+        let [pressure1, pressure2] = &mut next.pressure;
+        in_part(motion1.set_config(c1.motion), "cylinder1", "motion")?;
+        in_part(pressure1.set_config(c1.pressure), "cylinder1", "pressure")?;
+        in_part(motion2.set_config(c2.motion), "cylinder2", "motion")?;
+        in_part(pressure2.set_config(c2.pressure), "cylinder2", "pressure")?;
         next.sync.set_config(config.sync).in_section("sync")?;
         next.config = config;
         *self = next;
@@ -391,6 +364,15 @@ impl<T: Real> SyncPair<T> {
         };
         (commands, sync, sync_held)
     }
+}
+
+/// `result` with its error put in section `part` of section `cylinder`.
+fn in_part<R>(
+    result: Result<R, ConfigError>,
+    cylinder: &'static str,
+    part: &'static str,
+) -> Result<R, ConfigError> {
+    result.in_section(part).in_section(cylinder)
 }
 
 #[cfg(test)]

@@ -71,18 +71,27 @@ use crate::num::At;
 use crate::num::Real;
 use nalgebra::SVector;
 
+/// Checks that `v` has at least one entry and that all are finite.
+fn check_entries<T: Real, const K: usize>(
+    field: &'static str,
+    v: &SVector<T, K>,
+) -> Result<(), ConfigError> {
+    if K == 0 {
+        return Err(ConfigError::new(field, ErrorKind::OutOfRange));
+    }
+    for x in v.iter() {
+        finite(field, *x)?;
+    }
+    Ok(())
+}
+
 /// Checks a threshold vector: at least one entry, all finite, `t[0] == 0`,
 /// non-decreasing. Errors name `field` (the whole array).
 pub(crate) fn check_thresholds<T: Real, const K: usize>(
     field: &'static str,
     t: &SVector<T, K>,
 ) -> Result<(), ConfigError> {
-    if K == 0 {
-        return Err(ConfigError::new(field, ErrorKind::OutOfRange));
-    }
-    for i in 0..K {
-        finite(field, t[i])?;
-    }
+    check_entries(field, t)?;
     if t[0] != T::zero() {
         return Err(ConfigError::new(field, ErrorKind::OutOfRange));
     }
@@ -100,12 +109,7 @@ pub(crate) fn check_weights<T: Real, const K: usize>(
     field: &'static str,
     w: &SVector<T, K>,
 ) -> Result<(), ConfigError> {
-    if K == 0 {
-        return Err(ConfigError::new(field, ErrorKind::OutOfRange));
-    }
-    for i in 0..K {
-        finite(field, w[i])?;
-    }
+    check_entries(field, w)?;
     positive(field, w[0])?;
     let mut cum = T::zero();
     for i in 0..K {
