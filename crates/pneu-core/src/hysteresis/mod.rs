@@ -71,18 +71,17 @@ use crate::num::At;
 use crate::num::Real;
 use nalgebra::SVector;
 
-/// Checks that `v` has at least one entry and that all are finite.
-fn check_entries<T: Real, const K: usize>(
+/// Checks that `v` has at least one entry (`OutOfRange`) and that all are
+/// finite; returns the first.
+fn first_of_finite<T: Real, const K: usize>(
     field: &'static str,
     v: &SVector<T, K>,
-) -> Result<(), ConfigError> {
-    if K == 0 {
-        return Err(ConfigError::new(field, ErrorKind::OutOfRange));
-    }
+) -> Result<T, ConfigError> {
+    let mut first = None;
     for x in v.iter() {
-        finite(field, *x)?;
+        first.get_or_insert(finite(field, *x)?);
     }
-    Ok(())
+    first.ok_or(ConfigError::new(field, ErrorKind::OutOfRange))
 }
 
 /// Checks a threshold vector: at least one entry, all finite, `t[0] == 0`,
@@ -91,8 +90,7 @@ pub(crate) fn check_thresholds<T: Real, const K: usize>(
     field: &'static str,
     t: &SVector<T, K>,
 ) -> Result<(), ConfigError> {
-    check_entries(field, t)?;
-    if t[0] != T::zero() {
+    if first_of_finite(field, t)? != T::zero() {
         return Err(ConfigError::new(field, ErrorKind::OutOfRange));
     }
     for i in 1..K {
@@ -109,8 +107,7 @@ pub(crate) fn check_weights<T: Real, const K: usize>(
     field: &'static str,
     w: &SVector<T, K>,
 ) -> Result<(), ConfigError> {
-    check_entries(field, w)?;
-    positive(field, w[0])?;
+    positive(field, first_of_finite(field, w)?)?;
     let mut cum = T::zero();
     for i in 0..K {
         cum += w[i];
