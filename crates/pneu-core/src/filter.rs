@@ -61,7 +61,7 @@ fn rad_s<T: Real>(hz: T) -> T {
     hz * T::two_pi()
 }
 
-/// Checks a frequency field \[Hz\]: finite and > 0, and so in rad/s.
+/// Checks a frequency field \[Hz\]: finite and > 0 in Hz and in rad/s.
 fn check_hz<T: Real>(field: &'static str, hz: T) -> Result<(), ConfigError> {
     positive(field, hz)?;
     positive(field, rad_s(hz))?;
