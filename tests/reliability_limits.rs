@@ -48,12 +48,20 @@ fn narrowed(min: f64, max: f64, keep: f64, a: f64, b: f64) -> (f64, f64) {
     (min + (keep - min) * a, max - (max - keep) * b)
 }
 
-fn inside<T: Real>(u: T, lo: T, hi: T) -> bool {
-    u.is_finite() && lo <= u && u <= hi
+/// Moves the limits `[lo, hi]` (the preset's) in by [`narrowed`].
+fn narrow<T: Real>(lo: &mut T, hi: &mut T, keep: T, a: f64, b: f64) {
+    let (l, h) = narrowed(lo.to_f64(), hi.to_f64(), keep.to_f64(), a, b);
+    (*lo, *hi) = (t(l), t(h));
 }
 
 fn t<T: Real>(x: f64) -> T {
     T::of(x)
+}
+
+/// The phase of a good tick, or `None` for a bad one: the phase and
+/// whether the measurement is NaN.
+fn phase_or_bad(phase: Option<f64>) -> (f64, bool) {
+    phase.map_or((0.5, true), |p| (p, false))
 }
 
 fn cylinder<T: Real>(phase: f64, bad: bool) -> CylinderMeasurement<T> {
@@ -82,173 +90,126 @@ fn motion_ref<T: Real>(phase: f64) -> ArcMotionReference<T> {
     }
 }
 
-fn arc_pressure<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = ArcPressureConfig::<T>::sync_paper();
-    let mut c = ArcPressure::new(preset).unwrap();
+/// Runs `ops` on `c`: `Op::Retune(a, b)` through `retune(c, a, b)`, a good
+/// tick at phase `p` through `tick(c, Some(p))` and a bad one through
+/// `tick(c, None)`, which returns each command of the tick with the limits
+/// `(lo, hi)` of the config then in use. Every command must be finite and
+/// inside its limits.
+fn drive<T: Real, C, const N: usize>(
+    ops: &[Op],
+    c: &mut C,
+    retune: impl Fn(&mut C, f64, f64),
+    tick: impl Fn(&mut C, Option<f64>) -> [(T, T, T); N],
+) -> Result<(), TestCaseError> {
     for &op in ops {
-        let out = match op {
+        let commands = match op {
             Op::Retune(a, b) => {
-                let v = preset.valve;
-                let (lo, hi) = narrowed(
-                    v.u_min.to_f64(),
-                    v.u_max.to_f64(),
-                    preset.safe_command.to_f64(),
-                    a,
-                    b,
-                );
-                let mut k = preset;
-                (k.valve.u_min, k.valve.u_max) = (t(lo), t(hi));
-                let _ = c.set_config(k);
+                retune(c, a, b);
                 continue;
             }
-            Op::Good(p) => c.update(
-                &cylinder(p, false),
-                &PressureReference {
-                    p: t(2.0e5 + 3.0e5 * p),
-                    rate: T::zero(),
-                },
-                t(1e-3),
-            ),
-            Op::Bad => c.update(
-                &cylinder(0.5, true),
-                &PressureReference {
-                    p: t(3.0e5),
-                    rate: T::zero(),
-                },
-                t(1e-3),
-            ),
+            Op::Good(p) => tick(c, Some(p)),
+            Op::Bad => tick(c, None),
         };
-        let v = c.config().valve;
-        prop_assert!(
-            inside(out.command, v.u_min, v.u_max),
-            "{:?} outside [{:?}, {:?}]",
-            out.command,
-            v.u_min,
-            v.u_max
-        );
-    }
-    Ok(())
-}
-
-fn arc_motion<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = ArcMotionConfig::<T>::sync_paper();
-    let mut c = ArcMotion::new(preset).unwrap();
-    for &op in ops {
-        let out = match op {
-            Op::Retune(a, b) => {
-                let v = preset.valve;
-                let (lo, hi) = narrowed(
-                    v.u_min.to_f64(),
-                    v.u_max.to_f64(),
-                    preset.safe_command.to_f64(),
-                    a,
-                    b,
-                );
-                let mut k = preset;
-                (k.valve.u_min, k.valve.u_max) = (t(lo), t(hi));
-                let _ = c.set_config(k);
-                continue;
-            }
-            Op::Good(p) => c.update(&cylinder(p, false), &motion_ref(p), t(1e-3)),
-            Op::Bad => c.update(&cylinder(0.5, true), &motion_ref(0.5), t(1e-3)),
-        };
-        let v = c.config().valve;
-        prop_assert!(
-            inside(out.command, v.u_min, v.u_max),
-            "{:?} outside [{:?}, {:?}]",
-            out.command,
-            v.u_min,
-            v.u_max
-        );
-    }
-    Ok(())
-}
-
-fn sync_pair<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = SyncPairConfig::<T>::sync_paper();
-    let mut c = SyncPair::new(preset).unwrap();
-    for &op in ops {
-        let (meas, r) = match op {
-            Op::Retune(a, b) => {
-                let mut k = preset;
-                for (i, cyl) in [&mut k.cylinder1, &mut k.cylinder2].into_iter().enumerate() {
-                    // The two cylinders and their two valves get different limits.
-                    let (a, b) = if i == 0 { (a, b) } else { (b, a) };
-                    let v = cyl.motion.valve;
-                    let (lo, hi) = narrowed(
-                        v.u_min.to_f64(),
-                        v.u_max.to_f64(),
-                        cyl.motion.safe_command.to_f64(),
-                        a,
-                        b,
-                    );
-                    (cyl.motion.valve.u_min, cyl.motion.valve.u_max) = (t(lo), t(hi));
-                    let v = cyl.pressure.valve;
-                    let (lo, hi) = narrowed(
-                        v.u_min.to_f64(),
-                        v.u_max.to_f64(),
-                        cyl.pressure.safe_command.to_f64(),
-                        b,
-                        a,
-                    );
-                    (cyl.pressure.valve.u_min, cyl.pressure.valve.u_max) = (t(lo), t(hi));
-                }
-                let _ = c.set_config(k);
-                continue;
-            }
-            Op::Good(p) => (
-                [cylinder(p, false), cylinder(1.0 - p, false)],
-                motion_ref(p),
-            ),
-            Op::Bad => ([cylinder(0.5, true), cylinder(0.5, false)], motion_ref(0.5)),
-        };
-        let out = c.update(
-            &meas,
-            &SyncPairReference {
-                motion: r.motion,
-                counter: r.counter,
-            },
-            t(1e-3),
-        );
-        let k = c.config();
-        for (i, cyl) in [k.cylinder1, k.cylinder2].iter().enumerate() {
-            let (m, p) = (cyl.motion.valve, cyl.pressure.valve);
+        for (j, (u, lo, hi)) in commands.into_iter().enumerate() {
             prop_assert!(
-                inside(out.commands[i][0], m.u_min, m.u_max),
-                "cylinder {} motion {:?}",
-                i + 1,
-                out.commands[i][0]
-            );
-            prop_assert!(
-                inside(out.commands[i][1], p.u_min, p.u_max),
-                "cylinder {} pressure {:?}",
-                i + 1,
-                out.commands[i][1]
+                u.is_finite() && lo <= u && u <= hi,
+                "command {}: {:?} outside [{:?}, {:?}]",
+                j,
+                u,
+                lo,
+                hi
             );
         }
     }
     Ok(())
 }
 
+fn arc_pressure<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
+    let preset = ArcPressureConfig::<T>::sync_paper();
+    let retune = |c: &mut ArcPressure<T>, a, b| {
+        let mut k = preset;
+        narrow(&mut k.valve.u_min, &mut k.valve.u_max, preset.safe_command, a, b);
+        let _ = c.set_config(k);
+    };
+    drive(ops, &mut ArcPressure::new(preset).unwrap(), retune, |c, phase| {
+        let (meas, p) = match phase {
+            Some(p) => (cylinder(p, false), 2.0e5 + 3.0e5 * p),
+            None => (cylinder(0.5, true), 3.0e5),
+        };
+        let r = PressureReference {
+            p: t(p),
+            rate: T::zero(),
+        };
+        let out = c.update(&meas, &r, t(1e-3));
+        let v = c.config().valve;
+        [(out.command, v.u_min, v.u_max)]
+    })
+}
+
+fn arc_motion<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
+    let preset = ArcMotionConfig::<T>::sync_paper();
+    let retune = |c: &mut ArcMotion<T>, a, b| {
+        let mut k = preset;
+        narrow(&mut k.valve.u_min, &mut k.valve.u_max, preset.safe_command, a, b);
+        let _ = c.set_config(k);
+    };
+    drive(ops, &mut ArcMotion::new(preset).unwrap(), retune, |c, phase| {
+        let (p, bad) = phase_or_bad(phase);
+        let out = c.update(&cylinder(p, bad), &motion_ref(p), t(1e-3));
+        let v = c.config().valve;
+        [(out.command, v.u_min, v.u_max)]
+    })
+}
+
+fn sync_pair<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
+    let preset = SyncPairConfig::<T>::sync_paper();
+    let retune = |c: &mut SyncPair<T>, a, b| {
+        let mut k = preset;
+        for (i, cyl) in [&mut k.cylinder1, &mut k.cylinder2].into_iter().enumerate() {
+            // The two cylinders and their two valves get different limits.
+            let (a, b) = if i == 0 { (a, b) } else { (b, a) };
+            let (m, p) = (&mut cyl.motion, &mut cyl.pressure);
+            narrow(&mut m.valve.u_min, &mut m.valve.u_max, m.safe_command, a, b);
+            narrow(&mut p.valve.u_min, &mut p.valve.u_max, p.safe_command, b, a);
+        }
+        let _ = c.set_config(k);
+    };
+    drive(ops, &mut SyncPair::new(preset).unwrap(), retune, |c, phase| {
+        let (meas, r) = match phase {
+            Some(p) => (
+                [cylinder(p, false), cylinder(1.0 - p, false)],
+                motion_ref(p),
+            ),
+            None => ([cylinder(0.5, true), cylinder(0.5, false)], motion_ref(0.5)),
+        };
+        let r = SyncPairReference {
+            motion: r.motion,
+            counter: r.counter,
+        };
+        let out = c.update(&meas, &r, t(1e-3));
+        let k = c.config();
+        let (m1, p1) = (k.cylinder1.motion.valve, k.cylinder1.pressure.valve);
+        let (m2, p2) = (k.cylinder2.motion.valve, k.cylinder2.pressure.valve);
+        let [[u1m, u1p], [u2m, u2p]] = out.commands;
+        [
+            (u1m, m1.u_min, m1.u_max),
+            (u1p, p1.u_min, p1.u_max),
+            (u2m, m2.u_min, m2.u_max),
+            (u2p, p2.u_min, p2.u_max),
+        ]
+    })
+}
+
 fn fsbasmc<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
     let preset = FsbasmcConfig::<T>::vert_paper();
-    let mut c = Fsbasmc::<T, 5>::new(preset).unwrap();
-    for &op in ops {
-        let (meas, r) = match op {
-            Op::Retune(a, b) => {
-                let (lo, hi) = narrowed(
-                    preset.u_min.to_f64(),
-                    preset.u_max.to_f64(),
-                    preset.u_neutral.to_f64(),
-                    a,
-                    b,
-                );
-                let mut k = preset;
-                (k.u_min, k.u_max) = (t(lo), t(hi));
-                let _ = c.set_config(k);
-                continue;
-            }
-            Op::Good(p) => (
+    let retune = |c: &mut Fsbasmc<T, 5>, a, b| {
+        let mut k = preset;
+        narrow(&mut k.u_min, &mut k.u_max, preset.u_neutral, a, b);
+        let _ = c.set_config(k);
+    };
+    drive(ops, &mut Fsbasmc::new(preset).unwrap(), retune, |c, phase| {
+        let (meas, r) = match phase {
+            Some(p) => (
                 FsbasmcMeasurement {
                     pos: t(0.2 * p),
                     vel: t(0.1),
@@ -261,7 +222,7 @@ fn fsbasmc<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
                     jerk: T::zero(),
                 },
             ),
-            Op::Bad => (
+            None => (
                 FsbasmcMeasurement {
                     pos: t(f64::NAN),
                     vel: T::zero(),
@@ -272,78 +233,46 @@ fn fsbasmc<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
         };
         let out = c.update(&meas, &r, t(1e-3));
         let k = c.config();
-        prop_assert!(
-            inside(out.command, k.u_min, k.u_max),
-            "{:?} outside [{:?}, {:?}]",
-            out.command,
-            k.u_min,
-            k.u_max
-        );
-    }
-    Ok(())
+        [(out.command, k.u_min, k.u_max)]
+    })
 }
 
 fn pid_position<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
     let preset = rel_common::pid_position_config::<T>();
-    let mut c = PidPosition::new(preset).unwrap();
-    for &op in ops {
-        let out = match op {
-            Op::Retune(a, b) => {
-                let (lo, hi) = narrowed(0.0, 10.0, 5.0, a, b);
-                let mut k = preset;
-                (k.pid.out_min, k.pid.out_max) = (t(lo), t(hi));
-                let _ = c.set_config(k);
-                continue;
-            }
-            // Far from the reference: the command saturates at a limit.
-            Op::Good(p) => c.update(
-                &PositionMeasurement {
-                    x: t(0.5 * p),
-                    v: T::zero(),
-                },
-                &PositionReference {
-                    x: t(0.5 * (1.0 - p)),
-                    v: T::zero(),
-                },
-                t(1e-3),
-            ),
-            Op::Bad => c.update(
-                &PositionMeasurement {
-                    x: t(f64::NAN),
-                    v: T::zero(),
-                },
-                &PositionReference {
-                    x: T::zero(),
-                    v: T::zero(),
-                },
-                t(1e-3),
-            ),
+    let retune = |c: &mut PidPosition<T>, a, b| {
+        let (lo, hi) = narrowed(0.0, 10.0, 5.0, a, b);
+        let mut k = preset;
+        (k.pid.out_min, k.pid.out_max) = (t(lo), t(hi));
+        let _ = c.set_config(k);
+    };
+    drive(ops, &mut PidPosition::new(preset).unwrap(), retune, |c, phase| {
+        // Far from the reference: the command saturates at a limit.
+        let (x, x_ref) = match phase {
+            Some(p) => (t(0.5 * p), t(0.5 * (1.0 - p))),
+            None => (t(f64::NAN), T::zero()),
         };
+        let meas = PositionMeasurement { x, v: T::zero() };
+        let r = PositionReference {
+            x: x_ref,
+            v: T::zero(),
+        };
+        let out = c.update(&meas, &r, t(1e-3));
         let k = c.config().pid;
-        prop_assert!(
-            inside(out.command, k.out_min, k.out_max),
-            "{:?} outside [{:?}, {:?}]",
-            out.command,
-            k.out_min,
-            k.out_max
-        );
-    }
-    Ok(())
+        [(out.command, k.out_min, k.out_max)]
+    })
 }
 
 fn soft_rotary<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
     let preset = SoftRotaryConfig::<T>::soft_paper();
-    let mut c: SoftRotary<T> = SoftRotary::new(preset).unwrap();
-    for &op in ops {
-        let (theta, pressure) = match op {
-            Op::Retune(a, _) => {
-                let mut k = preset;
-                k.duty_max = t(0.05 + 0.95 * a);
-                let _ = c.set_config(k);
-                continue;
-            }
-            Op::Good(p) => (t(4.0 * p), t(1.0e5 + 0.9e5 * p)),
-            Op::Bad => (t(f64::NAN), t(1.5e5)),
+    let retune = |c: &mut SoftRotary<T>, a, _| {
+        let mut k = preset;
+        k.duty_max = t(0.05 + 0.95 * a);
+        let _ = c.set_config(k);
+    };
+    drive(ops, &mut SoftRotary::new(preset).unwrap(), retune, |c, phase| {
+        let (theta, pressure) = match phase {
+            Some(p) => (t(4.0 * p), t(1.0e5 + 0.9e5 * p)),
+            None => (t(f64::NAN), t(1.5e5)),
         };
         let out = c.update(
             &SoftRotaryMeasurement {
@@ -360,15 +289,8 @@ fn soft_rotary<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
             t(1e-3),
         );
         let d = c.config().duty_max;
-        prop_assert!(
-            inside(out.u1, T::zero(), d) && inside(out.u2, T::zero(), d),
-            "duties {:?}, {:?} outside [0, {:?}]",
-            out.u1,
-            out.u2,
-            d
-        );
-    }
-    Ok(())
+        [(out.u1, T::zero(), d), (out.u2, T::zero(), d)]
+    })
 }
 
 proptest! {

@@ -17,15 +17,19 @@ pub const CYL: &[(f64, f64)] = &[
     (1.0e5, 7.0e5),
     (5.0e5, 7.0e5),
 ];
-/// Motion reference ranges: pos, vel, acc, jerk, counter p, counter rate.
-pub const MREF: &[(f64, f64)] = &[
+/// Motion reference ranges: pos, vel, acc, jerk, counter p, counter rate,
+/// then the valve-command correction of the ARC controllers \[V\].
+pub const MREF_CORRECTION: &[(f64, f64)] = &[
     (0.05, 0.45),
     (-0.3, 0.3),
     (-5.0, 5.0),
     (-100.0, 100.0),
     (2.0e5, 4.0e5),
     (-1.0e4, 1.0e4),
+    (-3.0, 3.0),
 ];
+/// Motion reference ranges without the correction.
+pub const MREF: &[(f64, f64)] = MREF_CORRECTION.split_at(6).0;
 
 /// Special values every float input is tried with.
 pub const SPECIALS: [f64; 14] = [

@@ -1,5 +1,8 @@
 extern crate std;
 use super::*;
+use pneu_testkit::approx::{rel, worst_rel};
+use pneu_testkit::reference::iso6358_flow_function;
+use pneu_testkit::widen;
 use proptest::prelude::*;
 use std::vec::Vec;
 
@@ -18,22 +21,7 @@ fn iso(c_lsb: f64, b: f64, m: f64, l: f64) -> Iso6358<f64> {
 /// plus the documented laminar line (independent of the implementation's
 /// `y (2 - y)` rewriting).
 fn iso_ref(c: f64, b: f64, m: f64, l: f64, p_up: f64, p_down: f64, t: f64) -> f64 {
-    let ell = |r: f64| (1.0 - ((r - b) / (1.0 - b)).powi(2)).powf(m);
-    let r = p_down / p_up;
-    let f = if r <= b {
-        1.0
-    } else if r <= l {
-        ell(r)
-    } else if r < 1.0 {
-        ell(l) * (1.0 - r) / (1.0 - l)
-    } else {
-        0.0
-    };
-    RHO_REF * c * (T_REF / t).sqrt() * p_up * f
-}
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
+    RHO_REF * c * (T_REF / t).sqrt() * p_up * iso6358_flow_function(p_down / p_up, b, m, l)
 }
 
 fn configs() -> Vec<(f64, f64, f64)> {
@@ -481,29 +469,25 @@ fn orifice_area_variant_nan_and_validation() {
     );
 }
 
+/// f32 pressures `(p_up, p_down)`: p_up from 1 to 6 bar in 0.1 bar steps,
+/// p_down from 0 to just below p_up in 200 steps.
+fn f32_pressure_grid() -> impl Iterator<Item = (f32, f32)> {
+    (0..=50).flat_map(|i| {
+        let pu = (1.0e5 + 1.0e4 * i as f64) as f32;
+        (0..=200).map(move |j| (pu, (pu as f64 * j as f64 / 200.0 * 0.99999) as f32))
+    })
+}
+
 #[test]
 fn orifice_f32_agrees_with_f64() {
     let o32 = Orifice::<f32>::new(OrificeConfig::air(2.0e-6, 0.7, 0.3).with_lambda(0.99)).unwrap();
     let c = o32.config();
-    let o64 = Orifice::<f64>::new(OrificeConfig {
-        a_e: c.a_e as f64,
-        c_q: c.c_q as f64,
-        b: c.b as f64,
-        lambda: c.lambda as f64,
-        gamma: c.gamma as f64,
-        r_gas: c.r_gas as f64,
-    })
-    .unwrap();
-    let mut worst = 0.0f64;
-    for i in 0..=50 {
-        for j in 0..=200 {
-            let pu = (1.0e5 + 1.0e4 * i as f64) as f32;
-            let pd = (pu as f64 * j as f64 / 200.0 * 0.99999) as f32;
-            let q32 = o32.mass_flow(pu, pd, 293.15) as f64;
-            let q64 = o64.mass_flow(pu as f64, pd as f64, 293.15f32 as f64);
-            worst = worst.max(rel(q32, q64));
-        }
-    }
+    let o64 =
+        Orifice::new(widen!(c => OrificeConfig { a_e, c_q, b, lambda, gamma, r_gas })).unwrap();
+    let worst = worst_rel(f32_pressure_grid().map(|(pu, pd)| {
+        let q64 = o64.mass_flow(pu as f64, pd as f64, 293.15f32 as f64);
+        (o32.mass_flow(pu, pd, 293.15) as f64, q64)
+    }));
     assert!(worst < 1e-5, "{worst}");
 }
 
@@ -628,25 +612,11 @@ fn isentropic_nan_out_of_range_validation() {
 fn isentropic_f32_agrees_with_f64() {
     let s32 = Isentropic::<f32>::new(IsentropicConfig::vert_paper(2.0e-3)).unwrap();
     let c = s32.config();
-    let s64 = Isentropic::<f64>::new(IsentropicConfig {
-        c_d: c.c_d as f64,
-        c_0: c.c_0 as f64,
-        w: c.w as f64,
-        k: c.k as f64,
-        c_r: c.c_r as f64,
-        c_k: c.c_k as f64,
-    })
-    .unwrap();
-    let mut worst = 0.0f64;
-    for i in 0..=50 {
-        for j in 0..=200 {
-            let pu = (1.0e5 + 1.0e4 * i as f64) as f32;
-            let pd = (pu as f64 * j as f64 / 200.0 * 0.99999) as f32;
-            let q32 = s32.mass_flow(1e-4, pu, pd, 293.15) as f64;
-            let q64 = s64.mass_flow(1e-4f32 as f64, pu as f64, pd as f64, 293.15f32 as f64);
-            worst = worst.max(rel(q32, q64));
-        }
-    }
+    let s64 = Isentropic::new(widen!(c => IsentropicConfig { c_d, c_0, w, k, c_r, c_k })).unwrap();
+    let worst = worst_rel(f32_pressure_grid().map(|(pu, pd)| {
+        let q64 = s64.mass_flow(1e-4f32 as f64, pu as f64, pd as f64, 293.15f32 as f64);
+        (s32.mass_flow(1e-4, pu, pd, 293.15) as f64, q64)
+    }));
     assert!(worst < 1e-5, "{worst}");
 }
 

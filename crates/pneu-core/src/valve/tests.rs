@@ -1,34 +1,23 @@
 extern crate std;
 use super::*;
 use crate::consts::{RHO_REF, T_REF};
+use pneu_testkit::approx::{rel, worst_rel};
+use pneu_testkit::reference::iso6358_flow_function;
+use pneu_testkit::widen;
 use proptest::prelude::*;
 
 const PS: f64 = 6.0e5;
 const PE: f64 = 1.013e5;
 
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
-}
-
-/// ISO 6358 (SOFT eq. 1, plus the laminar line) written out.
+/// ISO 6358 (SOFT eq. 1, plus the laminar line) written out, signed by
+/// the flow direction.
 fn iso_ref(cfg: &Iso6358Config<f64>, c: f64, p1: f64, p2: f64, t: f64) -> f64 {
     let (up, down, s) = if p1 >= p2 {
         (p1, p2, 1.0)
     } else {
         (p2, p1, -1.0)
     };
-    let (b, m, l) = (cfg.b, cfg.m, cfg.laminar_ratio);
-    let ell = |r: f64| (1.0 - ((r - b) / (1.0 - b)).powi(2)).powf(m);
-    let r = down / up;
-    let f = if r <= b {
-        1.0
-    } else if r <= l {
-        ell(r)
-    } else if r < 1.0 {
-        ell(l) * (1.0 - r) / (1.0 - l)
-    } else {
-        0.0
-    };
+    let f = iso6358_flow_function(down / up, cfg.b, cfg.m, cfg.laminar_ratio);
     s * cfg.rho_ref * c * (cfg.t_ref / t).sqrt() * up * f
 }
 
@@ -602,24 +591,11 @@ fn pwm_units_and_validation() {
 fn valves_f32_agree_with_f64() {
     let v32 = DirectionalValve::new(ProportionalValveConfig::<f32>::mpye_5_1_8_hf()).unwrap();
     let c = v32.config();
-    let widen = |f: Iso6358Config<f32>| Iso6358Config {
-        conductance: f.conductance as f64,
-        b: f.b as f64,
-        m: f.m as f64,
-        laminar_ratio: f.laminar_ratio as f64,
-        t_ref: f.t_ref as f64,
-        rho_ref: f.rho_ref as f64,
-    };
-    let v64 = DirectionalValve::new(ProportionalValveConfig {
-        flow: widen(c.flow),
-        leak_conductance: c.leak_conductance as f64,
-        k_v: c.k_v as f64,
-        u_neutral: c.u_neutral as f64,
-        u_min: c.u_min as f64,
-        u_max: c.u_max as f64,
-        x_max: c.x_max as f64,
-        tau: c.tau as f64,
-    })
+    let v64 = DirectionalValve::new(widen!(c => ProportionalValveConfig {
+        leak_conductance, k_v, u_neutral, u_min, u_max, x_max, tau,
+    } with {
+        flow: widen!(c.flow => Iso6358Config { conductance, b, m, laminar_ratio, t_ref, rho_ref }),
+    }))
     .unwrap();
     let mut worst = 0.0f64;
     for iu in 0..=40 {
@@ -658,28 +634,16 @@ fn valves_f32_agree_with_f64() {
     assert!(worst < 1e-5, "{worst}");
     let p32 = PwmValve::new(PwmValveConfig::<f32>::soft_paper()).unwrap();
     let c = p32.config();
-    let p64 = PwmValve::new(PwmValveConfig {
-        k_c1: c.k_c1 as f64,
-        k_c0: c.k_c0 as f64,
-        b: c.b as f64,
-        m: c.m as f64,
-        laminar_ratio: c.laminar_ratio as f64,
-        t_ref: c.t_ref as f64,
-        rho_ref: c.rho_ref as f64,
-    })
+    let p64 = PwmValve::new(widen!(c => PwmValveConfig {
+        k_c1, k_c0, b, m, laminar_ratio, t_ref, rho_ref,
+    }))
     .unwrap();
-    let mut worst = 0.0f64;
-    for iu in 1..=20 {
-        for ip in 0..=50 {
-            let u = 0.05f32 * iu as f32;
-            let p = 1.05e5f32 + 3.9e3 * ip as f32;
-            let a = p32.charge_flow(u, 3e5, p, 293.15) as f64;
-            let b = p64.charge_flow(u as f64, 3e5, p as f64, 293.15f32 as f64);
-            if b != 0.0 {
-                worst = worst.max(rel(a, b));
-            }
-        }
-    }
+    let duties = (1..=20).map(|iu| 0.05f32 * iu as f32);
+    let grid = duties.flat_map(|u| (0..=50).map(move |ip| (u, 1.05e5f32 + 3.9e3 * ip as f32)));
+    let worst = worst_rel(grid.filter_map(|(u, p)| {
+        let b = p64.charge_flow(u as f64, 3e5, p as f64, 293.15f32 as f64);
+        (b != 0.0).then(|| (p32.charge_flow(u, 3e5, p, 293.15) as f64, b))
+    }));
     assert!(worst < 1e-5, "{worst}");
 }
 

@@ -1,5 +1,5 @@
 use crate::chamber::{Cylinder, CylinderConfig, Polytropic, PolytropicConfig};
-use crate::control::arc_pressure::CylinderMeasurement;
+use crate::control::arc_pressure::{CylinderMeasurement, PressureReference};
 use crate::friction::{Piston, PistonConfig, Stribeck, StribeckConfig};
 use crate::num::Real;
 use crate::valve::{ChamberValve, ProportionalValveConfig};
@@ -158,5 +158,36 @@ impl<T: Real> Plant<T> {
             p_b,
             p_s: self.cfg.p_s,
         }
+    }
+}
+
+/// The counter-pressure reference of the ARC tests: 0.2 MPa gauge,
+/// constant.
+pub(crate) fn p_bd<T: Real>() -> PressureReference<T> {
+    PressureReference::constant_gauge(T::of(2.0e5), T::of(crate::consts::P_ATM))
+}
+
+/// One input of the ARC controllers' hostile property tests: mostly a
+/// plausible magnitude (unit scale or a pressure), else any float, NaN or
+/// zero.
+pub(crate) fn any_input() -> impl proptest::strategy::Strategy<Value = f64> {
+    use proptest::prelude::*;
+    prop_oneof![
+        3 => -1.0f64..1.0,
+        3 => 0.0f64..8.0e5,
+        1 => prop::num::f64::ANY,
+        1 => Just(f64::NAN),
+        1 => Just(0.0),
+    ]
+}
+
+/// The cylinder measurement `(x, v, p_a, p_b, p_s)` of `t[0..5]`.
+pub(crate) fn measurement(t: &[f64]) -> CylinderMeasurement<f64> {
+    CylinderMeasurement {
+        x: t[0],
+        v: t[1],
+        p_a: t[2],
+        p_b: t[3],
+        p_s: t[4],
     }
 }

@@ -1,10 +1,11 @@
 extern crate std;
-use super::test_plant::{Plant, PlantConfig};
+use super::test_plant::{any_input, measurement, p_bd, Plant, PlantConfig};
 use super::*;
 use crate::consts::P_ATM;
 use crate::control::arc_pressure::{ArcPressure, ArcPressureConfig, ScalarAdaptationConfig};
 use crate::error::ErrorKind;
 use crate::trajectory::{SmoothStep, SmoothStepConfig, Trajectory};
+use pneu_testkit::refusals;
 use proptest::prelude::*;
 use std::vec::Vec;
 
@@ -24,10 +25,6 @@ impl Rec {
     fn v3(&self) -> f64 {
         0.5 * (self.z2 * self.z2 + self.z3 * self.z3)
     }
-}
-
-fn p_bd<T: Real>() -> PressureReference<T> {
-    PressureReference::constant_gauge(T::of(2.0e5), T::of(P_ATM))
 }
 
 struct Setup<T: Real> {
@@ -119,33 +116,27 @@ fn rms(r: &[Rec], f: impl Fn(&Rec) -> f64) -> f64 {
 /// SYNC's step with the true model and no disturbance: small
 /// tracking error, small counter-pressure error, and C_q^ stays at the
 /// truth (1).
-fn true_model_tracks<T: Real>() -> (f64, f64, f64, f64) {
+fn true_model_tracks<T: Real>(label: &str) {
     let r = run(&Setup::<T>::sync_paper(3.0));
     let max_z1 = max_abs(&r, |x| x.z1);
     let final_z1 = r.last().unwrap().z1.abs();
     let max_pb = max_abs(&r, |x| x.p_b_err);
     let cq_err = max_abs(&r, |x| x.c_q - 1.0);
-    (max_z1, final_z1, max_pb, cq_err)
+    std::println!("{label}: max |z1| {max_z1:.3e} m, |z1(3 s)| {final_z1:.3e} m, max |p_b - p_bd| {max_pb:.1} Pa, max |C_q^ - 1| {cq_err:.2e}");
+    assert!(max_z1 < 5.0e-4, "{max_z1}");
+    assert!(final_z1 < 1.0e-4, "{final_z1}");
+    assert!(max_pb < 1.0e3, "{max_pb}");
+    assert!(cq_err < 1.0e-2, "{cq_err}");
 }
 
 #[test]
 fn true_model_tracks_the_seed_step_f64() {
-    let (max_z1, final_z1, max_pb, cq_err) = true_model_tracks::<f64>();
-    std::println!("f64: max |z1| {max_z1:.3e} m, |z1(3 s)| {final_z1:.3e} m, max |p_b - p_bd| {max_pb:.1} Pa, max |C_q^ - 1| {cq_err:.2e}");
-    assert!(max_z1 < 5.0e-4, "{max_z1}");
-    assert!(final_z1 < 1.0e-4, "{final_z1}");
-    assert!(max_pb < 1.0e3, "{max_pb}");
-    assert!(cq_err < 1.0e-2, "{cq_err}");
+    true_model_tracks::<f64>("f64");
 }
 
 #[test]
 fn true_model_tracks_the_seed_step_f32() {
-    let (max_z1, final_z1, max_pb, cq_err) = true_model_tracks::<f32>();
-    std::println!("f32: max |z1| {max_z1:.3e} m, |z1(3 s)| {final_z1:.3e} m, max |p_b - p_bd| {max_pb:.1} Pa, max |C_q^ - 1| {cq_err:.2e}");
-    assert!(max_z1 < 5.0e-4, "{max_z1}");
-    assert!(final_z1 < 1.0e-4, "{final_z1}");
-    assert!(max_pb < 1.0e3, "{max_pb}");
-    assert!(cq_err < 1.0e-2, "{cq_err}");
+    true_model_tracks::<f32>("f32");
 }
 
 /// SYNC eq. 29 after a disturbance: a 30 kPa step of p_a in the
@@ -274,57 +265,25 @@ fn err_at(c: ArcMotionConfig<f64>, path: &str, kind: ErrorKind) {
 fn config_errors_name_the_field() {
     let ok = ArcMotionConfig::<f64>::sync_paper();
     assert!(ArcMotion::new(ok).is_ok());
-    let mut c = ok;
-    c.gains.k2 = 0.0;
-    err_at(c, "gains.k2", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.gains.h3 = f64::NAN;
-    err_at(c, "gains.h3", ErrorKind::NotFinite);
-    let mut c = ok;
-    c.mass = -2.0;
-    err_at(c, "mass", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.valve.flow.b = 1.5;
-    err_at(c, "valve.flow.b", ErrorKind::OutOfRange);
-    let mut c = ok;
-    c.friction.f_s = 10.0;
-    err_at(c, "friction.f_s", ErrorKind::BoundsReversed);
-    let mut c = ok;
-    c.d_f0.min = 100.0;
-    err_at(c, "d_f0.min", ErrorKind::BoundsReversed);
-    let mut c = ok;
-    c.d_pa0.gamma = 0.0;
-    err_at(c, "d_pa0.gamma", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.c_q.rls.p0[0] = -1.0;
-    err_at(c, "c_q.rls.p0", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.c_q.rls.theta_min[0] = 0.0;
-    err_at(c, "c_q.rls.theta_min", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.c_q.filter.cutoff_hz = f64::INFINITY;
-    err_at(c, "c_q.filter.cutoff_hz", ErrorKind::NotFinite);
-    let mut c = ok;
-    c.c_q.min_excitation = -1.0;
-    err_at(c, "c_q.min_excitation", ErrorKind::Negative);
-    let mut c = ok;
-    c.accel_filter.pole_hz = 0.0;
-    err_at(c, "accel_filter.pole_hz", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.limits.v_max = 0.0;
-    err_at(c, "limits.v_max", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.cylinder.stroke = 0.0;
-    err_at(c, "cylinder.stroke", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.gas.alpha = 0.0;
-    err_at(c, "gas.alpha", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.safe_command = 11.0;
-    err_at(c, "safe_command", ErrorKind::OutOfRange);
-    let mut c = ok;
-    c.fault.latch_after = 0;
-    err_at(c, "fault.latch_after", ErrorKind::NotPositive);
+    refusals! { ok, |c| err_at;
+        c.gains.k2 = 0.0 => "gains.k2", ErrorKind::NotPositive;
+        c.gains.h3 = f64::NAN => "gains.h3", ErrorKind::NotFinite;
+        c.mass = -2.0 => "mass", ErrorKind::NotPositive;
+        c.valve.flow.b = 1.5 => "valve.flow.b", ErrorKind::OutOfRange;
+        c.friction.f_s = 10.0 => "friction.f_s", ErrorKind::BoundsReversed;
+        c.d_f0.min = 100.0 => "d_f0.min", ErrorKind::BoundsReversed;
+        c.d_pa0.gamma = 0.0 => "d_pa0.gamma", ErrorKind::NotPositive;
+        c.c_q.rls.p0[0] = -1.0 => "c_q.rls.p0", ErrorKind::NotPositive;
+        c.c_q.rls.theta_min[0] = 0.0 => "c_q.rls.theta_min", ErrorKind::NotPositive;
+        c.c_q.filter.cutoff_hz = f64::INFINITY => "c_q.filter.cutoff_hz", ErrorKind::NotFinite;
+        c.c_q.min_excitation = -1.0 => "c_q.min_excitation", ErrorKind::Negative;
+        c.accel_filter.pole_hz = 0.0 => "accel_filter.pole_hz", ErrorKind::NotPositive;
+        c.limits.v_max = 0.0 => "limits.v_max", ErrorKind::NotPositive;
+        c.cylinder.stroke = 0.0 => "cylinder.stroke", ErrorKind::NotPositive;
+        c.gas.alpha = 0.0 => "gas.alpha", ErrorKind::NotPositive;
+        c.safe_command = 11.0 => "safe_command", ErrorKind::OutOfRange;
+        c.fault.latch_after = 0 => "fault.latch_after", ErrorKind::NotPositive;
+    }
 }
 
 /// The friction and slope evaluated together equal `Stribeck::force`
@@ -835,26 +794,16 @@ fn rls_is_not_updated_without_excitation() {
     assert!(idle > 1000, "{idle}");
 }
 
-fn any_f64() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        3 => -1.0f64..1.0,
-        3 => 0.0f64..8.0e5,
-        1 => prop::num::f64::ANY,
-        1 => Just(f64::NAN),
-        1 => Just(0.0),
-    ]
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
     #[test]
     fn update_never_panics_and_commands_stay_in_limits(
-        ticks in proptest::collection::vec(proptest::array::uniform13(any_f64()), 1..40)
+        ticks in proptest::collection::vec(proptest::array::uniform13(any_input()), 1..40)
     ) {
         let c = ArcMotionConfig::<f64>::sync_paper();
         let mut m = ArcMotion::new(c).unwrap();
         for t in ticks {
-            let meas = CylinderMeasurement { x: t[0], v: t[1], p_a: t[2], p_b: t[3], p_s: t[4] };
+            let meas = measurement(&t);
             let r = ArcMotionReference {
                 motion: crate::trajectory::RefSample { pos: t[5], vel: t[6], acc: t[7], jerk: t[8] },
                 counter: PressureReference { p: t[9], rate: t[10] },

@@ -2,8 +2,10 @@ extern crate std;
 use super::*;
 use crate::chamber::Polytropic;
 use crate::consts::P_ATM;
+use crate::control::arc_motion::test_plant::{any_input, measurement, p_bd};
 use crate::error::ErrorKind;
 use crate::trajectory::{SmoothStep, SmoothStepConfig, Trajectory};
+use pneu_testkit::refusals;
 use proptest::prelude::*;
 use std::vec::Vec;
 
@@ -80,10 +82,6 @@ impl<T: Real> ChamberSim<T> {
             p_s: self.p_s,
         }
     }
-}
-
-fn p_bd<T: Real>() -> PressureReference<T> {
-    PressureReference::constant_gauge(T::of(2.0e5), T::of(P_ATM))
 }
 
 /// Runs the pressure loop at 1 kHz for `duration` s; returns (t, z) per
@@ -242,45 +240,21 @@ fn err_at(c: ArcPressureConfig<f64>, path: &str, kind: ErrorKind) {
 fn config_errors_name_the_field() {
     let ok = ArcPressureConfig::<f64>::sync_paper();
     assert!(ArcPressure::new(ok).is_ok());
-    let mut c = ok;
-    c.gains.k = -1.0;
-    err_at(c, "gains.k", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.gains.eps = 0.0;
-    err_at(c, "gains.eps", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.gains.h = -1.0;
-    err_at(c, "gains.h", ErrorKind::Negative);
-    let mut c = ok;
-    c.adaptation.max = -2.0e5;
-    err_at(c, "adaptation.min", ErrorKind::BoundsReversed);
-    let mut c = ok;
-    c.valve.u_neutral = 12.0;
-    err_at(c, "valve.u_neutral", ErrorKind::OutOfRange);
-    let mut c = ok;
-    c.gas.temperature = f64::NAN;
-    err_at(c, "gas.temperature", ErrorKind::NotFinite);
-    let mut c = ok;
-    c.cylinder.area = 0.0;
-    err_at(c, "cylinder.area", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.c_q_min = 0.0;
-    err_at(c, "c_q_min", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.c_q_initial = 3.0;
-    err_at(c, "c_q_initial", ErrorKind::OutOfRange);
-    let mut c = ok;
-    c.limits.p_max = f64::INFINITY;
-    err_at(c, "limits.p_max", ErrorKind::NotFinite);
-    let mut c = ok;
-    c.limits.position_margin = -0.1;
-    err_at(c, "limits.position_margin", ErrorKind::Negative);
-    let mut c = ok;
-    c.p_atm = 0.0;
-    err_at(c, "p_atm", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.safe_command = -0.5;
-    err_at(c, "safe_command", ErrorKind::OutOfRange);
+    refusals! { ok, |c| err_at;
+        c.gains.k = -1.0 => "gains.k", ErrorKind::NotPositive;
+        c.gains.eps = 0.0 => "gains.eps", ErrorKind::NotPositive;
+        c.gains.h = -1.0 => "gains.h", ErrorKind::Negative;
+        c.adaptation.max = -2.0e5 => "adaptation.min", ErrorKind::BoundsReversed;
+        c.valve.u_neutral = 12.0 => "valve.u_neutral", ErrorKind::OutOfRange;
+        c.gas.temperature = f64::NAN => "gas.temperature", ErrorKind::NotFinite;
+        c.cylinder.area = 0.0 => "cylinder.area", ErrorKind::NotPositive;
+        c.c_q_min = 0.0 => "c_q_min", ErrorKind::NotPositive;
+        c.c_q_initial = 3.0 => "c_q_initial", ErrorKind::OutOfRange;
+        c.limits.p_max = f64::INFINITY => "limits.p_max", ErrorKind::NotFinite;
+        c.limits.position_margin = -0.1 => "limits.position_margin", ErrorKind::Negative;
+        c.p_atm = 0.0 => "p_atm", ErrorKind::NotPositive;
+        c.safe_command = -0.5 => "safe_command", ErrorKind::OutOfRange;
+    }
 }
 
 /// The tick's terms recomputed from the module docs' formulas, for
@@ -405,8 +379,15 @@ fn leak_aware_split_is_continuous_and_reduces_to_the_plain_split() {
     }
 }
 
-#[test]
-fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
+/// The paper's controller after 20 ticks 800 Pa above the counter-pressure
+/// reference (piston at 0.2 m, moving), with its config, the reference and
+/// the measurement.
+fn warmed_up() -> (
+    ArcPressureConfig<f64>,
+    ArcPressure<f64>,
+    PressureReference<f64>,
+    CylinderMeasurement<f64>,
+) {
     let cfg = ArcPressureConfig::<f64>::sync_paper();
     let mut ctl = ArcPressure::new(cfg).unwrap();
     let r = p_bd::<f64>();
@@ -420,6 +401,12 @@ fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
     for _ in 0..20 {
         ctl.update(&meas, &r, 1e-3);
     }
+    (cfg, ctl, r, meas)
+}
+
+#[test]
+fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
+    let (cfg, mut ctl, r, meas) = warmed_up();
     let (d, last) = (ctl.disturbance_estimate(), ctl.last_command());
     let o1 = ctl.update(
         &CylinderMeasurement {
@@ -508,19 +495,7 @@ fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
 
 #[test]
 fn retuning_keeps_the_state_and_reset_restores_it() {
-    let cfg = ArcPressureConfig::<f64>::sync_paper();
-    let mut ctl = ArcPressure::new(cfg).unwrap();
-    let r = p_bd::<f64>();
-    let meas = CylinderMeasurement {
-        x: 0.2,
-        v: 0.1,
-        p_a: 4.0e5,
-        p_b: r.p + 800.0,
-        p_s: 6.0e5,
-    };
-    for _ in 0..20 {
-        ctl.update(&meas, &r, 1e-3);
-    }
+    let (cfg, mut ctl, r, meas) = warmed_up();
     ctl.set_flow_coefficient(1.2);
     let mut same = ctl;
     same.set_config(cfg).unwrap();
@@ -597,26 +572,16 @@ fn command_correction_is_added_before_the_limits() {
     assert_eq!((o.command, o.saturation), (10.0, Saturation::High));
 }
 
-fn any_f64() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        3 => -1.0f64..1.0,
-        3 => 0.0f64..8.0e5,
-        1 => prop::num::f64::ANY,
-        1 => Just(f64::NAN),
-        1 => Just(0.0),
-    ]
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
     #[test]
     fn update_never_panics_and_commands_stay_in_limits(
-        ticks in proptest::collection::vec(proptest::array::uniform9(any_f64()), 1..40)
+        ticks in proptest::collection::vec(proptest::array::uniform9(any_input()), 1..40)
     ) {
         let cfg = ArcPressureConfig::<f64>::sync_paper();
         let mut ctl = ArcPressure::new(cfg).unwrap();
         for t in ticks {
-            let meas = CylinderMeasurement { x: t[0], v: t[1], p_a: t[2], p_b: t[3], p_s: t[4] };
+            let meas = measurement(&t);
             let r = PressureReference { p: t[5], rate: t[6] };
             let o = ctl.update_with_correction(&meas, &r, t[7].abs() * 1e-2, t[8]);
             prop_assert!(o.command.is_finite() && (0.0..=10.0).contains(&o.command));
