@@ -2,7 +2,7 @@ extern crate std;
 use super::*;
 use pneu_testkit::approx::{rel, worst_rel};
 use pneu_testkit::reference::iso6358_flow_function;
-use pneu_testkit::widen;
+use pneu_testkit::{refusals, widen};
 use proptest::prelude::*;
 use std::vec::Vec;
 
@@ -33,6 +33,52 @@ fn configs() -> Vec<(f64, f64, f64)> {
         (0.2, 0.35, 0.98),
         (0.528, 0.7, 0.999),
     ]
+}
+
+/// Asserts that `f` is continuous at `x`: its values a relative 1e-13
+/// below and above `x` agree to 1e-9. Returns the value below.
+fn assert_continuous_at(f: impl Fn(f64) -> f64, x: f64) -> f64 {
+    let eps = 1e-13;
+    let (lo, hi) = (f(x * (1.0 - eps)), f(x * (1.0 + eps)));
+    assert!(rel(lo, hi) < 1e-9, "{x}: {lo} {hi}");
+    lo
+}
+
+/// Asserts `ordered(previous, next)` for the values of `f` along `points`,
+/// the first against `start`. Returns the last value.
+fn assert_ordered(
+    points: impl Iterator<Item = f64>,
+    f: impl Fn(f64) -> f64,
+    start: f64,
+    ordered: fn(f64, f64) -> bool,
+) -> f64 {
+    points.fold(start, |last, x| {
+        let y = f(x);
+        assert!(ordered(last, y), "{x}: {y} after {last}");
+        y
+    })
+}
+
+fn rising(a: f64, b: f64) -> bool {
+    a <= b
+}
+
+fn falling(a: f64, b: f64) -> bool {
+    a >= b
+}
+
+/// `n + 1` evenly spaced points `start + span * i / n`.
+fn spaced(start: f64, span: f64, n: u32) -> impl Iterator<Item = f64> {
+    (0..=n).map(move |i| start + span * i as f64 / n as f64)
+}
+
+/// Asserts that the law `bidir(p1, p2)` is antisymmetric in its two
+/// pressures and zero when they are equal, at each pair.
+fn assert_antisymmetric(bidir: impl Fn(f64, f64) -> f64, pairs: &[(f64, f64)]) {
+    for &(p1, p2) in pairs {
+        assert_eq!(bidir(p1, p2), -bidir(p2, p1));
+        assert_eq!(bidir(p1, p1), 0.0);
+    }
 }
 
 #[test]
@@ -67,20 +113,11 @@ fn iso_reference_values() {
 fn iso_continuity_at_b_and_laminar_threshold() {
     for (b, m, l) in configs() {
         let v = iso(2.0, b, m, l);
-        let eps = 1e-13;
-        let lo = v.flow_function(b * (1.0 - eps));
-        let hi = v.flow_function(b * (1.0 + eps));
-        assert!(rel(lo, hi) < 1e-9, "b: {lo} {hi}");
-        assert_eq!(lo, 1.0);
+        assert_eq!(assert_continuous_at(|r| v.flow_function(r), b), 1.0);
         if l < 1.0 {
-            let lo = v.flow_function(l * (1.0 - eps));
-            let hi = v.flow_function(l * (1.0 + eps));
-            assert!(rel(lo, hi) < 1e-9, "l = {l}: {lo} {hi}");
+            assert_continuous_at(|r| v.flow_function(r), l);
             // In pressures, across the threshold at fixed p_up.
-            let pd = P_S * l;
-            let lo = v.mass_flow(P_S, pd * (1.0 - eps), 293.15);
-            let hi = v.mass_flow(P_S, pd * (1.0 + eps), 293.15);
-            assert!(rel(lo, hi) < 1e-9, "l = {l}: {lo} {hi}");
+            assert_continuous_at(|pd| v.mass_flow(P_S, pd, 293.15), P_S * l);
         }
     }
 }
@@ -110,23 +147,15 @@ fn iso_laminar_branch_has_finite_slope_and_is_linear_in_dp() {
 fn iso_monotone_in_upstream_pressure_and_ratio() {
     for (b, m, l) in configs() {
         let v = iso(2.0, b, m, l);
-        let p_down = 1.5e5;
-        let mut last = -1.0;
-        for i in 0..4000 {
-            let p_up = 1.0e5 + 250.0 * i as f64;
-            let q = v.mass_flow(p_up, p_down, 293.15);
-            assert!(q >= last, "{p_up}: {q} < {last}");
-            last = q;
-        }
+        let p_ups = (0..4000).map(|i| 1.0e5 + 250.0 * i as f64);
+        let last = assert_ordered(p_ups, |p| v.mass_flow(p, 1.5e5, 293.15), -1.0, rising);
         assert!(last > 0.0);
-        let mut last = 2.0;
-        for i in 0..=10_000 {
-            let r = -0.1 + 1.2 * i as f64 / 10_000.0;
+        let ratio = |r| {
             let f = v.flow_function(r);
             assert!((0.0..=1.0).contains(&f));
-            assert!(f <= last, "{r}: {f} > {last}");
-            last = f;
-        }
+            f
+        };
+        assert_ordered(spaced(-0.1, 1.2, 10_000), ratio, 2.0, falling);
     }
 }
 
@@ -264,37 +293,21 @@ fn iso_config_validation_names_fields() {
     assert!(Iso6358::new(ok).is_ok());
     let e = |c: Iso6358Config<f64>| Iso6358::new(c).unwrap_err();
     let nf = |f| ConfigError::new(f, ErrorKind::NotFinite);
-    assert_eq!(
-        e(Iso6358Config {
-            conductance: 0.0,
-            ..ok
-        }),
-        ConfigError::new("conductance", ErrorKind::NotPositive)
-    );
-    assert_eq!(
-        e(Iso6358Config {
-            conductance: f64::NAN,
-            ..ok
-        }),
-        nf("conductance")
-    );
+    refusals! { ok, |c| (|c, want| assert_eq!(e(c), want));
+        c.conductance = 0.0 => ConfigError::new("conductance", ErrorKind::NotPositive);
+        c.conductance = f64::NAN => nf("conductance");
+        c.b = f64::INFINITY => nf("b");
+        c.m = 0.0 => ConfigError::new("m", ErrorKind::NotPositive);
+        c.laminar_ratio = f64::NAN => nf("laminar_ratio");
+        c.t_ref = -1.0 => ConfigError::new("t_ref", ErrorKind::NotPositive);
+        c.rho_ref = 0.0 => ConfigError::new("rho_ref", ErrorKind::NotPositive);
+    }
     for b in [0.0, 1.0, -0.1, 1.2] {
         assert_eq!(
             e(Iso6358Config { b, ..ok }),
             ConfigError::new("b", ErrorKind::OutOfRange)
         );
     }
-    assert_eq!(
-        e(Iso6358Config {
-            b: f64::INFINITY,
-            ..ok
-        }),
-        nf("b")
-    );
-    assert_eq!(
-        e(Iso6358Config { m: 0.0, ..ok }),
-        ConfigError::new("m", ErrorKind::NotPositive)
-    );
     for l in [0.3, 0.2, 1.0001] {
         assert_eq!(
             e(Iso6358Config {
@@ -304,26 +317,11 @@ fn iso_config_validation_names_fields() {
             ConfigError::new("laminar_ratio", ErrorKind::OutOfRange)
         );
     }
-    assert_eq!(
-        e(Iso6358Config {
-            laminar_ratio: f64::NAN,
-            ..ok
-        }),
-        nf("laminar_ratio")
-    );
     assert!(Iso6358::new(Iso6358Config {
         laminar_ratio: 1.0,
         ..ok
     })
     .is_ok());
-    assert_eq!(
-        e(Iso6358Config { t_ref: -1.0, ..ok }),
-        ConfigError::new("t_ref", ErrorKind::NotPositive)
-    );
-    assert_eq!(
-        e(Iso6358Config { rho_ref: 0.0, ..ok }),
-        ConfigError::new("rho_ref", ErrorKind::NotPositive)
-    );
 }
 
 // --- orifice -----------------------------------------------------------
@@ -376,43 +374,23 @@ fn orifice_reference_values_and_c_t() {
 fn orifice_continuity_monotonicity_symmetry_choking() {
     for &(b, lambda) in &[(0.3, 1.0), (0.3, 0.95), (0.45, 0.99)] {
         let o = orifice(b, lambda);
-        let eps = 1e-13;
-        let (lo, hi) = (
-            o.flow_parameter(b * (1.0 - eps)),
-            o.flow_parameter(b * (1.0 + eps)),
-        );
-        assert!(rel(lo, hi) < 1e-9);
+        assert_continuous_at(|r| o.flow_parameter(r), b);
         if lambda < 1.0 {
-            let (lo, hi) = (
-                o.flow_parameter(lambda * (1.0 - eps)),
-                o.flow_parameter(lambda * (1.0 + eps)),
-            );
-            assert!(rel(lo, hi) < 1e-9, "{lo} {hi}");
+            assert_continuous_at(|r| o.flow_parameter(r), lambda);
         }
-        let mut last = f64::INFINITY;
-        for i in 0..=5000 {
-            let c = o.flow_parameter(i as f64 / 5000.0);
-            assert!(c <= last);
-            last = c;
-        }
-        assert_eq!(last, 0.0);
-        let mut last = -1.0;
-        for i in 0..2000 {
-            let q = o.mass_flow(1.0e5 + 300.0 * i as f64, 1.2e5, 293.15);
-            assert!(q >= last);
-            last = q;
-        }
+        let c = |r| o.flow_parameter(r);
+        assert_eq!(
+            assert_ordered(spaced(0.0, 1.0, 5000), c, f64::INFINITY, falling),
+            0.0
+        );
+        let p_ups = (0..2000).map(|i| 1.0e5 + 300.0 * i as f64);
+        assert_ordered(p_ups, |p| o.mass_flow(p, 1.2e5, 293.15), -1.0, rising);
         let q0 = o.mass_flow(6e5, 0.0, 293.15);
         for i in 0..=50 {
             assert_eq!(o.mass_flow(6e5, 6e5 * b * i as f64 / 50.0, 293.15), q0);
         }
-        for &(p1, p2) in &[(6e5, 1e5), (2e5, 1.99e5)] {
-            assert_eq!(
-                o.mass_flow_bidir(p1, p2, 293.0),
-                -o.mass_flow_bidir(p2, p1, 293.0)
-            );
-            assert_eq!(o.mass_flow_bidir(p1, p1, 293.0), 0.0);
-        }
+        let bidir = |p1, p2| o.mass_flow_bidir(p1, p2, 293.0);
+        assert_antisymmetric(bidir, &[(6e5, 1e5), (2e5, 1.99e5)]);
     }
 }
 
@@ -448,25 +426,16 @@ fn orifice_area_variant_nan_and_validation() {
     assert_eq!(o.mass_flow(6e5, 1e5, -4.0), o.mass_flow(6e5, 1e5, T_MIN));
     let ok = OrificeConfig::air(1e-6f64, 0.8, 0.3).with_lambda(0.9);
     let e = |c: OrificeConfig<f64>| Orifice::new(c).unwrap_err();
-    assert_eq!(e(OrificeConfig { a_e: -1.0, ..ok }).field, "a_e");
-    assert_eq!(e(OrificeConfig { c_q: 0.0, ..ok }).field, "c_q");
-    assert_eq!(e(OrificeConfig { b: 1.0, ..ok }).field, "b");
-    assert_eq!(
-        e(OrificeConfig { lambda: 0.3, ..ok }),
-        ConfigError::new("lambda", ErrorKind::OutOfRange)
-    );
-    assert_eq!(
-        e(OrificeConfig { gamma: 1.0, ..ok }),
-        ConfigError::new("gamma", ErrorKind::OutOfRange)
-    );
-    assert_eq!(
-        e(OrificeConfig {
-            r_gas: f64::NAN,
-            ..ok
-        })
-        .field,
-        "r_gas"
-    );
+    refusals! { ok, |c| (|c, want| assert_eq!(e(c), want));
+        c.lambda = 0.3 => ConfigError::new("lambda", ErrorKind::OutOfRange);
+        c.gamma = 1.0 => ConfigError::new("gamma", ErrorKind::OutOfRange);
+    }
+    refusals! { ok, |c| (|c, field| assert_eq!(e(c).field, field));
+        c.a_e = -1.0 => "a_e";
+        c.c_q = 0.0 => "c_q";
+        c.b = 1.0 => "b";
+        c.r_gas = f64::NAN => "r_gas";
+    }
 }
 
 /// f32 pressures `(p_up, p_down)`: p_up from 1 to 6 bar in 0.1 bar steps,
@@ -550,24 +519,15 @@ fn isentropic_continuity_monotone_symmetry_choking() {
         Isentropic::new(IsentropicConfig::vert_paper(2.0e-3).with_exact_constants()).unwrap(),
     ] {
         let cr = s.config().c_r;
-        let eps = 1e-13;
-        let (lo, hi) = (
-            s.flow_function(cr * (1.0 - eps)),
-            s.flow_function(cr * (1.0 + eps)),
-        );
-        assert!(rel(lo, hi) < 1e-9, "{lo} {hi}");
-        let mut last = f64::INFINITY;
-        for i in 0..=20_000 {
-            let f = s.flow_function(i as f64 / 20_000.0);
-            assert!(f <= last && (0.0..=1.0).contains(&f));
-            last = f;
-        }
-        let mut last = -1.0;
-        for i in 0..2000 {
-            let q = s.mass_flow(1e-4, 1.0e5 + 300.0 * i as f64, 1.2e5, 293.0);
-            assert!(q >= last);
-            last = q;
-        }
+        assert_continuous_at(|r| s.flow_function(r), cr);
+        let ratio = |r| {
+            let f = s.flow_function(r);
+            assert!((0.0..=1.0).contains(&f));
+            f
+        };
+        assert_ordered(spaced(0.0, 1.0, 20_000), ratio, f64::INFINITY, falling);
+        let p_ups = (0..2000).map(|i| 1.0e5 + 300.0 * i as f64);
+        assert_ordered(p_ups, |p| s.mass_flow(1e-4, p, 1.2e5, 293.0), -1.0, rising);
         let q0 = s.mass_flow(1e-4, 5e5, 0.0, 293.0);
         for i in 0..=50 {
             assert_eq!(
@@ -575,13 +535,8 @@ fn isentropic_continuity_monotone_symmetry_choking() {
                 q0
             );
         }
-        for &(p1, p2) in &[(6e5, 1e5), (2e5, 1.99e5)] {
-            assert_eq!(
-                s.mass_flow_bidir(1e-4, p1, p2, 293.0),
-                -s.mass_flow_bidir(1e-4, p2, p1, 293.0)
-            );
-            assert_eq!(s.mass_flow_bidir(1e-4, p1, p1, 293.0), 0.0);
-        }
+        let bidir = |p1, p2| s.mass_flow_bidir(1e-4, p1, p2, 293.0);
+        assert_antisymmetric(bidir, &[(6e5, 1e5), (2e5, 1.99e5)]);
     }
 }
 

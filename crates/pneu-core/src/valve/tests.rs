@@ -3,7 +3,7 @@ use super::*;
 use crate::consts::{RHO_REF, T_REF};
 use pneu_testkit::approx::{rel, worst_rel};
 use pneu_testkit::reference::iso6358_flow_function;
-use pneu_testkit::widen;
+use pneu_testkit::{refusals, widen};
 use proptest::prelude::*;
 
 const PS: f64 = 6.0e5;
@@ -326,56 +326,20 @@ fn spool_lag_is_exact_stable_and_safe() {
 fn proportional_config_validation_names_fields() {
     let ok = ProportionalValveConfig::<f64>::mpye_5_1_8_hf();
     let e = |c: ProportionalValveConfig<f64>| DirectionalValve::new(c).unwrap_err();
-    let mut flow = ok.flow;
-    flow.b = 1.5;
-    assert_eq!(
-        e(ProportionalValveConfig { flow, ..ok }),
-        ConfigError::new("flow.b", ErrorKind::OutOfRange)
-    );
-    flow = ok.flow;
-    flow.conductance = -1.0;
-    assert_eq!(
-        e(ProportionalValveConfig { flow, ..ok }).field,
-        "flow.conductance"
-    );
-    flow = ok.flow;
-    flow.laminar_ratio = 0.2;
-    assert_eq!(
-        e(ProportionalValveConfig { flow, ..ok }).field,
-        "flow.laminar_ratio"
-    );
-    assert_eq!(
-        e(ProportionalValveConfig {
-            leak_conductance: -1e-10,
-            ..ok
-        }),
-        ConfigError::new("leak_conductance", ErrorKind::Negative)
-    );
-    assert_eq!(e(ProportionalValveConfig { k_v: 0.0, ..ok }).field, "k_v");
-    assert_eq!(
-        e(ProportionalValveConfig { u_min: 11.0, ..ok }),
-        ConfigError::new("u_min", ErrorKind::BoundsReversed)
-    );
-    assert_eq!(
-        e(ProportionalValveConfig {
-            u_max: f64::NAN,
-            ..ok
-        })
-        .field,
-        "u_max"
-    );
-    assert_eq!(
-        e(ProportionalValveConfig {
-            u_neutral: 10.5,
-            ..ok
-        }),
-        ConfigError::new("u_neutral", ErrorKind::OutOfRange)
-    );
-    assert_eq!(
-        e(ProportionalValveConfig { x_max: 0.0, ..ok }).field,
-        "x_max"
-    );
-    assert_eq!(e(ProportionalValveConfig { tau: -1e-3, ..ok }).field, "tau");
+    refusals! { ok, |c| (|c, want| assert_eq!(e(c), want));
+        c.leak_conductance = -1e-10 => ConfigError::new("leak_conductance", ErrorKind::Negative);
+        c.u_min = 11.0 => ConfigError::new("u_min", ErrorKind::BoundsReversed);
+        c.u_neutral = 10.5 => ConfigError::new("u_neutral", ErrorKind::OutOfRange);
+        c.flow.b = 1.5 => ConfigError::new("flow.b", ErrorKind::OutOfRange);
+    }
+    refusals! { ok, |c| (|c, field| assert_eq!(e(c).field, field));
+        c.k_v = 0.0 => "k_v";
+        c.u_max = f64::NAN => "u_max";
+        c.x_max = 0.0 => "x_max";
+        c.tau = -1e-3 => "tau";
+        c.flow.conductance = -1.0 => "flow.conductance";
+        c.flow.laminar_ratio = 0.2 => "flow.laminar_ratio";
+    }
     assert!(ChamberValve::new(ProportionalValveConfig { k_v: -1.0, ..ok }).is_err());
 }
 
@@ -558,31 +522,18 @@ fn pwm_units_and_validation() {
     assert!(rel(c.k_c1, 0.57e-8) < 1e-12 && rel(c.k_c0, 0.04e-8) < 1e-12);
     assert_eq!(c.t_ref, T_REF);
     let e = |c: PwmValveConfig<f64>| PwmValve::new(c).unwrap_err();
-    assert_eq!(e(PwmValveConfig { k_c1: 0.0, ..c }).field, "k_c1");
-    assert_eq!(e(PwmValveConfig { k_c0: -1e-9, ..c }).field, "k_c0");
-    assert_eq!(
-        e(PwmValveConfig { k_c0: 1e-8, ..c }),
-        ConfigError::new("k_c0", ErrorKind::NotInvertible)
-    );
-    assert_eq!(e(PwmValveConfig { b: 0.0, ..c }).field, "b");
-    assert_eq!(e(PwmValveConfig { m: -1.0, ..c }).field, "m");
-    assert_eq!(
-        e(PwmValveConfig {
-            laminar_ratio: 0.1,
-            ..c
-        })
-        .field,
-        "laminar_ratio"
-    );
-    assert_eq!(
-        e(PwmValveConfig {
-            t_ref: f64::NAN,
-            ..c
-        })
-        .field,
-        "t_ref"
-    );
-    assert_eq!(e(PwmValveConfig { rho_ref: 0.0, ..c }).field, "rho_ref");
+    refusals! { c, |c| (|c, want| assert_eq!(e(c), want));
+        c.k_c0 = 1e-8 => ConfigError::new("k_c0", ErrorKind::NotInvertible);
+    }
+    refusals! { c, |c| (|c, field| assert_eq!(e(c).field, field));
+        c.k_c1 = 0.0 => "k_c1";
+        c.k_c0 = -1e-9 => "k_c0";
+        c.b = 0.0 => "b";
+        c.m = -1.0 => "m";
+        c.laminar_ratio = 0.1 => "laminar_ratio";
+        c.t_ref = f64::NAN => "t_ref";
+        c.rho_ref = 0.0 => "rho_ref";
+    }
 }
 
 // --- f32 vs f64 ----------------------------------------------------------

@@ -1,3 +1,4 @@
+extern crate std;
 use crate::chamber::{Cylinder, CylinderConfig, Polytropic, PolytropicConfig};
 use crate::control::arc_pressure::{CylinderMeasurement, PressureReference};
 use crate::friction::{Piston, PistonConfig, Stribeck, StribeckConfig};
@@ -181,6 +182,23 @@ pub(crate) fn any_input() -> impl proptest::strategy::Strategy<Value = f64> {
     ]
 }
 
+/// Asserts that `built` is the error at key path `path` of kind `kind`.
+pub(crate) fn assert_error_at<C: core::fmt::Debug>(
+    built: Result<C, crate::error::ConfigError>,
+    path: &str,
+    kind: crate::error::ErrorKind,
+) {
+    let e = built.unwrap_err();
+    assert!(e.is_at(path), "{e} is not at {path}");
+    assert_eq!(e.kind, kind, "{e}");
+}
+
+/// Runs of 1 to 39 ticks of `N` inputs each, every input [`any_input`].
+pub(crate) fn hostile_ticks<const N: usize>(
+) -> impl proptest::strategy::Strategy<Value = std::vec::Vec<[f64; N]>> {
+    proptest::collection::vec(proptest::array::uniform(any_input()), 1..40)
+}
+
 /// The cylinder measurement `(x, v, p_a, p_b, p_s)` of `t[0..5]`.
 pub(crate) fn measurement(t: &[f64]) -> CylinderMeasurement<f64> {
     CylinderMeasurement {
@@ -191,3 +209,32 @@ pub(crate) fn measurement(t: &[f64]) -> CylinderMeasurement<f64> {
         p_s: t[4],
     }
 }
+
+/// The first bad ticks of an ARC controller `$ctl` that has run good ticks
+/// at measurement `$meas` and reference `$r`: the bad measurement `$bad`
+/// (flagged bad input and bad measurement) and a zero period (flagged bad
+/// period) hold the last command; a NaN period latches (flagged) and gives
+/// the safe command `$safe`. Evaluates to the output of the first.
+macro_rules! assert_hold_then_latch {
+    ($ctl:expr, $bad:expr, $meas:expr, $r:expr, $safe:expr) => {{
+        use crate::control::fault::FaultFlags;
+        let last = $ctl.last_command();
+        let o1 = $ctl.update(&$bad, &$r, 1e-3);
+        assert_eq!(o1.command, last);
+        assert!(o1
+            .diag
+            .flags
+            .contains(FaultFlags::BAD_INPUT | FaultFlags::BAD_MEASUREMENT));
+        let o2 = $ctl.update(&$meas, &$r, 0.0);
+        assert_eq!(o2.command, last);
+        assert!(o2.diag.flags.contains(FaultFlags::BAD_PERIOD));
+        let o3 = $ctl.update(&$meas, &$r, f64::NAN);
+        assert!(o3
+            .diag
+            .flags
+            .contains(FaultFlags::BAD_PERIOD | FaultFlags::LATCHED));
+        assert_eq!(o3.command, $safe);
+        o1
+    }};
+}
+pub(crate) use assert_hold_then_latch;

@@ -1,5 +1,7 @@
 extern crate std;
-use super::test_plant::{any_input, measurement, p_bd, Plant, PlantConfig};
+use super::test_plant::{
+    assert_error_at, assert_hold_then_latch, hostile_ticks, measurement, p_bd, Plant, PlantConfig,
+};
 use super::*;
 use crate::consts::P_ATM;
 use crate::control::arc_pressure::{ArcPressure, ArcPressureConfig, ScalarAdaptationConfig};
@@ -255,16 +257,11 @@ fn measured_counter_pressure_variant_tracks() {
     assert!(max_z1 < 5.0e-4);
 }
 
-fn err_at(c: ArcMotionConfig<f64>, path: &str, kind: ErrorKind) {
-    let e = ArcMotion::new(c).unwrap_err();
-    assert!(e.is_at(path), "{e} is not at {path}");
-    assert_eq!(e.kind, kind, "{e}");
-}
-
 #[test]
 fn config_errors_name_the_field() {
     let ok = ArcMotionConfig::<f64>::sync_paper();
     assert!(ArcMotion::new(ok).is_ok());
+    let err_at = |c, path, kind| assert_error_at(ArcMotion::new(c), path, kind);
     refusals! { ok, |c| err_at;
         c.gains.k2 = 0.0 => "gains.k2", ErrorKind::NotPositive;
         c.gains.h3 = f64::NAN => "gains.h3", ErrorKind::NotFinite;
@@ -509,8 +506,15 @@ fn analytic_partials_give_the_derivative_of_p_ad() {
 }
 
 /// A controller after `ticks` closed-loop ticks of the paper step, with
-/// the plant state it left.
-fn warmed_up(ticks: usize) -> (ArcMotion<f64>, ArcPressure<f64>, Plant<f64>) {
+/// the measurement of the plant state it left and the reference of the
+/// next tick.
+fn warmed_up(
+    ticks: usize,
+) -> (
+    ArcMotion<f64>,
+    CylinderMeasurement<f64>,
+    ArcMotionReference<f64>,
+) {
     let dt = 1e-3;
     let mut m = ArcMotion::new(ArcMotionConfig::sync_paper()).unwrap();
     let mut p = ArcPressure::new(ArcPressureConfig::sync_paper()).unwrap();
@@ -530,7 +534,8 @@ fn warmed_up(ticks: usize) -> (ArcMotion<f64>, ArcPressure<f64>, Plant<f64>) {
         let up = p.update(&meas, &pb, dt).command;
         plant.advance(um, up, dt, 10);
     }
-    (m, p, plant)
+    let next = reference_at(&traj, ticks as f64 / 1000.0);
+    (m, plant.measure(), next)
 }
 
 fn reference_at(traj: &SmoothStep<f64>, t: f64) -> ArcMotionReference<f64> {
@@ -554,33 +559,15 @@ fn estimator_state(m: &ArcMotion<f64>) -> impl PartialEq + core::fmt::Debug {
 
 #[test]
 fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
-    let (mut m, _, plant) = warmed_up(600);
-    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
-    let meas = plant.measure();
-    let r = reference_at(&traj, 0.6);
+    let (mut m, meas, r) = warmed_up(600);
     let before = estimator_state(&m);
-    let last = m.last_command();
     let safe = m.config().safe_command;
     let nan_x = CylinderMeasurement {
         x: f64::NAN,
         ..meas
     };
-    let o1 = m.update(&nan_x, &r, 1e-3);
-    assert_eq!(o1.command, last);
-    assert!(o1
-        .diag
-        .flags
-        .contains(FaultFlags::BAD_INPUT | FaultFlags::BAD_MEASUREMENT));
+    let o1 = assert_hold_then_latch!(m, nan_x, meas, r, safe);
     assert!(!o1.diag.flags.contains(FaultFlags::LATCHED));
-    let o2 = m.update(&meas, &r, 0.0);
-    assert_eq!(o2.command, last);
-    assert!(o2.diag.flags.contains(FaultFlags::BAD_PERIOD));
-    let o3 = m.update(&meas, &r, f64::NAN);
-    assert!(o3
-        .diag
-        .flags
-        .contains(FaultFlags::BAD_PERIOD | FaultFlags::LATCHED));
-    assert_eq!(o3.command, safe);
     assert!(m.is_latched());
     // Every other kind of bad input.
     let mut bad_ref = r;
@@ -664,10 +651,7 @@ fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
 
 #[test]
 fn retuning_keeps_the_state() {
-    let (m, _, plant) = warmed_up(700);
-    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
-    let meas = plant.measure();
-    let r = reference_at(&traj, 0.7);
+    let (m, meas, r) = warmed_up(700);
     // Same config: the same next tick (up to the rounding of the
     // acceleration filter's rescaled state).
     let (mut a, mut b) = (m, m);
@@ -709,15 +693,12 @@ fn retuning_keeps_the_state() {
 
 #[test]
 fn reset_returns_to_the_initial_state() {
-    let (mut m, _, plant) = warmed_up(500);
-    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
+    let (mut m, meas, r) = warmed_up(500);
     m.reset();
     let mut fresh = ArcMotion::new(ArcMotionConfig::sync_paper()).unwrap();
     assert_eq!(m.d_f0(), 0.0);
     assert_eq!(m.flow_coefficient(), 1.0);
     assert_eq!(m.last_command(), 5.0);
-    let meas = plant.measure();
-    let r = reference_at(&traj, 0.5);
     assert_eq!(m.update(&meas, &r, 1e-3), fresh.update(&meas, &r, 1e-3));
 }
 
@@ -725,10 +706,7 @@ fn reset_returns_to_the_initial_state() {
 /// before the limits, and the saturation side is reported.
 #[test]
 fn command_correction_is_added_before_the_limits() {
-    let (m, _, plant) = warmed_up(400);
-    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
-    let meas = plant.measure();
-    let r = reference_at(&traj, 0.4);
+    let (m, meas, r) = warmed_up(400);
     let base = { m }.update(&meas, &r, 1e-3);
     assert_eq!(base.saturation, Saturation::None);
     let u0 = base.diag.valve.inverse;
@@ -797,9 +775,7 @@ fn rls_is_not_updated_without_excitation() {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
     #[test]
-    fn update_never_panics_and_commands_stay_in_limits(
-        ticks in proptest::collection::vec(proptest::array::uniform13(any_input()), 1..40)
-    ) {
+    fn update_never_panics_and_commands_stay_in_limits(ticks in hostile_ticks::<13>()) {
         let c = ArcMotionConfig::<f64>::sync_paper();
         let mut m = ArcMotion::new(c).unwrap();
         for t in ticks {

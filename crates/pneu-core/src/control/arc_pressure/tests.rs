@@ -2,7 +2,9 @@ extern crate std;
 use super::*;
 use crate::chamber::Polytropic;
 use crate::consts::P_ATM;
-use crate::control::arc_motion::test_plant::{any_input, measurement, p_bd};
+use crate::control::arc_motion::test_plant::{
+    assert_error_at, assert_hold_then_latch, hostile_ticks, measurement, p_bd,
+};
 use crate::error::ErrorKind;
 use crate::trajectory::{SmoothStep, SmoothStepConfig, Trajectory};
 use pneu_testkit::refusals;
@@ -230,16 +232,11 @@ fn flow_coefficient_is_used_by_the_inversion() {
     assert_eq!(ctl.flow_coefficient(), 0.5);
 }
 
-fn err_at(c: ArcPressureConfig<f64>, path: &str, kind: ErrorKind) {
-    let e = ArcPressure::new(c).unwrap_err();
-    assert!(e.is_at(path), "{e} is not at {path}");
-    assert_eq!(e.kind, kind, "{e}");
-}
-
 #[test]
 fn config_errors_name_the_field() {
     let ok = ArcPressureConfig::<f64>::sync_paper();
     assert!(ArcPressure::new(ok).is_ok());
+    let err_at = |c, path, kind| assert_error_at(ArcPressure::new(c), path, kind);
     refusals! { ok, |c| err_at;
         c.gains.k = -1.0 => "gains.k", ErrorKind::NotPositive;
         c.gains.eps = 0.0 => "gains.eps", ErrorKind::NotPositive;
@@ -379,10 +376,13 @@ fn leak_aware_split_is_continuous_and_reduces_to_the_plain_split() {
     }
 }
 
-/// The paper's controller after 20 ticks 800 Pa above the counter-pressure
-/// reference (piston at 0.2 m, moving), with its config, the reference and
-/// the measurement.
-fn warmed_up() -> (
+/// The paper's controller after `ticks` ticks with the piston at 0.2 m
+/// (moving) and p_b `dp` above the counter-pressure reference, with its
+/// config, the reference and the measurement.
+fn warmed_up(
+    dp: f64,
+    ticks: usize,
+) -> (
     ArcPressureConfig<f64>,
     ArcPressure<f64>,
     PressureReference<f64>,
@@ -395,10 +395,10 @@ fn warmed_up() -> (
         x: 0.2,
         v: 0.1,
         p_a: 4.0e5,
-        p_b: r.p + 800.0,
+        p_b: r.p + dp,
         p_s: 6.0e5,
     };
-    for _ in 0..20 {
+    for _ in 0..ticks {
         ctl.update(&meas, &r, 1e-3);
     }
     (cfg, ctl, r, meas)
@@ -406,30 +406,13 @@ fn warmed_up() -> (
 
 #[test]
 fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
-    let (cfg, mut ctl, r, meas) = warmed_up();
-    let (d, last) = (ctl.disturbance_estimate(), ctl.last_command());
-    let o1 = ctl.update(
-        &CylinderMeasurement {
-            p_b: f64::NAN,
-            ..meas
-        },
-        &r,
-        1e-3,
-    );
-    assert_eq!(o1.command, last);
-    assert!(o1
-        .diag
-        .flags
-        .contains(FaultFlags::BAD_INPUT | FaultFlags::BAD_MEASUREMENT));
-    let o2 = ctl.update(&meas, &r, 0.0);
-    assert_eq!(o2.command, last);
-    assert!(o2.diag.flags.contains(FaultFlags::BAD_PERIOD));
-    let o3 = ctl.update(&meas, &r, f64::NAN);
-    assert!(o3
-        .diag
-        .flags
-        .contains(FaultFlags::BAD_PERIOD | FaultFlags::LATCHED));
-    assert_eq!(o3.command, cfg.safe_command);
+    let (cfg, mut ctl, r, meas) = warmed_up(800.0, 20);
+    let d = ctl.disturbance_estimate();
+    let nan_p_b = CylinderMeasurement {
+        p_b: f64::NAN,
+        ..meas
+    };
+    assert_hold_then_latch!(ctl, nan_p_b, meas, r, cfg.safe_command);
     for (m, rr, corr, flag) in [
         (
             CylinderMeasurement { x: -1.0, ..meas },
@@ -495,7 +478,7 @@ fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
 
 #[test]
 fn retuning_keeps_the_state_and_reset_restores_it() {
-    let (cfg, mut ctl, r, meas) = warmed_up();
+    let (cfg, mut ctl, r, meas) = warmed_up(800.0, 20);
     ctl.set_flow_coefficient(1.2);
     let mut same = ctl;
     same.set_config(cfg).unwrap();
@@ -527,16 +510,7 @@ fn retuning_keeps_the_state_and_reset_restores_it() {
 
 #[test]
 fn command_correction_is_added_before_the_limits() {
-    let cfg = ArcPressureConfig::<f64>::sync_paper();
-    let ctl = ArcPressure::new(cfg).unwrap();
-    let r = p_bd::<f64>();
-    let meas = CylinderMeasurement {
-        x: 0.2,
-        v: 0.1,
-        p_a: 4.0e5,
-        p_b: r.p + 300.0,
-        p_s: 6.0e5,
-    };
+    let (_, ctl, r, meas) = warmed_up(300.0, 0);
     let base = { ctl }.update(&meas, &r, 1e-3);
     let u0 = base.diag.valve.inverse;
     for (corr, expect, sat) in [
@@ -575,9 +549,7 @@ fn command_correction_is_added_before_the_limits() {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
     #[test]
-    fn update_never_panics_and_commands_stay_in_limits(
-        ticks in proptest::collection::vec(proptest::array::uniform9(any_input()), 1..40)
-    ) {
+    fn update_never_panics_and_commands_stay_in_limits(ticks in hostile_ticks::<9>()) {
         let cfg = ArcPressureConfig::<f64>::sync_paper();
         let mut ctl = ArcPressure::new(cfg).unwrap();
         for t in ticks {
