@@ -82,7 +82,14 @@ fn drive<T: Real, const K: usize, C: Copy + std::fmt::Debug>(
     s: &[Tick],
     ctl: C,
     retune: impl Fn(&mut C),
-    mut tick: impl FnMut(usize, &mut C, &mut C, &[f64], &[f64], T) -> Result<Outputs<T, K>, TestCaseError>,
+    mut tick: impl FnMut(
+        usize,
+        &mut C,
+        &mut C,
+        &[f64],
+        &[f64],
+        T,
+    ) -> Result<Outputs<T, K>, TestCaseError>,
 ) -> Result<(), TestCaseError> {
     let (mut a, mut b) = (ctl, ctl);
     let bits = |u: [T; K]| u.map(|x| x.to_f64().to_bits());
@@ -119,9 +126,9 @@ macro_rules! arc_tick {
     }};
 }
 
-fn soft_rotary<T: Real>(s: &[Tick], fixed: bool) -> Result<(), TestCaseError> {
+fn soft_rotary<T: Real>(s: &[Tick], fixed: &bool) -> Result<(), TestCaseError> {
     let mut cfg = SoftRotaryConfig::<T>::soft_paper();
-    if fixed {
+    if *fixed {
         cfg = cfg.with_volume_mode(VolumeMode::Fixed { volume: t(2.35e-5) });
     }
     let retuned = SoftRotaryConfig {
@@ -309,29 +316,38 @@ fn sync_pair<T: Real>(s: &[Tick]) -> Result<(), TestCaseError> {
 }
 
 /// One proptest per controller, from a table of rows
-/// `test name: runner(tick strategy, further inputs)`; each runs the same
-/// inputs in f64 and in f32.
-macro_rules! commands_only_equals_the_full_tick {
-    ($($name:ident: $run:ident($ticks:expr $(, $arg:ident in $strategy:expr)*);)*) => {
+/// `#[test] fn name(inputs) => runner;`: each test runs the same inputs
+/// through `runner` in f64 and in f32 (the runner takes each input by
+/// reference).
+macro_rules! in_f64_and_f32 {
+    ($(#[test] fn $name:ident($($arg:ident in $strategy:expr),+) => $run:ident;)*) => {
         proptest! {
             #![proptest_config(config("commands_only", 48))]
             $(
                 #[test]
-                fn $name(s in $ticks $(, $arg in $strategy)*) {
-                    $run::<f64>(&s $(, $arg)*)?;
-                    $run::<f32>(&s $(, $arg)*)?;
+                fn $name($($arg in $strategy),+) {
+                    $run::<f64>($(&$arg),+)?;
+                    $run::<f32>($(&$arg),+)?;
                 }
             )*
         }
     };
 }
 
-commands_only_equals_the_full_tick! {
-    soft_rotary_commands_only_equals_the_full_tick:
-        soft_rotary(ticks(SOFT, SOFT_REF), fixed in any::<bool>());
-    fsbasmc_commands_only_equals_the_full_tick: fsbasmc(ticks(CYL, MREF));
-    arc_pressure_commands_only_equals_the_full_tick: arc_pressure(ticks(CYL, MREF));
-    arc_motion_commands_only_equals_the_full_tick: arc_motion(ticks(CYL, MREF));
-    sync_pair_commands_only_equals_the_full_tick: sync_pair(ticks(cyl2(), MREF));
-    pid_position_commands_only_equals_the_full_tick: pid_position(ticks(CYL, MREF));
+in_f64_and_f32! {
+    #[test]
+    fn soft_rotary_commands_only_equals_the_full_tick(
+        s in ticks(SOFT, SOFT_REF),
+        fixed in any::<bool>()
+    ) => soft_rotary;
+    #[test]
+    fn fsbasmc_commands_only_equals_the_full_tick(s in ticks(CYL, MREF)) => fsbasmc;
+    #[test]
+    fn arc_pressure_commands_only_equals_the_full_tick(s in ticks(CYL, MREF)) => arc_pressure;
+    #[test]
+    fn arc_motion_commands_only_equals_the_full_tick(s in ticks(CYL, MREF)) => arc_motion;
+    #[test]
+    fn sync_pair_commands_only_equals_the_full_tick(s in ticks(cyl2(), MREF)) => sync_pair;
+    #[test]
+    fn pid_position_commands_only_equals_the_full_tick(s in ticks(CYL, MREF)) => pid_position;
 }

@@ -128,37 +128,59 @@ fn arc_pressure<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
     let preset = ArcPressureConfig::<T>::sync_paper();
     let retune = |c: &mut ArcPressure<T>, a, b| {
         let mut k = preset;
-        narrow(&mut k.valve.u_min, &mut k.valve.u_max, preset.safe_command, a, b);
+        narrow(
+            &mut k.valve.u_min,
+            &mut k.valve.u_max,
+            preset.safe_command,
+            a,
+            b,
+        );
         let _ = c.set_config(k);
     };
-    drive(ops, &mut ArcPressure::new(preset).unwrap(), retune, |c, phase| {
-        let (meas, p) = match phase {
-            Some(p) => (cylinder(p, false), 2.0e5 + 3.0e5 * p),
-            None => (cylinder(0.5, true), 3.0e5),
-        };
-        let r = PressureReference {
-            p: t(p),
-            rate: T::zero(),
-        };
-        let out = c.update(&meas, &r, t(1e-3));
-        let v = c.config().valve;
-        [(out.command, v.u_min, v.u_max)]
-    })
+    drive(
+        ops,
+        &mut ArcPressure::new(preset).unwrap(),
+        retune,
+        |c, phase| {
+            let (meas, p) = match phase {
+                Some(p) => (cylinder(p, false), 2.0e5 + 3.0e5 * p),
+                None => (cylinder(0.5, true), 3.0e5),
+            };
+            let r = PressureReference {
+                p: t(p),
+                rate: T::zero(),
+            };
+            let out = c.update(&meas, &r, t(1e-3));
+            let v = c.config().valve;
+            [(out.command, v.u_min, v.u_max)]
+        },
+    )
 }
 
 fn arc_motion<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
     let preset = ArcMotionConfig::<T>::sync_paper();
     let retune = |c: &mut ArcMotion<T>, a, b| {
         let mut k = preset;
-        narrow(&mut k.valve.u_min, &mut k.valve.u_max, preset.safe_command, a, b);
+        narrow(
+            &mut k.valve.u_min,
+            &mut k.valve.u_max,
+            preset.safe_command,
+            a,
+            b,
+        );
         let _ = c.set_config(k);
     };
-    drive(ops, &mut ArcMotion::new(preset).unwrap(), retune, |c, phase| {
-        let (p, bad) = phase_or_bad(phase);
-        let out = c.update(&cylinder(p, bad), &motion_ref(p), t(1e-3));
-        let v = c.config().valve;
-        [(out.command, v.u_min, v.u_max)]
-    })
+    drive(
+        ops,
+        &mut ArcMotion::new(preset).unwrap(),
+        retune,
+        |c, phase| {
+            let (p, bad) = phase_or_bad(phase);
+            let out = c.update(&cylinder(p, bad), &motion_ref(p), t(1e-3));
+            let v = c.config().valve;
+            [(out.command, v.u_min, v.u_max)]
+        },
+    )
 }
 
 fn sync_pair<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
@@ -174,30 +196,35 @@ fn sync_pair<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
         }
         let _ = c.set_config(k);
     };
-    drive(ops, &mut SyncPair::new(preset).unwrap(), retune, |c, phase| {
-        let (meas, r) = match phase {
-            Some(p) => (
-                [cylinder(p, false), cylinder(1.0 - p, false)],
-                motion_ref(p),
-            ),
-            None => ([cylinder(0.5, true), cylinder(0.5, false)], motion_ref(0.5)),
-        };
-        let r = SyncPairReference {
-            motion: r.motion,
-            counter: r.counter,
-        };
-        let out = c.update(&meas, &r, t(1e-3));
-        let k = c.config();
-        let (m1, p1) = (k.cylinder1.motion.valve, k.cylinder1.pressure.valve);
-        let (m2, p2) = (k.cylinder2.motion.valve, k.cylinder2.pressure.valve);
-        let [[u1m, u1p], [u2m, u2p]] = out.commands;
-        [
-            (u1m, m1.u_min, m1.u_max),
-            (u1p, p1.u_min, p1.u_max),
-            (u2m, m2.u_min, m2.u_max),
-            (u2p, p2.u_min, p2.u_max),
-        ]
-    })
+    drive(
+        ops,
+        &mut SyncPair::new(preset).unwrap(),
+        retune,
+        |c, phase| {
+            let (meas, r) = match phase {
+                Some(p) => (
+                    [cylinder(p, false), cylinder(1.0 - p, false)],
+                    motion_ref(p),
+                ),
+                None => ([cylinder(0.5, true), cylinder(0.5, false)], motion_ref(0.5)),
+            };
+            let r = SyncPairReference {
+                motion: r.motion,
+                counter: r.counter,
+            };
+            let out = c.update(&meas, &r, t(1e-3));
+            let k = c.config();
+            let (m1, p1) = (k.cylinder1.motion.valve, k.cylinder1.pressure.valve);
+            let (m2, p2) = (k.cylinder2.motion.valve, k.cylinder2.pressure.valve);
+            let [[u1m, u1p], [u2m, u2p]] = out.commands;
+            [
+                (u1m, m1.u_min, m1.u_max),
+                (u1p, p1.u_min, p1.u_max),
+                (u2m, m2.u_min, m2.u_max),
+                (u2p, p2.u_min, p2.u_max),
+            ]
+        },
+    )
 }
 
 fn fsbasmc<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
@@ -207,34 +234,39 @@ fn fsbasmc<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
         narrow(&mut k.u_min, &mut k.u_max, preset.u_neutral, a, b);
         let _ = c.set_config(k);
     };
-    drive(ops, &mut Fsbasmc::new(preset).unwrap(), retune, |c, phase| {
-        let (meas, r) = match phase {
-            Some(p) => (
-                FsbasmcMeasurement {
-                    pos: t(0.2 * p),
-                    vel: t(0.1),
-                    acc: T::zero(),
-                },
-                RefSample {
-                    pos: t(0.2 * (1.0 - p)),
-                    vel: t(0.1),
-                    acc: T::zero(),
-                    jerk: T::zero(),
-                },
-            ),
-            None => (
-                FsbasmcMeasurement {
-                    pos: t(f64::NAN),
-                    vel: T::zero(),
-                    acc: T::zero(),
-                },
-                RefSample::default(),
-            ),
-        };
-        let out = c.update(&meas, &r, t(1e-3));
-        let k = c.config();
-        [(out.command, k.u_min, k.u_max)]
-    })
+    drive(
+        ops,
+        &mut Fsbasmc::new(preset).unwrap(),
+        retune,
+        |c, phase| {
+            let (meas, r) = match phase {
+                Some(p) => (
+                    FsbasmcMeasurement {
+                        pos: t(0.2 * p),
+                        vel: t(0.1),
+                        acc: T::zero(),
+                    },
+                    RefSample {
+                        pos: t(0.2 * (1.0 - p)),
+                        vel: t(0.1),
+                        acc: T::zero(),
+                        jerk: T::zero(),
+                    },
+                ),
+                None => (
+                    FsbasmcMeasurement {
+                        pos: t(f64::NAN),
+                        vel: T::zero(),
+                        acc: T::zero(),
+                    },
+                    RefSample::default(),
+                ),
+            };
+            let out = c.update(&meas, &r, t(1e-3));
+            let k = c.config();
+            [(out.command, k.u_min, k.u_max)]
+        },
+    )
 }
 
 fn pid_position<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
@@ -245,21 +277,26 @@ fn pid_position<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
         (k.pid.out_min, k.pid.out_max) = (t(lo), t(hi));
         let _ = c.set_config(k);
     };
-    drive(ops, &mut PidPosition::new(preset).unwrap(), retune, |c, phase| {
-        // Far from the reference: the command saturates at a limit.
-        let (x, x_ref) = match phase {
-            Some(p) => (t(0.5 * p), t(0.5 * (1.0 - p))),
-            None => (t(f64::NAN), T::zero()),
-        };
-        let meas = PositionMeasurement { x, v: T::zero() };
-        let r = PositionReference {
-            x: x_ref,
-            v: T::zero(),
-        };
-        let out = c.update(&meas, &r, t(1e-3));
-        let k = c.config().pid;
-        [(out.command, k.out_min, k.out_max)]
-    })
+    drive(
+        ops,
+        &mut PidPosition::new(preset).unwrap(),
+        retune,
+        |c, phase| {
+            // Far from the reference: the command saturates at a limit.
+            let (x, x_ref) = match phase {
+                Some(p) => (t(0.5 * p), t(0.5 * (1.0 - p))),
+                None => (t(f64::NAN), T::zero()),
+            };
+            let meas = PositionMeasurement { x, v: T::zero() };
+            let r = PositionReference {
+                x: x_ref,
+                v: T::zero(),
+            };
+            let out = c.update(&meas, &r, t(1e-3));
+            let k = c.config().pid;
+            [(out.command, k.out_min, k.out_max)]
+        },
+    )
 }
 
 fn soft_rotary<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
@@ -269,28 +306,33 @@ fn soft_rotary<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
         k.duty_max = t(0.05 + 0.95 * a);
         let _ = c.set_config(k);
     };
-    drive(ops, &mut SoftRotary::new(preset).unwrap(), retune, |c, phase| {
-        let (theta, pressure) = match phase {
-            Some(p) => (t(4.0 * p), t(1.0e5 + 0.9e5 * p)),
-            None => (t(f64::NAN), t(1.5e5)),
-        };
-        let out = c.update(
-            &SoftRotaryMeasurement {
-                theta_rad: theta,
-                pressure,
-                p_reg: t(2.5e5),
-                tof_distance: None,
-            },
-            &SoftRotaryReference {
-                theta_rad: t(2.0),
-                theta_rate_rad_s: T::zero(),
-                theta_accel_rad_s2: Default::default(),
-            },
-            t(1e-3),
-        );
-        let d = c.config().duty_max;
-        [(out.u1, T::zero(), d), (out.u2, T::zero(), d)]
-    })
+    drive(
+        ops,
+        &mut SoftRotary::new(preset).unwrap(),
+        retune,
+        |c, phase| {
+            let (theta, pressure) = match phase {
+                Some(p) => (t(4.0 * p), t(1.0e5 + 0.9e5 * p)),
+                None => (t(f64::NAN), t(1.5e5)),
+            };
+            let out = c.update(
+                &SoftRotaryMeasurement {
+                    theta_rad: theta,
+                    pressure,
+                    p_reg: t(2.5e5),
+                    tof_distance: None,
+                },
+                &SoftRotaryReference {
+                    theta_rad: t(2.0),
+                    theta_rate_rad_s: T::zero(),
+                    theta_accel_rad_s2: Default::default(),
+                },
+                t(1e-3),
+            );
+            let d = c.config().duty_max;
+            [(out.u1, T::zero(), d), (out.u2, T::zero(), d)]
+        },
+    )
 }
 
 proptest! {

@@ -134,6 +134,18 @@ fn cyl_at_rest(n: &mut Noise, x: f64) -> CylinderMeasurement<f64> {
     }
 }
 
+/// The ARC motion reference of the soak runs: at rest at 0.25 m, counter
+/// pressure 3 bar (absolute).
+fn held_at_quarter_metre() -> ArcMotionReference<f64> {
+    ArcMotionReference {
+        motion: RefSample::at_rest(0.25),
+        counter: PressureReference {
+            p: 3.0e5,
+            rate: 0.0,
+        },
+    }
+}
+
 fn arc_pressure(ticks: u64) -> Report {
     let mut c = ArcPressure::new(ArcPressureConfig::<f64>::sync_paper()).unwrap();
     let k = *c.config();
@@ -160,13 +172,7 @@ fn arc_motion(ticks: u64) -> Report {
     let mut c = ArcMotion::new(ArcMotionConfig::<f64>::sync_paper()).unwrap();
     let k = *c.config();
     let mut n = Noise(XorShift64Star(2));
-    let r = ArcMotionReference {
-        motion: RefSample::at_rest(0.25),
-        counter: PressureReference {
-            p: 3.0e5,
-            rate: 0.0,
-        },
-    };
+    let r = held_at_quarter_metre();
     run(ticks, |i, rep| {
         let out = c.update(&cyl_at_rest(&mut n, 0.25), &r, 1e-3);
         rep.flags(out.diag.flags);
@@ -185,13 +191,8 @@ fn arc_motion(ticks: u64) -> Report {
 fn sync_pair(ticks: u64) -> Report {
     let mut c = SyncPair::new(SyncPairConfig::<f64>::sync_paper()).unwrap();
     let mut n = Noise(XorShift64Star(3));
-    let r = SyncPairReference {
-        motion: RefSample::at_rest(0.25),
-        counter: PressureReference {
-            p: 3.0e5,
-            rate: 0.0,
-        },
-    };
+    let ArcMotionReference { motion, counter } = held_at_quarter_metre();
+    let r = SyncPairReference { motion, counter };
     run(ticks, |i, rep| {
         let m = [cyl_at_rest(&mut n, 0.25), cyl_at_rest(&mut n, 0.2501)];
         let out = c.update(&m, &r, 1e-3);

@@ -1,22 +1,35 @@
 //! Laws written out directly from the papers, independent of the
 //! implementations the tests check against them.
 
-/// The ISO 6358 flow function (SOFT eq. 1a-1b) at pressure ratio
-/// `r = p_down / p_up`, critical ratio `b`, exponent `m`, with the laminar
-/// line from the ratio `l` to 1: 1 when choked (`r <= b`),
-/// `(1 - ((r - b) / (1 - b))^2)^m` when subsonic, falling linearly from
-/// its value at `l` to 0 at `r = 1`, and 0 for `r >= 1`.
-pub fn iso6358_flow_function(r: f64, b: f64, m: f64, l: f64) -> f64 {
-    let ell = |r: f64| (1.0 - ((r - b) / (1.0 - b)).powi(2)).powf(m);
+/// The piecewise form shared by the ISO 6358 law (SOFT eq. 1a-1b) and
+/// the orifice law (SYNC eq. 5-6), at pressure ratio `r = p_down / p_up`:
+/// `choked` up to the critical ratio `b`, `subsonic(r)` up to the laminar
+/// ratio `l`, from there a straight line to 0 at `r = 1`, and 0 above.
+pub fn choked_subsonic_laminar(
+    r: f64,
+    b: f64,
+    l: f64,
+    choked: f64,
+    subsonic: impl Fn(f64) -> f64,
+) -> f64 {
     if r <= b {
-        1.0
+        choked
     } else if r <= l {
-        ell(r)
+        subsonic(r)
     } else if r < 1.0 {
-        ell(l) * (1.0 - r) / (1.0 - l)
+        subsonic(l) * (1.0 - r) / (1.0 - l)
     } else {
         0.0
     }
+}
+
+/// The ISO 6358 flow function (SOFT eq. 1a-1b) at pressure ratio `r`,
+/// critical ratio `b`, exponent `m` and laminar ratio `l`
+/// ([`choked_subsonic_laminar`] with 1 when choked and
+/// `(1 - ((r - b) / (1 - b))^2)^m` when subsonic).
+pub fn iso6358_flow_function(r: f64, b: f64, m: f64, l: f64) -> f64 {
+    let ell = |r: f64| (1.0 - ((r - b) / (1.0 - b)).powi(2)).powf(m);
+    choked_subsonic_laminar(r, b, l, 1.0, ell)
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 extern crate std;
 use super::*;
 use pneu_testkit::approx::{rel, worst_rel};
-use pneu_testkit::reference::iso6358_flow_function;
+use pneu_testkit::reference::{choked_subsonic_laminar, iso6358_flow_function};
 use pneu_testkit::{refusals, widen};
 use proptest::prelude::*;
 use std::vec::Vec;
@@ -337,16 +337,7 @@ fn orifice_ref(b: f64, lambda: f64, p_up: f64, p_down: f64, t: f64) -> f64 {
     let c2 = (2.0 * g / (r_gas * (g - 1.0))).sqrt();
     let c_t = c_sonic / c2;
     let sub = |r: f64| c_t * c2 * (1.0 - ((r - b) / (1.0 - b)).powi(2)).sqrt();
-    let r = p_down / p_up;
-    let c_m = if r <= b {
-        c_sonic
-    } else if r <= lambda {
-        sub(r)
-    } else if r < 1.0 {
-        sub(lambda) * (1.0 - r) / (1.0 - lambda)
-    } else {
-        0.0
-    };
+    let c_m = choked_subsonic_laminar(p_down / p_up, b, lambda, c_sonic, sub);
     2.0e-6 * 0.7 * c_m * p_up / t.sqrt()
 }
 

@@ -11,16 +11,22 @@ fn preset() -> VolumeEstimatorConfig<f64> {
     VolumeEstimatorConfig::soft_paper()
 }
 
+/// A 2x2 covariance `[[p11, p12], [p12, p22]]` is finite, positive
+/// semi-definite (to a relative 1e-12) and inside its caps `max`.
+pub(crate) fn covariance_ok(p11: f64, p12: f64, p22: f64, max: (f64, f64)) -> bool {
+    p11.is_finite()
+        && p12.is_finite()
+        && p22.is_finite()
+        && p11 >= 0.0
+        && p22 >= 0.0
+        && p11 <= max.0
+        && p22 <= max.1
+        && p12 * p12 <= p11 * p22 * (1.0 + 1e-12)
+}
+
 fn psd_ok(e: &VolumeEstimator<f64>) -> bool {
-    let c = e.config;
-    e.p11.is_finite()
-        && e.p12.is_finite()
-        && e.p22.is_finite()
-        && e.p11 >= 0.0
-        && e.p22 >= 0.0
-        && e.p11 <= c.var_max_distance
-        && e.p22 <= c.var_max_rate
-        && e.p12 * e.p12 <= e.p11 * e.p22 * (1.0 + 1e-12)
+    let max = (e.config.var_max_distance, e.config.var_max_rate);
+    covariance_ok(e.p11, e.p12, e.p22, max)
 }
 
 #[test]

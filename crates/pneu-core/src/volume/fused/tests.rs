@@ -1,5 +1,6 @@
 extern crate std;
 use super::*;
+use crate::volume::tests::covariance_ok;
 use crate::volume::K_L1_SOFT;
 use pneu_testkit::XorShift64Star;
 use proptest::prelude::*;
@@ -12,15 +13,8 @@ fn preset() -> FusedVolumeConfig<f64> {
 }
 
 fn psd_ok(e: &FusedVolumeEstimator<f64>) -> bool {
-    let c = e.config;
-    e.p11.is_finite()
-        && e.p12.is_finite()
-        && e.p22.is_finite()
-        && e.p11 >= 0.0
-        && e.p22 >= 0.0
-        && e.p11 <= c.var_max_offset
-        && e.p22 <= c.var_max_gain
-        && e.p12 * e.p12 <= e.p11 * e.p22 * (1.0 + 1e-12)
+    let max = (e.config.var_max_offset, e.config.var_max_gain);
+    covariance_ok(e.p11, e.p12, e.p22, max)
 }
 
 /// A 0.25 Hz, 20..80 deg rotation at 1 kHz and a 30 Hz ToF that sees
