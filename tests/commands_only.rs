@@ -16,9 +16,7 @@ use pneu_core::control::arc_pressure::{
 };
 use pneu_core::control::fault::{FaultConfig, Guarded};
 use pneu_core::control::fsbasmc::{Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
-use pneu_core::control::pid::{
-    PidPosition, PidPositionConfig, PositionMeasurement, PositionReference,
-};
+use pneu_core::control::pid::{PidPosition, PositionMeasurement, PositionReference};
 use pneu_core::control::soft_rotary::{
     SoftRotary, SoftRotaryConfig, SoftRotaryMeasurement, SoftRotaryReference, VolumeMode,
 };
@@ -126,93 +124,6 @@ macro_rules! arc_tick {
     }};
 }
 
-fn soft_rotary<T: Real>(s: &[Tick], fixed: &bool) -> Result<(), TestCaseError> {
-    let mut cfg = SoftRotaryConfig::<T>::soft_paper();
-    if *fixed {
-        cfg = cfg.with_volume_mode(VolumeMode::Fixed { volume: t(2.35e-5) });
-    }
-    let retuned = SoftRotaryConfig {
-        fault: other_fault(),
-        ..cfg
-    };
-    let ctl: SoftRotary<T> = SoftRotary::new(cfg).unwrap();
-    drive(
-        s,
-        ctl,
-        |c| c.set_config(retuned).unwrap(),
-        |i, a, b, m, r, dt| {
-            // The ToF gives a sample on every third tick.
-            let tof = (i % 3 == 0).then(|| t(0.05 + 0.01 * m[0]));
-            let meas = SoftRotaryMeasurement {
-                theta_rad: t(m[0]),
-                pressure: t(m[1]),
-                p_reg: t(m[2]),
-                tof_distance: tof,
-            };
-            let reference = SoftRotaryReference {
-                theta_rad: t(r[0]),
-                theta_rate_rad_s: t(r[1]),
-                theta_accel_rad_s2: Default::default(),
-            };
-            let full = a.update(&meas, &reference, dt);
-            let cmd = b.update_commands(&meas, &reference, dt);
-            Ok((([full.u1, full.u2], full.diag.flags.0), cmd))
-        },
-    )
-}
-
-fn fsbasmc<T: Real>(s: &[Tick]) -> Result<(), TestCaseError> {
-    let cfg = FsbasmcConfig::<T>::vert_paper();
-    let retuned = FsbasmcConfig {
-        fault: other_fault(),
-        ..cfg
-    };
-    let ctl = Fsbasmc::<T, 5>::new(cfg).unwrap();
-    drive(
-        s,
-        ctl,
-        |c| c.set_config(retuned).unwrap(),
-        |_, a, b, m, r, dt| {
-            let meas = FsbasmcMeasurement {
-                pos: t(m[0]),
-                vel: t(m[1]),
-                acc: t(m[2] * 1e-4),
-            };
-            let reference = motion_reference(r);
-            let full = a.update(&meas, &reference, dt);
-            let cmd = b.update_commands(&meas, &reference, dt);
-            Ok((([full.command], full.diag.flags.0), cmd))
-        },
-    )
-}
-
-fn pid_position<T: Real>(s: &[Tick]) -> Result<(), TestCaseError> {
-    let cfg = rel_common::pid_position_config::<T>();
-    let retuned = PidPositionConfig {
-        fault: other_fault(),
-        ..cfg
-    };
-    let ctl = PidPosition::new(cfg).unwrap();
-    drive(
-        s,
-        ctl,
-        |c| c.set_config(retuned).unwrap(),
-        |_, a, b, m, r, dt| {
-            let meas = PositionMeasurement {
-                x: t(m[0]),
-                v: t(m[1]),
-            };
-            let reference = PositionReference {
-                x: t(r[0]),
-                v: t(r[1]),
-            };
-            let full = a.update(&meas, &reference, dt);
-            let cmd = b.update_commands(&meas, &reference, dt);
-            Ok((([full.command], full.flags.0), cmd))
-        },
-    )
-}
-
 /// The first `N` values of `v` as reals.
 fn reals<T: Real, const N: usize>(v: &[f64]) -> [T; N] {
     core::array::from_fn(|i| t(v[i]))
@@ -244,44 +155,104 @@ fn counter<T: Real>(r: &[f64]) -> PressureReference<T> {
     PressureReference { p, rate }
 }
 
-/// ARC pressure on chamber B, with the correction of the reference vector
-/// on odd ticks (through `update_commands_with_correction`) and none on
-/// even ones (through `update_commands`).
-fn arc_pressure<T: Real>(s: &[Tick]) -> Result<(), TestCaseError> {
-    let cfg = ArcPressureConfig::<T>::sync_paper();
-    let retuned = ArcPressureConfig {
-        fault: other_fault(),
-        ..cfg
+/// One runner per controller, from rows
+/// `fn name(controller type, config; further input) { retune, tick }`: the
+/// runner builds two copies of the controller from the config and ticks
+/// them through [`drive`] with `tick: |i, full, commands, m, r, dt| outputs`,
+/// retuning both to the config edited by `retune: |k| edit`.
+macro_rules! runners {
+    ($(
+        $(#[doc = $doc:literal])*
+        fn $name:ident($ctl:ty, $cfg:expr $(; $arg:ident: $arg_ty:ty)?) {
+            retune: |$k:ident| $retune:expr,
+            tick: |$i:pat_param, $a:ident, $b:ident, $m:ident, $r:ident, $dt:ident| $tick:expr $(,)?
+        }
+    )*) => {
+        $(
+            $(#[doc = $doc])*
+            fn $name<T: Real>(s: &[Tick] $(, $arg: $arg_ty)?) -> Result<(), TestCaseError> {
+                let cfg = $cfg;
+                let mut $k = cfg;
+                $retune;
+                let retuned = $k;
+                let ctl = <$ctl>::new(cfg).unwrap();
+                drive(s, ctl, |c| c.set_config(retuned).unwrap(), |$i, $a, $b, $m, $r, $dt| $tick)
+            }
+        )*
     };
-    let ctl = ArcPressure::new(cfg).unwrap();
-    drive(
-        s,
-        ctl,
-        |c| c.set_config(retuned).unwrap(),
-        |i, a, b, m, r, dt| arc_tick!(i, a, b, cylinder::<T>(m), counter::<T>(r), dt, t(r[6])),
-    )
 }
 
-/// ARC motion on chamber A, ticked like [`arc_pressure`].
-fn arc_motion<T: Real>(s: &[Tick]) -> Result<(), TestCaseError> {
-    let cfg = ArcMotionConfig::<T>::sync_paper();
-    let retuned = ArcMotionConfig {
-        fault: other_fault(),
-        ..cfg
-    };
-    let ctl = ArcMotion::new(cfg).unwrap();
-    drive(
-        s,
-        ctl,
-        |c| c.set_config(retuned).unwrap(),
-        |i, a, b, m, r, dt| {
-            let reference = ArcMotionReference {
-                motion: motion_reference(r),
-                counter: counter(r),
+runners! {
+    /// The soft rotary with its variable volume or (`fixed`) a fixed one.
+    fn soft_rotary(SoftRotary<T>, soft_rotary_config(*fixed); fixed: &bool) {
+        retune: |k| k.fault = other_fault(),
+        tick: |i, a, b, m, r, dt| {
+            // The ToF gives a sample on every third tick.
+            let tof = (i % 3 == 0).then(|| t(0.05 + 0.01 * m[0]));
+            let [theta_rad, pressure, p_reg] = reals(m);
+            let meas = SoftRotaryMeasurement { theta_rad, pressure, p_reg, tof_distance: tof };
+            let [theta_rad, theta_rate_rad_s] = reals(r);
+            let reference = SoftRotaryReference {
+                theta_rad,
+                theta_rate_rad_s,
+                theta_accel_rad_s2: Default::default(),
             };
+            let full = a.update(&meas, &reference, dt);
+            let cmd = b.update_commands(&meas, &reference, dt);
+            Ok((([full.u1, full.u2], full.diag.flags.0), cmd))
+        },
+    }
+
+    fn fsbasmc(Fsbasmc<T, 5>, FsbasmcConfig::vert_paper()) {
+        retune: |k| k.fault = other_fault(),
+        tick: |_, a, b, m, r, dt| {
+            let meas = FsbasmcMeasurement { pos: t(m[0]), vel: t(m[1]), acc: t(m[2] * 1e-4) };
+            let reference = motion_reference(r);
+            let full = a.update(&meas, &reference, dt);
+            let cmd = b.update_commands(&meas, &reference, dt);
+            Ok((([full.command], full.diag.flags.0), cmd))
+        },
+    }
+
+    fn pid_position(PidPosition<T>, rel_common::pid_position_config()) {
+        retune: |k| k.fault = other_fault(),
+        tick: |_, a, b, m, r, dt| {
+            let [x, v] = reals(m);
+            let meas = PositionMeasurement { x, v };
+            let [x, v] = reals(r);
+            let reference = PositionReference { x, v };
+            let full = a.update(&meas, &reference, dt);
+            let cmd = b.update_commands(&meas, &reference, dt);
+            Ok((([full.command], full.flags.0), cmd))
+        },
+    }
+
+    /// ARC pressure on chamber B, with the correction of the reference
+    /// vector on odd ticks (through `update_commands_with_correction`) and
+    /// none on even ones (through `update_commands`).
+    fn arc_pressure(ArcPressure<T>, ArcPressureConfig::sync_paper()) {
+        retune: |k| k.fault = other_fault(),
+        tick: |i, a, b, m, r, dt| arc_tick!(i, a, b, cylinder::<T>(m), counter::<T>(r), dt, t(r[6])),
+    }
+
+    /// ARC motion on chamber A, ticked like [`arc_pressure`].
+    fn arc_motion(ArcMotion<T>, ArcMotionConfig::sync_paper()) {
+        retune: |k| k.fault = other_fault(),
+        tick: |i, a, b, m, r, dt| {
+            let reference = ArcMotionReference { motion: motion_reference(r), counter: counter(r) };
             arc_tick!(i, a, b, cylinder::<T>(m), reference, dt, t(r[6]))
         },
-    )
+    }
+}
+
+/// The soft rotary's preset, with a fixed chamber volume if `fixed`.
+fn soft_rotary_config<T: Real>(fixed: bool) -> SoftRotaryConfig<T> {
+    let cfg = SoftRotaryConfig::soft_paper();
+    if fixed {
+        cfg.with_volume_mode(VolumeMode::Fixed { volume: t(2.35e-5) })
+    } else {
+        cfg
+    }
 }
 
 /// The SyncPair, the full tick alternating between `update` and

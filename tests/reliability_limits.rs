@@ -90,249 +90,184 @@ fn motion_ref<T: Real>(phase: f64) -> ArcMotionReference<T> {
     }
 }
 
-/// Runs `ops` on `c`: `Op::Retune(a, b)` through `retune(c, a, b)`, a good
-/// tick at phase `p` through `tick(c, Some(p))` and a bad one through
-/// `tick(c, None)`, which returns each command of the tick with the limits
-/// `(lo, hi)` of the config then in use. Every command must be finite and
-/// inside its limits.
-fn drive<T: Real, C, const N: usize>(
-    ops: &[Op],
-    c: &mut C,
-    retune: impl Fn(&mut C, f64, f64),
-    tick: impl Fn(&mut C, Option<f64>) -> [(T, T, T); N],
+/// Narrows the valve-command limits of an ARC config towards its safe
+/// command by [`narrowed`].
+macro_rules! narrow_valve {
+    ($k:expr, $a:expr, $b:expr) => {{
+        let keep = $k.safe_command;
+        narrow(&mut $k.valve.u_min, &mut $k.valve.u_max, keep, $a, $b)
+    }};
+}
+
+/// Asserts that every command of a tick is finite and inside its limits.
+fn check<T: Real, const N: usize>(
+    commands: [T; N],
+    limits: [(T, T); N],
 ) -> Result<(), TestCaseError> {
-    for &op in ops {
-        let commands = match op {
-            Op::Retune(a, b) => {
-                retune(c, a, b);
-                continue;
-            }
-            Op::Good(p) => tick(c, Some(p)),
-            Op::Bad => tick(c, None),
-        };
-        for (j, (u, lo, hi)) in commands.into_iter().enumerate() {
-            prop_assert!(
-                u.is_finite() && lo <= u && u <= hi,
-                "command {}: {:?} outside [{:?}, {:?}]",
-                j,
-                u,
-                lo,
-                hi
-            );
-        }
+    for (j, (u, (lo, hi))) in commands.into_iter().zip(limits).enumerate() {
+        prop_assert!(
+            u.is_finite() && lo <= u && u <= hi,
+            "command {}: {:?} outside [{:?}, {:?}]",
+            j,
+            u,
+            lo,
+            hi
+        );
     }
     Ok(())
 }
 
-fn arc_pressure<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = ArcPressureConfig::<T>::sync_paper();
-    let retune = |c: &mut ArcPressure<T>, a, b| {
-        let mut k = preset;
-        narrow(
-            &mut k.valve.u_min,
-            &mut k.valve.u_max,
-            preset.safe_command,
-            a,
-            b,
-        );
-        let _ = c.set_config(k);
+/// One runner per controller, from rows
+/// `fn name(controller type, preset) { retune, tick, limits }`. The runner
+/// builds the controller from the preset and goes through the ops: on
+/// `Op::Retune(a, b)` it applies `retune: |k, a, b| edit` to a copy `k` of
+/// the preset and sets it (a refused config is kept out, as `set_config`
+/// promises); on a good tick at phase `p` it runs `tick: |c, phase| commands`
+/// with `Some(p)`, on a bad one with `None`, and checks each command against
+/// `limits: |k| [(lo, hi), ..]` of the config then in use. It also
+/// writes `every_controller`, which runs each in f64 and in f32.
+macro_rules! limit_runners {
+    ($(fn $name:ident($ctl:ty, $preset:expr) {
+        retune: |$k:ident, $a:pat_param, $b:pat_param| $retune:expr,
+        tick: |$c:ident, $phase:ident| $tick:expr,
+        limits: |$kl:ident| $limits:expr $(,)?
+    })*) => {
+        $(
+            fn $name<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
+                let preset = $preset;
+                let mut ctl = <$ctl>::new(preset).unwrap();
+                for &op in ops {
+                    let $phase = match op {
+                        Op::Retune(a, b) => {
+                            let (mut $k, $a, $b) = (preset, a, b);
+                            $retune;
+                            let _ = ctl.set_config($k);
+                            continue;
+                        }
+                        Op::Good(p) => Some(p),
+                        Op::Bad => None,
+                    };
+                    let $c = &mut ctl;
+                    let commands = $tick;
+                    let $kl = ctl.config();
+                    check(commands, $limits)?;
+                }
+                Ok(())
+            }
+        )*
+
+        /// Every runner, in f64 and in f32.
+        fn every_controller(ops: &[Op]) -> Result<(), TestCaseError> {
+            $(
+                $name::<f64>(ops)?;
+                $name::<f32>(ops)?;
+            )*
+            Ok(())
+        }
     };
-    drive(
-        ops,
-        &mut ArcPressure::new(preset).unwrap(),
-        retune,
-        |c, phase| {
+}
+
+limit_runners! {
+    fn arc_pressure(ArcPressure<T>, ArcPressureConfig::sync_paper()) {
+        retune: |k, a, b| narrow_valve!(k, a, b),
+        tick: |c, phase| {
             let (meas, p) = match phase {
                 Some(p) => (cylinder(p, false), 2.0e5 + 3.0e5 * p),
                 None => (cylinder(0.5, true), 3.0e5),
             };
-            let r = PressureReference {
-                p: t(p),
-                rate: T::zero(),
-            };
-            let out = c.update(&meas, &r, t(1e-3));
-            let v = c.config().valve;
-            [(out.command, v.u_min, v.u_max)]
+            let r = PressureReference { p: t(p), rate: T::zero() };
+            [c.update(&meas, &r, t(1e-3)).command]
         },
-    )
-}
+        limits: |k| [(k.valve.u_min, k.valve.u_max)],
+    }
 
-fn arc_motion<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = ArcMotionConfig::<T>::sync_paper();
-    let retune = |c: &mut ArcMotion<T>, a, b| {
-        let mut k = preset;
-        narrow(
-            &mut k.valve.u_min,
-            &mut k.valve.u_max,
-            preset.safe_command,
-            a,
-            b,
-        );
-        let _ = c.set_config(k);
-    };
-    drive(
-        ops,
-        &mut ArcMotion::new(preset).unwrap(),
-        retune,
-        |c, phase| {
+    fn arc_motion(ArcMotion<T>, ArcMotionConfig::sync_paper()) {
+        retune: |k, a, b| narrow_valve!(k, a, b),
+        tick: |c, phase| {
             let (p, bad) = phase_or_bad(phase);
-            let out = c.update(&cylinder(p, bad), &motion_ref(p), t(1e-3));
-            let v = c.config().valve;
-            [(out.command, v.u_min, v.u_max)]
+            [c.update(&cylinder(p, bad), &motion_ref(p), t(1e-3)).command]
         },
-    )
-}
+        limits: |k| [(k.valve.u_min, k.valve.u_max)],
+    }
 
-fn sync_pair<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = SyncPairConfig::<T>::sync_paper();
-    let retune = |c: &mut SyncPair<T>, a, b| {
-        let mut k = preset;
-        for (i, cyl) in [&mut k.cylinder1, &mut k.cylinder2].into_iter().enumerate() {
-            // The two cylinders and their two valves get different limits.
-            let (a, b) = if i == 0 { (a, b) } else { (b, a) };
-            let (m, p) = (&mut cyl.motion, &mut cyl.pressure);
-            narrow(&mut m.valve.u_min, &mut m.valve.u_max, m.safe_command, a, b);
-            narrow(&mut p.valve.u_min, &mut p.valve.u_max, p.safe_command, b, a);
-        }
-        let _ = c.set_config(k);
-    };
-    drive(
-        ops,
-        &mut SyncPair::new(preset).unwrap(),
-        retune,
-        |c, phase| {
+    fn sync_pair(SyncPair<T>, SyncPairConfig::sync_paper()) {
+        // The two cylinders and their two valves get different limits.
+        retune: |k, a, b| {
+            narrow_valve!(k.cylinder1.motion, a, b);
+            narrow_valve!(k.cylinder1.pressure, b, a);
+            narrow_valve!(k.cylinder2.motion, b, a);
+            narrow_valve!(k.cylinder2.pressure, a, b);
+        },
+        tick: |c, phase| {
             let (meas, r) = match phase {
-                Some(p) => (
-                    [cylinder(p, false), cylinder(1.0 - p, false)],
-                    motion_ref(p),
-                ),
+                Some(p) => ([cylinder(p, false), cylinder(1.0 - p, false)], motion_ref(p)),
                 None => ([cylinder(0.5, true), cylinder(0.5, false)], motion_ref(0.5)),
             };
-            let r = SyncPairReference {
-                motion: r.motion,
-                counter: r.counter,
-            };
-            let out = c.update(&meas, &r, t(1e-3));
-            let k = c.config();
+            let r = SyncPairReference { motion: r.motion, counter: r.counter };
+            let [[u1m, u1p], [u2m, u2p]] = c.update(&meas, &r, t(1e-3)).commands;
+            [u1m, u1p, u2m, u2p]
+        },
+        limits: |k| {
             let (m1, p1) = (k.cylinder1.motion.valve, k.cylinder1.pressure.valve);
             let (m2, p2) = (k.cylinder2.motion.valve, k.cylinder2.pressure.valve);
-            let [[u1m, u1p], [u2m, u2p]] = out.commands;
-            [
-                (u1m, m1.u_min, m1.u_max),
-                (u1p, p1.u_min, p1.u_max),
-                (u2m, m2.u_min, m2.u_max),
-                (u2p, p2.u_min, p2.u_max),
-            ]
+            [(m1.u_min, m1.u_max), (p1.u_min, p1.u_max), (m2.u_min, m2.u_max), (p2.u_min, p2.u_max)]
         },
-    )
-}
+    }
 
-fn fsbasmc<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = FsbasmcConfig::<T>::vert_paper();
-    let retune = |c: &mut Fsbasmc<T, 5>, a, b| {
-        let mut k = preset;
-        narrow(&mut k.u_min, &mut k.u_max, preset.u_neutral, a, b);
-        let _ = c.set_config(k);
-    };
-    drive(
-        ops,
-        &mut Fsbasmc::new(preset).unwrap(),
-        retune,
-        |c, phase| {
+    fn fsbasmc(Fsbasmc<T, 5>, FsbasmcConfig::vert_paper()) {
+        retune: |k, a, b| narrow(&mut k.u_min, &mut k.u_max, k.u_neutral, a, b),
+        tick: |c, phase| {
             let (meas, r) = match phase {
                 Some(p) => (
-                    FsbasmcMeasurement {
-                        pos: t(0.2 * p),
-                        vel: t(0.1),
-                        acc: T::zero(),
-                    },
-                    RefSample {
-                        pos: t(0.2 * (1.0 - p)),
-                        vel: t(0.1),
-                        acc: T::zero(),
-                        jerk: T::zero(),
-                    },
+                    FsbasmcMeasurement { pos: t(0.2 * p), vel: t(0.1), acc: T::zero() },
+                    RefSample { pos: t(0.2 * (1.0 - p)), vel: t(0.1), acc: T::zero(), jerk: T::zero() },
                 ),
                 None => (
-                    FsbasmcMeasurement {
-                        pos: t(f64::NAN),
-                        vel: T::zero(),
-                        acc: T::zero(),
-                    },
+                    FsbasmcMeasurement { pos: t(f64::NAN), vel: T::zero(), acc: T::zero() },
                     RefSample::default(),
                 ),
             };
-            let out = c.update(&meas, &r, t(1e-3));
-            let k = c.config();
-            [(out.command, k.u_min, k.u_max)]
+            [c.update(&meas, &r, t(1e-3)).command]
         },
-    )
-}
+        limits: |k| [(k.u_min, k.u_max)],
+    }
 
-fn pid_position<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = rel_common::pid_position_config::<T>();
-    let retune = |c: &mut PidPosition<T>, a, b| {
-        let (lo, hi) = narrowed(0.0, 10.0, 5.0, a, b);
-        let mut k = preset;
-        (k.pid.out_min, k.pid.out_max) = (t(lo), t(hi));
-        let _ = c.set_config(k);
-    };
-    drive(
-        ops,
-        &mut PidPosition::new(preset).unwrap(),
-        retune,
-        |c, phase| {
-            // Far from the reference: the command saturates at a limit.
+    fn pid_position(PidPosition<T>, rel_common::pid_position_config()) {
+        retune: |k, a, b| {
+            let (lo, hi) = narrowed(0.0, 10.0, 5.0, a, b);
+            (k.pid.out_min, k.pid.out_max) = (t(lo), t(hi));
+        },
+        // Far from the reference: the command saturates at a limit.
+        tick: |c, phase| {
             let (x, x_ref) = match phase {
                 Some(p) => (t(0.5 * p), t(0.5 * (1.0 - p))),
                 None => (t(f64::NAN), T::zero()),
             };
             let meas = PositionMeasurement { x, v: T::zero() };
-            let r = PositionReference {
-                x: x_ref,
-                v: T::zero(),
-            };
-            let out = c.update(&meas, &r, t(1e-3));
-            let k = c.config().pid;
-            [(out.command, k.out_min, k.out_max)]
+            let r = PositionReference { x: x_ref, v: T::zero() };
+            [c.update(&meas, &r, t(1e-3)).command]
         },
-    )
-}
+        limits: |k| [(k.pid.out_min, k.pid.out_max)],
+    }
 
-fn soft_rotary<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = SoftRotaryConfig::<T>::soft_paper();
-    let retune = |c: &mut SoftRotary<T>, a, _| {
-        let mut k = preset;
-        k.duty_max = t(0.05 + 0.95 * a);
-        let _ = c.set_config(k);
-    };
-    drive(
-        ops,
-        &mut SoftRotary::new(preset).unwrap(),
-        retune,
-        |c, phase| {
-            let (theta, pressure) = match phase {
+    fn soft_rotary(SoftRotary<T>, SoftRotaryConfig::soft_paper()) {
+        retune: |k, a, _| k.duty_max = t(0.05 + 0.95 * a),
+        tick: |c, phase| {
+            let (theta_rad, pressure) = match phase {
                 Some(p) => (t(4.0 * p), t(1.0e5 + 0.9e5 * p)),
                 None => (t(f64::NAN), t(1.5e5)),
             };
-            let out = c.update(
-                &SoftRotaryMeasurement {
-                    theta_rad: theta,
-                    pressure,
-                    p_reg: t(2.5e5),
-                    tof_distance: None,
-                },
-                &SoftRotaryReference {
-                    theta_rad: t(2.0),
-                    theta_rate_rad_s: T::zero(),
-                    theta_accel_rad_s2: Default::default(),
-                },
-                t(1e-3),
-            );
-            let d = c.config().duty_max;
-            [(out.u1, T::zero(), d), (out.u2, T::zero(), d)]
+            let meas = SoftRotaryMeasurement { theta_rad, pressure, p_reg: t(2.5e5), tof_distance: None };
+            let r = SoftRotaryReference {
+                theta_rad: t(2.0),
+                theta_rate_rad_s: T::zero(),
+                theta_accel_rad_s2: Default::default(),
+            };
+            let out = c.update(&meas, &r, t(1e-3));
+            [out.u1, out.u2]
         },
-    )
+        limits: |k| [(T::zero(), k.duty_max), (T::zero(), k.duty_max)],
+    }
 }
 
 proptest! {
@@ -340,18 +275,7 @@ proptest! {
 
     #[test]
     fn every_command_inside_the_limits_in_use_across_retunes(ops in ops()) {
-        arc_pressure::<f64>(&ops)?;
-        arc_pressure::<f32>(&ops)?;
-        arc_motion::<f64>(&ops)?;
-        arc_motion::<f32>(&ops)?;
-        sync_pair::<f64>(&ops)?;
-        sync_pair::<f32>(&ops)?;
-        fsbasmc::<f64>(&ops)?;
-        fsbasmc::<f32>(&ops)?;
-        pid_position::<f64>(&ops)?;
-        pid_position::<f32>(&ops)?;
-        soft_rotary::<f64>(&ops)?;
-        soft_rotary::<f32>(&ops)?;
+        every_controller(&ops)?;
     }
 }
 

@@ -230,18 +230,12 @@ fn sync_pair(ticks: u64) -> Report {
 }
 
 fn pid_position(ticks: u64) -> Report {
-    let cfg = rel_common::pid_position_config();
-    let mut c = PidPosition::new(cfg).unwrap();
+    let mut c = PidPosition::new(rel_common::pid_position_config()).unwrap();
     let mut n = Noise(XorShift64Star(4));
+    let r = PositionReference { x: 0.25, v: 0.0 };
     run(ticks, |i, rep| {
-        let out = c.update(
-            &PositionMeasurement {
-                x: 0.25 + 1e-5 * n.gauss(),
-                v: 1e-3 * n.gauss(),
-            },
-            &PositionReference { x: 0.25, v: 0.0 },
-            1e-3,
-        );
+        let (x, v) = (0.25 + 1e-5 * n.gauss(), 1e-3 * n.gauss());
+        let out = c.update(&PositionMeasurement { x, v }, &r, 1e-3);
         rep.flags(out.flags);
         rep.values(&[out.command, out.terms.output]);
         rep.check(inside(out.command, 0.0, 10.0), || {
