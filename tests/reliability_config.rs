@@ -106,8 +106,8 @@ fn describe(e: &ConfigError) -> String {
     format!("{e} ({:?})", e.kind)
 }
 
-/// Runs the matrix of `base` and returns the number of cases; panics with
-/// every failing case listed.
+/// Runs the matrix of `base`; panics with every failing case listed, or if
+/// the number of cases is not the one RELIABILITY.md gives for `name`.
 fn matrix<C: Serialize + DeserializeOwned + Clone, const K: usize>(
     name: &str,
     names: &[&str],
@@ -115,7 +115,7 @@ fn matrix<C: Serialize + DeserializeOwned + Clone, const K: usize>(
     base: C,
     check: Check<C>,
     extra: [Extra<C>; K],
-) -> usize {
+) {
     assert!(
         check(&base).is_ok(),
         "{name}: the baseline config is invalid: {:?}",
@@ -199,7 +199,7 @@ fn matrix<C: Serialize + DeserializeOwned + Clone, const K: usize>(
         failures.len(),
         failures.join("\n")
     );
-    cases
+    check_count(name, cases);
 }
 
 /// The case count written in the RELIABILITY.md row naming `test`
@@ -237,6 +237,33 @@ fn check_count(test: &str, n: usize) {
 }
 
 const REV: ErrorKind = ErrorKind::BoundsReversed;
+
+/// The check of a matrix whose config is a tuple of sections:
+/// `in_sections!(c; 0: "iso", 1: "orifice")` validates `c.0` as section
+/// `iso`, then `c.1` as section `orifice`.
+macro_rules! in_sections {
+    ($c:ident; $($i:tt: $section:literal),+) => {{
+        use pneu_core::InSection;
+        $($c.$i.validate().in_section($section)?;)+
+        Ok(())
+    }};
+}
+
+/// A matrix row that sets a pair of bounds the wrong way round
+/// (`lo => a, hi => b` with `a > b`), refused as reversed at `path`.
+macro_rules! reversed {
+    ($name:literal, |$c:ident| $lo:expr => $a:expr, $hi:expr => $b:expr, $path:literal) => {
+        (
+            $name,
+            |$c| {
+                $lo = $a;
+                $hi = $b;
+            },
+            $path,
+            REV,
+        )
+    };
+}
 const OOR: ErrorKind = ErrorKind::OutOfRange;
 const UNSORTED: ErrorKind = ErrorKind::NotSorted;
 const NPOS: ErrorKind = ErrorKind::NotPositive;
@@ -245,7 +272,7 @@ const NPOS: ErrorKind = ErrorKind::NotPositive;
 
 #[test]
 fn flow_configs_matrix() {
-    let n = matrix(
+    matrix(
         "flow_configs_matrix",
         &["iso", "orifice", "isentropic"],
         &[],
@@ -254,20 +281,14 @@ fn flow_configs_matrix() {
             OrificeConfig::<f64>::air(1.0e-6, 0.8, 0.3),
             IsentropicConfig::<f64>::vert_paper(2.0e-3),
         ),
-        |c| {
-            use pneu_core::InSection;
-            c.0.validate().in_section("iso")?;
-            c.1.validate().in_section("orifice")?;
-            c.2.validate().in_section("isentropic")
-        },
+        |c| in_sections!(c; 0: "iso", 1: "orifice", 2: "isentropic"),
         [("b >= 1", |c| c.0.b = 1.0, "iso.b", OOR)],
     );
-    check_count("flow_configs_matrix", n);
 }
 
 #[test]
 fn valve_configs_matrix() {
-    let n = matrix(
+    matrix(
         "valve_configs_matrix",
         &["proportional", "pwm"],
         &[("proportional.u_max", "proportional.u_neutral")],
@@ -275,27 +296,14 @@ fn valve_configs_matrix() {
             ProportionalValveConfig::<f64>::mpye_5_1_8_hf(),
             PwmValveConfig::<f64>::soft_paper(),
         ),
-        |c| {
-            use pneu_core::InSection;
-            c.0.validate().in_section("proportional")?;
-            c.1.validate().in_section("pwm")
-        },
-        [(
-            "u_min > u_max",
-            |c| {
-                c.0.u_min = 10.0;
-                c.0.u_max = 0.0;
-            },
-            "proportional.u_min",
-            REV,
-        )],
+        |c| in_sections!(c; 0: "proportional", 1: "pwm"),
+        [reversed!("u_min > u_max", |c| c.0.u_min => 10.0, c.0.u_max => 0.0, "proportional.u_min")],
     );
-    check_count("valve_configs_matrix", n);
 }
 
 #[test]
 fn chamber_configs_matrix() {
-    let n = matrix(
+    matrix(
         "chamber_configs_matrix",
         &["cylinder", "polytropic", "adiabatic"],
         &[],
@@ -304,20 +312,14 @@ fn chamber_configs_matrix() {
             PolytropicConfig::<f64>::richer_hurmuzlu(),
             AdiabaticConfig::<f64>::air(),
         ),
-        |c| {
-            use pneu_core::InSection;
-            c.0.validate().in_section("cylinder")?;
-            c.1.validate().in_section("polytropic")?;
-            c.2.validate().in_section("adiabatic")
-        },
+        |c| in_sections!(c; 0: "cylinder", 1: "polytropic", 2: "adiabatic"),
         [],
     );
-    check_count("chamber_configs_matrix", n);
 }
 
 #[test]
 fn friction_configs_matrix() {
-    let n = matrix(
+    matrix(
         "friction_configs_matrix",
         &["stribeck", "karnopp", "piston"],
         &[],
@@ -331,12 +333,7 @@ fn friction_configs_matrix() {
             },
             PistonConfig::<f64>::rodless(4.909e-4, 1.0, 0.0),
         ),
-        |c| {
-            use pneu_core::InSection;
-            c.0.validate().in_section("stribeck")?;
-            c.1.validate().in_section("karnopp")?;
-            c.2.validate().in_section("piston")
-        },
+        |c| in_sections!(c; 0: "stribeck", 1: "karnopp", 2: "piston"),
         [
             (
                 "unsorted static breakpoints",
@@ -352,7 +349,6 @@ fn friction_configs_matrix() {
             ),
         ],
     );
-    check_count("friction_configs_matrix", n);
 }
 
 // ---- estimators, filters, hysteresis, trajectories -------------------------
@@ -368,22 +364,14 @@ fn proj_base() -> ProjectionConfig<f64, 3> {
 
 #[test]
 fn projection_config_matrix() {
-    let n = matrix(
+    matrix(
         "projection_config_matrix",
         &[],
         &[],
         proj_base(),
         |c| Projection::new(*c).map(|_| ()),
         [
-            (
-                "min > max",
-                |c| {
-                    c.min[0] = 2.0;
-                    c.max[0] = 1.0;
-                },
-                "min",
-                REV,
-            ),
+            reversed!("min > max", |c| c.min[0] => 2.0, c.max[0] => 1.0, "min"),
             (
                 "gamma not symmetric",
                 |c| c.gamma[(0, 1)] = 1.0,
@@ -406,12 +394,11 @@ fn projection_config_matrix() {
             ),
         ],
     );
-    check_count("projection_config_matrix", n);
 }
 
 #[test]
 fn rls_config_matrix() {
-    let n = matrix(
+    matrix(
         "rls_config_matrix",
         &[],
         &[],
@@ -434,12 +421,11 @@ fn rls_config_matrix() {
             ),
         ],
     );
-    check_count("rls_config_matrix", n);
 }
 
 #[test]
 fn filter_configs_matrix() {
-    let n = matrix(
+    matrix(
         "filter_configs_matrix",
         &["lp1", "lp2", "svf", "regressor"],
         &[],
@@ -452,13 +438,7 @@ fn filter_configs_matrix() {
             StateVariableFilterConfig { pole_hz: 150.0 },
             RegressorFilterConfig { cutoff_hz: 5.0 },
         ),
-        |c| {
-            use pneu_core::InSection;
-            c.0.validate().in_section("lp1")?;
-            c.1.validate().in_section("lp2")?;
-            c.2.validate().in_section("svf")?;
-            c.3.validate().in_section("regressor")
-        },
+        |c| in_sections!(c; 0: "lp1", 1: "lp2", 2: "svf", 3: "regressor"),
         [(
             "damping above MAX_DAMPING",
             |c| c.1.damping = 1.0e3,
@@ -466,7 +446,6 @@ fn filter_configs_matrix() {
             OOR,
         )],
     );
-    check_count("filter_configs_matrix", n);
 }
 
 fn mpi_base() -> MpiParams<f64, 10, 10> {
@@ -475,7 +454,7 @@ fn mpi_base() -> MpiParams<f64, 10, 10> {
 
 #[test]
 fn hysteresis_params_matrix() {
-    let n = matrix(
+    matrix(
         "hysteresis_params_matrix",
         &["mpi", "pi", "deadzone"],
         &[],
@@ -550,27 +529,18 @@ fn hysteresis_params_matrix() {
             ),
         ],
     );
-    check_count("hysteresis_params_matrix", n);
 }
 
 #[test]
 fn volume_estimator_config_matrix() {
-    let n = matrix(
+    matrix(
         "volume_estimator_config_matrix",
         &[],
         &[("k_l0", "distance_min"), ("k_l1", "distance_min")],
         VolumeEstimatorConfig::<f64>::soft_paper(),
         |c| c.validate(),
         [
-            (
-                "distance_min > distance_max",
-                |c| {
-                    c.distance_min = 0.2;
-                    c.distance_max = 0.1;
-                },
-                "distance_min",
-                REV,
-            ),
+            reversed!("distance_min > distance_max", |c| c.distance_min => 0.2, c.distance_max => 0.1, "distance_min"),
             (
                 "initial distance outside the range",
                 |c| c.initial_distance = 1.0,
@@ -579,12 +549,11 @@ fn volume_estimator_config_matrix() {
             ),
         ],
     );
-    check_count("volume_estimator_config_matrix", n);
 }
 
 #[test]
 fn trajectory_configs_matrix() {
-    let n = matrix(
+    matrix(
         "trajectory_configs_matrix",
         &["poly5", "smooth_step", "sine", "piecewise"],
         &[],
@@ -624,38 +593,21 @@ fn trajectory_configs_matrix() {
             UNSORTED,
         )],
     );
-    check_count("trajectory_configs_matrix", n);
 }
 
 // ---- controllers ------------------------------------------------------------
 
 #[test]
 fn arc_pressure_config_matrix() {
-    let n = matrix(
+    matrix(
         "arc_pressure_config_matrix",
         &[],
         &[("valve.u_max", "valve.u_neutral")],
         ArcPressureConfig::<f64>::sync_paper(),
         |c| ArcPressure::new(*c).map(|_| ()),
         [
-            (
-                "c_q_min > c_q_max",
-                |c| {
-                    c.c_q_min = 1.0;
-                    c.c_q_max = 0.5;
-                },
-                "c_q_min",
-                REV,
-            ),
-            (
-                "adaptation min > max",
-                |c| {
-                    c.adaptation.min = 1.0;
-                    c.adaptation.max = -1.0;
-                },
-                "adaptation.min",
-                REV,
-            ),
+            reversed!("c_q_min > c_q_max", |c| c.c_q_min => 1.0, c.c_q_max => 0.5, "c_q_min"),
+            reversed!("adaptation min > max", |c| c.adaptation.min => 1.0, c.adaptation.max => -1.0, "adaptation.min"),
             (
                 "safe command outside the valve range",
                 |c| c.safe_command = 11.0,
@@ -675,27 +627,18 @@ fn arc_pressure_config_matrix() {
             ),
         ],
     );
-    check_count("arc_pressure_config_matrix", n);
 }
 
 #[test]
 fn arc_motion_config_matrix() {
-    let n = matrix(
+    matrix(
         "arc_motion_config_matrix",
         &[],
         &[("valve.u_max", "valve.u_neutral")],
         ArcMotionConfig::<f64>::sync_paper(),
         |c| ArcMotion::new(*c).map(|_| ()),
         [
-            (
-                "d_f0 min > max",
-                |c| {
-                    c.d_f0.min = 1.0;
-                    c.d_f0.max = -1.0;
-                },
-                "d_f0.min",
-                REV,
-            ),
+            reversed!("d_f0 min > max", |c| c.d_f0.min => 1.0, c.d_f0.max => -1.0, "d_f0.min"),
             (
                 "c_q RLS lambda > 1",
                 |c| c.c_q.rls.lambda = 1.5,
@@ -708,32 +651,15 @@ fn arc_motion_config_matrix() {
                 "c_q.rls.lambda",
                 NPOS,
             ),
-            (
-                "c_q RLS theta_min > theta_max",
-                |c| {
-                    c.c_q.rls.theta_min[0] = 2.0;
-                    c.c_q.rls.theta_max[0] = 1.0;
-                },
-                "c_q.rls.theta_min",
-                REV,
-            ),
-            (
-                "valve u_min > u_max",
-                |c| {
-                    c.valve.u_min = 10.0;
-                    c.valve.u_max = 0.0;
-                },
-                "valve.u_min",
-                REV,
-            ),
+            reversed!("c_q RLS theta_min > theta_max", |c| c.c_q.rls.theta_min[0] => 2.0, c.c_q.rls.theta_max[0] => 1.0, "c_q.rls.theta_min"),
+            reversed!("valve u_min > u_max", |c| c.valve.u_min => 10.0, c.valve.u_max => 0.0, "valve.u_min"),
         ],
     );
-    check_count("arc_motion_config_matrix", n);
 }
 
 #[test]
 fn pid_configs_matrix() {
-    let n = matrix(
+    matrix(
         "pid_configs_matrix",
         &["sync", "position"],
         &[("position.pid.out_max", "position.offset")],
@@ -747,32 +673,15 @@ fn pid_configs_matrix() {
             PidPosition::new(c.1).map(|_| ()).in_section("position")
         },
         [
-            (
-                "out_min > out_max",
-                |c| {
-                    c.0.pid.out_min = 1.0;
-                    c.0.pid.out_max = -1.0;
-                },
-                "sync.pid.out_min",
-                REV,
-            ),
-            (
-                "x_min > x_max",
-                |c| {
-                    c.1.x_min = 1.0;
-                    c.1.x_max = 0.0;
-                },
-                "position.x_min",
-                REV,
-            ),
+            reversed!("out_min > out_max", |c| c.0.pid.out_min => 1.0, c.0.pid.out_max => -1.0, "sync.pid.out_min"),
+            reversed!("x_min > x_max", |c| c.1.x_min => 1.0, c.1.x_max => 0.0, "position.x_min"),
         ],
     );
-    check_count("pid_configs_matrix", n);
 }
 
 #[test]
 fn sync_pair_config_matrix() {
-    let n = matrix(
+    matrix(
         "sync_pair_config_matrix",
         &[],
         &[
@@ -795,22 +704,15 @@ fn sync_pair_config_matrix() {
         ],
         SyncPairConfig::<f64>::sync_paper(),
         |c| SyncPair::new(*c).map(|_| ()),
-        [(
-            "cylinder2 c_q_min > c_q_max",
-            |c| {
-                c.cylinder2.pressure.c_q_min = 1.0;
-                c.cylinder2.pressure.c_q_max = 0.5;
-            },
-            "cylinder2.pressure.c_q_min",
-            REV,
-        )],
+        [
+            reversed!("cylinder2 c_q_min > c_q_max", |c| c.cylinder2.pressure.c_q_min => 1.0, c.cylinder2.pressure.c_q_max => 0.5, "cylinder2.pressure.c_q_min"),
+        ],
     );
-    check_count("sync_pair_config_matrix", n);
 }
 
 #[test]
 fn soft_rotary_config_matrix() {
-    let n = matrix(
+    matrix(
         "soft_rotary_config_matrix",
         &[],
         &[
@@ -826,24 +728,8 @@ fn soft_rotary_config_matrix() {
                 "gamma_min",
                 REV,
             ),
-            (
-                "p_d_min > p_d_max",
-                |c| {
-                    c.p_d_min = 2.0e5;
-                    c.p_d_max = 1.5e5;
-                },
-                "p_d_min",
-                REV,
-            ),
-            (
-                "theta_min > theta_max",
-                |c| {
-                    c.theta_min = 1.0;
-                    c.theta_max = 0.0;
-                },
-                "theta_min",
-                REV,
-            ),
+            reversed!("p_d_min > p_d_max", |c| c.p_d_min => 2.0e5, c.p_d_max => 1.5e5, "p_d_min"),
+            reversed!("theta_min > theta_max", |c| c.theta_min => 1.0, c.theta_max => 0.0, "theta_min"),
             (
                 "unsorted hysteresis thresholds",
                 |c| c.hysteresis.r_h.swap_rows(2, 3),
@@ -858,12 +744,11 @@ fn soft_rotary_config_matrix() {
             ),
         ],
     );
-    check_count("soft_rotary_config_matrix", n);
 }
 
 #[test]
 fn soft_rotary_fixed_volume_matrix() {
-    let n = matrix(
+    matrix(
         "soft_rotary_fixed_volume_matrix",
         &[],
         &[],
@@ -872,27 +757,18 @@ fn soft_rotary_fixed_volume_matrix() {
         |c| SoftRotary::<f64>::new(*c).map(|_| ()),
         [],
     );
-    check_count("soft_rotary_fixed_volume_matrix", n);
 }
 
 #[test]
 fn fsbasmc_config_matrix() {
-    let n = matrix(
+    matrix(
         "fsbasmc_config_matrix",
         &[],
         &[("u_max", "u_neutral")],
         FsbasmcConfig::<f64>::vert_paper(),
         |c| Fsbasmc::<f64, 5>::new(*c).map(|_| ()),
         [
-            (
-                "u_min > u_max",
-                |c| {
-                    c.u_min = 10.0;
-                    c.u_max = 0.0;
-                },
-                "u_min",
-                REV,
-            ),
+            reversed!("u_min > u_max", |c| c.u_min => 10.0, c.u_max => 0.0, "u_min"),
             (
                 "g_min above g_max (the W_G box is empty)",
                 |c| {
@@ -901,16 +777,7 @@ fn fsbasmc_config_matrix() {
                 "g_max",
                 OOR,
             ),
-            (
-                "pos_min > pos_max",
-                |c| {
-                    c.pos_min = 1.0;
-                    c.pos_max = 0.0;
-                },
-                "pos_min",
-                REV,
-            ),
+            reversed!("pos_min > pos_max", |c| c.pos_min => 1.0, c.pos_max => 0.0, "pos_min"),
         ],
     );
-    check_count("fsbasmc_config_matrix", n);
 }
