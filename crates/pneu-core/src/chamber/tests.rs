@@ -1,5 +1,6 @@
 use super::*;
 use crate::error::ErrorKind;
+use pneu_testkit::refusals;
 use proptest::prelude::*;
 
 fn cyl() -> Cylinder<f64> {
@@ -183,66 +184,14 @@ proptest! {
 #[test]
 fn polytropic_config_names_the_field() {
     let ok = PolytropicConfig::<f64>::richer_hurmuzlu();
-    let cases: [(PolytropicConfig<f64>, &str, ErrorKind); 7] = [
-        (
-            PolytropicConfig {
-                alpha_in: 0.0,
-                ..ok
-            },
-            "alpha_in",
-            ErrorKind::NotPositive,
-        ),
-        (
-            PolytropicConfig {
-                alpha_out: -1.0,
-                ..ok
-            },
-            "alpha_out",
-            ErrorKind::NotPositive,
-        ),
-        (
-            PolytropicConfig {
-                alpha: f64::NAN,
-                ..ok
-            },
-            "alpha",
-            ErrorKind::NotFinite,
-        ),
-        (
-            PolytropicConfig {
-                gas_constant: 0.0,
-                ..ok
-            },
-            "gas_constant",
-            ErrorKind::NotPositive,
-        ),
-        (
-            PolytropicConfig {
-                temperature: -293.0,
-                ..ok
-            },
-            "temperature",
-            ErrorKind::NotPositive,
-        ),
-        (
-            PolytropicConfig {
-                min_volume: 0.0,
-                ..ok
-            },
-            "min_volume",
-            ErrorKind::NotPositive,
-        ),
-        (
-            PolytropicConfig {
-                min_volume: f64::INFINITY,
-                ..ok
-            },
-            "min_volume",
-            ErrorKind::NotFinite,
-        ),
-    ];
-    for (c, field, kind) in cases {
-        assert_eq!(Polytropic::new(c), Err(err(field, kind)));
+    refusals! { ok, |c| (|c, field, kind| assert_eq!(Polytropic::new(c), Err(err(field, kind))));
+        c.alpha_in = 0.0 => "alpha_in", ErrorKind::NotPositive;
+        c.alpha_out = -1.0 => "alpha_out", ErrorKind::NotPositive;
+        c.alpha = f64::NAN => "alpha", ErrorKind::NotFinite;
+        c.gas_constant = 0.0 => "gas_constant", ErrorKind::NotPositive;
+        c.temperature = -293.0 => "temperature", ErrorKind::NotPositive;
+        c.min_volume = 0.0 => "min_volume", ErrorKind::NotPositive;
+        c.min_volume = f64::INFINITY => "min_volume", ErrorKind::NotFinite;
     }
     let ok = AdiabaticConfig::<f64>::air();
     assert_eq!(

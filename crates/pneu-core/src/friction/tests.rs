@@ -1,5 +1,6 @@
 use super::*;
 use crate::consts::{G, P_ATM};
+use pneu_testkit::refusals;
 use proptest::prelude::*;
 
 fn err(field: &'static str, kind: ErrorKind) -> ConfigError {
@@ -28,51 +29,14 @@ fn karnopp() -> Karnopp<f64, 3> {
 #[test]
 fn stribeck_config_names_the_field() {
     let ok = StribeckConfig::<f64>::reference_cylinder();
-    let cases = [
-        (
-            StribeckConfig { f_d: -1.0, ..ok },
-            "f_d",
-            ErrorKind::Negative,
-        ),
-        (
-            StribeckConfig {
-                f_d: f64::NAN,
-                ..ok
-            },
-            "f_d",
-            ErrorKind::NotFinite,
-        ),
-        (
-            StribeckConfig { f_s: 10.0, ..ok },
-            "f_s",
-            ErrorKind::BoundsReversed,
-        ),
-        (
-            StribeckConfig {
-                f_s: f64::INFINITY,
-                ..ok
-            },
-            "f_s",
-            ErrorKind::NotFinite,
-        ),
-        (
-            StribeckConfig { v_s: 0.0, ..ok },
-            "v_s",
-            ErrorKind::NotPositive,
-        ),
-        (
-            StribeckConfig { eta: -1e-3, ..ok },
-            "eta",
-            ErrorKind::NotPositive,
-        ),
-        (
-            StribeckConfig { f_v: -0.1, ..ok },
-            "f_v",
-            ErrorKind::Negative,
-        ),
-    ];
-    for (c, field, kind) in cases {
-        assert_eq!(Stribeck::new(c), Err(err(field, kind)));
+    refusals! { ok, |c| (|c, field, kind| assert_eq!(Stribeck::new(c), Err(err(field, kind))));
+        c.f_d = -1.0 => "f_d", ErrorKind::Negative;
+        c.f_d = f64::NAN => "f_d", ErrorKind::NotFinite;
+        c.f_s = 10.0 => "f_s", ErrorKind::BoundsReversed;
+        c.f_s = f64::INFINITY => "f_s", ErrorKind::NotFinite;
+        c.v_s = 0.0 => "v_s", ErrorKind::NotPositive;
+        c.eta = -1e-3 => "eta", ErrorKind::NotPositive;
+        c.f_v = -0.1 => "f_v", ErrorKind::Negative;
     }
     // f_s == f_d (no Stribeck peak) and f_v == 0 are allowed.
     assert!(Stribeck::new(StribeckConfig {
@@ -768,38 +732,12 @@ fn deadband_alone_holds_when_it_exceeds_the_step_change_and_chatters_otherwise()
 #[test]
 fn piston_config_names_the_field() {
     let ok = PistonConfig::<f64>::rodless(4.909e-4, 2.0, G);
-    let cases = [
-        (
-            PistonConfig { area_a: 0.0, ..ok },
-            "area_a",
-            ErrorKind::NotPositive,
-        ),
-        (
-            PistonConfig { area_b: -1.0, ..ok },
-            "area_b",
-            ErrorKind::NotPositive,
-        ),
-        (
-            PistonConfig { mass: 0.0, ..ok },
-            "mass",
-            ErrorKind::NotPositive,
-        ),
-        (
-            PistonConfig { p_atm: -1.0, ..ok },
-            "p_atm",
-            ErrorKind::Negative,
-        ),
-        (
-            PistonConfig {
-                gravity: f64::NAN,
-                ..ok
-            },
-            "gravity",
-            ErrorKind::NotFinite,
-        ),
-    ];
-    for (c, field, kind) in cases {
-        assert_eq!(Piston::new(c), Err(err(field, kind)));
+    refusals! { ok, |c| (|c, field, kind| assert_eq!(Piston::new(c), Err(err(field, kind))));
+        c.area_a = 0.0 => "area_a", ErrorKind::NotPositive;
+        c.area_b = -1.0 => "area_b", ErrorKind::NotPositive;
+        c.mass = 0.0 => "mass", ErrorKind::NotPositive;
+        c.p_atm = -1.0 => "p_atm", ErrorKind::Negative;
+        c.gravity = f64::NAN => "gravity", ErrorKind::NotFinite;
     }
 }
 

@@ -7,6 +7,7 @@ use crate::friction::{Piston, PistonConfig, Stribeck, StribeckConfig};
 use crate::trajectory::{Poly5, Poly5Config, Trajectory};
 use crate::valve::{DirectionalValve, ProportionalValveConfig, SpoolLag};
 use core::f64::consts::PI;
+use pneu_testkit::refusals;
 use pneu_testkit::Lcg64;
 use proptest::prelude::*;
 use std::println;
@@ -440,107 +441,23 @@ fn config_validation_names_the_field() {
     let ok = FsbasmcConfig::<f64>::vert_paper();
     assert!(Fsbasmc::<f64, 5>::new(ok).is_ok());
     let err = |c: FsbasmcConfig<f64>| Fsbasmc::<f64, 5>::new(c).unwrap_err();
-    let cases: [(FsbasmcConfig<f64>, &str, ErrorKind); 14] = [
-        (
-            FsbasmcConfig { a1: 0.0, ..ok },
-            "a1",
-            ErrorKind::NotPositive,
-        ),
-        (
-            FsbasmcConfig { a2: -1.0, ..ok },
-            "a2",
-            ErrorKind::NotPositive,
-        ),
-        (
-            FsbasmcConfig {
-                rho: f64::NAN,
-                ..ok
-            },
-            "rho",
-            ErrorKind::NotFinite,
-        ),
-        (
-            FsbasmcConfig { rho: 1e-200, ..ok },
-            "rho",
-            ErrorKind::NotFinite,
-        ),
-        (
-            FsbasmcConfig {
-                basis_period_s: 0.0,
-                ..ok
-            },
-            "basis_period_s",
-            ErrorKind::NotPositive,
-        ),
-        (
-            FsbasmcConfig { eta_f: -1.0, ..ok },
-            "eta_f",
-            ErrorKind::Negative,
-        ),
-        (
-            FsbasmcConfig {
-                leakage: f64::INFINITY,
-                ..ok
-            },
-            "leakage",
-            ErrorKind::NotFinite,
-        ),
-        (
-            FsbasmcConfig {
-                w_f_initial: 2.0e4,
-                ..ok
-            },
-            "w_f_initial",
-            ErrorKind::OutOfRange,
-        ),
-        (
-            FsbasmcConfig { g_min: 0.0, ..ok },
-            "g_min",
-            ErrorKind::NotPositive,
-        ),
+    refusals! { ok, |c| (|c, field, kind| assert_eq!(err(c), ConfigError::new(field, kind), "{field}"));
+        c.a1 = 0.0 => "a1", ErrorKind::NotPositive;
+        c.a2 = -1.0 => "a2", ErrorKind::NotPositive;
+        c.rho = f64::NAN => "rho", ErrorKind::NotFinite;
+        c.rho = 1e-200 => "rho", ErrorKind::NotFinite;
+        c.basis_period_s = 0.0 => "basis_period_s", ErrorKind::NotPositive;
+        c.eta_f = -1.0 => "eta_f", ErrorKind::Negative;
+        c.leakage = f64::INFINITY => "leakage", ErrorKind::NotFinite;
+        c.w_f_initial = 2.0e4 => "w_f_initial", ErrorKind::OutOfRange;
+        c.g_min = 0.0 => "g_min", ErrorKind::NotPositive;
         // 15 + sqrt(2) 5 0.5 = 18.54 > 18.
-        (
-            FsbasmcConfig {
-                w_g_initial: 18.0,
-                ..ok
-            },
-            "w_g_initial",
-            ErrorKind::OutOfRange,
-        ),
-        (
-            FsbasmcConfig {
-                g_max: 18.0,
-                w_g_initial: 18.0,
-                ..ok
-            },
-            "g_max",
-            ErrorKind::OutOfRange,
-        ),
-        (
-            FsbasmcConfig {
-                u_neutral: 11.0,
-                ..ok
-            },
-            "u_neutral",
-            ErrorKind::OutOfRange,
-        ),
-        (
-            FsbasmcConfig { vel_max: 0.0, ..ok },
-            "vel_max",
-            ErrorKind::NotPositive,
-        ),
+        c.w_g_initial = 18.0 => "w_g_initial", ErrorKind::OutOfRange;
+        { c.g_max = 18.0; c.w_g_initial = 18.0 } => "g_max", ErrorKind::OutOfRange;
+        c.u_neutral = 11.0 => "u_neutral", ErrorKind::OutOfRange;
+        c.vel_max = 0.0 => "vel_max", ErrorKind::NotPositive;
         // (2H + 1) w_f_max / g_min would leave no headroom below overflow.
-        (
-            FsbasmcConfig {
-                w_f_max: 1.0e308,
-                ..ok
-            },
-            "w_f_max",
-            ErrorKind::OutOfRange,
-        ),
-    ];
-    for (c, field, kind) in cases {
-        assert_eq!(err(c), ConfigError::new(field, kind), "{field}");
+        c.w_f_max = 1.0e308 => "w_f_max", ErrorKind::OutOfRange;
     }
     let e = err(FsbasmcConfig {
         filter: StateVariableFilterConfig { pole_hz: -1.0 },

@@ -604,35 +604,40 @@ fn tracking_metrics(recs: &[Rec], from: f64) -> (f64, f64, f64) {
     (e, s, u)
 }
 
+/// The paper's controller in `T` on a 0.25 Hz sine for 12 s from 20 deg,
+/// with `sensors`: the invariants hold, and after the first cycle the
+/// rotation RMSE is under 1 deg and the S RMS under 2 kPa, with the
+/// adaptation active. Returns the records.
+fn tracks_the_sine<T: Real>(label: &str, sensors: Sensors) -> Vec<Rec> {
+    let mut plant = Plant::new(20.0 * DEG);
+    let recs = run(
+        SoftRotaryConfig::<T>::soft_paper(),
+        &sine_ref(0.25),
+        12.0,
+        sensors,
+        &mut plant,
+    );
+    check_invariants(&recs, &SoftRotaryConfig::<f64>::soft_paper());
+    // After the first cycle: rotation RMSE [deg], S RMS [Pa], PWM RMS.
+    let (e, s, u) = tracking_metrics(&recs, 4.0);
+    std::println!("{label}: rotation RMSE {e:.3} deg, S RMS {s:.0} Pa, PWM RMS {u:.3}");
+    assert!(e < 1.0, "{label}: rotation RMSE {e} deg");
+    assert!(s < 2.0e3, "{label}: S RMS {s} Pa");
+    assert!(recs.iter().any(|r| r.diag.adapting));
+    recs
+}
+
 #[test]
 fn tracks_a_smooth_reference_f64() {
-    let cfg = SoftRotaryConfig::<f64>::soft_paper();
-    for (name, sensors) in [("clean", CLEAN), ("noisy", NOISY)] {
-        let mut plant = Plant::new(20.0 * DEG);
-        let recs = run(cfg, &sine_ref(0.25), 12.0, sensors, &mut plant);
-        check_invariants(&recs, &cfg);
-        // After the first cycle: rotation RMSE [deg], S RMS [Pa], PWM RMS.
-        let (e, s, u) = tracking_metrics(&recs, 4.0);
-        std::println!("f64 {name}: rotation RMSE {e:.3} deg, S RMS {s:.0} Pa, PWM RMS {u:.3}");
-        assert!(e < 1.0, "{name}: rotation RMSE {e} deg");
-        assert!(s < 2.0e3, "{name}: S RMS {s} Pa");
-        assert!(recs.iter().any(|r| r.diag.adapting));
+    for (name, sensors) in [("f64 clean", CLEAN), ("f64 noisy", NOISY)] {
+        let recs = tracks_the_sine::<f64>(name, sensors);
         assert!(recs.iter().any(|r| r.u1 > 0.0) && recs.iter().any(|r| r.u2 > 0.0));
     }
 }
 
 #[test]
 fn tracks_a_smooth_reference_f32() {
-    let cfg = SoftRotaryConfig::<f32>::soft_paper();
-    let cfg64 = SoftRotaryConfig::<f64>::soft_paper();
-    let mut plant = Plant::new(20.0 * DEG);
-    let recs = run(cfg, &sine_ref(0.25), 12.0, NOISY, &mut plant);
-    check_invariants(&recs, &cfg64);
-    let (e, s, u) = tracking_metrics(&recs, 4.0);
-    std::println!("f32 noisy: rotation RMSE {e:.3} deg, S RMS {s:.0} Pa, PWM RMS {u:.3}");
-    assert!(e < 1.0, "rotation RMSE {e} deg");
-    assert!(s < 2.0e3, "S RMS {s} Pa");
-    assert!(recs.iter().any(|r| r.diag.adapting));
+    tracks_the_sine::<f32>("f32 noisy", NOISY);
 }
 
 /// Both volume modes on the same soft plant, sensors and reference; the
