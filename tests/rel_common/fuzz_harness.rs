@@ -103,6 +103,12 @@ fn refused(e: ConfigError) {
     assert!(!e.field.is_empty(), "a config error names no field: {e:?}");
 }
 
+/// The controller `built`, or `None` after checking that its config error
+/// names the field (a tweaked config may be refused).
+fn accepted<C>(built: Result<C, ConfigError>) -> Option<C> {
+    built.map_err(refused).ok()
+}
+
 fn inside(x: f64, lo: f64, hi: f64) -> bool {
     x.is_finite() && x >= lo && x <= hi
 }
@@ -181,9 +187,8 @@ pub fn arc_pressure(data: &[u8]) {
             &mut cfg.limits.p_max,
         ],
     );
-    let mut c = match ArcPressure::new(cfg) {
-        Ok(c) => c,
-        Err(e) => return refused(e),
+    let Some(mut c) = accepted(ArcPressure::new(cfg)) else {
+        return;
     };
     while let (Some(m), Some(r), Some([dt, corr])) =
         (inp.floats::<5>(), inp.floats::<2>(), inp.floats::<2>())
@@ -217,9 +222,8 @@ pub fn arc_motion(data: &[u8]) {
             &mut cfg.accel_filter.pole_hz,
         ],
     );
-    let mut c = match ArcMotion::new(cfg) {
-        Ok(c) => c,
-        Err(e) => return refused(e),
+    let Some(mut c) = accepted(ArcMotion::new(cfg)) else {
+        return;
     };
     while let (Some(m), Some(r), Some([dt, corr])) =
         (inp.floats::<5>(), inp.floats::<6>(), inp.floats::<2>())
@@ -245,9 +249,8 @@ pub fn sync_pair(data: &[u8]) {
             &mut cfg.cylinder1.motion.valve.u_max,
         ],
     );
-    let mut c = match SyncPair::new(cfg) {
-        Ok(c) => c,
-        Err(e) => return refused(e),
+    let Some(mut c) = accepted(SyncPair::new(cfg)) else {
+        return;
     };
     while let (Some(m1), Some(m2), Some(r), Some([dt])) = (
         inp.floats::<5>(),
@@ -417,9 +420,8 @@ pub fn fsbasmc(data: &[u8]) {
             &mut cfg.g_min,
         ],
     );
-    let mut c = match Fsbasmc::<f64, 5>::new(cfg) {
-        Ok(c) => c,
-        Err(e) => return refused(e),
+    let Some(mut c) = accepted(Fsbasmc::<f64, 5>::new(cfg)) else {
+        return;
     };
     while let Some([pos, vel, acc, rp, rv, ra, rj, dt]) = inp.floats::<8>() {
         let out = c.update(

@@ -14,6 +14,15 @@ use std::println;
 
 type W5 = FourierWeights<f64, 5>;
 
+/// Weights with the constant term `c0` and no harmonics.
+fn constant_weights(c0: f64) -> W5 {
+    W5 {
+        c0,
+        cos: SVector::zeros(),
+        sin: SVector::zeros(),
+    }
+}
+
 fn path() -> Poly5<f64> {
     Poly5::new(Poly5Config::vert_paper()).unwrap()
 }
@@ -82,21 +91,13 @@ impl Toy {
     }
     /// The coefficients of the time parts (in the basis).
     fn w_f() -> W5 {
-        let mut w = W5 {
-            c0: 30.0,
-            cos: SVector::zeros(),
-            sin: SVector::zeros(),
-        };
+        let mut w = constant_weights(30.0);
         w.sin[0] = 40.0;
         w.cos[1] = -15.0;
         w
     }
     fn w_g() -> W5 {
-        let mut w = W5 {
-            c0: 150.0,
-            cos: SVector::zeros(),
-            sin: SVector::zeros(),
-        };
+        let mut w = constant_weights(150.0);
         w.cos[0] = 20.0;
         w
     }

@@ -2,7 +2,7 @@ extern crate std;
 use super::*;
 use crate::consts::L_PER_S_BAR;
 use crate::error::{ConfigError, ErrorKind};
-use pneu_testkit::XorShift64Star;
+use pneu_testkit::{refusals, XorShift64Star};
 use std::vec::Vec;
 
 const TEMP: f64 = 293.15;
@@ -198,33 +198,15 @@ fn bad_input_names_the_argument() {
             }
         );
     }
-    let mut bad = synth(&[(0.57, 0.03), (0.57, 0.04)], &[2e5, 3e5], 0.0, 1);
-    bad.duty[4] = 1.5;
-    assert_eq!(
-        arg(fit(&bad, &d.lens)),
-        IdentifyError::OutOfRange {
-            arg: "duty",
-            index: 4
-        }
-    );
-    let mut bad = synth(&[(0.57, 0.03), (0.57, 0.04)], &[2e5, 3e5], 0.0, 1);
-    bad.p_down[7] = bad.p_up[7];
-    assert_eq!(
-        arg(fit(&bad, &d.lens)),
-        IdentifyError::OutOfRange {
-            arg: "p_down",
-            index: 7
-        }
-    );
-    let mut bad = synth(&[(0.57, 0.03), (0.57, 0.04)], &[2e5, 3e5], 0.0, 1);
-    bad.p_up[2] = -1.0;
-    assert_eq!(
-        arg(fit(&bad, &d.lens)),
-        IdentifyError::OutOfRange {
-            arg: "p_up",
-            index: 2
-        }
-    );
+    let out_of_range = |bad: Data, field, index| {
+        let want = IdentifyError::OutOfRange { arg: field, index };
+        assert_eq!(arg(fit(&bad, &d.lens)), want);
+    };
+    refusals! { synth(&[(0.57, 0.03), (0.57, 0.04)], &[2e5, 3e5], 0.0, 1), |bad| out_of_range;
+        bad.duty[4] = 1.5 => "duty", 4;
+        bad.p_down[7] = bad.p_up[7] => "p_down", 7;
+        bad.p_up[2] = -1.0 => "p_up", 2;
+    }
     // Degenerate: all flows zero; a single duty; only back flows.
     let mut bad = synth(&[(0.57, 0.03)], &[2e5], 0.0, 1);
     bad.q.iter_mut().for_each(|q| *q = 0.0);
