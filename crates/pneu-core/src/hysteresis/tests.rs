@@ -1,4 +1,32 @@
+extern crate std;
 use super::*;
+use proptest::prelude::*;
+use std::vec::Vec;
+
+/// The inputs of the two-lane-against-generic checks of the operators:
+/// threshold increments and cumulative weights (1 to 9 each, with repeated
+/// thresholds and unit weights) and a path of 1 to 119 inputs (with signed
+/// zeros).
+pub(crate) fn two_lane_inputs() -> impl Strategy<Value = (Vec<f64>, Vec<f64>, Vec<f64>)> {
+    (
+        proptest::collection::vec(prop_oneof![0.0f64..5.0, Just(0.0)], 1..10),
+        proptest::collection::vec(prop_oneof![0.05f64..3.0, Just(1.0)], 1..10),
+        proptest::collection::vec(prop_oneof![-40.0f64..40.0, Just(0.0), Just(-0.0)], 1..120),
+    )
+}
+
+/// `$check::<N>(args)?` for 1, 2, 5, 10 and 11 operators: one lane, both
+/// lanes, and odd and even counts.
+macro_rules! at_operator_counts {
+    ($check:ident($($arg:expr),*)) => {{
+        $check::<1>($($arg),*)?;
+        $check::<2>($($arg),*)?;
+        $check::<5>($($arg),*)?;
+        $check::<10>($($arg),*)?;
+        $check::<11>($($arg),*)?;
+    }};
+}
+pub(crate) use at_operator_counts;
 
 #[test]
 fn inverse_loading_curve_is_the_functional_inverse() {

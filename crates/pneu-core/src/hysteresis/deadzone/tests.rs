@@ -1,5 +1,6 @@
 use super::*;
 use crate::error::ErrorKind;
+use crate::hysteresis::tests::{at_operator_counts, two_lane_inputs};
 use proptest::prelude::*;
 
 #[test]
@@ -84,17 +85,8 @@ proptest! {
     /// identity operators, repeated thresholds, falling cumulative
     /// weights and signed zeros.
     #[test]
-    fn apply_is_the_generic_sum_bit_for_bit(
-        inc in proptest::collection::vec(prop_oneof![0.0f64..5.0, Just(0.0)], 1..10),
-        cum in proptest::collection::vec(prop_oneof![0.05f64..3.0, Just(1.0)], 1..10),
-        ys in proptest::collection::vec(
-            prop_oneof![-40.0f64..40.0, Just(0.0), Just(-0.0)], 1..120),
-    ) {
-        two_lane_sum_matches_generic::<1>(&inc, &cum, &ys)?;
-        two_lane_sum_matches_generic::<2>(&inc, &cum, &ys)?;
-        two_lane_sum_matches_generic::<5>(&inc, &cum, &ys)?;
-        two_lane_sum_matches_generic::<10>(&inc, &cum, &ys)?;
-        two_lane_sum_matches_generic::<11>(&inc, &cum, &ys)?;
+    fn apply_is_the_generic_sum_bit_for_bit((inc, cum, ys) in two_lane_inputs()) {
+        at_operator_counts!(two_lane_sum_matches_generic(&inc, &cum, &ys));
     }
 
     /// The sum is strictly increasing (slope W_i > 0 on every segment),

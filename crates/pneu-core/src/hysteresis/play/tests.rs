@@ -1,4 +1,5 @@
 use super::*;
+use crate::hysteresis::tests::{at_operator_counts, two_lane_inputs};
 use proptest::prelude::*;
 
 fn v<const N: usize>(a: [f64; N]) -> SVector<f64, N> {
@@ -181,17 +182,8 @@ proptest! {
     /// sum (non-negative weights) and the Abel form (an inverse, or
     /// negative weights), signed zeros and repeated thresholds included.
     #[test]
-    fn pi_update_is_the_generic_loop_bit_for_bit(
-        inc in proptest::collection::vec(prop_oneof![0.0f64..5.0, Just(0.0)], 1..10),
-        cum in proptest::collection::vec(prop_oneof![0.05f64..3.0, Just(1.0)], 1..10),
-        xs in proptest::collection::vec(
-            prop_oneof![-40.0f64..40.0, Just(0.0), Just(-0.0)], 1..120),
-    ) {
-        two_lane_step_matches_generic::<1>(&inc, &cum, &xs)?;
-        two_lane_step_matches_generic::<2>(&inc, &cum, &xs)?;
-        two_lane_step_matches_generic::<5>(&inc, &cum, &xs)?;
-        two_lane_step_matches_generic::<10>(&inc, &cum, &xs)?;
-        two_lane_step_matches_generic::<11>(&inc, &cum, &xs)?;
+    fn pi_update_is_the_generic_loop_bit_for_bit((inc, cum, xs) in two_lane_inputs()) {
+        at_operator_counts!(two_lane_step_matches_generic(&inc, &cum, &xs));
     }
 
     /// Rate independence: the same input path sampled at different rates
