@@ -77,19 +77,27 @@ fn run<T: Real>(config: SyncPairConfig<T>, duration: f64) -> (f64, f64, f64) {
     (e1, e2, es)
 }
 
-#[test]
-fn synchronisation_reduces_the_synchronisation_error() {
-    let with = SyncPairConfig::sync_paper();
+/// The paper's pair in `T` for 3 s with and without the synchronising
+/// PID: the synchronisation error falls to under 0.7 times the one without,
+/// and the paper's experimental figures hold (3.2 mm tracking, 3.3 mm
+/// synchronisation). Returns the maxima `(e1, e2, e_s)` with the PID.
+fn synchronisation_helps<T: Real>(label: &str) -> (f64, f64, f64) {
+    let with = SyncPairConfig::<T>::sync_paper();
     let mut without = with;
-    without.sync.pid.kp = 0.0;
-    without.sync.pid.ki = 0.0;
+    without.sync.pid.kp = T::zero();
+    without.sync.pid.ki = T::zero();
     let (a1, a2, a_s) = run(with, 3.0);
     let (b1, b2, b_s) = run(without, 3.0);
-    std::println!("with sync: e1 {a1:.3e} e2 {a2:.3e} es {a_s:.3e}; without: e1 {b1:.3e} e2 {b2:.3e} es {b_s:.3e}");
-    // Measured: 0.71 mm with, 1.47 mm without.
+    std::println!("{label} with sync: e1 {a1:.3e} e2 {a2:.3e} es {a_s:.3e}; without: e1 {b1:.3e} e2 {b2:.3e} es {b_s:.3e}");
     assert!(a_s < 0.7 * b_s, "sync error with {a_s}, without {b_s}");
-    // The paper's experimental figures: 3.2 mm tracking, 3.3 mm sync.
     assert!(a1 < 3.2e-3 && a2 < 3.2e-3 && a_s < 3.3e-3);
+    (a1, a2, a_s)
+}
+
+#[test]
+fn synchronisation_reduces_the_synchronisation_error() {
+    // Measured: 0.71 mm with, 1.47 mm without.
+    synchronisation_helps::<f64>("f64");
 }
 
 /// The f32 build of the pair on the same plants for the same 3 s: the
@@ -98,15 +106,7 @@ fn synchronisation_reduces_the_synchronisation_error() {
 /// bounds are far from them, see the measured values below).
 #[test]
 fn f32_synchronisation_reduces_the_synchronisation_error() {
-    let with = SyncPairConfig::<f32>::sync_paper();
-    let mut without = with;
-    without.sync.pid.kp = 0.0;
-    without.sync.pid.ki = 0.0;
-    let (a1, a2, a_s) = run(with, 3.0);
-    let (b1, b2, b_s) = run(without, 3.0);
-    std::println!("f32 with sync: e1 {a1:.3e} e2 {a2:.3e} es {a_s:.3e}; without: e1 {b1:.3e} e2 {b2:.3e} es {b_s:.3e}");
-    assert!(a_s < 0.7 * b_s, "sync error with {a_s}, without {b_s}");
-    assert!(a1 < 3.2e-3 && a2 < 3.2e-3 && a_s < 3.3e-3);
+    let (a1, a2, a_s) = synchronisation_helps::<f32>("f32");
     // And the f32 pair tracks like the f64 one: the maxima agree within
     // 1 % of the f64 values (plus 1 um for the rounding of x in f32).
     let (c1, c2, c_s) = run(SyncPairConfig::<f64>::sync_paper(), 3.0);

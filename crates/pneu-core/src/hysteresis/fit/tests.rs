@@ -14,6 +14,21 @@ fn excitation(n: usize, mid: f64, amp: f64) -> Vec<f64> {
         .collect()
 }
 
+/// [`excitation`]`(n, mid, amp)` and the output along it of the PI with
+/// thresholds `r` and weights `w`, from rest.
+fn pi_data<const N: usize>(
+    r: SVector<f64, N>,
+    w: SVector<f64, N>,
+    n: usize,
+    mid: f64,
+    amp: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let mut pi = Pi::new(PiParams::at_rest(r, w)).unwrap();
+    let xs = excitation(n, mid, amp);
+    let ys = xs.iter().map(|&x| pi.update(x)).collect();
+    (xs, ys)
+}
+
 #[test]
 fn nnls_small_reference() {
     // min |A x - b|^2, x >= 0. Unconstrained optimum (1, -1); with
@@ -93,9 +108,7 @@ proptest! {
 fn play_fit_recovers_pi_weights() {
     let r = SVector::<f64, 5>::from([0.0, 0.5, 1.5, 3.0, 6.0]);
     let w = SVector::<f64, 5>::from([0.4, 0.8, 0.3, 0.6, 0.2]);
-    let mut pi = Pi::new(PiParams::at_rest(r, w)).unwrap();
-    let xs = excitation(4000, 5.0, 12.0);
-    let ys: Vec<f64> = xs.iter().map(|&x| pi.update(x)).collect();
+    let (xs, ys) = pi_data(r, w, 4000, 5.0, 12.0);
     let mut fit = PlayWeightFit::at_rest(r).unwrap();
     assert_eq!(fit.push_slice(&xs, &ys), xs.len());
     let res = fit.solve(&FitOptions::default()).unwrap();
@@ -110,9 +123,7 @@ fn play_fit_recovers_pi_weights() {
 fn cumulative_constraint_allows_negative_weights() {
     let r = SVector::<f64, 4>::from([0.0, 1.0, 2.0, 4.0]);
     let w = SVector::<f64, 4>::from([1.0, -0.4, 0.5, -0.3]);
-    let mut pi = Pi::new(PiParams::at_rest(r, w)).unwrap();
-    let xs = excitation(3000, 0.0, 10.0);
-    let ys: Vec<f64> = xs.iter().map(|&x| pi.update(x)).collect();
+    let (xs, ys) = pi_data(r, w, 3000, 0.0, 10.0);
     let mut fit = PlayWeightFit::at_rest(r).unwrap();
     fit.push_slice(&xs, &ys);
     let cum = FitOptions {
@@ -147,9 +158,7 @@ fn lower_bound_is_respected_and_makes_a_valid_model() {
     // the input range): its weight goes to the bound.
     let r = SVector::<f64, 3>::from([0.0, 1.0, 100.0]);
     let w = SVector::<f64, 3>::from([0.5, 0.5, 0.7]);
-    let mut pi = Pi::new(PiParams::at_rest(r, w)).unwrap();
-    let xs = excitation(1000, 0.0, 5.0);
-    let ys: Vec<f64> = xs.iter().map(|&x| pi.update(x)).collect();
+    let (xs, ys) = pi_data(r, w, 1000, 0.0, 5.0);
     let mut fit = PlayWeightFit::at_rest(r).unwrap();
     fit.push_slice(&xs, &ys);
     let opts = FitOptions {
