@@ -349,6 +349,15 @@ fn arb_gamma() -> impl Strategy<Value = Matrix3<f64>> {
         })
 }
 
+/// The inputs of [`snap`]: a point of the unit cube and, per axis, where
+/// it goes (0: interior, 1: min, 2: max).
+fn arb_snap() -> impl Strategy<Value = ([f64; 3], [u8; 3])> {
+    (
+        prop::array::uniform3(0.0..1.0f64),
+        prop::array::uniform3(0u8..3),
+    )
+}
+
 /// An estimate in the box `cfg3` uses, with components snapped onto a
 /// bound (0: interior, 1: min, 2: max).
 fn snap(u: [f64; 3], which: [u8; 3]) -> V3 {
@@ -369,8 +378,7 @@ proptest! {
     #[test]
     fn proj_gamma_shortcuts_give_the_iterations_bits(
         gamma in arb_gamma(),
-        u in prop::array::uniform3(0.0..1.0f64),
-        which in prop::array::uniform3(0u8..3),
+        (u, which) in arb_snap(),
         xi in prop::array::uniform3(prop_oneof![-1e3..1e3f64, Just(0.0), Just(-0.0)]),
         fixed in any::<bool>(),
         g1 in 1e-6..1e6f64,
@@ -450,8 +458,7 @@ proptest! {
     fn satisfies_soft_paper_eq_15b(
         gamma in arb_gamma(),
         tau in prop::array::uniform3(-1e3..1e3f64),
-        u in prop::array::uniform3(0.0..1.0f64),
-        which in prop::array::uniform3(0u8..3),
+        (u, which) in arb_snap(),
         w in prop::array::uniform3(0.0..1.0f64),
     ) {
         let c = cfg3(gamma);
@@ -479,8 +486,7 @@ proptest! {
     fn proj_gamma_is_the_metric_projection(
         gamma in arb_gamma(),
         tau in prop::array::uniform3(-10.0..10.0f64),
-        u in prop::array::uniform3(0.0..1.0f64),
-        which in prop::array::uniform3(0u8..3),
+        (u, which) in arb_snap(),
     ) {
         let c = cfg3(gamma);
         let theta_hat = snap(u, which);
