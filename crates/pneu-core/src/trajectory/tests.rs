@@ -29,13 +29,19 @@ fn fd_errors<Tr: Trajectory<f64>>(tr: &Tr, t0: f64, t1: f64, h: f64) -> [f64; 3]
     [err[0] / scale[0], err[1] / scale[1], err[2] / scale[2]]
 }
 
+/// Asserts that `traj` starts at 0 at rest (position, velocity and
+/// acceleration exactly 0) with a jerk within `tol` of `jerk`.
+fn assert_starts_at_rest(traj: &impl Trajectory<f64>, jerk: f64, tol: f64) {
+    let s0 = traj.sample(0.0);
+    assert_eq!((s0.pos, s0.vel, s0.acc), (0.0, 0.0, 0.0));
+    assert!((s0.jerk - jerk).abs() < tol, "jerk {} vs {jerk}", s0.jerk);
+}
+
 #[test]
 fn poly5_vert_paper_hits_its_end_point_at_rest() {
     let p = Poly5::new(Poly5Config::vert_paper()).unwrap();
     let (d, t_end): (f64, f64) = (0.2, 2.0);
-    let s0 = p.sample(0.0);
-    assert_eq!((s0.pos, s0.vel, s0.acc), (0.0, 0.0, 0.0));
-    assert!((s0.jerk - 60.0 * d / 8.0).abs() < 1e-15);
+    assert_starts_at_rest(&p, 60.0 * d / 8.0, 1e-15);
     // Exactly the end point, at rest, from T on.
     for t in [t_end, 2.5, 1e9, f64::INFINITY] {
         assert_eq!(p.sample(t), RefSample::at_rest(0.2), "{t}");
@@ -85,9 +91,7 @@ fn poly5_derivatives_agree_with_central_differences() {
 fn smooth_step_sync_paper_is_a_monotone_step_to_0_3() {
     let s = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
     let (d, w): (f64, f64) = (0.3, 4.0);
-    let s0 = s.sample(0.0);
-    assert_eq!((s0.pos, s0.vel, s0.acc), (0.0, 0.0, 0.0));
-    assert!((s0.jerk - d * w * w * w).abs() < 1e-13);
+    assert_starts_at_rest(&s, d * w * w * w, 1e-13);
     let mut prev = 0.0;
     let (mut peak_v, mut peak_a): (f64, f64) = (0.0, 0.0);
     for k in 1..=20_000 {
