@@ -50,6 +50,19 @@ fn all_finite_debug(what: &str, v: &impl std::fmt::Debug) -> Result<(), TestCase
     Ok(())
 }
 
+/// [`all_finite_debug`] of a tick's output `v`, unless its `flags` say the
+/// law's command was not finite.
+fn finite_unless_overflowed(
+    what: &str,
+    flags: FaultFlags,
+    v: &impl std::fmt::Debug,
+) -> Result<(), TestCaseError> {
+    if flags.contains(FaultFlags::NONFINITE_COMMAND) {
+        return Ok(());
+    }
+    all_finite_debug(what, v)
+}
+
 proptest! {
     #![proptest_config(config("reliability_control", 96))]
 
@@ -68,9 +81,7 @@ proptest! {
             let out = c.update(&cyl(&m), &r, dt);
             prop_assert_eq!(out.command, c.last_command());
             check_pressure(&c, out.command);
-            if !out.diag.flags.contains(FaultFlags::NONFINITE_COMMAND) {
-                all_finite_debug("ArcPressureOutput", &out)?;
-            }
+            finite_unless_overflowed("ArcPressureOutput", out.diag.flags, &out)?;
         }
     }
 
@@ -95,9 +106,7 @@ proptest! {
             let out = c.update(&cyl(&m), &mref(&r), dt);
             prop_assert_eq!(out.command, c.last_command());
             check_motion(&c, out.command);
-            if !out.diag.flags.contains(FaultFlags::NONFINITE_COMMAND) {
-                all_finite_debug("ArcMotionOutput", &out)?;
-            }
+            finite_unless_overflowed("ArcMotionOutput", out.diag.flags, &out)?;
         }
     }
 
@@ -260,9 +269,7 @@ proptest! {
                 dt,
             );
             prop_assert!(inside(out.command, cfg.u_min, cfg.u_max), "command {}", out.command);
-            if !out.diag.flags.contains(FaultFlags::NONFINITE_COMMAND) {
-                all_finite_debug("FsbasmcOutput", &out)?;
-            }
+            finite_unless_overflowed("FsbasmcOutput", out.diag.flags, &out)?;
             let (f, g) = (c.weights_f(), c.weights_g());
             let fm = cfg.w_f_max;
             prop_assert!(f.c0.abs() <= fm && f.cos.iter().chain(f.sin.iter()).all(|x| x.abs() <= fm));
