@@ -11,6 +11,28 @@ fn preset() -> VolumeEstimatorConfig<f64> {
     VolumeEstimatorConfig::soft_paper()
 }
 
+/// A period of the estimators' property tests: plausible, NaN, negative
+/// or huge, 4 : 1 : 1 : 1.
+pub(crate) fn period() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        4 => 1e-5f64..0.1,
+        1 => Just(f64::NAN),
+        1 => Just(-1.0),
+        1 => 1.0f64..1e6,
+    ]
+}
+
+/// A ToF sample of the estimators' property tests: missing, plausible,
+/// NaN or wild, 2 : 6 : 1 : 1.
+pub(crate) fn tof_sample() -> impl Strategy<Value = Option<f64>> {
+    prop_oneof![
+        2 => Just(None),
+        6 => (0.07f64..0.17).prop_map(Some),
+        1 => Just(Some(f64::NAN)),
+        1 => (-1e3f64..1e3).prop_map(Some),
+    ]
+}
+
 /// A 2x2 covariance `[[p11, p12], [p12, p22]]` is finite, positive
 /// semi-definite (to a relative 1e-12) and inside its caps `max`.
 pub(crate) fn covariance_ok(p11: f64, p12: f64, p22: f64, max: (f64, f64)) -> bool {
@@ -563,19 +585,8 @@ proptest! {
     #[test]
     fn invariants_hold_for_any_input_sequence(
         steps in proptest::collection::vec(
-            (prop_oneof![
-                4 => 1e-5f64..0.1,
-                1 => Just(f64::NAN),
-                1 => Just(-1.0),
-                1 => Just(f64::INFINITY),
-                1 => 1.0f64..1e6,
-            ],
-            prop_oneof![
-                2 => Just(None),
-                6 => (0.07f64..0.17).prop_map(Some),
-                1 => Just(Some(f64::NAN)),
-                1 => (-1e3f64..1e3).prop_map(Some),
-            ]),
+            // Infinite as often as NaN.
+            (prop_oneof![7 => period(), 1 => Just(f64::INFINITY)], tof_sample()),
             1..400),
         q in 0.0f64..1.0,
         gate in 0.5f64..50.0,

@@ -1,6 +1,6 @@
 extern crate std;
 use super::*;
-use crate::volume::tests::covariance_ok;
+use crate::volume::tests::{covariance_ok, period, tof_sample};
 use crate::volume::K_L1_SOFT;
 use pneu_testkit::XorShift64Star;
 use proptest::prelude::*;
@@ -213,12 +213,7 @@ proptest! {
     #[test]
     fn invariants_hold_for_any_input_sequence(
         steps in proptest::collection::vec(
-            (prop_oneof![
-                4 => 1e-5f64..0.1,
-                1 => Just(f64::NAN),
-                1 => Just(-1.0),
-                1 => 1.0f64..1e6,
-            ],
+            (period(),
             prop_oneof![
                 6 => -1.0f64..3.0,
                 1 => Just(f64::NAN),
@@ -229,13 +224,8 @@ proptest! {
                 1 => Just(f64::INFINITY),
                 1 => -1e9f64..1e9,
             ],
-            prop_oneof![
-                2 => Just(None),
-                6 => (0.07f64..0.17).prop_map(Some),
-                2 => Just(Some(0.1)),
-                1 => Just(Some(f64::NAN)),
-                1 => (-1e3f64..1e3).prop_map(Some),
-            ]),
+            // As often stuck at 0.1 m as missing.
+            prop_oneof![10 => tof_sample(), 2 => Just(Some(0.1))]),
             1..400),
         q in 0.0f64..1.0,
         gate in 0.5f64..50.0,
