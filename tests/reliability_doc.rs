@@ -179,6 +179,14 @@ fn the_checker_rejects_a_missing_test() {
     );
 }
 
+/// The part of `text` after the first `start`, up to the next `end` (and
+/// before any second `start`).
+fn between<'a>(text: &'a str, start: &str, end: &str) -> &'a str {
+    let after = text.split(start).nth(1);
+    let after = after.unwrap_or_else(|| panic!("no {start:?}"));
+    after.split(end).next().unwrap_or(after)
+}
+
 /// `unsafe_code` forbidden in every workspace member (by
 /// inheriting the workspace lints), and pneu-core denying the panicking
 /// lints outside tests (clippy then enforces them in `scripts/test.sh`).
@@ -186,22 +194,12 @@ fn the_checker_rejects_a_missing_test() {
 fn lint_settings_forbid_unsafe_and_panics() {
     let read = |p: &str| std::fs::read_to_string(root().join(p)).unwrap();
     let ws = read("Cargo.toml");
-    let lints = ws
-        .split("[workspace.lints.rust]")
-        .nth(1)
-        .expect("workspace rust lints");
-    let lints = lints.split("\n[").next().unwrap();
+    let lints = between(&ws, "[workspace.lints.rust]", "\n[");
     assert!(
         lints.contains("unsafe_code = \"forbid\""),
         "unsafe_code is not forbidden workspace-wide"
     );
-    let members = ws
-        .split("members = [")
-        .nth(1)
-        .unwrap()
-        .split(']')
-        .next()
-        .unwrap();
+    let members = between(&ws, "members = [", "]");
     let mut manifests: Vec<String> = members
         .split(',')
         .map(|m| m.trim().trim_matches('"'))
@@ -218,11 +216,7 @@ fn lint_settings_forbid_unsafe_and_panics() {
         assert!(inherits, "{m} does not inherit the workspace lints");
     }
     let lib = read("crates/pneu-core/src/lib.rs");
-    let attr = lib
-        .split("not(test),\n    deny(")
-        .nth(1)
-        .expect("cfg_attr(not(test), deny(..)) in pneu-core");
-    let attr = attr.split(')').next().unwrap();
+    let attr = between(&lib, "not(test),\n    deny(", ")");
     for lint in [
         "clippy::unwrap_used",
         "clippy::expect_used",
