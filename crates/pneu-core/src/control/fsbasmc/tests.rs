@@ -1388,27 +1388,19 @@ fn cylinder_tracks_the_vert_paper_path() {
 /// mm/s^3/V leaves the piston nearly still (FsbasmcConfig::vert_paper).
 #[test]
 fn cylinder_needs_the_fourier_estimates_and_the_mm_reading() {
-    let adaptive = run_rig::<f64>(FsbasmcConfig::vert_paper(), 2.0, false).max_e[0];
-    let fixed = run_rig::<f64>(
-        FsbasmcConfig {
-            eta_f: 0.0,
-            eta_g: 0.0,
-            ..FsbasmcConfig::vert_paper()
-        },
-        2.0,
-        false,
-    )
-    .max_e[0];
-    let literal = run_rig::<f64>(
-        FsbasmcConfig {
-            w_g_initial: 20_000.0,
-            g_max: 5.0e4,
-            ..FsbasmcConfig::vert_paper()
-        },
-        2.0,
-        false,
-    )
-    .max_e[0];
+    let max_e = |c: FsbasmcConfig<f64>| run_rig::<f64>(c, 2.0, false).max_e[0];
+    let paper = FsbasmcConfig::vert_paper();
+    let adaptive = max_e(paper);
+    let fixed = max_e(FsbasmcConfig {
+        eta_f: 0.0,
+        eta_g: 0.0,
+        ..paper
+    });
+    let literal = max_e(FsbasmcConfig {
+        w_g_initial: 20_000.0,
+        g_max: 5.0e4,
+        ..paper
+    });
     println!(
             "max |e| over the path: adaptive {:.2} mm, no adaptation {:.2} mm, W_G(0) = 20000 m/s^3/V {:.1} mm",
             adaptive * 1e3,

@@ -29,6 +29,20 @@ fn pi_data<const N: usize>(
     (xs, ys)
 }
 
+/// [`excitation`]`(n, mid, amp)` and the output along it of the MPI model
+/// with parameters `p`.
+fn mpi_data<const N: usize, const M: usize>(
+    p: MpiParams<f64, N, M>,
+    n: usize,
+    mid: f64,
+    amp: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let mut mpi = Mpi::new(p).unwrap();
+    let xs = excitation(n, mid, amp);
+    let zs = xs.iter().map(|&x| mpi.forward(x)).collect();
+    (xs, zs)
+}
+
 #[test]
 fn nnls_small_reference() {
     // min |A x - b|^2, x >= 0. Unconstrained optimum (1, -1); with
@@ -189,9 +203,7 @@ fn assert_table2_deadzone_weights(got: &SVector<f64, 10>, want: &SVector<f64, 10
 #[test]
 fn table2_deadzone_and_play_weights_recovered() {
     let p = MpiParams::<f64, 10, 10>::soft_table2_kpa_deg();
-    let xs = excitation(20000, 32.0, 32.0);
-    let mut mpi = Mpi::new(p).unwrap();
-    let zs: Vec<f64> = xs.iter().map(|&x| mpi.forward(x)).collect();
+    let (xs, zs) = mpi_data(p, 20000, 32.0, 32.0);
     // Deadzone weights given the play part.
     let mut pi = Pi::new(PiParams {
         r: p.r_h,
@@ -228,9 +240,7 @@ fn table2_deadzone_and_play_weights_recovered() {
 #[test]
 fn alternating_fit_improves_and_has_the_true_model_as_fixed_point() {
     let p = MpiParams::<f64, 10, 10>::soft_table2_kpa_deg();
-    let xs = excitation(4000, 32.0, 32.0);
-    let mut mpi = Mpi::new(p).unwrap();
-    let zs: Vec<f64> = xs.iter().map(|&x| mpi.forward(x)).collect();
+    let (xs, zs) = mpi_data(p, 4000, 32.0, 32.0);
     let opts = FitOptions {
         lower: 1e-3,
         ..FitOptions::default()
