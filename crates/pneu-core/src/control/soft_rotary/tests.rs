@@ -754,6 +754,15 @@ fn tof_spike_burst_does_not_destabilise() {
 
 /// Drives `ctrl` on the soft plant along the sine for `ticks` ticks
 /// (clean sensors, ToF every 33 ticks); returns the last output.
+/// The paper's controller after `ticks` ticks of [`drive`] on the plant
+/// from 20 deg, with the plant it left and its last output.
+fn driven(ticks: usize) -> (SoftRotary<f64>, Plant, SoftRotaryOutput<f64>) {
+    let mut ctrl = SoftRotary::new(SoftRotaryConfig::soft_paper()).unwrap();
+    let mut plant = Plant::new(20.0 * DEG);
+    let last = drive(&mut ctrl, &mut plant, 0, ticks);
+    (ctrl, plant, last)
+}
+
 fn drive(
     ctrl: &mut SoftRotary<f64>,
     plant: &mut Plant,
@@ -900,9 +909,7 @@ fn feedforward_rate_matches_the_inverse_model_increments() {
 #[test]
 fn fault_handling_holds_latches_and_recovers_without_a_jump() {
     let c = SoftRotaryConfig::<f64>::soft_paper();
-    let mut ctrl = SoftRotary::new(c).unwrap();
-    let mut plant = Plant::new(20.0 * DEG);
-    let last = drive(&mut ctrl, &mut plant, 0, 700);
+    let (mut ctrl, plant, last) = driven(700);
     assert!(last.u1 + last.u2 > 0.0, "a valve is open before the fault");
     let twin = ctrl;
     let st = ctrl.state();
@@ -1016,9 +1023,7 @@ fn fault_handling_holds_latches_and_recovers_without_a_jump() {
 #[test]
 fn bumpless_retuning_changes_only_the_retuned_terms() {
     let c = SoftRotaryConfig::<f64>::soft_paper();
-    let mut ctrl = SoftRotary::new(c).unwrap();
-    let mut plant = Plant::new(20.0 * DEG);
-    drive(&mut ctrl, &mut plant, 0, 1500);
+    let (ctrl, plant, _) = driven(1500);
     let (th_d, rate) = sine_ref(0.25)(1.5);
     let m = meas(plant.theta - 0.01, plant.p);
     let r = reference(th_d, rate);
@@ -1101,9 +1106,7 @@ fn bumpless_retuning_changes_only_the_retuned_terms() {
 #[test]
 fn hysteresis_retune_carries_the_inverse_state() {
     let c = SoftRotaryConfig::<f64>::soft_paper();
-    let mut ctrl = SoftRotary::new(c).unwrap();
-    let mut plant = Plant::new(20.0 * DEG);
-    drive(&mut ctrl, &mut plant, 0, 2600);
+    let (mut ctrl, _, _) = driven(2600);
     let st = ctrl.state();
     // Same parameters through the carrying path: a round trip.
     let same = ctrl.carried_inverse(&c.hysteresis).unwrap();
