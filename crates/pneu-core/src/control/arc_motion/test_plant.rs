@@ -1,5 +1,6 @@
+extern crate std;
 use crate::chamber::{Cylinder, CylinderConfig, Polytropic, PolytropicConfig};
-use crate::control::arc_pressure::CylinderMeasurement;
+use crate::control::arc_pressure::{CylinderMeasurement, PressureReference};
 use crate::friction::{Piston, PistonConfig, Stribeck, StribeckConfig};
 use crate::num::Real;
 use crate::valve::{ChamberValve, ProportionalValveConfig};
@@ -160,3 +161,80 @@ impl<T: Real> Plant<T> {
         }
     }
 }
+
+/// The counter-pressure reference of the ARC tests: 0.2 MPa gauge,
+/// constant.
+pub(crate) fn p_bd<T: Real>() -> PressureReference<T> {
+    PressureReference::constant_gauge(T::of(2.0e5), T::of(crate::consts::P_ATM))
+}
+
+/// One input of the ARC controllers' hostile property tests: mostly a
+/// plausible magnitude (unit scale or a pressure), else any float, NaN or
+/// zero.
+pub(crate) fn any_input() -> impl proptest::strategy::Strategy<Value = f64> {
+    use proptest::prelude::*;
+    prop_oneof![
+        3 => -1.0f64..1.0,
+        3 => 0.0f64..8.0e5,
+        1 => prop::num::f64::ANY,
+        1 => Just(f64::NAN),
+        1 => Just(0.0),
+    ]
+}
+
+/// Asserts that `built` is the error at key path `path` of kind `kind`.
+pub(crate) fn assert_error_at<C: core::fmt::Debug>(
+    built: Result<C, crate::error::ConfigError>,
+    path: &str,
+    kind: crate::error::ErrorKind,
+) {
+    let e = built.unwrap_err();
+    assert!(e.is_at(path), "{e} is not at {path}");
+    assert_eq!(e.kind, kind, "{e}");
+}
+
+/// Runs of 1 to 39 ticks of `N` inputs each, every input [`any_input`].
+pub(crate) fn hostile_ticks<const N: usize>(
+) -> impl proptest::strategy::Strategy<Value = std::vec::Vec<[f64; N]>> {
+    proptest::collection::vec(proptest::array::uniform(any_input()), 1..40)
+}
+
+/// The cylinder measurement `(x, v, p_a, p_b, p_s)` of `t[0..5]`.
+pub(crate) fn measurement(t: &[f64]) -> CylinderMeasurement<f64> {
+    CylinderMeasurement {
+        x: t[0],
+        v: t[1],
+        p_a: t[2],
+        p_b: t[3],
+        p_s: t[4],
+    }
+}
+
+/// The first bad ticks of an ARC controller `$ctl` that has run good ticks
+/// at measurement `$meas` and reference `$r`: the bad measurement `$bad`
+/// (flagged bad input and bad measurement) and a zero period (flagged bad
+/// period) hold the last command; a NaN period latches (flagged) and gives
+/// the safe command `$safe`. Evaluates to the output of the first.
+macro_rules! assert_hold_then_latch {
+    ($ctl:expr, $bad:expr, $meas:expr, $r:expr, $safe:expr) => {{
+        use crate::control::fault::FaultFlags;
+        let last = $ctl.last_command();
+        let o1 = $ctl.update(&$bad, &$r, 1e-3);
+        assert_eq!(o1.command, last);
+        assert!(o1
+            .diag
+            .flags
+            .contains(FaultFlags::BAD_INPUT | FaultFlags::BAD_MEASUREMENT));
+        let o2 = $ctl.update(&$meas, &$r, 0.0);
+        assert_eq!(o2.command, last);
+        assert!(o2.diag.flags.contains(FaultFlags::BAD_PERIOD));
+        let o3 = $ctl.update(&$meas, &$r, f64::NAN);
+        assert!(o3
+            .diag
+            .flags
+            .contains(FaultFlags::BAD_PERIOD | FaultFlags::LATCHED));
+        assert_eq!(o3.command, $safe);
+        o1
+    }};
+}
+pub(crate) use assert_hold_then_latch;
