@@ -89,10 +89,10 @@ fn main() {
     // Cylinder loop.
     let mut cyl_config = CylinderPlantConfig::dgpil_25_500();
     cyl_config.initial = InitialState {
-        x_m: 0.0,
-        v_m_s: 0.0,
-        p_a_abs_pa: P_ATM + 2.0e5,
-        p_b_abs_pa: P_ATM + 2.0e5,
+        x: 0.0,
+        v: 0.0,
+        p_a: P_ATM + 2.0e5,
+        p_b: P_ATM + 2.0e5,
     };
     let mut cylinder = CylinderPlant::new(&cyl_config).expect("plant");
     let mut motion = ArcMotion::new(ArcMotionConfig::<f64>::sync_paper()).expect("controller");

@@ -26,11 +26,11 @@ START, END = "<!-- bench_calibrate:start -->", "<!-- bench_calibrate:end -->"
 
 COULOMB = [f"plant.friction.coulomb_levels[{i}][1]" for i in range(3)]
 NOMINAL_COULOMB = [28.0, 24.0, 27.0]
-TRUTH = {"plant.mass_kg": 2.5 * 1.4, "coulomb": 1.2, "plant.valve.conductance_l_per_s_bar": 0.36 * 0.8}
+TRUTH = {"plant.mass": 2.5 * 1.4, "coulomb": 1.2, "plant.valve.conductance_l_per_s_bar": 0.36 * 0.8}
 
 
 def perturbed() -> dict[str, float]:
-    o = {"plant.mass_kg": TRUTH["plant.mass_kg"], "plant.valve.conductance_l_per_s_bar": TRUTH["plant.valve.conductance_l_per_s_bar"]}
+    o = {"plant.mass": TRUTH["plant.mass"], "plant.valve.conductance_l_per_s_bar": TRUTH["plant.valve.conductance_l_per_s_bar"]}
     o.update({k: v * TRUTH["coulomb"] for k, v in zip(COULOMB, NOMINAL_COULOMB)})
     o["seed"] = 17
     return o
@@ -45,7 +45,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         rec = Path(tmp) / "rig.mcap"
         pneu.simulate("vertical-poly", perturbed(), out=rec, signals=False)
-        params = ["plant.mass_kg", pneu.Param("coulomb", tuple(COULOMB)), "plant.valve.conductance_l_per_s_bar"]
+        params = ["plant.mass", pneu.Param("coulomb", tuple(COULOMB)), "plant.valve.conductance_l_per_s_bar"]
         # The Coulomb factor stays below the static levels (35 / 24 N at 0.25 m).
         bounds = {"coulomb": (0.5, 1.45)}
         results = [

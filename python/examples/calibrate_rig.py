@@ -27,7 +27,7 @@ COULOMB = tuple(f"plant.friction.coulomb_levels[{i}][1]" for i in range(3))
 
 def rig(extra: dict[str, float]) -> dict[str, float]:
     """The 'real' plant: what the nominal scenario does not know."""
-    o = {"plant.mass_kg": 3.5, "plant.valve.conductance_l_per_s_bar": 0.288, "seed": 17}
+    o = {"plant.mass": 3.5, "plant.valve.conductance_l_per_s_bar": 0.288, "seed": 17}
     o.update({k: v * 1.2 for k, v in zip(COULOMB, (28.0, 24.0, 27.0))})
     o.update(extra)
     return o
@@ -45,7 +45,7 @@ def main() -> None:
         other = rig({"seed": 23, "reference.end": 0.25, "reference.duration_s": 1.5})
         pneu.simulate("vertical-poly", other, duration=2.0, out=held_rec, signals=False)
         # 2. calibrate, 3. validate
-        params = ["plant.mass_kg", pneu.Param("coulomb", COULOMB), "plant.valve.conductance_l_per_s_bar"]
+        params = ["plant.mass", pneu.Param("coulomb", COULOMB), "plant.valve.conductance_l_per_s_bar"]
         # The Coulomb factor keeps the levels below the static ones (35 / 24 N).
         result = pneu.calibrate("vertical-poly", fit_rec, params, bounds={"coulomb": (0.5, 1.45)}, validation=held_rec)
     print(result.report())

@@ -45,10 +45,10 @@ def draw(n: int, seed: int) -> list[dict[str, Any]]:
         s = float(rng.uniform(0.7, 1.3))
         out.append(
             {
-                "plant.mass_kg": base["mass_kg"] * float(rng.uniform(0.8, 1.2)),
+                "plant.mass": base["mass"] * float(rng.uniform(0.8, 1.2)),
                 "plant.valve.conductance_l_per_s_bar": base["valve"]["conductance_l_per_s_bar"]
                 * float(rng.uniform(0.7, 1.1)),
-                "plant.friction.viscous_n_s_m": base["friction"]["viscous_n_s_m"] * k_f,
+                "plant.friction.viscous": base["friction"]["viscous"] * k_f,
                 "plant.friction.static_levels": [[x, f * s] for x, f in base["friction"]["static_levels"]],
                 "plant.friction.coulomb_levels": [[x, f * s] for x, f in base["friction"]["coulomb_levels"]],
             }
@@ -79,9 +79,9 @@ def main() -> None:
     emax = np.array([1e3 * r.metrics["max_abs_error_m"] for r in results])
     erms = np.array([1e3 * r.metrics["rms_error_m"] for r in results])
     params = {
-        "mass [kg]": [d["plant.mass_kg"] for d in draws],
+        "mass [kg]": [d["plant.mass"] for d in draws],
         "conductance [l/(s bar)]": [d["plant.valve.conductance_l_per_s_bar"] for d in draws],
-        "viscous [N s/m]": [d["plant.friction.viscous_n_s_m"] for d in draws],
+        "viscous [N s/m]": [d["plant.friction.viscous"] for d in draws],
     }
     fig, ax = plt.subplots(2, 2, figsize=(9, 7), constrained_layout=True)
     ax[0, 0].hist(emax, bins=max(5, args.runs // 4), color="tab:blue", alpha=0.8)

@@ -7,7 +7,7 @@ variable-volume law ("fused": encoder + ToF, "tof": ToF only, SOFT eq. 11),
 and reports the ratios variable / fixed of the rotation RMSE, the PWM RMS and
 the PWM total variation (means over the four cases; below 1 the
 variable-volume law is better). The controller assumes the sensor's noise
-(`controller.tof_std_m` = `sensors.tof.noise_std`). Also sweeps the
+(`controller.tof_std` = `sensors.tof.noise_std`). Also sweeps the
 fixed-volume law's volume.
 
 Writes two heat maps to `--out` (`volume_study_rotation_rmse.png`,
@@ -81,7 +81,7 @@ def overrides(source: str, frequency_hz: float, rate_hz: float, noise_m: float) 
         "reference.frequency_hz": frequency_hz,
         "sensors.tof.update_rate_hz": rate_hz,
         "sensors.tof.noise_std": noise_m,
-        "controller.tof_std_m": noise_m,
+        "controller.tof_std": noise_m,
         "controller.volume_source": source,
     }
 
@@ -109,7 +109,7 @@ def run_study(grid: Grid, duration: float | None) -> Study:
     ]
     volumes = [(v, f) for v in grid.fixed_volumes_m3 for f in grid.frequencies_hz]
     configs = [(SCENARIO, overrides(*p)) for p in points]
-    configs += [(SCENARIO, {"controller.fixed_volume_m3": v, "reference.frequency_hz": f}) for v, f in volumes]
+    configs += [(SCENARIO, {"controller.fixed_volume": v, "reference.frequency_hz": f}) for v, f in volumes]
     results = pneu.sweep(configs, duration=duration, progress=False)
     shape = (len(grid.frequencies_hz), len(grid.tof_rates_hz), len(grid.tof_noises_m))
     ratios = {s: {k: np.empty(shape) for k, _ in METRICS} for s in SOURCES}
@@ -134,7 +134,7 @@ def print_tables(study: Study) -> None:
                 cells = [" ; ".join(f"{study.ratios[s][key][i, j, k]:.2f}" for s in SOURCES) for k in range(len(g.tof_noises_m))]
                 print(f"| {f} Hz | {r:g} Hz | " + " | ".join(cells) + " |")
     print("\nfixed-volume law, mean rotation RMSE over the four cases [deg]\n")
-    print("| fixed_volume_m3 | " + " | ".join(f"{f} Hz" for f in g.frequencies_hz) + " |")
+    print("| fixed_volume | " + " | ".join(f"{f} Hz" for f in g.frequencies_hz) + " |")
     print("|---|" + "---|" * len(g.frequencies_hz))
     for v, row in zip(g.fixed_volumes_m3, study.fixed_rmse_deg):
         print(f"| {v:g} | " + " | ".join(f"{x:.3f}" for x in row) + " |")

@@ -4,7 +4,7 @@
 (tracking, tracking error, pressures, inputs) of a simulator log.
 
 ``python -m pneu calibrate scenario.toml recording.mcap --param
-plant.mass_kg ... -o rig.toml`` fits the scenario's plant to the recording
+plant.mass ... -o rig.toml`` fits the scenario's plant to the recording
 (``pneu.calibrate``), prints the values, standard errors, diagnostics and
 residuals, and writes the calibrated scenario.
 """

@@ -88,7 +88,7 @@ BOUND_FACTOR = 4.0
 class Param:
     """A fitted parameter.
 
-    ``Param("plant.mass_kg")`` (or the string alone) fits the value at that
+    ``Param("plant.mass")`` (or the string alone) fits the value at that
     dotted key of the scenario, in its units. ``Param("coulomb", paths=[...])``
     fits a factor (nominal 1) that multiplies the nominal value at every
     path, so that several entries (a position-dependent friction table) move
@@ -545,7 +545,7 @@ def calibrate(
         scenario: the nominal scenario (built-in name, TOML path or text), or
             one per recording (experiments fitted jointly, each with its own).
         recording: an MCAP log or CSV table, or a list of them.
-        params: dotted keys (``"plant.mass_kg"``) or :class:`Param`.
+        params: dotted keys (``"plant.mass"``) or :class:`Param`.
         bounds: ``{name: (lower, upper)}``; default ``[p0 / 4, p0 * 4]``
             (sign-aware) around the nominal value ``p0``; required for a
             parameter whose nominal value is 0.

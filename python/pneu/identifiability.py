@@ -19,7 +19,7 @@ Diagnostics, each naming the parameters concerned:
   better than ``FLAT_SE`` (1-sigma ``sigma / S_k > FLAT_SE``, 5 % of the
   parameters' scales), printed with the combination the data do pin (the
   orthogonal combination within the parameters the direction moves, in
-  physical units: ``1.000 * plant.friction_n + 1.012 * plant.load_n``);
+  physical units: ``1.000 * friction + 1.012 * plant.load``);
 - ``correlated``: a pair with ``|correlation| > CORRELATION_LIMIT`` (0.95);
 - ``se_wider_than_bounds``: a standard error larger than the parameter's
   bound range;

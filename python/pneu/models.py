@@ -186,11 +186,11 @@ class StribeckFit:
         """The fit as a scenario's ``[plant.friction]`` lines (keys of
         ``scenarios/reference-cylinder.toml``)."""
         return (
-            f"f_d_n = {self.f_d!r}              # N, Coulomb\n"
-            f"f_s_n = {self.f_s!r}              # N, static\n"
-            f"v_s_m_s = {self.v_s!r}            # m/s, Stribeck velocity\n"
-            f"eta_m_s = {self.eta!r}            # m/s, tanh smoothing (not fitted)\n"
-            f"f_v_n_s_m = {self.f_v!r}          # N s/m, viscous\n"
+            f"f_d = {self.f_d!r}                # N, Coulomb\n"
+            f"f_s = {self.f_s!r}                # N, static\n"
+            f"v_s = {self.v_s!r}                # m/s, Stribeck velocity\n"
+            f"eta = {self.eta!r}                # m/s, tanh smoothing (not fitted)\n"
+            f"f_v = {self.f_v!r}                # N s/m, viscous\n"
             f"# fit: {self.samples} samples, RMSE {self.rmse!r} N\n"
         )
 

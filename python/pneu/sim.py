@@ -211,7 +211,7 @@ def simulate(
             TOML scenario file (``os.PathLike``, or a string ending in
             ``.toml``), or TOML text.
         overrides: dotted keys to values, applied before validation like the
-            command's ``--set`` (``{"plant.mass_kg": 1.5, "faults[0].end_s":
+            command's ``--set`` (``{"plant.mass": 1.5, "faults[0].end_s":
             2.0}``); values are bool, int, float, str, numpy scalars and
             arrays, or lists / dicts of them. A dict value merges into the
             table at its key (``{"sensors.cyl1_x": {"noise_std": 1e-5}}``
@@ -245,7 +245,7 @@ def simulate(
     The GIL is released while the scenario runs; Ctrl-C stops it
     (``KeyboardInterrupt``, the log finished).
 
-    >>> r = pneu.simulate("sync-step", {"plant.cyl2.mass_kg": 1.2}, duration=0.2)
+    >>> r = pneu.simulate("sync-step", {"plant.cyl2.mass": 1.2}, duration=0.2)
     >>> r.ticks, float(r.signals["t"][-1])
     (200, 0.199)
     >>> sorted(k for k in r.metrics if k.startswith("sync."))
@@ -423,11 +423,11 @@ def sweep(
     ones within 1000 ticks (local threads; another executor's running tasks
     finish), with ``sweep_results`` likewise.
 
-    >>> rs = pneu.sweep([("reference-cylinder", {"plant.mass_kg": m}) for m in (1.0, 2.0)],
+    >>> rs = pneu.sweep([("reference-cylinder", {"plant.mass": m}) for m in (1.0, 2.0)],
     ...                 duration=0.1, progress=False)
     >>> len(rs), rs[0].ticks
     (2, 100)
-    >>> rs[1].metrics == pneu.simulate("reference-cylinder", {"plant.mass_kg": 2.0}, duration=0.1).metrics
+    >>> rs[1].metrics == pneu.simulate("reference-cylinder", {"plant.mass": 2.0}, duration=0.1).metrics
     True
     """
     entries = _entries(configs)

@@ -25,14 +25,14 @@ def test_unknown_scenario_is_a_key_error_naming_it() -> None:
     "overrides,key,words",
     [
         ({"plant.mass_kgg": 2.0}, "plant.mass_kgg", "not a known key"),
-        ({"plant.mass_kg": "heavy"}, "plant.mass_kg", ""),
-        ({"plant.mass_kg": -1.0}, "plant.mass_kg", ""),
-        ({"plant.mass_kg": float("nan")}, "plant.mass_kg", "finite"),
+        ({"plant.mass": "heavy"}, "plant.mass", ""),
+        ({"plant.mass": -1.0}, "plant.mass", ""),
+        ({"plant.mass": float("nan")}, "plant.mass", "finite"),
         ({"rk4.substeps": 0}, "rk4.substeps", ""),
         ({"rk4.substeps": 2.5}, "rk4.substeps", ""),
         ({"faults[0].end_s": 1.0}, "faults[0]", "index out of range"),
         ({"plant..x": 1.0}, "plant..x", "key path"),
-        ({"plant.mass_kg": 2**70}, "plant.mass_kg", "64 bits"),
+        ({"plant.mass": 2**70}, "plant.mass", "64 bits"),
     ],
     ids=["unknown-key", "wrong-type", "out-of-range", "nan", "zero-substeps", "float-for-int", "bad-index", "bad-path", "big-int"],
 )
@@ -61,12 +61,12 @@ def test_bad_duration() -> None:
 @pytest.mark.parametrize(
     ("overrides", "duration", "shown"),
     [
-        ({"plant.mass_kg": 1e300}, 0.01, "1e300"),
-        ({"plant.mass_kg": -1e-300}, 0.01, "-1e-300"),
+        ({"plant.mass": 1e300}, 0.01, "1e300"),
+        ({"plant.mass": -1e-300}, 0.01, "-1e-300"),
         (None, 1e-300, "1e-300"),
-        ({"plant.mass_kg": 1000.1}, 0.01, "1000.1"),
-        ({"plant.mass_kg": float("nan")}, 0.01, "NaN"),
-        ({"plant.mass_kg": float("-inf")}, 0.01, "-inf"),
+        ({"plant.mass": 1000.1}, 0.01, "1000.1"),
+        ({"plant.mass": float("nan")}, 0.01, "NaN"),
+        ({"plant.mass": float("-inf")}, 0.01, "-inf"),
     ],
     ids=["huge", "tiny-negative", "tiny-duration", "plain", "nan", "minus-inf"],
 )
@@ -77,7 +77,7 @@ def test_error_numbers_are_short_and_read_back(overrides: dict[str, Any] | None,
         pneu.simulate("reference-cylinder", overrides, duration=duration)
     message = str(info.value)
     assert message.endswith(f"got {shown}"), message
-    value = duration if overrides is None else overrides["plant.mass_kg"]
+    value = duration if overrides is None else overrides["plant.mass"]
     back = float(shown)
     assert back == value or (back != back and value != value)
 
@@ -98,10 +98,10 @@ def test_not_toml_is_a_parse_error() -> None:
     "kwargs,name",
     [
         ({"scenario": 42}, "scenario"),
-        ({"scenario": "reference-cylinder", "overrides": [("plant.mass_kg", 1.0)]}, "overrides"),
+        ({"scenario": "reference-cylinder", "overrides": [("plant.mass", 1.0)]}, "overrides"),
         ({"scenario": "reference-cylinder", "overrides": {1: 2.0}}, "overrides"),
-        ({"scenario": "reference-cylinder", "overrides": {"plant.mass_kg": object()}}, "plant.mass_kg"),
-        ({"scenario": "reference-cylinder", "overrides": {"plant.mass_kg": None}}, "plant.mass_kg"),
+        ({"scenario": "reference-cylinder", "overrides": {"plant.mass": object()}}, "plant.mass"),
+        ({"scenario": "reference-cylinder", "overrides": {"plant.mass": None}}, "plant.mass"),
         ({"scenario": "reference-cylinder", "out": 3}, "out"),
     ],
     ids=["scenario-int", "overrides-list", "key-int", "value-object", "value-none", "out-int"],
@@ -126,5 +126,5 @@ def test_missing_file_and_output_folder_leave_nothing(tmp_path: Path) -> None:
     # A bad key is found before any file is created.
     log = tmp_path / "bad.mcap"
     with pytest.raises(pneu.ConfigError):
-        pneu.simulate("reference-cylinder", {"plant.mass_kg": -1.0}, out=log)
+        pneu.simulate("reference-cylinder", {"plant.mass": -1.0}, out=log)
     assert list(tmp_path.iterdir()) == []

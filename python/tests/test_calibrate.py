@@ -35,7 +35,7 @@ COULOMB_BOUNDS = {"coulomb": (0.5, 1.45)}
 
 
 def vertical_truth(mass: float, coulomb: float, conductance: float, seed: int, **extra: float) -> dict[str, float]:
-    o: dict[str, float] = {"plant.mass_kg": mass, "plant.valve.conductance_l_per_s_bar": conductance, "seed": seed}
+    o: dict[str, float] = {"plant.mass": mass, "plant.valve.conductance_l_per_s_bar": conductance, "seed": seed}
     o.update({k: v * coulomb for k, v in zip(COULOMB, NOMINAL_COULOMB)})
     o.update(extra)
     return o
@@ -65,8 +65,8 @@ def vertical_recordings(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path,
 
 def test_vertical_poly_recovers_mass_coulomb_and_conductance(vertical_recordings: tuple[Path, Path]) -> None:
     fit, held = vertical_recordings
-    truth = {"plant.mass_kg": 3.5, "coulomb": 1.2, "plant.valve.conductance_l_per_s_bar": 0.288}
-    params = ["plant.mass_kg", pneu.Param("coulomb", COULOMB), "plant.valve.conductance_l_per_s_bar"]
+    truth = {"plant.mass": 3.5, "coulomb": 1.2, "plant.valve.conductance_l_per_s_bar": 0.288}
+    params = ["plant.mass", pneu.Param("coulomb", COULOMB), "plant.valve.conductance_l_per_s_bar"]
     r = pneu.calibrate("vertical-poly", fit, params, bounds=COULOMB_BOUNDS, validation=held, progress=False)
     assert r.experiments[0].mode == "open", "a recording with its commands is replayed open loop"
     within(r, truth, 3.0)
@@ -77,7 +77,7 @@ def test_vertical_poly_recovers_mass_coulomb_and_conductance(vertical_recordings
     # The calibrated scenario is a valid scenario with the fitted values.
     toml = r.to_toml()
     assert pneu.simulate(toml, duration=0.01).ticks == 10
-    assert f"mass_kg = {r.params['plant.mass_kg']!r}" in toml
+    assert f"mass = {r.params['plant.mass']!r}" in toml
 
 
 def test_vertical_poly_closed_loop_within_three_percent(vertical_recordings: tuple[Path, Path]) -> None:
@@ -85,8 +85,8 @@ def test_vertical_poly_closed_loop_within_three_percent(vertical_recordings: tup
     nominal plant): within the issue's 3 %, but not within its standard
     errors, which assume a white misfit (module doc of pneu.calibrate)."""
     fit, held = vertical_recordings
-    truth = {"plant.mass_kg": 3.5, "coulomb": 1.2, "plant.valve.conductance_l_per_s_bar": 0.288}
-    params = ["plant.mass_kg", pneu.Param("coulomb", COULOMB), "plant.valve.conductance_l_per_s_bar"]
+    truth = {"plant.mass": 3.5, "coulomb": 1.2, "plant.valve.conductance_l_per_s_bar": 0.288}
+    params = ["plant.mass", pneu.Param("coulomb", COULOMB), "plant.valve.conductance_l_per_s_bar"]
     r = pneu.calibrate("vertical-poly", fit, params, bounds=COULOMB_BOUNDS, mode="closed", validation=held, progress=False)
     assert r.experiments[0].mode == "closed"
     within(r, truth, 3.0, stderr=False)
@@ -120,28 +120,28 @@ def test_a_trade_off_is_named_and_a_joint_fit_pins_it(tmp_path: Path) -> None:
     two together pin both."""
     up, down = tmp_path / "up.mcap", tmp_path / "down.mcap"
     truth = {**FLAT_FRICTION, "plant.friction.static_levels": [[x, 26.0 * 1.2] for x in (0.0, 0.25, 0.5)],
-             "plant.friction.coulomb_levels": [[x, 26.0 * 1.2] for x in (0.0, 0.25, 0.5)], "plant.load_n": 4.0, "seed": 5}
+             "plant.friction.coulomb_levels": [[x, 26.0 * 1.2] for x in (0.0, 0.25, 0.5)], "plant.load": 4.0, "seed": 5}
     pneu.simulate("vertical-poly", truth, duration=1.5, out=up, signals=False)
-    down_moves = {"plant.initial.x_m": 0.3, "reference.start": 0.3, "reference.end": 0.1}
+    down_moves = {"plant.initial.x": 0.3, "reference.start": 0.3, "reference.end": 0.1}
     pneu.simulate("vertical-poly", {**truth, **down_moves, "seed": 6}, duration=1.5, out=down, signals=False)
     nominal = pneu._pneu._resolve_scenario("vertical-poly", {**FLAT_FRICTION, "duration_s": 1.5})[0]
-    params = [FRICTION, "plant.load_n"]
-    bounds = {"plant.load_n": (-20.0, 20.0), "friction": (0.5, 2.0)}
+    params = [FRICTION, "plant.load"]
+    bounds = {"plant.load": (-20.0, 20.0), "friction": (0.5, 2.0)}
     alone = pneu.calibrate(nominal, up, params, bounds=bounds, progress=False)
     assert alone.experiments[0].mode == "open"
-    kinds = {d.kind for d in alone.diagnostics if set(d.params) == {"friction", "plant.load_n"}}
+    kinds = {d.kind for d in alone.diagnostics if set(d.params) == {"friction", "plant.load"}}
     assert kinds & {"flat", "correlated"}, alone.report()
     assert not alone.identifiable
     # Not a confident wrong value: where the fit lands off the truth, its
     # standard error says so.
-    for name, true in (("friction", 1.2), ("plant.load_n", 4.0)):
+    for name, true in (("friction", 1.2), ("plant.load", 4.0)):
         assert abs(alone.params[name] - true) <= 4 * alone.stderr[name], alone.report()
-    nominal_down = pneu._pneu._resolve_scenario(nominal, {"plant.initial.x_m": 0.3})[0]
+    nominal_down = pneu._pneu._resolve_scenario(nominal, {"plant.initial.x": 0.3})[0]
     joint = pneu.calibrate([nominal, nominal_down], [up, down], params, bounds=bounds, progress=False)
     assert not [d for d in joint.diagnostics if d.kind in ("flat", "correlated")], joint.report()
     assert abs(joint.params["friction"] - 1.2) <= 0.03 * 1.2, joint.report()
-    assert abs(joint.params["plant.load_n"] - 4.0) <= 1.0, joint.report()
-    for name in ("friction", "plant.load_n"):
+    assert abs(joint.params["plant.load"] - 4.0) <= 1.0, joint.report()
+    for name in ("friction", "plant.load"):
         assert joint.stderr[name] < alone.stderr[name] / 3, joint.report()
 
 
@@ -153,11 +153,11 @@ def test_reference_cylinder_open_loop_recovers_mass_and_conductance(tmp_path: Pa
     replay = {"controller": {"kind": "replay", "file": str(driver)}}
     rig = tmp_path / "rig.mcap"
     noise = {"sensors.x.noise_std": 2e-6, "sensors.v.noise_std": 1e-3, "seed": 4}
-    truth = {"plant.mass_kg": 1.4, "plant.conductance": 0.8e-8, "plant.friction.f_d_n": 25.0}
+    truth = {"plant.mass": 1.4, "plant.conductance": 0.8e-8, "plant.friction.f_d": 25.0}
     pneu.simulate("reference-cylinder", {**replay, **truth, **noise}, duration=0.8, out=rig, signals=False)
     nominal = pneu._pneu._resolve_scenario("reference-cylinder", {**replay, "duration_s": 0.8})[0]
-    # f_d_n stays below the static level f_s_n = 30 N.
-    bounds = {"plant.friction.f_d_n": (5.0, 29.0)}
+    # f_d stays below the static level f_s = 30 N.
+    bounds = {"plant.friction.f_d": (5.0, 29.0)}
     r = pneu.calibrate(nominal, rig, list(truth), bounds=bounds, signals=["x"], progress=False)
     assert r.experiments[0].mode == "open"
     within(r, truth, 2.0)
@@ -179,7 +179,7 @@ def test_soft_rotary_recovers_the_hysteresis_scale_and_valve_k_c1(tmp_path: Path
 def test_sync_step_recovers_a_mass_and_a_conductance_of_the_pair(tmp_path: Path) -> None:
     """The cylinder pair (1.5 s): cylinder 1's mass +40 %, cylinder 2's valve
     conductance -20 %, every measured signal compared."""
-    truth = {"plant.cyl1.mass_kg": 2.3 * 1.4, "plant.cyl2.valve.conductance_l_per_s_bar": 2.2 * 0.8}
+    truth = {"plant.cyl1.mass": 2.3 * 1.4, "plant.cyl2.valve.conductance_l_per_s_bar": 2.2 * 0.8}
     rec = tmp_path / "sync.mcap"
     pneu.simulate("sync-step", {**truth, "seed": 9}, duration=1.5, out=rec, signals=False)
     r = pneu.calibrate("sync-step", rec, list(truth), progress=False)
@@ -210,10 +210,10 @@ def test_bad_recordings_are_refused_naming_the_problem(tmp_path: Path) -> None:
     before = _files(tmp_path)
     # A recording of another plant kind.
     with pytest.raises(pneu.RecordingError, match="plant of kind `reference_cylinder`, the scenario's plant is `cylinder`"):
-        pneu.calibrate("vertical-poly", rec, ["plant.mass_kg"], progress=False)
+        pneu.calibrate("vertical-poly", rec, ["plant.mass"], progress=False)
     # A missing signal.
     with pytest.raises(pneu.RecordingError, match=r"has no signal `measurement.q`") as e:
-        pneu.calibrate("reference-cylinder", rec, ["plant.mass_kg"], signals=["q"], progress=False)
+        pneu.calibrate("reference-cylinder", rec, ["plant.mass"], signals=["q"], progress=False)
     assert e.value.signal == "measurement.q" and isinstance(e.value, ValueError)
     # A NaN stretch and time going backwards, in CSV.
     t = np.arange(200) * 1e-3
@@ -222,44 +222,44 @@ def test_bad_recordings_are_refused_naming_the_problem(tmp_path: Path) -> None:
     bad = tmp_path / "nan.csv"
     bad.write_text("t,measurement.x\n" + "".join(f"{a},{b}\n" for a, b in zip(t, x)))
     with pytest.raises(pneu.RecordingError, match=r"signal `measurement.x`.*from t = 0.05 s \(sample 50\) for 10 samples") as e:
-        pneu.calibrate("reference-cylinder", bad, ["plant.mass_kg"], progress=False)
+        pneu.calibrate("reference-cylinder", bad, ["plant.mass"], progress=False)
     assert e.value.t_s == 0.05
     back = tmp_path / "back.csv"
     t2 = t.copy()
     t2[100] = 0.01
     back.write_text("t,measurement.x\n" + "".join(f"{a},0.1\n" for a in t2))
     with pytest.raises(pneu.RecordingError, match="does not increase at sample 100"):
-        pneu.calibrate("reference-cylinder", back, ["plant.mass_kg"], progress=False)
+        pneu.calibrate("reference-cylinder", back, ["plant.mass"], progress=False)
     # A truncated log.
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(rec.read_bytes()[: rec.stat().st_size // 2])
     with pytest.raises(pneu.RecordingError, match="cut.mcap"):
-        pneu.calibrate("reference-cylinder", cut, ["plant.mass_kg"], progress=False)
+        pneu.calibrate("reference-cylinder", cut, ["plant.mass"], progress=False)
     assert _files(tmp_path) == sorted(before + ["nan.csv", "back.csv", "cut.mcap"]), "nothing is written"
 
 
 def test_bad_arguments_are_refused_naming_them(tmp_path: Path) -> None:
     rec = tmp_path / "ref.mcap"
     pneu.simulate("reference-cylinder", {"sensors.x.noise_std": 1e-6}, duration=0.1, out=rec, signals=False)
-    call = lambda **kw: pneu.calibrate(**{"scenario": "reference-cylinder", "recording": rec, "params": ["plant.mass_kg"], "progress": False, **kw})  # noqa: E731
+    call = lambda **kw: pneu.calibrate(**{"scenario": "reference-cylinder", "recording": rec, "params": ["plant.mass"], "progress": False, **kw})     # noqa: E731
     with pytest.raises(pneu.ConfigError, match="plant.mass_kgg") as e:
         call(params=["plant.mass_kgg"])
     assert e.value.key == "plant.mass_kgg"
     with pytest.raises(pneu.ConfigError) as e:
-        call(params=["plant.initial.v_m_s"])
-    assert e.value.key == "plant.initial.v_m_s" and "bounds" in str(e.value)
+        call(params=["plant.initial.v"])
+    assert e.value.key == "plant.initial.v" and "bounds" in str(e.value)
     with pytest.raises(ValueError, match="`loss`"):
         call(loss="l2")
     with pytest.raises(ValueError, match="`mode`"):
         call(mode="half")
-    with pytest.raises(ValueError, match=r"`bounds\['plant.mass_kg'\]`"):
-        call(bounds={"plant.mass_kg": (2.0, 1.0)})
+    with pytest.raises(ValueError, match=r"`bounds\['plant.mass'\]`"):
+        call(bounds={"plant.mass": (2.0, 1.0)})
     with pytest.raises(ValueError, match="not a fitted parameter"):
         call(bounds={"plant.other": (0.0, 1.0)})
     with pytest.raises(ValueError, match="start value"):
-        call(x0={"plant.mass_kg": 100.0})
+        call(x0={"plant.mass": 100.0})
     with pytest.raises(TypeError, match="`params`"):
-        call(params="plant.mass_kg")
+        call(params="plant.mass")
     with pytest.raises(pneu.ConfigError, match="`signals`") as e:
         call(signals={"nope": "measurement.x"})
     assert e.value.key == "signals"
@@ -290,9 +290,9 @@ def test_hostile_options_raise_named_errors_never_run(
         pneu.simulate("reference-cylinder", {"sensors.x.noise_std": 1e-6}, duration=0.05, out=rec, signals=False)
     kw: dict[str, object] = {"diff_step": diff_step, "max_nfev": max_nfev}
     if bounds is not None:
-        kw["bounds"] = {"plant.mass_kg": bounds}
+        kw["bounds"] = {"plant.mass": bounds}
     with pytest.raises((ValueError, TypeError)) as e:
-        pneu.calibrate("reference-cylinder", rec, ["plant.mass_kg"], progress=False, **kw)  # type: ignore[arg-type]
+        pneu.calibrate("reference-cylinder", rec, ["plant.mass"], progress=False, **kw)     # type: ignore[arg-type]
     assert any(w in str(e.value) for w in ("diff_step", "max_nfev", "bounds")), e.value
 
 
@@ -300,11 +300,11 @@ def test_calibrate_command_writes_the_calibrated_scenario(tmp_path: Path) -> Non
     from pneu.__main__ import main
 
     rec = tmp_path / "rig.mcap"
-    pneu.simulate("reference-cylinder", {"plant.mass_kg": 1.2, "sensors.x.noise_std": 1e-6, "seed": 3}, duration=0.5, out=rec, signals=False)
+    pneu.simulate("reference-cylinder", {"plant.mass": 1.2, "sensors.x.noise_std": 1e-6, "seed": 3}, duration=0.5, out=rec, signals=False)
     out = tmp_path / "rig.toml"
-    code = main(["calibrate", "reference-cylinder", str(rec), "--param", "plant.mass_kg", "--signal", "x", "-o", str(out), "-q"])
+    code = main(["calibrate", "reference-cylinder", str(rec), "--param", "plant.mass", "--signal", "x", "-o", str(out), "-q"])
     assert code == 0
     r = pneu.simulate(out, duration=0.01)
     assert r.ticks == 10
-    assert main(["calibrate", "reference-cylinder", str(tmp_path / "absent.mcap"), "--param", "plant.mass_kg", "-o", str(tmp_path / "x.toml"), "-q"]) == 2
+    assert main(["calibrate", "reference-cylinder", str(tmp_path / "absent.mcap"), "--param", "plant.mass", "-o", str(tmp_path / "x.toml"), "-q"]) == 2
     assert not (tmp_path / "x.toml").exists()

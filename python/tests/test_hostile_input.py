@@ -141,8 +141,8 @@ def test_dict_override_merges_into_the_table() -> None:
     assert set(c.config()) == set(base)
     # A dict at a key that is not a table is refused naming it.
     with pytest.raises(pneu.ConfigError) as info:
-        pneu.simulate("reference-cylinder", {"plant.mass_kg": {"a": 1.0}}, duration=0.01)
-    assert "plant.mass_kg" in str(info.value)
+        pneu.simulate("reference-cylinder", {"plant.mass": {"a": 1.0}}, duration=0.01)
+    assert "plant.mass" in str(info.value)
 
 
 # -- 5. unbounded work is refused before it starts -----------------------------
@@ -169,7 +169,7 @@ def test_unbounded_work_is_refused_before_it_starts() -> None:
 def test_ctrl_c_stops_a_sweep_and_keeps_the_finished_runs() -> None:
     """Ctrl-C while the main thread waits: queued runs are cancelled and the
     running ones stopped (each would take minutes), so the call returns."""
-    configs: list[Any] = ["reference-cylinder"] + [("reference-cylinder", {"plant.mass_kg": 1.0 + i}) for i in range(6)]
+    configs: list[Any] = ["reference-cylinder"] + [("reference-cylinder", {"plant.mass": 1.0 + i}) for i in range(6)]
 
     def interrupt_later() -> None:
         # Sent once the first (short) run is done and long ones are running.
@@ -300,12 +300,12 @@ def test_bools_complex_and_numeric_strings_are_refused() -> None:
         with pytest.raises(TypeError, match="`conductance`"):
             pneu.Iso6358(conductance=bad, b=0.3)
     with pytest.raises(pneu.ConfigError) as info:
-        pneu.simulate("reference-cylinder", {"plant.mass_kg": np.True_}, duration=0.01)
-    assert info.value.key == "plant.mass_kg"
-    with pytest.raises(TypeError, match="plant.mass_kg"):
-        pneu.simulate("reference-cylinder", {"plant.mass_kg": 1.5 + 0j}, duration=0.01)
-    with pytest.raises(TypeError, match="plant.mass_kg"):
-        pneu.simulate("reference-cylinder", {"plant.mass_kg": np.complex64(1.5)}, duration=0.01)
+        pneu.simulate("reference-cylinder", {"plant.mass": np.True_}, duration=0.01)
+    assert info.value.key == "plant.mass"
+    with pytest.raises(TypeError, match="plant.mass"):
+        pneu.simulate("reference-cylinder", {"plant.mass": 1.5 + 0j}, duration=0.01)
+    with pytest.raises(TypeError, match="plant.mass"):
+        pneu.simulate("reference-cylinder", {"plant.mass": np.complex64(1.5)}, duration=0.01)
     c = pneu.SyncPairController()
     with pytest.raises(TypeError, match=r"`measurements\[0\]`"):
         c.update([True] + [0.0] * 9, [0.0] * 4)
@@ -316,8 +316,8 @@ def test_bools_complex_and_numeric_strings_are_refused() -> None:
     with pytest.raises(pneu.ConfigError) as info:  # a longdouble is a float (it once recursed without end)
         pneu.simulate("reference-cylinder", {"seed": np.longdouble(1e300)}, duration=0.01)
     assert info.value.key == "seed"
-    r = pneu.simulate("reference-cylinder", {"plant.mass_kg": np.array(2.0)}, duration=0.05, signals=False)
-    assert r.metrics == pneu.simulate("reference-cylinder", {"plant.mass_kg": 2.0}, duration=0.05, signals=False).metrics
+    r = pneu.simulate("reference-cylinder", {"plant.mass": np.array(2.0)}, duration=0.05, signals=False)
+    assert r.metrics == pneu.simulate("reference-cylinder", {"plant.mass": 2.0}, duration=0.05, signals=False).metrics
 
 
 # -- 9. finite input never gives NaN or an infinity -------------------------------
@@ -377,14 +377,14 @@ def test_errors_name_the_argument() -> None:
 
 def test_a_failing_sweep_entry_is_named_and_the_other_results_kept() -> None:
     configs: list[Any] = [
-        ("reference-cylinder", {"plant.mass_kg": 1.0}),
-        ("reference-cylinder", {"plant.mass_kg": -1.0}),
-        ("reference-cylinder", {"plant.mass_kg": 2.0}),
+        ("reference-cylinder", {"plant.mass": 1.0}),
+        ("reference-cylinder", {"plant.mass": -1.0}),
+        ("reference-cylinder", {"plant.mass": 2.0}),
     ]
     with pytest.raises(pneu.ConfigError) as info:
         pneu.sweep(configs, duration=0.05, progress=False, max_workers=1)
     e = info.value
-    assert e.key == "plant.mass_kg"
+    assert e.key == "plant.mass"
     assert e.sweep_index == 1 and e.sweep_config == configs[1]  # type: ignore[attr-defined]
     results = e.sweep_results  # type: ignore[attr-defined]
     assert len(results) == 3 and results[1] is None

@@ -414,7 +414,7 @@ def test_fit_stribeck_recovers_parameters() -> None:
         assert getattr(fit, k) == pytest.approx(want, rel=1e-6)
     assert fit.rmse < 1e-6
     np.testing.assert_allclose(fit.model().force(v), truth.force(v), atol=1e-5)
-    assert "f_s_n = " in fit.to_toml()
+    assert "f_s = " in fit.to_toml()
     rng = np.random.default_rng(5)
     vv = np.tile(v, 5)
     noisy = pneu.fit_stribeck(vv, truth.force(vv) + 0.5 * rng.normal(size=vv.size))

@@ -426,7 +426,7 @@ def not_a_short_run(d: Any) -> bool:
     return not (0.02 < x <= 1e6) or isinstance(d, (bool, np.bool_, str, bytes))
 
 
-@given(key=st.sampled_from(["plant.mass_kg", "rk4.substeps", "name", "faults", "plant", "reference.amplitude", "seed"]), value=HOSTILE)
+@given(key=st.sampled_from(["plant.mass", "rk4.substeps", "name", "faults", "plant", "reference.amplitude", "seed"]), value=HOSTILE)
 def test_simulate_overrides_keep_their_promise(key: str, value: Any) -> None:
     try:
         ok, result = outcome(lambda: pneu.simulate("reference-cylinder", {key: value}, duration=0.01, signals=False), (key,))
@@ -496,7 +496,7 @@ def cyclic_or_deep(draw: st.DrawFn) -> Any:
 
 
 @pytest.mark.skipif(not ISOLATED, reason="run in a subprocess by test_the_riskiest_inputs_run_isolated")
-@given(value=cyclic_or_deep(), key=st.sampled_from(["faults", "plant", "sensors.x", "plant.mass_kg"]))
+@given(value=cyclic_or_deep(), key=st.sampled_from(["faults", "plant", "sensors.x", "plant.mass"]))
 def test_cyclic_and_deep_overrides_are_refused(value: Any, key: str) -> None:
     outcome(lambda: pneu.simulate("reference-cylinder", {key: value}, duration=0.01, signals=False), (key,))
     outcome(lambda: pneu.SyncPairController({"pair": value}), ("overrides", "controller.pair"))

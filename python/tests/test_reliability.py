@@ -76,7 +76,7 @@ def test_every_numeric_key_refuses_non_finite_and_mistyped_values(scenario: str,
         e = info.value
         assert isinstance(e, ValueError)
         # Multi-case scenarios (soft-rotary) name the case the key was
-        # resolved in: `cases.a1.fixed.plant.load_nm`.
+        # resolved in: `cases.a1.fixed.plant.load`.
         assert e.key == key or e.key.endswith("." + key), (label, e.key, str(e))
         assert f"`{e.key}`" in str(e), (label, str(e))
 

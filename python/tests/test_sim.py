@@ -53,8 +53,8 @@ def test_scenarios_and_toml_match_the_command(pneu_sim_bin: Path) -> None:
 # (scenario, overrides as Python values, the same as --set text, duration)
 CASES = [
     ("reference-cylinder", {}, {}, None),
-    ("sync-step", {"plant.cyl2.mass_kg": 1.3, "seed": 7}, {"plant.cyl2.mass_kg": "1.3", "seed": "7"}, 1.5),
-    ("vertical-poly", {"controller.law.rho": 0.25, "plant.friction.viscous_n_s_m": 60}, {"controller.law.rho": "0.25", "plant.friction.viscous_n_s_m": "60"}, 1.0),
+    ("sync-step", {"plant.cyl2.mass": 1.3, "seed": 7}, {"plant.cyl2.mass": "1.3", "seed": "7"}, 1.5),
+    ("vertical-poly", {"controller.law.rho": 0.25, "plant.friction.viscous": 60}, {"controller.law.rho": "0.25", "plant.friction.viscous": "60"}, 1.0),
     ("soft-rotary", {}, {}, 1.0),
 ]
 
@@ -141,7 +141,7 @@ def test_scenario_from_file_text_and_path_give_the_same_run(tmp_path: Path) -> N
 
 def test_overrides_change_the_run_like_set() -> None:
     base = pneu.simulate("reference-cylinder", duration=0.3)
-    heavier = pneu.simulate("reference-cylinder", {"plant.mass_kg": 3.0}, duration=0.3)
+    heavier = pneu.simulate("reference-cylinder", {"plant.mass": 3.0}, duration=0.3)
     assert heavier.metrics != base.metrics
     # Nested dict values and lists go through TOML like --set values.
     faults = [{"kind": "dropout", "target": "x", "start_s": 0.1, "end_s": 0.2}]
@@ -182,7 +182,7 @@ def test_simulate_releases_the_gil() -> None:
 
 
 def test_diverging_plant_raises_simulation_error() -> None:
-    sets = {"plant.end_stop_stiffness_n_m": 1e9, "reference.amplitude": 0.2, "rk4.substeps": 1}
+    sets = {"plant.end_stop_stiffness": 1e9, "reference.amplitude": 0.2, "rk4.substeps": 1}
     with pytest.raises(pneu.SimulationError) as info:
         pneu.simulate("reference-cylinder", sets)
     e = info.value

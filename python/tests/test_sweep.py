@@ -12,7 +12,7 @@ import pytest
 import pneu
 
 CONFIGS: list[Any] = [
-    ("reference-cylinder", {"plant.mass_kg": m, "reference.amplitude": a})
+    ("reference-cylinder", {"plant.mass": m, "reference.amplitude": a})
     for m in (1.0, 2.0, 3.0)
     for a in (0.05, 0.1)
 ] + ["sync-step"]
@@ -60,7 +60,7 @@ def test_any_executor_is_used_and_results_keep_order() -> None:
 def test_files_are_sent_as_text(tmp_path: Path) -> None:
     f = tmp_path / "s.toml"
     f.write_text(pneu.scenario_toml("reference-cylinder"))
-    a, b = pneu.sweep([f, (str(f), {"plant.mass_kg": 2.0})], duration=DURATION, progress=False, signals=True)
+    a, b = pneu.sweep([f, (str(f), {"plant.mass": 2.0})], duration=DURATION, progress=False, signals=True)
     assert a.metrics == pneu.simulate("reference-cylinder", duration=DURATION).metrics
     assert len(b.signals["t"]) == 300
 
@@ -82,8 +82,8 @@ def test_dask_local_cluster_gives_the_sequential_metrics() -> None:
 
 def test_failures_raise_the_runs_exception() -> None:
     with pytest.raises(pneu.ConfigError) as info:
-        pneu.sweep(["reference-cylinder", ("reference-cylinder", {"plant.mass_kg": -1.0})], progress=False)
-    assert info.value.key == "plant.mass_kg"
+        pneu.sweep(["reference-cylinder", ("reference-cylinder", {"plant.mass": -1.0})], progress=False)
+    assert info.value.key == "plant.mass"
     with pytest.raises(pneu.ScenarioNotFound):
         pneu.sweep(["no-such"], progress=False)
 

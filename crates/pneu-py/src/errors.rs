@@ -9,7 +9,7 @@
 //! │   │                                     pneu_sim::SimConfigError, a bad
 //! │   │                                     scenario key or `--set` override;
 //! │   │                                     attributes `key` (dotted path,
-//! │   │                                     `plant.mass_kg`), `reason`, `kind`
+//! │   │                                     `plant.mass`), `reason`, `kind`
 //! │   └── ScenarioParseError(ConfigError)   scenario text that is not TOML
 //! ├── ScenarioNotFound(PneuError, KeyError) no built-in scenario of that
 //! │                                         name (attribute `name`)
@@ -138,7 +138,7 @@ exception_type!(
     config_error_type,
     "ConfigError",
     [Pneu, Value],
-    "A rejected configuration value.\n\nAttributes: key (the dotted path of the value, as in the scenario TOML or the config struct: 'plant.mass_kg', 'motion.rls.lambda'), reason (what is wrong and what is allowed), kind ('invalid' for simulator configs, else the core error kind: 'not_finite', 'not_positive', 'negative', 'out_of_range', 'bounds_reversed', 'not_sorted', 'not_invertible', 'parse').",
+    "A rejected configuration value.\n\nAttributes: key (the dotted path of the value, as in the scenario TOML or the config struct: 'plant.mass', 'motion.rls.lambda'), reason (what is wrong and what is allowed), kind ('invalid' for simulator configs, else the core error kind: 'not_finite', 'not_positive', 'negative', 'out_of_range', 'bounds_reversed', 'not_sorted', 'not_invertible', 'parse').",
     |py| vec![
         ("key", "".into_pyobject(py)?.into_any()),
         ("reason", "".into_pyobject(py)?.into_any()),

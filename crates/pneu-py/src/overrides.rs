@@ -267,7 +267,7 @@ pub fn override_list(overrides: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Overr
         let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
         let key: String = k.extract().map_err(|_| {
             PyTypeError::new_err(format!(
-                "`overrides` keys must be dotted key strings ('plant.mass_kg'), got {}",
+                "`overrides` keys must be dotted key strings ('plant.mass'), got {}",
                 k.repr().map(|r| r.to_string()).unwrap_or_default()
             ))
         })?;

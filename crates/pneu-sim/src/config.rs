@@ -4,7 +4,7 @@
 //! A scenario file is parsed into a [`toml::Table`], the overrides are
 //! applied to that tree ([`Override::apply`]), and the tree is deserialised
 //! into the typed configs with [`deserialize`], which reports the dotted path
-//! of a wrong or unknown key (`plant.friction.f_d_n`, `faults[1].start_s`).
+//! of a wrong or unknown key (`plant.friction.f_d`, `faults[1].start_s`).
 //! The typed configs are then validated (ranges, cross-field rules) by their
 //! own `validate`, whose [`SimConfigError`] keys are prefixed with the
 //! section they sit in.
@@ -326,7 +326,7 @@ pub fn check_within(
 /// `1O` then fails the type check of its key).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Override {
-    /// The dotted key path (`plant.mass_kg`, `faults[0].end_s`).
+    /// The dotted key path (`plant.mass`, `faults[0].end_s`).
     pub key: String,
     /// The parsed value.
     pub value: toml::Value,

@@ -224,26 +224,26 @@ fn bad_input_exits_2_names_the_key_and_leaves_no_file() {
             "invalid `plant.nope`: is not a known key",
         ),
         (
-            &["--set", "plant.mass_kg=nan"],
-            "invalid `plant.mass_kg`: must be a finite number, got NaN",
+            &["--set", "plant.mass=nan"],
+            "invalid `plant.mass`: must be a finite number, got NaN",
         ),
         (
-            &["--set", "plant.mass_kg=-1"],
-            "invalid `plant.mass_kg`: must be in (0, 1000], got -1",
+            &["--set", "plant.mass=-1"],
+            "invalid `plant.mass`: must be in (0, 1000], got -1",
         ),
         // Numbers in the shortest form that reads back: huge, tiny,
         // non-finite.
         (
-            &["--set", "plant.mass_kg=1e300"],
-            "invalid `plant.mass_kg`: must be in (0, 1000], got 1e300",
+            &["--set", "plant.mass=1e300"],
+            "invalid `plant.mass`: must be in (0, 1000], got 1e300",
         ),
         (
             &["--duration", "1e-300"],
             "invalid `duration_s`: must hold at least one control period (1 / 1000 s), got 1e-300",
         ),
         (
-            &["--set", "plant.mass_kg=-inf"],
-            "invalid `plant.mass_kg`: must be a finite number, got -inf",
+            &["--set", "plant.mass=-inf"],
+            "invalid `plant.mass`: must be a finite number, got -inf",
         ),
         (
             &["--set", "rk4.substeps=ten"],
@@ -344,7 +344,7 @@ fn a_diverging_run_exits_1_with_a_valid_log() {
             "run",
             "reference-cylinder",
             "--set",
-            "plant.end_stop_stiffness_n_m=1e9",
+            "plant.end_stop_stiffness=1e9",
             "--set",
             "reference.amplitude=0.2",
             "--set",

@@ -139,7 +139,7 @@ fn documented_model_mismatch() {
         panic!("the fsbasmc controller")
     };
     let rig = CylinderPlantConfig {
-        mass_kg: 2.0,
+        mass: 2.0,
         valve: ValveParams::mpye_5_m5(ValveTopology::FiveThree),
         ..p.clone()
     };
@@ -149,11 +149,11 @@ fn documented_model_mismatch() {
             let input = m.input(&[u]);
             let mut s = [0.0; STATES];
             s[X] = x;
-            s[PA] = p.initial.p_a_abs_pa;
-            s[PB] = p.initial.p_b_abs_pa;
+            s[PA] = p.initial.p_a;
+            s[PB] = p.initial.p_b;
             s[SPOOL_A] = input.spool_target[0];
             let d = m.derivative(0.0, &s, &input);
-            cfg.area_m2 * (d[PA] - d[PB]) / cfg.mass_kg
+            cfg.area * (d[PA] - d[PB]) / cfg.mass
         };
         (jerk(5.1) - jerk(4.9)) / 0.2
     };
@@ -162,7 +162,7 @@ fn documented_model_mismatch() {
         println!("x = {x} m: g = {g:.1}, rig {g_rig:.1} m/s^3/V");
         let ratio = g / ctrl.law.w_g_initial;
         assert!((6.5..10.5).contains(&ratio), "{x}: {ratio}");
-        let want = (2.0 / p.mass_kg) * (p.valve.conductance_l_per_s_bar / 0.4);
+        let want = (2.0 / p.mass) * (p.valve.conductance_l_per_s_bar / 0.4);
         assert!((g / g_rig - want).abs() < 0.01 * want, "{x}: {}", g / g_rig);
     }
 }

@@ -87,7 +87,7 @@ struct RunArgs {
     #[arg(long, value_name = "FILE")]
     summary: Option<PathBuf>,
     /// Override a scenario key before validation; the value is TOML
-    /// (`--set plant.mass_kg=1.5`, `--set 'faults[0].end_s=2.0'`). Repeatable.
+    /// (`--set plant.mass=1.5`, `--set 'faults[0].end_s=2.0'`). Repeatable.
     #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
     set: Vec<String>,
     /// Simulated time in seconds (overrides `duration_s`).

@@ -9,9 +9,9 @@
 //!
 //! - motion (SYNC eq. 1, VERT eq. 14 with correction C8, via
 //!   [`pneu_core::friction::Piston`]): `M x'' = A (p_a - p_b) - M g - F_w -
-//!   F_f`, with `g` the gravity component opposing +x (`gravity_m_s2`: 0
+//!   F_f`, with `g` the gravity component opposing +x (`gravity`: 0
 //!   horizontal, 9.80665 vertical with +x up) and `F_w` the external load
-//!   (`load_n`, a fault target);
+//!   (`load`, a fault target);
 //! - friction `F_f`: [`Stribeck`](pneu_core::friction::Stribeck) (SYNC eq. 2, correction C2) or
 //!   [`Karnopp`](pneu_core::friction::Karnopp) stick-slip with position-dependent levels (VERT eq.
 //!   14-15), integrated with the two-step protocol of
@@ -32,7 +32,7 @@
 //!   edge flow is bidirectional (a chamber above supply pressure flows back);
 //! - spool lag `tau X' + X = k_v (u - u_n)` (the law of
 //!   [`pneu_core::valve::SpoolLag`], integrated here as a state so the
-//!   spool moves inside a control period); `tau_s = 0` follows the command
+//!   spool moves inside a control period); `tau = 0` follows the command
 //!   at once (the spool states then stay 0);
 //! - `m_supply' = q from the supply` (signed: back flow into the supply
 //!   counts negative): the air mass drawn from the supply, reported as the
@@ -40,7 +40,7 @@
 //!
 //! Pressures: the papers give supply pressures without saying gauge or
 //! absolute; Festo catalogues use gauge, so `supply_gauge_pa` is gauge and
-//! the model uses `p_s = atmosphere_pa + supply_gauge_pa` [Pa abs]. The
+//! the model uses `p_s = p_atm + supply_gauge_pa` [Pa abs]. The
 //! exhaust is the atmosphere. Every state pressure is absolute.
 //!
 //! End stops: inelastic, in [`System::project`] after every substep. A piston
@@ -143,16 +143,16 @@ impl CylinderModel {
             chamber: parts.chamber,
             friction: parts.friction,
             valve: parts.valve,
-            inv_tau: if config.valve.tau_s > 0.0 {
-                1.0 / config.valve.tau_s
+            inv_tau: if config.valve.tau > 0.0 {
+                1.0 / config.valve.tau
             } else {
                 0.0
             },
-            temperature: config.temperature_k,
+            temperature: config.temperature,
             supply: config.supply_abs_pa(),
-            exhaust: config.atmosphere_pa,
-            load: config.load_n,
-            v_start: config.initial.v_m_s,
+            exhaust: config.p_atm,
+            load: config.load,
+            v_start: config.initial.v,
             config: config.clone(),
         })
     }
@@ -165,7 +165,7 @@ impl CylinderModel {
     /// The initial state of the config.
     pub fn initial_state(&self) -> [f64; STATES] {
         let i = &self.config.initial;
-        [i.x_m, i.v_m_s, i.p_a_abs_pa, i.p_b_abs_pa, 0.0, 0.0, 0.0]
+        [i.x, i.v, i.p_a, i.p_b, 0.0, 0.0, 0.0]
     }
 
     /// Sets the supply pressure [Pa abs] and the external load \[N\].
@@ -309,7 +309,7 @@ impl System<STATES> for CylinderModel {
             let applied = self.piston.applied_force(s[PA], s[PB], self.load);
             s[V] = k.settle(s[X], self.v_start, s[V], applied);
         }
-        let l = self.config.stroke_m;
+        let l = self.config.stroke;
         if s[X] < 0.0 {
             s[X] = 0.0;
             s[V] = s[V].max(0.0);
@@ -390,7 +390,7 @@ impl PlantModel for CylinderPlant {
     }
 
     fn nominal_loads(&self) -> Vec<f64> {
-        vec![self.model.config.load_n]
+        vec![self.model.config.load]
     }
 
     fn supply_names(&self) -> &[&'static str] {
@@ -402,11 +402,11 @@ impl PlantModel for CylinderPlant {
     }
 
     fn atmosphere(&self) -> f64 {
-        self.model.config.atmosphere_pa
+        self.model.config.p_atm
     }
 
     fn set_boundary(&mut self, loads: &[f64], supplies: &[f64]) {
-        let load = loads.first().copied().unwrap_or(self.model.config.load_n);
+        let load = loads.first().copied().unwrap_or(self.model.config.load);
         let supply = supplies
             .first()
             .copied()
@@ -418,13 +418,13 @@ impl PlantModel for CylinderPlant {
         &STATE_NAMES
     }
 
-    /// Every command over the valve's `[u_min_v, u_max_v]`.
+    /// Every command over the valve's `[u_min, u_max]`.
     fn command_ranges(&self) -> Vec<[f64; 2]> {
         let v = &self.model.config.valve;
-        vec![[v.u_min_v, v.u_max_v]; self.command_names().len()]
+        vec![[v.u_min, v.u_max]; self.command_names().len()]
     }
 
-    /// `load`: the range of `load_n`.
+    /// `load`: the range of `load`.
     fn load_ranges(&self) -> Vec<[f64; 2]> {
         vec![[-LOAD_MAX_N, LOAD_MAX_N]]
     }
@@ -435,10 +435,10 @@ impl PlantModel for CylinderPlant {
     }
 
     fn check_step(&self, h: f64) -> Result<(), SimConfigError> {
-        let tau = self.model.config.valve.tau_s;
+        let tau = self.model.config.valve.tau;
         if tau > 0.0 && tau < h {
             return Err(SimConfigError::new(
-                "valve.tau_s",
+                "valve.tau",
                 format!(
                     "must be 0 (no lag) or at least the RK4 step {} s for a stable \
                      integration of the spool lag, got {}",

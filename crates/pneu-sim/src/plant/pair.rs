@@ -85,7 +85,7 @@ pub struct CylinderPairConfig {
 }
 
 impl CylinderPairConfig {
-    /// Checks both cylinders (keys `cyl1.friction.f_d_n`, ...) and that each
+    /// Checks both cylinders (keys `cyl1.friction.f_d`, ...) and that each
     /// has one valve per chamber (`cyl1.valve.topology`).
     pub fn validate(&self) -> Result<(), SimConfigError> {
         for (name, c) in [("cyl1", &self.cyl1), ("cyl2", &self.cyl2)] {

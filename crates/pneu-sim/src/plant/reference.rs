@@ -80,18 +80,18 @@ const NAMES: [&str; STATES] = ["x", "v", "p_a", "p_b"];
 #[serde(deny_unknown_fields)]
 pub struct ReferenceCylinderConfig {
     /// Gas constant R [J/(kg K)], in (0, 1e4].
-    pub gas_constant_j_kg_k: f64,
+    pub gas_constant: f64,
     /// Gas temperature T \[K\], in [200, 400].
-    pub temperature_k: f64,
+    pub temperature: f64,
     /// ISO 6358 reference temperature T0 \[K\], in [200, 400].
-    pub reference_temperature_k: f64,
+    pub t_ref: f64,
     /// ISO 6358 reference density rho0 [kg/m^3], in (0, 10].
-    pub reference_density_kg_m3: f64,
-    /// Supply pressure [Pa abs], in (exhaust_abs_pa, 2e6] (fault target
+    pub rho_ref: f64,
+    /// Supply pressure [Pa abs], in (p_exhaust, 2e6] (fault target
     /// `supply`).
-    pub supply_abs_pa: f64,
+    pub p_s: f64,
     /// Exhaust pressure [Pa abs], in (0, 2e5].
-    pub exhaust_abs_pa: f64,
+    pub p_exhaust: f64,
     /// Valve conductance at |u| = 1 [m^3/(s Pa)], in (0, 1e-6].
     pub conductance: f64,
     /// Critical pressure ratio b, in (0, 1).
@@ -99,15 +99,15 @@ pub struct ReferenceCylinderConfig {
     /// Subsonic exponent, in (0, 1].
     pub m: f64,
     /// Piston area A [m^2], in (0, 0.1].
-    pub area_m2: f64,
+    pub area: f64,
     /// Stroke L \[m\], in (0, 10].
-    pub stroke_m: f64,
+    pub stroke: f64,
     /// Dead volume V0 per side [m^3], in (0, 1].
-    pub dead_volume_m3: f64,
+    pub dead_volume: f64,
     /// Moving mass M \[kg\], in (0, 1000].
-    pub mass_kg: f64,
+    pub mass: f64,
     /// End-stop spring stiffness k outside [0, L] [N/m], in (0, 1e9].
-    pub end_stop_stiffness_n_m: f64,
+    pub end_stop_stiffness: f64,
     /// Chamber coefficients (1.4, 1.0, 1.2 in the benchmark).
     pub chamber: ChamberParams,
     /// Friction (20, 30, 0.01, 1e-3, 50 in the benchmark).
@@ -120,74 +120,65 @@ impl ReferenceCylinderConfig {
     /// The benchmark's values.
     pub fn design() -> Self {
         Self {
-            gas_constant_j_kg_k: 287.0,
-            temperature_k: 293.15,
-            reference_temperature_k: 293.15,
-            reference_density_kg_m3: 1.185,
-            supply_abs_pa: 6.0e5,
-            exhaust_abs_pa: 1.013e5,
+            gas_constant: 287.0,
+            temperature: 293.15,
+            t_ref: 293.15,
+            rho_ref: 1.185,
+            p_s: 6.0e5,
+            p_exhaust: 1.013e5,
             conductance: 1.0e-8,
             b: 0.3,
             m: 0.5,
-            area_m2: 4.91e-4,
-            stroke_m: 0.2,
-            dead_volume_m3: 1.0e-5,
-            mass_kg: 1.0,
-            end_stop_stiffness_n_m: 1.0e6,
+            area: 4.91e-4,
+            stroke: 0.2,
+            dead_volume: 1.0e-5,
+            mass: 1.0,
+            end_stop_stiffness: 1.0e6,
             chamber: ChamberParams::SYNC_PAPER,
             friction: StribeckParams {
-                f_d_n: 20.0,
-                f_s_n: 30.0,
-                v_s_m_s: 0.01,
-                eta_m_s: 1.0e-3,
-                f_v_n_s_m: 50.0,
+                f_d: 20.0,
+                f_s: 30.0,
+                v_s: 0.01,
+                eta: 1.0e-3,
+                f_v: 50.0,
             },
             initial: InitialState {
-                x_m: 0.1,
-                v_m_s: 0.0,
-                p_a_abs_pa: 3.0e5,
-                p_b_abs_pa: 3.0e5,
+                x: 0.1,
+                v: 0.0,
+                p_a: 3.0e5,
+                p_b: 3.0e5,
             },
         }
     }
 
     /// Checks every key (names relative to `[plant]`) with the ranges in
     /// the field docs; the initial pressures must lie in
-    /// `[exhaust_abs_pa, supply_abs_pa]` and the position in `[0, L]`.
+    /// `[p_exhaust, p_s]` and the position in `[0, L]`.
     pub fn validate(&self) -> Result<(), SimConfigError> {
-        check_pos_max("gas_constant_j_kg_k", self.gas_constant_j_kg_k, 1e4)?;
-        check_closed("temperature_k", self.temperature_k, 200.0, 400.0)?;
-        check_closed(
-            "reference_temperature_k",
-            self.reference_temperature_k,
-            200.0,
-            400.0,
-        )?;
-        check_pos_max(
-            "reference_density_kg_m3",
-            self.reference_density_kg_m3,
-            10.0,
-        )?;
-        let pe = check_pos_max("exhaust_abs_pa", self.exhaust_abs_pa, 2e5)?;
-        let ps = check_range("supply_abs_pa", self.supply_abs_pa, pe, false, 2e6, true)?;
+        check_pos_max("gas_constant", self.gas_constant, 1e4)?;
+        check_closed("temperature", self.temperature, 200.0, 400.0)?;
+        check_closed("t_ref", self.t_ref, 200.0, 400.0)?;
+        check_pos_max("rho_ref", self.rho_ref, 10.0)?;
+        let pe = check_pos_max("p_exhaust", self.p_exhaust, 2e5)?;
+        let ps = check_range("p_s", self.p_s, pe, false, 2e6, true)?;
         check_pos_max("conductance", self.conductance, 1e-6)?;
         check_range("b", self.b, 0.0, false, 1.0, false)?;
         check_pos_max("m", self.m, 1.0)?;
-        check_pos_max("area_m2", self.area_m2, 0.1)?;
-        let l = check_pos_max("stroke_m", self.stroke_m, 10.0)?;
-        check_pos_max("dead_volume_m3", self.dead_volume_m3, 1.0)?;
-        check_pos_max("mass_kg", self.mass_kg, 1000.0)?;
-        check_pos_max("end_stop_stiffness_n_m", self.end_stop_stiffness_n_m, 1e9)?;
+        check_pos_max("area", self.area, 0.1)?;
+        let l = check_pos_max("stroke", self.stroke, 10.0)?;
+        check_pos_max("dead_volume", self.dead_volume, 1.0)?;
+        check_pos_max("mass", self.mass, 1000.0)?;
+        check_pos_max("end_stop_stiffness", self.end_stop_stiffness, 1e9)?;
         self.chamber.validate().map_err(|e| e.prefixed("chamber"))?;
         self.friction
             .validate()
             .map_err(|e| e.prefixed("friction"))?;
         let i = &self.initial;
         let pre = |e: SimConfigError| e.prefixed("initial");
-        check_closed("x_m", i.x_m, 0.0, l).map_err(pre)?;
-        check_closed("v_m_s", i.v_m_s, -100.0, 100.0).map_err(pre)?;
-        check_closed("p_a_abs_pa", i.p_a_abs_pa, pe, ps).map_err(pre)?;
-        check_closed("p_b_abs_pa", i.p_b_abs_pa, pe, ps).map_err(pre)?;
+        check_closed("x", i.x, 0.0, l).map_err(pre)?;
+        check_closed("v", i.v, -100.0, 100.0).map_err(pre)?;
+        check_closed("p_a", i.p_a, pe, ps).map_err(pre)?;
+        check_closed("p_b", i.p_b, pe, ps).map_err(pre)?;
         Ok(())
     }
 }
@@ -291,8 +282,8 @@ fn chamber_config(config: &ReferenceCylinderConfig) -> PolytropicConfig<f64> {
         alpha_in: config.chamber.alpha_in,
         alpha_out: config.chamber.alpha_out,
         alpha: config.chamber.alpha,
-        gas_constant: config.gas_constant_j_kg_k,
-        temperature: config.temperature_k,
+        gas_constant: config.gas_constant,
+        temperature: config.temperature,
         ..PolytropicConfig::richer_hurmuzlu()
     }
 }
@@ -306,8 +297,8 @@ impl ReferenceCylinder {
             b: config.b,
             m: config.m,
             laminar_ratio: 1.0,
-            t_ref: config.reference_temperature_k,
-            rho_ref: config.reference_density_kg_m3,
+            t_ref: config.t_ref,
+            rho_ref: config.rho_ref,
         })?;
         let chamber_config = chamber_config(config);
         // Validated by the chamber law; the rates are evaluated here
@@ -319,18 +310,18 @@ impl ReferenceCylinder {
             config: *config,
             iso,
             friction: Stribeck::new(config.friction.to_core())?,
-            supply: config.supply_abs_pa,
+            supply: config.p_s,
             inv_one_minus_b: 1.0 / (1.0 - config.b),
-            inv_v_s: 1.0 / config.friction.v_s_m_s,
-            inv_eta: 1.0 / config.friction.eta_m_s,
-            stribeck_excess: config.friction.f_s_n - config.friction.f_d_n,
-            stribeck_cutoff: stribeck_cutoff(config.friction.f_d_n, config.friction.f_s_n),
+            inv_v_s: 1.0 / config.friction.v_s,
+            inv_eta: 1.0 / config.friction.eta,
+            stribeck_excess: config.friction.f_s - config.friction.f_d,
+            stribeck_cutoff: stribeck_cutoff(config.friction.f_d, config.friction.f_s),
             ellipse_fast: config.m == 0.5,
             rt_in: rt * chamber_config.alpha_in,
             rt_out: rt * chamber_config.alpha_out,
             alpha: chamber_config.alpha,
             min_volume: chamber_config.min_volume,
-            inv_mass_exact: exact_reciprocal(config.mass_kg),
+            inv_mass_exact: exact_reciprocal(config.mass),
         })
     }
 
@@ -342,7 +333,7 @@ impl ReferenceCylinder {
     /// The configured initial state.
     pub fn initial_state(&self) -> [f64; STATES] {
         let i = &self.config.initial;
-        [i.x_m, i.v_m_s, i.p_a_abs_pa, i.p_b_abs_pa]
+        [i.x, i.v, i.p_a, i.p_b]
     }
 
     /// Sets the supply pressure [Pa abs].
@@ -357,7 +348,7 @@ impl ReferenceCylinder {
         ReferenceInput {
             u,
             conductance,
-            flow_scale: conductance * self.iso.temperature_factor(self.config.temperature_k),
+            flow_scale: conductance * self.iso.temperature_factor(self.config.temperature),
         }
     }
 
@@ -406,7 +397,7 @@ impl ReferenceCylinder {
     /// chamber pressures for input `u`.
     #[inline(always)]
     pub fn chamber_flows(&self, p_a: f64, p_b: f64, u: &ReferenceInput) -> [f64; 4] {
-        let (ps, pe, k) = (self.supply, self.config.exhaust_abs_pa, u.flow_scale);
+        let (ps, pe, k) = (self.supply, self.config.p_exhaust, u.flow_scale);
         if u.u >= 0.0 {
             let s_a = self.flow(k, ps, p_a);
             let b_e = self.flow(k, p_b, pe);
@@ -438,15 +429,11 @@ impl ReferenceCylinder {
         let r = v * self.inv_v_s;
         let rr = r * r;
         let level = if rr < self.stribeck_cutoff {
-            f.f_d_n + self.stribeck_excess * (-rr).exp()
+            f.f_d + self.stribeck_excess * (-rr).exp()
         } else {
-            f.f_d_n
+            f.f_d
         };
-        let viscous = if f.f_v_n_s_m == 0.0 {
-            0.0
-        } else {
-            f.f_v_n_s_m * v
-        };
+        let viscous = if f.f_v == 0.0 { 0.0 } else { f.f_v * v };
         level * saturating_tanh(v * self.inv_eta) + viscous
     }
 
@@ -461,11 +448,11 @@ impl ReferenceCylinder {
     /// End-stop force \[N\]: `-k x` below 0, `-k (x - L)` above L, else 0.
     #[inline]
     pub fn end_stop_force(&self, x: f64) -> f64 {
-        let k = self.config.end_stop_stiffness_n_m;
+        let k = self.config.end_stop_stiffness;
         if x < 0.0 {
             -k * x
-        } else if x > self.config.stroke_m {
-            -k * (x - self.config.stroke_m)
+        } else if x > self.config.stroke {
+            -k * (x - self.config.stroke)
         } else {
             0.0
         }
@@ -524,10 +511,10 @@ impl ReferenceCylinder {
     fn rhs<const FORWARD: bool>(&self, s: &[f64; STATES], u: &ReferenceInput) -> [f64; STATES] {
         let c = &self.config;
         let (x, v, pa, pb) = (s[X], s[V], s[PA], s[PB]);
-        let (ps, pe, k) = (self.supply, c.exhaust_abs_pa, u.flow_scale);
-        let av = c.area_m2 * v;
-        let va = self.guard_volume(c.dead_volume_m3 + c.area_m2 * x);
-        let vb = self.guard_volume(c.dead_volume_m3 + c.area_m2 * (c.stroke_m - x));
+        let (ps, pe, k) = (self.supply, c.p_exhaust, u.flow_scale);
+        let av = c.area * v;
+        let va = self.guard_volume(c.dead_volume + c.area * x);
+        let vb = self.guard_volume(c.dead_volume + c.area * (c.stroke - x));
         let apv_a = self.alpha * pa * av;
         let apv_b = self.alpha * pb * -av;
         let (na, nb) = if FORWARD {
@@ -545,10 +532,10 @@ impl ReferenceCylinder {
                 self.filled_numerator(s_b, apv_b),
             )
         };
-        let force = c.area_m2 * (pa - pb) - self.friction_force(v) + self.end_stop_force(x);
+        let force = c.area * (pa - pb) - self.friction_force(v) + self.end_stop_force(x);
         let accel = match self.inv_mass_exact {
             Some(r) => force * r,
-            None => force / c.mass_kg,
+            None => force / c.mass,
         };
         [v, accel, na / va, nb / vb]
     }
@@ -640,18 +627,15 @@ impl PlantModel for ReferenceCylinderPlant {
     }
 
     fn nominal_supplies(&self) -> Vec<f64> {
-        vec![self.model.config.supply_abs_pa]
+        vec![self.model.config.p_s]
     }
 
     fn atmosphere(&self) -> f64 {
-        self.model.config.exhaust_abs_pa
+        self.model.config.p_exhaust
     }
 
     fn set_boundary(&mut self, _loads: &[f64], supplies: &[f64]) {
-        let s = supplies
-            .first()
-            .copied()
-            .unwrap_or(self.model.config.supply_abs_pa);
+        let s = supplies.first().copied().unwrap_or(self.model.config.p_s);
         self.model.set_supply(s);
     }
 

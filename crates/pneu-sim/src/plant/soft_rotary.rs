@@ -73,7 +73,7 @@ const STATE_NAMES: [&str; STATES] = ["pressure", "theta"];
 const SIGNALS: [&str; 7] = [
     "pressure", "theta", "tof", "volume", "p_reg", "theta_eq", "torque",
 ];
-/// The largest load torque magnitude, `load_nm` and a `load_step` value
+/// The largest load torque magnitude, `load` and a `load_step` value
 /// \[N m\].
 pub const LOAD_MAX_NM: f64 = 100.0;
 const DEG: f64 = std::f64::consts::PI / 180.0;
@@ -85,12 +85,12 @@ const DEG: f64 = std::f64::consts::PI / 180.0;
 #[serde(deny_unknown_fields)]
 pub struct SoftRotaryPlantConfig {
     /// Atmospheric (exhaust) pressure [Pa abs], in (0, 2e5].
-    pub atmosphere_abs_pa: f64,
-    /// Regulator pressure [Pa abs], in (atmosphere_abs_pa, 1e6] (supply
+    pub p_atm: f64,
+    /// Regulator pressure [Pa abs], in (p_atm, 1e6] (supply
     /// `regulator`).
-    pub regulator_abs_pa: f64,
+    pub p_reg: f64,
     /// Gas temperature T \[K\], in [200, 400].
-    pub temperature_k: f64,
+    pub temperature: f64,
     /// TRUE valve slope `K_c1` [l/(s bar)], in (0, 10].
     pub k_c1_l_per_s_bar: f64,
     /// TRUE valve offset `K_c0` [l/(s bar)], in [0, k_c1).
@@ -100,17 +100,17 @@ pub struct SoftRotaryPlantConfig {
     /// Start of the laminar region of the valves, in (b, 1].
     pub laminar_ratio: f64,
     /// `K_l1` of eq. 10 [m^2], in (0, 1].
-    pub k_l1_m2: f64,
+    pub k_l1: f64,
     /// `K_l0` of eq. 10 [m^3], in [-1, 1].
-    pub k_l0_m3: f64,
+    pub k_l0: f64,
     /// ToF distance at theta = 0, `l_0` \[m\], in (0, 1].
-    pub tof_at_zero_m: f64,
+    pub tof_at_zero: f64,
     /// ToF distance per rotation `k_l` [m/rad], in [0, 1].
-    pub tof_per_rad_m: f64,
+    pub tof_per_rad: f64,
     /// ToF distance per gauge pressure `k_b` (wall ballooning) [m/Pa], in
     /// [0, 1e-5]; optional in TOML (default 0: no ballooning).
     #[serde(default)]
-    pub tof_per_pa_m: f64,
+    pub tof_per_pa: f64,
     /// Scale of Table II's play weights `w_h` (true / nominal), in (0, 10].
     pub w_h_scale: f64,
     /// Scale of Table II's deadzone weights `w_d`, in (0, 10].
@@ -118,11 +118,11 @@ pub struct SoftRotaryPlantConfig {
     /// Scale of Table II's thresholds `r_h` and `d`, in (0, 10].
     pub threshold_scale: f64,
     /// Rotation lag `tau_r` \[s\], in (0, 10]; must be at least 4 RK4 steps.
-    pub rotation_time_constant_s: f64,
+    pub rotation_lag: f64,
     /// Torsional stiffness against the load `k_t` [N m/rad], in (0, 1e4].
-    pub load_stiffness_nm_per_rad: f64,
+    pub load_stiffness: f64,
     /// Nominal load torque [N m], in [-100, 100] (load `torque`).
-    pub load_nm: f64,
+    pub load: f64,
     /// Initial rotation \[deg\] on the virgin loading curve (the pressure is
     /// the one that holds it unloaded), in [0, 180].
     pub initial_rotation_deg: f64,
@@ -146,24 +146,24 @@ impl SoftRotaryPlantConfig {
     ///   the rotation, 0.9 N m 8.6 deg); no load; start at 20 deg.
     pub fn default_true() -> Self {
         Self {
-            atmosphere_abs_pa: P_ATM,
-            regulator_abs_pa: 2.0e5,
-            temperature_k: T_REF,
+            p_atm: P_ATM,
+            p_reg: 2.0e5,
+            temperature: T_REF,
             k_c1_l_per_s_bar: 0.5720,
             k_c0_l_per_s_bar: 0.0560,
             b: 0.35,
             laminar_ratio: 0.995,
-            k_l1_m2: K_L1_SOFT,
-            k_l0_m3: K_L0_SOFT,
-            tof_at_zero_m: 0.085,
-            tof_per_rad_m: 0.060 / (120.0 * DEG),
-            tof_per_pa_m: 7.5e-8,
+            k_l1: K_L1_SOFT,
+            k_l0: K_L0_SOFT,
+            tof_at_zero: 0.085,
+            tof_per_rad: 0.060 / (120.0 * DEG),
+            tof_per_pa: 7.5e-8,
             w_h_scale: 1.08,
             w_d_scale: 0.97,
             threshold_scale: 1.05,
-            rotation_time_constant_s: 0.05,
-            load_stiffness_nm_per_rad: 6.0,
-            load_nm: 0.0,
+            rotation_lag: 0.05,
+            load_stiffness: 6.0,
+            load: 0.0,
             initial_rotation_deg: 20.0,
         }
     }
@@ -171,16 +171,9 @@ impl SoftRotaryPlantConfig {
     /// Checks every key (names relative to `[plant]`) with the ranges in
     /// the field docs, and that the volume is positive over [0, 180] deg.
     pub fn validate(&self) -> Result<(), SimConfigError> {
-        let pa = check_pos_max("atmosphere_abs_pa", self.atmosphere_abs_pa, 2e5)?;
-        check_range(
-            "regulator_abs_pa",
-            self.regulator_abs_pa,
-            pa,
-            false,
-            1e6,
-            true,
-        )?;
-        check_closed("temperature_k", self.temperature_k, 200.0, 400.0)?;
+        let pa = check_pos_max("p_atm", self.p_atm, 2e5)?;
+        check_range("p_reg", self.p_reg, pa, false, 1e6, true)?;
+        check_closed("temperature", self.temperature, 200.0, 400.0)?;
         let k1 = check_pos_max("k_c1_l_per_s_bar", self.k_c1_l_per_s_bar, 10.0)?;
         check_range(
             "k_c0_l_per_s_bar",
@@ -192,25 +185,17 @@ impl SoftRotaryPlantConfig {
         )?;
         let b = check_range("b", self.b, 0.0, false, 1.0, false)?;
         check_range("laminar_ratio", self.laminar_ratio, b, false, 1.0, true)?;
-        check_pos_max("k_l1_m2", self.k_l1_m2, 1.0)?;
-        check_closed("k_l0_m3", self.k_l0_m3, -1.0, 1.0)?;
-        check_pos_max("tof_at_zero_m", self.tof_at_zero_m, 1.0)?;
-        check_closed("tof_per_rad_m", self.tof_per_rad_m, 0.0, 1.0)?;
-        check_closed("tof_per_pa_m", self.tof_per_pa_m, 0.0, 1e-5)?;
+        check_pos_max("k_l1", self.k_l1, 1.0)?;
+        check_closed("k_l0", self.k_l0, -1.0, 1.0)?;
+        check_pos_max("tof_at_zero", self.tof_at_zero, 1.0)?;
+        check_closed("tof_per_rad", self.tof_per_rad, 0.0, 1.0)?;
+        check_closed("tof_per_pa", self.tof_per_pa, 0.0, 1e-5)?;
         check_pos_max("w_h_scale", self.w_h_scale, 10.0)?;
         check_pos_max("w_d_scale", self.w_d_scale, 10.0)?;
         check_pos_max("threshold_scale", self.threshold_scale, 10.0)?;
-        check_pos_max(
-            "rotation_time_constant_s",
-            self.rotation_time_constant_s,
-            10.0,
-        )?;
-        check_pos_max(
-            "load_stiffness_nm_per_rad",
-            self.load_stiffness_nm_per_rad,
-            1e4,
-        )?;
-        check_closed("load_nm", self.load_nm, -LOAD_MAX_NM, LOAD_MAX_NM)?;
+        check_pos_max("rotation_lag", self.rotation_lag, 10.0)?;
+        check_pos_max("load_stiffness", self.load_stiffness, 1e4)?;
+        check_closed("load", self.load, -LOAD_MAX_NM, LOAD_MAX_NM)?;
         check_closed(
             "initial_rotation_deg",
             self.initial_rotation_deg,
@@ -220,10 +205,10 @@ impl SoftRotaryPlantConfig {
         // The volume grows with theta and P (both coefficients >= 0), so
         // its least value is at theta = 0 and P = P_atm.
         for theta in [0.0, 180.0 * DEG] {
-            let v = self.k_l1_m2 * (self.tof_at_zero_m + self.tof_per_rad_m * theta) + self.k_l0_m3;
+            let v = self.k_l1 * (self.tof_at_zero + self.tof_per_rad * theta) + self.k_l0;
             if v.is_nan() || v <= 0.0 {
                 return Err(SimConfigError::new(
-                    "k_l0_m3",
+                    "k_l0",
                     format!(
                         "the volume K_l1 l + K_l0 must be > 0 for rotations in [0, 180] deg, got {} m^3",
                         crate::error::Num(v)
@@ -271,13 +256,13 @@ impl SoftRotaryModel {
     /// `p` [Pa abs] (pressures below the atmosphere do not shrink it).
     pub fn distance(&self, theta: f64, p: f64) -> f64 {
         let c = &self.config;
-        let gauge = (p - c.atmosphere_abs_pa).max(0.0);
-        c.tof_at_zero_m + c.tof_per_rad_m * theta + c.tof_per_pa_m * gauge
+        let gauge = (p - c.p_atm).max(0.0);
+        c.tof_at_zero + c.tof_per_rad * theta + c.tof_per_pa * gauge
     }
 
     /// Chamber volume [m^3] at rotation `theta` and pressure `p` (eq. 10).
     pub fn volume(&self, theta: f64, p: f64) -> f64 {
-        self.config.k_l1_m2 * self.distance(theta, p) + self.config.k_l0_m3
+        self.config.k_l1 * self.distance(theta, p) + self.config.k_l0
     }
 }
 
@@ -287,12 +272,12 @@ impl System<STATES> for SoftRotaryModel {
     fn derivative(&self, _t: f64, x: &[f64; STATES], u: &SoftRotaryInput) -> [f64; STATES] {
         let c = &self.config;
         let (p, theta) = (x[P], x[THETA]);
-        let rate = (u.theta_eq - theta) / c.rotation_time_constant_s;
+        let rate = (u.theta_eq - theta) / c.rotation_lag;
         let v = self.volume(theta, p);
-        let v_rate = c.k_l1_m2 * c.tof_per_rad_m * rate;
-        let t = c.temperature_k;
+        let v_rate = c.k_l1 * c.tof_per_rad * rate;
+        let t = c.temperature;
         let q1 = self.valve.charge_flow(u.u1, self.regulator, p, t);
-        let q2 = self.valve.exhaust_flow(u.u2, p, c.atmosphere_abs_pa, t);
+        let q2 = self.valve.exhaust_flow(u.u2, p, c.p_atm, t);
         let dp = self.gas.pressure_rate(
             p,
             GasStream {
@@ -307,8 +292,8 @@ impl System<STATES> for SoftRotaryModel {
             v_rate,
         );
         // The ballooning wall's capacitance (module doc); none below P_atm.
-        let balloon = if p > c.atmosphere_abs_pa {
-            self.gas.config().heat_ratio * p * c.k_l1_m2 * c.tof_per_pa_m
+        let balloon = if p > c.p_atm {
+            self.gas.config().heat_ratio * p * c.k_l1 * c.tof_per_pa
         } else {
             0.0
         };
@@ -349,11 +334,11 @@ impl SoftRotaryPlant {
                 config: *config,
                 valve,
                 gas,
-                regulator: config.regulator_abs_pa,
+                regulator: config.p_reg,
             },
             mpi,
-            state: [config.atmosphere_abs_pa + p_gauge, theta0],
-            load: config.load_nm,
+            state: [config.p_atm + p_gauge, theta0],
+            load: config.load,
             theta_eq: theta0,
         })
     }
@@ -372,8 +357,8 @@ impl SoftRotaryPlant {
     /// `max(Psi(p - P_atm) - tau_L / k_t, 0)`; NaN propagates.
     fn equilibrium(&mut self, p: f64) -> f64 {
         let c = &self.model.config;
-        let free = self.mpi.forward(p - c.atmosphere_abs_pa);
-        let loaded = free - self.load / c.load_stiffness_nm_per_rad;
+        let free = self.mpi.forward(p - c.p_atm);
+        let loaded = free - self.load / c.load_stiffness;
         if loaded < 0.0 {
             0.0
         } else {
@@ -412,7 +397,7 @@ impl PlantModel for SoftRotaryPlant {
     }
 
     fn nominal_loads(&self) -> Vec<f64> {
-        vec![self.model.config.load_nm]
+        vec![self.model.config.load]
     }
 
     fn supply_names(&self) -> &[&'static str] {
@@ -420,19 +405,16 @@ impl PlantModel for SoftRotaryPlant {
     }
 
     fn nominal_supplies(&self) -> Vec<f64> {
-        vec![self.model.config.regulator_abs_pa]
+        vec![self.model.config.p_reg]
     }
 
     fn atmosphere(&self) -> f64 {
-        self.model.config.atmosphere_abs_pa
+        self.model.config.p_atm
     }
 
     fn set_boundary(&mut self, loads: &[f64], supplies: &[f64]) {
-        self.load = loads.first().copied().unwrap_or(self.model.config.load_nm);
-        self.model.regulator = supplies
-            .first()
-            .copied()
-            .unwrap_or(self.model.config.regulator_abs_pa);
+        self.load = loads.first().copied().unwrap_or(self.model.config.load);
+        self.model.regulator = supplies.first().copied().unwrap_or(self.model.config.p_reg);
     }
 
     /// `u1`, `u2`: PWM duties in [0, 1].
@@ -440,7 +422,7 @@ impl PlantModel for SoftRotaryPlant {
         vec![[0.0, 1.0]; 2]
     }
 
-    /// `torque`: the range of `load_nm`.
+    /// `torque`: the range of `load`.
     fn load_ranges(&self) -> Vec<[f64; 2]> {
         vec![[-LOAD_MAX_NM, LOAD_MAX_NM]]
     }
@@ -471,10 +453,10 @@ impl PlantModel for SoftRotaryPlant {
     }
 
     fn check_step(&self, h: f64) -> Result<(), SimConfigError> {
-        let tau = self.model.config.rotation_time_constant_s;
+        let tau = self.model.config.rotation_lag;
         if h * 4.0 > tau {
             return Err(SimConfigError::new(
-                "rotation_time_constant_s",
+                "rotation_lag",
                 format!(
                     "must be at least 4 RK4 steps ({} s), got {}",
                     crate::error::Num(4.0 * h),

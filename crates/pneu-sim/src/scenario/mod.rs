@@ -39,7 +39,7 @@
 //! controller = { volume_mode = "fixed" }
 //!
 //! [cases."b2.variable"]
-//! plant = { load_nm = 0.5 }
+//! plant = { load = 0.5 }
 //! faults = [{ kind = "load_step", target = "torque", start_s = 4.0, value = 0.9 }]
 //! ```
 //!
@@ -53,7 +53,7 @@
 //! reached by `--set` paths).
 //!
 //! Every table rejects unknown keys; errors name the dotted key path
-//! (`plant.friction.f_d_n`, `faults[0].end_s`) and the allowed range. The
+//! (`plant.friction.f_d`, `faults[0].end_s`) and the allowed range. The
 //! built-in scenarios are the files under `scenarios/` at the repository
 //! root, embedded in the binary ([`builtin`]).
 //!

@@ -60,7 +60,7 @@ impl<'de> Deserialize<'de> for ReferenceConfig {
     }
 }
 
-/// `y(t) = offset + amplitude sin(2 pi frequency_hz t + phase_rad)`, as
+/// `y(t) = offset + amplitude sin(2 pi frequency_hz t + phase)`, as
 /// `[reference]` with `kind = "sine"`; in the unit of the plant signal
 /// `output` (m for a position).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -77,7 +77,7 @@ pub struct SineConfig {
     /// Frequency (Hz), in [0, 1e4].
     pub frequency_hz: f64,
     /// Phase (rad), in [-1e3, 1e3].
-    pub phase_rad: f64,
+    pub phase: f64,
 }
 
 /// Checks the `output` key of a reference: `[A-Za-z_][A-Za-z0-9_]*`, at
@@ -185,7 +185,7 @@ impl Sine {
         check_closed("offset", config.offset, -1e6, 1e6)?;
         check_closed("amplitude", config.amplitude, -1e6, 1e6)?;
         check_closed("frequency_hz", config.frequency_hz, 0.0, 1e4)?;
-        check_closed("phase_rad", config.phase_rad, -1e3, 1e3)?;
+        check_closed("phase", config.phase, -1e3, 1e3)?;
         Ok(Self {
             omega: 2.0 * PI * config.frequency_hz,
             names: [
@@ -207,7 +207,7 @@ impl Reference for Sine {
     /// `-A w^2 sin(..)` with `w = 2 pi f`.
     fn eval(&self, t: f64, out: &mut [f64]) {
         let c = &self.config;
-        let (s, co) = (self.omega * t + c.phase_rad).sin_cos();
+        let (s, co) = (self.omega * t + c.phase).sin_cos();
         let values = [
             c.offset + c.amplitude * s,
             c.amplitude * self.omega * co,

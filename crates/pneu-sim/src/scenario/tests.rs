@@ -24,7 +24,7 @@ fn error(sets: &[&str]) -> SimConfigError {
 
 /// Diverges at tick 116: a 1e9 N/m end stop hit with a 1e-3 s step.
 const DIVERGING: [&str; 3] = [
-    "plant.end_stop_stiffness_n_m=1e9",
+    "plant.end_stop_stiffness=1e9",
     "reference.amplitude=0.2",
     "rk4.substeps=1",
 ];
@@ -54,18 +54,18 @@ fn builtins_parse_round_trip_and_build() {
 
 #[test]
 fn overrides_apply_before_validation() {
-    let c = with(&["plant.mass_kg=2.5", "duration_s=0.25", "name=short"]).unwrap();
+    let c = with(&["plant.mass=2.5", "duration_s=0.25", "name=short"]).unwrap();
     let PlantConfig::ReferenceCylinder(p) = &c.plant else {
         panic!()
     };
-    assert_eq!(p.mass_kg, 2.5);
+    assert_eq!(p.mass, 2.5);
     assert_eq!((c.ticks(), c.name.as_str()), (250, "short"));
     // An integer for a float key is accepted.
-    let c = with(&["plant.mass_kg=2"]).unwrap();
+    let c = with(&["plant.mass=2"]).unwrap();
     let PlantConfig::ReferenceCylinder(p) = &c.plant else {
         panic!()
     };
-    assert_eq!(p.mass_kg, 2.0);
+    assert_eq!(p.mass, 2.0);
     // Adding a fault through --set (a whole inline table).
     let c = with(&["faults=[{ kind = \"dropout\", target = \"x\", start_s = 0.1, end_s = 0.2 }]"])
         .unwrap();
@@ -84,8 +84,8 @@ fn errors_name_the_key_path_and_the_range() {
         ),
         (&["extra=1"], "extra", "is not a known key"),
         (
-            &["plant.mass_kg=\"heavy\""],
-            "plant.mass_kg",
+            &["plant.mass=\"heavy\""],
+            "plant.mass",
             "invalid type: string",
         ),
         (
@@ -99,13 +99,13 @@ fn errors_name_the_key_path_and_the_range() {
             "invalid value: integer `-1`",
         ),
         (
-            &["plant.mass_kg=nan"],
-            "plant.mass_kg",
+            &["plant.mass=nan"],
+            "plant.mass",
             "must be a finite number, got NaN",
         ),
         (
-            &["plant.mass_kg=-1"],
-            "plant.mass_kg",
+            &["plant.mass=-1"],
+            "plant.mass",
             "must be in (0, 1000], got -1",
         ),
         (
@@ -114,8 +114,8 @@ fn errors_name_the_key_path_and_the_range() {
             "must be a finite number, got inf",
         ),
         (
-            &["plant.initial.p_a_abs_pa=7e5"],
-            "plant.initial.p_a_abs_pa",
+            &["plant.initial.p_a=7e5"],
+            "plant.initial.p_a",
             "must be in [101300, 600000]",
         ),
         (
@@ -223,9 +223,9 @@ fn errors_name_the_key_path_and_the_range() {
     // The plant's own check of the step, with its full key.
     let mut c = with(&[]).unwrap();
     let mut cyl = crate::plant::cylinder::CylinderPlantConfig::dgc_25_500_vertical();
-    cyl.valve.tau_s = 1e-5;
+    cyl.valve.tau = 1e-5;
     c.plant = PlantConfig::Cylinder(cyl);
-    assert_eq!(Simulation::new(&c).unwrap_err().key, "plant.valve.tau_s");
+    assert_eq!(Simulation::new(&c).unwrap_err().key, "plant.valve.tau");
     // Not TOML at all.
     assert!(matches!(
         ScenarioConfig::from_toml("name = ", &[]),

@@ -28,7 +28,7 @@ pub enum ValveTopology {
 /// The proportional valve(s), as `[plant.valve]` (both valves of the
 /// separate topology are identical).
 ///
-/// The spool opens fully at `u_min_v` and `u_max_v`, whichever is further
+/// The spool opens fully at `u_min` and `u_max`, whichever is further
 /// from neutral defines full opening (`X / x_max = (u - u_n) / max(u_max -
 /// u_n, u_n - u_min)`, saturated).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -47,17 +47,17 @@ pub struct ValveParams {
     /// Conductance of a closed edge (leakage) [l/(s bar)], in [0, conductance].
     pub leak_conductance_l_per_s_bar: f64,
     /// Lowest command \[V\], finite, |u| <= 1000.
-    pub u_min_v: f64,
-    /// Highest command \[V\], > u_min_v, |u| <= 1000.
-    pub u_max_v: f64,
-    /// Neutral command \[V\], in (u_min_v, u_max_v).
-    pub u_neutral_v: f64,
+    pub u_min: f64,
+    /// Highest command \[V\], > u_min, |u| <= 1000.
+    pub u_max: f64,
+    /// Neutral command \[V\], in (u_min, u_max).
+    pub u_neutral: f64,
     /// Spool time constant (s), in [0, 1]; 0 = no lag (otherwise at least
     /// the RK4 step).
-    pub tau_s: f64,
+    pub tau: f64,
 }
 
-/// The largest load magnitude, `load_n` and a `load_step` value \[N\].
+/// The largest load magnitude, `load` and a `load_step` value \[N\].
 pub const LOAD_MAX_N: f64 = 1e5;
 
 /// Spool stroke used for the core valve models (only `X / x_max` matters
@@ -75,10 +75,10 @@ impl ValveParams {
             m: c.flow.m,
             laminar_ratio: c.flow.laminar_ratio,
             leak_conductance_l_per_s_bar: c.leak_conductance / L_PER_S_BAR,
-            u_min_v: c.u_min,
-            u_max_v: c.u_max,
-            u_neutral_v: c.u_neutral,
-            tau_s: c.tau,
+            u_min: c.u_min,
+            u_max: c.u_max,
+            u_neutral: c.u_neutral,
+            tau: c.tau,
         }
     }
 
@@ -120,23 +120,16 @@ impl ValveParams {
             0.0,
             c,
         )?;
-        let lo = check_closed("u_min_v", self.u_min_v, -1e3, 1e3)?;
-        check_range("u_max_v", self.u_max_v, lo, false, 1e3, true)?;
-        check_range(
-            "u_neutral_v",
-            self.u_neutral_v,
-            lo,
-            false,
-            self.u_max_v,
-            false,
-        )?;
-        check_closed("tau_s", self.tau_s, 0.0, 1.0)?;
+        let lo = check_closed("u_min", self.u_min, -1e3, 1e3)?;
+        check_range("u_max", self.u_max, lo, false, 1e3, true)?;
+        check_range("u_neutral", self.u_neutral, lo, false, self.u_max, false)?;
+        check_closed("tau", self.tau, 0.0, 1.0)?;
         Ok(())
     }
 
     /// The pneu-core valve config (assumes [`validate`](Self::validate) passed).
     pub fn to_core(&self, temperature_ref: f64) -> ProportionalValveConfig<f64> {
-        let half = (self.u_max_v - self.u_neutral_v).max(self.u_neutral_v - self.u_min_v);
+        let half = (self.u_max - self.u_neutral).max(self.u_neutral - self.u_min);
         ProportionalValveConfig {
             flow: Iso6358Config {
                 conductance: self.conductance_l_per_s_bar * L_PER_S_BAR,
@@ -148,11 +141,11 @@ impl ValveParams {
             },
             leak_conductance: self.leak_conductance_l_per_s_bar * L_PER_S_BAR,
             k_v: X_MAX / half,
-            u_neutral: self.u_neutral_v,
-            u_min: self.u_min_v,
-            u_max: self.u_max_v,
+            u_neutral: self.u_neutral,
+            u_min: self.u_min,
+            u_max: self.u_max,
             x_max: X_MAX,
-            tau: self.tau_s,
+            tau: self.tau,
         }
     }
 }
@@ -216,36 +209,36 @@ impl ChamberParams {
 #[serde(deny_unknown_fields)]
 pub struct StribeckParams {
     /// Coulomb friction F_d \[N\], in [0, 1e4].
-    pub f_d_n: f64,
-    /// Static friction F_s \[N\], in [f_d_n, 1e4].
-    pub f_s_n: f64,
+    pub f_d: f64,
+    /// Static friction F_s \[N\], in [f_d, 1e4].
+    pub f_s: f64,
     /// Stribeck velocity v_s [m/s], in (0, 10].
-    pub v_s_m_s: f64,
+    pub v_s: f64,
     /// tanh smoothing velocity eta [m/s], in (0, 10].
-    pub eta_m_s: f64,
+    pub eta: f64,
     /// Viscous coefficient f_v [N s/m], in [0, 1e5].
-    pub f_v_n_s_m: f64,
+    pub f_v: f64,
 }
 
 impl StribeckParams {
     /// Checks every key.
     pub fn validate(&self) -> Result<(), SimConfigError> {
-        let fd = check_closed("f_d_n", self.f_d_n, 0.0, 1e4)?;
-        check_closed("f_s_n", self.f_s_n, fd, 1e4)?;
-        check_pos_max("v_s_m_s", self.v_s_m_s, 10.0)?;
-        check_pos_max("eta_m_s", self.eta_m_s, 10.0)?;
-        check_closed("f_v_n_s_m", self.f_v_n_s_m, 0.0, 1e5)?;
+        let fd = check_closed("f_d", self.f_d, 0.0, 1e4)?;
+        check_closed("f_s", self.f_s, fd, 1e4)?;
+        check_pos_max("v_s", self.v_s, 10.0)?;
+        check_pos_max("eta", self.eta, 10.0)?;
+        check_closed("f_v", self.f_v, 0.0, 1e5)?;
         Ok(())
     }
 
     /// The pneu-core config.
     pub fn to_core(&self) -> StribeckConfig<f64> {
         StribeckConfig {
-            f_d: self.f_d_n,
-            f_s: self.f_s_n,
-            v_s: self.v_s_m_s,
-            eta: self.eta_m_s,
-            f_v: self.f_v_n_s_m,
+            f_d: self.f_d,
+            f_s: self.f_s,
+            v_s: self.v_s,
+            eta: self.eta,
+            f_v: self.f_v,
         }
     }
 }
@@ -256,10 +249,10 @@ impl StribeckParams {
 #[serde(deny_unknown_fields)]
 pub struct KarnoppParams {
     /// Velocity below which the piston counts as at rest [m/s], in (0, 1].
-    pub deadband_m_s: f64,
+    pub deadband: f64,
     /// Viscous coefficient K_f [N s/m], in [0, 1e5].
-    pub viscous_n_s_m: f64,
-    /// Static level K_s(x): 1 to 8 `[x_m, force_n]` pairs, positions
+    pub viscous: f64,
+    /// Static level K_s(x): 1 to 8 `[x, force]` pairs (m, N), positions
     /// non-decreasing, forces in [0, 1e4]; linear in between, constant
     /// outside.
     pub static_levels: Vec<(f64, f64)>,
@@ -272,7 +265,7 @@ fn levels(key: &str, table: &[(f64, f64)]) -> Result<[(f64, f64); MAX_LEVELS], S
         return Err(SimConfigError::new(
             key,
             format!(
-                "must have 1 to {MAX_LEVELS} [x_m, force_n] pairs, got {}",
+                "must have 1 to {MAX_LEVELS} [x, force] pairs (m, N), got {}",
                 table.len()
             ),
         ));
@@ -302,11 +295,11 @@ fn levels(key: &str, table: &[(f64, f64)]) -> Result<[(f64, f64); MAX_LEVELS], S
 impl KarnoppParams {
     /// Checks every key and builds the core config.
     pub fn to_core(&self) -> Result<KarnoppConfig<f64, MAX_LEVELS>, SimConfigError> {
-        check_pos_max("deadband_m_s", self.deadband_m_s, 1.0)?;
-        check_closed("viscous_n_s_m", self.viscous_n_s_m, 0.0, 1e5)?;
+        check_pos_max("deadband", self.deadband, 1.0)?;
+        check_closed("viscous", self.viscous, 0.0, 1e5)?;
         let config = KarnoppConfig {
-            deadband: self.deadband_m_s,
-            viscous: self.viscous_n_s_m,
+            deadband: self.deadband,
+            viscous: self.viscous,
             static_levels: levels("static_levels", &self.static_levels)?,
             coulomb_levels: levels("coulomb_levels", &self.coulomb_levels)?,
         };
@@ -351,14 +344,14 @@ impl<'de> Deserialize<'de> for FrictionParams {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialState {
-    /// Position \[m\], in [0, stroke_m].
-    pub x_m: f64,
+    /// Position \[m\], in [0, stroke].
+    pub x: f64,
     /// Velocity [m/s], in [-100, 100].
-    pub v_m_s: f64,
+    pub v: f64,
     /// Chamber a pressure [Pa abs], between the exhaust and the supply.
-    pub p_a_abs_pa: f64,
+    pub p_a: f64,
     /// Chamber b pressure [Pa abs], between the exhaust and the supply.
-    pub p_b_abs_pa: f64,
+    pub p_b: f64,
 }
 
 /// The cylinder plant, as a `[plant]` section with `kind = "cylinder"`.
@@ -366,26 +359,26 @@ pub struct InitialState {
 /// ```toml
 /// [plant]
 /// kind = "cylinder"
-/// area_m2 = 4.909e-4          # both sides (rodless)
-/// stroke_m = 0.5
-/// dead_length_m = 0.01        # per side, end cap + tubing, volume / area
-/// mass_kg = 2.0
-/// gravity_m_s2 = 0.0          # 9.80665: vertical, +x up
-/// load_n = 0.0                # external force against +x
+/// area = 4.909e-4             # both sides (rodless)
+/// stroke = 0.5
+/// dead_length = 0.01          # per side, end cap + tubing, volume / area
+/// mass = 2.0
+/// gravity = 0.0               # 9.80665: vertical, +x up
+/// load = 0.0                  # external force against +x
 /// supply_gauge_pa = 5.0e5
-/// atmosphere_pa = 101325.0
-/// temperature_k = 293.15
+/// p_atm = 101325.0
+/// temperature = 293.15
 /// [plant.chamber]
 /// alpha_in = 1.4
 /// alpha_out = 1.0
 /// alpha = 1.2
 /// [plant.friction]
 /// kind = "stribeck"
-/// f_d_n = 30.0
-/// f_s_n = 45.0
-/// v_s_m_s = 0.015
-/// eta_m_s = 1.0e-3
-/// f_v_n_s_m = 60.0
+/// f_d = 30.0
+/// f_s = 45.0
+/// v_s = 0.015
+/// eta = 1.0e-3
+/// f_v = 60.0
 /// [plant.valve]
 /// topology = "separate"
 /// conductance_l_per_s_bar = 2.6
@@ -393,39 +386,39 @@ pub struct InitialState {
 /// m = 0.5
 /// laminar_ratio = 0.995
 /// leak_conductance_l_per_s_bar = 0.026
-/// u_min_v = 0.0
-/// u_max_v = 10.0
-/// u_neutral_v = 5.0
-/// tau_s = 0.003
+/// u_min = 0.0
+/// u_max = 10.0
+/// u_neutral = 5.0
+/// tau = 0.003
 /// [plant.initial]
-/// x_m = 0.1
-/// v_m_s = 0.0
-/// p_a_abs_pa = 301325.0
-/// p_b_abs_pa = 301325.0
+/// x = 0.1
+/// v = 0.0
+/// p_a = 301325.0
+/// p_b = 301325.0
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CylinderPlantConfig {
     /// Piston area A, both sides [m^2], in (0, 0.1].
-    pub area_m2: f64,
+    pub area: f64,
     /// Stroke L \[m\], in (0, 10].
-    pub stroke_m: f64,
+    pub stroke: f64,
     /// Dead length Delta per side (dead volume / area, tubing included)
     /// \[m\], in (0, 1].
-    pub dead_length_m: f64,
+    pub dead_length: f64,
     /// Moving mass M (piston, slide, payload) \[kg\], in (0, 1000].
-    pub mass_kg: f64,
+    pub mass: f64,
     /// Gravity component opposing +x [m/s^2], in [-20, 20].
-    pub gravity_m_s2: f64,
+    pub gravity: f64,
     /// Nominal external load F_w against +x \[N\], in [-1e5, 1e5] (fault
     /// target `load`).
-    pub load_n: f64,
+    pub load: f64,
     /// Supply pressure, **gauge** (Pa), in (0, 2e6] (fault target `supply`).
     pub supply_gauge_pa: f64,
     /// Atmosphere = exhaust [Pa abs], in [5e4, 1.2e5].
-    pub atmosphere_pa: f64,
+    pub p_atm: f64,
     /// Supply (and chamber) temperature T_s \[K\], in [200, 400].
-    pub temperature_k: f64,
+    pub temperature: f64,
     /// Chamber model coefficients.
     pub chamber: ChamberParams,
     /// Friction law.
@@ -450,29 +443,29 @@ impl CylinderPlantConfig {
     pub fn dgpil_25_500() -> Self {
         let geometry = CylinderConfig::<f64>::dgpil_25_500();
         Self {
-            area_m2: geometry.area,
-            stroke_m: geometry.stroke,
-            dead_length_m: geometry.dead_length,
-            mass_kg: 2.0,
-            gravity_m_s2: 0.0,
-            load_n: 0.0,
+            area: geometry.area,
+            stroke: geometry.stroke,
+            dead_length: geometry.dead_length,
+            mass: 2.0,
+            gravity: 0.0,
+            load: 0.0,
             supply_gauge_pa: 5.0e5,
-            atmosphere_pa: P_ATM,
-            temperature_k: T_REF,
+            p_atm: P_ATM,
+            temperature: T_REF,
             chamber: ChamberParams::SYNC_PAPER,
             friction: FrictionParams::Stribeck(StribeckParams {
-                f_d_n: 30.0,
-                f_s_n: 45.0,
-                v_s_m_s: 0.015,
-                eta_m_s: 1.0e-3,
-                f_v_n_s_m: 60.0,
+                f_d: 30.0,
+                f_s: 45.0,
+                v_s: 0.015,
+                eta: 1.0e-3,
+                f_v: 60.0,
             }),
             valve: ValveParams::mpye_5_1_8_hf(ValveTopology::Separate),
             initial: InitialState {
-                x_m: 0.1,
-                v_m_s: 0.0,
-                p_a_abs_pa: P_ATM + 2.0e5,
-                p_b_abs_pa: P_ATM + 2.0e5,
+                x: 0.1,
+                v: 0.0,
+                p_a: P_ATM + 2.0e5,
+                p_b: P_ATM + 2.0e5,
             },
         }
     }
@@ -493,58 +486,55 @@ impl CylinderPlantConfig {
         let mass = 2.5;
         let p_b = P_ATM + 1.5e5;
         Self {
-            mass_kg: mass,
-            gravity_m_s2: G,
+            mass,
+            gravity: G,
             chamber: ChamberParams::ADIABATIC,
             friction: FrictionParams::Karnopp(KarnoppParams {
-                deadband_m_s: 1.0e-4,
-                viscous_n_s_m: 50.0,
+                deadband: 1.0e-4,
+                viscous: 50.0,
                 static_levels: vec![(0.0, 42.0), (0.25, 35.0), (0.5, 40.0)],
                 coulomb_levels: vec![(0.0, 28.0), (0.25, 24.0), (0.5, 27.0)],
             }),
             valve: ValveParams::mpye_5_m5(ValveTopology::FiveThree),
             initial: InitialState {
-                x_m: 0.1,
-                v_m_s: 0.0,
-                p_a_abs_pa: p_b + mass * G / base.area_m2,
-                p_b_abs_pa: p_b,
+                x: 0.1,
+                v: 0.0,
+                p_a: p_b + mass * G / base.area,
+                p_b,
             },
             ..base
         }
     }
 
-    /// Absolute supply pressure `atmosphere_pa + supply_gauge_pa` [Pa abs].
+    /// Absolute supply pressure `p_atm + supply_gauge_pa` [Pa abs].
     pub fn supply_abs_pa(&self) -> f64 {
-        self.atmosphere_pa + self.supply_gauge_pa
+        self.p_atm + self.supply_gauge_pa
     }
 
     /// Checks every key; the error names it relative to `[plant]`
-    /// (`friction.f_s_n`, `valve.b`) with the allowed range.
+    /// (`friction.f_s`, `valve.b`) with the allowed range.
     pub fn validate(&self) -> Result<(), SimConfigError> {
         self.build_parts().map(|_| ())
     }
 
     pub(super) fn build_parts(&self) -> Result<Parts, SimConfigError> {
-        check_pos_max("area_m2", self.area_m2, 0.1)?;
-        let l = check_pos_max("stroke_m", self.stroke_m, 10.0)?;
-        check_pos_max("dead_length_m", self.dead_length_m, 1.0)?;
-        check_pos_max("mass_kg", self.mass_kg, 1000.0)?;
-        check_closed("gravity_m_s2", self.gravity_m_s2, -20.0, 20.0)?;
-        check_closed("load_n", self.load_n, -LOAD_MAX_N, LOAD_MAX_N)?;
+        check_pos_max("area", self.area, 0.1)?;
+        let l = check_pos_max("stroke", self.stroke, 10.0)?;
+        check_pos_max("dead_length", self.dead_length, 1.0)?;
+        check_pos_max("mass", self.mass, 1000.0)?;
+        check_closed("gravity", self.gravity, -20.0, 20.0)?;
+        check_closed("load", self.load, -LOAD_MAX_N, LOAD_MAX_N)?;
         check_pos_max("supply_gauge_pa", self.supply_gauge_pa, 2e6)?;
-        let atm = check_closed("atmosphere_pa", self.atmosphere_pa, 5e4, 1.2e5)?;
-        let temp = check_closed("temperature_k", self.temperature_k, 200.0, 400.0)?;
+        let atm = check_closed("p_atm", self.p_atm, 5e4, 1.2e5)?;
+        let temp = check_closed("temperature", self.temperature, 200.0, 400.0)?;
         let p_s = self.supply_abs_pa();
         self.chamber.validate().map_err(|e| e.prefixed("chamber"))?;
         self.valve.validate().map_err(|e| e.prefixed("valve"))?;
         let init = &self.initial;
         let pre = |e: SimConfigError| e.prefixed("initial");
-        check_closed("x_m", init.x_m, 0.0, l).map_err(pre)?;
-        check_closed("v_m_s", init.v_m_s, -100.0, 100.0).map_err(pre)?;
-        for (key, p) in [
-            ("p_a_abs_pa", init.p_a_abs_pa),
-            ("p_b_abs_pa", init.p_b_abs_pa),
-        ] {
+        check_closed("x", init.x, 0.0, l).map_err(pre)?;
+        check_closed("v", init.v, -100.0, 100.0).map_err(pre)?;
+        for (key, p) in [("p_a", init.p_a), ("p_b", init.p_b)] {
             check_closed(key, p, atm, p_s).map_err(|e| {
                 SimConfigError::new(
                     e.key,
@@ -565,15 +555,11 @@ impl CylinderPlantConfig {
         // The core constructors repeat checks already made above with
         // narrower ranges; they cannot fail here.
         let geometry = Cylinder::new(CylinderConfig {
-            area: self.area_m2,
-            stroke: self.stroke_m,
-            dead_length: self.dead_length_m,
+            area: self.area,
+            stroke: self.stroke,
+            dead_length: self.dead_length,
         })?;
-        let piston = Piston::new(PistonConfig::rodless(
-            self.area_m2,
-            self.mass_kg,
-            self.gravity_m_s2,
-        ))?;
+        let piston = Piston::new(PistonConfig::rodless(self.area, self.mass, self.gravity))?;
         let chamber = Polytropic::new(self.chamber.to_core(temp))?;
         let core_valve = self.valve.to_core(T_REF);
         let valve = match self.valve.topology {

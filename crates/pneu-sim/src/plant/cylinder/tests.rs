@@ -41,13 +41,13 @@ fn lcg(seed: u64) -> impl FnMut() -> f64 {
 fn smooth_run(substeps: u32) -> [f64; STATES] {
     let mut cfg = CylinderPlantConfig::dgpil_25_500();
     cfg.initial = InitialState {
-        x_m: 0.2,
-        v_m_s: 0.2,
-        p_a_abs_pa: 3.5e5,
-        p_b_abs_pa: 2.0e5,
+        x: 0.2,
+        v: 0.2,
+        p_a: 3.5e5,
+        p_b: 2.0e5,
     };
     let mut p = CylinderPlant::new(&cfg).unwrap();
-    let (ps, pe) = (cfg.supply_abs_pa(), cfg.atmosphere_pa);
+    let (ps, pe) = (cfg.supply_abs_pa(), cfg.p_atm);
     let b = cfg.valve.b;
     let r = rk(1000.0, substeps);
     drive(
@@ -103,7 +103,7 @@ fn sealed(mut cfg: CylinderPlantConfig) -> CylinderPlantConfig {
 
 /// Neutral commands for either topology.
 fn neutral(cfg: &CylinderPlantConfig) -> Vec<f64> {
-    vec![cfg.valve.u_neutral_v; 2]
+    vec![cfg.valve.u_neutral; 2]
 }
 
 #[test]
@@ -115,21 +115,21 @@ fn closed_valves_conserve_the_chamber_air_mass_over_a_motion() {
     cfg.chamber = ChamberParams::ISOTHERMAL;
     // Little friction, so that the air springs swing the piston far.
     cfg.friction = FrictionParams::Stribeck(StribeckParams {
-        f_d_n: 2.0,
-        f_s_n: 3.0,
-        v_s_m_s: 0.01,
-        eta_m_s: 1e-3,
-        f_v_n_s_m: 1.0,
+        f_d: 2.0,
+        f_s: 3.0,
+        v_s: 0.01,
+        eta: 1e-3,
+        f_v: 1.0,
     });
     cfg.initial = InitialState {
-        x_m: 0.25,
-        v_m_s: 2.0,
-        p_a_abs_pa: 3.0e5,
-        p_b_abs_pa: 3.0e5,
+        x: 0.25,
+        v: 2.0,
+        p_a: 3.0e5,
+        p_b: 3.0e5,
     };
     let mut p = CylinderPlant::new(&cfg).unwrap();
     let geometry = *p.model().geometry.config();
-    let rt = R_AIR * cfg.temperature_k;
+    let rt = R_AIR * cfg.temperature;
     let mass = |s: &[f64; STATES]| {
         let va = geometry.area * (s[X] + geometry.dead_length);
         let vb = geometry.area * (geometry.stroke - s[X] + geometry.dead_length);
@@ -192,7 +192,7 @@ fn supply_air_mass_equals_the_mass_the_chambers_gain() {
     cfg.chamber = ChamberParams::ISOTHERMAL;
     let mut p = CylinderPlant::new(&cfg).unwrap();
     let geometry = *p.model().geometry.config();
-    let rt = R_AIR * cfg.temperature_k;
+    let rt = R_AIR * cfg.temperature;
     let m_a = |s: &[f64; STATES]| s[PA] * geometry.area * (s[X] + geometry.dead_length) / rt;
     let m0 = m_a(p.state());
     let r = rk(1000.0, 10);
@@ -218,8 +218,8 @@ fn supply_air_mass_equals_the_mass_the_chambers_gain() {
 /// pressure force).
 fn held(mut cfg: CylinderPlantConfig) -> CylinderPlantConfig {
     cfg.friction = FrictionParams::Karnopp(KarnoppParams {
-        deadband_m_s: 1e-4,
-        viscous_n_s_m: 0.0,
+        deadband: 1e-4,
+        viscous: 0.0,
         static_levels: vec![(0.0, 1e4)],
         coulomb_levels: vec![(0.0, 1e4)],
     });
@@ -231,7 +231,7 @@ fn held(mut cfg: CylinderPlantConfig) -> CylinderPlantConfig {
 /// above the supply and below the exhaust, relative to each.
 fn band(cfg: &CylinderPlantConfig, steps_per_100us: u32) -> (f64, f64, f64, f64) {
     let mut p = CylinderPlant::new(cfg).unwrap();
-    let (ps, pe) = (cfg.supply_abs_pa(), cfg.atmosphere_pa);
+    let (ps, pe) = (cfg.supply_abs_pa(), cfg.p_atm);
     let n = u64::from(steps_per_100us);
     let r = rk(10_000.0 * n as f64, 1);
     let mut next = lcg(7);
@@ -311,7 +311,7 @@ fn end_stops_hold_at_full_command_without_blowing_up() {
         CylinderPlantConfig::dgpil_25_500(),
         CylinderPlantConfig::dgc_25_500_vertical(),
     ] {
-        let l = cfg.stroke_m;
+        let l = cfg.stroke;
         let five_three = cfg.valve.topology == ValveTopology::FiveThree;
         let (up, down) = if five_three {
             (vec![10.0], vec![0.0])
@@ -356,10 +356,7 @@ fn end_stops_hold_at_full_command_without_blowing_up() {
         // Pushed against the end by the full pressure difference.
         let s = p.state();
         let ps = cfg.supply_abs_pa();
-        assert!(
-            s[PB] > 0.95 * ps && s[PA] < 1.05 * cfg.atmosphere_pa,
-            "{s:?}"
-        );
+        assert!(s[PB] > 0.95 * ps && s[PA] < 1.05 * cfg.p_atm, "{s:?}");
     }
 }
 
@@ -403,8 +400,8 @@ fn karnopp_friction_holds_the_vertical_piston_under_rk4() {
     // both chambers vented the piston still hangs where it stopped,
     // after the sliding has been stopped by the Coulomb friction.
     let mut cfg = sealed(CylinderPlantConfig::dgc_25_500_vertical());
-    cfg.initial.p_a_abs_pa = cfg.atmosphere_pa;
-    cfg.initial.p_b_abs_pa = cfg.atmosphere_pa;
+    cfg.initial.p_a = cfg.p_atm;
+    cfg.initial.p_b = cfg.p_atm;
     let mut p = CylinderPlant::new(&cfg).unwrap();
     drive(
         &mut p,
@@ -452,9 +449,9 @@ fn presets_are_inside_design_ranges_and_round_trip_through_toml() {
     let v = CylinderPlantConfig::dgc_25_500_vertical();
     for c in [&h, &v] {
         c.validate().unwrap();
-        assert!((c.area_m2 - 4.909e-4).abs() < 1e-12 && c.stroke_m == 0.5);
-        assert!((0.005..=0.020).contains(&c.dead_length_m));
-        assert!((1.5..=3.0).contains(&c.mass_kg));
+        assert!((c.area - 4.909e-4).abs() < 1e-12 && c.stroke == 0.5);
+        assert!((0.005..=0.020).contains(&c.dead_length));
+        assert!((1.5..=3.0).contains(&c.mass));
         assert_eq!(c.supply_gauge_pa, 5.0e5, "0.5 MPa gauge in both papers");
         // Round trip through the TOML of a [plant] section.
         let text = toml::to_string(c).unwrap();
@@ -465,10 +462,10 @@ fn presets_are_inside_design_ranges_and_round_trip_through_toml() {
     let FrictionParams::Stribeck(s) = h.friction else {
         panic!("SYNC uses Stribeck")
     };
-    assert!((20.0..=40.0).contains(&s.f_d_n));
-    assert!((1.3..=1.8).contains(&(s.f_s_n / s.f_d_n)));
-    assert!((0.01..=0.02).contains(&s.v_s_m_s));
-    assert!((20.0..=100.0).contains(&s.f_v_n_s_m));
+    assert!((20.0..=40.0).contains(&s.f_d));
+    assert!((1.3..=1.8).contains(&(s.f_s / s.f_d)));
+    assert!((0.01..=0.02).contains(&s.v_s));
+    assert!((20.0..=100.0).contains(&s.f_v));
     assert_eq!(h.valve.topology, ValveTopology::Separate);
     assert!((2.5..=3.0).contains(&h.valve.conductance_l_per_s_bar));
     assert!((0.3..=0.45).contains(&h.valve.b));
@@ -480,13 +477,13 @@ fn presets_are_inside_design_ranges_and_round_trip_through_toml() {
         assert!((20.0..=40.0).contains(&fc));
         assert!((1.3..=1.8).contains(&(fs / fc)), "{fs} {fc}");
     }
-    assert!((20.0..=100.0).contains(&k.viscous_n_s_m));
+    assert!((20.0..=100.0).contains(&k.viscous));
     assert_eq!(v.valve.topology, ValveTopology::FiveThree);
     assert!((v.valve.conductance_l_per_s_bar - 0.4).abs() < 1e-12);
-    assert_eq!(v.gravity_m_s2, G);
+    assert_eq!(v.gravity, G);
     // The vertical preset's pressures carry the weight.
-    let lift = v.area_m2 * (v.initial.p_a_abs_pa - v.initial.p_b_abs_pa);
-    assert!((lift - v.mass_kg * G).abs() < 1e-9);
+    let lift = v.area * (v.initial.p_a - v.initial.p_b);
+    assert!((lift - v.mass * G).abs() < 1e-9);
 }
 
 #[test]
@@ -497,15 +494,15 @@ fn validation_names_the_key_and_the_range() {
         f(&mut c);
         c.validate().unwrap_err()
     };
-    let e = err(&|c| c.mass_kg = 0.0);
+    let e = err(&|c| c.mass = 0.0);
     assert_eq!(
         (e.key.as_str(), e.reason.as_str()),
-        ("mass_kg", "must be in (0, 1000], got 0")
+        ("mass", "must be in (0, 1000], got 0")
     );
-    assert_eq!(err(&|c| c.area_m2 = f64::NAN).key, "area_m2");
+    assert_eq!(err(&|c| c.area = f64::NAN).key, "area");
     assert_eq!(err(&|c| c.supply_gauge_pa = -1.0).key, "supply_gauge_pa");
     assert_eq!(
-        err(&|c| c.temperature_k = 500.0).reason,
+        err(&|c| c.temperature = 500.0).reason,
         "must be in [200, 400], got 500"
     );
     assert_eq!(err(&|c| c.chamber.alpha = 0.9).key, "chamber.alpha");
@@ -513,43 +510,40 @@ fn validation_names_the_key_and_the_range() {
     let e = err(&|c| c.valve.laminar_ratio = 0.2);
     assert_eq!(e.key, "valve.laminar_ratio");
     assert!(e.reason.contains("or exactly 1"), "{e}");
-    assert_eq!(
-        err(&|c| c.valve.u_neutral_v = 10.0).key,
-        "valve.u_neutral_v"
-    );
-    assert_eq!(err(&|c| c.valve.u_max_v = -1.0).key, "valve.u_max_v");
+    assert_eq!(err(&|c| c.valve.u_neutral = 10.0).key, "valve.u_neutral");
+    assert_eq!(err(&|c| c.valve.u_max = -1.0).key, "valve.u_max");
     assert_eq!(
         err(&|c| c.valve.leak_conductance_l_per_s_bar = 3.0).key,
         "valve.leak_conductance_l_per_s_bar"
     );
-    let e = err(&|c| c.initial.p_a_abs_pa = 1e6);
-    assert_eq!(e.key, "initial.p_a_abs_pa");
+    let e = err(&|c| c.initial.p_a = 1e6);
+    assert_eq!(e.key, "initial.p_a");
     assert!(
         e.reason.contains("between the exhaust and the supply"),
         "{e}"
     );
     assert_eq!(
-        err(&|c| c.initial.x_m = 0.6).reason,
+        err(&|c| c.initial.x = 0.6).reason,
         "must be in [0, 0.5], got 0.6"
     );
     let e = err(&|c| {
         c.friction = FrictionParams::Stribeck(StribeckParams {
-            f_d_n: 30.0,
-            f_s_n: 20.0,
-            v_s_m_s: 0.01,
-            eta_m_s: 1e-3,
-            f_v_n_s_m: 50.0,
+            f_d: 30.0,
+            f_s: 20.0,
+            v_s: 0.01,
+            eta: 1e-3,
+            f_v: 50.0,
         })
     });
     assert_eq!(
         (e.key.as_str(), e.reason.as_str()),
-        ("friction.f_s_n", "must be in [30, 10000], got 20")
+        ("friction.f_s", "must be in [30, 10000], got 20")
     );
     let karnopp = |s: Vec<(f64, f64)>, c: Vec<(f64, f64)>| {
         move |cfg: &mut CylinderPlantConfig| {
             cfg.friction = FrictionParams::Karnopp(KarnoppParams {
-                deadband_m_s: 1e-4,
-                viscous_n_s_m: 50.0,
+                deadband: 1e-4,
+                viscous: 50.0,
                 static_levels: s.clone(),
                 coulomb_levels: c.clone(),
             })
@@ -558,7 +552,7 @@ fn validation_names_the_key_and_the_range() {
     let e = err(&karnopp(vec![(0.0, 30.0)], vec![(0.0, 35.0)]));
     assert_eq!(e.key, "friction.static_levels");
     let e = err(&karnopp(vec![], vec![(0.0, 35.0)]));
-    assert_eq!(e.reason, "must have 1 to 8 [x_m, force_n] pairs, got 0");
+    assert_eq!(e.reason, "must have 1 to 8 [x, force] pairs (m, N), got 0");
     let e = err(&karnopp(vec![(0.2, 40.0), (0.1, 40.0)], vec![(0.0, 35.0)]));
     assert_eq!(e.key, "friction.static_levels[1][0]");
     let e = err(&karnopp(vec![(0.0, 40.0)], vec![(0.0, -1.0)]));
@@ -567,7 +561,7 @@ fn validation_names_the_key_and_the_range() {
     let p = CylinderPlant::new(&ok).unwrap();
     assert!(p.check_step(1e-4).is_ok());
     let e = p.check_step(1e-2).unwrap_err();
-    assert_eq!(e.key, "valve.tau_s");
+    assert_eq!(e.key, "valve.tau");
     // Unknown keys and wrong types, with their paths.
     let mut t: toml::Table = toml::from_str(&toml::to_string(&ok).unwrap()).unwrap();
     t["friction"]

@@ -5,10 +5,10 @@ use crate::rk4::Rk4Config;
 fn pair() -> CylinderPairConfig {
     let mut cyl2 = CylinderPlantConfig::dgpil_25_500();
     if let FrictionParams::Stribeck(f) = &mut cyl2.friction {
-        f.f_d_n = 50.0;
-        f.f_s_n = 75.0;
+        f.f_d = 50.0;
+        f.f_s = 75.0;
     }
-    cyl2.mass_kg = 2.6;
+    cyl2.mass = 2.6;
     CylinderPairConfig {
         cyl1: CylinderPlantConfig::dgpil_25_500(),
         cyl2,
@@ -68,8 +68,8 @@ fn divergence_of_cylinder_2_names_its_component() {
 #[test]
 fn validation_names_the_cylinder() {
     let mut c = pair();
-    c.cyl2.mass_kg = -1.0;
-    assert_eq!(CylinderPairPlant::new(&c).unwrap_err().key, "cyl2.mass_kg");
+    c.cyl2.mass = -1.0;
+    assert_eq!(CylinderPairPlant::new(&c).unwrap_err().key, "cyl2.mass");
     let mut c = pair();
     c.cyl1.valve.topology = ValveTopology::FiveThree;
     assert_eq!(

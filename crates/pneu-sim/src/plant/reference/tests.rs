@@ -106,13 +106,13 @@ impl System<STATES> for WrittenOut {
         let c = &m.config;
         let (x, v, pa, pb) = (s[X], s[V], s[PA], s[PB]);
         let [qa_in, qa_out, qb_in, qb_out] = m.chamber_flows(pa, pb, u);
-        let av = c.area_m2 * v;
-        let va = c.dead_volume_m3 + c.area_m2 * x;
-        let vb = c.dead_volume_m3 + c.area_m2 * (c.stroke_m - x);
+        let av = c.area * v;
+        let va = c.dead_volume + c.area * x;
+        let vb = c.dead_volume + c.area * (c.stroke - x);
         let dpa = self.chamber.pressure_rate(pa, qa_in, qa_out, va, av);
         let dpb = self.chamber.pressure_rate(pb, qb_in, qb_out, vb, -av);
-        let force = c.area_m2 * (pa - pb) - m.friction_force(v) + m.end_stop_force(x);
-        [v, force / c.mass_kg, dpa, dpb]
+        let force = c.area * (pa - pb) - m.friction_force(v) + m.end_stop_force(x);
+        [v, force / c.mass, dpa, dpb]
     }
 }
 
@@ -124,8 +124,8 @@ fn same_bits(a: f64, b: f64) -> bool {
 fn directed_right_hand_side_is_the_written_out_law_bit_for_bit() {
     let design = ReferenceCylinderConfig::design();
     let mut configs = vec![design];
-    for mass_kg in [0.5, 1.5, 2.0, 1000.0, 0.125, 3.0e-3] {
-        configs.push(ReferenceCylinderConfig { mass_kg, ..design });
+    for mass in [0.5, 1.5, 2.0, 1000.0, 0.125, 3.0e-3] {
+        configs.push(ReferenceCylinderConfig { mass, ..design });
     }
     // Another exponent: the core flow function instead of the ellipse.
     configs.push(ReferenceCylinderConfig { m: 0.7, ..design });
@@ -184,7 +184,7 @@ fn directed_right_hand_side_is_the_written_out_law_bit_for_bit() {
                         same_bits(got[i], want[i]) && same_bits(fixed[i], want[i]),
                         "m {} M {}: state {s:?} u {u}: component {i}: {} / {} vs {}",
                         cfg.m,
-                        cfg.mass_kg,
+                        cfg.mass,
                         got[i],
                         fixed[i],
                         want[i]
@@ -244,7 +244,7 @@ fn division_free_ellipse_equals_the_core_flow_law() {
     .unwrap();
     assert!(!slow.ellipse_fast);
     let iso = model.iso;
-    let t = model.config.temperature_k;
+    let t = model.config.temperature;
     let mut worst = 0.0f64;
     for i in 0..=2000 {
         let up = 1.0e5 + 5.0e5 * (i % 41) as f64 / 40.0;
@@ -274,19 +274,19 @@ fn friction_is_bit_for_bit_the_core_stribeck_law() {
     let mut variants = vec![design];
     for (f_d, f_s) in [(20.0, 20.0), (0.5, 300.0), (1e-3, 1e4), (40.0, 40.0001)] {
         let mut c = design;
-        c.friction.f_d_n = f_d;
-        c.friction.f_s_n = f_s;
+        c.friction.f_d = f_d;
+        c.friction.f_s = f_s;
         variants.push(c);
     }
     let mut c = design;
-    c.friction.f_v_n_s_m = 0.0;
+    c.friction.f_v = 0.0;
     variants.push(c);
     for cfg in variants {
         let model = ReferenceCylinder::new(&cfg).unwrap();
         let core = Stribeck::new(cfg.friction.to_core()).unwrap();
         let cut = model.stribeck_cutoff();
         // The velocity where the term is dropped, and its neighbours.
-        let v_cut = cut.sqrt() * cfg.friction.v_s_m_s;
+        let v_cut = cut.sqrt() * cfg.friction.v_s;
         let mut vs = vec![v_cut, -v_cut, v_cut * (1.0 + 1e-12), v_cut * (1.0 - 1e-12)];
         for i in -20_000..=20_000 {
             // -2 .. 2 m/s, dense near 0.
@@ -299,8 +299,8 @@ fn friction_is_bit_for_bit_the_core_stribeck_law() {
                 model.friction_force(v).to_bits(),
                 core.force(v).to_bits(),
                 "f_d {} f_s {}: v = {v}",
-                cfg.friction.f_d_n,
-                cfg.friction.f_s_n
+                cfg.friction.f_d,
+                cfg.friction.f_s
             );
         }
         assert!(model.friction_force(f64::NAN).is_nan());
@@ -354,20 +354,17 @@ fn back_flow_counts_as_outflow() {
 fn config_validation_names_the_key() {
     let ok = ReferenceCylinderConfig::design();
     ok.validate().unwrap();
-    let e = ReferenceCylinderConfig {
-        supply_abs_pa: 1.0e5,
-        ..ok
-    }
-    .validate()
-    .unwrap_err();
-    assert_eq!(e.key, "supply_abs_pa");
+    let e = ReferenceCylinderConfig { p_s: 1.0e5, ..ok }
+        .validate()
+        .unwrap_err();
+    assert_eq!(e.key, "p_s");
     assert_eq!(e.reason, "must be in (101300, 2e6], got 100000");
     let mut bad = ok;
-    bad.friction.eta_m_s = 0.0;
-    assert_eq!(bad.validate().unwrap_err().key, "friction.eta_m_s");
+    bad.friction.eta = 0.0;
+    assert_eq!(bad.validate().unwrap_err().key, "friction.eta");
     let mut bad = ok;
-    bad.initial.p_b_abs_pa = 7e5;
-    assert_eq!(bad.validate().unwrap_err().key, "initial.p_b_abs_pa");
+    bad.initial.p_b = 7e5;
+    assert_eq!(bad.validate().unwrap_err().key, "initial.p_b");
     let bad = ReferenceCylinderConfig {
         conductance: f64::INFINITY,
         ..ok

@@ -167,49 +167,35 @@ fn validation_names_the_key() {
     })
     .unwrap_err();
     assert_eq!(e.key, "k_c0_l_per_s_bar");
-    let e = SoftRotaryPlant::new(&SoftRotaryPlantConfig {
-        regulator_abs_pa: 9e4,
-        ..ok
-    })
-    .unwrap_err();
-    assert_eq!(e.key, "regulator_abs_pa");
-    let e = SoftRotaryPlant::new(&SoftRotaryPlantConfig {
-        k_l0_m3: -1e-3,
-        ..ok
-    })
-    .unwrap_err();
-    assert_eq!(e.key, "k_l0_m3");
+    let e = SoftRotaryPlant::new(&SoftRotaryPlantConfig { p_reg: 9e4, ..ok }).unwrap_err();
+    assert_eq!(e.key, "p_reg");
+    let e = SoftRotaryPlant::new(&SoftRotaryPlantConfig { k_l0: -1e-3, ..ok }).unwrap_err();
+    assert_eq!(e.key, "k_l0");
     let p = plant();
     assert!(p.check_step(1e-4).is_ok());
-    assert_eq!(
-        p.check_step(0.02).unwrap_err().key,
-        "rotation_time_constant_s"
-    );
+    assert_eq!(p.check_step(0.02).unwrap_err().key, "rotation_lag");
 }
 
-/// The ballooning wall (`tof_per_pa_m`): the ToF distance and the volume
+/// The ballooning wall (`tof_per_pa`): the ToF distance and the volume
 /// grow with the gauge pressure, and with the valves closed the chamber is
 /// adiabatic, `P V^k` constant, while a load step moves the rotation (the
 /// pressure rate divides by `V + k P K_l1 k_b`, module doc).
 #[test]
 fn ballooning_wall_keeps_the_closed_chamber_adiabatic() {
     let c = SoftRotaryPlantConfig::default_true();
-    assert!(c.tof_per_pa_m > 0.0);
+    assert!(c.tof_per_pa > 0.0);
     let mut p = plant();
     let [p0, th0] = p.state();
     let m = *p.model();
-    let gauge = p0 - c.atmosphere_abs_pa;
-    let l_rigid = c.tof_at_zero_m + c.tof_per_rad_m * th0;
-    assert!((m.distance(th0, p0) - (l_rigid + c.tof_per_pa_m * gauge)).abs() < 1e-15);
-    assert!(m.volume(th0, p0) > m.volume(th0, c.atmosphere_abs_pa));
+    let gauge = p0 - c.p_atm;
+    let l_rigid = c.tof_at_zero + c.tof_per_rad * th0;
+    assert!((m.distance(th0, p0) - (l_rigid + c.tof_per_pa * gauge)).abs() < 1e-15);
+    assert!(m.volume(th0, p0) > m.volume(th0, c.p_atm));
     // Below the atmosphere the wall does not shrink the chamber.
-    assert_eq!(
-        m.distance(th0, 0.5 * c.atmosphere_abs_pa),
-        m.distance(th0, c.atmosphere_abs_pa)
-    );
+    assert_eq!(m.distance(th0, 0.5 * c.p_atm), m.distance(th0, c.p_atm));
     let k = 1.4;
     let inv0 = p0 * m.volume(th0, p0).powf(k);
-    p.set_boundary(&[0.9], &[c.regulator_abs_pa]);
+    p.set_boundary(&[0.9], &[c.p_reg]);
     let r = rk();
     for i in 0..300 {
         p.advance(&r, i as f64 * 1e-3, &[0.0, 0.0]).unwrap();
@@ -223,13 +209,13 @@ fn ballooning_wall_keeps_the_closed_chamber_adiabatic() {
     assert!((inv1 / inv0 - 1.0).abs() < 1e-6, "P V^k {inv0} -> {inv1}");
     // The rigid chamber (no ballooning) conserves it too.
     let rigid = SoftRotaryPlantConfig {
-        tof_per_pa_m: 0.0,
+        tof_per_pa: 0.0,
         ..c
     };
     let mut q = SoftRotaryPlant::new(&rigid).unwrap();
     let [q0, tq0] = q.state();
     let invq0 = q0 * q.model().volume(tq0, q0).powf(k);
-    q.set_boundary(&[0.9], &[c.regulator_abs_pa]);
+    q.set_boundary(&[0.9], &[c.p_reg]);
     for i in 0..300 {
         q.advance(&r, i as f64 * 1e-3, &[0.0, 0.0]).unwrap();
     }

@@ -18,8 +18,8 @@
 //! field names): the keys it gives, over [`SoftRotaryConfig::soft_paper`]
 //! for the rest (Table II hysteresis as the NOMINAL model, valve bounds,
 //! fault policy, plausible ranges). Its `volume` comes from `volume_mode`
-//! and `volume_source`: `fixed_volume_m3`, or a volume-estimator preset
-//! (ToF-only or encoder + ToF) with `tof_std_m` as its ToF noise.
+//! and `volume_source`: `fixed_volume`, or a volume-estimator preset
+//! (ToF-only or encoder + ToF) with `tof_std` as its ToF noise.
 //!
 //! Metrics (SOFT Table I columns, the summary keys without the
 //! `CASE.MODEL.` prefix, which the case runner adds): `rotation_mae_deg`,
@@ -47,7 +47,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum VolumeModeKind {
-    /// Constant volume `fixed_volume_m3`, `V' = 0` (the paper's baseline).
+    /// Constant volume `fixed_volume`, `V' = 0` (the paper's baseline).
     Fixed,
     /// `V`, `V'` from the ToF volume estimator (SOFT eq. 10-11).
     Variable,
@@ -65,7 +65,7 @@ pub enum VolumeSourceKind {
 }
 
 /// `[controller]` with `kind = "soft_rotary"`: the chamber model
-/// (`volume_mode`, `volume_source`, `fixed_volume_m3`, `tof_std_m`) and
+/// (`volume_mode`, `volume_source`, `fixed_volume`, `tof_std`) and
 /// the law in
 /// `[controller.law]`, pneu-core's [`SoftRotaryConfig`] with the keys given
 /// there over [`SoftRotaryConfig::soft_paper`] (module doc).
@@ -75,9 +75,9 @@ pub struct SoftRotaryControllerConfig {
     /// `"fixed"` or `"variable"`.
     pub volume_mode: VolumeModeKind,
     /// Volume of the fixed-volume model [m^3], in (0, 1e-3].
-    pub fixed_volume_m3: f64,
+    pub fixed_volume: f64,
     /// ToF noise the volume estimator assumes \[m\], in (0, 0.1].
-    pub tof_std_m: f64,
+    pub tof_std: f64,
     /// `"tof"` or `"fused"` (default): the variable-volume model's
     /// estimator (unused with `volume_mode = "fixed"`).
     #[serde(default)]
@@ -99,8 +99,8 @@ impl SoftRotaryControllerConfig {
         };
         Self {
             volume_mode: mode,
-            fixed_volume_m3: 2.35e-5,
-            tof_std_m: tof_std,
+            fixed_volume: 2.35e-5,
+            tof_std,
             volume_source: VolumeSourceKind::default(),
             law,
         }
@@ -130,22 +130,22 @@ impl SoftRotaryControllerConfig {
     /// its `volume` from `volume_mode`, validated by
     /// [`SoftRotaryConfig::validate`] (errors at `law.KEY`).
     pub fn core_config(&self) -> Result<SoftRotaryConfig<f64>, SimConfigError> {
-        check_pos_max("fixed_volume_m3", self.fixed_volume_m3, 1e-3)?;
-        check_pos_max("tof_std_m", self.tof_std_m, 0.1)?;
+        check_pos_max("fixed_volume", self.fixed_volume, 1e-3)?;
+        check_pos_max("tof_std", self.tof_std, 0.1)?;
         if self.law.volume != SoftRotaryConfig::<f64>::soft_paper().volume {
             return Err(SimConfigError::new(
                 "law.volume",
-                "is set by volume_mode, volume_source, fixed_volume_m3 and tof_std_m",
+                "is set by volume_mode, volume_source, fixed_volume and tof_std",
             ));
         }
         let mut c = self.law;
         c.volume = match self.volume_mode {
             VolumeModeKind::Fixed => VolumeMode::Fixed {
-                volume: self.fixed_volume_m3,
+                volume: self.fixed_volume,
             },
             VolumeModeKind::Variable => {
                 let tof = VolumeEstimatorConfig {
-                    distance_std: self.tof_std_m,
+                    distance_std: self.tof_std,
                     ..VolumeEstimatorConfig::soft_paper()
                 };
                 match self.volume_source {

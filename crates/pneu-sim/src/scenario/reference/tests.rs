@@ -6,7 +6,7 @@ fn sine(f: f64) -> Sine {
         offset: 0.1,
         amplitude: 0.05,
         frequency_hz: f,
-        phase_rad: 0.0,
+        phase: 0.0,
     })
     .unwrap()
 }
@@ -93,7 +93,7 @@ fn sine_validation_names_the_key() {
         offset: 0.1,
         amplitude: 0.05,
         frequency_hz: 1.0,
-        phase_rad: 0.0,
+        phase: 0.0,
     };
     let e = Sine::new(&SineConfig {
         frequency_hz: -1.0,

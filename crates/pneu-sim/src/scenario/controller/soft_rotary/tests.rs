@@ -56,7 +56,7 @@ fn cases_expand_into_the_eight_runs_with_their_patches() {
             panic!("{name}: not the soft-rotary plant");
         };
         let loaded = name.starts_with('b');
-        assert_eq!(p.load_nm, if loaded { 0.5 } else { 0.0 }, "{name}");
+        assert_eq!(p.load, if loaded { 0.5 } else { 0.0 }, "{name}");
         let kinds: Vec<String> = r.faults.iter().map(|f| format!("{:?}", f.kind)).collect();
         let expected = match &name[..2] {
             "a2" | "b2" => 1,
@@ -151,7 +151,7 @@ fn config_validation_names_the_key() {
         .starts_with("must be in [gamma_min[0], gamma_max[0]]"));
     assert_eq!(with(&|c| c.law.p_d_max = 1.0e4).key, "law.p_d_min");
     assert_eq!(with(&|c| c.law.epsilon = f64::NAN).key, "law.epsilon");
-    assert_eq!(with(&|c| c.tof_std_m = 0.0).key, "tof_std_m");
+    assert_eq!(with(&|c| c.tof_std = 0.0).key, "tof_std");
     let e = with(&|c| c.law.volume = VolumeMode::Fixed { volume: 1e-5 });
     assert_eq!(e.key, "law.volume");
     // The file's controller is the paper's preset but for the fixed volume
@@ -161,7 +161,7 @@ fn config_validation_names_the_key() {
         panic!()
     };
     let mut want = SoftRotaryControllerConfig::soft_paper(VolumeModeKind::Variable);
-    want.fixed_volume_m3 = 1.45e-5;
+    want.fixed_volume = 1.45e-5;
     want.law.rotation_lag = 0.05;
     assert_eq!(*f, want);
 }
@@ -183,7 +183,7 @@ fn volume_source_selects_the_estimator() {
         core(&["controller.volume_source=tof"]),
         VolumeMode::Variable(_)
     ));
-    let VolumeMode::Fused(v) = core(&["controller.tof_std_m=0.005"]) else {
+    let VolumeMode::Fused(v) = core(&["controller.tof_std=0.005"]) else {
         panic!()
     };
     assert_eq!(v.tof.distance_std, 0.005);
@@ -258,7 +258,7 @@ fn adapter_maps_measurements_commands_and_diagnostics() {
             assert_eq!(dg[at("s")], o.diag.s);
             assert_eq!(est, o.diag.gamma_hat);
             if mode == VolumeModeKind::Fixed {
-                assert_eq!(dg[at("volume")], cfg.fixed_volume_m3);
+                assert_eq!(dg[at("volume")], cfg.fixed_volume);
                 assert_eq!(dg[at("tof_outcome")], 0.0);
             } else if k % 33 == 0 {
                 assert_ne!(dg[at("tof_outcome")], 0.0);
