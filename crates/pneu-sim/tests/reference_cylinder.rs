@@ -1,10 +1,13 @@
 //! The reference-cylinder benchmark: the built-in scenario repeats bit for
-//! bit, and an independent implementation of the benchmark model (docs/reference-cylinder.md) (plain RK4
-//! written out here, std math) gives the same final state and RMS tracking
-//! error to 1e-9 relative.
+//! bit, and an independent implementation of the benchmark model
+//! (docs/reference-cylinder.md: the right-hand side of
+//! `pneu_testkit::reference_cylinder`, std math, and plain RK4 written out
+//! here) gives the same final state and RMS tracking error to 1e-9
+//! relative.
 
 use pneu_sim::scenario::builtin::load_builtin;
 use pneu_sim::scenario::{RunOptions, RunSummary, Simulation};
+use pneu_testkit::reference_cylinder as benchmark;
 
 /// Measured with the built-in scenario (and matched by `independent` to
 /// 1e-9): the final state at t = 1 s and the RMS tracking error over the
@@ -28,54 +31,8 @@ fn run_builtin() -> RunSummary {
 /// error and the number of derivative evaluations that met a back flow
 /// (downstream above upstream on an open connection).
 fn independent() -> ([f64; 4], f64, u64) {
-    const R: f64 = 287.0;
-    const T: f64 = 293.15;
-    const T0: f64 = 293.15;
-    const RHO0: f64 = 1.185;
-    const PS: f64 = 6.0e5;
-    const PE: f64 = 1.013e5;
-    const B: f64 = 0.3;
-    const A: f64 = 4.91e-4;
-    const L: f64 = 0.2;
-    const V0: f64 = 1.0e-5;
-    const M: f64 = 1.0;
-    const K: f64 = 1.0e6;
     let mut back_flows = 0u64;
-    let mut rhs = |s: [f64; 4], u: f64| -> [f64; 4] {
-        let [x, v, pa, pb] = s;
-        let c = 1.0e-8 * u.abs();
-        let mut q = |up: f64, down: f64| {
-            if down > up {
-                back_flows += 1;
-                return 0.0;
-            }
-            let r = down / up;
-            let f = if r <= B {
-                1.0
-            } else {
-                (1.0 - ((r - B) / (1.0 - B)).powi(2)).sqrt()
-            };
-            c * RHO0 * (T0 / T).sqrt() * up * f
-        };
-        let (qa_in, qa_out, qb_in, qb_out) = if u >= 0.0 {
-            (q(PS, pa), 0.0, 0.0, q(pb, PE))
-        } else {
-            (0.0, q(pa, PE), q(PS, pb), 0.0)
-        };
-        let va = V0 + A * x;
-        let vb = V0 + A * (L - x);
-        let dpa = R * T / va * (1.4 * qa_in - qa_out) - 1.2 * pa * A * v / va;
-        let dpb = R * T / vb * (1.4 * qb_in - qb_out) + 1.2 * pb * A * v / vb;
-        let ff = (20.0 + 10.0 * (-(v / 0.01).powi(2)).exp()) * (v / 1e-3).tanh() + 50.0 * v;
-        let stop = if x < 0.0 {
-            -K * x
-        } else if x > L {
-            -K * (x - L)
-        } else {
-            0.0
-        };
-        [v, (A * (pa - pb) - ff + stop) / M, dpa, dpb]
-    };
+    let mut rhs = |s: [f64; 4], u: f64| benchmark::rhs(s, u, &mut || back_flows += 1);
     let h = 1.0e-4;
     let mut s = [0.1, 0.0, 3.0e5, 3.0e5];
     let mut sum_sq = 0.0;

@@ -26,48 +26,20 @@ use crate::plant::{OutsideDomain, PlantModel};
 use crate::rk4::{Diverged, Rk4};
 use serde::{Deserialize, Serialize};
 
-const SIGNALS: [&str; 16] = [
-    "cyl1_x",
-    "cyl1_v",
-    "cyl1_p_a",
-    "cyl1_p_b",
-    "cyl1_p_s",
-    "cyl1_m_supply",
-    "cyl1_spool_a",
-    "cyl1_spool_b",
-    "cyl2_x",
-    "cyl2_v",
-    "cyl2_p_a",
-    "cyl2_p_b",
-    "cyl2_p_s",
-    "cyl2_m_supply",
-    "cyl2_spool_a",
-    "cyl2_spool_b",
-];
-const COMMANDS: [&str; 4] = [
-    "cyl1_valve_a",
-    "cyl1_valve_b",
-    "cyl2_valve_a",
-    "cyl2_valve_b",
-];
-const LOADS: [&str; 2] = ["cyl1_load", "cyl2_load"];
-const SUPPLIES: [&str; 2] = ["cyl1_supply", "cyl2_supply"];
-const STATE_NAMES: [&str; 2 * STATES] = [
-    "cyl1_x",
-    "cyl1_v",
-    "cyl1_p_a",
-    "cyl1_p_b",
-    "cyl1_m_supply",
-    "cyl1_spool_a",
-    "cyl1_spool_b",
-    "cyl2_x",
-    "cyl2_v",
-    "cyl2_p_a",
-    "cyl2_p_b",
-    "cyl2_m_supply",
-    "cyl2_spool_a",
-    "cyl2_spool_b",
-];
+/// The names of both cylinders: each single-cylinder name prefixed
+/// `cyl1_`, then each prefixed `cyl2_`.
+macro_rules! both {
+    ($($name:literal),*) => {
+        [$(concat!("cyl1_", $name)),*, $(concat!("cyl2_", $name)),*]
+    };
+}
+
+const SIGNALS: [&str; 16] = both!("x", "v", "p_a", "p_b", "p_s", "m_supply", "spool_a", "spool_b");
+const COMMANDS: [&str; 4] = both!("valve_a", "valve_b");
+const LOADS: [&str; 2] = both!("load");
+const SUPPLIES: [&str; 2] = both!("supply");
+const STATE_NAMES: [&str; 2 * STATES] =
+    both!("x", "v", "p_a", "p_b", "m_supply", "spool_a", "spool_b");
 /// Signals per cylinder (the single-cylinder separate-valve list).
 const PER: usize = 8;
 

@@ -11,19 +11,18 @@ fn rk(rate: f64, substeps: u32) -> Rk4 {
     .unwrap()
 }
 
-/// Runs `ticks` control periods with `cmd(k, state)` held over each;
-/// calls `each(k, state)` after every period.
-fn drive(
+/// Runs `ticks` control periods with the commands `u` held over each;
+/// calls `each(state)` after every period.
+fn hold(
     plant: &mut CylinderPlant,
     r: &Rk4,
     ticks: u64,
-    mut cmd: impl FnMut(u64, &[f64; STATES]) -> Vec<f64>,
-    mut each: impl FnMut(u64, &[f64; STATES]),
+    u: &[f64],
+    mut each: impl FnMut(&[f64; STATES]),
 ) {
     for k in 0..ticks {
-        let c = cmd(k, plant.state());
-        plant.advance(r, r.tick_time(k), &c).unwrap();
-        each(k, plant.state());
+        plant.advance(r, r.tick_time(k), u).unwrap();
+        each(plant.state());
     }
 }
 
@@ -50,21 +49,15 @@ fn smooth_run(substeps: u32) -> [f64; STATES] {
     let (ps, pe) = (cfg.supply_abs_pa(), cfg.p_atm);
     let b = cfg.valve.b;
     let r = rk(1000.0, substeps);
-    drive(
-        &mut p,
-        &r,
-        40,
-        |_, _| vec![7.0, 3.0],
-        |_, s| {
-            // Subsonic, not laminar, piston moving forward, in mid-stroke.
-            for ratio in [s[PA] / ps, pe / s[PB]] {
-                assert!(ratio > b + 0.02 && ratio < 0.99, "ratio {ratio}");
-            }
-            // The closed (leaking) edges stay choked.
-            assert!(pe / s[PA] < b && s[PB] / ps < b);
-            assert!(s[V] > 0.05 && s[X] > 0.1 && s[X] < 0.4);
-        },
-    );
+    hold(&mut p, &r, 40, &[7.0, 3.0], |s| {
+        // Subsonic, not laminar, piston moving forward, in mid-stroke.
+        for ratio in [s[PA] / ps, pe / s[PB]] {
+            assert!(ratio > b + 0.02 && ratio < 0.99, "ratio {ratio}");
+        }
+        // The closed (leaking) edges stay choked.
+        assert!(pe / s[PA] < b && s[PB] / ps < b);
+        assert!(s[V] > 0.05 && s[X] > 0.1 && s[X] < 0.4);
+    });
     *p.state()
 }
 
@@ -139,18 +132,12 @@ fn closed_valves_conserve_the_chamber_air_mass_over_a_motion() {
     let r = rk(1000.0, 10);
     let (mut worst, mut x_min, mut x_max) = (0.0f64, f64::MAX, f64::MIN);
     let c = neutral(&cfg);
-    drive(
-        &mut p,
-        &r,
-        1000,
-        |_, _| c.clone(),
-        |_, s| {
-            worst = worst.max((mass(s) - m0).abs() / m0);
-            x_min = x_min.min(s[X]);
-            x_max = x_max.max(s[X]);
-            assert_eq!(s[M_SUPPLY], 0.0, "nothing drawn from the supply");
-        },
-    );
+    hold(&mut p, &r, 1000, &c, |s| {
+        worst = worst.max((mass(s) - m0).abs() / m0);
+        x_min = x_min.min(s[X]);
+        x_max = x_max.max(s[X]);
+        assert_eq!(s[M_SUPPLY], 0.0, "nothing drawn from the supply");
+    });
     // It moved: an oscillation of several cm around the middle.
     assert!(x_max - x_min > 0.05, "{x_min} {x_max}");
     // Measured: 8.6e-14 over a swing from x = 0.18 to 0.33 m.
@@ -167,18 +154,12 @@ fn closed_valves_conserve_the_chamber_air_mass_over_a_motion() {
     };
     let i0 = inv(p.state());
     let mut worst = 0.0f64;
-    drive(
-        &mut p,
-        &r,
-        1000,
-        |_, _| c.clone(),
-        |_, s| {
-            let i = inv(s);
-            for c in 0..2 {
-                worst = worst.max((i[c] - i0[c]).abs() / i0[c]);
-            }
-        },
-    );
+    hold(&mut p, &r, 1000, &c, |s| {
+        let i = inv(s);
+        for c in 0..2 {
+            worst = worst.max((i[c] - i0[c]).abs() / i0[c]);
+        }
+    });
     // Measured: 1.6e-13 (RK4 keeps the nonlinear invariant to O(h^4)).
     assert!(worst < 1e-9, "relative drift of p V^alpha {worst}");
 }
@@ -197,16 +178,10 @@ fn supply_air_mass_equals_the_mass_the_chambers_gain() {
     let m0 = m_a(p.state());
     let r = rk(1000.0, 10);
     let mut worst = 0.0f64;
-    drive(
-        &mut p,
-        &r,
-        300,
-        |_, _| vec![7.5, 5.0],
-        |_, s| {
-            let gained = m_a(s) - m0;
-            worst = worst.max((s[M_SUPPLY] - gained).abs());
-        },
-    );
+    hold(&mut p, &r, 300, &[7.5, 5.0], |s| {
+        let gained = m_a(s) - m0;
+        worst = worst.max((s[M_SUPPLY] - gained).abs());
+    });
     let s = *p.state();
     assert!(s[M_SUPPLY] > 1e-4, "it charged: {} kg", s[M_SUPPLY]);
     assert!(s[X] > 0.15, "and pushed the piston: x = {}", s[X]);
@@ -238,26 +213,20 @@ fn band(cfg: &CylinderPlantConfig, steps_per_100us: u32) -> (f64, f64, f64, f64)
     let mut c = neutral(cfg);
     let (mut above, mut below) = (f64::MIN, f64::MIN);
     let (mut x_min, mut x_max) = (f64::MAX, f64::MIN);
-    drive(
-        &mut p,
-        &r,
-        40_000 * n,
-        |k, _| {
-            if k % (200 * n) == 0 {
-                c = vec![10.0 * (next() > 0.5) as u8 as f64, 10.0 * next()];
-            }
-            c.clone()
-        },
-        |_, s| {
-            for q in [s[PA], s[PB]] {
-                assert!(q.is_finite());
-                above = above.max((q - ps) / ps);
-                below = below.max((pe - q) / pe);
-            }
-            x_min = x_min.min(s[X]);
-            x_max = x_max.max(s[X]);
-        },
-    );
+    for k in 0..40_000 * n {
+        if k % (200 * n) == 0 {
+            c = vec![10.0 * (next() > 0.5) as u8 as f64, 10.0 * next()];
+        }
+        p.advance(&r, r.tick_time(k), &c).unwrap();
+        let s = p.state();
+        for q in [s[PA], s[PB]] {
+            assert!(q.is_finite());
+            above = above.max((q - ps) / ps);
+            below = below.max((pe - q) / pe);
+        }
+        x_min = x_min.min(s[X]);
+        x_max = x_max.max(s[X]);
+    }
     (above, below, x_min, x_max)
 }
 
@@ -320,38 +289,26 @@ fn end_stops_hold_at_full_command_without_blowing_up() {
         };
         let mut p = CylinderPlant::new(&cfg).unwrap();
         let mut at_end = 0;
-        drive(
-            &mut p,
-            &r,
-            2000,
-            |_, _| up.clone(),
-            |_, s| {
-                assert!(s.iter().all(|v| v.is_finite()));
-                assert!((0.0..=l).contains(&s[X]), "x = {}", s[X]);
-                if s[X] == l {
-                    assert_eq!(s[V], 0.0, "resting on the end");
-                    at_end += 1;
-                }
-            },
-        );
+        hold(&mut p, &r, 2000, &up, |s| {
+            assert!(s.iter().all(|v| v.is_finite()));
+            assert!((0.0..=l).contains(&s[X]), "x = {}", s[X]);
+            if s[X] == l {
+                assert_eq!(s[V], 0.0, "resting on the end");
+                at_end += 1;
+            }
+        });
         // It reached the end within 1 s and stayed there.
         assert!(at_end > 1000, "{at_end}");
         assert_eq!(p.state()[X], l);
         let mut at_start = 0;
-        drive(
-            &mut p,
-            &r,
-            2000,
-            |_, _| down.clone(),
-            |_, s| {
-                assert!(s.iter().all(|v| v.is_finite()));
-                assert!((0.0..=l).contains(&s[X]));
-                if s[X] == 0.0 {
-                    assert_eq!(s[V], 0.0);
-                    at_start += 1;
-                }
-            },
-        );
+        hold(&mut p, &r, 2000, &down, |s| {
+            assert!(s.iter().all(|v| v.is_finite()));
+            assert!((0.0..=l).contains(&s[X]));
+            if s[X] == 0.0 {
+                assert_eq!(s[V], 0.0);
+                at_start += 1;
+            }
+        });
         assert!(at_start > 1000, "{at_start}");
         // Pushed against the end by the full pressure difference.
         let s = p.state();
@@ -370,31 +327,19 @@ fn karnopp_friction_holds_the_vertical_piston_under_rk4() {
     let r = rk(1000.0, 10);
     let x0 = p.state()[X];
     let c = neutral(&cfg);
-    drive(
-        &mut p,
-        &r,
-        1000,
-        |_, _| c.clone(),
-        |_, s| {
-            assert_eq!((s[X], s[V]), (x0, 0.0));
-        },
-    );
+    hold(&mut p, &r, 1000, &c, |s| {
+        assert_eq!((s[X], s[V]), (x0, 0.0));
+    });
     // A load just below the static level at x0 (39.2 N at x = 0.1:
     // 42 - 7 * 0.1 / 0.25): still held.
     let f_s = 42.0 - 7.0 * x0 / 0.25;
     p.model.set_boundary(cfg.supply_abs_pa(), f_s - 0.5);
-    drive(
-        &mut p,
-        &r,
-        500,
-        |_, _| c.clone(),
-        |_, s| {
-            assert_eq!((s[X], s[V]), (x0, 0.0));
-        },
-    );
+    hold(&mut p, &r, 500, &c, |s| {
+        assert_eq!((s[X], s[V]), (x0, 0.0));
+    });
     // Just above it: it breaks free and slides down.
     p.model.set_boundary(cfg.supply_abs_pa(), f_s + 0.5);
-    drive(&mut p, &r, 200, |_, _| c.clone(), |_, _| {});
+    hold(&mut p, &r, 200, &c, |_| {});
     assert!(p.state()[X] < x0 - 1e-3, "{:?}", p.state());
     // Weight alone (24.5 N) is below the static level everywhere: with
     // both chambers vented the piston still hangs where it stopped,
@@ -403,16 +348,10 @@ fn karnopp_friction_holds_the_vertical_piston_under_rk4() {
     cfg.initial.p_a = cfg.p_atm;
     cfg.initial.p_b = cfg.p_atm;
     let mut p = CylinderPlant::new(&cfg).unwrap();
-    drive(
-        &mut p,
-        &r,
-        300,
-        |_, _| c.clone(),
-        |_, s| {
-            assert_eq!(s[V], 0.0);
-            assert_eq!(s[X], x0);
-        },
-    );
+    hold(&mut p, &r, 300, &c, |s| {
+        assert_eq!(s[V], 0.0);
+        assert_eq!(s[X], x0);
+    });
 }
 
 #[test]

@@ -1,42 +1,9 @@
 use super::*;
 
 /// The benchmark's right-hand side written out, for a state and a command
-/// in [-1, 1] (the flows assume no back flow, which the states below
-/// satisfy).
+/// in [-1, 1] (the states below meet no back flow).
 fn formula(s: [f64; 4], u: f64) -> [f64; 4] {
-    let (r, t, t0, rho0): (f64, f64, f64, f64) = (287.0, 293.15, 293.15, 1.185);
-    let (ps, pe, b) = (6.0e5, 1.013e5, 0.3);
-    let (a, l, v0, m, k) = (4.91e-4, 0.2, 1.0e-5, 1.0, 1.0e6);
-    let [x, v, pa, pb] = s;
-    let c = 1e-8 * u.abs();
-    let q = |up: f64, down: f64| {
-        assert!(up >= down, "no back flow in these states");
-        let ratio = down / up;
-        let f = if ratio <= b {
-            1.0
-        } else {
-            (1.0 - ((ratio - b) / (1.0 - b)).powi(2)).sqrt()
-        };
-        c * rho0 * (t0 / t).sqrt() * up * f
-    };
-    let (qa_in, qa_out, qb_in, qb_out) = if u >= 0.0 {
-        (q(ps, pa), 0.0, 0.0, q(pb, pe))
-    } else {
-        (0.0, q(pa, pe), q(ps, pb), 0.0)
-    };
-    let va = v0 + a * x;
-    let vb = v0 + a * (l - x);
-    let dpa = r * t / va * (1.4 * qa_in - qa_out) - 1.2 * pa * a * v / va;
-    let dpb = r * t / vb * (1.4 * qb_in - qb_out) + 1.2 * pb * a * v / vb;
-    let friction = (20.0 + 10.0 * (-(v / 0.01).powi(2)).exp()) * (v / 1e-3).tanh() + 50.0 * v;
-    let stop = if x < 0.0 {
-        -k * x
-    } else if x > l {
-        -k * (x - l)
-    } else {
-        0.0
-    };
-    [v, (a * (pa - pb) - friction + stop) / m, dpa, dpb]
+    pneu_testkit::reference_cylinder::rhs(s, u, &mut || panic!("no back flow in these states"))
 }
 
 #[test]
