@@ -26,10 +26,21 @@
 //! | `dropout`      | sensor | - | no reading (`None`) |
 //! | `nan`          | sensor | - | each reading is NaN |
 //! | `stuck_sensor` | sensor | - | each reading repeats the last reading before the onset |
-//! | `disturbance`  | sensor | `amplitude` > 0, `probability` in (0, 1] | with that probability per reading, a spike uniform in `[-amplitude, amplitude]` is added |
+//! | `disturbance`  | sensor | `amplitude` in (0, the sensor's span], `probability` in (0, 1] | with that probability per reading, a spike uniform in `[-amplitude, amplitude]` is added |
 //! | `load_step`    | load   | `value` in the load's range | the load is `value` instead of its nominal |
 //! | `supply_drop`  | supply | `fraction` in [0, 1] | the supply gauge pressure is scaled by `fraction` (0: atmosphere) |
 //! | `stuck_valve`  | valve  | `value` (optional) in the valve's command range | the command is frozen at `value`, or at the last command before the onset |
+//!
+//! The ranges come from the plant: a load's and a valve's from
+//! [`PlantModel::load_ranges`](crate::plant::PlantModel::load_ranges) and
+//! [`command_ranges`](crate::plant::PlantModel::command_ranges), a
+//! sensor's span from
+//! [`signal_spans`](crate::plant::PlantModel::signal_spans) (the stroke for a
+//! position, 0 to the supply for a pressure, the rotation range for an
+//! angle, 0 to the farthest distance for the ToF; a velocity has none and
+//! takes any finite amplitude): a spike wider than the whole range of the
+//! signal is bad input, refused with the key (`faults[0].amplitude`) and
+//! the range.
 //!
 //! Every entry may also have a `cause` (free text for the log; by default
 //! `"<kind> on <target>"`). The names of the targets are the caller's: the
@@ -171,6 +182,10 @@ pub struct FaultTargets<'a> {
     /// The range `[min, max]` of each valve command (a `stuck_valve` value
     /// must lie in it); a valve without an entry takes any finite value.
     pub valve_ranges: &'a [[f64; 2]],
+    /// The width of each sensor's physical range (a `disturbance` amplitude
+    /// must lie in `(0, span]`); a sensor without an entry, or with `None`,
+    /// takes any finite amplitude `> 0`.
+    pub sensor_spans: &'a [Option<f64>],
 }
 
 impl<'a> FaultTargets<'a> {
@@ -199,7 +214,8 @@ pub struct FaultEventConfig {
     /// End time (s), in (start_s, 1e6]; absent: the fault is permanent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub end_s: Option<f64>,
-    /// `disturbance`: largest spike magnitude (signal unit), finite and `> 0`.
+    /// `disturbance`: largest spike magnitude (signal unit), in (0, span]
+    /// where span is the width of the sensor's physical range.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub amplitude: Option<f64>,
     /// `disturbance`: probability that a reading gets a spike, in (0, 1].
@@ -452,6 +468,27 @@ fn in_target_range(
     }
 }
 
+/// A `disturbance` amplitude checked against the span of its sensor (`must
+/// be in [0, 0.19] (the span of sensor `tof`), got 1e300`; 0 itself is
+/// refused as not greater than 0), or only for `> 0` when the sensor has
+/// none.
+fn amplitude_in_span(
+    key: &str,
+    x: f64,
+    target: &str,
+    span: Option<f64>,
+) -> Result<f64, SimConfigError> {
+    if let Some(span) = span {
+        check_within(
+            key,
+            x,
+            [0.0, span],
+            &format!("the span of sensor `{target}`"),
+        )?;
+    }
+    check_positive(key, x)
+}
+
 fn validate_event(
     i: usize,
     c: &FaultEventConfig,
@@ -540,7 +577,12 @@ fn validate_event(
         FaultType::Nan => FaultKind::Nan,
         FaultType::StuckSensor => FaultKind::StuckSensor,
         FaultType::Disturbance => {
-            let amplitude = check_positive(&key("amplitude"), required("amplitude", c.amplitude)?)?;
+            let amplitude = amplitude_in_span(
+                &key("amplitude"),
+                required("amplitude", c.amplitude)?,
+                &c.target,
+                targets.sensor_spans.get(target_index).copied().flatten(),
+            )?;
             let p = required("probability", c.probability)?;
             check_finite(&key("probability"), p)?;
             if !(p > 0.0 && p <= 1.0) {
@@ -611,7 +653,8 @@ impl FaultSchedule {
     /// Errors name the key as `faults[i].field` with the allowed range or
     /// the known target names: a `start_s` or `end_s` outside [0, 1e6], an
     /// `end_s` not after `start_s`, a `load_step` or `stuck_valve` value
-    /// outside its target's range (`targets.load_ranges`, `valve_ranges`), an unknown target or one of the wrong
+    /// outside its target's range (`targets.load_ranges`, `valve_ranges`), a
+    /// `disturbance` amplitude above its sensor's span (`sensor_spans`), an unknown target or one of the wrong
     /// class, a missing or out-of-range parameter, a parameter the kind does
     /// not take. (An unknown `kind` is rejected by serde when reading the
     /// TOML, with the list of kinds.)

@@ -385,7 +385,7 @@ fn a_log_path_naming_the_replayed_recording_is_bad_input() {
 /// against the plant: the message names the key and the range.
 #[test]
 fn fault_values_and_controller_limits_outside_the_plant_are_bad_input() {
-    let cases: [(&[&str], &str); 6] = [
+    let cases: [(&[&str], &str); 8] = [
         (
             &["run", "vertical-poly", "--set", r#"faults=[{kind="load_step",target="load",start_s=0.01,value=1e30}]"#],
             "invalid `faults[0].value`: must be in [-100000, 100000] (the range of load `load`), got",
@@ -397,6 +397,14 @@ fn fault_values_and_controller_limits_outside_the_plant_are_bad_input() {
         (
             &["run", "soft-rotary", "--set", r#"faults=[{kind="load_step",target="torque",start_s=0,value=-101}]"#],
             "invalid `cases.a1.fixed.faults[0].value`: must be in [-100, 100] (the range of load `torque`), got -101",
+        ),
+        (
+            &["run", "soft-rotary", "--set", r#"faults=[{kind="disturbance",target="tof",start_s=0,amplitude=1e300,probability=0.5}]"#],
+            "invalid `cases.a1.fixed.faults[0].amplitude`: must be in [0, 0.18240062499999998] (the span of sensor `tof`), got 1e300",
+        ),
+        (
+            &["run", "reference-cylinder", "--set", r#"faults=[{kind="disturbance",target="x",start_s=0,amplitude=0.5,probability=0.5}]"#],
+            "invalid `faults[0].amplitude`: must be in [0, 0.2] (the span of sensor `x`), got 0.5",
         ),
         (
             &["run", "reference-cylinder", "--set", r#"faults=[{kind="dropout",target="x",start_s=2e6}]"#],

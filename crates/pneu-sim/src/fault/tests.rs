@@ -7,6 +7,7 @@ const TARGETS: FaultTargets<'static> = FaultTargets {
     valves: &["u_a", "u_b"],
     load_ranges: &[[-1e5, 1e5]],
     valve_ranges: &[[0.0, 10.0], [0.0, 10.0]],
+    sensor_spans: &[Some(0.5), Some(0.2), None],
 };
 
 fn parse(toml_text: &str) -> Vec<FaultEventConfig> {
@@ -370,6 +371,29 @@ fn validation_names_the_key() {
     assert_eq!(e.reason, "must be in [0, 1], got 1.5");
     let dist = "[[faults]]\nkind = \"disturbance\"\ntarget = \"tof\"\nstart_s = 0.0\n";
     let e = err(&format!("{dist}amplitude = 0.0\nprobability = 0.5"));
+    assert_eq!(e.key, "faults[0].amplitude");
+    let e = err(&format!("{dist}amplitude = 1e300\nprobability = 0.5"));
+    assert_eq!(e.key, "faults[0].amplitude");
+    assert_eq!(
+        e.reason,
+        "must be in [0, 0.2] (the span of sensor `tof`), got 1e300"
+    );
+    // The whole span is accepted; a sensor without a span takes any finite
+    // amplitude.
+    assert!(FaultSchedule::new(
+        &parse(&format!("{dist}amplitude = 0.2\nprobability = 0.5")),
+        &TARGETS,
+        0
+    )
+    .is_ok());
+    let unbounded = "[[faults]]\nkind = \"disturbance\"\ntarget = \"p.a\"\nstart_s = 0.0\n";
+    assert!(FaultSchedule::new(
+        &parse(&format!("{unbounded}amplitude = 1e300\nprobability = 0.5")),
+        &TARGETS,
+        0
+    )
+    .is_ok());
+    let e = err(&format!("{unbounded}amplitude = inf\nprobability = 0.5"));
     assert_eq!(e.key, "faults[0].amplitude");
     let e = err(&format!("{dist}amplitude = 0.1\nprobability = 0.0"));
     assert_eq!(e.key, "faults[0].probability");

@@ -429,6 +429,16 @@ impl PlantModel for CylinderPlant {
         vec![[-LOAD_MAX_N, LOAD_MAX_N]]
     }
 
+    /// `x`: the stroke; `p_a`, `p_b`, `p_s`: 0 to the nominal supply
+    /// (Pa abs); `v`, `m_supply` and the spools: no bound of their own.
+    fn signal_spans(&self) -> Vec<Option<f64>> {
+        let c = &self.model.config;
+        let p_s = Some(c.supply_abs_pa());
+        let mut spans = vec![Some(c.stroke), None, p_s, p_s, p_s, None, None, None];
+        spans.truncate(self.signal_names().len());
+        spans
+    }
+
     /// `p_a` and `p_b` must stay above 0 Pa absolute.
     fn outside_domain(&self) -> Option<OutsideDomain> {
         non_positive_pressure(&self.state, &[PA, PB])

@@ -91,6 +91,15 @@ pub trait PlantModel {
     /// value is checked against.
     fn load_ranges(&self) -> Vec<[f64; 2]>;
 
+    /// The width of each signal's physical range (signal unit), in
+    /// [`signal_names`](Self::signal_names) order: a position the stroke, a
+    /// pressure 0 to the supply, a rotation its angle range, a distance 0
+    /// to its farthest value; `None` for a signal without a bound of its
+    /// own (a velocity, an accumulated mass). The bound a `disturbance`
+    /// amplitude on the signal's sensor is checked against (a spike wider
+    /// than the whole range of the signal is not a disturbance of it).
+    fn signal_spans(&self) -> Vec<Option<f64>>;
+
     /// The first state component outside its physical domain (an absolute
     /// pressure at or below 0 Pa), if any: the run loop ends the run as
     /// diverged, as for a non-finite state.

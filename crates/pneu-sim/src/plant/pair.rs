@@ -163,6 +163,19 @@ impl PlantModel for CylinderPairPlant {
             .collect()
     }
 
+    /// Cylinder 1's signals, then cylinder 2's (each padded to its
+    /// [`PER`] signals, as [`read_signals`](PlantModel::read_signals) lays them out).
+    fn signal_spans(&self) -> Vec<Option<f64>> {
+        self.cylinders
+            .iter()
+            .flat_map(|c| {
+                let mut spans = c.signal_spans();
+                spans.resize(PER, None);
+                spans
+            })
+            .collect()
+    }
+
     /// Cylinder 1's pressures, then cylinder 2's (offset by its seven
     /// states).
     fn outside_domain(&self) -> Option<OutsideDomain> {

@@ -649,6 +649,13 @@ impl PlantModel for ReferenceCylinderPlant {
         Vec::new()
     }
 
+    /// `x`: the stroke; `v`: no bound of its own; `p_a`, `p_b`: 0 to the
+    /// supply `p_s` (Pa abs).
+    fn signal_spans(&self) -> Vec<Option<f64>> {
+        let c = &self.model.config;
+        vec![Some(c.stroke), None, Some(c.p_s), Some(c.p_s)]
+    }
+
     /// `p_a` and `p_b` must stay above 0 Pa absolute.
     fn outside_domain(&self) -> Option<OutsideDomain> {
         non_positive_pressure(&self.state, &[2, 3])

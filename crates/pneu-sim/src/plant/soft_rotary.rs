@@ -427,6 +427,25 @@ impl PlantModel for SoftRotaryPlant {
         vec![[-LOAD_MAX_NM, LOAD_MAX_NM]]
     }
 
+    /// `pressure`, `p_reg`: 0 to the regulator pressure (Pa abs); `theta`,
+    /// `theta_eq`: the rotation range [0, 180] deg the model is validated
+    /// over (rad); `tof`, `volume`: 0 to their value at 180 deg and the
+    /// regulator pressure (m, m^3); `torque`: the range of `load` (N m).
+    fn signal_spans(&self) -> Vec<Option<f64>> {
+        let m = &self.model;
+        let p_reg = m.config.p_reg;
+        let theta_max = 180.0 * DEG;
+        vec![
+            Some(p_reg),
+            Some(theta_max),
+            Some(m.distance(theta_max, p_reg)),
+            Some(m.volume(theta_max, p_reg)),
+            Some(p_reg),
+            Some(theta_max),
+            Some(2.0 * LOAD_MAX_NM),
+        ]
+    }
+
     /// `pressure` must stay above 0 Pa absolute.
     fn outside_domain(&self) -> Option<OutsideDomain> {
         non_positive_pressure(&self.state, &[P])

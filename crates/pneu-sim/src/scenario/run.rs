@@ -378,6 +378,11 @@ impl Simulation {
         }
         let sensor_refs: Vec<&str> = measured.iter().map(String::as_str).collect();
         let load_ranges = plant.load_ranges();
+        let signal_spans = plant.signal_spans();
+        let sensor_spans: Vec<Option<f64>> = sensor_signal
+            .iter()
+            .map(|&i| signal_spans.get(i).copied().flatten())
+            .collect();
         let targets = FaultTargets {
             sensors: &sensor_refs,
             loads: plant.load_names(),
@@ -385,6 +390,7 @@ impl Simulation {
             valves: plant.command_names(),
             load_ranges: &load_ranges,
             valve_ranges: &command_ranges,
+            sensor_spans: &sensor_spans,
         };
         let faults = FaultSchedule::new(&config.faults, &targets, config.seed)?;
         let names = Names {
