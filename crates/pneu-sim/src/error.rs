@@ -105,43 +105,39 @@ pub fn check_finite(key: &str, x: f64) -> Result<f64, SimConfigError> {
     }
 }
 
-/// Checks that `x` is finite and `> 0`.
-pub fn check_positive(key: &str, x: f64) -> Result<f64, SimConfigError> {
+/// Checks that `x` is finite and that `holds(x)`; the reason is "must be
+/// `rule`, got `x`".
+fn check_rule(
+    key: &str,
+    x: f64,
+    holds: bool,
+    rule: impl fmt::Display,
+) -> Result<f64, SimConfigError> {
     check_finite(key, x)?;
-    if x > 0.0 {
+    if holds {
         Ok(x)
     } else {
         Err(SimConfigError::new(
             key,
-            format!("must be greater than 0, got {}", Num(x)),
+            format!("must be {rule}, got {}", Num(x)),
         ))
     }
+}
+
+/// Checks that `x` is finite and `> 0`.
+pub fn check_positive(key: &str, x: f64) -> Result<f64, SimConfigError> {
+    check_rule(key, x, x > 0.0, "greater than 0")
 }
 
 /// Checks that `x` is finite and `>= 0`.
 pub fn check_non_negative(key: &str, x: f64) -> Result<f64, SimConfigError> {
-    check_finite(key, x)?;
-    if x >= 0.0 {
-        Ok(x)
-    } else {
-        Err(SimConfigError::new(
-            key,
-            format!("must be 0 or greater, got {}", Num(x)),
-        ))
-    }
+    check_rule(key, x, x >= 0.0, "0 or greater")
 }
 
 /// Checks that `x` is finite and inside the closed interval `[lo, hi]`.
 pub fn check_in_closed(key: &str, x: f64, lo: f64, hi: f64) -> Result<f64, SimConfigError> {
-    check_finite(key, x)?;
-    if x >= lo && x <= hi {
-        Ok(x)
-    } else {
-        Err(SimConfigError::new(
-            key,
-            format!("must be in [{}, {}], got {}", Num(lo), Num(hi), Num(x)),
-        ))
-    }
+    let holds = x >= lo && x <= hi;
+    check_rule(key, x, holds, format_args!("in [{}, {}]", Num(lo), Num(hi)))
 }
 
 #[cfg(test)]

@@ -4,8 +4,12 @@
 //! left behind).
 
 mod cli_support;
+mod common;
 
-use cli_support::{counts, interrupted, pneu_sim, text};
+use cli_support::{
+    assert_no_files, counts, exits_with, interrupted, pneu_sim, run_ok, summary, text, words,
+};
+use common::adaptation_off;
 use pneu_testkit::logs::{assert_run_topics, assert_summary_head, file_names};
 use std::path::Path;
 
@@ -30,12 +34,10 @@ fn list_and_show() {
     )
     .unwrap();
     assert_eq!(text(&out.stdout), file, "the full TOML, comments included");
-    let out = pneu_sim(dir.path(), &["show", "nope"]);
-    assert_eq!(out.status.code(), Some(2));
+    let err = exits_with(dir.path(), &["show", "nope"], 2);
     assert!(
-        text(&out.stderr).contains("no built-in scenario `nope` (built in: reference-cylinder, "),
-        "{}",
-        text(&out.stderr)
+        err.contains("no built-in scenario `nope` (built in: reference-cylinder, "),
+        "{err}"
     );
     assert!(file_names(dir.path()).is_empty());
 }
@@ -45,8 +47,7 @@ fn list_and_show() {
 #[test]
 fn run_without_arguments_runs_sync_step_here() {
     let dir = tempfile::tempdir().unwrap();
-    let out = pneu_sim(dir.path(), &["run"]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out = run_ok(dir.path(), "run");
     let stdout = text(&out.stdout);
     assert!(stdout.contains("sync-step: 4000 ticks"), "{stdout}");
     assert!(stdout.contains("sync.max_abs_error_m"), "{stdout}");
@@ -54,10 +55,7 @@ fn run_without_arguments_runs_sync_step_here() {
         file_names(dir.path()),
         ["sync-step.mcap", "sync-step.summary.json"]
     );
-    let s: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("sync-step.summary.json")).unwrap(),
-    )
-    .unwrap();
+    let s = summary(&dir.path().join("sync-step.summary.json"));
     assert_summary_head(&s, "sync-step", 4.0, 1000.0);
     let m = &s["metrics"];
     for k in [
@@ -84,15 +82,12 @@ fn run_without_arguments_runs_sync_step_here() {
 fn sync_step_summary_and_the_adaptation_ablation() {
     let dir = tempfile::tempdir().unwrap();
     let run = |name: &str, sets: &[String]| {
-        let mut args = vec!["run", "sync-step", "--no-log", "--summary", name];
+        let mut line = format!("run sync-step --no-log --summary {name}");
         for s in sets {
-            args.push("--set");
-            args.push(s);
+            line += &format!(" --set {s}");
         }
-        let out = pneu_sim(dir.path(), &args);
-        assert!(out.status.success(), "{}", text(&out.stderr));
-        let s: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.path().join(name)).unwrap()).unwrap();
+        run_ok(dir.path(), &line);
+        let s = summary(&dir.path().join(name));
         let m = &s["metrics"];
         [
             m["cyl1.max_abs_error_m"].as_f64().unwrap(),
@@ -102,18 +97,7 @@ fn sync_step_summary_and_the_adaptation_ablation() {
         ]
     };
     let on = run("on.json", &[]);
-    let mut off = Vec::new();
-    for c in ["cylinder1", "cylinder2"] {
-        for a in [
-            "motion.d_f0",
-            "motion.d_pa0",
-            "motion.c_q",
-            "pressure.adaptation",
-        ] {
-            off.push(format!("controller.pair.{c}.{a}.enabled=false"));
-        }
-    }
-    let off = run("off.json", &off);
+    let off = run("off.json", &adaptation_off());
     for (a, b) in on.iter().zip(&off) {
         assert!(*b > 2.0 * a, "adaptation on {on:?}, off {off:?}");
     }
@@ -123,21 +107,12 @@ fn sync_step_summary_and_the_adaptation_ablation() {
 #[test]
 fn run_with_options_and_a_file() {
     let dir = tempfile::tempdir().unwrap();
-    let out = pneu_sim(
-        dir.path(),
-        &[
-            "run",
-            "reference-cylinder",
-            "--out",
-            "a.mcap",
-            "--summary",
-            "a.json",
-            "--duration",
-            "0.25",
-            "--set",
-            "faults=[{ kind = \"dropout\", target = \"x\", start_s = 0.1, end_s = 0.2 }]",
-        ],
-    );
+    let mut args = words("run reference-cylinder --out a.mcap --summary a.json --duration 0.25");
+    args.extend([
+        "--set",
+        "faults=[{ kind = \"dropout\", target = \"x\", start_s = 0.1, end_s = 0.2 }]",
+    ]);
+    let out = pneu_sim(dir.path(), &args);
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert_eq!(file_names(dir.path()), ["a.json", "a.mcap"]);
     let c = counts(&dir.path().join("a.mcap"));
@@ -147,8 +122,7 @@ fn run_with_options_and_a_file() {
             assert_eq!(*n, 250, "{topic}");
         }
     }
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("a.json")).unwrap()).unwrap();
+    let s = summary(&dir.path().join("a.json"));
     assert_eq!(s["duration_s"], 0.25);
     assert_eq!(s["faults"].as_array().unwrap().len(), 2);
     assert_eq!(s["faults"][0]["edge"], "start");
@@ -159,8 +133,7 @@ fn run_with_options_and_a_file() {
         .replace("name = \"reference-cylinder\"", "name = \"mine\"")
         .replace("duration_s = 1.0 ", "duration_s = 0.1 ");
     std::fs::write(&file, toml_text).unwrap();
-    let out = pneu_sim(dir.path(), &["run", "mine.toml", "--no-log"]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out = run_ok(dir.path(), "run mine.toml --no-log");
     assert!(text(&out.stdout).contains("mine: 100 ticks"));
     assert_eq!(
         file_names(dir.path()),
@@ -180,11 +153,7 @@ fn log_compression_option_selects_the_chunk_compression() {
         let err = text(&out.stderr);
         assert!(err.contains("--log-compression"), "{err}");
         assert!(err.contains("zstd, lz4, none"), "{err}");
-        assert!(
-            file_names(dir.path()).is_empty(),
-            "{bad}: {:?}",
-            file_names(dir.path())
-        );
+        assert_no_files(dir.path(), bad);
     }
     // Each value, and the default (zstd).
     for (args, chunk) in [
@@ -193,14 +162,7 @@ fn log_compression_option_selects_the_chunk_compression() {
         (&["--log-compression", "none"], ""),
         (&[], "zstd"),
     ] {
-        let mut all = vec![
-            "run",
-            "reference-cylinder",
-            "--duration",
-            "0.2",
-            "--out",
-            "c.mcap",
-        ];
+        let mut all = words("run reference-cylinder --duration 0.2 --out c.mcap");
         all.extend_from_slice(args);
         let out = pneu_sim(dir.path(), &all);
         assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
@@ -290,69 +252,39 @@ fn bad_input_exits_2_names_the_key_and_leaves_no_file() {
         let dir = tempfile::tempdir().unwrap();
         let mut all = vec!["run", "reference-cylinder"];
         all.extend_from_slice(args);
-        let out = pneu_sim(dir.path(), &all);
-        assert_eq!(
-            out.status.code(),
-            Some(2),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
-        let err = text(&out.stderr);
+        let err = exits_with(dir.path(), &all, 2);
         assert!(err.contains(message), "{args:?}: {err}");
-        assert!(
-            file_names(dir.path()).is_empty(),
-            "{args:?}: {:?}",
-            file_names(dir.path())
-        );
+        assert_no_files(dir.path(), &format!("{args:?}"));
     }
     // An unknown scenario, a missing file, a file with a bad key.
     let dir = tempfile::tempdir().unwrap();
-    let out = pneu_sim(dir.path(), &["run", "sync-stepp"]);
-    assert_eq!(out.status.code(), Some(2));
-    let out = pneu_sim(dir.path(), &["run", "missing.toml"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("cannot read the scenario file missing.toml"));
+    exits_with(dir.path(), &["run", "sync-stepp"], 2);
+    let err = exits_with(dir.path(), &["run", "missing.toml"], 2);
+    assert!(err.contains("cannot read the scenario file missing.toml"));
     std::fs::write(
         dir.path().join("bad.toml"),
         "name = \"x\"\nduration_s = 1\nbogus = 2\n",
     )
     .unwrap();
-    let out = pneu_sim(dir.path(), &["run", "bad.toml"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("invalid `bogus`: is not a known key"),
-        "{}",
-        text(&out.stderr)
-    );
+    let err = exits_with(dir.path(), &["run", "bad.toml"], 2);
+    assert!(err.contains("invalid `bogus`: is not a known key"), "{err}");
     std::fs::write(dir.path().join("broken.toml"), "name = \n").unwrap();
-    let out = pneu_sim(dir.path(), &["run", "broken.toml"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("not valid TOML"));
+    let err = exits_with(dir.path(), &["run", "broken.toml"], 2);
+    assert!(err.contains("not valid TOML"));
     assert_eq!(file_names(dir.path()), ["bad.toml", "broken.toml"]);
     // A usage error (clap) is status 2 too.
-    let out = pneu_sim(dir.path(), &["run", "--duration", "abc"]);
-    assert_eq!(out.status.code(), Some(2));
+    exits_with(dir.path(), &["run", "--duration", "abc"], 2);
     assert_eq!(file_names(dir.path()), ["bad.toml", "broken.toml"]);
 }
 
 #[test]
 fn a_diverging_run_exits_1_with_a_valid_log() {
     let dir = tempfile::tempdir().unwrap();
-    let out = pneu_sim(
-        dir.path(),
-        &[
-            "run",
-            "reference-cylinder",
-            "--set",
-            "plant.end_stop_stiffness_n_m=1e9",
-            "--set",
-            "reference.amplitude=0.2",
-            "--set",
-            "rk4.substeps=1",
-        ],
+    let args = words(
+        "run reference-cylinder --set plant.end_stop_stiffness_n_m=1e9 \
+         --set reference.amplitude=0.2 --set rk4.substeps=1",
     );
-    assert_eq!(out.status.code(), Some(1));
-    let err = text(&out.stderr);
+    let err = exits_with(dir.path(), &args, 1);
     assert!(
         err.contains("the plant diverged: state `v` became NaN or infinite"),
         "{err}"
@@ -389,16 +321,7 @@ fn termination_signals_finish_the_log_and_the_summary() {
         // A long run (1000 simulated seconds, 10^6 ticks: well over a
         // minute in a debug build), interrupted after it started.
         let dir = tempfile::tempdir().unwrap();
-        let args = [
-            "run",
-            "reference-cylinder",
-            "--duration",
-            "1000",
-            "--summary",
-            "s.json",
-            "--out",
-            "r.mcap",
-        ];
+        let args = words("run reference-cylinder --duration 1000 --summary s.json --out r.mcap");
         let out = interrupted(dir.path(), &args, "r.mcap", signals);
         assert_eq!(
             out.status.code(),
@@ -407,9 +330,7 @@ fn termination_signals_finish_the_log_and_the_summary() {
             text(&out.stderr)
         );
         assert!(text(&out.stderr).contains("interrupted after"), "{signal}");
-        let s: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap())
-                .unwrap();
+        let s = summary(&dir.path().join("s.json"));
         assert_eq!(s["interrupted"], true, "{signal}");
         let ticks = s["ticks"].as_u64().unwrap();
         assert!(ticks > 0 && ticks < 1_000_000, "{signal}: {ticks}");
@@ -431,24 +352,14 @@ fn termination_signals_finish_the_log_and_the_summary() {
 #[test]
 fn sigterm_during_a_multi_case_run_closes_the_current_log() {
     let dir = tempfile::tempdir().unwrap();
-    let args = [
-        "run",
-        "soft-rotary",
-        "--duration",
-        "1000",
-        "--out",
-        "sr.mcap",
-    ];
+    let args = words("run soft-rotary --duration 1000 --out sr.mcap");
     let out = interrupted(dir.path(), &args, "sr.a1.fixed.mcap", &["TERM"]);
     assert_eq!(out.status.code(), Some(130), "{}", text(&out.stderr));
     assert_eq!(
         file_names(dir.path()),
         ["soft-rotary.summary.json", "sr.a1.fixed.mcap"]
     );
-    let s: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("soft-rotary.summary.json")).unwrap(),
-    )
-    .unwrap();
+    let s = summary(&dir.path().join("soft-rotary.summary.json"));
     assert_eq!(s["interrupted"], true);
     let ticks = s["ticks"].as_u64().unwrap();
     assert!(ticks > 0 && ticks < 1_000_000, "{ticks}");
@@ -468,9 +379,7 @@ fn full_disk_and_unwritable_paths_exit_1_without_a_panic() {
     let run = |extra: &[&str]| {
         let mut args = vec!["run", "reference-cylinder"];
         args.extend_from_slice(extra);
-        let out = pneu_sim(dir.path(), &args);
-        let err = text(&out.stderr);
-        assert_eq!(out.status.code(), Some(1), "{extra:?}: {err}");
+        let err = exits_with(dir.path(), &args, 1);
         assert!(!err.contains("panicked"), "{extra:?}: {err}");
         err
     };
@@ -484,33 +393,21 @@ fn full_disk_and_unwritable_paths_exit_1_without_a_panic() {
         std::fs::metadata("/dev/full").is_ok(),
         "the device is still there"
     );
-    assert!(
-        file_names(dir.path()).is_empty(),
-        "{:?}",
-        file_names(dir.path())
-    );
+    assert_no_files(dir.path(), &err);
     // A log file that cannot be created (no file can be made in /proc).
     let err = run(&["--out", "/proc/pneu-sim-test.mcap", "--summary", "s.json"]);
     assert!(
         err.contains("cannot create the log file /proc/pneu-sim-test.mcap"),
         "{err}"
     );
-    assert!(
-        file_names(dir.path()).is_empty(),
-        "{:?}",
-        file_names(dir.path())
-    );
+    assert_no_files(dir.path(), &err);
     // A summary that cannot be created fails before the run: no log either.
     let err = run(&["--out", "r.mcap", "--summary", "/proc/pneu-sim-test.json"]);
     assert!(
         err.contains("cannot create the summary /proc/pneu-sim-test.json"),
         "{err}"
     );
-    assert!(
-        file_names(dir.path()).is_empty(),
-        "{:?}",
-        file_names(dir.path())
-    );
+    assert_no_files(dir.path(), &err);
     // A summary on a full disk fails when it is written: the log is
     // complete and kept.
     let err = run(&["--out", "r.mcap", "--summary", "/dev/full"]);
@@ -526,8 +423,7 @@ fn full_disk_and_unwritable_paths_exit_1_without_a_panic() {
 #[test]
 fn soft_rotary_runs_its_eight_cases_into_one_summary() {
     let dir = tempfile::tempdir().unwrap();
-    let out = pneu_sim(dir.path(), &["run", "soft-rotary", "--duration", "0.3"]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out = run_ok(dir.path(), "run soft-rotary --duration 0.3");
     // The a2 and b2 faults start after the shortened run: said on stderr.
     let err = text(&out.stderr);
     for (case, start) in [("a2", 2), ("b2", 4)] {
@@ -562,10 +458,7 @@ fn soft_rotary_runs_its_eight_cases_into_one_summary() {
             assert_eq!(c.get(topic), Some(&300), "{f} {topic}: {c:?}");
         }
     }
-    let s: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("soft-rotary.summary.json")).unwrap(),
-    )
-    .unwrap();
+    let s = summary(&dir.path().join("soft-rotary.summary.json"));
     assert_eq!(s["scenario"], "soft-rotary");
     assert!((s["duration_s"].as_f64().unwrap() - 2.4).abs() < 1e-9);
     let m = s["metrics"].as_object().unwrap();

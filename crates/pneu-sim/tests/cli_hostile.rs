@@ -6,7 +6,10 @@
 
 mod cli_support;
 
-use cli_support::{command, counts, files, pneu_sim, summary, text, wait_for_log};
+use cli_support::{
+    assert_no_files, command, counts, exits_with, files, pneu_sim, start, summary, text,
+    wait_for_log, words,
+};
 use std::fs::File;
 use std::path::Path;
 use std::process::Stdio;
@@ -164,23 +167,11 @@ fn signals_during_the_summary_write_do_not_cut_it() {
         .status()
         .unwrap();
     assert!(made.success());
-    let child = command(
+    let child = start(
         dir.path(),
-        &[
-            "run",
-            "reference-cylinder",
-            "--duration",
-            "0.2",
-            "--out",
-            "r.mcap",
-            "--summary",
-            "s.json",
-        ],
-    )
-    .stdout(Stdio::null())
-    .stderr(Stdio::piped())
-    .spawn()
-    .unwrap();
+        "run reference-cylinder --duration 0.2 --out r.mcap --summary s.json",
+        Stdio::piped(),
+    );
     // The log is renamed into place before the summary is opened.
     let t0 = std::time::Instant::now();
     while !dir.path().join("r.mcap").exists() {
@@ -209,23 +200,11 @@ fn a_killed_run_leaves_the_previous_files_whole() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("r.mcap"), b"previous log").unwrap();
     std::fs::write(dir.path().join("s.json"), b"previous summary").unwrap();
-    let child = command(
+    let child = start(
         dir.path(),
-        &[
-            "run",
-            "reference-cylinder",
-            "--duration",
-            "1000",
-            "--out",
-            "r.mcap",
-            "--summary",
-            "s.json",
-        ],
-    )
-    .stdout(Stdio::null())
-    .stderr(Stdio::null())
-    .spawn()
-    .unwrap();
+        "run reference-cylinder --duration 1000 --out r.mcap --summary s.json",
+        Stdio::null(),
+    );
     wait_for_log(dir.path(), "r.mcap");
     cli_support::signal(&child, "KILL");
     child.wait_with_output().unwrap();
@@ -282,18 +261,8 @@ fn output_paths_naming_one_file_are_bad_input() {
     ];
     let before = files(d);
     for (args, message) in cases {
-        let out = pneu_sim(d, args);
-        assert_eq!(
-            out.status.code(),
-            Some(2),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
-        assert!(
-            text(&out.stderr).contains(message),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
+        let err = exits_with(d, args, 2);
+        assert!(err.contains(message), "{args:?}: {err}");
         assert_eq!(files(d), before, "{args:?}: nothing written");
     }
     assert_eq!(std::fs::read(d.join("real.json")).unwrap(), b"keep");
@@ -332,11 +301,9 @@ fn fault_values_and_controller_limits_outside_the_plant_are_bad_input() {
     ];
     for (args, message) in cases {
         let dir = tempfile::tempdir().unwrap();
-        let out = pneu_sim(dir.path(), args);
-        let err = text(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        let err = exits_with(dir.path(), args, 2);
         assert!(err.contains(message), "{args:?}: {err}");
-        assert!(files(dir.path()).is_empty(), "{args:?}");
+        assert_no_files(dir.path(), &format!("{args:?}"));
     }
 }
 
@@ -346,19 +313,11 @@ fn fault_values_and_controller_limits_outside_the_plant_are_bad_input() {
 #[test]
 fn a_negative_absolute_pressure_ends_the_run_as_diverged() {
     let dir = tempfile::tempdir().unwrap();
-    let out = pneu_sim(
-        dir.path(),
-        &[
-            "run",
-            "reference-cylinder",
-            "--set",
-            "plant.end_stop_stiffness_n_m=1e2",
-            "--set",
-            "reference.amplitude=0.3",
-        ],
+    let args = words(
+        "run reference-cylinder --set plant.end_stop_stiffness_n_m=1e2 \
+         --set reference.amplitude=0.3",
     );
-    let err = text(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    let err = exits_with(dir.path(), &args, 1);
     assert!(
         err.contains(
             "the plant diverged: state `p_b` left its physical domain (an absolute pressure above 0 Pa), got -"
@@ -381,14 +340,7 @@ fn huge_and_control_character_names_are_quoted_bounded_and_escaped() {
         "faults=[{{kind=\"dropout\",target=\"\\u001b[31m\\r\\n{}\",start_s=0}}]",
         "y".repeat(99_993)
     );
-    let out = pneu_sim(dir.path(), &["run", "reference-cylinder", "--set", &set]);
-    let err = text(&out.stderr);
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "{}",
-        &err[..err.len().min(2000)]
-    );
+    let err = exits_with(dir.path(), &["run", "reference-cylinder", "--set", &set], 2);
     assert!(
         err.contains("invalid `faults[0].target`: unknown sensor `\\u{1b}[31m\\r\\n"),
         "{err}"
@@ -400,14 +352,7 @@ fn huge_and_control_character_names_are_quoted_bounded_and_escaped() {
     let mut toml = String::from_utf8(pneu_sim(dir.path(), &["show", "sync-step"]).stdout).unwrap();
     toml.push_str(&format!("\nbroken {}\n", "x".repeat(200_000)));
     std::fs::write(dir.path().join("long.toml"), toml).unwrap();
-    let out = pneu_sim(dir.path(), &["run", "long.toml"]);
-    let err = text(&out.stderr);
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "{}",
-        &err[..err.len().min(2000)]
-    );
+    let err = exits_with(dir.path(), &["run", "long.toml"], 2);
     assert!(
         err.contains("long.toml: the scenario is not valid TOML"),
         "{}",

@@ -255,15 +255,15 @@ const NEGATIVE_OK: &[&str] = &[
     "reference.start",
 ];
 
-/// Keys where zero is a valid setting: everything in [`NEGATIVE_OK`] that
-/// is not a lower bound pushed to its upper one, plus gains, rates, noise,
+/// Keys where zero is a valid setting besides those of [`NEGATIVE_OK`]
+/// (each of which takes 0 as well): gains, rates, noise,
 /// resolution, delays and leakages that may be off (0 = none), positions
 /// at the end of the stroke, a fault at t = 0 or a supply to atmosphere,
 /// `plant.tof_per_rad_m` (a ToF that does not see the rotation: a
 /// fixed-volume actuator, deliberately allowed), `plant.tof_per_pa_m` (a
 /// rigid wall) and `controller.law.rotation_lag` (SOFT's static
 /// feedforward).
-const ZERO_OK: &[&str] = &[
+const ZERO_ALSO_OK: &[&str] = &[
     "controller.kd",
     "controller.kp",
     "controller.law.delta_v_max",
@@ -275,27 +275,17 @@ const ZERO_OK: &[&str] = &[
     "controller.law.k_p",
     "controller.law.leakage",
     "controller.law.pos_max",
-    "controller.law.pos_min",
     "controller.law.rotation_lag",
     "controller.law.switch_band",
     "controller.law.u_min",
     "controller.law.u_neutral",
-    "controller.law.w_f_initial",
     "controller.law.w_f_max",
     "controller.law.w_g_harmonic_max",
     "controller.pair.cylinderN.motion.c_q.min_excitation",
     "controller.pair.cylinderN.motion.c_q.rls.alpha",
     "controller.pair.cylinderN.motion.c_q.rls.nu",
     "controller.pair.cylinderN.motion.c_q.rls.q",
-    "controller.pair.cylinderN.motion.c_q.rls.theta0[0]",
     "controller.pair.cylinderN.motion.cylinder.dead_length",
-    "controller.pair.cylinderN.motion.d_f0.initial",
-    "controller.pair.cylinderN.motion.d_f0.max",
-    "controller.pair.cylinderN.motion.d_f0.min",
-    "controller.pair.cylinderN.motion.d_pa0.initial",
-    "controller.pair.cylinderN.motion.d_pa0.max",
-    "controller.pair.cylinderN.motion.d_pa0.min",
-    "controller.pair.cylinderN.motion.external_force",
     "controller.pair.cylinderN.motion.fault.recovery_ticks",
     "controller.pair.cylinderN.motion.friction.f_d",
     "controller.pair.cylinderN.motion.friction.f_v",
@@ -307,9 +297,6 @@ const ZERO_OK: &[&str] = &[
     "controller.pair.cylinderN.motion.valve.tau",
     "controller.pair.cylinderN.motion.valve.u_min",
     "controller.pair.cylinderN.motion.valve.u_neutral",
-    "controller.pair.cylinderN.pressure.adaptation.initial",
-    "controller.pair.cylinderN.pressure.adaptation.max",
-    "controller.pair.cylinderN.pressure.adaptation.min",
     "controller.pair.cylinderN.pressure.cylinder.dead_length",
     "controller.pair.cylinderN.pressure.fault.recovery_ticks",
     "controller.pair.cylinderN.pressure.gains.h",
@@ -322,51 +309,31 @@ const ZERO_OK: &[&str] = &[
     "controller.pair.sync.pid.kd",
     "controller.pair.sync.pid.ki",
     "controller.pair.sync.pid.kp",
-    "controller.pair.sync.pid.out_max",
-    "controller.pair.sync.pid.out_min",
     "controller.u_max",
-    "controller.u_min",
     "faults[i].fraction",
     "faults[i].start_s",
-    "faults[i].value",
     "plant.cylN.friction.f_d_n",
     "plant.cylN.friction.f_v_n_s_m",
-    "plant.cylN.gravity_m_s2",
-    "plant.cylN.initial.v_m_s",
     "plant.cylN.initial.x_m",
-    "plant.cylN.load_n",
     "plant.cylN.valve.leak_conductance_l_per_s_bar",
     "plant.cylN.valve.tau_s",
-    "plant.cylN.valve.u_min_v",
-    "plant.friction.coulomb_levels[0][0]",
     "plant.friction.coulomb_levels[0][1]",
     "plant.friction.coulomb_levels[1][0]",
     "plant.friction.coulomb_levels[1][1]",
     "plant.friction.coulomb_levels[2][1]",
     "plant.friction.f_d_n",
     "plant.friction.f_v_n_s_m",
-    "plant.friction.static_levels[0][0]",
     "plant.friction.static_levels[1][0]",
     "plant.friction.viscous_n_s_m",
-    "plant.gravity_m_s2",
-    "plant.initial.v_m_s",
     "plant.initial.x_m",
     "plant.initial_rotation_deg",
     "plant.k_c0_l_per_s_bar",
     "plant.k_l0_m3",
-    "plant.load_n",
-    "plant.load_nm",
     "plant.tof_per_pa_m",
     "plant.tof_per_rad_m",
     "plant.valve.leak_conductance_l_per_s_bar",
     "plant.valve.tau_s",
-    "plant.valve.u_min_v",
-    "reference.amplitude",
-    "reference.end",
     "reference.frequency_hz",
-    "reference.offset",
-    "reference.phase_rad",
-    "reference.start",
     "reference.t0_s",
     "seed",
     "sensors.*.delay_ticks",
@@ -397,7 +364,7 @@ fn rejected(result: Result<(), String>, path: &str, what: &str) -> String {
 
 /// Non-finite values and a wrong type, for every numeric key, through
 /// `--set` and (NaN) in the file itself; -1 and 0 for every numeric key,
-/// checked against [`NEGATIVE_OK`] and [`ZERO_OK`].
+/// checked against [`NEGATIVE_OK`] and [`ZERO_ALSO_OK`].
 #[test]
 fn every_numeric_key_rejects_non_finite_wrong_type_and_out_of_range_values() {
     let mut tried = 0usize;
@@ -443,7 +410,8 @@ fn every_numeric_key_rejects_non_finite_wrong_type_and_out_of_range_values() {
             .collect::<std::collections::BTreeSet<_>>()
     };
     assert_eq!(negative_ok, list(NEGATIVE_OK), "keys that accept -1");
-    assert_eq!(zero_ok, list(ZERO_OK), "keys that accept 0");
+    let zero_expected = &list(NEGATIVE_OK) | &list(ZERO_ALSO_OK);
+    assert_eq!(zero_ok, zero_expected, "keys that accept 0");
     // A normalised key accepted in one place is accepted everywhere, but
     // for a fault's `value`, whose range is its target's (a load takes -1,
     // a 0-10 V valve does not).

@@ -120,37 +120,29 @@ fn build() -> Hot {
     }
 }
 
-/// One simulated second of ticks; returns the fault transitions seen.
-fn one_second_of_ticks(h: &mut Hot) -> usize {
-    let Hot {
-        rk,
-        plant,
-        x,
-        s_tof,
-        s_x,
-        faults,
-        flags,
-        metrics,
-        err,
-        u_id,
-    } = h;
-    let (err, u_id) = (*err, *u_id);
-    let mut transitions = 0;
-    for k in 0..1000u64 {
-        let t = rk.tick_time(k);
-        transitions += faults.update(t).len();
-        let y = faults.apply_sensor(0, s_x.sample(x[0]));
-        let d = faults.apply_sensor(1, s_tof.sample(x[2]));
-        let u = faults.apply_command(0, -2.0 * (y.unwrap_or(0.0) - 0.2));
-        let l = faults.load(0, 0.5);
-        let p = faults.supply_pressure(0, 7e5, 1e5);
-        faults.write_flags(flags);
-        rk.advance(plant, t, x, &[u, l + d.unwrap_or(0.0) + p * 1e-6])
-            .unwrap();
-        metrics.push(err, x[0] - 0.2);
-        metrics.push(u_id, u);
+impl Hot {
+    /// One simulated second of ticks; returns the fault transitions seen.
+    fn one_second_of_ticks(&mut self) -> usize {
+        let faults = &mut self.faults;
+        let x = &mut self.x;
+        let mut transitions = 0;
+        for k in 0..1000u64 {
+            let t = self.rk.tick_time(k);
+            transitions += faults.update(t).len();
+            let y = faults.apply_sensor(0, self.s_x.sample(x[0]));
+            let d = faults.apply_sensor(1, self.s_tof.sample(x[2]));
+            let u = faults.apply_command(0, -2.0 * (y.unwrap_or(0.0) - 0.2));
+            let l = faults.load(0, 0.5);
+            let p = faults.supply_pressure(0, 7e5, 1e5);
+            faults.write_flags(&mut self.flags);
+            self.rk
+                .advance(&mut self.plant, t, x, &[u, l + d.unwrap_or(0.0) + p * 1e-6])
+                .unwrap();
+            self.metrics.push(self.err, x[0] - 0.2);
+            self.metrics.push(self.u_id, u);
+        }
+        transitions
     }
-    transitions
 }
 
 #[test]
@@ -158,7 +150,7 @@ fn hot_paths_do_not_allocate_and_the_log_stays_flat() {
     // The ticks are run three times and the quietest run must show zero: an
     // allocation on the hot path would show in every run.
     let change = quietest(3, build, |h| {
-        let transitions = one_second_of_ticks(h);
+        let transitions = h.one_second_of_ticks();
         assert_eq!(transitions, 12, "every fault started and ended");
     });
     assert_eq!(

@@ -3,20 +3,10 @@
 //! and a bad recording exits with status 2, a message naming the file, the
 //! channel and the time, and no file written.
 
+mod cli_support;
+
+use cli_support::{files, pneu_sim, run_ok, summary, text};
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn pneu_sim(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap()
-}
-
-fn summary(dir: &Path, name: &str) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join(name)).unwrap()).unwrap()
-}
 
 /// The reference-cylinder scenario file with its controller replaced by a
 /// replay of `file`.
@@ -37,31 +27,14 @@ fn replay_scenario(file: &str) -> String {
 #[test]
 fn a_replayed_log_gives_the_recorded_runs_plant_metrics() {
     let dir = tempfile::tempdir().unwrap();
-    let out = pneu_sim(
+    run_ok(
         dir.path(),
-        &[
-            "run",
-            "reference-cylinder",
-            "--duration",
-            "0.3",
-            "--out",
-            "rec.mcap",
-        ],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        "run reference-cylinder --duration 0.3 --out rec.mcap",
     );
     std::fs::write(dir.path().join("replay.toml"), replay_scenario("rec.mcap")).unwrap();
-    let out = pneu_sim(dir.path(), &["run", "replay.toml", "--duration", "0.3"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let rec = summary(dir.path(), "reference-cylinder.summary.json");
-    let rep = summary(dir.path(), "replayed.summary.json");
+    run_ok(dir.path(), "run replay.toml --duration 0.3");
+    let rec = summary(&dir.path().join("reference-cylinder.summary.json"));
+    let rep = summary(&dir.path().join("replayed.summary.json"));
     assert_eq!(
         rec["final_state"], rep["final_state"],
         "the plant ends bit for bit where it did"
@@ -83,16 +56,11 @@ fn a_recording_shorter_than_the_run_is_refused_and_nothing_is_written() {
     std::fs::write(dir.path().join("replay.toml"), replay_scenario("rig.csv")).unwrap();
     let out = pneu_sim(dir.path(), &["run", "replay.toml", "--duration", "0.5"]);
     assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = text(&out.stderr);
     assert!(err.contains("controller.file"), "{err}");
     assert!(
         err.contains("rig.csv, channel `/command`: ends at t = 0.099 s"),
         "{err}"
     );
-    let mut files: Vec<String> = std::fs::read_dir(dir.path())
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    files.sort();
-    assert_eq!(files, ["replay.toml", "rig.csv"]);
+    assert_eq!(files(dir.path()), ["replay.toml", "rig.csv"]);
 }

@@ -3,6 +3,9 @@
 //! ablations (adaptation off, synchronisation off) and the MCAP log (one
 //! message per channel per tick, the estimates and diagnostics logged).
 
+mod common;
+
+use common::adaptation_off;
 use pneu_sim::config::Override;
 use pneu_sim::log::{LogOptions, McapLogger};
 use pneu_sim::scenario::builtin::{load_builtin, DEFAULT_SCENARIO};
@@ -28,22 +31,6 @@ fn errors(s: &RunSummary) -> [f64; 6] {
         m("cyl2.rms_error_m"),
         m("sync.rms_error_m"),
     ]
-}
-
-/// Every adaptation law of the four controllers switched off.
-fn adaptation_off() -> Vec<String> {
-    let mut v = Vec::new();
-    for c in ["cylinder1", "cylinder2"] {
-        for a in [
-            "motion.d_f0",
-            "motion.d_pa0",
-            "motion.c_q",
-            "pressure.adaptation",
-        ] {
-            v.push(format!("controller.pair.{c}.{a}.enabled=false"));
-        }
-    }
-    v
 }
 
 #[test]

@@ -5,13 +5,14 @@
 //! per tick (read back with the Rust `mcap` reader: the Python `mcap`
 //! package is not installed here).
 
+mod cli_support;
+
+use cli_support::{files, run_ok, summary, text};
 use pneu_sim::config::Override;
 use pneu_sim::log::{LogOptions, McapLogger};
 use pneu_sim::scenario::builtin::load_builtin;
 use pneu_sim::scenario::{RunOptions, RunSummary, Simulation};
 use pneu_testkit::logs::{assert_fields, assert_run_topics, assert_summary_head, topic_fields};
-use std::path::Path;
-use std::process::Command;
 
 /// The acceptance figure (VERT's experiment): max |x - x_ref|
 /// <= 0.9 mm with the default scenario (noise and model mismatch on).
@@ -167,32 +168,18 @@ fn documented_model_mismatch() {
     }
 }
 
-fn pneu_sim(dir: &Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap()
-}
-
 #[test]
 fn cli_runs_the_scenario_and_writes_the_summary() {
     let dir = tempfile::tempdir().unwrap();
-    let out = pneu_sim(
-        dir.path(),
-        &["run", "vertical-poly", "--no-log", "--summary", "s.json"],
-    );
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let out = run_ok(dir.path(), "run vertical-poly --no-log --summary s.json");
+    let stdout = text(&out.stdout);
     assert!(stdout.contains("vertical-poly: 3000 ticks"), "{stdout}");
-    let names: Vec<String> = std::fs::read_dir(dir.path())
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    assert_eq!(names, ["s.json"], "--no-log writes no MCAP file");
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
+    assert_eq!(
+        files(dir.path()),
+        ["s.json"],
+        "--no-log writes no MCAP file"
+    );
+    let s = summary(&dir.path().join("s.json"));
     assert_summary_head(&s, "vertical-poly", 3.0, 1000.0);
     // The command gives the library's numbers.
     let lib = run(&[]);
@@ -204,23 +191,9 @@ fn cli_runs_the_scenario_and_writes_the_summary() {
 #[test]
 fn cli_log_has_one_message_per_channel_per_tick() {
     let dir = tempfile::tempdir().unwrap();
-    let out = pneu_sim(
+    run_ok(
         dir.path(),
-        &[
-            "run",
-            "vertical-poly",
-            "--out",
-            "v.mcap",
-            "--summary",
-            "v.json",
-            "--duration",
-            "0.5",
-        ],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        "run vertical-poly --out v.mcap --summary v.json --duration 0.5",
     );
     let bytes = std::fs::read(dir.path().join("v.mcap")).unwrap();
     let (counts, _) = topic_fields(&bytes);

@@ -80,6 +80,22 @@ pub struct SineConfig {
     pub phase_rad: f64,
 }
 
+/// The names of a reference's `N` signals for the plant signal `output`
+/// (the value and its first `N - 1` derivatives, `N` at most 4):
+/// `{output}_ref`, `{output}_ref_dot`, `{output}_ref_ddot`,
+/// `{output}_ref_dddot`.
+fn signal_names<const N: usize>(output: &str) -> [String; N] {
+    const SUFFIXES: [&str; 4] = ["", "_dot", "_ddot", "_dddot"];
+    core::array::from_fn(|i| format!("{output}_ref{}", SUFFIXES[i]))
+}
+
+/// Writes `values` into `out` (as many as both hold).
+fn write_values<const N: usize>(out: &mut [f64], values: [f64; N]) {
+    for (o, v) in out.iter_mut().zip(values) {
+        *o = v;
+    }
+}
+
 /// Checks the `output` key of a reference: `[A-Za-z_][A-Za-z0-9_]*`, at
 /// most 32 characters.
 fn check_output_name(name: &str) -> Result<(), SimConfigError> {
@@ -143,12 +159,7 @@ impl SmoothStepRef {
         .map_err(|e| SimConfigError::new("pole_rad_s", e.to_string()))?;
         Ok(Self {
             step,
-            names: [
-                format!("{name}_ref"),
-                format!("{name}_ref_dot"),
-                format!("{name}_ref_ddot"),
-                format!("{name}_ref_dddot"),
-            ],
+            names: signal_names(name),
         })
     }
 }
@@ -162,9 +173,7 @@ impl Reference for SmoothStepRef {
     /// the start at rest (pneu-core's policy), `t` large the end at rest.
     fn eval(&self, t: f64, out: &mut [f64]) {
         let r = self.step.sample(t);
-        for (o, v) in out.iter_mut().zip([r.pos, r.vel, r.acc, r.jerk]) {
-            *o = v;
-        }
+        write_values(out, [r.pos, r.vel, r.acc, r.jerk]);
     }
 }
 
@@ -181,18 +190,13 @@ impl Sine {
     pub fn new(config: &SineConfig) -> Result<Self, SimConfigError> {
         let name = &config.output;
         check_output_name(name)?;
-        check_output_name(name)?;
         check_closed("offset", config.offset, -1e6, 1e6)?;
         check_closed("amplitude", config.amplitude, -1e6, 1e6)?;
         check_closed("frequency_hz", config.frequency_hz, 0.0, 1e4)?;
         check_closed("phase_rad", config.phase_rad, -1e3, 1e3)?;
         Ok(Self {
             omega: 2.0 * PI * config.frequency_hz,
-            names: [
-                format!("{name}_ref"),
-                format!("{name}_ref_dot"),
-                format!("{name}_ref_ddot"),
-            ],
+            names: signal_names(name),
             config: config.clone(),
         })
     }
@@ -213,9 +217,7 @@ impl Reference for Sine {
             c.amplitude * self.omega * co,
             -c.amplitude * self.omega * self.omega * s,
         ];
-        for (o, v) in out.iter_mut().zip(values) {
-            *o = v;
-        }
+        write_values(out, values);
     }
 }
 
@@ -266,12 +268,7 @@ impl Poly5Ref {
         Ok(Self {
             path,
             t0: config.t0_s,
-            names: [
-                format!("{name}_ref"),
-                format!("{name}_ref_dot"),
-                format!("{name}_ref_ddot"),
-                format!("{name}_ref_dddot"),
-            ],
+            names: signal_names(name),
         })
     }
 }
@@ -291,9 +288,7 @@ impl Reference for Poly5Ref {
             let r = self.path.sample(t - self.t0);
             [r.pos, r.vel, r.acc, r.jerk]
         };
-        for (o, v) in out.iter_mut().zip(values) {
-            *o = v;
-        }
+        write_values(out, values);
     }
 }
 

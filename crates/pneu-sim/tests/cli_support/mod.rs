@@ -21,6 +21,36 @@ pub fn pneu_sim(dir: &Path, args: &[&str]) -> Output {
     command(dir, args).output().unwrap()
 }
 
+/// The whitespace-separated words of `line`: a command line as arguments.
+pub fn words(line: &str) -> Vec<&str> {
+    line.split_whitespace().collect()
+}
+
+/// Runs the command in `dir` with the words of `line` and asserts that it
+/// succeeds (its stderr in the message).
+pub fn run_ok(dir: &Path, line: &str) -> Output {
+    let out = pneu_sim(dir, &words(line));
+    assert!(out.status.success(), "{line}: {}", text(&out.stderr));
+    out
+}
+
+/// Runs the command in `dir` with `args`, asserts that it exits with
+/// status `code` (the start of its stderr in the message) and returns its
+/// stderr.
+pub fn exits_with(dir: &Path, args: &[&str], code: i32) -> String {
+    let out = pneu_sim(dir, args);
+    let err = text(&out.stderr);
+    let start: String = err.chars().take(2000).collect();
+    assert_eq!(out.status.code(), Some(code), "{args:?}: {start}");
+    err
+}
+
+/// Asserts that `dir` holds no file (`context` in the message).
+pub fn assert_no_files(dir: &Path, context: &str) {
+    let names = files(dir);
+    assert!(names.is_empty(), "{context}: {names:?}");
+}
+
 pub fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
@@ -61,6 +91,16 @@ pub fn signal(child: &Child, signal: &str) {
         .status()
         .unwrap();
     assert!(status.success());
+}
+
+/// Starts the command in `dir` with the words of `line`, stdout discarded
+/// and stderr to `stderr`.
+pub fn start(dir: &Path, line: &str, stderr: Stdio) -> Child {
+    command(dir, &words(line))
+        .stdout(Stdio::null())
+        .stderr(stderr)
+        .spawn()
+        .unwrap()
 }
 
 /// Starts a long run with stdout and stderr piped, waits until its first

@@ -1,7 +1,9 @@
-//! The fault matrix's scenarios and faults: the built-in scenarios with the
-//! names a fault needs (sensors, valve, supply, load), the fault kinds and
-//! the fault of each kind on each scenario, shared by the fault-matrix and
-//! the log-schema tests.
+//! Fixtures shared by the integration tests: the fault matrix's scenarios
+//! and faults (the built-in scenarios with the names a fault needs:
+//! sensors, valve, supply, load; the fault kinds and the fault of each kind
+//! on each scenario), used by the fault-matrix and the log-schema tests,
+//! and the sync-step ablation overrides, used by the library's and the
+//! command's sync-step tests.
 
 #![allow(dead_code)]
 
@@ -181,4 +183,21 @@ pub fn fault(s: &Scn, f: F) -> Option<(FaultEventConfig, usize, Option<usize>)> 
         }
     };
     Some((cfg, ONSET_TICK, n.map(|n| ONSET_TICK + n)))
+}
+
+/// The overrides that switch off every adaptation law of sync-step's four
+/// controllers.
+pub fn adaptation_off() -> Vec<String> {
+    let mut v = Vec::new();
+    for c in ["cylinder1", "cylinder2"] {
+        for a in [
+            "motion.d_f0",
+            "motion.d_pa0",
+            "motion.c_q",
+            "pressure.adaptation",
+        ] {
+            v.push(format!("controller.pair.{c}.{a}.enabled=false"));
+        }
+    }
+    v
 }
