@@ -140,5 +140,17 @@ pub fn check_in_closed(key: &str, x: f64, lo: f64, hi: f64) -> Result<f64, SimCo
     check_rule(key, x, holds, format_args!("in [{}, {}]", Num(lo), Num(hi)))
 }
 
+/// Checks that the count `n` is inside the closed interval `[lo, hi]`.
+pub fn check_count(key: &str, n: u32, lo: u32, hi: u32) -> Result<u32, SimConfigError> {
+    if (lo..=hi).contains(&n) {
+        Ok(n)
+    } else {
+        Err(SimConfigError::new(
+            key,
+            format!("must be in [{lo}, {hi}], got {n}"),
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests;

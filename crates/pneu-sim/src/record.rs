@@ -20,6 +20,7 @@
 //! so the loop does not allocate per tick.
 
 use crate::log::{ChannelId, LogError, LogSummary, SignalSink, TIME_FIELD};
+use crate::metrics::key;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -28,12 +29,7 @@ pub const TIME_COLUMN: &str = "t";
 
 /// The column name of `field` on `topic`: `/plant`, `x` gives `plant.x`.
 pub fn column_name(topic: &str, field: &str) -> String {
-    let t = topic.trim_start_matches('/').replace('/', ".");
-    if t.is_empty() {
-        field.to_owned()
-    } else {
-        format!("{t}.{field}")
-    }
+    key(&topic.trim_start_matches('/').replace('/', "."), field)
 }
 
 /// One event message: its topic, time (s) and JSON value.

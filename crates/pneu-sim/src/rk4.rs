@@ -20,7 +20,8 @@
 //! switching) lowers the order locally; that is the physics, not the
 //! integrator.
 
-use crate::error::{check_positive, SimConfigError};
+use crate::config::check_range;
+use crate::error::{check_count, check_positive, SimConfigError};
 use serde::{Deserialize, Serialize};
 
 /// A continuous-time system `dx/dt = f(t, x, u)` with an `N`-component state.
@@ -103,23 +104,17 @@ impl Rk4Config {
     /// Checks every field; the error names it (`control_rate_hz`, `substeps`)
     /// with the allowed range.
     pub fn validate(&self) -> Result<(), SimConfigError> {
-        check_positive("control_rate_hz", self.control_rate_hz)?;
-        if self.control_rate_hz > MAX_CONTROL_RATE_HZ {
-            return Err(SimConfigError::new(
-                "control_rate_hz",
-                format!(
-                    "must be in (0, {}], got {}",
-                    crate::error::Num(MAX_CONTROL_RATE_HZ),
-                    crate::error::Num(self.control_rate_hz)
-                ),
-            ));
-        }
-        if self.substeps == 0 || self.substeps > MAX_SUBSTEPS {
-            return Err(SimConfigError::new(
-                "substeps",
-                format!("must be in [1, {MAX_SUBSTEPS}], got {}", self.substeps),
-            ));
-        }
+        let rate = self.control_rate_hz;
+        check_positive("control_rate_hz", rate)?;
+        check_range(
+            "control_rate_hz",
+            rate,
+            0.0,
+            false,
+            MAX_CONTROL_RATE_HZ,
+            true,
+        )?;
+        check_count("substeps", self.substeps, 1, MAX_SUBSTEPS)?;
         Ok(())
     }
 }

@@ -25,7 +25,7 @@
 //! know them, the section that holds it names the signal. Nothing allocates
 //! per tick: the delay ring buffer is allocated once at construction.
 
-use crate::error::{check_non_negative, check_positive, SimConfigError};
+use crate::error::{check_count, check_non_negative, check_positive, SimConfigError};
 use rand::rngs::ChaCha8Rng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -256,15 +256,7 @@ impl SensorConfig {
         check_positive("control_period_s", control_period_s)?;
         check_non_negative("resolution", self.resolution)?;
         check_non_negative("noise_std", self.noise_std)?;
-        if self.delay_ticks > MAX_DELAY_TICKS {
-            return Err(SimConfigError::new(
-                "delay_ticks",
-                format!(
-                    "must be in [0, {MAX_DELAY_TICKS}], got {}",
-                    self.delay_ticks
-                ),
-            ));
-        }
+        check_count("delay_ticks", self.delay_ticks, 0, MAX_DELAY_TICKS)?;
         if let Some(rate) = self.update_rate_hz {
             let control_rate = 1.0 / control_period_s;
             check_positive("update_rate_hz", rate)?;

@@ -8,11 +8,17 @@ fn temps(dir: &Path) -> Vec<PathBuf> {
         .collect()
 }
 
-#[test]
-fn commit_replaces_the_target_whole() {
+/// A folder holding `s.json` with the text `old`, and that file's path.
+fn old_target() -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let target = dir.path().join("s.json");
     std::fs::write(&target, b"old").unwrap();
+    (dir, target)
+}
+
+#[test]
+fn commit_replaces_the_target_whole() {
+    let (dir, target) = old_target();
     let out = OutputFile::reserve(&target).unwrap();
     assert_eq!(temps(dir.path()).len(), 1);
     assert_eq!(std::fs::read(&target).unwrap(), b"old");
@@ -23,9 +29,7 @@ fn commit_replaces_the_target_whole() {
 
 #[test]
 fn dropping_keeps_the_previous_file_and_removes_the_temp() {
-    let dir = tempfile::tempdir().unwrap();
-    let target = dir.path().join("s.json");
-    std::fs::write(&target, b"old").unwrap();
+    let (dir, target) = old_target();
     {
         let out = OutputFile::reserve(&target).unwrap();
         std::fs::write(out.writing_path(), b"partial").unwrap();

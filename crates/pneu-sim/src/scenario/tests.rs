@@ -14,6 +14,14 @@ fn with(sets: &[&str]) -> Result<ScenarioConfig, ScenarioError> {
 
 /// The key and reason of the first error of the reference scenario with
 /// `sets` applied (reading or building).
+/// The run of `c` without a log.
+fn unlogged(c: &ScenarioConfig) -> RunSummary {
+    Simulation::new(c)
+        .unwrap()
+        .run_unlogged(RunOptions::default())
+        .unwrap()
+}
+
 fn error(sets: &[&str]) -> SimConfigError {
     match with(sets) {
         Ok(c) => Simulation::new(&c).expect_err("should be rejected"),
@@ -295,20 +303,14 @@ fn log_has_one_message_per_channel_per_tick() {
         .unwrap();
     assert_eq!(last.log_time, 299_000_000);
     // The same run without a log gives the same numbers.
-    let plain = Simulation::new(&c)
-        .unwrap()
-        .run_unlogged(RunOptions::default())
-        .unwrap();
+    let plain = unlogged(&c);
     assert_eq!(plain.final_state, s.final_state);
     assert_eq!(plain.metrics, s.metrics);
 }
 
 #[test]
 fn summary_has_the_issue_keys_and_the_benchmark_metrics() {
-    let s = Simulation::new(&with(&[]).unwrap())
-        .unwrap()
-        .run_unlogged(RunOptions::default())
-        .unwrap();
+    let s = unlogged(&with(&[]).unwrap());
     let json = serde_json::to_value(&s).unwrap();
     assert_summary_head(&json, "reference-cylinder", 1.0, 1000.0);
     assert!(s.wall_time_s > 0.0);
@@ -450,18 +452,12 @@ fn the_stop_flag_ends_the_run_and_finishes_the_log() {
 fn noisy_sensors_repeat_with_the_seed_and_change_with_it() {
     let run = |seed: &str| {
         let c = with(&["sensors.x.noise_std=1e-4", &format!("seed={seed}")]).unwrap();
-        Simulation::new(&c)
-            .unwrap()
-            .run_unlogged(RunOptions::default())
-            .unwrap()
+        unlogged(&c)
     };
     let (a, b, other) = (run("3"), run("3"), run("4"));
     assert_eq!(a.final_state, b.final_state);
     assert_ne!(a.final_state, other.final_state);
-    let ideal = Simulation::new(&with(&[]).unwrap())
-        .unwrap()
-        .run_unlogged(RunOptions::default())
-        .unwrap();
+    let ideal = unlogged(&with(&[]).unwrap());
     assert_ne!(a.final_state, ideal.final_state);
 }
 
@@ -519,10 +515,7 @@ fn recorder_columns_equal_the_mcap_messages() {
     assert!(rec.column("measurement.x").unwrap()[60].is_nan());
     assert!(rec.column("measurement.x").unwrap()[10].is_finite());
     assert_eq!(rec.metadata()[0].0, "pneu.scenario");
-    let plain = Simulation::new(&c)
-        .unwrap()
-        .run_unlogged(RunOptions::default())
-        .unwrap();
+    let plain = unlogged(&c);
     assert_eq!(plain.metrics, s.metrics);
     assert_eq!(plain.faults, s.faults);
 }
