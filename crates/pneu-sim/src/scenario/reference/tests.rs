@@ -1,5 +1,8 @@
 use super::*;
 
+/// The signals of a reference for `x` with its first three derivatives.
+const WITH_JERK: [&str; 4] = ["x_ref", "x_ref_dot", "x_ref_ddot", "x_ref_dddot"];
+
 fn sine(f: f64) -> Sine {
     Sine::new(&SineConfig {
         output: "x".into(),
@@ -48,10 +51,7 @@ fn smooth_step_is_the_third_order_initialiser() {
         pole_rad_s: 4.0,
     })
     .unwrap();
-    assert_eq!(
-        s.names(),
-        ["x_ref", "x_ref_dot", "x_ref_ddot", "x_ref_dddot"]
-    );
+    assert_eq!(s.names(), WITH_JERK);
     let mut out = [0.0; 4];
     for &t in &[0.1, 0.5, 1.0, 2.0, 3.5] {
         s.eval(t, &mut out);
@@ -131,10 +131,7 @@ fn poly5_config() -> Poly5RefConfig {
 #[test]
 fn poly5_values_derivatives_and_holds() {
     let p = Poly5Ref::new(&poly5_config()).unwrap();
-    assert_eq!(
-        p.names(),
-        ["x_ref", "x_ref_dot", "x_ref_ddot", "x_ref_dddot"]
-    );
+    assert_eq!(p.names(), WITH_JERK);
     let mut out = [0.0; 4];
     for &t in &[0.6, 1.0, 1.5, 2.2, 2.45] {
         p.eval(t, &mut out);
