@@ -122,18 +122,27 @@ fn mapping_items<'py>(
     m: &Bound<'py, PyMapping>,
 ) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
     checked_len(key, m.as_any())?;
-    let mut out = Vec::new();
-    for item in m.items()?.iter() {
+    string_items(m, |k| {
+        format!("override `{key}`: table keys must be strings, got {k}")
+    })?
+    .collect()
+}
+
+/// The items of the mapping `m` one by one, each key as a string; a key
+/// that is not a string gives `TypeError` with the message `not_text(repr
+/// of the key)`.
+fn string_items<'py>(
+    m: &Bound<'py, PyMapping>,
+    not_text: impl Fn(String) -> String,
+) -> PyResult<impl Iterator<Item = PyResult<(String, Bound<'py, PyAny>)>>> {
+    Ok(m.items()?.into_iter().map(move |item| {
         let (k, x): (Bound<'py, PyAny>, Bound<'py, PyAny>) = item.extract()?;
         let k: String = k.extract().map_err(|_| {
-            PyTypeError::new_err(format!(
-                "override `{key}`: table keys must be strings, got {}",
-                k.repr().map(|r| r.to_string()).unwrap_or_default()
-            ))
+            let repr = k.repr().map(|r| r.to_string()).unwrap_or_default();
+            PyTypeError::new_err(not_text(repr))
         })?;
-        out.push((k, x));
-    }
-    Ok(out)
+        Ok((k, x))
+    }))
 }
 
 fn value(key: &str, v: &Bound<'_, PyAny>, path: &mut Path) -> PyResult<toml::Value> {
@@ -263,14 +272,10 @@ pub fn override_list(overrides: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Overr
     let mut path = Path { ids: Vec::new() };
     path.enter("overrides", o)?;
     checked_len("overrides", o)?;
-    for item in m.items()?.iter() {
-        let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
-        let key: String = k.extract().map_err(|_| {
-            PyTypeError::new_err(format!(
-                "`overrides` keys must be dotted key strings ('plant.mass_kg'), got {}",
-                k.repr().map(|r| r.to_string()).unwrap_or_default()
-            ))
-        })?;
+    let not_text =
+        |k| format!("`overrides` keys must be dotted key strings ('plant.mass_kg'), got {k}");
+    for item in string_items(m, not_text)? {
+        let (key, v) = item?;
         push(key, &v, &mut path, &mut out)?;
     }
     Ok(out)

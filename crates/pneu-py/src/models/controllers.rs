@@ -28,12 +28,6 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 use std::sync::Arc;
 
-pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<Controller>()?;
-    m.add_class::<ControlStep>()?;
-    Ok(())
-}
-
 /// Reference signals and plant commands each controller kind works with
 /// (what its adapter asks of the scenario).
 fn interface(kind: &str) -> (&'static [&'static str], &'static [&'static str]) {
@@ -57,6 +51,29 @@ struct Names {
 
 fn names_tuple<'py>(py: Python<'py>, v: &[String]) -> PyResult<Bound<'py, PyTuple>> {
     PyTuple::new(py, v)
+}
+
+/// The `#[pymethods]` block of [`Controller`] (pyo3 reads the block before
+/// macros inside it expand): the items given, then a getter per list of
+/// `self.names`, as a tuple of str.
+macro_rules! controller_methods {
+    (
+        impl $ty:ident { $($item:tt)* }
+        names { $($(#[doc = $doc:literal])* $getter:ident => $field:ident),* $(,)? }
+    ) => {
+        #[pymethods]
+        impl $ty {
+            $($item)*
+
+            $(
+                $(#[doc = $doc])*
+                #[getter]
+                fn $getter<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+                    names_tuple(py, &self.names.$field)
+                }
+            )*
+        }
+    };
 }
 
 /// A controller of pneu-core run through the simulator's adapter, as a
@@ -309,133 +326,121 @@ impl Controller {
     }
 }
 
-#[pymethods]
-impl Controller {
-    #[new]
-    #[pyo3(signature = (scenario, overrides = None, *, period = None))]
-    fn new(
-        #[pyo3(from_py_with = crate::args::text_arg::scenario)] scenario: String,
-        overrides: Option<&Bound<'_, PyAny>>,
-        #[pyo3(from_py_with = crate::args::opt_real_arg::period)] period: Option<f64>,
-    ) -> PyResult<Self> {
-        let (config, scenario_period) = scenario_controller(&scenario, overrides)?;
-        let period = match period {
-            Some(p) if p.is_finite() && p > 0.0 => p,
-            Some(p) => {
-                return Err(PyValueError::new_err(format!(
-                    "`period` must be finite and > 0, got {}",
-                    pneu_sim::error::Num(p)
-                )))
-            }
-            None => scenario_period,
-        };
-        let (inner, names) = build(&config, period)?;
-        Ok(Self {
-            kind: kind_of(&config).to_owned(),
-            config,
-            period,
-            inner,
-            meas: vec![None; names.measurements.len()],
-            refs: vec![0.0; names.references.len()],
-            commands: vec![0.0; names.commands.len()],
-            estimates: vec![f64::NAN; names.estimates.len()],
-            diagnostics: vec![f64::NAN; names.diagnostics.len()],
-            names: Arc::new(names),
-            ticks: 0,
-        })
-    }
+controller_methods! {
+    impl Controller {
+        #[new]
+        #[pyo3(signature = (scenario, overrides = None, *, period = None))]
+        fn new(
+            #[pyo3(from_py_with = crate::args::text_arg::scenario)] scenario: String,
+            overrides: Option<&Bound<'_, PyAny>>,
+            #[pyo3(from_py_with = crate::args::opt_real_arg::period)] period: Option<f64>,
+        ) -> PyResult<Self> {
+            let (config, scenario_period) = scenario_controller(&scenario, overrides)?;
+            let period = match period {
+                Some(p) if p.is_finite() && p > 0.0 => p,
+                Some(p) => {
+                    return Err(PyValueError::new_err(format!(
+                        "`period` must be finite and > 0, got {}",
+                        pneu_sim::error::Num(p)
+                    )))
+                }
+                None => scenario_period,
+            };
+            let (inner, names) = build(&config, period)?;
+            Ok(Self {
+                kind: kind_of(&config).to_owned(),
+                config,
+                period,
+                inner,
+                meas: vec![None; names.measurements.len()],
+                refs: vec![0.0; names.references.len()],
+                commands: vec![0.0; names.commands.len()],
+                estimates: vec![f64::NAN; names.estimates.len()],
+                diagnostics: vec![f64::NAN; names.diagnostics.len()],
+                names: Arc::new(names),
+                ticks: 0,
+            })
+        }
 
-    /// The controller kind (`sync_pair`, `soft_rotary`, `fsbasmc`, `reference_pd`).
-    #[getter]
-    fn kind(&self) -> &str {
-        &self.kind
-    }
-    /// The control period [s].
-    #[getter]
-    fn period(&self) -> f64 {
-        self.period
-    }
-    /// Ticks run since construction or `reset()`.
-    #[getter]
-    fn ticks(&self) -> u64 {
-        self.ticks
-    }
-    /// Names of the measurements `update` takes, in order.
-    #[getter]
-    fn measurement_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        names_tuple(py, &self.names.measurements)
-    }
-    /// Names of the reference signals `update` takes, in order.
-    #[getter]
-    fn reference_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        names_tuple(py, &self.names.references)
-    }
-    /// Names of the commands, in the order of `ControlStep.commands`.
-    #[getter]
-    fn command_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        names_tuple(py, &self.names.commands)
-    }
-    /// Names of the parameter estimates.
-    #[getter]
-    fn estimate_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        names_tuple(py, &self.names.estimates)
-    }
-    /// Names of the diagnostics (the terms of the law).
-    #[getter]
-    fn diagnostic_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        names_tuple(py, &self.names.diagnostics)
-    }
+        /// The controller kind (`sync_pair`, `soft_rotary`, `fsbasmc`, `reference_pd`).
+        #[getter]
+        fn kind(&self) -> &str {
+            &self.kind
+        }
+        /// The control period [s].
+        #[getter]
+        fn period(&self) -> f64 {
+            self.period
+        }
+        /// Ticks run since construction or `reset()`.
+        #[getter]
+        fn ticks(&self) -> u64 {
+            self.ticks
+        }
 
-    /// The `[controller]` section in use (with `kind`), as a dict: paste it
-    /// into a scenario file, or pass parts of it as `overrides`.
-    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let t = toml::Table::try_from(&self.config)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        table_to_dict(py, &t)
-    }
+        /// The `[controller]` section in use (with `kind`), as a dict: paste it
+        /// into a scenario file, or pass parts of it as `overrides`.
+        fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+            let t = toml::Table::try_from(&self.config)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            table_to_dict(py, &t)
+        }
 
-    /// One control tick (see the class doc); returns a `ControlStep`.
-    fn update<'py>(
-        &mut self,
-        py: Python<'py>,
-        measurements: &Bound<'py, PyAny>,
-        reference: &Bound<'py, PyAny>,
-    ) -> PyResult<ControlStep> {
-        self.tick(py, measurements, reference)?;
-        Ok(ControlStep {
-            commands: self.commands.clone(),
-            estimates: self.estimates.clone(),
-            diagnostics: self.diagnostics.clone(),
-            names: Arc::clone(&self.names),
-        })
-    }
+        /// One control tick (see the class doc); returns a `ControlStep`.
+        fn update<'py>(
+            &mut self,
+            py: Python<'py>,
+            measurements: &Bound<'py, PyAny>,
+            reference: &Bound<'py, PyAny>,
+        ) -> PyResult<ControlStep> {
+            self.tick(py, measurements, reference)?;
+            Ok(ControlStep {
+                commands: self.commands.clone(),
+                estimates: self.estimates.clone(),
+                diagnostics: self.diagnostics.clone(),
+                names: Arc::clone(&self.names),
+            })
+        }
 
-    /// One control tick returning only the commands (a tuple, order
-    /// `command_names`); the fast path for a plant loop in Python.
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        measurements: &Bound<'py, PyAny>,
-        reference: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        self.tick(py, measurements, reference)?;
-        PyTuple::new(py, &self.commands)
-    }
+        /// One control tick returning only the commands (a tuple, order
+        /// `command_names`); the fast path for a plant loop in Python.
+        fn step<'py>(
+            &mut self,
+            py: Python<'py>,
+            measurements: &Bound<'py, PyAny>,
+            reference: &Bound<'py, PyAny>,
+        ) -> PyResult<Bound<'py, PyTuple>> {
+            self.tick(py, measurements, reference)?;
+            PyTuple::new(py, &self.commands)
+        }
 
-    /// Back to the initial state (the controller is rebuilt from its config).
-    fn reset(&mut self) -> PyResult<()> {
-        let (inner, _) = build(&self.config, self.period)?;
-        self.inner = inner;
-        self.ticks = 0;
-        self.meas.iter_mut().for_each(|m| *m = None);
-        self.commands.iter_mut().for_each(|c| *c = 0.0);
-        self.estimates.iter_mut().for_each(|c| *c = f64::NAN);
-        self.diagnostics.iter_mut().for_each(|c| *c = f64::NAN);
-        Ok(())
-    }
+        /// Back to the initial state (the controller is rebuilt from its config).
+        fn reset(&mut self) -> PyResult<()> {
+            let (inner, _) = build(&self.config, self.period)?;
+            self.inner = inner;
+            self.ticks = 0;
+            self.meas.iter_mut().for_each(|m| *m = None);
+            self.commands.iter_mut().for_each(|c| *c = 0.0);
+            self.estimates.iter_mut().for_each(|c| *c = f64::NAN);
+            self.diagnostics.iter_mut().for_each(|c| *c = f64::NAN);
+            Ok(())
+        }
 
-    fn __repr__(&self) -> String {
-        format!("Controller(kind={:?}, period={})", self.kind, self.period)
+        fn __repr__(&self) -> String {
+            format!("Controller(kind={:?}, period={})", self.kind, self.period)
+        }
+    }
+    names {
+        /// Names of the measurements `update` takes, in order.
+        measurement_names => measurements,
+        /// Names of the reference signals `update` takes, in order.
+        reference_names => references,
+        /// Names of the commands, in the order of `ControlStep.commands`.
+        command_names => commands,
+        /// Names of the parameter estimates.
+        estimate_names => estimates,
+        /// Names of the diagnostics (the terms of the law).
+        diagnostic_names => diagnostics,
     }
 }
 

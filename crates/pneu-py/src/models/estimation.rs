@@ -16,12 +16,6 @@ use pyo3::types::PyDict;
 /// Most parameters of a Python RLS or projection object.
 pub const MAX_PARAMS: usize = 6;
 
-pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<Rls>()?;
-    m.add_class::<Projection>()?;
-    Ok(())
-}
-
 /// A 2-D float64 array argument with `cols` columns, as row-major values
 /// and the row count (`TypeError` for a non-real dtype, `ValueError` for
 /// another shape).
@@ -141,6 +135,46 @@ macro_rules! by_size {
     };
 }
 
+/// The `#[pymethods]` block of an estimator class (fields `inner`, a sized
+/// enum, and `n`, its size): the items given, then the getters `n` and
+/// `estimate` (pyo3 reads the block before macros inside it expand).
+macro_rules! estimator_methods {
+    (impl $ty:ident { $($item:tt)* }) => {
+        #[pymethods]
+        impl $ty {
+            $($item)*
+
+            /// Number of parameters.
+            #[getter]
+            fn n(&self) -> usize {
+                self.n
+            }
+
+            /// The current estimate.
+            #[getter]
+            fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+                to_numpy(py, self.inner.estimate()).into_any()
+            }
+        }
+    };
+}
+
+/// The estimates after each of `k` steps as a (k, n) array: `steps` pushes
+/// `n` values per step into the vector it is given, with the GIL released.
+fn estimates_per_step<'py>(
+    py: Python<'py>,
+    k: usize,
+    n: usize,
+    steps: impl FnOnce(&mut Vec<f64>) + Send,
+) -> PyResult<Bound<'py, PyAny>> {
+    let out = py.detach(|| {
+        let mut out = Vec::with_capacity(k * n);
+        steps(&mut out);
+        out
+    });
+    rows_to_numpy(py, out, n)
+}
+
 fn check_size(n: usize, name: &str) -> PyResult<usize> {
     if (1..=MAX_PARAMS).contains(&n) {
         Ok(n)
@@ -179,7 +213,7 @@ pub struct Rls {
     n: usize,
 }
 
-#[pymethods]
+estimator_methods! {
 impl Rls {
     #[new]
     #[pyo3(signature = (theta0, theta_min, theta_max, *, p0 = None, p_max = None, lambda_ = 1.0,
@@ -249,18 +283,6 @@ impl Rls {
             inner: by_size!(RlsN, n, mk),
             n,
         })
-    }
-
-    /// Number of parameters.
-    #[getter]
-    fn n(&self) -> usize {
-        self.n
-    }
-
-    /// The current estimate.
-    #[getter]
-    fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        to_numpy(py, self.inner.estimate()).into_any()
     }
 
     /// The covariance P (n x n).
@@ -335,8 +357,7 @@ impl Rls {
         let ys: &[f64] = &ys;
         let n = this.n;
         let inner = &mut this.inner;
-        let out = py.detach(|| {
-            let mut out = Vec::with_capacity(k * n);
+        estimates_per_step(py, k, n, |out| {
             each!(RlsN, inner, |r| {
                 for (row, &yk) in rows.chunks_exact(n).zip(ys) {
                     let phi = sv(row);
@@ -346,16 +367,15 @@ impl Rls {
                     };
                     out.extend(r.estimate().iter().copied());
                 }
-            });
-            out
-        });
-        rows_to_numpy(py, out, n)
+            })
+        })
     }
 
     /// Back to theta0 and P0.
     fn reset(&mut self) {
         each!(RlsN, &mut self.inner, |r| r.reset());
     }
+}
 }
 
 impl Rls {
@@ -411,7 +431,7 @@ pub struct Projection {
     n: usize,
 }
 
-#[pymethods]
+estimator_methods! {
 impl Projection {
     #[new]
     #[pyo3(signature = (gamma, min, max, initial))]
@@ -463,18 +483,6 @@ impl Projection {
         })
     }
 
-    /// Number of parameters.
-    #[getter]
-    fn n(&self) -> usize {
-        self.n
-    }
-
-    /// The current estimate.
-    #[getter]
-    fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        to_numpy(py, self.inner.estimate()).into_any()
-    }
-
     /// One step of length `dt` [s] with the adaptation function `tau`;
     /// returns a dict: `estimate`, `rate` (projected Gamma tau), `active`
     /// (bounds that acted), `updated` (False: NaN tau or bad dt rejected).
@@ -508,17 +516,14 @@ impl Projection {
         let (rows, k) = f64_rows(tau, "tau", this.n)?;
         let n = this.n;
         let inner = &mut this.inner;
-        let out = py.detach(|| {
-            let mut out = Vec::with_capacity(k * n);
+        estimates_per_step(py, k, n, |out| {
             each!(ProjN, inner, |p| {
                 for row in rows.chunks_exact(n) {
                     p.update(&sv(row), dt);
                     out.extend(p.estimate().iter().copied());
                 }
-            });
-            out
-        });
-        rows_to_numpy(py, out, n)
+            })
+        })
     }
 
     /// Overwrites the estimate (clamped into the bounds).
@@ -532,4 +537,5 @@ impl Projection {
     fn reset(&mut self) {
         each!(ProjN, &mut self.inner, |p| p.reset());
     }
+}
 }

@@ -6,12 +6,6 @@ use crate::errors::config_error_in;
 use pneu_core::flow::{Iso6358 as CoreIso, Iso6358Config, Orifice as CoreOrifice, OrificeConfig};
 use pyo3::prelude::*;
 
-pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<Iso6358>()?;
-    m.add_class::<Orifice>()?;
-    Ok(())
-}
-
 /// ISO 6358 flow law (SOFT eq. 1): q = C rho0 sqrt(T0/T) p_up f(p_down/p_up).
 ///
 /// `f = 1` for ratios up to the critical ratio `b` (choked), the ISO 6358
@@ -37,29 +31,6 @@ pub struct Iso6358 {
 
 py_methods! {
     impl Iso6358 {
-        #[new]
-        #[pyo3(signature = (conductance, b, *, m = 0.5, laminar_ratio = 1.0, t_ref = 293.15, rho_ref = 1.185))]
-        fn new(
-            #[pyo3(from_py_with = crate::args::real_arg::conductance)] conductance: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::b)] b: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::m)] m: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::laminar_ratio)] laminar_ratio: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::t_ref)] t_ref: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::rho_ref)] rho_ref: f64,
-        ) -> PyResult<Self> {
-            let cfg = Iso6358Config {
-                conductance,
-                b,
-                m,
-                laminar_ratio,
-                t_ref,
-                rho_ref,
-            };
-            Ok(Self {
-                law: CoreIso::new(cfg).map_err(|e| config_error_in(&e, ""))?,
-            })
-        }
-
         fn __repr__(&self) -> String {
             let c = self.law.config();
             format!(
@@ -68,6 +39,10 @@ py_methods! {
             )
         }
     }
+    new(conductance, b; m = 0.5, laminar_ratio = 1.0, t_ref = 293.15, rho_ref = 1.185) => {
+        let cfg = Iso6358Config { conductance, b, m, laminar_ratio, t_ref, rho_ref };
+        Ok(Self { law: CoreIso::new(cfg).map_err(|e| config_error_in(&e, ""))? })
+    };
     getters(law) {
         /// Sonic conductance C [m^3/(s Pa)].
         conductance,
@@ -115,22 +90,6 @@ pub struct Orifice {
 
 py_methods! {
     impl Orifice {
-        #[new]
-        #[pyo3(signature = (a_e, c_q, b, *, lam = 1.0, gamma = 1.4, r_gas = 287.0))]
-        fn new(#[pyo3(from_py_with = crate::args::real_arg::a_e)] a_e: f64, #[pyo3(from_py_with = crate::args::real_arg::c_q)] c_q: f64, #[pyo3(from_py_with = crate::args::real_arg::b)] b: f64, #[pyo3(from_py_with = crate::args::real_arg::lam)] lam: f64, #[pyo3(from_py_with = crate::args::real_arg::gamma)] gamma: f64, #[pyo3(from_py_with = crate::args::real_arg::r_gas)] r_gas: f64) -> PyResult<Self> {
-            let cfg = OrificeConfig {
-                a_e,
-                c_q,
-                b,
-                lambda: lam,
-                gamma,
-                r_gas,
-            };
-            Ok(Self {
-                law: CoreOrifice::new(cfg).map_err(|e| config_error_in(&e, ""))?,
-            })
-        }
-
         /// The sonic value of C_m [sqrt(K) s/m] (0.040418 for air).
         #[getter]
         fn sonic_parameter(&self) -> f64 {
@@ -150,6 +109,10 @@ py_methods! {
             self.law.equivalent_conductance(rho_ref, t_ref)
         }
     }
+    new(a_e, c_q, b; lam = 1.0, gamma = 1.4, r_gas = 287.0) => {
+        let cfg = OrificeConfig { a_e, c_q, b, lambda: lam, gamma, r_gas };
+        Ok(Self { law: CoreOrifice::new(cfg).map_err(|e| config_error_in(&e, ""))? })
+    };
     map {
         /// The flow parameter C_m(ratio) [sqrt(K) s/m].
         fn flow_parameter(ratio) law => law.flow_parameter(ratio);

@@ -7,11 +7,6 @@ use pneu_core::friction::{Stribeck as CoreStribeck, StribeckConfig};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<Stribeck>()?;
-    Ok(())
-}
-
 /// Stribeck friction (SYNC eq. 2, correction C2: the exponent is squared so
 /// the law is odd in v):
 /// F(v) = [f_d + (f_s - f_d) exp(-(v/v_s)^2)] tanh(v/eta) + f_v v.
@@ -42,24 +37,6 @@ impl Stribeck {
 
 py_methods! {
     impl Stribeck {
-        #[new]
-        #[pyo3(signature = (f_d, f_s, v_s, eta, f_v))]
-        fn new(#[pyo3(from_py_with = crate::args::real_arg::f_d)] f_d: f64, #[pyo3(from_py_with = crate::args::real_arg::f_s)] f_s: f64, #[pyo3(from_py_with = crate::args::real_arg::v_s)] v_s: f64, #[pyo3(from_py_with = crate::args::real_arg::eta)] eta: f64, #[pyo3(from_py_with = crate::args::real_arg::f_v)] f_v: f64) -> PyResult<Self> {
-            Self::build(StribeckConfig {
-                f_d,
-                f_s,
-                v_s,
-                eta,
-                f_v,
-            })
-        }
-
-        /// The reference-cylinder benchmark (docs/reference-cylinder.md): (20 + 10 exp(-(v/0.01)^2)) tanh(v/1e-3) + 50 v.
-        #[staticmethod]
-        fn reference_cylinder() -> PyResult<Self> {
-            Self::build(StribeckConfig::reference_cylinder())
-        }
-
         /// The parameters as a dict (`f_d`, `f_s`, `v_s`, `eta`, `f_v`).
         fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
             let d = PyDict::new(py);
@@ -74,6 +51,11 @@ py_methods! {
                 c.f_d, c.f_s, c.v_s, c.eta, c.f_v
             )
         }
+    }
+    new(f_d, f_s, v_s, eta, f_v) => Self::build(StribeckConfig { f_d, f_s, v_s, eta, f_v });
+    presets(StribeckConfig<f64>) {
+        /// The reference-cylinder benchmark (docs/reference-cylinder.md): (20 + 10 exp(-(v/0.01)^2)) tanh(v/1e-3) + 50 v.
+        reference_cylinder,
     }
     getters(law) {
         /// Coulomb friction f_d [N].

@@ -29,11 +29,6 @@ use pyo3::types::PyDict;
 /// Most play (and deadzone) operators of a Python MPI model.
 pub const MAX_OPERATORS: usize = 32;
 
-pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<Mpi>()?;
-    Ok(())
-}
-
 /// The model at one capacity: forward model, inverse model (its own state).
 /// It lives inside the Python object (on the heap), so the size of the
 /// largest variant costs nothing per call; boxing would add an indirection.

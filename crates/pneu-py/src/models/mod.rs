@@ -26,13 +26,17 @@ pub mod valve;
 
 /// Adds the model classes and functions to the module `m`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    flow::register(m)?;
-    valve::register(m)?;
-    friction::register(m)?;
-    hysteresis::register(m)?;
-    estimation::register(m)?;
+    m.add_class::<flow::Iso6358>()?;
+    m.add_class::<flow::Orifice>()?;
+    m.add_class::<valve::ProportionalValve>()?;
+    m.add_class::<valve::PwmValve>()?;
+    m.add_class::<friction::Stribeck>()?;
+    m.add_class::<hysteresis::Mpi>()?;
+    m.add_class::<estimation::Rls>()?;
+    m.add_class::<estimation::Projection>()?;
     identify::register(m)?;
-    controllers::register(m)?;
+    m.add_class::<controllers::Controller>()?;
+    m.add_class::<controllers::ControlStep>()?;
     Ok(())
 }
 
@@ -264,6 +268,12 @@ pub(crate) use set_fields;
 /// before it expands macros inside it, so the generated methods are written
 /// here with it): the items given verbatim, then
 ///
+/// - `new(a, b; c = 1.0, ...) => body;`: the constructor over real
+///   arguments (`a`, `b` positional, `c` keyword-only with its default),
+///   each converted by its [`crate::args::real_arg`] rule, returning `body`
+///   (a `PyResult<Self>`);
+/// - `presets(Config) { /// doc \n name, ... }`: a static method per preset
+///   `Config::name()`, built by the class's `build`;
 /// - `getters(law) { /// doc \n field, ... }`: a float getter per field of
 ///   `self.law.config()`;
 /// - `map { /// doc \n fn name(a, b; temp: f64 = 293.15) law => body; }`: a
@@ -277,6 +287,8 @@ pub(crate) use set_fields;
 macro_rules! py_methods {
     (
         impl $ty:ident { $($item:tt)* }
+        $(new($($na:ident),+ $(; $($nk:ident = $ndef:tt),+)?) => $nbody:expr;)?
+        $(presets($pcfg:ty) { $($(#[doc = $pdoc:literal])* $p:ident),* $(,)? })?
         $(getters($gfield:ident) { $($(#[doc = $gdoc:literal])* $g:ident),* $(,)? })?
         $(map { $(
             $(#[doc = $mdoc:literal])*
@@ -291,6 +303,26 @@ macro_rules! py_methods {
     ) => {
         #[pymethods]
         impl $ty {
+            $(
+                #[new]
+                #[pyo3(signature = ($($na),+ $(, *, $($nk = $ndef),+)?))]
+                #[allow(clippy::too_many_arguments)]
+                fn new(
+                    $(#[pyo3(from_py_with = $crate::args::real_arg::$na)] $na: f64,)+
+                    $($(#[pyo3(from_py_with = $crate::args::real_arg::$nk)] $nk: f64,)+)?
+                ) -> PyResult<Self> {
+                    $nbody
+                }
+            )?
+
+            $($(
+                $(#[doc = $pdoc])*
+                #[staticmethod]
+                fn $p() -> PyResult<Self> {
+                    Self::build(<$pcfg>::$p())
+                }
+            )*)?
+
             $($item)*
 
             $($(

@@ -13,12 +13,6 @@ use pneu_core::valve::{
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<ProportionalValve>()?;
-    m.add_class::<PwmValve>()?;
-    Ok(())
-}
-
 /// Proportional spool valve (Festo MPYE class): spool X = k_v (u - u_neutral)
 /// with the command u saturated to [u_min, u_max]; each metering edge has
 /// the ISO 6358 conductance `conductance * min(|X|/x_max, 1) +
@@ -94,51 +88,6 @@ where
 
 py_methods! {
     impl ProportionalValve {
-        #[new]
-        #[pyo3(signature = (conductance, b, *, m = 0.5, laminar_ratio = 1.0, leak_conductance = 0.0,
-                            k_v = 2.0e-4, u_neutral = 5.0, u_min = 0.0, u_max = 10.0, x_max = 1.0e-3,
-                            tau = 0.0))]
-        #[allow(clippy::too_many_arguments)]
-        fn new(
-            #[pyo3(from_py_with = crate::args::real_arg::conductance)] conductance: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::b)] b: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::m)] m: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::laminar_ratio)] laminar_ratio: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::leak_conductance)] leak_conductance: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::k_v)] k_v: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::u_neutral)] u_neutral: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::u_min)] u_min: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::u_max)] u_max: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::x_max)] x_max: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::tau)] tau: f64,
-        ) -> PyResult<Self> {
-            Self::build(ProportionalValveConfig {
-                flow: Iso6358Config::with_conductance(conductance, b)
-                    .with_exponent(m)
-                    .with_laminar_ratio(laminar_ratio),
-                leak_conductance,
-                k_v,
-                u_neutral,
-                u_min,
-                u_max,
-                x_max,
-                tau,
-            })
-        }
-
-        /// Festo MPYE-5-1/8-HF class valve (2.6 l/(s bar) per edge, b = 0.4,
-        /// 0-10 V, neutral 5 V, 1 % leakage, 3 ms spool lag).
-        #[staticmethod]
-        fn mpye_5_1_8_hf() -> PyResult<Self> {
-            Self::build(ProportionalValveConfig::mpye_5_1_8_hf())
-        }
-
-        /// Festo MPYE-5-M5 class valve (0.4 l/(s bar), b = 0.3).
-        #[staticmethod]
-        fn mpye_5_m5() -> PyResult<Self> {
-            Self::build(ProportionalValveConfig::mpye_5_m5())
-        }
-
         /// The configuration as a dict (SI units, field names of the Rust config).
         fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
             let c = self.five_three.config();
@@ -197,6 +146,22 @@ py_methods! {
             )
         }
     }
+    new(conductance, b; m = 0.5, laminar_ratio = 1.0, leak_conductance = 0.0, k_v = 2.0e-4,
+        u_neutral = 5.0, u_min = 0.0, u_max = 10.0, x_max = 1.0e-3, tau = 0.0) => {
+        Self::build(ProportionalValveConfig {
+            flow: Iso6358Config::with_conductance(conductance, b)
+                .with_exponent(m)
+                .with_laminar_ratio(laminar_ratio),
+            leak_conductance, k_v, u_neutral, u_min, u_max, x_max, tau,
+        })
+    };
+    presets(ProportionalValveConfig<f64>) {
+        /// Festo MPYE-5-1/8-HF class valve (2.6 l/(s bar) per edge, b = 0.4,
+        /// 0-10 V, neutral 5 V, 1 % leakage, 3 ms spool lag).
+        mpye_5_1_8_hf,
+        /// Festo MPYE-5-M5 class valve (0.4 l/(s bar), b = 0.3).
+        mpye_5_m5,
+    }
     map {
         /// Spool position X [m] of command `u` [V] (saturated; NaN gives 0).
         fn spool(u) five_three => five_three.spool(u);
@@ -250,28 +215,6 @@ impl PwmValve {
 
 py_methods! {
     impl PwmValve {
-        #[new]
-        #[pyo3(signature = (k_c1, k_c0, b, *, m = 0.5, laminar_ratio = 1.0, t_ref = 293.15, rho_ref = 1.185))]
-        fn new(
-            #[pyo3(from_py_with = crate::args::real_arg::k_c1)] k_c1: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::k_c0)] k_c0: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::b)] b: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::m)] m: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::laminar_ratio)] laminar_ratio: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::t_ref)] t_ref: f64,
-            #[pyo3(from_py_with = crate::args::real_arg::rho_ref)] rho_ref: f64,
-        ) -> PyResult<Self> {
-            Self::build(PwmValveConfig {
-                k_c1,
-                k_c0,
-                b,
-                m,
-                laminar_ratio,
-                t_ref,
-                rho_ref,
-            })
-        }
-
         /// K_c1, K_c0 in l/(s bar) (converted to m^3/(s Pa)); m = 0.5, ISO 8778
         /// reference.
         #[staticmethod]
@@ -281,13 +224,6 @@ py_methods! {
                 PwmValveConfig::with_coefficients_l_per_s_bar(k_c1, k_c0, b)
                     .with_laminar_ratio(laminar_ratio),
             )
-        }
-
-        /// SOFT's MHJ10 valve: midpoints of the eq. 12 bounds read as
-        /// l/(s bar), b = 0.35, laminar region above 0.995.
-        #[staticmethod]
-        fn soft_paper() -> PyResult<Self> {
-            Self::build(PwmValveConfig::soft_paper())
         }
 
         /// The configuration as a dict (SI) with `k_c1_l_per_s_bar`,
@@ -306,6 +242,14 @@ py_methods! {
         fn dead_duty(&self) -> f64 {
             self.valve.dead_duty()
         }
+    }
+    new(k_c1, k_c0, b; m = 0.5, laminar_ratio = 1.0, t_ref = 293.15, rho_ref = 1.185) => {
+        Self::build(PwmValveConfig { k_c1, k_c0, b, m, laminar_ratio, t_ref, rho_ref })
+    };
+    presets(PwmValveConfig<f64>) {
+        /// SOFT's MHJ10 valve: midpoints of the eq. 12 bounds read as
+        /// l/(s bar), b = 0.35, laminar region above 0.995.
+        soft_paper,
     }
     map {
         /// Average conductance C(u) [m^3/(s Pa)] (u clamped to [0, 1]).
