@@ -71,19 +71,26 @@ use crate::num::At;
 use crate::num::Real;
 use nalgebra::SVector;
 
+/// Checks that `v` has at least one entry (`OutOfRange`) and that all are
+/// finite; returns the first.
+fn first_of_finite<T: Real, const K: usize>(
+    field: &'static str,
+    v: &SVector<T, K>,
+) -> Result<T, ConfigError> {
+    let mut first = None;
+    for x in v.iter() {
+        first.get_or_insert(finite(field, *x)?);
+    }
+    first.ok_or(ConfigError::new(field, ErrorKind::OutOfRange))
+}
+
 /// Checks a threshold vector: at least one entry, all finite, `t[0] == 0`,
 /// non-decreasing. Errors name `field` (the whole array).
 pub(crate) fn check_thresholds<T: Real, const K: usize>(
     field: &'static str,
     t: &SVector<T, K>,
 ) -> Result<(), ConfigError> {
-    if K == 0 {
-        return Err(ConfigError::new(field, ErrorKind::OutOfRange));
-    }
-    for i in 0..K {
-        finite(field, t[i])?;
-    }
-    if t[0] != T::zero() {
+    if first_of_finite(field, t)? != T::zero() {
         return Err(ConfigError::new(field, ErrorKind::OutOfRange));
     }
     for i in 1..K {
@@ -100,13 +107,7 @@ pub(crate) fn check_weights<T: Real, const K: usize>(
     field: &'static str,
     w: &SVector<T, K>,
 ) -> Result<(), ConfigError> {
-    if K == 0 {
-        return Err(ConfigError::new(field, ErrorKind::OutOfRange));
-    }
-    for i in 0..K {
-        finite(field, w[i])?;
-    }
-    positive(field, w[0])?;
+    positive(field, first_of_finite(field, w)?)?;
     let mut cum = T::zero();
     for i in 0..K {
         cum += w[i];

@@ -2,8 +2,12 @@ extern crate std;
 use super::*;
 use crate::chamber::Polytropic;
 use crate::consts::P_ATM;
+use crate::control::arc_motion::test_plant::{
+    assert_error_at, assert_hold_then_latch, hostile_ticks, measurement, p_bd,
+};
 use crate::error::ErrorKind;
 use crate::trajectory::{SmoothStep, SmoothStepConfig, Trajectory};
+use pneu_testkit::refusals;
 use proptest::prelude::*;
 use std::vec::Vec;
 
@@ -80,10 +84,6 @@ impl<T: Real> ChamberSim<T> {
             p_s: self.p_s,
         }
     }
-}
-
-fn p_bd<T: Real>() -> PressureReference<T> {
-    PressureReference::constant_gauge(T::of(2.0e5), T::of(P_ATM))
 }
 
 /// Runs the pressure loop at 1 kHz for `duration` s; returns (t, z) per
@@ -232,55 +232,26 @@ fn flow_coefficient_is_used_by_the_inversion() {
     assert_eq!(ctl.flow_coefficient(), 0.5);
 }
 
-fn err_at(c: ArcPressureConfig<f64>, path: &str, kind: ErrorKind) {
-    let e = ArcPressure::new(c).unwrap_err();
-    assert!(e.is_at(path), "{e} is not at {path}");
-    assert_eq!(e.kind, kind, "{e}");
-}
-
 #[test]
 fn config_errors_name_the_field() {
     let ok = ArcPressureConfig::<f64>::sync_paper();
     assert!(ArcPressure::new(ok).is_ok());
-    let mut c = ok;
-    c.gains.k = -1.0;
-    err_at(c, "gains.k", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.gains.eps = 0.0;
-    err_at(c, "gains.eps", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.gains.h = -1.0;
-    err_at(c, "gains.h", ErrorKind::Negative);
-    let mut c = ok;
-    c.adaptation.max = -2.0e5;
-    err_at(c, "adaptation.min", ErrorKind::BoundsReversed);
-    let mut c = ok;
-    c.valve.u_neutral = 12.0;
-    err_at(c, "valve.u_neutral", ErrorKind::OutOfRange);
-    let mut c = ok;
-    c.gas.temperature = f64::NAN;
-    err_at(c, "gas.temperature", ErrorKind::NotFinite);
-    let mut c = ok;
-    c.cylinder.area = 0.0;
-    err_at(c, "cylinder.area", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.c_q_min = 0.0;
-    err_at(c, "c_q_min", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.c_q_initial = 3.0;
-    err_at(c, "c_q_initial", ErrorKind::OutOfRange);
-    let mut c = ok;
-    c.limits.p_max = f64::INFINITY;
-    err_at(c, "limits.p_max", ErrorKind::NotFinite);
-    let mut c = ok;
-    c.limits.position_margin = -0.1;
-    err_at(c, "limits.position_margin", ErrorKind::Negative);
-    let mut c = ok;
-    c.p_atm = 0.0;
-    err_at(c, "p_atm", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.safe_command = -0.5;
-    err_at(c, "safe_command", ErrorKind::OutOfRange);
+    let err_at = |c, path, kind| assert_error_at(ArcPressure::new(c), path, kind);
+    refusals! { ok, |c| err_at;
+        c.gains.k = -1.0 => "gains.k", ErrorKind::NotPositive;
+        c.gains.eps = 0.0 => "gains.eps", ErrorKind::NotPositive;
+        c.gains.h = -1.0 => "gains.h", ErrorKind::Negative;
+        c.adaptation.max = -2.0e5 => "adaptation.min", ErrorKind::BoundsReversed;
+        c.valve.u_neutral = 12.0 => "valve.u_neutral", ErrorKind::OutOfRange;
+        c.gas.temperature = f64::NAN => "gas.temperature", ErrorKind::NotFinite;
+        c.cylinder.area = 0.0 => "cylinder.area", ErrorKind::NotPositive;
+        c.c_q_min = 0.0 => "c_q_min", ErrorKind::NotPositive;
+        c.c_q_initial = 3.0 => "c_q_initial", ErrorKind::OutOfRange;
+        c.limits.p_max = f64::INFINITY => "limits.p_max", ErrorKind::NotFinite;
+        c.limits.position_margin = -0.1 => "limits.position_margin", ErrorKind::Negative;
+        c.p_atm = 0.0 => "p_atm", ErrorKind::NotPositive;
+        c.safe_command = -0.5 => "safe_command", ErrorKind::OutOfRange;
+    }
 }
 
 /// The tick's terms recomputed from the module docs' formulas, for
@@ -405,8 +376,18 @@ fn leak_aware_split_is_continuous_and_reduces_to_the_plain_split() {
     }
 }
 
-#[test]
-fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
+/// The paper's controller after `ticks` ticks with the piston at 0.2 m
+/// (moving) and p_b `dp` above the counter-pressure reference, with its
+/// config, the reference and the measurement.
+fn warmed_up(
+    dp: f64,
+    ticks: usize,
+) -> (
+    ArcPressureConfig<f64>,
+    ArcPressure<f64>,
+    PressureReference<f64>,
+    CylinderMeasurement<f64>,
+) {
     let cfg = ArcPressureConfig::<f64>::sync_paper();
     let mut ctl = ArcPressure::new(cfg).unwrap();
     let r = p_bd::<f64>();
@@ -414,35 +395,24 @@ fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
         x: 0.2,
         v: 0.1,
         p_a: 4.0e5,
-        p_b: r.p + 800.0,
+        p_b: r.p + dp,
         p_s: 6.0e5,
     };
-    for _ in 0..20 {
+    for _ in 0..ticks {
         ctl.update(&meas, &r, 1e-3);
     }
-    let (d, last) = (ctl.disturbance_estimate(), ctl.last_command());
-    let o1 = ctl.update(
-        &CylinderMeasurement {
-            p_b: f64::NAN,
-            ..meas
-        },
-        &r,
-        1e-3,
-    );
-    assert_eq!(o1.command, last);
-    assert!(o1
-        .diag
-        .flags
-        .contains(FaultFlags::BAD_INPUT | FaultFlags::BAD_MEASUREMENT));
-    let o2 = ctl.update(&meas, &r, 0.0);
-    assert_eq!(o2.command, last);
-    assert!(o2.diag.flags.contains(FaultFlags::BAD_PERIOD));
-    let o3 = ctl.update(&meas, &r, f64::NAN);
-    assert!(o3
-        .diag
-        .flags
-        .contains(FaultFlags::BAD_PERIOD | FaultFlags::LATCHED));
-    assert_eq!(o3.command, cfg.safe_command);
+    (cfg, ctl, r, meas)
+}
+
+#[test]
+fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
+    let (cfg, mut ctl, r, meas) = warmed_up(800.0, 20);
+    let d = ctl.disturbance_estimate();
+    let nan_p_b = CylinderMeasurement {
+        p_b: f64::NAN,
+        ..meas
+    };
+    assert_hold_then_latch!(ctl, nan_p_b, meas, r, cfg.safe_command);
     for (m, rr, corr, flag) in [
         (
             CylinderMeasurement { x: -1.0, ..meas },
@@ -508,19 +478,7 @@ fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
 
 #[test]
 fn retuning_keeps_the_state_and_reset_restores_it() {
-    let cfg = ArcPressureConfig::<f64>::sync_paper();
-    let mut ctl = ArcPressure::new(cfg).unwrap();
-    let r = p_bd::<f64>();
-    let meas = CylinderMeasurement {
-        x: 0.2,
-        v: 0.1,
-        p_a: 4.0e5,
-        p_b: r.p + 800.0,
-        p_s: 6.0e5,
-    };
-    for _ in 0..20 {
-        ctl.update(&meas, &r, 1e-3);
-    }
+    let (cfg, mut ctl, r, meas) = warmed_up(800.0, 20);
     ctl.set_flow_coefficient(1.2);
     let mut same = ctl;
     same.set_config(cfg).unwrap();
@@ -552,16 +510,7 @@ fn retuning_keeps_the_state_and_reset_restores_it() {
 
 #[test]
 fn command_correction_is_added_before_the_limits() {
-    let cfg = ArcPressureConfig::<f64>::sync_paper();
-    let ctl = ArcPressure::new(cfg).unwrap();
-    let r = p_bd::<f64>();
-    let meas = CylinderMeasurement {
-        x: 0.2,
-        v: 0.1,
-        p_a: 4.0e5,
-        p_b: r.p + 300.0,
-        p_s: 6.0e5,
-    };
+    let (_, ctl, r, meas) = warmed_up(300.0, 0);
     let base = { ctl }.update(&meas, &r, 1e-3);
     let u0 = base.diag.valve.inverse;
     for (corr, expect, sat) in [
@@ -597,26 +546,14 @@ fn command_correction_is_added_before_the_limits() {
     assert_eq!((o.command, o.saturation), (10.0, Saturation::High));
 }
 
-fn any_f64() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        3 => -1.0f64..1.0,
-        3 => 0.0f64..8.0e5,
-        1 => prop::num::f64::ANY,
-        1 => Just(f64::NAN),
-        1 => Just(0.0),
-    ]
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
     #[test]
-    fn update_never_panics_and_commands_stay_in_limits(
-        ticks in proptest::collection::vec(proptest::array::uniform9(any_f64()), 1..40)
-    ) {
+    fn update_never_panics_and_commands_stay_in_limits(ticks in hostile_ticks::<9>()) {
         let cfg = ArcPressureConfig::<f64>::sync_paper();
         let mut ctl = ArcPressure::new(cfg).unwrap();
         for t in ticks {
-            let meas = CylinderMeasurement { x: t[0], v: t[1], p_a: t[2], p_b: t[3], p_s: t[4] };
+            let meas = measurement(&t);
             let r = PressureReference { p: t[5], rate: t[6] };
             let o = ctl.update_with_correction(&meas, &r, t[7].abs() * 1e-2, t[8]);
             prop_assert!(o.command.is_finite() && (0.0..=10.0).contains(&o.command));

@@ -1,5 +1,6 @@
 extern crate std;
 use super::*;
+use crate::volume::tests::{covariance_ok, period, tof_sample};
 use crate::volume::K_L1_SOFT;
 use pneu_testkit::XorShift64Star;
 use proptest::prelude::*;
@@ -12,15 +13,8 @@ fn preset() -> FusedVolumeConfig<f64> {
 }
 
 fn psd_ok(e: &FusedVolumeEstimator<f64>) -> bool {
-    let c = e.config;
-    e.p11.is_finite()
-        && e.p12.is_finite()
-        && e.p22.is_finite()
-        && e.p11 >= 0.0
-        && e.p22 >= 0.0
-        && e.p11 <= c.var_max_offset
-        && e.p22 <= c.var_max_gain
-        && e.p12 * e.p12 <= e.p11 * e.p22 * (1.0 + 1e-12)
+    let max = (e.config.var_max_offset, e.config.var_max_gain);
+    covariance_ok(e.p11, e.p12, e.p22, max)
 }
 
 /// A 0.25 Hz, 20..80 deg rotation at 1 kHz and a 30 Hz ToF that sees
@@ -219,12 +213,7 @@ proptest! {
     #[test]
     fn invariants_hold_for_any_input_sequence(
         steps in proptest::collection::vec(
-            (prop_oneof![
-                4 => 1e-5f64..0.1,
-                1 => Just(f64::NAN),
-                1 => Just(-1.0),
-                1 => 1.0f64..1e6,
-            ],
+            (period(),
             prop_oneof![
                 6 => -1.0f64..3.0,
                 1 => Just(f64::NAN),
@@ -235,13 +224,8 @@ proptest! {
                 1 => Just(f64::INFINITY),
                 1 => -1e9f64..1e9,
             ],
-            prop_oneof![
-                2 => Just(None),
-                6 => (0.07f64..0.17).prop_map(Some),
-                2 => Just(Some(0.1)),
-                1 => Just(Some(f64::NAN)),
-                1 => (-1e3f64..1e3).prop_map(Some),
-            ]),
+            // As often stuck at 0.1 m as missing.
+            prop_oneof![10 => tof_sample(), 2 => Just(Some(0.1))]),
             1..400),
         q in 0.0f64..1.0,
         gate in 0.5f64..50.0,
