@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Embedded footprint of the firmware example (firmware/): builds it for
-# thumbv7em-none-eabihf in the release profiles (`release`: opt-level 2 for
-# the construction, "z" for the per-tick code, see firmware/Cargo.toml; the
+# thumbv7em-none-eabihf in the release profiles (`release`: opt-level "z"
+# for pneu-fw-replay, where the controllers are built and ticked, 2 for the
+# firmware crate and the link-time optimisation, see firmware/Cargo.toml; the
 # whole build at "s" and at "z"; fat LTO, one codegen unit), measures the
 # ELF sections with llvm-size, checks with llvm-nm that no double-precision
 # soft-float routine is linked, runs it under QEMU mps2-an386 for the
@@ -37,7 +38,7 @@ cd "$root"
 rows=""
 for p in release release-s release-z; do
   elf="firmware/target/thumbv7em-none-eabihf/$p/pneu-firmware"
-  case $p in release) lvl='2, per-tick code "z"' ;; release-s) lvl='"s"' ;; release-z) lvl='"z"' ;; esac
+  case $p in release) lvl='2, controllers "z"' ;; release-s) lvl='"s"' ;; release-z) lvl='"z"' ;; esac
   text=$(section "$elf" .text)
   f64=$("$nm" "$elf" | awk '{ print $NF }' | sed -E 's/17h[0-9a-f]{16}E$//' | grep -Ec "$f64_re" || true)
   rows+="| \`$p\` (opt-level $lvl) | $text ($(awk -v t="$text" 'BEGIN { printf "%.1f", t / 1024 }') KiB) | $(section "$elf" .rodata) | $(section "$elf" .data) | $(section "$elf" .bss) | $(section "$elf" .vector_table) | $f64 |"$'\n'
@@ -49,7 +50,7 @@ out=$(timeout 300 qemu-system-arm -machine mps2-an386 -cpu cortex-m4 \
 sizes=$(grep '^size ' <<<"$out" | awk '{ printf "| `%s` | %s |\n", $2, $3 }')
 hash=$(grep '^hash ' <<<"$out" | awk '{ print $2 }')
 trace_bytes=$(stat -c %s firmware/trace.bin)
-top=$("$nm" --size-sort -S -C --radix=d "$elf" | awk '$3 ~ /[tT]/' | tail -n 8 | tac \
+top=$("$nm" --size-sort -S -C --radix=d "$elf" | awk '$3 ~ /[tT]/' | tail -n 10 | tac \
   | awk '{ s = $2 + 0; $1 = ""; $2 = ""; $3 = ""; sub(/^ +/, ""); sub(/::h[0-9a-f]+$/, ""); gsub(/\$LT\$/, "<"); gsub(/\$GT\$/, ">"); gsub(/\$C\$/, ","); gsub(/\$u20\$/, " "); printf "| `%s` | %d |\n", $0, s }')
 
 section_md=$(cat <<MD
@@ -78,20 +79,25 @@ counts linked double-precision soft-float symbols (\`__aeabi_d*\`,
 |---|---|---|---|---|---|---|
 ${rows%$'\n'}
 
-Target: \`.text\` <= 52 KiB (53 248 bytes) with both controllers;
+The firmware is the \`pneu-firmware\` binary (\`firmware/src/main.rs\`):
+the three controllers, their commands-only ticks, the trace parsing and
+the semihosting output. The per-tick cost harness \`pneu-cost\` (every
+controller, full and commands-only, for \`scripts/m4_cost.py\`) is a
+separate binary of the same crate and is not part of this footprint.
+
+Target: \`.text\` <= 46 KiB (47 104 bytes) with the three controllers;
 \`tests/firmware_qemu.rs\` fails the \`release\` build above it. The
-\`release\` profile compiles the firmware crate, where the controllers'
-construction from their presets is instantiated (\`pneu_fw_replay::run\`
-and \`Replay::new\` are \`#[inline]\`), at opt-level 2, and
-\`pneu-fw-replay\`, where the per-tick updates are (\`Replay::step\`), at
-"z": each part is smallest at that level (see \`firmware/Cargo.toml\`); the
-commands are the same bits at every level. The firmware's own
-functions (\`Reset\`, \`Out::write\`, the panic handler) take under 0.5
-KiB; \`__cortex_m_rt_main\` holds, inlined, the trace parsing, the
-semihosting output and the construction and validation of the three
-controllers (with the \`*Config::validate\`, \`Pi::build\`,
-\`Iso6358::new\` it calls); the rest is the per-tick laws and
-\`libm\`'s \`powf\`, \`expm1f\`, \`sqrtf\`.
+\`release\` profile compiles \`pneu-fw-replay\`, where the controllers
+are built (\`new_soft\`, \`new_motion\`, \`new_pressure\`, one
+never-inlined function each) and ticked (\`Replay::step\`), at opt-level
+"z", and the firmware crate, whose level also drives the link-time
+optimisation, at 2 (see \`firmware/Cargo.toml\`); the commands are the same
+bits at every level. The \`new_*\` functions hold the presets, the
+validation and the derived state (with the \`*Config::validate\`,
+\`Pi::build\`, \`Iso6358::new\` they call); \`Replay::step\` holds the
+three commands-only laws, with \`StateVariableFilter::update\`,
+\`Shape::ellipse\` (\`libm\`'s \`powf\` inlined), \`expm1f\`, \`sqrtf\`
+out of line; \`__cortex_m_rt_main\` the semihosting output.
 
 \`core::mem::size_of\` on the target (f32; the controllers hold their
 validated config, so state = struct - config approximately):
@@ -100,9 +106,7 @@ validated config, so state = struct - config approximately):
 |---|---|
 $sizes
 
-Largest functions of the \`release\` build (\`llvm-nm --size-sort\`; with
-LTO \`__cortex_m_rt_main\` inlines the trace parsing and the three
-controllers' construction, \`Replay::step\` their updates):
+Largest functions of the \`release\` build (\`llvm-nm --size-sort\`):
 
 | function | bytes |
 |---|---|

@@ -6,7 +6,7 @@
 //!
 //! Also checks the ELF: no double-precision soft-float routine is linked
 //! (every f64 operation on this FPU-single target would call one), and the
-//! `.text` of the release build stays within the issue's 48 KiB target.
+//! `.text` of the release build of `pneu-firmware` stays within its budget.
 //!
 //! Needs `qemu-system-arm` (scripts/test.sh installs it) and the
 //! thumbv7em-none-eabihf target (scripts/test.sh adds it); fails, with the
@@ -19,10 +19,10 @@ use std::time::{Duration, Instant};
 
 const QEMU: &str = "qemu-system-arm";
 const TICKS: usize = 2000;
-/// Bound on `.text` of the release build [bytes]: 52 KiB with both
-/// controllers, the soft rotary's encoder-fused volume estimate included
-/// (BENCHMARKS.md "Embedded footprint" has the measured size).
-const TEXT_BUDGET: u64 = 52 * 1024;
+/// Bound on `.text` of the release build of `pneu-firmware` [bytes]: 46 KiB
+/// with the three controllers' commands-only ticks (BENCHMARKS.md "Embedded
+/// footprint" has the measured size).
+const TEXT_BUDGET: u64 = 46 * 1024;
 
 fn firmware_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("firmware")

@@ -64,23 +64,24 @@ pub struct Replay {
 impl Replay {
     /// The controllers at rest with their seed presets (module doc).
     ///
-    /// `#[inline]`, like [`run`]: compiled in the calling crate, at its
-    /// opt-level (the firmware builds this crate at "z" for the per-tick
-    /// code and the construction at 2, see `firmware/Cargo.toml`).
-    #[inline]
+    /// Each controller is built in its own never-inlined function, compiled
+    /// in this crate (opt-level "z", see `firmware/Cargo.toml`): built side
+    /// by side in one function, the three `Result`s and their configs share
+    /// one stack frame of over 12 KB whose moves (`add.w` to reach the far
+    /// offsets, `ldm`/`stm` copies) took 4 KB more `.text`.
+    #[inline(never)]
     pub fn new() -> Result<Self, ConfigError> {
         Ok(Self {
-            soft: SoftRotary::new(SoftRotaryConfig::soft_paper())?,
-            motion: ArcMotion::new(ArcMotionConfig::sync_paper())?,
-            pressure: ArcPressure::new(ArcPressureConfig::sync_paper())?,
+            soft: new_soft()?,
+            motion: new_motion()?,
+            pressure: new_pressure()?,
         })
     }
 
     /// One tick of period `dt` [s], through the controllers' commands-only
     /// entry points (`update_commands`: the same commands and state as
-    /// `update`, without the diagnostics). Never inlined, so that the
-    /// controllers' updates are compiled in this crate (at its opt-level)
-    /// even when [`run`] is inlined into the caller.
+    /// `update`, without the diagnostics). Never inlined: the controllers'
+    /// updates are compiled once, in this crate, at its opt-level.
     #[inline(never)]
     pub fn step(&mut self, t: &Tick, dt: f32) -> Commands {
         let s = self.soft.update_commands(
@@ -147,6 +148,25 @@ impl Replay {
             self.pressure.disturbance_estimate(),
         ]
     }
+}
+
+/// The soft rotary ARC with [`SoftRotaryConfig::soft_paper`] (see
+/// [`Replay::new`] for why it is not inlined).
+#[inline(never)]
+fn new_soft() -> Result<SoftRotary<f32>, ConfigError> {
+    SoftRotary::new(SoftRotaryConfig::soft_paper())
+}
+
+/// The ARC motion controller with [`ArcMotionConfig::sync_paper`].
+#[inline(never)]
+fn new_motion() -> Result<ArcMotion<f32>, ConfigError> {
+    ArcMotion::new(ArcMotionConfig::sync_paper())
+}
+
+/// The ARC pressure controller with [`ArcPressureConfig::sync_paper`].
+#[inline(never)]
+fn new_pressure() -> Result<ArcPressure<f32>, ConfigError> {
+    ArcPressure::new(ArcPressureConfig::sync_paper())
 }
 
 /// `core::mem::size_of` of the controllers and their configs in f32 on the
@@ -273,10 +293,9 @@ pub fn write_sizes(out: &mut dyn FnMut(&[u8])) {
 /// hash HHHHHHHHHHHHHHHH
 /// ```
 ///
-/// `#[inline]`: the trace parsing and the construction are compiled in the
-/// caller's crate; the tick loop is not (it is a separate, never inlined
-/// function of this crate).
-#[inline]
+/// Never inlined: the trace parsing, the construction ([`Replay::new`]) and
+/// the tick loop are compiled in this crate, at its opt-level.
+#[inline(never)]
 pub fn run(trace: &[u8], out: &mut dyn FnMut(&[u8])) -> Result<Summary, RunError> {
     let trace = Trace::parse(trace).map_err(RunError::Trace)?;
     let mut replay = Replay::new().map_err(RunError::Config)?;
