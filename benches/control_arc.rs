@@ -213,9 +213,31 @@ fn bench_parts(c: &mut Criterion, data: &[Tick]) {
     });
 }
 
+/// The pair through the commands-only `update_commands` (the same commands
+/// and state as `update`, without the diagnostics).
+fn bench_pair_commands(c: &mut Criterion, data: &[Tick]) {
+    let mut motion = ArcMotion::new(ArcMotionConfig::<f64>::sync_paper()).unwrap();
+    let mut pressure = ArcPressure::new(ArcPressureConfig::<f64>::sync_paper()).unwrap();
+    let mut i = 0;
+    c.bench_function("control_arc/motion+pressure commands-only f64", |b| {
+        b.iter(|| {
+            let (meas, reference) = &data[i & (SAMPLES - 1)];
+            i += 1;
+            let m = motion.update_commands(black_box(meas), black_box(reference), black_box(DT));
+            let p = pressure.update_commands(
+                black_box(meas),
+                black_box(&reference.counter),
+                black_box(DT),
+            );
+            black_box((m, p));
+        })
+    });
+}
+
 fn bench(c: &mut Criterion) {
     let data = record();
     bench_pair::<f64>(c, "control_arc/motion+pressure f64", &data);
+    bench_pair_commands(c, &data);
     bench_pair::<f32>(c, "control_arc/motion+pressure f32", &data);
     bench_parts(c, &data);
 }

@@ -47,8 +47,27 @@ fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     });
 }
 
+/// The same ticks through the commands-only `update_commands` (the same
+/// commands and state as `update`, without the diagnostics), f64.
+fn bench_commands(c: &mut Criterion) {
+    let data = inputs::<f64>();
+    let mut ctl = Fsbasmc::<f64, 5>::new(FsbasmcConfig::<f64>::vert_paper()).unwrap();
+    let mut i = 0;
+    c.bench_function("fsbasmc_h5_tick_commands_only_f64", |b| {
+        b.iter(|| {
+            i = (i + 1) % SAMPLES;
+            if i == 0 {
+                ctl.reset();
+            }
+            let (m, r) = &data[i];
+            black_box(ctl.update_commands(black_box(m), black_box(r), black_box(1.0e-3)))
+        })
+    });
+}
+
 fn fsbasmc(c: &mut Criterion) {
     bench_type::<f64>(c, "f64");
+    bench_commands(c);
     bench_type::<f32>(c, "f32");
 }
 

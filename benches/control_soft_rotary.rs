@@ -73,8 +73,28 @@ fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     });
 }
 
+/// The same ticks through the commands-only `update_commands` (the same
+/// commands and state as `update`, without the diagnostics), f64.
+fn bench_commands(c: &mut Criterion) {
+    let inp = inputs::<f64>();
+    let mut ctrl = SoftRotary::new(SoftRotaryConfig::<f64>::soft_paper()).unwrap();
+    let mut i = 0usize;
+    c.bench_function("soft_rotary tick commands-only f64", |b| {
+        b.iter(|| {
+            let k = i % N;
+            i += 1;
+            black_box(ctrl.update_commands(
+                black_box(&inp.meas[k]),
+                black_box(&inp.refs[k]),
+                black_box(1e-3),
+            ))
+        })
+    });
+}
+
 fn soft_rotary(c: &mut Criterion) {
     bench_type::<f64>(c, "f64");
+    bench_commands(c);
     bench_type::<f32>(c, "f32");
 }
 

@@ -78,8 +78,24 @@ fn bench_one<T: Real>(c: &mut Criterion, name: &str) {
     });
 }
 
+/// The same ticks through the commands-only `update_commands` (the same
+/// commands and state as `update`, without the diagnostics), f64.
+fn bench_commands(c: &mut Criterion) {
+    let ticks = inputs::<f64>();
+    let mut pair = SyncPair::new(SyncPairConfig::<f64>::sync_paper()).unwrap();
+    let mut k = 0usize;
+    c.bench_function("sync_pair_tick_commands_only_f64", |b| {
+        b.iter(|| {
+            let (meas, r) = &ticks[k % SAMPLES];
+            k += 1;
+            black_box(pair.update_commands(black_box(meas), black_box(r), 1e-3));
+        })
+    });
+}
+
 fn benches(c: &mut Criterion) {
     bench_one::<f64>(c, "f64");
+    bench_commands(c);
     bench_one::<f32>(c, "f32");
 }
 
