@@ -24,7 +24,7 @@
 //! it is this law with `ki' = ki T` and no derivative filter.
 
 use crate::control::fault::{all_finite, period_ok, FaultConfig, FaultFlags, FaultGuard, Guarded};
-use crate::error::{bounds, finite, in_closed, non_negative, positive, ConfigError, InSection};
+use crate::error::{check_fields, in_closed, ConfigError, InSection};
 use crate::filter::{LowPass1, LowPass1Config};
 use crate::num::{clamp_or, Real};
 
@@ -49,11 +49,11 @@ pub struct PidConfig<T> {
 impl<T: Real> PidConfig<T> {
     /// Checks every field; the error names it.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        non_negative("kp", self.kp)?;
-        non_negative("ki", self.ki)?;
-        non_negative("kd", self.kd)?;
-        positive("derivative_cutoff_hz", self.derivative_cutoff_hz)?;
-        bounds("out_min", self.out_min, "out_max", self.out_max)?;
+        check_fields!(self;
+            non_negative: kp, ki, kd;
+            positive: derivative_cutoff_hz;
+            bounds: out_min..out_max;
+        );
         Ok(())
     }
 }
@@ -320,8 +320,7 @@ impl<T: Real> PidPosition<T> {
         let (lo, hi) = (config.pid.out_min, config.pid.out_max);
         in_closed("offset", config.offset, lo, hi)?;
         in_closed("safe_command", config.safe_command, lo, hi)?;
-        bounds("x_min", config.x_min, "x_max", config.x_max)?;
-        finite("x_min", config.x_min)?;
+        check_fields!(config; bounds: x_min..x_max; finite: x_min);
         config.fault.validate()
     }
 
@@ -359,30 +358,14 @@ impl<T: Real> PidPosition<T> {
         self.guard.reset();
     }
 
-    /// One tick.
-    pub fn update(
-        &mut self,
-        meas: &PositionMeasurement<T>,
-        reference: &PositionReference<T>,
-        dt: T,
-    ) -> PidPositionOutput<T> {
-        self.tick(meas, reference, dt)
-    }
-
-    /// [`update`](Self::update) returning only the command and the fault
-    /// flags: the same law, state updates and fault handling (the same
-    /// bits), with the PID terms not returned (for firmware loops).
-    pub fn update_commands(
-        &mut self,
-        meas: &PositionMeasurement<T>,
-        reference: &PositionReference<T>,
-        dt: T,
-    ) -> Guarded<T, 1> {
-        let out = self.tick(meas, reference, dt);
-        Guarded {
-            command: [out.command],
-            flags: out.flags,
-        }
+    crate::control::entry::entry_points! {
+        /// One tick.
+        fn update(PositionMeasurement<T>, PositionReference<T>) -> PidPositionOutput<T>;
+        /// [`update`](Self::update) returning only the command and the fault
+        /// flags: the same law, state updates and fault handling (the same
+        /// bits), with the PID terms not returned (for firmware loops).
+        fn update_commands(|out| Guarded { command: [out.command], flags: out.flags })
+            -> Guarded<T, 1>;
     }
 
     /// One tick, inlined into both entry points.
