@@ -48,12 +48,20 @@ fn narrowed(min: f64, max: f64, keep: f64, a: f64, b: f64) -> (f64, f64) {
     (min + (keep - min) * a, max - (max - keep) * b)
 }
 
-fn inside<T: Real>(u: T, lo: T, hi: T) -> bool {
-    u.is_finite() && lo <= u && u <= hi
+/// Moves the limits `[lo, hi]` (the preset's) in by [`narrowed`].
+fn narrow<T: Real>(lo: &mut T, hi: &mut T, keep: T, a: f64, b: f64) {
+    let (l, h) = narrowed(lo.to_f64(), hi.to_f64(), keep.to_f64(), a, b);
+    (*lo, *hi) = (t(l), t(h));
 }
 
 fn t<T: Real>(x: f64) -> T {
     T::of(x)
+}
+
+/// The phase of a good tick, or `None` for a bad one: the phase and
+/// whether the measurement is NaN.
+fn phase_or_bad(phase: Option<f64>) -> (f64, bool) {
+    phase.map_or((0.5, true), |p| (p, false))
 }
 
 fn cylinder<T: Real>(phase: f64, bad: bool) -> CylinderMeasurement<T> {
@@ -82,293 +90,184 @@ fn motion_ref<T: Real>(phase: f64) -> ArcMotionReference<T> {
     }
 }
 
-fn arc_pressure<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = ArcPressureConfig::<T>::sync_paper();
-    let mut c = ArcPressure::new(preset).unwrap();
-    for &op in ops {
-        let out = match op {
-            Op::Retune(a, b) => {
-                let v = preset.valve;
-                let (lo, hi) = narrowed(
-                    v.u_min.to_f64(),
-                    v.u_max.to_f64(),
-                    preset.safe_command.to_f64(),
-                    a,
-                    b,
-                );
-                let mut k = preset;
-                (k.valve.u_min, k.valve.u_max) = (t(lo), t(hi));
-                let _ = c.set_config(k);
-                continue;
-            }
-            Op::Good(p) => c.update(
-                &cylinder(p, false),
-                &PressureReference {
-                    p: t(2.0e5 + 3.0e5 * p),
-                    rate: T::zero(),
-                },
-                t(1e-3),
-            ),
-            Op::Bad => c.update(
-                &cylinder(0.5, true),
-                &PressureReference {
-                    p: t(3.0e5),
-                    rate: T::zero(),
-                },
-                t(1e-3),
-            ),
-        };
-        let v = c.config().valve;
+/// Narrows the valve-command limits of an ARC config towards its safe
+/// command by [`narrowed`].
+macro_rules! narrow_valve {
+    ($k:expr, $a:expr, $b:expr) => {{
+        let keep = $k.safe_command;
+        narrow(&mut $k.valve.u_min, &mut $k.valve.u_max, keep, $a, $b)
+    }};
+}
+
+/// Asserts that every command of a tick is finite and inside its limits.
+fn check<T: Real, const N: usize>(
+    commands: [T; N],
+    limits: [(T, T); N],
+) -> Result<(), TestCaseError> {
+    for (j, (u, (lo, hi))) in commands.into_iter().zip(limits).enumerate() {
         prop_assert!(
-            inside(out.command, v.u_min, v.u_max),
-            "{:?} outside [{:?}, {:?}]",
-            out.command,
-            v.u_min,
-            v.u_max
+            u.is_finite() && lo <= u && u <= hi,
+            "command {}: {:?} outside [{:?}, {:?}]",
+            j,
+            u,
+            lo,
+            hi
         );
     }
     Ok(())
 }
 
-fn arc_motion<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = ArcMotionConfig::<T>::sync_paper();
-    let mut c = ArcMotion::new(preset).unwrap();
-    for &op in ops {
-        let out = match op {
-            Op::Retune(a, b) => {
-                let v = preset.valve;
-                let (lo, hi) = narrowed(
-                    v.u_min.to_f64(),
-                    v.u_max.to_f64(),
-                    preset.safe_command.to_f64(),
-                    a,
-                    b,
-                );
-                let mut k = preset;
-                (k.valve.u_min, k.valve.u_max) = (t(lo), t(hi));
-                let _ = c.set_config(k);
-                continue;
-            }
-            Op::Good(p) => c.update(&cylinder(p, false), &motion_ref(p), t(1e-3)),
-            Op::Bad => c.update(&cylinder(0.5, true), &motion_ref(0.5), t(1e-3)),
-        };
-        let v = c.config().valve;
-        prop_assert!(
-            inside(out.command, v.u_min, v.u_max),
-            "{:?} outside [{:?}, {:?}]",
-            out.command,
-            v.u_min,
-            v.u_max
-        );
-    }
-    Ok(())
-}
-
-fn sync_pair<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = SyncPairConfig::<T>::sync_paper();
-    let mut c = SyncPair::new(preset).unwrap();
-    for &op in ops {
-        let (meas, r) = match op {
-            Op::Retune(a, b) => {
-                let mut k = preset;
-                for (i, cyl) in [&mut k.cylinder1, &mut k.cylinder2].into_iter().enumerate() {
-                    // The two cylinders and their two valves get different limits.
-                    let (a, b) = if i == 0 { (a, b) } else { (b, a) };
-                    let v = cyl.motion.valve;
-                    let (lo, hi) = narrowed(
-                        v.u_min.to_f64(),
-                        v.u_max.to_f64(),
-                        cyl.motion.safe_command.to_f64(),
-                        a,
-                        b,
-                    );
-                    (cyl.motion.valve.u_min, cyl.motion.valve.u_max) = (t(lo), t(hi));
-                    let v = cyl.pressure.valve;
-                    let (lo, hi) = narrowed(
-                        v.u_min.to_f64(),
-                        v.u_max.to_f64(),
-                        cyl.pressure.safe_command.to_f64(),
-                        b,
-                        a,
-                    );
-                    (cyl.pressure.valve.u_min, cyl.pressure.valve.u_max) = (t(lo), t(hi));
+/// One runner per controller, from rows
+/// `fn name(controller type, preset) { retune, tick, limits }`. The runner
+/// builds the controller from the preset and goes through the ops: on
+/// `Op::Retune(a, b)` it applies `retune: |k, a, b| edit` to a copy `k` of
+/// the preset and sets it (a refused config is kept out, as `set_config`
+/// promises); on a good tick at phase `p` it runs `tick: |c, phase| commands`
+/// with `Some(p)`, on a bad one with `None`, and checks each command against
+/// `limits: |k| [(lo, hi), ..]` of the config then in use. It also
+/// writes `every_controller`, which runs each in f64 and in f32.
+macro_rules! limit_runners {
+    ($(fn $name:ident($ctl:ty, $preset:expr) {
+        retune: |$k:ident, $a:pat_param, $b:pat_param| $retune:expr,
+        tick: |$c:ident, $phase:ident| $tick:expr,
+        limits: |$kl:ident| $limits:expr $(,)?
+    })*) => {
+        $(
+            fn $name<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
+                let preset = $preset;
+                let mut ctl = <$ctl>::new(preset).unwrap();
+                for &op in ops {
+                    let $phase = match op {
+                        Op::Retune(a, b) => {
+                            let (mut $k, $a, $b) = (preset, a, b);
+                            $retune;
+                            let _ = ctl.set_config($k);
+                            continue;
+                        }
+                        Op::Good(p) => Some(p),
+                        Op::Bad => None,
+                    };
+                    let $c = &mut ctl;
+                    let commands = $tick;
+                    let $kl = ctl.config();
+                    check(commands, $limits)?;
                 }
-                let _ = c.set_config(k);
-                continue;
+                Ok(())
             }
-            Op::Good(p) => (
-                [cylinder(p, false), cylinder(1.0 - p, false)],
-                motion_ref(p),
-            ),
-            Op::Bad => ([cylinder(0.5, true), cylinder(0.5, false)], motion_ref(0.5)),
-        };
-        let out = c.update(
-            &meas,
-            &SyncPairReference {
-                motion: r.motion,
-                counter: r.counter,
-            },
-            t(1e-3),
-        );
-        let k = c.config();
-        for (i, cyl) in [k.cylinder1, k.cylinder2].iter().enumerate() {
-            let (m, p) = (cyl.motion.valve, cyl.pressure.valve);
-            prop_assert!(
-                inside(out.commands[i][0], m.u_min, m.u_max),
-                "cylinder {} motion {:?}",
-                i + 1,
-                out.commands[i][0]
-            );
-            prop_assert!(
-                inside(out.commands[i][1], p.u_min, p.u_max),
-                "cylinder {} pressure {:?}",
-                i + 1,
-                out.commands[i][1]
-            );
+        )*
+
+        /// Every runner, in f64 and in f32.
+        fn every_controller(ops: &[Op]) -> Result<(), TestCaseError> {
+            $(
+                $name::<f64>(ops)?;
+                $name::<f32>(ops)?;
+            )*
+            Ok(())
         }
-    }
-    Ok(())
+    };
 }
 
-fn fsbasmc<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = FsbasmcConfig::<T>::vert_paper();
-    let mut c = Fsbasmc::<T, 5>::new(preset).unwrap();
-    for &op in ops {
-        let (meas, r) = match op {
-            Op::Retune(a, b) => {
-                let (lo, hi) = narrowed(
-                    preset.u_min.to_f64(),
-                    preset.u_max.to_f64(),
-                    preset.u_neutral.to_f64(),
-                    a,
-                    b,
-                );
-                let mut k = preset;
-                (k.u_min, k.u_max) = (t(lo), t(hi));
-                let _ = c.set_config(k);
-                continue;
-            }
-            Op::Good(p) => (
-                FsbasmcMeasurement {
-                    pos: t(0.2 * p),
-                    vel: t(0.1),
-                    acc: T::zero(),
-                },
-                RefSample {
-                    pos: t(0.2 * (1.0 - p)),
-                    vel: t(0.1),
-                    acc: T::zero(),
-                    jerk: T::zero(),
-                },
-            ),
-            Op::Bad => (
-                FsbasmcMeasurement {
-                    pos: t(f64::NAN),
-                    vel: T::zero(),
-                    acc: T::zero(),
-                },
-                RefSample::default(),
-            ),
-        };
-        let out = c.update(&meas, &r, t(1e-3));
-        let k = c.config();
-        prop_assert!(
-            inside(out.command, k.u_min, k.u_max),
-            "{:?} outside [{:?}, {:?}]",
-            out.command,
-            k.u_min,
-            k.u_max
-        );
+limit_runners! {
+    fn arc_pressure(ArcPressure<T>, ArcPressureConfig::sync_paper()) {
+        retune: |k, a, b| narrow_valve!(k, a, b),
+        tick: |c, phase| {
+            let (meas, p) = match phase {
+                Some(p) => (cylinder(p, false), 2.0e5 + 3.0e5 * p),
+                None => (cylinder(0.5, true), 3.0e5),
+            };
+            let r = PressureReference { p: t(p), rate: T::zero() };
+            [c.update(&meas, &r, t(1e-3)).command]
+        },
+        limits: |k| [(k.valve.u_min, k.valve.u_max)],
     }
-    Ok(())
-}
 
-fn pid_position<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = rel_common::pid_position_config::<T>();
-    let mut c = PidPosition::new(preset).unwrap();
-    for &op in ops {
-        let out = match op {
-            Op::Retune(a, b) => {
-                let (lo, hi) = narrowed(0.0, 10.0, 5.0, a, b);
-                let mut k = preset;
-                (k.pid.out_min, k.pid.out_max) = (t(lo), t(hi));
-                let _ = c.set_config(k);
-                continue;
-            }
-            // Far from the reference: the command saturates at a limit.
-            Op::Good(p) => c.update(
-                &PositionMeasurement {
-                    x: t(0.5 * p),
-                    v: T::zero(),
-                },
-                &PositionReference {
-                    x: t(0.5 * (1.0 - p)),
-                    v: T::zero(),
-                },
-                t(1e-3),
-            ),
-            Op::Bad => c.update(
-                &PositionMeasurement {
-                    x: t(f64::NAN),
-                    v: T::zero(),
-                },
-                &PositionReference {
-                    x: T::zero(),
-                    v: T::zero(),
-                },
-                t(1e-3),
-            ),
-        };
-        let k = c.config().pid;
-        prop_assert!(
-            inside(out.command, k.out_min, k.out_max),
-            "{:?} outside [{:?}, {:?}]",
-            out.command,
-            k.out_min,
-            k.out_max
-        );
+    fn arc_motion(ArcMotion<T>, ArcMotionConfig::sync_paper()) {
+        retune: |k, a, b| narrow_valve!(k, a, b),
+        tick: |c, phase| {
+            let (p, bad) = phase_or_bad(phase);
+            [c.update(&cylinder(p, bad), &motion_ref(p), t(1e-3)).command]
+        },
+        limits: |k| [(k.valve.u_min, k.valve.u_max)],
     }
-    Ok(())
-}
 
-fn soft_rotary<T: Real>(ops: &[Op]) -> Result<(), TestCaseError> {
-    let preset = SoftRotaryConfig::<T>::soft_paper();
-    let mut c: SoftRotary<T> = SoftRotary::new(preset).unwrap();
-    for &op in ops {
-        let (theta, pressure) = match op {
-            Op::Retune(a, _) => {
-                let mut k = preset;
-                k.duty_max = t(0.05 + 0.95 * a);
-                let _ = c.set_config(k);
-                continue;
-            }
-            Op::Good(p) => (t(4.0 * p), t(1.0e5 + 0.9e5 * p)),
-            Op::Bad => (t(f64::NAN), t(1.5e5)),
-        };
-        let out = c.update(
-            &SoftRotaryMeasurement {
-                theta_rad: theta,
-                pressure,
-                p_reg: t(2.5e5),
-                tof_distance: None,
-            },
-            &SoftRotaryReference {
+    fn sync_pair(SyncPair<T>, SyncPairConfig::sync_paper()) {
+        // The two cylinders and their two valves get different limits.
+        retune: |k, a, b| {
+            narrow_valve!(k.cylinder1.motion, a, b);
+            narrow_valve!(k.cylinder1.pressure, b, a);
+            narrow_valve!(k.cylinder2.motion, b, a);
+            narrow_valve!(k.cylinder2.pressure, a, b);
+        },
+        tick: |c, phase| {
+            let (meas, r) = match phase {
+                Some(p) => ([cylinder(p, false), cylinder(1.0 - p, false)], motion_ref(p)),
+                None => ([cylinder(0.5, true), cylinder(0.5, false)], motion_ref(0.5)),
+            };
+            let r = SyncPairReference { motion: r.motion, counter: r.counter };
+            let [[u1m, u1p], [u2m, u2p]] = c.update(&meas, &r, t(1e-3)).commands;
+            [u1m, u1p, u2m, u2p]
+        },
+        limits: |k| {
+            let (m1, p1) = (k.cylinder1.motion.valve, k.cylinder1.pressure.valve);
+            let (m2, p2) = (k.cylinder2.motion.valve, k.cylinder2.pressure.valve);
+            [(m1.u_min, m1.u_max), (p1.u_min, p1.u_max), (m2.u_min, m2.u_max), (p2.u_min, p2.u_max)]
+        },
+    }
+
+    fn fsbasmc(Fsbasmc<T, 5>, FsbasmcConfig::vert_paper()) {
+        retune: |k, a, b| narrow(&mut k.u_min, &mut k.u_max, k.u_neutral, a, b),
+        tick: |c, phase| {
+            let (meas, r) = match phase {
+                Some(p) => (
+                    FsbasmcMeasurement { pos: t(0.2 * p), vel: t(0.1), acc: T::zero() },
+                    RefSample { pos: t(0.2 * (1.0 - p)), vel: t(0.1), acc: T::zero(), jerk: T::zero() },
+                ),
+                None => (
+                    FsbasmcMeasurement { pos: t(f64::NAN), vel: T::zero(), acc: T::zero() },
+                    RefSample::default(),
+                ),
+            };
+            [c.update(&meas, &r, t(1e-3)).command]
+        },
+        limits: |k| [(k.u_min, k.u_max)],
+    }
+
+    fn pid_position(PidPosition<T>, rel_common::pid_position_config()) {
+        retune: |k, a, b| {
+            let (lo, hi) = narrowed(0.0, 10.0, 5.0, a, b);
+            (k.pid.out_min, k.pid.out_max) = (t(lo), t(hi));
+        },
+        // Far from the reference: the command saturates at a limit.
+        tick: |c, phase| {
+            let (x, x_ref) = match phase {
+                Some(p) => (t(0.5 * p), t(0.5 * (1.0 - p))),
+                None => (t(f64::NAN), T::zero()),
+            };
+            let meas = PositionMeasurement { x, v: T::zero() };
+            let r = PositionReference { x: x_ref, v: T::zero() };
+            [c.update(&meas, &r, t(1e-3)).command]
+        },
+        limits: |k| [(k.pid.out_min, k.pid.out_max)],
+    }
+
+    fn soft_rotary(SoftRotary<T>, SoftRotaryConfig::soft_paper()) {
+        retune: |k, a, _| k.duty_max = t(0.05 + 0.95 * a),
+        tick: |c, phase| {
+            let (theta_rad, pressure) = match phase {
+                Some(p) => (t(4.0 * p), t(1.0e5 + 0.9e5 * p)),
+                None => (t(f64::NAN), t(1.5e5)),
+            };
+            let meas = SoftRotaryMeasurement { theta_rad, pressure, p_reg: t(2.5e5), tof_distance: None };
+            let r = SoftRotaryReference {
                 theta_rad: t(2.0),
                 theta_rate_rad_s: T::zero(),
                 theta_accel_rad_s2: Default::default(),
-            },
-            t(1e-3),
-        );
-        let d = c.config().duty_max;
-        prop_assert!(
-            inside(out.u1, T::zero(), d) && inside(out.u2, T::zero(), d),
-            "duties {:?}, {:?} outside [0, {:?}]",
-            out.u1,
-            out.u2,
-            d
-        );
+            };
+            let out = c.update(&meas, &r, t(1e-3));
+            [out.u1, out.u2]
+        },
+        limits: |k| [(T::zero(), k.duty_max), (T::zero(), k.duty_max)],
     }
-    Ok(())
 }
 
 proptest! {
@@ -376,18 +275,7 @@ proptest! {
 
     #[test]
     fn every_command_inside_the_limits_in_use_across_retunes(ops in ops()) {
-        arc_pressure::<f64>(&ops)?;
-        arc_pressure::<f32>(&ops)?;
-        arc_motion::<f64>(&ops)?;
-        arc_motion::<f32>(&ops)?;
-        sync_pair::<f64>(&ops)?;
-        sync_pair::<f32>(&ops)?;
-        fsbasmc::<f64>(&ops)?;
-        fsbasmc::<f32>(&ops)?;
-        pid_position::<f64>(&ops)?;
-        pid_position::<f32>(&ops)?;
-        soft_rotary::<f64>(&ops)?;
-        soft_rotary::<f32>(&ops)?;
+        every_controller(&ops)?;
     }
 }
 

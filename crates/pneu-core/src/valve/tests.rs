@@ -1,34 +1,23 @@
 extern crate std;
 use super::*;
 use crate::consts::{RHO_REF, T_REF};
+use pneu_testkit::approx::{rel, worst_rel};
+use pneu_testkit::reference::iso6358_flow_function;
+use pneu_testkit::{refusals, widen};
 use proptest::prelude::*;
 
 const PS: f64 = 6.0e5;
 const PE: f64 = 1.013e5;
 
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
-}
-
-/// ISO 6358 (SOFT eq. 1, plus the laminar line) written out.
+/// ISO 6358 (SOFT eq. 1, plus the laminar line) written out, signed by
+/// the flow direction.
 fn iso_ref(cfg: &Iso6358Config<f64>, c: f64, p1: f64, p2: f64, t: f64) -> f64 {
     let (up, down, s) = if p1 >= p2 {
         (p1, p2, 1.0)
     } else {
         (p2, p1, -1.0)
     };
-    let (b, m, l) = (cfg.b, cfg.m, cfg.laminar_ratio);
-    let ell = |r: f64| (1.0 - ((r - b) / (1.0 - b)).powi(2)).powf(m);
-    let r = down / up;
-    let f = if r <= b {
-        1.0
-    } else if r <= l {
-        ell(r)
-    } else if r < 1.0 {
-        ell(l) * (1.0 - r) / (1.0 - l)
-    } else {
-        0.0
-    };
+    let f = iso6358_flow_function(down / up, cfg.b, cfg.m, cfg.laminar_ratio);
     s * cfg.rho_ref * c * (cfg.t_ref / t).sqrt() * up * f
 }
 
@@ -337,56 +326,20 @@ fn spool_lag_is_exact_stable_and_safe() {
 fn proportional_config_validation_names_fields() {
     let ok = ProportionalValveConfig::<f64>::mpye_5_1_8_hf();
     let e = |c: ProportionalValveConfig<f64>| DirectionalValve::new(c).unwrap_err();
-    let mut flow = ok.flow;
-    flow.b = 1.5;
-    assert_eq!(
-        e(ProportionalValveConfig { flow, ..ok }),
-        ConfigError::new("flow.b", ErrorKind::OutOfRange)
-    );
-    flow = ok.flow;
-    flow.conductance = -1.0;
-    assert_eq!(
-        e(ProportionalValveConfig { flow, ..ok }).field,
-        "flow.conductance"
-    );
-    flow = ok.flow;
-    flow.laminar_ratio = 0.2;
-    assert_eq!(
-        e(ProportionalValveConfig { flow, ..ok }).field,
-        "flow.laminar_ratio"
-    );
-    assert_eq!(
-        e(ProportionalValveConfig {
-            leak_conductance: -1e-10,
-            ..ok
-        }),
-        ConfigError::new("leak_conductance", ErrorKind::Negative)
-    );
-    assert_eq!(e(ProportionalValveConfig { k_v: 0.0, ..ok }).field, "k_v");
-    assert_eq!(
-        e(ProportionalValveConfig { u_min: 11.0, ..ok }),
-        ConfigError::new("u_min", ErrorKind::BoundsReversed)
-    );
-    assert_eq!(
-        e(ProportionalValveConfig {
-            u_max: f64::NAN,
-            ..ok
-        })
-        .field,
-        "u_max"
-    );
-    assert_eq!(
-        e(ProportionalValveConfig {
-            u_neutral: 10.5,
-            ..ok
-        }),
-        ConfigError::new("u_neutral", ErrorKind::OutOfRange)
-    );
-    assert_eq!(
-        e(ProportionalValveConfig { x_max: 0.0, ..ok }).field,
-        "x_max"
-    );
-    assert_eq!(e(ProportionalValveConfig { tau: -1e-3, ..ok }).field, "tau");
+    refusals! { ok, |c| (|c, want| assert_eq!(e(c), want));
+        c.leak_conductance = -1e-10 => ConfigError::new("leak_conductance", ErrorKind::Negative);
+        c.u_min = 11.0 => ConfigError::new("u_min", ErrorKind::BoundsReversed);
+        c.u_neutral = 10.5 => ConfigError::new("u_neutral", ErrorKind::OutOfRange);
+        c.flow.b = 1.5 => ConfigError::new("flow.b", ErrorKind::OutOfRange);
+    }
+    refusals! { ok, |c| (|c, field| assert_eq!(e(c).field, field));
+        c.k_v = 0.0 => "k_v";
+        c.u_max = f64::NAN => "u_max";
+        c.x_max = 0.0 => "x_max";
+        c.tau = -1e-3 => "tau";
+        c.flow.conductance = -1.0 => "flow.conductance";
+        c.flow.laminar_ratio = 0.2 => "flow.laminar_ratio";
+    }
     assert!(ChamberValve::new(ProportionalValveConfig { k_v: -1.0, ..ok }).is_err());
 }
 
@@ -569,31 +522,18 @@ fn pwm_units_and_validation() {
     assert!(rel(c.k_c1, 0.57e-8) < 1e-12 && rel(c.k_c0, 0.04e-8) < 1e-12);
     assert_eq!(c.t_ref, T_REF);
     let e = |c: PwmValveConfig<f64>| PwmValve::new(c).unwrap_err();
-    assert_eq!(e(PwmValveConfig { k_c1: 0.0, ..c }).field, "k_c1");
-    assert_eq!(e(PwmValveConfig { k_c0: -1e-9, ..c }).field, "k_c0");
-    assert_eq!(
-        e(PwmValveConfig { k_c0: 1e-8, ..c }),
-        ConfigError::new("k_c0", ErrorKind::NotInvertible)
-    );
-    assert_eq!(e(PwmValveConfig { b: 0.0, ..c }).field, "b");
-    assert_eq!(e(PwmValveConfig { m: -1.0, ..c }).field, "m");
-    assert_eq!(
-        e(PwmValveConfig {
-            laminar_ratio: 0.1,
-            ..c
-        })
-        .field,
-        "laminar_ratio"
-    );
-    assert_eq!(
-        e(PwmValveConfig {
-            t_ref: f64::NAN,
-            ..c
-        })
-        .field,
-        "t_ref"
-    );
-    assert_eq!(e(PwmValveConfig { rho_ref: 0.0, ..c }).field, "rho_ref");
+    refusals! { c, |c| (|c, want| assert_eq!(e(c), want));
+        c.k_c0 = 1e-8 => ConfigError::new("k_c0", ErrorKind::NotInvertible);
+    }
+    refusals! { c, |c| (|c, field| assert_eq!(e(c).field, field));
+        c.k_c1 = 0.0 => "k_c1";
+        c.k_c0 = -1e-9 => "k_c0";
+        c.b = 0.0 => "b";
+        c.m = -1.0 => "m";
+        c.laminar_ratio = 0.1 => "laminar_ratio";
+        c.t_ref = f64::NAN => "t_ref";
+        c.rho_ref = 0.0 => "rho_ref";
+    }
 }
 
 // --- f32 vs f64 ----------------------------------------------------------
@@ -602,24 +542,11 @@ fn pwm_units_and_validation() {
 fn valves_f32_agree_with_f64() {
     let v32 = DirectionalValve::new(ProportionalValveConfig::<f32>::mpye_5_1_8_hf()).unwrap();
     let c = v32.config();
-    let widen = |f: Iso6358Config<f32>| Iso6358Config {
-        conductance: f.conductance as f64,
-        b: f.b as f64,
-        m: f.m as f64,
-        laminar_ratio: f.laminar_ratio as f64,
-        t_ref: f.t_ref as f64,
-        rho_ref: f.rho_ref as f64,
-    };
-    let v64 = DirectionalValve::new(ProportionalValveConfig {
-        flow: widen(c.flow),
-        leak_conductance: c.leak_conductance as f64,
-        k_v: c.k_v as f64,
-        u_neutral: c.u_neutral as f64,
-        u_min: c.u_min as f64,
-        u_max: c.u_max as f64,
-        x_max: c.x_max as f64,
-        tau: c.tau as f64,
-    })
+    let v64 = DirectionalValve::new(widen!(c => ProportionalValveConfig {
+        leak_conductance, k_v, u_neutral, u_min, u_max, x_max, tau,
+    } with {
+        flow: widen!(c.flow => Iso6358Config { conductance, b, m, laminar_ratio, t_ref, rho_ref }),
+    }))
     .unwrap();
     let mut worst = 0.0f64;
     for iu in 0..=40 {
@@ -658,28 +585,16 @@ fn valves_f32_agree_with_f64() {
     assert!(worst < 1e-5, "{worst}");
     let p32 = PwmValve::new(PwmValveConfig::<f32>::soft_paper()).unwrap();
     let c = p32.config();
-    let p64 = PwmValve::new(PwmValveConfig {
-        k_c1: c.k_c1 as f64,
-        k_c0: c.k_c0 as f64,
-        b: c.b as f64,
-        m: c.m as f64,
-        laminar_ratio: c.laminar_ratio as f64,
-        t_ref: c.t_ref as f64,
-        rho_ref: c.rho_ref as f64,
-    })
+    let p64 = PwmValve::new(widen!(c => PwmValveConfig {
+        k_c1, k_c0, b, m, laminar_ratio, t_ref, rho_ref,
+    }))
     .unwrap();
-    let mut worst = 0.0f64;
-    for iu in 1..=20 {
-        for ip in 0..=50 {
-            let u = 0.05f32 * iu as f32;
-            let p = 1.05e5f32 + 3.9e3 * ip as f32;
-            let a = p32.charge_flow(u, 3e5, p, 293.15) as f64;
-            let b = p64.charge_flow(u as f64, 3e5, p as f64, 293.15f32 as f64);
-            if b != 0.0 {
-                worst = worst.max(rel(a, b));
-            }
-        }
-    }
+    let duties = (1..=20).map(|iu| 0.05f32 * iu as f32);
+    let grid = duties.flat_map(|u| (0..=50).map(move |ip| (u, 1.05e5f32 + 3.9e3 * ip as f32)));
+    let worst = worst_rel(grid.filter_map(|(u, p)| {
+        let b = p64.charge_flow(u as f64, 3e5, p as f64, 293.15f32 as f64);
+        (b != 0.0).then(|| (p32.charge_flow(u, 3e5, p, 293.15) as f64, b))
+    }));
     assert!(worst < 1e-5, "{worst}");
 }
 
