@@ -273,7 +273,7 @@ pub fn override_list(overrides: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Overr
     path.enter("overrides", o)?;
     checked_len("overrides", o)?;
     let not_text =
-        |k| format!("`overrides` keys must be dotted key strings ('plant.mass_kg'), got {k}");
+        |k| format!("`overrides` keys must be dotted key strings ('plant.mass'), got {k}");
     for item in string_items(m, not_text)? {
         let (key, v) = item?;
         push(key, &v, &mut path, &mut out)?;

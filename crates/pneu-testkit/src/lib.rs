@@ -2,7 +2,8 @@
 //! and examples: seeded pseudo-random generators ([`rng`]) whose streams
 //! the tests rely on bit for bit, the counting global allocator with the
 //! quietest-of-N rule ([`alloc`]), relative differences ([`approx`]), laws
-//! written out from the papers as references ([`reference`]), the f64 copy
+//! written out from the papers as references ([`reference`]), the
+//! reference-cylinder benchmark written out ([`reference_cylinder`]), the f64 copy
 //! of an f32 config ([`widen!`]), table-driven checks of config validation
 //! ([`refusals!`]) and, with the
 //! `logs` feature, readers of the simulator's output (module `logs`: MCAP
@@ -16,6 +17,7 @@ pub mod approx;
 #[cfg(feature = "logs")]
 pub mod logs;
 pub mod reference;
+pub mod reference_cylinder;
 mod refusals;
 pub mod rng;
 mod widen;

@@ -32,7 +32,7 @@ fn error(sets: &[&str]) -> SimConfigError {
 
 /// Diverges at tick 116: a 1e9 N/m end stop hit with a 1e-3 s step.
 const DIVERGING: [&str; 3] = [
-    "plant.end_stop_stiffness_n_m=1e9",
+    "plant.end_stop_stiffness=1e9",
     "reference.amplitude=0.2",
     "rk4.substeps=1",
 ];
@@ -62,18 +62,18 @@ fn builtins_parse_round_trip_and_build() {
 
 #[test]
 fn overrides_apply_before_validation() {
-    let c = with(&["plant.mass_kg=2.5", "duration_s=0.25", "name=short"]).unwrap();
+    let c = with(&["plant.mass=2.5", "duration_s=0.25", "name=short"]).unwrap();
     let PlantConfig::ReferenceCylinder(p) = &c.plant else {
         panic!()
     };
-    assert_eq!(p.mass_kg, 2.5);
+    assert_eq!(p.mass, 2.5);
     assert_eq!((c.ticks(), c.name.as_str()), (250, "short"));
     // An integer for a float key is accepted.
-    let c = with(&["plant.mass_kg=2"]).unwrap();
+    let c = with(&["plant.mass=2"]).unwrap();
     let PlantConfig::ReferenceCylinder(p) = &c.plant else {
         panic!()
     };
-    assert_eq!(p.mass_kg, 2.0);
+    assert_eq!(p.mass, 2.0);
     // Adding a fault through --set (a whole inline table).
     let c = with(&["faults=[{ kind = \"dropout\", target = \"x\", start_s = 0.1, end_s = 0.2 }]"])
         .unwrap();
@@ -92,8 +92,8 @@ fn errors_name_the_key_path_and_the_range() {
         ),
         (&["extra=1"], "extra", "is not a known key"),
         (
-            &["plant.mass_kg=\"heavy\""],
-            "plant.mass_kg",
+            &["plant.mass=\"heavy\""],
+            "plant.mass",
             "invalid type: string",
         ),
         (
@@ -107,13 +107,13 @@ fn errors_name_the_key_path_and_the_range() {
             "invalid value: integer `-1`",
         ),
         (
-            &["plant.mass_kg=nan"],
-            "plant.mass_kg",
+            &["plant.mass=nan"],
+            "plant.mass",
             "must be a finite number, got NaN",
         ),
         (
-            &["plant.mass_kg=-1"],
-            "plant.mass_kg",
+            &["plant.mass=-1"],
+            "plant.mass",
             "must be in (0, 1000], got -1",
         ),
         (
@@ -122,8 +122,8 @@ fn errors_name_the_key_path_and_the_range() {
             "must be a finite number, got inf",
         ),
         (
-            &["plant.initial.p_a_abs_pa=7e5"],
-            "plant.initial.p_a_abs_pa",
+            &["plant.initial.p_a=7e5"],
+            "plant.initial.p_a",
             "must be in [101300, 600000]",
         ),
         (
@@ -231,9 +231,9 @@ fn errors_name_the_key_path_and_the_range() {
     // The plant's own check of the step, with its full key.
     let mut c = with(&[]).unwrap();
     let mut cyl = crate::plant::cylinder::CylinderPlantConfig::dgc_25_500_vertical();
-    cyl.valve.tau_s = 1e-5;
+    cyl.valve.tau = 1e-5;
     c.plant = PlantConfig::Cylinder(cyl);
-    assert_eq!(Simulation::new(&c).unwrap_err().key, "plant.valve.tau_s");
+    assert_eq!(Simulation::new(&c).unwrap_err().key, "plant.valve.tau");
     // Not TOML at all.
     assert!(matches!(
         ScenarioConfig::from_toml("name = ", &[]),
@@ -365,7 +365,12 @@ fn faults_act_and_are_recorded() {
                 nulls += 1;
                 assert!((0.4..0.45).contains(&t), "{t}");
             }
-            "/faults" if t >= 0.5 => assert_eq!(v["supply_drop_supply_2"], 1.0),
+            // One fault active in each window, none between them.
+            "/faults" => {
+                let windows = [(0.2, 0.3), (0.4, 0.45), (0.5, f64::INFINITY)];
+                let active = windows.iter().filter(|w| (w.0..w.1).contains(&t)).count();
+                assert_eq!(v["active"], active as f64, "{t}");
+            }
             _ => {}
         }
     }
