@@ -4,9 +4,13 @@
   tracking errors and the synchronisation error (SYNC Figs. 7-8 style);
 - SOFT (soft-rotary): rotation tracking of each case with the
   fixed-volume and the variable-volume controller, and the Table I bars
-  (rotation RMSE and PWM RMS per case and model);
+  (rotation and pressure RMSE, PWM RMS and PWM total variation per case
+  and model);
 - VERT (vertical-poly): the 200 mm polynomial move, its error and the
   input (VERT Figs. 5-6 style).
+
+Prints SOFT Table I from simulation as Markdown (the 0.25 Hz table of
+docs/soft-rotary-volume.md) and the paths of the figures.
 
 Run:  python python/examples/paper_figures.py --out figures/ [--duration S]
 (`--duration` shortens every scenario, for a quick look or a smoke test.)
@@ -69,6 +73,32 @@ def sync_paper(out: Path, duration: float | None) -> Path:
     return path
 
 
+# SOFT Table I's columns and the PWM total variation: (metric key, header).
+TABLE1 = (
+    ("rotation_mae_deg", "rotation MAE"),
+    ("rotation_rmse_deg", "rotation RMSE"),
+    ("pressure_mae_kpa", "pressure MAE"),
+    ("pressure_rmse_kpa", "pressure RMSE"),
+    ("pwm_ma", "PWM MA"),
+    ("pwm_rms", "PWM RMS"),
+    ("pwm_total_variation", "PWM total variation"),
+)
+
+
+def print_table1(metrics: dict[str, float], groups: list[str]) -> None:
+    """Prints Table I as Markdown, each cell fixed / variable (rotation in
+    deg, pressure in kPa)."""
+    print("| case | " + " | ".join(h for _, h in TABLE1) + " |")
+    print("|---|" + "---|" * len(TABLE1))
+    for g in groups:
+        cells = []
+        for key, _ in TABLE1:
+            f, v = (metrics[f"{g}.{m}.{key}"] for m in ("fixed", "variable"))
+            digits = 1 if key == "pwm_total_variation" else 3
+            cells.append(f"{f:.{digits}f} / {v:.{digits}f}")
+        print(f"| {g} | " + " | ".join(cells) + " |")
+
+
 def soft_paper(out: Path, duration: float | None) -> list[Path]:
     r = pneu.simulate("soft-rotary", duration=duration)
     groups = sorted({c.split(".")[0] for c in r.cases})
@@ -86,19 +116,25 @@ def soft_paper(out: Path, duration: float | None) -> list[Path]:
     p1 = out / "soft_paper_tracking.png"
     save(fig, p1)
 
-    # Table I: rotation RMSE and PWM RMS per case and model.
-    fig, ax = plt.subplots(1, 2, figsize=(9, 3.5), constrained_layout=True)
+    # Table I: rotation and pressure RMSE, PWM RMS and total variation per
+    # case and model.
+    panels = (
+        ("rotation_rmse_deg", "rotation RMSE [deg]"),
+        ("pressure_rmse_kpa", "pressure RMSE [kPa]"),
+        ("pwm_rms", "PWM RMS"),
+        ("pwm_total_variation", "PWM total variation"),
+    )
+    fig, ax = plt.subplots(1, len(panels), figsize=(14, 3.5), constrained_layout=True)
     x = np.arange(len(groups))
     for i, model in enumerate(("fixed", "variable")):
-        rmse = [r.metrics[f"{g}.{model}.rotation_rmse_deg"] for g in groups]
-        pwm = [r.metrics[f"{g}.{model}.pwm_rms"] for g in groups]
-        ax[0].bar(x + 0.4 * i - 0.2, rmse, 0.4, label=model)
-        ax[1].bar(x + 0.4 * i - 0.2, pwm, 0.4, label=model)
-    for a, title in zip(ax, ("rotation RMSE [deg]", "PWM RMS")):
+        for a, (key, _) in zip(ax, panels):
+            a.bar(x + 0.4 * i - 0.2, [r.metrics[f"{g}.{model}.{key}"] for g in groups], 0.4, label=model)
+    for a, (_, title) in zip(ax, panels):
         a.set_xticks(x, groups)
         a.set_title(title)
         a.grid(alpha=0.3, axis="y")
-        a.legend(fontsize="small")
+    ax[0].legend(fontsize="small", loc="lower left")
+    print_table1(r.metrics, groups)
     fig.suptitle("SOFT Table I from simulation")
     p2 = out / "soft_paper_table1.png"
     save(fig, p2)

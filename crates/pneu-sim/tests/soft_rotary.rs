@@ -1,7 +1,7 @@
 //! The soft-rotary scenario (SOFT section IV, cases a1, a2, b1, b2): where
 //! the variable-volume law with the encoder + ToF volume estimate beats the
-//! fixed-volume law, where the ToF-only estimate does not, and the one case
-//! where the two laws tie (docs/soft-rotary-volume.md).
+//! fixed-volume law, where the ToF-only estimate does not, and why the
+//! load step's margin is the thinnest (docs/soft-rotary-volume.md).
 
 use pneu_sim::config::Override;
 use pneu_sim::scenario::builtin::load_builtin;
@@ -42,7 +42,7 @@ fn table(s: &RunSummary) -> Vec<(&'static str, [f64; 4])> {
 }
 
 #[test]
-fn variable_volume_law_wins_at_the_papers_rate_but_ties_under_the_load_step() {
+fn variable_volume_law_wins_every_case_at_the_papers_rate() {
     let s = run(&[]);
     for (c, [rf, rv, pf, pv]) in table(&s) {
         println!("0.25 Hz {c}: rotation {rf:.3} / {rv:.3} deg, pressure {pf:.3} / {pv:.3} kPa");
@@ -50,9 +50,9 @@ fn variable_volume_law_wins_at_the_papers_rate_but_ties_under_the_load_step() {
         // The pressure error falls to a third or less in every case.
         assert!(pv < pf / 3.0, "{c}: {pf} {pv}");
         if c == "b2" {
-            // The load step's error is the outer loop's, shared by both
-            // laws: a tie within 1 %.
-            assert!((rv - rf).abs() < 0.01 * rf, "{c}: {rf} {rv}");
+            // The load step adds the same error to both laws (the outer
+            // PI's, shared): the margin is the rest of the run's.
+            assert!(rv < 0.99 * rf, "{c}: {rf} {rv}");
         } else {
             assert!(rv < 0.9 * rf, "{c}: {rf} {rv}");
         }

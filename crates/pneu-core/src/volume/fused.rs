@@ -29,7 +29,8 @@
 //!   rotation, zero rate, and skips the ToF update (counted in
 //!   `encoder_missing`); a stuck encoder gives zero volume rate and the
 //!   offset follows the ToF through the gate and the re-acquisition.
-//! - **Covariance**: Joseph form, symmetric, variances clamped to
+//! - **Covariance**: `P - P H^T H P / s` (the Joseph form's value for the
+//!   optimal gain, without its extra products), variances clamped to
 //!   `[0, var_max_offset]`, `[0, var_max_gain]`, `|P_og| <= sqrt(P_oo P_gg)`.
 //! - The distance is kept inside `[distance_min, distance_max]`, so
 //!   `V > 0`.
@@ -37,6 +38,16 @@
 use super::{UpdateOutcome, VolumeEstimate, VolumeEstimatorConfig};
 use crate::error::{finite, non_negative, positive, ConfigError, ErrorKind, InSection};
 use crate::num::{clamp_or, Real};
+
+/// `x` capped at `cap` (for `x` not NaN).
+#[inline(always)]
+fn at_most<T: Real>(x: T, cap: T) -> T {
+    if x > cap {
+        cap
+    } else {
+        x
+    }
+}
 
 /// Configuration of [`FusedVolumeEstimator`] (SI units).
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -275,9 +286,12 @@ impl<T: Real> FusedVolumeEstimator<T> {
         if !(dt.is_finite() && dt > T::zero()) {
             return;
         }
-        self.p11 += self.config.offset_psd * dt;
-        self.p22 += self.config.gain_psd * dt;
-        self.condition();
+        // The increments are >= 0 and not NaN, so the variances only grow
+        // (into their caps): the bound on `P_og` and the map stay as the
+        // last `condition` left them.
+        let c = &self.config;
+        self.p11 = at_most(self.p11 + c.offset_psd * dt, c.var_max_offset);
+        self.p22 = at_most(self.p22 + c.gain_psd * dt, c.var_max_gain);
     }
 
     /// Takes this tick's encoder reading `theta` \[rad\], its rate `theta'`
@@ -302,8 +316,8 @@ impl<T: Real> FusedVolumeEstimator<T> {
                 return UpdateOutcome::Missing;
             }
         };
-        let c = self.config.tof;
-        if z < c.distance_min || z > c.distance_max {
+        let (lo, hi) = (self.config.tof.distance_min, self.config.tof.distance_max);
+        if z < lo || z > hi {
             self.counters.rejected = self.counters.rejected.saturating_add(1);
             self.counters.out_of_range = self.counters.out_of_range.saturating_add(1);
             return UpdateOutcome::OutOfRange;
@@ -321,12 +335,20 @@ impl<T: Real> FusedVolumeEstimator<T> {
         let inv_s = T::one() / s;
         let nu = z - (self.o + self.g * d);
         let nis = nu * nu * inv_s;
-        if nis.is_finite() && nis <= c.gate_nis {
-            self.correct(d, nu, ph1 * inv_s, ph2 * inv_s);
+        if nis.is_finite() && nis <= self.config.tof.gate_nis {
+            self.correct(nu, ph1, ph2, inv_s);
             self.run_len = 0;
             self.counters.accepted = self.counters.accepted.saturating_add(1);
             return UpdateOutcome::Accepted { nis };
         }
+        self.gated(z, d, nis)
+    }
+
+    /// A sample the gate refused: counts it into the run of consistent
+    /// refusals and re-acquires at `reacquire_after` of them (module doc).
+    #[cold]
+    fn gated(&mut self, z: T, d: T, nis: T) -> UpdateOutcome<T> {
+        let c = &self.config.tof;
         if self.run_len == 0 {
             self.run_len = 1;
             self.run_min = z;
@@ -374,25 +396,19 @@ impl<T: Real> FusedVolumeEstimator<T> {
             && (self.theta - self.same_theta).abs() > self.config.stuck_motion
     }
 
-    /// Joseph-form correction with `H = [1, d]`, gain `K = [k1, k2]`.
-    fn correct(&mut self, d: T, nu: T, k1: T, k2: T) {
+    /// Correction with the optimal gain `K = P H^T / s` (`s = H P H^T +
+    /// r`, `ph = P H^T`): `x += K nu`, `P -= K ph^T = ph ph^T / s`, which is
+    /// what the Joseph form gives for this gain; `condition` keeps the
+    /// result a covariance despite rounding.
+    #[inline(always)]
+    fn correct(&mut self, nu: T, ph1: T, ph2: T, inv_s: T) {
+        let k1 = ph1 * inv_s;
+        let k2 = ph2 * inv_s;
         self.o += k1 * nu;
         self.g += k2 * nu;
-        // A = (I - K H) P
-        let (p11, p12, p22) = (self.p11, self.p12, self.p22);
-        let a11 = p11 - k1 * (p11 + d * p12);
-        let a12 = p12 - k1 * (p12 + d * p22);
-        let a21 = p12 - k2 * (p11 + d * p12);
-        let a22 = p22 - k2 * (p12 + d * p22);
-        // A (I - K H)^T + r K K^T; (I - K H)^T = [[1 - k1, -k2], [-k1 d, 1 - k2 d]]
-        let r = self.r;
-        let n11 = a11 * (T::one() - k1) - a12 * k1 * d + r * k1 * k1;
-        let n12 = -a11 * k2 + a12 * (T::one() - k2 * d) + r * k1 * k2;
-        let n21 = a21 * (T::one() - k1) - a22 * k1 * d + r * k1 * k2;
-        let n22 = -a21 * k2 + a22 * (T::one() - k2 * d) + r * k2 * k2;
-        self.p11 = n11;
-        self.p12 = (n12 + n21) * T::of(0.5);
-        self.p22 = n22;
+        self.p11 -= k1 * ph1;
+        self.p12 -= k1 * ph2;
+        self.p22 -= k2 * ph2;
         self.condition();
     }
 
