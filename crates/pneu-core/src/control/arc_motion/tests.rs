@@ -1,10 +1,13 @@
 extern crate std;
-use super::test_plant::{Plant, PlantConfig};
+use super::test_plant::{
+    assert_error_at, assert_hold_then_latch, hostile_ticks, measurement, p_bd, Plant, PlantConfig,
+};
 use super::*;
 use crate::consts::P_ATM;
 use crate::control::arc_pressure::{ArcPressure, ArcPressureConfig, ScalarAdaptationConfig};
 use crate::error::ErrorKind;
 use crate::trajectory::{SmoothStep, SmoothStepConfig, Trajectory};
+use pneu_testkit::refusals;
 use proptest::prelude::*;
 use std::vec::Vec;
 
@@ -24,10 +27,6 @@ impl Rec {
     fn v3(&self) -> f64 {
         0.5 * (self.z2 * self.z2 + self.z3 * self.z3)
     }
-}
-
-fn p_bd<T: Real>() -> PressureReference<T> {
-    PressureReference::constant_gauge(T::of(2.0e5), T::of(P_ATM))
 }
 
 struct Setup<T: Real> {
@@ -119,33 +118,27 @@ fn rms(r: &[Rec], f: impl Fn(&Rec) -> f64) -> f64 {
 /// SYNC's step with the true model and no disturbance: small
 /// tracking error, small counter-pressure error, and C_q^ stays at the
 /// truth (1).
-fn true_model_tracks<T: Real>() -> (f64, f64, f64, f64) {
+fn true_model_tracks<T: Real>(label: &str) {
     let r = run(&Setup::<T>::sync_paper(3.0));
     let max_z1 = max_abs(&r, |x| x.z1);
     let final_z1 = r.last().unwrap().z1.abs();
     let max_pb = max_abs(&r, |x| x.p_b_err);
     let cq_err = max_abs(&r, |x| x.c_q - 1.0);
-    (max_z1, final_z1, max_pb, cq_err)
+    std::println!("{label}: max |z1| {max_z1:.3e} m, |z1(3 s)| {final_z1:.3e} m, max |p_b - p_bd| {max_pb:.1} Pa, max |C_q^ - 1| {cq_err:.2e}");
+    assert!(max_z1 < 5.0e-4, "{max_z1}");
+    assert!(final_z1 < 1.0e-4, "{final_z1}");
+    assert!(max_pb < 1.0e3, "{max_pb}");
+    assert!(cq_err < 1.0e-2, "{cq_err}");
 }
 
 #[test]
 fn true_model_tracks_the_seed_step_f64() {
-    let (max_z1, final_z1, max_pb, cq_err) = true_model_tracks::<f64>();
-    std::println!("f64: max |z1| {max_z1:.3e} m, |z1(3 s)| {final_z1:.3e} m, max |p_b - p_bd| {max_pb:.1} Pa, max |C_q^ - 1| {cq_err:.2e}");
-    assert!(max_z1 < 5.0e-4, "{max_z1}");
-    assert!(final_z1 < 1.0e-4, "{final_z1}");
-    assert!(max_pb < 1.0e3, "{max_pb}");
-    assert!(cq_err < 1.0e-2, "{cq_err}");
+    true_model_tracks::<f64>("f64");
 }
 
 #[test]
 fn true_model_tracks_the_seed_step_f32() {
-    let (max_z1, final_z1, max_pb, cq_err) = true_model_tracks::<f32>();
-    std::println!("f32: max |z1| {max_z1:.3e} m, |z1(3 s)| {final_z1:.3e} m, max |p_b - p_bd| {max_pb:.1} Pa, max |C_q^ - 1| {cq_err:.2e}");
-    assert!(max_z1 < 5.0e-4, "{max_z1}");
-    assert!(final_z1 < 1.0e-4, "{final_z1}");
-    assert!(max_pb < 1.0e3, "{max_pb}");
-    assert!(cq_err < 1.0e-2, "{cq_err}");
+    true_model_tracks::<f32>("f32");
 }
 
 /// SYNC eq. 29 after a disturbance: a 30 kPa step of p_a in the
@@ -264,67 +257,30 @@ fn measured_counter_pressure_variant_tracks() {
     assert!(max_z1 < 5.0e-4);
 }
 
-fn err_at(c: ArcMotionConfig<f64>, path: &str, kind: ErrorKind) {
-    let e = ArcMotion::new(c).unwrap_err();
-    assert!(e.is_at(path), "{e} is not at {path}");
-    assert_eq!(e.kind, kind, "{e}");
-}
-
 #[test]
 fn config_errors_name_the_field() {
     let ok = ArcMotionConfig::<f64>::sync_paper();
     assert!(ArcMotion::new(ok).is_ok());
-    let mut c = ok;
-    c.gains.k2 = 0.0;
-    err_at(c, "gains.k2", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.gains.h3 = f64::NAN;
-    err_at(c, "gains.h3", ErrorKind::NotFinite);
-    let mut c = ok;
-    c.mass = -2.0;
-    err_at(c, "mass", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.valve.flow.b = 1.5;
-    err_at(c, "valve.flow.b", ErrorKind::OutOfRange);
-    let mut c = ok;
-    c.friction.f_s = 10.0;
-    err_at(c, "friction.f_s", ErrorKind::BoundsReversed);
-    let mut c = ok;
-    c.d_f0.min = 100.0;
-    err_at(c, "d_f0.min", ErrorKind::BoundsReversed);
-    let mut c = ok;
-    c.d_pa0.gamma = 0.0;
-    err_at(c, "d_pa0.gamma", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.c_q.rls.p0[0] = -1.0;
-    err_at(c, "c_q.rls.p0", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.c_q.rls.theta_min[0] = 0.0;
-    err_at(c, "c_q.rls.theta_min", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.c_q.filter.cutoff_hz = f64::INFINITY;
-    err_at(c, "c_q.filter.cutoff_hz", ErrorKind::NotFinite);
-    let mut c = ok;
-    c.c_q.min_excitation = -1.0;
-    err_at(c, "c_q.min_excitation", ErrorKind::Negative);
-    let mut c = ok;
-    c.accel_filter.pole_hz = 0.0;
-    err_at(c, "accel_filter.pole_hz", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.limits.v_max = 0.0;
-    err_at(c, "limits.v_max", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.cylinder.stroke = 0.0;
-    err_at(c, "cylinder.stroke", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.gas.alpha = 0.0;
-    err_at(c, "gas.alpha", ErrorKind::NotPositive);
-    let mut c = ok;
-    c.safe_command = 11.0;
-    err_at(c, "safe_command", ErrorKind::OutOfRange);
-    let mut c = ok;
-    c.fault.latch_after = 0;
-    err_at(c, "fault.latch_after", ErrorKind::NotPositive);
+    let err_at = |c, path, kind| assert_error_at(ArcMotion::new(c), path, kind);
+    refusals! { ok, |c| err_at;
+        c.gains.k2 = 0.0 => "gains.k2", ErrorKind::NotPositive;
+        c.gains.h3 = f64::NAN => "gains.h3", ErrorKind::NotFinite;
+        c.mass = -2.0 => "mass", ErrorKind::NotPositive;
+        c.valve.flow.b = 1.5 => "valve.flow.b", ErrorKind::OutOfRange;
+        c.friction.f_s = 10.0 => "friction.f_s", ErrorKind::BoundsReversed;
+        c.d_f0.min = 100.0 => "d_f0.min", ErrorKind::BoundsReversed;
+        c.d_pa0.gamma = 0.0 => "d_pa0.gamma", ErrorKind::NotPositive;
+        c.c_q.rls.p0[0] = -1.0 => "c_q.rls.p0", ErrorKind::NotPositive;
+        c.c_q.rls.theta_min[0] = 0.0 => "c_q.rls.theta_min", ErrorKind::NotPositive;
+        c.c_q.filter.cutoff_hz = f64::INFINITY => "c_q.filter.cutoff_hz", ErrorKind::NotFinite;
+        c.c_q.min_excitation = -1.0 => "c_q.min_excitation", ErrorKind::Negative;
+        c.accel_filter.pole_hz = 0.0 => "accel_filter.pole_hz", ErrorKind::NotPositive;
+        c.limits.v_max = 0.0 => "limits.v_max", ErrorKind::NotPositive;
+        c.cylinder.stroke = 0.0 => "cylinder.stroke", ErrorKind::NotPositive;
+        c.gas.alpha = 0.0 => "gas.alpha", ErrorKind::NotPositive;
+        c.safe_command = 11.0 => "safe_command", ErrorKind::OutOfRange;
+        c.fault.latch_after = 0 => "fault.latch_after", ErrorKind::NotPositive;
+    }
 }
 
 /// The friction and slope evaluated together equal `Stribeck::force`
@@ -550,8 +506,15 @@ fn analytic_partials_give_the_derivative_of_p_ad() {
 }
 
 /// A controller after `ticks` closed-loop ticks of the paper step, with
-/// the plant state it left.
-fn warmed_up(ticks: usize) -> (ArcMotion<f64>, ArcPressure<f64>, Plant<f64>) {
+/// the measurement of the plant state it left and the reference of the
+/// next tick.
+fn warmed_up(
+    ticks: usize,
+) -> (
+    ArcMotion<f64>,
+    CylinderMeasurement<f64>,
+    ArcMotionReference<f64>,
+) {
     let dt = 1e-3;
     let mut m = ArcMotion::new(ArcMotionConfig::sync_paper()).unwrap();
     let mut p = ArcPressure::new(ArcPressureConfig::sync_paper()).unwrap();
@@ -571,7 +534,8 @@ fn warmed_up(ticks: usize) -> (ArcMotion<f64>, ArcPressure<f64>, Plant<f64>) {
         let up = p.update(&meas, &pb, dt).command;
         plant.advance(um, up, dt, 10);
     }
-    (m, p, plant)
+    let next = reference_at(&traj, ticks as f64 / 1000.0);
+    (m, plant.measure(), next)
 }
 
 fn reference_at(traj: &SmoothStep<f64>, t: f64) -> ArcMotionReference<f64> {
@@ -595,33 +559,15 @@ fn estimator_state(m: &ArcMotion<f64>) -> impl PartialEq + core::fmt::Debug {
 
 #[test]
 fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
-    let (mut m, _, plant) = warmed_up(600);
-    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
-    let meas = plant.measure();
-    let r = reference_at(&traj, 0.6);
+    let (mut m, meas, r) = warmed_up(600);
     let before = estimator_state(&m);
-    let last = m.last_command();
     let safe = m.config().safe_command;
     let nan_x = CylinderMeasurement {
         x: f64::NAN,
         ..meas
     };
-    let o1 = m.update(&nan_x, &r, 1e-3);
-    assert_eq!(o1.command, last);
-    assert!(o1
-        .diag
-        .flags
-        .contains(FaultFlags::BAD_INPUT | FaultFlags::BAD_MEASUREMENT));
+    let o1 = assert_hold_then_latch!(m, nan_x, meas, r, safe);
     assert!(!o1.diag.flags.contains(FaultFlags::LATCHED));
-    let o2 = m.update(&meas, &r, 0.0);
-    assert_eq!(o2.command, last);
-    assert!(o2.diag.flags.contains(FaultFlags::BAD_PERIOD));
-    let o3 = m.update(&meas, &r, f64::NAN);
-    assert!(o3
-        .diag
-        .flags
-        .contains(FaultFlags::BAD_PERIOD | FaultFlags::LATCHED));
-    assert_eq!(o3.command, safe);
     assert!(m.is_latched());
     // Every other kind of bad input.
     let mut bad_ref = r;
@@ -705,10 +651,7 @@ fn bad_ticks_change_nothing_hold_then_latch_and_recover_without_a_jump() {
 
 #[test]
 fn retuning_keeps_the_state() {
-    let (m, _, plant) = warmed_up(700);
-    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
-    let meas = plant.measure();
-    let r = reference_at(&traj, 0.7);
+    let (m, meas, r) = warmed_up(700);
     // Same config: the same next tick (up to the rounding of the
     // acceleration filter's rescaled state).
     let (mut a, mut b) = (m, m);
@@ -750,15 +693,12 @@ fn retuning_keeps_the_state() {
 
 #[test]
 fn reset_returns_to_the_initial_state() {
-    let (mut m, _, plant) = warmed_up(500);
-    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
+    let (mut m, meas, r) = warmed_up(500);
     m.reset();
     let mut fresh = ArcMotion::new(ArcMotionConfig::sync_paper()).unwrap();
     assert_eq!(m.d_f0(), 0.0);
     assert_eq!(m.flow_coefficient(), 1.0);
     assert_eq!(m.last_command(), 5.0);
-    let meas = plant.measure();
-    let r = reference_at(&traj, 0.5);
     assert_eq!(m.update(&meas, &r, 1e-3), fresh.update(&meas, &r, 1e-3));
 }
 
@@ -766,10 +706,7 @@ fn reset_returns_to_the_initial_state() {
 /// before the limits, and the saturation side is reported.
 #[test]
 fn command_correction_is_added_before_the_limits() {
-    let (m, _, plant) = warmed_up(400);
-    let traj = SmoothStep::new(SmoothStepConfig::sync_paper()).unwrap();
-    let meas = plant.measure();
-    let r = reference_at(&traj, 0.4);
+    let (m, meas, r) = warmed_up(400);
     let base = { m }.update(&meas, &r, 1e-3);
     assert_eq!(base.saturation, Saturation::None);
     let u0 = base.diag.valve.inverse;
@@ -835,26 +772,14 @@ fn rls_is_not_updated_without_excitation() {
     assert!(idle > 1000, "{idle}");
 }
 
-fn any_f64() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        3 => -1.0f64..1.0,
-        3 => 0.0f64..8.0e5,
-        1 => prop::num::f64::ANY,
-        1 => Just(f64::NAN),
-        1 => Just(0.0),
-    ]
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
     #[test]
-    fn update_never_panics_and_commands_stay_in_limits(
-        ticks in proptest::collection::vec(proptest::array::uniform13(any_f64()), 1..40)
-    ) {
+    fn update_never_panics_and_commands_stay_in_limits(ticks in hostile_ticks::<13>()) {
         let c = ArcMotionConfig::<f64>::sync_paper();
         let mut m = ArcMotion::new(c).unwrap();
         for t in ticks {
-            let meas = CylinderMeasurement { x: t[0], v: t[1], p_a: t[2], p_b: t[3], p_s: t[4] };
+            let meas = measurement(&t);
             let r = ArcMotionReference {
                 motion: crate::trajectory::RefSample { pos: t[5], vel: t[6], acc: t[7], jerk: t[8] },
                 counter: PressureReference { p: t[9], rate: t[10] },
