@@ -196,11 +196,16 @@ fn soft_rotary(t: &Tick) -> (SoftRotaryMeasurement<f32>, SoftRotaryReference<f32
     )
 }
 
-fn arc_motion(t: &Tick) -> ArcMotionReference<f32> {
-    ArcMotionReference {
+fn arc_pressure(t: &Tick) -> (CylinderMeasurement<f32>, PressureReference<f32>) {
+    (cylinder(t), counter(t))
+}
+
+fn arc_motion(t: &Tick) -> (CylinderMeasurement<f32>, ArcMotionReference<f32>) {
+    let r = ArcMotionReference {
         motion: motion(t),
         counter: counter(t),
-    }
+    };
+    (cylinder(t), r)
 }
 
 fn sync_pair(t: &Tick) -> ([CylinderMeasurement<f32>; 2], SyncPairReference<f32>) {
@@ -212,12 +217,13 @@ fn sync_pair(t: &Tick) -> ([CylinderMeasurement<f32>; 2], SyncPairReference<f32>
     ([m, m], r)
 }
 
-fn fsbasmc(t: &Tick) -> FsbasmcMeasurement<f32> {
-    FsbasmcMeasurement {
+fn fsbasmc(t: &Tick) -> (FsbasmcMeasurement<f32>, RefSample<f32>) {
+    let m = FsbasmcMeasurement {
         pos: t.x,
         vel: t.v,
         acc: 0.0,
-    }
+    };
+    (m, motion(t))
 }
 
 fn pid_position(t: &Tick) -> (PositionMeasurement<f32>, PositionReference<f32>) {
@@ -249,96 +255,38 @@ pub fn run<C: FnMut() -> u32>(
     l.push(b'\n');
     out(l.bytes());
 
-    full_and_commands(
-        &trace,
-        clock,
-        o,
-        out,
-        (0, "arc_pressure"),
-        || ArcPressure::new(ArcPressureConfig::sync_paper()),
-        |c, t| {
-            black_box(&c.update(&cylinder(t), &counter(t), dt));
-        },
-        |c, t| {
-            black_box(c.update_commands(&cylinder(t), &counter(t), dt));
-        },
-    )?;
-    full_and_commands(
-        &trace,
-        clock,
-        o,
-        out,
-        (1, "arc_motion"),
-        || ArcMotion::new(ArcMotionConfig::sync_paper()),
-        |c, t| {
-            black_box(&c.update(&cylinder(t), &arc_motion(t), dt));
-        },
-        |c, t| {
-            black_box(c.update_commands(&cylinder(t), &arc_motion(t), dt));
-        },
-    )?;
-    full_and_commands(
-        &trace,
-        clock,
-        o,
-        out,
-        (2, "sync_pair"),
-        || SyncPair::new(SyncPairConfig::sync_paper()),
-        |c, t| {
-            let (m, r) = sync_pair(t);
-            black_box(&c.update(&m, &r, dt));
-        },
-        |c, t| {
-            let (m, r) = sync_pair(t);
-            black_box(c.update_commands(&m, &r, dt));
-        },
-    )?;
-    full_and_commands(
-        &trace,
-        clock,
-        o,
-        out,
-        (3, "soft_rotary"),
-        || SoftRotary::<f32>::new(SoftRotaryConfig::soft_paper()),
-        |c, t| {
-            let (m, r) = soft_rotary(t);
-            black_box(&c.update(&m, &r, dt));
-        },
-        |c, t| {
-            let (m, r) = soft_rotary(t);
-            black_box(c.update_commands(&m, &r, dt));
-        },
-    )?;
-    full_and_commands(
-        &trace,
-        clock,
-        o,
-        out,
-        (4, "fsbasmc"),
-        || Fsbasmc::<f32, 5>::new(FsbasmcConfig::vert_paper()),
-        |c, t| {
-            black_box(&c.update(&fsbasmc(t), &motion(t), dt));
-        },
-        |c, t| {
-            black_box(c.update_commands(&fsbasmc(t), &motion(t), dt));
-        },
-    )?;
-    full_and_commands(
-        &trace,
-        clock,
-        o,
-        out,
-        (5, "pid_position"),
-        || PidPosition::new(pid_config()),
-        |c, t| {
-            let (m, r) = pid_position(t);
-            black_box(&c.update(&m, &r, dt));
-        },
-        |c, t| {
-            let (m, r) = pid_position(t);
-            black_box(c.update_commands(&m, &r, dt));
-        },
-    )
+    // Each row: the phase index `k`, the function mapping a tick to the
+    // measurement and reference of `update` / `update_commands` (it also
+    // names the measurement) and the controller's constructor.
+    macro_rules! measure {
+        ($($k:literal $inputs:ident: $make:expr,)*) => {$(
+            full_and_commands(
+                &trace,
+                clock,
+                o,
+                out,
+                ($k, stringify!($inputs)),
+                || $make,
+                |c, t| {
+                    let (m, r) = $inputs(t);
+                    black_box(&c.update(&m, &r, dt));
+                },
+                |c, t| {
+                    let (m, r) = $inputs(t);
+                    black_box(c.update_commands(&m, &r, dt));
+                },
+            )?;
+        )*};
+    }
+    measure! {
+        0 arc_pressure: ArcPressure::new(ArcPressureConfig::sync_paper()),
+        1 arc_motion: ArcMotion::new(ArcMotionConfig::sync_paper()),
+        2 sync_pair: SyncPair::new(SyncPairConfig::sync_paper()),
+        3 soft_rotary: SoftRotary::<f32>::new(SoftRotaryConfig::soft_paper()),
+        4 fsbasmc: Fsbasmc::<f32, 5>::new(FsbasmcConfig::vert_paper()),
+        5 pid_position: PidPosition::new(pid_config()),
+    }
+    Ok(())
 }
 
 fn line(out: &mut dyn FnMut(&[u8]), name: &str, mode: &str, cost: Cost) {
