@@ -10,7 +10,9 @@
 //!
 //! `cargo bench --bench control_arc -- --warm-up-time 1 --measurement-time 3`
 
-use criterion::{criterion_group, criterion_main, Criterion};
+mod support;
+
+use criterion::Criterion;
 use pneu::core::chamber::{Cylinder, Polytropic};
 use pneu::core::consts::P_ATM;
 use pneu::core::control::arc_motion::{ArcMotion, ArcMotionConfig, ArcMotionReference};
@@ -56,22 +58,14 @@ impl Plant {
         let [x, v, pa, pb] = *s;
         let t = self.poly.config().temperature;
         let vol = self.cyl.volumes(x, v);
-        let fa = self.valve.flow_command(u[0], self.p_s, P_ATM, pa, t);
-        let fb = self.valve.flow_command(u[1], self.p_s, P_ATM, pb, t);
-        let dpa = self.poly.pressure_rate(
-            pa,
-            fa.inflow(),
-            fa.outflow(),
-            vol.volume_a,
-            vol.volume_rate_a,
-        );
-        let dpb = self.poly.pressure_rate(
-            pb,
-            fb.inflow(),
-            fb.outflow(),
-            vol.volume_b,
-            vol.volume_rate_b,
-        );
+        // One chamber's pressure rate at command `u`, pressure `p`.
+        let rate = |u, p, volume, volume_rate| {
+            let f = self.valve.flow_command(u, self.p_s, P_ATM, p, t);
+            self.poly
+                .pressure_rate(p, f.inflow(), f.outflow(), volume, volume_rate)
+        };
+        let dpa = rate(u[0], pa, vol.volume_a, vol.volume_rate_a);
+        let dpb = rate(u[1], pb, vol.volume_b, vol.volume_rate_b);
         let a = self.piston.motion(&self.friction, x, v, pa, pb, 0.0);
         [v, a.acceleration, dpa, dpb]
     }
@@ -164,83 +158,66 @@ fn convert<T: Real>(data: &[Tick]) -> Vec<(CylinderMeasurement<T>, ArcMotionRefe
         .collect()
 }
 
-fn bench_pair<T: Real>(c: &mut Criterion, name: &str, data: &[Tick]) {
-    let data = convert::<T>(data);
+/// The pair through the full `update`, in precision `name`.
+fn bench_pair<T: Real>(c: &mut Criterion, name: &str) {
+    let data = convert::<T>(&record());
     let mut motion = ArcMotion::new(ArcMotionConfig::<T>::sync_paper()).unwrap();
     let mut pressure = ArcPressure::new(ArcPressureConfig::<T>::sync_paper()).unwrap();
     let dt = T::of(DT);
-    let mut i = 0;
-    c.bench_function(name, |b| {
-        b.iter(|| {
-            let (meas, reference) = &data[i & (SAMPLES - 1)];
-            i += 1;
-            let m = motion.update(black_box(meas), black_box(reference), black_box(dt));
-            let p = pressure.update(
-                black_box(meas),
-                black_box(&reference.counter),
-                black_box(dt),
-            );
-            // By reference: the outputs (with every diagnostic) stay in place
-            // instead of being copied into the black box.
-            black_box(&m);
-            black_box(&p);
-        })
+    let id = format!("control_arc/motion+pressure {name}");
+    support::cycled(c, &id, &data, |_, (meas, reference)| {
+        let m = motion.update(black_box(meas), black_box(reference), black_box(dt));
+        let p = pressure.update(
+            black_box(meas),
+            black_box(&reference.counter),
+            black_box(dt),
+        );
+        // By reference: the outputs (with every diagnostic) stay in place
+        // instead of being copied into the black box.
+        black_box(&m);
+        black_box(&p);
     });
 }
 
-/// The two controllers separately (f64), to see where the time goes.
-fn bench_parts(c: &mut Criterion, data: &[Tick]) {
+/// The f64 pair through the commands-only `update_commands` (the same
+/// commands and state as `update`, without the diagnostics), then the two
+/// controllers' full `update` separately, to see where the time goes.
+fn bench_commands_and_parts(c: &mut Criterion) {
+    let data = record();
     let mut motion = ArcMotion::new(ArcMotionConfig::<f64>::sync_paper()).unwrap();
     let mut pressure = ArcPressure::new(ArcPressureConfig::<f64>::sync_paper()).unwrap();
-    let mut i = 0;
-    c.bench_function("control_arc/motion only f64", |b| {
-        b.iter(|| {
-            let (meas, reference) = &data[i & (SAMPLES - 1)];
-            i += 1;
-            black_box(&motion.update(black_box(meas), black_box(reference), black_box(DT)));
-        })
+    let id = "control_arc/motion+pressure commands-only f64";
+    support::cycled(c, id, &data, |_, (meas, reference)| {
+        let m = motion.update_commands(black_box(meas), black_box(reference), black_box(DT));
+        let p = pressure.update_commands(
+            black_box(meas),
+            black_box(&reference.counter),
+            black_box(DT),
+        );
+        black_box((m, p));
     });
-    c.bench_function("control_arc/pressure only f64", |b| {
-        b.iter(|| {
-            let (meas, reference) = &data[i & (SAMPLES - 1)];
-            i += 1;
+    let mut motion = ArcMotion::new(ArcMotionConfig::<f64>::sync_paper()).unwrap();
+    let mut pressure = ArcPressure::new(ArcPressureConfig::<f64>::sync_paper()).unwrap();
+    support::cycled(
+        c,
+        "control_arc/motion only f64",
+        &data,
+        |_, (meas, reference)| {
+            black_box(&motion.update(black_box(meas), black_box(reference), black_box(DT)));
+        },
+    );
+    support::cycled(
+        c,
+        "control_arc/pressure only f64",
+        &data,
+        |_, (meas, reference)| {
             black_box(&pressure.update(
                 black_box(meas),
                 black_box(&reference.counter),
                 black_box(DT),
             ));
-        })
-    });
+        },
+    );
 }
 
-/// The pair through the commands-only `update_commands` (the same commands
-/// and state as `update`, without the diagnostics).
-fn bench_pair_commands(c: &mut Criterion, data: &[Tick]) {
-    let mut motion = ArcMotion::new(ArcMotionConfig::<f64>::sync_paper()).unwrap();
-    let mut pressure = ArcPressure::new(ArcPressureConfig::<f64>::sync_paper()).unwrap();
-    let mut i = 0;
-    c.bench_function("control_arc/motion+pressure commands-only f64", |b| {
-        b.iter(|| {
-            let (meas, reference) = &data[i & (SAMPLES - 1)];
-            i += 1;
-            let m = motion.update_commands(black_box(meas), black_box(reference), black_box(DT));
-            let p = pressure.update_commands(
-                black_box(meas),
-                black_box(&reference.counter),
-                black_box(DT),
-            );
-            black_box((m, p));
-        })
-    });
-}
-
-fn bench(c: &mut Criterion) {
-    let data = record();
-    bench_pair::<f64>(c, "control_arc/motion+pressure f64", &data);
-    bench_pair_commands(c, &data);
-    bench_pair::<f32>(c, "control_arc/motion+pressure f32", &data);
-    bench_parts(c, &data);
-}
-
-criterion_group!(benches, bench);
-criterion_main!(benches);
+support::full_and_commands_main!(bench_pair, bench_commands_and_parts);

@@ -5,7 +5,9 @@
 //!
 //! `cargo bench --bench control_fsbasmc -- --warm-up-time 1 --measurement-time 3`
 
-use criterion::{criterion_group, criterion_main, Criterion};
+mod support;
+
+use criterion::Criterion;
 use pneu::core::control::fsbasmc::{Fsbasmc, FsbasmcConfig, FsbasmcMeasurement};
 use pneu::core::trajectory::{Poly5, Poly5Config, RefSample, Trajectory};
 use pneu::core::Real;
@@ -30,46 +32,34 @@ fn inputs<T: Real>() -> Vec<(FsbasmcMeasurement<T>, RefSample<T>)> {
         .collect()
 }
 
+/// The controller starts from rest at every pass over the inputs.
 fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
-    let data = inputs::<T>();
     let mut ctl = Fsbasmc::<T, 5>::new(FsbasmcConfig::<T>::vert_paper()).unwrap();
     let dt = T::of(1.0e-3);
-    let mut i = 0;
-    c.bench_function(&format!("fsbasmc_h5_tick_{name}"), |b| {
-        b.iter(|| {
-            i = (i + 1) % SAMPLES;
-            if i == 0 {
-                ctl.reset();
-            }
-            let (m, r) = &data[i];
-            black_box(ctl.update(black_box(m), black_box(r), black_box(dt)))
-        })
+    let id = format!("fsbasmc_h5_tick_{name}");
+    support::cycled(c, &id, &inputs::<T>(), |k, (m, r)| {
+        if k == 0 {
+            ctl.reset();
+        }
+        black_box(ctl.update(black_box(m), black_box(r), black_box(dt)))
     });
 }
 
 /// The same ticks through the commands-only `update_commands` (the same
 /// commands and state as `update`, without the diagnostics), f64.
 fn bench_commands(c: &mut Criterion) {
-    let data = inputs::<f64>();
-    let mut ctl = Fsbasmc::<f64, 5>::new(FsbasmcConfig::<f64>::vert_paper()).unwrap();
-    let mut i = 0;
-    c.bench_function("fsbasmc_h5_tick_commands_only_f64", |b| {
-        b.iter(|| {
-            i = (i + 1) % SAMPLES;
-            if i == 0 {
+    let mut ctl = Fsbasmc::<f64, 5>::new(FsbasmcConfig::vert_paper()).unwrap();
+    support::cycled(
+        c,
+        "fsbasmc_h5_tick_commands_only_f64",
+        &inputs(),
+        |k, (m, r)| {
+            if k == 0 {
                 ctl.reset();
             }
-            let (m, r) = &data[i];
             black_box(ctl.update_commands(black_box(m), black_box(r), black_box(1.0e-3)))
-        })
-    });
+        },
+    );
 }
 
-fn fsbasmc(c: &mut Criterion) {
-    bench_type::<f64>(c, "f64");
-    bench_commands(c);
-    bench_type::<f32>(c, "f32");
-}
-
-criterion_group!(benches, fsbasmc);
-criterion_main!(benches);
+support::full_and_commands_main!(bench_type, bench_commands);

@@ -9,7 +9,9 @@
 //!
 //! `cargo bench --bench control_sync_pair -- --warm-up-time 1 --measurement-time 3`
 
-use criterion::{criterion_group, criterion_main, Criterion};
+mod support;
+
+use criterion::Criterion;
 use pneu::core::consts::P_ATM;
 use pneu::core::control::arc_pressure::{CylinderMeasurement, PressureReference};
 use pneu::core::control::sync_pair::{SyncPair, SyncPairConfig, SyncPairOutput, SyncPairReference};
@@ -56,48 +58,36 @@ fn bench_one<T: Real>(c: &mut Criterion, name: &str) {
     let ticks = inputs::<T>();
     let mut pair = SyncPair::new(SyncPairConfig::<T>::sync_paper()).unwrap();
     let dt = T::of(1e-3);
-    let mut k = 0usize;
-    c.bench_function(&format!("sync_pair_tick_{name}"), |b| {
-        b.iter(|| {
-            let (meas, r) = &ticks[k % SAMPLES];
-            k += 1;
+    support::cycled(
+        c,
+        &format!("sync_pair_tick_{name}"),
+        &ticks,
+        |_, (meas, r)| {
             black_box(&pair.update(black_box(meas), black_box(r), dt));
-        })
-    });
+        },
+    );
     // The same ticks through `update_into`, one output reused in place.
     let mut pair = SyncPair::new(SyncPairConfig::<T>::sync_paper()).unwrap();
     let mut out = SyncPairOutput::default();
-    let mut k = 0usize;
-    c.bench_function(&format!("sync_pair_tick_into_{name}"), |b| {
-        b.iter(|| {
-            let (meas, r) = &ticks[k % SAMPLES];
-            k += 1;
+    support::cycled(
+        c,
+        &format!("sync_pair_tick_into_{name}"),
+        &ticks,
+        |_, (meas, r)| {
             pair.update_into(black_box(meas), black_box(r), dt, &mut out);
             black_box(&out);
-        })
-    });
+        },
+    );
 }
 
 /// The same ticks through the commands-only `update_commands` (the same
 /// commands and state as `update`, without the diagnostics), f64.
 fn bench_commands(c: &mut Criterion) {
-    let ticks = inputs::<f64>();
-    let mut pair = SyncPair::new(SyncPairConfig::<f64>::sync_paper()).unwrap();
-    let mut k = 0usize;
-    c.bench_function("sync_pair_tick_commands_only_f64", |b| {
-        b.iter(|| {
-            let (meas, r) = &ticks[k % SAMPLES];
-            k += 1;
-            black_box(pair.update_commands(black_box(meas), black_box(r), 1e-3));
-        })
+    let mut pair = SyncPair::new(SyncPairConfig::sync_paper()).unwrap();
+    let id = "sync_pair_tick_commands_only_f64";
+    support::cycled(c, id, &inputs(), |_, (meas, r)| {
+        black_box(pair.update_commands(black_box(meas), black_box(r), 1e-3));
     });
 }
 
-fn benches(c: &mut Criterion) {
-    bench_one::<f64>(c, "f64");
-    bench_commands(c);
-    bench_one::<f32>(c, "f32");
-}
-
-criterion_group!(group, benches);
-criterion_main!(group);
+support::full_and_commands_main!(bench_one, bench_commands);
