@@ -322,6 +322,21 @@ fn invert_two_slopes<T: Real>(q_des: T, q0: T, k_pos: T, k_neg: T, s_lo: T, s_hi
     (s, e > tol)
 }
 
+/// Mass flow entering a chamber through its two edges from the edge flows
+/// `supply_to` (supply -> chamber) and `to_exhaust` (chamber -> exhaust):
+/// the positive part of `supply_to` plus that of `-to_exhaust` [kg/s].
+#[inline]
+fn entering<T: Real>(supply_to: T, to_exhaust: T) -> T {
+    pos(supply_to) + pos(-to_exhaust)
+}
+
+/// Mass flow leaving a chamber through its two edges: the positive part of
+/// `-supply_to` plus that of `to_exhaust` [kg/s].
+#[inline]
+fn leaving<T: Real>(supply_to: T, to_exhaust: T) -> T {
+    pos(-supply_to) + pos(to_exhaust)
+}
+
 /// Mass flows through a 5/3 valve, per metering edge, each signed in the
 /// direction of its name [kg/s] (a negative value is a back flow).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -348,19 +363,19 @@ impl<T: Real> ValveFlows<T> {
     /// Mass flow entering chamber A (sum of the positive parts), `q_ain` of
     /// SYNC eq. 3 [kg/s].
     pub fn inflow_a(&self) -> T {
-        pos(self.supply_to_a) + pos(-self.a_to_exhaust)
+        entering(self.supply_to_a, self.a_to_exhaust)
     }
     /// Mass flow leaving chamber A, `q_aout` of SYNC eq. 3 [kg/s].
     pub fn outflow_a(&self) -> T {
-        pos(-self.supply_to_a) + pos(self.a_to_exhaust)
+        leaving(self.supply_to_a, self.a_to_exhaust)
     }
     /// Mass flow entering chamber B, `q_bin` of SYNC eq. 4 [kg/s].
     pub fn inflow_b(&self) -> T {
-        pos(self.supply_to_b) + pos(-self.b_to_exhaust)
+        entering(self.supply_to_b, self.b_to_exhaust)
     }
     /// Mass flow leaving chamber B, `q_bout` of SYNC eq. 4 [kg/s].
     pub fn outflow_b(&self) -> T {
-        pos(-self.supply_to_b) + pos(self.b_to_exhaust)
+        leaving(self.supply_to_b, self.b_to_exhaust)
     }
     /// Net mass flow drawn from the supply [kg/s].
     pub fn from_supply(&self) -> T {
@@ -485,11 +500,11 @@ impl<T: Real> ChamberFlow<T> {
     }
     /// Mass flow entering the chamber (positive parts) [kg/s].
     pub fn inflow(&self) -> T {
-        pos(self.supply_to_chamber) + pos(-self.chamber_to_exhaust)
+        entering(self.supply_to_chamber, self.chamber_to_exhaust)
     }
     /// Mass flow leaving the chamber (positive parts) [kg/s].
     pub fn outflow(&self) -> T {
-        pos(-self.supply_to_chamber) + pos(self.chamber_to_exhaust)
+        leaving(self.supply_to_chamber, self.chamber_to_exhaust)
     }
 }
 

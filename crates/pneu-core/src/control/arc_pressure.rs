@@ -274,27 +274,6 @@ pub struct ValveCommand<T> {
     pub saturation: Saturation,
 }
 
-/// [`invert_virtual_flow_with`] at supply `p_s`, exhaust `p_e`, chamber
-/// `p` [Pa abs] and temperature `temp` [K] (the tests' entry point).
-#[allow(clippy::too_many_arguments)]
-#[cfg(test)]
-pub(crate) fn invert_virtual_flow<T: Real>(
-    valve: &ChamberValve<T>,
-    q_m: T,
-    alpha: [T; 4],
-    c_q: T,
-    closed: &ChamberFlow<T>,
-    p_s: T,
-    p_e: T,
-    p: T,
-    temp: T,
-    correction: T,
-) -> ValveCommand<T> {
-    let tf = valve.temperature_factor(temp);
-    let drives = valve.drives_at(p_s, p_e, p, tf);
-    invert_virtual_flow_with(valve, q_m, alpha, c_q, closed, &drives, correction)
-}
-
 /// SYNC step 4 for one chamber valve: the net flow that gives the
 /// virtual flow `q_m` (divided by the flow coefficient `c_q` > 0), the valve
 /// inverse, and the additive `correction` before the limits. `drives` are

@@ -348,12 +348,16 @@ fn leak_aware_split_is_continuous_and_reduces_to_the_plain_split() {
     let g = cfg.gas;
     let alpha = [g.alpha_in, g.alpha_out, 1.0 / g.alpha_in, 1.0 / g.alpha_out];
     let (p_s, p_e, p, t) = (6.0e5, P_ATM, 3.0e5, g.temperature);
+    let invert_virtual_flow = |valve: &ChamberValve<f64>, q, closed| {
+        let drives = valve.drives_at(p_s, p_e, p, valve.temperature_factor(t));
+        invert_virtual_flow_with(valve, q, alpha, 1.0, closed, &drives, 0.0)
+    };
     let mut no_leak = cfg.valve;
     no_leak.leak_conductance = 0.0;
     let valve0 = ChamberValve::new(no_leak).unwrap();
     let closed0 = valve0.flow(0.0, p_s, p_e, p, t);
     for q in [-3e-3, -1e-4, 0.0, 2e-4, 4e-3] {
-        let c = invert_virtual_flow(&valve0, q, alpha, 1.0, &closed0, p_s, p_e, p, t, 0.0);
+        let c = invert_virtual_flow(&valve0, q, &closed0);
         let plain = if q >= 0.0 {
             q / g.alpha_in
         } else {
@@ -364,8 +368,7 @@ fn leak_aware_split_is_continuous_and_reduces_to_the_plain_split() {
     let valve = ChamberValve::new(cfg.valve).unwrap();
     let closed = valve.flow(0.0, p_s, p_e, p, t);
     let q0 = g.alpha_in * closed.inflow() - g.alpha_out * closed.outflow();
-    let net =
-        |q: f64| invert_virtual_flow(&valve, q, alpha, 1.0, &closed, p_s, p_e, p, t, 0.0).q_net;
+    let net = |q: f64| invert_virtual_flow(&valve, q, &closed).q_net;
     assert!((net(q0 + 1e-12) - net(q0 - 1e-12)).abs() < 1e-11);
     assert!((net(q0) - (closed.inflow() - closed.outflow())).abs() < 1e-18);
     let mut prev = f64::NEG_INFINITY;
