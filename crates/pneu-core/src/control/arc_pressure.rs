@@ -138,6 +138,18 @@ pub struct ScalarAdaptationConfig<T> {
 }
 
 impl<T: Real> ScalarAdaptationConfig<T> {
+    /// An enabled law of rate `gamma` with the estimate in `[-bound, bound]`,
+    /// starting at zero.
+    pub fn symmetric(gamma: T, bound: T) -> Self {
+        Self {
+            enabled: true,
+            gamma,
+            min: -bound,
+            max: bound,
+            initial: T::zero(),
+        }
+    }
+
     /// Checks every field (`"gamma"`, `"min"`, `"max"`, `"initial"`).
     pub fn validate(&self) -> Result<(), ConfigError> {
         check_fields!(self; positive: gamma; bounds: min..max; finite: initial);
@@ -431,13 +443,7 @@ impl<T: Real> ArcPressureConfig<T> {
                 h: T::of(2.0e5),
                 eps: T::of(2.0e8),
             },
-            adaptation: ScalarAdaptationConfig {
-                enabled: true,
-                gamma: T::of(500.0),
-                min: T::of(-1.0e5),
-                max: T::of(1.0e5),
-                initial: T::zero(),
-            },
+            adaptation: ScalarAdaptationConfig::symmetric(T::of(500.0), T::of(1.0e5)),
             c_q_min: T::of(0.5),
             c_q_max: T::of(2.0),
             c_q_initial: T::one(),

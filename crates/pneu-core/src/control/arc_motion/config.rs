@@ -199,20 +199,8 @@ impl<T: Real> ArcMotionConfig<T> {
                 h3: T::of(2.0e5),
                 eps3: T::of(2.0e8),
             },
-            d_f0: ScalarAdaptationConfig {
-                enabled: true,
-                gamma: T::of(2.0e4),
-                min: T::of(-60.0),
-                max: T::of(60.0),
-                initial: T::zero(),
-            },
-            d_pa0: ScalarAdaptationConfig {
-                enabled: true,
-                gamma: T::of(1.0e3),
-                min: T::of(-2.0e5),
-                max: T::of(2.0e5),
-                initial: T::zero(),
-            },
+            d_f0: ScalarAdaptationConfig::symmetric(T::of(2.0e4), T::of(60.0)),
+            d_pa0: ScalarAdaptationConfig::symmetric(T::of(1.0e3), T::of(2.0e5)),
             c_q: FlowCoefficientConfig {
                 enabled: true,
                 rls: RlsConfig {
