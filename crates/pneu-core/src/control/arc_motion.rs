@@ -394,24 +394,37 @@ impl<T: Real> CorrectedLaw<T> for ArcMotion<T> {
     type Output = ArcMotionOutput<T>;
 
     #[inline(always)]
-    fn measurement_ok(&self, meas: &CylinderMeasurement<T>) -> bool {
+    fn check(
+        &self,
+        meas: &CylinderMeasurement<T>,
+        reference: &ArcMotionReference<T>,
+        dt: T,
+        correction: T,
+    ) -> FaultFlags {
         let c = &self.config;
         let lim = &c.limits;
+        let mut cause = FaultFlags::NONE;
+        if !period_ok(dt) {
+            cause |= FaultFlags::BAD_PERIOD;
+        }
         let p_b_ok = c.counter_pressure == CounterPressure::Desired || lim.pressure_ok(meas.p_b);
-        lim.motion_ok(meas.x, meas.v, c.cylinder.stroke)
+        if !(lim.motion_ok(meas.x, meas.v, c.cylinder.stroke)
             && lim.pressure_ok(meas.p_a)
             && lim.pressure_ok(meas.p_s)
-            && p_b_ok
-    }
-
-    #[inline(always)]
-    fn reference_ok(&self, reference: &ArcMotionReference<T>) -> bool {
-        let lim = &self.config.limits;
+            && p_b_ok)
+        {
+            cause |= FaultFlags::BAD_MEASUREMENT;
+        }
         let m = &reference.motion;
-        lim.motion_ok(m.pos, m.vel, self.config.cylinder.stroke)
+        if !(lim.motion_ok(m.pos, m.vel, c.cylinder.stroke)
             && m.acc.abs() <= lim.a_max
             && m.jerk.abs() <= lim.j_max
             && lim.pressure_reference_ok(&reference.counter)
+            && correction.is_finite())
+        {
+            cause |= FaultFlags::BAD_REFERENCE;
+        }
+        cause
     }
 
     #[inline(always)]

@@ -54,7 +54,7 @@
 use crate::adapt::{Projection, ProjectionConfig};
 use crate::chamber::{Cylinder, CylinderConfig, PolytropicConfig};
 use crate::control::entry::CorrectedLaw;
-use crate::control::fault::{FaultConfig, FaultFlags, FaultGuard, Guarded};
+use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard, Guarded};
 use crate::error::{check_fields, finite, ConfigError, InSection};
 use crate::num::{clamp_or, Real};
 use crate::valve::{ChamberDrives, ChamberFlow, ChamberValve, ProportionalValveConfig};
@@ -682,17 +682,30 @@ impl<T: Real> CorrectedLaw<T> for ArcPressure<T> {
     type Output = ArcPressureOutput<T>;
 
     #[inline(always)]
-    fn measurement_ok(&self, meas: &CylinderMeasurement<T>) -> bool {
+    fn check(
+        &self,
+        meas: &CylinderMeasurement<T>,
+        reference: &PressureReference<T>,
+        dt: T,
+        correction: T,
+    ) -> FaultFlags {
         let c = &self.config;
+        let p = self.chamber_pressure(meas);
+        let mut cause = FaultFlags::NONE;
+        if !period_ok(dt) {
+            cause |= FaultFlags::BAD_PERIOD;
+        }
         let lim = &c.limits;
-        lim.motion_ok(meas.x, meas.v, c.cylinder.stroke)
-            && lim.pressure_ok(self.chamber_pressure(meas))
-            && lim.pressure_ok(meas.p_s)
-    }
-
-    #[inline(always)]
-    fn reference_ok(&self, reference: &PressureReference<T>) -> bool {
-        self.config.limits.pressure_reference_ok(reference)
+        if !(lim.motion_ok(meas.x, meas.v, c.cylinder.stroke)
+            && lim.pressure_ok(p)
+            && lim.pressure_ok(meas.p_s))
+        {
+            cause |= FaultFlags::BAD_MEASUREMENT;
+        }
+        if !(lim.pressure_reference_ok(reference) && correction.is_finite()) {
+            cause |= FaultFlags::BAD_REFERENCE;
+        }
+        cause
     }
 
     #[inline(always)]

@@ -4,9 +4,7 @@
 //! and the flags read in `update_commands`, so that the diagnostics are not
 //! computed.
 //!
-//! The ARC controllers share their tick too: it checks the inputs (the
-//! period, the law's measurement and reference checks, a finite
-//! correction), answers
+//! The ARC controllers share their tick too: it checks the inputs, answers
 //! a bad tick from the fault guard, clamps the command correction to
 //! `+-(u_max - u_min)` and runs the law. [`CorrectedLaw`] is what such a
 //! controller supplies; [`corrected_entry_points!`] writes its public
@@ -15,7 +13,7 @@
 //! `update_commands_with_correction`, which read only the command, the
 //! flags and the saturation.
 
-use crate::control::fault::{period_ok, FaultFlags};
+use crate::control::fault::FaultFlags;
 use crate::num::{clamp_or, Real};
 
 /// A control law with an additive valve-command correction \[V\].
@@ -27,11 +25,15 @@ pub(crate) trait CorrectedLaw<T: Real> {
     /// The output of one tick.
     type Output;
 
-    /// True when the measurements are plausible.
-    fn measurement_ok(&self, meas: &Self::Measurement) -> bool;
-
-    /// True when the reference is plausible.
-    fn reference_ok(&self, reference: &Self::Reference) -> bool;
+    /// The fault cause of the inputs (period, measurements, reference,
+    /// correction), empty when they are good.
+    fn check(
+        &self,
+        meas: &Self::Measurement,
+        reference: &Self::Reference,
+        dt: T,
+        correction: T,
+    ) -> FaultFlags;
 
     /// `u_max - u_min` of the valve \[V\]: the bound of the correction.
     fn command_span(&self) -> T;
@@ -90,16 +92,7 @@ pub(crate) fn tick<T: Real, L: CorrectedLaw<T>>(
     dt: T,
     correction: T,
 ) -> L::Output {
-    let mut cause = FaultFlags::NONE;
-    if !period_ok(dt) {
-        cause |= FaultFlags::BAD_PERIOD;
-    }
-    if !law.measurement_ok(meas) {
-        cause |= FaultFlags::BAD_MEASUREMENT;
-    }
-    if !(law.reference_ok(reference) && correction.is_finite()) {
-        cause |= FaultFlags::BAD_REFERENCE;
-    }
+    let cause = law.check(meas, reference, dt, correction);
     if !cause.is_empty() {
         return law.bad(cause, dt);
     }
