@@ -5,13 +5,14 @@
 //! per tick (read back with the Rust `mcap` reader: the Python `mcap`
 //! package is not installed here).
 
+mod cli_support;
+
+use cli_support::{files, run_ok, summary, text};
 use pneu_sim::config::Override;
 use pneu_sim::log::{LogOptions, McapLogger};
 use pneu_sim::scenario::builtin::load_builtin;
 use pneu_sim::scenario::{RunOptions, RunSummary, Simulation};
 use pneu_testkit::logs::{assert_fields, assert_run_topics, assert_summary_head, topic_fields};
-use std::path::Path;
-use std::process::Command;
 
 /// The acceptance figure (VERT's experiment): max |x - x_ref|
 /// <= 0.9 mm with the default scenario (noise and model mismatch on).
@@ -139,7 +140,7 @@ fn documented_model_mismatch() {
         panic!("the fsbasmc controller")
     };
     let rig = CylinderPlantConfig {
-        mass_kg: 2.0,
+        mass: 2.0,
         valve: ValveParams::mpye_5_m5(ValveTopology::FiveThree),
         ..p.clone()
     };
@@ -149,11 +150,11 @@ fn documented_model_mismatch() {
             let input = m.input(&[u]);
             let mut s = [0.0; STATES];
             s[X] = x;
-            s[PA] = p.initial.p_a_abs_pa;
-            s[PB] = p.initial.p_b_abs_pa;
+            s[PA] = p.initial.p_a;
+            s[PB] = p.initial.p_b;
             s[SPOOL_A] = input.spool_target[0];
             let d = m.derivative(0.0, &s, &input);
-            cfg.area_m2 * (d[PA] - d[PB]) / cfg.mass_kg
+            cfg.area * (d[PA] - d[PB]) / cfg.mass
         };
         (jerk(5.1) - jerk(4.9)) / 0.2
     };
@@ -162,37 +163,23 @@ fn documented_model_mismatch() {
         println!("x = {x} m: g = {g:.1}, rig {g_rig:.1} m/s^3/V");
         let ratio = g / ctrl.law.w_g_initial;
         assert!((6.5..10.5).contains(&ratio), "{x}: {ratio}");
-        let want = (2.0 / p.mass_kg) * (p.valve.conductance_l_per_s_bar / 0.4);
+        let want = (2.0 / p.mass) * (p.valve.conductance_l_per_s_bar / 0.4);
         assert!((g / g_rig - want).abs() < 0.01 * want, "{x}: {}", g / g_rig);
     }
-}
-
-fn pneu_sim(dir: &Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_pneu-sim"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap()
 }
 
 #[test]
 fn cli_runs_the_scenario_and_writes_the_summary() {
     let dir = tempfile::tempdir().unwrap();
-    let out = pneu_sim(
-        dir.path(),
-        &["run", "vertical-poly", "--no-log", "--summary", "s.json"],
-    );
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let out = run_ok(dir.path(), "run vertical-poly --no-log --summary s.json");
+    let stdout = text(&out.stdout);
     assert!(stdout.contains("vertical-poly: 3000 ticks"), "{stdout}");
-    let names: Vec<String> = std::fs::read_dir(dir.path())
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    assert_eq!(names, ["s.json"], "--no-log writes no MCAP file");
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
+    assert_eq!(
+        files(dir.path()),
+        ["s.json"],
+        "--no-log writes no MCAP file"
+    );
+    let s = summary(&dir.path().join("s.json"));
     assert_summary_head(&s, "vertical-poly", 3.0, 1000.0);
     // The command gives the library's numbers.
     let lib = run(&[]);
@@ -204,23 +191,9 @@ fn cli_runs_the_scenario_and_writes_the_summary() {
 #[test]
 fn cli_log_has_one_message_per_channel_per_tick() {
     let dir = tempfile::tempdir().unwrap();
-    let out = pneu_sim(
+    run_ok(
         dir.path(),
-        &[
-            "run",
-            "vertical-poly",
-            "--out",
-            "v.mcap",
-            "--summary",
-            "v.json",
-            "--duration",
-            "0.5",
-        ],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        "run vertical-poly --out v.mcap --summary v.json --duration 0.5",
     );
     let bytes = std::fs::read(dir.path().join("v.mcap")).unwrap();
     let (counts, _) = topic_fields(&bytes);

@@ -39,7 +39,7 @@
 //! controller = { volume_mode = "fixed" }
 //!
 //! [cases."b2.variable"]
-//! plant = { load_nm = 0.5 }
+//! plant = { load = 0.5 }
 //! faults = [{ kind = "load_step", target = "torque", start_s = 4.0, value = 0.9 }]
 //! ```
 //!
@@ -53,7 +53,7 @@
 //! reached by `--set` paths).
 //!
 //! Every table rejects unknown keys; errors name the dotted key path
-//! (`plant.friction.f_d_n`, `faults[0].end_s`) and the allowed range. The
+//! (`plant.friction.f_d`, `faults[0].end_s`) and the allowed range. The
 //! built-in scenarios are the files under `scenarios/` at the repository
 //! root, embedded in the binary ([`builtin`]).
 //!
@@ -87,7 +87,9 @@ pub use controller::{ControlInput, ControlOutput, Controller, ControllerContext}
 pub use reference::{
     Reference, ReferenceConfig, Sine, SineConfig, SmoothStepRef, SmoothStepRefConfig,
 };
-pub use run::{case_log_path, run_cases, RunError, RunOptions, RunSummary, Simulation};
+pub use run::{
+    case_log_path, run_cases, RunError, RunOptions, RunSummary, Simulation, FAULTS_ACTIVE_FIELD,
+};
 
 use crate::config::{self, check_pos_max, Override};
 use crate::error::SimConfigError;
