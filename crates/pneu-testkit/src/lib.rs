@@ -2,7 +2,7 @@
 //! and examples: seeded pseudo-random generators ([`rng`]) whose streams
 //! the tests rely on bit for bit, the counting global allocator with the
 //! quietest-of-N rule ([`alloc`]), relative differences ([`approx`]), laws
-//! written out from the papers as references ([`reference`]), the
+//! written out from the papers as references ([`mod@reference`]), the
 //! reference-cylinder benchmark written out ([`reference_cylinder`]), the f64 copy
 //! of an f32 config ([`widen!`]), table-driven checks of config validation
 //! ([`refusals!`]) and, with the
