@@ -138,6 +138,18 @@ pub struct ScalarAdaptationConfig<T> {
 }
 
 impl<T: Real> ScalarAdaptationConfig<T> {
+    /// An enabled law of rate `gamma` with the estimate in `[-bound, bound]`,
+    /// starting at zero.
+    pub fn symmetric(gamma: T, bound: T) -> Self {
+        Self {
+            enabled: true,
+            gamma,
+            min: -bound,
+            max: bound,
+            initial: T::zero(),
+        }
+    }
+
     /// Checks every field (`"gamma"`, `"min"`, `"max"`, `"initial"`).
     pub fn validate(&self) -> Result<(), ConfigError> {
         check_fields!(self; positive: gamma; bounds: min..max; finite: initial);
@@ -272,27 +284,6 @@ pub struct ValveCommand<T> {
     /// Limit reached: the clip acted, or the inverse saturated at that limit
     /// and the correction did not move the command off it.
     pub saturation: Saturation,
-}
-
-/// [`invert_virtual_flow_with`] at supply `p_s`, exhaust `p_e`, chamber
-/// `p` [Pa abs] and temperature `temp` [K] (the tests' entry point).
-#[allow(clippy::too_many_arguments)]
-#[cfg(test)]
-pub(crate) fn invert_virtual_flow<T: Real>(
-    valve: &ChamberValve<T>,
-    q_m: T,
-    alpha: [T; 4],
-    c_q: T,
-    closed: &ChamberFlow<T>,
-    p_s: T,
-    p_e: T,
-    p: T,
-    temp: T,
-    correction: T,
-) -> ValveCommand<T> {
-    let tf = valve.temperature_factor(temp);
-    let drives = valve.drives_at(p_s, p_e, p, tf);
-    invert_virtual_flow_with(valve, q_m, alpha, c_q, closed, &drives, correction)
 }
 
 /// SYNC step 4 for one chamber valve: the net flow that gives the
@@ -452,13 +443,7 @@ impl<T: Real> ArcPressureConfig<T> {
                 h: T::of(2.0e5),
                 eps: T::of(2.0e8),
             },
-            adaptation: ScalarAdaptationConfig {
-                enabled: true,
-                gamma: T::of(500.0),
-                min: T::of(-1.0e5),
-                max: T::of(1.0e5),
-                initial: T::zero(),
-            },
+            adaptation: ScalarAdaptationConfig::symmetric(T::of(500.0), T::of(1.0e5)),
             c_q_min: T::of(0.5),
             c_q_max: T::of(2.0),
             c_q_initial: T::one(),
