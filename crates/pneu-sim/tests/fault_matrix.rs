@@ -428,7 +428,9 @@ fn scenario(name: &str) -> &'static Scn {
 // atmosphere 113 mm in the last 0.3 s there set those two bounds. The
 // fault-free runs (1.5 s, same seeds) give max / last-0.3-s |e| of
 // reference-cylinder 8.38 / 8.29 mm, sync-step 1.41 / 0.019 mm,
-// vertical-poly 2.28 / 2.09 mm, soft-rotary a1.variable 17.8 / 8.25 mrad.
+// vertical-poly 2.28 / 2.09 mm; soft-rotary a1.variable gives 4.7 / 3.2
+// mrad with one dropped sample (its DropoutSingle row). Its supply to
+// atmosphere leaves 136 mrad in the last 0.3 s (integral gain 6 kPa/(deg s)).
 
 /// The expected behaviour of every row, by scenario (the test function
 /// that runs it is `<scenario>_faults`, with `_` for `-`).
@@ -479,7 +481,7 @@ fn rows(name: &str) -> Vec<Expect> {
             row(StuckSensor, 0.18, 10e-3, Policy::NoFlag),
             row(Disturbance, 27e-3, 12.5e-3, Policy::Degraded),
             row(Supply50, 27e-3, 12.5e-3, Policy::NoFlag),
-            row(SupplyAtm, 0.54, 0.12, Policy::NoFlag),
+            row(SupplyAtm, 0.54, 0.21, Policy::NoFlag),
             row(StuckValve, 27e-3, 12e-3, Policy::NoFlag),
             row(LoadStep, 27e-3, 8.3e-3, Policy::NoFlag),
         ],

@@ -154,8 +154,8 @@ fn config_validation_names_the_key() {
     assert_eq!(with(&|c| c.tof_std = 0.0).key, "tof_std");
     let e = with(&|c| c.law.volume = VolumeMode::Fixed { volume: 1e-5 });
     assert_eq!(e.key, "law.volume");
-    // The file's controller is the paper's preset but for the fixed volume
-    // and the rotation lag the scenario states.
+    // The file's controller is the paper's preset but for the fixed volume,
+    // the rotation lag and the integral gain the scenario states.
     let c = scenario(&[]);
     let crate::scenario::ControllerConfig::SoftRotary(f) = c.controller else {
         panic!()
@@ -163,6 +163,7 @@ fn config_validation_names_the_key() {
     let mut want = SoftRotaryControllerConfig::soft_paper(VolumeModeKind::Variable);
     want.fixed_volume = 1.45e-5;
     want.law.rotation_lag = 0.05;
+    want.law.k_i = 343774.6770784939;
     assert_eq!(*f, want);
 }
 
