@@ -198,6 +198,21 @@ impl Recorder {
     }
 }
 
+/// The channel `ch` of a recorder for a write: an error for a finished
+/// recorder or an unknown id.
+fn open_channel(
+    channels: &mut [RecChannel],
+    finished: bool,
+    ch: ChannelId,
+) -> Result<&mut RecChannel, LogError> {
+    if finished {
+        return Err(LogError::Finished);
+    }
+    channels
+        .get_mut(ch.index())
+        .ok_or(LogError::UnknownChannel(ch))
+}
+
 fn check_time(topic: &str, t_s: f64) -> Result<(), LogError> {
     if t_s.is_finite() && t_s >= 0.0 {
         Ok(())
@@ -261,17 +276,13 @@ impl SignalSink for Recorder {
     }
 
     fn write(&mut self, ch: ChannelId, t_s: f64, values: &[f64]) -> Result<(), LogError> {
-        if self.finished {
-            return Err(LogError::Finished);
-        }
-        match self.channels.get_mut(ch.index()) {
-            None => Err(LogError::UnknownChannel(ch)),
-            Some(RecChannel::Json { topic, .. }) => Err(LogError::WrongChannelKind {
+        match open_channel(&mut self.channels, self.finished, ch)? {
+            RecChannel::Json { topic, .. } => Err(LogError::WrongChannelKind {
                 topic: topic.clone(),
             }),
-            Some(RecChannel::Numeric {
+            RecChannel::Numeric {
                 topic, t, columns, ..
-            }) => {
+            } => {
                 if columns.len() != values.len() {
                     return Err(LogError::FieldCount {
                         topic: topic.clone(),
@@ -295,15 +306,11 @@ impl SignalSink for Recorder {
         t_s: f64,
         value: &T,
     ) -> Result<(), LogError> {
-        if self.finished {
-            return Err(LogError::Finished);
-        }
-        match self.channels.get_mut(ch.index()) {
-            None => Err(LogError::UnknownChannel(ch)),
-            Some(RecChannel::Numeric { topic, .. }) => Err(LogError::WrongChannelKind {
+        match open_channel(&mut self.channels, self.finished, ch)? {
+            RecChannel::Numeric { topic, .. } => Err(LogError::WrongChannelKind {
                 topic: topic.clone(),
             }),
-            Some(RecChannel::Json { topic, count }) => {
+            RecChannel::Json { topic, count } => {
                 check_time(topic, t_s)?;
                 let value = serde_json::to_value(value).map_err(LogError::Json)?;
                 *count += 1;
@@ -365,6 +372,16 @@ impl<'s, A: SignalSink, B: SignalSink> Tee<'s, A, B> {
     }
 }
 
+/// Registers a channel on `a` then `b` with the same arguments and hands
+/// out the tee's id for the pair.
+macro_rules! register_both {
+    ($tee:ident, $method:ident($($arg:expr),*)) => {{
+        let a = $tee.a.$method($($arg),*)?;
+        let b = $tee.b.$method($($arg),*)?;
+        Ok($tee.push(a, b))
+    }};
+}
+
 impl<A: SignalSink, B: SignalSink> SignalSink for Tee<'_, A, B> {
     fn write_metadata(
         &mut self,
@@ -376,9 +393,7 @@ impl<A: SignalSink, B: SignalSink> SignalSink for Tee<'_, A, B> {
     }
 
     fn add_channel(&mut self, topic: &str, fields: &[&str]) -> Result<ChannelId, LogError> {
-        let a = self.a.add_channel(topic, fields)?;
-        let b = self.b.add_channel(topic, fields)?;
-        Ok(self.push(a, b))
+        register_both!(self, add_channel(topic, fields))
     }
 
     fn add_fields_channel(
@@ -386,9 +401,7 @@ impl<A: SignalSink, B: SignalSink> SignalSink for Tee<'_, A, B> {
         topic: &str,
         fields: &[crate::log::Field],
     ) -> Result<ChannelId, LogError> {
-        let a = self.a.add_fields_channel(topic, fields)?;
-        let b = self.b.add_fields_channel(topic, fields)?;
-        Ok(self.push(a, b))
+        register_both!(self, add_fields_channel(topic, fields))
     }
 
     fn add_json_channel(
@@ -397,9 +410,7 @@ impl<A: SignalSink, B: SignalSink> SignalSink for Tee<'_, A, B> {
         schema_name: &str,
         schema: &serde_json::Value,
     ) -> Result<ChannelId, LogError> {
-        let a = self.a.add_json_channel(topic, schema_name, schema)?;
-        let b = self.b.add_json_channel(topic, schema_name, schema)?;
-        Ok(self.push(a, b))
+        register_both!(self, add_json_channel(topic, schema_name, schema))
     }
 
     fn write(&mut self, ch: ChannelId, t_s: f64, values: &[f64]) -> Result<(), LogError> {

@@ -6,7 +6,7 @@
 
 use pneu_sim::config::Override;
 use pneu_sim::fault::{FaultEventConfig, FaultSchedule, FaultTargets, FaultType};
-use pneu_sim::log::{LogOptions, McapLogger};
+use pneu_sim::log::{LogOptions, McapLogger, SignalSink};
 use pneu_sim::metrics::{MetricId, Metrics};
 use pneu_sim::rk4::{Rk4, Rk4Config, System};
 use pneu_sim::scenario::builtin::load_builtin;

@@ -2,7 +2,7 @@
 //! and the structural refusals.
 
 use super::*;
-use crate::log::McapLogger;
+use crate::log::{McapLogger, SignalSink};
 
 fn write(dir: &Path, name: &str, text: &[u8]) -> PathBuf {
     let p = dir.join(name);
