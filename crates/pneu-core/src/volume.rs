@@ -258,9 +258,7 @@ pub struct VolumeEstimator<T> {
     p11: T,
     p12: T,
     p22: T,
-    run_len: u32,
-    run_min: T,
-    run_max: T,
+    run: RefusalRun<T>,
     counters: VolumeCounters,
 }
 
@@ -278,9 +276,7 @@ impl<T: Real> VolumeEstimator<T> {
             p11: T::zero(),
             p12: T::zero(),
             p22: T::zero(),
-            run_len: 0,
-            run_min: T::zero(),
-            run_max: T::zero(),
+            run: RefusalRun::new(),
             counters: VolumeCounters::default(),
         };
         s.reset();
@@ -301,7 +297,7 @@ impl<T: Real> VolumeEstimator<T> {
         self.r = config.distance_std * config.distance_std;
         self.clamp_distance();
         self.condition();
-        self.run_len = 0;
+        self.run.clear();
         Ok(())
     }
 
@@ -313,7 +309,7 @@ impl<T: Real> VolumeEstimator<T> {
         self.p11 = c.var_max_distance;
         self.p12 = T::zero();
         self.p22 = c.initial_rate_std * c.initial_rate_std;
-        self.run_len = 0;
+        self.run.clear();
         self.counters = VolumeCounters::default();
         self.condition();
     }
@@ -333,7 +329,7 @@ impl<T: Real> VolumeEstimator<T> {
         self.p11 = self.r;
         self.p12 = T::zero();
         self.p22 = self.config.initial_rate_std * self.config.initial_rate_std;
-        self.run_len = 0;
+        self.run.clear();
         self.clamp_distance();
         self.condition();
     }
@@ -371,15 +367,8 @@ impl<T: Real> VolumeEstimator<T> {
     /// cap), covariance into `+-sqrt(P_ll P_l'l')` (NaN to 0): PSD, bounded.
     fn condition(&mut self) {
         let c = &self.config;
-        self.p11 = clamp_or(self.p11, T::zero(), c.var_max_distance, c.var_max_distance);
-        self.p22 = clamp_or(self.p22, T::zero(), c.var_max_rate, c.var_max_rate);
-        // |P_ll'| <= sqrt(P_ll P_l'l'), compared squared: the sqrt only runs
-        // when the bound is violated (or P_ll' is NaN).
-        let lim2 = self.p11 * self.p22;
-        if self.p12.is_nan() || self.p12 * self.p12 > lim2 {
-            let lim = lim2.sqrt();
-            self.p12 = clamp_or(self.p12, -lim, lim, T::zero());
-        }
+        let caps = (c.var_max_distance, c.var_max_rate);
+        bound_covariance([&mut self.p11, &mut self.p12, &mut self.p22], caps);
     }
 
     /// Advances the estimate by `dt` \[s\] (constant-velocity model, exact
@@ -438,26 +427,12 @@ impl<T: Real> VolumeEstimator<T> {
         let nis = nu * nu * inv_s;
         if nis <= self.config.gate_nis {
             self.correct(nu, inv_s);
-            self.run_len = 0;
+            self.run.clear();
             self.counters.accepted = self.counters.accepted.saturating_add(1);
             return UpdateOutcome::Accepted { nis };
         }
         // Rejected: track the run of consistent rejections.
-        if self.run_len == 0 {
-            self.run_len = 1;
-            self.run_min = z;
-            self.run_max = z;
-        } else {
-            self.run_min = self.run_min.min(z);
-            self.run_max = self.run_max.max(z);
-            self.run_len = self.run_len.saturating_add(1);
-            if self.run_max - self.run_min > self.config.reacquire_spread {
-                self.run_len = 1;
-                self.run_min = z;
-                self.run_max = z;
-            }
-        }
-        if self.run_len >= self.config.reacquire_after {
+        if self.run.push(z, self.config.reacquire_spread) >= self.config.reacquire_after {
             self.restart(z);
             self.counters.reacquired = self.counters.reacquired.saturating_add(1);
             return UpdateOutcome::Reacquired;
@@ -497,6 +472,69 @@ impl<T: Real> VolumeEstimator<T> {
     pub fn step(&mut self, dt: T, z: Option<T>) -> UpdateOutcome<T> {
         self.predict(dt);
         self.update(z)
+    }
+}
+
+/// Makes the 2x2 covariance `[[p11, p12], [p12, p22]]` PSD and bounded:
+/// variances into `[0, cap]` (NaN to the cap), covariance into
+/// `+-sqrt(p11 p22)` (NaN to 0). The bound is compared squared, so the
+/// square root only runs when it is violated (or `p12` is NaN).
+#[inline(always)]
+pub(crate) fn bound_covariance<T: Real>([p11, p12, p22]: [&mut T; 3], (cap11, cap22): (T, T)) {
+    *p11 = clamp_or(*p11, T::zero(), cap11, cap11);
+    *p22 = clamp_or(*p22, T::zero(), cap22, cap22);
+    let lim2 = *p11 * *p22;
+    if p12.is_nan() || *p12 * *p12 > lim2 {
+        let lim = lim2.sqrt();
+        *p12 = clamp_or(*p12, -lim, lim, T::zero());
+    }
+}
+
+/// The run of consecutive ToF samples the gate refused, with its spread
+/// (re-acquisition, module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RefusalRun<T> {
+    len: u32,
+    min: T,
+    max: T,
+}
+
+impl<T: Real> RefusalRun<T> {
+    pub(crate) fn new() -> Self {
+        Self {
+            len: 0,
+            min: T::zero(),
+            max: T::zero(),
+        }
+    }
+
+    /// Ends the run (an accepted sample, a reset or a re-acquisition).
+    pub(crate) fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Adds the refused sample `z` \[m\]; a run whose spread grows past
+    /// `spread` \[m\] starts again at `z`. Returns the run's length.
+    pub(crate) fn push(&mut self, z: T, spread: T) -> u32 {
+        if self.len == 0 {
+            *self = Self {
+                len: 1,
+                min: z,
+                max: z,
+            };
+        } else {
+            self.min = self.min.min(z);
+            self.max = self.max.max(z);
+            self.len = self.len.saturating_add(1);
+            if self.max - self.min > spread {
+                *self = Self {
+                    len: 1,
+                    min: z,
+                    max: z,
+                };
+            }
+        }
+        self.len
     }
 }
 

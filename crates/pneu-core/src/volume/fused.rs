@@ -35,9 +35,9 @@
 //! - The distance is kept inside `[distance_min, distance_max]`, so
 //!   `V > 0`.
 
-use super::{UpdateOutcome, VolumeEstimate, VolumeEstimatorConfig};
+use super::{bound_covariance, RefusalRun, UpdateOutcome, VolumeEstimate, VolumeEstimatorConfig};
 use crate::error::{check_fields, finite, ConfigError, ErrorKind};
-use crate::num::{clamp_or, Real};
+use crate::num::Real;
 
 /// `x` capped at `cap` (for `x` not NaN).
 #[inline(always)]
@@ -161,9 +161,7 @@ pub struct FusedVolumeEstimator<T> {
     p22: T,
     theta: T,
     theta_rate: T,
-    run_len: u32,
-    run_min: T,
-    run_max: T,
+    run: RefusalRun<T>,
     same_len: u32,
     same_z: T,
     same_theta: T,
@@ -186,9 +184,7 @@ impl<T: Real> FusedVolumeEstimator<T> {
             p22: z,
             theta: z,
             theta_rate: z,
-            run_len: 0,
-            run_min: z,
-            run_max: z,
+            run: RefusalRun::new(),
             same_len: 0,
             same_z: z,
             same_theta: z,
@@ -209,7 +205,7 @@ impl<T: Real> FusedVolumeEstimator<T> {
         config.validate()?;
         self.config = config;
         self.r = config.tof.distance_std * config.tof.distance_std;
-        self.run_len = 0;
+        self.run.clear();
         self.same_len = 0;
         self.condition();
         Ok(())
@@ -225,7 +221,7 @@ impl<T: Real> FusedVolumeEstimator<T> {
         self.p22 = c.gain_std * c.gain_std;
         self.theta = c.theta_center;
         self.theta_rate = T::zero();
-        self.run_len = 0;
+        self.run.clear();
         self.same_len = 0;
         self.counters = FusedCounters::default();
         self.condition();
@@ -328,7 +324,7 @@ impl<T: Real> FusedVolumeEstimator<T> {
         let nis = nu * nu * inv_s;
         if nis.is_finite() && nis <= self.config.tof.gate_nis {
             self.correct(nu, ph1, ph2, inv_s);
-            self.run_len = 0;
+            self.run.clear();
             self.counters.accepted = self.counters.accepted.saturating_add(1);
             return UpdateOutcome::Accepted { nis };
         }
@@ -340,25 +336,11 @@ impl<T: Real> FusedVolumeEstimator<T> {
     #[cold]
     fn gated(&mut self, z: T, d: T, nis: T) -> UpdateOutcome<T> {
         let c = &self.config.tof;
-        if self.run_len == 0 {
-            self.run_len = 1;
-            self.run_min = z;
-            self.run_max = z;
-        } else {
-            self.run_min = self.run_min.min(z);
-            self.run_max = self.run_max.max(z);
-            self.run_len = self.run_len.saturating_add(1);
-            if self.run_max - self.run_min > c.reacquire_spread {
-                self.run_len = 1;
-                self.run_min = z;
-                self.run_max = z;
-            }
-        }
-        if self.run_len >= c.reacquire_after {
+        if self.run.push(z, c.reacquire_spread) >= c.reacquire_after {
             self.o = z - self.g * d;
             self.p11 = self.r;
             self.p12 = T::zero();
-            self.run_len = 0;
+            self.run.clear();
             self.condition();
             self.counters.reacquired = self.counters.reacquired.saturating_add(1);
             return UpdateOutcome::Reacquired;
@@ -408,13 +390,8 @@ impl<T: Real> FusedVolumeEstimator<T> {
     /// prior.
     fn condition(&mut self) {
         let c = &self.config;
-        self.p11 = clamp_or(self.p11, T::zero(), c.var_max_offset, c.var_max_offset);
-        self.p22 = clamp_or(self.p22, T::zero(), c.var_max_gain, c.var_max_gain);
-        let lim2 = self.p11 * self.p22;
-        if self.p12.is_nan() || self.p12 * self.p12 > lim2 {
-            let lim = lim2.sqrt();
-            self.p12 = clamp_or(self.p12, -lim, lim, T::zero());
-        }
+        let caps = (c.var_max_offset, c.var_max_gain);
+        bound_covariance([&mut self.p11, &mut self.p12, &mut self.p22], caps);
         if !(self.o.is_finite() && self.g.is_finite()) {
             self.o = c.offset;
             self.g = c.gain;
