@@ -283,6 +283,152 @@ pub trait SignalSink {
     fn finish(&mut self) -> Result<LogSummary, LogError>;
 }
 
+impl<W: Write> SignalSink for McapLogger<W> {
+    /// Writes a metadata record (`name` and string pairs), for instance the
+    /// scenario's TOML and the seed.
+    fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: &BTreeMap<String, String>,
+    ) -> Result<(), LogError> {
+        self.open_writer()?;
+        fits_u32(name.len(), "a metadata name")?;
+        fits_u32(map_len(entries), "a metadata map")?;
+        let metadata = Metadata {
+            name: name.to_owned(),
+            metadata: entries.clone(),
+        };
+        self.guarded(|w| Ok(w.write_metadata(&metadata)?))
+    }
+
+    /// Registers a numeric channel on `topic` with `fields` (besides the
+    /// automatic `t_s`), schema from [`numeric_schema`] named
+    /// `pneu.<topic without the leading slash>`, every field typed
+    /// `["number", "null"]` (the logger cannot know which values may be NaN;
+    /// [`add_fields_channel`](Self::add_fields_channel) says it). Field names
+    /// must be unique and of the form `[A-Za-z_][A-Za-z0-9_]*` (simple
+    /// Foxglove paths); `t_s` is reserved.
+    fn add_channel(&mut self, topic: &str, fields: &[&str]) -> Result<ChannelId, LogError> {
+        let fields: Vec<Field> = fields
+            .iter()
+            .map(|f| Field::nullable(*f, schema::UNKNOWN_NULL))
+            .collect();
+        self.add_fields_channel(topic, &fields)
+    }
+
+    /// Registers a numeric channel as [`add_channel`](Self::add_channel)
+    /// does, its schema typing only the fields with a
+    /// [`Field::null_when`] as nullable.
+    fn add_fields_channel(&mut self, topic: &str, fields: &[Field]) -> Result<ChannelId, LogError> {
+        let mut seen = std::collections::HashSet::with_capacity(fields.len());
+        for f in fields {
+            let name = f.name.as_str();
+            if !valid_field(name) || name == TIME_FIELD || !seen.insert(name) {
+                return Err(LogError::BadField {
+                    topic: topic.to_owned(),
+                    field: name.to_owned(),
+                });
+            }
+        }
+        let keys = fields.iter().map(|f| format!(",\"{}\":", f.name)).collect();
+        let schema = numeric_schema(topic, fields);
+        self.register(topic, &schema_name(topic), &schema, Kind::Numeric { keys })
+    }
+
+    /// Registers an event channel on `topic` whose messages are JSON values
+    /// described by `schema` (a JSON Schema), under `schema_name`.
+    fn add_json_channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &serde_json::Value,
+    ) -> Result<ChannelId, LogError> {
+        self.register(topic, schema_name, schema, Kind::Json)
+    }
+
+    /// Writes one numeric message on `ch` at simulated time `t_s` (s):
+    /// `values[i]` is the value of the channel's field `i`; NaN and infinite
+    /// values are written as `null`. No allocation once the text buffer has
+    /// grown to the longest message.
+    ///
+    /// Errors: a wrong channel or number of values, a bad time (nothing is
+    /// written, the logger stays usable); a write error (the logger is then
+    /// failed); a finished logger.
+    fn write(&mut self, ch: ChannelId, t_s: f64, values: &[f64]) -> Result<(), LogError> {
+        self.open_writer()?;
+        self.numeric_channel(ch, values.len())?;
+        self.write_checked(ch.0, t_s, values.iter().copied())
+    }
+
+    /// Writes `value` as a JSON message on the event channel `ch` at
+    /// simulated time `t_s` (s). Non-finite floats inside become `null`.
+    fn write_json<T: Serialize + ?Sized>(
+        &mut self,
+        ch: ChannelId,
+        t_s: f64,
+        value: &T,
+    ) -> Result<(), LogError> {
+        self.open_writer()?;
+        let c = self
+            .channels
+            .get(ch.0)
+            .ok_or(LogError::UnknownChannel(ch))?;
+        if !matches!(c.kind, Kind::Json) {
+            return Err(LogError::WrongChannelKind {
+                topic: c.topic.clone(),
+            });
+        }
+        let log_time = time_ns(&c.topic, t_s)?;
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, value).map_err(LogError::Json)?;
+        self.emit(ch.0, log_time)
+    }
+
+    /// Closes the last chunk, writes the summary (schemas, channels,
+    /// statistics, chunk indexes) and the footer, and flushes the file.
+    /// Calling it again returns the same summary. After a write error it
+    /// returns [`LogError::Failed`] (the file is incomplete).
+    fn finish(&mut self) -> Result<LogSummary, LogError> {
+        match &self.state {
+            State::Finished(s) => return Ok(s.clone()),
+            State::Failed => return Err(LogError::Failed),
+            State::Open => {}
+        }
+        let Some(mut writer) = self.writer.take() else {
+            self.state = State::Failed;
+            return Err(LogError::Failed);
+        };
+        if let Err(e) = writer.finish() {
+            self.state = State::Failed;
+            return Err(e.into());
+        }
+        let mut inner = writer.into_inner().into_inner();
+        // Flushing the file buffer reports the error a full disk gives at
+        // this point.
+        if let Err(e) = inner.flush() {
+            self.state = State::Failed;
+            return Err(LogError::Io(e));
+        }
+        if let Some(output) = self.output.take() {
+            if let Err(e) = output.persist() {
+                self.state = State::Failed;
+                return Err(LogError::Io(e));
+            }
+        }
+        self.inner = Some(inner);
+        let summary = LogSummary {
+            path: self.path.clone(),
+            messages: self
+                .channels
+                .iter()
+                .map(|c| (c.topic.clone(), c.count))
+                .collect(),
+        };
+        self.state = State::Finished(summary.clone());
+        Ok(summary)
+    }
+}
+
 /// Messages written per topic, returned by [`McapLogger::finish`].
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct LogSummary {
@@ -701,152 +847,6 @@ impl<W: Write> McapLogger<W> {
     /// or after an error), for example the bytes of an in-memory log.
     pub fn into_inner(mut self) -> Option<W> {
         self.inner.take()
-    }
-}
-
-impl<W: Write> SignalSink for McapLogger<W> {
-    /// Writes a metadata record (`name` and string pairs), for instance the
-    /// scenario's TOML and the seed.
-    fn write_metadata(
-        &mut self,
-        name: &str,
-        entries: &BTreeMap<String, String>,
-    ) -> Result<(), LogError> {
-        self.open_writer()?;
-        fits_u32(name.len(), "a metadata name")?;
-        fits_u32(map_len(entries), "a metadata map")?;
-        let metadata = Metadata {
-            name: name.to_owned(),
-            metadata: entries.clone(),
-        };
-        self.guarded(|w| Ok(w.write_metadata(&metadata)?))
-    }
-
-    /// Registers a numeric channel on `topic` with `fields` (besides the
-    /// automatic `t_s`), schema from [`numeric_schema`] named
-    /// `pneu.<topic without the leading slash>`, every field typed
-    /// `["number", "null"]` (the logger cannot know which values may be NaN;
-    /// [`add_fields_channel`](Self::add_fields_channel) says it). Field names
-    /// must be unique and of the form `[A-Za-z_][A-Za-z0-9_]*` (simple
-    /// Foxglove paths); `t_s` is reserved.
-    fn add_channel(&mut self, topic: &str, fields: &[&str]) -> Result<ChannelId, LogError> {
-        let fields: Vec<Field> = fields
-            .iter()
-            .map(|f| Field::nullable(*f, schema::UNKNOWN_NULL))
-            .collect();
-        self.add_fields_channel(topic, &fields)
-    }
-
-    /// Registers a numeric channel as [`add_channel`](Self::add_channel)
-    /// does, its schema typing only the fields with a
-    /// [`Field::null_when`] as nullable.
-    fn add_fields_channel(&mut self, topic: &str, fields: &[Field]) -> Result<ChannelId, LogError> {
-        let mut seen = std::collections::HashSet::with_capacity(fields.len());
-        for f in fields {
-            let name = f.name.as_str();
-            if !valid_field(name) || name == TIME_FIELD || !seen.insert(name) {
-                return Err(LogError::BadField {
-                    topic: topic.to_owned(),
-                    field: name.to_owned(),
-                });
-            }
-        }
-        let keys = fields.iter().map(|f| format!(",\"{}\":", f.name)).collect();
-        let schema = numeric_schema(topic, fields);
-        self.register(topic, &schema_name(topic), &schema, Kind::Numeric { keys })
-    }
-
-    /// Registers an event channel on `topic` whose messages are JSON values
-    /// described by `schema` (a JSON Schema), under `schema_name`.
-    fn add_json_channel(
-        &mut self,
-        topic: &str,
-        schema_name: &str,
-        schema: &serde_json::Value,
-    ) -> Result<ChannelId, LogError> {
-        self.register(topic, schema_name, schema, Kind::Json)
-    }
-
-    /// Writes one numeric message on `ch` at simulated time `t_s` (s):
-    /// `values[i]` is the value of the channel's field `i`; NaN and infinite
-    /// values are written as `null`. No allocation once the text buffer has
-    /// grown to the longest message.
-    ///
-    /// Errors: a wrong channel or number of values, a bad time (nothing is
-    /// written, the logger stays usable); a write error (the logger is then
-    /// failed); a finished logger.
-    fn write(&mut self, ch: ChannelId, t_s: f64, values: &[f64]) -> Result<(), LogError> {
-        self.open_writer()?;
-        self.numeric_channel(ch, values.len())?;
-        self.write_checked(ch.0, t_s, values.iter().copied())
-    }
-
-    /// Writes `value` as a JSON message on the event channel `ch` at
-    /// simulated time `t_s` (s). Non-finite floats inside become `null`.
-    fn write_json<T: Serialize + ?Sized>(
-        &mut self,
-        ch: ChannelId,
-        t_s: f64,
-        value: &T,
-    ) -> Result<(), LogError> {
-        self.open_writer()?;
-        let c = self
-            .channels
-            .get(ch.0)
-            .ok_or(LogError::UnknownChannel(ch))?;
-        if !matches!(c.kind, Kind::Json) {
-            return Err(LogError::WrongChannelKind {
-                topic: c.topic.clone(),
-            });
-        }
-        let log_time = time_ns(&c.topic, t_s)?;
-        self.buf.clear();
-        serde_json::to_writer(&mut self.buf, value).map_err(LogError::Json)?;
-        self.emit(ch.0, log_time)
-    }
-
-    /// Closes the last chunk, writes the summary (schemas, channels,
-    /// statistics, chunk indexes) and the footer, and flushes the file.
-    /// Calling it again returns the same summary. After a write error it
-    /// returns [`LogError::Failed`] (the file is incomplete).
-    fn finish(&mut self) -> Result<LogSummary, LogError> {
-        match &self.state {
-            State::Finished(s) => return Ok(s.clone()),
-            State::Failed => return Err(LogError::Failed),
-            State::Open => {}
-        }
-        let Some(mut writer) = self.writer.take() else {
-            self.state = State::Failed;
-            return Err(LogError::Failed);
-        };
-        if let Err(e) = writer.finish() {
-            self.state = State::Failed;
-            return Err(e.into());
-        }
-        let mut inner = writer.into_inner().into_inner();
-        // Flushing the file buffer reports the error a full disk gives at
-        // this point.
-        if let Err(e) = inner.flush() {
-            self.state = State::Failed;
-            return Err(LogError::Io(e));
-        }
-        if let Some(output) = self.output.take() {
-            if let Err(e) = output.persist() {
-                self.state = State::Failed;
-                return Err(LogError::Io(e));
-            }
-        }
-        self.inner = Some(inner);
-        let summary = LogSummary {
-            path: self.path.clone(),
-            messages: self
-                .channels
-                .iter()
-                .map(|c| (c.topic.clone(), c.count))
-                .collect(),
-        };
-        self.state = State::Finished(summary.clone());
-        Ok(summary)
     }
 }
 
