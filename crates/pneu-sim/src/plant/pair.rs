@@ -163,8 +163,8 @@ impl PlantModel for CylinderPairPlant {
             .collect()
     }
 
-    /// Cylinder 1's signals, then cylinder 2's (each padded to its
-    /// [`PER`] signals, as [`read_signals`](PlantModel::read_signals) lays them out).
+    /// Cylinder 1's signals, then cylinder 2's (each padded to its eight
+    /// signals, as [`read_signals`](PlantModel::read_signals) lays them out).
     fn signal_spans(&self) -> Vec<Option<f64>> {
         self.cylinders
             .iter()
