@@ -65,7 +65,10 @@ pub struct ConfigError {
 }
 
 impl ConfigError {
-    /// Builds an error for `field` (no enclosing section).
+    /// Builds an error for `field` (no enclosing section). Never inlined:
+    /// it only runs on a refused config, and each refusal would otherwise
+    /// build the whole error in place.
+    #[inline(never)]
     pub const fn new(field: &'static str, kind: ErrorKind) -> Self {
         Self {
             field,
@@ -140,6 +143,7 @@ impl<T> InSection<T> for Result<T, ConfigError> {
 impl core::error::Error for ConfigError {}
 
 /// Checks that `x` is finite.
+#[inline(never)]
 pub fn finite<T: Real>(field: &'static str, x: T) -> Result<T, ConfigError> {
     if x.is_finite() {
         Ok(x)
@@ -149,6 +153,7 @@ pub fn finite<T: Real>(field: &'static str, x: T) -> Result<T, ConfigError> {
 }
 
 /// Checks that `x` is finite and > 0.
+#[inline(never)]
 pub fn positive<T: Real>(field: &'static str, x: T) -> Result<T, ConfigError> {
     finite(field, x)?;
     if x > T::zero() {
@@ -159,6 +164,7 @@ pub fn positive<T: Real>(field: &'static str, x: T) -> Result<T, ConfigError> {
 }
 
 /// Checks that `x` is finite and >= 0.
+#[inline(never)]
 pub fn non_negative<T: Real>(field: &'static str, x: T) -> Result<T, ConfigError> {
     finite(field, x)?;
     if x >= T::zero() {
@@ -169,6 +175,7 @@ pub fn non_negative<T: Real>(field: &'static str, x: T) -> Result<T, ConfigError
 }
 
 /// Checks that `x` is finite and inside the open interval `(lo, hi)`.
+#[inline(never)]
 pub fn in_open<T: Real>(field: &'static str, x: T, lo: T, hi: T) -> Result<T, ConfigError> {
     finite(field, x)?;
     if x > lo && x < hi {
@@ -179,6 +186,7 @@ pub fn in_open<T: Real>(field: &'static str, x: T, lo: T, hi: T) -> Result<T, Co
 }
 
 /// Checks that `x` is finite and inside the closed interval `[lo, hi]`.
+#[inline(never)]
 pub fn in_closed<T: Real>(field: &'static str, x: T, lo: T, hi: T) -> Result<T, ConfigError> {
     finite(field, x)?;
     if x >= lo && x <= hi {
@@ -190,6 +198,7 @@ pub fn in_closed<T: Real>(field: &'static str, x: T, lo: T, hi: T) -> Result<T, 
 
 /// Checks that both bounds are finite and `lo <= hi`; the error names
 /// `field_lo`/`field_hi` for a non-finite bound and `field_lo` if reversed.
+#[inline(never)]
 pub fn bounds<T: Real>(
     field_lo: &'static str,
     lo: T,
@@ -205,6 +214,101 @@ pub fn bounds<T: Real>(
     }
 }
 
+/// The first failure of a run of field checks ([`check_fields!`]). Each
+/// check is one never-inlined call that records its error unless an earlier
+/// check of the run failed, so a validation costs one call per field and one
+/// test of the outcome per run, instead of a test, a branch and an error
+/// moved out at every field; the first failure in the order written is the
+/// one returned, as with `?` after each check.
+pub(crate) struct Checks(Result<(), ConfigError>);
+
+/// [`Checks`] methods for the checks of the same names (the value, then
+/// the check's other arguments).
+macro_rules! value_checks {
+    ($($(#[$doc:meta])* $name:ident($($arg:ident),*);)+) => {
+        $(
+            $(#[$doc])*
+            #[inline(never)]
+            pub(crate) fn $name<T: Real>(&mut self, field: &'static str, x: T $(, $arg: T)*) {
+                if self.0.is_ok() {
+                    self.0 = $name(field, x $(, $arg)*).map(drop);
+                }
+            }
+        )+
+    };
+}
+
+impl Checks {
+    /// No check failed yet.
+    pub(crate) const fn new() -> Self {
+        Self(Ok(()))
+    }
+
+    /// The first failure, if any.
+    pub(crate) fn done(self) -> Result<(), ConfigError> {
+        self.0
+    }
+
+    value_checks! {
+        /// [`finite`], recorded.
+        finite();
+        /// [`positive`], recorded.
+        positive();
+        /// [`non_negative`], recorded.
+        non_negative();
+        /// [`in_open`], recorded.
+        in_open(lo, hi);
+        /// [`in_closed`], recorded.
+        in_closed(lo, hi);
+    }
+
+    /// [`bounds`], recorded.
+    #[inline(never)]
+    pub(crate) fn bounds<T: Real>(
+        &mut self,
+        field_lo: &'static str,
+        lo: T,
+        field_hi: &'static str,
+        hi: T,
+    ) {
+        if self.0.is_ok() {
+            self.0 = bounds(field_lo, lo, field_hi, hi).map(drop);
+        }
+    }
+
+    /// `ConfigError::new(field, kind)` recorded if `refused`.
+    #[inline(never)]
+    pub(crate) fn refuse(&mut self, refused: bool, field: &'static str, kind: ErrorKind) {
+        if self.0.is_ok() && refused {
+            self.0 = Err(ConfigError::new(field, kind));
+        }
+    }
+
+    /// Another validation's outcome, recorded as it is.
+    #[inline(never)]
+    pub(crate) fn record(&mut self, result: Result<(), ConfigError>) {
+        if self.0.is_ok() {
+            self.0 = result;
+        }
+    }
+
+    /// A nested config's validation, its error in `section`, recorded.
+    #[inline(never)]
+    pub(crate) fn section(&mut self, section: &'static str, result: Result<(), ConfigError>) {
+        if self.0.is_ok() {
+            self.0 = result.in_section(section);
+        }
+    }
+}
+
+/// The first failure of the checks `run` makes on a fresh [`Checks`].
+#[inline(always)]
+pub(crate) fn check(run: impl FnOnce(&mut Checks)) -> Result<(), ConfigError> {
+    let mut checks = Checks::new();
+    run(&mut checks);
+    checks.done()
+}
+
 /// Checks a config's fields in the order written, each error keyed by the
 /// field's own name, and returns the first failure from the enclosing
 /// function. Clauses, separated by `;`: `positive: a, b;`,
@@ -212,26 +316,37 @@ pub fn bounds<T: Real>(
 /// field), `bounds: lo..hi;` ([`bounds`]), `in_closed: x in [lo, hi];`
 /// ([`in_closed`] with bounds that are fields too, e.g. `valve.u_min`) and
 /// `sections: a, b;` (each nested config's `validate`, in section `a`).
+/// The checks of one invocation run through one [`Checks`].
 macro_rules! check_fields {
-    ($cfg:expr; $(;)?) => {};
-    ($cfg:expr; sections: $($s:ident),+ $(; $($rest:tt)*)?) => {
-        $($crate::error::InSection::in_section($cfg.$s.validate(), stringify!($s))?;)+
-        $crate::error::check_fields!($cfg; $($($rest)*)?);
-    };
-    ($cfg:expr; bounds: $($lo:ident..$hi:ident),+ $(; $($rest:tt)*)?) => {
-        $($crate::error::bounds(stringify!($lo), $cfg.$lo, stringify!($hi), $cfg.$hi)?;)+
-        $crate::error::check_fields!($cfg; $($($rest)*)?);
-    };
-    ($cfg:expr; in_closed: $($x:ident in [$($lo:ident).+, $($hi:ident).+]),+ $(; $($rest:tt)*)?) => {
-        $($crate::error::in_closed(stringify!($x), $cfg.$x, $cfg.$($lo).+, $cfg.$($hi).+)?;)+
-        $crate::error::check_fields!($cfg; $($($rest)*)?);
-    };
-    ($cfg:expr; $check:ident: $($f:ident),+ $(; $($rest:tt)*)?) => {
-        $($crate::error::$check(stringify!($f), $cfg.$f)?;)+
-        $crate::error::check_fields!($cfg; $($($rest)*)?);
-    };
+    ($cfg:expr; $($clauses:tt)*) => {{
+        let mut checks = $crate::error::Checks::new();
+        $crate::error::check_clauses!(checks, $cfg; $($clauses)*);
+        checks.done()?;
+    }};
 }
 pub(crate) use check_fields;
+
+/// The clauses of [`check_fields!`], each field one call on `$checks`.
+macro_rules! check_clauses {
+    ($checks:ident, $cfg:expr; $(;)?) => {};
+    ($checks:ident, $cfg:expr; sections: $($s:ident),+ $(; $($rest:tt)*)?) => {
+        $($checks.section(stringify!($s), $cfg.$s.validate());)+
+        $crate::error::check_clauses!($checks, $cfg; $($($rest)*)?);
+    };
+    ($checks:ident, $cfg:expr; bounds: $($lo:ident..$hi:ident),+ $(; $($rest:tt)*)?) => {
+        $($checks.bounds(stringify!($lo), $cfg.$lo, stringify!($hi), $cfg.$hi);)+
+        $crate::error::check_clauses!($checks, $cfg; $($($rest)*)?);
+    };
+    ($checks:ident, $cfg:expr; in_closed: $($x:ident in [$($lo:ident).+, $($hi:ident).+]),+ $(; $($rest:tt)*)?) => {
+        $($checks.in_closed(stringify!($x), $cfg.$x, $cfg.$($lo).+, $cfg.$($hi).+);)+
+        $crate::error::check_clauses!($checks, $cfg; $($($rest)*)?);
+    };
+    ($checks:ident, $cfg:expr; $check:ident: $($f:ident),+ $(; $($rest:tt)*)?) => {
+        $($checks.$check(stringify!($f), $cfg.$f);)+
+        $crate::error::check_clauses!($checks, $cfg; $($($rest)*)?);
+    };
+}
+pub(crate) use check_clauses;
 
 #[cfg(test)]
 mod tests;

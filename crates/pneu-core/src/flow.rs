@@ -27,7 +27,9 @@
 //!   value unless the product of the inputs overflows the float type.
 
 use crate::consts::{GAMMA_AIR, L_PER_S_BAR, RHO_REF, R_AIR, T_REF};
-use crate::error::{check_fields, finite, in_open, positive, ConfigError, ErrorKind};
+use crate::error::{
+    check_clauses, check_fields, finite, in_open, positive, Checks, ConfigError, ErrorKind,
+};
 use crate::num::Real;
 
 /// Lowest temperature the flow laws use \[K\]: lower (or non-positive)
@@ -193,12 +195,13 @@ impl<T: Real> Iso6358Config<T> {
 
     /// Checks every field; the error names the first offending field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("conductance", self.conductance)?;
-        in_open("b", self.b, T::zero(), T::one())?;
-        positive("m", self.m)?;
-        check_laminar("laminar_ratio", self.laminar_ratio, self.b)?;
-        check_fields!(self; positive: t_ref, rho_ref);
-        Ok(())
+        let mut c = Checks::new();
+        c.positive("conductance", self.conductance);
+        c.in_open("b", self.b, T::zero(), T::one());
+        c.positive("m", self.m);
+        c.record(check_laminar("laminar_ratio", self.laminar_ratio, self.b));
+        check_clauses!(c, self; positive: t_ref, rho_ref);
+        c.done()
     }
 }
 

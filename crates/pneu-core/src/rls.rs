@@ -87,28 +87,33 @@ impl<T: Real, const N: usize> RlsConfig<T, N> {
     /// or reversed ([`ErrorKind::BoundsReversed`] on `"theta_min"`);
     /// `"theta0"` not finite.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        error::positive("lambda", self.lambda)?;
-        if self.lambda > T::one() {
-            return Err(ConfigError::new("lambda", ErrorKind::OutOfRange));
-        }
-        error::check_fields!(self; non_negative: alpha, nu);
+        let mut c = error::Checks::new();
+        c.positive("lambda", self.lambda);
+        c.refuse(self.lambda > T::one(), "lambda", ErrorKind::OutOfRange);
+        error::check_clauses!(c, self; non_negative: alpha, nu);
         let mut trace = T::zero();
         for x in self.p0.iter() {
-            trace += error::positive("p0", *x)?;
+            c.positive("p0", *x);
+            trace += *x;
         }
-        error::positive("p_max", self.p_max)?;
-        if trace > self.p_max {
-            return Err(ConfigError::new("p_max", ErrorKind::OutOfRange));
-        }
-        error::non_negative("q", self.q)?;
-        if self.q * T::of(2.0 * N as f64) > self.p_max {
-            return Err(ConfigError::new("q", ErrorKind::OutOfRange));
-        }
-        check_box("theta_min", &self.theta_min, "theta_max", &self.theta_max)?;
+        c.positive("p_max", self.p_max);
+        c.refuse(trace > self.p_max, "p_max", ErrorKind::OutOfRange);
+        c.non_negative("q", self.q);
+        c.refuse(
+            self.q * T::of(2.0 * N as f64) > self.p_max,
+            "q",
+            ErrorKind::OutOfRange,
+        );
+        c.record(check_box(
+            "theta_min",
+            &self.theta_min,
+            "theta_max",
+            &self.theta_max,
+        ));
         for x in self.theta0.iter() {
-            error::finite("theta0", *x)?;
+            c.finite("theta0", *x);
         }
-        Ok(())
+        c.done()
     }
 }
 

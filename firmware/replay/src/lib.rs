@@ -270,7 +270,9 @@ impl Line {
 }
 
 /// Writes `size NAME BYTES` lines for [`sizes`] (target dependent, so kept
-/// apart from [`run`]'s output, which must not be).
+/// apart from [`run`]'s output, which must not be). Never inlined: it is
+/// called once, and inlined its loop over the sizes is unrolled.
+#[inline(never)]
 pub fn write_sizes(out: &mut dyn FnMut(&[u8])) {
     for (name, bytes) in sizes() {
         let mut l = Line::new();

@@ -8,10 +8,7 @@ use crate::adapt::ProjectionConfig;
 use crate::chamber::AdiabaticConfig;
 use crate::consts::{L_PER_S_BAR, P_ATM, T_REF};
 use crate::control::fault::FaultConfig;
-use crate::error::{
-    bounds, check_fields, finite, in_closed, non_negative, positive, ConfigError, ErrorKind,
-    InSection,
-};
+use crate::error::{check, check_clauses, Checks, ConfigError, ErrorKind};
 use crate::filter::StateVariableFilterConfig;
 use crate::flow::Iso6358Config;
 use crate::hysteresis::MpiParams;
@@ -193,68 +190,67 @@ impl<T: Real, const N: usize, const M: usize> SoftRotaryConfig<T, N, M> {
     /// (`hysteresis.w_h`, `valve.b`, `volume.gate_nis`, `fault.latch_after`,
     /// ...).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_fields!(self;
+        let mut c = Checks::new();
+        check_clauses!(c, self;
             sections: hysteresis;
             non_negative: k_p, k_i, integral_limit;
             positive: rate_filter_hz;
         );
-        positive("rate_filter_hz", self.rate_filter_hz * T::two_pi())?;
-        check_fields!(self; non_negative: rotation_lag; positive: k, epsilon);
+        c.positive("rate_filter_hz", self.rate_filter_hz * T::two_pi());
+        check_clauses!(c, self; non_negative: rotation_lag; positive: k, epsilon);
         for g in self.adaptation_gain {
-            positive("adaptation_gain", g)?;
-            positive("adaptation_gain", g * T::of(GAMMA_SCALE))?;
+            c.positive("adaptation_gain", g);
+            c.positive("adaptation_gain", g * T::of(GAMMA_SCALE));
         }
         for j in 0..2 {
-            bounds(
+            c.bounds(
                 "gamma_min",
                 self.gamma_min.at(j),
                 "gamma_max",
                 self.gamma_max.at(j),
-            )?;
-            finite("gamma_min", self.gamma_min.at(j) / T::of(L_PER_S_BAR))?;
-            finite("gamma_max", self.gamma_max.at(j) / T::of(L_PER_S_BAR))?;
+            );
+            c.finite("gamma_min", self.gamma_min.at(j) / T::of(L_PER_S_BAR));
+            c.finite("gamma_max", self.gamma_max.at(j) / T::of(L_PER_S_BAR));
         }
-        positive("gamma_min", self.gamma_min[0])?;
-        non_negative("gamma_min", self.gamma_min[1])?;
-        if self.gamma_max[1] >= self.gamma_min[0] {
-            return Err(ConfigError::new("gamma_max", ErrorKind::NotInvertible));
-        }
-        self.valve.validate().in_section("valve")?;
-        in_closed(
-            "k_c1",
-            self.valve.k_c1,
-            self.gamma_min[0],
-            self.gamma_max[0],
-        )
-        .in_section("valve")?;
-        in_closed(
-            "k_c0",
-            self.valve.k_c0,
-            self.gamma_min[1],
-            self.gamma_max[1],
-        )
-        .in_section("valve")?;
-        check_fields!(self;
+        c.positive("gamma_min", self.gamma_min[0]);
+        c.non_negative("gamma_min", self.gamma_min[1]);
+        c.refuse(
+            self.gamma_max[1] >= self.gamma_min[0],
+            "gamma_max",
+            ErrorKind::NotInvertible,
+        );
+        c.section("valve", self.valve.validate());
+        let valve = &self.valve;
+        c.section(
+            "valve",
+            check(|c| {
+                c.in_closed("k_c1", valve.k_c1, self.gamma_min[0], self.gamma_max[0]);
+                c.in_closed("k_c0", valve.k_c0, self.gamma_min[1], self.gamma_max[1]);
+            }),
+        );
+        check_clauses!(c, self;
             sections: chamber;
             positive: temperature, p_atm;
             non_negative: delta_v_max, switch_band;
             positive: duty_max;
         );
-        in_closed("duty_max", self.duty_max, T::zero(), T::one())?;
-        check_fields!(self; positive: p_d_min; bounds: p_d_min..p_d_max);
-        match self.volume {
-            VolumeMode::Variable(v) => v.validate().in_section("volume")?,
-            VolumeMode::Fused(v) => v.validate().in_section("volume")?,
-            VolumeMode::Fixed { volume } => {
-                positive("volume", volume).in_section("volume")?;
-            }
-        }
-        check_fields!(self;
+        c.in_closed("duty_max", self.duty_max, T::zero(), T::one());
+        check_clauses!(c, self; positive: p_d_min; bounds: p_d_min..p_d_max);
+        c.section(
+            "volume",
+            match self.volume {
+                VolumeMode::Variable(v) => v.validate(),
+                VolumeMode::Fused(v) => v.validate(),
+                VolumeMode::Fixed { volume } => check(|c| c.positive("volume", volume)),
+            },
+        );
+        check_clauses!(c, self;
             bounds: theta_min..theta_max;
             positive: pressure_min;
             bounds: pressure_min..pressure_max;
         );
-        self.fault.validate()
+        c.record(self.fault.validate());
+        c.done()
     }
 
     pub(super) fn projection(&self) -> ProjectionConfig<T, 2> {
