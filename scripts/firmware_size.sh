@@ -29,6 +29,10 @@ f64_re='__aeabi_(d[a-z0-9]+|f2d|i2d|ui2d|l2d|ul2d)|__(add|sub|mul|div)df3|__(cmp
 
 section() { "$size" -A "$1" | awk -v s="$2" '$1 == s { print $2; f = 1 } END { if (!f) print 0 }'; }
 
+# The `.text` budget that tests/firmware_qemu.rs enforces, in KiB.
+budget_kib=$(sed -n 's/^const TEXT_BUDGET: u64 = \([0-9]*\) \* 1024;$/\1/p' tests/firmware_qemu.rs)
+[ -n "$budget_kib" ] || { echo "TEXT_BUDGET not found in tests/firmware_qemu.rs" >&2; exit 1; }
+
 cd firmware
 env -u RUSTFLAGS -u CARGO_ENCODED_RUSTFLAGS -u CARGO_TARGET_DIR cargo build --quiet --release
 env -u RUSTFLAGS -u CARGO_ENCODED_RUSTFLAGS -u CARGO_TARGET_DIR cargo build --quiet --profile release-s
@@ -85,7 +89,7 @@ the semihosting output. The per-tick cost harness \`pneu-cost\` (every
 controller, full and commands-only, for \`scripts/m4_cost.py\`) is a
 separate binary of the same crate and is not part of this footprint.
 
-Target: \`.text\` <= 46 KiB (47 104 bytes) with the three controllers;
+Target: \`.text\` <= ${budget_kib} KiB ($((budget_kib * 1024)) bytes) with the three controllers;
 \`tests/firmware_qemu.rs\` fails the \`release\` build above it. The
 \`release\` profile compiles \`pneu-fw-replay\`, where the controllers
 are built (\`new_soft\`, \`new_motion\`, \`new_pressure\`, one
@@ -94,10 +98,14 @@ never-inlined function each) and ticked (\`Replay::step\`), at opt-level
 optimisation, at 2 (see \`firmware/Cargo.toml\`); the commands are the same
 bits at every level. The \`new_*\` functions hold the presets, the
 validation and the derived state (with the \`*Config::validate\`,
-\`Pi::build\`, \`Iso6358::new\` they call); \`Replay::step\` holds the
+\`Pi::build\`, \`Iso6358::new\` they call); each field check of a
+validation is one call to a never-inlined \`Checks\` method of
+pneu-core's \`error\` module, which records the first failure, and the
+errors are built out of line. \`Replay::step\` holds the
 three commands-only laws, with \`StateVariableFilter::update\`,
 \`Shape::ellipse\` (\`libm\`'s \`powf\` inlined), \`expm1f\`, \`sqrtf\`
-out of line; \`__cortex_m_rt_main\` the semihosting output.
+out of line; \`__cortex_m_rt_main\` and \`write_sizes\` the semihosting
+output.
 
 \`core::mem::size_of\` on the target (f32; the controllers hold their
 validated config, so state = struct - config approximately):
