@@ -291,6 +291,48 @@ pub fn key(prefix: &str, name: &str) -> String {
     }
 }
 
+/// The statistics of a tracking error and the stem of each key.
+const TRACKING_STATS: [(Stat, &str); 3] = [
+    (Stat::MaxAbs, "max_abs_error"),
+    (Stat::Rms, "rms_error"),
+    (Stat::MeanAbs, "mean_abs_error"),
+];
+
+/// The statistics of a control input and the suffix of each key.
+const CONTROL_INPUT_STATS: [(Stat, &str); 3] = [
+    (Stat::Rms, "rms"),
+    (Stat::MeanAbs, "mean_abs"),
+    (Stat::TotalVariation, "total_variation"),
+];
+
+/// `(statistic, key(prefix, name(part)))` for each `(statistic, part)`.
+fn stat_keys(
+    prefix: &str,
+    stats: &[(Stat, &str)],
+    name: impl Fn(&str) -> String,
+) -> Vec<(Stat, String)> {
+    stats
+        .iter()
+        .map(|(stat, part)| (*stat, key(prefix, &name(part))))
+        .collect()
+}
+
+/// The keys of a tracking error in the unit `unit` (`"m"`):
+/// `{prefix}.max_abs_error_{unit}`, `{prefix}.rms_error_{unit}`,
+/// `{prefix}.mean_abs_error_{unit}` (no prefix: `max_abs_error_m`...).
+pub fn tracking_keys(prefix: &str, unit: &str) -> Vec<(Stat, String)> {
+    stat_keys(prefix, &TRACKING_STATS, |stem| format!("{stem}_{unit}"))
+}
+
+/// The keys of a control input named `name` (`"u"`):
+/// `{prefix}.{name}_rms`, `{prefix}.{name}_mean_abs`,
+/// `{prefix}.{name}_total_variation`.
+pub fn control_input_keys(prefix: &str, name: &str) -> Vec<(Stat, String)> {
+    stat_keys(prefix, &CONTROL_INPUT_STATS, |stat| {
+        format!("{name}_{stat}")
+    })
+}
+
 /// A named collection of accumulators producing flat dotted keys.
 ///
 /// Registration allocates (at setup); [`push`](Self::push) does not.
@@ -308,69 +350,55 @@ impl Metrics {
     /// Registers an accumulator that reports `outputs` (statistic and full
     /// key each), every statistic but [`Stat::Count`] multiplied by `scale`
     /// at output (`180 / pi` for rad to deg, `1e-3` for Pa to kPa).
-    pub fn add(&mut self, outputs: &[(Stat, &str)], scale: f64) -> Result<MetricId, MetricsError> {
+    pub fn add<K: AsRef<str>>(
+        &mut self,
+        outputs: &[(Stat, K)],
+        scale: f64,
+    ) -> Result<MetricId, MetricsError> {
         for (i, (_, k)) in outputs.iter().enumerate() {
+            let k = k.as_ref();
             if k.is_empty() || k.split('.').any(str::is_empty) {
-                return Err(MetricsError::BadKey((*k).to_owned()));
+                return Err(MetricsError::BadKey(k.to_owned()));
             }
             let taken = self
                 .entries
                 .iter()
                 .flat_map(|e| e.outputs.iter())
                 .any(|(_, other)| other == k)
-                || outputs[..i].iter().any(|(_, other)| other == k);
+                || outputs[..i].iter().any(|(_, other)| other.as_ref() == k);
             if taken {
-                return Err(MetricsError::DuplicateKey((*k).to_owned()));
+                return Err(MetricsError::DuplicateKey(k.to_owned()));
             }
         }
         if !(scale.is_finite() && scale != 0.0) {
-            let first = outputs.first().map_or("", |(_, k)| *k);
+            let first = outputs.first().map_or("", |(_, k)| k.as_ref());
             return Err(MetricsError::BadScale(first.to_owned()));
         }
         self.entries.push(Entry {
             acc: Accumulator::new(),
-            outputs: outputs.iter().map(|(s, k)| (*s, (*k).to_owned())).collect(),
+            outputs: outputs
+                .iter()
+                .map(|(s, k)| (*s, k.as_ref().to_owned()))
+                .collect(),
             scale,
         });
         Ok(MetricId(self.entries.len() - 1))
     }
 
-    /// A tracking error in the unit `unit` (`"m"`): keys
-    /// `{prefix}.max_abs_error_{unit}`, `{prefix}.rms_error_{unit}` and
-    /// `{prefix}.mean_abs_error_{unit}` (no prefix: `max_abs_error_m`...).
+    /// A tracking error in the unit `unit` (`"m"`), keys
+    /// [`tracking_keys`].
     pub fn tracking_error(
         &mut self,
         prefix: &str,
         unit: &str,
         scale: f64,
     ) -> Result<MetricId, MetricsError> {
-        let max = key(prefix, &format!("max_abs_error_{unit}"));
-        let rms = key(prefix, &format!("rms_error_{unit}"));
-        let mae = key(prefix, &format!("mean_abs_error_{unit}"));
-        self.add(
-            &[
-                (Stat::MaxAbs, &max),
-                (Stat::Rms, &rms),
-                (Stat::MeanAbs, &mae),
-            ],
-            scale,
-        )
+        self.add(&tracking_keys(prefix, unit), scale)
     }
 
-    /// A control input named `name` (`"u"`): keys `{prefix}.{name}_rms`,
-    /// `{prefix}.{name}_mean_abs` and `{prefix}.{name}_total_variation`.
+    /// A control input named `name` (`"u"`), keys [`control_input_keys`].
     pub fn control_input(&mut self, prefix: &str, name: &str) -> Result<MetricId, MetricsError> {
-        let rms = key(prefix, &format!("{name}_rms"));
-        let ma = key(prefix, &format!("{name}_mean_abs"));
-        let tv = key(prefix, &format!("{name}_total_variation"));
-        self.add(
-            &[
-                (Stat::Rms, &rms),
-                (Stat::MeanAbs, &ma),
-                (Stat::TotalVariation, &tv),
-            ],
-            1.0,
-        )
+        self.add(&control_input_keys(prefix, name), 1.0)
     }
 
     /// Adds a sample to accumulator `id` (see [`Accumulator::push`]). An id
@@ -468,34 +496,22 @@ pub struct MetricSpec {
 
 impl MetricSpec {
     /// The tracking error `actual - desired` in unit `unit`, keys
-    /// `{prefix}.max_abs_error_{unit}`, `{prefix}.rms_error_{unit}`,
-    /// `{prefix}.mean_abs_error_{unit}` (no prefix: no dot).
+    /// [`tracking_keys`].
     pub fn tracking(prefix: &str, unit: &str, scale: f64, actual: Source, desired: Source) -> Self {
-        let k = |name: &str| key(prefix, &format!("{name}_{unit}"));
         Self {
             signal: MetricSignal::Difference(actual, desired),
             sampling: Sampling::EveryTick,
-            outputs: vec![
-                (Stat::MaxAbs, k("max_abs_error")),
-                (Stat::Rms, k("rms_error")),
-                (Stat::MeanAbs, k("mean_abs_error")),
-            ],
+            outputs: tracking_keys(prefix, unit),
             scale,
         }
     }
 
-    /// A control input: keys `{prefix}.{name}_rms`, `{prefix}.{name}_mean_abs`,
-    /// `{prefix}.{name}_total_variation`.
+    /// A control input, keys [`control_input_keys`].
     pub fn control_input(prefix: &str, name: &str, command: Source) -> Self {
-        let k = |stat: &str| key(prefix, &format!("{name}_{stat}"));
         Self {
             signal: MetricSignal::Value(command),
             sampling: Sampling::EveryTick,
-            outputs: vec![
-                (Stat::Rms, k("rms")),
-                (Stat::MeanAbs, k("mean_abs")),
-                (Stat::TotalVariation, k("total_variation")),
-            ],
+            outputs: control_input_keys(prefix, name),
             scale: 1.0,
         }
     }

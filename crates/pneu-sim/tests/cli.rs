@@ -10,6 +10,7 @@ use cli_support::{
     assert_no_files, counts, exits_with, interrupted, pneu_sim, run_ok, summary, text, words,
 };
 use common::adaptation_off;
+use pneu_sim::scenario::controller::soft_rotary::TABLE_I_METRICS;
 use pneu_testkit::logs::{assert_run_topics, assert_summary_head, file_names};
 use std::path::Path;
 
@@ -464,14 +465,7 @@ fn soft_rotary_runs_its_eight_cases_into_one_summary() {
     let m = s["metrics"].as_object().unwrap();
     for case in ["a1", "a2", "b1", "b2"] {
         for model in ["fixed", "variable"] {
-            for k in [
-                "rotation_mae_deg",
-                "rotation_rmse_deg",
-                "pressure_mae_kpa",
-                "pressure_rmse_kpa",
-                "pwm_ma",
-                "pwm_rms",
-            ] {
+            for k in TABLE_I_METRICS {
                 let key = format!("{case}.{model}.{k}");
                 assert!(m[&key].as_f64().unwrap().is_finite(), "{key}");
             }

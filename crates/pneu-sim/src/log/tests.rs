@@ -36,6 +36,15 @@ fn write_log(path: &Path, ticks: u64, options: LogOptions, finish: bool) {
     }
 }
 
+/// A logger writing the file `name` in a new temporary folder, with the
+/// folder's guard (the folder goes with it) and the file's path.
+fn temp_logger(name: &str) -> (tempfile::TempDir, PathBuf, McapLogger) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join(name);
+    let log = McapLogger::create(&path).unwrap();
+    (dir, path, log)
+}
+
 /// Reads every message back and checks channels, schemas, JSON and counts.
 fn check_log(path: &Path, ticks: u64) -> mcap::Summary {
     let bytes = std::fs::read(path).unwrap();
@@ -472,9 +481,7 @@ fn dropped_while_unwinding_is_still_complete() {
 
 #[test]
 fn non_finite_values_are_written_as_null() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("nan.mcap");
-    let mut log = McapLogger::create(&path).unwrap();
+    let (_dir, path, mut log) = temp_logger("nan.mcap");
     let id = log
         .add_channel("/measurement", &["a", "b", "c", "d"])
         .unwrap();
@@ -562,9 +569,7 @@ fn units_follow_the_signal_names() {
 
 #[test]
 fn event_channel_and_metadata() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("events.mcap");
-    let mut log = McapLogger::create(&path).unwrap();
+    let (_dir, path, mut log) = temp_logger("events.mcap");
     let flags = log
         .add_channel("/faults", &[crate::scenario::FAULTS_ACTIVE_FIELD])
         .unwrap();
@@ -609,9 +614,7 @@ fn event_channel_and_metadata() {
 
 #[test]
 fn misuse_gives_errors_and_keeps_the_log_usable() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("misuse.mcap");
-    let mut log = McapLogger::create(&path).unwrap();
+    let (_dir, _, mut log) = temp_logger("misuse.mcap");
     let id = log.add_channel("/plant", &["x", "v"]).unwrap();
     assert!(matches!(
         log.add_channel("/plant", &["y"]),
@@ -806,9 +809,7 @@ fn stop_flag_logic() {
     assert!(!flag.is_stop_requested());
     // A loop that polls the flag stops at the tick after the request and
     // still finishes a readable log.
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("stopped.mcap");
-    let mut log = McapLogger::create(&path).unwrap();
+    let (_dir, _, mut log) = temp_logger("stopped.mcap");
     let id = log.add_channel("/plant", &["x"]).unwrap();
     let mut ticks = 0u64;
     while !flag.is_stop_requested() && ticks < 1_000_000 {

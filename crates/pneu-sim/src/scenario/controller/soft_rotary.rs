@@ -234,6 +234,18 @@ fn outcome_code(o: Option<UpdateOutcome<f64>>) -> f64 {
     }
 }
 
+/// The summary keys of the six columns of SOFT Table I, per run (without
+/// the `CASE.MODEL.` prefix): MAE and RMSE of the rotation [deg] and of the
+/// pressure [kPa], MA and RMS of the PWM duty.
+pub const TABLE_I_METRICS: [&str; 6] = [
+    "rotation_mae_deg",
+    "rotation_rmse_deg",
+    "pressure_mae_kpa",
+    "pressure_rmse_kpa",
+    "pwm_ma",
+    "pwm_rms",
+];
+
 impl Controller for SoftRotaryController {
     fn measurement_names(&self) -> Vec<String> {
         MEASUREMENTS.iter().map(|s| (*s).to_owned()).collect()

@@ -6,14 +6,6 @@ use crate::scenario::{deep_merge, run_cases, RunOptions, ScenarioConfig, Simulat
 
 const CASES: [&str; 4] = ["a1", "a2", "b1", "b2"];
 const MODELS: [&str; 2] = ["fixed", "variable"];
-const KEYS: [&str; 6] = [
-    "rotation_mae_deg",
-    "rotation_rmse_deg",
-    "pressure_mae_kpa",
-    "pressure_rmse_kpa",
-    "pwm_ma",
-    "pwm_rms",
-];
 
 fn scenario(sets: &[&str]) -> ScenarioConfig {
     let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
@@ -116,7 +108,7 @@ fn short_scenario_gives_every_metric_key() {
     let s = run_all(&c);
     for case in CASES {
         for model in MODELS {
-            for k in KEYS {
+            for k in TABLE_I_METRICS {
                 let key = format!("{case}.{model}.{k}");
                 let v = s.metrics.get(&key).copied().unwrap_or(f64::NAN);
                 assert!(v.is_finite() && v >= 0.0, "{key} = {v}");
