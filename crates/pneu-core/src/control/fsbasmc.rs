@@ -393,6 +393,29 @@ pub struct FsbasmcDiagnostics<T> {
     pub flags: FaultFlags,
 }
 
+impl<T: Copy> FsbasmcDiagnostics<T> {
+    /// The law's terms in field order, `s` to `u_applied` (the estimates,
+    /// `phase`, the guards and the flags left out).
+    pub fn terms(&self) -> [T; 14] {
+        [
+            self.s,
+            self.e,
+            self.e_dot,
+            self.e_ddot,
+            self.f_hat,
+            self.g_hat,
+            self.g_used,
+            self.u_f,
+            self.u_e_dot,
+            self.u_e_ddot,
+            self.u_jerk,
+            self.u_robust,
+            self.u_law,
+            self.u_applied,
+        ]
+    }
+}
+
 /// Output of [`Fsbasmc::update`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FsbasmcOutput<T> {

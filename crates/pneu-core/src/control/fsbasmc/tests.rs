@@ -1518,18 +1518,7 @@ fn check_arbitrary<T: Real>(ticks: &[Tick], src: DerivativeSource) -> Result<(),
         let d = out.diag;
         if !d.flags.contains(FaultFlags::BAD_INPUT) {
             prop_assert!(d.g_used >= cfg.g_min);
-            for x in [
-                d.s,
-                d.e,
-                d.e_dot,
-                d.e_ddot,
-                d.f_hat,
-                d.g_hat,
-                d.u_f,
-                d.u_robust,
-                d.u_law,
-                d.u_applied,
-            ] {
+            for x in d.terms() {
                 prop_assert!(x.is_finite());
             }
         }

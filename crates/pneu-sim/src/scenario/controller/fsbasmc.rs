@@ -247,21 +247,8 @@ impl Controller for FsbasmcController {
         }
         let d = &out.diag;
         let b = |x: bool| if x { 1.0 } else { 0.0 };
-        let values: [f64; 24] = [
-            d.s,
-            d.e,
-            d.e_dot,
-            d.e_ddot,
-            d.f_hat,
-            d.g_hat,
-            d.g_used,
-            d.u_f,
-            d.u_e_dot,
-            d.u_e_ddot,
-            d.u_jerk,
-            d.u_robust,
-            d.u_law,
-            d.u_applied,
+        // After the terms: the weight norms, the phase, the guards, the flags.
+        let rest = [
             d.w_f_norm,
             d.w_g_norm,
             d.phase,
@@ -273,6 +260,7 @@ impl Controller for FsbasmcController {
             b(!ran),
             f64::from(d.flags.0),
         ];
+        let values = d.terms().into_iter().chain(rest);
         for (o, v) in output.diagnostics.iter_mut().zip(values) {
             *o = v;
         }
