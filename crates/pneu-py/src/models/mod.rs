@@ -12,9 +12,10 @@
 
 use crate::arrays::{f64_slice, to_numpy, F64Slice};
 use numpy::PyArray1;
+use pneu_core::valve::InverseCommand;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyFloat};
+use pyo3::types::{PyBool, PyFloat, PyTuple};
 
 pub mod controllers;
 pub mod estimation;
@@ -107,10 +108,10 @@ impl<'py, const K: usize> Broadcast<'py, K> {
     /// is not: the law overflowed (inputs near the largest float64), which
     /// is refused rather than returned as NaN or an infinity. The message
     /// names the arguments with their values.
-    pub fn check_finite(
+    pub fn check_finite<R: SampleResult>(
         &self,
         kwargs: &[(&str, f64)],
-        out: &[f64],
+        out: &[R],
         per_sample: usize,
     ) -> PyResult<()> {
         if kwargs.iter().any(|(_, x)| !x.is_finite()) {
@@ -122,7 +123,7 @@ impl<'py, const K: usize> Broadcast<'py, K> {
             let start = i * per_sample;
             let finite_out = out
                 .get(start..start + per_sample)
-                .is_none_or(|o| o.iter().all(|x| x.is_finite()));
+                .is_none_or(|o| o.iter().all(|x| x.value().is_finite()));
             if finite_in && !finite_out {
                 let mut given: Vec<String> = self
                     .names()
@@ -141,11 +142,8 @@ impl<'py, const K: usize> Broadcast<'py, K> {
     }
 
     /// The one value of a scalar call, else the array.
-    pub fn result<'a>(&self, py: Python<'a>, out: Vec<f64>) -> Bound<'a, PyAny> {
-        match (self.scalar, out.as_slice()) {
-            (true, [x]) => PyFloat::new(py, *x).into_any(),
-            _ => to_numpy(py, out).into_any(),
-        }
+    pub fn result<'a>(&self, py: Python<'a>, out: Vec<f64>) -> PyResult<Bound<'a, PyAny>> {
+        f64::to_python(py, self.scalar, out)
     }
 }
 
@@ -174,52 +172,69 @@ pub(crate) fn at(s: &[f64], i: usize) -> f64 {
     }
 }
 
+/// What a law gives per sample of a vectorised call ([`map`]), and how the
+/// call's samples become its Python result.
+pub(crate) trait SampleResult: Send + Sized {
+    /// The float that must be finite for finite arguments
+    /// ([`Broadcast::check_finite`]).
+    fn value(&self) -> f64;
+
+    /// The call's result from its samples `out` (`scalar`: every array
+    /// argument was a scalar).
+    fn to_python(py: Python<'_>, scalar: bool, out: Vec<Self>) -> PyResult<Bound<'_, PyAny>>;
+}
+
+/// A value per sample: a float for scalar arguments, else a float64 array.
+impl SampleResult for f64 {
+    fn value(&self) -> f64 {
+        *self
+    }
+
+    fn to_python(py: Python<'_>, scalar: bool, out: Vec<Self>) -> PyResult<Bound<'_, PyAny>> {
+        Ok(match (scalar, out.as_slice()) {
+            (true, [x]) => PyFloat::new(py, *x).into_any(),
+            _ => to_numpy(py, out).into_any(),
+        })
+    }
+}
+
+/// An inverse map's command and `saturated` flag per sample: the tuple
+/// `(commands, flags)`, a float and a bool for scalar arguments, else a
+/// float64 and a bool array.
+impl SampleResult for InverseCommand<f64> {
+    fn value(&self) -> f64 {
+        self.command
+    }
+
+    fn to_python(py: Python<'_>, scalar: bool, out: Vec<Self>) -> PyResult<Bound<'_, PyAny>> {
+        let (commands, flags): (Vec<f64>, Vec<bool>) =
+            out.into_iter().map(|r| (r.command, r.saturated)).unzip();
+        let flags = match (scalar, flags.as_slice()) {
+            (true, [flag]) => PyBool::new(py, *flag).to_owned().into_any(),
+            _ => PyArray1::from_vec(py, flags).into_any(),
+        };
+        let commands = f64::to_python(py, scalar, commands)?;
+        Ok(PyTuple::new(py, [commands, flags])?.into_any())
+    }
+}
+
 /// Evaluates `f` sample by sample over broadcast arguments, GIL released.
-pub(crate) fn map<'py, const K: usize, F>(
+pub(crate) fn map<'py, const K: usize, R, F>(
     py: Python<'py>,
     args: [(&Bound<'py, PyAny>, &str); K],
     kwargs: &[(&str, f64)],
     f: F,
 ) -> PyResult<Bound<'py, PyAny>>
 where
-    F: Fn([f64; K]) -> f64 + Send + Sync,
+    R: SampleResult,
+    F: Fn([f64; K]) -> R + Send + Sync,
 {
     let b = Broadcast::new(args)?;
     let vals = b.values();
     let n = b.n;
-    let out: Vec<f64> = py.detach(|| (0..n).map(|i| f(vals.map(|s| at(s, i)))).collect());
+    let out: Vec<R> = py.detach(|| (0..n).map(|i| f(vals.map(|s| at(s, i)))).collect());
     b.check_finite(kwargs, &out, 1)?;
-    Ok(b.result(py, out))
-}
-
-/// As [`map`] for a map returning a value and a flag (the inverse maps:
-/// command and `saturated`): returns `(values, flags)`, floats and bools for
-/// scalar arguments, else a float64 and a bool array.
-pub(crate) fn map_flag<'py, const K: usize, F>(
-    py: Python<'py>,
-    args: [(&Bound<'py, PyAny>, &str); K],
-    kwargs: &[(&str, f64)],
-    f: F,
-) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)>
-where
-    F: Fn([f64; K]) -> (f64, bool) + Send + Sync,
-{
-    let b = Broadcast::new(args)?;
-    let vals = b.values();
-    let n = b.n;
-    let (out, flags): (Vec<f64>, Vec<bool>) =
-        py.detach(|| (0..n).map(|i| f(vals.map(|s| at(s, i)))).unzip());
-    b.check_finite(kwargs, &out, 1)?;
-    match (b.scalar, flags.as_slice()) {
-        (true, [flag]) => {
-            let flag = PyBool::new(py, *flag).to_owned().into_any();
-            Ok((b.result(py, out), flag))
-        }
-        _ => Ok((
-            to_numpy(py, out).into_any(),
-            PyArray1::from_vec(py, flags).into_any(),
-        )),
-    }
+    R::to_python(py, b.scalar, out)
 }
 
 /// `ValueError` naming `name` unless `s` has exactly `len` entries.
@@ -279,9 +294,9 @@ pub(crate) use set_fields;
 /// - `map { /// doc \n fn name(a, b; temp: f64 = 293.15) law => body; }`: a
 ///   method over broadcast array arguments `a`, `b` (see [`map`]) and scalar
 ///   keyword defaults, evaluating `body` per sample with the field `law`
-///   copied out of `self` and `a`, `b` bound to the sample's floats;
-/// - `map_flag { ... }`: the same for a body returning a result with
-///   `command` and `saturated` (see [`map_flag`]).
+///   copied out of `self` and `a`, `b` bound to the sample's floats; `body`
+///   gives a [`SampleResult`] (a float, or an inverse map's command and
+///   `saturated` flag).
 ///
 /// The Python signature is the argument list as written.
 macro_rules! py_methods {
@@ -294,11 +309,6 @@ macro_rules! py_methods {
             $(#[doc = $mdoc:literal])*
             fn $m:ident($($ma:ident),+ $(; $($ms:ident: $mst:ty = $mdef:tt),+)?)
                 $mfield:ident => $mbody:expr;
-        )* })?
-        $(map_flag { $(
-            $(#[doc = $fdoc:literal])*
-            fn $f:ident($($fa:ident),+ $(; $($fs:ident: $fst:ty = $fdef:tt),+)?)
-                $ffield:ident => $fbody:expr;
         )* })?
     ) => {
         #[pymethods]
@@ -349,29 +359,6 @@ macro_rules! py_methods {
                         [$(($ma, stringify!($ma))),+],
                         &[$($((stringify!($ms), $ms)),+)?],
                         move |[$($ma),+]| $mbody,
-                    )
-                }
-            )*)?
-
-            $($(
-                $(#[doc = $fdoc])*
-                #[pyo3(signature = ($($fa),+ $(, $($fs = $fdef),+)?))]
-                #[allow(clippy::too_many_arguments)]
-                fn $f<'py>(
-                    &self,
-                    py: Python<'py>,
-                    $($fa: &Bound<'py, PyAny>,)+
-                    $($(#[pyo3(from_py_with = $crate::args::real_arg::$fs)] $fs: $fst,)+)?
-                ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-                    let $ffield = self.$ffield;
-                    $crate::models::map_flag(
-                        py,
-                        [$(($fa, stringify!($fa))),+],
-                        &[$($((stringify!($fs), $fs)),+)?],
-                        move |[$($fa),+]| {
-                            let r = $fbody;
-                            (r.command, r.saturated)
-                        },
                     )
                 }
             )*)?

@@ -81,7 +81,7 @@ where
     }
     let d = PyDict::new(py);
     for (name, v) in names.into_iter().zip(outs) {
-        d.set_item(name, b.result(py, v))?;
+        d.set_item(name, b.result(py, v)?)?;
     }
     Ok(d)
 }
@@ -169,8 +169,6 @@ py_methods! {
         /// at pressure `p` for command `u` [V].
         fn chamber_flow(u, p_s, p_e, p; temp: f64 = 293.15)
             chamber => chamber.flow_command(u, p_s, p_e, p, temp).net();
-    }
-    map_flag {
         /// Inverse map of the 5/3 valve: the command [V] that makes the net flow
         /// into chamber A equal `q_a` [kg/s]; returns `(command, saturated)`.
         fn command_for_flow_a(q_a, p_s, p_e, p_a; temp: f64 = 293.15)
@@ -262,8 +260,6 @@ py_methods! {
         /// eq. 4b), positive out of the chamber.
         fn exhaust_flow(u, p; p_atm: f64 = 101_325.0, temp: f64 = 293.15)
             valve => valve.exhaust_flow(u, p, p_atm, temp);
-    }
-    map_flag {
         /// Inverse of `charge_flow`: the duty giving the flow `q` [kg/s];
         /// returns `(duty, saturated)`.
         fn duty_for_charge(q, p_supply, p; temp: f64 = 293.15)
