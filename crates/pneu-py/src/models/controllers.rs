@@ -19,8 +19,8 @@ use pneu_sim::scenario::controller::sync_pair::{
     SyncPairController, COMMANDS as SYNC_PAIR_COMMANDS,
 };
 use pneu_sim::scenario::{
-    deep_merge, ControlInput, ControlOutput, Controller as SimController, ControllerConfig,
-    ControllerContext, ReferencePd, ScenarioConfig, ScenarioError,
+    deep_merge, ControlBuffers, Controller as SimController, ControllerConfig, ControllerContext,
+    ReferencePd, ScenarioConfig, ScenarioError,
 };
 use pneu_sim::SimConfigError;
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -113,11 +113,9 @@ pub struct Controller {
     period: f64,
     inner: Inner,
     names: Arc<Names>,
-    meas: Vec<Option<f64>>,
-    refs: Vec<f64>,
-    commands: Vec<f64>,
-    estimates: Vec<f64>,
-    diagnostics: Vec<f64>,
+    /// What the controller reads and writes; estimates and diagnostics NaN
+    /// before the first tick.
+    buffers: ControlBuffers,
     ticks: u64,
 }
 
@@ -230,18 +228,38 @@ fn table_to_dict<'py>(py: Python<'py>, t: &toml::Table) -> PyResult<Bound<'py, P
     py.import("json")?.getattr("loads")?.call1((json,))
 }
 
+/// An item of a sequence argument of a tick, converted by its argument rule.
+trait SequenceItem: Copy + Sized {
+    /// The item `obj`, labelled `label` in errors.
+    fn item(obj: &Bound<'_, PyAny>, label: &str) -> PyResult<Self>;
+}
+
+/// A reference value: a real number ([`crate::args::real`]).
+impl SequenceItem for f64 {
+    fn item(obj: &Bound<'_, PyAny>, label: &str) -> PyResult<Self> {
+        crate::args::real(obj, label)
+    }
+}
+
+/// A measurement: a real number or `None`, no reading
+/// ([`crate::args::opt_real`]).
+impl SequenceItem for Option<f64> {
+    fn item(obj: &Bound<'_, PyAny>, label: &str) -> PyResult<Self> {
+        crate::args::opt_real(obj, label)
+    }
+}
+
 /// Reads the items of the sequence `obj` (the argument `name`) into `buf`
-/// with `item`: `TypeError` naming it unless it is a sized sequence
+/// ([`SequenceItem`]): `TypeError` naming it unless it is a sized sequence
 /// (list, tuple, numpy array, ...), `ValueError` naming it unless its
 /// length is `buf.len()` (asked before any item is read, so an endless
 /// iterable is refused at once). `buf` is left partly written when an item
 /// is refused (the caller rejects the call then).
-fn fill<T: Copy>(
+fn fill<T: SequenceItem>(
     obj: &Bound<'_, PyAny>,
     name: &str,
     names: &[String],
     buf: &mut [T],
-    item: impl Fn(&Bound<'_, PyAny>, &str) -> PyResult<T>,
 ) -> PyResult<()> {
     let len = buf.len();
     let wrong_type = || {
@@ -266,7 +284,7 @@ fn fill<T: Copy>(
         let slot = buf.get_mut(i).ok_or_else(|| {
             PyValueError::new_err(format!("`{name}` yields more entries than its length {n}"))
         })?;
-        *slot = item(o, &label)?;
+        *slot = T::item(o, &label)?;
         Ok(())
     };
     if let Ok(l) = obj.cast::<PyList>() {
@@ -294,33 +312,22 @@ impl Controller {
         measurements: &Bound<'py, PyAny>,
         reference: &Bound<'py, PyAny>,
     ) -> PyResult<()> {
+        let (names, buffers) = (&self.names, &mut self.buffers);
         fill(
             measurements,
             "measurements",
-            &self.names.measurements,
-            &mut self.meas,
-            crate::args::opt_real,
+            &names.measurements,
+            &mut buffers.measurements,
         )?;
         fill(
             reference,
             "reference",
-            &self.names.references,
-            &mut self.refs,
-            crate::args::real,
+            &names.references,
+            &mut buffers.reference,
         )?;
         let t = self.ticks as f64 * self.period;
-        let input = ControlInput {
-            t,
-            reference: &self.refs,
-            measurements: &self.meas,
-        };
-        let mut output = ControlOutput {
-            commands: &mut self.commands,
-            estimates: &mut self.estimates,
-            diagnostics: &mut self.diagnostics,
-        };
         let _ = py;
-        self.inner.get().update(&input, &mut output);
+        self.buffers.update(self.inner.get(), t);
         self.ticks += 1;
         Ok(())
     }
@@ -346,17 +353,16 @@ controller_methods! {
                 }
                 None => scenario_period,
             };
-            let (inner, names) = build(&config, period)?;
+            let (mut inner, names) = build(&config, period)?;
+            let mut buffers =
+                ControlBuffers::new(inner.get(), names.references.len(), names.commands.len());
+            buffers.clear(f64::NAN);
             Ok(Self {
                 kind: kind_of(&config).to_owned(),
                 config,
                 period,
                 inner,
-                meas: vec![None; names.measurements.len()],
-                refs: vec![0.0; names.references.len()],
-                commands: vec![0.0; names.commands.len()],
-                estimates: vec![f64::NAN; names.estimates.len()],
-                diagnostics: vec![f64::NAN; names.diagnostics.len()],
+                buffers,
                 names: Arc::new(names),
                 ticks: 0,
             })
@@ -395,9 +401,9 @@ controller_methods! {
         ) -> PyResult<ControlStep> {
             self.tick(py, measurements, reference)?;
             Ok(ControlStep {
-                commands: self.commands.clone(),
-                estimates: self.estimates.clone(),
-                diagnostics: self.diagnostics.clone(),
+                commands: self.buffers.commands.clone(),
+                estimates: self.buffers.estimates.clone(),
+                diagnostics: self.buffers.diagnostics.clone(),
                 names: Arc::clone(&self.names),
             })
         }
@@ -411,7 +417,7 @@ controller_methods! {
             reference: &Bound<'py, PyAny>,
         ) -> PyResult<Bound<'py, PyTuple>> {
             self.tick(py, measurements, reference)?;
-            PyTuple::new(py, &self.commands)
+            PyTuple::new(py, &self.buffers.commands)
         }
 
         /// Back to the initial state (the controller is rebuilt from its config).
@@ -419,10 +425,7 @@ controller_methods! {
             let (inner, _) = build(&self.config, self.period)?;
             self.inner = inner;
             self.ticks = 0;
-            self.meas.iter_mut().for_each(|m| *m = None);
-            self.commands.iter_mut().for_each(|c| *c = 0.0);
-            self.estimates.iter_mut().for_each(|c| *c = f64::NAN);
-            self.diagnostics.iter_mut().for_each(|c| *c = f64::NAN);
+            self.buffers.clear(f64::NAN);
             Ok(())
         }
 

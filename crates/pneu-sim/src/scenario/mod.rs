@@ -83,7 +83,7 @@ pub use controller::reference_pd::{ReferencePd, ReferencePdConfig};
 pub use controller::replay::{ReplayController, ReplayControllerConfig};
 pub use controller::soft_rotary::{SoftRotaryController, SoftRotaryControllerConfig};
 pub use controller::sync_pair::{SyncPairController, SyncPairControllerConfig};
-pub use controller::{ControlInput, ControlOutput, Controller, ControllerContext};
+pub use controller::{ControlBuffers, ControlInput, ControlOutput, Controller, ControllerContext};
 pub use reference::{
     Reference, ReferenceConfig, Sine, SineConfig, SmoothStepRef, SmoothStepRefConfig,
 };

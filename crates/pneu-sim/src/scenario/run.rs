@@ -28,8 +28,8 @@ use crate::metrics::{MetricId, Metrics};
 use crate::plant::{OutsideDomain, PlantModel};
 use crate::rk4::Rk4;
 use crate::scenario::{
-    ControlInput, ControlOutput, Controller, ControllerContext, MetricSignal, MetricSpec,
-    Reference, Sampling, ScenarioConfig, Source,
+    ControlBuffers, Controller, ControllerContext, MetricSignal, MetricSpec, Reference, Sampling,
+    ScenarioConfig, Source,
 };
 use crate::sensor::{derive_seed, Sensor, SensorConfig};
 use crate::text::excerpt;
@@ -176,17 +176,15 @@ struct ResolvedMetric {
 /// The per-tick signal buffers, allocated once.
 #[derive(Debug, Default)]
 struct Buffers {
-    reference: Vec<f64>,
+    /// What the controller reads and writes: its measurements, then those
+    /// of the other configured sensors.
+    control: ControlBuffers,
     plant: Vec<f64>,
-    measurement: Vec<Option<f64>>,
     /// Measurements as logged (NaN where `None`).
     measurement_log: Vec<f64>,
-    commands: Vec<f64>,
     applied: Vec<f64>,
     /// Commands then applied commands, as logged.
     command_log: Vec<f64>,
-    estimates: Vec<f64>,
-    diagnostics: Vec<f64>,
     flags: Vec<f64>,
     loads: Vec<f64>,
     supplies: Vec<f64>,
@@ -195,18 +193,14 @@ struct Buffers {
 impl Buffers {
     fn get(&self, slot: Slot) -> f64 {
         let pick = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(f64::NAN);
+        let c = &self.control;
         match slot {
-            Slot::Reference(i) => pick(&self.reference, i),
+            Slot::Reference(i) => pick(&c.reference, i),
             Slot::Plant(i) => pick(&self.plant, i),
-            Slot::Measurement(i) => self
-                .measurement
-                .get(i)
-                .copied()
-                .flatten()
-                .unwrap_or(f64::NAN),
-            Slot::Command(i) => pick(&self.commands, i),
-            Slot::Estimate(i) => pick(&self.estimates, i),
-            Slot::Diagnostic(i) => pick(&self.diagnostics, i),
+            Slot::Measurement(i) => c.measurements.get(i).copied().flatten().unwrap_or(f64::NAN),
+            Slot::Command(i) => pick(&c.commands, i),
+            Slot::Estimate(i) => pick(&c.estimates, i),
+            Slot::Diagnostic(i) => pick(&c.diagnostics, i),
         }
     }
 }
@@ -419,10 +413,8 @@ impl Simulation {
             .chain(plant.metrics())
             .collect();
         for spec in &specs {
-            let outputs: Vec<(crate::metrics::Stat, &str)> =
-                spec.outputs.iter().map(|(s, k)| (*s, k.as_str())).collect();
             let id = metrics
-                .add(&outputs, spec.scale)
+                .add(&spec.outputs, spec.scale)
                 .map_err(|e| SimConfigError::new("metrics", e.to_string()))?;
             let (a, b) = match &spec.signal {
                 MetricSignal::Value(s) => (resolve(s, &names)?, None),
@@ -435,16 +427,18 @@ impl Simulation {
                 sampling: spec.sampling,
             });
         }
+        let mut control = ControlBuffers::new(
+            controller.as_ref(),
+            names.reference.len(),
+            names.commands.len(),
+        );
+        control.measurements.resize(names.measurement.len(), None);
         let buf = Buffers {
-            reference: vec![0.0; names.reference.len()],
+            control,
             plant: vec![0.0; names.plant.len()],
-            measurement: vec![None; names.measurement.len()],
             measurement_log: vec![0.0; names.measurement.len()],
-            commands: vec![0.0; names.commands.len()],
             applied: vec![0.0; names.commands.len()],
             command_log: vec![0.0; 2 * names.commands.len()],
-            estimates: vec![0.0; names.estimates.len()],
-            diagnostics: vec![0.0; names.diagnostics.len()],
             flags: vec![0.0; names.flags.len()],
             loads: vec![0.0; plant.load_names().len()],
             supplies: vec![0.0; plant.supply_names().len()],
@@ -647,30 +641,21 @@ impl Simulation {
             *s = self.faults.supply_pressure(i, *n, self.atmosphere);
         }
         self.plant.set_boundary(&buf.loads, &buf.supplies);
-        self.reference.eval(t, &mut buf.reference);
+        self.reference.eval(t, &mut buf.control.reference);
         self.plant.read_signals(&mut buf.plant);
         for (i, sensor) in self.sensors.iter_mut().enumerate() {
             let truth = buf.plant[self.sensor_signal[i]];
             let reading = self.faults.apply_sensor(i, sensor.sample(truth));
-            buf.measurement[i] = reading;
+            buf.control.measurements[i] = reading;
             buf.measurement_log[i] = reading.unwrap_or(f64::NAN);
         }
-        let input = ControlInput {
-            t,
-            reference: &buf.reference,
-            measurements: &buf.measurement,
-        };
-        let mut output = ControlOutput {
-            commands: &mut buf.commands,
-            estimates: &mut buf.estimates,
-            diagnostics: &mut buf.diagnostics,
-        };
-        self.controller.update(&input, &mut output);
-        let n = buf.commands.len();
-        for (j, (a, c)) in buf.applied.iter_mut().zip(&buf.commands).enumerate() {
+        buf.control.update(self.controller.as_mut(), t);
+        let commands = &buf.control.commands;
+        let n = commands.len();
+        for (j, (a, c)) in buf.applied.iter_mut().zip(commands).enumerate() {
             *a = self.faults.apply_command(j, *c);
         }
-        buf.command_log[..n].copy_from_slice(&buf.commands);
+        buf.command_log[..n].copy_from_slice(commands);
         buf.command_log[n..].copy_from_slice(&buf.applied);
     }
 
@@ -744,12 +729,12 @@ impl Simulation {
         let b = &self.buf;
         for (topic, id) in &ch.numeric {
             let values: &[f64] = match *topic {
-                "/reference" => &b.reference,
+                "/reference" => &b.control.reference,
                 "/measurement" => &b.measurement_log,
                 "/plant" => &b.plant,
                 "/command" => &b.command_log,
-                "/estimates" => &b.estimates,
-                "/diagnostics" => &b.diagnostics,
+                "/estimates" => &b.control.estimates,
+                "/diagnostics" => &b.control.diagnostics,
                 _ => &b.flags,
             };
             log.write(*id, t, values)?;

@@ -56,6 +56,62 @@ pub struct ControlOutput<'a> {
     pub diagnostics: &'a mut [f64],
 }
 
+/// The slices of [`ControlInput`] and [`ControlOutput`], owned and kept
+/// from tick to tick (a controller that does not write an entry leaves its
+/// last value).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ControlBuffers {
+    /// The reference signals ([`ControlInput::reference`]).
+    pub reference: Vec<f64>,
+    /// The measurements ([`ControlInput::measurements`]).
+    pub measurements: Vec<Option<f64>>,
+    /// The commands ([`ControlOutput::commands`]).
+    pub commands: Vec<f64>,
+    /// The estimates ([`ControlOutput::estimates`]).
+    pub estimates: Vec<f64>,
+    /// The diagnostics ([`ControlOutput::diagnostics`]).
+    pub diagnostics: Vec<f64>,
+}
+
+impl ControlBuffers {
+    /// Buffers for `controller` with `references` reference signals and
+    /// `commands` commands: references, commands, estimates and diagnostics
+    /// 0, no measurement.
+    pub fn new(controller: &dyn Controller, references: usize, commands: usize) -> Self {
+        Self {
+            reference: vec![0.0; references],
+            measurements: vec![None; controller.measurement_names().len()],
+            commands: vec![0.0; commands],
+            estimates: vec![0.0; controller.estimate_names().len()],
+            diagnostics: vec![0.0; controller.diagnostic_names().len()],
+        }
+    }
+
+    /// Forgets the measurements and the outputs: no measurement, commands 0,
+    /// estimates and diagnostics `outputs` (the references stay).
+    pub fn clear(&mut self, outputs: f64) {
+        self.measurements.fill(None);
+        self.commands.fill(0.0);
+        self.estimates.fill(outputs);
+        self.diagnostics.fill(outputs);
+    }
+
+    /// One tick of `controller` at time `t` (s) on these buffers.
+    pub fn update(&mut self, controller: &mut dyn Controller, t: f64) {
+        let input = ControlInput {
+            t,
+            reference: &self.reference,
+            measurements: &self.measurements,
+        };
+        let mut output = ControlOutput {
+            commands: &mut self.commands,
+            estimates: &mut self.estimates,
+            diagnostics: &mut self.diagnostics,
+        };
+        controller.update(&input, &mut output);
+    }
+}
+
 /// A controller as the run loop sees it (object safe: a scenario holds a
 /// `Box<dyn Controller>`).
 ///
