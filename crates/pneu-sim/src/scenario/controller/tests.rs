@@ -49,3 +49,67 @@ fn holds_for_max_hold_s_then_reports_the_reading_lost() {
     assert_eq!(HeldReading::new(0.0).limit_ticks(), 1);
     assert_eq!(HeldReading::new(1.0).limit_ticks(), 1);
 }
+
+/// The benchmark PD on a plant taking `u`, with the reference `x_ref`.
+fn reference_pd() -> super::reference_pd::ReferencePd {
+    let refs = ["x_ref".to_owned()];
+    let ctx = ControllerContext {
+        control_period_s: 1e-3,
+        reference_names: &refs,
+        plant_signal_names: &["x", "v"],
+        command_names: &["u"],
+        seed: 0,
+    };
+    let config = super::reference_pd::ReferencePdConfig {
+        kp: 100.0,
+        kd: 2.0,
+        u_min: -1.0,
+        u_max: 1.0,
+    };
+    super::reference_pd::ReferencePd::new(&config, &ctx).unwrap()
+}
+
+proptest::proptest! {
+    /// `ControlBuffers` has the lengths of the controller's name lists, a
+    /// tick through it writes what a tick on plain slices writes, whatever
+    /// the readings (NaN, infinities, missing), and `clear` forgets the
+    /// measurements and outputs but keeps the references.
+    #[test]
+    fn control_buffers_tick_as_plain_slices_do(
+        ticks in proptest::collection::vec(
+            (
+                proptest::num::f64::ANY,
+                proptest::option::of(proptest::num::f64::ANY),
+                proptest::option::of(proptest::num::f64::ANY),
+            ),
+            1..40,
+        ),
+    ) {
+        let mut through_buffers = reference_pd();
+        let mut on_slices = reference_pd();
+        let mut b = ControlBuffers::new(&through_buffers, 1, 1);
+        proptest::prop_assert_eq!(
+            (b.reference.len(), b.measurements.len(), b.commands.len()),
+            (1, 2, 1)
+        );
+        proptest::prop_assert_eq!((b.estimates.len(), b.diagnostics.len()), (0, 2));
+        let (mut cmd, mut diag) = ([0.0], [0.0; 2]);
+        for (k, (r, x, v)) in ticks.into_iter().enumerate() {
+            let t = k as f64 * 1e-3;
+            b.reference[0] = r;
+            b.measurements.copy_from_slice(&[x, v]);
+            b.update(&mut through_buffers, t);
+            tick_into(&mut on_slices, t, &[r], &[x, v], &mut cmd, &mut [], &mut diag);
+            proptest::prop_assert_eq!(b.commands[0].to_bits(), cmd[0].to_bits());
+            for (a, d) in b.diagnostics.iter().zip(&diag) {
+                proptest::prop_assert_eq!(a.to_bits(), d.to_bits());
+            }
+        }
+        let reference = b.reference[0].to_bits();
+        b.clear(f64::NAN);
+        proptest::prop_assert_eq!(b.reference[0].to_bits(), reference);
+        proptest::prop_assert!(b.measurements.iter().all(Option::is_none));
+        proptest::prop_assert_eq!(b.commands[0], 0.0);
+        proptest::prop_assert!(b.diagnostics.iter().all(|d| d.is_nan()));
+    }
+}
