@@ -22,8 +22,21 @@ import numpy.typing as npt
 from . import _pneu
 
 if TYPE_CHECKING:  # pragma: no cover
+    from typing import TypedDict
+
     import pandas
     from matplotlib.figure import Figure
+    from typing_extensions import Unpack
+
+    class _SweepOptions(TypedDict, total=False):
+        """The keywords of ``sweep`` besides ``return_exceptions`` (which
+        picks the overload), declared once for both overloads."""
+
+        executor: Executor | None
+        progress: bool
+        duration: float | None
+        signals: bool
+        max_workers: int | None
 
 __all__ = ["SimResult", "simulate", "sweep", "Scenario", "SweepConfig", "MAX_RECORDING_BYTES", "MAX_SWEEP_ENTRIES"]
 
@@ -362,12 +375,8 @@ def _annotate(e: BaseException, index: int | None, entry: Any, results: list[Sim
 def sweep(
     configs: Iterable[SweepConfig],
     *,
-    executor: Executor | None = ...,
-    progress: bool = ...,
-    duration: float | None = ...,
-    signals: bool = ...,
-    max_workers: int | None = ...,
     return_exceptions: Literal[False] = ...,
+    **options: Unpack[_SweepOptions],
 ) -> list[SimResult]: ...
 
 
@@ -375,12 +384,8 @@ def sweep(
 def sweep(
     configs: Iterable[SweepConfig],
     *,
-    executor: Executor | None = ...,
-    progress: bool = ...,
-    duration: float | None = ...,
-    signals: bool = ...,
-    max_workers: int | None = ...,
     return_exceptions: Literal[True],
+    **options: Unpack[_SweepOptions],
 ) -> list[SimResult | Exception]: ...
 
 
