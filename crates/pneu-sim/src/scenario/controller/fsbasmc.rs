@@ -6,7 +6,7 @@ use crate::config;
 use crate::error::SimConfigError;
 use crate::metrics::{MetricSpec, Source};
 use crate::scenario::controller::{
-    ControlInput, ControlOutput, Controller, ControllerContext, OutputLimits,
+    position_loop_metrics, ControlInput, ControlOutput, Controller, ControllerContext, OutputLimits,
 };
 use pneu_core::control::fault::FaultFlags;
 use pneu_core::control::fsbasmc::{
@@ -289,16 +289,7 @@ impl Controller for FsbasmcController {
     }
 
     fn metrics(&self) -> Vec<MetricSpec> {
-        vec![
-            MetricSpec::tracking(
-                "",
-                "m",
-                1.0,
-                Source::Plant("x".into()),
-                Source::Reference("x_ref".into()),
-            ),
-            MetricSpec::control_input("", "u", Source::Diagnostic("u_applied".into())),
-        ]
+        position_loop_metrics(Source::Diagnostic("u_applied".into()))
     }
 }
 

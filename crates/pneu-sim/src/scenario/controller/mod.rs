@@ -18,7 +18,7 @@
 
 use crate::config::check_within;
 use crate::error::SimConfigError;
-use crate::metrics::MetricSpec;
+use crate::metrics::{MetricSpec, Source};
 
 pub mod fsbasmc;
 pub mod reference_pd;
@@ -197,6 +197,24 @@ impl OutputLimits {
         check_within(self.max_key, self.max, range, &whose)?;
         Ok(())
     }
+}
+
+/// The figures of merit of a one-axis position loop whose plant reports its
+/// position `x` (m) and whose reference is `x_ref`: the tracking error
+/// `x - x_ref` (`max_abs_error_m`, `rms_error_m`, `mean_abs_error_m`) and
+/// the statistics of the control input `u` (V or the plant's command unit)
+/// read from `u` (the command as written, or a diagnostic of the law).
+pub fn position_loop_metrics(u: Source) -> Vec<MetricSpec> {
+    vec![
+        MetricSpec::tracking(
+            "",
+            "m",
+            1.0,
+            Source::Plant("x".into()),
+            Source::Reference("x_ref".into()),
+        ),
+        MetricSpec::control_input("", "u", u),
+    ]
 }
 
 /// Longest time (s) an adapter keeps using the last reading of a

@@ -6,7 +6,8 @@ use crate::config::{check_closed, check_range};
 use crate::error::SimConfigError;
 use crate::metrics::{MetricSpec, Source};
 use crate::scenario::controller::{
-    ControlInput, ControlOutput, Controller, ControllerContext, HeldReading, OutputLimits,
+    position_loop_metrics, ControlInput, ControlOutput, Controller, ControllerContext, HeldReading,
+    OutputLimits,
 };
 use pneu_core::num::clamp_or;
 use serde::{Deserialize, Serialize};
@@ -116,15 +117,6 @@ impl Controller for ReferencePd {
     }
 
     fn metrics(&self) -> Vec<MetricSpec> {
-        vec![
-            MetricSpec::tracking(
-                "",
-                "m",
-                1.0,
-                Source::Plant("x".into()),
-                Source::Reference("x_ref".into()),
-            ),
-            MetricSpec::control_input("", "u", Source::Command("u".into())),
-        ]
+        position_loop_metrics(Source::Command("u".into()))
     }
 }
