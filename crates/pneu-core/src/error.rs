@@ -142,58 +142,54 @@ impl<T> InSection<T> for Result<T, ConfigError> {
 
 impl core::error::Error for ConfigError {}
 
+/// `value` if `holds`, else the error `kind` naming `field`: the one
+/// branch every check below ends in.
+#[inline(always)]
+fn require<V>(
+    field: &'static str,
+    value: V,
+    holds: bool,
+    kind: ErrorKind,
+) -> Result<V, ConfigError> {
+    if holds {
+        Ok(value)
+    } else {
+        Err(ConfigError::new(field, kind))
+    }
+}
+
 /// Checks that `x` is finite.
 #[inline(never)]
 pub fn finite<T: Real>(field: &'static str, x: T) -> Result<T, ConfigError> {
-    if x.is_finite() {
-        Ok(x)
-    } else {
-        Err(ConfigError::new(field, ErrorKind::NotFinite))
-    }
+    require(field, x, x.is_finite(), ErrorKind::NotFinite)
 }
 
 /// Checks that `x` is finite and > 0.
 #[inline(never)]
 pub fn positive<T: Real>(field: &'static str, x: T) -> Result<T, ConfigError> {
     finite(field, x)?;
-    if x > T::zero() {
-        Ok(x)
-    } else {
-        Err(ConfigError::new(field, ErrorKind::NotPositive))
-    }
+    require(field, x, x > T::zero(), ErrorKind::NotPositive)
 }
 
 /// Checks that `x` is finite and >= 0.
 #[inline(never)]
 pub fn non_negative<T: Real>(field: &'static str, x: T) -> Result<T, ConfigError> {
     finite(field, x)?;
-    if x >= T::zero() {
-        Ok(x)
-    } else {
-        Err(ConfigError::new(field, ErrorKind::Negative))
-    }
+    require(field, x, x >= T::zero(), ErrorKind::Negative)
 }
 
 /// Checks that `x` is finite and inside the open interval `(lo, hi)`.
 #[inline(never)]
 pub fn in_open<T: Real>(field: &'static str, x: T, lo: T, hi: T) -> Result<T, ConfigError> {
     finite(field, x)?;
-    if x > lo && x < hi {
-        Ok(x)
-    } else {
-        Err(ConfigError::new(field, ErrorKind::OutOfRange))
-    }
+    require(field, x, x > lo && x < hi, ErrorKind::OutOfRange)
 }
 
 /// Checks that `x` is finite and inside the closed interval `[lo, hi]`.
 #[inline(never)]
 pub fn in_closed<T: Real>(field: &'static str, x: T, lo: T, hi: T) -> Result<T, ConfigError> {
     finite(field, x)?;
-    if x >= lo && x <= hi {
-        Ok(x)
-    } else {
-        Err(ConfigError::new(field, ErrorKind::OutOfRange))
-    }
+    require(field, x, x >= lo && x <= hi, ErrorKind::OutOfRange)
 }
 
 /// Checks that both bounds are finite and `lo <= hi`; the error names
@@ -207,11 +203,7 @@ pub fn bounds<T: Real>(
 ) -> Result<(T, T), ConfigError> {
     finite(field_lo, lo)?;
     finite(field_hi, hi)?;
-    if lo <= hi {
-        Ok((lo, hi))
-    } else {
-        Err(ConfigError::new(field_lo, ErrorKind::BoundsReversed))
-    }
+    require(field_lo, (lo, hi), lo <= hi, ErrorKind::BoundsReversed)
 }
 
 /// The first failure of a run of field checks ([`check_fields!`]). Each
