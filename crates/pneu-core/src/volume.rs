@@ -30,7 +30,9 @@
 //! # Robustness
 //! - **Gating**: a sample whose normalised innovation squared
 //!   `NIS = (z - l)^2 / (P_ll + r)` exceeds `gate_nis` (chi-square, 1 degree
-//!   of freedom: 9 is the 3-sigma gate, p = 0.27 %) is rejected and counted;
+//!   of freedom: 9 is the 3-sigma gate, p = 0.27 %) is rejected and counted
+//!   (decided as `(z - l)^2 <= gate_nis (P_ll + r)`, so the division only
+//!   runs for a sample that passes, or to report a refused one's NIS);
 //!   so is any sample outside `[distance_min, distance_max]`. This is what
 //!   rejects the paper's scenario a2 (a hand in the beam). A missing (`None`)
 //!   or non-finite sample is counted as missing. Either way the step is
@@ -47,12 +49,16 @@
 //!   rejected sample that breaks the spread restarts the run at itself;
 //!   an accepted sample ends the run; out-of-range and missing samples
 //!   leave it as it is.
-//! - **Covariance**: Joseph-form update, symmetric by construction (one
-//!   off-diagonal element is stored, the Joseph product's two are averaged),
-//!   variances clamped to `[0, var_max_*]` and the covariance
-//!   `|P_ll'| <= sqrt(P_ll P_l'l')`, so P stays positive semi-definite and
-//!   bounded; `P_ll + r >= r > 0` keeps the gain finite. A prediction that
-//!   would overflow resets P to its caps.
+//! - **Covariance**: the update for the optimal gain in information form,
+//!   `P <- (r P + det(P) [[0, 0], [0, 1]]) / s` with `s = P_ll + r` (equal
+//!   to `P - P H^T H P / s` and to the Joseph form for this gain, without the
+//!   cancellation of a difference), symmetric by construction (one
+//!   off-diagonal element is stored). After every predict and update the
+//!   variances lie in `[0, var_max_*]` and the covariance
+//!   `|P_ll'| <= sqrt(P_ll P_l'l')` (a value outside, NaN included, is
+//!   clamped there), so P stays positive semi-definite and bounded;
+//!   `P_ll + r >= r > 0` keeps the gain finite. A prediction that would
+//!   overflow resets P to its caps.
 //! - The distance estimate is kept inside `[distance_min, distance_max]`;
 //!   the config requires a positive volume at both ends, so `V_a > 0`
 //!   always (the pressure dynamics divide by it).
@@ -215,7 +221,9 @@ pub enum UpdateOutcome<T> {
     },
     /// Refused by the NIS gate (predict-only step).
     Rejected {
-        /// Normalised innovation squared [-], > `gate_nis`.
+        /// Normalised innovation squared [-], > `gate_nis` up to the
+        /// rounding of the gate (which compares `nu^2` with `gate_nis s`);
+        /// 0 for a stuck sample of [`FusedVolumeEstimator`].
         nis: T,
     },
     /// Outside `[distance_min, distance_max]`: refused (predict-only step).
@@ -365,10 +373,13 @@ impl<T: Real> VolumeEstimator<T> {
 
     /// Symmetric by construction; variances into `[0, cap]` (NaN to the
     /// cap), covariance into `+-sqrt(P_ll P_l'l')` (NaN to 0): PSD, bounded.
+    #[inline(always)]
     fn condition(&mut self) {
         let c = &self.config;
         let caps = (c.var_max_distance, c.var_max_rate);
-        bound_covariance([&mut self.p11, &mut self.p12, &mut self.p22], caps);
+        if !covariance_in_bounds([self.p11, self.p12, self.p22], caps) {
+            bound_covariance_cold([&mut self.p11, &mut self.p12, &mut self.p22], caps);
+        }
     }
 
     /// Advances the estimate by `dt` \[s\] (constant-velocity model, exact
@@ -383,7 +394,9 @@ impl<T: Real> VolumeEstimator<T> {
         let q = self.config.accel_psd;
         let dt2 = dt * dt;
         let dt3 = dt2 * dt;
-        let p11 = self.p11 + (dt + dt) * self.p12 + dt2 * self.p22 + q * dt3 / T::of(3.0);
+        // Summed so that P_ll meets one addition and P_ll' two: the terms
+        // in `dt` alone do not wait for P.
+        let p11 = ((self.p11 + q * dt3 / T::of(3.0)) + (dt + dt) * self.p12) + dt2 * self.p22;
         let p12 = self.p12 + dt * self.p22 + q * dt2 * T::of(0.5);
         let p22 = self.p22 + q * dt;
         if p11.is_finite() && p12.is_finite() && p22.is_finite() {
@@ -399,15 +412,19 @@ impl<T: Real> VolumeEstimator<T> {
         // Finite or +-inf (huge dt): the clamp brings it back into range.
         self.l = if l.is_nan() { self.l } else { l };
         self.clamp_distance();
-        self.condition();
+        // Inline: in a long outage the caps act on every call, and the
+        // clamp's branches keep the capped values off the chain through P.
+        let c = &self.config;
+        let caps = (c.var_max_distance, c.var_max_rate);
+        bound_covariance([&mut self.p11, &mut self.p12, &mut self.p22], caps);
     }
 
     /// Processes one ToF sample `z` \[m\] (`None` when no sample arrived this
     /// tick). `None`, NaN or +-inf: counted missing, nothing else happens.
     /// Outside the distance range: counted rejected (and out of range).
     /// Otherwise gated on the NIS; an accepted sample updates the state
-    /// (Joseph form), a rejected one may trigger a re-acquisition (module
-    /// doc).
+    /// (optimal-gain form), a rejected one may trigger a re-acquisition
+    /// (module doc).
     #[inline]
     pub fn update(&mut self, z: Option<T>) -> UpdateOutcome<T> {
         let z = match z {
@@ -422,48 +439,52 @@ impl<T: Real> VolumeEstimator<T> {
             self.counters.out_of_range = self.counters.out_of_range.saturating_add(1);
             return UpdateOutcome::OutOfRange;
         }
-        let inv_s = T::one() / (self.p11 + self.r);
+        let s = self.p11 + self.r;
         let nu = z - self.l;
-        let nis = nu * nu * inv_s;
-        if nis <= self.config.gate_nis {
+        let nu2 = nu * nu;
+        if let Some(inv_s) = gate(nu2, s, self.config.gate_nis) {
             self.correct(nu, inv_s);
             self.run.clear();
             self.counters.accepted = self.counters.accepted.saturating_add(1);
-            return UpdateOutcome::Accepted { nis };
+            return UpdateOutcome::Accepted { nis: nu2 * inv_s };
         }
-        // Rejected: track the run of consistent rejections.
+        self.gated(z, nu2, s)
+    }
+
+    /// A sample the gate refused (innovation squared `nu2` [m^2], its
+    /// variance `s` [m^2]): counts it into the run of consistent refusals
+    /// and re-acquires at `reacquire_after` of them (module doc).
+    #[cold]
+    #[inline(never)]
+    fn gated(&mut self, z: T, nu2: T, s: T) -> UpdateOutcome<T> {
         if self.run.push(z, self.config.reacquire_spread) >= self.config.reacquire_after {
             self.restart(z);
             self.counters.reacquired = self.counters.reacquired.saturating_add(1);
             return UpdateOutcome::Reacquired;
         }
         self.counters.rejected = self.counters.rejected.saturating_add(1);
-        UpdateOutcome::Rejected { nis }
+        UpdateOutcome::Rejected {
+            nis: nu2 * (T::one() / s),
+        }
     }
 
     /// Kalman correction with innovation `nu` and the inverse `inv_s` of its
-    /// variance, Joseph form `P = (I - K H) P (I - K H)^T + K r K^T`,
-    /// `H = [1, 0]`.
+    /// variance `s = P_ll + r`, `H = [1, 0]`, optimal gain `K = P H^T / s`:
+    /// `x += K nu` and, in information form (module doc),
+    /// `P <- (r P + det(P) [[0, 0], [0, 1]]) / s`: one product by `inv_s`
+    /// after the division, each element a sum of non-negative terms up to
+    /// rounding of `det(P)`.
+    #[inline(always)]
     fn correct(&mut self, nu: T, inv_s: T) {
-        let k1 = self.p11 * inv_s;
-        let k2 = self.p12 * inv_s;
+        let (p11, p12, p22, r) = (self.p11, self.p12, self.p22, self.r);
+        let k1 = p11 * inv_s;
+        let k2 = p12 * inv_s;
         self.l += k1 * nu;
         self.v += k2 * nu;
-        let g = T::one() - k1;
-        // A = (I - K H) P
-        let a11 = g * self.p11;
-        let a12 = g * self.p12;
-        let a21 = self.p12 - k2 * self.p11;
-        let a22 = self.p22 - k2 * self.p12;
-        // A (I - K H)^T + r K K^T
-        let r = self.r;
-        let n11 = a11 * g + r * k1 * k1;
-        let n12 = a12 - a11 * k2 + r * k1 * k2;
-        let n21 = a21 * g + r * k1 * k2;
-        let n22 = a22 - a21 * k2 + r * k2 * k2;
-        self.p11 = n11;
-        self.p12 = (n12 + n21) * T::of(0.5);
-        self.p22 = n22;
+        let det = p11 * p22 - p12 * p12;
+        self.p11 = r * p11 * inv_s;
+        self.p12 = r * p12 * inv_s;
+        self.p22 = (det + r * p22) * inv_s;
         self.clamp_distance();
         self.condition();
     }
@@ -473,6 +494,64 @@ impl<T: Real> VolumeEstimator<T> {
         self.predict(dt);
         self.update(z)
     }
+}
+
+/// `x` capped at `cap` (for `x` not NaN).
+#[inline(always)]
+pub(crate) fn at_most<T: Real>(x: T, cap: T) -> T {
+    if x > cap {
+        cap
+    } else {
+        x
+    }
+}
+
+/// `+inf` of `T`.
+#[inline(always)]
+fn infinity<T: Real>() -> T {
+    T::of(f64::INFINITY)
+}
+
+/// Both finite: `x - x` is 0 for a finite `x` and NaN for an infinite or
+/// NaN one, so the sum is 0 exactly when both are finite.
+#[inline(always)]
+#[allow(clippy::eq_op)] // `x - x` is the test, not a mistake
+pub(crate) fn both_finite<T: Real>(a: T, b: T) -> bool {
+    (a - a) + (b - b) == T::zero()
+}
+
+/// The NIS gate: `Some(1 / s)` when the innovation squared `nu2 >= 0` and
+/// its variance `s` pass, `nu2 / s <= gate_nis`, else `None`. Decided as
+/// `nu2 <= gate_nis s < inf` (the division only runs for a sample that
+/// passes); a NaN, a negative `s`, an infinite `nu2` or `s`, a bound
+/// `gate_nis s` that overflows and an `s` whose inverse overflows (0 or
+/// subnormal) are refused. For every other `s > 0` this is the decision
+/// `nu2 (1 / s) <= gate_nis` but where the two roundings differ, within
+/// an ulp or two of the boundary.
+#[inline(always)]
+pub(crate) fn gate<T: Real>(nu2: T, s: T, gate_nis: T) -> Option<T> {
+    let bound = gate_nis * s;
+    // `nu2 <= bound` fails for NaN; with `bound` finite, `nu2` and `s` are
+    // finite and `s >= 0` (`s` = -0 cannot be summed from `r > 0`).
+    if nu2 <= bound && bound < infinity() {
+        let inv_s = T::one() / s;
+        if inv_s < infinity() {
+            return Some(inv_s);
+        }
+    }
+    None
+}
+
+/// True when the 2x2 covariance `[[p11, p12], [p12, p22]]` is already what
+/// [`bound_covariance`] makes of it: variances in `[0, cap]` and
+/// `p12^2 <= p11 p22` (false for any NaN). The callers test this on the
+/// hot path and leave the clamping to the rare case it fails.
+#[inline(always)]
+pub(crate) fn covariance_in_bounds<T: Real>(
+    [p11, p12, p22]: [T; 3],
+    (cap11, cap22): (T, T),
+) -> bool {
+    p11 >= T::zero() && p11 <= cap11 && p22 >= T::zero() && p22 <= cap22 && p12 * p12 <= p11 * p22
 }
 
 /// Makes the 2x2 covariance `[[p11, p12], [p12, p22]]` PSD and bounded:
@@ -488,6 +567,14 @@ pub(crate) fn bound_covariance<T: Real>([p11, p12, p22]: [&mut T; 3], (cap11, ca
         let lim = lim2.sqrt();
         *p12 = clamp_or(*p12, -lim, lim, T::zero());
     }
+}
+
+/// [`bound_covariance`] out of line, for the callers that reach it only
+/// when [`covariance_in_bounds`] fails.
+#[cold]
+#[inline(never)]
+pub(crate) fn bound_covariance_cold<T: Real>(p: [&mut T; 3], caps: (T, T)) {
+    bound_covariance(p, caps);
 }
 
 /// The run of consecutive ToF samples the gate refused, with its spread

@@ -16,8 +16,10 @@
 //! filter follow it.
 //!
 //! # Robustness
-//! - **Gating** on the NIS `nu^2 / (H P H^T + r)` against `gate_nis`, and
-//!   the distance range, as in [`super::VolumeEstimator`] (SOFT case a2).
+//! - **Gating** on the NIS `nu^2 / (H P H^T + r)` against `gate_nis`
+//!   (decided without the division, a non-finite innovation or variance
+//!   refused), and the distance range, as in [`super::VolumeEstimator`]
+//!   (SOFT case a2).
 //! - **Re-acquisition** after `reacquire_after` consistent rejections
 //!   (spread <= `reacquire_spread`): the offset restarts so that the map
 //!   passes through the last of them, the gain is kept.
@@ -29,25 +31,22 @@
 //!   rotation, zero rate, and skips the ToF update (counted in
 //!   `encoder_missing`); a stuck encoder gives zero volume rate and the
 //!   offset follows the ToF through the gate and the re-acquisition.
-//! - **Covariance**: `P - P H^T H P / s` (the Joseph form's value for the
-//!   optimal gain, without its extra products), variances clamped to
-//!   `[0, var_max_offset]`, `[0, var_max_gain]`, `|P_og| <= sqrt(P_oo P_gg)`.
+//! - **Covariance**: the optimal-gain update `P - P H^T H P / s` (what the
+//!   Joseph form gives for this gain) in information form,
+//!   `P <- (r P + det(P) [[d^2, -d], [-d, 1]]) / s`: no difference of
+//!   nearly equal terms, one product by `1 / s` after the division. After
+//!   every step the variances lie in `[0, var_max_offset]`,
+//!   `[0, var_max_gain]` and `|P_og| <= sqrt(P_oo P_gg)` (a value outside,
+//!   NaN included, is clamped there).
 //! - The distance is kept inside `[distance_min, distance_max]`, so
 //!   `V > 0`.
 
-use super::{bound_covariance, RefusalRun, UpdateOutcome, VolumeEstimate, VolumeEstimatorConfig};
+use super::{
+    at_most, both_finite, bound_covariance_cold, covariance_in_bounds, gate, RefusalRun,
+    UpdateOutcome, VolumeEstimate, VolumeEstimatorConfig,
+};
 use crate::error::{check_fields, finite, ConfigError, ErrorKind};
 use crate::num::Real;
-
-/// `x` capped at `cap` (for `x` not NaN).
-#[inline(always)]
-fn at_most<T: Real>(x: T, cap: T) -> T {
-    if x > cap {
-        cap
-    } else {
-        x
-    }
-}
 
 /// Configuration of [`FusedVolumeEstimator`] (SI units).
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -156,11 +155,15 @@ pub struct FusedVolumeEstimator<T> {
     r: T,
     o: T,
     g: T,
+    // The covariance elements lie apart (none next to another), so that
+    // `update` loads them one by one and the values `predict` just stored
+    // reach it by store forwarding: a wide load over two narrow stores
+    // stalls until they retire (measured: 2-3 ns a step).
     p11: T,
-    p12: T,
-    p22: T,
     theta: T,
+    p12: T,
     theta_rate: T,
+    p22: T,
     run: RefusalRun<T>,
     same_len: u32,
     same_z: T,
@@ -287,54 +290,79 @@ impl<T: Real> FusedVolumeEstimator<T> {
     /// rate and the sample is not used (`Missing`).
     #[inline]
     pub fn update(&mut self, theta: T, theta_rate: T, z: Option<T>) -> UpdateOutcome<T> {
-        if theta.is_finite() && theta_rate.is_finite() {
-            self.theta = theta;
-            self.theta_rate = theta_rate;
-        } else {
-            self.theta_rate = T::zero();
-            self.counters.encoder_missing = self.counters.encoder_missing.saturating_add(1);
-            self.counters.missing = self.counters.missing.saturating_add(1);
-            return UpdateOutcome::Missing;
+        if !both_finite(theta, theta_rate) {
+            return self.encoder_missing();
         }
+        self.theta = theta;
+        self.theta_rate = theta_rate;
+        // In range implies finite: one test on the common path.
+        let (lo, hi) = (self.config.tof.distance_min, self.config.tof.distance_max);
         let z = match z {
-            Some(z) if z.is_finite() => z,
-            _ => {
+            Some(z) if z >= lo && z <= hi => z,
+            Some(z) => return self.unusable(z),
+            None => {
                 self.counters.missing = self.counters.missing.saturating_add(1);
                 return UpdateOutcome::Missing;
             }
         };
-        let (lo, hi) = (self.config.tof.distance_min, self.config.tof.distance_max);
-        if z < lo || z > hi {
-            self.counters.rejected = self.counters.rejected.saturating_add(1);
-            self.counters.out_of_range = self.counters.out_of_range.saturating_add(1);
-            return UpdateOutcome::OutOfRange;
-        }
         if self.is_stuck(z) {
-            self.counters.rejected = self.counters.rejected.saturating_add(1);
-            self.counters.stuck = self.counters.stuck.saturating_add(1);
-            return UpdateOutcome::Rejected { nis: T::zero() };
+            return self.stuck();
         }
         let d = self.theta - self.config.theta_center;
-        // P H^T and H P H^T + r.
-        let ph1 = self.p11 + self.p12 * d;
-        let ph2 = self.p12 + self.p22 * d;
-        let s = ph1 + ph2 * d + self.r;
-        let inv_s = T::one() / s;
+        // H P H^T + r, summed as (P_oo + r + 2 d P_og) + d^2 P_gg: the
+        // products of `d` do not wait for P, so few operations follow it.
+        let s = (self.p11 + self.r + (d + d) * self.p12) + d * d * self.p22;
         let nu = z - (self.o + self.g * d);
-        let nis = nu * nu * inv_s;
-        if nis.is_finite() && nis <= self.config.tof.gate_nis {
-            self.correct(nu, ph1, ph2, inv_s);
+        let nu2 = nu * nu;
+        if let Some(inv_s) = gate(nu2, s, self.config.tof.gate_nis) {
+            self.correct(nu, d, inv_s);
             self.run.clear();
             self.counters.accepted = self.counters.accepted.saturating_add(1);
-            return UpdateOutcome::Accepted { nis };
+            return UpdateOutcome::Accepted { nis: nu2 * inv_s };
         }
-        self.gated(z, d, nis)
+        self.gated(z, d, nu2, s)
     }
 
-    /// A sample the gate refused: counts it into the run of consistent
-    /// refusals and re-acquires at `reacquire_after` of them (module doc).
+    /// A non-finite `theta` or `theta'`: the last rotation kept, zero rate.
     #[cold]
-    fn gated(&mut self, z: T, d: T, nis: T) -> UpdateOutcome<T> {
+    #[inline(never)]
+    fn encoder_missing(&mut self) -> UpdateOutcome<T> {
+        self.theta_rate = T::zero();
+        self.counters.encoder_missing = self.counters.encoder_missing.saturating_add(1);
+        self.counters.missing = self.counters.missing.saturating_add(1);
+        UpdateOutcome::Missing
+    }
+
+    /// A sample that is not finite (`Missing`) or outside the distance
+    /// range (`OutOfRange`).
+    #[cold]
+    #[inline(never)]
+    fn unusable(&mut self, z: T) -> UpdateOutcome<T> {
+        if !z.is_finite() {
+            self.counters.missing = self.counters.missing.saturating_add(1);
+            return UpdateOutcome::Missing;
+        }
+        self.counters.rejected = self.counters.rejected.saturating_add(1);
+        self.counters.out_of_range = self.counters.out_of_range.saturating_add(1);
+        UpdateOutcome::OutOfRange
+    }
+
+    /// A sample refused as stuck (module doc).
+    #[cold]
+    #[inline(never)]
+    fn stuck(&mut self) -> UpdateOutcome<T> {
+        self.counters.rejected = self.counters.rejected.saturating_add(1);
+        self.counters.stuck = self.counters.stuck.saturating_add(1);
+        UpdateOutcome::Rejected { nis: T::zero() }
+    }
+
+    /// A sample the gate refused (innovation squared `nu2` [m^2], its
+    /// variance `s` [m^2]): counts it into the run of consistent refusals
+    /// and re-acquires at `reacquire_after` of them (module doc).
+    #[cold]
+    #[inline(never)]
+    fn gated(&mut self, z: T, d: T, nu2: T, s: T) -> UpdateOutcome<T> {
+        let nis = nu2 * (T::one() / s);
         let c = &self.config.tof;
         if self.run.push(z, c.reacquire_spread) >= c.reacquire_after {
             self.o = z - self.g * d;
@@ -369,29 +397,48 @@ impl<T: Real> FusedVolumeEstimator<T> {
             && (self.theta - self.same_theta).abs() > self.config.stuck_motion
     }
 
-    /// Correction with the optimal gain `K = P H^T / s` (`s = H P H^T +
-    /// r`, `ph = P H^T`): `x += K nu`, `P -= K ph^T = ph ph^T / s`, which is
-    /// what the Joseph form gives for this gain; `condition` keeps the
-    /// result a covariance despite rounding.
+    /// Correction with the optimal gain `K = P H^T / s` (`H = [1, d]`,
+    /// `inv_s = 1 / s`, `s = H P H^T + r`): `x += K nu` and
+    /// `P <- P - P H^T H P / s = (r P + det(P) [[d^2, -d], [-d, 1]]) / s`
+    /// (information form, module doc); `condition` keeps the result a
+    /// covariance despite rounding.
     #[inline(always)]
-    fn correct(&mut self, nu: T, ph1: T, ph2: T, inv_s: T) {
-        let k1 = ph1 * inv_s;
-        let k2 = ph2 * inv_s;
+    fn correct(&mut self, nu: T, d: T, inv_s: T) {
+        let (p11, p12, p22, r) = (self.p11, self.p12, self.p22, self.r);
+        let k1 = (p11 + p12 * d) * inv_s;
+        let k2 = (p12 + p22 * d) * inv_s;
         self.o += k1 * nu;
         self.g += k2 * nu;
-        self.p11 -= k1 * ph1;
-        self.p12 -= k1 * ph2;
-        self.p22 -= k2 * ph2;
+        let det = p11 * p22 - p12 * p12;
+        // `d det` first: `d d` alone could overflow where `d det` is 0.
+        let d_det = d * det;
+        self.p11 = (d * d_det + r * p11) * inv_s;
+        self.p12 = (r * p12 - d_det) * inv_s;
+        self.p22 = (det + r * p22) * inv_s;
         self.condition();
     }
 
     /// Variances into their caps (NaN to the cap), `|P_og|` into
     /// `sqrt(P_oo P_gg)` (NaN to 0); a non-finite `o` or `g` back to the
-    /// prior.
+    /// prior. Tested on the hot path, fixed in [`Self::repair`].
+    #[inline(always)]
     fn condition(&mut self) {
         let c = &self.config;
         let caps = (c.var_max_offset, c.var_max_gain);
-        bound_covariance([&mut self.p11, &mut self.p12, &mut self.p22], caps);
+        if !(covariance_in_bounds([self.p11, self.p12, self.p22], caps)
+            && both_finite(self.o, self.g))
+        {
+            self.repair();
+        }
+    }
+
+    /// What [`Self::condition`] does when a value is out of bounds.
+    #[cold]
+    #[inline(never)]
+    fn repair(&mut self) {
+        let c = &self.config;
+        let caps = (c.var_max_offset, c.var_max_gain);
+        bound_covariance_cold([&mut self.p11, &mut self.p12, &mut self.p22], caps);
         if !(self.o.is_finite() && self.g.is_finite()) {
             self.o = c.offset;
             self.g = c.gain;

@@ -611,3 +611,101 @@ proptest! {
         prop_assert!(cn.out_of_range <= cn.rejected);
     }
 }
+
+/// A positive scale spread log-uniformly over `10^lo .. 10^hi`.
+pub(crate) fn log_uniform(lo: f64, hi: f64) -> impl Strategy<Value = f64> {
+    (lo..hi).prop_map(|e| 10f64.powf(e))
+}
+
+/// The gate as it was decided with the division: `nu^2 (1 / s)` finite and
+/// at most `gate_nis`.
+fn divided_gate(nu2: f64, s: f64, gate_nis: f64) -> bool {
+    let nis = nu2 * (1.0 / s);
+    nis.is_finite() && nis <= gate_nis
+}
+
+proptest! {
+    #[test]
+    fn gate_without_division_decides_as_with_it(
+        nu in prop_oneof![
+            6 => (-1.0f64..1.0).prop_flat_map(|sign| log_uniform(-160.0, 160.0)
+                .prop_map(move |m| if sign < 0.0 { -m } else { m })),
+            1 => Just(0.0),
+            1 => prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY)],
+        ],
+        s in prop_oneof![
+            8 => log_uniform(-300.0, 300.0),
+            1 => prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(-1.0), Just(0.0),
+                             Just(f64::MIN_POSITIVE / 8.0)],
+        ],
+        gate_nis in log_uniform(-6.0, 6.0),
+        // Half the cases at `nu^2 = 10^e gate_nis s`: near the boundary
+        // (within 10^-6 relative for a tenth of them) and either side.
+        near in prop_oneof![
+            1 => Just(None),
+            8 => (-1.0f64..1.0).prop_map(Some),
+            1 => (-1e-6f64..1e-6).prop_map(Some),
+        ],
+    ) {
+        let nu = match near {
+            Some(e) if s > 0.0 && s.is_finite() => (10f64.powf(e) * gate_nis * s).sqrt(),
+            _ => nu,
+        };
+        let nu2 = nu * nu;
+        let new = gate(nu2, s, gate_nis);
+        let usable = s > 0.0 && (1.0 / s).is_finite() && (gate_nis * s).is_finite();
+        if !usable {
+            // NaN, negative, zero, infinite or subnormal variance, or a
+            // bound that overflows: refused.
+            prop_assert_eq!(new, None);
+        } else {
+            let nis = nu2 * (1.0 / s);
+            // Away from the boundary, where the two roundings may differ.
+            if !nis.is_finite() || (nis - gate_nis).abs() > 1e-12 * gate_nis {
+                prop_assert_eq!(new.is_some(), divided_gate(nu2, s, gate_nis), "nis {} gate {}", nis, gate_nis);
+            }
+            // A pass hands back the same inverse the old gate computed.
+            if let Some(inv_s) = new {
+                prop_assert_eq!(inv_s, 1.0 / s);
+            }
+        }
+    }
+
+    #[test]
+    fn accepted_updates_keep_the_covariance_psd_in_its_caps_and_optimal(
+        steps in proptest::collection::vec((1e-4f64..0.2, 0.08f64..0.16), 1..300),
+        q in log_uniform(-8.0, 1.0),
+        std in log_uniform(-5.0, -1.0),
+        var_max_distance in log_uniform(-8.0, 0.0),
+        var_max_rate in log_uniform(-4.0, 2.0),
+        rate_std in 0.0f64..1.0,
+    ) {
+        let mut c = preset();
+        c.accel_psd = q;
+        c.distance_std = std;
+        c.var_max_distance = var_max_distance;
+        c.var_max_rate = var_max_rate;
+        c.initial_rate_std = rate_std;
+        c.gate_nis = 1e6;
+        let mut e = VolumeEstimator::new(c).unwrap();
+        let r = std * std;
+        for (dt, z) in steps {
+            e.predict(dt);
+            let (p11, p12, p22) = (e.p11, e.p12, e.p22);
+            let out = e.update(Some(z));
+            prop_assert!(psd_ok(&e));
+            if let UpdateOutcome::Accepted { .. } = out {
+                // Textbook optimal-gain update P - P H^T H P / s, H = [1, 0].
+                let s = p11 + r;
+                let want = [p11 - p11 * p11 / s, p12 - p11 * p12 / s, p22 - p12 * p12 / s];
+                let scale = [p11, (p11 * p22).sqrt(), p22];
+                for (k, (got, want)) in [e.p11, e.p12, e.p22].into_iter().zip(want).enumerate() {
+                    prop_assert!((got - want).abs() <= 1e-10 * scale[k] + 1e-300,
+                        "element {}: {} vs {}", k, got, want);
+                }
+                // An update only removes uncertainty.
+                prop_assert!(e.p11 <= p11 && e.p22 <= p22 * (1.0 + 1e-12));
+            }
+        }
+    }
+}

@@ -1,6 +1,6 @@
 extern crate std;
 use super::*;
-use crate::volume::tests::{covariance_ok, period, tof_sample};
+use crate::volume::tests::{covariance_ok, log_uniform, period, tof_sample};
 use crate::volume::K_L1_SOFT;
 use pneu_testkit::XorShift64Star;
 use proptest::prelude::*;
@@ -250,5 +250,51 @@ proptest! {
         prop_assert_eq!(cn.accepted + cn.rejected + cn.missing + cn.reacquired, n);
         prop_assert!(cn.out_of_range + cn.stuck <= cn.rejected);
         prop_assert!(cn.encoder_missing <= cn.missing);
+    }
+}
+
+proptest! {
+    #[test]
+    fn accepted_updates_keep_the_covariance_psd_in_its_caps_and_optimal(
+        steps in proptest::collection::vec(
+            (1e-4f64..0.2, -1.0f64..3.0, 0.08f64..0.16), 1..300),
+        q in log_uniform(-8.0, 0.0),
+        std in log_uniform(-5.0, -1.0),
+        var_max_offset in log_uniform(-8.0, 0.0),
+        var_max_gain in log_uniform(-8.0, 0.0),
+        offset_std in 0.0f64..0.05,
+        gain_std in 0.0f64..0.05,
+    ) {
+        let mut c = preset();
+        c.offset_psd = q * 1e-2;
+        c.gain_psd = q;
+        c.tof.distance_std = std;
+        c.tof.gate_nis = 1e6;
+        c.var_max_offset = var_max_offset;
+        c.var_max_gain = var_max_gain;
+        c.offset_std = offset_std;
+        c.gain_std = gain_std;
+        let mut e = FusedVolumeEstimator::new(c).unwrap();
+        let r = std * std;
+        for (dt, theta, z) in steps {
+            e.predict(dt);
+            let (p11, p12, p22) = (e.p11, e.p12, e.p22);
+            let out = e.update(theta, 0.0, Some(z));
+            prop_assert!(psd_ok(&e));
+            if let UpdateOutcome::Accepted { .. } = out {
+                // Textbook optimal-gain update P - P H^T H P / s, H = [1, d].
+                let d = theta - c.theta_center;
+                let (ph1, ph2) = (p11 + p12 * d, p12 + p22 * d);
+                let s = ph1 + ph2 * d + r;
+                let want = [p11 - ph1 * ph1 / s, p12 - ph1 * ph2 / s, p22 - ph2 * ph2 / s];
+                let scale = [p11, (p11 * p22).sqrt(), p22];
+                for (k, (got, want)) in [e.p11, e.p12, e.p22].into_iter().zip(want).enumerate() {
+                    prop_assert!((got - want).abs() <= 1e-9 * scale[k] + 1e-300,
+                        "element {}: {} vs {}", k, got, want);
+                }
+                // An update only removes uncertainty.
+                prop_assert!(e.p11 <= p11 * (1.0 + 1e-12) && e.p22 <= p22 * (1.0 + 1e-12));
+            }
+        }
     }
 }
