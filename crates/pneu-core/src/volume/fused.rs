@@ -150,15 +150,17 @@ pub struct FusedCounters {
 
 /// The encoder + ToF volume estimator (module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct FusedVolumeEstimator<T> {
     config: FusedVolumeConfig<T>,
     r: T,
     o: T,
     g: T,
-    // The covariance elements lie apart (none next to another), so that
-    // `update` loads them one by one and the values `predict` just stored
-    // reach it by store forwarding: a wide load over two narrow stores
-    // stalls until they retire (measured: 2-3 ns a step).
+    // The covariance elements lie apart (none next to another; `repr(C)`
+    // keeps this order), so that `update` loads them one by one and the
+    // values `predict` just stored reach it by store forwarding: a wide
+    // load over two narrow stores cannot be forwarded and waits for them
+    // to retire.
     p11: T,
     theta: T,
     p12: T,
