@@ -16,7 +16,8 @@
 //! Disturbance terms (`d_pa(t)` of SYNC eq. 3) are not arguments: they
 //! are additive, and the caller adds them to the returned rate.
 //!
-//! Volume guard: every pressure rate divides by `max(V, min_volume)` where
+//! Volume guard: every pressure rate divides by `max(V, min_volume)` (as a
+//! product with its reciprocal, [`over_volume`]) where
 //! `min_volume > 0` is a config field. A zero, negative or denormal volume
 //! (for example a cylinder with zero dead length at the end of its stroke)
 //! therefore gives a large but finite rate instead of an infinity or a sign
@@ -208,6 +209,36 @@ fn guard_volume<T: Real>(volume: T, min_volume: T) -> T {
     }
 }
 
+/// `n / v` for a guarded volume `v` [m^3] (`n` the numerator of a pressure
+/// rate, [Pa m^3/s]; the result in Pa/s), as `n * (1 / v)`, the form every
+/// pressure rate here uses (a plant that writes the law out calls it to
+/// get the same bits). The
+/// reciprocal depends on the volume only, so it is computed while the
+/// numerator (the flows) still is, and what follows the numerator is a
+/// product instead of a division (a fixed-step integrator's stages wait
+/// on it in turn). Within one more rounding (an ulp) of the quotient.
+/// Where `1 / v` is not finite (a subnormal `min_volume`, a NaN volume)
+/// it is the quotient itself, so the guard's promise (finite for finite
+/// arguments) holds unchanged.
+#[inline(always)]
+pub fn over_volume<T: Real>(n: T, v: T) -> T {
+    let r = T::one() / v;
+    if r.is_finite() {
+        n * r
+    } else {
+        quotient(n, v)
+    }
+}
+
+/// `n / v`, out of line: a call the compiler does not evaluate
+/// speculatively, so [`over_volume`] stays a branch and its common case
+/// has no division after the numerator.
+#[cold]
+#[inline(never)]
+fn quotient<T: Real>(n: T, v: T) -> T {
+    n / v
+}
+
 /// Coefficients of the polytropic chamber model of SYNC eq. 3-4
 /// (Richer and Hurmuzlu).
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -296,7 +327,10 @@ impl<T: Real> Polytropic<T> {
     /// |V'| < 1e3 m^3/s are safe in `f64`; in `f32` divide those by 1e3).
     pub fn pressure_rate(&self, p: T, q_in: T, q_out: T, volume: T, volume_rate: T) -> T {
         let v = guard_volume(volume, self.config.min_volume);
-        (self.rt_in * q_in - self.rt_out * q_out - self.config.alpha * p * volume_rate) / v
+        over_volume(
+            self.rt_in * q_in - self.rt_out * q_out - self.config.alpha * p * volume_rate,
+            v,
+        )
     }
 
     /// Same as [`pressure_rate`](Self::pressure_rate) with one signed net
@@ -423,7 +457,7 @@ impl<T: Real> Adiabatic<T> {
     ) -> T {
         let v = guard_volume(volume, self.config.min_volume);
         let heat = inflow.mass_flow * inflow.temperature - outflow.mass_flow * outflow.temperature;
-        (self.kr * heat - self.config.heat_ratio * p * volume_rate) / v
+        over_volume(self.kr * heat - self.config.heat_ratio * p * volume_rate, v)
     }
 
     /// dP/dt [Pa/s], VERT eq. 12-13, for a signed net mass flow `q`
@@ -432,7 +466,10 @@ impl<T: Real> Adiabatic<T> {
     /// [`pressure_rate`](Self::pressure_rate).
     pub fn pressure_rate_net(&self, p: T, q: T, temperature: T, volume: T, volume_rate: T) -> T {
         let v = guard_volume(volume, self.config.min_volume);
-        (self.kr * temperature * q - self.config.heat_ratio * p * volume_rate) / v
+        over_volume(
+            self.kr * temperature * q - self.config.heat_ratio * p * volume_rate,
+            v,
+        )
     }
 }
 

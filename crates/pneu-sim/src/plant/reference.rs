@@ -54,7 +54,7 @@ use crate::error::SimConfigError;
 use crate::plant::cylinder::{ChamberParams, InitialState, StribeckParams};
 use crate::plant::{command, non_positive_pressure, OutsideDomain, PlantModel};
 use crate::rk4::{Diverged, Rk4, System};
-use pneu_core::chamber::{Polytropic, PolytropicConfig};
+use pneu_core::chamber::{over_volume, Polytropic, PolytropicConfig};
 use pneu_core::flow::{Iso6358, Iso6358Config};
 use pneu_core::friction::Stribeck;
 use pneu_core::num::clamp_or;
@@ -218,6 +218,8 @@ pub struct ReferenceCylinder {
     /// same products), for [`ReferenceCylinder::pressure_rates`].
     rt_in: f64,
     rt_out: f64,
+    /// `-(R T alpha_out)`.
+    neg_rt_out: f64,
     alpha: f64,
     min_volume: f64,
     /// `1 / M` when `M` is a power of two whose reciprocal is a normal
@@ -319,6 +321,7 @@ impl ReferenceCylinder {
             ellipse_fast: config.m == 0.5,
             rt_in: rt * chamber_config.alpha_in,
             rt_out: rt * chamber_config.alpha_out,
+            neg_rt_out: -(rt * chamber_config.alpha_out),
             alpha: chamber_config.alpha,
             min_volume: chamber_config.min_volume,
             inv_mass_exact: exact_reciprocal(config.mass),
@@ -487,13 +490,17 @@ impl ReferenceCylinder {
     }
 
     /// As [`Self::filled_numerator`] for a chamber emptied through an edge
-    /// whose signed flow is `s`: `q_in = pos(-s)`, `q_out = pos(s)`; for `s >
-    /// 0` the inflow term is `+0` and stays in the expression (`+0 - y` is
-    /// not `-y` when `y = +0`).
+    /// whose signed flow is `s`: `q_in = pos(-s)`, `q_out = pos(s)`. For `s >
+    /// 0` the inflow term is `+0` and `+0 - R T alpha_out s` is `(-R T
+    /// alpha_out) s` exactly (negation is exact), one operation less after
+    /// the flow; the two differ only in the sign of a zero, where `R T
+    /// alpha_out s` underflows to 0 (then `+0 - 0` is `+0` and `-R T
+    /// alpha_out * s` is `-0`), which changes the numerator only when
+    /// `alpha p V'` is `+0` as well.
     #[inline(always)]
     fn emptied_numerator(&self, s: f64, apv: f64) -> f64 {
         if s > 0.0 {
-            (0.0 - self.rt_out * s) - apv
+            self.neg_rt_out * s - apv
         } else {
             self.rt_in * pos(-s) - self.rt_out * pos(s) - apv
         }
@@ -537,7 +544,7 @@ impl ReferenceCylinder {
             Some(r) => force * r,
             None => force / c.mass,
         };
-        [v, accel, na / va, nb / vb]
+        [v, accel, over_volume(na, va), over_volume(nb, vb)]
     }
 }
 
