@@ -361,7 +361,7 @@ def main():
     targets = []
     if "(c)" in by:
         q = base / by["(c)"]["median_s"]
-        targets.append(f"Rust unlogged / numba = {q:.3f} (target <= 0.7): {'met' if q <= 0.7 else 'NOT met'}")
+        targets.append(f"Rust unlogged / numba = {q:.3f} (target <= 0.6): {'met' if q <= 0.6 else 'NOT met'}")
     if "(a)" in by:
         q = by["(a)"]["median_s"] / base
         targets.append(f"solve_ivp / Rust unlogged = {q:.0f} (target >= 100): {'met' if q >= 100 else 'NOT met'}")

@@ -37,17 +37,17 @@
 //! `e_k = x_ref(t_k) - x(t_k)` and u from the state at t_k, then integrates
 //! to t_(k+1); the RMS tracking error is `sqrt(sum e_k^2 / 1000)`, the final
 //! state the one at t = 1 s. Measured with this code, and reproduced to
-//! 5.3e-15 (relative) by the independent plain-Python RK4 of
+//! 7.9e-15 (relative) by the independent plain-Python RK4 of
 //! `benches/peers/reference_cylinder.py` (`--check-plain`, a step of
 //! `scripts/test.sh`):
 //!
 //! | quantity | value |
 //! |---|---|
-//! | x(1 s) | 0.09170096255687549 m |
-//! | v(1 s) | 0.34336406512824746 m/s |
+//! | x(1 s) | 0.09170096255687547 m |
+//! | v(1 s) | 0.34336406512824835 m/s |
 //! | p_a(1 s) | 534072.9904551215 Pa |
 //! | p_b(1 s) | 450581.57938029035 Pa |
-//! | RMS tracking error | 0.005566253031958398 m |
+//! | RMS tracking error | 0.0055662530319584 m |
 
 use crate::config::{check_closed, check_pos_max, check_range};
 use crate::error::SimConfigError;
