@@ -218,9 +218,13 @@ def simulate(
             changes only ``noise_std``), as ``pneu.Controller`` overrides
             do, except that a dict with a ``kind`` key selects a variant and
             replaces the table whole (``{"controller": {"kind": "replay",
-            "file": "rig.mcap"}}``); any other value replaces. Containers nest at most 32 deep,
-            hold at most 1,000,000 entries and must not contain themselves
-            (``ValueError`` naming the key).
+            "file": "rig.mcap"}}``); any other value replaces. The command's
+            ``--set`` follows the same rule for an inline table
+            (``--set 'sensors.cyl1_x={noise_std=1e-5}'``). Containers nest
+            at most 32 deep, hold at most 1,000,000 entries and must not
+            contain themselves (``ValueError`` naming the key); a key path
+            (merged dict keys included) has at most 64 dotted parts and
+            indices (``pneu.ConfigError`` naming it).
         duration: simulated time (s), like ``--duration``.
         out: write the MCAP log there too (one file per case for a multi-case
             scenario: ``run.a1.fixed.mcap``).

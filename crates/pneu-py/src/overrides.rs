@@ -19,7 +19,8 @@
 //! `simulate`'s overrides a dict with a `kind` key selects a variant of a
 //! tagged section and replaces the table whole (`{"controller": {"kind":
 //! "replay", "file": "rig.mcap"}}`), since the keys of the old variant do
-//! not belong to the new one.
+//! not belong to the new one: the rule of the command's `--set`, applied by
+//! the same code (`pneu_sim::config::Override::apply`).
 //!
 //! Limits, checked before anything is read: containers nest at most
 //! [`MAX_DEPTH`] deep, none holds more than [`MAX_ITEMS`] entries (its
@@ -227,35 +228,6 @@ fn value(key: &str, v: &Bound<'_, PyAny>, path: &mut Path) -> PyResult<toml::Val
     Err(no_toml_form(key, v))
 }
 
-/// Appends the overrides of `key` = `v` to `out`: one override, or for a
-/// mapping one per entry, recursively (the merge rule of the module doc).
-fn push(
-    key: String,
-    v: &Bound<'_, PyAny>,
-    path: &mut Path,
-    out: &mut Vec<Override>,
-) -> PyResult<()> {
-    if numpy_kind(v)?.is_none() {
-        if let Ok(m) = v.cast::<PyMapping>() {
-            // A `kind` selects a variant: the table is replaced whole.
-            if m.contains("kind")? {
-                let value = value(&key, v, path)?;
-                out.push(Override { key, value });
-                return Ok(());
-            }
-            path.enter(&key, v)?;
-            for (k, x) in mapping_items(&key, m)? {
-                push(format!("{key}.{k}"), &x, path, out)?;
-            }
-            path.leave();
-            return Ok(());
-        }
-    }
-    let value = value(&key, v, path)?;
-    out.push(Override { key, value });
-    Ok(())
-}
-
 /// `simulate`'s `overrides` (a mapping of dotted keys to values, or `None`)
 /// as pneu-sim overrides, in the mapping's order (module doc).
 pub fn override_list(overrides: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Override>> {
@@ -276,7 +248,9 @@ pub fn override_list(overrides: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Overr
         |k| format!("`overrides` keys must be dotted key strings ('plant.mass'), got {k}");
     for item in string_items(m, not_text)? {
         let (key, v) = item?;
-        push(key, &v, &mut path, &mut out)?;
+        // A mapping value stays one table: `Override::apply` merges it.
+        let value = value(&key, &v, &mut path)?;
+        out.push(Override { key, value });
     }
     Ok(out)
 }

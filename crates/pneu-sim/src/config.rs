@@ -310,13 +310,28 @@ pub fn check_within(
     range: [f64; 2],
     whose: &str,
 ) -> Result<f64, SimConfigError> {
-    check_range(key, x, range[0], true, range[1], true).map_err(|mut e| {
-        if let Some(at) = e.reason.find(", got ") {
-            e.reason.insert_str(at, &format!(" ({whose})"));
-        }
-        e
-    })
+    check_range(key, x, range[0], true, range[1], true).map_err(|e| naming_whose(e, whose))
 }
+
+/// [`check_range`] with the interval `(0, hi]` whose upper end another part
+/// of the scenario sets, named in the reason (`must be in (0, 0.19] (the
+/// span of sensor `tof`), got 0`).
+pub fn check_pos_within(key: &str, x: f64, hi: f64, whose: &str) -> Result<f64, SimConfigError> {
+    check_pos_max(key, x, hi).map_err(|e| naming_whose(e, whose))
+}
+
+/// A range error of [`check_range`] with `(whose)` after the interval.
+fn naming_whose(mut e: SimConfigError, whose: &str) -> SimConfigError {
+    if let Some(at) = e.reason.find(", got ") {
+        e.reason.insert_str(at, &format!(" ({whose})"));
+    }
+    e
+}
+
+/// Most segments (dotted parts and indices) of one key path, the merged
+/// keys of a table value included: scenario tables nest a few levels, and
+/// a deeper path would only build a tree too deep to read or drop.
+pub const MAX_KEY_SEGMENTS: usize = 64;
 
 /// One `--set key.path=value` override.
 ///
@@ -324,6 +339,15 @@ pub fn check_within(
 /// `{ a = 1 }`, `nan`); text that is not valid TOML is taken as a string, so
 /// `--set name=my-run` works without quotes (and a misspelt number such as
 /// `1O` then fails the type check of its key).
+///
+/// The merge rule ([`apply`](Self::apply)), the same for the command's
+/// `--set` and Python's `pneu.simulate` overrides: a table value without a
+/// `kind` key merges into the table at its key, one key at a time
+/// (`plant.valve={tau=0.01}` is `plant.valve.tau=0.01`, the valve's other
+/// keys kept; an empty table changes nothing); a table with `kind` selects
+/// a variant of a tagged section and replaces the table whole, since the
+/// keys of the old variant do not belong to the new one; any other value,
+/// an array included, replaces what was there.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Override {
     /// The dotted key path (`plant.mass`, `faults[0].end_s`).
@@ -345,7 +369,15 @@ fn parse_path(path: &str) -> Result<Vec<Segment>, SimConfigError> {
         return Err(bad("empty"));
     }
     let mut out = Vec::new();
+    let too_deep = || {
+        bad(&format!(
+            "more than {MAX_KEY_SEGMENTS} dotted parts and indices"
+        ))
+    };
     for part in path.split('.') {
+        if out.len() >= MAX_KEY_SEGMENTS {
+            return Err(too_deep());
+        }
         let (name, mut rest) = match part.find('[') {
             Some(i) => (&part[..i], &part[i..]),
             None => (part, ""),
@@ -364,6 +396,9 @@ fn parse_path(path: &str) -> Result<Vec<Segment>, SimConfigError> {
             let index = rest[1..close]
                 .parse::<usize>()
                 .map_err(|_| bad("an index must be a non-negative integer"))?;
+            if out.len() >= MAX_KEY_SEGMENTS {
+                return Err(too_deep());
+            }
             out.push(Segment::Index(index));
             rest = &rest[close + 1..];
             if !rest.is_empty() && !rest.starts_with('[') {
@@ -374,9 +409,19 @@ fn parse_path(path: &str) -> Result<Vec<Segment>, SimConfigError> {
     Ok(out)
 }
 
+/// Whether `text` is written as a decimal integer (an optional sign,
+/// digits and `_` separators), whatever its size.
+fn is_integer_literal(text: &str) -> bool {
+    let digits = text.strip_prefix(['+', '-']).unwrap_or(text);
+    digits.starts_with(|c: char| c.is_ascii_digit())
+        && digits.chars().all(|c| c.is_ascii_digit() || c == '_')
+}
+
 impl Override {
     /// Parses `key.path=value` (the first `=` splits). Errors name the
-    /// override's key (or the whole text when there is no `=`).
+    /// override's key (or the whole text when there is no `=`): a key path
+    /// that is not valid, text that holds more than one TOML value (a
+    /// newline and a second `key = value`), an integer beyond 64 bits.
     pub fn parse(text: &str) -> Result<Self, SimConfigError> {
         let Some((key, value)) = text.split_once('=') else {
             return Err(SimConfigError::new(
@@ -387,23 +432,63 @@ impl Override {
         let key = key.trim();
         parse_path(key)?;
         let value = value.trim();
-        let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
-            .ok()
-            .and_then(|mut t| t.remove("v"))
-            .unwrap_or_else(|| toml::Value::String(value.to_owned()));
+        let parsed = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+            Ok(mut t) => {
+                let v = t.remove("v");
+                if let Some(extra) = t.keys().next() {
+                    // `--set 'duration_s=1\nseed=3'`: the text sets more
+                    // than its key, which would be dropped unseen.
+                    return Err(SimConfigError::new(
+                        key,
+                        format!(
+                            "the value must be one TOML value, but the text also sets `{}`",
+                            crate::text::excerpt(extra)
+                        ),
+                    ));
+                }
+                v
+            }
+            Err(_) if is_integer_literal(value) => {
+                return Err(SimConfigError::new(
+                    key,
+                    "the integer does not fit in 64 bits",
+                ));
+            }
+            Err(_) => None,
+        };
         Ok(Self {
             key: key.to_owned(),
-            value: parsed,
+            value: parsed.unwrap_or_else(|| toml::Value::String(value.to_owned())),
         })
     }
 
-    /// Sets the value in `root`, creating missing tables on the way (a key
-    /// that does not belong there is then rejected by the typed
-    /// deserialisation, with its path). Errors: an index into something that
-    /// is not an array or out of its range, a key below a value that is not
-    /// a table.
+    /// Applies the override to `root` by the merge rule (type doc): a table
+    /// without `kind` as one override per entry (`key.entry`), recursively;
+    /// any other value set at the key, creating missing tables on the way
+    /// (a key that does not belong there is then rejected by the typed
+    /// deserialisation, with its path). Errors: a key path that is not valid
+    /// or too long, an index into something that is not an array or out of
+    /// its range, a key below a value that is not a table.
     pub fn apply(&self, root: &mut toml::Table) -> Result<(), SimConfigError> {
         let path = parse_path(&self.key)?;
+        if let toml::Value::Table(entries) = &self.value {
+            if !entries.contains_key("kind") {
+                for (k, v) in entries {
+                    Override {
+                        key: format!("{}.{k}", self.key),
+                        value: v.clone(),
+                    }
+                    .apply(root)?;
+                }
+                return Ok(());
+            }
+        }
+        self.set(root, &path)
+    }
+
+    /// Sets the value at `path` (this override's parsed key) in `root`
+    /// ([`apply`](Self::apply) without the merge).
+    fn set(&self, root: &mut toml::Table, path: &[Segment]) -> Result<(), SimConfigError> {
         let mut here = String::new();
         let mut slot: &mut toml::Value = {
             let Some(Segment::Key(first)) = path.first() else {

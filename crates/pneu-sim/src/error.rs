@@ -53,7 +53,14 @@ impl SimConfigError {
 
 impl fmt::Display for SimConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "invalid `{}`: {}", self.key, self.reason)
+        // The key as an excerpt: a key path of user text thousands of
+        // characters long must not push the reason out of a bounded message.
+        write!(
+            f,
+            "invalid `{}`: {}",
+            crate::text::excerpt(&self.key),
+            self.reason
+        )
     }
 }
 

@@ -59,7 +59,7 @@
 //!
 //! Faults on the same target apply in the order they are listed.
 
-use crate::config::{check_range, check_within};
+use crate::config::{check_pos_within, check_range, check_within};
 use crate::error::{check_finite, check_in_closed, check_positive, SimConfigError};
 use crate::sensor::derive_seed;
 use crate::text::excerpt;
@@ -469,24 +469,18 @@ fn in_target_range(
 }
 
 /// A `disturbance` amplitude checked against the span of its sensor (`must
-/// be in [0, 0.19] (the span of sensor `tof`), got 1e300`; 0 itself is
-/// refused as not greater than 0), or only for `> 0` when the sensor has
-/// none.
+/// be in (0, 0.19] (the span of sensor `tof`), got 1e300`), or only for
+/// `> 0` when the sensor has none.
 fn amplitude_in_span(
     key: &str,
     x: f64,
     target: &str,
     span: Option<f64>,
 ) -> Result<f64, SimConfigError> {
-    if let Some(span) = span {
-        check_within(
-            key,
-            x,
-            [0.0, span],
-            &format!("the span of sensor `{target}`"),
-        )?;
+    match span {
+        Some(span) => check_pos_within(key, x, span, &format!("the span of sensor `{target}`")),
+        None => check_positive(key, x),
     }
-    check_positive(key, x)
 }
 
 fn validate_event(

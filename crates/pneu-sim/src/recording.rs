@@ -157,8 +157,29 @@ impl RecordedChannel {
 
 type Columns = (Vec<f64>, BTreeMap<String, Vec<f64>>, Option<String>);
 
+/// The largest uncompressed size of one MCAP chunk a recording may declare
+/// (bytes): far above what MCAP writers use (about 1 MiB), and a damaged
+/// size field is refused before anything is allocated for it.
+pub const MAX_MCAP_CHUNK_BYTES: u64 = 1 << 28;
+
+/// Checks the records of an MCAP file without decompressing them: each
+/// record fits in the file and no chunk declares more than
+/// [`MAX_MCAP_CHUNK_BYTES`] uncompressed (the message reader would
+/// allocate what a damaged size field says).
+fn check_mcap_records(bytes: &[u8]) -> Result<(), mcap::McapError> {
+    for record in mcap::read::LinearReader::new(bytes)? {
+        if let mcap::records::Record::Chunk { header, .. } = record? {
+            if header.uncompressed_size > MAX_MCAP_CHUNK_BYTES {
+                return Err(mcap::McapError::ChunkTooLarge(header.uncompressed_size));
+            }
+        }
+    }
+    Ok(())
+}
+
 fn read_mcap(bytes: &[u8], topic: &str, time: &str) -> Result<Columns, String> {
     let not_mcap = |e: mcap::McapError| format!("not a complete MCAP file: {e}");
+    check_mcap_records(bytes).map_err(not_mcap)?;
     let stream = mcap::MessageStream::new(bytes).map_err(not_mcap)?;
     let mut time_s = Vec::new();
     let mut fields: BTreeMap<String, Vec<f64>> = BTreeMap::new();

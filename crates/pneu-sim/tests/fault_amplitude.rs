@@ -123,6 +123,11 @@ proptest! {
                         e.reason.contains(&format!("(the span of sensor `{}`)", t.sensor)),
                         "{}", e
                     );
+                    // The message states the interval 0 is outside of.
+                    for refused_end in [0.0, outside] {
+                        let e = build(t, refused_end).unwrap_err();
+                        prop_assert!(e.reason.starts_with("must be in (0, "), "{}", e);
+                    }
                 }
                 None => {
                     let any = fraction * 1e300;

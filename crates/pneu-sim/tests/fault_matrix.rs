@@ -419,15 +419,14 @@ fn scenario(name: &str) -> &'static Scn {
     SCENARIOS.iter().find(|s| s.name == name).unwrap()
 }
 
-// Bounds: about 1.5 times the measured value (rounded up), so a small
-// change of tuning does not trip them but a lost fault policy does. They
-// also cover the retuned sync-step (PID kp 50, ki 100, kd 1) and
-// vertical-poly (period 12 s, eta_f 300, 300 Hz filter) of the `simtune`
-// branch, measured with `PNEU_FAULT_MATRIX_MEASURE=1` (prints the errors,
-// checks no bound): vertical-poly disturbance 10.2 mm and supply to
-// atmosphere 113 mm in the last 0.3 s there set those two bounds. The
-// fault-free runs (1.5 s, same seeds) give max / last-0.3-s |e| of
-// reference-cylinder 8.38 / 8.29 mm, sync-step 1.41 / 0.019 mm,
+// Bounds: each row's `max_error` bounds the largest tracking error |e| of
+// the run and its `last_error` the largest in the last 0.3 s (m; rad for
+// soft-rotary). Each is 1.4 to 10 times the error the scenario gives
+// (reference-cylinder's and the supply-to-atmosphere rows about 1.5
+// times), so a small change of tuning does not trip them but a lost fault
+// policy does; `PNEU_FAULT_MATRIX_MEASURE=1` prints the errors and checks
+// no bound. The fault-free runs (1.5 s, same seeds) give max / last-0.3-s
+// |e| of reference-cylinder 8.38 / 8.29 mm, sync-step 1.41 / 0.019 mm,
 // vertical-poly 2.28 / 2.09 mm; soft-rotary a1.variable gives 4.7 / 3.2
 // mrad with one dropped sample (its DropoutSingle row). Its supply to
 // atmosphere leaves 136 mrad in the last 0.3 s (integral gain 6 kPa/(deg s)).

@@ -46,6 +46,7 @@ use pneu_sim::scenario::{
     Simulation,
 };
 use pneu_sim::text::{bounded_message, excerpt};
+use std::ffi::{OsStr, OsString};
 use std::io::{IsTerminal, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -71,7 +72,7 @@ enum Command {
     /// Print a built-in scenario's full TOML.
     Show {
         /// The scenario's name (see `pneu-sim list`).
-        name: String,
+        name: OsString,
     },
     /// Run a scenario and print its metrics.
     Run(RunArgs),
@@ -81,7 +82,7 @@ enum Command {
 struct RunArgs {
     /// A built-in scenario's name or a scenario file ending in .toml
     /// [default: the built-in default scenario].
-    scenario: Option<String>,
+    scenario: Option<OsString>,
     /// The MCAP log to write [default: <scenario name>.mcap].
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -89,9 +90,15 @@ struct RunArgs {
     #[arg(long, value_name = "FILE")]
     summary: Option<PathBuf>,
     /// Override a scenario key before validation; the value is TOML
-    /// (`--set plant.mass=1.5`, `--set 'faults[0].end_s=2.0'`). Repeatable.
-    #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
-    set: Vec<String>,
+    /// (`--set plant.mass=1.5`, `--set 'faults[0].end_s=2.0'`). An inline
+    /// table merges key by key (`--set 'plant.valve={tau=0.01}'`); one with
+    /// `kind` replaces the table whole. Repeatable.
+    #[arg(
+        long = "set",
+        value_name = "KEY.PATH=VALUE",
+        allow_hyphen_values = true
+    )]
+    set: Vec<OsString>,
     /// Simulated time in seconds (overrides `duration_s`).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     duration: Option<f64>,
@@ -202,13 +209,16 @@ fn main() -> ExitCode {
             }
             Ok(o.status())
         }
-        Command::Show { name } => match builtin(&name) {
+        Command::Show { name } => match name.to_str().and_then(builtin) {
             Some(b) => {
                 out!(o, "{}", b.toml.trim_end());
                 Ok(o.status())
             }
             None => Err(bad_input(
-                pneu_sim::scenario::ScenarioError::Unknown { name }.to_string(),
+                pneu_sim::scenario::ScenarioError::Unknown {
+                    name: name.to_string_lossy().into_owned(),
+                }
+                .to_string(),
             )),
         },
         Command::Run(args) => run(args, &mut o),
@@ -227,10 +237,12 @@ fn main() -> ExitCode {
 fn load(args: &RunArgs) -> Result<(ScenarioConfig, Option<PathBuf>), Fail> {
     let mut overrides = Vec::with_capacity(args.set.len() + 1);
     for text in &args.set {
-        overrides.push(
-            Override::parse(text)
-                .map_err(|e| bad_input(format!("--set {}: {e}", excerpt(text))))?,
-        );
+        let shown = excerpt(&text.to_string_lossy());
+        let text = text
+            .to_str()
+            .ok_or_else(|| bad_input(format!("--set {shown}: is not UTF-8 text")))?;
+        overrides
+            .push(Override::parse(text).map_err(|e| bad_input(format!("--set {shown}: {e}")))?);
     }
     if let Some(d) = args.duration {
         overrides.push(Override {
@@ -238,9 +250,15 @@ fn load(args: &RunArgs) -> Result<(ScenarioConfig, Option<PathBuf>), Fail> {
             value: toml::Value::Float(d),
         });
     }
-    let name = args.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO);
-    let shown = excerpt(name);
-    let is_file = name.ends_with(".toml") || (builtin(name).is_none() && Path::new(name).is_file());
+    let name = args
+        .scenario
+        .as_deref()
+        .unwrap_or(OsStr::new(DEFAULT_SCENARIO));
+    let shown = excerpt(&name.to_string_lossy());
+    // A name that is not UTF-8 can only be a file.
+    let builtin_name = name.to_str().filter(|n| builtin(n).is_some());
+    let is_file = name.as_encoded_bytes().ends_with(b".toml")
+        || (builtin_name.is_none() && Path::new(name).is_file());
     if is_file {
         let text = std::fs::read_to_string(name)
             .map_err(|e| bad_input(format!("cannot read the scenario file {shown}: {e}")))?;
@@ -248,7 +266,7 @@ fn load(args: &RunArgs) -> Result<(ScenarioConfig, Option<PathBuf>), Fail> {
             .map(|c| (c, Some(PathBuf::from(name))))
             .map_err(|e| bad_input(format!("{shown}: {e}")))
     } else {
-        load_builtin(name, &overrides)
+        load_builtin(&name.to_string_lossy(), &overrides)
             .map(|c| (c, None))
             .map_err(|e| bad_input(format!("{shown}: {e}")))
     }

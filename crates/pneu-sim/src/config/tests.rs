@@ -183,3 +183,93 @@ fn join_paths() {
     let e = path_error("p", &format!("{MARK}q{MARK}{MARK}r{MARK}bad\nin `r`\n"));
     assert_eq!((e.key.as_str(), e.reason.as_str()), ("p.q.r", "bad"));
 }
+
+#[test]
+fn a_table_value_merges_unless_it_has_a_kind() {
+    let mut t: toml::Table =
+        toml::from_str("[v]\ntau = 1.0\nk = 2.0\n[c]\nkind = \"pid\"\nkp = 1.0").unwrap();
+    Override::parse("v={ tau = 3.0, extra = { n = 1 } }")
+        .unwrap()
+        .apply(&mut t)
+        .unwrap();
+    assert_eq!(t["v"]["tau"].as_float(), Some(3.0));
+    assert_eq!(t["v"]["k"].as_float(), Some(2.0), "kept");
+    assert_eq!(t["v"]["extra"]["n"].as_integer(), Some(1));
+    Override::parse("v={}").unwrap().apply(&mut t).unwrap();
+    assert_eq!(
+        t["v"].as_table().unwrap().len(),
+        3,
+        "an empty table changes nothing"
+    );
+    Override::parse("c={ kind = \"replay\", file = \"r.csv\" }")
+        .unwrap()
+        .apply(&mut t)
+        .unwrap();
+    assert_eq!(t["c"].as_table().unwrap().len(), 2, "replaced whole");
+    assert_eq!(t["c"]["file"].as_str(), Some("r.csv"));
+    let e = Override::parse("v.tau={ x = 1 }")
+        .unwrap()
+        .apply(&mut t)
+        .unwrap_err();
+    assert_eq!(e.key, "v.tau");
+    let e = Override::parse("v={ \"a b\" = 1 }")
+        .unwrap()
+        .apply(&mut t)
+        .unwrap_err();
+    assert_eq!(e.key, "v.a b");
+}
+
+#[test]
+fn a_key_path_has_at_most_max_key_segments() {
+    let mut t = toml::Table::new();
+    let at_limit = format!("a{}", ".a".repeat(MAX_KEY_SEGMENTS - 1));
+    Override::parse(&format!("{at_limit}=1"))
+        .unwrap()
+        .apply(&mut t)
+        .unwrap();
+    for over in [format!("{at_limit}.a"), format!("{at_limit}[0]")] {
+        let e = Override::parse(&format!("{over}=1")).unwrap_err();
+        assert_eq!(e.key, over);
+        assert!(e.reason.contains("more than 64 dotted parts"), "{e}");
+    }
+    // The merged keys of a table value count.
+    let nested = format!("{}1{}", "{ a = ".repeat(8), " }".repeat(8));
+    let near = format!("a{}", ".a".repeat(MAX_KEY_SEGMENTS - 4));
+    let e = Override::parse(&format!("{near}={nested}"))
+        .unwrap()
+        .apply(&mut toml::Table::new())
+        .unwrap_err();
+    assert!(e.reason.contains("more than 64"), "{e}");
+}
+
+#[test]
+fn a_value_is_one_toml_value() {
+    for text in [
+        "duration_s=0.5\nseed = 3",
+        "plant.mass=1.5\n[rk4]\nsubsteps = 1",
+    ] {
+        let e = Override::parse(text).unwrap_err();
+        assert!(e.reason.contains("must be one TOML value"), "{e}");
+        assert_eq!(e.key, text.split('=').next().unwrap());
+    }
+    // A comment or a multi-line array is still one value.
+    let o = Override::parse("x=1.5 # kg").unwrap();
+    assert_eq!(o.value.as_float(), Some(1.5));
+    let o = Override::parse("x=[1,\n2]").unwrap();
+    assert_eq!(o.value.as_array().map(Vec::len), Some(2));
+    for big in [
+        "18446744073709551615",
+        "-9223372036854775809",
+        "1_000_000_000_000_000_000_000",
+    ] {
+        let e = Override::parse(&format!("seed={big}")).unwrap_err();
+        assert_eq!(
+            (e.key.as_str(), e.reason.as_str()),
+            ("seed", "the integer does not fit in 64 bits")
+        );
+    }
+    assert_eq!(
+        Override::parse("name=12ab").unwrap().value.as_str(),
+        Some("12ab")
+    );
+}
