@@ -43,6 +43,41 @@ def _plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _same_file(a: str, b: str) -> bool:
+    """Whether the paths ``a`` and ``b`` name one regular file (links, ``.``
+    and ``..`` resolved; hard links by inode)."""
+    import os
+    import stat
+
+    # Devices (`/dev/null`) may be named more than once.
+    if any(os.path.exists(p) and not stat.S_ISREG(os.stat(p).st_mode) for p in (a, b)):
+        return False
+    if os.path.realpath(a) == os.path.realpath(b):
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """``ValueError`` unless ``-o`` and ``--plot`` are files in existing
+    folders, distinct from each other and from every input (the scenario
+    file, the recordings): writing one would destroy an input the fit read."""
+    from pathlib import Path
+
+    outputs = [("-o", args.out)] + ([("--plot", args.plot)] if args.plot else [])
+    inputs = [("the scenario", args.scenario)] + [("the recording", r) for r in args.recording]
+    inputs += [("--validate", v) for v in args.validate or []]
+    for i, (option, path) in enumerate(outputs):
+        p = Path(path)
+        if p.is_dir() or not p.parent.is_dir():
+            raise ValueError(f"{option} {path}: not a file in an existing folder")
+        for role, other in inputs + outputs[:i]:
+            if _same_file(path, other):
+                raise ValueError(f"{option} {path}: is the same file as {role} {other}")
+
+
 def _calibrate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -50,9 +85,8 @@ def _calibrate(args: argparse.Namespace) -> int:
     from .calibrate import calibrate
 
     try:
+        _check_outputs(args)
         out = Path(args.out)
-        if out.is_dir() or not out.parent.is_dir():
-            raise ValueError(f"-o {out}: not a file in an existing folder")
         r = calibrate(
             args.scenario,
             args.recording,
@@ -70,13 +104,21 @@ def _calibrate(args: argparse.Namespace) -> int:
         print(f"python -m pneu calibrate: {e}", file=sys.stderr)
         return code
     print(r.report())
-    out.write_text(r.to_toml())
+    try:
+        out.write_text(r.to_toml())
+    except OSError as e:
+        print(f"python -m pneu calibrate: cannot write -o {out}: {e}", file=sys.stderr)
+        return 1
     print(f"calibrated scenario: {out}")
     if args.plot:
         import matplotlib
 
         matplotlib.use("Agg")
-        r.plot(args.plot)
+        try:
+            r.plot(args.plot)
+        except (OSError, ValueError) as e:
+            print(f"python -m pneu calibrate: cannot write --plot {args.plot}: {e}", file=sys.stderr)
+            return 1
         print(f"figure: {args.plot}")
     return 0
 

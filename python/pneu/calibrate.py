@@ -395,7 +395,9 @@ class CalibrationResult:
         axes[-1, 0].set_xlabel("t [s]")
         fig.tight_layout()
         if path is not None:
-            fig.savefig(path, dpi=150)
+            from .plot import save_figure
+
+            save_figure(fig, path, 150)
         return fig
 
 

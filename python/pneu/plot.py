@@ -161,6 +161,21 @@ def plot_signals(signals: Mapping[str, FloatArray], *, title: str = "") -> Figur
     return figure
 
 
+def save_figure(fig: Figure, out: str | os.PathLike[str], dpi: int) -> None:
+    """Writes ``fig`` to ``out`` in the format its extension names: rendered
+    in memory first, then written with every write error raised
+    (``OSError``): matplotlib's own ``savefig`` to a path drops the error
+    of a full device (``/dev/full``) and returns as if the figure were
+    written."""
+    import io
+
+    fmt = os.path.splitext(os.fspath(out))[1][1:].lower() or None
+    buf = io.BytesIO()
+    fig.savefig(buf, format=fmt, dpi=dpi)
+    with open(out, "wb") as f:
+        f.write(buf.getvalue())
+
+
 def plot_log(
     log: str | os.PathLike[str] | Mapping[str, FloatArray],
     out: str | os.PathLike[str] | None = None,
@@ -191,5 +206,5 @@ def plot_log(
         signals = log
     fig = plot_signals(signals, title=title if title is not None else name)
     if out is not None:
-        fig.savefig(out, dpi=dpi)
+        save_figure(fig, out, dpi)
     return fig

@@ -347,6 +347,23 @@ def _entries(configs: Iterable[SweepConfig]) -> list[Any]:
     return entries
 
 
+def _worker_count(max_workers: Any, own: bool) -> int:
+    """``sweep``'s ``max_workers`` checked: ``None`` (the CPU count) or an
+    integer of at least 1 (not a bool, NaN or float, which the thread pool
+    would take: NaN starts no thread and waits forever, 0 would be taken as
+    unset); with an ``executor`` of the caller's it must be ``None``, since
+    it would have no effect."""
+    if max_workers is None:
+        return os.cpu_count() or 1
+    if not own:
+        raise ValueError("`max_workers` sizes the local threads; with `executor` it must be None")
+    if isinstance(max_workers, bool) or not isinstance(max_workers, (int, np.integer)):
+        raise TypeError(f"`max_workers` must be an int or None, got `{type(max_workers).__name__}`")
+    if max_workers < 1:
+        raise ValueError(f"`max_workers` must be at least 1, got {int(max_workers)}")
+    return int(max_workers)
+
+
 def _annotate(e: BaseException, index: int | None, entry: Any, results: list[SimResult | None]) -> None:
     """Marks the exception raised out of a sweep with the failing entry
     (``sweep_index``, ``sweep_config``; None for an interrupt) and the
@@ -415,6 +432,9 @@ def sweep(
         duration: simulated time (s) for every run.
         signals: also return every run's signals (memory grows with
             runs x ticks); default: metrics, faults and summary only.
+        max_workers: the number of local threads, an int of at least 1
+            (``TypeError`` / ``ValueError`` naming it otherwise); only
+            without ``executor``.
         return_exceptions: put a failing run's exception in its place in
             the list instead of raising it (every run is run).
 
@@ -437,8 +457,9 @@ def sweep(
     entries = _entries(configs)
     tasks = [_normalise(c, i) for i, c in enumerate(entries)]
     own = executor is None
+    workers = _worker_count(max_workers, own)
     stop = _pneu.StopToken() if own else None
-    pool: Executor = ThreadPoolExecutor(max_workers=max_workers or os.cpu_count() or 1) if own else executor  # type: ignore[assignment]
+    pool: Executor = ThreadPoolExecutor(max_workers=workers) if own else executor  # type: ignore[assignment]
     results: list[SimResult | None] = [None] * len(tasks)
     failures: dict[int, Exception] = {}
     futures: list[Future[SimResult]] = []

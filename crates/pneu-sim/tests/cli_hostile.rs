@@ -369,11 +369,11 @@ fn fault_values_and_controller_limits_outside_the_plant_are_bad_input() {
         ),
         (
             &["run", "soft-rotary", "--set", r#"faults=[{kind="disturbance",target="tof",start_s=0,amplitude=1e300,probability=0.5}]"#],
-            "invalid `cases.a1.fixed.faults[0].amplitude`: must be in [0, 0.18240062499999998] (the span of sensor `tof`), got 1e300",
+            "invalid `cases.a1.fixed.faults[0].amplitude`: must be in (0, 0.18240062499999998] (the span of sensor `tof`), got 1e300",
         ),
         (
             &["run", "reference-cylinder", "--set", r#"faults=[{kind="disturbance",target="x",start_s=0,amplitude=0.5,probability=0.5}]"#],
-            "invalid `faults[0].amplitude`: must be in [0, 0.2] (the span of sensor `x`), got 0.5",
+            "invalid `faults[0].amplitude`: must be in (0, 0.2] (the span of sensor `x`), got 0.5",
         ),
         (
             &["run", "reference-cylinder", "--set", r#"faults=[{kind="dropout",target="x",start_s=2e6}]"#],

@@ -372,11 +372,15 @@ fn validation_names_the_key() {
     let dist = "[[faults]]\nkind = \"disturbance\"\ntarget = \"tof\"\nstart_s = 0.0\n";
     let e = err(&format!("{dist}amplitude = 0.0\nprobability = 0.5"));
     assert_eq!(e.key, "faults[0].amplitude");
+    assert_eq!(
+        e.reason,
+        "must be in (0, 0.2] (the span of sensor `tof`), got 0"
+    );
     let e = err(&format!("{dist}amplitude = 1e300\nprobability = 0.5"));
     assert_eq!(e.key, "faults[0].amplitude");
     assert_eq!(
         e.reason,
-        "must be in [0, 0.2] (the span of sensor `tof`), got 1e300"
+        "must be in (0, 0.2] (the span of sensor `tof`), got 1e300"
     );
     // The whole span is accepted; a sensor without a span takes any finite
     // amplitude.
