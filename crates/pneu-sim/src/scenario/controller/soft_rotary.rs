@@ -235,8 +235,8 @@ fn outcome_code(o: Option<UpdateOutcome<f64>>) -> f64 {
 }
 
 /// The summary keys of the six columns of SOFT Table I, per run (without
-/// the `CASE.MODEL.` prefix): MAE and RMSE of the rotation [deg] and of the
-/// pressure [kPa], MA and RMS of the PWM duty.
+/// the `CASE.MODEL.` prefix): MAE and RMSE of the rotation \[deg\] and of the
+/// pressure \[kPa\], MA and RMS of the PWM duty.
 pub const TABLE_I_METRICS: [&str; 6] = [
     "rotation_mae_deg",
     "rotation_rmse_deg",
