@@ -636,6 +636,7 @@ impl<T: Real> CorrectedLaw<T> for ArcMotion<T> {
         }
     }
 
+    #[inline(always)]
     fn bad(&mut self, cause: FaultFlags, dt: T) -> ArcMotionOutput<T> {
         if period_ok(dt) && self.s.started {
             let gap = self.s.gap + dt;

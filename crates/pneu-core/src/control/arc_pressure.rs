@@ -808,6 +808,7 @@ impl<T: Real> CorrectedLaw<T> for ArcPressure<T> {
         }
     }
 
+    #[inline(always)]
     fn bad(&mut self, cause: FaultFlags, _dt: T) -> ArcPressureOutput<T> {
         let g = self.guard.bad_tick(cause);
         ArcPressureOutput {

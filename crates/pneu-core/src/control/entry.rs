@@ -47,7 +47,11 @@ pub(crate) trait CorrectedLaw<T: Real> {
         correction: T,
     ) -> Self::Output;
 
-    /// The output of a bad tick with fault `cause`.
+    /// The output of a bad tick with fault `cause`. Implementations are
+    /// `#[inline(always)]`, like `law`: every path of [`tick`] then builds
+    /// the output where the caller receives it (an out-of-line `bad`
+    /// returns it through a stack temporary, which
+    /// `update_with_correction_into` then copies whole).
     fn bad(&mut self, cause: FaultFlags, dt: T) -> Self::Output;
 }
 
