@@ -353,26 +353,26 @@ fn a_very_deep_key_path_is_bad_input() {
 fn arguments_that_are_not_utf8_are_named_or_used() {
     use std::os::unix::ffi::OsStrExt as _;
     let dir = tempfile::tempdir().unwrap();
-    let bad = OsStr::from_bytes(b"name=\xff\xfe");
-    let out = command(dir.path(), SHORT)
-        .args([OsStr::new("--set"), bad])
-        .output()
-        .unwrap();
-    let (code, err) = promise(dir.path(), &out, &["--set"], "--set");
-    assert_eq!(code, 2, "{err}");
-    let out = command(dir.path(), &["show"])
-        .arg(OsStr::from_bytes(b"\xffx"))
-        .output()
-        .unwrap();
-    let (code, err) = promise(dir.path(), &out, &["scenario"], "show");
-    assert_eq!(code, 2, "{err}");
-    let out = command(dir.path(), &["run"])
-        .arg(OsStr::from_bytes(b"\xffx"))
-        .args(&SHORT[2..])
-        .output()
-        .unwrap();
-    let (code, err) = promise(dir.path(), &out, &["scenario"], "run NAME");
-    assert_eq!(code, 2, "{err}");
+    // (arguments, the name the message must give, context)
+    let set: Vec<&OsStr> = SHORT
+        .iter()
+        .map(OsStr::new)
+        .chain([OsStr::new("--set"), OsStr::from_bytes(b"name=\xff\xfe")])
+        .collect();
+    let show = vec![OsStr::new("show"), OsStr::from_bytes(b"\xffx")];
+    let run: Vec<&OsStr> = [OsStr::new("run"), OsStr::from_bytes(b"\xffx")]
+        .into_iter()
+        .chain(SHORT[2..].iter().map(OsStr::new))
+        .collect();
+    for (args, name, context) in [
+        (set, "--set", "--set"),
+        (show, "scenario", "show"),
+        (run, "scenario", "run NAME"),
+    ] {
+        let out = command(dir.path(), &[]).args(&args).output().unwrap();
+        let (code, err) = promise(dir.path(), &out, &[name], context);
+        assert_eq!(code, 2, "{context}: {err}");
+    }
     // A scenario file with such a name, and such output paths, work.
     let scenario =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/reference-cylinder.toml");
