@@ -142,7 +142,7 @@ def main(argv):
     text = path.read_text() if path.exists() else "# Benchmarks\n\n" + BEGIN + "\n" + END + "\n"
     if BEGIN in text and END in text:
         a = text.index(BEGIN)
-        b = text.index(END) + len(END)
+        b = text.index(END, a) + len(END)
         text = text[:a] + block + text[b:]
     else:
         text = text.rstrip() + "\n\n" + block + "\n"

@@ -366,7 +366,7 @@ def main():
         q = by["(a)"]["median_s"] / base
         targets.append(f"solve_ivp / Rust unlogged = {q:.0f} (target >= 100): {'met' if q >= 100 else 'NOT met'}")
     logged = [r for r in rows if "logged (MCAP)" in r["name"]][0]
-    targets.append(f"Rust logged / unlogged = {logged['ratio_to_rust']:.2f} (target <= 2)")
+    targets.append(f"Rust logged / unlogged = {logged['ratio_to_rust']:.2f}")
     result = dict(
         command="./scripts/bench.sh (benches/peers/reference_cylinder.py)",
         runs=f"Rust {rust_runs}, numba {3 * a.runs}, plain Python {a.runs}, solve_ivp {max(3, a.runs // 2)}",
