@@ -275,7 +275,25 @@ impl<T: Real, const K: usize> FaultGuard<T, K> {
     /// A tick on which the law ran and produced `law` (already inside the
     /// actuator limits). A non-finite entry makes it a bad tick instead.
     /// After a fault the output ramps from the fault command to `law`.
+    ///
+    /// The usual tick (finite law, no ramp under way) is inlined into the
+    /// caller; a ramp or a non-finite law goes to [`FaultGuard::guarded_tick`].
+    #[inline]
     pub fn good_tick(&mut self, law: [T; K], flags: FaultFlags) -> Guarded<T, K> {
+        if self.ramp_left == 0 && law.iter().all(|u| u.is_finite()) {
+            self.bad_in_row = 0;
+            self.last = law;
+            return Guarded {
+                command: law,
+                flags,
+            };
+        }
+        self.guarded_tick(law, flags)
+    }
+
+    /// [`FaultGuard::good_tick`] for every case: a non-finite law, the
+    /// recovery ramp, or neither.
+    fn guarded_tick(&mut self, law: [T; K], flags: FaultFlags) -> Guarded<T, K> {
         if law.iter().any(|u| !u.is_finite()) {
             return self.bad_tick(flags | FaultFlags::NONFINITE_COMMAND);
         }

@@ -108,6 +108,7 @@ impl<T: Real> Estimator<T> {
         })
     }
 
+    #[inline]
     fn estimate(&self) -> VolumeEstimate<T> {
         match self {
             Self::Tof(e) => e.estimate(),
@@ -479,6 +480,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
 
     /// [`MpiInverse::slope`] of the inverse model at its present state,
     /// taken from the last good tick when it asked for the same direction.
+    #[inline]
     fn inverse_slope(&self, rising: bool) -> T {
         match self.last_slope {
             Some((r, slope)) if r == rising => slope,
@@ -487,6 +489,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
     }
 
     /// Checks a tick's inputs; the empty set means good.
+    #[inline]
     fn check(
         &self,
         meas: &SoftRotaryMeasurement<T>,

@@ -340,7 +340,7 @@ impl<T: Real, const N: usize, const M: usize> MpiInverse<T, N, M> {
     ///
     /// Non-finite `z` (NaN, +-inf): the play states are kept and NaN is
     /// returned.
-    #[inline]
+    #[inline(always)]
     pub fn inverse(&mut self, z: T) -> T {
         if !z.is_finite() {
             return T::of(f64::NAN);
