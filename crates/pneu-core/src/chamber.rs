@@ -118,10 +118,18 @@ impl<T: Real> Cylinder<T> {
     /// Validates `config` (see [`CylinderConfig::validate`]).
     pub fn new(config: CylinderConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
-        Ok(Self {
+        Ok(Self::from_validated(config))
+    }
+
+    /// Builds from a config that has passed `validate` (its owner's
+    /// `validate` checked it as one of its sections), without checking it
+    /// again.
+    pub(crate) fn from_validated(config: CylinderConfig<T>) -> Self {
+        debug_assert!(config.validate().is_ok());
+        Self {
             config,
             dead_volume: config.area * config.dead_length,
-        })
+        }
     }
 
     /// The validated configuration.

@@ -467,7 +467,15 @@ impl<T: Real> StateVariableFilter<T> {
     /// Builds the filter at rest at 0.
     pub fn new(config: StateVariableFilterConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
-        Ok(Self {
+        Ok(Self::from_validated(config))
+    }
+
+    /// Builds from a config that has passed `validate` (its owner's
+    /// `validate` checked it as one of its sections), without checking it
+    /// again.
+    pub(crate) fn from_validated(config: StateVariableFilterConfig<T>) -> Self {
+        debug_assert!(config.validate().is_ok());
+        Self {
             config,
             w: rad_s(config.pole_hz),
             m1: SMatrix::zeros(),
@@ -475,7 +483,7 @@ impl<T: Real> StateVariableFilter<T> {
             m_dt: T::zero(),
             z: SVector::zeros(),
             x_prev: T::zero(),
-        })
+        }
     }
 
     /// The configuration in use.
@@ -635,7 +643,15 @@ impl<T: Real, const N: usize> RegressorFilter<T, N> {
     /// identity `G p' = s G p` requires).
     pub fn new(config: RegressorFilterConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
-        Ok(Self {
+        Ok(Self::from_validated(config))
+    }
+
+    /// Builds from a config that has passed `validate` (its owner's
+    /// `validate` checked it as one of its sections), without checking it
+    /// again.
+    pub(crate) fn from_validated(config: RegressorFilterConfig<T>) -> Self {
+        debug_assert!(config.validate().is_ok());
+        Self {
             config,
             lambda: rad_s(config.cutoff_hz),
             c_a: T::zero(),
@@ -643,7 +659,7 @@ impl<T: Real, const N: usize> RegressorFilter<T, N> {
             coef_dt: T::zero(),
             xf: [T::zero(); N],
             x_prev: [T::zero(); N],
-        })
+        }
     }
 
     /// The configuration in use.

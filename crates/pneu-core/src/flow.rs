@@ -240,11 +240,19 @@ impl<T: Real> Iso6358<T> {
     /// Validates `config` and precomputes the constants of the law.
     pub fn new(config: Iso6358Config<T>) -> Result<Self, ConfigError> {
         config.validate()?;
-        Ok(Self {
+        Ok(Self::from_validated(config))
+    }
+
+    /// Builds from a config that has passed `validate` (its owner's
+    /// `validate` checked it as one of its sections), without checking it
+    /// again.
+    pub(crate) fn from_validated(config: Iso6358Config<T>) -> Self {
+        debug_assert!(config.validate().is_ok());
+        Self {
             config,
             shape: Shape::new(config.b, config.m, config.laminar_ratio),
             k_temp: config.rho_ref * config.t_ref.sqrt(),
-        })
+        }
     }
 
     /// The validated configuration.

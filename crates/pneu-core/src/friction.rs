@@ -211,12 +211,20 @@ impl<T: Real> Stribeck<T> {
     /// Validates `config` (see [`StribeckConfig::validate`]).
     pub fn new(config: StribeckConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
-        Ok(Self {
+        Ok(Self::from_validated(config))
+    }
+
+    /// Builds from a config that has passed `validate` (its owner's
+    /// `validate` checked it as one of its sections), without checking it
+    /// again.
+    pub(crate) fn from_validated(config: StribeckConfig<T>) -> Self {
+        debug_assert!(config.validate().is_ok());
+        Self {
             config,
             inv_v_s: T::one() / config.v_s,
             inv_eta: T::one() / config.eta,
             excess: config.f_s - config.f_d,
-        })
+        }
     }
 
     /// The validated configuration.

@@ -183,7 +183,15 @@ impl<T: Real, const N: usize> Rls<T, N> {
     /// and `P = diag(p0)`.
     pub fn new(config: RlsConfig<T, N>) -> Result<Self, ConfigError> {
         config.validate()?;
-        Ok(Self {
+        Ok(Self::from_validated(config))
+    }
+
+    /// Builds from a config that has passed `validate` (its owner's
+    /// `validate` checked it as one of its sections), without checking it
+    /// again.
+    pub(crate) fn from_validated(config: RlsConfig<T, N>) -> Self {
+        debug_assert!(config.validate().is_ok());
+        Self {
             config,
             derived: Derived::new(&config),
             theta: clamp_box(
@@ -194,7 +202,7 @@ impl<T: Real, const N: usize> Rls<T, N> {
             ),
             p: SMatrix::from_diagonal(&config.p0),
             resets: 0,
-        })
+        }
     }
 
     /// One sample of the discrete form (see the module docs).

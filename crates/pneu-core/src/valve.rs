@@ -163,20 +163,27 @@ struct Metering<T> {
 impl<T: Real> Metering<T> {
     fn new(config: ProportionalValveConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
-        let iso = Iso6358::new(config.flow).map_err(|e| nest_flow(e, "flow.conductance"))?;
+        Ok(Self::from_validated(config))
+    }
+
+    /// The constants of a config that has passed `validate` (which checks
+    /// `flow` too).
+    fn from_validated(config: ProportionalValveConfig<T>) -> Self {
+        debug_assert!(config.validate().is_ok());
+        let iso = Iso6358::from_validated(config.flow);
         let inv_x_max = T::one() / config.x_max;
         let s_of = |u: T| config.k_v * (u - config.u_neutral) * inv_x_max;
         let one = T::one();
         let s_hi = s_of(config.u_max);
         let s_lo = s_of(config.u_min);
-        Ok(Self {
+        Self {
             config,
             iso,
             inv_x_max,
             u_per_s: config.x_max / config.k_v,
             s_lo: if s_lo < -one { -one } else { s_lo },
             s_hi: if s_hi > one { one } else { s_hi },
-        })
+        }
     }
 
     /// VERT eq. 1 with the command saturated; NaN gives the neutral spool.
@@ -524,6 +531,15 @@ pub struct ChamberValve<T> {
 impl<T: Real> ChamberValve<T> {
     metered_valve!();
 
+    /// Builds from a config that has passed `validate` (its owner's
+    /// `validate` checked it as one of its sections), without checking it
+    /// again.
+    pub(crate) fn from_validated(config: ProportionalValveConfig<T>) -> Self {
+        Self {
+            m: Metering::from_validated(config),
+        }
+    }
+
     /// Edge mass flows [kg/s] at spool position `x` \[m\], supply `p_s`,
     /// exhaust `p_e`, chamber pressure `p` [Pa abs], temperature `temp` \[K\].
     /// A NaN spool counts as neutral; a NaN pressure or temperature gives
@@ -784,7 +800,8 @@ impl<T: Real> PwmValve<T> {
     /// Validates `config` and precomputes the constants.
     pub fn new(config: PwmValveConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
-        let iso = Iso6358::new(config.iso())?;
+        // `validate` checks `iso()` too.
+        let iso = Iso6358::from_validated(config.iso());
         Ok(Self {
             config,
             iso,

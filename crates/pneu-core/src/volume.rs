@@ -276,6 +276,14 @@ impl<T: Real> VolumeEstimator<T> {
     /// in-range sample passes the gate when the caps cover the range).
     pub fn new(config: VolumeEstimatorConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
+        Ok(Self::from_validated(config))
+    }
+
+    /// Builds from a config that has passed `validate` (its owner's
+    /// `validate` checked it as one of its sections), without checking it
+    /// again.
+    pub(crate) fn from_validated(config: VolumeEstimatorConfig<T>) -> Self {
+        debug_assert!(config.validate().is_ok());
         let mut s = Self {
             config,
             r: config.distance_std * config.distance_std,
@@ -288,7 +296,7 @@ impl<T: Real> VolumeEstimator<T> {
             counters: VolumeCounters::default(),
         };
         s.reset();
-        Ok(s)
+        s
     }
 
     /// The configuration in use.

@@ -221,19 +221,17 @@ impl<T: Real> ArcMotion<T> {
     /// their initial values, filters empty, safe command held).
     pub fn new(config: ArcMotionConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
-        let cyl = Cylinder::new(config.cylinder).in_section("cylinder")?;
-        let valve = ChamberValve::new(config.valve).in_section("valve")?;
-        let friction = Stribeck::new(config.friction).in_section("friction")?;
+        // `validate` checks the cylinder, valve, friction, c_q and
+        // accel_filter sections.
+        let cyl = Cylinder::from_validated(config.cylinder);
+        let valve = ChamberValve::from_validated(config.valve);
+        let friction = Stribeck::from_validated(config.friction);
         let s = MotionState {
             d_f0: config.d_f0.projection().in_section("d_f0")?,
             d_pa0: config.d_pa0.projection().in_section("d_pa0")?,
-            rls: Rls::new(config.c_q.rls)
-                .in_section("rls")
-                .in_section("c_q")?,
-            reg: RegressorFilter::new(config.c_q.filter)
-                .in_section("filter")
-                .in_section("c_q")?,
-            accel: StateVariableFilter::new(config.accel_filter).in_section("accel_filter")?,
+            rls: Rls::from_validated(config.c_q.rls),
+            reg: RegressorFilter::from_validated(config.c_q.filter),
+            accel: StateVariableFilter::from_validated(config.accel_filter),
             started: false,
             gap: T::zero(),
             holdoff: T::zero(),

@@ -549,8 +549,9 @@ impl<T: Real> ArcPressure<T> {
     /// `adaptation.initial`, `C_q = c_q_initial`, safe command held).
     pub fn new(config: ArcPressureConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
-        let cyl = Cylinder::new(config.cylinder).in_section("cylinder")?;
-        let valve = ChamberValve::new(config.valve).in_section("valve")?;
+        // `validate` checks the cylinder and valve sections.
+        let cyl = Cylinder::from_validated(config.cylinder);
+        let valve = ChamberValve::from_validated(config.valve);
         let adapt = config.adaptation.projection().in_section("adaptation")?;
         let guard = FaultGuard::new(config.fault, [config.safe_command])?;
         Ok(Self {

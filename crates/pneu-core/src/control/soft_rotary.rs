@@ -108,6 +108,15 @@ impl<T: Real> Estimator<T> {
         })
     }
 
+    /// The estimator of a mode that has passed the config's `validate`.
+    fn from_validated(mode: &VolumeMode<T>) -> Option<Self> {
+        match *mode {
+            VolumeMode::Variable(v) => Some(Self::Tof(VolumeEstimator::from_validated(v))),
+            VolumeMode::Fused(v) => Some(Self::Fused(FusedVolumeEstimator::from_validated(v))),
+            VolumeMode::Fixed { .. } => None,
+        }
+    }
+
     fn estimate(&self) -> VolumeEstimate<T> {
         match self {
             Self::Tof(e) => e.estimate(),
@@ -292,12 +301,15 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
     /// charging valve selected, both valves closed.
     pub fn new(config: SoftRotaryConfig<T, N, M>) -> Result<Self, ConfigError> {
         config.validate()?;
-        let estimator = Estimator::new(&config.volume).in_section("volume")?;
-        let inverse = MpiInverse::new(config.hysteresis).in_section("hysteresis")?;
-        let rate_filter = StateVariableFilter::new(config.rate_filter())?;
+        // `validate` checks the volume, hysteresis and valve sections (the
+        // flow law `iso()` with the valve) and `rate_filter_hz` as the
+        // filter does (> 0 in Hz and in rad/s).
+        let estimator = Estimator::from_validated(&config.volume);
+        let inverse = MpiInverse::from_validated(config.hysteresis);
+        let rate_filter = StateVariableFilter::from_validated(config.rate_filter());
         let projection = Projection::new(config.projection())?;
         let guard = FaultGuard::new(config.fault, [T::zero()])?;
-        let iso = Iso6358::new(config.iso()).in_section("valve")?;
+        let iso = Iso6358::from_validated(config.iso());
         let krt_flow = Self::krt_flow(&config, &iso)?;
         Ok(Self {
             config,
@@ -334,7 +346,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
     /// An invalid config is refused and nothing changes.
     pub fn set_config(&mut self, config: SoftRotaryConfig<T, N, M>) -> Result<(), ConfigError> {
         config.validate()?;
-        let iso = Iso6358::new(config.iso()).in_section("valve")?;
+        let iso = Iso6358::from_validated(config.iso());
         let krt_flow = Self::krt_flow(&config, &iso)?;
         // Parts whose configuration is unchanged are not touched (a
         // filter's retune rescales its state, which may round).

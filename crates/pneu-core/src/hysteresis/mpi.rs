@@ -311,6 +311,14 @@ impl<T: Real, const N: usize, const M: usize> MpiInverse<T, N, M> {
         Ok(Self::build(&forward))
     }
 
+    /// The inverse of forward parameters that have passed `validate` (its
+    /// owner's `validate` checked them as one of its sections), without
+    /// checking them again.
+    pub(crate) fn from_validated(forward: MpiParams<T, N, M>) -> Self {
+        debug_assert!(forward.validate().is_ok());
+        Self::build(&forward)
+    }
+
     fn build(forward: &MpiParams<T, N, M>) -> Self {
         let fwd_dz = Deadzone::build(forward.deadzone());
         let dz = fwd_dz.inverse();

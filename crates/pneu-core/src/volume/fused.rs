@@ -178,6 +178,14 @@ impl<T: Real> FusedVolumeEstimator<T> {
     /// config, `theta = theta_c`, zero rate).
     pub fn new(config: FusedVolumeConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
+        Ok(Self::from_validated(config))
+    }
+
+    /// Builds from a config that has passed `validate` (its owner's
+    /// `validate` checked it as one of its sections), without checking it
+    /// again.
+    pub(crate) fn from_validated(config: FusedVolumeConfig<T>) -> Self {
+        debug_assert!(config.validate().is_ok());
         let z = T::zero();
         let mut s = Self {
             config,
@@ -196,7 +204,7 @@ impl<T: Real> FusedVolumeEstimator<T> {
             counters: FusedCounters::default(),
         };
         s.reset();
-        Ok(s)
+        s
     }
 
     /// The configuration in use.
