@@ -19,10 +19,10 @@ use std::time::{Duration, Instant};
 
 const QEMU: &str = "qemu-system-arm";
 const TICKS: usize = 2000;
-/// Bound on `.text` of the release build of `pneu-firmware` [bytes]: 42 KiB
+/// Bound on `.text` of the release build of `pneu-firmware` [bytes]: 40 KiB
 /// with the three controllers' commands-only ticks (BENCHMARKS.md "Embedded
 /// footprint" has the measured size).
-const TEXT_BUDGET: u64 = 42 * 1024;
+const TEXT_BUDGET: u64 = 40 * 1024;
 
 fn firmware_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("firmware")

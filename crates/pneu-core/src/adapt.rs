@@ -103,12 +103,18 @@ impl<T: Real, const N: usize> ProjectionConfig<T, N> {
     /// [`ErrorKind::BoundsReversed`] on `"min"` if some `min_j > max_j`),
     /// `"initial"` (not finite).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_gamma("gamma", &self.gamma)?;
+        self.checked_gamma().map(drop)
+    }
+
+    /// [`validate`](Self::validate), returning [`check_gamma`]'s
+    /// symmetrised `gamma` and whether it is diagonal.
+    fn checked_gamma(&self) -> Result<(SMatrix<T, N, N>, bool), ConfigError> {
+        let gamma = check_gamma("gamma", &self.gamma)?;
         check_box("min", &self.min, "max", &self.max)?;
         for x in self.initial.iter() {
             error::finite("initial", *x)?;
         }
-        Ok(())
+        Ok(gamma)
     }
 }
 
@@ -514,8 +520,7 @@ impl<T: Real, const N: usize> Projection<T, N> {
     fn checked(
         mut config: ProjectionConfig<T, N>,
     ) -> Result<(ProjectionConfig<T, N>, bool), ConfigError> {
-        config.validate()?;
-        let (gamma, diagonal) = check_gamma("gamma", &config.gamma)?;
+        let (gamma, diagonal) = config.checked_gamma()?;
         config.gamma = gamma;
         Ok((config, diagonal))
     }

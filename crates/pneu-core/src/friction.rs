@@ -56,7 +56,7 @@
 //! (its lock and `settle` are no-ops): it is smooth, and a small `eta` only
 //! asks for a small step.
 
-use crate::error::{check_fields, non_negative, ConfigError, ErrorKind};
+use crate::error::{check_clauses, check_fields, non_negative, Checks, ConfigError, ErrorKind};
 use crate::num::At;
 use crate::num::{clamp_or, sign, Real};
 
@@ -182,12 +182,11 @@ impl<T: Real> StribeckConfig<T> {
     /// Checks every field: finite, `f_d >= 0`, `f_s >= f_d` (else `"f_s"`,
     /// [`ErrorKind::BoundsReversed`]), `v_s > 0`, `eta > 0`, `f_v >= 0`.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_fields!(self; non_negative: f_d, f_s);
-        if self.f_s < self.f_d {
-            return Err(ConfigError::new("f_s", ErrorKind::BoundsReversed));
-        }
-        check_fields!(self; positive: v_s, eta; non_negative: f_v);
-        Ok(())
+        let mut c = Checks::new();
+        check_clauses!(c, self; non_negative: f_d, f_s);
+        c.refuse(self.f_s < self.f_d, "f_s", ErrorKind::BoundsReversed);
+        check_clauses!(c, self; positive: v_s, eta; non_negative: f_v);
+        c.done()
     }
 }
 

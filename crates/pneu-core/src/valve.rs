@@ -16,7 +16,7 @@
 //! temperature gives the safe command with `saturated = true`.
 
 use crate::consts::L_PER_S_BAR;
-use crate::error::{check_fields, non_negative, positive, ConfigError, ErrorKind};
+use crate::error::{check_clauses, Checks, ConfigError, ErrorKind};
 use crate::flow::{Iso6358, Iso6358Config};
 use crate::num::{clamp_or, Real};
 
@@ -118,10 +118,13 @@ impl<T: Real> ProportionalValveConfig<T> {
     /// Checks every field; the error names the first offending field
     /// (`"flow.b"` for a field of the nested ISO 6358 config).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        self.flow
-            .validate()
-            .map_err(|e| nest_flow(e, "flow.conductance"))?;
-        check_fields!(self;
+        let mut c = Checks::new();
+        c.record(
+            self.flow
+                .validate()
+                .map_err(|e| nest_flow(e, "flow.conductance")),
+        );
+        check_clauses!(c, self;
             non_negative: leak_conductance;
             positive: k_v;
             bounds: u_min..u_max;
@@ -129,7 +132,7 @@ impl<T: Real> ProportionalValveConfig<T> {
             positive: x_max;
             non_negative: tau;
         );
-        Ok(())
+        c.done()
     }
 }
 
@@ -768,19 +771,19 @@ impl<T: Real> PwmValveConfig<T> {
     /// Checks every field; the error names the first offending field. A
     /// `k_c0 >= k_c1` (a valve that never opens) is `NotInvertible`.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("k_c1", self.k_c1)?;
-        non_negative("k_c0", self.k_c0)?;
-        if self.k_c0 >= self.k_c1 {
-            return Err(ConfigError::new("k_c0", ErrorKind::NotInvertible));
-        }
-        self.iso().validate().map_err(|e| {
+        let mut c = Checks::new();
+        c.positive("k_c1", self.k_c1);
+        c.non_negative("k_c0", self.k_c0);
+        c.refuse(self.k_c0 >= self.k_c1, "k_c0", ErrorKind::NotInvertible);
+        c.record(self.iso().validate().map_err(|e| {
             let field = if e.field == "conductance" {
                 "k_c1"
             } else {
                 e.field
             };
             ConfigError::new(field, e.kind)
-        })
+        }));
+        c.done()
     }
 }
 

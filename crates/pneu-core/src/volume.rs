@@ -70,7 +70,7 @@
 pub mod fused;
 pub use fused::{FusedCounters, FusedVolumeConfig, FusedVolumeEstimator};
 
-use crate::error::{check_fields, finite, positive, ConfigError, ErrorKind};
+use crate::error::{check_clauses, Checks, ConfigError, ErrorKind};
 use crate::num::{clamp_or, Real};
 
 /// `K_l1` of SOFT eq. 10 in SI [m^3/m = m^2]: 0.0362 read as
@@ -154,42 +154,49 @@ impl<T: Real> VolumeEstimatorConfig<T> {
 
     /// Checks every field (see each field's doc); the error names the field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_fields!(self;
+        let mut c = Checks::new();
+        check_clauses!(c, self;
             finite: k_l1, k_l0;
             non_negative: distance_min;
             bounds: distance_min..distance_max;
         );
-        if self.distance_min >= self.distance_max {
-            return Err(ConfigError::new("distance_min", ErrorKind::BoundsReversed));
-        }
+        c.refuse(
+            self.distance_min >= self.distance_max,
+            "distance_min",
+            ErrorKind::BoundsReversed,
+        );
         for (field, l) in [
             ("distance_min", self.distance_min),
             ("distance_max", self.distance_max),
         ] {
             let v = self.k_l1 * l + self.k_l0;
-            if !v.is_finite() || v <= T::zero() {
-                return Err(ConfigError::new(field, ErrorKind::OutOfRange));
-            }
+            c.refuse(
+                !v.is_finite() || v <= T::zero(),
+                field,
+                ErrorKind::OutOfRange,
+            );
         }
-        check_fields!(self;
+        check_clauses!(c, self;
             in_closed: initial_distance in [distance_min, distance_max];
             positive: distance_std;
         );
-        positive("distance_std", self.distance_std * self.distance_std)?;
-        check_fields!(self; non_negative: accel_psd, initial_rate_std);
-        finite(
+        c.positive("distance_std", self.distance_std * self.distance_std);
+        check_clauses!(c, self; non_negative: accel_psd, initial_rate_std);
+        c.finite(
             "initial_rate_std",
             self.initial_rate_std * self.initial_rate_std,
-        )?;
-        positive("gate_nis", self.gate_nis)?;
-        if self.reacquire_after == 0 {
-            return Err(ConfigError::new("reacquire_after", ErrorKind::OutOfRange));
-        }
-        check_fields!(self;
+        );
+        c.positive("gate_nis", self.gate_nis);
+        c.refuse(
+            self.reacquire_after == 0,
+            "reacquire_after",
+            ErrorKind::OutOfRange,
+        );
+        check_clauses!(c, self;
             non_negative: reacquire_spread;
             positive: var_max_distance, var_max_rate;
         );
-        Ok(())
+        c.done()
     }
 }
 

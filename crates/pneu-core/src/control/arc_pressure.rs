@@ -55,7 +55,7 @@ use crate::adapt::{Projection, ProjectionConfig};
 use crate::chamber::{Cylinder, CylinderConfig, PolytropicConfig};
 use crate::control::entry::CorrectedLaw;
 use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard, Guarded};
-use crate::error::{check_fields, finite, ConfigError, InSection};
+use crate::error::{check_clauses, check_fields, finite, Checks, ConfigError, InSection};
 use crate::num::{clamp_or, Real};
 use crate::valve::{ChamberDrives, ChamberFlow, ChamberValve, ProportionalValveConfig};
 
@@ -156,8 +156,10 @@ impl<T: Real> ScalarAdaptationConfig<T> {
         Ok(())
     }
 
+    /// The adaptation law of a config that has passed `validate` (its
+    /// owner's `validate` checks it as one of its sections); the error is
+    /// [`Projection::new`]'s.
     pub(crate) fn projection(&self) -> Result<Projection<T, 1>, ConfigError> {
-        self.validate()?;
         Projection::new(self.projection_config())
     }
 
@@ -456,7 +458,8 @@ impl<T: Real> ArcPressureConfig<T> {
 
     /// Checks every field; the error names it (dotted for nested configs).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_fields!(self;
+        let mut c = Checks::new();
+        check_clauses!(c, self;
             sections: cylinder, gas, valve;
             positive: p_atm;
             sections: gains, adaptation;
@@ -466,7 +469,8 @@ impl<T: Real> ArcPressureConfig<T> {
             sections: limits;
             in_closed: safe_command in [valve.u_min, valve.u_max];
         );
-        self.fault.validate()
+        c.record(self.fault.validate());
+        c.done()
     }
 }
 

@@ -4,7 +4,7 @@
 use super::deadzone::{Deadzone, DeadzoneParams};
 use super::play::{inverse_state, Pi, PiParams};
 use super::{check_play_state, check_thresholds, check_weights, invert_loading_curve};
-use crate::error::{positive, ConfigError};
+use crate::error::{positive, Checks, ConfigError};
 use crate::num::At;
 use crate::num::Real;
 use nalgebra::SVector;
@@ -42,11 +42,13 @@ pub struct MpiParams<T: Real, const N: usize, const M: usize> {
 impl<T: Real, const N: usize, const M: usize> MpiParams<T, N, M> {
     /// Checks every rule listed on the type.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_thresholds("r_h", &self.r_h)?;
-        check_weights("w_h", &self.w_h)?;
-        check_play_state("y0", &self.y0, &self.r_h)?;
-        check_thresholds("d", &self.d)?;
-        check_weights("w_d", &self.w_d)
+        let mut c = Checks::new();
+        c.record(check_thresholds("r_h", &self.r_h));
+        c.record(check_weights("w_h", &self.w_h));
+        c.record(check_play_state("y0", &self.y0, &self.r_h));
+        c.record(check_thresholds("d", &self.d));
+        c.record(check_weights("w_d", &self.w_d));
+        c.done()
     }
 
     /// The same physical model in other units: input multiplied by

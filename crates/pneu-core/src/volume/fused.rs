@@ -45,7 +45,7 @@ use super::{
     at_most, both_finite, bound_covariance_cold, covariance_in_bounds, gate, RefusalRun,
     UpdateOutcome, VolumeEstimate, VolumeEstimatorConfig,
 };
-use crate::error::{check_fields, finite, ConfigError, ErrorKind};
+use crate::error::{check_clauses, Checks, ConfigError, ErrorKind};
 use crate::num::Real;
 
 /// Configuration of [`FusedVolumeEstimator`] (SI units).
@@ -111,18 +111,17 @@ impl<T: Real> FusedVolumeConfig<T> {
 
     /// Checks every field (see each field's doc); the error names it.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_fields!(self;
+        let mut c = Checks::new();
+        check_clauses!(c, self;
             sections: tof;
             finite: theta_center, offset, gain;
             non_negative: offset_std, gain_std, offset_psd, gain_psd, stuck_motion;
         );
-        finite("offset_std", self.offset_std * self.offset_std)?;
-        finite("gain_std", self.gain_std * self.gain_std)?;
-        check_fields!(self; positive: var_max_offset, var_max_gain);
-        if self.stuck_after < 2 {
-            return Err(ConfigError::new("stuck_after", ErrorKind::OutOfRange));
-        }
-        Ok(())
+        c.finite("offset_std", self.offset_std * self.offset_std);
+        c.finite("gain_std", self.gain_std * self.gain_std);
+        check_clauses!(c, self; positive: var_max_offset, var_max_gain);
+        c.refuse(self.stuck_after < 2, "stuck_after", ErrorKind::OutOfRange);
+        c.done()
     }
 }
 

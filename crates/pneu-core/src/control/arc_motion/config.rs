@@ -4,7 +4,7 @@
 use crate::chamber::{CylinderConfig, PolytropicConfig};
 use crate::control::arc_pressure::{MeasurementLimits, ScalarAdaptationConfig};
 use crate::control::fault::FaultConfig;
-use crate::error::{check_fields, finite, positive, ConfigError, InSection};
+use crate::error::{check_clauses, positive, Checks, ConfigError};
 use crate::filter::{RegressorFilterConfig, StateVariableFilterConfig};
 use crate::friction::StribeckConfig;
 use crate::num::{At, Real};
@@ -59,16 +59,17 @@ pub struct ArcMotionGains<T> {
 impl<T: Real> ArcMotionGains<T> {
     /// Checks every field (`"k1"`, ..., `"eps3"`).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_fields!(self;
+        let mut c = Checks::new();
+        check_clauses!(c, self;
             positive: k1, k2, k3;
             non_negative: h2;
             positive: eps2;
             non_negative: h3;
             positive: eps3;
         );
-        finite("h2", self.h2 * self.h2 / (T::of(4.0) * self.eps2))?;
-        finite("h3", self.h3 * self.h3 / (T::of(4.0) * self.eps3))?;
-        Ok(())
+        c.finite("h2", self.h2 * self.h2 / (T::of(4.0) * self.eps2));
+        c.finite("h3", self.h3 * self.h3 / (T::of(4.0) * self.eps3));
+        c.done()
     }
 
     /// The robust gains `h2^2 / (4 eps2)`, `h3^2 / (4 eps3)` [1/s].
@@ -102,10 +103,14 @@ impl<T: Real> FlowCoefficientConfig<T> {
     /// Checks every field (`"rls.p0"`, `"filter.cutoff_hz"`,
     /// `"min_excitation"`, `"rls.theta_min"` must be > 0).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        self.rls.validate().in_section("rls")?;
-        positive("theta_min", self.rls.theta_min.at(0)).in_section("rls")?;
-        check_fields!(self; sections: filter; non_negative: min_excitation);
-        Ok(())
+        let mut c = Checks::new();
+        c.section("rls", self.rls.validate());
+        c.section(
+            "rls",
+            positive("theta_min", self.rls.theta_min.at(0)).map(drop),
+        );
+        check_clauses!(c, self; sections: filter; non_negative: min_excitation);
+        c.done()
     }
 }
 
@@ -233,7 +238,8 @@ impl<T: Real> ArcMotionConfig<T> {
 
     /// Checks every field; the error names it (dotted for nested configs).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_fields!(self;
+        let mut c = Checks::new();
+        check_clauses!(c, self;
             sections: cylinder;
             positive: mass;
             finite: external_force;
@@ -241,6 +247,7 @@ impl<T: Real> ArcMotionConfig<T> {
             sections: friction, gas, valve, gains, d_f0, d_pa0, c_q, accel_filter, limits;
             in_closed: safe_command in [valve.u_min, valve.u_max];
         );
-        self.fault.validate()
+        c.record(self.fault.validate());
+        c.done()
     }
 }
