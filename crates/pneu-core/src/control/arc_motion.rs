@@ -237,7 +237,7 @@ impl<T: Real> ArcMotion<T> {
             holdoff: T::zero(),
             saturated: false,
         };
-        let guard = FaultGuard::new(config.fault, [config.safe_command])?;
+        let guard = FaultGuard::from_validated(config.fault, [config.safe_command])?;
         let k = Self::constants(&config, &valve, s.reg.lambda());
         Ok(Self {
             config,

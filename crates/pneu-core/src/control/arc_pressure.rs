@@ -557,7 +557,7 @@ impl<T: Real> ArcPressure<T> {
         let cyl = Cylinder::from_validated(config.cylinder);
         let valve = ChamberValve::from_validated(config.valve);
         let adapt = config.adaptation.projection().in_section("adaptation")?;
-        let guard = FaultGuard::new(config.fault, [config.safe_command])?;
+        let guard = FaultGuard::from_validated(config.fault, [config.safe_command])?;
         Ok(Self {
             config,
             cyl,

@@ -146,6 +146,13 @@ impl<T: Real, const K: usize> FaultGuard<T, K> {
     /// it is also the command held before the first good tick).
     pub fn new(config: FaultConfig, safe: [T; K]) -> Result<Self, ConfigError> {
         config.validate()?;
+        Self::from_validated(config, safe)
+    }
+
+    /// [`new`](Self::new) with a policy that has passed `validate` (its
+    /// owner's `validate` checked it); the safe command is still checked.
+    pub(crate) fn from_validated(config: FaultConfig, safe: [T; K]) -> Result<Self, ConfigError> {
+        debug_assert!(config.validate().is_ok());
         if safe.iter().any(|s| !s.is_finite()) {
             return Err(ConfigError::new("safe_command", ErrorKind::NotFinite));
         }

@@ -308,7 +308,7 @@ impl<T: Real, const N: usize, const M: usize> SoftRotary<T, N, M> {
         let inverse = MpiInverse::from_validated(config.hysteresis);
         let rate_filter = StateVariableFilter::from_validated(config.rate_filter());
         let projection = Projection::new(config.projection())?;
-        let guard = FaultGuard::new(config.fault, [T::zero()])?;
+        let guard = FaultGuard::from_validated(config.fault, [T::zero()])?;
         let iso = Iso6358::from_validated(config.iso());
         let krt_flow = Self::krt_flow(&config, &iso)?;
         Ok(Self {
