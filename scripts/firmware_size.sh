@@ -97,8 +97,9 @@ never-inlined function each) and ticked (\`Replay::step\`), at opt-level
 "z", and the firmware crate, whose level also drives the link-time
 optimisation, at 2 (see \`firmware/Cargo.toml\`); the commands are the same
 bits at every level. The \`new_*\` functions hold the presets, the
-validation and the derived state (with the \`*Config::validate\`,
-\`Pi::build\`, \`Iso6358::new\` they call); each field check of a
+validation and the derived state (with the \`*Config::validate\` and
+\`Pi::build\` they call; each config is validated once, and its parts are
+built from the validated config); each field check of a
 validation is one call to a never-inlined \`Checks\` method of
 pneu-core's \`error\` module, which records the first failure, and the
 errors are built out of line. \`Replay::step\` holds the
