@@ -16,7 +16,7 @@
 //! temperature gives the safe command with `saturated = true`.
 
 use crate::consts::L_PER_S_BAR;
-use crate::error::{check_fields, non_negative, positive, ConfigError, ErrorKind};
+use crate::error::{check_clauses, Checks, ConfigError, ErrorKind};
 use crate::flow::{Iso6358, Iso6358Config};
 use crate::num::{clamp_or, Real};
 
@@ -118,10 +118,13 @@ impl<T: Real> ProportionalValveConfig<T> {
     /// Checks every field; the error names the first offending field
     /// (`"flow.b"` for a field of the nested ISO 6358 config).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        self.flow
-            .validate()
-            .map_err(|e| nest_flow(e, "flow.conductance"))?;
-        check_fields!(self;
+        let mut c = Checks::new();
+        c.record(
+            self.flow
+                .validate()
+                .map_err(|e| nest_flow(e, "flow.conductance")),
+        );
+        check_clauses!(c, self;
             non_negative: leak_conductance;
             positive: k_v;
             bounds: u_min..u_max;
@@ -129,7 +132,7 @@ impl<T: Real> ProportionalValveConfig<T> {
             positive: x_max;
             non_negative: tau;
         );
-        Ok(())
+        c.done()
     }
 }
 
@@ -163,20 +166,27 @@ struct Metering<T> {
 impl<T: Real> Metering<T> {
     fn new(config: ProportionalValveConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
-        let iso = Iso6358::new(config.flow).map_err(|e| nest_flow(e, "flow.conductance"))?;
+        Ok(Self::from_validated(config))
+    }
+
+    /// The constants of a config that has passed `validate` (which checks
+    /// `flow` too).
+    fn from_validated(config: ProportionalValveConfig<T>) -> Self {
+        debug_assert!(config.validate().is_ok());
+        let iso = Iso6358::from_validated(config.flow);
         let inv_x_max = T::one() / config.x_max;
         let s_of = |u: T| config.k_v * (u - config.u_neutral) * inv_x_max;
         let one = T::one();
         let s_hi = s_of(config.u_max);
         let s_lo = s_of(config.u_min);
-        Ok(Self {
+        Self {
             config,
             iso,
             inv_x_max,
             u_per_s: config.x_max / config.k_v,
             s_lo: if s_lo < -one { -one } else { s_lo },
             s_hi: if s_hi > one { one } else { s_hi },
-        })
+        }
     }
 
     /// VERT eq. 1 with the command saturated; NaN gives the neutral spool.
@@ -524,6 +534,15 @@ pub struct ChamberValve<T> {
 impl<T: Real> ChamberValve<T> {
     metered_valve!();
 
+    /// Builds from a config that has passed `validate` (its owner's
+    /// `validate` checked it as one of its sections), without checking it
+    /// again.
+    pub(crate) fn from_validated(config: ProportionalValveConfig<T>) -> Self {
+        Self {
+            m: Metering::from_validated(config),
+        }
+    }
+
     /// Edge mass flows [kg/s] at spool position `x` \[m\], supply `p_s`,
     /// exhaust `p_e`, chamber pressure `p` [Pa abs], temperature `temp` \[K\].
     /// A NaN spool counts as neutral; a NaN pressure or temperature gives
@@ -752,19 +771,19 @@ impl<T: Real> PwmValveConfig<T> {
     /// Checks every field; the error names the first offending field. A
     /// `k_c0 >= k_c1` (a valve that never opens) is `NotInvertible`.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("k_c1", self.k_c1)?;
-        non_negative("k_c0", self.k_c0)?;
-        if self.k_c0 >= self.k_c1 {
-            return Err(ConfigError::new("k_c0", ErrorKind::NotInvertible));
-        }
-        self.iso().validate().map_err(|e| {
+        let mut c = Checks::new();
+        c.positive("k_c1", self.k_c1);
+        c.non_negative("k_c0", self.k_c0);
+        c.refuse(self.k_c0 >= self.k_c1, "k_c0", ErrorKind::NotInvertible);
+        c.record(self.iso().validate().map_err(|e| {
             let field = if e.field == "conductance" {
                 "k_c1"
             } else {
                 e.field
             };
             ConfigError::new(field, e.kind)
-        })
+        }));
+        c.done()
     }
 }
 
@@ -784,7 +803,8 @@ impl<T: Real> PwmValve<T> {
     /// Validates `config` and precomputes the constants.
     pub fn new(config: PwmValveConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
-        let iso = Iso6358::new(config.iso())?;
+        // `validate` checks `iso()` too.
+        let iso = Iso6358::from_validated(config.iso());
         Ok(Self {
             config,
             iso,

@@ -55,7 +55,7 @@ use crate::adapt::{Projection, ProjectionConfig};
 use crate::chamber::{Cylinder, CylinderConfig, PolytropicConfig};
 use crate::control::entry::CorrectedLaw;
 use crate::control::fault::{period_ok, FaultConfig, FaultFlags, FaultGuard, Guarded};
-use crate::error::{check_fields, finite, ConfigError, InSection};
+use crate::error::{check_clauses, check_fields, finite, Checks, ConfigError, InSection};
 use crate::num::{clamp_or, Real};
 use crate::valve::{ChamberDrives, ChamberFlow, ChamberValve, ProportionalValveConfig};
 
@@ -156,8 +156,10 @@ impl<T: Real> ScalarAdaptationConfig<T> {
         Ok(())
     }
 
+    /// The adaptation law of a config that has passed `validate` (its
+    /// owner's `validate` checks it as one of its sections); the error is
+    /// [`Projection::new`]'s.
     pub(crate) fn projection(&self) -> Result<Projection<T, 1>, ConfigError> {
-        self.validate()?;
         Projection::new(self.projection_config())
     }
 
@@ -456,7 +458,8 @@ impl<T: Real> ArcPressureConfig<T> {
 
     /// Checks every field; the error names it (dotted for nested configs).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_fields!(self;
+        let mut c = Checks::new();
+        check_clauses!(c, self;
             sections: cylinder, gas, valve;
             positive: p_atm;
             sections: gains, adaptation;
@@ -466,7 +469,8 @@ impl<T: Real> ArcPressureConfig<T> {
             sections: limits;
             in_closed: safe_command in [valve.u_min, valve.u_max];
         );
-        self.fault.validate()
+        c.record(self.fault.validate());
+        c.done()
     }
 }
 
@@ -549,10 +553,11 @@ impl<T: Real> ArcPressure<T> {
     /// `adaptation.initial`, `C_q = c_q_initial`, safe command held).
     pub fn new(config: ArcPressureConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
-        let cyl = Cylinder::new(config.cylinder).in_section("cylinder")?;
-        let valve = ChamberValve::new(config.valve).in_section("valve")?;
+        // `validate` checks the cylinder and valve sections.
+        let cyl = Cylinder::from_validated(config.cylinder);
+        let valve = ChamberValve::from_validated(config.valve);
         let adapt = config.adaptation.projection().in_section("adaptation")?;
-        let guard = FaultGuard::new(config.fault, [config.safe_command])?;
+        let guard = FaultGuard::from_validated(config.fault, [config.safe_command])?;
         Ok(Self {
             config,
             cyl,

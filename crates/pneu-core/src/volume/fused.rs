@@ -45,7 +45,7 @@ use super::{
     at_most, both_finite, bound_covariance_cold, covariance_in_bounds, gate, RefusalRun,
     UpdateOutcome, VolumeEstimate, VolumeEstimatorConfig,
 };
-use crate::error::{check_fields, finite, ConfigError, ErrorKind};
+use crate::error::{check_clauses, Checks, ConfigError, ErrorKind};
 use crate::num::Real;
 
 /// Configuration of [`FusedVolumeEstimator`] (SI units).
@@ -111,18 +111,17 @@ impl<T: Real> FusedVolumeConfig<T> {
 
     /// Checks every field (see each field's doc); the error names it.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_fields!(self;
+        let mut c = Checks::new();
+        check_clauses!(c, self;
             sections: tof;
             finite: theta_center, offset, gain;
             non_negative: offset_std, gain_std, offset_psd, gain_psd, stuck_motion;
         );
-        finite("offset_std", self.offset_std * self.offset_std)?;
-        finite("gain_std", self.gain_std * self.gain_std)?;
-        check_fields!(self; positive: var_max_offset, var_max_gain);
-        if self.stuck_after < 2 {
-            return Err(ConfigError::new("stuck_after", ErrorKind::OutOfRange));
-        }
-        Ok(())
+        c.finite("offset_std", self.offset_std * self.offset_std);
+        c.finite("gain_std", self.gain_std * self.gain_std);
+        check_clauses!(c, self; positive: var_max_offset, var_max_gain);
+        c.refuse(self.stuck_after < 2, "stuck_after", ErrorKind::OutOfRange);
+        c.done()
     }
 }
 
@@ -178,6 +177,14 @@ impl<T: Real> FusedVolumeEstimator<T> {
     /// config, `theta = theta_c`, zero rate).
     pub fn new(config: FusedVolumeConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
+        Ok(Self::from_validated(config))
+    }
+
+    /// Builds from a config that has passed `validate` (its owner's
+    /// `validate` checked it as one of its sections), without checking it
+    /// again.
+    pub(crate) fn from_validated(config: FusedVolumeConfig<T>) -> Self {
+        debug_assert!(config.validate().is_ok());
         let z = T::zero();
         let mut s = Self {
             config,
@@ -196,7 +203,7 @@ impl<T: Real> FusedVolumeEstimator<T> {
             counters: FusedCounters::default(),
         };
         s.reset();
-        Ok(s)
+        s
     }
 
     /// The configuration in use.
