@@ -284,7 +284,7 @@ impl<T: Real, const K: usize> FaultGuard<T, K> {
     /// After a fault the output ramps from the fault command to `law`.
     ///
     /// The usual tick (finite law, no ramp under way) is inlined into the
-    /// caller; a ramp or a non-finite law goes to [`FaultGuard::guarded_tick`].
+    /// caller; a ramp or a non-finite law goes to `guarded_tick`.
     #[inline]
     pub fn good_tick(&mut self, law: [T; K], flags: FaultFlags) -> Guarded<T, K> {
         if self.ramp_left == 0 && law.iter().all(|u| u.is_finite()) {
